@@ -1,0 +1,180 @@
+//! The library's error type.
+
+/// Everything that can go wrong in `tdfilter`, as a value.
+///
+/// Variants name what was wrong and where: the field (as a dotted path such as
+/// `observation.b`), the index, or the time step. Library code never panics on
+/// user input or on numerics; it returns one of these.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A vector or matrix has the wrong shape.
+    #[error(
+        "{what}: expected a {expected_rows}x{expected_cols} matrix, found {found_rows}x{found_cols}"
+    )]
+    Shape {
+        /// Which input (field path).
+        what: String,
+        /// Expected number of rows.
+        expected_rows: usize,
+        /// Expected number of columns.
+        expected_cols: usize,
+        /// Rows found.
+        found_rows: usize,
+        /// Columns found.
+        found_cols: usize,
+    },
+    /// A vector has the wrong length.
+    #[error("{what}: expected {expected} entries, found {found}")]
+    Length {
+        /// Which input (field path).
+        what: String,
+        /// Expected length.
+        expected: usize,
+        /// Length found.
+        found: usize,
+    },
+    /// An input number is NaN or infinite.
+    #[error("{what}: entry {index} is not a finite number ({value})")]
+    NonFinite {
+        /// Which input (field path).
+        what: String,
+        /// Position of the entry (`[i]` or `[i][j]`, 0-based).
+        index: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// A scalar that must be strictly positive is not.
+    #[error("{what} must be positive, found {value}")]
+    NotPositive {
+        /// Which input (field path).
+        what: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// `R = B Bᵀ` (or another matrix that must be) is not positive definite.
+    #[error("{what} is not positive definite (a Cholesky factorisation failed)")]
+    NotPositiveDefinite {
+        /// Which matrix, e.g. `observation.b bᵀ`.
+        what: String,
+    },
+    /// A covariance is not symmetric positive semi-definite.
+    #[error("{what} is not symmetric positive semi-definite: {reason}")]
+    NotPositiveSemiDefinite {
+        /// Which matrix (field path).
+        what: String,
+        /// Why (asymmetric entry or negative eigenvalue).
+        reason: String,
+    },
+    /// The delay is not a whole number of time steps (SPEC §4).
+    #[error("delay h = {delay} is not a whole number of steps of dt = {dt} (h/dt = {ratio})")]
+    DelayNotWholeSteps {
+        /// The delay `h`.
+        delay: f64,
+        /// The step `dt`.
+        dt: f64,
+        /// `h / dt`.
+        ratio: f64,
+    },
+    /// An unknown parameter appears in the undelayed matrix `a`, which Theorem 1 does not cover.
+    #[error(
+        "unknown parameter `{name}` in the undelayed matrix a[{row}][{col}]: the paper's filter covers unknowns in a0 and a_delay only (SPEC §3)"
+    )]
+    UnknownInUndelayed {
+        /// Parameter name.
+        name: String,
+        /// Row (0-based).
+        row: usize,
+        /// Column (0-based).
+        col: usize,
+    },
+    /// A sparse `a2` term points outside the state.
+    #[error("a2 term {index} = ({i}, {j}, {k}) is out of range for a state of dimension {n}")]
+    TermOutOfRange {
+        /// Position of the term in the list.
+        index: usize,
+        /// Output index.
+        i: usize,
+        /// Current-state index.
+        j: usize,
+        /// Delayed-state index.
+        k: usize,
+        /// State dimension.
+        n: usize,
+    },
+    /// A parameter is missing somewhere it is required (e.g. a true value in `[truth]`).
+    #[error("{what}: no value for parameter `{name}`")]
+    MissingParameter {
+        /// Where the value was expected.
+        what: String,
+        /// Parameter name.
+        name: String,
+    },
+    /// A parameter is named that the model does not use.
+    #[error("{what}: `{name}` is not a parameter of the model (the model's parameters: {known})")]
+    UnusedParameter {
+        /// Where it was named.
+        what: String,
+        /// The name.
+        name: String,
+        /// The parameters the model has, comma separated.
+        known: String,
+    },
+    /// The state or observation dimension is outside what the fixed-size dispatch covers.
+    #[error(
+        "unsupported dimensions N = {n}, M = {m}: the runtime-dimension path covers 1 <= M <= N <= {max}"
+    )]
+    UnsupportedDimension {
+        /// Extended state dimension.
+        n: usize,
+        /// Observation dimension.
+        m: usize,
+        /// Largest supported `N`.
+        max: usize,
+    },
+    /// A numerical quantity became NaN or infinite during a run.
+    #[error("diverged at step {step} (t = {time}): {quantity} is not finite")]
+    Diverged {
+        /// The step index `k` whose update produced the non-finite value.
+        step: usize,
+        /// The time `t_k` of that step.
+        time: f64,
+        /// Which quantity: `m`, `P`, `P(t,t-h)`, `x` or `y`.
+        quantity: &'static str,
+    },
+    /// A time-varying `R(t)` lost positive definiteness during a run.
+    #[error("at step {step} (t = {time}): R(t) = B Bᵀ is not positive definite")]
+    ObservationNoiseSingular {
+        /// The step index.
+        step: usize,
+        /// The time.
+        time: f64,
+    },
+    /// An observation sample of the wrong dimension was passed to a runtime-dimension filter.
+    #[error("observation sample at step {step}: expected {expected} values, found {found}")]
+    ObservationLength {
+        /// The step index.
+        step: usize,
+        /// Expected length `M`.
+        expected: usize,
+        /// Length found.
+        found: usize,
+    },
+    /// The scenario file could not be parsed (TOML syntax, missing or unknown key, wrong type).
+    #[error("{message}")]
+    Parse {
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// Any other invalid value in a named field.
+    #[error("{what}: {message}")]
+    Invalid {
+        /// Which input (field path).
+        what: String,
+        /// What was expected.
+        message: String,
+    },
+}
+
+/// Shorthand for `Result<T, tdfilter::Error>`.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

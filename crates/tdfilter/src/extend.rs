@@ -1,0 +1,451 @@
+//! The extended-state construction of Theorem 2 (paper Section 4, proof; SPEC §3).
+//!
+//! The user's model is linear with unknown entries:
+//!
+//! ```text
+//! dx = (a0(θ) + a x(t) + a_delay(θ) x(t-h)) dt + b dW1,    x ∈ R^n
+//! dy = (A0 + A x) dt + B dW2
+//! dθ = sqrt(q) dW3                                           θ ∈ R^p
+//! ```
+//!
+//! [`extend`] builds the bilinear system of Theorem 1 for `z = [x, θ] ∈ R^(n+p)`:
+//!
+//! 1. known `a0_i` → `c0_i = a0_i`; unknown `a0_i = θ_k` → `a1[i][n+k] = 1`;
+//! 2. known `a_ij` → `a1[i][j]`; known `a_delay_ij` → `a1d[i][j]`;
+//!    unknown `a_delay_ij = θ_k` → `a2[i][n+k][j] = 1` (the drift gets `θ_k(t) x_j(t-h)`);
+//! 3. everything else is zero; parameters are numbered unknowns of `a0` first (by
+//!    index), then unknowns of `a_delay` row by row; a name that appears in several
+//!    entries is one parameter, and each entry gets its 1.
+//!
+//! `G = diag[b, sqrt(q) I_p]` and the observation matrix of `z` is `[A, 0_{m×p}]`.
+//! Unknown entries of the undelayed `a` would need a bilinear term in the *current*
+//! state, which Theorem 1 does not cover: they are rejected.
+
+use crate::error::{Error, Result};
+use crate::model::{A2Term, Bilinear, Constant, DelayModel, Matrix, Vector};
+use crate::validate;
+use nalgebra::{DMatrix, DVector};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// An entry of `a0`, `a` or `a_delay`: a known number or a named unknown parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Entry {
+    /// A known coefficient.
+    Known(f64),
+    /// An unknown parameter, by name.
+    Unknown(String),
+}
+
+impl From<f64> for Entry {
+    fn from(v: f64) -> Self {
+        Entry::Known(v)
+    }
+}
+
+impl From<&str> for Entry {
+    fn from(name: &str) -> Self {
+        Entry::Unknown(name.to_owned())
+    }
+}
+
+/// The user's linear delay system with unknown entries (SPEC §3), as written.
+///
+/// Matrices are lists of rows. [`extend`] validates everything.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearDelaySystem {
+    /// The delay `h > 0`.
+    pub delay: f64,
+    /// `a0` (length `n`).
+    pub a0: Vec<Entry>,
+    /// `a` (`n x n`), the undelayed matrix: known numbers only.
+    pub a: Vec<Vec<Entry>>,
+    /// `a_delay` (`n x n`).
+    pub a_delay: Vec<Vec<Entry>>,
+    /// `b` (`n x q`), the state noise factor.
+    pub b: Vec<Vec<f64>>,
+    /// The observation's `A0` (length `m`).
+    pub obs_a0: Vec<f64>,
+    /// The observation's `A` (`m x n`).
+    pub obs_a: Vec<Vec<f64>>,
+    /// The observation's `B` (`m x r`); `B Bᵀ` must be positive definite.
+    pub obs_b: Vec<Vec<f64>>,
+    /// Intensity `q > 0` of each parameter's Wiener model, by name (default 1).
+    pub intensities: BTreeMap<String, f64>,
+}
+
+/// The system of Theorem 1 that [`extend`] built, in runtime dimensions: inspect it,
+/// print it ([`fmt::Display`]), or turn it into a fixed-size [`DelayModel`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtendedModel {
+    /// Dimension `n` of the original state `x`.
+    pub n: usize,
+    /// The parameters, in the order of their components in `z = [x, θ]`.
+    pub parameters: Vec<String>,
+    /// `c0` (length `N = n + p`).
+    pub c0: DVector<f64>,
+    /// `a1` (`N x N`).
+    pub a1: DMatrix<f64>,
+    /// `a1d` (`N x N`).
+    pub a1d: DMatrix<f64>,
+    /// The non-zero terms of `a2` (0-based).
+    pub a2: Vec<A2Term>,
+    /// `G = diag[b, sqrt(q) I_p]` (`N x (q_b + p)`).
+    pub g: DMatrix<f64>,
+    /// The observation's `A0` (length `M`).
+    pub obs_a0: DVector<f64>,
+    /// The observation matrix of `z`, `[A, 0]` (`M x N`).
+    pub obs_a: DMatrix<f64>,
+    /// The observation's `B` (`M x r`).
+    pub obs_b: DMatrix<f64>,
+    /// The delay `h`.
+    pub delay: f64,
+}
+
+/// How the true parameters evolve in a simulation (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ParameterModel {
+    /// Held at their true values: the paper's simulation. The default.
+    #[default]
+    Constant,
+    /// Wiener processes `dθ = sqrt(q) dW3`, as the filter's model has them.
+    Wiener,
+}
+
+fn rows_to_matrix(
+    what: &str,
+    rows: &[Vec<f64>],
+    nrows: usize,
+    ncols: Option<usize>,
+) -> Result<DMatrix<f64>> {
+    let cols = ncols.unwrap_or_else(|| rows.first().map_or(0, Vec::len));
+    let found_cols = rows
+        .iter()
+        .map(Vec::len)
+        .find(|&c| c != cols)
+        .unwrap_or(cols);
+    if rows.len() != nrows || found_cols != cols || (ncols.is_none() && cols == 0) {
+        return Err(Error::Shape {
+            what: what.into(),
+            expected_rows: nrows,
+            expected_cols: ncols.unwrap_or(cols.max(1)),
+            found_rows: rows.len(),
+            found_cols,
+        });
+    }
+    let m = DMatrix::from_fn(nrows, cols, |i, j| rows[i][j]);
+    validate::finite(what, m.as_slice(), nrows)?;
+    Ok(m)
+}
+
+fn check_entry_rows(what: &str, rows: &[Vec<Entry>], n: usize) -> Result<()> {
+    let bad_cols = rows.iter().map(Vec::len).find(|&c| c != n);
+    if rows.len() != n || bad_cols.is_some() {
+        return Err(Error::Shape {
+            what: what.into(),
+            expected_rows: n,
+            expected_cols: n,
+            found_rows: rows.len(),
+            found_cols: bad_cols.unwrap_or(n),
+        });
+    }
+    Ok(())
+}
+
+fn known(what: &str, index: String, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::NonFinite {
+            what: what.into(),
+            index,
+            value,
+        })
+    }
+}
+
+/// Build the extended bilinear system of Theorem 2 from `sys`, validating it.
+pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
+    let n = sys.a0.len();
+    if n == 0 {
+        return Err(Error::Length {
+            what: "model.a0".into(),
+            expected: 1,
+            found: 0,
+        });
+    }
+    if !(sys.delay.is_finite() && sys.delay > 0.0) {
+        return Err(Error::NotPositive {
+            what: "model.delay".into(),
+            value: sys.delay,
+        });
+    }
+    check_entry_rows("model.a", &sys.a, n)?;
+    check_entry_rows("model.a_delay", &sys.a_delay, n)?;
+    let b = rows_to_matrix("model.b", &sys.b, n, None)?;
+    let m = sys.obs_a0.len();
+    if m == 0 {
+        return Err(Error::Length {
+            what: "observation.a0".into(),
+            expected: 1,
+            found: 0,
+        });
+    }
+    validate::finite("observation.a0", &sys.obs_a0, m)?;
+    let obs_a = rows_to_matrix("observation.a", &sys.obs_a, m, Some(n))?;
+    let obs_b = rows_to_matrix("observation.b", &sys.obs_b, m, None)?;
+    if (&obs_b * obs_b.transpose()).cholesky().is_none() {
+        return Err(Error::NotPositiveDefinite {
+            what: "observation.b bᵀ (R)".into(),
+        });
+    }
+
+    // Parameter order (rule 3): unknowns of a0 by index, then of a_delay row by row.
+    let mut parameters: Vec<String> = Vec::new();
+    let mut index_of = |name: &str| match parameters.iter().position(|p| p == name) {
+        Some(k) => k,
+        None => {
+            parameters.push(name.to_owned());
+            parameters.len() - 1
+        }
+    };
+    let mut a0_unknown = Vec::new();
+    for (i, e) in sys.a0.iter().enumerate() {
+        if let Entry::Unknown(name) = e {
+            a0_unknown.push((i, index_of(name)));
+        }
+    }
+    let mut ad_unknown = Vec::new();
+    for (i, row) in sys.a_delay.iter().enumerate() {
+        for (j, e) in row.iter().enumerate() {
+            if let Entry::Unknown(name) = e {
+                ad_unknown.push((i, j, index_of(name)));
+            }
+        }
+    }
+    for (row, r) in sys.a.iter().enumerate() {
+        for (col, e) in r.iter().enumerate() {
+            if let Entry::Unknown(name) = e {
+                return Err(Error::UnknownInUndelayed {
+                    name: name.clone(),
+                    row,
+                    col,
+                });
+            }
+        }
+    }
+    for (name, &q) in &sys.intensities {
+        if !parameters.contains(name) {
+            return Err(Error::UnusedParameter {
+                what: "parameters".into(),
+                name: name.clone(),
+                known: parameters.join(", "),
+            });
+        }
+        if !(q.is_finite() && q > 0.0) {
+            return Err(Error::NotPositive {
+                what: format!("parameters.{name}.intensity"),
+                value: q,
+            });
+        }
+    }
+
+    let p = parameters.len();
+    let big_n = n + p;
+    let mut c0 = DVector::zeros(big_n);
+    let mut a1 = DMatrix::zeros(big_n, big_n);
+    let mut a1d = DMatrix::zeros(big_n, big_n);
+    let mut a2 = Vec::new();
+    // Rule 1.
+    for (i, e) in sys.a0.iter().enumerate() {
+        if let Entry::Known(v) = e {
+            c0[i] = known("model.a0", format!("[{i}]"), *v)?;
+        }
+    }
+    for &(i, k) in &a0_unknown {
+        a1[(i, n + k)] = 1.0;
+    }
+    // Rule 2.
+    for i in 0..n {
+        for j in 0..n {
+            if let Entry::Known(v) = &sys.a[i][j] {
+                a1[(i, j)] = known("model.a", format!("[{i}][{j}]"), *v)?;
+            }
+            if let Entry::Known(v) = &sys.a_delay[i][j] {
+                a1d[(i, j)] = known("model.a_delay", format!("[{i}][{j}]"), *v)?;
+            }
+        }
+    }
+    for &(i, j, k) in &ad_unknown {
+        a2.push(A2Term {
+            i,
+            j: n + k,
+            k: j,
+            c: 1.0,
+        });
+    }
+    let q_b = b.ncols();
+    let mut g = DMatrix::zeros(big_n, q_b + p);
+    g.view_mut((0, 0), (n, q_b)).copy_from(&b);
+    for (k, name) in parameters.iter().enumerate() {
+        g[(n + k, q_b + k)] = sys.intensities.get(name).copied().unwrap_or(1.0).sqrt();
+    }
+    let mut obs_z = DMatrix::zeros(m, big_n);
+    obs_z.view_mut((0, 0), (m, n)).copy_from(&obs_a);
+    Ok(ExtendedModel {
+        n,
+        parameters,
+        c0,
+        a1,
+        a1d,
+        a2,
+        g,
+        obs_a0: DVector::from_column_slice(&sys.obs_a0),
+        obs_a: obs_z,
+        obs_b,
+        delay: sys.delay,
+    })
+}
+
+impl ExtendedModel {
+    /// `N = n + p`, the dimension of `z`.
+    pub fn dim(&self) -> usize {
+        self.c0.len()
+    }
+
+    /// `M`, the dimension of the observation.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_a0.len()
+    }
+
+    /// Names of the components of `z`: `x1 .. xn`, then the parameters.
+    pub fn state_names(&self) -> Vec<String> {
+        (1..=self.n)
+            .map(|i| format!("x{i}"))
+            .chain(self.parameters.iter().cloned())
+            .collect()
+    }
+
+    /// The row scale of the truth's state noise (see [`crate::simulate::Truth`]):
+    /// `1` on the rows of `x`; on the parameters' rows `0` ([`ParameterModel::Constant`])
+    /// or `1` ([`ParameterModel::Wiener`]).
+    pub fn noise_rows(&self, model: ParameterModel) -> DVector<f64> {
+        let on = if model == ParameterModel::Wiener {
+            1.0
+        } else {
+            0.0
+        };
+        DVector::from_fn(self.dim(), |i, _| if i < self.n { 1.0 } else { on })
+    }
+
+    /// The fixed-size model of Theorem 1, for `N = self.dim()` and `M = self.obs_dim()`.
+    ///
+    /// The noise factors are made square (see [`crate::model::Coefficients`]): `G` is
+    /// padded with zero columns, or, if it has more than `N` columns, replaced by the
+    /// factor `V Λ^{1/2}` of `G Gᵀ = V Λ Vᵀ`; `B` likewise, by the Cholesky factor of `B Bᵀ`.
+    pub fn to_model<const N: usize, const M: usize>(&self, t0: f64) -> Result<DelayModel<N, M>> {
+        if self.dim() != N || self.obs_dim() != M {
+            return Err(Error::UnsupportedDimension {
+                n: self.dim(),
+                m: self.obs_dim(),
+                max: N,
+            });
+        }
+        let g = square_factor(&self.g, N, false);
+        let b = square_factor(&self.obs_b, M, true);
+        let coefficients = Constant {
+            c0: Vector::<N>::from_column_slice(self.c0.as_slice()),
+            a1: Matrix::<N, N>::from_column_slice(self.a1.as_slice()),
+            a1d: Matrix::<N, N>::from_column_slice(self.a1d.as_slice()),
+            g: Matrix::<N, N>::from_column_slice(g.as_slice()),
+            obs_a0: Vector::<M>::from_column_slice(self.obs_a0.as_slice()),
+            obs_a: Matrix::<M, N>::from_column_slice(self.obs_a.as_slice()),
+            obs_b: Matrix::<M, M>::from_column_slice(b.as_slice()),
+        };
+        DelayModel::new(
+            coefficients,
+            Bilinear::new(self.a2.clone())?,
+            self.delay,
+            t0,
+        )
+    }
+}
+
+/// A `rows x rows` factor `F` with `F Fᵀ = X Xᵀ`.
+fn square_factor(x: &DMatrix<f64>, rows: usize, positive_definite: bool) -> DMatrix<f64> {
+    if x.ncols() <= rows {
+        let mut f = DMatrix::zeros(rows, rows);
+        f.view_mut((0, 0), (rows, x.ncols())).copy_from(x);
+        return f;
+    }
+    let xxt = x * x.transpose();
+    if positive_definite && let Some(c) = xxt.clone().cholesky() {
+        return c.l();
+    }
+    let eig = xxt.symmetric_eigen();
+    let sqrt = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
+    &eig.eigenvectors * DMatrix::from_diagonal(&sqrt)
+}
+
+fn write_matrix(f: &mut fmt::Formatter<'_>, name: &str, m: &DMatrix<f64>) -> fmt::Result {
+    writeln!(f, "{name} =")?;
+    for i in 0..m.nrows() {
+        let row: Vec<String> = m.row(i).iter().map(|v| format!("{v:>8}")).collect();
+        writeln!(f, "  [{} ]", row.join(","))?;
+    }
+    Ok(())
+}
+
+impl fmt::Display for ExtendedModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names = self.state_names();
+        writeln!(
+            f,
+            "extended state z = [{}]  (n = {} states, p = {} parameters, N = {}, M = {})",
+            names.join(", "),
+            self.n,
+            self.parameters.len(),
+            self.dim(),
+            self.obs_dim()
+        )?;
+        writeln!(
+            f,
+            "parameter order: {}",
+            if self.parameters.is_empty() {
+                "(none)".into()
+            } else {
+                self.parameters.join(", ")
+            }
+        )?;
+        writeln!(f, "delay h = {}", self.delay)?;
+        let c0: Vec<String> = self.c0.iter().map(|v| v.to_string()).collect();
+        writeln!(f, "c0 = [{}]", c0.join(", "))?;
+        write_matrix(f, "a1", &self.a1)?;
+        write_matrix(f, "a1d", &self.a1d)?;
+        writeln!(
+            f,
+            "a2 non-zero terms (1-based [i][j][k]; row i of the drift gets c · z_j(t) · z_k(t-h)):"
+        )?;
+        if self.a2.is_empty() {
+            writeln!(f, "  (none)")?;
+        }
+        for t in &self.a2 {
+            writeln!(
+                f,
+                "  a2[{}][{}][{}] = {}    ({} += {} · {}(t-h))",
+                t.i + 1,
+                t.j + 1,
+                t.k + 1,
+                t.c,
+                names[t.i],
+                names[t.j],
+                names[t.k]
+            )?;
+        }
+        write_matrix(f, "G", &self.g)?;
+        let a0: Vec<String> = self.obs_a0.iter().map(|v| v.to_string()).collect();
+        writeln!(f, "observation A0 = [{}]", a0.join(", "))?;
+        write_matrix(f, "observation matrix [A, 0]", &self.obs_a)?;
+        write_matrix(f, "observation B", &self.obs_b)
+    }
+}

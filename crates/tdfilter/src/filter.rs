@@ -1,0 +1,417 @@
+//! The filter of Theorem 1, eqs (3)-(5) = (20)-(22), discretised as SPEC §4 states.
+//!
+//! State: the estimate `m`, the error variance `P` and the error cross-covariance
+//! `Ptd = P(t, t-h)`. One step `k -> k+1` is explicit Euler–Maruyama and reads only
+//! values at step `k` and the delay history:
+//!
+//! ```text
+//! m_{k+1}   = m_k + [c0 + a1 m + a1d md + a2 : (Ptd + m mdᵀ)] dt + P Aᵀ R⁻¹ (Δy_k - (A0 + A m) dt)   (3)
+//! P_{k+1}   = P_k + [J P + P Jᵀ + Q - P S P] dt,   J = a1 + 2 (a2 · md)                            (4)
+//! Ptd_{k+1} = Ptd_k + [J Ptd + Ptd Jddᵀ + Qx - ½ (P K Pd + Pd Kᵀ P)] dt   for k >= d                (5)
+//! Ptd_{k+1} = Rtd                                                          for k <  d
+//! ```
+//!
+//! with `md = m_{k-d}`, `mdd = m_{k-2d}`, `Pd = P_{k-d}`, `Jdd = a1 + 2 (a2 · mdd)`,
+//! `Qx = ½ (G(t) G(t-h)ᵀ + G(t-h) G(t)ᵀ)`, `K = A(t)ᵀ R(t)⁻¹ C(t) R(t-h)⁻¹ A(t-h)`,
+//! `C = B(t) B(t-h)ᵀ`, `S = Aᵀ R⁻¹ A` and `Δy_k = y_k dt` (the sampled-derivative
+//! observation form of the paper's example (25)).
+//!
+//! The paper's equations are the default [`Variant::Paper`]; other variants replace
+//! only the right-hand sides of (4) and (5), never the mean equation (3), the history
+//! or the innovation.
+
+use crate::error::{Error, Result};
+use crate::history::Ring;
+use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, delay_steps};
+
+/// Which equations drive `P` and `P(t,t-h)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Variant {
+    /// The paper's eqs (4)-(5) = (21)-(22), read as SPEC §2 fixes them. The default.
+    #[default]
+    Paper,
+}
+
+impl Variant {
+    /// The variant's name as used in scenario files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper",
+        }
+    }
+}
+
+/// The prior: initial data of the filter (paper, after (3)-(5); SPEC §2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prior<const N: usize> {
+    /// `m(t0)`.
+    pub m0: Vector<N>,
+    /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
+    pub m_hist: Vector<N>,
+    /// `P(t0)`.
+    pub p0: Matrix<N, N>,
+    /// The given cross-covariance `P(s, s-h) = Rtd` for `s ∈ [t0, t0+h]` (constant).
+    pub rtd: Matrix<N, N>,
+}
+
+impl<const N: usize> Prior<N> {
+    /// Validate the prior: every number finite, `P0` symmetric positive semi-definite.
+    pub fn new(
+        m0: Vector<N>,
+        m_hist: Vector<N>,
+        p0: Matrix<N, N>,
+        rtd: Matrix<N, N>,
+    ) -> Result<Self> {
+        crate::validate::finite("m0", m0.as_slice(), N)?;
+        crate::validate::finite("history", m_hist.as_slice(), N)?;
+        crate::validate::finite("p0", p0.as_slice(), N)?;
+        crate::validate::finite("cross_covariance0", rtd.as_slice(), N)?;
+        crate::validate::symmetric_psd(
+            "p0",
+            &nalgebra::DMatrix::from_column_slice(N, N, p0.as_slice()),
+        )?;
+        Ok(Self {
+            m0,
+            m_hist,
+            p0,
+            rtd,
+        })
+    }
+}
+
+/// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterState<const N: usize> {
+    /// Step index `k`.
+    pub k: usize,
+    /// Time `t_k`.
+    pub t: f64,
+    /// The estimate `m_k` (uses observations `y_0 .. y_{k-1}`).
+    pub m: Vector<N>,
+    /// The error variance `P_k`.
+    pub p: Matrix<N, N>,
+    /// The error cross-covariance `P(t_k, t_k - h)`.
+    pub ptd: Matrix<N, N>,
+}
+
+/// The delay history: `m` over `2d+1` steps, `P` over `d+1` steps (SPEC §4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayHistory<const N: usize> {
+    m: Ring<Vector<N>>,
+    p: Ring<Matrix<N, N>>,
+}
+
+impl<const N: usize> DelayHistory<N> {
+    /// A history for delay `d` steps, holding the prior mean history `m_{-d} .. m_{-1}`
+    /// and the initial `m_0`, `P_0`.
+    pub fn new(d: usize, prior: &Prior<N>) -> Self {
+        let mut m = Ring::new(2 * d + 1, prior.m_hist);
+        for _ in 0..d {
+            m.push(prior.m_hist);
+        }
+        m.push(prior.m0);
+        let mut p = Ring::new(d + 1, prior.p0);
+        p.push(prior.p0);
+        Self { m, p }
+    }
+
+    /// `m_{k-lag}` when the newest value is `m_k`.
+    #[inline]
+    pub fn m(&self, lag: usize) -> Option<&Vector<N>> {
+        self.m.lag(lag)
+    }
+
+    /// `P_{k-lag}` when the newest value is `P_k`.
+    #[inline]
+    pub fn p(&self, lag: usize) -> Option<&Matrix<N, N>> {
+        self.p.lag(lag)
+    }
+
+    /// Append `m_{k+1}`, `P_{k+1}`.
+    #[inline]
+    pub fn push(&mut self, m: Vector<N>, p: Matrix<N, N>) {
+        self.m.push(m);
+        self.p.push(p);
+    }
+
+    /// Bytes of storage held.
+    pub fn bytes(&self) -> usize {
+        self.m.bytes() + self.p.bytes()
+    }
+}
+
+/// The time grid `t_k = t0 + k dt` with the delay `d = h / dt` steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Initial time.
+    pub t0: f64,
+    /// Step.
+    pub dt: f64,
+    /// Delay in steps.
+    pub d: usize,
+}
+
+impl Grid {
+    /// Check `dt > 0` and that `delay` is a whole number of steps.
+    pub fn new(t0: f64, dt: f64, delay: f64) -> Result<Self> {
+        if !t0.is_finite() {
+            return Err(Error::NonFinite {
+                what: "t0".into(),
+                index: String::new(),
+                value: t0,
+            });
+        }
+        let d = delay_steps(delay, dt)?;
+        Ok(Self { t0, dt, d })
+    }
+
+    /// `t_k`.
+    #[inline]
+    pub fn time(&self, k: usize) -> f64 {
+        self.t0 + k as f64 * self.dt
+    }
+}
+
+/// The immutable part of a filter: the model, the grid, the given `Rtd`, the variant,
+/// and (for constant coefficients) the precomputed [`Frame`].
+///
+/// [`Stepper::step`] is the filter step as a pure function of the current state,
+/// the history and one observation.
+#[derive(Debug, Clone)]
+pub struct Stepper<const N: usize, const M: usize, C = Constant<N, M>> {
+    model: DelayModel<N, M, C>,
+    frame: Frame<N, M>,
+    constant: bool,
+    grid: Grid,
+    rtd: Matrix<N, N>,
+    variant: Variant,
+}
+
+impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
+    /// Check the grid against the model's delay and precompute what does not change.
+    pub fn new(
+        model: DelayModel<N, M, C>,
+        rtd: Matrix<N, N>,
+        t0: f64,
+        dt: f64,
+        variant: Variant,
+    ) -> Result<Self> {
+        let grid = Grid::new(t0, dt, model.delay())?;
+        let frame = Frame::new(&model, t0)?;
+        let constant = model.coefficients().is_constant();
+        Ok(Self {
+            model,
+            frame,
+            constant,
+            grid,
+            rtd,
+            variant,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &DelayModel<N, M, C> {
+        &self.model
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The variant.
+    pub fn variant(&self) -> Variant {
+        self.variant
+    }
+
+    /// One step `k -> k+1` (SPEC §4) from `state` (step `k`), the `history` (whose
+    /// newest entries are `m_k`, `P_k`) and the observation sample `y_k`.
+    ///
+    /// Returns the state at `k+1`, or [`Error::Diverged`] naming the step, its time
+    /// and the quantity that became non-finite.
+    pub fn step(
+        &self,
+        state: &FilterState<N>,
+        history: &DelayHistory<N>,
+        y: &Vector<M>,
+    ) -> Result<FilterState<N>> {
+        let (k, t, dt, d) = (state.k, state.t, self.grid.dt, self.grid.d);
+        let owned;
+        let frame = if self.constant {
+            &self.frame
+        } else {
+            owned = Frame::new(&self.model, t)
+                .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;
+            &owned
+        };
+        let missing = || Error::Invalid {
+            what: "history".into(),
+            message: format!("too short at step {k}"),
+        };
+        let md = history.m(d).ok_or_else(missing)?;
+        let (m, p, ptd) = (&state.m, &state.p, &state.ptd);
+
+        // Shared by every variant: the mean equation (3)/(20) and the innovation.
+        let l = p * frame.obs_a.transpose(); // P Aᵀ           (N x M)
+        let w = l * frame.r_inv; //            P Aᵀ R⁻¹       (N x M)
+        let innovation = (y - frame.obs_a0 - frame.obs_a * m) * dt;
+        let drift = self.model.drift(frame, m, md) + self.model.a2().contract(ptd);
+        let m_next = m + drift * dt + w * innovation;
+
+        let (dp, dptd) = match self.variant {
+            Variant::Paper => {
+                let delayed = if k >= d {
+                    let mdd = history.m(2 * d).ok_or_else(missing)?;
+                    let pd = history.p(d).ok_or_else(missing)?;
+                    Some((mdd, pd))
+                } else {
+                    None
+                };
+                paper_rates(&self.model, frame, md, p, ptd, &l, &w, delayed)
+            }
+        };
+        let p_next = symmetrize(p + dp * dt);
+        let ptd_next = match dptd {
+            Some(rate) => ptd + rate * dt,
+            None => self.rtd,
+        };
+
+        let diverged = |quantity| Error::Diverged {
+            step: k,
+            time: t,
+            quantity,
+        };
+        if !all_finite(m_next.as_slice()) {
+            return Err(diverged("m"));
+        }
+        if !all_finite(p_next.as_slice()) {
+            return Err(diverged("P"));
+        }
+        if !all_finite(ptd_next.as_slice()) {
+            return Err(diverged("P(t,t-h)"));
+        }
+        Ok(FilterState {
+            k: k + 1,
+            t: self.grid.time(k + 1),
+            m: m_next,
+            p: p_next,
+            ptd: ptd_next,
+        })
+    }
+}
+
+/// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
+///
+/// `l = P Aᵀ` and `w = P Aᵀ R⁻¹` are shared with the mean equation, so that
+/// `P S P = w lᵀ` and `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` cost `O(N² M)`.
+/// `delayed` is `(m_{k-2d}, P_{k-d})`, present when `P(t,t-h)` is integrated.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
+    model: &DelayModel<N, M, C>,
+    frame: &Frame<N, M>,
+    md: &Vector<N>,
+    p: &Matrix<N, N>,
+    ptd: &Matrix<N, N>,
+    l: &Matrix<N, M>,
+    w: &Matrix<N, M>,
+    delayed: Option<(&Vector<N>, &Matrix<N, N>)>,
+) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
+    let a2 = model.a2();
+    // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
+    let j = frame.a1 + a2.dot_delayed(md) * 2.0;
+    let jp = j * p;
+    let dp = jp + jp.transpose() + frame.q - w * l.transpose();
+    let dptd = delayed.map(|(mdd, pd)| {
+        let jdd = frame.a1 + a2.dot_delayed(mdd) * 2.0;
+        let ld = pd * frame.obs_a_delayed.transpose(); // Pd A(t-h)ᵀ
+        let u = l * frame.r_cross * ld.transpose(); //    P K Pd
+        j * ptd + ptd * jdd.transpose() + frame.q_cross - (u + u.transpose()) * 0.5
+    });
+    (dp, dptd)
+}
+
+#[inline]
+fn symmetrize<const N: usize>(x: Matrix<N, N>) -> Matrix<N, N> {
+    (x + x.transpose()) * 0.5
+}
+
+#[inline]
+pub(crate) fn all_finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+/// The filter: a [`Stepper`] plus its current state and delay history.
+///
+/// All storage is allocated in [`Filter::new`]; [`Filter::step`] allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Filter<const N: usize, const M: usize, C = Constant<N, M>> {
+    stepper: Stepper<N, M, C>,
+    state: FilterState<N>,
+    history: DelayHistory<N>,
+}
+
+impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
+    /// A filter for `model` on the grid `t_k = t0 + k dt` with the paper's equations.
+    pub fn new(model: DelayModel<N, M, C>, prior: &Prior<N>, t0: f64, dt: f64) -> Result<Self> {
+        Self::with_variant(model, prior, t0, dt, Variant::Paper)
+    }
+
+    /// As [`Filter::new`] with the given variant.
+    pub fn with_variant(
+        model: DelayModel<N, M, C>,
+        prior: &Prior<N>,
+        t0: f64,
+        dt: f64,
+        variant: Variant,
+    ) -> Result<Self> {
+        let stepper = Stepper::new(model, prior.rtd, t0, dt, variant)?;
+        let history = DelayHistory::new(stepper.grid.d, prior);
+        let state = FilterState {
+            k: 0,
+            t: t0,
+            m: prior.m0,
+            p: prior.p0,
+            ptd: prior.rtd,
+        };
+        Ok(Self {
+            stepper,
+            state,
+            history,
+        })
+    }
+
+    /// Consume the observation sample `y_k` and advance to step `k+1`.
+    ///
+    /// On error the filter is left at step `k`.
+    #[inline]
+    pub fn step(&mut self, y: &Vector<M>) -> Result<&FilterState<N>> {
+        let next = self.stepper.step(&self.state, &self.history, y)?;
+        self.history.push(next.m, next.p);
+        self.state = next;
+        Ok(&self.state)
+    }
+
+    /// The current state `(m_k, P_k, Ptd_k)`.
+    pub fn state(&self) -> &FilterState<N> {
+        &self.state
+    }
+
+    /// The delay history.
+    pub fn history(&self) -> &DelayHistory<N> {
+        &self.history
+    }
+
+    /// The immutable configuration.
+    pub fn stepper(&self) -> &Stepper<N, M, C> {
+        &self.stepper
+    }
+
+    /// Bytes held by the filter (state, history and configuration).
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.history.bytes()
+            + std::mem::size_of_val(self.stepper.model.a2().terms())
+    }
+}

@@ -1,0 +1,69 @@
+//! The circular delay history (SPEC §4: `m` over `2d+1` steps, `P` over `d+1` steps).
+//!
+//! Storage is allocated once, at construction; [`Ring::push`] overwrites the oldest
+//! value in place, so a filter step allocates nothing.
+
+/// A fixed-capacity ring buffer holding the last `capacity` values pushed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ring<T> {
+    buf: Vec<T>,
+    /// Index of the newest value.
+    head: usize,
+    /// Number of values held (`<= buf.len()`).
+    len: usize,
+}
+
+impl<T: Copy> Ring<T> {
+    /// An empty ring that will hold the last `capacity` values (at least one).
+    /// `fill` only initialises the storage; it is never returned by [`Ring::lag`].
+    pub fn new(capacity: usize, fill: T) -> Self {
+        Self {
+            buf: vec![fill; capacity.max(1)],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    /// How many values it can hold.
+    pub fn capacity(&self) -> usize {
+        self.buf.len()
+    }
+
+    /// How many values it holds.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether nothing has been pushed yet.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Append the newest value, dropping the oldest when full.
+    #[inline]
+    pub fn push(&mut self, value: T) {
+        let cap = self.buf.len();
+        self.head = if self.len == 0 {
+            0
+        } else {
+            (self.head + 1) % cap
+        };
+        self.buf[self.head] = value;
+        self.len = (self.len + 1).min(cap);
+    }
+
+    /// The value pushed `lag` pushes ago (`lag = 0` is the newest), if still held.
+    #[inline]
+    pub fn lag(&self, lag: usize) -> Option<&T> {
+        if lag >= self.len {
+            return None;
+        }
+        let cap = self.buf.len();
+        self.buf.get((self.head + cap - lag) % cap)
+    }
+
+    /// Bytes of storage held (for memory reports).
+    pub fn bytes(&self) -> usize {
+        self.buf.len() * std::mem::size_of::<T>()
+    }
+}

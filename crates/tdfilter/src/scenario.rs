@@ -1,0 +1,412 @@
+//! The TOML scenario schema of the CLI and the browser demo, and its validation
+//! (feature `scenario`).
+//!
+//! A scenario is parsed once ([`Scenario::from_toml`]: syntax, missing and unknown
+//! keys, types — with line and column) and validated once ([`Scenario::validate`]:
+//! shapes, finiteness, `R` positive definite, `P0` positive semi-definite, the delay a
+//! whole number of steps); downstream code trusts the [`Validated`] result.
+//! See the project README for the format, field by field.
+
+use crate::dims::{DynPrior, DynTruth};
+use crate::error::{Error, Result};
+use crate::extend::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use crate::filter::Variant;
+use crate::model::delay_steps;
+use nalgebra::DMatrix;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// A whole scenario file, as written.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// `[model]`: the state equation.
+    pub model: ModelSection,
+    /// `[observation]`: the observation equation.
+    pub observation: ObservationSection,
+    /// `[parameters.NAME]`: the filter's model of each unknown parameter.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, ParameterSection>,
+    /// `[truth]`: the simulated truth (used by `simulate` only).
+    pub truth: Option<TruthSection>,
+    /// `[filter]`: the prior, over the extended state.
+    pub filter: FilterSection,
+    /// `[run]`: the time grid and the seed.
+    pub run: RunSection,
+}
+
+/// A number, or the name of an unknown parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EntryValue(pub Entry);
+
+impl<'de> Deserialize<'de> for EntryValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = EntryValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number or a parameter's name (a string)")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<EntryValue, E> {
+                Ok(EntryValue(Entry::Known(v)))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<EntryValue, E> {
+                Ok(EntryValue(Entry::Known(v as f64)))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<EntryValue, E> {
+                Ok(EntryValue(Entry::Known(v as f64)))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<EntryValue, E> {
+                if v.trim().is_empty() {
+                    return Err(E::custom("a parameter's name must not be empty"));
+                }
+                Ok(EntryValue(Entry::Unknown(v.to_owned())))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[model]`: `dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    /// The delay `h`.
+    pub delay: f64,
+    /// `a0`, length `n`; numbers or parameter names.
+    pub a0: Vec<EntryValue>,
+    /// `a`, `n x n`; numbers only.
+    pub a: Vec<Vec<EntryValue>>,
+    /// `a_delay`, `n x n`; numbers or parameter names.
+    pub a_delay: Vec<Vec<EntryValue>>,
+    /// `b`, `n x q`.
+    pub b: Vec<Vec<f64>>,
+}
+
+/// `[observation]`: `dy = (a0 + a x) dt + b dW2`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationSection {
+    /// `A0`, length `m`.
+    pub a0: Vec<f64>,
+    /// `A`, `m x n`.
+    pub a: Vec<Vec<f64>>,
+    /// `B`, `m x r`, with `B Bᵀ` positive definite.
+    pub b: Vec<Vec<f64>>,
+}
+
+/// `[parameters.NAME]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSection {
+    /// The filter's model `dθ = sqrt(intensity) dW3`; default 1 (the paper).
+    #[serde(default = "one")]
+    pub intensity: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// How the truth's parameters evolve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParameterModelName {
+    /// Held constant (the paper's simulation).
+    #[default]
+    Constant,
+    /// Wiener processes with the filter's intensity.
+    Wiener,
+}
+
+/// `[truth]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthSection {
+    /// `x(t0)`, length `n`.
+    pub x0: Vec<f64>,
+    /// The initial function `φ(s)` on `[t0-h, t0)` (constant), length `n`.
+    pub history: Vec<f64>,
+    /// The true value of every parameter, by name.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, f64>,
+    /// `"constant"` (default) or `"wiener"`.
+    #[serde(default)]
+    pub parameter_model: ParameterModelName,
+}
+
+/// The filter variant's name in a scenario file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VariantName {
+    /// The paper's equations (default).
+    #[default]
+    Paper,
+}
+
+impl From<VariantName> for Variant {
+    fn from(v: VariantName) -> Self {
+        match v {
+            VariantName::Paper => Variant::Paper,
+        }
+    }
+}
+
+/// `[filter]`, all over the extended state `z = [x, θ]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSection {
+    /// `m(t0)`, length `N`.
+    pub m0: Vec<f64>,
+    /// Prior mean `m(s)` on `[t0-h, t0)`, length `N`.
+    pub history: Vec<f64>,
+    /// `P(t0)`, `N x N`, symmetric positive semi-definite.
+    pub p0: Vec<Vec<f64>>,
+    /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N`.
+    pub cross_covariance0: Vec<Vec<f64>>,
+    /// The variant (default `"paper"`).
+    #[serde(default)]
+    pub variant: VariantName,
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Initial time (default 0).
+    #[serde(default)]
+    pub t0: f64,
+    /// Length of the run, `T - t0`.
+    pub horizon: f64,
+    /// The step.
+    pub dt: f64,
+    /// Seed of the simulation (default 0).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// The time grid of a validated run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunConfig {
+    /// `t0`.
+    pub t0: f64,
+    /// `dt`.
+    pub dt: f64,
+    /// Number of steps `K = round(horizon / dt)`: rows `k = 0..=K`.
+    pub steps: usize,
+    /// Delay in steps, `d = h / dt`.
+    pub delay_steps: usize,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// A validated scenario: what the filter, the simulator and the adapters consume.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Validated {
+    /// The user's system, as written.
+    pub system: LinearDelaySystem,
+    /// The Theorem 2 construction.
+    pub model: ExtendedModel,
+    /// The filter's prior.
+    pub prior: DynPrior,
+    /// The filter variant.
+    pub variant: Variant,
+    /// The truth, if `[truth]` was given.
+    pub truth: Option<ValidatedTruth>,
+    /// The grid.
+    pub run: RunConfig,
+}
+
+/// The validated `[truth]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidatedTruth {
+    /// Initial data over `z = [x, θ]`.
+    pub truth: DynTruth,
+    /// The true parameter values, in the model's parameter order.
+    pub parameters: Vec<f64>,
+    /// How the parameters evolve.
+    pub parameter_model: ParameterModel,
+}
+
+fn matrix(what: &str, rows: &[Vec<f64>], n: usize, m: usize) -> Result<DMatrix<f64>> {
+    let bad = rows.iter().map(Vec::len).find(|&c| c != m);
+    if rows.len() != n || bad.is_some() {
+        return Err(Error::Shape {
+            what: what.into(),
+            expected_rows: n,
+            expected_cols: m,
+            found_rows: rows.len(),
+            found_cols: bad.unwrap_or(m),
+        });
+    }
+    Ok(DMatrix::from_fn(n, m, |i, j| rows[i][j]))
+}
+
+fn length(what: &str, v: &[f64], n: usize) -> Result<Vec<f64>> {
+    if v.len() != n {
+        return Err(Error::Length {
+            what: what.into(),
+            expected: n,
+            found: v.len(),
+        });
+    }
+    crate::validate::finite(what, v, n)?;
+    Ok(v.to_vec())
+}
+
+fn finite_scalar(what: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::NonFinite {
+            what: what.into(),
+            index: String::new(),
+            value: v,
+        })
+    }
+}
+
+impl Scenario {
+    /// Parse a scenario; syntax, type, missing and unknown keys are errors with line and column.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| Error::Parse {
+            message: e.to_string().trim_end().to_owned(),
+        })
+    }
+
+    /// Validate everything once and build the extended model.
+    pub fn validate(&self) -> Result<Validated> {
+        let entries = |rows: &[Vec<EntryValue>]| -> Vec<Vec<Entry>> {
+            rows.iter()
+                .map(|r| r.iter().map(|e| e.0.clone()).collect())
+                .collect()
+        };
+        let system = LinearDelaySystem {
+            delay: self.model.delay,
+            a0: self.model.a0.iter().map(|e| e.0.clone()).collect(),
+            a: entries(&self.model.a),
+            a_delay: entries(&self.model.a_delay),
+            b: self.model.b.clone(),
+            obs_a0: self.observation.a0.clone(),
+            obs_a: self.observation.a.clone(),
+            obs_b: self.observation.b.clone(),
+            intensities: self
+                .parameters
+                .iter()
+                .map(|(k, v)| (k.clone(), v.intensity))
+                .collect(),
+        };
+        let model = extend(&system)?;
+
+        let r = &self.run;
+        let t0 = finite_scalar("run.t0", r.t0)?;
+        for (what, v) in [("run.dt", r.dt), ("run.horizon", r.horizon)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::NotPositive {
+                    what: what.into(),
+                    value: v,
+                });
+            }
+        }
+        let d = delay_steps(model.delay, r.dt).map_err(|e| match e {
+            Error::NotPositive { value, .. } => Error::NotPositive {
+                what: "model.delay".into(),
+                value,
+            },
+            other => other,
+        })?;
+        let steps = (r.horizon / r.dt).round();
+        if !(1.0..=1e12).contains(&steps) {
+            return Err(Error::Invalid {
+                what: "run.horizon".into(),
+                message: format!(
+                    "horizon / dt = {} steps: expected between 1 and 1e12",
+                    steps
+                ),
+            });
+        }
+        let run = RunConfig {
+            t0,
+            dt: r.dt,
+            steps: steps as usize,
+            delay_steps: d,
+            seed: r.seed,
+        };
+
+        let big_n = model.dim();
+        let f = &self.filter;
+        let p0 = matrix("filter.p0", &f.p0, big_n, big_n)?;
+        crate::validate::symmetric_psd("filter.p0", &p0)?;
+        let rtd = matrix(
+            "filter.cross_covariance0",
+            &f.cross_covariance0,
+            big_n,
+            big_n,
+        )?;
+        crate::validate::finite("filter.cross_covariance0", rtd.as_slice(), big_n)?;
+        let prior = DynPrior {
+            m0: length("filter.m0", &f.m0, big_n)?,
+            m_hist: length("filter.history", &f.history, big_n)?,
+            p0,
+            rtd,
+        };
+
+        let truth = self
+            .truth
+            .as_ref()
+            .map(|t| validate_truth(t, &model))
+            .transpose()?;
+        Ok(Validated {
+            system,
+            model,
+            prior,
+            variant: f.variant.into(),
+            truth,
+            run,
+        })
+    }
+}
+
+fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTruth> {
+    let n = model.n;
+    let mut z0 = length("truth.x0", &t.x0, n)?;
+    let mut z_hist = length("truth.history", &t.history, n)?;
+    for name in t.parameters.keys() {
+        if !model.parameters.contains(name) {
+            return Err(Error::UnusedParameter {
+                what: "truth.parameters".into(),
+                name: name.clone(),
+                known: model.parameters.join(", "),
+            });
+        }
+    }
+    let mut parameters = Vec::new();
+    for name in &model.parameters {
+        let v = t
+            .parameters
+            .get(name)
+            .copied()
+            .ok_or_else(|| Error::MissingParameter {
+                what: "truth.parameters".into(),
+                name: name.clone(),
+            })?;
+        let v = finite_scalar(&format!("truth.parameters.{name}"), v)?;
+        parameters.push(v);
+        z0.push(v);
+        z_hist.push(v);
+    }
+    let parameter_model = match t.parameter_model {
+        ParameterModelName::Constant => ParameterModel::Constant,
+        ParameterModelName::Wiener => ParameterModel::Wiener,
+    };
+    let noise_rows = model.noise_rows(parameter_model).as_slice().to_vec();
+    Ok(ValidatedTruth {
+        truth: DynTruth {
+            z0,
+            z_hist,
+            noise_rows,
+        },
+        parameters,
+        parameter_model,
+    })
+}

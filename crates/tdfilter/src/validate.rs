@@ -1,0 +1,72 @@
+//! Checks shared by every constructor at the boundary (finite numbers, shapes, covariances).
+
+use crate::error::{Error, Result};
+use nalgebra::DMatrix;
+
+/// Every entry of a column-major matrix with `rows` rows must be finite.
+pub(crate) fn finite(what: &str, values: &[f64], rows: usize) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(pos) => {
+            let index = if rows <= 1 || values.len() == rows {
+                format!("[{pos}]")
+            } else {
+                format!("[{}][{}]", pos % rows, pos / rows)
+            };
+            Err(Error::NonFinite {
+                what: what.into(),
+                index,
+                value: values[pos],
+            })
+        }
+    }
+}
+
+/// The matrix must have the given shape.
+pub(crate) fn shape(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    if m.nrows() == rows && m.ncols() == cols {
+        Ok(())
+    } else {
+        Err(Error::Shape {
+            what: what.into(),
+            expected_rows: rows,
+            expected_cols: cols,
+            found_rows: m.nrows(),
+            found_cols: m.ncols(),
+        })
+    }
+}
+
+/// The matrix must be square, symmetric (to 1e-9 relative) and positive semi-definite
+/// (smallest eigenvalue >= -1e-9 times the largest magnitude).
+pub(crate) fn symmetric_psd(what: &str, m: &DMatrix<f64>) -> Result<()> {
+    shape(what, m, m.nrows(), m.nrows())?;
+    finite(what, m.as_slice(), m.nrows())?;
+    let scale = m
+        .iter()
+        .fold(0.0_f64, |a, v| a.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    for i in 0..m.nrows() {
+        for j in 0..i {
+            if (m[(i, j)] - m[(j, i)]).abs() > 1e-9 * scale {
+                return Err(Error::NotPositiveSemiDefinite {
+                    what: what.into(),
+                    reason: format!(
+                        "not symmetric: [{i}][{j}] = {} but [{j}][{i}] = {}",
+                        m[(i, j)],
+                        m[(j, i)]
+                    ),
+                });
+            }
+        }
+    }
+    let eig = m.clone().symmetric_eigenvalues();
+    let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
+    if min < -1e-9 * scale {
+        return Err(Error::NotPositiveSemiDefinite {
+            what: what.into(),
+            reason: format!("it has the negative eigenvalue {min}"),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,85 @@
+//! A counting global allocator shows that the hot loop allocates nothing:
+//! 10,000 filter steps (and simulator steps) after construction, zero allocations.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use tdfilter::extend::ParameterModel;
+use tdfilter::{Filter, Simulator, Truth, Vector};
+
+struct Counting;
+thread_local! {
+    // Per thread, so that tests running in parallel do not see each other's allocations.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn bump() {
+    // `try_with`: the thread-local may already be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_steps_allocate_nothing() {
+    let ext = common::paper_extended(5.0);
+    let model = ext.to_model::<3, 1>(0.0).unwrap();
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    let truth = Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    };
+    let mut sim = Simulator::new(model.clone(), &truth, 0.0, 0.001, 1).unwrap();
+    let mut filter = Filter::new(model, &common::paper_prior(), 0.0, 0.001).unwrap();
+    // Also through the runtime-dimension path.
+    let mut boxed: Box<dyn tdfilter::dims::RuntimeFilter> = Box::new(
+        Filter::new(
+            ext.to_model::<3, 1>(0.0).unwrap(),
+            &common::paper_prior(),
+            0.0,
+            0.001,
+        )
+        .unwrap(),
+    );
+
+    let before = count();
+    let mut sum = 0.0;
+    for _ in 0..10_000 {
+        let sample = sim.step().unwrap();
+        sum += filter.step(&sample.y).unwrap().m[2];
+        boxed.step(sample.y.as_slice()).unwrap();
+    }
+    let after = count();
+    assert!(sum.is_finite());
+    assert_eq!(after - before, 0, "allocations in 10,000 steps");
+}
+
+#[test]
+fn the_counter_counts() {
+    // The test above can fail: an allocation in the loop is seen.
+    let before = count();
+    let v: Vec<u8> = std::hint::black_box(Vec::with_capacity(16));
+    drop(v);
+    assert!(count() > before);
+}

@@ -1,0 +1,167 @@
+//! Bad inputs to the public constructors each return their own error.
+
+mod common;
+
+use tdfilter::extend::{Entry::Known as K, extend};
+use tdfilter::{
+    Bilinear, Constant, DelayModel, Error, Filter, Matrix, Prior, Simulator, Truth, Vector,
+};
+
+#[test]
+fn wrong_dimensions() {
+    let mut sys = common::paper_system(1.0);
+    sys.a_delay = vec![vec![K(0.0), K(0.0)]];
+    assert!(
+        matches!(extend(&sys), Err(Error::Shape { what, expected_rows: 2, found_rows: 1, .. }) if what == "model.a_delay")
+    );
+    let mut sys = common::paper_system(1.0);
+    sys.obs_a = vec![vec![1.0, 0.0, 0.0]];
+    assert!(
+        matches!(extend(&sys), Err(Error::Shape { what, expected_cols: 2, found_cols: 3, .. }) if what == "observation.a")
+    );
+    let mut sys = common::paper_system(1.0);
+    sys.b = vec![vec![0.0], vec![1.0, 2.0]];
+    assert!(matches!(extend(&sys), Err(Error::Shape { what, .. }) if what == "model.b"));
+    // fixed-size conversion with the wrong N
+    assert!(matches!(
+        common::paper_extended(1.0).to_model::<2, 1>(0.0),
+        Err(Error::UnsupportedDimension { n: 3, m: 1, .. })
+    ));
+}
+
+#[test]
+fn observation_noise_not_positive_definite() {
+    let mut sys = common::paper_system(1.0);
+    sys.obs_b = vec![vec![0.0]];
+    assert!(matches!(
+        extend(&sys),
+        Err(Error::NotPositiveDefinite { .. })
+    ));
+    let mut c = common::paper_model(1.0).coefficients().clone();
+    c.obs_b = Matrix::<1, 1>::new(0.0);
+    assert!(matches!(
+        DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 1.0, 0.0),
+        Err(Error::NotPositiveDefinite { .. })
+    ));
+}
+
+#[test]
+fn delay_not_whole_number_of_steps() {
+    let model = common::paper_model(1.0);
+    let r = Filter::new(model.clone(), &common::paper_prior(), 0.0, 0.3);
+    assert!(
+        matches!(r, Err(Error::DelayNotWholeSteps { delay, dt, .. }) if delay == 1.0 && dt == 0.3)
+    );
+    // a hair inside the 1e-9 relative tolerance is accepted
+    assert!(Filter::new(model, &common::paper_prior(), 0.0, 0.1 * (1.0 + 1e-12)).is_ok());
+}
+
+#[test]
+fn non_positive_dt_and_delay() {
+    let model = common::paper_model(1.0);
+    for dt in [0.0, -0.1, f64::NAN] {
+        assert!(
+            matches!(Filter::new(model.clone(), &common::paper_prior(), 0.0, dt), Err(Error::NotPositive { what, .. }) if what == "dt")
+        );
+    }
+    let c = model.coefficients().clone();
+    assert!(
+        matches!(DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 0.0, 0.0), Err(Error::NotPositive { what, .. }) if what == "delay")
+    );
+    let mut sys = common::paper_system(-1.0);
+    assert!(matches!(extend(&sys), Err(Error::NotPositive { what, .. }) if what == "model.delay"));
+    sys.delay = 1.0;
+    assert!(extend(&sys).is_ok());
+}
+
+#[test]
+fn non_finite_numbers() {
+    let mut sys = common::paper_system(1.0);
+    sys.a[0][1] = K(f64::NAN);
+    assert!(
+        matches!(extend(&sys), Err(Error::NonFinite { what, index, .. }) if what == "model.a" && index == "[0][1]")
+    );
+    let mut sys = common::paper_system(1.0);
+    sys.obs_a0 = vec![f64::INFINITY];
+    assert!(matches!(extend(&sys), Err(Error::NonFinite { what, .. }) if what == "observation.a0"));
+    let mut c: Constant<3, 1> = common::paper_model(1.0).coefficients().clone();
+    c.a1[(2, 2)] = f64::INFINITY;
+    assert!(
+        matches!(DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 1.0, 0.0), Err(Error::NonFinite { what, .. }) if what == "a1")
+    );
+    let p = common::paper_prior();
+    let mut m0 = p.m0;
+    m0[1] = f64::NAN;
+    assert!(
+        matches!(Prior::new(m0, p.m_hist, p.p0, p.rtd), Err(Error::NonFinite { what, .. }) if what == "m0")
+    );
+    let truth = Truth {
+        z0: Vector::<3>::new(f64::NAN, 0.0, 0.0),
+        z_hist: Vector::zeros(),
+        noise_rows: Vector::zeros(),
+    };
+    assert!(matches!(
+        Simulator::new(common::paper_model(1.0), &truth, 0.0, 0.1, 1),
+        Err(Error::NonFinite { .. })
+    ));
+    let bad_term = tdfilter::A2Term {
+        i: 0,
+        j: 0,
+        k: 0,
+        c: f64::NAN,
+    };
+    assert!(matches!(
+        Bilinear::<3>::new(vec![bad_term]),
+        Err(Error::NonFinite { .. })
+    ));
+}
+
+#[test]
+fn covariance_not_psd_or_term_out_of_range() {
+    let p = common::paper_prior();
+    let mut p0 = p.p0;
+    p0[(0, 1)] = 200.0; // not symmetric
+    assert!(matches!(
+        Prior::new(p.m0, p.m_hist, p0, p.rtd),
+        Err(Error::NotPositiveSemiDefinite { .. })
+    ));
+    p0[(1, 0)] = 200.0; // symmetric, indefinite
+    assert!(
+        matches!(Prior::new(p.m0, p.m_hist, p0, p.rtd), Err(Error::NotPositiveSemiDefinite { reason, .. }) if reason.contains("negative eigenvalue"))
+    );
+    let t = tdfilter::A2Term {
+        i: 0,
+        j: 3,
+        k: 0,
+        c: 1.0,
+    };
+    assert!(matches!(
+        Bilinear::<3>::new(vec![t]),
+        Err(Error::TermOutOfRange { j: 3, n: 3, .. })
+    ));
+}
+
+#[test]
+fn divergence_is_an_error_naming_step_time_and_quantity() {
+    let dt = 0.1;
+    let mut f = Filter::new(common::paper_model(1.0), &common::paper_prior(), 0.0, dt).unwrap();
+    let mut err = None;
+    for _ in 0..100_000 {
+        if let Err(e) = f.step(&Vector::<1>::new(1e300)) {
+            err = Some(e);
+            break;
+        }
+    }
+    match err {
+        Some(Error::Diverged {
+            step,
+            time,
+            quantity,
+        }) => {
+            assert_eq!(f.state().k, step, "the filter stays at the last good step");
+            assert!((time - step as f64 * dt).abs() < 1e-9);
+            assert!(["m", "P", "P(t,t-h)"].contains(&quantity));
+        }
+        other => panic!("expected divergence, got {other:?}"),
+    }
+}

@@ -1,0 +1,44 @@
+//! Shared fixtures: the paper's example (SPEC §3 end, §5).
+#![allow(dead_code)]
+
+use tdfilter::extend::{
+    Entry::Known as K, Entry::Unknown as U, ExtendedModel, LinearDelaySystem, extend,
+};
+use tdfilter::{DelayModel, Matrix, Prior, Vector};
+
+/// The paper's example (24)-(26) as a linear delay system with unknown θ.
+pub fn paper_system(delay: f64) -> LinearDelaySystem {
+    LinearDelaySystem {
+        delay,
+        a0: vec![K(0.0), K(0.0)],
+        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
+        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
+        b: vec![vec![0.0], vec![1.0]],
+        obs_a0: vec![0.0],
+        obs_a: vec![vec![1.0, 0.0]],
+        obs_b: vec![vec![1.0]],
+        intensities: Default::default(),
+    }
+}
+
+pub fn paper_extended(delay: f64) -> ExtendedModel {
+    extend(&paper_system(delay)).expect("the paper's example is valid")
+}
+
+pub fn paper_model(delay: f64) -> DelayModel<3, 1> {
+    paper_extended(delay)
+        .to_model::<3, 1>(0.0)
+        .expect("fixed-size model")
+}
+
+/// The paper's prior: m10 = 0.1, m2(s) = 0.1, m30 = 0, P0 = R(s) = [[100,10,0],[10,100,0],[0,0,100]].
+pub fn paper_prior() -> Prior<3> {
+    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
+    Prior::new(
+        Vector::<3>::new(0.1, 0.1, 0.0),
+        Vector::<3>::new(0.1, 0.1, 0.0),
+        p0,
+        p0,
+    )
+    .expect("valid prior")
+}

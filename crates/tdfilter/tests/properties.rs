@@ -1,0 +1,172 @@
+//! Invariants: P stays symmetric, the ring buffer returns the value from d steps ago
+//! across wrap-around, a seed reproduces a simulation bit for bit, and the
+//! runtime-dimension path computes exactly what the fixed-size path does.
+
+mod common;
+
+use proptest::prelude::*;
+use tdfilter::dims::{DynPrior, DynTruth, runtime_filter, runtime_simulator};
+use tdfilter::extend::ParameterModel;
+use tdfilter::history::Ring;
+use tdfilter::{Filter, Simulator, Truth, Variant, Vector};
+
+fn paper_truth(theta: f64, model: ParameterModel) -> Truth<3> {
+    let rows = common::paper_extended(1.0).noise_rows(model);
+    Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, theta),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, theta),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn p_stays_symmetric(ys in prop::collection::vec(-50.0..50.0f64, 1..400), delay_steps in 1usize..50) {
+        let dt = 0.01;
+        let model = common::paper_model(delay_steps as f64 * dt);
+        let mut f = Filter::new(model, &common::paper_prior(), 0.0, dt).unwrap();
+        for y in ys {
+            match f.step(&Vector::<1>::new(y)) {
+                Ok(s) => prop_assert_eq!(s.p, s.p.transpose()),
+                Err(tdfilter::Error::Diverged { .. }) => break,
+                Err(e) => return Err(TestCaseError::fail(e.to_string())),
+            }
+        }
+    }
+
+    #[test]
+    fn ring_returns_value_from_lag_steps_ago(capacity in 1usize..40, pushes in 0usize..200) {
+        let mut ring = Ring::new(capacity, -1i64);
+        for v in 0..pushes as i64 {
+            ring.push(v);
+            let newest = v;
+            for lag in 0..capacity + 2 {
+                let expected = if lag < capacity && newest - lag as i64 >= 0 { Some(newest - lag as i64) } else { None };
+                prop_assert_eq!(ring.lag(lag).copied(), expected);
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_simulation(seed in any::<u64>(), wiener in any::<bool>()) {
+        let pm = if wiener { ParameterModel::Wiener } else { ParameterModel::Constant };
+        let run = |seed| {
+            let mut sim = Simulator::new(common::paper_model(0.05), &paper_truth(0.1, pm), 0.0, 0.01, seed).unwrap();
+            (0..300).map(|_| sim.step().unwrap()).collect::<Vec<_>>()
+        };
+        let (a, b) = (run(seed), run(seed));
+        // bit-identity is the point here
+        prop_assert!(a.iter().zip(&b).all(|(x, y)| x.z == y.z && x.y == y.y));
+        let c = run(seed.wrapping_add(1));
+        prop_assert!(a.iter().zip(&c).any(|(x, y)| x.y != y.y));
+    }
+}
+
+#[test]
+fn delay_history_lags_through_wraparound() {
+    // In the filter: md is m from exactly d steps ago; with d = 3, after 20 steps.
+    let dt = 0.001;
+    let model = common::paper_model(3.0 * dt);
+    let mut f = Filter::new(model, &common::paper_prior(), 0.0, dt).unwrap();
+    let mut ms = vec![];
+    for k in 0..20 {
+        ms.push(f.state().m);
+        f.step(&Vector::<1>::new(k as f64)).unwrap();
+    }
+    ms.push(f.state().m);
+    let h = f.history();
+    assert_eq!(h.m(0), Some(&ms[20]));
+    assert_eq!(h.m(3), Some(&ms[17]));
+    assert_eq!(h.m(6), Some(&ms[14]));
+    assert_eq!(h.m(7), None);
+}
+
+#[test]
+fn constant_parameter_truth_holds_theta() {
+    let mut sim = Simulator::new(
+        common::paper_model(0.05),
+        &paper_truth(-0.1, ParameterModel::Constant),
+        0.0,
+        0.01,
+        3,
+    )
+    .unwrap();
+    for _ in 0..500 {
+        assert_eq!(sim.step().unwrap().z[2], -0.1);
+    }
+    let mut sim = Simulator::new(
+        common::paper_model(0.05),
+        &paper_truth(-0.1, ParameterModel::Wiener),
+        0.0,
+        0.01,
+        3,
+    )
+    .unwrap();
+    let last = (0..500).map(|_| sim.step().unwrap()).last().unwrap();
+    assert_ne!(last.z[2], -0.1);
+}
+
+#[test]
+fn runtime_path_is_bit_identical_to_fixed_size() {
+    let ext = common::paper_extended(0.25);
+    let prior = common::paper_prior();
+    let dyn_prior = DynPrior {
+        m0: prior.m0.as_slice().to_vec(),
+        m_hist: prior.m_hist.as_slice().to_vec(),
+        p0: nalgebra::DMatrix::from_column_slice(3, 3, prior.p0.as_slice()),
+        rtd: nalgebra::DMatrix::from_column_slice(3, 3, prior.rtd.as_slice()),
+    };
+    let truth = paper_truth(0.1, ParameterModel::Constant);
+    let dyn_truth = DynTruth {
+        z0: truth.z0.as_slice().to_vec(),
+        z_hist: truth.z_hist.as_slice().to_vec(),
+        noise_rows: truth.noise_rows.as_slice().to_vec(),
+    };
+    let dt = 0.001;
+    let mut rf = runtime_filter(&ext, &dyn_prior, 0.0, dt, Variant::Paper).unwrap();
+    let mut rs = runtime_simulator(&ext, &dyn_truth, 0.0, dt, 9).unwrap();
+    let model = ext.to_model::<3, 1>(0.0).unwrap();
+    let mut f = Filter::new(model.clone(), &prior, 0.0, dt).unwrap();
+    let mut s = Simulator::new(model, &truth, 0.0, dt, 9).unwrap();
+    let (mut z, mut y) = ([0.0; 3], [0.0; 1]);
+    for _ in 0..1000 {
+        rs.step(&mut z, &mut y).unwrap();
+        let sample = s.step().unwrap();
+        assert_eq!(sample.z.as_slice(), &z);
+        assert_eq!(sample.y.as_slice(), &y);
+        rf.step(&y).unwrap();
+        f.step(&sample.y).unwrap();
+        assert_eq!(rf.m(), f.state().m.as_slice());
+        assert_eq!(rf.p(), f.state().p.as_slice());
+        assert_eq!(rf.ptd(), f.state().ptd.as_slice());
+    }
+    assert!(matches!(
+        rf.step(&[1.0, 2.0]),
+        Err(tdfilter::Error::ObservationLength {
+            expected: 1,
+            found: 2,
+            ..
+        })
+    ));
+}
+
+#[test]
+fn dispatch_covers_every_size_up_to_twelve() {
+    struct Sizes;
+    impl tdfilter::dims::DimVisitor for Sizes {
+        type Output = (usize, usize);
+        fn visit<const N: usize, const M: usize>(self) -> (usize, usize) {
+            (N, M)
+        }
+    }
+    for n in 1..=12 {
+        for m in 1..=n {
+            assert_eq!(tdfilter::dims::dispatch(n, m, Sizes).unwrap(), (n, m));
+        }
+    }
+    assert!(tdfilter::dims::dispatch(13, 1, Sizes).is_err());
+    assert!(tdfilter::dims::dispatch(3, 4, Sizes).is_err());
+    assert!(tdfilter::dims::dispatch(0, 0, Sizes).is_err());
+}
