@@ -164,6 +164,15 @@ fn known(what: &str, index: String, value: f64) -> Result<f64> {
     }
 }
 
+/// The parameter names for a message: comma separated, or `(none)`.
+pub(crate) fn known_list(parameters: &[String]) -> String {
+    if parameters.is_empty() {
+        "(none)".into()
+    } else {
+        parameters.join(", ")
+    }
+}
+
 /// Build the extended bilinear system of Theorem 2 from `sys`, validating it.
 pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let n = sys.a0.len();
@@ -239,7 +248,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             return Err(Error::UnusedParameter {
                 what: "parameters".into(),
                 name: name.clone(),
-                known: parameters.join(", "),
+                known: known_list(&parameters),
             });
         }
         if !(q.is_finite() && q > 0.0) {
@@ -401,7 +410,7 @@ impl fmt::Display for ExtendedModel {
         let names = self.state_names();
         writeln!(
             f,
-            "extended state z = [{}]  (n = {} states, p = {} parameters, N = {}, M = {})",
+            "extended state z = [{}]  (n = {}, p = {}: N = {}, M = {})",
             names.join(", "),
             self.n,
             self.parameters.len(),

@@ -58,8 +58,12 @@ impl<T: Copy> Ring<T> {
         if lag >= self.len {
             return None;
         }
-        let cap = self.buf.len();
-        self.buf.get((self.head + cap - lag) % cap)
+        let index = if self.head >= lag {
+            self.head - lag
+        } else {
+            self.head + self.buf.len() - lag
+        };
+        self.buf.get(index)
     }
 
     /// Bytes of storage held (for memory reports).

@@ -376,7 +376,7 @@ fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTr
             return Err(Error::UnusedParameter {
                 what: "truth.parameters".into(),
                 name: name.clone(),
-                known: model.parameters.join(", "),
+                known: crate::extend::known_list(&model.parameters),
             });
         }
     }
