@@ -1,1 +1,46 @@
-pub fn x() {}
+//! The `tdfilter` command-line tool as a library, so tests can call [`run`] directly.
+//!
+//! Subcommands: `simulate` (truth + observations + filter estimates as CSV), `filter`
+//! (the filter on measured data), `extend` (print the Theorem 2 construction), `plot`
+//! (the paper's figure layout as SVG). Each is a module; shared sinks are [`csv`],
+//! [`output`] and [`plot`].
+
+pub mod args;
+pub mod csv;
+pub mod extend_cmd;
+pub mod filter_cmd;
+pub mod output;
+pub mod plot;
+pub mod simulate;
+
+pub use args::{Cli, Command};
+
+use anyhow::{Context, Result};
+use std::path::Path;
+use tdfilter::scenario::{Scenario, Validated};
+
+/// Run one command.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Filter(a) => filter_cmd::run(&a),
+        Command::Extend(a) => extend_cmd::run(&a),
+        Command::Plot(a) => plot::run(&a),
+    }
+}
+
+/// Read, parse and validate a scenario file; errors name the file.
+pub fn load_scenario(path: &Path) -> Result<Validated> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the scenario", path.display()))?;
+    let scenario = Scenario::from_toml(&text)
+        .with_context(|| format!("{}: invalid scenario", path.display()))?;
+    scenario
+        .validate()
+        .with_context(|| format!("{}: invalid scenario", path.display()))
+}
+
+/// Column names of the extended state: `x1..xn` then the parameters.
+pub fn state_names(v: &Validated) -> Vec<String> {
+    v.model.state_names()
+}

@@ -1,0 +1,106 @@
+//! Per-step cost of the paper's filter and of the simulator on the paper's example
+//! (N = 3, M = 1, d = h/dt = 5000), fixed-size and through the runtime-dimension path.
+//!
+//! Each iteration runs 10,000 steps from a fresh clone (setup outside the timing) on
+//! seeded observations; criterion reports the time per step via the throughput.
+//! Run: `cargo bench --bench step`.
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_filter};
+use tdfilter::extend::{
+    Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend,
+};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+
+const STEPS: usize = 10_000;
+const DT: f64 = 0.001;
+
+fn paper() -> tdfilter::ExtendedModel {
+    extend(&LinearDelaySystem {
+        delay: 5.0,
+        a0: vec![K(0.0), K(0.0)],
+        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
+        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
+        b: vec![vec![0.0], vec![1.0]],
+        obs_a0: vec![0.0],
+        obs_a: vec![vec![1.0, 0.0]],
+        obs_b: vec![vec![1.0]],
+        intensities: Default::default(),
+    })
+    .expect("valid")
+}
+
+fn bench(c: &mut Criterion) {
+    let ext = paper();
+    let model = ext.to_model::<3, 1>(0.0).expect("3x1");
+    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
+    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
+    let prior = Prior::new(m0, m0, p0, p0).expect("prior");
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    let truth = Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    };
+    let simulator = Simulator::new(model.clone(), &truth, 0.0, DT, 1).expect("sim");
+    let ys: Vec<Vector<1>> = {
+        let mut s = simulator.clone();
+        (0..STEPS).map(|_| s.step().expect("finite").y).collect()
+    };
+    let filter = Filter::new(model, &prior, 0.0, DT).expect("filter");
+    let dyn_prior = DynPrior {
+        m0: m0.as_slice().to_vec(),
+        m_hist: m0.as_slice().to_vec(),
+        p0: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
+        rtd: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
+    };
+
+    let mut g = c.benchmark_group("paper_example_N3_M1_d5000");
+    g.throughput(Throughput::Elements(STEPS as u64));
+    g.bench_function("filter_step_fixed", |b| {
+        b.iter_batched(
+            || filter.clone(),
+            |mut f| {
+                for y in &ys {
+                    black_box(f.step(black_box(y)).expect("finite"));
+                }
+                f
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("filter_step_runtime_dims", |b| {
+        b.iter_batched(
+            || runtime_filter(&ext, &dyn_prior, 0.0, DT, Variant::Paper).expect("filter"),
+            |mut f: Box<dyn RuntimeFilter>| {
+                for y in &ys {
+                    f.step(black_box(y.as_slice())).expect("finite");
+                    black_box(f.m());
+                }
+                f
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("simulator_step_fixed", |b| {
+        b.iter_batched(
+            || simulator.clone(),
+            |mut s| {
+                for _ in 0..STEPS {
+                    black_box(s.step().expect("finite"));
+                }
+                s
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,113 @@
+//! Command-line arguments (clap derive).
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+const MODEL_HELP: &str = "\
+The model (paper, Section 4; SPEC.md §3):
+  dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1     state x (n), delay h
+  dy = (A0 + A x) dt + B dW2                          observation y (m)
+  dθ = sqrt(q) dW3                                    unknown parameters θ (p)
+Entries of a0 and a_delay may be parameter names; the filter of the paper's
+Theorem 1 then runs on the extended state z = [x, θ]. Scenario files are TOML
+(see examples/paper-fig1.toml and the README for every field).";
+
+/// Optimal filtering and parameter identification for linear stochastic time-delay
+/// systems (Basin, Shi, Calderon-Alvarez).
+#[derive(Debug, Parser)]
+#[command(name = "tdfilter", version, about, long_about = None, after_help = MODEL_HELP)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate the truth and the observations, run the filter, write CSV.
+    #[command(after_help = SIMULATE_HELP)]
+    Simulate(SimulateArgs),
+    /// Run the filter on measured observations from a CSV file.
+    #[command(after_help = FILTER_HELP)]
+    Filter(FilterArgs),
+    /// Print the extended model that the Theorem 2 construction builds.
+    #[command(after_help = EXTEND_HELP)]
+    Extend(ExtendArgs),
+    /// Draw the paper's figure layout from the CSV output of `simulate`.
+    #[command(after_help = PLOT_HELP)]
+    Plot(PlotArgs),
+}
+
+const SIMULATE_HELP: &str = "\
+Euler–Maruyama on t_k = t0 + k dt, k = 0..K, K = round(horizon/dt); the delay must be
+a whole number of steps. CSV columns, in order:
+  t, x1..xn, <true value of each parameter, by name>, y1..ym,
+  m_x1..m_xn, m_<param>.., var_x1..var_xn, var_<param>..   (var = diagonal of P)
+Row k: y is the sample for [t_k, t_k + dt) (sampled-derivative form, Δy = y dt);
+m uses y_0..y_{k-1}. Floats are written in shortest round-trip form.";
+
+const FILTER_HELP: &str = "\
+OBS.csv has a header with t and y1..ym (other columns are ignored, so the output of
+`simulate` is valid input). t must be uniformly spaced and increasing; its spacing is
+dt (the scenario's [run] dt is used when it matches to 1e-9 relative) and must divide
+the delay. Output columns: t, m_x1.., m_<param>.., var_x1.., var_<param>..";
+
+const EXTEND_HELP: &str = "\
+Prints the parameter order, c0, a1, a1d, the non-zero a2 terms (1-based: row i of the
+drift gets c · z_j(t) · z_k(t-h)), G = diag[b, sqrt(q) I] and the observation matrix
+[A, 0]. --json prints the same as one JSON object (0-based a2 indices).";
+
+const PLOT_HELP: &str = "\
+Panels: the estimation error x_i - m_i of every state, and every parameter's estimate
+(with ±2σ from var_) against its true value on the whole horizon and on the last
+0.01 time units — the layout of the paper's Figs. 1 and 2.";
+
+/// `tdfilter simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The scenario (TOML).
+    pub scenario: PathBuf,
+    /// Output CSV (default: standard output).
+    #[arg(short, long, value_name = "OUT.csv")]
+    pub output: Option<PathBuf>,
+    /// Seed of the simulation (overrides `[run]` seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Also draw the paper's figure layout to this SVG file.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// `tdfilter filter`.
+#[derive(Debug, Args)]
+pub struct FilterArgs {
+    /// The scenario (TOML); `[truth]` is not used.
+    pub scenario: PathBuf,
+    /// Observations: CSV with columns t, y1..ym.
+    #[arg(long, value_name = "OBS.csv")]
+    pub observations: PathBuf,
+    /// Output CSV (default: standard output).
+    #[arg(short, long, value_name = "OUT.csv")]
+    pub output: Option<PathBuf>,
+}
+
+/// `tdfilter extend`.
+#[derive(Debug, Args)]
+pub struct ExtendArgs {
+    /// The scenario (TOML).
+    pub scenario: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tdfilter plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A CSV written by `simulate`.
+    pub run: PathBuf,
+    /// The SVG file to write.
+    #[arg(short, long, value_name = "FIG.svg")]
+    pub output: PathBuf,
+}

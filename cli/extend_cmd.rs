@@ -1,0 +1,40 @@
+//! `tdfilter extend`: print what the Theorem 2 construction built.
+
+use crate::args::ExtendArgs;
+use anyhow::Result;
+use nalgebra::DMatrix;
+use serde_json::json;
+use tdfilter::ExtendedModel;
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+/// The extended model as JSON (0-based `a2` indices).
+pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
+    json!({
+        "state": e.state_names(),
+        "n": e.n,
+        "parameters": e.parameters,
+        "delay": e.delay,
+        "c0": e.c0.as_slice(),
+        "a1": rows(&e.a1),
+        "a1d": rows(&e.a1d),
+        "a2": e.a2,
+        "g": rows(&e.g),
+        "observation": { "a0": e.obs_a0.as_slice(), "a": rows(&e.obs_a), "b": rows(&e.obs_b) },
+    })
+}
+
+/// Run the command.
+pub fn run(args: &ExtendArgs) -> Result<()> {
+    let v = crate::load_scenario(&args.scenario)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&to_json(&v.model))?);
+    } else {
+        print!("{}", v.model);
+    }
+    Ok(())
+}

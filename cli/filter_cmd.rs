@@ -1,0 +1,114 @@
+//! `tdfilter filter`: the filter on measured observations.
+
+use crate::args::FilterArgs;
+use crate::csv::{Reader, write_header, write_row};
+use crate::output::Output;
+use crate::simulate::{estimate_header, push_estimates};
+use anyhow::{Context, Result, anyhow, bail};
+use tdfilter::dims::runtime_filter;
+use tdfilter::model::delay_steps;
+
+/// Relative tolerance on the uniform spacing of the `t` column.
+const SPACING_TOLERANCE: f64 = 1e-9;
+
+/// Run the command.
+///
+/// The observation file is read twice, streaming: once to check the `t` column (and
+/// find `dt`), once to filter; memory stays O(d N²) whatever its length.
+pub fn run(args: &FilterArgs) -> Result<()> {
+    let v = crate::load_scenario(&args.scenario)?;
+    let obs = &args.observations;
+    let ys: Vec<String> = (1..=v.model.obs_dim()).map(|i| format!("y{i}")).collect();
+    let mut names = vec!["t".to_string()];
+    names.extend(ys.iter().cloned());
+
+    // Pass 1: the time column.
+    let mut r = Reader::open(obs)?;
+    let cols = r.columns(&names)?;
+    let mut buf = vec![0.0; names.len()];
+    let mut times = (None, None, 0usize); // first, previous, count
+    let mut spacing: Option<f64> = None;
+    while r.next_row(&cols, &mut buf)? {
+        let t = buf[0];
+        if let Some(prev) = times.1 {
+            let step = t - prev;
+            if step <= 0.0 {
+                bail!(
+                    "{}: line {}: t = {t} does not increase (previous t = {prev})",
+                    r.path(),
+                    r.line()
+                );
+            }
+            match spacing {
+                None => spacing = Some(step),
+                Some(h) if ((step - h) / h).abs() > 1e-6 => {
+                    bail!(
+                        "{}: line {}: t is not uniformly spaced (step {step}, expected {h})",
+                        r.path(),
+                        r.line()
+                    )
+                }
+                _ => {}
+            }
+        }
+        times = (times.0.or(Some(t)), Some(t), times.2 + 1);
+    }
+    let (Some(t0), Some(t_last), rows) = times else {
+        bail!("{}: no observation rows", obs.display())
+    };
+    if rows < 2 {
+        bail!("{}: need at least two rows to find dt", obs.display());
+    }
+    let mut dt = (t_last - t0) / (rows - 1) as f64;
+    // Re-check uniformity against the overall spacing (the running check is loose).
+    if let Some(h) = spacing
+        && ((h - dt) / dt).abs() > 1e-6
+    {
+        bail!("{}: t is not uniformly spaced", obs.display());
+    }
+    if ((dt - v.run.dt) / v.run.dt).abs() <= SPACING_TOLERANCE {
+        dt = v.run.dt; // the exact value the scenario states (CSV times carry rounding)
+    }
+    delay_steps(v.model.delay, dt).with_context(|| {
+        format!(
+            "{}: the spacing of t (dt = {dt}) does not divide the delay h = {}",
+            obs.display(),
+            v.model.delay
+        )
+    })?;
+
+    // Pass 2: filter.
+    let mut filter = runtime_filter(&v.model, &v.prior, t0, dt, v.variant)
+        .with_context(|| format!("{}", args.scenario.display()))?;
+    let mut out = Output::create(args.output.as_deref())?;
+    let target = args
+        .output
+        .as_ref()
+        .map_or("standard output".into(), |p| p.display().to_string());
+    let mut header = vec!["t".to_string()];
+    header.extend(estimate_header(&v.model.state_names()));
+    write_header(out.writer(), &header).with_context(|| format!("{target}: cannot write"))?;
+    let mut r = Reader::open(obs)?;
+    let cols = r.columns(&names)?;
+    let mut row = Vec::new();
+    let mut failure = None;
+    let mut k = 0usize;
+    while r.next_row(&cols, &mut buf)? {
+        row.clear();
+        row.push(filter.t());
+        push_estimates(&mut row, filter.as_ref());
+        write_row(out.writer(), &row).with_context(|| format!("{target}: cannot write"))?;
+        k += 1;
+        if k < rows
+            && let Err(e) = filter.step(&buf[1..])
+        {
+            failure = Some(anyhow!(e).context(format!(
+                "the filter diverged; rows up to t = {} were written to {target}",
+                row[0]
+            )));
+            break;
+        }
+    }
+    out.finish()?;
+    failure.map_or(Ok(()), Err)
+}

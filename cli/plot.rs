@@ -1,0 +1,319 @@
+//! The paper's figure layout (Figs. 1 and 2) as SVG, via plotters.
+//!
+//! Panels, top to bottom: the estimation error `x_i - m_i` of every state (with the
+//! filter's own ±2σ), then for every parameter its estimate with ±2σ against the true
+//! value on the whole horizon, and the estimate on the last 0.01 time units.
+
+use crate::args::PlotArgs;
+use crate::csv::read_table;
+use crate::output::Output;
+use anyhow::{Context, Result, anyhow, bail};
+use plotters::prelude::*;
+use std::path::Path;
+use tdfilter::scenario::RunConfig;
+
+/// The length of the paper's zoomed-in last panel.
+pub const TAIL: f64 = 0.01;
+/// Points kept per whole-horizon panel (rows are decimated beyond this).
+pub const MAX_POINTS: usize = 2000;
+
+/// What a figure shows: sampled rows of `t`, truth `z`, estimate `m` and variance diagonal.
+#[derive(Debug, Clone, Default)]
+pub struct PlotData {
+    /// Names of the components of `z`.
+    pub names: Vec<String>,
+    /// Number of states `n` (the rest are parameters).
+    pub n: usize,
+    /// Times.
+    pub t: Vec<f64>,
+    /// True `z` per time.
+    pub z: Vec<Vec<f64>>,
+    /// Estimate per time.
+    pub m: Vec<Vec<f64>>,
+    /// Variance diagonal per time.
+    pub var: Vec<Vec<f64>>,
+}
+
+/// Collects a decimated copy of a run while it streams (all rows of the last 0.01).
+pub struct Collector {
+    data: PlotData,
+    stride: usize,
+    steps: usize,
+    tail_start: f64,
+}
+
+impl Collector {
+    /// For a run on `run`'s grid.
+    pub fn new(names: Vec<String>, n: usize, run: &RunConfig) -> Self {
+        let stride = run.steps.div_ceil(MAX_POINTS).max(1);
+        let end = run.t0 + run.steps as f64 * run.dt;
+        Self {
+            data: PlotData {
+                names,
+                n,
+                ..Default::default()
+            },
+            stride,
+            steps: run.steps,
+            tail_start: end - TAIL - run.dt,
+        }
+    }
+
+    /// Offer row `k`.
+    pub fn add(&mut self, k: usize, t: f64, z: &[f64], m: &[f64], var: &[f64]) {
+        if k.is_multiple_of(self.stride) || k == self.steps || t >= self.tail_start {
+            self.data.t.push(t);
+            self.data.z.push(z.to_vec());
+            self.data.m.push(m.to_vec());
+            self.data.var.push(var.to_vec());
+        }
+    }
+
+    /// The data.
+    pub fn finish(self) -> PlotData {
+        self.data
+    }
+}
+
+/// `tdfilter plot`.
+pub fn run(args: &PlotArgs) -> Result<()> {
+    let table = read_table(&args.run)?;
+    let file = args.run.display();
+    let names: Vec<String> = table
+        .header
+        .iter()
+        .filter_map(|h| h.strip_prefix("m_").map(str::to_owned))
+        .collect();
+    if names.is_empty() {
+        bail!("{file}: no m_ columns: expected the CSV written by `tdfilter simulate`");
+    }
+    let col = |name: &str| {
+        table
+            .column(name)
+            .ok_or_else(|| anyhow!("{file}: missing column `{name}`"))
+    };
+    let t_col = col("t")?;
+    let z_cols = names.iter().map(|s| col(s)).collect::<Result<Vec<_>>>()?;
+    let m_cols = names
+        .iter()
+        .map(|s| col(&format!("m_{s}")))
+        .collect::<Result<Vec<_>>>()?;
+    let v_cols = names
+        .iter()
+        .map(|s| col(&format!("var_{s}")))
+        .collect::<Result<Vec<_>>>()?;
+    let n = names
+        .iter()
+        .take_while(|s| s.starts_with('x') && s[1..].parse::<usize>().is_ok())
+        .count();
+    let pick = |row: &Vec<f64>, cols: &[usize]| cols.iter().map(|&c| row[c]).collect::<Vec<f64>>();
+    let mut data = PlotData {
+        names,
+        n,
+        ..Default::default()
+    };
+    let rows = table.rows.len();
+    let stride = rows.div_ceil(MAX_POINTS).max(1);
+    let end = table.rows.last().map_or(0.0, |r| r[t_col]);
+    for (k, row) in table.rows.iter().enumerate() {
+        let t = row[t_col];
+        if k.is_multiple_of(stride) || k + 1 == rows || t >= end - TAIL - 1e-12 {
+            data.t.push(t);
+            data.z.push(pick(row, &z_cols));
+            data.m.push(pick(row, &m_cols));
+            data.var.push(pick(row, &v_cols));
+        }
+    }
+    draw(&data, &args.output)
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+const BAND: RGBColor = RGBColor(120, 160, 230);
+const ESTIMATE: RGBColor = RGBColor(20, 70, 170);
+const TRUTH: RGBColor = RGBColor(200, 40, 40);
+
+struct Panel<'a> {
+    title: String,
+    y_label: String,
+    t: Vec<f64>,
+    line: Vec<f64>,
+    line_label: &'a str,
+    band: Option<Vec<f64>>,
+    truth: Option<Vec<f64>>,
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel<'_>,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing the figure: {e:?}");
+    let (t0, t1) = (
+        p.t.first().copied().unwrap_or(0.0),
+        p.t.last().copied().unwrap_or(1.0),
+    );
+    let mut all: Vec<f64> = p.line.clone();
+    if let Some(b) = &p.band {
+        all.extend(p.line.iter().zip(b).flat_map(|(v, s)| [v - s, v + s]));
+    }
+    if let Some(tr) = &p.truth {
+        all.extend(tr.iter().copied());
+    }
+    let (y0, y1) = range(all.into_iter());
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, ("sans-serif", 17))
+        .margin(10)
+        .x_label_area_size(38)
+        .y_label_area_size(72)
+        .build_cartesian_2d(t0..t1.max(t0 + 1e-12), y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t")
+        .y_desc(p.y_label.as_str())
+        .x_labels(8)
+        .y_labels(6)
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    if let Some(b) = &p.band {
+        let upper =
+            p.t.iter()
+                .zip(p.line.iter().zip(b))
+                .map(|(&t, (v, s))| (t, v + s));
+        let lower =
+            p.t.iter()
+                .zip(p.line.iter().zip(b))
+                .rev()
+                .map(|(&t, (v, s))| (t, v - s));
+        let poly: Vec<(f64, f64)> = upper.chain(lower).collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(poly, BAND.mix(0.35).filled())))
+            .map_err(err)?
+            .label("±2σ (filter's P)")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], BAND.mix(0.35).filled())
+            });
+    }
+    if let Some(tr) = &p.truth {
+        chart
+            .draw_series(LineSeries::new(
+                p.t.iter().copied().zip(tr.iter().copied()),
+                TRUTH.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label("true value")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], TRUTH.stroke_width(2)));
+    }
+    chart
+        .draw_series(LineSeries::new(
+            p.t.iter().copied().zip(p.line.iter().copied()),
+            ESTIMATE.stroke_width(2),
+        ))
+        .map_err(err)?
+        .label(p.line_label)
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], ESTIMATE.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Draw `data` to `path` (written atomically).
+pub fn draw(data: &PlotData, path: &Path) -> Result<()> {
+    let n = data.n;
+    let params = data.names.len() - n;
+    let mut panels = Vec::new();
+    let two_sd = |i: usize, rows: &[Vec<f64>]| {
+        rows.iter()
+            .map(|v| 2.0 * v[i].max(0.0).sqrt())
+            .collect::<Vec<f64>>()
+    };
+    for i in 0..n {
+        let name = &data.names[i];
+        panels.push(Panel {
+            title: format!("estimation error {name} - m_{name}"),
+            y_label: format!("{name} - m_{name}"),
+            t: data.t.clone(),
+            line: data
+                .z
+                .iter()
+                .zip(&data.m)
+                .map(|(z, m)| z[i] - m[i])
+                .collect(),
+            line_label: "error",
+            band: Some(two_sd(i, &data.var)),
+            truth: None,
+        });
+    }
+    let end = data.t.last().copied().unwrap_or(0.0);
+    for j in 0..params {
+        let i = n + j;
+        let name = &data.names[i];
+        let est: Vec<f64> = data.m.iter().map(|m| m[i]).collect();
+        let tru: Vec<f64> = data.z.iter().map(|z| z[i]).collect();
+        panels.push(Panel {
+            title: format!("estimate m_{name} of {name}"),
+            y_label: format!("m_{name}"),
+            t: data.t.clone(),
+            line: est.clone(),
+            line_label: "estimate",
+            band: Some(two_sd(i, &data.var)),
+            truth: Some(tru.clone()),
+        });
+        let tail: Vec<usize> = (0..data.t.len())
+            .filter(|&k| data.t[k] >= end - TAIL - 1e-12)
+            .collect();
+        panels.push(Panel {
+            title: format!("estimate m_{name} on [{:.2}, {:.2}]", end - TAIL, end),
+            y_label: format!("m_{name}"),
+            t: tail.iter().map(|&k| data.t[k]).collect(),
+            line: tail.iter().map(|&k| est[k]).collect(),
+            line_label: "estimate",
+            band: None,
+            truth: Some(tail.iter().map(|&k| tru[k]).collect()),
+        });
+    }
+    if panels.is_empty() {
+        bail!("nothing to plot");
+    }
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (960, 250 * panels.len() as u32)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow!("drawing the figure: {e:?}"))?;
+        let areas = root.split_evenly((panels.len(), 1));
+        for (area, panel) in areas.iter().zip(&panels) {
+            draw_panel(area, panel)?;
+        }
+        root.present()
+            .map_err(|e| anyhow!("drawing the figure: {e:?}"))?;
+    }
+    let mut out = Output::create(Some(path))?;
+    out.writer()
+        .write_all(svg.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    out.finish()
+}

@@ -1,0 +1,500 @@
+//! Integration tests of the `tdfilter` binary: golden files, the simulate -> filter
+//! round trip, and one test for every bad input (message content, non-zero exit, no
+//! panic, and no output file created or overwritten).
+//!
+//! Regenerate the golden files with `UPDATE_GOLDEN=1 cargo test --test cli`.
+
+use clap::CommandFactory;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tdfilter"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn example(name: &str) -> PathBuf {
+    root().join("examples").join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Compare with (or, with UPDATE_GOLDEN=1, write) a golden file.
+fn golden(name: &str, actual: &str) {
+    let path = root().join("tests/golden").join(name);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, actual).unwrap();
+        return;
+    }
+    let expected = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| panic!("missing golden file {}", path.display()));
+    assert!(
+        expected == actual,
+        "{} differs from the golden file (UPDATE_GOLDEN=1 to regenerate)",
+        path.display()
+    );
+}
+
+/// The header and every 100th row of a CSV (the golden sample of a 10,001-row run).
+fn sample(csv: &str) -> String {
+    let mut lines = csv.lines();
+    let mut out = String::new();
+    out.push_str(lines.next().unwrap());
+    out.push('\n');
+    let mut count = 0;
+    for (k, line) in lines.enumerate() {
+        count += 1;
+        if k % 100 == 0 {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out.push_str(&format!("# rows: {count}\n"));
+    out
+}
+
+#[test]
+fn clap_definition_is_consistent() {
+    tdfilter_cli::Cli::command().debug_assert();
+}
+
+#[test]
+fn help_explains_model_and_formats() {
+    for cmd in ["simulate", "filter", "extend", "plot"] {
+        let o = run(&[cmd, "--help"]);
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.len() > 300, "{cmd} --help is too short: {text}");
+    }
+    let text = String::from_utf8_lossy(&run(&["--help"]).stdout).into_owned();
+    assert!(
+        text.contains("dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1"),
+        "{text}"
+    );
+    let text = String::from_utf8_lossy(&run(&["simulate", "--help"]).stdout).into_owned();
+    assert!(text.contains("m_x1..m_xn"), "{text}");
+}
+
+#[test]
+fn simulate_golden_on_bundled_scenarios() {
+    for name in ["paper-fig1", "paper-fig2"] {
+        let o = run(&[
+            "simulate",
+            example(&format!("{name}.toml")).to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let csv = String::from_utf8(o.stdout).unwrap();
+        assert_eq!(csv.lines().count(), 10_002, "header + rows k = 0..=10000");
+        assert!(csv.starts_with("t,x1,x2,theta,y1,m_x1,m_x2,m_theta,var_x1,var_x2,var_theta\n"));
+        golden(&format!("{name}.sample.csv"), &sample(&csv));
+    }
+}
+
+#[test]
+fn seed_flag_overrides_the_scenario() {
+    let path = example("paper-fig1.toml");
+    let a = run(&["simulate", path.to_str().unwrap(), "--seed", "7"]);
+    let b = run(&["simulate", path.to_str().unwrap(), "--seed", "7"]);
+    let c = run(&["simulate", path.to_str().unwrap()]);
+    assert_eq!(a.stdout, b.stdout);
+    assert_ne!(a.stdout, c.stdout);
+}
+
+#[test]
+fn extend_golden_text_and_json() {
+    let path = example("paper-fig1.toml");
+    let o = run(&["extend", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    golden(
+        "paper-fig1.extend.txt",
+        &String::from_utf8(o.stdout).unwrap(),
+    );
+    let o = run(&["extend", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success());
+    let json = String::from_utf8(o.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["parameters"][0], "theta");
+    assert_eq!(v["a2"][0]["j"], 2);
+    golden("paper-fig1.extend.json", &json);
+}
+
+#[test]
+fn simulate_then_filter_round_trip_is_bit_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.csv");
+    let filt = dir.path().join("filt.csv");
+    let scenario = example("paper-fig2.toml");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&[
+        "filter",
+        scenario.to_str().unwrap(),
+        "--observations",
+        sim.to_str().unwrap(),
+        "-o",
+        filt.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a = std::fs::read_to_string(&sim).unwrap();
+    let b = std::fs::read_to_string(&filt).unwrap();
+    let (ha, hb): (Vec<&str>, Vec<&str>) = (
+        a.lines().next().unwrap().split(',').collect(),
+        b.lines().next().unwrap().split(',').collect(),
+    );
+    assert_eq!(
+        hb,
+        vec![
+            "t",
+            "m_x1",
+            "m_x2",
+            "m_theta",
+            "var_x1",
+            "var_x2",
+            "var_theta"
+        ]
+    );
+    let cols: Vec<usize> = hb
+        .iter()
+        .map(|h| ha.iter().position(|x| x == h).unwrap())
+        .collect();
+    let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    assert_eq!(la.len(), lb.len());
+    for (ra, rb) in la.iter().zip(&lb).skip(1) {
+        let fa: Vec<&str> = ra.split(',').collect();
+        let expected: Vec<&str> = cols.iter().map(|&c| fa[c]).collect();
+        assert_eq!(rb.split(',').collect::<Vec<_>>(), expected); // bit for bit (shortest round-trip text)
+    }
+}
+
+#[test]
+fn plot_writes_an_svg_with_the_paper_panels() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let svg = dir.path().join("fig.svg");
+    let svg2 = dir.path().join("fig2.svg");
+    let scenario = example("paper-fig1.toml");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["plot", csv.to_str().unwrap(), "-o", svg2.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for path in [&svg, &svg2] {
+        let text = std::fs::read_to_string(path).unwrap();
+        assert!(text.starts_with("<svg"));
+        for title in [
+            "estimation error x1 - m_x1",
+            "estimation error x2 - m_x2",
+            "estimate m_theta of theta",
+            "estimate m_theta on [9.99, 10.00]",
+            "true value",
+        ] {
+            assert!(text.contains(title), "{} lacks {title}", path.display());
+        }
+    }
+    let files: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(files.len(), 3, "no temporary files left: {files:?}");
+}
+
+// ---------------------------------------------------------------- bad input
+
+/// Write the paper scenario with one edit to a temporary directory.
+fn scenario_with(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    assert!(text.contains(from), "fixture edit `{from}` not found");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+/// Run `simulate` on a bad scenario: non-zero exit, no panic, no output, message has all `needles`.
+fn assert_rejected(args: &[&str], out: &Path, needles: &[&str]) {
+    std::fs::write(out, "previous content\n").unwrap();
+    let mut full: Vec<&str> = args.to_vec();
+    full.extend(["-o", out.to_str().unwrap()]);
+    let o = run(&full);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "accepted: {args:?}");
+    assert!(!err.contains("panicked"), "a panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks `{n}`:\n{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(out).unwrap(),
+        "previous content\n",
+        "output was overwritten"
+    );
+    let dir = out.parent().unwrap();
+    let temps: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(temps.is_empty(), "temporary file left behind");
+}
+
+fn bad_scenario(from: &str, to: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), from, to);
+    let out = dir.path().join("out.csv");
+    let mut all = vec!["bad.toml"];
+    all.extend_from_slice(needles);
+    assert_rejected(&["simulate", path.to_str().unwrap()], &out, &all);
+}
+
+#[test]
+fn toml_syntax_error() {
+    bad_scenario("delay   = 5.0", "delay   = = 5.0", &["line 3", "column"]);
+}
+
+#[test]
+fn missing_key() {
+    bad_scenario("delay   = 5.0\n", "", &["missing field `delay`", "model"]);
+}
+
+#[test]
+fn unknown_key() {
+    bad_scenario(
+        "delay   = 5.0",
+        "delay   = 5.0\ndelya = 1.0",
+        &["unknown field `delya`", "line 4"],
+    );
+}
+
+#[test]
+fn matrix_of_wrong_shape() {
+    bad_scenario(
+        "a_delay = [[0.0, 0.0], [0.0, \"theta\"]]",
+        "a_delay = [[0.0, 0.0]]",
+        &["model.a_delay", "expected a 2x2 matrix, found 1x2"],
+    );
+}
+
+#[test]
+fn observation_noise_not_positive_definite() {
+    bad_scenario(
+        "b  = [[1.0]]",
+        "b  = [[0.0]]",
+        &["observation.b", "not positive definite"],
+    );
+}
+
+#[test]
+fn delay_not_multiple_of_dt() {
+    bad_scenario(
+        "delay   = 5.0",
+        "delay   = 5.0005",
+        &["delay h = 5.0005", "not a whole number of steps"],
+    );
+    bad_scenario(
+        "dt      = 0.001",
+        "dt      = 0.003",
+        &["not a whole number of steps", "dt = 0.003"],
+    );
+}
+
+#[test]
+fn non_positive_dt_or_horizon() {
+    bad_scenario(
+        "dt      = 0.001",
+        "dt      = 0.0",
+        &["dt must be positive, found 0"],
+    );
+    bad_scenario(
+        "dt      = 0.001",
+        "dt      = -0.001",
+        &["dt must be positive"],
+    );
+    bad_scenario(
+        "horizon = 10.0",
+        "horizon = 0.0",
+        &["run.horizon must be positive"],
+    );
+    bad_scenario(
+        "horizon = 10.0",
+        "horizon = -1.0",
+        &["run.horizon must be positive"],
+    );
+}
+
+#[test]
+fn unknown_parameter_in_undelayed_matrix() {
+    bad_scenario(
+        "a       = [[0.0, 1.0], [0.0, 0.0]]",
+        "a       = [[0.0, \"omega\"], [0.0, 0.0]]",
+        &["`omega`", "undelayed matrix a[0][1]"],
+    );
+}
+
+#[test]
+fn parameter_without_true_value() {
+    bad_scenario(
+        "parameters = { theta = 0.1 }",
+        "parameters = { }",
+        &["truth.parameters", "no value for parameter `theta`"],
+    );
+    bad_scenario(
+        "parameters = { theta = 0.1 }",
+        "parameters = { theta = 0.1, phi = 2.0 }",
+        &["`phi` is not a parameter"],
+    );
+}
+
+#[test]
+fn prior_of_wrong_length() {
+    bad_scenario(
+        "m0                = [0.1, 0.1, 0.0]",
+        "m0                = [0.1, 0.1]",
+        &["filter.m0", "expected 3 entries, found 2"],
+    );
+    bad_scenario(
+        "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+        "p0                = [[100.0, 10.0], [10.0, 100.0]]",
+        &["filter.p0", "expected a 3x3 matrix, found 2x2"],
+    );
+}
+
+#[test]
+fn p0_not_symmetric_positive_semi_definite() {
+    bad_scenario(
+        "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+        "p0                = [[100.0, 10.0, 0.0], [11.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+        &["filter.p0", "not symmetric"],
+    );
+    bad_scenario(
+        "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+        "p0                = [[1.0, 10.0, 0.0], [10.0, 1.0, 0.0], [0.0, 0.0, 100.0]]",
+        &["filter.p0", "negative eigenvalue"],
+    );
+}
+
+/// Write an observation CSV and run `filter` on it, expecting rejection.
+fn bad_observations(csv: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, csv).unwrap();
+    let out = dir.path().join("out.csv");
+    let scenario = example("paper-fig1.toml");
+    let mut all = vec!["obs.csv"];
+    all.extend_from_slice(needles);
+    assert_rejected(
+        &[
+            "filter",
+            scenario.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+        ],
+        &out,
+        &all,
+    );
+}
+
+#[test]
+fn observation_csv_missing_column() {
+    bad_observations("t,x1\n0.0,1.0\n0.001,2.0\n", &["missing column `y1`"]);
+}
+
+#[test]
+fn observation_csv_not_a_number() {
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,abc\n",
+        &["line 3", "`abc` is not a number"],
+    );
+}
+
+#[test]
+fn observation_csv_nan() {
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,NaN\n",
+        &["line 3", "not a finite number"],
+    );
+}
+
+#[test]
+fn observation_csv_non_uniform_or_decreasing_t() {
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,1.0\n0.003,1.0\n",
+        &["line 4", "not uniformly spaced"],
+    );
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,1.0\n0.0005,1.0\n",
+        &["line 4", "does not increase"],
+    );
+}
+
+#[test]
+fn observation_csv_spacing_does_not_divide_delay() {
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.003,1.0\n0.006,1.0\n",
+        &["does not divide the delay", "not a whole number of steps"],
+    );
+}
+
+#[test]
+fn divergence_writes_rows_so_far_and_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), "dt      = 0.001", "dt      = 0.01");
+    let out = dir.path().join("out.csv");
+    let o = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert!(!err.contains("panicked"));
+    assert!(
+        err.contains("diverged at step") && err.contains("(t = ") && err.contains("is not finite"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&out).expect("rows computed so far are written");
+    let rows = text.lines().count() - 1;
+    assert!(rows > 1 && rows < 1001, "{rows} rows");
+    assert!(
+        text.lines()
+            .skip(1)
+            .all(|l| !l.contains("NaN") && !l.contains("inf"))
+    );
+}
+
+#[test]
+fn library_entry_point_runs_without_the_binary() {
+    use clap::Parser;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.csv");
+    let cli = tdfilter_cli::Cli::parse_from([
+        "tdfilter",
+        "simulate",
+        example("paper-fig2.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    tdfilter_cli::run(cli).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out).unwrap().lines().count(),
+        10_002
+    );
+}
