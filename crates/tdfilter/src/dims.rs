@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::extend::ExtendedModel;
 use crate::filter::{Filter, Prior, Variant};
 use crate::model::{Matrix, Vector};
+use crate::reference::{DelayEkf, ParticleFilter};
 use crate::simulate::{Simulator, Truth};
 use nalgebra::DMatrix;
 
@@ -67,8 +68,8 @@ pub trait RuntimeFilter: Send {
     fn m(&self) -> &[f64];
     /// `P_k`, column-major `N x N`.
     fn p(&self) -> &[f64];
-    /// `P(t_k, t_k-h)`, column-major `N x N`.
-    fn ptd(&self) -> &[f64];
+    /// `P(t_k, t_k-h)`, column-major `N x N`, for filters that carry it.
+    fn ptd(&self) -> Option<&[f64]>;
     /// `P(t_{k-d})` from the history, column-major (for diagnostics).
     fn p_delayed(&self) -> Option<&[f64]>;
     /// Bytes held.
@@ -105,8 +106,8 @@ impl<const N: usize, const M: usize> RuntimeFilter for Filter<N, M> {
     fn p(&self) -> &[f64] {
         self.state().p.as_slice()
     }
-    fn ptd(&self) -> &[f64] {
-        self.state().ptd.as_slice()
+    fn ptd(&self) -> Option<&[f64]> {
+        Some(self.state().ptd.as_slice())
     }
     fn p_delayed(&self) -> Option<&[f64]> {
         self.history()
@@ -116,6 +117,114 @@ impl<const N: usize, const M: usize> RuntimeFilter for Filter<N, M> {
     fn memory_bytes(&self) -> usize {
         Filter::memory_bytes(self)
     }
+}
+
+macro_rules! reference_runtime_filter {
+    ($ty:ident) => {
+        impl<const N: usize, const M: usize> RuntimeFilter for $ty<N, M> {
+            fn dim(&self) -> usize {
+                N
+            }
+            fn obs_dim(&self) -> usize {
+                M
+            }
+            fn step(&mut self, y: &[f64]) -> Result<()> {
+                if y.len() != M {
+                    return Err(Error::ObservationLength {
+                        step: self.k(),
+                        expected: M,
+                        found: y.len(),
+                    });
+                }
+                $ty::step(self, &Vector::<M>::from_column_slice(y))
+            }
+            fn k(&self) -> usize {
+                $ty::k(self)
+            }
+            fn t(&self) -> f64 {
+                self.grid().time($ty::k(self))
+            }
+            fn m(&self) -> &[f64] {
+                self.mean().as_slice()
+            }
+            fn p(&self) -> &[f64] {
+                self.cov().as_slice()
+            }
+            fn ptd(&self) -> Option<&[f64]> {
+                None
+            }
+            fn p_delayed(&self) -> Option<&[f64]> {
+                None
+            }
+            fn memory_bytes(&self) -> usize {
+                $ty::memory_bytes(self)
+            }
+        }
+    };
+}
+reference_runtime_filter!(DelayEkf);
+reference_runtime_filter!(ParticleFilter);
+
+/// Which estimator to build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Estimator {
+    /// The paper's filter of Theorem 1 (or a named variant of it).
+    Filter(Variant),
+    /// The delay-augmented EKF ([`DelayEkf`]).
+    Ekf,
+    /// The bootstrap particle filter ([`ParticleFilter`]) with this many particles and seed.
+    ParticleFilter {
+        /// Number of particles.
+        particles: usize,
+        /// Seed of its random numbers.
+        seed: u64,
+    },
+}
+
+struct MakeEstimator<'a> {
+    model: &'a ExtendedModel,
+    prior: &'a DynPrior,
+    t0: f64,
+    dt: f64,
+    kind: Estimator,
+}
+
+impl DimVisitor for MakeEstimator<'_> {
+    type Output = Result<Box<dyn RuntimeFilter>>;
+    fn visit<const N: usize, const M: usize>(self) -> Self::Output {
+        let model = self.model.to_model::<N, M>(self.t0)?;
+        let prior = self.prior.to_fixed::<N>()?;
+        let (t0, dt) = (self.t0, self.dt);
+        Ok(match self.kind {
+            Estimator::Filter(v) => Box::new(Filter::with_variant(model, &prior, t0, dt, v)?),
+            Estimator::Ekf => Box::new(DelayEkf::new(model, &prior, t0, dt)?),
+            Estimator::ParticleFilter { particles, seed } => {
+                Box::new(ParticleFilter::new(model, &prior, t0, dt, particles, seed)?)
+            }
+        })
+    }
+}
+
+/// A boxed estimator of the given kind for the extended model's `N` and `M`.
+pub fn runtime_estimator(
+    model: &ExtendedModel,
+    prior: &DynPrior,
+    t0: f64,
+    dt: f64,
+    kind: Estimator,
+) -> Result<Box<dyn RuntimeFilter>> {
+    dispatch(
+        model.dim(),
+        model.obs_dim(),
+        MakeEstimator {
+            model,
+            prior,
+            t0,
+            dt,
+            kind,
+        },
+    )?
 }
 
 /// A simulator of any supported size, on slices.
@@ -214,30 +323,7 @@ impl DynTruth {
     }
 }
 
-struct MakeFilter<'a> {
-    model: &'a ExtendedModel,
-    prior: &'a DynPrior,
-    t0: f64,
-    dt: f64,
-    variant: Variant,
-}
-
-impl DimVisitor for MakeFilter<'_> {
-    type Output = Result<Box<dyn RuntimeFilter>>;
-    fn visit<const N: usize, const M: usize>(self) -> Self::Output {
-        let model = self.model.to_model::<N, M>(self.t0)?;
-        let prior = self.prior.to_fixed::<N>()?;
-        Ok(Box::new(Filter::with_variant(
-            model,
-            &prior,
-            self.t0,
-            self.dt,
-            self.variant,
-        )?))
-    }
-}
-
-/// A boxed fixed-size filter for the extended model's `N` and `M`.
+/// A boxed fixed-size filter (the paper's, or a variant) for the extended model's `N` and `M`.
 pub fn runtime_filter(
     model: &ExtendedModel,
     prior: &DynPrior,
@@ -245,17 +331,7 @@ pub fn runtime_filter(
     dt: f64,
     variant: Variant,
 ) -> Result<Box<dyn RuntimeFilter>> {
-    dispatch(
-        model.dim(),
-        model.obs_dim(),
-        MakeFilter {
-            model,
-            prior,
-            t0,
-            dt,
-            variant,
-        },
-    )?
+    runtime_estimator(model, prior, t0, dt, Estimator::Filter(variant))
 }
 
 struct MakeSimulator<'a> {

@@ -65,6 +65,7 @@
 //! * [`model`]: the Theorem 1 system, the sparse `a2`, the [`Coefficients`] trait;
 //! * [`mod@extend`]: Theorem 2, `LinearDelaySystem -> ExtendedModel -> DelayModel`;
 //! * [`history`]: the ring buffer; [`mod@filter`]: the step; [`simulate`]: the truth;
+//! * [`reference`]: the delay-augmented EKF and the particle filter (yardsticks);
 //! * [`dims`]: the single runtime-size → const-generic dispatch point;
 //! * `scenario` (feature `scenario`): the TOML schema of the CLI and its validation.
 #![deny(missing_docs)]
@@ -75,6 +76,7 @@ pub mod extend;
 pub mod filter;
 pub mod history;
 pub mod model;
+pub mod reference;
 #[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod simulate;

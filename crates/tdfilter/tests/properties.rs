@@ -140,7 +140,7 @@ fn runtime_path_is_bit_identical_to_fixed_size() {
         f.step(&sample.y).unwrap();
         assert_eq!(rf.m(), f.state().m.as_slice());
         assert_eq!(rf.p(), f.state().p.as_slice());
-        assert_eq!(rf.ptd(), f.state().ptd.as_slice());
+        assert_eq!(rf.ptd(), Some(f.state().ptd.as_slice()));
     }
     assert!(matches!(
         rf.step(&[1.0, 2.0]),

@@ -1,0 +1,214 @@
+//! The delay-augmented (extended) Kalman filter.
+
+use crate::error::{Error, Result};
+use crate::filter::{Grid, Prior, all_finite};
+use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, spd_inverse};
+use nalgebra::DMatrix;
+
+/// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (SPEC §4 model),
+/// linearised at the estimate where `a2 != 0`.
+///
+/// Transition: `z_{k+1} = z_k + f(z_k, z_{k-d}) dt + G ΔW`, the rest of `X` shifts.
+/// Linearised: `F0 = I + (a1 + a2 · z_{k-d}) dt` on `z_k`, `F1 = (a1d + a2 ∘ z_k) dt` on
+/// `z_{k-d}`. Measurement: `y_k = A0 + A z_k + noise(R/dt)`.
+///
+/// **Shift structure.** The `L = d+1` blocks of `X` live in a ring of slots; the shift is
+/// a change of the slot index, never a copy, and the dense `(NL)²` transition product is
+/// never formed: the prediction rewrites one block row (`O(L N³)`), the measurement
+/// update is a rank-`M` correction of the whole covariance (`O((N L)² M)`), which
+/// dominates. **Memory:** the covariance, `(N L)²` doubles — 72 MB for `N = 3`,
+/// `d = 1000`; 1.8 GB for the paper's example (`d = 5000`), where this reference is
+/// impractical and the particle filter serves instead.
+#[derive(Debug, Clone)]
+pub struct DelayEkf<const N: usize, const M: usize> {
+    model: DelayModel<N, M, Constant<N, M>>,
+    frame: Frame<N, M>,
+    grid: Grid,
+    k: usize,
+    /// The mean of slot `s`.
+    mean: Vec<Vector<N>>,
+    /// Covariance of the slots: block `(a, b)` is `Cov(slot a, slot b)`.
+    sigma: DMatrix<f64>,
+    /// `R / dt`.
+    r_dt: Matrix<M, M>,
+    /// Scratch: `Σ[:, c] Aᵀ` and `Σ[:, c] Aᵀ S⁻¹`.
+    u: DMatrix<f64>,
+    w: DMatrix<f64>,
+    /// The current estimate `z_{k|k-1}` and its covariance (slot `k mod L`).
+    out_p: Matrix<N, N>,
+}
+
+impl<const N: usize, const M: usize> DelayEkf<N, M> {
+    /// The augmented filter for `model` on `t_k = t0 + k dt` (constant coefficients).
+    pub fn new(model: DelayModel<N, M>, prior: &Prior<N>, t0: f64, dt: f64) -> Result<Self> {
+        let grid = Grid::new(t0, dt, model.delay())?;
+        let frame = Frame::new(&model, t0)?;
+        let l = grid.d + 1;
+        let nl = N
+            .checked_mul(l)
+            .filter(|&x| x.checked_mul(x).is_some_and(|e| e <= 1 << 31))
+            .ok_or_else(|| Error::Invalid {
+                what: "ekf".into(),
+                message: format!(
+                    "the augmented covariance ({}x{}) is too large",
+                    N * l,
+                    N * l
+                ),
+            })?;
+        // Slot 0 holds z_0; slots 1..=d hold z_{-1} .. z_{-d} at slots (k mod L): z_{-j} -> L - j.
+        let mut mean = vec![prior.m_hist; l];
+        mean[0] = prior.m0;
+        let mut sigma = DMatrix::zeros(nl, nl);
+        for a in 0..l {
+            for b in 0..l {
+                sigma
+                    .fixed_view_mut::<N, N>(a * N, b * N)
+                    .copy_from(&prior.p0);
+            }
+        }
+        let b = model.coefficients().obs_b(t0);
+        let r_dt = b * b.transpose() / dt;
+        Ok(Self {
+            model,
+            frame,
+            grid,
+            k: 0,
+            mean,
+            sigma,
+            r_dt,
+            u: DMatrix::zeros(nl, M),
+            w: DMatrix::zeros(nl, M),
+            out_p: prior.p0,
+        })
+    }
+
+    fn slots(&self) -> usize {
+        self.grid.d + 1
+    }
+
+    /// The time grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The current step `k`.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// The estimate of `z_k`.
+    pub fn mean(&self) -> &Vector<N> {
+        &self.mean[self.k % self.slots()]
+    }
+
+    /// Its covariance.
+    pub fn cov(&self) -> &Matrix<N, N> {
+        &self.out_p
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        8 * (self.sigma.len() + self.u.len() + self.w.len())
+            + self.mean.len() * std::mem::size_of::<Vector<N>>()
+    }
+
+    /// Consume `y_k`: measurement update of `X_k`, then prediction to `X_{k+1}`.
+    pub fn step(&mut self, y: &Vector<M>) -> Result<()> {
+        let (l, k, dt) = (self.slots(), self.k, self.grid.dt);
+        let t = self.grid.time(k);
+        let c = k % l;
+        let cn = (k + 1) % l; // holds z_{k-d} now, will hold z_{k+1}
+        let f = &self.frame;
+
+        // Update: S = A Σcc Aᵀ + R/dt, U = Σ[:, c] Aᵀ, X += U S⁻¹ ν, Σ -= U S⁻¹ Uᵀ.
+        let a = f.obs_a;
+        let scc: Matrix<N, N> = self.sigma.fixed_view::<N, N>(c * N, c * N).into_owned();
+        let s = a * scc * a.transpose() + self.r_dt;
+        let s_inv = spd_inverse(s, "innovation covariance").map_err(|_| Error::Diverged {
+            step: k,
+            time: t,
+            quantity: "P",
+        })?;
+        let a_dyn = DMatrix::from_column_slice(M, N, a.as_slice());
+        self.u
+            .gemm(1.0, &self.sigma.columns(c * N, N), &a_dyn.transpose(), 0.0);
+        let s_inv_dyn = DMatrix::from_column_slice(M, M, s_inv.as_slice());
+        self.w.gemm(1.0, &self.u, &s_inv_dyn, 0.0);
+        let nu = y - f.obs_a0 - a * self.mean[c];
+        for (slot, m) in self.mean.iter_mut().enumerate() {
+            let w_slot = self.w.fixed_view::<N, M>(slot * N, 0);
+            *m += w_slot * nu;
+        }
+        self.sigma.gemm(-1.0, &self.w, &self.u.transpose(), 1.0);
+
+        // Predict: z_{k+1} = z_k + f(z_k, z_{k-d}) dt into slot cn.
+        let (z, zd) = (self.mean[c], self.mean[cn]);
+        let a2 = self.model.a2();
+        let f0 = Matrix::<N, N>::identity() + (f.a1 + a2.dot_delayed(&zd)) * dt;
+        let f1 = (f.a1d + a2.dot_current(&z)) * dt;
+        let z_next = z + self.model.drift(f, &z, &zd) * dt;
+        let block = |s: &DMatrix<f64>, i: usize, j: usize| -> Matrix<N, N> {
+            s.fixed_view::<N, N>(i * N, j * N).into_owned()
+        };
+        let corner = {
+            let (s00, s0d, sdd) = (
+                block(&self.sigma, c, c),
+                block(&self.sigma, c, cn),
+                block(&self.sigma, cn, cn),
+            );
+            let cross = f0 * s0d * f1.transpose();
+            f0 * s00 * f0.transpose()
+                + cross
+                + cross.transpose()
+                + f1 * sdd * f1.transpose()
+                + f.q * dt
+        };
+        for b in 0..l {
+            if b == cn {
+                continue;
+            }
+            let new = f0 * block(&self.sigma, c, b) + f1 * block(&self.sigma, cn, b);
+            self.sigma
+                .fixed_view_mut::<N, N>(cn * N, b * N)
+                .copy_from(&new);
+            self.sigma
+                .fixed_view_mut::<N, N>(b * N, cn * N)
+                .copy_from(&new.transpose());
+        }
+        let corner = (corner + corner.transpose()) * 0.5;
+        self.sigma
+            .fixed_view_mut::<N, N>(cn * N, cn * N)
+            .copy_from(&corner);
+        if !all_finite(z_next.as_slice()) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "m",
+            });
+        }
+        if !all_finite(corner.as_slice()) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "P",
+            });
+        }
+        self.mean[cn] = z_next;
+        self.out_p = corner;
+        self.k += 1;
+        Ok(())
+    }
+}
+
+impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> {
+    /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of `a2`).
+    pub(crate) fn delayed_components(&self, t: f64) -> Vec<usize> {
+        let a1d = self.coefficients().a1d(t);
+        (0..N)
+            .filter(|&k| {
+                a1d.column(k).iter().any(|v| *v != 0.0)
+                    || self.a2().terms().iter().any(|t| t.k == k)
+            })
+            .collect()
+    }
+}

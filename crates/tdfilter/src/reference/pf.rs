@@ -1,0 +1,302 @@
+//! The bootstrap particle filter with per-particle delay history.
+
+use super::psd_factor;
+use crate::error::{Error, Result};
+use crate::filter::{Grid, Prior};
+use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, spd_inverse};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// Bootstrap particle filter for the delay system (SPEC §4 model, the filter's noise).
+///
+/// Each particle carries its delay history in a ring of `d+1` steps holding only the
+/// components of `z(t-h)` that the drift reads (columns of `a1d`, the delayed index of
+/// `a2`). A step weights the particles by the likelihood of `y_k` (noise `R/dt`),
+/// resamples systematically when the effective sample size falls below half the
+/// particle count, and propagates them by Euler–Maruyama.
+///
+/// **Determinism.** Particle slot `i` owns the random stream `i` of a ChaCha8 generator
+/// keyed by the seed, and resampling draws its single uniform from a separate stream, so
+/// the result is the same bit for bit whatever the number of threads. With the
+/// `parallel` feature the propagation runs on rayon.
+///
+/// Cost per step `O(P (N² + |D|))` plus `O(P d |D|)` per resampling (history copies),
+/// memory `O(P d |D|)`, `P` particles, `|D|` delayed components read.
+#[derive(Debug, Clone)]
+pub struct ParticleFilter<const N: usize, const M: usize> {
+    model: DelayModel<N, M, Constant<N, M>>,
+    frame: Frame<N, M>,
+    grid: Grid,
+    k: usize,
+    delayed: Vec<usize>,
+    z: Vec<Vector<N>>,
+    /// `[particle][slot][component]`, flat.
+    hist: Vec<f64>,
+    hist_next: Vec<f64>,
+    z_next: Vec<Vector<N>>,
+    logw: Vec<f64>,
+    rngs: Vec<ChaCha8Rng>,
+    resampler: ChaCha8Rng,
+    r_dt_inv: Matrix<M, M>,
+    mean: Vector<N>,
+    cov: Matrix<N, N>,
+    resamplings: usize,
+}
+
+impl<const N: usize, const M: usize> ParticleFilter<N, M> {
+    /// `particles` particles drawn from the prior (see the module docs), seeded with `seed`.
+    pub fn new(
+        model: DelayModel<N, M>,
+        prior: &Prior<N>,
+        t0: f64,
+        dt: f64,
+        particles: usize,
+        seed: u64,
+    ) -> Result<Self> {
+        if particles < 2 {
+            return Err(Error::Invalid {
+                what: "particles".into(),
+                message: format!("need at least 2, got {particles}"),
+            });
+        }
+        let grid = Grid::new(t0, dt, model.delay())?;
+        let frame = Frame::new(&model, t0)?;
+        let delayed = model.delayed_components(t0);
+        let l = grid.d + 1;
+        let width = l * delayed.len();
+        let base = ChaCha8Rng::seed_from_u64(seed);
+        let rngs: Vec<ChaCha8Rng> = (0..particles)
+            .map(|i| {
+                let mut r = base.clone();
+                r.set_stream(i as u64 + 1);
+                r
+            })
+            .collect();
+        let mut resampler = base;
+        resampler.set_stream(0);
+        let chol = psd_factor(&prior.p0, "filter.p0")?;
+        let offset = prior.m_hist - prior.m0;
+        let mut z = Vec::with_capacity(particles);
+        let mut hist = vec![0.0; particles * width];
+        let mut init = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        for i in 0..particles {
+            let xi = Vector::<N>::from_fn(|_, _| init.sample(StandardNormal));
+            let z0 = prior.m0 + chol * xi;
+            let h0 = z0 + offset;
+            let row = &mut hist[i * width..(i + 1) * width];
+            for slot in 0..l {
+                for (c, &comp) in delayed.iter().enumerate() {
+                    // slot 0 = step 0 (z0); the others hold steps -1 .. -d (the initial function)
+                    row[slot * delayed.len() + c] = if slot == 0 { z0[comp] } else { h0[comp] };
+                }
+            }
+            z.push(z0);
+        }
+        let b = model.coefficients().obs_b(t0);
+        let r_dt_inv = spd_inverse(b * b.transpose() / dt, "R/dt")?;
+        let mut pf = Self {
+            model,
+            frame,
+            grid,
+            k: 0,
+            delayed,
+            z_next: z.clone(),
+            z,
+            hist_next: hist.clone(),
+            hist,
+            logw: vec![0.0; particles],
+            rngs,
+            resampler,
+            r_dt_inv,
+            mean: Vector::zeros(),
+            cov: Matrix::zeros(),
+            resamplings: 0,
+        };
+        pf.moments();
+        Ok(pf)
+    }
+
+    /// The weighted mean of the particles (estimate of `z_k`).
+    pub fn mean(&self) -> &Vector<N> {
+        &self.mean
+    }
+
+    /// The weighted covariance of the particles.
+    pub fn cov(&self) -> &Matrix<N, N> {
+        &self.cov
+    }
+
+    /// The time grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The current step `k`.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// How many times the filter resampled so far.
+    pub fn resamplings(&self) -> usize {
+        self.resamplings
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        8 * (self.hist.len() + self.hist_next.len() + self.logw.len())
+            + (self.z.len() + self.z_next.len()) * std::mem::size_of::<Vector<N>>()
+            + self.rngs.len() * std::mem::size_of::<ChaCha8Rng>()
+    }
+
+    fn weights(&self) -> Vec<f64> {
+        let max = self.logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = self.logw.iter().map(|l| (l - max).exp()).collect();
+        let sum: f64 = w.iter().sum();
+        w.into_iter().map(|v| v / sum).collect()
+    }
+
+    fn moments(&mut self) {
+        let w = self.weights();
+        let mean = self
+            .z
+            .iter()
+            .zip(&w)
+            .fold(Vector::<N>::zeros(), |acc, (z, w)| acc + z * *w);
+        let cov = self
+            .z
+            .iter()
+            .zip(&w)
+            .fold(Matrix::<N, N>::zeros(), |acc, (z, w)| {
+                let e = z - mean;
+                acc + e * e.transpose() * *w
+            });
+        self.mean = mean;
+        self.cov = cov;
+    }
+
+    /// Consume `y_k`: weight, resample if needed, propagate to `k+1`.
+    pub fn step(&mut self, y: &Vector<M>) -> Result<()> {
+        let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt);
+        let f = &self.frame;
+        for (lw, z) in self.logw.iter_mut().zip(&self.z) {
+            let nu = y - f.obs_a0 - f.obs_a * z;
+            *lw -= 0.5 * (nu.transpose() * self.r_dt_inv * nu)[(0, 0)];
+        }
+        let w = self.weights();
+        if w.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "particle weights",
+            });
+        }
+        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        let p = self.z.len();
+        let width = (self.grid.d + 1) * self.delayed.len();
+        if ess < 0.5 * p as f64 {
+            // Systematic resampling: one uniform, P evenly spaced pointers.
+            let u0: f64 = self.resampler.random::<f64>() / p as f64;
+            let mut cum = 0.0;
+            let mut j = 0;
+            for i in 0..p {
+                let target = u0 + i as f64 / p as f64;
+                while j + 1 < p && cum + w[j] < target {
+                    cum += w[j];
+                    j += 1;
+                }
+                self.z_next[i] = self.z[j];
+                self.hist_next[i * width..(i + 1) * width]
+                    .copy_from_slice(&self.hist[j * width..(j + 1) * width]);
+            }
+            std::mem::swap(&mut self.z, &mut self.z_next);
+            std::mem::swap(&mut self.hist, &mut self.hist_next);
+            self.logw.iter_mut().for_each(|l| *l = 0.0);
+            self.resamplings += 1;
+        }
+
+        // Propagate every particle: z += f(z, z_{k-d}) dt + G ΔW, then store z_{k+1} in its ring.
+        let l = self.grid.d + 1;
+        // The slot of z_{k-d}, overwritten by z_{k+1} once it has been read.
+        let (slot_delayed, slot_next) = ((k + 1) % l, (k + 1) % l);
+        let model = &self.model;
+        let g = model.coefficients().g(t);
+        let delayed = &self.delayed;
+        let sqrt_dt = dt.sqrt();
+        let propagate = |z: &mut Vector<N>, hist: &mut [f64], rng: &mut ChaCha8Rng| {
+            let mut zd = Vector::<N>::zeros();
+            for (c, &comp) in delayed.iter().enumerate() {
+                zd[comp] = hist[slot_delayed * delayed.len() + c];
+            }
+            let noise = Vector::<N>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal) * sqrt_dt);
+            *z += model.drift(f, z, &zd) * dt + g * noise;
+            for (c, &comp) in delayed.iter().enumerate() {
+                hist[slot_next * delayed.len() + c] = z[comp];
+            }
+        };
+        propagate_all(
+            &mut self.z,
+            &mut self.hist,
+            width,
+            &mut self.rngs,
+            propagate,
+        );
+        if self.z.iter().any(|z| z.iter().any(|v| !v.is_finite())) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "particles",
+            });
+        }
+        self.k += 1;
+        self.moments();
+        Ok(())
+    }
+}
+
+/// Apply `f` to every particle with its history slice (`width` values) and its generator.
+#[cfg(feature = "parallel")]
+fn propagate_all<const N: usize, F>(
+    z: &mut [Vector<N>],
+    hist: &mut [f64],
+    width: usize,
+    rngs: &mut [ChaCha8Rng],
+    f: F,
+) where
+    F: Fn(&mut Vector<N>, &mut [f64], &mut ChaCha8Rng) + Sync + Send,
+{
+    use rayon::prelude::*;
+    if width == 0 {
+        z.par_iter_mut()
+            .zip(rngs.par_iter_mut())
+            .for_each(|(z, r)| f(z, &mut [], r));
+    } else {
+        z.par_iter_mut()
+            .zip(hist.par_chunks_mut(width))
+            .zip(rngs.par_iter_mut())
+            .for_each(|((z, h), r)| f(z, h, r));
+    }
+}
+
+/// Apply `f` to every particle with its history slice (`width` values) and its generator.
+#[cfg(not(feature = "parallel"))]
+fn propagate_all<const N: usize, F>(
+    z: &mut [Vector<N>],
+    hist: &mut [f64],
+    width: usize,
+    rngs: &mut [ChaCha8Rng],
+    f: F,
+) where
+    F: Fn(&mut Vector<N>, &mut [f64], &mut ChaCha8Rng),
+{
+    if width == 0 {
+        z.iter_mut()
+            .zip(rngs.iter_mut())
+            .for_each(|(z, r)| f(z, &mut [], r));
+    } else {
+        z.iter_mut()
+            .zip(hist.chunks_mut(width))
+            .zip(rngs.iter_mut())
+            .for_each(|((z, h), r)| f(z, h, r));
+    }
+}

@@ -1,0 +1,190 @@
+//! Reference filters: the delay-augmented Kalman filter against an independent dense
+//! implementation (so the shift structure is checked), against a plain Kalman filter
+//! when nothing is delayed, and the particle filter's convergence and determinism.
+
+use approx::assert_relative_eq;
+use nalgebra::{DMatrix, DVector};
+use tdfilter::reference::{DelayEkf, ParticleFilter};
+use tdfilter::{Bilinear, Constant, DelayModel, Matrix, Prior, Simulator, Truth, Vector};
+
+const DT: f64 = 0.01;
+
+/// A stable linear delay system: N = 2, M = 1, dx1 = x2, dx2 = -0.5 x2(t-h) - 0.3 x1 + noise.
+fn linear(delay: f64, a1d_on: bool) -> DelayModel<2, 1> {
+    let c = Constant {
+        c0: Vector::<2>::new(0.1, 0.0),
+        a1: Matrix::<2, 2>::new(0.0, 1.0, -0.3, -0.2),
+        a1d: if a1d_on {
+            Matrix::<2, 2>::new(0.0, 0.0, 0.0, -0.5)
+        } else {
+            Matrix::zeros()
+        },
+        g: Matrix::<2, 2>::new(0.2, 0.0, 0.0, 1.0),
+        obs_a0: Vector::<1>::new(0.0),
+        obs_a: Matrix::<1, 2>::new(1.0, 0.0),
+        obs_b: Matrix::<1, 1>::new(0.5),
+    };
+    DelayModel::new(c, Bilinear::new(vec![]).unwrap(), delay, 0.0).unwrap()
+}
+
+fn prior() -> Prior<2> {
+    let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
+    Prior::new(
+        Vector::<2>::new(0.5, -0.5),
+        Vector::<2>::new(0.5, -0.5),
+        p0,
+        p0,
+    )
+    .unwrap()
+}
+
+fn observations(model: &DelayModel<2, 1>, steps: usize, seed: u64) -> Vec<Vector<1>> {
+    let truth = Truth {
+        z0: Vector::<2>::new(1.0, 0.0),
+        z_hist: Vector::<2>::new(1.0, 0.0),
+        noise_rows: Vector::<2>::repeat(1.0),
+    };
+    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, seed).unwrap();
+    (0..steps).map(|_| sim.step().unwrap().y).collect()
+}
+
+/// Independent dense Kalman filter of X = [z_k, .., z_{k-d}] with explicit transition matrices.
+fn dense_augmented_kf(
+    model: &DelayModel<2, 1>,
+    d: usize,
+    ys: &[Vector<1>],
+) -> Vec<(DVector<f64>, DMatrix<f64>)> {
+    let c = model.coefficients();
+    let (n, l) = (2, d + 1);
+    let nl = n * l;
+    let mut phi = DMatrix::zeros(nl, nl);
+    let a1 = DMatrix::from_column_slice(2, 2, c.a1.as_slice());
+    let a1d = DMatrix::from_column_slice(2, 2, c.a1d.as_slice());
+    phi.view_mut((0, 0), (n, n))
+        .copy_from(&(DMatrix::identity(n, n) + &a1 * DT));
+    let last = phi.view((0, d * n), (n, n)) + &a1d * DT;
+    phi.view_mut((0, d * n), (n, n)).copy_from(&last);
+    for i in 1..l {
+        phi.view_mut((i * n, (i - 1) * n), (n, n))
+            .copy_from(&DMatrix::identity(n, n));
+    }
+    let mut q = DMatrix::zeros(nl, nl);
+    let g = DMatrix::from_column_slice(2, 2, c.g.as_slice());
+    q.view_mut((0, 0), (n, n))
+        .copy_from(&(&g * g.transpose() * DT));
+    let mut cc = DVector::zeros(nl);
+    cc.rows_mut(0, n)
+        .copy_from(&(DVector::from_column_slice(c.c0.as_slice()) * DT));
+    let mut h = DMatrix::zeros(1, nl);
+    h[(0, 0)] = 1.0;
+    let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
+    let p = prior();
+    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0[i] } else { p.m_hist[i % n] });
+    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0[(i % n, j % n)]);
+    let mut out = vec![];
+    for y in ys {
+        let sk = (&h * &s * h.transpose())[(0, 0)] + r;
+        let k = &s * h.transpose() / sk;
+        let nu = y[0] - (&h * &x)[(0, 0)];
+        x += &k * nu;
+        s = &s - &k * &h * &s;
+        x = &phi * &x + &cc;
+        s = &phi * &s * phi.transpose() + &q;
+        out.push((
+            x.rows(0, n).into_owned(),
+            s.view((0, 0), (n, n)).into_owned(),
+        ));
+    }
+    out
+}
+
+#[test]
+fn augmented_kf_matches_an_independent_dense_implementation() {
+    for d in [1usize, 3, 7] {
+        let model = linear(d as f64 * DT, true);
+        let ys = observations(&model, 300, 5);
+        let reference = dense_augmented_kf(&model, d, &ys);
+        let mut ekf = DelayEkf::new(model, &prior(), 0.0, DT).unwrap();
+        for (y, (x, s)) in ys.iter().zip(&reference) {
+            ekf.step(y).unwrap();
+            for i in 0..2 {
+                assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
+                for j in 0..2 {
+                    assert_relative_eq!(
+                        ekf.cov()[(i, j)],
+                        s[(i, j)],
+                        epsilon = 1e-10,
+                        max_relative = 1e-9
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn without_delayed_terms_the_augmented_kf_is_the_plain_kf() {
+    // d = 0 cannot be stated (h > 0 is a whole number of steps); with no delayed coupling
+    // the augmented filter's z_k marginal must be the plain KF whatever d is.
+    let model = linear(0.2, false);
+    let ys = observations(&model, 300, 8);
+    let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
+    let mut ekf = DelayEkf::new(model, &prior(), 0.0, DT).unwrap();
+    for (y, (x, s)) in ys.iter().zip(&plain) {
+        ekf.step(y).unwrap();
+        assert_relative_eq!(ekf.mean()[0], x[0], epsilon = 1e-10, max_relative = 1e-9);
+        assert_relative_eq!(
+            ekf.cov()[(1, 1)],
+            s[(1, 1)],
+            epsilon = 1e-10,
+            max_relative = 1e-9
+        );
+    }
+}
+
+#[test]
+fn particle_filter_approaches_the_kalman_estimate_as_particles_grow() {
+    let model = linear(0.1, true);
+    let ys = observations(&model, 200, 3);
+    let mut ekf = DelayEkf::new(model.clone(), &prior(), 0.0, DT).unwrap();
+    for y in &ys {
+        ekf.step(y).unwrap();
+    }
+    let err = |particles| {
+        let mut pf = ParticleFilter::new(model.clone(), &prior(), 0.0, DT, particles, 11).unwrap();
+        for y in &ys {
+            pf.step(y).unwrap();
+        }
+        (pf.mean() - ekf.mean()).norm()
+    };
+    let (e_small, e_large) = (err(100), err(20_000));
+    let sd = ekf.cov().trace().sqrt();
+    assert!(
+        e_large < 0.1 * sd,
+        "20,000 particles: error {e_large} vs posterior sd {sd}"
+    );
+    assert!(e_large < e_small, "no improvement: {e_small} -> {e_large}");
+}
+
+#[test]
+fn particle_filter_is_deterministic_whatever_the_thread_count() {
+    let model = linear(0.05, true);
+    let ys = observations(&model, 100, 2);
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut pf = ParticleFilter::new(model.clone(), &prior(), 0.0, DT, 3000, 42).unwrap();
+            ys.iter()
+                .map(|y| {
+                    pf.step(y).unwrap();
+                    (*pf.mean(), *pf.cov())
+                })
+                .collect::<Vec<_>>()
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a == b, "results differ between 1 and 2 threads");
+}
