@@ -37,7 +37,22 @@ pub enum Command {
     /// Draw the paper's figure layout from the CSV output of `simulate`.
     #[command(after_help = PLOT_HELP)]
     Plot(PlotArgs),
+    /// Monte Carlo comparison of estimators (the paper's filter, EKF, particle filter).
+    #[command(after_help = COMPARE_HELP)]
+    Compare(CompareArgs),
 }
+
+const COMPARE_HELP: &str = "\
+R independent truths and observation records (run r has seed splitmix64(seed + r)),
+every chosen estimator on the same records, parallel over runs. Filters:
+  paper  the paper's Theorem 1 filter (eqs (20)-(22) as SPEC.md reads them)
+  ekf    the delay-augmented EKF: exact Kalman filter of the discretised linear delay
+         system when there are no unknowns; memory (N (d+1))^2 doubles
+  pf     bootstrap particle filter with per-particle delay history (--particles)
+Reported per filter and component: RMSE over runs at --times and over the horizon,
+mean and spread of the final estimate, NEES (consistency of the reported variance;
+N for a consistent filter), the fraction of diverged runs, and the wall time per run.
+Output is deterministic for a given seed whatever the thread count, except wall times.";
 
 const SIMULATE_HELP: &str = "\
 Euler–Maruyama on t_k = t0 + k dt, k = 0..K, K = round(horizon/dt); the delay must be
@@ -100,6 +115,34 @@ pub struct ExtendArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `tdfilter compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The scenario (TOML), with a `[truth]` table.
+    pub scenario: PathBuf,
+    /// Number of independent runs.
+    #[arg(long, default_value_t = 100)]
+    pub runs: usize,
+    /// Comma-separated estimators: paper, ekf, pf.
+    #[arg(long, default_value = "paper,ekf,pf")]
+    pub filters: String,
+    /// Particles of the particle filter.
+    #[arg(long, default_value_t = 1000)]
+    pub particles: usize,
+    /// Times at which to report the RMSE (default: t0 + h and the end).
+    #[arg(long, value_delimiter = ',')]
+    pub times: Vec<f64>,
+    /// Base seed (overrides `[run]` seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Summary CSV.
+    #[arg(short, long, value_name = "SUMMARY.csv")]
+    pub output: Option<PathBuf>,
+    /// SVG of the RMSE(t) of the (first) parameter estimate for each filter.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `tdfilter plot`.

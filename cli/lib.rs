@@ -6,6 +6,7 @@
 //! [`output`] and [`plot`].
 
 pub mod args;
+pub mod compare;
 pub mod csv;
 pub mod extend_cmd;
 pub mod filter_cmd;
@@ -26,6 +27,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Filter(a) => filter_cmd::run(&a),
         Command::Extend(a) => extend_cmd::run(&a),
         Command::Plot(a) => plot::run(&a),
+        Command::Compare(a) => compare::run(&a),
     }
 }
 

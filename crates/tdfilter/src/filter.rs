@@ -31,13 +31,24 @@ pub enum Variant {
     /// The paper's eqs (4)-(5) = (21)-(22), read as SPEC §2 fixes them. The default.
     #[default]
     Paper,
+    /// The Gaussian moment closure of SPEC §6 (not from the paper): see [`closure_rates`].
+    GaussianClosure,
 }
 
 impl Variant {
+    /// Every variant, the default first.
+    pub const ALL: &'static [Variant] = &[Variant::Paper, Variant::GaussianClosure];
+
+    /// The variant with this name (`"paper"`, ...).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|v| v.name() == name)
+    }
+
     /// The variant's name as used in scenario files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Variant::Paper => "paper",
+            Variant::GaussianClosure => "gaussian-closure",
         }
     }
 }
@@ -259,18 +270,19 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         let drift = self.model.drift(frame, m, md) + self.model.a2().contract(ptd);
         let m_next = m + drift * dt + w * innovation;
 
-        let (dp, dptd) = match self.variant {
-            Variant::Paper => {
-                let delayed = if k >= d {
-                    let mdd = history.m(2 * d).ok_or_else(missing)?;
-                    let pd = history.p(d).ok_or_else(missing)?;
-                    Some((mdd, pd))
-                } else {
-                    None
-                };
-                paper_rates(&self.model, frame, md, p, ptd, &l, &w, delayed)
-            }
+        // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
+        let delayed = if k >= d {
+            let mdd = history.m(2 * d).ok_or_else(missing)?;
+            let pd = history.p(d).ok_or_else(missing)?;
+            Some((mdd, pd))
+        } else {
+            None
         };
+        let rates: RatesFn<N, M, C> = match self.variant {
+            Variant::Paper => paper_rates,
+            Variant::GaussianClosure => closure_rates,
+        };
+        let (dp, dptd) = rates(&self.model, frame, Rates { m, md, p, ptd, l: &l, w: &w, delayed });
         let p_next = symmetrize(p + dp * dt);
         let ptd_next = match dptd {
             Some(rate) => ptd + rate * dt,
@@ -301,23 +313,36 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
     }
 }
 
-/// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
+/// What a variant's right-hand sides read at step `k`.
 ///
 /// `l = P Aᵀ` and `w = P Aᵀ R⁻¹` are shared with the mean equation, so that
-/// `P S P = w lᵀ` and `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` cost `O(N² M)`.
-/// `delayed` is `(m_{k-2d}, P_{k-d})`, present when `P(t,t-h)` is integrated.
-#[allow(clippy::too_many_arguments)]
+/// `P S P = w lᵀ` costs `O(N² M)`. `delayed` is `(m_{k-2d}, P_{k-d})`, present when
+/// `P(t,t-h)` is integrated (`k >= d`).
+#[derive(Clone, Copy)]
+struct Rates<'a, const N: usize, const M: usize> {
+    m: &'a Vector<N>,
+    md: &'a Vector<N>,
+    p: &'a Matrix<N, N>,
+    ptd: &'a Matrix<N, N>,
+    l: &'a Matrix<N, M>,
+    w: &'a Matrix<N, M>,
+    delayed: Option<(&'a Vector<N>, &'a Matrix<N, N>)>,
+}
+
+/// The rates `(dP/dt, dPtd/dt)` of a variant; `dPtd` is `None` while `Ptd` is given.
+type RatesFn<const N: usize, const M: usize, C> =
+    fn(&DelayModel<N, M, C>, &Frame<N, M>, Rates<'_, N, M>) -> (Matrix<N, N>, Option<Matrix<N, N>>);
+
+/// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
+///
+/// `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` with `K = A(t)ᵀ R(t)⁻¹ C(t) R(t-h)⁻¹ A(t-h)`.
 #[inline]
 fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
     model: &DelayModel<N, M, C>,
     frame: &Frame<N, M>,
-    md: &Vector<N>,
-    p: &Matrix<N, N>,
-    ptd: &Matrix<N, N>,
-    l: &Matrix<N, M>,
-    w: &Matrix<N, M>,
-    delayed: Option<(&Vector<N>, &Matrix<N, N>)>,
+    r: Rates<'_, N, M>,
 ) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
+    let Rates { md, p, ptd, l, w, delayed, .. } = r;
     let a2 = model.a2();
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
     let j = frame.a1 + a2.dot_delayed(md) * 2.0;
@@ -328,6 +353,68 @@ fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
         let ld = pd * frame.obs_a_delayed.transpose(); // Pd A(t-h)ᵀ
         let u = l * frame.r_cross * ld.transpose(); //    P K Pd
         j * ptd + ptd * jdd.transpose() + frame.q_cross - (u + u.transpose()) * 0.5
+    });
+    (dp, dptd)
+}
+
+/// The Gaussian moment closure (SPEC §6; **not** the paper's equations), variant
+/// `"gaussian-closure"`.
+///
+/// # Derivation
+///
+/// Write the error `e = z - m`, `ed = z(t-h) - m(t-h)`. Expanding the drift of eq. (1)
+/// about the estimates, `f(z, zd) - E[f | F_t] = J0 e + J1 ed + (a2 ⊗ (e, ed) - a2 : Ptd)`,
+/// with the Jacobians at the estimate
+///
+/// ```text
+/// J0  = a1 + (a2 · md)         ∂f/∂z(t)        (a2 · v)_ij = Σ_k a2[i][j][k] v_k
+/// J1  = a1d + (a2 ∘ m)         ∂f/∂z(t-h)      (a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j
+/// J0d = a1(t-h) + (a2 · mdd)   ∂f/∂z at time t-h
+/// ```
+///
+/// Under the paper's own assumptions — the errors are conditionally Gaussian, so third
+/// central moments vanish and the quadratic remainder contributes nothing to second
+/// moments; `m(t-h)` is the filtered estimate at `t-h`; `E[ed edᵀ | F_t] ≈ P(t-h)` —
+/// Itô's formula for `E[e eᵀ]` and `E[e(t) e(t-h)ᵀ]` with the Kalman gain `P Aᵀ R⁻¹`
+/// acting on `e(t)` (and `P(t-h) A(t-h)ᵀ R(t-h)⁻¹` on `e(t-h)`) gives
+///
+/// ```text
+/// dP   = [ J0 P + P J0ᵀ + J1 Ptdᵀ + Ptd J1ᵀ + Q - P S P ] dt
+/// dPtd = [ J0 Ptd + J1 Pd + Ptd J0dᵀ - P S Ptd - Ptd S(t-h) Pd ] dt      (t >= t0 + h)
+/// ```
+///
+/// The mean equation is the paper's (3)/(20), shared. Compared with the paper: no factor
+/// 2 in front of `a2 · md`, and `P(t,t-h)` feeds `dP` through `J1`, with `P(t,t-h)`
+/// driven by the cross terms the closure produces.
+///
+/// # What it drops
+///
+/// * `P(t, t-2h) J1(t-h)ᵀ` in `dPtd` (the covariance two delays apart);
+/// * the correlation of `e(t)` with the noise increments at `t-h`.
+///
+/// # What it reduces to
+///
+/// With `a1d = 0` and `a2 = 0`: `J0 = a1`, `J1 = 0`, and `dP` is the Kalman–Bucy Riccati
+/// equation (tested in `tests/kalman_bucy.rs`).
+#[inline]
+fn closure_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
+    model: &DelayModel<N, M, C>,
+    frame: &Frame<N, M>,
+    r: Rates<'_, N, M>,
+) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
+    let Rates { m, md, p, ptd, l, w, delayed } = r;
+    let a2 = model.a2();
+    let j0 = frame.a1 + a2.dot_delayed(md);
+    let j1 = frame.a1d + a2.dot_current(m);
+    let j0p = j0 * p;
+    let j1x = j1 * ptd.transpose();
+    let dp = j0p + j0p.transpose() + j1x + j1x.transpose() + frame.q - w * l.transpose();
+    let dptd = delayed.map(|(mdd, pd)| {
+        let j0d = frame.a1_delayed + a2.dot_delayed(mdd);
+        let psx = w * (frame.obs_a * ptd); //                        P S Ptd
+        let ld = pd * frame.obs_a_delayed.transpose(); //            Pd A(t-h)ᵀ
+        let xsd = ptd * frame.obs_a_delayed.transpose() * frame.r_inv_delayed * ld.transpose(); // Ptd S(t-h) Pd
+        j0 * ptd + j1 * pd + ptd * j0d.transpose() - psx - xsd
     });
     (dp, dptd)
 }

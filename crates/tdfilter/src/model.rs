@@ -293,6 +293,8 @@ pub struct Frame<const N: usize, const M: usize> {
     pub obs_a_delayed: Matrix<M, N>,
     /// `R(t)^{-1}`, `R = B Bᵀ`.
     pub r_inv: Matrix<M, M>,
+    /// `R(t-h)^{-1}`.
+    pub r_inv_delayed: Matrix<M, M>,
     /// `R(t)^{-1} C(t) R(t-h)^{-1}`, `C(t) = B(t) B(t-h)ᵀ` (SPEC §2 reading of the garbled (5)/(22)).
     pub r_cross: Matrix<M, M>,
 }
@@ -322,6 +324,7 @@ impl<const N: usize, const M: usize> Frame<N, M> {
             obs_a: c.obs_a(t),
             obs_a_delayed: c.obs_a(td),
             r_inv,
+            r_inv_delayed: rd_inv,
             r_cross: r_inv * cross * rd_inv,
         })
     }

@@ -142,12 +142,15 @@ pub enum VariantName {
     /// The paper's equations (default).
     #[default]
     Paper,
+    /// The Gaussian moment closure of SPEC §6.
+    GaussianClosure,
 }
 
 impl From<VariantName> for Variant {
     fn from(v: VariantName) -> Self {
         match v {
             VariantName::Paper => Variant::Paper,
+            VariantName::GaussianClosure => Variant::GaussianClosure,
         }
     }
 }

@@ -7,7 +7,7 @@ use approx::assert_relative_eq;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
-use tdfilter::{Bilinear, Constant, DelayModel, Filter, Matrix, Prior, Vector};
+use tdfilter::{Bilinear, Constant, DelayModel, Filter, Matrix, Prior, Variant, Vector};
 
 /// Independent Euler–Kalman–Bucy: m += (c0 + F m) dt + P Hᵀ R⁻¹ (y dt - (h0 + H m) dt);
 /// P += (F P + P Fᵀ + Q - P Hᵀ R⁻¹ H P) dt.
@@ -33,7 +33,7 @@ fn euler_kalman_bucy(
     *p = p_new;
 }
 
-fn run_case(seed: u64) {
+fn run_case(seed: u64, variant: Variant) {
     const N: usize = 3;
     const M: usize = 2;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -61,7 +61,7 @@ fn run_case(seed: u64) {
     let dt = 1e-3;
     let model = DelayModel::new(coefficients, Bilinear::new(vec![]).unwrap(), 0.05, 0.0).unwrap();
     let prior = Prior::new(m0, m0, p0, p0 * 0.3).unwrap();
-    let mut filter = Filter::new(model, &prior, 0.0, dt).unwrap();
+    let mut filter = Filter::with_variant(model, &prior, 0.0, dt, variant).unwrap();
 
     let dyn_ = |x: &[f64], r, c| DMatrix::from_column_slice(r, c, x);
     let (fd, qd, hd) = (
@@ -126,6 +126,11 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
     #[test]
     fn no_delay_no_bilinear_is_kalman_bucy(seed in any::<u64>()) {
-        run_case(seed);
+        run_case(seed, Variant::Paper);
+    }
+
+    #[test]
+    fn gaussian_closure_also_reduces_to_kalman_bucy(seed in any::<u64>()) {
+        run_case(seed, Variant::GaussianClosure);
     }
 }

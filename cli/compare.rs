@@ -1,0 +1,369 @@
+//! `tdfilter compare`: Monte Carlo comparison of estimators on the same records.
+//!
+//! Run `r` simulates an independent truth and observation record with the seed
+//! `splitmix64(scenario seed + r)`; every chosen estimator filters that same record.
+//! Runs execute in parallel (rayon) and are combined in run order, so the output is
+//! the same for a given seed whatever the thread count — except the measured wall
+//! times.
+
+use crate::args::CompareArgs;
+use crate::csv::{write_header, write_row};
+use crate::output::Output;
+use anyhow::{Context, Result, anyhow, bail};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::time::Instant;
+use tdfilter::Variant;
+use tdfilter::dims::{Estimator, runtime_estimator, runtime_simulator};
+use tdfilter::scenario::Validated;
+
+/// Number of points of the RMSE(t) curves.
+const CURVE_POINTS: usize = 200;
+
+/// splitmix64: the seed of run `r`.
+pub fn run_seed(seed: u64, r: u64) -> u64 {
+    let mut z = seed.wrapping_add(r.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// An estimator named on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// Its name as given.
+    pub name: String,
+    kind: Kind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Filter(Variant),
+    Ekf,
+    Pf,
+}
+
+/// Parse `paper,ekf,pf`.
+pub fn parse_filters(list: &str) -> Result<Vec<Choice>> {
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let kind = match name {
+            "ekf" => Kind::Ekf,
+            "pf" => Kind::Pf,
+            other => Kind::Filter(
+                Variant::from_name(other)
+                    .ok_or_else(|| anyhow!("unknown filter `{other}`: expected paper, {}ekf or pf", variant_list()))?,
+            ),
+        };
+        out.push(Choice { name: name.to_owned(), kind });
+    }
+    if out.is_empty() {
+        bail!("--filters: name at least one filter");
+    }
+    Ok(out)
+}
+
+fn variant_list() -> String {
+    Variant::ALL.iter().filter(|v| **v != Variant::Paper).map(|v| format!("{}, ", v.name())).collect()
+}
+
+/// What one estimator did on one run.
+#[derive(Debug, Clone, Default)]
+struct RunResult {
+    diverged: bool,
+    /// Squared error per curve point and component.
+    sq: Vec<Vec<f64>>,
+    /// Sum over all steps of the squared error per component.
+    sq_sum: Vec<f64>,
+    steps: usize,
+    final_m: Vec<f64>,
+    /// NEES at the curve points (NaN where P is not positive definite).
+    nees: Vec<f64>,
+    seconds: f64,
+}
+
+fn nees(e: &[f64], p: &[f64]) -> f64 {
+    let n = e.len();
+    let pm = nalgebra::DMatrix::from_column_slice(n, n, p);
+    match pm.cholesky() {
+        Some(c) => {
+            let ev = nalgebra::DVector::from_column_slice(e);
+            let x = c.solve(&ev);
+            ev.dot(&x)
+        }
+        None => f64::NAN,
+    }
+}
+
+struct Record {
+    z: Vec<f64>,
+    y: Vec<f64>,
+}
+
+fn simulate(v: &Validated, seed: u64) -> Result<Record> {
+    let truth = v.truth.as_ref().ok_or_else(|| anyhow!("compare needs a [truth] table"))?;
+    let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
+    let mut sim = runtime_simulator(&v.model, &truth.truth, v.run.t0, v.run.dt, seed)?;
+    let mut rec = Record { z: vec![0.0; (steps + 1) * n], y: vec![0.0; (steps + 1) * m] };
+    for k in 0..=steps {
+        sim.step(&mut rec.z[k * n..(k + 1) * n], &mut rec.y[k * m..(k + 1) * m])?;
+    }
+    Ok(rec)
+}
+
+fn estimate(v: &Validated, rec: &Record, choice: &Choice, particles: usize, seed: u64, points: &[usize]) -> RunResult {
+    let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
+    let kind = match choice.kind {
+        Kind::Filter(variant) => Estimator::Filter(variant),
+        Kind::Ekf => Estimator::Ekf,
+        Kind::Pf => Estimator::ParticleFilter { particles, seed: seed ^ 0x5EED },
+    };
+    let start = Instant::now();
+    let mut out = RunResult { sq_sum: vec![0.0; n], ..Default::default() };
+    let Ok(mut f) = runtime_estimator(&v.model, &v.prior, v.run.t0, v.run.dt, kind) else {
+        out.diverged = true;
+        return out;
+    };
+    let mut next_point = 0;
+    for k in 0..=steps {
+        let z = &rec.z[k * n..(k + 1) * n];
+        let e: Vec<f64> = z.iter().zip(f.m()).map(|(a, b)| a - b).collect();
+        for (s, ei) in out.sq_sum.iter_mut().zip(&e) {
+            *s += ei * ei;
+        }
+        if next_point < points.len() && points[next_point] == k {
+            out.sq.push(e.iter().map(|v| v * v).collect());
+            out.nees.push(nees(&e, f.p()));
+            next_point += 1;
+        }
+        if k == steps {
+            out.final_m = f.m().to_vec();
+            break;
+        }
+        if f.step(&rec.y[k * m..(k + 1) * m]).is_err() {
+            out.diverged = true;
+            break;
+        }
+    }
+    out.steps = steps + 1;
+    out.seconds = start.elapsed().as_secs_f64();
+    out
+}
+
+/// Per-estimator summary over the runs that did not diverge.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Estimator name.
+    pub name: String,
+    /// Runs that did not diverge.
+    pub ok_runs: usize,
+    /// Fraction of runs that diverged.
+    pub diverged: f64,
+    /// RMSE at the curve points, per component.
+    pub rmse_t: Vec<Vec<f64>>,
+    /// RMSE over all steps and runs, per component.
+    pub rmse_horizon: Vec<f64>,
+    /// Mean and standard deviation of the final estimate, per component.
+    pub final_mean: Vec<f64>,
+    /// Standard deviation of the final estimate over runs.
+    pub final_sd: Vec<f64>,
+    /// Mean NEES at the final time (runs with positive definite P).
+    pub nees_final: f64,
+    /// Mean NEES over the curve points.
+    pub nees_mean: f64,
+    /// Runs whose final P was not positive definite.
+    pub not_pd_final: usize,
+    /// Mean wall time per run, seconds.
+    pub seconds: f64,
+}
+
+fn summarise(name: &str, results: &[RunResult], n: usize, points: usize) -> Summary {
+    let ok: Vec<&RunResult> = results.iter().filter(|r| !r.diverged).collect();
+    let cnt = ok.len().max(1) as f64;
+    let rmse_t = (0..points)
+        .map(|p| (0..n).map(|i| (ok.iter().map(|r| r.sq[p][i]).sum::<f64>() / cnt).sqrt()).collect())
+        .collect();
+    let rmse_horizon = (0..n)
+        .map(|i| (ok.iter().map(|r| r.sq_sum[i] / r.steps as f64).sum::<f64>() / cnt).sqrt())
+        .collect();
+    let final_mean: Vec<f64> = (0..n).map(|i| ok.iter().map(|r| r.final_m[i]).sum::<f64>() / cnt).collect();
+    let final_sd = (0..n)
+        .map(|i| (ok.iter().map(|r| (r.final_m[i] - final_mean[i]).powi(2)).sum::<f64>() / (cnt - 1.0).max(1.0)).sqrt())
+        .collect();
+    let finals: Vec<f64> = ok.iter().filter_map(|r| r.nees.last().copied()).filter(|v| v.is_finite()).collect();
+    let all: Vec<f64> = ok.iter().flat_map(|r| r.nees.iter().copied()).filter(|v| v.is_finite()).collect();
+    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    Summary {
+        name: name.to_owned(),
+        ok_runs: ok.len(),
+        diverged: (results.len() - ok.len()) as f64 / results.len().max(1) as f64,
+        rmse_t,
+        rmse_horizon,
+        final_mean,
+        final_sd,
+        nees_final: mean(&finals),
+        nees_mean: mean(&all),
+        not_pd_final: ok.len() - finals.len(),
+        seconds: results.iter().map(|r| r.seconds).sum::<f64>() / results.len().max(1) as f64,
+    }
+}
+
+/// Run the command.
+pub fn run(args: &CompareArgs) -> Result<()> {
+    let v = crate::load_scenario(&args.scenario)?;
+    let file = args.scenario.display().to_string();
+    if v.truth.is_none() {
+        bail!("{file}: compare needs a [truth] table");
+    }
+    if args.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    let choices = parse_filters(&args.filters)?;
+    let seed = args.seed.unwrap_or(v.run.seed);
+    let steps = v.run.steps;
+    let stride = steps.div_ceil(CURVE_POINTS).max(1);
+    let mut points: Vec<usize> = (0..=steps).step_by(stride).collect();
+    if points.last() != Some(&steps) {
+        points.push(steps);
+    }
+    let end = v.run.t0 + steps as f64 * v.run.dt;
+    let times = if args.times.is_empty() {
+        let h = v.run.t0 + v.model.delay;
+        if h < end { vec![h, end] } else { vec![end] }
+    } else {
+        args.times.clone()
+    };
+    let at: Vec<usize> = times
+        .iter()
+        .map(|t| {
+            let k = ((t - v.run.t0) / v.run.dt).round();
+            if !(0.0..=steps as f64).contains(&k) {
+                bail!("--times: t = {t} is outside [t0, t0 + horizon]");
+            }
+            // the nearest curve point
+            let k = k as usize;
+            Ok(points.iter().enumerate().min_by_key(|(_, p)| p.abs_diff(k)).map_or(0, |(i, _)| i))
+        })
+        .collect::<Result<_>>()?;
+
+    let bar = indicatif::ProgressBar::new(args.runs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs ({eta} left)")
+            .map_err(|e| anyhow!("{e}"))?,
+    );
+    let wall = Instant::now();
+    let per_run: Vec<Result<Vec<RunResult>>> = (0..args.runs as u64)
+        .into_par_iter()
+        .map(|r| {
+            let s = run_seed(seed, r);
+            let rec = simulate(&v, s).with_context(|| format!("run {r} (seed {s}): the simulation failed"))?;
+            let res = choices.iter().map(|c| estimate(&v, &rec, c, args.particles, s, &points)).collect();
+            bar.inc(1);
+            Ok(res)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let per_run: Vec<Vec<RunResult>> = per_run.into_iter().collect::<Result<_>>()?;
+    let total = wall.elapsed().as_secs_f64();
+
+    let n = v.model.dim();
+    let names = v.model.state_names();
+    let summaries: Vec<Summary> = choices
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let results: Vec<RunResult> = per_run.iter().map(|r| r[i].clone()).collect();
+            summarise(&c.name, &results, n, points.len())
+        })
+        .collect();
+    let times: Vec<f64> = at.iter().map(|&i| v.run.t0 + points[i] as f64 * v.run.dt).collect();
+
+    print!("{}", report(&file, &v, args, seed, &names, &summaries, &times, &at, total));
+    if let Some(path) = &args.output {
+        let mut out = Output::create(Some(path))?;
+        let mut header: Vec<String> = ["filter", "component"].iter().map(|s| s.to_string()).collect();
+        header.extend(times.iter().map(|t| format!("rmse_t={t}")));
+        header.extend(
+            ["rmse_horizon", "final_mean", "final_sd", "nees_final", "nees_mean", "diverged_fraction", "seconds_per_run"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        write_header(out.writer(), &header)?;
+        for s in &summaries {
+            for (i, name) in names.iter().enumerate() {
+                write!(out.writer(), "{},{},", s.name, name)?;
+                let mut row: Vec<f64> = at.iter().map(|&p| s.rmse_t[p][i]).collect();
+                row.extend([s.rmse_horizon[i], s.final_mean[i], s.final_sd[i], s.nees_final, s.nees_mean, s.diverged, s.seconds]);
+                write_row(out.writer(), &row)?;
+            }
+        }
+        out.finish()?;
+    }
+    if let Some(path) = &args.plot {
+        let first_param = v.model.n.min(n - 1);
+        let curves: Vec<(String, Vec<f64>)> =
+            summaries.iter().map(|s| (s.name.clone(), s.rmse_t.iter().map(|r| r[first_param]).collect())).collect();
+        let t: Vec<f64> = points.iter().map(|&k| v.run.t0 + k as f64 * v.run.dt).collect();
+        let what = &names[first_param];
+        crate::plot::draw_curves(
+            path,
+            &format!("RMSE of {what} over {} runs ({file})", args.runs),
+            &format!("RMSE({what})"),
+            &t,
+            &curves,
+        )?;
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn report(
+    file: &str,
+    v: &Validated,
+    args: &CompareArgs,
+    seed: u64,
+    names: &[String],
+    summaries: &[Summary],
+    times: &[f64],
+    at: &[usize],
+    total: f64,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{file}: {} runs x {} steps (dt = {}, d = {}), seed {seed}, {} particles for pf; wall {total:.2} s",
+        args.runs, v.run.steps, v.run.dt, v.run.delay_steps, args.particles
+    );
+    let truth = v.truth.as_ref().map(|t| t.parameters.clone()).unwrap_or_default();
+    for (p, val) in v.model.parameters.iter().zip(&truth) {
+        let _ = writeln!(s, "  true {p} = {val}");
+    }
+    for sm in summaries {
+        let _ = writeln!(
+            s,
+            "\n[{}] diverged {:.0}% | NEES final {:.3} (N = {}), mean {:.3}; final P not PD in {} runs | {:.4} s/run",
+            sm.name,
+            100.0 * sm.diverged,
+            sm.nees_final,
+            names.len(),
+            sm.nees_mean,
+            sm.not_pd_final,
+            sm.seconds
+        );
+        let mut head = format!("  {:<10}", "component");
+        for t in times {
+            let _ = write!(head, " {:>12}", format!("rmse t={t}"));
+        }
+        let _ = write!(head, " {:>12} {:>12} {:>12}", "rmse all", "final mean", "final sd");
+        let _ = writeln!(s, "{head}");
+        for (i, name) in names.iter().enumerate() {
+            let mut line = format!("  {name:<10}");
+            for &p in at {
+                let _ = write!(line, " {:>12.5}", sm.rmse_t[p][i]);
+            }
+            let _ = write!(line, " {:>12.5} {:>12.5} {:>12.5}", sm.rmse_horizon[i], sm.final_mean[i], sm.final_sd[i]);
+            let _ = writeln!(s, "{line}");
+        }
+    }
+    s
+}
