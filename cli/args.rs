@@ -89,9 +89,17 @@ pub struct SimulateArgs {
     /// Seed of the simulation (overrides `[run]` seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Filter variant, overriding `[filter] variant`: paper (default), gaussian-closure,
+    /// or the hypothesis paper-held-ptd.
+    #[arg(long, value_name = "NAME")]
+    pub variant: Option<String>,
     /// Also draw the paper's figure layout to this SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
+    /// Append the covariance diagnostics as columns: `ptd_bound_ratio`
+    /// (max |Ptd_ij| / sqrt(P_ii(t) P_jj(t-h)); above 1 violates the bound) and `min_eig_p`.
+    #[arg(long)]
+    pub diagnostics: bool,
 }
 
 /// `tdfilter filter`.
@@ -102,6 +110,10 @@ pub struct FilterArgs {
     /// Observations: CSV with columns t, y1..ym.
     #[arg(long, value_name = "OBS.csv")]
     pub observations: PathBuf,
+    /// Filter variant, overriding `[filter] variant`: paper (default), gaussian-closure,
+    /// or the hypothesis paper-held-ptd.
+    #[arg(long, value_name = "NAME")]
+    pub variant: Option<String>,
     /// Output CSV (default: standard output).
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,

@@ -4,7 +4,8 @@
 //! `splitmix64(scenario seed + r)`; every chosen estimator filters that same record.
 //! Runs execute in parallel (rayon) and are combined in run order, so the output is
 //! the same for a given seed whatever the thread count — except the measured wall
-//! times.
+//! times. NEES and the covariance diagnostics are evaluated at the 200 report times
+//! (not every step), so that the measured time per run is the estimator's own.
 
 use crate::args::CompareArgs;
 use crate::csv::{write_header, write_row};
@@ -14,6 +15,7 @@ use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::time::Instant;
 use tdfilter::Variant;
+use tdfilter::diagnostics::{Worst, covariance_diagnostics};
 use tdfilter::dims::{Estimator, runtime_estimator, runtime_simulator};
 use tdfilter::scenario::Validated;
 
@@ -50,12 +52,17 @@ pub fn parse_filters(list: &str) -> Result<Vec<Choice>> {
         let kind = match name {
             "ekf" => Kind::Ekf,
             "pf" => Kind::Pf,
-            other => Kind::Filter(
-                Variant::from_name(other)
-                    .ok_or_else(|| anyhow!("unknown filter `{other}`: expected paper, {}ekf or pf", variant_list()))?,
-            ),
+            other => Kind::Filter(Variant::from_name(other).ok_or_else(|| {
+                anyhow!(
+                    "unknown filter `{other}`: expected paper, {}ekf or pf",
+                    variant_list()
+                )
+            })?),
         };
-        out.push(Choice { name: name.to_owned(), kind });
+        out.push(Choice {
+            name: name.to_owned(),
+            kind,
+        });
     }
     if out.is_empty() {
         bail!("--filters: name at least one filter");
@@ -64,7 +71,11 @@ pub fn parse_filters(list: &str) -> Result<Vec<Choice>> {
 }
 
 fn variant_list() -> String {
-    Variant::ALL.iter().filter(|v| **v != Variant::Paper).map(|v| format!("{}, ", v.name())).collect()
+    Variant::ALL
+        .iter()
+        .filter(|v| **v != Variant::Paper)
+        .map(|v| format!("{}, ", v.name()))
+        .collect()
 }
 
 /// What one estimator did on one run.
@@ -80,6 +91,7 @@ struct RunResult {
     /// NEES at the curve points (NaN where P is not positive definite).
     nees: Vec<f64>,
     seconds: f64,
+    worst: Worst,
 }
 
 fn nees(e: &[f64], p: &[f64]) -> f64 {
@@ -101,25 +113,47 @@ struct Record {
 }
 
 fn simulate(v: &Validated, seed: u64) -> Result<Record> {
-    let truth = v.truth.as_ref().ok_or_else(|| anyhow!("compare needs a [truth] table"))?;
+    let truth = v
+        .truth
+        .as_ref()
+        .ok_or_else(|| anyhow!("compare needs a [truth] table"))?;
     let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
     let mut sim = runtime_simulator(&v.model, &truth.truth, v.run.t0, v.run.dt, seed)?;
-    let mut rec = Record { z: vec![0.0; (steps + 1) * n], y: vec![0.0; (steps + 1) * m] };
+    let mut rec = Record {
+        z: vec![0.0; (steps + 1) * n],
+        y: vec![0.0; (steps + 1) * m],
+    };
     for k in 0..=steps {
-        sim.step(&mut rec.z[k * n..(k + 1) * n], &mut rec.y[k * m..(k + 1) * m])?;
+        sim.step(
+            &mut rec.z[k * n..(k + 1) * n],
+            &mut rec.y[k * m..(k + 1) * m],
+        )?;
     }
     Ok(rec)
 }
 
-fn estimate(v: &Validated, rec: &Record, choice: &Choice, particles: usize, seed: u64, points: &[usize]) -> RunResult {
+fn estimate(
+    v: &Validated,
+    rec: &Record,
+    choice: &Choice,
+    particles: usize,
+    seed: u64,
+    points: &[usize],
+) -> RunResult {
     let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
     let kind = match choice.kind {
         Kind::Filter(variant) => Estimator::Filter(variant),
         Kind::Ekf => Estimator::Ekf,
-        Kind::Pf => Estimator::ParticleFilter { particles, seed: seed ^ 0x5EED },
+        Kind::Pf => Estimator::ParticleFilter {
+            particles,
+            seed: seed ^ 0x5EED,
+        },
     };
     let start = Instant::now();
-    let mut out = RunResult { sq_sum: vec![0.0; n], ..Default::default() };
+    let mut out = RunResult {
+        sq_sum: vec![0.0; n],
+        ..Default::default()
+    };
     let Ok(mut f) = runtime_estimator(&v.model, &v.prior, v.run.t0, v.run.dt, kind) else {
         out.diverged = true;
         return out;
@@ -134,6 +168,12 @@ fn estimate(v: &Validated, rec: &Record, choice: &Choice, particles: usize, seed
         if next_point < points.len() && points[next_point] == k {
             out.sq.push(e.iter().map(|v| v * v).collect());
             out.nees.push(nees(&e, f.p()));
+            // Diagnostics at the report times only: an eigendecomposition per step would
+            // dominate the measured time of the fast filters.
+            out.worst.add(
+                f.t(),
+                &covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed()),
+            );
             next_point += 1;
         }
         if k == steps {
@@ -175,24 +215,56 @@ pub struct Summary {
     pub not_pd_final: usize,
     /// Mean wall time per run, seconds.
     pub seconds: f64,
+    /// Median over runs of the worst `|Ptd_ij| / sqrt(P_ii P_jj(t-h))` (NaN without `Ptd`).
+    pub ptd_ratio_median: f64,
+    /// Fraction of runs in which that ratio exceeded 1.
+    pub ptd_violated: f64,
+    /// The smallest eigenvalue of `P` over all runs and times.
+    pub min_eig_p: f64,
 }
 
 fn summarise(name: &str, results: &[RunResult], n: usize, points: usize) -> Summary {
     let ok: Vec<&RunResult> = results.iter().filter(|r| !r.diverged).collect();
     let cnt = ok.len().max(1) as f64;
     let rmse_t = (0..points)
-        .map(|p| (0..n).map(|i| (ok.iter().map(|r| r.sq[p][i]).sum::<f64>() / cnt).sqrt()).collect())
+        .map(|p| {
+            (0..n)
+                .map(|i| (ok.iter().map(|r| r.sq[p][i]).sum::<f64>() / cnt).sqrt())
+                .collect()
+        })
         .collect();
     let rmse_horizon = (0..n)
         .map(|i| (ok.iter().map(|r| r.sq_sum[i] / r.steps as f64).sum::<f64>() / cnt).sqrt())
         .collect();
-    let final_mean: Vec<f64> = (0..n).map(|i| ok.iter().map(|r| r.final_m[i]).sum::<f64>() / cnt).collect();
-    let final_sd = (0..n)
-        .map(|i| (ok.iter().map(|r| (r.final_m[i] - final_mean[i]).powi(2)).sum::<f64>() / (cnt - 1.0).max(1.0)).sqrt())
+    let final_mean: Vec<f64> = (0..n)
+        .map(|i| ok.iter().map(|r| r.final_m[i]).sum::<f64>() / cnt)
         .collect();
-    let finals: Vec<f64> = ok.iter().filter_map(|r| r.nees.last().copied()).filter(|v| v.is_finite()).collect();
-    let all: Vec<f64> = ok.iter().flat_map(|r| r.nees.iter().copied()).filter(|v| v.is_finite()).collect();
-    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let final_sd = (0..n)
+        .map(|i| {
+            (ok.iter()
+                .map(|r| (r.final_m[i] - final_mean[i]).powi(2))
+                .sum::<f64>()
+                / (cnt - 1.0).max(1.0))
+            .sqrt()
+        })
+        .collect();
+    let finals: Vec<f64> = ok
+        .iter()
+        .filter_map(|r| r.nees.last().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    let all: Vec<f64> = ok
+        .iter()
+        .flat_map(|r| r.nees.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
     Summary {
         name: name.to_owned(),
         ok_runs: ok.len(),
@@ -205,6 +277,35 @@ fn summarise(name: &str, results: &[RunResult], n: usize, points: usize) -> Summ
         nees_mean: mean(&all),
         not_pd_final: ok.len() - finals.len(),
         seconds: results.iter().map(|r| r.seconds).sum::<f64>() / results.len().max(1) as f64,
+        ptd_ratio_median: median(
+            results
+                .iter()
+                .map(|r| r.worst.ptd_bound_ratio.0)
+                .filter(|v| !v.is_nan())
+                .collect(),
+        ),
+        ptd_violated: results
+            .iter()
+            .filter(|r| r.worst.ptd_bound_ratio.0 > 1.0)
+            .count() as f64
+            / results.len().max(1) as f64,
+        min_eig_p: results
+            .iter()
+            .map(|r| r.worst.min_eig_p.0)
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[k]
+    } else {
+        0.5 * (v[k - 1] + v[k])
     }
 }
 
@@ -242,22 +343,32 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
             // the nearest curve point
             let k = k as usize;
-            Ok(points.iter().enumerate().min_by_key(|(_, p)| p.abs_diff(k)).map_or(0, |(i, _)| i))
+            Ok(points
+                .iter()
+                .enumerate()
+                .min_by_key(|(_, p)| p.abs_diff(k))
+                .map_or(0, |(i, _)| i))
         })
         .collect::<Result<_>>()?;
 
     let bar = indicatif::ProgressBar::new(args.runs as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs ({eta} left)")
-            .map_err(|e| anyhow!("{e}"))?,
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs ({eta} left)",
+        )
+        .map_err(|e| anyhow!("{e}"))?,
     );
     let wall = Instant::now();
     let per_run: Vec<Result<Vec<RunResult>>> = (0..args.runs as u64)
         .into_par_iter()
         .map(|r| {
             let s = run_seed(seed, r);
-            let rec = simulate(&v, s).with_context(|| format!("run {r} (seed {s}): the simulation failed"))?;
-            let res = choices.iter().map(|c| estimate(&v, &rec, c, args.particles, s, &points)).collect();
+            let rec = simulate(&v, s)
+                .with_context(|| format!("run {r} (seed {s}): the simulation failed"))?;
+            let res = choices
+                .iter()
+                .map(|c| estimate(&v, &rec, c, args.particles, s, &points))
+                .collect();
             bar.inc(1);
             Ok(res)
         })
@@ -276,24 +387,57 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             summarise(&c.name, &results, n, points.len())
         })
         .collect();
-    let times: Vec<f64> = at.iter().map(|&i| v.run.t0 + points[i] as f64 * v.run.dt).collect();
+    let times: Vec<f64> = at
+        .iter()
+        .map(|&i| v.run.t0 + points[i] as f64 * v.run.dt)
+        .collect();
 
-    print!("{}", report(&file, &v, args, seed, &names, &summaries, &times, &at, total));
+    print!(
+        "{}",
+        report(
+            &file, &v, args, seed, &names, &summaries, &times, &at, total
+        )
+    );
     if let Some(path) = &args.output {
         let mut out = Output::create(Some(path))?;
-        let mut header: Vec<String> = ["filter", "component"].iter().map(|s| s.to_string()).collect();
+        let mut header: Vec<String> = ["filter", "component"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         header.extend(times.iter().map(|t| format!("rmse_t={t}")));
         header.extend(
-            ["rmse_horizon", "final_mean", "final_sd", "nees_final", "nees_mean", "diverged_fraction", "seconds_per_run"]
-                .iter()
-                .map(|s| s.to_string()),
+            [
+                "rmse_horizon",
+                "final_mean",
+                "final_sd",
+                "nees_final",
+                "nees_mean",
+                "diverged_fraction",
+                "ptd_bound_ratio_median",
+                "ptd_bound_violated_fraction",
+                "min_eig_p",
+                "seconds_per_run",
+            ]
+            .iter()
+            .map(|s| s.to_string()),
         );
         write_header(out.writer(), &header)?;
         for s in &summaries {
             for (i, name) in names.iter().enumerate() {
                 write!(out.writer(), "{},{},", s.name, name)?;
                 let mut row: Vec<f64> = at.iter().map(|&p| s.rmse_t[p][i]).collect();
-                row.extend([s.rmse_horizon[i], s.final_mean[i], s.final_sd[i], s.nees_final, s.nees_mean, s.diverged, s.seconds]);
+                row.extend([
+                    s.rmse_horizon[i],
+                    s.final_mean[i],
+                    s.final_sd[i],
+                    s.nees_final,
+                    s.nees_mean,
+                    s.diverged,
+                    s.ptd_ratio_median,
+                    s.ptd_violated,
+                    s.min_eig_p,
+                    s.seconds,
+                ]);
                 write_row(out.writer(), &row)?;
             }
         }
@@ -301,9 +445,19 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     }
     if let Some(path) = &args.plot {
         let first_param = v.model.n.min(n - 1);
-        let curves: Vec<(String, Vec<f64>)> =
-            summaries.iter().map(|s| (s.name.clone(), s.rmse_t.iter().map(|r| r[first_param]).collect())).collect();
-        let t: Vec<f64> = points.iter().map(|&k| v.run.t0 + k as f64 * v.run.dt).collect();
+        let curves: Vec<(String, Vec<f64>)> = summaries
+            .iter()
+            .map(|s| {
+                (
+                    s.name.clone(),
+                    s.rmse_t.iter().map(|r| r[first_param]).collect(),
+                )
+            })
+            .collect();
+        let t: Vec<f64> = points
+            .iter()
+            .map(|&k| v.run.t0 + k as f64 * v.run.dt)
+            .collect();
         let what = &names[first_param];
         crate::plot::draw_curves(
             path,
@@ -334,7 +488,11 @@ fn report(
         "{file}: {} runs x {} steps (dt = {}, d = {}), seed {seed}, {} particles for pf; wall {total:.2} s",
         args.runs, v.run.steps, v.run.dt, v.run.delay_steps, args.particles
     );
-    let truth = v.truth.as_ref().map(|t| t.parameters.clone()).unwrap_or_default();
+    let truth = v
+        .truth
+        .as_ref()
+        .map(|t| t.parameters.clone())
+        .unwrap_or_default();
     for (p, val) in v.model.parameters.iter().zip(&truth) {
         let _ = writeln!(s, "  true {p} = {val}");
     }
@@ -350,18 +508,33 @@ fn report(
             sm.not_pd_final,
             sm.seconds
         );
+        let _ = writeln!(
+            s,
+            "  covariance: worst |Ptd_ij|/sqrt(P_ii P_jj(t-h)) median {:.3}, > 1 in {:.0}% of runs; min eigenvalue of P {:.4e}",
+            sm.ptd_ratio_median,
+            100.0 * sm.ptd_violated,
+            sm.min_eig_p
+        );
         let mut head = format!("  {:<10}", "component");
         for t in times {
             let _ = write!(head, " {:>12}", format!("rmse t={t}"));
         }
-        let _ = write!(head, " {:>12} {:>12} {:>12}", "rmse all", "final mean", "final sd");
+        let _ = write!(
+            head,
+            " {:>12} {:>12} {:>12}",
+            "rmse all", "final mean", "final sd"
+        );
         let _ = writeln!(s, "{head}");
         for (i, name) in names.iter().enumerate() {
             let mut line = format!("  {name:<10}");
             for &p in at {
                 let _ = write!(line, " {:>12.5}", sm.rmse_t[p][i]);
             }
-            let _ = write!(line, " {:>12.5} {:>12.5} {:>12.5}", sm.rmse_horizon[i], sm.final_mean[i], sm.final_sd[i]);
+            let _ = write!(
+                line,
+                " {:>12.5} {:>12.5} {:>12.5}",
+                sm.rmse_horizon[i], sm.final_mean[i], sm.final_sd[i]
+            );
             let _ = writeln!(s, "{line}");
         }
     }

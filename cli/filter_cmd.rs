@@ -78,8 +78,14 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     })?;
 
     // Pass 2: filter.
-    let mut filter = runtime_filter(&v.model, &v.prior, t0, dt, v.variant)
-        .with_context(|| format!("{}", args.scenario.display()))?;
+    let mut filter = runtime_filter(
+        &v.model,
+        &v.prior,
+        t0,
+        dt,
+        crate::variant(&v, args.variant.as_deref())?,
+    )
+    .with_context(|| format!("{}", args.scenario.display()))?;
     let mut out = Output::create(args.output.as_deref())?;
     let target = args
         .output

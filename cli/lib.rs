@@ -42,6 +42,20 @@ pub fn load_scenario(path: &Path) -> Result<Validated> {
         .with_context(|| format!("{}: invalid scenario", path.display()))
 }
 
+/// The variant named on the command line, or the scenario's.
+pub fn variant(v: &Validated, name: Option<&str>) -> Result<tdfilter::Variant> {
+    match name {
+        None => Ok(v.variant),
+        Some(n) => tdfilter::Variant::from_name(n).ok_or_else(|| {
+            let all: Vec<&str> = tdfilter::Variant::ALL.iter().map(|v| v.name()).collect();
+            anyhow::anyhow!(
+                "--variant: unknown variant `{n}` (expected one of {})",
+                all.join(", ")
+            )
+        }),
+    }
+}
+
 /// Column names of the extended state: `x1..xn` then the parameters.
 pub fn state_names(v: &Validated) -> Vec<String> {
     v.model.state_names()

@@ -319,12 +319,36 @@ pub fn draw(data: &PlotData, path: &Path) -> Result<()> {
 }
 
 /// Curves on one log-scale panel (RMSE(t) of several estimators), written atomically.
-pub fn draw_curves(path: &Path, title: &str, y_label: &str, t: &[f64], curves: &[(String, Vec<f64>)]) -> Result<()> {
-    let palette = [ESTIMATE, TRUTH, RGBColor(30, 140, 60), RGBColor(150, 80, 180), RGBColor(220, 140, 20)];
-    let positive = curves.iter().flat_map(|(_, c)| c.iter().copied()).filter(|v| v.is_finite() && *v > 0.0);
-    let (lo, hi) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    let (lo, hi) = if lo.is_finite() { (lo / 1.5, hi * 1.5) } else { (1e-3, 1.0) };
-    let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
+pub fn draw_curves(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    t: &[f64],
+    curves: &[(String, Vec<f64>)],
+) -> Result<()> {
+    let palette = [
+        ESTIMATE,
+        TRUTH,
+        RGBColor(30, 140, 60),
+        RGBColor(150, 80, 180),
+        RGBColor(220, 140, 20),
+    ];
+    let positive = curves
+        .iter()
+        .flat_map(|(_, c)| c.iter().copied())
+        .filter(|v| v.is_finite() && *v > 0.0);
+    let (lo, hi) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (lo, hi) = if lo.is_finite() {
+        (lo / 1.5, hi * 1.5)
+    } else {
+        (1e-3, 1.0)
+    };
+    let (t0, t1) = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(1.0),
+    );
     let err = |e: String| anyhow!("drawing the figure: {e}");
     let mut svg = String::new();
     {
@@ -348,12 +372,18 @@ pub fn draw_curves(path: &Path, title: &str, y_label: &str, t: &[f64], curves: &
             .map_err(|e| err(format!("{e:?}")))?;
         for (i, (name, c)) in curves.iter().enumerate() {
             let color = palette[i % palette.len()];
-            let pts = t.iter().copied().zip(c.iter().copied()).filter(|(_, v)| v.is_finite() && *v > 0.0);
+            let pts = t
+                .iter()
+                .copied()
+                .zip(c.iter().copied())
+                .filter(|(_, v)| v.is_finite() && *v > 0.0);
             chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(2)))
                 .map_err(|e| err(format!("{e:?}")))?
                 .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -366,6 +396,8 @@ pub fn draw_curves(path: &Path, title: &str, y_label: &str, t: &[f64], curves: &
         root.present().map_err(|e| err(format!("{e:?}")))?;
     }
     let mut out = Output::create(Some(path))?;
-    out.writer().write_all(svg.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))?;
+    out.writer()
+        .write_all(svg.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
     out.finish()
 }

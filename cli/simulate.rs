@@ -5,6 +5,7 @@ use crate::csv::{write_header, write_row};
 use crate::output::Output;
 use crate::plot::{Collector, draw};
 use anyhow::{Context, Result, anyhow};
+use tdfilter::diagnostics::covariance_diagnostics;
 use tdfilter::dims::{RuntimeFilter, runtime_filter, runtime_simulator};
 use tdfilter::scenario::Validated;
 
@@ -44,15 +45,25 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let seed = args.seed.unwrap_or(run.seed);
     let mut sim = runtime_simulator(&v.model, &truth.truth, run.t0, run.dt, seed)
         .with_context(|| format!("{file}"))?;
-    let mut filter = runtime_filter(&v.model, &v.prior, run.t0, run.dt, v.variant)
-        .with_context(|| format!("{file}"))?;
+    let mut filter = runtime_filter(
+        &v.model,
+        &v.prior,
+        run.t0,
+        run.dt,
+        crate::variant(&v, args.variant.as_deref())?,
+    )
+    .with_context(|| format!("{file}"))?;
 
     let mut out = Output::create(args.output.as_deref())?;
     let target = args
         .output
         .as_ref()
         .map_or("standard output".into(), |p| p.display().to_string());
-    write_header(out.writer(), &header(&v)).with_context(|| format!("{target}: cannot write"))?;
+    let mut names = header(&v);
+    if args.diagnostics {
+        names.extend(["ptd_bound_ratio".to_string(), "min_eig_p".to_string()]);
+    }
+    write_header(out.writer(), &names).with_context(|| format!("{target}: cannot write"))?;
     let (n, m) = (v.model.dim(), v.model.obs_dim());
     let (mut z, mut y) = (vec![0.0; n], vec![0.0; m]);
     let mut row = Vec::with_capacity(1 + 3 * n + m);
@@ -74,9 +85,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         row.extend_from_slice(&z);
         row.extend_from_slice(&y);
         push_estimates(&mut row, filter.as_ref());
+        if args.diagnostics {
+            let d = covariance_diagnostics(n, filter.p(), filter.ptd(), filter.p_delayed());
+            row.extend([d.ptd_bound_ratio, d.min_eig_p]);
+        }
         write_row(out.writer(), &row).with_context(|| format!("{target}: cannot write"))?;
         if let Some(c) = collector.as_mut() {
-            c.add(k, t, &z, filter.m(), &row[1 + n + m + n..]);
+            c.add(k, t, &z, filter.m(), &row[1 + n + m + n..1 + n + m + 2 * n]);
         }
         if k < run.steps
             && let Err(e) = filter.step(&y)

@@ -506,7 +506,14 @@ fn without_timing(csv: &str) -> String {
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let drop = header.iter().position(|h| *h == "seconds_per_run").unwrap();
     csv.lines()
-        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != drop).map(|(_, v)| v).collect::<Vec<_>>().join(","))
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| *i != drop)
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -514,28 +521,55 @@ fn without_timing(csv: &str) -> String {
 #[test]
 fn compare_is_deterministic_across_thread_counts() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(example("consistent-h1.toml")).unwrap().replace("horizon = 20.0", "horizon = 2.0");
+    let text = std::fs::read_to_string(example("consistent-h1.toml"))
+        .unwrap()
+        .replace("horizon = 20.0", "horizon = 2.0");
     let scenario = dir.path().join("short.toml");
     std::fs::write(&scenario, text).unwrap();
     let run_with = |threads: &str| {
         let out = dir.path().join(format!("summary-{threads}.csv"));
         let o = bin()
             .env("RAYON_NUM_THREADS", threads)
-            .args(["compare", scenario.to_str().unwrap(), "--runs", "6", "--particles", "300", "-o", out.to_str().unwrap()])
+            .args([
+                "compare",
+                scenario.to_str().unwrap(),
+                "--runs",
+                "6",
+                "--particles",
+                "300",
+                "-o",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
         std::fs::read_to_string(out).unwrap()
     };
     let (one, two) = (run_with("1"), run_with("2"));
-    assert!(one.starts_with("filter,component,rmse_t=1,rmse_t=2,rmse_horizon"), "{one}");
-    assert_eq!(one.lines().count(), 1 + 3 * 3, "three filters x three components");
+    assert!(
+        one.starts_with("filter,component,rmse_t=1,rmse_t=2,rmse_horizon"),
+        "{one}"
+    );
+    assert_eq!(
+        one.lines().count(),
+        1 + 3 * 3,
+        "three filters x three components"
+    );
     assert_eq!(without_timing(&one), without_timing(&two));
 }
 
 #[test]
 fn compare_rejects_unknown_filters() {
-    let o = run(&["compare", example("consistent-h1.toml").to_str().unwrap(), "--filters", "paper,kalman"]);
+    let o = run(&[
+        "compare",
+        example("consistent-h1.toml").to_str().unwrap(),
+        "--filters",
+        "paper,kalman",
+    ]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("unknown filter `kalman`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown filter `kalman`"),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -33,11 +33,19 @@ pub enum Variant {
     Paper,
     /// The Gaussian moment closure of SPEC §6 (not from the paper): see [`closure_rates`].
     GaussianClosure,
+    /// A *hypothesis* about the paper's own simulation, not a recommended filter: the
+    /// paper's (3)-(4) with `P(t,t-h)` held at its initial function `Rtd` for all `t`
+    /// (eq. (5) never integrated).
+    PaperHeldCrossCovariance,
 }
 
 impl Variant {
     /// Every variant, the default first.
-    pub const ALL: &'static [Variant] = &[Variant::Paper, Variant::GaussianClosure];
+    pub const ALL: &'static [Variant] = &[
+        Variant::Paper,
+        Variant::GaussianClosure,
+        Variant::PaperHeldCrossCovariance,
+    ];
 
     /// The variant with this name (`"paper"`, ...).
     pub fn from_name(name: &str) -> Option<Self> {
@@ -49,6 +57,7 @@ impl Variant {
         match self {
             Variant::Paper => "paper",
             Variant::GaussianClosure => "gaussian-closure",
+            Variant::PaperHeldCrossCovariance => "paper-held-ptd",
         }
     }
 }
@@ -271,7 +280,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         let m_next = m + drift * dt + w * innovation;
 
         // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
-        let delayed = if k >= d {
+        let delayed = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
             let mdd = history.m(2 * d).ok_or_else(missing)?;
             let pd = history.p(d).ok_or_else(missing)?;
             Some((mdd, pd))
@@ -279,10 +288,22 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
             None
         };
         let rates: RatesFn<N, M, C> = match self.variant {
-            Variant::Paper => paper_rates,
+            Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates,
             Variant::GaussianClosure => closure_rates,
         };
-        let (dp, dptd) = rates(&self.model, frame, Rates { m, md, p, ptd, l: &l, w: &w, delayed });
+        let (dp, dptd) = rates(
+            &self.model,
+            frame,
+            Rates {
+                m,
+                md,
+                p,
+                ptd,
+                l: &l,
+                w: &w,
+                delayed,
+            },
+        );
         let p_next = symmetrize(p + dp * dt);
         let ptd_next = match dptd {
             Some(rate) => ptd + rate * dt,
@@ -342,7 +363,15 @@ fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
     frame: &Frame<N, M>,
     r: Rates<'_, N, M>,
 ) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
-    let Rates { md, p, ptd, l, w, delayed, .. } = r;
+    let Rates {
+        md,
+        p,
+        ptd,
+        l,
+        w,
+        delayed,
+        ..
+    } = r;
     let a2 = model.a2();
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
     let j = frame.a1 + a2.dot_delayed(md) * 2.0;
@@ -402,7 +431,15 @@ fn closure_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
     frame: &Frame<N, M>,
     r: Rates<'_, N, M>,
 ) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
-    let Rates { m, md, p, ptd, l, w, delayed } = r;
+    let Rates {
+        m,
+        md,
+        p,
+        ptd,
+        l,
+        w,
+        delayed,
+    } = r;
     let a2 = model.a2();
     let j0 = frame.a1 + a2.dot_delayed(md);
     let j1 = frame.a1d + a2.dot_current(m);

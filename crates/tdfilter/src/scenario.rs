@@ -144,6 +144,8 @@ pub enum VariantName {
     Paper,
     /// The Gaussian moment closure of SPEC §6.
     GaussianClosure,
+    /// Hypothesis: the paper's equations with `P(t,t-h)` held at its initial function.
+    PaperHeldPtd,
 }
 
 impl From<VariantName> for Variant {
@@ -151,6 +153,7 @@ impl From<VariantName> for Variant {
         match v {
             VariantName::Paper => Variant::Paper,
             VariantName::GaussianClosure => Variant::GaussianClosure,
+            VariantName::PaperHeldPtd => Variant::PaperHeldCrossCovariance,
         }
     }
 }

@@ -1,0 +1,41 @@
+//! The adapter computes natively exactly what the CLI computes: its final estimate for
+//! the bundled paper scenario equals the CLI's golden output bit for bit. The browser
+//! test compares the page's value with the same golden row.
+
+use tdfilter::Variant;
+
+fn golden_last_row(name: &str) -> (Vec<String>, Vec<f64>) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let text = std::fs::read_to_string(format!("{root}/tests/golden/{name}")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let last = lines.rfind(|l| !l.starts_with('#')).unwrap();
+    (
+        header,
+        last.split(',').map(|v| v.parse().unwrap()).collect(),
+    )
+}
+
+#[test]
+fn final_estimates_equal_the_cli_golden_values() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    for case in ["paper-fig1", "paper-fig2"] {
+        let toml = std::fs::read_to_string(format!("{root}/examples/{case}.toml")).unwrap();
+        let run =
+            tdfilter_wasm::run(&toml, &[Variant::Paper, Variant::GaussianClosure], 500).unwrap();
+        let (header, row) = golden_last_row(&format!("{case}.sample.csv"));
+        assert_eq!(row[0], 10.0, "the golden sample ends at T");
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let paper = &run.tracks[0];
+        assert_eq!(paper.final_m[2], row[col("m_theta")]); // bit for bit
+        assert_eq!(paper.final_var[2], row[col("var_theta")]);
+        assert_eq!(paper.final_m[0], row[col("m_x1")]);
+        assert_eq!(run.t.len(), 501);
+        assert!(run.tracks[1].final_m[2].is_finite());
+    }
+}

@@ -1,0 +1,134 @@
+// Browser test of the demo in Debian's Chromium, driven by playwright-core.
+// Needs web/pkg (web/build.sh) and /usr/bin/chromium. Run: cd web && npm test
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, readFileSync, writeFileSync, existsSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const web = join(here, '..');
+const root = join(web, '..');
+const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
+
+let server, context, page, base, profile;
+const consoleProblems = [];
+
+/** The native build's value: the CLI golden sample's last row (t = T) of the paper scenario. */
+function nativeValue(name, column) {
+  const lines = readFileSync(join(root, 'tests/golden', name), 'utf8').split('\n').filter((l) => l && !l.startsWith('#'));
+  const header = lines[0].split(',');
+  const last = lines[lines.length - 1].split(',');
+  assert.equal(Number(last[0]), 10, 'golden sample ends at T = 10');
+  return Number(last[header.indexOf(column)]);
+}
+
+before(async () => {
+  assert.ok(existsSync(join(web, 'pkg', 'tdfilter_wasm_bg.wasm')), 'web/pkg is missing: run web/build.sh');
+  server = spawn('python3', ['-u', '-m', 'http.server', '0', '--bind', '127.0.0.1'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
+  const port = await new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error('http.server did not start')), 10000);
+    server.stdout.on('data', (chunk) => {
+      const m = /port (\d+)/.exec(String(chunk));
+      if (m) { clearTimeout(timer); resolve(Number(m[1])); }
+    });
+  });
+  base = `http://127.0.0.1:${port}/`;
+  profile = mkdtempSync(join(tmpdir(), 'tdfilter-chromium-'));
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath,
+    headless: true,
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1100, height: 1500 },
+  });
+  page = await context.newPage();
+  page.on('console', (msg) => { if (msg.type() === 'error' || msg.type() === 'warning') consoleProblems.push(`${msg.type()}: ${msg.text()}`); });
+  page.on('pageerror', (err) => consoleProblems.push(`pageerror: ${err.message}`));
+  await page.goto(base, { waitUntil: 'load' });
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+});
+
+after(async () => {
+  await context?.close();
+  server?.kill();
+  if (profile) rmSync(profile, { recursive: true, force: true });
+});
+
+test('loads with no console error or warning', () => {
+  assert.deepEqual(consoleProblems, []);
+});
+
+test('the initial preset draws a non-blank plot', async () => {
+  const painted = await page.evaluate(() => {
+    const c = document.getElementById('plot');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let coloured = 0;
+    for (let i = 0; i < d.length; i += 4) if (!(d[i] > 245 && d[i + 1] > 245 && d[i + 2] > 245)) coloured++;
+    return coloured / (d.length / 4);
+  });
+  assert.ok(painted > 0.02, `only ${(100 * painted).toFixed(2)}% of the canvas is painted`);
+});
+
+test('θ̂(T) of the paper preset equals the native build (1e-12 relative)', async () => {
+  const value = Number(await page.getAttribute('#theta-hat', 'data-value'));
+  const native = nativeValue('paper-fig1.sample.csv', 'm_theta');
+  assert.ok(Math.abs(value - native) <= 1e-12 * Math.abs(native), `browser ${value} vs native ${native}`);
+  await page.click('[data-preset="fig2"]');
+  const value2 = Number(await page.getAttribute('#theta-hat', 'data-value'));
+  const native2 = nativeValue('paper-fig2.sample.csv', 'm_theta');
+  assert.ok(Math.abs(value2 - native2) <= 1e-12 * Math.abs(native2), `browser ${value2} vs native ${native2}`);
+  await page.click('[data-preset="fig1"]');
+});
+
+test('moving the θ slider changes the readout and the plotted truth', async () => {
+  const before = await page.textContent('#theta-hat');
+  const truthBefore = await page.evaluate(() => window.__demo.truthTheta);
+  await page.$eval('#theta', (el) => { el.value = '-0.3'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await page.waitForFunction(() => window.__demo.truthTheta === -0.3);
+  assert.notEqual(await page.textContent('#theta-hat'), before);
+  assert.equal(truthBefore, 0.1);
+  assert.equal(await page.textContent('output[for="theta"]'), '-0.3');
+});
+
+test('the timing readout is present', async () => {
+  const text = await page.textContent('#timing');
+  assert.match(text, /computed in \d+(\.\d+)? ms/);
+  const ms = Number(await page.getAttribute('#timing', 'data-ms'));
+  assert.ok(ms > 0);
+});
+
+test('a TOML scenario typed into the text area runs, and a bad one shows its error', async () => {
+  const good = readFileSync(join(root, 'examples/consistent-h1.toml'), 'utf8');
+  await page.fill('#toml', good);
+  await page.click('#run-toml');
+  await page.waitForFunction(() => window.__demo.truthTheta === -0.5);
+  await page.fill('#toml', good.replace('delay   = 1.0', 'delay   = 1.0013'));
+  await page.click('#run-toml');
+  assert.match(await page.textContent('#error'), /not a whole number of steps/);
+});
+
+test('a screenshot is written and is not blank', async () => {
+  await page.click('[data-preset="fig1"]');
+  const out = process.env.SCREENSHOT ?? join(tmpdir(), 'tdfilter-demo.png');
+  const png = await page.screenshot({ path: out, fullPage: true });
+  writeFileSync(out, png);
+  assert.ok(png.length > 30000, `screenshot only ${png.length} bytes`);
+  // distinct colours in a sample of the image (a blank page has one)
+  const distinct = await page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = new OffscreenCanvas(img.width, img.height);
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, img.width, img.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 97) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return seen.size;
+  }, png.toString('base64'));
+  assert.ok(distinct > 20, `only ${distinct} distinct colours`);
+  assert.deepEqual(consoleProblems, []);
+});
