@@ -31,7 +31,45 @@ pub enum Variant {
     /// The paper's eqs (4)-(5) = (21)-(22), read as SPEC §2 fixes them. The default.
     #[default]
     Paper,
-    /// The Gaussian moment closure of SPEC §6 (not from the paper): see [`closure_rates`].
+    /// The Gaussian moment closure of SPEC §6 (**not** the paper's equations),
+    /// `"gaussian-closure"`.
+    ///
+    /// # Derivation
+    ///
+    /// Write the error `e = z - m`, `ed = z(t-h) - m(t-h)`. Expanding the drift of eq. (1)
+    /// about the estimates, `f(z, zd) - E[f | F_t] = J0 e + J1 ed + (a2 ⊗ (e, ed) - a2 : Ptd)`,
+    /// with the Jacobians at the estimate
+    ///
+    /// ```text
+    /// J0  = a1 + (a2 · md)         ∂f/∂z(t)        (a2 · v)_ij = Σ_k a2[i][j][k] v_k
+    /// J1  = a1d + (a2 ∘ m)         ∂f/∂z(t-h)      (a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j
+    /// J0d = a1(t-h) + (a2 · mdd)   ∂f/∂z at time t-h
+    /// ```
+    ///
+    /// Under the paper's own assumptions — the errors are conditionally Gaussian, so third
+    /// central moments vanish and the quadratic remainder contributes nothing to second
+    /// moments; `m(t-h)` is the filtered estimate at `t-h`; `E[ed edᵀ | F_t] ≈ P(t-h)` —
+    /// Itô's formula for `E[e eᵀ]` and `E[e(t) e(t-h)ᵀ]` with the Kalman gain `P Aᵀ R⁻¹`
+    /// acting on `e(t)` (and `P(t-h) A(t-h)ᵀ R(t-h)⁻¹` on `e(t-h)`) gives
+    ///
+    /// ```text
+    /// dP   = [ J0 P + P J0ᵀ + J1 Ptdᵀ + Ptd J1ᵀ + Q - P S P ] dt
+    /// dPtd = [ J0 Ptd + J1 Pd + Ptd J0dᵀ - P S Ptd - Ptd S(t-h) Pd ] dt      (t >= t0 + h)
+    /// ```
+    ///
+    /// The mean equation is the paper's (3)/(20), shared. Compared with the paper: no factor
+    /// 2 in front of `a2 · md`, and `P(t,t-h)` feeds `dP` through `J1`, with `P(t,t-h)`
+    /// driven by the cross terms the closure produces.
+    ///
+    /// # What it drops
+    ///
+    /// * `P(t, t-2h) J1(t-h)ᵀ` in `dPtd` (the covariance two delays apart);
+    /// * the correlation of `e(t)` with the noise increments at `t-h`.
+    ///
+    /// # What it reduces to
+    ///
+    /// With `a1d = 0` and `a2 = 0`: `J0 = a1`, `J1 = 0`, and `dP` is the Kalman–Bucy Riccati
+    /// equation (tested in `tests/kalman_bucy.rs`).
     GaussianClosure,
     /// A *hypothesis* about the paper's own simulation, not a recommended filter: the
     /// paper's (3)-(4) with `P(t,t-h)` held at its initial function `Rtd` for all `t`
@@ -386,45 +424,7 @@ fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
     (dp, dptd)
 }
 
-/// The Gaussian moment closure (SPEC §6; **not** the paper's equations), variant
-/// `"gaussian-closure"`.
-///
-/// # Derivation
-///
-/// Write the error `e = z - m`, `ed = z(t-h) - m(t-h)`. Expanding the drift of eq. (1)
-/// about the estimates, `f(z, zd) - E[f | F_t] = J0 e + J1 ed + (a2 ⊗ (e, ed) - a2 : Ptd)`,
-/// with the Jacobians at the estimate
-///
-/// ```text
-/// J0  = a1 + (a2 · md)         ∂f/∂z(t)        (a2 · v)_ij = Σ_k a2[i][j][k] v_k
-/// J1  = a1d + (a2 ∘ m)         ∂f/∂z(t-h)      (a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j
-/// J0d = a1(t-h) + (a2 · mdd)   ∂f/∂z at time t-h
-/// ```
-///
-/// Under the paper's own assumptions — the errors are conditionally Gaussian, so third
-/// central moments vanish and the quadratic remainder contributes nothing to second
-/// moments; `m(t-h)` is the filtered estimate at `t-h`; `E[ed edᵀ | F_t] ≈ P(t-h)` —
-/// Itô's formula for `E[e eᵀ]` and `E[e(t) e(t-h)ᵀ]` with the Kalman gain `P Aᵀ R⁻¹`
-/// acting on `e(t)` (and `P(t-h) A(t-h)ᵀ R(t-h)⁻¹` on `e(t-h)`) gives
-///
-/// ```text
-/// dP   = [ J0 P + P J0ᵀ + J1 Ptdᵀ + Ptd J1ᵀ + Q - P S P ] dt
-/// dPtd = [ J0 Ptd + J1 Pd + Ptd J0dᵀ - P S Ptd - Ptd S(t-h) Pd ] dt      (t >= t0 + h)
-/// ```
-///
-/// The mean equation is the paper's (3)/(20), shared. Compared with the paper: no factor
-/// 2 in front of `a2 · md`, and `P(t,t-h)` feeds `dP` through `J1`, with `P(t,t-h)`
-/// driven by the cross terms the closure produces.
-///
-/// # What it drops
-///
-/// * `P(t, t-2h) J1(t-h)ᵀ` in `dPtd` (the covariance two delays apart);
-/// * the correlation of `e(t)` with the noise increments at `t-h`.
-///
-/// # What it reduces to
-///
-/// With `a1d = 0` and `a2 = 0`: `J0 = a1`, `J1 = 0`, and `dP` is the Kalman–Bucy Riccati
-/// equation (tested in `tests/kalman_bucy.rs`).
+/// The right-hand sides of [`Variant::GaussianClosure`] (its rustdoc has the derivation).
 #[inline]
 fn closure_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
     model: &DelayModel<N, M, C>,

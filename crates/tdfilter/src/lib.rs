@@ -66,7 +66,7 @@
 //! * [`mod@extend`]: Theorem 2, `LinearDelaySystem -> ExtendedModel -> DelayModel`;
 //! * [`history`]: the ring buffer; [`mod@filter`]: the step; [`simulate`]: the truth;
 //! * [`diagnostics`]: the `|Ptd_ij| <= sqrt(P_ii P_jj(t-h))` bound and the smallest eigenvalue of `P`;
-//! * [`reference`]: the delay-augmented EKF and the particle filter (yardsticks);
+//! * [`mod@reference`]: the delay-augmented EKF and the particle filter (yardsticks);
 //! * [`dims`]: the single runtime-size → const-generic dispatch point;
 //! * `scenario` (feature `scenario`): the TOML schema of the CLI and its validation.
 #![deny(missing_docs)]
