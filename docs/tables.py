@@ -25,6 +25,10 @@ def g(v, digits=3):
     return f"{x:.{digits}g}" if abs(x) >= 1 else f"{x:.{digits}f}"
 
 
+def ms(seconds):
+    return f"{1000 * float(seconds):.3g}"
+
+
 def times(rows):
     return [k for k in rows[0] if k.startswith("rmse_t=")]
 
@@ -34,14 +38,14 @@ def paper_case(name, theta):
     ts = times(rows)
     print(f"\n**{name}** (true θ = {theta}), 100 seeds\n")
     print("| filter | m3(10) mean ± sd | RMSE m3(10) | " + " | ".join(f"RMSE x1 at {t[7:]}" for t in ts) + " | "
-          + " | ".join(f"RMSE x2 at {t[7:]}" for t in ts) + " | NEES(10) (N = 3) | worst Ptd ratio (median) | min eig P | s/run |")
+          + " | ".join(f"RMSE x2 at {t[7:]}" for t in ts) + " | NEES(10) (N = 3) | worst Ptd ratio (median) | min eig P | ms/run |")
     print("|---" * (6 + 2 * len(ts)) + "|---|")
     for f in dict.fromkeys(r["filter"] for r in rows):
         by = {r["component"]: r for r in rows if r["filter"] == f}
         th, x1, x2 = by["theta"], by["x1"], by["x2"]
         cells = [f, f"{float(th['final_mean']):.3f} ± {float(th['final_sd']):.3f}", g(th[ts[-1]])]
         cells += [g(x1[t]) for t in ts] + [g(x2[t]) for t in ts]
-        cells += [g(th["nees_final"]), g(th["ptd_bound_ratio_median"]), g(th["min_eig_p"]), g(th["seconds_per_run"], 2)]
+        cells += [g(th["nees_final"]), g(th["ptd_bound_ratio_median"]), g(th["min_eig_p"]), ms(th["seconds_per_run"])]
         print("| " + " | ".join(cells) + " |")
 
 
@@ -51,7 +55,7 @@ def scenario(name, reference="pf"):
     comps = list(dict.fromkeys(r["component"] for r in rows))
     filters = list(dict.fromkeys(r["filter"] for r in rows))
     print(f"\n**{name}**, 100 seeds; ratios are RMSE / RMSE of `{reference}`\n")
-    print("| filter | component | RMSE at T | ratio | RMSE over horizon | ratio | final mean ± sd | NEES(T) | diverged | Ptd ratio > 1 (runs) | s/run |")
+    print("| filter | component | RMSE at T | ratio | RMSE over horizon | ratio | final mean ± sd | NEES(T) | diverged | Ptd ratio > 1 (runs) | ms/run |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     ref = {r["component"]: r for r in rows if r["filter"] == reference}
     for f in filters:
@@ -63,7 +67,7 @@ def scenario(name, reference="pf"):
             if c == comps[0]:
                 viol = r["ptd_bound_violated_fraction"] if not math.isnan(float(r["ptd_bound_ratio_median"])) else "nan"
                 cells += [g(r["nees_final"]), f"{100 * float(r['diverged_fraction']):.0f}%",
-                          "–" if viol == "nan" else f"{100 * float(viol):.0f}%", g(r["seconds_per_run"], 3)]
+                          "–" if viol == "nan" else f"{100 * float(viol):.0f}%", ms(r["seconds_per_run"])]
             else:
                 cells += ["", "", "", ""]
             print("| " + " | ".join(cells) + " |")

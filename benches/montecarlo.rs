@@ -1,0 +1,68 @@
+//! Monte Carlo throughput: R runs of the paper example (simulate + filter, 10,000 steps
+//! each, fixed size), parallel over runs with rayon, on 1 and on 2 threads.
+//! Plain timing harness (each measurement takes seconds): median of 3 repetitions.
+//! Run: `cargo bench --bench montecarlo` (RUNS=10000 by default).
+
+use rayon::prelude::*;
+use std::time::Instant;
+use tdfilter::extend::{Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Vector};
+
+fn main() {
+    let runs: usize = std::env::var("RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let steps = 10_000;
+    let ext = extend(&LinearDelaySystem {
+        delay: 5.0,
+        a0: vec![K(0.0), K(0.0)],
+        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
+        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
+        b: vec![vec![0.0], vec![1.0]],
+        obs_a0: vec![0.0],
+        obs_a: vec![vec![1.0, 0.0]],
+        obs_b: vec![vec![1.0]],
+        intensities: Default::default(),
+    })
+    .expect("valid");
+    let model = ext.to_model::<3, 1>(0.0).expect("3x1");
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    let truth = Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    };
+    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
+    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
+    let prior = Prior::new(m0, m0, p0, p0).expect("prior");
+    let one_run = |r: usize| -> f64 {
+        let mut sim = Simulator::new(model.clone(), &truth, 0.0, 0.001, r as u64).expect("sim");
+        let mut f = Filter::new(model.clone(), &prior, 0.0, 0.001).expect("filter");
+        for _ in 0..steps {
+            let s = sim.step().expect("finite");
+            f.step(&s.y).expect("finite");
+        }
+        f.state().m[2]
+    };
+    println!("Monte Carlo: {runs} runs x {steps} steps of the paper example (simulate + filter)");
+    let mut medians = Vec::new();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let mut times: Vec<f64> = (0..3)
+            .map(|_| {
+                let start = Instant::now();
+                let sum: f64 = pool.install(|| (0..runs).into_par_iter().map(one_run).sum());
+                assert!(sum.is_finite());
+                start.elapsed().as_secs_f64()
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        let median = times[1];
+        medians.push(median);
+        println!(
+            "  {threads} thread(s): median {median:.3} s (of {:.3?}) = {:.0} runs/s, {:.1} ns per simulate+filter step",
+            times,
+            runs as f64 / median,
+            median * 1e9 / (runs * steps) as f64 * threads as f64
+        );
+    }
+    println!("  speed-up 1 -> 2 threads: {:.2}x", medians[0] / medians[1]);
+}

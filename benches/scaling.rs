@@ -1,0 +1,155 @@
+//! Scaling of the per-step cost: in the state dimension N (extended states with several
+//! parameters), in the delay d = h/dt (the paper's filter against the delay-augmented
+//! EKF), and across variants. Seeded inputs; setup (including running the filter past
+//! k = d so that P(t,t-h) is integrated in every timed step) outside the timing.
+//! Run: `cargo bench --bench scaling`. Memory per configuration is printed to stderr.
+
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use tdfilter::extend::{Entry, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::reference::DelayEkf;
+use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+
+const DT: f64 = 0.001;
+
+/// `blocks` copies of the paper's structure, weakly coupled: N = 3 blocks, M = blocks.
+/// Block b: dx_{2b} = x_{2b+1} dt, dx_{2b+1} = (θ_b x_{2b+1}(t-h) - 0.1 x_{2b+2}) dt + dW; y_b = x_{2b}.
+fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
+    let n = 2 * blocks;
+    let k = |v: f64| Entry::Known(v);
+    let mut a = vec![vec![k(0.0); n]; n];
+    let mut a_delay = vec![vec![k(0.0); n]; n];
+    let mut b = vec![vec![0.0; blocks]; n];
+    let mut obs_a = vec![vec![0.0; n]; blocks];
+    for blk in 0..blocks {
+        let (i, j) = (2 * blk, 2 * blk + 1);
+        a[i][j] = k(1.0);
+        if i + 2 < n {
+            a[j][i + 2] = k(-0.1);
+        }
+        a_delay[j][j] = Entry::Unknown(format!("theta{blk}"));
+        b[j][blk] = 1.0;
+        obs_a[blk][i] = 1.0;
+    }
+    extend(&LinearDelaySystem {
+        delay,
+        a0: vec![k(0.0); n],
+        a,
+        a_delay,
+        b,
+        obs_a0: vec![0.0; blocks],
+        obs_a,
+        obs_b: (0..blocks).map(|r| (0..blocks).map(|c| if r == c { 1.0 } else { 0.0 }).collect()).collect(),
+        intensities: Default::default(),
+    })
+    .expect("valid chain")
+}
+
+/// A filter advanced `warm` steps and the next `steps` observations, for N, M.
+fn setup<const N: usize, const M: usize>(
+    ext: &tdfilter::ExtendedModel,
+    warm: usize,
+    steps: usize,
+    variant: Variant,
+) -> (Filter<N, M>, Vec<Vector<M>>, Prior<N>) {
+    let model = ext.to_model::<N, M>(0.0).expect("sizes");
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    let mut z0 = Vector::<N>::zeros();
+    for i in 0..ext.n {
+        z0[i] = if i % 2 == 0 { 1.0 } else { -0.5 };
+    }
+    for i in ext.n..N {
+        z0[i] = -0.5;
+    }
+    let truth = Truth { z0, z_hist: z0, noise_rows: Vector::<N>::from_column_slice(rows.as_slice()) };
+    let p0 = Matrix::<N, N>::identity();
+    let prior = Prior::new(Vector::zeros(), Vector::zeros(), p0, p0).expect("prior");
+    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 7).expect("sim");
+    let ys: Vec<Vector<M>> = (0..warm + steps).map(|_| sim.step().expect("finite").y).collect();
+    let mut f = Filter::with_variant(model, &prior, 0.0, DT, variant).expect("filter");
+    for y in &ys[..warm] {
+        f.step(y).expect("the warm-up stays finite");
+    }
+    (f, ys[warm..].to_vec(), prior)
+}
+
+fn run_steps<const N: usize, const M: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, id: BenchmarkId, f: &Filter<N, M>, ys: &[Vector<M>]) {
+    c.bench_function(id, |b| {
+        b.iter_batched(
+            || f.clone(),
+            |mut f| {
+                for y in ys {
+                    black_box(f.step(black_box(y)).expect("finite"));
+                }
+                f
+            },
+            BatchSize::LargeInput,
+        )
+    });
+}
+
+fn scaling_n(c: &mut Criterion) {
+    const STEPS: usize = 5_000;
+    let mut g = c.benchmark_group("scaling_N_d100");
+    g.throughput(Throughput::Elements(STEPS as u64));
+    macro_rules! size {
+        ($blocks:expr, $n:expr, $m:expr) => {{
+            let ext = chain($blocks, 100.0 * DT);
+            let nnz = ext.a2.len();
+            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::Paper);
+            eprintln!("N = {}, M = {}, a2 nnz = {nnz}, filter memory = {} bytes", $n, $m, f.memory_bytes());
+            run_steps(&mut g, BenchmarkId::new("paper", format!("N{}_M{}", $n, $m)), &f, &ys);
+            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::GaussianClosure);
+            run_steps(&mut g, BenchmarkId::new("gaussian-closure", format!("N{}_M{}", $n, $m)), &f, &ys);
+        }};
+    }
+    size!(1, 3, 1);
+    size!(2, 6, 2);
+    size!(3, 9, 3);
+    size!(4, 12, 4);
+    g.finish();
+}
+
+fn scaling_delay(c: &mut Criterion) {
+    const STEPS: usize = 5_000;
+    let mut g = c.benchmark_group("scaling_delay_N3_M1");
+    g.throughput(Throughput::Elements(STEPS as u64));
+    for d in [10usize, 100, 1_000, 10_000, 100_000] {
+        let ext = chain(1, d as f64 * DT);
+        let (f, ys, prior) = setup::<3, 1>(&ext, d + 10, STEPS, Variant::Paper);
+        eprintln!("d = {d}: paper filter memory = {} bytes", f.memory_bytes());
+        run_steps(&mut g, BenchmarkId::new("paper", d), &f, &ys);
+        // The delay-augmented EKF: covariance (3 (d+1))² doubles.
+        let cov_bytes = 8.0 * (3.0 * (d as f64 + 1.0)).powi(2);
+        if d <= 1_000 {
+            let model = ext.to_model::<3, 1>(0.0).expect("3x1");
+            let ekf = DelayEkf::new(model, &prior, 0.0, DT).expect("ekf");
+            eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());
+            let n = if d >= 1_000 { 50 } else { 500 };
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_function(BenchmarkId::new("ekf", d), |b| {
+                b.iter_batched(
+                    || ekf.clone(),
+                    |mut e| {
+                        for y in &ys[..n] {
+                            e.step(black_box(y)).expect("finite");
+                        }
+                        e
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+            g.throughput(Throughput::Elements(STEPS as u64));
+        } else {
+            eprintln!("d = {d}: EKF not run: its covariance alone would take {cov_bytes:.3e} bytes");
+        }
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(15).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
+    targets = scaling_n, scaling_delay
+}
+criterion_main!(benches);
