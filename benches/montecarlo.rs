@@ -5,11 +5,16 @@
 
 use rayon::prelude::*;
 use std::time::Instant;
-use tdfilter::extend::{Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::extend::{
+    Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend,
+};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Vector};
 
 fn main() {
-    let runs: usize = std::env::var("RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let runs: usize = std::env::var("RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000);
     let steps = 10_000;
     let ext = extend(&LinearDelaySystem {
         delay: 5.0,
@@ -45,7 +50,10 @@ fn main() {
     println!("Monte Carlo: {runs} runs x {steps} steps of the paper example (simulate + filter)");
     let mut medians = Vec::new();
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         let mut times: Vec<f64> = (0..3)
             .map(|_| {
                 let start = Instant::now();

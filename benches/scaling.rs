@@ -39,7 +39,13 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
         b,
         obs_a0: vec![0.0; blocks],
         obs_a,
-        obs_b: (0..blocks).map(|r| (0..blocks).map(|c| if r == c { 1.0 } else { 0.0 }).collect()).collect(),
+        obs_b: (0..blocks)
+            .map(|r| {
+                (0..blocks)
+                    .map(|c| if r == c { 1.0 } else { 0.0 })
+                    .collect()
+            })
+            .collect(),
         intensities: Default::default(),
     })
     .expect("valid chain")
@@ -61,11 +67,17 @@ fn setup<const N: usize, const M: usize>(
     for i in ext.n..N {
         z0[i] = -0.5;
     }
-    let truth = Truth { z0, z_hist: z0, noise_rows: Vector::<N>::from_column_slice(rows.as_slice()) };
+    let truth = Truth {
+        z0,
+        z_hist: z0,
+        noise_rows: Vector::<N>::from_column_slice(rows.as_slice()),
+    };
     let p0 = Matrix::<N, N>::identity();
     let prior = Prior::new(Vector::zeros(), Vector::zeros(), p0, p0).expect("prior");
     let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 7).expect("sim");
-    let ys: Vec<Vector<M>> = (0..warm + steps).map(|_| sim.step().expect("finite").y).collect();
+    let ys: Vec<Vector<M>> = (0..warm + steps)
+        .map(|_| sim.step().expect("finite").y)
+        .collect();
     let mut f = Filter::with_variant(model, &prior, 0.0, DT, variant).expect("filter");
     for y in &ys[..warm] {
         f.step(y).expect("the warm-up stays finite");
@@ -73,7 +85,12 @@ fn setup<const N: usize, const M: usize>(
     (f, ys[warm..].to_vec(), prior)
 }
 
-fn run_steps<const N: usize, const M: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, id: BenchmarkId, f: &Filter<N, M>, ys: &[Vector<M>]) {
+fn run_steps<const N: usize, const M: usize>(
+    c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    f: &Filter<N, M>,
+    ys: &[Vector<M>],
+) {
     c.bench_function(id, |b| {
         b.iter_batched(
             || f.clone(),
@@ -97,10 +114,25 @@ fn scaling_n(c: &mut Criterion) {
             let ext = chain($blocks, 100.0 * DT);
             let nnz = ext.a2.len();
             let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::Paper);
-            eprintln!("N = {}, M = {}, a2 nnz = {nnz}, filter memory = {} bytes", $n, $m, f.memory_bytes());
-            run_steps(&mut g, BenchmarkId::new("paper", format!("N{}_M{}", $n, $m)), &f, &ys);
+            eprintln!(
+                "N = {}, M = {}, a2 nnz = {nnz}, filter memory = {} bytes",
+                $n,
+                $m,
+                f.memory_bytes()
+            );
+            run_steps(
+                &mut g,
+                BenchmarkId::new("paper", format!("N{}_M{}", $n, $m)),
+                &f,
+                &ys,
+            );
             let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::GaussianClosure);
-            run_steps(&mut g, BenchmarkId::new("gaussian-closure", format!("N{}_M{}", $n, $m)), &f, &ys);
+            run_steps(
+                &mut g,
+                BenchmarkId::new("gaussian-closure", format!("N{}_M{}", $n, $m)),
+                &f,
+                &ys,
+            );
         }};
     }
     size!(1, 3, 1);
@@ -141,7 +173,9 @@ fn scaling_delay(c: &mut Criterion) {
             });
             g.throughput(Throughput::Elements(STEPS as u64));
         } else {
-            eprintln!("d = {d}: EKF not run: its covariance alone would take {cov_bytes:.3e} bytes");
+            eprintln!(
+                "d = {d}: EKF not run: its covariance alone would take {cov_bytes:.3e} bytes"
+            );
         }
     }
     g.finish();

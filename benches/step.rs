@@ -99,9 +99,15 @@ fn bench(c: &mut Criterion) {
 
     // The browser demo's full run of the paper preset (simulate + the paper's filter,
     // 10,000 steps, 1500 plotted points), natively: the baseline of web/bench/wasm.mjs.
-    let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/paper-fig1.toml")).expect("scenario");
+    let toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/paper-fig1.toml"
+    ))
+    .expect("scenario");
     let mut g = c.benchmark_group("demo_run_paper_fig1");
-    g.bench_function("native", |b| b.iter(|| black_box(tdfilter_wasm::run(&toml, &[Variant::Paper], 1500).expect("run"))));
+    g.bench_function("native", |b| {
+        b.iter(|| black_box(tdfilter_wasm::run(&toml, &[Variant::Paper], 1500).expect("run")))
+    });
     g.finish();
 }
 

@@ -325,23 +325,22 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         } else {
             None
         };
-        let rates: RatesFn<N, M, C> = match self.variant {
-            Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates,
-            Variant::GaussianClosure => closure_rates,
+        let r = Rates {
+            m,
+            md,
+            p,
+            ptd,
+            l: &l,
+            w: &w,
+            delayed,
         };
-        let (dp, dptd) = rates(
-            &self.model,
-            frame,
-            Rates {
-                m,
-                md,
-                p,
-                ptd,
-                l: &l,
-                w: &w,
-                delayed,
-            },
-        );
+        // A direct call per variant (a function pointer here would block inlining).
+        let (dp, dptd) = match self.variant {
+            Variant::Paper | Variant::PaperHeldCrossCovariance => {
+                paper_rates(&self.model, frame, r)
+            }
+            Variant::GaussianClosure => closure_rates(&self.model, frame, r),
+        };
         let p_next = symmetrize(p + dp * dt);
         let ptd_next = match dptd {
             Some(rate) => ptd + rate * dt,
@@ -387,10 +386,6 @@ struct Rates<'a, const N: usize, const M: usize> {
     w: &'a Matrix<N, M>,
     delayed: Option<(&'a Vector<N>, &'a Matrix<N, N>)>,
 }
-
-/// The rates `(dP/dt, dPtd/dt)` of a variant; `dPtd` is `None` while `Ptd` is given.
-type RatesFn<const N: usize, const M: usize, C> =
-    fn(&DelayModel<N, M, C>, &Frame<N, M>, Rates<'_, N, M>) -> (Matrix<N, N>, Option<Matrix<N, N>>);
 
 /// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
 ///
