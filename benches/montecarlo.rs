@@ -5,9 +5,7 @@
 
 use rayon::prelude::*;
 use std::time::Instant;
-use tdfilter::extend::{
-    Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend,
-};
+use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Vector};
 
 fn main() {
@@ -16,18 +14,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10_000);
     let steps = 10_000;
-    let ext = extend(&LinearDelaySystem {
-        delay: 5.0,
-        a0: vec![K(0.0), K(0.0)],
-        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
-        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
-        b: vec![vec![0.0], vec![1.0]],
-        obs_a0: vec![0.0],
-        obs_a: vec![vec![1.0, 0.0]],
-        obs_b: vec![vec![1.0]],
-        intensities: Default::default(),
-    })
-    .expect("valid");
+    let ext = extend(&LinearDelaySystem::paper_example(5.0)).expect("valid");
     let model = ext.to_model::<3, 1>(0.0).expect("3x1");
     let rows = ext.noise_rows(ParameterModel::Constant);
     let truth = Truth {

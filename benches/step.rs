@@ -8,27 +8,14 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_filter};
-use tdfilter::extend::{
-    Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend,
-};
+use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
 
 const STEPS: usize = 10_000;
 const DT: f64 = 0.001;
 
 fn paper() -> tdfilter::ExtendedModel {
-    extend(&LinearDelaySystem {
-        delay: 5.0,
-        a0: vec![K(0.0), K(0.0)],
-        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
-        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
-        b: vec![vec![0.0], vec![1.0]],
-        obs_a0: vec![0.0],
-        obs_a: vec![vec![1.0, 0.0]],
-        obs_b: vec![vec![1.0]],
-        intensities: Default::default(),
-    })
-    .expect("valid")
+    extend(&LinearDelaySystem::paper_example(5.0)).expect("valid")
 }
 
 fn bench(c: &mut Criterion) {

@@ -74,6 +74,28 @@ pub struct LinearDelaySystem {
     pub intensities: BTreeMap<String, f64>,
 }
 
+impl LinearDelaySystem {
+    /// The paper's example (Section 5, eqs (24)-(26)) with delay `h`:
+    /// `dx1 = x2 dt`, `dx2 = θ x2(t-h) dt + dW1`, `dy = x1 dt + dW2`, `dθ = dW3`.
+    pub fn paper_example(delay: f64) -> Self {
+        let k = Entry::Known;
+        Self {
+            delay,
+            a0: vec![k(0.0), k(0.0)],
+            a: vec![vec![k(0.0), k(1.0)], vec![k(0.0), k(0.0)]],
+            a_delay: vec![
+                vec![k(0.0), k(0.0)],
+                vec![k(0.0), Entry::Unknown("theta".into())],
+            ],
+            b: vec![vec![0.0], vec![1.0]],
+            obs_a0: vec![0.0],
+            obs_a: vec![vec![1.0, 0.0]],
+            obs_b: vec![vec![1.0]],
+            intensities: BTreeMap::new(),
+        }
+    }
+}
+
 /// The system of Theorem 1 that [`extend`] built, in runtime dimensions: inspect it,
 /// print it ([`fmt::Display`]), or turn it into a fixed-size [`DelayModel`].
 #[derive(Debug, Clone, PartialEq)]

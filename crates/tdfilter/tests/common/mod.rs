@@ -1,24 +1,12 @@
 //! Shared fixtures: the paper's example (SPEC §3 end, §5).
 #![allow(dead_code)]
 
-use tdfilter::extend::{
-    Entry::Known as K, Entry::Unknown as U, ExtendedModel, LinearDelaySystem, extend,
-};
+use tdfilter::extend::{ExtendedModel, LinearDelaySystem, extend};
 use tdfilter::{DelayModel, Matrix, Prior, Vector};
 
 /// The paper's example (24)-(26) as a linear delay system with unknown θ.
 pub fn paper_system(delay: f64) -> LinearDelaySystem {
-    LinearDelaySystem {
-        delay,
-        a0: vec![K(0.0), K(0.0)],
-        a: vec![vec![K(0.0), K(1.0)], vec![K(0.0), K(0.0)]],
-        a_delay: vec![vec![K(0.0), K(0.0)], vec![K(0.0), U("theta".into())]],
-        b: vec![vec![0.0], vec![1.0]],
-        obs_a0: vec![0.0],
-        obs_a: vec![vec![1.0, 0.0]],
-        obs_b: vec![vec![1.0]],
-        intensities: Default::default(),
-    }
+    LinearDelaySystem::paper_example(delay)
 }
 
 pub fn paper_extended(delay: f64) -> ExtendedModel {
