@@ -7,8 +7,8 @@ const PRESETS = {
   fig2: { theta: -0.1, delay: 5, bnoise: 1, obsnoise: 1, prior: 100, seed: 1, x0: [1000, 1000], m0: 0.1, horizon: 10, dt: 0.001, q: 1, paperPrior: true },
   consistent: { theta: -0.5, delay: 1, bnoise: 1, obsnoise: 1, prior: 1, seed: 11, x0: [1, -0.5], m0: 0, horizon: 20, dt: 0.005, q: 0.01, paperPrior: false },
 };
-const COLORS = { paper: '#1f4fb0', 'gaussian-closure': '#1e8c3c', 'paper-held-ptd': '#d2781e' };
-const BANDS = { paper: 'rgba(31,79,176,0.18)', 'gaussian-closure': 'rgba(30,140,60,0.18)', 'paper-held-ptd': 'rgba(210,120,30,0.15)' };
+const COLORS = { paper: '#1f4fb0', 'gaussian-closure': '#1e8c3c', 'paper-held-ptd': '#d2781e', ekf: '#7a3db8', pf: '#555555' };
+const BANDS = { paper: 'rgba(31,79,176,0.18)', 'gaussian-closure': 'rgba(30,140,60,0.18)', 'paper-held-ptd': 'rgba(210,120,30,0.15)', ekf: 'rgba(122,61,184,0.12)', pf: 'rgba(85,85,85,0.12)' };
 const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'];
 
 let preset = PRESETS.fig1;
@@ -70,6 +70,8 @@ function variants() {
   const v = ['paper'];
   if ($('show-closure').checked) v.push('gaussian-closure');
   if ($('show-held').checked) v.push('paper-held-ptd');
+  if ($('show-ekf').checked) v.push('ekf');
+  if ($('show-pf').checked) v.push('pf');
   return v;
 }
 
@@ -136,8 +138,8 @@ function readout(data) {
   $('theta-hat').dataset.value = String(th);
   $('theta-sd').textContent = paper.finalSd[p].toPrecision(3);
   $('theta-err').textContent = (th - data.params[0]).toPrecision(4);
-  const others = data.tracks.slice(1).map((tr) => `${tr.variant}: θ̂(T) = ${tr.final[p].toPrecision(5)} ± ${tr.finalSd[p].toPrecision(3)}`);
-  const errs = data.tracks.filter((tr) => tr.error).map((tr) => `${tr.variant} diverged: ${tr.error}`);
+  const others = data.tracks.slice(1).filter((tr) => !tr.error).map((tr) => `${tr.variant}: θ̂(T) = ${tr.final[p].toPrecision(5)} ± ${tr.finalSd[p].toPrecision(3)}`);
+  const errs = data.tracks.filter((tr) => tr.error).map((tr) => `${tr.variant}: ${tr.error}`);
   $('closure-readout').textContent = others.join(' · ');
   const steps = Math.round((data.t[data.t.length - 1] - data.t[0]) / preset.dt);
   $('timing').textContent = `computed in ${data.ms.toFixed(1)} ms (${steps} steps, simulation + ${data.tracks.length} filter${data.tracks.length > 1 ? 's' : ''})`;
@@ -178,7 +180,7 @@ function play() {
 
 await init();
 for (const id of SLIDERS) $(id).addEventListener('input', update);
-for (const id of ['show-closure', 'show-held', 'zoom']) $(id).addEventListener('change', update);
+for (const id of ['show-closure', 'show-held', 'show-ekf', 'show-pf', 'zoom']) $(id).addEventListener('change', update);
 document.querySelectorAll('[data-preset]').forEach((b) => b.addEventListener('click', () => applyPreset(b.dataset.preset)));
 $('play').addEventListener('click', play);
 $('reset').addEventListener('click', () => applyPreset(Object.keys(PRESETS).find((k) => PRESETS[k] === preset)));

@@ -93,6 +93,19 @@ test('moving the θ slider changes the readout and the plotted truth', async () 
   assert.equal(await page.textContent('output[for="theta"]'), '-0.3');
 });
 
+test('the reference estimators can be overlaid (and the EKF refuses what it cannot hold)', async () => {
+  await page.click('[data-preset="consistent"]');
+  await page.check('#show-ekf');
+  await page.check('#show-pf');
+  await page.waitForFunction(() => window.__demo.tracks === 4);
+  assert.match(await page.textContent('#closure-readout'), /ekf: θ̂\(T\) = .*pf: θ̂\(T\) = /);
+  await page.uncheck('#show-pf'); // 500 particles over d = 5000 would take seconds
+  await page.click('[data-preset="fig1"]');
+  assert.match(await page.textContent('#error'), /ekf: not run in the page: its augmented covariance would need \d+ MB/);
+  await page.uncheck('#show-ekf');
+  assert.equal(await page.textContent('#error'), '');
+});
+
 test('the timing readout is present', async () => {
   const text = await page.textContent('#timing');
   assert.match(text, /computed in \d+(\.\d+)? ms/);

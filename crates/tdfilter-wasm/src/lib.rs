@@ -7,9 +7,34 @@
 //! against the CLI's golden output bit for bit).
 
 use tdfilter::Variant;
-use tdfilter::dims::{runtime_filter, runtime_simulator};
+use tdfilter::dims::{Estimator, runtime_estimator, runtime_simulator};
 use tdfilter::scenario::Scenario;
 use wasm_bindgen::prelude::*;
+
+/// Particles of the particle filter in the page.
+pub const PARTICLES: usize = 500;
+/// The largest augmented covariance the page lets the EKF allocate, in doubles (128 MB).
+pub const EKF_MAX_DOUBLES: usize = 16 << 20;
+
+/// An estimator by the name the page uses: a variant's name, `ekf` or `pf`.
+pub fn estimator(name: &str, seed: u64) -> Option<Estimator> {
+    match name {
+        "ekf" => Some(Estimator::Ekf),
+        "pf" => Some(Estimator::ParticleFilter {
+            particles: PARTICLES,
+            seed: seed ^ 0x5EED,
+        }),
+        other => Variant::from_name(other).map(Estimator::Filter),
+    }
+}
+
+fn name_of(e: &Estimator) -> String {
+    match e {
+        Estimator::Filter(v) => v.name().to_owned(),
+        Estimator::Ekf => "ekf".into(),
+        _ => "pf".into(),
+    }
+}
 
 /// One filter's output.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +76,17 @@ pub fn run(
     variants: &[Variant],
     max_points: usize,
 ) -> Result<RunData, tdfilter::Error> {
+    let estimators: Vec<Estimator> = variants.iter().map(|&v| Estimator::Filter(v)).collect();
+    run_estimators(toml, &estimators, max_points)
+}
+
+/// As [`run`] with any estimators. An EKF whose augmented covariance would exceed
+/// [`EKF_MAX_DOUBLES`] is not built: its track carries the reason instead.
+pub fn run_estimators(
+    toml: &str,
+    estimators: &[Estimator],
+    max_points: usize,
+) -> Result<RunData, tdfilter::Error> {
     let v = Scenario::from_toml(toml)?.validate()?;
     let truth = v.truth.as_ref().ok_or_else(|| tdfilter::Error::Invalid {
         what: "truth".into(),
@@ -58,9 +94,18 @@ pub fn run(
     })?;
     let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
     let mut sim = runtime_simulator(&v.model, &truth.truth, v.run.t0, v.run.dt, v.run.seed)?;
-    let mut filters = variants
+    let aug = n * (v.run.delay_steps + 1);
+    let mut filters = estimators
         .iter()
-        .map(|&var| runtime_filter(&v.model, &v.prior, v.run.t0, v.run.dt, var))
+        .map(|&e| {
+            if e == Estimator::Ekf && aug.saturating_mul(aug) > EKF_MAX_DOUBLES {
+                let mb = (aug * aug * 8) >> 20;
+                return Ok(Err(format!(
+                    "not run in the page: its augmented covariance would need {mb} MB"
+                )));
+            }
+            runtime_estimator(&v.model, &v.prior, v.run.t0, v.run.dt, e).map(Ok)
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let stride = steps.div_ceil(max_points.max(2)).max(1);
     let mut out = RunData {
@@ -69,15 +114,16 @@ pub fn run(
         parameters: truth.parameters.clone(),
         t: Vec::new(),
         z: Vec::new(),
-        tracks: variants
+        tracks: estimators
             .iter()
-            .map(|var| Track {
-                variant: var.name().to_owned(),
+            .zip(&filters)
+            .map(|(e, f)| Track {
+                variant: name_of(e),
                 m: Vec::new(),
                 var: Vec::new(),
                 final_m: vec![f64::NAN; n],
                 final_var: vec![f64::NAN; n],
-                error: None,
+                error: f.as_ref().err().cloned(),
             })
             .collect(),
     };
@@ -90,6 +136,7 @@ pub fn run(
             out.z.extend_from_slice(&z);
         }
         for (f, track) in filters.iter_mut().zip(out.tracks.iter_mut()) {
+            let Ok(f) = f else { continue };
             let alive = track.error.is_none();
             if keep {
                 let diag = (0..n).map(|i| if alive { f.p()[i * n + i] } else { f64::NAN });
@@ -198,19 +245,21 @@ impl Run {
     }
 }
 
-/// Run a scenario (the CLI's TOML schema) with the comma-separated `variants`.
+/// Run a scenario (the CLI's TOML schema) with the comma-separated estimators: variant
+/// names (`paper`, `gaussian-closure`, `paper-held-ptd`), `ekf`, `pf`.
 #[wasm_bindgen]
-pub fn run_scenario(toml: &str, variants: &str, max_points: usize) -> Result<Run, JsError> {
-    let list = variants
+pub fn run_scenario(toml: &str, estimators: &str, max_points: usize) -> Result<Run, JsError> {
+    let seed = Scenario::from_toml(toml).map(|s| s.run.seed).unwrap_or(0);
+    let list = estimators
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(|name| {
-            Variant::from_name(name)
-                .ok_or_else(|| JsError::new(&format!("unknown variant `{name}`")))
+            estimator(name, seed)
+                .ok_or_else(|| JsError::new(&format!("unknown estimator `{name}`")))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    run(toml, &list, max_points)
+    run_estimators(toml, &list, max_points)
         .map(Run)
         .map_err(|e| JsError::new(&e.to_string()))
 }
