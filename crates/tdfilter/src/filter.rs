@@ -164,10 +164,7 @@ impl<const N: usize> DelayHistory<N> {
     /// A history for delay `d` steps, holding the prior mean history `m_{-d} .. m_{-1}`
     /// and the initial `m_0`, `P_0`.
     pub fn new(d: usize, prior: &Prior<N>) -> Self {
-        let mut m = Ring::new(2 * d + 1, prior.m_hist);
-        for _ in 0..d {
-            m.push(prior.m_hist);
-        }
+        let mut m = Ring::filled(2 * d + 1, prior.m_hist, d);
         m.push(prior.m0);
         let mut p = Ring::new(d + 1, prior.p0);
         p.push(prior.p0);
@@ -456,6 +453,8 @@ fn symmetrize<const N: usize>(x: Matrix<N, N>) -> Matrix<N, N> {
     (x + x.transpose()) * 0.5
 }
 
+/// Whether every value is finite. (A branch-free `Σ v·0` variant was measured: it saves
+/// under 1 % of instructions and adds a serial chain of additions; not worth it.)
 #[inline]
 pub(crate) fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())

@@ -24,6 +24,18 @@ impl<T: Copy> Ring<T> {
         }
     }
 
+    /// A ring that will hold the last `capacity` values, already holding `count` copies
+    /// of `value` (as if pushed `count` times; `count` is capped at the capacity).
+    pub fn filled(capacity: usize, value: T, count: usize) -> Self {
+        let capacity = capacity.max(1);
+        let len = count.min(capacity);
+        Self {
+            buf: vec![value; capacity],
+            head: len.saturating_sub(1),
+            len,
+        }
+    }
+
     /// How many values it can hold.
     pub fn capacity(&self) -> usize {
         self.buf.len()

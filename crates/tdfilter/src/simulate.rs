@@ -80,10 +80,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         let grid = Grid::new(t0, dt, model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let constant = model.coefficients().is_constant();
-        let mut history = Ring::new(grid.d + 1, truth.z_hist);
-        for _ in 0..grid.d {
-            history.push(truth.z_hist);
-        }
+        let mut history = Ring::filled(grid.d + 1, truth.z_hist, grid.d);
         history.push(truth.z0);
         let mut sim = Self {
             model,

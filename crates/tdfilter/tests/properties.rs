@@ -64,6 +64,57 @@ proptest! {
     }
 }
 
+proptest! {
+    #[test]
+    fn a_filled_ring_is_the_same_as_pushing(capacity in 1usize..30, count in 0usize..40, pushes in 0usize..60) {
+        let mut pushed = Ring::new(capacity, -1i64);
+        for _ in 0..count {
+            pushed.push(7);
+        }
+        let mut filled = Ring::filled(capacity, 7i64, count);
+        for v in 0..pushes as i64 {
+            pushed.push(v);
+            filled.push(v);
+        }
+        for lag in 0..capacity + 2 {
+            prop_assert_eq!(pushed.lag(lag), filled.lag(lag));
+        }
+    }
+}
+
+#[test]
+fn finiteness_check_is_exact() {
+    // The filter's divergence check: every kind of non-finite value is caught, no finite one is.
+    use tdfilter::Vector;
+    let mut f = tdfilter::Filter::new(
+        common::paper_model(0.003),
+        &common::paper_prior(),
+        0.0,
+        0.001,
+    )
+    .unwrap();
+    assert!(
+        f.step(&Vector::<1>::new(f64::MAX)).is_ok(),
+        "finite input, finite step"
+    );
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut g = tdfilter::Filter::new(
+            common::paper_model(0.003),
+            &common::paper_prior(),
+            0.0,
+            0.001,
+        )
+        .unwrap();
+        assert!(
+            matches!(
+                g.step(&Vector::<1>::new(bad)),
+                Err(tdfilter::Error::Diverged { quantity: "m", .. })
+            ),
+            "{bad}"
+        );
+    }
+}
+
 #[test]
 fn delay_history_lags_through_wraparound() {
     // In the filter: md is m from exactly d steps ago; with d = 3, after 20 steps.
