@@ -12,9 +12,6 @@ if [ "$have" != "$want" ]; then
   cargo install wasm-bindgen-cli --version "$want"
 fi
 # no debug info in the shipped module (the native release profile keeps it for profiling)
-# Its own target directory: a first cargo command in a fresh directory has always probed
-# rustc cleanly on this machine (see .ci/run).
-export CARGO_TARGET_DIR=target/wasm
 CARGO_PROFILE_RELEASE_DEBUG=0 cargo build --release --target wasm32-unknown-unknown -p tdfilter-wasm
-wasm-bindgen --target web --out-dir web/pkg target/wasm/wasm32-unknown-unknown/release/tdfilter_wasm.wasm
+wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release/tdfilter_wasm.wasm
 ls -l web/pkg/*.wasm

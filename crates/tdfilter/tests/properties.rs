@@ -86,25 +86,22 @@ proptest! {
 fn finiteness_check_is_exact() {
     // The filter's divergence check: every kind of non-finite value is caught, no finite one is.
     use tdfilter::Vector;
-    let mut f = tdfilter::Filter::new(
-        common::paper_model(0.003),
-        &common::paper_prior(),
-        0.0,
-        0.001,
-    )
-    .unwrap();
-    assert!(
-        f.step(&Vector::<1>::new(f64::MAX)).is_ok(),
-        "finite input, finite step"
-    );
-    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        let mut g = tdfilter::Filter::new(
+    let fresh = || {
+        tdfilter::Filter::new(
             common::paper_model(0.003),
             &common::paper_prior(),
             0.0,
             0.001,
         )
-        .unwrap();
+        .unwrap()
+    };
+    let mut f = fresh();
+    assert!(
+        f.step(&Vector::<1>::new(f64::MAX)).is_ok(),
+        "finite input, finite step"
+    );
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut g = fresh();
         assert!(
             matches!(
                 g.step(&Vector::<1>::new(bad)),
