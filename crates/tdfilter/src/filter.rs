@@ -22,7 +22,9 @@
 
 use crate::error::{Error, Result};
 use crate::history::Ring;
-use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, delay_steps};
+use crate::model::{
+    Coefficients, Constant, DelayModel, Frame, Matrix, StepContractions, Vector, delay_steps,
+};
 
 /// Which equations drive `P` and `P(t,t-h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -285,6 +287,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
     ///
     /// Returns the state at `k+1`, or [`Error::Diverged`] naming the step, its time
     /// and the quantity that became non-finite.
+    #[inline]
     pub fn step(
         &self,
         state: &FilterState<N>,
@@ -310,10 +313,6 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         // Shared by every variant: the mean equation (3)/(20) and the innovation.
         let l = p * frame.obs_a.transpose(); // P Aᵀ           (N x M)
         let w = l * frame.r_inv; //            P Aᵀ R⁻¹       (N x M)
-        let innovation = (y - frame.obs_a0 - frame.obs_a * m) * dt;
-        let drift = self.model.drift(frame, m, md) + self.model.a2().contract(ptd);
-        let m_next = m + drift * dt + w * innovation;
-
         // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
         let delayed = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
             let mdd = history.m(2 * d).ok_or_else(missing)?;
@@ -322,21 +321,26 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         } else {
             None
         };
+        // Every contraction of a2 this step needs, in one pass (`mdd` unused when absent).
+        let mdd = delayed.map_or(md, |(mdd, _)| mdd);
+        let a2 = self.model.a2().step_contractions(m, md, mdd, ptd);
+
+        let innovation = (y - frame.obs_a0 - frame.obs_a * m) * dt;
+        let drift = frame.drift(m, md, &a2.apply) + a2.contract;
+        let m_next = m + drift * dt + w * innovation;
+
         let r = Rates {
-            m,
-            md,
             p,
             ptd,
             l: &l,
             w: &w,
+            a2: &a2,
             delayed,
         };
         // A direct call per variant (a function pointer here would block inlining).
         let (dp, dptd) = match self.variant {
-            Variant::Paper | Variant::PaperHeldCrossCovariance => {
-                paper_rates(&self.model, frame, r)
-            }
-            Variant::GaussianClosure => closure_rates(&self.model, frame, r),
+            Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates(frame, r),
+            Variant::GaussianClosure => closure_rates(frame, r),
         };
         let p_next = symmetrize(p + dp * dt);
         let ptd_next = match dptd {
@@ -349,14 +353,21 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
             time: t,
             quantity,
         };
-        if !all_finite(m_next.as_slice()) {
-            return Err(diverged("m"));
-        }
-        if !all_finite(p_next.as_slice()) {
-            return Err(diverged("P"));
-        }
-        if !all_finite(ptd_next.as_slice()) {
-            return Err(diverged("P(t,t-h)"));
+        let (m_ok, p_ok, ptd_ok) = (
+            all_finite(m_next.as_slice()),
+            all_finite(p_next.as_slice()),
+            all_finite(ptd_next.as_slice()),
+        );
+        // One branch on the hot path; which quantity failed only when one did.
+        if !(m_ok & p_ok & ptd_ok) {
+            let quantity = if !m_ok {
+                "m"
+            } else if !p_ok {
+                "P"
+            } else {
+                "P(t,t-h)"
+            };
+            return Err(diverged(quantity));
         }
         Ok(FilterState {
             k: k + 1,
@@ -375,89 +386,116 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
 /// `P(t,t-h)` is integrated (`k >= d`).
 #[derive(Clone, Copy)]
 struct Rates<'a, const N: usize, const M: usize> {
-    m: &'a Vector<N>,
-    md: &'a Vector<N>,
     p: &'a Matrix<N, N>,
     ptd: &'a Matrix<N, N>,
     l: &'a Matrix<N, M>,
     w: &'a Matrix<N, M>,
+    a2: &'a StepContractions<N>,
     delayed: Option<(&'a Vector<N>, &'a Matrix<N, N>)>,
 }
 
 /// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
 ///
 /// `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` with `K = A(t)ᵀ R(t)⁻¹ C(t) R(t-h)⁻¹ A(t-h)`.
+/// Transposed operands are read in place ([`mul_tr`], index swaps), never formed.
 #[inline]
-fn paper_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
-    model: &DelayModel<N, M, C>,
+fn paper_rates<const N: usize, const M: usize>(
     frame: &Frame<N, M>,
     r: Rates<'_, N, M>,
 ) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
     let Rates {
-        md,
         p,
         ptd,
         l,
         w,
+        a2,
         delayed,
-        ..
     } = r;
-    let a2 = model.a2();
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
-    let j = frame.a1 + a2.dot_delayed(md) * 2.0;
+    let j = frame.a1 + a2.dot_md * 2.0;
     let jp = j * p;
-    let dp = jp + jp.transpose() + frame.q - w * l.transpose();
-    let dptd = delayed.map(|(mdd, pd)| {
-        let jdd = frame.a1 + a2.dot_delayed(mdd) * 2.0;
-        let ld = pd * frame.obs_a_delayed.transpose(); // Pd A(t-h)ᵀ
-        let u = l * frame.r_cross * ld.transpose(); //    P K Pd
-        j * ptd + ptd * jdd.transpose() + frame.q_cross - (u + u.transpose()) * 0.5
+    let wl = mul_tr(w, l); // P S P
+    let dp = Matrix::from_fn(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
+    let dptd = delayed.map(|(_, pd)| {
+        let jdd = frame.a1 + a2.dot_mdd * 2.0;
+        let ld = mul_tr(pd, &frame.obs_a_delayed); // Pd A(t-h)ᵀ
+        let u = mul_tr(&(l * frame.r_cross), &ld); //  P K Pd
+        let jx = j * ptd;
+        let xj = mul_tr(ptd, &jdd);
+        Matrix::from_fn(|r, c| {
+            jx[(r, c)] + xj[(r, c)] + frame.q_cross[(r, c)] - (u[(r, c)] + u[(c, r)]) * 0.5
+        })
     });
     (dp, dptd)
 }
 
 /// The right-hand sides of [`Variant::GaussianClosure`] (its rustdoc has the derivation).
 #[inline]
-fn closure_rates<const N: usize, const M: usize, C: Coefficients<N, M>>(
-    model: &DelayModel<N, M, C>,
+fn closure_rates<const N: usize, const M: usize>(
     frame: &Frame<N, M>,
     r: Rates<'_, N, M>,
 ) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
     let Rates {
-        m,
-        md,
         p,
         ptd,
         l,
         w,
+        a2,
         delayed,
     } = r;
-    let a2 = model.a2();
-    let j0 = frame.a1 + a2.dot_delayed(md);
-    let j1 = frame.a1d + a2.dot_current(m);
+    let j0 = frame.a1 + a2.dot_md;
+    let j1 = frame.a1d + a2.dot_m;
     let j0p = j0 * p;
-    let j1x = j1 * ptd.transpose();
-    let dp = j0p + j0p.transpose() + j1x + j1x.transpose() + frame.q - w * l.transpose();
-    let dptd = delayed.map(|(mdd, pd)| {
-        let j0d = frame.a1_delayed + a2.dot_delayed(mdd);
+    let j1x = mul_tr(&j1, ptd); // J1 Ptdᵀ
+    let wl = mul_tr(w, l); //      P S P
+    let dp = Matrix::from_fn(|r, c| {
+        j0p[(r, c)] + j0p[(c, r)] + j1x[(r, c)] + j1x[(c, r)] + frame.q[(r, c)] - wl[(r, c)]
+    });
+    let dptd = delayed.map(|(_, pd)| {
+        let j0d = frame.a1_delayed + a2.dot_mdd;
         let psx = w * (frame.obs_a * ptd); //                        P S Ptd
-        let ld = pd * frame.obs_a_delayed.transpose(); //            Pd A(t-h)ᵀ
-        let xsd = ptd * frame.obs_a_delayed.transpose() * frame.r_inv_delayed * ld.transpose(); // Ptd S(t-h) Pd
-        j0 * ptd + j1 * pd + ptd * j0d.transpose() - psx - xsd
+        let ld = mul_tr(pd, &frame.obs_a_delayed); //                Pd A(t-h)ᵀ
+        let xsd = mul_tr(
+            &(mul_tr(ptd, &frame.obs_a_delayed) * frame.r_inv_delayed),
+            &ld,
+        ); // Ptd S(t-h) Pd
+        j0 * ptd + j1 * pd + mul_tr(ptd, &j0d) - psx - xsd
     });
     (dp, dptd)
 }
 
 #[inline]
 fn symmetrize<const N: usize>(x: Matrix<N, N>) -> Matrix<N, N> {
-    (x + x.transpose()) * 0.5
+    Matrix::from_fn(|r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
 }
 
-/// Whether every value is finite. (A branch-free `Σ v·0` variant was measured: it saves
-/// under 1 % of instructions and adds a serial chain of additions; not worth it.)
+/// `a bᵀ` without forming `bᵀ`: the same sums in the same order as `a * b.transpose()`.
+#[inline]
+fn mul_tr<const R: usize, const C: usize, const K: usize>(
+    a: &Matrix<R, K>,
+    b: &Matrix<C, K>,
+) -> Matrix<R, C> {
+    Matrix::from_fn(|r, c| {
+        let mut sum = a[(r, 0)] * b[(c, 0)];
+        for k in 1..K {
+            sum += a[(r, k)] * b[(c, k)];
+        }
+        sum
+    })
+}
+
+/// Whether every value is finite: branch-free, one pass that the compiler vectorises.
+///
+/// A value is NaN or infinite exactly when its exponent bits are all ones; adding one to
+/// the exponent field then carries into bit 63, and the OR of all those sums keeps it.
 #[inline]
 pub(crate) fn all_finite(values: &[f64]) -> bool {
-    values.iter().all(|v| v.is_finite())
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
+    let carries = values.iter().fold(0u64, |acc, v| {
+        acc | ((v.to_bits() & EXPONENT) + EXPONENT_ONE)
+    });
+    carries >> 63 == 0
 }
 
 /// The filter: a [`Stepper`] plus its current state and delay history.
@@ -531,5 +569,49 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
         std::mem::size_of::<Self>()
             + self.history.bytes()
             + std::mem::size_of_val(self.stepper.model.a2().terms())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::all_finite;
+    use proptest::prelude::*;
+
+    #[test]
+    fn finiteness_bit_test_on_the_edge_cases() {
+        for v in [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            1.0,
+            -1.0,
+        ] {
+            assert!(all_finite(&[v]), "{v:e} is finite");
+        }
+        let quiet_nan_with_payload = f64::from_bits(0x7ff8_0000_0000_0001);
+        let signalling_nan = f64::from_bits(0x7ff0_0000_0000_0001);
+        let negative_nan = f64::from_bits(0xfff8_0000_0000_0000);
+        for v in [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            quiet_nan_with_payload,
+            signalling_nan,
+            negative_nan,
+        ] {
+            assert!(!all_finite(&[1.0, v, 2.0]), "{v} is not finite");
+        }
+        assert!(all_finite(&[]));
+    }
+
+    proptest! {
+        #[test]
+        fn finiteness_bit_test_agrees_with_is_finite(bits in prop::collection::vec(any::<u64>(), 0..24)) {
+            let values: Vec<f64> = bits.iter().map(|b| f64::from_bits(*b)).collect();
+            prop_assert_eq!(all_finite(&values), values.iter().all(|v| v.is_finite()));
+        }
     }
 }

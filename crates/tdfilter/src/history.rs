@@ -55,10 +55,12 @@ impl<T: Copy> Ring<T> {
     #[inline]
     pub fn push(&mut self, value: T) {
         let cap = self.buf.len();
-        self.head = if self.len == 0 {
+        // The next slot, wrapping without an integer division.
+        let next = self.head + 1;
+        self.head = if self.len == 0 || next == cap {
             0
         } else {
-            (self.head + 1) % cap
+            next
         };
         self.buf[self.head] = value;
         self.len = (self.len + 1).min(cap);

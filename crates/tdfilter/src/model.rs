@@ -61,7 +61,7 @@ impl<const N: usize> Bilinear<N> {
     pub fn apply(&self, u: &Vector<N>, v: &Vector<N>) -> Vector<N> {
         let mut out = Vector::<N>::zeros();
         for t in &self.terms {
-            out[t.i] += t.c * u[t.j] * v[t.k];
+            t.add_apply(&mut out, u, v);
         }
         out
     }
@@ -71,7 +71,7 @@ impl<const N: usize> Bilinear<N> {
     pub fn contract(&self, x: &Matrix<N, N>) -> Vector<N> {
         let mut out = Vector::<N>::zeros();
         for t in &self.terms {
-            out[t.i] += t.c * x[(t.j, t.k)];
+            t.add_contract(&mut out, x);
         }
         out
     }
@@ -81,7 +81,7 @@ impl<const N: usize> Bilinear<N> {
     pub fn dot_delayed(&self, v: &Vector<N>) -> Matrix<N, N> {
         let mut out = Matrix::<N, N>::zeros();
         for t in &self.terms {
-            out[(t.i, t.j)] += t.c * v[t.k];
+            t.add_dot_delayed(&mut out, v);
         }
         out
     }
@@ -91,9 +91,75 @@ impl<const N: usize> Bilinear<N> {
     pub fn dot_current(&self, v: &Vector<N>) -> Matrix<N, N> {
         let mut out = Matrix::<N, N>::zeros();
         for t in &self.terms {
-            out[(t.i, t.k)] += t.c * v[t.j];
+            t.add_dot_current(&mut out, v);
         }
         out
+    }
+
+    /// Every contraction one filter step needs, in a single pass over the terms: the
+    /// same sums, in the same order, as the separate methods (one loop instead of five
+    /// is most of the cost of `a2` when it has few terms).
+    #[inline]
+    pub fn step_contractions(
+        &self,
+        m: &Vector<N>,
+        md: &Vector<N>,
+        mdd: &Vector<N>,
+        ptd: &Matrix<N, N>,
+    ) -> StepContractions<N> {
+        let mut out = StepContractions {
+            apply: Vector::zeros(),
+            contract: Vector::zeros(),
+            dot_md: Matrix::zeros(),
+            dot_mdd: Matrix::zeros(),
+            dot_m: Matrix::zeros(),
+        };
+        for t in &self.terms {
+            t.add_apply(&mut out.apply, m, md);
+            t.add_contract(&mut out.contract, ptd);
+            t.add_dot_delayed(&mut out.dot_md, md);
+            t.add_dot_delayed(&mut out.dot_mdd, mdd);
+            t.add_dot_current(&mut out.dot_m, m);
+        }
+        out
+    }
+}
+
+/// The contractions of `a2` at one filter step (see [`Bilinear::step_contractions`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepContractions<const N: usize> {
+    /// `a2 ⊗ (m, m(t-h))`, [`Bilinear::apply`].
+    pub apply: Vector<N>,
+    /// `a2 : P(t,t-h)`, [`Bilinear::contract`].
+    pub contract: Vector<N>,
+    /// `a2 · m(t-h)`, [`Bilinear::dot_delayed`].
+    pub dot_md: Matrix<N, N>,
+    /// `a2 · m(t-2h)`, [`Bilinear::dot_delayed`].
+    pub dot_mdd: Matrix<N, N>,
+    /// `a2 ∘ m`, [`Bilinear::dot_current`].
+    pub dot_m: Matrix<N, N>,
+}
+
+/// One term's share of each contraction: each formula of SPEC §1/§6 is written here once.
+impl A2Term {
+    #[inline]
+    fn add_apply<const N: usize>(&self, out: &mut Vector<N>, u: &Vector<N>, v: &Vector<N>) {
+        out[self.i] += self.c * u[self.j] * v[self.k];
+    }
+
+    #[inline]
+    fn add_contract<const N: usize>(&self, out: &mut Vector<N>, x: &Matrix<N, N>) {
+        out[self.i] += self.c * x[(self.j, self.k)];
+    }
+
+    #[inline]
+    fn add_dot_delayed<const N: usize>(&self, out: &mut Matrix<N, N>, v: &Vector<N>) {
+        out[(self.i, self.j)] += self.c * v[self.k];
+    }
+
+    #[inline]
+    fn add_dot_current<const N: usize>(&self, out: &mut Matrix<N, N>, v: &Vector<N>) {
+        out[(self.i, self.k)] += self.c * v[self.j];
     }
 }
 
@@ -241,7 +307,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> 
     /// The drift `f(z, zd) = c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at the frame's time.
     #[inline]
     pub fn drift(&self, frame: &Frame<N, M>, z: &Vector<N>, zd: &Vector<N>) -> Vector<N> {
-        frame.c0 + frame.a1 * z + frame.a1d * zd + self.a2.apply(z, zd)
+        frame.drift(z, zd, &self.a2.apply(z, zd))
     }
 }
 
@@ -327,6 +393,13 @@ impl<const N: usize, const M: usize> Frame<N, M> {
             r_inv_delayed: rd_inv,
             r_cross: r_inv * cross * rd_inv,
         })
+    }
+
+    /// The drift `c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at this frame's time,
+    /// given its bilinear term `a2 ⊗ (z, zd)` (already computed).
+    #[inline]
+    pub fn drift(&self, z: &Vector<N>, zd: &Vector<N>, bilinear: &Vector<N>) -> Vector<N> {
+        self.c0 + self.a1 * z + self.a1d * zd + bilinear
     }
 
     fn check_finite(&self) -> Result<()> {

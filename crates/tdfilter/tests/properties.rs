@@ -218,3 +218,26 @@ fn dispatch_covers_every_size_up_to_twelve() {
     assert!(tdfilter::dims::dispatch(3, 4, Sizes).is_err());
     assert!(tdfilter::dims::dispatch(0, 0, Sizes).is_err());
 }
+
+proptest! {
+    #[test]
+    fn fused_contractions_equal_the_separate_ones(
+        terms in prop::collection::vec((0usize..4, 0usize..4, 0usize..4, -3.0..3.0f64), 0..12),
+        v in prop::collection::vec(-10.0..10.0f64, 4 * 3 + 16),
+    ) {
+        use tdfilter::model::{A2Term, Bilinear};
+        use tdfilter::Matrix;
+        let a2 = Bilinear::<4>::new(terms.iter().map(|&(i, j, k, c)| A2Term { i, j, k, c }).collect()).unwrap();
+        let m = Vector::<4>::from_column_slice(&v[0..4]);
+        let md = Vector::<4>::from_column_slice(&v[4..8]);
+        let mdd = Vector::<4>::from_column_slice(&v[8..12]);
+        let ptd = Matrix::<4, 4>::from_column_slice(&v[12..28]);
+        let fused = a2.step_contractions(&m, &md, &mdd, &ptd);
+        // bit-identity is the point: the filter's one pass must change no rounding
+        prop_assert_eq!(fused.apply, a2.apply(&m, &md));
+        prop_assert_eq!(fused.contract, a2.contract(&ptd));
+        prop_assert_eq!(fused.dot_md, a2.dot_delayed(&md));
+        prop_assert_eq!(fused.dot_mdd, a2.dot_delayed(&mdd));
+        prop_assert_eq!(fused.dot_m, a2.dot_current(&m));
+    }
+}
