@@ -25,6 +25,7 @@ use crate::history::Ring;
 use crate::model::{
     Coefficients, Constant, DelayModel, Frame, Matrix, StepContractions, Vector, delay_steps,
 };
+use crate::small::{build, mul, mul_tr};
 
 /// Which equations drive `P` and `P(t,t-h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -142,6 +143,7 @@ impl<const N: usize> Prior<N> {
 
 /// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(64))]
 pub struct FilterState<const N: usize> {
     /// Step index `k`.
     pub k: usize,
@@ -287,7 +289,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
     ///
     /// Returns the state at `k+1`, or [`Error::Diverged`] naming the step, its time
     /// and the quantity that became non-finite.
-    #[inline]
+    #[inline(always)]
     pub fn step(
         &self,
         state: &FilterState<N>,
@@ -311,8 +313,8 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         let (m, p, ptd) = (&state.m, &state.p, &state.ptd);
 
         // Shared by every variant: the mean equation (3)/(20) and the innovation.
-        let l = p * frame.obs_a.transpose(); // P Aᵀ           (N x M)
-        let w = l * frame.r_inv; //            P Aᵀ R⁻¹       (N x M)
+        let l = mul_tr(p, &frame.obs_a); //    P Aᵀ           (N x M)
+        let w = mul(&l, &frame.r_inv); //      P Aᵀ R⁻¹       (N x M)
         // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
         let delayed = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
             let mdd = history.m(2 * d).ok_or_else(missing)?;
@@ -325,9 +327,9 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         let mdd = delayed.map_or(md, |(mdd, _)| mdd);
         let a2 = self.model.a2().step_contractions(m, md, mdd, ptd);
 
-        let innovation = (y - frame.obs_a0 - frame.obs_a * m) * dt;
+        let innovation = (y - frame.obs_a0 - mul(&frame.obs_a, m)) * dt;
         let drift = frame.drift(m, md, &a2.apply) + a2.contract;
-        let m_next = m + drift * dt + w * innovation;
+        let m_next = m + drift * dt + mul(&w, &innovation);
 
         let r = Rates {
             p,
@@ -413,16 +415,16 @@ fn paper_rates<const N: usize, const M: usize>(
     } = r;
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
     let j = frame.a1 + a2.dot_md * 2.0;
-    let jp = j * p;
+    let jp = mul(&j, p);
     let wl = mul_tr(w, l); // P S P
-    let dp = Matrix::from_fn(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
+    let dp = build(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
     let dptd = delayed.map(|(_, pd)| {
         let jdd = frame.a1 + a2.dot_mdd * 2.0;
         let ld = mul_tr(pd, &frame.obs_a_delayed); // Pd A(t-h)ᵀ
-        let u = mul_tr(&(l * frame.r_cross), &ld); //  P K Pd
-        let jx = j * ptd;
+        let u = mul_tr(&mul(l, &frame.r_cross), &ld); //  P K Pd
+        let jx = mul(&j, ptd);
         let xj = mul_tr(ptd, &jdd);
-        Matrix::from_fn(|r, c| {
+        build(|r, c| {
             jx[(r, c)] + xj[(r, c)] + frame.q_cross[(r, c)] - (u[(r, c)] + u[(c, r)]) * 0.5
         })
     });
@@ -445,43 +447,28 @@ fn closure_rates<const N: usize, const M: usize>(
     } = r;
     let j0 = frame.a1 + a2.dot_md;
     let j1 = frame.a1d + a2.dot_m;
-    let j0p = j0 * p;
+    let j0p = mul(&j0, p);
     let j1x = mul_tr(&j1, ptd); // J1 Ptdᵀ
     let wl = mul_tr(w, l); //      P S P
-    let dp = Matrix::from_fn(|r, c| {
+    let dp = build(|r, c| {
         j0p[(r, c)] + j0p[(c, r)] + j1x[(r, c)] + j1x[(c, r)] + frame.q[(r, c)] - wl[(r, c)]
     });
     let dptd = delayed.map(|(_, pd)| {
         let j0d = frame.a1_delayed + a2.dot_mdd;
-        let psx = w * (frame.obs_a * ptd); //                        P S Ptd
+        let psx = mul(w, &mul(&frame.obs_a, ptd)); //                        P S Ptd
         let ld = mul_tr(pd, &frame.obs_a_delayed); //                Pd A(t-h)ᵀ
         let xsd = mul_tr(
-            &(mul_tr(ptd, &frame.obs_a_delayed) * frame.r_inv_delayed),
+            &mul(&mul_tr(ptd, &frame.obs_a_delayed), &frame.r_inv_delayed),
             &ld,
         ); // Ptd S(t-h) Pd
-        j0 * ptd + j1 * pd + mul_tr(ptd, &j0d) - psx - xsd
+        mul(&j0, ptd) + mul(&j1, pd) + mul_tr(ptd, &j0d) - psx - xsd
     });
     (dp, dptd)
 }
 
 #[inline]
 fn symmetrize<const N: usize>(x: Matrix<N, N>) -> Matrix<N, N> {
-    Matrix::from_fn(|r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
-}
-
-/// `a bᵀ` without forming `bᵀ`: the same sums in the same order as `a * b.transpose()`.
-#[inline]
-fn mul_tr<const R: usize, const C: usize, const K: usize>(
-    a: &Matrix<R, K>,
-    b: &Matrix<C, K>,
-) -> Matrix<R, C> {
-    Matrix::from_fn(|r, c| {
-        let mut sum = a[(r, 0)] * b[(c, 0)];
-        for k in 1..K {
-            sum += a[(r, k)] * b[(c, k)];
-        }
-        sum
-    })
+    build(|r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
 }
 
 /// Whether every value is finite: branch-free, one pass that the compiler vectorises.
@@ -502,6 +489,7 @@ pub(crate) fn all_finite(values: &[f64]) -> bool {
 ///
 /// All storage is allocated in [`Filter::new`]; [`Filter::step`] allocates nothing.
 #[derive(Debug, Clone)]
+#[repr(align(64))]
 pub struct Filter<const N: usize, const M: usize, C = Constant<N, M>> {
     stepper: Stepper<N, M, C>,
     state: FilterState<N>,
@@ -541,7 +529,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     /// Consume the observation sample `y_k` and advance to step `k+1`.
     ///
     /// On error the filter is left at step `k`.
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self, y: &Vector<M>) -> Result<&FilterState<N>> {
         let next = self.stepper.step(&self.state, &self.history, y)?;
         self.history.push(next.m, next.p);

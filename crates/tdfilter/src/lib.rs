@@ -82,6 +82,7 @@ pub mod reference;
 #[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod simulate;
+mod small;
 mod validate;
 
 pub use error::{Error, Result};

@@ -99,7 +99,7 @@ impl<const N: usize> Bilinear<N> {
     /// Every contraction one filter step needs, in a single pass over the terms: the
     /// same sums, in the same order, as the separate methods (one loop instead of five
     /// is most of the cost of `a2` when it has few terms).
-    #[inline]
+    #[inline(always)]
     pub fn step_contractions(
         &self,
         m: &Vector<N>,
@@ -338,6 +338,7 @@ pub fn delay_steps(delay: f64, dt: f64) -> Result<usize> {
 ///
 /// For [`Constant`] coefficients a frame is computed once per run.
 #[derive(Debug, Clone, PartialEq)]
+#[repr(align(64))]
 pub struct Frame<const N: usize, const M: usize> {
     /// `c0(t)`.
     pub c0: Vector<N>,
@@ -397,9 +398,9 @@ impl<const N: usize, const M: usize> Frame<N, M> {
 
     /// The drift `c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at this frame's time,
     /// given its bilinear term `a2 ⊗ (z, zd)` (already computed).
-    #[inline]
+    #[inline(always)]
     pub fn drift(&self, z: &Vector<N>, zd: &Vector<N>, bilinear: &Vector<N>) -> Vector<N> {
-        self.c0 + self.a1 * z + self.a1d * zd + bilinear
+        self.c0 + crate::small::mul(&self.a1, z) + crate::small::mul(&self.a1d, zd) + bilinear
     }
 
     fn check_finite(&self) -> Result<()> {
