@@ -175,6 +175,14 @@ impl<const N: usize> DelayHistory<N> {
         Self { m, p }
     }
 
+    /// Back to the state of [`DelayHistory::new`]`(d, prior)`, reusing the storage.
+    pub fn restart(&mut self, d: usize, prior: &Prior<N>) {
+        self.m.refill(prior.m_hist, d);
+        self.m.push(prior.m0);
+        self.p.refill(prior.p0, 0);
+        self.p.push(prior.p0);
+    }
+
     /// `m_{k-lag}` when the newest value is `m_k`.
     #[inline]
     pub fn m(&self, lag: usize) -> Option<&Vector<N>> {
@@ -524,6 +532,21 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
             state,
             history,
         })
+    }
+
+    /// Start again from `prior` at step 0, reusing all storage (no allocation): for
+    /// Monte Carlo loops that run many filters of the same model one after another.
+    /// Afterwards the filter is exactly as [`Filter::with_variant`] would build it.
+    pub fn restart(&mut self, prior: &Prior<N>) {
+        self.stepper.rtd = prior.rtd;
+        self.history.restart(self.stepper.grid.d, prior);
+        self.state = FilterState {
+            k: 0,
+            t: self.stepper.grid.t0,
+            m: prior.m0,
+            p: prior.p0,
+            ptd: prior.rtd,
+        };
     }
 
     /// Consume the observation sample `y_k` and advance to step `k+1`.

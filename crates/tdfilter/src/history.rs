@@ -36,6 +36,13 @@ impl<T: Copy> Ring<T> {
         }
     }
 
+    /// Back to the state of [`Ring::filled`]`(capacity, value, count)`, reusing the storage.
+    pub fn refill(&mut self, value: T, count: usize) {
+        self.buf.fill(value);
+        self.len = count.min(self.buf.len());
+        self.head = self.len.saturating_sub(1);
+    }
+
     /// How many values it can hold.
     pub fn capacity(&self) -> usize {
         self.buf.len()

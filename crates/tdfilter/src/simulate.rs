@@ -74,9 +74,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         dt: f64,
         seed: u64,
     ) -> Result<Self> {
-        crate::validate::finite("truth.x0", truth.z0.as_slice(), N)?;
-        crate::validate::finite("truth.history", truth.z_hist.as_slice(), N)?;
-        crate::validate::finite("truth noise rows", truth.noise_rows.as_slice(), N)?;
+        validate_truth(truth)?;
         let grid = Grid::new(t0, dt, model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let constant = model.coefficients().is_constant();
@@ -97,6 +95,25 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         };
         sim.set_noise(t0);
         Ok(sim)
+    }
+
+    /// Start again at step 0 from `truth` with a new `seed`, reusing all storage (no
+    /// allocation): afterwards the simulator is exactly as [`Simulator::new`] would build
+    /// it with the same model and grid.
+    pub fn restart(&mut self, truth: &Truth<N>, seed: u64) -> Result<()> {
+        validate_truth(truth)?;
+        let t0 = self.grid.t0;
+        if !self.constant {
+            self.frame = Frame::new(&self.model, t0)?;
+        }
+        self.history.refill(truth.z_hist, self.grid.d);
+        self.history.push(truth.z0);
+        self.noise_rows = truth.noise_rows;
+        self.k = 0;
+        self.z = truth.z0;
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.set_noise(t0);
+        Ok(())
     }
 
     fn set_noise(&mut self, t: f64) {
@@ -166,4 +183,10 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         self.k += 1;
         Ok(sample)
     }
+}
+
+fn validate_truth<const N: usize>(truth: &Truth<N>) -> Result<()> {
+    crate::validate::finite("truth.x0", truth.z0.as_slice(), N)?;
+    crate::validate::finite("truth.history", truth.z_hist.as_slice(), N)?;
+    crate::validate::finite("truth noise rows", truth.noise_rows.as_slice(), N)
 }

@@ -1,12 +1,14 @@
 //! A counting global allocator shows that the hot loop allocates nothing:
-//! 10,000 filter steps (and simulator steps) after construction, zero allocations.
+//! 10,000 filter steps (and simulator steps) after construction, zero allocations;
+//! and that restarting a filter or a simulator (for Monte Carlo) allocates nothing and
+//! gives exactly the run a freshly built one gives.
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use tdfilter::extend::ParameterModel;
-use tdfilter::{Filter, Simulator, Truth, Vector};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
 
 struct Counting;
 thread_local! {
@@ -73,6 +75,66 @@ fn ten_thousand_steps_allocate_nothing() {
     let after = count();
     assert!(sum.is_finite());
     assert_eq!(after - before, 0, "allocations in 10,000 steps");
+}
+
+fn paper_truth(theta: f64) -> Truth<3> {
+    let rows = common::paper_extended(0.05).noise_rows(ParameterModel::Constant);
+    Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, theta),
+        z_hist: Vector::<3>::new(990.0, 1000.0, theta),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    }
+}
+
+#[test]
+fn restart_allocates_nothing_and_equals_a_fresh_run() {
+    let (dt, steps) = (0.001, 300); // d = 50, so both k < d and k >= d are covered
+    let model = common::paper_model(0.05);
+    let other_prior = Prior::new(
+        Vector::<3>::new(0.5, -0.2, 0.3),
+        Vector::<3>::new(0.4, 0.0, 0.3),
+        Matrix::<3, 3>::new(50.0, 5.0, 1.0, 5.0, 60.0, 0.0, 1.0, 0.0, 70.0),
+        Matrix::<3, 3>::new(5.0, 1.0, 0.0, 2.0, 3.0, 0.0, 0.0, 0.0, 2.0),
+    )
+    .unwrap();
+    for variant in Variant::ALL.iter().copied() {
+        let mut sim = Simulator::new(model.clone(), &paper_truth(0.1), 0.0, dt, 1).unwrap();
+        let mut filter =
+            Filter::with_variant(model.clone(), &common::paper_prior(), 0.0, dt, variant).unwrap();
+        // A first run, to the end or until the paper's filter diverges (restart must
+        // recover from either).
+        for _ in 0..steps {
+            if filter.step(&sim.step().unwrap().y).is_err() {
+                break;
+            }
+        }
+        // Everything the second run needs is built before counting.
+        let (truth, mut restarted) = (paper_truth(-0.1), Vec::with_capacity(steps));
+        let before = count();
+        sim.restart(&truth, 7).unwrap();
+        filter.restart(&other_prior);
+        for _ in 0..steps {
+            let sample = sim.step().unwrap();
+            restarted.push((sample, *filter.step(&sample.y).unwrap()));
+        }
+        let allocated = count() - before;
+        assert_eq!(
+            allocated, 0,
+            "{variant:?}: allocations in restart + {steps} steps"
+        );
+
+        let mut fresh_sim = Simulator::new(model.clone(), &truth, 0.0, dt, 7).unwrap();
+        let mut fresh =
+            Filter::with_variant(model.clone(), &other_prior, 0.0, dt, variant).unwrap();
+        let fresh_run: Vec<_> = (0..steps)
+            .map(|_| {
+                let sample = fresh_sim.step().unwrap();
+                (sample, *fresh.step(&sample.y).unwrap())
+            })
+            .collect();
+        // bit-identity is the point: a restart must be indistinguishable from a new run
+        assert!(restarted == fresh_run, "{variant:?}: restarted run differs");
+    }
 }
 
 #[test]
