@@ -3,6 +3,11 @@
 //!
 //! Each iteration runs 10,000 steps from a fresh clone (setup outside the timing) on
 //! seeded observations; criterion reports the time per step via the throughput.
+//! `BatchSize::PerIteration`: one clone, then its run, so the delay history (600 KB at
+//! d = 5000) is in L2 as in a running filter. (With `LargeInput` criterion clones up to
+//! eight filters before running them, ~5 MB, and the step is measured with its history
+//! evicted from L2: about 60 ns instead of 47. The timer overhead of `PerIteration` is
+//! ~0.1 % of a 10,000-step iteration.)
 //! Run: `cargo bench --bench step`.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
@@ -54,7 +59,7 @@ fn bench(c: &mut Criterion) {
                 }
                 f
             },
-            BatchSize::LargeInput,
+            BatchSize::PerIteration,
         )
     });
     g.bench_function("filter_step_runtime_dims", |b| {
@@ -67,7 +72,7 @@ fn bench(c: &mut Criterion) {
                 }
                 f
             },
-            BatchSize::LargeInput,
+            BatchSize::PerIteration,
         )
     });
     g.bench_function("simulator_step_fixed", |b| {
@@ -79,7 +84,7 @@ fn bench(c: &mut Criterion) {
                 }
                 s
             },
-            BatchSize::LargeInput,
+            BatchSize::PerIteration,
         )
     });
     g.finish();

@@ -107,21 +107,25 @@ impl<const N: usize> Bilinear<N> {
         mdd: &Vector<N>,
         ptd: &Matrix<N, N>,
     ) -> StepContractions<N> {
-        let mut out = StepContractions {
-            apply: Vector::zeros(),
-            contract: Vector::zeros(),
-            dot_md: Matrix::zeros(),
-            dot_mdd: Matrix::zeros(),
-            dot_m: Matrix::zeros(),
-        };
+        // Five separate accumulators (not one zeroed struct, which the compiler would
+        // clear with a `memset` call that the loop then has to wait for).
+        let (mut apply, mut contract) = (Vector::zeros(), Vector::zeros());
+        let (mut dot_md, mut dot_mdd, mut dot_m) =
+            (Matrix::zeros(), Matrix::zeros(), Matrix::zeros());
         for t in &self.terms {
-            t.add_apply(&mut out.apply, m, md);
-            t.add_contract(&mut out.contract, ptd);
-            t.add_dot_delayed(&mut out.dot_md, md);
-            t.add_dot_delayed(&mut out.dot_mdd, mdd);
-            t.add_dot_current(&mut out.dot_m, m);
+            t.add_apply(&mut apply, m, md);
+            t.add_contract(&mut contract, ptd);
+            t.add_dot_delayed(&mut dot_md, md);
+            t.add_dot_delayed(&mut dot_mdd, mdd);
+            t.add_dot_current(&mut dot_m, m);
         }
-        out
+        StepContractions {
+            apply,
+            contract,
+            dot_md,
+            dot_mdd,
+            dot_m,
+        }
     }
 }
 
