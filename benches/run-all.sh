@@ -7,8 +7,21 @@ echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d:
 echo "# $(rustc --version)"
 echo "## cargo bench --bench step"
 cargo bench -q --bench step -- --noplot 2>&1 | grep -E "^[A-Za-z_0-9-]+/|time:|thrpt:"
+medians() {  # criterion's median per element (ns) for each benchmark of a group
+  python3 - "$@" <<'PY'
+import json, pathlib, sys
+for group in sys.argv[1:]:
+    for est in sorted(pathlib.Path("target/criterion", group).glob("*/**/new/estimates.json")):
+        bench = json.loads((est.parent / "benchmark.json").read_text())
+        elements = (bench.get("throughput") or {}).get("Elements") or 1
+        median = json.loads(est.read_text())["median"]["point_estimate"] / elements
+        print(f"median {bench['full_id']}: {median:.1f} ns per element")
+PY
+}
+medians paper_example_N3_M1_d5000 demo_run_paper_fig1
 echo "## cargo bench --bench scaling"
 cargo bench -q --bench scaling -- --noplot 2>&1 | grep -E "^[A-Za-z_0-9-]+/|time:|thrpt:|memory|EKF|nnz"
+medians scaling_N_d100 scaling_delay_N3_M1
 echo "## cargo bench --bench montecarlo"
 cargo bench -q --bench montecarlo 2>&1 | grep -vE "^\s*$|Running|Finished|Compiling"
 echo "## benches/peers/run.sh"

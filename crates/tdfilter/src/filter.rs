@@ -552,7 +552,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     /// Consume the observation sample `y_k` and advance to step `k+1`.
     ///
     /// On error the filter is left at step `k`.
-    #[inline(always)]
+    #[inline(never)]
     pub fn step(&mut self, y: &Vector<M>) -> Result<&FilterState<N>> {
         let next = self.stepper.step(&self.state, &self.history, y)?;
         self.history.push(next.m, next.p);

@@ -1,0 +1,90 @@
+//! A plain timing loop of the paper's filter step (no criterion): 10,000 steps from a clone,
+//! timed with `Instant`, repeated; prints the median and minimum ns per step and a hash of
+//! the final state (the same hash means bit-identical results). `PAIR=1` interleaves two
+//! filters in one loop (throughput- vs latency-bound); `RT=1` uses the runtime-dimension path.
+//!
+//! Run: `cargo run --release -p tdfilter --example step_loop [paper|gaussian-closure|paper-held-ptd] [reps]`
+//! and `valgrind --tool=callgrind target/release/examples/step_loop paper 10` for the
+//! instruction count.
+
+use std::hint::black_box;
+use std::time::Instant;
+use tdfilter::dims::{DynPrior, runtime_filter};
+use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+
+const STEPS: usize = 10_000;
+const DT: f64 = 0.001;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let variant = match args.next() {
+        Some(name) => Variant::from_name(&name).ok_or("unknown variant")?,
+        None => Variant::Paper,
+    };
+    let reps: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(300);
+    let ext = extend(&LinearDelaySystem::paper_example(5.0))?;
+    let model = ext.to_model::<3, 1>(0.0)?;
+    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
+    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
+    let prior = Prior::new(m0, m0, p0, p0)?;
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    let truth = Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    };
+    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 1)?;
+    let ys = (0..STEPS)
+        .map(|_| sim.step().map(|s| s.y))
+        .collect::<Result<Vec<_>, _>>()?;
+    let filter = Filter::with_variant(model, &prior, 0.0, DT, variant)?;
+    let mut times = Vec::with_capacity(reps);
+    let mut hash = 0u64;
+    for _ in 0..reps {
+        if std::env::var_os("RT").is_some() {
+            let dyn_prior = DynPrior {
+                m0: m0.as_slice().to_vec(),
+                m_hist: m0.as_slice().to_vec(),
+                p0: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
+                rtd: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
+            };
+            let mut f = runtime_filter(&ext, &dyn_prior, 0.0, DT, variant)?;
+            let start = Instant::now();
+            for y in &ys {
+                f.step(black_box(y.as_slice()))?;
+                black_box(f.m());
+            }
+            times.push(start.elapsed().as_secs_f64() / STEPS as f64);
+        } else if std::env::var_os("PAIR").is_some() {
+            let (mut f, mut g) = (filter.clone(), filter.clone());
+            let start = Instant::now();
+            for y in &ys {
+                black_box(f.step(black_box(y))?);
+                black_box(g.step(black_box(y))?);
+            }
+            times.push(start.elapsed().as_secs_f64() / (2 * STEPS) as f64);
+        } else {
+            let mut f = filter.clone();
+            let start = Instant::now();
+            for y in &ys {
+                black_box(f.step(black_box(y))?);
+            }
+            times.push(start.elapsed().as_secs_f64() / STEPS as f64);
+            let s = f.state();
+            hash =
+                s.m.iter()
+                    .chain(&s.p)
+                    .chain(&s.ptd)
+                    .fold(0, |h, v| h.rotate_left(7) ^ v.to_bits());
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "{}: median {:.1} ns/step, min {:.1} ns/step over {reps} x {STEPS} steps; state hash {hash:016x}",
+        variant.name(),
+        times[reps / 2] * 1e9,
+        times[0] * 1e9
+    );
+    Ok(())
+}
