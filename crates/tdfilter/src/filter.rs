@@ -324,15 +324,13 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         let l = mul_tr(p, &frame.obs_a); //    P Aᵀ           (N x M)
         let w = mul(&l, &frame.r_inv); //      P Aᵀ R⁻¹       (N x M)
         // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
-        let delayed = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
+        let (mdd, pd) = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
             let mdd = history.m(2 * d).ok_or_else(missing)?;
-            let pd = history.p(d).ok_or_else(missing)?;
-            Some((mdd, pd))
+            (mdd, Some(history.p(d).ok_or_else(missing)?))
         } else {
-            None
+            (md, None) // `a2 · mdd` is then computed but unused
         };
-        // Every contraction of a2 this step needs, in one pass (`mdd` unused when absent).
-        let mdd = delayed.map_or(md, |(mdd, _)| mdd);
+        // Every contraction of a2 this step needs, in one pass.
         let a2 = self.model.a2().step_contractions(m, md, mdd, ptd);
 
         let innovation = (y - frame.obs_a0 - mul(&frame.obs_a, m)) * dt;
@@ -345,7 +343,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
             l: &l,
             w: &w,
             a2: &a2,
-            delayed,
+            pd,
         };
         // A direct call per variant (a function pointer here would block inlining).
         let (dp, dptd) = match self.variant {
@@ -392,7 +390,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
 /// What a variant's right-hand sides read at step `k`.
 ///
 /// `l = P Aᵀ` and `w = P Aᵀ R⁻¹` are shared with the mean equation, so that
-/// `P S P = w lᵀ` costs `O(N² M)`. `delayed` is `(m_{k-2d}, P_{k-d})`, present when
+/// `P S P = w lᵀ` costs `O(N² M)`. `pd = P_{k-d}` is present when
 /// `P(t,t-h)` is integrated (`k >= d`).
 #[derive(Clone, Copy)]
 struct Rates<'a, const N: usize, const M: usize> {
@@ -401,7 +399,7 @@ struct Rates<'a, const N: usize, const M: usize> {
     l: &'a Matrix<N, M>,
     w: &'a Matrix<N, M>,
     a2: &'a StepContractions<N>,
-    delayed: Option<(&'a Vector<N>, &'a Matrix<N, N>)>,
+    pd: Option<&'a Matrix<N, N>>,
 }
 
 /// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
@@ -419,14 +417,14 @@ fn paper_rates<const N: usize, const M: usize>(
         l,
         w,
         a2,
-        delayed,
+        pd,
     } = r;
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
     let j = frame.a1 + a2.dot_md * 2.0;
     let jp = mul(&j, p);
     let wl = mul_tr(w, l); // P S P
     let dp = build(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
-    let dptd = delayed.map(|(_, pd)| {
+    let dptd = pd.map(|pd| {
         let jdd = frame.a1 + a2.dot_mdd * 2.0;
         let ld = mul_tr(pd, &frame.obs_a_delayed); // Pd A(t-h)ᵀ
         let u = mul_tr(&mul(l, &frame.r_cross), &ld); //  P K Pd
@@ -451,7 +449,7 @@ fn closure_rates<const N: usize, const M: usize>(
         l,
         w,
         a2,
-        delayed,
+        pd,
     } = r;
     let j0 = frame.a1 + a2.dot_md;
     let j1 = frame.a1d + a2.dot_m;
@@ -461,7 +459,7 @@ fn closure_rates<const N: usize, const M: usize>(
     let dp = build(|r, c| {
         j0p[(r, c)] + j0p[(c, r)] + j1x[(r, c)] + j1x[(c, r)] + frame.q[(r, c)] - wl[(r, c)]
     });
-    let dptd = delayed.map(|(_, pd)| {
+    let dptd = pd.map(|pd| {
         let j0d = frame.a1_delayed + a2.dot_mdd;
         let psx = mul(w, &mul(&frame.obs_a, ptd)); //                        P S Ptd
         let ld = mul_tr(pd, &frame.obs_a_delayed); //                Pd A(t-h)ᵀ

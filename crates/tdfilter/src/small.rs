@@ -31,12 +31,7 @@ pub(crate) fn mul<const R: usize, const C: usize, const K: usize>(
     a: &Matrix<R, K>,
     b: &Matrix<K, C>,
 ) -> Matrix<R, C> {
-    let (a, b) = (&a.data.0, &b.data.0);
-    let mut out = [[0.0; R]; C];
-    for (column, b_column) in out.iter_mut().zip(b) {
-        *column = axpy_columns(a, |k| b_column[k]);
-    }
-    Matrix::from_array_storage(ArrayStorage(out))
+    combine_columns(a, |k, c| b[(k, c)])
 }
 
 /// `a bᵀ` without forming `bᵀ`, bit-identical to nalgebra's `a * b.transpose()`.
@@ -45,32 +40,30 @@ pub(crate) fn mul_tr<const R: usize, const C: usize, const K: usize>(
     a: &Matrix<R, K>,
     b: &Matrix<C, K>,
 ) -> Matrix<R, C> {
-    let (a, b) = (&a.data.0, &b.data.0);
-    let mut out = [[0.0; R]; C];
-    for (c, column) in out.iter_mut().enumerate() {
-        *column = axpy_columns(a, |k| b[k][c]);
-    }
-    Matrix::from_array_storage(ArrayStorage(out))
+    combine_columns(a, |k, c| b[(c, k)])
 }
 
-/// `Σ_k a[:,k] x(k)`, the first term not added to zero (as nalgebra's `gemv`).
+/// The matrix whose column `c` is `Σ_k a[:,k] x(k, c)`, summed left to right with the
+/// first term not added to zero (as nalgebra's `gemv`).
 #[inline(always)]
-fn axpy_columns<const R: usize, const K: usize>(
-    a: &[[f64; R]; K],
-    x: impl Fn(usize) -> f64,
-) -> [f64; R] {
-    let mut column = [0.0; R];
-    for (k, a_column) in a.iter().enumerate() {
-        let scale = x(k);
-        for (y, a_rk) in column.iter_mut().zip(a_column) {
-            *y = if k == 0 {
-                a_rk * scale
-            } else {
-                a_rk * scale + *y
-            };
+fn combine_columns<const R: usize, const C: usize, const K: usize>(
+    a: &Matrix<R, K>,
+    x: impl Fn(usize, usize) -> f64,
+) -> Matrix<R, C> {
+    let mut out = [[0.0; R]; C];
+    for (c, column) in out.iter_mut().enumerate() {
+        for (k, a_column) in a.data.0.iter().enumerate() {
+            let scale = x(k, c);
+            for (y, a_rk) in column.iter_mut().zip(a_column) {
+                *y = if k == 0 {
+                    a_rk * scale
+                } else {
+                    a_rk * scale + *y
+                };
+            }
         }
     }
-    column
+    Matrix::from_array_storage(ArrayStorage(out))
 }
 
 #[cfg(test)]
