@@ -157,6 +157,19 @@ pub struct FilterState<const N: usize> {
     pub ptd: Matrix<N, N>,
 }
 
+impl<const N: usize> FilterState<N> {
+    /// Step 0 at time `t0`: `(m0, P0, Rtd)` of the prior.
+    fn initial(t0: f64, prior: &Prior<N>) -> Self {
+        Self {
+            k: 0,
+            t: t0,
+            m: prior.m0,
+            p: prior.p0,
+            ptd: prior.rtd,
+        }
+    }
+}
+
 /// The delay history: `m` over `2d+1` steps, `P` over `d+1` steps (SPEC §4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelayHistory<const N: usize> {
@@ -168,11 +181,12 @@ impl<const N: usize> DelayHistory<N> {
     /// A history for delay `d` steps, holding the prior mean history `m_{-d} .. m_{-1}`
     /// and the initial `m_0`, `P_0`.
     pub fn new(d: usize, prior: &Prior<N>) -> Self {
-        let mut m = Ring::filled(2 * d + 1, prior.m_hist, d);
-        m.push(prior.m0);
-        let mut p = Ring::new(d + 1, prior.p0);
-        p.push(prior.p0);
-        Self { m, p }
+        let mut history = Self {
+            m: Ring::new(2 * d + 1, prior.m_hist),
+            p: Ring::new(d + 1, prior.p0),
+        };
+        history.restart(d, prior);
+        history
     }
 
     /// Back to the state of [`DelayHistory::new`]`(d, prior)`, reusing the storage.
@@ -518,13 +532,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     ) -> Result<Self> {
         let stepper = Stepper::new(model, prior.rtd, t0, dt, variant)?;
         let history = DelayHistory::new(stepper.grid.d, prior);
-        let state = FilterState {
-            k: 0,
-            t: t0,
-            m: prior.m0,
-            p: prior.p0,
-            ptd: prior.rtd,
-        };
+        let state = FilterState::initial(t0, prior);
         Ok(Self {
             stepper,
             state,
@@ -538,18 +546,16 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     pub fn restart(&mut self, prior: &Prior<N>) {
         self.stepper.rtd = prior.rtd;
         self.history.restart(self.stepper.grid.d, prior);
-        self.state = FilterState {
-            k: 0,
-            t: self.stepper.grid.t0,
-            m: prior.m0,
-            p: prior.p0,
-            ptd: prior.rtd,
-        };
+        self.state = FilterState::initial(self.stepper.grid.t0, prior);
     }
 
     /// Consume the observation sample `y_k` and advance to step `k+1`.
     ///
     /// On error the filter is left at step `k`.
+    ///
+    /// Kept out of line on purpose: compiled once per `(N, M)` as a function of its own,
+    /// its speed no longer depends on the caller it would be inlined into (45–63 ns for
+    /// the same code before; docs/benchmarks.md).
     #[inline(never)]
     pub fn step(&mut self, y: &Vector<M>) -> Result<&FilterState<N>> {
         let next = self.stepper.step(&self.state, &self.history, y)?;

@@ -27,13 +27,9 @@ impl<T: Copy> Ring<T> {
     /// A ring that will hold the last `capacity` values, already holding `count` copies
     /// of `value` (as if pushed `count` times; `count` is capped at the capacity).
     pub fn filled(capacity: usize, value: T, count: usize) -> Self {
-        let capacity = capacity.max(1);
-        let len = count.min(capacity);
-        Self {
-            buf: vec![value; capacity],
-            head: len.saturating_sub(1),
-            len,
-        }
+        let mut ring = Self::new(capacity, value);
+        ring.refill(value, count);
+        ring
     }
 
     /// Back to the state of [`Ring::filled`]`(capacity, value, count)`, reusing the storage.

@@ -78,8 +78,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         let grid = Grid::new(t0, dt, model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let constant = model.coefficients().is_constant();
-        let mut history = Ring::filled(grid.d + 1, truth.z_hist, grid.d);
-        history.push(truth.z0);
+        let history = Ring::new(grid.d + 1, truth.z_hist);
         let mut sim = Self {
             model,
             frame,
@@ -93,7 +92,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
             history,
             rng: ChaCha8Rng::seed_from_u64(seed),
         };
-        sim.set_noise(t0);
+        sim.reset(truth, seed);
         Ok(sim)
     }
 
@@ -102,18 +101,20 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
     /// it with the same model and grid.
     pub fn restart(&mut self, truth: &Truth<N>, seed: u64) -> Result<()> {
         validate_truth(truth)?;
-        let t0 = self.grid.t0;
-        if !self.constant {
-            self.frame = Frame::new(&self.model, t0)?;
-        }
+        self.reset(truth, seed);
+        Ok(())
+    }
+
+    /// The step-0 state of a (validated) `truth` and `seed`. The frame is not touched:
+    /// constant coefficients keep theirs, time-varying ones recompute it every step.
+    fn reset(&mut self, truth: &Truth<N>, seed: u64) {
         self.history.refill(truth.z_hist, self.grid.d);
         self.history.push(truth.z0);
         self.noise_rows = truth.noise_rows;
         self.k = 0;
         self.z = truth.z0;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        self.set_noise(t0);
-        Ok(())
+        self.set_noise(self.grid.t0);
     }
 
     fn set_noise(&mut self, t: f64) {
