@@ -5,6 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), model $(grep -m1 '^model\s' /proc/cpuinfo | cut -d: -f2 | xargs), $(grep -m1 'cpu MHz' /proc/cpuinfo | cut -d: -f2 | xargs) MHz"
 echo "# $(rustc --version)"
+echo "## cargo bench --bench peak (this core's clock, flop peak and latencies)"
+cargo bench -q --bench peak 2>&1 | grep -vE "^\s*$|Running|Finished|Compiling"
 echo "## cargo bench --bench step"
 cargo bench -q --bench step -- --noplot 2>&1 | grep -E "^[A-Za-z_0-9-]+/|time:|thrpt:"
 medians() {  # criterion's median per element (ns) for each benchmark of a group
