@@ -19,7 +19,7 @@ mod x86 {
 
     const ITERS: u64 = 20_000_000;
 
-    /// Best (shortest) of seven timings of `f`, in seconds.
+    /// Best (shortest) of fifteen timings of `f`, in seconds.
     fn best(mut f: impl FnMut()) -> f64 {
         (0..15)
             .map(|_| {
@@ -105,7 +105,8 @@ mod x86 {
     sse2_latency!(addsd_latency, "addsd");
     sse2_latency!(mulsd_latency, "mulsd");
 
-    /// `ITERS * 12` independent `vfmadd231pd` on twelve accumulators of `$reg` registers.
+    /// `ITERS * 12` independent `vfmadd231pd` on twelve accumulators of `$r` registers
+    /// (`"zmm"` or `"ymm"`), compiled with `$feature`.
     macro_rules! fma_throughput {
         ($name:ident, $feature:literal, $r:literal, [$($clobber:tt),*]) => {
             #[target_feature(enable = $feature)]
@@ -177,44 +178,34 @@ mod x86 {
         if let Some(mhz) = nominal {
             println!("clock in /proc/cpuinfo: {:.2} GHz", mhz * 1e-3);
         }
-        let per_cycle = |ops: u64, secs: f64| ops as f64 / secs / cycles_per_s;
-        let report = |what: &str, ops: u64, lanes: u64, flops_per_lane: u64, secs: f64| {
-            let rate = per_cycle(ops, secs);
-            let gflops = ops as f64 * (lanes * flops_per_lane) as f64 / secs * 1e-9;
+        // Every throughput loop runs `ITERS * 12` instructions.
+        let report = |what: &str, lanes: u64, flops_per_lane: u64, secs: f64| {
+            let ops = (ITERS * 12) as f64;
+            let rate = ops / secs / cycles_per_s;
+            let gflops = ops * (lanes * flops_per_lane) as f64 / secs * 1e-9;
             println!("{what}: {rate:.2} per cycle, {gflops:.1} GFLOP/s");
         };
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the feature was just detected.
             let secs = best(|| unsafe { fma_zmm_throughput() });
-            report("vfmadd231pd zmm (8 lanes, 2 flops)", ITERS * 12, 8, 2, secs);
+            report("vfmadd231pd zmm (8 lanes, 2 flops)", 8, 2, secs);
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the features were just detected.
             let secs = best(|| unsafe { fma_ymm_throughput() });
-            report("vfmadd231pd ymm (4 lanes, 2 flops)", ITERS * 12, 4, 2, secs);
+            report("vfmadd231pd ymm (4 lanes, 2 flops)", 4, 2, secs);
         }
-        report(
-            "addpd xmm (SSE2, 2 lanes)",
-            ITERS * 12,
-            2,
-            1,
-            best(addpd_throughput),
-        );
-        report(
-            "mulpd xmm (SSE2, 2 lanes)",
-            ITERS * 12,
-            2,
-            1,
-            best(mulpd_throughput),
-        );
-        report(
-            "addpd + mulpd xmm, half each (SSE2, 2 lanes)",
-            ITERS * 12,
-            2,
-            1,
-            best(mixed_throughput),
-        );
+        for (what, f) in [
+            ("addpd xmm (SSE2, 2 lanes)", addpd_throughput as fn()),
+            ("mulpd xmm (SSE2, 2 lanes)", mulpd_throughput),
+            (
+                "addpd + mulpd xmm, half each (SSE2, 2 lanes)",
+                mixed_throughput,
+            ),
+        ] {
+            report(what, 2, 1, best(f));
+        }
         for (what, f) in [
             ("addsd", addsd_latency as fn()),
             ("mulsd", mulsd_latency as fn()),
