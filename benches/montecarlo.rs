@@ -7,8 +7,10 @@
 
 use rayon::prelude::*;
 use std::time::Instant;
-use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
-use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Vector};
+use tdfilter::{Filter, Simulator};
+
+mod common;
+use common::PaperExample;
 
 fn main() {
     let runs: usize = std::env::var("RUNS")
@@ -16,17 +18,12 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10_000);
     let steps = 10_000;
-    let ext = extend(&LinearDelaySystem::paper_example(5.0)).expect("valid");
-    let model = ext.to_model::<3, 1>(0.0).expect("3x1");
-    let rows = ext.noise_rows(ParameterModel::Constant);
-    let truth = Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    };
-    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
-    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
-    let prior = Prior::new(m0, m0, p0, p0).expect("prior");
+    let PaperExample {
+        model,
+        truth,
+        prior,
+        ..
+    } = PaperExample::new();
     // Each run: simulate with seed r and filter, 10,000 steps; the result is m3(T).
     let run = |sim: &mut Simulator<3, 1>, f: &mut Filter<3, 1>| -> f64 {
         for _ in 0..steps {

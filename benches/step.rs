@@ -12,35 +12,18 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use tdfilter::Variant;
 use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_filter};
-use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
-use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
 
-const STEPS: usize = 10_000;
-const DT: f64 = 0.001;
-
-fn paper() -> tdfilter::ExtendedModel {
-    extend(&LinearDelaySystem::paper_example(5.0)).expect("valid")
-}
+mod common;
+use common::{DT, PaperExample, STEPS, bench_filter_steps};
 
 fn bench(c: &mut Criterion) {
-    let ext = paper();
-    let model = ext.to_model::<3, 1>(0.0).expect("3x1");
-    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
-    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
-    let prior = Prior::new(m0, m0, p0, p0).expect("prior");
-    let rows = ext.noise_rows(ParameterModel::Constant);
-    let truth = Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    };
-    let simulator = Simulator::new(model.clone(), &truth, 0.0, DT, 1).expect("sim");
-    let ys: Vec<Vector<1>> = {
-        let mut s = simulator.clone();
-        (0..STEPS).map(|_| s.step().expect("finite").y).collect()
-    };
-    let filter = Filter::new(model, &prior, 0.0, DT).expect("filter");
+    let paper = PaperExample::new();
+    let (ext, m0, p0) = (&paper.ext, paper.m0, paper.p0);
+    let simulator = paper.simulator(1);
+    let ys = paper.observations();
+    let filter = tdfilter::Filter::new(paper.model.clone(), &paper.prior, 0.0, DT).expect("filter");
     let dyn_prior = DynPrior {
         m0: m0.as_slice().to_vec(),
         m_hist: m0.as_slice().to_vec(),
@@ -50,21 +33,10 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("paper_example_N3_M1_d5000");
     g.throughput(Throughput::Elements(STEPS as u64));
-    g.bench_function("filter_step_fixed", |b| {
-        b.iter_batched(
-            || filter.clone(),
-            |mut f| {
-                for y in &ys {
-                    black_box(f.step(black_box(y)).expect("finite"));
-                }
-                f
-            },
-            BatchSize::PerIteration,
-        )
-    });
+    bench_filter_steps(&mut g, "filter_step_fixed", &filter, &ys);
     g.bench_function("filter_step_runtime_dims", |b| {
         b.iter_batched(
-            || runtime_filter(&ext, &dyn_prior, 0.0, DT, Variant::Paper).expect("filter"),
+            || runtime_filter(ext, &dyn_prior, 0.0, DT, Variant::Paper).expect("filter"),
             |mut f: Box<dyn RuntimeFilter>| {
                 for y in &ys {
                     f.step(black_box(y.as_slice())).expect("finite");

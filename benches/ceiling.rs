@@ -1,0 +1,366 @@
+//! How much of the flop-count gap a hand-laid-out kernel closes: the paper's step for the
+//! paper's example (N = 3, M = 1, d = 5000), written out once more with every column
+//! padded to four lanes and every `a * b + c` fused, compiled for AVX2 + FMA, timed in the
+//! same run as the library's `Filter::step` (docs/benchmarks.md, "the flop-count limit").
+//!
+//! This is a **measuring probe, not a second filter**: it lives in a bench, handles only the
+//! paper example's shape (constant coefficients, one observation, one `a2` term) and is
+//! checked against the library on the whole 10,000-step run before anything is timed — the
+//! bench stops if any entry of `m`, `P`, `P(t,t-h)` differs by more than 1e-12 relative to
+//! the largest entry of its quantity. The fused multiply-adds round differently, so the
+//! agreement is close, not bit-for-bit (the figure is printed).
+//!
+//! Run: `cargo bench --bench ceiling` (on a CPU without AVX2 + FMA it says so and stops).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+mod common;
+
+/// The probe is x86-64 only (AVX2 + FMA).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::common::{DT, STEPS, bench_filter_steps};
+    use criterion::{BatchSize, Criterion, Throughput};
+    use std::hint::black_box;
+    use tdfilter::model::{Constant, DelayModel, Frame};
+    use tdfilter::{Filter, Matrix, Prior};
+
+    /// A padded column: three entries and a zero.
+    type Col = [f64; 4];
+    /// A 3 x 3 matrix as three padded columns.
+    type Mat = [Col; 3];
+
+    /// The constant coefficients of the paper example, padded ([`Frame`] of the library).
+    #[derive(Clone, Copy)]
+    #[repr(C, align(64))]
+    struct Coeffs {
+        c0: Col,
+        a1: Mat,
+        a1d: Mat,
+        q: Mat,
+        q_cross: Mat,
+        /// Row `A` (M = 1) as a column.
+        obs_a: Col,
+        obs_a_delayed: Col,
+        /// The unit column `e_i` of the one `a2` term's output row `i`.
+        e_i: Col,
+        obs_a0: f64,
+        r_inv: f64,
+        r_cross: f64,
+        dt: f64,
+        /// The `a2` term `c · z_j(t) · z_k(t-h)` in row `i` (`e_i`).
+        j: usize,
+        k: usize,
+        c: f64,
+    }
+
+    /// State, delay history and its read cursors.
+    #[derive(Clone)]
+    struct Probe {
+        m: Col,
+        p: Mat,
+        ptd: Mat,
+        rtd: Mat,
+        k: usize,
+        d: usize,
+        hist_m: Vec<Col>,
+        hist_p: Vec<Mat>,
+        /// Slots of `m_k`, `m_{k-d}`, `m_{k-2d}`, `P_k`, `P_{k-d}`.
+        at_m: usize,
+        at_md: usize,
+        at_mdd: usize,
+        at_p: usize,
+        at_pd: usize,
+    }
+
+    fn col(v: &[f64]) -> Col {
+        [v[0], v[1], v[2], 0.0]
+    }
+
+    fn mat(x: &Matrix<3, 3>) -> Mat {
+        let s = x.as_slice();
+        [col(&s[0..3]), col(&s[3..6]), col(&s[6..9])]
+    }
+
+    /// `a s + c`, fused.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn fma(a: Col, s: f64, c: Col) -> Col {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            out[i] = a[i].mul_add(s, c[i]);
+        }
+        out
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn scale(a: Col, s: f64) -> Col {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            out[i] = a[i] * s;
+        }
+        out
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn add(a: Col, b: Col) -> Col {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            out[i] = a[i] + b[i];
+        }
+        out
+    }
+
+    /// `a x` for a padded column `x`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn mat_col(a: &Mat, x: Col) -> Col {
+        fma(a[2], x[2], fma(a[1], x[1], scale(a[0], x[0])))
+    }
+
+    /// `a b`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn mul(a: &Mat, b: &Mat) -> Mat {
+        [mat_col(a, b[0]), mat_col(a, b[1]), mat_col(a, b[2])]
+    }
+
+    /// `a bᵀ`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn mul_tr(a: &Mat, b: &Mat) -> Mat {
+        let t = transpose(b);
+        mul(a, &t)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn transpose(a: &Mat) -> Mat {
+        let mut t = [[0.0; 4]; 3];
+        for (c, column) in t.iter_mut().enumerate() {
+            for (r, x) in column.iter_mut().take(3).enumerate() {
+                *x = a[r][c];
+            }
+        }
+        t
+    }
+
+    #[inline]
+    fn advance(slot: usize, len: usize) -> usize {
+        if slot + 1 == len { 0 } else { slot + 1 }
+    }
+
+    /// One step of the paper's (3)-(5), SPEC §4, in the library's order of operations.
+    /// Returns `false` if a value became non-finite (the state is then left unchanged).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline(never)]
+    fn step(f: &Coeffs, s: &mut Probe, y: f64) -> bool {
+        let (m, p, ptd, dt) = (s.m, s.p, s.ptd, f.dt);
+        let md = s.hist_m[s.at_md];
+        let l = mat_col(&p, f.obs_a); //                 P Aᵀ
+        let w = scale(l, f.r_inv); //                     P Aᵀ R⁻¹
+        let a_m = f.obs_a[0] * m[0] + f.obs_a[1] * m[1] + f.obs_a[2] * m[2];
+        let innovation = (y - f.obs_a0 - a_m) * dt;
+        // a2 ⊗ (m, md) + a2 : Ptd, and J = a1 + 2 (a2 · md).
+        let bilinear = scale(f.e_i, f.c * m[f.j] * md[f.k] + f.c * ptd[f.k][f.j]);
+        let drift = add(
+            add(add(f.c0, mat_col(&f.a1, m)), mat_col(&f.a1d, md)),
+            bilinear,
+        );
+        let m_next = fma(w, innovation, fma(drift, dt, m));
+        let mut j = f.a1;
+        j[f.j] = fma(f.e_i, 2.0 * f.c * md[f.k], j[f.j]);
+        let jp = mul(&j, &p);
+        let jpt = transpose(&jp);
+        let mut x = [[0.0; 4]; 3]; // P + dP dt, dP = J P + (J P)ᵀ + Q - w lᵀ
+        for c in 0..3 {
+            let dp = add(add(jp[c], jpt[c]), fma(w, -l[c], f.q[c]));
+            x[c] = fma(dp, dt, p[c]);
+        }
+        let xt = transpose(&x);
+        let mut p_next = [[0.0; 4]; 3];
+        for c in 0..3 {
+            p_next[c] = scale(add(x[c], xt[c]), 0.5);
+        }
+        let ptd_next = if s.k >= s.d {
+            let mdd = s.hist_m[s.at_mdd];
+            let pd = s.hist_p[s.at_pd];
+            let mut jdd = f.a1;
+            jdd[f.j] = fma(f.e_i, 2.0 * f.c * mdd[f.k], jdd[f.j]);
+            let ld = mat_col(&pd, f.obs_a_delayed); //    Pd A(t-h)ᵀ
+            let lr = scale(l, f.r_cross);
+            let u = [scale(lr, ld[0]), scale(lr, ld[1]), scale(lr, ld[2])]; // P K Pd
+            let ut = transpose(&u);
+            let jx = mul(&j, &ptd);
+            let xj = mul_tr(&ptd, &jdd);
+            let mut next = [[0.0; 4]; 3];
+            for c in 0..3 {
+                let rate = fma(add(u[c], ut[c]), -0.5, add(add(jx[c], xj[c]), f.q_cross[c]));
+                next[c] = fma(rate, dt, ptd[c]);
+            }
+            next
+        } else {
+            s.rtd
+        };
+        let all = [
+            m_next,
+            p_next[0],
+            p_next[1],
+            p_next[2],
+            ptd_next[0],
+            ptd_next[1],
+            ptd_next[2],
+        ];
+        let mut carries = [0u64; 4];
+        for v in &all {
+            for i in 0..4 {
+                carries[i] |= (v[i].to_bits() & 0x7ff0_0000_0000_0000) + 0x0010_0000_0000_0000;
+            }
+        }
+        if (carries[0] | carries[1] | carries[2] | carries[3]) >> 63 != 0 {
+            return false;
+        }
+        let (nm, np) = (s.hist_m.len(), s.hist_p.len());
+        s.at_m = advance(s.at_m, nm);
+        s.at_md = advance(s.at_md, nm);
+        s.at_mdd = advance(s.at_mdd, nm);
+        s.at_p = advance(s.at_p, np);
+        s.at_pd = advance(s.at_pd, np);
+        s.hist_m[s.at_m] = m_next;
+        s.hist_p[s.at_p] = p_next;
+        s.m = m_next;
+        s.p = p_next;
+        s.ptd = ptd_next;
+        s.k += 1;
+        true
+    }
+
+    /// The probe's coefficients and initial state for `model` and `prior`, or why it cannot
+    /// take this model.
+    fn probe(model: &DelayModel<3, 1, Constant<3, 1>>, prior: &Prior<3>) -> (Coeffs, Probe) {
+        let f = Frame::new(model, 0.0).expect("frame");
+        let [t] = model.a2().terms() else {
+            panic!("the probe takes exactly one a2 term")
+        };
+        let d = tdfilter::model::delay_steps(model.delay(), DT).expect("whole steps");
+        let coeffs = Coeffs {
+            c0: col(f.c0.as_slice()),
+            a1: mat(&f.a1),
+            a1d: mat(&f.a1d),
+            q: mat(&f.q),
+            q_cross: mat(&f.q_cross),
+            obs_a: col(f.obs_a.as_slice()),
+            obs_a_delayed: col(f.obs_a_delayed.as_slice()),
+            e_i: std::array::from_fn(|r| if r == t.i { 1.0 } else { 0.0 }),
+            obs_a0: f.obs_a0[0],
+            r_inv: f.r_inv[(0, 0)],
+            r_cross: f.r_cross[(0, 0)],
+            dt: DT,
+            j: t.j,
+            k: t.k,
+            c: t.c,
+        };
+        // m: slots 0..2d hold m_{-2d}..m_{-1} (only m_{-d}.. are read), m_0 in slot 0 after
+        // the prior history; P: slot 0 holds P_0 and the rest are read only after k >= d.
+        let mut hist_m = vec![col(prior.m_hist.as_slice()); 2 * d + 1];
+        hist_m[0] = col(prior.m0.as_slice());
+        let state = Probe {
+            m: col(prior.m0.as_slice()),
+            p: mat(&prior.p0),
+            ptd: mat(&prior.rtd),
+            rtd: mat(&prior.rtd),
+            k: 0,
+            d,
+            hist_m,
+            hist_p: vec![mat(&prior.p0); d + 1],
+            at_m: 0,
+            at_md: d + 1,
+            at_mdd: 1,
+            at_p: 0,
+            at_pd: 1,
+        };
+        (coeffs, state)
+    }
+
+    pub fn bench(c: &mut Criterion) {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            println!("ceiling: this CPU has no AVX2 + FMA; nothing measured");
+            return;
+        }
+        let paper = super::common::PaperExample::new();
+        let (model, prior) = (paper.model.clone(), &paper.prior);
+        let ys = paper.observations();
+        let (coeffs, start) = probe(&model, prior);
+        let filter = Filter::new(model, prior, 0.0, DT).expect("filter");
+
+        // The probe must compute the library's filter before its time means anything.
+        let (mut lib, mut s) = (filter.clone(), start.clone());
+        let mut worst = 0.0_f64;
+        for y in &ys {
+            let st = lib.step(y).expect("finite");
+            // SAFETY: AVX2 and FMA were detected above.
+            assert!(unsafe { step(&coeffs, &mut s, y[0]) }, "probe diverged");
+            let pairs: [(&[f64], Vec<f64>); 3] = [
+                (st.m.as_slice(), s.m[..3].to_vec()),
+                (
+                    st.p.as_slice(),
+                    s.p.iter().flat_map(|c| c[..3].to_vec()).collect(),
+                ),
+                (
+                    st.ptd.as_slice(),
+                    s.ptd.iter().flat_map(|c| c[..3].to_vec()).collect(),
+                ),
+            ];
+            for (exact, probed) in &pairs {
+                let size = exact.iter().fold(f64::MIN_POSITIVE, |a, v| a.max(v.abs()));
+                for (e, q) in exact.iter().zip(probed) {
+                    worst = worst.max((e - q).abs() / size);
+                }
+            }
+        }
+        println!(
+            "ceiling: probe vs library over {STEPS} steps: largest difference {worst:.2e} of the largest entry (limit 1e-12)"
+        );
+        assert!(
+            worst <= 1e-12,
+            "the probe does not compute the library's filter"
+        );
+
+        let mut g = c.benchmark_group("ceiling_N3_M1_d5000");
+        g.throughput(Throughput::Elements(STEPS as u64));
+        bench_filter_steps(&mut g, "library_filter_step", &filter, &ys);
+        g.bench_function("probe_avx2_fma", |b| {
+            b.iter_batched(
+                || start.clone(),
+                |mut s| {
+                    for y in &ys {
+                        // SAFETY: AVX2 and FMA were detected above.
+                        black_box(unsafe { step(&coeffs, &mut s, black_box(y[0])) });
+                    }
+                    s
+                },
+                BatchSize::PerIteration,
+            )
+        });
+        g.finish();
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    #[cfg(target_arch = "x86_64")]
+    x86::bench(c);
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = c;
+        println!("ceiling: the probe is x86-64 only; nothing measured");
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,84 @@
+//! The paper's example (Section 5) as the benches set it up: the extended model
+//! (N = 3, M = 1, h = 5), the filter's prior of `examples/paper-fig1.toml`, the truth
+//! `x0 = (1000, 1000)`, `θ = 0.1`, and `dt = 0.001` (d = 5000).
+
+use criterion::measurement::WallTime;
+use criterion::{BatchSize, BenchmarkGroup};
+use std::hint::black_box;
+use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
+use tdfilter::{DelayModel, ExtendedModel, Filter, Matrix, Prior, Simulator, Truth, Vector};
+
+/// The step of every bench.
+pub const DT: f64 = 0.001;
+/// Steps per timed run: the paper's horizon of 10 at `DT`.
+pub const STEPS: usize = 10_000;
+
+/// The paper example's model, prior and truth.
+#[allow(dead_code)] // each bench reads a different part
+pub struct PaperExample {
+    pub ext: ExtendedModel,
+    pub model: DelayModel<3, 1>,
+    pub p0: Matrix<3, 3>,
+    pub m0: Vector<3>,
+    pub prior: Prior<3>,
+    pub truth: Truth<3>,
+}
+
+impl PaperExample {
+    pub fn new() -> Self {
+        let ext = extend(&LinearDelaySystem::paper_example(5.0)).expect("valid");
+        let model = ext.to_model::<3, 1>(0.0).expect("3x1");
+        let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
+        let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
+        let prior = Prior::new(m0, m0, p0, p0).expect("prior");
+        let rows = ext.noise_rows(ParameterModel::Constant);
+        let truth = Truth {
+            z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+            z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+            noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+        };
+        Self {
+            ext,
+            model,
+            p0,
+            m0,
+            prior,
+            truth,
+        }
+    }
+
+    /// The simulator of the truth with this seed.
+    pub fn simulator(&self, seed: u64) -> Simulator<3, 1> {
+        Simulator::new(self.model.clone(), &self.truth, 0.0, DT, seed).expect("sim")
+    }
+
+    /// `STEPS` observation samples simulated with seed 1.
+    #[allow(dead_code)] // the Monte Carlo bench simulates its own
+    pub fn observations(&self) -> Vec<Vector<1>> {
+        let mut s = self.simulator(1);
+        (0..STEPS).map(|_| s.step().expect("finite").y).collect()
+    }
+}
+
+/// Time `filter.step` over `ys` in `group` as `name`: one clone per iteration
+/// (`BatchSize::PerIteration`, so the delay history is in L2 as in a running filter).
+#[allow(dead_code)] // the Monte Carlo bench has its own harness
+pub fn bench_filter_steps(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    filter: &Filter<3, 1>,
+    ys: &[Vector<1>],
+) {
+    group.bench_function(name, |b| {
+        b.iter_batched(
+            || filter.clone(),
+            |mut f| {
+                for y in ys {
+                    black_box(f.step(black_box(y)).expect("finite"));
+                }
+                f
+            },
+            BatchSize::PerIteration,
+        )
+    });
+}
