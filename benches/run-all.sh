@@ -21,6 +21,9 @@ for group in sys.argv[1:]:
 PY
 }
 medians paper_example_N3_M1_d5000 demo_run_paper_fig1
+echo "## cargo bench --bench ceiling (a hand-laid-out AVX2+FMA probe next to the library step)"
+cargo bench -q --bench ceiling -- --noplot 2>&1 | grep -E "^ceiling|time:|thrpt:"
+medians ceiling_N3_M1_d5000
 echo "## cargo bench --bench scaling"
 cargo bench -q --bench scaling -- --noplot 2>&1 | grep -E "^[A-Za-z_0-9-]+/|time:|thrpt:|memory|EKF|nnz"
 medians scaling_N_d100 scaling_delay_N3_M1
