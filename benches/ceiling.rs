@@ -22,6 +22,7 @@ mod x86 {
     use super::common::{DT, STEPS, bench_filter_steps};
     use criterion::{BatchSize, Criterion, Throughput};
     use std::hint::black_box;
+    use std::time::Instant;
     use tdfilter::model::{Constant, DelayModel, Frame};
     use tdfilter::{Filter, Matrix, Prior};
 
@@ -54,6 +55,11 @@ mod x86 {
         c: f64,
     }
 
+    /// A history entry, aligned so that no column straddles a cache line.
+    #[derive(Clone, Copy)]
+    #[repr(C, align(32))]
+    struct Aligned<T>(T);
+
     /// State, delay history and its read cursors.
     #[derive(Clone)]
     struct Probe {
@@ -63,8 +69,8 @@ mod x86 {
         rtd: Mat,
         k: usize,
         d: usize,
-        hist_m: Vec<Col>,
-        hist_p: Vec<Mat>,
+        hist_m: Vec<Aligned<Col>>,
+        hist_p: Vec<Aligned<Mat>>,
         /// Slots of `m_k`, `m_{k-d}`, `m_{k-2d}`, `P_k`, `P_{k-d}`.
         at_m: usize,
         at_md: usize,
@@ -158,7 +164,7 @@ mod x86 {
     #[inline(never)]
     fn step(f: &Coeffs, s: &mut Probe, y: f64) -> bool {
         let (m, p, ptd, dt) = (s.m, s.p, s.ptd, f.dt);
-        let md = s.hist_m[s.at_md];
+        let md = s.hist_m[s.at_md].0;
         let l = mat_col(&p, f.obs_a); //                 P Aᵀ
         let w = scale(l, f.r_inv); //                     P Aᵀ R⁻¹
         let a_m = f.obs_a[0] * m[0] + f.obs_a[1] * m[1] + f.obs_a[2] * m[2];
@@ -185,8 +191,8 @@ mod x86 {
             p_next[c] = scale(add(x[c], xt[c]), 0.5);
         }
         let ptd_next = if s.k >= s.d {
-            let mdd = s.hist_m[s.at_mdd];
-            let pd = s.hist_p[s.at_pd];
+            let mdd = s.hist_m[s.at_mdd].0;
+            let pd = s.hist_p[s.at_pd].0;
             let mut jdd = f.a1;
             jdd[f.j] = fma(f.e_i, 2.0 * f.c * mdd[f.k], jdd[f.j]);
             let ld = mat_col(&pd, f.obs_a_delayed); //    Pd A(t-h)ᵀ
@@ -228,8 +234,8 @@ mod x86 {
         s.at_mdd = advance(s.at_mdd, nm);
         s.at_p = advance(s.at_p, np);
         s.at_pd = advance(s.at_pd, np);
-        s.hist_m[s.at_m] = m_next;
-        s.hist_p[s.at_p] = p_next;
+        s.hist_m[s.at_m] = Aligned(m_next);
+        s.hist_p[s.at_p] = Aligned(p_next);
         s.m = m_next;
         s.p = p_next;
         s.ptd = ptd_next;
@@ -264,8 +270,8 @@ mod x86 {
         };
         // m: slots 0..2d hold m_{-2d}..m_{-1} (only m_{-d}.. are read), m_0 in slot 0 after
         // the prior history; P: slot 0 holds P_0 and the rest are read only after k >= d.
-        let mut hist_m = vec![col(prior.m_hist.as_slice()); 2 * d + 1];
-        hist_m[0] = col(prior.m0.as_slice());
+        let mut hist_m = vec![Aligned(col(prior.m_hist.as_slice())); 2 * d + 1];
+        hist_m[0] = Aligned(col(prior.m0.as_slice()));
         let state = Probe {
             m: col(prior.m0.as_slice()),
             p: mat(&prior.p0),
@@ -274,7 +280,7 @@ mod x86 {
             k: 0,
             d,
             hist_m,
-            hist_p: vec![mat(&prior.p0); d + 1],
+            hist_p: vec![Aligned(mat(&prior.p0)); d + 1],
             at_m: 0,
             at_md: d + 1,
             at_mdd: 1,
@@ -345,6 +351,38 @@ mod x86 {
             )
         });
         g.finish();
+
+        // The machine is noisy: the same two runs again, interleaved, so that each pair of
+        // timings shares its conditions; the ratio of each pair, and each side's best.
+        let reps = 100;
+        let (mut lib_ns, mut probe_ns, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..reps {
+            let (mut f, mut s) = (filter.clone(), start.clone());
+            let t = Instant::now();
+            for y in &ys {
+                black_box(f.step(black_box(y)).expect("finite"));
+            }
+            let lib = t.elapsed().as_secs_f64() * 1e9 / STEPS as f64;
+            let t = Instant::now();
+            for y in &ys {
+                // SAFETY: AVX2 and FMA were detected above.
+                black_box(unsafe { step(&coeffs, &mut s, black_box(y[0])) });
+            }
+            let probe = t.elapsed().as_secs_f64() * 1e9 / STEPS as f64;
+            black_box((&f, &s));
+            lib_ns.push(lib);
+            probe_ns.push(probe);
+            ratios.push(probe / lib);
+        }
+        for v in [&mut lib_ns, &mut probe_ns, &mut ratios] {
+            v.sort_by(f64::total_cmp);
+        }
+        println!(
+            "ceiling: interleaved, {reps} x {STEPS} steps each: library min {:.1} ns/step, probe min {:.1} ns/step; probe / library median {:.2}",
+            lib_ns[0],
+            probe_ns[0],
+            ratios[reps / 2]
+        );
     }
 }
 
