@@ -347,9 +347,15 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         // Every contraction of a2 this step needs, in one pass.
         let a2 = self.model.a2().step_contractions(m, md, mdd, ptd);
 
-        let innovation = (y - frame.obs_a0 - mul(&frame.obs_a, m)) * dt;
-        let drift = frame.drift(m, md, &a2.apply) + a2.contract;
-        let m_next = m + drift * dt + mul(&w, &innovation);
+        // Element-wise updates are written entry by entry with `build` (the same operations
+        // in the same order as `m + drift * dt + …`, so bit-identical): nalgebra's operator
+        // chains materialise every intermediate matrix (docs/benchmarks.md).
+        let a_m = mul(&frame.obs_a, m);
+        let innovation: Vector<M> = build(|i, _| (y[i] - frame.obs_a0[i] - a_m[i]) * dt);
+        let drift = frame.drift(m, md, &a2.apply);
+        let w_innovation = mul(&w, &innovation);
+        let m_next: Vector<N> =
+            build(|i, _| m[i] + (drift[i] + a2.contract[i]) * dt + w_innovation[i]);
 
         let r = Rates {
             p,
@@ -364,9 +370,9 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
             Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates(frame, r),
             Variant::GaussianClosure => closure_rates(frame, r),
         };
-        let p_next = symmetrize(p + dp * dt);
+        let p_next: Matrix<N, N> = symmetrize(build(|r, c| p[(r, c)] + dp[(r, c)] * dt));
         let ptd_next = match dptd {
-            Some(rate) => ptd + rate * dt,
+            Some(rate) => build(|r, c| ptd[(r, c)] + rate[(r, c)] * dt),
             None => self.rtd,
         };
 
@@ -434,12 +440,12 @@ fn paper_rates<const N: usize, const M: usize>(
         pd,
     } = r;
     // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
-    let j = frame.a1 + a2.dot_md * 2.0;
+    let j: Matrix<N, N> = build(|r, c| frame.a1[(r, c)] + a2.dot_md[(r, c)] * 2.0);
     let jp = mul(&j, p);
     let wl = mul_tr(w, l); // P S P
     let dp = build(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
     let dptd = pd.map(|pd| {
-        let jdd = frame.a1 + a2.dot_mdd * 2.0;
+        let jdd: Matrix<N, N> = build(|r, c| frame.a1[(r, c)] + a2.dot_mdd[(r, c)] * 2.0);
         let ld = mul_tr(pd, &frame.obs_a_delayed); // Pd A(t-h)ᵀ
         let u = mul_tr(&mul(l, &frame.r_cross), &ld); //  P K Pd
         let jx = mul(&j, ptd);

@@ -404,7 +404,11 @@ impl<const N: usize, const M: usize> Frame<N, M> {
     /// given its bilinear term `a2 ⊗ (z, zd)` (already computed).
     #[inline(always)]
     pub fn drift(&self, z: &Vector<N>, zd: &Vector<N>, bilinear: &Vector<N>) -> Vector<N> {
-        self.c0 + crate::small::mul(&self.a1, z) + crate::small::mul(&self.a1d, zd) + bilinear
+        let (a1z, a1dzd) = (
+            crate::small::mul(&self.a1, z),
+            crate::small::mul(&self.a1d, zd),
+        );
+        crate::small::build(|i, _| self.c0[i] + a1z[i] + a1dzd[i] + bilinear[i])
     }
 
     fn check_finite(&self) -> Result<()> {
