@@ -158,7 +158,8 @@ mod x86 {
         if slot + 1 == len { 0 } else { slot + 1 }
     }
 
-    /// One step of the paper's (3)-(5), SPEC §4, in the library's order of operations.
+    /// One step of the paper's (3)-(5), SPEC §4: the library's operations, with each
+    /// `a * b + c` fused.
     /// Returns `false` if a value became non-finite (the state is then left unchanged).
     #[target_feature(enable = "avx2,fma")]
     #[inline(never)]
@@ -243,8 +244,8 @@ mod x86 {
         true
     }
 
-    /// The probe's coefficients and initial state for `model` and `prior`, or why it cannot
-    /// take this model.
+    /// The probe's coefficients and initial state for `model` and `prior`; panics unless
+    /// `a2` has exactly one term (the paper example's shape).
     fn probe(model: &DelayModel<3, 1, Constant<3, 1>>, prior: &Prior<3>) -> (Coeffs, Probe) {
         let f = Frame::new(model, 0.0).expect("frame");
         let [t] = model.a2().terms() else {
@@ -268,8 +269,9 @@ mod x86 {
             k: t.k,
             c: t.c,
         };
-        // m: slots 0..2d hold m_{-2d}..m_{-1} (only m_{-d}.. are read), m_0 in slot 0 after
-        // the prior history; P: slot 0 holds P_0 and the rest are read only after k >= d.
+        // m: slot 0 holds m_0, the other 2d slots the prior history m_{-2d} .. m_{-1} (the
+        // cursors read m_{k-d} from slot d+1 and m_{k-2d} from slot 1); P: slot 0 holds P_0,
+        // and P_{k-d} is read only once k >= d, by which time its slot has been written.
         let mut hist_m = vec![Aligned(col(prior.m_hist.as_slice())); 2 * d + 1];
         hist_m[0] = Aligned(col(prior.m0.as_slice()));
         let state = Probe {
