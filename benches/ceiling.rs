@@ -244,6 +244,15 @@ mod x86 {
         true
     }
 
+    /// The largest `|exact - probed|` relative to the largest `|exact|`.
+    fn relative_gap(exact: &[f64], probed: &[f64]) -> f64 {
+        let size = exact.iter().fold(f64::MIN_POSITIVE, |a, v| a.max(v.abs()));
+        exact
+            .iter()
+            .zip(probed)
+            .fold(0.0, |g, (e, q)| g.max((e - q).abs() / size))
+    }
+
     /// The probe's coefficients and initial state for `model` and `prior`; panics unless
     /// `a2` has exactly one term (the paper example's shape).
     fn probe(model: &DelayModel<3, 1, Constant<3, 1>>, prior: &Prior<3>) -> (Coeffs, Probe) {
@@ -306,27 +315,15 @@ mod x86 {
         // The probe must compute the library's filter before its time means anything.
         let (mut lib, mut s) = (filter.clone(), start.clone());
         let mut worst = 0.0_f64;
+        let unpadded = |x: &Mat| -> [f64; 9] { std::array::from_fn(|i| x[i / 3][i % 3]) };
         for y in &ys {
             let st = lib.step(y).expect("finite");
             // SAFETY: AVX2 and FMA were detected above.
             assert!(unsafe { step(&coeffs, &mut s, y[0]) }, "probe diverged");
-            let pairs: [(&[f64], Vec<f64>); 3] = [
-                (st.m.as_slice(), s.m[..3].to_vec()),
-                (
-                    st.p.as_slice(),
-                    s.p.iter().flat_map(|c| c[..3].to_vec()).collect(),
-                ),
-                (
-                    st.ptd.as_slice(),
-                    s.ptd.iter().flat_map(|c| c[..3].to_vec()).collect(),
-                ),
-            ];
-            for (exact, probed) in &pairs {
-                let size = exact.iter().fold(f64::MIN_POSITIVE, |a, v| a.max(v.abs()));
-                for (e, q) in exact.iter().zip(probed) {
-                    worst = worst.max((e - q).abs() / size);
-                }
-            }
+            worst = worst
+                .max(relative_gap(st.m.as_slice(), &s.m[..3]))
+                .max(relative_gap(st.p.as_slice(), &unpadded(&s.p)))
+                .max(relative_gap(st.ptd.as_slice(), &unpadded(&s.ptd)));
         }
         println!(
             "ceiling: probe vs library over {STEPS} steps: largest difference {worst:.2e} of the largest entry (limit 1e-12)"

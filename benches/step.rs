@@ -20,7 +20,7 @@ use common::{DT, PaperExample, STEPS, bench_filter_steps};
 
 fn bench(c: &mut Criterion) {
     let paper = PaperExample::new();
-    let (ext, m0, p0) = (&paper.ext, paper.m0, paper.p0);
+    let (ext, m0, p0) = (&paper.ext, paper.prior.m0, paper.prior.p0);
     let simulator = paper.simulator(1);
     let ys = paper.observations();
     let filter = tdfilter::Filter::new(paper.model.clone(), &paper.prior, 0.0, DT).expect("filter");

@@ -5,8 +5,11 @@
 use criterion::measurement::WallTime;
 use criterion::{BatchSize, BenchmarkGroup};
 use std::hint::black_box;
-use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
-use tdfilter::{DelayModel, ExtendedModel, Filter, Matrix, Prior, Simulator, Truth, Vector};
+use tdfilter::{DelayModel, ExtendedModel, Filter, Prior, Simulator, Truth, Vector};
+
+/// The core crate's test fixtures: the paper's model, prior and truth, written once.
+#[path = "../../crates/tdfilter/tests/common/mod.rs"]
+mod fixtures;
 
 /// The step of every bench.
 pub const DT: f64 = 0.001;
@@ -18,32 +21,18 @@ pub const STEPS: usize = 10_000;
 pub struct PaperExample {
     pub ext: ExtendedModel,
     pub model: DelayModel<3, 1>,
-    pub p0: Matrix<3, 3>,
-    pub m0: Vector<3>,
     pub prior: Prior<3>,
     pub truth: Truth<3>,
 }
 
 impl PaperExample {
     pub fn new() -> Self {
-        let ext = extend(&LinearDelaySystem::paper_example(5.0)).expect("valid");
-        let model = ext.to_model::<3, 1>(0.0).expect("3x1");
-        let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
-        let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
-        let prior = Prior::new(m0, m0, p0, p0).expect("prior");
-        let rows = ext.noise_rows(ParameterModel::Constant);
-        let truth = Truth {
-            z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-            z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-            noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-        };
+        let ext = fixtures::paper_extended(5.0);
         Self {
+            model: fixtures::paper_model(5.0),
+            prior: fixtures::paper_prior(),
+            truth: fixtures::paper_truth(&ext),
             ext,
-            model,
-            p0,
-            m0,
-            prior,
-            truth,
         }
     }
 

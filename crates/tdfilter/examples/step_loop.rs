@@ -10,8 +10,11 @@
 use std::hint::black_box;
 use std::time::Instant;
 use tdfilter::dims::{DynPrior, runtime_filter};
-use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
-use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+use tdfilter::{Filter, Simulator, Variant};
+
+/// The paper's model, prior and truth, shared with the tests.
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 const STEPS: usize = 10_000;
 const DT: f64 = 0.001;
@@ -23,17 +26,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => Variant::Paper,
     };
     let reps: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(300);
-    let ext = extend(&LinearDelaySystem::paper_example(5.0))?;
-    let model = ext.to_model::<3, 1>(0.0)?;
-    let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
-    let m0 = Vector::<3>::new(0.1, 0.1, 0.0);
-    let prior = Prior::new(m0, m0, p0, p0)?;
-    let rows = ext.noise_rows(ParameterModel::Constant);
-    let truth = Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    };
+    let ext = common::paper_extended(5.0);
+    let model = common::paper_model(5.0);
+    let prior = common::paper_prior();
+    let (m0, p0) = (prior.m0, prior.p0);
+    let truth = common::paper_truth(&ext);
     let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 1)?;
     let ys = (0..STEPS)
         .map(|_| sim.step().map(|s| s.y))

@@ -46,13 +46,7 @@ static GLOBAL: Counting = Counting;
 fn ten_thousand_steps_allocate_nothing() {
     let ext = common::paper_extended(5.0);
     let model = ext.to_model::<3, 1>(0.0).unwrap();
-    let rows = ext.noise_rows(ParameterModel::Constant);
-    let truth = Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    };
-    let mut sim = Simulator::new(model.clone(), &truth, 0.0, 0.001, 1).unwrap();
+    let mut sim = Simulator::new(model.clone(), &common::paper_truth(&ext), 0.0, 0.001, 1).unwrap();
     let mut filter = Filter::new(model, &common::paper_prior(), 0.0, 0.001).unwrap();
     // Also through the runtime-dimension path.
     let mut boxed: Box<dyn tdfilter::dims::RuntimeFilter> = Box::new(
@@ -77,7 +71,8 @@ fn ten_thousand_steps_allocate_nothing() {
     assert_eq!(after - before, 0, "allocations in 10,000 steps");
 }
 
-fn paper_truth(theta: f64) -> Truth<3> {
+/// A truth unlike the paper's (x1 jumps at t0), with the given θ.
+fn restart_truth(theta: f64) -> Truth<3> {
     let rows = common::paper_extended(0.05).noise_rows(ParameterModel::Constant);
     Truth {
         z0: Vector::<3>::new(1000.0, 1000.0, theta),
@@ -98,7 +93,7 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
     )
     .unwrap();
     for variant in Variant::ALL.iter().copied() {
-        let mut sim = Simulator::new(model.clone(), &paper_truth(0.1), 0.0, dt, 1).unwrap();
+        let mut sim = Simulator::new(model.clone(), &restart_truth(0.1), 0.0, dt, 1).unwrap();
         let mut filter =
             Filter::with_variant(model.clone(), &common::paper_prior(), 0.0, dt, variant).unwrap();
         // A first run, to the end or until the paper's filter diverges (restart must
@@ -109,7 +104,7 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
             }
         }
         // Everything the second run needs is built before counting.
-        let (truth, mut restarted) = (paper_truth(-0.1), Vec::with_capacity(steps));
+        let (truth, mut restarted) = (restart_truth(-0.1), Vec::with_capacity(steps));
         let before = count();
         sim.restart(&truth, 7).unwrap();
         filter.restart(&other_prior);

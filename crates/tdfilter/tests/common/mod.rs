@@ -1,8 +1,8 @@
 //! Shared fixtures: the paper's example (SPEC §3 end, §5).
 #![allow(dead_code)]
 
-use tdfilter::extend::{ExtendedModel, LinearDelaySystem, extend};
-use tdfilter::{DelayModel, Matrix, Prior, Vector};
+use tdfilter::extend::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::{DelayModel, Matrix, Prior, Truth, Vector};
 
 /// The paper's example (24)-(26) as a linear delay system with unknown θ.
 pub fn paper_system(delay: f64) -> LinearDelaySystem {
@@ -29,4 +29,15 @@ pub fn paper_prior() -> Prior<3> {
         p0,
     )
     .expect("valid prior")
+}
+
+/// The paper's simulation (Section 5, `examples/paper-fig1.toml`): x(s) = (1000, 1000) on
+/// [t0-h, t0], θ = 0.1 held constant, over the extended state z = (x, θ).
+pub fn paper_truth(ext: &ExtendedModel) -> Truth<3> {
+    let rows = ext.noise_rows(ParameterModel::Constant);
+    Truth {
+        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
+        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
+    }
 }
