@@ -10,14 +10,14 @@ use std::time::Instant;
 use tdfilter::{Filter, Simulator};
 
 mod common;
-use common::PaperExample;
+use common::{DT, PaperExample, STEPS};
 
 fn main() {
     let runs: usize = std::env::var("RUNS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10_000);
-    let steps = 10_000;
+    let steps = STEPS;
     let PaperExample {
         model,
         truth,
@@ -32,16 +32,15 @@ fn main() {
         }
         f.state().m[2]
     };
-    let fresh = || {
-        let sim = Simulator::new(model.clone(), &truth, 0.0, 0.001, 0).expect("sim");
-        let f = Filter::new(model.clone(), &prior, 0.0, 0.001).expect("filter");
+    let build = |seed: u64| {
+        let sim = Simulator::new(model.clone(), &truth, 0.0, DT, seed).expect("sim");
+        let f = Filter::new(model.clone(), &prior, 0.0, DT).expect("filter");
         (sim, f)
     };
     // Two ways to write the loop: a new simulator and filter per run (allocating their
     // delay histories each time), or one pair per worker thread, restarted per run.
     let per_run = |r: usize| {
-        let mut sim = Simulator::new(model.clone(), &truth, 0.0, 0.001, r as u64).expect("sim");
-        let mut f = Filter::new(model.clone(), &prior, 0.0, 0.001).expect("filter");
+        let (mut sim, mut f) = build(r as u64);
         run(&mut sim, &mut f)
     };
     let restarted = |pair: &mut (Simulator<3, 1>, Filter<3, 1>), r: usize| {
@@ -62,7 +61,10 @@ fn main() {
                     let start = Instant::now();
                     let sum: f64 = pool.install(|| {
                         if restart {
-                            (0..runs).into_par_iter().map_init(fresh, restarted).sum()
+                            (0..runs)
+                                .into_par_iter()
+                                .map_init(|| build(0), restarted)
+                                .sum()
                         } else {
                             (0..runs).into_par_iter().map(per_run).sum()
                         }
