@@ -158,7 +158,7 @@ mod x86 {
         if slot + 1 == len { 0 } else { slot + 1 }
     }
 
-    /// One step of the paper's (3)-(5), SPEC §4: the library's operations, with each
+    /// One step of the paper's (3)-(5), model.md §4: the library's operations, with each
     /// `a * b + c` fused.
     /// Returns `false` if a value became non-finite (the state is then left unchanged).
     #[target_feature(enable = "avx2,fma")]

@@ -4,7 +4,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 const MODEL_HELP: &str = "\
-The model (paper, Section 4; SPEC.md §3):
+The model (paper, Section 4; model.md §3):
   dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1     state x (n), delay h
   dy = (A0 + A x) dt + B dW2                          observation y (m)
   dθ = sqrt(q) dW3                                    unknown parameters θ (p)
@@ -45,7 +45,7 @@ pub enum Command {
 const COMPARE_HELP: &str = "\
 R independent truths and observation records (run r has seed splitmix64(seed + r)),
 every chosen estimator on the same records, parallel over runs. Filters:
-  paper  the paper's Theorem 1 filter (eqs (20)-(22) as SPEC.md reads them)
+  paper  the paper's Theorem 1 filter (eqs (20)-(22) as docs/model.md reads them)
   ekf    the delay-augmented EKF: exact Kalman filter of the discretised linear delay
          system when there are no unknowns; memory (N (d+1))^2 doubles
   pf     bootstrap particle filter with per-particle delay history (--particles)

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""What a user would otherwise write: the paper's filter step (SPEC §2/§4, eqs (20)-(22)
+"""What a user would otherwise write: the paper's filter step (model.md §2/§4, eqs (20)-(22)
 for the paper's example, N = 3, M = 1) in NumPy, and filterpy's KalmanFilter
 predict+update at the same N on a linear problem. Prints nanoseconds per step.
 
-Independent of the Rust code: written from SPEC.md, dense matrices, the same Euler step.
+Independent of the Rust code: written from docs/model.md, dense matrices, the same Euler step.
 Run through benches/peers/run.sh (which makes the venv and runs the Rust step beside it).
 """
 import json

@@ -66,7 +66,7 @@ pub enum Error {
         /// Why (asymmetric entry or negative eigenvalue).
         reason: String,
     },
-    /// The delay is not a whole number of time steps (SPEC §4).
+    /// The delay is not a whole number of time steps (model.md §4).
     #[error("delay h = {delay} is not a whole number of steps of dt = {dt} (h/dt = {ratio})")]
     DelayNotWholeSteps {
         /// The delay `h`.
@@ -78,7 +78,7 @@ pub enum Error {
     },
     /// An unknown parameter appears in the undelayed matrix `a`, which Theorem 1 does not cover.
     #[error(
-        "unknown parameter `{name}` in the undelayed matrix a[{row}][{col}]: the paper's filter covers unknowns in a0 and a_delay only (SPEC §3)"
+        "unknown parameter `{name}` in the undelayed matrix a[{row}][{col}]: the paper's filter covers unknowns in a0 and a_delay only (model.md §3)"
     )]
     UnknownInUndelayed {
         /// Parameter name.

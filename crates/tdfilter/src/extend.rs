@@ -1,4 +1,4 @@
-//! The extended-state construction of Theorem 2 (paper Section 4, proof; SPEC §3).
+//! The extended-state construction of Theorem 2 (paper Section 4, proof; model.md §3).
 //!
 //! The user's model is linear with unknown entries:
 //!
@@ -49,7 +49,7 @@ impl From<&str> for Entry {
     }
 }
 
-/// The user's linear delay system with unknown entries (SPEC §3), as written.
+/// The user's linear delay system with unknown entries (model.md §3), as written.
 ///
 /// Matrices are lists of rows. [`extend`] validates everything.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,7 +124,7 @@ pub struct ExtendedModel {
     pub delay: f64,
 }
 
-/// How the true parameters evolve in a simulation (SPEC §4).
+/// How the true parameters evolve in a simulation (model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ParameterModel {
     /// Held at their true values: the paper's simulation. The default.

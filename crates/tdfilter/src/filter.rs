@@ -1,4 +1,4 @@
-//! The filter of Theorem 1, eqs (3)-(5) = (20)-(22), discretised as SPEC §4 states.
+//! The filter of Theorem 1, eqs (3)-(5) = (20)-(22), discretised as model.md §4 states.
 //!
 //! State: the estimate `m`, the error variance `P` and the error cross-covariance
 //! `Ptd = P(t, t-h)`. One step `k -> k+1` is explicit Euler–Maruyama and reads only
@@ -31,10 +31,10 @@ use crate::small::{build, mul, mul_tr};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum Variant {
-    /// The paper's eqs (4)-(5) = (21)-(22), read as SPEC §2 fixes them. The default.
+    /// The paper's eqs (4)-(5) = (21)-(22), read as model.md §2 fixes them. The default.
     #[default]
     Paper,
-    /// The Gaussian moment closure of SPEC §6 (**not** the paper's equations),
+    /// The Gaussian moment closure of model.md §6 (**not** the paper's equations),
     /// `"gaussian-closure"`.
     ///
     /// # Derivation
@@ -103,7 +103,7 @@ impl Variant {
     }
 }
 
-/// The prior: initial data of the filter (paper, after (3)-(5); SPEC §2).
+/// The prior: initial data of the filter (paper, after (3)-(5); model.md §2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prior<const N: usize> {
     /// `m(t0)`.
@@ -170,7 +170,7 @@ impl<const N: usize> FilterState<N> {
     }
 }
 
-/// The delay history: `m` over `2d+1` steps, `P` over `d+1` steps (SPEC §4).
+/// The delay history: `m` over `2d+1` steps, `P` over `d+1` steps (model.md §4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelayHistory<const N: usize> {
     m: Ring<Vector<N>>,
@@ -306,7 +306,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         self.variant
     }
 
-    /// One step `k -> k+1` (SPEC §4) from `state` (step `k`), the `history` (whose
+    /// One step `k -> k+1` (model.md §4) from `state` (step `k`), the `history` (whose
     /// newest entries are `m_k`, `P_k`) and the observation sample `y_k`.
     ///
     /// Returns the state at `k+1`, or [`Error::Diverged`] naming the step, its time
@@ -422,7 +422,7 @@ struct Rates<'a, const N: usize, const M: usize> {
     pd: Option<&'a Matrix<N, N>>,
 }
 
-/// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (SPEC §2).
+/// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (model.md §2).
 ///
 /// `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` with `K = A(t)ᵀ R(t)⁻¹ C(t) R(t-h)⁻¹ A(t-h)`.
 /// Transposed operands are read in place ([`mul_tr`], index swaps), never formed.
@@ -439,7 +439,7 @@ fn paper_rates<const N: usize, const M: usize>(
         a2,
         pd,
     } = r;
-    // J = a1 + 2 (a2 · md): the paper's factor 2 (SPEC §2: do not "fix" it here).
+    // J = a1 + 2 (a2 · md): the paper's factor 2 (model.md §2: do not "fix" it here).
     let j: Matrix<N, N> = build(|r, c| frame.a1[(r, c)] + a2.dot_md[(r, c)] * 2.0);
     let jp = mul(&j, p);
     let wl = mul_tr(w, l); // P S P

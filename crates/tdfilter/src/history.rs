@@ -1,4 +1,4 @@
-//! The circular delay history (SPEC §4: `m` over `2d+1` steps, `P` over `d+1` steps).
+//! The circular delay history (model.md §4: `m` over `2d+1` steps, `P` over `d+1` steps).
 //!
 //! Storage is allocated once, at construction; [`Ring::push`] overwrites the oldest
 //! value in place, so a filter step allocates nothing.

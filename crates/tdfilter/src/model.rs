@@ -1,4 +1,4 @@
-//! The bilinear time-delay system of Theorem 1 (paper eqs (1)-(2), SPEC §1).
+//! The bilinear time-delay system of Theorem 1 (paper eqs (1)-(2), model.md §1).
 //!
 //! ```text
 //! dz(t) = f(z, t) dt + G(t) dW1(t)
@@ -21,7 +21,7 @@ pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 
 /// One non-zero entry `a2[i][j][k] = c` of the bilinear tensor (0-based).
 ///
-/// `j` indexes the *current* state, `k` the *delayed* state (SPEC §1):
+/// `j` indexes the *current* state, `k` the *delayed* state (model.md §1):
 /// the drift gets `c · z_j(t) · z_k(t-h)` in row `i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "scenario", derive(serde::Serialize))]
@@ -38,7 +38,7 @@ pub struct A2Term {
 
 /// The sparse bilinear tensor `a2` of a system of dimension `N`.
 ///
-/// All contractions of SPEC §1 and §6 are here, each written once.
+/// All contractions of model.md §1 and §6 are here, each written once.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Bilinear<const N: usize> {
     terms: Vec<A2Term>,
@@ -86,7 +86,7 @@ impl<const N: usize> Bilinear<N> {
         out
     }
 
-    /// `(a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j` — contracts the current index (SPEC §6, `J1`).
+    /// `(a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j` — contracts the current index (model.md §6, `J1`).
     #[inline]
     pub fn dot_current(&self, v: &Vector<N>) -> Matrix<N, N> {
         let mut out = Matrix::<N, N>::zeros();
@@ -144,7 +144,7 @@ pub struct StepContractions<const N: usize> {
     pub dot_m: Matrix<N, N>,
 }
 
-/// One term's share of each contraction: each formula of SPEC §1/§6 is written here once.
+/// One term's share of each contraction: each formula of model.md §1/§6 is written here once.
 impl A2Term {
     #[inline]
     fn add_apply<const N: usize>(&self, out: &mut Vector<N>, u: &Vector<N>, v: &Vector<N>) {
@@ -189,7 +189,7 @@ pub(crate) fn check_terms(terms: &[A2Term], n: usize) -> Result<()> {
     Ok(())
 }
 
-/// The coefficients of the system (SPEC §1) as functions of time.
+/// The coefficients of the system (model.md §1) as functions of time.
 ///
 /// The noise factors are square: `G(t)` is `N x N` and `B(t)` is `M x M`. A system
 /// whose noise has fewer inputs pads `G` with zero columns; one with more inputs
@@ -201,7 +201,7 @@ pub trait Coefficients<const N: usize, const M: usize> {
     fn c0(&self, t: f64) -> Vector<N>;
     /// `a1(t)`, the linear term in the current state.
     fn a1(&self, t: f64) -> Matrix<N, N>;
-    /// `a1d(t)`, the linear term in the delayed state (SPEC §1; not in the paper's eq. (1)).
+    /// `a1d(t)`, the linear term in the delayed state (model.md §1; not in the paper's eq. (1)).
     fn a1d(&self, t: f64) -> Matrix<N, N>;
     /// `G(t)`, the state noise factor.
     fn g(&self, t: f64) -> Matrix<N, N>;
@@ -315,7 +315,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> 
     }
 }
 
-/// Number of whole steps in the delay: `d = h / dt`, within 1e-9 relative (SPEC §4).
+/// Number of whole steps in the delay: `d = h / dt`, within 1e-9 relative (model.md §4).
 pub fn delay_steps(delay: f64, dt: f64) -> Result<usize> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(Error::NotPositive {
@@ -348,7 +348,7 @@ pub struct Frame<const N: usize, const M: usize> {
     pub c0: Vector<N>,
     /// `a1(t)`.
     pub a1: Matrix<N, N>,
-    /// `a1(t-h)` (used by the closure variant, SPEC §6 `J0d`).
+    /// `a1(t-h)` (used by the closure variant, model.md §6 `J0d`).
     pub a1_delayed: Matrix<N, N>,
     /// `a1d(t)`.
     pub a1d: Matrix<N, N>,
@@ -366,7 +366,7 @@ pub struct Frame<const N: usize, const M: usize> {
     pub r_inv: Matrix<M, M>,
     /// `R(t-h)^{-1}`.
     pub r_inv_delayed: Matrix<M, M>,
-    /// `R(t)^{-1} C(t) R(t-h)^{-1}`, `C(t) = B(t) B(t-h)ᵀ` (SPEC §2 reading of the garbled (5)/(22)).
+    /// `R(t)^{-1} C(t) R(t-h)^{-1}`, `C(t) = B(t) B(t-h)ᵀ` (model.md §2 reading of the garbled (5)/(22)).
     pub r_cross: Matrix<M, M>,
 }
 

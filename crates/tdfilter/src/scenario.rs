@@ -142,7 +142,7 @@ pub enum VariantName {
     /// The paper's equations (default).
     #[default]
     Paper,
-    /// The Gaussian moment closure of SPEC §6.
+    /// The Gaussian moment closure of model.md §6.
     GaussianClosure,
     /// Hypothesis: the paper's equations with `P(t,t-h)` held at its initial function.
     PaperHeldPtd,

@@ -1,4 +1,4 @@
-//! Ground truth: Euler–Maruyama for the stochastic delay system (SPEC §4).
+//! Ground truth: Euler–Maruyama for the stochastic delay system (model.md §4).
 //!
 //! ```text
 //! y_k     = A0 + A z_k + B ξ_k / sqrt(dt)                      ξ_k ~ N(0, I_M)

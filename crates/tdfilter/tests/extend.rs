@@ -1,4 +1,4 @@
-//! The construction of Theorem 2 (SPEC §3).
+//! The construction of Theorem 2 (model.md §3).
 
 mod common;
 
@@ -12,7 +12,7 @@ fn paper_example_construction() {
     let e = common::paper_extended(5.0);
     assert_eq!(e.parameters, vec!["theta"]);
     assert_eq!(e.dim(), 3);
-    // SPEC §3, 1-based: a1[1][2] = 1, a2[2][3][2] = 1, G = diag(0, 1, 1).
+    // model.md §3, 1-based: a1[1][2] = 1, a2[2][3][2] = 1, G = diag(0, 1, 1).
     let mut a1 = nalgebra::DMatrix::zeros(3, 3);
     a1[(0, 1)] = 1.0;
     assert_eq!(e.a1, a1);

@@ -1,5 +1,5 @@
 //! With no unknown parameters and no delayed or bilinear terms the filter is the
-//! Kalman–Bucy filter (Euler-discretised as SPEC §4). Compared against an independent,
+//! Kalman–Bucy filter (Euler-discretised as model.md §4). Compared against an independent,
 //! plain dynamic-size implementation written here, and against a discrete-time
 //! Kalman filter of the sampled system (which agrees to O(dt)).
 

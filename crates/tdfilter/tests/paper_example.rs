@@ -1,5 +1,5 @@
 //! The general filter, specialised to the paper's example, reduces to the printed
-//! equations (27)-(29) term by term (SPEC §3 end). The two misprints SPEC §3 lists are
+//! equations (27)-(29) term by term (model.md §3 end). The two misprints model.md §3 lists are
 //! tested in their corrected form and marked so below.
 
 mod common;
@@ -112,12 +112,12 @@ fn printed_rates(c: &Case) -> (Vector<3>, Matrix<3, 3>, Matrix<3, 3>) {
     let x21 = x(2, 2) + 2.0 * x(3, 1) * m2d - 0.5 * (p(1, 1) * d(2, 1) + d(1, 1) * p(1, 2));
     let x31 = x(3, 2) - 0.5 * (p(1, 1) * d(3, 1) + d(1, 1) * p(1, 3));
     let x12 = x(2, 2) + 2.0 * x(1, 3) * m2dd - 0.5 * (d(1, 1) * p(1, 2) + p(1, 1) * d(1, 2));
-    // MISPRINT (SPEC §3), corrected: printed `1 + 2 P32(t,t-h) m2(t-2h) - ...`; the general
+    // MISPRINT (model.md §3), corrected: printed `1 + 2 P32(t,t-h) m2(t-2h) - ...`; the general
     // equation gives 1 + 2 P32(t,t-h) m2(t-h) + 2 P23(t,t-h) m2(t-2h) - (1/2)[...].
     let x22 = 1.0 + 2.0 * x(3, 2) * m2d + 2.0 * x(2, 3) * m2dd
         - 0.5 * (p(1, 2) * d(1, 2) + p(1, 2) * d(2, 1));
     let x32 = 2.0 * x(3, 3) * m2dd - 0.5 * (d(1, 2) * p(1, 3) + p(1, 2) * d(3, 1));
-    // MISPRINT (SPEC §3), corrected: the bracket is printed `P11(t-h) P13(t) + P12(t) P31(t-h)`;
+    // MISPRINT (model.md §3), corrected: the bracket is printed `P11(t-h) P13(t) + P12(t) P31(t-h)`;
     // it reads `P11(t-h) P13(t) + P11(t) P13(t-h)`.
     let x13 = x(2, 3) - 0.5 * (d(1, 1) * p(1, 3) + p(1, 1) * d(1, 3));
     let x23 = 2.0 * x(3, 3) * m2d - 0.5 * (p(1, 2) * d(1, 3) + d(2, 1) * p(1, 3));
@@ -167,7 +167,7 @@ fn printed_misprint_would_be_detected() {
 
 #[test]
 fn cross_covariance_is_given_on_the_first_delay_interval() {
-    // SPEC §2/§4: Ptd_k = Rtd for k <= d, integrated from k = d on.
+    // model.md §2/§4: Ptd_k = Rtd for k <= d, integrated from k = d on.
     let model = common::paper_model(0.01); // d = 10 at dt = 0.001
     let prior = common::paper_prior();
     let mut f = tdfilter::Filter::new(model, &prior, 0.0, 0.001).unwrap();

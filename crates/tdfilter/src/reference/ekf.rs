@@ -5,7 +5,7 @@ use crate::filter::{Grid, Prior, all_finite};
 use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, spd_inverse};
 use nalgebra::DMatrix;
 
-/// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (SPEC §4 model),
+/// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (model.md §4 model),
 /// linearised at the estimate where `a2 != 0`.
 ///
 /// Transition: `z_{k+1} = z_k + f(z_k, z_{k-d}) dt + G ΔW`, the rest of `X` shifts.

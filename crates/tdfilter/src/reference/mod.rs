@@ -1,4 +1,4 @@
-//! Reference estimators on the same discretised model (SPEC §4): yardsticks for the
+//! Reference estimators on the same discretised model (model.md §4): yardsticks for the
 //! paper's filter, not replacements for it.
 //!
 //! * [`DelayEkf`]: the Kalman filter of the delay-augmented state

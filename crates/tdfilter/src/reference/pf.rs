@@ -8,7 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-/// Bootstrap particle filter for the delay system (SPEC §4 model, the filter's noise).
+/// Bootstrap particle filter for the delay system (model.md §4 model, the filter's noise).
 ///
 /// Each particle carries its delay history in a ring of `d+1` steps holding only the
 /// components of `z(t-h)` that the drift reads (columns of `a1d`, the delayed index of

@@ -1,4 +1,4 @@
-//! Shared fixtures: the paper's example (SPEC §3 end, §5).
+//! Shared fixtures: the paper's example (model.md §3 end, §5).
 #![allow(dead_code)]
 
 use tdfilter::extend::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
