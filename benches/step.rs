@@ -13,7 +13,8 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use tdfilter::Variant;
-use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_filter};
+use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_estimator};
+use tdfilter::{Estimator, EstimatorSpec};
 
 mod common;
 use common::{DT, PaperExample, STEPS, bench_filter_steps};
@@ -36,7 +37,16 @@ fn bench(c: &mut Criterion) {
     bench_filter_steps(&mut g, "filter_step_fixed", &filter, &ys);
     g.bench_function("filter_step_runtime_dims", |b| {
         b.iter_batched(
-            || runtime_filter(ext, &dyn_prior, 0.0, DT, Variant::Paper).expect("filter"),
+            || {
+                runtime_estimator(
+                    ext,
+                    &dyn_prior,
+                    0.0,
+                    DT,
+                    EstimatorSpec::new(Estimator::Paper, 0),
+                )
+                .expect("filter")
+            },
             |mut f: Box<dyn RuntimeFilter>| {
                 for y in &ys {
                     f.step(black_box(y.as_slice())).expect("finite");

@@ -2,6 +2,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
+use tdfilter::{Estimator, EstimatorSpec};
 
 const MODEL_HELP: &str = "\
 The model (paper, Section 4; model.md §3):
@@ -44,12 +45,8 @@ pub enum Command {
 
 const COMPARE_HELP: &str = "\
 R independent truths and observation records (run r has seed splitmix64(seed + r)),
-every chosen estimator on the same records, parallel over runs. Filters:
-  paper  the paper's Theorem 1 filter (eqs (20)-(22) as docs/model.md reads them)
-  ekf    the delay-augmented EKF: exact Kalman filter of the discretised linear delay
-         system when there are no unknowns; memory (N (d+1))^2 doubles
-  pf     bootstrap particle filter with per-particle delay history (--particles)
-Reported per filter and component: RMSE over runs at --times and over the horizon,
+every chosen estimator (names: see --filters) on the same records, parallel over
+runs. Reported per filter and component: RMSE over runs at --times and over the horizon,
 mean and spread of the final estimate, NEES (consistency of the reported variance;
 N for a consistent filter), the fraction of diverged runs, and the wall time per run.
 Output is deterministic for a given seed whatever the thread count, except wall times.";
@@ -89,10 +86,12 @@ pub struct SimulateArgs {
     /// Seed of the simulation (overrides `[run]` seed).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Filter variant, overriding `[filter] variant`: paper (default), gaussian-closure,
-    /// or the hypothesis paper-held-ptd.
-    #[arg(long, value_name = "NAME")]
-    pub variant: Option<String>,
+    /// The estimator, overriding the scenario's `[filter] variant` (default paper).
+    #[arg(long, value_name = "NAME", visible_alias = "variant")]
+    pub estimator: Option<Estimator>,
+    /// Particles of the particle filter (`--estimator pf`).
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
+    pub particles: usize,
     /// Also draw the paper's figure layout to this SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
@@ -110,10 +109,12 @@ pub struct FilterArgs {
     /// Observations: CSV with columns t, y1..ym.
     #[arg(long, value_name = "OBS.csv")]
     pub observations: PathBuf,
-    /// Filter variant, overriding `[filter] variant`: paper (default), gaussian-closure,
-    /// or the hypothesis paper-held-ptd.
-    #[arg(long, value_name = "NAME")]
-    pub variant: Option<String>,
+    /// The estimator, overriding the scenario's `[filter] variant` (default paper).
+    #[arg(long, value_name = "NAME", visible_alias = "variant")]
+    pub estimator: Option<Estimator>,
+    /// Particles of the particle filter (`--estimator pf`).
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
+    pub particles: usize,
     /// Output CSV (default: standard output).
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
@@ -137,11 +138,16 @@ pub struct CompareArgs {
     /// Number of independent runs.
     #[arg(long, default_value_t = 100)]
     pub runs: usize,
-    /// Comma-separated estimators: paper, ekf, pf.
-    #[arg(long, default_value = "paper,ekf,pf")]
-    pub filters: String,
+    /// Comma-separated estimators.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "paper,ekf,pf",
+        value_name = "NAME,..."
+    )]
+    pub filters: Vec<Estimator>,
     /// Particles of the particle filter.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
     pub particles: usize,
     /// Times at which to report the RMSE (default: t0 + h and the end).
     #[arg(long, value_delimiter = ',')]

@@ -14,10 +14,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::time::Instant;
-use tdfilter::Variant;
 use tdfilter::diagnostics::{Worst, covariance_diagnostics};
-use tdfilter::dims::{Estimator, runtime_estimator, runtime_simulator};
+use tdfilter::run::{Recorded, Row, Sink, Thinning, run as run_rows};
 use tdfilter::scenario::Validated;
+use tdfilter::{Estimator, EstimatorSpec};
 
 /// Number of points of the RMSE(t) curves.
 const CURVE_POINTS: usize = 200;
@@ -28,54 +28,6 @@ pub fn run_seed(seed: u64, r: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
-}
-
-/// An estimator named on the command line.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Choice {
-    /// Its name as given.
-    pub name: String,
-    kind: Kind,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Kind {
-    Filter(Variant),
-    Ekf,
-    Pf,
-}
-
-/// Parse `paper,ekf,pf`.
-pub fn parse_filters(list: &str) -> Result<Vec<Choice>> {
-    let mut out = Vec::new();
-    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let kind = match name {
-            "ekf" => Kind::Ekf,
-            "pf" => Kind::Pf,
-            other => Kind::Filter(Variant::from_name(other).ok_or_else(|| {
-                anyhow!(
-                    "unknown filter `{other}`: expected paper, {}ekf or pf",
-                    variant_list()
-                )
-            })?),
-        };
-        out.push(Choice {
-            name: name.to_owned(),
-            kind,
-        });
-    }
-    if out.is_empty() {
-        bail!("--filters: name at least one filter");
-    }
-    Ok(out)
-}
-
-fn variant_list() -> String {
-    Variant::ALL
-        .iter()
-        .filter(|v| **v != Variant::Paper)
-        .map(|v| format!("{}, ", v.name()))
-        .collect()
 }
 
 /// What one estimator did on one run.
@@ -107,87 +59,128 @@ fn nees(e: &[f64], p: &[f64]) -> f64 {
     }
 }
 
-struct Record {
-    z: Vec<f64>,
-    y: Vec<f64>,
+/// The Monte Carlo accumulator, a [`Sink`]: squared errors at every step, and at the
+/// curve points a copy of the error and the covariances. Everything is allocated before
+/// the run; NEES and the covariance diagnostics (which factorise matrices) are computed
+/// afterwards, outside the timed loop.
+struct Accumulator<'a> {
+    n: usize,
+    points: &'a [usize],
+    next: usize,
+    sq_sum: Vec<f64>,
+    /// Per curve point: `t`, then `e` (n), `P` (n²), `Ptd` (n², NaN if absent), `P(t-h)` (n²).
+    snapshots: Vec<f64>,
+    final_m: Vec<f64>,
 }
 
-fn simulate(v: &Validated, seed: u64) -> Result<Record> {
-    let truth = v
-        .truth
-        .as_ref()
-        .ok_or_else(|| anyhow!("compare needs a [truth] table"))?;
-    let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
-    let mut sim = runtime_simulator(&v.model, &truth.truth, v.run.t0, v.run.dt, seed)?;
-    let mut rec = Record {
-        z: vec![0.0; (steps + 1) * n],
-        y: vec![0.0; (steps + 1) * m],
-    };
-    for k in 0..=steps {
-        sim.step(
-            &mut rec.z[k * n..(k + 1) * n],
-            &mut rec.y[k * m..(k + 1) * m],
-        )?;
-    }
-    Ok(rec)
-}
-
-fn estimate(
-    v: &Validated,
-    rec: &Record,
-    choice: &Choice,
-    particles: usize,
-    seed: u64,
-    points: &[usize],
-) -> RunResult {
-    let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
-    let kind = match choice.kind {
-        Kind::Filter(variant) => Estimator::Filter(variant),
-        Kind::Ekf => Estimator::Ekf,
-        Kind::Pf => Estimator::ParticleFilter {
-            particles,
-            seed: seed ^ 0x5EED,
-        },
-    };
-    let start = Instant::now();
-    let mut out = RunResult {
-        sq_sum: vec![0.0; n],
-        ..Default::default()
-    };
-    let Ok(mut f) = runtime_estimator(&v.model, &v.prior, v.run.t0, v.run.dt, kind) else {
-        out.diverged = true;
-        return out;
-    };
-    let mut next_point = 0;
-    for k in 0..=steps {
-        let z = &rec.z[k * n..(k + 1) * n];
-        let e: Vec<f64> = z.iter().zip(f.m()).map(|(a, b)| a - b).collect();
-        for (s, ei) in out.sq_sum.iter_mut().zip(&e) {
-            *s += ei * ei;
+impl<'a> Accumulator<'a> {
+    fn new(n: usize, points: &'a [usize]) -> Self {
+        Self {
+            n,
+            points,
+            next: 0,
+            sq_sum: vec![0.0; n],
+            snapshots: Vec::with_capacity(points.len() * Self::width(n)),
+            final_m: vec![f64::NAN; n],
         }
-        if next_point < points.len() && points[next_point] == k {
+    }
+
+    fn width(n: usize) -> usize {
+        1 + n + 3 * n * n
+    }
+
+    /// NEES and diagnostics from the snapshots, after the timed run.
+    fn finish(self, diverged: bool, steps: usize, seconds: f64) -> RunResult {
+        let n = self.n;
+        let mut out = RunResult {
+            diverged,
+            sq_sum: self.sq_sum,
+            steps,
+            final_m: self.final_m,
+            seconds,
+            ..Default::default()
+        };
+        for s in self.snapshots.chunks_exact(Self::width(n)) {
+            let (t, rest) = (s[0], &s[1..]);
+            let (e, rest) = rest.split_at(n);
+            let (p, rest) = rest.split_at(n * n);
+            let (ptd, pd) = rest.split_at(n * n);
+            let (ptd, pd) = (present(ptd), present(pd));
             out.sq.push(e.iter().map(|v| v * v).collect());
-            out.nees.push(nees(&e, f.p()));
-            // Diagnostics at the report times only: an eigendecomposition per step would
-            // dominate the measured time of the fast filters.
-            out.worst.add(
-                f.t(),
-                &covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed()),
-            );
-            next_point += 1;
+            out.nees.push(nees(e, p));
+            out.worst.add(t, &covariance_diagnostics(n, p, ptd, pd));
         }
-        if k == steps {
-            out.final_m = f.m().to_vec();
-            break;
-        }
-        if f.step(&rec.y[k * m..(k + 1) * m]).is_err() {
-            out.diverged = true;
-            break;
-        }
+        out
     }
-    out.steps = steps + 1;
-    out.seconds = start.elapsed().as_secs_f64();
-    out
+}
+
+impl Sink for Accumulator<'_> {
+    type Error = tdfilter::Error;
+    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        let (Some(f), Some(z)) = (row.estimate(0), row.truth) else {
+            return Ok(());
+        };
+        for ((s, zi), mi) in self.sq_sum.iter_mut().zip(z).zip(f.m()) {
+            *s += (zi - mi) * (zi - mi);
+        }
+        if self.points.get(self.next) == Some(&row.k) {
+            self.next += 1;
+            let nn = self.n * self.n;
+            let snap = &mut self.snapshots;
+            snap.push(row.t);
+            snap.extend(z.iter().zip(f.m()).map(|(a, b)| a - b));
+            snap.extend_from_slice(f.p());
+            let absent = std::iter::repeat_n(f64::NAN, nn);
+            match f.ptd() {
+                Some(x) => snap.extend_from_slice(x),
+                None => snap.extend(absent.clone()),
+            }
+            match f.p_delayed() {
+                Some(x) => snap.extend_from_slice(x),
+                None => snap.extend(absent),
+            }
+        }
+        if self.points.last() == Some(&row.k) {
+            self.final_m.copy_from_slice(f.m());
+        }
+        Ok(())
+    }
+}
+
+/// A snapshot's matrix, unless it was recorded as absent (NaN).
+fn present(x: &[f64]) -> Option<&[f64]> {
+    x.first().is_some_and(|v| !v.is_nan()).then_some(x)
+}
+
+/// Every chosen estimator on one simulated record. An estimator that cannot be built
+/// (e.g. `--particles 1`) is an error, not a divergence.
+fn run_once(
+    v: &Validated,
+    seed: u64,
+    choices: &[Estimator],
+    particles: usize,
+    points: &[usize],
+) -> Result<Vec<RunResult>> {
+    let steps = v.run.steps;
+    let mut record = Recorded::new(v.model.dim(), v.model.obs_dim(), true);
+    run_rows::<_, _, tdfilter::Error>(&mut v.simulation(seed)?, &mut [], steps, &mut record)
+        .context("the simulation failed")?;
+    choices
+        .iter()
+        .map(|&estimator| {
+            let spec = EstimatorSpec::new(estimator, seed).particles(particles);
+            let mut filters = [v
+                .estimator(spec)
+                .with_context(|| format!("cannot build the {estimator} estimator"))?];
+            let mut acc = Accumulator::new(v.model.dim(), points);
+            let start = Instant::now();
+            let outcome =
+                run_rows::<_, _, tdfilter::Error>(&mut record, &mut filters, steps, &mut acc)?;
+            let seconds = start.elapsed().as_secs_f64();
+            let diverged = outcome.failures[0].is_some();
+            Ok(acc.finish(diverged, steps + 1, seconds))
+        })
+        .collect()
 }
 
 /// Per-estimator summary over the runs that did not diverge.
@@ -225,7 +218,8 @@ pub struct Summary {
 
 fn summarise(name: &str, results: &[RunResult], n: usize, points: usize) -> Summary {
     let ok: Vec<&RunResult> = results.iter().filter(|r| !r.diverged).collect();
-    let cnt = ok.len().max(1) as f64;
+    // No surviving run: every statistic over them is 0 / 0 = NaN ("no value"), never 0.
+    let cnt = ok.len() as f64;
     let rmse_t = (0..points)
         .map(|p| {
             (0..n)
@@ -319,14 +313,13 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }
-    let choices = parse_filters(&args.filters)?;
+    let choices = &args.filters;
+    if choices.is_empty() {
+        bail!("--filters: name at least one estimator");
+    }
     let seed = args.seed.unwrap_or(v.run.seed);
     let steps = v.run.steps;
-    let stride = steps.div_ceil(CURVE_POINTS).max(1);
-    let mut points: Vec<usize> = (0..=steps).step_by(stride).collect();
-    if points.last() != Some(&steps) {
-        points.push(steps);
-    }
+    let points = Thinning::new(steps, CURVE_POINTS).points();
     let end = v.run.t0 + steps as f64 * v.run.dt;
     let times = if args.times.is_empty() {
         let h = v.run.t0 + v.model.delay;
@@ -363,12 +356,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .into_par_iter()
         .map(|r| {
             let s = run_seed(seed, r);
-            let rec = simulate(&v, s)
-                .with_context(|| format!("run {r} (seed {s}): the simulation failed"))?;
-            let res = choices
-                .iter()
-                .map(|c| estimate(&v, &rec, c, args.particles, s, &points))
-                .collect();
+            let res = run_once(&v, s, choices, args.particles, &points)
+                .with_context(|| format!("run {r} (seed {s})"))?;
             bar.inc(1);
             Ok(res)
         })
@@ -384,7 +373,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .enumerate()
         .map(|(i, c)| {
             let results: Vec<RunResult> = per_run.iter().map(|r| r[i].clone()).collect();
-            summarise(&c.name, &results, n, points.len())
+            summarise(c.name(), &results, n, points.len())
         })
         .collect();
     let times: Vec<f64> = at

@@ -1,12 +1,12 @@
 //! `tdfilter filter`: the filter on measured observations.
 
 use crate::args::FilterArgs;
-use crate::csv::{Reader, write_header, write_row};
+use crate::csv::{Reader, write_header};
 use crate::output::Output;
-use crate::simulate::{estimate_header, push_estimates};
+use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, anyhow, bail};
-use tdfilter::dims::runtime_filter;
 use tdfilter::model::delay_steps;
+use tdfilter::run::{Source, run as run_rows};
 
 /// Relative tolerance on the uniform spacing of the `t` column.
 const SPACING_TOLERANCE: f64 = 1e-9;
@@ -78,14 +78,10 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     })?;
 
     // Pass 2: filter.
-    let mut filter = runtime_filter(
-        &v.model,
-        &v.prior,
-        t0,
-        dt,
-        crate::variant(&v, args.variant.as_deref())?,
-    )
-    .with_context(|| format!("{}", args.scenario.display()))?;
+    let spec = crate::estimator_spec(&v, args.estimator, args.particles, v.run.seed);
+    let mut estimators = [v
+        .estimator_on(spec, t0, dt)
+        .with_context(|| format!("{}", args.scenario.display()))?];
     let mut out = Output::create(args.output.as_deref())?;
     let target = args
         .output
@@ -94,27 +90,57 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let mut header = vec!["t".to_string()];
     header.extend(estimate_header(&v.model.state_names()));
     write_header(out.writer(), &header).with_context(|| format!("{target}: cannot write"))?;
-    let mut r = Reader::open(obs)?;
-    let cols = r.columns(&names)?;
-    let mut row = Vec::new();
-    let mut failure = None;
-    let mut k = 0usize;
-    while r.next_row(&cols, &mut buf)? {
-        row.clear();
-        row.push(filter.t());
-        push_estimates(&mut row, filter.as_ref());
-        write_row(out.writer(), &row).with_context(|| format!("{target}: cannot write"))?;
-        k += 1;
-        if k < rows
-            && let Err(e) = filter.step(&buf[1..])
-        {
-            failure = Some(anyhow!(e).context(format!(
-                "the filter diverged; rows up to t = {} were written to {target}",
-                row[0]
-            )));
-            break;
-        }
-    }
+    let reader = Reader::open(obs)?;
+    let cols = reader.columns(&names)?;
+    let mut source = Record {
+        reader,
+        cols,
+        buf,
+        t0,
+        dt,
+        m: v.model.obs_dim(),
+    };
+    let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false);
+    let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
+    let failure = match result {
+        Err(e) => Some(e),
+        Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
+            anyhow!(f.error).context(format!(
+                "the {} estimator diverged; rows up to t = {} were written to {target}",
+                spec.estimator, f.t
+            ))
+        }),
+    };
     out.finish()?;
     failure.map_or(Ok(()), Err)
+}
+
+/// The observation file's rows as a [`Source`]: `y` from its columns, `t` from the grid.
+struct Record {
+    reader: Reader<std::io::BufReader<std::fs::File>>,
+    cols: Vec<usize>,
+    buf: Vec<f64>,
+    t0: f64,
+    dt: f64,
+    m: usize,
+}
+
+impl Source for Record {
+    type Error = anyhow::Error;
+    fn dims(&self) -> (usize, usize) {
+        (0, self.m)
+    }
+    fn has_truth(&self) -> bool {
+        false
+    }
+    fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        if !self.reader.next_row(&self.cols, &mut self.buf)? {
+            bail!(
+                "{}: the file ended at row {k} while it was read",
+                self.reader.path()
+            );
+        }
+        y.copy_from_slice(&self.buf[1..]);
+        Ok(self.t0 + k as f64 * self.dt)
+    }
 }

@@ -12,6 +12,7 @@ pub mod extend_cmd;
 pub mod filter_cmd;
 pub mod output;
 pub mod plot;
+pub mod rows;
 pub mod simulate;
 
 pub use args::{Cli, Command};
@@ -19,6 +20,7 @@ pub use args::{Cli, Command};
 use anyhow::{Context, Result};
 use std::path::Path;
 use tdfilter::scenario::{Scenario, Validated};
+use tdfilter::{Estimator, EstimatorSpec};
 
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
@@ -42,18 +44,15 @@ pub fn load_scenario(path: &Path) -> Result<Validated> {
         .with_context(|| format!("{}: invalid scenario", path.display()))
 }
 
-/// The variant named on the command line, or the scenario's.
-pub fn variant(v: &Validated, name: Option<&str>) -> Result<tdfilter::Variant> {
-    match name {
-        None => Ok(v.variant),
-        Some(n) => tdfilter::Variant::from_name(n).ok_or_else(|| {
-            let all: Vec<&str> = tdfilter::Variant::ALL.iter().map(|v| v.name()).collect();
-            anyhow::anyhow!(
-                "--variant: unknown variant `{n}` (expected one of {})",
-                all.join(", ")
-            )
-        }),
-    }
+/// The estimator named on the command line (or else the scenario's), with its options;
+/// the particle filter's seed derives from the record's seed.
+pub fn estimator_spec(
+    v: &Validated,
+    estimator: Option<Estimator>,
+    particles: usize,
+    seed: u64,
+) -> EstimatorSpec {
+    EstimatorSpec::new(estimator.unwrap_or(v.estimator), seed).particles(particles)
 }
 
 /// Column names of the extended state: `x1..xn` then the parameters.

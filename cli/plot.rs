@@ -10,6 +10,7 @@ use crate::output::Output;
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
 use std::path::Path;
+use tdfilter::run::Thinning;
 use tdfilter::scenario::RunConfig;
 
 /// The length of the paper's zoomed-in last panel.
@@ -37,15 +38,12 @@ pub struct PlotData {
 /// Collects a decimated copy of a run while it streams (all rows of the last 0.01).
 pub struct Collector {
     data: PlotData,
-    stride: usize,
-    steps: usize,
-    tail_start: f64,
+    thinning: Thinning,
 }
 
 impl Collector {
     /// For a run on `run`'s grid.
     pub fn new(names: Vec<String>, n: usize, run: &RunConfig) -> Self {
-        let stride = run.steps.div_ceil(MAX_POINTS).max(1);
         let end = run.t0 + run.steps as f64 * run.dt;
         Self {
             data: PlotData {
@@ -53,15 +51,13 @@ impl Collector {
                 n,
                 ..Default::default()
             },
-            stride,
-            steps: run.steps,
-            tail_start: end - TAIL - run.dt,
+            thinning: Thinning::new(run.steps, MAX_POINTS).with_tail(end - TAIL - run.dt),
         }
     }
 
     /// Offer row `k`.
     pub fn add(&mut self, k: usize, t: f64, z: &[f64], m: &[f64], var: &[f64]) {
-        if k.is_multiple_of(self.stride) || k == self.steps || t >= self.tail_start {
+        if self.thinning.keep(k, t) {
             self.data.t.push(t);
             self.data.z.push(z.to_vec());
             self.data.m.push(m.to_vec());
@@ -112,12 +108,12 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         n,
         ..Default::default()
     };
-    let rows = table.rows.len();
-    let stride = rows.div_ceil(MAX_POINTS).max(1);
     let end = table.rows.last().map_or(0.0, |r| r[t_col]);
+    let thinning = Thinning::new(table.rows.len().saturating_sub(1), MAX_POINTS)
+        .with_tail(end - TAIL - 1e-12 * end.abs().max(1.0));
     for (k, row) in table.rows.iter().enumerate() {
         let t = row[t_col];
-        if k.is_multiple_of(stride) || k + 1 == rows || t >= end - TAIL - 1e-12 {
+        if thinning.keep(k, t) {
             data.t.push(t);
             data.z.push(pick(row, &z_cols));
             data.m.push(pick(row, &m_cols));

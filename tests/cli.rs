@@ -566,10 +566,64 @@ fn compare_rejects_unknown_filters() {
         "--filters",
         "paper,kalman",
     ]);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(2), "a usage error");
+    let err = stderr(&o);
+    assert!(err.contains("invalid value 'kalman'"), "{err}");
+    // The list comes from the one name table.
+    let names: Vec<&str> = tdfilter::Estimator::ALL.iter().map(|e| e.name()).collect();
     assert!(
-        stderr(&o).contains("unknown filter `kalman`"),
-        "{}",
-        stderr(&o)
+        err.contains(&format!("possible values: {}", names.join(", "))),
+        "{err}"
+    );
+}
+
+#[test]
+fn compare_reports_no_rmse_for_a_filter_that_diverged_in_every_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), "dt      = 0.001", "dt      = 0.01");
+    let out = dir.path().join("summary.csv");
+    let o = run(&[
+        "compare",
+        path.to_str().unwrap(),
+        "--runs",
+        "2",
+        "--filters",
+        "paper",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[col("diverged_fraction")], "1.0", "{line}");
+        assert_eq!(
+            f[col("rmse_horizon")],
+            "NaN",
+            "no run survived: no RMSE, not 0 ({line})"
+        );
+        assert_eq!(f[col("final_mean")], "NaN", "{line}");
+    }
+}
+
+#[test]
+fn compare_treats_an_estimator_it_cannot_build_as_an_error() {
+    let o = run(&[
+        "compare",
+        example("consistent-h1.toml").to_str().unwrap(),
+        "--runs",
+        "2",
+        "--filters",
+        "paper,pf",
+        "--particles",
+        "1",
+    ]);
+    assert!(!o.status.success(), "not 100 % divergence with exit 0");
+    let err = stderr(&o);
+    assert!(
+        err.contains("cannot build the pf estimator") && err.contains("particles"),
+        "{err}"
     );
 }

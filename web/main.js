@@ -99,51 +99,71 @@ function compute(toml) {
       error: run.error(j),
     });
   }
-  const data = { names, n, t: run.t(), truth: names.map((_, i) => run.truth(i)), params: run.parameters(), tracks, ms };
+  const data = { names, n, t: run.t(), truth: names.map((_, i) => run.truth(i)), params: run.parameters(), tracks, ms, dt: run.dt(), steps: run.steps() };
   run.free();
   return data;
 }
 
+/** The components the identification panels show: every parameter, or the first state when there is none. */
+function identified(data) {
+  const idx = [];
+  for (let i = data.n; i < data.names.length; i++) idx.push(i);
+  return idx.length ? idx : [0];
+}
+
+/** Display name and true value (parameter) or true final value (state) of component i. */
+function component(data, i) {
+  const name = data.names[i];
+  const sym = name === 'theta' ? 'θ' : name;
+  const truth = i >= data.n ? data.params[i - data.n] : data.truth[i][data.truth[i].length - 1];
+  return { name, sym, truth, isParameter: i >= data.n };
+}
+
 function show(data, tMax = Infinity) {
-  const p = data.n; // index of the first parameter
-  const pname = data.names[p] ?? data.names[0];
-  const sym = pname === 'theta' ? 'θ' : pname;
-  const truthTheta = data.params[0];
-  const thetaSeries = [{ t: data.t, y: data.truth[p], color: '#c82828', width: 2, label: `true ${sym} = ${truthTheta}` }];
-  for (const tr of data.tracks) {
-    thetaSeries.push({ t: data.t, y: tr.m[p], band: tr.sd[p].map((s) => 2 * s), color: COLORS[tr.variant], bandColor: BANDS[tr.variant], label: `${tr.variant}: estimate of ${sym} ± 2σ` });
-  }
+  const panels = identified(data).map((i) => {
+    const c = component(data, i);
+    const series = [{ t: data.t, y: data.truth[i], color: '#c82828', width: 2, label: c.isParameter ? `true ${c.sym} = ${c.truth}` : `true ${c.sym}` }];
+    for (const tr of data.tracks) {
+      series.push({ t: data.t, y: tr.m[i], band: tr.sd[i].map((s) => 2 * s), color: COLORS[tr.variant], bandColor: BANDS[tr.variant], label: `${tr.variant}: estimate of ${c.sym} ± 2σ` });
+    }
+    const zoom = c.isParameter && $('zoom').checked ? [c.truth - 1, c.truth + 1] : undefined;
+    const title = c.isParameter ? `estimate of ${c.sym}(t) by each filter, against the true ${c.sym}` : `estimate of ${c.sym}(t) (the scenario has no unknown parameter)`;
+    return { title, yLabel: c.sym, series, legend: true, yRange: zoom };
+  });
   const errorPanel = (i) => ({
-    title: `estimation error x${i + 1} − m${i + 1} (± 2σ of each filter)`,
-    yLabel: `x${i + 1} − m${i + 1}`,
+    title: `estimation error ${data.names[i]} − m_${data.names[i]} (± 2σ of each filter)`,
+    yLabel: `${data.names[i]} − m`,
     series: data.tracks.map((tr) => ({
       t: data.t, y: data.truth[i].map((v, k) => v - tr.m[i][k]), band: tr.sd[i].map((s) => 2 * s), color: COLORS[tr.variant], bandColor: BANDS[tr.variant], label: tr.variant,
     })),
     legend: true,
   });
-  const zoom = $('zoom').checked ? [truthTheta - 1, truthTheta + 1] : undefined;
-  drawPanels($('plot'), [
-    { title: `estimate of ${sym}(t) by each filter, against the true ${sym}`, yLabel: sym, series: thetaSeries, legend: true, yRange: zoom },
-    errorPanel(0),
-    errorPanel(1),
-  ], [data.t[0], data.t[data.t.length - 1]], tMax);
-  window.__demo = { truthTheta, thetaHat: data.tracks[0].final[p], tracks: data.tracks.length, ms: data.ms };
+  for (let i = 0; i < data.n; i++) panels.push(errorPanel(i));
+  const canvas = $('plot');
+  const height = Math.max(720, 240 * panels.length);
+  if (canvas.height !== height) canvas.height = height;
+  drawPanels(canvas, panels, [data.t[0], data.t[data.t.length - 1]], tMax);
+  const first = identified(data)[0];
+  window.__demo = { truthTheta: component(data, first).truth, thetaHat: data.tracks[0].final[first], tracks: data.tracks.length, ms: data.ms, panels: panels.length };
 }
 
 function readout(data) {
-  const p = data.n;
+  const p = identified(data)[0];
+  const c = component(data, p);
   const paper = data.tracks[0];
   const th = paper.final[p];
   $('theta-hat').textContent = th.toPrecision(6);
   $('theta-hat').dataset.value = String(th);
   $('theta-sd').textContent = paper.finalSd[p].toPrecision(3);
-  $('theta-err').textContent = (th - data.params[0]).toPrecision(4);
-  const others = data.tracks.slice(1).filter((tr) => !tr.error).map((tr) => `${tr.variant}: θ̂(T) = ${tr.final[p].toPrecision(5)} ± ${tr.finalSd[p].toPrecision(3)}`);
+  $('theta-err').textContent = (th - c.truth).toPrecision(4);
+  $('hat-name').textContent = `${c.sym}̂(T)`;
+  $('err-name').textContent = `${c.sym}̂(T) − ${c.sym}${c.isParameter ? '' : '(T)'}`;
+  const others = data.tracks.slice(1).filter((tr) => !tr.error).map((tr) => `${tr.variant}: ${c.sym}̂(T) = ${tr.final[p].toPrecision(5)} ± ${tr.finalSd[p].toPrecision(3)}`);
   const errs = data.tracks.filter((tr) => tr.error).map((tr) => `${tr.variant}: ${tr.error}`);
   $('closure-readout').textContent = others.join(' · ');
-  const steps = Math.round((data.t[data.t.length - 1] - data.t[0]) / preset.dt);
-  $('timing').textContent = `computed in ${data.ms.toFixed(1)} ms (${steps} steps, simulation + ${data.tracks.length} filter${data.tracks.length > 1 ? 's' : ''})`;
+  $('timing').textContent = `computed in ${data.ms.toFixed(1)} ms (${data.steps} steps of dt = ${data.dt}, simulation + ${data.tracks.length} filter${data.tracks.length > 1 ? 's' : ''})`;
   $('timing').dataset.ms = String(data.ms);
+  $('timing').dataset.steps = String(data.steps);
   if (errs.length) $('error').textContent = errs.join('; ');
 }
 

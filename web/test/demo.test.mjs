@@ -123,6 +123,27 @@ test('a TOML scenario typed into the text area runs, and a bad one shows its err
   assert.match(await page.textContent('#error'), /not a whole number of steps/);
 });
 
+test('every examples/*.toml runs from the text area, with its own dt and a panel per parameter and state', async () => {
+  const { readdirSync } = await import('node:fs');
+  for (const file of readdirSync(join(root, 'examples')).filter((f) => f.endsWith('.toml'))) {
+    const text = readFileSync(join(root, 'examples', file), 'utf8');
+    const num = (key) => Number(new RegExp(`^${key}\\s*=\\s*([-0-9.e]+)`, 'm').exec(text)[1]);
+    const states = /^\[truth\][^[]*?x0\s*=\s*\[([^\]]*)\]/ms.exec(text)[1].split(',').length;
+    const params = (text.match(/^\[parameters\.[A-Za-z_0-9]+\]/gm) ?? []).length;
+    const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd'].includes(n))).size;
+    const problems = consoleProblems.length;
+    await page.fill('#toml', text);
+    await page.click('#run-toml');
+    assert.equal(await page.textContent('#error'), '', `${file}: ${await page.textContent('#error')}`);
+    assert.equal(consoleProblems.length, problems, `${file}: ${consoleProblems.slice(problems).join('; ')}`);
+    const steps = Math.round(num('horizon') / num('dt'));
+    assert.equal(Number(await page.getAttribute('#timing', 'data-steps')), steps, `${file}: steps`);
+    const panels = await page.evaluate(() => window.__demo.panels);
+    assert.equal(panels, Math.max(unknowns, 1) + states, `${file}: panels (${params} [parameters] tables)`);
+  }
+  await page.click('[data-preset="fig1"]');
+});
+
 test('a screenshot is written and is not blank', async () => {
   await page.click('[data-preset="fig1"]');
   const out = process.env.SCREENSHOT ?? join(tmpdir(), 'tdfilter-demo.png');

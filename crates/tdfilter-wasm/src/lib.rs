@@ -6,35 +6,15 @@
 //! a sink over the core crate, and [`run`] is the same computation natively (tested
 //! against the CLI's golden output bit for bit).
 
-use tdfilter::Variant;
-use tdfilter::dims::{Estimator, runtime_estimator, runtime_simulator};
+use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
 use tdfilter::scenario::Scenario;
+use tdfilter::{Estimator, EstimatorSpec, Variant};
 use wasm_bindgen::prelude::*;
 
 /// Particles of the particle filter in the page.
 pub const PARTICLES: usize = 500;
 /// The largest augmented covariance the page lets the EKF allocate, in doubles (128 MB).
 pub const EKF_MAX_DOUBLES: usize = 16 << 20;
-
-/// An estimator by the name the page uses: a variant's name, `ekf` or `pf`.
-pub fn estimator(name: &str, seed: u64) -> Option<Estimator> {
-    match name {
-        "ekf" => Some(Estimator::Ekf),
-        "pf" => Some(Estimator::ParticleFilter {
-            particles: PARTICLES,
-            seed: seed ^ 0x5EED,
-        }),
-        other => Variant::from_name(other).map(Estimator::Filter),
-    }
-}
-
-fn name_of(e: &Estimator) -> String {
-    match e {
-        Estimator::Filter(v) => v.name().to_owned(),
-        Estimator::Ekf => "ekf".into(),
-        _ => "pf".into(),
-    }
-}
 
 /// One filter's output.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,6 +48,10 @@ pub struct RunData {
     pub z: Vec<f64>,
     /// One track per variant.
     pub tracks: Vec<Track>,
+    /// The scenario's step.
+    pub dt: f64,
+    /// The number of steps `K`.
+    pub steps: usize,
 }
 
 /// Simulate `toml` and filter it with each of `variants`, keeping about `max_points` points.
@@ -76,8 +60,55 @@ pub fn run(
     variants: &[Variant],
     max_points: usize,
 ) -> Result<RunData, tdfilter::Error> {
-    let estimators: Vec<Estimator> = variants.iter().map(|&v| Estimator::Filter(v)).collect();
+    let estimators: Vec<Estimator> = variants.iter().map(|&v| v.into()).collect();
     run_estimators(toml, &estimators, max_points)
+}
+
+/// The page's sink: the thinned truth and every track at the kept rows, and the exact
+/// final values.
+struct Tracks<'a> {
+    out: &'a mut RunData,
+    /// Track `j` is estimator `slot[j]` of the run (`None`: not built).
+    slot: Vec<Option<usize>>,
+    thinning: Thinning,
+    steps: usize,
+}
+
+impl Sink for Tracks<'_> {
+    type Error = tdfilter::Error;
+    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        let n = self.out.names.len();
+        let keep = self.thinning.keep(row.k, row.t);
+        if keep {
+            self.out.t.push(row.t);
+            self.out.z.extend_from_slice(row.truth.unwrap_or(&[]));
+        }
+        for (track, slot) in self.out.tracks.iter_mut().zip(&self.slot) {
+            let Some(j) = *slot else { continue };
+            let f = row.estimate(j);
+            if keep {
+                match f {
+                    Some(f) => {
+                        track.m.extend_from_slice(f.m());
+                        track.var.extend((0..n).map(|i| f.p()[i * n + i]));
+                    }
+                    None => {
+                        track.m.extend(std::iter::repeat_n(f64::NAN, n));
+                        track.var.extend(std::iter::repeat_n(f64::NAN, n));
+                    }
+                }
+            }
+            if let (Some(f), true) = (f, row.k == self.steps) {
+                track.final_m = f.m().to_vec();
+                track.final_var = (0..n).map(|i| f.p()[i * n + i]).collect();
+            }
+        }
+        Ok(())
+    }
+
+    fn to_the_end(&self) -> bool {
+        true
+    }
 }
 
 /// As [`run`] with any estimators. An EKF whose augmented covariance would exceed
@@ -92,68 +123,53 @@ pub fn run_estimators(
         what: "truth".into(),
         message: "the demo needs a [truth] table".into(),
     })?;
-    let (n, m, steps) = (v.model.dim(), v.model.obs_dim(), v.run.steps);
-    let mut sim = runtime_simulator(&v.model, &truth.truth, v.run.t0, v.run.dt, v.run.seed)?;
+    let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
     let aug = n * (v.run.delay_steps + 1);
-    let mut filters = estimators
-        .iter()
-        .map(|&e| {
-            if e == Estimator::Ekf && aug.saturating_mul(aug) > EKF_MAX_DOUBLES {
-                let mb = (aug * aug * 8) >> 20;
-                return Ok(Err(format!(
-                    "not run in the page: its augmented covariance would need {mb} MB"
-                )));
-            }
-            runtime_estimator(&v.model, &v.prior, v.run.t0, v.run.dt, e).map(Ok)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let stride = steps.div_ceil(max_points.max(2)).max(1);
+    let mut built = Vec::new();
+    let mut slot = Vec::new();
+    let mut tracks = Vec::new();
+    for &e in estimators {
+        let mut error = None;
+        if e == Estimator::Ekf && aug.saturating_mul(aug) > EKF_MAX_DOUBLES {
+            let mb = (aug * aug * 8) >> 20;
+            error = Some(format!(
+                "not run in the page: its augmented covariance would need {mb} MB"
+            ));
+            slot.push(None);
+        } else {
+            slot.push(Some(built.len()));
+            built.push(v.estimator(EstimatorSpec::new(e, seed).particles(PARTICLES))?);
+        }
+        tracks.push(Track {
+            variant: e.name().to_owned(),
+            m: Vec::new(),
+            var: Vec::new(),
+            final_m: vec![f64::NAN; n],
+            final_var: vec![f64::NAN; n],
+            error,
+        });
+    }
     let mut out = RunData {
         names: v.model.state_names(),
         n: v.model.n,
         parameters: truth.parameters.clone(),
         t: Vec::new(),
         z: Vec::new(),
-        tracks: estimators
-            .iter()
-            .zip(&filters)
-            .map(|(e, f)| Track {
-                variant: name_of(e),
-                m: Vec::new(),
-                var: Vec::new(),
-                final_m: vec![f64::NAN; n],
-                final_var: vec![f64::NAN; n],
-                error: f.as_ref().err().cloned(),
-            })
-            .collect(),
+        tracks,
+        dt: v.run.dt,
+        steps,
     };
-    let (mut z, mut y) = (vec![0.0; n], vec![0.0; m]);
-    for k in 0..=steps {
-        let (_, t) = sim.step(&mut z, &mut y)?;
-        let keep = k % stride == 0 || k == steps;
-        if keep {
-            out.t.push(t);
-            out.z.extend_from_slice(&z);
-        }
-        for (f, track) in filters.iter_mut().zip(out.tracks.iter_mut()) {
-            let Ok(f) = f else { continue };
-            let alive = track.error.is_none();
-            if keep {
-                let diag = (0..n).map(|i| if alive { f.p()[i * n + i] } else { f64::NAN });
-                track
-                    .m
-                    .extend(f.m().iter().map(|v| if alive { *v } else { f64::NAN }));
-                track.var.extend(diag);
-            }
-            if !alive {
-                continue;
-            }
-            if k == steps {
-                track.final_m = f.m().to_vec();
-                track.final_var = (0..n).map(|i| f.p()[i * n + i]).collect();
-            } else if let Err(e) = f.step(&y) {
-                track.error = Some(e.to_string());
-            }
+    let mut sink = Tracks {
+        out: &mut out,
+        slot: slot.clone(),
+        thinning: Thinning::new(steps, max_points),
+        steps,
+    };
+    let outcome =
+        run_rows::<_, _, tdfilter::Error>(&mut v.simulation(seed)?, &mut built, steps, &mut sink)?;
+    for (track, j) in out.tracks.iter_mut().zip(slot) {
+        if let Some(Some(f)) = j.map(|j| &outcome.failures[j]) {
+            track.error = Some(f.error.to_string());
         }
     }
     Ok(out)
@@ -176,6 +192,14 @@ impl Run {
     /// The parameters' true values.
     pub fn parameters(&self) -> Vec<f64> {
         self.0.parameters.clone()
+    }
+    /// The scenario's step `dt`.
+    pub fn dt(&self) -> f64 {
+        self.0.dt
+    }
+    /// The number of steps `K` (rows `0..=K`).
+    pub fn steps(&self) -> usize {
+        self.0.steps
     }
     /// Plotted times.
     pub fn t(&self) -> Vec<f64> {
@@ -249,16 +273,15 @@ impl Run {
 /// names (`paper`, `gaussian-closure`, `paper-held-ptd`), `ekf`, `pf`.
 #[wasm_bindgen]
 pub fn run_scenario(toml: &str, estimators: &str, max_points: usize) -> Result<Run, JsError> {
-    let seed = Scenario::from_toml(toml).map(|s| s.run.seed).unwrap_or(0);
     let list = estimators
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(|name| {
-            estimator(name, seed)
-                .ok_or_else(|| JsError::new(&format!("unknown estimator `{name}`")))
+            name.parse()
+                .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<Estimator>, _>>()?;
     run_estimators(toml, &list, max_points)
         .map(Run)
         .map_err(|e| JsError::new(&e.to_string()))

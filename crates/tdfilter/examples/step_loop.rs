@@ -9,8 +9,9 @@
 
 use std::hint::black_box;
 use std::time::Instant;
-use tdfilter::dims::{DynPrior, runtime_filter};
-use tdfilter::{Filter, Simulator, Variant};
+use tdfilter::dims::{DynPrior, runtime_estimator};
+use tdfilter::{Estimator, EstimatorSpec};
+use tdfilter::{Filter, Simulator};
 
 /// The paper's model, prior and truth, shared with the tests.
 #[path = "../tests/common/mod.rs"]
@@ -22,8 +23,8 @@ const DT: f64 = 0.001;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let variant = match args.next() {
-        Some(name) => Variant::from_name(&name).ok_or("unknown variant")?,
-        None => Variant::Paper,
+        Some(name) => name.parse::<Estimator>()?,
+        None => Estimator::Paper,
     };
     let reps: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(300);
     let ext = common::paper_extended(5.0);
@@ -35,6 +36,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ys = (0..STEPS)
         .map(|_| sim.step().map(|s| s.y))
         .collect::<Result<Vec<_>, _>>()?;
+    let variant = variant
+        .variant()
+        .ok_or("step_loop times the Theorem 1 filters only")?;
     let filter = Filter::with_variant(model, &prior, 0.0, DT, variant)?;
     let mut times = Vec::with_capacity(reps);
     let mut hash = 0u64;
@@ -46,7 +50,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 p0: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
                 rtd: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
             };
-            let mut f = runtime_filter(&ext, &dyn_prior, 0.0, DT, variant)?;
+            let mut f = runtime_estimator(
+                &ext,
+                &dyn_prior,
+                0.0,
+                DT,
+                EstimatorSpec::new(variant.into(), 0),
+            )?;
             let start = Instant::now();
             for y in &ys {
                 f.step(black_box(y.as_slice()))?;

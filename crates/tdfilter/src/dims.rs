@@ -1,14 +1,15 @@
 //! Runtime dimensions: the one place where a scenario's `N` and `M` become const generics.
 //!
 //! [`dispatch`] calls a [`DimVisitor`] with `N` and `M` as const parameters for every
-//! `1 <= M <= N <= MAX_DIM`; [`runtime_filter`] and [`runtime_simulator`] use it to
+//! `1 <= M <= N <= MAX_DIM`; [`runtime_estimator`] and [`runtime_simulator`] use it to
 //! box the fixed-size [`Filter`] and [`Simulator`] behind object-safe traits working
 //! on slices. The equations exist once, in their fixed-size form; the runtime path
 //! adds one virtual call and a copy of `y` per step (measured in `benches/`).
 
 use crate::error::{Error, Result};
+use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::ExtendedModel;
-use crate::filter::{Filter, Prior, Variant};
+use crate::filter::{Filter, Prior};
 use crate::model::{Matrix, Vector};
 use crate::reference::{DelayEkf, ParticleFilter};
 use crate::simulate::{Simulator, Truth};
@@ -165,29 +166,12 @@ macro_rules! reference_runtime_filter {
 reference_runtime_filter!(DelayEkf);
 reference_runtime_filter!(ParticleFilter);
 
-/// Which estimator to build.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum Estimator {
-    /// The paper's filter of Theorem 1 (or a named variant of it).
-    Filter(Variant),
-    /// The delay-augmented EKF ([`DelayEkf`]).
-    Ekf,
-    /// The bootstrap particle filter ([`ParticleFilter`]) with this many particles and seed.
-    ParticleFilter {
-        /// Number of particles.
-        particles: usize,
-        /// Seed of its random numbers.
-        seed: u64,
-    },
-}
-
 struct MakeEstimator<'a> {
     model: &'a ExtendedModel,
     prior: &'a DynPrior,
     t0: f64,
     dt: f64,
-    kind: Estimator,
+    spec: EstimatorSpec,
 }
 
 impl DimVisitor for MakeEstimator<'_> {
@@ -196,23 +180,26 @@ impl DimVisitor for MakeEstimator<'_> {
         let model = self.model.to_model::<N, M>(self.t0)?;
         let prior = self.prior.to_fixed::<N>()?;
         let (t0, dt) = (self.t0, self.dt);
-        Ok(match self.kind {
-            Estimator::Filter(v) => Box::new(Filter::with_variant(model, &prior, t0, dt, v)?),
-            Estimator::Ekf => Box::new(DelayEkf::new(model, &prior, t0, dt)?),
-            Estimator::ParticleFilter { particles, seed } => {
-                Box::new(ParticleFilter::new(model, &prior, t0, dt, particles, seed)?)
-            }
+        let EstimatorSpec {
+            estimator,
+            particles,
+            seed,
+        } = self.spec;
+        Ok(match (estimator.variant(), estimator) {
+            (Some(v), _) => Box::new(Filter::with_variant(model, &prior, t0, dt, v)?),
+            (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, t0, dt)?),
+            (None, _) => Box::new(ParticleFilter::new(model, &prior, t0, dt, particles, seed)?),
         })
     }
 }
 
-/// A boxed estimator of the given kind for the extended model's `N` and `M`.
+/// A boxed estimator for the extended model's `N` and `M`.
 pub fn runtime_estimator(
     model: &ExtendedModel,
     prior: &DynPrior,
     t0: f64,
     dt: f64,
-    kind: Estimator,
+    spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
     dispatch(
         model.dim(),
@@ -222,7 +209,7 @@ pub fn runtime_estimator(
             prior,
             t0,
             dt,
-            kind,
+            spec,
         },
     )?
 }
@@ -321,17 +308,6 @@ impl DynTruth {
             noise_rows: vector("truth noise rows", &self.noise_rows)?,
         })
     }
-}
-
-/// A boxed fixed-size filter (the paper's, or a variant) for the extended model's `N` and `M`.
-pub fn runtime_filter(
-    model: &ExtendedModel,
-    prior: &DynPrior,
-    t0: f64,
-    dt: f64,
-    variant: Variant,
-) -> Result<Box<dyn RuntimeFilter>> {
-    runtime_estimator(model, prior, t0, dt, Estimator::Filter(variant))
 }
 
 struct MakeSimulator<'a> {

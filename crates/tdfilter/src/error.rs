@@ -160,6 +160,16 @@ pub enum Error {
         /// Length found.
         found: usize,
     },
+    /// A name that is not in its table (an estimator, a parameter model, …).
+    #[error("unknown {what} `{found}` (expected one of: {expected})")]
+    UnknownName {
+        /// What was being named.
+        what: &'static str,
+        /// The name given.
+        found: String,
+        /// The valid names.
+        expected: String,
+    },
     /// The scenario file could not be parsed (TOML syntax, missing or unknown key, wrong type).
     #[error("{message}")]
     Parse {

@@ -134,6 +134,11 @@ pub enum ParameterModel {
     Wiener,
 }
 
+crate::names::named!(ParameterModel, "parameter model" {
+    Constant => "constant", "the true parameters are held constant (the paper's simulation)";
+    Wiener => "wiener", "the true parameters follow the filter's model dθ = sqrt(q) dW3";
+});
+
 fn rows_to_matrix(
     what: &str,
     rows: &[Vec<f64>],

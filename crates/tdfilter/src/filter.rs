@@ -88,18 +88,9 @@ impl Variant {
         Variant::PaperHeldCrossCovariance,
     ];
 
-    /// The variant with this name (`"paper"`, ...).
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.iter().copied().find(|v| v.name() == name)
-    }
-
-    /// The variant's name as used in scenario files and on the command line.
+    /// The variant's name: that of its [`Estimator`](crate::Estimator) (one name table).
     pub fn name(self) -> &'static str {
-        match self {
-            Variant::Paper => "paper",
-            Variant::GaussianClosure => "gaussian-closure",
-            Variant::PaperHeldCrossCovariance => "paper-held-ptd",
-        }
+        crate::Estimator::from(self).name()
     }
 }
 

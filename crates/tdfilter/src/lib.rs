@@ -14,11 +14,14 @@
 pub mod diagnostics;
 pub mod dims;
 pub mod error;
+pub mod estimator;
 pub mod extend;
 pub mod filter;
 pub mod history;
 pub mod model;
+mod names;
 pub mod reference;
+pub mod run;
 #[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod simulate;
@@ -28,6 +31,7 @@ pub mod theory {}
 mod validate;
 
 pub use error::{Error, Result};
+pub use estimator::{Estimator, EstimatorSpec};
 pub use extend::{ExtendedModel, LinearDelaySystem, extend};
 pub use filter::{Filter, FilterState, Prior, Stepper, Variant};
 pub use model::{A2Term, Bilinear, Coefficients, Constant, DelayModel, Frame, Matrix, Vector};

@@ -8,10 +8,12 @@
 //! See the project README for the format, field by field.
 
 use crate::dims::{DynPrior, DynTruth};
+use crate::dims::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::error::{Error, Result};
+use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
-use crate::filter::Variant;
 use crate::model::delay_steps;
+use crate::run::Simulation;
 use nalgebra::DMatrix;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -108,17 +110,6 @@ fn one() -> f64 {
     1.0
 }
 
-/// How the truth's parameters evolve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ParameterModelName {
-    /// Held constant (the paper's simulation).
-    #[default]
-    Constant,
-    /// Wiener processes with the filter's intensity.
-    Wiener,
-}
-
 /// `[truth]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -132,30 +123,7 @@ pub struct TruthSection {
     pub parameters: BTreeMap<String, f64>,
     /// `"constant"` (default) or `"wiener"`.
     #[serde(default)]
-    pub parameter_model: ParameterModelName,
-}
-
-/// The filter variant's name in a scenario file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum VariantName {
-    /// The paper's equations (default).
-    #[default]
-    Paper,
-    /// The Gaussian moment closure of model.md §6.
-    GaussianClosure,
-    /// Hypothesis: the paper's equations with `P(t,t-h)` held at its initial function.
-    PaperHeldPtd,
-}
-
-impl From<VariantName> for Variant {
-    fn from(v: VariantName) -> Self {
-        match v {
-            VariantName::Paper => Variant::Paper,
-            VariantName::GaussianClosure => Variant::GaussianClosure,
-            VariantName::PaperHeldPtd => Variant::PaperHeldCrossCovariance,
-        }
-    }
+    pub parameter_model: ParameterModel,
 }
 
 /// `[filter]`, all over the extended state `z = [x, θ]`.
@@ -170,9 +138,9 @@ pub struct FilterSection {
     pub p0: Vec<Vec<f64>>,
     /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N`.
     pub cross_covariance0: Vec<Vec<f64>>,
-    /// The variant (default `"paper"`).
+    /// The estimator (default `"paper"`): any name of [`Estimator`]'s table.
     #[serde(default)]
-    pub variant: VariantName,
+    pub variant: Estimator,
 }
 
 /// `[run]`.
@@ -215,8 +183,8 @@ pub struct Validated {
     pub model: ExtendedModel,
     /// The filter's prior.
     pub prior: DynPrior,
-    /// The filter variant.
-    pub variant: Variant,
+    /// The estimator the scenario names (`[filter] variant`).
+    pub estimator: Estimator,
     /// The truth, if `[truth]` was given.
     pub truth: Option<ValidatedTruth>,
     /// The grid.
@@ -366,10 +334,37 @@ impl Scenario {
             system,
             model,
             prior,
-            variant: f.variant.into(),
+            estimator: f.variant,
             truth,
             run,
         })
+    }
+}
+
+impl Validated {
+    /// The simulation of `[truth]` with `seed`, as a [`Source`](crate::run::Source).
+    pub fn simulation(&self, seed: u64) -> Result<Simulation> {
+        let truth = self.truth.as_ref().ok_or_else(|| Error::Invalid {
+            what: "truth".into(),
+            message: "a simulation needs a [truth] table".into(),
+        })?;
+        let sim = runtime_simulator(&self.model, &truth.truth, self.run.t0, self.run.dt, seed)?;
+        Ok(Simulation::new(sim, self.model.dim(), self.model.obs_dim()))
+    }
+
+    /// An estimator of the extended model with the scenario's prior, on the scenario's grid.
+    pub fn estimator(&self, spec: EstimatorSpec) -> Result<Box<dyn RuntimeFilter>> {
+        self.estimator_on(spec, self.run.t0, self.run.dt)
+    }
+
+    /// The same on the grid `t0 + k dt` of a record.
+    pub fn estimator_on(
+        &self,
+        spec: EstimatorSpec,
+        t0: f64,
+        dt: f64,
+    ) -> Result<Box<dyn RuntimeFilter>> {
+        runtime_estimator(&self.model, &self.prior, t0, dt, spec)
     }
 }
 
@@ -401,10 +396,7 @@ fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTr
         z0.push(v);
         z_hist.push(v);
     }
-    let parameter_model = match t.parameter_model {
-        ParameterModelName::Constant => ParameterModel::Constant,
-        ParameterModelName::Wiener => ParameterModel::Wiener,
-    };
+    let parameter_model = t.parameter_model;
     let noise_rows = model.noise_rows(parameter_model).as_slice().to_vec();
     Ok(ValidatedTruth {
         truth: DynTruth {

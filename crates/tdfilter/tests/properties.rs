@@ -5,10 +5,11 @@
 mod common;
 
 use proptest::prelude::*;
-use tdfilter::dims::{DynPrior, DynTruth, runtime_filter, runtime_simulator};
+use tdfilter::dims::{DynPrior, DynTruth, runtime_estimator, runtime_simulator};
 use tdfilter::extend::ParameterModel;
 use tdfilter::history::Ring;
-use tdfilter::{Filter, Simulator, Truth, Variant, Vector};
+use tdfilter::{Estimator, EstimatorSpec};
+use tdfilter::{Filter, Simulator, Truth, Vector};
 
 fn paper_truth(theta: f64, model: ParameterModel) -> Truth<3> {
     let rows = common::paper_extended(1.0).noise_rows(model);
@@ -173,7 +174,14 @@ fn runtime_path_is_bit_identical_to_fixed_size() {
         noise_rows: truth.noise_rows.as_slice().to_vec(),
     };
     let dt = 0.001;
-    let mut rf = runtime_filter(&ext, &dyn_prior, 0.0, dt, Variant::Paper).unwrap();
+    let mut rf = runtime_estimator(
+        &ext,
+        &dyn_prior,
+        0.0,
+        dt,
+        EstimatorSpec::new(Estimator::Paper, 0),
+    )
+    .unwrap();
     let mut rs = runtime_simulator(&ext, &dyn_truth, 0.0, dt, 9).unwrap();
     let model = ext.to_model::<3, 1>(0.0).unwrap();
     let mut f = Filter::new(model.clone(), &prior, 0.0, dt).unwrap();

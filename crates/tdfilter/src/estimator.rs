@@ -1,0 +1,105 @@
+//! Every estimator tdfilter runs on a record, by one name: the variants of the paper's
+//! filter (model.md §2, §6, §7) and the two yardsticks (model.md §8).
+
+use crate::filter::Variant;
+use crate::names::named;
+
+/// An estimator: a variant of the Theorem 1 filter, the delay-augmented EKF or the
+/// particle filter. Its name table (`"paper"`, `"gaussian-closure"`, …) is the one used
+/// by scenario files, the command line, the browser demo and output.
+///
+/// ```
+/// use tdfilter::Estimator;
+/// let e: Estimator = "gaussian-closure".parse()?;
+/// assert_eq!(e, Estimator::GaussianClosure);
+/// assert_eq!(e.to_string(), "gaussian-closure");
+/// assert!("kalman".parse::<Estimator>().is_err());
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Estimator {
+    /// The paper's equations (20)-(22) (model.md §2). The default.
+    #[default]
+    Paper,
+    /// The Gaussian moment closure (model.md §6; not the paper's equations).
+    GaussianClosure,
+    /// Hypothesis about the paper's figures: `P(t,t-h)` held at its initial value (model.md §7).
+    PaperHeldPtd,
+    /// The delay-augmented Kalman filter; exact when no parameter is unknown (model.md §8).
+    Ekf,
+    /// The bootstrap particle filter (model.md §8).
+    Pf,
+}
+
+named!(Estimator, "estimator" {
+    Paper => "paper", "the paper's Theorem 1 filter, eqs (20)-(22) (model.md §2)";
+    GaussianClosure => "gaussian-closure", "Gaussian moment closure of the same system (model.md §6; not the paper's)";
+    PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)";
+    Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N(d+1))² doubles (model.md §8)";
+    Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)";
+});
+
+impl Estimator {
+    /// The variant of the Theorem 1 filter this estimator runs, if it is one.
+    pub const fn variant(self) -> Option<Variant> {
+        match self {
+            Estimator::Paper => Some(Variant::Paper),
+            Estimator::GaussianClosure => Some(Variant::GaussianClosure),
+            Estimator::PaperHeldPtd => Some(Variant::PaperHeldCrossCovariance),
+            Estimator::Ekf | Estimator::Pf => None,
+        }
+    }
+
+    /// Whether it carries the cross-covariance `P(t,t-h)` (the Theorem 1 filters do).
+    pub const fn has_cross_covariance(self) -> bool {
+        self.variant().is_some()
+    }
+}
+
+impl From<Variant> for Estimator {
+    fn from(v: Variant) -> Self {
+        match v {
+            Variant::Paper => Estimator::Paper,
+            Variant::GaussianClosure => Estimator::GaussianClosure,
+            Variant::PaperHeldCrossCovariance => Estimator::PaperHeldPtd,
+        }
+    }
+}
+
+/// An estimator with its options: what [`crate::dims::runtime_estimator`] builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EstimatorSpec {
+    /// Which estimator.
+    pub estimator: Estimator,
+    /// Particles of the particle filter (ignored by the others).
+    pub particles: usize,
+    /// Seed of the particle filter's random numbers (ignored by the others).
+    pub seed: u64,
+}
+
+impl EstimatorSpec {
+    /// The default number of particles.
+    pub const DEFAULT_PARTICLES: usize = 1000;
+
+    /// `estimator` with the default particle count and the particle filter's seed derived
+    /// from the simulation seed `run_seed` ([`pf_seed`]).
+    pub fn new(estimator: Estimator, run_seed: u64) -> Self {
+        Self {
+            estimator,
+            particles: Self::DEFAULT_PARTICLES,
+            seed: pf_seed(run_seed),
+        }
+    }
+
+    /// The same with `particles` particles.
+    pub fn particles(self, particles: usize) -> Self {
+        Self { particles, ..self }
+    }
+}
+
+/// The particle filter's seed for a record simulated with `run_seed`: a fixed mix, so
+/// that the filter's random numbers never repeat the simulation's.
+pub const fn pf_seed(run_seed: u64) -> u64 {
+    run_seed ^ 0x5EED
+}
