@@ -23,8 +23,8 @@ mod x86 {
     use criterion::{BatchSize, Criterion, Throughput};
     use std::hint::black_box;
     use std::time::Instant;
-    use tdfilter::model::{Constant, DelayModel, Frame};
-    use tdfilter::{Filter, Matrix, Prior};
+    use tdfilter::model::{Constant, DelayModel};
+    use tdfilter::{Const, Filter, Grid, Matrix, Prior};
 
     /// A padded column: three entries and a zero.
     type Col = [f64; 4];
@@ -255,24 +255,34 @@ mod x86 {
 
     /// The probe's coefficients and initial state for `model` and `prior`; panics unless
     /// `a2` has exactly one term (the paper example's shape).
-    fn probe(model: &DelayModel<3, 1, Constant<3, 1>>, prior: &Prior<3>) -> (Coeffs, Probe) {
-        let f = Frame::new(model, 0.0).expect("frame");
+    fn probe(
+        model: &DelayModel<Const<3>, Const<1>, Constant<Const<3>, Const<1>>>,
+        prior: &Prior<Const<3>>,
+    ) -> (Coeffs, Probe) {
+        // The frame of constant coefficients, as the library computes it (model.md §2).
+        let c = model.coefficients();
+        let q = c.g * c.g.transpose();
+        let r_inv = (c.obs_b * c.obs_b.transpose())
+            .cholesky()
+            .expect("R positive definite")
+            .inverse();
+        let r_cross = r_inv * (c.obs_b * c.obs_b.transpose()) * r_inv;
         let [t] = model.a2().terms() else {
             panic!("the probe takes exactly one a2 term")
         };
         let d = tdfilter::model::delay_steps(model.delay(), DT).expect("whole steps");
         let coeffs = Coeffs {
-            c0: col(f.c0.as_slice()),
-            a1: mat(&f.a1),
-            a1d: mat(&f.a1d),
-            q: mat(&f.q),
-            q_cross: mat(&f.q_cross),
-            obs_a: col(f.obs_a.as_slice()),
-            obs_a_delayed: col(f.obs_a_delayed.as_slice()),
+            c0: col(c.c0.as_slice()),
+            a1: mat(&c.a1),
+            a1d: mat(&c.a1d),
+            q: mat(&q),
+            q_cross: mat(&((q + q) * 0.5)),
+            obs_a: col(c.obs_a.as_slice()),
+            obs_a_delayed: col(c.obs_a.as_slice()),
             e_i: std::array::from_fn(|r| if r == t.i { 1.0 } else { 0.0 }),
-            obs_a0: f.obs_a0[0],
-            r_inv: f.r_inv[(0, 0)],
-            r_cross: f.r_cross[(0, 0)],
+            obs_a0: c.obs_a0[0],
+            r_inv: r_inv[(0, 0)],
+            r_cross: r_cross[(0, 0)],
             dt: DT,
             j: t.j,
             k: t.k,
@@ -281,17 +291,17 @@ mod x86 {
         // m: slot 0 holds m_0, the other 2d slots the prior history m_{-2d} .. m_{-1} (the
         // cursors read m_{k-d} from slot d+1 and m_{k-2d} from slot 1); P: slot 0 holds P_0,
         // and P_{k-d} is read only once k >= d, by which time its slot has been written.
-        let mut hist_m = vec![Aligned(col(prior.m_hist.as_slice())); 2 * d + 1];
-        hist_m[0] = Aligned(col(prior.m0.as_slice()));
+        let mut hist_m = vec![Aligned(col(prior.m_hist().as_slice())); 2 * d + 1];
+        hist_m[0] = Aligned(col(prior.m0().as_slice()));
         let state = Probe {
-            m: col(prior.m0.as_slice()),
-            p: mat(&prior.p0),
-            ptd: mat(&prior.rtd),
-            rtd: mat(&prior.rtd),
+            m: col(prior.m0().as_slice()),
+            p: mat(prior.p0()),
+            ptd: mat(prior.rtd()),
+            rtd: mat(prior.rtd()),
             k: 0,
             d,
             hist_m,
-            hist_p: vec![Aligned(mat(&prior.p0)); d + 1],
+            hist_p: vec![Aligned(mat(prior.p0())); d + 1],
             at_m: 0,
             at_md: d + 1,
             at_mdd: 1,
@@ -310,7 +320,7 @@ mod x86 {
         let (model, prior) = (paper.model.clone(), &paper.prior);
         let ys = paper.observations();
         let (coeffs, start) = probe(&model, prior);
-        let filter = Filter::new(model, prior, 0.0, DT).expect("filter");
+        let filter = Filter::new(model, prior, Grid::new(0.0, DT).unwrap()).expect("filter");
 
         // The probe must compute the library's filter before its time means anything.
         let (mut lib, mut s) = (filter.clone(), start.clone());

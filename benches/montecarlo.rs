@@ -7,6 +7,7 @@
 
 use rayon::prelude::*;
 use std::time::Instant;
+use tdfilter::{Const, Grid};
 use tdfilter::{Filter, Simulator};
 
 mod common;
@@ -25,16 +26,18 @@ fn main() {
         ..
     } = PaperExample::new();
     // Each run: simulate with seed r and filter, 10,000 steps; the result is m3(T).
-    let run = |sim: &mut Simulator<3, 1>, f: &mut Filter<3, 1>| -> f64 {
-        for _ in 0..steps {
-            let s = sim.step().expect("finite");
-            f.step(&s.y).expect("finite");
-        }
-        f.state().m[2]
-    };
+    let run =
+        |sim: &mut Simulator<Const<3>, Const<1>>, f: &mut Filter<Const<3>, Const<1>>| -> f64 {
+            for _ in 0..steps {
+                let s = sim.step().expect("finite");
+                f.step(&s.y).expect("finite");
+            }
+            f.state().m[2]
+        };
     let build = |seed: u64| {
-        let sim = Simulator::new(model.clone(), &truth, 0.0, DT, seed).expect("sim");
-        let f = Filter::new(model.clone(), &prior, 0.0, DT).expect("filter");
+        let sim =
+            Simulator::new(model.clone(), &truth, Grid::new(0.0, DT).unwrap(), seed).expect("sim");
+        let f = Filter::new(model.clone(), &prior, Grid::new(0.0, DT).unwrap()).expect("filter");
         (sim, f)
     };
     // Two ways to write the loop: a new simulator and filter per run (allocating their
@@ -43,9 +46,10 @@ fn main() {
         let (mut sim, mut f) = build(r as u64);
         run(&mut sim, &mut f)
     };
-    let restarted = |pair: &mut (Simulator<3, 1>, Filter<3, 1>), r: usize| {
+    let restarted = |pair: &mut (Simulator<Const<3>, Const<1>>, Filter<Const<3>, Const<1>>),
+                     r: usize| {
         pair.0.restart(&truth, r as u64).expect("truth");
-        pair.1.restart(&prior);
+        pair.1.restart(&prior).expect("same dimension");
         run(&mut pair.0, &mut pair.1)
     };
     println!("Monte Carlo: {runs} runs x {steps} steps of the paper example (simulate + filter)");

@@ -8,6 +8,7 @@ use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, 
 use std::hint::black_box;
 use tdfilter::extend::{Entry, LinearDelaySystem, ParameterModel, extend};
 use tdfilter::reference::DelayEkf;
+use tdfilter::{Const, Grid};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
 
 const DT: f64 = 0.001;
@@ -57,7 +58,7 @@ fn setup<const N: usize, const M: usize>(
     warm: usize,
     steps: usize,
     variant: Variant,
-) -> (Filter<N, M>, Vec<Vector<M>>, Prior<N>) {
+) -> (Filter<Const<N>, Const<M>>, Vec<Vector<M>>, Prior<Const<N>>) {
     let model = ext.to_model::<N, M>(0.0).expect("sizes");
     let rows = ext.noise_rows(ParameterModel::Constant);
     let mut z0 = Vector::<N>::zeros();
@@ -67,18 +68,21 @@ fn setup<const N: usize, const M: usize>(
     for i in ext.n..N {
         z0[i] = -0.5;
     }
-    let truth = Truth {
-        z0,
-        z_hist: z0,
-        noise_rows: Vector::<N>::from_column_slice(rows.as_slice()),
-    };
+    let truth = Truth::new(z0, z0, Vector::<N>::from_column_slice(rows.as_slice())).expect("truth");
     let p0 = Matrix::<N, N>::identity();
-    let prior = Prior::new(Vector::zeros(), Vector::zeros(), p0, p0).expect("prior");
-    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 7).expect("sim");
+    let prior = Prior::gaussian(Vector::zeros(), p0)
+        .unwrap()
+        .history(Vector::zeros())
+        .unwrap()
+        .cross_covariance(p0)
+        .expect("prior");
+    let mut sim =
+        Simulator::new(model.clone(), &truth, Grid::new(0.0, DT).unwrap(), 7).expect("sim");
     let ys: Vec<Vector<M>> = (0..warm + steps)
         .map(|_| sim.step().expect("finite").y)
         .collect();
-    let mut f = Filter::with_variant(model, &prior, 0.0, DT, variant).expect("filter");
+    let mut f =
+        Filter::with_variant(model, &prior, Grid::new(0.0, DT).unwrap(), variant).expect("filter");
     for y in &ys[..warm] {
         f.step(y).expect("the warm-up stays finite");
     }
@@ -88,7 +92,7 @@ fn setup<const N: usize, const M: usize>(
 fn run_steps<const N: usize, const M: usize>(
     c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     id: BenchmarkId,
-    f: &Filter<N, M>,
+    f: &Filter<Const<N>, Const<M>>,
     ys: &[Vector<M>],
 ) {
     c.bench_function(id, |b| {
@@ -155,7 +159,7 @@ fn scaling_delay(c: &mut Criterion) {
         let cov_bytes = 8.0 * (3.0 * (d as f64 + 1.0)).powi(2);
         if d <= 1_000 {
             let model = ext.to_model::<3, 1>(0.0).expect("3x1");
-            let ekf = DelayEkf::new(model, &prior, 0.0, DT).expect("ekf");
+            let ekf = DelayEkf::new(model, &prior, Grid::new(0.0, DT).unwrap()).expect("ekf");
             eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());
             let n = if d >= 1_000 { 50 } else { 500 };
             g.throughput(Throughput::Elements(n as u64));

@@ -12,8 +12,9 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use tdfilter::Grid;
 use tdfilter::Variant;
-use tdfilter::dims::{DynPrior, RuntimeFilter, runtime_estimator};
+use tdfilter::dims::{RuntimeFilter, runtime_estimator};
 use tdfilter::{Estimator, EstimatorSpec};
 
 mod common;
@@ -21,16 +22,16 @@ use common::{DT, PaperExample, STEPS, bench_filter_steps};
 
 fn bench(c: &mut Criterion) {
     let paper = PaperExample::new();
-    let (ext, m0, p0) = (&paper.ext, paper.prior.m0, paper.prior.p0);
+    let ext = &paper.ext;
     let simulator = paper.simulator(1);
     let ys = paper.observations();
-    let filter = tdfilter::Filter::new(paper.model.clone(), &paper.prior, 0.0, DT).expect("filter");
-    let dyn_prior = DynPrior {
-        m0: m0.as_slice().to_vec(),
-        m_hist: m0.as_slice().to_vec(),
-        p0: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
-        rtd: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
-    };
+    let filter = tdfilter::Filter::new(
+        paper.model.clone(),
+        &paper.prior,
+        Grid::new(0.0, DT).unwrap(),
+    )
+    .expect("filter");
+    let dyn_prior = paper.prior.to_dim(tdfilter::Dyn(3)).expect("prior");
 
     let mut g = c.benchmark_group("paper_example_N3_M1_d5000");
     g.throughput(Throughput::Elements(STEPS as u64));
@@ -41,8 +42,7 @@ fn bench(c: &mut Criterion) {
                 runtime_estimator(
                     ext,
                     &dyn_prior,
-                    0.0,
-                    DT,
+                    Grid::new(0.0, DT).unwrap(),
                     EstimatorSpec::new(Estimator::Paper, 0),
                 )
                 .expect("filter")

@@ -80,7 +80,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     // Pass 2: filter.
     let spec = crate::estimator_spec(&v, args.estimator, args.particles, v.run.seed);
     let mut estimators = [v
-        .estimator_on(spec, t0, dt)
+        .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];
     let mut out = Output::create(args.output.as_deref())?;
     let target = args

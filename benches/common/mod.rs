@@ -5,7 +5,7 @@
 use criterion::measurement::WallTime;
 use criterion::{BatchSize, BenchmarkGroup};
 use std::hint::black_box;
-use tdfilter::{DelayModel, ExtendedModel, Filter, Prior, Simulator, Truth, Vector};
+use tdfilter::{Const, DelayModel, ExtendedModel, Filter, Prior, Simulator, Truth, Vector};
 
 /// The core crate's test fixtures: the paper's model, prior and truth, written once.
 #[path = "../../crates/tdfilter/tests/common/mod.rs"]
@@ -20,9 +20,9 @@ pub const STEPS: usize = 10_000;
 #[allow(dead_code)] // each bench reads a different part
 pub struct PaperExample {
     pub ext: ExtendedModel,
-    pub model: DelayModel<3, 1>,
-    pub prior: Prior<3>,
-    pub truth: Truth<3>,
+    pub model: DelayModel<Const<3>, Const<1>>,
+    pub prior: Prior<Const<3>>,
+    pub truth: Truth<Const<3>>,
 }
 
 impl PaperExample {
@@ -37,8 +37,8 @@ impl PaperExample {
     }
 
     /// The simulator of the truth with this seed.
-    pub fn simulator(&self, seed: u64) -> Simulator<3, 1> {
-        Simulator::new(self.model.clone(), &self.truth, 0.0, DT, seed).expect("sim")
+    pub fn simulator(&self, seed: u64) -> Simulator<Const<3>, Const<1>> {
+        Simulator::new(self.model.clone(), &self.truth, fixtures::grid(DT), seed).expect("sim")
     }
 
     /// `STEPS` observation samples simulated with seed 1.
@@ -55,7 +55,7 @@ impl PaperExample {
 pub fn bench_filter_steps(
     group: &mut BenchmarkGroup<'_, WallTime>,
     name: &str,
-    filter: &Filter<3, 1>,
+    filter: &Filter<Const<3>, Const<1>>,
     ys: &[Vector<1>],
 ) {
     group.bench_function(name, |b| {

@@ -9,7 +9,8 @@
 
 use std::hint::black_box;
 use std::time::Instant;
-use tdfilter::dims::{DynPrior, runtime_estimator};
+use tdfilter::Grid;
+use tdfilter::dims::runtime_estimator;
 use tdfilter::{Estimator, EstimatorSpec};
 use tdfilter::{Filter, Simulator};
 
@@ -30,31 +31,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ext = common::paper_extended(5.0);
     let model = common::paper_model(5.0);
     let prior = common::paper_prior();
-    let (m0, p0) = (prior.m0, prior.p0);
     let truth = common::paper_truth(&ext);
-    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, 1)?;
+    let mut sim = Simulator::new(model.clone(), &truth, Grid::new(0.0, DT).unwrap(), 1)?;
     let ys = (0..STEPS)
         .map(|_| sim.step().map(|s| s.y))
         .collect::<Result<Vec<_>, _>>()?;
     let variant = variant
         .variant()
         .ok_or("step_loop times the Theorem 1 filters only")?;
-    let filter = Filter::with_variant(model, &prior, 0.0, DT, variant)?;
+    let filter = Filter::with_variant(model, &prior, Grid::new(0.0, DT).unwrap(), variant)?;
     let mut times = Vec::with_capacity(reps);
     let mut hash = 0u64;
     for _ in 0..reps {
         if std::env::var_os("RT").is_some() {
-            let dyn_prior = DynPrior {
-                m0: m0.as_slice().to_vec(),
-                m_hist: m0.as_slice().to_vec(),
-                p0: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
-                rtd: nalgebra::DMatrix::from_column_slice(3, 3, p0.as_slice()),
-            };
+            let dyn_prior = prior.to_dim(tdfilter::Dyn(3))?;
             let mut f = runtime_estimator(
                 &ext,
                 &dyn_prior,
-                0.0,
-                DT,
+                Grid::new(0.0, DT)?,
                 EstimatorSpec::new(variant.into(), 0),
             )?;
             let start = Instant::now();

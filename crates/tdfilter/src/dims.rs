@@ -1,59 +1,60 @@
-//! Runtime dimensions: the one place where a scenario's `N` and `M` become const generics.
+//! Runtime dimensions: where a model's `N` and `M` become nalgebra dimensions.
 //!
-//! [`dispatch`] calls a [`DimVisitor`] with `N` and `M` as const parameters for every
-//! `1 <= M <= N <= MAX_DIM`; [`runtime_estimator`] and [`runtime_simulator`] use it to
-//! box the fixed-size [`Filter`] and [`Simulator`] behind object-safe traits working
-//! on slices. The equations exist once, in their fixed-size form; the runtime path
-//! adds one virtual call and a copy of `y` per step (measured in `benches/`).
+//! The filter, the simulator and the references are written once, generic over
+//! nalgebra's [`Dim`]: `Const<N>` puts every matrix on the stack with loops of constant
+//! length, `Dyn` serves any size. [`runtime_estimator`] and [`runtime_simulator`] pick
+//! `Const` for the small sizes where it measurably pays (`N <= MAX_FIXED`, any
+//! `M <= N`; docs/benchmarks.md) and `Dyn` for everything else, and box the result
+//! behind object-safe traits working on slices.
 
 use crate::error::{Error, Result};
 use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::ExtendedModel;
-use crate::filter::{Filter, Prior};
-use crate::model::{Matrix, Vector};
+use crate::filter::{Filter, Grid, Prior};
+use crate::model::{Alloc, DelayModel, VectorOf};
 use crate::reference::{DelayEkf, ParticleFilter};
 use crate::simulate::{Simulator, Truth};
-use nalgebra::DMatrix;
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 
-/// The largest `N` (and `M`) the runtime-dimension path covers.
-pub const MAX_DIM: usize = 12;
+/// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.
+pub const MAX_FIXED: usize = 6;
 
-/// Something to do with `N` and `M` known at compile time.
-pub trait DimVisitor {
-    /// What it produces.
-    type Output;
-    /// Do it for these sizes.
-    fn visit<const N: usize, const M: usize>(self) -> Self::Output;
-}
-
-macro_rules! dispatch_arms {
-    ($n:expr, $m:expr, $v:expr; $( $N:literal => [$($M:literal),*] )*) => {
+/// Call `$f(d, o, args..)` with `d`, `o` the nalgebra dimensions for `(n, m)`.
+macro_rules! with_dims {
+    ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
         match ($n, $m) {
-            $( $( ($N, $M) => Ok($v.visit::<$N, $M>()), )* )*
-            (n, m) => Err(Error::UnsupportedDimension { n, m, max: MAX_DIM }),
+            (1, 1) => $f(Const::<1>, Const::<1>, $($arg),*),
+            (2, 1) => $f(Const::<2>, Const::<1>, $($arg),*),
+            (2, 2) => $f(Const::<2>, Const::<2>, $($arg),*),
+            (3, 1) => $f(Const::<3>, Const::<1>, $($arg),*),
+            (3, 2) => $f(Const::<3>, Const::<2>, $($arg),*),
+            (3, 3) => $f(Const::<3>, Const::<3>, $($arg),*),
+            (4, 1) => $f(Const::<4>, Const::<1>, $($arg),*),
+            (4, 2) => $f(Const::<4>, Const::<2>, $($arg),*),
+            (4, 3) => $f(Const::<4>, Const::<3>, $($arg),*),
+            (4, 4) => $f(Const::<4>, Const::<4>, $($arg),*),
+            (5, 1) => $f(Const::<5>, Const::<1>, $($arg),*),
+            (5, 2) => $f(Const::<5>, Const::<2>, $($arg),*),
+            (5, 3) => $f(Const::<5>, Const::<3>, $($arg),*),
+            (5, 4) => $f(Const::<5>, Const::<4>, $($arg),*),
+            (5, 5) => $f(Const::<5>, Const::<5>, $($arg),*),
+            (6, 1) => $f(Const::<6>, Const::<1>, $($arg),*),
+            (6, 2) => $f(Const::<6>, Const::<2>, $($arg),*),
+            (6, 3) => $f(Const::<6>, Const::<3>, $($arg),*),
+            (6, 4) => $f(Const::<6>, Const::<4>, $($arg),*),
+            (6, 5) => $f(Const::<6>, Const::<5>, $($arg),*),
+            (6, 6) => $f(Const::<6>, Const::<6>, $($arg),*),
+            (n, m) => $f(Dyn(n), Dyn(m), $($arg),*),
         }
     };
 }
 
-/// Call `visitor` with `N = n`, `M = m`; an error unless `1 <= m <= n <= MAX_DIM`.
-pub fn dispatch<V: DimVisitor>(n: usize, m: usize, visitor: V) -> Result<V::Output> {
-    dispatch_arms!(n, m, visitor;
-        1 => [1]
-        2 => [1, 2]
-        3 => [1, 2, 3]
-        4 => [1, 2, 3, 4]
-        5 => [1, 2, 3, 4, 5]
-        6 => [1, 2, 3, 4, 5, 6]
-        7 => [1, 2, 3, 4, 5, 6, 7]
-        8 => [1, 2, 3, 4, 5, 6, 7, 8]
-        9 => [1, 2, 3, 4, 5, 6, 7, 8, 9]
-        10 => [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
-        11 => [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
-        12 => [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]
-    )
+/// Whether `(n, m)` runs on fixed sizes (`Const`) rather than `Dyn`.
+pub fn is_fixed(n: usize, m: usize) -> bool {
+    (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)
 }
 
-/// A filter of any supported size, on slices (column-major matrices).
+/// A filter of any size, on slices (column-major matrices).
 pub trait RuntimeFilter: Send {
     /// `N`.
     fn dim(&self) -> usize;
@@ -77,23 +78,32 @@ pub trait RuntimeFilter: Send {
     fn memory_bytes(&self) -> usize;
 }
 
-impl<const N: usize, const M: usize> RuntimeFilter for Filter<N, M> {
+fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
+    if y.len() == expected {
+        Ok(())
+    } else {
+        Err(Error::ObservationLength {
+            step,
+            expected,
+            found: y.len(),
+        })
+    }
+}
+
+impl<D: Dim, O: Dim> RuntimeFilter for Filter<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Self: Send,
+{
     fn dim(&self) -> usize {
-        N
+        self.state().m.len()
     }
     fn obs_dim(&self) -> usize {
-        M
+        self.stepper().model().dims().1.value()
     }
     #[inline]
     fn step(&mut self, y: &[f64]) -> Result<()> {
-        if y.len() != M {
-            return Err(Error::ObservationLength {
-                step: self.state().k,
-                expected: M,
-                found: y.len(),
-            });
-        }
-        Filter::step(self, &Vector::<M>::from_column_slice(y)).map(|_| ())
+        self.step_slice(y).map(|_| ())
     }
     fn k(&self) -> usize {
         self.state().k
@@ -112,7 +122,7 @@ impl<const N: usize, const M: usize> RuntimeFilter for Filter<N, M> {
     }
     fn p_delayed(&self) -> Option<&[f64]> {
         self.history()
-            .p(self.stepper().grid().d)
+            .p(self.stepper().delay_steps())
             .map(|p| p.as_slice())
     }
     fn memory_bytes(&self) -> usize {
@@ -121,23 +131,23 @@ impl<const N: usize, const M: usize> RuntimeFilter for Filter<N, M> {
 }
 
 macro_rules! reference_runtime_filter {
-    ($ty:ident) => {
-        impl<const N: usize, const M: usize> RuntimeFilter for $ty<N, M> {
+    ($ty:ident $(, $bound:ty)*) => {
+        impl<D: Dim, O: Dim> RuntimeFilter for $ty<D, O>
+        where
+            DefaultAllocator: Alloc<D, O>,
+            Self: Send,
+            $($bound: Send + Sync,)*
+        {
             fn dim(&self) -> usize {
-                N
+                self.mean().len()
             }
             fn obs_dim(&self) -> usize {
-                M
+                self.model_dims().1.value()
             }
             fn step(&mut self, y: &[f64]) -> Result<()> {
-                if y.len() != M {
-                    return Err(Error::ObservationLength {
-                        step: self.k(),
-                        expected: M,
-                        found: y.len(),
-                    });
-                }
-                $ty::step(self, &Vector::<M>::from_column_slice(y))
+                let o = self.model_dims().1;
+                check_len(self.k(), o.value(), y)?;
+                $ty::step(self, &VectorOf::<O>::from_column_slice_generic(o, U1, y))
             }
             fn k(&self) -> usize {
                 $ty::k(self)
@@ -164,72 +174,82 @@ macro_rules! reference_runtime_filter {
     };
 }
 reference_runtime_filter!(DelayEkf);
-reference_runtime_filter!(ParticleFilter);
+reference_runtime_filter!(
+    ParticleFilter,
+    VectorOf<D>,
+    crate::model::MatrixOf<D, D>,
+    DelayModel<D, O>,
+    crate::model::Frame<D, O>
+);
 
-struct MakeEstimator<'a> {
-    model: &'a ExtendedModel,
-    prior: &'a DynPrior,
-    t0: f64,
-    dt: f64,
+fn make_estimator<D: Dim, O: Dim>(
+    d: D,
+    o: O,
+    model: &ExtendedModel,
+    prior: &Prior<Dyn>,
+    grid: Grid,
     spec: EstimatorSpec,
+) -> Result<Box<dyn RuntimeFilter>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Filter<D, O>: RuntimeFilter + 'static,
+    DelayEkf<D, O>: RuntimeFilter + 'static,
+    ParticleFilter<D, O>: RuntimeFilter + 'static,
+    VectorOf<D>: Send + Sync,
+    crate::model::MatrixOf<D, D>: Sync,
+    DelayModel<D, O>: Sync,
+    crate::model::Frame<D, O>: Sync,
+{
+    let model = model.to_model_in(d, o, grid.t0())?;
+    let prior = prior.to_dim(d)?;
+    let EstimatorSpec {
+        estimator,
+        particles,
+        seed,
+    } = spec;
+    Ok(match (estimator.variant(), estimator) {
+        (Some(v), _) => Box::new(Filter::with_variant(model, &prior, grid, v)?),
+        (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, grid)?),
+        (None, _) => Box::new(ParticleFilter::new(model, &prior, grid, particles, seed)?),
+    })
 }
 
-impl DimVisitor for MakeEstimator<'_> {
-    type Output = Result<Box<dyn RuntimeFilter>>;
-    fn visit<const N: usize, const M: usize>(self) -> Self::Output {
-        let model = self.model.to_model::<N, M>(self.t0)?;
-        let prior = self.prior.to_fixed::<N>()?;
-        let (t0, dt) = (self.t0, self.dt);
-        let EstimatorSpec {
-            estimator,
-            particles,
-            seed,
-        } = self.spec;
-        Ok(match (estimator.variant(), estimator) {
-            (Some(v), _) => Box::new(Filter::with_variant(model, &prior, t0, dt, v)?),
-            (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, t0, dt)?),
-            (None, _) => Box::new(ParticleFilter::new(model, &prior, t0, dt, particles, seed)?),
-        })
-    }
-}
-
-/// A boxed estimator for the extended model's `N` and `M`.
+/// A boxed estimator for the extended model's `N` and `M` (fixed sizes where they pay).
 pub fn runtime_estimator(
     model: &ExtendedModel,
-    prior: &DynPrior,
-    t0: f64,
-    dt: f64,
+    prior: &Prior<Dyn>,
+    grid: Grid,
     spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
-    dispatch(
+    with_dims!(
         model.dim(),
         model.obs_dim(),
-        MakeEstimator {
-            model,
-            prior,
-            t0,
-            dt,
-            spec,
-        },
-    )?
+        make_estimator(model, prior, grid, spec)
+    )
 }
 
-/// A simulator of any supported size, on slices.
+/// A simulator of any size, on slices.
 pub trait RuntimeSimulator: Send {
     /// Write `z_k` and `y_k` into the buffers (lengths `N`, `M`), advance, return `(k, t_k)`.
     fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)>;
 }
 
-impl<const N: usize, const M: usize> RuntimeSimulator for Simulator<N, M> {
+impl<D: Dim, O: Dim> RuntimeSimulator for Simulator<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Self: Send,
+{
     #[inline]
     fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)> {
-        if z.len() != N || y.len() != M {
-            return Err(Error::ObservationLength {
-                step: self.k(),
-                expected: M,
-                found: y.len(),
+        let (nd, no) = self.model_dims();
+        if z.len() != nd.value() {
+            return Err(Error::Length {
+                what: "simulated state buffer".into(),
+                expected: nd.value(),
+                found: z.len(),
             });
         }
+        check_len(self.k(), no.value(), y)?;
         let s = Simulator::step(self)?;
         z.copy_from_slice(s.z.as_slice());
         y.copy_from_slice(s.y.as_slice());
@@ -237,115 +257,32 @@ impl<const N: usize, const M: usize> RuntimeSimulator for Simulator<N, M> {
     }
 }
 
-/// The prior in runtime dimensions (validated when the filter is built).
-#[derive(Debug, Clone, PartialEq)]
-pub struct DynPrior {
-    /// `m(t0)`.
-    pub m0: Vec<f64>,
-    /// Prior mean of the initial function on `[t0-h, t0)`.
-    pub m_hist: Vec<f64>,
-    /// `P(t0)`.
-    pub p0: DMatrix<f64>,
-    /// `P(s, s-h)` on `[t0, t0+h]`.
-    pub rtd: DMatrix<f64>,
-}
-
-impl DynPrior {
-    /// The fixed-size prior; errors name the field whose length or shape is wrong.
-    pub fn to_fixed<const N: usize>(&self) -> Result<Prior<N>> {
-        let vector = |what: &str, v: &[f64]| {
-            if v.len() == N {
-                Ok(Vector::<N>::from_column_slice(v))
-            } else {
-                Err(Error::Length {
-                    what: what.into(),
-                    expected: N,
-                    found: v.len(),
-                })
-            }
-        };
-        let matrix = |what: &str, m: &DMatrix<f64>| {
-            crate::validate::shape(what, m, N, N)?;
-            Ok(Matrix::<N, N>::from_column_slice(m.as_slice()))
-        };
-        Prior::new(
-            vector("filter.m0", &self.m0)?,
-            vector("filter.history", &self.m_hist)?,
-            matrix("filter.p0", &self.p0)?,
-            matrix("filter.cross_covariance0", &self.rtd)?,
-        )
-    }
-}
-
-/// The truth in runtime dimensions (over `z = [x, θ]`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct DynTruth {
-    /// `z(t0)`.
-    pub z0: Vec<f64>,
-    /// The initial function on `[t0-h, t0)`.
-    pub z_hist: Vec<f64>,
-    /// Row scale of the state noise.
-    pub noise_rows: Vec<f64>,
-}
-
-impl DynTruth {
-    /// The fixed-size truth.
-    pub fn to_fixed<const N: usize>(&self) -> Result<Truth<N>> {
-        let vector = |what: &str, v: &[f64]| {
-            if v.len() == N {
-                Ok(Vector::<N>::from_column_slice(v))
-            } else {
-                Err(Error::Length {
-                    what: what.into(),
-                    expected: N,
-                    found: v.len(),
-                })
-            }
-        };
-        Ok(Truth {
-            z0: vector("truth.x0 and parameters", &self.z0)?,
-            z_hist: vector("truth.history", &self.z_hist)?,
-            noise_rows: vector("truth noise rows", &self.noise_rows)?,
-        })
-    }
-}
-
-struct MakeSimulator<'a> {
-    model: &'a ExtendedModel,
-    truth: &'a DynTruth,
-    t0: f64,
-    dt: f64,
+fn make_simulator<D: Dim, O: Dim>(
+    d: D,
+    o: O,
+    model: &ExtendedModel,
+    truth: &Truth<Dyn>,
+    grid: Grid,
     seed: u64,
+) -> Result<Box<dyn RuntimeSimulator>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Simulator<D, O>: RuntimeSimulator + 'static,
+{
+    let model = model.to_model_in(d, o, grid.t0())?;
+    Ok(Box::new(Simulator::new(model, truth, grid, seed)?))
 }
 
-impl DimVisitor for MakeSimulator<'_> {
-    type Output = Result<Box<dyn RuntimeSimulator>>;
-    fn visit<const N: usize, const M: usize>(self) -> Self::Output {
-        let model = self.model.to_model::<N, M>(self.t0)?;
-        let truth = self.truth.to_fixed::<N>()?;
-        Ok(Box::new(Simulator::new(
-            model, &truth, self.t0, self.dt, self.seed,
-        )?))
-    }
-}
-
-/// A boxed fixed-size simulator for the extended model's `N` and `M`.
+/// A boxed simulator for the extended model's `N` and `M` (fixed sizes where they pay).
 pub fn runtime_simulator(
     model: &ExtendedModel,
-    truth: &DynTruth,
-    t0: f64,
-    dt: f64,
+    truth: &Truth<Dyn>,
+    grid: Grid,
     seed: u64,
 ) -> Result<Box<dyn RuntimeSimulator>> {
-    dispatch(
+    with_dims!(
         model.dim(),
         model.obs_dim(),
-        MakeSimulator {
-            model,
-            truth,
-            t0,
-            dt,
-            seed,
-        },
-    )?
+        make_simulator(model, truth, grid, seed)
+    )
 }

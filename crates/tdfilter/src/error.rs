@@ -120,17 +120,19 @@ pub enum Error {
         /// The parameters the model has, comma separated.
         known: String,
     },
-    /// The state or observation dimension is outside what the fixed-size dispatch covers.
+    /// The model's sizes are not the ones asked for (a fixed-size `DelayModel<Const<N>, Const<M>>`).
     #[error(
-        "unsupported dimensions N = {n}, M = {m}: the runtime-dimension path covers 1 <= M <= N <= {max}"
+        "the model has N = {n} states and M = {m} observations, not the N = {expected_n}, M = {expected_m} asked for"
     )]
-    UnsupportedDimension {
-        /// Extended state dimension.
+    DimensionMismatch {
+        /// The model's `N`.
         n: usize,
-        /// Observation dimension.
+        /// The model's `M`.
         m: usize,
-        /// Largest supported `N`.
-        max: usize,
+        /// The `N` asked for.
+        expected_n: usize,
+        /// The `M` asked for.
+        expected_m: usize,
     },
     /// A numerical quantity became NaN or infinite during a run.
     #[error("diverged at step {step} (t = {time}): {quantity} is not finite")]

@@ -22,8 +22,9 @@
 //! state, which Theorem 1 does not cover: they are rejected.
 
 use crate::error::{Error, Result};
-use crate::model::{A2Term, Bilinear, Constant, DelayModel, Matrix, Vector};
+use crate::model::{A2Term, Alloc, Bilinear, Constant, DelayModel, MatrixOf, VectorOf};
 use crate::validate;
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 use nalgebra::{DMatrix, DVector};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -374,36 +375,61 @@ impl ExtendedModel {
         DVector::from_fn(self.dim(), |i, _| if i < self.n { 1.0 } else { on })
     }
 
-    /// The fixed-size model of Theorem 1, for `N = self.dim()` and `M = self.obs_dim()`.
-    ///
-    /// The noise factors are made square (see [`crate::model::Coefficients`]): `G` is
-    /// padded with zero columns, or, if it has more than `N` columns, replaced by the
-    /// factor `V Λ^{1/2}` of `G Gᵀ = V Λ Vᵀ`; `B` likewise, by the Cholesky factor of `B Bᵀ`.
-    pub fn to_model<const N: usize, const M: usize>(&self, t0: f64) -> Result<DelayModel<N, M>> {
-        if self.dim() != N || self.obs_dim() != M {
-            return Err(Error::UnsupportedDimension {
+    /// The model of Theorem 1 with fixed sizes `N`, `M` (stack matrices, the fastest path
+    /// for small systems); an error naming both sizes unless they are the model's.
+    pub fn to_model<const N: usize, const M: usize>(
+        &self,
+        t0: f64,
+    ) -> Result<DelayModel<Const<N>, Const<M>>> {
+        self.to_model_in(Const::<N>, Const::<M>, t0)
+    }
+
+    /// The model of Theorem 1 with runtime sizes (`Dyn`): any `N` and `M`, nothing to
+    /// count by hand. Constant coefficients, so it is checked once (at `t = 0`).
+    pub fn dyn_model(&self) -> Result<DelayModel<Dyn, Dyn>> {
+        self.to_model_in(Dyn(self.dim()), Dyn(self.obs_dim()), 0.0)
+    }
+
+    /// The model of Theorem 1 in dimensions `d`, `o` (`Const<N>` or `Dyn`), checked at `t0`.
+    pub fn to_model_in<D: Dim, O: Dim>(&self, d: D, o: O, t0: f64) -> Result<DelayModel<D, O>>
+    where
+        DefaultAllocator: Alloc<D, O>,
+    {
+        if self.dim() != d.value() || self.obs_dim() != o.value() {
+            return Err(Error::DimensionMismatch {
                 n: self.dim(),
                 m: self.obs_dim(),
-                max: N,
+                expected_n: d.value(),
+                expected_m: o.value(),
             });
         }
-        let g = square_factor(&self.g, N, false);
-        let b = square_factor(&self.obs_b, M, true);
+        let (n, m) = (d.value(), o.value());
+        let g = square_factor(&self.g, n, false);
+        let b = square_factor(&self.obs_b, m, true);
         let coefficients = Constant {
-            c0: Vector::<N>::from_column_slice(self.c0.as_slice()),
-            a1: Matrix::<N, N>::from_column_slice(self.a1.as_slice()),
-            a1d: Matrix::<N, N>::from_column_slice(self.a1d.as_slice()),
-            g: Matrix::<N, N>::from_column_slice(g.as_slice()),
-            obs_a0: Vector::<M>::from_column_slice(self.obs_a0.as_slice()),
-            obs_a: Matrix::<M, N>::from_column_slice(self.obs_a.as_slice()),
-            obs_b: Matrix::<M, M>::from_column_slice(b.as_slice()),
+            c0: VectorOf::<D>::from_column_slice_generic(d, U1, self.c0.as_slice()),
+            a1: MatrixOf::from_column_slice_generic(d, d, self.a1.as_slice()),
+            a1d: MatrixOf::from_column_slice_generic(d, d, self.a1d.as_slice()),
+            g: MatrixOf::from_column_slice_generic(d, d, g.as_slice()),
+            obs_a0: VectorOf::<O>::from_column_slice_generic(o, U1, self.obs_a0.as_slice()),
+            obs_a: MatrixOf::from_column_slice_generic(o, d, self.obs_a.as_slice()),
+            obs_b: MatrixOf::from_column_slice_generic(o, o, b.as_slice()),
         };
         DelayModel::new(
             coefficients,
-            Bilinear::new(self.a2.clone())?,
+            Bilinear::new(self.a2.clone(), n)?,
             self.delay,
             t0,
         )
+    }
+}
+
+impl<const N: usize, const M: usize> TryFrom<&ExtendedModel> for DelayModel<Const<N>, Const<M>> {
+    type Error = Error;
+    /// `DelayModel::<Const<3>, Const<1>>::try_from(&extended)`: the fixed-size model (its
+    /// constant coefficients are checked at `t = 0`, which for them is every time).
+    fn try_from(e: &ExtendedModel) -> Result<Self> {
+        e.to_model::<N, M>(0.0)
     }
 }
 

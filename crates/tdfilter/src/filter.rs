@@ -23,9 +23,11 @@
 use crate::error::{Error, Result};
 use crate::history::Ring;
 use crate::model::{
-    Coefficients, Constant, DelayModel, Frame, Matrix, StepContractions, Vector, delay_steps,
+    Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, StepContractions, VectorOf,
+    delay_steps,
 };
 use crate::small::{build, mul, mul_tr};
+use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 
 /// Which equations drive `P` and `P(t,t-h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -94,115 +96,241 @@ impl Variant {
     }
 }
 
-/// The prior: initial data of the filter (paper, after (3)-(5); model.md §2).
+/// The prior: initial data of the filter (paper, after (3)-(5); model.md §2), validated
+/// when built: every number finite, `P0` symmetric positive semi-definite, every part of
+/// the same dimension. The fields are private, so a `Prior` is always valid.
+///
+/// ```
+/// use tdfilter::{Prior, Matrix, Vector};
+/// let p0 = Matrix::<2, 2>::new(1.0, 0.1, 0.1, 2.0);
+/// let prior = Prior::gaussian(Vector::<2>::new(0.0, 1.0), p0)?   // m(s) = m0, P(s,s-h) = P0
+///     .history(Vector::<2>::new(0.0, 0.5))?                        // m(s) on [t0-h, t0)
+///     .cross_covariance(p0 * 0.5)?;                                // P(s,s-h) on [t0, t0+h]
+/// assert_eq!(prior.m0()[1], 1.0);
+/// assert!(Prior::gaussian(Vector::<2>::zeros(), -p0).is_err());  // not PSD
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct Prior<const N: usize> {
-    /// `m(t0)`.
-    pub m0: Vector<N>,
-    /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
-    pub m_hist: Vector<N>,
-    /// `P(t0)`.
-    pub p0: Matrix<N, N>,
-    /// The given cross-covariance `P(s, s-h) = Rtd` for `s ∈ [t0, t0+h]` (constant).
-    pub rtd: Matrix<N, N>,
+pub struct Prior<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    m0: VectorOf<D>,
+    m_hist: VectorOf<D>,
+    p0: MatrixOf<D, D>,
+    rtd: MatrixOf<D, D>,
 }
 
-impl<const N: usize> Prior<N> {
-    /// Validate the prior: every number finite, `P0` symmetric positive semi-definite.
-    pub fn new(
-        m0: Vector<N>,
-        m_hist: Vector<N>,
-        p0: Matrix<N, N>,
-        rtd: Matrix<N, N>,
-    ) -> Result<Self> {
-        crate::validate::finite("m0", m0.as_slice(), N)?;
-        crate::validate::finite("history", m_hist.as_slice(), N)?;
-        crate::validate::finite("p0", p0.as_slice(), N)?;
-        crate::validate::finite("cross_covariance0", rtd.as_slice(), N)?;
+impl<D: Dim> Prior<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    /// `z(t0) ~ N(m0, P0)`, with the prior mean of the initial function `m(s) = m0` on
+    /// `[t0-h, t0)` and the given cross-covariance `P(s, s-h) = P0` on `[t0, t0+h]` (the
+    /// paper's example, model.md §5); change either with [`Prior::history`] and
+    /// [`Prior::cross_covariance`].
+    pub fn gaussian(m0: VectorOf<D>, p0: MatrixOf<D, D>) -> Result<Self> {
+        let n = m0.len();
+        crate::validate::finite("m0", m0.as_slice(), n)?;
+        check_square("p0", &p0, n)?;
         crate::validate::symmetric_psd(
             "p0",
-            &nalgebra::DMatrix::from_column_slice(N, N, p0.as_slice()),
+            &nalgebra::DMatrix::from_column_slice(n, n, p0.as_slice()),
         )?;
         Ok(Self {
+            m_hist: m0.clone(),
+            rtd: p0.clone(),
             m0,
-            m_hist,
             p0,
-            rtd,
+        })
+    }
+
+    /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
+    pub fn history(self, m_hist: VectorOf<D>) -> Result<Self> {
+        let n = self.m0.len();
+        if m_hist.len() != n {
+            return Err(Error::Length {
+                what: "history".into(),
+                expected: n,
+                found: m_hist.len(),
+            });
+        }
+        crate::validate::finite("history", m_hist.as_slice(), n)?;
+        Ok(Self { m_hist, ..self })
+    }
+
+    /// The given cross-covariance `P(s, s-h) = Rtd` for `s ∈ [t0, t0+h]` (constant).
+    pub fn cross_covariance(self, rtd: MatrixOf<D, D>) -> Result<Self> {
+        let n = self.m0.len();
+        check_square("cross_covariance0", &rtd, n)?;
+        crate::validate::finite("cross_covariance0", rtd.as_slice(), n)?;
+        Ok(Self { rtd, ..self })
+    }
+
+    /// `m(t0)`.
+    pub fn m0(&self) -> &VectorOf<D> {
+        &self.m0
+    }
+
+    /// The prior mean `m(s)` on `[t0-h, t0)`.
+    pub fn m_hist(&self) -> &VectorOf<D> {
+        &self.m_hist
+    }
+
+    /// `P(t0)`.
+    pub fn p0(&self) -> &MatrixOf<D, D> {
+        &self.p0
+    }
+
+    /// `P(s, s-h)` on `[t0, t0+h]`.
+    pub fn rtd(&self) -> &MatrixOf<D, D> {
+        &self.rtd
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.m0.len()
+    }
+
+    /// The same prior in dimension `E` (`Const<N>` or `Dyn`): a change of storage, not of
+    /// values, so nothing is checked again but the dimension.
+    pub fn to_dim<E: Dim>(&self, e: E) -> Result<Prior<E>>
+    where
+        DefaultAllocator: Allocator<E> + Allocator<E, E>,
+    {
+        let n = self.dim();
+        if e.value() != n {
+            return Err(Error::Length {
+                what: "filter.m0 (the prior's dimension)".into(),
+                expected: e.value(),
+                found: n,
+            });
+        }
+        let vector =
+            |v: &VectorOf<D>| VectorOf::<E>::from_column_slice_generic(e, U1, v.as_slice());
+        let matrix =
+            |m: &MatrixOf<D, D>| MatrixOf::<E, E>::from_column_slice_generic(e, e, m.as_slice());
+        Ok(Prior {
+            m0: vector(&self.m0),
+            m_hist: vector(&self.m_hist),
+            p0: matrix(&self.p0),
+            rtd: matrix(&self.rtd),
+        })
+    }
+}
+
+fn check_square<D: Dim>(what: &str, m: &MatrixOf<D, D>, n: usize) -> Result<()>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    if m.nrows() == n && m.ncols() == n {
+        Ok(())
+    } else {
+        Err(Error::Shape {
+            what: what.into(),
+            expected_rows: n,
+            expected_cols: n,
+            found_rows: m.nrows(),
+            found_cols: m.ncols(),
         })
     }
 }
 
 /// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 #[repr(align(64))]
-pub struct FilterState<const N: usize> {
+pub struct FilterState<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
     /// Step index `k`.
     pub k: usize,
     /// Time `t_k`.
     pub t: f64,
     /// The estimate `m_k` (uses observations `y_0 .. y_{k-1}`).
-    pub m: Vector<N>,
+    pub m: VectorOf<D>,
     /// The error variance `P_k`.
-    pub p: Matrix<N, N>,
+    pub p: MatrixOf<D, D>,
     /// The error cross-covariance `P(t_k, t_k - h)`.
-    pub ptd: Matrix<N, N>,
+    pub ptd: MatrixOf<D, D>,
 }
 
-impl<const N: usize> FilterState<N> {
+/// Fixed-size states are plain values.
+impl<const N: usize> Copy for FilterState<nalgebra::Const<N>> {}
+
+impl<D: Dim> FilterState<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
     /// Step 0 at time `t0`: `(m0, P0, Rtd)` of the prior.
-    fn initial(t0: f64, prior: &Prior<N>) -> Self {
+    fn initial(t0: f64, prior: &Prior<D>) -> Self {
         Self {
             k: 0,
             t: t0,
-            m: prior.m0,
-            p: prior.p0,
-            ptd: prior.rtd,
+            m: prior.m0.clone(),
+            p: prior.p0.clone(),
+            ptd: prior.rtd.clone(),
         }
+    }
+
+    /// Back to step 0, reusing the storage.
+    fn reset(&mut self, t0: f64, prior: &Prior<D>) {
+        self.k = 0;
+        self.t = t0;
+        self.m.copy_from(&prior.m0);
+        self.p.copy_from(&prior.p0);
+        self.ptd.copy_from(&prior.rtd);
     }
 }
 
 /// The delay history: `m` over `2d+1` steps, `P` over `d+1` steps (model.md §4).
 #[derive(Debug, Clone, PartialEq)]
-pub struct DelayHistory<const N: usize> {
-    m: Ring<Vector<N>>,
-    p: Ring<Matrix<N, N>>,
+pub struct DelayHistory<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    m: Ring<VectorOf<D>>,
+    p: Ring<MatrixOf<D, D>>,
 }
 
-impl<const N: usize> DelayHistory<N> {
+impl<D: Dim> DelayHistory<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
     /// A history for delay `d` steps, holding the prior mean history `m_{-d} .. m_{-1}`
     /// and the initial `m_0`, `P_0`.
-    pub fn new(d: usize, prior: &Prior<N>) -> Self {
+    pub fn new(d: usize, prior: &Prior<D>) -> Self {
         let mut history = Self {
-            m: Ring::new(2 * d + 1, prior.m_hist),
-            p: Ring::new(d + 1, prior.p0),
+            m: Ring::new(2 * d + 1, prior.m_hist.clone()),
+            p: Ring::new(d + 1, prior.p0.clone()),
         };
         history.restart(d, prior);
         history
     }
 
     /// Back to the state of [`DelayHistory::new`]`(d, prior)`, reusing the storage.
-    pub fn restart(&mut self, d: usize, prior: &Prior<N>) {
-        self.m.refill(prior.m_hist, d);
-        self.m.push(prior.m0);
-        self.p.refill(prior.p0, 0);
-        self.p.push(prior.p0);
+    pub fn restart(&mut self, d: usize, prior: &Prior<D>) {
+        self.m.refill(&prior.m_hist, d);
+        self.m.push(&prior.m0);
+        self.p.refill(&prior.p0, 0);
+        self.p.push(&prior.p0);
     }
 
     /// `m_{k-lag}` when the newest value is `m_k`.
     #[inline]
-    pub fn m(&self, lag: usize) -> Option<&Vector<N>> {
+    pub fn m(&self, lag: usize) -> Option<&VectorOf<D>> {
         self.m.lag(lag)
     }
 
     /// `P_{k-lag}` when the newest value is `P_k`.
     #[inline]
-    pub fn p(&self, lag: usize) -> Option<&Matrix<N, N>> {
+    pub fn p(&self, lag: usize) -> Option<&MatrixOf<D, D>> {
         self.p.lag(lag)
     }
 
-    /// Append `m_{k+1}`, `P_{k+1}`.
+    /// Append `m_{k+1}`, `P_{k+1}` (copied into the oldest slots).
     #[inline]
-    pub fn push(&mut self, m: Vector<N>, p: Matrix<N, N>) {
+    pub fn push(&mut self, m: &VectorOf<D>, p: &MatrixOf<D, D>) {
         self.m.push(m);
         self.p.push(p);
     }
@@ -213,20 +341,16 @@ impl<const N: usize> DelayHistory<N> {
     }
 }
 
-/// The time grid `t_k = t0 + k dt` with the delay `d = h / dt` steps.
+/// The time grid `t_k = t0 + k dt` (model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grid {
-    /// Initial time.
-    pub t0: f64,
-    /// Step.
-    pub dt: f64,
-    /// Delay in steps.
-    pub d: usize,
+    t0: f64,
+    dt: f64,
 }
 
 impl Grid {
-    /// Check `dt > 0` and that `delay` is a whole number of steps.
-    pub fn new(t0: f64, dt: f64, delay: f64) -> Result<Self> {
+    /// Check that `t0` is finite and `dt > 0` finite.
+    pub fn new(t0: f64, dt: f64) -> Result<Self> {
         if !t0.is_finite() {
             return Err(Error::NonFinite {
                 what: "t0".into(),
@@ -234,8 +358,28 @@ impl Grid {
                 value: t0,
             });
         }
-        let d = delay_steps(delay, dt)?;
-        Ok(Self { t0, dt, d })
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::NotPositive {
+                what: "dt".into(),
+                value: dt,
+            });
+        }
+        Ok(Self { t0, dt })
+    }
+
+    /// The initial time `t0`.
+    pub fn t0(&self) -> f64 {
+        self.t0
+    }
+
+    /// The step `dt`.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The delay `h` in steps, `d = h / dt`: an error unless it is a whole number of steps.
+    pub fn delay_steps(&self, delay: f64) -> Result<usize> {
+        delay_steps(delay, self.dt)
     }
 
     /// `t_k`.
@@ -251,45 +395,57 @@ impl Grid {
 /// [`Stepper::step`] is the filter step as a pure function of the current state,
 /// the history and one observation.
 #[derive(Debug, Clone)]
-pub struct Stepper<const N: usize, const M: usize, C = Constant<N, M>> {
-    model: DelayModel<N, M, C>,
-    frame: Frame<N, M>,
+pub struct Stepper<D: Dim, O: Dim, C = Constant<D, O>>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    model: DelayModel<D, O, C>,
+    frame: Frame<D, O>,
     constant: bool,
     grid: Grid,
-    rtd: Matrix<N, N>,
+    d: usize,
+    rtd: MatrixOf<D, D>,
     variant: Variant,
 }
 
-impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> Stepper<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     /// Check the grid against the model's delay and precompute what does not change.
     pub fn new(
-        model: DelayModel<N, M, C>,
-        rtd: Matrix<N, N>,
-        t0: f64,
-        dt: f64,
+        model: DelayModel<D, O, C>,
+        rtd: MatrixOf<D, D>,
+        grid: Grid,
         variant: Variant,
     ) -> Result<Self> {
-        let grid = Grid::new(t0, dt, model.delay())?;
-        let frame = Frame::new(&model, t0)?;
+        let d = grid.delay_steps(model.delay())?;
+        let frame = Frame::new(&model, grid.t0)?;
         let constant = model.coefficients().is_constant();
         Ok(Self {
             model,
             frame,
             constant,
             grid,
+            d,
             rtd,
             variant,
         })
     }
 
     /// The model.
-    pub fn model(&self) -> &DelayModel<N, M, C> {
+    pub fn model(&self) -> &DelayModel<D, O, C> {
         &self.model
     }
 
     /// The grid.
     pub fn grid(&self) -> &Grid {
         &self.grid
+    }
+
+    /// The delay in steps, `d`.
+    pub fn delay_steps(&self) -> usize {
+        self.d
     }
 
     /// The variant.
@@ -305,11 +461,23 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
     #[inline(always)]
     pub fn step(
         &self,
-        state: &FilterState<N>,
-        history: &DelayHistory<N>,
-        y: &Vector<M>,
-    ) -> Result<FilterState<N>> {
-        let (k, t, dt, d) = (state.k, state.t, self.grid.dt, self.grid.d);
+        state: &FilterState<D>,
+        history: &DelayHistory<D>,
+        y: &VectorOf<O>,
+    ) -> Result<FilterState<D>> {
+        self.step_slice(state, history, y.as_slice())
+    }
+
+    /// [`Stepper::step`] with the sample as a slice of length `M` (checked by the caller).
+    #[inline(always)]
+    pub(crate) fn step_slice(
+        &self,
+        state: &FilterState<D>,
+        history: &DelayHistory<D>,
+        y: &[f64],
+    ) -> Result<FilterState<D>> {
+        let (k, t, dt, d) = (state.k, state.t, self.grid.dt, self.d);
+        let (nd, no) = self.model.dims();
         let owned;
         let frame = if self.constant {
             &self.frame
@@ -342,11 +510,12 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
         // in the same order as `m + drift * dt + …`, so bit-identical): nalgebra's operator
         // chains materialise every intermediate matrix (docs/benchmarks.md).
         let a_m = mul(&frame.obs_a, m);
-        let innovation: Vector<M> = build(|i, _| (y[i] - frame.obs_a0[i] - a_m[i]) * dt);
+        let innovation: VectorOf<O> = build(no, U1, |i, _| (y[i] - frame.obs_a0[i] - a_m[i]) * dt);
         let drift = frame.drift(m, md, &a2.apply);
         let w_innovation = mul(&w, &innovation);
-        let m_next: Vector<N> =
-            build(|i, _| m[i] + (drift[i] + a2.contract[i]) * dt + w_innovation[i]);
+        let m_next: VectorOf<D> = build(nd, U1, |i, _| {
+            m[i] + (drift[i] + a2.contract[i]) * dt + w_innovation[i]
+        });
 
         let r = Rates {
             p,
@@ -361,10 +530,10 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
             Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates(frame, r),
             Variant::GaussianClosure => closure_rates(frame, r),
         };
-        let p_next: Matrix<N, N> = symmetrize(build(|r, c| p[(r, c)] + dp[(r, c)] * dt));
+        let p_next: MatrixOf<D, D> = symmetrize(&build(nd, nd, |r, c| p[(r, c)] + dp[(r, c)] * dt));
         let ptd_next = match dptd {
-            Some(rate) => build(|r, c| ptd[(r, c)] + rate[(r, c)] * dt),
-            None => self.rtd,
+            Some(rate) => build(nd, nd, |r, c| ptd[(r, c)] + rate[(r, c)] * dt),
+            None => self.rtd.clone(),
         };
 
         let diverged = |quantity| Error::Diverged {
@@ -404,13 +573,16 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Stepper<N, M, C> {
 /// `P S P = w lᵀ` costs `O(N² M)`. `pd = P_{k-d}` is present when
 /// `P(t,t-h)` is integrated (`k >= d`).
 #[derive(Clone, Copy)]
-struct Rates<'a, const N: usize, const M: usize> {
-    p: &'a Matrix<N, N>,
-    ptd: &'a Matrix<N, N>,
-    l: &'a Matrix<N, M>,
-    w: &'a Matrix<N, M>,
-    a2: &'a StepContractions<N>,
-    pd: Option<&'a Matrix<N, N>>,
+struct Rates<'a, D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    p: &'a MatrixOf<D, D>,
+    ptd: &'a MatrixOf<D, D>,
+    l: &'a MatrixOf<D, O>,
+    w: &'a MatrixOf<D, O>,
+    a2: &'a StepContractions<D>,
+    pd: Option<&'a MatrixOf<D, D>>,
 }
 
 /// The paper's right-hand sides of (4)/(21) and, once `k >= d`, (5)/(22) (model.md §2).
@@ -418,10 +590,13 @@ struct Rates<'a, const N: usize, const M: usize> {
 /// `P K Pd = l R⁻¹ C R(t-h)⁻¹ (Pd A(t-h)ᵀ)ᵀ` with `K = A(t)ᵀ R(t)⁻¹ C(t) R(t-h)⁻¹ A(t-h)`.
 /// Transposed operands are read in place ([`mul_tr`], index swaps), never formed.
 #[inline]
-fn paper_rates<const N: usize, const M: usize>(
-    frame: &Frame<N, M>,
-    r: Rates<'_, N, M>,
-) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
+fn paper_rates<D: Dim, O: Dim>(
+    frame: &Frame<D, O>,
+    r: Rates<'_, D, O>,
+) -> (MatrixOf<D, D>, Option<MatrixOf<D, D>>)
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     let Rates {
         p,
         ptd,
@@ -430,18 +605,21 @@ fn paper_rates<const N: usize, const M: usize>(
         a2,
         pd,
     } = r;
+    let nd = p.shape_generic().0;
     // J = a1 + 2 (a2 · md): the paper's factor 2 (model.md §2: do not "fix" it here).
-    let j: Matrix<N, N> = build(|r, c| frame.a1[(r, c)] + a2.dot_md[(r, c)] * 2.0);
+    let j: MatrixOf<D, D> = build(nd, nd, |r, c| frame.a1[(r, c)] + a2.dot_md[(r, c)] * 2.0);
     let jp = mul(&j, p);
     let wl = mul_tr(w, l); // P S P
-    let dp = build(|r, c| jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]);
+    let dp = build(nd, nd, |r, c| {
+        jp[(r, c)] + jp[(c, r)] + frame.q[(r, c)] - wl[(r, c)]
+    });
     let dptd = pd.map(|pd| {
-        let jdd: Matrix<N, N> = build(|r, c| frame.a1[(r, c)] + a2.dot_mdd[(r, c)] * 2.0);
+        let jdd: MatrixOf<D, D> = build(nd, nd, |r, c| frame.a1[(r, c)] + a2.dot_mdd[(r, c)] * 2.0);
         let ld = mul_tr(pd, &frame.obs_a_delayed); // Pd A(t-h)ᵀ
         let u = mul_tr(&mul(l, &frame.r_cross), &ld); //  P K Pd
         let jx = mul(&j, ptd);
         let xj = mul_tr(ptd, &jdd);
-        build(|r, c| {
+        build(nd, nd, |r, c| {
             jx[(r, c)] + xj[(r, c)] + frame.q_cross[(r, c)] - (u[(r, c)] + u[(c, r)]) * 0.5
         })
     });
@@ -450,10 +628,13 @@ fn paper_rates<const N: usize, const M: usize>(
 
 /// The right-hand sides of [`Variant::GaussianClosure`] (its rustdoc has the derivation).
 #[inline]
-fn closure_rates<const N: usize, const M: usize>(
-    frame: &Frame<N, M>,
-    r: Rates<'_, N, M>,
-) -> (Matrix<N, N>, Option<Matrix<N, N>>) {
+fn closure_rates<D: Dim, O: Dim>(
+    frame: &Frame<D, O>,
+    r: Rates<'_, D, O>,
+) -> (MatrixOf<D, D>, Option<MatrixOf<D, D>>)
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     let Rates {
         p,
         ptd,
@@ -462,16 +643,17 @@ fn closure_rates<const N: usize, const M: usize>(
         a2,
         pd,
     } = r;
-    let j0 = frame.a1 + a2.dot_md;
-    let j1 = frame.a1d + a2.dot_m;
+    let nd = p.shape_generic().0;
+    let j0 = &frame.a1 + &a2.dot_md;
+    let j1 = &frame.a1d + &a2.dot_m;
     let j0p = mul(&j0, p);
     let j1x = mul_tr(&j1, ptd); // J1 Ptdᵀ
     let wl = mul_tr(w, l); //      P S P
-    let dp = build(|r, c| {
+    let dp = build(nd, nd, |r, c| {
         j0p[(r, c)] + j0p[(c, r)] + j1x[(r, c)] + j1x[(c, r)] + frame.q[(r, c)] - wl[(r, c)]
     });
     let dptd = pd.map(|pd| {
-        let j0d = frame.a1_delayed + a2.dot_mdd;
+        let j0d = &frame.a1_delayed + &a2.dot_mdd;
         let psx = mul(w, &mul(&frame.obs_a, ptd)); //                        P S Ptd
         let ld = mul_tr(pd, &frame.obs_a_delayed); //                Pd A(t-h)ᵀ
         let xsd = mul_tr(
@@ -484,8 +666,12 @@ fn closure_rates<const N: usize, const M: usize>(
 }
 
 #[inline]
-fn symmetrize<const N: usize>(x: Matrix<N, N>) -> Matrix<N, N> {
-    build(|r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
+fn symmetrize<D: Dim>(x: &MatrixOf<D, D>) -> MatrixOf<D, D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let nd = x.shape_generic().0;
+    build(nd, nd, |r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
 }
 
 /// Whether every value is finite: branch-free, one pass that the compiler vectorises.
@@ -502,34 +688,49 @@ pub(crate) fn all_finite(values: &[f64]) -> bool {
     carries >> 63 == 0
 }
 
-/// The filter: a [`Stepper`] plus its current state and delay history.
+/// The filter: a [`Stepper`] plus its current state and delay history, for a state of
+/// dimension `D` and observations of dimension `O` (`Const<N>` or `Dyn`).
 ///
-/// All storage is allocated in [`Filter::new`]; [`Filter::step`] allocates nothing.
+/// All storage is allocated in [`Filter::new`]; for fixed sizes [`Filter::step`]
+/// allocates nothing (for `Dyn` its intermediate matrices live on the heap).
 #[derive(Debug, Clone)]
 #[repr(align(64))]
-pub struct Filter<const N: usize, const M: usize, C = Constant<N, M>> {
-    stepper: Stepper<N, M, C>,
-    state: FilterState<N>,
-    history: DelayHistory<N>,
+pub struct Filter<D: Dim, O: Dim, C = Constant<D, O>>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    stepper: Stepper<D, O, C>,
+    state: FilterState<D>,
+    history: DelayHistory<D>,
 }
 
-impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
-    /// A filter for `model` on the grid `t_k = t0 + k dt` with the paper's equations.
-    pub fn new(model: DelayModel<N, M, C>, prior: &Prior<N>, t0: f64, dt: f64) -> Result<Self> {
-        Self::with_variant(model, prior, t0, dt, Variant::Paper)
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> Filter<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// A filter for `model` on `grid` with the paper's equations.
+    pub fn new(model: DelayModel<D, O, C>, prior: &Prior<D>, grid: Grid) -> Result<Self> {
+        Self::with_variant(model, prior, grid, Variant::Paper)
     }
 
     /// As [`Filter::new`] with the given variant.
     pub fn with_variant(
-        model: DelayModel<N, M, C>,
-        prior: &Prior<N>,
-        t0: f64,
-        dt: f64,
+        model: DelayModel<D, O, C>,
+        prior: &Prior<D>,
+        grid: Grid,
         variant: Variant,
     ) -> Result<Self> {
-        let stepper = Stepper::new(model, prior.rtd, t0, dt, variant)?;
-        let history = DelayHistory::new(stepper.grid.d, prior);
-        let state = FilterState::initial(t0, prior);
+        let prior_ok = prior.dim() == model.dims().0.value();
+        if !prior_ok {
+            return Err(Error::Length {
+                what: "prior (its dimension against the model's N)".into(),
+                expected: model.dims().0.value(),
+                found: prior.dim(),
+            });
+        }
+        let stepper = Stepper::new(model, prior.rtd.clone(), grid, variant)?;
+        let history = DelayHistory::new(stepper.d, prior);
+        let state = FilterState::initial(stepper.grid.t0, prior);
         Ok(Self {
             stepper,
             state,
@@ -540,10 +741,18 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     /// Start again from `prior` at step 0, reusing all storage (no allocation): for
     /// Monte Carlo loops that run many filters of the same model one after another.
     /// Afterwards the filter is exactly as [`Filter::with_variant`] would build it.
-    pub fn restart(&mut self, prior: &Prior<N>) {
-        self.stepper.rtd = prior.rtd;
-        self.history.restart(self.stepper.grid.d, prior);
-        self.state = FilterState::initial(self.stepper.grid.t0, prior);
+    pub fn restart(&mut self, prior: &Prior<D>) -> Result<()> {
+        if prior.dim() != self.state.m.len() {
+            return Err(Error::Length {
+                what: "prior (its dimension against the model's N)".into(),
+                expected: self.state.m.len(),
+                found: prior.dim(),
+            });
+        }
+        self.stepper.rtd.copy_from(&prior.rtd);
+        self.history.restart(self.stepper.d, prior);
+        self.state.reset(self.stepper.grid.t0, prior);
+        Ok(())
     }
 
     /// Consume the observation sample `y_k` and advance to step `k+1`.
@@ -554,25 +763,39 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Filter<N, M, C> {
     /// its speed no longer depends on the caller it would be inlined into (45–63 ns for
     /// the same code before; docs/benchmarks.md).
     #[inline(never)]
-    pub fn step(&mut self, y: &Vector<M>) -> Result<&FilterState<N>> {
-        let next = self.stepper.step(&self.state, &self.history, y)?;
-        self.history.push(next.m, next.p);
+    pub fn step(&mut self, y: &VectorOf<O>) -> Result<&FilterState<D>> {
+        self.step_slice(y.as_slice())
+    }
+
+    /// [`Filter::step`] with the sample as a slice; its length must be `M`.
+    #[inline(never)]
+    pub fn step_slice(&mut self, y: &[f64]) -> Result<&FilterState<D>> {
+        let expected = self.stepper.model.dims().1.value();
+        if y.len() != expected {
+            return Err(Error::ObservationLength {
+                step: self.state.k,
+                expected,
+                found: y.len(),
+            });
+        }
+        let next = self.stepper.step_slice(&self.state, &self.history, y)?;
+        self.history.push(&next.m, &next.p);
         self.state = next;
         Ok(&self.state)
     }
 
     /// The current state `(m_k, P_k, Ptd_k)`.
-    pub fn state(&self) -> &FilterState<N> {
+    pub fn state(&self) -> &FilterState<D> {
         &self.state
     }
 
     /// The delay history.
-    pub fn history(&self) -> &DelayHistory<N> {
+    pub fn history(&self) -> &DelayHistory<D> {
         &self.history
     }
 
     /// The immutable configuration.
-    pub fn stepper(&self) -> &Stepper<N, M, C> {
+    pub fn stepper(&self) -> &Stepper<D, O, C> {
         &self.stepper
     }
 

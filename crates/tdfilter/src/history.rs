@@ -13,7 +13,7 @@ pub struct Ring<T> {
     len: usize,
 }
 
-impl<T: Copy> Ring<T> {
+impl<T: Clone + CopyInto> Ring<T> {
     /// An empty ring that will hold the last `capacity` values (at least one).
     /// `fill` only initialises the storage; it is never returned by [`Ring::lag`].
     pub fn new(capacity: usize, fill: T) -> Self {
@@ -27,14 +27,16 @@ impl<T: Copy> Ring<T> {
     /// A ring that will hold the last `capacity` values, already holding `count` copies
     /// of `value` (as if pushed `count` times; `count` is capped at the capacity).
     pub fn filled(capacity: usize, value: T, count: usize) -> Self {
-        let mut ring = Self::new(capacity, value);
-        ring.refill(value, count);
+        let mut ring = Self::new(capacity, value.clone());
+        ring.refill(&value, count);
         ring
     }
 
     /// Back to the state of [`Ring::filled`]`(capacity, value, count)`, reusing the storage.
-    pub fn refill(&mut self, value: T, count: usize) {
-        self.buf.fill(value);
+    pub fn refill(&mut self, value: &T, count: usize) {
+        for slot in &mut self.buf {
+            slot.copy_into(value);
+        }
         self.len = count.min(self.buf.len());
         self.head = self.len.saturating_sub(1);
     }
@@ -54,9 +56,9 @@ impl<T: Copy> Ring<T> {
         self.len == 0
     }
 
-    /// Append the newest value, dropping the oldest when full.
+    /// Append the newest value (copied into the oldest slot when full, so no allocation).
     #[inline]
-    pub fn push(&mut self, value: T) {
+    pub fn push(&mut self, value: &T) {
         let cap = self.buf.len();
         // The next slot, wrapping without an integer division.
         let next = self.head + 1;
@@ -65,7 +67,7 @@ impl<T: Copy> Ring<T> {
         } else {
             next
         };
-        self.buf[self.head] = value;
+        self.buf[self.head].copy_into(value);
         self.len = (self.len + 1).min(cap);
     }
 
@@ -88,3 +90,32 @@ impl<T: Copy> Ring<T> {
         self.buf.len() * std::mem::size_of::<T>()
     }
 }
+
+/// Overwrite a value in place from another of the same shape (for nalgebra's owned
+/// matrices: `copy_from`, which reuses a `Dyn` matrix's allocation).
+pub trait CopyInto {
+    /// `*self = source`, reusing `self`'s storage.
+    fn copy_into(&mut self, source: &Self);
+}
+
+impl<R: nalgebra::Dim, C: nalgebra::Dim> CopyInto for crate::model::MatrixOf<R, C>
+where
+    nalgebra::DefaultAllocator: nalgebra::allocator::Allocator<R, C>,
+{
+    #[inline]
+    fn copy_into(&mut self, source: &Self) {
+        self.copy_from(source);
+    }
+}
+
+macro_rules! copy_into_by_value {
+    ($($t:ty),*) => {$(
+        impl CopyInto for $t {
+            #[inline]
+            fn copy_into(&mut self, source: &Self) {
+                *self = *source;
+            }
+        }
+    )*};
+}
+copy_into_by_value!(f64, i64, usize);

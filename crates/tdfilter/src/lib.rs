@@ -33,6 +33,10 @@ mod validate;
 pub use error::{Error, Result};
 pub use estimator::{Estimator, EstimatorSpec};
 pub use extend::{ExtendedModel, LinearDelaySystem, extend};
-pub use filter::{Filter, FilterState, Prior, Stepper, Variant};
-pub use model::{A2Term, Bilinear, Coefficients, Constant, DelayModel, Frame, Matrix, Vector};
+pub use filter::{Filter, FilterState, Grid, Prior, Stepper, Variant};
+pub use model::{
+    A2Term, Alloc, Bilinear, Coefficients, Constant, DelayModel, Frame, Matrix, MatrixOf, Vector,
+    VectorOf,
+};
+pub use nalgebra::{self, Const, Dyn};
 pub use simulate::{Sample, Simulator, Truth};

@@ -12,12 +12,45 @@
 //! ([`Bilinear`]): the hot loop costs O(nnz) for it, never O(N³).
 
 use crate::error::{Error, Result};
-use nalgebra::{SMatrix, SVector};
+use crate::small::{build, mul};
+use nalgebra::{
+    DefaultAllocator, Dim, OMatrix, OVector, SMatrix, SVector, U1, allocator::Allocator,
+};
 
-/// A fixed-size column vector of `f64`.
+/// A fixed-size column vector of `f64` (`VectorOf<Const<N>>`).
 pub type Vector<const N: usize> = SVector<f64, N>;
-/// A fixed-size `R x C` matrix of `f64`.
+/// A fixed-size `R x C` matrix of `f64` (`MatrixOf<Const<R>, Const<C>>`).
 pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
+/// A column vector of `f64` of dimension `D`: `Const<N>` (fixed, on the stack) or `Dyn`.
+pub type VectorOf<D> = OVector<f64, D>;
+/// An `R x C` matrix of `f64` of dimensions `Const<N>` or `Dyn`.
+pub type MatrixOf<R, C> = OMatrix<f64, R, C>;
+
+/// The storage every type of dimensions `D` (state) and `O` (observation) needs: the
+/// bound `DefaultAllocator: Alloc<D, O>` stands for the six `Allocator` bounds.
+pub trait Alloc<D: Dim, O: Dim>:
+    Allocator<D>
+    + Allocator<O>
+    + Allocator<D, D>
+    + Allocator<O, D>
+    + Allocator<D, O>
+    + Allocator<O, O>
+    + Allocator<U1, D>
+    + Allocator<U1, O>
+{
+}
+
+impl<D: Dim, O: Dim, T> Alloc<D, O> for T where
+    T: Allocator<D>
+        + Allocator<O>
+        + Allocator<D, D>
+        + Allocator<O, D>
+        + Allocator<D, O>
+        + Allocator<O, O>
+        + Allocator<U1, D>
+        + Allocator<U1, O>
+{
+}
 
 /// One non-zero entry `a2[i][j][k] = c` of the bilinear tensor (0-based).
 ///
@@ -36,19 +69,21 @@ pub struct A2Term {
     pub c: f64,
 }
 
-/// The sparse bilinear tensor `a2` of a system of dimension `N`.
+/// The sparse bilinear tensor `a2` (model.md §1).
 ///
-/// All contractions of model.md §1 and §6 are here, each written once.
+/// All contractions of model.md §1 and §6 are here, each written once, for any dimension.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Bilinear<const N: usize> {
+pub struct Bilinear {
     terms: Vec<A2Term>,
+    n: usize,
 }
 
-impl<const N: usize> Bilinear<N> {
-    /// Build from a list of terms; every index must be `< N` and every coefficient finite.
-    pub fn new(terms: Vec<A2Term>) -> Result<Self> {
-        check_terms(&terms, N)?;
-        Ok(Self { terms })
+impl Bilinear {
+    /// Build from a list of terms for a state of dimension `n`; every index must be `< n`
+    /// and every coefficient finite.
+    pub fn new(terms: Vec<A2Term>, n: usize) -> Result<Self> {
+        check_terms(&terms, n)?;
+        Ok(Self { terms, n })
     }
 
     /// The non-zero terms.
@@ -56,42 +91,62 @@ impl<const N: usize> Bilinear<N> {
         &self.terms
     }
 
+    /// The dimension of the state it was built for.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
     /// `(a2 ⊗ (u, v))_i = Σ_jk a2[i][j][k] u_j v_k` — the bilinear drift term of eq. (1).
     #[inline]
-    pub fn apply(&self, u: &Vector<N>, v: &Vector<N>) -> Vector<N> {
-        let mut out = Vector::<N>::zeros();
+    pub fn apply<D: Dim>(&self, u: &VectorOf<D>, v: &VectorOf<D>) -> VectorOf<D>
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        let mut out = VectorOf::<D>::zeros_generic(u.shape_generic().0, nalgebra::U1);
         for t in &self.terms {
-            t.add_apply(&mut out, u, v);
+            t.add_apply(out.as_mut_slice(), u.as_slice(), v.as_slice());
         }
         out
     }
 
     /// `(a2 : X)_i = Σ_jk a2[i][j][k] X[j][k]` — the `a2 P(t,t-h)` term of eq. (3)/(20).
     #[inline]
-    pub fn contract(&self, x: &Matrix<N, N>) -> Vector<N> {
-        let mut out = Vector::<N>::zeros();
+    pub fn contract<D: Dim>(&self, x: &MatrixOf<D, D>) -> VectorOf<D>
+    where
+        DefaultAllocator: Allocator<D> + Allocator<D, D>,
+    {
+        let d = x.shape_generic().0;
+        let mut out = VectorOf::<D>::zeros_generic(d, nalgebra::U1);
         for t in &self.terms {
-            t.add_contract(&mut out, x);
+            t.add_contract(out.as_mut_slice(), x.as_slice(), d.value());
         }
         out
     }
 
     /// `(a2 · v)_ij = Σ_k a2[i][j][k] v_k` — contracts the delayed index; `a2 m(t-h)` of eq. (4).
     #[inline]
-    pub fn dot_delayed(&self, v: &Vector<N>) -> Matrix<N, N> {
-        let mut out = Matrix::<N, N>::zeros();
+    pub fn dot_delayed<D: Dim>(&self, v: &VectorOf<D>) -> MatrixOf<D, D>
+    where
+        DefaultAllocator: Allocator<D> + Allocator<D, D>,
+    {
+        let d = v.shape_generic().0;
+        let mut out = MatrixOf::<D, D>::zeros_generic(d, d);
         for t in &self.terms {
-            t.add_dot_delayed(&mut out, v);
+            t.add_dot_delayed(out.as_mut_slice(), v.as_slice(), d.value());
         }
         out
     }
 
     /// `(a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j` — contracts the current index (model.md §6, `J1`).
     #[inline]
-    pub fn dot_current(&self, v: &Vector<N>) -> Matrix<N, N> {
-        let mut out = Matrix::<N, N>::zeros();
+    pub fn dot_current<D: Dim>(&self, v: &VectorOf<D>) -> MatrixOf<D, D>
+    where
+        DefaultAllocator: Allocator<D> + Allocator<D, D>,
+    {
+        let d = v.shape_generic().0;
+        let mut out = MatrixOf::<D, D>::zeros_generic(d, d);
         for t in &self.terms {
-            t.add_dot_current(&mut out, v);
+            t.add_dot_current(out.as_mut_slice(), v.as_slice(), d.value());
         }
         out
     }
@@ -100,24 +155,36 @@ impl<const N: usize> Bilinear<N> {
     /// same sums, in the same order, as the separate methods (one loop instead of five
     /// is most of the cost of `a2` when it has few terms).
     #[inline(always)]
-    pub fn step_contractions(
+    pub(crate) fn step_contractions<D: Dim>(
         &self,
-        m: &Vector<N>,
-        md: &Vector<N>,
-        mdd: &Vector<N>,
-        ptd: &Matrix<N, N>,
-    ) -> StepContractions<N> {
+        m: &VectorOf<D>,
+        md: &VectorOf<D>,
+        mdd: &VectorOf<D>,
+        ptd: &MatrixOf<D, D>,
+    ) -> StepContractions<D>
+    where
+        DefaultAllocator: Allocator<D> + Allocator<D, D>,
+    {
+        let d = m.shape_generic().0;
+        let n = d.value();
         // Five separate accumulators (not one zeroed struct, which the compiler would
         // clear with a `memset` call that the loop then has to wait for).
-        let (mut apply, mut contract) = (Vector::zeros(), Vector::zeros());
-        let (mut dot_md, mut dot_mdd, mut dot_m) =
-            (Matrix::zeros(), Matrix::zeros(), Matrix::zeros());
+        let (mut apply, mut contract) = (
+            VectorOf::<D>::zeros_generic(d, nalgebra::U1),
+            VectorOf::<D>::zeros_generic(d, nalgebra::U1),
+        );
+        let (mut dot_md, mut dot_mdd, mut dot_m) = (
+            MatrixOf::<D, D>::zeros_generic(d, d),
+            MatrixOf::<D, D>::zeros_generic(d, d),
+            MatrixOf::<D, D>::zeros_generic(d, d),
+        );
+        let (ms, mds, mdds, ptds) = (m.as_slice(), md.as_slice(), mdd.as_slice(), ptd.as_slice());
         for t in &self.terms {
-            t.add_apply(&mut apply, m, md);
-            t.add_contract(&mut contract, ptd);
-            t.add_dot_delayed(&mut dot_md, md);
-            t.add_dot_delayed(&mut dot_mdd, mdd);
-            t.add_dot_current(&mut dot_m, m);
+            t.add_apply(apply.as_mut_slice(), ms, mds);
+            t.add_contract(contract.as_mut_slice(), ptds, n);
+            t.add_dot_delayed(dot_md.as_mut_slice(), mds, n);
+            t.add_dot_delayed(dot_mdd.as_mut_slice(), mdds, n);
+            t.add_dot_current(dot_m.as_mut_slice(), ms, n);
         }
         StepContractions {
             apply,
@@ -130,40 +197,44 @@ impl<const N: usize> Bilinear<N> {
 }
 
 /// The contractions of `a2` at one filter step (see [`Bilinear::step_contractions`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepContractions<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct StepContractions<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
     /// `a2 ⊗ (m, m(t-h))`, [`Bilinear::apply`].
-    pub apply: Vector<N>,
+    pub apply: VectorOf<D>,
     /// `a2 : P(t,t-h)`, [`Bilinear::contract`].
-    pub contract: Vector<N>,
+    pub contract: VectorOf<D>,
     /// `a2 · m(t-h)`, [`Bilinear::dot_delayed`].
-    pub dot_md: Matrix<N, N>,
+    pub dot_md: MatrixOf<D, D>,
     /// `a2 · m(t-2h)`, [`Bilinear::dot_delayed`].
-    pub dot_mdd: Matrix<N, N>,
+    pub dot_mdd: MatrixOf<D, D>,
     /// `a2 ∘ m`, [`Bilinear::dot_current`].
-    pub dot_m: Matrix<N, N>,
+    pub dot_m: MatrixOf<D, D>,
 }
 
-/// One term's share of each contraction: each formula of model.md §1/§6 is written here once.
+/// One term's share of each contraction: each formula of model.md §1/§6 is written here
+/// once, on column-major slices (`n` rows; the indices were checked at construction).
 impl A2Term {
-    #[inline]
-    fn add_apply<const N: usize>(&self, out: &mut Vector<N>, u: &Vector<N>, v: &Vector<N>) {
+    #[inline(always)]
+    fn add_apply(&self, out: &mut [f64], u: &[f64], v: &[f64]) {
         out[self.i] += self.c * u[self.j] * v[self.k];
     }
 
-    #[inline]
-    fn add_contract<const N: usize>(&self, out: &mut Vector<N>, x: &Matrix<N, N>) {
-        out[self.i] += self.c * x[(self.j, self.k)];
+    #[inline(always)]
+    fn add_contract(&self, out: &mut [f64], x: &[f64], n: usize) {
+        out[self.i] += self.c * x[self.j + self.k * n];
     }
 
-    #[inline]
-    fn add_dot_delayed<const N: usize>(&self, out: &mut Matrix<N, N>, v: &Vector<N>) {
-        out[(self.i, self.j)] += self.c * v[self.k];
+    #[inline(always)]
+    fn add_dot_delayed(&self, out: &mut [f64], v: &[f64], n: usize) {
+        out[self.i + self.j * n] += self.c * v[self.k];
     }
 
-    #[inline]
-    fn add_dot_current<const N: usize>(&self, out: &mut Matrix<N, N>, v: &Vector<N>) {
-        out[(self.i, self.k)] += self.c * v[self.j];
+    #[inline(always)]
+    fn add_dot_current(&self, out: &mut [f64], v: &[f64], n: usize) {
+        out[self.i + self.k * n] += self.c * v[self.j];
     }
 }
 
@@ -189,28 +260,34 @@ pub(crate) fn check_terms(terms: &[A2Term], n: usize) -> Result<()> {
     Ok(())
 }
 
-/// The coefficients of the system (model.md §1) as functions of time.
+/// The coefficients of the system (model.md §1) as functions of time, for a state of
+/// dimension `D` and an observation of dimension `O` (`Const<N>` or `Dyn`).
 ///
 /// The noise factors are square: `G(t)` is `N x N` and `B(t)` is `M x M`. A system
 /// whose noise has fewer inputs pads `G` with zero columns; one with more inputs
 /// passes a square factor of `G Gᵀ` (exact for constant `G`: the filter and the
 /// simulator depend on `G` only through `G(t) G(s)ᵀ` and the law of `G dW`).
 /// The extended-state construction does this for you.
-pub trait Coefficients<const N: usize, const M: usize> {
+pub trait Coefficients<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// The dimensions `(N, M)`.
+    fn dims(&self) -> (D, O);
     /// `c0(t)`, the free term of the drift.
-    fn c0(&self, t: f64) -> Vector<N>;
+    fn c0(&self, t: f64) -> VectorOf<D>;
     /// `a1(t)`, the linear term in the current state.
-    fn a1(&self, t: f64) -> Matrix<N, N>;
+    fn a1(&self, t: f64) -> MatrixOf<D, D>;
     /// `a1d(t)`, the linear term in the delayed state (model.md §1; not in the paper's eq. (1)).
-    fn a1d(&self, t: f64) -> Matrix<N, N>;
+    fn a1d(&self, t: f64) -> MatrixOf<D, D>;
     /// `G(t)`, the state noise factor.
-    fn g(&self, t: f64) -> Matrix<N, N>;
+    fn g(&self, t: f64) -> MatrixOf<D, D>;
     /// `A0(t)`, the free term of the observation.
-    fn obs_a0(&self, t: f64) -> Vector<M>;
+    fn obs_a0(&self, t: f64) -> VectorOf<O>;
     /// `A(t)`, the observation matrix.
-    fn obs_a(&self, t: f64) -> Matrix<M, N>;
+    fn obs_a(&self, t: f64) -> MatrixOf<O, D>;
     /// `B(t)`, the observation noise factor; `R = B Bᵀ` must be positive definite.
-    fn obs_b(&self, t: f64) -> Matrix<M, M>;
+    fn obs_b(&self, t: f64) -> MatrixOf<O, O>;
     /// Whether the coefficients do not depend on time (then everything derived from
     /// them is computed once, the fast path). Default: `false`.
     fn is_constant(&self) -> bool {
@@ -220,73 +297,92 @@ pub trait Coefficients<const N: usize, const M: usize> {
 
 /// Constant coefficients: the default implementation of [`Coefficients`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct Constant<const N: usize, const M: usize> {
+pub struct Constant<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     /// `c0`.
-    pub c0: Vector<N>,
+    pub c0: VectorOf<D>,
     /// `a1`.
-    pub a1: Matrix<N, N>,
+    pub a1: MatrixOf<D, D>,
     /// `a1d`.
-    pub a1d: Matrix<N, N>,
+    pub a1d: MatrixOf<D, D>,
     /// `G` (square, see [`Coefficients`]).
-    pub g: Matrix<N, N>,
+    pub g: MatrixOf<D, D>,
     /// `A0`.
-    pub obs_a0: Vector<M>,
+    pub obs_a0: VectorOf<O>,
     /// `A`.
-    pub obs_a: Matrix<M, N>,
+    pub obs_a: MatrixOf<O, D>,
     /// `B` (square, see [`Coefficients`]).
-    pub obs_b: Matrix<M, M>,
+    pub obs_b: MatrixOf<O, O>,
 }
 
-impl<const N: usize, const M: usize> Coefficients<N, M> for Constant<N, M> {
-    fn c0(&self, _: f64) -> Vector<N> {
-        self.c0
+impl<D: Dim, O: Dim> Coefficients<D, O> for Constant<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    fn dims(&self) -> (D, O) {
+        (self.c0.shape_generic().0, self.obs_a0.shape_generic().0)
     }
-    fn a1(&self, _: f64) -> Matrix<N, N> {
-        self.a1
+    fn c0(&self, _: f64) -> VectorOf<D> {
+        self.c0.clone()
     }
-    fn a1d(&self, _: f64) -> Matrix<N, N> {
-        self.a1d
+    fn a1(&self, _: f64) -> MatrixOf<D, D> {
+        self.a1.clone()
     }
-    fn g(&self, _: f64) -> Matrix<N, N> {
-        self.g
+    fn a1d(&self, _: f64) -> MatrixOf<D, D> {
+        self.a1d.clone()
     }
-    fn obs_a0(&self, _: f64) -> Vector<M> {
-        self.obs_a0
+    fn g(&self, _: f64) -> MatrixOf<D, D> {
+        self.g.clone()
     }
-    fn obs_a(&self, _: f64) -> Matrix<M, N> {
-        self.obs_a
+    fn obs_a0(&self, _: f64) -> VectorOf<O> {
+        self.obs_a0.clone()
     }
-    fn obs_b(&self, _: f64) -> Matrix<M, M> {
-        self.obs_b
+    fn obs_a(&self, _: f64) -> MatrixOf<O, D> {
+        self.obs_a.clone()
+    }
+    fn obs_b(&self, _: f64) -> MatrixOf<O, O> {
+        self.obs_b.clone()
     }
     fn is_constant(&self) -> bool {
         true
     }
 }
 
-/// The system of Theorem 1: coefficients, the sparse tensor `a2`, and the delay `h`.
+/// The system of Theorem 1 (model.md §1): coefficients, the sparse tensor `a2`, and the delay `h`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DelayModel<const N: usize, const M: usize, C = Constant<N, M>> {
+pub struct DelayModel<D: Dim, O: Dim, C = Constant<D, O>>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     coefficients: C,
-    a2: Bilinear<N>,
+    a2: Bilinear,
     delay: f64,
+    dims: (D, O),
 }
 
-impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> {
-    /// Build the model. Checks that `h > 0` is finite and that `R(t0) = B Bᵀ` is
-    /// positive definite and every coefficient finite at `t0` (for constant
-    /// coefficients that is every time).
-    pub fn new(coefficients: C, a2: Bilinear<N>, delay: f64, t0: f64) -> Result<Self> {
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> DelayModel<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// Build the model. Checks that `h > 0` is finite, that `a2` is for this dimension,
+    /// that `R(t0) = B Bᵀ` is positive definite and every coefficient finite at `t0`
+    /// (for constant coefficients that is every time).
+    pub fn new(coefficients: C, a2: Bilinear, delay: f64, t0: f64) -> Result<Self> {
         if !(delay.is_finite() && delay > 0.0) {
             return Err(Error::NotPositive {
                 what: "delay".into(),
                 value: delay,
             });
         }
+        let dims = coefficients.dims();
+        check_terms(a2.terms(), dims.0.value())?;
         let model = Self {
             coefficients,
             a2,
             delay,
+            dims,
         };
         let frame = Frame::new(&model, t0)?;
         frame.check_finite()?;
@@ -299,7 +395,7 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> 
     }
 
     /// The bilinear tensor `a2`.
-    pub fn a2(&self) -> &Bilinear<N> {
+    pub fn a2(&self) -> &Bilinear {
         &self.a2
     }
 
@@ -308,9 +404,14 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> 
         self.delay
     }
 
+    /// The dimensions `(N, M)`.
+    pub fn dims(&self) -> (D, O) {
+        self.dims
+    }
+
     /// The drift `f(z, zd) = c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at the frame's time.
     #[inline]
-    pub fn drift(&self, frame: &Frame<N, M>, z: &Vector<N>, zd: &Vector<N>) -> Vector<N> {
+    pub fn drift(&self, frame: &Frame<D, O>, z: &VectorOf<D>, zd: &VectorOf<D>) -> VectorOf<D> {
         frame.drift(z, zd, &self.a2.apply(z, zd))
     }
 }
@@ -343,83 +444,83 @@ pub fn delay_steps(delay: f64, dt: f64) -> Result<usize> {
 /// For [`Constant`] coefficients a frame is computed once per run.
 #[derive(Debug, Clone, PartialEq)]
 #[repr(align(64))]
-pub struct Frame<const N: usize, const M: usize> {
-    /// `c0(t)`.
-    pub c0: Vector<N>,
-    /// `a1(t)`.
-    pub a1: Matrix<N, N>,
+#[doc(hidden)]
+pub struct Frame<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    pub(crate) c0: VectorOf<D>,
+    pub(crate) a1: MatrixOf<D, D>,
     /// `a1(t-h)` (used by the closure variant, model.md §6 `J0d`).
-    pub a1_delayed: Matrix<N, N>,
-    /// `a1d(t)`.
-    pub a1d: Matrix<N, N>,
+    pub(crate) a1_delayed: MatrixOf<D, D>,
+    pub(crate) a1d: MatrixOf<D, D>,
     /// `Q = G(t) G(t)ᵀ`.
-    pub q: Matrix<N, N>,
+    pub(crate) q: MatrixOf<D, D>,
     /// `1/2 (G(t) G(t-h)ᵀ + G(t-h) G(t)ᵀ)`, eq. (5)/(22).
-    pub q_cross: Matrix<N, N>,
-    /// `A0(t)`.
-    pub obs_a0: Vector<M>,
-    /// `A(t)`.
-    pub obs_a: Matrix<M, N>,
-    /// `A(t-h)`.
-    pub obs_a_delayed: Matrix<M, N>,
+    pub(crate) q_cross: MatrixOf<D, D>,
+    pub(crate) obs_a0: VectorOf<O>,
+    pub(crate) obs_a: MatrixOf<O, D>,
+    pub(crate) obs_a_delayed: MatrixOf<O, D>,
     /// `R(t)^{-1}`, `R = B Bᵀ`.
-    pub r_inv: Matrix<M, M>,
-    /// `R(t-h)^{-1}`.
-    pub r_inv_delayed: Matrix<M, M>,
+    pub(crate) r_inv: MatrixOf<O, O>,
+    pub(crate) r_inv_delayed: MatrixOf<O, O>,
     /// `R(t)^{-1} C(t) R(t-h)^{-1}`, `C(t) = B(t) B(t-h)ᵀ` (model.md §2 reading of the garbled (5)/(22)).
-    pub r_cross: Matrix<M, M>,
+    pub(crate) r_cross: MatrixOf<O, O>,
 }
 
-impl<const N: usize, const M: usize> Frame<N, M> {
+impl<D: Dim, O: Dim> Frame<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     /// Evaluate the coefficients of `model` at `t` (and `t - h`).
-    pub fn new<C: Coefficients<N, M>>(model: &DelayModel<N, M, C>, t: f64) -> Result<Self> {
+    pub fn new<C: Coefficients<D, O>>(model: &DelayModel<D, O, C>, t: f64) -> Result<Self> {
         let c = &model.coefficients;
         let td = t - model.delay;
         let (g, gd) = (c.g(t), c.g(td));
         let (b, bd) = (c.obs_b(t), c.obs_b(td));
-        let r_inv = spd_inverse(b * b.transpose(), "observation.b bᵀ (R)")?;
+        let r_inv = spd_inverse(&b * b.transpose(), "observation.b bᵀ (R)")?;
         let rd_inv = if c.is_constant() {
-            r_inv
+            r_inv.clone()
         } else {
-            spd_inverse(bd * bd.transpose(), "R(t-h)")?
+            spd_inverse(&bd * bd.transpose(), "R(t-h)")?
         };
-        let cross = b * bd.transpose();
+        let cross = &b * bd.transpose();
+        let r_cross = &r_inv * cross * &rd_inv;
         Ok(Self {
             c0: c.c0(t),
             a1: c.a1(t),
             a1_delayed: c.a1(td),
             a1d: c.a1d(t),
-            q: g * g.transpose(),
-            q_cross: (g * gd.transpose() + gd * g.transpose()) * 0.5,
+            q: &g * g.transpose(),
+            q_cross: (&g * gd.transpose() + &gd * g.transpose()) * 0.5,
             obs_a0: c.obs_a0(t),
             obs_a: c.obs_a(t),
             obs_a_delayed: c.obs_a(td),
             r_inv,
             r_inv_delayed: rd_inv,
-            r_cross: r_inv * cross * rd_inv,
+            r_cross,
         })
     }
 
     /// The drift `c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at this frame's time,
     /// given its bilinear term `a2 ⊗ (z, zd)` (already computed).
     #[inline(always)]
-    pub fn drift(&self, z: &Vector<N>, zd: &Vector<N>, bilinear: &Vector<N>) -> Vector<N> {
-        let (a1z, a1dzd) = (
-            crate::small::mul(&self.a1, z),
-            crate::small::mul(&self.a1d, zd),
-        );
-        crate::small::build(|i, _| self.c0[i] + a1z[i] + a1dzd[i] + bilinear[i])
+    pub fn drift(&self, z: &VectorOf<D>, zd: &VectorOf<D>, bilinear: &VectorOf<D>) -> VectorOf<D> {
+        let (a1z, a1dzd) = (mul(&self.a1, z), mul(&self.a1d, zd));
+        build(z.shape_generic().0, nalgebra::U1, |i, _| {
+            self.c0[i] + a1z[i] + a1dzd[i] + bilinear[i]
+        })
     }
 
     fn check_finite(&self) -> Result<()> {
         let all = [
-            ("c0", self.c0.as_slice()),
-            ("a1", self.a1.as_slice()),
-            ("a1d", self.a1d.as_slice()),
-            ("G", self.q.as_slice()),
-            ("A0", self.obs_a0.as_slice()),
-            ("A", self.obs_a.as_slice()),
-            ("B", self.r_inv.as_slice()),
+            ("model (c0)", self.c0.as_slice()),
+            ("model.a (a1)", self.a1.as_slice()),
+            ("model.a_delay (a1d)", self.a1d.as_slice()),
+            ("model.b (Q = G Gᵀ)", self.q.as_slice()),
+            ("observation.a0", self.obs_a0.as_slice()),
+            ("observation.a", self.obs_a.as_slice()),
+            ("observation.b (R⁻¹)", self.r_inv.as_slice()),
         ];
         for (what, values) in all {
             if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -435,8 +536,38 @@ impl<const N: usize, const M: usize> Frame<N, M> {
 }
 
 /// Inverse of a symmetric positive definite matrix by Cholesky; an error naming `what` otherwise.
-pub(crate) fn spd_inverse<const M: usize>(r: Matrix<M, M>, what: &str) -> Result<Matrix<M, M>> {
+pub(crate) fn spd_inverse<O: Dim>(r: MatrixOf<O, O>, what: &str) -> Result<MatrixOf<O, O>>
+where
+    DefaultAllocator: Allocator<O, O> + Allocator<O>,
+{
     r.cholesky()
         .map(|c| c.inverse())
         .ok_or_else(|| Error::NotPositiveDefinite { what: what.into() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn fused_contractions_equal_the_separate_ones(
+            terms in prop::collection::vec((0usize..4, 0usize..4, 0usize..4, -3.0..3.0f64), 0..12),
+            v in prop::collection::vec(-10.0..10.0f64, 4 * 3 + 16),
+        ) {
+            let a2 = Bilinear::new(terms.iter().map(|&(i, j, k, c)| A2Term { i, j, k, c }).collect(), 4).unwrap();
+            let m = Vector::<4>::from_column_slice(&v[0..4]);
+            let md = Vector::<4>::from_column_slice(&v[4..8]);
+            let mdd = Vector::<4>::from_column_slice(&v[8..12]);
+            let ptd = Matrix::<4, 4>::from_column_slice(&v[12..28]);
+            let fused = a2.step_contractions(&m, &md, &mdd, &ptd);
+            // bit-identity is the point: the filter's one pass must change no rounding
+            prop_assert_eq!(fused.apply, a2.apply(&m, &md));
+            prop_assert_eq!(fused.contract, a2.contract(&ptd));
+            prop_assert_eq!(fused.dot_md, a2.dot_delayed(&md));
+            prop_assert_eq!(fused.dot_mdd, a2.dot_delayed(&mdd));
+            prop_assert_eq!(fused.dot_m, a2.dot_current(&m));
+        }
+    }
 }

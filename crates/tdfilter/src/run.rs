@@ -10,27 +10,35 @@
 //! the sink asks for [`Sink::to_the_end`]).
 //!
 //! ```
-//! use tdfilter::run::{Row, Sink, run};
-//! use tdfilter::scenario::Scenario;
-//! use tdfilter::{Estimator, EstimatorSpec};
+//! use tdfilter::dims::{runtime_estimator, runtime_simulator};
+//! use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
+//! use tdfilter::nalgebra::{DMatrix, DVector};
+//! use tdfilter::run::{Row, Simulation, Sink, run};
+//! use tdfilter::{Estimator, EstimatorSpec, Grid, Prior, Truth};
 //!
-//! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/paper-fig1.toml")).unwrap();
-//! let v = Scenario::from_toml(&text)?.validate()?;
-//! let mut source = v.simulation(v.run.seed)?;
-//! let mut filters = [v.estimator(EstimatorSpec::new(Estimator::GaussianClosure, v.run.seed))?];
+//! let ext = extend(&LinearDelaySystem::paper_example(0.5))?;
+//! let grid = Grid::new(0.0, 0.001)?;
+//! let z0 = DVector::from_vec(vec![1.0, 1.0, 0.1]);
+//! let truth = Truth::new(z0.clone(), z0, ext.noise_rows(ParameterModel::Constant))?;
+//! let mut source = Simulation::new(runtime_simulator(&ext, &truth, grid, 1)?, 3, 1);
+//! let prior = Prior::gaussian(DVector::zeros(3), DMatrix::identity(3, 3))?;
+//! let spec = EstimatorSpec::new(Estimator::GaussianClosure, 1);
+//! let mut filters = [runtime_estimator(&ext, &prior, grid, spec)?];
 //!
 //! /// Keeps the last estimate of θ.
 //! struct Last(f64);
 //! impl Sink for Last {
 //!     type Error = tdfilter::Error;
 //!     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
-//!         if let Some(f) = row.estimate(0) { self.0 = f.m()[2]; }
+//!         if let Some(f) = row.estimate(0) {
+//!             self.0 = f.m()[2];
+//!         }
 //!         Ok(())
 //!     }
 //! }
 //! let mut last = Last(f64::NAN);
-//! let outcome = run::<_, _, tdfilter::Error>(&mut source, &mut filters, v.run.steps, &mut last)?;
-//! assert_eq!(outcome.rows, v.run.steps + 1);
+//! let outcome = run::<_, _, tdfilter::Error>(&mut source, &mut filters, 2000, &mut last)?;
+//! assert_eq!(outcome.rows, 2001);
 //! assert!(outcome.failures.iter().all(Option::is_none));
 //! assert!(last.0.is_finite());
 //! # Ok::<(), tdfilter::Error>(())

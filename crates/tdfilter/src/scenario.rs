@@ -7,14 +7,16 @@
 //! whole number of steps); downstream code trusts the [`Validated`] result.
 //! See the project README for the format, field by field.
 
-use crate::dims::{DynPrior, DynTruth};
 use crate::dims::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::error::{Error, Result};
 use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use crate::filter::{Grid, Prior};
 use crate::model::delay_steps;
 use crate::run::Simulation;
+use crate::simulate::Truth;
 use nalgebra::DMatrix;
+use nalgebra::{DVector, Dyn};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -172,17 +174,17 @@ pub struct RunConfig {
     pub delay_steps: usize,
     /// The seed.
     pub seed: u64,
+    /// The grid `t0 + k dt`.
+    pub grid: Grid,
 }
 
 /// A validated scenario: what the filter, the simulator and the adapters consume.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Validated {
-    /// The user's system, as written.
-    pub system: LinearDelaySystem,
     /// The Theorem 2 construction.
     pub model: ExtendedModel,
-    /// The filter's prior.
-    pub prior: DynPrior,
+    /// The filter's prior (validated: finite, `P0` symmetric positive semi-definite).
+    pub prior: Prior<Dyn>,
     /// The estimator the scenario names (`[filter] variant`).
     pub estimator: Estimator,
     /// The truth, if `[truth]` was given.
@@ -195,7 +197,7 @@ pub struct Validated {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValidatedTruth {
     /// Initial data over `z = [x, θ]`.
-    pub truth: DynTruth,
+    pub truth: Truth<Dyn>,
     /// The true parameter values, in the model's parameter order.
     pub parameters: Vec<f64>,
     /// How the parameters evolve.
@@ -305,25 +307,40 @@ impl Scenario {
             steps: steps as usize,
             delay_steps: d,
             seed: r.seed,
+            grid: Grid::new(t0, r.dt)?,
         };
 
         let big_n = model.dim();
         let f = &self.filter;
+        let named = |what: &'static str| {
+            move |e: Error| match e {
+                Error::NonFinite { index, value, .. } => Error::NonFinite {
+                    what: what.into(),
+                    index,
+                    value,
+                },
+                Error::NotPositiveSemiDefinite { reason, .. } => Error::NotPositiveSemiDefinite {
+                    what: what.into(),
+                    reason,
+                },
+                other => other,
+            }
+        };
         let p0 = matrix("filter.p0", &f.p0, big_n, big_n)?;
-        crate::validate::symmetric_psd("filter.p0", &p0)?;
         let rtd = matrix(
             "filter.cross_covariance0",
             &f.cross_covariance0,
             big_n,
             big_n,
         )?;
-        crate::validate::finite("filter.cross_covariance0", rtd.as_slice(), big_n)?;
-        let prior = DynPrior {
-            m0: length("filter.m0", &f.m0, big_n)?,
-            m_hist: length("filter.history", &f.history, big_n)?,
-            p0,
-            rtd,
-        };
+        let m0 = DVector::from_vec(length("filter.m0", &f.m0, big_n)?);
+        let m_hist = DVector::from_vec(length("filter.history", &f.history, big_n)?);
+        let prior = Prior::gaussian(m0, p0)
+            .map_err(named("filter.p0"))?
+            .history(m_hist)
+            .map_err(named("filter.history"))?
+            .cross_covariance(rtd)
+            .map_err(named("filter.cross_covariance0"))?;
 
         let truth = self
             .truth
@@ -331,7 +348,6 @@ impl Scenario {
             .map(|t| validate_truth(t, &model))
             .transpose()?;
         Ok(Validated {
-            system,
             model,
             prior,
             estimator: f.variant,
@@ -348,23 +364,23 @@ impl Validated {
             what: "truth".into(),
             message: "a simulation needs a [truth] table".into(),
         })?;
-        let sim = runtime_simulator(&self.model, &truth.truth, self.run.t0, self.run.dt, seed)?;
+        let sim = runtime_simulator(&self.model, &truth.truth, self.grid(), seed)?;
         Ok(Simulation::new(sim, self.model.dim(), self.model.obs_dim()))
     }
 
     /// An estimator of the extended model with the scenario's prior, on the scenario's grid.
     pub fn estimator(&self, spec: EstimatorSpec) -> Result<Box<dyn RuntimeFilter>> {
-        self.estimator_on(spec, self.run.t0, self.run.dt)
+        self.estimator_on(spec, self.grid())
+    }
+
+    /// The scenario's grid `t0 + k dt`.
+    pub fn grid(&self) -> Grid {
+        self.run.grid
     }
 
     /// The same on the grid `t0 + k dt` of a record.
-    pub fn estimator_on(
-        &self,
-        spec: EstimatorSpec,
-        t0: f64,
-        dt: f64,
-    ) -> Result<Box<dyn RuntimeFilter>> {
-        runtime_estimator(&self.model, &self.prior, t0, dt, spec)
+    pub fn estimator_on(&self, spec: EstimatorSpec, grid: Grid) -> Result<Box<dyn RuntimeFilter>> {
+        runtime_estimator(&self.model, &self.prior, grid, spec)
     }
 }
 
@@ -397,13 +413,9 @@ fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTr
         z_hist.push(v);
     }
     let parameter_model = t.parameter_model;
-    let noise_rows = model.noise_rows(parameter_model).as_slice().to_vec();
+    let noise_rows = model.noise_rows(parameter_model);
     Ok(ValidatedTruth {
-        truth: DynTruth {
-            z0,
-            z_hist,
-            noise_rows,
-        },
+        truth: Truth::new(DVector::from_vec(z0), DVector::from_vec(z_hist), noise_rows)?,
         parameters,
         parameter_model,
     })

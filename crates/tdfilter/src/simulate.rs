@@ -20,105 +20,192 @@
 use crate::error::{Error, Result};
 use crate::filter::{Grid, all_finite};
 use crate::history::Ring;
-use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector};
+use crate::model::{Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, VectorOf};
+use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-/// The true initial data of a simulation.
+/// The true initial data of a simulation, over the (extended) state `z`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Truth<const N: usize> {
+pub struct Truth<D: Dim>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    z0: VectorOf<D>,
+    z_hist: VectorOf<D>,
+    noise_rows: VectorOf<D>,
+}
+
+impl<D: Dim> Truth<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    /// `z(t0) = z0`, the initial function `φ(s) = z_hist` on `[t0-h, t0)` (constant), and
+    /// the row scale of the state noise (`1` where `G dW` drives the row, `0` to hold it,
+    /// as the paper's simulation holds the parameters: see
+    /// [`ExtendedModel::noise_rows`](crate::ExtendedModel::noise_rows)). Every number must be finite.
+    pub fn new(z0: VectorOf<D>, z_hist: VectorOf<D>, noise_rows: VectorOf<D>) -> Result<Self> {
+        let n = z0.len();
+        for (what, v) in [
+            ("truth.x0", &z0),
+            ("truth.history", &z_hist),
+            ("truth noise rows", &noise_rows),
+        ] {
+            if v.len() != n {
+                return Err(Error::Length {
+                    what: what.into(),
+                    expected: n,
+                    found: v.len(),
+                });
+            }
+            crate::validate::finite(what, v.as_slice(), n)?;
+        }
+        Ok(Self {
+            z0,
+            z_hist,
+            noise_rows,
+        })
+    }
+
     /// `z(t0)`.
-    pub z0: Vector<N>,
-    /// The initial function `φ(s)` on `[t0-h, t0)` (constant).
-    pub z_hist: Vector<N>,
-    /// Row scale of the state noise: `1` where `G dW` drives the row, `0` to hold it.
-    pub noise_rows: Vector<N>,
+    pub fn z0(&self) -> &VectorOf<D> {
+        &self.z0
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.z0.len()
+    }
+
+    /// The same truth in dimension `E` (a change of storage; only the dimension is checked).
+    pub fn to_dim<E: Dim>(&self, e: E) -> Result<Truth<E>>
+    where
+        DefaultAllocator: Allocator<E>,
+    {
+        if e.value() != self.dim() {
+            return Err(Error::Length {
+                what: "truth (its dimension against the model's N)".into(),
+                expected: e.value(),
+                found: self.dim(),
+            });
+        }
+        let v = |x: &VectorOf<D>| VectorOf::<E>::from_column_slice_generic(e, U1, x.as_slice());
+        Ok(Truth {
+            z0: v(&self.z0),
+            z_hist: v(&self.z_hist),
+            noise_rows: v(&self.noise_rows),
+        })
+    }
 }
 
 /// One simulated sample: the true state `z_k` and the observation sample `y_k` at `t_k`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample<const N: usize, const M: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     /// Step index.
     pub k: usize,
     /// Time `t_k`.
     pub t: f64,
     /// True state `z_k`.
-    pub z: Vector<N>,
+    pub z: VectorOf<D>,
     /// Observation sample `y_k` for `[t_k, t_k + dt)`.
-    pub y: Vector<M>,
+    pub y: VectorOf<O>,
 }
+
+/// Fixed-size samples are plain values.
+impl<const N: usize, const M: usize> Copy for Sample<nalgebra::Const<N>, nalgebra::Const<M>> {}
 
 /// The Euler–Maruyama simulator of the delay system.
 #[derive(Debug, Clone)]
-pub struct Simulator<const N: usize, const M: usize, C = Constant<N, M>> {
-    model: DelayModel<N, M, C>,
-    frame: Frame<N, M>,
-    g: Matrix<N, N>,
-    active: [bool; N],
+pub struct Simulator<D: Dim, O: Dim, C = Constant<D, O>>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    model: DelayModel<D, O, C>,
+    frame: Frame<D, O>,
+    g: MatrixOf<D, D>,
+    active: Vec<bool>,
     constant: bool,
     grid: Grid,
-    noise_rows: Vector<N>,
+    d: usize,
+    noise_rows: VectorOf<D>,
     k: usize,
-    z: Vector<N>,
-    history: Ring<Vector<N>>,
+    z: VectorOf<D>,
+    history: Ring<VectorOf<D>>,
     rng: ChaCha8Rng,
 }
 
-impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
-    /// A simulator on the grid `t_k = t0 + k dt`, seeded with `seed`.
-    pub fn new(
-        model: DelayModel<N, M, C>,
-        truth: &Truth<N>,
-        t0: f64,
-        dt: f64,
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> Simulator<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// A simulator on `grid`, seeded with `seed`; `truth` may be of any storage (`Const`
+    /// or `Dyn`) of the model's dimension.
+    pub fn new<E: Dim>(
+        model: DelayModel<D, O, C>,
+        truth: &Truth<E>,
+        grid: Grid,
         seed: u64,
-    ) -> Result<Self> {
-        validate_truth(truth)?;
-        let grid = Grid::new(t0, dt, model.delay())?;
-        let frame = Frame::new(&model, t0)?;
+    ) -> Result<Self>
+    where
+        DefaultAllocator: Allocator<E>,
+    {
+        let (nd, _) = model.dims();
+        let truth = truth.to_dim(nd)?;
+        let d = grid.delay_steps(model.delay())?;
+        let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
-        let history = Ring::new(grid.d + 1, truth.z_hist);
+        let history = Ring::new(d + 1, truth.z_hist.clone());
         let mut sim = Self {
             model,
             frame,
-            g: Matrix::zeros(),
-            active: [false; N],
+            g: MatrixOf::<D, D>::zeros_generic(nd, nd),
+            active: vec![false; nd.value()],
             constant,
             grid,
-            noise_rows: truth.noise_rows,
+            d,
+            noise_rows: truth.noise_rows.clone(),
             k: 0,
-            z: truth.z0,
+            z: truth.z0.clone(),
             history,
             rng: ChaCha8Rng::seed_from_u64(seed),
         };
-        sim.reset(truth, seed);
+        sim.reset(&truth, seed);
         Ok(sim)
     }
 
     /// Start again at step 0 from `truth` with a new `seed`, reusing all storage (no
     /// allocation): afterwards the simulator is exactly as [`Simulator::new`] would build
     /// it with the same model and grid.
-    pub fn restart(&mut self, truth: &Truth<N>, seed: u64) -> Result<()> {
-        validate_truth(truth)?;
+    pub fn restart(&mut self, truth: &Truth<D>, seed: u64) -> Result<()> {
+        if truth.dim() != self.z.len() {
+            return Err(Error::Length {
+                what: "truth (its dimension against the model's N)".into(),
+                expected: self.z.len(),
+                found: truth.dim(),
+            });
+        }
         self.reset(truth, seed);
         Ok(())
     }
 
     /// The step-0 state of a (validated) `truth` and `seed`. The frame is not touched:
     /// constant coefficients keep theirs, time-varying ones recompute it every step.
-    fn reset(&mut self, truth: &Truth<N>, seed: u64) {
-        self.history.refill(truth.z_hist, self.grid.d);
-        self.history.push(truth.z0);
-        self.noise_rows = truth.noise_rows;
+    fn reset(&mut self, truth: &Truth<D>, seed: u64) {
+        self.history.refill(&truth.z_hist, self.d);
+        self.history.push(&truth.z0);
+        self.noise_rows.copy_from(&truth.noise_rows);
         self.k = 0;
-        self.z = truth.z0;
+        self.z.copy_from(&truth.z0);
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        self.set_noise(self.grid.t0);
+        self.set_noise(self.grid.t0());
     }
 
     fn set_noise(&mut self, t: f64) {
-        self.g = Matrix::from_diagonal(&self.noise_rows) * self.model.coefficients().g(t);
+        self.g = MatrixOf::<D, D>::from_diagonal(&self.noise_rows) * self.model.coefficients().g(t);
         for (c, active) in self.active.iter_mut().enumerate() {
             *active = self.g.column(c).iter().any(|v| *v != 0.0);
         }
@@ -129,27 +216,33 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
         self.k
     }
 
+    /// The model's dimensions `(N, M)`.
+    pub fn model_dims(&self) -> (D, O) {
+        self.model.dims()
+    }
+
     /// The current true state `z_k`.
-    pub fn z(&self) -> &Vector<N> {
+    pub fn z(&self) -> &VectorOf<D> {
         &self.z
     }
 
     /// Draw the observation sample `y_k`, return `(t_k, z_k, y_k)`, and advance to `k+1`.
     #[inline]
-    pub fn step(&mut self) -> Result<Sample<N, M>> {
-        let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt);
+    pub fn step(&mut self) -> Result<Sample<D, O>> {
+        let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
         if !self.constant {
             self.frame = Frame::new(&self.model, t)
                 .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;
             self.set_noise(t);
         }
+        let (nd, no) = self.model.dims();
         let frame = &self.frame;
-        let mut xi = Vector::<M>::zeros();
+        let mut xi = VectorOf::<O>::zeros_generic(no, U1);
         for v in xi.iter_mut() {
             *v = self.rng.sample(StandardNormal);
         }
         let b = self.model.coefficients().obs_b(t);
-        let y = frame.obs_a0 + frame.obs_a * self.z + b * xi / dt.sqrt();
+        let y = &frame.obs_a0 + &frame.obs_a * &self.z + b * xi / dt.sqrt();
         if !all_finite(y.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
@@ -162,10 +255,10 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
             what: "history".into(),
             message: format!("too short at step {k}"),
         };
-        let zd = self.history.lag(self.grid.d).ok_or_else(missing)?;
-        let mut z_next = self.z + self.model.drift(frame, &self.z, zd) * dt;
+        let zd = self.history.lag(self.d).ok_or_else(missing)?;
+        let mut z_next = &self.z + self.model.drift(frame, &self.z, zd) * dt;
         let sqrt_dt = dt.sqrt();
-        for c in 0..N {
+        for c in 0..nd.value() {
             if self.active[c] {
                 let w: f64 = self.rng.sample(StandardNormal);
                 z_next += self.g.column(c) * (w * sqrt_dt);
@@ -178,16 +271,15 @@ impl<const N: usize, const M: usize, C: Coefficients<N, M>> Simulator<N, M, C> {
                 quantity: "x",
             });
         }
-        let sample = Sample { k, t, z: self.z, y };
+        let sample = Sample {
+            k,
+            t,
+            z: self.z.clone(),
+            y,
+        };
+        self.history.push(&z_next);
         self.z = z_next;
-        self.history.push(z_next);
         self.k += 1;
         Ok(sample)
     }
-}
-
-fn validate_truth<const N: usize>(truth: &Truth<N>) -> Result<()> {
-    crate::validate::finite("truth.x0", truth.z0.as_slice(), N)?;
-    crate::validate::finite("truth.history", truth.z_hist.as_slice(), N)?;
-    crate::validate::finite("truth noise rows", truth.noise_rows.as_slice(), N)
 }

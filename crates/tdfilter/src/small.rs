@@ -1,59 +1,74 @@
-//! Small fixed-size kernels for the filter's hot loop.
+//! The filter's hot-loop kernels, generic over nalgebra's dimensions.
 //!
 //! Each computes exactly what the corresponding nalgebra expression computes — the same
-//! products summed in the same order, so results are bit-identical — but is forced inline
-//! and works on the plain column arrays. Inside a crate that instantiates the filter for
-//! every size up to 12 (the runtime-dimension dispatch), the compiler otherwise leaves
-//! nalgebra's generic product and constructor out of line, which costs the runtime path
-//! about a third of its speed. The tests below check the bit-identity.
+//! products summed in the same order, so results are bit-identical (tested below) — but
+//! is forced inline and works on the plain column-major slices, so that for fixed sizes
+//! (`Const<N>`) the loops have constant bounds and unroll like hand-written code, and
+//! for runtime sizes (`Dyn`) they are ordinary loops over one allocation per result.
 
-use crate::model::Matrix;
-use nalgebra::ArrayStorage;
+use crate::model::MatrixOf;
+use nalgebra::{DefaultAllocator, Dim, allocator::Allocator};
 
-/// The matrix whose entry `(r, c)` is `f(r, c)`, as `Matrix::from_fn`.
+/// The `r x c` matrix whose entry `(i, j)` is `f(i, j)`, as `Matrix::from_fn`.
 #[inline(always)]
-pub(crate) fn build<const R: usize, const C: usize>(
+pub(crate) fn build<R: Dim, C: Dim>(
+    r: R,
+    c: C,
     mut f: impl FnMut(usize, usize) -> f64,
-) -> Matrix<R, C> {
-    let mut data = [[0.0; R]; C];
-    for (c, column) in data.iter_mut().enumerate() {
-        for (r, x) in column.iter_mut().enumerate() {
-            *x = f(r, c);
+) -> MatrixOf<R, C>
+where
+    DefaultAllocator: Allocator<R, C>,
+{
+    let mut out = MatrixOf::<R, C>::zeros_generic(r, c);
+    let rows = r.value();
+    for (j, column) in out.as_mut_slice().chunks_exact_mut(rows).enumerate() {
+        for (i, x) in column.iter_mut().enumerate() {
+            *x = f(i, j);
         }
     }
-    Matrix::from_array_storage(ArrayStorage(data))
+    out
 }
 
 /// `a b`, bit-identical to nalgebra's `a * b`: each column of the result is
 /// `a[:,0] b[0,c] + a[:,1] b[1,c] + …`, summed left to right.
 #[inline(always)]
-pub(crate) fn mul<const R: usize, const C: usize, const K: usize>(
-    a: &Matrix<R, K>,
-    b: &Matrix<K, C>,
-) -> Matrix<R, C> {
-    combine_columns(a, |k, c| b[(k, c)])
+pub(crate) fn mul<R: Dim, K: Dim, C: Dim>(a: &MatrixOf<R, K>, b: &MatrixOf<K, C>) -> MatrixOf<R, C>
+where
+    DefaultAllocator: Allocator<R, K> + Allocator<K, C> + Allocator<R, C>,
+{
+    combine_columns(a, b.shape_generic().1, |k, c| b[(k, c)])
 }
 
 /// `a bᵀ` without forming `bᵀ`, bit-identical to nalgebra's `a * b.transpose()`.
 #[inline(always)]
-pub(crate) fn mul_tr<const R: usize, const C: usize, const K: usize>(
-    a: &Matrix<R, K>,
-    b: &Matrix<C, K>,
-) -> Matrix<R, C> {
-    combine_columns(a, |k, c| b[(c, k)])
+pub(crate) fn mul_tr<R: Dim, K: Dim, C: Dim>(
+    a: &MatrixOf<R, K>,
+    b: &MatrixOf<C, K>,
+) -> MatrixOf<R, C>
+where
+    DefaultAllocator: Allocator<R, K> + Allocator<C, K> + Allocator<R, C>,
+{
+    combine_columns(a, b.shape_generic().0, |k, c| b[(c, k)])
 }
 
 /// The matrix whose column `c` is `Σ_k a[:,k] x(k, c)`, summed left to right with the
 /// first term not added to zero (as nalgebra's `gemv`).
 #[inline(always)]
-fn combine_columns<const R: usize, const C: usize, const K: usize>(
-    a: &Matrix<R, K>,
+fn combine_columns<R: Dim, K: Dim, C: Dim>(
+    a: &MatrixOf<R, K>,
+    c: C,
     x: impl Fn(usize, usize) -> f64,
-) -> Matrix<R, C> {
-    let mut out = [[0.0; R]; C];
-    for (c, column) in out.iter_mut().enumerate() {
-        for (k, a_column) in a.data.0.iter().enumerate() {
-            let scale = x(k, c);
+) -> MatrixOf<R, C>
+where
+    DefaultAllocator: Allocator<R, K> + Allocator<R, C>,
+{
+    let r = a.shape_generic().0;
+    let rows = r.value();
+    let mut out = MatrixOf::<R, C>::zeros_generic(r, c);
+    let a = a.as_slice();
+    for (ci, column) in out.as_mut_slice().chunks_exact_mut(rows).enumerate() {
+        for (k, a_column) in a.chunks_exact(rows).enumerate() {
+            let scale = x(k, ci);
             for (y, a_rk) in column.iter_mut().zip(a_column) {
                 *y = if k == 0 {
                     a_rk * scale
@@ -63,20 +78,27 @@ fn combine_columns<const R: usize, const C: usize, const K: usize>(
             }
         }
     }
-    Matrix::from_array_storage(ArrayStorage(out))
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Matrix;
+    use nalgebra::{Const, DMatrix, Dyn};
     use proptest::prelude::*;
 
     fn matrix<const R: usize, const C: usize>(v: &[f64]) -> Matrix<R, C> {
         Matrix::from_iterator(v.iter().copied().cycle().skip(R + C))
     }
 
+    fn dynamic<const R: usize, const C: usize>(m: &Matrix<R, C>) -> DMatrix<f64> {
+        DMatrix::from_column_slice(R, C, m.as_slice())
+    }
+
     proptest! {
-        // Bit-identity with nalgebra's operators is the point, so `==` on the results.
+        // Bit-identity with nalgebra's operators is the point, so `==` on the results,
+        // for fixed and runtime sizes alike.
         #[test]
         fn kernels_equal_nalgebra(v in prop::collection::vec(-1e3..1e3f64, 2..40)) {
             let (a, b) = (matrix::<3, 3>(&v), matrix::<3, 3>(&v[v.len() / 2..]));
@@ -88,7 +110,16 @@ mod tests {
             prop_assert_eq!(mul_tr(&c, &e), c * e.transpose());
             let x = matrix::<2, 1>(&v);
             prop_assert_eq!(mul(&c, &x), c * x);
-            prop_assert_eq!(build::<3, 4>(|r, c| a[(r, c % 3)] - c as f64), Matrix::<3, 4>::from_fn(|r, c| a[(r, c % 3)] - c as f64));
+            prop_assert_eq!(
+                build(Const::<3>, Const::<4>, |r, c| a[(r, c % 3)] - c as f64),
+                Matrix::<3, 4>::from_fn(|r, c| a[(r, c % 3)] - c as f64)
+            );
+            let (cd, dd, ed) = (dynamic(&c), dynamic(&d), dynamic(&e));
+            let same = |x: &DMatrix<f64>, y: &[f64]| x.as_slice() == y;
+            prop_assert!(same(&mul(&cd, &dd), (c * d).as_slice()));
+            prop_assert!(same(&mul_tr(&cd, &ed), (c * e.transpose()).as_slice()));
+            let built = build(Dyn(3), Dyn(4), |r, c| a[(r, c % 3)] - c as f64);
+            prop_assert!(same(&built, Matrix::<3, 4>::from_fn(|r, c| a[(r, c % 3)] - c as f64).as_slice()));
         }
     }
 }

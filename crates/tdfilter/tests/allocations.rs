@@ -8,6 +8,7 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use tdfilter::extend::ParameterModel;
+use tdfilter::{Const, Grid};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
 
 struct Counting;
@@ -46,15 +47,25 @@ static GLOBAL: Counting = Counting;
 fn ten_thousand_steps_allocate_nothing() {
     let ext = common::paper_extended(5.0);
     let model = ext.to_model::<3, 1>(0.0).unwrap();
-    let mut sim = Simulator::new(model.clone(), &common::paper_truth(&ext), 0.0, 0.001, 1).unwrap();
-    let mut filter = Filter::new(model, &common::paper_prior(), 0.0, 0.001).unwrap();
+    let mut sim = Simulator::new(
+        model.clone(),
+        &common::paper_truth(&ext),
+        Grid::new(0.0, 0.001).unwrap(),
+        1,
+    )
+    .unwrap();
+    let mut filter = Filter::new(
+        model,
+        &common::paper_prior(),
+        Grid::new(0.0, 0.001).unwrap(),
+    )
+    .unwrap();
     // Also through the runtime-dimension path.
     let mut boxed: Box<dyn tdfilter::dims::RuntimeFilter> = Box::new(
         Filter::new(
             ext.to_model::<3, 1>(0.0).unwrap(),
             &common::paper_prior(),
-            0.0,
-            0.001,
+            Grid::new(0.0, 0.001).unwrap(),
         )
         .unwrap(),
     );
@@ -72,30 +83,46 @@ fn ten_thousand_steps_allocate_nothing() {
 }
 
 /// A truth unlike the paper's (x1 jumps at t0), with the given θ.
-fn restart_truth(theta: f64) -> Truth<3> {
+fn restart_truth(theta: f64) -> Truth<Const<3>> {
     let rows = common::paper_extended(0.05).noise_rows(ParameterModel::Constant);
-    Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, theta),
-        z_hist: Vector::<3>::new(990.0, 1000.0, theta),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    }
+    Truth::new(
+        Vector::<3>::new(1000.0, 1000.0, theta),
+        Vector::<3>::new(990.0, 1000.0, theta),
+        Vector::<3>::from_column_slice(rows.as_slice()),
+    )
+    .unwrap()
 }
 
 #[test]
 fn restart_allocates_nothing_and_equals_a_fresh_run() {
     let (dt, steps) = (0.001, 300); // d = 50, so both k < d and k >= d are covered
     let model = common::paper_model(0.05);
-    let other_prior = Prior::new(
+    let other_prior = Prior::gaussian(
         Vector::<3>::new(0.5, -0.2, 0.3),
-        Vector::<3>::new(0.4, 0.0, 0.3),
         Matrix::<3, 3>::new(50.0, 5.0, 1.0, 5.0, 60.0, 0.0, 1.0, 0.0, 70.0),
-        Matrix::<3, 3>::new(5.0, 1.0, 0.0, 2.0, 3.0, 0.0, 0.0, 0.0, 2.0),
     )
+    .unwrap()
+    .history(Vector::<3>::new(0.4, 0.0, 0.3))
+    .unwrap()
+    .cross_covariance(Matrix::<3, 3>::new(
+        5.0, 1.0, 0.0, 2.0, 3.0, 0.0, 0.0, 0.0, 2.0,
+    ))
     .unwrap();
     for variant in Variant::ALL.iter().copied() {
-        let mut sim = Simulator::new(model.clone(), &restart_truth(0.1), 0.0, dt, 1).unwrap();
-        let mut filter =
-            Filter::with_variant(model.clone(), &common::paper_prior(), 0.0, dt, variant).unwrap();
+        let mut sim = Simulator::new(
+            model.clone(),
+            &restart_truth(0.1),
+            Grid::new(0.0, dt).unwrap(),
+            1,
+        )
+        .unwrap();
+        let mut filter = Filter::with_variant(
+            model.clone(),
+            &common::paper_prior(),
+            Grid::new(0.0, dt).unwrap(),
+            variant,
+        )
+        .unwrap();
         // A first run, to the end or until the paper's filter diverges (restart must
         // recover from either).
         for _ in 0..steps {
@@ -107,7 +134,7 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
         let (truth, mut restarted) = (restart_truth(-0.1), Vec::with_capacity(steps));
         let before = count();
         sim.restart(&truth, 7).unwrap();
-        filter.restart(&other_prior);
+        filter.restart(&other_prior).unwrap();
         for _ in 0..steps {
             let sample = sim.step().unwrap();
             restarted.push((sample, *filter.step(&sample.y).unwrap()));
@@ -118,9 +145,15 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
             "{variant:?}: allocations in restart + {steps} steps"
         );
 
-        let mut fresh_sim = Simulator::new(model.clone(), &truth, 0.0, dt, 7).unwrap();
-        let mut fresh =
-            Filter::with_variant(model.clone(), &other_prior, 0.0, dt, variant).unwrap();
+        let mut fresh_sim =
+            Simulator::new(model.clone(), &truth, Grid::new(0.0, dt).unwrap(), 7).unwrap();
+        let mut fresh = Filter::with_variant(
+            model.clone(),
+            &other_prior,
+            Grid::new(0.0, dt).unwrap(),
+            variant,
+        )
+        .unwrap();
         let fresh_run: Vec<_> = (0..steps)
             .map(|_| {
                 let sample = fresh_sim.step().unwrap();

@@ -4,7 +4,8 @@ mod common;
 
 use tdfilter::extend::{Entry::Known as K, extend};
 use tdfilter::{
-    Bilinear, Constant, DelayModel, Error, Filter, Matrix, Prior, Simulator, Truth, Vector,
+    Bilinear, Const, Constant, DelayModel, Error, Filter, Grid, Matrix, Prior, Simulator, Truth,
+    Vector,
 };
 
 #[test]
@@ -25,7 +26,12 @@ fn wrong_dimensions() {
     // fixed-size conversion with the wrong N
     assert!(matches!(
         common::paper_extended(1.0).to_model::<2, 1>(0.0),
-        Err(Error::UnsupportedDimension { n: 3, m: 1, .. })
+        Err(Error::DimensionMismatch {
+            n: 3,
+            m: 1,
+            expected_n: 2,
+            expected_m: 1
+        })
     ));
 }
 
@@ -40,7 +46,7 @@ fn observation_noise_not_positive_definite() {
     let mut c = common::paper_model(1.0).coefficients().clone();
     c.obs_b = Matrix::<1, 1>::new(0.0);
     assert!(matches!(
-        DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 1.0, 0.0),
+        DelayModel::new(c, Bilinear::new(vec![], 3).unwrap(), 1.0, 0.0),
         Err(Error::NotPositiveDefinite { .. })
     ));
 }
@@ -48,25 +54,27 @@ fn observation_noise_not_positive_definite() {
 #[test]
 fn delay_not_whole_number_of_steps() {
     let model = common::paper_model(1.0);
-    let r = Filter::new(model.clone(), &common::paper_prior(), 0.0, 0.3);
+    let r = Filter::new(model.clone(), &common::paper_prior(), common::grid(0.3));
     assert!(
         matches!(r, Err(Error::DelayNotWholeSteps { delay, dt, .. }) if delay == 1.0 && dt == 0.3)
     );
     // a hair inside the 1e-9 relative tolerance is accepted
-    assert!(Filter::new(model, &common::paper_prior(), 0.0, 0.1 * (1.0 + 1e-12)).is_ok());
+    let grid = common::grid(0.1 * (1.0 + 1e-12));
+    assert!(Filter::new(model, &common::paper_prior(), grid).is_ok());
 }
 
 #[test]
 fn non_positive_dt_and_delay() {
     let model = common::paper_model(1.0);
     for dt in [0.0, -0.1, f64::NAN] {
-        assert!(
-            matches!(Filter::new(model.clone(), &common::paper_prior(), 0.0, dt), Err(Error::NotPositive { what, .. }) if what == "dt")
-        );
+        assert!(matches!(Grid::new(0.0, dt), Err(Error::NotPositive { what, .. }) if what == "dt"));
     }
+    assert!(
+        matches!(Grid::new(f64::INFINITY, 0.1), Err(Error::NonFinite { what, .. }) if what == "t0")
+    );
     let c = model.coefficients().clone();
     assert!(
-        matches!(DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 0.0, 0.0), Err(Error::NotPositive { what, .. }) if what == "delay")
+        matches!(DelayModel::new(c, Bilinear::new(vec![], 3).unwrap(), 0.0, 0.0), Err(Error::NotPositive { what, .. }) if what == "delay")
     );
     let mut sys = common::paper_system(-1.0);
     assert!(matches!(extend(&sys), Err(Error::NotPositive { what, .. }) if what == "model.delay"));
@@ -84,25 +92,37 @@ fn non_finite_numbers() {
     let mut sys = common::paper_system(1.0);
     sys.obs_a0 = vec![f64::INFINITY];
     assert!(matches!(extend(&sys), Err(Error::NonFinite { what, .. }) if what == "observation.a0"));
-    let mut c: Constant<3, 1> = common::paper_model(1.0).coefficients().clone();
+    let mut c: Constant<Const<3>, Const<1>> = common::paper_model(1.0).coefficients().clone();
     c.a1[(2, 2)] = f64::INFINITY;
     assert!(
-        matches!(DelayModel::new(c, Bilinear::new(vec![]).unwrap(), 1.0, 0.0), Err(Error::NonFinite { what, .. }) if what == "a1")
+        matches!(DelayModel::new(c, Bilinear::new(vec![], 3).unwrap(), 1.0, 0.0), Err(Error::NonFinite { what, .. }) if what == "model.a (a1)")
     );
     let p = common::paper_prior();
-    let mut m0 = p.m0;
+    let mut m0 = *p.m0();
     m0[1] = f64::NAN;
     assert!(
-        matches!(Prior::new(m0, p.m_hist, p.p0, p.rtd), Err(Error::NonFinite { what, .. }) if what == "m0")
+        matches!(Prior::gaussian(m0, *p.p0()), Err(Error::NonFinite { what, .. }) if what == "m0")
     );
-    let truth = Truth {
-        z0: Vector::<3>::new(f64::NAN, 0.0, 0.0),
-        z_hist: Vector::zeros(),
-        noise_rows: Vector::zeros(),
-    };
+    let mut history = *p.m_hist();
+    history[0] = f64::INFINITY;
+    assert!(
+        matches!(p.clone().history(history), Err(Error::NonFinite { what, .. }) if what == "history")
+    );
+    let truth = Truth::new(
+        Vector::<3>::new(f64::NAN, 0.0, 0.0),
+        Vector::zeros(),
+        Vector::zeros(),
+    );
+    assert!(matches!(truth, Err(Error::NonFinite { .. })));
+    // a truth of another dimension than the model's
+    let short = Truth::new(Vector::<2>::zeros(), Vector::zeros(), Vector::zeros()).unwrap();
     assert!(matches!(
-        Simulator::new(common::paper_model(1.0), &truth, 0.0, 0.1, 1),
-        Err(Error::NonFinite { .. })
+        Simulator::new(common::paper_model(1.0), &short, common::grid(0.1), 1),
+        Err(Error::Length {
+            expected: 3,
+            found: 2,
+            ..
+        })
     ));
     let bad_term = tdfilter::A2Term {
         i: 0,
@@ -111,7 +131,7 @@ fn non_finite_numbers() {
         c: f64::NAN,
     };
     assert!(matches!(
-        Bilinear::<3>::new(vec![bad_term]),
+        Bilinear::new(vec![bad_term], 3),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -119,15 +139,15 @@ fn non_finite_numbers() {
 #[test]
 fn covariance_not_psd_or_term_out_of_range() {
     let p = common::paper_prior();
-    let mut p0 = p.p0;
+    let mut p0 = *p.p0();
     p0[(0, 1)] = 200.0; // not symmetric
     assert!(matches!(
-        Prior::new(p.m0, p.m_hist, p0, p.rtd),
+        Prior::gaussian(*p.m0(), p0),
         Err(Error::NotPositiveSemiDefinite { .. })
     ));
     p0[(1, 0)] = 200.0; // symmetric, indefinite
     assert!(
-        matches!(Prior::new(p.m0, p.m_hist, p0, p.rtd), Err(Error::NotPositiveSemiDefinite { reason, .. }) if reason.contains("negative eigenvalue"))
+        matches!(Prior::gaussian(*p.m0(), p0), Err(Error::NotPositiveSemiDefinite { reason, .. }) if reason.contains("negative eigenvalue"))
     );
     let t = tdfilter::A2Term {
         i: 0,
@@ -136,7 +156,7 @@ fn covariance_not_psd_or_term_out_of_range() {
         c: 1.0,
     };
     assert!(matches!(
-        Bilinear::<3>::new(vec![t]),
+        Bilinear::new(vec![t], 3),
         Err(Error::TermOutOfRange { j: 3, n: 3, .. })
     ));
 }
@@ -144,7 +164,12 @@ fn covariance_not_psd_or_term_out_of_range() {
 #[test]
 fn divergence_is_an_error_naming_step_time_and_quantity() {
     let dt = 0.1;
-    let mut f = Filter::new(common::paper_model(1.0), &common::paper_prior(), 0.0, dt).unwrap();
+    let mut f = Filter::new(
+        common::paper_model(1.0),
+        &common::paper_prior(),
+        common::grid(dt),
+    )
+    .unwrap();
     let mut err = None;
     for _ in 0..100_000 {
         if let Err(e) = f.step(&Vector::<1>::new(1e300)) {

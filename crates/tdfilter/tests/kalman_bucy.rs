@@ -7,6 +7,7 @@ use approx::assert_relative_eq;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
+use tdfilter::Grid;
 use tdfilter::{Bilinear, Constant, DelayModel, Filter, Matrix, Prior, Variant, Vector};
 
 /// Independent Euler–Kalman–Bucy: m += (c0 + F m) dt + P Hᵀ R⁻¹ (y dt - (h0 + H m) dt);
@@ -59,9 +60,16 @@ fn run_case(seed: u64, variant: Variant) {
         obs_b: b,
     };
     let dt = 1e-3;
-    let model = DelayModel::new(coefficients, Bilinear::new(vec![]).unwrap(), 0.05, 0.0).unwrap();
-    let prior = Prior::new(m0, m0, p0, p0 * 0.3).unwrap();
-    let mut filter = Filter::with_variant(model, &prior, 0.0, dt, variant).unwrap();
+    let model =
+        DelayModel::new(coefficients, Bilinear::new(vec![], N).unwrap(), 0.05, 0.0).unwrap();
+    let prior = Prior::gaussian(m0, p0)
+        .unwrap()
+        .history(m0)
+        .unwrap()
+        .cross_covariance(p0 * 0.3)
+        .unwrap();
+    let mut filter =
+        Filter::with_variant(model, &prior, Grid::new(0.0, dt).unwrap(), variant).unwrap();
 
     let dyn_ = |x: &[f64], r, c| DMatrix::from_column_slice(r, c, x);
     let (fd, qd, hd) = (

@@ -6,15 +6,19 @@ mod common;
 
 use approx::assert_relative_eq;
 use proptest::prelude::*;
+use tdfilter::Grid;
 use tdfilter::filter::{DelayHistory, FilterState, Stepper};
 use tdfilter::{Matrix, Prior, Variant, Vector};
 
 /// Step size of the single Euler step used to read off the right-hand sides.
 const DT: f64 = 1e-3;
 
+/// A variance: symmetric positive semi-definite (`L Lᵀ`), as the filter's `P` always is.
 fn sym3() -> impl Strategy<Value = Matrix<3, 3>> {
-    prop::array::uniform6(-5.0..5.0f64)
-        .prop_map(|v| Matrix::<3, 3>::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]))
+    prop::array::uniform9(-2.3..2.3f64).prop_map(|v| {
+        let l = Matrix::<3, 3>::from_row_slice(&v);
+        l * l.transpose()
+    })
 }
 fn mat3() -> impl Strategy<Value = Matrix<3, 3>> {
     prop::array::uniform9(-5.0..5.0f64).prop_map(|v| Matrix::<3, 3>::from_row_slice(&v))
@@ -54,15 +58,15 @@ fn case() -> impl Strategy<Value = Case> {
 fn general_rates(c: &Case) -> (Vector<3>, Matrix<3, 3>, Matrix<3, 3>) {
     // delay = dt: d = 1. History: m_{-1} = mdd, m_0 = md, P_0 = Pd, then push (m, P) as step 1.
     let model = common::paper_model(DT);
-    let prior = Prior {
-        m0: c.md,
-        m_hist: c.mdd,
-        p0: c.pd,
-        rtd: c.ptd,
-    };
-    let stepper = Stepper::new(model, c.ptd, 0.0, DT, Variant::Paper).unwrap();
+    let prior = Prior::gaussian(c.md, c.pd)
+        .unwrap()
+        .history(c.mdd)
+        .unwrap()
+        .cross_covariance(c.ptd)
+        .unwrap();
+    let stepper = Stepper::new(model, c.ptd, Grid::new(0.0, DT).unwrap(), Variant::Paper).unwrap();
     let mut history = DelayHistory::new(1, &prior);
-    history.push(c.m, c.p);
+    history.push(&c.m, &c.p);
     let state = FilterState {
         k: 1,
         t: DT,
@@ -170,12 +174,12 @@ fn cross_covariance_is_given_on_the_first_delay_interval() {
     // model.md §2/§4: Ptd_k = Rtd for k <= d, integrated from k = d on.
     let model = common::paper_model(0.01); // d = 10 at dt = 0.001
     let prior = common::paper_prior();
-    let mut f = tdfilter::Filter::new(model, &prior, 0.0, 0.001).unwrap();
+    let mut f = tdfilter::Filter::new(model, &prior, Grid::new(0.0, 0.001).unwrap()).unwrap();
     for _ in 0..10 {
         let s = f.step(&Vector::<1>::new(1.0)).unwrap();
-        assert_eq!(s.ptd, prior.rtd, "k = {}", s.k);
+        assert_eq!(s.ptd, *prior.rtd(), "k = {}", s.k);
     }
     let s = f.step(&Vector::<1>::new(1.0)).unwrap();
     assert_eq!(s.k, 11);
-    assert_ne!(s.ptd, prior.rtd);
+    assert_ne!(s.ptd, *prior.rtd());
 }

@@ -5,43 +5,31 @@
 mod common;
 
 use proptest::prelude::*;
-use tdfilter::dims::{DynPrior, DynTruth, runtime_estimator, runtime_simulator};
+use tdfilter::dims::{runtime_estimator, runtime_simulator};
 use tdfilter::extend::ParameterModel;
 use tdfilter::history::Ring;
+use tdfilter::{Const, Dyn, Grid};
 use tdfilter::{Estimator, EstimatorSpec};
 use tdfilter::{Filter, Simulator, Truth, Vector};
 
-fn paper_truth(theta: f64, model: ParameterModel) -> Truth<3> {
+fn paper_truth(theta: f64, model: ParameterModel) -> Truth<Const<3>> {
     let rows = common::paper_extended(1.0).noise_rows(model);
-    Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, theta),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, theta),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    }
+    Truth::new(
+        Vector::<3>::new(1000.0, 1000.0, theta),
+        Vector::<3>::new(1000.0, 1000.0, theta),
+        Vector::<3>::from_column_slice(rows.as_slice()),
+    )
+    .unwrap()
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn p_stays_symmetric(ys in prop::collection::vec(-50.0..50.0f64, 1..400), delay_steps in 1usize..50) {
-        let dt = 0.01;
-        let model = common::paper_model(delay_steps as f64 * dt);
-        let mut f = Filter::new(model, &common::paper_prior(), 0.0, dt).unwrap();
-        for y in ys {
-            match f.step(&Vector::<1>::new(y)) {
-                Ok(s) => prop_assert_eq!(s.p, s.p.transpose()),
-                Err(tdfilter::Error::Diverged { .. }) => break,
-                Err(e) => return Err(TestCaseError::fail(e.to_string())),
-            }
-        }
-    }
-
-    #[test]
     fn ring_returns_value_from_lag_steps_ago(capacity in 1usize..40, pushes in 0usize..200) {
         let mut ring = Ring::new(capacity, -1i64);
         for v in 0..pushes as i64 {
-            ring.push(v);
+            ring.push(&v);
             let newest = v;
             for lag in 0..capacity + 2 {
                 let expected = if lag < capacity && newest - lag as i64 >= 0 { Some(newest - lag as i64) } else { None };
@@ -54,7 +42,7 @@ proptest! {
     fn same_seed_same_simulation(seed in any::<u64>(), wiener in any::<bool>()) {
         let pm = if wiener { ParameterModel::Wiener } else { ParameterModel::Constant };
         let run = |seed| {
-            let mut sim = Simulator::new(common::paper_model(0.05), &paper_truth(0.1, pm), 0.0, 0.01, seed).unwrap();
+            let mut sim = Simulator::new(common::paper_model(0.05), &paper_truth(0.1, pm), Grid::new(0.0, 0.01).unwrap(), seed).unwrap();
             (0..300).map(|_| sim.step().unwrap()).collect::<Vec<_>>()
         };
         let (a, b) = (run(seed), run(seed));
@@ -70,12 +58,12 @@ proptest! {
     fn a_filled_ring_is_the_same_as_pushing(capacity in 1usize..30, count in 0usize..40, pushes in 0usize..60) {
         let mut pushed = Ring::new(capacity, -1i64);
         for _ in 0..count {
-            pushed.push(7);
+            pushed.push(&7);
         }
         let mut filled = Ring::filled(capacity, 7i64, count);
         for v in 0..pushes as i64 {
-            pushed.push(v);
-            filled.push(v);
+            pushed.push(&v);
+            filled.push(&v);
         }
         for lag in 0..capacity + 2 {
             prop_assert_eq!(pushed.lag(lag), filled.lag(lag));
@@ -91,8 +79,7 @@ fn finiteness_check_is_exact() {
         tdfilter::Filter::new(
             common::paper_model(0.003),
             &common::paper_prior(),
-            0.0,
-            0.001,
+            Grid::new(0.0, 0.001).unwrap(),
         )
         .unwrap()
     };
@@ -118,7 +105,7 @@ fn delay_history_lags_through_wraparound() {
     // In the filter: md is m from exactly d steps ago; with d = 3, after 20 steps.
     let dt = 0.001;
     let model = common::paper_model(3.0 * dt);
-    let mut f = Filter::new(model, &common::paper_prior(), 0.0, dt).unwrap();
+    let mut f = Filter::new(model, &common::paper_prior(), Grid::new(0.0, dt).unwrap()).unwrap();
     let mut ms = vec![];
     for k in 0..20 {
         ms.push(f.state().m);
@@ -137,8 +124,7 @@ fn constant_parameter_truth_holds_theta() {
     let mut sim = Simulator::new(
         common::paper_model(0.05),
         &paper_truth(-0.1, ParameterModel::Constant),
-        0.0,
-        0.01,
+        Grid::new(0.0, 0.01).unwrap(),
         3,
     )
     .unwrap();
@@ -148,8 +134,7 @@ fn constant_parameter_truth_holds_theta() {
     let mut sim = Simulator::new(
         common::paper_model(0.05),
         &paper_truth(-0.1, ParameterModel::Wiener),
-        0.0,
-        0.01,
+        Grid::new(0.0, 0.01).unwrap(),
         3,
     )
     .unwrap();
@@ -161,42 +146,38 @@ fn constant_parameter_truth_holds_theta() {
 fn runtime_path_is_bit_identical_to_fixed_size() {
     let ext = common::paper_extended(0.25);
     let prior = common::paper_prior();
-    let dyn_prior = DynPrior {
-        m0: prior.m0.as_slice().to_vec(),
-        m_hist: prior.m_hist.as_slice().to_vec(),
-        p0: nalgebra::DMatrix::from_column_slice(3, 3, prior.p0.as_slice()),
-        rtd: nalgebra::DMatrix::from_column_slice(3, 3, prior.rtd.as_slice()),
-    };
     let truth = paper_truth(0.1, ParameterModel::Constant);
-    let dyn_truth = DynTruth {
-        z0: truth.z0.as_slice().to_vec(),
-        z_hist: truth.z_hist.as_slice().to_vec(),
-        noise_rows: truth.noise_rows.as_slice().to_vec(),
-    };
     let dt = 0.001;
-    let mut rf = runtime_estimator(
-        &ext,
-        &dyn_prior,
-        0.0,
-        dt,
-        EstimatorSpec::new(Estimator::Paper, 0),
-    )
-    .unwrap();
-    let mut rs = runtime_simulator(&ext, &dyn_truth, 0.0, dt, 9).unwrap();
+    let grid = Grid::new(0.0, dt).unwrap();
+    let (dyn_prior, dyn_truth) = (prior.to_dim(Dyn(3)).unwrap(), truth.to_dim(Dyn(3)).unwrap());
+    let spec = EstimatorSpec::new(Estimator::Paper, 0);
+    let mut rf = runtime_estimator(&ext, &dyn_prior, grid, spec).unwrap();
+    let mut rs = runtime_simulator(&ext, &dyn_truth, grid, 9).unwrap();
     let model = ext.to_model::<3, 1>(0.0).unwrap();
-    let mut f = Filter::new(model.clone(), &prior, 0.0, dt).unwrap();
-    let mut s = Simulator::new(model, &truth, 0.0, dt, 9).unwrap();
+    let mut f = Filter::new(model.clone(), &prior, grid).unwrap();
+    let mut s = Simulator::new(model, &truth, grid, 9).unwrap();
+    // The same equations on runtime-size (heap) storage: one implementation, every size.
+    let dyn_model = ext.to_model_in(Dyn(3), Dyn(1), 0.0).unwrap();
+    let mut fd = Filter::new(dyn_model.clone(), &dyn_prior, grid).unwrap();
+    let mut sd = Simulator::new(dyn_model, &dyn_truth, grid, 9).unwrap();
     let (mut z, mut y) = ([0.0; 3], [0.0; 1]);
     for _ in 0..1000 {
         rs.step(&mut z, &mut y).unwrap();
         let sample = s.step().unwrap();
+        let dyn_sample = sd.step().unwrap();
         assert_eq!(sample.z.as_slice(), &z);
         assert_eq!(sample.y.as_slice(), &y);
+        assert_eq!(dyn_sample.z.as_slice(), &z);
+        assert_eq!(dyn_sample.y.as_slice(), &y);
         rf.step(&y).unwrap();
         f.step(&sample.y).unwrap();
+        fd.step(&dyn_sample.y).unwrap();
         assert_eq!(rf.m(), f.state().m.as_slice());
         assert_eq!(rf.p(), f.state().p.as_slice());
         assert_eq!(rf.ptd(), Some(f.state().ptd.as_slice()));
+        assert_eq!(fd.state().m.as_slice(), f.state().m.as_slice());
+        assert_eq!(fd.state().p.as_slice(), f.state().p.as_slice());
+        assert_eq!(fd.state().ptd.as_slice(), f.state().ptd.as_slice());
     }
     assert!(matches!(
         rf.step(&[1.0, 2.0]),
@@ -209,43 +190,13 @@ fn runtime_path_is_bit_identical_to_fixed_size() {
 }
 
 #[test]
-fn dispatch_covers_every_size_up_to_twelve() {
-    struct Sizes;
-    impl tdfilter::dims::DimVisitor for Sizes {
-        type Output = (usize, usize);
-        fn visit<const N: usize, const M: usize>(self) -> (usize, usize) {
-            (N, M)
-        }
-    }
-    for n in 1..=12 {
+fn fixed_sizes_up_to_six_then_runtime_sizes_for_any_n_and_m() {
+    for n in 1..=6 {
         for m in 1..=n {
-            assert_eq!(tdfilter::dims::dispatch(n, m, Sizes).unwrap(), (n, m));
+            assert!(tdfilter::dims::is_fixed(n, m), "{n} x {m}");
         }
+        assert!(!tdfilter::dims::is_fixed(n, n + 1), "M > N is Dyn");
     }
-    assert!(tdfilter::dims::dispatch(13, 1, Sizes).is_err());
-    assert!(tdfilter::dims::dispatch(3, 4, Sizes).is_err());
-    assert!(tdfilter::dims::dispatch(0, 0, Sizes).is_err());
-}
-
-proptest! {
-    #[test]
-    fn fused_contractions_equal_the_separate_ones(
-        terms in prop::collection::vec((0usize..4, 0usize..4, 0usize..4, -3.0..3.0f64), 0..12),
-        v in prop::collection::vec(-10.0..10.0f64, 4 * 3 + 16),
-    ) {
-        use tdfilter::model::{A2Term, Bilinear};
-        use tdfilter::Matrix;
-        let a2 = Bilinear::<4>::new(terms.iter().map(|&(i, j, k, c)| A2Term { i, j, k, c }).collect()).unwrap();
-        let m = Vector::<4>::from_column_slice(&v[0..4]);
-        let md = Vector::<4>::from_column_slice(&v[4..8]);
-        let mdd = Vector::<4>::from_column_slice(&v[8..12]);
-        let ptd = Matrix::<4, 4>::from_column_slice(&v[12..28]);
-        let fused = a2.step_contractions(&m, &md, &mdd, &ptd);
-        // bit-identity is the point: the filter's one pass must change no rounding
-        prop_assert_eq!(fused.apply, a2.apply(&m, &md));
-        prop_assert_eq!(fused.contract, a2.contract(&ptd));
-        prop_assert_eq!(fused.dot_md, a2.dot_delayed(&md));
-        prop_assert_eq!(fused.dot_mdd, a2.dot_delayed(&mdd));
-        prop_assert_eq!(fused.dot_m, a2.dot_current(&m));
-    }
+    assert!(!tdfilter::dims::is_fixed(7, 1));
+    assert!(!tdfilter::dims::is_fixed(15, 15));
 }

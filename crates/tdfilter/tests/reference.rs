@@ -6,11 +6,12 @@ use approx::assert_relative_eq;
 use nalgebra::{DMatrix, DVector};
 use tdfilter::reference::{DelayEkf, ParticleFilter};
 use tdfilter::{Bilinear, Constant, DelayModel, Matrix, Prior, Simulator, Truth, Vector};
+use tdfilter::{Const, Grid};
 
 const DT: f64 = 0.01;
 
 /// A stable linear delay system: N = 2, M = 1, dx1 = x2, dx2 = -0.5 x2(t-h) - 0.3 x1 + noise.
-fn linear(delay: f64, a1d_on: bool) -> DelayModel<2, 1> {
+fn linear(delay: f64, a1d_on: bool) -> DelayModel<Const<2>, Const<1>> {
     let c = Constant {
         c0: Vector::<2>::new(0.1, 0.0),
         a1: Matrix::<2, 2>::new(0.0, 1.0, -0.3, -0.2),
@@ -24,33 +25,33 @@ fn linear(delay: f64, a1d_on: bool) -> DelayModel<2, 1> {
         obs_a: Matrix::<1, 2>::new(1.0, 0.0),
         obs_b: Matrix::<1, 1>::new(0.5),
     };
-    DelayModel::new(c, Bilinear::new(vec![]).unwrap(), delay, 0.0).unwrap()
+    DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), delay, 0.0).unwrap()
 }
 
-fn prior() -> Prior<2> {
+fn prior() -> Prior<Const<2>> {
     let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
-    Prior::new(
-        Vector::<2>::new(0.5, -0.5),
-        Vector::<2>::new(0.5, -0.5),
-        p0,
-        p0,
-    )
-    .unwrap()
+    Prior::gaussian(Vector::<2>::new(0.5, -0.5), p0)
+        .unwrap()
+        .history(Vector::<2>::new(0.5, -0.5))
+        .unwrap()
+        .cross_covariance(p0)
+        .unwrap()
 }
 
-fn observations(model: &DelayModel<2, 1>, steps: usize, seed: u64) -> Vec<Vector<1>> {
-    let truth = Truth {
-        z0: Vector::<2>::new(1.0, 0.0),
-        z_hist: Vector::<2>::new(1.0, 0.0),
-        noise_rows: Vector::<2>::repeat(1.0),
-    };
-    let mut sim = Simulator::new(model.clone(), &truth, 0.0, DT, seed).unwrap();
+fn observations(model: &DelayModel<Const<2>, Const<1>>, steps: usize, seed: u64) -> Vec<Vector<1>> {
+    let truth = Truth::new(
+        Vector::<2>::new(1.0, 0.0),
+        Vector::<2>::new(1.0, 0.0),
+        Vector::<2>::repeat(1.0),
+    )
+    .unwrap();
+    let mut sim = Simulator::new(model.clone(), &truth, Grid::new(0.0, DT).unwrap(), seed).unwrap();
     (0..steps).map(|_| sim.step().unwrap().y).collect()
 }
 
 /// Independent dense Kalman filter of X = [z_k, .., z_{k-d}] with explicit transition matrices.
 fn dense_augmented_kf(
-    model: &DelayModel<2, 1>,
+    model: &DelayModel<Const<2>, Const<1>>,
     d: usize,
     ys: &[Vector<1>],
 ) -> Vec<(DVector<f64>, DMatrix<f64>)> {
@@ -79,8 +80,8 @@ fn dense_augmented_kf(
     h[(0, 0)] = 1.0;
     let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
     let p = prior();
-    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0[i] } else { p.m_hist[i % n] });
-    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0[(i % n, j % n)]);
+    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
+    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0()[(i % n, j % n)]);
     let mut out = vec![];
     for y in ys {
         let sk = (&h * &s * h.transpose())[(0, 0)] + r;
@@ -104,7 +105,7 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
         let model = linear(d as f64 * DT, true);
         let ys = observations(&model, 300, 5);
         let reference = dense_augmented_kf(&model, d, &ys);
-        let mut ekf = DelayEkf::new(model, &prior(), 0.0, DT).unwrap();
+        let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
         for (y, (x, s)) in ys.iter().zip(&reference) {
             ekf.step(y).unwrap();
             for i in 0..2 {
@@ -129,7 +130,7 @@ fn without_delayed_terms_the_augmented_kf_is_the_plain_kf() {
     let model = linear(0.2, false);
     let ys = observations(&model, 300, 8);
     let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
-    let mut ekf = DelayEkf::new(model, &prior(), 0.0, DT).unwrap();
+    let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
     for (y, (x, s)) in ys.iter().zip(&plain) {
         ekf.step(y).unwrap();
         assert_relative_eq!(ekf.mean()[0], x[0], epsilon = 1e-10, max_relative = 1e-9);
@@ -146,12 +147,19 @@ fn without_delayed_terms_the_augmented_kf_is_the_plain_kf() {
 fn particle_filter_approaches_the_kalman_estimate_as_particles_grow() {
     let model = linear(0.1, true);
     let ys = observations(&model, 200, 3);
-    let mut ekf = DelayEkf::new(model.clone(), &prior(), 0.0, DT).unwrap();
+    let mut ekf = DelayEkf::new(model.clone(), &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
     for y in &ys {
         ekf.step(y).unwrap();
     }
     let err = |particles| {
-        let mut pf = ParticleFilter::new(model.clone(), &prior(), 0.0, DT, particles, 11).unwrap();
+        let mut pf = ParticleFilter::new(
+            model.clone(),
+            &prior(),
+            Grid::new(0.0, DT).unwrap(),
+            particles,
+            11,
+        )
+        .unwrap();
         for y in &ys {
             pf.step(y).unwrap();
         }
@@ -176,7 +184,14 @@ fn particle_filter_is_deterministic_whatever_the_thread_count() {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut pf = ParticleFilter::new(model.clone(), &prior(), 0.0, DT, 3000, 42).unwrap();
+            let mut pf = ParticleFilter::new(
+                model.clone(),
+                &prior(),
+                Grid::new(0.0, DT).unwrap(),
+                3000,
+                42,
+            )
+            .unwrap();
             ys.iter()
                 .map(|y| {
                     pf.step(y).unwrap();

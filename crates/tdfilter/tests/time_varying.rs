@@ -8,15 +8,19 @@ mod common;
 use tdfilter::{
     Coefficients, Constant, DelayModel, Error, Filter, Matrix, Simulator, Truth, Vector,
 };
+use tdfilter::{Const, Grid};
 
 /// The paper's coefficients, through the trait's general path; `b(t)` and `c0(t)` may vary.
 struct Varying {
-    base: Constant<3, 1>,
+    base: Constant<Const<3>, Const<1>>,
     b: fn(f64) -> f64,
     c0: fn(f64) -> f64,
 }
 
-impl Coefficients<3, 1> for Varying {
+impl Coefficients<Const<3>, Const<1>> for Varying {
+    fn dims(&self) -> (Const<3>, Const<1>) {
+        (Const, Const)
+    }
     fn c0(&self, t: f64) -> Vector<3> {
         Vector::<3>::new(0.0, (self.c0)(t), 0.0)
     }
@@ -40,7 +44,7 @@ impl Coefficients<3, 1> for Varying {
     }
 }
 
-fn model(b: fn(f64) -> f64, c0: fn(f64) -> f64) -> DelayModel<3, 1, Varying> {
+fn model(b: fn(f64) -> f64, c0: fn(f64) -> f64) -> DelayModel<Const<3>, Const<1>, Varying> {
     let paper = common::paper_model(0.05);
     let v = Varying {
         base: paper.coefficients().clone(),
@@ -53,12 +57,19 @@ fn model(b: fn(f64) -> f64, c0: fn(f64) -> f64) -> DelayModel<3, 1, Varying> {
 fn observations() -> Vec<Vector<1>> {
     let ext = common::paper_extended(0.05);
     let rows = ext.noise_rows(tdfilter::extend::ParameterModel::Constant);
-    let truth = Truth {
-        z0: Vector::<3>::new(1.0, 0.5, -0.5),
-        z_hist: Vector::<3>::new(1.0, 0.5, -0.5),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    };
-    let mut sim = Simulator::new(common::paper_model(0.05), &truth, 0.0, 0.001, 4).unwrap();
+    let truth = Truth::new(
+        Vector::<3>::new(1.0, 0.5, -0.5),
+        Vector::<3>::new(1.0, 0.5, -0.5),
+        Vector::<3>::from_column_slice(rows.as_slice()),
+    )
+    .unwrap();
+    let mut sim = Simulator::new(
+        common::paper_model(0.05),
+        &truth,
+        Grid::new(0.0, 0.001).unwrap(),
+        4,
+    )
+    .unwrap();
     (0..500).map(|_| sim.step().unwrap().y).collect()
 }
 
@@ -68,12 +79,15 @@ fn constant_functions_through_the_general_path_match_the_fast_path() {
     let mut fast = Filter::new(
         common::paper_model(0.05),
         &common::paper_prior(),
-        0.0,
-        0.001,
+        Grid::new(0.0, 0.001).unwrap(),
     )
     .unwrap();
-    let mut general =
-        Filter::new(model(|_| 1.0, |_| 0.0), &common::paper_prior(), 0.0, 0.001).unwrap();
+    let mut general = Filter::new(
+        model(|_| 1.0, |_| 0.0),
+        &common::paper_prior(),
+        Grid::new(0.0, 0.001).unwrap(),
+    )
+    .unwrap();
     for y in &ys {
         let a = *fast.step(y).unwrap();
         let b = *general.step(y).unwrap();
@@ -84,13 +98,16 @@ fn constant_functions_through_the_general_path_match_the_fast_path() {
 #[test]
 fn a_time_dependence_is_used() {
     let ys = observations();
-    let mut still =
-        Filter::new(model(|_| 1.0, |_| 0.0), &common::paper_prior(), 0.0, 0.001).unwrap();
+    let mut still = Filter::new(
+        model(|_| 1.0, |_| 0.0),
+        &common::paper_prior(),
+        Grid::new(0.0, 0.001).unwrap(),
+    )
+    .unwrap();
     let mut moving = Filter::new(
         model(|_| 1.0, |t| (3.0 * t).sin()),
         &common::paper_prior(),
-        0.0,
-        0.001,
+        Grid::new(0.0, 0.001).unwrap(),
     )
     .unwrap();
     for y in &ys {
@@ -108,8 +125,7 @@ fn observation_noise_becoming_singular_is_an_error_naming_the_step() {
     let mut f = Filter::new(
         model(|t| if t < 0.3 { 1.0 } else { 0.0 }, |_| 0.0),
         &common::paper_prior(),
-        0.0,
-        0.001,
+        Grid::new(0.0, 0.001).unwrap(),
     )
     .unwrap();
     let err = ys

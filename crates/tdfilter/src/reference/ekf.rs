@@ -2,8 +2,8 @@
 
 use crate::error::{Error, Result};
 use crate::filter::{Grid, Prior, all_finite};
-use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, spd_inverse};
-use nalgebra::DMatrix;
+use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf, spd_inverse};
+use nalgebra::{DMatrix, DefaultAllocator, Dim};
 
 /// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (model.md §4 model),
 /// linearised at the estimate where `a2 != 0`.
@@ -20,70 +20,82 @@ use nalgebra::DMatrix;
 /// `d = 1000`; 1.8 GB for the paper's example (`d = 5000`), where this reference is
 /// impractical and the particle filter serves instead.
 #[derive(Debug, Clone)]
-pub struct DelayEkf<const N: usize, const M: usize> {
-    model: DelayModel<N, M, Constant<N, M>>,
-    frame: Frame<N, M>,
+pub struct DelayEkf<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    model: DelayModel<D, O>,
+    frame: Frame<D, O>,
     grid: Grid,
+    d: usize,
     k: usize,
     /// The mean of slot `s`.
-    mean: Vec<Vector<N>>,
+    mean: Vec<VectorOf<D>>,
     /// Covariance of the slots: block `(a, b)` is `Cov(slot a, slot b)`.
     sigma: DMatrix<f64>,
     /// `R / dt`.
-    r_dt: Matrix<M, M>,
+    r_dt: MatrixOf<O, O>,
     /// Scratch: `Σ[:, c] Aᵀ` and `Σ[:, c] Aᵀ S⁻¹`.
     u: DMatrix<f64>,
     w: DMatrix<f64>,
     /// The current estimate `z_{k|k-1}` and its covariance (slot `k mod L`).
-    out_p: Matrix<N, N>,
+    out_p: MatrixOf<D, D>,
 }
 
-impl<const N: usize, const M: usize> DelayEkf<N, M> {
-    /// The augmented filter for `model` on `t_k = t0 + k dt` (constant coefficients).
-    pub fn new(model: DelayModel<N, M>, prior: &Prior<N>, t0: f64, dt: f64) -> Result<Self> {
-        let grid = Grid::new(t0, dt, model.delay())?;
+impl<D: Dim, O: Dim> DelayEkf<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// The augmented filter for `model` on `grid` (constant coefficients).
+    pub fn new(model: DelayModel<D, O>, prior: &Prior<D>, grid: Grid) -> Result<Self> {
+        let (t0, dt) = (grid.t0(), grid.dt());
+        let (nd, no) = model.dims();
+        let (n, m) = (nd.value(), no.value());
+        let prior = prior.to_dim(nd)?;
+        let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, t0)?;
-        let l = grid.d + 1;
-        let nl = N
+        let l = d + 1;
+        let nl = n
             .checked_mul(l)
             .filter(|&x| x.checked_mul(x).is_some_and(|e| e <= 1 << 31))
             .ok_or_else(|| Error::Invalid {
                 what: "ekf".into(),
                 message: format!(
                     "the augmented covariance ({}x{}) is too large",
-                    N * l,
-                    N * l
+                    n * l,
+                    n * l
                 ),
             })?;
         // Slot 0 holds z_0; slots 1..=d hold z_{-1} .. z_{-d} at slots (k mod L): z_{-j} -> L - j.
-        let mut mean = vec![prior.m_hist; l];
-        mean[0] = prior.m0;
+        let mut mean = vec![prior.m_hist().clone(); l];
+        mean[0] = prior.m0().clone();
         let mut sigma = DMatrix::zeros(nl, nl);
         for a in 0..l {
             for b in 0..l {
                 sigma
-                    .fixed_view_mut::<N, N>(a * N, b * N)
-                    .copy_from(&prior.p0);
+                    .generic_view_mut((a * n, b * n), (nd, nd))
+                    .copy_from(prior.p0());
             }
         }
         let b = model.coefficients().obs_b(t0);
-        let r_dt = b * b.transpose() / dt;
+        let r_dt = &b * b.transpose() / dt;
         Ok(Self {
             model,
             frame,
             grid,
+            d,
             k: 0,
             mean,
             sigma,
             r_dt,
-            u: DMatrix::zeros(nl, M),
-            w: DMatrix::zeros(nl, M),
-            out_p: prior.p0,
+            u: DMatrix::zeros(nl, m),
+            w: DMatrix::zeros(nl, m),
+            out_p: prior.p0().clone(),
         })
     }
 
     fn slots(&self) -> usize {
-        self.grid.d + 1
+        self.d + 1
     }
 
     /// The time grid.
@@ -96,59 +108,69 @@ impl<const N: usize, const M: usize> DelayEkf<N, M> {
         self.k
     }
 
+    /// The model's dimensions `(N, M)`.
+    pub fn model_dims(&self) -> (D, O) {
+        self.model.dims()
+    }
+
     /// The estimate of `z_k`.
-    pub fn mean(&self) -> &Vector<N> {
+    pub fn mean(&self) -> &VectorOf<D> {
         &self.mean[self.k % self.slots()]
     }
 
     /// Its covariance.
-    pub fn cov(&self) -> &Matrix<N, N> {
+    pub fn cov(&self) -> &MatrixOf<D, D> {
         &self.out_p
     }
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         8 * (self.sigma.len() + self.u.len() + self.w.len())
-            + self.mean.len() * std::mem::size_of::<Vector<N>>()
+            + self.mean.len() * 8 * self.out_p.nrows()
     }
 
     /// Consume `y_k`: measurement update of `X_k`, then prediction to `X_{k+1}`.
-    pub fn step(&mut self, y: &Vector<M>) -> Result<()> {
-        let (l, k, dt) = (self.slots(), self.k, self.grid.dt);
+    pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        let (l, k, dt) = (self.slots(), self.k, self.grid.dt());
         let t = self.grid.time(k);
+        let (nd, no) = self.model.dims();
+        let (n, m) = (nd.value(), no.value());
         let c = k % l;
         let cn = (k + 1) % l; // holds z_{k-d} now, will hold z_{k+1}
         let f = &self.frame;
 
         // Update: S = A Σcc Aᵀ + R/dt, U = Σ[:, c] Aᵀ, X += U S⁻¹ ν, Σ -= U S⁻¹ Uᵀ.
-        let a = f.obs_a;
-        let scc: Matrix<N, N> = self.sigma.fixed_view::<N, N>(c * N, c * N).into_owned();
-        let s = a * scc * a.transpose() + self.r_dt;
+        let a = &f.obs_a;
+        let scc: MatrixOf<D, D> = self
+            .sigma
+            .generic_view((c * n, c * n), (nd, nd))
+            .into_owned();
+        let s = a * scc * a.transpose() + &self.r_dt;
         let s_inv = spd_inverse(s, "innovation covariance").map_err(|_| Error::Diverged {
             step: k,
             time: t,
             quantity: "P",
         })?;
-        let a_dyn = DMatrix::from_column_slice(M, N, a.as_slice());
+        let a_dyn = DMatrix::from_column_slice(m, n, a.as_slice());
         self.u
-            .gemm(1.0, &self.sigma.columns(c * N, N), &a_dyn.transpose(), 0.0);
-        let s_inv_dyn = DMatrix::from_column_slice(M, M, s_inv.as_slice());
+            .gemm(1.0, &self.sigma.columns(c * n, n), &a_dyn.transpose(), 0.0);
+        let s_inv_dyn = DMatrix::from_column_slice(m, m, s_inv.as_slice());
         self.w.gemm(1.0, &self.u, &s_inv_dyn, 0.0);
-        let nu = y - f.obs_a0 - a * self.mean[c];
-        for (slot, m) in self.mean.iter_mut().enumerate() {
-            let w_slot = self.w.fixed_view::<N, M>(slot * N, 0);
-            *m += w_slot * nu;
+        let nu = y - &f.obs_a0 - a * &self.mean[c];
+        for (slot, mean) in self.mean.iter_mut().enumerate() {
+            let w_slot = self.w.generic_view((slot * n, 0), (nd, no));
+            *mean += w_slot * &nu;
         }
         self.sigma.gemm(-1.0, &self.w, &self.u.transpose(), 1.0);
 
         // Predict: z_{k+1} = z_k + f(z_k, z_{k-d}) dt into slot cn.
-        let (z, zd) = (self.mean[c], self.mean[cn]);
+        let (z, zd) = (self.mean[c].clone(), self.mean[cn].clone());
         let a2 = self.model.a2();
-        let f0 = Matrix::<N, N>::identity() + (f.a1 + a2.dot_delayed(&zd)) * dt;
-        let f1 = (f.a1d + a2.dot_current(&z)) * dt;
-        let z_next = z + self.model.drift(f, &z, &zd) * dt;
-        let block = |s: &DMatrix<f64>, i: usize, j: usize| -> Matrix<N, N> {
-            s.fixed_view::<N, N>(i * N, j * N).into_owned()
+        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + (&f.a1 + a2.dot_delayed(&zd)) * dt;
+        let f1 = (&f.a1d + a2.dot_current(&z)) * dt;
+        let z_next = &z + self.model.drift(f, &z, &zd) * dt;
+        let block = |s: &DMatrix<f64>, i: usize, j: usize| -> MatrixOf<D, D> {
+            s.generic_view((i * n, j * n), (nd, nd)).into_owned()
         };
         let corner = {
             let (s00, s0d, sdd) = (
@@ -156,28 +178,28 @@ impl<const N: usize, const M: usize> DelayEkf<N, M> {
                 block(&self.sigma, c, cn),
                 block(&self.sigma, cn, cn),
             );
-            let cross = f0 * s0d * f1.transpose();
-            f0 * s00 * f0.transpose()
-                + cross
+            let cross = &f0 * s0d * f1.transpose();
+            &f0 * s00 * f0.transpose()
+                + &cross
                 + cross.transpose()
-                + f1 * sdd * f1.transpose()
-                + f.q * dt
+                + &f1 * sdd * f1.transpose()
+                + &f.q * dt
         };
         for b in 0..l {
             if b == cn {
                 continue;
             }
-            let new = f0 * block(&self.sigma, c, b) + f1 * block(&self.sigma, cn, b);
+            let new = &f0 * block(&self.sigma, c, b) + &f1 * block(&self.sigma, cn, b);
             self.sigma
-                .fixed_view_mut::<N, N>(cn * N, b * N)
+                .generic_view_mut((cn * n, b * n), (nd, nd))
                 .copy_from(&new);
             self.sigma
-                .fixed_view_mut::<N, N>(b * N, cn * N)
+                .generic_view_mut((b * n, cn * n), (nd, nd))
                 .copy_from(&new.transpose());
         }
-        let corner = (corner + corner.transpose()) * 0.5;
+        let corner = (&corner + corner.transpose()) * 0.5;
         self.sigma
-            .fixed_view_mut::<N, N>(cn * N, cn * N)
+            .generic_view_mut((cn * n, cn * n), (nd, nd))
             .copy_from(&corner);
         if !all_finite(z_next.as_slice()) {
             return Err(Error::Diverged {
@@ -200,11 +222,14 @@ impl<const N: usize, const M: usize> DelayEkf<N, M> {
     }
 }
 
-impl<const N: usize, const M: usize, C: Coefficients<N, M>> DelayModel<N, M, C> {
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> DelayModel<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
     /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of `a2`).
     pub(crate) fn delayed_components(&self, t: f64) -> Vec<usize> {
         let a1d = self.coefficients().a1d(t);
-        (0..N)
+        (0..self.dims().0.value())
             .filter(|&k| {
                 a1d.column(k).iter().any(|v| *v != 0.0)
                     || self.a2().terms().iter().any(|t| t.k == k)

@@ -25,15 +25,26 @@ pub use ekf::DelayEkf;
 pub use pf::ParticleFilter;
 
 use crate::error::{Error, Result};
-use crate::model::Matrix;
+use crate::model::MatrixOf;
+use nalgebra::{DefaultAllocator, Dim, allocator::Allocator};
 
 /// The lower Cholesky factor of a symmetric positive semi-definite `P` (jittered if singular).
-pub(crate) fn psd_factor<const N: usize>(p: &Matrix<N, N>, what: &str) -> Result<Matrix<N, N>> {
-    if let Some(c) = p.cholesky() {
+pub(crate) fn psd_factor<D: Dim>(p: &MatrixOf<D, D>, what: &str) -> Result<MatrixOf<D, D>>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    if let Some(c) = p.clone().cholesky() {
         return Ok(c.l());
     }
-    // Singular: V Λ^{1/2} from the (runtime-size) symmetric eigendecomposition.
-    let eig = nalgebra::DMatrix::from_column_slice(N, N, p.as_slice()).symmetric_eigen();
+    let nd = p.shape_generic().0;
+    let f = singular_factor(nd.value(), p.as_slice(), what)?;
+    Ok(MatrixOf::<D, D>::from_column_slice_generic(nd, nd, &f))
+}
+
+/// `V Λ^{1/2}` from the (runtime-size) symmetric eigendecomposition of a singular `P`.
+fn singular_factor(n: usize, p: &[f64], what: &str) -> Result<Vec<f64>> {
+    let p = nalgebra::DMatrix::from_column_slice(n, n, p);
+    let eig = p.clone().symmetric_eigen();
     if eig
         .eigenvalues
         .iter()
@@ -46,5 +57,5 @@ pub(crate) fn psd_factor<const N: usize>(p: &Matrix<N, N>, what: &str) -> Result
     }
     let sqrt = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
     let f = &eig.eigenvectors * nalgebra::DMatrix::from_diagonal(&sqrt);
-    Ok(Matrix::<N, N>::from_column_slice(f.as_slice()))
+    Ok(f.as_slice().to_vec())
 }

@@ -3,7 +3,8 @@
 use super::psd_factor;
 use crate::error::{Error, Result};
 use crate::filter::{Grid, Prior};
-use crate::model::{Coefficients, Constant, DelayModel, Frame, Matrix, Vector, spd_inverse};
+use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf, spd_inverse};
+use nalgebra::{DefaultAllocator, Dim, U1};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -24,33 +25,43 @@ use rand_distr::StandardNormal;
 /// Cost per step `O(P (N² + |D|))` plus `O(P d |D|)` per resampling (history copies),
 /// memory `O(P d |D|)`, `P` particles, `|D|` delayed components read.
 #[derive(Debug, Clone)]
-pub struct ParticleFilter<const N: usize, const M: usize> {
-    model: DelayModel<N, M, Constant<N, M>>,
-    frame: Frame<N, M>,
+pub struct ParticleFilter<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    model: DelayModel<D, O>,
+    frame: Frame<D, O>,
     grid: Grid,
+    d: usize,
     k: usize,
     delayed: Vec<usize>,
-    z: Vec<Vector<N>>,
+    z: Vec<VectorOf<D>>,
     /// `[particle][slot][component]`, flat.
     hist: Vec<f64>,
     hist_next: Vec<f64>,
-    z_next: Vec<Vector<N>>,
+    z_next: Vec<VectorOf<D>>,
     logw: Vec<f64>,
     rngs: Vec<ChaCha8Rng>,
     resampler: ChaCha8Rng,
-    r_dt_inv: Matrix<M, M>,
-    mean: Vector<N>,
-    cov: Matrix<N, N>,
+    r_dt_inv: MatrixOf<O, O>,
+    mean: VectorOf<D>,
+    cov: MatrixOf<D, D>,
     resamplings: usize,
 }
 
-impl<const N: usize, const M: usize> ParticleFilter<N, M> {
+impl<D: Dim, O: Dim> ParticleFilter<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+    VectorOf<D>: Send + Sync,
+    MatrixOf<D, D>: Sync,
+    DelayModel<D, O>: Sync,
+    Frame<D, O>: Sync,
+{
     /// `particles` particles drawn from the prior (see the module docs), seeded with `seed`.
     pub fn new(
-        model: DelayModel<N, M>,
-        prior: &Prior<N>,
-        t0: f64,
-        dt: f64,
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
         particles: usize,
         seed: u64,
     ) -> Result<Self> {
@@ -60,10 +71,13 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
                 message: format!("need at least 2, got {particles}"),
             });
         }
-        let grid = Grid::new(t0, dt, model.delay())?;
+        let (t0, dt) = (grid.t0(), grid.dt());
+        let (nd, _) = model.dims();
+        let prior = prior.to_dim(nd)?;
+        let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let delayed = model.delayed_components(t0);
-        let l = grid.d + 1;
+        let l = d + 1;
         let width = l * delayed.len();
         let base = ChaCha8Rng::seed_from_u64(seed);
         let rngs: Vec<ChaCha8Rng> = (0..particles)
@@ -75,15 +89,15 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
             .collect();
         let mut resampler = base;
         resampler.set_stream(0);
-        let chol = psd_factor(&prior.p0, "filter.p0")?;
-        let offset = prior.m_hist - prior.m0;
+        let chol = psd_factor(prior.p0(), "filter.p0")?;
+        let offset = prior.m_hist() - prior.m0();
         let mut z = Vec::with_capacity(particles);
         let mut hist = vec![0.0; particles * width];
         let mut init = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
         for i in 0..particles {
-            let xi = Vector::<N>::from_fn(|_, _| init.sample(StandardNormal));
-            let z0 = prior.m0 + chol * xi;
-            let h0 = z0 + offset;
+            let xi = VectorOf::<D>::from_fn_generic(nd, U1, |_, _| init.sample(StandardNormal));
+            let z0 = prior.m0() + &chol * xi;
+            let h0 = &z0 + &offset;
             let row = &mut hist[i * width..(i + 1) * width];
             for slot in 0..l {
                 for (c, &comp) in delayed.iter().enumerate() {
@@ -94,11 +108,12 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
             z.push(z0);
         }
         let b = model.coefficients().obs_b(t0);
-        let r_dt_inv = spd_inverse(b * b.transpose() / dt, "R/dt")?;
+        let r_dt_inv = spd_inverse(&b * b.transpose() / dt, "R/dt")?;
         let mut pf = Self {
             model,
             frame,
             grid,
+            d,
             k: 0,
             delayed,
             z_next: z.clone(),
@@ -109,8 +124,8 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
             rngs,
             resampler,
             r_dt_inv,
-            mean: Vector::zeros(),
-            cov: Matrix::zeros(),
+            mean: VectorOf::<D>::zeros_generic(nd, U1),
+            cov: MatrixOf::<D, D>::zeros_generic(nd, nd),
             resamplings: 0,
         };
         pf.moments();
@@ -118,12 +133,12 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
     }
 
     /// The weighted mean of the particles (estimate of `z_k`).
-    pub fn mean(&self) -> &Vector<N> {
+    pub fn mean(&self) -> &VectorOf<D> {
         &self.mean
     }
 
     /// The weighted covariance of the particles.
-    pub fn cov(&self) -> &Matrix<N, N> {
+    pub fn cov(&self) -> &MatrixOf<D, D> {
         &self.cov
     }
 
@@ -137,6 +152,11 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
         self.k
     }
 
+    /// The model's dimensions `(N, M)`.
+    pub fn model_dims(&self) -> (D, O) {
+        self.model.dims()
+    }
+
     /// How many times the filter resampled so far.
     pub fn resamplings(&self) -> usize {
         self.resamplings
@@ -145,7 +165,7 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         8 * (self.hist.len() + self.hist_next.len() + self.logw.len())
-            + (self.z.len() + self.z_next.len()) * std::mem::size_of::<Vector<N>>()
+            + (self.z.len() + self.z_next.len()) * 8 * self.mean.len()
             + self.rngs.len() * std::mem::size_of::<ChaCha8Rng>()
     }
 
@@ -158,30 +178,33 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
 
     fn moments(&mut self) {
         let w = self.weights();
+        let nd = self.mean.shape_generic().0;
         let mean = self
             .z
             .iter()
             .zip(&w)
-            .fold(Vector::<N>::zeros(), |acc, (z, w)| acc + z * *w);
-        let cov = self
-            .z
-            .iter()
-            .zip(&w)
-            .fold(Matrix::<N, N>::zeros(), |acc, (z, w)| {
-                let e = z - mean;
-                acc + e * e.transpose() * *w
+            .fold(VectorOf::<D>::zeros_generic(nd, U1), |acc, (z, w)| {
+                acc + z * *w
             });
+        let cov =
+            self.z
+                .iter()
+                .zip(&w)
+                .fold(MatrixOf::<D, D>::zeros_generic(nd, nd), |acc, (z, w)| {
+                    let e = z - &mean;
+                    acc + &e * e.transpose() * *w
+                });
         self.mean = mean;
         self.cov = cov;
     }
 
     /// Consume `y_k`: weight, resample if needed, propagate to `k+1`.
-    pub fn step(&mut self, y: &Vector<M>) -> Result<()> {
-        let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt);
+    pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
         let f = &self.frame;
         for (lw, z) in self.logw.iter_mut().zip(&self.z) {
-            let nu = y - f.obs_a0 - f.obs_a * z;
-            *lw -= 0.5 * (nu.transpose() * self.r_dt_inv * nu)[(0, 0)];
+            let nu = y - &f.obs_a0 - &f.obs_a * z;
+            *lw -= 0.5 * (nu.transpose() * &self.r_dt_inv * &nu)[(0, 0)];
         }
         let w = self.weights();
         if w.iter().any(|v| !v.is_finite()) {
@@ -193,7 +216,7 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
         }
         let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
         let p = self.z.len();
-        let width = (self.grid.d + 1) * self.delayed.len();
+        let width = (self.d + 1) * self.delayed.len();
         if ess < 0.5 * p as f64 {
             // Systematic resampling: one uniform, P evenly spaced pointers.
             let u0: f64 = self.resampler.random::<f64>() / p as f64;
@@ -205,7 +228,7 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
                     cum += w[j];
                     j += 1;
                 }
-                self.z_next[i] = self.z[j];
+                self.z_next[i].copy_from(&self.z[j]);
                 self.hist_next[i * width..(i + 1) * width]
                     .copy_from_slice(&self.hist[j * width..(j + 1) * width]);
             }
@@ -216,20 +239,23 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
         }
 
         // Propagate every particle: z += f(z, z_{k-d}) dt + G ΔW, then store z_{k+1} in its ring.
-        let l = self.grid.d + 1;
+        let l = self.d + 1;
         // The slot of z_{k-d}, overwritten by z_{k+1} once it has been read.
         let (slot_delayed, slot_next) = ((k + 1) % l, (k + 1) % l);
         let model = &self.model;
         let g = model.coefficients().g(t);
         let delayed = &self.delayed;
         let sqrt_dt = dt.sqrt();
-        let propagate = |z: &mut Vector<N>, hist: &mut [f64], rng: &mut ChaCha8Rng| {
-            let mut zd = Vector::<N>::zeros();
+        let nd = self.mean.shape_generic().0;
+        let propagate = |z: &mut VectorOf<D>, hist: &mut [f64], rng: &mut ChaCha8Rng| {
+            let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
             for (c, &comp) in delayed.iter().enumerate() {
                 zd[comp] = hist[slot_delayed * delayed.len() + c];
             }
-            let noise = Vector::<N>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal) * sqrt_dt);
-            *z += model.drift(f, z, &zd) * dt + g * noise;
+            let noise = VectorOf::<D>::from_fn_generic(nd, U1, |_, _| {
+                rng.sample::<f64, _>(StandardNormal) * sqrt_dt
+            });
+            *z += model.drift(f, z, &zd) * dt + &g * noise;
             for (c, &comp) in delayed.iter().enumerate() {
                 hist[slot_next * delayed.len() + c] = z[comp];
             }
@@ -256,14 +282,14 @@ impl<const N: usize, const M: usize> ParticleFilter<N, M> {
 
 /// Apply `f` to every particle with its history slice (`width` values) and its generator.
 #[cfg(feature = "parallel")]
-fn propagate_all<const N: usize, F>(
-    z: &mut [Vector<N>],
+fn propagate_all<V: Send, F>(
+    z: &mut [V],
     hist: &mut [f64],
     width: usize,
     rngs: &mut [ChaCha8Rng],
     f: F,
 ) where
-    F: Fn(&mut Vector<N>, &mut [f64], &mut ChaCha8Rng) + Sync + Send,
+    F: Fn(&mut V, &mut [f64], &mut ChaCha8Rng) + Sync + Send,
 {
     use rayon::prelude::*;
     if width == 0 {
@@ -280,14 +306,9 @@ fn propagate_all<const N: usize, F>(
 
 /// Apply `f` to every particle with its history slice (`width` values) and its generator.
 #[cfg(not(feature = "parallel"))]
-fn propagate_all<const N: usize, F>(
-    z: &mut [Vector<N>],
-    hist: &mut [f64],
-    width: usize,
-    rngs: &mut [ChaCha8Rng],
-    f: F,
-) where
-    F: Fn(&mut Vector<N>, &mut [f64], &mut ChaCha8Rng),
+fn propagate_all<V, F>(z: &mut [V], hist: &mut [f64], width: usize, rngs: &mut [ChaCha8Rng], f: F)
+where
+    F: Fn(&mut V, &mut [f64], &mut ChaCha8Rng),
 {
     if width == 0 {
         z.iter_mut()

@@ -2,7 +2,12 @@
 #![allow(dead_code)]
 
 use tdfilter::extend::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
-use tdfilter::{DelayModel, Matrix, Prior, Truth, Vector};
+use tdfilter::{Const, DelayModel, Grid, Matrix, Prior, Truth, Vector};
+
+/// The grid `t_k = k dt`.
+pub fn grid(dt: f64) -> Grid {
+    Grid::new(0.0, dt).expect("a valid grid")
+}
 
 /// The paper's example (24)-(26) as a linear delay system with unknown θ.
 pub fn paper_system(delay: f64) -> LinearDelaySystem {
@@ -13,31 +18,26 @@ pub fn paper_extended(delay: f64) -> ExtendedModel {
     extend(&paper_system(delay)).expect("the paper's example is valid")
 }
 
-pub fn paper_model(delay: f64) -> DelayModel<3, 1> {
+pub fn paper_model(delay: f64) -> DelayModel<Const<3>, Const<1>> {
     paper_extended(delay)
         .to_model::<3, 1>(0.0)
         .expect("fixed-size model")
 }
 
 /// The paper's prior: m10 = 0.1, m2(s) = 0.1, m30 = 0, P0 = R(s) = [[100,10,0],[10,100,0],[0,0,100]].
-pub fn paper_prior() -> Prior<3> {
+pub fn paper_prior() -> Prior<Const<3>> {
     let p0 = Matrix::<3, 3>::new(100.0, 10.0, 0.0, 10.0, 100.0, 0.0, 0.0, 0.0, 100.0);
-    Prior::new(
-        Vector::<3>::new(0.1, 0.1, 0.0),
-        Vector::<3>::new(0.1, 0.1, 0.0),
-        p0,
-        p0,
-    )
-    .expect("valid prior")
+    Prior::gaussian(Vector::<3>::new(0.1, 0.1, 0.0), p0).expect("valid prior")
 }
 
 /// The paper's simulation (Section 5, `examples/paper-fig1.toml`): x(s) = (1000, 1000) on
 /// [t0-h, t0], θ = 0.1 held constant, over the extended state z = (x, θ).
-pub fn paper_truth(ext: &ExtendedModel) -> Truth<3> {
+pub fn paper_truth(ext: &ExtendedModel) -> Truth<Const<3>> {
     let rows = ext.noise_rows(ParameterModel::Constant);
-    Truth {
-        z0: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        z_hist: Vector::<3>::new(1000.0, 1000.0, 0.1),
-        noise_rows: Vector::<3>::from_column_slice(rows.as_slice()),
-    }
+    Truth::new(
+        Vector::<3>::new(1000.0, 1000.0, 0.1),
+        Vector::<3>::new(1000.0, 1000.0, 0.1),
+        Vector::<3>::from_column_slice(rows.as_slice()),
+    )
+    .expect("a valid truth")
 }
