@@ -760,14 +760,14 @@ where
     /// On error the filter is left at step `k`.
     ///
     /// Kept out of line on purpose: compiled once per `(N, M)` as a function of its own,
-    /// its speed no longer depends on the caller it would be inlined into (45–63 ns for
-    /// the same code before; docs/benchmarks.md).
+    /// its speed does not depend on the caller it would be inlined into (45–63 ns for the
+    /// same code before; docs/benchmarks.md).
     #[inline(never)]
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<&FilterState<D>> {
-        self.step_slice(y.as_slice())
+        self.advance(y.as_slice())
     }
 
-    /// [`Filter::step`] with the sample as a slice; its length must be `M`.
+    /// [`Filter::step`] with the sample as a slice; an error unless its length is `M`.
     #[inline(never)]
     pub fn step_slice(&mut self, y: &[f64]) -> Result<&FilterState<D>> {
         let expected = self.stepper.model.dims().1.value();
@@ -778,6 +778,11 @@ where
                 found: y.len(),
             });
         }
+        self.advance(y)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, y: &[f64]) -> Result<&FilterState<D>> {
         let next = self.stepper.step_slice(&self.state, &self.history, y)?;
         self.history.push(&next.m, &next.p);
         self.state = next;

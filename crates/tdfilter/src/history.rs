@@ -104,7 +104,8 @@ where
 {
     #[inline]
     fn copy_into(&mut self, source: &Self) {
-        self.copy_from(source);
+        // One contiguous copy (a fixed-size move for `Const`, a memcpy for `Dyn`).
+        self.as_mut_slice().copy_from_slice(source.as_slice());
     }
 }
 

@@ -41,3 +41,48 @@ pub fn paper_truth(ext: &ExtendedModel) -> Truth<Const<3>> {
     )
     .expect("a valid truth")
 }
+
+/// A chain of `n` states with two unknown delayed couplings (`N = n + 2`) and three
+/// sensors, the shape of `tests/data/fifteen-states.toml` (`n = 13`: `N = 15`, `M = 3`).
+pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
+    use tdfilter::extend::Entry::{Known as K, Unknown as U};
+    let a = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    K(if i == j {
+                        -1.0
+                    } else if j == i + 1 {
+                        0.5
+                    } else {
+                        0.0
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut a_delay: Vec<Vec<_>> = (0..n).map(|_| (0..n).map(|_| K(0.0)).collect()).collect();
+    a_delay[0][n - 1] = U("alpha".into());
+    a_delay[n / 2][0] = U("beta".into());
+    let unit = |r: usize, c: usize| {
+        (0..r)
+            .map(|i| (0..c).map(|j| f64::from(u8::from(i == j))).collect())
+            .collect()
+    };
+    let sensors = [0, n / 2, n - 1];
+    let sys = LinearDelaySystem {
+        delay,
+        a0: (0..n).map(|_| K(0.0)).collect(),
+        a,
+        a_delay,
+        b: unit(n, n),
+        obs_a0: vec![0.0; 3],
+        obs_a: sensors
+            .iter()
+            .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect())
+            .collect(),
+        obs_b: unit(3, 3),
+        intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
+    };
+    extend(&sys).expect("the chain is valid")
+}
