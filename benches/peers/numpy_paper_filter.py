@@ -13,7 +13,9 @@ import time
 import numpy as np
 
 
-def paper_filter(ys, dt=0.001, d=5000):
+def paper_filter(ys, dt=0.001, d=5000, trace=None):
+    """The paper's filter on samples `ys`; returns (ns per step, final m). With a list
+    `trace`, appends (m_k, diag P_k) for k = 0 .. len(ys) (the rows `tdfilter` writes)."""
     # extended paper example: z = [x1, x2, theta]; a1[0][1] = 1; a2 term (i=1, j=2, k=1)
     a1 = np.zeros((3, 3)); a1[0, 1] = 1.0
     q = np.diag([0.0, 1.0, 1.0])
@@ -29,6 +31,8 @@ def paper_filter(ys, dt=0.001, d=5000):
     def a2_contract(x):
         out = np.zeros(3); out[1] = x[2, 1]; return out
     start = time.perf_counter()
+    if trace is not None:
+        trace.append((m.copy(), np.diag(p).copy()))
     for k, y in enumerate(ys):
         md = m_hist[-1 - d]
         l = p @ A.T; w = l @ r_inv
@@ -45,6 +49,8 @@ def paper_filter(ys, dt=0.001, d=5000):
             u = l @ r_inv @ (pd @ A.T).T
             ptd = ptd + (j @ ptd + ptd @ jdd.T + q - 0.5 * (u + u.T)) * dt
         m, p = m_next, p_next
+        if trace is not None:
+            trace.append((m.copy(), np.diag(p).copy()))
         m_hist.append(m); p_hist.append(p)
         if len(m_hist) > 2 * d + 1: m_hist.pop(0)
         if len(p_hist) > d + 1: p_hist.pop(0)

@@ -223,17 +223,7 @@ fn check_square<D: Dim>(what: &str, m: &MatrixOf<D, D>, n: usize) -> Result<()>
 where
     DefaultAllocator: Allocator<D, D>,
 {
-    if m.nrows() == n && m.ncols() == n {
-        Ok(())
-    } else {
-        Err(Error::Shape {
-            what: what.into(),
-            expected_rows: n,
-            expected_cols: n,
-            found_rows: m.nrows(),
-            found_cols: m.ncols(),
-        })
-    }
+    crate::validate::shape(what, m, n, n)
 }
 
 /// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.

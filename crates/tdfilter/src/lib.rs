@@ -17,6 +17,7 @@ pub mod error;
 pub mod estimator;
 pub mod extend;
 pub mod filter;
+#[doc(hidden)]
 pub mod history;
 pub mod model;
 mod names;

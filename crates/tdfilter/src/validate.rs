@@ -1,7 +1,7 @@
 //! Checks shared by every constructor at the boundary (finite numbers, shapes, covariances).
 
 use crate::error::{Error, Result};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
 
 /// Every entry of a column-major matrix with `rows` rows must be finite.
 pub(crate) fn finite(what: &str, values: &[f64], rows: usize) -> Result<()> {
@@ -22,8 +22,13 @@ pub(crate) fn finite(what: &str, values: &[f64], rows: usize) -> Result<()> {
     }
 }
 
-/// The matrix must have the given shape.
-pub(crate) fn shape(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+/// The matrix (any storage, fixed or runtime size) must have the given shape.
+pub(crate) fn shape<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    what: &str,
+    m: &Matrix<f64, R, C, S>,
+    rows: usize,
+    cols: usize,
+) -> Result<()> {
     if m.nrows() == rows && m.ncols() == cols {
         Ok(())
     } else {

@@ -14,6 +14,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
+#[path = "../common/mod.rs"]
 mod common;
 
 /// The probe is x86-64 only (AVX2 + FMA).
