@@ -5,7 +5,8 @@
 //! `SIZE=15` times the 15-state chain on `Dyn` and on `Const<15>`.
 //!
 //! Run: `cargo run --release -p tdfilter --example step_loop [paper|gaussian-closure|paper-held-ptd] [reps]`
-//! and `valgrind --tool=callgrind target/release/examples/step_loop paper 10` for the
+//! and, built with `--profile profiling` (line tables),
+//! `valgrind --tool=callgrind target/profiling/examples/step_loop paper 10` for the
 //! instruction count.
 
 use std::hint::black_box;
