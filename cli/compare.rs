@@ -9,10 +9,11 @@
 
 use crate::args::CompareArgs;
 use crate::csv::{write_header, write_row};
-use crate::output::Output;
+use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::time::Instant;
 use tdfilter::diagnostics::{Worst, covariance_diagnostics};
 use tdfilter::run::{Recorded, Row, Sink, Thinning, run as run_rows};
@@ -305,6 +306,15 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Run the command.
 pub fn run(args: &CompareArgs) -> Result<()> {
+    // Every output checked before any work; none may be the scenario or each other.
+    let plan =
+        |p: &Option<std::path::PathBuf>| p.as_deref().map(|p| Target::plan(Some(p))).transpose();
+    let (csv, plot) = (plan(&args.output)?, plan(&args.plot)?);
+    let outputs: Vec<(&str, &Target)> = [("-o", csv.as_ref()), ("--plot", plot.as_ref())]
+        .into_iter()
+        .filter_map(|(w, t)| t.map(|t| (w, t)))
+        .collect();
+    check_distinct(&[("scenario", &args.scenario)], &outputs)?;
     let v = crate::load_scenario(&args.scenario)?;
     let file = args.scenario.display().to_string();
     if v.truth.is_none() {
@@ -381,14 +391,18 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .map(|&i| v.run.t0 + points[i] as f64 * v.run.dt)
         .collect();
 
-    print!(
-        "{}",
-        report(
-            &file, &v, args, seed, &names, &summaries, &times, &at, total
+    let mut stdout = std::io::stdout().lock();
+    stdout
+        .write_all(
+            report(
+                &file, &v, args, seed, &names, &summaries, &times, &at, total,
+            )
+            .as_bytes(),
         )
-    );
-    if let Some(path) = &args.output {
-        let mut out = Output::create(Some(path))?;
+        .and_then(|()| stdout.flush())
+        .context("standard output: cannot write")?;
+    if let Some(csv) = &csv {
+        let mut out = Output::open(csv)?;
         let mut header: Vec<String> = ["filter", "component"]
             .iter()
             .map(|s| s.to_string())
@@ -432,7 +446,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         }
         out.finish()?;
     }
-    if let Some(path) = &args.plot {
+    if let Some(plot) = &plot {
         let first_param = v.model.n.min(n - 1);
         let curves: Vec<(String, Vec<f64>)> = summaries
             .iter()
@@ -449,7 +463,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             .collect();
         let what = &names[first_param];
         crate::plot::draw_curves(
-            path,
+            plot,
             &format!("RMSE of {what} over {} runs ({file})", args.runs),
             &format!("RMSE({what})"),
             &t,

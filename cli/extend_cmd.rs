@@ -1,9 +1,10 @@
 //! `tdfilter extend`: print what the Theorem 2 construction built.
 
 use crate::args::ExtendArgs;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use nalgebra::DMatrix;
 use serde_json::json;
+use std::io::Write;
 use tdfilter::ExtendedModel;
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -31,10 +32,12 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
 /// Run the command.
 pub fn run(args: &ExtendArgs) -> Result<()> {
     let v = crate::load_scenario(&args.scenario)?;
+    let mut out = std::io::stdout().lock();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&v.model))?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&to_json(&v.model))?)
     } else {
-        print!("{}", v.model);
+        write!(out, "{}", v.model)
     }
-    Ok(())
+    .and_then(|()| out.flush())
+    .context("standard output: cannot write")
 }

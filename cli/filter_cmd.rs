@@ -2,7 +2,7 @@
 
 use crate::args::FilterArgs;
 use crate::csv::{Reader, write_header};
-use crate::output::Output;
+use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, anyhow, bail};
 use tdfilter::model::delay_steps;
@@ -16,6 +16,14 @@ const SPACING_TOLERANCE: f64 = 1e-9;
 /// The observation file is read twice, streaming: once to check the `t` column (and
 /// find `dt`), once to filter; memory stays O(d N²) whatever its length.
 pub fn run(args: &FilterArgs) -> Result<()> {
+    let csv = Target::plan(args.output.as_deref())?;
+    check_distinct(
+        &[
+            ("scenario", &args.scenario),
+            ("observation file", &args.observations),
+        ],
+        &[("-o", &csv)],
+    )?;
     let v = crate::load_scenario(&args.scenario)?;
     let obs = &args.observations;
     let ys: Vec<String> = (1..=v.model.obs_dim()).map(|i| format!("y{i}")).collect();
@@ -82,11 +90,8 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];
-    let mut out = Output::create(args.output.as_deref())?;
-    let target = args
-        .output
-        .as_ref()
-        .map_or("standard output".into(), |p| p.display().to_string());
+    let mut out = Output::open(&csv)?;
+    let target = csv.name();
     let mut header = vec!["t".to_string()];
     header.extend(estimate_header(&v.model.state_names()));
     write_header(out.writer(), &header).with_context(|| format!("{target}: cannot write"))?;

@@ -6,10 +6,9 @@
 
 use crate::args::PlotArgs;
 use crate::csv::read_table;
-use crate::output::Output;
+use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
-use std::path::Path;
 use tdfilter::run::Thinning;
 use tdfilter::scenario::RunConfig;
 
@@ -73,6 +72,8 @@ impl Collector {
 
 /// `tdfilter plot`.
 pub fn run(args: &PlotArgs) -> Result<()> {
+    let target = Target::plan(Some(&args.output))?;
+    check_distinct(&[("run", &args.run)], &[("-o", &target)])?;
     let table = read_table(&args.run)?;
     let file = args.run.display();
     let names: Vec<String> = table
@@ -120,7 +121,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             data.var.push(pick(row, &v_cols));
         }
     }
-    draw(&data, &args.output)
+    draw(&data, &target)
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -237,7 +238,7 @@ where
 }
 
 /// Draw `data` to `path` (written atomically).
-pub fn draw(data: &PlotData, path: &Path) -> Result<()> {
+pub fn draw(data: &PlotData, target: &Target) -> Result<()> {
     let n = data.n;
     let params = data.names.len() - n;
     let mut panels = Vec::new();
@@ -307,16 +308,21 @@ pub fn draw(data: &PlotData, path: &Path) -> Result<()> {
         root.present()
             .map_err(|e| anyhow!("drawing the figure: {e:?}"))?;
     }
-    let mut out = Output::create(Some(path))?;
+    write_svg(&svg, target)
+}
+
+/// Write a finished figure to its (planned) target.
+fn write_svg(svg: &str, target: &Target) -> Result<()> {
+    let mut out = Output::open(target)?;
     out.writer()
         .write_all(svg.as_bytes())
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+        .with_context(|| format!("{}: cannot write", target.name()))?;
     out.finish()
 }
 
 /// Curves on one log-scale panel (RMSE(t) of several estimators), written atomically.
 pub fn draw_curves(
-    path: &Path,
+    target: &Target,
     title: &str,
     y_label: &str,
     t: &[f64],
@@ -391,9 +397,5 @@ pub fn draw_curves(
             .map_err(|e| err(format!("{e:?}")))?;
         root.present().map_err(|e| err(format!("{e:?}")))?;
     }
-    let mut out = Output::create(Some(path))?;
-    out.writer()
-        .write_all(svg.as_bytes())
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    out.finish()
+    write_svg(&svg, target)
 }

@@ -2,7 +2,7 @@
 
 use crate::args::SimulateArgs;
 use crate::csv::write_header;
-use crate::output::Output;
+use crate::output::{Output, Target, check_distinct};
 use crate::plot::{Collector, draw};
 use crate::rows::{DIAGNOSTICS, EstimateRows, estimate_header};
 use anyhow::{Context, Result, anyhow};
@@ -21,6 +21,17 @@ pub fn header(v: &Validated) -> Vec<String> {
 
 /// Run the command.
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    // Every output checked before any work; none may be the scenario or each other.
+    let (csv, plot) = (
+        Target::plan(args.output.as_deref())?,
+        args.plot
+            .as_deref()
+            .map(|p| Target::plan(Some(p)))
+            .transpose()?,
+    );
+    let mut outputs = vec![("-o", &csv)];
+    outputs.extend(plot.iter().map(|p| ("--plot", p)));
+    check_distinct(&[("scenario", &args.scenario)], &outputs)?;
     let v = crate::load_scenario(&args.scenario)?;
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
@@ -28,11 +39,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
 
-    let mut out = Output::create(args.output.as_deref())?;
-    let target = args
-        .output
-        .as_ref()
-        .map_or("standard output".into(), |p| p.display().to_string());
+    let mut out = Output::open(&csv)?;
+    let target = csv.name();
     let mut names = header(&v);
     if args.diagnostics {
         names.extend(DIAGNOSTICS.map(String::from));
@@ -57,8 +65,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }),
     };
     out.finish()?;
-    if let (Some(c), Some(path)) = (collector, args.plot.as_ref()) {
-        draw(&c.finish(), path)?;
+    if let (Some(c), Some(plot)) = (collector, plot.as_ref()) {
+        draw(&c.finish(), plot)?;
     }
     failure.map_or(Ok(()), Err)
 }

@@ -1,0 +1,283 @@
+//! The command-line tool around files and processes, as Unix tools behave: `-o -`, FIFOs,
+//! devices and symlinks as outputs, outputs equal to inputs, outputs checked before the run,
+//! temporary files removed on failure and on SIGINT, a closed pipe.
+#![cfg(unix)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tdfilter"))
+}
+
+fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name)
+}
+
+fn scenario() -> String {
+    example("consistent-h1.toml").to_str().unwrap().to_owned()
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    bin().args(args).stdin(Stdio::null()).output().unwrap()
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Names in `dir` (temporary files start with a dot).
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn mkfifo(path: &Path) {
+    let ok = Command::new("mkfifo").arg(path).status().unwrap().success();
+    assert!(ok, "mkfifo");
+}
+
+#[test]
+fn dash_is_standard_output() {
+    let a = run(&["simulate", &scenario(), "-o", "-"]);
+    let b = run(&["simulate", &scenario()]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert!(a.stdout.starts_with(b"t,x1,"));
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn a_fifo_is_written_in_place_not_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("rows");
+    mkfifo(&fifo);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            std::fs::File::open(fifo)
+                .unwrap()
+                .read_to_string(&mut s)
+                .unwrap();
+            s
+        })
+    };
+    let o = run(&["simulate", &scenario(), "-o", fifo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = reader.join().unwrap();
+    assert!(text.starts_with("t,x1,") && text.lines().count() > 100);
+    use std::os::unix::fs::FileTypeExt;
+    let kind = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(kind.is_fifo(), "the FIFO is still a FIFO");
+    assert_eq!(entries(dir.path()), vec!["rows"], "no temporary file left");
+}
+
+#[test]
+fn a_character_device_is_written_in_place() {
+    // /dev/null must stay the device (as root, a rename over it would replace it).
+    let o = run(&["simulate", &scenario(), "-o", "/dev/null"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    use std::os::unix::fs::FileTypeExt;
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn a_symlink_is_followed_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("data.csv");
+    std::fs::write(&target, "old").unwrap();
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink("data.csv", &link).unwrap();
+    let o = run(&["simulate", &scenario(), "-o", link.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    let written = std::fs::read_to_string(&target).unwrap();
+    assert!(
+        written.starts_with("t,x1,"),
+        "the link's target was replaced"
+    );
+    assert_eq!(entries(dir.path()), vec!["data.csv", "link.csv"]);
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    let o = run(&["simulate", &scenario(), "-o", obs.to_str().unwrap()]);
+    assert!(o.status.success());
+    let before = std::fs::read(&obs).unwrap();
+    // the same file, and the same file through another name (a hard link)
+    let hard = dir.path().join("hard.csv");
+    std::fs::hard_link(&obs, &hard).unwrap();
+    for out in [&obs, &hard] {
+        let o = run(&[
+            "filter",
+            &scenario(),
+            "--observations",
+            obs.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        assert!(
+            stderr(&o).contains("refusing to overwrite an input"),
+            "{}",
+            stderr(&o)
+        );
+        assert_eq!(
+            std::fs::read(&obs).unwrap(),
+            before,
+            "the input is untouched"
+        );
+    }
+    // -o equal to --plot
+    let fig = dir.path().join("same");
+    let o = run(&[
+        "simulate",
+        &scenario(),
+        "-o",
+        fig.to_str().unwrap(),
+        "--plot",
+        fig.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("are the same file"), "{}", stderr(&o));
+    assert!(!fig.exists());
+    // -o onto the scenario itself
+    let copy = dir.path().join("s.toml");
+    std::fs::copy(example("consistent-h1.toml"), &copy).unwrap();
+    let o = run(&[
+        "simulate",
+        copy.to_str().unwrap(),
+        "-o",
+        copy.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert_eq!(
+        std::fs::read(&copy).unwrap(),
+        std::fs::read(example("consistent-h1.toml")).unwrap()
+    );
+}
+
+#[test]
+fn every_output_location_is_checked_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("a.csv");
+    // a plot into a directory that does not exist: nothing is written, not even a.csv
+    let o = run(&[
+        "simulate",
+        &scenario(),
+        "-o",
+        csv.to_str().unwrap(),
+        "--plot",
+        dir.path().join("nodir/f.svg").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+    assert!(!csv.exists());
+    // -o DIR
+    let o = run(&["simulate", &scenario(), "-o", dir.path().to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("is a directory"), "{}", stderr(&o));
+    assert!(
+        entries(dir.path()).is_empty(),
+        "no temporary file left: {:?}",
+        entries(dir.path())
+    );
+}
+
+#[test]
+fn sigint_mid_run_removes_the_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("big.csv");
+    // a run of a few seconds (a particle filter of 5,000 particles over 4,000 steps)
+    let mut child = bin()
+        .args([
+            "simulate",
+            &scenario(),
+            "--estimator",
+            "pf",
+            "--particles",
+            "5000",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until the temporary file exists, then interrupt
+    let start = Instant::now();
+    while entries(dir.path()).is_empty() && start.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!entries(dir.path()).is_empty(), "the run started writing");
+    std::thread::sleep(Duration::from_millis(200));
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "128 + SIGINT");
+    assert!(
+        entries(dir.path()).is_empty(),
+        "left behind: {:?}",
+        entries(dir.path())
+    );
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    for args in [
+        vec!["extend", "SCENARIO"],
+        vec!["simulate", "SCENARIO"],
+        vec!["compare", "SCENARIO", "--runs", "2", "--filters", "paper"],
+    ] {
+        let args: Vec<String> = args
+            .iter()
+            .map(|a| {
+                if *a == "SCENARIO" {
+                    scenario()
+                } else {
+                    a.to_string()
+                }
+            })
+            .collect();
+        let mut child = bin()
+            .args(&args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // read one byte, then close the pipe (as `| head -c 1` does)
+        let mut stdout = child.stdout.take().unwrap();
+        let mut one = [0u8; 1];
+        stdout.read_exact(&mut one).unwrap();
+        drop(stdout);
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
+    }
+}
