@@ -51,8 +51,15 @@ impl Reader<std::io::BufReader<std::fs::File>> {
     pub fn open(path: &Path) -> Result<Self> {
         let file = std::fs::File::open(path)
             .with_context(|| format!("{}: cannot open", path.display()))?;
-        let mut lines = std::io::BufReader::new(file).lines();
-        let p = path.display().to_string();
+        Self::from_reader(std::io::BufReader::new(file), &path.display().to_string())
+    }
+}
+
+impl<R: BufRead> Reader<R> {
+    /// Read the header from `reader`; `name` names it in errors.
+    pub fn from_reader(reader: R, name: &str) -> Result<Self> {
+        let mut lines = reader.lines();
+        let p = name.to_owned();
         let header = match lines.next() {
             Some(h) => h.with_context(|| format!("{p}: cannot read"))?,
             None => bail!("{p}: empty file, expected a header line"),
@@ -65,9 +72,7 @@ impl Reader<std::io::BufReader<std::fs::File>> {
             header,
         })
     }
-}
 
-impl<R: BufRead> Reader<R> {
     /// The indices of `names` in the header; an error naming the first missing column.
     pub fn columns(&self, names: &[String]) -> Result<Vec<usize>> {
         names

@@ -467,7 +467,9 @@ fn divergence_writes_rows_so_far_and_fails() {
     assert!(!o.status.success());
     assert!(!err.contains("panicked"));
     assert!(
-        err.contains("diverged at step") && err.contains("(t = ") && err.contains("is not finite"),
+        err.contains("diverged at step")
+            && err.contains("(t = ")
+            && (err.contains("is not finite") || err.contains("negative variance")),
         "{err}"
     );
     let text = std::fs::read_to_string(&out).expect("rows computed so far are written");
@@ -701,5 +703,51 @@ fn fifteen_states_run_through_every_command() {
         &root().join("tests/data/fifteen-states.toml"),
         15,
         "gaussian-closure,ekf",
+    );
+}
+
+#[test]
+fn a_prior_the_first_euler_step_cannot_take_is_refused_with_the_dt_that_would_do() {
+    // dt · λmax(P0 S) = 0.001 · 1e4 = 10 > 1: P would lose positive semi-definiteness at once.
+    bad_scenario(
+        "p0                = [[100.0,",
+        "p0                = [[10000.0,",
+        &["filter.p0", "λmax(P0 S) = 10 > 1", "run.dt <= 0.0001"],
+    );
+}
+
+#[test]
+fn times_below_the_resolution_of_t0_are_refused() {
+    bad_scenario(
+        "t0      = 0.0",
+        "t0      = 1e15",
+        &["run.dt", "below the resolution"],
+    );
+}
+
+#[test]
+fn a_numerically_singular_observation_noise_is_refused_at_load_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/one-state-two-sensors.toml"))
+        .unwrap()
+        .replace(
+            "b  = [[1.0, 0.0], [0.0, 2.0]]",
+            "b  = [[1.0, 0.0], [1.0, 1e-7]]",
+        );
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    assert_rejected(
+        &["simulate", path.to_str().unwrap()],
+        &dir.path().join("out.csv"),
+        &["observation.b", "condition number", "above 1e12"],
+    );
+}
+
+#[test]
+fn numbers_in_messages_are_in_exponent_form() {
+    bad_scenario(
+        "dt      = 0.001",
+        "dt      = -1e300",
+        &["dt must be positive, found -1e300"],
     );
 }

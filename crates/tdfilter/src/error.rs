@@ -35,7 +35,7 @@ pub enum Error {
         found: usize,
     },
     /// An input number is NaN or infinite.
-    #[error("{what}: entry {index} is not a finite number ({value})")]
+    #[error("{what}: entry {index} is not a finite number ({})", Num(*.value))]
     NonFinite {
         /// Which input (field path).
         what: String,
@@ -45,7 +45,7 @@ pub enum Error {
         value: f64,
     },
     /// A scalar that must be strictly positive is not.
-    #[error("{what} must be positive, found {value}")]
+    #[error("{what} must be positive, found {}", Num(*.value))]
     NotPositive {
         /// Which input (field path).
         what: String,
@@ -67,7 +67,7 @@ pub enum Error {
         reason: String,
     },
     /// The delay is not a whole number of time steps (model.md §4).
-    #[error("delay h = {delay} is not a whole number of steps of dt = {dt} (h/dt = {ratio})")]
+    #[error("delay h = {} is not a whole number of steps of dt = {} (h/dt = {})", Num(*.delay), Num(*.dt), Num(*.ratio))]
     DelayNotWholeSteps {
         /// The delay `h`.
         delay: f64,
@@ -134,8 +134,8 @@ pub enum Error {
         /// The `M` asked for.
         expected_m: usize,
     },
-    /// A numerical quantity became NaN or infinite during a run.
-    #[error("diverged at step {step} (t = {time}): {quantity} is not finite")]
+    /// A numerical quantity became NaN or infinite (or a variance negative) during a run.
+    #[error("diverged at step {step} (t = {time}): {quantity}")]
     Diverged {
         /// The step index `k` whose update produced the non-finite value.
         step: usize,
@@ -190,3 +190,19 @@ pub enum Error {
 
 /// Shorthand for `Result<T, tdfilter::Error>`.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A number for a message: as written for ordinary magnitudes, in exponent form for very
+/// large or small ones (never the 309 digits of `1e308`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e12).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}

@@ -21,7 +21,7 @@
 //! Unknown entries of the undelayed `a` would need a bilinear term in the *current*
 //! state, which Theorem 1 does not cover: they are rejected.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::model::{A2Term, Alloc, Bilinear, Constant, DelayModel, MatrixOf, VectorOf};
 use crate::validate;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
@@ -201,6 +201,10 @@ pub(crate) fn known_list(parameters: &[String]) -> String {
     }
 }
 
+/// The largest condition number of `R = B Bᵀ` accepted: above it `R⁻¹` has too few
+/// correct digits for the gain `P Aᵀ R⁻¹`.
+pub const MAX_CONDITION: f64 = 1e12;
+
 /// Build the extended bilinear system of Theorem 2 from `sys`, validating it.
 pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let n = sys.a0.len();
@@ -231,9 +235,26 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     validate::finite("observation.a0", &sys.obs_a0, m)?;
     let obs_a = rows_to_matrix("observation.a", &sys.obs_a, m, Some(n))?;
     let obs_b = rows_to_matrix("observation.b", &sys.obs_b, m, None)?;
-    if (&obs_b * obs_b.transpose()).cholesky().is_none() {
+    let r = &obs_b * obs_b.transpose();
+    if r.clone().cholesky().is_none() {
         return Err(Error::NotPositiveDefinite {
             what: "observation.b bᵀ (R)".into(),
+        });
+    }
+    // A numerically singular R passes Cholesky by rounding and fails mid-run instead.
+    let eig = r.symmetric_eigenvalues();
+    let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &l| {
+        (lo.min(l), hi.max(l))
+    });
+    let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
+    if condition > MAX_CONDITION {
+        return Err(Error::Invalid {
+            what: "observation.b".into(),
+            message: format!(
+                "b bᵀ (R) has condition number {}, above {}: the observation noise is singular to working precision",
+                Num(condition),
+                Num(MAX_CONDITION)
+            ),
         });
     }
 

@@ -20,7 +20,7 @@
 //! only the right-hand sides of (4) and (5), never the mean equation (3), the history
 //! or the innovation.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::history::Ring;
 use crate::model::{
     Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, StepContractions, VectorOf,
@@ -357,6 +357,26 @@ impl Grid {
         Ok(Self { t0, dt })
     }
 
+    /// Check that the times `t0 + k dt` up to `t_end` are distinct and evenly spaced in
+    /// floating point: one unit in the last place of `|t|` at most 1/1000 of `dt` (so
+    /// `t0 + dt == t0`, `t0 = 1e15` with `dt = 0.001`, is refused).
+    pub fn check_resolution(&self, t_end: f64) -> Result<()> {
+        let t_max = self.t0.abs().max(t_end.abs());
+        let ulp = f64::from_bits(t_max.to_bits() + 1) - t_max;
+        if self.t0 + self.dt == self.t0 || ulp > 1e-3 * self.dt {
+            return Err(Error::Invalid {
+                what: "run.dt".into(),
+                message: format!(
+                    "dt = {} is below the resolution of the times (one unit in the last place of t = {} is {}): shift t0 towards 0 or take a larger dt",
+                    Num(self.dt),
+                    Num(t_max),
+                    Num(ulp)
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// The initial time `t0`.
     pub fn t0(&self) -> f64 {
         self.t0
@@ -531,19 +551,22 @@ where
             time: t,
             quantity,
         };
-        let (m_ok, p_ok, ptd_ok) = (
+        let (m_ok, p_ok, var_ok, ptd_ok) = (
             all_finite(m_next.as_slice()),
             all_finite(p_next.as_slice()),
+            nonnegative_diagonal(&p_next),
             all_finite(ptd_next.as_slice()),
         );
         // One branch on the hot path; which quantity failed only when one did.
-        if !(m_ok & p_ok & ptd_ok) {
+        if !(m_ok & p_ok & var_ok & ptd_ok) {
             let quantity = if !m_ok {
-                "m"
+                "m is not finite"
             } else if !p_ok {
-                "P"
+                "P is not finite"
+            } else if !var_ok {
+                "P has a negative variance (the explicit step overshot; a smaller dt helps)"
             } else {
-                "P(t,t-h)"
+                "P(t,t-h) is not finite"
             };
             return Err(diverged(quantity));
         }
@@ -662,6 +685,15 @@ where
 {
     let nd = x.shape_generic().0;
     build(nd, nd, |r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
+}
+
+/// Whether every diagonal entry (variance) is `>= 0`: branch-free.
+#[inline]
+pub(crate) fn nonnegative_diagonal<D: Dim>(p: &MatrixOf<D, D>) -> bool
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    (0..p.nrows()).fold(true, |ok, i| ok & (p[(i, i)] >= 0.0))
 }
 
 /// Whether every value is finite: branch-free, one pass that the compiler vectorises.

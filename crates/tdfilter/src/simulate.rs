@@ -247,7 +247,7 @@ where
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "y",
+                quantity: "y is not finite",
             });
         }
 
@@ -268,7 +268,7 @@ where
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "x",
+                quantity: "x is not finite",
             });
         }
         let sample = Sample {

@@ -185,8 +185,29 @@ fn divergence_is_an_error_naming_step_time_and_quantity() {
         }) => {
             assert_eq!(f.state().k, step, "the filter stays at the last good step");
             assert!((time - step as f64 * dt).abs() < 1e-9);
-            assert!(["m", "P", "P(t,t-h)"].contains(&quantity));
+            assert!(
+                ["m ", "P ", "P(t,t-h) "]
+                    .iter()
+                    .any(|q| quantity.starts_with(q)),
+                "{quantity}"
+            );
         }
         other => panic!("expected divergence, got {other:?}"),
     }
+}
+
+#[test]
+fn a_negative_variance_is_divergence_not_a_number() {
+    // dt · λmax(P0 S) = 0.01 · 1e4 = 100 > 1: the explicit step of (4) overshoots below zero.
+    let p0 = Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(1e4, 1.0, 1.0));
+    let prior = Prior::gaussian(Vector::<3>::zeros(), p0).unwrap();
+    let mut f = Filter::new(common::paper_model(1.0), &prior, common::grid(0.01)).unwrap();
+    match f.step(&Vector::<1>::new(0.0)) {
+        Err(Error::Diverged { step, quantity, .. }) => {
+            assert_eq!(step, 0);
+            assert!(quantity.contains("negative variance"), "{quantity}");
+        }
+        other => panic!("expected divergence, got {other:?}"),
+    }
+    assert_eq!(f.state().k, 0, "the filter stays at the last good step");
 }

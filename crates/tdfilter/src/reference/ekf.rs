@@ -149,7 +149,7 @@ where
         let s_inv = spd_inverse(s, "innovation covariance").map_err(|_| Error::Diverged {
             step: k,
             time: t,
-            quantity: "P",
+            quantity: "the innovation covariance is not positive definite",
         })?;
         let a_dyn = DMatrix::from_column_slice(m, n, a.as_slice());
         self.u
@@ -205,14 +205,21 @@ where
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "m",
+                quantity: "m is not finite",
             });
         }
         if !all_finite(corner.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "P",
+                quantity: "P is not finite",
+            });
+        }
+        if !crate::filter::nonnegative_diagonal(&corner) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "P has a negative variance",
             });
         }
         self.mean[cn] = z_next;

@@ -211,7 +211,7 @@ where
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "particle weights",
+                quantity: "the particle weights are not finite",
             });
         }
         let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
@@ -271,7 +271,7 @@ where
             return Err(Error::Diverged {
                 step: k,
                 time: t,
-                quantity: "particles",
+                quantity: "a particle is not finite",
             });
         }
         self.k += 1;
