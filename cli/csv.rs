@@ -1,7 +1,10 @@
 //! CSV in and out: headers, shortest round-trip floats, and the observation reader.
 
 use anyhow::{Context, Result, anyhow, bail};
-use std::io::{BufRead, Write};
+use std::io::{BufRead, Read, Write};
+
+/// The longest line a record file may have (a row of numbers is well under a kilobyte).
+pub const MAX_LINE_BYTES: usize = 1 << 20;
 use std::path::Path;
 
 /// Write one CSV row of floats in shortest round-trip form (`{:?}` of `f64`).
@@ -39,7 +42,8 @@ impl Table {
 
 /// Reads a numeric CSV line by line, naming the file, line and column in errors.
 pub struct Reader<R> {
-    lines: std::io::Lines<R>,
+    reader: R,
+    line: String,
     path: String,
     line_no: usize,
     /// Column names.
@@ -58,19 +62,43 @@ impl Reader<std::io::BufReader<std::fs::File>> {
 impl<R: BufRead> Reader<R> {
     /// Read the header from `reader`; `name` names it in errors.
     pub fn from_reader(reader: R, name: &str) -> Result<Self> {
-        let mut lines = reader.lines();
-        let p = name.to_owned();
-        let header = match lines.next() {
-            Some(h) => h.with_context(|| format!("{p}: cannot read"))?,
-            None => bail!("{p}: empty file, expected a header line"),
+        let mut r = Self {
+            reader,
+            line: String::new(),
+            path: name.to_owned(),
+            line_no: 0,
+            header: Vec::new(),
         };
-        let header = header.split(',').map(|s| s.trim().to_owned()).collect();
-        Ok(Self {
-            lines,
-            path: p,
-            line_no: 1,
-            header,
-        })
+        if !r.read_line()? {
+            bail!("{name}: empty file, expected a header line");
+        }
+        r.header = r.line.split(',').map(|s| s.trim().to_owned()).collect();
+        Ok(r)
+    }
+
+    /// The next line into `self.line` (without its end of line); `Ok(false)` at the end.
+    /// A line longer than [`MAX_LINE_BYTES`] is an error, read no further.
+    fn read_line(&mut self) -> Result<bool> {
+        self.line.clear();
+        let n = (&mut self.reader)
+            .take(MAX_LINE_BYTES as u64 + 1)
+            .read_line(&mut self.line)
+            .with_context(|| format!("{}: cannot read line {}", self.path, self.line_no + 1))?;
+        if n == 0 {
+            return Ok(false);
+        }
+        self.line_no += 1;
+        if n > MAX_LINE_BYTES {
+            bail!(
+                "{}: line {} is longer than {} KiB",
+                self.path,
+                self.line_no,
+                MAX_LINE_BYTES >> 10
+            );
+        }
+        let end = self.line.trim_end_matches(['\n', '\r']).len();
+        self.line.truncate(end);
+        Ok(true)
     }
 
     /// The indices of `names` in the header; an error naming the first missing column.
@@ -92,16 +120,13 @@ impl<R: BufRead> Reader<R> {
     /// The next row's values at `cols` into `out`; `Ok(false)` at the end of the file.
     pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
         loop {
-            let Some(line) = self.lines.next() else {
+            if !self.read_line()? {
                 return Ok(false);
-            };
-            self.line_no += 1;
-            let line =
-                line.with_context(|| format!("{}: cannot read line {}", self.path, self.line_no))?;
-            if line.trim().is_empty() {
+            }
+            if self.line.trim().is_empty() {
                 continue;
             }
-            let fields: Vec<&str> = line.split(',').collect();
+            let fields: Vec<&str> = self.line.split(',').collect();
             for (slot, &c) in out.iter_mut().zip(cols) {
                 let name = &self.header[c];
                 let field = fields.get(c).map(|s| s.trim()).ok_or_else(|| {
@@ -143,17 +168,19 @@ impl<R: BufRead> Reader<R> {
     }
 }
 
-/// Read a whole numeric table.
-pub fn read_table(path: &Path) -> Result<Table> {
+/// Read the columns `select` picks from the header (the others are not parsed: text,
+/// NaN diagnostics, …), every row; the table's header is the picked names.
+pub fn read_table(path: &Path, select: impl FnOnce(&[String]) -> Vec<String>) -> Result<Table> {
     let mut r = Reader::open(path)?;
-    let cols: Vec<usize> = (0..r.header.len()).collect();
+    let names = select(&r.header);
+    let cols = r.columns(&names)?;
     let mut rows = Vec::new();
     let mut buf = vec![0.0; cols.len()];
     while r.next_row(&cols, &mut buf)? {
         rows.push(buf.clone());
     }
     Ok(Table {
-        header: r.header,
+        header: names,
         rows,
     })
 }

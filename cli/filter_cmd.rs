@@ -8,6 +8,12 @@ use anyhow::{Context, Result, anyhow, bail};
 use tdfilter::model::delay_steps;
 use tdfilter::run::{Source, run as run_rows};
 
+/// One unit in the last place of `|t|`.
+fn ulp(t: f64) -> f64 {
+    let a = t.abs();
+    f64::from_bits(a.to_bits() + 1) - a
+}
+
 /// Relative tolerance on the uniform spacing of the `t` column.
 const SPACING_TOLERANCE: f64 = 1e-9;
 
@@ -49,7 +55,9 @@ pub fn run(args: &FilterArgs) -> Result<()> {
             }
             match spacing {
                 None => spacing = Some(step),
-                Some(h) if ((step - h) / h).abs() > 1e-6 => {
+                // Relative to the step, plus the rounding of the times themselves (epoch
+                // timestamps such as 1.7e9 carry about 2e-7 of it).
+                Some(h) if (step - h).abs() > 1e-6 * h + 4.0 * ulp(t) => {
                     bail!(
                         "{}: line {}: t is not uniformly spaced (step {step}, expected {h})",
                         r.path(),
@@ -70,7 +78,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let mut dt = (t_last - t0) / (rows - 1) as f64;
     // Re-check uniformity against the overall spacing (the running check is loose).
     if let Some(h) = spacing
-        && ((h - dt) / dt).abs() > 1e-6
+        && (h - dt).abs() > 1e-6 * dt + 4.0 * ulp(t_last)
     {
         bail!("{}: t is not uniformly spaced", obs.display());
     }

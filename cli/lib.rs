@@ -33,9 +33,24 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// The largest scenario file read (a scenario is a few kilobytes; `/dev/zero` is not one).
+pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// Read a text file of at most `cap` bytes (an error beyond, without reading further).
+pub fn read_capped(path: &Path, cap: u64) -> Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(cap + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > cap {
+        anyhow::bail!("larger than {} MiB", cap >> 20);
+    }
+    Ok(String::from_utf8(bytes).context("not UTF-8 text")?)
+}
+
 /// Read, parse and validate a scenario file; errors name the file.
 pub fn load_scenario(path: &Path) -> Result<Validated> {
-    let text = std::fs::read_to_string(path)
+    let text = read_capped(path, MAX_SCENARIO_BYTES)
         .with_context(|| format!("{}: cannot read the scenario", path.display()))?;
     let scenario = Scenario::from_toml(&text)
         .with_context(|| format!("{}: invalid scenario", path.display()))?;

@@ -74,15 +74,26 @@ impl Collector {
 pub fn run(args: &PlotArgs) -> Result<()> {
     let target = Target::plan(Some(&args.output))?;
     check_distinct(&[("run", &args.run)], &[("-o", &target)])?;
-    let table = read_table(&args.run)?;
     let file = args.run.display();
-    let names: Vec<String> = table
-        .header
-        .iter()
-        .filter_map(|h| h.strip_prefix("m_").map(str::to_owned))
-        .collect();
+    let mut names: Vec<String> = Vec::new();
+    // Only the columns the figure draws are read: t, the truth, m_ and var_ of each
+    // component (a diagnostics column may hold NaN, a text column anything).
+    let table = read_table(&args.run, |header| {
+        names = header
+            .iter()
+            .filter_map(|h| h.strip_prefix("m_").map(str::to_owned))
+            .collect();
+        let mut wanted = vec!["t".to_string()];
+        wanted.extend(names.iter().cloned());
+        wanted.extend(names.iter().map(|s| format!("m_{s}")));
+        wanted.extend(names.iter().map(|s| format!("var_{s}")));
+        wanted
+    })?;
     if names.is_empty() {
         bail!("{file}: no m_ columns: expected the CSV written by `tdfilter simulate`");
+    }
+    if table.rows.is_empty() {
+        bail!("{file}: no rows to plot (only a header)");
     }
     let col = |name: &str| {
         table

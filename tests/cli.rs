@@ -751,3 +751,89 @@ fn numbers_in_messages_are_in_exponent_form() {
         &["dt must be positive, found -1e300"],
     );
 }
+
+#[test]
+fn epoch_timestamps_are_a_uniform_grid() {
+    // t = 1.7e9 + k dt: the rounding of the times (2.4e-7) is not a spacing error.
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.csv");
+    let scenario = example("consistent-h1.toml");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&sim).unwrap();
+    let mut lines = text.lines();
+    let mut shifted = format!("{}\n", lines.next().unwrap());
+    for line in lines {
+        let (t, rest) = line.split_once(',').unwrap();
+        let t: f64 = t.parse().unwrap();
+        shifted.push_str(&format!("{:?},{rest}\n", 1.7e9 + t));
+    }
+    let epoch = dir.path().join("epoch.csv");
+    std::fs::write(&epoch, shifted).unwrap();
+    let o = run(&[
+        "filter",
+        scenario.to_str().unwrap(),
+        "--observations",
+        epoch.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn endless_inputs_are_refused_without_reading_them_whole() {
+    let start = std::time::Instant::now();
+    let o = run(&["simulate", "/dev/zero"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("larger than 16 MiB"), "{}", stderr(&o));
+    let o = run(&[
+        "filter",
+        example("consistent-h1.toml").to_str().unwrap(),
+        "--observations",
+        "/dev/zero",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("longer than 1024 KiB"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(start.elapsed().as_secs() < 60);
+}
+
+#[test]
+fn plot_reads_only_the_columns_it_draws_and_refuses_an_empty_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.csv");
+    let fig = dir.path().join("fig.svg");
+    let scenario = example("paper-fig1.toml");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "--diagnostics",
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&sim).unwrap();
+    assert!(
+        text.contains("NaN"),
+        "the diagnostics have NaN before t0 + h"
+    );
+    let o = run(&["plot", sim.to_str().unwrap(), "-o", fig.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let header_only = dir.path().join("empty.csv");
+    std::fs::write(&header_only, text.lines().next().unwrap()).unwrap();
+    let o = run(&[
+        "plot",
+        header_only.to_str().unwrap(),
+        "-o",
+        fig.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no rows to plot"), "{}", stderr(&o));
+}
