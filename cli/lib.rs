@@ -45,7 +45,7 @@ pub fn read_capped(path: &Path, cap: u64) -> Result<String> {
     if bytes.len() as u64 > cap {
         anyhow::bail!("larger than {} MiB", cap >> 20);
     }
-    Ok(String::from_utf8(bytes).context("not UTF-8 text")?)
+    String::from_utf8(bytes).context("not UTF-8 text")
 }
 
 /// Read, parse and validate a scenario file; errors name the file.
