@@ -89,9 +89,13 @@ pub struct SimulateArgs {
     /// The estimator, overriding the scenario's `[filter] variant` (default paper).
     #[arg(long, value_name = "NAME", visible_alias = "variant")]
     pub estimator: Option<Estimator>,
-    /// Particles of the particle filter (`--estimator pf`).
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
+    /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// Stop (with an error) at the first row whose P is not positive semi-definite; without
+    /// it that is a warning on stderr (the paper's equations do this on the paper's example).
+    #[arg(long)]
+    pub strict: bool,
     /// Also draw the paper's figure layout to this SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
@@ -112,9 +116,13 @@ pub struct FilterArgs {
     /// The estimator, overriding the scenario's `[filter] variant` (default paper).
     #[arg(long, value_name = "NAME", visible_alias = "variant")]
     pub estimator: Option<Estimator>,
-    /// Particles of the particle filter (`--estimator pf`).
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
+    /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// Stop (with an error) at the first row whose P is not positive semi-definite; without
+    /// it that is a warning on stderr (the paper's equations do this on the paper's example).
+    #[arg(long)]
+    pub strict: bool,
     /// Output CSV (default: standard output).
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
@@ -135,8 +143,8 @@ pub struct ExtendArgs {
 pub struct CompareArgs {
     /// The scenario (TOML), with a `[truth]` table.
     pub scenario: PathBuf,
-    /// Number of independent runs.
-    #[arg(long, default_value_t = 100)]
+    /// Number of independent runs, 1 to 1,000,000,000 (memory does not grow with it).
+    #[arg(long, default_value_t = 100, value_parser = runs)]
     pub runs: usize,
     /// Comma-separated estimators.
     #[arg(
@@ -146,8 +154,8 @@ pub struct CompareArgs {
         value_name = "NAME,..."
     )]
     pub filters: Vec<Estimator>,
-    /// Particles of the particle filter.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES)]
+    /// Particles of the particle filter, 2 to 10,000,000.
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
     /// Times at which to report the RMSE (default: t0 + h and the end).
     #[arg(long, value_delimiter = ',')]
@@ -171,4 +179,24 @@ pub struct PlotArgs {
     /// The SVG file to write.
     #[arg(short, long, value_name = "FIG.svg")]
     pub output: PathBuf,
+}
+
+/// A count in `lo..=hi`, for clap.
+fn bounded(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
+    let v: usize = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number"))?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside {lo}..={hi}"))
+    }
+}
+
+fn particles(s: &str) -> Result<usize, String> {
+    bounded(s, 2, 10_000_000)
+}
+
+fn runs(s: &str) -> Result<usize, String> {
+    bounded(s, 1, 1_000_000_000)
 }

@@ -217,79 +217,128 @@ pub struct Summary {
     pub min_eig_p: f64,
 }
 
-fn summarise(name: &str, results: &[RunResult], n: usize, points: usize) -> Summary {
-    let ok: Vec<&RunResult> = results.iter().filter(|r| !r.diverged).collect();
-    // No surviving run: every statistic over them is 0 / 0 = NaN ("no value"), never 0.
-    let cnt = ok.len() as f64;
-    let rmse_t = (0..points)
-        .map(|p| {
-            (0..n)
-                .map(|i| (ok.iter().map(|r| r.sq[p][i]).sum::<f64>() / cnt).sqrt())
-                .collect()
-        })
-        .collect();
-    let rmse_horizon = (0..n)
-        .map(|i| (ok.iter().map(|r| r.sq_sum[i] / r.steps as f64).sum::<f64>() / cnt).sqrt())
-        .collect();
-    let final_mean: Vec<f64> = (0..n)
-        .map(|i| ok.iter().map(|r| r.final_m[i]).sum::<f64>() / cnt)
-        .collect();
-    let final_sd = (0..n)
-        .map(|i| {
-            (ok.iter()
-                .map(|r| (r.final_m[i] - final_mean[i]).powi(2))
-                .sum::<f64>()
-                / (cnt - 1.0).max(1.0))
-            .sqrt()
-        })
-        .collect();
-    let finals: Vec<f64> = ok
-        .iter()
-        .filter_map(|r| r.nees.last().copied())
-        .filter(|v| v.is_finite())
-        .collect();
-    let all: Vec<f64> = ok
-        .iter()
-        .flat_map(|r| r.nees.iter().copied())
-        .filter(|v| v.is_finite())
-        .collect();
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
+/// The statistics of one estimator over the runs, accumulated in run order (so the
+/// result is the same whatever the thread count): memory independent of the number of
+/// runs, except one number per run for the median of the worst `Ptd` ratio.
+struct Stats {
+    runs: usize,
+    ok: usize,
+    sq_t: Vec<Vec<f64>>,
+    horizon: Vec<f64>,
+    /// Welford's running mean and sum of squared deviations of the final estimate.
+    final_mean: Vec<f64>,
+    final_m2: Vec<f64>,
+    nees_final: (f64, usize),
+    nees_all: (f64, usize),
+    seconds: f64,
+    ptd_ratios: Vec<f64>,
+    ptd_violated: usize,
+    min_eig_p: f64,
+}
+
+impl Stats {
+    fn new(n: usize, points: usize) -> Self {
+        Self {
+            runs: 0,
+            ok: 0,
+            sq_t: vec![vec![0.0; n]; points],
+            horizon: vec![0.0; n],
+            final_mean: vec![0.0; n],
+            final_m2: vec![0.0; n],
+            nees_final: (0.0, 0),
+            nees_all: (0.0, 0),
+            seconds: 0.0,
+            ptd_ratios: Vec::new(),
+            ptd_violated: 0,
+            min_eig_p: f64::INFINITY,
         }
-    };
-    Summary {
-        name: name.to_owned(),
-        ok_runs: ok.len(),
-        diverged: (results.len() - ok.len()) as f64 / results.len().max(1) as f64,
-        rmse_t,
-        rmse_horizon,
-        final_mean,
-        final_sd,
-        nees_final: mean(&finals),
-        nees_mean: mean(&all),
-        not_pd_final: ok.len() - finals.len(),
-        seconds: results.iter().map(|r| r.seconds).sum::<f64>() / results.len().max(1) as f64,
-        ptd_ratio_median: median(
-            results
+    }
+
+    fn add(&mut self, r: &RunResult) {
+        self.runs += 1;
+        self.seconds += r.seconds;
+        if !r.worst.ptd_bound_ratio.0.is_nan() {
+            self.ptd_ratios.push(r.worst.ptd_bound_ratio.0);
+        }
+        if r.worst.ptd_bound_ratio.0 > 1.0 {
+            self.ptd_violated += 1;
+        }
+        self.min_eig_p = self.min_eig_p.min(r.worst.min_eig_p.0);
+        if r.diverged {
+            return;
+        }
+        self.ok += 1;
+        for (acc, sq) in self.sq_t.iter_mut().zip(&r.sq) {
+            for (a, v) in acc.iter_mut().zip(sq) {
+                *a += v;
+            }
+        }
+        for (h, s) in self.horizon.iter_mut().zip(&r.sq_sum) {
+            *h += s / r.steps as f64;
+        }
+        let k = self.ok as f64;
+        for ((mean, m2), x) in self
+            .final_mean
+            .iter_mut()
+            .zip(&mut self.final_m2)
+            .zip(&r.final_m)
+        {
+            let delta = x - *mean;
+            *mean += delta / k;
+            *m2 += delta * (x - *mean);
+        }
+        if let Some(last) = r.nees.last().filter(|v| v.is_finite()) {
+            self.nees_final.0 += last;
+            self.nees_final.1 += 1;
+        }
+        for v in r.nees.iter().filter(|v| v.is_finite()) {
+            self.nees_all.0 += v;
+            self.nees_all.1 += 1;
+        }
+    }
+
+    fn summary(self, name: &str) -> Summary {
+        // No surviving run: every statistic over them is 0 / 0 = NaN ("no value"), never 0.
+        let cnt = self.ok as f64;
+        let nan_if_none = |v: f64| if self.ok == 0 { f64::NAN } else { v };
+        let mean = |(sum, count): (f64, usize)| {
+            if count == 0 {
+                f64::NAN
+            } else {
+                sum / count as f64
+            }
+        };
+        let runs = self.runs.max(1) as f64;
+        Summary {
+            name: name.to_owned(),
+            ok_runs: self.ok,
+            diverged: (self.runs - self.ok) as f64 / runs,
+            rmse_t: self
+                .sq_t
                 .iter()
-                .map(|r| r.worst.ptd_bound_ratio.0)
-                .filter(|v| !v.is_nan())
+                .map(|p| p.iter().map(|s| (s / cnt).sqrt()).collect())
                 .collect(),
-        ),
-        ptd_violated: results
-            .iter()
-            .filter(|r| r.worst.ptd_bound_ratio.0 > 1.0)
-            .count() as f64
-            / results.len().max(1) as f64,
-        min_eig_p: results
-            .iter()
-            .map(|r| r.worst.min_eig_p.0)
-            .fold(f64::INFINITY, f64::min),
+            rmse_horizon: self.horizon.iter().map(|s| (s / cnt).sqrt()).collect(),
+            final_mean: self.final_mean.iter().map(|&m| nan_if_none(m)).collect(),
+            final_sd: self
+                .final_m2
+                .iter()
+                .map(|m2| nan_if_none((m2 / (cnt - 1.0).max(1.0)).sqrt()))
+                .collect(),
+            nees_final: mean(self.nees_final),
+            nees_mean: mean(self.nees_all),
+            not_pd_final: self.ok - self.nees_final.1,
+            seconds: self.seconds / runs,
+            ptd_ratio_median: median(self.ptd_ratios),
+            ptd_violated: self.ptd_violated as f64 / runs,
+            min_eig_p: self.min_eig_p,
+        }
     }
 }
+
+/// Runs are simulated in parallel in batches of this many, then added to the statistics
+/// in run order and dropped.
+const BATCH: u64 = 256;
 
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
@@ -362,29 +411,37 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .map_err(|e| anyhow!("{e}"))?,
     );
     let wall = Instant::now();
-    let per_run: Vec<Result<Vec<RunResult>>> = (0..args.runs as u64)
-        .into_par_iter()
-        .map(|r| {
-            let s = run_seed(seed, r);
-            let res = run_once(&v, s, choices, args.particles, &points)
-                .with_context(|| format!("run {r} (seed {s})"))?;
-            bar.inc(1);
-            Ok(res)
-        })
+    let n = v.model.dim();
+    let mut stats: Vec<Stats> = choices
+        .iter()
+        .map(|_| Stats::new(n, points.len()))
         .collect();
+    let runs = args.runs as u64;
+    for first in (0..runs).step_by(BATCH as usize) {
+        let batch: Vec<Result<Vec<RunResult>>> = (first..(first + BATCH).min(runs))
+            .into_par_iter()
+            .map(|r| {
+                let s = run_seed(seed, r);
+                let res = run_once(&v, s, choices, args.particles, &points)
+                    .with_context(|| format!("run {r} (seed {s})"))?;
+                bar.inc(1);
+                Ok(res)
+            })
+            .collect();
+        for results in batch {
+            for (st, r) in stats.iter_mut().zip(&results?) {
+                st.add(r);
+            }
+        }
+    }
     bar.finish_and_clear();
-    let per_run: Vec<Vec<RunResult>> = per_run.into_iter().collect::<Result<_>>()?;
     let total = wall.elapsed().as_secs_f64();
 
-    let n = v.model.dim();
     let names = v.model.state_names();
     let summaries: Vec<Summary> = choices
         .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let results: Vec<RunResult> = per_run.iter().map(|r| r[i].clone()).collect();
-            summarise(c.name(), &results, n, points.len())
-        })
+        .zip(stats)
+        .map(|(c, st)| st.summary(c.name()))
         .collect();
     let times: Vec<f64> = at
         .iter()

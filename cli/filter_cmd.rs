@@ -113,8 +113,15 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         dt,
         m: v.model.obs_dim(),
     };
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false);
+    let mut sink =
+        EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false).strict(args.strict);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
+    if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
+        eprintln!(
+            "warning: the {} estimator's {indefinite} (--strict stops there)",
+            spec.estimator
+        );
+    }
     let failure = match result {
         Err(e) => Some(e),
         Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {

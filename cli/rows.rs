@@ -3,9 +3,9 @@
 
 use crate::csv::write_row;
 use crate::plot::Collector;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use std::io::Write;
-use tdfilter::diagnostics::covariance_diagnostics;
+use tdfilter::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
 use tdfilter::run::{Row, Sink};
 
 /// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`.
@@ -28,6 +28,31 @@ pub struct EstimateRows<'a> {
     collector: Option<&'a mut Collector>,
     n: usize,
     buf: Vec<f64>,
+    strict: bool,
+    scratch: Vec<f64>,
+    indefinite: Option<Indefinite>,
+}
+
+/// Where `P` stopped being positive semi-definite (while every variance stayed `>= 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Indefinite {
+    /// The first row at which it was.
+    pub first: (usize, f64),
+    /// The most negative eigenvalue seen, and its time.
+    pub most_negative: (f64, f64),
+}
+
+impl std::fmt::Display for Indefinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "P was not positive semi-definite from step {} (t = {}) on; its most negative eigenvalue was {} (t = {})",
+            self.first.0,
+            self.first.1,
+            tdfilter::error::Num(self.most_negative.0),
+            self.most_negative.1
+        )
+    }
 }
 
 impl<'a> EstimateRows<'a> {
@@ -41,7 +66,21 @@ impl<'a> EstimateRows<'a> {
             collector: None,
             n,
             buf: Vec::new(),
+            strict: false,
+            scratch: Vec::new(),
+            indefinite: None,
         }
+    }
+
+    /// Stop at the first row whose `P` is not positive semi-definite (`--strict`).
+    pub fn strict(mut self, on: bool) -> Self {
+        self.strict = on;
+        self
+    }
+
+    /// Where `P` was indefinite, if it was.
+    pub fn indefinite(&self) -> Option<Indefinite> {
+        self.indefinite
     }
 
     /// Append the covariance diagnostics columns.
@@ -71,6 +110,24 @@ impl Sink for EstimateRows<'_> {
         let m_at = b.len();
         match row.estimate(0) {
             Some(f) => {
+                if !is_positive_semidefinite(n, f.p(), &mut self.scratch) {
+                    let min = covariance_diagnostics(n, f.p(), None, None).min_eig_p;
+                    let seen = self.indefinite.get_or_insert(Indefinite {
+                        first: (row.k, row.t),
+                        most_negative: (min, row.t),
+                    });
+                    if min < seen.most_negative.0 {
+                        seen.most_negative = (min, row.t);
+                    }
+                    if self.strict {
+                        bail!(
+                            "--strict: P is not positive semi-definite at step {} (t = {}): smallest eigenvalue {}",
+                            row.k,
+                            row.t,
+                            tdfilter::error::Num(min)
+                        );
+                    }
+                }
                 b.extend_from_slice(f.m());
                 b.extend((0..n).map(|i| f.p()[i * n + i]));
                 if self.diagnostics {

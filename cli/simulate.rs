@@ -52,11 +52,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
     let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), true)
         .diagnostics(args.diagnostics)
+        .strict(args.strict)
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
+    if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
+        eprintln!(
+            "warning: the {} estimator's {indefinite} (--strict stops there)",
+            spec.estimator
+        );
+    }
     let failure = match result {
-        Err(e) => Some(e.context("the simulation diverged")),
+        Err(e) => Some(e.context(format!(
+            "the run stopped; the rows before were written to {target}"
+        ))),
         Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
             anyhow!(f.error).context(format!(
                 "the {} estimator diverged; rows up to t = {} were written to {target}",

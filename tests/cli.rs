@@ -612,22 +612,42 @@ fn compare_reports_no_rmse_for_a_filter_that_diverged_in_every_run() {
 
 #[test]
 fn compare_treats_an_estimator_it_cannot_build_as_an_error() {
+    // d = 50,000 at dt = 1e-4: the EKF's augmented covariance would be 150,003² doubles.
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), "dt      = 0.001", "dt      = 0.0001");
     let o = run(&[
         "compare",
-        example("consistent-h1.toml").to_str().unwrap(),
+        path.to_str().unwrap(),
         "--runs",
-        "2",
-        "--filters",
-        "paper,pf",
-        "--particles",
         "1",
+        "--filters",
+        "paper,ekf",
     ]);
     assert!(!o.status.success(), "not 100 % divergence with exit 0");
     let err = stderr(&o);
     assert!(
-        err.contains("cannot build the pf estimator") && err.contains("particles"),
+        err.contains("cannot build the ekf estimator") && err.contains("too large"),
         "{err}"
     );
+}
+
+#[test]
+fn compare_options_are_bounded() {
+    for (flag, value) in [
+        ("--runs", "18446744073709551615"),
+        ("--runs", "0"),
+        ("--particles", "0"),
+        ("--particles", "1"),
+    ] {
+        let o = run(&[
+            "compare",
+            example("consistent-h1.toml").to_str().unwrap(),
+            flag,
+            value,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
 }
 
 /// `simulate`, then `filter` on its output (bit for bit), then `compare`, on `scenario`.
@@ -836,4 +856,53 @@ fn plot_reads_only_the_columns_it_draws_and_refuses_an_empty_table() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("no rows to plot"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
+    // The paper's equations lose positive semi-definiteness on the paper's example
+    // (docs/reproduction.md): a warning, the run completes; --strict stops there.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run.csv");
+    let scenario = example("paper-fig1.toml");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning: the paper estimator's P was not positive semi-definite from step")
+            && err.contains("most negative eigenvalue"),
+        "{err}"
+    );
+    let full = std::fs::read_to_string(&out).unwrap().lines().count();
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "--strict",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--strict: P is not positive semi-definite at step"),
+        "{}",
+        stderr(&o)
+    );
+    let kept = std::fs::read_to_string(&out).unwrap().lines().count();
+    assert!(kept > 1 && kept < full, "{kept} of {full} rows kept");
+    // a consistent filter gives no warning
+    let o = run(&[
+        "simulate",
+        example("consistent-h1.toml").to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }

@@ -88,3 +88,55 @@ impl Worst {
         }
     }
 }
+
+/// Whether the column-major `n x n` symmetric `p` is positive semi-definite, to a
+/// tolerance of `1e-12` times its largest variance: a Cholesky factorisation of
+/// `P + tol I` (`O(n³/6)`, into `scratch`, so nothing is allocated once it has grown).
+pub fn is_positive_semidefinite(n: usize, p: &[f64], scratch: &mut Vec<f64>) -> bool {
+    let scale = (0..n).fold(0.0_f64, |a, i| a.max(p[i * n + i].abs()));
+    let tol = 1e-12 * scale.max(f64::MIN_POSITIVE);
+    scratch.clear();
+    scratch.extend_from_slice(&p[..n * n]);
+    let l = scratch.as_mut_slice();
+    for j in 0..n {
+        let mut d = l[j * n + j] + tol;
+        for k in 0..j {
+            d -= l[j + k * n] * l[j + k * n];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        l[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = l[i + j * n];
+            for k in 0..j {
+                s -= l[i + k * n] * l[j + k * n];
+            }
+            l[i + j * n] = s / d;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn positive_semidefinite_test_agrees_with_the_eigenvalues() {
+        let mut scratch = Vec::new();
+        let cases: [(&[f64], bool); 5] = [
+            (&[2.0, 1.0, 1.0, 2.0], true),
+            (&[1.0, 1.0, 1.0, 1.0], true), // singular, PSD
+            (&[1.0, 2.0, 2.0, 1.0], false),
+            (&[0.0, 0.0, 0.0, 0.0], true),
+            (&[-1e-3, 0.0, 0.0, 1.0], false),
+        ];
+        for (p, psd) in cases {
+            assert_eq!(is_positive_semidefinite(2, p, &mut scratch), psd, "{p:?}");
+            let min = covariance_diagnostics(2, p, None, None).min_eig_p;
+            assert_eq!(min >= -1e-12, psd, "{p:?}: {min}");
+        }
+    }
+}
