@@ -184,3 +184,40 @@ pub fn read_table(path: &Path, select: impl FnOnce(&[String]) -> Vec<String>) ->
         rows,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        // Any record of finite numbers the tools write is read back bit for bit.
+        #[test]
+        fn a_written_record_reads_back_bit_for_bit(
+            rows in prop::collection::vec(prop::collection::vec(any::<f64>().prop_filter("finite", |v| v.is_finite()), 3), 0..40),
+            crlf in any::<bool>(),
+        ) {
+            let names: Vec<String> = ["t", "y1", "y2"].iter().map(|s| s.to_string()).collect();
+            let mut text = Vec::new();
+            write_header(&mut text, &names).unwrap();
+            for r in &rows {
+                write_row(&mut text, r).unwrap();
+            }
+            if crlf {
+                text = String::from_utf8(text).unwrap().replace('\n', "\r\n").into_bytes();
+            }
+            let mut reader = Reader::from_reader(std::io::BufReader::new(&text[..]), "r.csv").unwrap();
+            let cols = reader.columns(&names).unwrap();
+            let mut buf = vec![0.0; 3];
+            let mut back = Vec::new();
+            while reader.next_row(&cols, &mut buf).unwrap() {
+                back.push(buf.clone());
+            }
+            prop_assert_eq!(back.len(), rows.len());
+            for (a, b) in rows.iter().zip(&back) {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(a), bits(b));
+            }
+        }
+    }
+}
