@@ -906,3 +906,28 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
     assert!(o.status.success());
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
+
+#[test]
+fn parameter_names_are_identifiers_that_clash_with_no_column() {
+    for (name, needle) in [
+        ("y1", "clash with the output column y1 (an observation)"),
+        ("x2", "clash with the output column x2 (a state)"),
+        ("t", "clash with the output column t"),
+        ("m_theta", "clash with the output column m_theta"),
+        ("th,eta", "must be an identifier"),
+        ("2theta", "must be an identifier"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let text = std::fs::read_to_string(example("paper-fig1.toml"))
+            .unwrap()
+            .replace("\"theta\"", &format!("\"{name}\""))
+            .replace("parameters = { theta = 0.1 }", &format!("parameters = {{ \"{name}\" = 0.1 }}"))
+            .replace("[parameters.theta]", &format!("[parameters.\"{name}\"]"));
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, text).unwrap();
+        let o = run(&["simulate", path.to_str().unwrap()]);
+        assert!(!o.status.success(), "{name} accepted");
+        let err = stderr(&o);
+        assert!(err.contains(&format!("parameter `{name}`")) && err.contains(needle), "{name}: {err}");
+    }
+}

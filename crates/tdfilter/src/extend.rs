@@ -201,6 +201,48 @@ pub(crate) fn known_list(parameters: &[String]) -> String {
     }
 }
 
+/// The column names the tools write besides the parameters' own (`x1..`, `y1..`, `m_*`,
+/// `var_*` are patterns); a parameter may not take one.
+pub const RESERVED_COLUMNS: &[&str] = &["t", "loglik", "ptd_bound_ratio", "min_eig_p"];
+
+/// A parameter's name must be an identifier (`[A-Za-z_][A-Za-z0-9_]*`: it becomes the
+/// column names `NAME`, `m_NAME`, `var_NAME`) that no other output column has.
+pub fn check_parameter_name(name: &str) -> Result<()> {
+    let identifier = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !identifier {
+        return Err(Error::Invalid {
+            what: format!("parameter `{name}`"),
+            message: "a parameter's name must be an identifier ([A-Za-z_][A-Za-z0-9_]*): it names output columns".into(),
+        });
+    }
+    let numbered = |prefix: char| {
+        name.strip_prefix(prefix)
+            .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit()))
+    };
+    let clash = if RESERVED_COLUMNS.contains(&name) {
+        Some(name.to_owned())
+    } else if numbered('x') {
+        Some(format!("{name} (a state)"))
+    } else if numbered('y') {
+        Some(format!("{name} (an observation)"))
+    } else if name.starts_with("m_") || name.starts_with("var_") {
+        Some(format!("{name} (the estimate columns are m_<name> and var_<name>)"))
+    } else {
+        None
+    };
+    match clash {
+        Some(column) => Err(Error::Invalid {
+            what: format!("parameter `{name}`"),
+            message: format!("it would clash with the output column {column}"),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// The largest condition number of `R = B Bᵀ` accepted: above it `R⁻¹` has too few
 /// correct digits for the gain `P Aᵀ R⁻¹`.
 pub const MAX_CONDITION: f64 = 1e12;
@@ -280,6 +322,9 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
                 ad_unknown.push((i, j, index_of(name)));
             }
         }
+    }
+    for name in &parameters {
+        check_parameter_name(name)?;
     }
     for (row, r) in sys.a.iter().enumerate() {
         for (col, e) in r.iter().enumerate() {
