@@ -92,6 +92,10 @@ pub struct SimulateArgs {
     /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
     #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// The most memory one estimator may take (bytes, or with K, M, G; default the
+    /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
+    #[arg(long, value_name = "BYTES", value_parser = bytes)]
+    pub max_memory: Option<u64>,
     /// Stop (with an error) at the first row whose P is not positive semi-definite; without
     /// it that is a warning on stderr (the paper's equations do this on the paper's example).
     #[arg(long)]
@@ -119,6 +123,10 @@ pub struct FilterArgs {
     /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
     #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// The most memory one estimator may take (bytes, or with K, M, G; default the
+    /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
+    #[arg(long, value_name = "BYTES", value_parser = bytes)]
+    pub max_memory: Option<u64>,
     /// Stop (with an error) at the first row whose P is not positive semi-definite; without
     /// it that is a warning on stderr (the paper's equations do this on the paper's example).
     #[arg(long)]
@@ -199,4 +207,29 @@ fn particles(s: &str) -> Result<usize, String> {
 
 fn runs(s: &str) -> Result<usize, String> {
     bounded(s, 1, 1_000_000_000)
+}
+
+/// A size in bytes: a whole number, optionally with K, M or G (binary: 1K = 1024).
+fn bytes(s: &str) -> Result<u64, String> {
+    let (digits, unit) = match s.trim().char_indices().find(|(_, c)| !c.is_ascii_digit()) {
+        Some((i, _)) => s.trim().split_at(i),
+        None => (s.trim(), ""),
+    };
+    let shift = match unit
+        .trim()
+        .to_ascii_uppercase()
+        .trim_end_matches("IB")
+        .trim_end_matches('B')
+    {
+        "" => 0,
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        other => return Err(format!("unknown unit `{other}` (expected K, M or G)")),
+    };
+    let v: u64 = digits
+        .parse()
+        .map_err(|_| format!("`{s}` is not a size in bytes"))?;
+    v.checked_mul(1 << shift)
+        .ok_or_else(|| format!("`{s}` is too large"))
 }

@@ -169,7 +169,10 @@ fn run_once(
     choices
         .iter()
         .map(|&estimator| {
-            let spec = EstimatorSpec::new(estimator, seed).particles(particles);
+            let spec = EstimatorSpec::new(estimator, seed)
+                .particles(particles)
+                .horizon(steps)
+                .max_memory(v.run.max_memory);
             let mut filters = [v
                 .estimator(spec)
                 .with_context(|| format!("cannot build the {estimator} estimator"))?];

@@ -94,7 +94,14 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     })?;
 
     // Pass 2: filter.
-    let spec = crate::estimator_spec(&v, args.estimator, args.particles, v.run.seed);
+    let spec = crate::estimator_spec(
+        &v,
+        args.estimator,
+        args.particles,
+        v.run.seed,
+        rows - 1,
+        args.max_memory,
+    );
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];

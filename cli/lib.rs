@@ -66,8 +66,13 @@ pub fn estimator_spec(
     estimator: Option<Estimator>,
     particles: usize,
     seed: u64,
+    steps: usize,
+    max_memory: Option<u64>,
 ) -> EstimatorSpec {
-    EstimatorSpec::new(estimator.unwrap_or(v.estimator), seed).particles(particles)
+    EstimatorSpec::new(estimator.unwrap_or(v.estimator), seed)
+        .particles(particles)
+        .horizon(steps)
+        .max_memory(max_memory.unwrap_or(v.run.max_memory))
 }
 
 /// Column names of the extended state: `x1..xn` then the parameters.

@@ -35,7 +35,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let v = crate::load_scenario(&args.scenario)?;
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
-    let spec = crate::estimator_spec(&v, args.estimator, args.particles, seed);
+    let spec = crate::estimator_spec(
+        &v,
+        args.estimator,
+        args.particles,
+        seed,
+        v.run.steps,
+        args.max_memory,
+    );
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
 

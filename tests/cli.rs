@@ -626,7 +626,7 @@ fn compare_treats_an_estimator_it_cannot_build_as_an_error() {
     assert!(!o.status.success(), "not 100 % divergence with exit 0");
     let err = stderr(&o);
     assert!(
-        err.contains("cannot build the ekf estimator") && err.contains("too large"),
+        err.contains("cannot build the ekf estimator") && err.contains("above the limit"),
         "{err}"
     );
 }
@@ -921,13 +921,73 @@ fn parameter_names_are_identifiers_that_clash_with_no_column() {
         let text = std::fs::read_to_string(example("paper-fig1.toml"))
             .unwrap()
             .replace("\"theta\"", &format!("\"{name}\""))
-            .replace("parameters = { theta = 0.1 }", &format!("parameters = {{ \"{name}\" = 0.1 }}"))
+            .replace(
+                "parameters = { theta = 0.1 }",
+                &format!("parameters = {{ \"{name}\" = 0.1 }}"),
+            )
             .replace("[parameters.theta]", &format!("[parameters.\"{name}\"]"));
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, text).unwrap();
         let o = run(&["simulate", path.to_str().unwrap()]);
         assert!(!o.status.success(), "{name} accepted");
         let err = stderr(&o);
-        assert!(err.contains(&format!("parameter `{name}`")) && err.contains(needle), "{name}: {err}");
+        assert!(
+            err.contains(&format!("parameter `{name}`")) && err.contains(needle),
+            "{name}: {err}"
+        );
     }
+}
+
+#[test]
+fn memory_is_counted_before_it_is_allocated() {
+    // h = 1e5 at dt = 1e-5: 1e10 steps of delay. The EKF's augmented covariance would be
+    // (3 · 1e10)² doubles: refused, naming the delay, dt and the bytes (was an abort).
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), "delay   = 5.0", "delay   = 100000.0");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("dt      = 0.001", "dt      = 0.00001")
+        .replace("horizon = 10.0", "horizon = 0.01");
+    std::fs::write(&path, text).unwrap();
+    let o = run(&["simulate", path.to_str().unwrap(), "--estimator", "ekf"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        !err.contains("panicked") && !err.contains("memory allocation"),
+        "{err}"
+    );
+    assert!(
+        err.contains("the ekf estimator needs")
+            && err.contains("delay h = 100000")
+            && err.contains("dt = 1e-5")
+            && err.contains("above the limit"),
+        "{err}"
+    );
+    // The paper's filter over a horizon of 1,000 steps, shorter than the delay, holds
+    // 1,001 steps of history, not 2e10: it runs (was 240 GB).
+    let out = dir.path().join("run.csv");
+    let o = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().lines().count(),
+        1 + 1001
+    );
+    // --max-memory lowers the limit
+    let o = run(&[
+        "simulate",
+        example("paper-fig1.toml").to_str().unwrap(),
+        "--max-memory",
+        "100K",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("the paper estimator needs"),
+        "{}",
+        stderr(&o)
+    );
 }

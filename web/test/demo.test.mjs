@@ -101,7 +101,7 @@ test('the reference estimators can be overlaid (and the EKF refuses what it cann
   assert.match(await page.textContent('#closure-readout'), /ekf: θ̂\(T\) = .*pf: θ̂\(T\) = /);
   await page.uncheck('#show-pf'); // 500 particles over d = 5000 would take seconds
   await page.click('[data-preset="fig1"]');
-  assert.match(await page.textContent('#error'), /ekf: not run in the page: its augmented covariance would need \d+ MB/);
+  assert.match(await page.textContent('#error'), /ekf: not run in the page: it would need \d+ MB/);
   await page.uncheck('#show-ekf');
   assert.equal(await page.textContent('#error'), '');
 });

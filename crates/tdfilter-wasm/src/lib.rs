@@ -13,8 +13,8 @@ use wasm_bindgen::prelude::*;
 
 /// Particles of the particle filter in the page.
 pub const PARTICLES: usize = 500;
-/// The largest augmented covariance the page lets the EKF allocate, in doubles (128 MB).
-pub const EKF_MAX_DOUBLES: usize = 16 << 20;
+/// The most memory the page lets one estimator take (128 MiB).
+pub const MAX_MEMORY: u64 = 128 << 20;
 
 /// One filter's output.
 #[derive(Debug, Clone, PartialEq)]
@@ -111,8 +111,8 @@ impl Sink for Tracks<'_> {
     }
 }
 
-/// As [`run`] with any estimators. An EKF whose augmented covariance would exceed
-/// [`EKF_MAX_DOUBLES`] is not built: its track carries the reason instead.
+/// As [`run`] with any estimators. An estimator that would need more than [`MAX_MEMORY`]
+/// (the EKF of a long delay, say) is not built: its track carries the reason instead.
 pub fn run_estimators(
     toml: &str,
     estimators: &[Estimator],
@@ -124,21 +124,28 @@ pub fn run_estimators(
         message: "the demo needs a [truth] table".into(),
     })?;
     let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
-    let aug = n * (v.run.delay_steps + 1);
     let mut built = Vec::new();
     let mut slot = Vec::new();
     let mut tracks = Vec::new();
     for &e in estimators {
         let mut error = None;
-        if e == Estimator::Ekf && aug.saturating_mul(aug) > EKF_MAX_DOUBLES {
-            let mb = (aug * aug * 8) >> 20;
-            error = Some(format!(
-                "not run in the page: its augmented covariance would need {mb} MB"
-            ));
-            slot.push(None);
-        } else {
-            slot.push(Some(built.len()));
-            built.push(v.estimator(EstimatorSpec::new(e, seed).particles(PARTICLES))?);
+        let spec = EstimatorSpec::new(e, seed)
+            .particles(PARTICLES)
+            .horizon(steps)
+            .max_memory(MAX_MEMORY);
+        match v.estimator(spec) {
+            Ok(f) => {
+                slot.push(Some(built.len()));
+                built.push(f);
+            }
+            Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
+                error = Some(format!(
+                    "not run in the page: it would need {} MB",
+                    bytes >> 20
+                ));
+                slot.push(None);
+            }
+            Err(other) => return Err(other),
         }
         tracks.push(Track {
             variant: e.name().to_owned(),

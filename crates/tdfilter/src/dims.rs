@@ -182,6 +182,32 @@ reference_runtime_filter!(
     crate::model::Frame<D, O>
 );
 
+fn ext_dims(model: &ExtendedModel) -> (usize, usize) {
+    (model.dim(), model.obs_dim())
+}
+
+/// Refuse, before allocating, an estimator that needs more than `spec.max_memory`.
+fn check_memory(
+    (n, m): (usize, usize),
+    delay: f64,
+    grid: Grid,
+    spec: &EstimatorSpec,
+) -> Result<()> {
+    let d = grid.delay_steps(delay)?;
+    let bytes = spec.memory_bytes(n, m, d);
+    if bytes > spec.max_memory as u128 {
+        return Err(Error::TooMuchMemory {
+            what: spec.estimator.name(),
+            bytes,
+            limit: spec.max_memory,
+            delay,
+            dt: grid.dt(),
+            d,
+        });
+    }
+    Ok(())
+}
+
 fn make_estimator<D: Dim, O: Dim>(
     d: D,
     o: O,
@@ -200,15 +226,18 @@ where
     DelayModel<D, O>: Sync,
     crate::model::Frame<D, O>: Sync,
 {
+    check_memory(ext_dims(model), model.delay, grid, &spec)?;
     let model = model.to_model_in(d, o, grid.t0())?;
     let prior = prior.to_dim(d)?;
     let EstimatorSpec {
         estimator,
         particles,
         seed,
+        horizon,
+        ..
     } = spec;
     Ok(match (estimator.variant(), estimator) {
-        (Some(v), _) => Box::new(Filter::with_variant(model, &prior, grid, v)?),
+        (Some(v), _) => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
         (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, grid)?),
         (None, _) => Box::new(ParticleFilter::new(model, &prior, grid, particles, seed)?),
     })
@@ -264,25 +293,30 @@ fn make_simulator<D: Dim, O: Dim>(
     truth: &Truth<Dyn>,
     grid: Grid,
     seed: u64,
+    horizon: Option<usize>,
 ) -> Result<Box<dyn RuntimeSimulator>>
 where
     DefaultAllocator: Alloc<D, O>,
     Simulator<D, O>: RuntimeSimulator + 'static,
 {
     let model = model.to_model_in(d, o, grid.t0())?;
-    Ok(Box::new(Simulator::new(model, truth, grid, seed)?))
+    Ok(Box::new(Simulator::with_horizon(
+        model, truth, grid, seed, horizon,
+    )?))
 }
 
-/// A boxed simulator for the extended model's `N` and `M` (fixed sizes where they pay).
+/// A boxed simulator for the extended model's `N` and `M` (fixed sizes where they pay),
+/// for a run of at most `horizon` steps when one is given (its history is no longer).
 pub fn runtime_simulator(
     model: &ExtendedModel,
     truth: &Truth<Dyn>,
     grid: Grid,
     seed: u64,
+    horizon: Option<usize>,
 ) -> Result<Box<dyn RuntimeSimulator>> {
     with_dims!(
         model.dim(),
         model.obs_dim(),
-        make_simulator(model, truth, grid, seed)
+        make_simulator(model, truth, grid, seed, horizon)
     )
 }

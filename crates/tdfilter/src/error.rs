@@ -172,6 +172,33 @@ pub enum Error {
         /// The valid names.
         expected: String,
     },
+    /// An estimator would need more memory than its limit: refused before allocating.
+    #[error(
+        "the {what} estimator needs {} bytes for the delay h = {} at dt = {} ({d} steps of history), above the limit of {} bytes (--max-memory, [run] max_memory)",
+        Num(*.bytes as f64), Num(*.delay), Num(*.dt), Num(*.limit as f64)
+    )]
+    TooMuchMemory {
+        /// The estimator.
+        what: &'static str,
+        /// The bytes it needs.
+        bytes: u128,
+        /// The limit.
+        limit: u64,
+        /// The delay `h`.
+        delay: f64,
+        /// The step `dt`.
+        dt: f64,
+        /// The delay in steps.
+        d: usize,
+    },
+    /// Memory for `what` could not be had (or was refused above a limit).
+    #[error("{what}: {} bytes of memory {}", Num(*.bytes as f64), "could not be allocated")]
+    OutOfMemory {
+        /// What needed it.
+        what: String,
+        /// How many bytes.
+        bytes: u64,
+    },
     /// The scenario file could not be parsed (TOML syntax, missing or unknown key, wrong type).
     #[error("{message}")]
     Parse {

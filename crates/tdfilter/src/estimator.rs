@@ -76,11 +76,17 @@ pub struct EstimatorSpec {
     pub particles: usize,
     /// Seed of the particle filter's random numbers (ignored by the others).
     pub seed: u64,
+    /// The run's length in steps, if known: histories longer than it are not allocated.
+    pub horizon: Option<usize>,
+    /// The most memory the estimator may take, in bytes (checked before allocating).
+    pub max_memory: u64,
 }
 
 impl EstimatorSpec {
     /// The default number of particles.
     pub const DEFAULT_PARTICLES: usize = 1000;
+    /// The default memory limit, 4 GiB.
+    pub const DEFAULT_MAX_MEMORY: u64 = 4 << 30;
 
     /// `estimator` with the default particle count and the particle filter's seed derived
     /// from the simulation seed `run_seed` ([`pf_seed`]).
@@ -89,6 +95,50 @@ impl EstimatorSpec {
             estimator,
             particles: Self::DEFAULT_PARTICLES,
             seed: pf_seed(run_seed),
+            horizon: None,
+            max_memory: Self::DEFAULT_MAX_MEMORY,
+        }
+    }
+
+    /// The same for a run of `steps` steps.
+    pub fn horizon(self, steps: usize) -> Self {
+        Self {
+            horizon: Some(steps),
+            ..self
+        }
+    }
+
+    /// The same with a memory limit of `bytes`.
+    pub fn max_memory(self, bytes: u64) -> Self {
+        Self {
+            max_memory: bytes,
+            ..self
+        }
+    }
+
+    /// The bytes this estimator needs for a state of dimension `n`, `m` observations and a
+    /// delay of `d` steps (the histories and, for the EKF, the augmented covariance), as
+    /// computed before anything is allocated. Saturates instead of overflowing.
+    pub fn memory_bytes(&self, n: usize, m: usize, d: usize) -> u128 {
+        let (n, m, d) = (n as u128, m as u128, d as u128);
+        let k = self.horizon.map_or(u128::MAX, |h| h as u128);
+        let f = 8u128;
+        match self.estimator {
+            Estimator::Ekf => {
+                let l = d + 1;
+                (n * l).saturating_mul(n * l).saturating_mul(f) + 2 * n * l * m * f + l * n * f
+            }
+            Estimator::Pf => {
+                let p = self.particles as u128;
+                p.saturating_mul((d + 1).saturating_mul(n) * 2 + 2 * n)
+                    .saturating_mul(f)
+                    .saturating_add(p * 256)
+            }
+            _ => {
+                let means = (2 * d).min(k) + 1;
+                let variances = d.min(k) + 1;
+                (means * n + variances * n * n).saturating_mul(f)
+            }
         }
     }
 

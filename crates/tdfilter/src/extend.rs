@@ -230,7 +230,9 @@ pub fn check_parameter_name(name: &str) -> Result<()> {
     } else if numbered('y') {
         Some(format!("{name} (an observation)"))
     } else if name.starts_with("m_") || name.starts_with("var_") {
-        Some(format!("{name} (the estimate columns are m_<name> and var_<name>)"))
+        Some(format!(
+            "{name} (the estimate columns are m_<name> and var_<name>)"
+        ))
     } else {
         None
     };

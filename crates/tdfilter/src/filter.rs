@@ -281,35 +281,53 @@ where
 {
     m: Ring<VectorOf<D>>,
     p: Ring<MatrixOf<D, D>>,
+    /// The prior mean of the initial function: `m_{k-lag}` for every `k - lag < 0`.
+    m_hist: VectorOf<D>,
+    /// The newest step held, `k`.
+    k: usize,
 }
 
 impl<D: Dim> DelayHistory<D>
 where
     DefaultAllocator: Allocator<D> + Allocator<D, D>,
 {
-    /// A history for delay `d` steps, holding the prior mean history `m_{-d} .. m_{-1}`
-    /// and the initial `m_0`, `P_0`.
-    pub fn new(d: usize, prior: &Prior<D>) -> Self {
+    /// A history for delay `d` steps holding `m_0`, `P_0` (and the prior mean of the
+    /// initial function for the times before `t0`). It keeps `m` over `2d + 1` steps and
+    /// `P` over `d + 1`, or over `horizon + 1` when a run of `horizon` steps is shorter.
+    pub fn new(d: usize, prior: &Prior<D>, horizon: Option<usize>) -> Result<Self> {
+        let cap = |lags: usize| lags.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
         let mut history = Self {
-            m: Ring::new(2 * d + 1, prior.m_hist.clone()),
-            p: Ring::new(d + 1, prior.p0.clone()),
+            m: Ring::try_new(
+                cap(d.saturating_mul(2)),
+                prior.m_hist.clone(),
+                "the delay history of m",
+            )?,
+            p: Ring::try_new(cap(d), prior.p0.clone(), "the delay history of P")?,
+            m_hist: prior.m_hist.clone(),
+            k: 0,
         };
-        history.restart(d, prior);
-        history
+        history.restart(prior);
+        Ok(history)
     }
 
-    /// Back to the state of [`DelayHistory::new`]`(d, prior)`, reusing the storage.
-    pub fn restart(&mut self, d: usize, prior: &Prior<D>) {
-        self.m.refill(&prior.m_hist, d);
+    /// Back to the state of [`DelayHistory::new`]`(d, prior, ..)`, reusing the storage.
+    pub fn restart(&mut self, prior: &Prior<D>) {
+        self.m.refill(&prior.m_hist, 0);
         self.m.push(&prior.m0);
         self.p.refill(&prior.p0, 0);
         self.p.push(&prior.p0);
+        self.m_hist.copy_from(&prior.m_hist);
+        self.k = 0;
     }
 
-    /// `m_{k-lag}` when the newest value is `m_k`.
+    /// `m_{k-lag}` when the newest value is `m_k` (the prior mean `m(s)` for `k - lag < 0`).
     #[inline]
     pub fn m(&self, lag: usize) -> Option<&VectorOf<D>> {
-        self.m.lag(lag)
+        if lag > self.k {
+            Some(&self.m_hist)
+        } else {
+            self.m.lag(lag)
+        }
     }
 
     /// `P_{k-lag}` when the newest value is `P_k`.
@@ -323,6 +341,7 @@ where
     pub fn push(&mut self, m: &VectorOf<D>, p: &MatrixOf<D, D>) {
         self.m.push(m);
         self.p.push(p);
+        self.k += 1;
     }
 
     /// Bytes of storage held.
@@ -742,6 +761,20 @@ where
         grid: Grid,
         variant: Variant,
     ) -> Result<Self> {
+        Self::with_horizon(model, prior, grid, variant, None)
+    }
+
+    /// As [`Filter::with_variant`], for a run of at most `horizon` steps when one is given:
+    /// the delay history then holds `min(2d, horizon) + 1` means and `min(d, horizon) + 1`
+    /// variances (a run shorter than the delay needs no more). Stepping beyond the horizon
+    /// is an error, not a wrong result.
+    pub fn with_horizon(
+        model: DelayModel<D, O, C>,
+        prior: &Prior<D>,
+        grid: Grid,
+        variant: Variant,
+        horizon: Option<usize>,
+    ) -> Result<Self> {
         let prior_ok = prior.dim() == model.dims().0.value();
         if !prior_ok {
             return Err(Error::Length {
@@ -751,7 +784,7 @@ where
             });
         }
         let stepper = Stepper::new(model, prior.rtd.clone(), grid, variant)?;
-        let history = DelayHistory::new(stepper.d, prior);
+        let history = DelayHistory::new(stepper.d, prior, horizon)?;
         let state = FilterState::initial(stepper.grid.t0, prior);
         Ok(Self {
             stepper,
@@ -772,7 +805,7 @@ where
             });
         }
         self.stepper.rtd.copy_from(&prior.rtd);
-        self.history.restart(self.stepper.d, prior);
+        self.history.restart(prior);
         self.state.reset(self.stepper.grid.t0, prior);
         Ok(())
     }

@@ -24,6 +24,23 @@ impl<T: Clone + CopyInto> Ring<T> {
         }
     }
 
+    /// [`Ring::new`], with an allocation failure as an error naming `what` (never an abort).
+    pub fn try_new(capacity: usize, fill: T, what: &str) -> crate::Result<Self> {
+        let capacity = capacity.max(1);
+        let mut buf = Vec::new();
+        buf.try_reserve_exact(capacity)
+            .map_err(|_| crate::Error::OutOfMemory {
+                what: what.into(),
+                bytes: capacity.saturating_mul(std::mem::size_of::<T>()) as u64,
+            })?;
+        buf.resize(capacity, fill);
+        Ok(Self {
+            buf,
+            head: 0,
+            len: 0,
+        })
+    }
+
     /// A ring that will hold the last `capacity` values, already holding `count` copies
     /// of `value` (as if pushed `count` times; `count` is capped at the capacity).
     pub fn filled(capacity: usize, value: T, count: usize) -> Self {
@@ -120,3 +137,15 @@ macro_rules! copy_into_by_value {
     )*};
 }
 copy_into_by_value!(f64, i64, usize);
+
+/// `len` zeros, with an allocation failure as an error naming `what` (never an abort).
+pub(crate) fn try_zeros(len: usize, what: &str) -> crate::Result<Vec<f64>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|_| crate::Error::OutOfMemory {
+            what: what.into(),
+            bytes: len.saturating_mul(8) as u64,
+        })?;
+    v.resize(len, 0.0);
+    Ok(v)
+}

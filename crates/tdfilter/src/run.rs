@@ -20,7 +20,7 @@
 //! let grid = Grid::new(0.0, 0.001)?;
 //! let z0 = DVector::from_vec(vec![1.0, 1.0, 0.1]);
 //! let truth = Truth::new(z0.clone(), z0, ext.noise_rows(ParameterModel::Constant))?;
-//! let mut source = Simulation::new(runtime_simulator(&ext, &truth, grid, 1)?, 3, 1);
+//! let mut source = Simulation::new(runtime_simulator(&ext, &truth, grid, 1, Some(2000))?, 3, 1);
 //! let prior = Prior::gaussian(DVector::zeros(3), DMatrix::identity(3, 3))?;
 //! let spec = EstimatorSpec::new(Estimator::GaussianClosure, 1);
 //! let mut filters = [runtime_estimator(&ext, &prior, grid, spec)?];

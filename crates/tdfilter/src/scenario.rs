@@ -159,6 +159,9 @@ pub struct RunSection {
     /// Seed of the simulation (default 0).
     #[serde(default)]
     pub seed: u64,
+    /// The most memory one estimator may take, in bytes (default 4 GiB).
+    #[serde(default)]
+    pub max_memory: Option<u64>,
 }
 
 /// The time grid of a validated run.
@@ -176,6 +179,8 @@ pub struct RunConfig {
     pub seed: u64,
     /// The grid `t0 + k dt`.
     pub grid: Grid,
+    /// The most memory one estimator may take, in bytes.
+    pub max_memory: u64,
 }
 
 /// A validated scenario: what the filter, the simulator and the adapters consume.
@@ -308,6 +313,7 @@ impl Scenario {
             delay_steps: d,
             seed: r.seed,
             grid: Grid::new(t0, r.dt)?,
+            max_memory: r.max_memory.unwrap_or(EstimatorSpec::DEFAULT_MAX_MEMORY),
         };
         run.grid.check_resolution(t0 + r.horizon)?;
 
@@ -366,7 +372,13 @@ impl Validated {
             what: "truth".into(),
             message: "a simulation needs a [truth] table".into(),
         })?;
-        let sim = runtime_simulator(&self.model, &truth.truth, self.grid(), seed)?;
+        let sim = runtime_simulator(
+            &self.model,
+            &truth.truth,
+            self.grid(),
+            seed,
+            Some(self.run.steps),
+        )?;
         Ok(Simulation::new(sim, self.model.dim(), self.model.obs_dim()))
     }
 

@@ -135,6 +135,8 @@ where
     k: usize,
     z: VectorOf<D>,
     history: Ring<VectorOf<D>>,
+    /// The initial function `φ`: `z_{k-d}` while `k < d`.
+    z_hist: VectorOf<D>,
     rng: ChaCha8Rng,
 }
 
@@ -153,12 +155,32 @@ where
     where
         DefaultAllocator: Allocator<E>,
     {
+        Self::with_horizon(model, truth, grid, seed, None)
+    }
+
+    /// As [`Simulator::new`], for a run of at most `horizon` steps when one is given (the
+    /// history then holds `min(d, horizon) + 1` states).
+    pub fn with_horizon<E: Dim>(
+        model: DelayModel<D, O, C>,
+        truth: &Truth<E>,
+        grid: Grid,
+        seed: u64,
+        horizon: Option<usize>,
+    ) -> Result<Self>
+    where
+        DefaultAllocator: Allocator<E>,
+    {
         let (nd, _) = model.dims();
         let truth = truth.to_dim(nd)?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
-        let history = Ring::new(d + 1, truth.z_hist.clone());
+        let capacity = d.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
+        let history = Ring::try_new(
+            capacity,
+            truth.z_hist.clone(),
+            "the simulator's delay history",
+        )?;
         let mut sim = Self {
             model,
             frame,
@@ -171,6 +193,7 @@ where
             k: 0,
             z: truth.z0.clone(),
             history,
+            z_hist: truth.z_hist.clone(),
             rng: ChaCha8Rng::seed_from_u64(seed),
         };
         sim.reset(&truth, seed);
@@ -195,8 +218,9 @@ where
     /// The step-0 state of a (validated) `truth` and `seed`. The frame is not touched:
     /// constant coefficients keep theirs, time-varying ones recompute it every step.
     fn reset(&mut self, truth: &Truth<D>, seed: u64) {
-        self.history.refill(&truth.z_hist, self.d);
+        self.history.refill(&truth.z_hist, 0);
         self.history.push(&truth.z0);
+        self.z_hist.copy_from(&truth.z_hist);
         self.noise_rows.copy_from(&truth.noise_rows);
         self.k = 0;
         self.z.copy_from(&truth.z0);
@@ -255,7 +279,11 @@ where
             what: "history".into(),
             message: format!("too short at step {k}"),
         };
-        let zd = self.history.lag(self.d).ok_or_else(missing)?;
+        let zd = if self.d > k {
+            &self.z_hist
+        } else {
+            self.history.lag(self.d).ok_or_else(missing)?
+        };
         let mut z_next = &self.z + self.model.drift(frame, &self.z, zd) * dt;
         let sqrt_dt = dt.sqrt();
         for c in 0..nd.value() {

@@ -135,9 +135,15 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
         let before = count();
         sim.restart(&truth, 7).unwrap();
         filter.restart(&other_prior).unwrap();
+        // To the end, or to the step where the variant diverges (the same step in both runs).
         for _ in 0..steps {
             let sample = sim.step().unwrap();
-            restarted.push((sample, *filter.step(&sample.y).unwrap()));
+            let next = filter.step(&sample.y).copied();
+            let stop = next.is_err();
+            restarted.push((sample, next));
+            if stop {
+                break;
+            }
         }
         let allocated = count() - before;
         assert_eq!(
@@ -154,12 +160,16 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
             variant,
         )
         .unwrap();
-        let fresh_run: Vec<_> = (0..steps)
-            .map(|_| {
-                let sample = fresh_sim.step().unwrap();
-                (sample, *fresh.step(&sample.y).unwrap())
-            })
-            .collect();
+        let mut fresh_run = Vec::new();
+        for _ in 0..steps {
+            let sample = fresh_sim.step().unwrap();
+            let next = fresh.step(&sample.y).copied();
+            let stop = next.is_err();
+            fresh_run.push((sample, next));
+            if stop {
+                break;
+            }
+        }
         // bit-identity is the point: a restart must be indistinguishable from a new run
         assert!(restarted == fresh_run, "{variant:?}: restarted run differs");
     }

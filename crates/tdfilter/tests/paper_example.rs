@@ -65,7 +65,7 @@ fn general_rates(c: &Case) -> (Vector<3>, Matrix<3, 3>, Matrix<3, 3>) {
         .cross_covariance(c.ptd)
         .unwrap();
     let stepper = Stepper::new(model, c.ptd, Grid::new(0.0, DT).unwrap(), Variant::Paper).unwrap();
-    let mut history = DelayHistory::new(1, &prior);
+    let mut history = DelayHistory::new(1, &prior, None).unwrap();
     history.push(&c.m, &c.p);
     let state = FilterState {
         k: 1,

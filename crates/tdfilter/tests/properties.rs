@@ -93,7 +93,10 @@ fn finiteness_check_is_exact() {
         assert!(
             matches!(
                 g.step(&Vector::<1>::new(bad)),
-                Err(tdfilter::Error::Diverged { quantity: "m", .. })
+                Err(tdfilter::Error::Diverged {
+                    quantity: "m is not finite",
+                    ..
+                })
             ),
             "{bad}"
         );
@@ -152,7 +155,7 @@ fn runtime_path_is_bit_identical_to_fixed_size() {
     let (dyn_prior, dyn_truth) = (prior.to_dim(Dyn(3)).unwrap(), truth.to_dim(Dyn(3)).unwrap());
     let spec = EstimatorSpec::new(Estimator::Paper, 0);
     let mut rf = runtime_estimator(&ext, &dyn_prior, grid, spec).unwrap();
-    let mut rs = runtime_simulator(&ext, &dyn_truth, grid, 9).unwrap();
+    let mut rs = runtime_simulator(&ext, &dyn_truth, grid, 9, None).unwrap();
     let model = ext.to_model::<3, 1>(0.0).unwrap();
     let mut f = Filter::new(model.clone(), &prior, grid).unwrap();
     let mut s = Simulator::new(model, &truth, grid, 9).unwrap();

@@ -69,7 +69,11 @@ where
         // Slot 0 holds z_0; slots 1..=d hold z_{-1} .. z_{-d} at slots (k mod L): z_{-j} -> L - j.
         let mut mean = vec![prior.m_hist().clone(); l];
         mean[0] = prior.m0().clone();
-        let mut sigma = DMatrix::zeros(nl, nl);
+        let mut sigma = DMatrix::from_vec(
+            nl,
+            nl,
+            crate::history::try_zeros(nl * nl, "the EKF's augmented covariance")?,
+        );
         for a in 0..l {
             for b in 0..l {
                 sigma

@@ -92,7 +92,10 @@ where
         let chol = psd_factor(prior.p0(), "filter.p0")?;
         let offset = prior.m_hist() - prior.m0();
         let mut z = Vec::with_capacity(particles);
-        let mut hist = vec![0.0; particles * width];
+        let mut hist = crate::history::try_zeros(
+            particles.saturating_mul(width),
+            "the particle filter's delay histories",
+        )?;
         let mut init = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
         for i in 0..particles {
             let xi = VectorOf::<D>::from_fn_generic(nd, U1, |_, _| init.sample(StandardNormal));
