@@ -51,7 +51,9 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>) {
         let path = entry.path();
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if name.starts_with('.') || ["target", "node_modules", "pkg"].contains(&name.as_ref()) {
+        // what .gitignore leaves out (build output, the fuzzer's corpus)
+        let ignored = ["target", "node_modules", "pkg", "corpus", "artifacts"];
+        if name.starts_with('.') || ignored.contains(&name.as_ref()) {
             continue;
         }
         if path.is_dir() {
