@@ -73,6 +73,11 @@ impl<R: BufRead> Reader<R> {
             bail!("{name}: empty file, expected a header line");
         }
         r.header = r.line.split(',').map(|s| s.trim().to_owned()).collect();
+        for (i, h) in r.header.iter().enumerate() {
+            if !h.is_empty() && r.header[..i].contains(h) {
+                bail!("{name}: the header names the column `{h}` twice");
+            }
+        }
         Ok(r)
     }
 
@@ -127,6 +132,15 @@ impl<R: BufRead> Reader<R> {
                 continue;
             }
             let fields: Vec<&str> = self.line.split(',').collect();
+            if fields.len() != self.header.len() {
+                bail!(
+                    "{}: line {} has {} fields, the header {}",
+                    self.path,
+                    self.line_no,
+                    fields.len(),
+                    self.header.len()
+                );
+            }
             for (slot, &c) in out.iter_mut().zip(cols) {
                 let name = &self.header[c];
                 let field = fields.get(c).map(|s| s.trim()).ok_or_else(|| {

@@ -991,3 +991,15 @@ fn memory_is_counted_before_it_is_allocated() {
         stderr(&o)
     );
 }
+
+#[test]
+fn observation_headers_and_rows_are_checked() {
+    bad_observations(
+        "t,y1,y1\n0.0,1.0,2.0\n0.001,1.0,2.0\n",
+        &["the header names the column `y1` twice"],
+    );
+    bad_observations(
+        "t,y1\n0.0,1.0,5.0\n0.001,1.0\n",
+        &["line 2 has 3 fields, the header 2"],
+    );
+}
