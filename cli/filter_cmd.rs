@@ -123,6 +123,12 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let mut sink =
         EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false).strict(args.strict);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
+    if let Some((k, loglik)) = sink.loglik() {
+        eprintln!(
+            "{}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)",
+            spec.estimator
+        );
+    }
     if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
         eprintln!(
             "warning: the {} estimator's {indefinite} (--strict stops there)",

@@ -8,11 +8,12 @@ use std::io::Write;
 use tdfilter::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
 use tdfilter::run::{Row, Sink};
 
-/// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`.
+/// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`,
+/// `loglik` (cumulative, model.md §9).
 pub fn estimate_header(names: &[String]) -> Vec<String> {
     let m = names.iter().map(|s| format!("m_{s}"));
     let var = names.iter().map(|s| format!("var_{s}"));
-    m.chain(var).collect()
+    m.chain(var).chain(["loglik".to_string()]).collect()
 }
 
 /// The diagnostics columns of `simulate --diagnostics`.
@@ -31,6 +32,7 @@ pub struct EstimateRows<'a> {
     strict: bool,
     scratch: Vec<f64>,
     indefinite: Option<Indefinite>,
+    last: Option<(usize, f64)>,
 }
 
 /// Where `P` stopped being positive semi-definite (while every variance stayed `>= 0`).
@@ -69,6 +71,7 @@ impl<'a> EstimateRows<'a> {
             strict: false,
             scratch: Vec::new(),
             indefinite: None,
+            last: None,
         }
     }
 
@@ -76,6 +79,11 @@ impl<'a> EstimateRows<'a> {
     pub fn strict(mut self, on: bool) -> Self {
         self.strict = on;
         self
+    }
+
+    /// The last row's step and cumulative log-likelihood.
+    pub fn loglik(&self) -> Option<(usize, f64)> {
+        self.last
     }
 
     /// Where `P` was indefinite, if it was.
@@ -130,6 +138,8 @@ impl Sink for EstimateRows<'_> {
                 }
                 b.extend_from_slice(f.m());
                 b.extend((0..n).map(|i| f.p()[i * n + i]));
+                b.push(f.loglik());
+                self.last = Some((row.k, f.loglik()));
                 if self.diagnostics {
                     let d = covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed());
                     b.extend([d.ptd_bound_ratio, d.min_eig_p]);
@@ -137,7 +147,7 @@ impl Sink for EstimateRows<'_> {
             }
             None => b.extend(std::iter::repeat_n(
                 f64::NAN,
-                2 * n + 2 * self.diagnostics as usize,
+                2 * n + 1 + 2 * self.diagnostics as usize,
             )),
         }
         write_row(self.out, b).with_context(|| format!("{}: cannot write", self.target))?;

@@ -63,6 +63,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
+    if let Some((k, loglik)) = sink.loglik() {
+        eprintln!(
+            "{}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)",
+            spec.estimator
+        );
+    }
     if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
         eprintln!(
             "warning: the {} estimator's {indefinite} (--strict stops there)",

@@ -94,7 +94,9 @@ fn simulate_golden_on_bundled_scenarios() {
         assert!(o.status.success(), "{}", stderr(&o));
         let csv = String::from_utf8(o.stdout).unwrap();
         assert_eq!(csv.lines().count(), 10_002, "header + rows k = 0..=10000");
-        assert!(csv.starts_with("t,x1,x2,theta,y1,m_x1,m_x2,m_theta,var_x1,var_x2,var_theta\n"));
+        assert!(
+            csv.starts_with("t,x1,x2,theta,y1,m_x1,m_x2,m_theta,var_x1,var_x2,var_theta,loglik\n")
+        );
         golden(&format!("{name}.sample.csv"), &sample(&csv));
     }
 }
@@ -164,7 +166,8 @@ fn simulate_then_filter_round_trip_is_bit_identical() {
             "m_theta",
             "var_x1",
             "var_x2",
-            "var_theta"
+            "var_theta",
+            "loglik"
         ]
     );
     let cols: Vec<usize> = hb
@@ -678,7 +681,7 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         a.lines().next().unwrap().split(',').collect(),
         b.lines().next().unwrap().split(',').collect(),
     );
-    assert_eq!(hb.len(), 1 + 2 * n_names, "{hb:?}");
+    assert_eq!(hb.len(), 2 + 2 * n_names, "{hb:?}");
     let cols: Vec<usize> = hb
         .iter()
         .map(|h| ha.iter().position(|x| x == h).unwrap())

@@ -80,7 +80,7 @@ fn every_cited_section_exists() {
     let model = std::fs::read_to_string(root().join("docs/model.md")).unwrap();
     let have = sections(&model);
     assert!(
-        (1..=8).all(|n| have.contains(&n)),
+        (1..=9).all(|n| have.contains(&n)),
         "the model document's sections: {have:?}"
     );
     let mut files = Vec::new();

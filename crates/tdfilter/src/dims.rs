@@ -76,6 +76,9 @@ pub trait RuntimeFilter: Send {
     fn p_delayed(&self) -> Option<&[f64]>;
     /// Bytes held.
     fn memory_bytes(&self) -> usize;
+    /// The log-likelihood of the samples consumed so far, against the no-signal model
+    /// (model.md §9).
+    fn loglik(&self) -> f64;
 }
 
 fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
@@ -128,6 +131,9 @@ where
     fn memory_bytes(&self) -> usize {
         Filter::memory_bytes(self)
     }
+    fn loglik(&self) -> f64 {
+        self.state().loglik
+    }
 }
 
 macro_rules! reference_runtime_filter {
@@ -169,6 +175,9 @@ macro_rules! reference_runtime_filter {
             }
             fn memory_bytes(&self) -> usize {
                 $ty::memory_bytes(self)
+            }
+            fn loglik(&self) -> f64 {
+                $ty::loglik(self)
             }
         }
     };

@@ -243,6 +243,8 @@ where
     pub p: MatrixOf<D, D>,
     /// The error cross-covariance `P(t_k, t_k - h)`.
     pub ptd: MatrixOf<D, D>,
+    /// The log-likelihood of `y_0 .. y_{k-1}` against the no-signal model (model.md §9).
+    pub loglik: f64,
 }
 
 /// Fixed-size states are plain values.
@@ -260,6 +262,7 @@ where
             m: prior.m0.clone(),
             p: prior.p0.clone(),
             ptd: prior.rtd.clone(),
+            loglik: 0.0,
         }
     }
 
@@ -270,6 +273,7 @@ where
         self.m.copy_from(&prior.m0);
         self.p.copy_from(&prior.p0);
         self.ptd.copy_from(&prior.rtd);
+        self.loglik = 0.0;
     }
 }
 
@@ -542,6 +546,11 @@ where
         let innovation: VectorOf<O> = build(no, U1, |i, _| (y[i] - frame.obs_a0[i] - a_m[i]) * dt);
         let drift = frame.drift(m, md, &a2.apply);
         let w_innovation = mul(&w, &innovation);
+        // The Girsanov increment hᵀ R⁻¹ (Δy − ½ h dt), h = A0 + A m, Δy = y dt (model.md §9).
+        let half: VectorOf<O> = build(no, U1, |i, _| y[i] - 0.5 * (frame.obs_a0[i] + a_m[i]));
+        let r_half = mul(&frame.r_inv, &half);
+        let loglik = state.loglik
+            + dt * (0..no.value()).fold(0.0, |s, i| s + (frame.obs_a0[i] + a_m[i]) * r_half[i]);
         let m_next: VectorOf<D> = build(nd, U1, |i, _| {
             m[i] + (drift[i] + a2.contract[i]) * dt + w_innovation[i]
         });
@@ -595,6 +604,7 @@ where
             m: m_next,
             p: p_next,
             ptd: ptd_next,
+            loglik,
         })
     }
 }

@@ -90,24 +90,33 @@ fn run_case(seed: u64, variant: Variant) {
     let phi = DMatrix::identity(N, N) + &fd * dt;
     let mut md = m.clone();
     let mut pdk = p.clone();
+    // The log-likelihood against the no-signal model (model.md §9): the Girsanov sum from
+    // the independent Kalman–Bucy estimates.
+    let r_inv = rd.clone().try_inverse().unwrap();
+    let mut girsanov = 0.0;
 
     for k in 0..2000 {
         let y = Vector::<M>::from_fn(|_, _| u(3.0));
         let yd = DVector::from_column_slice(y.as_slice());
+        let h = &h0d + &hd * &m;
+        girsanov += dt * (h.transpose() * &r_inv * (&yd - &h * 0.5))[(0, 0)];
         filter.step(&y).unwrap();
         euler_kalman_bucy(&c0d, &fd, &qd, &h0d, &hd, &rd, &mut m, &mut p, &yd, dt);
 
         // discrete KF: update with z_k at x_k, then predict
         let hdt = &hd * dt;
         let s = &hdt * &pdk * hdt.transpose() + &rd * dt;
-        let kgain = &pdk * hdt.transpose() * s.try_inverse().unwrap();
+        let kgain = &pdk * hdt.transpose() * s.clone().try_inverse().unwrap();
         let innov = &yd * dt - (&h0d + &hd * &md) * dt;
+
         md = &md + &kgain * innov;
         pdk = (DMatrix::identity(N, N) - &kgain * &hdt) * &pdk;
         md = &phi * &md + &c0d * dt;
         pdk = &phi * &pdk * phi.transpose() + &qd * dt;
 
         let s = filter.state();
+        assert_relative_eq!(s.loglik, girsanov, epsilon = 1e-9, max_relative = 1e-9);
+
         for i in 0..N {
             assert_relative_eq!(s.m[i], m[i], epsilon = 1e-11, max_relative = 1e-11);
             assert_relative_eq!(s.m[i], md[i], epsilon = 0.05, max_relative = 0.05);

@@ -73,6 +73,7 @@ fn general_rates(c: &Case) -> (Vector<3>, Matrix<3, 3>, Matrix<3, 3>) {
         m: c.m,
         p: c.p,
         ptd: c.ptd,
+        loglik: 0.0,
     };
     let next = stepper
         .step(&state, &history, &Vector::<1>::new(c.y))

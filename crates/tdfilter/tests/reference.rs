@@ -54,7 +54,7 @@ fn dense_augmented_kf(
     model: &DelayModel<Const<2>, Const<1>>,
     d: usize,
     ys: &[Vector<1>],
-) -> Vec<(DVector<f64>, DMatrix<f64>)> {
+) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
     let c = model.coefficients();
     let (n, l) = (2, d + 1);
     let nl = n * l;
@@ -83,10 +83,13 @@ fn dense_augmented_kf(
     let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
     let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0()[(i % n, j % n)]);
     let mut out = vec![];
+    // log N(y; H x, S) − log N(y; 0, R/dt), summed (model.md §9)
+    let mut loglik = 0.0;
     for y in ys {
         let sk = (&h * &s * h.transpose())[(0, 0)] + r;
         let k = &s * h.transpose() / sk;
         let nu = y[0] - (&h * &x)[(0, 0)];
+        loglik += -0.5 * (nu * nu / sk + sk.ln()) + 0.5 * (y[0] * y[0] / r + r.ln());
         x += &k * nu;
         s = &s - &k * &h * &s;
         x = &phi * &x + &cc;
@@ -94,6 +97,7 @@ fn dense_augmented_kf(
         out.push((
             x.rows(0, n).into_owned(),
             s.view((0, 0), (n, n)).into_owned(),
+            loglik,
         ));
     }
     out
@@ -106,8 +110,9 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
         let ys = observations(&model, 300, 5);
         let reference = dense_augmented_kf(&model, d, &ys);
         let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-        for (y, (x, s)) in ys.iter().zip(&reference) {
+        for (y, (x, s, loglik)) in ys.iter().zip(&reference) {
             ekf.step(y).unwrap();
+            assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
             for i in 0..2 {
                 assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
                 for j in 0..2 {
@@ -131,7 +136,7 @@ fn without_delayed_terms_the_augmented_kf_is_the_plain_kf() {
     let ys = observations(&model, 300, 8);
     let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
     let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-    for (y, (x, s)) in ys.iter().zip(&plain) {
+    for (y, (x, s, _)) in ys.iter().zip(&plain) {
         ekf.step(y).unwrap();
         assert_relative_eq!(ekf.mean()[0], x[0], epsilon = 1e-10, max_relative = 1e-9);
         assert_relative_eq!(

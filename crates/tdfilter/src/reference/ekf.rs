@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::filter::{Grid, Prior, all_finite};
-use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf, spd_inverse};
+use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
 use nalgebra::{DMatrix, DefaultAllocator, Dim};
 
 /// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (model.md §4 model),
@@ -35,6 +35,11 @@ where
     sigma: DMatrix<f64>,
     /// `R / dt`.
     r_dt: MatrixOf<O, O>,
+    /// `(R/dt)⁻¹` and `log det(R/dt)`: the no-signal model of the log-likelihood.
+    r_dt_inv: MatrixOf<O, O>,
+    r_dt_logdet: f64,
+    /// The log-likelihood of the samples consumed so far (model.md §9).
+    loglik: f64,
     /// Scratch: `Σ[:, c] Aᵀ` and `Σ[:, c] Aᵀ S⁻¹`.
     u: DMatrix<f64>,
     w: DMatrix<f64>,
@@ -83,6 +88,7 @@ where
         }
         let b = model.coefficients().obs_b(t0);
         let r_dt = &b * b.transpose() / dt;
+        let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
         Ok(Self {
             model,
             frame,
@@ -92,6 +98,9 @@ where
             mean,
             sigma,
             r_dt,
+            r_dt_inv,
+            r_dt_logdet,
+            loglik: 0.0,
             u: DMatrix::zeros(nl, m),
             w: DMatrix::zeros(nl, m),
             out_p: prior.p0().clone(),
@@ -127,6 +136,11 @@ where
         &self.out_p
     }
 
+    /// The log-likelihood of the samples consumed so far (model.md §9).
+    pub fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         8 * (self.sigma.len() + self.u.len() + self.w.len())
@@ -150,17 +164,24 @@ where
             .generic_view((c * n, c * n), (nd, nd))
             .into_owned();
         let s = a * scc * a.transpose() + &self.r_dt;
-        let s_inv = spd_inverse(s, "innovation covariance").map_err(|_| Error::Diverged {
-            step: k,
-            time: t,
-            quantity: "the innovation covariance is not positive definite",
-        })?;
+        let (s_inv, s_logdet) =
+            inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "the innovation covariance is not positive definite",
+            })?;
         let a_dyn = DMatrix::from_column_slice(m, n, a.as_slice());
         self.u
             .gemm(1.0, &self.sigma.columns(c * n, n), &a_dyn.transpose(), 0.0);
         let s_inv_dyn = DMatrix::from_column_slice(m, m, s_inv.as_slice());
         self.w.gemm(1.0, &self.u, &s_inv_dyn, 0.0);
         let nu = y - &f.obs_a0 - a * &self.mean[c];
+        // log N(y; A0 + A m, S) − log N(y; 0, R/dt): the exact predictive density against
+        // the no-signal model (the 2π terms and the Jacobian of Δy = y dt cancel).
+        self.loglik += 0.5
+            * ((y.transpose() * &self.r_dt_inv * y)[(0, 0)] + self.r_dt_logdet
+                - (nu.transpose() * &s_inv * &nu)[(0, 0)]
+                - s_logdet);
         for (slot, mean) in self.mean.iter_mut().enumerate() {
             let w_slot = self.w.generic_view((slot * n, 0), (nd, no));
             *mean += w_slot * &nu;
@@ -247,4 +268,22 @@ where
             })
             .collect()
     }
+}
+
+/// `S⁻¹` and `log det S` of a symmetric positive definite `S`, by one Cholesky factorisation.
+fn inverse_and_logdet<O: Dim>(s: MatrixOf<O, O>, what: &str) -> Result<(MatrixOf<O, O>, f64)>
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
+{
+    let chol = s
+        .cholesky()
+        .ok_or_else(|| Error::NotPositiveDefinite { what: what.into() })?;
+    let logdet = 2.0
+        * chol
+            .l_dirty()
+            .diagonal()
+            .iter()
+            .map(|v| v.ln())
+            .sum::<f64>();
+    Ok((chol.inverse(), logdet))
 }

@@ -46,6 +46,8 @@ where
     r_dt_inv: MatrixOf<O, O>,
     mean: VectorOf<D>,
     cov: MatrixOf<D, D>,
+    /// The estimate of the log-likelihood of the samples consumed so far (model.md §9).
+    loglik: f64,
     resamplings: usize,
 }
 
@@ -129,6 +131,7 @@ where
             r_dt_inv,
             mean: VectorOf::<D>::zeros_generic(nd, U1),
             cov: MatrixOf::<D, D>::zeros_generic(nd, nd),
+            loglik: 0.0,
             resamplings: 0,
         };
         pf.moments();
@@ -158,6 +161,11 @@ where
     /// The model's dimensions `(N, M)`.
     pub fn model_dims(&self) -> (D, O) {
         self.model.dims()
+    }
+
+    /// The estimate of the log-likelihood of the samples consumed so far (model.md §9).
+    pub fn loglik(&self) -> f64 {
+        self.loglik
     }
 
     /// How many times the filter resampled so far.
@@ -205,10 +213,14 @@ where
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
         let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
         let f = &self.frame;
+        let before = log_sum_exp(&self.logw);
         for (lw, z) in self.logw.iter_mut().zip(&self.z) {
             let nu = y - &f.obs_a0 - &f.obs_a * z;
             *lw -= 0.5 * (nu.transpose() * &self.r_dt_inv * &nu)[(0, 0)];
         }
+        // The particle estimate of p(y_k | y_0..y_{k-1}) against the no-signal model.
+        self.loglik +=
+            log_sum_exp(&self.logw) - before + 0.5 * (y.transpose() * &self.r_dt_inv * y)[(0, 0)];
         let w = self.weights();
         if w.iter().any(|v| !v.is_finite()) {
             return Err(Error::Diverged {
@@ -323,4 +335,13 @@ where
             .zip(rngs.iter_mut())
             .for_each(|((z, h), r)| f(z, h, r));
     }
+}
+
+/// `log Σ exp(v)`, shifted by the maximum.
+fn log_sum_exp(v: &[f64]) -> f64 {
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !max.is_finite() {
+        return max;
+    }
+    max + v.iter().map(|x| (x - max).exp()).sum::<f64>().ln()
 }
