@@ -7,8 +7,8 @@ T=target/release/tdfilter
 mkdir -p docs/data
 for f in 1 2; do
   # one seed per case in the paper's layout: the paper's filter and the closure variant
-  $T simulate examples/paper-fig$f.toml --plot docs/paper-fig$f.svg -o /dev/null
-  $T simulate examples/paper-fig$f.toml --variant gaussian-closure --plot docs/paper-fig$f-closure.svg -o /dev/null
+  $T simulate examples/paper-fig$f.toml --plot docs/paper-fig$f.svg -o - >/dev/null
+  $T simulate examples/paper-fig$f.toml --estimator gaussian-closure --plot docs/paper-fig$f-closure.svg -o - >/dev/null
   # 100 seeds: the paper's filter, the closure variant, and the hypothesis of held P(t,t-h)
   $T compare examples/paper-fig$f.toml --runs 100 --filters paper,gaussian-closure,paper-held-ptd \
     -o docs/data/paper-fig$f.csv --plot docs/data/paper-fig$f-rmse.svg > docs/data/paper-fig$f.txt
