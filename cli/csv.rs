@@ -40,10 +40,12 @@ impl Table {
     }
 }
 
-/// Reads a numeric CSV line by line, naming the file, line and column in errors.
-pub struct Reader<R> {
-    reader: R,
-    line: String,
+/// Reads a numeric CSV record by record (the `csv` crate: quoted fields such as R's
+/// `"t","y1"`, CRLF, a UTF-8 byte-order mark, columns in any order, other columns ignored),
+/// naming the file, line and column in errors.
+pub struct Reader<R: BufRead> {
+    csv: ::csv::Reader<LineCap<R>>,
+    record: ::csv::StringRecord,
     path: String,
     line_no: usize,
     /// Column names.
@@ -59,51 +61,65 @@ impl Reader<std::io::BufReader<std::fs::File>> {
     }
 }
 
+/// A reader that fails once a line runs past [`MAX_LINE_BYTES`] (so an endless input such
+/// as `/dev/zero` is refused, not read whole).
+pub struct LineCap<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R: BufRead> Read for LineCap<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.since_newline = 0;
+            } else {
+                self.since_newline += 1;
+                if self.since_newline > MAX_LINE_BYTES {
+                    return Err(std::io::Error::other(format!(
+                        "a line is longer than {} KiB",
+                        MAX_LINE_BYTES >> 10
+                    )));
+                }
+            }
+        }
+        Ok(n)
+    }
+}
+
 impl<R: BufRead> Reader<R> {
     /// Read the header from `reader`; `name` names it in errors.
     pub fn from_reader(reader: R, name: &str) -> Result<Self> {
-        let mut r = Self {
-            reader,
-            line: String::new(),
-            path: name.to_owned(),
-            line_no: 0,
-            header: Vec::new(),
-        };
-        if !r.read_line()? {
+        let mut csv = ::csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(::csv::Trim::All)
+            .flexible(true)
+            .from_reader(LineCap {
+                inner: reader,
+                since_newline: 0,
+            });
+        let header: Vec<String> = csv
+            .headers()
+            .map_err(|e| anyhow!("{name}: {}", message(&e)))?
+            .iter()
+            .map(|h| h.trim_start_matches('\u{feff}').to_owned())
+            .collect();
+        if header.iter().all(String::is_empty) {
             bail!("{name}: empty file, expected a header line");
         }
-        r.header = r.line.split(',').map(|s| s.trim().to_owned()).collect();
-        for (i, h) in r.header.iter().enumerate() {
-            if !h.is_empty() && r.header[..i].contains(h) {
+        for (i, h) in header.iter().enumerate() {
+            if !h.is_empty() && header[..i].contains(h) {
                 bail!("{name}: the header names the column `{h}` twice");
             }
         }
-        Ok(r)
-    }
-
-    /// The next line into `self.line` (without its end of line); `Ok(false)` at the end.
-    /// A line longer than [`MAX_LINE_BYTES`] is an error, read no further.
-    fn read_line(&mut self) -> Result<bool> {
-        self.line.clear();
-        let n = (&mut self.reader)
-            .take(MAX_LINE_BYTES as u64 + 1)
-            .read_line(&mut self.line)
-            .with_context(|| format!("{}: cannot read line {}", self.path, self.line_no + 1))?;
-        if n == 0 {
-            return Ok(false);
-        }
-        self.line_no += 1;
-        if n > MAX_LINE_BYTES {
-            bail!(
-                "{}: line {} is longer than {} KiB",
-                self.path,
-                self.line_no,
-                MAX_LINE_BYTES >> 10
-            );
-        }
-        let end = self.line.trim_end_matches(['\n', '\r']).len();
-        self.line.truncate(end);
-        Ok(true)
+        Ok(Self {
+            csv,
+            record: ::csv::StringRecord::new(),
+            path: name.to_owned(),
+            line_no: 1,
+            header,
+        })
     }
 
     /// The indices of `names` in the header; an error naming the first missing column.
@@ -125,32 +141,32 @@ impl<R: BufRead> Reader<R> {
     /// The next row's values at `cols` into `out`; `Ok(false)` at the end of the file.
     pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
         loop {
-            if !self.read_line()? {
+            let more = self
+                .csv
+                .read_record(&mut self.record)
+                .map_err(|e| anyhow!("{}: {}", self.path, message(&e)))?;
+            if !more {
                 return Ok(false);
             }
-            if self.line.trim().is_empty() {
-                continue;
+            self.line_no = self
+                .record
+                .position()
+                .map_or(self.line_no + 1, |p| p.line() as usize);
+            if self.record.iter().all(str::is_empty) {
+                continue; // a blank line
             }
-            let fields: Vec<&str> = self.line.split(',').collect();
-            if fields.len() != self.header.len() {
+            if self.record.len() != self.header.len() {
                 bail!(
                     "{}: line {} has {} fields, the header {}",
                     self.path,
                     self.line_no,
-                    fields.len(),
+                    self.record.len(),
                     self.header.len()
                 );
             }
             for (slot, &c) in out.iter_mut().zip(cols) {
                 let name = &self.header[c];
-                let field = fields.get(c).map(|s| s.trim()).ok_or_else(|| {
-                    anyhow!(
-                        "{}: line {}: column `{name}` is missing ({} fields)",
-                        self.path,
-                        self.line_no,
-                        fields.len()
-                    )
-                })?;
+                let field = self.record.get(c).unwrap_or("");
                 let v: f64 = field.parse().map_err(|_| {
                     anyhow!(
                         "{}: line {}, column `{name}`: `{field}` is not a number",
@@ -179,6 +195,19 @@ impl<R: BufRead> Reader<R> {
     /// The file's name.
     pub fn path(&self) -> &str {
         &self.path
+    }
+}
+
+/// A `csv` error as a sentence with its line (and the cause of an I/O error).
+fn message(e: &::csv::Error) -> String {
+    let line = e
+        .position()
+        .map(|p| format!("line {}: ", p.line()))
+        .unwrap_or_default();
+    match e.kind() {
+        ::csv::ErrorKind::Io(io) => format!("{line}cannot read: {io}"),
+        ::csv::ErrorKind::Utf8 { .. } => format!("{line}not UTF-8 text"),
+        _ => format!("{line}{e}"),
     }
 }
 

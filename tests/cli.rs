@@ -1006,3 +1006,47 @@ fn observation_headers_and_rows_are_checked() {
         &["line 2 has 3 fields, the header 2"],
     );
 }
+
+#[test]
+fn records_from_r_and_excel_read_the_same() {
+    // R's write.csv quotes every name; Excel's "CSV UTF-8" starts with a byte-order mark
+    // and ends lines with CRLF; columns may come in any order, with text among them.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = example("consistent-h1.toml");
+    let sim = dir.path().join("sim.csv");
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(&sim).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let (ti, yi) = (
+        header.iter().position(|h| *h == "t").unwrap(),
+        header.iter().position(|h| *h == "y1").unwrap(),
+    );
+    let mut r_style = String::from("\u{feff}\"station\",\"y1\",\"t\"\r\n");
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        r_style.push_str(&format!("\"north, 2\",{},{}\r\n", f[yi], f[ti]));
+    }
+    let (plain, r_file) = (dir.path().join("plain.csv"), dir.path().join("r.csv"));
+    std::fs::write(&r_file, r_style).unwrap();
+    let filter = |obs: &Path, out: &Path| {
+        let o = run(&[
+            "filter",
+            scenario.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let a = filter(&sim, &plain);
+    let b = filter(&r_file, &dir.path().join("from-r.csv"));
+    assert_eq!(a, b, "the same record, bit for bit");
+}
