@@ -120,8 +120,9 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         dt,
         m: v.model.obs_dim(),
     };
-    let mut sink =
-        EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false).strict(args.strict);
+    let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false)
+        .strict(args.strict)
+        .progress(rows);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
     if let Some((k, loglik)) = sink.loglik() {
         eprintln!(

@@ -33,6 +33,52 @@ pub struct EstimateRows<'a> {
     scratch: Vec<f64>,
     indefinite: Option<Indefinite>,
     last: Option<(usize, f64)>,
+    progress: Progress,
+}
+
+/// A progress bar on stderr for runs of more than a second (and only when stderr is a
+/// terminal: indicatif draws nothing otherwise).
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: u64,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    fn new(total: u64) -> Self {
+        Self {
+            bar: None,
+            total,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    #[inline]
+    fn row(&mut self, k: usize) {
+        if !k.is_multiple_of(4096) {
+            return;
+        }
+        if self.bar.is_none() && self.start.elapsed().as_secs_f64() > 1.0 {
+            let bar = indicatif::ProgressBar::new(self.total);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} rows ({eta} left)",
+            ) {
+                bar.set_style(style);
+            }
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position(k as u64);
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 /// Where `P` stopped being positive semi-definite (while every variance stayed `>= 0`).
@@ -72,7 +118,14 @@ impl<'a> EstimateRows<'a> {
             scratch: Vec::new(),
             indefinite: None,
             last: None,
+            progress: Progress::new(0),
         }
+    }
+
+    /// Show a progress bar for a run of `rows` rows if it takes more than a second.
+    pub fn progress(mut self, rows: usize) -> Self {
+        self.progress = Progress::new(rows as u64);
+        self
     }
 
     /// Stop at the first row whose `P` is not positive semi-definite (`--strict`).
@@ -151,6 +204,7 @@ impl Sink for EstimateRows<'_> {
             )),
         }
         write_row(self.out, b).with_context(|| format!("{}: cannot write", self.target))?;
+        self.progress.row(row.k);
         if let (Some(c), Some(z)) = (self.collector.as_deref_mut(), row.truth) {
             c.add(
                 row.k,

@@ -60,6 +60,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), true)
         .diagnostics(args.diagnostics)
         .strict(args.strict)
+        .progress(v.run.steps + 1)
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
