@@ -86,6 +86,21 @@ pub struct SimulateArgs {
     /// Seed of the simulation (overrides `[run]` seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The estimator and its options.
+    #[command(flatten)]
+    pub est: EstimatorArgs,
+    /// Also draw the paper's figure layout to this SVG file.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+    /// Append the covariance diagnostics as columns: `ptd_bound_ratio`
+    /// (max |Ptd_ij| / sqrt(P_ii(t) P_jj(t-h)); above 1 violates the bound) and `min_eig_p`.
+    #[arg(long)]
+    pub diagnostics: bool,
+}
+
+/// The options of `simulate` and `filter` that choose and bound the estimator.
+#[derive(Debug, Args)]
+pub struct EstimatorArgs {
     /// The estimator, overriding the scenario's `[filter] variant` (default paper).
     #[arg(long, value_name = "NAME", visible_alias = "variant")]
     pub estimator: Option<Estimator>,
@@ -100,13 +115,6 @@ pub struct SimulateArgs {
     /// it that is a warning on stderr (the paper's equations do this on the paper's example).
     #[arg(long)]
     pub strict: bool,
-    /// Also draw the paper's figure layout to this SVG file.
-    #[arg(long, value_name = "FIG.svg")]
-    pub plot: Option<PathBuf>,
-    /// Append the covariance diagnostics as columns: `ptd_bound_ratio`
-    /// (max |Ptd_ij| / sqrt(P_ii(t) P_jj(t-h)); above 1 violates the bound) and `min_eig_p`.
-    #[arg(long)]
-    pub diagnostics: bool,
 }
 
 /// `tdfilter filter`.
@@ -117,20 +125,9 @@ pub struct FilterArgs {
     /// Observations: CSV with columns t, y1..ym.
     #[arg(long, value_name = "OBS.csv")]
     pub observations: PathBuf,
-    /// The estimator, overriding the scenario's `[filter] variant` (default paper).
-    #[arg(long, value_name = "NAME", visible_alias = "variant")]
-    pub estimator: Option<Estimator>,
-    /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
-    pub particles: usize,
-    /// The most memory one estimator may take (bytes, or with K, M, G; default the
-    /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
-    #[arg(long, value_name = "BYTES", value_parser = bytes)]
-    pub max_memory: Option<u64>,
-    /// Stop (with an error) at the first row whose P is not positive semi-definite; without
-    /// it that is a warning on stderr (the paper's equations do this on the paper's example).
-    #[arg(long)]
-    pub strict: bool,
+    /// The estimator and its options.
+    #[command(flatten)]
+    pub est: EstimatorArgs,
     /// Output CSV (default: standard output).
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,

@@ -4,7 +4,7 @@ use crate::args::FilterArgs;
 use crate::csv::{Reader, write_header};
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use tdfilter::model::delay_steps;
 use tdfilter::run::{Source, run as run_rows};
 
@@ -96,11 +96,11 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     // Pass 2: filter.
     let spec = crate::estimator_spec(
         &v,
-        args.estimator,
-        args.particles,
+        args.est.estimator,
+        args.est.particles,
         v.run.seed,
         rows - 1,
-        args.max_memory,
+        args.est.max_memory,
     );
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
@@ -121,30 +121,10 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         m: v.model.obs_dim(),
     };
     let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false)
-        .strict(args.strict)
+        .strict(args.est.strict)
         .progress(rows);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
-    if let Some((k, loglik)) = sink.loglik() {
-        eprintln!(
-            "{}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)",
-            spec.estimator
-        );
-    }
-    if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
-        eprintln!(
-            "warning: the {} estimator's {indefinite} (--strict stops there)",
-            spec.estimator
-        );
-    }
-    let failure = match result {
-        Err(e) => Some(e),
-        Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
-            anyhow!(f.error).context(format!(
-                "the {} estimator diverged; rows up to t = {} were written to {target}",
-                spec.estimator, f.t
-            ))
-        }),
-    };
+    let failure = sink.conclude(result, spec.estimator);
     out.finish()?;
     failure.map_or(Ok(()), Err)
 }

@@ -3,9 +3,11 @@
 
 use crate::csv::write_row;
 use crate::plot::Collector;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
+use tdfilter::Estimator;
 use tdfilter::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
+use tdfilter::run::Outcome;
 use tdfilter::run::{Row, Sink};
 
 /// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`,
@@ -134,14 +136,30 @@ impl<'a> EstimateRows<'a> {
         self
     }
 
-    /// The last row's step and cumulative log-likelihood.
-    pub fn loglik(&self) -> Option<(usize, f64)> {
-        self.last
-    }
-
-    /// Where `P` was indefinite, if it was.
-    pub fn indefinite(&self) -> Option<Indefinite> {
-        self.indefinite
+    /// After the run: the log-likelihood summary and (unless `--strict` stopped the run)
+    /// the indefinite-`P` warning on stderr; the run's error, or the estimator's failure,
+    /// as the command's error.
+    pub fn conclude(self, result: Result<Outcome>, estimator: Estimator) -> Option<anyhow::Error> {
+        if let Some((k, loglik)) = self.last {
+            eprintln!(
+                "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
+            );
+        }
+        if let Some(indefinite) = self.indefinite.filter(|_| !self.strict) {
+            eprintln!("warning: the {estimator} estimator's {indefinite} (--strict stops there)");
+        }
+        let target = &self.target;
+        match result {
+            Err(e) => Some(e.context(format!(
+                "the run stopped; the rows before were written to {target}"
+            ))),
+            Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
+                anyhow!(f.error).context(format!(
+                    "the {estimator} estimator diverged; rows up to t = {} were written to {target}",
+                    f.t
+                ))
+            }),
+        }
     }
 
     /// Append the covariance diagnostics columns.

@@ -5,7 +5,7 @@ use crate::csv::write_header;
 use crate::output::{Output, Target, check_distinct};
 use crate::plot::{Collector, draw};
 use crate::rows::{DIAGNOSTICS, EstimateRows, estimate_header};
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use tdfilter::run::run as run_rows;
 use tdfilter::scenario::Validated;
 
@@ -37,11 +37,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let seed = args.seed.unwrap_or(v.run.seed);
     let spec = crate::estimator_spec(
         &v,
-        args.estimator,
-        args.particles,
+        args.est.estimator,
+        args.est.particles,
         seed,
         v.run.steps,
-        args.max_memory,
+        args.est.max_memory,
     );
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
@@ -59,34 +59,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
     let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), true)
         .diagnostics(args.diagnostics)
-        .strict(args.strict)
+        .strict(args.est.strict)
         .progress(v.run.steps + 1)
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
-    if let Some((k, loglik)) = sink.loglik() {
-        eprintln!(
-            "{}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)",
-            spec.estimator
-        );
-    }
-    if let Some(indefinite) = sink.indefinite().filter(|_| !args.strict) {
-        eprintln!(
-            "warning: the {} estimator's {indefinite} (--strict stops there)",
-            spec.estimator
-        );
-    }
-    let failure = match result {
-        Err(e) => Some(e.context(format!(
-            "the run stopped; the rows before were written to {target}"
-        ))),
-        Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
-            anyhow!(f.error).context(format!(
-                "the {} estimator diverged; rows up to t = {} were written to {target}",
-                spec.estimator, f.t
-            ))
-        }),
-    };
+    let failure = sink.conclude(result, spec.estimator);
     out.finish()?;
     if let (Some(c), Some(plot)) = (collector, plot.as_ref()) {
         draw(&c.finish(), plot)?;
