@@ -5,14 +5,9 @@ use crate::csv::{Reader, write_header};
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, bail};
+use tdfilter::filter::ulp;
 use tdfilter::model::delay_steps;
 use tdfilter::run::{Source, run as run_rows};
-
-/// One unit in the last place of `|t|`.
-fn ulp(t: f64) -> f64 {
-    let a = t.abs();
-    f64::from_bits(a.to_bits() + 1) - a
-}
 
 /// Relative tolerance on the uniform spacing of the `t` column.
 const SPACING_TOLERANCE: f64 = 1e-9;

@@ -385,7 +385,7 @@ impl Grid {
     /// `t0 + dt == t0`, `t0 = 1e15` with `dt = 0.001`, is refused).
     pub fn check_resolution(&self, t_end: f64) -> Result<()> {
         let t_max = self.t0.abs().max(t_end.abs());
-        let ulp = f64::from_bits(t_max.to_bits() + 1) - t_max;
+        let ulp = ulp(t_max);
         if self.t0 + self.dt == self.t0 || ulp > 1e-3 * self.dt {
             return Err(Error::Invalid {
                 what: "run.dt".into(),
@@ -420,6 +420,12 @@ impl Grid {
     pub fn time(&self, k: usize) -> f64 {
         self.t0 + k as f64 * self.dt
     }
+}
+
+/// One unit in the last place of `|t|`: the resolution of a time near `t`.
+pub fn ulp(t: f64) -> f64 {
+    let a = t.abs();
+    f64::from_bits(a.to_bits() + 1) - a
 }
 
 /// The immutable part of a filter: the model, the grid, the given `Rtd`, the variant,
@@ -547,10 +553,9 @@ where
         let drift = frame.drift(m, md, &a2.apply);
         let w_innovation = mul(&w, &innovation);
         // The Girsanov increment hᵀ R⁻¹ (Δy − ½ h dt), h = A0 + A m, Δy = y dt (model.md §9).
-        let half: VectorOf<O> = build(no, U1, |i, _| y[i] - 0.5 * (frame.obs_a0[i] + a_m[i]));
-        let r_half = mul(&frame.r_inv, &half);
-        let loglik = state.loglik
-            + dt * (0..no.value()).fold(0.0, |s, i| s + (frame.obs_a0[i] + a_m[i]) * r_half[i]);
+        let h: VectorOf<O> = build(no, U1, |i, _| frame.obs_a0[i] + a_m[i]);
+        let r_half = mul(&frame.r_inv, &build(no, U1, |i, _| y[i] - 0.5 * h[i]));
+        let loglik = state.loglik + dt * (0..no.value()).fold(0.0, |s, i| s + h[i] * r_half[i]);
         let m_next: VectorOf<D> = build(nd, U1, |i, _| {
             m[i] + (drift[i] + a2.contract[i]) * dt + w_innovation[i]
         });
