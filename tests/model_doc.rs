@@ -1,5 +1,5 @@
 //! Every `model.md §n` cited anywhere in the repository (code, docs, help text, the page)
-//! names a section that `docs/model.md` has, and nothing cites the old external `SPEC`.
+//! names a section that `docs/model.md` has, and nothing cites the old external specification.
 
 use std::path::{Path, PathBuf};
 
@@ -64,6 +64,12 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>) {
     }
 }
 
+/// The name of the specification that lived outside the repository (spelled in two
+/// halves so that this file does not cite it itself).
+fn old_name() -> String {
+    ["SP", "EC"].concat()
+}
+
 #[test]
 fn the_parser_reads_every_form_of_citation() {
     assert_eq!(citations("see model.md §2."), vec![2]);
@@ -72,7 +78,7 @@ fn the_parser_reads_every_form_of_citation() {
         vec![2, 4, 1, 6]
     );
     assert_eq!(citations("model.md §x"), vec![0]);
-    assert!(citations("SPEC §2 and §3").is_empty());
+    assert!(citations(&format!("{} §2 and §3", old_name())).is_empty());
 }
 
 #[test]
@@ -98,9 +104,10 @@ fn every_cited_section_exists() {
                 bad.push(format!("{}: model.md §{n}", path.display()));
             }
         }
-        if text.contains("SPEC §") || text.contains("SPEC.md") {
+        let old = old_name();
+        if text.contains(&format!("{old} §")) || text.contains(&format!("{old}.md")) {
             bad.push(format!(
-                "{}: cites SPEC, which is not in the repository",
+                "{}: cites {old}, which is not in the repository",
                 path.display()
             ));
         }
