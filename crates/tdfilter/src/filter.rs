@@ -192,6 +192,19 @@ where
         self.m0.len()
     }
 
+    /// An error unless the prior is of dimension `n` (a model's `N`).
+    pub fn check_dim(&self, n: usize) -> Result<()> {
+        if self.dim() == n {
+            Ok(())
+        } else {
+            Err(Error::Length {
+                what: "prior (its dimension against the model's N)".into(),
+                expected: n,
+                found: self.dim(),
+            })
+        }
+    }
+
     /// The same prior in dimension `E` (`Const<N>` or `Dyn`): a change of storage, not of
     /// values, so nothing is checked again but the dimension.
     pub fn to_dim<E: Dim>(&self, e: E) -> Result<Prior<E>>
@@ -790,14 +803,7 @@ where
         variant: Variant,
         horizon: Option<usize>,
     ) -> Result<Self> {
-        let prior_ok = prior.dim() == model.dims().0.value();
-        if !prior_ok {
-            return Err(Error::Length {
-                what: "prior (its dimension against the model's N)".into(),
-                expected: model.dims().0.value(),
-                found: prior.dim(),
-            });
-        }
+        prior.check_dim(model.dims().0.value())?;
         let stepper = Stepper::new(model, prior.rtd.clone(), grid, variant)?;
         let history = DelayHistory::new(stepper.d, prior, horizon)?;
         let state = FilterState::initial(stepper.grid.t0, prior);
@@ -812,13 +818,7 @@ where
     /// Monte Carlo loops that run many filters of the same model one after another.
     /// Afterwards the filter is exactly as [`Filter::with_variant`] would build it.
     pub fn restart(&mut self, prior: &Prior<D>) -> Result<()> {
-        if prior.dim() != self.state.m.len() {
-            return Err(Error::Length {
-                what: "prior (its dimension against the model's N)".into(),
-                expected: self.state.m.len(),
-                found: prior.dim(),
-            });
-        }
+        prior.check_dim(self.state.m.len())?;
         self.stepper.rtd.copy_from(&prior.rtd);
         self.history.restart(prior);
         self.state.reset(self.stepper.grid.t0, prior);

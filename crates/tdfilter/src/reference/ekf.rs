@@ -56,7 +56,7 @@ where
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, no) = model.dims();
         let (n, m) = (nd.value(), no.value());
-        let prior = prior.to_dim(nd)?;
+        prior.check_dim(nd.value())?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let l = d + 1;

@@ -75,7 +75,7 @@ where
         }
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, _) = model.dims();
-        let prior = prior.to_dim(nd)?;
+        prior.check_dim(nd.value())?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let delayed = model.delayed_components(t0);
