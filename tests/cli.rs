@@ -28,6 +28,18 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `tdfilter simulate SCENARIO -o OUT`, which must succeed; its stderr.
+fn simulate_to(scenario: &Path, out: &Path) -> String {
+    let o = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    stderr(&o)
+}
+
 /// Compare with (or, with UPDATE_GOLDEN=1, write) a golden file.
 fn golden(name: &str, actual: &str) {
     let path = root().join("tests/golden").join(name);
@@ -135,13 +147,7 @@ fn simulate_then_filter_round_trip_is_bit_identical() {
     let sim = dir.path().join("sim.csv");
     let filt = dir.path().join("filt.csv");
     let scenario = example("paper-fig2.toml");
-    let o = run(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "-o",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_to(&scenario, &sim);
     let o = run(&[
         "filter",
         scenario.to_str().unwrap(),
@@ -781,13 +787,7 @@ fn epoch_timestamps_are_a_uniform_grid() {
     let dir = tempfile::tempdir().unwrap();
     let sim = dir.path().join("sim.csv");
     let scenario = example("consistent-h1.toml");
-    let o = run(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "-o",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_to(&scenario, &sim);
     let text = std::fs::read_to_string(&sim).unwrap();
     let mut lines = text.lines();
     let mut shifted = format!("{}\n", lines.next().unwrap());
@@ -868,14 +868,7 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run.csv");
     let scenario = example("paper-fig1.toml");
-    let o = run(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let err = stderr(&o);
+    let err = simulate_to(&scenario, &out);
     assert!(
         err.contains("warning: the paper estimator's P was not positive semi-definite from step")
             && err.contains("most negative eigenvalue"),
@@ -969,13 +962,7 @@ fn memory_is_counted_before_it_is_allocated() {
     // The paper's filter over a horizon of 1,000 steps, shorter than the delay, holds
     // 1,001 steps of history, not 2e10: it runs (was 240 GB).
     let out = dir.path().join("run.csv");
-    let o = run(&[
-        "simulate",
-        path.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_to(&path, &out);
     assert_eq!(
         std::fs::read_to_string(&out).unwrap().lines().count(),
         1 + 1001
