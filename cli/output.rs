@@ -136,6 +136,18 @@ impl Target {
     }
 }
 
+/// The mode the finished output gets: that of the file it replaces, else `0666` less the
+/// umask (as `File::create` would), not the temporary file's private `0600`.
+fn output_permissions(path: &Path) -> Option<std::fs::Permissions> {
+    match std::fs::metadata(path) {
+        Ok(m) => Some(m.permissions()),
+        #[cfg(unix)]
+        Err(_) => Some(std::os::unix::fs::PermissionsExt::from_mode(0o666)),
+        #[cfg(not(unix))]
+        Err(_) => None,
+    }
+}
+
 /// Follow a chain of symlinks at `path` (which need not exist at the end).
 fn resolve_links(path: &Path) -> Result<PathBuf> {
     let mut p = path.to_path_buf();
@@ -234,13 +246,15 @@ impl Output {
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "out".into());
-                let temp = tempfile::Builder::new()
-                    .prefix(&format!(".{file_name}."))
-                    .suffix(".tmp")
-                    .tempfile_in(&dir)
-                    .with_context(|| {
-                        format!("{name}: cannot create a file in {}", dir.display())
-                    })?;
+                let prefix = format!(".{file_name}.");
+                let mut builder = tempfile::Builder::new();
+                builder.prefix(&prefix).suffix(".tmp");
+                if let Some(mode) = output_permissions(path) {
+                    builder.permissions(mode);
+                }
+                let temp = builder.tempfile_in(&dir).with_context(|| {
+                    format!("{name}: cannot create a file in {}", dir.display())
+                })?;
                 let (file, temp_path): (File, _) = temp.into_parts();
                 register(&temp_path);
                 (Box::new(file), Some((temp_path, path.clone())))

@@ -281,3 +281,34 @@ fn a_closed_pipe_ends_quietly() {
         assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
     }
 }
+
+#[test]
+fn outputs_get_ordinary_permissions() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let new = dir.path().join("new.csv");
+    let o = run(&["simulate", &scenario(), "-o", new.to_str().unwrap()]);
+    assert!(o.status.success());
+    let mode = std::fs::metadata(&new).unwrap().permissions().mode() & 0o777;
+    assert!(
+        mode & 0o044 != 0 || mode == 0o600 && umask_is_private(),
+        "mode {mode:o}"
+    );
+    // a replaced file keeps its mode
+    std::fs::set_permissions(&new, std::fs::Permissions::from_mode(0o640)).unwrap();
+    let o = run(&["simulate", &scenario(), "-o", new.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::metadata(&new).unwrap().permissions().mode() & 0o777,
+        0o640
+    );
+}
+
+/// Whether this process's umask hides the file from group and others (then 0600 is right).
+fn umask_is_private() -> bool {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("probe");
+    std::fs::File::create(&f).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(&f).unwrap().permissions().mode() & 0o044 == 0
+}
