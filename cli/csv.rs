@@ -139,7 +139,20 @@ impl<R: BufRead> Reader<R> {
     }
 
     /// The next row's values at `cols` into `out`; `Ok(false)` at the end of the file.
+    /// Every value must be a finite number.
     pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
+        self.next_row_with_missing(cols, out, usize::MAX)
+    }
+
+    /// [`Reader::next_row`], except that the values at `cols[missing_from..]` may be
+    /// missing — an empty cell, `NA`, `NaN` or `nan` — and are then NaN (model.md §10).
+    /// An infinite value is still an error.
+    pub fn next_row_with_missing(
+        &mut self,
+        cols: &[usize],
+        out: &mut [f64],
+        missing_from: usize,
+    ) -> Result<bool> {
         loop {
             let more = self
                 .csv
@@ -164,10 +177,14 @@ impl<R: BufRead> Reader<R> {
                     self.header.len()
                 );
             }
-            for (slot, &c) in out.iter_mut().zip(cols) {
+            for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
                 let name = &self.header[c];
                 let field = self.record.get(c).unwrap_or("");
-                let v: f64 = field.parse().map_err(|_| {
+                if i >= missing_from && is_missing(field) {
+                    *slot = f64::NAN;
+                    continue;
+                }
+                let v: f64 = parse_number(field).ok_or_else(|| {
                     anyhow!(
                         "{}: line {}, column `{name}`: `{field}` is not a number",
                         self.path,
@@ -176,7 +193,7 @@ impl<R: BufRead> Reader<R> {
                 })?;
                 if !v.is_finite() {
                     bail!(
-                        "{}: line {}, column `{name}`: {field} is not a finite number",
+                        "{}: line {}, column `{name}`: {field} is not a finite number (a missing value is an empty cell, NA or NaN)",
                         self.path,
                         self.line_no
                     );
@@ -196,6 +213,17 @@ impl<R: BufRead> Reader<R> {
     pub fn path(&self) -> &str {
         &self.path
     }
+}
+
+/// Whether a cell is a missing value: empty, `NA`, `NaN` or `nan` (model.md §10).
+pub fn is_missing(field: &str) -> bool {
+    matches!(field, "" | "NA" | "NaN" | "nan")
+}
+
+/// A number in a cell (what Rust's `f64` parser accepts), or `None`.
+#[inline]
+pub fn parse_number(field: &str) -> Option<f64> {
+    field.parse().ok()
 }
 
 /// A `csv` error as a sentence with its line (and the cause of an I/O error).

@@ -6,16 +6,13 @@ use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, bail};
 use tdfilter::filter::ulp;
-use tdfilter::model::delay_steps;
 use tdfilter::run::{Source, run as run_rows};
-
-/// Relative tolerance on the uniform spacing of the `t` column.
-const SPACING_TOLERANCE: f64 = 1e-9;
 
 /// Run the command.
 ///
-/// The observation file is read twice, streaming: once to check the `t` column (and
-/// find `dt`), once to filter; memory stays O(d N²) whatever its length.
+/// The observation file is read twice, streaming: once to check the `t` column against
+/// the grid (and find the number of steps), once to filter; memory stays O(d N²)
+/// whatever its length.
 pub fn run(args: &FilterArgs) -> Result<()> {
     let csv = Target::plan(args.output.as_deref())?;
     check_distinct(
@@ -31,62 +28,28 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let mut names = vec!["t".to_string()];
     names.extend(ys.iter().cloned());
 
-    // Pass 1: the time column.
+    // Pass 1: the time column, against the grid t0 + k dt (t0 = the first row's time).
+    let dt = v.run.dt;
     let mut r = Reader::open(obs)?;
     let cols = r.columns(&names)?;
     let mut buf = vec![0.0; names.len()];
-    let mut times = (None, None, 0usize); // first, previous, count
-    let mut spacing: Option<f64> = None;
-    while r.next_row(&cols, &mut buf)? {
-        let t = buf[0];
-        if let Some(prev) = times.1 {
-            let step = t - prev;
-            if step <= 0.0 {
-                bail!(
-                    "{}: line {}: t = {t} does not increase (previous t = {prev})",
-                    r.path(),
-                    r.line()
-                );
-            }
-            match spacing {
-                None => spacing = Some(step),
-                // Relative to the step, plus the rounding of the times themselves (epoch
-                // timestamps such as 1.7e9 carry about 2e-7 of it).
-                Some(h) if (step - h).abs() > 1e-6 * h + 4.0 * ulp(t) => {
-                    bail!(
-                        "{}: line {}: t is not uniformly spaced (step {step}, expected {h})",
-                        r.path(),
-                        r.line()
-                    )
-                }
-                _ => {}
-            }
-        }
-        times = (times.0.or(Some(t)), Some(t), times.2 + 1);
+    let mut grid: Option<OnGrid> = None;
+    let (mut rows, mut last_k) = (0usize, 0usize);
+    while r.next_row(&cols[..1], &mut buf[..1])? {
+        let g = *grid.get_or_insert(OnGrid { t0: buf[0], dt });
+        last_k = g.step_of(
+            buf[0],
+            rows.checked_sub(1).map(|_| last_k),
+            r.path(),
+            r.line(),
+        )?;
+        rows += 1;
     }
-    let (Some(t0), Some(t_last), rows) = times else {
+    let Some(on_grid) = grid else {
         bail!("{}: no observation rows", obs.display())
     };
-    if rows < 2 {
-        bail!("{}: need at least two rows to find dt", obs.display());
-    }
-    let mut dt = (t_last - t0) / (rows - 1) as f64;
-    // Re-check uniformity against the overall spacing (the running check is loose).
-    if let Some(h) = spacing
-        && (h - dt).abs() > 1e-6 * dt + 4.0 * ulp(t_last)
-    {
-        bail!("{}: t is not uniformly spaced", obs.display());
-    }
-    if ((dt - v.run.dt) / v.run.dt).abs() <= SPACING_TOLERANCE {
-        dt = v.run.dt; // the exact value the scenario states (CSV times carry rounding)
-    }
-    delay_steps(v.model.delay, dt).with_context(|| {
-        format!(
-            "{}: the spacing of t (dt = {dt}) does not divide the delay h = {}",
-            obs.display(),
-            v.model.delay
-        )
-    })?;
+    let steps = last_k;
+    let t0 = on_grid.t0;
 
     // Pass 2: filter.
     let spec = crate::estimator_spec(
@@ -94,7 +57,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         args.est.estimator,
         args.est.particles,
         v.run.seed,
-        rows - 1,
+        steps,
         args.est.max_memory,
     );
     let mut estimators = [v
@@ -111,45 +74,130 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         reader,
         cols,
         buf,
-        t0,
-        dt,
-        m: v.model.obs_dim(),
+        grid: on_grid,
+        next: None,
+        last_k: None,
+        missing: Missing::default(),
     };
     let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false)
         .strict(args.est.strict)
-        .progress(rows);
-    let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, rows - 1, &mut sink);
+        .progress(steps + 1);
+    let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, steps, &mut sink);
+    // A bad cell is found in this pass: then the record is refused as a whole, and the
+    // output is not written (dropping it removes the temporary file).
+    let result = match result {
+        Err(e) => return Err(e.context("the record is refused; no output was written")),
+        ok => ok,
+    };
+    source.missing.report(obs, steps + 1, rows);
     let failure = sink.conclude(result, spec.estimator);
     out.finish()?;
     failure.map_or(Ok(()), Err)
 }
 
-/// The observation file's rows as a [`Source`]: `y` from its columns, `t` from the grid.
+/// The grid of a record: `t0` (its first time) and the scenario's `dt`.
+#[derive(Debug, Clone, Copy)]
+struct OnGrid {
+    t0: f64,
+    dt: f64,
+}
+
+impl OnGrid {
+    /// The grid index of time `t` on line `line`, after the row at `previous`: an error
+    /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
+    /// `t`, model.md §4) and after the previous row.
+    fn step_of(&self, t: f64, previous: Option<usize>, path: &str, line: usize) -> Result<usize> {
+        let x = (t - self.t0) / self.dt;
+        let k = x.round();
+        let off = (t - (self.t0 + k * self.dt)).abs();
+        if !(0.0..1e15).contains(&k) || off > 1e-6 * self.dt + 4.0 * ulp(t) {
+            bail!(
+                "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {x} steps",
+                self.t0,
+                self.dt
+            );
+        }
+        let k = k as usize;
+        match previous {
+            Some(p) if k == p => bail!(
+                "{path}: line {line}: t = {t} repeats the previous row's time (grid step {k})"
+            ),
+            Some(p) if k < p => bail!(
+                "{path}: line {line}: t = {t} is before the previous row's time (grid step {k} after {p}); rows must be in time order"
+            ),
+            _ => Ok(k),
+        }
+    }
+}
+
+/// How much of a record was missing, for the summary line on stderr.
+#[derive(Debug, Default)]
+struct Missing {
+    /// Grid times without a row.
+    samples: usize,
+    /// Missing cells in the rows present.
+    cells: usize,
+}
+
+impl Missing {
+    fn report(&self, obs: &std::path::Path, grid_times: usize, rows: usize) {
+        if self.samples + self.cells > 0 {
+            eprintln!(
+                "tdfilter: {}: {} of {grid_times} grid times have no row, {} cells of the {rows} rows are missing (treated as unobserved, docs/model.md §10)",
+                obs.display(),
+                self.samples,
+                self.cells
+            );
+        }
+    }
+}
+
+/// The observation file's rows as a [`Source`]: `y` from its columns (NaN where a cell
+/// is missing), every grid time a sample (all NaN where the file has no row), `t` from
+/// the grid.
 struct Record {
     reader: Reader<std::io::BufReader<std::fs::File>>,
     cols: Vec<usize>,
     buf: Vec<f64>,
-    t0: f64,
-    dt: f64,
-    m: usize,
+    grid: OnGrid,
+    /// The grid step of the row in `buf`, read ahead.
+    next: Option<usize>,
+    last_k: Option<usize>,
+    missing: Missing,
 }
 
 impl Source for Record {
     type Error = anyhow::Error;
     fn dims(&self) -> (usize, usize) {
-        (0, self.m)
+        (0, self.cols.len() - 1)
     }
     fn has_truth(&self) -> bool {
         false
     }
     fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> Result<f64> {
-        if !self.reader.next_row(&self.cols, &mut self.buf)? {
-            bail!(
-                "{}: the file ended at row {k} while it was read",
-                self.reader.path()
-            );
+        if self.next.is_none_or(|n| n < k) {
+            if !self
+                .reader
+                .next_row_with_missing(&self.cols, &mut self.buf, 1)?
+            {
+                bail!(
+                    "{}: the file ended before grid step {k} while it was read",
+                    self.reader.path()
+                );
+            }
+            let line = self.reader.line();
+            let path = self.reader.path().to_owned();
+            let step = self.grid.step_of(self.buf[0], self.last_k, &path, line)?;
+            self.last_k = Some(step);
+            self.next = Some(step);
+            self.missing.cells += self.buf[1..].iter().filter(|v| v.is_nan()).count();
         }
-        y.copy_from_slice(&self.buf[1..]);
-        Ok(self.t0 + k as f64 * self.dt)
+        if self.next == Some(k) {
+            y.copy_from_slice(&self.buf[1..]);
+        } else {
+            y.fill(f64::NAN);
+            self.missing.samples += 1;
+        }
+        Ok(self.grid.t0 + k as f64 * self.grid.dt)
     }
 }

@@ -434,31 +434,98 @@ fn observation_csv_not_a_number() {
 }
 
 #[test]
-fn observation_csv_nan() {
+fn observation_csv_infinity_is_an_error_not_a_missing_value() {
+    for inf in ["inf", "-inf", "infinity"] {
+        bad_observations(
+            &format!("t,y1\n0.0,1.0\n0.001,{inf}\n"),
+            &[
+                "line 3",
+                "not a finite number",
+                "missing value is an empty cell",
+            ],
+        );
+    }
     bad_observations(
-        "t,y1\n0.0,1.0\n0.001,NaN\n",
-        &["line 3", "not a finite number"],
+        "t,y1\n0.0,1.0\nNaN,1.0\n",
+        &["line 3", "column `t`", "not a finite number"],
     );
 }
 
 #[test]
-fn observation_csv_non_uniform_or_decreasing_t() {
+fn observation_csv_times_off_the_grid_repeated_or_decreasing() {
     bad_observations(
-        "t,y1\n0.0,1.0\n0.001,1.0\n0.003,1.0\n",
-        &["line 4", "not uniformly spaced"],
+        "t,y1\n0.0,1.0\n0.001,1.0\n0.0025,1.0\n",
+        &["line 4", "not on the grid", "dt = 0.001"],
     );
     bad_observations(
-        "t,y1\n0.0,1.0\n0.001,1.0\n0.0005,1.0\n",
-        &["line 4", "does not increase"],
+        "t,y1\n0.0,1.0\n0.001,1.0\n0.001,1.0\n",
+        &["line 4", "repeats the previous row's time"],
+    );
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.002,1.0\n0.001,1.0\n",
+        &["line 4", "before the previous row's time"],
     );
 }
 
+/// `filter` on `record` (written to a file) with the paper's scenario; the output's rows.
+fn filter_record(record: &str) -> (std::process::Output, Vec<Vec<String>>) {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, record).unwrap();
+    let out = dir.path().join("out.csv");
+    let o = run(&[
+        "filter",
+        example("paper-fig1.toml").to_str().unwrap(),
+        "--observations",
+        obs.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let rows = std::fs::read_to_string(&out)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (o, rows)
+}
+
 #[test]
-fn observation_csv_spacing_does_not_divide_delay() {
-    bad_observations(
-        "t,y1\n0.0,1.0\n0.003,1.0\n0.006,1.0\n",
-        &["does not divide the delay", "not a whole number of steps"],
+fn a_record_with_gaps_has_an_output_row_for_every_grid_time() {
+    // Grid times 0.002 and 0.004..0.006 have no row; y is missing at 0.003 (empty), 0.007
+    // (NA) and 0.008 (NaN, nan).
+    let record = "t,y1\n0.0,1.0\n0.001,2.0\n0.003,\n0.007,NA\n0.008,NaN\n0.009,nan\n0.010,3.0\n";
+    let (o, rows) = filter_record(record);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        rows.len(),
+        1 + 11,
+        "a header and one row per grid time 0..=0.010"
     );
+    let t: Vec<f64> = rows[1..].iter().map(|r| r[0].parse().unwrap()).collect();
+    for (k, t) in t.iter().enumerate() {
+        assert!((t - k as f64 * 0.001).abs() < 1e-12, "row {k}: t = {t}");
+    }
+    assert!(
+        stderr(&o).contains("4 of 11 grid times have no row, 4 cells of the 7 rows are missing"),
+        "{}",
+        stderr(&o)
+    );
+    // A missing sample is a prediction: the likelihood does not move over it.
+    let loglik = |k: usize| rows[1 + k].last().unwrap().parse::<f64>().unwrap();
+    assert_eq!(loglik(3), loglik(2), "nothing observed at 0.002");
+    assert_eq!(loglik(10), loglik(7), "nothing observed at 0.007..0.009");
+    assert_ne!(loglik(2), loglik(1), "y observed at 0.001");
+}
+
+#[test]
+fn quoted_crlf_bom_records_with_extra_columns_in_any_order_are_read() {
+    let plain = "t,y1\n0.0,1.0\n0.001,2.0\n0.002,1.5\n";
+    let excel =
+        "\u{feff}\"note\",\"y1\",\"t\"\r\n\"a, b\",1.0,0.0\r\nx,2.0,0.001\r\n,1.5,0.002\r\n";
+    let (a, rows_a) = filter_record(plain);
+    let (b, rows_b) = filter_record(excel);
+    assert!(a.status.success() && b.status.success(), "{}", stderr(&b));
+    assert_eq!(rows_a, rows_b);
 }
 
 #[test]

@@ -21,7 +21,7 @@
 //! or the innovation.
 
 use crate::error::{Error, Num, Result};
-use crate::history::Ring;
+use crate::history::{Patterns, Ring};
 use crate::model::{
     Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, StepContractions, VectorOf,
     delay_steps,
@@ -300,6 +300,8 @@ where
     p: Ring<MatrixOf<D, D>>,
     /// The prior mean of the initial function: `m_{k-lag}` for every `k - lag < 0`.
     m_hist: VectorOf<D>,
+    /// Which components of the samples `y_{k-d} .. y_{k-1}` were observed (model.md §10).
+    patterns: Patterns,
     /// The newest step held, `k`.
     k: usize,
 }
@@ -308,10 +310,11 @@ impl<D: Dim> DelayHistory<D>
 where
     DefaultAllocator: Allocator<D> + Allocator<D, D>,
 {
-    /// A history for delay `d` steps holding `m_0`, `P_0` (and the prior mean of the
-    /// initial function for the times before `t0`). It keeps `m` over `2d + 1` steps and
-    /// `P` over `d + 1`, or over `horizon + 1` when a run of `horizon` steps is shorter.
-    pub fn new(d: usize, prior: &Prior<D>, horizon: Option<usize>) -> Result<Self> {
+    /// A history for delay `d` steps and samples of length `obs_dim`, holding `m_0`, `P_0`
+    /// (and the prior mean of the initial function for the times before `t0`). It keeps
+    /// `m` over `2d + 1` steps, `P` over `d + 1` and the pattern of missing components of
+    /// the last `d` samples, or over `horizon + 1` when a run of `horizon` steps is shorter.
+    pub fn new(d: usize, obs_dim: usize, prior: &Prior<D>, horizon: Option<usize>) -> Result<Self> {
         let cap = |lags: usize| lags.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
         let mut history = Self {
             m: Ring::try_new(
@@ -321,6 +324,7 @@ where
             )?,
             p: Ring::try_new(cap(d), prior.p0.clone(), "the delay history of P")?,
             m_hist: prior.m_hist.clone(),
+            patterns: Patterns::try_new(cap(d), obs_dim, "the delay history of missing samples")?,
             k: 0,
         };
         history.restart(prior);
@@ -334,6 +338,7 @@ where
         self.p.refill(&prior.p0, 0);
         self.p.push(&prior.p0);
         self.m_hist.copy_from(&prior.m_hist);
+        self.patterns.clear();
         self.k = 0;
     }
 
@@ -353,17 +358,26 @@ where
         self.p.lag(lag)
     }
 
-    /// Append `m_{k+1}`, `P_{k+1}` (copied into the oldest slots).
+    /// Which components of `y_{k-lag}` were observed, when the newest step is `k`: `None`
+    /// when it was complete (or is not held; `lag >= 1`).
     #[inline]
-    pub fn push(&mut self, m: &VectorOf<D>, p: &MatrixOf<D, D>) {
+    pub fn incomplete_sample(&self, lag: usize) -> Option<&[bool]> {
+        lag.checked_sub(1).and_then(|l| self.patterns.incomplete(l))
+    }
+
+    /// Append `m_{k+1}`, `P_{k+1}` (copied into the oldest slots) after consuming `y_k`
+    /// (NaN = missing; its pattern is recorded).
+    #[inline]
+    pub fn push(&mut self, m: &VectorOf<D>, p: &MatrixOf<D, D>, y: &[f64]) {
         self.m.push(m);
         self.p.push(p);
+        self.patterns.push(y);
         self.k += 1;
     }
 
     /// Bytes of storage held.
     pub fn bytes(&self) -> usize {
-        self.m.bytes() + self.p.bytes()
+        self.m.bytes() + self.p.bytes() + self.patterns.bytes()
     }
 }
 
@@ -537,6 +551,29 @@ where
             owned = Frame::new(&self.model, t)
                 .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;
             &owned
+        };
+        // Missing components (model.md §10): the observation restricted to the components
+        // observed at t_k and, in the terms of P(t,t-h) that involve t-h, at t_{k-d}.
+        let reads_delayed = k >= d && self.variant != Variant::PaperHeldCrossCovariance;
+        let complete = crate::missing::is_complete(y);
+        let delayed_pattern = if reads_delayed {
+            history.incomplete_sample(d)
+        } else {
+            None
+        };
+        let (restricted, y_filled);
+        let (frame, y) = if complete && delayed_pattern.is_none() {
+            (frame, y)
+        } else {
+            let now = |i: usize| !y[i].is_nan();
+            restricted = match delayed_pattern {
+                Some(pattern) => frame.observed(now, |i| pattern[i]),
+                None if d == 0 && reads_delayed => frame.observed(now, now),
+                None => frame.observed(now, |_| true),
+            }
+            .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;
+            y_filled = crate::missing::filled(no, y);
+            (&restricted, y_filled.as_slice())
         };
         let missing = || Error::Invalid {
             what: "history".into(),
@@ -805,7 +842,8 @@ where
     ) -> Result<Self> {
         prior.check_dim(model.dims().0.value())?;
         let stepper = Stepper::new(model, prior.rtd.clone(), grid, variant)?;
-        let history = DelayHistory::new(stepper.d, prior, horizon)?;
+        let obs_dim = stepper.model.dims().1.value();
+        let history = DelayHistory::new(stepper.d, obs_dim, prior, horizon)?;
         let state = FilterState::initial(stepper.grid.t0, prior);
         Ok(Self {
             stepper,
@@ -854,7 +892,7 @@ where
     #[inline(always)]
     fn advance(&mut self, y: &[f64]) -> Result<&FilterState<D>> {
         let next = self.stepper.step_slice(&self.state, &self.history, y)?;
-        self.history.push(&next.m, &next.p);
+        self.history.push(&next.m, &next.p, y);
         self.state = next;
         Ok(&self.state)
     }

@@ -149,3 +149,136 @@ pub(crate) fn try_zeros(len: usize, what: &str) -> crate::Result<Vec<f64>> {
     v.resize(len, 0.0);
     Ok(v)
 }
+
+/// Which components of the last `capacity` samples were observed (model.md §10): a
+/// ring of `M` flags per sample, allocated once, plus a count of the incomplete samples
+/// it holds so that a record without gaps never looks a pattern up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patterns {
+    m: usize,
+    observed: Vec<bool>,
+    complete: Vec<bool>,
+    head: usize,
+    len: usize,
+    incomplete: usize,
+}
+
+impl Patterns {
+    /// Room for the patterns of the last `capacity` samples of length `m`.
+    pub fn try_new(capacity: usize, m: usize, what: &str) -> crate::Result<Self> {
+        let capacity = capacity.max(1);
+        let len = capacity.saturating_mul(m);
+        let oom = |bytes: usize| crate::Error::OutOfMemory {
+            what: what.into(),
+            bytes: bytes as u64,
+        };
+        let mut observed = Vec::new();
+        observed.try_reserve_exact(len).map_err(|_| oom(len))?;
+        observed.resize(len, true);
+        let mut complete = Vec::new();
+        complete
+            .try_reserve_exact(capacity)
+            .map_err(|_| oom(capacity))?;
+        complete.resize(capacity, true);
+        Ok(Self {
+            m,
+            observed,
+            complete,
+            head: 0,
+            len: 0,
+            incomplete: 0,
+        })
+    }
+
+    /// Forget every pattern, keeping the storage.
+    pub fn clear(&mut self) {
+        self.complete.iter_mut().for_each(|c| *c = true);
+        self.observed.iter_mut().for_each(|c| *c = true);
+        self.head = 0;
+        self.len = 0;
+        self.incomplete = 0;
+    }
+
+    /// Record the pattern of the newest sample `y` (NaN = missing).
+    #[inline]
+    pub fn push(&mut self, y: &[f64]) {
+        let cap = self.complete.len();
+        let next = self.head + 1;
+        self.head = if self.len == 0 || next == cap {
+            0
+        } else {
+            next
+        };
+        if self.len == cap && !self.complete[self.head] {
+            self.incomplete -= 1;
+        }
+        let complete = crate::missing::is_complete(y);
+        self.complete[self.head] = complete;
+        if !complete {
+            self.incomplete += 1;
+        }
+        // A complete sample whose slot was complete leaves the flags as they are.
+        let slot = &mut self.observed[self.head * self.m..(self.head + 1) * self.m];
+        if !complete || slot.iter().any(|o| !o) {
+            for (o, v) in slot.iter_mut().zip(y) {
+                *o = !v.is_nan();
+            }
+        }
+        self.len = (self.len + 1).min(cap);
+    }
+
+    /// The pattern of the sample pushed `lag` pushes ago, or `None` when it was complete
+    /// (or is no longer held).
+    #[inline]
+    pub fn incomplete(&self, lag: usize) -> Option<&[bool]> {
+        if self.incomplete == 0 || lag >= self.len {
+            return None;
+        }
+        let cap = self.complete.len();
+        let index = if self.head >= lag {
+            self.head - lag
+        } else {
+            self.head + cap - lag
+        };
+        (!self.complete[index]).then(|| &self.observed[index * self.m..(index + 1) * self.m])
+    }
+
+    /// Bytes of storage held.
+    pub fn bytes(&self) -> usize {
+        self.observed.len() + self.complete.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Patterns;
+
+    #[test]
+    fn patterns_remember_the_incomplete_samples_of_the_window() {
+        let mut p = Patterns::try_new(3, 2, "test").unwrap();
+        let nan = f64::NAN;
+        p.push(&[1.0, 2.0]);
+        p.push(&[nan, 2.0]);
+        p.push(&[1.0, 2.0]);
+        assert_eq!(p.incomplete(0), None);
+        assert_eq!(p.incomplete(1), Some(&[false, true][..]));
+        assert_eq!(p.incomplete(2), None);
+        p.push(&[1.0, nan]);
+        assert_eq!(p.incomplete(0), Some(&[true, false][..]));
+        assert_eq!(p.incomplete(2), Some(&[false, true][..]));
+        p.push(&[1.0, 2.0]);
+        p.push(&[1.0, 2.0]); // the [nan, 2] sample leaves the window
+        assert_eq!(p.incomplete(2), Some(&[true, false][..]));
+        p.push(&[1.0, 2.0]);
+        assert_eq!(
+            (
+                p.incomplete,
+                p.incomplete(0),
+                p.incomplete(1),
+                p.incomplete(2)
+            ),
+            (0, None, None, None)
+        );
+        assert_eq!(p.incomplete(3), None);
+    }
+}

@@ -19,6 +19,7 @@ pub mod extend;
 pub mod filter;
 #[doc(hidden)]
 pub mod history;
+pub mod missing;
 pub mod model;
 mod names;
 pub mod reference;

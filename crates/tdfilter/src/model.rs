@@ -466,6 +466,10 @@ where
     pub(crate) r_inv_delayed: MatrixOf<O, O>,
     /// `R(t)^{-1} C(t) R(t-h)^{-1}`, `C(t) = B(t) B(t-h)ᵀ` (model.md §2 reading of the garbled (5)/(22)).
     pub(crate) r_cross: MatrixOf<O, O>,
+    /// `R(t) = B(t) B(t)ᵀ`, `R(t-h)` and `C(t)`: for the samples with missing components.
+    pub(crate) r: MatrixOf<O, O>,
+    pub(crate) r_delayed: MatrixOf<O, O>,
+    pub(crate) cross: MatrixOf<O, O>,
 }
 
 impl<D: Dim, O: Dim> Frame<D, O>
@@ -478,14 +482,16 @@ where
         let td = t - model.delay;
         let (g, gd) = (c.g(t), c.g(td));
         let (b, bd) = (c.obs_b(t), c.obs_b(td));
-        let r_inv = spd_inverse(&b * b.transpose(), "observation.b bᵀ (R)")?;
+        let r = &b * b.transpose();
+        let r_delayed = &bd * bd.transpose();
+        let r_inv = spd_inverse(r.clone(), "observation.b bᵀ (R)")?;
         let rd_inv = if c.is_constant() {
             r_inv.clone()
         } else {
-            spd_inverse(&bd * bd.transpose(), "R(t-h)")?
+            spd_inverse(r_delayed.clone(), "R(t-h)")?
         };
         let cross = &b * bd.transpose();
-        let r_cross = &r_inv * cross * &rd_inv;
+        let r_cross = &r_inv * &cross * &rd_inv;
         Ok(Self {
             c0: c.c0(t),
             a1: c.a1(t),
@@ -499,6 +505,29 @@ where
             r_inv,
             r_inv_delayed: rd_inv,
             r_cross,
+            r,
+            r_delayed,
+            cross,
+        })
+    }
+
+    /// This frame with the observation restricted to the components observed at `t`
+    /// (`now(i)`) and at `t - h` (`delayed(i)`), model.md §10: `R(t)⁻¹` becomes
+    /// `E(t) = R_OO(t)⁻¹` embedded with zeros, `R(t-h)⁻¹` becomes `E(t-h)`, and
+    /// `R⁻¹ C R(t-h)⁻¹` becomes `E(t) C E(t-h)`.
+    pub(crate) fn observed(
+        &self,
+        now: impl Fn(usize) -> bool + Copy,
+        delayed: impl Fn(usize) -> bool + Copy,
+    ) -> Result<Self> {
+        let r_inv = crate::missing::observed_inverse(&self.r, now, "observation.b bᵀ (R)")?;
+        let r_inv_delayed = crate::missing::observed_inverse(&self.r_delayed, delayed, "R(t-h)")?;
+        let r_cross = &r_inv * &self.cross * &r_inv_delayed;
+        Ok(Self {
+            r_inv,
+            r_inv_delayed,
+            r_cross,
+            ..self.clone()
         })
     }
 

@@ -73,7 +73,7 @@ proptest! {
 
 #[test]
 fn finiteness_check_is_exact() {
-    // The filter's divergence check: every kind of non-finite value is caught, no finite one is.
+    // The filter's divergence check: every kind of infinite value is caught, no finite one is.
     use tdfilter::Vector;
     let fresh = || {
         tdfilter::Filter::new(
@@ -88,7 +88,12 @@ fn finiteness_check_is_exact() {
         f.step(&Vector::<1>::new(f64::MAX)).is_ok(),
         "finite input, finite step"
     );
-    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+    // NaN is a missing sample (model.md §10), not a divergence: the step is a prediction.
+    assert!(
+        fresh().step(&Vector::<1>::new(f64::NAN)).is_ok(),
+        "NaN = missing"
+    );
+    for bad in [f64::INFINITY, f64::NEG_INFINITY] {
         let mut g = fresh();
         assert!(
             matches!(

@@ -86,6 +86,17 @@ fn dense_augmented_kf(
     // log N(y; H x, S) − log N(y; 0, R/dt), summed (model.md §9)
     let mut loglik = 0.0;
     for y in ys {
+        if y[0].is_nan() {
+            // a missing sample: no measurement update, prediction only
+            x = &phi * &x + &cc;
+            s = &phi * &s * phi.transpose() + &q;
+            out.push((
+                x.rows(0, n).into_owned(),
+                s.view((0, 0), (n, n)).into_owned(),
+                loglik,
+            ));
+            continue;
+        }
         let sk = (&h * &s * h.transpose())[(0, 0)] + r;
         let k = &s * h.transpose() / sk;
         let nu = y[0] - (&h * &x)[(0, 0)];
@@ -123,6 +134,33 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
                         max_relative = 1e-9
                     );
                 }
+            }
+        }
+    }
+}
+
+#[test]
+fn with_missing_samples_the_augmented_kf_is_the_kalman_filter_with_those_updates_skipped() {
+    let d = 4;
+    let model = linear(d as f64 * DT, true);
+    let mut ys = observations(&model, 300, 6);
+    for k in [0, 37, 38, 150, 299] {
+        ys[k] = Vector::<1>::new(f64::NAN);
+    }
+    let reference = dense_augmented_kf(&model, d, &ys);
+    let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
+    for (y, (x, s, loglik)) in ys.iter().zip(&reference) {
+        ekf.step(y).unwrap();
+        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
+        for i in 0..2 {
+            assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
+            for j in 0..2 {
+                assert_relative_eq!(
+                    ekf.cov()[(i, j)],
+                    s[(i, j)],
+                    epsilon = 1e-12,
+                    max_relative = 1e-12
+                );
             }
         }
     }

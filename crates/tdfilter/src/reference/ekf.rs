@@ -157,13 +157,40 @@ where
         let cn = (k + 1) % l; // holds z_{k-d} now, will hold z_{k+1}
         let f = &self.frame;
 
+        // Missing components (model.md §10): their rows of A and A0 and their sample set to
+        // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
+        let restricted;
+        let (a, a0, r_dt, y, r_dt_inv, r_dt_logdet) = if crate::missing::is_complete(y.as_slice()) {
+            let a = (&f.obs_a, &f.obs_a0, &self.r_dt, y.clone());
+            (a.0, a.1, a.2, a.3, &self.r_dt_inv, self.r_dt_logdet)
+        } else {
+            let observed = |i: usize| !y[i].is_nan();
+            let mut a = f.obs_a.clone();
+            let mut a0 = f.obs_a0.clone();
+            for i in (0..m).filter(|&i| !observed(i)) {
+                a.row_mut(i).fill(0.0);
+                a0[i] = 0.0;
+            }
+            let r_dt = crate::missing::decoupled(&self.r_dt, observed);
+            let (inv, logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
+            restricted = (a, a0, r_dt, inv);
+            let y = crate::missing::filled(no, y.as_slice());
+            (
+                &restricted.0,
+                &restricted.1,
+                &restricted.2,
+                y,
+                &restricted.3,
+                logdet,
+            )
+        };
+        let y = &y;
         // Update: S = A Σcc Aᵀ + R/dt, U = Σ[:, c] Aᵀ, X += U S⁻¹ ν, Σ -= U S⁻¹ Uᵀ.
-        let a = &f.obs_a;
         let scc: MatrixOf<D, D> = self
             .sigma
             .generic_view((c * n, c * n), (nd, nd))
             .into_owned();
-        let s = a * scc * a.transpose() + &self.r_dt;
+        let s = a * scc * a.transpose() + r_dt;
         let (s_inv, s_logdet) =
             inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
                 step: k,
@@ -175,11 +202,11 @@ where
             .gemm(1.0, &self.sigma.columns(c * n, n), &a_dyn.transpose(), 0.0);
         let s_inv_dyn = DMatrix::from_column_slice(m, m, s_inv.as_slice());
         self.w.gemm(1.0, &self.u, &s_inv_dyn, 0.0);
-        let nu = y - &f.obs_a0 - a * &self.mean[c];
+        let nu = y - a0 - a * &self.mean[c];
         // log N(y; A0 + A m, S) − log N(y; 0, R/dt): the exact predictive density against
         // the no-signal model (the 2π terms and the Jacobian of Δy = y dt cancel).
         self.loglik += 0.5
-            * ((y.transpose() * &self.r_dt_inv * y)[(0, 0)] + self.r_dt_logdet
+            * ((y.transpose() * r_dt_inv * y)[(0, 0)] + r_dt_logdet
                 - (nu.transpose() * &s_inv * &nu)[(0, 0)]
                 - s_logdet);
         for (slot, mean) in self.mean.iter_mut().enumerate() {

@@ -214,13 +214,28 @@ where
         let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
         let f = &self.frame;
         let before = log_sum_exp(&self.logw);
+        // Missing components (model.md §10): weights from the observed ones, whose
+        // precision is `E = (R_OO/dt)⁻¹` embedded with zeros (the sample's NaN set to zero).
+        let restricted;
+        let (y, r_dt_inv) = if crate::missing::is_complete(y.as_slice()) {
+            (y.clone(), &self.r_dt_inv)
+        } else {
+            let b = self.model.coefficients().obs_b(t);
+            let r_dt = &b * b.transpose() / dt;
+            restricted = crate::missing::observed_inverse(&r_dt, |i| !y[i].is_nan(), "R/dt")?;
+            (
+                crate::missing::filled(y.shape_generic().0, y.as_slice()),
+                &restricted,
+            )
+        };
+        let y = &y;
         for (lw, z) in self.logw.iter_mut().zip(&self.z) {
             let nu = y - &f.obs_a0 - &f.obs_a * z;
-            *lw -= 0.5 * (nu.transpose() * &self.r_dt_inv * &nu)[(0, 0)];
+            *lw -= 0.5 * (nu.transpose() * r_dt_inv * &nu)[(0, 0)];
         }
         // The particle estimate of p(y_k | y_0..y_{k-1}) against the no-signal model.
         self.loglik +=
-            log_sum_exp(&self.logw) - before + 0.5 * (y.transpose() * &self.r_dt_inv * y)[(0, 0)];
+            log_sum_exp(&self.logw) - before + 0.5 * (y.transpose() * r_dt_inv * y)[(0, 0)];
         let w = self.weights();
         if w.iter().any(|v| !v.is_finite()) {
             return Err(Error::Diverged {
