@@ -185,9 +185,42 @@ fn scaling_delay(c: &mut Criterion) {
     g.finish();
 }
 
+/// The delay-augmented EKF, the exact filter of the linear case, per step (model.md §8).
+fn ekf_delay(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ekf_N3_M1");
+    for d in [100usize, 1_000, 3_000] {
+        let ext = chain(1, d as f64 * DT);
+        let (_, ys, prior) = setup::<3, 1>(&ext, d + 10, 200, Variant::Paper);
+        let model = ext.to_model::<3, 1>(0.0).expect("3x1");
+        let ekf = DelayEkf::new(model, &prior, Grid::new(0.0, DT).unwrap()).expect("ekf");
+        eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());
+        let n = if d >= 1_000 { 20 } else { 200 };
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(BenchmarkId::new("ekf", d), |b| {
+            b.iter_batched(
+                || ekf.clone(),
+                |mut e| {
+                    for y in &ys[..n] {
+                        e.step(black_box(y)).expect("finite");
+                    }
+                    e
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = ekf;
+    config = Criterion::default().sample_size(10).measurement_time(std::time::Duration::from_secs(4)).warm_up_time(std::time::Duration::from_secs(1));
+    targets = ekf_delay
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(15).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
     targets = scaling_n, scaling_delay
 }
-criterion_main!(benches);
+criterion_main!(benches, ekf);

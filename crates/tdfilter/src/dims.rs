@@ -191,19 +191,16 @@ reference_runtime_filter!(
     crate::model::Frame<D, O>
 );
 
-fn ext_dims(model: &ExtendedModel) -> (usize, usize) {
-    (model.dim(), model.obs_dim())
-}
-
 /// Refuse, before allocating, an estimator that needs more than `spec.max_memory`.
-fn check_memory(
-    (n, m): (usize, usize),
-    delay: f64,
-    grid: Grid,
-    spec: &EstimatorSpec,
-) -> Result<()> {
+fn check_memory(model: &ExtendedModel, grid: Grid, spec: &EstimatorSpec) -> Result<()> {
+    let (n, m, delay) = (model.dim(), model.obs_dim(), model.delay);
     let d = grid.delay_steps(delay)?;
-    let bytes = spec.memory_bytes(n, m, d);
+    let bytes = spec.memory_bytes(
+        n,
+        m,
+        d,
+        crate::reference::delayed_components(n, |i, k| model.a1d[(i, k)], &model.a2).len(),
+    );
     if bytes > spec.max_memory as u128 {
         return Err(Error::TooMuchMemory {
             what: spec.estimator.name(),
@@ -235,7 +232,7 @@ where
     DelayModel<D, O>: Sync,
     crate::model::Frame<D, O>: Sync,
 {
-    check_memory(ext_dims(model), model.delay, grid, &spec)?;
+    check_memory(model, grid, &spec)?;
     let model = model.to_model_in(d, o, grid.t0())?;
     let prior = prior.to_dim(d)?;
     let EstimatorSpec {

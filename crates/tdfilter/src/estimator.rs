@@ -36,7 +36,7 @@ named!(Estimator, "estimator" {
     Paper => "paper", "the paper's Theorem 1 filter, eqs (20)-(22) (model.md §2)";
     GaussianClosure => "gaussian-closure", "Gaussian moment closure of the same system (model.md §6; not the paper's)";
     PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)";
-    Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N(d+1))² doubles (model.md §8)";
+    Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N + r d)²/2 doubles, r the delayed components (model.md §8)";
     Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)";
 });
 
@@ -116,28 +116,29 @@ impl EstimatorSpec {
         }
     }
 
-    /// The bytes this estimator needs for a state of dimension `n`, `m` observations and a
-    /// delay of `d` steps (the histories and, for the EKF, the augmented covariance), as
-    /// computed before anything is allocated. Saturates instead of overflowing.
-    pub fn memory_bytes(&self, n: usize, m: usize, d: usize) -> u128 {
-        let (n, m, d) = (n as u128, m as u128, d as u128);
+    /// The bytes this estimator needs for a state of dimension `n`, `m` observations, a
+    /// delay of `d` steps and `r` components of the state read delayed (the histories and,
+    /// for the EKF, the augmented covariance), as computed before anything is allocated.
+    /// Saturates instead of overflowing.
+    pub fn memory_bytes(&self, n: usize, m: usize, d: usize, r: usize) -> u128 {
         let k = self.horizon.map_or(u128::MAX, |h| h as u128);
         let f = 8u128;
         match self.estimator {
             Estimator::Ekf => {
-                let l = d + 1;
-                (n * l).saturating_mul(n * l).saturating_mul(f) + 2 * n * l * m * f + l * n * f
+                crate::reference::DelayEkf::<nalgebra::Dyn, nalgebra::Dyn>::bytes_needed(n, m, d, r)
             }
             Estimator::Pf => {
+                let (n, d, r) = (n as u128, d as u128, r as u128);
                 let p = self.particles as u128;
-                p.saturating_mul((d + 1).saturating_mul(n) * 2 + 2 * n)
+                p.saturating_mul((d + 1).saturating_mul(r) * 2 + 2 * n)
                     .saturating_mul(f)
                     .saturating_add(p * 256)
             }
             _ => {
+                let (n, m, d) = (n as u128, m as u128, d as u128);
                 let means = (2 * d).min(k) + 1;
                 let variances = d.min(k) + 1;
-                (means * n + variances * n * n).saturating_mul(f)
+                (means * n + variances * n * n + (d.min(k) + 1) * (m + 1)).saturating_mul(f)
             }
         }
     }

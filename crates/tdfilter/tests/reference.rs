@@ -246,3 +246,58 @@ fn particle_filter_is_deterministic_whatever_the_thread_count() {
     let (a, b) = (run(1), run(2));
     assert!(a == b, "results differ between 1 and 2 threads");
 }
+
+/// The EKF on the paper's example (a2 != 0, d = 100) against values recorded from the
+/// first (dense-slot) implementation, to 1e-12: a rewrite for speed must not change them.
+/// `TDFILTER_WRITE_GOLDEN=1` writes the file instead (only ever from a trusted version).
+#[test]
+fn augmented_kf_on_the_paper_example_is_unchanged() {
+    use std::fmt::Write as _;
+    #[path = "common/mod.rs"]
+    mod common;
+    let (dt, d, steps) = (0.001, 100, 400);
+    let ext = common::paper_extended(d as f64 * dt);
+    let model = common::paper_model(d as f64 * dt);
+    let grid = Grid::new(0.0, dt).unwrap();
+    let mut sim = Simulator::new(model.clone(), &common::paper_truth(&ext), grid, 9).unwrap();
+    let mut ekf = DelayEkf::new(model, &common::paper_prior(), grid).unwrap();
+    let mut text = String::new();
+    for k in 0..steps {
+        let mut y = sim.step().unwrap().y;
+        if k % 7 == 3 {
+            y[0] = f64::NAN; // and the missing-sample path
+        }
+        ekf.step(&y).unwrap();
+        let values: Vec<f64> = ekf
+            .mean()
+            .iter()
+            .chain(ekf.cov().iter())
+            .copied()
+            .chain([ekf.loglik()])
+            .collect();
+        writeln!(
+            text,
+            "{}",
+            values
+                .iter()
+                .map(|v| format!("{v:?}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+        .unwrap();
+    }
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ekf-paper-d100.csv");
+    if std::env::var_os("TDFILTER_WRITE_GOLDEN").is_some() {
+        std::fs::write(path, &text).unwrap();
+        return;
+    }
+    let golden = std::fs::read_to_string(path).unwrap();
+    assert_eq!(golden.lines().count(), steps);
+    for (k, (now, then)) in text.lines().zip(golden.lines()).enumerate() {
+        for (a, b) in now.split(',').zip(then.split(',')) {
+            let (a, b): (f64, f64) = (a.parse().unwrap(), b.parse().unwrap());
+            assert_relative_eq!(a, b, epsilon = 1e-12, max_relative = 1e-12);
+            let _ = k;
+        }
+    }
+}

@@ -22,6 +22,7 @@ mod ekf;
 mod pf;
 
 pub use ekf::DelayEkf;
+pub(crate) use ekf::delayed_components;
 pub use pf::ParticleFilter;
 
 use crate::error::{Error, Result};
