@@ -8,7 +8,7 @@
 //! (not every step), so that the measured time per run is the estimator's own.
 
 use crate::args::CompareArgs;
-use crate::csv::{write_header, write_row};
+use crate::csv::Writer;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
@@ -484,10 +484,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             .iter()
             .map(|s| s.to_string()),
         );
-        write_header(out.writer(), &header)?;
+        let mut w = Writer::new(out.writer());
+        w.header(&header)?;
         for s in &summaries {
             for (i, name) in names.iter().enumerate() {
-                write!(out.writer(), "{},{},", s.name, name)?;
+                w.text(&s.name)?;
+                w.text(name)?;
                 let mut row: Vec<f64> = at.iter().map(|&p| s.rmse_t[p][i]).collect();
                 row.extend([
                     s.rmse_horizon[i],
@@ -501,9 +503,11 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                     s.min_eig_p,
                     s.seconds,
                 ]);
-                write_row(out.writer(), &row)?;
+                w.row(&row)?;
             }
         }
+        w.flush()?;
+        drop(w);
         out.finish()?;
     }
     if let Some(plot) = &plot {

@@ -7,22 +7,97 @@ use std::io::{BufRead, Read, Write};
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 use std::path::Path;
 
-/// Write one CSV row of floats in shortest round-trip form (`{:?}` of `f64`).
-pub fn write_row(w: &mut dyn Write, values: &[f64]) -> std::io::Result<()> {
-    let mut first = true;
-    for v in values {
-        if !first {
-            w.write_all(b",")?;
-        }
-        first = false;
-        write!(w, "{v:?}")?;
-    }
-    w.write_all(b"\n")
+/// A CSV writer over the `csv` crate: its quoting for text fields, numbers in shortest
+/// round-trip form.
+///
+/// Numbers are formatted by `zmij` where its layout is std's (`0` and `1e-4 <= |v| < 1e16`)
+/// and by std's `{:?}` elsewhere, so the text is `{:?}`'s — except that at an exact
+/// decimal tie between two shortest forms (`203262080578175.625` is a double: `…75.62` and
+/// `…75.63` are both shortest) `zmij` may take the other one. Both read back as the same
+/// double, so `simulate` → `filter` stays bit for bit (tested). Measured (docs/benchmarks.md):
+/// 35 ns per value against std's 178 ns through `write!`.
+pub struct Writer<W: Write> {
+    csv: ::csv::Writer<W>,
+    number: zmij::Buffer,
+    fallback: String,
 }
 
-/// Write a header line.
-pub fn write_header(w: &mut dyn Write, names: &[String]) -> std::io::Result<()> {
-    writeln!(w, "{}", names.join(","))
+impl<W: Write> Writer<W> {
+    /// A writer onto `w` (buffered by the `csv` crate: pass an unbuffered or a large writer).
+    pub fn new(w: W) -> Self {
+        Self {
+            csv: ::csv::WriterBuilder::new()
+                .buffer_capacity(1 << 16)
+                .flexible(true)
+                .from_writer(w),
+            number: zmij::Buffer::new(),
+            fallback: String::new(),
+        }
+    }
+
+    /// Write a header (or any row of text fields).
+    pub fn header<S: AsRef<str>>(&mut self, names: &[S]) -> std::io::Result<()> {
+        self.csv
+            .write_record(names.iter().map(|s| s.as_ref()))
+            .map_err(io_error)
+    }
+
+    /// Append one text field to the current row.
+    pub fn text(&mut self, field: &str) -> std::io::Result<()> {
+        self.csv.write_field(field).map_err(io_error)
+    }
+
+    /// Append one number to the current row.
+    #[inline]
+    pub fn number(&mut self, v: f64) -> std::io::Result<()> {
+        let text = format_number(&mut self.number, &mut self.fallback, v);
+        self.csv.write_field(text).map_err(io_error)
+    }
+
+    /// Append `values` to the current row and end it.
+    #[inline]
+    pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
+        for &v in values {
+            self.number(v)?;
+        }
+        self.end_row()
+    }
+
+    /// End the current row.
+    pub fn end_row(&mut self) -> std::io::Result<()> {
+        self.csv.write_record(None::<&[u8]>).map_err(io_error)
+    }
+
+    /// Write out what is buffered.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.csv.flush()
+    }
+}
+
+/// `v` in shortest round-trip form, with std's layout (see [`Writer`]).
+#[inline]
+pub fn format_number<'a>(
+    number: &'a mut zmij::Buffer,
+    fallback: &'a mut String,
+    v: f64,
+) -> &'a str {
+    let a = v.abs();
+    if a == 0.0 || (1e-4..1e16).contains(&a) {
+        number.format_finite(v)
+    } else {
+        use std::fmt::Write as _;
+        fallback.clear();
+        let _ = write!(fallback, "{v:?}");
+        fallback
+    }
+}
+
+/// A `csv` error as the I/O error it carries (so that a closed pipe stays `BrokenPipe`).
+fn io_error(e: ::csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        ::csv::ErrorKind::Io(io) => io,
+        other => std::io::Error::other(format!("{other:?}")),
+    }
 }
 
 /// A CSV file of numbers with a header, read whole (small files: plots).
@@ -45,7 +120,7 @@ impl Table {
 /// naming the file, line and column in errors.
 pub struct Reader<R: BufRead> {
     csv: ::csv::Reader<LineCap<R>>,
-    record: ::csv::StringRecord,
+    record: ::csv::ByteRecord,
     path: String,
     line_no: usize,
     /// Column names.
@@ -71,18 +146,30 @@ pub struct LineCap<R> {
 impl<R: BufRead> Read for LineCap<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         let n = self.inner.read(buf)?;
-        for &b in &buf[..n] {
-            if b == b'\n' {
-                self.since_newline = 0;
-            } else {
-                self.since_newline += 1;
-                if self.since_newline > MAX_LINE_BYTES {
-                    return Err(std::io::Error::other(format!(
-                        "a line is longer than {} KiB",
-                        MAX_LINE_BYTES >> 10
-                    )));
+        let chunk = &buf[..n];
+        let too_long = || {
+            std::io::Error::other(format!(
+                "a line is longer than {} KiB",
+                MAX_LINE_BYTES >> 10
+            ))
+        };
+        match (memchr::memchr(b'\n', chunk), memchr::memrchr(b'\n', chunk)) {
+            (Some(first), Some(last)) => {
+                // The line that ends here, and (for a chunk longer than the cap) any inside.
+                if self.since_newline + first > MAX_LINE_BYTES
+                    || (n > MAX_LINE_BYTES
+                        && memchr::memchr_iter(b'\n', chunk)
+                            .zip(memchr::memchr_iter(b'\n', chunk).skip(1))
+                            .any(|(a, b)| b - a - 1 > MAX_LINE_BYTES))
+                {
+                    return Err(too_long());
                 }
+                self.since_newline = n - 1 - last;
             }
+            _ => self.since_newline += n,
+        }
+        if self.since_newline > MAX_LINE_BYTES {
+            return Err(too_long());
         }
         Ok(n)
     }
@@ -93,7 +180,6 @@ impl<R: BufRead> Reader<R> {
     pub fn from_reader(reader: R, name: &str) -> Result<Self> {
         let mut csv = ::csv::ReaderBuilder::new()
             .has_headers(true)
-            .trim(::csv::Trim::All)
             .flexible(true)
             .from_reader(LineCap {
                 inner: reader,
@@ -103,7 +189,7 @@ impl<R: BufRead> Reader<R> {
             .headers()
             .map_err(|e| anyhow!("{name}: {}", message(&e)))?
             .iter()
-            .map(|h| h.trim_start_matches('\u{feff}').to_owned())
+            .map(|h| h.trim_start_matches('\u{feff}').trim().to_owned())
             .collect();
         if header.iter().all(String::is_empty) {
             bail!("{name}: empty file, expected a header line");
@@ -115,7 +201,7 @@ impl<R: BufRead> Reader<R> {
         }
         Ok(Self {
             csv,
-            record: ::csv::StringRecord::new(),
+            record: ::csv::ByteRecord::new(),
             path: name.to_owned(),
             line_no: 1,
             header,
@@ -156,7 +242,7 @@ impl<R: BufRead> Reader<R> {
         loop {
             let more = self
                 .csv
-                .read_record(&mut self.record)
+                .read_byte_record(&mut self.record)
                 .map_err(|e| anyhow!("{}: {}", self.path, message(&e)))?;
             if !more {
                 return Ok(false);
@@ -165,7 +251,7 @@ impl<R: BufRead> Reader<R> {
                 .record
                 .position()
                 .map_or(self.line_no + 1, |p| p.line() as usize);
-            if self.record.iter().all(str::is_empty) {
+            if self.record.iter().all(|f| f.trim_ascii().is_empty()) {
                 continue; // a blank line
             }
             if self.record.len() != self.header.len() {
@@ -179,7 +265,8 @@ impl<R: BufRead> Reader<R> {
             }
             for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
                 let name = &self.header[c];
-                let field = self.record.get(c).unwrap_or("");
+                let bytes = self.record.get(c).unwrap_or(b"").trim_ascii();
+                let field = std::str::from_utf8(bytes).unwrap_or("(not UTF-8)");
                 if i >= missing_from && is_missing(field) {
                     *slot = f64::NAN;
                     continue;
@@ -262,6 +349,23 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        // The text is std's `{:?}` but at exact decimal ties; the value is always the same.
+        #[test]
+        fn numbers_are_shortest_round_trip_in_std_layout(bits in any::<u64>(), scale in -30i32..30) {
+            let (mut number, mut fallback) = (zmij::Buffer::new(), String::new());
+            for v in [f64::from_bits(bits), (f64::from_bits(bits >> 12 | 0x3ff0_0000_0000_0000) - 1.0) * 10f64.powi(scale)] {
+                let text = format_number(&mut number, &mut fallback, v).to_owned();
+                let std = format!("{v:?}");
+                if v.is_nan() {
+                    prop_assert_eq!(text, "NaN");
+                    continue;
+                }
+                prop_assert_eq!(text.parse::<f64>().unwrap().to_bits(), v.to_bits());
+                prop_assert_eq!(text.len(), std.len(), "{} vs {}", text, std);
+                prop_assert_eq!(text.contains('e'), std.contains('e'));
+            }
+        }
+
         // Any record of finite numbers the tools write is read back bit for bit.
         #[test]
         fn a_written_record_reads_back_bit_for_bit(
@@ -270,9 +374,13 @@ mod tests {
         ) {
             let names: Vec<String> = ["t", "y1", "y2"].iter().map(|s| s.to_string()).collect();
             let mut text = Vec::new();
-            write_header(&mut text, &names).unwrap();
-            for r in &rows {
-                write_row(&mut text, r).unwrap();
+            {
+                let mut w = Writer::new(&mut text);
+                w.header(&names).unwrap();
+                for r in &rows {
+                    w.row(r).unwrap();
+                }
+                w.flush().unwrap();
             }
             if crlf {
                 text = String::from_utf8(text).unwrap().replace('\n', "\r\n").into_bytes();

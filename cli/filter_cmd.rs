@@ -1,7 +1,7 @@
 //! `tdfilter filter`: the filter on measured observations.
 
 use crate::args::FilterArgs;
-use crate::csv::{Reader, write_header};
+use crate::csv::Reader;
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, bail};
@@ -67,7 +67,6 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let target = csv.name();
     let mut header = vec!["t".to_string()];
     header.extend(estimate_header(&v.model.state_names()));
-    write_header(out.writer(), &header).with_context(|| format!("{target}: cannot write"))?;
     let reader = Reader::open(obs)?;
     let cols = reader.columns(&names)?;
     let mut source = Record {
@@ -79,7 +78,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         last_k: None,
         missing: Missing::default(),
     };
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), false)
+    let mut sink = EstimateRows::new(out.writer(), target.clone(), &header, v.model.dim(), false)?
         .strict(args.est.strict)
         .progress(steps + 1);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, steps, &mut sink);

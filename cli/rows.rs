@@ -1,7 +1,7 @@
 //! The CSV sink of `simulate` and `filter`: one row per grid time, the columns the README
 //! lists, streamed to the output (and, for `simulate --plot`, to the figure's collector).
 
-use crate::csv::write_row;
+use crate::csv::Writer;
 use crate::plot::Collector;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
@@ -23,7 +23,7 @@ pub const DIAGNOSTICS: [&str; 2] = ["ptd_bound_ratio", "min_eig_p"];
 
 /// Writes `t, [z..], [y..], m.., var.., [diagnostics]` for the run's first estimator.
 pub struct EstimateRows<'a> {
-    out: &'a mut dyn Write,
+    out: Writer<&'a mut dyn Write>,
     target: String,
     /// Whether the rows carry the truth and the samples (`simulate`) or not (`filter`).
     with_record: bool,
@@ -107,8 +107,18 @@ impl std::fmt::Display for Indefinite {
 
 impl<'a> EstimateRows<'a> {
     /// A sink writing to `out` (named `target` in errors) for a state of dimension `n`.
-    pub fn new(out: &'a mut dyn Write, target: String, n: usize, with_record: bool) -> Self {
-        Self {
+    /// Rows onto `out` (named `target` in errors), after the `header`.
+    pub fn new(
+        out: &'a mut dyn Write,
+        target: String,
+        header: &[String],
+        n: usize,
+        with_record: bool,
+    ) -> Result<Self> {
+        let mut out = Writer::new(out);
+        out.header(header)
+            .with_context(|| format!("{target}: cannot write"))?;
+        Ok(Self {
             out,
             target,
             with_record,
@@ -121,7 +131,7 @@ impl<'a> EstimateRows<'a> {
             indefinite: None,
             last: None,
             progress: Progress::new(0),
-        }
+        })
     }
 
     /// Show a progress bar for a run of `rows` rows if it takes more than a second.
@@ -139,7 +149,14 @@ impl<'a> EstimateRows<'a> {
     /// After the run: the log-likelihood summary and (unless `--strict` stopped the run)
     /// the indefinite-`P` warning on stderr; the run's error, or the estimator's failure,
     /// as the command's error.
-    pub fn conclude(self, result: Result<Outcome>, estimator: Estimator) -> Option<anyhow::Error> {
+    pub fn conclude(
+        mut self,
+        result: Result<Outcome>,
+        estimator: Estimator,
+    ) -> Option<anyhow::Error> {
+        if let Err(e) = self.out.flush() {
+            return Some(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
+        }
         if let Some((k, loglik)) = self.last {
             eprintln!(
                 "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
@@ -221,7 +238,9 @@ impl Sink for EstimateRows<'_> {
                 2 * n + 1 + 2 * self.diagnostics as usize,
             )),
         }
-        write_row(self.out, b).with_context(|| format!("{}: cannot write", self.target))?;
+        self.out
+            .row(b)
+            .with_context(|| format!("{}: cannot write", self.target))?;
         self.progress.row(row.k);
         if let (Some(c), Some(z)) = (self.collector.as_deref_mut(), row.truth) {
             c.add(

@@ -1,7 +1,6 @@
 //! `tdfilter simulate`: truth + observations + estimates, streamed as CSV.
 
 use crate::args::SimulateArgs;
-use crate::csv::write_header;
 use crate::output::{Output, Target, check_distinct};
 use crate::plot::{Collector, draw};
 use crate::rows::{DIAGNOSTICS, EstimateRows, estimate_header};
@@ -52,12 +51,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if args.diagnostics {
         names.extend(DIAGNOSTICS.map(String::from));
     }
-    write_header(out.writer(), &names).with_context(|| format!("{target}: cannot write"))?;
     let mut collector = args
         .plot
         .as_ref()
         .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), v.model.dim(), true)
+    let mut sink = EstimateRows::new(out.writer(), target.clone(), &names, v.model.dim(), true)?
         .diagnostics(args.diagnostics)
         .strict(args.est.strict)
         .progress(v.run.steps + 1)
