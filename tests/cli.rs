@@ -1104,3 +1104,24 @@ fn records_from_r_and_excel_read_the_same() {
     let b = filter(&r_file, &dir.path().join("from-r.csv"));
     assert_eq!(a, b, "the same record, bit for bit");
 }
+
+#[test]
+fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("est.csv");
+    let o = run(&[
+        "filter",
+        example("two-parameters.toml").to_str().unwrap(),
+        "--observations",
+        root().join("examples/records/two-sensors.csv").to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks
+    assert_eq!(text.lines().count(), 1 + 4001);
+    assert!(stderr(&o).contains("grid times have no row"), "{}", stderr(&o));
+}
