@@ -41,7 +41,22 @@ pub enum Command {
     /// Monte Carlo comparison of estimators (the paper's filter, EKF, particle filter).
     #[command(after_help = COMPARE_HELP)]
     Compare(CompareArgs),
+    /// Identify the delay and constant parameters from a record (profile likelihood, MLE).
+    #[command(after_help = FIT_HELP)]
+    Fit(FitArgs),
 }
+
+const FIT_HELP: &str = "\
+The log-likelihood of the record (model.md §9) under the chosen estimator, as a function of
+the delay (--delay LO:HI[:STEP], each candidate a whole number of steps; default step dt)
+and of constants (--fit NAME,...: an unknown parameter, model.b, observation.b or
+NAME.intensity, estimated by maximum likelihood, Nelder-Mead). The delay estimate is the
+profile's maximum refined by a parabola, with the 95 % likelihood-ratio interval
+{h : 2 (l(h^) - l(h)) <= 3.84}; constants get Wald intervals from the numerical Hessian.
+Unknown parameters not in --fit stay in the extended state and are reported as their
+filtered estimate at T (method \"online\"). Warnings name what the record does not
+identify: a flat profile, a singular Hessian, correlations beyond 0.95, a constant that
+moves with the delay (docs/identification.md).";
 
 const COMPARE_HELP: &str = "\
 R independent truths and observation records (run r has seed splitmix64(seed + r)),
@@ -60,10 +75,11 @@ Row k: y is the sample for [t_k, t_k + dt) (sampled-derivative form, Δy = y dt)
 m uses y_0..y_{k-1}. Floats are written in shortest round-trip form.";
 
 const FILTER_HELP: &str = "\
-OBS.csv has a header with t and y1..ym (other columns are ignored, so the output of
-`simulate` is valid input). t must be uniformly spaced and increasing; its spacing is
-dt (the scenario's [run] dt is used when it matches to 1e-9 relative) and must divide
-the delay. Output columns: t, m_x1.., m_<param>.., var_x1.., var_<param>..";
+OBS.csv has a header with t and y1..ym, in any order (other columns are ignored, so the
+output of `simulate` is valid input). The times must lie on the grid t0 + k dt (t0 the
+first row's time, dt the scenario's [run] dt) in increasing order; a grid time without a
+row, or an empty, NA or NaN cell, is missing (no information at that step; docs/model.md
+§10). Output: one row per grid time, t, m_x1.., m_<param>.., var_x1.., var_<param>.., loglik";
 
 const EXTEND_HELP: &str = "\
 Prints the parameter order, c0, a1, a1d, the non-zero a2 terms (1-based: row i of the
@@ -131,6 +147,34 @@ pub struct FilterArgs {
     /// Output CSV (default: standard output).
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
+}
+
+/// `tdfilter fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The scenario (TOML); `[truth]` is not used.
+    pub scenario: PathBuf,
+    /// Observations: CSV with columns t, y1..ym (the record format of `filter`).
+    #[arg(long, value_name = "OBS.csv")]
+    pub observations: PathBuf,
+    /// The estimator and its options.
+    #[command(flatten)]
+    pub est: EstimatorArgs,
+    /// Candidate delays LO:HI[:STEP] (default STEP: the scenario's dt).
+    #[arg(long, value_name = "LO:HI[:STEP]")]
+    pub delay: Option<String>,
+    /// Quantities to estimate as constants by maximum likelihood.
+    #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
+    pub fit: Vec<String>,
+    /// Write the profile (delay, loglik, one column per fitted constant) as CSV.
+    #[arg(short, long, value_name = "PROFILE.csv")]
+    pub output: Option<PathBuf>,
+    /// Draw the delay profile with its interval and the LR threshold (SVG).
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+    /// Print exactly one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `tdfilter extend`.

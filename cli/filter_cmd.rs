@@ -24,32 +24,8 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     )?;
     let v = crate::load_scenario(&args.scenario)?;
     let obs = &args.observations;
-    let ys: Vec<String> = (1..=v.model.obs_dim()).map(|i| format!("y{i}")).collect();
-    let mut names = vec!["t".to_string()];
-    names.extend(ys.iter().cloned());
-
-    // Pass 1: the time column, against the grid t0 + k dt (t0 = the first row's time).
-    let dt = v.run.dt;
-    let mut r = Reader::open(obs)?;
-    let cols = r.columns(&names)?;
-    let mut buf = vec![0.0; names.len()];
-    let mut grid: Option<OnGrid> = None;
-    let (mut rows, mut last_k) = (0usize, 0usize);
-    while r.next_row(&cols[..1], &mut buf[..1])? {
-        let g = *grid.get_or_insert(OnGrid { t0: buf[0], dt });
-        last_k = g.step_of(
-            buf[0],
-            rows.checked_sub(1).map(|_| last_k),
-            r.path(),
-            r.line(),
-        )?;
-        rows += 1;
-    }
-    let Some(on_grid) = grid else {
-        bail!("{}: no observation rows", obs.display())
-    };
-    let steps = last_k;
-    let t0 = on_grid.t0;
+    let (mut source, steps) = Record::open(obs, &v)?;
+    let (t0, dt) = source.grid();
 
     // Pass 2: filter.
     let spec = crate::estimator_spec(
@@ -67,17 +43,6 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let target = csv.name();
     let mut header = vec!["t".to_string()];
     header.extend(estimate_header(&v.model.state_names()));
-    let reader = Reader::open(obs)?;
-    let cols = reader.columns(&names)?;
-    let mut source = Record {
-        reader,
-        cols,
-        buf,
-        grid: on_grid,
-        next: None,
-        last_k: None,
-        missing: Missing::default(),
-    };
     let mut sink = EstimateRows::new(out.writer(), target.clone(), &header, v.model.dim(), false)?
         .strict(args.est.strict)
         .progress(steps + 1);
@@ -88,7 +53,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         Err(e) => return Err(e.context("the record is refused; no output was written")),
         ok => ok,
     };
-    source.missing.report(obs, steps + 1, rows);
+    source.report_missing(obs, steps);
     let failure = sink.conclude(result, spec.estimator);
     out.finish()?;
     failure.map_or(Ok(()), Err)
@@ -154,7 +119,7 @@ impl Missing {
 /// The observation file's rows as a [`Source`]: `y` from its columns (NaN where a cell
 /// is missing), every grid time a sample (all NaN where the file has no row), `t` from
 /// the grid.
-struct Record {
+pub struct Record {
     reader: Reader<std::io::BufReader<std::fs::File>>,
     cols: Vec<usize>,
     buf: Vec<f64>,
@@ -163,6 +128,75 @@ struct Record {
     next: Option<usize>,
     last_k: Option<usize>,
     missing: Missing,
+    /// The rows of the file.
+    rows: usize,
+}
+
+impl Record {
+    /// Check the time column of `obs` against the grid `t0 + k dt` (`t0` its first time,
+    /// `dt` the scenario's) in a first pass, and open it for the second: the source and
+    /// the number of steps `K` (its last time is `t0 + K dt`).
+    pub fn open(obs: &std::path::Path, v: &tdfilter::scenario::Validated) -> Result<(Self, usize)> {
+        let mut names = vec!["t".to_string()];
+        names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
+        let dt = v.run.dt;
+        let mut r = Reader::open(obs)?;
+        let cols = r.columns(&names)?;
+        let mut buf = vec![0.0; names.len()];
+        let mut grid: Option<OnGrid> = None;
+        let (mut rows, mut last_k) = (0usize, 0usize);
+        while r.next_row(&cols[..1], &mut buf[..1])? {
+            let g = *grid.get_or_insert(OnGrid { t0: buf[0], dt });
+            last_k = g.step_of(
+                buf[0],
+                rows.checked_sub(1).map(|_| last_k),
+                r.path(),
+                r.line(),
+            )?;
+            rows += 1;
+        }
+        let Some(grid) = grid else {
+            bail!("{}: no observation rows", obs.display())
+        };
+        if last_k == 0 {
+            bail!("{}: need at least two grid times", obs.display());
+        }
+        let reader = Reader::open(obs)?;
+        let cols = reader.columns(&names)?;
+        Ok((
+            Self {
+                reader,
+                cols,
+                buf,
+                grid,
+                next: None,
+                last_k: None,
+                missing: Missing::default(),
+                rows,
+            },
+            last_k,
+        ))
+    }
+
+    /// The grid's `t0` and `dt`.
+    pub fn grid(&self) -> (f64, f64) {
+        (self.grid.t0, self.grid.dt)
+    }
+
+    /// Print the one-line count of missing samples and cells (if any) to stderr.
+    pub fn report_missing(&self, obs: &std::path::Path, steps: usize) {
+        self.missing.report(obs, steps + 1, self.rows);
+    }
+
+    /// Every sample `y_0 .. y_K` (NaN where missing), row by row.
+    pub fn read_all(&mut self, steps: usize) -> Result<Vec<f64>> {
+        let m = self.cols.len() - 1;
+        let mut y = vec![0.0; (steps + 1) * m];
+        for k in 0..=steps {
+            self.sample(k, &mut [], &mut y[k * m..(k + 1) * m])?;
+        }
+        Ok(y)
+    }
 }
 
 impl Source for Record {

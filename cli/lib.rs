@@ -10,6 +10,7 @@ pub mod compare;
 pub mod csv;
 pub mod extend_cmd;
 pub mod filter_cmd;
+pub mod fit_cmd;
 pub mod output;
 pub mod plot;
 pub mod rows;
@@ -30,6 +31,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Extend(a) => extend_cmd::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Fit(a) => fit_cmd::run(&a),
     }
 }
 
@@ -50,13 +52,19 @@ pub fn read_capped(path: &Path, cap: u64) -> Result<String> {
 
 /// Read, parse and validate a scenario file; errors name the file.
 pub fn load_scenario(path: &Path) -> Result<Validated> {
+    load_scenario_source(path).map(|(_, v)| v)
+}
+
+/// [`load_scenario`], keeping the scenario as written too.
+pub fn load_scenario_source(path: &Path) -> Result<(Scenario, Validated)> {
     let text = read_capped(path, MAX_SCENARIO_BYTES)
         .with_context(|| format!("{}: cannot read the scenario", path.display()))?;
     let scenario = Scenario::from_toml(&text)
         .with_context(|| format!("{}: invalid scenario", path.display()))?;
-    scenario
+    let v = scenario
         .validate()
-        .with_context(|| format!("{}: invalid scenario", path.display()))
+        .with_context(|| format!("{}: invalid scenario", path.display()))?;
+    Ok((scenario, v))
 }
 
 /// The estimator named on the command line (or else the scenario's), with its options;

@@ -322,6 +322,102 @@ pub fn draw(data: &PlotData, target: &Target) -> Result<()> {
     write_svg(&svg, target)
 }
 
+/// The delay profile `ℓ(h) − ℓ(ĥ)` with the LR threshold and the interval (for `fit --plot`).
+pub fn draw_profile(
+    target: &Target,
+    title: &str,
+    delays: &[f64],
+    loglik: &[f64],
+    d: &tdfilter::fit::DelayEstimate,
+) -> Result<()> {
+    let (top, estimate, ci) = (d.loglik, d.estimate, d.ci95);
+    let threshold = tdfilter::fit::HALF_CHI2_95;
+    let err = |e: String| anyhow!("drawing the figure: {e}");
+    let rel: Vec<(f64, f64)> = delays
+        .iter()
+        .zip(loglik)
+        .filter(|(_, l)| l.is_finite())
+        .map(|(&h, &l)| (h, l - top))
+        .collect();
+    let (h0, h1) = (
+        delays.first().copied().unwrap_or(0.0),
+        delays.last().copied().unwrap_or(1.0),
+    );
+    let lo = rel
+        .iter()
+        .map(|p| p.1)
+        .fold(-3.0 * threshold, f64::min)
+        .max(-50.0 * threshold);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (960, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 17))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(h0..h1.max(h0 + 1e-12), lo..(0.1 * threshold).max(0.1))
+            .map_err(|e| err(format!("{e:?}")))?;
+        chart
+            .configure_mesh()
+            .x_desc("delay h")
+            .y_desc("log-likelihood - max")
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| err(format!("{e:?}")))?;
+        let (a, b) = (ci.0.unwrap_or(h0), ci.1.unwrap_or(h1));
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a, lo), (b, 0.1 * threshold)],
+                ESTIMATE.mix(0.12).filled(),
+            )))
+            .map_err(|e| err(format!("{e:?}")))?
+            .label("95 % likelihood-ratio interval")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], ESTIMATE.mix(0.12).filled())
+            });
+        chart
+            .draw_series(LineSeries::new(
+                [(h0, -threshold), (h1, -threshold)],
+                TRUTH.stroke_width(1),
+            ))
+            .map_err(|e| err(format!("{e:?}")))?
+            .label("threshold -3.84/2")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], TRUTH.stroke_width(1)));
+        chart
+            .draw_series(LineSeries::new(
+                rel.iter().map(|&(h, l)| (h, l.max(lo))),
+                ESTIMATE.stroke_width(2),
+            ))
+            .map_err(|e| err(format!("{e:?}")))?
+            .label("profile log-likelihood")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], ESTIMATE.stroke_width(2)));
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(estimate, lo), (estimate, 0.0)],
+                BLACK.stroke_width(1),
+            )))
+            .map_err(|e| err(format!("{e:?}")))?
+            .label("estimate")
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x + 9, y - 6), (x + 9, y + 6)], BLACK.stroke_width(1))
+            });
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .draw()
+            .map_err(|e| err(format!("{e:?}")))?;
+        root.present().map_err(|e| err(format!("{e:?}")))?;
+    }
+    write_svg(&svg, target)
+}
+
 /// Write a finished figure to its (planned) target.
 fn write_svg(svg: &str, target: &Target) -> Result<()> {
     let mut out = Output::open(target)?;

@@ -1113,7 +1113,10 @@ fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
         "filter",
         example("two-parameters.toml").to_str().unwrap(),
         "--observations",
-        root().join("examples/records/two-sensors.csv").to_str().unwrap(),
+        root()
+            .join("examples/records/two-sensors.csv")
+            .to_str()
+            .unwrap(),
         "--estimator",
         "gaussian-closure",
         "-o",
@@ -1123,5 +1126,134 @@ fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
     let text = std::fs::read_to_string(&out).unwrap();
     // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks
     assert_eq!(text.lines().count(), 1 + 4001);
-    assert!(stderr(&o).contains("grid times have no row"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("grid times have no row"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Simulate `scenario` (with its seed) into a temporary record; `fit` it with `args`.
+fn fit_on_simulated(scenario: &str, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let scenario = example(scenario);
+    simulate_to(&scenario, &rec);
+    let mut all = vec![
+        "fit",
+        scenario.to_str().unwrap(),
+        "--observations",
+        rec.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    let o = run(&all);
+    (o, dir)
+}
+
+#[test]
+fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
+    let (o, _dir) = fit_on_simulated(
+        "delayed-feedback.toml",
+        &["--estimator", "ekf", "--delay", "1.0:1.8:0.02", "--json"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1, "exactly one JSON object: {text}");
+    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let keys: Vec<&str> = j.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(
+        keys,
+        [
+            "delay",
+            "estimator",
+            "evaluations",
+            "loglik",
+            "parameters",
+            "seconds"
+        ]
+    );
+    assert_eq!(j["estimator"], "ekf");
+    let d = &j["delay"];
+    let (lo, hi) = (
+        d["ci95"][0].as_f64().unwrap(),
+        d["ci95"][1].as_f64().unwrap(),
+    );
+    let h = d["estimate"].as_f64().unwrap();
+    assert!(
+        lo < 1.37 && 1.37 < hi && lo < h && h < hi,
+        "h = 1.37 in [{lo}, {hi}], estimate {h}"
+    );
+    assert_eq!(d["grid"].as_array().unwrap().len(), 41);
+    assert_eq!(d["loglik"].as_array().unwrap().len(), 41);
+    let theta = &j["parameters"]["theta"];
+    assert_eq!(theta["method"], "online");
+    for k in ["estimate", "se"] {
+        assert!(theta[k].is_f64(), "{k}");
+    }
+    assert_eq!(theta["ci95"].as_array().unwrap().len(), 2);
+    assert!(j["evaluations"].as_u64().unwrap() >= 41);
+    assert!(j["loglik"].is_f64() && j["seconds"].is_f64());
+}
+
+#[test]
+fn fit_estimates_constants_by_maximum_likelihood_with_wald_intervals() {
+    let dir = tempfile::tempdir().unwrap();
+    let profile = dir.path().join("profile.csv");
+    let (o, _d) = fit_on_simulated(
+        "delayed-feedback.toml",
+        &[
+            "--fit",
+            "theta,observation.b",
+            "--json",
+            "-o",
+            profile.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["delay"].is_null());
+    for (name, truth) in [("theta", -1.0), ("observation.b", 1.0)] {
+        let p = &j["parameters"][name];
+        assert_eq!(p["method"], "mle", "{name}");
+        let (lo, hi) = (
+            p["ci95"][0].as_f64().unwrap(),
+            p["ci95"][1].as_f64().unwrap(),
+        );
+        assert!(lo < truth && truth < hi, "{name}: {truth} in [{lo}, {hi}]");
+        assert!(p["se"].as_f64().unwrap() > 0.0);
+    }
+    let text = std::fs::read_to_string(&profile).unwrap();
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "delay,loglik,theta,observation.b"
+    );
+    assert_eq!(text.lines().count(), 2);
+}
+
+#[test]
+fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
+    // 0.5 s of record cannot tell delays of 2 to 3 apart: every candidate's prediction
+    // is the initial function's.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("short.toml");
+    let text = std::fs::read_to_string(example("delayed-feedback.toml")).unwrap();
+    assert!(text.contains("horizon = 50.0"));
+    std::fs::write(&scenario, text.replace("horizon = 50.0", "horizon = 0.5")).unwrap();
+    let rec = dir.path().join("rec.csv");
+    simulate_to(&scenario, &rec);
+    let o = run(&[
+        "fit",
+        scenario.to_str().unwrap(),
+        "--observations",
+        rec.to_str().unwrap(),
+        "--delay",
+        "2:3:0.1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the delay is not identified"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("open (2)"));
 }

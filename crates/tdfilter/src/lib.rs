@@ -17,6 +17,8 @@ pub mod error;
 pub mod estimator;
 pub mod extend;
 pub mod filter;
+#[cfg(feature = "scenario")]
+pub mod fit;
 #[doc(hidden)]
 pub mod history;
 pub mod missing;
