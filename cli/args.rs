@@ -123,6 +123,9 @@ pub struct EstimatorArgs {
     /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
     #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// Stages of the Erlang chain (`erlang-chain`), 1 to 1000.
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_STAGES, value_parser = stages)]
+    pub stages: usize,
     /// The most memory one estimator may take (bytes, or with K, M, G; default the
     /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
     #[arg(long, value_name = "BYTES", value_parser = bytes)]
@@ -206,6 +209,9 @@ pub struct CompareArgs {
     /// Particles of the particle filter, 2 to 10,000,000.
     #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
     pub particles: usize,
+    /// Stages of the Erlang chain (`erlang-chain`), 1 to 1000.
+    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_STAGES, value_parser = stages)]
+    pub stages: usize,
     /// Times at which to report the RMSE (default: t0 + h and the end).
     #[arg(long, value_delimiter = ',')]
     pub times: Vec<f64>,
@@ -244,6 +250,10 @@ fn bounded(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
 
 fn particles(s: &str) -> Result<usize, String> {
     bounded(s, 2, 10_000_000)
+}
+
+fn stages(s: &str) -> Result<usize, String> {
+    bounded(s, 1, 1000)
 }
 
 fn runs(s: &str) -> Result<usize, String> {

@@ -159,7 +159,7 @@ fn run_once(
     v: &Validated,
     seed: u64,
     choices: &[Estimator],
-    particles: usize,
+    (particles, stages): (usize, usize),
     points: &[usize],
 ) -> Result<Vec<RunResult>> {
     let steps = v.run.steps;
@@ -171,6 +171,7 @@ fn run_once(
         .map(|&estimator| {
             let spec = EstimatorSpec::new(estimator, seed)
                 .particles(particles)
+                .stages(stages)
                 .horizon(steps)
                 .max_memory(v.run.max_memory);
             let mut filters = [v
@@ -425,7 +426,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             .into_par_iter()
             .map(|r| {
                 let s = run_seed(seed, r);
-                let res = run_once(&v, s, choices, args.particles, &points)
+                let res = run_once(&v, s, choices, (args.particles, args.stages), &points)
                     .with_context(|| format!("run {r} (seed {s})"))?;
                 bar.inc(1);
                 Ok(res)

@@ -35,6 +35,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         v.run.seed,
         steps,
         args.est.max_memory,
+        args.est.stages,
     );
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)

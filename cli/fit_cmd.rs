@@ -59,6 +59,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         v.run.seed,
         steps,
         args.est.max_memory,
+        args.est.stages,
     );
     let problem = Problem::new(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;

@@ -76,9 +76,11 @@ pub fn estimator_spec(
     seed: u64,
     steps: usize,
     max_memory: Option<u64>,
+    stages: usize,
 ) -> EstimatorSpec {
     EstimatorSpec::new(estimator.unwrap_or(v.estimator), seed)
         .particles(particles)
+        .stages(stages)
         .horizon(steps)
         .max_memory(max_memory.unwrap_or(v.run.max_memory))
 }

@@ -41,6 +41,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         seed,
         v.run.steps,
         args.est.max_memory,
+        args.est.stages,
     );
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];

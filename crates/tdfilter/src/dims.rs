@@ -12,7 +12,7 @@ use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::ExtendedModel;
 use crate::filter::{Filter, Grid, Prior};
 use crate::model::{Alloc, DelayModel, VectorOf};
-use crate::reference::{DelayEkf, ParticleFilter};
+use crate::reference::{DelayEkf, ErlangChain, ParticleFilter};
 use crate::simulate::{Simulator, Truth};
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 
@@ -183,6 +183,7 @@ macro_rules! reference_runtime_filter {
     };
 }
 reference_runtime_filter!(DelayEkf);
+reference_runtime_filter!(ErlangChain);
 reference_runtime_filter!(
     ParticleFilter,
     VectorOf<D>,
@@ -226,6 +227,7 @@ where
     DefaultAllocator: Alloc<D, O>,
     Filter<D, O>: RuntimeFilter + 'static,
     DelayEkf<D, O>: RuntimeFilter + 'static,
+    ErlangChain<D, O>: RuntimeFilter + 'static,
     ParticleFilter<D, O>: RuntimeFilter + 'static,
     VectorOf<D>: Send + Sync,
     crate::model::MatrixOf<D, D>: Sync,
@@ -240,11 +242,13 @@ where
         particles,
         seed,
         horizon,
+        stages,
         ..
     } = spec;
     Ok(match (estimator.variant(), estimator) {
         (Some(v), _) => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
         (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, grid)?),
+        (None, Estimator::ErlangChain) => Box::new(ErlangChain::new(model, &prior, grid, stages)?),
         (None, _) => Box::new(ParticleFilter::new(model, &prior, grid, particles, seed)?),
     })
 }

@@ -30,6 +30,9 @@ pub enum Estimator {
     Ekf,
     /// The bootstrap particle filter (model.md §8).
     Pf,
+    /// The linear chain trick: the delay as `k` first-order stages, an extended Kalman
+    /// filter on the augmented state (model.md §8; an approximation of the delay).
+    ErlangChain,
 }
 
 named!(Estimator, "estimator" {
@@ -38,6 +41,7 @@ named!(Estimator, "estimator" {
     PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)";
     Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N + r d)²/2 doubles, r the delayed components (model.md §8)";
     Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)";
+    ErlangChain => "erlang-chain", "the linear chain trick: the delay as --stages first-order stages, an EKF without delay (model.md §8; approximate)";
 });
 
 impl Estimator {
@@ -47,7 +51,7 @@ impl Estimator {
             Estimator::Paper => Some(Variant::Paper),
             Estimator::GaussianClosure => Some(Variant::GaussianClosure),
             Estimator::PaperHeldPtd => Some(Variant::PaperHeldCrossCovariance),
-            Estimator::Ekf | Estimator::Pf => None,
+            Estimator::Ekf | Estimator::Pf | Estimator::ErlangChain => None,
         }
     }
 
@@ -80,6 +84,8 @@ pub struct EstimatorSpec {
     pub horizon: Option<usize>,
     /// The most memory the estimator may take, in bytes (checked before allocating).
     pub max_memory: u64,
+    /// Stages of the Erlang chain (ignored by the others).
+    pub stages: usize,
 }
 
 impl EstimatorSpec {
@@ -87,6 +93,8 @@ impl EstimatorSpec {
     pub const DEFAULT_PARTICLES: usize = 1000;
     /// The default memory limit, 4 GiB.
     pub const DEFAULT_MAX_MEMORY: u64 = 4 << 30;
+    /// The default number of stages of the Erlang chain.
+    pub const DEFAULT_STAGES: usize = 10;
 
     /// `estimator` with the default particle count and the particle filter's seed derived
     /// from the simulation seed `run_seed` ([`pf_seed`]).
@@ -97,7 +105,13 @@ impl EstimatorSpec {
             seed: pf_seed(run_seed),
             horizon: None,
             max_memory: Self::DEFAULT_MAX_MEMORY,
+            stages: Self::DEFAULT_STAGES,
         }
+    }
+
+    /// The same with `stages` stages for the Erlang chain.
+    pub fn stages(self, stages: usize) -> Self {
+        Self { stages, ..self }
     }
 
     /// The same for a run of `steps` steps.
@@ -126,6 +140,10 @@ impl EstimatorSpec {
         match self.estimator {
             Estimator::Ekf => {
                 crate::reference::DelayEkf::<nalgebra::Dyn, nalgebra::Dyn>::bytes_needed(n, m, d, r)
+            }
+            Estimator::ErlangChain => {
+                let len = n as u128 + r as u128 * self.stages as u128;
+                len.saturating_mul(len).saturating_mul(3 * f)
             }
             Estimator::Pf => {
                 let (n, d, r) = (n as u128, d as u128, r as u128);

@@ -301,3 +301,58 @@ fn augmented_kf_on_the_paper_example_is_unchanged() {
         }
     }
 }
+
+#[test]
+fn without_delayed_terms_the_erlang_chain_is_the_plain_kf() {
+    use tdfilter::reference::ErlangChain;
+    let model = linear(0.2, false);
+    let ys = observations(&model, 300, 8);
+    let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
+    let mut chain = ErlangChain::new(model, &prior(), Grid::new(0.0, DT).unwrap(), 7).unwrap();
+    for (y, (x, s, loglik)) in ys.iter().zip(&plain) {
+        chain.step(y).unwrap();
+        assert_relative_eq!(chain.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
+        for i in 0..2 {
+            assert_relative_eq!(chain.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
+            assert_relative_eq!(
+                chain.cov()[(i, i)],
+                s[(i, i)],
+                epsilon = 1e-10,
+                max_relative = 1e-9
+            );
+        }
+    }
+}
+
+#[test]
+fn the_erlang_chain_approaches_the_exact_delay_filter_as_its_stages_grow() {
+    // The chain's delay is Erlang with variance h²/k: its estimate and likelihood tend to
+    // those of the exact augmented Kalman filter as k grows, and are visibly off for small k.
+    use tdfilter::reference::ErlangChain;
+    let d = 20;
+    let model = linear(d as f64 * DT, true);
+    let ys = observations(&model, 600, 12);
+    let grid = Grid::new(0.0, DT).unwrap();
+    let mut exact = DelayEkf::new(model.clone(), &prior(), grid).unwrap();
+    for y in &ys {
+        exact.step(y).unwrap();
+    }
+    let gap = |stages: usize| {
+        let mut chain = ErlangChain::new(model.clone(), &prior(), grid, stages).unwrap();
+        let mut worst: f64 = 0.0;
+        for y in &ys {
+            chain.step(y).unwrap();
+        }
+        for i in 0..2 {
+            worst = worst.max((chain.mean()[i] - exact.mean()[i]).abs());
+        }
+        (worst, (chain.loglik() - exact.loglik()).abs())
+    };
+    let (coarse, fine) = (gap(2), gap(d));
+    assert!(
+        fine.0 < coarse.0 && fine.1 < coarse.1,
+        "{coarse:?} vs {fine:?}"
+    );
+    // k = d stages of one step each: a shift register, close to the exact delay
+    assert!(fine.0 < 0.05 && fine.1 < 0.5, "{fine:?}");
+}

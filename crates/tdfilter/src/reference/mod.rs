@@ -18,9 +18,11 @@
 //! `y_k` is the one-step prediction of `z_{k+1}` (the same information as the paper
 //! filter's `m_{k+1}`).
 
+mod chain;
 mod ekf;
 mod pf;
 
+pub use chain::ErlangChain;
 pub use ekf::DelayEkf;
 pub(crate) use ekf::delayed_components;
 pub use pf::ParticleFilter;

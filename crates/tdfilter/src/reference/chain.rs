@@ -1,0 +1,235 @@
+//! The linear chain trick (model.md §8): the delay replaced by `k` first-order stages.
+
+use crate::error::{Error, Result};
+use crate::filter::{Grid, Prior, all_finite};
+use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
+use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, U1};
+
+/// The approximation users of ODE-only tools (pomp, Data2Dynamics) are told to use for a
+/// hard delay: each delayed component `x_c(t-h)` replaced by the last of `k` stages
+/// `ds_1 = (k/h)(x_c - s_1) dt`, `ds_j = (k/h)(s_{j-1} - s_j) dt` (an Erlang-distributed
+/// delay of mean `h` and variance `h²/k`, exact only as `k → ∞`), and an ordinary extended
+/// Kalman filter on the augmented state `[z, s]` of `N + r k` entries, discretised as the
+/// delay-augmented EKF is (model.md §8): update with `y_k`, then one Euler step.
+///
+/// Its estimates, likelihood and cost are those of the chain, so the price of
+/// approximating the delay is measured against the exact `ekf` on the same records.
+#[derive(Debug, Clone)]
+pub struct ErlangChain<D: Dim, O: Dim>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    model: DelayModel<D, O>,
+    frame: Frame<D, O>,
+    grid: Grid,
+    k: usize,
+    stages: usize,
+    delayed: Vec<usize>,
+    x: DVector<f64>,
+    sigma: DMatrix<f64>,
+    r_dt: DMatrix<f64>,
+    loglik: f64,
+    mean: VectorOf<D>,
+    cov: MatrixOf<D, D>,
+}
+
+impl<D: Dim, O: Dim> ErlangChain<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// The chain of `stages` stages for `model` on `grid` (constant coefficients).
+    pub fn new(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        stages: usize,
+    ) -> Result<Self> {
+        if !(1..=1000).contains(&stages) {
+            return Err(Error::Invalid {
+                what: "stages".into(),
+                message: format!("need 1 to 1000 stages, got {stages}"),
+            });
+        }
+        let (nd, _) = model.dims();
+        let n = nd.value();
+        prior.check_dim(n)?;
+        let t0 = grid.t0();
+        let frame = Frame::new(&model, t0)?;
+        let delayed = model.delayed_components(t0);
+        let len = n + delayed.len() * stages;
+        // The stages start on the initial function (its prior mean), with z(t0) and the
+        // initial function sharing one random offset, as the EKF's prior (model.md §8).
+        let component = |i: usize| if i < n { i } else { delayed[(i - n) / stages] };
+        let x = DVector::from_fn(len, |i, _| {
+            if i < n {
+                prior.m0()[i]
+            } else {
+                prior.m_hist()[component(i)]
+            }
+        });
+        let sigma = DMatrix::from_fn(len, len, |i, j| prior.p0()[(component(i), component(j))]);
+        let b = model.coefficients().obs_b(t0);
+        let r = &b * b.transpose() / grid.dt();
+        let r_dt = DMatrix::from_column_slice(r.nrows(), r.ncols(), r.as_slice());
+        Ok(Self {
+            frame,
+            grid,
+            k: 0,
+            stages,
+            delayed,
+            x,
+            sigma,
+            r_dt,
+            loglik: 0.0,
+            mean: prior.m0().clone(),
+            cov: prior.p0().clone(),
+            model,
+        })
+    }
+
+    /// The time grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The current step.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// The model's dimensions.
+    pub fn model_dims(&self) -> (D, O) {
+        self.model.dims()
+    }
+
+    /// The estimate of `z_k`.
+    pub fn mean(&self) -> &VectorOf<D> {
+        &self.mean
+    }
+
+    /// Its covariance.
+    pub fn cov(&self) -> &MatrixOf<D, D> {
+        &self.cov
+    }
+
+    /// The log-likelihood of the samples so far against the no-signal model (model.md §9).
+    pub fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        8 * (self.sigma.len() + self.x.len() + self.r_dt.len())
+    }
+
+    /// Consume `y_k`: measurement update, then the Euler step of the chain.
+    pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        let (k, dt, t) = (self.k, self.grid.dt(), self.grid.time(self.k));
+        let (nd, _) = self.model.dims();
+        let n = nd.value();
+        let len = self.x.len();
+        let m = y.len();
+        let f = &self.frame;
+        let observed: Vec<bool> = y.iter().map(|v| !v.is_nan()).collect();
+        // Update with the observed components (model.md §10: zero rows, decoupled R/dt).
+        let h = DMatrix::from_fn(m, len, |i, j| {
+            if j < n && observed[i] {
+                f.obs_a[(i, j)]
+            } else {
+                0.0
+            }
+        });
+        let r = crate::missing::decoupled(&self.r_dt, |i| observed[i]);
+        let yv = DVector::from_fn(m, |i, _| if observed[i] { y[i] } else { 0.0 });
+        let a0 = DVector::from_fn(m, |i, _| if observed[i] { f.obs_a0[i] } else { 0.0 });
+        let s = &h * &self.sigma * h.transpose() + &r;
+        let diverged = |quantity| Error::Diverged {
+            step: k,
+            time: t,
+            quantity,
+        };
+        let s_chol = s
+            .cholesky()
+            .ok_or_else(|| diverged("the innovation covariance is not positive definite"))?;
+        let r_chol = r
+            .clone()
+            .cholesky()
+            .ok_or_else(|| Error::NotPositiveDefinite {
+                what: "R/dt".into(),
+            })?;
+        let logdet = |c: &nalgebra::Cholesky<f64, nalgebra::Dyn>| -> f64 {
+            c.l_dirty().diagonal().iter().map(|v| 2.0 * v.ln()).sum()
+        };
+        let nu = &yv - &a0 - &h * &self.x;
+        self.loglik += 0.5
+            * (yv.dot(&r_chol.solve(&yv)) + logdet(&r_chol)
+                - nu.dot(&s_chol.solve(&nu))
+                - logdet(&s_chol));
+        let u = &self.sigma * h.transpose(); // Σ Hᵀ
+        let gain = s_chol.solve(&u.transpose()).transpose(); // Σ Hᵀ S⁻¹
+        self.x += &gain * nu;
+        self.sigma -= &gain * u.transpose();
+
+        // Predict: z' = z + f(z, ŝ) dt with ŝ the last stages; the chains relax towards z.
+        let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
+        let last = |c: usize| n + c * self.stages + self.stages - 1;
+        let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            zd[comp] = self.x[last(c)];
+        }
+        let a2 = self.model.a2();
+        let drift = self.model.drift(f, &z, &zd);
+        let rate = self.stages as f64 / self.model.delay();
+        let j0 = &f.a1 + a2.dot_delayed(&zd);
+        let j1 = &f.a1d + a2.dot_current(&z);
+        let mut jac = DMatrix::zeros(len, len);
+        for i in 0..n {
+            for l in 0..n {
+                jac[(i, l)] = j0[(i, l)];
+            }
+            for (c, &comp) in self.delayed.iter().enumerate() {
+                jac[(i, last(c))] = j1[(i, comp)];
+            }
+        }
+        let mut next = self.x.clone();
+        for i in 0..n {
+            next[i] += drift[i] * dt;
+        }
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            for j in 0..self.stages {
+                let row = n + c * self.stages + j;
+                let (from, from_value) = if j == 0 {
+                    (comp, self.x[comp])
+                } else {
+                    (row - 1, self.x[row - 1])
+                };
+                next[row] += rate * (from_value - self.x[row]) * dt;
+                jac[(row, from)] += rate;
+                jac[(row, row)] -= rate;
+            }
+        }
+        let phi = DMatrix::identity(len, len) + jac * dt;
+        let mut q = DMatrix::zeros(len, len);
+        for i in 0..n {
+            for l in 0..n {
+                q[(i, l)] = f.q[(i, l)] * dt;
+            }
+        }
+        let sigma = &phi * &self.sigma * phi.transpose() + q;
+        self.sigma = (&sigma + sigma.transpose()) * 0.5;
+        if !all_finite(next.as_slice()) {
+            return Err(diverged("m is not finite"));
+        }
+        if !all_finite(self.sigma.as_slice()) {
+            return Err(diverged("P is not finite"));
+        }
+        if (0..len).any(|i| self.sigma[(i, i)] < 0.0) {
+            return Err(diverged("P has a negative variance"));
+        }
+        self.x = next;
+        self.mean = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
+        self.cov = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| self.sigma[(i, j)]);
+        self.k += 1;
+        Ok(())
+    }
+}
