@@ -79,6 +79,16 @@ pub trait RuntimeFilter: Send {
     /// The log-likelihood of the samples consumed so far, against the no-signal model
     /// (model.md §9).
     fn loglik(&self) -> f64;
+    /// Start again from `prior` with a delay of `d` steps, reusing the storage, where the
+    /// estimator can (the Theorem 1 filters, for `d` up to the delay they were built for);
+    /// an error otherwise.
+    fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
+        let _ = (prior, d);
+        Err(Error::Invalid {
+            what: "restart_with_delay".into(),
+            message: "this estimator is rebuilt for each delay".into(),
+        })
+    }
 }
 
 fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
@@ -133,6 +143,10 @@ where
     }
     fn loglik(&self) -> f64 {
         self.state().loglik
+    }
+    fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
+        let prior = prior.to_dim(self.state().m.shape_generic().0)?;
+        Filter::restart_with_delay(self, &prior, d)
     }
 }
 

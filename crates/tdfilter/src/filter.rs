@@ -808,6 +808,8 @@ where
     stepper: Stepper<D, O, C>,
     state: FilterState<D>,
     history: DelayHistory<D>,
+    /// The delay (in steps) the history was sized for.
+    capacity_d: usize,
 }
 
 impl<D: Dim, O: Dim, C: Coefficients<D, O>> Filter<D, O, C>
@@ -846,10 +848,30 @@ where
         let history = DelayHistory::new(stepper.d, obs_dim, prior, horizon)?;
         let state = FilterState::initial(stepper.grid.t0, prior);
         Ok(Self {
+            capacity_d: stepper.d,
             stepper,
             state,
             history,
         })
+    }
+
+    /// Start again from `prior` at step 0 with the delay `d` steps (the next candidate of
+    /// a delay profile), reusing all storage (no allocation): an error unless `d` is at
+    /// most the delay the filter was built for (its history is that long). Only for
+    /// constant coefficients (whose frame does not depend on the delay).
+    pub fn restart_with_delay(&mut self, prior: &Prior<D>, d: usize) -> Result<()> {
+        if d == 0 || d > self.capacity_d || !self.stepper.constant {
+            return Err(Error::Invalid {
+                what: "restart_with_delay".into(),
+                message: format!(
+                    "a delay of {d} steps does not fit a filter built for {} (constant coefficients: {})",
+                    self.capacity_d, self.stepper.constant
+                ),
+            });
+        }
+        self.stepper.d = d;
+        self.stepper.model.delay = d as f64 * self.stepper.grid.dt;
+        self.restart(prior)
     }
 
     /// Start again from `prior` at step 0, reusing all storage (no allocation): for

@@ -521,6 +521,9 @@ impl Problem {
     /// evaluation without constants); a delay whose estimator fails has `ℓ = −∞` and its
     /// error. Candidates run in parallel (rayon) with the `parallel` feature.
     pub fn profile(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
+        if self.constants.is_empty() && self.spec.estimator.variant().is_some() {
+            return self.profile_restarting(delays);
+        }
         let one = |&d: &f64| (d, self.maximise(d));
         #[cfg(feature = "parallel")]
         let points = {
@@ -529,6 +532,70 @@ impl Problem {
         };
         #[cfg(not(feature = "parallel"))]
         let points = delays.iter().map(one).collect();
+        Ok(points)
+    }
+}
+
+impl Problem {
+    /// [`Problem::profile`] without constants for a Theorem 1 filter: one filter per
+    /// worker, built for the longest candidate and restarted for each
+    /// ([`crate::dims::RuntimeFilter::restart_with_delay`]), so that a candidate allocates
+    /// no filter storage. Bit-identical to building one per candidate (tested).
+    fn profile_restarting(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
+        let longest = delays.iter().copied().fold(0.0, f64::max);
+        let v = self
+            .scenario_with(longest.max(self.delay()), &[])
+            .validate()?;
+        let dt = v.run.dt;
+        let grid = Grid::new(self.record.t0, dt)?;
+        let steps = self.record.steps();
+        let no_signal = self.no_signal(&v.model.obs_b, dt)?;
+        let (n, n_all) = (v.model.n, v.model.dim());
+        let spec = self.spec.horizon(steps);
+        let one = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>, &h: &f64| {
+            let run = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>| -> Result<Mle> {
+                let d = crate::model::delay_steps(h, dt)?;
+                let est = match slot {
+                    Some(est) => est,
+                    None => slot.insert(v.estimator_on(spec, grid)?),
+                };
+                est.restart_with_delay(&v.prior, d)?;
+                self.evaluations.fetch_add(1, Ordering::Relaxed);
+                for k in 0..steps {
+                    est.step(self.record.sample(k))?;
+                }
+                let online = v
+                    .model
+                    .parameters
+                    .iter()
+                    .enumerate()
+                    .map(|(j, name)| {
+                        let i = n + j;
+                        (name.clone(), est.m()[i], est.p()[i * n_all + i])
+                    })
+                    .collect();
+                Ok(Mle {
+                    values: vec![],
+                    evaluation: Evaluation {
+                        loglik: est.loglik() + no_signal,
+                        online,
+                    },
+                    se: Some(vec![]),
+                    correlation: Some(DMatrix::zeros(0, 0)),
+                })
+            };
+            (h, run(slot))
+        };
+        #[cfg(feature = "parallel")]
+        let points = {
+            use rayon::prelude::*;
+            delays.par_iter().map_init(|| None, one).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let points = {
+            let mut slot = None;
+            delays.iter().map(|h| one(&mut slot, h)).collect()
+        };
         Ok(points)
     }
 }
@@ -643,6 +710,39 @@ mod tests {
         assert_eq!(e.ci95.1, None);
         let e = delay_estimate(&delays, &vec![3.0; delays.len()]).unwrap();
         assert!(e.flat && e.ci95 == (None, None));
+    }
+
+    #[test]
+    fn a_restarted_filter_gives_the_profile_of_one_built_per_delay_bit_for_bit() {
+        let text = include_str!("../../../examples/consistent-h1.toml")
+            .replace("horizon = 20.0", "horizon = 4.0");
+        let scenario = Scenario::from_toml(&text).unwrap();
+        let v = scenario.validate().unwrap();
+        let mut rec = crate::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
+        crate::run::run::<_, _, Error>(
+            &mut v.simulation(2).unwrap(),
+            &mut [],
+            v.run.steps,
+            &mut rec,
+        )
+        .unwrap();
+        let mut y: Vec<f64> = (0..rec.len())
+            .flat_map(|k| rec.sample_of(k).unwrap().to_vec())
+            .collect();
+        y[7] = f64::NAN; // and a missing sample
+        let record = Record::new(0.0, v.run.dt, 1, y).unwrap();
+        for e in [crate::Estimator::GaussianClosure, crate::Estimator::Paper] {
+            let p =
+                Problem::new(&scenario, record.clone(), EstimatorSpec::new(e, 0), vec![]).unwrap();
+            // longest first, then shorter and longer ones again
+            let delays = [1.5, 0.5, 1.0, 1.25, 0.75, 1.5];
+            let profile = p.profile(&delays).unwrap();
+            for (h, r) in &profile {
+                let fresh = p.loglik(*h, &[]).unwrap();
+                let restarted = r.as_ref().unwrap();
+                assert_eq!(restarted.evaluation, fresh, "{e} at h = {h}");
+            }
+        }
     }
 
     #[test]

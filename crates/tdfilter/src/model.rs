@@ -358,7 +358,7 @@ where
 {
     coefficients: C,
     a2: Bilinear,
-    delay: f64,
+    pub(crate) delay: f64,
     dims: (D, O),
 }
 

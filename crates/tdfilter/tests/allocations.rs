@@ -183,3 +183,42 @@ fn the_counter_counts() {
     drop(v);
     assert!(count() > before);
 }
+
+#[test]
+fn a_delay_profile_candidate_restarts_without_allocating() {
+    // `fit --delay`: one filter built for the longest candidate, restarted for each.
+    let grid = Grid::new(0.0, 0.001).unwrap();
+    let prior = common::paper_prior();
+    let mut filter = Filter::with_variant(
+        common::paper_model(0.05),
+        &prior,
+        grid,
+        Variant::GaussianClosure,
+    )
+    .unwrap();
+    let y = Vector::<1>::new(1.0);
+    let before = count();
+    for d in [50, 20, 35, 1] {
+        filter.restart_with_delay(&prior, d).unwrap();
+        for _ in 0..200 {
+            filter.step(&y).unwrap();
+        }
+    }
+    assert_eq!(count() - before, 0, "allocations across four candidates");
+    assert!(
+        filter.restart_with_delay(&prior, 51).is_err(),
+        "longer than built for"
+    );
+    // and a restarted candidate is the filter built for that delay, bit for bit
+    let mut fresh = Filter::with_variant(
+        common::paper_model(0.02),
+        &prior,
+        grid,
+        Variant::GaussianClosure,
+    )
+    .unwrap();
+    filter.restart_with_delay(&prior, 20).unwrap();
+    for _ in 0..200 {
+        assert_eq!(filter.step(&y).unwrap(), fresh.step(&y).unwrap());
+    }
+}
