@@ -5,7 +5,6 @@ use crate::csv::Reader;
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, bail};
-use tdfilter::filter::ulp;
 use tdfilter::run::{Source, run as run_rows};
 
 /// Run the command.
@@ -72,17 +71,15 @@ impl OnGrid {
     /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
     /// `t`, model.md §4) and after the previous row.
     fn step_of(&self, t: f64, previous: Option<usize>, path: &str, line: usize) -> Result<usize> {
-        let x = (t - self.t0) / self.dt;
-        let k = x.round();
-        let off = (t - (self.t0 + k * self.dt)).abs();
-        if !(0.0..1e15).contains(&k) || off > 1e-6 * self.dt + 4.0 * ulp(t) {
+        let grid = tdfilter::Grid::new(self.t0, self.dt)?;
+        let Some(k) = grid.index_of(t) else {
             bail!(
-                "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {x} steps",
+                "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
                 self.t0,
-                self.dt
+                self.dt,
+                (t - self.t0) / self.dt
             );
-        }
-        let k = k as usize;
+        };
         match previous {
             Some(p) if k == p => bail!(
                 "{path}: line {line}: t = {t} repeats the previous row's time (grid step {k})"

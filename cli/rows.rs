@@ -13,9 +13,7 @@ use tdfilter::run::{Row, Sink};
 /// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`,
 /// `loglik` (cumulative, model.md §9).
 pub fn estimate_header(names: &[String]) -> Vec<String> {
-    let m = names.iter().map(|s| format!("m_{s}"));
-    let var = names.iter().map(|s| format!("var_{s}"));
-    m.chain(var).chain(["loglik".to_string()]).collect()
+    tdfilter::run::estimate_columns(names)
 }
 
 /// The diagnostics columns of `simulate --diagnostics`.
@@ -224,19 +222,17 @@ impl Sink for EstimateRows<'_> {
                         );
                     }
                 }
-                b.extend_from_slice(f.m());
-                b.extend((0..n).map(|i| f.p()[i * n + i]));
-                b.push(f.loglik());
+                tdfilter::run::push_estimate(row, 0, n, b);
                 self.last = Some((row.k, f.loglik()));
                 if self.diagnostics {
                     let d = covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed());
                     b.extend([d.ptd_bound_ratio, d.min_eig_p]);
                 }
             }
-            None => b.extend(std::iter::repeat_n(
-                f64::NAN,
-                2 * n + 1 + 2 * self.diagnostics as usize,
-            )),
+            None => {
+                tdfilter::run::push_estimate(row, 0, n, b);
+                b.extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize));
+            }
         }
         self.out
             .row(b)

@@ -199,6 +199,9 @@ pub enum Error {
         /// How many bytes.
         bytes: u64,
     },
+    /// The computation was cancelled (an interrupt, Ctrl-C, from the caller).
+    #[error("cancelled")]
+    Cancelled,
     /// The scenario file could not be parsed (TOML syntax, missing or unknown key, wrong type).
     #[error("{message}")]
     Parse {

@@ -447,6 +447,14 @@ impl Grid {
     pub fn time(&self, k: usize) -> f64 {
         self.t0 + k as f64 * self.dt
     }
+
+    /// The grid index `k` of a record's time `t`, if `t` lies on the grid: within `1e-6 dt`
+    /// plus four units in the last place of `t` of `t0 + k dt`, `k >= 0` (model.md §4).
+    pub fn index_of(&self, t: f64) -> Option<usize> {
+        let k = ((t - self.t0) / self.dt).round();
+        let off = (t - (self.t0 + k * self.dt)).abs();
+        ((0.0..1e15).contains(&k) && off <= 1e-6 * self.dt + 4.0 * ulp(t)).then_some(k as usize)
+    }
 }
 
 /// One unit in the last place of `|t|`: the resolution of a time near `t`.

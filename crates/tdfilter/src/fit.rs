@@ -68,6 +68,53 @@ impl Record {
         Ok(Self { t0, dt, m, y })
     }
 
+    /// A record from times `t` and samples `y` (`t.len()` rows of `m`, row by row, NaN =
+    /// missing) on the grid `t[0] + k dt`: every time must lie on it (`Grid::index_of`) and
+    /// increase; grid times without a row become samples with nothing observed.
+    pub fn on_grid(t: &[f64], y: &[f64], m: usize, dt: f64) -> Result<Self> {
+        if t.is_empty() || y.len() != t.len() * m {
+            return Err(Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "{} times and {} values: need one row of {m} values per time",
+                    t.len(),
+                    y.len()
+                ),
+            });
+        }
+        let grid = Grid::new(t[0], dt)?;
+        let mut steps = Vec::with_capacity(t.len());
+        for (row, &ti) in t.iter().enumerate() {
+            let k = grid.index_of(ti).ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: format!("row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})", t[0]),
+            })?;
+            if let Some(&p) = steps.last()
+                && k <= p
+            {
+                return Err(Error::Invalid {
+                    what: "record".into(),
+                    message: format!("row {row}: t = {ti} does not come after the previous row's time"),
+                });
+            }
+            steps.push(k);
+        }
+        let last = steps.last().copied().unwrap_or(0);
+        let rows = last
+            .checked_add(1)
+            .and_then(|r| r.checked_mul(m))
+            .filter(|&len| len <= 1 << 32)
+            .ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: format!("{last} grid steps are too many"),
+            })?;
+        let mut all = vec![f64::NAN; rows];
+        for (row, &k) in steps.iter().enumerate() {
+            all[k * m..(k + 1) * m].copy_from_slice(&y[row * m..(row + 1) * m]);
+        }
+        Self::new(t[0], dt, m, all)
+    }
+
     /// The number of steps `K` (samples consumed).
     pub fn steps(&self) -> usize {
         self.y.len() / self.m - 1
@@ -81,6 +128,11 @@ impl Record {
     /// `dt`.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// `t0`.
+    pub fn t0(&self) -> f64 {
+        self.t0
     }
 }
 
@@ -181,6 +233,7 @@ pub struct Problem {
     parameters: Vec<String>,
     n: usize,
     evaluations: AtomicUsize,
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Problem {
@@ -251,7 +304,22 @@ impl Problem {
             parameters,
             n: v.model.n,
             evaluations: AtomicUsize::new(0),
+            cancel: None,
         })
+    }
+
+    /// Stop (with [`Error::Cancelled`]) soon after `flag` is set, e.g. by an interrupt.
+    pub fn cancel_on(mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    /// [`Error::Cancelled`] once the cancel flag is set.
+    fn check_cancel(&self) -> Result<()> {
+        match &self.cancel {
+            Some(f) if f.load(Ordering::Relaxed) => Err(Error::Cancelled),
+            _ => Ok(()),
+        }
     }
 
     /// The fitted constants.
@@ -349,6 +417,9 @@ impl Problem {
         let steps = self.record.steps();
         let mut est = v.estimator_on(self.spec.horizon(steps), grid)?;
         for k in 0..steps {
+            if k % 1024 == 0 {
+                self.check_cancel()?;
+            }
             est.step(self.record.sample(k))?;
         }
         let n_all = v.model.dim();
@@ -562,6 +633,9 @@ impl Problem {
                 est.restart_with_delay(&v.prior, d)?;
                 self.evaluations.fetch_add(1, Ordering::Relaxed);
                 for k in 0..steps {
+                    if k % 1024 == 0 {
+                        self.check_cancel()?;
+                    }
                     est.step(self.record.sample(k))?;
                 }
                 let online = v

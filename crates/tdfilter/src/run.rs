@@ -288,6 +288,28 @@ impl Source for Recorded {
     }
 }
 
+/// The estimate columns of a run's table (the command-line tool's CSV, the Python
+/// package's `Run`): `m_<name>..`, `var_<name>..` (the diagonal of `P`), `loglik`
+/// (cumulative, model.md §9).
+pub fn estimate_columns(names: &[String]) -> Vec<String> {
+    let m = names.iter().map(|s| format!("m_{s}"));
+    let var = names.iter().map(|s| format!("var_{s}"));
+    m.chain(var).chain(["loglik".to_string()]).collect()
+}
+
+/// Append estimator `j`'s values at `row` in the order of [`estimate_columns`] for a state
+/// of dimension `n` (NaN once it has failed).
+pub fn push_estimate(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
+    match row.estimate(j) {
+        Some(f) => {
+            out.extend_from_slice(f.m());
+            out.extend((0..n).map(|i| f.p()[i * n + i]));
+            out.push(f.loglik());
+        }
+        None => out.extend(std::iter::repeat_n(f64::NAN, 2 * n + 1)),
+    }
+}
+
 /// Which rows of `0..=last` to keep for a plot or a curve: every `stride`-th, the last,
 /// and (optionally) every row from a time on (the paper's zoomed-in tail panel).
 #[derive(Debug, Clone, Copy, PartialEq)]
