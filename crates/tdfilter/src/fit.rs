@@ -417,7 +417,7 @@ impl Problem {
         let steps = self.record.steps();
         let mut est = v.estimator_on(self.spec.horizon(steps), grid)?;
         for k in 0..steps {
-            if k % 1024 == 0 {
+            if k.is_multiple_of(1024) {
                 self.check_cancel()?;
             }
             est.step(self.record.sample(k))?;
@@ -633,7 +633,7 @@ impl Problem {
                 est.restart_with_delay(&v.prior, d)?;
                 self.evaluations.fetch_add(1, Ordering::Relaxed);
                 for k in 0..steps {
-                    if k % 1024 == 0 {
+                    if k.is_multiple_of(1024) {
                         self.check_cancel()?;
                     }
                     est.step(self.record.sample(k))?;

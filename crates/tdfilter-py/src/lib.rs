@@ -1,0 +1,626 @@
+//! `tdfilter` for Python: scenarios, simulation, filtering of NumPy records and delay
+//! identification, on the Rust library's run layer (one loop, the CLI's columns).
+//!
+//! Long calls run on a worker thread with the GIL released; the calling thread checks for
+//! signals (Ctrl-C raises `KeyboardInterrupt`) every 50 ms and cancels the work.
+
+use numpy::ndarray::Array2;
+use numpy::{
+    IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use tdfilter::fit::{Constant, Problem, Record, delay_estimate};
+use tdfilter::run::{Row, Sink, Source, estimate_columns, push_estimate, run};
+use tdfilter::scenario::{Scenario as Toml, Validated};
+use tdfilter::{Estimator, EstimatorSpec};
+
+pyo3::create_exception!(
+    tdfilter,
+    ScenarioError,
+    PyValueError,
+    "An invalid scenario, record or option; the message names the field (as the CLI's)."
+);
+pyo3::create_exception!(
+    tdfilter,
+    EstimatorError,
+    PyRuntimeError,
+    "An estimator that could not run (e.g. it diverged at every candidate)."
+);
+
+fn scenario_error(e: impl std::fmt::Display) -> PyErr {
+    ScenarioError::new_err(e.to_string())
+}
+
+/// Run `work` on a scoped thread with the GIL released, checking for signals every 50 ms;
+/// on a signal, set `cancel`, wait for the work to stop and raise the signal's exception.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    cancel: &Arc<AtomicBool>,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let mut interrupted: Option<PyErr> = None;
+    let out = py.detach(|| {
+        std::thread::scope(|s| {
+            let handle = s.spawn(work);
+            while !handle.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+                if interrupted.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    cancel.store(true, Ordering::Relaxed);
+                    interrupted = Some(e);
+                }
+            }
+            handle.join()
+        })
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    out.map_err(|_| PyRuntimeError::new_err("the computation panicked"))
+}
+
+/// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).
+#[pyclass(frozen, module = "tdfilter")]
+#[derive(Clone)]
+struct Scenario {
+    toml: Toml,
+    v: Validated,
+}
+
+impl Scenario {
+    fn from_parsed(toml: Toml) -> PyResult<Self> {
+        let v = toml.validate().map_err(scenario_error)?;
+        Ok(Self { toml, v })
+    }
+
+    fn spec(
+        &self,
+        estimator: Option<&str>,
+        particles: Option<usize>,
+        stages: Option<usize>,
+        seed: u64,
+        steps: usize,
+    ) -> PyResult<EstimatorSpec> {
+        let e = match estimator {
+            Some(name) => name.parse::<Estimator>().map_err(scenario_error)?,
+            None => self.v.estimator,
+        };
+        Ok(EstimatorSpec::new(e, seed)
+            .particles(particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
+            .stages(stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))
+            .horizon(steps)
+            .max_memory(self.v.run.max_memory))
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// Parse and validate a scenario from TOML text.
+    ///
+    /// >>> s = Scenario.from_toml(open("examples/consistent-h1.toml").read())
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Self::from_parsed(Toml::from_toml(text).map_err(scenario_error)?)
+    }
+
+    /// Read, parse and validate a scenario file.
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ScenarioError::new_err(format!("{}: {e}", path.display())))?;
+        Self::from_toml(&text).map_err(|e| {
+            Python::attach(|py| {
+                ScenarioError::new_err(format!("{}: {}", path.display(), e.value(py)))
+            })
+        })
+    }
+
+    /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.v.model.state_names()
+    }
+
+    /// The dimension `N` of the extended state.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.v.model.dim()
+    }
+
+    /// The dimension `M` of an observation sample.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.v.model.obs_dim()
+    }
+
+    /// The grid step.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.v.run.dt
+    }
+
+    /// The delay `h`.
+    #[getter]
+    fn delay(&self) -> f64 {
+        self.v.model.delay
+    }
+
+    /// The simulation seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.v.run.seed
+    }
+
+    /// The number of steps `K` of a simulation.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.v.run.steps
+    }
+
+    /// A copy with the delay `h` (validated again).
+    fn with_delay(&self, h: f64) -> PyResult<Self> {
+        let mut toml = self.toml.clone();
+        toml.model.delay = h;
+        Self::from_parsed(toml)
+    }
+
+    /// A copy with the simulation seed `s`.
+    fn with_seed(&self, s: u64) -> PyResult<Self> {
+        let mut toml = self.toml.clone();
+        toml.run.seed = s;
+        Self::from_parsed(toml)
+    }
+
+    /// Simulate the truth and a record and run one estimator on it: the columns of
+    /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`).
+    #[pyo3(signature = (seed=None, estimator=None, particles=None, stages=None))]
+    fn simulate(
+        &self,
+        py: Python<'_>,
+        seed: Option<u64>,
+        estimator: Option<&str>,
+        particles: Option<usize>,
+        stages: Option<usize>,
+    ) -> PyResult<Run> {
+        let seed = seed.unwrap_or(self.v.run.seed);
+        let steps = self.v.run.steps;
+        let spec = self.spec(estimator, particles, stages, seed, steps)?;
+        let names = self.v.model.state_names();
+        let n = self.v.model.dim();
+        let mut columns = vec!["t".to_string()];
+        columns.extend(names.iter().cloned());
+        columns.extend((1..=self.v.model.obs_dim()).map(|i| format!("y{i}")));
+        columns.extend(estimate_columns(&names));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let v = &self.v;
+        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
+            let mut source = v.simulation(seed)?;
+            let mut estimators = [v.estimator(spec)?];
+            let mut table = Table::new(columns, n, true, &cancel);
+            let outcome =
+                run::<_, _, tdfilter::Error>(&mut source, &mut estimators, steps, &mut table)?;
+            table.failure = outcome
+                .failures
+                .into_iter()
+                .flatten()
+                .next()
+                .map(|f| f.error.to_string());
+            Ok(table)
+        })?
+        .map_err(run_error)?;
+        table.into_run(py)
+    }
+
+    /// Run one estimator on a record: `t` (length `R`) on the grid `t[0] + k dt` and `y`
+    /// of shape `(R, M)` (NaN = missing; a grid time without a row is missing). The columns
+    /// of `tdfilter filter`: one row per grid time, `t, m_.., var_.., loglik`.
+    #[pyo3(signature = (t, y, estimator=None, particles=None, stages=None, seed=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn filter(
+        &self,
+        py: Python<'_>,
+        t: PyReadonlyArray1<'_, f64>,
+        y: PyReadonlyArray2<'_, f64>,
+        estimator: Option<&str>,
+        particles: Option<usize>,
+        stages: Option<usize>,
+        seed: Option<u64>,
+    ) -> PyResult<Run> {
+        let record = self.record(&t, &y)?;
+        let steps = record.steps();
+        let spec = self.spec(
+            estimator,
+            particles,
+            stages,
+            seed.unwrap_or(self.v.run.seed),
+            steps,
+        )?;
+        let names = self.v.model.state_names();
+        let n = self.v.model.dim();
+        let mut columns = vec!["t".to_string()];
+        columns.extend(estimate_columns(&names));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let v = &self.v;
+        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
+            let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
+            let mut estimators = [v.estimator_on(spec, grid)?];
+            let mut source = OnGrid {
+                record: &record,
+                grid,
+            };
+            let mut table = Table::new(columns, n, false, &cancel);
+            let outcome =
+                run::<_, _, tdfilter::Error>(&mut source, &mut estimators, steps, &mut table)?;
+            table.failure = outcome
+                .failures
+                .into_iter()
+                .flatten()
+                .next()
+                .map(|f| f.error.to_string());
+            Ok(table)
+        })?
+        .map_err(run_error)?;
+        table.into_run(py)
+    }
+
+    /// Identify the delay (`delay=(lo, hi[, step])`) and constants (`fit=[names]`) from a
+    /// record, as `tdfilter fit --json`: a dict with `estimator`, `loglik`, `delay`
+    /// (`estimate`, `ci95`, `grid`, `loglik`, or None), `parameters` (`estimate`, `se`,
+    /// `ci95`, `method`), `evaluations`, `seconds`, and `warnings` (a list of sentences).
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, particles=None, stages=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit<'py>(
+        &self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'_, f64>,
+        y: PyReadonlyArray2<'_, f64>,
+        delay: Option<Vec<f64>>,
+        fit: Option<Vec<String>>,
+        estimator: Option<&str>,
+        particles: Option<usize>,
+        stages: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let started = std::time::Instant::now();
+        let record = self.record(&t, &y)?;
+        let dt = record.dt();
+        let spec = self.spec(
+            estimator,
+            particles,
+            stages,
+            self.v.run.seed,
+            record.steps(),
+        )?;
+        let constants: Vec<Constant> = fit
+            .unwrap_or_default()
+            .iter()
+            .map(|s| s.parse())
+            .collect::<tdfilter::Result<_>>()
+            .map_err(scenario_error)?;
+        let names: Vec<String> = constants.iter().map(ToString::to_string).collect();
+        let delays = match &delay {
+            None => vec![self.v.model.delay],
+            Some(d) => candidates(d, dt)?,
+        };
+        let cancel = Arc::new(AtomicBool::new(false));
+        let problem = Problem::new(&self.toml, record, spec, constants)
+            .map_err(scenario_error)?
+            .cancel_on(cancel.clone());
+        let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
+        let loglik: Vec<f64> = points
+            .iter()
+            .map(|(_, r)| {
+                r.as_ref()
+                    .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
+            })
+            .collect();
+        let best = (0..loglik.len())
+            .filter(|&i| loglik[i].is_finite())
+            .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))
+            .ok_or_else(|| {
+                EstimatorError::new_err(format!(
+                    "the estimator failed at every candidate delay: {}",
+                    points[0]
+                        .1
+                        .as_ref()
+                        .err()
+                        .map_or(String::new(), |e| e.to_string())
+                ))
+            })?;
+        let mle = points[best]
+            .1
+            .as_ref()
+            .map_err(|e| EstimatorError::new_err(e.to_string()))?;
+        let estimate = delay
+            .as_ref()
+            .and_then(|_| delay_estimate(&delays, &loglik));
+        let mut warnings = Vec::new();
+        if let Some(d) = &estimate
+            && d.flat
+        {
+            warnings.push(format!(
+                "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {}..{}",
+                delays[0],
+                delays[delays.len() - 1]
+            ));
+        }
+        if !names.is_empty() && mle.se.is_none() {
+            warnings.push(format!(
+                "the observed information at the optimum is not positive definite: {} not identified (no standard errors)",
+                names.join(", ")
+            ));
+        }
+        let mut parameters = serde_json::Map::new();
+        for (i, name) in names.iter().enumerate() {
+            let se = mle.se.as_ref().map(|s| s[i]);
+            let x = mle.values[i];
+            parameters.insert(
+                name.clone(),
+                serde_json::json!({"estimate": x, "se": se, "ci95": se.map(|s| [x - 1.96 * s, x + 1.96 * s]), "method": "mle"}),
+            );
+        }
+        for (name, m, var) in &mle.evaluation.online {
+            let sd = var.max(0.0).sqrt();
+            parameters.insert(
+                name.clone(),
+                serde_json::json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online"}),
+            );
+        }
+        let report = serde_json::json!({
+            "estimator": spec.estimator.name(),
+            "loglik": mle.evaluation.loglik,
+            "delay": estimate.as_ref().map(|d| serde_json::json!({
+                "estimate": d.estimate,
+                "ci95": [d.ci95.0, d.ci95.1],
+                "grid": delays,
+                "loglik": loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
+            })),
+            "parameters": parameters,
+            "evaluations": problem.evaluations(),
+            "seconds": started.elapsed().as_secs_f64(),
+            "warnings": warnings,
+        });
+        py.import("json")?
+            .call_method1("loads", (report.to_string(),))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(names={:?}, dt={}, delay={}, steps={})",
+            self.v.model.state_names(),
+            self.v.run.dt,
+            self.v.model.delay,
+            self.v.run.steps
+        )
+    }
+}
+
+impl Scenario {
+    fn record(
+        &self,
+        t: &PyReadonlyArray1<'_, f64>,
+        y: &PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Record> {
+        let m = self.v.model.obs_dim();
+        let y = y.as_array();
+        if y.ncols() != m {
+            return Err(ScenarioError::new_err(format!(
+                "y has {} columns, the scenario's observation has {m} components",
+                y.ncols()
+            )));
+        }
+        let t = t.as_array();
+        let t: Vec<f64> = t.iter().copied().collect();
+        let values: Vec<f64> = y.iter().copied().collect(); // row by row (logical order)
+        Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
+    }
+}
+
+fn run_error(e: tdfilter::Error) -> PyErr {
+    match e {
+        tdfilter::Error::Cancelled => PyRuntimeError::new_err("cancelled"),
+        other => EstimatorError::new_err(other.to_string()),
+    }
+}
+
+/// `LO, HI[, STEP]` as candidate delays, each a whole number of steps.
+fn candidates(d: &[f64], dt: f64) -> PyResult<Vec<f64>> {
+    let (lo, hi, step) = match d {
+        [lo, hi] => (*lo, *hi, dt),
+        [lo, hi, step] => (*lo, *hi, *step),
+        _ => {
+            return Err(ScenarioError::new_err(
+                "delay: expected (lo, hi) or (lo, hi, step)",
+            ));
+        }
+    };
+    let whole = |v: f64| tdfilter::model::delay_steps(v, dt).map_err(scenario_error);
+    let (a, b, s) = (whole(lo)?, whole(hi)?, whole(step)?);
+    if a == 0 || b < a || s == 0 || (b - a) / s >= 1_000_000 {
+        return Err(ScenarioError::new_err(
+            "delay: need 0 < lo <= hi, step > 0, at most 10^6 candidates",
+        ));
+    }
+    Ok((0..=(b - a) / s).map(|i| (a + i * s) as f64 * dt).collect())
+}
+
+/// A record on its grid as a run-layer source.
+struct OnGrid<'a> {
+    record: &'a Record,
+    grid: tdfilter::Grid,
+}
+
+impl Source for OnGrid<'_> {
+    type Error = tdfilter::Error;
+    fn dims(&self) -> (usize, usize) {
+        (0, self.record.sample(0).len())
+    }
+    fn has_truth(&self) -> bool {
+        false
+    }
+    fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> tdfilter::Result<f64> {
+        y.copy_from_slice(self.record.sample(k));
+        Ok(self.grid.time(k))
+    }
+}
+
+/// The rows of a run, column by column (so that each column is one contiguous array).
+struct Table<'a> {
+    columns: Vec<String>,
+    n: usize,
+    with_record: bool,
+    data: Vec<Vec<f64>>,
+    row: Vec<f64>,
+    failure: Option<String>,
+    cancel: &'a AtomicBool,
+}
+
+impl<'a> Table<'a> {
+    fn new(columns: Vec<String>, n: usize, with_record: bool, cancel: &'a AtomicBool) -> Self {
+        let data = vec![Vec::new(); columns.len()];
+        Self {
+            columns,
+            n,
+            with_record,
+            data,
+            row: Vec::new(),
+            failure: None,
+            cancel,
+        }
+    }
+
+    fn into_run(self, py: Python<'_>) -> PyResult<Run> {
+        let rows = self.data.first().map_or(0, Vec::len);
+        let cols = self.columns.len();
+        let flat: Vec<f64> = self.data.into_iter().flatten().collect();
+        let array = Array2::from_shape_vec((cols, rows), flat)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        array.call_method1("setflags", (false,))?;
+        let loglik = self
+            .columns
+            .iter()
+            .position(|c| c == "loglik")
+            .and_then(|j| {
+                array
+                    .readonly()
+                    .as_array()
+                    .row(j)
+                    .iter()
+                    .rev()
+                    .find(|v| !v.is_nan())
+                    .copied()
+            })
+            .unwrap_or(f64::NAN);
+        Ok(Run {
+            columns: self.columns,
+            array: array.unbind(),
+            loglik,
+            failure: self.failure,
+        })
+    }
+}
+
+impl Sink for Table<'_> {
+    type Error = tdfilter::Error;
+    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        if row.k.is_multiple_of(1024) && self.cancel.load(Ordering::Relaxed) {
+            return Err(tdfilter::Error::Cancelled);
+        }
+        let r = &mut self.row;
+        r.clear();
+        r.push(row.t);
+        if self.with_record {
+            r.extend_from_slice(row.truth.unwrap_or(&[]));
+            r.extend_from_slice(row.y);
+        }
+        push_estimate(row, 0, self.n, r);
+        for (col, v) in self.data.iter_mut().zip(r.iter()) {
+            col.push(*v);
+        }
+        Ok(())
+    }
+}
+
+/// The rows of one run: `columns` (the CLI's CSV header), each column by name
+/// (`run["m_theta"]`, a read-only 1-D float64 array), `as_array()` (rows x columns, a
+/// read-only view), `loglik` (the final log-likelihood) and `failure` (None, or why the
+/// estimator stopped: the rows end there, as the CLI's do).
+#[pyclass(frozen, module = "tdfilter")]
+struct Run {
+    columns: Vec<String>,
+    array: Py<PyArray2<f64>>,
+    loglik: f64,
+    failure: Option<String>,
+}
+
+#[pymethods]
+impl Run {
+    /// The column names, in the CLI's order.
+    #[getter]
+    fn columns(&self) -> Vec<String> {
+        self.columns.clone()
+    }
+
+    /// The final log-likelihood (model.md §9).
+    #[getter]
+    fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
+    /// Why the estimator stopped early, or None.
+    #[getter]
+    fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+
+    /// The number of rows.
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.array.bind(py).shape()[1]
+    }
+
+    /// A column by name: a read-only view, no copy.
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let j = self.columns.iter().position(|c| c == name).ok_or_else(|| {
+            PyKeyError::new_err(format!(
+                "no column `{name}` (the columns: {})",
+                self.columns.join(", ")
+            ))
+        })?;
+        self.array.bind(py).get_item(j)
+    }
+
+    /// Every column as one read-only (rows, columns) array: a view, no copy.
+    fn as_array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.array.bind(py).getattr("T")
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "Run({} rows, columns={:?}, loglik={})",
+            self.__len__(py),
+            self.columns,
+            self.loglik
+        )
+    }
+}
+
+/// The estimators' names.
+#[pyfunction]
+fn estimators() -> Vec<&'static str> {
+    Estimator::ALL.iter().map(|e| e.name()).collect()
+}
+
+#[pymodule]
+fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Scenario>()?;
+    m.add_class::<Run>()?;
+    m.add_function(wrap_pyfunction!(estimators, m)?)?;
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("EstimatorError", m.py().get_type::<EstimatorError>())?;
+    Ok(())
+}

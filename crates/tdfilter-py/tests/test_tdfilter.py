@@ -1,0 +1,163 @@
+"""The Python package against the command-line tool (bit for bit), its errors, the
+identification call, the GIL and Ctrl-C."""
+import _thread
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import tdfilter
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+EXAMPLES = ROOT / "examples"
+
+
+def cli():
+    """The tdfilter binary of this checkout (TDFILTER_BIN, else target/{release,debug})."""
+    for p in [os.environ.get("TDFILTER_BIN"), ROOT / "target/release/tdfilter", ROOT / "target/debug/tdfilter"]:
+        if p and pathlib.Path(p).exists():
+            return str(p)
+    pytest.skip("build the CLI first (cargo build)")
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    return header, np.array([[float(v) for v in r] for r in body]).reshape(len(body), len(header))
+
+
+def same_bits(a, b):
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+@pytest.mark.parametrize("scenario,estimator", [
+    ("consistent-h1.toml", "gaussian-closure"),
+    ("two-parameters.toml", "paper"),
+    ("delayed-feedback.toml", "ekf"),
+    ("delayed-feedback.toml", "erlang-chain"),
+])
+def test_simulate_equals_the_cli_bit_for_bit(tmp_path, scenario, estimator):
+    out = tmp_path / "sim.csv"
+    subprocess.run([cli(), "simulate", str(EXAMPLES / scenario), "--estimator", estimator, "--seed", "3",
+                    "-o", str(out)], check=True, capture_output=True)
+    header, table = read_csv(out)
+    run = tdfilter.Scenario.load(EXAMPLES / scenario).simulate(seed=3, estimator=estimator)
+    assert run.columns == header
+    assert same_bits(run.as_array(), table)
+    for j, name in enumerate(header):
+        assert same_bits(run[name], table[:, j]), name
+    assert run.loglik == table[-1, header.index("loglik")]
+    assert run.failure is None
+
+
+def test_filter_of_a_record_with_gaps_equals_the_cli(tmp_path):
+    s = tdfilter.Scenario.load(EXAMPLES / "two-parameters.toml")
+    record = EXAMPLES / "records/two-sensors.csv"
+    out = tmp_path / "est.csv"
+    subprocess.run([cli(), "filter", str(EXAMPLES / "two-parameters.toml"), "--observations", str(record),
+                    "--estimator", "gaussian-closure", "-o", str(out)], check=True, capture_output=True)
+    header, table = read_csv(out)
+    # the same record as arrays: rows with times, NaN for empty / NA / NaN cells
+    with open(record, newline="") as f:
+        rows = list(csv.DictReader(f))
+    cell = lambda v: float("nan") if v in ("", "NA", "NaN", "nan") else float(v)
+    t = np.array([float(r["t"]) for r in rows])
+    y = np.array([[cell(r["y1"]), cell(r["y2"])] for r in rows])
+    run = s.filter(t, y, estimator="gaussian-closure")
+    assert run.columns == header
+    assert len(run) == 4001 == table.shape[0]
+    assert same_bits(run.as_array(), table)
+
+
+def test_columns_are_read_only_views():
+    run = tdfilter.Scenario.load(EXAMPLES / "consistent-h1.toml").simulate()
+    a = run.as_array()
+    assert a.dtype == np.float64 and a.shape == (len(run), len(run.columns))
+    assert np.shares_memory(a, run["m_theta"])
+    with pytest.raises(ValueError):
+        run["t"][0] = 1.0
+    with pytest.raises(KeyError, match="no column `nope`"):
+        run["nope"]
+
+
+def test_errors_are_scenario_errors_naming_the_field():
+    text = (EXAMPLES / "consistent-h1.toml").read_text()
+    with pytest.raises(tdfilter.ScenarioError, match="run.dt"):
+        tdfilter.Scenario.from_toml(text.replace("dt      = 0.005", "dt      = -1.0"))
+    assert issubclass(tdfilter.ScenarioError, ValueError)
+    s = tdfilter.Scenario.from_toml(text)
+    with pytest.raises(tdfilter.ScenarioError, match="unknown estimator `kalman`"):
+        s.simulate(estimator="kalman")
+    with pytest.raises(tdfilter.ScenarioError, match="not on the grid"):
+        s.filter(np.array([0.0, 0.0025]), np.zeros((2, 1)))
+    with pytest.raises(tdfilter.ScenarioError, match="whole number of steps"):
+        s.with_delay(1.0001)
+
+
+def test_copies_with_another_delay_or_seed():
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    assert (s.dim, s.obs_dim, s.dt, s.delay, s.names) == (2, 1, 0.01, 1.37, ["x1", "theta"])
+    assert s.with_delay(1.0).delay == 1.0 and s.delay == 1.37
+    a, b = s.with_seed(5).simulate(), s.simulate(seed=5)
+    assert same_bits(a.as_array(), b.as_array())
+
+
+def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    run = s.simulate()
+    t, y = run["t"], np.column_stack([run["y1"]])
+    j = s.fit(t, y, delay=(1.0, 1.8, 0.02), estimator="ekf")
+    assert set(j) == {"estimator", "loglik", "delay", "parameters", "evaluations", "seconds", "warnings"}
+    lo, hi = j["delay"]["ci95"]
+    assert lo < 1.37 < hi and len(j["delay"]["grid"]) == 41
+    assert j["parameters"]["theta"]["method"] == "online"
+    # the CLI on the same record gives the same numbers
+    rec = tmp_path / "rec.csv"
+    subprocess.run([cli(), "simulate", str(EXAMPLES / "delayed-feedback.toml"), "-o", str(rec)], check=True,
+                   capture_output=True)
+    out = subprocess.run([cli(), "fit", str(EXAMPLES / "delayed-feedback.toml"), "--observations", str(rec),
+                          "--delay", "1.0:1.8:0.02", "--estimator", "ekf", "--json"], check=True,
+                         capture_output=True, text=True)
+    c = json.loads(out.stdout)
+    assert c["delay"] == j["delay"] and c["loglik"] == j["loglik"] and c["parameters"] == j["parameters"]
+    m = s.fit(t, y, fit=["theta"])
+    assert m["delay"] is None and m["parameters"]["theta"]["method"] == "mle"
+
+
+def test_long_calls_release_the_gil():
+    s = tdfilter.Scenario.load(EXAMPLES / "consistent-h1.toml")
+    ticks = [0]
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks[0] += 1
+            time.sleep(0.001)
+
+    th = threading.Thread(target=count)
+    th.start()
+    start = time.time()
+    s.simulate(estimator="pf", particles=3000)
+    elapsed = time.time() - start
+    done.set()
+    th.join()
+    assert elapsed > 0.2, "the call must be long enough to tell"
+    assert ticks[0] > 0.2 * elapsed / 0.001, f"{ticks[0]} ticks in {elapsed:.2f} s: the GIL was held"
+
+
+def test_ctrl_c_interrupts_a_long_call():
+    s = tdfilter.Scenario.load(EXAMPLES / "consistent-h1.toml")
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    start = time.time()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        s.simulate(estimator="pf", particles=200000)
+    assert time.time() - start < 5.0
