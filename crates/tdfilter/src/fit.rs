@@ -87,14 +87,19 @@ impl Record {
         for (row, &ti) in t.iter().enumerate() {
             let k = grid.index_of(ti).ok_or_else(|| Error::Invalid {
                 what: "record".into(),
-                message: format!("row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})", t[0]),
+                message: format!(
+                    "row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})",
+                    t[0]
+                ),
             })?;
             if let Some(&p) = steps.last()
                 && k <= p
             {
                 return Err(Error::Invalid {
                     what: "record".into(),
-                    message: format!("row {row}: t = {ti} does not come after the previous row's time"),
+                    message: format!(
+                        "row {row}: t = {ti} does not come after the previous row's time"
+                    ),
                 });
             }
             steps.push(k);
