@@ -163,7 +163,7 @@ pub struct FitArgs {
     /// The estimator and its options.
     #[command(flatten)]
     pub est: EstimatorArgs,
-    /// Candidate delays LO:HI[:STEP] (default STEP: the scenario's dt).
+    /// Candidate delays `LO:HI[:STEP]` (default STEP: the scenario's dt).
     #[arg(long, value_name = "LO:HI[:STEP]")]
     pub delay: Option<String>,
     /// Quantities to estimate as constants by maximum likelihood.

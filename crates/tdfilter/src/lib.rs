@@ -11,10 +11,13 @@
 //! * `scenario` (feature `scenario`): the TOML schema of the CLI and its validation.
 #![deny(missing_docs)]
 
+#[cfg(feature = "scenario")]
+pub mod compare;
 pub mod diagnostics;
 pub mod dims;
 pub mod error;
 pub mod estimator;
+pub mod exact;
 pub mod extend;
 pub mod filter;
 #[cfg(feature = "scenario")]

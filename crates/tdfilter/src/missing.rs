@@ -6,10 +6,10 @@
 //! written for the full `M`-vector, so the restriction is expressed by two `M x M` matrices
 //! built here:
 //!
-//! * [`observed_inverse`]: `E = R_OO⁻¹` embedded in `M x M` with zeros in the rows and
+//! * `observed_inverse`: `E = R_OO⁻¹` embedded in `M x M` with zeros in the rows and
 //!   columns of the missing components. `Aᵀ E A = A_Oᵀ R_OO⁻¹ A_O`, `P Aᵀ E` is the gain of the
 //!   observed components and has zero columns for the others.
-//! * [`decoupled`]: `R̃`, equal to `R_OO` on the observed block, the identity on the missing
+//! * `decoupled`: `R̃`, equal to `R_OO` on the observed block, the identity on the missing
 //!   diagonal and zero between the two. With the missing rows of `A`, `A0` and of the sample
 //!   set to zero, `A Σ Aᵀ + R̃ / dt` is block diagonal, `log det` of it is that of the
 //!   observed block, and a Kalman update or a Gaussian weight with it is exactly that of
