@@ -45,9 +45,16 @@ fn interruptible<T: Send>(
     let mut interrupted: Option<PyErr> = None;
     let out = py.detach(|| {
         std::thread::scope(|s| {
-            let handle = s.spawn(work);
-            while !handle.is_finished() {
-                std::thread::sleep(std::time::Duration::from_millis(50));
+            let (done, finished) = std::sync::mpsc::channel::<()>();
+            let handle = s.spawn(move || {
+                let out = work();
+                let _ = done.send(());
+                out
+            });
+            // Wake at once when the work ends; otherwise every 50 ms, to look for signals.
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                finished.recv_timeout(std::time::Duration::from_millis(50))
+            {
                 if interrupted.is_none()
                     && let Err(e) = Python::attach(|py| py.check_signals())
                 {
@@ -70,12 +77,24 @@ fn interruptible<T: Send>(
 struct Scenario {
     toml: Toml,
     v: Validated,
+    /// The TOML text and the overrides since (delay, seed): what pickling carries.
+    text: String,
+    overrides: (Option<f64>, Option<u64>),
 }
 
 impl Scenario {
-    fn from_parsed(toml: Toml) -> PyResult<Self> {
+    fn from_parsed(
+        toml: Toml,
+        text: String,
+        overrides: (Option<f64>, Option<u64>),
+    ) -> PyResult<Self> {
         let v = toml.validate().map_err(scenario_error)?;
-        Ok(Self { toml, v })
+        Ok(Self {
+            toml,
+            v,
+            text,
+            overrides,
+        })
     }
 
     fn spec(
@@ -105,7 +124,11 @@ impl Scenario {
     /// >>> s = Scenario.from_toml(open("examples/consistent-h1.toml").read())
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
-        Self::from_parsed(Toml::from_toml(text).map_err(scenario_error)?)
+        Self::from_parsed(
+            Toml::from_toml(text).map_err(scenario_error)?,
+            text.to_owned(),
+            (None, None),
+        )
     }
 
     /// Read, parse and validate a scenario file.
@@ -166,14 +189,71 @@ impl Scenario {
     fn with_delay(&self, h: f64) -> PyResult<Self> {
         let mut toml = self.toml.clone();
         toml.model.delay = h;
-        Self::from_parsed(toml)
+        Self::from_parsed(toml, self.text.clone(), (Some(h), self.overrides.1))
     }
 
     /// A copy with the simulation seed `s`.
     fn with_seed(&self, s: u64) -> PyResult<Self> {
         let mut toml = self.toml.clone();
         toml.run.seed = s;
-        Self::from_parsed(toml)
+        Self::from_parsed(toml, self.text.clone(), (self.overrides.0, Some(s)))
+    }
+
+    /// Pickling (for Dask and multiprocessing): the TOML text and the overrides.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, ScenarioState>> {
+        let f = py
+            .import("tdfilter._tdfilter")?
+            .getattr("_scenario_from_state")?;
+        Ok((f, (self.text.clone(), self.overrides.0, self.overrides.1)))
+    }
+
+    /// Monte Carlo over runs `first_run .. first_run + runs` (run `r` has the seed
+    /// `splitmix64(seed + r)`, as `tdfilter compare`): every estimator on the same records.
+    /// The `Summary` has the rows of `tdfilter compare -o SUMMARY.csv`; summaries of
+    /// disjoint run ranges merge exactly (`Summary.merge`).
+    #[pyo3(signature = (runs, estimators=None, first_run=0, particles=None, stages=None, seed=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn compare(
+        &self,
+        py: Python<'_>,
+        runs: u64,
+        estimators: Option<Vec<String>>,
+        first_run: u64,
+        particles: Option<usize>,
+        stages: Option<usize>,
+        seed: Option<u64>,
+    ) -> PyResult<Summary> {
+        let config = StudyConfig {
+            estimators: match estimators {
+                Some(names) => names
+                    .iter()
+                    .map(|n| n.parse::<Estimator>())
+                    .collect::<tdfilter::Result<_>>()
+                    .map_err(scenario_error)?,
+                None => vec![Estimator::Paper, Estimator::Ekf, Estimator::Pf],
+            },
+            particles: particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES),
+            stages: stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES),
+            seed: seed.unwrap_or(self.v.run.seed),
+        };
+        let end = first_run
+            .checked_add(runs)
+            .filter(|_| runs > 0)
+            .ok_or_else(|| {
+                ScenarioError::new_err("runs: need at least one run, and first_run + runs must fit")
+            })?;
+        let study = config.study(&self.v)?;
+        let cancel = Arc::new(AtomicBool::new(false));
+        let partial = interruptible(py, &cancel, || {
+            study.run(first_run..end, &|| {}, Some(&cancel))
+        })?
+        .map_err(run_error)?;
+        Ok(Summary {
+            scenario: self.clone(),
+            config,
+            ranges: vec![(first_run, end)],
+            partial,
+        })
     }
 
     /// Simulate the truth and a record and run one estimator on it: the columns of
@@ -609,6 +689,227 @@ impl Run {
     }
 }
 
+/// What `__reduce__` returns: the constructor and its arguments.
+type Reduced<'py, T> = (Bound<'py, PyAny>, T);
+/// A scenario's pickled state: the TOML text, the delay and seed overrides.
+type ScenarioState = (String, Option<f64>, Option<u64>);
+/// A summary's pickled state: the scenario, the study, the run ranges, the exact sums.
+type SummaryState = (
+    Scenario,
+    Vec<String>,
+    usize,
+    usize,
+    u64,
+    Vec<(u64, u64)>,
+    Vec<Vec<i64>>,
+);
+
+/// What a study is: its estimators, their options and the base seed.
+#[derive(Debug, Clone, PartialEq)]
+struct StudyConfig {
+    estimators: Vec<Estimator>,
+    particles: usize,
+    stages: usize,
+    seed: u64,
+}
+
+impl StudyConfig {
+    fn study<'a>(&self, v: &'a Validated) -> PyResult<tdfilter::compare::Study<'a>> {
+        tdfilter::compare::Study::new(
+            v,
+            self.estimators.clone(),
+            self.particles,
+            self.stages,
+            self.seed,
+        )
+        .map_err(scenario_error)
+    }
+}
+
+/// A Monte Carlo summary: `columns` (the header of `tdfilter compare -o SUMMARY.csv`),
+/// `rows` (estimator, component, then the numbers), `to_csv(path)`, and `Summary.merge`,
+/// which combines summaries of disjoint run ranges into exactly the summary of their union:
+/// every statistic is an exact sum (`tdfilter::exact`), so the split does not change a bit
+/// (the wall-time column `seconds_per_run` excepted).
+#[pyclass(frozen, module = "tdfilter")]
+struct Summary {
+    scenario: Scenario,
+    config: StudyConfig,
+    ranges: Vec<(u64, u64)>,
+    partial: tdfilter::compare::Partial,
+}
+
+impl Summary {
+    fn table(&self) -> PyResult<(Vec<String>, Vec<tdfilter::compare::TableRow>)> {
+        let study = self.config.study(&self.scenario.v)?;
+        let summaries = study.summaries(&self.partial);
+        study.table(&summaries, &[]).map_err(scenario_error)
+    }
+}
+
+#[pymethods]
+impl Summary {
+    /// The column names.
+    #[getter]
+    fn columns(&self) -> PyResult<Vec<String>> {
+        Ok(self.table()?.0)
+    }
+
+    /// The rows: `[estimator, component, numbers...]`.
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyList>>> {
+        self.table()?
+            .1
+            .into_iter()
+            .map(|(f, c, row)| {
+                let list = pyo3::types::PyList::new(py, [f, c])?;
+                for v in row {
+                    list.append(v)?;
+                }
+                Ok(list)
+            })
+            .collect()
+    }
+
+    /// The run ranges `[(first, end), ...]` this summary covers.
+    #[getter]
+    fn runs(&self) -> Vec<(u64, u64)> {
+        self.ranges.clone()
+    }
+
+    /// Write the table as CSV (numbers in shortest round-trip form).
+    fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
+        let (header, rows) = self.table()?;
+        let mut text = header.join(",");
+        text.push('\n');
+        for (f, c, row) in rows {
+            text.push_str(&format!("{f},{c}"));
+            for v in row {
+                text.push_str(&format!(",{v:?}"));
+            }
+            text.push('\n');
+        }
+        std::fs::write(&path, text)
+            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))
+    }
+
+    /// Exactly the summary of the union of `summaries`' disjoint run ranges (of the same
+    /// scenario and study).
+    #[staticmethod]
+    fn merge(summaries: Vec<PyRef<'_, Summary>>) -> PyResult<Summary> {
+        let (first, rest) = summaries
+            .split_first()
+            .ok_or_else(|| ScenarioError::new_err("merge: no summaries"))?;
+        let mut partial = first.partial.clone();
+        let mut ranges = first.ranges.clone();
+        for s in rest {
+            if s.config != first.config
+                || s.scenario.text != first.scenario.text
+                || s.scenario.overrides != first.scenario.overrides
+            {
+                return Err(ScenarioError::new_err(
+                    "merge: the summaries are of different studies (scenario, estimators, options or seed)",
+                ));
+            }
+            partial.merge(&s.partial).map_err(scenario_error)?;
+            ranges.extend(&s.ranges);
+        }
+        ranges.sort_unstable();
+        if ranges.windows(2).any(|w| w[1].0 < w[0].1) {
+            return Err(ScenarioError::new_err(format!(
+                "merge: the run ranges overlap: {ranges:?}"
+            )));
+        }
+        Ok(Summary {
+            scenario: first.scenario.clone(),
+            config: first.config.clone(),
+            ranges,
+            partial,
+        })
+    }
+
+    /// Pickling: the scenario, the study and the exact partial sums.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, SummaryState>> {
+        let f = py
+            .import("tdfilter._tdfilter")?
+            .getattr("_summary_from_state")?;
+        Ok((
+            f,
+            (
+                self.scenario.clone(),
+                self.config
+                    .estimators
+                    .iter()
+                    .map(|e| e.name().to_owned())
+                    .collect(),
+                self.config.particles,
+                self.config.stages,
+                self.config.seed,
+                self.ranges.clone(),
+                self.partial.stats.iter().map(|s| s.to_words()).collect(),
+            ),
+        ))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Summary(estimators={:?}, runs={:?})",
+            self.config
+                .estimators
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>(),
+            self.ranges
+        )
+    }
+}
+
+#[pyfunction]
+fn _scenario_from_state(text: &str, delay: Option<f64>, seed: Option<u64>) -> PyResult<Scenario> {
+    let mut s = Scenario::from_toml(text)?;
+    if let Some(h) = delay {
+        s = s.with_delay(h)?;
+    }
+    if let Some(v) = seed {
+        s = s.with_seed(v)?;
+    }
+    Ok(s)
+}
+
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn _summary_from_state(
+    scenario: PyRef<'_, Scenario>,
+    estimators: Vec<String>,
+    particles: usize,
+    stages: usize,
+    seed: u64,
+    ranges: Vec<(u64, u64)>,
+    stats: Vec<Vec<i64>>,
+) -> PyResult<Summary> {
+    let estimators = estimators
+        .iter()
+        .map(|n| n.parse::<Estimator>())
+        .collect::<tdfilter::Result<_>>()
+        .map_err(scenario_error)?;
+    let stats = stats
+        .iter()
+        .map(|w| tdfilter::compare::Stats::from_words(w))
+        .collect::<tdfilter::Result<_>>()
+        .map_err(scenario_error)?;
+    Ok(Summary {
+        scenario: scenario.clone(),
+        config: StudyConfig {
+            estimators,
+            particles,
+            stages,
+            seed,
+        },
+        ranges,
+        partial: tdfilter::compare::Partial { stats },
+    })
+}
+
 /// The estimators' names.
 #[pyfunction]
 fn estimators() -> Vec<&'static str> {
@@ -619,6 +920,9 @@ fn estimators() -> Vec<&'static str> {
 fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Run>()?;
+    m.add_class::<Summary>()?;
+    m.add_function(wrap_pyfunction!(_scenario_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(_summary_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(estimators, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("EstimatorError", m.py().get_type::<EstimatorError>())?;

@@ -425,9 +425,8 @@ impl Stats {
             .collect();
         at += ratios;
         let mut take = || -> Result<ExactSum> {
-            let s = ExactSum::from_words(w.get(at..at + ExactSum::WORDS).ok_or_else(bad)?)
-                .ok_or_else(bad)?;
-            at += ExactSum::WORDS;
+            let (s, used) = ExactSum::from_words(w.get(at..).ok_or_else(bad)?).ok_or_else(bad)?;
+            at += used;
             Ok(s)
         };
         let mut sq_t = Vec::with_capacity(points);

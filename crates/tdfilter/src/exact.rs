@@ -128,30 +128,36 @@ impl ExactSum {
         if negative { -v } else { v }
     }
 
-    /// The limbs (normalised) and flags, for serialising a partial summary.
+    /// The sum as words, for serialising a partial summary: the flags, the index of the
+    /// lowest non-zero limb, the count, then those limbs (normalised) — a few words for a
+    /// typical sum.
     pub fn to_words(&self) -> Vec<i64> {
         let mut c = self.clone();
         c.normalize();
         let flags = i64::from(c.nan) | i64::from(c.pos_inf) << 1 | i64::from(c.neg_inf) << 2;
-        c.limbs.iter().copied().chain([flags]).collect()
+        let lo = c.limbs.iter().position(|l| *l != 0).unwrap_or(0);
+        let hi = c.limbs.iter().rposition(|l| *l != 0).map_or(lo, |h| h + 1);
+        let mut w = vec![flags, lo as i64, (hi - lo) as i64];
+        w.extend_from_slice(&c.limbs[lo..hi]);
+        w
     }
 
-    /// The inverse of [`ExactSum::to_words`]; `None` unless `words` has its length.
-    pub fn from_words(words: &[i64]) -> Option<Self> {
-        if words.len() != LIMBS + 1 {
+    /// Read one sum written by [`ExactSum::to_words`] from the front of `words`: the sum and
+    /// the words it took; `None` unless they are such words.
+    pub fn from_words(words: &[i64]) -> Option<(Self, usize)> {
+        let (&flags, &lo, &len) = (words.first()?, words.get(1)?, words.get(2)?);
+        let (lo, len) = (usize::try_from(lo).ok()?, usize::try_from(len).ok()?);
+        if lo.checked_add(len)? > LIMBS {
             return None;
         }
+        let limbs = words.get(3..3 + len)?;
         let mut s = Self::default();
-        s.limbs.copy_from_slice(&words[..LIMBS]);
-        let f = words[LIMBS];
-        s.nan = f & 1 != 0;
-        s.pos_inf = f & 2 != 0;
-        s.neg_inf = f & 4 != 0;
-        Some(s)
+        s.limbs[lo..lo + len].copy_from_slice(limbs);
+        s.nan = flags & 1 != 0;
+        s.pos_inf = flags & 2 != 0;
+        s.neg_inf = flags & 4 != 0;
+        Some((s, 3 + len))
     }
-
-    /// The number of words of [`ExactSum::to_words`].
-    pub const WORDS: usize = LIMBS + 1;
 }
 
 /// `2^k` exactly, for `-1074 <= k <= 1023` (subnormal powers included); `+∞` above.
@@ -206,7 +212,8 @@ mod tests {
             values[k..].iter().for_each(|v| b.add(*v));
             a.merge(&b);
             prop_assert_eq!(forward.to_bits(), a.value().to_bits());
-            let back = ExactSum::from_words(&a.to_words()).unwrap();
+            let (back, used) = ExactSum::from_words(&a.to_words()).unwrap();
+            prop_assert_eq!(used, a.to_words().len());
             prop_assert_eq!(back.value().to_bits(), forward.to_bits());
             // and faithful: within one ulp of a sum in higher precision for benign inputs
             if values.iter().all(|v| v.abs() < 1e20 && v.abs() > 1e-20) {

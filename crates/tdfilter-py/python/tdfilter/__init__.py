@@ -13,6 +13,6 @@ Long calls release the GIL and stop on Ctrl-C (KeyboardInterrupt). ``tdfilter.da
 (``pip install tdfilter[dask]``) spreads Monte Carlo runs and delay profiles over a cluster.
 """
 
-from ._tdfilter import EstimatorError, Run, Scenario, ScenarioError, estimators
+from ._tdfilter import EstimatorError, Run, Scenario, ScenarioError, Summary, estimators
 
-__all__ = ["Scenario", "Run", "ScenarioError", "EstimatorError", "estimators"]
+__all__ = ["Scenario", "Run", "Summary", "ScenarioError", "EstimatorError", "estimators"]

@@ -22,6 +22,18 @@ class Run:
     def __getitem__(self, name: str) -> npt.NDArray[np.float64]: ...
     def as_array(self) -> npt.NDArray[np.float64]: ...
 
+class Summary:
+    """A Monte Carlo summary (the rows of `tdfilter compare -o SUMMARY.csv`)."""
+    @property
+    def columns(self) -> list[str]: ...
+    @property
+    def rows(self) -> list[list[Any]]: ...
+    @property
+    def runs(self) -> list[tuple[int, int]]: ...
+    def to_csv(self, path: Union[str, "PathLike[str]"]) -> None: ...
+    @staticmethod
+    def merge(summaries: Sequence["Summary"]) -> "Summary": ...
+
 class Scenario:
     """A scenario (the CLI's TOML format), validated."""
     @staticmethod
@@ -60,6 +72,15 @@ class Scenario:
         stages: Optional[int] = None,
         seed: Optional[int] = None,
     ) -> Run: ...
+    def compare(
+        self,
+        runs: int,
+        estimators: Optional[Sequence[str]] = None,
+        first_run: int = 0,
+        particles: Optional[int] = None,
+        stages: Optional[int] = None,
+        seed: Optional[int] = None,
+    ) -> Summary: ...
     def fit(
         self,
         t: npt.ArrayLike,
