@@ -8,10 +8,6 @@ use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use serde_json::{Value, json};
 use tdfilter::fit::{Constant, DelayEstimate, HALF_CHI2_95, Mle, Problem, Record, delay_estimate};
-use tdfilter::model::delay_steps;
-
-/// The most candidate delays one run takes.
-const MAX_CANDIDATES: usize = 1_000_000;
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -206,18 +202,7 @@ fn candidates(range: &str, dt: f64) -> Result<Vec<f64>> {
         [lo, hi, step] => (num(lo, "LO")?, num(hi, "HI")?, num(step, "STEP")?),
         _ => bail!("--delay {range}: expected LO:HI or LO:HI:STEP"),
     };
-    let whole = |v: f64, what: &str| {
-        delay_steps(v, dt).with_context(|| format!("--delay {range}: {what} = {v} with dt = {dt}"))
-    };
-    let (a, b, s) = (whole(lo, "LO")?, whole(hi, "HI")?, whole(step, "STEP")?);
-    if a == 0 || b < a || s == 0 {
-        bail!("--delay {range}: need 0 < LO <= HI and STEP > 0");
-    }
-    let count = (b - a) / s + 1;
-    if count > MAX_CANDIDATES {
-        bail!("--delay {range}: {count} candidates, more than {MAX_CANDIDATES}");
-    }
-    Ok((0..count).map(|i| (a + i * s) as f64 * dt).collect())
+    tdfilter::fit::candidates(lo, hi, step, dt).with_context(|| format!("--delay {range}"))
 }
 
 /// What the profile says plainly: flat, or its interval open at an end of the range.

@@ -198,11 +198,74 @@ function play() {
   anim = requestAnimationFrame(frame);
 }
 
+// "fit the delay": the profile likelihood of the delay on the simulated record, computed in
+// a Web Worker (the page stays responsive), drawn with the true delay marked.
+const fitter = new Worker(new URL('./fit-worker.js', import.meta.url), { type: 'module' });
+let fitId = 0;
+
+function fitDelay() {
+  const toml = $('toml').value;
+  const h = Number((/^\s*delay\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
+  const dt = Number((/^\s*dt\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
+  if (!(h > 0 && dt > 0)) { $('fit-result').textContent = 'the scenario needs a delay and a dt'; return; }
+  const d = Math.round(h / dt);
+  const lo = Math.max(1, Math.round(d / 2));
+  const hi = Math.max(lo + 2, Math.round(1.5 * d));
+  const step = Math.max(1, Math.round((hi - lo) / 60));
+  fitId += 1;
+  $('fit-result').textContent = 'fitting…';
+  delete $('fit-result').dataset.estimate;
+  fitter.postMessage({ id: fitId, toml, lo: lo * dt, hi: hi * dt, step: step * dt });
+}
+
+fitter.onmessage = (event) => {
+  const { id, profile, error } = event.data;
+  if (id !== fitId) return; // superseded by a later click
+  const out = $('fit-result');
+  if (error) { out.textContent = `fit failed: ${error}`; return; }
+  const p = profile;
+  const fmt = (v) => (Number.isNaN(v) ? 'open' : v.toPrecision(4));
+  out.textContent = p.flat
+    ? `the delay is not identified by this record: the profile is flat over ${p.grid[0].toPrecision(3)}..${p.grid[p.grid.length - 1].toPrecision(3)} (true h = ${p.truth})`
+    : `ĥ = ${p.estimate.toPrecision(4)}, 95 % interval [${fmt(p.lower)}, ${fmt(p.upper)}], true h = ${p.truth} (gaussian-closure likelihood, ${p.grid.length} candidates, ${p.ms.toFixed(0)} ms)`;
+  Object.assign(out.dataset, { estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat) });
+  drawProfile(p);
+};
+
+function drawProfile(p) {
+  const c = $('profile');
+  c.hidden = false;
+  const g = c.getContext('2d');
+  const [W, H, L, B] = [c.width, c.height, 60, 30];
+  g.clearRect(0, 0, W, H);
+  const top = Math.max(...p.loglik.filter(Number.isFinite));
+  const y0 = -12;
+  const x = (h) => L + ((h - p.grid[0]) / (p.grid[p.grid.length - 1] - p.grid[0])) * (W - L - 10);
+  const y = (l) => 10 + ((0 - Math.max(l - top, y0)) / -y0) * (H - B - 10);
+  g.fillStyle = 'rgba(31,119,180,0.15)';
+  const a = Number.isNaN(p.lower) ? p.grid[0] : p.lower;
+  const b = Number.isNaN(p.upper) ? p.grid[p.grid.length - 1] : p.upper;
+  g.fillRect(x(a), 10, x(b) - x(a), H - B - 10);
+  g.strokeStyle = '#999'; g.setLineDash([4, 4]);
+  g.beginPath(); g.moveTo(L, y(top - 1.92)); g.lineTo(W - 10, y(top - 1.92)); g.stroke();
+  g.strokeStyle = '#000'; g.setLineDash([2, 3]);
+  g.beginPath(); g.moveTo(x(p.truth), 10); g.lineTo(x(p.truth), H - B); g.stroke();
+  g.setLineDash([]); g.strokeStyle = '#1f77b4'; g.lineWidth = 2;
+  g.beginPath();
+  p.grid.forEach((h, i) => { if (Number.isFinite(p.loglik[i])) (i ? g.lineTo(x(h), y(p.loglik[i])) : g.moveTo(x(h), y(p.loglik[i]))); });
+  g.stroke(); g.lineWidth = 1;
+  g.fillStyle = '#333'; g.font = '12px sans-serif';
+  g.fillText('profile log-likelihood − max (clipped at −12); dashed: 95 % threshold; dotted: true h; band: interval', L, H - 8);
+  g.fillText(p.grid[0].toPrecision(3), L, H - B + 14);
+  g.fillText(p.grid[p.grid.length - 1].toPrecision(3), W - 50, H - B + 14);
+}
+
 await init();
 for (const id of SLIDERS) $(id).addEventListener('input', update);
 for (const id of ['show-closure', 'show-held', 'show-ekf', 'show-pf', 'zoom']) $(id).addEventListener('change', update);
 document.querySelectorAll('[data-preset]').forEach((b) => b.addEventListener('click', () => applyPreset(b.dataset.preset)));
 $('play').addEventListener('click', play);
+$('fit-delay').addEventListener('click', fitDelay);
 $('reset').addEventListener('click', () => applyPreset(Object.keys(PRESETS).find((k) => PRESETS[k] === preset)));
 $('run-toml').addEventListener('click', () => {
   const data = compute($('toml').value);

@@ -166,3 +166,23 @@ test('a screenshot is written and is not blank', async () => {
   assert.ok(distinct > 20, `only ${distinct} distinct colours`);
   assert.deepEqual(consoleProblems, []);
 });
+
+test('"fit the delay" profiles the simulated record off the main thread', async () => {
+  await page.click('[data-preset="consistent"]');
+  await page.click('#fit-delay');
+  // the main thread answers while the worker fits
+  const t = Date.now();
+  await page.evaluate(() => 1);
+  assert.ok(Date.now() - t < 1000, 'the page stayed responsive');
+  await page.waitForSelector('#fit-result[data-estimate]', { timeout: 60000 });
+  const d = await page.evaluate(() => ({ ...document.getElementById('fit-result').dataset }));
+  const [est, lo, hi, truth] = [d.estimate, d.lower, d.upper, d.truth].map(Number);
+  assert.equal(truth, 1);
+  assert.ok(Number.isFinite(est) && est > 0, `estimate ${est}`);
+  // on the grid 0.5..1.5 around the true h; an interval (ends may be open: NaN) around ĥ
+  assert.ok(est >= 0.5 && est <= 1.5, `estimate ${est}`);
+  if (d.flat !== 'true') assert.ok(!(lo > est) && !(hi < est), `interval [${lo}, ${hi}] around ${est}`);
+  assert.match(await page.textContent('#fit-result'), /true h = 1/);
+  assert.ok(!(await page.isHidden('#profile')), 'the profile is drawn');
+  assert.deepEqual(consoleProblems, []);
+});

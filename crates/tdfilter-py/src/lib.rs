@@ -518,14 +518,7 @@ fn candidates(d: &[f64], dt: f64) -> PyResult<Vec<f64>> {
             ));
         }
     };
-    let whole = |v: f64| tdfilter::model::delay_steps(v, dt).map_err(scenario_error);
-    let (a, b, s) = (whole(lo)?, whole(hi)?, whole(step)?);
-    if a == 0 || b < a || s == 0 || (b - a) / s >= 1_000_000 {
-        return Err(ScenarioError::new_err(
-            "delay: need 0 < lo <= hi, step > 0, at most 10^6 candidates",
-        ));
-    }
-    Ok((0..=(b - a) / s).map(|i| (a + i * s) as f64 * dt).collect())
+    tdfilter::fit::candidates(lo, hi, step, dt).map_err(scenario_error)
 }
 
 /// A record on its grid as a run-layer source.

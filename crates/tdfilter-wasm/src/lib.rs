@@ -15,6 +15,9 @@ use wasm_bindgen::prelude::*;
 pub const PARTICLES: usize = 500;
 /// The most memory the page lets one estimator take (128 MiB).
 pub const MAX_MEMORY: u64 = 128 << 20;
+/// The most work the page lets the EKF do in one run: its rank-M update touches
+/// `(N + r d)² / 2` numbers per step (about 5 s of wasm at this budget).
+pub const MAX_EKF_OPERATIONS: f64 = 5e9;
 
 /// One filter's output.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,19 +136,32 @@ pub fn run_estimators(
             .particles(PARTICLES)
             .horizon(steps)
             .max_memory(MAX_MEMORY);
-        match v.estimator(spec) {
-            Ok(f) => {
-                slot.push(Some(built.len()));
-                built.push(f);
+        let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
+        let len = (n + r * d) as f64;
+        let operations = len * len / 2.0 * steps as f64;
+        if e == Estimator::Ekf && operations > MAX_EKF_OPERATIONS {
+            let bytes = spec.memory_bytes(n, v.model.obs_dim(), d, r);
+            error = Some(format!(
+                "not run in the page: it would need {} MB and about {operations:.1e} operations (~{:.0} s; the page's budget is {MAX_EKF_OPERATIONS:.0e}): shorten the delay in steps or the horizon",
+                bytes >> 20,
+                operations / 1e9
+            ));
+            slot.push(None);
+        } else {
+            match v.estimator(spec) {
+                Ok(f) => {
+                    slot.push(Some(built.len()));
+                    built.push(f);
+                }
+                Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
+                    error = Some(format!(
+                        "not run in the page: it would need {} MB",
+                        bytes >> 20
+                    ));
+                    slot.push(None);
+                }
+                Err(other) => return Err(other),
             }
-            Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
-                error = Some(format!(
-                    "not run in the page: it would need {} MB",
-                    bytes >> 20
-                ));
-                slot.push(None);
-            }
-            Err(other) => return Err(other),
         }
         tracks.push(Track {
             variant: e.name().to_owned(),
@@ -292,4 +308,113 @@ pub fn run_scenario(toml: &str, estimators: &str, max_points: usize) -> Result<R
     run_estimators(toml, &list, max_points)
         .map(Run)
         .map_err(|e| JsError::new(&e.to_string()))
+}
+
+/// The delay's profile log-likelihood on a simulated record, for the page's "fit the
+/// delay" button (run in a Web Worker): `tdfilter fit --delay` on the record `toml`'s
+/// truth simulates with its seed.
+#[wasm_bindgen]
+pub struct DelayProfile {
+    grid: Vec<f64>,
+    loglik: Vec<f64>,
+    estimate: f64,
+    ci: (Option<f64>, Option<f64>),
+    flat: bool,
+    truth: f64,
+}
+
+#[wasm_bindgen]
+impl DelayProfile {
+    /// The candidate delays.
+    pub fn grid(&self) -> Vec<f64> {
+        self.grid.clone()
+    }
+    /// `ℓ` at each (NaN where the estimator failed).
+    pub fn loglik(&self) -> Vec<f64> {
+        self.loglik.clone()
+    }
+    /// `ĥ`.
+    pub fn estimate(&self) -> f64 {
+        self.estimate
+    }
+    /// The interval's lower end, NaN where it is open.
+    pub fn lower(&self) -> f64 {
+        self.ci.0.unwrap_or(f64::NAN)
+    }
+    /// The interval's upper end, NaN where it is open.
+    pub fn upper(&self) -> f64 {
+        self.ci.1.unwrap_or(f64::NAN)
+    }
+    /// Whether the profile is flat within the threshold (the delay not identified).
+    pub fn flat(&self) -> bool {
+        self.flat
+    }
+    /// The scenario's (true) delay.
+    pub fn truth(&self) -> f64 {
+        self.truth
+    }
+}
+
+/// Simulate `toml` (its truth and seed) and profile the delay over `lo..=hi` by `step`
+/// with `estimator` (each candidate a whole number of steps).
+pub fn delay_profile(
+    toml: &str,
+    lo: f64,
+    hi: f64,
+    step: f64,
+    estimator: Estimator,
+) -> tdfilter::Result<DelayProfile> {
+    use tdfilter::fit::{Problem, Record, candidates, delay_estimate};
+    let scenario = Scenario::from_toml(toml)?;
+    let v = scenario.validate()?;
+    let mut record = tdfilter::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
+    run_rows::<_, _, tdfilter::Error>(
+        &mut v.simulation(v.run.seed)?,
+        &mut [],
+        v.run.steps,
+        &mut record,
+    )?;
+    let y: Vec<f64> = (0..record.len())
+        .flat_map(|k| record.sample_of(k).unwrap_or(&[]).to_vec())
+        .collect();
+    let record = Record::new(v.run.t0, v.run.dt, v.model.obs_dim(), y)?;
+    let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
+    let problem = Problem::new(&scenario, record, spec, vec![])?;
+    let grid = candidates(lo, hi, step, v.run.dt)?;
+    let loglik: Vec<f64> = problem
+        .profile(&grid)?
+        .into_iter()
+        .map(|(_, r)| r.map_or(f64::NAN, |m| m.evaluation.loglik))
+        .collect();
+    let finite: Vec<f64> = loglik
+        .iter()
+        .map(|l| if l.is_nan() { f64::NEG_INFINITY } else { *l })
+        .collect();
+    let d = delay_estimate(&grid, &finite).ok_or_else(|| tdfilter::Error::Invalid {
+        what: "fit".into(),
+        message: "the estimator failed at every candidate delay".into(),
+    })?;
+    Ok(DelayProfile {
+        grid,
+        loglik,
+        estimate: d.estimate,
+        ci: d.ci95,
+        flat: d.flat,
+        truth: v.model.delay,
+    })
+}
+
+/// [`delay_profile`] for JavaScript.
+#[wasm_bindgen]
+pub fn fit_delay(
+    toml: &str,
+    lo: f64,
+    hi: f64,
+    step: f64,
+    estimator: &str,
+) -> Result<DelayProfile, JsError> {
+    let e: Estimator = estimator
+        .parse()
+        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
+    delay_profile(toml, lo, hi, step, e).map_err(|e| JsError::new(&e.to_string()))
 }

@@ -39,3 +39,24 @@ fn final_estimates_equal_the_cli_golden_values() {
         assert!(run.tracks[1].final_m[2].is_finite());
     }
 }
+
+#[test]
+fn the_page_profiles_the_delay_of_a_simulated_record() {
+    let toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/delayed-feedback.toml"
+    ))
+    .unwrap();
+    let p =
+        tdfilter_wasm::delay_profile(&toml, 1.0, 1.8, 0.02, tdfilter::Estimator::GaussianClosure)
+            .unwrap();
+    assert_eq!(p.grid().len(), 41);
+    assert_eq!(p.truth(), 1.37);
+    assert!(!p.flat());
+    let (lo, hi) = (p.lower(), p.upper());
+    assert!(
+        lo < p.estimate() && p.estimate() < hi,
+        "{lo} {} {hi}",
+        p.estimate()
+    );
+}

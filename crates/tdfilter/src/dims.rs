@@ -210,12 +210,7 @@ reference_runtime_filter!(
 fn check_memory(model: &ExtendedModel, grid: Grid, spec: &EstimatorSpec) -> Result<()> {
     let (n, m, delay) = (model.dim(), model.obs_dim(), model.delay);
     let d = grid.delay_steps(delay)?;
-    let bytes = spec.memory_bytes(
-        n,
-        m,
-        d,
-        crate::reference::delayed_components(n, |i, k| model.a1d[(i, k)], &model.a2).len(),
-    );
+    let bytes = spec.memory_bytes(n, m, d, model.delayed_components());
     if bytes > spec.max_memory as u128 {
         return Err(Error::TooMuchMemory {
             what: spec.estimator.name(),

@@ -108,7 +108,7 @@ impl Record {
         let rows = last
             .checked_add(1)
             .and_then(|r| r.checked_mul(m))
-            .filter(|&len| len <= 1 << 32)
+            .filter(|&len| len as u64 <= 1 << 32)
             .ok_or_else(|| Error::Invalid {
                 what: "record".into(),
                 message: format!("{last} grid steps are too many"),
@@ -506,11 +506,31 @@ impl Problem {
                 .map(|(v, c)| if c.positive() { v.exp() } else { *v })
                 .collect()
         };
-        let u0 = to_internal(&self.start());
+        #[cfg(not(feature = "optimise"))]
+        {
+            let _ = (to_internal, to_values);
+            Err(Error::Invalid {
+                what: "fit".into(),
+                message: "estimating constants needs the `optimise` feature of tdfilter".into(),
+            })
+        }
+        #[cfg(feature = "optimise")]
+        self.nelder_mead(delay, &to_internal(&self.start()), &to_values)
+    }
+
+    /// Nelder–Mead from `u0` (internal coordinates), then the observed information.
+    #[cfg(feature = "optimise")]
+    fn nelder_mead(
+        &self,
+        delay: f64,
+        u0: &[f64],
+        to_values: &dyn Fn(&[f64]) -> Vec<f64>,
+    ) -> Result<Mle> {
+        let u0 = u0.to_vec();
         let cost = Cost {
             problem: self,
             delay,
-            to_values: &to_values,
+            to_values,
         };
         let p = u0.len();
         let mut simplex = vec![u0.clone()];
@@ -548,6 +568,7 @@ impl Problem {
 
     /// Standard errors and correlations from `−∇²ℓ` at `x`, or `None` when it is not
     /// positive definite (or an evaluation fails).
+    #[cfg(feature = "optimise")]
     fn observed_information(
         &self,
         delay: f64,
@@ -679,13 +700,15 @@ impl Problem {
     }
 }
 
-struct Cost<'a, F: Fn(&[f64]) -> Vec<f64>> {
+#[cfg(feature = "optimise")]
+struct Cost<'a> {
     problem: &'a Problem,
     delay: f64,
-    to_values: &'a F,
+    to_values: &'a dyn Fn(&[f64]) -> Vec<f64>,
 }
 
-impl<F: Fn(&[f64]) -> Vec<f64>> argmin::core::CostFunction for Cost<'_, F> {
+#[cfg(feature = "optimise")]
+impl argmin::core::CostFunction for Cost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
@@ -704,11 +727,40 @@ impl<F: Fn(&[f64]) -> Vec<f64>> argmin::core::CostFunction for Cost<'_, F> {
     }
 }
 
+#[cfg(feature = "optimise")]
 fn optimiser(e: impl std::fmt::Display) -> Error {
     Error::Invalid {
         what: "fit (the optimiser)".into(),
         message: e.to_string(),
     }
+}
+
+/// The candidate delays `lo, lo + step, .., hi` on the grid of step `dt`: each a whole
+/// number of steps (model.md §4), `0 < lo <= hi`, at most a million of them.
+pub fn candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<f64>> {
+    let whole = |v: f64, what: &str| {
+        crate::model::delay_steps(v, dt).map_err(|e| Error::Invalid {
+            what: format!("delay {what}"),
+            message: e.to_string(),
+        })
+    };
+    let (a, b, s) = (whole(lo, "lo")?, whole(hi, "hi")?, whole(step, "step")?);
+    if a == 0 || b < a || s == 0 {
+        return Err(Error::Invalid {
+            what: "delay".into(),
+            message: format!(
+                "need 0 < lo <= hi and step > 0 (lo = {lo}, hi = {hi}, step = {step})"
+            ),
+        });
+    }
+    let count = (b - a) / s + 1;
+    if count > 1_000_000 {
+        return Err(Error::Invalid {
+            what: "delay".into(),
+            message: format!("{count} candidates, more than 1,000,000"),
+        });
+    }
+    Ok((0..count).map(|i| (a + i * s) as f64 * dt).collect())
 }
 
 /// The delay estimate from a profile `ℓ(delays)` on an increasing grid (see

@@ -109,7 +109,7 @@ where
         let tri = len
             .checked_mul(len + 1)
             .map(|x| x / 2)
-            .filter(|&x| x <= 1 << 34)
+            .filter(|&x| x as u64 <= 1 << 34)
             .ok_or_else(too_large)?;
         let mut sigma = crate::history::try_zeros(tri, "the EKF's augmented covariance")?;
         // Every block is P0 restricted: z(t0) and the constant initial function share one
