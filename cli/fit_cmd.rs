@@ -6,8 +6,8 @@ use crate::csv::Writer;
 use crate::filter_cmd::Record as CsvRecord;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
-use serde_json::{Value, json};
-use tdfilter::fit::{Constant, DelayEstimate, HALF_CHI2_95, Mle, Problem, Record, delay_estimate};
+use serde_json::Value;
+use tdfilter::fit::{Constant, DelayEstimate, Mle, Problem, Record};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -72,103 +72,30 @@ pub fn run(args: &FitArgs) -> Result<()> {
         points
     })?;
 
-    let mut warnings = Vec::new();
-    let loglik: Vec<f64> = points
-        .iter()
-        .map(|(_, r)| {
-            r.as_ref()
-                .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
-        })
-        .collect();
-    let failed: Vec<(f64, String)> = points
-        .iter()
-        .filter_map(|(h, r)| r.as_ref().err().map(|e| (*h, e.to_string())))
-        .collect();
-    if let Some((h, e)) = failed.first() {
-        warnings.push(format!(
-            "{} of {} candidate delays: the estimator failed (log-likelihood -inf), first at h = {h}: {e}",
-            failed.len(),
-            delays.len()
-        ));
-    }
-    let Some(best) = (0..loglik.len())
-        .filter(|&i| loglik[i].is_finite())
-        .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))
-    else {
-        bail!(
-            "the estimator failed at every candidate delay: {}",
-            failed.first().map_or("", |f| f.1.as_str())
-        );
-    };
-    let mle: &Mle = points[best].1.as_ref().map_err(|e| anyhow!("{e}"))?;
-    let delay = args
-        .delay
-        .as_ref()
-        .and_then(|_| delay_estimate(&delays, &loglik));
-    if let Some(d) = &delay {
-        delay_warnings(d, &delays, &mut warnings);
-    }
-    let names: Vec<String> = constants.iter().map(ToString::to_string).collect();
-    identifiability_warnings(&names, mle, &points, &delay, &mut warnings);
-
-    // The parameters: fitted constants (MLE, Wald intervals) and the online estimates.
-    let mut parameters = serde_json::Map::new();
-    for (i, name) in names.iter().enumerate() {
-        let se = mle.se.as_ref().map(|s| s[i]);
-        parameters.insert(
-            name.clone(),
-            json!({
-                "estimate": mle.values[i],
-                "se": se,
-                "ci95": se.map(|s| [mle.values[i] - 1.96 * s, mle.values[i] + 1.96 * s]),
-                "method": "mle",
-            }),
-        );
-    }
-    for (name, m, var) in &mle.evaluation.online {
-        let sd = var.max(0.0).sqrt();
-        parameters.insert(
-            name.clone(),
-            json!({
-                "estimate": m,
-                "se": sd,
-                "ci95": [m - 1.96 * sd, m + 1.96 * sd],
-                "method": "online",
-            }),
-        );
-    }
-    let estimator = spec.estimator.name();
+    let fitted = problem.report(&delays, &points, args.delay.is_some())?;
+    let mut warnings = fitted.warnings.clone();
+    let (loglik, delay, names) = (&fitted.loglik, &fitted.delay, &fitted.names);
+    let mle = &fitted.mle;
+    let estimator = fitted.estimator;
     let seconds = started.elapsed().as_secs_f64();
-    let report = json!({
-        "estimator": estimator,
-        "loglik": mle.evaluation.loglik,
-        "delay": delay.as_ref().map(|d| json!({
-            "estimate": d.estimate,
-            "ci95": [d.ci95.0, d.ci95.1],
-            "grid": delays,
-            "loglik": loglik.iter().map(|l| if l.is_finite() { json!(l) } else { Value::Null }).collect::<Vec<_>>(),
-        })),
-        "parameters": parameters,
-        "evaluations": problem.evaluations(),
-        "seconds": seconds,
-    });
+    let report = fitted.to_json(problem.evaluations(), seconds, false);
 
     if let Some(target) = &csv {
-        write_profile(target, &names, &points)?;
+        write_profile(target, names, &points)?;
     }
     if let (Some(target), Some(d)) = (&plot, &delay) {
         let title = format!(
             "{estimator}: profile log-likelihood of the delay ({})",
             obs.display()
         );
-        crate::plot::draw_profile(target, &title, &delays, &loglik, d)?;
+        crate::plot::draw_profile(target, &title, &delays, loglik, d)?;
     } else if plot.is_some() {
         warnings.push("--plot draws the delay profile: give --delay LO:HI".into());
     }
     if args.json {
         println!("{report}");
     } else {
-        print_table(&report, &delay, &delays, steps, dt, obs);
+        print_table(&report, delay, &delays, steps, dt, obs);
     }
     for w in &warnings {
         eprintln!("warning: {w}");
@@ -203,90 +130,6 @@ fn candidates(range: &str, dt: f64) -> Result<Vec<f64>> {
         _ => bail!("--delay {range}: expected LO:HI or LO:HI:STEP"),
     };
     tdfilter::fit::candidates(lo, hi, step, dt).with_context(|| format!("--delay {range}"))
-}
-
-/// What the profile says plainly: flat, or its interval open at an end of the range.
-fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>) {
-    let (lo, hi) = (delays[0], delays[delays.len() - 1]);
-    if d.flat {
-        warnings.push(format!(
-            "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
-        ));
-        return;
-    }
-    if d.ci95.0.is_none() {
-        warnings.push(format!(
-            "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen --delay"
-        ));
-    }
-    if d.ci95.1.is_none() {
-        warnings.push(format!(
-            "the 95 % interval of the delay is open at the upper end of the range ({hi}): it may extend above; widen --delay"
-        ));
-    }
-}
-
-/// A singular Hessian, correlated constants, and constants (or online estimates) that move
-/// with the delay inside its interval: the record cannot separate them.
-fn identifiability_warnings(
-    names: &[String],
-    mle: &Mle,
-    points: &[(f64, tdfilter::Result<Mle>)],
-    delay: &Option<DelayEstimate>,
-    warnings: &mut Vec<String>,
-) {
-    if !names.is_empty() && mle.se.is_none() {
-        warnings.push(format!(
-            "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite: {} not identified by this record (no standard errors)",
-            names.join(", ")
-        ));
-    }
-    if let Some(c) = &mle.correlation {
-        for i in 0..names.len() {
-            for j in 0..i {
-                if c[(i, j)].abs() > 0.95 {
-                    warnings.push(format!(
-                        "{} and {} are correlated {:.3}: the record barely separates them (only a combination is well determined)",
-                        names[j], names[i], c[(i, j)]
-                    ));
-                }
-            }
-        }
-    }
-    let Some(d) = delay.as_ref().filter(|d| !d.flat) else {
-        return;
-    };
-    let cut = d.loglik - HALF_CHI2_95;
-    let inside: Vec<&Mle> = points
-        .iter()
-        .filter_map(|(_, r)| r.as_ref().ok())
-        .filter(|m| m.evaluation.loglik >= cut)
-        .collect();
-    let mut moves = |name: &str, value: &dyn Fn(&Mle) -> f64, sd: f64| {
-        let (lo, hi) = inside
-            .iter()
-            .map(|m| value(m))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-        if hi - lo > 2.0 * sd && sd > 0.0 {
-            warnings.push(format!(
-                "{name} and the delay are confounded: over the delay's 95 % interval the best {name} moves from {lo:.4} to {hi:.4}, more than twice its own uncertainty ({sd:.4}); the record identifies a combination of the two (docs/identification.md)"
-            ));
-        }
-    };
-    for (i, name) in names.iter().enumerate() {
-        if let Some(se) = &mle.se {
-            moves(name, &|m: &Mle| m.values[i], se[i]);
-        }
-    }
-    for (j, (name, _, var)) in mle.evaluation.online.iter().enumerate() {
-        moves(
-            name,
-            &|m: &Mle| m.evaluation.online[j].1,
-            var.max(0.0).sqrt(),
-        );
-    }
 }
 
 fn write_profile(

@@ -13,7 +13,7 @@ use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use tdfilter::fit::{Constant, Problem, Record, delay_estimate};
+use tdfilter::fit::{Constant, Problem, Record};
 use tdfilter::run::{Row, Sink, Source, estimate_columns, push_estimate, run};
 use tdfilter::scenario::{Scenario as Toml, Validated};
 use tdfilter::{Estimator, EstimatorSpec};
@@ -381,7 +381,6 @@ impl Scenario {
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
-        let names: Vec<String> = constants.iter().map(ToString::to_string).collect();
         let delays = match &delay {
             None => vec![self.v.model.delay],
             Some(d) => candidates(d, dt)?,
@@ -391,79 +390,10 @@ impl Scenario {
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
-        let loglik: Vec<f64> = points
-            .iter()
-            .map(|(_, r)| {
-                r.as_ref()
-                    .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
-            })
-            .collect();
-        let best = (0..loglik.len())
-            .filter(|&i| loglik[i].is_finite())
-            .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))
-            .ok_or_else(|| {
-                EstimatorError::new_err(format!(
-                    "the estimator failed at every candidate delay: {}",
-                    points[0]
-                        .1
-                        .as_ref()
-                        .err()
-                        .map_or(String::new(), |e| e.to_string())
-                ))
-            })?;
-        let mle = points[best]
-            .1
-            .as_ref()
-            .map_err(|e| EstimatorError::new_err(e.to_string()))?;
-        let estimate = delay
-            .as_ref()
-            .and_then(|_| delay_estimate(&delays, &loglik));
-        let mut warnings = Vec::new();
-        if let Some(d) = &estimate
-            && d.flat
-        {
-            warnings.push(format!(
-                "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {}..{}",
-                delays[0],
-                delays[delays.len() - 1]
-            ));
-        }
-        if !names.is_empty() && mle.se.is_none() {
-            warnings.push(format!(
-                "the observed information at the optimum is not positive definite: {} not identified (no standard errors)",
-                names.join(", ")
-            ));
-        }
-        let mut parameters = serde_json::Map::new();
-        for (i, name) in names.iter().enumerate() {
-            let se = mle.se.as_ref().map(|s| s[i]);
-            let x = mle.values[i];
-            parameters.insert(
-                name.clone(),
-                serde_json::json!({"estimate": x, "se": se, "ci95": se.map(|s| [x - 1.96 * s, x + 1.96 * s]), "method": "mle"}),
-            );
-        }
-        for (name, m, var) in &mle.evaluation.online {
-            let sd = var.max(0.0).sqrt();
-            parameters.insert(
-                name.clone(),
-                serde_json::json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online"}),
-            );
-        }
-        let report = serde_json::json!({
-            "estimator": spec.estimator.name(),
-            "loglik": mle.evaluation.loglik,
-            "delay": estimate.as_ref().map(|d| serde_json::json!({
-                "estimate": d.estimate,
-                "ci95": [d.ci95.0, d.ci95.1],
-                "grid": delays,
-                "loglik": loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
-            })),
-            "parameters": parameters,
-            "evaluations": problem.evaluations(),
-            "seconds": started.elapsed().as_secs_f64(),
-            "warnings": warnings,
-        });
+        let report = problem
+            .report(&delays, &points, delay.is_some())
+            .map_err(|e| EstimatorError::new_err(e.to_string()))?
+            .to_json(problem.evaluations(), started.elapsed().as_secs_f64(), true);
         py.import("json")?
             .call_method1("loads", (report.to_string(),))
     }

@@ -816,6 +816,222 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
     })
 }
 
+/// What `fit` reports (`tdfilter fit`, the Python `Scenario.fit`, the JSON schema of
+/// `fit --json`): the profile, the best point's estimates and the warnings that name what
+/// the record does not identify.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The estimator's name.
+    pub estimator: &'static str,
+    /// The candidate delays.
+    pub delays: Vec<f64>,
+    /// `ℓ` at each (`−∞` where the estimator failed).
+    pub loglik: Vec<f64>,
+    /// The delay estimate (when a range of delays was profiled).
+    pub delay: Option<DelayEstimate>,
+    /// The names of the fitted constants.
+    pub names: Vec<String>,
+    /// The estimates at the best candidate.
+    pub mle: Mle,
+    /// Sentences for what the record does not identify (and failed candidates).
+    pub warnings: Vec<String>,
+}
+
+impl Problem {
+    /// The report of a [`Problem::profile`] over `delays` (`profiled`: a range was asked
+    /// for, so a delay estimate is made); an error if the estimator failed everywhere.
+    pub fn report(
+        &self,
+        delays: &[f64],
+        points: &[(f64, Result<Mle>)],
+        profiled: bool,
+    ) -> Result<Report> {
+        let mut warnings = Vec::new();
+        let loglik: Vec<f64> = points
+            .iter()
+            .map(|(_, r)| {
+                r.as_ref()
+                    .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
+            })
+            .collect();
+        let failed: Vec<(f64, String)> = points
+            .iter()
+            .filter_map(|(h, r)| r.as_ref().err().map(|e| (*h, e.to_string())))
+            .collect();
+        if let Some((h, e)) = failed.first() {
+            warnings.push(format!(
+                "{} of {} candidate delays: the estimator failed (log-likelihood -inf), first at h = {h}: {e}",
+                failed.len(),
+                delays.len()
+            ));
+        }
+        let best = (0..loglik.len())
+            .filter(|&i| loglik[i].is_finite())
+            .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))
+            .ok_or_else(|| Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "the estimator failed at every candidate delay: {}",
+                    failed.first().map_or("", |f| f.1.as_str())
+                ),
+            })?;
+        let mle = points[best].1.as_ref().map_err(Clone::clone)?.clone();
+        let delay = if profiled {
+            delay_estimate(delays, &loglik)
+        } else {
+            None
+        };
+        if let Some(d) = &delay {
+            delay_warnings(d, delays, &mut warnings);
+        }
+        let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
+        identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
+        Ok(Report {
+            estimator: self.spec.estimator.name(),
+            delays: delays.to_vec(),
+            loglik,
+            delay,
+            names,
+            mle,
+            warnings,
+        })
+    }
+}
+
+impl Report {
+    /// The JSON object of `fit --json`: `estimator`, `loglik`, `delay` (`estimate`,
+    /// `ci95` with `null` for an open end, `grid`, `loglik` with `null` where the estimator
+    /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
+    /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`),
+    /// `evaluations`, `seconds`; and `warnings` when `with_warnings`.
+    pub fn to_json(
+        &self,
+        evaluations: usize,
+        seconds: f64,
+        with_warnings: bool,
+    ) -> serde_json::Value {
+        use serde_json::json;
+        let mle = &self.mle;
+        let mut parameters = serde_json::Map::new();
+        for (i, name) in self.names.iter().enumerate() {
+            let se = mle.se.as_ref().map(|s| s[i]);
+            let x = mle.values[i];
+            parameters.insert(
+                name.clone(),
+                json!({"estimate": x, "se": se, "ci95": se.map(|s| [x - 1.96 * s, x + 1.96 * s]), "method": "mle"}),
+            );
+        }
+        for (name, m, var) in &mle.evaluation.online {
+            let sd = var.max(0.0).sqrt();
+            parameters.insert(
+                name.clone(),
+                json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online"}),
+            );
+        }
+        let mut report = json!({
+            "estimator": self.estimator,
+            "loglik": mle.evaluation.loglik,
+            "delay": self.delay.as_ref().map(|d| json!({
+                "estimate": d.estimate,
+                "ci95": [d.ci95.0, d.ci95.1],
+                "grid": self.delays,
+                "loglik": self.loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
+            })),
+            "parameters": parameters,
+            "evaluations": evaluations,
+            "seconds": seconds,
+        });
+        if with_warnings {
+            report["warnings"] = json!(self.warnings);
+        }
+        report
+    }
+}
+
+/// What the profile says plainly: flat, or its interval open at an end of the range.
+fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>) {
+    let (lo, hi) = (delays[0], delays[delays.len() - 1]);
+    if d.flat {
+        warnings.push(format!(
+            "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
+        ));
+        return;
+    }
+    if d.ci95.0.is_none() {
+        warnings.push(format!(
+            "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen --delay"
+        ));
+    }
+    if d.ci95.1.is_none() {
+        warnings.push(format!(
+            "the 95 % interval of the delay is open at the upper end of the range ({hi}): it may extend above; widen --delay"
+        ));
+    }
+}
+
+/// A singular Hessian, correlated constants, and constants (or online estimates) that move
+/// with the delay inside its interval: the record cannot separate them.
+fn identifiability_warnings(
+    names: &[String],
+    mle: &Mle,
+    points: &[(f64, Result<Mle>)],
+    delay: &Option<DelayEstimate>,
+    warnings: &mut Vec<String>,
+) {
+    if !names.is_empty() && mle.se.is_none() {
+        warnings.push(format!(
+            "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite: {} not identified by this record (no standard errors)",
+            names.join(", ")
+        ));
+    }
+    if let Some(c) = &mle.correlation {
+        for i in 0..names.len() {
+            for j in 0..i {
+                if c[(i, j)].abs() > 0.95 {
+                    warnings.push(format!(
+                        "{} and {} are correlated {:.3}: the record barely separates them (only a combination is well determined)",
+                        names[j], names[i], c[(i, j)]
+                    ));
+                }
+            }
+        }
+    }
+    let Some(d) = delay.as_ref().filter(|d| !d.flat) else {
+        return;
+    };
+    let cut = d.loglik - HALF_CHI2_95;
+    let inside: Vec<&Mle> = points
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .filter(|m| m.evaluation.loglik >= cut)
+        .collect();
+    let mut moves = |name: &str, value: &dyn Fn(&Mle) -> f64, sd: f64| {
+        let (lo, hi) = inside
+            .iter()
+            .map(|m| value(m))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        if hi - lo > 2.0 * sd && sd > 0.0 {
+            warnings.push(format!(
+                "{name} and the delay are confounded: over the delay's 95 % interval the best {name} moves from {lo:.4} to {hi:.4}, more than twice its own uncertainty ({sd:.4}); the record identifies a combination of the two (docs/identification.md)"
+            ));
+        }
+    };
+    for (i, name) in names.iter().enumerate() {
+        if let Some(se) = &mle.se {
+            moves(name, &|m: &Mle| m.values[i], se[i]);
+        }
+    }
+    for (j, (name, _, var)) in mle.evaluation.online.iter().enumerate() {
+        moves(
+            name,
+            &|m: &Mle| m.evaluation.online[j].1,
+            var.max(0.0).sqrt(),
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
