@@ -1,5 +1,5 @@
 //! The observation reader of `tdfilter filter`: any bytes as a record file, read as the
-//! command reads it (header, the `t, y1, y2` columns, every row). Errors are fine; panics
+//! command reads it (header, the `t, y1, y2` columns with missing cells, every row). Errors are fine; panics
 //! and aborts are findings.
 #![no_main]
 
@@ -13,5 +13,6 @@ fuzz_target!(|data: &[u8]| {
     let names: Vec<String> = ["t", "y1", "y2"].iter().map(|s| s.to_string()).collect();
     let Ok(cols) = reader.columns(&names) else { return };
     let mut buf = vec![0.0; names.len()];
-    while let Ok(true) = reader.next_row(&cols, &mut buf) {}
+    // the y columns as `filter` reads them: empty, NA or NaN cells are missing values
+    while let Ok(true) = reader.next_row_with_missing(&cols, &mut buf, 1) {}
 });
