@@ -161,6 +161,14 @@ function readout(data) {
   const others = data.tracks.slice(1).filter((tr) => !tr.error).map((tr) => `${tr.variant}: ${c.sym}̂(T) = ${tr.final[p].toPrecision(5)} ± ${tr.finalSd[p].toPrecision(3)}`);
   const errs = data.tracks.filter((tr) => tr.error).map((tr) => `${tr.variant}: ${tr.error}`);
   $('closure-readout').textContent = others.join(' · ');
+  // A verdict per estimator: how many of its own standard deviations the truth is away.
+  const verdicts = data.tracks.filter((tr) => !tr.error).map((tr) => {
+    const [est, sd] = [tr.final[p], tr.finalSd[p]];
+    const z = Math.abs(est - c.truth) / sd;
+    const verdict = !Number.isFinite(z) ? 'no verdict (no variance)' : z <= 2 ? 'consistent with the truth' : 'not consistent: the truth is outside its ±2σ';
+    return `<li data-variant="${tr.variant}" data-sigmas="${z}">${tr.variant}: ${c.sym}̂(T) = ${est.toPrecision(3)} ± ${sd.toPrecision(2)}, ${z.toFixed(1)}σ from the truth — ${verdict}</li>`;
+  });
+  $('verdicts').innerHTML = verdicts.join('');
   $('timing').textContent = `computed in ${data.ms.toFixed(1)} ms (${data.steps} steps of dt = ${data.dt}, simulation + ${data.tracks.length} filter${data.tracks.length > 1 ? 's' : ''})`;
   $('timing').dataset.ms = String(data.ms);
   $('timing').dataset.steps = String(data.steps);

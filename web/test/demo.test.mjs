@@ -186,3 +186,13 @@ test('"fit the delay" profiles the simulated record off the main thread', async 
   assert.ok(!(await page.isHidden('#profile')), 'the profile is drawn');
   assert.deepEqual(consoleProblems, []);
 });
+
+test('each estimator gets a verdict: how far the truth is in its own σ', async () => {
+  await page.click('[data-preset="fig1"]');
+  const items = await page.$$eval('#verdicts li', (li) => li.map((x) => ({ v: x.dataset.variant, z: Number(x.dataset.sigmas), text: x.textContent })));
+  const paper = items.find((x) => x.v === 'paper');
+  assert.ok(paper, 'the paper filter has a verdict');
+  assert.match(paper.text, /σ from the truth — /);
+  // the verdict follows the number: consistent exactly when within 2σ
+  for (const x of items) assert.equal(/— consistent/.test(x.text), x.z <= 2, x.text);
+});
