@@ -27,15 +27,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let (t0, dt) = source.grid();
 
     // Pass 2: filter.
-    let spec = crate::estimator_spec(
-        &v,
-        args.est.estimator,
-        args.est.particles,
-        v.run.seed,
-        steps,
-        args.est.max_memory,
-        args.est.stages,
-    );
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps);
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];
@@ -62,8 +54,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
 /// The grid of a record: `t0` (its first time) and the scenario's `dt`.
 #[derive(Debug, Clone, Copy)]
 struct OnGrid {
-    t0: f64,
-    dt: f64,
+    grid: tdfilter::Grid,
 }
 
 impl OnGrid {
@@ -71,13 +62,12 @@ impl OnGrid {
     /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
     /// `t`, model.md §4) and after the previous row.
     fn step_of(&self, t: f64, previous: Option<usize>, path: &str, line: usize) -> Result<usize> {
-        let grid = tdfilter::Grid::new(self.t0, self.dt)?;
-        let Some(k) = grid.index_of(t) else {
+        let Some(k) = self.grid.index_of(t) else {
             bail!(
                 "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
-                self.t0,
-                self.dt,
-                (t - self.t0) / self.dt
+                self.grid.t0(),
+                self.grid.dt(),
+                (t - self.grid.t0()) / self.grid.dt()
             );
         };
         match previous {
@@ -144,7 +134,12 @@ impl Record {
         let mut grid: Option<OnGrid> = None;
         let (mut rows, mut last_k) = (0usize, 0usize);
         while r.next_row(&cols[..1], &mut buf[..1])? {
-            let g = *grid.get_or_insert(OnGrid { t0: buf[0], dt });
+            let g = match grid {
+                Some(g) => g,
+                None => *grid.insert(OnGrid {
+                    grid: tdfilter::Grid::new(buf[0], dt)?,
+                }),
+            };
             last_k = g.step_of(
                 buf[0],
                 rows.checked_sub(1).map(|_| last_k),
@@ -178,7 +173,7 @@ impl Record {
 
     /// The grid's `t0` and `dt`.
     pub fn grid(&self) -> (f64, f64) {
-        (self.grid.t0, self.grid.dt)
+        (self.grid.grid.t0(), self.grid.grid.dt())
     }
 
     /// Print the one-line count of missing samples and cells (if any) to stderr.
@@ -229,6 +224,6 @@ impl Source for Record {
             y.fill(f64::NAN);
             self.missing.samples += 1;
         }
-        Ok(self.grid.t0 + k as f64 * self.grid.dt)
+        Ok(self.grid.grid.time(k))
     }
 }

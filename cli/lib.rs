@@ -20,8 +20,8 @@ pub use args::{Cli, Command};
 
 use anyhow::{Context, Result};
 use std::path::Path;
+use tdfilter::EstimatorSpec;
 use tdfilter::scenario::{Scenario, Validated};
-use tdfilter::{Estimator, EstimatorSpec};
 
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
@@ -71,18 +71,15 @@ pub fn load_scenario_source(path: &Path) -> Result<(Scenario, Validated)> {
 /// the particle filter's seed derives from the record's seed.
 pub fn estimator_spec(
     v: &Validated,
-    estimator: Option<Estimator>,
-    particles: usize,
+    est: &args::EstimatorArgs,
     seed: u64,
     steps: usize,
-    max_memory: Option<u64>,
-    stages: usize,
 ) -> EstimatorSpec {
-    EstimatorSpec::new(estimator.unwrap_or(v.estimator), seed)
-        .particles(particles)
-        .stages(stages)
+    EstimatorSpec::new(est.estimator.unwrap_or(v.estimator), seed)
+        .particles(est.particles)
+        .stages(est.stages)
         .horizon(steps)
-        .max_memory(max_memory.unwrap_or(v.run.max_memory))
+        .max_memory(est.max_memory.unwrap_or(v.run.max_memory))
 }
 
 /// Column names of the extended state: `x1..xn` then the parameters.

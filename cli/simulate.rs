@@ -34,15 +34,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let v = crate::load_scenario(&args.scenario)?;
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
-    let spec = crate::estimator_spec(
-        &v,
-        args.est.estimator,
-        args.est.particles,
-        seed,
-        v.run.steps,
-        args.est.max_memory,
-        args.est.stages,
-    );
+    let spec = crate::estimator_spec(&v, &args.est, seed, v.run.steps);
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
 

@@ -282,14 +282,7 @@ impl Scenario {
             let mut source = v.simulation(seed)?;
             let mut estimators = [v.estimator(spec)?];
             let mut table = Table::new(columns, n, true, &cancel);
-            let outcome =
-                run::<_, _, tdfilter::Error>(&mut source, &mut estimators, steps, &mut table)?;
-            table.failure = outcome
-                .failures
-                .into_iter()
-                .flatten()
-                .next()
-                .map(|f| f.error.to_string());
+            table.fill(&mut source, &mut estimators, steps)?;
             Ok(table)
         })?
         .map_err(run_error)?;
@@ -334,14 +327,7 @@ impl Scenario {
                 grid,
             };
             let mut table = Table::new(columns, n, false, &cancel);
-            let outcome =
-                run::<_, _, tdfilter::Error>(&mut source, &mut estimators, steps, &mut table)?;
-            table.failure = outcome
-                .failures
-                .into_iter()
-                .flatten()
-                .next()
-                .map(|f| f.error.to_string());
+            table.fill(&mut source, &mut estimators, steps)?;
             Ok(table)
         })?
         .map_err(run_error)?;
@@ -494,6 +480,23 @@ impl<'a> Table<'a> {
             failure: None,
             cancel,
         }
+    }
+
+    /// Run the estimators over `source` into the table, noting the first failure.
+    fn fill<S: Source<Error = tdfilter::Error>>(
+        &mut self,
+        source: &mut S,
+        estimators: &mut [Box<dyn tdfilter::dims::RuntimeFilter>],
+        steps: usize,
+    ) -> tdfilter::Result<()> {
+        let outcome = run::<_, _, tdfilter::Error>(source, estimators, steps, self)?;
+        self.failure = outcome
+            .failures
+            .into_iter()
+            .flatten()
+            .next()
+            .map(|f| f.error.to_string());
+        Ok(())
     }
 
     fn into_run(self, py: Python<'_>) -> PyResult<Run> {

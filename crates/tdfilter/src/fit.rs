@@ -212,6 +212,18 @@ pub struct Mle {
     pub correlation: Option<DMatrix<f64>>,
 }
 
+impl Mle {
+    /// The "estimate" when nothing is fitted: the one evaluation.
+    fn without_constants(evaluation: Evaluation) -> Self {
+        Self {
+            values: vec![],
+            evaluation,
+            se: Some(vec![]),
+            correlation: Some(DMatrix::zeros(0, 0)),
+        }
+    }
+}
+
 /// What the profile over delays says about the delay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelayEstimate {
@@ -421,7 +433,19 @@ impl Problem {
         let grid = Grid::new(self.record.t0, v.run.dt)?;
         let steps = self.record.steps();
         let mut est = v.estimator_on(self.spec.horizon(steps), grid)?;
-        for k in 0..steps {
+        let no_signal = self.no_signal(&v.model.obs_b, v.run.dt)?;
+        self.consume(est.as_mut(), &v, no_signal)
+    }
+
+    /// Run `est` (at step 0) over the record, checking the cancel flag every 1024 steps:
+    /// its `ℓ` plus `no_signal`, and the online estimates of `v`'s unknown parameters.
+    fn consume(
+        &self,
+        est: &mut dyn crate::dims::RuntimeFilter,
+        v: &crate::scenario::Validated,
+        no_signal: f64,
+    ) -> Result<Evaluation> {
+        for k in 0..self.record.steps() {
             if k.is_multiple_of(1024) {
                 self.check_cancel()?;
             }
@@ -439,7 +463,7 @@ impl Problem {
             })
             .collect();
         Ok(Evaluation {
-            loglik: est.loglik() + self.no_signal(&v.model.obs_b, v.run.dt)?,
+            loglik: est.loglik() + no_signal,
             online,
         })
     }
@@ -487,12 +511,7 @@ impl Problem {
     /// in each constant). With no constants, the one evaluation at `delay`.
     pub fn maximise(&self, delay: f64) -> Result<Mle> {
         if self.constants.is_empty() {
-            return Ok(Mle {
-                values: vec![],
-                evaluation: self.loglik(delay, &[])?,
-                se: Some(vec![]),
-                correlation: Some(DMatrix::zeros(0, 0)),
-            });
+            return Ok(Mle::without_constants(self.loglik(delay, &[])?));
         }
         let to_internal = |x: &[f64]| -> Vec<f64> {
             x.iter()
@@ -647,7 +666,6 @@ impl Problem {
         let grid = Grid::new(self.record.t0, dt)?;
         let steps = self.record.steps();
         let no_signal = self.no_signal(&v.model.obs_b, dt)?;
-        let (n, n_all) = (v.model.n, v.model.dim());
         let spec = self.spec.horizon(steps);
         let one = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>, &h: &f64| {
             let run = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>| -> Result<Mle> {
@@ -658,31 +676,8 @@ impl Problem {
                 };
                 est.restart_with_delay(&v.prior, d)?;
                 self.evaluations.fetch_add(1, Ordering::Relaxed);
-                for k in 0..steps {
-                    if k.is_multiple_of(1024) {
-                        self.check_cancel()?;
-                    }
-                    est.step(self.record.sample(k))?;
-                }
-                let online = v
-                    .model
-                    .parameters
-                    .iter()
-                    .enumerate()
-                    .map(|(j, name)| {
-                        let i = n + j;
-                        (name.clone(), est.m()[i], est.p()[i * n_all + i])
-                    })
-                    .collect();
-                Ok(Mle {
-                    values: vec![],
-                    evaluation: Evaluation {
-                        loglik: est.loglik() + no_signal,
-                        online,
-                    },
-                    se: Some(vec![]),
-                    correlation: Some(DMatrix::zeros(0, 0)),
-                })
+                let evaluation = self.consume(est.as_mut(), &v, no_signal)?;
+                Ok(Mle::without_constants(evaluation))
             };
             (h, run(slot))
         };

@@ -208,8 +208,14 @@ where
         // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
         let restricted;
         let (a, a0, r_dt, y, r_dt_inv, r_dt_logdet) = if crate::missing::is_complete(y.as_slice()) {
-            let a = (&f.obs_a, &f.obs_a0, &self.r_dt, y.clone());
-            (a.0, a.1, a.2, a.3, &self.r_dt_inv, self.r_dt_logdet)
+            (
+                &f.obs_a,
+                &f.obs_a0,
+                &self.r_dt,
+                y,
+                &self.r_dt_inv,
+                self.r_dt_logdet,
+            )
         } else {
             let observed = |i: usize| !y[i].is_nan();
             let mut a = f.obs_a.clone();
@@ -220,18 +226,10 @@ where
             }
             let r_dt = crate::missing::decoupled(&self.r_dt, observed);
             let (inv, logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
-            restricted = (a, a0, r_dt, inv);
-            let y = crate::missing::filled(no, y.as_slice());
-            (
-                &restricted.0,
-                &restricted.1,
-                &restricted.2,
-                y,
-                &restricted.3,
-                logdet,
-            )
+            restricted = (a, a0, r_dt, inv, crate::missing::filled(no, y.as_slice()));
+            let (a, a0, r, inv, y) = &restricted;
+            (a, a0, r, y, inv, logdet)
         };
-        let y = &y;
         let sigma = &mut self.sigma;
         let at = |s: &[f64], i: usize, j: usize| s[packed(len, i, j)];
 

@@ -218,17 +218,16 @@ where
         // precision is `E = (R_OO/dt)⁻¹` embedded with zeros (the sample's NaN set to zero).
         let restricted;
         let (y, r_dt_inv) = if crate::missing::is_complete(y.as_slice()) {
-            (y.clone(), &self.r_dt_inv)
+            (y, &self.r_dt_inv)
         } else {
             let b = self.model.coefficients().obs_b(t);
             let r_dt = &b * b.transpose() / dt;
-            restricted = crate::missing::observed_inverse(&r_dt, |i| !y[i].is_nan(), "R/dt")?;
-            (
+            restricted = (
                 crate::missing::filled(y.shape_generic().0, y.as_slice()),
-                &restricted,
-            )
+                crate::missing::observed_inverse(&r_dt, |i| !y[i].is_nan(), "R/dt")?,
+            );
+            (&restricted.0, &restricted.1)
         };
-        let y = &y;
         for (lw, z) in self.logw.iter_mut().zip(&self.z) {
             let nu = y - &f.obs_a0 - &f.obs_a * z;
             *lw -= 0.5 * (nu.transpose() * r_dt_inv * &nu)[(0, 0)];
