@@ -196,12 +196,13 @@ impl Sink for EstimateRows<'_> {
         let n = self.n;
         let b = &mut self.buf;
         b.clear();
-        b.push(row.t);
         if self.with_record {
-            b.extend_from_slice(row.truth.unwrap_or(&[]));
-            b.extend_from_slice(row.y);
+            tdfilter::run::push_simulated(row, 0, n, b);
+        } else {
+            b.push(row.t);
+            tdfilter::run::push_estimate(row, 0, n, b);
         }
-        let m_at = b.len();
+        let m_at = b.len() - (2 * n + 1);
         match row.estimate(0) {
             Some(f) => {
                 if !is_positive_semidefinite(n, f.p(), &mut self.scratch) {
@@ -222,17 +223,13 @@ impl Sink for EstimateRows<'_> {
                         );
                     }
                 }
-                tdfilter::run::push_estimate(row, 0, n, b);
                 self.last = Some((row.k, f.loglik()));
                 if self.diagnostics {
                     let d = covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed());
                     b.extend([d.ptd_bound_ratio, d.min_eig_p]);
                 }
             }
-            None => {
-                tdfilter::run::push_estimate(row, 0, n, b);
-                b.extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize));
-            }
+            None => b.extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize)),
         }
         self.out
             .row(b)

@@ -3,19 +3,14 @@
 use crate::args::SimulateArgs;
 use crate::output::{Output, Target, check_distinct};
 use crate::plot::{Collector, draw};
-use crate::rows::{DIAGNOSTICS, EstimateRows, estimate_header};
+use crate::rows::{DIAGNOSTICS, EstimateRows};
 use anyhow::{Context, Result};
 use tdfilter::run::run as run_rows;
 use tdfilter::scenario::Validated;
 
 /// The header of `simulate`'s CSV.
 pub fn header(v: &Validated) -> Vec<String> {
-    let names = v.model.state_names();
-    let mut h = vec!["t".to_string()];
-    h.extend(names.iter().cloned());
-    h.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
-    h.extend(estimate_header(&names));
-    h
+    tdfilter::run::simulate_columns(&v.model.state_names(), v.model.obs_dim())
 }
 
 /// Run the command.

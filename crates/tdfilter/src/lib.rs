@@ -13,6 +13,8 @@
 
 #[cfg(feature = "scenario")]
 pub mod compare;
+#[cfg(feature = "csv")]
+pub mod csv;
 pub mod diagnostics;
 pub mod dims;
 pub mod error;

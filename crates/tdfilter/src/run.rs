@@ -297,6 +297,26 @@ pub fn estimate_columns(names: &[String]) -> Vec<String> {
     m.chain(var).chain(["loglik".to_string()]).collect()
 }
 
+/// The columns of a simulated record with one estimator (`tdfilter simulate`'s CSV and the
+/// page's "Download CSV"): `t`, the true `names..`, `y1..y<obs_dim>`, then
+/// [`estimate_columns`].
+pub fn simulate_columns(names: &[String], obs_dim: usize) -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    h.extend(names.iter().cloned());
+    h.extend((1..=obs_dim).map(|i| format!("y{i}")));
+    h.extend(estimate_columns(names));
+    h
+}
+
+/// Append `row` in the order of [`simulate_columns`] with estimator `j` (state dimension
+/// `n`): time, truth, sample, then [`push_estimate`].
+pub fn push_simulated(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
+    out.push(row.t);
+    out.extend_from_slice(row.truth.unwrap_or(&[]));
+    out.extend_from_slice(row.y);
+    push_estimate(row, j, n, out);
+}
+
 /// Append estimator `j`'s values at `row` in the order of [`estimate_columns`] for a state
 /// of dimension `n` (NaN once it has failed).
 pub fn push_estimate(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
