@@ -1257,3 +1257,34 @@ fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("open (2)"));
 }
+
+#[test]
+fn the_pages_download_csv_is_the_clis_simulate_output_byte_for_byte() {
+    // The page's "Download CSV" (tdfilter_wasm::simulate_csv, the same writer) against
+    // `tdfilter simulate --estimator E -o -`, on scenarios with and without parameters.
+    for (file, estimator) in [
+        ("consistent-h1.toml", "paper"),
+        ("consistent-h1.toml", "gaussian-closure"),
+        ("known-linear.toml", "ekf"),
+        ("two-parameters.toml", "paper"),
+    ] {
+        let path = example(file);
+        let toml = std::fs::read_to_string(&path).unwrap();
+        let page = tdfilter_wasm::simulate_csv(&toml, estimator.parse().unwrap()).unwrap();
+        let o = run(&[
+            "simulate",
+            path.to_str().unwrap(),
+            "--estimator",
+            estimator,
+            "-o",
+            "-",
+        ]);
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        let cli = String::from_utf8(o.stdout).unwrap();
+        assert!(cli.lines().count() > 10, "{file}: {cli}");
+        assert!(
+            page == cli,
+            "{file} with {estimator}: the page's CSV differs from the CLI's"
+        );
+    }
+}

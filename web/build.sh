@@ -14,4 +14,10 @@ fi
 # no debug info in the shipped module (the native release profile keeps it for profiling)
 CARGO_PROFILE_RELEASE_DEBUG=0 cargo build --release --target wasm32-unknown-unknown -p tdfilter-wasm
 wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release/tdfilter_wasm.wasm
-ls -l web/pkg/*.wasm
+# wasm-opt from npm's binaryen (web/package.json pins it; Debian's is years older): size and
+# speed, and no name section or producers in the shipped module.
+[ -x web/node_modules/.bin/wasm-opt ] || (cd web && npm ci --no-audit --no-fund)
+wasm=web/pkg/tdfilter_wasm_bg.wasm
+web/node_modules/.bin/wasm-opt -O3 --strip-debug --strip-producers "$wasm" -o "$wasm.opt"
+mv "$wasm.opt" "$wasm"
+echo "served: $(wc -c <"$wasm") bytes, $(gzip -9c "$wasm" | wc -c) gzipped ($wasm)"

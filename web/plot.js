@@ -1,6 +1,12 @@
-// A small canvas plotter: stacked panels with labelled axes, ±2σ bands and a legend.
+// A small canvas plotter: stacked panels sharing the time axis, each with its legend above
+// the data (never over it), ±2σ bands drawn as edge lines over a faint fill (overlapping
+// bands stay readable), dashes so that no curve depends on colour alone, and arrows at the
+// panel's edge where a curve leaves a fixed range.
 
-const PAD = { left: 78, right: 16, top: 30, bottom: 40 };
+const PAD = { left: 78, right: 24, bottom: 40 };
+const TITLE = 22;
+const LEGEND_ROW = 17;
+const FONT = '12px system-ui, sans-serif';
 
 function niceTicks(lo, hi, count = 6) {
   const span = hi - lo || 1;
@@ -18,7 +24,8 @@ function fmt(v) {
   return String(Number(v.toPrecision(6)));
 }
 
-function extent(arrays) {
+/** The range of every finite value of `arrays`, padded by 6 %. */
+export function extent(arrays) {
   let lo = Infinity, hi = -Infinity;
   for (const a of arrays) for (const v of a) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
   if (!Number.isFinite(lo)) return [-1, 1];
@@ -26,6 +33,49 @@ function extent(arrays) {
   return [lo - pad, hi + pad];
 }
 
+/** Legend entries laid out in rows that fit `width`: [{s, x, row}], and the row count. */
+function legendLayout(ctx, series, width) {
+  ctx.font = FONT;
+  const items = [];
+  let x = 0, row = 0;
+  for (const s of series.filter((s) => s.label)) {
+    const w = 34 + ctx.measureText(s.label).width + 16;
+    if (x > 0 && x + w > width) { x = 0; row += 1; }
+    items.push({ s, x, row });
+    x += w;
+  }
+  return { items, rows: items.length ? row + 1 : 0 };
+}
+
+/** The title's lines at this width (words wrapped). */
+function titleLines(ctx, title, width) {
+  ctx.font = '13px system-ui, sans-serif';
+  const lines = [''];
+  for (const word of title.split(' ')) {
+    const next = lines[lines.length - 1] ? `${lines[lines.length - 1]} ${word}` : word;
+    if (ctx.measureText(next).width > width && lines[lines.length - 1]) lines.push(word);
+    else lines[lines.length - 1] = next;
+  }
+  return lines;
+}
+
+/** The pixels of the panel's header (title and legend rows) at this width. */
+export function headerHeight(ctx, spec, width) {
+  return TITLE * titleLines(ctx, spec.title, width - 16).length + legendLayout(ctx, spec.series, width - PAD.left - PAD.right).rows * LEGEND_ROW + 6;
+}
+
+function strokeLine(ctx, s, xs, ys) {
+  ctx.beginPath();
+  let pen = false;
+  for (let i = 0; i < xs.length; i++) {
+    if (!Number.isFinite(ys[i])) { pen = false; continue; }
+    const Y = Math.max(-1e6, Math.min(1e6, ys[i]));
+    if (pen) ctx.lineTo(xs[i], Y); else { ctx.moveTo(xs[i], Y); pen = true; }
+  }
+  ctx.stroke();
+}
+
+/** Draw one panel in `box` (the data area); returns which series leave the y range. */
 function panel(ctx, box, spec) {
   const { x, y, w, h } = box;
   const [x0, x1] = spec.xRange;
@@ -35,16 +85,33 @@ function panel(ctx, box, spec) {
   ctx.save();
   ctx.font = '13px system-ui, sans-serif';
   ctx.fillStyle = '#222';
-  ctx.fillText(spec.title, x, y - 10);
+  ctx.textAlign = 'left';
+  const lines = titleLines(ctx, spec.title, spec.width - 16);
+  lines.forEach((line, k) => ctx.fillText(line, 8, y - spec.header + 15 + k * TITLE));
+  const legendTop = y - spec.header + TITLE * lines.length;
+  // legend rows, between the title and the data
+  const legend = legendLayout(ctx, spec.series, w);
+  ctx.font = FONT;
+  for (const { s, x: lx, row } of legend.items) {
+    const ly = legendTop + row * LEGEND_ROW + 8;
+    const X = x + lx;
+    if (s.band) { ctx.fillStyle = s.bandColor; ctx.fillRect(X, ly - 6, 28, 12); }
+    ctx.strokeStyle = s.color; ctx.lineWidth = s.width ?? 2; ctx.setLineDash(s.dash ?? []);
+    ctx.beginPath(); ctx.moveTo(X, ly); ctx.lineTo(X + 28, ly); ctx.stroke(); ctx.setLineDash([]);
+    ctx.fillStyle = '#222'; ctx.fillText(s.label, X + 34, ly + 4);
+  }
+  // axes
   ctx.strokeStyle = '#e6e6e6';
   ctx.lineWidth = 1;
   ctx.fillStyle = '#444';
-  ctx.font = '12px system-ui, sans-serif';
-  for (const t of niceTicks(x0, x1, 10)) {
+  const xt = niceTicks(x0, x1, Math.max(3, Math.floor(w / 70)));
+  xt.forEach((t, i) => {
     ctx.beginPath(); ctx.moveTo(px(t), y); ctx.lineTo(px(t), y + h); ctx.stroke();
-    ctx.textAlign = 'center'; ctx.fillText(fmt(t), px(t), y + h + 15);
-  }
-  for (const v of niceTicks(y0, y1, 5)) {
+    // the last tick's label ends at the axis' end instead of being cut by the canvas edge
+    ctx.textAlign = i === xt.length - 1 && px(t) > x + w - 20 ? 'right' : 'center';
+    ctx.fillText(fmt(t), i === xt.length - 1 ? Math.min(px(t), x + w + PAD.right - 2) : px(t), y + h + 15);
+  });
+  for (const v of niceTicks(y0, y1, Math.max(3, Math.floor(h / 40)))) {
     ctx.beginPath(); ctx.moveTo(x, py(v)); ctx.lineTo(x + w, py(v)); ctx.stroke();
     ctx.textAlign = 'right'; ctx.fillText(fmt(v), x - 6, py(v) + 4);
   }
@@ -57,76 +124,155 @@ function panel(ctx, box, spec) {
   ctx.fillText(spec.yLabel, 0, 0);
   ctx.restore();
 
+  // data, clipped to the box
+  ctx.save();
   ctx.beginPath(); ctx.rect(x, y, w, h); ctx.clip();
   const tMax = spec.tMax ?? Infinity;
+  const off = [];
   for (const s of spec.series) {
-    const n = s.t.length;
+    let n = s.t.length;
+    while (n > 0 && s.t[n - 1] > tMax) n--;
+    const xs = Array.from({ length: n }, (_, i) => px(s.t[i]));
     if (s.band) {
+      const up = Array.from({ length: n }, (_, i) => py(s.y[i] + s.band[i]));
+      const lo = Array.from({ length: n }, (_, i) => py(s.y[i] - s.band[i]));
       ctx.fillStyle = s.bandColor;
-      let open = false;
-      const flush = (i0, i1) => {
-        if (i1 <= i0) return;
-        ctx.beginPath();
-        for (let i = i0; i < i1; i++) ctx.lineTo(px(s.t[i]), py(s.y[i] + s.band[i]));
-        for (let i = i1 - 1; i >= i0; i--) ctx.lineTo(px(s.t[i]), py(s.y[i] - s.band[i]));
-        ctx.closePath(); ctx.fill();
-      };
-      let start = 0;
+      let start = -1;
       for (let i = 0; i <= n; i++) {
-        const ok = i < n && s.t[i] <= tMax && Number.isFinite(s.y[i]) && Number.isFinite(s.band[i]);
-        if (ok && !open) { start = i; open = true; }
-        if (!ok && open) { flush(start, i); open = false; }
+        const ok = i < n && Number.isFinite(up[i]) && Number.isFinite(lo[i]);
+        if (ok && start < 0) start = i;
+        if (!ok && start >= 0) {
+          ctx.beginPath();
+          for (let k = start; k < i; k++) ctx.lineTo(xs[k], Math.max(-1e6, up[k]));
+          for (let k = i - 1; k >= start; k--) ctx.lineTo(xs[k], Math.min(1e6, lo[k]));
+          ctx.closePath(); ctx.fill();
+          start = -1;
+        }
       }
+      ctx.strokeStyle = s.color; ctx.globalAlpha = 0.55; ctx.lineWidth = 0.8; ctx.setLineDash(s.dash ?? [3, 3]);
+      strokeLine(ctx, s, xs, up); strokeLine(ctx, s, xs, lo);
+      ctx.globalAlpha = 1;
     }
     ctx.strokeStyle = s.color;
     ctx.lineWidth = s.width ?? 1.8;
     ctx.setLineDash(s.dash ?? []);
-    ctx.beginPath();
-    let pen = false;
-    for (let i = 0; i < n; i++) {
-      if (s.t[i] > tMax || !Number.isFinite(s.y[i])) { pen = false; continue; }
-      const X = px(s.t[i]), Y = Math.max(-1e6, Math.min(1e6, py(s.y[i])));
-      if (pen) ctx.lineTo(X, Y); else { ctx.moveTo(X, Y); pen = true; }
-    }
-    ctx.stroke();
+    strokeLine(ctx, s, xs, Array.from({ length: n }, (_, i) => py(s.y[i])));
     ctx.setLineDash([]);
+    // where the curve leaves a fixed range: one arrow at the edge per excursion
+    if (spec.fixed) {
+      let side = 0;
+      const excursions = [];
+      for (let i = 0; i < n; i++) {
+        const v = s.y[i];
+        const now = !Number.isFinite(v) ? side : v > y1 ? 1 : v < y0 ? -1 : 0;
+        if (now !== 0 && now !== side) excursions.push({ i, side: now });
+        side = now;
+      }
+      ctx.fillStyle = s.color;
+      let lastX = -Infinity;
+      for (const e of excursions) {
+        if (xs[e.i] - lastX < 14) continue;
+        lastX = xs[e.i];
+        const ax = Math.min(Math.max(xs[e.i], x + 7), x + w - 7);
+        const ay = e.side > 0 ? y + 2 : y + h - 2;
+        // apex on the edge the curve crossed, base inside the panel
+        ctx.beginPath();
+        ctx.moveTo(ax, ay); ctx.lineTo(ax - 7, ay + 12 * e.side); ctx.lineTo(ax + 7, ay + 12 * e.side); ctx.closePath();
+        ctx.strokeStyle = '#fff'; ctx.lineWidth = 1.5; ctx.setLineDash([]);
+        ctx.stroke(); ctx.fill();
+      }
+      if (excursions.length) off.push({ label: s.id ?? s.label, above: excursions.some((e) => e.side > 0), below: excursions.some((e) => e.side < 0), endsOff: side !== 0 });
+    }
   }
   ctx.restore();
-
-  if (spec.legend) {
-    ctx.save();
-    ctx.font = '12px system-ui, sans-serif';
-    const rows = spec.series.filter((s) => s.label);
-    const lw = Math.max(...rows.map((s) => ctx.measureText(s.label).width)) + 40;
-    const lx = x + w - lw - 8, ly = y + 8;
-    ctx.fillStyle = 'rgba(255,255,255,0.9)'; ctx.strokeStyle = '#aaa';
-    ctx.fillRect(lx, ly, lw, rows.length * 18 + 8); ctx.strokeRect(lx, ly, lw, rows.length * 18 + 8);
-    rows.forEach((s, i) => {
-      const yy = ly + 16 + i * 18;
-      if (s.band) { ctx.fillStyle = s.bandColor; ctx.fillRect(lx + 6, yy - 7, 24, 10); }
-      ctx.strokeStyle = s.color; ctx.lineWidth = 2; ctx.setLineDash(s.dash ?? []);
-      ctx.beginPath(); ctx.moveTo(lx + 6, yy - 2); ctx.lineTo(lx + 30, yy - 2); ctx.stroke(); ctx.setLineDash([]);
-      ctx.fillStyle = '#222'; ctx.textAlign = 'left'; ctx.fillText(s.label, lx + 36, yy + 2);
-    });
-    ctx.restore();
-  }
+  ctx.restore();
+  return off;
 }
 
-/** Draw stacked panels: [{title, yLabel, series, yRange?, legend}] sharing the time axis. */
-export function drawPanels(canvas, panels, xRange, tMax) {
-  const dpr = window.devicePixelRatio || 1;
+/**
+ * Draw stacked panels [{title, yLabel, series, yRange?}] sharing the time axis, each
+ * `panelHeight` CSS pixels of data plus its header. A panel with `yRange` is fixed to it
+ * (arrows mark curves that leave it). Returns per panel {yRange, off: [{label, above,
+ * below, endsOff}]}.
+ */
+export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ctx: given } = {}) {
   const cssW = canvas.clientWidth || canvas.width;
-  const cssH = Math.round(cssW * 0.75);
-  canvas.width = Math.round(cssW * dpr);
-  canvas.height = Math.round(cssH * dpr);
-  const ctx = canvas.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  const probe = given ?? canvas.getContext('2d');
+  const headers = panels.map((p) => headerHeight(probe, p, cssW));
+  const cssH = headers.reduce((a, hh) => a + hh + panelHeight + PAD.bottom, 0);
+  let ctx = given;
+  if (!ctx) {
+    const dpr = window.devicePixelRatio || 1;
+    canvas.style.height = `${cssH}px`;
+    canvas.width = Math.round(cssW * dpr);
+    canvas.height = Math.round(cssH * dpr);
+    ctx = canvas.getContext('2d');
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  }
   ctx.fillStyle = '#fff';
   ctx.fillRect(0, 0, cssW, cssH);
-  const ph = cssH / panels.length;
-  panels.forEach((p, i) => {
-    const box = { x: PAD.left, y: i * ph + PAD.top, w: cssW - PAD.left - PAD.right, h: ph - PAD.top - PAD.bottom };
+  let top = 0;
+  return panels.map((p, i) => {
+    const header = headers[i];
+    const box = { x: PAD.left, y: top + header, w: cssW - PAD.left - PAD.right, h: panelHeight };
+    top += header + panelHeight + PAD.bottom;
     const yRange = p.yRange ?? extent(p.series.flatMap((s) => (s.band ? [s.y.map((v, k) => v + s.band[k]), s.y.map((v, k) => v - s.band[k])] : [s.y])));
-    panel(ctx, box, { ...p, xRange, yRange, tMax });
+    const off = panel(ctx, box, { ...p, xRange, yRange, tMax, header, width: cssW, fixed: Boolean(p.yRange) });
+    return { yRange, off, size: [cssW, cssH] };
   });
+}
+
+/**
+ * A recording 2-D context with the subset of CanvasRenderingContext2D the plotter uses,
+ * writing SVG: the "Download SVG" of the page draws the same panels through it.
+ */
+export class SvgContext {
+  constructor(width, height) {
+    this.w = width; this.h = height; this.out = []; this.path = ''; this.stack = [];
+    this.st = { fillStyle: '#000', strokeStyle: '#000', lineWidth: 1, font: FONT, textAlign: 'start', globalAlpha: 1, dash: [], clip: null, transform: '' };
+    this.clipId = 0;
+    this.measure = new OffscreenCanvas(1, 1).getContext('2d');
+  }
+  set fillStyle(v) { this.st.fillStyle = v; } get fillStyle() { return this.st.fillStyle; }
+  set strokeStyle(v) { this.st.strokeStyle = v; } get strokeStyle() { return this.st.strokeStyle; }
+  set lineWidth(v) { this.st.lineWidth = v; } get lineWidth() { return this.st.lineWidth; }
+  set font(v) { this.st.font = v; } get font() { return this.st.font; }
+  set textAlign(v) { this.st.textAlign = v; } get textAlign() { return this.st.textAlign; }
+  set globalAlpha(v) { this.st.globalAlpha = v; } get globalAlpha() { return this.st.globalAlpha; }
+  setLineDash(d) { this.st.dash = d; }
+  save() { this.stack.push({ ...this.st }); }
+  restore() { this.st = this.stack.pop() ?? this.st; }
+  translate(x, y) { this.st.transform += ` translate(${x} ${y})`; }
+  rotate(a) { this.st.transform += ` rotate(${(a * 180) / Math.PI})`; }
+  setTransform() {}
+  measureText(t) { this.measure.font = this.st.font; return this.measure.measureText(t); }
+  beginPath() { this.path = ''; }
+  moveTo(x, y) { this.path += `M${x.toFixed(2)} ${y.toFixed(2)}`; }
+  lineTo(x, y) { this.path += (this.path ? 'L' : 'M') + `${x.toFixed(2)} ${y.toFixed(2)}`; }
+  closePath() { this.path += 'Z'; }
+  rect(x, y, w, h) { this.path += `M${x} ${y}h${w}v${h}h${-w}Z`; }
+  attrs() {
+    const a = [];
+    if (this.st.clip) a.push(`clip-path="url(#c${this.st.clip})"`);
+    if (this.st.transform) a.push(`transform="${this.st.transform.trim()}"`);
+    if (this.st.globalAlpha !== 1) a.push(`opacity="${this.st.globalAlpha}"`);
+    return a.join(' ');
+  }
+  stroke() {
+    if (!this.path) return;
+    const dash = this.st.dash.length ? ` stroke-dasharray="${this.st.dash.join(' ')}"` : '';
+    this.out.push(`<path d="${this.path}" fill="none" stroke="${this.st.strokeStyle}" stroke-width="${this.st.lineWidth}"${dash} ${this.attrs()}/>`);
+  }
+  fill() { if (this.path) this.out.push(`<path d="${this.path}" fill="${this.st.fillStyle}" ${this.attrs()}/>`); }
+  fillRect(x, y, w, h) { this.out.push(`<rect x="${x}" y="${y}" width="${w}" height="${h}" fill="${this.st.fillStyle}" ${this.attrs()}/>`); }
+  strokeRect(x, y, w, h) { this.out.push(`<rect x="${x}" y="${y}" width="${w}" height="${h}" fill="none" stroke="${this.st.strokeStyle}" stroke-width="${this.st.lineWidth}" ${this.attrs()}/>`); }
+  clip() { this.clipId += 1; this.out.push(`<clipPath id="c${this.clipId}"><path d="${this.path}"/></clipPath>`); this.st.clip = this.clipId; }
+  fillText(text, x, y) {
+    const anchor = { center: 'middle', right: 'end', end: 'end' }[this.st.textAlign] ?? 'start';
+    const esc = String(text).replace(/&/g, '&amp;').replace(/</g, '&lt;');
+    this.out.push(`<text x="${x}" y="${y}" text-anchor="${anchor}" fill="${this.st.fillStyle}" style="font: ${this.st.font}" ${this.attrs()}>${esc}</text>`);
+  }
+  svg() {
+    return `<svg xmlns="http://www.w3.org/2000/svg" width="${this.w}" height="${this.h}" viewBox="0 0 ${this.w} ${this.h}">\n${this.out.join('\n')}\n</svg>\n`;
+  }
 }

@@ -16,6 +16,31 @@ const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 
 let server, context, page, base, profile;
 const consoleProblems = [];
+const cli = process.env.TDFILTER_BIN ?? join(root, 'target/debug/tdfilter');
+
+/** Wait until the page has no run running or waiting (and at least `after` runs done). */
+async function settle(p = page, after = 0) {
+  await p.waitForFunction((n) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > n, after, { timeout: 60000 });
+}
+const done = (p = page) => p.evaluate(() => Number(document.body.dataset.done));
+async function preset(name, p = page) {
+  const n = await done(p);
+  await p.click(`[data-preset="${name}"]`);
+  await settle(p, n);
+}
+async function setChecked(id, on, p = page) {
+  if ((await p.isChecked(id)) === on) return;
+  const n = await done(p);
+  await p.setChecked(id, on);
+  await settle(p, n);
+}
+async function runToml(text, p = page) {
+  await p.fill('#toml', text);
+  const n = await done(p);
+  const errorsBefore = await p.evaluate(() => document.getElementById('error').textContent);
+  await p.click('#run-toml');
+  await p.waitForFunction(([k, e]) => document.body.dataset.busy === 'false' && (Number(document.body.dataset.done) > k || (!document.getElementById('error').hidden && document.getElementById('error').textContent !== e)), [n, errorsBefore], { timeout: 60000 });
+}
 
 /** The native build's value: the CLI golden sample's last row (t = T) of the paper scenario. */
 function nativeValue(name, column) {
@@ -49,6 +74,7 @@ before(async () => {
   page.on('pageerror', (err) => consoleProblems.push(`pageerror: ${err.message}`));
   await page.goto(base, { waitUntil: 'load' });
   await page.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle();
 });
 
 after(async () => {
@@ -76,34 +102,45 @@ test('θ̂(T) of the paper preset equals the native build (1e-12 relative)', asy
   const value = Number(await page.getAttribute('#theta-hat', 'data-value'));
   const native = nativeValue('paper-fig1.sample.csv', 'm_theta');
   assert.ok(Math.abs(value - native) <= 1e-12 * Math.abs(native), `browser ${value} vs native ${native}`);
-  await page.click('[data-preset="fig2"]');
+  await preset('fig2');
   const value2 = Number(await page.getAttribute('#theta-hat', 'data-value'));
   const native2 = nativeValue('paper-fig2.sample.csv', 'm_theta');
   assert.ok(Math.abs(value2 - native2) <= 1e-12 * Math.abs(native2), `browser ${value2} vs native ${native2}`);
-  await page.click('[data-preset="fig1"]');
+  await preset('fig1');
 });
 
 test('moving the θ slider changes the readout and the plotted truth', async () => {
   const before = await page.textContent('#theta-hat');
   const truthBefore = await page.evaluate(() => window.__demo.truthTheta);
+  const n = await done();
   await page.$eval('#theta', (el) => { el.value = '-0.3'; el.dispatchEvent(new Event('input', { bubbles: true })); });
-  await page.waitForFunction(() => window.__demo.truthTheta === -0.3);
+  await settle(page, n);
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), -0.3);
   assert.notEqual(await page.textContent('#theta-hat'), before);
   assert.equal(truthBefore, 0.1);
-  assert.equal(await page.textContent('output[for="theta"]'), '-0.3');
+  assert.equal(await page.textContent('label[for="theta"] .value'), '-0.3');
 });
 
-test('the reference estimators can be overlaid (and the EKF refuses what it cannot hold)', async () => {
-  await page.click('[data-preset="consistent"]');
-  await page.check('#show-ekf');
-  await page.check('#show-pf');
-  await page.waitForFunction(() => window.__demo.tracks === 4);
-  assert.match(await page.textContent('#closure-readout'), /ekf: θ̂\(T\) = .*pf: θ̂\(T\) = /);
-  await page.uncheck('#show-pf'); // 500 particles over d = 5000 would take seconds
-  await page.click('[data-preset="fig1"]');
-  assert.match(await page.textContent('#error'), /ekf: not run in the page: it would need \d+ MB/);
-  await page.uncheck('#show-ekf');
-  assert.equal(await page.textContent('#error'), '');
+test('the reference estimators can be overlaid, and what is over the page\'s budget is refused with the reason', async () => {
+  await preset('consistent');
+  await setChecked('#show-ekf', true);
+  await setChecked('#show-pf', true);
+  assert.equal(await page.evaluate(() => window.__demo.tracks), 4);
+  const variants = await page.$$eval('#verdicts li:not([data-refused])', (li) => li.map((x) => x.dataset.variant));
+  assert.deepEqual(variants, ['paper', 'gaussian-closure', 'ekf', 'pf']);
+  await preset('fig1');
+  const refused = await page.$$eval('#verdicts li[data-refused]', (li) => li.map((x) => [x.dataset.variant, x.textContent]));
+  const ekf = refused.find(([v]) => v === 'ekf');
+  assert.ok(ekf, `the EKF is refused on the paper's preset: ${JSON.stringify(refused)}`);
+  assert.match(ekf[1], /not run in the page: the delay is 5000 steps.*operations.*shorten the delay in steps/);
+  // the particle filter's budget: particles × steps, estimated before running
+  await runToml(readFileSync(join(root, 'examples/consistent-h1.toml'), 'utf8').replace(/horizon\s*=\s*[0-9.]+/, 'horizon = 400.0'));
+  const pf = await page.$eval('#verdicts li[data-variant="pf"]', (x) => x.textContent);
+  assert.match(pf, /not run in the page: 500 particles × 80000 steps = 4\.0e7 particle-steps.*use fewer steps/);
+  await setChecked('#show-pf', false);
+  await setChecked('#show-ekf', false);
+  await preset('fig1');
+  assert.equal(await page.isHidden('#error'), true);
 });
 
 test('the timing readout is present', async () => {
@@ -113,14 +150,30 @@ test('the timing readout is present', async () => {
   assert.ok(ms > 0);
 });
 
-test('a TOML scenario typed into the text area runs, and a bad one shows its error', async () => {
+test('a typed scenario runs, is marked custom, is never overwritten, and a bad one shows its error by the run button', async () => {
   const good = readFileSync(join(root, 'examples/consistent-h1.toml'), 'utf8');
-  await page.fill('#toml', good);
-  await page.click('#run-toml');
-  await page.waitForFunction(() => window.__demo.truthTheta === -0.5);
-  await page.fill('#toml', good.replace('delay   = 1.0', 'delay   = 1.0013'));
-  await page.click('#run-toml');
-  assert.match(await page.textContent('#error'), /not a whole number of steps/);
+  await runToml(good);
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), -0.5);
+  assert.equal(await page.isVisible('#custom-badge'), true);
+  assert.equal(await page.isDisabled('#theta'), true, 'the sliders do not apply to a typed scenario');
+  // touching an estimator keeps the typed scenario (and reruns it)
+  await setChecked('#show-held', true);
+  assert.equal(await page.inputValue('#toml'), good);
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), -0.5);
+  await setChecked('#show-held', false);
+  await runToml(good.replace('delay   = 1.0', 'delay   = 1.0013'));
+  assert.match(await page.textContent('pre#error'), /not a whole number of steps/);
+  // the error is next to the run button, and the old plot is dimmed
+  const [button, error] = await Promise.all(['#run-toml', '#error'].map((s) => page.$eval(s, (e) => e.getBoundingClientRect().top)));
+  assert.ok(error - button < 80, `error ${error - button} px below the button`);
+  assert.equal(await page.$eval('.plot', (e) => e.classList.contains('stale')), true);
+  // a multi-line error keeps its lines (the TOML parser's caret diagram)
+  await runToml('[model\ndelay = 1.0\n');
+  const text = await page.textContent('pre#error');
+  assert.ok(text.split('\n').length >= 3, text);
+  await preset('fig1');
+  assert.equal(await page.isDisabled('#theta'), false);
+  assert.equal(await page.isHidden('#custom-badge'), true);
 });
 
 test('every examples/*.toml runs from the text area, with its own dt and a panel per parameter and state', async () => {
@@ -129,23 +182,27 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     const text = readFileSync(join(root, 'examples', file), 'utf8');
     const num = (key) => Number(new RegExp(`^${key}\\s*=\\s*([-0-9.e]+)`, 'm').exec(text)[1]);
     const states = /^\[truth\][^[]*?x0\s*=\s*\[([^\]]*)\]/ms.exec(text)[1].split(',').length;
-    const params = (text.match(/^\[parameters\.[A-Za-z_0-9]+\]/gm) ?? []).length;
     const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd'].includes(n))).size;
     const problems = consoleProblems.length;
-    await page.fill('#toml', text);
-    await page.click('#run-toml');
-    assert.equal(await page.textContent('#error'), '', `${file}: ${await page.textContent('#error')}`);
+    await runToml(text);
+    assert.equal(await page.isHidden('#error'), true, `${file}: ${await page.textContent('#error')}`);
     assert.equal(consoleProblems.length, problems, `${file}: ${consoleProblems.slice(problems).join('; ')}`);
     const steps = Math.round(num('horizon') / num('dt'));
     assert.equal(Number(await page.getAttribute('#timing', 'data-steps')), steps, `${file}: steps`);
-    const panels = await page.evaluate(() => window.__demo.panels);
-    assert.equal(panels, Math.max(unknowns, 1) + states, `${file}: panels (${params} [parameters] tables)`);
+    const { panels, panelHeight } = await page.evaluate(() => window.__demo);
+    assert.equal(panels, Math.max(unknowns, 1) + states, `${file}: panels`);
+    assert.ok(panelHeight >= 180, `${file}: panels ${panelHeight} px tall`);
+    if (unknowns === 0) {
+      await setChecked('#show-ekf', true);
+      assert.match(await page.textContent('#verdicts'), /exact Kalman filter \(ekf\)/, `${file}: the EKF is the exact filter`);
+      await setChecked('#show-ekf', false);
+    }
   }
-  await page.click('[data-preset="fig1"]');
+  await preset('fig1');
 });
 
 test('a screenshot is written and is not blank', async () => {
-  await page.click('[data-preset="fig1"]');
+  await preset('fig1');
   const out = process.env.SCREENSHOT ?? join(tmpdir(), 'tdfilter-demo.png');
   const png = await page.screenshot({ path: out, fullPage: true });
   writeFileSync(out, png);
@@ -168,7 +225,7 @@ test('a screenshot is written and is not blank', async () => {
 });
 
 test('"fit the delay" profiles the simulated record off the main thread', async () => {
-  await page.click('[data-preset="consistent"]');
+  await preset('consistent');
   await page.click('#fit-delay');
   // the main thread answers while the worker fits
   const t = Date.now();
@@ -188,11 +245,200 @@ test('"fit the delay" profiles the simulated record off the main thread', async 
 });
 
 test('each estimator gets a verdict: how far the truth is in its own σ', async () => {
-  await page.click('[data-preset="fig1"]');
+  await preset('fig1');
   const items = await page.$$eval('#verdicts li', (li) => li.map((x) => ({ v: x.dataset.variant, z: Number(x.dataset.sigmas), text: x.textContent })));
   const paper = items.find((x) => x.v === 'paper');
   assert.ok(paper, 'the paper filter has a verdict');
-  assert.match(paper.text, /σ from the truth — /);
+  assert.match(paper.text, /σ from the truth -?[0-9.]+ — /);
   // the verdict follows the number: consistent exactly when within 2σ
   for (const x of items) assert.equal(/— consistent/.test(x.text), x.z <= 2, x.text);
+});
+
+test('the default view shows θ̂ converging to the truth within the θ panel, and off-scale curves get arrows', async () => {
+  await page.goto(base, { waitUntil: 'load' });
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle();
+  const { panelInfo } = await page.evaluate(() => window.__demo);
+  const theta = panelInfo[0];
+  const [lo, hi] = theta.yRange;
+  assert.ok(lo < 0.1 && 0.1 < hi, `the truth 0.1 in [${lo}, ${hi}]`);
+  assert.ok(hi - lo < 10, `the θ panel is scaled to the identification ([${lo}, ${hi}]), not to the paper's excursion`);
+  const closure = await page.$eval('#verdicts li[data-variant="gaussian-closure"]', (x) => ({ z: Number(x.dataset.sigmas), text: x.textContent }));
+  assert.ok(closure.z <= 2, closure.text);
+  // the closure's estimate ends inside the panel, its last fifth converged within it
+  const tail = await page.evaluate(() => {
+    const d = window.__demo;
+    return d.tail;
+  });
+  assert.ok(tail.every((v) => v > lo && v < hi), `the closure's last fifth ${tail[0]}..${tail[tail.length - 1]} within the panel`);
+  const paper = theta.off.find((o) => o.label === 'paper');
+  assert.ok(paper && paper.above && paper.endsOff, `the paper's excursion is marked off scale: ${JSON.stringify(theta.off)}`);
+  assert.match(await page.textContent('#caption'), /leaves the range/);
+  // the full range shows the excursion
+  await page.check('#full-range');
+  const full = await page.evaluate(() => window.__demo.panelInfo[0].yRange);
+  assert.ok(full[1] > 100, `full range ${full}`);
+  await page.uncheck('#full-range');
+});
+
+test('the page stays responsive: no main-thread task over 100 ms while a slider is dragged with the EKF and the PF on', async () => {
+  await preset('consistent');
+  await setChecked('#show-ekf', true);
+  await setChecked('#show-pf', true);
+  await page.evaluate(() => {
+    window.__long = [];
+    new PerformanceObserver((list) => { for (const e of list.getEntries()) window.__long.push(e.duration); }).observe({ type: 'longtask', buffered: false });
+  });
+  const box = await page.$eval('#theta', (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y + r.height / 2, w: r.width }; });
+  const n = await done();
+  await page.mouse.move(box.x + box.w * 0.2, box.y);
+  await page.mouse.down();
+  for (let i = 1; i <= 20; i++) {
+    await page.mouse.move(box.x + box.w * (0.2 + 0.6 * (i / 20)), box.y);
+    await page.waitForTimeout(40);
+  }
+  await page.mouse.up();
+  await settle(page, n);
+  const value = Number(await page.inputValue('#theta'));
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), value, 'the plot is of the last input');
+  const long = await page.evaluate(() => window.__long);
+  assert.ok(long.every((d) => d <= 100), `main-thread long tasks: ${long.map((d) => d.toFixed(0)).join(', ')} ms`);
+  await setChecked('#show-pf', false);
+  await setChecked('#show-ekf', false);
+});
+
+test('a long run shows progress and can be cancelled', async () => {
+  const text = readFileSync(join(root, 'examples/consistent-h1.toml'), 'utf8').replace(/horizon\s*=\s*[0-9.]+/, 'horizon = 9000.0');
+  await page.fill('#toml', text);
+  await page.click('#run-toml');
+  await page.waitForSelector('#progress:not([hidden])', { timeout: 10000 });
+  await page.waitForFunction(() => document.getElementById('progress').value > 0, null, { timeout: 10000 });
+  await page.click('#cancel');
+  await page.waitForFunction(() => document.body.dataset.busy === 'false');
+  assert.match(await page.textContent('#status'), /cancelled/);
+  assert.equal(await page.isHidden('#progress'), true);
+  await preset('fig1');
+});
+
+test('the URL hash round-trips the view', async () => {
+  await preset('consistent');
+  let n = await done();
+  await page.$eval('#seed', (el) => { el.value = '42'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await settle(page, n);
+  await setChecked('#show-held', true);
+  const url = page.url();
+  const theta = await page.getAttribute('#theta-hat', 'data-value');
+  const other = await context.newPage();
+  await other.goto(url, { waitUntil: 'load' });
+  await other.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle(other);
+  assert.equal(await other.inputValue('#seed'), '42');
+  assert.equal(await other.isChecked('#show-held'), true);
+  assert.equal(await other.getAttribute('#theta-hat', 'data-value'), theta, 'the same run');
+  // a typed scenario travels in the hash too
+  const typed = readFileSync(join(root, 'examples/two-parameters.toml'), 'utf8');
+  await runToml(typed);
+  await other.goto(page.url(), { waitUntil: 'load' });
+  await other.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle(other);
+  assert.equal(await other.inputValue('#toml'), typed);
+  assert.equal(await other.isVisible('#custom-badge'), true);
+  await other.close();
+  await setChecked('#show-held', false);
+  await preset('fig1');
+});
+
+test('"Download CSV" is the CLI\'s `simulate` output for the same scenario and seed, byte for byte', async () => {
+  assert.ok(existsSync(cli), `the CLI is missing at ${cli} (cargo build --bin tdfilter, or set TDFILTER_BIN)`);
+  const { execFileSync } = await import('node:child_process');
+  await preset('consistent');
+  for (const estimator of ['paper', 'gaussian-closure']) {
+    await page.selectOption('#csv-estimator', estimator);
+    const [download] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#download-csv')]);
+    const file = join(profile, `page-${estimator}.csv`);
+    await download.saveAs(file);
+    const toml = join(profile, 'page.toml');
+    writeFileSync(toml, await page.inputValue('#toml'));
+    const expected = execFileSync(cli, ['simulate', toml, '--estimator', estimator, '-o', '-'], { maxBuffer: 1 << 28 }).toString();
+    const got = readFileSync(file, 'utf8');
+    assert.ok(got.split('\n').length > 4000, `${estimator}: ${got.length} bytes`);
+    assert.ok(got === expected, `${estimator}: the page's CSV differs from the CLI's`);
+  }
+  // the SVG and the PNG are of the plot
+  const [svg] = await Promise.all([page.waitForEvent('download'), page.click('#download-svg')]);
+  const svgText = readFileSync(await svg.path(), 'utf8');
+  assert.match(svgText, /^<svg[^>]*width="\d+" height="\d+"/);
+  assert.ok((svgText.match(/<path /g) ?? []).length > 20 && svgText.includes('true θ = -0.5'));
+  const [png] = await Promise.all([page.waitForEvent('download'), page.click('#download-png')]);
+  assert.equal(readFileSync(await png.path()).subarray(1, 4).toString(), 'PNG');
+});
+
+test('every input has an accessible name, the plot is an image with a text alternative, one live region', async () => {
+  const cdp = await context.newCDPSession(page);
+  const { nodes } = await cdp.send('Accessibility.getFullAXTree');
+  const interactive = ['slider', 'checkbox', 'textbox', 'combobox', 'button', 'spinbutton'];
+  const unnamed = nodes.filter((n) => !n.ignored && interactive.includes(n.role?.value) && !(n.name?.value ?? '').trim());
+  assert.deepEqual(unnamed.map((n) => `${n.role.value} ${n.backendDOMNodeId}`), []);
+  assert.equal(await page.getAttribute('#plot', 'role'), 'img');
+  assert.match(await page.getAttribute('#plot', 'aria-label'), /Estimates of θ .* true θ -?[0-9.]+; paper ends at/);
+  assert.ok((await page.$$('#data-table tbody tr')).length >= 10, 'a data table alternative');
+  const live = await page.$$eval('[aria-live], [role=status], [role=alert], output', (els) => els.filter((e) => e.getClientRects().length || e.classList.contains('visually-hidden')).map((e) => e.id || e.tagName));
+  assert.deepEqual(live.filter((x) => x !== 'loading'), ['announce']);
+  // touch targets
+  const small = await page.$$eval('input, button, select', (els) => els.filter((e) => e.getClientRects().length).map((e) => [e.id || e.textContent.trim(), e.getBoundingClientRect()]).filter(([, r]) => r.height < 24 || r.width < 24).map(([id, r]) => `${id} ${r.width}x${r.height}`));
+  assert.deepEqual(small, []);
+});
+
+test('keyboard only: Tab to a slider, arrow keys move it and rerun; Space toggles an estimator; Enter picks a preset', async () => {
+  await preset('fig1');
+  await page.focus('body');
+  await page.evaluate(() => document.activeElement?.blur());
+  let steps = 0;
+  while ((await page.evaluate(() => document.activeElement?.id)) !== 'theta' && steps++ < 40) await page.keyboard.press('Tab');
+  assert.equal(await page.evaluate(() => document.activeElement.id), 'theta', 'Tab reaches the θ slider');
+  let n = await done();
+  await page.keyboard.press('ArrowRight');
+  await settle(page, n);
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), 0.11);
+  while ((await page.evaluate(() => document.activeElement?.id)) !== 'show-held' && steps++ < 80) await page.keyboard.press('Tab');
+  n = await done();
+  await page.keyboard.press('Space');
+  await settle(page, n);
+  assert.equal(await page.evaluate(() => window.__demo.tracks), 3);
+  await page.keyboard.press('Space');
+  await settle(page, n + 1);
+  await page.focus('[data-preset="consistent"]');
+  n = await done();
+  await page.keyboard.press('Enter');
+  await settle(page, n);
+  assert.equal(await page.evaluate(() => window.__demo.truthTheta), -0.5);
+  await preset('fig1');
+});
+
+test('a phone (390×844): one column, no horizontal overflow, panels at least 180 px tall, legends outside the data', async () => {
+  const phone = await context.newPage();
+  await phone.setViewportSize({ width: 390, height: 844 });
+  await phone.goto(base, { waitUntil: 'load' });
+  await phone.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle(phone);
+  const layout = await phone.evaluate(() => ({
+    scroll: document.documentElement.scrollWidth,
+    widest: Math.max(...[...document.querySelectorAll('body *')].filter((e) => !e.closest('.eq, .table-scroll')).map((e) => e.getBoundingClientRect().right)),
+    columns: getComputedStyle(document.querySelector('.controls')).gridTemplateColumns.split(' ').length,
+    panelHeight: window.__demo.panelHeight,
+  }));
+  assert.ok(layout.scroll <= 390, `page ${layout.scroll} px wide`);
+  assert.ok(layout.widest <= 391, `an element reaches ${layout.widest} px`);
+  assert.equal(layout.columns, 1);
+  assert.ok(layout.panelHeight >= 180);
+  const out = process.env.SCREENSHOT_PHONE ?? join(tmpdir(), 'tdfilter-demo-phone.png');
+  await phone.screenshot({ path: out, fullPage: true });
+  await phone.close();
+});
+
+test('opened from file://, the page says how to serve it', async () => {
+  const p = await context.newPage();
+  await p.goto(`file://${join(web, 'index.html')}`);
+  assert.match(await p.textContent('#loading'), /bash web\/serve\.sh/);
+  await p.close();
 });

@@ -7,7 +7,7 @@
 //! against the CLI's golden output bit for bit).
 
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
-use tdfilter::scenario::Scenario;
+use tdfilter::scenario::{Scenario, Validated};
 use tdfilter::{Estimator, EstimatorSpec, Variant};
 use wasm_bindgen::prelude::*;
 
@@ -18,6 +18,12 @@ pub const MAX_MEMORY: u64 = 128 << 20;
 /// The most work the page lets the EKF do in one run: its rank-M update touches
 /// `(N + r d)² / 2` numbers per step (about 5 s of wasm at this budget).
 pub const MAX_EKF_OPERATIONS: f64 = 5e9;
+/// The most work the page lets the particle filter do in one run, in particle-steps
+/// (particles × steps; about 5 s of wasm at this budget, docs/benchmarks.md).
+pub const MAX_PF_OPERATIONS: f64 = 1e7;
+/// The most steps the page runs (the sink keeps at most `max_points` of them, but each is
+/// simulated and filtered).
+pub const MAX_STEPS: usize = 2_000_000;
 
 /// One filter's output.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,7 +70,7 @@ pub fn run(
     max_points: usize,
 ) -> Result<RunData, tdfilter::Error> {
     let estimators: Vec<Estimator> = variants.iter().map(|&v| v.into()).collect();
-    run_estimators(toml, &estimators, max_points)
+    run_estimators(toml, &estimators, max_points, &mut |_| {})
 }
 
 /// The page's sink: the thinned truth and every track at the kept rows, and the exact
@@ -75,12 +81,18 @@ struct Tracks<'a> {
     slot: Vec<Option<usize>>,
     thinning: Thinning,
     steps: usize,
+    /// Told the fraction done every `every` rows.
+    progress: &'a mut dyn FnMut(f64),
+    every: usize,
 }
 
 impl Sink for Tracks<'_> {
     type Error = tdfilter::Error;
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
         let n = self.out.names.len();
+        if row.k.is_multiple_of(self.every) {
+            (self.progress)(row.k as f64 / self.steps.max(1) as f64);
+        }
         let keep = self.thinning.keep(row.k, row.t);
         if keep {
             self.out.t.push(row.t);
@@ -114,12 +126,49 @@ impl Sink for Tracks<'_> {
     }
 }
 
-/// As [`run`] with any estimators. An estimator that would need more than [`MAX_MEMORY`]
-/// (the EKF of a long delay, say) is not built: its track carries the reason instead.
+/// Why the page does not run estimator `e` on `v`, if it does not: its cost, estimated
+/// before running, is over the page's budget ([`MAX_EKF_OPERATIONS`],
+/// [`MAX_PF_OPERATIONS`], [`MAX_MEMORY`]). The message says what it would take and what
+/// to change.
+pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
+    let (n, steps) = (v.model.dim(), v.run.steps);
+    let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
+    let bytes = spec.memory_bytes(n, v.model.obs_dim(), d, r);
+    let mb = |b: u128| b.div_ceil(1 << 20);
+    match spec.estimator {
+        Estimator::Ekf => {
+            let len = (n + r * d) as f64;
+            let operations = len * len / 2.0 * steps as f64;
+            (operations > MAX_EKF_OPERATIONS).then(|| format!(
+                "not run in the page: the delay is {d} steps, so its state has {len} entries: about {operations:.1e} operations over {steps} steps (~{:.0} s) and {} MB, over the page's budget of {MAX_EKF_OPERATIONS:.0e}; shorten the delay in steps (a larger dt) or the horizon, or run it with the CLI",
+                operations / 1e9,
+                mb(bytes)
+            ))
+        }
+        Estimator::Pf => {
+            let operations = (PARTICLES * steps) as f64;
+            (operations > MAX_PF_OPERATIONS).then(|| format!(
+                "not run in the page: {PARTICLES} particles × {steps} steps = {operations:.1e} particle-steps (~{:.0} s), over the page's budget of {MAX_PF_OPERATIONS:.0e}; use fewer steps (a larger dt or a shorter horizon), or run it with the CLI",
+                operations / 2e6
+            ))
+        }
+        _ => None,
+    }
+    .or_else(|| (bytes > u128::from(MAX_MEMORY)).then(|| format!(
+        "not run in the page: it would need {} MB (the page's budget is {} MB); shorten the delay in steps or run it with the CLI",
+        mb(bytes),
+        MAX_MEMORY >> 20
+    )))
+}
+
+/// As [`run`] with any estimators, telling `progress` the fraction done about a hundred
+/// times. An estimator over the page's budget ([`over_budget`]: the EKF of a long delay,
+/// say) is not built: its track carries the reason instead.
 pub fn run_estimators(
     toml: &str,
     estimators: &[Estimator],
     max_points: usize,
+    progress: &mut dyn FnMut(f64),
 ) -> Result<RunData, tdfilter::Error> {
     let v = Scenario::from_toml(toml)?.validate()?;
     let truth = v.truth.as_ref().ok_or_else(|| tdfilter::Error::Invalid {
@@ -127,25 +176,24 @@ pub fn run_estimators(
         message: "the demo needs a [truth] table".into(),
     })?;
     let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
+    if steps > MAX_STEPS {
+        return Err(tdfilter::Error::Invalid {
+            what: "run.horizon".into(),
+            message: format!(
+                "{steps} steps is more than the page runs ({MAX_STEPS}); use a larger dt or a shorter horizon, or the CLI"
+            ),
+        });
+    }
     let mut built = Vec::new();
     let mut slot = Vec::new();
     let mut tracks = Vec::new();
     for &e in estimators {
-        let mut error = None;
         let spec = EstimatorSpec::new(e, seed)
             .particles(PARTICLES)
             .horizon(steps)
             .max_memory(MAX_MEMORY);
-        let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
-        let len = (n + r * d) as f64;
-        let operations = len * len / 2.0 * steps as f64;
-        if e == Estimator::Ekf && operations > MAX_EKF_OPERATIONS {
-            let bytes = spec.memory_bytes(n, v.model.obs_dim(), d, r);
-            error = Some(format!(
-                "not run in the page: it would need {} MB and about {operations:.1e} operations (~{:.0} s; the page's budget is {MAX_EKF_OPERATIONS:.0e}): shorten the delay in steps or the horizon",
-                bytes >> 20,
-                operations / 1e9
-            ));
+        let mut error = over_budget(&v, &spec);
+        if error.is_some() {
             slot.push(None);
         } else {
             match v.estimator(spec) {
@@ -187,6 +235,8 @@ pub fn run_estimators(
         slot: slot.clone(),
         thinning: Thinning::new(steps, max_points),
         steps,
+        progress,
+        every: steps.div_ceil(100).max(1),
     };
     let outcome =
         run_rows::<_, _, tdfilter::Error>(&mut v.simulation(seed)?, &mut built, steps, &mut sink)?;
@@ -294,9 +344,29 @@ impl Run {
 
 /// Run a scenario (the CLI's TOML schema) with the comma-separated estimators: variant
 /// names (`paper`, `gaussian-closure`, `paper-held-ptd`), `ekf`, `pf`.
+/// `progress`, if given, is called with the fraction done about a hundred times.
 #[wasm_bindgen]
-pub fn run_scenario(toml: &str, estimators: &str, max_points: usize) -> Result<Run, JsError> {
-    let list = estimators
+pub fn run_scenario(
+    toml: &str,
+    estimators: &str,
+    max_points: usize,
+    progress: Option<js_sys::Function>,
+) -> Result<Run, JsError> {
+    let list = parse_estimators(estimators)?;
+    let mut tell = |f: f64| {
+        if let Some(p) = &progress {
+            // a progress callback that throws does not stop the run
+            let _ = p.call1(&JsValue::NULL, &JsValue::from_f64(f));
+        }
+    };
+    run_estimators(toml, &list, max_points, &mut tell)
+        .map(Run)
+        .map_err(|e| JsError::new(&e.to_string()))
+}
+
+/// The comma-separated estimator names of the page.
+fn parse_estimators(estimators: &str) -> Result<Vec<Estimator>, JsError> {
+    estimators
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
@@ -304,10 +374,76 @@ pub fn run_scenario(toml: &str, estimators: &str, max_points: usize) -> Result<R
             name.parse()
                 .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))
         })
-        .collect::<Result<Vec<Estimator>, _>>()?;
-    run_estimators(toml, &list, max_points)
-        .map(Run)
-        .map_err(|e| JsError::new(&e.to_string()))
+        .collect::<Result<Vec<Estimator>, _>>()
+}
+
+/// `tdfilter simulate`'s CSV of `toml` with `estimator` (its columns, its number format:
+/// the same writer), for the page's "Download CSV". Refused, as the page's runs are, when
+/// the estimator is over the page's budget.
+pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let seed = v.run.seed;
+    let spec = EstimatorSpec::new(estimator, seed).horizon(v.run.steps);
+    if let Some(why) = over_budget(&v, &spec.particles(PARTICLES).max_memory(MAX_MEMORY)) {
+        return Err(tdfilter::Error::Invalid {
+            what: estimator.name().into(),
+            message: why,
+        });
+    }
+    let mut estimators = [v.estimator(spec)?];
+    let n = v.model.dim();
+    let mut sink = CsvRows {
+        out: tdfilter::csv::Writer::new(Vec::new()),
+        buf: Vec::new(),
+        n,
+    };
+    sink.out
+        .header(&tdfilter::run::simulate_columns(
+            &v.model.state_names(),
+            v.model.obs_dim(),
+        ))
+        .map_err(csv_error)?;
+    run_rows::<_, _, tdfilter::Error>(
+        &mut v.simulation(seed)?,
+        &mut estimators,
+        v.run.steps,
+        &mut sink,
+    )?;
+    sink.out.flush().map_err(csv_error)?;
+    let bytes = sink.out.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(|e| csv_error(std::io::Error::other(e)))
+}
+
+fn csv_error(e: std::io::Error) -> tdfilter::Error {
+    tdfilter::Error::Invalid {
+        what: "csv".into(),
+        message: e.to_string(),
+    }
+}
+
+/// The rows of [`simulate_csv`].
+struct CsvRows {
+    out: tdfilter::csv::Writer<Vec<u8>>,
+    buf: Vec<f64>,
+    n: usize,
+}
+
+impl Sink for CsvRows {
+    type Error = tdfilter::Error;
+    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        self.buf.clear();
+        tdfilter::run::push_simulated(row, 0, self.n, &mut self.buf);
+        self.out.row(&self.buf).map_err(csv_error)
+    }
+}
+
+/// [`simulate_csv`] for JavaScript.
+#[wasm_bindgen]
+pub fn simulate_csv_text(toml: &str, estimator: &str) -> Result<String, JsError> {
+    let e: Estimator = estimator
+        .parse()
+        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
+    simulate_csv(toml, e).map_err(|e| JsError::new(&e.to_string()))
 }
 
 /// The delay's profile log-likelihood on a simulated record, for the page's "fit the

@@ -1,0 +1,59 @@
+// The page's computations, off the main thread: one wasm instance per worker, compiled once
+// by the page and passed in ({kind: 'init', module}). Requests {id, kind, ...}:
+//   run: {toml, estimators, points} -> the run's series (Float64Arrays, transferred),
+//        with {id, progress} about a hundred times on the way;
+//   fit: {toml, lo, hi, step}       -> the delay's profile log-likelihood;
+//   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text.
+// Answers {id, result} or {id, error}. A superseded request is never answered: the page
+// terminates the worker (jobs.js).
+import init, { run_scenario, fit_delay, simulate_csv_text } from './pkg/tdfilter_wasm.js';
+
+let ready = null;
+
+function runResult(run) {
+  const names = run.names();
+  const tracks = [];
+  for (let j = 0; j < run.tracks(); j++) {
+    tracks.push({
+      variant: run.variant(j),
+      m: names.map((_, i) => run.estimate(j, i)),
+      sd: names.map((_, i) => run.sd(j, i)),
+      final: names.map((_, i) => run.final_estimate(j, i)),
+      finalSd: names.map((_, i) => run.final_sd(j, i)),
+      error: run.error(j) ?? null,
+    });
+  }
+  const data = { names, n: run.states(), t: run.t(), truth: names.map((_, i) => run.truth(i)), params: Array.from(run.parameters()), tracks, dt: run.dt(), steps: run.steps() };
+  run.free();
+  const buffers = [data.t, ...data.truth, ...tracks.flatMap((tr) => [...tr.m, ...tr.sd])].map((a) => a.buffer);
+  return [data, buffers];
+}
+
+function fitResult(p) {
+  const profile = { grid: Array.from(p.grid()), loglik: Array.from(p.loglik()), estimate: p.estimate(), lower: p.lower(), upper: p.upper(), flat: p.flat(), truth: p.truth() };
+  p.free();
+  return profile;
+}
+
+self.onmessage = async ({ data: msg }) => {
+  if (msg.kind === 'init') { ready = init({ module_or_path: msg.module }); return; }
+  const { id } = msg;
+  try {
+    await (ready ??= init());
+    const t0 = performance.now();
+    let result, transfer = [];
+    if (msg.kind === 'run') {
+      [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, (f) => self.postMessage({ id, progress: f })));
+    } else if (msg.kind === 'fit') {
+      result = fitResult(fit_delay(msg.toml, msg.lo, msg.hi, msg.step, 'gaussian-closure'));
+    } else if (msg.kind === 'csv') {
+      result = { text: simulate_csv_text(msg.toml, msg.estimator) };
+    } else {
+      throw new Error(`unknown request ${msg.kind}`);
+    }
+    result.ms = performance.now() - t0;
+    self.postMessage({ id, result }, transfer);
+  } catch (e) {
+    self.postMessage({ id, error: String(e && e.message ? e.message : e) });
+  }
+};
