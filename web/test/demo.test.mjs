@@ -2,19 +2,15 @@
 // Needs web/pkg (web/build.sh) and /usr/bin/chromium. Run: cd web && npm test
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
-import { mkdtempSync, readFileSync, writeFileSync, existsSync, rmSync } from 'node:fs';
+import { readFileSync, writeFileSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join, dirname } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { join } from 'node:path';
+import { open, web } from './harness.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
-const web = join(here, '..');
 const root = join(web, '..');
 const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 
-let server, context, page, base, profile;
+let context, page, base, profile;
 const consoleProblems = [];
 const cli = process.env.TDFILTER_BIN ?? join(root, 'target/debug/tdfilter');
 
@@ -51,24 +47,10 @@ function nativeValue(name, column) {
   return Number(last[header.indexOf(column)]);
 }
 
+let close;
 before(async () => {
   assert.ok(existsSync(join(web, 'pkg', 'tdfilter_wasm_bg.wasm')), 'web/pkg is missing: run web/build.sh');
-  server = spawn('python3', ['-u', '-m', 'http.server', '0', '--bind', '127.0.0.1'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
-  const port = await new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error('http.server did not start')), 10000);
-    server.stdout.on('data', (chunk) => {
-      const m = /port (\d+)/.exec(String(chunk));
-      if (m) { clearTimeout(timer); resolve(Number(m[1])); }
-    });
-  });
-  base = `http://127.0.0.1:${port}/`;
-  profile = mkdtempSync(join(tmpdir(), 'tdfilter-chromium-'));
-  context = await chromium.launchPersistentContext(profile, {
-    executablePath,
-    headless: true,
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    viewport: { width: 1100, height: 1500 },
-  });
+  ({ base, context, profile, close } = await open());
   page = await context.newPage();
   page.on('console', (msg) => { if (msg.type() === 'error' || msg.type() === 'warning') consoleProblems.push(`${msg.type()}: ${msg.text()}`); });
   page.on('pageerror', (err) => consoleProblems.push(`pageerror: ${err.message}`));
@@ -78,9 +60,7 @@ before(async () => {
 });
 
 after(async () => {
-  await context?.close();
-  server?.kill();
-  if (profile) rmSync(profile, { recursive: true, force: true });
+  await close?.();
 });
 
 test('loads with no console error or warning', () => {

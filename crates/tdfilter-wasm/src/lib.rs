@@ -19,8 +19,9 @@ pub const MAX_MEMORY: u64 = 128 << 20;
 /// `(N + r d)² / 2` numbers per step (about 5 s of wasm at this budget).
 pub const MAX_EKF_OPERATIONS: f64 = 5e9;
 /// The most work the page lets the particle filter do in one run, in particle-steps
-/// (particles × steps; about 5 s of wasm at this budget, docs/benchmarks.md).
-pub const MAX_PF_OPERATIONS: f64 = 1e7;
+/// (particles × steps; about 3 s of wasm at the measured 100 ns per particle-step,
+/// docs/benchmarks.md).
+pub const MAX_PF_OPERATIONS: f64 = 3e7;
 /// The most steps the page runs (the sink keeps at most `max_points` of them, but each is
 /// simulated and filtered).
 pub const MAX_STEPS: usize = 2_000_000;
@@ -149,7 +150,7 @@ pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
             let operations = (PARTICLES * steps) as f64;
             (operations > MAX_PF_OPERATIONS).then(|| format!(
                 "not run in the page: {PARTICLES} particles × {steps} steps = {operations:.1e} particle-steps (~{:.0} s), over the page's budget of {MAX_PF_OPERATIONS:.0e}; use fewer steps (a larger dt or a shorter horizon), or run it with the CLI",
-                operations / 2e6
+                operations * 1e-7
             ))
         }
         _ => None,

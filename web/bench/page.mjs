@@ -1,0 +1,69 @@
+// The page as a visitor meets it, in headless Chromium: served size, input-to-paint times
+// of a slider step per preset and estimator set, the longest main-thread task while a
+// slider is dragged, and the particle filter's wasm cost per particle-step (the page's
+// budget is in those). Run (after web/build.sh): node web/bench/page.mjs
+import { readFileSync } from 'node:fs';
+import { gzipSync } from 'node:zlib';
+import { join } from 'node:path';
+import { open, web } from '../test/harness.mjs';
+
+const wasm = readFileSync(join(web, 'pkg/tdfilter_wasm_bg.wasm'));
+const js = ['main.js', 'plot.js', 'jobs.js', 'worker.js', 'pkg/tdfilter_wasm.js', 'index.html', 'style.css'].map((f) => readFileSync(join(web, f)));
+const kb = (b) => `${(b / 1024).toFixed(0)} kB`;
+console.log(`served: wasm ${kb(wasm.length)} (${kb(gzipSync(wasm, { level: 9 }).length)} gzipped); html+css+js ${kb(js.reduce((a, b) => a + b.length, 0))} (${kb(js.reduce((a, b) => a + gzipSync(b, { level: 9 }).length, 0))} gzipped)`);
+
+const { base, context, close } = await open({ viewport: { width: 1366, height: 768 } });
+const settle = (page, n) => page.waitForFunction((k) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > k, n, { timeout: 120000 });
+const done = (page) => page.evaluate(() => Number(document.body.dataset.done));
+try {
+  const page = await context.newPage();
+  const t0 = Date.now();
+  await page.goto(base);
+  await page.waitForSelector('body[data-ready="true"]');
+  console.log(`load to first plot: ${Date.now() - t0} ms (local server, warm disk)`);
+  const cases = [['fig1', []], ['fig1', ['#show-held']], ['consistent', []], ['consistent', ['#show-ekf']], ['consistent', ['#show-ekf', '#show-pf']]];
+  for (const [preset, extra] of cases) {
+    let n = await done(page);
+    await page.click(`[data-preset="${preset}"]`);
+    await settle(page, n);
+    for (const id of ['#show-held', '#show-ekf', '#show-pf']) {
+      const want = extra.includes(id);
+      if ((await page.isChecked(id)) !== want) { n = await done(page); await page.setChecked(id, want); await settle(page, n); }
+    }
+    const paint = [], compute = [];
+    for (let s = 2; s <= 12; s++) {
+      n = await done(page);
+      await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
+      await settle(page, n);
+      await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
+      const [p, c] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms)]; delete d.inputToPaint; return r; });
+      paint.push(p); compute.push(c);
+    }
+    const med = (a) => a.sort((x, y) => x - y)[Math.floor(a.length / 2)];
+    const est = ['paper', 'gaussian-closure', ...extra.map((e) => ({ '#show-held': 'paper-held-ptd', '#show-ekf': 'ekf', '#show-pf': 'pf' })[e])].join(' + ');
+    console.log(`${preset}, ${est}: input to paint median ${med(paint).toFixed(0)} ms (worker compute ${med(compute).toFixed(0)} ms) over 11 seeds`);
+  }
+  // the longest main-thread task while dragging θ, every estimator on (consistent preset)
+  await page.evaluate(() => { window.__long = []; new PerformanceObserver((l) => { for (const e of l.getEntries()) window.__long.push(e.duration); }).observe({ type: 'longtask' }); });
+  const box = await page.$eval('#theta', (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y + r.height / 2, w: r.width }; });
+  const n = await done(page);
+  await page.mouse.move(box.x + box.w * 0.1, box.y); await page.mouse.down();
+  for (let i = 1; i <= 40; i++) { await page.mouse.move(box.x + box.w * (0.1 + 0.8 * i / 40), box.y); await page.waitForTimeout(25); }
+  await page.mouse.up();
+  await settle(page, n);
+  const long = await page.evaluate(() => window.__long);
+  console.log(`drag of 40 steps with EKF and PF on: ${long.length} main-thread tasks over 50 ms, longest ${long.length ? Math.max(...long).toFixed(0) : 0} ms`);
+  // the particle filter's cost per particle-step, in the worker's wasm
+  const pf = await page.evaluate(async () => {
+    const { default: init, run_scenario } = await import('./pkg/tdfilter_wasm.js');
+    await init();
+    const toml = document.getElementById('toml').value;
+    const time = (e) => { const t = performance.now(); run_scenario(toml, e, 1500).free(); return performance.now() - t; };
+    time('paper');
+    const base = time('paper');
+    return { base, pf: time('paper,pf') - base };
+  });
+  console.log(`particle filter, 500 particles × 4000 steps (consistent preset): ${pf.pf.toFixed(0)} ms = ${(pf.pf * 1e6 / 2e6).toFixed(0)} ns per particle-step (on the main thread of this bench)`);
+} finally {
+  await close();
+}
