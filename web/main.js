@@ -168,6 +168,10 @@ function panelHeight() {
 function show(data, tMax = Infinity) {
   const panels = panelsFor(data);
   const info = drawPanels($('plot'), panels, [data.t[0], data.t[data.t.length - 1]], tMax, { panelHeight: panelHeight() });
+  // the caption explains the paper's excursion on the paper's presets (its numbers are theirs)
+  const paperOff = info[0].off.some((o) => o.label === 'paper');
+  $('why-off').hidden = !(paperOff && !custom && presetName.startsWith('fig'));
+  $('scale-note').hidden = !panels[0].yRange;
   const first = identified(data)[0];
   window.__demo = {
     truthTheta: component(data, first).truth,
@@ -243,6 +247,9 @@ function readout(data) {
     const vs = verdicts(data, p).filter((v) => !v.refused);
     $('announce').textContent = vs.map((v) => `${label(data, v.tr.variant)}: ${c.sym} hat ${v.est.toPrecision(2)}, ${v.consistent ? 'consistent' : 'not consistent'}`).join('; ');
   }, 700);
+  $('ekf-label').textContent = data.params.length === 0
+    ? 'exact Kalman filter (the delay-augmented EKF: exact when nothing is unknown)'
+    : 'delay-augmented EKF (reference; costly for long delays)';
   const options = data.tracks.filter((tr) => !tr.error).map((tr) => tr.variant);
   const sel = $('csv-estimator');
   const keep = sel.value;
@@ -290,10 +297,12 @@ async function schedule() {
   finishRun();
   showError(null);
   lastRun = data;
+  const drawStart = performance.now();
   readout(data);
   const info = show(data);
   describe(data, info);
   table(data);
+  $('timing').dataset.renderMs = String(performance.now() - drawStart);
   const from = inputAt;
   inputAt = 0;
   requestAnimationFrame(() => setTimeout(() => {

@@ -30,18 +30,18 @@ try {
       const want = extra.includes(id);
       if ((await page.isChecked(id)) !== want) { n = await done(page); await page.setChecked(id, want); await settle(page, n); }
     }
-    const paint = [], compute = [];
+    const paint = [], compute = [], render = [];
     for (let s = 2; s <= 12; s++) {
       n = await done(page);
       await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
       await settle(page, n);
       await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
-      const [p, c] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms)]; delete d.inputToPaint; return r; });
-      paint.push(p); compute.push(c);
+      const [p, c, r] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms), Number(d.renderMs)]; delete d.inputToPaint; return r; });
+      paint.push(p); compute.push(c); render.push(r);
     }
     const med = (a) => a.sort((x, y) => x - y)[Math.floor(a.length / 2)];
     const est = ['paper', 'gaussian-closure', ...extra.map((e) => ({ '#show-held': 'paper-held-ptd', '#show-ekf': 'ekf', '#show-pf': 'pf' })[e])].join(' + ');
-    console.log(`${preset}, ${est}: input to paint median ${med(paint).toFixed(0)} ms (worker compute ${med(compute).toFixed(0)} ms) over 11 seeds`);
+    console.log(`${preset}, ${est}: input to paint median ${med(paint).toFixed(0)} ms (worker compute ${med(compute).toFixed(0)} ms, main-thread drawing ${med(render).toFixed(0)} ms) over 11 seeds`);
   }
   // the longest main-thread task while dragging θ, every estimator on (consistent preset)
   await page.evaluate(() => { window.__long = []; new PerformanceObserver((l) => { for (const e of l.getEntries()) window.__long.push(e.duration); }).observe({ type: 'longtask' }); });

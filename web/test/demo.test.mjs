@@ -254,6 +254,7 @@ test('the default view shows θ̂ converging to the truth within the θ panel, a
   const paper = theta.off.find((o) => o.label === 'paper');
   assert.ok(paper && paper.above && paper.endsOff, `the paper's excursion is marked off scale: ${JSON.stringify(theta.off)}`);
   assert.match(await page.textContent('#caption'), /leaves the range/);
+  assert.equal(await page.isVisible('#why-off'), true, 'the caption explains the excursion');
   // the full range shows the excursion
   await page.check('#full-range');
   const full = await page.evaluate(() => window.__demo.panelInfo[0].yRange);
@@ -414,6 +415,11 @@ test('a phone (390×844): one column, no horizontal overflow, panels at least 18
   const out = process.env.SCREENSHOT_PHONE ?? join(tmpdir(), 'tdfilter-demo-phone.png');
   await phone.screenshot({ path: out, fullPage: true });
   await phone.close();
+});
+
+test('the shipped module has no name section (wasm-opt --strip-debug)', () => {
+  const m = new WebAssembly.Module(readFileSync(join(web, 'pkg', 'tdfilter_wasm_bg.wasm')));
+  assert.equal(WebAssembly.Module.customSections(m, 'name').length, 0);
 });
 
 test('opened from file://, the page says how to serve it', async () => {
