@@ -1,13 +1,17 @@
 // Latest-only jobs on a Web Worker: a new request replaces any request still waiting
-// (inputs coalesce), and supersedes the running one unless that one is about to finish
-// (its progress says less than `soon` ms remain); a superseded or cancelled job's worker
-// is terminated — wasm cannot be interrupted otherwise — and a fresh one takes the next
-// request (the module is compiled once, so a fresh worker is ready in milliseconds).
+// (inputs coalesce). Once the inputs pause for `pause` ms, the waiting request supersedes
+// the running job unless that one is about to finish (its progress says less than `soon`
+// ms remain). A superseded or cancelled job's worker is terminated — wasm cannot be
+// interrupted otherwise — and a fresh one takes the next request (the module is compiled
+// once, so a fresh worker is ready in milliseconds). The pause keeps a continuous drag
+// from terminating and spawning a worker per input event, which costs the main thread
+// 5-20 ms each (measured: web/bench/page.mjs).
 
 export class Latest {
   /** Jobs on workers of `url`, instantiating the compiled wasm `module`. */
-  constructor(url, module, { soon = 100, onProgress = () => {} } = {}) {
-    Object.assign(this, { url, module, soon, onProgress });
+  constructor(url, module, { soon = 100, pause = 60, onProgress = () => {} } = {}) {
+    Object.assign(this, { url, module, soon, pause, onProgress });
+    this.timer = 0;
     this.worker = null;
     this.running = null;
     this.pending = null;
@@ -20,12 +24,16 @@ export class Latest {
       if (this.pending) this.pending.resolve(null);
       this.pending = { msg, resolve, reject };
       if (!this.running) this.next();
-      else this.maybeSupersede();
+      else {
+        clearTimeout(this.timer);
+        this.timer = setTimeout(() => this.maybeSupersede(), this.pause);
+      }
     });
   }
 
   /** Stop the running job and drop the waiting one. */
   cancel() {
+    clearTimeout(this.timer);
     if (this.pending) { this.pending.resolve(null); this.pending = null; }
     if (this.running) this.kill();
   }
@@ -70,7 +78,7 @@ export class Latest {
     if (!job || !this.pending) return;
     const elapsed = performance.now() - job.started;
     const remaining = job.fraction > 0 ? (elapsed * (1 - job.fraction)) / job.fraction : Infinity;
-    if (elapsed < 15 || remaining < this.soon) return;
+    if (remaining < this.soon) return; // the waiting request follows it
     this.kill();
     this.next();
   }
@@ -81,7 +89,6 @@ export class Latest {
     if ('progress' in data) {
       job.fraction = data.progress;
       this.onProgress(data.progress, performance.now() - job.started);
-      this.maybeSupersede();
       return;
     }
     this.running = null;

@@ -259,9 +259,26 @@ function readout(data) {
 
 // ---- running -------------------------------------------------------------------------
 
+/** The scenario on screen: the typed one, or the sliders'. */
 function currentToml() {
-  if (!custom) $('toml').value = scenarioToml(sliderState());
-  return $('toml').value;
+  return custom ? $('toml').value : scenarioToml(sliderState());
+}
+
+// The text area and the URL hash follow the inputs when a run finishes or the inputs pause
+// (150 ms): rewriting them on every input event of a drag costs the main thread layout
+// and a same-document navigation each (measured in a trace: 10-20 ms per event).
+let writeTimer = 0;
+function writeLater() {
+  clearTimeout(writeTimer);
+  writeTimer = setTimeout(flushWrites, 150);
+}
+function flushWrites() {
+  clearTimeout(writeTimer);
+  if (!custom) {
+    const toml = scenarioToml(sliderState());
+    if ($('toml').value !== toml) $('toml').value = toml;
+  }
+  writeHash();
 }
 
 function showError(message) {
@@ -275,7 +292,7 @@ let inputAt = 0;
 let progressTimer = 0;
 async function schedule() {
   for (const id of SLIDERS) $(id).nextElementSibling.textContent = $(id).value;
-  writeHash();
+  writeLater();
   const toml = currentToml();
   const started = performance.now();
   inputAt = inputAt || started;
@@ -294,15 +311,16 @@ async function schedule() {
   }
   if (!data) return; // superseded by a later input, or cancelled
   done += 1;
+  flushWrites();
   finishRun();
   showError(null);
   lastRun = data;
   const drawStart = performance.now();
   readout(data);
   const info = show(data);
-  describe(data, info);
-  table(data);
   $('timing').dataset.renderMs = String(performance.now() - drawStart);
+  // the text alternative and the table in a task of their own, off the input-to-paint path
+  setTimeout(() => { if (lastRun === data) { describe(data, info); table(data); } });
   const from = inputAt;
   inputAt = 0;
   requestAnimationFrame(() => setTimeout(() => {
@@ -389,7 +407,7 @@ function play() {
 // "fit the delay": the profile likelihood of the delay on the simulated record, computed in
 // a worker of its own, drawn with the true delay marked.
 async function fitDelay() {
-  const toml = $('toml').value;
+  const toml = currentToml();
   const h = Number((/^\s*delay\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
   const dt = Number((/^\s*dt\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
   const out = $('fit-result');
@@ -462,7 +480,7 @@ async function downloadCsv() {
   const status = $('export-status');
   status.textContent = `writing the ${estimator} CSV…`;
   try {
-    const r = await exports.request({ kind: 'csv', toml: $('toml').value, estimator });
+    const r = await exports.request({ kind: 'csv', toml: currentToml(), estimator });
     if (!r) return;
     download(`tdfilter-${estimator}.csv`, new Blob([r.text], { type: 'text/csv' }));
     status.textContent = `the CSV of tdfilter simulate --estimator ${estimator} (${(r.text.length / 1e6).toFixed(1)} MB)`;
@@ -481,6 +499,7 @@ function downloadSvg() {
 }
 
 async function copyToml() {
+  flushWrites();
   const text = $('toml').value;
   try {
     await navigator.clipboard.writeText(text);
@@ -507,14 +526,14 @@ async function start() {
   exports = new Latest(worker, module);
 
   for (const id of SLIDERS) $(id).addEventListener('input', () => { inputAt = inputAt || performance.now(); schedule(); });
-  for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (writeHash(), show(lastRun)) : schedule()));
+  for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (flushWrites(), show(lastRun)) : schedule()));
   document.querySelectorAll('[data-preset]').forEach((b) => b.addEventListener('click', () => applyPreset(b.dataset.preset)));
   $('play').addEventListener('click', play);
   $('fit-delay').addEventListener('click', fitDelay);
   $('reset').addEventListener('click', () => applyPreset(presetName));
   $('cancel').addEventListener('click', () => { runs.cancel(); finishRun(); $('plot').closest('.plot').classList.add('stale'); $('status').textContent = 'cancelled: the plot is of the previous run'; });
   $('toml').addEventListener('input', () => { if (!custom) setCustom(true); });
-  $('run-toml').addEventListener('click', () => { if ($('toml').value !== scenarioToml(sliderState())) setCustom(true); schedule(); });
+  $('run-toml').addEventListener('click', schedule); // typing marked the scenario custom
   $('download-csv').addEventListener('click', downloadCsv);
   $('download-svg').addEventListener('click', downloadSvg);
   $('download-png').addEventListener('click', () => $('plot').toBlob((b) => download('tdfilter-plot.png', b)));

@@ -203,9 +203,11 @@ export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ct
   let ctx = given;
   if (!ctx) {
     const dpr = window.devicePixelRatio || 1;
-    canvas.style.height = `${cssH}px`;
-    canvas.width = Math.round(cssW * dpr);
-    canvas.height = Math.round(cssH * dpr);
+    // resize only when the size changes (any assignment reallocates the bitmap)
+    const [W, H] = [Math.round(cssW * dpr), Math.round(cssH * dpr)];
+    if (canvas.style.height !== `${cssH}px`) canvas.style.height = `${cssH}px`;
+    if (canvas.width !== W) canvas.width = W;
+    if (canvas.height !== H) canvas.height = H;
     ctx = canvas.getContext('2d');
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   }

@@ -1,7 +1,7 @@
 // The page's computations, off the main thread: one wasm instance per worker, compiled once
 // by the page and passed in ({kind: 'init', module}). Requests {id, kind, ...}:
 //   run: {toml, estimators, points} -> the run's series (Float64Arrays, transferred),
-//        with {id, progress} about a hundred times on the way;
+//        with {id, progress} on the way (at most one per 8 ms);
 //   fit: {toml, lo, hi, step}       -> the delay's profile log-likelihood;
 //   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text.
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
@@ -43,7 +43,12 @@ self.onmessage = async ({ data: msg }) => {
     const t0 = performance.now();
     let result, transfer = [];
     if (msg.kind === 'run') {
-      [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, (f) => self.postMessage({ id, progress: f })));
+      let last = t0;
+      const progress = (f) => {
+        const now = performance.now();
+        if (now - last >= 8) { last = now; self.postMessage({ id, progress: f }); } // at most one message per 8 ms
+      };
+      [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, progress));
     } else if (msg.kind === 'fit') {
       result = fitResult(fit_delay(msg.toml, msg.lo, msg.hi, msg.step, 'gaussian-closure'));
     } else if (msg.kind === 'csv') {

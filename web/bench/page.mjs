@@ -43,16 +43,37 @@ try {
     const est = ['paper', 'gaussian-closure', ...extra.map((e) => ({ '#show-held': 'paper-held-ptd', '#show-ekf': 'ekf', '#show-pf': 'pf' })[e])].join(' + ');
     console.log(`${preset}, ${est}: input to paint median ${med(paint).toFixed(0)} ms (worker compute ${med(compute).toFixed(0)} ms, main-thread drawing ${med(render).toFixed(0)} ms) over 11 seeds`);
   }
-  // the longest main-thread task while dragging θ, every estimator on (consistent preset)
+  // the main-thread tasks while dragging θ, every estimator on (consistent preset): first
+  // as the Long Tasks API (and the test) sees them, then in a trace for their CPU time (the
+  // trace's own overhead lengthens them)
+  const drag = async () => {
+    const box = await page.$eval('#theta', (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y + r.height / 2, w: r.width }; });
+    const n = await done(page);
+    await page.mouse.move(box.x + box.w * 0.1, box.y); await page.mouse.down();
+    for (let i = 1; i <= 40; i++) { await page.mouse.move(box.x + box.w * (0.1 + 0.8 * i / 40), box.y); await page.waitForTimeout(25); }
+    await page.mouse.up();
+    await settle(page, n);
+  };
   await page.evaluate(() => { window.__long = []; new PerformanceObserver((l) => { for (const e of l.getEntries()) window.__long.push(e.duration); }).observe({ type: 'longtask' }); });
-  const box = await page.$eval('#theta', (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y + r.height / 2, w: r.width }; });
-  const n = await done(page);
-  await page.mouse.move(box.x + box.w * 0.1, box.y); await page.mouse.down();
-  for (let i = 1; i <= 40; i++) { await page.mouse.move(box.x + box.w * (0.1 + 0.8 * i / 40), box.y); await page.waitForTimeout(25); }
-  await page.mouse.up();
-  await settle(page, n);
+  await drag();
   const long = await page.evaluate(() => window.__long);
-  console.log(`drag of 40 steps with EKF and PF on: ${long.length} main-thread tasks over 50 ms, longest ${long.length ? Math.max(...long).toFixed(0) : 0} ms`);
+  console.log(`drag of 40 steps with EKF and PF on (Long Tasks API): ${long.length} tasks over 50 ms, longest ${long.length ? Math.max(...long).toFixed(0) : '–'} ms`);
+  const cdp = await context.newCDPSession(page);
+  const events = [];
+  cdp.on('Tracing.dataCollected', (d) => events.push(...d.value));
+  const traced = new Promise((r) => cdp.on('Tracing.tracingComplete', r));
+  await cdp.send('Tracing.start', { categories: 'devtools.timeline,disabled-by-default-devtools.timeline,toplevel', transferMode: 'ReportEvents' });
+  await drag();
+  await cdp.send('Tracing.end');
+  await traced;
+  const main = events.find((e) => e.name === 'thread_name' && e.args.name === 'CrRendererMain' && events.some((x) => x.pid === e.pid && x.tid === e.tid && x.name === 'EventDispatch'));
+  const tasks = events.filter((e) => e.pid === main.pid && e.tid === main.tid && e.ph === 'X' && e.name === 'RunTask');
+  const longest = tasks.reduce((a, b) => (b.dur > a.dur ? b : a));
+  const over = tasks.filter((t) => t.dur > 50000);
+  const heavy = tasks.reduce((a, b) => ((b.tdur ?? 0) > (a.tdur ?? 0) ? b : a));
+  const inside = events.filter((e) => e.pid === main.pid && e.tid === main.tid && e.ph === 'X' && e !== heavy && e.ts >= heavy.ts && e.ts + e.dur <= heavy.ts + heavy.dur && e.dur > 5000 && e.name !== 'ThreadControllerImpl::RunTask');
+  if (process.env.DETAIL) console.log(inside.map((e) => `${e.name} ${(e.dur / 1000).toFixed(0)}`).join(', '));
+  console.log(`the same drag traced: ${over.length} main-thread tasks over 50 ms; the longest ${(longest.dur / 1000).toFixed(0)} ms wall, ${(longest.tdur / 1000).toFixed(0)} ms CPU; most CPU in one task ${(Math.max(...tasks.map((t) => t.tdur ?? 0)) / 1000).toFixed(0)} ms`);
   // the particle filter's cost per particle-step, in the worker's wasm
   const pf = await page.evaluate(async () => {
     const { default: init, run_scenario } = await import('./pkg/tdfilter_wasm.js');

@@ -307,6 +307,7 @@ test('the URL hash round-trips the view', async () => {
   await page.$eval('#seed', (el) => { el.value = '42'; el.dispatchEvent(new Event('input', { bubbles: true })); });
   await settle(page, n);
   await setChecked('#show-held', true);
+  await page.waitForFunction(() => location.hash.includes('seed=42') && location.hash.includes('held=1'));
   const url = page.url();
   const theta = await page.getAttribute('#theta-hat', 'data-value');
   const other = await context.newPage();
@@ -319,6 +320,7 @@ test('the URL hash round-trips the view', async () => {
   // a typed scenario travels in the hash too
   const typed = readFileSync(join(root, 'examples/two-parameters.toml'), 'utf8');
   await runToml(typed);
+  await page.waitForFunction(() => location.hash.includes('toml='));
   await other.goto(page.url(), { waitUntil: 'load' });
   await other.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
   await settle(other);
