@@ -92,7 +92,12 @@ export class Latest {
       return;
     }
     this.running = null;
-    if ('error' in data) job.reject(new Error(data.error)); else job.resolve(data.result);
+    if ('error' in data) {
+      this.kill(false); // a fresh instance for the next request (a wasm trap can leave this one unusable)
+      job.reject(new Error(data.error));
+    } else {
+      job.resolve(data.result);
+    }
     this.next();
   }
 }

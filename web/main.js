@@ -232,7 +232,7 @@ function readout(data) {
     return verdicts(data, i).map((v) => {
       const name = label(data, v.tr.variant);
       if (v.refused) return `<li data-variant="${v.tr.variant}" data-refused="true">${name}: ${v.refused}</li>`;
-      const verdict = v.consistent === null ? 'no verdict (no variance)' : v.consistent ? 'consistent with the truth' : `not consistent: the truth is outside its ±2σ${ci.isParameter ? ' — not identified' : ''}`;
+      const verdict = v.consistent === null ? 'no verdict (no variance)' : v.consistent ? 'consistent with the truth' : `not consistent: the truth is outside its ±2σ${ci.isParameter ? ' (not identified)' : ''}`;
       return `<li data-variant="${v.tr.variant}" data-component="${ci.name}" data-sigmas="${v.z}" data-consistent="${v.consistent}">${name}: ${ci.sym}̂(T) = ${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}, ${v.z.toFixed(1)}σ from the truth ${ci.truth.toPrecision(3)} — ${verdict}</li>`;
     });
   });

@@ -430,3 +430,46 @@ test('opened from file://, the page says how to serve it', async () => {
   assert.match(await p.textContent('#loading'), /bash web\/serve\.sh/);
   await p.close();
 });
+
+test('a 6-state scenario gets an error panel for every state, scrollable, each at least 180 px tall', async () => {
+  const n = 6;
+  const row = (f) => `[${Array.from({ length: n }, (_, j) => f(j).toFixed(1)).join(', ')}]`;
+  const mat = (f) => `[${Array.from({ length: n }, (_, i) => row((j) => f(i, j))).join(', ')}]`;
+  const toml = `[model]
+delay   = 0.5
+a0      = ${row(() => 0)}
+a       = ${mat((i, j) => (j === i + 1 ? 1 : i === j ? -1 : 0))}
+a_delay = ${mat((i, j) => (i === n - 1 && j === 0 ? -0.5 : 0))}
+b       = [${Array.from({ length: n }, () => '[0.5]').join(', ')}]
+
+[observation]
+a0 = [0.0]
+a  = [${row((j) => (j === 0 ? 1 : 0))}]
+b  = [[1.0]]
+
+[truth]
+x0      = ${row((j) => j + 1)}
+history = ${row((j) => j + 1)}
+
+[filter]
+m0                = ${row(() => 0)}
+history           = ${row(() => 0)}
+p0                = ${mat((i, j) => (i === j ? 1 : 0))}
+cross_covariance0 = ${mat((i, j) => (i === j ? 1 : 0))}
+
+[run]
+t0      = 0.0
+horizon = 5.0
+dt      = 0.01
+seed    = 3
+`;
+  await runToml(toml);
+  assert.equal(await page.isHidden('#error'), true, await page.textContent('#error'));
+  const d = await page.evaluate(() => ({ panels: window.__demo.panels, titles: window.__demo.panelInfo.map((p) => p.title), h: window.__demo.panelHeight }));
+  assert.equal(d.panels, 1 + n, JSON.stringify(d.titles));
+  for (let i = 1; i <= n; i++) assert.ok(d.titles.some((t) => t.startsWith(`estimation error x${i} `)), `x${i}: ${d.titles}`);
+  assert.ok(d.h >= 180);
+  const scroll = await page.$eval('.plot-scroll', (e) => ({ client: e.clientHeight, content: e.scrollHeight, overflow: getComputedStyle(e).overflowY }));
+  assert.ok(scroll.content > scroll.client && scroll.overflow === 'auto', `the panels scroll: ${JSON.stringify(scroll)}`);
+  await preset('fig1');
+});

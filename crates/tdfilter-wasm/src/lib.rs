@@ -5,6 +5,12 @@
 //! decimated for plotting plus the exact final values. No equation lives here: this is
 //! a sink over the core crate, and [`run`] is the same computation natively (tested
 //! against the CLI's golden output bit for bit).
+//!
+//! The page calls it from Web Workers (web/worker.js). Before anything runs, each
+//! estimator's cost is checked against the page's budgets ([`over_budget`]: the EKF's
+//! triangle, the particle filter's particle-steps, memory); [`simulate_csv`] is the
+//! page's "Download CSV", written by the CLI's writer (`tdfilter::csv`), and
+//! [`fit_delay`] its "fit the delay".
 
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
 use tdfilter::scenario::{Scenario, Validated};
