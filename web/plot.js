@@ -1,7 +1,8 @@
 // A small canvas plotter: stacked panels sharing the time axis, each with its legend above
 // the data (never over it), ±2σ bands drawn as edge lines over a faint fill (overlapping
 // bands stay readable), dashes so that no curve depends on colour alone, and arrows at the
-// panel's edge where a curve leaves a fixed range.
+// panel's edge where a curve leaves a fixed range. Bands are filled only where there are at
+// most two of them.
 
 const PAD = { left: 78, right: 24, bottom: 40 };
 const TITLE = 22;
@@ -129,6 +130,8 @@ function panel(ctx, box, spec) {
   ctx.beginPath(); ctx.rect(x, y, w, h); ctx.clip();
   const tMax = spec.tMax ?? Infinity;
   const off = [];
+  // with more than two bands a fill per band turns murky: then the bands are edges only
+  const fill = spec.series.filter((s) => s.band).length <= 2;
   for (const s of spec.series) {
     let n = s.t.length;
     while (n > 0 && s.t[n - 1] > tMax) n--;
@@ -138,7 +141,7 @@ function panel(ctx, box, spec) {
       const lo = Array.from({ length: n }, (_, i) => py(s.y[i] - s.band[i]));
       ctx.fillStyle = s.bandColor;
       let start = -1;
-      for (let i = 0; i <= n; i++) {
+      for (let i = 0; i <= n && fill; i++) {
         const ok = i < n && Number.isFinite(up[i]) && Number.isFinite(lo[i]);
         if (ok && start < 0) start = i;
         if (!ok && start >= 0) {
@@ -149,7 +152,7 @@ function panel(ctx, box, spec) {
           start = -1;
         }
       }
-      ctx.strokeStyle = s.color; ctx.globalAlpha = 0.55; ctx.lineWidth = 0.8; ctx.setLineDash(s.dash ?? [3, 3]);
+      ctx.strokeStyle = s.color; ctx.globalAlpha = fill ? 0.55 : 0.8; ctx.lineWidth = fill ? 0.8 : 1; ctx.setLineDash(s.dash ?? [3, 3]);
       strokeLine(ctx, s, xs, up); strokeLine(ctx, s, xs, lo);
       ctx.globalAlpha = 1;
     }
