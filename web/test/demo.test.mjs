@@ -354,6 +354,11 @@ test('"Download CSV" is the CLI\'s `simulate` output for the same scenario and s
   assert.ok((svgText.match(/<path /g) ?? []).length > 20 && svgText.includes('true θ = -0.5'));
   const [png] = await Promise.all([page.waitForEvent('download'), page.click('#download-png')]);
   assert.equal(readFileSync(await png.path()).subarray(1, 4).toString(), 'PNG');
+  // "Copy TOML" puts the scenario that ran (and that the CLI ran above) on the clipboard
+  await context.grantPermissions(['clipboard-read', 'clipboard-write'], { origin: base.replace(/\/$/, '') });
+  await page.click('#copy-toml');
+  await page.waitForFunction(() => /copied/.test(document.getElementById('export-status').textContent));
+  assert.equal(await page.evaluate(() => navigator.clipboard.readText()), await page.inputValue('#toml'));
 });
 
 test('every input has an accessible name, the plot is an image with a text alternative, one live region', async () => {
