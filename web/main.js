@@ -408,19 +408,12 @@ function play() {
 // a worker of its own, drawn with the true delay marked.
 async function fitDelay() {
   const toml = currentToml();
-  const h = Number((/^\s*delay\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
-  const dt = Number((/^\s*dt\s*=\s*([-0-9.eE+]+)/m.exec(toml) || [])[1]);
   const out = $('fit-result');
-  if (!(h > 0 && dt > 0)) { out.textContent = 'the scenario needs a delay and a dt'; return; }
-  const d = Math.round(h / dt);
-  const lo = Math.max(1, Math.round(d / 2));
-  const hi = Math.max(lo + 2, Math.round(1.5 * d));
-  const step = Math.max(1, Math.round((hi - lo) / 60));
   out.textContent = 'fitting…';
   delete out.dataset.estimate;
   let p;
   try {
-    p = await fits.request({ kind: 'fit', toml, lo: lo * dt, hi: hi * dt, step: step * dt });
+    p = await fits.request({ kind: 'fit', toml });
   } catch (e) {
     out.textContent = `fit failed: ${e.message}`;
     return;

@@ -2,11 +2,11 @@
 // by the page and passed in ({kind: 'init', module}). Requests {id, kind, ...}:
 //   run: {toml, estimators, points} -> the run's series (Float64Arrays, transferred),
 //        with {id, progress} on the way (at most one per 8 ms);
-//   fit: {toml, lo, hi, step}       -> the delay's profile log-likelihood;
+//   fit: {toml}                     -> the delay's profile log-likelihood around its delay;
 //   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text.
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
-import init, { run_scenario, fit_delay, simulate_csv_text } from './pkg/tdfilter_wasm.js';
+import init, { run_scenario, fit_delay_around, simulate_csv_text } from './pkg/tdfilter_wasm.js';
 
 let ready = null;
 
@@ -50,7 +50,7 @@ self.onmessage = async ({ data: msg }) => {
       };
       [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, progress));
     } else if (msg.kind === 'fit') {
-      result = fitResult(fit_delay(msg.toml, msg.lo, msg.hi, msg.step, 'gaussian-closure'));
+      result = fitResult(fit_delay_around(msg.toml, 'gaussian-closure'));
     } else if (msg.kind === 'csv') {
       result = { text: simulate_csv_text(msg.toml, msg.estimator) };
     } else {

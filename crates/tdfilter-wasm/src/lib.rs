@@ -10,7 +10,7 @@
 //! estimator's cost is checked against the page's budgets ([`over_budget`]: the EKF's
 //! triangle, the particle filter's particle-steps, memory); [`simulate_csv`] is the
 //! page's "Download CSV", written by the CLI's writer (`tdfilter::csv`), and
-//! [`fit_delay`] its "fit the delay".
+//! [`fit_delay_around`] its "fit the delay".
 
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
 use tdfilter::scenario::{Scenario, Validated};
@@ -545,6 +545,35 @@ pub fn delay_profile(
         flat: d.flat,
         truth: v.model.delay,
     })
+}
+
+/// [`delay_profile`] over the page's grid around the scenario's own delay of `d` steps:
+/// about 60 candidates, whole multiples of a step of `d/60` steps (at least 1), centred on
+/// `d` itself (so the truth is a candidate) and reaching `d/2` and `3d/2`; never below one
+/// step, and at least two candidates either side of `d` upwards.
+pub fn delay_profile_around(toml: &str, estimator: Estimator) -> tdfilter::Result<DelayProfile> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let (d, dt) = (v.run.delay_steps, v.run.dt);
+    let step = (d / 60).max(1);
+    let k = (d / 2).div_ceil(step).max(2);
+    let below = k.min(d.saturating_sub(1) / step);
+    let (lo, hi) = (d - below * step, d + k * step);
+    delay_profile(
+        toml,
+        lo as f64 * dt,
+        hi as f64 * dt,
+        step as f64 * dt,
+        estimator,
+    )
+}
+
+/// [`delay_profile_around`] for JavaScript (the page's "fit the delay").
+#[wasm_bindgen]
+pub fn fit_delay_around(toml: &str, estimator: &str) -> Result<DelayProfile, JsError> {
+    let e: Estimator = estimator
+        .parse()
+        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
+    delay_profile_around(toml, e).map_err(|e| JsError::new(&e.to_string()))
 }
 
 /// [`delay_profile`] for JavaScript.

@@ -60,3 +60,23 @@ fn the_page_profiles_the_delay_of_a_simulated_record() {
         p.estimate()
     );
 }
+
+#[test]
+fn the_pages_fit_grid_is_whole_steps_around_the_scenarios_delay() {
+    // consistent-h1: h = 1, dt = 0.005, so d = 200 steps: candidates 98..=302 by 3 steps
+    let toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/consistent-h1.toml"
+    ))
+    .unwrap();
+    let p =
+        tdfilter_wasm::delay_profile_around(&toml, tdfilter::Estimator::GaussianClosure).unwrap();
+    let grid = p.grid();
+    assert!(grid[0] <= 0.5 && grid[0] > 0.48, "{grid:?}");
+    assert!(*grid.last().unwrap() >= 1.5 && *grid.last().unwrap() < 1.52);
+    assert!(grid.len() >= 60 && grid.len() <= 70, "{}", grid.len());
+    assert!(
+        grid.iter().any(|&h| (h - 1.0).abs() < 1e-9),
+        "the true delay is a candidate"
+    );
+}
