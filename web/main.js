@@ -145,7 +145,7 @@ function panelsFor(data) {
     const title = c.isParameter
       ? `estimate of ${c.sym}(t) by each filter, against the true ${c.sym}${auto ? ` (scaled to the truth ± 4σ of ${label(data, auto.best)})` : ' (full range)'}`
       : `estimate of ${c.sym}(t) (the scenario has no unknown parameter)`;
-    return { title, yLabel: c.sym, series, yRange: auto?.range, component: i };
+    return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i };
   });
   for (let i = 0; i < data.n; i++) {
     panels.push({
@@ -183,8 +183,7 @@ function show(data, tMax = Infinity) {
     panelHeight: panelHeight(),
   };
   // the best estimate's last fifth on the first panel (the test of "converging within the panel")
-  const best = autoRange(data, first)?.best;
-  const tr = data.tracks.find((x) => x.variant === best);
+  const tr = data.tracks.find((x) => x.variant === panels[0].best);
   if (tr) window.__demo.tail = Array.from(tr.m[first].slice(Math.floor(0.8 * data.t.length)));
   return info;
 }
@@ -294,8 +293,7 @@ async function schedule() {
   for (const id of SLIDERS) $(id).nextElementSibling.textContent = $(id).value;
   writeLater();
   const toml = currentToml();
-  const started = performance.now();
-  inputAt = inputAt || started;
+  inputAt = inputAt || performance.now();
   document.body.dataset.busy = 'true';
   $('plot').closest('.plot').classList.add('stale');
   clearTimeout(progressTimer);
@@ -518,7 +516,7 @@ async function start() {
   fits = new Latest(worker, module);
   exports = new Latest(worker, module);
 
-  for (const id of SLIDERS) $(id).addEventListener('input', () => { inputAt = inputAt || performance.now(); schedule(); });
+  for (const id of SLIDERS) $(id).addEventListener('input', schedule);
   for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (flushWrites(), show(lastRun)) : schedule()));
   document.querySelectorAll('[data-preset]').forEach((b) => b.addEventListener('click', () => applyPreset(b.dataset.preset)));
   $('play').addEventListener('click', play);

@@ -26,7 +26,7 @@ function fmt(v) {
 }
 
 /** The range of every finite value of `arrays`, padded by 6 %. */
-export function extent(arrays) {
+function extent(arrays) {
   let lo = Infinity, hi = -Infinity;
   for (const a of arrays) for (const v of a) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
   if (!Number.isFinite(lo)) return [-1, 1];
@@ -61,11 +61,11 @@ function titleLines(ctx, title, width) {
 }
 
 /** The pixels of the panel's header (title and legend rows) at this width. */
-export function headerHeight(ctx, spec, width) {
+function headerHeight(ctx, spec, width) {
   return TITLE * titleLines(ctx, spec.title, width - 16).length + legendLayout(ctx, spec.series, width - PAD.left - PAD.right).rows * LEGEND_ROW + 6;
 }
 
-function strokeLine(ctx, s, xs, ys) {
+function strokeLine(ctx, xs, ys) {
   ctx.beginPath();
   let pen = false;
   for (let i = 0; i < xs.length; i++) {
@@ -153,13 +153,13 @@ function panel(ctx, box, spec) {
         }
       }
       ctx.strokeStyle = s.color; ctx.globalAlpha = fill ? 0.55 : 0.8; ctx.lineWidth = fill ? 0.8 : 1; ctx.setLineDash(s.dash ?? [3, 3]);
-      strokeLine(ctx, s, xs, up); strokeLine(ctx, s, xs, lo);
+      strokeLine(ctx, xs, up); strokeLine(ctx, xs, lo);
       ctx.globalAlpha = 1;
     }
     ctx.strokeStyle = s.color;
     ctx.lineWidth = s.width ?? 1.8;
     ctx.setLineDash(s.dash ?? []);
-    strokeLine(ctx, s, xs, Array.from({ length: n }, (_, i) => py(s.y[i])));
+    strokeLine(ctx, xs, Array.from({ length: n }, (_, i) => py(s.y[i])));
     ctx.setLineDash([]);
     // where the curve leaves a fixed range: one arrow at the edge per excursion
     if (spec.fixed) {

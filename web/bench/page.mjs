@@ -70,9 +70,6 @@ try {
   const tasks = events.filter((e) => e.pid === main.pid && e.tid === main.tid && e.ph === 'X' && e.name === 'RunTask');
   const longest = tasks.reduce((a, b) => (b.dur > a.dur ? b : a));
   const over = tasks.filter((t) => t.dur > 50000);
-  const heavy = tasks.reduce((a, b) => ((b.tdur ?? 0) > (a.tdur ?? 0) ? b : a));
-  const inside = events.filter((e) => e.pid === main.pid && e.tid === main.tid && e.ph === 'X' && e !== heavy && e.ts >= heavy.ts && e.ts + e.dur <= heavy.ts + heavy.dur && e.dur > 5000 && e.name !== 'ThreadControllerImpl::RunTask');
-  if (process.env.DETAIL) console.log(inside.map((e) => `${e.name} ${(e.dur / 1000).toFixed(0)}`).join(', '));
   console.log(`the same drag traced: ${over.length} main-thread tasks over 50 ms; the longest ${(longest.dur / 1000).toFixed(0)} ms wall, ${(longest.tdur / 1000).toFixed(0)} ms CPU; most CPU in one task ${(Math.max(...tasks.map((t) => t.tdur ?? 0)) / 1000).toFixed(0)} ms`);
   // the particle filter's cost per particle-step, in the worker's wasm
   const pf = await page.evaluate(async () => {

@@ -133,15 +133,13 @@ impl Sink for Tracks<'_> {
     }
 }
 
-/// Why the page does not run estimator `e` on `v`, if it does not: its cost, estimated
-/// before running, is over the page's budget ([`MAX_EKF_OPERATIONS`],
-/// [`MAX_PF_OPERATIONS`], [`MAX_MEMORY`]). The message says what it would take and what
-/// to change.
+/// Why the page does not run `spec`'s estimator on `v`, if it does not: its work,
+/// estimated before running, is over the page's budget ([`MAX_EKF_OPERATIONS`],
+/// [`MAX_PF_OPERATIONS`]). The message says what it would take and what to change.
+/// Memory is the library's own check (`spec.max_memory`, [`MAX_MEMORY`] in the page).
 pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
     let (n, steps) = (v.model.dim(), v.run.steps);
     let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
-    let bytes = spec.memory_bytes(n, v.model.obs_dim(), d, r);
-    let mb = |b: u128| b.div_ceil(1 << 20);
     match spec.estimator {
         Estimator::Ekf => {
             let len = (n + r * d) as f64;
@@ -149,23 +147,19 @@ pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
             (operations > MAX_EKF_OPERATIONS).then(|| format!(
                 "not run in the page: the delay is {d} steps, so its state has {len} entries: about {operations:.1e} operations over {steps} steps (~{:.0} s) and {} MB, over the page's budget of {MAX_EKF_OPERATIONS:.0e}; shorten the delay in steps (a larger dt) or the horizon, or run it with the CLI",
                 operations / 1e9,
-                mb(bytes)
+                spec.memory_bytes(n, v.model.obs_dim(), d, r).div_ceil(1 << 20)
             ))
         }
         Estimator::Pf => {
-            let operations = (PARTICLES * steps) as f64;
+            let particles = spec.particles;
+            let operations = (particles * steps) as f64;
             (operations > MAX_PF_OPERATIONS).then(|| format!(
-                "not run in the page: {PARTICLES} particles × {steps} steps = {operations:.1e} particle-steps (~{:.0} s), over the page's budget of {MAX_PF_OPERATIONS:.0e}; use fewer steps (a larger dt or a shorter horizon), or run it with the CLI",
+                "not run in the page: {particles} particles × {steps} steps = {operations:.1e} particle-steps (~{:.0} s), over the page's budget of {MAX_PF_OPERATIONS:.0e}; use fewer steps (a larger dt or a shorter horizon), or run it with the CLI",
                 operations * 1e-7
             ))
         }
         _ => None,
     }
-    .or_else(|| (bytes > u128::from(MAX_MEMORY)).then(|| format!(
-        "not run in the page: it would need {} MB (the page's budget is {} MB); shorten the delay in steps or run it with the CLI",
-        mb(bytes),
-        MAX_MEMORY >> 20
-    )))
 }
 
 /// As [`run`] with any estimators, telling `progress` the fraction done about a hundred
@@ -210,8 +204,9 @@ pub fn run_estimators(
                 }
                 Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
                     error = Some(format!(
-                        "not run in the page: it would need {} MB",
-                        bytes >> 20
+                        "not run in the page: it would need {} MB (the page's budget is {} MB); shorten the delay in steps or run it with the CLI",
+                        bytes.div_ceil(1 << 20),
+                        MAX_MEMORY >> 20
                     ));
                     slot.push(None);
                 }
@@ -368,7 +363,7 @@ pub fn run_scenario(
     };
     run_estimators(toml, &list, max_points, &mut tell)
         .map(Run)
-        .map_err(|e| JsError::new(&e.to_string()))
+        .map_err(js_error)
 }
 
 /// The comma-separated estimator names of the page.
@@ -377,11 +372,18 @@ fn parse_estimators(estimators: &str) -> Result<Vec<Estimator>, JsError> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|name| {
-            name.parse()
-                .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))
-        })
-        .collect::<Result<Vec<Estimator>, _>>()
+        .map(parse_estimator)
+        .collect()
+}
+
+/// One estimator name, for JavaScript.
+fn parse_estimator(name: &str) -> Result<Estimator, JsError> {
+    name.parse().map_err(js_error)
+}
+
+/// A library error as JavaScript's `Error`, with its message.
+fn js_error(e: tdfilter::Error) -> JsError {
+    JsError::new(&e.to_string())
 }
 
 /// `tdfilter simulate`'s CSV of `toml` with `estimator` (its columns, its number format:
@@ -390,8 +392,11 @@ fn parse_estimators(estimators: &str) -> Result<Vec<Estimator>, JsError> {
 pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String> {
     let v = Scenario::from_toml(toml)?.validate()?;
     let seed = v.run.seed;
-    let spec = EstimatorSpec::new(estimator, seed).horizon(v.run.steps);
-    if let Some(why) = over_budget(&v, &spec.particles(PARTICLES).max_memory(MAX_MEMORY)) {
+    // the CLI's defaults (its particle count), within the page's memory budget
+    let spec = EstimatorSpec::new(estimator, seed)
+        .horizon(v.run.steps)
+        .max_memory(MAX_MEMORY);
+    if let Some(why) = over_budget(&v, &spec) {
         return Err(tdfilter::Error::Invalid {
             what: estimator.name().into(),
             message: why,
@@ -416,7 +421,6 @@ pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String
         v.run.steps,
         &mut sink,
     )?;
-    sink.out.flush().map_err(csv_error)?;
     let bytes = sink.out.into_inner().map_err(csv_error)?;
     String::from_utf8(bytes).map_err(|e| csv_error(std::io::Error::other(e)))
 }
@@ -447,10 +451,7 @@ impl Sink for CsvRows {
 /// [`simulate_csv`] for JavaScript.
 #[wasm_bindgen]
 pub fn simulate_csv_text(toml: &str, estimator: &str) -> Result<String, JsError> {
-    let e: Estimator = estimator
-        .parse()
-        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
-    simulate_csv(toml, e).map_err(|e| JsError::new(&e.to_string()))
+    simulate_csv(toml, parse_estimator(estimator)?).map_err(js_error)
 }
 
 /// The delay's profile log-likelihood on a simulated record, for the page's "fit the
@@ -570,23 +571,5 @@ pub fn delay_profile_around(toml: &str, estimator: Estimator) -> tdfilter::Resul
 /// [`delay_profile_around`] for JavaScript (the page's "fit the delay").
 #[wasm_bindgen]
 pub fn fit_delay_around(toml: &str, estimator: &str) -> Result<DelayProfile, JsError> {
-    let e: Estimator = estimator
-        .parse()
-        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
-    delay_profile_around(toml, e).map_err(|e| JsError::new(&e.to_string()))
-}
-
-/// [`delay_profile`] for JavaScript.
-#[wasm_bindgen]
-pub fn fit_delay(
-    toml: &str,
-    lo: f64,
-    hi: f64,
-    step: f64,
-    estimator: &str,
-) -> Result<DelayProfile, JsError> {
-    let e: Estimator = estimator
-        .parse()
-        .map_err(|e: tdfilter::Error| JsError::new(&e.to_string()))?;
-    delay_profile(toml, lo, hi, step, e).map_err(|e| JsError::new(&e.to_string()))
+    delay_profile_around(toml, parse_estimator(estimator)?).map_err(js_error)
 }

@@ -4,6 +4,12 @@
 
 use tdfilter::Variant;
 
+/// The text of `examples/<name>`.
+fn example(name: &str) -> String {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::read_to_string(format!("{root}/examples/{name}")).unwrap()
+}
+
 fn golden_last_row(name: &str) -> (Vec<String>, Vec<f64>) {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let text = std::fs::read_to_string(format!("{root}/tests/golden/{name}")).unwrap();
@@ -23,9 +29,8 @@ fn golden_last_row(name: &str) -> (Vec<String>, Vec<f64>) {
 
 #[test]
 fn final_estimates_equal_the_cli_golden_values() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     for case in ["paper-fig1", "paper-fig2"] {
-        let toml = std::fs::read_to_string(format!("{root}/examples/{case}.toml")).unwrap();
+        let toml = example(&format!("{case}.toml"));
         let run =
             tdfilter_wasm::run(&toml, &[Variant::Paper, Variant::GaussianClosure], 500).unwrap();
         let (header, row) = golden_last_row(&format!("{case}.sample.csv"));
@@ -42,11 +47,7 @@ fn final_estimates_equal_the_cli_golden_values() {
 
 #[test]
 fn the_page_profiles_the_delay_of_a_simulated_record() {
-    let toml = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/delayed-feedback.toml"
-    ))
-    .unwrap();
+    let toml = example("delayed-feedback.toml");
     let p =
         tdfilter_wasm::delay_profile(&toml, 1.0, 1.8, 0.02, tdfilter::Estimator::GaussianClosure)
             .unwrap();
@@ -64,11 +65,7 @@ fn the_page_profiles_the_delay_of_a_simulated_record() {
 #[test]
 fn the_pages_fit_grid_is_whole_steps_around_the_scenarios_delay() {
     // consistent-h1: h = 1, dt = 0.005, so d = 200 steps: candidates 98..=302 by 3 steps
-    let toml = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/consistent-h1.toml"
-    ))
-    .unwrap();
+    let toml = example("consistent-h1.toml");
     let p =
         tdfilter_wasm::delay_profile_around(&toml, tdfilter::Estimator::GaussianClosure).unwrap();
     let grid = p.grid();
