@@ -48,14 +48,18 @@ pub enum Command {
 
 const FIT_HELP: &str = "\
 The log-likelihood of the record (model.md §9) under the chosen estimator, as a function of
-the delay (--delay LO:HI[:STEP], each candidate a whole number of steps; default step dt)
-and of constants (--fit NAME,...: an unknown parameter, model.b, observation.b or
-NAME.intensity, estimated by maximum likelihood, Nelder-Mead). The delay estimate is the
-profile's maximum refined by a parabola, with the 95 % likelihood-ratio interval
-{h : 2 (l(h^) - l(h)) <= 3.84}; constants get Wald intervals from the numerical Hessian.
+the delay (--delay LO:HI[:STEP] for a range, default step dt, or --delay H1,H2,.. for
+explicit candidates; each a whole number of steps) and of constants (--fit NAME,...: an
+unknown parameter, model.b, observation.b or NAME.intensity, estimated by maximum
+likelihood, Nelder-Mead). The delay estimate is the best candidate, refined by a parabola
+only where both its neighbours lie within the threshold, with the 95 % likelihood-ratio
+interval {h : 2 (l(h^) - l(h)) <= 3.84} (it always holds the estimate); constants get Wald
+intervals from the numerical Hessian (on the log scale for scales and intensities). An
+optimum on the edge of what the estimator accepts names the constraint and has no
+standard error; refused evaluations are counted.
 Unknown parameters not in --fit stay in the extended state and are reported as their
 filtered estimate at T (method \"online\"). Warnings name what the record does not
-identify: a flat profile, a singular Hessian, correlations beyond 0.95, a constant that
+identify: a flat profile, a grid too coarse for its peak, a singular Hessian, correlations beyond 0.95, a constant that
 moves with the delay (docs/identification.md).";
 
 const COMPARE_HELP: &str = "\
@@ -163,8 +167,9 @@ pub struct FitArgs {
     /// The estimator and its options.
     #[command(flatten)]
     pub est: EstimatorArgs,
-    /// Candidate delays `LO:HI[:STEP]` (default STEP: the scenario's dt).
-    #[arg(long, value_name = "LO:HI[:STEP]")]
+    /// Candidate delays: a range `LO:HI[:STEP]` (default STEP: the scenario's dt) or a
+    /// list `H1,H2,..`.
+    #[arg(long, value_name = "LO:HI[:STEP]|H1,H2,..")]
     pub delay: Option<String>,
     /// Quantities to estimate as constants by maximum likelihood.
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]

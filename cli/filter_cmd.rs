@@ -45,7 +45,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         Err(e) => return Err(e.context("the record is refused; no output was written")),
         ok => ok,
     };
-    source.report_missing(obs, steps);
+    source.report_missing(obs);
     let failure = sink.conclude(result, spec.estimator);
     out.finish()?;
     failure.map_or(Ok(()), Err)
@@ -118,12 +118,17 @@ pub struct Record {
     missing: Missing,
     /// The rows of the file.
     rows: usize,
+    /// The grid step of the file's last row, `K`: the source gives one more sample,
+    /// `y_{K+1}`, all missing, so that the run's final row is the state at `t_{K+1}`
+    /// after consuming `y_K` (every sample used, model.md §4).
+    last: usize,
 }
 
 impl Record {
     /// Check the time column of `obs` against the grid `t0 + k dt` (`t0` its first time,
     /// `dt` the scenario's) in a first pass, and open it for the second: the source and
-    /// the number of steps `K` (its last time is `t0 + K dt`).
+    /// the number of steps `K + 1` that consume every sample (its last time is
+    /// `t0 + K dt`; the run ends at `t_{K+1}`).
     pub fn open(obs: &std::path::Path, v: &tdfilter::scenario::Validated) -> Result<(Self, usize)> {
         let mut names = vec!["t".to_string()];
         names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
@@ -151,9 +156,6 @@ impl Record {
         let Some(grid) = grid else {
             bail!("{}: no observation rows", obs.display())
         };
-        if last_k == 0 {
-            bail!("{}: need at least two grid times", obs.display());
-        }
         let reader = Reader::open(obs)?;
         let cols = reader.columns(&names)?;
         Ok((
@@ -166,8 +168,9 @@ impl Record {
                 last_k: None,
                 missing: Missing::default(),
                 rows,
+                last: last_k,
             },
-            last_k,
+            last_k + 1,
         ))
     }
 
@@ -177,15 +180,15 @@ impl Record {
     }
 
     /// Print the one-line count of missing samples and cells (if any) to stderr.
-    pub fn report_missing(&self, obs: &std::path::Path, steps: usize) {
-        self.missing.report(obs, steps + 1, self.rows);
+    pub fn report_missing(&self, obs: &std::path::Path) {
+        self.missing.report(obs, self.last + 1, self.rows);
     }
 
-    /// Every sample `y_0 .. y_K` (NaN where missing), row by row.
-    pub fn read_all(&mut self, steps: usize) -> Result<Vec<f64>> {
+    /// Every sample of the file's grid, `y_0 .. y_K` (NaN where missing), row by row.
+    pub fn read_all(&mut self) -> Result<Vec<f64>> {
         let m = self.cols.len() - 1;
-        let mut y = vec![0.0; (steps + 1) * m];
-        for k in 0..=steps {
+        let mut y = vec![0.0; (self.last + 1) * m];
+        for k in 0..=self.last {
             self.sample(k, &mut [], &mut y[k * m..(k + 1) * m])?;
         }
         Ok(y)
@@ -201,6 +204,11 @@ impl Source for Record {
         false
     }
     fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        if k > self.last {
+            // past the last row: the state after every sample, with nothing observed
+            y.fill(f64::NAN);
+            return Ok(self.grid.grid.time(k));
+        }
         if self.next.is_none_or(|n| n < k) {
             if !self
                 .reader

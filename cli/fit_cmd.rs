@@ -5,7 +5,7 @@ use crate::args::FitArgs;
 use crate::csv::Writer;
 use crate::filter_cmd::Record as CsvRecord;
 use crate::output::{Output, Target, check_distinct};
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result};
 use serde_json::Value;
 use tdfilter::fit::{Constant, DelayEstimate, Mle, Problem, Record};
 
@@ -40,8 +40,8 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let obs = &args.observations;
     let (mut source, steps) = CsvRecord::open(obs, &v)?;
     let (t0, dt) = source.grid();
-    let y = source.read_all(steps)?;
-    source.report_missing(obs, steps);
+    let y = source.read_all()?;
+    source.report_missing(obs);
     let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
     let constants: Vec<Constant> = args
         .fit
@@ -52,7 +52,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let problem = Problem::new(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match &args.delay {
-        Some(range) => candidates(range, dt)?,
+        Some(text) => tdfilter::fit::parse_delays(text, dt)?,
         None => vec![v.model.delay],
     };
 
@@ -70,7 +70,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let mle = &fitted.mle;
     let estimator = fitted.estimator;
     let seconds = started.elapsed().as_secs_f64();
-    let report = fitted.to_json(problem.evaluations(), seconds, false);
+    let report = fitted.to_json(problem.evaluations(), seconds);
 
     if let Some(target) = &csv {
         write_profile(target, names, &points)?;
@@ -104,24 +104,6 @@ pub fn run(args: &FitArgs) -> Result<()> {
         problem.evaluations()
     );
     Ok(())
-}
-
-/// `LO:HI[:STEP]` as candidate delays, each a whole number of steps `dt`.
-fn candidates(range: &str, dt: f64) -> Result<Vec<f64>> {
-    let parts: Vec<&str> = range.split(':').collect();
-    let num = |s: &str, what: &str| -> Result<f64> {
-        s.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| anyhow!("--delay {range}: {what} `{s}` is not a number"))
-    };
-    let (lo, hi, step) = match parts.as_slice() {
-        [lo, hi] => (num(lo, "LO")?, num(hi, "HI")?, dt),
-        [lo, hi, step] => (num(lo, "LO")?, num(hi, "HI")?, num(step, "STEP")?),
-        _ => bail!("--delay {range}: expected LO:HI or LO:HI:STEP"),
-    };
-    tdfilter::fit::candidates(lo, hi, step, dt).with_context(|| format!("--delay {range}"))
 }
 
 fn write_profile(
@@ -163,7 +145,7 @@ fn print_table(
 ) {
     let f = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.6}"));
     println!(
-        "fit: {} on {} ({steps} steps of dt = {dt})",
+        "fit: {} on {} ({steps} samples of dt = {dt})",
         report["estimator"].as_str().unwrap_or(""),
         obs.display()
     );
@@ -171,13 +153,20 @@ fn print_table(
         let end =
             |e: Option<f64>, edge: f64| e.map_or(format!("open ({edge})"), |v| format!("{v:.6}"));
         println!(
-            "delay          {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{})",
+            "delay          {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
             d.estimate,
             end(d.ci95.0, delays[0]),
             end(d.ci95.1, delays[delays.len() - 1]),
             delays.len(),
             delays[0],
-            delays[delays.len() - 1]
+            delays[delays.len() - 1],
+            d.grid_best.0,
+            d.grid_best.1,
+            if d.refined {
+                ", refined by a parabola"
+            } else {
+                ""
+            }
         );
     }
     if let Some(params) = report["parameters"].as_object() {
@@ -189,9 +178,10 @@ fn print_table(
                 "{name:<14} {}   se {}   95% {ci}   {}",
                 f(&p["estimate"]),
                 f(&p["se"]),
-                match p["method"].as_str() {
-                    Some("online") => "online (filtered at T)",
-                    _ => "maximum likelihood",
+                match (p["method"].as_str(), p["boundary"].as_str()) {
+                    (Some("online"), _) => "online (filtered at T)".to_string(),
+                    (_, Some(b)) => format!("maximum likelihood, ON A BOUNDARY: {b}"),
+                    _ => "maximum likelihood".to_string(),
                 }
             );
         }

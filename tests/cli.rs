@@ -181,12 +181,28 @@ fn simulate_then_filter_round_trip_is_bit_identical() {
         .map(|h| ha.iter().position(|x| x == h).unwrap())
         .collect();
     let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
-    assert_eq!(la.len(), lb.len());
     for (ra, rb) in la.iter().zip(&lb).skip(1) {
         let fa: Vec<&str> = ra.split(',').collect();
         let expected: Vec<&str> = cols.iter().map(|&c| fa[c]).collect();
         assert_eq!(rb.split(',').collect::<Vec<_>>(), expected); // bit for bit (shortest round-trip text)
     }
+    final_row_uses_the_last_sample(&la, &lb);
+}
+
+/// `filter` has one row more than the record it read: the state at `t_K + dt` after the
+/// last sample `y_K`, whose likelihood differs from the last record row's.
+fn final_row_uses_the_last_sample(record: &[&str], filtered: &[&str]) {
+    assert_eq!(filtered.len(), record.len() + 1);
+    let cell = |row: &str, j: usize| row.split(',').nth(j).unwrap().parse::<f64>().unwrap();
+    let (last, fin) = (record[record.len() - 1], filtered[filtered.len() - 1]);
+    let dt = cell(last, 0) - cell(record[record.len() - 2], 0);
+    approx::assert_relative_eq!(cell(fin, 0), cell(last, 0) + dt, max_relative = 1e-9);
+    let ll = |row: &str| row.rsplit(',').next().unwrap().parse::<f64>().unwrap();
+    assert_ne!(
+        ll(fin),
+        ll(filtered[filtered.len() - 2]),
+        "the last sample changes the likelihood"
+    );
 }
 
 #[test]
@@ -498,8 +514,8 @@ fn a_record_with_gaps_has_an_output_row_for_every_grid_time() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         rows.len(),
-        1 + 11,
-        "a header and one row per grid time 0..=0.010"
+        1 + 12,
+        "a header, one row per grid time 0..=0.010 and the final row at 0.011 (after y(0.010))"
     );
     let t: Vec<f64> = rows[1..].iter().map(|r| r[0].parse().unwrap()).collect();
     for (k, t) in t.iter().enumerate() {
@@ -515,6 +531,7 @@ fn a_record_with_gaps_has_an_output_row_for_every_grid_time() {
     assert_eq!(loglik(3), loglik(2), "nothing observed at 0.002");
     assert_eq!(loglik(10), loglik(7), "nothing observed at 0.007..0.009");
     assert_ne!(loglik(2), loglik(1), "y observed at 0.001");
+    assert_ne!(loglik(11), loglik(10), "the last sample, y(0.010), is used");
 }
 
 #[test]
@@ -759,12 +776,15 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         .iter()
         .map(|h| ha.iter().position(|x| x == h).unwrap())
         .collect();
-    assert_eq!(a.lines().count(), b.lines().count());
     for (ra, rb) in a.lines().zip(b.lines()).skip(1) {
         let fa: Vec<&str> = ra.split(',').collect();
         let expected: Vec<&str> = cols.iter().map(|&c| fa[c]).collect();
         assert_eq!(rb.split(',').collect::<Vec<_>>(), expected);
     }
+    final_row_uses_the_last_sample(
+        &a.lines().collect::<Vec<_>>(),
+        &b.lines().collect::<Vec<_>>(),
+    );
     let o = run(&[
         "compare",
         s,
@@ -1124,8 +1144,9 @@ fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks
-    assert_eq!(text.lines().count(), 1 + 4001);
+    // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks, and the
+    // state at T + dt after the last sample
+    assert_eq!(text.lines().count(), 1 + 4001 + 1);
     assert!(
         stderr(&o).contains("grid times have no row"),
         "{}",
@@ -1169,9 +1190,11 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
             "evaluations",
             "loglik",
             "parameters",
-            "seconds"
+            "seconds",
+            "warnings"
         ]
     );
+    assert!(j["warnings"].is_array());
     assert_eq!(j["estimator"], "ekf");
     let d = &j["delay"];
     let (lo, hi) = (
@@ -1185,6 +1208,16 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
     );
     assert_eq!(d["grid"].as_array().unwrap().len(), 41);
     assert_eq!(d["loglik"].as_array().unwrap().len(), 41);
+    // the best candidate is reported next to the refined estimate, within a step of it
+    let best = d["grid_best"]["delay"].as_f64().unwrap();
+    assert!(
+        (best - h).abs() <= 0.02 + 1e-12,
+        "best {best}, estimate {h}"
+    );
+    assert!(
+        d["grid_best"]["loglik"].as_f64().unwrap() <= j["loglik"].as_f64().unwrap() + 1e-9
+            || d["refined"] == false
+    );
     let theta = &j["parameters"]["theta"];
     assert_eq!(theta["method"], "online");
     for k in ["estimate", "se"] {

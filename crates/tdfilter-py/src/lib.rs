@@ -451,8 +451,14 @@ impl Source for OnGrid<'_> {
     fn has_truth(&self) -> bool {
         false
     }
+    /// Sample `k`; past the last (`k = R`, the run's final row at `t_R`) nothing is
+    /// observed, so that the final row is the state after every sample.
     fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> tdfilter::Result<f64> {
-        y.copy_from_slice(self.record.sample(k));
+        if k < self.record.steps() {
+            y.copy_from_slice(self.record.sample(k));
+        } else {
+            y.fill(f64::NAN);
+        }
         Ok(self.grid.time(k))
     }
 }

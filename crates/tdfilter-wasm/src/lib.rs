@@ -465,6 +465,7 @@ pub struct DelayProfile {
     ci: (Option<f64>, Option<f64>),
     flat: bool,
     truth: f64,
+    warnings: Vec<String>,
 }
 
 #[wasm_bindgen]
@@ -497,6 +498,16 @@ impl DelayProfile {
     pub fn truth(&self) -> f64 {
         self.truth
     }
+    /// `fit`'s warnings ([`tdfilter::fit::Report::warnings`]: flat, open, coarse grid,
+    /// failed candidates).
+    pub fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
+    }
+    /// Whether the interval excludes the scenario's true delay (an open end reaches the
+    /// end of the range, so it excludes nothing beyond the range's end).
+    pub fn excludes_truth(&self) -> bool {
+        self.ci.0.is_some_and(|lo| self.truth < lo) || self.ci.1.is_some_and(|hi| self.truth > hi)
+    }
 }
 
 /// Simulate `toml` (its truth and seed) and profile the delay over `lo..=hi` by `step`
@@ -508,7 +519,7 @@ pub fn delay_profile(
     step: f64,
     estimator: Estimator,
 ) -> tdfilter::Result<DelayProfile> {
-    use tdfilter::fit::{Problem, Record, candidates, delay_estimate};
+    use tdfilter::fit::{Problem, Record, candidates};
     let scenario = Scenario::from_toml(toml)?;
     let v = scenario.validate()?;
     let mut record = tdfilter::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
@@ -525,26 +536,24 @@ pub fn delay_profile(
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
     let problem = Problem::new(&scenario, record, spec, vec![])?;
     let grid = candidates(lo, hi, step, v.run.dt)?;
-    let loglik: Vec<f64> = problem
-        .profile(&grid)?
-        .into_iter()
-        .map(|(_, r)| r.map_or(f64::NAN, |m| m.evaluation.loglik))
-        .collect();
-    let finite: Vec<f64> = loglik
-        .iter()
-        .map(|l| if l.is_nan() { f64::NEG_INFINITY } else { *l })
-        .collect();
-    let d = delay_estimate(&grid, &finite).ok_or_else(|| tdfilter::Error::Invalid {
+    let points = problem.profile(&grid)?;
+    let report = problem.report(&grid, &points, true)?;
+    let d = report.delay.ok_or_else(|| tdfilter::Error::Invalid {
         what: "fit".into(),
         message: "the estimator failed at every candidate delay".into(),
     })?;
     Ok(DelayProfile {
+        loglik: report
+            .loglik
+            .iter()
+            .map(|l| if l.is_finite() { *l } else { f64::NAN })
+            .collect(),
         grid,
-        loglik,
         estimate: d.estimate,
         ci: d.ci95,
         flat: d.flat,
         truth: v.model.delay,
+        warnings: report.warnings,
     })
 }
 

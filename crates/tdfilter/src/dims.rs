@@ -7,7 +7,7 @@
 //! `M <= N`; docs/benchmarks.md) and `Dyn` for everything else, and box the result
 //! behind object-safe traits working on slices.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::ExtendedModel;
 use crate::filter::{Filter, Grid, Prior};
@@ -263,12 +263,17 @@ where
 }
 
 /// A boxed estimator for the extended model's `N` and `M` (fixed sizes where they pay).
+/// A Theorem 1 filter is refused where its first explicit step must overshoot
+/// ([`check_first_step`]).
 pub fn runtime_estimator(
     model: &ExtendedModel,
     prior: &Prior<Dyn>,
     grid: Grid,
     spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
+    if spec.estimator.variant().is_some() {
+        check_first_step(model, prior, grid.dt())?;
+    }
     with_dims!(
         model.dim(),
         model.obs_dim(),
@@ -338,4 +343,36 @@ pub fn runtime_simulator(
         model.obs_dim(),
         make_simulator(model, truth, grid, seed, horizon)
     )
+}
+
+/// Refuse a prior for which the explicit Euler step of the variance equation (4) must
+/// overshoot: `P_1 = P_0 - P_0 S P_0 dt + …` loses positive semi-definiteness when
+/// `dt · λmax(P0 S) > 1`, `S = Aᵀ R⁻¹ A` (model.md §4). `λ(P0 S) = λ(C P0 Cᵀ)` with
+/// `Cᵀ C = S`, a symmetric `M x M` problem. Only the Theorem 1 filters take that explicit
+/// step; the EKF, the chain and the particle filter are not refused by it.
+fn check_first_step(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Result<()> {
+    let r = &model.obs_b * model.obs_b.transpose();
+    let Some(r_inv) = r.cholesky().map(|c| c.inverse()) else {
+        return Ok(()); // refused by the construction already
+    };
+    let Some(u) = r_inv.cholesky() else {
+        return Ok(());
+    };
+    let c = u.l().transpose() * &model.obs_a;
+    let p0 = prior.p0();
+    let lambda = (&c * p0 * c.transpose())
+        .symmetric_eigenvalues()
+        .iter()
+        .fold(0.0_f64, |a, &l| a.max(l));
+    if dt * lambda > 1.0 {
+        return Err(Error::Invalid {
+            what: "filter.p0".into(),
+            message: format!(
+                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step; take run.dt <= {} or a smaller prior variance",
+                Num(dt * lambda),
+                Num(1.0 / lambda)
+            ),
+        });
+    }
+    Ok(())
 }

@@ -236,3 +236,20 @@ impl std::fmt::Display for Num {
         }
     }
 }
+
+/// `text` with its control characters escaped (`\u{6}` for U+0006, `\n` for a newline),
+/// for quoting user input in a message: `15.8\x065` must not read as `15.85`.
+pub fn printable(text: &str) -> String {
+    if !text.chars().any(char::is_control) {
+        return text.to_owned();
+    }
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}

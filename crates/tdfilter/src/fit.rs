@@ -24,7 +24,7 @@
 //! # Ok::<(), tdfilter::Error>(())
 //! ```
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::estimator::EstimatorSpec;
 use crate::extend::Entry;
 use crate::filter::Grid;
@@ -35,8 +35,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// The LR threshold of a 95 % interval for one quantity: `χ²₁(0.95) / 2 = 3.84 / 2`.
 pub const HALF_CHI2_95: f64 = 3.841_458_820_694_124 / 2.0;
 
-/// A record on the grid `t0 + k dt`: `K + 1` samples of length `m`, row by row, NaN where a
-/// component is missing (model.md §10). The estimators consume `y_0 .. y_{K-1}`.
+/// A record on the grid `t0 + k dt`: `R` samples of length `m`, row by row, NaN where a
+/// component is missing (model.md §10). The estimators consume every one, `y_0 .. y_{R-1}`
+/// (the last covers `[t_{R-1}, t_R)`), so the likelihood counts `R` samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
     t0: f64,
@@ -46,14 +47,14 @@ pub struct Record {
 }
 
 impl Record {
-    /// Check the grid and the samples (finite or NaN, at least two rows of `m`).
+    /// Check the grid and the samples (finite or NaN, at least one row of `m`).
     pub fn new(t0: f64, dt: f64, m: usize, y: Vec<f64>) -> Result<Self> {
         Grid::new(t0, dt)?;
-        if m == 0 || !y.len().is_multiple_of(m) || y.len() / m < 2 {
+        if m == 0 || !y.len().is_multiple_of(m) || y.is_empty() {
             return Err(Error::Invalid {
                 what: "record".into(),
                 message: format!(
-                    "{} values are not at least two samples of length {m}",
+                    "{} values are not at least one sample of length {m}",
                     y.len()
                 ),
             });
@@ -120,9 +121,9 @@ impl Record {
         Self::new(t[0], dt, m, all)
     }
 
-    /// The number of steps `K` (samples consumed).
+    /// The number of samples `R`: the estimators take `R` steps, to `t_R = t0 + R dt`.
     pub fn steps(&self) -> usize {
-        self.y.len() / self.m - 1
+        self.y.len() / self.m
     }
 
     /// Sample `k`.
@@ -205,11 +206,28 @@ pub struct Mle {
     pub values: Vec<f64>,
     /// `ℓ` there.
     pub evaluation: Evaluation,
-    /// Standard errors from the observed information (`None` where `−∇²ℓ` is not positive
-    /// definite).
-    pub se: Option<Vec<f64>>,
-    /// Their correlations.
+    /// Per constant, its standard error from the observed information (the inverse of
+    /// `−∇²ℓ` in the optimiser's coordinates: the value, or its logarithm for a scale or
+    /// an intensity, mapped back by the delta method); `None` where it has none: the
+    /// constant is at a [`Mle::boundary`], the likelihood is flat in it, the Hessian of the
+    /// others is not positive definite, or the objective is a Monte Carlo estimate
+    /// ([`Mle::noisy`]).
+    pub se: Vec<Option<f64>>,
+    /// Per constant, its 95 % Wald interval, on the optimiser's coordinates (so a scale's
+    /// interval is `exp(ln s ± 1.96 se)`, always positive); `None` with [`Mle::se`].
+    pub ci95: Vec<Option<(f64, f64)>>,
+    /// The correlations of the constants that have a standard error (NaN elsewhere).
     pub correlation: Option<DMatrix<f64>>,
+    /// Per constant, the constraint it stands against where the optimum lies on the edge
+    /// of the region the estimator accepts (a perturbation of it is refused or diverges),
+    /// or where a scale or an intensity runs to its bound `0`.
+    pub boundary: Vec<Option<String>>,
+    /// Whether the likelihood is a Monte Carlo estimate (the particle filter), whose
+    /// curvature says nothing about the uncertainty: no standard errors.
+    pub noisy: bool,
+    /// The likelihood evaluations refused or diverged during the optimisation, and the
+    /// first refusal's message.
+    pub refused: (usize, Option<String>),
 }
 
 impl Mle {
@@ -218,25 +236,43 @@ impl Mle {
         Self {
             values: vec![],
             evaluation,
-            se: Some(vec![]),
+            se: vec![],
+            ci95: vec![],
             correlation: Some(DMatrix::zeros(0, 0)),
+            boundary: vec![],
+            noisy: false,
+            refused: (0, None),
         }
     }
 }
 
 /// What the profile over delays says about the delay.
+///
+/// By construction `ci95` contains `estimate` (an open end stands for the end of the
+/// range) and `estimate` lies on `[grid_best − step, grid_best + step]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelayEstimate {
-    /// `ĥ`: the best grid point, refined by the parabola through it and its neighbours.
+    /// `ĥ`: the best grid point, refined to the vertex of the parabola through it and its
+    /// two neighbours only where the grid resolves the peak (both neighbours within the
+    /// threshold of the vertex, [`DelayEstimate::refined`]); otherwise the best grid point.
     pub estimate: f64,
-    /// `ℓ(ĥ)` (of the parabola).
+    /// The reference level of the interval: `ℓ` of the vertex where refined, else of the
+    /// best grid point.
     pub loglik: f64,
-    /// The 95 % likelihood-ratio interval `{h : 2 (ℓ(ĥ) − ℓ(h)) <= 3.84}`, each end
-    /// interpolated between grid points; `None` where it reaches the end of the range.
+    /// The best evaluated candidate and its `ℓ`.
+    pub grid_best: (f64, f64),
+    /// Whether `estimate` is the parabola's vertex rather than a grid point.
+    pub refined: bool,
+    /// The 95 % likelihood-ratio interval `{h : 2 (ℓ_ref − ℓ(h)) <= 3.84}` (`ℓ_ref` =
+    /// [`DelayEstimate::loglik`]), each end interpolated linearly between the last
+    /// candidate inside and the first outside; `None` where it reaches the end of the range.
     pub ci95: (Option<f64>, Option<f64>),
     /// Whether the whole range lies within the threshold: the record does not identify
     /// the delay there.
     pub flat: bool,
+    /// Whether the grid is too coarse to locate the peak: no neighbour of the best
+    /// candidate lies within the threshold, so the interval holds one candidate only.
+    pub coarse: bool,
 }
 
 /// `ℓ` as a function of the delay and of the constants, for one scenario and record.
@@ -468,7 +504,7 @@ impl Problem {
         })
     }
 
-    /// `Σ_k log N(y_k,O; 0, R_OO / dt)` over the observed components of `y_0 .. y_{K-1}`:
+    /// `Σ_k log N(y_k,O; 0, R_OO / dt)` over the observed components of `y_0 .. y_{R-1}`:
     /// the no-signal density the estimators' `ℓ` is relative to (model.md §9). Added to
     /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
     /// scales (docs/identification.md).
@@ -507,49 +543,49 @@ impl Problem {
 
     /// The maximum-likelihood estimate of the constants at `delay` (Nelder–Mead from
     /// [`Problem::start`], scales and intensities on the log scale), with standard errors
-    /// from the numerical Hessian of `−ℓ` (central differences, step `1e-4 max(|x|, 1)`
-    /// in each constant). With no constants, the one evaluation at `delay`.
+    /// from the numerical Hessian of `−ℓ` in those coordinates (central differences, step
+    /// `1e-4 max(|u|, 1)` in each coordinate `u`). With no constants, the one evaluation
+    /// at `delay`.
     pub fn maximise(&self, delay: f64) -> Result<Mle> {
         if self.constants.is_empty() {
             return Ok(Mle::without_constants(self.loglik(delay, &[])?));
         }
-        let to_internal = |x: &[f64]| -> Vec<f64> {
-            x.iter()
-                .zip(&self.constants)
-                .map(|(v, c)| if c.positive() { v.ln() } else { *v })
-                .collect()
-        };
-        let to_values = |u: &[f64]| -> Vec<f64> {
-            u.iter()
-                .zip(&self.constants)
-                .map(|(v, c)| if c.positive() { v.exp() } else { *v })
-                .collect()
-        };
         #[cfg(not(feature = "optimise"))]
         {
-            let _ = (to_internal, to_values);
             Err(Error::Invalid {
                 what: "fit".into(),
                 message: "estimating constants needs the `optimise` feature of tdfilter".into(),
             })
         }
         #[cfg(feature = "optimise")]
-        self.nelder_mead(delay, &to_internal(&self.start()), &to_values)
+        self.nelder_mead(delay, &self.to_internal(&self.start()))
+    }
+
+    /// The optimiser's coordinates `u` of constants `x`: `ln x` for a scale or an intensity.
+    fn to_internal(&self, x: &[f64]) -> Vec<f64> {
+        x.iter()
+            .zip(&self.constants)
+            .map(|(v, c)| if c.positive() { v.ln() } else { *v })
+            .collect()
+    }
+
+    /// The constants at the optimiser's coordinates `u`.
+    fn to_values(&self, u: &[f64]) -> Vec<f64> {
+        u.iter()
+            .zip(&self.constants)
+            .map(|(v, c)| if c.positive() { v.exp() } else { *v })
+            .collect()
     }
 
     /// Nelder–Mead from `u0` (internal coordinates), then the observed information.
     #[cfg(feature = "optimise")]
-    fn nelder_mead(
-        &self,
-        delay: f64,
-        u0: &[f64],
-        to_values: &dyn Fn(&[f64]) -> Vec<f64>,
-    ) -> Result<Mle> {
+    fn nelder_mead(&self, delay: f64, u0: &[f64]) -> Result<Mle> {
         let u0 = u0.to_vec();
         let cost = Cost {
             problem: self,
             delay,
-            to_values,
+            refused: AtomicUsize::new(0),
+            first_refusal: std::sync::Mutex::new(None),
         };
         let p = u0.len();
         let mut simplex = vec![u0.clone()];
@@ -565,72 +601,128 @@ impl Problem {
         let solver = argmin::solver::neldermead::NelderMead::new(simplex)
             .with_sd_tolerance(1e-7)
             .map_err(optimiser)?;
-        let result = argmin::core::Executor::new(cost, solver)
+        let result = argmin::core::Executor::new(&cost, solver)
             .configure(|state| state.max_iters(400 * p as u64))
             .run()
-            .map_err(optimiser)?;
+            .map_err(|e| {
+                if self.check_cancel().is_err() {
+                    Error::Cancelled
+                } else {
+                    optimiser(e)
+                }
+            })?;
         let best = result
             .state()
             .best_param
             .clone()
             .ok_or_else(|| optimiser("no point was evaluated"))?;
-        let values = to_values(&best);
+        let values = self.to_values(&best);
         let evaluation = self.loglik(delay, &values)?;
-        let (se, correlation) = self.observed_information(delay, &values, evaluation.loglik);
-        Ok(Mle {
-            values,
-            evaluation,
-            se,
-            correlation,
-        })
+        let refused = (
+            cost.refused.load(Ordering::Relaxed),
+            cost.first_refusal.lock().ok().and_then(|g| g.clone()),
+        );
+        Ok(self.observed_information(delay, &best, values, evaluation, refused))
     }
 
-    /// Standard errors and correlations from `−∇²ℓ` at `x`, or `None` when it is not
-    /// positive definite (or an evaluation fails).
+    /// The standard errors, intervals, correlations and boundaries at the optimum `u`
+    /// (internal coordinates) from the Hessian of `−ℓ` there.
     #[cfg(feature = "optimise")]
     fn observed_information(
         &self,
         delay: f64,
-        x: &[f64],
-        l0: f64,
-    ) -> (Option<Vec<f64>>, Option<DMatrix<f64>>) {
-        let p = x.len();
-        let h: Vec<f64> = x.iter().map(|v| 1e-4 * v.abs().max(1.0)).collect();
-        let f = |dx: &[(usize, f64)]| -> Option<f64> {
-            let mut y = x.to_vec();
+        u: &[f64],
+        values: Vec<f64>,
+        evaluation: Evaluation,
+        refused: (usize, Option<String>),
+    ) -> Mle {
+        let p = u.len();
+        let l0 = evaluation.loglik;
+        let h: Vec<f64> = u.iter().map(|v| 1e-4 * v.abs().max(1.0)).collect();
+        // −ℓ at u + Σ dx, or the estimator's refusal.
+        let f = |dx: &[(usize, f64)]| -> std::result::Result<f64, String> {
+            let mut y = u.to_vec();
             for &(i, d) in dx {
                 y[i] += d;
             }
-            self.loglik(delay, &y).ok().map(|e| -e.loglik)
+            match self.loglik(delay, &self.to_values(&y)) {
+                Ok(e) if e.loglik.is_finite() => Ok(-e.loglik),
+                Ok(e) => Err(format!("the log-likelihood is {}", e.loglik)),
+                Err(e) => Err(e.to_string()),
+            }
         };
-        let mut hess = DMatrix::zeros(p, p);
+        let mut boundary: Vec<Option<String>> = vec![None; p];
+        let mut hess = DMatrix::from_element(p, p, f64::NAN);
         for i in 0..p {
-            let (Some(a), Some(b)) = (f(&[(i, h[i])]), f(&[(i, -h[i])])) else {
-                return (None, None);
-            };
-            hess[(i, i)] = (a - 2.0 * -l0 + b) / (h[i] * h[i]);
-            for j in 0..i {
+            if self.constants[i].positive() && values[i] < 1e-8 * self.start()[i].abs().max(1e-300)
+            {
+                boundary[i] = Some(format!(
+                    "its lower bound 0 (the estimate {} is effectively zero)",
+                    Num(values[i])
+                ));
+                continue;
+            }
+            match (f(&[(i, h[i])]), f(&[(i, -h[i])])) {
+                (Ok(a), Ok(b)) => hess[(i, i)] = (a - 2.0 * -l0 + b) / (h[i] * h[i]),
+                (Err(e), _) | (_, Err(e)) => boundary[i] = Some(e),
+            }
+        }
+        // The constants with an interior curvature.
+        let free: Vec<usize> = (0..p)
+            .filter(|&i| boundary[i].is_none() && hess[(i, i)] > 0.0)
+            .collect();
+        let mut complete = true;
+        for (a, &i) in free.iter().enumerate() {
+            for &j in &free[..a] {
                 let q = [
                     f(&[(i, h[i]), (j, h[j])]),
                     f(&[(i, h[i]), (j, -h[j])]),
                     f(&[(i, -h[i]), (j, h[j])]),
                     f(&[(i, -h[i]), (j, -h[j])]),
                 ];
-                let [Some(pp), Some(pm), Some(mp), Some(mm)] = q else {
-                    return (None, None);
-                };
-                let v = (pp - pm - mp + mm) / (4.0 * h[i] * h[j]);
-                hess[(i, j)] = v;
-                hess[(j, i)] = v;
+                if let [Ok(pp), Ok(pm), Ok(mp), Ok(mm)] = q {
+                    let v = (pp - pm - mp + mm) / (4.0 * h[i] * h[j]);
+                    hess[(i, j)] = v;
+                    hess[(j, i)] = v;
+                } else {
+                    complete = false;
+                }
             }
         }
-        let Some(chol) = hess.clone().cholesky() else {
-            return (None, None);
-        };
-        let cov = chol.inverse();
-        let se: Vec<f64> = (0..p).map(|i| cov[(i, i)].sqrt()).collect();
-        let corr = DMatrix::from_fn(p, p, |i, j| cov[(i, j)] / (se[i] * se[j]));
-        (Some(se), Some(corr))
+        let noisy = self.spec.estimator == crate::Estimator::Pf;
+        let mut se = vec![None; p];
+        let mut ci95 = vec![None; p];
+        let mut correlation = None;
+        let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
+        if let (false, true, Some(chol)) = (noisy, complete, sub.cholesky()) {
+            let cov = chol.inverse();
+            let mut corr = DMatrix::from_element(p, p, f64::NAN);
+            for (a, &i) in free.iter().enumerate() {
+                let su = cov[(a, a)].sqrt();
+                let (lo, hi) = (u[i] - 1.96 * su, u[i] + 1.96 * su);
+                if self.constants[i].positive() {
+                    se[i] = Some(values[i] * su);
+                    ci95[i] = Some((lo.exp(), hi.exp()));
+                } else {
+                    se[i] = Some(su);
+                    ci95[i] = Some((lo, hi));
+                }
+                for (b, &j) in free.iter().enumerate() {
+                    corr[(i, j)] = cov[(a, b)] / (su * cov[(b, b)].sqrt());
+                }
+            }
+            correlation = Some(corr);
+        }
+        Mle {
+            values,
+            evaluation,
+            se,
+            ci95,
+            correlation,
+            boundary,
+            noisy,
+            refused,
+        }
     }
 
     /// The profile over `delays`: at each, the maximum over the constants (or the one
@@ -699,26 +791,31 @@ impl Problem {
 struct Cost<'a> {
     problem: &'a Problem,
     delay: f64,
-    to_values: &'a dyn Fn(&[f64]) -> Vec<f64>,
+    /// Evaluations refused or diverged, and the first one's message.
+    refused: AtomicUsize,
+    first_refusal: std::sync::Mutex<Option<String>>,
 }
 
 #[cfg(feature = "optimise")]
-impl argmin::core::CostFunction for Cost<'_> {
+impl argmin::core::CostFunction for &Cost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
         // A point where the estimator fails (diverges, or a scale makes R singular) is
-        // infinitely unlikely: the simplex moves away from it.
-        Ok(self
-            .problem
-            .loglik(self.delay, &(self.to_values)(u))
-            .map_or(f64::INFINITY, |e| {
-                if e.loglik.is_finite() {
-                    -e.loglik
-                } else {
-                    f64::INFINITY
-                }
-            }))
+        // infinitely unlikely: the simplex moves away from it. It is counted, and an
+        // optimum next to such points is reported as on their boundary.
+        let values = self.problem.to_values(u);
+        let refusal = match self.problem.loglik(self.delay, &values) {
+            Ok(e) if e.loglik.is_finite() => return Ok(-e.loglik),
+            Err(Error::Cancelled) => return Err(argmin::core::Error::msg("cancelled")),
+            Ok(e) => format!("the log-likelihood is {}", e.loglik),
+            Err(e) => e.to_string(),
+        };
+        self.refused.fetch_add(1, Ordering::Relaxed);
+        if let Ok(mut first) = self.first_refusal.lock() {
+            first.get_or_insert(refusal);
+        }
+        Ok(f64::INFINITY)
     }
 }
 
@@ -758,14 +855,98 @@ pub fn candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<f64>> {
     Ok((0..count).map(|i| (a + i * s) as f64 * dt).collect())
 }
 
-/// The delay estimate from a profile `ℓ(delays)` on an increasing grid (see
-/// [`DelayEstimate`]); `None` unless some `ℓ` is finite.
+/// Explicit candidate delays (`--delay 1.2,1.3,1.4`, a 1-D array in Python): each a
+/// positive whole number of steps `dt`, returned in increasing order; a repeated delay (on
+/// the grid of `dt`) is an error, as is an empty list or more than a million.
+pub fn candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
+    if values.is_empty() || values.len() > 1_000_000 {
+        return Err(Error::Invalid {
+            what: "delay".into(),
+            message: format!(
+                "{} candidates: expected between 1 and 1,000,000",
+                values.len()
+            ),
+        });
+    }
+    let mut steps = Vec::with_capacity(values.len());
+    for (i, &h) in values.iter().enumerate() {
+        let d = crate::model::delay_steps(h, dt).map_err(|e| Error::Invalid {
+            what: format!("delay candidate {i} ({h})"),
+            message: e.to_string(),
+        })?;
+        if d == 0 {
+            return Err(Error::Invalid {
+                what: format!("delay candidate {i}"),
+                message: format!("{h} is not positive"),
+            });
+        }
+        steps.push((d, h));
+    }
+    steps.sort_by_key(|&(d, _)| d);
+    if let Some(w) = steps.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(Error::Invalid {
+            what: "delay".into(),
+            message: format!(
+                "{} and {} are the same candidate ({} steps of dt = {dt})",
+                w[0].1, w[1].1, w[0].0
+            ),
+        });
+    }
+    Ok(steps.into_iter().map(|(d, _)| d as f64 * dt).collect())
+}
+
+/// The candidate delays of a text, as `fit --delay` takes it: a range `LO:HI[:STEP]`
+/// (default `STEP`: `dt`, [`candidates`]) or a list `H1,H2,..` (one number is a list of
+/// one, [`candidate_list`]).
+pub fn parse_delays(text: &str, dt: f64) -> Result<Vec<f64>> {
+    let bad = |message: String| Error::Invalid {
+        what: format!("delay `{}`", crate::error::printable(text)),
+        message,
+    };
+    let num = |s: &str, what: &str| -> Result<f64> {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                bad(format!(
+                    "{what} `{}` is not a finite number",
+                    crate::error::printable(s.trim())
+                ))
+            })
+    };
+    if text.contains(':') {
+        if text.contains(',') {
+            return Err(bad(
+                "give a range LO:HI[:STEP] or a list H1,H2,.., not both".into(),
+            ));
+        }
+        let parts: Vec<&str> = text.split(':').collect();
+        let (lo, hi, step) = match parts.as_slice() {
+            [lo, hi] => (num(lo, "LO")?, num(hi, "HI")?, dt),
+            [lo, hi, step] => (num(lo, "LO")?, num(hi, "HI")?, num(step, "STEP")?),
+            _ => return Err(bad("expected LO:HI, LO:HI:STEP or H1,H2,..".into())),
+        };
+        return candidates(lo, hi, step, dt);
+    }
+    let values = text
+        .split(',')
+        .map(|s| num(s, "candidate"))
+        .collect::<Result<Vec<f64>>>()?;
+    candidate_list(&values, dt)
+}
+
+/// The delay estimate from a profile `ℓ(delays)` on a strictly increasing grid (see
+/// [`DelayEstimate`]); `None` unless some `ℓ` is finite. A candidate whose `ℓ` is not
+/// finite (the estimator failed there) counts as outside every interval.
 pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
-    let best = (0..loglik.len())
+    let n = loglik.len().min(delays.len());
+    let best = (0..n)
         .filter(|&i| loglik[i].is_finite())
         .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))?;
-    let (mut estimate, mut top) = (delays[best], loglik[best]);
-    if best > 0 && best + 1 < delays.len() {
+    let grid_best = (delays[best], loglik[best]);
+    let (mut estimate, mut top, mut refined) = (grid_best.0, grid_best.1, false);
+    if best > 0 && best + 1 < n {
         let (x0, x1, x2) = (delays[best - 1], delays[best], delays[best + 1]);
         let (y0, y1, y2) = (loglik[best - 1], loglik[best], loglik[best + 1]);
         if y0.is_finite() && y2.is_finite() {
@@ -776,38 +957,40 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
             if a < 0.0 {
                 let b = d01 - a * (x0 + x1);
                 let x = (-b / (2.0 * a)).clamp(x0, x2);
-                estimate = x;
-                top = y0 + d01 * (x - x0) + a * (x - x0) * (x - x1);
+                let vertex = y0 + d01 * (x - x0) + a * (x - x0) * (x - x1);
+                // Only where both neighbours lie within the threshold of the vertex does
+                // the grid resolve the peak: then the interval, cut against the vertex,
+                // still holds both neighbours and so the vertex between them.
+                if vertex >= y1 && y0 >= vertex - HALF_CHI2_95 && y2 >= vertex - HALF_CHI2_95 {
+                    (estimate, top, refined) = (x, vertex, true);
+                }
             }
         }
     }
     let cut = top - HALF_CHI2_95;
-    let cross = |i: usize, j: usize| {
-        // between grid points i (inside) and j (outside): linear in ℓ
-        let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
-        delays[i] + t * (delays[j] - delays[i])
-    };
     let below = |i: usize| loglik[i] < cut || loglik[i].is_nan();
-    let lo = (0..best).rev().find(|&i| below(i)).map(|i| {
-        if loglik[i].is_finite() {
-            cross(i + 1, i)
+    let cross = |i: usize, j: usize| {
+        // between candidates i (inside) and j (outside): linear in ℓ
+        if loglik[j].is_finite() {
+            let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
+            delays[i] + t * (delays[j] - delays[i])
         } else {
-            delays[i + 1]
+            delays[i]
         }
-    });
-    let hi = (best + 1..delays.len()).find(|&i| below(i)).map(|i| {
-        if loglik[i].is_finite() {
-            cross(i - 1, i)
-        } else {
-            delays[i - 1]
-        }
-    });
-    let flat = (0..loglik.len()).all(|i| !below(i));
+    };
+    let lo = (0..best).rev().find(|&i| below(i)).map(|i| cross(i + 1, i));
+    let hi = (best + 1..n).find(|&i| below(i)).map(|i| cross(i - 1, i));
+    let flat = (0..n).all(|i| !below(i));
+    let inside = |i: Option<usize>| i.is_some_and(|i| i < n && !below(i));
+    let coarse = n > 1 && !inside(best.checked_sub(1)) && !inside(Some(best + 1));
     Some(DelayEstimate {
         estimate,
         loglik: top,
+        grid_best,
+        refined,
         ci95: (lo, hi),
         flat,
+        coarse,
     })
 }
 
@@ -897,23 +1080,23 @@ impl Report {
     /// The JSON object of `fit --json`: `estimator`, `loglik`, `delay` (`estimate`,
     /// `ci95` with `null` for an open end, `grid`, `loglik` with `null` where the estimator
     /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
-    /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`),
-    /// `evaluations`, `seconds`; and `warnings` when `with_warnings`.
-    pub fn to_json(
-        &self,
-        evaluations: usize,
-        seconds: f64,
-        with_warnings: bool,
-    ) -> serde_json::Value {
+    /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`;
+    /// `boundary`: the constraint an optimum on an edge stands against, or `null`),
+    /// `evaluations`, `seconds` and `warnings` (the sentences of [`Report::warnings`]).
+    pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
         use serde_json::json;
         let mle = &self.mle;
         let mut parameters = serde_json::Map::new();
         for (i, name) in self.names.iter().enumerate() {
-            let se = mle.se.as_ref().map(|s| s[i]);
-            let x = mle.values[i];
             parameters.insert(
                 name.clone(),
-                json!({"estimate": x, "se": se, "ci95": se.map(|s| [x - 1.96 * s, x + 1.96 * s]), "method": "mle"}),
+                json!({
+                    "estimate": mle.values[i],
+                    "se": mle.se.get(i).copied().flatten(),
+                    "ci95": mle.ci95.get(i).copied().flatten().map(|(a, b)| [a, b]),
+                    "method": "mle",
+                    "boundary": mle.boundary.get(i).cloned().flatten(),
+                }),
             );
         }
         for (name, m, var) in &mle.evaluation.online {
@@ -929,6 +1112,10 @@ impl Report {
             "delay": self.delay.as_ref().map(|d| json!({
                 "estimate": d.estimate,
                 "ci95": [d.ci95.0, d.ci95.1],
+                "grid_best": {"delay": d.grid_best.0, "loglik": d.grid_best.1},
+                "refined": d.refined,
+                "flat": d.flat,
+                "coarse": d.coarse,
                 "grid": self.delays,
                 "loglik": self.loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
             })),
@@ -936,9 +1123,7 @@ impl Report {
             "evaluations": evaluations,
             "seconds": seconds,
         });
-        if with_warnings {
-            report["warnings"] = json!(self.warnings);
-        }
+        report["warnings"] = json!(self.warnings);
         report
     }
 }
@@ -951,6 +1136,12 @@ fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>)
             "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
         ));
         return;
+    }
+    if d.coarse {
+        warnings.push(format!(
+            "the candidate grid is too coarse to locate the peak of the profile: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
+            d.grid_best.0
+        ));
     }
     if d.ci95.0.is_none() {
         warnings.push(format!(
@@ -973,16 +1164,60 @@ fn identifiability_warnings(
     delay: &Option<DelayEstimate>,
     warnings: &mut Vec<String>,
 ) {
-    if !names.is_empty() && mle.se.is_none() {
+    let refused: usize = points
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .map(|m| m.refused.0)
+        .sum();
+    if refused > 0 {
+        let first = points
+            .iter()
+            .filter_map(|(_, r)| r.as_ref().ok())
+            .find_map(|m| m.refused.1.clone())
+            .unwrap_or_default();
         warnings.push(format!(
-            "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite: {} not identified by this record (no standard errors)",
+            "{refused} likelihood evaluations of the optimiser were refused or diverged (counted as infinitely unlikely), first: {first}"
+        ));
+    }
+    for (i, name) in names.iter().enumerate() {
+        if let Some(Some(why)) = mle.boundary.get(i) {
+            warnings.push(format!(
+                "{name} = {} is on the edge of the region the estimator accepts, not an interior optimum: {why}; it has no standard error (change the prior, dt or the estimator to move the edge)",
+                Num(mle.values[i])
+            ));
+        }
+    }
+    if mle.noisy && !names.is_empty() {
+        warnings.push(format!(
+            "the particle filter's log-likelihood is a Monte Carlo estimate, noisy in the constants: its curvature gives no standard error for {} (use ekf or erlang-chain for intervals)",
             names.join(", ")
+        ));
+    }
+    let interior: Vec<&str> = names
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| mle.boundary.get(i).is_none_or(Option::is_none))
+        .map(|(_, n)| n.as_str())
+        .collect();
+    if !mle.noisy && !interior.is_empty() && interior.len() > mle.se.iter().flatten().count() {
+        let lacking: Vec<&str> = names
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| {
+                mle.boundary.get(i).is_none_or(Option::is_none)
+                    && mle.se.get(i).is_none_or(Option::is_none)
+            })
+            .map(|(_, n)| n.as_str())
+            .collect();
+        warnings.push(format!(
+            "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite in {}: not identified by this record (no standard errors)",
+            lacking.join(", ")
         ));
     }
     if let Some(c) = &mle.correlation {
         for i in 0..names.len() {
             for j in 0..i {
-                if c[(i, j)].abs() > 0.95 {
+                if c[(i, j)].abs() > 0.95 && c[(i, j)].is_finite() {
                     warnings.push(format!(
                         "{} and {} are correlated {:.3}: the record barely separates them (only a combination is well determined)",
                         names[j], names[i], c[(i, j)]
@@ -1014,8 +1249,8 @@ fn identifiability_warnings(
         }
     };
     for (i, name) in names.iter().enumerate() {
-        if let Some(se) = &mle.se {
-            moves(name, &|m: &Mle| m.values[i], se[i]);
+        if let Some(Some(se)) = mle.se.get(i) {
+            moves(name, &|m: &Mle| m.values[i], *se);
         }
     }
     for (j, (name, _, var)) in mle.evaluation.online.iter().enumerate() {

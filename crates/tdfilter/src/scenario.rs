@@ -8,7 +8,7 @@
 //! See the project README for the format, field by field.
 
 use crate::dims::{RuntimeFilter, runtime_estimator, runtime_simulator};
-use crate::error::{Error, Num, Result};
+use crate::error::{Error, Result};
 use crate::estimator::{Estimator, EstimatorSpec};
 use crate::extend::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
 use crate::filter::{Grid, Prior};
@@ -348,7 +348,6 @@ impl Scenario {
             .map_err(named("filter.history"))?
             .cross_covariance(rtd)
             .map_err(named("filter.cross_covariance0"))?;
-        check_first_step(&model, &prior, r.dt)?;
 
         let truth = self
             .truth
@@ -396,37 +395,6 @@ impl Validated {
     pub fn estimator_on(&self, spec: EstimatorSpec, grid: Grid) -> Result<Box<dyn RuntimeFilter>> {
         runtime_estimator(&self.model, &self.prior, grid, spec)
     }
-}
-
-/// Refuse a prior for which the explicit Euler step of the variance equation (4) must
-/// overshoot: `P_1 = P_0 - P_0 S P_0 dt + …` loses positive semi-definiteness when
-/// `dt · λmax(P0 S) > 1`, `S = Aᵀ R⁻¹ A` (model.md §4). `λ(P0 S) = λ(C P0 Cᵀ)` with
-/// `Cᵀ C = S`, a symmetric `M x M` problem.
-fn check_first_step(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Result<()> {
-    let r = &model.obs_b * model.obs_b.transpose();
-    let Some(r_inv) = r.cholesky().map(|c| c.inverse()) else {
-        return Ok(()); // refused by the construction already
-    };
-    let Some(u) = r_inv.cholesky() else {
-        return Ok(());
-    };
-    let c = u.l().transpose() * &model.obs_a;
-    let p0 = prior.p0();
-    let lambda = (&c * p0 * c.transpose())
-        .symmetric_eigenvalues()
-        .iter()
-        .fold(0.0_f64, |a, &l| a.max(l));
-    if dt * lambda > 1.0 {
-        return Err(Error::Invalid {
-            what: "filter.p0".into(),
-            message: format!(
-                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step; take run.dt <= {} or a smaller prior variance",
-                Num(dt * lambda),
-                Num(1.0 / lambda)
-            ),
-        });
-    }
-    Ok(())
 }
 
 fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTruth> {
