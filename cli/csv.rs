@@ -36,6 +36,85 @@ pub struct Reader<R: BufRead> {
     pub header: Vec<String>,
 }
 
+/// A record to be read more than once (a first pass checks its times): a regular file by
+/// its path; standard input (`-`), a FIFO, `/dev/stdin` or a process substitution `<(…)`
+/// copied once into a temporary file (removed when this is dropped, and on a signal).
+pub struct Input {
+    path: std::path::PathBuf,
+    name: String,
+    _spool: Option<tempfile::TempPath>,
+}
+
+impl Input {
+    /// Open `path` (`-`: standard input) for repeated reading.
+    pub fn open(path: &Path) -> Result<Self> {
+        let name = if path.as_os_str() == "-" {
+            "standard input".to_string()
+        } else {
+            path.display().to_string()
+        };
+        let regular = path.as_os_str() != "-"
+            && std::fs::metadata(path)
+                .with_context(|| format!("{name}: cannot open"))?
+                .is_file();
+        if regular {
+            return Ok(Self {
+                path: path.to_path_buf(),
+                name,
+                _spool: None,
+            });
+        }
+        let spool = tempfile::Builder::new()
+            .prefix(".tdfilter-record.")
+            .tempfile()
+            .context("cannot create a temporary file for a record that is not a regular file")?;
+        let (mut file, temp) = spool.into_parts();
+        crate::output::register(&temp);
+        // through the line cap: an endless stream without newlines (`/dev/zero`) stops at
+        // the first overlong line instead of filling the disk
+        let capped = |r: Box<dyn BufRead>| LineCap {
+            inner: r,
+            since_newline: 0,
+        };
+        let copied = if path.as_os_str() == "-" {
+            std::io::copy(&mut capped(Box::new(std::io::stdin().lock())), &mut file)
+        } else {
+            std::fs::File::open(path).and_then(|f| {
+                std::io::copy(&mut capped(Box::new(std::io::BufReader::new(f))), &mut file)
+            })
+        };
+        if let Err(e) = copied {
+            crate::output::unregister(&temp);
+            return Err(e).with_context(|| format!("{name}: cannot read"));
+        }
+        Ok(Self {
+            path: temp.to_path_buf(),
+            name,
+            _spool: Some(temp),
+        })
+    }
+
+    /// A reader from the start, its header read.
+    pub fn reader(&self) -> Result<Reader<std::io::BufReader<std::fs::File>>> {
+        let file = std::fs::File::open(&self.path)
+            .with_context(|| format!("{}: cannot open", self.name))?;
+        Reader::from_reader(std::io::BufReader::new(file), &self.name)
+    }
+
+    /// Its name in messages.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl Drop for Input {
+    fn drop(&mut self) {
+        if self._spool.is_some() {
+            crate::output::unregister(&self.path);
+        }
+    }
+}
+
 impl Reader<std::io::BufReader<std::fs::File>> {
     /// Open `path` and read its header.
     pub fn open(path: &Path) -> Result<Self> {
@@ -103,8 +182,9 @@ impl<R: BufRead> Reader<R> {
         if header.iter().all(String::is_empty) {
             bail!("{name}: empty file, expected a header line");
         }
-        for (i, h) in header.iter().enumerate() {
-            if !h.is_empty() && header[..i].contains(h) {
+        let mut seen = std::collections::HashSet::with_capacity(header.len());
+        for h in header.iter().filter(|h| !h.is_empty()) {
+            if !seen.insert(h.as_str()) {
                 bail!("{name}: the header names the column `{h}` twice");
             }
         }

@@ -1,7 +1,7 @@
 //! `tdfilter filter`: the filter on measured observations.
 
 use crate::args::FilterArgs;
-use crate::csv::Reader;
+use crate::csv::{Input, Reader};
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::{EstimateRows, estimate_header};
 use anyhow::{Context, Result, bail};
@@ -40,13 +40,20 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         .progress(steps + 1);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, steps, &mut sink);
     // A bad cell is found in this pass: then the record is refused as a whole, and the
-    // output is not written (dropping it removes the temporary file).
+    // output is not kept (dropping it removes the temporary file). Rows already on
+    // standard output cannot be taken back: the message says so.
     let result = match result {
+        Err(e) if sink.write_failed() => return Err(e),
+        Err(e) if csv == Target::Stdout => {
+            return Err(e.context(
+                "the record is refused; the rows before this one were already written to standard output",
+            ));
+        }
         Err(e) => return Err(e.context("the record is refused; no output was written")),
         ok => ok,
     };
     source.report_missing(obs);
-    let failure = sink.conclude(result, spec.estimator);
+    let failure = sink.conclude(result, spec.estimator)?;
     out.finish()?;
     failure.map_or(Ok(()), Err)
 }
@@ -62,6 +69,15 @@ impl OnGrid {
     /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
     /// `t`, model.md §4) and after the previous row.
     fn step_of(&self, t: f64, previous: Option<usize>, path: &str, line: usize) -> Result<usize> {
+        if let Some(p) = previous
+            && t < self.grid.time(p)
+            && self.grid.index_of(t) != Some(p)
+        {
+            bail!(
+                "{path}: line {line}: t = {t} is before the previous row's time {}; rows must be in time order",
+                tdfilter::error::Time(self.grid.time(p))
+            );
+        }
         let Some(k) = self.grid.index_of(t) else {
             bail!(
                 "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
@@ -94,7 +110,7 @@ struct Missing {
 impl Missing {
     fn report(&self, obs: &std::path::Path, grid_times: usize, rows: usize) {
         if self.samples + self.cells > 0 {
-            eprintln!(
+            crate::note!(
                 "tdfilter: {}: {} of {grid_times} grid times have no row, {} cells of the {rows} rows are missing (treated as unobserved, docs/model.md §10)",
                 obs.display(),
                 self.samples,
@@ -104,11 +120,17 @@ impl Missing {
     }
 }
 
+/// The most grid times a record may span: beyond it a gap or a stray time is far likelier
+/// than a wanted run (at 0.1 µs a step, the fastest estimator would take minutes).
+pub const MAX_GRID_TIMES: usize = 1_000_000_000;
+
 /// The observation file's rows as a [`Source`]: `y` from its columns (NaN where a cell
 /// is missing), every grid time a sample (all NaN where the file has no row), `t` from
 /// the grid.
 pub struct Record {
     reader: Reader<std::io::BufReader<std::fs::File>>,
+    /// The file (or the copy of a stream), kept for as long as it is read.
+    _input: Input,
     cols: Vec<usize>,
     buf: Vec<f64>,
     grid: OnGrid,
@@ -133,7 +155,8 @@ impl Record {
         let mut names = vec!["t".to_string()];
         names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
         let dt = v.run.dt;
-        let mut r = Reader::open(obs)?;
+        let input = Input::open(obs)?;
+        let mut r = input.reader()?;
         let cols = r.columns(&names)?;
         let mut buf = vec![0.0; names.len()];
         let mut grid: Option<OnGrid> = None;
@@ -154,13 +177,25 @@ impl Record {
             rows += 1;
         }
         let Some(grid) = grid else {
-            bail!("{}: no observation rows", obs.display())
+            bail!("{}: no observation rows", input.name())
         };
-        let reader = Reader::open(obs)?;
+        let name = input.name();
+        grid.grid
+            .check_resolution(grid.grid.time(last_k))
+            .with_context(|| format!("{name}: its times cannot be told apart at run.dt"))?;
+        if last_k >= MAX_GRID_TIMES {
+            bail!(
+                "{name}: its {rows} rows span {} grid times of dt = {dt} (to t = {}), more than {MAX_GRID_TIMES}: a gap or a stray time? (split the record, or take a larger dt)",
+                last_k as u128 + 1,
+                tdfilter::error::Time(grid.grid.time(last_k))
+            );
+        }
+        let reader = input.reader()?;
         let cols = reader.columns(&names)?;
         Ok((
             Self {
                 reader,
+                _input: input,
                 cols,
                 buf,
                 grid,

@@ -84,15 +84,21 @@ pub fn run(args: &FitArgs) -> Result<()> {
     } else if plot.is_some() {
         warnings.push("--plot draws the delay profile: give --delay LO:HI".into());
     }
-    if args.json {
-        println!("{report}");
-    } else {
-        print_table(&report, delay, &delays, steps, dt, obs);
+    {
+        use std::io::Write;
+        let mut stdout = std::io::stdout().lock();
+        if args.json {
+            writeln!(stdout, "{report}")
+        } else {
+            print_table(&mut stdout, &report, delay, &delays, steps, dt, obs)
+        }
+        .and_then(|()| stdout.flush())
+        .context("standard output: cannot write")?;
     }
     for w in &warnings {
-        eprintln!("warning: {w}");
+        crate::note!("warning: {w}");
     }
-    eprintln!(
+    crate::note!(
         "{estimator}: log-likelihood {} at {}, {} evaluations in {seconds:.2} s",
         mle.evaluation.loglik,
         delay
@@ -136,23 +142,26 @@ fn write_profile(
 }
 
 fn print_table(
+    out: &mut dyn std::io::Write,
     report: &Value,
     delay: &Option<DelayEstimate>,
     delays: &[f64],
     steps: usize,
     dt: f64,
     obs: &std::path::Path,
-) {
+) -> std::io::Result<()> {
     let f = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.6}"));
-    println!(
+    writeln!(
+        out,
         "fit: {} on {} ({steps} samples of dt = {dt})",
         report["estimator"].as_str().unwrap_or(""),
         obs.display()
-    );
+    )?;
     if let Some(d) = delay {
         let end =
             |e: Option<f64>, edge: f64| e.map_or(format!("open ({edge})"), |v| format!("{v:.6}"));
-        println!(
+        writeln!(
+            out,
             "delay          {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
             d.estimate,
             end(d.ci95.0, delays[0]),
@@ -167,14 +176,15 @@ fn print_table(
             } else {
                 ""
             }
-        );
+        )?;
     }
     if let Some(params) = report["parameters"].as_object() {
         for (name, p) in params {
             let ci = p["ci95"]
                 .as_array()
                 .map_or("-".to_string(), |c| format!("[{}, {}]", f(&c[0]), f(&c[1])));
-            println!(
+            writeln!(
+                out,
                 "{name:<14} {}   se {}   95% {ci}   {}",
                 f(&p["estimate"]),
                 f(&p["se"]),
@@ -183,15 +193,16 @@ fn print_table(
                     (_, Some(b)) => format!("maximum likelihood, ON A BOUNDARY: {b}"),
                     _ => "maximum likelihood".to_string(),
                 }
-            );
+            )?;
         }
     }
-    println!(
+    writeln!(
+        out,
         "loglik         {}   ({} evaluations, {:.2} s)",
         f(&report["loglik"]),
         report["evaluations"],
         report["seconds"].as_f64().unwrap_or(0.0)
-    );
+    )
 }
 
 /// A spinner with the count of evaluations on stderr (a terminal only) for fits that take

@@ -1,8 +1,9 @@
 //! The `tdfilter` command-line tool as a library, so tests can call [`run`] directly.
 //!
 //! Subcommands: `simulate` (truth + observations + filter estimates as CSV), `filter`
-//! (the filter on measured data), `extend` (print the Theorem 2 construction), `plot`
-//! (the paper's figure layout as SVG). Each is a module; shared sinks are [`csv`],
+//! (the filter on measured data), `fit` (the delay and constants from a record),
+//! `compare` (Monte Carlo over estimators), `extend` (print the Theorem 2 construction),
+//! `plot` (the paper's figure layout as SVG). Each is a module; shared sinks are [`csv`],
 //! [`output`] and [`plot`].
 
 pub mod args;
@@ -17,6 +18,16 @@ pub mod rows;
 pub mod simulate;
 
 pub use args::{Cli, Command};
+
+/// `eprintln!` that never panics: a closed or full standard error loses the message, not
+/// the run (the output and the exit code are what matter then).
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
 
 use anyhow::{Context, Result};
 use std::path::Path;

@@ -10,13 +10,13 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let cli = tdfilter_cli::Cli::parse();
     if let Err(e) = tdfilter_cli::output::install_signal_cleanup() {
-        eprintln!("warning: {e:#}");
+        tdfilter_cli::note!("warning: {e:#}");
     }
     match tdfilter_cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if tdfilter_cli::output::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            tdfilter_cli::note!("error: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -7,7 +7,7 @@
 //!   it at the end, so a failed run never leaves half a file in place of a good one. A
 //!   symlink is followed: its target is replaced, the link kept.
 //! * The temporary file is removed on every failure (it is a [`tempfile::NamedTempFile`])
-//!   and on SIGINT / SIGTERM ([`install_signal_cleanup`]).
+//!   and on SIGINT / SIGTERM / SIGHUP ([`install_signal_cleanup`]).
 //! * Every location is checked before any work ([`Target::plan`]), and an output that is
 //!   one of the inputs, or two outputs that are one file, are refused ([`check_distinct`]).
 
@@ -20,10 +20,11 @@ use std::sync::Mutex;
 /// Temporary files alive now: removed by the signal handler.
 static LIVE_TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
-/// Remove the live temporary files on SIGINT or SIGTERM, then exit with `128 + signal`.
+/// Remove the live temporary files on SIGINT, SIGTERM or SIGHUP, then exit with
+/// `128 + signal`.
 pub fn install_signal_cleanup() -> Result<()> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])
         .context("cannot install the signal handler")?;
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
@@ -38,13 +39,16 @@ pub fn install_signal_cleanup() -> Result<()> {
     Ok(())
 }
 
-fn register(path: &Path) {
+/// Remove `path` if a signal ends the run before it is dropped.
+pub fn register(path: &Path) {
     if let Ok(mut temps) = LIVE_TEMPS.lock() {
         temps.push(path.to_path_buf());
     }
 }
 
-fn unregister(path: &Path) {
+/// The temporary file `path` is no longer to be removed by the signal handler (it was
+/// moved into place, or it is removed by its owner).
+pub fn unregister(path: &Path) {
     if let Ok(mut temps) = LIVE_TEMPS.lock() {
         temps.retain(|t| t != path);
     }

@@ -34,6 +34,8 @@ pub struct EstimateRows<'a> {
     indefinite: Option<Indefinite>,
     last: Option<(usize, f64)>,
     progress: Progress,
+    /// Whether writing a row failed (a full disk, say): then the output is not kept.
+    write_failed: bool,
 }
 
 /// A progress bar on stderr for runs of more than a second (and only when stderr is a
@@ -129,6 +131,7 @@ impl<'a> EstimateRows<'a> {
             indefinite: None,
             last: None,
             progress: Progress::new(0),
+            write_failed: false,
         })
     }
 
@@ -144,36 +147,46 @@ impl<'a> EstimateRows<'a> {
         self
     }
 
+    /// Whether a row could not be written (the run's error is then the output's).
+    pub fn write_failed(&self) -> bool {
+        self.write_failed
+    }
+
     /// After the run: the log-likelihood summary and (unless `--strict` stopped the run)
-    /// the indefinite-`P` warning on stderr; the run's error, or the estimator's failure,
-    /// as the command's error.
+    /// the indefinite-`P` warning on stderr. `Err`: the output is not to be kept (a row or
+    /// the end could not be written: a full disk, say); `Ok(Some(_))`: the run stopped
+    /// (the estimator diverged, `--strict`), and the rows before are the output, kept with
+    /// that error.
     pub fn conclude(
         mut self,
         result: Result<Outcome>,
         estimator: Estimator,
-    ) -> Option<anyhow::Error> {
+    ) -> Result<Option<anyhow::Error>> {
         if let Err(e) = self.out.flush() {
-            return Some(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
+            return Err(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
         }
         if let Some((k, loglik)) = self.last {
-            eprintln!(
+            crate::note!(
                 "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
             );
         }
         if let Some(indefinite) = self.indefinite.filter(|_| !self.strict) {
-            eprintln!("warning: the {estimator} estimator's {indefinite} (--strict stops there)");
+            crate::note!(
+                "warning: the {estimator} estimator's {indefinite} (--strict stops there)"
+            );
         }
         let target = &self.target;
         match result {
-            Err(e) => Some(e.context(format!(
+            Err(e) if self.write_failed => Err(e),
+            Err(e) => Ok(Some(e.context(format!(
                 "the run stopped; the rows before were written to {target}"
-            ))),
-            Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
+            )))),
+            Ok(outcome) => Ok(outcome.failures.into_iter().flatten().next().map(|f| {
                 anyhow!(f.error).context(format!(
                     "the {estimator} estimator diverged; rows up to t = {} were written to {target}",
-                    f.t
+                    tdfilter::error::Time(f.t)
                 ))
-            }),
+            })),
         }
     }
 
@@ -231,9 +244,10 @@ impl Sink for EstimateRows<'_> {
             }
             None => b.extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize)),
         }
-        self.out
-            .row(b)
-            .with_context(|| format!("{}: cannot write", self.target))?;
+        if let Err(e) = self.out.row(b) {
+            self.write_failed = true;
+            return Err(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
+        }
         self.progress.row(row.k);
         if let (Some(c), Some(z)) = (self.collector.as_deref_mut(), row.truth) {
             c.add(

@@ -50,7 +50,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
-    let failure = sink.conclude(result, spec.estimator);
+    // A run or write error drops `out` (its temporary file goes, the old file stays).
+    let failure = sink.conclude(result, spec.estimator)?;
     out.finish()?;
     if let (Some(c), Some(plot)) = (collector, plot.as_ref()) {
         draw(&c.finish(), plot)?;

@@ -1321,3 +1321,75 @@ fn the_pages_download_csv_is_the_clis_simulate_output_byte_for_byte() {
         );
     }
 }
+
+#[test]
+fn record_times_the_grid_cannot_resolve_gaps_too_long_and_reversed_rows_are_refused_plainly() {
+    // 1.7e12 at dt = 0.001: one unit in the last place is 2.4e-4, a quarter of a step
+    bad_observations(
+        "t,y1\n1700000000000.0,1.0\n1700000000000.001,1.0\n1700000000000.0025,1.0\n",
+        &["cannot be told apart at run.dt", "below the resolution"],
+    );
+    // a stray time a billion grid steps on
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,1.0\n10000000.0,1.0\n",
+        &["3 rows span", "grid times", "a gap or a stray time"],
+    );
+    // rows in reverse: said as such, not as "off the grid by -0.99999 steps"
+    bad_observations(
+        "t,y1\n1.0,1.0\n0.999,1.0\n",
+        &["line 3", "before the previous row's time 1"],
+    );
+}
+
+#[test]
+fn a_noise_intensity_that_overflows_is_refused_not_run_with_zero_gain() {
+    bad_scenario(
+        "b  = [[1.0]]",
+        "b  = [[1e160]]",
+        &["observation.b", "overflows double precision"],
+    );
+}
+
+#[test]
+fn a_record_refused_after_rows_went_to_standard_output_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, "t,y1\n0.0,1.0\n0.001,2.0\n0.002,inf\n").unwrap();
+    let o = run(&[
+        "filter",
+        example("paper-fig1.toml").to_str().unwrap(),
+        "--observations",
+        obs.to_str().unwrap(),
+        "-o",
+        "-",
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("already written to standard output")
+            && !err.contains("no output was written"),
+        "{err}"
+    );
+}
+
+#[test]
+fn fit_takes_explicit_candidate_delays() {
+    let (o, _dir) = fit_on_simulated(
+        "delayed-feedback.toml",
+        &["--delay", "1.47,1.27,1.37", "--json"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let grid: Vec<f64> = j["delay"]["grid"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(grid.len(), 3);
+    approx::assert_relative_eq!(grid[0], 1.27, max_relative = 1e-12);
+    approx::assert_relative_eq!(grid[2], 1.47, max_relative = 1e-12);
+    let (o, _dir) = fit_on_simulated("delayed-feedback.toml", &["--delay", "1.2:1.4,1.5"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not both"), "{}", stderr(&o));
+}

@@ -22,7 +22,7 @@ print(f"online: theta(T) = {theta[-1]:.3f} ± {1.96 * sd[-1]:.3f} (truth -1), lo
 
 # The delay, as if it were unknown: the exact filter's profile over 1.0..1.8.
 t, y = run["t"], np.column_stack([run["y1"]])
-fit = scenario.fit(t, y, delay=(1.0, 1.8, 0.02), estimator="ekf")
+fit = scenario.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
 d = fit["delay"]
 print(f"delay: {d['estimate']:.3f}, 95 % interval {d['ci95']} (truth 1.37); {fit['evaluations']} evaluations in {fit['seconds']:.2f} s")
 for w in fit["warnings"]:

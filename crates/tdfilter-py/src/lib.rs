@@ -5,10 +5,7 @@
 //! signals (Ctrl-C raises `KeyboardInterrupt`) every 50 ms and cancels the work.
 
 use numpy::ndarray::Array2;
-use numpy::{
-    IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
-    PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Arc;
@@ -30,24 +27,65 @@ pyo3::create_exception!(
     PyRuntimeError,
     "An estimator that could not run (e.g. it diverged at every candidate)."
 );
+pyo3::create_exception!(
+    tdfilter,
+    DivergenceError,
+    EstimatorError,
+    "The estimator diverged during a run. ``run`` holds the rows up to its divergence (a simulation's truth to the end, the estimates NaN after), ``step`` and ``time`` say where."
+);
 
 fn scenario_error(e: impl std::fmt::Display) -> PyErr {
     ScenarioError::new_err(e.to_string())
 }
 
-/// Run `work` on a scoped thread with the GIL released, checking for signals every 50 ms;
-/// on a signal, set `cancel`, wait for the work to stop and raise the signal's exception.
+/// Calls whose work is under way (for a test that interrupts once the work has started).
+static RUNNING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// This process's thread pool for parallel work (profiles, Monte Carlo, particles), built
+/// on first use and again in a forked child: a child of `fork` has none of its parent's
+/// pool threads, so the parent's pool (and rayon's global one) would wait forever there.
+fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
+    static POOL: std::sync::Mutex<Option<(u32, Arc<rayon::ThreadPool>)>> =
+        std::sync::Mutex::new(None);
+    let pid = std::process::id();
+    let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((owner, pool)) = slot.as_ref()
+        && *owner == pid
+    {
+        return Ok(pool.clone());
+    }
+    if let Some((_, stale)) = slot.take() {
+        // The parent's pool: its threads are not in this process; dropping it would
+        // signal them, so it is left as it is.
+        std::mem::forget(stale);
+    }
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("tdfilter-{i}"))
+            .build()
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start worker threads: {e}")))?,
+    );
+    *slot = Some((pid, pool.clone()));
+    Ok(pool)
+}
+
+/// Run `work` in this process's pool ([`pool`]) with the GIL released, checking for
+/// signals every 50 ms; on a signal, set `cancel`, wait for the work to stop and raise the
+/// signal's exception.
 fn interruptible<T: Send>(
     py: Python<'_>,
     cancel: &Arc<AtomicBool>,
     work: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
+    let pool = pool()?;
     let mut interrupted: Option<PyErr> = None;
     let out = py.detach(|| {
         std::thread::scope(|s| {
             let (done, finished) = std::sync::mpsc::channel::<()>();
             let handle = s.spawn(move || {
-                let out = work();
+                RUNNING.fetch_add(1, Ordering::SeqCst);
+                let out = pool.install(work);
+                RUNNING.fetch_sub(1, Ordering::SeqCst);
                 let _ = done.send(());
                 out
             });
@@ -69,6 +107,90 @@ fn interruptible<T: Send>(
         return Err(e);
     }
     out.map_err(|_| PyRuntimeError::new_err("the computation panicked"))
+}
+
+/// How many calls have work under way in this process (a test's "it has started").
+#[pyfunction]
+fn _running() -> usize {
+    RUNNING.load(Ordering::SeqCst)
+}
+
+/// `obj` as float64 numbers, through `numpy.asarray(obj, dtype=float64)`: lists, integer
+/// and float32 arrays, pandas Series and DataFrame columns, anything NumPy takes.
+fn float_array<'py>(
+    py: Python<'py>,
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", "float64")?;
+    let array = py
+        .import("numpy")?
+        .call_method("asarray", (obj,), Some(&kwargs))
+        .map_err(|e| {
+            ScenarioError::new_err(format!(
+                "{what}: cannot be read as float64 numbers ({})",
+                e.value(py)
+            ))
+        })?;
+    array
+        .cast_into::<numpy::PyArrayDyn<f64>>()
+        .map_err(|e| ScenarioError::new_err(format!("{what}: not a float64 array ({e})")))
+}
+
+/// A non-negative integer below 2⁶⁴ (a seed, a count), or a `ValueError` saying so.
+fn whole(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<u64>> {
+    let Some(obj) = obj else { return Ok(None) };
+    match obj.extract::<u64>() {
+        Ok(v) => Ok(Some(v)),
+        Err(_) => Err(ScenarioError::new_err(format!(
+            "{what}: expected a whole number from 0 to 2**64 - 1, got {}",
+            obj.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))),
+    }
+}
+
+/// A list of names (`["theta", "model.b"]`); a bare string is refused rather than read
+/// as its characters.
+fn names(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<String>>> {
+    let Some(obj) = obj else { return Ok(None) };
+    if let Ok(text) = obj.cast::<pyo3::types::PyString>() {
+        return Err(ScenarioError::new_err(format!(
+            "{what}: expected a list of names such as [{text:?}], not the string {text:?}"
+        )));
+    }
+    obj.extract::<Vec<String>>()
+        .map(Some)
+        .map_err(|_| ScenarioError::new_err(format!("{what}: expected a list of names (strings)")))
+}
+
+/// `particles` is for the particle filter and `stages` for the Erlang chain: given to a
+/// study without that estimator, it is an error rather than silently unused.
+fn check_options(
+    estimators: &[Estimator],
+    particles: Option<usize>,
+    stages: Option<usize>,
+) -> PyResult<()> {
+    let names = || {
+        estimators
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if particles.is_some() && !estimators.contains(&Estimator::Pf) {
+        return Err(ScenarioError::new_err(format!(
+            "particles: only the particle filter (pf) takes it, and the estimators are {}",
+            names()
+        )));
+    }
+    if stages.is_some() && !estimators.contains(&Estimator::ErlangChain) {
+        return Err(ScenarioError::new_err(format!(
+            "stages: only erlang-chain takes it, and the estimators are {}",
+            names()
+        )));
+    }
+    Ok(())
 }
 
 /// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).
@@ -97,6 +219,12 @@ impl Scenario {
         })
     }
 
+    fn with_seed_value(&self, s: u64) -> PyResult<Self> {
+        let mut toml = self.toml.clone();
+        toml.run.seed = s;
+        Self::from_parsed(toml, self.text.clone(), (self.overrides.0, Some(s)))
+    }
+
     fn spec(
         &self,
         estimator: Option<&str>,
@@ -109,6 +237,7 @@ impl Scenario {
             Some(name) => name.parse::<Estimator>().map_err(scenario_error)?,
             None => self.v.estimator,
         };
+        check_options(&[e], particles, stages)?;
         Ok(EstimatorSpec::new(e, seed)
             .particles(particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
             .stages(stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))
@@ -131,11 +260,23 @@ impl Scenario {
         )
     }
 
-    /// Read, parse and validate a scenario file.
+    /// Read, parse and validate a scenario file (a path relative to the working
+    /// directory). A file that cannot be read raises the ``OSError`` subclass of its cause
+    /// (``FileNotFoundError``, ``PermissionError``, …); an invalid one ``ScenarioError``.
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| ScenarioError::new_err(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            let message = format!("{}: {e}", path.display());
+            match e.kind() {
+                std::io::ErrorKind::NotFound => {
+                    pyo3::exceptions::PyFileNotFoundError::new_err(message)
+                }
+                std::io::ErrorKind::PermissionDenied => {
+                    pyo3::exceptions::PyPermissionError::new_err(message)
+                }
+                _ => pyo3::exceptions::PyOSError::new_err(message),
+            }
+        })?;
         Self::from_toml(&text).map_err(|e| {
             Python::attach(|py| {
                 ScenarioError::new_err(format!("{}: {}", path.display(), e.value(py)))
@@ -192,11 +333,9 @@ impl Scenario {
         Self::from_parsed(toml, self.text.clone(), (Some(h), self.overrides.1))
     }
 
-    /// A copy with the simulation seed `s`.
-    fn with_seed(&self, s: u64) -> PyResult<Self> {
-        let mut toml = self.toml.clone();
-        toml.run.seed = s;
-        Self::from_parsed(toml, self.text.clone(), (self.overrides.0, Some(s)))
+    /// A copy with the simulation seed `s` (a whole number from 0 to 2**64 - 1).
+    fn with_seed(&self, s: &Bound<'_, PyAny>) -> PyResult<Self> {
+        self.with_seed_value(whole(Some(s), "seed")?.unwrap_or_default())
     }
 
     /// Pickling (for Dask and multiprocessing): the TOML text and the overrides.
@@ -211,18 +350,22 @@ impl Scenario {
     /// `splitmix64(seed + r)`, as `tdfilter compare`): every estimator on the same records.
     /// The `Summary` has the rows of `tdfilter compare -o SUMMARY.csv`; summaries of
     /// disjoint run ranges merge exactly (`Summary.merge`).
-    #[pyo3(signature = (runs, estimators=None, first_run=0, particles=None, stages=None, seed=None))]
+    #[pyo3(signature = (runs, estimators=None, first_run=None, particles=None, stages=None, seed=None))]
     #[allow(clippy::too_many_arguments)]
     fn compare(
         &self,
         py: Python<'_>,
-        runs: u64,
-        estimators: Option<Vec<String>>,
-        first_run: u64,
+        runs: &Bound<'_, PyAny>,
+        estimators: Option<&Bound<'_, PyAny>>,
+        first_run: Option<&Bound<'_, PyAny>>,
         particles: Option<usize>,
         stages: Option<usize>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Summary> {
+        let runs = whole(Some(runs), "runs")?.unwrap_or_default();
+        let first_run = whole(first_run, "first_run")?.unwrap_or_default();
+        let seed = whole(seed, "seed")?;
+        let estimators = names(estimators, "estimators")?;
         let config = StudyConfig {
             estimators: match estimators {
                 Some(names) => names
@@ -236,6 +379,7 @@ impl Scenario {
             stages: stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES),
             seed: seed.unwrap_or(self.v.run.seed),
         };
+        check_options(&config.estimators, particles, stages)?;
         let end = first_run
             .checked_add(runs)
             .filter(|_| runs > 0)
@@ -257,17 +401,19 @@ impl Scenario {
     }
 
     /// Simulate the truth and a record and run one estimator on it: the columns of
-    /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`).
+    /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`). An
+    /// estimator that diverges raises `DivergenceError`, whose `run` has the whole truth
+    /// and the estimates up to the divergence (NaN after).
     #[pyo3(signature = (seed=None, estimator=None, particles=None, stages=None))]
     fn simulate(
         &self,
         py: Python<'_>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'_, PyAny>>,
         estimator: Option<&str>,
         particles: Option<usize>,
         stages: Option<usize>,
     ) -> PyResult<Run> {
-        let seed = seed.unwrap_or(self.v.run.seed);
+        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, particles, stages, seed, steps)?;
         let names = self.v.model.state_names();
@@ -286,33 +432,31 @@ impl Scenario {
             Ok(table)
         })?
         .map_err(run_error)?;
-        table.into_run(py)
+        table.finish(py)
     }
 
     /// Run one estimator on a record: `t` (length `R`) on the grid `t[0] + k dt` and `y`
-    /// of shape `(R, M)` (NaN = missing; a grid time without a row is missing). The columns
-    /// of `tdfilter filter`: one row per grid time, `t, m_.., var_.., loglik`.
+    /// of shape `(R, M)`, or `(R,)` when `M = 1` (anything `numpy.asarray` takes; NaN =
+    /// missing; a grid time without a row is missing). The columns of `tdfilter filter`:
+    /// one row per grid time and a final row at `t_last + dt` after the last sample,
+    /// `t, m_.., var_.., loglik`. Divergence raises `DivergenceError` (its `run` holds the
+    /// rows up to it).
     #[pyo3(signature = (t, y, estimator=None, particles=None, stages=None, seed=None))]
     #[allow(clippy::too_many_arguments)]
     fn filter(
         &self,
         py: Python<'_>,
-        t: PyReadonlyArray1<'_, f64>,
-        y: PyReadonlyArray2<'_, f64>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
         estimator: Option<&str>,
         particles: Option<usize>,
         stages: Option<usize>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Run> {
-        let record = self.record(&t, &y)?;
+        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
+        let record = self.record(py, t, y)?;
         let steps = record.steps();
-        let spec = self.spec(
-            estimator,
-            particles,
-            stages,
-            seed.unwrap_or(self.v.run.seed),
-            steps,
-        )?;
+        let spec = self.spec(estimator, particles, stages, seed, steps)?;
         let names = self.v.model.state_names();
         let n = self.v.model.dim();
         let mut columns = vec!["t".to_string()];
@@ -331,28 +475,31 @@ impl Scenario {
             Ok(table)
         })?
         .map_err(run_error)?;
-        table.into_run(py)
+        table.finish(py)
     }
 
-    /// Identify the delay (`delay=(lo, hi[, step])`) and constants (`fit=[names]`) from a
-    /// record, as `tdfilter fit --json`: a dict with `estimator`, `loglik`, `delay`
-    /// (`estimate`, `ci95`, `grid`, `loglik`, or None), `parameters` (`estimate`, `se`,
-    /// `ci95`, `method`), `evaluations`, `seconds`, and `warnings` (a list of sentences).
+    /// Identify the delay and constants (`fit=[names]`) from a record, as `tdfilter fit
+    /// --json`: a dict with `estimator`, `loglik`, `delay` (`estimate`, `ci95`,
+    /// `grid_best`, `grid`, `loglik`, …, or None), `parameters` (`estimate`, `se`, `ci95`,
+    /// `method`, `boundary`), `evaluations`, `seconds`, and `warnings` (a list of
+    /// sentences). `delay` is explicit candidates (a 1-D array or list, e.g.
+    /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
     #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, particles=None, stages=None))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
         py: Python<'py>,
-        t: PyReadonlyArray1<'_, f64>,
-        y: PyReadonlyArray2<'_, f64>,
-        delay: Option<Vec<f64>>,
-        fit: Option<Vec<String>>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        delay: Option<&Bound<'py, PyAny>>,
+        fit: Option<&Bound<'py, PyAny>>,
         estimator: Option<&str>,
         particles: Option<usize>,
         stages: Option<usize>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let started = std::time::Instant::now();
-        let record = self.record(&t, &y)?;
+        let record = self.record(py, t, y)?;
+        let fit = names(fit, "fit")?;
         let dt = record.dt();
         let spec = self.spec(
             estimator,
@@ -367,9 +514,23 @@ impl Scenario {
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
-        let delays = match &delay {
+        let delays = match delay {
             None => vec![self.v.model.delay],
-            Some(d) => candidates(d, dt)?,
+            Some(d) => match d.cast::<pyo3::types::PyString>() {
+                Ok(text) => tdfilter::fit::parse_delays(&text.to_cow()?, dt),
+                Err(_) => {
+                    let a = float_array(py, d, "delay")?;
+                    if a.ndim() > 1 {
+                        return Err(ScenarioError::new_err(format!(
+                            "delay: expected a 1-D list of candidate delays, got shape {:?}",
+                            a.shape()
+                        )));
+                    }
+                    let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
+                    tdfilter::fit::candidate_list(&values, dt)
+                }
+            }
+            .map_err(scenario_error)?,
         };
         let cancel = Arc::new(AtomicBool::new(false));
         let problem = Problem::new(&self.toml, record, spec, constants)
@@ -379,7 +540,7 @@ impl Scenario {
         let report = problem
             .report(&delays, &points, delay.is_some())
             .map_err(|e| EstimatorError::new_err(e.to_string()))?
-            .to_json(problem.evaluations(), started.elapsed().as_secs_f64(), true);
+            .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
         py.import("json")?
             .call_method1("loads", (report.to_string(),))
     }
@@ -396,22 +557,51 @@ impl Scenario {
 }
 
 impl Scenario {
+    /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
+    /// when `M = 1`.
     fn record(
         &self,
-        t: &PyReadonlyArray1<'_, f64>,
-        y: &PyReadonlyArray2<'_, f64>,
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
     ) -> PyResult<Record> {
         let m = self.v.model.obs_dim();
-        let y = y.as_array();
-        if y.ncols() != m {
+        let t = float_array(py, t, "t")?;
+        let y = float_array(py, y, "y")?;
+        if t.ndim() != 1 {
             return Err(ScenarioError::new_err(format!(
-                "y has {} columns, the scenario's observation has {m} components",
-                y.ncols()
+                "t: expected a 1-D array of times, got shape {:?}",
+                t.shape()
             )));
         }
-        let t = t.as_array();
-        let t: Vec<f64> = t.iter().copied().collect();
-        let values: Vec<f64> = y.iter().copied().collect(); // row by row (logical order)
+        let (rows, cols) = match y.shape() {
+            [r] if m == 1 => (*r, 1),
+            [_] => {
+                return Err(ScenarioError::new_err(format!(
+                    "y is 1-D, but the scenario's observation has M = {m} components: pass shape (R, {m})"
+                )));
+            }
+            [r, c] => (*r, *c),
+            other => {
+                return Err(ScenarioError::new_err(format!(
+                    "y: expected shape (R, {m}), got {other:?}"
+                )));
+            }
+        };
+        if cols != m {
+            return Err(ScenarioError::new_err(format!(
+                "y has {cols} columns, the scenario's observation has {m} components"
+            )));
+        }
+        if rows != t.len() {
+            return Err(ScenarioError::new_err(format!(
+                "t has {} times and y {rows} rows: need one row per time",
+                t.len()
+            )));
+        }
+        let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
+        // row by row (logical order, whatever the memory layout)
+        let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
         Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
     }
 }
@@ -421,20 +611,6 @@ fn run_error(e: tdfilter::Error) -> PyErr {
         tdfilter::Error::Cancelled => PyRuntimeError::new_err("cancelled"),
         other => EstimatorError::new_err(other.to_string()),
     }
-}
-
-/// `LO, HI[, STEP]` as candidate delays, each a whole number of steps.
-fn candidates(d: &[f64], dt: f64) -> PyResult<Vec<f64>> {
-    let (lo, hi, step) = match d {
-        [lo, hi] => (*lo, *hi, dt),
-        [lo, hi, step] => (*lo, *hi, *step),
-        _ => {
-            return Err(ScenarioError::new_err(
-                "delay: expected (lo, hi) or (lo, hi, step)",
-            ));
-        }
-    };
-    tdfilter::fit::candidates(lo, hi, step, dt).map_err(scenario_error)
 }
 
 /// A record on its grid as a run-layer source.
@@ -470,7 +646,7 @@ struct Table<'a> {
     with_record: bool,
     data: Vec<Vec<f64>>,
     row: Vec<f64>,
-    failure: Option<String>,
+    failure: Option<tdfilter::run::Failure>,
     cancel: &'a AtomicBool,
 }
 
@@ -496,13 +672,24 @@ impl<'a> Table<'a> {
         steps: usize,
     ) -> tdfilter::Result<()> {
         let outcome = run::<_, _, tdfilter::Error>(source, estimators, steps, self)?;
-        self.failure = outcome
-            .failures
-            .into_iter()
-            .flatten()
-            .next()
-            .map(|f| f.error.to_string());
+        self.failure = outcome.failures.into_iter().flatten().next();
         Ok(())
+    }
+
+    /// The run, or `DivergenceError` with the run attached where the estimator diverged.
+    fn finish(self, py: Python<'_>) -> PyResult<Run> {
+        let failure = self.failure.clone();
+        let run = self.into_run(py)?;
+        let Some(f) = failure else { return Ok(run) };
+        let err = DivergenceError::new_err(format!(
+            "{} (the rows up to it are the exception's `run`)",
+            f.error
+        ));
+        let value = err.value(py);
+        value.setattr("step", f.k)?;
+        value.setattr("time", f.t)?;
+        value.setattr("run", Py::new(py, run)?)?;
+        Err(err)
     }
 
     fn into_run(self, py: Python<'_>) -> PyResult<Run> {
@@ -532,15 +719,20 @@ impl<'a> Table<'a> {
             columns: self.columns,
             array: array.unbind(),
             loglik,
-            failure: self.failure,
+            failure: self.failure.map(|f| f.error.to_string()),
         })
     }
 }
 
 impl Sink for Table<'_> {
     type Error = tdfilter::Error;
+    /// A simulation's truth goes on to the end after the estimator has failed.
+    fn to_the_end(&self) -> bool {
+        self.with_record
+    }
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
-        if row.k.is_multiple_of(1024) && self.cancel.load(Ordering::Relaxed) {
+        // every row: a relaxed load, against a step that may take milliseconds
+        if self.cancel.load(Ordering::Relaxed) {
             return Err(tdfilter::Error::Cancelled);
         }
         let r = &mut self.row;
@@ -803,7 +995,7 @@ fn _scenario_from_state(text: &str, delay: Option<f64>, seed: Option<u64>) -> Py
         s = s.with_delay(h)?;
     }
     if let Some(v) = seed {
-        s = s.with_seed(v)?;
+        s = s.with_seed_value(v)?;
     }
     Ok(s)
 }
@@ -858,5 +1050,7 @@ fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimators, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("EstimatorError", m.py().get_type::<EstimatorError>())?;
+    m.add("DivergenceError", m.py().get_type::<DivergenceError>())?;
+    m.add_function(wrap_pyfunction!(_running, m)?)?;
     Ok(())
 }

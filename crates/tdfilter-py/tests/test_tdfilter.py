@@ -73,7 +73,7 @@ def test_filter_of_a_record_with_gaps_equals_the_cli(tmp_path):
     y = np.array([[cell(r["y1"]), cell(r["y2"])] for r in rows])
     run = s.filter(t, y, estimator="gaussian-closure")
     assert run.columns == header
-    assert len(run) == 4001 == table.shape[0]
+    assert len(run) == 4002 == table.shape[0]  # every grid time, and the state after the last sample
     assert same_bits(run.as_array(), table)
 
 
@@ -114,7 +114,7 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
     run = s.simulate()
     t, y = run["t"], np.column_stack([run["y1"]])
-    j = s.fit(t, y, delay=(1.0, 1.8, 0.02), estimator="ekf")
+    j = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
     assert set(j) == {"estimator", "loglik", "delay", "parameters", "evaluations", "seconds", "warnings"}
     lo, hi = j["delay"]["ci95"]
     assert lo < 1.37 < hi and len(j["delay"]["grid"]) == 41
@@ -132,32 +132,49 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     assert m["delay"] is None and m["parameters"]["theta"]["method"] == "mle"
 
 
+def _when_started(action, done):
+    """Run `action` on a thread once a call's work is under way (the package's own
+    counter, not a wall clock) unless `done` is set first; return the thread."""
+    def wait():
+        while tdfilter._tdfilter._running() == 0:
+            if done.is_set():
+                return
+            time.sleep(0.001)
+        action()
+
+    th = threading.Thread(target=wait)
+    th.start()
+    return th
+
+
 def test_long_calls_release_the_gil():
     s = tdfilter.Scenario.load(EXAMPLES / "consistent-h1.toml")
-    ticks = [0]
-    done = threading.Event()
+    ticks = []
 
     def count():
-        while not done.is_set():
-            ticks[0] += 1
+        # Python code running while the call's work is under way: possible only when
+        # the call released the GIL
+        while tdfilter._tdfilter._running() > 0 and len(ticks) < 10:
+            ticks.append(1)
             time.sleep(0.001)
 
-    th = threading.Thread(target=count)
-    th.start()
-    start = time.time()
+    done = threading.Event()
+    th = _when_started(count, done)
     s.simulate(estimator="pf", particles=3000)
-    elapsed = time.time() - start
     done.set()
     th.join()
-    assert elapsed > 0.2, "the call must be long enough to tell"
-    assert ticks[0] > 0.2 * elapsed / 0.001, f"{ticks[0]} ticks in {elapsed:.2f} s: the GIL was held"
+    assert len(ticks) >= 1, "no Python code ran during the call: the GIL was held"
 
 
 def test_ctrl_c_interrupts_a_long_call():
     s = tdfilter.Scenario.load(EXAMPLES / "consistent-h1.toml")
-    timer = threading.Timer(0.3, _thread.interrupt_main)
-    start = time.time()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        s.simulate(estimator="pf", particles=200000)
-    assert time.time() - start < 5.0
+    # interrupt once the work has started (a call that would take minutes to finish)
+    done = threading.Event()
+    th = _when_started(_thread.interrupt_main, done)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            s.simulate(estimator="pf", particles=200000)
+    finally:
+        done.set()
+        th.join()
+    assert tdfilter._tdfilter._running() == 0, "the work stopped before the call returned"

@@ -135,7 +135,7 @@ pub enum Error {
         expected_m: usize,
     },
     /// A numerical quantity became NaN or infinite (or a variance negative) during a run.
-    #[error("diverged at step {step} (t = {time}): {quantity}")]
+    #[error("diverged at step {step} (t = {}): {quantity}", Time(*.time))]
     Diverged {
         /// The step index `k` whose update produced the non-finite value.
         step: usize,
@@ -145,7 +145,7 @@ pub enum Error {
         quantity: &'static str,
     },
     /// A time-varying `R(t)` lost positive definiteness during a run.
-    #[error("at step {step} (t = {time}): R(t) = B Bᵀ is not positive definite")]
+    #[error("at step {step} (t = {}): R(t) = B Bᵀ is not positive definite", Time(*.time))]
     ObservationNoiseSingular {
         /// The step index.
         step: usize,
@@ -252,4 +252,48 @@ pub fn printable(text: &str) -> String {
             }
         })
         .collect()
+}
+
+/// A grid time for a message: twelve significant digits, trailing zeros dropped, so that
+/// `t0 + k dt` reads `2.252`, not `2.2520000000000002` (the grid's times are resolved far
+/// coarser than that, model.md §4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Time(pub f64);
+
+impl std::fmt::Display for Time {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.0;
+        if t == 0.0 || !t.is_finite() {
+            return write!(f, "{t}");
+        }
+        let decimals = (11 - t.abs().log10().floor() as i64).clamp(0, 300) as usize;
+        let text = format!("{t:.decimals$}");
+        let text = if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &text
+        };
+        f.write_str(text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_times_read_at_their_resolution() {
+        assert_eq!(Time(0.001 * 2252.0).to_string(), "2.252");
+        assert_eq!(Time(2.2520000000000002).to_string(), "2.252");
+        assert_eq!(Time(-0.5).to_string(), "-0.5");
+        assert_eq!(Time(1.7e12 + 0.25).to_string(), "1700000000000");
+        assert_eq!(Time(10.0).to_string(), "10");
+        assert_eq!(Time(0.0).to_string(), "0");
+    }
+
+    #[test]
+    fn control_characters_are_escaped() {
+        assert_eq!(printable("15.8\u{6}5"), "15.8\\u{6}5");
+        assert_eq!(printable("plain"), "plain");
+    }
 }

@@ -279,6 +279,20 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     validate::finite("observation.a0", &sys.obs_a0, m)?;
     let obs_a = rows_to_matrix("observation.a", &sys.obs_a, m, Some(n))?;
     let obs_b = rows_to_matrix("observation.b", &sys.obs_b, m, None)?;
+    for (what, f) in [("model.b", &b), ("observation.b", &obs_b)] {
+        let q = f * f.transpose();
+        if let Some(i) = q.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Invalid {
+                what: what.into(),
+                message: format!(
+                    "b bᵀ has the entry {} at [{}][{}]: the noise intensity overflows double precision",
+                    Num(q[i]),
+                    i % q.nrows(),
+                    i / q.nrows()
+                ),
+            });
+        }
+    }
     let r = &obs_b * obs_b.transpose();
     if r.clone().cholesky().is_none() {
         return Err(Error::NotPositiveDefinite {

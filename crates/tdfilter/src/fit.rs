@@ -24,7 +24,7 @@
 //! # Ok::<(), tdfilter::Error>(())
 //! ```
 
-use crate::error::{Error, Num, Result};
+use crate::error::{Error, Num, Result, Time};
 use crate::estimator::EstimatorSpec;
 use crate::extend::Entry;
 use crate::filter::Grid;
@@ -463,6 +463,7 @@ impl Problem {
 
     /// `ℓ` of the record with the delay `delay` and the constants at `values`.
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
+        self.check_cancel()?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let s = self.scenario_with(delay, values);
         let v = s.validate()?;
@@ -473,7 +474,7 @@ impl Problem {
         self.consume(est.as_mut(), &v, no_signal)
     }
 
-    /// Run `est` (at step 0) over the record, checking the cancel flag every 1024 steps:
+    /// Run `est` (at step 0) over the record, checking the cancel flag at every step:
     /// its `ℓ` plus `no_signal`, and the online estimates of `v`'s unknown parameters.
     fn consume(
         &self,
@@ -482,11 +483,13 @@ impl Problem {
         no_signal: f64,
     ) -> Result<Evaluation> {
         for k in 0..self.record.steps() {
-            if k.is_multiple_of(1024) {
-                self.check_cancel()?;
-            }
+            // every step: a relaxed load against a step of at least O(N M) work, and a
+            // large state's step can take milliseconds
+            self.check_cancel()?;
             est.step(self.record.sample(k))?;
         }
+        let steps = self.record.steps();
+        crate::run::finite_loglik(est, steps, self.record.t0 + steps as f64 * self.record.dt)?;
         let n_all = v.model.dim();
         let online = v
             .model
@@ -761,6 +764,7 @@ impl Problem {
         let spec = self.spec.horizon(steps);
         let one = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>, &h: &f64| {
             let run = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>| -> Result<Mle> {
+                self.check_cancel()?;
                 let d = crate::model::delay_steps(h, dt)?;
                 let est = match slot {
                     Some(est) => est,
@@ -1130,7 +1134,7 @@ impl Report {
 
 /// What the profile says plainly: flat, or its interval open at an end of the range.
 fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>) {
-    let (lo, hi) = (delays[0], delays[delays.len() - 1]);
+    let (lo, hi) = (Time(delays[0]), Time(delays[delays.len() - 1]));
     if d.flat {
         warnings.push(format!(
             "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
@@ -1140,7 +1144,7 @@ fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>)
     if d.coarse {
         warnings.push(format!(
             "the candidate grid is too coarse to locate the peak of the profile: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
-            d.grid_best.0
+            Time(d.grid_best.0)
         ));
     }
     if d.ci95.0.is_none() {

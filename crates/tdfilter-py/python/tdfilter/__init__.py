@@ -4,15 +4,20 @@ systems (Basin, Shi and Calderon-Alvarez), on a Rust core.
 >>> import numpy as np, tdfilter
 >>> s = tdfilter.Scenario.load("examples/delayed-feedback.toml")
 >>> run = s.simulate()
->>> y = np.column_stack([run["y1"]])
->>> fit = s.fit(run["t"], y, delay=(1.0, 1.8, 0.02), estimator="ekf")
+>>> fit = s.fit(run["t"], run["y1"], delay="1.0:1.8:0.02", estimator="ekf")
 >>> fit["delay"]["ci95"]  # doctest: +SKIP
 [1.23..., 1.56...]
 
-Long calls release the GIL and stop on Ctrl-C (KeyboardInterrupt). ``tdfilter.dask``
+Records are anything ``numpy.asarray`` reads as float64 (lists, integer arrays, pandas
+Series); ``y`` may be 1-D when the observation has one component. A delay grid is explicit
+candidates (``[1.2, 1.3, 1.4]``, an array) or a range as text (``"1.0:1.8:0.02"``). An
+estimator that diverges raises ``DivergenceError`` with the rows up to it as ``.run``.
+
+Long calls release the GIL and stop on Ctrl-C (KeyboardInterrupt); each process (a
+``fork``-ed child included) has its own worker threads. ``tdfilter.dask``
 (``pip install tdfilter[dask]``) spreads Monte Carlo runs and delay profiles over a cluster.
 """
 
-from ._tdfilter import EstimatorError, Run, Scenario, ScenarioError, Summary, estimators
+from ._tdfilter import DivergenceError, EstimatorError, Run, Scenario, ScenarioError, Summary, estimators
 
-__all__ = ["Scenario", "Run", "Summary", "ScenarioError", "EstimatorError", "estimators"]
+__all__ = ["Scenario", "Run", "Summary", "ScenarioError", "EstimatorError", "DivergenceError", "estimators"]

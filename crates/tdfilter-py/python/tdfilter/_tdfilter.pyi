@@ -8,7 +8,14 @@ import numpy.typing as npt
 class ScenarioError(ValueError): ...
 class EstimatorError(RuntimeError): ...
 
+class DivergenceError(EstimatorError):
+    """The estimator diverged: ``run`` holds the rows up to it, ``step`` and ``time`` where."""
+    run: "Run"
+    step: int
+    time: float
+
 def estimators() -> list[str]: ...
+def _running() -> int: ...
 
 class Run:
     """The rows of one run: the CLI's CSV columns as read-only float64 arrays."""
@@ -76,7 +83,7 @@ class Scenario:
         self,
         runs: int,
         estimators: Optional[Sequence[str]] = None,
-        first_run: int = 0,
+        first_run: Optional[int] = None,
         particles: Optional[int] = None,
         stages: Optional[int] = None,
         seed: Optional[int] = None,
@@ -85,7 +92,7 @@ class Scenario:
         self,
         t: npt.ArrayLike,
         y: npt.ArrayLike,
-        delay: Optional[Sequence[float]] = None,
+        delay: Union[str, npt.ArrayLike, None] = None,
         fit: Optional[Sequence[str]] = None,
         estimator: Optional[str] = None,
         particles: Optional[int] = None,

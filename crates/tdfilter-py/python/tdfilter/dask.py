@@ -14,7 +14,7 @@ dask-jobqueue (docs/scale-out.md)::
 """
 from __future__ import annotations
 
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Union
 
 from ._tdfilter import Scenario, Summary
 
@@ -65,16 +65,17 @@ def _fit(scenario: Scenario, t, y, delays, estimator, fit):
 def profile(
     scenario: Scenario,
     records: Sequence[Any],
-    delays: Sequence[float],
+    delays: Union[str, Sequence[float]],
     estimator: Optional[str] = None,
     fit: Optional[Sequence[str]] = None,
     client=None,
 ) -> list[dict]:
-    """``Scenario.fit`` of each record ``(t, y)`` over the delay grid ``delays = (lo, hi[,
-    step])``, one task per record on ``client``'s workers; the results in record order."""
+    """``Scenario.fit`` of each record ``(t, y)`` over the delay grid ``delays`` (explicit
+    candidates, or a range as text ``"lo:hi[:step]"``), one task per record on ``client``'s
+    workers; the results in record order."""
     client = _client(client)
     futures = [
-        client.submit(_fit, scenario, t, y, tuple(delays), estimator, list(fit) if fit else None, pure=False)
+        client.submit(_fit, scenario, t, y, delays if isinstance(delays, str) else list(delays), estimator, list(fit) if fit else None, pure=False)
         for (t, y) in records
     ]
     return client.gather(futures)
