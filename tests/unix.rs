@@ -312,3 +312,203 @@ fn umask_is_private() -> bool {
     use std::os::unix::fs::PermissionsExt;
     std::fs::metadata(&f).unwrap().permissions().mode() & 0o044 == 0
 }
+
+/// Run `tdfilter ARGS` under a shell with a file-size limit of `kib` KiB (writes past it
+/// fail with EFBIG, SIGXFSZ ignored): a disk that fills up mid-run.
+fn with_file_limit(kib: u32, args: &[&str]) -> std::process::Output {
+    let mut script = format!(
+        "trap '' XFSZ; ulimit -f {}; exec \"$0\"",
+        kib * 2 // ulimit -f counts 512-byte blocks
+    );
+    for i in 1..=args.len() {
+        script.push_str(&format!(" \"${}\"", i));
+    }
+    Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_tdfilter"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_full_disk_never_replaces_the_previous_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("precious.csv");
+    std::fs::write(&out, "precious\n").unwrap();
+    let sim = dir.path().join("sim.csv");
+    assert!(
+        run(&["simulate", &scenario(), "-o", sim.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for args in [
+        vec!["simulate", &scenario(), "-o", out.to_str().unwrap()],
+        vec![
+            "filter",
+            &scenario(),
+            "--observations",
+            sim.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        let args: Vec<&str> = args.iter().map(|s| s.as_ref()).collect();
+        let o = with_file_limit(48, &args);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains("cannot write"), "{args:?}: {err}");
+        assert!(!err.contains("record is refused"), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "precious\n",
+            "{args:?}"
+        );
+        let left: Vec<String> = entries(dir.path())
+            .into_iter()
+            .filter(|e| e.ends_with(".tmp"))
+            .collect();
+        assert!(left.is_empty(), "{args:?} left {left:?}");
+    }
+}
+
+#[test]
+fn a_closed_standard_error_is_not_a_panic() {
+    // a record with gaps: the missing-sample count and the summary both go to stderr
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, "t,y1\n0.0,1.0\n0.01,\n0.03,2.0\n").unwrap();
+    let feedback = example("delayed-feedback.toml");
+    for args in [
+        vec!["simulate", &scenario(), "-o", "/dev/null"],
+        vec![
+            "filter",
+            feedback.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+            "-o",
+            "/dev/null",
+        ],
+        vec![
+            "fit",
+            feedback.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+            "--delay",
+            "1.0:1.1",
+        ],
+    ] {
+        let mut child = bin()
+            .args(&args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stderr.take()); // the reader of stderr is gone
+        let status = child.wait().unwrap();
+        assert_ne!(status.code(), Some(101), "{args:?}: a panic");
+        assert!(status.code().is_some(), "{args:?}: killed by {status:?}");
+    }
+}
+
+#[test]
+fn sighup_mid_run_removes_the_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("big.csv");
+    let mut child = bin()
+        .args([
+            "simulate",
+            &scenario(),
+            "--estimator",
+            "pf",
+            "--particles",
+            "5000",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while entries(dir.path()).is_empty() && start.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!entries(dir.path()).is_empty(), "the run started writing");
+    let ok = Command::new("kill")
+        .args(["-HUP", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(129), "128 + SIGHUP");
+    assert!(
+        entries(dir.path()).is_empty(),
+        "left behind: {:?}",
+        entries(dir.path())
+    );
+}
+
+#[test]
+fn a_record_from_a_fifo_or_standard_input_is_read_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let feedback = example("delayed-feedback.toml");
+    let s = feedback.to_str().unwrap();
+    assert!(
+        run(&["simulate", s, "-o", rec.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let from_file = run(&["filter", s, "--observations", rec.to_str().unwrap()]);
+    assert!(from_file.status.success(), "{}", stderr(&from_file));
+    let bytes = std::fs::read(&rec).unwrap();
+    // standard input, as `-` and as /dev/stdin
+    for name in ["-", "/dev/stdin"] {
+        let mut child = bin()
+            .args(["filter", s, "--observations", name])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut input = child.stdin.take().unwrap();
+        let data = bytes.clone();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            input.write_all(&data).unwrap();
+        });
+        let o = child.wait_with_output().unwrap();
+        writer.join().unwrap();
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert_eq!(o.stdout, from_file.stdout, "{name}");
+    }
+    // a FIFO
+    let fifo = dir.path().join("rec.fifo");
+    mkfifo(&fifo);
+    let f = fifo.clone();
+    let data = bytes.clone();
+    let writer = std::thread::spawn(move || std::fs::write(&f, data).unwrap());
+    let o = run(&["filter", s, "--observations", fifo.to_str().unwrap()]);
+    writer.join().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.stdout, from_file.stdout);
+    // and no spooled copy is left behind
+    let tmp = std::env::temp_dir();
+    assert!(
+        !std::fs::read_dir(&tmp)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .any(|e| e
+                .file_name()
+                .to_string_lossy()
+                .starts_with(".tdfilter-record.")
+                && e.metadata().is_ok_and(|m| m.len() == bytes.len() as u64)),
+        "a spooled record was left in {}",
+        tmp.display()
+    );
+}
