@@ -44,6 +44,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     }
     let seed = args.seed.unwrap_or(v.run.seed);
     let study = Study::new(&v, choices.clone(), args.particles, args.stages, seed)
+        .and_then(|s| s.with_times(&args.times))
         .with_context(|| file.clone())?;
     let (at, times) = study.report_times(&args.times)?;
     let points = study.points().to_vec();

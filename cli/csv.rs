@@ -260,18 +260,33 @@ impl<R: BufRead> Reader<R> {
                     *slot = f64::NAN;
                     continue;
                 }
+                // a cell is quoted with its control characters escaped (`15.8\u{6}5`)
+                let shown = || tdfilter::error::printable(field);
+                let missing_allowed = missing_from < cols.len();
                 let v: f64 = parse_number(field).ok_or_else(|| {
                     anyhow!(
-                        "{}: line {}, column `{name}`: `{field}` is not a number",
+                        "{}: line {}, column `{name}`: `{}` is not a number{}",
                         self.path,
-                        self.line_no
+                        self.line_no,
+                        shown(),
+                        if missing_allowed && i >= missing_from {
+                            " (a missing value is an empty cell, NA or NaN)"
+                        } else {
+                            ""
+                        }
                     )
                 })?;
                 if !v.is_finite() {
                     bail!(
-                        "{}: line {}, column `{name}`: {field} is not a finite number (a missing value is an empty cell, NA or NaN)",
+                        "{}: line {}, column `{name}`: {} is not a finite number{}",
                         self.path,
-                        self.line_no
+                        self.line_no,
+                        shown(),
+                        if missing_allowed && i >= missing_from {
+                            " (a missing value is an empty cell, NA or NaN)"
+                        } else {
+                            ""
+                        }
                     );
                 }
                 *slot = v;

@@ -216,6 +216,9 @@ pub fn check_distinct(inputs: &[(&str, &Path)], outputs: &[(&str, &Target)]) -> 
             if same_file {
                 bail!("{what_a} and {what_b} are the same file {}", a.name());
             }
+            if matches!(a, Target::Stdout) && matches!(b, Target::Stdout) {
+                bail!("{what_a} and {what_b} are both standard output: give one of them a file");
+            }
         }
     }
     Ok(())

@@ -1393,3 +1393,68 @@ fn fit_takes_explicit_candidate_delays() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("not both"), "{}", stderr(&o));
 }
+
+#[test]
+fn compare_reports_at_exactly_the_times_asked_and_refuses_repeats() {
+    let s = example("delayed-feedback.toml");
+    let s = s.to_str().unwrap();
+    let o = run(&[
+        "compare",
+        s,
+        "--runs",
+        "2",
+        "--filters",
+        "gaussian-closure",
+        "--times",
+        "1.37,1.3,1.49",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for t in ["rmse t=1.37", "rmse t=1.3 ", "rmse t=1.49"] {
+        assert!(out.contains(t), "`{t}` in\n{out}");
+    }
+    for (args, needle) in [
+        (vec!["--times", "1.3,1.3"], "given twice"),
+        (vec!["--times", "1.305"], "not a grid time"),
+        (vec!["--filters", "ekf,ekf"], "named twice"),
+    ] {
+        let mut all = vec!["compare", s, "--runs", "2"];
+        if !args.contains(&"--filters") {
+            all.extend(["--filters", "ekf"]);
+        }
+        all.extend(&args);
+        let o = run(&all);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn fit_with_the_papers_filter_on_its_example_says_its_moments_are_not_a_gaussian_laws() {
+    let (o, _dir) = fit_on_simulated("paper-fig1.toml", &["--estimator", "paper", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let warnings: Vec<&str> = j["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("breaks the bound") && w.contains("not to be believed")),
+        "{warnings:?}"
+    );
+    // the consistent closure on the same record: no such warning
+    let (o, _dir) = fit_on_simulated(
+        "paper-fig1.toml",
+        &["--estimator", "gaussian-closure", "--json"],
+    );
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        !j["warnings"].to_string().contains("breaks the bound"),
+        "{}",
+        j["warnings"]
+    );
+}

@@ -512,3 +512,15 @@ fn a_record_from_a_fifo_or_standard_input_is_read_once() {
         tmp.display()
     );
 }
+
+#[test]
+fn two_outputs_on_standard_output_are_refused() {
+    let o = run(&["simulate", &scenario(), "--plot", "-", "-o", "-"]);
+    assert!(!o.status.success());
+    assert!(o.stdout.is_empty(), "nothing written");
+    assert!(
+        stderr(&o).contains("both standard output"),
+        "{}",
+        stderr(&o)
+    );
+}

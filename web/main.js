@@ -109,10 +109,14 @@ function label(data, variant) {
   return variant === 'ekf' && data.params.length === 0 ? 'exact Kalman filter (ekf)' : variant;
 }
 
+/** Whether a track is drawn: it ran (to the end, or to where it diverged). */
+const drawn = (tr) => !tr.error || tr.divergedAt != null;
+
 /** Each estimator's final value of component i against the truth. */
 function verdicts(data, i) {
   const c = component(data, i);
   return data.tracks.map((tr) => {
+    if (tr.divergedAt != null) return { tr, refused: `diverged at t = ${tr.divergedText}; its curves end there (×). ${tr.error}`, diverged: tr.divergedText };
     if (tr.error) return { tr, refused: tr.error };
     const [est, sd] = [tr.final[i], tr.finalSd[i]];
     const z = Math.abs(est - c.truth) / sd;
@@ -137,9 +141,9 @@ function panelsFor(data) {
     const c = component(data, i);
     const series = [{ id: 'truth', t: data.t, y: data.truth[i], ...STYLE.truth, label: c.isParameter ? `true ${c.sym} = ${c.truth}` : `true ${c.sym}` }];
     for (const tr of data.tracks) {
-      if (tr.error) continue;
+      if (!drawn(tr)) continue;
       const st = STYLE[tr.variant];
-      series.push({ id: tr.variant, t: data.t, y: tr.m[i], band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, label: `${label(data, tr.variant)} ± 2σ` });
+      series.push({ id: tr.variant, t: data.t, y: tr.m[i], band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, mark: tr.divergedAt, label: `${label(data, tr.variant)} ± 2σ${tr.divergedAt != null ? ` (diverged at t = ${tr.divergedText})` : ''}` });
     }
     const auto = c.isParameter && !full ? autoRange(data, i) : undefined;
     const title = c.isParameter
@@ -151,9 +155,9 @@ function panelsFor(data) {
     panels.push({
       title: `estimation error ${data.names[i]} − m_${data.names[i]} (± 2σ of each filter)`,
       yLabel: `${data.names[i]} − m`,
-      series: data.tracks.filter((tr) => !tr.error).map((tr) => {
+      series: data.tracks.filter(drawn).map((tr) => {
         const st = STYLE[tr.variant];
-        return { id: tr.variant, t: data.t, y: data.truth[i].map((v, k) => v - tr.m[i][k]), band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, label: label(data, tr.variant) };
+        return { id: tr.variant, t: data.t, y: data.truth[i].map((v, k) => v - tr.m[i][k]), band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, mark: tr.divergedAt, label: label(data, tr.variant) };
       }),
       component: i,
     });
@@ -179,7 +183,7 @@ function show(data, tMax = Infinity) {
     tracks: data.tracks.length,
     ms: data.ms,
     panels: panels.length,
-    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component })),
+    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component, series: panels[k].series.map((s) => s.id) })),
     panelHeight: panelHeight(),
   };
   // the best estimate's last fifth on the first panel (the test of "converging within the panel")
@@ -219,10 +223,11 @@ function readout(data) {
   const c = component(data, p);
   const paper = data.tracks[0];
   const th = paper.final[p];
-  $('theta-hat').textContent = th.toPrecision(6);
+  const stopped = paper.divergedAt != null ? `diverged at t = ${paper.divergedText}` : paper.error ? 'not run' : null;
+  $('theta-hat').textContent = stopped ?? th.toPrecision(6);
   $('theta-hat').dataset.value = String(th);
-  $('theta-sd').textContent = paper.finalSd[p].toPrecision(3);
-  $('theta-err').textContent = (th - c.truth).toPrecision(4);
+  $('theta-sd').textContent = stopped ? '–' : paper.finalSd[p].toPrecision(3);
+  $('theta-err').textContent = stopped ? '–' : (th - c.truth).toPrecision(4);
   $('hat-name').textContent = `${c.sym}̂(T)`;
   $('err-name').textContent = `${c.sym}̂(T) − ${c.sym}${c.isParameter ? '' : '(T)'}`;
   // a verdict per estimator and identified component: how many of its own σ the truth is away
@@ -230,6 +235,7 @@ function readout(data) {
     const ci = component(data, i);
     return verdicts(data, i).map((v) => {
       const name = label(data, v.tr.variant);
+      if (v.diverged) return `<li data-variant="${v.tr.variant}" data-diverged="${v.diverged}">${name}: ${v.refused}</li>`;
       if (v.refused) return `<li data-variant="${v.tr.variant}" data-refused="true">${name}: ${v.refused}</li>`;
       const verdict = v.consistent === null ? 'no verdict (no variance)' : v.consistent ? 'consistent with the truth' : `not consistent: the truth is outside its ±2σ${ci.isParameter ? ' (not identified)' : ''}`;
       return `<li data-variant="${v.tr.variant}" data-component="${ci.name}" data-sigmas="${v.z}" data-consistent="${v.consistent}">${name}: ${ci.sym}̂(T) = ${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}, ${v.z.toFixed(1)}σ from the truth ${ci.truth.toPrecision(3)} — ${verdict}</li>`;
@@ -418,10 +424,13 @@ async function fitDelay() {
   }
   if (!p) return;
   const fmt = (v) => (Number.isNaN(v) ? 'open' : v.toPrecision(4));
-  out.textContent = p.flat
+  const head = p.flat
     ? `the delay is not identified by this record: the profile is flat over ${p.grid[0].toPrecision(3)}..${p.grid[p.grid.length - 1].toPrecision(3)} (true h = ${p.truth})`
     : `ĥ = ${p.estimate.toPrecision(4)}, 95 % interval [${fmt(p.lower)}, ${fmt(p.upper)}], true h = ${p.truth} (gaussian-closure likelihood, ${p.grid.length} candidates, ${p.ms.toFixed(0)} ms)`;
-  Object.assign(out.dataset, { estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat) });
+  // fit's own warnings (open, flat, coarse grid, failed candidates), and the truth outside
+  const warnings = [...(p.excludesTruth ? [`the 95 % interval excludes the true delay h = ${p.truth}`] : []), ...p.warnings];
+  out.textContent = [head, ...warnings.map((w) => `⚠ ${w}`)].join('\n');
+  Object.assign(out.dataset, { estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat), excludesTruth: String(p.excludesTruth), warnings: String(warnings.length) });
   $('announce').textContent = out.textContent;
   drawProfile(p);
 }

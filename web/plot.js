@@ -161,6 +161,16 @@ function panel(ctx, box, spec) {
     ctx.setLineDash(s.dash ?? []);
     strokeLine(ctx, xs, Array.from({ length: n }, (_, i) => py(s.y[i])));
     ctx.setLineDash([]);
+    // where a curve stops (its estimator diverged): a cross on its last finite point
+    if (s.mark != null) {
+      let i = n - 1;
+      while (i >= 0 && !(s.t[i] <= s.mark && Number.isFinite(s.y[i]))) i--;
+      if (i >= 0) {
+        const [X, Y] = [xs[i], Math.max(y + 6, Math.min(y + h - 6, py(s.y[i])))];
+        ctx.strokeStyle = s.color; ctx.lineWidth = 2.5;
+        ctx.beginPath(); ctx.moveTo(X - 6, Y - 6); ctx.lineTo(X + 6, Y + 6); ctx.moveTo(X - 6, Y + 6); ctx.lineTo(X + 6, Y - 6); ctx.stroke();
+      }
+    }
     // where the curve leaves a fixed range: one arrow at the edge per excursion
     if (spec.fixed) {
       let side = 0;

@@ -45,8 +45,10 @@ pub struct Track {
     pub final_m: Vec<f64>,
     /// Its variance diagonal.
     pub final_var: Vec<f64>,
-    /// Why it stopped early, if it diverged.
+    /// Why it stopped early, if it diverged (or why it was not run).
     pub error: Option<String>,
+    /// The time of the step it could not take, where it diverged: its curves run to there.
+    pub diverged_at: Option<f64>,
 }
 
 /// A whole run: truth and every track at the plotted points.
@@ -220,6 +222,7 @@ pub fn run_estimators(
             final_m: vec![f64::NAN; n],
             final_var: vec![f64::NAN; n],
             error,
+            diverged_at: None,
         });
     }
     let mut out = RunData {
@@ -245,6 +248,7 @@ pub fn run_estimators(
     for (track, j) in out.tracks.iter_mut().zip(slot) {
         if let Some(Some(f)) = j.map(|j| &outcome.failures[j]) {
             track.error = Some(f.error.to_string());
+            track.diverged_at = Some(f.t);
         }
     }
     Ok(out)
@@ -341,6 +345,19 @@ impl Run {
     /// Why track `j` stopped early, if it did.
     pub fn error(&self, j: usize) -> Option<String> {
         self.0.tracks.get(j).and_then(|t| t.error.clone())
+    }
+    /// Where track `j` diverged (NaN if it did not): its values run to there.
+    pub fn diverged_at(&self, j: usize) -> f64 {
+        self.0
+            .tracks
+            .get(j)
+            .and_then(|t| t.diverged_at)
+            .unwrap_or(f64::NAN)
+    }
+    /// A time as messages print it, at the grid's resolution (`2.252`, not
+    /// `2.2520000000000002`).
+    pub fn time_text(t: f64) -> String {
+        tdfilter::error::Time(t).to_string()
     }
 }
 

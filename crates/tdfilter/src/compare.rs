@@ -528,13 +528,73 @@ impl<'a> Study<'a> {
                 message: "name at least one estimator".into(),
             });
         }
-        Ok(Self {
+        if let Some(e) = estimators
+            .iter()
+            .enumerate()
+            .find_map(|(i, e)| estimators[..i].contains(e).then_some(e))
+        {
+            return Err(Error::Invalid {
+                what: "estimators".into(),
+                message: format!("`{e}` is named twice"),
+            });
+        }
+        let study = Self {
             v,
             estimators,
             options: (particles, stages),
             seed,
             points: Thinning::new(v.run.steps, CURVE_POINTS).points(),
-        })
+        };
+        let defaults = study.default_times();
+        study.with_times(&defaults)
+    }
+
+    /// The default report times: `t0 + h` (when inside the horizon) and the end.
+    fn default_times(&self) -> Vec<f64> {
+        let (t0, dt, steps) = (self.v.run.t0, self.v.run.dt, self.v.run.steps);
+        let h = self.v.run.delay_steps;
+        if h < steps {
+            vec![t0 + h as f64 * dt, t0 + steps as f64 * dt]
+        } else {
+            vec![t0 + steps as f64 * dt]
+        }
+    }
+
+    /// The grid steps of report `times`: each on the grid `t0 + k dt` within the
+    /// horizon, none twice.
+    fn steps_of(&self, times: &[f64]) -> Result<Vec<usize>> {
+        let grid = self.v.run.grid;
+        let mut steps = Vec::with_capacity(times.len());
+        for &t in times {
+            let k = grid
+                .index_of(t)
+                .filter(|&k| k <= self.v.run.steps)
+                .ok_or_else(|| Error::Invalid {
+                    what: "times".into(),
+                    message: format!(
+                        "t = {t} is not a grid time t0 + k dt in [t0, t0 + horizon] (t0 = {}, dt = {})",
+                        self.v.run.t0, self.v.run.dt
+                    ),
+                })?;
+            if steps.contains(&k) {
+                return Err(Error::Invalid {
+                    what: "times".into(),
+                    message: format!("t = {t} is given twice"),
+                });
+            }
+            steps.push(k);
+        }
+        Ok(steps)
+    }
+
+    /// The same with the report `times` among its report points, so that they are reported
+    /// exactly rather than at the nearest of the [`CURVE_POINTS`].
+    pub fn with_times(mut self, times: &[f64]) -> Result<Self> {
+        let steps = self.steps_of(times)?;
+        self.points.extend(steps);
+        self.points.sort_unstable();
+        self.points.dedup();
+        Ok(self)
     }
 
     /// The report points (grid steps).
@@ -608,34 +668,27 @@ impl<'a> Study<'a> {
             .collect()
     }
 
-    /// The report times: `times` (default `t0 + h` and the end), each moved to the
-    /// nearest report point; their indices into the points, and the times themselves.
+    /// The report times: `times` (default `t0 + h` and the end), each a report point of
+    /// this study ([`Study::with_times`]); their indices into the points, and the times
+    /// themselves.
     pub fn report_times(&self, times: &[f64]) -> Result<(Vec<usize>, Vec<f64>)> {
-        let (t0, dt, steps) = (self.v.run.t0, self.v.run.dt, self.v.run.steps);
-        let end = t0 + steps as f64 * dt;
+        let (t0, dt) = (self.v.run.t0, self.v.run.dt);
         let times = if times.is_empty() {
-            let h = t0 + self.v.model.delay;
-            if h < end { vec![h, end] } else { vec![end] }
+            self.default_times()
         } else {
             times.to_vec()
         };
-        let at = times
-            .iter()
-            .map(|t| {
-                let k = ((t - t0) / dt).round();
-                if !(0.0..=steps as f64).contains(&k) {
-                    return Err(Error::Invalid {
-                        what: "times".into(),
-                        message: format!("t = {t} is outside [t0, t0 + horizon]"),
-                    });
-                }
-                let k = k as usize;
-                Ok(self
-                    .points
-                    .iter()
-                    .enumerate()
-                    .min_by_key(|(_, p)| p.abs_diff(k))
-                    .map_or(0, |(i, _)| i))
+        let at = self
+            .steps_of(&times)?
+            .into_iter()
+            .zip(&times)
+            .map(|(k, t)| {
+                self.points.binary_search(&k).map_err(|_| Error::Invalid {
+                    what: "times".into(),
+                    message: format!(
+                        "t = {t} is not a report point of this study (Study::with_times adds it)"
+                    ),
+                })
             })
             .collect::<Result<Vec<usize>>>()?;
         let times = at

@@ -197,6 +197,10 @@ pub struct Evaluation {
     pub loglik: f64,
     /// The unknown parameters left in the extended state: `(name, m(T), var(T))`.
     pub online: Vec<(String, f64, f64)>,
+    /// For a filter with a cross-covariance `P(t, t-h)` (Theorem 1's): the largest
+    /// `|Ptd_ij| / sqrt(P_ii P_jj(t-h))` at the end of the record, which no Gaussian law
+    /// puts above 1 ([`crate::diagnostics::covariance_diagnostics`]).
+    pub ptd_bound_ratio: Option<f64>,
 }
 
 /// The maximum-likelihood estimate of the constants at one delay.
@@ -501,9 +505,14 @@ impl Problem {
                 (name.clone(), est.m()[i], est.p()[i * n_all + i])
             })
             .collect();
+        let ptd_bound_ratio = est.ptd().map(|ptd| {
+            crate::diagnostics::covariance_diagnostics(n_all, est.p(), Some(ptd), est.p_delayed())
+                .ptd_bound_ratio
+        });
         Ok(Evaluation {
             loglik: est.loglik() + no_signal,
             online,
+            ptd_bound_ratio,
         })
     }
 
@@ -1067,6 +1076,13 @@ impl Problem {
             delay_warnings(d, delays, &mut warnings);
         }
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
+        if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
+            warnings.push(format!(
+                "the {} filter's cross-covariance P(t,t-h) breaks the bound |Ptd_ij| <= sqrt(P_ii P_jj(t-h)) by a factor {} at the end of the record: no Gaussian law has these moments, so its likelihood and its online estimates' uncertainties are not to be believed (docs/reproduction.md §2; gaussian-closure or ekf are consistent)",
+                self.spec.estimator.name(),
+                Num(r)
+            ));
+        }
         identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
         Ok(Report {
             estimator: self.spec.estimator.name(),
