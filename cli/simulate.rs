@@ -26,12 +26,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut outputs = vec![("-o", &csv)];
     outputs.extend(plot.iter().map(|p| ("--plot", p)));
     check_distinct(&[("scenario", &args.scenario)], &outputs)?;
-    let v = crate::load_scenario(&args.scenario)?;
+    let mut v = crate::load_scenario(&args.scenario)?;
+    // --max-memory bounds the simulator's history as well as the estimator
+    if let Some(bytes) = args.est.max_memory {
+        v.run.max_memory = bytes;
+    }
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
     let spec = crate::estimator_spec(&v, &args.est, seed, v.run.steps);
-    let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
+    let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
 
     let mut out = Output::open(&csv)?;
     let target = csv.name();

@@ -1458,3 +1458,21 @@ fn fit_with_the_papers_filter_on_its_example_says_its_moments_are_not_a_gaussian
         j["warnings"]
     );
 }
+
+#[test]
+fn the_simulators_history_counts_against_the_memory_limit() {
+    // the paper's delay: 5001 states of 3, 120 kB of history
+    let text = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    let mut v = tdfilter::scenario::Scenario::from_toml(&text)
+        .unwrap()
+        .validate()
+        .unwrap();
+    v.run.max_memory = 120_024;
+    assert!(v.simulation(1).is_ok(), "exactly at the limit");
+    v.run.max_memory = 120_023;
+    let err = v.simulation(1).err().expect("refused").to_string();
+    assert!(
+        err.contains("simulator's delay history") && err.contains("120024 bytes"),
+        "{err}"
+    );
+}

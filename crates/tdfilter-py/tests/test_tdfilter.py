@@ -178,3 +178,19 @@ def test_ctrl_c_interrupts_a_long_call():
         done.set()
         th.join()
     assert tdfilter._tdfilter._running() == 0, "the work stopped before the call returned"
+
+
+def test_ctrl_c_interrupts_a_long_fit():
+    # the exact filter over thousands of candidate delays: minutes of work, each
+    # candidate's state thousands of lags long
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    run = s.simulate()
+    done = threading.Event()
+    th = _when_started(_thread.interrupt_main, done)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            s.fit(run["t"], run["y1"], delay="0.01:40:0.01", estimator="ekf")
+    finally:
+        done.set()
+        th.join()
+    assert tdfilter._tdfilter._running() == 0

@@ -183,6 +183,7 @@ impl std::fmt::Display for Constant {
 
 impl Constant {
     /// Whether it is optimised on the log scale (a scale or an intensity: positive).
+    #[cfg(feature = "optimise")]
     fn positive(&self) -> bool {
         !matches!(self, Self::Parameter(_))
     }
@@ -574,6 +575,7 @@ impl Problem {
     }
 
     /// The optimiser's coordinates `u` of constants `x`: `ln x` for a scale or an intensity.
+    #[cfg(feature = "optimise")]
     fn to_internal(&self, x: &[f64]) -> Vec<f64> {
         x.iter()
             .zip(&self.constants)
@@ -582,6 +584,7 @@ impl Problem {
     }
 
     /// The constants at the optimiser's coordinates `u`.
+    #[cfg(feature = "optimise")]
     fn to_values(&self, u: &[f64]) -> Vec<f64> {
         u.iter()
             .zip(&self.constants)

@@ -371,6 +371,20 @@ impl Validated {
             what: "truth".into(),
             message: "a simulation needs a [truth] table".into(),
         })?;
+        // the simulator's delay history: min(d, K) + 1 states of N, within the same limit
+        // as an estimator's memory
+        let states = self.run.delay_steps.min(self.run.steps) as u128 + 1;
+        let bytes = states.saturating_mul(self.model.dim() as u128 * 8);
+        if bytes > self.run.max_memory as u128 {
+            return Err(Error::Invalid {
+                what: "truth (the simulator's delay history)".into(),
+                message: format!(
+                    "{states} states of {} entries need {bytes} bytes, above the limit of {} bytes (--max-memory, [run] max_memory)",
+                    self.model.dim(),
+                    self.run.max_memory
+                ),
+            });
+        }
         let sim = runtime_simulator(
             &self.model,
             &truth.truth,
