@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Fuzz the scenario loader and the observation reader for a fixed time each (default
+# Fuzz the scenario loader, the observation reader and fit's options and delay report
+# (fit_options) for a fixed time each (default
 # 600 s), starting from the bundled examples, and print libFuzzer's summary per target.
 # Needs nightly Rust and cargo-fuzz (`cargo install cargo-fuzz`).
 # Usage: bash fuzz/run.sh [SECONDS] [TARGET...]
@@ -8,10 +9,14 @@ cd "$(dirname "$0")"
 seconds=${1:-600}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(scenario observations)
-mkdir -p corpus/scenario corpus/observations artifacts
+[ ${#targets[@]} -gt 0 ] || targets=(scenario observations fit_options)
+mkdir -p corpus/scenario corpus/observations corpus/fit_options artifacts
 cp ../examples/*.toml ../tests/data/*.toml corpus/scenario/
 cp ../tests/golden/*.sample.csv corpus/observations/ 2>/dev/null || true
+# delay texts after eight bytes of dt (0.01)
+for d in '1.0:1.8:0.02' '1.2,1.3,1.4' '0.5:2.5' 'theta,model.b,observation.b,theta.intensity'; do
+  { printf '\x7b\x14\xae\x47\xe1\x7a\x84\x3f'; printf '%s' "$d"; } > "corpus/fit_options/$(printf '%s' "$d" | md5sum | cut -c1-12)"
+done
 for t in "${targets[@]}"; do
   mkdir -p "artifacts/$t"
   echo "== $t, ${seconds} s"

@@ -122,10 +122,20 @@ fn float_array<'py>(
     obj: &Bound<'py, PyAny>,
     what: &str,
 ) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    let np = py.import("numpy")?;
+    // NumPy would drop an imaginary part with only a warning: a complex value is refused
+    if np
+        .call_method1("iscomplexobj", (obj,))
+        .and_then(|b| b.is_truthy())
+        .unwrap_or(false)
+    {
+        return Err(ScenarioError::new_err(format!(
+            "{what}: complex numbers, expected real ones"
+        )));
+    }
     let kwargs = pyo3::types::PyDict::new(py);
     kwargs.set_item("dtype", "float64")?;
-    let array = py
-        .import("numpy")?
+    let array = np
         .call_method("asarray", (obj,), Some(&kwargs))
         .map_err(|e| {
             ScenarioError::new_err(format!(
@@ -148,6 +158,16 @@ fn whole(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<u64>> {
             obj.repr().map_or_else(|_| "?".into(), |r| r.to_string())
         ))),
     }
+}
+
+/// A count (`particles`, `stages`): a whole number, or a `ValueError` saying so.
+fn count(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<usize>> {
+    whole(obj, what)?
+        .map(|v| {
+            usize::try_from(v)
+                .map_err(|_| ScenarioError::new_err(format!("{what}: {v} is too large")))
+        })
+        .transpose()
 }
 
 /// A list of names (`["theta", "model.b"]`); a bare string is refused rather than read
@@ -358,10 +378,11 @@ impl Scenario {
         runs: &Bound<'_, PyAny>,
         estimators: Option<&Bound<'_, PyAny>>,
         first_run: Option<&Bound<'_, PyAny>>,
-        particles: Option<usize>,
-        stages: Option<usize>,
+        particles: Option<&Bound<'_, PyAny>>,
+        stages: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Summary> {
+        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
         let runs = whole(Some(runs), "runs")?.unwrap_or_default();
         let first_run = whole(first_run, "first_run")?.unwrap_or_default();
         let seed = whole(seed, "seed")?;
@@ -410,9 +431,10 @@ impl Scenario {
         py: Python<'_>,
         seed: Option<&Bound<'_, PyAny>>,
         estimator: Option<&str>,
-        particles: Option<usize>,
-        stages: Option<usize>,
+        particles: Option<&Bound<'_, PyAny>>,
+        stages: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Run> {
+        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, particles, stages, seed, steps)?;
@@ -449,10 +471,11 @@ impl Scenario {
         t: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         estimator: Option<&str>,
-        particles: Option<usize>,
-        stages: Option<usize>,
+        particles: Option<&Bound<'_, PyAny>>,
+        stages: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Run> {
+        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let record = self.record(py, t, y)?;
         let steps = record.steps();
@@ -494,9 +517,10 @@ impl Scenario {
         delay: Option<&Bound<'py, PyAny>>,
         fit: Option<&Bound<'py, PyAny>>,
         estimator: Option<&str>,
-        particles: Option<usize>,
-        stages: Option<usize>,
+        particles: Option<&Bound<'_, PyAny>>,
+        stages: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
         let started = std::time::Instant::now();
         let record = self.record(py, t, y)?;
         let fit = names(fit, "fit")?;

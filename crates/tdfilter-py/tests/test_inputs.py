@@ -74,6 +74,8 @@ def test_clear_value_errors(feedback):
     two = tdfilter.Scenario.load(EXAMPLES / "two-parameters.toml")
     with pytest.raises(ValueError, match="1-D, but the scenario's observation has M = 2"):
         two.filter(t, y)
+    with pytest.raises(ValueError, match="complex"):
+        s.filter(t, y + 0j)
     with pytest.raises(FileNotFoundError):
         tdfilter.Scenario.load(EXAMPLES / "no-such-file.toml")
 
@@ -145,3 +147,49 @@ def test_a_fork_after_parallel_work_in_the_parent_still_works(feedback):
 
 def _compare_in_child(s):
     return s.compare(2, estimators=["gaussian-closure", "ekf"]).columns
+
+
+def _odd_values(rng):
+    """Arguments a user (or a bug) might pass: numbers of every kind, arrays of odd shapes
+    and dtypes, strings, None, nested and empty things."""
+    n = int(rng.integers(0, 6))
+    pool = [
+        None, -1, 0, 1, 2**64, -(2**70), 3.5, float("nan"), float("inf"), "", "theta", "1:2",
+        "1.2,1.3", "0.01:40:0.01", [], [[]], [1.2, "x"], {"a": 1}, object(), b"1.0",
+        np.array([]), np.zeros((2, 3, 4)), np.array(["a", "b"]), np.array([1, 2], dtype=np.int8),
+        np.array([1.0 + 2j]), np.arange(n, dtype=np.float32), np.full(n, np.nan), [1.37] * n,
+        True, np.float64(1.37), np.int64(5),
+    ]
+    return pool[int(rng.integers(0, len(pool)))]
+
+
+@pytest.mark.filterwarnings("error")
+def test_any_argument_is_a_result_or_a_value_or_type_error(feedback):
+    # an adversarial pass over the Python arguments: 600 seeded random calls; anything
+    # but success, ValueError (ScenarioError), TypeError or a DivergenceError is a finding
+    s, t, y = feedback
+    t, y = t[:200], y[:200]
+    rng = np.random.default_rng(2026)
+    allowed = (ValueError, TypeError, tdfilter.EstimatorError)
+    calls = [
+        lambda a: s.filter(a, y, estimator="gaussian-closure"),
+        lambda a: s.filter(t, a, estimator="gaussian-closure"),
+        lambda a: s.fit(t, y, delay=a, estimator="gaussian-closure"),
+        lambda a: s.fit(t, y, fit=a, estimator="gaussian-closure", delay=[1.37]),
+        lambda a: s.simulate(seed=a, estimator="gaussian-closure"),
+        lambda a: s.filter(t, y, estimator="pf", particles=a),
+        lambda a: s.compare(1, estimators=a),
+        lambda a: s.compare(a, estimators=["gaussian-closure"]),
+        lambda a: s.with_seed(a),
+        lambda a: s.with_delay(a),
+    ]
+    outcomes = {"ok": 0, "refused": 0}
+    for _ in range(600):
+        call = calls[int(rng.integers(0, len(calls)))]
+        value = _odd_values(rng)
+        try:
+            call(value)
+            outcomes["ok"] += 1
+        except allowed:
+            outcomes["refused"] += 1
+    assert outcomes["ok"] > 0 and outcomes["refused"] > 0, outcomes
