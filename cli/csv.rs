@@ -166,9 +166,13 @@ impl<R: BufRead> Read for LineCap<R> {
 impl<R: BufRead> Reader<R> {
     /// Read the header from `reader`; `name` names it in errors.
     pub fn from_reader(reader: R, name: &str) -> Result<Self> {
+        // Records end at `\n` (a CRLF line's `\r` is trimmed with the field): the csv
+        // crate's default ends a CRLF record at its `\r`, and then counts the line's `\n`
+        // with the next record, one line too low in every message.
         let mut csv = ::csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(true)
+            .terminator(::csv::Terminator::Any(b'\n'))
             .from_reader(LineCap {
                 inner: reader,
                 since_newline: 0,
