@@ -1483,7 +1483,10 @@ fn line_numbers_are_right_in_crlf_files_too() {
     for (name, text) in [
         ("lf.csv", "t,x1,m_x1,var_x1\n0,1,1,1\n0.1,abc,1,1\n"),
         ("crlf.csv", "t,x1,m_x1,var_x1\r\n0,1,1,1\r\n0.1,abc,1,1\r\n"),
-        ("quoted.csv", "\"t\",\"x1\",\"m_x1\",\"var_x1\"\r\n\"0\",1,1,1\r\n0.1,\"abc\",1,1\r\n"),
+        (
+            "quoted.csv",
+            "\"t\",\"x1\",\"m_x1\",\"var_x1\"\r\n\"0\",1,1,1\r\n0.1,\"abc\",1,1\r\n",
+        ),
     ] {
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
@@ -1494,7 +1497,11 @@ fn line_numbers_are_right_in_crlf_files_too() {
             dir.path().join("fig.svg").to_str().unwrap(),
         ]);
         assert!(!o.status.success());
-        assert!(stderr(&o).contains("line 3, column `x1`"), "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("line 3, column `x1`"),
+            "{name}: {}",
+            stderr(&o)
+        );
     }
     bad_observations(
         "t,y1\r\n0.0,1.0\r\n0.001,abc\r\n",

@@ -32,6 +32,11 @@ use crate::scenario::{EntryValue, Scenario};
 use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// The largest standard error of a scale or an intensity on the log scale that is still an
+/// interval (a factor `e^{±1.96·5} ≈ 1.8·10⁴` either way); beyond it the constant runs to
+/// a bound of its own ([`Mle::boundary`]).
+pub const MAX_LOG_SE: f64 = 5.0;
+
 /// The LR threshold of a 95 % interval for one quantity: `χ²₁(0.95) / 2 = 3.84 / 2`.
 pub const HALF_CHI2_95: f64 = 3.841_458_820_694_124 / 2.0;
 
@@ -679,7 +684,11 @@ impl Problem {
             }
             match (f(&[(i, h[i])]), f(&[(i, -h[i])])) {
                 (Ok(a), Ok(b)) => hess[(i, i)] = (a - 2.0 * -l0 + b) / (h[i] * h[i]),
-                (Err(e), _) | (_, Err(e)) => boundary[i] = Some(e),
+                (Err(e), _) | (_, Err(e)) => {
+                    boundary[i] = Some(format!(
+                        "the edge of what the estimator accepts, which refuses a small step from it: {e} (change the prior, dt or the estimator to move the edge)"
+                    ))
+                }
             }
         }
         // The constants with an interior curvature.
@@ -708,9 +717,43 @@ impl Problem {
         let mut se = vec![None; p];
         let mut ci95 = vec![None; p];
         let mut correlation = None;
-        let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
-        if let (false, true, Some(chol)) = (noisy, complete, sub.cholesky()) {
+        let mut free = free;
+        // Twice at most: a scale or an intensity whose log-scale error is beyond
+        // `MAX_LOG_SE` (its interval would span more than a factor e^{±9.8}) runs to a
+        // bound of its own, 0 or ∞; it is moved to the boundaries and the others' errors
+        // are taken without it.
+        for _ in 0..2 {
+            let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
+            let Some(chol) = sub.cholesky().filter(|_| !noisy && complete) else {
+                break;
+            };
             let cov = chol.inverse();
+            let unbounded: Vec<usize> = free
+                .iter()
+                .enumerate()
+                .filter(|&(a, &i)| {
+                    let su = cov[(a, a)].sqrt();
+                    self.constants[i].positive() && (su > MAX_LOG_SE || su.is_nan())
+                })
+                .map(|(_, &i)| i)
+                .collect();
+            if !unbounded.is_empty() {
+                for &i in &unbounded {
+                    boundary[i] = Some(if values[i] < self.start()[i] {
+                        format!(
+                            "its lower bound 0: the likelihood is flat as it goes to 0 (the estimate {}; its log-scale standard error would be beyond {MAX_LOG_SE})",
+                            Num(values[i])
+                        )
+                    } else {
+                        format!(
+                            "no upper bound: the likelihood is flat as it grows (the estimate {}; its log-scale standard error would be beyond {MAX_LOG_SE})",
+                            Num(values[i])
+                        )
+                    });
+                }
+                free.retain(|i| !unbounded.contains(i));
+                continue;
+            }
             let mut corr = DMatrix::from_element(p, p, f64::NAN);
             for (a, &i) in free.iter().enumerate() {
                 let su = cov[(a, a)].sqrt();
@@ -727,6 +770,7 @@ impl Problem {
                 }
             }
             correlation = Some(corr);
+            break;
         }
         Mle {
             values,
@@ -1205,7 +1249,7 @@ fn identifiability_warnings(
     for (i, name) in names.iter().enumerate() {
         if let Some(Some(why)) = mle.boundary.get(i) {
             warnings.push(format!(
-                "{name} = {} is on the edge of the region the estimator accepts, not an interior optimum: {why}; it has no standard error (change the prior, dt or the estimator to move the edge)",
+                "{name} = {} is on a boundary, not at an interior optimum: {why}; it has no standard error",
                 Num(mle.values[i])
             ));
         }

@@ -139,7 +139,7 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
         closure
             .warnings
             .iter()
-            .any(|w| w.contains("observation.b") && w.contains("edge")),
+            .any(|w| w.contains("observation.b") && w.contains("on a boundary")),
         "{:?}",
         closure.warnings
     );
@@ -183,4 +183,37 @@ fn every_sample_counts_in_the_likelihood() {
     y[rows - 1] = f64::NAN;
     let without = Record::new(0.0, 0.005, 1, y[..rows - 1].to_vec()).unwrap();
     assert_eq!(ll(Record::new(0.0, 0.005, 1, y).unwrap()), ll(without));
+}
+
+#[test]
+fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_errors() {
+    // θ is constant in truth: the maximum-likelihood intensity of its random walk is 0
+    let s = scenario("1.0");
+    let rec = record(&s, 11);
+    let p = Problem::new(
+        &s,
+        rec,
+        EstimatorSpec::new(Estimator::GaussianClosure, 0),
+        vec![Constant::Intensity("theta".into()), Constant::ModelNoise],
+    )
+    .unwrap();
+    let points = p.profile(&[s.model.delay]).unwrap();
+    let report = p.report(&[s.model.delay], &points, false).unwrap();
+    let m = &report.mle;
+    assert!(m.values[0] < 1e-4, "{}", m.values[0]);
+    let why = m.boundary[0].as_deref().expect("on its bound");
+    assert!(why.contains("lower bound 0"), "{why}");
+    assert_eq!((m.se[0], m.ci95[0]), (None, None));
+    // model.b is interior, with a finite, positive interval around it
+    assert_eq!(m.boundary[1], None);
+    let (lo, hi) = m.ci95[1].expect("model.b has an interval");
+    assert!(0.0 < lo && lo < m.values[1] && m.values[1] < hi && hi.is_finite());
+    assert!(
+        report
+            .warnings
+            .iter()
+            .all(|w| !w.contains("not positive definite")),
+        "the others are not blamed: {:?}",
+        report.warnings
+    );
 }
