@@ -258,13 +258,15 @@ where
         (Some(v), _) => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
         (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, grid)?),
         (None, Estimator::ErlangChain) => Box::new(ErlangChain::new(model, &prior, grid, stages)?),
-        (None, _) => Box::new(ParticleFilter::new(model, &prior, grid, particles, seed)?),
+        (None, _) => Box::new(ParticleFilter::with_horizon(
+            model, &prior, grid, particles, seed, horizon,
+        )?),
     })
 }
 
 /// A boxed estimator for the extended model's `N` and `M` (fixed sizes where they pay).
 /// A Theorem 1 filter is refused where its first explicit step must overshoot
-/// ([`check_first_step`]).
+/// (`dt · λmax(P0 S) <= 1`, model.md §4).
 pub fn runtime_estimator(
     model: &ExtendedModel,
     prior: &Prior<Dyn>,

@@ -146,7 +146,7 @@ impl EstimatorSpec {
                 len.saturating_mul(len).saturating_mul(3 * f)
             }
             Estimator::Pf => {
-                let (n, d, r) = (n as u128, d as u128, r as u128);
+                let (n, d, r) = (n as u128, (d as u128).min(k), r as u128);
                 let p = self.particles as u128;
                 p.saturating_mul((d + 1).saturating_mul(r) * 2 + 2 * n)
                     .saturating_mul(f)

@@ -356,3 +356,40 @@ fn the_erlang_chain_approaches_the_exact_delay_filter_as_its_stages_grow() {
     // k = d stages of one step each: a shift register, close to the exact delay
     assert!(fine.0 < 0.05 && fine.1 < 0.5, "{fine:?}");
 }
+
+#[test]
+fn a_particle_filter_for_a_run_shorter_than_its_delay_keeps_only_that_history_and_the_same_numbers()
+{
+    // d = 1.0 / DT steps, a run of 40: the short ring reads only the initial function, as
+    // the full one does over those steps
+    let model = linear(1.0, true);
+    let d = (1.0 / DT).round() as usize;
+    let steps = 40;
+    assert!(steps < d);
+    let ys = observations(&model, steps, 9);
+    let grid = Grid::new(0.0, DT).unwrap();
+    let mut full = ParticleFilter::new(model.clone(), &prior(), grid, 300, 4).unwrap();
+    let mut short =
+        ParticleFilter::with_horizon(model.clone(), &prior(), grid, 300, 4, Some(steps)).unwrap();
+    // two rings per particle, (d + 1) - (steps + 1) slots fewer, each of at least one value
+    assert!(
+        full.memory_bytes() - short.memory_bytes() >= 2 * 300 * (d - steps) * 8,
+        "{} vs {}",
+        short.memory_bytes(),
+        full.memory_bytes()
+    );
+    for y in &ys {
+        full.step(y).unwrap();
+        short.step(y).unwrap();
+        assert_eq!(
+            (full.mean(), full.cov()),
+            (short.mean(), short.cov()),
+            "bit for bit"
+        );
+        assert_eq!(full.loglik(), short.loglik());
+    }
+    assert!(
+        short.step(&ys[0]).is_err(),
+        "no step past the horizon it was built for"
+    );
+}

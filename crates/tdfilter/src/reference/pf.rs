@@ -32,7 +32,12 @@ where
     model: DelayModel<D, O>,
     frame: Frame<D, O>,
     grid: Grid,
-    d: usize,
+    /// Slots of each particle's history ring: `d + 1`, or `K + 1` for a run of `K < d`
+    /// steps (then every delayed value read is the initial function's, each slot read once
+    /// before it is overwritten, so the shorter ring gives the same numbers).
+    ring: usize,
+    /// The most steps this filter takes (`K` when built for a run, else unbounded).
+    max_steps: usize,
     k: usize,
     delayed: Vec<usize>,
     z: Vec<VectorOf<D>>,
@@ -67,6 +72,20 @@ where
         particles: usize,
         seed: u64,
     ) -> Result<Self> {
+        Self::with_horizon(model, prior, grid, particles, seed, None)
+    }
+
+    /// As [`ParticleFilter::new`], for a run of at most `horizon` steps when one is given:
+    /// the histories then hold `min(d, horizon) + 1` steps (a run shorter than its delay
+    /// reads only the initial function), and a step beyond the horizon is an error.
+    pub fn with_horizon(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        particles: usize,
+        seed: u64,
+        horizon: Option<usize>,
+    ) -> Result<Self> {
         if particles < 2 {
             return Err(Error::Invalid {
                 what: "particles".into(),
@@ -79,7 +98,8 @@ where
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, t0)?;
         let delayed = model.delayed_components(t0);
-        let l = d + 1;
+        let max_steps = horizon.unwrap_or(usize::MAX);
+        let l = d.min(max_steps) + 1;
         let width = l * delayed.len();
         let base = ChaCha8Rng::seed_from_u64(seed);
         let rngs: Vec<ChaCha8Rng> = (0..particles)
@@ -118,7 +138,8 @@ where
             model,
             frame,
             grid,
-            d,
+            ring: l,
+            max_steps,
             k: 0,
             delayed,
             z_next: z.clone(),
@@ -212,6 +233,15 @@ where
     /// Consume `y_k`: weight, resample if needed, propagate to `k+1`.
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
         let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
+        if k >= self.max_steps {
+            return Err(Error::Invalid {
+                what: "particle filter".into(),
+                message: format!(
+                    "built for a run of {} steps, asked for step {k}",
+                    self.max_steps
+                ),
+            });
+        }
         let f = &self.frame;
         let before = log_sum_exp(&self.logw);
         // Missing components (model.md §10): weights from the observed ones, whose
@@ -245,7 +275,7 @@ where
         }
         let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
         let p = self.z.len();
-        let width = (self.d + 1) * self.delayed.len();
+        let width = self.ring * self.delayed.len();
         if ess < 0.5 * p as f64 {
             // Systematic resampling: one uniform, P evenly spaced pointers.
             let u0: f64 = self.resampler.random::<f64>() / p as f64;
@@ -268,7 +298,7 @@ where
         }
 
         // Propagate every particle: z += f(z, z_{k-d}) dt + G ΔW, then store z_{k+1} in its ring.
-        let l = self.d + 1;
+        let l = self.ring;
         // The slot of z_{k-d}, overwritten by z_{k+1} once it has been read.
         let (slot_delayed, slot_next) = ((k + 1) % l, (k + 1) % l);
         let model = &self.model;
