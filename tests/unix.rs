@@ -204,11 +204,11 @@ fn every_output_location_is_checked_before_the_run() {
     );
 }
 
-#[test]
-fn sigint_mid_run_removes_the_temporary_file() {
+/// A run of a few seconds (a particle filter of 5,000 particles over 4,000 steps) gets
+/// `signal` once its temporary file exists: it exits with `code` and leaves nothing behind.
+fn signal_mid_run_removes_the_temporary_file(signal: &str, code: i32) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("big.csv");
-    // a run of a few seconds (a particle filter of 5,000 particles over 4,000 steps)
     let mut child = bin()
         .args([
             "simulate",
@@ -224,26 +224,35 @@ fn sigint_mid_run_removes_the_temporary_file() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // wait until the temporary file exists, then interrupt
+    // wait until the temporary file exists (the run has started writing), then signal
     let start = Instant::now();
-    while entries(dir.path()).is_empty() && start.elapsed() < Duration::from_secs(20) {
+    while entries(dir.path()).is_empty() && start.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(!entries(dir.path()).is_empty(), "the run started writing");
-    std::thread::sleep(Duration::from_millis(200));
     let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap()
         .success();
     assert!(ok);
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130), "128 + SIGINT");
+    assert_eq!(status.code(), Some(code), "128 + SIG{signal}");
     assert!(
         entries(dir.path()).is_empty(),
         "left behind: {:?}",
         entries(dir.path())
     );
+}
+
+#[test]
+fn sigint_mid_run_removes_the_temporary_file() {
+    signal_mid_run_removes_the_temporary_file("INT", 130);
+}
+
+#[test]
+fn sighup_mid_run_removes_the_temporary_file() {
+    signal_mid_run_removes_the_temporary_file("HUP", 129);
 }
 
 #[test]
@@ -412,45 +421,6 @@ fn a_closed_standard_error_is_not_a_panic() {
         assert_ne!(status.code(), Some(101), "{args:?}: a panic");
         assert!(status.code().is_some(), "{args:?}: killed by {status:?}");
     }
-}
-
-#[test]
-fn sighup_mid_run_removes_the_temporary_file() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("big.csv");
-    let mut child = bin()
-        .args([
-            "simulate",
-            &scenario(),
-            "--estimator",
-            "pf",
-            "--particles",
-            "5000",
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .stdin(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while entries(dir.path()).is_empty() && start.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(!entries(dir.path()).is_empty(), "the run started writing");
-    let ok = Command::new("kill")
-        .args(["-HUP", &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok);
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(129), "128 + SIGHUP");
-    assert!(
-        entries(dir.path()).is_empty(),
-        "left behind: {:?}",
-        entries(dir.path())
-    );
 }
 
 #[test]

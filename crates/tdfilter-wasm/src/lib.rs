@@ -539,17 +539,7 @@ pub fn delay_profile(
     use tdfilter::fit::{Problem, Record, candidates};
     let scenario = Scenario::from_toml(toml)?;
     let v = scenario.validate()?;
-    let mut record = tdfilter::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-    run_rows::<_, _, tdfilter::Error>(
-        &mut v.simulation(v.run.seed)?,
-        &mut [],
-        v.run.steps,
-        &mut record,
-    )?;
-    let y: Vec<f64> = (0..record.len())
-        .flat_map(|k| record.sample_of(k).unwrap_or(&[]).to_vec())
-        .collect();
-    let record = Record::new(v.run.t0, v.run.dt, v.model.obs_dim(), y)?;
+    let record = Record::simulated(&v, v.run.seed)?;
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
     let problem = Problem::new(&scenario, record, spec, vec![])?;
     let grid = candidates(lo, hi, step, v.run.dt)?;

@@ -59,23 +59,13 @@ fn main() {
     let scenario = tdfilter::scenario::Scenario::from_toml(&text).unwrap();
     let v = scenario.validate().unwrap();
     for seed in [7u64, 8, 9] {
-        let mut rec = tdfilter::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-        tdfilter::run::run::<_, _, tdfilter::Error>(
-            &mut v.simulation(seed).unwrap(),
-            &mut [],
-            v.run.steps,
-            &mut rec,
-        )
-        .unwrap();
-        let y: Vec<f64> = (0..rec.len())
-            .map(|k| rec.sample_of(k).unwrap()[0])
-            .collect();
+        let record = Record::simulated(&v, seed).unwrap();
         let names = ["theta", "model.b", "observation.b"];
         let constants: Vec<Constant> = names.iter().map(|s| s.parse().unwrap()).collect();
         let make = || {
             Problem::new(
                 &scenario,
-                Record::new(0.0, v.run.dt, 1, y.clone()).unwrap(),
+                record.clone(),
                 EstimatorSpec::new(Estimator::GaussianClosure, 0),
                 constants.clone(),
             )

@@ -6,17 +6,13 @@
 //! ```
 //! use tdfilter::fit::{Problem, Record};
 //! use tdfilter::scenario::Scenario;
-//! use tdfilter::run::{Recorded, run};
 //! use tdfilter::{Estimator, EstimatorSpec};
 //!
 //! let text = include_str!("../../../examples/consistent-h1.toml").replace("horizon = 20.0", "horizon = 5.0");
 //! let scenario = Scenario::from_toml(&text)?;
 //! let v = scenario.validate()?;
 //! // a record simulated with h = 1
-//! let mut rec = Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-//! run::<_, _, tdfilter::Error>(&mut v.simulation(3)?, &mut [], v.run.steps, &mut rec)?;
-//! let y: Vec<f64> = (0..rec.len()).flat_map(|k| rec.sample_of(k).unwrap().to_vec()).collect();
-//! let record = Record::new(0.0, v.run.dt, 1, y)?;
+//! let record = Record::simulated(&v, 3)?;
 //! let problem = Problem::new(&scenario, record, EstimatorSpec::new(Estimator::GaussianClosure, 0), vec![])?;
 //! let delays: Vec<f64> = (1..=20).map(|i| i as f64 * 0.1).collect();
 //! let profile = problem.profile(&delays)?;
@@ -124,6 +120,19 @@ impl Record {
             all[k * m..(k + 1) * m].copy_from_slice(&y[row * m..(row + 1) * m]);
         }
         Self::new(t[0], dt, m, all)
+    }
+
+    /// The record a simulation of `v`'s `[truth]` with `seed` makes: every sample
+    /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
+    pub fn simulated(v: &crate::scenario::Validated, seed: u64) -> Result<Self> {
+        let mut rec = crate::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
+        crate::run::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
+        let m = v.model.obs_dim();
+        let mut y = Vec::with_capacity(rec.len() * m);
+        for k in 0..rec.len() {
+            y.extend_from_slice(rec.sample_of(k).unwrap_or(&[]));
+        }
+        Self::new(v.run.t0, v.run.dt, m, y)
     }
 
     /// The number of samples `R`: the estimators take `R` steps, to `t_R = t0 + R dt`.
@@ -1362,16 +1371,9 @@ mod tests {
             .replace("horizon = 20.0", "horizon = 4.0");
         let scenario = Scenario::from_toml(&text).unwrap();
         let v = scenario.validate().unwrap();
-        let mut rec = crate::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-        crate::run::run::<_, _, Error>(
-            &mut v.simulation(2).unwrap(),
-            &mut [],
-            v.run.steps,
-            &mut rec,
-        )
-        .unwrap();
-        let mut y: Vec<f64> = (0..rec.len())
-            .flat_map(|k| rec.sample_of(k).unwrap().to_vec())
+        let simulated = Record::simulated(&v, 2).unwrap();
+        let mut y: Vec<f64> = (0..simulated.steps())
+            .flat_map(|k| simulated.sample(k).to_vec())
             .collect();
         y[7] = f64::NAN; // and a missing sample
         let record = Record::new(0.0, v.run.dt, 1, y).unwrap();

@@ -5,7 +5,6 @@
 
 use proptest::prelude::*;
 use tdfilter::fit::{Constant, Problem, Record, delay_estimate};
-use tdfilter::run::{Recorded, run};
 use tdfilter::scenario::Scenario;
 use tdfilter::{Estimator, EstimatorSpec};
 
@@ -89,19 +88,7 @@ fn scenario(obs_b: &str) -> Scenario {
 
 /// The record simulated by `s` with `seed`: every row's sample.
 fn record(s: &Scenario, seed: u64) -> Record {
-    let v = s.validate().unwrap();
-    let mut rec = Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-    run::<_, _, tdfilter::Error>(
-        &mut v.simulation(seed).unwrap(),
-        &mut [],
-        v.run.steps,
-        &mut rec,
-    )
-    .unwrap();
-    let y: Vec<f64> = (0..rec.len())
-        .flat_map(|k| rec.sample_of(k).unwrap().to_vec())
-        .collect();
-    Record::new(v.run.t0, v.run.dt, 1, y).unwrap()
+    Record::simulated(&s.validate().unwrap(), seed).unwrap()
 }
 
 #[test]
