@@ -84,9 +84,9 @@ def main():
         out(f"### {si + 1}. {title}: `{scenario}`, h = {h}, {parameter} = {truth}\n")
         out(f"{len(rs)} seeds" + (f" ({lost} more whose simulation failed)" if lost else "") +
             f", delay grid `{grid}` (dt = {dt}).\n")
-        out("| estimator | delay bias | delay RMSE | \\|ĥ − h\\| ≤ 2 dt | 95 % interval covers h | open-ended | flat-profile warning | "
+        out("| estimator | delay bias | delay RMSE | \\|ĥ − h\\| ≤ 2 dt | 95 % interval covers h | ĥ in its own interval | open-ended | flat-profile warning | "
             f"{parameter} online RMSE | {parameter} online coverage | s per fit | evaluations |")
-        out("|---|---|---|---|---|---|---|---|---|---|---|")
+        out("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for e in estimators:
             fits = [r["profile"][e] for r in rs]
             ok = [f for f in fits if "error" not in f and f.get("delay")]
@@ -95,6 +95,8 @@ def main():
             cov = [(f["delay"]["ci95"][0] is None or f["delay"]["ci95"][0] <= h) and
                    (f["delay"]["ci95"][1] is None or h <= f["delay"]["ci95"][1]) for f in ok]
             opened = [f["delay"]["ci95"][0] is None or f["delay"]["ci95"][1] is None for f in ok]
+            inside = [(f["delay"]["ci95"][0] is None or f["delay"]["ci95"][0] <= f["delay"]["estimate"]) and
+                      (f["delay"]["ci95"][1] is None or f["delay"]["estimate"] <= f["delay"]["ci95"][1]) for f in ok]
             flat = [any("not identified" in w for w in f["warnings"]) for f in ok]
             p = [f["parameters"][parameter] for f in ok if parameter in f["parameters"]]
             perr = [q["estimate"] - truth for q in p]
@@ -104,7 +106,7 @@ def main():
             n = max(len(ok), 1)
             rmse = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
             out(f"| {e} | {sum(err) / n:+.4f} | {rmse(err):.4f} | {sum(abs(x) <= 2 * dt + 1e-12 for x in err) / n:.0%} | "
-                f"{sum(cov) / n:.1%} | {sum(opened) / n:.0%} | {sum(flat) / n:.0%} | {rmse(perr):.4f} | "
+                f"{sum(cov) / n:.1%} | {sum(inside) / n:.0%} | {sum(opened) / n:.0%} | {sum(flat) / n:.0%} | {rmse(perr):.4f} | "
                 f"{(sum(pcov) / len(pcov)) if pcov else float('nan'):.1%} | {sum(secs) / n:.3f} | {sum(evals) / n:.0f} |"
                 + ("" if len(ok) == len(fits) else f" ({len(fits) - len(ok)} failed)"))
         out("")

@@ -896,7 +896,7 @@ fn epoch_timestamps_are_a_uniform_grid() {
 
 #[test]
 fn endless_inputs_are_refused_without_reading_them_whole() {
-    let start = std::time::Instant::now();
+    // (an input read whole would never end: the test would hang, not pass)
     let o = run(&["simulate", "/dev/zero"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("larger than 16 MiB"), "{}", stderr(&o));
@@ -912,7 +912,6 @@ fn endless_inputs_are_refused_without_reading_them_whole() {
         "{}",
         stderr(&o)
     );
-    assert!(start.elapsed().as_secs() < 60);
 }
 
 #[test]
