@@ -776,8 +776,9 @@ impl Sink for Table<'_> {
 
 /// The rows of one run: `columns` (the CLI's CSV header), each column by name
 /// (`run["m_theta"]`, a read-only 1-D float64 array), `as_array()` (rows x columns, a
-/// read-only view), `loglik` (the final log-likelihood) and `failure` (None, or why the
-/// estimator stopped: the rows end there, as the CLI's do).
+/// read-only view), `loglik` (the last finite log-likelihood) and `failure` (None for a
+/// returned run; on the `run` of a `DivergenceError`, why the estimator stopped — its
+/// estimates end there, a simulation's truth goes on).
 #[pyclass(frozen, module = "tdfilter")]
 struct Run {
     columns: Vec<String>,
@@ -800,7 +801,7 @@ impl Run {
         self.loglik
     }
 
-    /// Why the estimator stopped early, or None.
+    /// Why the estimator stopped early (set only on a `DivergenceError`'s `run`), or None.
     #[getter]
     fn failure(&self) -> Option<String> {
         self.failure.clone()
