@@ -1221,12 +1221,12 @@ fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>)
     }
     if d.ci95.0.is_none() {
         warnings.push(format!(
-            "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen --delay"
+            "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen the range of candidates (--delay)"
         ));
     }
     if d.ci95.1.is_none() {
         warnings.push(format!(
-            "the 95 % interval of the delay is open at the upper end of the range ({hi}): it may extend above; widen --delay"
+            "the 95 % interval of the delay is open at the upper end of the range ({hi}): it may extend above; widen the range of candidates (--delay)"
         ));
     }
 }
