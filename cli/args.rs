@@ -2,7 +2,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
-use tdfilter::{Estimator, EstimatorSpec};
+use tdfilter::Estimator;
 
 const MODEL_HELP: &str = "\
 The model (paper, Section 4; model.md §3):
@@ -124,12 +124,14 @@ pub struct EstimatorArgs {
     /// The estimator, overriding the scenario's `[filter] variant` (default paper).
     #[arg(long, value_name = "NAME", visible_alias = "variant")]
     pub estimator: Option<Estimator>,
-    /// Particles of the particle filter (`--estimator pf`), 2 to 10,000,000.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
-    pub particles: usize,
-    /// Stages of the Erlang chain (`erlang-chain`), 1 to 1000.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_STAGES, value_parser = stages)]
-    pub stages: usize,
+    /// Particles of the particle filter (`--estimator pf` only), 2 to 10,000,000
+    /// [default: 1000].
+    #[arg(long, value_parser = particles)]
+    pub particles: Option<usize>,
+    /// Stages of the Erlang chain (`--estimator erlang-chain` only), 1 to 1000
+    /// [default: 10].
+    #[arg(long, value_parser = stages)]
+    pub stages: Option<usize>,
     /// The most memory one estimator may take (bytes, or with K, M, G; default the
     /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
     #[arg(long, value_name = "BYTES", value_parser = bytes)]
@@ -211,12 +213,14 @@ pub struct CompareArgs {
         value_name = "NAME,..."
     )]
     pub filters: Vec<Estimator>,
-    /// Particles of the particle filter, 2 to 10,000,000.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_PARTICLES, value_parser = particles)]
-    pub particles: usize,
-    /// Stages of the Erlang chain (`erlang-chain`), 1 to 1000.
-    #[arg(long, default_value_t = EstimatorSpec::DEFAULT_STAGES, value_parser = stages)]
-    pub stages: usize,
+    /// Particles of the particle filter (with `pf` among the filters only), 2 to
+    /// 10,000,000 [default: 1000].
+    #[arg(long, value_parser = particles)]
+    pub particles: Option<usize>,
+    /// Stages of the Erlang chain (with `erlang-chain` among the filters only), 1 to 1000
+    /// [default: 10].
+    #[arg(long, value_parser = stages)]
+    pub stages: Option<usize>,
     /// Times at which to report the RMSE (default: t0 + h and the end).
     #[arg(long, value_delimiter = ',')]
     pub times: Vec<f64>,

@@ -43,7 +43,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!("--filters: name at least one estimator");
     }
     let seed = args.seed.unwrap_or(v.run.seed);
-    let study = Study::new(&v, choices.clone(), args.particles, args.stages, seed)
+    tdfilter::estimator::check_options(choices, args.particles.is_some(), args.stages.is_some())
+        .map_err(|e| anyhow!("--{e}"))?;
+    let particles = args
+        .particles
+        .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_PARTICLES);
+    let stages = args
+        .stages
+        .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_STAGES);
+    let study = Study::new(&v, choices.clone(), particles, stages, seed)
         .and_then(|s| s.with_times(&args.times))
         .with_context(|| file.clone())?;
     let (at, times) = study.report_times(&args.times)?;
@@ -132,7 +140,12 @@ fn report(
     let _ = writeln!(
         s,
         "{file}: {} runs x {} steps (dt = {}, d = {}), seed {seed}, {} particles for pf; wall {total:.2} s",
-        args.runs, v.run.steps, v.run.dt, v.run.delay_steps, args.particles
+        args.runs,
+        v.run.steps,
+        v.run.dt,
+        v.run.delay_steps,
+        args.particles
+            .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_PARTICLES)
     );
     let truth = v
         .truth

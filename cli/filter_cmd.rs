@@ -27,7 +27,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let (t0, dt) = source.grid();
 
     // Pass 2: filter.
-    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps);
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
     let mut estimators = [v
         .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];

@@ -48,7 +48,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .iter()
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
-    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps);
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
     let problem = Problem::new(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match &args.delay {

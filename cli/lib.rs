@@ -79,18 +79,22 @@ pub fn load_scenario_source(path: &Path) -> Result<(Scenario, Validated)> {
 }
 
 /// The estimator named on the command line (or else the scenario's), with its options;
-/// the particle filter's seed derives from the record's seed.
+/// the particle filter's seed derives from the record's seed. `--particles` or
+/// `--stages` for an estimator that does not take it is an error.
 pub fn estimator_spec(
     v: &Validated,
     est: &args::EstimatorArgs,
     seed: u64,
     steps: usize,
-) -> EstimatorSpec {
-    EstimatorSpec::new(est.estimator.unwrap_or(v.estimator), seed)
-        .particles(est.particles)
-        .stages(est.stages)
+) -> Result<EstimatorSpec> {
+    let estimator = est.estimator.unwrap_or(v.estimator);
+    tdfilter::estimator::check_options(&[estimator], est.particles.is_some(), est.stages.is_some())
+        .map_err(|e| anyhow::anyhow!("--{e}"))?;
+    Ok(EstimatorSpec::new(estimator, seed)
+        .particles(est.particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
+        .stages(est.stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))
         .horizon(steps)
-        .max_memory(est.max_memory.unwrap_or(v.run.max_memory))
+        .max_memory(est.max_memory.unwrap_or(v.run.max_memory)))
 }
 
 /// Column names of the extended state: `x1..xn` then the parameters.

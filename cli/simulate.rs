@@ -33,7 +33,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
-    let spec = crate::estimator_spec(&v, &args.est, seed, v.run.steps);
+    let spec = crate::estimator_spec(&v, &args.est, seed, v.run.steps)?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
 

@@ -785,18 +785,12 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         &a.lines().collect::<Vec<_>>(),
         &b.lines().collect::<Vec<_>>(),
     );
-    let o = run(&[
-        "compare",
-        s,
-        "--runs",
-        "3",
-        "--filters",
-        estimators,
-        "--particles",
-        "50",
-        "-o",
-        summary.to_str().unwrap(),
-    ]);
+    let mut args = vec!["compare", s, "--runs", "3", "--filters", estimators];
+    if estimators.split(',').any(|e| e == "pf") {
+        args.extend(["--particles", "50"]); // only a study with the particle filter takes it
+    }
+    args.extend(["-o", summary.to_str().unwrap()]);
+    let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let rows = std::fs::read_to_string(&summary).unwrap().lines().count() - 1;
     assert_eq!(rows, estimators.split(',').count() * n_names);
@@ -1506,4 +1500,48 @@ fn line_numbers_are_right_in_crlf_files_too() {
         "t,y1\r\n0.0,1.0\r\n0.001,abc\r\n",
         &["line 3", "column `y1`", "`abc` is not a number"],
     );
+}
+
+#[test]
+fn an_option_the_estimator_does_not_take_is_an_error_not_ignored() {
+    let s = example("consistent-h1.toml");
+    let s = s.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["simulate", s, "--estimator", "ekf", "--particles", "10"],
+            "--particles: only the particle filter",
+        ),
+        (
+            vec!["simulate", s, "--estimator", "pf", "--stages", "3"],
+            "--stages: only erlang-chain",
+        ),
+        (
+            vec![
+                "compare",
+                s,
+                "--runs",
+                "1",
+                "--filters",
+                "ekf",
+                "--particles",
+                "10",
+            ],
+            "--particles: only the particle filter",
+        ),
+    ] {
+        let o = run(&args);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+    let o = run(&[
+        "simulate",
+        s,
+        "--estimator",
+        "erlang-chain",
+        "--stages",
+        "3",
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
 }

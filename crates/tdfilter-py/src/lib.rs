@@ -184,33 +184,14 @@ fn names(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<Stri
         .map_err(|_| ScenarioError::new_err(format!("{what}: expected a list of names (strings)")))
 }
 
-/// `particles` is for the particle filter and `stages` for the Erlang chain: given to a
-/// study without that estimator, it is an error rather than silently unused.
+/// [`tdfilter::estimator::check_options`], as a `ValueError`.
 fn check_options(
     estimators: &[Estimator],
     particles: Option<usize>,
     stages: Option<usize>,
 ) -> PyResult<()> {
-    let names = || {
-        estimators
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    if particles.is_some() && !estimators.contains(&Estimator::Pf) {
-        return Err(ScenarioError::new_err(format!(
-            "particles: only the particle filter (pf) takes it, and the estimators are {}",
-            names()
-        )));
-    }
-    if stages.is_some() && !estimators.contains(&Estimator::ErlangChain) {
-        return Err(ScenarioError::new_err(format!(
-            "stages: only erlang-chain takes it, and the estimators are {}",
-            names()
-        )));
-    }
-    Ok(())
+    tdfilter::estimator::check_options(estimators, particles.is_some(), stages.is_some())
+        .map_err(scenario_error)
 }
 
 /// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).

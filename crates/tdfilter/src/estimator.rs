@@ -1,6 +1,7 @@
 //! Every estimator tdfilter runs on a record, by one name: the variants of the paper's
 //! filter (model.md §2, §6, §7) and the two yardsticks (model.md §8).
 
+use crate::error::{Error, Result};
 use crate::filter::Variant;
 use crate::names::named;
 
@@ -165,6 +166,38 @@ impl EstimatorSpec {
     pub fn particles(self, particles: usize) -> Self {
         Self { particles, ..self }
     }
+}
+
+/// Refuse options given for estimators that do not take them: `particles` (given or not)
+/// is for the particle filter, `stages` for the Erlang chain; naming one for a run or a
+/// study without that estimator is an error rather than silently unused.
+pub fn check_options(estimators: &[Estimator], particles: bool, stages: bool) -> Result<()> {
+    let names = || {
+        estimators
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if particles && !estimators.contains(&Estimator::Pf) {
+        return Err(Error::Invalid {
+            what: "particles".into(),
+            message: format!(
+                "only the particle filter (pf) takes it, and the estimators are {}",
+                names()
+            ),
+        });
+    }
+    if stages && !estimators.contains(&Estimator::ErlangChain) {
+        return Err(Error::Invalid {
+            what: "stages".into(),
+            message: format!(
+                "only erlang-chain takes it, and the estimators are {}",
+                names()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The particle filter's seed for a record simulated with `run_seed`: a fixed mix, so
