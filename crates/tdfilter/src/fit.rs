@@ -651,7 +651,10 @@ impl Problem {
             cost.refused.load(Ordering::Relaxed),
             cost.first_refusal.lock().ok().and_then(|g| g.clone()),
         );
-        Ok(self.observed_information(delay, &best, values, evaluation, refused))
+        let mle = self.observed_information(delay, &best, values, evaluation, refused);
+        // an interrupt during the Hessian's evaluations is not a boundary
+        self.check_cancel()?;
+        Ok(mle)
     }
 
     /// The standard errors, intervals, correlations and boundaries at the optimum `u`
