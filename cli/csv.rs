@@ -42,7 +42,8 @@ pub struct Reader<R: BufRead> {
 pub struct Input {
     path: std::path::PathBuf,
     name: String,
-    _spool: Option<tempfile::TempPath>,
+    /// The copy of a stream (removed when dropped), or `None` for a regular file.
+    spool: Option<tempfile::TempPath>,
 }
 
 impl Input {
@@ -61,7 +62,7 @@ impl Input {
             return Ok(Self {
                 path: path.to_path_buf(),
                 name,
-                _spool: None,
+                spool: None,
             });
         }
         let spool = tempfile::Builder::new()
@@ -90,7 +91,7 @@ impl Input {
         Ok(Self {
             path: temp.to_path_buf(),
             name,
-            _spool: Some(temp),
+            spool: Some(temp),
         })
     }
 
@@ -109,7 +110,7 @@ impl Input {
 
 impl Drop for Input {
     fn drop(&mut self) {
-        if self._spool.is_some() {
+        if self.spool.is_some() {
             crate::output::unregister(&self.path);
         }
     }
@@ -264,33 +265,28 @@ impl<R: BufRead> Reader<R> {
                     *slot = f64::NAN;
                     continue;
                 }
-                // a cell is quoted with its control characters escaped (`15.8\u{6}5`)
+                // a cell is quoted with its control characters escaped (`15.8\u{6}5`); the
+                // hint on missing values only where they are allowed
                 let shown = || tdfilter::error::printable(field);
-                let missing_allowed = missing_from < cols.len();
+                let hint = if i >= missing_from {
+                    " (a missing value is an empty cell, NA or NaN)"
+                } else {
+                    ""
+                };
                 let v: f64 = parse_number(field).ok_or_else(|| {
                     anyhow!(
-                        "{}: line {}, column `{name}`: `{}` is not a number{}",
+                        "{}: line {}, column `{name}`: `{}` is not a number{hint}",
                         self.path,
                         self.line_no,
                         shown(),
-                        if missing_allowed && i >= missing_from {
-                            " (a missing value is an empty cell, NA or NaN)"
-                        } else {
-                            ""
-                        }
                     )
                 })?;
                 if !v.is_finite() {
                     bail!(
-                        "{}: line {}, column `{name}`: {} is not a finite number{}",
+                        "{}: line {}, column `{name}`: {} is not a finite number{hint}",
                         self.path,
                         self.line_no,
                         shown(),
-                        if missing_allowed && i >= missing_from {
-                            " (a missing value is an empty cell, NA or NaN)"
-                        } else {
-                            ""
-                        }
                     );
                 }
                 *slot = v;

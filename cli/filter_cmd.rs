@@ -52,7 +52,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         Err(e) => return Err(e.context("the record is refused; no output was written")),
         ok => ok,
     };
-    source.report_missing(obs);
+    source.report_missing();
     let failure = sink.conclude(result, spec.estimator)?;
     out.finish()?;
     failure.map_or(Ok(()), Err)
@@ -108,11 +108,10 @@ struct Missing {
 }
 
 impl Missing {
-    fn report(&self, obs: &std::path::Path, grid_times: usize, rows: usize) {
+    fn report(&self, name: &str, grid_times: usize, rows: usize) {
         if self.samples + self.cells > 0 {
             crate::note!(
-                "tdfilter: {}: {} of {grid_times} grid times have no row, {} cells of the {rows} rows are missing (treated as unobserved, docs/model.md §10)",
-                obs.display(),
+                "tdfilter: {name}: {} of {grid_times} grid times have no row, {} cells of the {rows} rows are missing (treated as unobserved, docs/model.md §10)",
                 self.samples,
                 self.cells
             );
@@ -130,7 +129,7 @@ pub const MAX_GRID_TIMES: usize = 1_000_000_000;
 pub struct Record {
     reader: Reader<std::io::BufReader<std::fs::File>>,
     /// The file (or the copy of a stream), kept for as long as it is read.
-    _input: Input,
+    input: Input,
     cols: Vec<usize>,
     buf: Vec<f64>,
     grid: OnGrid,
@@ -195,7 +194,7 @@ impl Record {
         Ok((
             Self {
                 reader,
-                _input: input,
+                input,
                 cols,
                 buf,
                 grid,
@@ -215,8 +214,9 @@ impl Record {
     }
 
     /// Print the one-line count of missing samples and cells (if any) to stderr.
-    pub fn report_missing(&self, obs: &std::path::Path) {
-        self.missing.report(obs, self.last + 1, self.rows);
+    pub fn report_missing(&self) {
+        self.missing
+            .report(self.input.name(), self.last + 1, self.rows);
     }
 
     /// Every sample of the file's grid, `y_0 .. y_K` (NaN where missing), row by row.

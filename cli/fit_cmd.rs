@@ -41,7 +41,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let (mut source, steps) = CsvRecord::open(obs, &v)?;
     let (t0, dt) = source.grid();
     let y = source.read_all()?;
-    source.report_missing(obs);
+    source.report_missing();
     let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
     let constants: Vec<Constant> = args
         .fit

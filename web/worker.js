@@ -6,7 +6,7 @@
 //   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text.
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
-import init, { run_scenario, fit_delay_around, simulate_csv_text, Run } from './pkg/tdfilter_wasm.js';
+import init, { run_scenario, fit_delay_around, simulate_csv_text } from './pkg/tdfilter_wasm.js';
 
 let ready = null;
 
@@ -22,7 +22,7 @@ function runResult(run) {
       finalSd: names.map((_, i) => run.final_sd(j, i)),
       error: run.error(j) ?? null,
       divergedAt: Number.isNaN(run.diverged_at(j)) ? null : run.diverged_at(j),
-      divergedText: Number.isNaN(run.diverged_at(j)) ? null : Run.time_text(run.diverged_at(j)),
+      divergedText: run.diverged_text(j) ?? null,
     });
   }
   const data = { names, n: run.states(), t: run.t(), truth: names.map((_, i) => run.truth(i)), params: Array.from(run.parameters()), tracks, dt: run.dt(), steps: run.steps() };

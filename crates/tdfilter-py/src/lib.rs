@@ -470,10 +470,7 @@ impl Scenario {
         let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
             let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
             let mut estimators = [v.estimator_on(spec, grid)?];
-            let mut source = OnGrid {
-                record: &record,
-                grid,
-            };
+            let mut source = &record;
             let mut table = Table::new(columns, n, false, &cancel);
             table.fill(&mut source, &mut estimators, steps)?;
             Ok(table)
@@ -615,32 +612,6 @@ fn run_error(e: tdfilter::Error) -> PyErr {
     match e {
         tdfilter::Error::Cancelled => PyRuntimeError::new_err("cancelled"),
         other => EstimatorError::new_err(other.to_string()),
-    }
-}
-
-/// A record on its grid as a run-layer source.
-struct OnGrid<'a> {
-    record: &'a Record,
-    grid: tdfilter::Grid,
-}
-
-impl Source for OnGrid<'_> {
-    type Error = tdfilter::Error;
-    fn dims(&self) -> (usize, usize) {
-        (0, self.record.sample(0).len())
-    }
-    fn has_truth(&self) -> bool {
-        false
-    }
-    /// Sample `k`; past the last (`k = R`, the run's final row at `t_R`) nothing is
-    /// observed, so that the final row is the state after every sample.
-    fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> tdfilter::Result<f64> {
-        if k < self.record.steps() {
-            y.copy_from_slice(self.record.sample(k));
-        } else {
-            y.fill(f64::NAN);
-        }
-        Ok(self.grid.time(k))
     }
 }
 

@@ -354,10 +354,14 @@ impl Run {
             .and_then(|t| t.diverged_at)
             .unwrap_or(f64::NAN)
     }
-    /// A time as messages print it, at the grid's resolution (`2.252`, not
-    /// `2.2520000000000002`).
-    pub fn time_text(t: f64) -> String {
-        tdfilter::error::Time(t).to_string()
+    /// [`Run::diverged_at`] as messages print a time, at the grid's resolution (`2.252`,
+    /// not `2.2520000000000002`).
+    pub fn diverged_text(&self, j: usize) -> Option<String> {
+        self.0
+            .tracks
+            .get(j)
+            .and_then(|t| t.diverged_at)
+            .map(|t| tdfilter::error::Time(t).to_string())
     }
 }
 

@@ -60,7 +60,9 @@ pub trait RuntimeFilter: Send {
     fn dim(&self) -> usize;
     /// `M`.
     fn obs_dim(&self) -> usize;
-    /// Consume `y_k` (length `M`) and advance to `k+1`.
+    /// Consume `y_k` (length `M`) and advance to `k+1`. A log-likelihood that is no
+    /// longer finite after it (a truth that explodes, say) is [`Error::Diverged`], as a
+    /// non-finite `m` or `P` is; the estimator is not to be stepped again then.
     fn step(&mut self, y: &[f64]) -> Result<()>;
     /// Current step `k`.
     fn k(&self) -> usize;
@@ -91,6 +93,20 @@ pub trait RuntimeFilter: Send {
     }
 }
 
+/// [`Error::Diverged`] at step `k` (time `t`) unless the log-likelihood after it is finite.
+#[inline]
+fn finite_loglik(loglik: f64, k: usize, t: f64) -> Result<()> {
+    if loglik.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::Diverged {
+            step: k,
+            time: t,
+            quantity: "the log-likelihood",
+        })
+    }
+}
+
 fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
     if y.len() == expected {
         Ok(())
@@ -116,7 +132,9 @@ where
     }
     #[inline]
     fn step(&mut self, y: &[f64]) -> Result<()> {
-        self.step_slice(y).map(|_| ())
+        let (k, t) = (self.state().k, self.state().t);
+        self.step_slice(y)?;
+        finite_loglik(self.state().loglik, k, t)
     }
     fn k(&self) -> usize {
         self.state().k
@@ -165,9 +183,10 @@ macro_rules! reference_runtime_filter {
                 self.model_dims().1.value()
             }
             fn step(&mut self, y: &[f64]) -> Result<()> {
-                let o = self.model_dims().1;
-                check_len(self.k(), o.value(), y)?;
-                $ty::step(self, &VectorOf::<O>::from_column_slice_generic(o, U1, y))
+                let (o, k) = (self.model_dims().1, $ty::k(self));
+                check_len(k, o.value(), y)?;
+                $ty::step(self, &VectorOf::<O>::from_column_slice_generic(o, U1, y))?;
+                finite_loglik($ty::loglik(self), k, self.grid().time(k))
             }
             fn k(&self) -> usize {
                 $ty::k(self)

@@ -41,8 +41,7 @@ pub const HALF_CHI2_95: f64 = 3.841_458_820_694_124 / 2.0;
 /// (the last covers `[t_{R-1}, t_R)`), so the likelihood counts `R` samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
-    t0: f64,
-    dt: f64,
+    grid: Grid,
     m: usize,
     y: Vec<f64>,
 }
@@ -50,7 +49,7 @@ pub struct Record {
 impl Record {
     /// Check the grid and the samples (finite or NaN, at least one row of `m`).
     pub fn new(t0: f64, dt: f64, m: usize, y: Vec<f64>) -> Result<Self> {
-        Grid::new(t0, dt)?;
+        let grid = Grid::new(t0, dt)?;
         if m == 0 || !y.len().is_multiple_of(m) || y.is_empty() {
             return Err(Error::Invalid {
                 what: "record".into(),
@@ -67,7 +66,7 @@ impl Record {
                 value: y[i],
             });
         }
-        Ok(Self { t0, dt, m, y })
+        Ok(Self { grid, m, y })
     }
 
     /// A record from times `t` and samples `y` (`t.len()` rows of `m`, row by row, NaN =
@@ -140,19 +139,44 @@ impl Record {
         self.y.len() / self.m
     }
 
-    /// Sample `k`.
-    pub fn sample(&self, k: usize) -> &[f64] {
-        &self.y[k * self.m..(k + 1) * self.m]
+    /// Sample `k`, or `None` past the last.
+    pub fn sample(&self, k: usize) -> Option<&[f64]> {
+        self.y.get(k * self.m..(k + 1) * self.m)
+    }
+
+    /// The samples `y_0 .. y_{R-1}` in order.
+    pub fn samples(&self) -> impl Iterator<Item = &[f64]> {
+        self.y.chunks_exact(self.m)
     }
 
     /// `dt`.
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.grid.dt()
     }
 
     /// `t0`.
     pub fn t0(&self) -> f64 {
-        self.t0
+        self.grid.t0()
+    }
+}
+
+/// A record as the run layer's source: sample `k` on its grid, and past the last one
+/// (`k = R`, the run's final row at `t_R`) nothing observed, so that the final row is the
+/// state after every sample (model.md §4).
+impl crate::run::Source for &Record {
+    type Error = Error;
+    fn dims(&self) -> (usize, usize) {
+        (0, self.m)
+    }
+    fn has_truth(&self) -> bool {
+        false
+    }
+    fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        match Record::sample(self, k) {
+            Some(sample) => y.copy_from_slice(sample),
+            None => y.fill(f64::NAN),
+        }
+        Ok(self.grid.time(k))
     }
 }
 
@@ -319,12 +343,13 @@ impl Problem {
     ) -> Result<Self> {
         let v = scenario.validate()?;
         let parameters = v.model.parameters.clone();
-        if ((record.dt - v.run.dt) / v.run.dt).abs() > 1e-9 {
+        if ((record.dt() - v.run.dt) / v.run.dt).abs() > 1e-9 {
             return Err(Error::Invalid {
                 what: "record".into(),
                 message: format!(
                     "its dt = {} is not the scenario's run.dt = {}",
-                    record.dt, v.run.dt
+                    record.dt(),
+                    v.run.dt
                 ),
             });
         }
@@ -486,7 +511,7 @@ impl Problem {
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let s = self.scenario_with(delay, values);
         let v = s.validate()?;
-        let grid = Grid::new(self.record.t0, v.run.dt)?;
+        let grid = Grid::new(self.record.t0(), v.run.dt)?;
         let steps = self.record.steps();
         let mut est = v.estimator_on(self.spec.horizon(steps), grid)?;
         let no_signal = self.no_signal(&v.model.obs_b, v.run.dt)?;
@@ -501,14 +526,12 @@ impl Problem {
         v: &crate::scenario::Validated,
         no_signal: f64,
     ) -> Result<Evaluation> {
-        for k in 0..self.record.steps() {
+        for y in self.record.samples() {
             // every step: a relaxed load against a step of at least O(N M) work, and a
             // large state's step can take milliseconds
             self.check_cancel()?;
-            est.step(self.record.sample(k))?;
+            est.step(y)?;
         }
-        let steps = self.record.steps();
-        crate::run::finite_loglik(est, steps, self.record.t0 + steps as f64 * self.record.dt)?;
         let n_all = v.model.dim();
         let online = v
             .model
@@ -552,8 +575,7 @@ impl Problem {
         };
         let all: Vec<usize> = (0..m).collect();
         let mut total = 0.0;
-        for k in 0..self.record.steps() {
-            let y = self.record.sample(k);
+        for y in self.record.samples() {
             total += if crate::missing::is_complete(y) {
                 density(&all, y)?
             } else {
@@ -604,6 +626,14 @@ impl Problem {
             .zip(&self.constants)
             .map(|(v, c)| if c.positive() { v.exp() } else { *v })
             .collect()
+    }
+
+    /// `−ℓ` at the optimiser's coordinates `u`, or why the estimator refused the point (a
+    /// divergence, an infinite `ℓ` included, or a refused scale): the optimiser's
+    /// objective and the Hessian's.
+    #[cfg(feature = "optimise")]
+    fn neg_loglik(&self, delay: f64, u: &[f64]) -> Result<f64> {
+        self.loglik(delay, &self.to_values(u)).map(|e| -e.loglik)
     }
 
     /// Nelder–Mead from `u0` (internal coordinates), then the observed information.
@@ -672,22 +702,18 @@ impl Problem {
         let l0 = evaluation.loglik;
         let h: Vec<f64> = u.iter().map(|v| 1e-4 * v.abs().max(1.0)).collect();
         // −ℓ at u + Σ dx, or the estimator's refusal.
-        let f = |dx: &[(usize, f64)]| -> std::result::Result<f64, String> {
+        let f = |dx: &[(usize, f64)]| -> Result<f64> {
             let mut y = u.to_vec();
             for &(i, d) in dx {
                 y[i] += d;
             }
-            match self.loglik(delay, &self.to_values(&y)) {
-                Ok(e) if e.loglik.is_finite() => Ok(-e.loglik),
-                Ok(e) => Err(format!("the log-likelihood is {}", e.loglik)),
-                Err(e) => Err(e.to_string()),
-            }
+            self.neg_loglik(delay, &y)
         };
+        let start = self.start();
         let mut boundary: Vec<Option<String>> = vec![None; p];
         let mut hess = DMatrix::from_element(p, p, f64::NAN);
         for i in 0..p {
-            if self.constants[i].positive() && values[i] < 1e-8 * self.start()[i].abs().max(1e-300)
-            {
+            if self.constants[i].positive() && values[i] < 1e-8 * start[i].abs().max(1e-300) {
                 boundary[i] = Some(format!(
                     "its lower bound 0 (the estimate {} is effectively zero)",
                     Num(values[i])
@@ -751,7 +777,7 @@ impl Problem {
                 .collect();
             if !unbounded.is_empty() {
                 for &i in &unbounded {
-                    boundary[i] = Some(if values[i] < self.start()[i] {
+                    boundary[i] = Some(if values[i] < start[i] {
                         format!(
                             "its lower bound 0: the likelihood is flat as it goes to 0 (the estimate {}; its log-scale standard error would be beyond {MAX_LOG_SE})",
                             Num(values[i])
@@ -826,7 +852,7 @@ impl Problem {
             .scenario_with(longest.max(self.delay()), &[])
             .validate()?;
         let dt = v.run.dt;
-        let grid = Grid::new(self.record.t0, dt)?;
+        let grid = Grid::new(self.record.t0(), dt)?;
         let steps = self.record.steps();
         let no_signal = self.no_signal(&v.model.obs_b, dt)?;
         let spec = self.spec.horizon(steps);
@@ -876,11 +902,9 @@ impl argmin::core::CostFunction for &Cost<'_> {
         // A point where the estimator fails (diverges, or a scale makes R singular) is
         // infinitely unlikely: the simplex moves away from it. It is counted, and an
         // optimum next to such points is reported as on their boundary.
-        let values = self.problem.to_values(u);
-        let refusal = match self.problem.loglik(self.delay, &values) {
-            Ok(e) if e.loglik.is_finite() => return Ok(-e.loglik),
+        let refusal = match self.problem.neg_loglik(self.delay, u) {
+            Ok(cost) => return Ok(cost),
             Err(Error::Cancelled) => return Err(argmin::core::Error::msg("cancelled")),
-            Ok(e) => format!("the log-likelihood is {}", e.loglik),
             Err(e) => e.to_string(),
         };
         self.refused.fetch_add(1, Ordering::Relaxed);
@@ -1272,22 +1296,17 @@ fn identifiability_warnings(
             names.join(", ")
         ));
     }
-    let interior: Vec<&str> = names
+    // interior constants (not on a boundary) left without a standard error
+    let lacking: Vec<&str> = names
         .iter()
         .enumerate()
-        .filter(|&(i, _)| mle.boundary.get(i).is_none_or(Option::is_none))
+        .filter(|&(i, _)| {
+            mle.boundary.get(i).is_none_or(Option::is_none)
+                && mle.se.get(i).is_none_or(Option::is_none)
+        })
         .map(|(_, n)| n.as_str())
         .collect();
-    if !mle.noisy && !interior.is_empty() && interior.len() > mle.se.iter().flatten().count() {
-        let lacking: Vec<&str> = names
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| {
-                mle.boundary.get(i).is_none_or(Option::is_none)
-                    && mle.se.get(i).is_none_or(Option::is_none)
-            })
-            .map(|(_, n)| n.as_str())
-            .collect();
+    if !mle.noisy && !lacking.is_empty() {
         warnings.push(format!(
             "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite in {}: not identified by this record (no standard errors)",
             lacking.join(", ")
@@ -1375,9 +1394,7 @@ mod tests {
         let scenario = Scenario::from_toml(&text).unwrap();
         let v = scenario.validate().unwrap();
         let simulated = Record::simulated(&v, 2).unwrap();
-        let mut y: Vec<f64> = (0..simulated.steps())
-            .flat_map(|k| simulated.sample(k).to_vec())
-            .collect();
+        let mut y: Vec<f64> = simulated.samples().flatten().copied().collect();
         y[7] = f64::NAN; // and a missing sample
         let record = Record::new(0.0, v.run.dt, 1, y).unwrap();
         for e in [crate::Estimator::GaussianClosure, crate::Estimator::Paper] {

@@ -158,7 +158,7 @@ where
         }
         for (f, fail) in estimators.iter_mut().zip(failed.iter_mut()) {
             if fail.is_none()
-                && let Err(error) = f.step(&y).and_then(|()| finite_loglik(f.as_ref(), k, t))
+                && let Err(error) = f.step(&y)
             {
                 *fail = Some(Failure { k, t, error });
             }
@@ -171,20 +171,6 @@ where
         rows,
         failures: failed,
     })
-}
-
-/// [`Error::Diverged`] unless `f`'s log-likelihood is finite after consuming `y_k`: an
-/// infinite `ℓ` (a truth that explodes, say) is divergence, as a non-finite `m` or `P` is.
-pub fn finite_loglik(f: &dyn RuntimeFilter, k: usize, t: f64) -> Result<()> {
-    if f.loglik().is_finite() {
-        Ok(())
-    } else {
-        Err(Error::Diverged {
-            step: k,
-            time: t,
-            quantity: "the log-likelihood",
-        })
-    }
 }
 
 /// A simulated truth and record (model.md §4) as a [`Source`].

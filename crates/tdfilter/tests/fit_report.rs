@@ -159,8 +159,7 @@ fn every_sample_counts_in_the_likelihood() {
             .unwrap()
             .loglik
     };
-    let values =
-        |r: &Record| -> Vec<f64> { (0..r.steps()).flat_map(|k| r.sample(k).to_vec()).collect() };
+    let values = |r: &Record| -> Vec<f64> { r.samples().flatten().copied().collect() };
     let mut y = values(&rec);
     let base = ll(rec.clone());
     // the last sample moves the likelihood
