@@ -217,11 +217,18 @@ test('a screenshot is written and is not blank', async () => {
 
 test('"fit the delay" profiles the simulated record off the main thread', async () => {
   await preset('consistent');
+  // the fit is posted to a Web Worker (what each worker is asked, recorded on its way)
+  await page.evaluate(() => {
+    window.__posted = [];
+    const post = Worker.prototype.postMessage;
+    Worker.prototype.postMessage = function (msg, ...rest) {
+      if (msg && msg.kind) window.__posted.push(msg.kind);
+      return post.call(this, msg, ...rest);
+    };
+  });
   await page.click('#fit-delay');
-  // the fit runs in a worker: the main thread answers while it is under way (the result,
-  // written by the main thread when the worker answers, is not there yet)
-  assert.equal(await page.evaluate(() => document.getElementById('fit-result').dataset.estimate), undefined);
   await page.waitForSelector('#fit-result[data-estimate]', { timeout: 60000 });
+  assert.ok((await page.evaluate(() => window.__posted)).includes('fit'), 'the fit ran in a worker');
   const d = await page.evaluate(() => ({ ...document.getElementById('fit-result').dataset }));
   const [est, lo, hi, truth] = [d.estimate, d.lower, d.upper, d.truth].map(Number);
   assert.equal(truth, 1);
