@@ -6,10 +6,10 @@
 
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use tdfilter::extend::{Entry, LinearDelaySystem, ParameterModel, extend};
-use tdfilter::reference::DelayEkf;
+use tdfilter::estimators::DelayEkf;
+use tdfilter::model::{Entry, LinearDelaySystem, ParameterModel, extend};
 use tdfilter::{Const, Grid};
-use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Theorem1Variant, Truth, Vector};
 
 const DT: f64 = 0.001;
 
@@ -57,7 +57,7 @@ fn setup<const N: usize, const M: usize>(
     ext: &tdfilter::ExtendedModel,
     warm: usize,
     steps: usize,
-    variant: Variant,
+    variant: Theorem1Variant,
 ) -> (Filter<Const<N>, Const<M>>, Vec<Vector<M>>, Prior<Const<N>>) {
     let model = ext.to_model::<N, M>(0.0).expect("sizes");
     let rows = ext.noise_rows(ParameterModel::Constant);
@@ -117,7 +117,7 @@ fn scaling_n(c: &mut Criterion) {
         ($blocks:expr, $n:expr, $m:expr) => {{
             let ext = chain($blocks, 100.0 * DT);
             let nnz = ext.a2.len();
-            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::Paper);
+            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Theorem1Variant::Paper);
             eprintln!(
                 "N = {}, M = {}, a2 nnz = {nnz}, filter memory = {} bytes",
                 $n,
@@ -130,7 +130,7 @@ fn scaling_n(c: &mut Criterion) {
                 &f,
                 &ys,
             );
-            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Variant::GaussianClosure);
+            let (f, ys, _) = setup::<$n, $m>(&ext, 200, STEPS, Theorem1Variant::GaussianClosure);
             run_steps(
                 &mut g,
                 BenchmarkId::new("gaussian-closure", format!("N{}_M{}", $n, $m)),
@@ -152,7 +152,7 @@ fn scaling_delay(c: &mut Criterion) {
     g.throughput(Throughput::Elements(STEPS as u64));
     for d in [10usize, 100, 1_000, 10_000, 100_000] {
         let ext = chain(1, d as f64 * DT);
-        let (f, ys, prior) = setup::<3, 1>(&ext, d + 10, STEPS, Variant::Paper);
+        let (f, ys, prior) = setup::<3, 1>(&ext, d + 10, STEPS, Theorem1Variant::Paper);
         eprintln!("d = {d}: paper filter memory = {} bytes", f.memory_bytes());
         run_steps(&mut g, BenchmarkId::new("paper", d), &f, &ys);
         // The delay-augmented EKF: covariance (3 (d+1))² doubles.
@@ -190,7 +190,7 @@ fn ekf_delay(c: &mut Criterion) {
     let mut g = c.benchmark_group("ekf_N3_M1");
     for d in [100usize, 1_000, 3_000] {
         let ext = chain(1, d as f64 * DT);
-        let (_, ys, prior) = setup::<3, 1>(&ext, d + 10, 200, Variant::Paper);
+        let (_, ys, prior) = setup::<3, 1>(&ext, d + 10, 200, Theorem1Variant::Paper);
         let model = ext.to_model::<3, 1>(0.0).expect("3x1");
         let ekf = DelayEkf::new(model, &prior, Grid::new(0.0, DT).unwrap()).expect("ekf");
         eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());

@@ -13,8 +13,8 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use tdfilter::Grid;
-use tdfilter::Variant;
-use tdfilter::dims::{RuntimeFilter, runtime_estimator};
+use tdfilter::Theorem1Variant;
+use tdfilter::estimators::{RuntimeFilter, runtime_estimator};
 use tdfilter::{Estimator, EstimatorSpec};
 
 mod common;
@@ -80,7 +80,9 @@ fn bench(c: &mut Criterion) {
     .expect("scenario");
     let mut g = c.benchmark_group("demo_run_paper_fig1");
     g.bench_function("native", |b| {
-        b.iter(|| black_box(tdfilter_wasm::run(&toml, &[Variant::Paper], 1500).expect("run")))
+        b.iter(|| {
+            black_box(tdfilter_wasm::run(&toml, &[Theorem1Variant::Paper], 1500).expect("run"))
+        })
     });
     g.finish();
 }

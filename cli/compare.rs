@@ -14,10 +14,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::time::Instant;
-use tdfilter::compare::Study;
-use tdfilter::scenario::Validated;
+use tdfilter::io::scenario::Validated;
+use tdfilter::studies::compare::Study;
 
-pub use tdfilter::compare::{Summary, run_seed};
+pub use tdfilter::studies::compare::{Summary, run_seed};
 
 /// Run the command.
 pub fn run(args: &CompareArgs) -> Result<()> {
@@ -43,7 +43,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!("--filters: name at least one estimator");
     }
     let seed = args.seed.unwrap_or(v.run.seed);
-    tdfilter::estimator::check_options(choices, args.particles.is_some(), args.stages.is_some())
+    tdfilter::estimators::check_options(choices, args.particles.is_some(), args.stages.is_some())
         .map_err(|e| anyhow!("--{e}"))?;
     let particles = args
         .particles

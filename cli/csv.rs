@@ -7,7 +7,7 @@ use std::io::{BufRead, Read};
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 use std::path::Path;
 
-pub use tdfilter::csv::{Writer, format_number};
+pub use tdfilter::io::csv::{Writer, format_number};
 
 /// A CSV file of numbers with a header, read whole (small files: plots).
 pub struct Table {

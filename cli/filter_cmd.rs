@@ -29,7 +29,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     // Pass 2: filter.
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
     let mut estimators = [v
-        .estimator_on(spec, tdfilter::filter::Grid::new(t0, dt)?)
+        .estimator_on(spec, tdfilter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];
     let mut out = Output::open(&csv)?;
     let target = csv.name();
@@ -150,7 +150,10 @@ impl Record {
     /// `dt` the scenario's) in a first pass, and open it for the second: the source and
     /// the number of steps `K + 1` that consume every sample (its last time is
     /// `t0 + K dt`; the run ends at `t_{K+1}`).
-    pub fn open(obs: &std::path::Path, v: &tdfilter::scenario::Validated) -> Result<(Self, usize)> {
+    pub fn open(
+        obs: &std::path::Path,
+        v: &tdfilter::io::scenario::Validated,
+    ) -> Result<(Self, usize)> {
         let mut names = vec!["t".to_string()];
         names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
         let dt = v.run.dt;

@@ -7,7 +7,7 @@ use crate::filter_cmd::Record as CsvRecord;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
-use tdfilter::fit::{Constant, DelayEstimate, Mle, Problem, Record};
+use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem, Record};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -43,7 +43,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let y = source.read_all()?;
     source.report_missing();
     let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
-    let constants: Vec<Constant> = args
+    let constants: Vec<FittedConstant> = args
         .fit
         .iter()
         .map(|s| s.parse())
@@ -52,7 +52,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let problem = Problem::new(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match &args.delay {
-        Some(text) => tdfilter::fit::parse_delays(text, dt)?,
+        Some(text) => tdfilter::studies::fit::parse_delays(text, dt)?,
         None => vec![v.model.delay],
     };
 

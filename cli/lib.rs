@@ -32,7 +32,7 @@ macro_rules! note {
 use anyhow::{Context, Result};
 use std::path::Path;
 use tdfilter::EstimatorSpec;
-use tdfilter::scenario::{Scenario, Validated};
+use tdfilter::io::scenario::{Scenario, Validated};
 
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
@@ -88,8 +88,12 @@ pub fn estimator_spec(
     steps: usize,
 ) -> Result<EstimatorSpec> {
     let estimator = est.estimator.unwrap_or(v.estimator);
-    tdfilter::estimator::check_options(&[estimator], est.particles.is_some(), est.stages.is_some())
-        .map_err(|e| anyhow::anyhow!("--{e}"))?;
+    tdfilter::estimators::check_options(
+        &[estimator],
+        est.particles.is_some(),
+        est.stages.is_some(),
+    )
+    .map_err(|e| anyhow::anyhow!("--{e}"))?;
     Ok(EstimatorSpec::new(estimator, seed)
         .particles(est.particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
         .stages(est.stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))

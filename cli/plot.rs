@@ -9,8 +9,8 @@ use crate::csv::read_table;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
+use tdfilter::io::scenario::RunConfig;
 use tdfilter::run::Thinning;
-use tdfilter::scenario::RunConfig;
 
 /// The length of the paper's zoomed-in last panel.
 pub const TAIL: f64 = 0.01;
@@ -328,10 +328,10 @@ pub fn draw_profile(
     title: &str,
     delays: &[f64],
     loglik: &[f64],
-    d: &tdfilter::fit::DelayEstimate,
+    d: &tdfilter::studies::fit::DelayEstimate,
 ) -> Result<()> {
     let (top, estimate, ci) = (d.loglik, d.estimate, d.ci95);
-    let threshold = tdfilter::fit::HALF_CHI2_95;
+    let threshold = tdfilter::studies::fit::HALF_CHI2_95;
     let err = |e: String| anyhow!("drawing the figure: {e}");
     let rel: Vec<(f64, f64)> = delays
         .iter()

@@ -6,7 +6,7 @@ use crate::plot::Collector;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
 use tdfilter::Estimator;
-use tdfilter::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
+use tdfilter::estimators::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
 use tdfilter::run::Outcome;
 use tdfilter::run::{Row, Sink};
 

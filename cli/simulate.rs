@@ -5,8 +5,8 @@ use crate::output::{Output, Target, check_distinct};
 use crate::plot::{Collector, draw};
 use crate::rows::{DIAGNOSTICS, EstimateRows};
 use anyhow::{Context, Result};
+use tdfilter::io::scenario::Validated;
 use tdfilter::run::run as run_rows;
-use tdfilter::scenario::Validated;
 
 /// The header of `simulate`'s CSV.
 pub fn header(v: &Validated) -> Vec<String> {

@@ -1456,7 +1456,7 @@ fn fit_with_the_papers_filter_on_its_example_says_its_moments_are_not_a_gaussian
 fn the_simulators_history_counts_against_the_memory_limit() {
     // the paper's delay: 5001 states of 3, 120 kB of history
     let text = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
-    let mut v = tdfilter::scenario::Scenario::from_toml(&text)
+    let mut v = tdfilter::io::scenario::Scenario::from_toml(&text)
         .unwrap()
         .validate()
         .unwrap();

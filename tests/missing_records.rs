@@ -3,8 +3,8 @@
 //! record at all.
 
 use rand::{RngExt, SeedableRng};
+use tdfilter::io::scenario::Scenario;
 use tdfilter::run::{Recorded, Source, run};
-use tdfilter::scenario::Scenario;
 use tdfilter::{Estimator, EstimatorSpec};
 
 const SEEDS: u64 = 100;

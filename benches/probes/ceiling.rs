@@ -24,7 +24,7 @@ mod x86 {
     use criterion::{BatchSize, Criterion, Throughput};
     use std::hint::black_box;
     use std::time::Instant;
-    use tdfilter::model::{Constant, DelayModel};
+    use tdfilter::model::{ConstantCoefficients, DelayModel};
     use tdfilter::{Const, Filter, Grid, Matrix, Prior};
 
     /// A padded column: three entries and a zero.
@@ -257,7 +257,7 @@ mod x86 {
     /// The probe's coefficients and initial state for `model` and `prior`; panics unless
     /// `a2` has exactly one term (the paper example's shape).
     fn probe(
-        model: &DelayModel<Const<3>, Const<1>, Constant<Const<3>, Const<1>>>,
+        model: &DelayModel<Const<3>, Const<1>, ConstantCoefficients<Const<3>, Const<1>>>,
         prior: &Prior<Const<3>>,
     ) -> (Coeffs, Probe) {
         // The frame of constant coefficients, as the library computes it (model.md §2).

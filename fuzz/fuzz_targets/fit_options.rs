@@ -5,7 +5,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use tdfilter::fit::{Constant, candidate_list, delay_estimate, parse_delays};
+use tdfilter::studies::fit::{FittedConstant, candidate_list, delay_estimate, parse_delays};
 
 fuzz_target!(|data: &[u8]| {
     let (head, rest) = data.split_at(data.len().min(8));
@@ -19,7 +19,7 @@ fuzz_target!(|data: &[u8]| {
         assert!(!delays.is_empty());
     }
     for name in text.split(',') {
-        if let Ok(c) = name.parse::<Constant>() {
+        if let Ok(c) = name.parse::<FittedConstant>() {
             assert_eq!(c.to_string(), name, "names round-trip");
         }
     }

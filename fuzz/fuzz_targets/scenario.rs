@@ -5,7 +5,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use tdfilter::run::{Recorded, run};
-use tdfilter::scenario::Scenario;
+use tdfilter::io::scenario::Scenario;
 use tdfilter::{Estimator, EstimatorSpec};
 
 fuzz_target!(|data: &[u8]| {

@@ -10,9 +10,9 @@ use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use tdfilter::fit::{Constant, Problem, Record};
+use tdfilter::io::scenario::{Scenario as Toml, Validated};
 use tdfilter::run::{Row, Sink, Source, estimate_columns, push_estimate, run};
-use tdfilter::scenario::{Scenario as Toml, Validated};
+use tdfilter::studies::fit::{FittedConstant, Problem, Record};
 use tdfilter::{Estimator, EstimatorSpec};
 
 pyo3::create_exception!(
@@ -184,13 +184,13 @@ fn names(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<Stri
         .map_err(|_| ScenarioError::new_err(format!("{what}: expected a list of names (strings)")))
 }
 
-/// [`tdfilter::estimator::check_options`], as a `ValueError`.
+/// [`tdfilter::estimators::check_options`], as a `ValueError`.
 fn check_options(
     estimators: &[Estimator],
     particles: Option<usize>,
     stages: Option<usize>,
 ) -> PyResult<()> {
-    tdfilter::estimator::check_options(estimators, particles.is_some(), stages.is_some())
+    tdfilter::estimators::check_options(estimators, particles.is_some(), stages.is_some())
         .map_err(scenario_error)
 }
 
@@ -510,7 +510,7 @@ impl Scenario {
             self.v.run.seed,
             record.steps(),
         )?;
-        let constants: Vec<Constant> = fit
+        let constants: Vec<FittedConstant> = fit
             .unwrap_or_default()
             .iter()
             .map(|s| s.parse())
@@ -519,7 +519,7 @@ impl Scenario {
         let delays = match delay {
             None => vec![self.v.model.delay],
             Some(d) => match d.cast::<pyo3::types::PyString>() {
-                Ok(text) => tdfilter::fit::parse_delays(&text.to_cow()?, dt),
+                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt),
                 Err(_) => {
                     let a = float_array(py, d, "delay")?;
                     if a.ndim() > 1 {
@@ -529,7 +529,7 @@ impl Scenario {
                         )));
                     }
                     let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
-                    tdfilter::fit::candidate_list(&values, dt)
+                    tdfilter::studies::fit::candidate_list(&values, dt)
                 }
             }
             .map_err(scenario_error)?,
@@ -644,7 +644,7 @@ impl<'a> Table<'a> {
     fn fill<S: Source<Error = tdfilter::Error>>(
         &mut self,
         source: &mut S,
-        estimators: &mut [Box<dyn tdfilter::dims::RuntimeFilter>],
+        estimators: &mut [Box<dyn tdfilter::estimators::RuntimeFilter>],
         steps: usize,
     ) -> tdfilter::Result<()> {
         let outcome = run::<_, _, tdfilter::Error>(source, estimators, steps, self)?;
@@ -815,8 +815,8 @@ struct StudyConfig {
 }
 
 impl StudyConfig {
-    fn study<'a>(&self, v: &'a Validated) -> PyResult<tdfilter::compare::Study<'a>> {
-        tdfilter::compare::Study::new(
+    fn study<'a>(&self, v: &'a Validated) -> PyResult<tdfilter::studies::compare::Study<'a>> {
+        tdfilter::studies::compare::Study::new(
             v,
             self.estimators.clone(),
             self.particles,
@@ -830,18 +830,18 @@ impl StudyConfig {
 /// A Monte Carlo summary: `columns` (the header of `tdfilter compare -o SUMMARY.csv`),
 /// `rows` (estimator, component, then the numbers), `to_csv(path)`, and `Summary.merge`,
 /// which combines summaries of disjoint run ranges into exactly the summary of their union:
-/// every statistic is an exact sum (`tdfilter::exact`), so the split does not change a bit
+/// every statistic is an exact sum (`tdfilter::studies::exact`), so the split does not change a bit
 /// (the wall-time column `seconds_per_run` excepted).
 #[pyclass(frozen, module = "tdfilter")]
 struct Summary {
     scenario: Scenario,
     config: StudyConfig,
     ranges: Vec<(u64, u64)>,
-    partial: tdfilter::compare::Partial,
+    partial: tdfilter::studies::compare::Partial,
 }
 
 impl Summary {
-    fn table(&self) -> PyResult<(Vec<String>, Vec<tdfilter::compare::TableRow>)> {
+    fn table(&self) -> PyResult<(Vec<String>, Vec<tdfilter::studies::compare::TableRow>)> {
         let study = self.config.study(&self.scenario.v)?;
         let summaries = study.summaries(&self.partial);
         study.table(&summaries, &[]).map_err(scenario_error)
@@ -995,7 +995,7 @@ fn _summary_from_state(
         .map_err(scenario_error)?;
     let stats = stats
         .iter()
-        .map(|w| tdfilter::compare::Stats::from_words(w))
+        .map(|w| tdfilter::studies::compare::Stats::from_words(w))
         .collect::<tdfilter::Result<_>>()
         .map_err(scenario_error)?;
     Ok(Summary {
@@ -1007,7 +1007,7 @@ fn _summary_from_state(
             seed,
         },
         ranges,
-        partial: tdfilter::compare::Partial { stats },
+        partial: tdfilter::studies::compare::Partial { stats },
     })
 }
 

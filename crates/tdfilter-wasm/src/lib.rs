@@ -9,12 +9,12 @@
 //! The page calls it from Web Workers (web/worker.js). Before anything runs, each
 //! estimator's cost is checked against the page's budgets ([`over_budget`]: the EKF's
 //! triangle, the particle filter's particle-steps, memory); [`simulate_csv`] is the
-//! page's "Download CSV", written by the CLI's writer (`tdfilter::csv`), and
+//! page's "Download CSV", written by the CLI's writer (`tdfilter::io::csv`), and
 //! [`fit_delay_around`] its "fit the delay".
 
+use tdfilter::io::scenario::{Scenario, Validated};
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
-use tdfilter::scenario::{Scenario, Validated};
-use tdfilter::{Estimator, EstimatorSpec, Variant};
+use tdfilter::{Estimator, EstimatorSpec, Theorem1Variant};
 use wasm_bindgen::prelude::*;
 
 /// Particles of the particle filter in the page.
@@ -75,7 +75,7 @@ pub struct RunData {
 /// Simulate `toml` and filter it with each of `variants`, keeping about `max_points` points.
 pub fn run(
     toml: &str,
-    variants: &[Variant],
+    variants: &[Theorem1Variant],
     max_points: usize,
 ) -> Result<RunData, tdfilter::Error> {
     let estimators: Vec<Estimator> = variants.iter().map(|&v| v.into()).collect();
@@ -426,7 +426,7 @@ pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String
     let mut estimators = [v.estimator(spec)?];
     let n = v.model.dim();
     let mut sink = CsvRows {
-        out: tdfilter::csv::Writer::new(Vec::new()),
+        out: tdfilter::io::csv::Writer::new(Vec::new()),
         buf: Vec::new(),
         n,
     };
@@ -455,7 +455,7 @@ fn csv_error(e: std::io::Error) -> tdfilter::Error {
 
 /// The rows of [`simulate_csv`].
 struct CsvRows {
-    out: tdfilter::csv::Writer<Vec<u8>>,
+    out: tdfilter::io::csv::Writer<Vec<u8>>,
     buf: Vec<f64>,
     n: usize,
 }
@@ -519,7 +519,7 @@ impl DelayProfile {
     pub fn truth(&self) -> f64 {
         self.truth
     }
-    /// `fit`'s warnings ([`tdfilter::fit::Report::warnings`]: flat, open, coarse grid,
+    /// `fit`'s warnings ([`tdfilter::studies::fit::Report::warnings`]: flat, open, coarse grid,
     /// failed candidates).
     pub fn warnings(&self) -> Vec<String> {
         self.warnings.clone()
@@ -540,7 +540,7 @@ pub fn delay_profile(
     step: f64,
     estimator: Estimator,
 ) -> tdfilter::Result<DelayProfile> {
-    use tdfilter::fit::{Problem, Record, candidates};
+    use tdfilter::studies::fit::{Problem, Record, candidates};
     let scenario = Scenario::from_toml(toml)?;
     let v = scenario.validate()?;
     let record = Record::simulated(&v, v.run.seed)?;

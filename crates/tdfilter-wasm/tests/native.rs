@@ -2,7 +2,7 @@
 //! the bundled paper scenario equals the CLI's golden output bit for bit. The browser
 //! test compares the page's value with the same golden row.
 
-use tdfilter::Variant;
+use tdfilter::Theorem1Variant;
 
 /// The text of `examples/<name>`.
 fn example(name: &str) -> String {
@@ -31,8 +31,12 @@ fn golden_last_row(name: &str) -> (Vec<String>, Vec<f64>) {
 fn final_estimates_equal_the_cli_golden_values() {
     for case in ["paper-fig1", "paper-fig2"] {
         let toml = example(&format!("{case}.toml"));
-        let run =
-            tdfilter_wasm::run(&toml, &[Variant::Paper, Variant::GaussianClosure], 500).unwrap();
+        let run = tdfilter_wasm::run(
+            &toml,
+            &[Theorem1Variant::Paper, Theorem1Variant::GaussianClosure],
+            500,
+        )
+        .unwrap();
         let (header, row) = golden_last_row(&format!("{case}.sample.csv"));
         assert_eq!(row[0], 10.0, "the golden sample ends at T");
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();

@@ -6,7 +6,7 @@ use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 use std::time::Instant;
-use tdfilter::fit::{Constant, Problem, Record};
+use tdfilter::studies::fit::{FittedConstant, Problem, Record};
 use tdfilter::{Estimator, EstimatorSpec};
 
 struct F<'a> {
@@ -56,12 +56,12 @@ fn main() {
         "/../../examples/delayed-feedback.toml"
     ))
     .unwrap();
-    let scenario = tdfilter::scenario::Scenario::from_toml(&text).unwrap();
+    let scenario = tdfilter::io::scenario::Scenario::from_toml(&text).unwrap();
     let v = scenario.validate().unwrap();
     for seed in [7u64, 8, 9] {
         let record = Record::simulated(&v, seed).unwrap();
         let names = ["theta", "model.b", "observation.b"];
-        let constants: Vec<Constant> = names.iter().map(|s| s.parse().unwrap()).collect();
+        let constants: Vec<FittedConstant> = names.iter().map(|s| s.parse().unwrap()).collect();
         let make = || {
             Problem::new(
                 &scenario,

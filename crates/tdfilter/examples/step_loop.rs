@@ -12,7 +12,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 use tdfilter::Grid;
-use tdfilter::dims::runtime_estimator;
+use tdfilter::estimators::runtime_estimator;
 use tdfilter::{Estimator, EstimatorSpec};
 use tdfilter::{Filter, Simulator};
 

@@ -2,50 +2,36 @@
 //!
 //! ## Layout
 //!
-//! * [`model`]: the Theorem 1 system, the sparse `a2`, the [`Coefficients`] trait;
-//! * [`mod@extend`]: Theorem 2, `LinearDelaySystem -> ExtendedModel -> DelayModel`;
-//! * [`history`]: the ring buffer; [`mod@filter`]: the step; [`simulate`]: the truth;
-//! * [`diagnostics`]: the `|Ptd_ij| <= sqrt(P_ii P_jj(t-h))` bound and the smallest eigenvalue of `P`;
-//! * [`mod@reference`]: the delay-augmented EKF and the particle filter (yardsticks);
-//! * [`dims`]: the single runtime-size → const-generic dispatch point;
-//! * `scenario` (feature `scenario`): the TOML schema of the CLI and its validation.
+//! The folders are the layers, each using only those above it:
+//!
+//! * [`model`]: the user's linear delay system, Theorem 2's extended state, the bilinear
+//!   system of Theorem 1, the time grid, the prior and the simulated truth;
+//! * [`estimators`]: the estimator trait and registry (names, options, memory, the
+//!   factory), the Theorem 1 filter and the three estimators of model.md §8;
+//! * [`run`]: the one loop from a source of samples through every estimator to a sink,
+//!   the record type, the table layout, thinning;
+//! * [`studies`] (feature `scenario`): the Monte Carlo comparison and identification;
+//! * [`io`]: the TOML scenario (feature `scenario`) and CSV (feature `csv`).
 #![deny(missing_docs)]
 
-#[cfg(feature = "scenario")]
-pub mod compare;
-#[cfg(feature = "csv")]
-pub mod csv;
-pub mod diagnostics;
-pub mod dims;
 pub mod error;
-pub mod estimator;
-pub mod exact;
-pub mod extend;
-pub mod filter;
-#[cfg(feature = "scenario")]
-pub mod fit;
-#[doc(hidden)]
-pub mod history;
-pub mod missing;
+pub mod estimators;
+pub mod io;
 pub mod model;
 mod names;
-pub mod reference;
+mod ring;
 pub mod run;
-#[cfg(feature = "scenario")]
-pub mod scenario;
-pub mod simulate;
 mod small;
+#[cfg(feature = "scenario")]
+pub mod studies;
 #[doc = include_str!("../docs/model.md")]
 pub mod theory {}
 mod validate;
 
 pub use error::{Error, Result};
-pub use estimator::{Estimator, EstimatorSpec};
-pub use extend::{ExtendedModel, LinearDelaySystem, extend};
-pub use filter::{Filter, FilterState, Grid, Prior, Stepper, Variant};
+pub use estimators::{Estimator, EstimatorSpec, Filter, FilterState, Stepper, Theorem1Variant};
 pub use model::{
-    A2Term, Alloc, Bilinear, Coefficients, Constant, DelayModel, Frame, Matrix, MatrixOf, Vector,
-    VectorOf,
+    A2Term, Alloc, Bilinear, Coefficients, ConstantCoefficients, DelayModel, ExtendedModel, Grid,
+    LinearDelaySystem, Matrix, MatrixOf, Prior, Sample, Simulator, Truth, Vector, VectorOf, extend,
 };
 pub use nalgebra::{self, Const, Dyn};
-pub use simulate::{Sample, Simulator, Truth};

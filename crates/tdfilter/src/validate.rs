@@ -1,7 +1,8 @@
 //! Checks shared by every constructor at the boundary (finite numbers, shapes, covariances).
 
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
+use crate::model::MatrixOf;
+use nalgebra::{DMatrix, DefaultAllocator, Dim, Matrix, RawStorage, allocator::Allocator};
 
 /// Every entry of a column-major matrix with `rows` rows must be finite.
 pub(crate) fn finite(what: &str, values: &[f64], rows: usize) -> Result<()> {
@@ -74,4 +75,27 @@ pub(crate) fn symmetric_psd(what: &str, m: &DMatrix<f64>) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Whether every diagonal entry (variance) is `>= 0`: branch-free.
+#[inline]
+pub(crate) fn nonnegative_diagonal<D: Dim>(p: &MatrixOf<D, D>) -> bool
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    (0..p.nrows()).fold(true, |ok, i| ok & (p[(i, i)] >= 0.0))
+}
+
+/// Whether every value is finite: branch-free, one pass that the compiler vectorises.
+///
+/// A value is NaN or infinite exactly when its exponent bits are all ones; adding one to
+/// the exponent field then carries into bit 63, and the OR of all those sums keeps it.
+#[inline]
+pub(crate) fn all_finite(values: &[f64]) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
+    let carries = values.iter().fold(0u64, |acc, v| {
+        acc | ((v.to_bits() & EXPONENT) + EXPONENT_ONE)
+    });
+    carries >> 63 == 0
 }

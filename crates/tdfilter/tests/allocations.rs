@@ -7,9 +7,9 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use tdfilter::extend::ParameterModel;
+use tdfilter::model::ParameterModel;
 use tdfilter::{Const, Grid};
-use tdfilter::{Filter, Matrix, Prior, Simulator, Truth, Variant, Vector};
+use tdfilter::{Filter, Matrix, Prior, Simulator, Theorem1Variant, Truth, Vector};
 
 struct Counting;
 thread_local! {
@@ -61,7 +61,7 @@ fn ten_thousand_steps_allocate_nothing() {
     )
     .unwrap();
     // Also through the runtime-dimension path.
-    let mut boxed: Box<dyn tdfilter::dims::RuntimeFilter> = Box::new(
+    let mut boxed: Box<dyn tdfilter::estimators::RuntimeFilter> = Box::new(
         Filter::new(
             ext.to_model::<3, 1>(0.0).unwrap(),
             &common::paper_prior(),
@@ -108,7 +108,7 @@ fn restart_allocates_nothing_and_equals_a_fresh_run() {
         5.0, 1.0, 0.0, 2.0, 3.0, 0.0, 0.0, 0.0, 2.0,
     ))
     .unwrap();
-    for variant in Variant::ALL.iter().copied() {
+    for variant in Theorem1Variant::ALL.iter().copied() {
         let mut sim = Simulator::new(
             model.clone(),
             &restart_truth(0.1),
@@ -193,7 +193,7 @@ fn a_delay_profile_candidate_restarts_without_allocating() {
         common::paper_model(0.05),
         &prior,
         grid,
-        Variant::GaussianClosure,
+        Theorem1Variant::GaussianClosure,
     )
     .unwrap();
     let y = Vector::<1>::new(1.0);
@@ -214,7 +214,7 @@ fn a_delay_profile_candidate_restarts_without_allocating() {
         common::paper_model(0.02),
         &prior,
         grid,
-        Variant::GaussianClosure,
+        Theorem1Variant::GaussianClosure,
     )
     .unwrap();
     filter.restart_with_delay(&prior, 20).unwrap();

@@ -2,10 +2,10 @@
 
 mod common;
 
-use tdfilter::extend::{Entry::Known as K, extend};
+use tdfilter::model::{Entry::Known as K, extend};
 use tdfilter::{
-    Bilinear, Const, Constant, DelayModel, Error, Filter, Grid, Matrix, Prior, Simulator, Truth,
-    Vector,
+    Bilinear, Const, ConstantCoefficients, DelayModel, Error, Filter, Grid, Matrix, Prior,
+    Simulator, Truth, Vector,
 };
 
 #[test]
@@ -92,7 +92,8 @@ fn non_finite_numbers() {
     let mut sys = common::paper_system(1.0);
     sys.obs_a0 = vec![f64::INFINITY];
     assert!(matches!(extend(&sys), Err(Error::NonFinite { what, .. }) if what == "observation.a0"));
-    let mut c: Constant<Const<3>, Const<1>> = common::paper_model(1.0).coefficients().clone();
+    let mut c: ConstantCoefficients<Const<3>, Const<1>> =
+        common::paper_model(1.0).coefficients().clone();
     c.a1[(2, 2)] = f64::INFINITY;
     assert!(
         matches!(DelayModel::new(c, Bilinear::new(vec![], 3).unwrap(), 1.0, 0.0), Err(Error::NonFinite { what, .. }) if what == "model.a (a1)")

@@ -2,7 +2,7 @@
 
 mod common;
 
-use tdfilter::extend::{
+use tdfilter::model::{
     Entry::Known as K, Entry::Unknown as U, LinearDelaySystem, ParameterModel, extend,
 };
 use tdfilter::{A2Term, Error};

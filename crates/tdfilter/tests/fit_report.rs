@@ -4,8 +4,8 @@
 #![cfg(feature = "optimise")]
 
 use proptest::prelude::*;
-use tdfilter::fit::{Constant, Problem, Record, delay_estimate};
-use tdfilter::scenario::Scenario;
+use tdfilter::io::scenario::Scenario;
+use tdfilter::studies::fit::{FittedConstant, Problem, Record, delay_estimate};
 use tdfilter::{Estimator, EstimatorSpec};
 
 /// The profile's shapes that broke the interval before: plateaus, sharp peaks on coarse
@@ -58,7 +58,7 @@ proptest! {
         // every candidate inside the interval is within the threshold of the reference
         for (h, l) in delays.iter().zip(&loglik) {
             if lo < *h && *h < hi {
-                prop_assert!(*l >= e.loglik - tdfilter::fit::HALF_CHI2_95, "{h}: {l}");
+                prop_assert!(*l >= e.loglik - tdfilter::studies::fit::HALF_CHI2_95, "{h}: {l}");
             }
         }
         if !e.refined {
@@ -104,8 +104,8 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
             rec.clone(),
             EstimatorSpec::new(e, 0),
             vec![
-                Constant::ObservationNoise,
-                Constant::Parameter("theta".into()),
+                FittedConstant::ObservationNoise,
+                FittedConstant::Parameter("theta".into()),
             ],
         )
         .unwrap();
@@ -180,7 +180,10 @@ fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_erro
         &s,
         rec,
         EstimatorSpec::new(Estimator::GaussianClosure, 0),
-        vec![Constant::Intensity("theta".into()), Constant::ModelNoise],
+        vec![
+            FittedConstant::Intensity("theta".into()),
+            FittedConstant::ModelNoise,
+        ],
     )
     .unwrap();
     let points = p.profile(&[s.model.delay]).unwrap();

@@ -8,7 +8,9 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use tdfilter::Grid;
-use tdfilter::{Bilinear, Constant, DelayModel, Filter, Matrix, Prior, Variant, Vector};
+use tdfilter::{
+    Bilinear, ConstantCoefficients, DelayModel, Filter, Matrix, Prior, Theorem1Variant, Vector,
+};
 
 /// Independent Euler–Kalman–Bucy: m += (c0 + F m) dt + P Hᵀ R⁻¹ (y dt - (h0 + H m) dt);
 /// P += (F P + P Fᵀ + Q - P Hᵀ R⁻¹ H P) dt.
@@ -34,7 +36,7 @@ fn euler_kalman_bucy(
     *p = p_new;
 }
 
-fn run_case(seed: u64, variant: Variant) {
+fn run_case(seed: u64, variant: Theorem1Variant) {
     const N: usize = 3;
     const M: usize = 2;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -50,7 +52,7 @@ fn run_case(seed: u64, variant: Variant) {
         l * l.transpose() + Matrix::<N, N>::identity()
     };
     let m0 = Vector::<N>::from_fn(|_, _| u(2.0));
-    let coefficients = Constant {
+    let coefficients = ConstantCoefficients {
         c0,
         a1: f,
         a1d: Matrix::zeros(),
@@ -143,11 +145,11 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
     #[test]
     fn no_delay_no_bilinear_is_kalman_bucy(seed in any::<u64>()) {
-        run_case(seed, Variant::Paper);
+        run_case(seed, Theorem1Variant::Paper);
     }
 
     #[test]
     fn gaussian_closure_also_reduces_to_kalman_bucy(seed in any::<u64>()) {
-        run_case(seed, Variant::GaussianClosure);
+        run_case(seed, Theorem1Variant::GaussianClosure);
     }
 }

@@ -3,8 +3,8 @@
 mod common;
 
 use approx::assert_relative_eq;
-use tdfilter::reference::{DelayEkf, ParticleFilter};
-use tdfilter::{Const, DelayModel, Filter, Matrix, Variant, Vector};
+use tdfilter::estimators::{DelayEkf, ParticleFilter};
+use tdfilter::{Const, DelayModel, Filter, Matrix, Theorem1Variant, Vector};
 
 const DT: f64 = 0.01;
 const STEPS: usize = 400;
@@ -36,7 +36,7 @@ fn a_record_with_every_sample_missing_is_the_open_loop_prediction() {
     let ys: Vec<Vector<1>> = (0..STEPS)
         .map(|k| Vector::<1>::new((k as f64).sin()))
         .collect();
-    for variant in Variant::ALL.iter().copied() {
+    for variant in Theorem1Variant::ALL.iter().copied() {
         let mut missing = Filter::with_variant(model.clone(), &prior, grid, variant).unwrap();
         let mut reference = Filter::with_variant(open.clone(), &prior, grid, variant).unwrap();
         for (k, y) in ys.iter().enumerate() {
@@ -96,7 +96,7 @@ fn a_complete_record_is_unchanged_by_the_missing_sample_path() {
     let mut sim =
         tdfilter::Simulator::new(model.clone(), &common::paper_truth(&ext), grid, 4).unwrap();
     let ys: Vec<Vector<1>> = (0..STEPS).map(|_| sim.step().unwrap().y).collect();
-    for variant in Variant::ALL.iter().copied() {
+    for variant in Theorem1Variant::ALL.iter().copied() {
         let mut full = Filter::with_variant(model.clone(), &prior, grid, variant).unwrap();
         let mut gap = Filter::with_variant(model.clone(), &prior, grid, variant).unwrap();
         let mut diverged = false;

@@ -7,8 +7,9 @@ mod common;
 use approx::assert_relative_eq;
 use proptest::prelude::*;
 use tdfilter::Grid;
-use tdfilter::filter::{DelayHistory, FilterState, Stepper};
-use tdfilter::{Matrix, Prior, Variant, Vector};
+use tdfilter::estimators::DelayHistory;
+use tdfilter::{FilterState, Stepper};
+use tdfilter::{Matrix, Prior, Theorem1Variant, Vector};
 
 /// Step size of the single Euler step used to read off the right-hand sides.
 const DT: f64 = 1e-3;
@@ -74,7 +75,13 @@ fn general_rates_observed(
         .unwrap()
         .cross_covariance(c.ptd)
         .unwrap();
-    let stepper = Stepper::new(model, c.ptd, Grid::new(0.0, DT).unwrap(), Variant::Paper).unwrap();
+    let stepper = Stepper::new(
+        model,
+        c.ptd,
+        Grid::new(0.0, DT).unwrap(),
+        Theorem1Variant::Paper,
+    )
+    .unwrap();
     let mut history = DelayHistory::new(1, 1, &prior, None).unwrap();
     history.push(&c.m, &c.p, &[sample(delayed)]);
     let state = FilterState {

@@ -5,9 +5,8 @@
 mod common;
 
 use proptest::prelude::*;
-use tdfilter::dims::{runtime_estimator, runtime_simulator};
-use tdfilter::extend::ParameterModel;
-use tdfilter::history::Ring;
+use tdfilter::estimators::{runtime_estimator, runtime_simulator};
+use tdfilter::model::ParameterModel;
 use tdfilter::{Const, Dyn, Grid};
 use tdfilter::{Estimator, EstimatorSpec};
 use tdfilter::{Filter, Simulator, Truth, Vector};
@@ -26,19 +25,6 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn ring_returns_value_from_lag_steps_ago(capacity in 1usize..40, pushes in 0usize..200) {
-        let mut ring = Ring::new(capacity, -1i64);
-        for v in 0..pushes as i64 {
-            ring.push(&v);
-            let newest = v;
-            for lag in 0..capacity + 2 {
-                let expected = if lag < capacity && newest - lag as i64 >= 0 { Some(newest - lag as i64) } else { None };
-                prop_assert_eq!(ring.lag(lag).copied(), expected);
-            }
-        }
-    }
-
-    #[test]
     fn same_seed_same_simulation(seed in any::<u64>(), wiener in any::<bool>()) {
         let pm = if wiener { ParameterModel::Wiener } else { ParameterModel::Constant };
         let run = |seed| {
@@ -50,24 +36,6 @@ proptest! {
         prop_assert!(a.iter().zip(&b).all(|(x, y)| x.z == y.z && x.y == y.y));
         let c = run(seed.wrapping_add(1));
         prop_assert!(a.iter().zip(&c).any(|(x, y)| x.y != y.y));
-    }
-}
-
-proptest! {
-    #[test]
-    fn a_filled_ring_is_the_same_as_pushing(capacity in 1usize..30, count in 0usize..40, pushes in 0usize..60) {
-        let mut pushed = Ring::new(capacity, -1i64);
-        for _ in 0..count {
-            pushed.push(&7);
-        }
-        let mut filled = Ring::filled(capacity, 7i64, count);
-        for v in 0..pushes as i64 {
-            pushed.push(&v);
-            filled.push(&v);
-        }
-        for lag in 0..capacity + 2 {
-            prop_assert_eq!(pushed.lag(lag), filled.lag(lag));
-        }
     }
 }
 
@@ -201,10 +169,10 @@ fn runtime_path_is_bit_identical_to_fixed_size() {
 fn fixed_sizes_up_to_six_then_runtime_sizes_for_any_n_and_m() {
     for n in 1..=6 {
         for m in 1..=n {
-            assert!(tdfilter::dims::is_fixed(n, m), "{n} x {m}");
+            assert!(tdfilter::estimators::is_fixed(n, m), "{n} x {m}");
         }
-        assert!(!tdfilter::dims::is_fixed(n, n + 1), "M > N is Dyn");
+        assert!(!tdfilter::estimators::is_fixed(n, n + 1), "M > N is Dyn");
     }
-    assert!(!tdfilter::dims::is_fixed(7, 1));
-    assert!(!tdfilter::dims::is_fixed(15, 15));
+    assert!(!tdfilter::estimators::is_fixed(7, 1));
+    assert!(!tdfilter::estimators::is_fixed(15, 15));
 }

@@ -4,15 +4,17 @@
 
 use approx::assert_relative_eq;
 use nalgebra::{DMatrix, DVector};
-use tdfilter::reference::{DelayEkf, ParticleFilter};
-use tdfilter::{Bilinear, Constant, DelayModel, Matrix, Prior, Simulator, Truth, Vector};
+use tdfilter::estimators::{DelayEkf, ParticleFilter};
+use tdfilter::{
+    Bilinear, ConstantCoefficients, DelayModel, Matrix, Prior, Simulator, Truth, Vector,
+};
 use tdfilter::{Const, Grid};
 
 const DT: f64 = 0.01;
 
 /// A stable linear delay system: N = 2, M = 1, dx1 = x2, dx2 = -0.5 x2(t-h) - 0.3 x1 + noise.
 fn linear(delay: f64, a1d_on: bool) -> DelayModel<Const<2>, Const<1>> {
-    let c = Constant {
+    let c = ConstantCoefficients {
         c0: Vector::<2>::new(0.1, 0.0),
         a1: Matrix::<2, 2>::new(0.0, 1.0, -0.3, -0.2),
         a1d: if a1d_on {
@@ -304,7 +306,7 @@ fn augmented_kf_on_the_paper_example_is_unchanged() {
 
 #[test]
 fn without_delayed_terms_the_erlang_chain_is_the_plain_kf() {
-    use tdfilter::reference::ErlangChain;
+    use tdfilter::estimators::ErlangChain;
     let model = linear(0.2, false);
     let ys = observations(&model, 300, 8);
     let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
@@ -328,7 +330,7 @@ fn without_delayed_terms_the_erlang_chain_is_the_plain_kf() {
 fn the_erlang_chain_approaches_the_exact_delay_filter_as_its_stages_grow() {
     // The chain's delay is Erlang with variance h²/k: its estimate and likelihood tend to
     // those of the exact augmented Kalman filter as k grows, and are visibly off for small k.
-    use tdfilter::reference::ErlangChain;
+    use tdfilter::estimators::ErlangChain;
     let d = 20;
     let model = linear(d as f64 * DT, true);
     let ys = observations(&model, 600, 12);

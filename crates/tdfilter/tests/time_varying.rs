@@ -6,13 +6,13 @@
 mod common;
 
 use tdfilter::{
-    Coefficients, Constant, DelayModel, Error, Filter, Matrix, Simulator, Truth, Vector,
+    Coefficients, ConstantCoefficients, DelayModel, Error, Filter, Matrix, Simulator, Truth, Vector,
 };
 use tdfilter::{Const, Grid};
 
 /// The paper's coefficients, through the trait's general path; `b(t)` and `c0(t)` may vary.
 struct Varying {
-    base: Constant<Const<3>, Const<1>>,
+    base: ConstantCoefficients<Const<3>, Const<1>>,
     b: fn(f64) -> f64,
     c0: fn(f64) -> f64,
 }
@@ -56,7 +56,7 @@ fn model(b: fn(f64) -> f64, c0: fn(f64) -> f64) -> DelayModel<Const<3>, Const<1>
 
 fn observations() -> Vec<Vector<1>> {
     let ext = common::paper_extended(0.05);
-    let rows = ext.noise_rows(tdfilter::extend::ParameterModel::Constant);
+    let rows = ext.noise_rows(tdfilter::model::ParameterModel::Constant);
     let truth = Truth::new(
         Vector::<3>::new(1.0, 0.5, -0.5),
         Vector::<3>::new(1.0, 0.5, -0.5),

@@ -1,7 +1,7 @@
 //! Shared fixtures: the paper's example (model.md §3 end, §5).
 #![allow(dead_code)]
 
-use tdfilter::extend::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::model::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
 use tdfilter::{Const, DelayModel, Grid, Matrix, Prior, Truth, Vector};
 
 /// The grid `t_k = k dt`.
@@ -45,7 +45,7 @@ pub fn paper_truth(ext: &ExtendedModel) -> Truth<Const<3>> {
 /// A chain of `n` states with two unknown delayed couplings (`N = n + 2`) and three
 /// sensors, the shape of `tests/data/fifteen-states.toml` (`n = 13`: `N = 15`, `M = 3`).
 pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
-    use tdfilter::extend::Entry::{Known as K, Unknown as U};
+    use tdfilter::model::Entry::{Known as K, Unknown as U};
     let a = (0..n)
         .map(|i| {
             (0..n)

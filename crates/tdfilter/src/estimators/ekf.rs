@@ -1,8 +1,9 @@
 //! The delay-augmented (extended) Kalman filter.
 
 use crate::error::{Error, Result};
-use crate::filter::{Grid, Prior, all_finite};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
+use crate::model::{Grid, Prior};
+use crate::validate::all_finite;
 use nalgebra::{DefaultAllocator, Dim};
 
 /// Kalman filter of the augmented state `X_k = [z_k, z_{k-1}, .., z_{k-d}]` (model.md §8),
@@ -111,7 +112,7 @@ where
             .map(|x| x / 2)
             .filter(|&x| x as u64 <= 1 << 34)
             .ok_or_else(too_large)?;
-        let mut sigma = crate::history::try_zeros(tri, "the EKF's augmented covariance")?;
+        let mut sigma = crate::ring::try_zeros(tri, "the EKF's augmented covariance")?;
         // Every block is P0 restricted: z(t0) and the constant initial function share one
         // random offset (model.md §8).
         let component = |i: usize| if i < n { i } else { delayed[(i - n) % r] };
@@ -139,9 +140,9 @@ where
             r_dt_inv,
             r_dt_logdet,
             loglik: 0.0,
-            u: crate::history::try_zeros(len * m, "the EKF's gain")?,
-            w: crate::history::try_zeros(len * m, "the EKF's gain")?,
-            rows: crate::history::try_zeros(n * len, "the EKF's prediction rows")?,
+            u: crate::ring::try_zeros(len * m, "the EKF's gain")?,
+            w: crate::ring::try_zeros(len * m, "the EKF's gain")?,
+            rows: crate::ring::try_zeros(n * len, "the EKF's prediction rows")?,
             out_p: prior.p0().clone(),
         })
     }
@@ -207,29 +208,36 @@ where
         // Missing components (model.md §10): their rows of A and A0 and their sample set to
         // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
         let restricted;
-        let (a, a0, r_dt, y, r_dt_inv, r_dt_logdet) = if crate::missing::is_complete(y.as_slice()) {
-            (
-                &f.obs_a,
-                &f.obs_a0,
-                &self.r_dt,
-                y,
-                &self.r_dt_inv,
-                self.r_dt_logdet,
-            )
-        } else {
-            let observed = |i: usize| !y[i].is_nan();
-            let mut a = f.obs_a.clone();
-            let mut a0 = f.obs_a0.clone();
-            for i in (0..m).filter(|&i| !observed(i)) {
-                a.row_mut(i).fill(0.0);
-                a0[i] = 0.0;
-            }
-            let r_dt = crate::missing::decoupled(&self.r_dt, observed);
-            let (inv, logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
-            restricted = (a, a0, r_dt, inv, crate::missing::filled(no, y.as_slice()));
-            let (a, a0, r, inv, y) = &restricted;
-            (a, a0, r, y, inv, logdet)
-        };
+        let (a, a0, r_dt, y, r_dt_inv, r_dt_logdet) =
+            if crate::estimators::is_complete(y.as_slice()) {
+                (
+                    &f.obs_a,
+                    &f.obs_a0,
+                    &self.r_dt,
+                    y,
+                    &self.r_dt_inv,
+                    self.r_dt_logdet,
+                )
+            } else {
+                let observed = |i: usize| !y[i].is_nan();
+                let mut a = f.obs_a.clone();
+                let mut a0 = f.obs_a0.clone();
+                for i in (0..m).filter(|&i| !observed(i)) {
+                    a.row_mut(i).fill(0.0);
+                    a0[i] = 0.0;
+                }
+                let r_dt = crate::estimators::decoupled(&self.r_dt, observed);
+                let (inv, logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
+                restricted = (
+                    a,
+                    a0,
+                    r_dt,
+                    inv,
+                    crate::estimators::filled(no, y.as_slice()),
+                );
+                let (a, a0, r, inv, y) = &restricted;
+                (a, a0, r, y, inv, logdet)
+            };
         let sigma = &mut self.sigma;
         let at = |s: &[f64], i: usize, j: usize| s[packed(len, i, j)];
 
@@ -350,7 +358,7 @@ where
                 quantity: "P is not finite",
             });
         }
-        if !crate::filter::nonnegative_diagonal(&corner) {
+        if !crate::validate::nonnegative_diagonal(&corner) {
             return Err(Error::Diverged {
                 step: k,
                 time: t,

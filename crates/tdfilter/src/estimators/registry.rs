@@ -8,12 +8,13 @@
 //! behind object-safe traits working on slices.
 
 use crate::error::{Error, Num, Result};
-use crate::estimator::{Estimator, EstimatorSpec};
-use crate::extend::ExtendedModel;
-use crate::filter::{Filter, Grid, Prior};
+use crate::estimators::Filter;
+use crate::estimators::{DelayEkf, ErlangChain, ParticleFilter};
+use crate::estimators::{Estimator, EstimatorSpec};
+use crate::model::ExtendedModel;
 use crate::model::{Alloc, DelayModel, VectorOf};
-use crate::reference::{DelayEkf, ErlangChain, ParticleFilter};
-use crate::simulate::{Simulator, Truth};
+use crate::model::{Grid, Prior};
+use crate::model::{Simulator, Truth};
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 
 /// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.

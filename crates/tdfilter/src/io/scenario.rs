@@ -7,14 +7,14 @@
 //! whole number of steps); downstream code trusts the [`Validated`] result.
 //! See the project README for the format, field by field.
 
-use crate::dims::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::error::{Error, Result};
-use crate::estimator::{Estimator, EstimatorSpec};
-use crate::extend::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
-use crate::filter::{Grid, Prior};
+use crate::estimators::{Estimator, EstimatorSpec};
+use crate::estimators::{RuntimeFilter, runtime_estimator, runtime_simulator};
+use crate::model::Truth;
 use crate::model::delay_steps;
+use crate::model::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use crate::model::{Grid, Prior};
 use crate::run::Simulation;
-use crate::simulate::Truth;
 use nalgebra::DMatrix;
 use nalgebra::{DVector, Dyn};
 use serde::Deserialize;
@@ -420,7 +420,7 @@ fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTr
             return Err(Error::UnusedParameter {
                 what: "truth.parameters".into(),
                 name: name.clone(),
-                known: crate::extend::known_list(&model.parameters),
+                known: crate::model::known_list(&model.parameters),
             });
         }
     }

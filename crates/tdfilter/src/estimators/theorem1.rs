@@ -16,23 +16,25 @@
 //! `C = B(t) B(t-h)ᵀ`, `S = Aᵀ R⁻¹ A` and `Δy_k = y_k dt` (the sampled-derivative
 //! observation form of the paper's example (25)).
 //!
-//! The paper's equations are the default [`Variant::Paper`]; other variants replace
+//! The paper's equations are the default [`Theorem1Variant::Paper`]; other variants replace
 //! only the right-hand sides of (4) and (5), never the mean equation (3), the history
 //! or the innovation.
 
-use crate::error::{Error, Num, Result};
-use crate::history::{Patterns, Ring};
+use crate::error::{Error, Result};
 use crate::model::{
-    Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, StepContractions, VectorOf,
-    delay_steps,
+    Alloc, Coefficients, ConstantCoefficients, DelayModel, Frame, MatrixOf, StepContractions,
+    VectorOf,
 };
+use crate::model::{Grid, Prior};
+use crate::ring::{Patterns, Ring};
 use crate::small::{build, mul, mul_tr};
+use crate::validate::{all_finite, nonnegative_diagonal};
 use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 
 /// Which equations drive `P` and `P(t,t-h)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
-pub enum Variant {
+pub enum Theorem1Variant {
     /// The paper's eqs (4)-(5) = (21)-(22), read as model.md §2 fixes them. The default.
     #[default]
     Paper,
@@ -82,161 +84,18 @@ pub enum Variant {
     PaperHeldCrossCovariance,
 }
 
-impl Variant {
+impl Theorem1Variant {
     /// Every variant, the default first.
-    pub const ALL: &'static [Variant] = &[
-        Variant::Paper,
-        Variant::GaussianClosure,
-        Variant::PaperHeldCrossCovariance,
+    pub const ALL: &'static [Theorem1Variant] = &[
+        Theorem1Variant::Paper,
+        Theorem1Variant::GaussianClosure,
+        Theorem1Variant::PaperHeldCrossCovariance,
     ];
 
     /// The variant's name: that of its [`Estimator`](crate::Estimator) (one name table).
     pub fn name(self) -> &'static str {
         crate::Estimator::from(self).name()
     }
-}
-
-/// The prior: initial data of the filter (paper, after (3)-(5); model.md §2), validated
-/// when built: every number finite, `P0` symmetric positive semi-definite, every part of
-/// the same dimension. The fields are private, so a `Prior` is always valid.
-///
-/// ```
-/// use tdfilter::{Prior, Matrix, Vector};
-/// let p0 = Matrix::<2, 2>::new(1.0, 0.1, 0.1, 2.0);
-/// let prior = Prior::gaussian(Vector::<2>::new(0.0, 1.0), p0)?   // m(s) = m0, P(s,s-h) = P0
-///     .history(Vector::<2>::new(0.0, 0.5))?                        // m(s) on [t0-h, t0)
-///     .cross_covariance(p0 * 0.5)?;                                // P(s,s-h) on [t0, t0+h]
-/// assert_eq!(prior.m0()[1], 1.0);
-/// assert!(Prior::gaussian(Vector::<2>::zeros(), -p0).is_err());  // not PSD
-/// # Ok::<(), tdfilter::Error>(())
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct Prior<D: Dim>
-where
-    DefaultAllocator: Allocator<D> + Allocator<D, D>,
-{
-    m0: VectorOf<D>,
-    m_hist: VectorOf<D>,
-    p0: MatrixOf<D, D>,
-    rtd: MatrixOf<D, D>,
-}
-
-impl<D: Dim> Prior<D>
-where
-    DefaultAllocator: Allocator<D> + Allocator<D, D>,
-{
-    /// `z(t0) ~ N(m0, P0)`, with the prior mean of the initial function `m(s) = m0` on
-    /// `[t0-h, t0)` and the given cross-covariance `P(s, s-h) = P0` on `[t0, t0+h]` (the
-    /// paper's example, model.md §5); change either with [`Prior::history`] and
-    /// [`Prior::cross_covariance`].
-    pub fn gaussian(m0: VectorOf<D>, p0: MatrixOf<D, D>) -> Result<Self> {
-        let n = m0.len();
-        crate::validate::finite("m0", m0.as_slice(), n)?;
-        check_square("p0", &p0, n)?;
-        crate::validate::symmetric_psd(
-            "p0",
-            &nalgebra::DMatrix::from_column_slice(n, n, p0.as_slice()),
-        )?;
-        Ok(Self {
-            m_hist: m0.clone(),
-            rtd: p0.clone(),
-            m0,
-            p0,
-        })
-    }
-
-    /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
-    pub fn history(self, m_hist: VectorOf<D>) -> Result<Self> {
-        let n = self.m0.len();
-        if m_hist.len() != n {
-            return Err(Error::Length {
-                what: "history".into(),
-                expected: n,
-                found: m_hist.len(),
-            });
-        }
-        crate::validate::finite("history", m_hist.as_slice(), n)?;
-        Ok(Self { m_hist, ..self })
-    }
-
-    /// The given cross-covariance `P(s, s-h) = Rtd` for `s ∈ [t0, t0+h]` (constant).
-    pub fn cross_covariance(self, rtd: MatrixOf<D, D>) -> Result<Self> {
-        let n = self.m0.len();
-        check_square("cross_covariance0", &rtd, n)?;
-        crate::validate::finite("cross_covariance0", rtd.as_slice(), n)?;
-        Ok(Self { rtd, ..self })
-    }
-
-    /// `m(t0)`.
-    pub fn m0(&self) -> &VectorOf<D> {
-        &self.m0
-    }
-
-    /// The prior mean `m(s)` on `[t0-h, t0)`.
-    pub fn m_hist(&self) -> &VectorOf<D> {
-        &self.m_hist
-    }
-
-    /// `P(t0)`.
-    pub fn p0(&self) -> &MatrixOf<D, D> {
-        &self.p0
-    }
-
-    /// `P(s, s-h)` on `[t0, t0+h]`.
-    pub fn rtd(&self) -> &MatrixOf<D, D> {
-        &self.rtd
-    }
-
-    /// The dimension.
-    pub fn dim(&self) -> usize {
-        self.m0.len()
-    }
-
-    /// An error unless the prior is of dimension `n` (a model's `N`).
-    pub fn check_dim(&self, n: usize) -> Result<()> {
-        if self.dim() == n {
-            Ok(())
-        } else {
-            Err(Error::Length {
-                what: "prior (its dimension against the model's N)".into(),
-                expected: n,
-                found: self.dim(),
-            })
-        }
-    }
-
-    /// The same prior in dimension `E` (`Const<N>` or `Dyn`): a change of storage, not of
-    /// values, so nothing is checked again but the dimension.
-    pub fn to_dim<E: Dim>(&self, e: E) -> Result<Prior<E>>
-    where
-        DefaultAllocator: Allocator<E> + Allocator<E, E>,
-    {
-        let n = self.dim();
-        if e.value() != n {
-            return Err(Error::Length {
-                what: "filter.m0 (the prior's dimension)".into(),
-                expected: e.value(),
-                found: n,
-            });
-        }
-        let vector =
-            |v: &VectorOf<D>| VectorOf::<E>::from_column_slice_generic(e, U1, v.as_slice());
-        let matrix =
-            |m: &MatrixOf<D, D>| MatrixOf::<E, E>::from_column_slice_generic(e, e, m.as_slice());
-        Ok(Prior {
-            m0: vector(&self.m0),
-            m_hist: vector(&self.m_hist),
-            p0: matrix(&self.p0),
-            rtd: matrix(&self.rtd),
-        })
-    }
-}
-
-fn check_square<D: Dim>(what: &str, m: &MatrixOf<D, D>, n: usize) -> Result<()>
-where
-    DefaultAllocator: Allocator<D, D>,
-{
-    crate::validate::shape(what, m, n, n)
 }
 
 /// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.
@@ -381,95 +240,13 @@ where
     }
 }
 
-/// The time grid `t_k = t0 + k dt` (model.md §4).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Grid {
-    t0: f64,
-    dt: f64,
-}
-
-impl Grid {
-    /// Check that `t0` is finite and `dt > 0` finite.
-    pub fn new(t0: f64, dt: f64) -> Result<Self> {
-        if !t0.is_finite() {
-            return Err(Error::NonFinite {
-                what: "t0".into(),
-                index: String::new(),
-                value: t0,
-            });
-        }
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::NotPositive {
-                what: "dt".into(),
-                value: dt,
-            });
-        }
-        Ok(Self { t0, dt })
-    }
-
-    /// Check that the times `t0 + k dt` up to `t_end` are distinct and evenly spaced in
-    /// floating point: one unit in the last place of `|t|` at most 1/1000 of `dt` (so
-    /// `t0 + dt == t0`, `t0 = 1e15` with `dt = 0.001`, is refused).
-    pub fn check_resolution(&self, t_end: f64) -> Result<()> {
-        let t_max = self.t0.abs().max(t_end.abs());
-        let ulp = ulp(t_max);
-        if self.t0 + self.dt == self.t0 || ulp > 1e-3 * self.dt {
-            return Err(Error::Invalid {
-                what: "run.dt".into(),
-                message: format!(
-                    "dt = {} is below the resolution of the times (one unit in the last place of t = {} is {}): shift t0 towards 0 or take a larger dt",
-                    Num(self.dt),
-                    Num(t_max),
-                    Num(ulp)
-                ),
-            });
-        }
-        Ok(())
-    }
-
-    /// The initial time `t0`.
-    pub fn t0(&self) -> f64 {
-        self.t0
-    }
-
-    /// The step `dt`.
-    pub fn dt(&self) -> f64 {
-        self.dt
-    }
-
-    /// The delay `h` in steps, `d = h / dt`: an error unless it is a whole number of steps.
-    pub fn delay_steps(&self, delay: f64) -> Result<usize> {
-        delay_steps(delay, self.dt)
-    }
-
-    /// `t_k`.
-    #[inline]
-    pub fn time(&self, k: usize) -> f64 {
-        self.t0 + k as f64 * self.dt
-    }
-
-    /// The grid index `k` of a record's time `t`, if `t` lies on the grid: within `1e-6 dt`
-    /// plus four units in the last place of `t` of `t0 + k dt`, `k >= 0` (model.md §4).
-    pub fn index_of(&self, t: f64) -> Option<usize> {
-        let k = ((t - self.t0) / self.dt).round();
-        let off = (t - (self.t0 + k * self.dt)).abs();
-        ((0.0..1e15).contains(&k) && off <= 1e-6 * self.dt + 4.0 * ulp(t)).then_some(k as usize)
-    }
-}
-
-/// One unit in the last place of `|t|`: the resolution of a time near `t`.
-pub fn ulp(t: f64) -> f64 {
-    let a = t.abs();
-    f64::from_bits(a.to_bits() + 1) - a
-}
-
 /// The immutable part of a filter: the model, the grid, the given `Rtd`, the variant,
 /// and (for constant coefficients) the precomputed [`Frame`].
 ///
 /// [`Stepper::step`] is the filter step as a pure function of the current state,
 /// the history and one observation.
 #[derive(Debug, Clone)]
-pub struct Stepper<D: Dim, O: Dim, C = Constant<D, O>>
+pub struct Stepper<D: Dim, O: Dim, C = ConstantCoefficients<D, O>>
 where
     DefaultAllocator: Alloc<D, O>,
 {
@@ -479,7 +256,7 @@ where
     grid: Grid,
     d: usize,
     rtd: MatrixOf<D, D>,
-    variant: Variant,
+    variant: Theorem1Variant,
 }
 
 impl<D: Dim, O: Dim, C: Coefficients<D, O>> Stepper<D, O, C>
@@ -491,10 +268,10 @@ where
         model: DelayModel<D, O, C>,
         rtd: MatrixOf<D, D>,
         grid: Grid,
-        variant: Variant,
+        variant: Theorem1Variant,
     ) -> Result<Self> {
         let d = grid.delay_steps(model.delay())?;
-        let frame = Frame::new(&model, grid.t0)?;
+        let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
         Ok(Self {
             model,
@@ -523,7 +300,7 @@ where
     }
 
     /// The variant.
-    pub fn variant(&self) -> Variant {
+    pub fn variant(&self) -> Theorem1Variant {
         self.variant
     }
 
@@ -550,7 +327,7 @@ where
         history: &DelayHistory<D>,
         y: &[f64],
     ) -> Result<FilterState<D>> {
-        let (k, t, dt, d) = (state.k, state.t, self.grid.dt, self.d);
+        let (k, t, dt, d) = (state.k, state.t, self.grid.dt(), self.d);
         let (nd, no) = self.model.dims();
         let owned;
         let frame = if self.constant {
@@ -562,8 +339,8 @@ where
         };
         // Missing components (model.md §10): the observation restricted to the components
         // observed at t_k and, in the terms of P(t,t-h) that involve t-h, at t_{k-d}.
-        let reads_delayed = k >= d && self.variant != Variant::PaperHeldCrossCovariance;
-        let complete = crate::missing::is_complete(y);
+        let reads_delayed = k >= d && self.variant != Theorem1Variant::PaperHeldCrossCovariance;
+        let complete = crate::estimators::is_complete(y);
         let delayed_pattern = if reads_delayed {
             history.incomplete_sample(d)
         } else {
@@ -580,7 +357,7 @@ where
                 None => frame.observed(now, |_| true),
             }
             .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;
-            y_filled = crate::missing::filled(no, y);
+            y_filled = crate::estimators::filled(no, y);
             (&restricted, y_filled.as_slice())
         };
         let missing = || Error::Invalid {
@@ -594,7 +371,7 @@ where
         let l = mul_tr(p, &frame.obs_a); //    P Aᵀ           (N x M)
         let w = mul(&l, &frame.r_inv); //      P Aᵀ R⁻¹       (N x M)
         // (m_{k-2d}, P_{k-d}), needed once P(t,t-h) is integrated (k >= d).
-        let (mdd, pd) = if k >= d && self.variant != Variant::PaperHeldCrossCovariance {
+        let (mdd, pd) = if k >= d && self.variant != Theorem1Variant::PaperHeldCrossCovariance {
             let mdd = history.m(2 * d).ok_or_else(missing)?;
             (mdd, Some(history.p(d).ok_or_else(missing)?))
         } else {
@@ -628,8 +405,10 @@ where
         };
         // A direct call per variant (a function pointer here would block inlining).
         let (dp, dptd) = match self.variant {
-            Variant::Paper | Variant::PaperHeldCrossCovariance => paper_rates(frame, r),
-            Variant::GaussianClosure => closure_rates(frame, r),
+            Theorem1Variant::Paper | Theorem1Variant::PaperHeldCrossCovariance => {
+                paper_rates(frame, r)
+            }
+            Theorem1Variant::GaussianClosure => closure_rates(frame, r),
         };
         let p_next: MatrixOf<D, D> = symmetrize(&build(nd, nd, |r, c| p[(r, c)] + dp[(r, c)] * dt));
         let ptd_next = match dptd {
@@ -731,7 +510,7 @@ where
     (dp, dptd)
 }
 
-/// The right-hand sides of [`Variant::GaussianClosure`] (its rustdoc has the derivation).
+/// The right-hand sides of [`Theorem1Variant::GaussianClosure`] (its rustdoc has the derivation).
 #[inline]
 fn closure_rates<D: Dim, O: Dim>(
     frame: &Frame<D, O>,
@@ -779,29 +558,6 @@ where
     build(nd, nd, |r, c| (x[(r, c)] + x[(c, r)]) * 0.5)
 }
 
-/// Whether every diagonal entry (variance) is `>= 0`: branch-free.
-#[inline]
-pub(crate) fn nonnegative_diagonal<D: Dim>(p: &MatrixOf<D, D>) -> bool
-where
-    DefaultAllocator: Allocator<D, D>,
-{
-    (0..p.nrows()).fold(true, |ok, i| ok & (p[(i, i)] >= 0.0))
-}
-
-/// Whether every value is finite: branch-free, one pass that the compiler vectorises.
-///
-/// A value is NaN or infinite exactly when its exponent bits are all ones; adding one to
-/// the exponent field then carries into bit 63, and the OR of all those sums keeps it.
-#[inline]
-pub(crate) fn all_finite(values: &[f64]) -> bool {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
-    let carries = values.iter().fold(0u64, |acc, v| {
-        acc | ((v.to_bits() & EXPONENT) + EXPONENT_ONE)
-    });
-    carries >> 63 == 0
-}
-
 /// The filter: a [`Stepper`] plus its current state and delay history, for a state of
 /// dimension `D` and observations of dimension `O` (`Const<N>` or `Dyn`).
 ///
@@ -809,7 +565,7 @@ pub(crate) fn all_finite(values: &[f64]) -> bool {
 /// allocates nothing (for `Dyn` its intermediate matrices live on the heap).
 #[derive(Debug, Clone)]
 #[repr(align(64))]
-pub struct Filter<D: Dim, O: Dim, C = Constant<D, O>>
+pub struct Filter<D: Dim, O: Dim, C = ConstantCoefficients<D, O>>
 where
     DefaultAllocator: Alloc<D, O>,
 {
@@ -826,7 +582,7 @@ where
 {
     /// A filter for `model` on `grid` with the paper's equations.
     pub fn new(model: DelayModel<D, O, C>, prior: &Prior<D>, grid: Grid) -> Result<Self> {
-        Self::with_variant(model, prior, grid, Variant::Paper)
+        Self::with_variant(model, prior, grid, Theorem1Variant::Paper)
     }
 
     /// As [`Filter::new`] with the given variant.
@@ -834,7 +590,7 @@ where
         model: DelayModel<D, O, C>,
         prior: &Prior<D>,
         grid: Grid,
-        variant: Variant,
+        variant: Theorem1Variant,
     ) -> Result<Self> {
         Self::with_horizon(model, prior, grid, variant, None)
     }
@@ -847,14 +603,14 @@ where
         model: DelayModel<D, O, C>,
         prior: &Prior<D>,
         grid: Grid,
-        variant: Variant,
+        variant: Theorem1Variant,
         horizon: Option<usize>,
     ) -> Result<Self> {
         prior.check_dim(model.dims().0.value())?;
         let stepper = Stepper::new(model, prior.rtd.clone(), grid, variant)?;
         let obs_dim = stepper.model.dims().1.value();
         let history = DelayHistory::new(stepper.d, obs_dim, prior, horizon)?;
-        let state = FilterState::initial(stepper.grid.t0, prior);
+        let state = FilterState::initial(stepper.grid.t0(), prior);
         Ok(Self {
             capacity_d: stepper.d,
             stepper,
@@ -878,7 +634,7 @@ where
             });
         }
         self.stepper.d = d;
-        self.stepper.model.delay = d as f64 * self.stepper.grid.dt;
+        self.stepper.model.delay = d as f64 * self.stepper.grid.dt();
         self.restart(prior)
     }
 
@@ -889,7 +645,7 @@ where
         prior.check_dim(self.state.m.len())?;
         self.stepper.rtd.copy_from(&prior.rtd);
         self.history.restart(prior);
-        self.state.reset(self.stepper.grid.t0, prior);
+        self.state.reset(self.stepper.grid.t0(), prior);
         Ok(())
     }
 

@@ -1,8 +1,9 @@
 //! The linear chain trick (model.md §8): the delay replaced by `k` first-order stages.
 
 use crate::error::{Error, Result};
-use crate::filter::{Grid, Prior, all_finite};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
+use crate::model::{Grid, Prior};
+use crate::validate::all_finite;
 use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, U1};
 
 /// The approximation users of ODE-only tools (pomp, Data2Dynamics) are told to use for a
@@ -139,7 +140,7 @@ where
                 0.0
             }
         });
-        let r = crate::missing::decoupled(&self.r_dt, |i| observed[i]);
+        let r = crate::estimators::decoupled(&self.r_dt, |i| observed[i]);
         let yv = DVector::from_fn(m, |i, _| if observed[i] { y[i] } else { 0.0 });
         let a0 = DVector::from_fn(m, |i, _| if observed[i] { f.obs_a0[i] } else { 0.0 });
         let s = &h * &self.sigma * h.transpose() + &r;

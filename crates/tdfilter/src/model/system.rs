@@ -22,7 +22,7 @@
 //! state, which Theorem 1 does not cover: they are rejected.
 
 use crate::error::{Error, Num, Result};
-use crate::model::{A2Term, Alloc, Bilinear, Constant, DelayModel, MatrixOf, VectorOf};
+use crate::model::{A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, MatrixOf, VectorOf};
 use crate::validate;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 use nalgebra::{DMatrix, DVector};
@@ -445,13 +445,13 @@ impl ExtendedModel {
             .collect()
     }
 
-    /// The row scale of the truth's state noise (see [`crate::simulate::Truth`]):
+    /// The row scale of the truth's state noise (see [`crate::model::Truth`]):
     /// `1` on the rows of `x`; on the parameters' rows `0` ([`ParameterModel::Constant`])
     /// or `1` ([`ParameterModel::Wiener`]).
     /// How many components of `z(t-h)` the drift reads (`r`: non-zero columns of `a1d`,
     /// delayed indices of `a2`); the EKF keeps `N + r d` entries (model.md §8).
     pub fn delayed_components(&self) -> usize {
-        crate::reference::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2).len()
+        crate::estimators::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2).len()
     }
 
     /// The noise rows of the truth's `G`: those of the state, and of the parameters when
@@ -496,7 +496,7 @@ impl ExtendedModel {
         let (n, m) = (d.value(), o.value());
         let g = square_factor(&self.g, n, false);
         let b = square_factor(&self.obs_b, m, true);
-        let coefficients = Constant {
+        let coefficients = ConstantCoefficients {
             c0: VectorOf::<D>::from_column_slice_generic(d, U1, self.c0.as_slice()),
             a1: MatrixOf::from_column_slice_generic(d, d, self.a1.as_slice()),
             a1d: MatrixOf::from_column_slice_generic(d, d, self.a1d.as_slice()),

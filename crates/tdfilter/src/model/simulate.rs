@@ -18,9 +18,12 @@
 //! normals, then one normal for each column of `G` that is not identically zero.
 
 use crate::error::{Error, Result};
-use crate::filter::{Grid, all_finite};
-use crate::history::Ring;
-use crate::model::{Alloc, Coefficients, Constant, DelayModel, Frame, MatrixOf, VectorOf};
+use crate::model::Grid;
+use crate::model::{
+    Alloc, Coefficients, ConstantCoefficients, DelayModel, Frame, MatrixOf, VectorOf,
+};
+use crate::ring::Ring;
+use crate::validate::all_finite;
 use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -120,7 +123,7 @@ impl<const N: usize, const M: usize> Copy for Sample<nalgebra::Const<N>, nalgebr
 
 /// The Euler–Maruyama simulator of the delay system.
 #[derive(Debug, Clone)]
-pub struct Simulator<D: Dim, O: Dim, C = Constant<D, O>>
+pub struct Simulator<D: Dim, O: Dim, C = ConstantCoefficients<D, O>>
 where
     DefaultAllocator: Alloc<D, O>,
 {

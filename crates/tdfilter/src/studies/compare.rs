@@ -9,11 +9,11 @@
 //! times. NEES and the covariance diagnostics are evaluated at the report times (not
 //! every step), so that the measured time per run is the estimator's own.
 
-use crate::diagnostics::{Worst, covariance_diagnostics};
 use crate::error::{Error, Result};
-use crate::exact::ExactSum;
+use crate::estimators::diagnostics::{Worst, covariance_diagnostics};
+use crate::io::scenario::Validated;
 use crate::run::{Recorded, Row, Sink, Thinning, run as run_rows};
-use crate::scenario::Validated;
+use crate::studies::exact::ExactSum;
 use crate::{Estimator, EstimatorSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;

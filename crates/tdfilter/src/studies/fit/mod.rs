@@ -4,11 +4,11 @@
 //! from the observed information.
 //!
 //! ```
-//! use tdfilter::fit::{Problem, Record};
-//! use tdfilter::scenario::Scenario;
+//! use tdfilter::studies::fit::{Problem, Record};
+//! use tdfilter::io::scenario::Scenario;
 //! use tdfilter::{Estimator, EstimatorSpec};
 //!
-//! let text = include_str!("../../../examples/consistent-h1.toml").replace("horizon = 20.0", "horizon = 5.0");
+//! let text = include_str!("../../../../../examples/consistent-h1.toml").replace("horizon = 20.0", "horizon = 5.0");
 //! let scenario = Scenario::from_toml(&text)?;
 //! let v = scenario.validate()?;
 //! // a record simulated with h = 1
@@ -21,10 +21,10 @@
 //! ```
 
 use crate::error::{Error, Num, Result, Time};
-use crate::estimator::EstimatorSpec;
-use crate::extend::Entry;
-use crate::filter::Grid;
-use crate::scenario::{EntryValue, Scenario};
+use crate::estimators::EstimatorSpec;
+use crate::io::scenario::{EntryValue, Scenario};
+use crate::model::Entry;
+use crate::model::Grid;
 use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -123,7 +123,7 @@ impl Record {
 
     /// The record a simulation of `v`'s `[truth]` with `seed` makes: every sample
     /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
-    pub fn simulated(v: &crate::scenario::Validated, seed: u64) -> Result<Self> {
+    pub fn simulated(v: &crate::io::scenario::Validated, seed: u64) -> Result<Self> {
         let mut rec = crate::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
         crate::run::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
         let m = v.model.obs_dim();
@@ -183,7 +183,7 @@ impl crate::run::Source for &Record {
 /// A quantity estimated as a constant by maximum likelihood (`--fit NAME`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
-pub enum Constant {
+pub enum FittedConstant {
     /// An unknown parameter of the scenario, taken out of the extended state.
     Parameter(String),
     /// A scale `s` of `model.b` (`b -> s b`), `"model.b"`.
@@ -194,7 +194,7 @@ pub enum Constant {
     Intensity(String),
 }
 
-impl std::str::FromStr for Constant {
+impl std::str::FromStr for FittedConstant {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         Ok(match s {
@@ -208,7 +208,7 @@ impl std::str::FromStr for Constant {
     }
 }
 
-impl std::fmt::Display for Constant {
+impl std::fmt::Display for FittedConstant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Parameter(n) => f.write_str(n),
@@ -219,7 +219,7 @@ impl std::fmt::Display for Constant {
     }
 }
 
-impl Constant {
+impl FittedConstant {
     /// Whether it is optimised on the log scale (a scale or an intensity: positive).
     #[cfg(feature = "optimise")]
     fn positive(&self) -> bool {
@@ -238,7 +238,7 @@ pub struct Evaluation {
     pub online: Vec<(String, f64, f64)>,
     /// For a filter with a cross-covariance `P(t, t-h)` (Theorem 1's): the largest
     /// `|Ptd_ij| / sqrt(P_ii P_jj(t-h))` at the end of the record, which no Gaussian law
-    /// puts above 1 ([`crate::diagnostics::covariance_diagnostics`]).
+    /// puts above 1 ([`crate::estimators::diagnostics::covariance_diagnostics`]).
     pub ptd_bound_ratio: Option<f64>,
 }
 
@@ -324,7 +324,7 @@ pub struct Problem {
     scenario: Scenario,
     record: Record,
     spec: EstimatorSpec,
-    constants: Vec<Constant>,
+    constants: Vec<FittedConstant>,
     /// The scenario's unknown parameters, in the extended state's order, and `n`.
     parameters: Vec<String>,
     n: usize,
@@ -339,7 +339,7 @@ impl Problem {
         scenario: &Scenario,
         record: Record,
         spec: EstimatorSpec,
-        constants: Vec<Constant>,
+        constants: Vec<FittedConstant>,
     ) -> Result<Self> {
         let v = scenario.validate()?;
         let parameters = v.model.parameters.clone();
@@ -367,7 +367,7 @@ impl Problem {
                     message: format!("`{c}` is named twice"),
                 });
             }
-            if let Constant::Parameter(name) | Constant::Intensity(name) = c
+            if let FittedConstant::Parameter(name) | FittedConstant::Intensity(name) = c
                 && !parameters.contains(name)
             {
                 return Err(Error::Invalid {
@@ -382,8 +382,8 @@ impl Problem {
                     ),
                 });
             }
-            if let Constant::Intensity(name) = c
-                && constants.contains(&Constant::Parameter(name.clone()))
+            if let FittedConstant::Intensity(name) = c
+                && constants.contains(&FittedConstant::Parameter(name.clone()))
             {
                 return Err(Error::Invalid {
                     what: "fit".into(),
@@ -420,7 +420,7 @@ impl Problem {
     }
 
     /// The fitted constants.
-    pub fn constants(&self) -> &[Constant] {
+    pub fn constants(&self) -> &[FittedConstant] {
         &self.constants
     }
 
@@ -440,12 +440,12 @@ impl Problem {
         self.constants
             .iter()
             .map(|c| match c {
-                Constant::Parameter(name) => {
+                FittedConstant::Parameter(name) => {
                     let i = self.n + self.index(name);
                     self.scenario.filter.m0[i]
                 }
-                Constant::ModelNoise | Constant::ObservationNoise => 1.0,
-                Constant::Intensity(name) => self.scenario.parameters[name].intensity,
+                FittedConstant::ModelNoise | FittedConstant::ObservationNoise => 1.0,
+                FittedConstant::Intensity(name) => self.scenario.parameters[name].intensity,
             })
             .collect()
     }
@@ -462,7 +462,7 @@ impl Problem {
         let mut removed = Vec::new();
         for (c, &v) in self.constants.iter().zip(values) {
             match c {
-                Constant::Parameter(name) => {
+                FittedConstant::Parameter(name) => {
                     let known = |e: &mut EntryValue| {
                         if e.0 == Entry::Unknown(name.clone()) {
                             e.0 = Entry::Known(v);
@@ -474,11 +474,11 @@ impl Problem {
                     s.parameters.remove(name);
                     removed.push(self.n + self.index(name));
                 }
-                Constant::ModelNoise => s.model.b.iter_mut().flatten().for_each(|b| *b *= v),
-                Constant::ObservationNoise => {
+                FittedConstant::ModelNoise => s.model.b.iter_mut().flatten().for_each(|b| *b *= v),
+                FittedConstant::ObservationNoise => {
                     s.observation.b.iter_mut().flatten().for_each(|b| *b *= v)
                 }
-                Constant::Intensity(name) => {
+                FittedConstant::Intensity(name) => {
                     if let Some(p) = s.parameters.get_mut(name) {
                         p.intensity = v;
                     }
@@ -522,8 +522,8 @@ impl Problem {
     /// its `ℓ` plus `no_signal`, and the online estimates of `v`'s unknown parameters.
     fn consume(
         &self,
-        est: &mut dyn crate::dims::RuntimeFilter,
-        v: &crate::scenario::Validated,
+        est: &mut dyn crate::estimators::RuntimeFilter,
+        v: &crate::io::scenario::Validated,
         no_signal: f64,
     ) -> Result<Evaluation> {
         for y in self.record.samples() {
@@ -544,8 +544,13 @@ impl Problem {
             })
             .collect();
         let ptd_bound_ratio = est.ptd().map(|ptd| {
-            crate::diagnostics::covariance_diagnostics(n_all, est.p(), Some(ptd), est.p_delayed())
-                .ptd_bound_ratio
+            crate::estimators::diagnostics::covariance_diagnostics(
+                n_all,
+                est.p(),
+                Some(ptd),
+                est.p_delayed(),
+            )
+            .ptd_bound_ratio
         });
         Ok(Evaluation {
             loglik: est.loglik() + no_signal,
@@ -576,7 +581,7 @@ impl Problem {
         let all: Vec<usize> = (0..m).collect();
         let mut total = 0.0;
         for y in self.record.samples() {
-            total += if crate::missing::is_complete(y) {
+            total += if crate::estimators::is_complete(y) {
                 density(&all, y)?
             } else {
                 let observed: Vec<usize> = (0..m).filter(|&i| !y[i].is_nan()).collect();
@@ -844,7 +849,7 @@ impl Problem {
 impl Problem {
     /// [`Problem::profile`] without constants for a Theorem 1 filter: one filter per
     /// worker, built for the longest candidate and restarted for each
-    /// ([`crate::dims::RuntimeFilter::restart_with_delay`]), so that a candidate allocates
+    /// ([`crate::estimators::RuntimeFilter::restart_with_delay`]), so that a candidate allocates
     /// no filter storage. Bit-identical to building one per candidate (tested).
     fn profile_restarting(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
         let longest = delays.iter().copied().fold(0.0, f64::max);
@@ -856,19 +861,20 @@ impl Problem {
         let steps = self.record.steps();
         let no_signal = self.no_signal(&v.model.obs_b, dt)?;
         let spec = self.spec.horizon(steps);
-        let one = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>, &h: &f64| {
-            let run = |slot: &mut Option<Box<dyn crate::dims::RuntimeFilter>>| -> Result<Mle> {
-                self.check_cancel()?;
-                let d = crate::model::delay_steps(h, dt)?;
-                let est = match slot {
-                    Some(est) => est,
-                    None => slot.insert(v.estimator_on(spec, grid)?),
+        let one = |slot: &mut Option<Box<dyn crate::estimators::RuntimeFilter>>, &h: &f64| {
+            let run =
+                |slot: &mut Option<Box<dyn crate::estimators::RuntimeFilter>>| -> Result<Mle> {
+                    self.check_cancel()?;
+                    let d = crate::model::delay_steps(h, dt)?;
+                    let est = match slot {
+                        Some(est) => est,
+                        None => slot.insert(v.estimator_on(spec, grid)?),
+                    };
+                    est.restart_with_delay(&v.prior, d)?;
+                    self.evaluations.fetch_add(1, Ordering::Relaxed);
+                    let evaluation = self.consume(est.as_mut(), &v, no_signal)?;
+                    Ok(Mle::without_constants(evaluation))
                 };
-                est.restart_with_delay(&v.prior, d)?;
-                self.evaluations.fetch_add(1, Ordering::Relaxed);
-                let evaluation = self.consume(est.as_mut(), &v, no_signal)?;
-                Ok(Mle::without_constants(evaluation))
-            };
             (h, run(slot))
         };
         #[cfg(feature = "parallel")]
@@ -1389,7 +1395,7 @@ mod tests {
 
     #[test]
     fn a_restarted_filter_gives_the_profile_of_one_built_per_delay_bit_for_bit() {
-        let text = include_str!("../../../examples/consistent-h1.toml")
+        let text = include_str!("../../../../../examples/consistent-h1.toml")
             .replace("horizon = 20.0", "horizon = 4.0");
         let scenario = Scenario::from_toml(&text).unwrap();
         let v = scenario.validate().unwrap();
@@ -1414,7 +1420,7 @@ mod tests {
     #[test]
     fn constants_are_named_like_the_scenario() {
         for s in ["theta", "model.b", "observation.b", "theta.intensity"] {
-            assert_eq!(s.parse::<Constant>().unwrap().to_string(), s);
+            assert_eq!(s.parse::<FittedConstant>().unwrap().to_string(), s);
         }
     }
 }

@@ -3,7 +3,7 @@
 //!
 //! ```
 //! let mut text = Vec::new();
-//! let mut w = tdfilter::csv::Writer::new(&mut text);
+//! let mut w = tdfilter::io::csv::Writer::new(&mut text);
 //! w.header(&["t", "y1"]).unwrap();
 //! w.row(&[0.5, 1e-7]).unwrap();
 //! w.flush().unwrap();

@@ -15,6 +15,7 @@ pub struct Ring<T> {
 
 impl<T: Clone + CopyInto> Ring<T> {
     /// An empty ring that will hold the last `capacity` values (at least one).
+    #[cfg(test)]
     /// `fill` only initialises the storage; it is never returned by [`Ring::lag`].
     pub fn new(capacity: usize, fill: T) -> Self {
         Self {
@@ -41,6 +42,7 @@ impl<T: Clone + CopyInto> Ring<T> {
         })
     }
 
+    #[cfg(test)]
     /// A ring that will hold the last `capacity` values, already holding `count` copies
     /// of `value` (as if pushed `count` times; `count` is capped at the capacity).
     pub fn filled(capacity: usize, value: T, count: usize) -> Self {
@@ -56,21 +58,6 @@ impl<T: Clone + CopyInto> Ring<T> {
         }
         self.len = count.min(self.buf.len());
         self.head = self.len.saturating_sub(1);
-    }
-
-    /// How many values it can hold.
-    pub fn capacity(&self) -> usize {
-        self.buf.len()
-    }
-
-    /// How many values it holds.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Whether nothing has been pushed yet.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
     }
 
     /// Append the newest value (copied into the oldest slot when full, so no allocation).
@@ -212,7 +199,7 @@ impl Patterns {
         if self.len == cap && !self.complete[self.head] {
             self.incomplete -= 1;
         }
-        let complete = crate::missing::is_complete(y);
+        let complete = crate::estimators::is_complete(y);
         self.complete[self.head] = complete;
         if !complete {
             self.incomplete += 1;
@@ -251,7 +238,43 @@ impl Patterns {
 
 #[cfg(test)]
 mod tests {
-    use super::Patterns;
+    use super::{Patterns, Ring};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn ring_returns_value_from_lag_steps_ago(capacity in 1usize..40, pushes in 0usize..200) {
+            let mut ring = Ring::new(capacity, -1i64);
+            for v in 0..pushes as i64 {
+                ring.push(&v);
+                let newest = v;
+                for lag in 0..capacity + 2 {
+                    let expected = if lag < capacity && newest - lag as i64 >= 0 { Some(newest - lag as i64) } else { None };
+                    prop_assert_eq!(ring.lag(lag).copied(), expected);
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn a_filled_ring_is_the_same_as_pushing(capacity in 1usize..30, count in 0usize..40, pushes in 0usize..60) {
+            let mut pushed = Ring::new(capacity, -1i64);
+            for _ in 0..count {
+                pushed.push(&7);
+            }
+            let mut filled = Ring::filled(capacity, 7i64, count);
+            for v in 0..pushes as i64 {
+                pushed.push(&v);
+                filled.push(&v);
+            }
+            for lag in 0..capacity + 2 {
+                prop_assert_eq!(pushed.lag(lag), filled.lag(lag));
+            }
+        }
+    }
 
     #[test]
     fn patterns_remember_the_incomplete_samples_of_the_window() {

@@ -7,7 +7,7 @@
 //! ```
 //!
 //! Coefficients reach the filter and the simulator through the [`Coefficients`]
-//! trait; [`Constant`] is the default implementation and the fast path (everything
+//! trait; [`ConstantCoefficients`] is the default implementation and the fast path (everything
 //! derived from it is computed once). The tensor `a2` is always constant and sparse
 //! ([`Bilinear`]): the hot loop costs O(nnz) for it, never O(N³).
 
@@ -297,7 +297,7 @@ where
 
 /// Constant coefficients: the default implementation of [`Coefficients`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct Constant<D: Dim, O: Dim>
+pub struct ConstantCoefficients<D: Dim, O: Dim>
 where
     DefaultAllocator: Alloc<D, O>,
 {
@@ -317,7 +317,7 @@ where
     pub obs_b: MatrixOf<O, O>,
 }
 
-impl<D: Dim, O: Dim> Coefficients<D, O> for Constant<D, O>
+impl<D: Dim, O: Dim> Coefficients<D, O> for ConstantCoefficients<D, O>
 where
     DefaultAllocator: Alloc<D, O>,
 {
@@ -352,7 +352,7 @@ where
 
 /// The system of Theorem 1 (model.md §1): coefficients, the sparse tensor `a2`, and the delay `h`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DelayModel<D: Dim, O: Dim, C = Constant<D, O>>
+pub struct DelayModel<D: Dim, O: Dim, C = ConstantCoefficients<D, O>>
 where
     DefaultAllocator: Alloc<D, O>,
 {
@@ -416,32 +416,10 @@ where
     }
 }
 
-/// Number of whole steps in the delay: `d = h / dt`, within 1e-9 relative (model.md §4).
-pub fn delay_steps(delay: f64, dt: f64) -> Result<usize> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(Error::NotPositive {
-            what: "dt".into(),
-            value: dt,
-        });
-    }
-    if !(delay.is_finite() && delay > 0.0) {
-        return Err(Error::NotPositive {
-            what: "delay".into(),
-            value: delay,
-        });
-    }
-    let ratio = delay / dt;
-    let d = ratio.round();
-    if (ratio - d).abs() > 1e-9 * ratio || d < 1.0 || d > (usize::MAX / 4) as f64 {
-        return Err(Error::DelayNotWholeSteps { delay, dt, ratio });
-    }
-    Ok(d as usize)
-}
-
 /// Every coefficient-derived quantity one filter step needs at time `t`
 /// (and at `t - h`, for the cross-covariance equation (5)/(22)).
 ///
-/// For [`Constant`] coefficients a frame is computed once per run.
+/// For [`ConstantCoefficients`] coefficients a frame is computed once per run.
 #[derive(Debug, Clone, PartialEq)]
 #[repr(align(64))]
 #[doc(hidden)]
@@ -520,8 +498,9 @@ where
         now: impl Fn(usize) -> bool + Copy,
         delayed: impl Fn(usize) -> bool + Copy,
     ) -> Result<Self> {
-        let r_inv = crate::missing::observed_inverse(&self.r, now, "observation.b bᵀ (R)")?;
-        let r_inv_delayed = crate::missing::observed_inverse(&self.r_delayed, delayed, "R(t-h)")?;
+        let r_inv = crate::estimators::observed_inverse(&self.r, now, "observation.b bᵀ (R)")?;
+        let r_inv_delayed =
+            crate::estimators::observed_inverse(&self.r_delayed, delayed, "R(t-h)")?;
         let r_cross = &r_inv * &self.cross * &r_inv_delayed;
         Ok(Self {
             r_inv,

@@ -10,8 +10,8 @@
 //! the sink asks for [`Sink::to_the_end`]).
 //!
 //! ```
-//! use tdfilter::dims::{runtime_estimator, runtime_simulator};
-//! use tdfilter::extend::{LinearDelaySystem, ParameterModel, extend};
+//! use tdfilter::estimators::{runtime_estimator, runtime_simulator};
+//! use tdfilter::model::{LinearDelaySystem, ParameterModel, extend};
 //! use tdfilter::nalgebra::{DMatrix, DVector};
 //! use tdfilter::run::{Row, Simulation, Sink, run};
 //! use tdfilter::{Estimator, EstimatorSpec, Grid, Prior, Truth};
@@ -44,8 +44,8 @@
 //! # Ok::<(), tdfilter::Error>(())
 //! ```
 
-use crate::dims::{RuntimeFilter, RuntimeSimulator};
 use crate::error::{Error, Result};
+use crate::estimators::{RuntimeFilter, RuntimeSimulator};
 
 /// Where the observations come from.
 pub trait Source {

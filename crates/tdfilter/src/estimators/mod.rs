@@ -1,8 +1,48 @@
-//! Every estimator tdfilter runs on a record, by one name: the variants of the paper's
-//! filter (model.md §2, §6, §7) and the two yardsticks (model.md §8).
+//! The estimators: every filter tdfilter runs on a record, behind one trait and one
+//! name table.
+//!
+//! * [`Estimator`] (the name table) and [`EstimatorSpec`] (an estimator with its options,
+//!   memory limit and run length) — the only way an estimator and its options travel;
+//! * [`RuntimeFilter`] (the object-safe trait every estimator is run through) and
+//!   [`runtime_estimator`] (the factory: the memory check, the `N`, `M` → nalgebra
+//!   dimension dispatch);
+//! * the Theorem 1 filter and its variants ([`Filter`], [`Theorem1Variant`]; model.md §2,
+//!   §6, §7);
+//! * the delay-augmented Kalman filter [`DelayEkf`], the [`ParticleFilter`] and the
+//!   [`ErlangChain`] (model.md §8);
+//! * what they share: missing samples ([`is_complete`], model.md §10) and the covariance
+//!   [`diagnostics`].
+//!
+//! The estimators of model.md §8 read the filter's [`Prior`](crate::model::Prior) the same
+//! way: the initial function is constant, `φ(s) = z(t0) + (m_hist - m0)` for
+//! `s ∈ [t0-h, t0)`, with `z(t0) ~ N(m0, P0)`. That is the prior the paper's example
+//! states (`m_hist = m0`, `P(s, s-h) = P0`); it ignores `Rtd` where the two differ.
+//! Observations are the samples `y_k = A0 + A z_k + B ξ_k / sqrt(dt)`: a linear
+//! measurement of `z_k` with noise covariance `R / dt`. The estimate after consuming
+//! `y_k` is the one-step prediction of `z_{k+1}` (the same information as the Theorem 1
+//! filter's `m_{k+1}`).
+
+mod chain;
+pub mod diagnostics;
+mod ekf;
+mod factor;
+mod missing;
+mod pf;
+mod registry;
+mod theorem1;
+
+pub use chain::ErlangChain;
+pub use ekf::DelayEkf;
+pub(crate) use ekf::delayed_components;
+pub(crate) use factor::psd_factor;
+pub use missing::is_complete;
+pub(crate) use missing::{decoupled, filled, observed_inverse};
+pub use pf::ParticleFilter;
+pub use registry::*;
+pub use theorem1::*;
 
 use crate::error::{Error, Result};
-use crate::filter::Variant;
+
 use crate::names::named;
 
 /// An estimator: a variant of the Theorem 1 filter, the delay-augmented EKF or the
@@ -47,11 +87,11 @@ named!(Estimator, "estimator" {
 
 impl Estimator {
     /// The variant of the Theorem 1 filter this estimator runs, if it is one.
-    pub const fn variant(self) -> Option<Variant> {
+    pub const fn variant(self) -> Option<Theorem1Variant> {
         match self {
-            Estimator::Paper => Some(Variant::Paper),
-            Estimator::GaussianClosure => Some(Variant::GaussianClosure),
-            Estimator::PaperHeldPtd => Some(Variant::PaperHeldCrossCovariance),
+            Estimator::Paper => Some(Theorem1Variant::Paper),
+            Estimator::GaussianClosure => Some(Theorem1Variant::GaussianClosure),
+            Estimator::PaperHeldPtd => Some(Theorem1Variant::PaperHeldCrossCovariance),
             Estimator::Ekf | Estimator::Pf | Estimator::ErlangChain => None,
         }
     }
@@ -62,17 +102,17 @@ impl Estimator {
     }
 }
 
-impl From<Variant> for Estimator {
-    fn from(v: Variant) -> Self {
+impl From<Theorem1Variant> for Estimator {
+    fn from(v: Theorem1Variant) -> Self {
         match v {
-            Variant::Paper => Estimator::Paper,
-            Variant::GaussianClosure => Estimator::GaussianClosure,
-            Variant::PaperHeldCrossCovariance => Estimator::PaperHeldPtd,
+            Theorem1Variant::Paper => Estimator::Paper,
+            Theorem1Variant::GaussianClosure => Estimator::GaussianClosure,
+            Theorem1Variant::PaperHeldCrossCovariance => Estimator::PaperHeldPtd,
         }
     }
 }
 
-/// An estimator with its options: what [`crate::dims::runtime_estimator`] builds.
+/// An estimator with its options: what [`crate::estimators::runtime_estimator`] builds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EstimatorSpec {
     /// Which estimator.
@@ -140,7 +180,9 @@ impl EstimatorSpec {
         let f = 8u128;
         match self.estimator {
             Estimator::Ekf => {
-                crate::reference::DelayEkf::<nalgebra::Dyn, nalgebra::Dyn>::bytes_needed(n, m, d, r)
+                crate::estimators::DelayEkf::<nalgebra::Dyn, nalgebra::Dyn>::bytes_needed(
+                    n, m, d, r,
+                )
             }
             Estimator::ErlangChain => {
                 let len = n as u128 + r as u128 * self.stages as u128;

@@ -2,8 +2,8 @@
 
 use super::psd_factor;
 use crate::error::{Error, Result};
-use crate::filter::{Grid, Prior};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf, spd_inverse};
+use crate::model::{Grid, Prior};
 use nalgebra::{DefaultAllocator, Dim, U1};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -114,7 +114,7 @@ where
         let chol = psd_factor(prior.p0(), "filter.p0")?;
         let offset = prior.m_hist() - prior.m0();
         let mut z = Vec::with_capacity(particles);
-        let mut hist = crate::history::try_zeros(
+        let mut hist = crate::ring::try_zeros(
             particles.saturating_mul(width),
             "the particle filter's delay histories",
         )?;
@@ -247,14 +247,14 @@ where
         // Missing components (model.md §10): weights from the observed ones, whose
         // precision is `E = (R_OO/dt)⁻¹` embedded with zeros (the sample's NaN set to zero).
         let restricted;
-        let (y, r_dt_inv) = if crate::missing::is_complete(y.as_slice()) {
+        let (y, r_dt_inv) = if crate::estimators::is_complete(y.as_slice()) {
             (y, &self.r_dt_inv)
         } else {
             let b = self.model.coefficients().obs_b(t);
             let r_dt = &b * b.transpose() / dt;
             restricted = (
-                crate::missing::filled(y.shape_generic().0, y.as_slice()),
-                crate::missing::observed_inverse(&r_dt, |i| !y[i].is_nan(), "R/dt")?,
+                crate::estimators::filled(y.shape_generic().0, y.as_slice()),
+                crate::estimators::observed_inverse(&r_dt, |i| !y[i].is_nan(), "R/dt")?,
             );
             (&restricted.0, &restricted.1)
         };

@@ -1,0 +1,21 @@
+//! The model layer: what is estimated, before any estimator (model.md §1–§5).
+//!
+//! * the user's linear delay system and the Theorem 2 construction
+//!   ([`LinearDelaySystem`] → [`extend`] → [`ExtendedModel`], model.md §3);
+//! * the bilinear system of Theorem 1 in nalgebra types ([`DelayModel`], its
+//!   [`Coefficients`] — [`ConstantCoefficients`] the default — and the sparse [`Bilinear`]
+//!   term, model.md §1);
+//! * the time [`Grid`] and the delay in steps (model.md §4), the [`Prior`] (model.md §2);
+//! * the ground truth, Euler–Maruyama on the grid ([`Simulator`], [`Truth`], model.md §4).
+
+mod coefficients;
+mod grid;
+mod prior;
+mod simulate;
+mod system;
+
+pub use coefficients::*;
+pub use grid::*;
+pub use prior::*;
+pub use simulate::*;
+pub use system::*;

@@ -1,0 +1,148 @@
+//! The prior: the initial data of the filter (paper, after (3)-(5); model.md §2).
+
+use crate::error::{Error, Result};
+use crate::model::{MatrixOf, VectorOf};
+use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
+
+/// The prior: initial data of the filter (paper, after (3)-(5); model.md §2), validated
+/// when built: every number finite, `P0` symmetric positive semi-definite, every part of
+/// the same dimension. The fields are private, so a `Prior` is always valid.
+///
+/// ```
+/// use tdfilter::{Prior, Matrix, Vector};
+/// let p0 = Matrix::<2, 2>::new(1.0, 0.1, 0.1, 2.0);
+/// let prior = Prior::gaussian(Vector::<2>::new(0.0, 1.0), p0)?   // m(s) = m0, P(s,s-h) = P0
+///     .history(Vector::<2>::new(0.0, 0.5))?                        // m(s) on [t0-h, t0)
+///     .cross_covariance(p0 * 0.5)?;                                // P(s,s-h) on [t0, t0+h]
+/// assert_eq!(prior.m0()[1], 1.0);
+/// assert!(Prior::gaussian(Vector::<2>::zeros(), -p0).is_err());  // not PSD
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prior<D: Dim>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    pub(crate) m0: VectorOf<D>,
+    pub(crate) m_hist: VectorOf<D>,
+    pub(crate) p0: MatrixOf<D, D>,
+    pub(crate) rtd: MatrixOf<D, D>,
+}
+
+impl<D: Dim> Prior<D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    /// `z(t0) ~ N(m0, P0)`, with the prior mean of the initial function `m(s) = m0` on
+    /// `[t0-h, t0)` and the given cross-covariance `P(s, s-h) = P0` on `[t0, t0+h]` (the
+    /// paper's example, model.md §5); change either with [`Prior::history`] and
+    /// [`Prior::cross_covariance`].
+    pub fn gaussian(m0: VectorOf<D>, p0: MatrixOf<D, D>) -> Result<Self> {
+        let n = m0.len();
+        crate::validate::finite("m0", m0.as_slice(), n)?;
+        check_square("p0", &p0, n)?;
+        crate::validate::symmetric_psd(
+            "p0",
+            &nalgebra::DMatrix::from_column_slice(n, n, p0.as_slice()),
+        )?;
+        Ok(Self {
+            m_hist: m0.clone(),
+            rtd: p0.clone(),
+            m0,
+            p0,
+        })
+    }
+
+    /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
+    pub fn history(self, m_hist: VectorOf<D>) -> Result<Self> {
+        let n = self.m0.len();
+        if m_hist.len() != n {
+            return Err(Error::Length {
+                what: "history".into(),
+                expected: n,
+                found: m_hist.len(),
+            });
+        }
+        crate::validate::finite("history", m_hist.as_slice(), n)?;
+        Ok(Self { m_hist, ..self })
+    }
+
+    /// The given cross-covariance `P(s, s-h) = Rtd` for `s ∈ [t0, t0+h]` (constant).
+    pub fn cross_covariance(self, rtd: MatrixOf<D, D>) -> Result<Self> {
+        let n = self.m0.len();
+        check_square("cross_covariance0", &rtd, n)?;
+        crate::validate::finite("cross_covariance0", rtd.as_slice(), n)?;
+        Ok(Self { rtd, ..self })
+    }
+
+    /// `m(t0)`.
+    pub fn m0(&self) -> &VectorOf<D> {
+        &self.m0
+    }
+
+    /// The prior mean `m(s)` on `[t0-h, t0)`.
+    pub fn m_hist(&self) -> &VectorOf<D> {
+        &self.m_hist
+    }
+
+    /// `P(t0)`.
+    pub fn p0(&self) -> &MatrixOf<D, D> {
+        &self.p0
+    }
+
+    /// `P(s, s-h)` on `[t0, t0+h]`.
+    pub fn rtd(&self) -> &MatrixOf<D, D> {
+        &self.rtd
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.m0.len()
+    }
+
+    /// An error unless the prior is of dimension `n` (a model's `N`).
+    pub fn check_dim(&self, n: usize) -> Result<()> {
+        if self.dim() == n {
+            Ok(())
+        } else {
+            Err(Error::Length {
+                what: "prior (its dimension against the model's N)".into(),
+                expected: n,
+                found: self.dim(),
+            })
+        }
+    }
+
+    /// The same prior in dimension `E` (`Const<N>` or `Dyn`): a change of storage, not of
+    /// values, so nothing is checked again but the dimension.
+    pub fn to_dim<E: Dim>(&self, e: E) -> Result<Prior<E>>
+    where
+        DefaultAllocator: Allocator<E> + Allocator<E, E>,
+    {
+        let n = self.dim();
+        if e.value() != n {
+            return Err(Error::Length {
+                what: "filter.m0 (the prior's dimension)".into(),
+                expected: e.value(),
+                found: n,
+            });
+        }
+        let vector =
+            |v: &VectorOf<D>| VectorOf::<E>::from_column_slice_generic(e, U1, v.as_slice());
+        let matrix =
+            |m: &MatrixOf<D, D>| MatrixOf::<E, E>::from_column_slice_generic(e, e, m.as_slice());
+        Ok(Prior {
+            m0: vector(&self.m0),
+            m_hist: vector(&self.m_hist),
+            p0: matrix(&self.p0),
+            rtd: matrix(&self.rtd),
+        })
+    }
+}
+
+fn check_square<D: Dim>(what: &str, m: &MatrixOf<D, D>, n: usize) -> Result<()>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    crate::validate::shape(what, m, n, n)
+}
