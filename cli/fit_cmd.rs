@@ -7,7 +7,8 @@ use crate::filter_cmd::Record as CsvRecord;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
-use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem, Record};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -49,7 +50,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
-    let problem = Problem::new(&scenario, record, spec, constants.clone())
+    let problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match &args.delay {
         Some(text) => tdfilter::studies::fit::parse_delays(text, dt)?,

@@ -4,7 +4,7 @@
 
 use rand::{RngExt, SeedableRng};
 use tdfilter::io::scenario::Scenario;
-use tdfilter::run::{Recorded, Source, run};
+use tdfilter::run::{Record, run};
 use tdfilter::{Estimator, EstimatorSpec};
 
 const SEEDS: u64 = 100;
@@ -22,7 +22,7 @@ fn theta_rmse(fractions: &[f64]) -> Vec<f64> {
     let theta = 2; // z = (x1, x2, theta)
     let mut sq = vec![0.0; fractions.len()];
     for seed in 0..SEEDS {
-        let mut record = Recorded::new(v.model.dim(), v.model.obs_dim(), true);
+        let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
         let mut source = v.simulation(seed).unwrap();
         run::<_, _, tdfilter::Error>(&mut source, &mut [], v.run.steps, &mut record).unwrap();
         let truth = record.truth(v.run.steps).unwrap()[theta];
@@ -33,7 +33,7 @@ fn theta_rmse(fractions: &[f64]) -> Vec<f64> {
                 .unwrap();
             let mut y = vec![0.0; v.model.obs_dim()];
             for k in 0..v.run.steps {
-                record.sample(k, &mut [0.0; 3], &mut y).unwrap();
+                y.copy_from_slice(record.sample(k).unwrap());
                 if mask.random::<f64>() < *fraction {
                     y.fill(f64::NAN);
                 }

@@ -4,7 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use tdfilter::run::{Recorded, run};
+use tdfilter::run::{Record, run};
 use tdfilter::io::scenario::Scenario;
 use tdfilter::{Estimator, EstimatorSpec};
 
@@ -19,6 +19,6 @@ fuzz_target!(|data: &[u8]| {
     let spec = EstimatorSpec::new(Estimator::GaussianClosure, v.run.seed);
     let Ok(filter) = v.estimator(spec) else { return };
     let Ok(mut source) = v.simulation(v.run.seed) else { return };
-    let mut record = Recorded::new(v.model.dim(), v.model.obs_dim(), true);
+    let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
     let _ = run::<_, _, tdfilter::Error>(&mut source, &mut [filter], v.run.steps.min(50), &mut record);
 });

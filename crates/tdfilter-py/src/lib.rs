@@ -12,7 +12,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tdfilter::io::scenario::{Scenario as Toml, Validated};
 use tdfilter::run::{Row, Sink, Source, estimate_columns, push_estimate, run};
-use tdfilter::studies::fit::{FittedConstant, Problem, Record};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
 pyo3::create_exception!(
@@ -535,7 +536,7 @@ impl Scenario {
             .map_err(scenario_error)?,
         };
         let cancel = Arc::new(AtomicBool::new(false));
-        let problem = Problem::new(&self.toml, record, spec, constants)
+        let problem = Problem::from_scenario(&self.toml, record, spec, constants)
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;

@@ -540,12 +540,13 @@ pub fn delay_profile(
     step: f64,
     estimator: Estimator,
 ) -> tdfilter::Result<DelayProfile> {
-    use tdfilter::studies::fit::{Problem, Record, candidates};
+    use tdfilter::run::Record;
+    use tdfilter::studies::fit::{Problem, candidates};
     let scenario = Scenario::from_toml(toml)?;
     let v = scenario.validate()?;
     let record = Record::simulated(&v, v.run.seed)?;
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
-    let problem = Problem::new(&scenario, record, spec, vec![])?;
+    let problem = Problem::from_scenario(&scenario, record, spec, vec![])?;
     let grid = candidates(lo, hi, step, v.run.dt)?;
     let points = problem.profile(&grid)?;
     let report = problem.report(&grid, &points, true)?;

@@ -6,7 +6,8 @@ use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 use std::time::Instant;
-use tdfilter::studies::fit::{FittedConstant, Problem, Record};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
 struct F<'a> {
@@ -63,7 +64,7 @@ fn main() {
         let names = ["theta", "model.b", "observation.b"];
         let constants: Vec<FittedConstant> = names.iter().map(|s| s.parse().unwrap()).collect();
         let make = || {
-            Problem::new(
+            Problem::from_scenario(
                 &scenario,
                 record.clone(),
                 EstimatorSpec::new(Estimator::GaussianClosure, 0),

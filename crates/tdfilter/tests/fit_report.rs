@@ -5,7 +5,8 @@
 
 use proptest::prelude::*;
 use tdfilter::io::scenario::Scenario;
-use tdfilter::studies::fit::{FittedConstant, Problem, Record, delay_estimate};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{FittedConstant, Problem, delay_estimate};
 use tdfilter::{Estimator, EstimatorSpec};
 
 /// The profile's shapes that broke the interval before: plateaus, sharp peaks on coarse
@@ -99,7 +100,7 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
     let rec = record(&scenario("0.01"), 5);
     let nominal = scenario("1.0");
     let fit = |e: Estimator| {
-        let p = Problem::new(
+        let p = Problem::from_scenario(
             &nominal,
             rec.clone(),
             EstimatorSpec::new(e, 0),
@@ -153,7 +154,7 @@ fn every_sample_counts_in_the_likelihood() {
     let rec = record(&s, 3);
     let rows = rec.steps();
     let ll = |r: Record| {
-        Problem::new(&s, r, EstimatorSpec::new(Estimator::Ekf, 0), vec![])
+        Problem::from_scenario(&s, r, EstimatorSpec::new(Estimator::Ekf, 0), vec![])
             .unwrap()
             .loglik(s.model.delay, &[])
             .unwrap()
@@ -176,7 +177,7 @@ fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_erro
     // θ is constant in truth: the maximum-likelihood intensity of its random walk is 0
     let s = scenario("1.0");
     let rec = record(&s, 11);
-    let p = Problem::new(
+    let p = Problem::from_scenario(
         &s,
         rec,
         EstimatorSpec::new(Estimator::GaussianClosure, 0),

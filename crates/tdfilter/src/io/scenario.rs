@@ -255,14 +255,15 @@ impl Scenario {
         })
     }
 
-    /// Validate everything once and build the extended model.
-    pub fn validate(&self) -> Result<Validated> {
+    /// The user's linear delay system the scenario writes (`[model]`, `[observation]`, the
+    /// parameters' intensities), not yet validated: [`extend`] does that.
+    pub fn system(&self) -> LinearDelaySystem {
         let entries = |rows: &[Vec<EntryValue>]| -> Vec<Vec<Entry>> {
             rows.iter()
                 .map(|r| r.iter().map(|e| e.0.clone()).collect())
                 .collect()
         };
-        let system = LinearDelaySystem {
+        LinearDelaySystem {
             delay: self.model.delay,
             a0: self.model.a0.iter().map(|e| e.0.clone()).collect(),
             a: entries(&self.model.a),
@@ -276,7 +277,12 @@ impl Scenario {
                 .iter()
                 .map(|(k, v)| (k.clone(), v.intensity))
                 .collect(),
-        };
+        }
+    }
+
+    /// Validate everything once and build the extended model.
+    pub fn validate(&self) -> Result<Validated> {
+        let system = self.system();
         let model = extend(&system)?;
 
         let r = &self.run;

@@ -146,3 +146,25 @@ where
 {
     crate::validate::shape(what, m, n, n)
 }
+
+impl Prior<nalgebra::Dyn> {
+    /// The prior of the components `keep` (in that order): the marginal of the Gaussian,
+    /// its means and the rows and columns of `P0` and `Rtd` at `keep` (model.md §2). A
+    /// principal submatrix of a positive semi-definite `P0` is one, so it stays valid.
+    /// An index past the dimension is left out.
+    pub fn marginal(&self, keep: &[usize]) -> Self {
+        let n = self.m0.len();
+        let keep: Vec<usize> = keep.iter().copied().filter(|&i| i < n).collect();
+        let k = keep.len();
+        let vector = |v: &VectorOf<nalgebra::Dyn>| nalgebra::DVector::from_fn(k, |i, _| v[keep[i]]);
+        let matrix = |m: &MatrixOf<nalgebra::Dyn, nalgebra::Dyn>| {
+            nalgebra::DMatrix::from_fn(k, k, |i, j| m[(keep[i], keep[j])])
+        };
+        Self {
+            m0: vector(&self.m0),
+            m_hist: vector(&self.m_hist),
+            p0: matrix(&self.p0),
+            rtd: matrix(&self.rtd),
+        }
+    }
+}

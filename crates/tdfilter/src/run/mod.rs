@@ -47,6 +47,14 @@
 use crate::error::{Error, Result};
 use crate::estimators::{RuntimeFilter, RuntimeSimulator};
 
+mod record;
+mod rows;
+mod thinning;
+
+pub use record::Record;
+pub use rows::{estimate_columns, push_estimate, push_simulated, simulate_columns};
+pub use thinning::Thinning;
+
 /// Where the observations come from.
 pub trait Source {
     /// What reading a sample can fail with.
@@ -173,6 +181,39 @@ where
     })
 }
 
+/// A sink that keeps nothing and stops the run with [`Error::Cancelled`] at the first row
+/// after its flag is set (an interrupt, a caller giving up): the one cancellation check of
+/// a run (`fit`'s likelihood evaluations, Python's tables).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Cancellable<'a> {
+    flag: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+impl<'a> Cancellable<'a> {
+    /// Watching `flag`, if there is one.
+    pub fn new(flag: Option<&'a std::sync::atomic::AtomicBool>) -> Self {
+        Self { flag }
+    }
+
+    /// [`Error::Cancelled`] once the flag is set.
+    #[inline]
+    pub fn check(&self) -> Result<()> {
+        match self.flag {
+            // every row: a relaxed load against a step of at least O(N M) work
+            Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => Err(Error::Cancelled),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl Sink for Cancellable<'_> {
+    type Error = Error;
+    #[inline]
+    fn row(&mut self, _: &Row<'_>) -> Result<()> {
+        self.check()
+    }
+}
+
 /// A simulated truth and record (model.md §4) as a [`Source`].
 pub struct Simulation {
     sim: Box<dyn RuntimeSimulator>,
@@ -196,174 +237,5 @@ impl Source for Simulation {
     }
     fn sample(&mut self, _: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64> {
         self.sim.step(z, y).map(|(_, t)| t)
-    }
-}
-
-/// A record held in memory: times, samples and (optionally) the truth, row by row.
-/// It is both a [`Sink`] (recording a run) and a [`Source`] (replaying it).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Recorded {
-    n: usize,
-    m: usize,
-    truth: bool,
-    t: Vec<f64>,
-    z: Vec<f64>,
-    y: Vec<f64>,
-}
-
-impl Recorded {
-    /// An empty record for samples of length `m` and (if `truth`) true states of length `n`.
-    pub fn new(n: usize, m: usize, truth: bool) -> Self {
-        Self {
-            n,
-            m,
-            truth,
-            ..Self::default()
-        }
-    }
-
-    /// Rows held.
-    pub fn len(&self) -> usize {
-        self.t.len()
-    }
-
-    /// Whether no row is held.
-    pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
-    }
-
-    /// Forget the rows, keeping the storage.
-    pub fn clear(&mut self) {
-        self.t.clear();
-        self.z.clear();
-        self.y.clear();
-    }
-
-    /// The true state of row `k`, if recorded.
-    pub fn truth(&self, k: usize) -> Option<&[f64]> {
-        self.z.get(k * self.n..(k + 1) * self.n)
-    }
-
-    /// The sample of row `k`.
-    pub fn sample_of(&self, k: usize) -> Option<&[f64]> {
-        self.y.get(k * self.m..(k + 1) * self.m)
-    }
-}
-
-impl Sink for Recorded {
-    type Error = Error;
-    fn row(&mut self, row: &Row<'_>) -> Result<()> {
-        self.t.push(row.t);
-        self.y.extend_from_slice(row.y);
-        if self.truth {
-            let z = row.truth.ok_or_else(|| Error::Invalid {
-                what: "record".into(),
-                message: "the source has no true state to record".into(),
-            })?;
-            self.z.extend_from_slice(z);
-        }
-        Ok(())
-    }
-}
-
-impl Source for Recorded {
-    type Error = Error;
-    fn dims(&self) -> (usize, usize) {
-        (self.n, self.m)
-    }
-    fn has_truth(&self) -> bool {
-        self.truth
-    }
-    fn sample(&mut self, k: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64> {
-        let short = || Error::Invalid {
-            what: "record".into(),
-            message: format!("no row {k} (the record has {} rows)", self.t.len()),
-        };
-        let t = *self.t.get(k).ok_or_else(short)?;
-        y.copy_from_slice(self.sample_of(k).ok_or_else(short)?);
-        if self.truth {
-            z.copy_from_slice(self.truth(k).ok_or_else(short)?);
-        }
-        Ok(t)
-    }
-}
-
-/// The estimate columns of a run's table (the command-line tool's CSV, the Python
-/// package's `Run`): `m_<name>..`, `var_<name>..` (the diagonal of `P`), `loglik`
-/// (cumulative, model.md §9).
-pub fn estimate_columns(names: &[String]) -> Vec<String> {
-    let m = names.iter().map(|s| format!("m_{s}"));
-    let var = names.iter().map(|s| format!("var_{s}"));
-    m.chain(var).chain(["loglik".to_string()]).collect()
-}
-
-/// The columns of a simulated record with one estimator (`tdfilter simulate`'s CSV and the
-/// page's "Download CSV"): `t`, the true `names..`, `y1..y<obs_dim>`, then
-/// [`estimate_columns`].
-pub fn simulate_columns(names: &[String], obs_dim: usize) -> Vec<String> {
-    let mut h = vec!["t".to_string()];
-    h.extend(names.iter().cloned());
-    h.extend((1..=obs_dim).map(|i| format!("y{i}")));
-    h.extend(estimate_columns(names));
-    h
-}
-
-/// Append `row` in the order of [`simulate_columns`] with estimator `j` (state dimension
-/// `n`): time, truth, sample, then [`push_estimate`].
-pub fn push_simulated(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
-    out.push(row.t);
-    out.extend_from_slice(row.truth.unwrap_or(&[]));
-    out.extend_from_slice(row.y);
-    push_estimate(row, j, n, out);
-}
-
-/// Append estimator `j`'s values at `row` in the order of [`estimate_columns`] for a state
-/// of dimension `n` (NaN once it has failed).
-pub fn push_estimate(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
-    match row.estimate(j) {
-        Some(f) => {
-            out.extend_from_slice(f.m());
-            out.extend((0..n).map(|i| f.p()[i * n + i]));
-            out.push(f.loglik());
-        }
-        None => out.extend(std::iter::repeat_n(f64::NAN, 2 * n + 1)),
-    }
-}
-
-/// Which rows of `0..=last` to keep for a plot or a curve: every `stride`-th, the last,
-/// and (optionally) every row from a time on (the paper's zoomed-in tail panel).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Thinning {
-    stride: usize,
-    last: usize,
-    tail_from: f64,
-}
-
-impl Thinning {
-    /// About `max_points` evenly spaced rows of `0..=last` (at least 2), the last included.
-    pub fn new(last: usize, max_points: usize) -> Self {
-        Self {
-            stride: last.div_ceil(max_points.max(2)).max(1),
-            last,
-            tail_from: f64::INFINITY,
-        }
-    }
-
-    /// Also keep every row at `t >= tail_from`.
-    pub fn with_tail(self, tail_from: f64) -> Self {
-        Self { tail_from, ..self }
-    }
-
-    /// Whether row `k` at time `t` is kept.
-    #[inline]
-    pub fn keep(&self, k: usize, t: f64) -> bool {
-        k.is_multiple_of(self.stride) || k == self.last || t >= self.tail_from
-    }
-
-    /// The kept rows when no tail is set.
-    pub fn points(&self) -> Vec<usize> {
-        (0..=self.last)
-            .filter(|&k| self.keep(k, f64::NEG_INFINITY))
-            .collect()
     }
 }

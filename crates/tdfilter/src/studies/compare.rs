@@ -12,7 +12,7 @@
 use crate::error::{Error, Result};
 use crate::estimators::diagnostics::{Worst, covariance_diagnostics};
 use crate::io::scenario::Validated;
-use crate::run::{Recorded, Row, Sink, Thinning, run as run_rows};
+use crate::run::{Record, Row, Sink, Thinning, run as run_rows};
 use crate::studies::exact::ExactSum;
 use crate::{Estimator, EstimatorSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -161,7 +161,7 @@ fn run_once(
     points: &[usize],
 ) -> Result<Vec<RunResult>> {
     let steps = v.run.steps;
-    let mut record = Recorded::new(v.model.dim(), v.model.obs_dim(), true);
+    let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
     run_rows::<_, _, Error>(&mut v.simulation(seed)?, &mut [], steps, &mut record)?;
     choices
         .iter()
@@ -177,7 +177,7 @@ fn run_once(
             })?];
             let mut acc = Accumulator::new(v.model.dim(), points);
             let start = Instant::now();
-            let outcome = run_rows::<_, _, Error>(&mut record, &mut filters, steps, &mut acc)?;
+            let outcome = run_rows::<_, _, Error>(&mut &record, &mut filters, steps, &mut acc)?;
             let seconds = start.elapsed().as_secs_f64();
             let diverged = outcome.failures[0].is_some();
             Ok(acc.finish(diverged, steps + 1, seconds))

@@ -3,8 +3,52 @@
 //! likelihood-ratio interval, and maximum likelihood for constants with standard errors
 //! from the observed information.
 //!
+//! A model built in code — the paper's example (24)-(26) with `θ = −1`, `h = 0.5` —
+//! simulated, then `θ` fitted as a constant at each candidate delay and the delay
+//! profiled:
+//!
 //! ```
-//! use tdfilter::studies::fit::{Problem, Record};
+//! use tdfilter::estimators::runtime_simulator;
+//! use tdfilter::model::{LinearDelaySystem, ParameterModel, extend};
+//! use tdfilter::nalgebra::{DMatrix, DVector};
+//! use tdfilter::run::{Record, Simulation, run};
+//! use tdfilter::studies::fit::{FittedConstant, Problem, candidates, delay_estimate};
+//! use tdfilter::{Estimator, EstimatorSpec, Grid, Prior, Truth};
+//!
+//! let system = LinearDelaySystem::paper_example(0.5);
+//! let ext = extend(&system)?;
+//! let grid = Grid::new(0.0, 0.05)?;
+//! let z0 = DVector::from_vec(vec![0.0, 0.0, -1.0]); // x1, x2, θ
+//! let truth = Truth::new(z0.clone(), z0, ext.noise_rows(ParameterModel::Constant))?;
+//! let samples = 1000;
+//! let sim = runtime_simulator(&ext, &truth, grid, 7, Some(samples))?;
+//! let mut record = Record::recording(grid, 3, 1, false);
+//! run::<_, _, tdfilter::Error>(&mut Simulation::new(sim, 3, 1), &mut [], samples - 1, &mut record)?;
+//!
+//! // the prior over z = [x1, x2, θ]; θ's entry is where the optimiser starts
+//! let prior = Prior::gaussian(DVector::zeros(3), DMatrix::identity(3, 3))?;
+//! let spec = EstimatorSpec::new(Estimator::GaussianClosure, 0);
+//! let theta = FittedConstant::Parameter("theta".into());
+//! let problem = Problem::new(system, prior, record, spec, vec![theta])?;
+//! let delays = candidates(0.3, 0.7, 0.05, grid.dt())?;
+//! let profile = problem.profile(&delays)?;
+//! let loglik: Vec<f64> = profile.iter().map(|(_, r)| r.as_ref().map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)).collect();
+//! let h = delay_estimate(&delays, &loglik).expect("a finite profile");
+//! assert!((0.3..=0.7).contains(&h.estimate));
+//! // θ at the best candidate, with its 95 % interval from the observed information
+//! let best = delays.iter().position(|&d| d == h.grid_best.0).unwrap();
+//! let mle = profile[best].1.as_ref().unwrap();
+//! let (lo, hi) = mle.ci95[0].expect("an interior optimum has an interval");
+//! assert!(lo < mle.values[0] && mle.values[0] < hi);
+//! println!("h = {} (95 % {:?}), θ = {} [{lo}, {hi}]", h.estimate, h.ci95, mle.values[0]);
+//! # Ok::<(), tdfilter::Error>(())
+//! ```
+//!
+//! The same from a TOML scenario, for the delay alone:
+//!
+//! ```
+//! use tdfilter::run::Record;
+//! use tdfilter::studies::fit::Problem;
 //! use tdfilter::io::scenario::Scenario;
 //! use tdfilter::{Estimator, EstimatorSpec};
 //!
@@ -13,7 +57,7 @@
 //! let v = scenario.validate()?;
 //! // a record simulated with h = 1
 //! let record = Record::simulated(&v, 3)?;
-//! let problem = Problem::new(&scenario, record, EstimatorSpec::new(Estimator::GaussianClosure, 0), vec![])?;
+//! let problem = Problem::from_scenario(&scenario, record, EstimatorSpec::new(Estimator::GaussianClosure, 0), vec![])?;
 //! let delays: Vec<f64> = (1..=20).map(|i| i as f64 * 0.1).collect();
 //! let profile = problem.profile(&delays)?;
 //! assert_eq!(profile.len(), 20);
@@ -22,10 +66,12 @@
 
 use crate::error::{Error, Num, Result, Time};
 use crate::estimators::EstimatorSpec;
-use crate::io::scenario::{EntryValue, Scenario};
-use crate::model::Entry;
-use crate::model::Grid;
+use crate::estimators::{RuntimeFilter, runtime_estimator};
+use crate::io::scenario::Scenario;
+use crate::model::{Entry, ExtendedModel, LinearDelaySystem, Prior, extend};
+use crate::run::Record;
 use nalgebra::DMatrix;
+use nalgebra::Dyn;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The largest standard error of a scale or an intensity on the log scale that is still an
@@ -35,150 +81,6 @@ pub const MAX_LOG_SE: f64 = 5.0;
 
 /// The LR threshold of a 95 % interval for one quantity: `χ²₁(0.95) / 2 = 3.84 / 2`.
 pub const HALF_CHI2_95: f64 = 3.841_458_820_694_124 / 2.0;
-
-/// A record on the grid `t0 + k dt`: `R` samples of length `m`, row by row, NaN where a
-/// component is missing (model.md §10). The estimators consume every one, `y_0 .. y_{R-1}`
-/// (the last covers `[t_{R-1}, t_R)`), so the likelihood counts `R` samples.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Record {
-    grid: Grid,
-    m: usize,
-    y: Vec<f64>,
-}
-
-impl Record {
-    /// Check the grid and the samples (finite or NaN, at least one row of `m`).
-    pub fn new(t0: f64, dt: f64, m: usize, y: Vec<f64>) -> Result<Self> {
-        let grid = Grid::new(t0, dt)?;
-        if m == 0 || !y.len().is_multiple_of(m) || y.is_empty() {
-            return Err(Error::Invalid {
-                what: "record".into(),
-                message: format!(
-                    "{} values are not at least one sample of length {m}",
-                    y.len()
-                ),
-            });
-        }
-        if let Some(i) = y.iter().position(|v| v.is_infinite()) {
-            return Err(Error::NonFinite {
-                what: "record".into(),
-                index: format!("[{}][{}]", i / m, i % m),
-                value: y[i],
-            });
-        }
-        Ok(Self { grid, m, y })
-    }
-
-    /// A record from times `t` and samples `y` (`t.len()` rows of `m`, row by row, NaN =
-    /// missing) on the grid `t[0] + k dt`: every time must lie on it (`Grid::index_of`) and
-    /// increase; grid times without a row become samples with nothing observed.
-    pub fn on_grid(t: &[f64], y: &[f64], m: usize, dt: f64) -> Result<Self> {
-        if t.is_empty() || y.len() != t.len() * m {
-            return Err(Error::Invalid {
-                what: "record".into(),
-                message: format!(
-                    "{} times and {} values: need one row of {m} values per time",
-                    t.len(),
-                    y.len()
-                ),
-            });
-        }
-        let grid = Grid::new(t[0], dt)?;
-        let mut steps = Vec::with_capacity(t.len());
-        for (row, &ti) in t.iter().enumerate() {
-            let k = grid.index_of(ti).ok_or_else(|| Error::Invalid {
-                what: "record".into(),
-                message: format!(
-                    "row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})",
-                    t[0]
-                ),
-            })?;
-            if let Some(&p) = steps.last()
-                && k <= p
-            {
-                return Err(Error::Invalid {
-                    what: "record".into(),
-                    message: format!(
-                        "row {row}: t = {ti} does not come after the previous row's time"
-                    ),
-                });
-            }
-            steps.push(k);
-        }
-        let last = steps.last().copied().unwrap_or(0);
-        let rows = last
-            .checked_add(1)
-            .and_then(|r| r.checked_mul(m))
-            .filter(|&len| len as u64 <= 1 << 32)
-            .ok_or_else(|| Error::Invalid {
-                what: "record".into(),
-                message: format!("{last} grid steps are too many"),
-            })?;
-        let mut all = vec![f64::NAN; rows];
-        for (row, &k) in steps.iter().enumerate() {
-            all[k * m..(k + 1) * m].copy_from_slice(&y[row * m..(row + 1) * m]);
-        }
-        Self::new(t[0], dt, m, all)
-    }
-
-    /// The record a simulation of `v`'s `[truth]` with `seed` makes: every sample
-    /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
-    pub fn simulated(v: &crate::io::scenario::Validated, seed: u64) -> Result<Self> {
-        let mut rec = crate::run::Recorded::new(v.model.dim(), v.model.obs_dim(), false);
-        crate::run::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
-        let m = v.model.obs_dim();
-        let mut y = Vec::with_capacity(rec.len() * m);
-        for k in 0..rec.len() {
-            y.extend_from_slice(rec.sample_of(k).unwrap_or(&[]));
-        }
-        Self::new(v.run.t0, v.run.dt, m, y)
-    }
-
-    /// The number of samples `R`: the estimators take `R` steps, to `t_R = t0 + R dt`.
-    pub fn steps(&self) -> usize {
-        self.y.len() / self.m
-    }
-
-    /// Sample `k`, or `None` past the last.
-    pub fn sample(&self, k: usize) -> Option<&[f64]> {
-        self.y.get(k * self.m..(k + 1) * self.m)
-    }
-
-    /// The samples `y_0 .. y_{R-1}` in order.
-    pub fn samples(&self) -> impl Iterator<Item = &[f64]> {
-        self.y.chunks_exact(self.m)
-    }
-
-    /// `dt`.
-    pub fn dt(&self) -> f64 {
-        self.grid.dt()
-    }
-
-    /// `t0`.
-    pub fn t0(&self) -> f64 {
-        self.grid.t0()
-    }
-}
-
-/// A record as the run layer's source: sample `k` on its grid, and past the last one
-/// (`k = R`, the run's final row at `t_R`) nothing observed, so that the final row is the
-/// state after every sample (model.md §4).
-impl crate::run::Source for &Record {
-    type Error = Error;
-    fn dims(&self) -> (usize, usize) {
-        (0, self.m)
-    }
-    fn has_truth(&self) -> bool {
-        false
-    }
-    fn sample(&mut self, k: usize, _: &mut [f64], y: &mut [f64]) -> Result<f64> {
-        match Record::sample(self, k) {
-            Some(sample) => y.copy_from_slice(sample),
-            None => y.fill(f64::NAN),
-        }
-        Ok(self.grid.time(k))
-    }
-}
 
 /// A quantity estimated as a constant by maximum likelihood (`--fit NAME`).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -318,14 +220,18 @@ pub struct DelayEstimate {
     pub coarse: bool,
 }
 
-/// `ℓ` as a function of the delay and of the constants, for one scenario and record.
+/// `ℓ` as a function of the delay and of the constants, for one model and record.
 #[derive(Debug)]
 pub struct Problem {
-    scenario: Scenario,
+    system: LinearDelaySystem,
+    prior: Prior<Dyn>,
+    /// The prior without the components of the parameters fitted as constants: the
+    /// marginal over what stays in the extended state.
+    online_prior: Prior<Dyn>,
     record: Record,
     spec: EstimatorSpec,
     constants: Vec<FittedConstant>,
-    /// The scenario's unknown parameters, in the extended state's order, and `n`.
+    /// The system's unknown parameters, in the extended state's order, and `n`.
     parameters: Vec<String>,
     n: usize,
     evaluations: AtomicUsize,
@@ -333,33 +239,29 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// Check that every constant names something in `scenario` and that the record lies on
-    /// the scenario's grid spacing.
+    /// The likelihood of `record` under `system` (the user's linear delay system, model.md
+    /// §3) with the filter's `prior` over the extended state `z = [x, θ]`, run by `spec`'s
+    /// estimator on the record's grid, as a function of the delay and of `constants`:
+    /// every constant must name something in the system (an unknown parameter, a noise
+    /// scale), the prior must be over the extended state and the samples of the length
+    /// the observation gives.
     pub fn new(
-        scenario: &Scenario,
+        system: LinearDelaySystem,
+        prior: Prior<Dyn>,
         record: Record,
         spec: EstimatorSpec,
         constants: Vec<FittedConstant>,
     ) -> Result<Self> {
-        let v = scenario.validate()?;
-        let parameters = v.model.parameters.clone();
-        if ((record.dt() - v.run.dt) / v.run.dt).abs() > 1e-9 {
-            return Err(Error::Invalid {
-                what: "record".into(),
-                message: format!(
-                    "its dt = {} is not the scenario's run.dt = {}",
-                    record.dt(),
-                    v.run.dt
-                ),
-            });
-        }
-        if record.m != v.model.obs_dim() {
+        let ext = extend(&system)?;
+        prior.check_dim(ext.dim())?;
+        if record.obs_dim() != ext.obs_dim() {
             return Err(Error::Length {
                 what: "record (its samples against observation.a's rows)".into(),
-                expected: v.model.obs_dim(),
-                found: record.m,
+                expected: ext.obs_dim(),
+                found: record.obs_dim(),
             });
         }
+        let parameters = ext.parameters.clone();
         for (i, c) in constants.iter().enumerate() {
             if constants[..i].contains(c) {
                 return Err(Error::Invalid {
@@ -393,16 +295,52 @@ impl Problem {
                 });
             }
         }
+        let n = ext.n;
+        let fitted: Vec<usize> = constants
+            .iter()
+            .filter_map(|c| match c {
+                FittedConstant::Parameter(name) => {
+                    parameters.iter().position(|p| p == name).map(|j| n + j)
+                }
+                _ => None,
+            })
+            .collect();
+        let keep: Vec<usize> = (0..ext.dim()).filter(|i| !fitted.contains(i)).collect();
+        let online_prior = prior.marginal(&keep);
         Ok(Self {
-            scenario: scenario.clone(),
+            system,
+            prior,
+            online_prior,
             record,
             spec,
             constants,
             parameters,
-            n: v.model.n,
+            n,
             evaluations: AtomicUsize::new(0),
             cancel: None,
         })
+    }
+
+    /// [`Problem::new`] for a scenario's model and prior; the record must lie on the
+    /// scenario's grid spacing.
+    pub fn from_scenario(
+        scenario: &Scenario,
+        record: Record,
+        spec: EstimatorSpec,
+        constants: Vec<FittedConstant>,
+    ) -> Result<Self> {
+        let v = scenario.validate()?;
+        if ((record.dt() - v.run.dt) / v.run.dt).abs() > 1e-9 {
+            return Err(Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "its dt = {} is not the scenario's run.dt = {}",
+                    record.dt(),
+                    v.run.dt
+                ),
+            });
+        }
+        Self::new(scenario.system(), v.prior, record, spec, constants)
     }
 
     /// Stop (with [`Error::Cancelled`]) soon after `flag` is set, e.g. by an interrupt.
@@ -413,10 +351,7 @@ impl Problem {
 
     /// [`Error::Cancelled`] once the cancel flag is set.
     fn check_cancel(&self) -> Result<()> {
-        match &self.cancel {
-            Some(f) if f.load(Ordering::Relaxed) => Err(Error::Cancelled),
-            _ => Ok(()),
-        }
+        crate::run::Cancellable::new(self.cancel.as_deref()).check()
     }
 
     /// The fitted constants.
@@ -429,23 +364,25 @@ impl Problem {
         self.evaluations.load(Ordering::Relaxed)
     }
 
-    /// The scenario's delay.
+    /// The system's delay.
     pub fn delay(&self) -> f64 {
-        self.scenario.model.delay
+        self.system.delay
     }
 
     /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
-    /// at the scenario's value.
+    /// at the system's value (1 unless given).
     pub fn start(&self) -> Vec<f64> {
         self.constants
             .iter()
             .map(|c| match c {
                 FittedConstant::Parameter(name) => {
                     let i = self.n + self.index(name);
-                    self.scenario.filter.m0[i]
+                    self.prior.m0()[i]
                 }
                 FittedConstant::ModelNoise | FittedConstant::ObservationNoise => 1.0,
-                FittedConstant::Intensity(name) => self.scenario.parameters[name].intensity,
+                FittedConstant::Intensity(name) => {
+                    self.system.intensities.get(name).copied().unwrap_or(1.0)
+                }
             })
             .collect()
     }
@@ -454,51 +391,31 @@ impl Problem {
         self.parameters.iter().position(|p| p == name).unwrap_or(0)
     }
 
-    /// The scenario with `delay` and the constants at `values`.
-    pub fn scenario_with(&self, delay: f64, values: &[f64]) -> Scenario {
-        let mut s = self.scenario.clone();
-        s.model.delay = delay;
-        s.truth = None;
-        let mut removed = Vec::new();
+    /// The system with `delay` and the constants at `values`: a parameter fitted as a
+    /// constant is a known entry (and leaves the extended state), a noise scale multiplies
+    /// its factor, an intensity replaces the parameter's.
+    pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
+        let mut s = self.system.clone();
+        s.delay = delay;
         for (c, &v) in self.constants.iter().zip(values) {
             match c {
                 FittedConstant::Parameter(name) => {
-                    let known = |e: &mut EntryValue| {
-                        if e.0 == Entry::Unknown(name.clone()) {
-                            e.0 = Entry::Known(v);
+                    let known = |e: &mut Entry| {
+                        if *e == Entry::Unknown(name.clone()) {
+                            *e = Entry::Known(v);
                         }
                     };
-                    s.model.a0.iter_mut().for_each(known);
-                    s.model.a.iter_mut().flatten().for_each(known);
-                    s.model.a_delay.iter_mut().flatten().for_each(known);
-                    s.parameters.remove(name);
-                    removed.push(self.n + self.index(name));
+                    s.a0.iter_mut().for_each(known);
+                    s.a.iter_mut().flatten().for_each(known);
+                    s.a_delay.iter_mut().flatten().for_each(known);
+                    s.intensities.remove(name);
                 }
-                FittedConstant::ModelNoise => s.model.b.iter_mut().flatten().for_each(|b| *b *= v),
+                FittedConstant::ModelNoise => s.b.iter_mut().flatten().for_each(|b| *b *= v),
                 FittedConstant::ObservationNoise => {
-                    s.observation.b.iter_mut().flatten().for_each(|b| *b *= v)
+                    s.obs_b.iter_mut().flatten().for_each(|b| *b *= v)
                 }
                 FittedConstant::Intensity(name) => {
-                    if let Some(p) = s.parameters.get_mut(name) {
-                        p.intensity = v;
-                    }
-                }
-            }
-        }
-        removed.sort_unstable();
-        let f = &mut s.filter;
-        for &i in removed.iter().rev() {
-            for v in [&mut f.m0, &mut f.history] {
-                if i < v.len() {
-                    v.remove(i);
-                }
-            }
-            for m in [&mut f.p0, &mut f.cross_covariance0] {
-                if i < m.len() {
-                    m.remove(i);
-                }
-                for row in m.iter_mut().filter(|r| i < r.len()) {
-                    row.remove(i);
+                    s.intensities.insert(name.clone(), v);
                 }
             }
         }
@@ -509,37 +426,48 @@ impl Problem {
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
         self.check_cancel()?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let s = self.scenario_with(delay, values);
-        let v = s.validate()?;
-        let grid = Grid::new(self.record.t0(), v.run.dt)?;
-        let steps = self.record.steps();
-        let mut est = v.estimator_on(self.spec.horizon(steps), grid)?;
-        let no_signal = self.no_signal(&v.model.obs_b, v.run.dt)?;
-        self.consume(est.as_mut(), &v, no_signal)
+        let ext = extend(&self.system_with(delay, values))?;
+        let spec = self.spec.horizon(self.record.steps());
+        let mut est = [runtime_estimator(
+            &ext,
+            &self.online_prior,
+            self.record.grid(),
+            spec,
+        )?];
+        let no_signal = self.no_signal(&ext.obs_b, self.record.dt())?;
+        self.consume(&mut est, &ext, no_signal)
     }
 
-    /// Run `est` (at step 0) over the record, checking the cancel flag at every step:
-    /// its `ℓ` plus `no_signal`, and the online estimates of `v`'s unknown parameters.
+    /// Run `est` (at step 0) over the record through the run layer, checking the cancel
+    /// flag at every row: its `ℓ` plus `no_signal`, and the online estimates of `ext`'s
+    /// unknown parameters.
     fn consume(
         &self,
-        est: &mut dyn crate::estimators::RuntimeFilter,
-        v: &crate::io::scenario::Validated,
+        estimator: &mut [Box<dyn RuntimeFilter>],
+        ext: &ExtendedModel,
         no_signal: f64,
     ) -> Result<Evaluation> {
-        for y in self.record.samples() {
-            // every step: a relaxed load against a step of at least O(N M) work, and a
-            // large state's step can take milliseconds
-            self.check_cancel()?;
-            est.step(y)?;
+        let mut sink = crate::run::Cancellable::new(self.cancel.as_deref());
+        let outcome = crate::run::run::<_, _, Error>(
+            &mut &self.record,
+            estimator,
+            self.record.steps(),
+            &mut sink,
+        )?;
+        if let Some(Some(failure)) = outcome.failures.into_iter().next() {
+            return Err(failure.error);
         }
-        let n_all = v.model.dim();
-        let online = v
-            .model
+        let est = estimator.first().ok_or_else(|| Error::Invalid {
+            what: "fit".into(),
+            message: "no estimator to run".into(),
+        })?;
+        let n_all = ext.dim();
+        let online = ext
             .parameters
             .iter()
             .enumerate()
             .map(|(j, name)| {
-                let i = v.model.n + j;
+                let i = ext.n + j;
                 (name.clone(), est.m()[i], est.p()[i * n_all + i])
             })
             .collect();
@@ -552,11 +480,12 @@ impl Problem {
             )
             .ptd_bound_ratio
         });
-        Ok(Evaluation {
+        let evaluation = Evaluation {
             loglik: est.loglik() + no_signal,
             online,
             ptd_bound_ratio,
-        })
+        };
+        Ok(evaluation)
     }
 
     /// `Σ_k log N(y_k,O; 0, R_OO / dt)` over the observed components of `y_0 .. y_{R-1}`:
@@ -565,7 +494,7 @@ impl Problem {
     /// scales (docs/identification.md).
     fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64) -> Result<f64> {
         let r_dt = obs_b * obs_b.transpose() / dt;
-        let m = self.record.m;
+        let m = self.record.obs_dim();
         let density = |observed: &[usize], y: &[f64]| -> Result<f64> {
             let r = DMatrix::from_fn(observed.len(), observed.len(), |i, j| {
                 r_dt[(observed[i], observed[j])]
@@ -853,28 +782,23 @@ impl Problem {
     /// no filter storage. Bit-identical to building one per candidate (tested).
     fn profile_restarting(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
         let longest = delays.iter().copied().fold(0.0, f64::max);
-        let v = self
-            .scenario_with(longest.max(self.delay()), &[])
-            .validate()?;
-        let dt = v.run.dt;
-        let grid = Grid::new(self.record.t0(), dt)?;
-        let steps = self.record.steps();
-        let no_signal = self.no_signal(&v.model.obs_b, dt)?;
-        let spec = self.spec.horizon(steps);
-        let one = |slot: &mut Option<Box<dyn crate::estimators::RuntimeFilter>>, &h: &f64| {
-            let run =
-                |slot: &mut Option<Box<dyn crate::estimators::RuntimeFilter>>| -> Result<Mle> {
-                    self.check_cancel()?;
-                    let d = crate::model::delay_steps(h, dt)?;
-                    let est = match slot {
-                        Some(est) => est,
-                        None => slot.insert(v.estimator_on(spec, grid)?),
-                    };
-                    est.restart_with_delay(&v.prior, d)?;
-                    self.evaluations.fetch_add(1, Ordering::Relaxed);
-                    let evaluation = self.consume(est.as_mut(), &v, no_signal)?;
-                    Ok(Mle::without_constants(evaluation))
+        let ext = extend(&self.system_with(longest.max(self.delay()), &[]))?;
+        let (grid, dt) = (self.record.grid(), self.record.dt());
+        let no_signal = self.no_signal(&ext.obs_b, dt)?;
+        let spec = self.spec.horizon(self.record.steps());
+        let one = |slot: &mut Option<Box<dyn RuntimeFilter>>, &h: &f64| {
+            let run = |slot: &mut Option<Box<dyn RuntimeFilter>>| -> Result<Mle> {
+                self.check_cancel()?;
+                let d = crate::model::delay_steps(h, dt)?;
+                let est = match slot {
+                    Some(est) => est,
+                    None => slot.insert(runtime_estimator(&ext, &self.prior, grid, spec)?),
                 };
+                est.restart_with_delay(&self.prior, d)?;
+                self.evaluations.fetch_add(1, Ordering::Relaxed);
+                let evaluation = self.consume(slot.as_mut_slice(), &ext, no_signal)?;
+                Ok(Mle::without_constants(evaluation))
+            };
             (h, run(slot))
         };
         #[cfg(feature = "parallel")]
@@ -1405,7 +1329,8 @@ mod tests {
         let record = Record::new(0.0, v.run.dt, 1, y).unwrap();
         for e in [crate::Estimator::GaussianClosure, crate::Estimator::Paper] {
             let p =
-                Problem::new(&scenario, record.clone(), EstimatorSpec::new(e, 0), vec![]).unwrap();
+                Problem::from_scenario(&scenario, record.clone(), EstimatorSpec::new(e, 0), vec![])
+                    .unwrap();
             // longest first, then shorter and longer ones again
             let delays = [1.5, 0.5, 1.0, 1.25, 0.75, 1.5];
             let profile = p.profile(&delays).unwrap();

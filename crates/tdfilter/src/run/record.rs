@@ -1,0 +1,220 @@
+//! The record: samples on a grid `t0 + k dt`, with the true state when it was simulated.
+
+use super::{Row, Sink, Source};
+use crate::error::{Error, Result};
+use crate::model::Grid;
+
+/// A record on the grid `t0 + k dt`: `R` samples of length `m`, row by row, NaN where a
+/// component is missing (model.md §10), and, for a simulated record, the true state
+/// `z_k` of each row. The estimators consume every sample, `y_0 .. y_{R-1}` (the last
+/// covers `[t_{R-1}, t_R)`), so a likelihood counts `R` samples.
+///
+/// It is the run layer's [`Source`] (as `&Record`: sample `k` at `t_k`, and past the last
+/// one nothing observed, so that a run's final row at `t_R` is the state after every
+/// sample, model.md §4) and, built by [`Record::recording`], a [`Sink`] that keeps a run's
+/// samples (and truth) to replay them.
+///
+/// ```
+/// use tdfilter::run::Record;
+/// let record = Record::on_grid(&[0.0, 0.1, 0.3], &[1.0, 2.0, 4.0], 1, 0.1)?;
+/// assert_eq!(record.steps(), 4); // t = 0.2 has no row: nothing observed then
+/// assert!(record.sample(2).unwrap()[0].is_nan());
+/// assert!(Record::on_grid(&[0.0, 0.15], &[1.0, 2.0], 1, 0.1).is_err()); // off the grid
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    grid: Grid,
+    m: usize,
+    y: Vec<f64>,
+    /// The true state's length, `0` when the record has none.
+    n: usize,
+    z: Vec<f64>,
+}
+
+impl Record {
+    /// Check the grid and the samples (finite or NaN, at least one row of `m`).
+    pub fn new(t0: f64, dt: f64, m: usize, y: Vec<f64>) -> Result<Self> {
+        let grid = Grid::new(t0, dt)?;
+        if m == 0 || !y.len().is_multiple_of(m) || y.is_empty() {
+            return Err(Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "{} values are not at least one sample of length {m}",
+                    y.len()
+                ),
+            });
+        }
+        if let Some(i) = y.iter().position(|v| v.is_infinite()) {
+            return Err(Error::NonFinite {
+                what: "record".into(),
+                index: format!("[{}][{}]", i / m, i % m),
+                value: y[i],
+            });
+        }
+        Ok(Self {
+            grid,
+            m,
+            y,
+            n: 0,
+            z: Vec::new(),
+        })
+    }
+
+    /// A record from times `t` and samples `y` (`t.len()` rows of `m`, row by row, NaN =
+    /// missing) on the grid `t[0] + k dt`: every time must lie on it (`Grid::index_of`) and
+    /// increase; grid times without a row become samples with nothing observed.
+    pub fn on_grid(t: &[f64], y: &[f64], m: usize, dt: f64) -> Result<Self> {
+        if t.is_empty() || y.len() != t.len() * m {
+            return Err(Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "{} times and {} values: need one row of {m} values per time",
+                    t.len(),
+                    y.len()
+                ),
+            });
+        }
+        let grid = Grid::new(t[0], dt)?;
+        let mut steps = Vec::with_capacity(t.len());
+        for (row, &ti) in t.iter().enumerate() {
+            let k = grid.index_of(ti).ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})",
+                    t[0]
+                ),
+            })?;
+            if let Some(&p) = steps.last()
+                && k <= p
+            {
+                return Err(Error::Invalid {
+                    what: "record".into(),
+                    message: format!(
+                        "row {row}: t = {ti} does not come after the previous row's time"
+                    ),
+                });
+            }
+            steps.push(k);
+        }
+        let last = steps.last().copied().unwrap_or(0);
+        let rows = last
+            .checked_add(1)
+            .and_then(|r| r.checked_mul(m))
+            .filter(|&len| len as u64 <= 1 << 32)
+            .ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: format!("{last} grid steps are too many"),
+            })?;
+        let mut all = vec![f64::NAN; rows];
+        for (row, &k) in steps.iter().enumerate() {
+            all[k * m..(k + 1) * m].copy_from_slice(&y[row * m..(row + 1) * m]);
+        }
+        Self::new(t[0], dt, m, all)
+    }
+
+    /// An empty record on `grid` for samples of length `m` and, if `truth`, true states
+    /// of length `n`: a [`Sink`] that keeps every row of a run (from `t0` on).
+    pub fn recording(grid: Grid, n: usize, m: usize, truth: bool) -> Self {
+        Self {
+            grid,
+            m,
+            y: Vec::new(),
+            n: if truth { n } else { 0 },
+            z: Vec::new(),
+        }
+    }
+
+    /// The record a simulation of `v`'s `[truth]` with `seed` makes: every sample
+    /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
+    #[cfg(feature = "scenario")]
+    pub fn simulated(v: &crate::io::scenario::Validated, seed: u64) -> Result<Self> {
+        let mut rec = Self::recording(v.grid(), v.model.dim(), v.model.obs_dim(), false);
+        super::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
+        Self::new(v.run.t0, v.run.dt, rec.m, rec.y)
+    }
+
+    /// The number of samples `R`: the estimators take `R` steps, to `t_R = t0 + R dt`.
+    pub fn steps(&self) -> usize {
+        self.y.len() / self.m.max(1)
+    }
+
+    /// Sample `k`, or `None` past the last.
+    pub fn sample(&self, k: usize) -> Option<&[f64]> {
+        self.y.get(k * self.m..(k + 1) * self.m)
+    }
+
+    /// The samples `y_0 .. y_{R-1}` in order.
+    pub fn samples(&self) -> impl Iterator<Item = &[f64]> {
+        self.y.chunks_exact(self.m.max(1))
+    }
+
+    /// The true state of row `k`, if the record has it.
+    pub fn truth(&self, k: usize) -> Option<&[f64]> {
+        (self.n > 0)
+            .then(|| self.z.get(k * self.n..(k + 1) * self.n))
+            .flatten()
+    }
+
+    /// The length `M` of a sample.
+    pub fn obs_dim(&self) -> usize {
+        self.m
+    }
+
+    /// The grid `t0 + k dt`.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// `dt`.
+    pub fn dt(&self) -> f64 {
+        self.grid.dt()
+    }
+
+    /// `t0`.
+    pub fn t0(&self) -> f64 {
+        self.grid.t0()
+    }
+}
+
+impl Source for &Record {
+    type Error = Error;
+    fn dims(&self) -> (usize, usize) {
+        (self.n, self.m)
+    }
+    fn has_truth(&self) -> bool {
+        self.n > 0
+    }
+    fn sample(&mut self, k: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        match Record::sample(self, k) {
+            Some(sample) => y.copy_from_slice(sample),
+            None => y.fill(f64::NAN),
+        }
+        if self.n > 0 {
+            let truth = self.truth(k).ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "no true state for row {k} (the record has {} rows)",
+                    self.steps()
+                ),
+            })?;
+            z.copy_from_slice(truth);
+        }
+        Ok(self.grid.time(k))
+    }
+}
+
+impl Sink for Record {
+    type Error = Error;
+    fn row(&mut self, row: &Row<'_>) -> Result<()> {
+        self.y.extend_from_slice(row.y);
+        if self.n > 0 {
+            let z = row.truth.ok_or_else(|| Error::Invalid {
+                what: "record".into(),
+                message: "the source has no true state to record".into(),
+            })?;
+            self.z.extend_from_slice(z);
+        }
+        Ok(())
+    }
+}
