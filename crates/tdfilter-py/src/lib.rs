@@ -11,8 +11,8 @@ use pyo3::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tdfilter::io::scenario::{Scenario as Toml, Validated};
-use tdfilter::run::{Row, Sink, Source, estimate_columns, push_estimate, run};
 use tdfilter::run::Record;
+use tdfilter::run::{Cancellable, Row, Sink, Source, estimate_columns, push_estimate, run};
 use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
@@ -260,6 +260,43 @@ impl Scenario {
             text.to_owned(),
             (None, None),
         )
+    }
+
+    /// Build a scenario from a mapping with the tables and keys of the TOML format
+    /// (``{"model": {"delay": 1.0, "a": [[0.0, 1.0], [0.0, 0.0]], ...}, "run": {...}}``);
+    /// matrices and vectors may be NumPy arrays or anything with ``tolist()``.
+    ///
+    /// Parameters
+    /// ----------
+    /// scenario : Mapping
+    ///     The tables ``model``, ``observation``, ``filter``, ``run`` and optionally
+    ///     ``parameters`` and ``truth``, as in a scenario file.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Where the tables are incomplete or invalid (the message names the key).
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("default", to_list)?;
+        let json: String = py
+            .import("json")?
+            .call_method("dumps", (scenario,), Some(&kwargs))
+            .map_err(|e| {
+                ScenarioError::new_err(format!(
+                    "the scenario is not a mapping of numbers, lists and names: {}",
+                    e.value(py)
+                ))
+            })?
+            .extract()?;
+        let text = tdfilter::io::scenario::json_to_toml(&json).map_err(scenario_error)?;
+        Self::from_toml(&text)
     }
 
     /// Read, parse and validate a scenario file (a path relative to the working
@@ -624,7 +661,7 @@ struct Table<'a> {
     data: Vec<Vec<f64>>,
     row: Vec<f64>,
     failure: Option<tdfilter::run::Failure>,
-    cancel: &'a AtomicBool,
+    cancel: Cancellable<'a>,
 }
 
 impl<'a> Table<'a> {
@@ -637,7 +674,7 @@ impl<'a> Table<'a> {
             data,
             row: Vec::new(),
             failure: None,
-            cancel,
+            cancel: Cancellable::new(Some(cancel)),
         }
     }
 
@@ -708,10 +745,7 @@ impl Sink for Table<'_> {
         self.with_record
     }
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
-        // every row: a relaxed load, against a step that may take milliseconds
-        if self.cancel.load(Ordering::Relaxed) {
-            return Err(tdfilter::Error::Cancelled);
-        }
+        self.cancel.check()?;
         let r = &mut self.row;
         r.clear();
         r.push(row.t);

@@ -110,6 +110,28 @@ def test_copies_with_another_delay_or_seed():
     assert same_bits(a.as_array(), b.as_array())
 
 
+def test_a_scenario_from_arrays_is_the_file_bit_for_bit():
+    import pickle
+    import tomllib
+    with open(EXAMPLES / "delayed-feedback.toml", "rb") as f:
+        tables = tomllib.load(f)
+    # the matrices as NumPy arrays, as a user building a model in code has them
+    tables["model"]["b"] = np.array(tables["model"]["b"])
+    tables["observation"]["a"] = np.array(tables["observation"]["a"])
+    tables["filter"]["p0"] = np.array(tables["filter"]["p0"])
+    built = tdfilter.Scenario.from_dict(tables)
+    loaded = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    assert (built.names, built.dt, built.delay) == (loaded.names, loaded.dt, loaded.delay)
+    assert same_bits(built.simulate(seed=4).as_array(), loaded.simulate(seed=4).as_array())
+    assert same_bits(pickle.loads(pickle.dumps(built)).simulate(seed=4).as_array(),
+                     loaded.simulate(seed=4).as_array())
+    del tables["filter"]
+    with pytest.raises(tdfilter.ScenarioError, match="filter"):
+        tdfilter.Scenario.from_dict(tables)
+    with pytest.raises(tdfilter.ScenarioError, match="not a mapping"):
+        tdfilter.Scenario.from_dict({"model": object()})
+
+
 def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
     run = s.simulate()

@@ -1,4 +1,4 @@
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from typing import Any, Optional, Union
 
@@ -45,6 +45,8 @@ class Scenario:
     """A scenario (the CLI's TOML format), validated."""
     @staticmethod
     def from_toml(text: str) -> "Scenario": ...
+    @staticmethod
+    def from_dict(scenario: Mapping[str, Any]) -> "Scenario": ...
     @staticmethod
     def load(path: Union[str, "PathLike[str]"]) -> "Scenario": ...
     @property

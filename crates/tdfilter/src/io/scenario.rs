@@ -247,6 +247,26 @@ fn finite_scalar(what: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// A scenario written as JSON (the tables and keys of the TOML format: a Python dict, a
+/// JavaScript object) as TOML text, for [`Scenario::from_toml`] — one parser and one set
+/// of messages for both, and text that pickles. `null` has no TOML form and is refused.
+///
+/// ```
+/// use tdfilter::io::scenario::{Scenario, json_to_toml};
+/// let text = json_to_toml(r#"{"run": {"dt": 0.01, "horizon": 1.0}, "model": {"delay": 0.5}}"#)?;
+/// assert!(text.contains("[run]"));
+/// assert!(Scenario::from_toml(&text).is_err()); // [observation] and [filter] are missing
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+pub fn json_to_toml(json: &str) -> Result<String> {
+    let parse = |message: String| Error::Parse { message };
+    let value: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| parse(format!("the scenario as JSON: {e}")))?;
+    let table: toml::Table = serde_json::from_value(value)
+        .map_err(|e| parse(format!("the scenario has no TOML form: {e}")))?;
+    toml::to_string(&table).map_err(|e| parse(format!("the scenario has no TOML form: {e}")))
+}
+
 impl Scenario {
     /// Parse a scenario; syntax, type, missing and unknown keys are errors with line and column.
     pub fn from_toml(text: &str) -> Result<Self> {
