@@ -3,6 +3,7 @@
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use tdfilter::Estimator;
+use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 
 const MODEL_HELP: &str = "\
 The model (paper, Section 4; model.md §3):
@@ -118,20 +119,56 @@ pub struct SimulateArgs {
     pub diagnostics: bool,
 }
 
+/// The estimators' options: one `--NAME N` flag per line of the library's table
+/// ([`EstimatorOption`]), each bounded by its range; an option for an estimator that is
+/// not run is refused where the estimators are known.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OptionArgs(pub EstimatorOptions);
+
+impl clap::FromArgMatches for OptionArgs {
+    fn from_arg_matches(m: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        let mut options = EstimatorOptions::default();
+        for &option in EstimatorOption::ALL {
+            if let Some(&v) = m.get_one::<usize>(option.name()) {
+                options.set(option, v).map_err(|e| {
+                    clap::Error::raw(clap::error::ErrorKind::ValueValidation, format!("--{e}\n"))
+                })?;
+            }
+        }
+        Ok(Self(options))
+    }
+    fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(m)?;
+        Ok(())
+    }
+}
+
+impl clap::Args for OptionArgs {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        EstimatorOption::ALL.iter().fold(cmd, |cmd, &option| {
+            let (lo, hi) = option.range();
+            cmd.arg(
+                clap::Arg::new(option.name())
+                    .long(option.name())
+                    .value_name("N")
+                    .help(option.help())
+                    .value_parser(move |s: &str| bounded(s, lo, hi)),
+            )
+        })
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
 /// The options of `simulate` and `filter` that choose and bound the estimator.
 #[derive(Debug, Args)]
 pub struct EstimatorArgs {
     /// The estimator, overriding the scenario's `[filter] variant` (default paper).
     #[arg(long, value_name = "NAME", visible_alias = "variant")]
     pub estimator: Option<Estimator>,
-    /// Particles of the particle filter (`--estimator pf` only), 2 to 10,000,000
-    /// [default: 1000].
-    #[arg(long, value_parser = particles)]
-    pub particles: Option<usize>,
-    /// Stages of the Erlang chain (`--estimator erlang-chain` only), 1 to 1000
-    /// [default: 10].
-    #[arg(long, value_parser = stages)]
-    pub stages: Option<usize>,
+    #[command(flatten)]
+    pub options: OptionArgs,
     /// The most memory one estimator may take (bytes, or with K, M, G; default the
     /// scenario's `[run] max_memory`, else 4G): refused before anything is allocated.
     #[arg(long, value_name = "BYTES", value_parser = bytes)]
@@ -209,18 +246,12 @@ pub struct CompareArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "paper,ekf,pf",
+        default_values_t = tdfilter::studies::compare::DEFAULT_ESTIMATORS.to_vec(),
         value_name = "NAME,..."
     )]
     pub filters: Vec<Estimator>,
-    /// Particles of the particle filter (with `pf` among the filters only), 2 to
-    /// 10,000,000 [default: 1000].
-    #[arg(long, value_parser = particles)]
-    pub particles: Option<usize>,
-    /// Stages of the Erlang chain (with `erlang-chain` among the filters only), 1 to 1000
-    /// [default: 10].
-    #[arg(long, value_parser = stages)]
-    pub stages: Option<usize>,
+    #[command(flatten)]
+    pub options: OptionArgs,
     /// Times at which to report the RMSE (default: t0 + h and the end).
     #[arg(long, value_delimiter = ',')]
     pub times: Vec<f64>,
@@ -255,14 +286,6 @@ fn bounded(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
     } else {
         Err(format!("{v} is outside {lo}..={hi}"))
     }
-}
-
-fn particles(s: &str) -> Result<usize, String> {
-    bounded(s, 2, 10_000_000)
-}
-
-fn stages(s: &str) -> Result<usize, String> {
-    bounded(s, 1, 1000)
 }
 
 fn runs(s: &str) -> Result<usize, String> {

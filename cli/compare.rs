@@ -43,15 +43,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!("--filters: name at least one estimator");
     }
     let seed = args.seed.unwrap_or(v.run.seed);
-    tdfilter::estimators::check_options(choices, args.particles.is_some(), args.stages.is_some())
-        .map_err(|e| anyhow!("--{e}"))?;
-    let particles = args
-        .particles
-        .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_PARTICLES);
-    let stages = args
-        .stages
-        .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_STAGES);
-    let study = Study::new(&v, choices.clone(), particles, stages, seed)
+    let options = args.options.0;
+    options.check_for(choices).map_err(|e| anyhow!("--{e}"))?;
+    let study = Study::new(&v, choices.clone(), options, seed)
         .and_then(|s| s.with_times(&args.times))
         .with_context(|| file.clone())?;
     let (at, times) = study.report_times(&args.times)?;
@@ -144,8 +138,9 @@ fn report(
         v.run.steps,
         v.run.dt,
         v.run.delay_steps,
-        args.particles
-            .unwrap_or(tdfilter::EstimatorSpec::DEFAULT_PARTICLES)
+        args.options
+            .0
+            .get(tdfilter::estimators::EstimatorOption::Particles)
     );
     let truth = v
         .truth

@@ -88,15 +88,12 @@ pub fn estimator_spec(
     steps: usize,
 ) -> Result<EstimatorSpec> {
     let estimator = est.estimator.unwrap_or(v.estimator);
-    tdfilter::estimators::check_options(
-        &[estimator],
-        est.particles.is_some(),
-        est.stages.is_some(),
-    )
-    .map_err(|e| anyhow::anyhow!("--{e}"))?;
+    est.options
+        .0
+        .check_for(&[estimator])
+        .map_err(|e| anyhow::anyhow!("--{e}"))?;
     Ok(EstimatorSpec::new(estimator, seed)
-        .particles(est.particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
-        .stages(est.stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))
+        .options(est.options.0)
         .horizon(steps)
         .max_memory(est.max_memory.unwrap_or(v.run.max_memory)))
 }

@@ -8,11 +8,15 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 use tdfilter::io::scenario::{Scenario as Toml, Validated};
 use tdfilter::run::Record;
-use tdfilter::run::{Cancellable, Row, Sink, Source, estimate_columns, push_estimate, run};
+use tdfilter::run::{
+    Cancellable, Row, Sink, Source, estimate_columns, push_estimate, run, simulate_columns,
+};
 use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
@@ -185,14 +189,28 @@ fn names(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<Stri
         .map_err(|_| ScenarioError::new_err(format!("{what}: expected a list of names (strings)")))
 }
 
-/// [`tdfilter::estimators::check_options`], as a `ValueError`.
-fn check_options(
-    estimators: &[Estimator],
-    particles: Option<usize>,
-    stages: Option<usize>,
-) -> PyResult<()> {
-    tdfilter::estimators::check_options(estimators, particles.is_some(), stages.is_some())
-        .map_err(scenario_error)
+/// The estimators' options given as keywords (`particles=`, `stages=`: one per line of the
+/// library's table, [`EstimatorOption`]), each a whole number in its range; `None` is the
+/// default. An unknown keyword is a `TypeError`, as Python's own.
+fn options_from_keywords(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<EstimatorOptions> {
+    let mut options = EstimatorOptions::default();
+    for (key, value) in kwargs.into_iter().flatten() {
+        let name: String = key.extract()?;
+        let option: EstimatorOption = name.parse().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "unexpected keyword argument '{name}' (the estimators' options are {})",
+                EstimatorOption::ALL
+                    .iter()
+                    .map(|o| o.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+        if let Some(v) = count(Some(&value).filter(|v| !v.is_none()), &name)? {
+            options.set(option, v).map_err(scenario_error)?;
+        }
+    }
+    Ok(options)
 }
 
 /// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).
@@ -230,8 +248,7 @@ impl Scenario {
     fn spec(
         &self,
         estimator: Option<&str>,
-        particles: Option<usize>,
-        stages: Option<usize>,
+        options: EstimatorOptions,
         seed: u64,
         steps: usize,
     ) -> PyResult<EstimatorSpec> {
@@ -239,10 +256,9 @@ impl Scenario {
             Some(name) => name.parse::<Estimator>().map_err(scenario_error)?,
             None => self.v.estimator,
         };
-        check_options(&[e], particles, stages)?;
+        options.check_for(&[e]).map_err(scenario_error)?;
         Ok(EstimatorSpec::new(e, seed)
-            .particles(particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES))
-            .stages(stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES))
+            .options(options)
             .horizon(steps)
             .max_memory(self.v.run.max_memory))
     }
@@ -389,19 +405,17 @@ impl Scenario {
     /// `splitmix64(seed + r)`, as `tdfilter compare`): every estimator on the same records.
     /// The `Summary` has the rows of `tdfilter compare -o SUMMARY.csv`; summaries of
     /// disjoint run ranges merge exactly (`Summary.merge`).
-    #[pyo3(signature = (runs, estimators=None, first_run=None, particles=None, stages=None, seed=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (runs, estimators=None, first_run=None, seed=None, **options))]
     fn compare(
         &self,
         py: Python<'_>,
         runs: &Bound<'_, PyAny>,
         estimators: Option<&Bound<'_, PyAny>>,
         first_run: Option<&Bound<'_, PyAny>>,
-        particles: Option<&Bound<'_, PyAny>>,
-        stages: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Summary> {
-        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
+        let options = options_from_keywords(options)?;
         let runs = whole(Some(runs), "runs")?.unwrap_or_default();
         let first_run = whole(first_run, "first_run")?.unwrap_or_default();
         let seed = whole(seed, "seed")?;
@@ -413,13 +427,11 @@ impl Scenario {
                     .map(|n| n.parse::<Estimator>())
                     .collect::<tdfilter::Result<_>>()
                     .map_err(scenario_error)?,
-                None => vec![Estimator::Paper, Estimator::Ekf, Estimator::Pf],
+                None => tdfilter::studies::compare::DEFAULT_ESTIMATORS.to_vec(),
             },
-            particles: particles.unwrap_or(EstimatorSpec::DEFAULT_PARTICLES),
-            stages: stages.unwrap_or(EstimatorSpec::DEFAULT_STAGES),
+            options,
             seed: seed.unwrap_or(self.v.run.seed),
         };
-        check_options(&config.estimators, particles, stages)?;
         let end = first_run
             .checked_add(runs)
             .filter(|_| runs > 0)
@@ -444,25 +456,21 @@ impl Scenario {
     /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`). An
     /// estimator that diverges raises `DivergenceError`, whose `run` has the whole truth
     /// and the estimates up to the divergence (NaN after).
-    #[pyo3(signature = (seed=None, estimator=None, particles=None, stages=None))]
+    #[pyo3(signature = (seed=None, estimator=None, **options))]
     fn simulate(
         &self,
         py: Python<'_>,
         seed: Option<&Bound<'_, PyAny>>,
         estimator: Option<&str>,
-        particles: Option<&Bound<'_, PyAny>>,
-        stages: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
+        let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
-        let spec = self.spec(estimator, particles, stages, seed, steps)?;
+        let spec = self.spec(estimator, options, seed, steps)?;
         let names = self.v.model.state_names();
         let n = self.v.model.dim();
-        let mut columns = vec!["t".to_string()];
-        columns.extend(names.iter().cloned());
-        columns.extend((1..=self.v.model.obs_dim()).map(|i| format!("y{i}")));
-        columns.extend(estimate_columns(&names));
+        let columns = simulate_columns(&names, self.v.model.obs_dim());
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
         let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
@@ -482,23 +490,21 @@ impl Scenario {
     /// one row per grid time and a final row at `t_last + dt` after the last sample,
     /// `t, m_.., var_.., loglik`. Divergence raises `DivergenceError` (its `run` holds the
     /// rows up to it).
-    #[pyo3(signature = (t, y, estimator=None, particles=None, stages=None, seed=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (t, y, estimator=None, seed=None, **options))]
     fn filter(
         &self,
         py: Python<'_>,
         t: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         estimator: Option<&str>,
-        particles: Option<&Bound<'_, PyAny>>,
-        stages: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
+        let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let record = self.record(py, t, y)?;
         let steps = record.steps();
-        let spec = self.spec(estimator, particles, stages, seed, steps)?;
+        let spec = self.spec(estimator, options, seed, steps)?;
         let names = self.v.model.state_names();
         let n = self.v.model.dim();
         let mut columns = vec!["t".to_string()];
@@ -523,7 +529,7 @@ impl Scenario {
     /// `method`, `boundary`), `evaluations`, `seconds`, and `warnings` (a list of
     /// sentences). `delay` is explicit candidates (a 1-D array or list, e.g.
     /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
-    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, particles=None, stages=None))]
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -533,21 +539,14 @@ impl Scenario {
         delay: Option<&Bound<'py, PyAny>>,
         fit: Option<&Bound<'py, PyAny>>,
         estimator: Option<&str>,
-        particles: Option<&Bound<'_, PyAny>>,
-        stages: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (particles, stages) = (count(particles, "particles")?, count(stages, "stages")?);
+        let options = options_from_keywords(options)?;
         let started = std::time::Instant::now();
         let record = self.record(py, t, y)?;
         let fit = names(fit, "fit")?;
         let dt = record.dt();
-        let spec = self.spec(
-            estimator,
-            particles,
-            stages,
-            self.v.run.seed,
-            record.steps(),
-        )?;
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
         let constants: Vec<FittedConstant> = fit
             .unwrap_or_default()
             .iter()
@@ -833,32 +832,24 @@ type ScenarioState = (String, Option<f64>, Option<u64>);
 type SummaryState = (
     Scenario,
     Vec<String>,
-    usize,
-    usize,
+    Vec<(String, usize)>,
     u64,
     Vec<(u64, u64)>,
     Vec<Vec<i64>>,
 );
 
 /// What a study is: its estimators, their options and the base seed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 struct StudyConfig {
     estimators: Vec<Estimator>,
-    particles: usize,
-    stages: usize,
+    options: EstimatorOptions,
     seed: u64,
 }
 
 impl StudyConfig {
     fn study<'a>(&self, v: &'a Validated) -> PyResult<tdfilter::studies::compare::Study<'a>> {
-        tdfilter::studies::compare::Study::new(
-            v,
-            self.estimators.clone(),
-            self.particles,
-            self.stages,
-            self.seed,
-        )
-        .map_err(scenario_error)
+        tdfilter::studies::compare::Study::new(v, self.estimators.clone(), self.options, self.seed)
+            .map_err(scenario_error)
     }
 }
 
@@ -978,11 +969,14 @@ impl Summary {
                     .iter()
                     .map(|e| e.name().to_owned())
                     .collect(),
-                self.config.particles,
-                self.config.stages,
+                self.config
+                    .options
+                    .given()
+                    .map(|(o, v)| (o.name().to_owned(), v))
+                    .collect(),
                 self.config.seed,
                 self.ranges.clone(),
-                self.partial.stats.iter().map(|s| s.to_words()).collect(),
+                self.partial.to_words(),
             ),
         ))
     }
@@ -1013,12 +1007,10 @@ fn _scenario_from_state(text: &str, delay: Option<f64>, seed: Option<u64>) -> Py
 }
 
 #[pyfunction]
-#[allow(clippy::too_many_arguments)]
 fn _summary_from_state(
     scenario: PyRef<'_, Scenario>,
     estimators: Vec<String>,
-    particles: usize,
-    stages: usize,
+    options: Vec<(String, usize)>,
     seed: u64,
     ranges: Vec<(u64, u64)>,
     stats: Vec<Vec<i64>>,
@@ -1028,21 +1020,22 @@ fn _summary_from_state(
         .map(|n| n.parse::<Estimator>())
         .collect::<tdfilter::Result<_>>()
         .map_err(scenario_error)?;
-    let stats = stats
-        .iter()
-        .map(|w| tdfilter::studies::compare::Stats::from_words(w))
-        .collect::<tdfilter::Result<_>>()
-        .map_err(scenario_error)?;
+    let mut given = EstimatorOptions::default();
+    for (name, value) in options {
+        let option: EstimatorOption = name.parse().map_err(scenario_error)?;
+        given.set(option, value).map_err(scenario_error)?;
+    }
+    let partial =
+        tdfilter::studies::compare::Partial::from_words(&stats).map_err(scenario_error)?;
     Ok(Summary {
         scenario: scenario.clone(),
         config: StudyConfig {
             estimators,
-            particles,
-            stages,
+            options: given,
             seed,
         },
         ranges,
-        partial: tdfilter::studies::compare::Partial { stats },
+        partial,
     })
 }
 
@@ -1050,6 +1043,24 @@ fn _summary_from_state(
 #[pyfunction]
 fn estimators() -> Vec<&'static str> {
     Estimator::ALL.iter().map(|e| e.name()).collect()
+}
+
+/// One line of the options table: the estimator, the default, the range and the help.
+type OptionLine = (&'static str, usize, (usize, usize), &'static str);
+
+/// The estimators' options, the keywords of ``simulate``, ``filter``, ``fit`` and
+/// ``compare``: ``{name: (estimator, default, (lo, hi), help)}``.
+#[pyfunction]
+fn estimator_options() -> std::collections::BTreeMap<&'static str, OptionLine> {
+    EstimatorOption::ALL
+        .iter()
+        .map(|o| {
+            (
+                o.name(),
+                (o.estimator().name(), o.default_value(), o.range(), o.help()),
+            )
+        })
+        .collect()
 }
 
 #[pymodule]
@@ -1060,6 +1071,7 @@ fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_scenario_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_summary_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(estimators, m)?)?;
+    m.add_function(wrap_pyfunction!(estimator_options, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("EstimatorError", m.py().get_type::<EstimatorError>())?;
     m.add("DivergenceError", m.py().get_type::<DivergenceError>())?;

@@ -69,6 +69,12 @@ def test_clear_value_errors(feedback):
         s.filter(t, y, estimator="pf", stages=4)
     with pytest.raises(ValueError, match="particles"):
         s.compare(2, estimators=["ekf"], particles=10)
+    with pytest.raises(ValueError, match="particles: 1 is outside 2..=10000000"):
+        s.simulate(estimator="pf", particles=1)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'particle'.*particles, stages"):
+        s.simulate(estimator="pf", particle=100)
+    assert tdfilter.estimator_options()["particles"][:3] == ("pf", 1000, (2, 10_000_000))
+    assert tdfilter.estimator_options()["stages"][:3] == ("erlang-chain", 10, (1, 1000))
     with pytest.raises(ValueError, match="M = 1|one row per time"):
         s.filter(t[:10], y[:11])
     two = tdfilter.Scenario.load(EXAMPLES / "two-parameters.toml")

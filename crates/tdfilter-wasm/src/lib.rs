@@ -12,6 +12,7 @@
 //! page's "Download CSV", written by the CLI's writer (`tdfilter::io::csv`), and
 //! [`fit_delay_around`] its "fit the delay".
 
+use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 use tdfilter::io::scenario::{Scenario, Validated};
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
 use tdfilter::{Estimator, EstimatorSpec, Theorem1Variant};
@@ -135,6 +136,11 @@ impl Sink for Tracks<'_> {
     }
 }
 
+/// The page's estimator options: [`PARTICLES`] particles.
+fn page_options() -> tdfilter::Result<EstimatorOptions> {
+    EstimatorOptions::default().with(EstimatorOption::Particles, PARTICLES)
+}
+
 /// Why the page does not run `spec`'s estimator on `v`, if it does not: its work,
 /// estimated before running, is over the page's budget ([`MAX_EKF_OPERATIONS`],
 /// [`MAX_PF_OPERATIONS`]). The message says what it would take and what to change.
@@ -142,10 +148,10 @@ impl Sink for Tracks<'_> {
 pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
     let (n, steps) = (v.model.dim(), v.run.steps);
     let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
+    let operations = spec.work_per_step(n, d, r) * steps as f64;
     match spec.estimator {
         Estimator::Ekf => {
-            let len = (n + r * d) as f64;
-            let operations = len * len / 2.0 * steps as f64;
+            let len = n + r * d;
             (operations > MAX_EKF_OPERATIONS).then(|| format!(
                 "not run in the page: the delay is {d} steps, so its state has {len} entries: about {operations:.1e} operations over {steps} steps (~{:.0} s) and {} MB, over the page's budget of {MAX_EKF_OPERATIONS:.0e}; shorten the delay in steps (a larger dt) or the horizon, or run it with the CLI",
                 operations / 1e9,
@@ -153,8 +159,7 @@ pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
             ))
         }
         Estimator::Pf => {
-            let particles = spec.particles;
-            let operations = (particles * steps) as f64;
+            let particles = spec.particles();
             (operations > MAX_PF_OPERATIONS).then(|| format!(
                 "not run in the page: {particles} particles × {steps} steps = {operations:.1e} particle-steps (~{:.0} s), over the page's budget of {MAX_PF_OPERATIONS:.0e}; use fewer steps (a larger dt or a shorter horizon), or run it with the CLI",
                 operations * 1e-7
@@ -192,7 +197,7 @@ pub fn run_estimators(
     let mut tracks = Vec::new();
     for &e in estimators {
         let spec = EstimatorSpec::new(e, seed)
-            .particles(PARTICLES)
+            .options(page_options()?)
             .horizon(steps)
             .max_memory(MAX_MEMORY);
         let mut error = over_budget(&v, &spec);

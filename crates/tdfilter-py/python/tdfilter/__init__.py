@@ -18,6 +18,7 @@ Long calls release the GIL and stop on Ctrl-C (KeyboardInterrupt); each process 
 (``pip install tdfilter[dask]``) spreads Monte Carlo runs and delay profiles over a cluster.
 """
 
-from ._tdfilter import DivergenceError, EstimatorError, Run, Scenario, ScenarioError, Summary, estimators
+from ._tdfilter import DivergenceError, EstimatorError, Run, Scenario, ScenarioError, Summary, estimator_options, estimators
 
-__all__ = ["Scenario", "Run", "Summary", "ScenarioError", "EstimatorError", "DivergenceError", "estimators"]
+__all__ = ["Scenario", "Run", "Summary", "ScenarioError", "EstimatorError", "DivergenceError", "estimators",
+           "estimator_options"]

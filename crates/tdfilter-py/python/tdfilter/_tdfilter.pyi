@@ -15,6 +15,7 @@ class DivergenceError(EstimatorError):
     time: float
 
 def estimators() -> list[str]: ...
+def estimator_options() -> dict[str, tuple[str, int, tuple[int, int], str]]: ...
 def _running() -> int: ...
 
 class Run:
@@ -69,26 +70,23 @@ class Scenario:
         self,
         seed: Optional[int] = None,
         estimator: Optional[str] = None,
-        particles: Optional[int] = None,
-        stages: Optional[int] = None,
+        **options: Optional[int],
     ) -> Run: ...
     def filter(
         self,
         t: npt.ArrayLike,
         y: npt.ArrayLike,
         estimator: Optional[str] = None,
-        particles: Optional[int] = None,
-        stages: Optional[int] = None,
         seed: Optional[int] = None,
+        **options: Optional[int],
     ) -> Run: ...
     def compare(
         self,
         runs: int,
         estimators: Optional[Sequence[str]] = None,
         first_run: Optional[int] = None,
-        particles: Optional[int] = None,
-        stages: Optional[int] = None,
         seed: Optional[int] = None,
+        **options: Optional[int],
     ) -> Summary: ...
     def fit(
         self,
@@ -97,6 +95,5 @@ class Scenario:
         delay: Union[str, npt.ArrayLike, None] = None,
         fit: Optional[Sequence[str]] = None,
         estimator: Optional[str] = None,
-        particles: Optional[int] = None,
-        stages: Optional[int] = None,
+        **options: Optional[int],
     ) -> dict[str, Any]: ...

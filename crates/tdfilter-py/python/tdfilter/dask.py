@@ -27,9 +27,8 @@ def _client(client):
     return get_client()
 
 
-def _compare_range(scenario: Scenario, first: int, count: int, estimators, particles, stages, seed) -> Summary:
-    return scenario.compare(count, estimators=estimators, first_run=first, particles=particles,
-                            stages=stages, seed=seed)
+def _compare_range(scenario: Scenario, first: int, count: int, estimators, seed, options) -> Summary:
+    return scenario.compare(count, estimators=estimators, first_run=first, seed=seed, **options)
 
 
 def compare(
@@ -39,19 +38,19 @@ def compare(
     client=None,
     chunk: Optional[int] = None,
     first_run: int = 0,
-    particles: Optional[int] = None,
-    stages: Optional[int] = None,
     seed: Optional[int] = None,
+    **options: Optional[int],
 ) -> Summary:
     """``Scenario.compare`` over ``runs`` runs, in tasks of ``chunk`` runs on ``client``'s
-    workers (default: about four tasks per worker), merged exactly."""
+    workers (default: about four tasks per worker), merged exactly. ``options`` are the
+    estimators' (``particles=``, ``stages=``: ``tdfilter.estimator_options()``)."""
     client = _client(client)
     if chunk is None:
         workers = max(1, len(client.scheduler_info().get("workers", {})))
         chunk = max(1, -(-runs // (4 * workers)))
     est = list(estimators) if estimators is not None else None
     futures = [
-        client.submit(_compare_range, scenario, a, min(chunk, first_run + runs - a), est, particles, stages, seed,
+        client.submit(_compare_range, scenario, a, min(chunk, first_run + runs - a), est, seed, options,
                       pure=False)
         for a in range(first_run, first_run + runs, chunk)
     ]

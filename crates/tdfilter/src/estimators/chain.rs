@@ -234,3 +234,5 @@ where
         Ok(())
     }
 }
+
+super::runtime::impl_runtime_filter!(ErlangChain);

@@ -442,3 +442,5 @@ where
             .sum::<f64>();
     Ok((chol.inverse(), logdet))
 }
+
+super::runtime::impl_runtime_filter!(DelayEkf);

@@ -389,3 +389,11 @@ fn log_sum_exp(v: &[f64]) -> f64 {
     }
     max + v.iter().map(|x| (x - max).exp()).sum::<f64>().ln()
 }
+
+super::runtime::impl_runtime_filter!(
+    ParticleFilter,
+    VectorOf<D>,
+    MatrixOf<D, D>,
+    DelayModel<D, O>,
+    crate::model::Frame<D, O>
+);

@@ -1,58 +1,216 @@
-//! Runtime dimensions: where a model's `N` and `M` become nalgebra dimensions.
+//! The estimator registry: every estimator by one name ([`Estimator`]), with its options
+//! ([`EstimatorSpec`], [`EstimatorOptions`]), its memory and work estimated before
+//! anything is allocated, and the factory that builds it ([`runtime_estimator`]).
 //!
-//! The filter, the simulator and the references are written once, generic over
-//! nalgebra's [`Dim`]: `Const<N>` puts every matrix on the stack with loops of constant
-//! length, `Dyn` serves any size. [`runtime_estimator`] and [`runtime_simulator`] pick
-//! `Const` for the small sizes where it measurably pays (`N <= MAX_FIXED`, any
-//! `M <= N`; docs/benchmarks.md) and `Dyn` for everything else, and box the result
-//! behind object-safe traits working on slices.
+//! Here too: the trait every estimator is run through ([`RuntimeFilter`]) and the options
+//! estimators take ([`EstimatorOption`]). Adding an estimator is three files: its own
+//! (the filter and its [`RuntimeFilter`] impl), a variant here with its name, memory, work
+//! and factory arm (and a line of [`EstimatorOption`]'s table for an option of its own),
+//! and its `mod` line in `estimators/mod.rs`; the command line, Python, the studies and
+//! the page take it from the tables.
 
+use super::runtime::with_dims;
+use super::{DelayEkf, ErlangChain, Filter, ParticleFilter, Theorem1Variant};
 use crate::error::{Error, Num, Result};
-use crate::estimators::Filter;
-use crate::estimators::{DelayEkf, ErlangChain, ParticleFilter};
-use crate::estimators::{Estimator, EstimatorSpec};
-use crate::model::ExtendedModel;
-use crate::model::{Alloc, DelayModel, VectorOf};
-use crate::model::{Grid, Prior};
-use crate::model::{Simulator, Truth};
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
+use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, VectorOf};
+use crate::names::named;
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
 
-/// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.
-pub const MAX_FIXED: usize = 6;
-
-/// Call `$f(d, o, args..)` with `d`, `o` the nalgebra dimensions for `(n, m)`.
-macro_rules! with_dims {
-    ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
-        match ($n, $m) {
-            (1, 1) => $f(Const::<1>, Const::<1>, $($arg),*),
-            (2, 1) => $f(Const::<2>, Const::<1>, $($arg),*),
-            (2, 2) => $f(Const::<2>, Const::<2>, $($arg),*),
-            (3, 1) => $f(Const::<3>, Const::<1>, $($arg),*),
-            (3, 2) => $f(Const::<3>, Const::<2>, $($arg),*),
-            (3, 3) => $f(Const::<3>, Const::<3>, $($arg),*),
-            (4, 1) => $f(Const::<4>, Const::<1>, $($arg),*),
-            (4, 2) => $f(Const::<4>, Const::<2>, $($arg),*),
-            (4, 3) => $f(Const::<4>, Const::<3>, $($arg),*),
-            (4, 4) => $f(Const::<4>, Const::<4>, $($arg),*),
-            (5, 1) => $f(Const::<5>, Const::<1>, $($arg),*),
-            (5, 2) => $f(Const::<5>, Const::<2>, $($arg),*),
-            (5, 3) => $f(Const::<5>, Const::<3>, $($arg),*),
-            (5, 4) => $f(Const::<5>, Const::<4>, $($arg),*),
-            (5, 5) => $f(Const::<5>, Const::<5>, $($arg),*),
-            (6, 1) => $f(Const::<6>, Const::<1>, $($arg),*),
-            (6, 2) => $f(Const::<6>, Const::<2>, $($arg),*),
-            (6, 3) => $f(Const::<6>, Const::<3>, $($arg),*),
-            (6, 4) => $f(Const::<6>, Const::<4>, $($arg),*),
-            (6, 5) => $f(Const::<6>, Const::<5>, $($arg),*),
-            (6, 6) => $f(Const::<6>, Const::<6>, $($arg),*),
-            (n, m) => $f(Dyn(n), Dyn(m), $($arg),*),
-        }
-    };
+/// An estimator: a variant of the Theorem 1 filter, the delay-augmented EKF or the
+/// particle filter. Its name table (`"paper"`, `"gaussian-closure"`, …) is the one used
+/// by scenario files, the command line, the browser demo and output.
+///
+/// ```
+/// use tdfilter::Estimator;
+/// let e: Estimator = "gaussian-closure".parse()?;
+/// assert_eq!(e, Estimator::GaussianClosure);
+/// assert_eq!(e.to_string(), "gaussian-closure");
+/// assert!("kalman".parse::<Estimator>().is_err());
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Estimator {
+    /// The paper's equations (20)-(22) (model.md §2). The default.
+    #[default]
+    Paper,
+    /// The Gaussian moment closure (model.md §6; not the paper's equations).
+    GaussianClosure,
+    /// Hypothesis about the paper's figures: `P(t,t-h)` held at its initial value (model.md §7).
+    PaperHeldPtd,
+    /// The delay-augmented Kalman filter; exact when no parameter is unknown (model.md §8).
+    Ekf,
+    /// The bootstrap particle filter (model.md §8).
+    Pf,
+    /// The linear chain trick: the delay as `k` first-order stages, an extended Kalman
+    /// filter on the augmented state (model.md §8; an approximation of the delay).
+    ErlangChain,
 }
 
-/// Whether `(n, m)` runs on fixed sizes (`Const`) rather than `Dyn`.
-pub fn is_fixed(n: usize, m: usize) -> bool {
-    (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)
+named!(Estimator, "estimator" {
+    Paper => "paper", "the paper's Theorem 1 filter, eqs (20)-(22) (model.md §2)";
+    GaussianClosure => "gaussian-closure", "Gaussian moment closure of the same system (model.md §6; not the paper's)";
+    PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)";
+    Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N + r d)²/2 doubles, r the delayed components (model.md §8)";
+    Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)";
+    ErlangChain => "erlang-chain", "the linear chain trick: the delay as --stages first-order stages, an EKF without delay (model.md §8; approximate)";
+});
+
+impl Estimator {
+    /// The variant of the Theorem 1 filter this estimator runs, if it is one.
+    pub const fn variant(self) -> Option<Theorem1Variant> {
+        match self {
+            Estimator::Paper => Some(Theorem1Variant::Paper),
+            Estimator::GaussianClosure => Some(Theorem1Variant::GaussianClosure),
+            Estimator::PaperHeldPtd => Some(Theorem1Variant::PaperHeldCrossCovariance),
+            Estimator::Ekf | Estimator::Pf | Estimator::ErlangChain => None,
+        }
+    }
+
+    /// Whether it carries the cross-covariance `P(t,t-h)` (the Theorem 1 filters do).
+    pub const fn has_cross_covariance(self) -> bool {
+        self.variant().is_some()
+    }
+}
+
+impl From<Theorem1Variant> for Estimator {
+    fn from(v: Theorem1Variant) -> Self {
+        match v {
+            Theorem1Variant::Paper => Estimator::Paper,
+            Theorem1Variant::GaussianClosure => Estimator::GaussianClosure,
+            Theorem1Variant::PaperHeldCrossCovariance => Estimator::PaperHeldPtd,
+        }
+    }
+}
+
+/// An option of one estimator (`--particles`, `particles=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum EstimatorOption {
+    /// Particles of the particle filter.
+    Particles,
+    /// Stages of the Erlang chain.
+    Stages,
+}
+
+named!(EstimatorOption, "estimator option" {
+    Particles => "particles", "Particles of the particle filter (pf only), 2 to 10,000,000 [default: 1000]";
+    Stages => "stages", "Stages of the Erlang chain (erlang-chain only), 1 to 1000 [default: 10]";
+});
+
+impl EstimatorOption {
+    /// The estimator that takes it.
+    pub const fn estimator(self) -> Estimator {
+        match self {
+            EstimatorOption::Particles => Estimator::Pf,
+            EstimatorOption::Stages => Estimator::ErlangChain,
+        }
+    }
+
+    /// The estimator that takes it, as the refusal of a misplaced option names it.
+    const fn taker(self) -> &'static str {
+        match self {
+            EstimatorOption::Particles => "the particle filter (pf)",
+            EstimatorOption::Stages => "erlang-chain",
+        }
+    }
+
+    /// Its value when not given.
+    pub const fn default_value(self) -> usize {
+        match self {
+            EstimatorOption::Particles => 1000,
+            EstimatorOption::Stages => 10,
+        }
+    }
+
+    /// The values it may take, `(lo, hi)` inclusive.
+    pub const fn range(self) -> (usize, usize) {
+        match self {
+            EstimatorOption::Particles => (2, 10_000_000),
+            EstimatorOption::Stages => (1, 1000),
+        }
+    }
+
+    /// `value` if it lies in [`EstimatorOption::range`], else an error naming the range.
+    pub fn check(self, value: usize) -> Result<usize> {
+        let (lo, hi) = self.range();
+        if (lo..=hi).contains(&value) {
+            Ok(value)
+        } else {
+            Err(Error::Invalid {
+                what: self.name().into(),
+                message: format!("{value} is outside {lo}..={hi}"),
+            })
+        }
+    }
+}
+
+/// The options given for a run or a study, by name; each checked against its range when
+/// set, and against the estimators by [`EstimatorOptions::check_for`]. What is not given
+/// takes its default.
+///
+/// ```
+/// use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
+/// use tdfilter::Estimator;
+/// let mut o = EstimatorOptions::default();
+/// o.set("particles".parse()?, 500)?;
+/// assert_eq!(o.get(EstimatorOption::Particles), 500);
+/// assert_eq!(o.get(EstimatorOption::Stages), 10);
+/// assert!(o.set(EstimatorOption::Particles, 1).is_err());
+/// assert!(o.check_for(&[Estimator::Ekf]).is_err()); // the EKF takes no particles
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct EstimatorOptions {
+    given: [Option<usize>; EstimatorOption::ALL.len()],
+}
+
+impl EstimatorOptions {
+    /// Give `option` the value `value` (checked against its range).
+    pub fn set(&mut self, option: EstimatorOption, value: usize) -> Result<()> {
+        self.given[option as usize] = Some(option.check(value)?);
+        Ok(())
+    }
+
+    /// The same, by value.
+    pub fn with(mut self, option: EstimatorOption, value: usize) -> Result<Self> {
+        self.set(option, value)?;
+        Ok(self)
+    }
+
+    /// The value of `option`: the given one, else its default.
+    pub fn get(&self, option: EstimatorOption) -> usize {
+        self.given[option as usize].unwrap_or(option.default_value())
+    }
+
+    /// The options given, in the table's order.
+    pub fn given(&self) -> impl Iterator<Item = (EstimatorOption, usize)> + '_ {
+        EstimatorOption::ALL
+            .iter()
+            .filter_map(|&o| self.given[o as usize].map(|v| (o, v)))
+    }
+
+    /// Refuse an option given for estimators that do not take it (rather than leaving it
+    /// silently unused).
+    pub fn check_for(&self, estimators: &[Estimator]) -> Result<()> {
+        for (option, _) in self.given() {
+            if !estimators.contains(&option.estimator()) {
+                return Err(Error::Invalid {
+                    what: option.name().into(),
+                    message: format!(
+                        "only {} takes it, and the estimators are {}",
+                        option.taker(),
+                        estimators
+                            .iter()
+                            .map(|e| e.name())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A filter of any size, on slices (column-major matrices).
@@ -94,137 +252,118 @@ pub trait RuntimeFilter: Send {
     }
 }
 
-/// [`Error::Diverged`] at step `k` (time `t`) unless the log-likelihood after it is finite.
-#[inline]
-fn finite_loglik(loglik: f64, k: usize, t: f64) -> Result<()> {
-    if loglik.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::Diverged {
-            step: k,
-            time: t,
-            quantity: "the log-likelihood",
-        })
-    }
+/// An estimator with its options: what [`runtime_estimator`] builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EstimatorSpec {
+    /// Which estimator.
+    pub estimator: Estimator,
+    /// Its options (particles, stages; the others' are ignored).
+    pub options: EstimatorOptions,
+    /// Seed of the particle filter's random numbers (ignored by the others).
+    pub seed: u64,
+    /// The run's length in steps, if known: histories longer than it are not allocated.
+    pub horizon: Option<usize>,
+    /// The most memory the estimator may take, in bytes (checked before allocating).
+    pub max_memory: u64,
 }
 
-fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
-    if y.len() == expected {
-        Ok(())
-    } else {
-        Err(Error::ObservationLength {
-            step,
-            expected,
-            found: y.len(),
-        })
-    }
-}
+impl EstimatorSpec {
+    /// The default memory limit, 4 GiB.
+    pub const DEFAULT_MAX_MEMORY: u64 = 4 << 30;
 
-impl<D: Dim, O: Dim> RuntimeFilter for Filter<D, O>
-where
-    DefaultAllocator: Alloc<D, O>,
-    Self: Send,
-{
-    fn dim(&self) -> usize {
-        self.state().m.len()
+    /// `estimator` with the default options and the particle filter's seed derived from
+    /// the simulation seed `run_seed` ([`pf_seed`]).
+    pub fn new(estimator: Estimator, run_seed: u64) -> Self {
+        Self {
+            estimator,
+            options: EstimatorOptions::default(),
+            seed: pf_seed(run_seed),
+            horizon: None,
+            max_memory: Self::DEFAULT_MAX_MEMORY,
+        }
     }
-    fn obs_dim(&self) -> usize {
-        self.stepper().model().dims().1.value()
-    }
-    #[inline]
-    fn step(&mut self, y: &[f64]) -> Result<()> {
-        let (k, t) = (self.state().k, self.state().t);
-        self.step_slice(y)?;
-        finite_loglik(self.state().loglik, k, t)
-    }
-    fn k(&self) -> usize {
-        self.state().k
-    }
-    fn t(&self) -> f64 {
-        self.state().t
-    }
-    fn m(&self) -> &[f64] {
-        self.state().m.as_slice()
-    }
-    fn p(&self) -> &[f64] {
-        self.state().p.as_slice()
-    }
-    fn ptd(&self) -> Option<&[f64]> {
-        Some(self.state().ptd.as_slice())
-    }
-    fn p_delayed(&self) -> Option<&[f64]> {
-        self.history()
-            .p(self.stepper().delay_steps())
-            .map(|p| p.as_slice())
-    }
-    fn memory_bytes(&self) -> usize {
-        Filter::memory_bytes(self)
-    }
-    fn loglik(&self) -> f64 {
-        self.state().loglik
-    }
-    fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
-        let prior = prior.to_dim(self.state().m.shape_generic().0)?;
-        Filter::restart_with_delay(self, &prior, d)
-    }
-}
 
-macro_rules! reference_runtime_filter {
-    ($ty:ident $(, $bound:ty)*) => {
-        impl<D: Dim, O: Dim> RuntimeFilter for $ty<D, O>
-        where
-            DefaultAllocator: Alloc<D, O>,
-            Self: Send,
-            $($bound: Send + Sync,)*
-        {
-            fn dim(&self) -> usize {
-                self.mean().len()
+    /// The same with `options`.
+    pub fn options(self, options: EstimatorOptions) -> Self {
+        Self { options, ..self }
+    }
+
+    /// The same for a run of `steps` steps.
+    pub fn horizon(self, steps: usize) -> Self {
+        Self {
+            horizon: Some(steps),
+            ..self
+        }
+    }
+
+    /// The same with a memory limit of `bytes`.
+    pub fn max_memory(self, bytes: u64) -> Self {
+        Self {
+            max_memory: bytes,
+            ..self
+        }
+    }
+
+    /// The particles of the particle filter.
+    pub fn particles(&self) -> usize {
+        self.options.get(EstimatorOption::Particles)
+    }
+
+    /// The stages of the Erlang chain.
+    pub fn stages(&self) -> usize {
+        self.options.get(EstimatorOption::Stages)
+    }
+
+    /// The bytes this estimator needs for a state of dimension `n`, `m` observations, a
+    /// delay of `d` steps and `r` components of the state read delayed (the histories and,
+    /// for the EKF, the augmented covariance), as computed before anything is allocated.
+    /// Saturates instead of overflowing.
+    pub fn memory_bytes(&self, n: usize, m: usize, d: usize, r: usize) -> u128 {
+        let k = self.horizon.map_or(u128::MAX, |h| h as u128);
+        let f = 8u128;
+        match self.estimator {
+            Estimator::Ekf => DelayEkf::<Dyn, Dyn>::bytes_needed(n, m, d, r),
+            Estimator::ErlangChain => {
+                let len = n as u128 + r as u128 * self.stages() as u128;
+                len.saturating_mul(len).saturating_mul(3 * f)
             }
-            fn obs_dim(&self) -> usize {
-                self.model_dims().1.value()
+            Estimator::Pf => {
+                let (n, d, r) = (n as u128, (d as u128).min(k), r as u128);
+                let p = self.particles() as u128;
+                p.saturating_mul((d + 1).saturating_mul(r) * 2 + 2 * n)
+                    .saturating_mul(f)
+                    .saturating_add(p * 256)
             }
-            fn step(&mut self, y: &[f64]) -> Result<()> {
-                let (o, k) = (self.model_dims().1, $ty::k(self));
-                check_len(k, o.value(), y)?;
-                $ty::step(self, &VectorOf::<O>::from_column_slice_generic(o, U1, y))?;
-                finite_loglik($ty::loglik(self), k, self.grid().time(k))
-            }
-            fn k(&self) -> usize {
-                $ty::k(self)
-            }
-            fn t(&self) -> f64 {
-                self.grid().time($ty::k(self))
-            }
-            fn m(&self) -> &[f64] {
-                self.mean().as_slice()
-            }
-            fn p(&self) -> &[f64] {
-                self.cov().as_slice()
-            }
-            fn ptd(&self) -> Option<&[f64]> {
-                None
-            }
-            fn p_delayed(&self) -> Option<&[f64]> {
-                None
-            }
-            fn memory_bytes(&self) -> usize {
-                $ty::memory_bytes(self)
-            }
-            fn loglik(&self) -> f64 {
-                $ty::loglik(self)
+            _ => {
+                let (n, m, d) = (n as u128, m as u128, d as u128);
+                let means = (2 * d).min(k) + 1;
+                let variances = d.min(k) + 1;
+                (means * n + variances * n * n + (d.min(k) + 1) * (m + 1)).saturating_mul(f)
             }
         }
-    };
+    }
+
+    /// The work of one step, in the estimator's own unit, for the same sizes as
+    /// [`EstimatorSpec::memory_bytes`]: multiply-adds of the covariance update for the
+    /// Kalman filters (`(N + r d)²/2` for the EKF's augmented state, `(N + r k)²/2` for
+    /// the chain's), particles for the particle filter, `N²` for a Theorem 1 filter.
+    /// What a caller with a budget (the page) checks before running.
+    pub fn work_per_step(&self, n: usize, d: usize, r: usize) -> f64 {
+        let square = |len: usize| (len as f64) * (len as f64) / 2.0;
+        match self.estimator {
+            Estimator::Ekf => square(n + r * d),
+            Estimator::ErlangChain => square(n + r * self.stages()),
+            Estimator::Pf => self.particles() as f64,
+            _ => (n * n) as f64,
+        }
+    }
 }
-reference_runtime_filter!(DelayEkf);
-reference_runtime_filter!(ErlangChain);
-reference_runtime_filter!(
-    ParticleFilter,
-    VectorOf<D>,
-    crate::model::MatrixOf<D, D>,
-    DelayModel<D, O>,
-    crate::model::Frame<D, O>
-);
+
+/// The particle filter's seed for a record simulated with `run_seed`: a fixed mix, so
+/// that the filter's random numbers never repeat the simulation's.
+pub const fn pf_seed(run_seed: u64) -> u64 {
+    run_seed ^ 0x5EED
+}
 
 /// Refuse, before allocating, an estimator that needs more than `spec.max_memory`.
 fn check_memory(model: &ExtendedModel, grid: Grid, spec: &EstimatorSpec) -> Result<()> {
@@ -266,12 +405,11 @@ where
     check_memory(model, grid, &spec)?;
     let model = model.to_model_in(d, o, grid.t0())?;
     let prior = prior.to_dim(d)?;
+    let (particles, stages) = (spec.particles(), spec.stages());
     let EstimatorSpec {
         estimator,
-        particles,
         seed,
         horizon,
-        stages,
         ..
     } = spec;
     Ok(match (estimator.variant(), estimator) {
@@ -300,70 +438,6 @@ pub fn runtime_estimator(
         model.dim(),
         model.obs_dim(),
         make_estimator(model, prior, grid, spec)
-    )
-}
-
-/// A simulator of any size, on slices.
-pub trait RuntimeSimulator: Send {
-    /// Write `z_k` and `y_k` into the buffers (lengths `N`, `M`), advance, return `(k, t_k)`.
-    fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)>;
-}
-
-impl<D: Dim, O: Dim> RuntimeSimulator for Simulator<D, O>
-where
-    DefaultAllocator: Alloc<D, O>,
-    Self: Send,
-{
-    #[inline]
-    fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)> {
-        let (nd, no) = self.model_dims();
-        if z.len() != nd.value() {
-            return Err(Error::Length {
-                what: "simulated state buffer".into(),
-                expected: nd.value(),
-                found: z.len(),
-            });
-        }
-        check_len(self.k(), no.value(), y)?;
-        let s = Simulator::step(self)?;
-        z.copy_from_slice(s.z.as_slice());
-        y.copy_from_slice(s.y.as_slice());
-        Ok((s.k, s.t))
-    }
-}
-
-fn make_simulator<D: Dim, O: Dim>(
-    d: D,
-    o: O,
-    model: &ExtendedModel,
-    truth: &Truth<Dyn>,
-    grid: Grid,
-    seed: u64,
-    horizon: Option<usize>,
-) -> Result<Box<dyn RuntimeSimulator>>
-where
-    DefaultAllocator: Alloc<D, O>,
-    Simulator<D, O>: RuntimeSimulator + 'static,
-{
-    let model = model.to_model_in(d, o, grid.t0())?;
-    Ok(Box::new(Simulator::with_horizon(
-        model, truth, grid, seed, horizon,
-    )?))
-}
-
-/// A boxed simulator for the extended model's `N` and `M` (fixed sizes where they pay),
-/// for a run of at most `horizon` steps when one is given (its history is no longer).
-pub fn runtime_simulator(
-    model: &ExtendedModel,
-    truth: &Truth<Dyn>,
-    grid: Grid,
-    seed: u64,
-    horizon: Option<usize>,
-) -> Result<Box<dyn RuntimeSimulator>> {
-    with_dims!(
-        model.dim(),
-        model.obs_dim(),
-        make_simulator(model, truth, grid, seed, horizon)
     )
 }
 

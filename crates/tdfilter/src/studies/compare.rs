@@ -10,6 +10,7 @@
 //! every step), so that the measured time per run is the estimator's own.
 
 use crate::error::{Error, Result};
+use crate::estimators::EstimatorOptions;
 use crate::estimators::diagnostics::{Worst, covariance_diagnostics};
 use crate::io::scenario::Validated;
 use crate::run::{Record, Row, Sink, Thinning, run as run_rows};
@@ -20,6 +21,10 @@ use std::time::Instant;
 
 /// Number of points of the RMSE(t) curves.
 pub const CURVE_POINTS: usize = 200;
+
+/// The estimators a study compares when none are named: the paper's filter against the
+/// two yardsticks.
+pub const DEFAULT_ESTIMATORS: &[Estimator] = &[Estimator::Paper, Estimator::Ekf, Estimator::Pf];
 
 /// splitmix64: the seed of run `r`.
 pub fn run_seed(seed: u64, r: u64) -> u64 {
@@ -157,7 +162,7 @@ fn run_once(
     v: &Validated,
     seed: u64,
     choices: &[Estimator],
-    (particles, stages): (usize, usize),
+    options: EstimatorOptions,
     points: &[usize],
 ) -> Result<Vec<RunResult>> {
     let steps = v.run.steps;
@@ -167,8 +172,7 @@ fn run_once(
         .iter()
         .map(|&estimator| {
             let spec = EstimatorSpec::new(estimator, seed)
-                .particles(particles)
-                .stages(stages)
+                .options(options)
                 .horizon(steps)
                 .max_memory(v.run.max_memory);
             let mut filters = [v.estimator(spec).map_err(|e| Error::Invalid {
@@ -380,7 +384,7 @@ impl Stats {
     }
 
     /// The statistics as words (for moving partial results between processes).
-    pub fn to_words(&self) -> Vec<i64> {
+    pub(crate) fn to_words(&self) -> Vec<i64> {
         let mut w = vec![
             self.runs as i64,
             self.ok as i64,
@@ -409,7 +413,7 @@ impl Stats {
     }
 
     /// The inverse of [`Stats::to_words`].
-    pub fn from_words(w: &[i64]) -> Result<Self> {
+    pub(crate) fn from_words(w: &[i64]) -> Result<Self> {
         let bad = || Error::Invalid {
             what: "summary state".into(),
             message: "not the words of a summary".into(),
@@ -478,7 +482,7 @@ pub type TableRow = (String, String, Vec<f64>);
 pub struct Study<'a> {
     v: &'a Validated,
     estimators: Vec<Estimator>,
-    options: (usize, usize),
+    options: EstimatorOptions,
     seed: u64,
     points: Vec<usize>,
 }
@@ -487,10 +491,25 @@ pub struct Study<'a> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Partial {
     /// Per estimator, in the study's order.
-    pub stats: Vec<Stats>,
+    stats: Vec<Stats>,
 }
 
 impl Partial {
+    /// The exact sums as whole numbers, per estimator (to pickle or send a partial
+    /// result); [`Partial::from_words`] reads them back, bit for bit.
+    pub fn to_words(&self) -> Vec<Vec<i64>> {
+        self.stats.iter().map(Stats::to_words).collect()
+    }
+
+    /// The partial result [`Partial::to_words`] wrote.
+    pub fn from_words(words: &[Vec<i64>]) -> Result<Self> {
+        let stats = words
+            .iter()
+            .map(|w| Stats::from_words(w))
+            .collect::<Result<_>>()?;
+        Ok(Self { stats })
+    }
+
     /// Combine with the statistics of a disjoint range of runs of the same study.
     pub fn merge(&mut self, other: &Partial) -> Result<()> {
         if self.stats.len() != other.stats.len() {
@@ -507,13 +526,13 @@ impl Partial {
 }
 
 impl<'a> Study<'a> {
-    /// `estimators` on `v`'s truth, with `particles` and `stages` for the particle filter
-    /// and the chain, base seed `seed`; the report points are [`CURVE_POINTS`] grid steps.
+    /// `estimators` on `v`'s truth, with their `options` (each given option must belong
+    /// to one of them, [`EstimatorOptions::check_for`]), base seed `seed`; the report
+    /// points are [`CURVE_POINTS`] grid steps.
     pub fn new(
         v: &'a Validated,
         estimators: Vec<Estimator>,
-        particles: usize,
-        stages: usize,
+        options: EstimatorOptions,
         seed: u64,
     ) -> Result<Self> {
         if v.truth.is_none() {
@@ -538,10 +557,11 @@ impl<'a> Study<'a> {
                 message: format!("`{e}` is named twice"),
             });
         }
+        options.check_for(&estimators)?;
         let study = Self {
             v,
             estimators,
-            options: (particles, stages),
+            options,
             seed,
             points: Thinning::new(v.run.steps, CURVE_POINTS).points(),
         };
@@ -602,7 +622,12 @@ impl<'a> Study<'a> {
         &self.points
     }
 
-    /// The estimators.
+    /// The estimators' options.
+    pub fn options(&self) -> EstimatorOptions {
+        self.options
+    }
+
+    /// The estimators compared.
     pub fn estimators(&self) -> &[Estimator] {
         &self.estimators
     }

@@ -1,0 +1,244 @@
+//! Runtime dimensions: where a model's `N` and `M` become nalgebra dimensions.
+//!
+//! The filter, the simulator and the references are written once, generic over
+//! nalgebra's [`Dim`]: `Const<N>` puts every matrix on the stack with loops of constant
+//! length, `Dyn` serves any size. [`runtime_estimator`] and [`runtime_simulator`] pick
+//! `Const` for the small sizes where it measurably pays (`N <= MAX_FIXED`, any
+//! `M <= N`; docs/benchmarks.md) and `Dyn` for everything else, and box the result
+//! behind object-safe traits working on slices.
+
+use crate::error::{Error, Result};
+use crate::estimators::{Filter, RuntimeFilter};
+use crate::model::{Alloc, ExtendedModel, Grid, Prior, Simulator, Truth};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
+
+/// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.
+pub const MAX_FIXED: usize = 6;
+
+/// Call `$f(d, o, args..)` with `d`, `o` the nalgebra dimensions for `(n, m)`.
+macro_rules! with_dims {
+    ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
+        match ($n, $m) {
+            (1, 1) => $f(Const::<1>, Const::<1>, $($arg),*),
+            (2, 1) => $f(Const::<2>, Const::<1>, $($arg),*),
+            (2, 2) => $f(Const::<2>, Const::<2>, $($arg),*),
+            (3, 1) => $f(Const::<3>, Const::<1>, $($arg),*),
+            (3, 2) => $f(Const::<3>, Const::<2>, $($arg),*),
+            (3, 3) => $f(Const::<3>, Const::<3>, $($arg),*),
+            (4, 1) => $f(Const::<4>, Const::<1>, $($arg),*),
+            (4, 2) => $f(Const::<4>, Const::<2>, $($arg),*),
+            (4, 3) => $f(Const::<4>, Const::<3>, $($arg),*),
+            (4, 4) => $f(Const::<4>, Const::<4>, $($arg),*),
+            (5, 1) => $f(Const::<5>, Const::<1>, $($arg),*),
+            (5, 2) => $f(Const::<5>, Const::<2>, $($arg),*),
+            (5, 3) => $f(Const::<5>, Const::<3>, $($arg),*),
+            (5, 4) => $f(Const::<5>, Const::<4>, $($arg),*),
+            (5, 5) => $f(Const::<5>, Const::<5>, $($arg),*),
+            (6, 1) => $f(Const::<6>, Const::<1>, $($arg),*),
+            (6, 2) => $f(Const::<6>, Const::<2>, $($arg),*),
+            (6, 3) => $f(Const::<6>, Const::<3>, $($arg),*),
+            (6, 4) => $f(Const::<6>, Const::<4>, $($arg),*),
+            (6, 5) => $f(Const::<6>, Const::<5>, $($arg),*),
+            (6, 6) => $f(Const::<6>, Const::<6>, $($arg),*),
+            (n, m) => $f(Dyn(n), Dyn(m), $($arg),*),
+        }
+    };
+}
+
+pub(crate) use with_dims;
+
+/// Whether `(n, m)` runs on fixed sizes (`Const`) rather than `Dyn`.
+pub fn is_fixed(n: usize, m: usize) -> bool {
+    (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)
+}
+
+/// [`Error::Diverged`] at step `k` (time `t`) unless the log-likelihood after it is finite.
+#[inline]
+pub(crate) fn finite_loglik(loglik: f64, k: usize, t: f64) -> Result<()> {
+    if loglik.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::Diverged {
+            step: k,
+            time: t,
+            quantity: "the log-likelihood",
+        })
+    }
+}
+
+pub(crate) fn check_len(step: usize, expected: usize, y: &[f64]) -> Result<()> {
+    if y.len() == expected {
+        Ok(())
+    } else {
+        Err(Error::ObservationLength {
+            step,
+            expected,
+            found: y.len(),
+        })
+    }
+}
+
+impl<D: Dim, O: Dim> RuntimeFilter for Filter<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Self: Send,
+{
+    fn dim(&self) -> usize {
+        self.state().m.len()
+    }
+    fn obs_dim(&self) -> usize {
+        self.stepper().model().dims().1.value()
+    }
+    #[inline]
+    fn step(&mut self, y: &[f64]) -> Result<()> {
+        let (k, t) = (self.state().k, self.state().t);
+        self.step_slice(y)?;
+        finite_loglik(self.state().loglik, k, t)
+    }
+    fn k(&self) -> usize {
+        self.state().k
+    }
+    fn t(&self) -> f64 {
+        self.state().t
+    }
+    fn m(&self) -> &[f64] {
+        self.state().m.as_slice()
+    }
+    fn p(&self) -> &[f64] {
+        self.state().p.as_slice()
+    }
+    fn ptd(&self) -> Option<&[f64]> {
+        Some(self.state().ptd.as_slice())
+    }
+    fn p_delayed(&self) -> Option<&[f64]> {
+        self.history()
+            .p(self.stepper().delay_steps())
+            .map(|p| p.as_slice())
+    }
+    fn memory_bytes(&self) -> usize {
+        Filter::memory_bytes(self)
+    }
+    fn loglik(&self) -> f64 {
+        self.state().loglik
+    }
+    fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
+        let prior = prior.to_dim(self.state().m.shape_generic().0)?;
+        Filter::restart_with_delay(self, &prior, d)
+    }
+}
+
+/// The [`RuntimeFilter`] of an estimator that has the accessors `mean`, `cov`, `k`,
+/// `grid`, `model_dims`, `loglik`, `memory_bytes` and a `step` on a vector: invoked in the
+/// estimator's own file (`$bound`s: types that must also be `Send + Sync`).
+macro_rules! impl_runtime_filter {
+    ($ty:ident $(, $bound:ty)*) => {
+        impl<D: ::nalgebra::Dim, O: ::nalgebra::Dim> $crate::estimators::RuntimeFilter for $ty<D, O>
+        where
+            ::nalgebra::DefaultAllocator: $crate::model::Alloc<D, O>,
+            Self: Send,
+            $($bound: Send + Sync,)*
+        {
+            fn dim(&self) -> usize {
+                self.mean().len()
+            }
+            fn obs_dim(&self) -> usize {
+                self.model_dims().1.value()
+            }
+            fn step(&mut self, y: &[f64]) -> $crate::Result<()> {
+                let (o, k) = (self.model_dims().1, $ty::k(self));
+                $crate::estimators::runtime::check_len(k, o.value(), y)?;
+                $ty::step(self, &$crate::model::VectorOf::<O>::from_column_slice_generic(o, ::nalgebra::U1, y))?;
+                $crate::estimators::runtime::finite_loglik($ty::loglik(self), k, self.grid().time(k))
+            }
+            fn k(&self) -> usize {
+                $ty::k(self)
+            }
+            fn t(&self) -> f64 {
+                self.grid().time($ty::k(self))
+            }
+            fn m(&self) -> &[f64] {
+                self.mean().as_slice()
+            }
+            fn p(&self) -> &[f64] {
+                self.cov().as_slice()
+            }
+            fn ptd(&self) -> Option<&[f64]> {
+                None
+            }
+            fn p_delayed(&self) -> Option<&[f64]> {
+                None
+            }
+            fn memory_bytes(&self) -> usize {
+                $ty::memory_bytes(self)
+            }
+            fn loglik(&self) -> f64 {
+                $ty::loglik(self)
+            }
+        }
+    };
+}
+pub(crate) use impl_runtime_filter;
+
+/// A simulator of any size, on slices.
+pub trait RuntimeSimulator: Send {
+    /// Write `z_k` and `y_k` into the buffers (lengths `N`, `M`), advance, return `(k, t_k)`.
+    fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)>;
+}
+
+impl<D: Dim, O: Dim> RuntimeSimulator for Simulator<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Self: Send,
+{
+    #[inline]
+    fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)> {
+        let (nd, no) = self.model_dims();
+        if z.len() != nd.value() {
+            return Err(Error::Length {
+                what: "simulated state buffer".into(),
+                expected: nd.value(),
+                found: z.len(),
+            });
+        }
+        check_len(self.k(), no.value(), y)?;
+        let s = Simulator::step(self)?;
+        z.copy_from_slice(s.z.as_slice());
+        y.copy_from_slice(s.y.as_slice());
+        Ok((s.k, s.t))
+    }
+}
+
+fn make_simulator<D: Dim, O: Dim>(
+    d: D,
+    o: O,
+    model: &ExtendedModel,
+    truth: &Truth<Dyn>,
+    grid: Grid,
+    seed: u64,
+    horizon: Option<usize>,
+) -> Result<Box<dyn RuntimeSimulator>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    Simulator<D, O>: RuntimeSimulator + 'static,
+{
+    let model = model.to_model_in(d, o, grid.t0())?;
+    Ok(Box::new(Simulator::with_horizon(
+        model, truth, grid, seed, horizon,
+    )?))
+}
+
+/// A boxed simulator for the extended model's `N` and `M` (fixed sizes where they pay),
+/// for a run of at most `horizon` steps when one is given (its history is no longer).
+pub fn runtime_simulator(
+    model: &ExtendedModel,
+    truth: &Truth<Dyn>,
+    grid: Grid,
+    seed: u64,
+    horizon: Option<usize>,
+) -> Result<Box<dyn RuntimeSimulator>> {
+    with_dims!(
+        model.dim(),
+        model.obs_dim(),
+        make_simulator(model, truth, grid, seed, horizon)
+    )
+}
