@@ -88,36 +88,6 @@ where
         })
     }
 
-    /// The time grid.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
-    }
-
-    /// The current step.
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// The model's dimensions.
-    pub fn model_dims(&self) -> (D, O) {
-        self.model.dims()
-    }
-
-    /// The estimate of `z_k`.
-    pub fn mean(&self) -> &VectorOf<D> {
-        &self.mean
-    }
-
-    /// Its covariance.
-    pub fn cov(&self) -> &MatrixOf<D, D> {
-        &self.cov
-    }
-
-    /// The log-likelihood of the samples so far against the no-signal model (model.md §9).
-    pub fn loglik(&self) -> f64 {
-        self.loglik
-    }
-
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         8 * (self.sigma.len() + self.x.len() + self.r_dt.len())
@@ -235,4 +205,7 @@ where
     }
 }
 
-super::runtime::impl_runtime_filter!(ErlangChain);
+super::runtime::reference_estimator!(ErlangChain {
+    mean: mean,
+    cov: cov
+});

@@ -152,36 +152,6 @@ where
         self.z.len() + self.delayed.len() * self.d
     }
 
-    /// The time grid.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
-    }
-
-    /// The current step `k`.
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// The model's dimensions `(N, M)`.
-    pub fn model_dims(&self) -> (D, O) {
-        self.model.dims()
-    }
-
-    /// The estimate of `z_k`.
-    pub fn mean(&self) -> &VectorOf<D> {
-        &self.z
-    }
-
-    /// Its covariance.
-    pub fn cov(&self) -> &MatrixOf<D, D> {
-        &self.out_p
-    }
-
-    /// The log-likelihood of the samples consumed so far (model.md §9).
-    pub fn loglik(&self) -> f64 {
-        self.loglik
-    }
-
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         8 * (self.sigma.len() + self.u.len() + self.w.len() + self.rows.len() + self.lags.len())
@@ -443,4 +413,7 @@ where
     Ok((chol.inverse(), logdet))
 }
 
-super::runtime::impl_runtime_filter!(DelayEkf);
+super::runtime::reference_estimator!(DelayEkf {
+    mean: z,
+    cov: out_p
+});

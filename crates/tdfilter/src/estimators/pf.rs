@@ -159,36 +159,6 @@ where
         Ok(pf)
     }
 
-    /// The weighted mean of the particles (estimate of `z_k`).
-    pub fn mean(&self) -> &VectorOf<D> {
-        &self.mean
-    }
-
-    /// The weighted covariance of the particles.
-    pub fn cov(&self) -> &MatrixOf<D, D> {
-        &self.cov
-    }
-
-    /// The time grid.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
-    }
-
-    /// The current step `k`.
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// The model's dimensions `(N, M)`.
-    pub fn model_dims(&self) -> (D, O) {
-        self.model.dims()
-    }
-
-    /// The estimate of the log-likelihood of the samples consumed so far (model.md §9).
-    pub fn loglik(&self) -> f64 {
-        self.loglik
-    }
-
     /// How many times the filter resampled so far.
     pub fn resamplings(&self) -> usize {
         self.resamplings
@@ -390,8 +360,7 @@ fn log_sum_exp(v: &[f64]) -> f64 {
     max + v.iter().map(|x| (x - max).exp()).sum::<f64>().ln()
 }
 
-super::runtime::impl_runtime_filter!(
-    ParticleFilter,
+super::runtime::reference_estimator!(ParticleFilter { mean: mean, cov: cov },
     VectorOf<D>,
     MatrixOf<D, D>,
     DelayModel<D, O>,

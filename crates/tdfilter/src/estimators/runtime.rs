@@ -127,11 +127,50 @@ where
     }
 }
 
-/// The [`RuntimeFilter`] of an estimator that has the accessors `mean`, `cov`, `k`,
-/// `grid`, `model_dims`, `loglik`, `memory_bytes` and a `step` on a vector: invoked in the
-/// estimator's own file (`$bound`s: types that must also be `Send + Sync`).
-macro_rules! impl_runtime_filter {
-    ($ty:ident $(, $bound:ty)*) => {
+/// What the estimators of model.md §8 share, written once: the accessors of a filter
+/// with the fields `model`, `grid`, `k` and `loglik` and its estimate in the fields named
+/// `mean` and `cov` (`grid()`, `k()`, `model_dims()`, `mean()`, `cov()`, `loglik()`), and
+/// its [`RuntimeFilter`] over them, its `step` on a vector and its `memory_bytes`.
+/// Invoked in the estimator's own file; the `$bound`s are types that must also be
+/// `Send + Sync`.
+macro_rules! reference_estimator {
+    ($ty:ident { mean: $mean:ident, cov: $cov:ident } $(, $bound:ty)*) => {
+        impl<D: ::nalgebra::Dim, O: ::nalgebra::Dim> $ty<D, O>
+        where
+            ::nalgebra::DefaultAllocator: $crate::model::Alloc<D, O>,
+        {
+            /// The time grid.
+            pub fn grid(&self) -> &$crate::model::Grid {
+                &self.grid
+            }
+
+            /// The current step `k`.
+            pub fn k(&self) -> usize {
+                self.k
+            }
+
+            /// The model's dimensions `(N, M)`.
+            pub fn model_dims(&self) -> (D, O) {
+                self.model.dims()
+            }
+
+            /// The estimate of `z_k`.
+            pub fn mean(&self) -> &$crate::model::VectorOf<D> {
+                &self.$mean
+            }
+
+            /// Its covariance.
+            pub fn cov(&self) -> &$crate::model::MatrixOf<D, D> {
+                &self.$cov
+            }
+
+            /// The log-likelihood of the samples consumed so far against the no-signal
+            /// model (model.md §9); for the particle filter a Monte Carlo estimate.
+            pub fn loglik(&self) -> f64 {
+                self.loglik
+            }
+        }
+
         impl<D: ::nalgebra::Dim, O: ::nalgebra::Dim> $crate::estimators::RuntimeFilter for $ty<D, O>
         where
             ::nalgebra::DefaultAllocator: $crate::model::Alloc<D, O>,
@@ -139,28 +178,28 @@ macro_rules! impl_runtime_filter {
             $($bound: Send + Sync,)*
         {
             fn dim(&self) -> usize {
-                self.mean().len()
+                self.$mean.len()
             }
             fn obs_dim(&self) -> usize {
-                self.model_dims().1.value()
+                self.model.dims().1.value()
             }
             fn step(&mut self, y: &[f64]) -> $crate::Result<()> {
-                let (o, k) = (self.model_dims().1, $ty::k(self));
+                let (o, k) = (self.model.dims().1, self.k);
                 $crate::estimators::runtime::check_len(k, o.value(), y)?;
                 $ty::step(self, &$crate::model::VectorOf::<O>::from_column_slice_generic(o, ::nalgebra::U1, y))?;
-                $crate::estimators::runtime::finite_loglik($ty::loglik(self), k, self.grid().time(k))
+                $crate::estimators::runtime::finite_loglik(self.loglik, k, self.grid.time(k))
             }
             fn k(&self) -> usize {
-                $ty::k(self)
+                self.k
             }
             fn t(&self) -> f64 {
-                self.grid().time($ty::k(self))
+                self.grid.time(self.k)
             }
             fn m(&self) -> &[f64] {
-                self.mean().as_slice()
+                self.$mean.as_slice()
             }
             fn p(&self) -> &[f64] {
-                self.cov().as_slice()
+                self.$cov.as_slice()
             }
             fn ptd(&self) -> Option<&[f64]> {
                 None
@@ -172,12 +211,12 @@ macro_rules! impl_runtime_filter {
                 $ty::memory_bytes(self)
             }
             fn loglik(&self) -> f64 {
-                $ty::loglik(self)
+                self.loglik
             }
         }
     };
 }
-pub(crate) use impl_runtime_filter;
+pub(crate) use reference_estimator;
 
 /// A simulator of any size, on slices.
 pub trait RuntimeSimulator: Send {
