@@ -33,20 +33,24 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
         obs_a[blk][i] = 1.0;
     }
     extend(&LinearDelaySystem {
-        delay,
-        a0: vec![k(0.0); n],
-        a,
-        a_delay,
-        b,
-        obs_a0: vec![0.0; blocks],
-        obs_a,
-        obs_b: (0..blocks)
-            .map(|r| {
-                (0..blocks)
-                    .map(|c| if r == c { 1.0 } else { 0.0 })
-                    .collect()
-            })
-            .collect(),
+        state: tdfilter::model::StateEquation {
+            delay,
+            a0: vec![k(0.0); n],
+            a,
+            a_delay,
+            b,
+        },
+        observation: tdfilter::model::ObservationEquation {
+            a0: vec![0.0; blocks],
+            a: obs_a,
+            b: (0..blocks)
+                .map(|r| {
+                    (0..blocks)
+                        .map(|c| if r == c { 1.0 } else { 0.0 })
+                        .collect()
+                })
+                .collect(),
+        },
         intensities: Default::default(),
     })
     .expect("valid chain")

@@ -11,17 +11,17 @@ use tdfilter::{
 #[test]
 fn wrong_dimensions() {
     let mut sys = common::paper_system(1.0);
-    sys.a_delay = vec![vec![K(0.0), K(0.0)]];
+    sys.state.a_delay = vec![vec![K(0.0), K(0.0)]];
     assert!(
         matches!(extend(&sys), Err(Error::Shape { what, expected_rows: 2, found_rows: 1, .. }) if what == "model.a_delay")
     );
     let mut sys = common::paper_system(1.0);
-    sys.obs_a = vec![vec![1.0, 0.0, 0.0]];
+    sys.observation.a = vec![vec![1.0, 0.0, 0.0]];
     assert!(
         matches!(extend(&sys), Err(Error::Shape { what, expected_cols: 2, found_cols: 3, .. }) if what == "observation.a")
     );
     let mut sys = common::paper_system(1.0);
-    sys.b = vec![vec![0.0], vec![1.0, 2.0]];
+    sys.state.b = vec![vec![0.0], vec![1.0, 2.0]];
     assert!(matches!(extend(&sys), Err(Error::Shape { what, .. }) if what == "model.b"));
     // fixed-size conversion with the wrong N
     assert!(matches!(
@@ -38,7 +38,7 @@ fn wrong_dimensions() {
 #[test]
 fn observation_noise_not_positive_definite() {
     let mut sys = common::paper_system(1.0);
-    sys.obs_b = vec![vec![0.0]];
+    sys.observation.b = vec![vec![0.0]];
     assert!(matches!(
         extend(&sys),
         Err(Error::NotPositiveDefinite { .. })
@@ -78,19 +78,19 @@ fn non_positive_dt_and_delay() {
     );
     let mut sys = common::paper_system(-1.0);
     assert!(matches!(extend(&sys), Err(Error::NotPositive { what, .. }) if what == "model.delay"));
-    sys.delay = 1.0;
+    sys.state.delay = 1.0;
     assert!(extend(&sys).is_ok());
 }
 
 #[test]
 fn non_finite_numbers() {
     let mut sys = common::paper_system(1.0);
-    sys.a[0][1] = K(f64::NAN);
+    sys.state.a[0][1] = K(f64::NAN);
     assert!(
         matches!(extend(&sys), Err(Error::NonFinite { what, index, .. }) if what == "model.a" && index == "[0][1]")
     );
     let mut sys = common::paper_system(1.0);
-    sys.obs_a0 = vec![f64::INFINITY];
+    sys.observation.a0 = vec![f64::INFINITY];
     assert!(matches!(extend(&sys), Err(Error::NonFinite { what, .. }) if what == "observation.a0"));
     let mut c: ConstantCoefficients<Const<3>, Const<1>> =
         common::paper_model(1.0).coefficients().clone();

@@ -54,22 +54,26 @@ fn paper_example_construction() {
 /// n = 3: unknowns in a0 and a_delay, a shared name, a known delayed entry, two noise inputs.
 fn larger() -> LinearDelaySystem {
     LinearDelaySystem {
-        delay: 1.0,
-        a0: vec![K(2.0), U("alpha".into()), K(0.0)],
-        a: vec![
-            vec![K(-1.0), K(0.0), K(0.0)],
-            vec![K(0.0), K(-2.0), K(1.0)],
-            vec![K(0.0), K(0.0), K(-0.5)],
-        ],
-        a_delay: vec![
-            vec![U("beta".into()), K(0.5), K(0.0)],
-            vec![K(0.0), K(0.0), U("alpha".into())],
-            vec![U("beta".into()), K(0.0), U("gamma".into())],
-        ],
-        b: vec![vec![1.0, 0.0], vec![0.0, 2.0], vec![0.5, 0.0]],
-        obs_a0: vec![0.0, 1.0],
-        obs_a: vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0]],
-        obs_b: vec![vec![1.0, 0.0], vec![0.0, 0.5]],
+        state: tdfilter::model::StateEquation {
+            delay: 1.0,
+            a0: vec![K(2.0), U("alpha".into()), K(0.0)],
+            a: vec![
+                vec![K(-1.0), K(0.0), K(0.0)],
+                vec![K(0.0), K(-2.0), K(1.0)],
+                vec![K(0.0), K(0.0), K(-0.5)],
+            ],
+            a_delay: vec![
+                vec![U("beta".into()), K(0.5), K(0.0)],
+                vec![K(0.0), K(0.0), U("alpha".into())],
+                vec![U("beta".into()), K(0.0), U("gamma".into())],
+            ],
+            b: vec![vec![1.0, 0.0], vec![0.0, 2.0], vec![0.5, 0.0]],
+        },
+        observation: tdfilter::model::ObservationEquation {
+            a0: vec![0.0, 1.0],
+            a: vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0]],
+            b: vec![vec![1.0, 0.0], vec![0.0, 0.5]],
+        },
         intensities: [("beta".to_string(), 4.0)].into_iter().collect(),
     }
 }
@@ -148,7 +152,7 @@ fn larger_system_follows_rules_1_to_3() {
 #[test]
 fn more_noise_inputs_than_states_keeps_g_gt() {
     let mut sys = common::paper_system(1.0);
-    sys.b = vec![vec![0.3, 0.0, 0.4, 1.0], vec![1.0, 2.0, 0.0, 0.1]];
+    sys.state.b = vec![vec![0.3, 0.0, 0.4, 1.0], vec![1.0, 2.0, 0.0, 0.1]];
     let e = extend(&sys).unwrap();
     assert_eq!(e.g.ncols(), 5); // 4 + 1 > N = 3: replaced by a square factor
     let model = e.to_model::<3, 1>(0.0).unwrap();
@@ -164,7 +168,7 @@ fn more_noise_inputs_than_states_keeps_g_gt() {
 #[test]
 fn unknown_in_undelayed_matrix_is_rejected() {
     let mut sys = common::paper_system(1.0);
-    sys.a[0][1] = U("omega".into());
+    sys.state.a[0][1] = U("omega".into());
     assert_eq!(
         extend(&sys),
         Err(Error::UnknownInUndelayed {
@@ -185,7 +189,7 @@ fn intensity_for_unused_parameter_is_rejected() {
 #[test]
 fn no_unknowns_gives_the_plain_system() {
     let mut sys = common::paper_system(1.0);
-    sys.a_delay[1][1] = K(-0.2);
+    sys.state.a_delay[1][1] = K(-0.2);
     let e = extend(&sys).unwrap();
     assert!(e.parameters.is_empty());
     assert_eq!(e.dim(), 2);

@@ -12,7 +12,9 @@ use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::model::Truth;
 use crate::model::delay_steps;
-use crate::model::{Entry, ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use crate::model::{
+    ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation, extend,
+};
 use crate::model::{Grid, Prior};
 use crate::run::Simulation;
 use nalgebra::DMatrix;
@@ -25,9 +27,9 @@ use std::collections::BTreeMap;
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// `[model]`: the state equation.
-    pub model: ModelSection,
+    pub model: StateEquation,
     /// `[observation]`: the observation equation.
-    pub observation: ObservationSection,
+    pub observation: ObservationEquation,
     /// `[parameters.NAME]`: the filter's model of each unknown parameter.
     #[serde(default)]
     pub parameters: BTreeMap<String, ParameterSection>,
@@ -37,66 +39,6 @@ pub struct Scenario {
     pub filter: FilterSection,
     /// `[run]`: the time grid and the seed.
     pub run: RunSection,
-}
-
-/// A number, or the name of an unknown parameter.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EntryValue(pub Entry);
-
-impl<'de> Deserialize<'de> for EntryValue {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        struct V;
-        impl serde::de::Visitor<'_> for V {
-            type Value = EntryValue;
-            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a number or a parameter's name (a string)")
-            }
-            fn visit_f64<E>(self, v: f64) -> std::result::Result<EntryValue, E> {
-                Ok(EntryValue(Entry::Known(v)))
-            }
-            fn visit_i64<E>(self, v: i64) -> std::result::Result<EntryValue, E> {
-                Ok(EntryValue(Entry::Known(v as f64)))
-            }
-            fn visit_u64<E>(self, v: u64) -> std::result::Result<EntryValue, E> {
-                Ok(EntryValue(Entry::Known(v as f64)))
-            }
-            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<EntryValue, E> {
-                if v.trim().is_empty() {
-                    return Err(E::custom("a parameter's name must not be empty"));
-                }
-                Ok(EntryValue(Entry::Unknown(v.to_owned())))
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-/// `[model]`: `dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelSection {
-    /// The delay `h`.
-    pub delay: f64,
-    /// `a0`, length `n`; numbers or parameter names.
-    pub a0: Vec<EntryValue>,
-    /// `a`, `n x n`; numbers only.
-    pub a: Vec<Vec<EntryValue>>,
-    /// `a_delay`, `n x n`; numbers or parameter names.
-    pub a_delay: Vec<Vec<EntryValue>>,
-    /// `b`, `n x q`.
-    pub b: Vec<Vec<f64>>,
-}
-
-/// `[observation]`: `dy = (a0 + a x) dt + b dW2`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ObservationSection {
-    /// `A0`, length `m`.
-    pub a0: Vec<f64>,
-    /// `A`, `m x n`.
-    pub a: Vec<Vec<f64>>,
-    /// `B`, `m x r`, with `B Bᵀ` positive definite.
-    pub b: Vec<Vec<f64>>,
 }
 
 /// `[parameters.NAME]`.
@@ -278,20 +220,9 @@ impl Scenario {
     /// The user's linear delay system the scenario writes (`[model]`, `[observation]`, the
     /// parameters' intensities), not yet validated: [`extend`] does that.
     pub fn system(&self) -> LinearDelaySystem {
-        let entries = |rows: &[Vec<EntryValue>]| -> Vec<Vec<Entry>> {
-            rows.iter()
-                .map(|r| r.iter().map(|e| e.0.clone()).collect())
-                .collect()
-        };
         LinearDelaySystem {
-            delay: self.model.delay,
-            a0: self.model.a0.iter().map(|e| e.0.clone()).collect(),
-            a: entries(&self.model.a),
-            a_delay: entries(&self.model.a_delay),
-            b: self.model.b.clone(),
-            obs_a0: self.observation.a0.clone(),
-            obs_a: self.observation.a.clone(),
-            obs_b: self.observation.b.clone(),
+            state: self.model.clone(),
+            observation: self.observation.clone(),
             intensities: self
                 .parameters
                 .iter()

@@ -38,6 +38,36 @@ pub enum Entry {
     Unknown(String),
 }
 
+/// A number, or the name of an unknown parameter (a non-empty string).
+#[cfg(feature = "scenario")]
+impl<'de> serde::Deserialize<'de> for Entry {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Entry;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number or a parameter's name (a string)")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Entry, E> {
+                Ok(Entry::Known(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Entry, E> {
+                Ok(Entry::Known(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<Entry, E> {
+                Ok(Entry::Known(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Entry, E> {
+                if v.trim().is_empty() {
+                    return Err(E::custom("a parameter's name must not be empty"));
+                }
+                Ok(Entry::Unknown(v.to_owned()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 impl From<f64> for Entry {
     fn from(v: f64) -> Self {
         Entry::Known(v)
@@ -50,27 +80,55 @@ impl From<&str> for Entry {
     }
 }
 
-/// The user's linear delay system with unknown entries (model.md §3), as written.
+/// The state equation `dx = (a0 + a x(t) + a_delay x(t-h)) dt + b dW1` (model.md §3):
+/// a scenario's `[model]` table.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(
+    feature = "scenario",
+    derive(serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
+pub struct StateEquation {
+    /// The delay `h > 0`.
+    pub delay: f64,
+    /// `a0` (length `n`); numbers or parameter names.
+    pub a0: Vec<Entry>,
+    /// `a` (`n x n`), the undelayed matrix: known numbers only.
+    pub a: Vec<Vec<Entry>>,
+    /// `a_delay` (`n x n`); numbers or parameter names.
+    pub a_delay: Vec<Vec<Entry>>,
+    /// `b` (`n x q`), the state noise factor.
+    pub b: Vec<Vec<f64>>,
+}
+
+/// The observation equation `dy = (a0 + a x) dt + b dW2` (model.md §3): a scenario's
+/// `[observation]` table.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(
+    feature = "scenario",
+    derive(serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
+pub struct ObservationEquation {
+    /// `A0` (length `m`).
+    pub a0: Vec<f64>,
+    /// `A` (`m x n`).
+    pub a: Vec<Vec<f64>>,
+    /// `B` (`m x r`); `B Bᵀ` must be positive definite.
+    pub b: Vec<Vec<f64>>,
+}
+
+/// The user's linear delay system with unknown entries (model.md §3), as written: the
+/// state and observation equations (a scenario's `[model]` and `[observation]`, the same
+/// types) and the intensity of each parameter's Wiener model.
 ///
 /// Matrices are lists of rows. [`extend`] validates everything.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearDelaySystem {
-    /// The delay `h > 0`.
-    pub delay: f64,
-    /// `a0` (length `n`).
-    pub a0: Vec<Entry>,
-    /// `a` (`n x n`), the undelayed matrix: known numbers only.
-    pub a: Vec<Vec<Entry>>,
-    /// `a_delay` (`n x n`).
-    pub a_delay: Vec<Vec<Entry>>,
-    /// `b` (`n x q`), the state noise factor.
-    pub b: Vec<Vec<f64>>,
-    /// The observation's `A0` (length `m`).
-    pub obs_a0: Vec<f64>,
-    /// The observation's `A` (`m x n`).
-    pub obs_a: Vec<Vec<f64>>,
-    /// The observation's `B` (`m x r`); `B Bᵀ` must be positive definite.
-    pub obs_b: Vec<Vec<f64>>,
+    /// The state equation.
+    pub state: StateEquation,
+    /// The observation equation.
+    pub observation: ObservationEquation,
     /// Intensity `q > 0` of each parameter's Wiener model, by name (default 1).
     pub intensities: BTreeMap<String, f64>,
 }
@@ -81,17 +139,21 @@ impl LinearDelaySystem {
     pub fn paper_example(delay: f64) -> Self {
         let k = Entry::Known;
         Self {
-            delay,
-            a0: vec![k(0.0), k(0.0)],
-            a: vec![vec![k(0.0), k(1.0)], vec![k(0.0), k(0.0)]],
-            a_delay: vec![
-                vec![k(0.0), k(0.0)],
-                vec![k(0.0), Entry::Unknown("theta".into())],
-            ],
-            b: vec![vec![0.0], vec![1.0]],
-            obs_a0: vec![0.0],
-            obs_a: vec![vec![1.0, 0.0]],
-            obs_b: vec![vec![1.0]],
+            state: StateEquation {
+                delay,
+                a0: vec![k(0.0), k(0.0)],
+                a: vec![vec![k(0.0), k(1.0)], vec![k(0.0), k(0.0)]],
+                a_delay: vec![
+                    vec![k(0.0), k(0.0)],
+                    vec![k(0.0), Entry::Unknown("theta".into())],
+                ],
+                b: vec![vec![0.0], vec![1.0]],
+            },
+            observation: ObservationEquation {
+                a0: vec![0.0],
+                a: vec![vec![1.0, 0.0]],
+                b: vec![vec![1.0]],
+            },
             intensities: BTreeMap::new(),
         }
     }
@@ -251,7 +313,8 @@ pub const MAX_CONDITION: f64 = 1e12;
 
 /// Build the extended bilinear system of Theorem 2 from `sys`, validating it.
 pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
-    let n = sys.a0.len();
+    let st = &sys.state;
+    let n = st.a0.len();
     if n == 0 {
         return Err(Error::Length {
             what: "model.a0".into(),
@@ -259,16 +322,16 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             found: 0,
         });
     }
-    if !(sys.delay.is_finite() && sys.delay > 0.0) {
+    if !(st.delay.is_finite() && st.delay > 0.0) {
         return Err(Error::NotPositive {
             what: "model.delay".into(),
-            value: sys.delay,
+            value: st.delay,
         });
     }
-    check_entry_rows("model.a", &sys.a, n)?;
-    check_entry_rows("model.a_delay", &sys.a_delay, n)?;
-    let b = rows_to_matrix("model.b", &sys.b, n, None)?;
-    let m = sys.obs_a0.len();
+    check_entry_rows("model.a", &st.a, n)?;
+    check_entry_rows("model.a_delay", &st.a_delay, n)?;
+    let b = rows_to_matrix("model.b", &st.b, n, None)?;
+    let m = sys.observation.a0.len();
     if m == 0 {
         return Err(Error::Length {
             what: "observation.a0".into(),
@@ -276,9 +339,9 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             found: 0,
         });
     }
-    validate::finite("observation.a0", &sys.obs_a0, m)?;
-    let obs_a = rows_to_matrix("observation.a", &sys.obs_a, m, Some(n))?;
-    let obs_b = rows_to_matrix("observation.b", &sys.obs_b, m, None)?;
+    validate::finite("observation.a0", &sys.observation.a0, m)?;
+    let obs_a = rows_to_matrix("observation.a", &sys.observation.a, m, Some(n))?;
+    let obs_b = rows_to_matrix("observation.b", &sys.observation.b, m, None)?;
     for (what, f) in [("model.b", &b), ("observation.b", &obs_b)] {
         let q = f * f.transpose();
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
@@ -326,13 +389,13 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         }
     };
     let mut a0_unknown = Vec::new();
-    for (i, e) in sys.a0.iter().enumerate() {
+    for (i, e) in st.a0.iter().enumerate() {
         if let Entry::Unknown(name) = e {
             a0_unknown.push((i, index_of(name)));
         }
     }
     let mut ad_unknown = Vec::new();
-    for (i, row) in sys.a_delay.iter().enumerate() {
+    for (i, row) in st.a_delay.iter().enumerate() {
         for (j, e) in row.iter().enumerate() {
             if let Entry::Unknown(name) = e {
                 ad_unknown.push((i, j, index_of(name)));
@@ -342,7 +405,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     for name in &parameters {
         check_parameter_name(name)?;
     }
-    for (row, r) in sys.a.iter().enumerate() {
+    for (row, r) in st.a.iter().enumerate() {
         for (col, e) in r.iter().enumerate() {
             if let Entry::Unknown(name) = e {
                 return Err(Error::UnknownInUndelayed {
@@ -376,7 +439,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let mut a1d = DMatrix::zeros(big_n, big_n);
     let mut a2 = Vec::new();
     // Rule 1.
-    for (i, e) in sys.a0.iter().enumerate() {
+    for (i, e) in st.a0.iter().enumerate() {
         if let Entry::Known(v) = e {
             c0[i] = known("model.a0", format!("[{i}]"), *v)?;
         }
@@ -387,10 +450,10 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     // Rule 2.
     for i in 0..n {
         for j in 0..n {
-            if let Entry::Known(v) = &sys.a[i][j] {
+            if let Entry::Known(v) = &st.a[i][j] {
                 a1[(i, j)] = known("model.a", format!("[{i}][{j}]"), *v)?;
             }
-            if let Entry::Known(v) = &sys.a_delay[i][j] {
+            if let Entry::Known(v) = &st.a_delay[i][j] {
                 a1d[(i, j)] = known("model.a_delay", format!("[{i}][{j}]"), *v)?;
             }
         }
@@ -419,10 +482,10 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         a1d,
         a2,
         g,
-        obs_a0: DVector::from_column_slice(&sys.obs_a0),
+        obs_a0: DVector::from_column_slice(&sys.observation.a0),
         obs_a: obs_z,
         obs_b,
-        delay: sys.delay,
+        delay: st.delay,
     })
 }
 

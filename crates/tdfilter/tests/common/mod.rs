@@ -71,17 +71,21 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
     };
     let sensors = [0, n / 2, n - 1];
     let sys = LinearDelaySystem {
-        delay,
-        a0: (0..n).map(|_| K(0.0)).collect(),
-        a,
-        a_delay,
-        b: unit(n, n),
-        obs_a0: vec![0.0; 3],
-        obs_a: sensors
-            .iter()
-            .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect())
-            .collect(),
-        obs_b: unit(3, 3),
+        state: tdfilter::model::StateEquation {
+            delay,
+            a0: (0..n).map(|_| K(0.0)).collect(),
+            a,
+            a_delay,
+            b: unit(n, n),
+        },
+        observation: tdfilter::model::ObservationEquation {
+            a0: vec![0.0; 3],
+            a: sensors
+                .iter()
+                .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect())
+                .collect(),
+            b: unit(3, 3),
+        },
         intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
     };
     extend(&sys).expect("the chain is valid")

@@ -366,7 +366,7 @@ impl Problem {
 
     /// The system's delay.
     pub fn delay(&self) -> f64 {
-        self.system.delay
+        self.system.state.delay
     }
 
     /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
@@ -396,7 +396,7 @@ impl Problem {
     /// its factor, an intensity replaces the parameter's.
     pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
         let mut s = self.system.clone();
-        s.delay = delay;
+        s.state.delay = delay;
         for (c, &v) in self.constants.iter().zip(values) {
             match c {
                 FittedConstant::Parameter(name) => {
@@ -405,14 +405,14 @@ impl Problem {
                             *e = Entry::Known(v);
                         }
                     };
-                    s.a0.iter_mut().for_each(known);
-                    s.a.iter_mut().flatten().for_each(known);
-                    s.a_delay.iter_mut().flatten().for_each(known);
+                    s.state.a0.iter_mut().for_each(known);
+                    s.state.a.iter_mut().flatten().for_each(known);
+                    s.state.a_delay.iter_mut().flatten().for_each(known);
                     s.intensities.remove(name);
                 }
-                FittedConstant::ModelNoise => s.b.iter_mut().flatten().for_each(|b| *b *= v),
+                FittedConstant::ModelNoise => s.state.b.iter_mut().flatten().for_each(|b| *b *= v),
                 FittedConstant::ObservationNoise => {
-                    s.obs_b.iter_mut().flatten().for_each(|b| *b *= v)
+                    s.observation.b.iter_mut().flatten().for_each(|b| *b *= v)
                 }
                 FittedConstant::Intensity(name) => {
                     s.intensities.insert(name.clone(), v);
