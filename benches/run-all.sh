@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Every measurement of docs/benchmarks.md, one after the other (about 10 minutes).
-# Run from the repository root: bash benches/run-all.sh | tee benches/results.txt
+# Every measurement of docs/benchmarks.md, one after the other (about 20 minutes on the
+# project's 2-core machine). Run from the repository root:
+#   bash benches/run-all.sh | tee benches/results.txt
+# Each section starts with `## COMMAND`: the one command that regenerates that part.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), model $(grep -m1 '^model\s' /proc/cpuinfo | cut -d: -f2 | xargs), $(grep -m1 'cpu MHz' /proc/cpuinfo | cut -d: -f2 | xargs) MHz"
@@ -31,6 +33,14 @@ echo "## cargo bench --bench montecarlo"
 cargo bench -q --bench montecarlo 2>&1 | grep -vE "^\s*$|Running|Finished|Compiling"
 echo "## benches/peers/run.sh"
 bash benches/peers/run.sh
+echo "## bash benches/throughput.sh"
+bash benches/throughput.sh
+echo "## bash benches/fit.sh"
+bash benches/fit.sh
+echo "## cargo run --release -p tdfilter --example step_loop paper 200"
+cargo run -q --release -p tdfilter --example step_loop paper 200
 echo "## node web/bench/wasm.mjs"
 bash web/build.sh >/dev/null 2>&1
 node web/bench/wasm.mjs
+echo "## node web/bench/page.mjs"
+node web/bench/page.mjs
