@@ -3,19 +3,17 @@
 //! Subcommands: `simulate` (truth + observations + filter estimates as CSV), `filter`
 //! (the filter on measured data), `fit` (the delay and constants from a record),
 //! `compare` (Monte Carlo over estimators), `extend` (print the Theorem 2 construction),
-//! `plot` (the paper's figure layout as SVG). Each is a module; shared sinks are [`csv`],
-//! [`output`] and [`plot`].
+//! `plot` (the paper's figure layout as SVG). Each is a module of [`commands`], named as
+//! the command; what they share: [`args`] (the command line), [`csv`] (reading records),
+//! [`output`] (where results go), [`rows`] (the CSV sink of a run) and [`figure`]
+//! (drawing).
 
 pub mod args;
-pub mod compare;
+pub mod commands;
 pub mod csv;
-pub mod extend_cmd;
-pub mod filter_cmd;
-pub mod fit_cmd;
+pub mod figure;
 pub mod output;
-pub mod plot;
 pub mod rows;
-pub mod simulate;
 
 pub use args::{Cli, Command};
 
@@ -37,12 +35,12 @@ use tdfilter::io::scenario::{Scenario, Validated};
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Simulate(a) => simulate::run(&a),
-        Command::Filter(a) => filter_cmd::run(&a),
-        Command::Extend(a) => extend_cmd::run(&a),
-        Command::Plot(a) => plot::run(&a),
-        Command::Compare(a) => compare::run(&a),
-        Command::Fit(a) => fit_cmd::run(&a),
+        Command::Simulate(a) => commands::simulate::run(&a),
+        Command::Filter(a) => commands::filter::run(&a),
+        Command::Extend(a) => commands::extend::run(&a),
+        Command::Plot(a) => commands::plot::run(&a),
+        Command::Compare(a) => commands::compare::run(&a),
+        Command::Fit(a) => commands::fit::run(&a),
     }
 }
 

@@ -2,29 +2,22 @@
 //! lists, streamed to the output (and, for `simulate --plot`, to the figure's collector).
 
 use crate::csv::Writer;
-use crate::plot::Collector;
+use crate::figure::Collector;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
 use tdfilter::Estimator;
 use tdfilter::estimators::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
-use tdfilter::run::Outcome;
-use tdfilter::run::{Row, Sink};
-
-/// The estimate columns shared by `simulate` and `filter`: `m_<name>..`, `var_<name>..`,
-/// `loglik` (cumulative, model.md §9).
-pub fn estimate_header(names: &[String]) -> Vec<String> {
-    tdfilter::run::estimate_columns(names)
-}
+use tdfilter::run::{Outcome, Row, Sink, TableLayout};
 
 /// The diagnostics columns of `simulate --diagnostics`.
 pub const DIAGNOSTICS: [&str; 2] = ["ptd_bound_ratio", "min_eig_p"];
 
-/// Writes `t, [z..], [y..], m.., var.., [diagnostics]` for the run's first estimator.
+/// Writes the rows of the library's [`TableLayout`] (`t, [z..], [y..], m.., var..,
+/// loglik`) for the run's first estimator, then the diagnostics columns when asked.
 pub struct EstimateRows<'a> {
     out: Writer<&'a mut dyn Write>,
     target: String,
-    /// Whether the rows carry the truth and the samples (`simulate`) or not (`filter`).
-    with_record: bool,
+    layout: TableLayout,
     diagnostics: bool,
     collector: Option<&'a mut Collector>,
     n: usize,
@@ -106,25 +99,28 @@ impl std::fmt::Display for Indefinite {
 }
 
 impl<'a> EstimateRows<'a> {
-    /// A sink writing to `out` (named `target` in errors) for a state of dimension `n`.
-    /// Rows onto `out` (named `target` in errors), after the `header`.
+    /// Rows in `layout` onto `out` (named `target` in errors), after its header and, with
+    /// `diagnostics`, the [`DIAGNOSTICS`] columns.
     pub fn new(
         out: &'a mut dyn Write,
         target: String,
-        header: &[String],
-        n: usize,
-        with_record: bool,
+        layout: TableLayout,
+        diagnostics: bool,
     ) -> Result<Self> {
         let mut out = Writer::new(out);
-        out.header(header)
+        let mut header = layout.header();
+        if diagnostics {
+            header.extend(DIAGNOSTICS.map(String::from));
+        }
+        out.header(&header)
             .with_context(|| format!("{target}: cannot write"))?;
         Ok(Self {
             out,
             target,
-            with_record,
-            diagnostics: false,
+            n: layout.names().len(),
+            layout,
+            diagnostics,
             collector: None,
-            n,
             buf: Vec::new(),
             strict: false,
             scratch: Vec::new(),
@@ -190,12 +186,6 @@ impl<'a> EstimateRows<'a> {
         }
     }
 
-    /// Append the covariance diagnostics columns.
-    pub fn diagnostics(mut self, on: bool) -> Self {
-        self.diagnostics = on;
-        self
-    }
-
     /// Also offer every row to a figure's collector.
     pub fn collect(mut self, collector: Option<&'a mut Collector>) -> Self {
         self.collector = collector;
@@ -209,13 +199,7 @@ impl Sink for EstimateRows<'_> {
         let n = self.n;
         let b = &mut self.buf;
         b.clear();
-        if self.with_record {
-            tdfilter::run::push_simulated(row, 0, n, b);
-        } else {
-            b.push(row.t);
-            tdfilter::run::push_estimate(row, 0, n, b);
-        }
-        let m_at = b.len() - (2 * n + 1);
+        self.layout.push(row, 0, b);
         match row.estimate(0) {
             Some(f) => {
                 if !is_positive_semidefinite(n, f.p(), &mut self.scratch) {
@@ -254,8 +238,8 @@ impl Sink for EstimateRows<'_> {
                 row.k,
                 row.t,
                 z,
-                &b[m_at..m_at + n],
-                &b[m_at + n..m_at + 2 * n],
+                &b[self.layout.means()],
+                &b[self.layout.variances()],
             );
         }
         Ok(())

@@ -118,3 +118,105 @@ fn every_cited_section_exists() {
     );
     assert!(bad.is_empty(), "unresolved citations:\n{}", bad.join("\n"));
 }
+
+/// The names following `key` in `text` (`cargo bench --bench NAME`, `--example NAME`):
+/// the word after it, up to a space, a backtick or the end of the line.
+fn named_after<'a>(text: &'a str, key: &str) -> Vec<&'a str> {
+    text.match_indices(key)
+        .map(|(at, _)| {
+            let rest = &text[at + key.len()..];
+            let end = rest
+                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+                .unwrap_or(rest.len());
+            &rest[..end]
+        })
+        .filter(|name| !name.is_empty() && *name != "NAME")
+        .collect()
+}
+
+/// The `[[bench]]` and `[[example]]` names of a manifest, and the example files of its
+/// crate (`examples/*.rs` are examples without an entry).
+fn targets(manifest: &Path, kind: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let mut names: Vec<String> = text
+        .split(&format!("[[{kind}]]"))
+        .skip(1)
+        .filter_map(|block| {
+            block
+                .lines()
+                .find_map(|l| l.trim().strip_prefix("name = "))
+                .map(|n| n.trim_matches('"').to_string())
+        })
+        .collect();
+    if kind == "example"
+        && let Ok(dir) = std::fs::read_dir(manifest.parent().unwrap().join("examples"))
+    {
+        names.extend(dir.flatten().filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.strip_suffix(".rs").map(str::to_owned)
+        }));
+    }
+    names
+}
+
+/// Every benchmark, example and script a document or a script names exists: `cargo bench
+/// --bench NAME` a bench target, `--example NAME` an example, `bash benches/X.sh` and
+/// `node web/bench/X.mjs` a file (so that the documented reproduction runs to its end).
+#[test]
+fn every_documented_benchmark_command_exists() {
+    let benches = targets(&root().join("Cargo.toml"), "bench");
+    let examples = [
+        targets(&root().join("Cargo.toml"), "example"),
+        targets(&root().join("crates/tdfilter/Cargo.toml"), "example"),
+    ]
+    .concat();
+    assert!(benches.contains(&"step".to_string()), "{benches:?}");
+    let mut documents = vec![root().join("README.md"), root().join("benches/run-all.sh")];
+    for dir in ["docs", "benches"] {
+        for entry in std::fs::read_dir(root().join(dir)).unwrap().flatten() {
+            let path = entry.path();
+            if path.extension().is_some_and(|e| e == "md" || e == "sh") {
+                documents.push(path);
+            }
+        }
+    }
+    let mut bad = Vec::new();
+    let mut seen = 0;
+    for path in &documents {
+        let text = std::fs::read_to_string(path).unwrap();
+        for name in named_after(&text, "--bench ") {
+            seen += 1;
+            if !benches.iter().any(|b| b == name) {
+                bad.push(format!("{}: --bench {name}", path.display()));
+            }
+        }
+        for name in named_after(&text, "--example ") {
+            seen += 1;
+            if !examples.iter().any(|b| b == name) {
+                bad.push(format!("{}: --example {name}", path.display()));
+            }
+        }
+        for key in ["bash benches/", "node web/bench/", "bash web/", "bash .ci/"] {
+            for (at, _) in text.match_indices(key) {
+                let rest = &text[at + key.split(' ').next().unwrap_or("").len() + 1..];
+                let file = rest
+                    .split(|c: char| c.is_whitespace() || "`)|\"';".contains(c))
+                    .next()
+                    .unwrap_or("");
+                seen += 1;
+                if !root().join(file).is_file() {
+                    bad.push(format!("{}: {file} does not exist", path.display()));
+                }
+            }
+        }
+    }
+    assert!(
+        seen > 10,
+        "only {seen} commands found: is the scan reading the documents?"
+    );
+    assert!(
+        bad.is_empty(),
+        "documented commands that do not exist:\n{}",
+        bad.join("\n")
+    );
+}

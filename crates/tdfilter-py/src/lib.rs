@@ -14,9 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 use tdfilter::io::scenario::{Scenario as Toml, Validated};
 use tdfilter::run::Record;
-use tdfilter::run::{
-    Cancellable, Row, Sink, Source, estimate_columns, push_estimate, run, simulate_columns,
-};
+use tdfilter::run::{Cancellable, Row, Sink, Source, TableLayout, run};
 use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
@@ -468,15 +466,13 @@ impl Scenario {
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, options, seed, steps)?;
-        let names = self.v.model.state_names();
-        let n = self.v.model.dim();
-        let columns = simulate_columns(&names, self.v.model.obs_dim());
+        let layout = TableLayout::simulated(self.v.model.state_names(), self.v.model.obs_dim());
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
         let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
             let mut source = v.simulation(seed)?;
             let mut estimators = [v.estimator(spec)?];
-            let mut table = Table::new(columns, n, true, &cancel);
+            let mut table = Table::new(layout, &cancel);
             table.fill(&mut source, &mut estimators, steps)?;
             Ok(table)
         })?
@@ -505,17 +501,14 @@ impl Scenario {
         let record = self.record(py, t, y)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
-        let names = self.v.model.state_names();
-        let n = self.v.model.dim();
-        let mut columns = vec!["t".to_string()];
-        columns.extend(estimate_columns(&names));
+        let layout = TableLayout::filtered(self.v.model.state_names());
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
         let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
             let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
             let mut estimators = [v.estimator_on(spec, grid)?];
             let mut source = &record;
-            let mut table = Table::new(columns, n, false, &cancel);
+            let mut table = Table::new(layout, &cancel);
             table.fill(&mut source, &mut estimators, steps)?;
             Ok(table)
         })?
@@ -654,9 +647,8 @@ fn run_error(e: tdfilter::Error) -> PyErr {
 
 /// The rows of a run, column by column (so that each column is one contiguous array).
 struct Table<'a> {
+    layout: TableLayout,
     columns: Vec<String>,
-    n: usize,
-    with_record: bool,
     data: Vec<Vec<f64>>,
     row: Vec<f64>,
     failure: Option<tdfilter::run::Failure>,
@@ -664,12 +656,12 @@ struct Table<'a> {
 }
 
 impl<'a> Table<'a> {
-    fn new(columns: Vec<String>, n: usize, with_record: bool, cancel: &'a AtomicBool) -> Self {
+    fn new(layout: TableLayout, cancel: &'a AtomicBool) -> Self {
+        let columns = layout.header();
         let data = vec![Vec::new(); columns.len()];
         Self {
+            layout,
             columns,
-            n,
-            with_record,
             data,
             row: Vec::new(),
             failure: None,
@@ -713,10 +705,7 @@ impl<'a> Table<'a> {
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
             .into_pyarray(py);
         array.call_method1("setflags", (false,))?;
-        let loglik = self
-            .columns
-            .iter()
-            .position(|c| c == "loglik")
+        let loglik = Some(self.layout.loglik())
             .and_then(|j| {
                 array
                     .readonly()
@@ -741,18 +730,13 @@ impl Sink for Table<'_> {
     type Error = tdfilter::Error;
     /// A simulation's truth goes on to the end after the estimator has failed.
     fn to_the_end(&self) -> bool {
-        self.with_record
+        self.layout.truth().is_some()
     }
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
         self.cancel.check()?;
         let r = &mut self.row;
         r.clear();
-        r.push(row.t);
-        if self.with_record {
-            r.extend_from_slice(row.truth.unwrap_or(&[]));
-            r.extend_from_slice(row.y);
-        }
-        push_estimate(row, 0, self.n, r);
+        self.layout.push(row, 0, r);
         for (col, v) in self.data.iter_mut().zip(r.iter()) {
             col.push(*v);
         }
@@ -907,17 +891,12 @@ impl Summary {
     /// Write the table as CSV (numbers in shortest round-trip form).
     fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
         let (header, rows) = self.table()?;
-        let mut text = header.join(",");
-        text.push('\n');
-        for (f, c, row) in rows {
-            text.push_str(&format!("{f},{c}"));
-            for v in row {
-                text.push_str(&format!(",{v:?}"));
-            }
-            text.push('\n');
-        }
-        std::fs::write(&path, text)
-            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))
+        let written = std::fs::File::create(&path)
+            .and_then(|f| {
+                tdfilter::io::csv::write_summary(std::io::BufWriter::new(f), &header, &rows)
+            })
+            .and_then(|mut w| std::io::Write::flush(&mut w));
+        written.map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))
     }
 
     /// Exactly the summary of the union of `summaries`' disjoint run ranges (of the same

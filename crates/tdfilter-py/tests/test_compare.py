@@ -40,6 +40,11 @@ def test_compare_equals_the_cli_summary(tmp_path):
         for i, (a, b) in enumerate(zip(mine[2:], theirs[2:]), start=2):
             if i != j:
                 assert np.float64(a).view(np.uint64) == np.float64(float(b)).view(np.uint64), (mine[:2], table[0][i])
+    # the same writer: the file is the CLI's, character for character, but the timing
+    summary.to_csv(tmp_path / "py.csv")
+    with open(tmp_path / "py.csv", newline="") as f:
+        written = list(csv.reader(f))
+    assert [r[:j] + r[j + 1:] for r in written] == [r[:j] + r[j + 1:] for r in table]
 
 
 @pytest.mark.parametrize("split", [[3, 3], [1, 5], [2, 1, 3], [5, 1]])

@@ -429,25 +429,15 @@ pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String
         });
     }
     let mut estimators = [v.estimator(spec)?];
-    let n = v.model.dim();
-    let mut sink = CsvRows {
-        out: tdfilter::io::csv::Writer::new(Vec::new()),
-        buf: Vec::new(),
-        n,
-    };
-    sink.out
-        .header(&tdfilter::run::simulate_columns(
-            &v.model.state_names(),
-            v.model.obs_dim(),
-        ))
-        .map_err(csv_error)?;
+    let layout = tdfilter::run::TableLayout::simulated(v.model.state_names(), v.model.obs_dim());
+    let mut sink = tdfilter::io::csv::TableWriter::new(Vec::new(), layout).map_err(csv_error)?;
     run_rows::<_, _, tdfilter::Error>(
         &mut v.simulation(seed)?,
         &mut estimators,
         v.run.steps,
         &mut sink,
     )?;
-    let bytes = sink.out.into_inner().map_err(csv_error)?;
+    let bytes = sink.into_inner().map_err(csv_error)?;
     String::from_utf8(bytes).map_err(|e| csv_error(std::io::Error::other(e)))
 }
 
@@ -455,22 +445,6 @@ fn csv_error(e: std::io::Error) -> tdfilter::Error {
     tdfilter::Error::Invalid {
         what: "csv".into(),
         message: e.to_string(),
-    }
-}
-
-/// The rows of [`simulate_csv`].
-struct CsvRows {
-    out: tdfilter::io::csv::Writer<Vec<u8>>,
-    buf: Vec<f64>,
-    n: usize,
-}
-
-impl Sink for CsvRows {
-    type Error = tdfilter::Error;
-    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
-        self.buf.clear();
-        tdfilter::run::push_simulated(row, 0, self.n, &mut self.buf);
-        self.out.row(&self.buf).map_err(csv_error)
     }
 }
 

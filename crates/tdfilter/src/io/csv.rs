@@ -11,6 +11,7 @@
 //! assert_eq!(String::from_utf8(text).unwrap(), "t,y1\n0.5,1e-7\n");
 //! ```
 
+use crate::run::{Row, Sink, TableLayout};
 use std::io::Write;
 
 /// A CSV writer over the `csv` crate: its quoting for text fields, numbers in shortest
@@ -83,6 +84,70 @@ impl<W: Write> Writer<W> {
     pub fn into_inner(self) -> std::io::Result<W> {
         self.csv.into_inner().map_err(|e| e.into_error())
     }
+}
+
+/// A run's table as CSV: the header of a [`TableLayout`] and then one row per row of the
+/// run, estimator 0's values — the rows `tdfilter simulate` and `filter` write (the page's
+/// "Download CSV" is this sink). As a sink, a failed write is [`crate::Error::Invalid`]
+/// (`what`: `"csv"`) with the I/O error's message.
+pub struct TableWriter<W: Write> {
+    out: Writer<W>,
+    layout: TableLayout,
+    buf: Vec<f64>,
+}
+
+impl<W: Write> TableWriter<W> {
+    /// Write `layout`'s header onto `w`.
+    pub fn new(w: W, layout: TableLayout) -> std::io::Result<Self> {
+        let mut out = Writer::new(w);
+        out.header(&layout.header())?;
+        Ok(Self {
+            out,
+            layout,
+            buf: Vec::new(),
+        })
+    }
+
+    /// Write out what is buffered and return the underlying writer.
+    pub fn into_inner(self) -> std::io::Result<W> {
+        self.out.into_inner()
+    }
+}
+
+impl<W: Write> Sink for TableWriter<W> {
+    type Error = crate::Error;
+    fn row(&mut self, row: &Row<'_>) -> crate::Result<()> {
+        self.buf.clear();
+        self.layout.push(row, 0, &mut self.buf);
+        self.out.row(&self.buf).map_err(|e| crate::Error::Invalid {
+            what: "csv".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// A simulation's truth goes on to the end after the estimator has failed.
+    fn to_the_end(&self) -> bool {
+        self.layout.truth().is_some()
+    }
+}
+
+/// A study's summary table (`tdfilter compare -o SUMMARY.csv`, Python's
+/// `Summary.to_csv`): the header, then per row its estimator and component as text and
+/// its numbers ([`crate::studies::compare::Study::table`]).
+#[cfg(feature = "scenario")]
+pub fn write_summary<W: Write>(
+    w: W,
+    header: &[String],
+    rows: &[crate::studies::compare::TableRow],
+) -> std::io::Result<W> {
+    let mut out = Writer::new(w);
+    out.header(header)?;
+    for (filter, component, values) in rows {
+        out.text(filter)?;
+        out.text(component)?;
+        out.row(values)?;
+    }
+    out.into_inner()
 }
 
 /// `v` in shortest round-trip form, with std's layout (see [`Writer`]).

@@ -281,10 +281,7 @@ pub fn check_parameter_name(name: &str) -> Result<()> {
             message: "a parameter's name must be an identifier ([A-Za-z_][A-Za-z0-9_]*): it names output columns".into(),
         });
     }
-    let numbered = |prefix: char| {
-        name.strip_prefix(prefix)
-            .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit()))
-    };
+    let numbered = |prefix: char| is_numbered(name, prefix);
     let clash = if RESERVED_COLUMNS.contains(&name) {
         Some(name.to_owned())
     } else if numbered('x') {
@@ -305,6 +302,12 @@ pub fn check_parameter_name(name: &str) -> Result<()> {
         }),
         None => Ok(()),
     }
+}
+
+/// Whether `name` is `prefix` followed by digits (`x3`, a state's column; `y2`, a sample's).
+pub(crate) fn is_numbered(name: &str, prefix: char) -> bool {
+    name.strip_prefix(prefix)
+        .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// The largest condition number of `R = B Bᵀ` accepted: above it `R⁻¹` has too few

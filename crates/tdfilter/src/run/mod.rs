@@ -52,7 +52,7 @@ mod rows;
 mod thinning;
 
 pub use record::Record;
-pub use rows::{estimate_columns, push_estimate, push_simulated, simulate_columns};
+pub use rows::{ReadLayout, TableLayout};
 pub use thinning::Thinning;
 
 /// Where the observations come from.

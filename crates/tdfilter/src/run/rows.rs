@@ -1,45 +1,181 @@
-//! The table layout of a run, owned here for the CLI, Python and the page.
+//! The table layout of a run with one estimator, owned here for the command line's CSV,
+//! Python's `Run`, the page's "Download CSV" and the reading of such a file back
+//! (`tdfilter plot`): adding a column is this file.
 
 use super::Row;
+use crate::error::{Error, Result};
+use std::ops::Range;
 
-/// The estimate columns of a run's table (the command-line tool's CSV, the Python
-/// package's `Run`): `m_<name>..`, `var_<name>..` (the diagonal of `P`), `loglik`
-/// (cumulative, model.md §9).
-pub fn estimate_columns(names: &[String]) -> Vec<String> {
-    let m = names.iter().map(|s| format!("m_{s}"));
-    let var = names.iter().map(|s| format!("var_{s}"));
-    m.chain(var).chain(["loglik".to_string()]).collect()
+/// The columns of a run's table and where each quantity sits:
+///
+/// * a simulated run (`tdfilter simulate`): `t`, the true state `names..`, `y1..yM`, then
+///   the estimate;
+/// * a filtered record (`tdfilter filter`): `t`, then the estimate;
+///
+/// the estimate being `m_<name>..`, `var_<name>..` (the diagonal of `P`) and `loglik`
+/// (cumulative, model.md §9). The extended state's names are `x1..xn` and then the
+/// parameters' (which may not be named like a state, [`crate::model::check_parameter_name`]).
+///
+/// ```
+/// use tdfilter::run::TableLayout;
+/// let names = vec!["x1".to_string(), "x2".into(), "theta".into()];
+/// let sim = TableLayout::simulated(names.clone(), 1);
+/// assert_eq!(sim.header().join(","), "t,x1,x2,theta,y1,m_x1,m_x2,m_theta,var_x1,var_x2,var_theta,loglik");
+/// assert_eq!(sim.means(), 5..8);
+/// let read = TableLayout::from_header(&sim.header())?;
+/// assert_eq!(read.layout, sim);
+/// assert_eq!(read.layout.states(), 2);
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TableLayout {
+    names: Vec<String>,
+    /// `Some(M)` for a simulated run (the truth and the samples are columns).
+    record: Option<usize>,
 }
 
-/// The columns of a simulated record with one estimator (`tdfilter simulate`'s CSV and the
-/// page's "Download CSV"): `t`, the true `names..`, `y1..y<obs_dim>`, then
-/// [`estimate_columns`].
-pub fn simulate_columns(names: &[String], obs_dim: usize) -> Vec<String> {
-    let mut h = vec!["t".to_string()];
-    h.extend(names.iter().cloned());
-    h.extend((1..=obs_dim).map(|i| format!("y{i}")));
-    h.extend(estimate_columns(names));
-    h
+/// A table's layout read from its header, with the position in the header of every
+/// column of the layout (other columns — the diagnostics, a user's — are left out).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReadLayout {
+    /// The layout.
+    pub layout: TableLayout,
+    /// `positions[i]`: the header's column holding the layout's column `i`, if it has it.
+    pub positions: Vec<Option<usize>>,
 }
 
-/// Append `row` in the order of [`simulate_columns`] with estimator `j` (state dimension
-/// `n`): time, truth, sample, then [`push_estimate`].
-pub fn push_simulated(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
-    out.push(row.t);
-    out.extend_from_slice(row.truth.unwrap_or(&[]));
-    out.extend_from_slice(row.y);
-    push_estimate(row, j, n, out);
-}
-
-/// Append estimator `j`'s values at `row` in the order of [`estimate_columns`] for a state
-/// of dimension `n` (NaN once it has failed).
-pub fn push_estimate(row: &Row<'_>, j: usize, n: usize, out: &mut Vec<f64>) {
-    match row.estimate(j) {
-        Some(f) => {
-            out.extend_from_slice(f.m());
-            out.extend((0..n).map(|i| f.p()[i * n + i]));
-            out.push(f.loglik());
+impl TableLayout {
+    /// The table of a simulated run: the truth and the samples (`obs_dim` of them), then
+    /// the estimate.
+    pub fn simulated(names: Vec<String>, obs_dim: usize) -> Self {
+        Self {
+            names,
+            record: Some(obs_dim),
         }
-        None => out.extend(std::iter::repeat_n(f64::NAN, 2 * n + 1)),
+    }
+
+    /// The table of a filtered record: the estimate only.
+    pub fn filtered(names: Vec<String>) -> Self {
+        Self {
+            names,
+            record: None,
+        }
+    }
+
+    /// The extended state's names.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// How many of the names are states (`x1..xn`); the rest are parameters.
+    pub fn states(&self) -> usize {
+        self.names
+            .iter()
+            .take_while(|s| crate::model::is_numbered(s, 'x'))
+            .count()
+    }
+
+    /// The number of columns.
+    pub fn len(&self) -> usize {
+        let n = self.names.len();
+        1 + self.record.map_or(0, |m| n + m) + 2 * n + 1
+    }
+
+    /// Whether the table has no columns (never: `t` is always one).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The header, in order.
+    pub fn header(&self) -> Vec<String> {
+        let mut h = vec!["t".to_string()];
+        if let Some(m) = self.record {
+            h.extend(self.names.iter().cloned());
+            h.extend((1..=m).map(|i| format!("y{i}")));
+        }
+        h.extend(self.names.iter().map(|s| format!("m_{s}")));
+        h.extend(self.names.iter().map(|s| format!("var_{s}")));
+        h.push("loglik".to_string());
+        h
+    }
+
+    /// The columns of the true state, for a simulated run.
+    pub fn truth(&self) -> Option<Range<usize>> {
+        self.record.map(|_| 1..1 + self.names.len())
+    }
+
+    /// The columns of the samples, for a simulated run.
+    pub fn samples(&self) -> Option<Range<usize>> {
+        let n = self.names.len();
+        self.record.map(|m| 1 + n..1 + n + m)
+    }
+
+    /// The columns of the estimate `m`.
+    pub fn means(&self) -> Range<usize> {
+        let start = self.samples().map_or(1, |s| s.end);
+        start..start + self.names.len()
+    }
+
+    /// The columns of the variances (the diagonal of `P`).
+    pub fn variances(&self) -> Range<usize> {
+        let m = self.means();
+        m.end..m.end + self.names.len()
+    }
+
+    /// The column of the cumulative log-likelihood.
+    pub fn loglik(&self) -> usize {
+        self.variances().end
+    }
+
+    /// Append `row` in this layout with estimator `j`'s values (NaN once it has failed).
+    pub fn push(&self, row: &Row<'_>, j: usize, out: &mut Vec<f64>) {
+        let n = self.names.len();
+        out.push(row.t);
+        if self.record.is_some() {
+            out.extend_from_slice(row.truth.unwrap_or(&[]));
+            out.extend_from_slice(row.y);
+        }
+        match row.estimate(j) {
+            Some(f) => {
+                out.extend_from_slice(f.m());
+                out.extend((0..n).map(|i| f.p()[i * n + i]));
+                out.push(f.loglik());
+            }
+            None => out.extend(std::iter::repeat_n(f64::NAN, 2 * n + 1)),
+        }
+    }
+
+    /// The layout of a table this layout wrote, from its header: the names are those of
+    /// the `m_` columns, a simulated run's when every name has a truth column too; the
+    /// columns it lacks are `None` in [`ReadLayout::positions`]. An error without `m_`
+    /// columns.
+    pub fn from_header(header: &[String]) -> Result<ReadLayout> {
+        let names: Vec<String> = header
+            .iter()
+            .filter_map(|h| h.strip_prefix("m_").map(str::to_owned))
+            .collect();
+        if names.is_empty() {
+            return Err(Error::Invalid {
+                what: "table".into(),
+                message:
+                    "no m_ columns: expected a table written by `tdfilter simulate` or `filter`"
+                        .into(),
+            });
+        }
+        let simulated = names.iter().all(|s| header.contains(s));
+        let layout = if simulated {
+            let m = (1..)
+                .take_while(|i| header.contains(&format!("y{i}")))
+                .count();
+            Self::simulated(names, m)
+        } else {
+            Self::filtered(names)
+        };
+        let positions = layout
+            .header()
+            .iter()
+            .map(|c| header.iter().position(|h| h == c))
+            .collect();
+        Ok(ReadLayout { layout, positions })
     }
 }

@@ -1,16 +1,16 @@
 //! `tdfilter simulate`: truth + observations + estimates, streamed as CSV.
 
 use crate::args::SimulateArgs;
+use crate::figure::{Collector, draw};
 use crate::output::{Output, Target, check_distinct};
-use crate::plot::{Collector, draw};
-use crate::rows::{DIAGNOSTICS, EstimateRows};
+use crate::rows::EstimateRows;
 use anyhow::{Context, Result};
 use tdfilter::io::scenario::Validated;
-use tdfilter::run::run as run_rows;
+use tdfilter::run::{TableLayout, run as run_rows};
 
-/// The header of `simulate`'s CSV.
-pub fn header(v: &Validated) -> Vec<String> {
-    tdfilter::run::simulate_columns(&v.model.state_names(), v.model.obs_dim())
+/// The layout of `simulate`'s CSV.
+pub fn layout(v: &Validated) -> TableLayout {
+    TableLayout::simulated(v.model.state_names(), v.model.obs_dim())
 }
 
 /// Run the command.
@@ -39,16 +39,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 
     let mut out = Output::open(&csv)?;
     let target = csv.name();
-    let mut names = header(&v);
-    if args.diagnostics {
-        names.extend(DIAGNOSTICS.map(String::from));
-    }
     let mut collector = args
         .plot
         .as_ref()
         .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), &names, v.model.dim(), true)?
-        .diagnostics(args.diagnostics)
+    let mut sink = EstimateRows::new(out.writer(), target.clone(), layout(&v), args.diagnostics)?
         .strict(args.est.strict)
         .progress(v.run.steps + 1)
         .collect(collector.as_mut());

@@ -2,8 +2,8 @@
 //! and plain warnings where the record does not identify them (docs/identification.md).
 
 use crate::args::FitArgs;
+use crate::csv::ObservationFile;
 use crate::csv::Writer;
-use crate::filter_cmd::Record as CsvRecord;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
@@ -39,7 +39,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
     let obs = &args.observations;
-    let (mut source, steps) = CsvRecord::open(obs, &v)?;
+    let (mut source, steps) = ObservationFile::open(obs, &v)?;
     let (t0, dt) = source.grid();
     let y = source.read_all()?;
     source.report_missing();
@@ -81,7 +81,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
             "{estimator}: profile log-likelihood of the delay ({})",
             obs.display()
         );
-        crate::plot::draw_profile(target, &title, &delays, loglik, d)?;
+        crate::figure::draw_profile(target, &title, &delays, loglik, d)?;
     } else if plot.is_some() {
         warnings.push("--plot draws the delay profile: give --delay LO:HI".into());
     }

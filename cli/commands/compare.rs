@@ -8,7 +8,6 @@
 //! (not every step), so that the measured time per run is the estimator's own.
 
 use crate::args::CompareArgs;
-use crate::csv::Writer;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, anyhow, bail};
 use std::fmt::Write as _;
@@ -80,15 +79,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     if let Some(csv) = &csv {
         let mut out = Output::open(csv)?;
         let (header, rows) = study.table(&summaries, &args.times)?;
-        let mut w = Writer::new(out.writer());
-        w.header(&header)?;
-        for (filter, component, row) in &rows {
-            w.text(filter)?;
-            w.text(component)?;
-            w.row(row)?;
-        }
-        w.flush()?;
-        drop(w);
+        tdfilter::io::csv::write_summary(out.writer(), &header, &rows)?.flush()?;
         out.finish()?;
     }
     if let Some(plot) = &plot {
@@ -107,7 +98,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             .map(|&k| v.run.t0 + k as f64 * v.run.dt)
             .collect();
         let what = &names[first_param];
-        crate::plot::draw_curves(
+        crate::figure::draw_curves(
             plot,
             &format!("RMSE of {what} over {} runs ({file})", args.runs),
             &format!("RMSE({what})"),

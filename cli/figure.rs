@@ -1,12 +1,12 @@
-//! The paper's figure layout (Figs. 1 and 2) as SVG, via plotters.
+//! The figures of the command-line tool, via plotters: the paper's layout (Figs. 1 and 2)
+//! for `simulate --plot` and `plot`, the delay profile of `fit --plot`, the curves of
+//! `compare --plot`.
 //!
 //! Panels, top to bottom: the estimation error `x_i - m_i` of every state (with the
 //! filter's own ±2σ), then for every parameter its estimate with ±2σ against the true
 //! value on the whole horizon, and the estimate on the last 0.01 time units.
 
-use crate::args::PlotArgs;
-use crate::csv::read_table;
-use crate::output::{Output, Target, check_distinct};
+use crate::output::{Output, Target};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
 use tdfilter::io::scenario::RunConfig;
@@ -68,71 +68,6 @@ impl Collector {
     pub fn finish(self) -> PlotData {
         self.data
     }
-}
-
-/// `tdfilter plot`.
-pub fn run(args: &PlotArgs) -> Result<()> {
-    let target = Target::plan(Some(&args.output))?;
-    check_distinct(&[("run", &args.run)], &[("-o", &target)])?;
-    let file = args.run.display();
-    let mut names: Vec<String> = Vec::new();
-    // Only the columns the figure draws are read: t, the truth, m_ and var_ of each
-    // component (a diagnostics column may hold NaN, a text column anything).
-    let table = read_table(&args.run, |header| {
-        names = header
-            .iter()
-            .filter_map(|h| h.strip_prefix("m_").map(str::to_owned))
-            .collect();
-        let mut wanted = vec!["t".to_string()];
-        wanted.extend(names.iter().cloned());
-        wanted.extend(names.iter().map(|s| format!("m_{s}")));
-        wanted.extend(names.iter().map(|s| format!("var_{s}")));
-        wanted
-    })?;
-    if names.is_empty() {
-        bail!("{file}: no m_ columns: expected the CSV written by `tdfilter simulate`");
-    }
-    if table.rows.is_empty() {
-        bail!("{file}: no rows to plot (only a header)");
-    }
-    let col = |name: &str| {
-        table
-            .column(name)
-            .ok_or_else(|| anyhow!("{file}: missing column `{name}`"))
-    };
-    let t_col = col("t")?;
-    let z_cols = names.iter().map(|s| col(s)).collect::<Result<Vec<_>>>()?;
-    let m_cols = names
-        .iter()
-        .map(|s| col(&format!("m_{s}")))
-        .collect::<Result<Vec<_>>>()?;
-    let v_cols = names
-        .iter()
-        .map(|s| col(&format!("var_{s}")))
-        .collect::<Result<Vec<_>>>()?;
-    let n = names
-        .iter()
-        .take_while(|s| s.starts_with('x') && s[1..].parse::<usize>().is_ok())
-        .count();
-    let pick = |row: &Vec<f64>, cols: &[usize]| cols.iter().map(|&c| row[c]).collect::<Vec<f64>>();
-    let mut data = PlotData {
-        names,
-        n,
-        ..Default::default()
-    };
-    let end = table.rows.last().map_or(0.0, |r| r[t_col]);
-    let thinning = Thinning::new(table.rows.len().saturating_sub(1), MAX_POINTS)
-        .with_tail(end - TAIL - 1e-12 * end.abs().max(1.0));
-    for (k, row) in table.rows.iter().enumerate() {
-        let t = row[t_col];
-        if thinning.keep(k, t) {
-            data.t.push(t);
-            data.z.push(pick(row, &z_cols));
-            data.m.push(pick(row, &m_cols));
-            data.var.push(pick(row, &v_cols));
-        }
-    }
-    draw(&data, &target)
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
