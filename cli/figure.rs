@@ -10,7 +10,7 @@ use crate::output::{Output, Target};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
 use tdfilter::io::scenario::RunConfig;
-use tdfilter::run::Thinning;
+use tdfilter::run::{Row, Sink, Thinning, Tracks};
 
 /// The length of the paper's zoomed-in last panel.
 pub const TAIL: f64 = 0.01;
@@ -34,39 +34,44 @@ pub struct PlotData {
     pub var: Vec<Vec<f64>>,
 }
 
-/// Collects a decimated copy of a run while it streams (all rows of the last 0.01).
+/// Collects a decimated copy of a run while it streams (all rows of the last 0.01): the
+/// library's [`Tracks`] of the run's first estimator, as the figure's data.
 pub struct Collector {
-    data: PlotData,
-    thinning: Thinning,
+    tracks: Tracks,
+    names: Vec<String>,
+    n: usize,
 }
 
 impl Collector {
     /// For a run on `run`'s grid.
     pub fn new(names: Vec<String>, n: usize, run: &RunConfig) -> Self {
         let end = run.t0 + run.steps as f64 * run.dt;
+        let thinning = Thinning::new(run.steps, MAX_POINTS).with_tail(end - TAIL - run.dt);
         Self {
-            data: PlotData {
-                names,
-                n,
-                ..Default::default()
-            },
-            thinning: Thinning::new(run.steps, MAX_POINTS).with_tail(end - TAIL - run.dt),
+            tracks: Tracks::new(1, names.len(), thinning),
+            names,
+            n,
         }
     }
 
-    /// Offer row `k`.
-    pub fn add(&mut self, k: usize, t: f64, z: &[f64], m: &[f64], var: &[f64]) {
-        if self.thinning.keep(k, t) {
-            self.data.t.push(t);
-            self.data.z.push(z.to_vec());
-            self.data.m.push(m.to_vec());
-            self.data.var.push(var.to_vec());
-        }
+    /// Offer a row.
+    pub fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        self.tracks.row(row)
     }
 
     /// The data.
     pub fn finish(self) -> PlotData {
-        self.data
+        let dim = self.names.len().max(1);
+        let rows = |flat: &[f64]| flat.chunks(dim).map(<[f64]>::to_vec).collect();
+        let track = self.tracks.tracks.first();
+        PlotData {
+            t: self.tracks.t.clone(),
+            z: rows(&self.tracks.z),
+            m: track.map_or_else(Vec::new, |t| rows(&t.m)),
+            var: track.map_or_else(Vec::new, |t| rows(&t.var)),
+            names: self.names,
+            n: self.n,
+        }
     }
 }
 

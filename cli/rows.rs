@@ -233,14 +233,8 @@ impl Sink for EstimateRows<'_> {
             return Err(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
         }
         self.progress.row(row.k);
-        if let (Some(c), Some(z)) = (self.collector.as_deref_mut(), row.truth) {
-            c.add(
-                row.k,
-                row.t,
-                z,
-                &b[self.layout.means()],
-                &b[self.layout.variances()],
-            );
+        if let Some(c) = self.collector.as_deref_mut() {
+            c.row(row)?;
         }
         Ok(())
     }

@@ -83,52 +83,22 @@ pub fn run(
     run_estimators(toml, &estimators, max_points, &mut |_| {})
 }
 
-/// The page's sink: the thinned truth and every track at the kept rows, and the exact
-/// final values.
-struct Tracks<'a> {
-    out: &'a mut RunData,
-    /// Track `j` is estimator `slot[j]` of the run (`None`: not built).
-    slot: Vec<Option<usize>>,
-    thinning: Thinning,
+/// The page's sink: the library's thinned [`Tracks`](tdfilter::run::Tracks) of the
+/// estimators built, telling `progress` the fraction done every `every` rows.
+struct PageRows<'a> {
+    tracks: tdfilter::run::Tracks,
     steps: usize,
-    /// Told the fraction done every `every` rows.
     progress: &'a mut dyn FnMut(f64),
     every: usize,
 }
 
-impl Sink for Tracks<'_> {
+impl Sink for PageRows<'_> {
     type Error = tdfilter::Error;
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
-        let n = self.out.names.len();
         if row.k.is_multiple_of(self.every) {
             (self.progress)(row.k as f64 / self.steps.max(1) as f64);
         }
-        let keep = self.thinning.keep(row.k, row.t);
-        if keep {
-            self.out.t.push(row.t);
-            self.out.z.extend_from_slice(row.truth.unwrap_or(&[]));
-        }
-        for (track, slot) in self.out.tracks.iter_mut().zip(&self.slot) {
-            let Some(j) = *slot else { continue };
-            let f = row.estimate(j);
-            if keep {
-                match f {
-                    Some(f) => {
-                        track.m.extend_from_slice(f.m());
-                        track.var.extend((0..n).map(|i| f.p()[i * n + i]));
-                    }
-                    None => {
-                        track.m.extend(std::iter::repeat_n(f64::NAN, n));
-                        track.var.extend(std::iter::repeat_n(f64::NAN, n));
-                    }
-                }
-            }
-            if let (Some(f), true) = (f, row.k == self.steps) {
-                track.final_m = f.m().to_vec();
-                track.final_var = (0..n).map(|i| f.p()[i * n + i]).collect();
-            }
-        }
-        Ok(())
+        self.tracks.row(row)
     }
 
     fn to_the_end(&self) -> bool {
@@ -240,16 +210,25 @@ pub fn run_estimators(
         dt: v.run.dt,
         steps,
     };
-    let mut sink = Tracks {
-        out: &mut out,
-        slot: slot.clone(),
-        thinning: Thinning::new(steps, max_points),
+    let mut sink = PageRows {
+        tracks: tdfilter::run::Tracks::new(built.len(), n, Thinning::new(steps, max_points)),
         steps,
         progress,
         every: steps.div_ceil(100).max(1),
     };
     let outcome =
         run_rows::<_, _, tdfilter::Error>(&mut v.simulation(seed)?, &mut built, steps, &mut sink)?;
+    let mut kept = sink.tracks;
+    out.t = std::mem::take(&mut kept.t);
+    out.z = std::mem::take(&mut kept.z);
+    for (track, j) in out.tracks.iter_mut().zip(&slot) {
+        if let Some(from) = j.and_then(|j| kept.tracks.get_mut(j)) {
+            track.m = std::mem::take(&mut from.m);
+            track.var = std::mem::take(&mut from.var);
+            track.final_m = std::mem::take(&mut from.final_m);
+            track.final_var = std::mem::take(&mut from.final_var);
+        }
+    }
     for (track, j) in out.tracks.iter_mut().zip(slot) {
         if let Some(Some(f)) = j.map(|j| &outcome.failures[j]) {
             track.error = Some(f.error.to_string());

@@ -241,7 +241,7 @@ where
 }
 
 /// The immutable part of a filter: the model, the grid, the given `Rtd`, the variant,
-/// and (for constant coefficients) the precomputed [`Frame`].
+/// and (for constant coefficients) the coefficients precomputed once (the frame).
 ///
 /// [`Stepper::step`] is the filter step as a pure function of the current state,
 /// the history and one observation.

@@ -411,7 +411,12 @@ where
 
     /// The drift `f(z, zd) = c0 + a1 z + a1d zd + a2 ⊗ (z, zd)` of eq. (1) at the frame's time.
     #[inline]
-    pub fn drift(&self, frame: &Frame<D, O>, z: &VectorOf<D>, zd: &VectorOf<D>) -> VectorOf<D> {
+    pub(crate) fn drift(
+        &self,
+        frame: &Frame<D, O>,
+        z: &VectorOf<D>,
+        zd: &VectorOf<D>,
+    ) -> VectorOf<D> {
         frame.drift(z, zd, &self.a2.apply(z, zd))
     }
 }

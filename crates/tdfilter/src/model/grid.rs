@@ -49,11 +49,13 @@ impl Grid {
     }
 
     /// The initial time `t0`.
+    #[inline]
     pub fn t0(&self) -> f64 {
         self.t0
     }
 
     /// The step `dt`.
+    #[inline]
     pub fn dt(&self) -> f64 {
         self.dt
     }

@@ -6,7 +6,7 @@
 //! ```
 //!
 //! with `z_{k-d}` taken from the initial function `φ` on `[t0-h, t0)` while `k < d`,
-//! and `f` the drift of eq. (1) ([`DelayModel::drift`], the same code the filter uses).
+//! and `f` the drift of eq. (1) (`DelayModel::drift`, the same code the filter uses).
 //! The row scale `s` switches noise off in chosen rows: the paper's simulation holds
 //! the unknown parameters constant (`s = 0` on their rows); the option "wiener" lets
 //! them move with the filter's model.

@@ -53,7 +53,7 @@ mod thinning;
 
 pub use record::Record;
 pub use rows::{ReadLayout, TableLayout};
-pub use thinning::Thinning;
+pub use thinning::{Thinning, Track, Tracks};
 
 /// Where the observations come from.
 pub trait Source {

@@ -37,3 +37,96 @@ impl Thinning {
             .collect()
     }
 }
+
+/// A thinned copy of a run, kept while it streams: at the rows a [`Thinning`] keeps, the
+/// time, the true state (when the source has it) and every estimator's `m` and variances
+/// (NaN once it has failed); and each estimator's exact values at the run's last row. The
+/// command line's figures (`simulate --plot`) and the page's curves are these.
+///
+/// ```
+/// use tdfilter::run::{Thinning, Tracks};
+/// let tracks = Tracks::new(2, 3, Thinning::new(1000, 100));
+/// assert!(tracks.t.is_empty() && tracks.tracks.len() == 2);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracks {
+    thinning: Thinning,
+    n: usize,
+    /// The kept rows' times.
+    pub t: Vec<f64>,
+    /// The true state at the kept rows, `[row][component]` flat (empty without a truth).
+    pub z: Vec<f64>,
+    /// Per estimator, in the run's order.
+    pub tracks: Vec<Track>,
+}
+
+/// One estimator's thinned output in [`Tracks`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// The estimates at the kept rows, `[row][component]` flat.
+    pub m: Vec<f64>,
+    /// The variances (the diagonal of `P`) at the kept rows, flat.
+    pub var: Vec<f64>,
+    /// The estimate at the run's last row (exact, not thinned; NaN if it failed before).
+    pub final_m: Vec<f64>,
+    /// Its variances.
+    pub final_var: Vec<f64>,
+}
+
+impl Tracks {
+    /// For a run of `estimators` estimators of a state of length `n`, keeping the rows
+    /// `thinning` keeps (its last row is the run's last).
+    pub fn new(estimators: usize, n: usize, thinning: Thinning) -> Self {
+        let track = Track {
+            m: Vec::new(),
+            var: Vec::new(),
+            final_m: vec![f64::NAN; n],
+            final_var: vec![f64::NAN; n],
+        };
+        Self {
+            thinning,
+            n,
+            t: Vec::new(),
+            z: Vec::new(),
+            tracks: vec![track; estimators],
+        }
+    }
+}
+
+impl super::Sink for Tracks {
+    type Error = crate::Error;
+    fn row(&mut self, row: &super::Row<'_>) -> crate::Result<()> {
+        let n = self.n;
+        let keep = self.thinning.keep(row.k, row.t);
+        if keep {
+            self.t.push(row.t);
+            self.z.extend_from_slice(row.truth.unwrap_or(&[]));
+        }
+        let last = row.k == self.thinning.last;
+        for (j, track) in self.tracks.iter_mut().enumerate() {
+            let f = row.estimate(j);
+            if keep {
+                match f {
+                    Some(f) => {
+                        track.m.extend_from_slice(f.m());
+                        track.var.extend((0..n).map(|i| f.p()[i * n + i]));
+                    }
+                    None => {
+                        track.m.extend(std::iter::repeat_n(f64::NAN, n));
+                        track.var.extend(std::iter::repeat_n(f64::NAN, n));
+                    }
+                }
+            }
+            if let (Some(f), true) = (f, last) {
+                track.final_m.copy_from_slice(f.m());
+                track.final_var = (0..n).map(|i| f.p()[i * n + i]).collect();
+            }
+        }
+        Ok(())
+    }
+
+    /// The truth goes on to the end after every estimator has failed.
+    fn to_the_end(&self) -> bool {
+        true
+    }
+}

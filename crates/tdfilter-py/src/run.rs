@@ -1,0 +1,173 @@
+//! `tdfilter.Run`: the rows of one run, column by column, in the library's table layout.
+
+use super::*;
+
+pub(crate) fn run_error(e: tdfilter::Error) -> PyErr {
+    match e {
+        tdfilter::Error::Cancelled => PyRuntimeError::new_err("cancelled"),
+        other => EstimatorError::new_err(other.to_string()),
+    }
+}
+
+/// The rows of a run, column by column (so that each column is one contiguous array).
+pub(crate) struct Table<'a> {
+    pub(crate) layout: TableLayout,
+    pub(crate) columns: Vec<String>,
+    pub(crate) data: Vec<Vec<f64>>,
+    pub(crate) row: Vec<f64>,
+    pub(crate) failure: Option<tdfilter::run::Failure>,
+    pub(crate) cancel: Cancellable<'a>,
+}
+
+impl<'a> Table<'a> {
+    pub(crate) fn new(layout: TableLayout, cancel: &'a AtomicBool) -> Self {
+        let columns = layout.header();
+        let data = vec![Vec::new(); columns.len()];
+        Self {
+            layout,
+            columns,
+            data,
+            row: Vec::new(),
+            failure: None,
+            cancel: Cancellable::new(Some(cancel)),
+        }
+    }
+
+    /// Run the estimators over `source` into the table, noting the first failure.
+    pub(crate) fn fill<S: Source<Error = tdfilter::Error>>(
+        &mut self,
+        source: &mut S,
+        estimators: &mut [Box<dyn tdfilter::estimators::RuntimeFilter>],
+        steps: usize,
+    ) -> tdfilter::Result<()> {
+        let outcome = run::<_, _, tdfilter::Error>(source, estimators, steps, self)?;
+        self.failure = outcome.failures.into_iter().flatten().next();
+        Ok(())
+    }
+
+    /// The run, or `DivergenceError` with the run attached where the estimator diverged.
+    pub(crate) fn finish(self, py: Python<'_>) -> PyResult<Run> {
+        let failure = self.failure.clone();
+        let run = self.into_run(py)?;
+        let Some(f) = failure else { return Ok(run) };
+        let err = DivergenceError::new_err(format!(
+            "{} (the rows up to it are the exception's `run`)",
+            f.error
+        ));
+        let value = err.value(py);
+        value.setattr("step", f.k)?;
+        value.setattr("time", f.t)?;
+        value.setattr("run", Py::new(py, run)?)?;
+        Err(err)
+    }
+
+    pub(crate) fn into_run(self, py: Python<'_>) -> PyResult<Run> {
+        let rows = self.data.first().map_or(0, Vec::len);
+        let cols = self.columns.len();
+        let flat: Vec<f64> = self.data.into_iter().flatten().collect();
+        let array = Array2::from_shape_vec((cols, rows), flat)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        array.call_method1("setflags", (false,))?;
+        let loglik = Some(self.layout.loglik())
+            .and_then(|j| {
+                array
+                    .readonly()
+                    .as_array()
+                    .row(j)
+                    .iter()
+                    .rev()
+                    .find(|v| !v.is_nan())
+                    .copied()
+            })
+            .unwrap_or(f64::NAN);
+        Ok(Run {
+            columns: self.columns,
+            array: array.unbind(),
+            loglik,
+            failure: self.failure.map(|f| f.error.to_string()),
+        })
+    }
+}
+
+impl Sink for Table<'_> {
+    type Error = tdfilter::Error;
+    /// A simulation's truth goes on to the end after the estimator has failed.
+    fn to_the_end(&self) -> bool {
+        self.layout.truth().is_some()
+    }
+    fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
+        self.cancel.check()?;
+        let r = &mut self.row;
+        r.clear();
+        self.layout.push(row, 0, r);
+        for (col, v) in self.data.iter_mut().zip(r.iter()) {
+            col.push(*v);
+        }
+        Ok(())
+    }
+}
+
+/// The rows of one run: `columns` (the CLI's CSV header), each column by name
+/// (`run["m_theta"]`, a read-only 1-D float64 array), `as_array()` (rows x columns, a
+/// read-only view), `loglik` (the last finite log-likelihood) and `failure` (None for a
+/// returned run; on the `run` of a `DivergenceError`, why the estimator stopped — its
+/// estimates end there, a simulation's truth goes on).
+#[pyclass(frozen, module = "tdfilter")]
+pub(crate) struct Run {
+    pub(crate) columns: Vec<String>,
+    pub(crate) array: Py<PyArray2<f64>>,
+    pub(crate) loglik: f64,
+    pub(crate) failure: Option<String>,
+}
+
+#[pymethods]
+impl Run {
+    /// The column names, in the CLI's order.
+    #[getter]
+    fn columns(&self) -> Vec<String> {
+        self.columns.clone()
+    }
+
+    /// The final log-likelihood (model.md §9).
+    #[getter]
+    fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
+    /// Why the estimator stopped early (set only on a `DivergenceError`'s `run`), or None.
+    #[getter]
+    fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+
+    /// The number of rows.
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.array.bind(py).shape()[1]
+    }
+
+    /// A column by name: a read-only view, no copy.
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let j = self.columns.iter().position(|c| c == name).ok_or_else(|| {
+            PyKeyError::new_err(format!(
+                "no column `{name}` (the columns: {})",
+                self.columns.join(", ")
+            ))
+        })?;
+        self.array.bind(py).get_item(j)
+    }
+
+    /// Every column as one read-only (rows, columns) array: a view, no copy.
+    fn as_array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.array.bind(py).getattr("T")
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "Run({} rows, columns={:?}, loglik={})",
+            self.__len__(py),
+            self.columns,
+            self.loglik
+        )
+    }
+}

@@ -1,0 +1,450 @@
+//! `tdfilter.Scenario`: a validated scenario and the calls on it (simulate, filter, fit,
+//! compare).
+
+use super::*;
+
+/// A scenario's pickled state: the TOML text, the delay and seed overrides.
+pub(crate) type ScenarioState = (String, Option<f64>, Option<u64>);
+
+/// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).
+#[pyclass(frozen, module = "tdfilter")]
+#[derive(Clone)]
+pub(crate) struct Scenario {
+    pub(crate) toml: Toml,
+    pub(crate) v: Validated,
+    /// The TOML text and the overrides since (delay, seed): what pickling carries.
+    pub(crate) text: String,
+    pub(crate) overrides: (Option<f64>, Option<u64>),
+}
+
+impl Scenario {
+    pub(crate) fn from_parsed(
+        toml: Toml,
+        text: String,
+        overrides: (Option<f64>, Option<u64>),
+    ) -> PyResult<Self> {
+        let v = toml.validate().map_err(scenario_error)?;
+        Ok(Self {
+            toml,
+            v,
+            text,
+            overrides,
+        })
+    }
+
+    pub(crate) fn with_seed_value(&self, s: u64) -> PyResult<Self> {
+        let mut toml = self.toml.clone();
+        toml.run.seed = s;
+        Self::from_parsed(toml, self.text.clone(), (self.overrides.0, Some(s)))
+    }
+
+    pub(crate) fn spec(
+        &self,
+        estimator: Option<&str>,
+        options: EstimatorOptions,
+        seed: u64,
+        steps: usize,
+    ) -> PyResult<EstimatorSpec> {
+        let e = match estimator {
+            Some(name) => name.parse::<Estimator>().map_err(scenario_error)?,
+            None => self.v.estimator,
+        };
+        options.check_for(&[e]).map_err(scenario_error)?;
+        Ok(EstimatorSpec::new(e, seed)
+            .options(options)
+            .horizon(steps)
+            .max_memory(self.v.run.max_memory))
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// Parse and validate a scenario from TOML text.
+    ///
+    /// >>> s = Scenario.from_toml(open("examples/consistent-h1.toml").read())
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Self::from_parsed(
+            Toml::from_toml(text).map_err(scenario_error)?,
+            text.to_owned(),
+            (None, None),
+        )
+    }
+
+    /// Build a scenario from a mapping with the tables and keys of the TOML format
+    /// (``{"model": {"delay": 1.0, "a": [[0.0, 1.0], [0.0, 0.0]], ...}, "run": {...}}``);
+    /// matrices and vectors may be NumPy arrays or anything with ``tolist()``.
+    ///
+    /// Parameters
+    /// ----------
+    /// scenario : Mapping
+    ///     The tables ``model``, ``observation``, ``filter``, ``run`` and optionally
+    ///     ``parameters`` and ``truth``, as in a scenario file.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Where the tables are incomplete or invalid (the message names the key).
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("default", to_list)?;
+        let json: String = py
+            .import("json")?
+            .call_method("dumps", (scenario,), Some(&kwargs))
+            .map_err(|e| {
+                ScenarioError::new_err(format!(
+                    "the scenario is not a mapping of numbers, lists and names: {}",
+                    e.value(py)
+                ))
+            })?
+            .extract()?;
+        let text = tdfilter::io::scenario::json_to_toml(&json).map_err(scenario_error)?;
+        Self::from_toml(&text)
+    }
+
+    /// Read, parse and validate a scenario file (a path relative to the working
+    /// directory). A file that cannot be read raises the ``OSError`` subclass of its cause
+    /// (``FileNotFoundError``, ``PermissionError``, …); an invalid one ``ScenarioError``.
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            let message = format!("{}: {e}", path.display());
+            match e.kind() {
+                std::io::ErrorKind::NotFound => {
+                    pyo3::exceptions::PyFileNotFoundError::new_err(message)
+                }
+                std::io::ErrorKind::PermissionDenied => {
+                    pyo3::exceptions::PyPermissionError::new_err(message)
+                }
+                _ => pyo3::exceptions::PyOSError::new_err(message),
+            }
+        })?;
+        Self::from_toml(&text).map_err(|e| {
+            Python::attach(|py| {
+                ScenarioError::new_err(format!("{}: {}", path.display(), e.value(py)))
+            })
+        })
+    }
+
+    /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.v.model.state_names()
+    }
+
+    /// The dimension `N` of the extended state.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.v.model.dim()
+    }
+
+    /// The dimension `M` of an observation sample.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.v.model.obs_dim()
+    }
+
+    /// The grid step.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.v.run.dt
+    }
+
+    /// The delay `h`.
+    #[getter]
+    fn delay(&self) -> f64 {
+        self.v.model.delay
+    }
+
+    /// The simulation seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.v.run.seed
+    }
+
+    /// The number of steps `K` of a simulation.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.v.run.steps
+    }
+
+    /// A copy with the delay `h` (validated again).
+    fn with_delay(&self, h: f64) -> PyResult<Self> {
+        let mut toml = self.toml.clone();
+        toml.model.delay = h;
+        Self::from_parsed(toml, self.text.clone(), (Some(h), self.overrides.1))
+    }
+
+    /// A copy with the simulation seed `s` (a whole number from 0 to 2**64 - 1).
+    fn with_seed(&self, s: &Bound<'_, PyAny>) -> PyResult<Self> {
+        self.with_seed_value(whole(Some(s), "seed")?.unwrap_or_default())
+    }
+
+    /// Pickling (for Dask and multiprocessing): the TOML text and the overrides.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, ScenarioState>> {
+        let f = py
+            .import("tdfilter._tdfilter")?
+            .getattr("_scenario_from_state")?;
+        Ok((f, (self.text.clone(), self.overrides.0, self.overrides.1)))
+    }
+
+    /// Monte Carlo over runs `first_run .. first_run + runs` (run `r` has the seed
+    /// `splitmix64(seed + r)`, as `tdfilter compare`): every estimator on the same records.
+    /// The `Summary` has the rows of `tdfilter compare -o SUMMARY.csv`; summaries of
+    /// disjoint run ranges merge exactly (`Summary.merge`).
+    #[pyo3(signature = (runs, estimators=None, first_run=None, seed=None, **options))]
+    fn compare(
+        &self,
+        py: Python<'_>,
+        runs: &Bound<'_, PyAny>,
+        estimators: Option<&Bound<'_, PyAny>>,
+        first_run: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Summary> {
+        let options = options_from_keywords(options)?;
+        let runs = whole(Some(runs), "runs")?.unwrap_or_default();
+        let first_run = whole(first_run, "first_run")?.unwrap_or_default();
+        let seed = whole(seed, "seed")?;
+        let estimators = names(estimators, "estimators")?;
+        let config = StudyConfig {
+            estimators: match estimators {
+                Some(names) => names
+                    .iter()
+                    .map(|n| n.parse::<Estimator>())
+                    .collect::<tdfilter::Result<_>>()
+                    .map_err(scenario_error)?,
+                None => tdfilter::studies::compare::DEFAULT_ESTIMATORS.to_vec(),
+            },
+            options,
+            seed: seed.unwrap_or(self.v.run.seed),
+        };
+        let end = first_run
+            .checked_add(runs)
+            .filter(|_| runs > 0)
+            .ok_or_else(|| {
+                ScenarioError::new_err("runs: need at least one run, and first_run + runs must fit")
+            })?;
+        let study = config.study(&self.v)?;
+        let cancel = Arc::new(AtomicBool::new(false));
+        let partial = interruptible(py, &cancel, || {
+            study.run(first_run..end, &|| {}, Some(&cancel))
+        })?
+        .map_err(run_error)?;
+        Ok(Summary {
+            scenario: self.clone(),
+            config,
+            ranges: vec![(first_run, end)],
+            partial,
+        })
+    }
+
+    /// Simulate the truth and a record and run one estimator on it: the columns of
+    /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`). An
+    /// estimator that diverges raises `DivergenceError`, whose `run` has the whole truth
+    /// and the estimates up to the divergence (NaN after).
+    #[pyo3(signature = (seed=None, estimator=None, **options))]
+    fn simulate(
+        &self,
+        py: Python<'_>,
+        seed: Option<&Bound<'_, PyAny>>,
+        estimator: Option<&str>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Run> {
+        let options = options_from_keywords(options)?;
+        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
+        let steps = self.v.run.steps;
+        let spec = self.spec(estimator, options, seed, steps)?;
+        let layout = TableLayout::simulated(self.v.model.state_names(), self.v.model.obs_dim());
+        let cancel = Arc::new(AtomicBool::new(false));
+        let v = &self.v;
+        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
+            let mut source = v.simulation(seed)?;
+            let mut estimators = [v.estimator(spec)?];
+            let mut table = Table::new(layout, &cancel);
+            table.fill(&mut source, &mut estimators, steps)?;
+            Ok(table)
+        })?
+        .map_err(run_error)?;
+        table.finish(py)
+    }
+
+    /// Run one estimator on a record: `t` (length `R`) on the grid `t[0] + k dt` and `y`
+    /// of shape `(R, M)`, or `(R,)` when `M = 1` (anything `numpy.asarray` takes; NaN =
+    /// missing; a grid time without a row is missing). The columns of `tdfilter filter`:
+    /// one row per grid time and a final row at `t_last + dt` after the last sample,
+    /// `t, m_.., var_.., loglik`. Divergence raises `DivergenceError` (its `run` holds the
+    /// rows up to it).
+    #[pyo3(signature = (t, y, estimator=None, seed=None, **options))]
+    fn filter(
+        &self,
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        estimator: Option<&str>,
+        seed: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Run> {
+        let options = options_from_keywords(options)?;
+        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
+        let record = self.record(py, t, y)?;
+        let steps = record.steps();
+        let spec = self.spec(estimator, options, seed, steps)?;
+        let layout = TableLayout::filtered(self.v.model.state_names());
+        let cancel = Arc::new(AtomicBool::new(false));
+        let v = &self.v;
+        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
+            let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
+            let mut estimators = [v.estimator_on(spec, grid)?];
+            let mut source = &record;
+            let mut table = Table::new(layout, &cancel);
+            table.fill(&mut source, &mut estimators, steps)?;
+            Ok(table)
+        })?
+        .map_err(run_error)?;
+        table.finish(py)
+    }
+
+    /// Identify the delay and constants (`fit=[names]`) from a record, as `tdfilter fit
+    /// --json`: a dict with `estimator`, `loglik`, `delay` (`estimate`, `ci95`,
+    /// `grid_best`, `grid`, `loglik`, …, or None), `parameters` (`estimate`, `se`, `ci95`,
+    /// `method`, `boundary`), `evaluations`, `seconds`, and `warnings` (a list of
+    /// sentences). `delay` is explicit candidates (a 1-D array or list, e.g.
+    /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        delay: Option<&Bound<'py, PyAny>>,
+        fit: Option<&Bound<'py, PyAny>>,
+        estimator: Option<&str>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let options = options_from_keywords(options)?;
+        let started = std::time::Instant::now();
+        let record = self.record(py, t, y)?;
+        let fit = names(fit, "fit")?;
+        let dt = record.dt();
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
+        let constants: Vec<FittedConstant> = fit
+            .unwrap_or_default()
+            .iter()
+            .map(|s| s.parse())
+            .collect::<tdfilter::Result<_>>()
+            .map_err(scenario_error)?;
+        let delays = match delay {
+            None => vec![self.v.model.delay],
+            Some(d) => match d.cast::<pyo3::types::PyString>() {
+                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt),
+                Err(_) => {
+                    let a = float_array(py, d, "delay")?;
+                    if a.ndim() > 1 {
+                        return Err(ScenarioError::new_err(format!(
+                            "delay: expected a 1-D list of candidate delays, got shape {:?}",
+                            a.shape()
+                        )));
+                    }
+                    let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
+                    tdfilter::studies::fit::candidate_list(&values, dt)
+                }
+            }
+            .map_err(scenario_error)?,
+        };
+        let cancel = Arc::new(AtomicBool::new(false));
+        let problem = Problem::from_scenario(&self.toml, record, spec, constants)
+            .map_err(scenario_error)?
+            .cancel_on(cancel.clone());
+        let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
+        let report = problem
+            .report(&delays, &points, delay.is_some())
+            .map_err(|e| EstimatorError::new_err(e.to_string()))?
+            .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
+        py.import("json")?
+            .call_method1("loads", (report.to_string(),))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(names={:?}, dt={}, delay={}, steps={})",
+            self.v.model.state_names(),
+            self.v.run.dt,
+            self.v.model.delay,
+            self.v.run.steps
+        )
+    }
+}
+
+impl Scenario {
+    /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
+    /// when `M = 1`.
+    pub(crate) fn record(
+        &self,
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+    ) -> PyResult<Record> {
+        let m = self.v.model.obs_dim();
+        let t = float_array(py, t, "t")?;
+        let y = float_array(py, y, "y")?;
+        if t.ndim() != 1 {
+            return Err(ScenarioError::new_err(format!(
+                "t: expected a 1-D array of times, got shape {:?}",
+                t.shape()
+            )));
+        }
+        let (rows, cols) = match y.shape() {
+            [r] if m == 1 => (*r, 1),
+            [_] => {
+                return Err(ScenarioError::new_err(format!(
+                    "y is 1-D, but the scenario's observation has M = {m} components: pass shape (R, {m})"
+                )));
+            }
+            [r, c] => (*r, *c),
+            other => {
+                return Err(ScenarioError::new_err(format!(
+                    "y: expected shape (R, {m}), got {other:?}"
+                )));
+            }
+        };
+        if cols != m {
+            return Err(ScenarioError::new_err(format!(
+                "y has {cols} columns, the scenario's observation has {m} components"
+            )));
+        }
+        if rows != t.len() {
+            return Err(ScenarioError::new_err(format!(
+                "t has {} times and y {rows} rows: need one row per time",
+                t.len()
+            )));
+        }
+        let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
+        // row by row (logical order, whatever the memory layout)
+        let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
+        Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
+    }
+}
+
+#[pyfunction]
+pub(crate) fn _scenario_from_state(
+    text: &str,
+    delay: Option<f64>,
+    seed: Option<u64>,
+) -> PyResult<Scenario> {
+    let mut s = Scenario::from_toml(text)?;
+    if let Some(h) = delay {
+        s = s.with_delay(h)?;
+    }
+    if let Some(v) = seed {
+        s = s.with_seed_value(v)?;
+    }
+    Ok(s)
+}

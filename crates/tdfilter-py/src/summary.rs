@@ -1,0 +1,202 @@
+//! `tdfilter.Summary`: a Monte Carlo study's exact partial sums, mergeable and picklable.
+
+use super::*;
+
+/// A summary's pickled state: the scenario, the study, the run ranges, the exact sums.
+pub(crate) type SummaryState = (
+    Scenario,
+    Vec<String>,
+    Vec<(String, usize)>,
+    u64,
+    Vec<(u64, u64)>,
+    Vec<Vec<i64>>,
+);
+
+/// What a study is: its estimators, their options and the base seed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct StudyConfig {
+    pub(crate) estimators: Vec<Estimator>,
+    pub(crate) options: EstimatorOptions,
+    pub(crate) seed: u64,
+}
+
+impl StudyConfig {
+    pub(crate) fn study<'a>(
+        &self,
+        v: &'a Validated,
+    ) -> PyResult<tdfilter::studies::compare::Study<'a>> {
+        tdfilter::studies::compare::Study::new(v, self.estimators.clone(), self.options, self.seed)
+            .map_err(scenario_error)
+    }
+}
+
+/// A Monte Carlo summary: `columns` (the header of `tdfilter compare -o SUMMARY.csv`),
+/// `rows` (estimator, component, then the numbers), `to_csv(path)`, and `Summary.merge`,
+/// which combines summaries of disjoint run ranges into exactly the summary of their union:
+/// every statistic is an exact sum (`tdfilter::studies::exact`), so the split does not change a bit
+/// (the wall-time column `seconds_per_run` excepted).
+#[pyclass(frozen, module = "tdfilter")]
+pub(crate) struct Summary {
+    pub(crate) scenario: Scenario,
+    pub(crate) config: StudyConfig,
+    pub(crate) ranges: Vec<(u64, u64)>,
+    pub(crate) partial: tdfilter::studies::compare::Partial,
+}
+
+impl Summary {
+    pub(crate) fn table(
+        &self,
+    ) -> PyResult<(Vec<String>, Vec<tdfilter::studies::compare::TableRow>)> {
+        let study = self.config.study(&self.scenario.v)?;
+        let summaries = study.summaries(&self.partial);
+        study.table(&summaries, &[]).map_err(scenario_error)
+    }
+}
+
+#[pymethods]
+impl Summary {
+    /// The column names.
+    #[getter]
+    fn columns(&self) -> PyResult<Vec<String>> {
+        Ok(self.table()?.0)
+    }
+
+    /// The rows: `[estimator, component, numbers...]`.
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyList>>> {
+        self.table()?
+            .1
+            .into_iter()
+            .map(|(f, c, row)| {
+                let list = pyo3::types::PyList::new(py, [f, c])?;
+                for v in row {
+                    list.append(v)?;
+                }
+                Ok(list)
+            })
+            .collect()
+    }
+
+    /// The run ranges `[(first, end), ...]` this summary covers.
+    #[getter]
+    fn runs(&self) -> Vec<(u64, u64)> {
+        self.ranges.clone()
+    }
+
+    /// Write the table as CSV (numbers in shortest round-trip form).
+    fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
+        let (header, rows) = self.table()?;
+        let written = std::fs::File::create(&path)
+            .and_then(|f| {
+                tdfilter::io::csv::write_summary(std::io::BufWriter::new(f), &header, &rows)
+            })
+            .and_then(|mut w| std::io::Write::flush(&mut w));
+        written.map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))
+    }
+
+    /// Exactly the summary of the union of `summaries`' disjoint run ranges (of the same
+    /// scenario and study).
+    #[staticmethod]
+    fn merge(summaries: Vec<PyRef<'_, Summary>>) -> PyResult<Summary> {
+        let (first, rest) = summaries
+            .split_first()
+            .ok_or_else(|| ScenarioError::new_err("merge: no summaries"))?;
+        let mut partial = first.partial.clone();
+        let mut ranges = first.ranges.clone();
+        for s in rest {
+            if s.config != first.config
+                || s.scenario.text != first.scenario.text
+                || s.scenario.overrides != first.scenario.overrides
+            {
+                return Err(ScenarioError::new_err(
+                    "merge: the summaries are of different studies (scenario, estimators, options or seed)",
+                ));
+            }
+            partial.merge(&s.partial).map_err(scenario_error)?;
+            ranges.extend(&s.ranges);
+        }
+        ranges.sort_unstable();
+        if ranges.windows(2).any(|w| w[1].0 < w[0].1) {
+            return Err(ScenarioError::new_err(format!(
+                "merge: the run ranges overlap: {ranges:?}"
+            )));
+        }
+        Ok(Summary {
+            scenario: first.scenario.clone(),
+            config: first.config.clone(),
+            ranges,
+            partial,
+        })
+    }
+
+    /// Pickling: the scenario, the study and the exact partial sums.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, SummaryState>> {
+        let f = py
+            .import("tdfilter._tdfilter")?
+            .getattr("_summary_from_state")?;
+        Ok((
+            f,
+            (
+                self.scenario.clone(),
+                self.config
+                    .estimators
+                    .iter()
+                    .map(|e| e.name().to_owned())
+                    .collect(),
+                self.config
+                    .options
+                    .given()
+                    .map(|(o, v)| (o.name().to_owned(), v))
+                    .collect(),
+                self.config.seed,
+                self.ranges.clone(),
+                self.partial.to_words(),
+            ),
+        ))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Summary(estimators={:?}, runs={:?})",
+            self.config
+                .estimators
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>(),
+            self.ranges
+        )
+    }
+}
+
+#[pyfunction]
+pub(crate) fn _summary_from_state(
+    scenario: PyRef<'_, Scenario>,
+    estimators: Vec<String>,
+    options: Vec<(String, usize)>,
+    seed: u64,
+    ranges: Vec<(u64, u64)>,
+    stats: Vec<Vec<i64>>,
+) -> PyResult<Summary> {
+    let estimators = estimators
+        .iter()
+        .map(|n| n.parse::<Estimator>())
+        .collect::<tdfilter::Result<_>>()
+        .map_err(scenario_error)?;
+    let mut given = EstimatorOptions::default();
+    for (name, value) in options {
+        let option: EstimatorOption = name.parse().map_err(scenario_error)?;
+        given.set(option, value).map_err(scenario_error)?;
+    }
+    let partial =
+        tdfilter::studies::compare::Partial::from_words(&stats).map_err(scenario_error)?;
+    Ok(Summary {
+        scenario: scenario.clone(),
+        config: StudyConfig {
+            estimators,
+            options: given,
+            seed,
+        },
+        ranges,
+        partial,
+    })
+}
