@@ -17,7 +17,7 @@ let anim = null;
 let runs, fits, exports;
 
 function sliderState() {
-  const s = { ...PRESETS[presetName] };
+  const s = { ...PRESETS[presetName], preset: presetName };
   for (const id of SLIDERS) s[id] = Number($(id).value);
   return s;
 }

@@ -1,51 +1,71 @@
-// The page's presets and the scenario the sliders describe, in the CLI's TOML schema.
-
-export const PRESETS = {
-  fig1: { theta: 0.1, delay: 5, bnoise: 1, obsnoise: 1, prior: 100, seed: 1, x0: [1000, 1000], m0: 0.1, horizon: 10, dt: 0.001, q: 1, paperPrior: true },
-  fig2: { theta: -0.1, delay: 5, bnoise: 1, obsnoise: 1, prior: 100, seed: 1, x0: [1000, 1000], m0: 0.1, horizon: 10, dt: 0.001, q: 1, paperPrior: true },
-  consistent: { theta: -0.5, delay: 1, bnoise: 1, obsnoise: 1, prior: 1, seed: 11, x0: [1, -0.5], m0: 0, horizon: 20, dt: 0.005, q: 0.01, paperPrior: false },
-};
+// The page's presets are the files examples/paper-fig1.toml, paper-fig2.toml and
+// consistent-h1.toml (embedded by web/build.sh as pkg/presets.js); the sliders edit the
+// lines they control and leave every other byte of the file as it is.
+import { PRESET_TEXT } from './pkg/presets.js';
 
 // A number in TOML: always with a decimal point or exponent (shortest round-trip otherwise).
 const num = (x) => (Number.isInteger(x) ? x.toFixed(1) : String(x));
 const vec = (v) => `[${v.map(num).join(', ')}]`;
 const mat = (m) => `[${m.map(vec).join(', ')}]`;
 
-/** The scenario the sliders describe, in the CLI's schema. */
+/** The line of a TOML key in the table `table` (`[model]`, ...): its index in `lines`. */
+function lineOf(lines, table, key) {
+  let inTable = false;
+  for (let i = 0; i < lines.length; i++) {
+    const l = lines[i].trim();
+    if (l.startsWith('[')) inTable = l.startsWith(`[${table}]`);
+    else if (inTable && new RegExp(`^${key}\\s*=`).test(l)) return i;
+  }
+  throw new Error(`the preset has no ${table}.${key}`);
+}
+
+/** The value of `table.key` (a number or an array, as JSON reads it) and its line. */
+function read(lines, table, key) {
+  const i = lineOf(lines, table, key);
+  const value = lines[i].split('=').slice(1).join('=').replace(/#.*$/, '').trim();
+  return { i, value };
+}
+
+const SLIDER_FIELDS = {
+  theta: ['truth', 'parameters', (v) => Number(v.match(/theta\s*=\s*([^\s,}]+)/)[1]), (x) => `{ theta = ${num(x)} }`],
+  delay: ['model', 'delay', Number, num],
+  bnoise: ['model', 'b', (v) => JSON.parse(v)[1][0], (x) => `[[0.0], [${num(x)}]]`],
+  obsnoise: ['observation', 'b', (v) => JSON.parse(v)[0][0], (x) => `[[${num(x)}]]`],
+  prior: ['filter', 'p0', (v) => JSON.parse(v)[0][0], null],
+  seed: ['run', 'seed', Number, (x) => String(x)],
+};
+
+/** Each preset's slider values, as its file has them. */
+export const PRESETS = Object.fromEntries(Object.entries(PRESET_TEXT).map(([name, text]) => {
+  const lines = text.split('\n');
+  const values = {};
+  for (const [id, [table, key, parse]] of Object.entries(SLIDER_FIELDS)) values[id] = parse(read(lines, table, key).value);
+  return [name, values];
+}));
+
+/** Replace the value on line `i`, keeping the key's spacing and a trailing comment. */
+function setValue(lines, i, value) {
+  const m = lines[i].match(/^(\s*[^=]+=\s*)([^#]*?)(\s*#.*)?$/);
+  lines[i] = `${m[1]}${value}${m[3] ?? ''}`;
+}
+
+/** The scenario the sliders describe: preset `s.preset`'s file with the lines of the
+ *  sliders that moved rewritten (the prior scales `P0` and `P(s,s-h)` together). */
 export function scenarioToml(s) {
-  const p = s.prior;
-  const p0 = s.paperPrior ? [[p, p / 10, 0], [p / 10, p, 0], [0, 0, p]] : [[p, 0, 0], [0, p, 0], [0, 0, p / 4]];
-  return `# dx1 = x2 dt, dx2 = theta x2(t-h) dt + b dW1, dy = x1 dt + B dW2, dtheta = sqrt(q) dW3
-[model]
-delay   = ${num(s.delay)}
-a0      = [0.0, 0.0]
-a       = [[0.0, 1.0], [0.0, 0.0]]
-a_delay = [[0.0, 0.0], [0.0, "theta"]]
-b       = [[0.0], [${num(s.bnoise)}]]
-
-[observation]
-a0 = [0.0]
-a  = [[1.0, 0.0]]
-b  = [[${num(s.obsnoise)}]]
-
-[parameters.theta]
-intensity = ${num(s.q)}
-
-[truth]
-x0         = ${vec(s.x0)}
-history    = ${vec(s.x0)}
-parameters = { theta = ${num(s.theta)} }
-
-[filter]
-m0                = ${vec([s.m0, s.m0, 0])}
-history           = ${vec([s.m0, s.m0, 0])}
-p0                = ${mat(p0)}
-cross_covariance0 = ${mat(p0)}
-
-[run]
-t0      = 0.0
-horizon = ${num(s.horizon)}
-dt      = ${num(s.dt)}
-seed    = ${s.seed}
-`;
+  const preset = PRESETS[s.preset];
+  const lines = PRESET_TEXT[s.preset].split('\n');
+  for (const [id, [table, key, , write]] of Object.entries(SLIDER_FIELDS)) {
+    if (s[id] === preset[id]) continue;
+    if (id === 'prior') {
+      for (const k of ['p0', 'cross_covariance0']) {
+        const { i, value } = read(lines, 'filter', k);
+        // p / (p0 / x): the entries in proportion to P0's first, as p / 10 and p / 4 are
+        const scaled = JSON.parse(value).map((row) => row.map((x) => (x === 0 ? 0 : s.prior / (preset.prior / x))));
+        setValue(lines, i, mat(scaled));
+      }
+    } else {
+      setValue(lines, read(lines, table, key).i, write(s[id]));
+    }
+  }
+  return lines.join('\n');
 }

@@ -78,6 +78,22 @@ test('loads with no console error or warning', () => {
   assert.deepEqual(consoleProblems, []);
 });
 
+test('the presets are the example files: at their own slider values the text area is the file, byte for byte', async () => {
+  for (const [name, file] of [['fig2', 'paper-fig2.toml'], ['consistent', 'consistent-h1.toml'], ['fig1', 'paper-fig1.toml']]) {
+    await preset(name);
+    const expected = readFileSync(join(root, 'examples', file), 'utf8');
+    await page.waitForFunction((t) => document.getElementById('toml').value === t, expected, { timeout: 5000 }).catch(() => {});
+    assert.equal(await page.inputValue('#toml'), expected, name);
+  }
+  // a moved slider rewrites its own line only
+  await page.$eval('#seed', (el) => { el.value = '7'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await settle(page, 0);
+  const fig1 = readFileSync(join(root, 'examples/paper-fig1.toml'), 'utf8');
+  await page.waitForFunction((t) => document.getElementById('toml').value !== t, fig1, { timeout: 5000 });
+  const changed = (await page.inputValue('#toml')).split('\n').filter((l, i) => l !== fig1.split('\n')[i]);
+  assert.deepEqual(changed, ['seed    = 7']);
+});
+
 test('the initial preset draws a non-blank plot', async () => {
   const painted = await page.evaluate(() => {
     const c = document.getElementById('plot');
