@@ -1,14 +1,14 @@
 //! CSV in and out: headers, shortest round-trip floats, and the observation reader.
 
-use anyhow::{Context, Result, anyhow, bail};
-use std::io::{BufRead, Read};
+use anyhow::{Context, Result, bail};
+use std::io::BufRead;
 use std::path::Path;
 use tdfilter::run::Source;
 
-/// The longest line a record file may have (a row of numbers is well under a kilobyte).
-pub const MAX_LINE_BYTES: usize = 1 << 20;
-
-pub use tdfilter::io::csv::{Writer, format_number};
+pub use tdfilter::io::csv::{
+    LineCap, MAX_GRID_TIMES, MAX_LINE_BYTES, Reader, RecordGrid, Writer, format_number, is_missing,
+    parse_number,
+};
 
 /// A CSV file of numbers with a header, read whole (small files: plots).
 pub struct Table {
@@ -23,18 +23,6 @@ impl Table {
     pub fn column(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
-}
-
-/// Reads a numeric CSV record by record (the `csv` crate: quoted fields such as R's
-/// `"t","y1"`, CRLF, a UTF-8 byte-order mark, columns in any order, other columns ignored),
-/// naming the file, line and column in errors.
-pub struct Reader<R: BufRead> {
-    csv: ::csv::Reader<LineCap<R>>,
-    record: ::csv::ByteRecord,
-    path: String,
-    line_no: usize,
-    /// Column names.
-    pub header: Vec<String>,
 }
 
 /// A record to be read more than once (a first pass checks its times): a regular file by
@@ -74,10 +62,7 @@ impl Input {
         crate::output::register(&temp);
         // through the line cap: an endless stream without newlines (`/dev/zero`) stops at
         // the first overlong line instead of filling the disk
-        let capped = |r: Box<dyn BufRead>| LineCap {
-            inner: r,
-            since_newline: 0,
-        };
+        let capped = |r: Box<dyn BufRead>| LineCap::new(r);
         let copied = if path.as_os_str() == "-" {
             std::io::copy(&mut capped(Box::new(std::io::stdin().lock())), &mut file)
         } else {
@@ -100,7 +85,10 @@ impl Input {
     pub fn reader(&self) -> Result<Reader<std::io::BufReader<std::fs::File>>> {
         let file = std::fs::File::open(&self.path)
             .with_context(|| format!("{}: cannot open", self.name))?;
-        Reader::from_reader(std::io::BufReader::new(file), &self.name)
+        Ok(Reader::from_reader(
+            std::io::BufReader::new(file),
+            &self.name,
+        )?)
     }
 
     /// Its name in messages.
@@ -117,224 +105,20 @@ impl Drop for Input {
     }
 }
 
-impl Reader<std::io::BufReader<std::fs::File>> {
-    /// Open `path` and read its header.
-    pub fn open(path: &Path) -> Result<Self> {
-        let file = std::fs::File::open(path)
-            .with_context(|| format!("{}: cannot open", path.display()))?;
-        Self::from_reader(std::io::BufReader::new(file), &path.display().to_string())
-    }
-}
-
-/// A reader that fails once a line runs past [`MAX_LINE_BYTES`] (so an endless input such
-/// as `/dev/zero` is refused, not read whole).
-pub struct LineCap<R> {
-    inner: R,
-    since_newline: usize,
-}
-
-impl<R: BufRead> Read for LineCap<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        let chunk = &buf[..n];
-        let too_long = || {
-            std::io::Error::other(format!(
-                "a line is longer than {} KiB",
-                MAX_LINE_BYTES >> 10
-            ))
-        };
-        match (memchr::memchr(b'\n', chunk), memchr::memrchr(b'\n', chunk)) {
-            (Some(first), Some(last)) => {
-                // The line that ends here, and (for a chunk longer than the cap) any inside.
-                if self.since_newline + first > MAX_LINE_BYTES
-                    || (n > MAX_LINE_BYTES
-                        && memchr::memchr_iter(b'\n', chunk)
-                            .zip(memchr::memchr_iter(b'\n', chunk).skip(1))
-                            .any(|(a, b)| b - a - 1 > MAX_LINE_BYTES))
-                {
-                    return Err(too_long());
-                }
-                self.since_newline = n - 1 - last;
-            }
-            _ => self.since_newline += n,
-        }
-        if self.since_newline > MAX_LINE_BYTES {
-            return Err(too_long());
-        }
-        Ok(n)
-    }
-}
-
-impl<R: BufRead> Reader<R> {
-    /// Read the header from `reader`; `name` names it in errors.
-    pub fn from_reader(reader: R, name: &str) -> Result<Self> {
-        // Records end at `\n` (a CRLF line's `\r` is trimmed with the field): the csv
-        // crate's default ends a CRLF record at its `\r`, and then counts the line's `\n`
-        // with the next record, one line too low in every message.
-        let mut csv = ::csv::ReaderBuilder::new()
-            .has_headers(true)
-            .flexible(true)
-            .terminator(::csv::Terminator::Any(b'\n'))
-            .from_reader(LineCap {
-                inner: reader,
-                since_newline: 0,
-            });
-        let header: Vec<String> = csv
-            .headers()
-            .map_err(|e| anyhow!("{name}: {}", message(&e)))?
-            .iter()
-            .map(|h| h.trim_start_matches('\u{feff}').trim().to_owned())
-            .collect();
-        if header.iter().all(String::is_empty) {
-            bail!("{name}: empty file, expected a header line");
-        }
-        let mut seen = std::collections::HashSet::with_capacity(header.len());
-        for h in header.iter().filter(|h| !h.is_empty()) {
-            if !seen.insert(h.as_str()) {
-                bail!("{name}: the header names the column `{h}` twice");
-            }
-        }
-        Ok(Self {
-            csv,
-            record: ::csv::ByteRecord::new(),
-            path: name.to_owned(),
-            line_no: 1,
-            header,
-        })
-    }
-
-    /// The indices of `names` in the header; an error naming the first missing column.
-    pub fn columns(&self, names: &[String]) -> Result<Vec<usize>> {
-        names
-            .iter()
-            .map(|n| {
-                self.header.iter().position(|h| h == n).ok_or_else(|| {
-                    anyhow!(
-                        "{}: missing column `{n}` (the header has: {})",
-                        self.path,
-                        self.header.join(", ")
-                    )
-                })
-            })
-            .collect()
-    }
-
-    /// The next row's values at `cols` into `out`; `Ok(false)` at the end of the file.
-    /// Every value must be a finite number.
-    pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
-        self.next_row_with_missing(cols, out, usize::MAX)
-    }
-
-    /// [`Reader::next_row`], except that the values at `cols[missing_from..]` may be
-    /// missing — an empty cell, `NA`, `NaN` or `nan` — and are then NaN (model.md §10).
-    /// An infinite value is still an error.
-    pub fn next_row_with_missing(
-        &mut self,
-        cols: &[usize],
-        out: &mut [f64],
-        missing_from: usize,
-    ) -> Result<bool> {
-        loop {
-            let more = self
-                .csv
-                .read_byte_record(&mut self.record)
-                .map_err(|e| anyhow!("{}: {}", self.path, message(&e)))?;
-            if !more {
-                return Ok(false);
-            }
-            self.line_no = self
-                .record
-                .position()
-                .map_or(self.line_no + 1, |p| p.line() as usize);
-            if self.record.iter().all(|f| f.trim_ascii().is_empty()) {
-                continue; // a blank line
-            }
-            if self.record.len() != self.header.len() {
-                bail!(
-                    "{}: line {} has {} fields, the header {}",
-                    self.path,
-                    self.line_no,
-                    self.record.len(),
-                    self.header.len()
-                );
-            }
-            for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
-                let name = &self.header[c];
-                let bytes = self.record.get(c).unwrap_or(b"").trim_ascii();
-                let field = std::str::from_utf8(bytes).unwrap_or("(not UTF-8)");
-                if i >= missing_from && is_missing(field) {
-                    *slot = f64::NAN;
-                    continue;
-                }
-                // a cell is quoted with its control characters escaped (`15.8\u{6}5`); the
-                // hint on missing values only where they are allowed
-                let shown = || tdfilter::error::printable(field);
-                let hint = if i >= missing_from {
-                    " (a missing value is an empty cell, NA or NaN)"
-                } else {
-                    ""
-                };
-                let v: f64 = parse_number(field).ok_or_else(|| {
-                    anyhow!(
-                        "{}: line {}, column `{name}`: `{}` is not a number{hint}",
-                        self.path,
-                        self.line_no,
-                        shown(),
-                    )
-                })?;
-                if !v.is_finite() {
-                    bail!(
-                        "{}: line {}, column `{name}`: {} is not a finite number{hint}",
-                        self.path,
-                        self.line_no,
-                        shown(),
-                    );
-                }
-                *slot = v;
-            }
-            return Ok(true);
-        }
-    }
-
-    /// The current line number.
-    pub fn line(&self) -> usize {
-        self.line_no
-    }
-
-    /// The file's name.
-    pub fn path(&self) -> &str {
-        &self.path
-    }
-}
-
-/// Whether a cell is a missing value: empty, `NA`, `NaN` or `nan` (model.md §10).
-pub fn is_missing(field: &str) -> bool {
-    matches!(field, "" | "NA" | "NaN" | "nan")
-}
-
-/// A number in a cell (what Rust's `f64` parser accepts), or `None`.
-#[inline]
-pub fn parse_number(field: &str) -> Option<f64> {
-    field.parse().ok()
-}
-
-/// A `csv` error as a sentence with its line (and the cause of an I/O error).
-fn message(e: &::csv::Error) -> String {
-    let line = e
-        .position()
-        .map(|p| format!("line {}: ", p.line()))
-        .unwrap_or_default();
-    match e.kind() {
-        ::csv::ErrorKind::Io(io) => format!("{line}cannot read: {io}"),
-        ::csv::ErrorKind::Utf8 { .. } => format!("{line}not UTF-8 text"),
-        _ => format!("{line}{e}"),
-    }
+/// Open `path` and read its header.
+pub fn open_reader(path: &Path) -> Result<Reader<std::io::BufReader<std::fs::File>>> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    Ok(Reader::from_reader(
+        std::io::BufReader::new(file),
+        &path.display().to_string(),
+    )?)
 }
 
 /// Read the columns `select` picks from the header (the others are not parsed: text,
 /// NaN diagnostics, …), every row; the table's header is the picked names.
 pub fn read_table(path: &Path, select: impl FnOnce(&[String]) -> Vec<String>) -> Result<Table> {
-    let mut r = Reader::open(path)?;
+    let mut r = open_reader(path)?;
     let names = select(&r.header);
     let cols = r.columns(&names)?;
     let mut rows = Vec::new();
@@ -346,46 +130,6 @@ pub fn read_table(path: &Path, select: impl FnOnce(&[String]) -> Vec<String>) ->
         header: names,
         rows,
     })
-}
-
-/// The grid of a record: `t0` (its first time) and the scenario's `dt`.
-#[derive(Debug, Clone, Copy)]
-struct OnGrid {
-    grid: tdfilter::Grid,
-}
-
-impl OnGrid {
-    /// The grid index of time `t` on line `line`, after the row at `previous`: an error
-    /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
-    /// `t`, model.md §4) and after the previous row.
-    fn step_of(&self, t: f64, previous: Option<usize>, path: &str, line: usize) -> Result<usize> {
-        if let Some(p) = previous
-            && t < self.grid.time(p)
-            && self.grid.index_of(t) != Some(p)
-        {
-            bail!(
-                "{path}: line {line}: t = {t} is before the previous row's time {}; rows must be in time order",
-                tdfilter::error::Time(self.grid.time(p))
-            );
-        }
-        let Some(k) = self.grid.index_of(t) else {
-            bail!(
-                "{path}: line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
-                self.grid.t0(),
-                self.grid.dt(),
-                (t - self.grid.t0()) / self.grid.dt()
-            );
-        };
-        match previous {
-            Some(p) if k == p => bail!(
-                "{path}: line {line}: t = {t} repeats the previous row's time (grid step {k})"
-            ),
-            Some(p) if k < p => bail!(
-                "{path}: line {line}: t = {t} is before the previous row's time (grid step {k} after {p}); rows must be in time order"
-            ),
-            _ => Ok(k),
-        }
-    }
 }
 
 /// How much of a record was missing, for the summary line on stderr.
@@ -409,10 +153,6 @@ impl Missing {
     }
 }
 
-/// The most grid times a record may span: beyond it a gap or a stray time is far likelier
-/// than a wanted run (at 0.1 µs a step, the fastest estimator would take minutes).
-pub const MAX_GRID_TIMES: usize = 1_000_000_000;
-
 /// The observation file's rows as a [`Source`]: `y` from its columns (NaN where a cell
 /// is missing), every grid time a sample (all NaN where the file has no row), `t` from
 /// the grid.
@@ -422,7 +162,7 @@ pub struct ObservationFile {
     input: Input,
     cols: Vec<usize>,
     buf: Vec<f64>,
-    grid: OnGrid,
+    grid: RecordGrid,
     /// The grid step of the row in `buf`, read ahead.
     next: Option<usize>,
     last_k: Option<usize>,
@@ -451,12 +191,12 @@ impl ObservationFile {
         let mut r = input.reader()?;
         let cols = r.columns(&names)?;
         let mut buf = vec![0.0; names.len()];
-        let mut grid: Option<OnGrid> = None;
+        let mut grid: Option<RecordGrid> = None;
         let (mut rows, mut last_k) = (0usize, 0usize);
         while r.next_row(&cols[..1], &mut buf[..1])? {
             let g = match grid {
                 Some(g) => g,
-                None => *grid.insert(OnGrid {
+                None => *grid.insert(RecordGrid {
                     grid: tdfilter::Grid::new(buf[0], dt)?,
                 }),
             };

@@ -3,6 +3,21 @@
 
 use super::*;
 
+/// A record as NumPy arrays: the grid times and the samples, `(R,)` and `(R, M)`.
+type RecordArrays<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// An I/O error on `path` as the `OSError` subclass of its cause.
+fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
+    let message = format!("{}: {e}", path.display());
+    match e.kind() {
+        std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(message),
+        std::io::ErrorKind::PermissionDenied => {
+            pyo3::exceptions::PyPermissionError::new_err(message)
+        }
+        _ => pyo3::exceptions::PyOSError::new_err(message),
+    }
+}
+
 /// A scenario's pickled state: the TOML text, the delay and seed overrides.
 pub(crate) type ScenarioState = (String, Option<f64>, Option<u64>);
 
@@ -113,23 +128,57 @@ impl Scenario {
     /// (``FileNotFoundError``, ``PermissionError``, …); an invalid one ``ScenarioError``.
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            let message = format!("{}: {e}", path.display());
-            match e.kind() {
-                std::io::ErrorKind::NotFound => {
-                    pyo3::exceptions::PyFileNotFoundError::new_err(message)
-                }
-                std::io::ErrorKind::PermissionDenied => {
-                    pyo3::exceptions::PyPermissionError::new_err(message)
-                }
-                _ => pyo3::exceptions::PyOSError::new_err(message),
-            }
-        })?;
+        let text = std::fs::read_to_string(&path).map_err(|e| os_error(&path, e))?;
         Self::from_toml(&text).map_err(|e| {
             Python::attach(|py| {
                 ScenarioError::new_err(format!("{}: {}", path.display(), e.value(py)))
             })
         })
+    }
+
+    /// Read a record file as ``tdfilter filter`` reads it (the same reader: a header
+    /// with ``t`` and ``y1 .. yM`` in any order, quoted fields, CRLF, missing values as an
+    /// empty cell, ``NA`` or ``NaN``; the times on the grid of the first time and this
+    /// scenario's ``dt``).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///
+    /// Returns
+    /// -------
+    /// t : numpy.ndarray
+    ///     Every grid time from the first row's to the last's.
+    /// y : numpy.ndarray
+    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing. Both go to
+    ///     ``filter`` and ``fit`` as they are.
+    ///
+    /// Raises
+    /// ------
+    /// FileNotFoundError, PermissionError, OSError
+    ///     Where the file cannot be read.
+    /// ScenarioError
+    ///     Where it is not a record of this scenario (naming the line and the column).
+    fn read_record<'py>(
+        &self,
+        py: Python<'py>,
+        path: std::path::PathBuf,
+    ) -> PyResult<RecordArrays<'py>> {
+        let file = std::fs::File::open(&path).map_err(|e| os_error(&path, e))?;
+        let m = self.v.model.obs_dim();
+        let record = tdfilter::io::csv::read_record(
+            std::io::BufReader::new(file),
+            &path.display().to_string(),
+            m,
+            self.v.run.dt,
+        )
+        .map_err(scenario_error)?;
+        let grid = record.grid();
+        let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
+        let y: Vec<f64> = record.samples().flatten().copied().collect();
+        let y = Array2::from_shape_vec((t.len(), m), y)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((t.into_pyarray(py), y.into_pyarray(py)))
     }
 
     /// State and parameter names, in the extended state's order (`x1.., <parameters>`).

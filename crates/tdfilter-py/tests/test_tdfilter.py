@@ -110,6 +110,26 @@ def test_copies_with_another_delay_or_seed():
     assert same_bits(a.as_array(), b.as_array())
 
 
+def test_a_record_file_reads_as_the_cli_reads_it(tmp_path):
+    s = tdfilter.Scenario.load(EXAMPLES / "two-parameters.toml")
+    path = EXAMPLES / "records" / "two-sensors.csv"
+    t, y = s.read_record(path)
+    assert y.shape == (len(t), 2) and np.isnan(y).any()
+    # filtered from the arrays: the CLI's output for the file, bit for bit
+    out = tmp_path / "est.csv"
+    subprocess.run([cli(), "filter", str(EXAMPLES / "two-parameters.toml"), "--observations", str(path),
+                    "-o", str(out)], check=True, capture_output=True)
+    header, table = read_csv(out)
+    run = s.filter(t, y)
+    assert run.columns == header and same_bits(run.as_array(), table)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,y1,y2\n0.0,1,2\n0.0075,1,2\n")
+    with pytest.raises(tdfilter.ScenarioError, match="line 3: t = 0.0075 is not on the grid"):
+        s.read_record(bad)
+    with pytest.raises(FileNotFoundError):
+        s.read_record(tmp_path / "none.csv")
+
+
 def test_a_scenario_from_arrays_is_the_file_bit_for_bit():
     import pickle
     import tomllib

@@ -202,6 +202,15 @@ pub enum Error {
     /// The computation was cancelled (an interrupt, Ctrl-C, from the caller).
     #[error("cancelled")]
     Cancelled,
+    /// A record (a CSV file or stream) that cannot be read as observations: the input's
+    /// name, and what is wrong there, with the line and the column.
+    #[error("{input}: {message}")]
+    Record {
+        /// The file's name (or `standard input`).
+        input: String,
+        /// What is wrong, from the line on (`line 3, column `y1`: …`).
+        message: String,
+    },
     /// The scenario file could not be parsed (TOML syntax, missing or unknown key, wrong type).
     #[error("{message}")]
     Parse {

@@ -11,8 +11,10 @@
 //! assert_eq!(String::from_utf8(text).unwrap(), "t,y1\n0.5,1e-7\n");
 //! ```
 
-use crate::run::{Row, Sink, TableLayout};
-use std::io::Write;
+use crate::error::{Error, Result};
+use crate::model::Grid;
+use crate::run::{Record, Row, Sink, TableLayout};
+use std::io::{BufRead, Read, Write};
 
 /// A CSV writer over the `csv` crate: its quoting for text fields, numbers in shortest
 /// round-trip form.
@@ -174,4 +176,372 @@ fn io_error(e: ::csv::Error) -> std::io::Error {
         ::csv::ErrorKind::Io(io) => io,
         other => std::io::Error::other(format!("{other:?}")),
     }
+}
+
+// ---- reading records ----------------------------------------------------------------
+
+/// The longest line a record file may have (a row of numbers is well under a kilobyte).
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// [`Error::Record`] for the input `input`.
+fn record(input: &str, message: impl Into<String>) -> Error {
+    Error::Record {
+        input: input.to_owned(),
+        message: message.into(),
+    }
+}
+
+/// Reads a numeric CSV record by record (the `csv` crate: quoted fields such as R's
+/// `"t","y1"`, CRLF, a UTF-8 byte-order mark, columns in any order, other columns ignored),
+/// naming the file, line and column in errors.
+pub struct Reader<R: BufRead> {
+    csv: ::csv::Reader<LineCap<R>>,
+    record: ::csv::ByteRecord,
+    path: String,
+    line_no: usize,
+    /// Column names.
+    pub header: Vec<String>,
+}
+
+/// A reader that fails once a line runs past [`MAX_LINE_BYTES`] (so an endless input such
+/// as `/dev/zero` is refused, not read whole).
+pub struct LineCap<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R> LineCap<R> {
+    /// Cap the lines of `inner`.
+    pub fn new(inner: R) -> Self {
+        Self {
+            inner,
+            since_newline: 0,
+        }
+    }
+}
+
+impl<R: BufRead> Read for LineCap<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let chunk = &buf[..n];
+        let too_long = || {
+            std::io::Error::other(format!(
+                "a line is longer than {} KiB",
+                MAX_LINE_BYTES >> 10
+            ))
+        };
+        match (memchr::memchr(b'\n', chunk), memchr::memrchr(b'\n', chunk)) {
+            (Some(first), Some(last)) => {
+                // The line that ends here, and (for a chunk longer than the cap) any inside.
+                if self.since_newline + first > MAX_LINE_BYTES
+                    || (n > MAX_LINE_BYTES
+                        && memchr::memchr_iter(b'\n', chunk)
+                            .zip(memchr::memchr_iter(b'\n', chunk).skip(1))
+                            .any(|(a, b)| b - a - 1 > MAX_LINE_BYTES))
+                {
+                    return Err(too_long());
+                }
+                self.since_newline = n - 1 - last;
+            }
+            _ => self.since_newline += n,
+        }
+        if self.since_newline > MAX_LINE_BYTES {
+            return Err(too_long());
+        }
+        Ok(n)
+    }
+}
+
+impl<R: BufRead> Reader<R> {
+    /// Read the header from `reader`; `name` names it in errors.
+    pub fn from_reader(reader: R, name: &str) -> Result<Self> {
+        // Records end at `\n` (a CRLF line's `\r` is trimmed with the field): the csv
+        // crate's default ends a CRLF record at its `\r`, and then counts the line's `\n`
+        // with the next record, one line too low in every message.
+        let mut csv = ::csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(true)
+            .terminator(::csv::Terminator::Any(b'\n'))
+            .from_reader(LineCap {
+                inner: reader,
+                since_newline: 0,
+            });
+        let header: Vec<String> = csv
+            .headers()
+            .map_err(|e| record(name, message(&e)))?
+            .iter()
+            .map(|h| h.trim_start_matches('\u{feff}').trim().to_owned())
+            .collect();
+        if header.iter().all(String::is_empty) {
+            return Err(record(name, "empty file, expected a header line"));
+        }
+        let mut seen = std::collections::HashSet::with_capacity(header.len());
+        for h in header.iter().filter(|h| !h.is_empty()) {
+            if !seen.insert(h.as_str()) {
+                return Err(record(
+                    name,
+                    format!("the header names the column `{h}` twice"),
+                ));
+            }
+        }
+        Ok(Self {
+            csv,
+            record: ::csv::ByteRecord::new(),
+            path: name.to_owned(),
+            line_no: 1,
+            header,
+        })
+    }
+
+    /// The indices of `names` in the header; an error naming the first missing column.
+    pub fn columns(&self, names: &[String]) -> Result<Vec<usize>> {
+        names
+            .iter()
+            .map(|n| {
+                self.header.iter().position(|h| h == n).ok_or_else(|| {
+                    record(
+                        &self.path,
+                        format!(
+                            "missing column `{n}` (the header has: {})",
+                            self.header.join(", ")
+                        ),
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// The next row's values at `cols` into `out`; `Ok(false)` at the end of the file.
+    /// Every value must be a finite number.
+    pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
+        self.next_row_with_missing(cols, out, usize::MAX)
+    }
+
+    /// [`Reader::next_row`], except that the values at `cols[missing_from..]` may be
+    /// missing — an empty cell, `NA`, `NaN` or `nan` — and are then NaN (model.md §10).
+    /// An infinite value is still an error.
+    pub fn next_row_with_missing(
+        &mut self,
+        cols: &[usize],
+        out: &mut [f64],
+        missing_from: usize,
+    ) -> Result<bool> {
+        loop {
+            let more = self
+                .csv
+                .read_byte_record(&mut self.record)
+                .map_err(|e| record(&self.path, message(&e)))?;
+            if !more {
+                return Ok(false);
+            }
+            self.line_no = self
+                .record
+                .position()
+                .map_or(self.line_no + 1, |p| p.line() as usize);
+            if self.record.iter().all(|f| f.trim_ascii().is_empty()) {
+                continue; // a blank line
+            }
+            if self.record.len() != self.header.len() {
+                return Err(record(
+                    &self.path,
+                    format!(
+                        "line {} has {} fields, the header {}",
+                        self.line_no,
+                        self.record.len(),
+                        self.header.len()
+                    ),
+                ));
+            }
+            for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
+                let name = &self.header[c];
+                let bytes = self.record.get(c).unwrap_or(b"").trim_ascii();
+                let field = std::str::from_utf8(bytes).unwrap_or("(not UTF-8)");
+                if i >= missing_from && is_missing(field) {
+                    *slot = f64::NAN;
+                    continue;
+                }
+                // a cell is quoted with its control characters escaped (`15.8\u{6}5`); the
+                // hint on missing values only where they are allowed
+                let shown = || crate::error::printable(field);
+                let hint = if i >= missing_from {
+                    " (a missing value is an empty cell, NA or NaN)"
+                } else {
+                    ""
+                };
+                let v: f64 = parse_number(field).ok_or_else(|| {
+                    record(
+                        &self.path,
+                        format!(
+                            "line {}, column `{name}`: `{}` is not a number{hint}",
+                            self.line_no,
+                            shown()
+                        ),
+                    )
+                })?;
+                if !v.is_finite() {
+                    return Err(record(
+                        &self.path,
+                        format!(
+                            "line {}, column `{name}`: {} is not a finite number{hint}",
+                            self.line_no,
+                            shown()
+                        ),
+                    ));
+                }
+                *slot = v;
+            }
+            return Ok(true);
+        }
+    }
+
+    /// The current line number.
+    pub fn line(&self) -> usize {
+        self.line_no
+    }
+
+    /// The file's name.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+}
+
+/// Whether a cell is a missing value: empty, `NA`, `NaN` or `nan` (model.md §10).
+pub fn is_missing(field: &str) -> bool {
+    matches!(field, "" | "NA" | "NaN" | "nan")
+}
+
+/// A number in a cell (what Rust's `f64` parser accepts), or `None`.
+#[inline]
+pub fn parse_number(field: &str) -> Option<f64> {
+    field.parse().ok()
+}
+
+/// A `csv` error as a sentence with its line (and the cause of an I/O error).
+fn message(e: &::csv::Error) -> String {
+    let line = e
+        .position()
+        .map(|p| format!("line {}: ", p.line()))
+        .unwrap_or_default();
+    match e.kind() {
+        ::csv::ErrorKind::Io(io) => format!("{line}cannot read: {io}"),
+        ::csv::ErrorKind::Utf8 { .. } => format!("{line}not UTF-8 text"),
+        _ => format!("{line}{e}"),
+    }
+}
+
+/// The grid of a record read row by row: `t0` (its first time) and the scenario's `dt`;
+/// each row's time is checked against it and against the row before (model.md §4).
+#[derive(Debug, Clone, Copy)]
+pub struct RecordGrid {
+    /// The grid.
+    pub grid: Grid,
+}
+
+impl RecordGrid {
+    /// The grid index of time `t` on line `line`, after the row at `previous`: an error
+    /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
+    /// `t`, model.md §4) and after the previous row.
+    pub fn step_of(
+        &self,
+        t: f64,
+        previous: Option<usize>,
+        path: &str,
+        line: usize,
+    ) -> Result<usize> {
+        if let Some(p) = previous
+            && t < self.grid.time(p)
+            && self.grid.index_of(t) != Some(p)
+        {
+            return Err(record(
+                path,
+                format!(
+                    "line {line}: t = {t} is before the previous row's time {}; rows must be in time order",
+                    crate::error::Time(self.grid.time(p))
+                ),
+            ));
+        }
+        let Some(k) = self.grid.index_of(t) else {
+            return Err(record(
+                path,
+                format!(
+                    "line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
+                    self.grid.t0(),
+                    self.grid.dt(),
+                    (t - self.grid.t0()) / self.grid.dt()
+                ),
+            ));
+        };
+        match previous {
+            Some(p) if k == p => Err(record(
+                path,
+                format!("line {line}: t = {t} repeats the previous row's time (grid step {k})"),
+            )),
+            Some(p) if k < p => Err(record(
+                path,
+                format!(
+                    "line {line}: t = {t} is before the previous row's time (grid step {k} after {p}); rows must be in time order"
+                ),
+            )),
+            _ => Ok(k),
+        }
+    }
+}
+
+/// The most grid times a record may span: beyond it a gap or a stray time is far likelier
+/// than a wanted run (at 0.1 µs a step, the fastest estimator would take minutes).
+pub const MAX_GRID_TIMES: usize = 1_000_000_000;
+
+/// A whole record read from CSV (a header with `t` and `y1 .. yM`, in any order among other
+/// columns; the rules of [`Reader`] and [`RecordGrid`]) onto the grid `t0 + k dt` of its
+/// first time and the step `dt`: every grid time a sample, NaN where a cell or a whole row
+/// is missing (model.md §10). `name` names the input in errors. What `tdfilter filter`
+/// streams, in memory (for Python and the page).
+///
+/// ```
+/// let text = "t,y1\n0.0,1.5\n0.1,NA\n0.3,2.5\n";
+/// let record = tdfilter::io::csv::read_record(text.as_bytes(), "obs.csv", 1, 0.1)?;
+/// assert_eq!(record.steps(), 4);
+/// assert!(record.sample(1).unwrap()[0].is_nan() && record.sample(2).unwrap()[0].is_nan());
+/// let late = tdfilter::io::csv::read_record("t,y1\n0.0,1\n0.15,2\n".as_bytes(), "obs.csv", 1, 0.1);
+/// assert!(late.unwrap_err().to_string().starts_with("obs.csv: line 3: t = 0.15 is not on the grid"));
+/// # Ok::<(), tdfilter::Error>(())
+/// ```
+pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Result<Record> {
+    let mut names = vec!["t".to_string()];
+    names.extend((1..=m).map(|i| format!("y{i}")));
+    let mut r = Reader::from_reader(reader, name)?;
+    let cols = r.columns(&names)?;
+    let mut row = vec![0.0; names.len()];
+    let mut grid: Option<RecordGrid> = None;
+    let mut steps: Vec<(usize, Vec<f64>)> = Vec::new();
+    while r.next_row_with_missing(&cols, &mut row, 1)? {
+        let g = match grid {
+            Some(g) => g,
+            None => *grid.insert(RecordGrid {
+                grid: Grid::new(row[0], dt)?,
+            }),
+        };
+        let k = g.step_of(row[0], steps.last().map(|s| s.0), name, r.line())?;
+        steps.push((k, row[1..].to_vec()));
+    }
+    let Some(grid) = grid else {
+        return Err(record(name, "no observation rows"));
+    };
+    let last = steps.last().map_or(0, |s| s.0);
+    grid.grid.check_resolution(grid.grid.time(last))?;
+    if last >= MAX_GRID_TIMES {
+        return Err(record(
+            name,
+            format!(
+                "its {} rows span {} grid times of dt = {dt}, more than {MAX_GRID_TIMES}: a gap or a stray time?",
+                steps.len(),
+                last as u128 + 1
+            ),
+        ));
+    }
+    let mut y = vec![f64::NAN; (last + 1) * m];
+    for (k, values) in &steps {
+        y[k * m..(k + 1) * m].copy_from_slice(values);
+    }
+    Record::new(grid.grid.t0(), dt, m, y)
 }
