@@ -3,10 +3,10 @@
 use anyhow::{Context, Result, bail};
 use std::io::BufRead;
 use std::path::Path;
-use tdfilter::run::Source;
+use tdfilter::run::{RecordGrid, Source};
 
 pub use tdfilter::io::csv::{
-    LineCap, MAX_GRID_TIMES, MAX_LINE_BYTES, Reader, RecordGrid, Writer, format_number, is_missing,
+    LineCap, MAX_GRID_TIMES, MAX_LINE_BYTES, Reader, Writer, format_number, is_missing,
     parse_number,
 };
 
@@ -204,7 +204,7 @@ impl ObservationFile {
                 buf[0],
                 rows.checked_sub(1).map(|_| last_k),
                 r.path(),
-                r.line(),
+                &format!("line {}", r.line()),
             )?;
             rows += 1;
         }
@@ -289,7 +289,9 @@ impl Source for ObservationFile {
             }
             let line = self.reader.line();
             let path = self.reader.path().to_owned();
-            let step = self.grid.step_of(self.buf[0], self.last_k, &path, line)?;
+            let step =
+                self.grid
+                    .step_of(self.buf[0], self.last_k, &path, &format!("line {line}"))?;
             self.last_k = Some(step);
             self.next = Some(step);
             self.missing.cells += self.buf[1..].iter().filter(|v| v.is_nan()).count();

@@ -230,6 +230,16 @@ pub enum Error {
 /// Shorthand for `Result<T, tdfilter::Error>`.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+impl Error {
+    /// [`Error::Record`] for the input `input`.
+    pub(crate) fn record(input: &str, message: impl Into<String>) -> Self {
+        Error::Record {
+            input: input.to_owned(),
+            message: message.into(),
+        }
+    }
+}
+
 /// A number for a message: as written for ordinary magnitudes, in exponent form for very
 /// large or small ones (never the 309 digits of `1e308`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -13,7 +13,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::Grid;
-use crate::run::{Record, Row, Sink, TableLayout};
+use crate::run::{Record, RecordGrid, Row, Sink, TableLayout};
 use std::io::{BufRead, Read, Write};
 
 /// A CSV writer over the `csv` crate: its quoting for text fields, numbers in shortest
@@ -185,10 +185,7 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// [`Error::Record`] for the input `input`.
 fn record(input: &str, message: impl Into<String>) -> Error {
-    Error::Record {
-        input: input.to_owned(),
-        message: message.into(),
-    }
+    Error::record(input, message)
 }
 
 /// Reads a numeric CSV record by record (the `csv` crate: quoted fields such as R's
@@ -429,64 +426,6 @@ fn message(e: &::csv::Error) -> String {
     }
 }
 
-/// The grid of a record read row by row: `t0` (its first time) and the scenario's `dt`;
-/// each row's time is checked against it and against the row before (model.md §4).
-#[derive(Debug, Clone, Copy)]
-pub struct RecordGrid {
-    /// The grid.
-    pub grid: Grid,
-}
-
-impl RecordGrid {
-    /// The grid index of time `t` on line `line`, after the row at `previous`: an error
-    /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
-    /// `t`, model.md §4) and after the previous row.
-    pub fn step_of(
-        &self,
-        t: f64,
-        previous: Option<usize>,
-        path: &str,
-        line: usize,
-    ) -> Result<usize> {
-        if let Some(p) = previous
-            && t < self.grid.time(p)
-            && self.grid.index_of(t) != Some(p)
-        {
-            return Err(record(
-                path,
-                format!(
-                    "line {line}: t = {t} is before the previous row's time {}; rows must be in time order",
-                    crate::error::Time(self.grid.time(p))
-                ),
-            ));
-        }
-        let Some(k) = self.grid.index_of(t) else {
-            return Err(record(
-                path,
-                format!(
-                    "line {line}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
-                    self.grid.t0(),
-                    self.grid.dt(),
-                    (t - self.grid.t0()) / self.grid.dt()
-                ),
-            ));
-        };
-        match previous {
-            Some(p) if k == p => Err(record(
-                path,
-                format!("line {line}: t = {t} repeats the previous row's time (grid step {k})"),
-            )),
-            Some(p) if k < p => Err(record(
-                path,
-                format!(
-                    "line {line}: t = {t} is before the previous row's time (grid step {k} after {p}); rows must be in time order"
-                ),
-            )),
-            _ => Ok(k),
-        }
-    }
-}
-
 /// The most grid times a record may span: beyond it a gap or a stray time is far likelier
 /// than a wanted run (at 0.1 µs a step, the fastest estimator would take minutes).
 pub const MAX_GRID_TIMES: usize = 1_000_000_000;
@@ -521,7 +460,12 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
                 grid: Grid::new(row[0], dt)?,
             }),
         };
-        let k = g.step_of(row[0], steps.last().map(|s| s.0), name, r.line())?;
+        let k = g.step_of(
+            row[0],
+            steps.last().map(|s| s.0),
+            name,
+            &format!("line {}", r.line()),
+        )?;
         steps.push((k, row[1..].to_vec()));
     }
     let Some(grid) = grid else {

@@ -51,7 +51,7 @@ mod record;
 mod rows;
 mod thinning;
 
-pub use record::Record;
+pub use record::{Record, RecordGrid};
 pub use rows::{ReadLayout, TableLayout};
 pub use thinning::{Thinning, Track, Tracks};
 

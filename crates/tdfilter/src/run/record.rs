@@ -62,8 +62,9 @@ impl Record {
     }
 
     /// A record from times `t` and samples `y` (`t.len()` rows of `m`, row by row, NaN =
-    /// missing) on the grid `t[0] + k dt`: every time must lie on it (`Grid::index_of`) and
-    /// increase; grid times without a row become samples with nothing observed.
+    /// missing) on the grid `t[0] + k dt`: every time must lie on it and increase
+    /// ([`RecordGrid`], the rule a CSV record is read by); grid times without a row become
+    /// samples with nothing observed.
     pub fn on_grid(t: &[f64], y: &[f64], m: usize, dt: f64) -> Result<Self> {
         if t.is_empty() || y.len() != t.len() * m {
             return Err(Error::Invalid {
@@ -75,27 +76,12 @@ impl Record {
                 ),
             });
         }
-        let grid = Grid::new(t[0], dt)?;
-        let mut steps = Vec::with_capacity(t.len());
+        let grid = RecordGrid {
+            grid: Grid::new(t[0], dt)?,
+        };
+        let mut steps: Vec<usize> = Vec::with_capacity(t.len());
         for (row, &ti) in t.iter().enumerate() {
-            let k = grid.index_of(ti).ok_or_else(|| Error::Invalid {
-                what: "record".into(),
-                message: format!(
-                    "row {row}: t = {ti} is not on the grid t0 + k dt (t0 = {}, dt = {dt})",
-                    t[0]
-                ),
-            })?;
-            if let Some(&p) = steps.last()
-                && k <= p
-            {
-                return Err(Error::Invalid {
-                    what: "record".into(),
-                    message: format!(
-                        "row {row}: t = {ti} does not come after the previous row's time"
-                    ),
-                });
-            }
-            steps.push(k);
+            steps.push(grid.step_of(ti, steps.last().copied(), "record", &format!("row {row}"))?);
         }
         let last = steps.last().copied().unwrap_or(0);
         let rows = last
@@ -216,5 +202,58 @@ impl Sink for Record {
             self.z.extend_from_slice(z);
         }
         Ok(())
+    }
+}
+
+/// The grid of a record read row by row: `t0` (its first time) and the scenario's `dt`;
+/// each row's time is checked against it and against the row before (model.md §4).
+#[derive(Debug, Clone, Copy)]
+pub struct RecordGrid {
+    /// The grid.
+    pub grid: Grid,
+}
+
+impl RecordGrid {
+    /// The grid index of time `t` at `at` (`line 4` of a file, `row 3` of arrays) of the
+    /// input `path`, after the row at grid step `previous`: an error
+    /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
+    /// `t`, model.md §4) and after the previous row.
+    pub fn step_of(&self, t: f64, previous: Option<usize>, path: &str, at: &str) -> Result<usize> {
+        if let Some(p) = previous
+            && t < self.grid.time(p)
+            && self.grid.index_of(t) != Some(p)
+        {
+            return Err(Error::record(
+                path,
+                format!(
+                    "{at}: t = {t} is before the previous row's time {}; rows must be in time order",
+                    crate::error::Time(self.grid.time(p))
+                ),
+            ));
+        }
+        let Some(k) = self.grid.index_of(t) else {
+            return Err(Error::record(
+                path,
+                format!(
+                    "{at}: t = {t} is not on the grid t0 + k dt (t0 = {}, the first row's time; dt = {}, the scenario's run.dt): {} steps",
+                    self.grid.t0(),
+                    self.grid.dt(),
+                    (t - self.grid.t0()) / self.grid.dt()
+                ),
+            ));
+        };
+        match previous {
+            Some(p) if k == p => Err(Error::record(
+                path,
+                format!("{at}: t = {t} repeats the previous row's time (grid step {k})"),
+            )),
+            Some(p) if k < p => Err(Error::record(
+                path,
+                format!(
+                    "{at}: t = {t} is before the previous row's time (grid step {k} after {p}); rows must be in time order"
+                ),
+            )),
+            _ => Ok(k),
+        }
     }
 }
