@@ -38,14 +38,8 @@ pub const MAX_STEPS: usize = 2_000_000;
 pub struct Track {
     /// The variant's name.
     pub variant: String,
-    /// Estimates at the plotted points, `[point][component]` flat.
-    pub m: Vec<f64>,
-    /// Variance diagonal at the plotted points, flat.
-    pub var: Vec<f64>,
-    /// The estimate at the final time (exact, not decimated).
-    pub final_m: Vec<f64>,
-    /// Its variance diagonal.
-    pub final_var: Vec<f64>,
+    /// Its thinned estimates and exact final values (empty where it was not run).
+    pub kept: tdfilter::run::Track,
     /// Why it stopped early, if it diverged (or why it was not run).
     pub error: Option<String>,
     /// The time of the step it could not take, where it diverged: its curves run to there.
@@ -192,10 +186,12 @@ pub fn run_estimators(
         }
         tracks.push(Track {
             variant: e.name().to_owned(),
-            m: Vec::new(),
-            var: Vec::new(),
-            final_m: vec![f64::NAN; n],
-            final_var: vec![f64::NAN; n],
+            kept: tdfilter::run::Track {
+                m: Vec::new(),
+                var: Vec::new(),
+                final_m: vec![f64::NAN; n],
+                final_var: vec![f64::NAN; n],
+            },
             error,
             diverged_at: None,
         });
@@ -223,10 +219,7 @@ pub fn run_estimators(
     out.z = std::mem::take(&mut kept.z);
     for (track, j) in out.tracks.iter_mut().zip(&slot) {
         if let Some(from) = j.and_then(|j| kept.tracks.get_mut(j)) {
-            track.m = std::mem::take(&mut from.m);
-            track.var = std::mem::take(&mut from.var);
-            track.final_m = std::mem::take(&mut from.final_m);
-            track.final_var = std::mem::take(&mut from.final_var);
+            track.kept = std::mem::replace(from, track.kept.clone());
         }
     }
     for (track, j) in out.tracks.iter_mut().zip(slot) {
@@ -291,7 +284,7 @@ impl Run {
         self.0
             .tracks
             .get(j)
-            .map(|t| t.m.iter().skip(i).step_by(n).copied().collect())
+            .map(|t| t.kept.m.iter().skip(i).step_by(n).copied().collect())
             .unwrap_or_default()
     }
     /// Standard deviation (sqrt of the variance diagonal) of component `i` by track `j`.
@@ -301,7 +294,8 @@ impl Run {
             .tracks
             .get(j)
             .map(|t| {
-                t.var
+                t.kept
+                    .var
                     .iter()
                     .skip(i)
                     .step_by(n)
@@ -315,7 +309,7 @@ impl Run {
         self.0
             .tracks
             .get(j)
-            .and_then(|t| t.final_m.get(i).copied())
+            .and_then(|t| t.kept.final_m.get(i).copied())
             .unwrap_or(f64::NAN)
     }
     /// The final standard deviation of component `i` by track `j`.
@@ -323,7 +317,7 @@ impl Run {
         self.0
             .tracks
             .get(j)
-            .and_then(|t| t.final_var.get(i).copied())
+            .and_then(|t| t.kept.final_var.get(i).copied())
             .map_or(f64::NAN, |v| v.max(0.0).sqrt())
     }
     /// Why track `j` stopped early, if it did.

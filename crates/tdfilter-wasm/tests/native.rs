@@ -41,11 +41,11 @@ fn final_estimates_equal_the_cli_golden_values() {
         assert_eq!(row[0], 10.0, "the golden sample ends at T");
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();
         let paper = &run.tracks[0];
-        assert_eq!(paper.final_m[2], row[col("m_theta")]); // bit for bit
-        assert_eq!(paper.final_var[2], row[col("var_theta")]);
-        assert_eq!(paper.final_m[0], row[col("m_x1")]);
+        assert_eq!(paper.kept.final_m[2], row[col("m_theta")]); // bit for bit
+        assert_eq!(paper.kept.final_var[2], row[col("var_theta")]);
+        assert_eq!(paper.kept.final_m[0], row[col("m_x1")]);
         assert_eq!(run.t.len(), 501);
-        assert!(run.tracks[1].final_m[2].is_finite());
+        assert!(run.tracks[1].kept.final_m[2].is_finite());
     }
 }
 
