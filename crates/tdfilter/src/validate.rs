@@ -4,6 +4,22 @@ use crate::error::{Error, Result};
 use crate::model::MatrixOf;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, Matrix, RawStorage, allocator::Allocator};
 
+/// A matrix written as a list of rows must have `n` rows of `m` entries; the error names
+/// the first row's length that differs (or `m`).
+pub(crate) fn rows<T>(what: &str, rows: &[Vec<T>], n: usize, m: usize) -> Result<()> {
+    let bad = rows.iter().map(Vec::len).find(|&c| c != m);
+    if rows.len() != n || bad.is_some() {
+        return Err(Error::Shape {
+            what: what.into(),
+            expected_rows: n,
+            expected_cols: m,
+            found_rows: rows.len(),
+            found_cols: bad.unwrap_or(m),
+        });
+    }
+    Ok(())
+}
+
 /// Every entry of a column-major matrix with `rows` rows must be finite.
 pub(crate) fn finite(what: &str, values: &[f64], rows: usize) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {

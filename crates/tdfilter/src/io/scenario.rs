@@ -152,16 +152,7 @@ pub struct ValidatedTruth {
 }
 
 fn matrix(what: &str, rows: &[Vec<f64>], n: usize, m: usize) -> Result<DMatrix<f64>> {
-    let bad = rows.iter().map(Vec::len).find(|&c| c != m);
-    if rows.len() != n || bad.is_some() {
-        return Err(Error::Shape {
-            what: what.into(),
-            expected_rows: n,
-            expected_cols: m,
-            found_rows: rows.len(),
-            found_cols: bad.unwrap_or(m),
-        });
-    }
+    crate::validate::rows(what, rows, n, m)?;
     Ok(DMatrix::from_fn(n, m, |i, j| rows[i][j]))
 }
 

@@ -209,37 +209,23 @@ fn rows_to_matrix(
     ncols: Option<usize>,
 ) -> Result<DMatrix<f64>> {
     let cols = ncols.unwrap_or_else(|| rows.first().map_or(0, Vec::len));
-    let found_cols = rows
-        .iter()
-        .map(Vec::len)
-        .find(|&c| c != cols)
-        .unwrap_or(cols);
-    if rows.len() != nrows || found_cols != cols || (ncols.is_none() && cols == 0) {
+    if ncols.is_none() && cols == 0 {
         return Err(Error::Shape {
             what: what.into(),
             expected_rows: nrows,
-            expected_cols: ncols.unwrap_or(cols.max(1)),
+            expected_cols: 1,
             found_rows: rows.len(),
-            found_cols,
+            found_cols: rows.iter().map(Vec::len).find(|&c| c != 0).unwrap_or(0),
         });
     }
+    validate::rows(what, rows, nrows, cols)?;
     let m = DMatrix::from_fn(nrows, cols, |i, j| rows[i][j]);
     validate::finite(what, m.as_slice(), nrows)?;
     Ok(m)
 }
 
 fn check_entry_rows(what: &str, rows: &[Vec<Entry>], n: usize) -> Result<()> {
-    let bad_cols = rows.iter().map(Vec::len).find(|&c| c != n);
-    if rows.len() != n || bad_cols.is_some() {
-        return Err(Error::Shape {
-            what: what.into(),
-            expected_rows: n,
-            expected_cols: n,
-            found_rows: rows.len(),
-            found_cols: bad_cols.unwrap_or(n),
-        });
-    }
-    Ok(())
+    validate::rows(what, rows, n, n)
 }
 
 fn known(what: &str, index: String, value: f64) -> Result<f64> {
