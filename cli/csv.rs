@@ -5,10 +5,7 @@ use std::io::BufRead;
 use std::path::Path;
 use tdfilter::run::{RecordGrid, Source};
 
-pub use tdfilter::io::csv::{
-    LineCap, MAX_GRID_TIMES, MAX_LINE_BYTES, Reader, Writer, format_number, is_missing,
-    parse_number,
-};
+pub use tdfilter::io::csv::{LineCap, MAX_GRID_TIMES, Reader, Writer, format_number};
 
 /// A CSV file of numbers with a header, read whole (small files: plots).
 pub struct Table {

@@ -65,10 +65,10 @@ impl Collector {
         let rows = |flat: &[f64]| flat.chunks(dim).map(<[f64]>::to_vec).collect();
         let track = self.tracks.tracks.first();
         PlotData {
-            t: self.tracks.t.clone(),
             z: rows(&self.tracks.z),
             m: track.map_or_else(Vec::new, |t| rows(&t.m)),
             var: track.map_or_else(Vec::new, |t| rows(&t.var)),
+            t: self.tracks.t,
             names: self.names,
             n: self.n,
         }

@@ -20,7 +20,6 @@ pub struct EstimateRows<'a> {
     layout: TableLayout,
     diagnostics: bool,
     collector: Option<&'a mut Collector>,
-    n: usize,
     buf: Vec<f64>,
     strict: bool,
     scratch: Vec<f64>,
@@ -117,7 +116,6 @@ impl<'a> EstimateRows<'a> {
         Ok(Self {
             out,
             target,
-            n: layout.names().len(),
             layout,
             diagnostics,
             collector: None,
@@ -196,7 +194,7 @@ impl<'a> EstimateRows<'a> {
 impl Sink for EstimateRows<'_> {
     type Error = anyhow::Error;
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
-        let n = self.n;
+        let n = self.layout.names().len();
         let b = &mut self.buf;
         b.clear();
         self.layout.push(row, 0, b);

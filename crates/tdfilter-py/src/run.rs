@@ -12,7 +12,6 @@ pub(crate) fn run_error(e: tdfilter::Error) -> PyErr {
 /// The rows of a run, column by column (so that each column is one contiguous array).
 pub(crate) struct Table<'a> {
     pub(crate) layout: TableLayout,
-    pub(crate) columns: Vec<String>,
     pub(crate) data: Vec<Vec<f64>>,
     pub(crate) row: Vec<f64>,
     pub(crate) failure: Option<tdfilter::run::Failure>,
@@ -21,11 +20,9 @@ pub(crate) struct Table<'a> {
 
 impl<'a> Table<'a> {
     pub(crate) fn new(layout: TableLayout, cancel: &'a AtomicBool) -> Self {
-        let columns = layout.header();
-        let data = vec![Vec::new(); columns.len()];
+        let data = vec![Vec::new(); layout.len()];
         Self {
             layout,
-            columns,
             data,
             row: Vec::new(),
             failure: None,
@@ -63,7 +60,7 @@ impl<'a> Table<'a> {
 
     pub(crate) fn into_run(self, py: Python<'_>) -> PyResult<Run> {
         let rows = self.data.first().map_or(0, Vec::len);
-        let cols = self.columns.len();
+        let cols = self.layout.len();
         let flat: Vec<f64> = self.data.into_iter().flatten().collect();
         let array = Array2::from_shape_vec((cols, rows), flat)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
@@ -82,7 +79,7 @@ impl<'a> Table<'a> {
             })
             .unwrap_or(f64::NAN);
         Ok(Run {
-            columns: self.columns,
+            columns: self.layout.header(),
             array: array.unbind(),
             loglik,
             failure: self.failure.map(|f| f.error.to_string()),

@@ -219,7 +219,7 @@ pub fn run_estimators(
     out.z = std::mem::take(&mut kept.z);
     for (track, j) in out.tracks.iter_mut().zip(&slot) {
         if let Some(from) = j.and_then(|j| kept.tracks.get_mut(j)) {
-            track.kept = std::mem::replace(from, track.kept.clone());
+            std::mem::swap(&mut track.kept, from);
         }
     }
     for (track, j) in out.tracks.iter_mut().zip(slot) {

@@ -119,7 +119,9 @@ impl super::Sink for Tracks {
             }
             if let (Some(f), true) = (f, last) {
                 track.final_m.copy_from_slice(f.m());
-                track.final_var = (0..n).map(|i| f.p()[i * n + i]).collect();
+                for (i, v) in track.final_var.iter_mut().enumerate() {
+                    *v = f.p()[i * n + i];
+                }
             }
         }
         Ok(())
