@@ -216,10 +216,92 @@ fn ekf_delay(c: &mut Criterion) {
     g.finish();
 }
 
+/// The delay-augmented EKF of a linear model (the block of [`chain`] with θ known, N = 2,
+/// M = 1, r = 1): the full recursion per step, and the steady-state step after the gain
+/// has converged (model.md §8), at d = 100 and 1000.
+fn ekf_steady(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ekf_linear_N2_M1");
+    for d in [100usize, 1_000] {
+        let delay = d as f64 * DT;
+        let system = LinearDelaySystem {
+            state: tdfilter::model::StateEquation {
+                delay,
+                a0: vec![Entry::Known(0.0); 2],
+                a: vec![
+                    vec![Entry::Known(0.0), Entry::Known(1.0)],
+                    vec![Entry::Known(0.0), Entry::Known(0.0)],
+                ],
+                a_delay: vec![
+                    vec![Entry::Known(0.0), Entry::Known(0.0)],
+                    vec![Entry::Known(0.0), Entry::Known(-1.0)],
+                ],
+                b: vec![vec![0.0], vec![1.0]],
+            },
+            observation: tdfilter::model::ObservationEquation {
+                a0: vec![0.0],
+                a: vec![vec![1.0, 0.0]],
+                b: vec![vec![1.0]],
+            },
+            intensities: Default::default(),
+        };
+        let ext = extend(&system).expect("linear");
+        let model = ext.to_model::<2, 1>(0.0).expect("2x1");
+        let prior =
+            Prior::gaussian(Vector::<2>::zeros(), Matrix::<2, 2>::identity()).expect("prior");
+        let truth = Truth::new(
+            Vector::<2>::new(1.0, -0.5),
+            Vector::<2>::new(1.0, -0.5),
+            Vector::<2>::zeros(),
+        )
+        .expect("truth");
+        let grid = Grid::new(0.0, DT).unwrap();
+        let mut sim = Simulator::new(model.clone(), &truth, grid, 7).expect("sim");
+        let ys: Vec<Vector<1>> = (0..200_000)
+            .map(|_| sim.step().expect("finite").y)
+            .collect();
+        let full = DelayEkf::new(model.clone(), &prior, grid)
+            .expect("ekf")
+            .with_steady_state(false);
+        let mut steady = DelayEkf::new(model, &prior, grid).expect("ekf");
+        let mut used = 0;
+        while steady.steady_since().is_none() {
+            steady.step(&ys[used]).expect("finite");
+            used += 1;
+            assert!(used < 150_000, "no steady state in 150000 steps at d = {d}");
+        }
+        eprintln!(
+            "d = {d}: steady state from step {used}; memory {} bytes",
+            steady.memory_bytes()
+        );
+        let rest = &ys[used..];
+        for (name, ekf, n) in [("full", &full, 20usize), ("steady", &steady, 10_000)] {
+            let n = if d >= 1_000 && name == "full" {
+                n
+            } else {
+                n.min(rest.len())
+            };
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_function(BenchmarkId::new(name, d), |b| {
+                b.iter_batched(
+                    || ekf.clone(),
+                    |mut e| {
+                        for y in &rest[..n] {
+                            e.step(black_box(y)).expect("finite");
+                        }
+                        e
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = ekf;
     config = Criterion::default().sample_size(10).measurement_time(std::time::Duration::from_secs(4)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = ekf_delay
+    targets = ekf_delay, ekf_steady
 }
 
 criterion_group! {

@@ -222,3 +222,45 @@ fn a_delay_profile_candidate_restarts_without_allocating() {
         assert_eq!(filter.step(&y).unwrap(), fresh.step(&y).unwrap());
     }
 }
+
+#[test]
+fn the_linear_ekf_allocates_nothing_in_any_phase() {
+    // dx1 = x2 dt, dx2 = (−x1 − 0.8 x2 − 0.3 x2(t−h)) dt + dW, y = x1 + noise, d = 20:
+    // the Chandrasekhar phase, the steady state, and a missing sample's full steps
+    use tdfilter::estimators::DelayEkf;
+    use tdfilter::{Bilinear, ConstantCoefficients, DelayModel};
+    let c = ConstantCoefficients {
+        c0: Vector::<2>::zeros(),
+        a1: Matrix::<2, 2>::new(0.0, 1.0, -1.0, -0.8),
+        a1d: Matrix::<2, 2>::new(0.0, 0.0, 0.0, -0.3),
+        g: Matrix::<2, 2>::new(0.0, 0.0, 0.0, 1.0),
+        obs_a0: Vector::<1>::zeros(),
+        obs_a: Matrix::<1, 2>::new(1.0, 0.0),
+        obs_b: Matrix::<1, 1>::new(0.3),
+    };
+    let model = DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), 0.2, 0.0).unwrap();
+    let prior = Prior::gaussian(Vector::<2>::zeros(), Matrix::<2, 2>::identity()).unwrap();
+    let mut ekf = DelayEkf::new(model, &prior, Grid::new(0.0, 0.01).unwrap()).unwrap();
+    let ys: Vec<Vector<1>> = (0..10_000)
+        .map(|k| {
+            Vector::<1>::new(if k == 6000 {
+                f64::NAN
+            } else {
+                (k as f64 * 0.01).sin()
+            })
+        })
+        .collect();
+    let mut phases = 0;
+    let before = count();
+    let mut last = None;
+    for y in &ys {
+        ekf.step(y).unwrap();
+        if ekf.steady_since() != last {
+            phases += 1;
+            last = ekf.steady_since();
+        }
+    }
+    let after = count();
+    assert!(phases >= 3, "steady, left, steady again: {phases} changes");
+    assert_eq!(after - before, 0, "allocations in 10,000 steps");
+}

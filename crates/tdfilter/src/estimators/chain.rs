@@ -1,5 +1,6 @@
 //! The linear chain trick (model.md §8): the delay replaced by `k` first-order stages.
 
+use super::steady::Convergence;
 use crate::error::{Error, Result};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
 use crate::model::{Grid, Prior};
@@ -15,6 +16,11 @@ use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, U1};
 ///
 /// Its estimates, likelihood and cost are those of the chain, so the price of
 /// approximating the delay is measured against the exact `ekf` on the same records.
+///
+/// For a linear model its gain converges, and from then on (as the `ekf`'s, model.md §8,
+/// [`super::STEADY_TOLERANCE`]) a step updates and predicts the mean alone with the gain,
+/// the innovation covariance and the covariance frozen, back to the full recursion at a
+/// missing sample until the gain has converged again.
 #[derive(Debug, Clone)]
 pub struct ErlangChain<D: Dim, O: Dim>
 where
@@ -32,6 +38,15 @@ where
     loglik: f64,
     mean: VectorOf<D>,
     cov: MatrixOf<D, D>,
+    /// Whether the steady state may be entered (a linear model, not turned off).
+    steady_allowed: bool,
+    /// The frozen gain `W` (`len x M`), `S⁻¹`, `log det S` in the steady state.
+    steady: Option<(DMatrix<f64>, DMatrix<f64>, f64)>,
+    steady_from: usize,
+    /// `(R/dt)⁻¹` and `log det(R/dt)` of a complete sample.
+    r_dt_inv: DMatrix<f64>,
+    r_dt_logdet: f64,
+    convergence: Convergence,
 }
 
 impl<D: Dim, O: Dim> ErlangChain<D, O>
@@ -72,7 +87,27 @@ where
         let b = model.coefficients().obs_b(t0);
         let r = &b * b.transpose() / grid.dt();
         let r_dt = DMatrix::from_column_slice(r.nrows(), r.ncols(), r.as_slice());
+        let r_chol = r_dt
+            .clone()
+            .cholesky()
+            .ok_or_else(|| Error::NotPositiveDefinite {
+                what: "R/dt".into(),
+            })?;
+        let r_dt_logdet = r_chol
+            .l_dirty()
+            .diagonal()
+            .iter()
+            .map(|v| 2.0 * v.ln())
+            .sum();
+        let r_dt_inv = r_chol.inverse();
+        let steady_allowed = model.a2().terms().is_empty();
         Ok(Self {
+            steady_allowed,
+            steady: None,
+            steady_from: 0,
+            r_dt_inv,
+            r_dt_logdet,
+            convergence: Convergence::default(),
             frame,
             grid,
             k: 0,
@@ -93,8 +128,96 @@ where
         8 * (self.sigma.len() + self.x.len() + self.r_dt.len())
     }
 
-    /// Consume `y_k`: measurement update, then the Euler step of the chain.
+    /// The same filter without the steady-state phase when `allowed` is false.
+    pub fn with_steady_state(mut self, allowed: bool) -> Self {
+        self.steady_allowed = allowed && self.model.a2().terms().is_empty();
+        self
+    }
+
+    /// The step from which the gain is frozen, while the filter is in its steady state.
+    pub fn steady_since(&self) -> Option<usize> {
+        self.steady.as_ref().map(|_| self.steady_from)
+    }
+
+    /// Consume `y_k`: measurement update, then the Euler step of the chain (of its mean
+    /// alone in the steady state).
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        if self.steady.is_some() {
+            if crate::estimators::is_complete(y.as_slice()) {
+                return self.steady_step(y);
+            }
+            self.steady = None;
+            self.convergence.reset();
+        }
+        self.full_step(y)
+    }
+
+    /// The steady-state step: `ν`, `x += W ν`, `ℓ` with the frozen `S`, the mean's Euler step.
+    fn steady_step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        let Some((gain, s_inv, s_logdet)) = &self.steady else {
+            return self.full_step(y);
+        };
+        let n = self.model.dims().0.value();
+        let f = &self.frame;
+        let yv = DVector::from_column_slice(y.as_slice());
+        let hx = DVector::from_fn(yv.len(), |i, _| {
+            (0..n).map(|j| f.obs_a[(i, j)] * self.x[j]).sum::<f64>()
+        });
+        let a0 = DVector::from_column_slice(f.obs_a0.as_slice());
+        let nu = &yv - a0 - hx;
+        self.loglik += 0.5
+            * (yv.dot(&(&self.r_dt_inv * &yv)) + self.r_dt_logdet
+                - nu.dot(&(s_inv * &nu))
+                - s_logdet);
+        self.x += gain * nu;
+        let next = self.predicted_mean();
+        if !all_finite(next.as_slice()) {
+            return Err(Error::Diverged {
+                step: self.k,
+                time: self.grid.time(self.k),
+                quantity: "m is not finite",
+            });
+        }
+        self.x = next;
+        let nd = self.model.dims().0;
+        self.mean = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
+        self.k += 1;
+        Ok(())
+    }
+
+    /// The Euler step of the mean: `z' = z + f(z, ŝ) dt` with `ŝ` the last stages, the
+    /// stages relaxing towards `z`.
+    fn predicted_mean(&self) -> DVector<f64> {
+        let (nd, _) = self.model.dims();
+        let (n, dt) = (nd.value(), self.grid.dt());
+        let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
+        let last = |c: usize| n + c * self.stages + self.stages - 1;
+        let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            zd[comp] = self.x[last(c)];
+        }
+        let drift = self.model.drift(&self.frame, &z, &zd);
+        let rate = self.stages as f64 / self.model.delay();
+        let mut next = self.x.clone();
+        for i in 0..n {
+            next[i] += drift[i] * dt;
+        }
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            for j in 0..self.stages {
+                let row = n + c * self.stages + j;
+                let from_value = if j == 0 {
+                    self.x[comp]
+                } else {
+                    self.x[row - 1]
+                };
+                next[row] += rate * (from_value - self.x[row]) * dt;
+            }
+        }
+        next
+    }
+
+    /// The full step: the covariance's update and prediction with the mean's.
+    fn full_step(&mut self, y: &VectorOf<O>) -> Result<()> {
         let (k, dt, t) = (self.k, self.grid.dt(), self.grid.time(self.k));
         let (nd, _) = self.model.dims();
         let n = nd.value();
@@ -142,6 +265,8 @@ where
         self.sigma -= &gain * u.transpose();
 
         // Predict: z' = z + f(z, ŝ) dt with ŝ the last stages; the chains relax towards z.
+        let next = self.predicted_mean();
+        let f = &self.frame;
         let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
         let last = |c: usize| n + c * self.stages + self.stages - 1;
         let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
@@ -149,7 +274,6 @@ where
             zd[comp] = self.x[last(c)];
         }
         let a2 = self.model.a2();
-        let drift = self.model.drift(f, &z, &zd);
         let rate = self.stages as f64 / self.model.delay();
         let j0 = &f.a1 + a2.dot_delayed(&zd);
         let j1 = &f.a1d + a2.dot_current(&z);
@@ -162,19 +286,10 @@ where
                 jac[(i, last(c))] = j1[(i, comp)];
             }
         }
-        let mut next = self.x.clone();
-        for i in 0..n {
-            next[i] += drift[i] * dt;
-        }
         for (c, &comp) in self.delayed.iter().enumerate() {
             for j in 0..self.stages {
                 let row = n + c * self.stages + j;
-                let (from, from_value) = if j == 0 {
-                    (comp, self.x[comp])
-                } else {
-                    (row - 1, self.x[row - 1])
-                };
-                next[row] += rate * (from_value - self.x[row]) * dt;
+                let from = if j == 0 { comp } else { row - 1 };
                 jac[(row, from)] += rate;
                 jac[(row, row)] -= rate;
             }
@@ -200,6 +315,20 @@ where
         self.x = next;
         self.mean = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
         self.cov = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| self.sigma[(i, j)]);
+        if self.steady_allowed && observed.iter().all(|&o| o) {
+            let s_inv = s_chol.inverse();
+            let watched = gain
+                .iter()
+                .chain(s_inv.iter())
+                .chain(self.cov.iter())
+                .copied();
+            if self.convergence.converged(watched) {
+                self.steady = Some((gain, s_inv, logdet(&s_chol)));
+                self.steady_from = k + 1;
+            }
+        } else {
+            self.convergence.reset();
+        }
         self.k += 1;
         Ok(())
     }

@@ -30,6 +30,7 @@ mod missing;
 mod pf;
 mod registry;
 mod runtime;
+mod steady;
 mod theorem1;
 
 pub use chain::ErlangChain;
@@ -41,4 +42,5 @@ pub(crate) use missing::{decoupled, filled, observed_inverse};
 pub use pf::ParticleFilter;
 pub use registry::*;
 pub use runtime::*;
+pub use steady::STEADY_TOLERANCE;
 pub use theorem1::*;
