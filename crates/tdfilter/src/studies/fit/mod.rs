@@ -530,6 +530,12 @@ impl Problem {
     /// `1e-4 max(|u|, 1)` in each coordinate `u`). With no constants, the one evaluation
     /// at `delay`.
     pub fn maximise(&self, delay: f64) -> Result<Mle> {
+        self.maximise_from(delay, None)
+    }
+
+    /// [`Problem::maximise`] with the optimiser started at `start` (the constants' values,
+    /// a neighbouring delay's optimum) instead of [`Problem::start`].
+    pub fn maximise_from(&self, delay: f64, start: Option<&[f64]>) -> Result<Mle> {
         if self.constants.is_empty() {
             return Ok(Mle::without_constants(self.loglik(delay, &[])?));
         }
@@ -541,7 +547,14 @@ impl Problem {
             })
         }
         #[cfg(feature = "optimise")]
-        self.nelder_mead(delay, &self.to_internal(&self.start()))
+        {
+            // from a neighbour's optimum the simplex starts a tenth the size
+            let (start, scale) = match start {
+                Some(v) if v.len() == self.constants.len() => (v.to_vec(), 0.1),
+                _ => (self.start(), 1.0),
+            };
+            self.nelder_mead(delay, &self.to_internal(&start), scale)
+        }
     }
 
     /// The optimiser's coordinates `u` of constants `x`: `ln x` for a scale or an intensity.
@@ -570,9 +583,10 @@ impl Problem {
         self.loglik(delay, &self.to_values(u)).map(|e| -e.loglik)
     }
 
-    /// Nelder–Mead from `u0` (internal coordinates), then the observed information.
+    /// Nelder–Mead from `u0` (internal coordinates), its first simplex's edges `scale`
+    /// times the default, then the observed information.
     #[cfg(feature = "optimise")]
-    fn nelder_mead(&self, delay: f64, u0: &[f64]) -> Result<Mle> {
+    fn nelder_mead(&self, delay: f64, u0: &[f64], scale: f64) -> Result<Mle> {
         let u0 = u0.to_vec();
         let cost = Cost {
             problem: self,
@@ -584,11 +598,12 @@ impl Problem {
         let mut simplex = vec![u0.clone()];
         for i in 0..p {
             let mut v = u0.clone();
-            v[i] += if self.constants[i].positive() {
-                0.3
-            } else {
-                0.5 * v[i].abs().max(0.2)
-            };
+            v[i] += scale
+                * if self.constants[i].positive() {
+                    0.3
+                } else {
+                    0.5 * v[i].abs().max(0.2)
+                };
             simplex.push(v);
         }
         let solver = argmin::solver::neldermead::NelderMead::new(simplex)
@@ -758,22 +773,40 @@ impl Problem {
 
     /// The profile over `delays`: at each, the maximum over the constants (or the one
     /// evaluation without constants); a delay whose estimator fails has `ℓ = −∞` and its
-    /// error. Candidates run in parallel (rayon) with the `parallel` feature.
+    /// error. Runs of [`WARM_RUN`] consecutive candidates run in parallel (rayon) with the
+    /// `parallel` feature; within a run, each candidate's optimiser starts from its
+    /// neighbour's optimum (the first from [`Problem::start`]), so the result does not
+    /// depend on the number of threads.
     pub fn profile(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
         if self.constants.is_empty() && self.spec.estimator.variant().is_some() {
             return self.profile_restarting(delays);
         }
-        let one = |&d: &f64| (d, self.maximise(d));
+        let run = |run: &[f64]| {
+            let mut start: Option<Vec<f64>> = None;
+            run.iter()
+                .map(|&d| {
+                    let mle = self.maximise_from(d, start.as_deref());
+                    if let Ok(m) = &mle {
+                        start = Some(m.values.clone()).filter(|v| !v.is_empty());
+                    }
+                    (d, mle)
+                })
+                .collect::<Vec<_>>()
+        };
         #[cfg(feature = "parallel")]
         let points = {
             use rayon::prelude::*;
-            delays.par_iter().map(one).collect()
+            delays.par_chunks(WARM_RUN).flat_map_iter(run).collect()
         };
         #[cfg(not(feature = "parallel"))]
-        let points = delays.iter().map(one).collect();
+        let points = delays.chunks(WARM_RUN).flat_map(run).collect();
         Ok(points)
     }
 }
+
+/// Consecutive candidate delays whose optimisers start from their neighbour's optimum
+/// ([`Problem::profile`]): the unit of parallel work.
+pub const WARM_RUN: usize = 8;
 
 impl Problem {
     /// [`Problem::profile`] without constants for a Theorem 1 filter: one filter per
@@ -1339,6 +1372,51 @@ mod tests {
                 let restarted = r.as_ref().unwrap();
                 assert_eq!(restarted.evaluation, fresh, "{e} at h = {h}");
             }
+        }
+    }
+
+    #[cfg(all(feature = "optimise", feature = "parallel"))]
+    #[test]
+    fn a_warm_started_profile_is_the_same_whatever_the_thread_count_and_finds_the_cold_optima() {
+        let text = include_str!("../../../../../examples/delayed-feedback.toml")
+            .replace("horizon = 50.0", "horizon = 10.0");
+        let scenario = Scenario::from_toml(&text).unwrap();
+        let v = scenario.validate().unwrap();
+        let record = Record::simulated(&v, 3).unwrap();
+        let theta: FittedConstant = "theta".parse().unwrap();
+        let p = Problem::from_scenario(
+            &scenario,
+            record,
+            EstimatorSpec::new(crate::Estimator::Ekf, 0),
+            vec![theta],
+        )
+        .unwrap();
+        let delays: Vec<f64> = (0..12).map(|i| 1.2 + 0.02 * i as f64).collect();
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| p.profile(&delays).unwrap())
+        };
+        let (one, two) = (on(1), on(2));
+        for ((h, a), (_, b)) in one.iter().zip(&two) {
+            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+            // bit-identity is the point: the runs, not the threads, decide the starts
+            assert_eq!(a.values, b.values, "at h = {h}");
+            assert_eq!(a.evaluation.loglik, b.evaluation.loglik, "at h = {h}");
+            // a warm start finds the optimum a cold one finds (within the optimiser's
+            // tolerance: a small fraction of the standard error)
+            let cold = p.maximise(*h).unwrap();
+            let se = cold.se[0].unwrap();
+            assert!(
+                (a.values[0] - cold.values[0]).abs() < 0.01 * se,
+                "at h = {h}"
+            );
+            assert!(
+                (a.evaluation.loglik - cold.evaluation.loglik).abs() < 1e-5,
+                "at h = {h}"
+            );
         }
     }
 
