@@ -201,7 +201,7 @@ impl ObservationFile {
                 buf[0],
                 rows.checked_sub(1).map(|_| last_k),
                 r.path(),
-                &format!("line {}", r.line()),
+                format_args!("line {}", r.line()),
             )?;
             rows += 1;
         }
@@ -284,11 +284,10 @@ impl Source for ObservationFile {
                     self.reader.path()
                 );
             }
-            let line = self.reader.line();
-            let path = self.reader.path().to_owned();
+            let (line, path) = (self.reader.line(), self.reader.path());
             let step =
                 self.grid
-                    .step_of(self.buf[0], self.last_k, &path, &format!("line {line}"))?;
+                    .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?;
             self.last_k = Some(step);
             self.next = Some(step);
             self.missing.cells += self.buf[1..].iter().filter(|v| v.is_nan()).count();

@@ -1,10 +1,17 @@
 //! The CSV sink of `simulate` and `filter`: one row per grid time, the columns the README
 //! lists, streamed to the output (and, for `simulate --plot`, to the figure's collector).
+//!
+//! The rows are formatted on a second thread ([`Formatter`]): the run fills batches of
+//! numbers, the formatter turns each into CSV text with the library's [`Writer`] (so the
+//! bytes are those of a writer on the output) and checks each row's `P` for the
+//! indefinite-`P` warning, and the run writes the text in order. With `--strict` the
+//! check stays in the run, which it stops.
 
 use crate::csv::Writer;
 use crate::figure::Collector;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
+use std::sync::mpsc;
 use tdfilter::Estimator;
 use tdfilter::estimators::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
 use tdfilter::run::{Outcome, Row, Sink, TableLayout};
@@ -15,12 +22,14 @@ pub const DIAGNOSTICS: [&str; 2] = ["ptd_bound_ratio", "min_eig_p"];
 /// Writes the rows of the library's [`TableLayout`] (`t, [z..], [y..], m.., var..,
 /// loglik`) for the run's first estimator, then the diagnostics columns when asked.
 pub struct EstimateRows<'a> {
-    out: Writer<&'a mut dyn Write>,
+    out: &'a mut dyn Write,
     target: String,
     layout: TableLayout,
     diagnostics: bool,
     collector: Option<&'a mut Collector>,
-    buf: Vec<f64>,
+    /// The batch being filled, and the formatter thread.
+    batch: Batch,
+    formatter: Formatter,
     strict: bool,
     scratch: Vec<f64>,
     indefinite: Option<Indefinite>,
@@ -84,6 +93,22 @@ pub struct Indefinite {
     pub most_negative: (f64, f64),
 }
 
+impl Indefinite {
+    /// What `earlier` and then `later` rows found: the first row of either, the most
+    /// negative eigenvalue of both.
+    fn merge(earlier: Option<Self>, later: Option<Self>) -> Option<Self> {
+        match (earlier, later) {
+            (Some(mut a), Some(b)) => {
+                if b.most_negative.0 < a.most_negative.0 {
+                    a.most_negative = b.most_negative;
+                }
+                Some(a)
+            }
+            (a, b) => a.or(b),
+        }
+    }
+}
+
 impl std::fmt::Display for Indefinite {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -106,20 +131,24 @@ impl<'a> EstimateRows<'a> {
         layout: TableLayout,
         diagnostics: bool,
     ) -> Result<Self> {
-        let mut out = Writer::new(out);
         let mut header = layout.header();
         if diagnostics {
             header.extend(DIAGNOSTICS.map(String::from));
         }
-        out.header(&header)
+        let mut text = Writer::new(Vec::new());
+        text.header(&header)
+            .and_then(|()| text.into_inner())
+            .and_then(|bytes| out.write_all(&bytes))
             .with_context(|| format!("{target}: cannot write"))?;
+        let n = layout.names().len();
         Ok(Self {
             out,
             target,
             layout,
             diagnostics,
             collector: None,
-            buf: Vec::new(),
+            batch: Batch::new(n),
+            formatter: Formatter::start(n)?,
             strict: false,
             scratch: Vec::new(),
             indefinite: None,
@@ -156,8 +185,13 @@ impl<'a> EstimateRows<'a> {
         result: Result<Outcome>,
         estimator: Estimator,
     ) -> Result<Option<anyhow::Error>> {
-        if let Err(e) = self.out.flush() {
-            return Err(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
+        let batch = std::mem::replace(&mut self.batch, Batch::new(0));
+        let finished = self.formatter.finish(batch, self.out);
+        if let Err(e) = finished.and_then(|found| {
+            self.found(found);
+            self.out.flush().map_err(anyhow::Error::new)
+        }) {
+            return Err(e.context(format!("{}: cannot write", self.target)));
         }
         if let Some((k, loglik)) = self.last {
             crate::note!(
@@ -191,44 +225,54 @@ impl<'a> EstimateRows<'a> {
     }
 }
 
+impl EstimateRows<'_> {
+    /// Merge what the formatter found in a batch (batches come back in order).
+    fn found(&mut self, found: Option<Indefinite>) {
+        self.indefinite = Indefinite::merge(self.indefinite, found);
+    }
+}
+
 impl Sink for EstimateRows<'_> {
     type Error = anyhow::Error;
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
         let n = self.layout.names().len();
-        let b = &mut self.buf;
-        b.clear();
-        self.layout.push(row, 0, b);
+        let b = &mut self.batch;
+        let start = b.values.len();
+        self.layout.push(row, 0, &mut b.values);
         match row.estimate(0) {
             Some(f) => {
-                if !is_positive_semidefinite(n, f.p(), &mut self.scratch) {
-                    let min = covariance_diagnostics(n, f.p(), None, None).min_eig_p;
-                    let seen = self.indefinite.get_or_insert(Indefinite {
-                        first: (row.k, row.t),
-                        most_negative: (min, row.t),
-                    });
-                    if min < seen.most_negative.0 {
-                        seen.most_negative = (min, row.t);
-                    }
-                    if self.strict {
+                if self.strict {
+                    if let Some(found) = indefinite(n, f.p(), (row.k, row.t), &mut self.scratch) {
                         bail!(
                             "--strict: P is not positive semi-definite at step {} (t = {}): smallest eigenvalue {}",
                             row.k,
                             row.t,
-                            tdfilter::error::Num(min)
+                            tdfilter::error::Num(found.most_negative.0)
                         );
                     }
+                } else {
+                    b.p.extend_from_slice(&f.p()[..n * n]);
+                    b.checked.push((row.k, row.t));
                 }
                 self.last = Some((row.k, f.loglik()));
                 if self.diagnostics {
                     let d = covariance_diagnostics(n, f.p(), f.ptd(), f.p_delayed());
-                    b.extend([d.ptd_bound_ratio, d.min_eig_p]);
+                    b.values.extend([d.ptd_bound_ratio, d.min_eig_p]);
                 }
             }
-            None => b.extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize)),
+            None => b
+                .values
+                .extend(std::iter::repeat_n(f64::NAN, 2 * self.diagnostics as usize)),
         }
-        if let Err(e) = self.out.row(b) {
-            self.write_failed = true;
-            return Err(anyhow::Error::new(e).context(format!("{}: cannot write", self.target)));
+        b.widths.push(b.values.len() - start);
+        if b.widths.len() == BATCH_ROWS {
+            match self.formatter.send(b, self.out) {
+                Ok(found) => self.found(found),
+                Err(e) => {
+                    self.write_failed = true;
+                    return Err(e.context(format!("{}: cannot write", self.target)));
+                }
+            }
         }
         self.progress.row(row.k);
         if let Some(c) = self.collector.as_deref_mut() {
@@ -236,4 +280,187 @@ impl Sink for EstimateRows<'_> {
         }
         Ok(())
     }
+}
+
+/// Rows a batch holds before it goes to the formatter.
+const BATCH_ROWS: usize = 1024;
+
+/// Batches in flight at most (being formatted or waiting to be written).
+const IN_FLIGHT: usize = 3;
+
+/// Rows for the formatter: their numbers back to back and each row's width, and the `P`s
+/// to check with each one's step and time.
+#[derive(Debug, Default)]
+struct Batch {
+    values: Vec<f64>,
+    widths: Vec<usize>,
+    p: Vec<f64>,
+    checked: Vec<(usize, f64)>,
+    /// The state dimension `N` (`P` is `N x N`).
+    n: usize,
+}
+
+impl Batch {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            ..Self::default()
+        }
+    }
+
+    fn clear(&mut self) {
+        self.values.clear();
+        self.widths.clear();
+        self.p.clear();
+        self.checked.clear();
+    }
+}
+
+/// The CSV text of a batch, the batch itself (emptied, to be filled again) and where its
+/// `P` was first not positive semi-definite.
+type Formatted = (Vec<u8>, Batch, Option<Indefinite>);
+
+/// The formatting thread: batches in, their text out, in order.
+struct Formatter {
+    to: Option<mpsc::Sender<Batch>>,
+    from: mpsc::Receiver<std::io::Result<Formatted>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    /// Emptied batches to fill again, and how many are out.
+    spare: Vec<Batch>,
+    in_flight: usize,
+}
+
+impl Formatter {
+    fn start(n: usize) -> Result<Self> {
+        let (to, batches) = mpsc::channel::<Batch>();
+        let (done, from) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("csv-format".into())
+            .spawn(move || {
+                let mut scratch = Vec::new();
+                for mut batch in batches {
+                    let text = format_batch(&batch);
+                    let found = check_batch(&batch, &mut scratch);
+                    batch.clear();
+                    if done.send(text.map(|t| (t, batch, found))).is_err() {
+                        return;
+                    }
+                }
+            })
+            .context("cannot start the formatting thread")?;
+        Ok(Self {
+            to: Some(to),
+            from,
+            thread: Some(thread),
+            spare: (0..IN_FLIGHT).map(|_| Batch::new(n)).collect(),
+            in_flight: 0,
+        })
+    }
+
+    /// Hand `batch` over (replacing it with an empty one) and write what is formatted
+    /// onto `out`, waiting when [`IN_FLIGHT`] batches are out: what the written batches'
+    /// `P` checks found.
+    fn send(&mut self, batch: &mut Batch, out: &mut dyn Write) -> Result<Option<Indefinite>> {
+        let mut found = None;
+        while self.spare.is_empty() || self.in_flight >= IN_FLIGHT {
+            found = Indefinite::merge(found, self.write_one(out, true)?.1);
+        }
+        while let (true, f) = self.write_one(out, false)? {
+            found = Indefinite::merge(found, f);
+        }
+        let next = self.spare.pop().unwrap_or_else(|| Batch::new(batch.n));
+        let full = std::mem::replace(batch, next);
+        self.to
+            .as_ref()
+            .and_then(|to| to.send(full).ok())
+            .ok_or_else(|| anyhow!("the formatting thread stopped"))?;
+        self.in_flight += 1;
+        Ok(found)
+    }
+
+    /// Write one formatted batch onto `out` (waiting for it if `wait`): whether one was
+    /// written, and its `P` finding.
+    fn write_one(&mut self, out: &mut dyn Write, wait: bool) -> Result<(bool, Option<Indefinite>)> {
+        if self.in_flight == 0 {
+            return Ok((false, None));
+        }
+        let next = if wait {
+            self.from.recv().ok()
+        } else {
+            match self.from.try_recv() {
+                Ok(v) => Some(v),
+                Err(mpsc::TryRecvError::Empty) => return Ok((false, None)),
+                Err(mpsc::TryRecvError::Disconnected) => None,
+            }
+        };
+        let (text, batch, found) =
+            next.ok_or_else(|| anyhow!("the formatting thread stopped"))??;
+        self.in_flight -= 1;
+        self.spare.push(batch);
+        out.write_all(&text)?;
+        Ok((true, found))
+    }
+
+    /// Format the last `batch`, write every batch still out onto `out`, and stop the
+    /// thread: the first `P` finding among them.
+    fn finish(&mut self, batch: Batch, out: &mut dyn Write) -> Result<Option<Indefinite>> {
+        let mut found = None;
+        if !batch.widths.is_empty() {
+            let mut b = batch;
+            found = self.send(&mut b, out)?;
+        }
+        while self.in_flight > 0 {
+            found = Indefinite::merge(found, self.write_one(out, true)?.1);
+        }
+        self.stop();
+        Ok(found)
+    }
+
+    fn stop(&mut self) {
+        self.to = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Formatter {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// A batch's rows as CSV text, through the library's [`Writer`].
+fn format_batch(batch: &Batch) -> std::io::Result<Vec<u8>> {
+    let mut w = Writer::new(Vec::with_capacity(batch.values.len() * 20));
+    let mut at = 0;
+    for &width in &batch.widths {
+        w.row(&batch.values[at..at + width])?;
+        at += width;
+    }
+    w.into_inner()
+}
+
+/// Where in `batch` `P` was first not positive semi-definite, and its most negative
+/// eigenvalue there and after.
+fn check_batch(batch: &Batch, scratch: &mut Vec<f64>) -> Option<Indefinite> {
+    let n = batch.n;
+    let mut seen: Option<Indefinite> = None;
+    for (p, &at) in batch.p.chunks_exact(n * n).zip(&batch.checked) {
+        seen = Indefinite::merge(seen, indefinite(n, p, at, scratch));
+    }
+    seen
+}
+
+/// `Some` when the `n x n` `p` of the row at step and time `at` is not positive
+/// semi-definite, with its smallest eigenvalue.
+fn indefinite(n: usize, p: &[f64], at: (usize, f64), scratch: &mut Vec<f64>) -> Option<Indefinite> {
+    if is_positive_semidefinite(n, p, scratch) {
+        return None;
+    }
+    let min = covariance_diagnostics(n, p, None, None).min_eig_p;
+    Some(Indefinite {
+        first: at,
+        most_negative: (min, at.1),
+    })
 }

@@ -970,6 +970,24 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
     );
     let kept = std::fs::read_to_string(&out).unwrap().lines().count();
     assert!(kept > 1 && kept < full, "{kept} of {full} rows kept");
+    // the warning (checked off the run's thread) names the step --strict stops at, and
+    // the rows before it are kept
+    let step_after = |text: &str, key: &str| -> usize {
+        let rest = &text[text.find(key).unwrap() + key.len()..];
+        rest.trim_start()
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let first = step_after(&err, "semi-definite from step");
+    assert_eq!(first, step_after(&stderr(&o), "semi-definite at step"));
+    assert_eq!(
+        kept,
+        first + 1,
+        "the header and the rows before step {first}"
+    );
     // a consistent filter gives no warning
     let o = run(&[
         "simulate",

@@ -464,7 +464,7 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
             row[0],
             steps.last().map(|s| s.0),
             name,
-            &format!("line {}", r.line()),
+            format_args!("line {}", r.line()),
         )?;
         steps.push((k, row[1..].to_vec()));
     }

@@ -81,7 +81,12 @@ impl Record {
         };
         let mut steps: Vec<usize> = Vec::with_capacity(t.len());
         for (row, &ti) in t.iter().enumerate() {
-            steps.push(grid.step_of(ti, steps.last().copied(), "record", &format!("row {row}"))?);
+            steps.push(grid.step_of(
+                ti,
+                steps.last().copied(),
+                "record",
+                format_args!("row {row}"),
+            )?);
         }
         let last = steps.last().copied().unwrap_or(0);
         let rows = last
@@ -214,11 +219,17 @@ pub struct RecordGrid {
 }
 
 impl RecordGrid {
-    /// The grid index of time `t` at `at` (`line 4` of a file, `row 3` of arrays) of the
-    /// input `path`, after the row at grid step `previous`: an error
+    /// The grid index of time `t` at `at` (`line 4` of a file, `row 3` of arrays; formatted
+    /// only for an error) of the input `path`, after the row at grid step `previous`: an error
     /// unless `t` lies on the grid (within `1e-6 dt` plus four units in the last place of
     /// `t`, model.md §4) and after the previous row.
-    pub fn step_of(&self, t: f64, previous: Option<usize>, path: &str, at: &str) -> Result<usize> {
+    pub fn step_of(
+        &self,
+        t: f64,
+        previous: Option<usize>,
+        path: &str,
+        at: std::fmt::Arguments<'_>,
+    ) -> Result<usize> {
         if let Some(p) = previous
             && t < self.grid.time(p)
             && self.grid.index_of(t) != Some(p)
