@@ -1,26 +1,60 @@
 #!/usr/bin/env bash
-# The cost of `tdfilter fit --delay` as a user runs it: a 10,000-step record of
-# examples/delayed-feedback.toml (simulated, seeded), profiles over 100, 300 and 1,000
-# candidate delays with the gaussian-closure, wall time and peak memory (GNU time).
+# The cost of `tdfilter fit --delay` as a user runs it, wall time and peak memory (GNU time):
 #
-#   bash benches/fit.sh [BINARY]
+# 1. profiles over 100, 300 and 1,000 candidate delays with the gaussian-closure on a
+#    10,000-step record of examples/delayed-feedback.toml (simulated, seeded);
+# 2. the profile likelihood with theta fitted at every candidate (`--fit theta`), the
+#    gaussian-closure against the ekf, on the example's own 5,000-step record over
+#    `1.2:1.5:0.02` and `0.5:2.5:0.01`: the ratio ekf / closure is the price of the exact
+#    likelihood.
+#
+#   bash benches/fit.sh [BINARY...]
+#
+# BINARY defaults to target/release/tdfilter (built here); give several to compare builds
+# on the same records in the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=${1:-target/release/tdfilter}
-[ $# -eq 0 ] && cargo build --release -q
+if [ $# -eq 0 ]; then
+  cargo build --release -q
+  set -- target/release/tdfilter
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 sed 's/^horizon = 50.0/horizon = 100.0/' examples/delayed-feedback.toml > "$work/s.toml"
-"$bin" simulate "$work/s.toml" -o "$work/rec.csv" 2>/dev/null
-printf '%-12s %10s %12s %10s %12s\n' candidates wall_s ms_per_cand peak_MB evaluations
-for grid in 0.1:10.0:0.1 0.01:3.0:0.01 0.01:10.0:0.01; do
-  /usr/bin/time -f '%e %M' -o "$work/time" "$bin" fit "$work/s.toml" --observations "$work/rec.csv" \
-    --estimator gaussian-closure --delay "$grid" --json > "$work/out.json" 2>/dev/null
-  read -r wall kb < "$work/time"
-  python3 - "$work/out.json" "$wall" "$kb" <<'PY'
+"$1" simulate "$work/s.toml" -o "$work/rec.csv" 2>/dev/null
+"$1" simulate examples/delayed-feedback.toml -o "$work/rec50.csv" 2>/dev/null
+row() {  # binary label, json, wall, peak kB, ratio
+  python3 - "$@" <<'PY'
 import json, sys
-j = json.load(open(sys.argv[1])); wall = float(sys.argv[2]); kb = int(sys.argv[3])
+label, path, wall, kb, ratio = sys.argv[1:6]
+j = json.load(open(path)); wall = float(wall)
 n = len(j["delay"]["grid"])
-print("%-12d %10.2f %12.3f %10.1f %12d" % (n, wall, wall / n * 1e3, kb / 1024, j["evaluations"]))
+print("%-34s %-18s %6d %9.2f %11.3f %9.1f %11d %7s" % (label[-34:], j.get("estimator", ""), n, wall,
+      wall / n * 1e3, int(kb) / 1024, j["evaluations"], ratio))
 PY
+}
+printf '%-34s %-18s %6s %9s %11s %9s %11s %7s\n' binary fit candidates wall_s ms_per_cand peak_MB evaluations ratio
+for bin in "$@"; do
+  for grid in 0.1:10.0:0.1 0.01:3.0:0.01 0.01:10.0:0.01; do
+    /usr/bin/time -f '%e %M' -o "$work/time" "$bin" fit "$work/s.toml" --observations "$work/rec.csv" \
+      --estimator gaussian-closure --delay "$grid" --json > "$work/out.json" 2>/dev/null
+    read -r wall kb < "$work/time"
+    row "$bin" "$work/out.json" "$wall" "$kb" "-"
+  done
+  for grid in 1.2:1.5:0.02 0.5:2.5:0.01; do
+    closure=
+    for e in gaussian-closure ekf; do
+      /usr/bin/time -f '%e %M' -o "$work/time" "$bin" fit examples/delayed-feedback.toml \
+        --observations "$work/rec50.csv" --estimator "$e" --delay "$grid" --fit theta --json \
+        > "$work/out.json" 2>/dev/null
+      read -r wall kb < "$work/time"
+      if [ -z "$closure" ]; then
+        closure=$wall
+        ratio=1
+      else
+        ratio=$(python3 -c "print('%.1fx' % ($wall / $closure))")
+      fi
+      row "$bin" "$work/out.json" "$wall" "$kb" "$ratio"
+    done
+  done
 done

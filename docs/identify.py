@@ -3,7 +3,9 @@
 
 For each scenario and seed: simulate a record with that seed (`tdfilter simulate --seed`),
 then `tdfilter fit --json` it with each estimator — the delay's profile over a grid, theta
-online (the estimator's filtered value at T) and by maximum likelihood at the true delay.
+online (the estimator's filtered value at T) or, for an estimator named `NAME/fit`, by
+maximum likelihood at each candidate (`--fit theta`: the profile likelihood, theta's MLE at
+the best delay), and theta by maximum likelihood at the true delay.
 Run from the repository root after `cargo build --release`:
 
     python3 docs/identify.py [SEEDS]        # default 200 seeds; ~15 min on 2 cores
@@ -24,7 +26,8 @@ SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 SCENARIOS = [
     ("delayed feedback (h identified)", "examples/delayed-feedback.toml", 1.37, 0.01,
      "1.0:1.8:0.02", "theta", -1.0,
-     ["gaussian-closure", "ekf", "erlang-chain:5", "erlang-chain:10", "erlang-chain:20"]),
+     ["gaussian-closure", "ekf", "erlang-chain:5", "erlang-chain:10", "erlang-chain:20",
+      "gaussian-closure/fit", "ekf/fit"]),
     ("paper's structure, growing (confounded)", "examples/paper-structure.toml", 5.0, 0.01,
      "3:7:0.1", "theta", 0.1, ["gaussian-closure", "erlang-chain:10"]),
     ("two parameters", "examples/two-parameters.toml", 0.5, 0.005,
@@ -35,6 +38,9 @@ MLE = ["gaussian-closure", "ekf"]
 
 def fit(scenario, record, estimator, extra):
     name, *stages = estimator.split(":")
+    if name.endswith("/fit"):
+        name = name[: -len("/fit")]
+        extra = extra + ["--fit", next(s[5] for s in SCENARIOS if s[1] == scenario)]
     args = [T, "fit", scenario, "--observations", record, "--estimator", name, "--json"] + extra
     if stages:
         args += ["--stages", stages[0]]
@@ -85,7 +91,7 @@ def main():
         out(f"{len(rs)} seeds" + (f" ({lost} more whose simulation failed)" if lost else "") +
             f", delay grid `{grid}` (dt = {dt}).\n")
         out("| estimator | delay bias | delay RMSE | \\|ĥ − h\\| ≤ 2 dt | 95 % interval covers h | ĥ in its own interval | open-ended | flat-profile warning | "
-            f"{parameter} online RMSE | {parameter} online coverage | s per fit | evaluations |")
+            f"{parameter} RMSE | {parameter} coverage | s per fit | evaluations |")
         out("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for e in estimators:
             fits = [r["profile"][e] for r in rs]
@@ -109,7 +115,9 @@ def main():
                 f"{sum(cov) / n:.1%} | {sum(inside) / n:.0%} | {sum(opened) / n:.0%} | {sum(flat) / n:.0%} | {rmse(perr):.4f} | "
                 f"{(sum(pcov) / len(pcov)) if pcov else float('nan'):.1%} | {sum(secs) / n:.3f} | {sum(evals) / n:.0f} |"
                 + ("" if len(ok) == len(fits) else f" ({len(fits) - len(ok)} failed)"))
-        out("")
+        out(f"\n`{parameter}` columns: its online estimate at T (the filtered mean ±1.96 sd), or, for "
+            f"`NAME/fit` (`--fit {parameter}` at every candidate: the profile likelihood), its MLE at the "
+            f"best candidate with its Wald interval.\n")
         if any(r["mle"] for r in rs):
             out(f"{parameter} at the true delay, maximum likelihood (`--fit {parameter}`, Wald interval):\n")
             out(f"| estimator | {parameter} MLE bias | RMSE | 95 % coverage | no standard error | s per fit | evaluations |")

@@ -327,12 +327,12 @@ where
     ) -> VectorOf<O> {
         let f = &self.frame;
         let nu = y - &f.obs_a0 - &f.obs_a * &self.z;
-        // log N(y; A0 + A m, S) − log N(y; 0, R/dt): the exact predictive density against
-        // the no-signal model (the 2π terms and the Jacobian of Δy = y dt cancel).
-        self.loglik += 0.5
-            * ((y.transpose() * &self.r_dt_inv * y)[(0, 0)] + self.r_dt_logdet
-                - (nu.transpose() * s_inv * &nu)[(0, 0)]
-                - s_logdet);
+        self.loglik += loglik_term(
+            y,
+            (&self.r_dt_inv, self.r_dt_logdet),
+            &nu,
+            (s_inv, s_logdet),
+        );
         nu
     }
 
@@ -518,12 +518,7 @@ where
         }
         std::mem::swap(&mut c.m, &mut c.next_m);
         let s = (&self.s + self.s.transpose()) * 0.5;
-        let (s_inv, s_logdet) =
-            inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
-                step: k + 1,
-                time: self.grid.time(k + 1),
-                quantity: "the innovation covariance is not positive definite",
-            })?;
+        let (s_inv, s_logdet) = innovation_inverse(s, k + 1, &self.grid)?;
         self.w_from_u(&s_inv);
         self.s_inv = s_inv;
         self.s_logdet = s_logdet;
@@ -578,12 +573,7 @@ where
             }
         }
         self.s = a * &pat + &self.r_dt;
-        let (s_inv, s_logdet) = inverse_and_logdet(self.s.clone(), "innovation covariance")
-            .map_err(|_| Error::Diverged {
-                step: 0,
-                time: self.grid.time(0),
-                quantity: "the innovation covariance is not positive definite",
-            })?;
+        let (s_inv, s_logdet) = innovation_inverse(self.s.clone(), 0, &self.grid)?;
         let filtered = &p0 - &pat * &s_inv * pat.transpose();
         let c = &mut self.chandrasekhar;
         let alpha = c.alpha;
@@ -658,12 +648,7 @@ where
         let sigma = &self.sigma;
         let szz = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| sigma[packed(len, i, j)]);
         let s = a * szz * a.transpose() + r_dt;
-        let (s_inv, s_logdet) =
-            inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
-                step: k,
-                time: self.grid.time(k),
-                quantity: "the innovation covariance is not positive definite",
-            })?;
+        let (s_inv, s_logdet) = innovation_inverse(s, k, &self.grid)?;
         let u = &mut self.u;
         u.fill(0.0);
         for j in 0..n {
@@ -829,10 +814,7 @@ where
         // Update: S = A Σzz Aᵀ + R/dt, U = Σ[:, z] Aᵀ, X += W ν with W = U S⁻¹, Σ -= W Uᵀ.
         let (s_inv, s_logdet) = self.gain_from_sigma(&a, &r_dt, k)?;
         let nu = &y - a0 - &a * &self.z;
-        self.loglik += 0.5
-            * ((y.transpose() * &r_dt_inv * &y)[(0, 0)] + r_dt_logdet
-                - (nu.transpose() * &s_inv * &nu)[(0, 0)]
-                - s_logdet);
+        self.loglik += loglik_term(&y, (&r_dt_inv, r_dt_logdet), &nu, (&s_inv, s_logdet));
         self.update_mean(&nu);
         self.correct_sigma();
 
@@ -971,6 +953,41 @@ pub(crate) fn delayed_components(
     (0..n)
         .filter(|&k| (0..n).any(|i| a1d(i, k) != 0.0) || a2.iter().any(|t| t.k == k))
         .collect()
+}
+
+/// `log N(y; A0 + A m, S) − log N(y; 0, R/dt)` of a sample `y` with innovation `ν`: the
+/// exact predictive density against the no-signal model (the 2π terms and the Jacobian of
+/// `Δy = y dt` cancel; model.md §9), from `((R/dt)⁻¹, log det(R/dt))` and `(S⁻¹, log det S)`.
+fn loglik_term<O: Dim>(
+    y: &VectorOf<O>,
+    (r_inv, r_logdet): (&MatrixOf<O, O>, f64),
+    nu: &VectorOf<O>,
+    (s_inv, s_logdet): (&MatrixOf<O, O>, f64),
+) -> f64
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<O, O>
+        + nalgebra::allocator::Allocator<O>
+        + nalgebra::allocator::Allocator<nalgebra::U1, O>,
+{
+    0.5 * ((y.transpose() * r_inv * y)[(0, 0)] + r_logdet
+        - (nu.transpose() * s_inv * nu)[(0, 0)]
+        - s_logdet)
+}
+
+/// `S⁻¹` and `log det S` of the innovation covariance at step `k`, or the divergence there.
+fn innovation_inverse<O: Dim>(
+    s: MatrixOf<O, O>,
+    k: usize,
+    grid: &Grid,
+) -> Result<(MatrixOf<O, O>, f64)>
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
+{
+    inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
+        step: k,
+        time: grid.time(k),
+        quantity: "the innovation covariance is not positive definite",
+    })
 }
 
 /// `S⁻¹` and `log det S` of a symmetric positive definite `S`, by one Cholesky factorisation.
