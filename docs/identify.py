@@ -115,9 +115,12 @@ def main():
                 f"{sum(cov) / n:.1%} | {sum(inside) / n:.0%} | {sum(opened) / n:.0%} | {sum(flat) / n:.0%} | {rmse(perr):.4f} | "
                 f"{(sum(pcov) / len(pcov)) if pcov else float('nan'):.1%} | {sum(secs) / n:.3f} | {sum(evals) / n:.0f} |"
                 + ("" if len(ok) == len(fits) else f" ({len(fits) - len(ok)} failed)"))
-        out(f"\n`{parameter}` columns: its online estimate at T (the filtered mean ±1.96 sd), or, for "
-            f"`NAME/fit` (`--fit {parameter}` at every candidate: the profile likelihood), its MLE at the "
-            f"best candidate with its Wald interval.\n")
+        if any(e.endswith("/fit") for e in estimators):
+            out(f"\n`{parameter}` columns: its online estimate at T (the filtered mean ±1.96 sd), or, for "
+                f"`NAME/fit` (`--fit {parameter}` at every candidate: the profile likelihood), its MLE at the "
+                f"best candidate with its Wald interval.\n")
+        else:
+            out("")
         if any(r["mle"] for r in rs):
             out(f"{parameter} at the true delay, maximum likelihood (`--fit {parameter}`, Wald interval):\n")
             out(f"| estimator | {parameter} MLE bias | RMSE | 95 % coverage | no standard error | s per fit | evaluations |")
