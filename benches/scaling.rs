@@ -217,8 +217,9 @@ fn ekf_delay(c: &mut Criterion) {
 }
 
 /// The delay-augmented EKF of a linear model (the block of [`chain`] with θ known, N = 2,
-/// M = 1, r = 1): the full recursion per step, and the steady-state step after the gain
-/// has converged (model.md §8), at d = 100 and 1000.
+/// M = 1, r = 1): the full recursion per step, the Chandrasekhar step (a fresh filter's
+/// first 1000 steps) and the steady-state step after the gain has converged (model.md §8),
+/// at d = 100 and 1000.
 fn ekf_steady(c: &mut Criterion) {
     let mut g = c.benchmark_group("ekf_linear_N2_M1");
     for d in [100usize, 1_000] {
@@ -262,7 +263,7 @@ fn ekf_steady(c: &mut Criterion) {
         let full = DelayEkf::new(model.clone(), &prior, grid)
             .expect("ekf")
             .with_steady_state(false);
-        let mut steady = DelayEkf::new(model, &prior, grid).expect("ekf");
+        let mut steady = DelayEkf::new(model.clone(), &prior, grid).expect("ekf");
         let mut used = 0;
         while steady.steady_since().is_none() {
             steady.step(&ys[used]).expect("finite");
@@ -274,6 +275,22 @@ fn ekf_steady(c: &mut Criterion) {
             steady.memory_bytes()
         );
         let rest = &ys[used..];
+        // the Chandrasekhar phase: a fresh filter's first steps (long before convergence)
+        let fresh = DelayEkf::new(model.clone(), &prior, grid).expect("ekf");
+        g.throughput(Throughput::Elements(1_000));
+        g.bench_function(BenchmarkId::new("chandrasekhar", d), |b| {
+            b.iter_batched(
+                || fresh.clone(),
+                |mut e| {
+                    for y in &ys[..1_000] {
+                        e.step(black_box(y)).expect("finite");
+                    }
+                    assert!(e.steady_since().is_none());
+                    e
+                },
+                BatchSize::LargeInput,
+            )
+        });
         for (name, ekf, n) in [("full", &full, 20usize), ("steady", &steady, 10_000)] {
             let n = if d >= 1_000 && name == "full" {
                 n
