@@ -1,7 +1,7 @@
 //! The CSV sink of `simulate` and `filter`: one row per grid time, the columns the README
 //! lists, streamed to the output (and, for `simulate --plot`, to the figure's collector).
 //!
-//! The rows are formatted on a second thread ([`Formatter`]): the run fills batches of
+//! The rows are formatted on a second thread (a formatter): the run fills batches of
 //! numbers, the formatter turns each into CSV text with the library's [`Writer`] (so the
 //! bytes are those of a writer on the output) and checks each row's `P` for the
 //! indefinite-`P` warning, and the run writes the text in order. With `--strict` the
