@@ -125,7 +125,11 @@ where
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        8 * (self.sigma.len() + self.x.len() + self.r_dt.len())
+        let frozen = self
+            .steady
+            .as_ref()
+            .map_or(0, |(g, s, _)| g.len() + s.len());
+        8 * (self.sigma.len() + self.x.len() + self.r_dt.len() + self.r_dt_inv.len() + frozen)
     }
 
     /// The same filter without the steady-state phase when `allowed` is false.
