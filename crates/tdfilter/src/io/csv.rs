@@ -290,6 +290,11 @@ impl<R: BufRead> Reader<R> {
         })
     }
 
+    /// The number of columns the header names.
+    pub fn width(&self) -> usize {
+        self.header.len()
+    }
+
     /// The indices of `names` in the header; an error naming the first missing column.
     pub fn columns(&self, names: &[String]) -> Result<Vec<usize>> {
         names
@@ -407,6 +412,65 @@ pub fn is_missing(field: &str) -> bool {
     matches!(field, "" | "NA" | "NaN" | "nan")
 }
 
+/// The times of a *plain* record, fast: the column `col` of every data row of `reader`
+/// (a record whose header has `width` columns), each passed to `each`, and the number of
+/// rows — or `None` as soon as the record is not plain or a row is not what [`Reader`]
+/// accepts, and then the caller reads it with [`Reader`] (which says why, naming the
+/// line).
+///
+/// Plain: no `"` anywhere after the header. Then a line is a record and its fields are the
+/// text between its commas, exactly as [`Reader`] splits them (it ends records at `\n` and
+/// trims each field), so `Some` is what [`Reader::next_row`] on `col` would give, at a
+/// fraction of the cost: no CSV state machine, no UTF-8 pass over the other fields.
+/// Skipped like there: empty lines before the header, and rows whose fields are all blank.
+/// `None` too for a line longer than [`MAX_LINE_BYTES`], a row of another width, a time
+/// that is missing or not a finite number, or a `false` from `each`.
+pub fn plain_times<R: BufRead>(
+    mut reader: R,
+    col: usize,
+    width: usize,
+    mut each: impl FnMut(f64) -> bool,
+) -> Option<usize> {
+    let mut line = Vec::with_capacity(256);
+    let mut header = true;
+    let mut rows = 0;
+    loop {
+        line.clear();
+        let n = (&mut reader)
+            .take(MAX_LINE_BYTES as u64 + 2)
+            .read_until(b'\n', &mut line)
+            .ok()?;
+        if n == 0 {
+            return Some(rows);
+        }
+        if line.len() > MAX_LINE_BYTES + 1 {
+            return None;
+        }
+        if line.last() == Some(&b'\n') {
+            line.pop();
+        }
+        if header {
+            header = line.is_empty();
+            continue;
+        }
+        if memchr::memchr(b'"', &line).is_some() {
+            return None;
+        }
+        if line.iter().all(|&b| b == b',' || b.is_ascii_whitespace()) {
+            continue; // a blank row
+        }
+        if memchr::memchr_iter(b',', &line).count() + 1 != width {
+            return None;
+        }
+        let field = line.split(|&b| b == b',').nth(col)?.trim_ascii();
+        let t = std::str::from_utf8(field).ok().and_then(parse_number)?;
+        if !t.is_finite() || !each(t) {
+            return None;
+        }
+        rows += 1;
+    }
+}
+
 /// A number in a cell (what Rust's `f64` parser accepts), or `None`.
 #[inline]
 pub fn parse_number(field: &str) -> Option<f64> {
@@ -488,4 +552,94 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
         y[k * m..(k + 1) * m].copy_from_slice(values);
     }
     Record::new(grid.grid.t0(), dt, m, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The times [`Reader`] reads from column `col`, and its row count, or `None` on an error.
+    fn by_reader(text: &str, col: usize) -> Option<(Vec<f64>, usize)> {
+        let mut r = Reader::from_reader(text.as_bytes(), "t.csv").ok()?;
+        let (mut times, mut out) = (Vec::new(), [0.0]);
+        while r.next_row(&[col], &mut out).ok()? {
+            times.push(out[0]);
+        }
+        let n = times.len();
+        Some((times, n))
+    }
+
+    fn by_scan(text: &str, col: usize, width: usize) -> Option<(Vec<f64>, usize)> {
+        let mut times = Vec::new();
+        let n = plain_times(text.as_bytes(), col, width, |t| {
+            times.push(t);
+            true
+        })?;
+        Some((times, n))
+    }
+
+    proptest! {
+        /// On plain records (any widths, padding, CRLF, blank rows, empty lines before the
+        /// header) the scan gives exactly the reader's times; where it declines, the reader
+        /// is what reads the record (and where the reader refuses, so does the scan).
+        #[test]
+        fn the_scan_reads_a_plain_record_as_the_reader_does(
+            width in 1usize..5,
+            col_seed in any::<usize>(),
+            rows in proptest::collection::vec((any::<f64>(), 0u8..8), 0..30),
+            crlf in any::<bool>(),
+            leading in 0usize..3,
+        ) {
+            let col = col_seed % width;
+            let eol = if crlf { "\r\n" } else { "\n" };
+            let mut text = "\n".repeat(leading);
+            let header: Vec<String> = (0..width).map(|i| if i == col { "t".into() } else { format!("c{i}") }).collect();
+            text += &header.join(",");
+            text += eol;
+            for (v, kind) in &rows {
+                let fields: Vec<String> = (0..width)
+                    .map(|i| if i == col { format!("{v:?}") } else { "1.5".into() })
+                    .collect();
+                let line = match kind {
+                    0 => " , ".repeat(width.saturating_sub(1)) + " ", // blank
+                    1 => format!(" {} ", fields.join(" , ")),          // padded
+                    2 => fields[..width - 1].join(","),                // one field short
+                    3 => "NA,".repeat(width.saturating_sub(1)) + "NA",  // a missing time
+                    4 => format!("\"{}\"", fields.join("\",\"")),      // quoted: not plain
+                    _ => fields.join(","),
+                };
+                text += &line;
+                text += eol;
+            }
+            let (scan, reader) = (by_scan(&text, col, width), by_reader(&text, col));
+            if let Some(scan) = &scan {
+                prop_assert_eq!(Some(scan), reader.as_ref());
+            }
+            let plain = rows.iter().all(|(v, k)| v.is_finite() && (*k < 2 || *k > 4));
+            if plain {
+                prop_assert!(scan.is_some(), "a plain record declined:\n{text}");
+            }
+            if reader.is_none() {
+                prop_assert!(scan.is_none());
+            }
+        }
+    }
+
+    #[test]
+    fn the_scan_declines_what_it_does_not_read_as_the_reader_would() {
+        let ok = |t: &str| plain_times(t.as_bytes(), 0, 2, |_| true);
+        assert_eq!(ok("t,y\n0,1\n0.1,2\n"), Some(2));
+        assert_eq!(ok("t,y\n0,1\n\"0.1\",2\n"), None); // a quote
+        assert_eq!(ok("t,y\n0,1\n0.1\n"), None); // a short row
+        assert_eq!(ok("t,y\n0,1\ninf,2\n"), None); // not finite
+        assert_eq!(ok("t,y\n0,1\nx,2\n"), None); // not a number
+        let long = format!("t,y\n0,{}\n", "1".repeat(MAX_LINE_BYTES + 1));
+        assert_eq!(ok(&long), None);
+        // `each` refusing a time (off the grid, out of order) declines too
+        assert_eq!(
+            plain_times("t,y\n0,1\n1,2\n".as_bytes(), 0, 2, |t| t < 0.5),
+            None
+        );
+    }
 }
