@@ -88,6 +88,17 @@ impl Input {
         )?)
     }
 
+    /// A reader from the start of a record found plain ([`tdfilter::io::csv::plain_times`]):
+    /// [`Reader::plain`], the same rows at a fraction of the CSV state machine's cost.
+    pub fn plain_reader(&self) -> Result<Reader<std::io::BufReader<std::fs::File>>> {
+        let file = std::fs::File::open(&self.path)
+            .with_context(|| format!("{}: cannot open", self.name))?;
+        Ok(Reader::plain(
+            std::io::BufReader::with_capacity(1 << 16, file),
+            &self.name,
+        )?)
+    }
+
     /// Its name in messages.
     pub fn name(&self) -> &str {
         &self.name
@@ -248,7 +259,11 @@ impl ObservationFile {
                 tdfilter::error::Time(grid.grid.time(last_k))
             );
         }
-        let reader = input.reader()?;
+        let reader = if fast.is_some() {
+            input.plain_reader()?
+        } else {
+            input.reader()?
+        };
         let cols = reader.columns(&names)?;
         Ok((
             Self {

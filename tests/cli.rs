@@ -142,6 +142,74 @@ fn extend_golden_text_and_json() {
 }
 
 #[test]
+fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
+    // the plain copy is read by the fast scan and the plain reader, the quoted one (R's
+    // write.csv quotes every cell here) by the CSV reader: one answer, and one error text
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.csv");
+    let scenario = example("paper-fig2.toml");
+    simulate_to(&scenario, &sim);
+    let text = std::fs::read_to_string(&sim).unwrap();
+    let y1 = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "y1")
+        .unwrap();
+    let mut plain = String::new();
+    let mut quoted = String::new();
+    for (i, line) in text.lines().take(3000).enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        // a missing cell, and a blank line
+        let y = if i == 1234 { "NA" } else { f[y1] };
+        plain += &format!("{},{y}\n", f[0]);
+        quoted += &format!("\"{}\",\"{y}\"\n", f[0]);
+        if i == 2000 {
+            plain += "\n";
+            quoted += "\n";
+        }
+    }
+    let (p, q) = (dir.path().join("plain.csv"), dir.path().join("quoted.csv"));
+    std::fs::write(&p, &plain).unwrap();
+    std::fs::write(&q, &quoted).unwrap();
+    let filtered = |obs: &Path, out: &str| {
+        let out = dir.path().join(out);
+        let o = run(&[
+            "filter",
+            scenario.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        (o, std::fs::read(&out).ok())
+    };
+    let ((a, fa), (b, fb)) = (filtered(&p, "a.csv"), filtered(&q, "b.csv"));
+    assert!(
+        a.status.success() && b.status.success(),
+        "{}{}",
+        stderr(&a),
+        stderr(&b)
+    );
+    assert_eq!(fa.unwrap(), fb.unwrap());
+    // a bad cell: the same message, naming the same line, whichever reader meets it
+    let bad = |text: &str| {
+        text.replace("\n2.5,", "\n2.5,x")
+            .replace("\n\"2.5\",\"", "\n\"2.5\",\"x")
+    };
+    std::fs::write(&p, bad(&plain)).unwrap();
+    std::fs::write(&q, bad(&quoted)).unwrap();
+    let ((a, _), (b, _)) = (filtered(&p, "c.csv"), filtered(&q, "d.csv"));
+    assert!(!a.status.success() && !b.status.success());
+    let tail = |o: &Output| {
+        let e = stderr(o);
+        e[e.find("line ").unwrap()..].to_string()
+    };
+    assert_eq!(tail(&a), tail(&b));
+}
+
+#[test]
 fn simulate_then_filter_round_trip_is_bit_identical() {
     let dir = tempfile::tempdir().unwrap();
     let sim = dir.path().join("sim.csv");

@@ -192,12 +192,60 @@ fn record(input: &str, message: impl Into<String>) -> Error {
 /// `"t","y1"`, CRLF, a UTF-8 byte-order mark, columns in any order, other columns ignored),
 /// naming the file, line and column in errors.
 pub struct Reader<R: BufRead> {
-    csv: ::csv::Reader<LineCap<R>>,
-    record: ::csv::ByteRecord,
+    rows: Rows<R>,
     path: String,
     line_no: usize,
     /// Column names.
     pub header: Vec<String>,
+}
+
+/// Where a [`Reader`]'s records come from.
+enum Rows<R: BufRead> {
+    /// The `csv` crate's reader and its record.
+    Csv {
+        csv: Box<::csv::Reader<LineCap<R>>>,
+        record: ::csv::ByteRecord,
+    },
+    /// Lines of a plain record ([`Reader::plain`]), the current one and its commas.
+    Plain {
+        input: R,
+        line: Vec<u8>,
+        commas: Vec<usize>,
+        /// The lines read so far.
+        physical: usize,
+    },
+}
+
+/// A record's fields: the `csv` crate's record, or a plain line and its commas.
+enum Fields<'a> {
+    Csv(&'a ::csv::ByteRecord),
+    Plain(&'a [u8], &'a [usize]),
+}
+
+impl Fields<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Fields::Csv(r) => r.len(),
+            Fields::Plain(_, commas) => commas.len() + 1,
+        }
+    }
+
+    /// Field `i`, untrimmed (empty past the last).
+    fn get(&self, i: usize) -> &[u8] {
+        match self {
+            Fields::Csv(r) => r.get(i).unwrap_or(b""),
+            Fields::Plain(line, commas) if i <= commas.len() => {
+                let start = if i == 0 { 0 } else { commas[i - 1] + 1 };
+                let end = commas.get(i).copied().unwrap_or(line.len());
+                &line[start..end]
+            }
+            Fields::Plain(..) => b"",
+        }
+    }
+
+    fn blank(&self) -> bool {
+        (0..self.len()).all(|i| self.get(i).trim_ascii().is_empty())
+    }
 }
 
 /// A reader that fails once a line runs past [`MAX_LINE_BYTES`] (so an endless input such
@@ -282,10 +330,47 @@ impl<R: BufRead> Reader<R> {
             }
         }
         Ok(Self {
-            csv,
-            record: ::csv::ByteRecord::new(),
+            rows: Rows::Csv {
+                csv: Box::new(csv),
+                record: ::csv::ByteRecord::new(),
+            },
             path: name.to_owned(),
             line_no: 1,
+            header,
+        })
+    }
+
+    /// A reader of a record known to be plain — no `"` after its header line, as
+    /// [`plain_times`] found — that splits each line at its commas instead of running the
+    /// CSV state machine: the same rows, values and errors as [`Reader::from_reader`]
+    /// (tested), at a fraction of the cost. The header line is read by the `csv` crate (it
+    /// may be quoted, as R writes it). A quote in a row is an error (the file changed
+    /// since it was found plain).
+    pub fn plain(mut reader: R, name: &str) -> Result<Self> {
+        let mut line = Vec::with_capacity(256);
+        let mut line_no = 0;
+        loop {
+            line.clear();
+            line_no += 1;
+            let n = read_line(&mut reader, &mut line)
+                .map_err(|e| record(name, format!("line {line_no}: cannot read: {e}")))?;
+            if n == 0 || !line.is_empty() {
+                break;
+            }
+        }
+        line.push(b'\n');
+        let header = Reader::from_reader(&line[..], name)?.header;
+        Ok(Self {
+            rows: Rows::Plain {
+                input: reader,
+                line,
+                commas: Vec::new(),
+                physical: line_no,
+            },
+            path: name.to_owned(),
+            // the header's line: the csv crate counts the empty lines before it (and not
+            // those after it, which the rows skip)
+            line_no,
             header,
         })
     }
@@ -329,34 +414,77 @@ impl<R: BufRead> Reader<R> {
         missing_from: usize,
     ) -> Result<bool> {
         loop {
-            let more = self
-                .csv
-                .read_byte_record(&mut self.record)
-                .map_err(|e| record(&self.path, message(&e)))?;
-            if !more {
-                return Ok(false);
-            }
-            self.line_no = self
-                .record
-                .position()
-                .map_or(self.line_no + 1, |p| p.line() as usize);
-            if self.record.iter().all(|f| f.trim_ascii().is_empty()) {
+            let fields = match &mut self.rows {
+                Rows::Csv { csv, record: rec } => {
+                    let more = csv
+                        .read_byte_record(rec)
+                        .map_err(|e| record(&self.path, message(&e)))?;
+                    if !more {
+                        return Ok(false);
+                    }
+                    self.line_no = rec
+                        .position()
+                        .map_or(self.line_no + 1, |p| p.line() as usize);
+                    Fields::Csv(rec)
+                }
+                Rows::Plain {
+                    input,
+                    line,
+                    commas,
+                    physical,
+                } => {
+                    // The csv crate numbers a record by the line where it began to look
+                    // for it: empty lines before a record are skipped, and counted from
+                    // the next record on. The same numbers here.
+                    let start = *physical + 1;
+                    loop {
+                        line.clear();
+                        let n = read_line(input, line).map_err(|e| {
+                            record(
+                                &self.path,
+                                format!("line {}: cannot read: {e}", *physical + 1),
+                            )
+                        })?;
+                        if n == 0 {
+                            return Ok(false);
+                        }
+                        *physical += 1;
+                        if !line.is_empty() {
+                            break;
+                        }
+                    }
+                    self.line_no = start;
+                    if memchr::memchr(b'"', line).is_some() {
+                        return Err(record(
+                            &self.path,
+                            format!(
+                                "line {}: a quoted field in a record read as plain (did the file change while it was read?)",
+                                self.line_no
+                            ),
+                        ));
+                    }
+                    commas.clear();
+                    commas.extend(memchr::memchr_iter(b',', line));
+                    Fields::Plain(line, commas)
+                }
+            };
+            if fields.blank() {
                 continue; // a blank line
             }
-            if self.record.len() != self.header.len() {
+            if fields.len() != self.header.len() {
                 return Err(record(
                     &self.path,
                     format!(
                         "line {} has {} fields, the header {}",
                         self.line_no,
-                        self.record.len(),
+                        fields.len(),
                         self.header.len()
                     ),
                 ));
             }
             for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
                 let name = &self.header[c];
-                let bytes = self.record.get(c).unwrap_or(b"").trim_ascii();
+                let bytes = fields.get(c).trim_ascii();
                 let field = std::str::from_utf8(bytes).unwrap_or("(not UTF-8)");
                 if i >= missing_from && is_missing(field) {
                     *slot = f64::NAN;
@@ -436,18 +564,8 @@ pub fn plain_times<R: BufRead>(
     let mut rows = 0;
     loop {
         line.clear();
-        let n = (&mut reader)
-            .take(MAX_LINE_BYTES as u64 + 2)
-            .read_until(b'\n', &mut line)
-            .ok()?;
-        if n == 0 {
+        if read_line(&mut reader, &mut line).ok()? == 0 {
             return Some(rows);
-        }
-        if line.len() > MAX_LINE_BYTES + 1 {
-            return None;
-        }
-        if line.last() == Some(&b'\n') {
-            line.pop();
         }
         if header {
             header = line.is_empty();
@@ -469,6 +587,24 @@ pub fn plain_times<R: BufRead>(
         }
         rows += 1;
     }
+}
+
+/// One line of `reader` into `line` without its `\n`: the bytes read (0 at the end), or
+/// an error for a line longer than [`MAX_LINE_BYTES`].
+fn read_line<R: BufRead>(reader: &mut R, line: &mut Vec<u8>) -> std::io::Result<usize> {
+    let n = reader
+        .take(MAX_LINE_BYTES as u64 + 2)
+        .read_until(b'\n', line)?;
+    if line.len() > MAX_LINE_BYTES + 1 {
+        return Err(std::io::Error::other(format!(
+            "a line is longer than {} KiB",
+            MAX_LINE_BYTES >> 10
+        )));
+    }
+    if line.last() == Some(&b'\n') {
+        line.pop();
+    }
+    Ok(n)
 }
 
 /// A number in a cell (what Rust's `f64` parser accepts), or `None`.
@@ -570,6 +706,21 @@ mod tests {
         Some((times, n))
     }
 
+    /// Every row of `reader` (all columns, the first one required, the rest possibly
+    /// missing), as bits, and the error that ended it.
+    fn all_rows<R: BufRead>(mut reader: Reader<R>) -> (Vec<Vec<u64>>, Option<String>) {
+        let width = reader.width();
+        let cols: Vec<usize> = (0..width).collect();
+        let (mut rows, mut out) = (Vec::new(), vec![0.0; width]);
+        loop {
+            match reader.next_row_with_missing(&cols, &mut out, 1) {
+                Ok(true) => rows.push(out.iter().map(|v| v.to_bits()).collect()),
+                Ok(false) => return (rows, None),
+                Err(e) => return (rows, Some(e.to_string())),
+            }
+        }
+    }
+
     fn by_scan(text: &str, col: usize, width: usize) -> Option<(Vec<f64>, usize)> {
         let mut times = Vec::new();
         let n = plain_times(text.as_bytes(), col, width, |t| {
@@ -613,6 +764,13 @@ mod tests {
                 text += eol;
             }
             let (scan, reader) = (by_scan(&text, col, width), by_reader(&text, col));
+            // a record with no quote in its rows: the plain reader gives every row, value
+            // and error of the CSV reader
+            if rows.iter().all(|(_, k)| *k != 4) {
+                let csv = all_rows(Reader::from_reader(text.as_bytes(), "t.csv").unwrap());
+                let plain = all_rows(Reader::plain(text.as_bytes(), "t.csv").unwrap());
+                prop_assert_eq!(plain, csv);
+            }
             if let Some(scan) = &scan {
                 prop_assert_eq!(Some(scan), reader.as_ref());
             }
@@ -624,6 +782,20 @@ mod tests {
                 prop_assert!(scan.is_none());
             }
         }
+    }
+
+    #[test]
+    fn the_plain_reader_reads_a_quoted_header_and_refuses_a_quoted_row() {
+        let text = "\n\"t\",\"y1\"\r\n0,1.5\r\n, \n0.1,NA\n";
+        let (rows, err) = all_rows(Reader::plain(text.as_bytes(), "t.csv").unwrap());
+        assert_eq!(err, None);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(
+            rows,
+            all_rows(Reader::from_reader(text.as_bytes(), "t.csv").unwrap()).0
+        );
+        let (_, err) = all_rows(Reader::plain("t,y1\n0,\"1\"\n".as_bytes(), "t.csv").unwrap());
+        assert!(err.unwrap().contains("line 2: a quoted field"));
     }
 
     #[test]

@@ -541,6 +541,7 @@ impl Problem {
         }
         #[cfg(not(feature = "optimise"))]
         {
+            let _ = start; // where the optimiser would start
             Err(Error::Invalid {
                 what: "fit".into(),
                 message: "estimating constants needs the `optimise` feature of tdfilter".into(),
