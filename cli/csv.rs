@@ -88,17 +88,6 @@ impl Input {
         )?)
     }
 
-    /// A reader from the start of a record found plain ([`tdfilter::io::csv::plain_times`]):
-    /// [`Reader::plain`], the same rows at a fraction of the CSV state machine's cost.
-    pub fn plain_reader(&self) -> Result<Reader<std::io::BufReader<std::fs::File>>> {
-        let file = std::fs::File::open(&self.path)
-            .with_context(|| format!("{}: cannot open", self.name))?;
-        Ok(Reader::plain(
-            std::io::BufReader::with_capacity(1 << 16, file),
-            &self.name,
-        )?)
-    }
-
     /// Its name in messages.
     pub fn name(&self) -> &str {
         &self.name
@@ -201,36 +190,7 @@ impl ObservationFile {
         let mut buf = vec![0.0; names.len()];
         let mut grid: Option<RecordGrid> = None;
         let (mut rows, mut last_k) = (0usize, 0usize);
-        // A plain record's times are scanned fast; anything else, a bad row included, is
-        // read again by the CSV reader, which names the line.
-        let fast = std::fs::File::open(&input.path).ok().and_then(|f| {
-            let mut g: Option<RecordGrid> = None;
-            let mut last: Option<usize> = None;
-            let n = tdfilter::io::csv::plain_times(
-                std::io::BufReader::with_capacity(1 << 16, f),
-                cols[0],
-                r.width(),
-                |t| {
-                    let Ok(grid) = g.map_or_else(|| tdfilter::Grid::new(t, dt), |g| Ok(g.grid))
-                    else {
-                        return false;
-                    };
-                    let g = *g.get_or_insert(RecordGrid { grid });
-                    match g.step_of(t, last, "", format_args!("")) {
-                        Ok(k) => {
-                            last = Some(k);
-                            true
-                        }
-                        Err(_) => false,
-                    }
-                },
-            )?;
-            Some((n, g?, last?))
-        });
-        if let Some((n, g, k)) = fast {
-            (rows, last_k, grid) = (n, k, Some(g));
-        }
-        while fast.is_none() && r.next_row(&cols[..1], &mut buf[..1])? {
+        while r.next_row(&cols[..1], &mut buf[..1])? {
             let g = match grid {
                 Some(g) => g,
                 None => *grid.insert(RecordGrid {
@@ -259,11 +219,7 @@ impl ObservationFile {
                 tdfilter::error::Time(grid.grid.time(last_k))
             );
         }
-        let reader = if fast.is_some() {
-            input.plain_reader()?
-        } else {
-            input.reader()?
-        };
+        let reader = input.reader()?;
         let cols = reader.columns(&names)?;
         Ok((
             Self {

@@ -143,8 +143,8 @@ fn extend_golden_text_and_json() {
 
 #[test]
 fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
-    // the plain copy is read by the fast scan and the plain reader, the quoted one (R's
-    // write.csv quotes every cell here) by the CSV reader: one answer, and one error text
+    // a record and its copy with every cell quoted (as R's write.csv quotes): one answer,
+    // and one error text naming the same line (a blank line before it included)
     let dir = tempfile::tempdir().unwrap();
     let sim = dir.path().join("sim.csv");
     let scenario = example("paper-fig2.toml");

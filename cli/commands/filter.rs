@@ -10,9 +10,8 @@ use tdfilter::run::{TableLayout, run as run_rows};
 /// Run the command.
 ///
 /// The observation file is read twice, streaming: once to check the `t` column against
-/// the grid (and find the number of steps; a plain record's times by a fast scan,
-/// [`tdfilter::io::csv::plain_times`]), once to filter; memory stays O(d N²) whatever its
-/// length.
+/// the grid (and find the number of steps), once to filter; memory stays O(d N²)
+/// whatever its length.
 pub fn run(args: &FilterArgs) -> Result<()> {
     let csv = Target::plan(args.output.as_deref())?;
     check_distinct(

@@ -192,60 +192,12 @@ fn record(input: &str, message: impl Into<String>) -> Error {
 /// `"t","y1"`, CRLF, a UTF-8 byte-order mark, columns in any order, other columns ignored),
 /// naming the file, line and column in errors.
 pub struct Reader<R: BufRead> {
-    rows: Rows<R>,
+    csv: ::csv::Reader<LineCap<R>>,
+    record: ::csv::ByteRecord,
     path: String,
     line_no: usize,
     /// Column names.
     pub header: Vec<String>,
-}
-
-/// Where a [`Reader`]'s records come from.
-enum Rows<R: BufRead> {
-    /// The `csv` crate's reader and its record.
-    Csv {
-        csv: Box<::csv::Reader<LineCap<R>>>,
-        record: ::csv::ByteRecord,
-    },
-    /// Lines of a plain record ([`Reader::plain`]), the current one and its commas.
-    Plain {
-        input: R,
-        line: Vec<u8>,
-        commas: Vec<usize>,
-        /// The lines read so far.
-        physical: usize,
-    },
-}
-
-/// A record's fields: the `csv` crate's record, or a plain line and its commas.
-enum Fields<'a> {
-    Csv(&'a ::csv::ByteRecord),
-    Plain(&'a [u8], &'a [usize]),
-}
-
-impl Fields<'_> {
-    fn len(&self) -> usize {
-        match self {
-            Fields::Csv(r) => r.len(),
-            Fields::Plain(_, commas) => commas.len() + 1,
-        }
-    }
-
-    /// Field `i`, untrimmed (empty past the last).
-    fn get(&self, i: usize) -> &[u8] {
-        match self {
-            Fields::Csv(r) => r.get(i).unwrap_or(b""),
-            Fields::Plain(line, commas) if i <= commas.len() => {
-                let start = if i == 0 { 0 } else { commas[i - 1] + 1 };
-                let end = commas.get(i).copied().unwrap_or(line.len());
-                &line[start..end]
-            }
-            Fields::Plain(..) => b"",
-        }
-    }
-
-    fn blank(&self) -> bool {
-        (0..self.len()).all(|i| self.get(i).trim_ascii().is_empty())
-    }
 }
 
 /// A reader that fails once a line runs past [`MAX_LINE_BYTES`] (so an endless input such
@@ -330,54 +282,12 @@ impl<R: BufRead> Reader<R> {
             }
         }
         Ok(Self {
-            rows: Rows::Csv {
-                csv: Box::new(csv),
-                record: ::csv::ByteRecord::new(),
-            },
+            csv,
+            record: ::csv::ByteRecord::new(),
             path: name.to_owned(),
             line_no: 1,
             header,
         })
-    }
-
-    /// A reader of a record known to be plain — no `"` after its header line, as
-    /// [`plain_times`] found — that splits each line at its commas instead of running the
-    /// CSV state machine: the same rows, values and errors as [`Reader::from_reader`]
-    /// (tested), at a fraction of the cost. The header line is read by the `csv` crate (it
-    /// may be quoted, as R writes it). A quote in a row is an error (the file changed
-    /// since it was found plain).
-    pub fn plain(mut reader: R, name: &str) -> Result<Self> {
-        let mut line = Vec::with_capacity(256);
-        let mut line_no = 0;
-        loop {
-            line.clear();
-            line_no += 1;
-            let n = read_line(&mut reader, &mut line)
-                .map_err(|e| record(name, format!("line {line_no}: cannot read: {e}")))?;
-            if n == 0 || !line.is_empty() {
-                break;
-            }
-        }
-        line.push(b'\n');
-        let header = Reader::from_reader(&line[..], name)?.header;
-        Ok(Self {
-            rows: Rows::Plain {
-                input: reader,
-                line,
-                commas: Vec::new(),
-                physical: line_no,
-            },
-            path: name.to_owned(),
-            // the header's line: the csv crate counts the empty lines before it (and not
-            // those after it, which the rows skip)
-            line_no,
-            header,
-        })
-    }
-
-    /// The number of columns the header names.
-    pub fn width(&self) -> usize {
-        self.header.len()
     }
 
     /// The indices of `names` in the header; an error naming the first missing column.
@@ -414,77 +324,34 @@ impl<R: BufRead> Reader<R> {
         missing_from: usize,
     ) -> Result<bool> {
         loop {
-            let fields = match &mut self.rows {
-                Rows::Csv { csv, record: rec } => {
-                    let more = csv
-                        .read_byte_record(rec)
-                        .map_err(|e| record(&self.path, message(&e)))?;
-                    if !more {
-                        return Ok(false);
-                    }
-                    self.line_no = rec
-                        .position()
-                        .map_or(self.line_no + 1, |p| p.line() as usize);
-                    Fields::Csv(rec)
-                }
-                Rows::Plain {
-                    input,
-                    line,
-                    commas,
-                    physical,
-                } => {
-                    // The csv crate numbers a record by the line where it began to look
-                    // for it: empty lines before a record are skipped, and counted from
-                    // the next record on. The same numbers here.
-                    let start = *physical + 1;
-                    loop {
-                        line.clear();
-                        let n = read_line(input, line).map_err(|e| {
-                            record(
-                                &self.path,
-                                format!("line {}: cannot read: {e}", *physical + 1),
-                            )
-                        })?;
-                        if n == 0 {
-                            return Ok(false);
-                        }
-                        *physical += 1;
-                        if !line.is_empty() {
-                            break;
-                        }
-                    }
-                    self.line_no = start;
-                    if memchr::memchr(b'"', line).is_some() {
-                        return Err(record(
-                            &self.path,
-                            format!(
-                                "line {}: a quoted field in a record read as plain (did the file change while it was read?)",
-                                self.line_no
-                            ),
-                        ));
-                    }
-                    commas.clear();
-                    commas.extend(memchr::memchr_iter(b',', line));
-                    Fields::Plain(line, commas)
-                }
-            };
-            if fields.blank() {
+            let more = self
+                .csv
+                .read_byte_record(&mut self.record)
+                .map_err(|e| record(&self.path, message(&e)))?;
+            if !more {
+                return Ok(false);
+            }
+            self.line_no = self
+                .record
+                .position()
+                .map_or(self.line_no + 1, |p| p.line() as usize);
+            if self.record.iter().all(|f| f.trim_ascii().is_empty()) {
                 continue; // a blank line
             }
-            if fields.len() != self.header.len() {
+            if self.record.len() != self.header.len() {
                 return Err(record(
                     &self.path,
                     format!(
                         "line {} has {} fields, the header {}",
                         self.line_no,
-                        fields.len(),
+                        self.record.len(),
                         self.header.len()
                     ),
                 ));
             }
             for (i, (slot, &c)) in out.iter_mut().zip(cols).enumerate() {
                 let name = &self.header[c];
-                let bytes = fields.get(c).trim_ascii();
+                let bytes = self.record.get(c).unwrap_or(b"").trim_ascii();
                 let field = std::str::from_utf8(bytes).unwrap_or("(not UTF-8)");
                 if i >= missing_from && is_missing(field) {
                     *slot = f64::NAN;
@@ -538,73 +405,6 @@ impl<R: BufRead> Reader<R> {
 /// Whether a cell is a missing value: empty, `NA`, `NaN` or `nan` (model.md §10).
 pub fn is_missing(field: &str) -> bool {
     matches!(field, "" | "NA" | "NaN" | "nan")
-}
-
-/// The times of a *plain* record, fast: the column `col` of every data row of `reader`
-/// (a record whose header has `width` columns), each passed to `each`, and the number of
-/// rows — or `None` as soon as the record is not plain or a row is not what [`Reader`]
-/// accepts, and then the caller reads it with [`Reader`] (which says why, naming the
-/// line).
-///
-/// Plain: no `"` anywhere after the header. Then a line is a record and its fields are the
-/// text between its commas, exactly as [`Reader`] splits them (it ends records at `\n` and
-/// trims each field), so `Some` is what [`Reader::next_row`] on `col` would give, at a
-/// fraction of the cost: no CSV state machine, no UTF-8 pass over the other fields.
-/// Skipped like there: empty lines before the header, and rows whose fields are all blank.
-/// `None` too for a line longer than [`MAX_LINE_BYTES`], a row of another width, a time
-/// that is missing or not a finite number, or a `false` from `each`.
-pub fn plain_times<R: BufRead>(
-    mut reader: R,
-    col: usize,
-    width: usize,
-    mut each: impl FnMut(f64) -> bool,
-) -> Option<usize> {
-    let mut line = Vec::with_capacity(256);
-    let mut header = true;
-    let mut rows = 0;
-    loop {
-        line.clear();
-        if read_line(&mut reader, &mut line).ok()? == 0 {
-            return Some(rows);
-        }
-        if header {
-            header = line.is_empty();
-            continue;
-        }
-        if memchr::memchr(b'"', &line).is_some() {
-            return None;
-        }
-        if line.iter().all(|&b| b == b',' || b.is_ascii_whitespace()) {
-            continue; // a blank row
-        }
-        if memchr::memchr_iter(b',', &line).count() + 1 != width {
-            return None;
-        }
-        let field = line.split(|&b| b == b',').nth(col)?.trim_ascii();
-        let t = std::str::from_utf8(field).ok().and_then(parse_number)?;
-        if !t.is_finite() || !each(t) {
-            return None;
-        }
-        rows += 1;
-    }
-}
-
-/// One line of `reader` into `line` without its `\n`: the bytes read (0 at the end), or
-/// an error for a line longer than [`MAX_LINE_BYTES`].
-fn read_line<R: BufRead>(reader: &mut R, line: &mut Vec<u8>) -> std::io::Result<usize> {
-    let n = reader
-        .take(MAX_LINE_BYTES as u64 + 2)
-        .read_until(b'\n', line)?;
-    if line.len() > MAX_LINE_BYTES + 1 {
-        return Err(std::io::Error::other(format!(
-            "a line is longer than {} KiB",
-            MAX_LINE_BYTES >> 10
-        )));
-    }
-    if line.last() == Some(&b'\n') {
-        line.pop();
-    }
-    Ok(n)
 }
 
 /// A number in a cell (what Rust's `f64` parser accepts), or `None`.
@@ -688,130 +488,4 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
         y[k * m..(k + 1) * m].copy_from_slice(values);
     }
     Record::new(grid.grid.t0(), dt, m, y)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    /// The times [`Reader`] reads from column `col`, and its row count, or `None` on an error.
-    fn by_reader(text: &str, col: usize) -> Option<(Vec<f64>, usize)> {
-        let mut r = Reader::from_reader(text.as_bytes(), "t.csv").ok()?;
-        let (mut times, mut out) = (Vec::new(), [0.0]);
-        while r.next_row(&[col], &mut out).ok()? {
-            times.push(out[0]);
-        }
-        let n = times.len();
-        Some((times, n))
-    }
-
-    /// Every row of `reader` (all columns, the first one required, the rest possibly
-    /// missing), as bits, and the error that ended it.
-    fn all_rows<R: BufRead>(mut reader: Reader<R>) -> (Vec<Vec<u64>>, Option<String>) {
-        let width = reader.width();
-        let cols: Vec<usize> = (0..width).collect();
-        let (mut rows, mut out) = (Vec::new(), vec![0.0; width]);
-        loop {
-            match reader.next_row_with_missing(&cols, &mut out, 1) {
-                Ok(true) => rows.push(out.iter().map(|v| v.to_bits()).collect()),
-                Ok(false) => return (rows, None),
-                Err(e) => return (rows, Some(e.to_string())),
-            }
-        }
-    }
-
-    fn by_scan(text: &str, col: usize, width: usize) -> Option<(Vec<f64>, usize)> {
-        let mut times = Vec::new();
-        let n = plain_times(text.as_bytes(), col, width, |t| {
-            times.push(t);
-            true
-        })?;
-        Some((times, n))
-    }
-
-    proptest! {
-        /// On plain records (any widths, padding, CRLF, blank rows, empty lines before the
-        /// header) the scan gives exactly the reader's times; where it declines, the reader
-        /// is what reads the record (and where the reader refuses, so does the scan).
-        #[test]
-        fn the_scan_reads_a_plain_record_as_the_reader_does(
-            width in 1usize..5,
-            col_seed in any::<usize>(),
-            rows in proptest::collection::vec((any::<f64>(), 0u8..8), 0..30),
-            crlf in any::<bool>(),
-            leading in 0usize..3,
-        ) {
-            let col = col_seed % width;
-            let eol = if crlf { "\r\n" } else { "\n" };
-            let mut text = "\n".repeat(leading);
-            let header: Vec<String> = (0..width).map(|i| if i == col { "t".into() } else { format!("c{i}") }).collect();
-            text += &header.join(",");
-            text += eol;
-            for (v, kind) in &rows {
-                let fields: Vec<String> = (0..width)
-                    .map(|i| if i == col { format!("{v:?}") } else { "1.5".into() })
-                    .collect();
-                let line = match kind {
-                    0 => " , ".repeat(width.saturating_sub(1)) + " ", // blank
-                    1 => format!(" {} ", fields.join(" , ")),          // padded
-                    2 => fields[..width - 1].join(","),                // one field short
-                    3 => "NA,".repeat(width.saturating_sub(1)) + "NA",  // a missing time
-                    4 => format!("\"{}\"", fields.join("\",\"")),      // quoted: not plain
-                    _ => fields.join(","),
-                };
-                text += &line;
-                text += eol;
-            }
-            let (scan, reader) = (by_scan(&text, col, width), by_reader(&text, col));
-            // a record with no quote in its rows: the plain reader gives every row, value
-            // and error of the CSV reader
-            if rows.iter().all(|(_, k)| *k != 4) {
-                let csv = all_rows(Reader::from_reader(text.as_bytes(), "t.csv").unwrap());
-                let plain = all_rows(Reader::plain(text.as_bytes(), "t.csv").unwrap());
-                prop_assert_eq!(plain, csv);
-            }
-            if let Some(scan) = &scan {
-                prop_assert_eq!(Some(scan), reader.as_ref());
-            }
-            let plain = rows.iter().all(|(v, k)| v.is_finite() && (*k < 2 || *k > 4));
-            if plain {
-                prop_assert!(scan.is_some(), "a plain record declined:\n{text}");
-            }
-            if reader.is_none() {
-                prop_assert!(scan.is_none());
-            }
-        }
-    }
-
-    #[test]
-    fn the_plain_reader_reads_a_quoted_header_and_refuses_a_quoted_row() {
-        let text = "\n\"t\",\"y1\"\r\n0,1.5\r\n, \n0.1,NA\n";
-        let (rows, err) = all_rows(Reader::plain(text.as_bytes(), "t.csv").unwrap());
-        assert_eq!(err, None);
-        assert_eq!(rows.len(), 2);
-        assert_eq!(
-            rows,
-            all_rows(Reader::from_reader(text.as_bytes(), "t.csv").unwrap()).0
-        );
-        let (_, err) = all_rows(Reader::plain("t,y1\n0,\"1\"\n".as_bytes(), "t.csv").unwrap());
-        assert!(err.unwrap().contains("line 2: a quoted field"));
-    }
-
-    #[test]
-    fn the_scan_declines_what_it_does_not_read_as_the_reader_would() {
-        let ok = |t: &str| plain_times(t.as_bytes(), 0, 2, |_| true);
-        assert_eq!(ok("t,y\n0,1\n0.1,2\n"), Some(2));
-        assert_eq!(ok("t,y\n0,1\n\"0.1\",2\n"), None); // a quote
-        assert_eq!(ok("t,y\n0,1\n0.1\n"), None); // a short row
-        assert_eq!(ok("t,y\n0,1\ninf,2\n"), None); // not finite
-        assert_eq!(ok("t,y\n0,1\nx,2\n"), None); // not a number
-        let long = format!("t,y\n0,{}\n", "1".repeat(MAX_LINE_BYTES + 1));
-        assert_eq!(ok(&long), None);
-        // `each` refusing a time (off the grid, out of order) declines too
-        assert_eq!(
-            plain_times("t,y\n0,1\n1,2\n".as_bytes(), 0, 2, |t| t < 0.5),
-            None
-        );
-    }
 }
