@@ -230,3 +230,35 @@ fn a_bilinear_model_never_freezes() {
         assert!(ekf.steady_since().is_none());
     }
 }
+
+#[test]
+fn an_unstable_model_observed_enough_converges_and_agrees() {
+    // positive delayed feedback and negative damping: x grows (the paper's growing regime
+    // with its parameter known); observed through x1 the filter still converges
+    for (a, b, c) in [(0.5, -0.2, 0.0), (1.0, 0.1, -0.6), (-0.2, 0.3, -0.3)] {
+        let m = model(a, b, c, 25, 0.3);
+        let ys = record(&m, 3000, 11, &[]);
+        let (mut fast, mut full) = ekf_pair(&m);
+        for (k, y) in ys.iter().enumerate() {
+            fast.step(y).unwrap();
+            full.step(y).unwrap();
+            let scale = full.cov().amax().max(1.0);
+            let mean_scale = full.mean().amax().max(scale.sqrt());
+            assert!(
+                (fast.mean() - full.mean()).amax() <= 1e-10 * mean_scale,
+                "mean at {k} for {a} {b} {c}: {} vs {}",
+                fast.mean(),
+                full.mean()
+            );
+            assert!(
+                (fast.cov() - full.cov()).amax() <= 1e-10 * scale,
+                "cov at {k}"
+            );
+            let l = full.loglik().abs().max(1.0);
+            assert!(
+                (fast.loglik() - full.loglik()).abs() <= 1e-8 * l,
+                "loglik at {k}"
+            );
+        }
+    }
+}
