@@ -38,20 +38,21 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
             a0: vec![k(0.0); n],
             a,
             a_delay,
-            b,
+            b: Entry::known_rows(b),
         },
         observation: tdfilter::model::ObservationEquation {
-            a0: vec![0.0; blocks],
-            a: obs_a,
-            b: (0..blocks)
-                .map(|r| {
-                    (0..blocks)
-                        .map(|c| if r == c { 1.0 } else { 0.0 })
-                        .collect()
-                })
-                .collect(),
+            a0: Entry::known(vec![0.0; blocks]),
+            a: Entry::known_rows(obs_a),
+            b: Entry::known_rows((0..blocks).map(|r| {
+                (0..blocks)
+                    .map(|c| if r == c { 1.0 } else { 0.0 })
+                    .collect()
+            })),
+            noise_std: vec![],
         },
         intensities: Default::default(),
+        values: Default::default(),
+        sample_dt: None,
     })
     .expect("valid chain")
 }
@@ -236,14 +237,17 @@ fn ekf_steady(c: &mut Criterion) {
                     vec![Entry::Known(0.0), Entry::Known(0.0)],
                     vec![Entry::Known(0.0), Entry::Known(-1.0)],
                 ],
-                b: vec![vec![0.0], vec![1.0]],
+                b: Entry::known_rows([vec![0.0], vec![1.0]]),
             },
             observation: tdfilter::model::ObservationEquation {
-                a0: vec![0.0],
-                a: vec![vec![1.0, 0.0]],
-                b: vec![vec![1.0]],
+                a0: Entry::known([0.0]),
+                a: Entry::known_rows([vec![1.0, 0.0]]),
+                b: Entry::known_rows([vec![1.0]]),
+                noise_std: vec![],
             },
             intensities: Default::default(),
+            values: Default::default(),
+            sample_dt: None,
         };
         let ext = extend(&system).expect("linear");
         let model = ext.to_model::<2, 1>(0.0).expect("2x1");

@@ -52,7 +52,10 @@ The log-likelihood of the record (model.md §9) under the chosen estimator, as a
 the delay (--delay LO:HI[:STEP] for a range, default step dt, or --delay H1,H2,.. for
 explicit candidates; each a whole number of steps) and of constants (--fit NAME,...: an
 unknown parameter, model.b, observation.b or NAME.intensity, estimated by maximum
-likelihood, Nelder-Mead). The delay estimate is the best candidate, refined by a parabola
+likelihood, Nelder-Mead; --list shows them for the scenario: a name may stand in any
+coefficient, and a name outside model.a0/a_delay needs [parameters.NAME] value = ...).
+model.b and observation.b are *multipliers* of the noise factors, not the noise. The
+delay estimate is the best candidate, refined by a parabola
 only where both its neighbours lie within the threshold, with the 95 % likelihood-ratio
 interval {h : 2 (l(h^) - l(h)) <= 3.84} (it always holds the estimate); constants get Wald
 intervals from the numerical Hessian (on the log scale for scales and intensities). An
@@ -201,8 +204,12 @@ pub struct FitArgs {
     /// The scenario (TOML); `[truth]` is not used.
     pub scenario: PathBuf,
     /// Observations: CSV with columns t, y1..ym (the record format of `filter`).
-    #[arg(long, value_name = "OBS.csv")]
-    pub observations: PathBuf,
+    #[arg(long, value_name = "OBS.csv", required_unless_present = "list")]
+    pub observations: Option<PathBuf>,
+    /// List what --fit can name for the scenario (each name and where it stands, the noise
+    /// scales, the intensities), then exit.
+    #[arg(long)]
+    pub list: bool,
     /// The estimator and its options.
     #[command(flatten)]
     pub est: EstimatorArgs,

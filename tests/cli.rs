@@ -437,7 +437,12 @@ fn unknown_parameter_in_undelayed_matrix() {
     bad_scenario(
         "a       = [[0.0, 1.0], [0.0, 0.0]]",
         "a       = [[0.0, \"omega\"], [0.0, 0.0]]",
-        &["`omega`", "undelayed matrix a[0][1]"],
+        &[
+            "`omega`",
+            "model.a[0][1]",
+            "[parameters.omega] value",
+            "--fit omega",
+        ],
     );
 }
 
@@ -1264,16 +1269,29 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
     assert_eq!(
         keys,
         [
+            "aic",
+            "bic",
+            "burn_in",
             "delay",
             "estimator",
             "evaluations",
+            "fitted",
             "loglik",
+            "nobs",
             "parameters",
             "seconds",
+            "start",
             "warnings"
         ]
     );
     assert!(j["warnings"].is_array());
+    // the delay is the one fitted quantity (θ stays in the state); every sample counts
+    assert_eq!(j["fitted"], 1);
+    assert_eq!(j["start"], "constant");
+    assert_eq!(j["burn_in"], 0);
+    let (l, nobs) = (j["loglik"].as_f64().unwrap(), j["nobs"].as_f64().unwrap());
+    assert!((j["aic"].as_f64().unwrap() - (2.0 - 2.0 * l)).abs() < 1e-9);
+    assert!((j["bic"].as_f64().unwrap() - (nobs.ln() - 2.0 * l)).abs() < 1e-9);
     assert_eq!(j["estimator"], "ekf");
     let d = &j["delay"];
     let (lo, hi) = (

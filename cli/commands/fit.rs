@@ -12,6 +12,19 @@ use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
+    if args.list {
+        let (scenario, _) = crate::load_scenario_source(&args.scenario)?;
+        let list = tdfilter::studies::fit::fittable(&scenario.system())?;
+        use std::io::Write;
+        let mut stdout = std::io::stdout().lock();
+        for (name, what) in &list {
+            writeln!(stdout, "{name:<20} {what}").context("standard output: cannot write")?;
+        }
+        return Ok(());
+    }
+    let Some(obs) = args.observations.as_deref() else {
+        anyhow::bail!("--observations OBS.csv is needed (or --list)");
+    };
     let csv = args
         .output
         .as_deref()
@@ -30,15 +43,11 @@ pub fn run(args: &FitArgs) -> Result<()> {
         outputs.push(("--plot", p));
     }
     check_distinct(
-        &[
-            ("scenario", &args.scenario),
-            ("observation file", &args.observations),
-        ],
+        &[("scenario", &args.scenario), ("observation file", obs)],
         &outputs,
     )?;
     let started = std::time::Instant::now();
     let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
-    let obs = &args.observations;
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
     let (t0, dt) = source.grid();
     let y = source.read_all()?;
@@ -199,10 +208,23 @@ fn print_table(
     }
     writeln!(
         out,
-        "loglik         {}   ({} evaluations, {:.2} s)",
+        "loglik         {}   ({} samples{}; {} evaluations, {:.2} s)",
         f(&report["loglik"]),
+        report["nobs"],
+        match report["burn_in"].as_u64() {
+            Some(b) if b > 0 => format!(", the first {b} left out (diffuse start)"),
+            _ => String::new(),
+        },
         report["evaluations"],
         report["seconds"].as_f64().unwrap_or(0.0)
+    )?;
+    writeln!(
+        out,
+        "aic            {}   bic {}   ({} fitted quantities; start {})",
+        f(&report["aic"]),
+        f(&report["bic"]),
+        report["fitted"],
+        report["start"].as_str().unwrap_or("")
     )
 }
 

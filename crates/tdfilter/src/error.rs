@@ -76,17 +76,16 @@ pub enum Error {
         /// `h / dt`.
         ratio: f64,
     },
-    /// An unknown parameter appears in the undelayed matrix `a`, which Theorem 1 does not cover.
+    /// A name stands where only a known constant can (the undelayed `a`, the observation,
+    /// a noise factor: Theorem 1's extended state cannot hold it) and has no value.
     #[error(
-        "unknown parameter `{name}` in the undelayed matrix a[{row}][{col}]: the paper's filter covers unknowns in a0 and a_delay only (model.md §3)"
+        "`{name}` in {position} has no value: a name there is a known constant (the extended state of Theorem 1 holds unknowns of model.a0 and model.a_delay only, model.md §3): give [parameters.{name}] value = ... (what simulate and filter use, where fit starts), and fit it with `tdfilter fit --fit {name}`"
     )]
-    UnknownInUndelayed {
-        /// Parameter name.
+    ConstantOnly {
+        /// The name.
         name: String,
-        /// Row (0-based).
-        row: usize,
-        /// Column (0-based).
-        col: usize,
+        /// Where it stands, e.g. `model.a[0][1]`.
+        position: String,
     },
     /// A sparse `a2` term points outside the state.
     #[error("a2 term {index} = ({i}, {j}, {k}) is out of range for a state of dimension {n}")]

@@ -16,12 +16,12 @@ fn wrong_dimensions() {
         matches!(extend(&sys), Err(Error::Shape { what, expected_rows: 2, found_rows: 1, .. }) if what == "model.a_delay")
     );
     let mut sys = common::paper_system(1.0);
-    sys.observation.a = vec![vec![1.0, 0.0, 0.0]];
+    sys.observation.a = tdfilter::model::Entry::known_rows([vec![1.0, 0.0, 0.0]]);
     assert!(
         matches!(extend(&sys), Err(Error::Shape { what, expected_cols: 2, found_cols: 3, .. }) if what == "observation.a")
     );
     let mut sys = common::paper_system(1.0);
-    sys.state.b = vec![vec![0.0], vec![1.0, 2.0]];
+    sys.state.b = tdfilter::model::Entry::known_rows([vec![0.0], vec![1.0, 2.0]]);
     assert!(matches!(extend(&sys), Err(Error::Shape { what, .. }) if what == "model.b"));
     // fixed-size conversion with the wrong N
     assert!(matches!(
@@ -38,7 +38,7 @@ fn wrong_dimensions() {
 #[test]
 fn observation_noise_not_positive_definite() {
     let mut sys = common::paper_system(1.0);
-    sys.observation.b = vec![vec![0.0]];
+    sys.observation.b = tdfilter::model::Entry::known_rows([vec![0.0]]);
     assert!(matches!(
         extend(&sys),
         Err(Error::NotPositiveDefinite { .. })
@@ -90,7 +90,7 @@ fn non_finite_numbers() {
         matches!(extend(&sys), Err(Error::NonFinite { what, index, .. }) if what == "model.a" && index == "[0][1]")
     );
     let mut sys = common::paper_system(1.0);
-    sys.observation.a0 = vec![f64::INFINITY];
+    sys.observation.a0 = tdfilter::model::Entry::known([f64::INFINITY]);
     assert!(matches!(extend(&sys), Err(Error::NonFinite { what, .. }) if what == "observation.a0"));
     let mut c: ConstantCoefficients<Const<3>, Const<1>> =
         common::paper_model(1.0).coefficients().clone();

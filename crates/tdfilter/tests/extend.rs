@@ -67,14 +67,17 @@ fn larger() -> LinearDelaySystem {
                 vec![K(0.0), K(0.0), U("alpha".into())],
                 vec![U("beta".into()), K(0.0), U("gamma".into())],
             ],
-            b: vec![vec![1.0, 0.0], vec![0.0, 2.0], vec![0.5, 0.0]],
+            b: tdfilter::model::Entry::known_rows([vec![1.0, 0.0], vec![0.0, 2.0], vec![0.5, 0.0]]),
         },
         observation: tdfilter::model::ObservationEquation {
-            a0: vec![0.0, 1.0],
-            a: vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0]],
-            b: vec![vec![1.0, 0.0], vec![0.0, 0.5]],
+            a0: tdfilter::model::Entry::known([0.0, 1.0]),
+            a: tdfilter::model::Entry::known_rows([vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0]]),
+            b: tdfilter::model::Entry::known_rows([vec![1.0, 0.0], vec![0.0, 0.5]]),
+            noise_std: vec![],
         },
         intensities: [("beta".to_string(), 4.0)].into_iter().collect(),
+        values: Default::default(),
+        sample_dt: None,
     }
 }
 
@@ -152,7 +155,8 @@ fn larger_system_follows_rules_1_to_3() {
 #[test]
 fn more_noise_inputs_than_states_keeps_g_gt() {
     let mut sys = common::paper_system(1.0);
-    sys.state.b = vec![vec![0.3, 0.0, 0.4, 1.0], vec![1.0, 2.0, 0.0, 0.1]];
+    sys.state.b =
+        tdfilter::model::Entry::known_rows([vec![0.3, 0.0, 0.4, 1.0], vec![1.0, 2.0, 0.0, 0.1]]);
     let e = extend(&sys).unwrap();
     assert_eq!(e.g.ncols(), 5); // 4 + 1 > N = 3: replaced by a square factor
     let model = e.to_model::<3, 1>(0.0).unwrap();
@@ -171,10 +175,9 @@ fn unknown_in_undelayed_matrix_is_rejected() {
     sys.state.a[0][1] = U("omega".into());
     assert_eq!(
         extend(&sys),
-        Err(Error::UnknownInUndelayed {
+        Err(Error::ConstantOnly {
             name: "omega".into(),
-            row: 0,
-            col: 1
+            position: "model.a[0][1]".into(),
         })
     );
 }

@@ -132,12 +132,15 @@ proptest! {
         missing in proptest::collection::vec(0usize..4000, 0..4),
     ) {
         let m = model(a, b, c, d, noise);
-        let ys = record(&m, 4000, seed, &missing);
+        // the missing samples lie in the first 4000 steps; the slowest models of the range
+        // (a = 0.2, b = 0.6) need more than 1500 uninterrupted steps to converge, so the
+        // record runs 6000 steps past the last one
+        let ys = record(&m, 10_000, seed, &missing);
         let (mut fast, mut full) = ekf_pair(&m);
         let frozen = agree(stepper!(fast), stepper!(full), &ys)?;
         prop_assert!(full.steady_since().is_none());
         // the test means something: the fast phases ran, and the steady state was reached
-        prop_assert!(frozen.is_some(), "no steady state in 4000 steps");
+        prop_assert!(frozen.is_some(), "no steady state in 10000 steps");
     }
 
     #[test]
@@ -147,12 +150,13 @@ proptest! {
         missing in proptest::collection::vec(0usize..3000, 0..3),
     ) {
         let m = model(a, b, c, d, 0.5);
-        let ys = record(&m, 3000, seed, &missing);
+        // the missing samples lie in the first 3000 steps, the record runs 5000 past them
+        let ys = record(&m, 8000, seed, &missing);
         let grid = Grid::new(0.0, DT).unwrap();
         let mut fast = ErlangChain::new(m.clone(), &prior(), grid, stages).unwrap();
         let mut full = ErlangChain::new(m, &prior(), grid, stages).unwrap().with_steady_state(false);
         let frozen = agree(stepper!(fast), stepper!(full), &ys)?;
-        prop_assert!(frozen.is_some(), "no steady state in 3000 steps");
+        prop_assert!(frozen.is_some(), "no steady state in 8000 steps");
     }
 }
 
@@ -211,14 +215,17 @@ fn a_bilinear_model_never_freezes() {
             a0: vec![tdfilter::model::Entry::Known(0.0)],
             a: vec![vec![tdfilter::model::Entry::Known(0.0)]],
             a_delay: vec![vec![tdfilter::model::Entry::Unknown("theta".into())]],
-            b: vec![vec![0.5]],
+            b: tdfilter::model::Entry::known_rows([vec![0.5]]),
         },
         observation: tdfilter::model::ObservationEquation {
-            a0: vec![0.0],
-            a: vec![vec![1.0]],
-            b: vec![vec![0.2]],
+            a0: tdfilter::model::Entry::known([0.0]),
+            a: tdfilter::model::Entry::known_rows([vec![1.0]]),
+            b: tdfilter::model::Entry::known_rows([vec![0.2]]),
+            noise_std: vec![],
         },
         intensities: Default::default(),
+        values: Default::default(),
+        sample_dt: None,
     })
     .unwrap();
     let model = ext.to_model::<2, 1>(0.0).unwrap();

@@ -338,6 +338,16 @@ where
     }
 }
 
+impl<D: Dim, O: Dim> ErlangChain<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// No burn-in: the diffuse start is the `ekf`'s (model.md §2, "The start").
+    pub fn loglik_burn_rows(&self) -> usize {
+        0
+    }
+}
+
 super::runtime::reference_estimator!(ErlangChain {
     mean: mean,
     cov: cov

@@ -1,7 +1,7 @@
 //! The delay-augmented (extended) Kalman filter.
 
 use super::steady::Convergence;
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
 use crate::model::{Grid, Prior};
 use crate::validate::all_finite;
@@ -99,6 +99,10 @@ where
     /// (`len x M`, column-major): `[z; w_{k-d}, .., w_{k-1}]`; frozen in the steady state.
     gain: Vec<f64>,
     convergence: Convergence,
+    /// Observed components still to leave out of `ℓ` (the diffuse start's burn-in), and
+    /// the rows left out so far.
+    burn: usize,
+    burned: usize,
 }
 
 /// Where the recursion is (model.md §8).
@@ -194,11 +198,38 @@ where
                 sigma[start + i] = prior.p0()[(component(i), component(j))];
             }
         }
-        let lags = (0..r * d).map(|i| prior.m_hist()[delayed[i % r]]).collect();
+        let mut lags: Vec<f64> = (0..r * d).map(|i| prior.m_hist()[delayed[i % r]]).collect();
+        let mut z = prior.m0().clone();
+        let mut out_p = prior.p0().clone();
+        let linear = model.a2().terms().is_empty();
+        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + &frame.a1 * dt;
+        let f1 = &frame.a1d * dt;
+        let stationary = prior.start() == crate::model::Start::Stationary;
+        if stationary {
+            if !linear {
+                return Err(Error::Invalid {
+                    what: "filter.start".into(),
+                    message: "the stationary start needs a linear model, nothing unknown in the state: fit the parameters as constants (tdfilter fit --fit NAME) or choose another start".into(),
+                });
+            }
+            let law = stationary_law(&frame, &f0, &f1, &delayed, len, dt)?;
+            for j in 0..len {
+                let start = column_start(len, j);
+                for i in j..len {
+                    sigma[start + i] = law.covariance[(i, j)];
+                }
+            }
+            for (i, zi) in z.iter_mut().enumerate() {
+                *zi = law.mean[i];
+            }
+            for (i, lag) in lags.iter_mut().enumerate() {
+                *lag = law.mean[delayed[i % r]];
+            }
+            out_p = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| law.covariance[(i, j)]);
+        }
         let b = model.coefficients().obs_b(t0);
         let r_dt = &b * b.transpose() / dt;
         let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
-        let linear = model.a2().terms().is_empty();
         let alpha = 3 * n;
         let chandrasekhar = if linear {
             Chandrasekhar {
@@ -212,8 +243,6 @@ where
         } else {
             Chandrasekhar::default()
         };
-        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + &frame.a1 * dt;
-        let f1 = &frame.a1d * dt;
         Ok(Self {
             model,
             frame,
@@ -221,7 +250,7 @@ where
             d,
             k: 0,
             delayed,
-            z: prior.m0().clone(),
+            z,
             lags,
             offset: 0,
             sigma,
@@ -231,8 +260,11 @@ where
             u: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             w: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             rows: crate::ring::try_zeros(n * len, "the EKF's prediction rows")?,
-            out_p: prior.p0().clone(),
-            phase: if linear {
+            out_p,
+            // the Chandrasekhar start is that of the constant initial function (rank-N
+            // prior); from the stationary law the full recursion runs until the gain
+            // converges, then the steady state
+            phase: if linear && !stationary {
                 Phase::Chandrasekhar
             } else {
                 Phase::Full
@@ -246,6 +278,8 @@ where
             chandrasekhar,
             gain: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             convergence: Convergence::with_capacity(len * m + m * m + n * n),
+            burn: 0,
+            burned: 0,
         })
     }
 
@@ -258,6 +292,31 @@ where
             self.chandrasekhar = Chandrasekhar::default();
         }
         self
+    }
+
+    /// The filter with the log-density of its first samples left out of `ℓ` until
+    /// `components` observed components have been consumed (the diffuse start's burn-in,
+    /// model.md §2, "The start"); the sample that reaches the count is left out whole.
+    pub fn with_loglik_burn(mut self, components: usize) -> Self {
+        self.burn = components;
+        self
+    }
+
+    /// The samples (rows from the first) whose log-density `ℓ` leaves out.
+    pub fn loglik_burn_rows(&self) -> usize {
+        self.burned
+    }
+
+    /// `ℓ += term` for a sample of `observed` components, unless it is in the burn-in.
+    fn add_loglik(&mut self, term: f64, observed: usize) {
+        if self.burn > 0 {
+            if observed > 0 {
+                self.burn = self.burn.saturating_sub(observed);
+                self.burned = self.k + 1;
+            }
+        } else {
+            self.loglik += term;
+        }
     }
 
     /// The step from which the gain is frozen, while the filter is in its steady state.
@@ -327,12 +386,13 @@ where
     ) -> VectorOf<O> {
         let f = &self.frame;
         let nu = y - &f.obs_a0 - &f.obs_a * &self.z;
-        self.loglik += loglik_term(
+        let term = loglik_term(
             y,
             (&self.r_dt_inv, self.r_dt_logdet),
             &nu,
             (s_inv, s_logdet),
         );
+        self.add_loglik(term, y.len());
         nu
     }
 
@@ -780,6 +840,7 @@ where
         let t = self.grid.time(k);
         let (nd, no) = self.model.dims();
         let (m, r, d) = (no.value(), self.delayed.len(), self.d);
+        let observed = y.iter().filter(|v| !v.is_nan()).count();
 
         // Missing components (model.md §10): their rows of A and A0 and their sample set to
         // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
@@ -814,7 +875,8 @@ where
         // Update: S = A Σzz Aᵀ + R/dt, U = Σ[:, z] Aᵀ, X += W ν with W = U S⁻¹, Σ -= W Uᵀ.
         let (s_inv, s_logdet) = self.gain_from_sigma(&a, &r_dt, k)?;
         let nu = &y - a0 - &a * &self.z;
-        self.loglik += loglik_term(&y, (&r_dt_inv, r_dt_logdet), &nu, (&s_inv, s_logdet));
+        let term = loglik_term(&y, (&r_dt_inv, r_dt_logdet), &nu, (&s_inv, s_logdet));
+        self.add_loglik(term, observed);
         self.update_mean(&nu);
         self.correct_sigma();
 
@@ -859,6 +921,100 @@ where
         self.k += 1;
         Ok(())
     }
+}
+
+/// The stationary law of the augmented state `[z; w_{k-d}, .., w_{k-1}]` (dense, `len x len`).
+struct StationaryLaw {
+    mean: nalgebra::DVector<f64>,
+    covariance: nalgebra::DMatrix<f64>,
+}
+
+/// The largest augmented state whose stationary law is solved (dense `O(len³)` per
+/// doubling step, four `len x len` matrices).
+pub const MAX_STATIONARY_LEN: usize = 2000;
+
+/// The stationary law of the discretised linear delay system (model.md §2, "The start"):
+/// the mean `μ` with `(a1 + a1d) μ = −c0` in every lag, and the covariance `Σ = F Σ Fᵀ +
+/// Q̃` (`Q̃ = Q dt` on `z`), solved by doubling (`Σ ← Σ + A Σ Aᵀ`, `A ← A²`, from `A = F`,
+/// `Σ = Q̃`); refused unless every eigenvalue of `F` lies inside the unit circle.
+fn stationary_law<D: Dim, O: Dim>(
+    frame: &Frame<D, O>,
+    f0: &MatrixOf<D, D>,
+    f1: &MatrixOf<D, D>,
+    delayed: &[usize],
+    len: usize,
+    dt: f64,
+) -> Result<StationaryLaw>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    use nalgebra::{DMatrix, DVector};
+    let n = f0.nrows();
+    let refuse = |message: String| Error::Invalid {
+        what: "filter.start = \"stationary\"".into(),
+        message,
+    };
+    if len > MAX_STATIONARY_LEN {
+        return Err(refuse(format!(
+            "the augmented state has {len} entries, above {MAX_STATIONARY_LEN}: its stationary law (a dense Lyapunov equation) is not solved; take a coarser dt or another start"
+        )));
+    }
+    let mut f = DMatrix::zeros(len, len);
+    let mut e = vec![0.0; len];
+    for j in 0..len {
+        e.fill(0.0);
+        e[j] = 1.0;
+        transition(&mut e, n, delayed, f0, f1);
+        f.column_mut(j).copy_from_slice(&e);
+    }
+    let radius = nalgebra::linalg::Schur::try_new(f.clone(), 1e-14, 10_000)
+        .map(|s| {
+            s.complex_eigenvalues()
+                .iter()
+                .fold(0.0_f64, |a, l| a.max(l.norm()))
+        })
+        .ok_or_else(|| refuse("the eigenvalues of the transition did not converge".into()))?;
+    if radius.is_nan() || radius >= 1.0 - 1e-12 {
+        return Err(refuse(format!(
+            "the model is not stable (the discretised transition has an eigenvalue of modulus {}): it has no stationary law; take start = \"diffuse\" or \"constant\"",
+            Num(radius)
+        )));
+    }
+    let a_sum = DMatrix::from_fn(n, n, |i, j| frame.a1[(i, j)] + frame.a1d[(i, j)]);
+    let c0 = DVector::from_fn(n, |i, _| -frame.c0[i]);
+    let mu = a_sum
+        .lu()
+        .solve(&c0)
+        .ok_or_else(|| refuse("a1 + a1d is singular: the stationary mean is not defined".into()))?;
+    let mut mean = DVector::zeros(len);
+    for i in 0..len {
+        mean[i] = if i < n {
+            mu[i]
+        } else {
+            mu[delayed[(i - n) % delayed.len()]]
+        };
+    }
+    let mut sigma = DMatrix::zeros(len, len);
+    for i in 0..n {
+        for j in 0..n {
+            sigma[(i, j)] = frame.q[(i, j)] * dt;
+        }
+    }
+    let mut a = f;
+    for _ in 0..128 {
+        let increment = &a * &sigma * a.transpose();
+        let scale = sigma.amax();
+        sigma += &increment;
+        if increment.amax() <= 1e-16 * scale {
+            let covariance = (&sigma + sigma.transpose()) * 0.5;
+            return Ok(StationaryLaw { mean, covariance });
+        }
+        a = &a * &a;
+    }
+    Err(refuse(format!(
+        "the Lyapunov equation did not converge (spectral radius {})",
+        Num(radius)
+    )))
 }
 
 /// `v ← F v` for a vector of the augmented state with the lags oldest first

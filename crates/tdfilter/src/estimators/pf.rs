@@ -360,6 +360,16 @@ fn log_sum_exp(v: &[f64]) -> f64 {
     max + v.iter().map(|x| (x - max).exp()).sum::<f64>().ln()
 }
 
+impl<D: Dim, O: Dim> ParticleFilter<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// No burn-in: the diffuse start is the `ekf`'s (model.md §2, "The start").
+    pub fn loglik_burn_rows(&self) -> usize {
+        0
+    }
+}
+
 super::runtime::reference_estimator!(ParticleFilter { mean: mean, cov: cov },
     VectorOf<D>,
     MatrixOf<D, D>,

@@ -12,7 +12,7 @@
 use super::runtime::with_dims;
 use super::{DelayEkf, ErlangChain, Filter, ParticleFilter, Theorem1Variant};
 use crate::error::{Error, Num, Result};
-use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, VectorOf};
+use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, Start, VectorOf};
 use crate::names::named;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
 
@@ -240,6 +240,11 @@ pub trait RuntimeFilter: Send {
     /// The log-likelihood of the samples consumed so far, against the no-signal model
     /// (model.md §9).
     fn loglik(&self) -> f64;
+    /// The samples, from the first, whose log-density `loglik` leaves out (the diffuse
+    /// start's burn-in, model.md §2): 0 unless the estimator was started diffuse.
+    fn loglik_burn_rows(&self) -> usize {
+        0
+    }
     /// Start again from `prior` with a delay of `d` steps, reusing the storage, where the
     /// estimator can (the Theorem 1 filters, for `d` up to the delay they were built for);
     /// an error otherwise.
@@ -403,8 +408,9 @@ where
     crate::model::Frame<D, O>: Sync,
 {
     check_memory(model, grid, &spec)?;
+    let n = model.n;
     let model = model.to_model_in(d, o, grid.t0())?;
-    let prior = prior.to_dim(d)?;
+    let prior = prior.resolved(n).to_dim(d)?;
     let (particles, stages) = (spec.particles(), spec.stages());
     let EstimatorSpec {
         estimator,
@@ -414,7 +420,14 @@ where
     } = spec;
     Ok(match (estimator.variant(), estimator) {
         (Some(v), _) => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
-        (None, Estimator::Ekf) => Box::new(DelayEkf::new(model, &prior, grid)?),
+        (None, Estimator::Ekf) => {
+            let burn = if prior.start() == Start::Diffuse {
+                n
+            } else {
+                0
+            };
+            Box::new(DelayEkf::new(model, &prior, grid)?.with_loglik_burn(burn))
+        }
         (None, Estimator::ErlangChain) => Box::new(ErlangChain::new(model, &prior, grid, stages)?),
         (None, _) => Box::new(ParticleFilter::with_horizon(
             model, &prior, grid, particles, seed, horizon,
@@ -431,6 +444,16 @@ pub fn runtime_estimator(
     grid: Grid,
     spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
+    if prior.start() != Start::Constant && spec.estimator != Estimator::Ekf {
+        return Err(Error::Invalid {
+            what: "filter.start".into(),
+            message: format!(
+                "the start `{}` is taken by the ekf only (the {} estimator starts from the constant initial function, model.md §2): choose --estimator ekf or start = \"constant\"",
+                prior.start(),
+                spec.estimator
+            ),
+        });
+    }
     if spec.estimator.variant().is_some() {
         check_first_step(model, prior, grid.dt())?;
     }

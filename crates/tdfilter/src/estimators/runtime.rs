@@ -213,6 +213,9 @@ macro_rules! reference_estimator {
             fn loglik(&self) -> f64 {
                 self.loglik
             }
+            fn loglik_burn_rows(&self) -> usize {
+                self.loglik_burn_rows()
+            }
         }
     };
 }

@@ -15,7 +15,7 @@ use crate::model::delay_steps;
 use crate::model::{
     ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation, extend,
 };
-use crate::model::{Grid, Prior};
+use crate::model::{Grid, Prior, Start};
 use crate::run::Simulation;
 use nalgebra::DMatrix;
 use nalgebra::{DVector, Dyn};
@@ -45,13 +45,13 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterSection {
-    /// The filter's model `dθ = sqrt(intensity) dW3`; default 1 (the paper).
-    #[serde(default = "one")]
-    pub intensity: f64,
-}
-
-fn one() -> f64 {
-    1.0
+    /// The filter's model `dθ = sqrt(intensity) dW3` of a parameter in the extended
+    /// state; default 1 (the paper).
+    pub intensity: Option<f64>,
+    /// A known value: the name is that constant wherever it stands (not in the extended
+    /// state); `fit --fit NAME` starts there. Needed for a name outside `model.a0` and
+    /// `model.a_delay` (model.md §3, "Names").
+    pub value: Option<f64>,
 }
 
 /// `[truth]`.
@@ -74,14 +74,20 @@ pub struct TruthSection {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FilterSection {
-    /// `m(t0)`, length `N`.
-    pub m0: Vec<f64>,
-    /// Prior mean `m(s)` on `[t0-h, t0)`, length `N`.
-    pub history: Vec<f64>,
-    /// `P(t0)`, `N x N`, symmetric positive semi-definite.
-    pub p0: Vec<Vec<f64>>,
-    /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N`.
-    pub cross_covariance0: Vec<Vec<f64>>,
+    /// The law of the initial data (default `"constant"`, model.md §2 "The start").
+    #[serde(default)]
+    pub start: Start,
+    /// `m(t0)`, length `N`. May be left out with `start = "stationary"` (zeros; the
+    /// stationary mean replaces it) and with `"diffuse"` when the extended state holds
+    /// no parameter.
+    pub m0: Option<Vec<f64>>,
+    /// Prior mean `m(s)` on `[t0-h, t0)`, length `N` (default `m0`).
+    pub history: Option<Vec<f64>>,
+    /// `P(t0)`, `N x N`, symmetric positive semi-definite; left out like `m0` (identity).
+    pub p0: Option<Vec<Vec<f64>>>,
+    /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N` (default `p0`): read by the Theorem 1
+    /// filters only.
+    pub cross_covariance0: Option<Vec<Vec<f64>>>,
     /// The estimator (default `"paper"`): any name of [`Estimator`]'s table.
     #[serde(default)]
     pub variant: Estimator,
@@ -149,6 +155,10 @@ pub struct ValidatedTruth {
     pub parameters: Vec<f64>,
     /// How the parameters evolve.
     pub parameter_model: ParameterModel,
+    /// The model the truth is simulated with when `[truth] parameters` gives a constant
+    /// (a name with a value in `[parameters]`) another value than the filter's; `None`
+    /// when it is the filter's model.
+    pub model: Option<ExtendedModel>,
 }
 
 fn matrix(what: &str, rows: &[Vec<f64>], n: usize, m: usize) -> Result<DMatrix<f64>> {
@@ -214,16 +224,33 @@ impl Scenario {
         LinearDelaySystem {
             state: self.model.clone(),
             observation: self.observation.clone(),
+            // a section with a value names a constant, which has no intensity (validate
+            // refuses both together)
             intensities: self
                 .parameters
                 .iter()
-                .map(|(k, v)| (k.clone(), v.intensity))
+                .filter(|(_, v)| v.value.is_none())
+                .map(|(k, v)| (k.clone(), v.intensity.unwrap_or(1.0)))
                 .collect(),
+            values: self
+                .parameters
+                .iter()
+                .filter_map(|(k, v)| v.value.map(|x| (k.clone(), x)))
+                .collect(),
+            sample_dt: Some(self.run.dt),
         }
     }
 
     /// Validate everything once and build the extended model.
     pub fn validate(&self) -> Result<Validated> {
+        for (name, p) in &self.parameters {
+            if p.value.is_some() && p.intensity.is_some() {
+                return Err(Error::Invalid {
+                    what: format!("parameters.{name}"),
+                    message: "a value makes it a known constant, which has no intensity: give one or the other".into(),
+                });
+            }
+        }
         let system = self.system();
         let model = extend(&system)?;
 
@@ -281,26 +308,61 @@ impl Scenario {
                 other => other,
             }
         };
-        let p0 = matrix("filter.p0", &f.p0, big_n, big_n)?;
+        let optional = match f.start {
+            Start::Stationary => true,
+            Start::Diffuse => model.parameters.is_empty(),
+            _ => false,
+        };
+        let required = |what: &str| Error::Invalid {
+            what: what.into(),
+            message: format!(
+                "missing: the start `{}` needs it{}",
+                f.start,
+                if f.start == Start::Diffuse {
+                    " for the parameters in the extended state"
+                } else {
+                    ""
+                }
+            ),
+        };
+        let identity: Vec<Vec<f64>> = (0..big_n)
+            .map(|i| (0..big_n).map(|j| f64::from(u8::from(i == j))).collect())
+            .collect();
+        let p0_rows = match (&f.p0, optional) {
+            (Some(p), _) => p.clone(),
+            (None, true) => identity,
+            (None, false) => return Err(required("filter.p0")),
+        };
+        let m0_values = match (&f.m0, optional) {
+            (Some(m), _) => m.clone(),
+            (None, true) => vec![0.0; big_n],
+            (None, false) => return Err(required("filter.m0")),
+        };
+        let p0 = matrix("filter.p0", &p0_rows, big_n, big_n)?;
         let rtd = matrix(
             "filter.cross_covariance0",
-            &f.cross_covariance0,
+            f.cross_covariance0.as_ref().unwrap_or(&p0_rows),
             big_n,
             big_n,
         )?;
-        let m0 = DVector::from_vec(length("filter.m0", &f.m0, big_n)?);
-        let m_hist = DVector::from_vec(length("filter.history", &f.history, big_n)?);
+        let m0 = DVector::from_vec(length("filter.m0", &m0_values, big_n)?);
+        let m_hist = DVector::from_vec(length(
+            "filter.history",
+            f.history.as_ref().unwrap_or(&m0_values),
+            big_n,
+        )?);
         let prior = Prior::gaussian(m0, p0)
             .map_err(named("filter.p0"))?
             .history(m_hist)
             .map_err(named("filter.history"))?
             .cross_covariance(rtd)
-            .map_err(named("filter.cross_covariance0"))?;
+            .map_err(named("filter.cross_covariance0"))?
+            .with_start(f.start);
 
         let truth = self
             .truth
             .as_ref()
-            .map(|t| validate_truth(t, &model))
+            .map(|t| validate_truth(t, &model, &system))
             .transpose()?;
         Ok(Validated {
             model,
@@ -334,7 +396,7 @@ impl Validated {
             });
         }
         let sim = runtime_simulator(
-            &self.model,
+            truth.model.as_ref().unwrap_or(&self.model),
             &truth.truth,
             self.grid(),
             seed,
@@ -359,12 +421,31 @@ impl Validated {
     }
 }
 
-fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTruth> {
+fn validate_truth(
+    t: &TruthSection,
+    model: &ExtendedModel,
+    system: &LinearDelaySystem,
+) -> Result<ValidatedTruth> {
     let n = model.n;
     let mut z0 = length("truth.x0", &t.x0, n)?;
     let mut z_hist = length("truth.history", &t.history, n)?;
+    // constants given another true value: the truth's own model
+    let mut truth_system = system.clone();
+    let mut own_model = false;
+    for (name, &v) in &t.parameters {
+        if let Some(value) = truth_system.values.get_mut(name) {
+            let v = finite_scalar(&format!("truth.parameters.{name}"), v)?;
+            own_model |= *value != v;
+            *value = v;
+        }
+    }
+    let truth_model = if own_model {
+        Some(extend(&truth_system)?)
+    } else {
+        None
+    };
     for name in t.parameters.keys() {
-        if !model.parameters.contains(name) {
+        if !model.parameters.contains(name) && !system.values.contains_key(name) {
             return Err(Error::UnusedParameter {
                 what: "truth.parameters".into(),
                 name: name.clone(),
@@ -393,5 +474,6 @@ fn validate_truth(t: &TruthSection, model: &ExtendedModel) -> Result<ValidatedTr
         truth: Truth::new(DVector::from_vec(z0), DVector::from_vec(z_hist), noise_rows)?,
         parameters,
         parameter_model,
+        model: truth_model,
     })
 }

@@ -4,6 +4,38 @@ use crate::error::{Error, Result};
 use crate::model::{MatrixOf, VectorOf};
 use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 
+/// The law of the initial data (model.md §2, "The start"): which prior the filter starts
+/// from. `[filter] start` in a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[non_exhaustive]
+pub enum Start {
+    /// `z(t0) ~ N(m0, P0)` and the initial function constant, `z(t0) + (m_hist − m0)`
+    /// (fully correlated with `z(t0)`); the Theorem 1 filters read `Rtd` as given. The
+    /// default, and the paper's.
+    #[default]
+    Constant,
+    /// The stationary law of a stable, time-invariant linear model (nothing unknown in
+    /// the state): the mean and the covariance of the augmented state `[z_k, w_{k-1}, ..,
+    /// w_{k-d}]` that the discretised system keeps (a discrete Lyapunov equation). The
+    /// `ekf` only; an unstable model is refused.
+    Stationary,
+    /// A flat prior on `x(t0)` (variance [`DIFFUSE_VARIANCE`], the initial function
+    /// constant as in `Constant`), the log-density of the first samples left out until
+    /// `n` components have been observed (statsmodels' approximate diffuse start and its
+    /// burn-in). The `ekf` only.
+    Diffuse,
+}
+
+crate::names::named!(Start, "start" {
+    Constant => "constant", "x(t0) ~ N(m0, P0), the initial function constant and equal to x(t0) plus the offset history - m0 (the paper's)";
+    Stationary => "stationary", "the stationary law of a stable time-invariant model (ekf; a discrete Lyapunov equation on the augmented state)";
+    Diffuse => "diffuse", "a flat prior on x(t0); the first samples' log-density left out until n components are observed (ekf)";
+});
+
+/// The variance of the diffuse start's `x(t0)` ([`Start::Diffuse`]): statsmodels'
+/// `approximate_diffuse` variance.
+pub const DIFFUSE_VARIANCE: f64 = 1e6;
+
 /// The prior: initial data of the filter (paper, after (3)-(5); model.md §2), validated
 /// when built: every number finite, `P0` symmetric positive semi-definite, every part of
 /// the same dimension. The fields are private, so a `Prior` is always valid.
@@ -27,6 +59,7 @@ where
     pub(crate) m_hist: VectorOf<D>,
     pub(crate) p0: MatrixOf<D, D>,
     pub(crate) rtd: MatrixOf<D, D>,
+    pub(crate) start: Start,
 }
 
 impl<D: Dim> Prior<D>
@@ -50,7 +83,19 @@ where
             rtd: p0.clone(),
             m0,
             p0,
+            start: Start::Constant,
         })
+    }
+
+    /// The same data with the law `start` (model.md §2, "The start"): what the estimator
+    /// takes from `m0`, `P0` and the history depends on it.
+    pub fn with_start(self, start: Start) -> Self {
+        Self { start, ..self }
+    }
+
+    /// The law of the initial data.
+    pub fn start(&self) -> Start {
+        self.start
     }
 
     /// The prior mean `m(s)` of the initial function on `[t0-h, t0)` (constant).
@@ -136,7 +181,26 @@ where
             m_hist: vector(&self.m_hist),
             p0: matrix(&self.p0),
             rtd: matrix(&self.rtd),
+            start: self.start,
         })
+    }
+
+    /// The prior the diffuse start means for a state whose first `n` components are `x`
+    /// ([`Start::Diffuse`]): `P0` with the `x` block [`DIFFUSE_VARIANCE`]` · I` and no
+    /// covariance between `x` and the parameters; other starts unchanged.
+    pub fn resolved(&self, n: usize) -> Self {
+        let mut out = self.clone();
+        if self.start == Start::Diffuse {
+            let big_n = self.dim();
+            for i in 0..big_n {
+                for j in 0..big_n {
+                    if i < n || j < n {
+                        out.p0[(i, j)] = if i == j { DIFFUSE_VARIANCE } else { 0.0 };
+                    }
+                }
+            }
+        }
+        out
     }
 }
 
@@ -165,6 +229,7 @@ impl Prior<nalgebra::Dyn> {
             m_hist: vector(&self.m_hist),
             p0: matrix(&self.p0),
             rtd: matrix(&self.rtd),
+            start: self.start,
         }
     }
 }

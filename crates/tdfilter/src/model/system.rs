@@ -18,8 +18,13 @@
 //!    entries is one parameter, and each entry gets its 1.
 //!
 //! `G = diag[b, sqrt(q) I_p]` and the observation matrix of `z` is `[A, 0_{m×p}]`.
-//! Unknown entries of the undelayed `a` would need a bilinear term in the *current*
-//! state, which Theorem 1 does not cover: they are rejected.
+//!
+//! A name may stand in any coefficient (model.md §3, "Names"): with a known value
+//! ([`LinearDelaySystem::values`]) it is that constant; without one, in `a0` or `a_delay`
+//! it is an unknown parameter of the extended state. Elsewhere — the undelayed `a`, the
+//! observation's `a0` and `a`, the noise factors — it would need a bilinear term in the
+//! *current* state (or a state-dependent noise), which Theorem 1 does not cover: there a
+//! name must have a value (and `fit` may estimate it as a constant).
 
 use crate::error::{Error, Num, Result};
 use crate::model::{A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, MatrixOf, VectorOf};
@@ -68,6 +73,18 @@ impl<'de> serde::Deserialize<'de> for Entry {
     }
 }
 
+impl Entry {
+    /// Known numbers as entries (a vector written in code).
+    pub fn known(values: impl IntoIterator<Item = f64>) -> Vec<Entry> {
+        values.into_iter().map(Entry::Known).collect()
+    }
+
+    /// Rows of known numbers as entries (a matrix written in code).
+    pub fn known_rows(rows: impl IntoIterator<Item = Vec<f64>>) -> Vec<Vec<Entry>> {
+        rows.into_iter().map(Entry::known).collect()
+    }
+}
+
 impl From<f64> for Entry {
     fn from(v: f64) -> Self {
         Entry::Known(v)
@@ -93,12 +110,12 @@ pub struct StateEquation {
     pub delay: f64,
     /// `a0` (length `n`); numbers or parameter names.
     pub a0: Vec<Entry>,
-    /// `a` (`n x n`), the undelayed matrix: known numbers only.
+    /// `a` (`n x n`), the undelayed matrix; numbers or names of constants.
     pub a: Vec<Vec<Entry>>,
     /// `a_delay` (`n x n`); numbers or parameter names.
     pub a_delay: Vec<Vec<Entry>>,
-    /// `b` (`n x q`), the state noise factor.
-    pub b: Vec<Vec<f64>>,
+    /// `b` (`n x q`), the state noise factor; numbers or names of constants.
+    pub b: Vec<Vec<Entry>>,
 }
 
 /// The observation equation `dy = (a0 + a x) dt + b dW2` (model.md §3): a scenario's
@@ -110,12 +127,19 @@ pub struct StateEquation {
     serde(deny_unknown_fields)
 )]
 pub struct ObservationEquation {
-    /// `A0` (length `m`).
-    pub a0: Vec<f64>,
-    /// `A` (`m x n`).
-    pub a: Vec<Vec<f64>>,
-    /// `B` (`m x r`); `B Bᵀ` must be positive definite.
-    pub b: Vec<Vec<f64>>,
+    /// `A0` (length `m`); numbers or names of constants.
+    pub a0: Vec<Entry>,
+    /// `A` (`m x n`); numbers or names of constants.
+    pub a: Vec<Vec<Entry>>,
+    /// `B` (`m x r`); `B Bᵀ` must be positive definite. Numbers or names of constants.
+    /// Empty when the noise is given per sample ([`ObservationEquation::noise_std`]).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub b: Vec<Vec<Entry>>,
+    /// The noise per sample instead of `b`: `y_k = A0 + A x_k + v_k` with
+    /// `v_k ~ N(0, diag(noise_std²))`, i.e. `B = diag(noise_std) sqrt(dt)` (model.md §4,
+    /// "Noise per sample"); numbers or names of constants. Empty when `b` is given.
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub noise_std: Vec<Entry>,
 }
 
 /// The user's linear delay system with unknown entries (model.md §3), as written: the
@@ -131,6 +155,13 @@ pub struct LinearDelaySystem {
     pub observation: ObservationEquation,
     /// Intensity `q > 0` of each parameter's Wiener model, by name (default 1).
     pub intensities: BTreeMap<String, f64>,
+    /// The known value of a name: wherever it stands it is that constant (and `fit` may
+    /// estimate it from there). A name in `a0` or `a_delay` without a value is an unknown
+    /// parameter of the extended state; anywhere else a name needs one.
+    pub values: BTreeMap<String, f64>,
+    /// The sampling interval `dt` of the records, needed (and only used) when the
+    /// observation noise is given per sample ([`ObservationEquation::noise_std`]).
+    pub sample_dt: Option<f64>,
 }
 
 impl LinearDelaySystem {
@@ -147,15 +178,102 @@ impl LinearDelaySystem {
                     vec![k(0.0), k(0.0)],
                     vec![k(0.0), Entry::Unknown("theta".into())],
                 ],
-                b: vec![vec![0.0], vec![1.0]],
+                b: vec![vec![k(0.0)], vec![k(1.0)]],
             },
             observation: ObservationEquation {
-                a0: vec![0.0],
-                a: vec![vec![1.0, 0.0]],
-                b: vec![vec![1.0]],
+                a0: vec![k(0.0)],
+                a: vec![vec![k(1.0), k(0.0)]],
+                b: vec![vec![k(1.0)]],
+                noise_std: vec![],
             },
             intensities: BTreeMap::new(),
+            values: BTreeMap::new(),
+            sample_dt: None,
         }
+    }
+}
+
+/// Where a name stands in a [`LinearDelaySystem`] (model.md §3, "Names"), which says how
+/// it can be estimated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum NameRole {
+    /// Only in `model.a0` and `model.a_delay`: without a value, an unknown parameter of
+    /// the extended state (estimated online, or fitted as a constant).
+    Parameter,
+    /// In a coefficient the extended state cannot hold (`model.a`, `observation.a0`,
+    /// `observation.a`): a constant, fitted by maximum likelihood.
+    Coefficient,
+    /// Only in noise factors (`model.b`, `observation.b`, `observation.noise_std`): a
+    /// constant whose sign does not matter, fitted on the log scale.
+    NoiseFactor,
+}
+
+impl LinearDelaySystem {
+    /// Every name in the system, in the order of first appearance (`model.a0`, `a`,
+    /// `a_delay`, `b`, then the observation's `a0`, `a`, `b`, `noise_std`), with its role.
+    pub fn names(&self) -> Vec<(String, NameRole)> {
+        let (st, obs) = (&self.state, &self.observation);
+        let groups: [(NameRole, Vec<&Entry>); 3] = [
+            (
+                NameRole::Parameter,
+                st.a0.iter().chain(st.a_delay.iter().flatten()).collect(),
+            ),
+            (
+                NameRole::Coefficient,
+                st.a.iter()
+                    .flatten()
+                    .chain(&obs.a0)
+                    .chain(obs.a.iter().flatten())
+                    .collect(),
+            ),
+            (
+                NameRole::NoiseFactor,
+                st.b.iter()
+                    .flatten()
+                    .chain(obs.b.iter().flatten())
+                    .chain(&obs.noise_std)
+                    .collect(),
+            ),
+        ];
+        let mut out: Vec<(String, NameRole)> = Vec::new();
+        for (role, entries) in groups {
+            for e in entries {
+                if let Entry::Unknown(name) = e {
+                    match out.iter_mut().find(|(n, _)| n == name) {
+                        // a coefficient anywhere makes it one; a noise factor and a
+                        // parameter together are a coefficient too (it needs a sign)
+                        Some((_, r)) if *r != role => *r = NameRole::Coefficient,
+                        Some(_) => {}
+                        None => out.push((name.clone(), role)),
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The system with `name` the known constant `value` wherever it stands (its value and
+    /// intensity, if any, dropped): what `fit` evaluates at each candidate.
+    pub fn with_constant(&self, name: &str, value: f64) -> Self {
+        let mut s = self.clone();
+        let set = |e: &mut Entry| {
+            if matches!(e, Entry::Unknown(n) if n == name) {
+                *e = Entry::Known(value);
+            }
+        };
+        let (st, obs) = (&mut s.state, &mut s.observation);
+        st.a0.iter_mut().for_each(set);
+        st.a.iter_mut().flatten().for_each(set);
+        st.a_delay.iter_mut().flatten().for_each(set);
+        st.b.iter_mut().flatten().for_each(set);
+        obs.a0.iter_mut().for_each(set);
+        obs.a.iter_mut().flatten().for_each(set);
+        obs.b.iter_mut().flatten().for_each(set);
+        obs.noise_std.iter_mut().for_each(set);
+        s.values.remove(name);
+        s.intensities.remove(name);
+        s
     }
 }
 
@@ -202,11 +320,30 @@ crate::names::named!(ParameterModel, "parameter model" {
     Wiener => "wiener", "the true parameters follow the filter's model dθ = sqrt(q) dW3";
 });
 
+/// The value of an entry where a name can only be a known constant: a number, or a
+/// name's [`LinearDelaySystem::values`] entry; a name without one is refused, saying where
+/// it stands (model.md §3, "Names").
+fn constant(values: &BTreeMap<String, f64>, what: &str, index: String, e: &Entry) -> Result<f64> {
+    match e {
+        Entry::Known(v) => known(what, index, *v),
+        Entry::Unknown(name) => match values.get(name) {
+            Some(&v) => known(&format!("value of `{name}`"), String::new(), v),
+            None => Err(Error::ConstantOnly {
+                name: name.clone(),
+                position: format!("{what}{index}"),
+            }),
+        },
+    }
+}
+
+/// A matrix written as rows of entries that can only be constants (`ncols` columns, or
+/// as many as the first row has, at least one).
 fn rows_to_matrix(
     what: &str,
-    rows: &[Vec<f64>],
+    rows: &[Vec<Entry>],
     nrows: usize,
     ncols: Option<usize>,
+    values: &BTreeMap<String, f64>,
 ) -> Result<DMatrix<f64>> {
     let cols = ncols.unwrap_or_else(|| rows.first().map_or(0, Vec::len));
     if ncols.is_none() && cols == 0 {
@@ -219,9 +356,62 @@ fn rows_to_matrix(
         });
     }
     validate::rows(what, rows, nrows, cols)?;
-    let m = DMatrix::from_fn(nrows, cols, |i, j| rows[i][j]);
-    validate::finite(what, m.as_slice(), nrows)?;
+    let mut m = DMatrix::zeros(nrows, cols);
+    for (i, row) in rows.iter().enumerate() {
+        for (j, e) in row.iter().enumerate() {
+            m[(i, j)] = constant(values, what, format!("[{i}][{j}]"), e)?;
+        }
+    }
     Ok(m)
+}
+
+/// The observation's noise factor `B`: `observation.b` as written, or from the noise per
+/// sample, `B = diag(noise_std) sqrt(dt)` (model.md §4, "Noise per sample").
+fn observation_noise(sys: &LinearDelaySystem, m: usize) -> Result<DMatrix<f64>> {
+    let obs = &sys.observation;
+    match (obs.b.is_empty(), obs.noise_std.is_empty()) {
+        (false, true) => rows_to_matrix("observation.b", &obs.b, m, None, &sys.values),
+        (true, false) => {
+            if obs.noise_std.len() != m {
+                return Err(Error::Length {
+                    what: "observation.noise_std".into(),
+                    expected: m,
+                    found: obs.noise_std.len(),
+                });
+            }
+            let dt = sys.sample_dt.ok_or_else(|| Error::Invalid {
+                what: "observation.noise_std".into(),
+                message: "the noise per sample needs the sampling interval dt (run.dt)".into(),
+            })?;
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(Error::NotPositive {
+                    what: "run.dt".into(),
+                    value: dt,
+                });
+            }
+            let mut b = DMatrix::zeros(m, m);
+            for (i, e) in obs.noise_std.iter().enumerate() {
+                let sigma = constant(&sys.values, "observation.noise_std", format!("[{i}]"), e)?;
+                if sigma.is_nan() || sigma <= 0.0 {
+                    return Err(Error::NotPositive {
+                        what: format!("observation.noise_std[{i}]"),
+                        value: sigma,
+                    });
+                }
+                b[(i, i)] = sigma * dt.sqrt();
+            }
+            Ok(b)
+        }
+        (false, false) => Err(Error::Invalid {
+            what: "observation".into(),
+            message: "give the noise as b or per sample as noise_std, not both".into(),
+        }),
+        (true, true) => Err(Error::Invalid {
+            what: "observation".into(),
+            message: "the noise is missing: give b (the factor of dW2) or noise_std (per sample)"
+                .into(),
+        }),
+    }
 }
 
 fn check_entry_rows(what: &str, rows: &[Vec<Entry>], n: usize) -> Result<()> {
@@ -319,7 +509,18 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     }
     check_entry_rows("model.a", &st.a, n)?;
     check_entry_rows("model.a_delay", &st.a_delay, n)?;
-    let b = rows_to_matrix("model.b", &st.b, n, None)?;
+    let values = &sys.values;
+    for (name, &v) in values {
+        if !sys.names().iter().any(|(n, _)| n == name) {
+            return Err(Error::UnusedParameter {
+                what: "parameters (a value)".into(),
+                name: name.clone(),
+                known: known_list(&sys.names().into_iter().map(|(n, _)| n).collect::<Vec<_>>()),
+            });
+        }
+        known(&format!("parameters.{name}.value"), String::new(), v)?;
+    }
+    let b = rows_to_matrix("model.b", &st.b, n, None, values)?;
     let m = sys.observation.a0.len();
     if m == 0 {
         return Err(Error::Length {
@@ -328,9 +529,17 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             found: 0,
         });
     }
-    validate::finite("observation.a0", &sys.observation.a0, m)?;
-    let obs_a = rows_to_matrix("observation.a", &sys.observation.a, m, Some(n))?;
-    let obs_b = rows_to_matrix("observation.b", &sys.observation.b, m, None)?;
+    let obs_a0 = DVector::from_iterator(
+        m,
+        sys.observation
+            .a0
+            .iter()
+            .enumerate()
+            .map(|(i, e)| constant(values, "observation.a0", format!("[{i}]"), e))
+            .collect::<Result<Vec<f64>>>()?,
+    );
+    let obs_a = rows_to_matrix("observation.a", &sys.observation.a, m, Some(n), values)?;
+    let obs_b = observation_noise(sys, m)?;
     for (what, f) in [("model.b", &b), ("observation.b", &obs_b)] {
         let q = f * f.transpose();
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
@@ -368,7 +577,8 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         });
     }
 
-    // Parameter order (rule 3): unknowns of a0 by index, then of a_delay row by row.
+    // Parameter order (rule 3): unknowns of a0 by index, then of a_delay row by row; a
+    // name with a value is that constant, not a parameter.
     let mut parameters: Vec<String> = Vec::new();
     let mut index_of = |name: &str| match parameters.iter().position(|p| p == name) {
         Some(k) => k,
@@ -377,32 +587,31 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             parameters.len() - 1
         }
     };
+    let unknown = |e: &Entry| match e {
+        Entry::Unknown(name) if !values.contains_key(name) => Some(name.clone()),
+        _ => None,
+    };
     let mut a0_unknown = Vec::new();
     for (i, e) in st.a0.iter().enumerate() {
-        if let Entry::Unknown(name) = e {
-            a0_unknown.push((i, index_of(name)));
+        if let Some(name) = unknown(e) {
+            a0_unknown.push((i, index_of(&name)));
         }
     }
     let mut ad_unknown = Vec::new();
     for (i, row) in st.a_delay.iter().enumerate() {
         for (j, e) in row.iter().enumerate() {
-            if let Entry::Unknown(name) = e {
-                ad_unknown.push((i, j, index_of(name)));
+            if let Some(name) = unknown(e) {
+                ad_unknown.push((i, j, index_of(&name)));
             }
         }
     }
-    for name in &parameters {
-        check_parameter_name(name)?;
+    for (name, _) in sys.names() {
+        check_parameter_name(&name)?;
     }
+    let mut a1_known = DMatrix::zeros(n, n);
     for (row, r) in st.a.iter().enumerate() {
         for (col, e) in r.iter().enumerate() {
-            if let Entry::Unknown(name) = e {
-                return Err(Error::UnknownInUndelayed {
-                    name: name.clone(),
-                    row,
-                    col,
-                });
-            }
+            a1_known[(row, col)] = constant(values, "model.a", format!("[{row}][{col}]"), e)?;
         }
     }
     for (name, &q) in &sys.intensities {
@@ -429,21 +638,20 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let mut a2 = Vec::new();
     // Rule 1.
     for (i, e) in st.a0.iter().enumerate() {
-        if let Entry::Known(v) = e {
-            c0[i] = known("model.a0", format!("[{i}]"), *v)?;
+        if unknown(e).is_none() {
+            c0[i] = constant(values, "model.a0", format!("[{i}]"), e)?;
         }
     }
     for &(i, k) in &a0_unknown {
         a1[(i, n + k)] = 1.0;
     }
     // Rule 2.
+    a1.view_mut((0, 0), (n, n)).copy_from(&a1_known);
     for i in 0..n {
         for j in 0..n {
-            if let Entry::Known(v) = &st.a[i][j] {
-                a1[(i, j)] = known("model.a", format!("[{i}][{j}]"), *v)?;
-            }
-            if let Entry::Known(v) = &st.a_delay[i][j] {
-                a1d[(i, j)] = known("model.a_delay", format!("[{i}][{j}]"), *v)?;
+            let e = &st.a_delay[i][j];
+            if unknown(e).is_none() {
+                a1d[(i, j)] = constant(values, "model.a_delay", format!("[{i}][{j}]"), e)?;
             }
         }
     }
@@ -471,7 +679,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         a1d,
         a2,
         g,
-        obs_a0: DVector::from_column_slice(&sys.observation.a0),
+        obs_a0,
         obs_a: obs_z,
         obs_b,
         delay: st.delay,

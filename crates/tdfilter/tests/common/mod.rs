@@ -64,7 +64,7 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
     let mut a_delay: Vec<Vec<_>> = (0..n).map(|_| (0..n).map(|_| K(0.0)).collect()).collect();
     a_delay[0][n - 1] = U("alpha".into());
     a_delay[n / 2][0] = U("beta".into());
-    let unit = |r: usize, c: usize| {
+    let unit = |r: usize, c: usize| -> Vec<Vec<f64>> {
         (0..r)
             .map(|i| (0..c).map(|j| f64::from(u8::from(i == j))).collect())
             .collect()
@@ -76,17 +76,21 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
             a0: (0..n).map(|_| K(0.0)).collect(),
             a,
             a_delay,
-            b: unit(n, n),
+            b: tdfilter::model::Entry::known_rows(unit(n, n)),
         },
         observation: tdfilter::model::ObservationEquation {
-            a0: vec![0.0; 3],
-            a: sensors
-                .iter()
-                .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect())
-                .collect(),
-            b: unit(3, 3),
+            a0: tdfilter::model::Entry::known(vec![0.0; 3]),
+            a: tdfilter::model::Entry::known_rows(
+                sensors
+                    .iter()
+                    .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect()),
+            ),
+            b: tdfilter::model::Entry::known_rows(unit(3, 3)),
+            noise_std: vec![],
         },
         intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
+        values: Default::default(),
+        sample_dt: None,
     };
     extend(&sys).expect("the chain is valid")
 }

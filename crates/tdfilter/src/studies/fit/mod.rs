@@ -68,7 +68,7 @@ use crate::error::{Error, Num, Result, Time};
 use crate::estimators::EstimatorSpec;
 use crate::estimators::{RuntimeFilter, runtime_estimator};
 use crate::io::scenario::Scenario;
-use crate::model::{Entry, ExtendedModel, LinearDelaySystem, Prior, extend};
+use crate::model::{Entry, ExtendedModel, LinearDelaySystem, NameRole, Prior, extend};
 use crate::run::Record;
 use nalgebra::DMatrix;
 use nalgebra::Dyn;
@@ -121,11 +121,56 @@ impl std::fmt::Display for FittedConstant {
     }
 }
 
-impl FittedConstant {
-    /// Whether it is optimised on the log scale (a scale or an intensity: positive).
-    #[cfg(feature = "optimise")]
-    fn positive(&self) -> bool {
-        !matches!(self, Self::Parameter(_))
+/// What `--fit` can name for `system` whose extended state holds `parameters`: each name
+/// (with where it stands), the noise scales, each parameter's intensity — one line each,
+/// as `tdfilter fit --list` prints them.
+pub fn fittable(system: &LinearDelaySystem) -> Result<Vec<(String, String)>> {
+    let parameters = extend(system)?.parameters;
+    let mut out = Vec::new();
+    for (name, role) in system.names() {
+        let what = match role {
+            NameRole::Parameter if parameters.contains(&name) => {
+                "a parameter of the extended state (model.a0/a_delay): estimated online unless fitted as a constant"
+            }
+            NameRole::Parameter => "a constant in model.a0/a_delay (it has a value)",
+            NameRole::Coefficient => "a constant coefficient (model.a or the observation)",
+            NameRole::NoiseFactor => {
+                "a noise factor entry (fitted on the log scale: its sign is not identified)"
+            }
+        };
+        out.push((name, what.to_owned()));
+    }
+    fn has_name<'a>(mut entries: impl Iterator<Item = &'a Entry>) -> bool {
+        entries.any(|e| matches!(e, Entry::Unknown(_)))
+    }
+    if !has_name(system.state.b.iter().flatten()) {
+        out.push((
+            "model.b".into(),
+            "a common scale s of the state noise factor (b -> s b): a multiplier, not the noise"
+                .into(),
+        ));
+    }
+    let obs = &system.observation;
+    if !has_name(obs.b.iter().flatten().chain(&obs.noise_std)) {
+        out.push(("observation.b".into(), "a common scale s of the observation noise (b -> s b, noise_std -> s noise_std): a multiplier, not the noise".into()));
+    }
+    for p in &parameters {
+        out.push((
+            format!("{p}.intensity"),
+            format!("the intensity q of {p}'s model dθ = sqrt(q) dW3 in the filter"),
+        ));
+    }
+    Ok(out)
+}
+
+fn fittable_list(system: &LinearDelaySystem) -> String {
+    match fittable(system) {
+        Ok(list) => list
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect::<Vec<_>>()
+            .join(", "),
+        Err(_) => "(the system does not extend)".into(),
     }
 }
 
@@ -138,6 +183,9 @@ pub struct Evaluation {
     pub loglik: f64,
     /// The unknown parameters left in the extended state: `(name, m(T), var(T))`.
     pub online: Vec<(String, f64, f64)>,
+    /// The samples, from the first, whose log-density is left out (the diffuse start's
+    /// burn-in, model.md §2); 0 otherwise.
+    pub burn_in: usize,
     /// For a filter with a cross-covariance `P(t, t-h)` (Theorem 1's): the largest
     /// `|Ptd_ij| / sqrt(P_ii P_jj(t-h))` at the end of the record, which no Gaussian law
     /// puts above 1 ([`crate::estimators::diagnostics::covariance_diagnostics`]).
@@ -231,6 +279,9 @@ pub struct Problem {
     record: Record,
     spec: EstimatorSpec,
     constants: Vec<FittedConstant>,
+    /// Whether each constant is fitted on the log scale (a scale, an intensity, a name
+    /// standing only in noise factors: its sign is not identified).
+    positive: Vec<bool>,
     /// The system's unknown parameters, in the extended state's order, and `n`.
     parameters: Vec<String>,
     n: usize,
@@ -269,20 +320,49 @@ impl Problem {
                     message: format!("`{c}` is named twice"),
                 });
             }
-            if let FittedConstant::Parameter(name) | FittedConstant::Intensity(name) = c
-                && !parameters.contains(name)
-            {
-                return Err(Error::Invalid {
-                    what: "fit".into(),
-                    message: format!(
-                        "`{c}`: the scenario has no unknown parameter `{name}` (it has: {}; the noise scales are model.b and observation.b)",
-                        if parameters.is_empty() {
-                            "none".to_string()
-                        } else {
-                            parameters.join(", ")
-                        }
-                    ),
-                });
+            let names = system.names();
+            let unknown = |message: String| Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "`{c}`: {message} (what can be fitted: {})",
+                    fittable_list(&system)
+                ),
+            };
+            match c {
+                FittedConstant::Parameter(name) if !names.iter().any(|(n, _)| n == name) => {
+                    return Err(unknown(format!("the scenario has no name `{name}`")));
+                }
+                FittedConstant::Intensity(name) if !parameters.contains(name) => {
+                    return Err(unknown(format!(
+                        "`{name}` is not a parameter of the extended state, so it has no intensity"
+                    )));
+                }
+                FittedConstant::ModelNoise
+                    if system
+                        .state
+                        .b
+                        .iter()
+                        .flatten()
+                        .any(|e| matches!(e, Entry::Unknown(_))) =>
+                {
+                    return Err(unknown(
+                        "model.b has names: fit them, not a common scale".into(),
+                    ));
+                }
+                FittedConstant::ObservationNoise
+                    if system
+                        .observation
+                        .b
+                        .iter()
+                        .flatten()
+                        .chain(&system.observation.noise_std)
+                        .any(|e| matches!(e, Entry::Unknown(_))) =>
+                {
+                    return Err(unknown(
+                        "the observation noise has names: fit them, not a common scale".into(),
+                    ));
+                }
+                _ => {}
             }
             if let FittedConstant::Intensity(name) = c
                 && constants.contains(&FittedConstant::Parameter(name.clone()))
@@ -307,6 +387,16 @@ impl Problem {
             .collect();
         let keep: Vec<usize> = (0..ext.dim()).filter(|i| !fitted.contains(i)).collect();
         let online_prior = prior.marginal(&keep);
+        let roles = system.names();
+        let positive = constants
+            .iter()
+            .map(|c| match c {
+                FittedConstant::Parameter(name) => roles
+                    .iter()
+                    .any(|(n, r)| n == name && *r == NameRole::NoiseFactor),
+                _ => true,
+            })
+            .collect();
         Ok(Self {
             system,
             prior,
@@ -314,6 +404,7 @@ impl Problem {
             record,
             spec,
             constants,
+            positive,
             parameters,
             n,
             evaluations: AtomicUsize::new(0),
@@ -375,10 +466,10 @@ impl Problem {
         self.constants
             .iter()
             .map(|c| match c {
-                FittedConstant::Parameter(name) => {
-                    let i = self.n + self.index(name);
-                    self.prior.m0()[i]
-                }
+                FittedConstant::Parameter(name) => match self.system.values.get(name) {
+                    Some(&v) => v,
+                    None => self.prior.m0()[self.n + self.index(name)],
+                },
                 FittedConstant::ModelNoise | FittedConstant::ObservationNoise => 1.0,
                 FittedConstant::Intensity(name) => {
                     self.system.intensities.get(name).copied().unwrap_or(1.0)
@@ -397,22 +488,20 @@ impl Problem {
     pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
         let mut s = self.system.clone();
         s.state.delay = delay;
+        let scale = |entries: &mut dyn Iterator<Item = &mut Entry>, v: f64| {
+            for e in entries {
+                if let Entry::Known(b) = e {
+                    *b *= v;
+                }
+            }
+        };
         for (c, &v) in self.constants.iter().zip(values) {
             match c {
-                FittedConstant::Parameter(name) => {
-                    let known = |e: &mut Entry| {
-                        if *e == Entry::Unknown(name.clone()) {
-                            *e = Entry::Known(v);
-                        }
-                    };
-                    s.state.a0.iter_mut().for_each(known);
-                    s.state.a.iter_mut().flatten().for_each(known);
-                    s.state.a_delay.iter_mut().flatten().for_each(known);
-                    s.intensities.remove(name);
-                }
-                FittedConstant::ModelNoise => s.state.b.iter_mut().flatten().for_each(|b| *b *= v),
+                FittedConstant::Parameter(name) => s = s.with_constant(name, v),
+                FittedConstant::ModelNoise => scale(&mut s.state.b.iter_mut().flatten(), v),
                 FittedConstant::ObservationNoise => {
-                    s.observation.b.iter_mut().flatten().for_each(|b| *b *= v)
+                    let obs = &mut s.observation;
+                    scale(&mut obs.b.iter_mut().flatten().chain(&mut obs.noise_std), v)
                 }
                 FittedConstant::Intensity(name) => {
                     s.intensities.insert(name.clone(), v);
@@ -434,8 +523,7 @@ impl Problem {
             self.record.grid(),
             spec,
         )?];
-        let no_signal = self.no_signal(&ext.obs_b, self.record.dt())?;
-        self.consume(&mut est, &ext, no_signal)
+        self.consume(&mut est, &ext)
     }
 
     /// Run `est` (at step 0) over the record through the run layer, checking the cancel
@@ -445,7 +533,6 @@ impl Problem {
         &self,
         estimator: &mut [Box<dyn RuntimeFilter>],
         ext: &ExtendedModel,
-        no_signal: f64,
     ) -> Result<Evaluation> {
         let mut sink = crate::run::Cancellable::new(self.cancel.as_deref());
         let outcome = crate::run::run::<_, _, Error>(
@@ -461,6 +548,8 @@ impl Problem {
             what: "fit".into(),
             message: "no estimator to run".into(),
         })?;
+        let burn = est.loglik_burn_rows();
+        let no_signal = self.no_signal(&ext.obs_b, self.record.dt(), burn)?;
         let n_all = ext.dim();
         let online = ext
             .parameters
@@ -482,6 +571,7 @@ impl Problem {
         });
         let evaluation = Evaluation {
             loglik: est.loglik() + no_signal,
+            burn_in: burn,
             online,
             ptd_bound_ratio,
         };
@@ -492,7 +582,7 @@ impl Problem {
     /// the no-signal density the estimators' `ℓ` is relative to (model.md §9). Added to
     /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
     /// scales (docs/identification.md).
-    fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64) -> Result<f64> {
+    fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64, burn: usize) -> Result<f64> {
         let r_dt = obs_b * obs_b.transpose() / dt;
         let m = self.record.obs_dim();
         let density = |observed: &[usize], y: &[f64]| -> Result<f64> {
@@ -509,7 +599,7 @@ impl Problem {
         };
         let all: Vec<usize> = (0..m).collect();
         let mut total = 0.0;
-        for y in self.record.samples() {
+        for y in self.record.samples().skip(burn) {
             total += if crate::estimators::is_complete(y) {
                 density(&all, y)?
             } else {
@@ -562,8 +652,8 @@ impl Problem {
     #[cfg(feature = "optimise")]
     fn to_internal(&self, x: &[f64]) -> Vec<f64> {
         x.iter()
-            .zip(&self.constants)
-            .map(|(v, c)| if c.positive() { v.ln() } else { *v })
+            .zip(&self.positive)
+            .map(|(v, &positive)| if positive { v.ln() } else { *v })
             .collect()
     }
 
@@ -571,8 +661,8 @@ impl Problem {
     #[cfg(feature = "optimise")]
     fn to_values(&self, u: &[f64]) -> Vec<f64> {
         u.iter()
-            .zip(&self.constants)
-            .map(|(v, c)| if c.positive() { v.exp() } else { *v })
+            .zip(&self.positive)
+            .map(|(v, &positive)| if positive { v.exp() } else { *v })
             .collect()
     }
 
@@ -600,7 +690,7 @@ impl Problem {
         for i in 0..p {
             let mut v = u0.clone();
             v[i] += scale
-                * if self.constants[i].positive() {
+                * if self.positive[i] {
                     0.3
                 } else {
                     0.5 * v[i].abs().max(0.2)
@@ -663,7 +753,7 @@ impl Problem {
         let mut boundary: Vec<Option<String>> = vec![None; p];
         let mut hess = DMatrix::from_element(p, p, f64::NAN);
         for i in 0..p {
-            if self.constants[i].positive() && values[i] < 1e-8 * start[i].abs().max(1e-300) {
+            if self.positive[i] && values[i] < 1e-8 * start[i].abs().max(1e-300) {
                 boundary[i] = Some(format!(
                     "its lower bound 0 (the estimate {} is effectively zero)",
                     Num(values[i])
@@ -721,7 +811,7 @@ impl Problem {
                 .enumerate()
                 .filter(|&(a, &i)| {
                     let su = cov[(a, a)].sqrt();
-                    self.constants[i].positive() && (su > MAX_LOG_SE || su.is_nan())
+                    self.positive[i] && (su > MAX_LOG_SE || su.is_nan())
                 })
                 .map(|(_, &i)| i)
                 .collect();
@@ -746,7 +836,7 @@ impl Problem {
             for (a, &i) in free.iter().enumerate() {
                 let su = cov[(a, a)].sqrt();
                 let (lo, hi) = (u[i] - 1.96 * su, u[i] + 1.96 * su);
-                if self.constants[i].positive() {
+                if self.positive[i] {
                     se[i] = Some(values[i] * su);
                     ci95[i] = Some((lo.exp(), hi.exp()));
                 } else {
@@ -818,7 +908,6 @@ impl Problem {
         let longest = delays.iter().copied().fold(0.0, f64::max);
         let ext = extend(&self.system_with(longest.max(self.delay()), &[]))?;
         let (grid, dt) = (self.record.grid(), self.record.dt());
-        let no_signal = self.no_signal(&ext.obs_b, dt)?;
         let spec = self.spec.horizon(self.record.steps());
         let one = |slot: &mut Option<Box<dyn RuntimeFilter>>, &h: &f64| {
             let run = |slot: &mut Option<Box<dyn RuntimeFilter>>| -> Result<Mle> {
@@ -830,7 +919,7 @@ impl Problem {
                 };
                 est.restart_with_delay(&self.prior, d)?;
                 self.evaluations.fetch_add(1, Ordering::Relaxed);
-                let evaluation = self.consume(slot.as_mut_slice(), &ext, no_signal)?;
+                let evaluation = self.consume(slot.as_mut_slice(), &ext)?;
                 Ok(Mle::without_constants(evaluation))
             };
             (h, run(slot))
@@ -1073,6 +1162,28 @@ pub struct Report {
     pub mle: Mle,
     /// Sentences for what the record does not identify (and failed candidates).
     pub warnings: Vec<String>,
+    /// The samples the log-likelihood counts: rows with at least one observed component,
+    /// after the burn-in.
+    pub nobs: usize,
+    /// The quantities fitted: the constants, and the delay when a range was profiled
+    /// (parameters left in the extended state are filtered, not counted).
+    pub fitted: usize,
+    /// The law of the initial data, and the samples the diffuse start leaves out.
+    pub start: crate::model::Start,
+    /// Leading samples whose log-density is left out (the diffuse start's burn-in).
+    pub burn_in: usize,
+}
+
+impl Report {
+    /// Akaike's criterion, `2 k − 2 ℓ` (`k` = [`Report::fitted`]).
+    pub fn aic(&self) -> f64 {
+        2.0 * self.fitted as f64 - 2.0 * self.mle.evaluation.loglik
+    }
+
+    /// The Bayesian (Schwarz) criterion, `k ln(nobs) − 2 ℓ`.
+    pub fn bic(&self) -> f64 {
+        self.fitted as f64 * (self.nobs as f64).ln() - 2.0 * self.mle.evaluation.loglik
+    }
 }
 
 impl Problem {
@@ -1131,6 +1242,14 @@ impl Problem {
             ));
         }
         identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
+        let burn_in = mle.evaluation.burn_in;
+        let nobs = self
+            .record
+            .samples()
+            .skip(burn_in)
+            .filter(|y| y.iter().any(|v| !v.is_nan()))
+            .count();
+        let fitted = self.constants.len() + usize::from(delay.is_some());
         Ok(Report {
             estimator: self.spec.estimator.name(),
             delays: delays.to_vec(),
@@ -1139,6 +1258,10 @@ impl Problem {
             names,
             mle,
             warnings,
+            nobs,
+            fitted,
+            start: self.prior.start(),
+            burn_in,
         })
     }
 }
@@ -1149,7 +1272,9 @@ impl Report {
     /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
     /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`;
     /// `boundary`: the constraint an optimum on an edge stands against, or `null`),
-    /// `evaluations`, `seconds` and `warnings` (the sentences of [`Report::warnings`]).
+    /// `nobs`, `fitted` (the quantities counted by the criteria), `aic`, `bic`, `start`,
+    /// `burn_in`, `evaluations`, `seconds` and `warnings` (the sentences of
+    /// [`Report::warnings`]).
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
         use serde_json::json;
         let mle = &self.mle;
@@ -1187,6 +1312,12 @@ impl Report {
                 "loglik": self.loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
             })),
             "parameters": parameters,
+            "nobs": self.nobs,
+            "fitted": self.fitted,
+            "aic": self.aic(),
+            "bic": self.bic(),
+            "start": self.start.name(),
+            "burn_in": self.burn_in,
             "evaluations": evaluations,
             "seconds": seconds,
         });

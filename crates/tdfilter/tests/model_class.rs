@@ -1,0 +1,297 @@
+//! The model class a real record needs (model.md §2 "The start", §3 "Names", §4 "Noise
+//! per sample"): a name in any coefficient, the noise per sample, the stationary and the
+//! diffuse starts — each checked against what it must equal.
+#![cfg(feature = "optimise")]
+
+use approx::assert_relative_eq;
+use tdfilter::io::scenario::Scenario;
+use tdfilter::model::{Entry, NameRole};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{FittedConstant, Problem};
+use tdfilter::{Error, Estimator, EstimatorSpec};
+
+/// A scalar delayed oscillator sampled coarsely: `dx = (a x + b x(t-h)) dt + s dW`,
+/// `y_k = x_k + v_k`, `sd v_k = sigma_v` — every coefficient a name with a value.
+const OSCILLATOR: &str = r#"
+[model]
+delay   = 0.6
+a0      = [0.0]
+a       = [["a"]]
+a_delay = [["b"]]
+b       = [["s"]]
+
+[observation]
+a0        = [0.0]
+a         = [[1.0]]
+noise_std = ["sigma_v"]
+
+[parameters.a]
+value = -0.8
+[parameters.b]
+value = -0.5
+[parameters.s]
+value = 0.7
+[parameters.sigma_v]
+value = 0.2
+
+[truth]
+x0      = [0.0]
+history = [0.0]
+
+[filter]
+start   = "stationary"
+variant = "ekf"
+
+[run]
+horizon = 400.0
+dt      = 0.2
+seed    = 11
+"#;
+
+fn scenario(text: &str) -> Scenario {
+    Scenario::from_toml(text).expect("a valid scenario")
+}
+
+fn ekf() -> EstimatorSpec {
+    EstimatorSpec::new(Estimator::Ekf, 0)
+}
+
+#[test]
+fn a_name_with_a_value_is_that_constant_everywhere() {
+    let named = scenario(OSCILLATOR).validate().unwrap().model;
+    let numbers = OSCILLATOR
+        .replace(r#"[["a"]]"#, "[[-0.8]]")
+        .replace(r#"[["b"]]"#, "[[-0.5]]")
+        .replace(r#"[["s"]]"#, "[[0.7]]")
+        .replace(r#"["sigma_v"]"#, "[0.2]")
+        .replace("[parameters.a]\nvalue = -0.8\n", "")
+        .replace("[parameters.b]\nvalue = -0.5\n", "")
+        .replace("[parameters.s]\nvalue = 0.7\n", "")
+        .replace("[parameters.sigma_v]\nvalue = 0.2\n", "");
+    let known = scenario(&numbers).validate().unwrap().model;
+    // bit for bit: the same numbers reach the same places
+    assert_eq!(named, known);
+    assert!(named.parameters.is_empty());
+}
+
+#[test]
+fn the_noise_per_sample_is_the_factor_sigma_sqrt_dt() {
+    let v = scenario(OSCILLATOR).validate().unwrap();
+    // model.md §4: B = sigma_v sqrt(dt), so that a sample's noise variance R/dt is sigma_v²
+    assert_relative_eq!(
+        v.model.obs_b[(0, 0)],
+        0.2 * 0.2_f64.sqrt(),
+        max_relative = 1e-15
+    );
+    let r_dt = v.model.obs_b[(0, 0)].powi(2) / v.run.dt;
+    assert_relative_eq!(r_dt, 0.04, max_relative = 1e-14);
+    let both = OSCILLATOR.replace(
+        "noise_std = [\"sigma_v\"]",
+        "noise_std = [\"sigma_v\"]\nb = [[0.1]]",
+    );
+    let err = scenario(&both).validate().unwrap_err().to_string();
+    assert!(err.contains("not both"), "{err}");
+}
+
+#[test]
+fn a_name_where_only_a_constant_can_stand_needs_a_value_and_says_so() {
+    let text = OSCILLATOR.replace("[parameters.a]\nvalue = -0.8\n", "");
+    match scenario(&text).validate() {
+        Err(Error::ConstantOnly { name, position }) => {
+            assert_eq!((name.as_str(), position.as_str()), ("a", "model.a[0][0]"));
+        }
+        other => panic!("expected ConstantOnly, got {other:?}"),
+    }
+    // in a_delay a name without a value is a parameter of the extended state
+    let text = OSCILLATOR
+        .replace("[parameters.b]\nvalue = -0.5\n", "")
+        .replace(
+            "start   = \"stationary\"\n",
+            "m0 = [0.0, 0.0]\np0 = [[1.0, 0.0], [0.0, 1.0]]\n",
+        )
+        .replace("[truth]\n", "[truth]\nparameters = { b = -0.5 }\n");
+    let v = scenario(&text).validate().unwrap();
+    assert_eq!(v.model.parameters, vec!["b".to_string()]);
+    let roles = scenario(&text).system().names();
+    assert!(roles.contains(&("a".into(), NameRole::Coefficient)));
+    assert!(roles.contains(&("s".into(), NameRole::NoiseFactor)));
+    assert!(roles.contains(&("b".into(), NameRole::Parameter)));
+}
+
+#[test]
+fn a_value_and_an_intensity_together_are_refused() {
+    let text = OSCILLATOR.replace(
+        "[parameters.a]\nvalue = -0.8\n",
+        "[parameters.a]\nvalue = -0.8\nintensity = 0.1\n",
+    );
+    let err = scenario(&text).validate().unwrap_err().to_string();
+    assert!(
+        err.contains("parameters.a") && err.contains("intensity"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_truth_may_give_a_constant_another_value_than_the_filter() {
+    let v = scenario(OSCILLATOR).validate().unwrap();
+    let other = scenario(&OSCILLATOR.replace(
+        "[truth]\nx0      = [0.0]\n",
+        "[truth]\nparameters = { a = -2.0 }\nx0      = [0.0]\n",
+    ))
+    .validate()
+    .unwrap();
+    let (r1, r2) = (
+        Record::simulated(&v, 3).unwrap(),
+        Record::simulated(&other, 3).unwrap(),
+    );
+    let (y1, y2): (Vec<&[f64]>, Vec<&[f64]>) = (r1.samples().collect(), r2.samples().collect());
+    assert_eq!(y1[0], y2[0], "the same noise at the first sample");
+    assert_ne!(y1[5], y2[5], "the truth's own drift afterwards");
+    // the filter's model is the scenario's value either way
+    assert_eq!(v.model, other.model);
+}
+
+/// The stationary law solves `Σ = F Σ Fᵀ + Q̃`: from it a step with no sample (a pure
+/// prediction) returns the same mean and covariance of `x`.
+#[test]
+fn the_stationary_start_is_invariant_under_the_prediction() {
+    let v = scenario(OSCILLATOR).validate().unwrap();
+    let mut est = v.estimator(ekf()).unwrap();
+    let (m0, p0) = (est.m().to_vec(), est.p().to_vec());
+    for _ in 0..50 {
+        est.step(&[f64::NAN]).unwrap();
+        assert_relative_eq!(est.m()[0], m0[0], epsilon = 1e-12);
+        assert_relative_eq!(est.p()[0], p0[0], max_relative = 1e-10);
+    }
+}
+
+/// The stationary variance against the long-run variance of a simulation: within
+/// sampling error (here ≈ 1.5 % relative for 10⁶ steps whose correlation time is ≈ 10
+/// steps; the tolerance is 6 %, four of those).
+#[test]
+fn the_stationary_start_is_the_long_run_variance_of_a_simulation() {
+    let text = OSCILLATOR.replace("horizon = 400.0", "horizon = 200000.0");
+    let v = scenario(&text).validate().unwrap();
+    let est = v.estimator(ekf()).unwrap();
+    let stationary = est.p()[0];
+    let record = Record::simulated(&v, 5).unwrap();
+    // x is not in the record: y = x + v, Var y = Var x + sigma_v²
+    let y: Vec<f64> = record.samples().map(|y| y[0]).collect();
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let var_y = y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (y.len() - 1) as f64;
+    let var_x = var_y - 0.2 * 0.2;
+    assert!(mean.abs() < 0.05, "the stationary mean is 0: {mean}");
+    assert_relative_eq!(var_x, stationary, max_relative = 0.06);
+}
+
+#[test]
+fn an_unstable_model_has_no_stationary_start() {
+    let text = OSCILLATOR.replace("value = -0.8", "value = 0.8");
+    let v = scenario(&text).validate().unwrap();
+    let err = v.estimator(ekf()).err().expect("refused").to_string();
+    assert!(
+        err.contains("not stable") && err.contains("stationary"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_other_starts_are_the_ekfs_only() {
+    let v = scenario(OSCILLATOR).validate().unwrap();
+    let err = v
+        .estimator(EstimatorSpec::new(Estimator::GaussianClosure, 0))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("filter.start") && err.contains("ekf"), "{err}");
+}
+
+/// The diffuse start leaves out the first samples until `n` components are observed
+/// (here `n = 1`: the first sample), and `fit` counts what is left.
+#[test]
+fn the_diffuse_start_leaves_out_its_burn_in() {
+    let text = OSCILLATOR.replace("start   = \"stationary\"", "start   = \"diffuse\"");
+    let s = scenario(&text);
+    let v = s.validate().unwrap();
+    let record = Record::simulated(&v, 2).unwrap();
+    let problem = Problem::from_scenario(&s, record.clone(), ekf(), vec![]).unwrap();
+    let points = problem.profile(&[0.6]).unwrap();
+    let report = problem.report(&[0.6], &points, false).unwrap();
+    assert_eq!(report.burn_in, 1);
+    assert_eq!(report.nobs, record.samples().count() - 1);
+    // the samples after the burn-in: the same as the stationary start's, up to the
+    // start's influence, which a long record forgets (a loose check of the sign and scale)
+    let stationary = Problem::from_scenario(&scenario(OSCILLATOR), record, ekf(), vec![])
+        .unwrap()
+        .profile(&[0.6])
+        .unwrap();
+    let (l_diffuse, l_stationary) = (
+        points[0].1.as_ref().unwrap().evaluation.loglik,
+        stationary[0].1.as_ref().unwrap().evaluation.loglik,
+    );
+    assert!(
+        (l_diffuse - l_stationary).abs() < 5.0,
+        "{l_diffuse} vs {l_stationary}"
+    );
+}
+
+/// A free undelayed coefficient and a noise per sample fitted together: each estimate
+/// inside its own interval, the truth inside at this seed, the criteria counted.
+#[test]
+fn any_coefficient_is_fitted_by_maximum_likelihood() {
+    let s = scenario(OSCILLATOR);
+    let v = s.validate().unwrap();
+    let record = Record::simulated(&v, 4).unwrap();
+    let names = ["a", "sigma_v"].map(|n| n.parse::<FittedConstant>().unwrap());
+    // start away from the truth
+    let s = scenario(
+        &OSCILLATOR
+            .replace("value = -0.8", "value = -0.3")
+            .replace("value = 0.2", "value = 0.5"),
+    );
+    let problem = Problem::from_scenario(&s, record, ekf(), names.to_vec()).unwrap();
+    let points = problem.profile(&[0.6]).unwrap();
+    let report = problem.report(&[0.6], &points, false).unwrap();
+    for (i, truth) in [-0.8, 0.2].into_iter().enumerate() {
+        let (lo, hi) = report.mle.ci95[i].expect("an interior optimum");
+        let x = report.mle.values[i];
+        assert!(
+            lo < x && x < hi,
+            "{} = {x} outside [{lo}, {hi}]",
+            report.names[i]
+        );
+        assert!(
+            lo < truth && truth < hi,
+            "{} truth {truth} outside [{lo}, {hi}]",
+            report.names[i]
+        );
+    }
+    assert!(
+        report.mle.values[1] > 0.0,
+        "a noise factor is fitted positive"
+    );
+    assert_eq!(report.fitted, 2);
+    assert_relative_eq!(
+        report.aic(),
+        4.0 - 2.0 * report.mle.evaluation.loglik,
+        max_relative = 1e-15
+    );
+    let json = report.to_json(0, 0.0);
+    assert_eq!(json["start"], "stationary");
+    assert!(json["bic"].as_f64().unwrap() > json["aic"].as_f64().unwrap());
+}
+
+#[test]
+fn the_fittable_names_are_listed_with_where_they_stand() {
+    let list = tdfilter::studies::fit::fittable(&scenario(OSCILLATOR).system()).unwrap();
+    let names: Vec<&str> = list.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["b", "a", "s", "sigma_v"]);
+    // the common scales are offered only where the factors hold no names
+    let text = OSCILLATOR
+        .replace(r#"b       = [["s"]]"#, "b       = [[0.7]]")
+        .replace("[parameters.s]\nvalue = 0.7\n", "");
+    let list = tdfilter::studies::fit::fittable(&scenario(&text).system()).unwrap();
+    assert!(list.iter().any(|(n, _)| n == "model.b"));
+    assert!(!list.iter().any(|(n, _)| n == "observation.b"));
+    let _ = Entry::known([1.0]);
+}
