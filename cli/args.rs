@@ -45,7 +45,18 @@ pub enum Command {
     /// Identify the delay and constant parameters from a record (profile likelihood, MLE).
     #[command(after_help = FIT_HELP)]
     Fit(FitArgs),
+    /// Forecast the state and the samples past the end of a record, with ±2σ bands.
+    #[command(after_help = FORECAST_HELP)]
+    Forecast(ForecastArgs),
 }
+
+const FORECAST_HELP: &str = "\
+The estimator is run over the record, then on with every sample missing (a pure
+prediction, model.md §10-11): row 0 is t_R, the state after the record's last sample,
+row j is t_R + j dt. Columns: t, m_x1.., m_<param>.., var_x1.., var_<param>..,
+m_y1.., var_y1.. (var_y: a sample's variance, A P Aᵀ plus the observation noise per
+sample). --set NAME=VALUE,.. gives constants their fitted values (any name `fit --list`
+shows) and --delay the fitted delay, so that a fit's result is forecast as it was fitted.";
 
 const FIT_HELP: &str = "\
 The log-likelihood of the record (model.md §9) under the chosen estimator, as a function of
@@ -229,6 +240,40 @@ pub struct FitArgs {
     /// Print exactly one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Check the normalised innovations at the estimate (the best candidate delay, the
+    /// constants' MLE): their mean, variance and the Ljung–Box test of their
+    /// autocorrelations (model.md §11).
+    #[arg(long)]
+    pub residuals: bool,
+}
+
+/// `tdfilter forecast`.
+#[derive(Debug, Args)]
+pub struct ForecastArgs {
+    /// The scenario (TOML); `[truth]` is not used.
+    pub scenario: PathBuf,
+    /// Observations: CSV with columns t, y1..ym (the record format of `filter`).
+    #[arg(long, value_name = "OBS.csv")]
+    pub observations: PathBuf,
+    /// How far past the record's end, in the scenario's time unit (a whole number of
+    /// steps of dt).
+    #[arg(long, value_name = "H")]
+    pub horizon: f64,
+    /// The estimator and its options.
+    #[command(flatten)]
+    pub est: EstimatorArgs,
+    /// Constants at given values (e.g. a fit's estimates): NAME=VALUE,...
+    #[arg(long, value_name = "NAME=VALUE,...", value_delimiter = ',')]
+    pub set: Vec<String>,
+    /// The delay (default the scenario's).
+    #[arg(long, value_name = "H")]
+    pub delay: Option<f64>,
+    /// Output CSV (default: standard output).
+    #[arg(short, long, value_name = "OUT.csv")]
+    pub output: Option<PathBuf>,
+    /// Draw the record's samples and the forecast of each with its ±2σ band (SVG).
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `tdfilter extend`.

@@ -446,3 +446,106 @@ pub fn draw_curves(
     }
     write_svg(&svg, target)
 }
+
+/// The record's samples and the forecast of each component past it, the mean with its ±2σ
+/// band (`tdfilter forecast --plot`): one panel per component of `y`.
+pub fn draw_forecast(
+    target: &Target,
+    title: &str,
+    record: &tdfilter::run::Record,
+    forecast: &tdfilter::studies::predictive::Forecast,
+) -> Result<()> {
+    let err = |e: String| anyhow!("drawing the figure: {e}");
+    let m = record.obs_dim();
+    let grid = record.grid();
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (960, 300 * m as u32 + 40)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
+        let root = root
+            .titled(title, ("sans-serif", 17))
+            .map_err(|e| err(format!("{e:?}")))?;
+        for (c, area) in root.split_evenly((m, 1)).iter().enumerate() {
+            let samples: Vec<(f64, f64)> = record
+                .samples()
+                .enumerate()
+                .filter(|(_, y)| !y[c].is_nan())
+                .map(|(k, y)| (grid.time(k), y[c]))
+                .collect();
+            let band: Vec<(f64, f64, f64)> = forecast
+                .rows
+                .iter()
+                .map(|p| {
+                    let sd = p.var_y[c].max(0.0).sqrt();
+                    (p.t, p.mean_y[c] - 2.0 * sd, p.mean_y[c] + 2.0 * sd)
+                })
+                .collect();
+            let (t0, t1) = (grid.t0(), band.last().map_or(grid.t0() + 1.0, |b| b.0));
+            let (lo, hi) = range(
+                samples
+                    .iter()
+                    .map(|p| p.1)
+                    .chain(band.iter().flat_map(|b| [b.1, b.2])),
+            );
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(t0..t1.max(t0 + 1e-12), lo..hi)
+                .map_err(|e| err(format!("{e:?}")))?;
+            chart
+                .configure_mesh()
+                .x_desc("t")
+                .y_desc(format!("y{}", c + 1))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(|e| err(format!("{e:?}")))?;
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    band.iter()
+                        .map(|b| (b.0, b.2))
+                        .chain(band.iter().rev().map(|b| (b.0, b.1)))
+                        .collect::<Vec<_>>(),
+                    ESTIMATE.mix(0.18).filled(),
+                )))
+                .map_err(|e| err(format!("{e:?}")))?
+                .label("forecast ±2σ (a sample's noise included)")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 18, y + 5)], ESTIMATE.mix(0.18).filled())
+                });
+            chart
+                .draw_series(LineSeries::new(
+                    samples.iter().copied(),
+                    TRUTH.stroke_width(1),
+                ))
+                .map_err(|e| err(format!("{e:?}")))?
+                .label("record")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], TRUTH.stroke_width(1))
+                });
+            chart
+                .draw_series(LineSeries::new(
+                    forecast.rows.iter().map(|p| (p.t, p.mean_y[c])),
+                    ESTIMATE.stroke_width(2),
+                ))
+                .map_err(|e| err(format!("{e:?}")))?
+                .label("forecast mean")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], ESTIMATE.stroke_width(2))
+                });
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(160, 160, 160))
+                .draw()
+                .map_err(|e| err(format!("{e:?}")))?;
+        }
+        root.present().map_err(|e| err(format!("{e:?}")))?;
+    }
+    write_svg(&svg, target)
+}

@@ -41,6 +41,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Plot(a) => commands::plot::run(&a),
         Command::Compare(a) => commands::compare::run(&a),
         Command::Fit(a) => commands::fit::run(&a),
+        Command::Forecast(a) => commands::forecast::run(&a),
     }
 }
 

@@ -74,13 +74,30 @@ pub fn run(args: &FitArgs) -> Result<()> {
         points
     })?;
 
-    let fitted = problem.report(&delays, &points, args.delay.is_some())?;
+    let fitted = problem.report(&delays, &points)?;
     let mut warnings = fitted.warnings.clone();
     let (loglik, delay, names) = (&fitted.loglik, &fitted.delay, &fitted.names);
     let mle = &fitted.mle;
     let estimator = fitted.estimator;
+    let mut report = fitted.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
+    if args.residuals {
+        let at = delay.as_ref().map_or(delays[0], |d| d.grid_best.0);
+        let r = problem.residuals(at, &mle.values, None)?;
+        report["residuals"] = residuals_json(&r, at);
+        for (c, check) in r.components.iter().enumerate() {
+            if check.p_value < 0.05 {
+                warnings.push(format!(
+                    "the normalised innovations of y{} are autocorrelated (Ljung–Box Q = {:.2} on {} lags, p = {:.3}): the model misses structure the record has",
+                    c + 1,
+                    check.ljung_box,
+                    r.lags,
+                    check.p_value
+                ));
+            }
+        }
+    }
     let seconds = started.elapsed().as_secs_f64();
-    let report = fitted.to_json(problem.evaluations(), seconds);
+    report["seconds"] = seconds.into();
 
     if let Some(target) = &csv {
         write_profile(target, names, &points)?;
@@ -120,6 +137,23 @@ pub fn run(args: &FitArgs) -> Result<()> {
         problem.evaluations()
     );
     Ok(())
+}
+
+/// The residual checks as JSON: the delay they were computed at, the lags, and per
+/// component `n`, `mean`, `variance`, `ljung_box`, `p_value`.
+fn residuals_json(r: &tdfilter::studies::predictive::Residuals, delay: f64) -> Value {
+    serde_json::json!({
+        "delay": delay,
+        "lags": r.lags,
+        "burn_in": r.burn_in,
+        "components": r.components.iter().map(|c| serde_json::json!({
+            "n": c.n,
+            "mean": c.mean,
+            "variance": c.variance,
+            "ljung_box": c.ljung_box,
+            "p_value": c.p_value,
+        })).collect::<Vec<_>>(),
+    })
 }
 
 fn write_profile(
@@ -225,7 +259,24 @@ fn print_table(
         f(&report["bic"]),
         report["fitted"],
         report["start"].as_str().unwrap_or("")
-    )
+    )?;
+    if let Some(components) = report["residuals"]["components"].as_array() {
+        for (c, r) in components.iter().enumerate() {
+            writeln!(
+                out,
+                "residuals y{}   mean {} (se {:.4})   variance {} (se {:.4})   Ljung-Box Q({}) = {} p = {}",
+                c + 1,
+                f(&r["mean"]),
+                1.0 / r["n"].as_f64().unwrap_or(1.0).sqrt(),
+                f(&r["variance"]),
+                (2.0 / r["n"].as_f64().unwrap_or(1.0)).sqrt(),
+                report["residuals"]["lags"],
+                f(&r["ljung_box"]),
+                f(&r["p_value"])
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// A spinner with the count of evaluations on stderr (a terminal only) for fits that take

@@ -5,5 +5,6 @@ pub mod compare;
 pub mod extend;
 pub mod filter;
 pub mod fit;
+pub mod forecast;
 pub mod plot;
 pub mod simulate;

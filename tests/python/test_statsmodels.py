@@ -102,3 +102,29 @@ def test_at_the_mle_of_a_free_undelayed_coefficient_too(tmp_path):
     assert fitted["loglik"] >= res.llf - 1e-6
     lo, hi = fitted["parameters"]["a"]["ci95"]
     assert lo < a < hi
+
+
+def test_the_residual_checks_are_statsmodels_ljung_box(tmp_path):
+    """`fit --residuals`: the normalised innovations' Ljung-Box statistic and p-value
+    against statsmodels' `test_serial_correlation` on its standardized forecast errors
+    (the same innovations from a different filter), and their mean and variance."""
+    d = 6
+    path, record, y = simulated(tmp_path, TRUTH, d)
+    ours = fit_json(path, record, "--residuals")["residuals"]
+    assert ours["lags"] == 10 and ours["delay"] == d
+    (c,) = ours["components"]
+
+    model = sm.tsa.SARIMAX(
+        y, order=([1, d + 1], 0, 0), measurement_error=True, trend="n",
+        enforce_stationarity=False, enforce_invertibility=False, loglikelihood_burn=0,
+    )
+    model.initialize_stationary()
+    a, b, s, sigma_v = (TRUTH[k] for k in ("a", "b", "s", "sigma_v"))
+    res = model.filter(np.array([1 + a, b, sigma_v**2, s**2]))
+    e = res.standardized_forecasts_error[0]
+    assert c["n"] == len(e)
+    assert c["mean"] == pytest.approx(e.mean(), abs=1e-9)
+    assert c["variance"] == pytest.approx(e.var(ddof=1), rel=1e-8)
+    (q, p), = res.test_serial_correlation("ljungbox", lags=10)[0].T[-1:]
+    assert c["ljung_box"] == pytest.approx(q, rel=1e-8)
+    assert c["p_value"] == pytest.approx(p, rel=1e-6)

@@ -414,7 +414,7 @@ impl Scenario {
             .cancel_on(cancel.clone());
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem
-            .report(&delays, &points, delay.is_some())
+            .report(&delays, &points)
             .map_err(|e| EstimatorError::new_err(e.to_string()))?
             .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
         py.import("json")?

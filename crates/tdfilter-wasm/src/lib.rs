@@ -501,7 +501,7 @@ pub fn delay_profile(
     let problem = Problem::from_scenario(&scenario, record, spec, vec![])?;
     let grid = candidates(lo, hi, step, v.run.dt)?;
     let points = problem.profile(&grid)?;
-    let report = problem.report(&grid, &points, true)?;
+    let report = problem.report(&grid, &points)?;
     let d = report.delay.ok_or_else(|| tdfilter::Error::Invalid {
         what: "fit".into(),
         message: "the estimator failed at every candidate delay".into(),

@@ -216,7 +216,7 @@ fn the_diffuse_start_leaves_out_its_burn_in() {
     let record = Record::simulated(&v, 2).unwrap();
     let problem = Problem::from_scenario(&s, record.clone(), ekf(), vec![]).unwrap();
     let points = problem.profile(&[0.6]).unwrap();
-    let report = problem.report(&[0.6], &points, false).unwrap();
+    let report = problem.report(&[0.6], &points).unwrap();
     assert_eq!(report.burn_in, 1);
     assert_eq!(report.nobs, record.samples().count() - 1);
     // the samples after the burn-in: the same as the stationary start's, up to the
@@ -251,7 +251,7 @@ fn any_coefficient_is_fitted_by_maximum_likelihood() {
     );
     let problem = Problem::from_scenario(&s, record, ekf(), names.to_vec()).unwrap();
     let points = problem.profile(&[0.6]).unwrap();
-    let report = problem.report(&[0.6], &points, false).unwrap();
+    let report = problem.report(&[0.6], &points).unwrap();
     for (i, truth) in [-0.8, 0.2].into_iter().enumerate() {
         let (lo, hi) = report.mle.ci95[i].expect("an interior optimum");
         let x = report.mle.values[i];
@@ -294,4 +294,82 @@ fn the_fittable_names_are_listed_with_where_they_stand() {
     assert!(list.iter().any(|(n, _)| n == "model.b"));
     assert!(!list.iter().any(|(n, _)| n == "observation.b"));
     let _ = Entry::known([1.0]);
+}
+
+/// Forecasts over many seeds: the ±2σ band of a sample `j` steps past the record holds
+/// it in ≈ 95.4 % of records (Gaussian; the binomial standard error over 900 cases is
+/// 0.7 %, the accepted range [93 %, 97.5 %] about three of those).
+#[test]
+fn forecasts_have_their_stated_coverage() {
+    let (record_len, ahead) = (400usize, 20usize);
+    let text = OSCILLATOR.replace("horizon = 400.0", "horizon = 84.0"); // 420 steps of 0.2
+    let s = scenario(&text);
+    let v = s.validate().unwrap();
+    let (mut inside, mut cases) = (0usize, 0usize);
+    for seed in 1..=300u64 {
+        let full = Record::simulated(&v, seed).unwrap();
+        let y: Vec<f64> = full.samples().map(|y| y[0]).collect();
+        let past = Record::new(full.t0(), full.dt(), 1, y[..record_len].to_vec()).unwrap();
+        let problem = Problem::from_scenario(&s, past, ekf(), vec![]).unwrap();
+        let forecast = problem.forecast(0.6, &[], ahead).unwrap();
+        assert_eq!(forecast.rows.len(), ahead + 1);
+        for j in [0usize, 4, 19] {
+            let p = &forecast.rows[j];
+            let truth = y[record_len + j];
+            cases += 1;
+            inside += usize::from((truth - p.mean_y[0]).abs() <= 2.0 * p.var_y[0].sqrt());
+        }
+    }
+    let coverage = inside as f64 / cases as f64;
+    eprintln!("forecast ±2σ coverage {coverage} over {cases} cases");
+    assert!((0.93..=0.975).contains(&coverage), "coverage {coverage}");
+}
+
+/// The forecast's first row is the filter's state after the record's last sample, bit for
+/// bit (the same run), and far ahead it tends to the stationary law.
+#[test]
+fn a_forecast_continues_the_filter_and_forgets_the_record() {
+    let s = scenario(OSCILLATOR);
+    let v = s.validate().unwrap();
+    let record = Record::simulated(&v, 8).unwrap();
+    let mut est = v.estimator(ekf().horizon(record.steps())).unwrap();
+    for y in record.samples() {
+        est.step(y).unwrap();
+    }
+    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let forecast = problem.forecast(0.6, &[], 500).unwrap();
+    assert_eq!(forecast.rows[0].mean_z, est.m().to_vec());
+    assert_eq!(forecast.rows[0].var_z[0], est.p()[0]);
+    let stationary = v.estimator(ekf()).unwrap().p()[0];
+    let last = forecast.rows.last().unwrap();
+    assert!(last.mean_z[0].abs() < 1e-6, "{}", last.mean_z[0]);
+    assert_relative_eq!(last.var_z[0], stationary, max_relative = 1e-6);
+    assert_relative_eq!(last.var_y[0], stationary + 0.04, max_relative = 1e-6);
+}
+
+/// The normalised innovations of the true model are white with unit variance; a model
+/// with the wrong delay leaves structure the Ljung–Box test finds.
+#[test]
+fn residual_checks_pass_the_true_model_and_reject_a_wrong_delay() {
+    let text = OSCILLATOR.replace("horizon = 400.0", "horizon = 1000.0");
+    let s = scenario(&text);
+    let v = s.validate().unwrap();
+    let record = Record::simulated(&v, 6).unwrap();
+    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let good = problem.residuals(0.6, &[], None).unwrap();
+    let c = good.components[0];
+    assert_eq!(c.n, 5001);
+    assert_eq!(good.lags, 10);
+    assert!(c.mean.abs() < 3.0 / (c.n as f64).sqrt(), "{c:?}");
+    assert!(
+        (c.variance - 1.0).abs() < 3.0 * (2.0 / c.n as f64).sqrt(),
+        "{c:?}"
+    );
+    assert!(c.p_value > 0.001, "{c:?}");
+    let wrong = problem.residuals(3.0, &[], None).unwrap();
+    assert!(
+        wrong.components[0].p_value < 1e-6,
+        "{:?}",
+        wrong.components[0]
+    );
 }

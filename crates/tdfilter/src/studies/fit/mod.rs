@@ -511,6 +511,43 @@ impl Problem {
         s
     }
 
+    /// The forecast `steps` steps past the record with the delay `delay` and the
+    /// constants at `values` ([`crate::studies::predictive::forecast`]).
+    pub fn forecast(
+        &self,
+        delay: f64,
+        values: &[f64],
+        steps: usize,
+    ) -> Result<crate::studies::predictive::Forecast> {
+        let ext = extend(&self.system_with(delay, values))?;
+        crate::studies::predictive::forecast(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            steps,
+        )
+    }
+
+    /// The normalised innovations of the record and their checks with the delay `delay`
+    /// and the constants at `values` ([`crate::studies::predictive::residuals`]).
+    #[cfg(feature = "optimise")]
+    pub fn residuals(
+        &self,
+        delay: f64,
+        values: &[f64],
+        lags: Option<usize>,
+    ) -> Result<crate::studies::predictive::Residuals> {
+        let ext = extend(&self.system_with(delay, values))?;
+        crate::studies::predictive::residuals(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            lags,
+        )
+    }
+
     /// `ℓ` of the record with the delay `delay` and the constants at `values`.
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
         self.check_cancel()?;
@@ -1187,14 +1224,11 @@ impl Report {
 }
 
 impl Problem {
-    /// The report of a [`Problem::profile`] over `delays` (`profiled`: a range was asked
-    /// for, so a delay estimate is made); an error if the estimator failed everywhere.
-    pub fn report(
-        &self,
-        delays: &[f64],
-        points: &[(f64, Result<Mle>)],
-        profiled: bool,
-    ) -> Result<Report> {
+    /// The report of a [`Problem::profile`] over `delays`: with more than one candidate
+    /// the delay is estimated (and counts as a fitted quantity), with one it is held
+    /// fixed; an error if the estimator failed everywhere.
+    pub fn report(&self, delays: &[f64], points: &[(f64, Result<Mle>)]) -> Result<Report> {
+        let profiled = delays.len() > 1;
         let mut warnings = Vec::new();
         let loglik: Vec<f64> = points
             .iter()

@@ -1,0 +1,115 @@
+//! `tdfilter forecast`: the state and the samples past the end of a record, with their
+//! variances (model.md §11).
+
+use crate::args::ForecastArgs;
+use crate::csv::{ObservationFile, Writer};
+use crate::output::{Output, Target, check_distinct};
+use anyhow::{Context, Result, bail};
+use tdfilter::run::Record;
+use tdfilter::studies::fit::{FittedConstant, Problem};
+use tdfilter::studies::predictive::Forecast;
+
+/// Run the command.
+pub fn run(args: &ForecastArgs) -> Result<()> {
+    let csv = Target::plan(args.output.as_deref())?;
+    let plot = args
+        .plot
+        .as_deref()
+        .map(|p| Target::plan(Some(p)))
+        .transpose()?;
+    let mut outputs = vec![("-o", &csv)];
+    if let Some(p) = &plot {
+        outputs.push(("--plot", p));
+    }
+    check_distinct(
+        &[
+            ("scenario", &args.scenario),
+            ("observation file", &args.observations),
+        ],
+        &outputs,
+    )?;
+    let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
+    let (mut source, steps) = ObservationFile::open(&args.observations, &v)?;
+    let (t0, dt) = source.grid();
+    let y = source.read_all()?;
+    source.report_missing();
+    let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
+    let ahead = args.horizon / dt;
+    if !(ahead.is_finite()
+        && ahead >= 0.5
+        && (ahead - ahead.round()).abs() <= 1e-9 * ahead.max(1.0))
+    {
+        bail!(
+            "--horizon {}: expected a positive whole number of steps of dt = {dt}",
+            args.horizon
+        );
+    }
+    let ahead = ahead.round() as usize;
+    let (constants, values) = parse_set(&args.set)?;
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps + ahead)?;
+    let problem = Problem::from_scenario(&scenario, record.clone(), spec, constants)
+        .with_context(|| format!("{}", args.scenario.display()))?;
+    let delay = args.delay.unwrap_or(v.model.delay);
+    let forecast = problem.forecast(delay, &values, ahead)?;
+
+    let mut out = Output::open(&csv)?;
+    write_rows(out.writer(), &csv.name(), &forecast)?;
+    out.finish()?;
+    if let Some(target) = &plot {
+        let title = format!(
+            "{}: forecast of {} past {}",
+            spec.estimator,
+            args.horizon,
+            args.observations.display()
+        );
+        crate::figure::draw_forecast(target, &title, &record, &forecast)?;
+    }
+    if let Some(last) = forecast.rows.last() {
+        let band: Vec<String> = last
+            .mean_y
+            .iter()
+            .zip(&last.var_y)
+            .map(|(m, v)| format!("{m} ± {}", 2.0 * v.max(0.0).sqrt()))
+            .collect();
+        crate::note!(
+            "{}: forecast to t = {}: y = {} (±2σ)",
+            spec.estimator,
+            last.t,
+            band.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// `NAME=VALUE` pairs: the constants and their values.
+fn parse_set(set: &[String]) -> Result<(Vec<FittedConstant>, Vec<f64>)> {
+    let mut constants = Vec::new();
+    let mut values = Vec::new();
+    for item in set {
+        let Some((name, value)) = item.split_once('=') else {
+            bail!("--set {item}: expected NAME=VALUE");
+        };
+        let v: f64 = value
+            .trim()
+            .parse()
+            .with_context(|| format!("--set {item}: the value is not a number"))?;
+        if !v.is_finite() {
+            bail!("--set {item}: the value is not finite");
+        }
+        constants.push(name.trim().parse()?);
+        values.push(v);
+    }
+    Ok((constants, values))
+}
+
+fn write_rows(w: &mut dyn std::io::Write, target: &str, forecast: &Forecast) -> Result<()> {
+    let cannot = || format!("{target}: cannot write");
+    let mut w = Writer::new(w);
+    w.header(&forecast.columns()).with_context(cannot)?;
+    let mut row = Vec::new();
+    for i in 0..forecast.rows.len() {
+        forecast.row_into(i, &mut row);
+        w.row(&row).with_context(cannot)?;
+    }
+    w.flush().with_context(cannot)
+}
