@@ -245,6 +245,11 @@ pub struct FitArgs {
     /// autocorrelations (model.md §11).
     #[arg(long)]
     pub residuals: bool,
+    /// Also fit the model without the delayed term (a_delay = 0; the names only it held
+    /// dropped) and report its criteria and the likelihood-ratio statistic of the delay
+    /// (model.md §9 "Model choice").
+    #[arg(long)]
+    pub without_delay: bool,
 }
 
 /// `tdfilter forecast`.

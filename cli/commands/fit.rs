@@ -96,8 +96,21 @@ pub fn run(args: &FitArgs) -> Result<()> {
             }
         }
     }
+    if args.without_delay {
+        let t = fitted.test_delay(&problem.without_delayed_term()?)?;
+        report["without_delay"] = serde_json::json!({
+            "loglik": t.loglik,
+            "fitted": t.fitted,
+            "aic": t.aic,
+            "bic": t.bic,
+            "lr_statistic": t.statistic,
+            "df": t.df,
+            "p_value": t.p_value,
+        });
+    }
     let seconds = started.elapsed().as_secs_f64();
     report["seconds"] = seconds.into();
+    report["evaluations"] = problem.evaluations().into();
 
     if let Some(target) = &csv {
         write_profile(target, names, &points)?;
@@ -260,6 +273,22 @@ fn print_table(
         report["fitted"],
         report["start"].as_str().unwrap_or("")
     )?;
+    let w = &report["without_delay"];
+    if w.is_object() {
+        writeln!(
+            out,
+            "without delay  loglik {}   aic {}   bic {}   ({} fitted)   LR 2(l - l0) = {} on {} df, p ≈ {} (approximate: the delay is not identified without the delayed term)",
+            f(&w["loglik"]),
+            f(&w["aic"]),
+            f(&w["bic"]),
+            w["fitted"],
+            f(&w["lr_statistic"]),
+            w["df"],
+            w["p_value"]
+                .as_f64()
+                .map_or("-".into(), |p| format!("{p:.3e}"))
+        )?;
+    }
     if let Some(components) = report["residuals"]["components"].as_array() {
         for (c, r) in components.iter().enumerate() {
             writeln!(

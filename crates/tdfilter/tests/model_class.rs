@@ -373,3 +373,35 @@ fn residual_checks_pass_the_true_model_and_reject_a_wrong_delay() {
         wrong.components[0]
     );
 }
+
+/// The model without the delayed term: the names only `a_delay` held leave it, and the
+/// likelihood-ratio statistic is large where the truth has the delayed feedback and small
+/// where it has none.
+#[test]
+fn the_delayed_term_is_tested_against_the_model_without_it() {
+    let names = ["a", "b", "s"].map(|n| n.parse::<FittedConstant>().unwrap());
+    let delays = [0.4, 0.6, 0.8];
+    let lr = |truth_b: f64, seed: u64| {
+        let text = OSCILLATOR.replace(
+            "[truth]\nx0      = [0.0]\n",
+            &format!("[truth]\nparameters = {{ b = {truth_b:?} }}\nx0      = [0.0]\n"),
+        );
+        let s = scenario(&text);
+        let record = Record::simulated(&s.validate().unwrap(), seed).unwrap();
+        let problem = Problem::from_scenario(&s, record, ekf(), names.to_vec()).unwrap();
+        let points = problem.profile(&delays).unwrap();
+        let report = problem.report(&delays, &points).unwrap();
+        let without = problem.without_delayed_term().unwrap();
+        let kept: Vec<String> = without.constants().iter().map(|c| c.to_string()).collect();
+        assert_eq!(kept, ["a", "s"]);
+        let test = report.test_delay(&without).unwrap();
+        assert_eq!((report.fitted, test.fitted, test.df), (4, 2, 2));
+        assert!(test.loglik <= report.mle.evaluation.loglik + 1e-9);
+        test
+    };
+    let delayed = lr(-0.5, 9);
+    assert!(delayed.p_value < 1e-6, "{delayed:?}");
+    assert!(delayed.aic > 0.0);
+    let none = lr(0.0, 9);
+    assert!(none.p_value > 0.01, "{none:?}");
+}

@@ -511,6 +511,49 @@ impl Problem {
         s
     }
 
+    /// The same problem for the model without the delayed term (`a_delay = 0`, model.md
+    /// §9 "Model choice"): the names that stood only there leave the fitted constants and
+    /// the extended state (the prior's marginal over what stays). Its maximum against this
+    /// one's is the likelihood-ratio test of the delay.
+    pub fn without_delayed_term(&self) -> Result<Self> {
+        let mut system = self.system.clone();
+        for e in system.state.a_delay.iter_mut().flatten() {
+            *e = Entry::Known(0.0);
+        }
+        let names: Vec<String> = system.names().into_iter().map(|(n, _)| n).collect();
+        system.values.retain(|n, _| names.contains(n));
+        system.intensities.retain(|n, _| names.contains(n));
+        let remaining = extend(&system)?.parameters;
+        let keep: Vec<usize> = (0..self.n)
+            .chain(
+                self.parameters
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| remaining.contains(p))
+                    .map(|(j, _)| self.n + j),
+            )
+            .collect();
+        let constants = self
+            .constants
+            .iter()
+            .filter(|c| match c {
+                FittedConstant::Parameter(n) => names.contains(n),
+                FittedConstant::Intensity(n) => remaining.contains(n),
+                _ => true,
+            })
+            .cloned()
+            .collect();
+        let mut problem = Self::new(
+            system,
+            self.prior.marginal(&keep),
+            self.record.clone(),
+            self.spec,
+            constants,
+        )?;
+        problem.cancel = self.cancel.clone();
+        Ok(problem)
+    }
+
     /// The forecast `steps` steps past the record with the delay `delay` and the
     /// constants at `values` ([`crate::studies::predictive::forecast`]).
     pub fn forecast(
@@ -1211,6 +1254,59 @@ pub struct Report {
     pub burn_in: usize,
 }
 
+/// The delayed model against the same model without the delayed term (`fit
+/// --without-delay`, model.md §9 "Model choice").
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayTest {
+    /// `ℓ` of the model without the delayed term, at its maximum.
+    pub loglik: f64,
+    /// Its fitted quantities (the constants left) and its criteria.
+    pub fitted: usize,
+    /// `2 k0 − 2 ℓ0`.
+    pub aic: f64,
+    /// `k0 ln(nobs) − 2 ℓ0`.
+    pub bic: f64,
+    /// The likelihood-ratio statistic `2 (ℓ − ℓ0)`.
+    pub statistic: f64,
+    /// Its degrees of freedom: the quantities the delayed model has more.
+    pub df: usize,
+    /// `P(χ²_df > statistic)`: only approximate, since the delay is not identified
+    /// without the delayed term (the test's regularity fails; compare the criteria too).
+    pub p_value: f64,
+}
+
+impl Report {
+    /// The test of the delayed term: `without` is [`Problem::without_delayed_term`] of the
+    /// problem this report is of.
+    #[cfg(feature = "optimise")]
+    pub fn test_delay(&self, without: &Problem) -> Result<DelayTest> {
+        use statrs::distribution::{ChiSquared, ContinuousCDF};
+        let delay = self
+            .delay
+            .as_ref()
+            .map_or(self.delays[0], |d| d.grid_best.0);
+        let mle = without.maximise(delay)?;
+        let loglik = mle.evaluation.loglik;
+        let fitted = without.constants().len();
+        let df = self.fitted.saturating_sub(fitted).max(1);
+        let statistic = (2.0 * (self.mle.evaluation.loglik - loglik)).max(0.0);
+        let chi2 = ChiSquared::new(df as f64).map_err(|e| Error::Invalid {
+            what: "fit".into(),
+            message: format!("the χ² law with {df} degrees of freedom: {e}"),
+        })?;
+        let k = fitted as f64;
+        Ok(DelayTest {
+            loglik,
+            fitted,
+            aic: 2.0 * k - 2.0 * loglik,
+            bic: k * (self.nobs as f64).ln() - 2.0 * loglik,
+            statistic,
+            df,
+            p_value: chi2.sf(statistic),
+        })
+    }
+}
+
 impl Report {
     /// Akaike's criterion, `2 k − 2 ℓ` (`k` = [`Report::fitted`]).
     pub fn aic(&self) -> f64 {
@@ -1265,7 +1361,7 @@ impl Problem {
             None
         };
         if let Some(d) = &delay {
-            delay_warnings(d, delays, &mut warnings);
+            delay_warnings(d, delays, self.record.dt(), &mut warnings);
         }
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
         if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
@@ -1361,21 +1457,38 @@ impl Report {
 }
 
 /// What the profile says plainly: flat, or its interval open at an end of the range.
-fn delay_warnings(d: &DelayEstimate, delays: &[f64], warnings: &mut Vec<String>) {
+fn delay_warnings(d: &DelayEstimate, delays: &[f64], dt: f64, warnings: &mut Vec<String>) {
     let (lo, hi) = (Time(delays[0]), Time(delays[delays.len() - 1]));
+    let one_step = |h: f64| (h - dt).abs() <= 1e-9 * dt;
     if d.flat {
         warnings.push(format!(
             "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
         ));
         return;
     }
-    if d.coarse {
+    let best = delays.iter().position(|&h| h == d.grid_best.0);
+    let neighbours_one_step_away = best.is_some_and(|i| {
+        let gap = |a: f64, b: f64| ((a - b).abs() - dt).abs() <= 1e-9 * dt;
+        (i == 0 || gap(delays[i], delays[i - 1]))
+            && (i + 1 == delays.len() || gap(delays[i], delays[i + 1]))
+    });
+    if d.coarse && neighbours_one_step_away {
+        warnings.push(format!(
+            "the profile falls by more than the 95 % threshold within one step of the best candidate {}: the delay is resolved only to the step dt = {} (a finer grid needs a finer dt, with the record's samples missing in between)",
+            Time(d.grid_best.0),
+            Time(dt)
+        ));
+    } else if d.coarse {
         warnings.push(format!(
             "the candidate grid is too coarse to locate the peak of the profile: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
             Time(d.grid_best.0)
         ));
     }
-    if d.ci95.0.is_none() {
+    if d.ci95.0.is_none() && one_step(delays[0]) {
+        warnings.push(format!(
+            "the 95 % interval of the delay is open at one step (dt = {lo}), the shortest delay the grid has: the record may prefer a shorter delay or none (fit --without-delay compares the model without the delayed term)"
+        ));
+    } else if d.ci95.0.is_none() {
         warnings.push(format!(
             "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen the range of candidates (--delay)"
         ));
