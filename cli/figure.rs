@@ -448,7 +448,8 @@ pub fn draw_curves(
 }
 
 /// The record's samples and the forecast of each component past it, the mean with its ±2σ
-/// band (`tdfilter forecast --plot`): one panel per component of `y`.
+/// band (`tdfilter forecast --plot`): one panel per component of `y`, the record's last
+/// four horizons' worth of samples before the forecast.
 pub fn draw_forecast(
     target: &Target,
     title: &str,
@@ -466,11 +467,14 @@ pub fn draw_forecast(
         let root = root
             .titled(title, ("sans-serif", 17))
             .map_err(|e| err(format!("{e:?}")))?;
+        let t_r = grid.time(record.steps());
+        let t_end = forecast.rows.last().map_or(t_r, |p| p.t);
+        let from = (t_r - 4.0 * (t_end - t_r)).max(grid.t0());
         for (c, area) in root.split_evenly((m, 1)).iter().enumerate() {
             let samples: Vec<(f64, f64)> = record
                 .samples()
                 .enumerate()
-                .filter(|(_, y)| !y[c].is_nan())
+                .filter(|(k, y)| !y[c].is_nan() && grid.time(*k) >= from)
                 .map(|(k, y)| (grid.time(k), y[c]))
                 .collect();
             let band: Vec<(f64, f64, f64)> = forecast

@@ -143,6 +143,24 @@ proptest! {
         prop_assert!(frozen.is_some(), "no steady state in 10000 steps");
     }
 
+    /// From the stationary law the Chandrasekhar factors have rank M (model.md §2, §8).
+    #[test]
+    fn the_fast_ekf_from_the_stationary_law_is_the_full_recursion(
+        a in 0.2f64..2.0, b in 0.6f64..1.5, c in 0.0f64..0.5, d in 1usize..40,
+        noise in 0.05f64..1.0, seed in 0u64..1000,
+        missing in proptest::collection::vec(0usize..2000, 0..4),
+    ) {
+        let m = model(a, b, c, d, noise);
+        let ys = record(&m, 4000, seed, &missing);
+        let grid = Grid::new(0.0, DT).unwrap();
+        let prior = prior().with_start(tdfilter::model::Start::Stationary);
+        let mut fast = DelayEkf::new(m.clone(), &prior, grid).unwrap();
+        let mut full = DelayEkf::new(m, &prior, grid).unwrap().with_steady_state(false);
+        // the start is the stationary law, not the prior's numbers
+        prop_assert!((fast.cov()[(0, 0)] - prior.p0()[(0, 0)]).abs() > 1e-6);
+        agree(stepper!(fast), stepper!(full), &ys)?;
+    }
+
     #[test]
     fn the_steady_erlang_chain_is_the_full_recursion(
         a in 0.2f64..2.0, b in 0.6f64..1.5, c in 0.0f64..0.5, d in 5usize..40,

@@ -103,6 +103,9 @@ where
     /// the rows left out so far.
     burn: usize,
     burned: usize,
+    /// Whether the triangle starts at the stationary law (the Chandrasekhar start of
+    /// rank `M`) rather than the constant initial function's (rank `N`).
+    stationary_start: bool,
 }
 
 /// Where the recursion is (model.md §8).
@@ -261,10 +264,8 @@ where
             w: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             rows: crate::ring::try_zeros(n * len, "the EKF's prediction rows")?,
             out_p,
-            // the Chandrasekhar start is that of the constant initial function (rank-N
-            // prior); from the stationary law the full recursion runs until the gain
-            // converges, then the steady state
-            phase: if linear && !stationary {
+            // from the stationary law the factors need M columns of the 3N
+            phase: if linear && !(stationary && m > alpha) {
                 Phase::Chandrasekhar
             } else {
                 Phase::Full
@@ -280,6 +281,7 @@ where
             convergence: Convergence::with_capacity(len * m + m * m + n * n),
             burn: 0,
             burned: 0,
+            stationary_start: stationary,
         })
     }
 
@@ -620,7 +622,12 @@ where
     /// The Chandrasekhar phase's start from the prior `Σ_0 = E P0 Eᵀ` (`E` copies `z(t0)`
     /// into every lag): `Ū_0 = Σ_0 Hᵀ`, `S_0`, and `Σ_1 − Σ_0 = L_0 M_0 L_0ᵀ` with
     /// `L_0 = [F_0 E, Z, E]`, `M_0 = diag(P0 − P0 Aᵀ S_0⁻¹ A P0, Q dt, −P0)` (`Z` selects `z`).
+    /// From the stationary law (`Σ_0 = F Σ_0 Fᵀ + Q̃`) the change has rank `M`:
+    /// `Σ_1 − Σ_0 = −F Ū_0 S_0⁻¹ Ū_0ᵀ Fᵀ`, so `L_0 = [F Ū_0, 0]`, `M_0 = diag(−S_0⁻¹, 0)`.
     fn chandrasekhar_start(&mut self) -> Result<()> {
+        if self.stationary_start {
+            return self.chandrasekhar_start_stationary();
+        }
         let (nd, no) = self.model.dims();
         let (n, m, len, r) = (nd.value(), no.value(), self.len(), self.delayed.len());
         let p0 = self.out_p.clone();
@@ -657,6 +664,35 @@ where
             }
         }
         self.w_from_u(&s_inv);
+        self.s_inv = s_inv;
+        self.s_logdet = s_logdet;
+        Ok(())
+    }
+
+    /// [`DelayEkf::chandrasekhar_start`] from the stationary law held in the triangle.
+    fn chandrasekhar_start_stationary(&mut self) -> Result<()> {
+        let (nd, no) = self.model.dims();
+        let (n, m, len) = (nd.value(), no.value(), self.len());
+        let a = self.frame.obs_a.clone();
+        let r_dt = self.r_dt.clone();
+        let (s_inv, s_logdet) = self.gain_from_sigma(&a, &r_dt, 0)?;
+        self.s = {
+            let sigma = &self.sigma;
+            let szz = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| sigma[packed(len, i, j)]);
+            &a * szz * a.transpose() + &r_dt
+        };
+        let c = &mut self.chandrasekhar;
+        let alpha = c.alpha; // >= M: DelayEkf::new chose the full recursion otherwise
+        c.l.fill(0.0);
+        c.m.fill(0.0);
+        for e in 0..m {
+            let l = &mut c.l[e * len..(e + 1) * len];
+            l.copy_from_slice(&self.u[e * len..(e + 1) * len]);
+            transition(l, n, &self.delayed, &self.f0, &self.f1);
+            for f in 0..m {
+                c.m[f * alpha + e] = -s_inv[(e, f)];
+            }
+        }
         self.s_inv = s_inv;
         self.s_logdet = s_logdet;
         Ok(())
@@ -936,7 +972,8 @@ pub const MAX_STATIONARY_LEN: usize = 2000;
 /// The stationary law of the discretised linear delay system (model.md §2, "The start"):
 /// the mean `μ` with `(a1 + a1d) μ = −c0` in every lag, and the covariance `Σ = F Σ Fᵀ +
 /// Q̃` (`Q̃ = Q dt` on `z`), solved by doubling (`Σ ← Σ + A Σ Aᵀ`, `A ← A²`, from `A = F`,
-/// `Σ = Q̃`); refused unless every eigenvalue of `F` lies inside the unit circle.
+/// `Σ = Q̃`, until the increment is below `1e-16` of `Σ` and `F^(2^j)` below `1e-8`);
+/// refused when the powers of `F` do not vanish (an eigenvalue of modulus `>= 1`).
 fn stationary_law<D: Dim, O: Dim>(
     frame: &Frame<D, O>,
     f0: &MatrixOf<D, D>,
@@ -967,19 +1004,11 @@ where
         transition(&mut e, n, delayed, f0, f1);
         f.column_mut(j).copy_from_slice(&e);
     }
-    let radius = nalgebra::linalg::Schur::try_new(f.clone(), 1e-14, 10_000)
-        .map(|s| {
-            s.complex_eigenvalues()
-                .iter()
-                .fold(0.0_f64, |a, l| a.max(l.norm()))
-        })
-        .ok_or_else(|| refuse("the eigenvalues of the transition did not converge".into()))?;
-    if radius.is_nan() || radius >= 1.0 - 1e-12 {
-        return Err(refuse(format!(
-            "the model is not stable (the discretised transition has an eigenvalue of modulus {}): it has no stationary law; take start = \"diffuse\" or \"constant\"",
-            Num(radius)
-        )));
-    }
+    let unstable = |modulus: String| {
+        refuse(format!(
+            "the model is not stable (the discretised transition has an eigenvalue of modulus {modulus}): it has no stationary law; take start = \"diffuse\" or \"constant\""
+        ))
+    };
     let a_sum = DMatrix::from_fn(n, n, |i, j| frame.a1[(i, j)] + frame.a1d[(i, j)]);
     let c0 = DVector::from_fn(n, |i, _| -frame.c0[i]);
     let mu = a_sum
@@ -1000,21 +1029,26 @@ where
             sigma[(i, j)] = frame.q[(i, j)] * dt;
         }
     }
+    // A = F^(2^j): the doubling converges when A Σ Aᵀ vanishes and A → 0 (every eigenvalue
+    // inside the unit circle); a power of F that grows, or stays, is an eigenvalue of
+    // modulus >= 1 (|λ|^(2^j) = ‖A‖ to leading order gives its modulus).
     let mut a = f;
-    for _ in 0..128 {
+    for j in 0..64 {
         let increment = &a * &sigma * a.transpose();
         let scale = sigma.amax();
         sigma += &increment;
-        if increment.amax() <= 1e-16 * scale {
+        let norm = a.amax();
+        if !norm.is_finite() || norm > 1e12 || (j >= 40 && norm > 1e-3) {
+            let modulus = norm.powf(0.5_f64.powi(j)).max(1.0);
+            return Err(unstable(format!("{}", Num(modulus))));
+        }
+        if increment.amax() <= 1e-16 * scale && norm < 1e-8 {
             let covariance = (&sigma + sigma.transpose()) * 0.5;
             return Ok(StationaryLaw { mean, covariance });
         }
         a = &a * &a;
     }
-    Err(refuse(format!(
-        "the Lyapunov equation did not converge (spectral radius {})",
-        Num(radius)
-    )))
+    Err(unstable("about 1".into()))
 }
 
 /// `v ← F v` for a vector of the augmented state with the lags oldest first
