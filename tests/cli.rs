@@ -1649,3 +1649,80 @@ fn an_option_the_estimator_does_not_take_is_an_error_not_ignored() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+#[test]
+fn fit_lists_what_can_be_fitted_without_a_record() {
+    let o = run(&["fit", example("elnino.toml").to_str().unwrap(), "--list"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let names: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert_eq!(names, ["b", "a", "s", "sigma_v"], "{text}");
+    assert!(text.contains("a constant coefficient (model.a"), "{text}");
+    // without --list the record is needed
+    let o = run(&["fit", example("elnino.toml").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--observations"), "{}", stderr(&o));
+}
+
+#[test]
+fn forecast_writes_the_horizon_past_the_record_and_refuses_what_it_cannot_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let scenario = example("elnino.toml");
+    simulate_to(&scenario, &rec);
+    let s = scenario.to_str().unwrap();
+    let args = ["forecast", s, "--observations", rec.to_str().unwrap()];
+    let mut ok = args.to_vec();
+    ok.extend(["--horizon", "12", "--set", "a=-0.2,sigma_v=0.3", "-o", "-"]);
+    let o = run(&ok);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout.clone()).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "t,m_x1,var_x1,m_y1,var_y1");
+    assert_eq!(lines.len(), 1 + 13, "t_R and 12 steps past it");
+    assert!(lines[1].starts_with("732.0,"), "{}", lines[1]);
+    assert!(lines[13].starts_with("744.0,"), "{}", lines[13]);
+    // the variance of a sample includes the noise per sample, sigma_v² = 0.09
+    let last: Vec<f64> = lines[13].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((last[4] - last[2] - 0.09).abs() < 1e-12, "{last:?}");
+    assert!(stderr(&o).contains("forecast to t = 744"), "{}", stderr(&o));
+    for (extra, needle) in [
+        (vec!["--horizon", "2.5"], "whole number of steps"),
+        (vec!["--horizon", "3", "--set", "nope=1"], "nope"),
+        (vec!["--horizon", "3", "--set", "a"], "NAME=VALUE"),
+    ] {
+        let mut bad = args.to_vec();
+        bad.extend(extra);
+        let o = run(&bad);
+        assert!(!o.status.success(), "accepted {bad:?}");
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+}
+
+#[test]
+fn fit_reports_residual_checks_and_the_model_without_the_delay() {
+    let (o, _dir) = fit_on_simulated(
+        "elnino.toml",
+        &[
+            "--delay",
+            "4:8:1",
+            "--fit",
+            "a,b",
+            "--residuals",
+            "--without-delay",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &j["residuals"]["components"][0];
+    assert_eq!(r["n"], 732);
+    assert!(r["p_value"].as_f64().unwrap() > 0.0);
+    let w = &j["without_delay"];
+    assert_eq!((w["fitted"].as_u64(), w["df"].as_u64()), (Some(1), Some(2)));
+    assert!(w["loglik"].as_f64().unwrap() <= j["loglik"].as_f64().unwrap() + 1e-9);
+}

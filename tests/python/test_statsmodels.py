@@ -128,3 +128,24 @@ def test_the_residual_checks_are_statsmodels_ljung_box(tmp_path):
     (q, p), = res.test_serial_correlation("ljungbox", lags=10)[0].T[-1:]
     assert c["ljung_box"] == pytest.approx(q, rel=1e-8)
     assert c["p_value"] == pytest.approx(p, rel=1e-6)
+
+
+def test_on_the_real_record_too():
+    """The Nino 1+2 record (docs/real-data.md) at h = 1 month, every coefficient fitted:
+    statsmodels' likelihood at tdfilter's estimates is tdfilter's, and statsmodels' own
+    maximum of the same model (an AR(2) with measurement error) is no higher."""
+    record = ROOT / "examples" / "records" / "elnino-nino12.csv"
+    y = np.genfromtxt(record, delimiter=",", names=True)["y1"]
+    fitted = fit_json(ROOT / "examples" / "elnino.toml", record, "--delay", "1",
+                      "--fit", "a,b,s,sigma_v")
+    est = {k: v["estimate"] for k, v in fitted["parameters"].items()}
+    assert fitted["nobs"] == len(y) == 732 and fitted["fitted"] == 4
+    theirs = sarimax_loglik(y, est["a"], est["b"], est["s"], est["sigma_v"], 1)
+    assert fitted["loglik"] == pytest.approx(theirs, abs=1e-8, rel=0)
+    model = sm.tsa.SARIMAX(y, order=(2, 0, 0), measurement_error=True, trend="n",
+                           loglikelihood_burn=0)
+    model.initialize_stationary()
+    res = model.fit(disp=False, maxiter=2000)
+    assert res.llf <= fitted["loglik"] + 1e-5
+    assert est["a"] == pytest.approx(res.params[0] - 1, abs=1e-3)
+    assert est["b"] == pytest.approx(res.params[1], abs=1e-3)
