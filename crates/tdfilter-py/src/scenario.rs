@@ -421,6 +421,71 @@ impl Scenario {
             .call_method1("loads", (report.to_string(),))
     }
 
+    /// Forecast past the end of a record (`tdfilter forecast`, model.md §11): the
+    /// estimator run over the record `(t, y)` and `horizon` time units further with every
+    /// sample missing. `set` gives constants values (`{"a": 0.2}`, any name `fit` takes;
+    /// a fit's `parameters` estimates), `delay` the delay (default the scenario's).
+    /// Returns a dict of 1-D arrays: `t` (from `t_R`, the time after the last sample),
+    /// `m_<z>` and `var_<z>` for the state, `m_y<i>` and `var_y<i>` for the samples
+    /// (`var_y` includes the observation noise per sample).
+    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn forecast<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        horizon: f64,
+        set: Option<&Bound<'py, PyDict>>,
+        delay: Option<f64>,
+        estimator: Option<&str>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let options = options_from_keywords(options)?;
+        let record = self.record(py, t, y)?;
+        let dt = record.dt();
+        let ahead = horizon / dt;
+        if !(ahead.is_finite()
+            && ahead >= 0.5
+            && (ahead - ahead.round()).abs() <= 1e-9 * ahead.max(1.0))
+        {
+            return Err(ScenarioError::new_err(format!(
+                "horizon = {horizon}: expected a positive whole number of steps of dt = {dt}"
+            )));
+        }
+        let ahead = ahead.round() as usize;
+        let mut constants: Vec<FittedConstant> = Vec::new();
+        let mut values = Vec::new();
+        if let Some(set) = set {
+            for (k, v) in set.iter() {
+                let name: String = k.extract()?;
+                constants.push(name.parse().map_err(scenario_error)?);
+                values.push(v.extract::<f64>()?);
+            }
+        }
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps() + ahead)?;
+        let problem =
+            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        let delay = delay.unwrap_or(self.v.model.delay);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let forecast = interruptible(py, &cancel, || problem.forecast(delay, &values, ahead))?
+            .map_err(run_error)?;
+        let out = PyDict::new(py);
+        let columns = forecast.columns();
+        let mut row = Vec::new();
+        let mut table: Vec<Vec<f64>> = vec![Vec::with_capacity(forecast.rows.len()); columns.len()];
+        for i in 0..forecast.rows.len() {
+            forecast.row_into(i, &mut row);
+            for (c, v) in row.iter().enumerate() {
+                table[c].push(*v);
+            }
+        }
+        for (name, values) in columns.into_iter().zip(table) {
+            out.set_item(name, values.into_pyarray(py))?;
+        }
+        Ok(out)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(names={:?}, dt={}, delay={}, steps={})",

@@ -236,3 +236,25 @@ def test_ctrl_c_interrupts_a_long_fit():
         done.set()
         th.join()
     assert tdfilter._tdfilter._running() == 0
+
+
+def test_forecast_equals_the_cli_bit_for_bit(tmp_path):
+    """`Scenario.forecast` on the real record with a fit's values, against `tdfilter
+    forecast` with the same `--set` and `--delay`."""
+    scenario = tdfilter.Scenario.load(EXAMPLES / "elnino.toml")
+    record = EXAMPLES / "records" / "elnino-nino12.csv"
+    t, y = scenario.read_record(record)
+    values = {"a": 0.2282572472495341, "b": -0.3252095192860126}
+    out = tmp_path / "forecast.csv"
+    subprocess.run([cli(), "forecast", str(EXAMPLES / "elnino.toml"), "--observations", str(record),
+                    "--horizon", "24", "--delay", "1",
+                    "--set", ",".join(f"{k}={v!r}" for k, v in values.items()), "-o", str(out)],
+                   check=True, capture_output=True)
+    header, table = read_csv(out)
+    f = scenario.forecast(t, y, 24.0, set=values, delay=1.0)
+    assert list(f) == header
+    for j, name in enumerate(header):
+        assert same_bits(f[name], table[:, j]), name
+    assert f["t"][0] == 732.0 and len(f["t"]) == 25
+    with pytest.raises(tdfilter.ScenarioError, match="whole number of steps"):
+        scenario.forecast(t, y, 2.5)

@@ -98,3 +98,13 @@ class Scenario:
         estimator: Optional[str] = None,
         **options: Optional[int],
     ) -> dict[str, Any]: ...
+    def forecast(
+        self,
+        t: npt.ArrayLike,
+        y: npt.ArrayLike,
+        horizon: float,
+        set: Optional[Mapping[str, float]] = None,
+        delay: Optional[float] = None,
+        estimator: Optional[str] = None,
+        **options: Optional[int],
+    ) -> dict[str, npt.NDArray[np.float64]]: ...
