@@ -12,6 +12,20 @@ use plotters::prelude::*;
 use tdfilter::io::scenario::RunConfig;
 use tdfilter::run::{Row, Sink, Thinning, Tracks};
 
+/// The series' labels of a chart, in the one style every figure uses, at `position`.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .draw()
+}
+
 /// The length of the paper's zoomed-in last panel.
 pub const TAIL: f64 = 0.01;
 /// Points kept per whole-horizon panel (rows are decimated beyond this).
@@ -177,14 +191,7 @@ where
         .map_err(err)?
         .label(p.line_label)
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], ESTIMATE.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font(("sans-serif", 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(err)?;
     Ok(())
 }
 
@@ -345,14 +352,7 @@ pub fn draw_profile(
             .legend(|(x, y)| {
                 PathElement::new(vec![(x + 9, y - 6), (x + 9, y + 6)], BLACK.stroke_width(1))
             });
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(|e| err(format!("{e:?}")))?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight).map_err(|e| err(format!("{e:?}")))?;
         root.present().map_err(|e| err(format!("{e:?}")))?;
     }
     write_svg(&svg, target)
@@ -434,14 +434,7 @@ pub fn draw_curves(
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(|e| err(format!("{e:?}")))?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(|e| err(format!("{e:?}")))?;
         root.present().map_err(|e| err(format!("{e:?}")))?;
     }
     write_svg(&svg, target)
@@ -540,13 +533,7 @@ pub fn draw_forecast(
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], ESTIMATE.stroke_width(2))
                 });
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .label_font(("sans-serif", 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(160, 160, 160))
-                .draw()
+            legend(&mut chart, SeriesLabelPosition::UpperLeft)
                 .map_err(|e| err(format!("{e:?}")))?;
         }
         root.present().map_err(|e| err(format!("{e:?}")))?;

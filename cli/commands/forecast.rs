@@ -34,17 +34,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     let y = source.read_all()?;
     source.report_missing();
     let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
-    let ahead = args.horizon / dt;
-    if !(ahead.is_finite()
-        && ahead >= 0.5
-        && (ahead - ahead.round()).abs() <= 1e-9 * ahead.max(1.0))
-    {
-        bail!(
-            "--horizon {}: expected a positive whole number of steps of dt = {dt}",
-            args.horizon
-        );
-    }
-    let ahead = ahead.round() as usize;
+    let ahead = tdfilter::studies::predictive::horizon_steps(args.horizon, dt)?;
     let (constants, values) = parse_set(&args.set)?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps + ahead)?;
     let problem = Problem::from_scenario(&scenario, record.clone(), spec, constants)

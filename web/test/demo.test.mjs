@@ -189,9 +189,19 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     const text = readFileSync(join(root, 'examples', file), 'utf8');
     const num = (key) => Number(new RegExp(`^${key}\\s*=\\s*([-0-9.e]+)`, 'm').exec(text)[1]);
     const states = /^\[truth\][^[]*?x0\s*=\s*\[([^\]]*)\]/ms.exec(text)[1].split(',').length;
-    const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd'].includes(n))).size;
+    // a name with a value is a known constant, not a parameter with a panel
+    const constants = new Set([...text.matchAll(/^\[parameters\.([A-Za-z_][A-Za-z_0-9]*)\]\s*\nvalue\s*=/gm)].map((m) => m[1]));
+    const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd', 'ekf', 'stationary', 'diffuse'].includes(n) && !constants.has(n))).size;
+    // a start the Theorem 1 filters do not take: the EKF runs it, they say why they do not
+    const ekfOnly = /^start\s*=\s*"(stationary|diffuse)"/m.test(text);
+    if (ekfOnly) await setChecked('#show-ekf', true);
     const problems = consoleProblems.length;
     await runToml(text);
+    if (ekfOnly) {
+      const refused = await page.$$eval('#verdicts li[data-refused]', (li) => li.map((x) => [x.dataset.variant, x.textContent]));
+      const paper = refused.find(([v]) => v === 'paper');
+      assert.ok(paper && /ekf only/.test(paper[1]), `${file}: the paper's filter says why it does not run: ${JSON.stringify(refused)}`);
+    }
     assert.equal(await page.isHidden('#error'), true, `${file}: ${await page.textContent('#error')}`);
     assert.equal(consoleProblems.length, problems, `${file}: ${consoleProblems.slice(problems).join('; ')}`);
     const steps = Math.round(num('horizon') / num('dt'));

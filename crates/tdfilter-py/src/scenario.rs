@@ -443,17 +443,8 @@ impl Scenario {
     ) -> PyResult<Bound<'py, PyDict>> {
         let options = options_from_keywords(options)?;
         let record = self.record(py, t, y)?;
-        let dt = record.dt();
-        let ahead = horizon / dt;
-        if !(ahead.is_finite()
-            && ahead >= 0.5
-            && (ahead - ahead.round()).abs() <= 1e-9 * ahead.max(1.0))
-        {
-            return Err(ScenarioError::new_err(format!(
-                "horizon = {horizon}: expected a positive whole number of steps of dt = {dt}"
-            )));
-        }
-        let ahead = ahead.round() as usize;
+        let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
+            .map_err(scenario_error)?;
         let mut constants: Vec<FittedConstant> = Vec::new();
         let mut values = Vec::new();
         if let Some(set) = set {

@@ -181,6 +181,15 @@ pub fn run_estimators(
                     ));
                     slot.push(None);
                 }
+                // an estimator the scenario's start (or prior) refuses: its line says
+                // why and the others run; a scenario no estimator takes is an error
+                Err(
+                    other @ tdfilter::Error::Invalid { .. }
+                    | other @ tdfilter::Error::NotPositive { .. },
+                ) if estimators.len() > 1 => {
+                    error = Some(format!("not run: {other}"));
+                    slot.push(None);
+                }
                 Err(other) => return Err(other),
             }
         }
@@ -194,6 +203,14 @@ pub fn run_estimators(
             },
             error,
             diverged_at: None,
+        });
+    }
+    if built.is_empty()
+        && let Some(reason) = tracks.iter().find_map(|t: &Track| t.error.clone())
+    {
+        return Err(tdfilter::Error::Invalid {
+            what: "estimators".into(),
+            message: format!("no estimator chosen can run this scenario: {reason}"),
         });
     }
     let mut out = RunData {

@@ -80,6 +80,43 @@ impl Sink for Predictions<'_> {
     }
 }
 
+/// Run the estimator (`spec` from `prior`) over every sample of `record` into `sink`: the
+/// samples its likelihood left out at the start (the burn-in), or its failure.
+fn run_over<S: Sink<Error = Error>>(
+    model: &ExtendedModel,
+    prior: &Prior<Dyn>,
+    spec: EstimatorSpec,
+    record: &Record,
+    sink: &mut S,
+) -> Result<usize> {
+    let r = record.steps();
+    let mut est = [runtime_estimator(
+        model,
+        prior,
+        record.grid(),
+        spec.horizon(r),
+    )?];
+    let outcome = crate::run::run::<_, _, Error>(&mut &*record, &mut est, r, sink)?;
+    if let Some(Some(failure)) = outcome.failures.into_iter().next() {
+        return Err(failure.error);
+    }
+    Ok(est[0].loglik_burn_rows())
+}
+
+/// The steps of a forecast `horizon` (time units) on the step `dt`: a positive whole
+/// number of them, or an error naming the horizon.
+pub fn horizon_steps(horizon: f64, dt: f64) -> Result<usize> {
+    let ahead = horizon / dt;
+    if ahead.is_finite() && ahead >= 0.5 && (ahead - ahead.round()).abs() <= 1e-9 * ahead.max(1.0) {
+        Ok(ahead.round() as usize)
+    } else {
+        Err(Error::Invalid {
+            what: "forecast horizon".into(),
+            message: format!("{horizon}: expected a positive whole number of steps of dt = {dt}"),
+        })
+    }
+}
+
 /// A forecast: the predictions past a record and the names of the state's components.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Forecast {
@@ -141,22 +178,13 @@ pub fn forecast(
     let mut y: Vec<f64> = record.samples().flatten().copied().collect();
     y.resize(total * m, f64::NAN);
     let extended = Record::new(record.t0(), record.dt(), m, y)?;
-    let mut est = [runtime_estimator(
-        model,
-        prior,
-        extended.grid(),
-        spec.horizon(total),
-    )?];
     let mut sink = Predictions {
         model,
         r_dt: noise_per_sample(model, record.dt()),
         first: r,
         out: Vec::with_capacity(steps + 1),
     };
-    let outcome = crate::run::run::<_, _, Error>(&mut &extended, &mut est, total, &mut sink)?;
-    if let Some(Some(failure)) = outcome.failures.into_iter().next() {
-        return Err(failure.error);
-    }
+    run_over(model, prior, spec, &extended, &mut sink)?;
     Ok(Forecast {
         state_names: model.state_names(),
         rows: sink.out,
@@ -195,6 +223,7 @@ pub struct ResidualCheck {
 }
 
 /// Collects the normalised innovations.
+#[cfg(feature = "optimise")]
 struct Innovations<'a> {
     model: &'a ExtendedModel,
     r_dt: DMatrix<f64>,
@@ -202,6 +231,7 @@ struct Innovations<'a> {
     e: Vec<Vec<f64>>,
 }
 
+#[cfg(feature = "optimise")]
 impl Sink for Innovations<'_> {
     type Error = Error;
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
@@ -244,6 +274,7 @@ impl Sink for Innovations<'_> {
 }
 
 /// The default number of Ljung–Box lags: `min(10, n / 5)` (statsmodels' `acorr_ljungbox`).
+#[cfg(feature = "optimise")]
 fn default_lags(n: usize) -> usize {
     (n / 5).clamp(1, 10)
 }
@@ -259,23 +290,13 @@ pub fn residuals(
     lags: Option<usize>,
 ) -> Result<Residuals> {
     let r = record.steps();
-    let mut est = [runtime_estimator(
-        model,
-        prior,
-        record.grid(),
-        spec.horizon(r),
-    )?];
     let mut sink = Innovations {
         model,
         r_dt: noise_per_sample(model, record.dt()),
         rows: r,
         e: Vec::with_capacity(r),
     };
-    let outcome = crate::run::run::<_, _, Error>(&mut &*record, &mut est, r, &mut sink)?;
-    if let Some(Some(failure)) = outcome.failures.into_iter().next() {
-        return Err(failure.error);
-    }
-    let burn_in = est[0].loglik_burn_rows();
+    let burn_in = run_over(model, prior, spec, record, &mut sink)?;
     let e: Vec<Vec<f64>> = sink.e.split_off(burn_in.min(sink.e.len()));
     let m = record.obs_dim();
     let series: Vec<Vec<f64>> = (0..m)

@@ -281,6 +281,7 @@ pub struct Problem {
     constants: Vec<FittedConstant>,
     /// Whether each constant is fitted on the log scale (a scale, an intensity, a name
     /// standing only in noise factors: its sign is not identified).
+    #[cfg_attr(not(feature = "optimise"), allow(dead_code))]
     positive: Vec<bool>,
     /// The system's unknown parameters, in the extended state's order, and `n`.
     parameters: Vec<String>,
