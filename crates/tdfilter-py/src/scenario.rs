@@ -363,8 +363,9 @@ impl Scenario {
     /// Identify the delay and constants (`fit=[names]`) from a record, as `tdfilter fit
     /// --json`: a dict with `estimator`, `loglik`, `delay` (`estimate`, `ci95`,
     /// `grid_best`, `grid`, `loglik`, …, or None), `parameters` (`estimate`, `se`, `ci95`,
-    /// `method`, `boundary`), `evaluations`, `seconds`, and `warnings` (a list of
-    /// sentences). `delay` is explicit candidates (a 1-D array or list, e.g.
+    /// `method`, `boundary`), `nobs`, `fitted`, `aic`, `bic`, `start`, `burn_in`,
+    /// `evaluations`, `seconds`, and `warnings` (a list of sentences). One candidate
+    /// delay is held fixed; more than one are profiled. `delay` is explicit candidates (a 1-D array or list, e.g.
     /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
     #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, **options))]
     #[allow(clippy::too_many_arguments)]
