@@ -212,6 +212,8 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     if (unknowns === 0) {
       await setChecked('#show-ekf', true);
       assert.match(await page.textContent('#verdicts'), /exact Kalman filter \(ekf\)/, `${file}: the EKF is the exact filter`);
+      // without the EKF a stationary-start scenario has no estimator: leave it first
+      if (ekfOnly) await preset('fig1');
       await setChecked('#show-ekf', false);
     }
   }
