@@ -157,7 +157,9 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     run = s.simulate()
     t, y = run["t"], np.column_stack([run["y1"]])
     j = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
-    assert set(j) == {"estimator", "loglik", "delay", "parameters", "evaluations", "seconds", "warnings"}
+    assert set(j) == {"estimator", "loglik", "delay", "parameters", "nobs", "fitted", "aic", "bic", "start",
+                      "burn_in", "evaluations", "seconds", "warnings"}
+    assert j["fitted"] == 1 and j["start"] == "constant" and j["aic"] == 2 - 2 * j["loglik"]
     lo, hi = j["delay"]["ci95"]
     assert lo < 1.37 < hi and len(j["delay"]["grid"]) == 41
     assert j["parameters"]["theta"]["method"] == "online"
@@ -170,6 +172,7 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
                          capture_output=True, text=True)
     c = json.loads(out.stdout)
     assert c["delay"] == j["delay"] and c["loglik"] == j["loglik"] and c["parameters"] == j["parameters"]
+    assert (c["nobs"], c["aic"], c["bic"]) == (j["nobs"], j["aic"], j["bic"])
     m = s.fit(t, y, fit=["theta"])
     assert m["delay"] is None and m["parameters"]["theta"]["method"] == "mle"
 
