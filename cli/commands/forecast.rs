@@ -59,7 +59,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
             .mean_y
             .iter()
             .zip(&last.var_y)
-            .map(|(m, v)| format!("{m} ± {}", 2.0 * v.max(0.0).sqrt()))
+            .map(|(m, v)| format!("{m:.4} ± {:.4}", 2.0 * v.max(0.0).sqrt()))
             .collect();
         crate::note!(
             "{}: forecast to t = {}: y = {} (±2σ)",
