@@ -49,6 +49,7 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
                     .collect()
             })),
             noise_std: vec![],
+            samples: Default::default(),
         },
         intensities: Default::default(),
         values: Default::default(),
@@ -244,6 +245,7 @@ fn ekf_steady(c: &mut Criterion) {
                 a: Entry::known_rows([vec![1.0, 0.0]]),
                 b: Entry::known_rows([vec![1.0]]),
                 noise_std: vec![],
+                samples: Default::default(),
             },
             intensities: Default::default(),
             values: Default::default(),

@@ -75,6 +75,16 @@ impl<T: Clone + CopyInto> Ring<T> {
         self.len = (self.len + 1).min(cap);
     }
 
+    /// Overwrite the newest value in place (push it when the ring is empty).
+    #[inline]
+    pub fn replace_newest(&mut self, value: &T) {
+        if self.len == 0 {
+            self.push(value);
+        } else {
+            self.buf[self.head].copy_into(value);
+        }
+    }
+
     /// The value pushed `lag` pushes ago (`lag = 0` is the newest), if still held.
     #[inline]
     pub fn lag(&self, lag: usize) -> Option<&T> {
@@ -87,6 +97,11 @@ impl<T: Clone + CopyInto> Ring<T> {
             self.head + self.buf.len() - lag
         };
         self.buf.get(index)
+    }
+
+    /// How many values it holds at most.
+    pub fn capacity(&self) -> usize {
+        self.buf.len()
     }
 
     /// Bytes of storage held (for memory reports).

@@ -74,6 +74,7 @@ fn larger() -> LinearDelaySystem {
             a: tdfilter::model::Entry::known_rows([vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0]]),
             b: tdfilter::model::Entry::known_rows([vec![1.0, 0.0], vec![0.0, 0.5]]),
             noise_std: vec![],
+            samples: Default::default(),
         },
         intensities: [("beta".to_string(), 4.0)].into_iter().collect(),
         values: Default::default(),

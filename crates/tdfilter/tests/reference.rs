@@ -57,6 +57,17 @@ fn dense_augmented_kf(
     d: usize,
     ys: &[Vector<1>],
 ) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
+    dense_augmented_kf_from(model, d, ys, &prior())
+}
+
+/// [`dense_augmented_kf`] from `p`: `Σ0` is `P0` in every block (the constant start), or,
+/// for the independent start, `Rtd` between `z(t0)` and the lags (model.md §2).
+fn dense_augmented_kf_from(
+    model: &DelayModel<Const<2>, Const<1>>,
+    d: usize,
+    ys: &[Vector<1>],
+    p: &Prior<Const<2>>,
+) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
     let c = model.coefficients();
     let (n, l) = (2, d + 1);
     let nl = n * l;
@@ -81,9 +92,13 @@ fn dense_augmented_kf(
     let mut h = DMatrix::zeros(1, nl);
     h[(0, 0)] = 1.0;
     let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
-    let p = prior();
+    let independent = p.start() == tdfilter::model::Start::Independent;
     let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
-    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0()[(i % n, j % n)]);
+    let mut s = DMatrix::from_fn(nl, nl, |i, j| match (i < n, j < n) {
+        (true, false) if independent => p.rtd()[(i, j % n)],
+        (false, true) if independent => p.rtd()[(j, i % n)],
+        _ => p.p0()[(i % n, j % n)],
+    });
     let mut out = vec![];
     // log N(y; H x, S) − log N(y; 0, R/dt), summed (model.md §9)
     let mut loglik = 0.0;
@@ -139,6 +154,74 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
             }
         }
     }
+}
+
+/// The independent start (model.md §2): the initial function `N(m_hist, P0)` with the
+/// covariance `Rtd` with `z(t0)` (0: independent). The EKF against the dense filter from
+/// that augmented prior, the chain with one stage per step close to it, and the
+/// particle filter drawing `(z(t0), φ)` from their joint law close to it.
+#[test]
+fn the_independent_start_is_the_augmented_prior_with_rtd_between_now_and_the_past() {
+    use tdfilter::estimators::ErlangChain;
+    use tdfilter::model::Start;
+    let d = 5;
+    let model = linear(d as f64 * DT, true);
+    let ys = observations(&model, 300, 9);
+    let grid = Grid::new(0.0, DT).unwrap();
+    let p0 = *prior().p0();
+    for rtd in [Matrix::<2, 2>::zeros(), p0 * 0.5] {
+        let p = prior()
+            .history(Vector::<2>::new(-1.0, 0.5))
+            .unwrap()
+            .cross_covariance(rtd)
+            .unwrap()
+            .with_start(Start::Independent);
+        let reference = dense_augmented_kf_from(&model, d, &ys, &p);
+        let constant =
+            dense_augmented_kf_from(&model, d, &ys, &p.clone().with_start(Start::Constant));
+        let mut ekf = DelayEkf::new(model.clone(), &p, grid).unwrap();
+        let mut chain = ErlangChain::new(model.clone(), &p, grid, d).unwrap();
+        for (k, (y, (x, s, loglik))) in ys.iter().zip(&reference).enumerate() {
+            ekf.step(y).unwrap();
+            chain.step(y).unwrap();
+            assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
+            for i in 0..2 {
+                assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
+                assert_relative_eq!(
+                    ekf.cov()[(i, i)],
+                    s[(i, i)],
+                    epsilon = 1e-10,
+                    max_relative = 1e-9
+                );
+            }
+            if k == d {
+                // the start matters: the constant start's filter differs by then
+                let sc = &constant[k].1;
+                assert!((s - sc).norm() > 1e-2 * s.norm(), "{s} vs {sc}");
+            }
+        }
+        assert!(
+            (chain.loglik() - ekf.loglik()).abs() < 0.5,
+            "{} vs {}",
+            chain.loglik(),
+            ekf.loglik()
+        );
+        let mut pf = ParticleFilter::new(model.clone(), &p, grid, 20_000, 3).unwrap();
+        for y in &ys[..2 * d] {
+            pf.step(y).unwrap();
+        }
+        let exact = &reference[2 * d - 1].0;
+        let sd = reference[2 * d - 1].1.trace().sqrt();
+        let gap = ((pf.mean()[0] - exact[0]).powi(2) + (pf.mean()[1] - exact[1]).powi(2)).sqrt();
+        assert!(gap < 0.05 * sd, "pf {gap} vs sd {sd}");
+    }
+    // a cross-covariance that no joint law has is refused, naming it
+    let bad = prior()
+        .cross_covariance(p0 * 3.0)
+        .unwrap()
+        .with_start(Start::Independent);
+    let err = bad.initial_law().expect_err("refused").to_string();
+    assert!(err.contains("cross_covariance0"), "{err}");
 }
 
 #[test]

@@ -240,6 +240,7 @@ fn a_bilinear_model_never_freezes() {
             a: tdfilter::model::Entry::known_rows([vec![1.0]]),
             b: tdfilter::model::Entry::known_rows([vec![0.2]]),
             noise_std: vec![],
+            samples: Default::default(),
         },
         intensities: Default::default(),
         values: Default::default(),

@@ -83,7 +83,9 @@ where
                 prior.m_hist()[component(i)]
             }
         });
-        let sigma = DMatrix::from_fn(len, len, |i, j| prior.p0()[(component(i), component(j))]);
+        let sigma = DMatrix::from_fn(len, len, |i, j| {
+            prior.initial_covariance((i >= n, component(i)), (j >= n, component(j)))
+        });
         let b = model.coefficients().obs_b(t0);
         let r = &b * b.transpose() / grid.dt();
         let r_dt = DMatrix::from_column_slice(r.nrows(), r.ncols(), r.as_slice());

@@ -193,14 +193,17 @@ where
             .ok_or_else(too_large)?;
         let mut sigma = crate::ring::try_zeros(tri, "the EKF's augmented covariance")?;
         // Every block is P0 restricted: z(t0) and the constant initial function share one
-        // random offset (model.md §8).
+        // random offset (model.md §8); with the independent start the blocks between them
+        // are Rtd's.
         let component = |i: usize| if i < n { i } else { delayed[(i - n) % r] };
         for j in 0..len {
             let start = column_start(len, j);
             for i in j..len {
-                sigma[start + i] = prior.p0()[(component(i), component(j))];
+                sigma[start + i] =
+                    prior.initial_covariance((i >= n, component(i)), (j >= n, component(j)));
             }
         }
+        let independent = prior.start() == crate::model::Start::Independent;
         let mut lags: Vec<f64> = (0..r * d).map(|i| prior.m_hist()[delayed[i % r]]).collect();
         let mut z = prior.m0().clone();
         let mut out_p = prior.p0().clone();
@@ -264,8 +267,9 @@ where
             w: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             rows: crate::ring::try_zeros(n * len, "the EKF's prediction rows")?,
             out_p,
-            // from the stationary law the factors need M columns of the 3N
-            phase: if linear && !(stationary && m > alpha) {
+            // from the stationary law the factors need M columns of the 3N; the
+            // independent start's first change has no factors of that form
+            phase: if linear && !(stationary && m > alpha) && !independent {
                 Phase::Chandrasekhar
             } else {
                 Phase::Full
@@ -1148,7 +1152,7 @@ pub(crate) fn delayed_components(
 /// `log N(y; A0 + A m, S) − log N(y; 0, R/dt)` of a sample `y` with innovation `ν`: the
 /// exact predictive density against the no-signal model (the 2π terms and the Jacobian of
 /// `Δy = y dt` cancel; model.md §9), from `((R/dt)⁻¹, log det(R/dt))` and `(S⁻¹, log det S)`.
-fn loglik_term<O: Dim>(
+pub(crate) fn loglik_term<O: Dim>(
     y: &VectorOf<O>,
     (r_inv, r_logdet): (&MatrixOf<O, O>, f64),
     nu: &VectorOf<O>,
@@ -1181,7 +1185,10 @@ where
 }
 
 /// `S⁻¹` and `log det S` of a symmetric positive definite `S`, by one Cholesky factorisation.
-fn inverse_and_logdet<O: Dim>(s: MatrixOf<O, O>, what: &str) -> Result<(MatrixOf<O, O>, f64)>
+pub(crate) fn inverse_and_logdet<O: Dim>(
+    s: MatrixOf<O, O>,
+    what: &str,
+) -> Result<(MatrixOf<O, O>, f64)>
 where
     DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
 {

@@ -113,6 +113,14 @@ where
         resampler.set_stream(0);
         let chol = psd_factor(prior.p0(), "filter.p0")?;
         let offset = prior.m_hist() - prior.m0();
+        // The independent start draws (z(t0), φ) from their joint law (model.md §2).
+        let joint = if prior.start() == crate::model::Start::Independent {
+            let law = prior.initial_law()?;
+            Some(psd_factor(&law, "filter.cross_covariance0")?)
+        } else {
+            None
+        };
+        let n = nd.value();
         let mut z = Vec::with_capacity(particles);
         let mut hist = crate::ring::try_zeros(
             particles.saturating_mul(width),
@@ -120,9 +128,27 @@ where
         )?;
         let mut init = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
         for i in 0..particles {
-            let xi = VectorOf::<D>::from_fn_generic(nd, U1, |_, _| init.sample(StandardNormal));
-            let z0 = prior.m0() + &chol * xi;
-            let h0 = &z0 + &offset;
+            let (z0, h0) = match &joint {
+                None => {
+                    let xi =
+                        VectorOf::<D>::from_fn_generic(nd, U1, |_, _| init.sample(StandardNormal));
+                    let z0 = prior.m0() + &chol * xi;
+                    let h0 = &z0 + &offset;
+                    (z0, h0)
+                }
+                Some(l) => {
+                    let xi = nalgebra::DVector::<f64>::from_fn(2 * n, |_, _| {
+                        init.sample(StandardNormal)
+                    });
+                    let draw = l * xi;
+                    (
+                        VectorOf::<D>::from_fn_generic(nd, U1, |i, _| prior.m0()[i] + draw[i]),
+                        VectorOf::<D>::from_fn_generic(nd, U1, |i, _| {
+                            prior.m_hist()[i] + draw[n + i]
+                        }),
+                    )
+                }
+            };
             let row = &mut hist[i * width..(i + 1) * width];
             for slot in 0..l {
                 for (c, &comp) in delayed.iter().enumerate() {

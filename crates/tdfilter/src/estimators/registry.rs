@@ -10,9 +10,9 @@
 //! the page take it from the tables.
 
 use super::runtime::with_dims;
-use super::{DelayEkf, ErlangChain, Filter, ParticleFilter, Theorem1Variant};
+use super::{DelayEkf, ErlangChain, Filter, ParticleFilter, PointFilter, Theorem1Variant};
 use crate::error::{Error, Num, Result};
-use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, Start, VectorOf};
+use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, Sampling, Start, VectorOf};
 use crate::names::named;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
 
@@ -370,11 +370,36 @@ pub const fn pf_seed(run_seed: u64) -> u64 {
     run_seed ^ 0x5EED
 }
 
-/// Refuse, before allocating, an estimator that needs more than `spec.max_memory`.
-fn check_memory(model: &ExtendedModel, grid: Grid, spec: &EstimatorSpec) -> Result<()> {
+/// The sub-steps per sample of a Theorem 1 filter reading point samples (model.md §4,
+/// "Point samples"), `None` for every other estimator or form.
+fn point_substeps(
+    model: &ExtendedModel,
+    prior: &Prior<Dyn>,
+    grid: Grid,
+    spec: &EstimatorSpec,
+) -> Result<Option<usize>> {
+    if spec.estimator.variant().is_none() || model.samples != Sampling::Point {
+        return Ok(None);
+    }
+    super::substeps(model, prior, grid.dt()).map(Some)
+}
+
+/// Refuse, before allocating, an estimator that needs more than `spec.max_memory` (a
+/// point-sample form's history holds `substeps` entries per sample).
+fn check_memory(
+    model: &ExtendedModel,
+    grid: Grid,
+    spec: &EstimatorSpec,
+    substeps: Option<usize>,
+) -> Result<()> {
     let (n, m, delay) = (model.dim(), model.obs_dim(), model.delay);
     let d = grid.delay_steps(delay)?;
-    let bytes = spec.memory_bytes(n, m, d, model.delayed_components());
+    let spec = match (substeps, spec.horizon) {
+        (Some(s), Some(h)) => spec.horizon(h.saturating_mul(s)),
+        _ => *spec,
+    };
+    let history = d.saturating_mul(substeps.unwrap_or(1));
+    let bytes = spec.memory_bytes(n, m, history, model.delayed_components());
     if bytes > spec.max_memory as u128 {
         return Err(Error::TooMuchMemory {
             what: spec.estimator.name(),
@@ -399,6 +424,7 @@ fn make_estimator<D: Dim, O: Dim>(
 where
     DefaultAllocator: Alloc<D, O>,
     Filter<D, O>: RuntimeFilter + 'static,
+    PointFilter<D, O>: RuntimeFilter + 'static,
     DelayEkf<D, O>: RuntimeFilter + 'static,
     ErlangChain<D, O>: RuntimeFilter + 'static,
     ParticleFilter<D, O>: RuntimeFilter + 'static,
@@ -407,7 +433,8 @@ where
     DelayModel<D, O>: Sync,
     crate::model::Frame<D, O>: Sync,
 {
-    check_memory(model, grid, &spec)?;
+    let substeps = point_substeps(model, prior, grid, &spec)?;
+    check_memory(model, grid, &spec, substeps)?;
     let n = model.n;
     let model = model.to_model_in(d, o, grid.t0())?;
     let prior = prior.resolved(n).to_dim(d)?;
@@ -419,7 +446,12 @@ where
         ..
     } = spec;
     Ok(match (estimator.variant(), estimator) {
-        (Some(v), _) => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
+        (Some(v), _) => match substeps {
+            Some(substeps) => {
+                Box::new(PointFilter::new(model, &prior, grid, v, substeps, horizon)?)
+            }
+            None => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
+        },
         (None, Estimator::Ekf) => {
             let burn = if prior.start() == Start::Diffuse {
                 n
@@ -444,17 +476,20 @@ pub fn runtime_estimator(
     grid: Grid,
     spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
-    if prior.start() != Start::Constant && spec.estimator != Estimator::Ekf {
+    prior.initial_law()?;
+    if !matches!(prior.start(), Start::Constant | Start::Independent)
+        && spec.estimator != Estimator::Ekf
+    {
         return Err(Error::Invalid {
             what: "filter.start".into(),
             message: format!(
-                "the start `{}` is taken by the ekf only (the {} estimator starts from the constant initial function, model.md §2): choose --estimator ekf or start = \"constant\"",
+                "the start `{}` is taken by the ekf only (the {} estimator takes the constant or the independent start, model.md §2): choose --estimator ekf or start = \"constant\"",
                 prior.start(),
                 spec.estimator
             ),
         });
     }
-    if spec.estimator.variant().is_some() {
+    if spec.estimator.variant().is_some() && model.samples == Sampling::Derivative {
         check_first_step(model, prior, grid.dt())?;
     }
     with_dims!(
@@ -487,7 +522,7 @@ fn check_first_step(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Resul
         return Err(Error::Invalid {
             what: "filter.p0".into(),
             message: format!(
-                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step; take run.dt <= {} or a smaller prior variance",
+                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step; take run.dt <= {} or a smaller prior variance, or, for a record of point samples, [observation] samples = \"point\" (model.md §4)",
                 Num(dt * lambda),
                 Num(1.0 / lambda)
             ),

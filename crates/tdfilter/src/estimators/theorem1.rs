@@ -234,6 +234,14 @@ where
         self.k += 1;
     }
 
+    /// Replace the newest `m_k`, `P_k` (the point-sample form's update at a sample,
+    /// model.md §4): the delay history holds the estimate after it.
+    #[inline]
+    pub(crate) fn replace_newest(&mut self, m: &VectorOf<D>, p: &MatrixOf<D, D>) {
+        self.m.replace_newest(m);
+        self.p.replace_newest(p);
+    }
+
     /// Bytes of storage held.
     pub fn bytes(&self) -> usize {
         self.m.bytes() + self.p.bytes() + self.patterns.bytes()
@@ -304,6 +312,11 @@ where
         self.variant
     }
 
+    /// The coefficients at `t0` (constant coefficients: at every time).
+    pub(crate) fn frame(&self) -> &Frame<D, O> {
+        &self.frame
+    }
+
     /// One step `k -> k+1` (model.md §4) from `state` (step `k`), the `history` (whose
     /// newest entries are `m_k`, `P_k`) and the observation sample `y_k`.
     ///
@@ -327,8 +340,8 @@ where
         history: &DelayHistory<D>,
         y: &[f64],
     ) -> Result<FilterState<D>> {
-        let (k, t, dt, d) = (state.k, state.t, self.grid.dt(), self.d);
-        let (nd, no) = self.model.dims();
+        let (k, t, d) = (state.k, state.t, self.d);
+        let no = self.model.dims().1;
         let owned;
         let frame = if self.constant {
             &self.frame
@@ -360,6 +373,23 @@ where
             y_filled = crate::estimators::filled(no, y);
             (&restricted, y_filled.as_slice())
         };
+        self.step_in(frame, state, history, y)
+    }
+
+    /// The step of [`Stepper::step_slice`] with the coefficients `frame` (the filter's
+    /// own, or one restricted to the observed components, model.md §10; a frame with
+    /// nothing observed makes it a pure prediction, the sub-steps of the point-sample form,
+    /// model.md §4). `y` holds no NaN.
+    #[inline(always)]
+    pub(crate) fn step_in(
+        &self,
+        frame: &Frame<D, O>,
+        state: &FilterState<D>,
+        history: &DelayHistory<D>,
+        y: &[f64],
+    ) -> Result<FilterState<D>> {
+        let (k, t, dt, d) = (state.k, state.t, self.grid.dt(), self.d);
+        let (nd, no) = self.model.dims();
         let missing = || Error::Invalid {
             what: "history".into(),
             message: format!("too short at step {k}"),
@@ -686,6 +716,28 @@ where
     /// The current state `(m_k, P_k, Ptd_k)`.
     pub fn state(&self) -> &FilterState<D> {
         &self.state
+    }
+
+    /// Replace the current state (and the newest `m`, `P` of the history) with `state`,
+    /// at the same step: the point-sample form's update at a sample (model.md §4).
+    pub(crate) fn correct(&mut self, state: FilterState<D>) {
+        self.history.replace_newest(&state.m, &state.p);
+        self.state = state;
+    }
+
+    /// One step with the coefficients `frame` and the sample `y` (recorded in the history
+    /// as `pattern`): with a frame that observes nothing, the pure prediction of a
+    /// point-sample form's sub-step (model.md §4).
+    pub(crate) fn step_with_frame(
+        &mut self,
+        frame: &Frame<D, O>,
+        y: &[f64],
+        pattern: &[f64],
+    ) -> Result<()> {
+        let next = self.stepper.step_in(frame, &self.state, &self.history, y)?;
+        self.history.push(&next.m, &next.p, pattern);
+        self.state = next;
+        Ok(())
     }
 
     /// The delay history.

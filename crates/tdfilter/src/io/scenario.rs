@@ -339,9 +339,17 @@ impl Scenario {
             (None, false) => return Err(required("filter.m0")),
         };
         let p0 = matrix("filter.p0", &p0_rows, big_n, big_n)?;
+        // the independent start's default: no covariance between x(t0) and the initial function
+        let zeros = vec![vec![0.0; big_n]; big_n];
         let rtd = matrix(
             "filter.cross_covariance0",
-            f.cross_covariance0.as_ref().unwrap_or(&p0_rows),
+            f.cross_covariance0
+                .as_ref()
+                .unwrap_or(if f.start == Start::Independent {
+                    &zeros
+                } else {
+                    &p0_rows
+                }),
             big_n,
             big_n,
         )?;

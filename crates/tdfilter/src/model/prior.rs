@@ -24,12 +24,18 @@ pub enum Start {
     /// `n` components have been observed (statsmodels' approximate diffuse start and its
     /// burn-in). The `ekf` only.
     Diffuse,
+    /// `z(t0) ~ N(m0, P0)` and the initial function constant, `N(m_hist, P0)`, its
+    /// covariance with `z(t0)` the given `Rtd` (`cross_covariance0`, zero when not given:
+    /// independent of `z(t0)`). The joint covariance `[[P0, Rtd], [Rtdᵀ, P0]]` must be
+    /// positive semi-definite. Every estimator.
+    Independent,
 }
 
 crate::names::named!(Start, "start" {
     Constant => "constant", "x(t0) ~ N(m0, P0), the initial function constant and equal to x(t0) plus the offset history - m0 (the paper's)";
     Stationary => "stationary", "the stationary law of a stable time-invariant model (ekf; a discrete Lyapunov equation on the augmented state)";
     Diffuse => "diffuse", "a flat prior on x(t0); the first samples' log-density left out until n components are observed (ekf)";
+    Independent => "independent", "the initial function constant, N(history, P0), its covariance with x(t0) cross_covariance0 (default 0: independent)";
 });
 
 /// The variance of the diffuse start's `x(t0)` ([`Start::Diffuse`]): statsmodels'
@@ -138,6 +144,35 @@ where
     /// `P(s, s-h)` on `[t0, t0+h]`.
     pub fn rtd(&self) -> &MatrixOf<D, D> {
         &self.rtd
+    }
+
+    /// The prior covariance of the initial data at two places (model.md §2, "The start"):
+    /// `(false, i)` is the component `i` of `z(t0)`, `(true, i)` that of the initial
+    /// function. The initial function is constant, with the variance `P0`; its covariance
+    /// with `z(t0)` is `P0` (one shared offset) unless the start is
+    /// [`Start::Independent`], where it is `Rtd`.
+    pub fn initial_covariance(&self, (i_lag, i): (bool, usize), (j_lag, j): (bool, usize)) -> f64 {
+        match (self.start, i_lag, j_lag) {
+            (Start::Independent, false, true) => self.rtd[(i, j)],
+            (Start::Independent, true, false) => self.rtd[(j, i)],
+            _ => self.p0[(i, j)],
+        }
+    }
+
+    /// The joint covariance of `(z(t0), φ)`, `2N x 2N`, from [`Prior::initial_covariance`]:
+    /// an error naming `filter.cross_covariance0` unless it is positive semi-definite.
+    pub fn initial_law(&self) -> Result<nalgebra::DMatrix<f64>> {
+        let n = self.dim();
+        let joint = nalgebra::DMatrix::from_fn(2 * n, 2 * n, |i, j| {
+            self.initial_covariance((i >= n, i % n), (j >= n, j % n))
+        });
+        if self.start == Start::Independent {
+            crate::validate::symmetric_psd(
+                "filter.cross_covariance0 (with P0, the joint covariance of x(t0) and the initial function)",
+                &joint,
+            )?;
+        }
+        Ok(joint)
     }
 
     /// The dimension.

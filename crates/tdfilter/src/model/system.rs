@@ -140,7 +140,33 @@ pub struct ObservationEquation {
     /// "Noise per sample"); numbers or names of constants. Empty when `b` is given.
     #[cfg_attr(feature = "scenario", serde(default))]
     pub noise_std: Vec<Entry>,
+    /// What a sample is (model.md §4): the derivative over its interval (the paper's form,
+    /// the default) or the state at its time ("point", a record's reading).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub samples: Sampling,
 }
+
+/// What a sample `y_k` of a record stands for (model.md §4, "Point samples"): the
+/// `[observation] samples` of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[non_exhaustive]
+pub enum Sampling {
+    /// `y_k` is the derivative of the observation process over `[t_k, t_k + dt)`, the form
+    /// of the paper's example (25): the Theorem 1 filters integrate `Δy_k = y_k dt`. The
+    /// default.
+    #[default]
+    Derivative,
+    /// `y_k = A0 + A x(t_k) + v_k`, `Cov v_k = R / dt`, a point sample: the Theorem 1
+    /// filters integrate their moment equations between samples in sub-steps chosen by
+    /// accuracy and update `m`, `P` and `P(t,t-h)` at each sample. The `ekf`, the chain
+    /// and the particle filter read every sample this way already.
+    Point,
+}
+
+crate::names::named!(Sampling, "samples" {
+    Derivative => "derivative", "y_k is the derivative of the observation over [t_k, t_k + dt) (the paper's form)";
+    Point => "point", "y_k = A0 + A x(t_k) + v_k: the Theorem 1 filters integrate between samples in sub-steps and update at each (model.md §4)";
+});
 
 /// The user's linear delay system with unknown entries (model.md §3), as written: the
 /// state and observation equations (a scenario's `[model]` and `[observation]`, the same
@@ -185,6 +211,7 @@ impl LinearDelaySystem {
                 a: vec![vec![k(1.0), k(0.0)]],
                 b: vec![vec![k(1.0)]],
                 noise_std: vec![],
+                samples: Sampling::Derivative,
             },
             intensities: BTreeMap::new(),
             values: BTreeMap::new(),
@@ -303,6 +330,8 @@ pub struct ExtendedModel {
     pub obs_b: DMatrix<f64>,
     /// The delay `h`.
     pub delay: f64,
+    /// What a sample stands for (model.md §4, "Point samples").
+    pub samples: Sampling,
 }
 
 /// How the true parameters evolve in a simulation (model.md §4).
@@ -683,6 +712,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_a: obs_z,
         obs_b,
         delay: st.delay,
+        samples: sys.observation.samples,
     })
 }
 

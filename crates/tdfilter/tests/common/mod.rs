@@ -87,6 +87,7 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
             ),
             b: tdfilter::model::Entry::known_rows(unit(3, 3)),
             noise_std: vec![],
+            samples: Default::default(),
         },
         intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
         values: Default::default(),
