@@ -170,15 +170,32 @@ fn more_noise_inputs_than_states_keeps_g_gt() {
     }
 }
 
+/// An unknown in the undelayed `a` is a parameter (numbered after those of `a_delay`) with a
+/// bilinear term in the current state, `a2_now[i][n+k][j] = 1` (model.md §3, rule 3); an
+/// unknown in the observation still needs a value.
 #[test]
-fn unknown_in_undelayed_matrix_is_rejected() {
+fn unknown_in_undelayed_matrix_is_a_parameter_with_a_current_bilinear_term() {
     let mut sys = common::paper_system(1.0);
     sys.state.a[0][1] = U("omega".into());
+    let e = extend(&sys).unwrap();
+    assert_eq!(e.parameters, vec!["theta".to_string(), "omega".to_string()]);
+    assert_eq!(
+        e.a2_now,
+        vec![A2Term {
+            i: 0,
+            j: 3,
+            k: 1,
+            c: 1.0
+        }]
+    );
+    assert_eq!(e.a1[(0, 1)], 0.0, "the known part of a holds no 1 there");
+    let mut sys = common::paper_system(1.0);
+    sys.observation.a[0][0] = U("gain".into());
     assert_eq!(
         extend(&sys),
         Err(Error::ConstantOnly {
-            name: "omega".into(),
-            position: "model.a[0][1]".into(),
+            name: "gain".into(),
+            position: "observation.a[0][0]".into(),
         })
     );
 }

@@ -95,10 +95,13 @@ fn the_noise_per_sample_is_the_factor_sigma_sqrt_dt() {
 
 #[test]
 fn a_name_where_only_a_constant_can_stand_needs_a_value_and_says_so() {
-    let text = OSCILLATOR.replace("[parameters.a]\nvalue = -0.8\n", "");
+    let text = OSCILLATOR.replace("a         = [[1.0]]", "a         = [[\"gain\"]]");
     match scenario(&text).validate() {
         Err(Error::ConstantOnly { name, position }) => {
-            assert_eq!((name.as_str(), position.as_str()), ("a", "model.a[0][0]"));
+            assert_eq!(
+                (name.as_str(), position.as_str()),
+                ("gain", "observation.a[0][0]")
+            );
         }
         other => panic!("expected ConstantOnly, got {other:?}"),
     }
@@ -113,7 +116,7 @@ fn a_name_where_only_a_constant_can_stand_needs_a_value_and_says_so() {
     let v = scenario(&text).validate().unwrap();
     assert_eq!(v.model.parameters, vec!["b".to_string()]);
     let roles = scenario(&text).system().names();
-    assert!(roles.contains(&("a".into(), NameRole::Coefficient)));
+    assert!(roles.contains(&("a".into(), NameRole::Parameter)));
     assert!(roles.contains(&("s".into(), NameRole::NoiseFactor)));
     assert!(roles.contains(&("b".into(), NameRole::Parameter)));
 }
@@ -404,4 +407,73 @@ fn the_delayed_term_is_tested_against_the_model_without_it() {
     assert!(delayed.aic > 0.0);
     let none = lr(0.0, 9);
     assert!(none.p_value > 0.01, "{none:?}");
+}
+
+/// A name without a value in the undelayed `a` (model.md §3, rule 3): the truth's drift
+/// `θ x(t)` is that of the known constant (the same path), the `ekf`, the `erlang-chain`
+/// and the `pf` estimate θ online (the EKF and the chain linearise `θ x`, model.md §8), and
+/// the Theorem 1 filters refuse it, naming `model.a`.
+#[test]
+fn a_name_without_a_value_in_a_is_estimated_online_by_the_ekf_the_chain_and_the_pf() {
+    let text = OSCILLATOR
+        .replace(
+            "[parameters.a]\nvalue = -0.8\n",
+            "[parameters.a]\nintensity = 1e-8\n",
+        )
+        .replace(
+            "start   = \"stationary\"\n",
+            "m0 = [0.0, -0.3]\np0 = [[1.0, 0.0], [0.0, 1.0]]\n",
+        )
+        .replace("[truth]\n", "[truth]\nparameters = { a = -0.8 }\n");
+    let v = scenario(&text).validate().unwrap();
+    assert_eq!(v.model.parameters, vec!["a".to_string()]);
+    let record = Record::simulated(&v, 21).unwrap();
+    let known = Record::simulated(&scenario(OSCILLATOR).validate().unwrap(), 21).unwrap();
+    for (y, yk) in record.samples().zip(known.samples()) {
+        assert_relative_eq!(y[0], yk[0], epsilon = 1e-9, max_relative = 1e-9);
+    }
+    let estimate = |spec: EstimatorSpec| {
+        let mut est = v.estimator(spec).unwrap();
+        for y in record.samples() {
+            est.step(y).unwrap();
+        }
+        (est.m()[1], est.p()[3].sqrt())
+    };
+    let (ekf_a, ekf_sd) = estimate(ekf());
+    assert!(ekf_sd < 0.2, "the record informs a: sd {ekf_sd}");
+    assert!(
+        (ekf_a + 0.8).abs() < 3.0 * ekf_sd,
+        "ekf: {ekf_a} ± {ekf_sd}"
+    );
+    // one stage a step (h = 3 dt): the chain is then a shift register, the delay exact
+    // (with the default 10 stages of 0.06 its Euler step of 0.2 is no delay at all)
+    let chain = EstimatorSpec::new(Estimator::ErlangChain, 0).options(
+        tdfilter::estimators::EstimatorOptions::default()
+            .with("stages".parse().unwrap(), 3)
+            .unwrap(),
+    );
+    let (chain_a, chain_sd) = estimate(chain);
+    assert!(
+        (chain_a + 0.8).abs() < 3.0 * chain_sd,
+        "chain: {chain_a} ± {chain_sd}"
+    );
+    let pf = EstimatorSpec::new(Estimator::Pf, 5).options(
+        tdfilter::estimators::EstimatorOptions::default()
+            .with("particles".parse().unwrap(), 4000)
+            .unwrap(),
+    );
+    let (pf_a, _) = estimate(pf);
+    assert!(
+        (pf_a - ekf_a).abs() < ekf_sd,
+        "pf {pf_a} vs ekf {ekf_a} ± {ekf_sd}"
+    );
+    let err = v
+        .estimator(EstimatorSpec::new(Estimator::GaussianClosure, 0))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        err.contains("model.a") && err.contains("fit --fit"),
+        "{err}"
+    );
 }

@@ -102,7 +102,7 @@ where
             .map(|v| 2.0 * v.ln())
             .sum();
         let r_dt_inv = r_chol.inverse();
-        let steady_allowed = model.a2().terms().is_empty();
+        let steady_allowed = model.is_linear();
         Ok(Self {
             steady_allowed,
             steady: None,
@@ -136,7 +136,7 @@ where
 
     /// The same filter without the steady-state phase when `allowed` is false.
     pub fn with_steady_state(mut self, allowed: bool) -> Self {
-        self.steady_allowed = allowed && self.model.a2().terms().is_empty();
+        self.steady_allowed = allowed && self.model.is_linear();
         self
     }
 
@@ -281,7 +281,10 @@ where
         }
         let a2 = self.model.a2();
         let rate = self.stages as f64 / self.model.delay();
-        let j0 = &f.a1 + a2.dot_delayed(&zd);
+        let mut j0 = &f.a1 + a2.dot_delayed(&zd);
+        if let Some(j) = self.model.current_jacobian(&z) {
+            j0 += j; // a name in `a` (model.md §8)
+        }
         let j1 = &f.a1d + a2.dot_current(&z);
         let mut jac = DMatrix::zeros(len, len);
         for i in 0..n {

@@ -207,7 +207,7 @@ where
         let mut lags: Vec<f64> = (0..r * d).map(|i| prior.m_hist()[delayed[i % r]]).collect();
         let mut z = prior.m0().clone();
         let mut out_p = prior.p0().clone();
-        let linear = model.a2().terms().is_empty();
+        let linear = model.is_linear();
         let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + &frame.a1 * dt;
         let f1 = &frame.a1d * dt;
         let stationary = prior.start() == crate::model::Start::Stationary;
@@ -929,8 +929,11 @@ where
             zd[comp] = self.lags[slot * r + c];
         }
         let a2 = self.model.a2();
-        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd)
-            + (&self.frame.a1 + a2.dot_delayed(&zd)) * dt;
+        let mut j0 = &self.frame.a1 + a2.dot_delayed(&zd);
+        if let Some(j) = self.model.current_jacobian(&z) {
+            j0 += j; // a name in `a`: θ x(t) linearised at the estimate (model.md §8)
+        }
+        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + j0 * dt;
         let f1 = (&self.frame.a1d + a2.dot_current(&z)) * dt; // only the delayed columns are non-zero
         let z_next = &z + self.model.drift(&self.frame, &z, &zd) * dt;
         if !all_finite(z_next.as_slice()) {

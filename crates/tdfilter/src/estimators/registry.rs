@@ -489,6 +489,9 @@ pub fn runtime_estimator(
             ),
         });
     }
+    if let Some(variant) = spec.estimator.variant() {
+        super::theorem1::refuse_current_bilinear(!model.a2_now.is_empty(), variant)?;
+    }
     if spec.estimator.variant().is_some() && model.samples == Sampling::Derivative {
         check_first_step(model, prior, grid.dt())?;
     }

@@ -278,6 +278,7 @@ where
         grid: Grid,
         variant: Theorem1Variant,
     ) -> Result<Self> {
+        refuse_current_bilinear(!model.a2_now().terms().is_empty(), variant)?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
@@ -479,6 +480,21 @@ where
             loglik,
         })
     }
+}
+
+/// The refusal of a bilinear term in the current state (a name without a value in `a`,
+/// model.md §3), which Theorem 1 does not cover.
+pub(crate) fn refuse_current_bilinear(present: bool, variant: Theorem1Variant) -> Result<()> {
+    if present {
+        return Err(Error::Invalid {
+            what: "model.a".into(),
+            message: format!(
+                "a name without a value in `a` is a parameter θ with a term θ x(t) in the drift, which the Theorem 1 filters ({}) do not cover (model.md §3): give it a value and fit it as a constant (tdfilter fit --fit NAME), or run the ekf, the erlang-chain or the pf",
+                variant.name()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// What a variant's right-hand sides read at step `k`.

@@ -358,6 +358,9 @@ where
 {
     coefficients: C,
     a2: Bilinear,
+    /// The bilinear terms in the current state, `c z_j(t) z_k(t)` (model.md §3): empty
+    /// unless a name without a value stands in `a`; not a term of Theorem 1.
+    a2_now: Bilinear,
     pub(crate) delay: f64,
     dims: (D, O),
 }
@@ -381,6 +384,7 @@ where
         let model = Self {
             coefficients,
             a2,
+            a2_now: Bilinear::default(),
             delay,
             dims,
         };
@@ -397,6 +401,31 @@ where
     /// The bilinear tensor `a2`.
     pub fn a2(&self) -> &Bilinear {
         &self.a2
+    }
+
+    /// The same model with the bilinear terms `a2_now` in the current state, `c z_j(t)
+    /// z_k(t)` (model.md §3; only the `ekf`, the `erlang-chain` and the `pf` take them).
+    pub fn with_current_bilinear(mut self, a2_now: Bilinear) -> Result<Self> {
+        check_terms(a2_now.terms(), self.dims.0.value())?;
+        self.a2_now = a2_now;
+        Ok(self)
+    }
+
+    /// The bilinear terms in the current state.
+    pub fn a2_now(&self) -> &Bilinear {
+        &self.a2_now
+    }
+
+    /// Whether the drift is linear in the state (no bilinear term of either kind).
+    pub fn is_linear(&self) -> bool {
+        self.a2.terms().is_empty() && self.a2_now.terms().is_empty()
+    }
+
+    /// The Jacobian of the current-state bilinear terms at `z`, `∂(a2_now ⊗ (z, z))/∂z =
+    /// (a2_now · z) + (a2_now ∘ z)`, or `None` when there are none.
+    pub(crate) fn current_jacobian(&self, z: &VectorOf<D>) -> Option<MatrixOf<D, D>> {
+        (!self.a2_now.terms().is_empty())
+            .then(|| self.a2_now.dot_delayed(z) + self.a2_now.dot_current(z))
     }
 
     /// The delay `h`.
@@ -417,7 +446,11 @@ where
         z: &VectorOf<D>,
         zd: &VectorOf<D>,
     ) -> VectorOf<D> {
-        frame.drift(z, zd, &self.a2.apply(z, zd))
+        if self.a2_now.terms().is_empty() {
+            frame.drift(z, zd, &self.a2.apply(z, zd))
+        } else {
+            frame.drift(z, zd, &(self.a2.apply(z, zd) + self.a2_now.apply(z, z)))
+        }
     }
 }
 

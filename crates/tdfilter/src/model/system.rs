@@ -13,18 +13,21 @@
 //! 1. known `a0_i` → `c0_i = a0_i`; unknown `a0_i = θ_k` → `a1[i][n+k] = 1`;
 //! 2. known `a_ij` → `a1[i][j]`; known `a_delay_ij` → `a1d[i][j]`;
 //!    unknown `a_delay_ij = θ_k` → `a2[i][n+k][j] = 1` (the drift gets `θ_k(t) x_j(t-h)`);
-//! 3. everything else is zero; parameters are numbered unknowns of `a0` first (by
-//!    index), then unknowns of `a_delay` row by row; a name that appears in several
-//!    entries is one parameter, and each entry gets its 1.
+//! 3. unknown `a_ij = θ_k` → `a2_now[i][n+k][j] = 1` (the drift gets `θ_k(t) x_j(t)`, a
+//!    bilinear term in the *current* state that Theorem 1 does not have: only the `ekf`,
+//!    the `erlang-chain` and the `pf` take it, model.md §3);
+//! 4. everything else is zero; parameters are numbered unknowns of `a0` first (by
+//!    index), then unknowns of `a_delay` row by row, then those of `a` row by row; a name
+//!    that appears in several entries is one parameter, and each entry gets its 1.
 //!
 //! `G = diag[b, sqrt(q) I_p]` and the observation matrix of `z` is `[A, 0_{m×p}]`.
 //!
 //! A name may stand in any coefficient (model.md §3, "Names"): with a known value
-//! ([`LinearDelaySystem::values`]) it is that constant; without one, in `a0` or `a_delay`
-//! it is an unknown parameter of the extended state. Elsewhere — the undelayed `a`, the
-//! observation's `a0` and `a`, the noise factors — it would need a bilinear term in the
-//! *current* state (or a state-dependent noise), which Theorem 1 does not cover: there a
-//! name must have a value (and `fit` may estimate it as a constant).
+//! ([`LinearDelaySystem::values`]) it is that constant; without one, in `a0`, `a_delay`
+//! or `a` it is an unknown parameter of the extended state. Elsewhere — the observation's
+//! `a0` and `a`, the noise factors — it would need a bilinear observation or a
+//! state-dependent noise: there a name must have a value (and `fit` may estimate it as a
+//! constant).
 
 use crate::error::{Error, Num, Result};
 use crate::model::{A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, MatrixOf, VectorOf};
@@ -225,10 +228,11 @@ impl LinearDelaySystem {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum NameRole {
-    /// Only in `model.a0` and `model.a_delay`: without a value, an unknown parameter of
-    /// the extended state (estimated online, or fitted as a constant).
+    /// Only in `model.a0`, `model.a_delay` and `model.a`: without a value, an unknown
+    /// parameter of the extended state (estimated online, or fitted as a constant; in `a`
+    /// online by the `ekf`, the `erlang-chain` and the `pf` only).
     Parameter,
-    /// In a coefficient the extended state cannot hold (`model.a`, `observation.a0`,
+    /// In a coefficient the extended state cannot hold (`observation.a0`,
     /// `observation.a`): a constant, fitted by maximum likelihood.
     Coefficient,
     /// Only in noise factors (`model.b`, `observation.b`, `observation.noise_std`): a
@@ -244,15 +248,15 @@ impl LinearDelaySystem {
         let groups: [(NameRole, Vec<&Entry>); 3] = [
             (
                 NameRole::Parameter,
-                st.a0.iter().chain(st.a_delay.iter().flatten()).collect(),
+                st.a0
+                    .iter()
+                    .chain(st.a_delay.iter().flatten())
+                    .chain(st.a.iter().flatten())
+                    .collect(),
             ),
             (
                 NameRole::Coefficient,
-                st.a.iter()
-                    .flatten()
-                    .chain(&obs.a0)
-                    .chain(obs.a.iter().flatten())
-                    .collect(),
+                obs.a0.iter().chain(obs.a.iter().flatten()).collect(),
             ),
             (
                 NameRole::NoiseFactor,
@@ -320,6 +324,9 @@ pub struct ExtendedModel {
     pub a1d: DMatrix<f64>,
     /// The non-zero terms of `a2` (0-based).
     pub a2: Vec<A2Term>,
+    /// The non-zero terms of the bilinear tensor in the current state, `c z_j(t) z_k(t)`
+    /// (an unknown in `a`; 0-based): not a term of Theorem 1 (model.md §3).
+    pub a2_now: Vec<A2Term>,
     /// `G = diag[b, sqrt(q) I_p]` (`N x (q_b + p)`).
     pub g: DMatrix<f64>,
     /// The observation's `A0` (length `M`).
@@ -634,13 +641,23 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             }
         }
     }
+    let mut a_unknown = Vec::new();
+    for (i, row) in st.a.iter().enumerate() {
+        for (j, e) in row.iter().enumerate() {
+            if let Some(name) = unknown(e) {
+                a_unknown.push((i, j, index_of(&name)));
+            }
+        }
+    }
     for (name, _) in sys.names() {
         check_parameter_name(&name)?;
     }
     let mut a1_known = DMatrix::zeros(n, n);
     for (row, r) in st.a.iter().enumerate() {
         for (col, e) in r.iter().enumerate() {
-            a1_known[(row, col)] = constant(values, "model.a", format!("[{row}][{col}]"), e)?;
+            if unknown(e).is_none() {
+                a1_known[(row, col)] = constant(values, "model.a", format!("[{row}][{col}]"), e)?;
+            }
         }
     }
     for (name, &q) in &sys.intensities {
@@ -692,6 +709,15 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             c: 1.0,
         });
     }
+    let a2_now: Vec<A2Term> = a_unknown
+        .iter()
+        .map(|&(i, j, k)| A2Term {
+            i,
+            j: n + k,
+            k: j,
+            c: 1.0,
+        })
+        .collect();
     let q_b = b.ncols();
     let mut g = DMatrix::zeros(big_n, q_b + p);
     g.view_mut((0, 0), (n, q_b)).copy_from(&b);
@@ -707,6 +733,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         a1,
         a1d,
         a2,
+        a2_now,
         g,
         obs_a0,
         obs_a: obs_z,
@@ -800,7 +827,8 @@ impl ExtendedModel {
             Bilinear::new(self.a2.clone(), n)?,
             self.delay,
             t0,
-        )
+        )?
+        .with_current_bilinear(Bilinear::new(self.a2_now.clone(), n)?)
     }
 }
 
@@ -875,6 +903,19 @@ impl fmt::Display for ExtendedModel {
             writeln!(
                 f,
                 "  a2[{}][{}][{}] = {}    ({} += {} · {}(t-h))",
+                t.i + 1,
+                t.j + 1,
+                t.k + 1,
+                t.c,
+                names[t.i],
+                names[t.j],
+                names[t.k]
+            )?;
+        }
+        for t in &self.a2_now {
+            writeln!(
+                f,
+                "  a2_now[{}][{}][{}] = {}    ({} += {} · {}(t), not a term of Theorem 1)",
                 t.i + 1,
                 t.j + 1,
                 t.k + 1,
