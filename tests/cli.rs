@@ -434,15 +434,33 @@ fn non_positive_dt_or_horizon() {
 
 #[test]
 fn unknown_parameter_in_undelayed_matrix() {
-    bad_scenario(
+    // a parameter with a term θ x(t): the paper's filter (the scenario's) refuses it, and
+    // says what to do; the ekf takes it online (model.md §3, rule 3)
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(
+        dir.path(),
         "a       = [[0.0, 1.0], [0.0, 0.0]]",
         "a       = [[0.0, \"omega\"], [0.0, 0.0]]",
-        &[
-            "`omega`",
-            "model.a[0][1]",
-            "[parameters.omega] value",
-            "--fit omega",
-        ],
+    );
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("parameters = { theta = 0.1 }", "parameters = { theta = 0.1, omega = 1.0 }")
+        .replace("m0                = [0.1, 0.1, 0.0]", "m0 = [0.1, 0.1, 0.0, 1.0]")
+        .replace("history           = [0.1, 0.1, 0.0]", "history = [0.1, 0.1, 0.0, 1.0]")
+        .replace(
+            "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+            "p0 = [[100.0, 10.0, 0.0, 0.0], [10.0, 100.0, 0.0, 0.0], [0.0, 0.0, 100.0, 0.0], [0.0, 0.0, 0.0, 1.0]]",
+        )
+        .replace(
+            "cross_covariance0 = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+            "cross_covariance0 = [[100.0, 10.0, 0.0, 0.0], [10.0, 100.0, 0.0, 0.0], [0.0, 0.0, 100.0, 0.0], [0.0, 0.0, 0.0, 1.0]]",
+        );
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out.csv");
+    assert_rejected(
+        &["simulate", path.to_str().unwrap()],
+        &out,
+        &["bad.toml", "model.a", "θ x(t)", "--fit NAME", "ekf"],
     );
 }
 
@@ -1660,7 +1678,7 @@ fn fit_lists_what_can_be_fitted_without_a_record() {
         .filter_map(|l| l.split_whitespace().next())
         .collect();
     assert_eq!(names, ["b", "a", "s", "sigma_v"], "{text}");
-    assert!(text.contains("a constant coefficient (model.a"), "{text}");
+    assert!(text.contains("a constant in model.a0/a/a_delay"), "{text}");
     // without --list the record is needed
     let o = run(&["fit", example("elnino.toml").to_str().unwrap()]);
     assert!(!o.status.success());

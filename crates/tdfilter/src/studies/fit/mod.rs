@@ -130,10 +130,10 @@ pub fn fittable(system: &LinearDelaySystem) -> Result<Vec<(String, String)>> {
     for (name, role) in system.names() {
         let what = match role {
             NameRole::Parameter if parameters.contains(&name) => {
-                "a parameter of the extended state (model.a0/a_delay): estimated online unless fitted as a constant"
+                "a parameter of the extended state (model.a0/a/a_delay): estimated online unless fitted as a constant"
             }
-            NameRole::Parameter => "a constant in model.a0/a_delay (it has a value)",
-            NameRole::Coefficient => "a constant coefficient (model.a or the observation)",
+            NameRole::Parameter => "a constant in model.a0/a/a_delay (it has a value)",
+            NameRole::Coefficient => "a constant coefficient of the observation (a0 or a)",
             NameRole::NoiseFactor => {
                 "a noise factor entry (fitted on the log scale: its sign is not identified)"
             }
