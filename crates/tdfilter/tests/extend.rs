@@ -68,6 +68,9 @@ fn larger() -> LinearDelaySystem {
                 vec![U("beta".into()), K(0.0), U("gamma".into())],
             ],
             b: tdfilter::model::Entry::known_rows([vec![1.0, 0.0], vec![0.0, 2.0], vec![0.5, 0.0]]),
+            bu: vec![],
+            bu_delay: vec![],
+            input_delay: None,
         },
         observation: tdfilter::model::ObservationEquation {
             a0: tdfilter::model::Entry::known([0.0, 1.0]),
@@ -75,6 +78,7 @@ fn larger() -> LinearDelaySystem {
             b: tdfilter::model::Entry::known_rows([vec![1.0, 0.0], vec![0.0, 0.5]]),
             noise_std: vec![],
             samples: Default::default(),
+            du: vec![],
         },
         intensities: [("beta".to_string(), 4.0)].into_iter().collect(),
         values: Default::default(),

@@ -234,6 +234,9 @@ fn a_bilinear_model_never_freezes() {
             a: vec![vec![tdfilter::model::Entry::Known(0.0)]],
             a_delay: vec![vec![tdfilter::model::Entry::Unknown("theta".into())]],
             b: tdfilter::model::Entry::known_rows([vec![0.5]]),
+            bu: vec![],
+            bu_delay: vec![],
+            input_delay: None,
         },
         observation: tdfilter::model::ObservationEquation {
             a0: tdfilter::model::Entry::known([0.0]),
@@ -241,6 +244,7 @@ fn a_bilinear_model_never_freezes() {
             b: tdfilter::model::Entry::known_rows([vec![0.2]]),
             noise_std: vec![],
             samples: Default::default(),
+            du: vec![],
         },
         intensities: Default::default(),
         values: Default::default(),

@@ -26,6 +26,8 @@ pub struct ErlangChain<D: Dim, O: Dim>
 where
     DefaultAllocator: Alloc<D, O>,
 {
+    /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
+    input: Option<crate::model::KnownInput<D, O>>,
     model: DelayModel<D, O>,
     frame: Frame<D, O>,
     grid: Grid,
@@ -103,7 +105,12 @@ where
             .sum();
         let r_dt_inv = r_chol.inverse();
         let steady_allowed = model.is_linear();
+        let input = model
+            .input()
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .transpose()?;
         Ok(Self {
+            input,
             steady_allowed,
             steady: None,
             steady_from: 0,
@@ -145,9 +152,20 @@ where
         self.steady.as_ref().map(|_| self.steady_from)
     }
 
+    /// Give the known input `u_k` of the next step (model.md §12).
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        match &mut self.input {
+            Some(input) => input.apply(u, &mut self.frame),
+            None => Err(crate::estimators::no_input()),
+        }
+    }
+
     /// Consume `y_k`: measurement update, then the Euler step of the chain (of its mean
     /// alone in the steady state).
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        if let Some(input) = &mut self.input {
+            input.take(self.k)?;
+        }
         if self.steady.is_some() {
             if crate::estimators::is_complete(y.as_slice()) {
                 return self.steady_step(y);

@@ -106,6 +106,8 @@ where
     /// Whether the triangle starts at the stationary law (the Chandrasekhar start of
     /// rank `M`) rather than the constant initial function's (rank `N`).
     stationary_start: bool,
+    /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
+    input: Option<crate::model::KnownInput<D, O>>,
 }
 
 /// Where the recursion is (model.md §8).
@@ -236,6 +238,10 @@ where
         let b = model.coefficients().obs_b(t0);
         let r_dt = &b * b.transpose() / dt;
         let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
+        let input = model
+            .input()
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .transpose()?;
         let alpha = 3 * n;
         let chandrasekhar = if linear {
             Chandrasekhar {
@@ -286,6 +292,7 @@ where
             burn: 0,
             burned: 0,
             stationary_start: stationary,
+            input,
         })
     }
 
@@ -373,6 +380,9 @@ where
     /// Consume `y_k`: measurement update of `X_k`, then prediction to `X_{k+1}` — through
     /// the phase the filter is in (model.md §8).
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        if let Some(input) = &mut self.input {
+            input.take(self.k)?;
+        }
         let complete = crate::estimators::is_complete(y.as_slice());
         match self.phase {
             Phase::Steady { .. } if complete => return self.steady_step(y),
@@ -381,6 +391,14 @@ where
             _ => self.return_to_full_recursion()?,
         }
         self.full_step(y, complete)
+    }
+
+    /// Give the known input `u_k` of the next step (model.md §12).
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        match &mut self.input {
+            Some(input) => input.apply(u, &mut self.frame),
+            None => Err(crate::estimators::no_input()),
+        }
     }
 
     /// `ν = y − A0 − A z` of a complete sample, and its term of `ℓ` with `S⁻¹`, `log det S`.

@@ -46,3 +46,11 @@ pub use registry::*;
 pub use runtime::*;
 pub use steady::STEADY_TOLERANCE;
 pub use theorem1::*;
+
+/// The refusal of an input for a model that has none.
+pub(crate) fn no_input() -> crate::Error {
+    crate::Error::Invalid {
+        what: "input".into(),
+        message: "the model has no input term (bu, bu_delay or du, model.md §12)".into(),
+    }
+}

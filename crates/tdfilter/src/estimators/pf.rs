@@ -29,6 +29,8 @@ pub struct ParticleFilter<D: Dim, O: Dim>
 where
     DefaultAllocator: Alloc<D, O>,
 {
+    /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
+    input: Option<crate::model::KnownInput<D, O>>,
     model: DelayModel<D, O>,
     frame: Frame<D, O>,
     grid: Grid,
@@ -160,7 +162,12 @@ where
         }
         let b = model.coefficients().obs_b(t0);
         let r_dt_inv = spd_inverse(&b * b.transpose() / dt, "R/dt")?;
+        let input = model
+            .input()
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .transpose()?;
         let mut pf = Self {
+            input,
             model,
             frame,
             grid,
@@ -226,8 +233,19 @@ where
         self.cov = cov;
     }
 
+    /// Give the known input `u_k` of the next step (model.md §12).
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        match &mut self.input {
+            Some(input) => input.apply(u, &mut self.frame),
+            None => Err(crate::estimators::no_input()),
+        }
+    }
+
     /// Consume `y_k`: weight, resample if needed, propagate to `k+1`.
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
+        if let Some(input) = &mut self.input {
+            input.take(self.k)?;
+        }
         let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
         if k >= self.max_steps {
             return Err(Error::Invalid {

@@ -104,6 +104,8 @@ where
     nans: Vec<f64>,
     /// The record step `k`.
     k: usize,
+    /// The known input (model.md §12), held over each record step (zero-order hold).
+    input: Option<crate::model::KnownInput<D, O>>,
 }
 
 impl<D: Dim, O: Dim> PointFilter<D, O>
@@ -123,8 +125,9 @@ where
     ) -> Result<Self> {
         let d = grid.delay_steps(model.delay())?;
         let fine = Grid::new(grid.t0(), grid.dt() / n as f64)?;
+        let input_model = model.input().cloned();
         let inner = Filter::with_horizon(
-            model,
+            model.with_input(None)?,
             prior,
             fine,
             variant,
@@ -136,6 +139,9 @@ where
         let r_sample = frame.r.scale(1.0 / dt);
         let cross_sample = frame.cross.scale(1.0 / dt);
         let (r_sample_inv, r_sample_logdet) = inverse_and_logdet(r_sample.clone(), "R/dt")?;
+        let input = input_model
+            .map(|i| crate::model::KnownInput::new(&i, frame, &grid))
+            .transpose()?;
         let (nd, no) = inner.stepper().model().dims();
         let gains = Ring::try_new(
             d,
@@ -156,6 +162,7 @@ where
             zeros: vec![0.0; no.value()],
             nans: vec![f64::NAN; no.value()],
             k: 0,
+            input,
         })
     }
 
@@ -174,6 +181,9 @@ where
     pub fn step_slice(&mut self, y: &[f64]) -> Result<()> {
         let (k, t) = (self.k, self.grid.time(self.k));
         super::runtime::check_len(k, self.zeros.len(), y)?;
+        if let Some(input) = &mut self.input {
+            input.take(k)?;
+        }
         let updated = self.update(y)?;
         self.inner.correct(updated);
         for _ in 0..self.n {
@@ -268,6 +278,19 @@ where
         })
     }
 
+    /// Give the known input `u_k` of the next sample interval (model.md §12): the update
+    /// at `t_k` reads `A0(t_k)`, every sub-step to `t_{k+1}` the drift's `c0(t_k)`.
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        let Some(input) = &mut self.input else {
+            return Err(super::no_input());
+        };
+        let frame = self.inner.frame_mut();
+        input.apply(u, frame)?;
+        self.blind.c0.copy_from(&frame.c0);
+        self.blind.obs_a0.copy_from(&frame.obs_a0);
+        Ok(())
+    }
+
     /// Start again from `prior` with a delay of `d` samples, reusing the storage (for `d`
     /// up to the delay the filter was built for).
     pub fn restart_with_delay(&mut self, prior: &Prior<D>, d: usize) -> Result<()> {
@@ -282,6 +305,12 @@ where
         }
         self.inner
             .restart_with_delay(prior, d.saturating_mul(self.n))?;
+        if let Some(input) = &mut self.input {
+            let frame = self.inner.frame_mut();
+            input.restart(frame);
+            self.blind.c0.copy_from(&frame.c0);
+            self.blind.obs_a0.copy_from(&frame.obs_a0);
+        }
         self.d = d;
         let (nd, no) = self.inner.stepper().model().dims();
         self.gains
@@ -344,5 +373,8 @@ where
     fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
         let prior = prior.to_dim(self.inner.state().m.shape_generic().0)?;
         PointFilter::restart_with_delay(self, &prior, d)
+    }
+    fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        PointFilter::set_input(self, u)
     }
 }

@@ -245,6 +245,9 @@ pub trait RuntimeFilter: Send {
     fn loglik_burn_rows(&self) -> usize {
         0
     }
+    /// Give the known input `u_k` (length `L`) of the next step (model.md §12): needed
+    /// before every step of a model with an input, an error for a model without one.
+    fn set_input(&mut self, u: &[f64]) -> Result<()>;
     /// Start again from `prior` with a delay of `d` steps, reusing the storage, where the
     /// estimator can (the Theorem 1 filters, for `d` up to the delay they were built for);
     /// an error otherwise.

@@ -125,6 +125,9 @@ where
         let prior = prior.to_dim(self.state().m.shape_generic().0)?;
         Filter::restart_with_delay(self, &prior, d)
     }
+    fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        Filter::set_input(self, u)
+    }
 }
 
 /// What the estimators of model.md §8 share, written once: the accessors of a filter
@@ -216,6 +219,9 @@ macro_rules! reference_estimator {
             fn loglik_burn_rows(&self) -> usize {
                 self.loglik_burn_rows()
             }
+            fn set_input(&mut self, u: &[f64]) -> $crate::Result<()> {
+                $ty::set_input(self, u)
+            }
         }
     };
 }
@@ -225,6 +231,8 @@ pub(crate) use reference_estimator;
 pub trait RuntimeSimulator: Send {
     /// Write `z_k` and `y_k` into the buffers (lengths `N`, `M`), advance, return `(k, t_k)`.
     fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)>;
+    /// Give the known input `u_k` (length `L`) of the next step (model.md §12).
+    fn set_input(&mut self, u: &[f64]) -> Result<()>;
 }
 
 impl<D: Dim, O: Dim> RuntimeSimulator for Simulator<D, O>
@@ -247,6 +255,9 @@ where
         z.copy_from_slice(s.z.as_slice());
         y.copy_from_slice(s.y.as_slice());
         Ok((s.k, s.t))
+    }
+    fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        Simulator::set_input(self, u)
     }
 }
 

@@ -620,6 +620,8 @@ where
     history: DelayHistory<D>,
     /// The delay (in steps) the history was sized for.
     capacity_d: usize,
+    /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
+    input: Option<crate::model::KnownInput<D, O>>,
 }
 
 impl<D: Dim, O: Dim, C: Coefficients<D, O>> Filter<D, O, C>
@@ -657,11 +659,27 @@ where
         let obs_dim = stepper.model.dims().1.value();
         let history = DelayHistory::new(stepper.d, obs_dim, prior, horizon)?;
         let state = FilterState::initial(stepper.grid.t0(), prior);
+        let input = match stepper.model.input() {
+            Some(_) if !stepper.constant => {
+                return Err(Error::Invalid {
+                    what: "input".into(),
+                    message: "a known input needs constant coefficients (it is their c0(t), A0(t))"
+                        .into(),
+                });
+            }
+            Some(i) => Some(crate::model::KnownInput::new(
+                i,
+                &stepper.frame,
+                &stepper.grid,
+            )?),
+            None => None,
+        };
         Ok(Self {
             capacity_d: stepper.d,
             stepper,
             state,
             history,
+            input,
         })
     }
 
@@ -689,6 +707,9 @@ where
     /// Afterwards the filter is exactly as [`Filter::with_variant`] would build it.
     pub fn restart(&mut self, prior: &Prior<D>) -> Result<()> {
         prior.check_dim(self.state.m.len())?;
+        if let Some(input) = &mut self.input {
+            input.restart(&mut self.stepper.frame);
+        }
         self.stepper.rtd.copy_from(&prior.rtd);
         self.history.restart(prior);
         self.state.reset(self.stepper.grid.t0(), prior);
@@ -721,8 +742,25 @@ where
         self.advance(y)
     }
 
+    /// Give the known input `u_k` of the next step (model.md §12).
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        match &mut self.input {
+            Some(input) => input.apply(u, &mut self.stepper.frame),
+            None => Err(crate::estimators::no_input()),
+        }
+    }
+
+    /// The coefficients of the next step (with the input given for it), for the
+    /// point-sample form.
+    pub(crate) fn frame_mut(&mut self) -> &mut Frame<D, O> {
+        &mut self.stepper.frame
+    }
+
     #[inline(always)]
     fn advance(&mut self, y: &[f64]) -> Result<&FilterState<D>> {
+        if let Some(input) = &mut self.input {
+            input.take(self.state.k)?;
+        }
         let next = self.stepper.step_slice(&self.state, &self.history, y)?;
         self.history.push(&next.m, &next.p, y);
         self.state = next;

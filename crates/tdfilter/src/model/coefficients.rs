@@ -361,6 +361,8 @@ where
     /// The bilinear terms in the current state, `c z_j(t) z_k(t)` (model.md §3): empty
     /// unless a name without a value stands in `a`; not a term of Theorem 1.
     a2_now: Bilinear,
+    /// The known input's coefficients (model.md §12), if any.
+    input: Option<super::InputModel>,
     pub(crate) delay: f64,
     dims: (D, O),
 }
@@ -385,6 +387,7 @@ where
             coefficients,
             a2,
             a2_now: Bilinear::default(),
+            input: None,
             delay,
             dims,
         };
@@ -409,6 +412,29 @@ where
         check_terms(a2_now.terms(), self.dims.0.value())?;
         self.a2_now = a2_now;
         Ok(self)
+    }
+
+    /// The same model with the known input `input` (model.md §12).
+    pub fn with_input(mut self, input: Option<super::InputModel>) -> Result<Self> {
+        if let Some(i) = &input {
+            let (n, m) = (self.dims.0.value(), self.dims.1.value());
+            let ok = i.bu.shape() == (n, i.inputs)
+                && i.bu_delay.shape() == (n, i.inputs)
+                && i.du.shape() == (m, i.inputs);
+            if !ok {
+                return Err(Error::Invalid {
+                    what: "input".into(),
+                    message: format!("the input's coefficients are not {n} x L and {m} x L"),
+                });
+            }
+        }
+        self.input = input;
+        Ok(self)
+    }
+
+    /// The known input's coefficients, if the model has an input.
+    pub fn input(&self) -> Option<&super::InputModel> {
+        self.input.as_ref()
     }
 
     /// The bilinear terms in the current state.

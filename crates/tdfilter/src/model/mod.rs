@@ -6,16 +6,19 @@
 //!   [`Coefficients`] — [`ConstantCoefficients`] the default — and the sparse [`Bilinear`]
 //!   term, model.md §1);
 //! * the time [`Grid`] and the delay in steps (model.md §4), the [`Prior`] (model.md §2);
+//! * a known input with its dead time ([`KnownInput`], model.md §12);
 //! * the ground truth, Euler–Maruyama on the grid ([`Simulator`], [`Truth`], model.md §4).
 
 mod coefficients;
 mod grid;
+mod input;
 mod prior;
 mod simulate;
 mod system;
 
 pub use coefficients::*;
 pub use grid::*;
+pub use input::KnownInput;
 pub use prior::*;
 pub use simulate::*;
 pub use system::*;

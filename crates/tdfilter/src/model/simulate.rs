@@ -141,6 +141,8 @@ where
     /// The initial function `φ`: `z_{k-d}` while `k < d`.
     z_hist: VectorOf<D>,
     rng: ChaCha8Rng,
+    /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
+    input: Option<super::KnownInput<D, O>>,
 }
 
 impl<D: Dim, O: Dim, C: Coefficients<D, O>> Simulator<D, O, C>
@@ -178,6 +180,17 @@ where
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
+        let input = match model.input() {
+            Some(_) if !constant => {
+                return Err(Error::Invalid {
+                    what: "input".into(),
+                    message: "a known input needs constant coefficients (it is their c0(t), A0(t))"
+                        .into(),
+                });
+            }
+            Some(i) => Some(super::KnownInput::new(i, &frame, &grid)?),
+            None => None,
+        };
         let capacity = d.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
         let history = Ring::try_new(
             capacity,
@@ -198,6 +211,7 @@ where
             history,
             z_hist: truth.z_hist.clone(),
             rng: ChaCha8Rng::seed_from_u64(seed),
+            input,
         };
         sim.reset(&truth, seed);
         Ok(sim)
@@ -228,7 +242,24 @@ where
         self.k = 0;
         self.z.copy_from(&truth.z0);
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+        if let Some(input) = &mut self.input {
+            input.restart(&mut self.frame);
+        }
         self.set_noise(self.grid.t0());
+    }
+
+    /// Give the known input `u_k` of the next step (model.md §12): needed before every
+    /// step of a model with an input.
+    pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        match &mut self.input {
+            Some(input) => input.apply(u, &mut self.frame),
+            None => Err(crate::estimators::no_input()),
+        }
+    }
+
+    /// The number of inputs `L` (0 without an input).
+    pub fn inputs(&self) -> usize {
+        self.input.as_ref().map_or(0, |i| i.inputs())
     }
 
     fn set_noise(&mut self, t: f64) {
@@ -257,6 +288,9 @@ where
     #[inline]
     pub fn step(&mut self) -> Result<Sample<D, O>> {
         let (k, t, dt) = (self.k, self.grid.time(self.k), self.grid.dt());
+        if let Some(input) = &mut self.input {
+            input.take(k)?;
+        }
         if !self.constant {
             self.frame = Frame::new(&self.model, t)
                 .map_err(|_| Error::ObservationNoiseSingular { step: k, time: t })?;

@@ -119,6 +119,16 @@ pub struct StateEquation {
     pub a_delay: Vec<Vec<Entry>>,
     /// `b` (`n x q`), the state noise factor; numbers or names of constants.
     pub b: Vec<Vec<Entry>>,
+    /// `bu` (`n x L`): the known input `u(t)` in the drift (model.md §12); numbers or names
+    /// of constants. Empty: no input term.
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub bu: Vec<Vec<Entry>>,
+    /// `bu_delay` (`n x L`): the input `u(t - τ)` after its dead time (model.md §12).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub bu_delay: Vec<Vec<Entry>>,
+    /// The input's dead time `τ >= 0`, a whole number of steps (with `bu_delay`).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub input_delay: Option<f64>,
 }
 
 /// The observation equation `dy = (a0 + a x) dt + b dW2` (model.md §3): a scenario's
@@ -147,6 +157,10 @@ pub struct ObservationEquation {
     /// the default) or the state at its time ("point", a record's reading).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub samples: Sampling,
+    /// `du` (`m x L`): the known input read by the observation, `A0 + du u(t)` (model.md
+    /// §12); numbers or names of constants.
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub du: Vec<Vec<Entry>>,
 }
 
 /// What a sample `y_k` of a record stands for (model.md §4, "Point samples"): the
@@ -208,6 +222,9 @@ impl LinearDelaySystem {
                     vec![k(0.0), Entry::Unknown("theta".into())],
                 ],
                 b: vec![vec![k(0.0)], vec![k(1.0)]],
+                bu: vec![],
+                bu_delay: vec![],
+                input_delay: None,
             },
             observation: ObservationEquation {
                 a0: vec![k(0.0)],
@@ -215,6 +232,7 @@ impl LinearDelaySystem {
                 b: vec![vec![k(1.0)]],
                 noise_std: vec![],
                 samples: Sampling::Derivative,
+                du: vec![],
             },
             intensities: BTreeMap::new(),
             values: BTreeMap::new(),
@@ -256,7 +274,13 @@ impl LinearDelaySystem {
             ),
             (
                 NameRole::Coefficient,
-                obs.a0.iter().chain(obs.a.iter().flatten()).collect(),
+                obs.a0
+                    .iter()
+                    .chain(obs.a.iter().flatten())
+                    .chain(st.bu.iter().flatten())
+                    .chain(st.bu_delay.iter().flatten())
+                    .chain(obs.du.iter().flatten())
+                    .collect(),
             ),
             (
                 NameRole::NoiseFactor,
@@ -298,6 +322,9 @@ impl LinearDelaySystem {
         st.a.iter_mut().flatten().for_each(set);
         st.a_delay.iter_mut().flatten().for_each(set);
         st.b.iter_mut().flatten().for_each(set);
+        st.bu.iter_mut().flatten().for_each(set);
+        st.bu_delay.iter_mut().flatten().for_each(set);
+        obs.du.iter_mut().flatten().for_each(set);
         obs.a0.iter_mut().for_each(set);
         obs.a.iter_mut().flatten().for_each(set);
         obs.b.iter_mut().flatten().for_each(set);
@@ -339,6 +366,25 @@ pub struct ExtendedModel {
     pub delay: f64,
     /// What a sample stands for (model.md §4, "Point samples").
     pub samples: Sampling,
+    /// The known input's coefficients, if the model has an input (model.md §12).
+    pub input: Option<InputModel>,
+}
+
+/// How a known input `u(t) ∈ R^L` enters the extended model (model.md §12): the drift gets
+/// `bu u(t) + bu_delay u(t - τ)`, the observation's `A0` gets `du u(t)` — a known,
+/// time-varying `c0(t)` and `A0(t)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputModel {
+    /// `L`, the number of inputs.
+    pub inputs: usize,
+    /// `bu` over `z` (`N x L`; zero in the parameters' rows).
+    pub bu: DMatrix<f64>,
+    /// `bu_delay` over `z` (`N x L`).
+    pub bu_delay: DMatrix<f64>,
+    /// `du` (`M x L`).
+    pub du: DMatrix<f64>,
+    /// The dead time `τ` (0 without `bu_delay`).
+    pub delay: f64,
 }
 
 /// How the true parameters evolve in a simulation (model.md §4).
@@ -399,6 +445,82 @@ fn rows_to_matrix(
         }
     }
     Ok(m)
+}
+
+/// The known input's coefficients (model.md §12), `None` when no `bu`, `bu_delay` or `du`
+/// is given: every one given has `L` columns, and `input_delay` comes with `bu_delay`.
+fn input_model(
+    sys: &LinearDelaySystem,
+    n: usize,
+    big_n: usize,
+    m: usize,
+) -> Result<Option<InputModel>> {
+    let (st, obs) = (&sys.state, &sys.observation);
+    // (what, rows, rows written, rows over z)
+    let given = [
+        ("model.bu", &st.bu, n, big_n),
+        ("model.bu_delay", &st.bu_delay, n, big_n),
+        ("observation.du", &obs.du, m, m),
+    ];
+    let Some(inputs) = given
+        .iter()
+        .find(|(_, rows, _, _)| !rows.is_empty())
+        .map(|(_, rows, _, _)| rows.first().map_or(0, Vec::len))
+    else {
+        if st.input_delay.is_some() {
+            return Err(Error::Invalid {
+                what: "model.input_delay".into(),
+                message:
+                    "a dead time without an input term: give bu_delay (and the record's u columns)"
+                        .into(),
+            });
+        }
+        return Ok(None);
+    };
+    if inputs == 0 {
+        return Err(Error::Invalid {
+            what: "model.bu".into(),
+            message: "an input term with no columns (one column per input u1..uL)".into(),
+        });
+    }
+    let matrix = |(what, rows, r, over): (&str, &Vec<Vec<Entry>>, usize, usize)| {
+        let mut out = DMatrix::zeros(over, inputs);
+        if !rows.is_empty() {
+            let known = rows_to_matrix(what, rows, r, Some(inputs), &sys.values)?;
+            out.view_mut((0, 0), (r, inputs)).copy_from(&known);
+        }
+        Ok::<_, Error>(out)
+    };
+    let [bu, bu_delay, du] = given;
+    let delay = match (st.bu_delay.is_empty(), st.input_delay) {
+        (true, None) => 0.0,
+        (true, Some(_)) => {
+            return Err(Error::Invalid {
+                what: "model.input_delay".into(),
+                message: "a dead time without bu_delay, the term u(t - τ) it delays".into(),
+            });
+        }
+        (false, None) => {
+            return Err(Error::Invalid {
+                what: "model.input_delay".into(),
+                message: "missing: bu_delay needs the input's dead time τ".into(),
+            });
+        }
+        (false, Some(tau)) if tau.is_finite() && tau >= 0.0 => tau,
+        (false, Some(tau)) => {
+            return Err(Error::NotPositive {
+                what: "model.input_delay".into(),
+                value: tau,
+            });
+        }
+    };
+    Ok(Some(InputModel {
+        inputs,
+        bu: matrix(bu)?,
+        bu_delay: matrix(bu_delay)?,
+        du: matrix(du)?,
+        delay,
+    }))
 }
 
 /// The observation's noise factor `B`: `observation.b` as written, or from the noise per
@@ -740,6 +862,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_b,
         delay: st.delay,
         samples: sys.observation.samples,
+        input: input_model(sys, n, big_n, m)?,
     })
 }
 
@@ -828,7 +951,8 @@ impl ExtendedModel {
             self.delay,
             t0,
         )?
-        .with_current_bilinear(Bilinear::new(self.a2_now.clone(), n)?)
+        .with_current_bilinear(Bilinear::new(self.a2_now.clone(), n)?)?
+        .with_input(self.input.clone())
     }
 }
 

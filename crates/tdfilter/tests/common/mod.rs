@@ -77,6 +77,9 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
             a,
             a_delay,
             b: tdfilter::model::Entry::known_rows(unit(n, n)),
+            bu: vec![],
+            bu_delay: vec![],
+            input_delay: None,
         },
         observation: tdfilter::model::ObservationEquation {
             a0: tdfilter::model::Entry::known(vec![0.0; 3]),
@@ -88,6 +91,7 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
             b: tdfilter::model::Entry::known_rows(unit(3, 3)),
             noise_std: vec![],
             samples: Default::default(),
+            du: vec![],
         },
         intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
         values: Default::default(),
