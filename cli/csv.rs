@@ -170,6 +170,9 @@ pub struct ObservationFile {
     /// `y_{K+1}`, all missing, so that the run's final row is the state at `t_{K+1}`
     /// after consuming `y_K` (every sample used, model.md §4).
     last: usize,
+    /// `L`, the known input's columns `u1..uL` (read after `t`, before the samples; model.md
+    /// §12): every row has them, and every grid time a row.
+    inputs: usize,
 }
 
 impl ObservationFile {
@@ -181,7 +184,9 @@ impl ObservationFile {
         obs: &std::path::Path,
         v: &tdfilter::io::scenario::Validated,
     ) -> Result<(Self, usize)> {
+        let inputs = v.model.inputs();
         let mut names = vec!["t".to_string()];
+        names.extend((1..=inputs).map(|i| format!("u{i}")));
         names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
         let dt = v.run.dt;
         let input = Input::open(obs)?;
@@ -197,12 +202,21 @@ impl ObservationFile {
                     grid: tdfilter::Grid::new(buf[0], dt)?,
                 }),
             };
+            let previous = rows.checked_sub(1).map(|_| last_k);
             last_k = g.step_of(
                 buf[0],
-                rows.checked_sub(1).map(|_| last_k),
+                previous,
                 r.path(),
                 format_args!("line {}", r.line()),
             )?;
+            if inputs > 0 && previous.is_some_and(|p| last_k != p + 1) {
+                bail!(
+                    "{}: line {}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                    r.path(),
+                    r.line(),
+                    buf[0]
+                );
+            }
             rows += 1;
         }
         let Some(grid) = grid else {
@@ -233,6 +247,7 @@ impl ObservationFile {
                 missing: Missing::default(),
                 rows,
                 last: last_k,
+                inputs,
             },
             last_k + 1,
         ))
@@ -249,21 +264,34 @@ impl ObservationFile {
             .report(self.input.name(), self.last + 1, self.rows);
     }
 
-    /// Every sample of the file's grid, `y_0 .. y_K` (NaN where missing), row by row.
-    pub fn read_all(&mut self) -> Result<Vec<f64>> {
-        let m = self.cols.len() - 1;
+    /// The whole record: every sample of the file's grid, `y_0 .. y_K` (NaN where
+    /// missing), with the known input of every row when the model has one.
+    pub fn read_record(&mut self) -> Result<tdfilter::run::Record> {
+        let (m, l) = (self.cols.len() - 1 - self.inputs, self.inputs);
         let mut y = vec![0.0; (self.last + 1) * m];
+        let mut u = Vec::with_capacity((self.last + 1) * l);
         for k in 0..=self.last {
             self.sample(k, &mut [], &mut y[k * m..(k + 1) * m])?;
+            u.extend_from_slice(self.input(k).unwrap_or(&[]));
         }
-        Ok(y)
+        let (t0, dt) = self.grid();
+        let record = tdfilter::run::Record::new(t0, dt, m, y)?;
+        Ok(if l > 0 {
+            record.with_input(l, u)?
+        } else {
+            record
+        })
     }
 }
 
 impl Source for ObservationFile {
     type Error = anyhow::Error;
     fn dims(&self) -> (usize, usize) {
-        (0, self.cols.len() - 1)
+        (0, self.cols.len() - 1 - self.inputs)
+    }
+    fn input(&self, _: usize) -> Option<&[f64]> {
+        // the row just read (held past the last one, where no step is taken)
+        (self.inputs > 0).then(|| &self.buf[1..1 + self.inputs])
     }
     fn has_truth(&self) -> bool {
         false
@@ -277,7 +305,7 @@ impl Source for ObservationFile {
         if self.next.is_none_or(|n| n < k) {
             if !self
                 .reader
-                .next_row_with_missing(&self.cols, &mut self.buf, 1)?
+                .next_row_with_missing(&self.cols, &mut self.buf, 1 + self.inputs)?
             {
                 bail!(
                     "{}: the file ended before grid step {k} while it was read",
@@ -290,10 +318,11 @@ impl Source for ObservationFile {
                     .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?;
             self.last_k = Some(step);
             self.next = Some(step);
-            self.missing.cells += self.buf[1..].iter().filter(|v| v.is_nan()).count();
+            let samples = &self.buf[1 + self.inputs..];
+            self.missing.cells += samples.iter().filter(|v| v.is_nan()).count();
         }
         if self.next == Some(k) {
-            y.copy_from_slice(&self.buf[1..]);
+            y.copy_from_slice(&self.buf[1 + self.inputs..]);
         } else {
             y.fill(f64::NAN);
             self.missing.samples += 1;

@@ -1297,12 +1297,17 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
             "loglik",
             "nobs",
             "parameters",
+            "profiled",
             "seconds",
             "start",
             "warnings"
         ]
     );
     assert!(j["warnings"].is_array());
+    assert_eq!(
+        j["profiled"], "delay",
+        "the state delay h, not an input's dead time"
+    );
     // the delay is the one fitted quantity (θ stays in the state); every sample counts
     assert_eq!(j["fitted"], 1);
     assert_eq!(j["start"], "constant");
@@ -1743,4 +1748,132 @@ fn fit_reports_residual_checks_and_the_model_without_the_delay() {
     let w = &j["without_delay"];
     assert_eq!((w["fitted"].as_u64(), w["df"].as_u64()), (Some(1), Some(2)));
     assert!(w["loglik"].as_f64().unwrap() <= j["loglik"].as_f64().unwrap() + 1e-9);
+}
+
+/// A known input with its dead time (model.md §12), as a user runs it: `simulate` writes
+/// the input's `u1` column next to `y1`, `filter` reads it back and gives simulate's
+/// estimates bit for bit, and `fit --input-delay` finds the dead time with an interval.
+#[test]
+fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = example("dead-time.toml");
+    let (sim, filtered) = (dir.path().join("sim.csv"), dir.path().join("f.csv"));
+    simulate_to(&scenario, &sim);
+    let text = std::fs::read_to_string(&sim).unwrap();
+    assert!(
+        text.starts_with("t,x1,y1,u1,m_x1,var_x1,loglik\n"),
+        "{}",
+        &text[..60]
+    );
+    let o = run(&[
+        "filter",
+        scenario.to_str().unwrap(),
+        "--observations",
+        sim.to_str().unwrap(),
+        "-o",
+        filtered.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let column = |path: &Path, name: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let c = header.iter().position(|h| *h == name).unwrap();
+        lines
+            .map(|l| l.split(',').nth(c).unwrap().to_string())
+            .collect()
+    };
+    for name in ["m_x1", "var_x1", "loglik"] {
+        let (a, b) = (column(&sim, name), column(&filtered, name));
+        assert_eq!(a[..], b[..a.len()], "{name}: bit for bit");
+    }
+    let o = run(&[
+        "fit",
+        scenario.to_str().unwrap(),
+        "--observations",
+        sim.to_str().unwrap(),
+        "--input-delay",
+        "0.5:3.0:0.1",
+        "--fit",
+        "a,g",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["profiled"], "input_delay");
+    let (lo, hi) = (
+        report["delay"]["ci95"][0].as_f64().unwrap(),
+        report["delay"]["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(
+        lo <= 1.5 && 1.5 <= hi,
+        "the true dead time 1.5 in [{lo}, {hi}]"
+    );
+}
+
+#[test]
+fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = example("dead-time.toml");
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, "t,u1,y1\n0.0,1.0,0.1\n0.1,,0.2\n0.2,1.0,0.3\n").unwrap();
+    let o = run(&[
+        "filter",
+        scenario.to_str().unwrap(),
+        "--observations",
+        obs.to_str().unwrap(),
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("line 3") && stderr(&o).contains("u1"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::write(&obs, "t,u1,y1\n0.0,1.0,0.1\n0.2,1.0,0.3\n").unwrap();
+    let o = run(&[
+        "filter",
+        scenario.to_str().unwrap(),
+        "--observations",
+        obs.to_str().unwrap(),
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("cannot be missing"), "{}", stderr(&o));
+    // a constant input: the profile cannot tell the dead times apart, and fit says so
+    let text: String = std::iter::once("t,u1,y1\n".to_string())
+        .chain((0..200).map(|k| {
+            format!(
+                "{},1.0,{}\n",
+                k as f64 * 0.1,
+                1.0 + 0.01 * ((k * 7) % 5) as f64
+            )
+        }))
+        .collect();
+    std::fs::write(&obs, text).unwrap();
+    let o = run(&[
+        "fit",
+        scenario.to_str().unwrap(),
+        "--observations",
+        obs.to_str().unwrap(),
+        "--input-delay",
+        "0.5:2.0:0.5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("its dead time is not identified"),
+        "{}",
+        stderr(&o)
+    );
+    // a model with an input cannot be simulated without one
+    let no_input = dir.path().join("no-input.toml");
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    let i = text.find("[input]").unwrap();
+    let j = text[i..].find("[truth]").unwrap() + i;
+    std::fs::write(&no_input, format!("{}{}", &text[..i], &text[j..])).unwrap();
+    let o = run(&["simulate", no_input.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("[input]"), "{}", stderr(&o));
 }

@@ -7,7 +7,6 @@ use crate::csv::Writer;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
-use tdfilter::run::Record;
 use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem};
 
 /// Run the command.
@@ -49,21 +48,28 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
-    let (t0, dt) = source.grid();
-    let y = source.read_all()?;
+    let dt = source.grid().1;
+    let record = source.read_record()?;
     source.report_missing();
-    let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
     let constants: Vec<FittedConstant> = args
         .fit
         .iter()
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
-    let problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
+    let input_constant = (record.inputs() > 0).then(|| {
+        let first = record.input(0).map(<[f64]>::to_vec);
+        (1..record.steps()).all(|k| record.input(k).map(<[f64]>::to_vec) == first)
+    });
+    let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
-    let delays = match &args.delay {
-        Some(text) => tdfilter::studies::fit::parse_delays(text, dt)?,
-        None => vec![v.model.delay],
+    let delays = match (&args.delay, &args.input_delay) {
+        (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt)?,
+        (None, Some(text)) => {
+            problem = problem.profiling_input_delay()?;
+            tdfilter::studies::fit::parse_delays(text, dt)?
+        }
+        (None, None) => vec![v.model.delay],
     };
 
     let stop = std::sync::atomic::AtomicBool::new(false);
@@ -76,6 +82,11 @@ pub fn run(args: &FitArgs) -> Result<()> {
 
     let fitted = problem.report(&delays, &points)?;
     let mut warnings = fitted.warnings.clone();
+    if problem.profiles_input_delay() && input_constant == Some(true) {
+        warnings.push(
+            "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS".into(),
+        );
+    }
     let (loglik, delay, names) = (&fitted.loglik, &fitted.delay, &fitted.names);
     let mle = &fitted.mle;
     let estimator = fitted.estimator;
@@ -144,7 +155,12 @@ pub fn run(args: &FitArgs) -> Result<()> {
         delay
             .as_ref()
             .map_or(format!("h = {}", v.model.delay), |d| format!(
-                "h^ = {}",
+                "{}^ = {}",
+                if problem.profiles_input_delay() {
+                    "τ"
+                } else {
+                    "h"
+                },
                 d.estimate
             )),
         problem.evaluations()
@@ -219,7 +235,12 @@ fn print_table(
             |e: Option<f64>, edge: f64| e.map_or(format!("open ({edge})"), |v| format!("{v:.6}"));
         writeln!(
             out,
-            "delay          {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
+            "{}    {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
+            if report["profiled"] == "input_delay" {
+                "input delay"
+            } else {
+                "delay      "
+            },
             d.estimate,
             end(d.ci95.0, delays[0]),
             end(d.ci95.1, delays[delays.len() - 1]),

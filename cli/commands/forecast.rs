@@ -5,7 +5,6 @@ use crate::args::ForecastArgs;
 use crate::csv::{ObservationFile, Writer};
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, bail};
-use tdfilter::run::Record;
 use tdfilter::studies::fit::{FittedConstant, Problem};
 use tdfilter::studies::predictive::Forecast;
 
@@ -30,10 +29,9 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     )?;
     let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(&args.observations, &v)?;
-    let (t0, dt) = source.grid();
-    let y = source.read_all()?;
+    let dt = source.grid().1;
+    let record = source.read_record()?;
     source.report_missing();
-    let record = Record::new(t0, dt, v.model.obs_dim(), y)?;
     let ahead = tdfilter::studies::predictive::horizon_steps(args.horizon, dt)?;
     let (constants, values) = parse_set(&args.set)?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps + ahead)?;

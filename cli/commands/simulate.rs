@@ -10,7 +10,7 @@ use tdfilter::run::{TableLayout, run as run_rows};
 
 /// The layout of `simulate`'s CSV.
 pub fn layout(v: &Validated) -> TableLayout {
-    TableLayout::simulated(v.model.state_names(), v.model.obs_dim())
+    TableLayout::simulation_of(&v.model)
 }
 
 /// Run the command.

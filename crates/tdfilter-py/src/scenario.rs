@@ -310,7 +310,7 @@ impl Scenario {
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, options, seed, steps)?;
-        let layout = TableLayout::simulated(self.v.model.state_names(), self.v.model.obs_dim());
+        let layout = TableLayout::simulation_of(&self.v.model);
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
         let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {

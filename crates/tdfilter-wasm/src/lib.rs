@@ -419,7 +419,7 @@ pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String
         });
     }
     let mut estimators = [v.estimator(spec)?];
-    let layout = tdfilter::run::TableLayout::simulated(v.model.state_names(), v.model.obs_dim());
+    let layout = tdfilter::run::TableLayout::simulation_of(&v.model);
     let mut sink = tdfilter::io::csv::TableWriter::new(Vec::new(), layout).map_err(csv_error)?;
     run_rows::<_, _, tdfilter::Error>(
         &mut v.simulation(seed)?,

@@ -357,6 +357,15 @@ impl<R: BufRead> Reader<R> {
                     *slot = f64::NAN;
                     continue;
                 }
+                if matches!(field, "" | "NA") {
+                    return Err(record(
+                        &self.path,
+                        format!(
+                            "line {}, column `{name}`: missing, and this column cannot be (the time, or a known input, model.md §12)",
+                            self.line_no
+                        ),
+                    ));
+                }
                 // a cell is quoted with its control characters escaped (`15.8\u{6}5`); the
                 // hint on missing values only where they are allowed
                 let shown = || crate::error::printable(field);

@@ -15,7 +15,7 @@ use crate::model::delay_steps;
 use crate::model::{
     ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation, extend,
 };
-use crate::model::{Grid, Prior, Start};
+use crate::model::{Grid, InputSignal, Prior, Start};
 use crate::run::Simulation;
 use nalgebra::DMatrix;
 use nalgebra::{DVector, Dyn};
@@ -39,6 +39,9 @@ pub struct Scenario {
     pub filter: FilterSection,
     /// `[run]`: the time grid and the seed.
     pub run: RunSection,
+    /// `[input]`: the known input `simulate` drives the model with (model.md §12).
+    #[serde(default)]
+    pub input: Option<InputSignal>,
 }
 
 /// `[parameters.NAME]`.
@@ -144,6 +147,8 @@ pub struct Validated {
     pub truth: Option<ValidatedTruth>,
     /// The grid.
     pub run: RunConfig,
+    /// The generated input of a simulation, if `[input]` was given (model.md §12).
+    pub input: Option<InputSignal>,
 }
 
 /// The validated `[truth]`.
@@ -372,12 +377,26 @@ impl Scenario {
             .as_ref()
             .map(|t| validate_truth(t, &model, &system))
             .transpose()?;
+        match (&model.input, &self.input) {
+            (None, Some(_)) => {
+                return Err(Error::Invalid {
+                    what: "input".into(),
+                    message: "an [input] for a model without an input term (bu, bu_delay or du, model.md §12)".into(),
+                });
+            }
+            (Some(_), Some(signal)) => {
+                // its numbers, checked once here
+                signal.series(&run.grid, 1, 1)?;
+            }
+            _ => {}
+        }
         Ok(Validated {
             model,
             prior,
             estimator: f.variant,
             truth,
             run,
+            input: self.input.clone(),
         })
     }
 }
@@ -410,7 +429,18 @@ impl Validated {
             seed,
             Some(self.run.steps),
         )?;
-        Ok(Simulation::new(sim, self.model.dim(), self.model.obs_dim()))
+        let simulation = Simulation::new(sim, self.model.dim(), self.model.obs_dim());
+        match (&self.model.input, &self.input) {
+            (None, _) => Ok(simulation),
+            (Some(i), Some(signal)) => {
+                let u = signal.series(&self.grid(), self.run.steps + 1, i.inputs)?;
+                simulation.with_input(i.inputs, u)
+            }
+            (Some(_), None) => Err(Error::Invalid {
+                what: "input".into(),
+                message: "the model has an input term: a simulation needs the input, an [input] table (a step, pulses, a PRBS or sines) or `simulate --input FILE`".into(),
+            }),
+        }
     }
 
     /// An estimator of the extended model with the scenario's prior, on the scenario's grid.

@@ -158,3 +158,141 @@ where
         frame.obs_a0.copy_from(&self.a0);
     }
 }
+
+/// The kind of a generated input (the excitations an experimenter uses, model.md §12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[non_exhaustive]
+pub enum InputKind {
+    /// `offset` before `start`, `offset + amplitude` from `start` on.
+    #[default]
+    Step,
+    /// Pulses of `amplitude` and length `width`, every `period` from `start`.
+    Pulses,
+    /// A pseudo-random binary sequence `offset ± amplitude`, held for `period` and then
+    /// switched with probability ½ (seeded).
+    Prbs,
+    /// `offset + amplitude Σ_j sin(2π t / periods_j)` from `start`.
+    Sines,
+}
+
+crate::names::named!(InputKind, "input kind" {
+    Step => "step", "offset, then offset + amplitude from start on";
+    Pulses => "pulses", "pulses of amplitude and length width every period from start";
+    Prbs => "prbs", "a pseudo-random binary sequence offset ± amplitude switched with probability 1/2 every period (seeded)";
+    Sines => "sines", "offset + amplitude times a sum of sines of the given periods";
+});
+
+/// A generated input (`[input]` of a scenario, model.md §12): every input column the
+/// same kind (a PRBS column `j` seeded `seed + j`).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(
+    feature = "scenario",
+    derive(serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
+pub struct InputSignal {
+    /// The kind.
+    pub kind: InputKind,
+    /// The amplitude (default 1).
+    #[cfg_attr(feature = "scenario", serde(default = "one"))]
+    pub amplitude: f64,
+    /// The level it starts from (default 0).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub offset: f64,
+    /// When it starts (default `t0`; a time of the grid's clock).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub start: Option<f64>,
+    /// The period of the pulses, the hold time of the PRBS (default 1).
+    #[cfg_attr(feature = "scenario", serde(default = "one"))]
+    pub period: f64,
+    /// The pulses' length (default half the period).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub width: Option<f64>,
+    /// The periods of the sines.
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub periods: Vec<f64>,
+    /// The PRBS's seed (default 0).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub seed: u64,
+}
+
+#[cfg(feature = "scenario")]
+fn one() -> f64 {
+    1.0
+}
+
+impl InputSignal {
+    /// The input `u_0 .. u_{rows-1}` on `grid` for `l` inputs, row by row: each value
+    /// taken at the step's start `t_k` (held over the step). Checks the numbers.
+    pub fn series(&self, grid: &Grid, rows: usize, l: usize) -> Result<Vec<f64>> {
+        let bad = |what: &str, message: String| Error::Invalid {
+            what: format!("input.{what}"),
+            message,
+        };
+        for (what, v) in [("amplitude", self.amplitude), ("offset", self.offset)] {
+            if !v.is_finite() {
+                return Err(bad(what, format!("{v} is not finite")));
+            }
+        }
+        if !(self.period.is_finite() && self.period > 0.0) {
+            return Err(bad("period", format!("{} is not positive", self.period)));
+        }
+        if self.kind == InputKind::Sines
+            && (self.periods.is_empty()
+                || self.periods.iter().any(|p| !(p.is_finite() && *p > 0.0)))
+        {
+            return Err(bad("periods", "sines need positive periods".into()));
+        }
+        let width = self.width.unwrap_or(self.period / 2.0);
+        let start = self.start.unwrap_or(grid.t0());
+        let len = rows
+            .checked_mul(l)
+            .ok_or_else(|| bad("kind", "too many rows".into()))?;
+        let mut u = crate::ring::try_zeros(len, "the generated input")?;
+        for j in 0..l {
+            let mut rng = self
+                .seed
+                .wrapping_add(j as u64)
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                | 1;
+            let mut level = 1.0;
+            let mut hold_until = f64::NEG_INFINITY;
+            for k in 0..rows {
+                let t = grid.time(k);
+                let since = t - start;
+                let value = match self.kind {
+                    InputKind::Step => f64::from(u8::from(since >= 0.0)),
+                    InputKind::Pulses => f64::from(u8::from(
+                        since >= 0.0 && since.rem_euclid(self.period) < width,
+                    )),
+                    InputKind::Prbs => {
+                        if since >= 0.0 && t >= hold_until {
+                            // xorshift64: one bit a hold
+                            rng ^= rng << 13;
+                            rng ^= rng >> 7;
+                            rng ^= rng << 17;
+                            if rng & 1 == 1 {
+                                level = -level;
+                            }
+                            hold_until =
+                                start + ((since / self.period).floor() + 1.0) * self.period;
+                        }
+                        if since >= 0.0 { level } else { 0.0 }
+                    }
+                    InputKind::Sines => {
+                        if since >= 0.0 {
+                            self.periods
+                                .iter()
+                                .map(|p| (2.0 * std::f64::consts::PI * since / p).sin())
+                                .sum()
+                        } else {
+                            0.0
+                        }
+                    }
+                };
+                u[k * l + j] = self.offset + self.amplitude * value;
+            }
+        }
+        Ok(u)
+    }
+}

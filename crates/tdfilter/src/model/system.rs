@@ -877,6 +877,11 @@ impl ExtendedModel {
         self.obs_a0.len()
     }
 
+    /// `L`, the number of known inputs (0 without an input, model.md §12).
+    pub fn inputs(&self) -> usize {
+        self.input.as_ref().map_or(0, |i| i.inputs)
+    }
+
     /// Names of the components of `z`: `x1 .. xn`, then the parameters.
     pub fn state_names(&self) -> Vec<String> {
         (1..=self.n)

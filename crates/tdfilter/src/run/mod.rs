@@ -65,6 +65,12 @@ pub trait Source {
     fn has_truth(&self) -> bool;
     /// Sample `k`: write `y_k` (and `z_k` if known) and return `t_k`.
     fn sample(&mut self, k: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64, Self::Error>;
+    /// The known input `u_k` of row `k` (model.md §12), after [`Source::sample`]`(k)`;
+    /// `None` for a source without an input (the default).
+    fn input(&self, k: usize) -> Option<&[f64]> {
+        let _ = k;
+        None
+    }
 }
 
 /// Where the rows go.
@@ -91,6 +97,8 @@ pub struct Row<'a> {
     pub truth: Option<&'a [f64]>,
     /// The sample `y_k` (for `[t_k, t_k + dt)`).
     pub y: &'a [f64],
+    /// The known input `u_k` (model.md §12), when the source has one.
+    pub u: Option<&'a [f64]>,
     estimators: &'a [Box<dyn RuntimeFilter>],
     failed: &'a [Option<Failure>],
 }
@@ -152,11 +160,13 @@ where
     let mut rows = 0;
     for k in 0..=steps {
         let t = source.sample(k, &mut z, &mut y)?;
+        let u = source.input(k);
         sink.row(&Row {
             k,
             t,
             truth: truth.then_some(z.as_slice()),
             y: &y,
+            u,
             estimators,
             failed: &failed,
         })?;
@@ -166,7 +176,9 @@ where
         }
         for (f, fail) in estimators.iter_mut().zip(failed.iter_mut()) {
             if fail.is_none()
-                && let Err(error) = f.step(&y)
+                && let Err(error) = u
+                    .map_or(Ok(()), |u| f.set_input(u))
+                    .and_then(|()| f.step(&y))
             {
                 *fail = Some(Failure { k, t, error });
             }
@@ -214,16 +226,46 @@ impl Sink for Cancellable<'_> {
     }
 }
 
-/// A simulated truth and record (model.md §4) as a [`Source`].
+/// A simulated truth and record (model.md §4) as a [`Source`], driven by a known input
+/// when the model has one (model.md §12).
 pub struct Simulation {
     sim: Box<dyn RuntimeSimulator>,
     dims: (usize, usize),
+    /// The input `u_0, u_1, ..` (`inputs` each, row by row), if any.
+    input: Option<(usize, Vec<f64>)>,
 }
 
 impl Simulation {
     /// Wrap a simulator of state dimension `n` and observation dimension `m`.
     pub fn new(sim: Box<dyn RuntimeSimulator>, n: usize, m: usize) -> Self {
-        Self { sim, dims: (n, m) }
+        Self {
+            sim,
+            dims: (n, m),
+            input: None,
+        }
+    }
+
+    /// The same driven by the input `u` (`inputs` values a row, at least one row per step
+    /// run; the last row is held past its end).
+    pub fn with_input(self, inputs: usize, u: Vec<f64>) -> Result<Self> {
+        if inputs == 0 || u.is_empty() || !u.len().is_multiple_of(inputs) {
+            return Err(Error::Invalid {
+                what: "input".into(),
+                message: format!("{} values are not rows of {inputs} inputs", u.len()),
+            });
+        }
+        Ok(Self {
+            input: Some((inputs, u)),
+            ..self
+        })
+    }
+
+    fn input_row(&self, k: usize) -> Option<&[f64]> {
+        self.input.as_ref().map(|(l, u)| {
+            let rows = u.len() / l;
+            let r = k.min(rows - 1);
+            &u[r * l..(r + 1) * l]
+        })
     }
 }
 
@@ -235,7 +277,15 @@ impl Source for Simulation {
     fn has_truth(&self) -> bool {
         true
     }
-    fn sample(&mut self, _: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64> {
+    fn sample(&mut self, k: usize, z: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        if let Some((l, u)) = &self.input {
+            let rows = u.len() / l;
+            let r = k.min(rows - 1);
+            self.sim.set_input(&u[r * l..(r + 1) * l])?;
+        }
         self.sim.step(z, y).map(|(_, t)| t)
+    }
+    fn input(&self, k: usize) -> Option<&[f64]> {
+        self.input_row(k)
     }
 }

@@ -30,6 +30,10 @@ pub struct Record {
     /// The true state's length, `0` when the record has none.
     n: usize,
     z: Vec<f64>,
+    /// The number of inputs `L`, `0` when the record has none (model.md §12).
+    l: usize,
+    /// The known input `u_k` of every row, `L` each.
+    u: Vec<f64>,
 }
 
 impl Record {
@@ -58,6 +62,8 @@ impl Record {
             y,
             n: 0,
             z: Vec::new(),
+            l: 0,
+            u: Vec::new(),
         })
     }
 
@@ -113,6 +119,8 @@ impl Record {
             y: Vec::new(),
             n: if truth { n } else { 0 },
             z: Vec::new(),
+            l: 0,
+            u: Vec::new(),
         }
     }
 
@@ -122,7 +130,43 @@ impl Record {
     pub fn simulated(v: &crate::io::scenario::Validated, seed: u64) -> Result<Self> {
         let mut rec = Self::recording(v.grid(), v.model.dim(), v.model.obs_dim(), false);
         super::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
-        Self::new(v.run.t0, v.run.dt, rec.m, rec.y)
+        let record = Self::new(v.run.t0, v.run.dt, rec.m, rec.y)?;
+        match rec.l {
+            0 => Ok(record),
+            l => record.with_input(l, rec.u),
+        }
+    }
+
+    /// The same record with the known input `u` (`L` values a row for every row, finite:
+    /// a known input cannot be missing; model.md §12).
+    pub fn with_input(self, l: usize, u: Vec<f64>) -> Result<Self> {
+        let rows = self.steps();
+        if l == 0 || u.len() != rows * l {
+            return Err(Error::Invalid {
+                what: "record input".into(),
+                message: format!("{} values are not {rows} rows of {l} inputs", u.len()),
+            });
+        }
+        if let Some(i) = u.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "record input (a known input cannot be missing)".into(),
+                index: format!("[{}][{}]", i / l, i % l),
+                value: u[i],
+            });
+        }
+        Ok(Self { l, u, ..self })
+    }
+
+    /// The input of row `k`, if the record has an input.
+    pub fn input(&self, k: usize) -> Option<&[f64]> {
+        (self.l > 0)
+            .then(|| self.u.get(k * self.l..(k + 1) * self.l))
+            .flatten()
+    }
+
+    /// The number of inputs `L` (0 without an input).
+    pub fn inputs(&self) -> usize {
+        self.l
     }
 
     /// The number of samples `R`: the estimators take `R` steps, to `t_R = t0 + R dt`.
@@ -193,12 +237,20 @@ impl Source for &Record {
         }
         Ok(self.grid.time(k))
     }
+    fn input(&self, k: usize) -> Option<&[f64]> {
+        // past the last row the input is held (the final row takes no step)
+        Record::input(self, k.min(self.steps().saturating_sub(1)))
+    }
 }
 
 impl Sink for Record {
     type Error = Error;
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
         self.y.extend_from_slice(row.y);
+        if let Some(u) = row.u {
+            self.l = u.len();
+            self.u.extend_from_slice(u);
+        }
         if self.n > 0 {
             let z = row.truth.ok_or_else(|| Error::Invalid {
                 what: "record".into(),

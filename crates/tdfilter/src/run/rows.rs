@@ -8,8 +8,8 @@ use std::ops::Range;
 
 /// The columns of a run's table and where each quantity sits:
 ///
-/// * a simulated run (`tdfilter simulate`): `t`, the true state `names..`, `y1..yM`, then
-///   the estimate;
+/// * a simulated run (`tdfilter simulate`): `t`, the true state `names..`, `y1..yM`, the
+///   known input `u1..uL` when the model has one (model.md §12), then the estimate;
 /// * a filtered record (`tdfilter filter`): `t`, then the estimate;
 ///
 /// the estimate being `m_<name>..`, `var_<name>..` (the diagonal of `P`) and `loglik`
@@ -32,6 +32,8 @@ pub struct TableLayout {
     names: Vec<String>,
     /// `Some(M)` for a simulated run (the truth and the samples are columns).
     record: Option<usize>,
+    /// `L`, the input columns of a simulated run (0: none).
+    inputs: usize,
 }
 
 /// A table's layout read from its header, with the position in the header of every
@@ -51,7 +53,23 @@ impl TableLayout {
         Self {
             names,
             record: Some(obs_dim),
+            inputs: 0,
         }
+    }
+
+    /// The same with the `l` columns `u1..uL` of a known input after the samples (a
+    /// simulated run's; model.md §12).
+    pub fn with_inputs(self, l: usize) -> Self {
+        Self {
+            inputs: if self.record.is_some() { l } else { 0 },
+            ..self
+        }
+    }
+
+    /// The table of a simulation of `model`: its state's names, its samples and its
+    /// input's columns (the one layout `simulate`, Python and the page write).
+    pub fn simulation_of(model: &crate::model::ExtendedModel) -> Self {
+        Self::simulated(model.state_names(), model.obs_dim()).with_inputs(model.inputs())
     }
 
     /// The table of a filtered record: the estimate only.
@@ -59,6 +77,7 @@ impl TableLayout {
         Self {
             names,
             record: None,
+            inputs: 0,
         }
     }
 
@@ -78,7 +97,7 @@ impl TableLayout {
     /// The number of columns.
     pub fn len(&self) -> usize {
         let n = self.names.len();
-        1 + self.record.map_or(0, |m| n + m) + 2 * n + 1
+        1 + self.record.map_or(0, |m| n + m) + self.inputs + 2 * n + 1
     }
 
     /// Whether the table has no columns (never: `t` is always one).
@@ -92,6 +111,7 @@ impl TableLayout {
         if let Some(m) = self.record {
             h.extend(self.names.iter().cloned());
             h.extend((1..=m).map(|i| format!("y{i}")));
+            h.extend((1..=self.inputs).map(|i| format!("u{i}")));
         }
         h.extend(self.names.iter().map(|s| format!("m_{s}")));
         h.extend(self.names.iter().map(|s| format!("var_{s}")));
@@ -110,9 +130,16 @@ impl TableLayout {
         self.record.map(|m| 1 + n..1 + n + m)
     }
 
+    /// The columns of the known input, for a simulated run with one.
+    pub fn inputs(&self) -> Option<Range<usize>> {
+        self.samples()
+            .filter(|_| self.inputs > 0)
+            .map(|s| s.end..s.end + self.inputs)
+    }
+
     /// The columns of the estimate `m`.
     pub fn means(&self) -> Range<usize> {
-        let start = self.samples().map_or(1, |s| s.end);
+        let start = self.samples().map_or(1, |s| s.end + self.inputs);
         start..start + self.names.len()
     }
 
@@ -134,6 +161,10 @@ impl TableLayout {
         if self.record.is_some() {
             out.extend_from_slice(row.truth.unwrap_or(&[]));
             out.extend_from_slice(row.y);
+            match row.u {
+                Some(u) if u.len() == self.inputs => out.extend_from_slice(u),
+                _ => out.extend(std::iter::repeat_n(f64::NAN, self.inputs)),
+            }
         }
         match row.estimate(j) {
             Some(f) => {
@@ -167,7 +198,10 @@ impl TableLayout {
             let m = (1..)
                 .take_while(|i| header.contains(&format!("y{i}")))
                 .count();
-            Self::simulated(names, m)
+            let l = (1..)
+                .take_while(|i| header.contains(&format!("u{i}")))
+                .count();
+            Self::simulated(names, m).with_inputs(l)
         } else {
             Self::filtered(names)
         };

@@ -288,6 +288,9 @@ pub struct Problem {
     n: usize,
     evaluations: AtomicUsize,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Whether "the delay" of the profile is the input's dead time `τ` (model.md §12)
+    /// rather than the state delay `h`.
+    input_delay: bool,
 }
 
 impl Problem {
@@ -410,6 +413,7 @@ impl Problem {
             n,
             evaluations: AtomicUsize::new(0),
             cancel: None,
+            input_delay: false,
         })
     }
 
@@ -456,9 +460,32 @@ impl Problem {
         self.evaluations.load(Ordering::Relaxed)
     }
 
-    /// The system's delay.
+    /// The same problem profiling the known input's dead time `τ` (model.md §12) instead
+    /// of the state delay: every "delay" of [`Problem::profile`], [`Problem::loglik`] and
+    /// the report is then `τ`. An error unless the model has a delayed input term.
+    pub fn profiling_input_delay(mut self) -> Result<Self> {
+        if self.system.state.bu_delay.is_empty() {
+            return Err(Error::Invalid {
+                what: "--input-delay".into(),
+                message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
+            });
+        }
+        self.input_delay = true;
+        Ok(self)
+    }
+
+    /// Whether the profiled delay is the input's dead time.
+    pub fn profiles_input_delay(&self) -> bool {
+        self.input_delay
+    }
+
+    /// The system's delay (the input's dead time when that is profiled).
     pub fn delay(&self) -> f64 {
-        self.system.state.delay
+        if self.input_delay {
+            self.system.state.input_delay.unwrap_or(0.0)
+        } else {
+            self.system.state.delay
+        }
     }
 
     /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
@@ -488,7 +515,11 @@ impl Problem {
     /// its factor, an intensity replaces the parameter's.
     pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
         let mut s = self.system.clone();
-        s.state.delay = delay;
+        if self.input_delay {
+            s.state.input_delay = Some(delay);
+        } else {
+            s.state.delay = delay;
+        }
         let scale = |entries: &mut dyn Iterator<Item = &mut Entry>, v: f64| {
             for e in entries {
                 if let Entry::Known(b) = e {
@@ -950,7 +981,8 @@ impl Problem {
     /// neighbour's optimum (the first from [`Problem::start`]), so the result does not
     /// depend on the number of threads.
     pub fn profile(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
-        if self.constants.is_empty() && self.spec.estimator.variant().is_some() {
+        if self.constants.is_empty() && self.spec.estimator.variant().is_some() && !self.input_delay
+        {
             return self.profile_restarting(delays);
         }
         let run = |run: &[f64]| {
@@ -1253,6 +1285,9 @@ pub struct Report {
     pub start: crate::model::Start,
     /// Leading samples whose log-density is left out (the diffuse start's burn-in).
     pub burn_in: usize,
+    /// Whether the profiled delay is the known input's dead time `τ` (model.md §12)
+    /// rather than the state delay `h`: the JSON's `profiled`.
+    pub input_delay: bool,
 }
 
 /// The delayed model against the same model without the delayed term (`fit
@@ -1393,6 +1428,7 @@ impl Problem {
             fitted,
             start: self.prior.start(),
             burn_in,
+            input_delay: self.input_delay,
         })
     }
 }
@@ -1449,6 +1485,7 @@ impl Report {
             "bic": self.bic(),
             "start": self.start.name(),
             "burn_in": self.burn_in,
+            "profiled": if self.input_delay { "input_delay" } else { "delay" },
             "evaluations": evaluations,
             "seconds": seconds,
         });
