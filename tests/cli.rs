@@ -1290,6 +1290,7 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
             "aic",
             "bic",
             "burn_in",
+            "correlation",
             "delay",
             "estimator",
             "evaluations",

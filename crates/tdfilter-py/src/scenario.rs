@@ -330,7 +330,8 @@ impl Scenario {
     /// one row per grid time and a final row at `t_last + dt` after the last sample,
     /// `t, m_.., var_.., loglik`. Divergence raises `DivergenceError` (its `run` holds the
     /// rows up to it).
-    #[pyo3(signature = (t, y, estimator=None, seed=None, **options))]
+    #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, **options))]
+    #[allow(clippy::too_many_arguments)]
     fn filter(
         &self,
         py: Python<'_>,
@@ -338,11 +339,12 @@ impl Scenario {
         y: &Bound<'_, PyAny>,
         estimator: Option<&str>,
         seed: Option<&Bound<'_, PyAny>>,
+        u: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
         let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let record = self.record(py, t, y)?;
+        let record = self.record(py, t, y, u)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
         let layout = TableLayout::filtered(self.v.model.state_names());
@@ -367,7 +369,7 @@ impl Scenario {
     /// `evaluations`, `seconds`, and `warnings` (a list of sentences). One candidate
     /// delay is held fixed; more than one are profiled. `delay` is explicit candidates (a 1-D array or list, e.g.
     /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
-    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, **options))]
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -377,11 +379,22 @@ impl Scenario {
         delay: Option<&Bound<'py, PyAny>>,
         fit: Option<&Bound<'py, PyAny>>,
         estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        input_delay: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let options = options_from_keywords(options)?;
         let started = std::time::Instant::now();
-        let record = self.record(py, t, y)?;
+        let record = self.record(py, t, y, u)?;
+        if delay.is_some() && input_delay.is_some() {
+            return Err(ScenarioError::new_err(
+                "delay and input_delay together: a joint (h, τ) profile is not built yet",
+            ));
+        }
+        let (delay, profile_input) = match input_delay {
+            Some(d) => (Some(d), true),
+            None => (delay, false),
+        };
         let fit = names(fit, "fit")?;
         let dt = record.dt();
         let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
@@ -410,9 +423,12 @@ impl Scenario {
             .map_err(scenario_error)?,
         };
         let cancel = Arc::new(AtomicBool::new(false));
-        let problem = Problem::from_scenario(&self.toml, record, spec, constants)
+        let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
+        if profile_input {
+            problem = problem.profiling_input_delay().map_err(scenario_error)?;
+        }
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem
             .report(&delays, &points)
@@ -429,7 +445,7 @@ impl Scenario {
     /// Returns a dict of 1-D arrays: `t` (from `t_R`, the time after the last sample),
     /// `m_<z>` and `var_<z>` for the state, `m_y<i>` and `var_y<i>` for the samples
     /// (`var_y` includes the observation noise per sample).
-    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, **options))]
+    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn forecast<'py>(
         &self,
@@ -440,10 +456,11 @@ impl Scenario {
         set: Option<&Bound<'py, PyDict>>,
         delay: Option<f64>,
         estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let options = options_from_keywords(options)?;
-        let record = self.record(py, t, y)?;
+        let record = self.record(py, t, y, u)?;
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
         let mut constants: Vec<FittedConstant> = Vec::new();
@@ -491,8 +508,50 @@ impl Scenario {
 
 impl Scenario {
     /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
-    /// when `M = 1`.
+    /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
+    /// when the model has one (model.md §12: every grid time then needs a row).
     pub(crate) fn record(
+        &self,
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        u: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Record> {
+        let record = self.samples(py, t, y)?;
+        let l = self.v.model.inputs();
+        match (l, u) {
+            (0, None) => Ok(record),
+            (0, Some(_)) => Err(ScenarioError::new_err(
+                "u: the scenario's model has no input term (bu, bu_delay or du, model.md §12)",
+            )),
+            (_, None) => Err(ScenarioError::new_err(format!(
+                "the scenario's model has a known input of {l} components: pass u= (shape (R, {l}))"
+            ))),
+            (l, Some(u)) => {
+                let u = float_array(py, u, "u")?;
+                let (rows, cols) = match u.shape() {
+                    [r] if l == 1 => (*r, 1),
+                    [r, c] => (*r, *c),
+                    other => {
+                        return Err(ScenarioError::new_err(format!(
+                            "u: expected shape (R, {l}), got {other:?}"
+                        )));
+                    }
+                };
+                if cols != l || rows != record.steps() {
+                    return Err(ScenarioError::new_err(format!(
+                        "u has shape ({rows}, {cols}): need one row of {l} inputs for each of the record's {} grid times (a known input cannot be missing)",
+                        record.steps()
+                    )));
+                }
+                let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
+                record.with_input(l, values).map_err(scenario_error)
+            }
+        }
+    }
+
+    /// The samples `t`, `y` of [`Scenario::record`].
+    fn samples(
         &self,
         py: Python<'_>,
         t: &Bound<'_, PyAny>,

@@ -158,7 +158,7 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     t, y = run["t"], np.column_stack([run["y1"]])
     j = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
     assert set(j) == {"estimator", "loglik", "delay", "parameters", "nobs", "fitted", "aic", "bic", "start",
-                      "burn_in", "profiled", "evaluations", "seconds", "warnings"}
+                      "burn_in", "profiled", "correlation", "evaluations", "seconds", "warnings"}
     assert j["fitted"] == 1 and j["start"] == "constant" and j["aic"] == 2 - 2 * j["loglik"]
     lo, hi = j["delay"]["ci95"]
     assert lo < 1.37 < hi and len(j["delay"]["grid"]) == 41
@@ -261,3 +261,35 @@ def test_forecast_equals_the_cli_bit_for_bit(tmp_path):
     assert f["t"][0] == 732.0 and len(f["t"]) == 25
     with pytest.raises(tdfilter.ScenarioError, match="whole number of steps"):
         scenario.forecast(t, y, 2.5)
+
+
+def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
+    """model.md §12 from Python: `simulate` writes the CLI's table with its `u1` column (bit
+    for bit), `filter(t, y, u=)` gives simulate's estimates, `fit(..., u=, input_delay=)`
+    the CLI's report; a model with an input refuses a record without one."""
+    path = EXAMPLES / "dead-time.toml"
+    out = tmp_path / "sim.csv"
+    subprocess.run([cli(), "simulate", str(path), "--seed", "4", "-o", str(out)],
+                   check=True, capture_output=True)
+    header, table = read_csv(out)
+    s = tdfilter.Scenario.load(path)
+    run = s.simulate(seed=4)
+    assert run.columns == header and "u1" in header
+    assert same_bits(run.as_array(), table)
+    t, y, u = run["t"], run["y1"], run["u1"]
+    f = s.filter(t, y, u=u)
+    n = len(t)
+    assert same_bits(f["m_x1"][:n], run["m_x1"]) and same_bits(f["loglik"][:n], run["loglik"])
+    with pytest.raises(tdfilter.ScenarioError, match="pass u="):
+        s.filter(t, y)
+    with pytest.raises(tdfilter.ScenarioError, match="cannot be missing"):
+        s.filter(t, y, u=u[:-1])
+    j = s.fit(t, y, u=u, input_delay="1.0:2.0:0.1", fit=["a", "g"])
+    cli_json = subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--input-delay",
+                               "1.0:2.0:0.1", "--fit", "a,g", "--json"],
+                              check=True, capture_output=True, text=True).stdout
+    c = json.loads(cli_json)
+    assert j["profiled"] == c["profiled"] == "input_delay"
+    assert j["delay"]["ci95"] == c["delay"]["ci95"] and j["loglik"] == c["loglik"]
+    lo, hi = j["delay"]["ci95"]
+    assert lo <= 1.5 <= hi

@@ -79,6 +79,7 @@ class Scenario:
         y: npt.ArrayLike,
         estimator: Optional[str] = None,
         seed: Optional[int] = None,
+        u: Optional[npt.ArrayLike] = None,
         **options: Optional[int],
     ) -> Run: ...
     def compare(
@@ -96,6 +97,8 @@ class Scenario:
         delay: Union[str, npt.ArrayLike, None] = None,
         fit: Optional[Sequence[str]] = None,
         estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
+        input_delay: Union[str, npt.ArrayLike, None] = None,
         **options: Optional[int],
     ) -> dict[str, Any]: ...
     def forecast(
@@ -106,5 +109,6 @@ class Scenario:
         set: Optional[Mapping[str, float]] = None,
         delay: Optional[float] = None,
         estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
         **options: Optional[int],
     ) -> dict[str, npt.NDArray[np.float64]]: ...

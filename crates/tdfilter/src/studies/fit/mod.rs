@@ -1479,6 +1479,14 @@ impl Report {
                 "loglik": self.loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
             })),
             "parameters": parameters,
+            // the constants' correlation matrix (rows in the order of the names fitted),
+            // from the observed information: what a derived quantity's interval needs
+            "correlation": mle.correlation.as_ref().map(|c| {
+                json!({
+                    "names": self.names,
+                    "matrix": c.row_iter().map(|r| r.iter().copied().collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                })
+            }),
             "nobs": self.nobs,
             "fitted": self.fitted,
             "aic": self.aic(),
