@@ -1878,3 +1878,38 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     assert!(!o.status.success());
     assert!(stderr(&o).contains("[input]"), "{}", stderr(&o));
 }
+
+/// `compare` on a model with an input: every run driven by the scenario's `[input]`
+/// (model.md §12), the same input in every run, each estimator given it.
+#[test]
+fn compare_runs_a_model_with_an_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example("dead-time.toml"))
+        .unwrap()
+        .replace("horizon = 200.0", "horizon = 20.0");
+    let scenario = dir.path().join("short.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.path().join("summary.csv");
+    let o = run(&[
+        "compare",
+        scenario.to_str().unwrap(),
+        "--runs",
+        "4",
+        "--filters",
+        "ekf,gaussian-closure",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(out).unwrap();
+    assert!(
+        summary.lines().any(|l| l.starts_with("ekf,x1,")),
+        "{summary}"
+    );
+    assert!(
+        summary
+            .lines()
+            .any(|l| l.starts_with("gaussian-closure,x1,")),
+        "{summary}"
+    );
+}
