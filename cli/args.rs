@@ -229,8 +229,9 @@ pub struct FitArgs {
     #[arg(long, value_name = "LO:HI[:STEP]|H1,H2,..")]
     pub delay: Option<String>,
     /// Candidate dead times `τ` of the known input (model.md §12), profiled like --delay
-    /// (the state delay then held at the scenario's).
-    #[arg(long, value_name = "LO:HI[:STEP]|T1,T2,..", conflicts_with = "delay")]
+    /// (the state delay then held at the scenario's); with --delay too, the joint profile
+    /// over both grids.
+    #[arg(long, value_name = "LO:HI[:STEP]|T1,T2,..")]
     pub input_delay: Option<String>,
     /// Quantities to estimate as constants by maximum likelihood.
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]

@@ -1913,3 +1913,39 @@ fn compare_runs_a_model_with_an_input() {
         "{summary}"
     );
 }
+
+/// The joint profile over `(h, τ)` (model.md §12): each delay's interval with the other
+/// maximised out; a state delay the model does not use (`a_delay = 0`) is flat and said
+/// to be unidentified, the dead time is found.
+#[test]
+fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = example("dead-time.toml");
+    let sim = dir.path().join("sim.csv");
+    simulate_to(&scenario, &sim);
+    let o = run(&[
+        "fit",
+        scenario.to_str().unwrap(),
+        "--observations",
+        sim.to_str().unwrap(),
+        "--delay",
+        "0.1:0.3:0.1",
+        "--input-delay",
+        "1.0:2.0:0.1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["profiled"], "delay,input_delay");
+    assert_eq!(j["joint"]["loglik"].as_array().unwrap().len(), 11);
+    assert_eq!(j["joint"]["loglik"][0].as_array().unwrap().len(), 3);
+    let (lo, hi) = (
+        j["input_delay"]["ci95"][0].as_f64().unwrap(),
+        j["input_delay"]["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(lo <= 1.5 && 1.5 <= hi, "[{lo}, {hi}]");
+    assert_eq!(j["delay"]["flat"], true, "a_delay = 0: h is not identified");
+    assert!(stderr(&o).contains("not identified"), "{}", stderr(&o));
+    // the pair: two fitted quantities
+    assert_eq!(j["fitted"], 2);
+}

@@ -64,6 +64,23 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match (&args.delay, &args.input_delay) {
+        (Some(h), Some(tau)) => {
+            let (h, tau) = (
+                tdfilter::studies::fit::parse_delays(h, dt)?,
+                tdfilter::studies::fit::parse_delays(tau, dt)?,
+            );
+            return joint(
+                args,
+                &problem,
+                &h,
+                &tau,
+                input_constant,
+                started,
+                obs,
+                steps,
+                dt,
+            );
+        }
         (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt)?,
         (None, Some(text)) => {
             problem = problem.profiling_input_delay()?;
@@ -163,6 +180,112 @@ pub fn run(args: &FitArgs) -> Result<()> {
                 },
                 d.estimate
             )),
+        problem.evaluations()
+    );
+    Ok(())
+}
+
+/// `fit --delay .. --input-delay ..`: the joint profile over `(h, τ)` (model.md §12), the
+/// best pair, each delay's interval with the other maximised out.
+#[allow(clippy::too_many_arguments)]
+fn joint(
+    args: &FitArgs,
+    problem: &Problem,
+    delays: &[f64],
+    input_delays: &[f64],
+    input_constant: Option<bool>,
+    started: std::time::Instant,
+    obs: &std::path::Path,
+    steps: usize,
+    dt: f64,
+) -> Result<()> {
+    for (given, flag) in [
+        (args.output.is_some(), "-o"),
+        (args.plot.is_some(), "--plot"),
+        (args.residuals, "--residuals"),
+        (args.without_delay, "--without-delay"),
+    ] {
+        if given {
+            anyhow::bail!(
+                "{flag} is not available with a joint (--delay, --input-delay) profile yet: profile one delay at a time for it"
+            );
+        }
+    }
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let joint = std::thread::scope(|scope| {
+        scope.spawn(|| progress(problem, &stop, delays.len() * input_delays.len()));
+        let joint = problem.joint_profile(delays, input_delays);
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        joint
+    })?;
+    let mut report = joint
+        .report
+        .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
+    let mut warnings = joint.report.warnings.clone();
+    if input_constant == Some(true) {
+        warnings.push(
+            "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS".into(),
+        );
+    }
+    report["profiled"] = "delay,input_delay".into();
+    report["input_delay"] = joint.input_delay.as_ref().map_or(Value::Null, |d| {
+        serde_json::json!({
+            "estimate": d.estimate,
+            "ci95": [d.ci95.0, d.ci95.1],
+            "grid_best": {"delay": d.grid_best.0, "loglik": d.grid_best.1},
+            "refined": d.refined,
+            "flat": d.flat,
+            "coarse": d.coarse,
+            "grid": input_delays,
+            "loglik": joint.input_loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
+        })
+    });
+    report["joint"] = serde_json::json!({
+        "delays": delays,
+        "input_delays": input_delays,
+        "loglik": joint.loglik.iter().map(|r| r.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    });
+    report["warnings"] = serde_json::json!(warnings);
+    let seconds = started.elapsed().as_secs_f64();
+    report["seconds"] = seconds.into();
+    {
+        use std::io::Write;
+        let mut stdout = std::io::stdout().lock();
+        if args.json {
+            writeln!(stdout, "{report}")
+        } else {
+            print_table(&mut stdout, &report, &joint.report.delay, delays, steps, dt, obs)
+                .and_then(|()| match &joint.input_delay {
+                    Some(d) => writeln!(
+                        stdout,
+                        "input delay    {:.6}   95% LR interval [{}, {}]   ({} candidates, h maximised out)",
+                        d.estimate,
+                        d.ci95.0.map_or(format!("open ({})", input_delays[0]), |v| format!("{v:.6}")),
+                        d.ci95.1.map_or(format!("open ({})", input_delays[input_delays.len() - 1]), |v| format!("{v:.6}")),
+                        input_delays.len()
+                    ),
+                    None => Ok(()),
+                })
+        }
+        .and_then(|()| stdout.flush())
+        .context("standard output: cannot write")?;
+    }
+    for w in &warnings {
+        crate::note!("warning: {w}");
+    }
+    crate::note!(
+        "{}: log-likelihood {} at (h, τ) = ({}, {}), {} evaluations in {seconds:.2} s",
+        joint.report.estimator,
+        joint.report.mle.evaluation.loglik,
+        joint
+            .report
+            .delay
+            .as_ref()
+            .map_or(delays[0], |d| d.grid_best.0),
+        joint
+            .input_delay
+            .as_ref()
+            .map_or(input_delays[0], |d| d.grid_best.0),
         problem.evaluations()
     );
     Ok(())

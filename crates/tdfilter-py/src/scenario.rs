@@ -388,7 +388,7 @@ impl Scenario {
         let record = self.record(py, t, y, u)?;
         if delay.is_some() && input_delay.is_some() {
             return Err(ScenarioError::new_err(
-                "delay and input_delay together: a joint (h, τ) profile is not built yet",
+                "delay and input_delay together: the joint (h, τ) profile is the command line's (tdfilter fit --delay .. --input-delay ..); here one delay at a time",
             ));
         }
         let (delay, profile_input) = match input_delay {

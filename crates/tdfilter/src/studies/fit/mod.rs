@@ -1008,6 +1008,132 @@ impl Problem {
     }
 }
 
+/// The joint profile over the state delay `h` and the input's dead time `τ` (model.md
+/// §12): `ℓ` maximised over the constants at every pair, the best pair, and each delay's
+/// own profile with the other maximised out (its interval from that profile).
+#[derive(Debug, Clone)]
+pub struct JointProfile {
+    /// The candidates of `h`.
+    pub delays: Vec<f64>,
+    /// The candidates of `τ`.
+    pub input_delays: Vec<f64>,
+    /// `ℓ` at each pair: `loglik[i][j]` at `(h_j, τ_i)` (−∞ where the estimator failed).
+    pub loglik: Vec<Vec<f64>>,
+    /// The best candidate pair's row `i` (its `τ`), and the report of the `h` profile at it
+    /// (its constants' estimates), with `delay` replaced by `h`'s profile over the pairs
+    /// with `τ` maximised out.
+    pub report: Report,
+    /// `τ`'s profile with `h` maximised out, and what it says.
+    pub input_delay: Option<DelayEstimate>,
+    /// `τ`'s profile values (the maximum over `h` of each row).
+    pub input_loglik: Vec<f64>,
+}
+
+impl Problem {
+    /// The joint profile over `delays` (`h`) and `input_delays` (`τ`): for each `τ` the
+    /// profile over `h` ([`Problem::profile`], parallel within), then the best pair and each
+    /// delay's profile with the other maximised out. An error unless the model has a delayed
+    /// input term.
+    pub fn joint_profile(&self, delays: &[f64], input_delays: &[f64]) -> Result<JointProfile> {
+        if self.system.state.bu_delay.is_empty() {
+            return Err(Error::Invalid {
+                what: "--input-delay".into(),
+                message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
+            });
+        }
+        let mut rows = Vec::with_capacity(input_delays.len());
+        let mut best: Option<(usize, f64, Vec<(f64, Result<Mle>)>)> = None;
+        for (i, &tau) in input_delays.iter().enumerate() {
+            self.check_cancel()?;
+            let mut system = self.system.clone();
+            system.state.input_delay = Some(tau);
+            let mut at = Self::new(
+                system,
+                self.prior.clone(),
+                self.record.clone(),
+                self.spec,
+                self.constants.clone(),
+            )?;
+            at.cancel = self.cancel.clone();
+            let points = at.profile(delays)?;
+            self.evaluations
+                .fetch_add(at.evaluations(), Ordering::Relaxed);
+            let row: Vec<f64> = points
+                .iter()
+                .map(|(_, r)| {
+                    r.as_ref()
+                        .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
+                })
+                .collect();
+            let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if best.as_ref().is_none_or(|b| top > b.1) {
+                best = Some((i, top, points));
+            }
+            rows.push(row);
+        }
+        let (i, _, points) = best
+            .filter(|b| b.1.is_finite())
+            .ok_or_else(|| Error::Invalid {
+                what: "fit".into(),
+                message: "the estimator failed at every candidate pair (h, τ)".into(),
+            })?;
+        let mut system = self.system.clone();
+        system.state.input_delay = Some(input_delays[i]);
+        let at = Self::new(
+            system,
+            self.prior.clone(),
+            self.record.clone(),
+            self.spec,
+            self.constants.clone(),
+        )?;
+        let mut report = at.report(delays, &points)?;
+        // each delay's profile with the other maximised out
+        let h_profile: Vec<f64> = (0..delays.len())
+            .map(|j| rows.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
+            .collect();
+        let input_loglik: Vec<f64> = rows
+            .iter()
+            .map(|r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+            .collect();
+        let dt = self.record.dt();
+        if let Some(d) = &report.delay {
+            // the slice's own delay warnings give way to those of the maximised profile
+            let mut slice = Vec::new();
+            delay_warnings(d, delays, dt, &mut slice);
+            report.warnings.retain(|w| !slice.contains(w));
+        }
+        if delays.len() > 1 {
+            report.delay = delay_estimate(delays, &h_profile);
+            report.loglik = h_profile;
+            if let Some(d) = &report.delay {
+                delay_warnings(d, delays, dt, &mut report.warnings);
+            }
+        }
+        let input_delay = (input_delays.len() > 1)
+            .then(|| delay_estimate(input_delays, &input_loglik))
+            .flatten();
+        if let Some(d) = &input_delay {
+            let mut w = Vec::new();
+            delay_warnings(d, input_delays, dt, &mut w);
+            report
+                .warnings
+                .extend(w.into_iter().map(|w| format!("the input's dead time: {w}")));
+        }
+        // the pair counts as two fitted quantities when both are profiled
+        if input_delays.len() > 1 {
+            report.fitted += 1;
+        }
+        Ok(JointProfile {
+            delays: delays.to_vec(),
+            input_delays: input_delays.to_vec(),
+            loglik: rows,
+            report,
+            input_delay,
+            input_loglik,
+        })
+    }
+}
+
 /// Consecutive candidate delays whose optimisers start from their neighbour's optimum
 /// ([`Problem::profile`]): the unit of parallel work.
 pub const WARM_RUN: usize = 8;
