@@ -1042,7 +1042,9 @@ impl Problem {
             });
         }
         let mut rows = Vec::with_capacity(input_delays.len());
-        let mut best: Option<(usize, f64, Vec<(f64, Result<Mle>)>)> = None;
+        // (row, its highest ℓ, its profile)
+        type Row = (usize, f64, Vec<(f64, Result<Mle>)>);
+        let mut best: Option<Row> = None;
         for (i, &tau) in input_delays.iter().enumerate() {
             self.check_cancel()?;
             let mut system = self.system.clone();
