@@ -57,10 +57,6 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
-    let input_constant = (record.inputs() > 0).then(|| {
-        let first = record.input(0).map(<[f64]>::to_vec);
-        (1..record.steps()).all(|k| record.input(k).map(<[f64]>::to_vec) == first)
-    });
     let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match (&args.delay, &args.input_delay) {
@@ -69,17 +65,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
                 tdfilter::studies::fit::parse_delays(h, dt)?,
                 tdfilter::studies::fit::parse_delays(tau, dt)?,
             );
-            return joint(
-                args,
-                &problem,
-                &h,
-                &tau,
-                input_constant,
-                started,
-                obs,
-                steps,
-                dt,
-            );
+            return joint(args, &problem, &h, &tau, started, obs, steps, dt);
         }
         (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt)?,
         (None, Some(text)) => {
@@ -99,11 +85,6 @@ pub fn run(args: &FitArgs) -> Result<()> {
 
     let fitted = problem.report(&delays, &points)?;
     let mut warnings = fitted.warnings.clone();
-    if problem.profiles_input_delay() && input_constant == Some(true) {
-        warnings.push(
-            "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS".into(),
-        );
-    }
     let (loglik, delay, names) = (&fitted.loglik, &fitted.delay, &fitted.names);
     let mle = &fitted.mle;
     let estimator = fitted.estimator;
@@ -193,7 +174,6 @@ fn joint(
     problem: &Problem,
     delays: &[f64],
     input_delays: &[f64],
-    input_constant: Option<bool>,
     started: std::time::Instant,
     obs: &std::path::Path,
     steps: usize,
@@ -221,31 +201,16 @@ fn joint(
     let mut report = joint
         .report
         .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-    let mut warnings = joint.report.warnings.clone();
-    if input_constant == Some(true) {
-        warnings.push(
-            "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS".into(),
-        );
-    }
+    let warnings = joint.report.warnings.clone();
     report["profiled"] = "delay,input_delay".into();
     report["input_delay"] = joint.input_delay.as_ref().map_or(Value::Null, |d| {
-        serde_json::json!({
-            "estimate": d.estimate,
-            "ci95": [d.ci95.0, d.ci95.1],
-            "grid_best": {"delay": d.grid_best.0, "loglik": d.grid_best.1},
-            "refined": d.refined,
-            "flat": d.flat,
-            "coarse": d.coarse,
-            "grid": input_delays,
-            "loglik": joint.input_loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
-        })
+        d.to_json(input_delays, &joint.input_loglik)
     });
     report["joint"] = serde_json::json!({
         "delays": delays,
         "input_delays": input_delays,
         "loglik": joint.loglik.iter().map(|r| r.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>()).collect::<Vec<_>>(),
     });
-    report["warnings"] = serde_json::json!(warnings);
     let seconds = started.elapsed().as_secs_f64();
     report["seconds"] = seconds.into();
     {

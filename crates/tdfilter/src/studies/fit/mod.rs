@@ -479,6 +479,13 @@ impl Problem {
         self.input_delay
     }
 
+    /// Whether the record's input is the same at every row (then it excites nothing and
+    /// its dead time is not identified).
+    fn constant_input(&self) -> bool {
+        let r = &self.record;
+        r.inputs() > 0 && (1..r.steps()).all(|k| r.input(k) == r.input(0))
+    }
+
     /// The system's delay (the input's dead time when that is profiled).
     pub fn delay(&self) -> f64 {
         if self.input_delay {
@@ -1008,6 +1015,37 @@ impl Problem {
     }
 }
 
+/// `ℓ` at each candidate of a profile (−∞ where the estimator failed).
+fn profile_loglik(points: &[(f64, Result<Mle>)]) -> Vec<f64> {
+    points
+        .iter()
+        .map(|(_, r)| {
+            r.as_ref()
+                .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
+        })
+        .collect()
+}
+
+/// The warning of a dead-time profile on a record whose input never changes.
+const CONSTANT_INPUT: &str = "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS";
+
+impl DelayEstimate {
+    /// As the fit's JSON gives it: the estimate, its interval, the best candidate, the
+    /// flags, and the profile (`grid`, `loglik`, null where the estimator failed).
+    pub fn to_json(&self, grid: &[f64], loglik: &[f64]) -> serde_json::Value {
+        serde_json::json!({
+            "estimate": self.estimate,
+            "ci95": [self.ci95.0, self.ci95.1],
+            "grid_best": {"delay": self.grid_best.0, "loglik": self.grid_best.1},
+            "refined": self.refined,
+            "flat": self.flat,
+            "coarse": self.coarse,
+            "grid": grid,
+            "loglik": loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// The joint profile over the state delay `h` and the input's dead time `τ` (model.md
 /// §12): `ℓ` maximised over the constants at every pair, the best pair, and each delay's
 /// own profile with the other maximised out (its interval from that profile).
@@ -1060,13 +1098,7 @@ impl Problem {
             let points = at.profile(delays)?;
             self.evaluations
                 .fetch_add(at.evaluations(), Ordering::Relaxed);
-            let row: Vec<f64> = points
-                .iter()
-                .map(|(_, r)| {
-                    r.as_ref()
-                        .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
-                })
-                .collect();
+            let row = profile_loglik(&points);
             let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if best.as_ref().is_none_or(|b| top > b.1) {
                 best = Some((i, top, points));
@@ -1114,6 +1146,9 @@ impl Problem {
         let input_delay = (input_delays.len() > 1)
             .then(|| delay_estimate(input_delays, &input_loglik))
             .flatten();
+        if self.constant_input() && !report.warnings.iter().any(|w| w == CONSTANT_INPUT) {
+            report.warnings.push(CONSTANT_INPUT.into());
+        }
         if let Some(d) = &input_delay {
             let mut w = Vec::new();
             delay_warnings(d, input_delays, dt, &mut w);
@@ -1490,13 +1525,10 @@ impl Problem {
     pub fn report(&self, delays: &[f64], points: &[(f64, Result<Mle>)]) -> Result<Report> {
         let profiled = delays.len() > 1;
         let mut warnings = Vec::new();
-        let loglik: Vec<f64> = points
-            .iter()
-            .map(|(_, r)| {
-                r.as_ref()
-                    .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
-            })
-            .collect();
+        let loglik = profile_loglik(points);
+        if self.input_delay && self.constant_input() {
+            warnings.push(CONSTANT_INPUT.into());
+        }
         let failed: Vec<(f64, String)> = points
             .iter()
             .filter_map(|(h, r)| r.as_ref().err().map(|e| (*h, e.to_string())))
@@ -1596,16 +1628,7 @@ impl Report {
         let mut report = json!({
             "estimator": self.estimator,
             "loglik": mle.evaluation.loglik,
-            "delay": self.delay.as_ref().map(|d| json!({
-                "estimate": d.estimate,
-                "ci95": [d.ci95.0, d.ci95.1],
-                "grid_best": {"delay": d.grid_best.0, "loglik": d.grid_best.1},
-                "refined": d.refined,
-                "flat": d.flat,
-                "coarse": d.coarse,
-                "grid": self.delays,
-                "loglik": self.loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
-            })),
+            "delay": self.delay.as_ref().map(|d| d.to_json(&self.delays, &self.loglik)),
             "parameters": parameters,
             // the constants' correlation matrix (rows in the order of the names fitted),
             // from the observed information: what a derived quantity's interval needs
