@@ -198,19 +198,8 @@ fn joint(
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         joint
     })?;
-    let mut report = joint
-        .report
-        .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
+    let mut report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
     let warnings = joint.report.warnings.clone();
-    report["profiled"] = "delay,input_delay".into();
-    report["input_delay"] = joint.input_delay.as_ref().map_or(Value::Null, |d| {
-        d.to_json(input_delays, &joint.input_loglik)
-    });
-    report["joint"] = serde_json::json!({
-        "delays": delays,
-        "input_delays": input_delays,
-        "loglik": joint.loglik.iter().map(|r| r.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>()).collect::<Vec<_>>(),
-    });
     let seconds = started.elapsed().as_secs_f64();
     report["seconds"] = seconds.into();
     {

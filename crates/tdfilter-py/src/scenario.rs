@@ -386,14 +386,10 @@ impl Scenario {
         let options = options_from_keywords(options)?;
         let started = std::time::Instant::now();
         let record = self.record(py, t, y, u)?;
-        if delay.is_some() && input_delay.is_some() {
-            return Err(ScenarioError::new_err(
-                "delay and input_delay together: the joint (h, τ) profile is the command line's (tdfilter fit --delay .. --input-delay ..); here one delay at a time",
-            ));
-        }
-        let (delay, profile_input) = match input_delay {
-            Some(d) => (Some(d), true),
-            None => (delay, false),
+        let joint = delay.is_some() && input_delay.is_some();
+        let (delay, profile_input) = match (delay, input_delay) {
+            (None, Some(d)) => (Some(d), true),
+            (d, _) => (d, false),
         };
         let fit = names(fit, "fit")?;
         let dt = record.dt();
@@ -404,15 +400,14 @@ impl Scenario {
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
-        let delays = match delay {
-            None => vec![self.v.model.delay],
-            Some(d) => match d.cast::<pyo3::types::PyString>() {
+        let candidates = |d: &Bound<'py, PyAny>, what: &str| -> PyResult<Vec<f64>> {
+            match d.cast::<pyo3::types::PyString>() {
                 Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt),
                 Err(_) => {
-                    let a = float_array(py, d, "delay")?;
+                    let a = float_array(py, d, what)?;
                     if a.ndim() > 1 {
                         return Err(ScenarioError::new_err(format!(
-                            "delay: expected a 1-D list of candidate delays, got shape {:?}",
+                            "{what}: expected a 1-D list of candidate delays, got shape {:?}",
                             a.shape()
                         )));
                     }
@@ -420,7 +415,15 @@ impl Scenario {
                     tdfilter::studies::fit::candidate_list(&values, dt)
                 }
             }
-            .map_err(scenario_error)?,
+            .map_err(scenario_error)
+        };
+        let delays = match delay {
+            None => vec![self.v.model.delay],
+            Some(d) => candidates(d, if profile_input { "input_delay" } else { "delay" })?,
+        };
+        let input_delays = match (joint, input_delay) {
+            (true, Some(d)) => Some(candidates(d, "input_delay")?),
+            _ => None,
         };
         let cancel = Arc::new(AtomicBool::new(false));
         let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
@@ -428,6 +431,15 @@ impl Scenario {
             .cancel_on(cancel.clone());
         if profile_input {
             problem = problem.profiling_input_delay().map_err(scenario_error)?;
+        }
+        if let Some(taus) = input_delays {
+            // the joint (h, τ) profile (model.md §12), the command line's JSON
+            let joint = interruptible(py, &cancel, || problem.joint_profile(&delays, &taus))?
+                .map_err(run_error)?;
+            let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
+            return py
+                .import("json")?
+                .call_method1("loads", (report.to_string(),));
         }
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem

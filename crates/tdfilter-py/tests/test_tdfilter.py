@@ -293,3 +293,10 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
     assert j["delay"]["ci95"] == c["delay"]["ci95"] and j["loglik"] == c["loglik"]
     lo, hi = j["delay"]["ci95"]
     assert lo <= 1.5 <= hi
+    # the joint (h, τ) profile: the CLI's report
+    j = s.fit(t, y, u=u, delay="0.1:0.3:0.1", input_delay="1.3:1.7:0.1")
+    c = json.loads(subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--delay", "0.1:0.3:0.1",
+                                   "--input-delay", "1.3:1.7:0.1", "--json"],
+                                  check=True, capture_output=True, text=True).stdout)
+    assert j["profiled"] == c["profiled"] == "delay,input_delay"
+    assert j["joint"] == c["joint"] and j["input_delay"]["ci95"] == c["input_delay"]["ci95"]
