@@ -191,7 +191,7 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     const states = /^\[truth\][^[]*?x0\s*=\s*\[([^\]]*)\]/ms.exec(text)[1].split(',').length;
     // a name with a value is a known constant, not a parameter with a panel
     const constants = new Set([...text.matchAll(/^\[parameters\.([A-Za-z_][A-Za-z_0-9]*)\]\s*\nvalue\s*=/gm)].map((m) => m[1]));
-    const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd', 'ekf', 'stationary', 'diffuse'].includes(n) && !constants.has(n))).size;
+    const unknowns = new Set([...text.matchAll(/"([A-Za-z_][A-Za-z_0-9]*)"/g)].map((m) => m[1]).filter((n) => !['constant', 'wiener', 'paper', 'gaussian-closure', 'paper-held-ptd', 'ekf', 'stationary', 'diffuse', 'independent', 'point', 'derivative', 'step', 'pulses', 'prbs', 'sines'].includes(n) && !constants.has(n))).size;
     // a start the Theorem 1 filters do not take: the EKF runs it, they say why they do not
     const ekfOnly = /^start\s*=\s*"(stationary|diffuse)"/m.test(text);
     if (ekfOnly) await setChecked('#show-ekf', true);
