@@ -477,3 +477,40 @@ fn a_name_without_a_value_in_a_is_estimated_online_by_the_ekf_the_chain_and_the_
         "{err}"
     );
 }
+
+/// With a known input read by the observation (`du`, model.md §12) the residual checks
+/// and the forecast use `A0 + du u_k`: at the truth the normalised innovations are
+/// standard normal, and the forecast's sample mean is `A0 + du u_last + A m` (the last
+/// input held).
+#[test]
+fn residuals_and_forecasts_read_the_input_the_observation_reads() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/dead-time.toml"
+    ))
+    .unwrap()
+    .replace(
+        "noise_std = [\"sigma_v\"]",
+        "noise_std = [\"sigma_v\"]\ndu        = [[0.5]]",
+    );
+    let s = scenario(&text);
+    let v = s.validate().unwrap();
+    let record = Record::simulated(&v, 12).unwrap();
+    let last = record.input(record.steps() - 1).unwrap()[0];
+    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let r = problem.residuals(0.1, &[], None).unwrap();
+    let c = r.components[0];
+    assert!(c.mean.abs() < 3.0 / (c.n as f64).sqrt(), "{c:?}");
+    assert!(
+        (c.variance - 1.0).abs() < 3.0 * (2.0 / c.n as f64).sqrt(),
+        "{c:?}"
+    );
+    let f = problem.forecast(0.1, &[], 5).unwrap();
+    for row in &f.rows {
+        assert_relative_eq!(
+            row.mean_y[0],
+            row.mean_z[0] + 0.5 * last,
+            max_relative = 1e-12
+        );
+    }
+}

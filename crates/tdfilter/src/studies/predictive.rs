@@ -29,19 +29,24 @@ pub struct Prediction {
     pub var_y: Vec<f64>,
 }
 
-/// `y_k`'s predictive mean and covariance from the state `(m, P)` (`P` column-major).
+/// `y_k`'s predictive mean and covariance from the state `(m, P)` (`P` column-major), with
+/// the known input `u_k` of the row when the model has one (`A0(t_k) = A0 + du u_k`,
+/// model.md §12).
 fn sample_law(
     model: &ExtendedModel,
     r_dt: &DMatrix<f64>,
-    m: &[f64],
-    p: &[f64],
+    (m, p): (&[f64], &[f64]),
+    u: Option<&[f64]>,
 ) -> (DVector<f64>, DMatrix<f64>) {
     let n = model.dim();
     let (m, p) = (
         DVector::from_column_slice(m),
         DMatrix::from_column_slice(n, n, p),
     );
-    let mean = &model.obs_a0 + &model.obs_a * m;
+    let mut mean = &model.obs_a0 + &model.obs_a * m;
+    if let (Some(input), Some(u)) = (&model.input, u) {
+        mean += &input.du * DVector::from_column_slice(u);
+    }
     let cov = &model.obs_a * p * model.obs_a.transpose() + r_dt;
     (mean, (&cov + cov.transpose()) * 0.5)
 }
@@ -67,7 +72,7 @@ impl Sink for Predictions<'_> {
         let Some(est) = row.estimate(0) else {
             return Ok(());
         };
-        let (mean_y, cov_y) = sample_law(self.model, &self.r_dt, est.m(), est.p());
+        let (mean_y, cov_y) = sample_law(self.model, &self.r_dt, (est.m(), est.p()), row.u);
         let n = self.model.dim();
         self.out.push(Prediction {
             t: row.t,
@@ -177,7 +182,15 @@ pub fn forecast(
     };
     let mut y: Vec<f64> = record.samples().flatten().copied().collect();
     y.resize(total * m, f64::NAN);
-    let extended = Record::new(record.t0(), record.dt(), m, y)?;
+    let mut extended = Record::new(record.t0(), record.dt(), m, y)?;
+    if record.inputs() > 0 {
+        // past the record the last input is held (model.md §12)
+        let l = record.inputs();
+        let u: Vec<f64> = (0..total)
+            .flat_map(|k| record.input(k.min(r - 1)).unwrap_or(&[]).to_vec())
+            .collect();
+        extended = extended.with_input(l, u)?;
+    }
     let mut sink = Predictions {
         model,
         r_dt: noise_per_sample(model, record.dt()),
@@ -241,7 +254,7 @@ impl Sink for Innovations<'_> {
         let Some(est) = row.estimate(0) else {
             return Ok(());
         };
-        let (mean, cov) = sample_law(self.model, &self.r_dt, est.m(), est.p());
+        let (mean, cov) = sample_law(self.model, &self.r_dt, (est.m(), est.p()), row.u);
         let observed: Vec<usize> = (0..row.y.len()).filter(|&i| !row.y[i].is_nan()).collect();
         let mut e = vec![f64::NAN; row.y.len()];
         if !observed.is_empty() {
