@@ -25,7 +25,15 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
         "a1d": rows(&e.a1d),
         "a2": e.a2,
         "g": rows(&e.g),
+        "a2_now": e.a2_now,
         "observation": { "a0": e.obs_a0.as_slice(), "a": rows(&e.obs_a), "b": rows(&e.obs_b) },
+        "input": e.input.as_ref().map(|i| json!({
+            "inputs": i.inputs,
+            "bu": rows(&i.bu),
+            "bu_delay": rows(&i.bu_delay),
+            "du": rows(&i.du),
+            "delay": i.delay,
+        })),
     })
 }
 

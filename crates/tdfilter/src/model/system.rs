@@ -1058,6 +1058,17 @@ impl fmt::Display for ExtendedModel {
         let a0: Vec<String> = self.obs_a0.iter().map(|v| v.to_string()).collect();
         writeln!(f, "observation A0 = [{}]", a0.join(", "))?;
         write_matrix(f, "observation matrix [A, 0]", &self.obs_a)?;
-        write_matrix(f, "observation B", &self.obs_b)
+        write_matrix(f, "observation B", &self.obs_b)?;
+        if let Some(i) = &self.input {
+            writeln!(
+                f,
+                "known input u (L = {}), dead time τ = {}:",
+                i.inputs, i.delay
+            )?;
+            write_matrix(f, "bu (of u(t))", &i.bu)?;
+            write_matrix(f, "bu_delay (of u(t - τ))", &i.bu_delay)?;
+            write_matrix(f, "observation du", &i.du)?;
+        }
+        Ok(())
     }
 }
