@@ -419,7 +419,14 @@ impl Scenario {
         };
         let delays = match delay {
             None => vec![self.v.model.delay],
-            Some(d) => candidates(d, if profile_input { "input_delay" } else { "delay" })?,
+            Some(d) => candidates(
+                d,
+                if profile_input {
+                    "input_delay"
+                } else {
+                    "delay"
+                },
+            )?,
         };
         let input_delays = match (joint, input_delay) {
             (true, Some(d)) => Some(candidates(d, "input_delay")?),
