@@ -1068,6 +1068,21 @@ pub struct JointProfile {
 }
 
 impl Problem {
+    /// The same problem with the input's dead time held at `tau` (its cancel flag kept).
+    fn at_input_delay(&self, tau: f64) -> Result<Self> {
+        let mut system = self.system.clone();
+        system.state.input_delay = Some(tau);
+        let mut at = Self::new(
+            system,
+            self.prior.clone(),
+            self.record.clone(),
+            self.spec,
+            self.constants.clone(),
+        )?;
+        at.cancel = self.cancel.clone();
+        Ok(at)
+    }
+
     /// The joint profile over `delays` (`h`) and `input_delays` (`τ`): for each `τ` the
     /// profile over `h` ([`Problem::profile`], parallel within), then the best pair and each
     /// delay's profile with the other maximised out. An error unless the model has a delayed
@@ -1085,16 +1100,7 @@ impl Problem {
         let mut best: Option<Row> = None;
         for (i, &tau) in input_delays.iter().enumerate() {
             self.check_cancel()?;
-            let mut system = self.system.clone();
-            system.state.input_delay = Some(tau);
-            let mut at = Self::new(
-                system,
-                self.prior.clone(),
-                self.record.clone(),
-                self.spec,
-                self.constants.clone(),
-            )?;
-            at.cancel = self.cancel.clone();
+            let at = self.at_input_delay(tau)?;
             let points = at.profile(delays)?;
             self.evaluations
                 .fetch_add(at.evaluations(), Ordering::Relaxed);
@@ -1111,16 +1117,9 @@ impl Problem {
                 what: "fit".into(),
                 message: "the estimator failed at every candidate pair (h, τ)".into(),
             })?;
-        let mut system = self.system.clone();
-        system.state.input_delay = Some(input_delays[i]);
-        let at = Self::new(
-            system,
-            self.prior.clone(),
-            self.record.clone(),
-            self.spec,
-            self.constants.clone(),
-        )?;
-        let mut report = at.report(delays, &points)?;
+        let mut report = self
+            .at_input_delay(input_delays[i])?
+            .report(delays, &points)?;
         // each delay's profile with the other maximised out
         let h_profile: Vec<f64> = (0..delays.len())
             .map(|j| rows.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
