@@ -1794,7 +1794,7 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         "--observations",
         sim.to_str().unwrap(),
         "--input-delay",
-        "0.5:3.0:0.1",
+        "1.3:1.8:0.02",
         "--fit",
         "a,g",
         "--json",
@@ -1806,9 +1806,10 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         report["delay"]["ci95"][0].as_f64().unwrap(),
         report["delay"]["ci95"][1].as_f64().unwrap(),
     );
+    // between samples (15.5 steps): the interval is a fraction of a step, around the truth
     assert!(
-        lo <= 1.5 && 1.5 <= hi,
-        "the true dead time 1.5 in [{lo}, {hi}]"
+        lo <= 1.55 && 1.55 <= hi && hi - lo < 0.1,
+        "the true dead time 1.55 in [{lo}, {hi}]"
     );
 }
 
@@ -1931,19 +1932,19 @@ fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
         "--delay",
         "0.1:0.3:0.1",
         "--input-delay",
-        "1.0:2.0:0.1",
+        "1.4:1.7:0.05",
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["profiled"], "delay,input_delay");
-    assert_eq!(j["joint"]["loglik"].as_array().unwrap().len(), 11);
+    assert_eq!(j["joint"]["loglik"].as_array().unwrap().len(), 7);
     assert_eq!(j["joint"]["loglik"][0].as_array().unwrap().len(), 3);
     let (lo, hi) = (
         j["input_delay"]["ci95"][0].as_f64().unwrap(),
         j["input_delay"]["ci95"][1].as_f64().unwrap(),
     );
-    assert!(lo <= 1.5 && 1.5 <= hi, "[{lo}, {hi}]");
+    assert!(lo <= 1.55 && 1.55 <= hi, "[{lo}, {hi}]");
     assert_eq!(j["delay"]["flat"], true, "a_delay = 0: h is not identified");
     assert!(stderr(&o).contains("not identified"), "{}", stderr(&o));
     // the pair: two fitted quantities

@@ -7,7 +7,7 @@ use crate::csv::Writer;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
-use tdfilter::studies::fit::{DelayEstimate, FittedConstant, Mle, Problem};
+use tdfilter::studies::fit::{DelayEstimate, DelayKind, FittedConstant, Mle, Problem};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -62,15 +62,15 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let delays = match (&args.delay, &args.input_delay) {
         (Some(h), Some(tau)) => {
             let (h, tau) = (
-                tdfilter::studies::fit::parse_delays(h, dt)?,
-                tdfilter::studies::fit::parse_delays(tau, dt)?,
+                tdfilter::studies::fit::parse_delays(h, dt, DelayKind::State)?,
+                tdfilter::studies::fit::parse_delays(tau, dt, DelayKind::Input)?,
             );
             return joint(args, &problem, &h, &tau, started, obs, steps, dt);
         }
-        (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt)?,
+        (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt, DelayKind::State)?,
         (None, Some(text)) => {
             problem = problem.profiling_input_delay()?;
-            tdfilter::studies::fit::parse_delays(text, dt)?
+            tdfilter::studies::fit::parse_delays(text, dt, DelayKind::Input)?
         }
         (None, None) => vec![v.model.delay],
     };

@@ -15,7 +15,7 @@ use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 use tdfilter::io::scenario::{Scenario as Toml, Validated};
 use tdfilter::run::Record;
 use tdfilter::run::{Cancellable, Row, Sink, Source, TableLayout, run};
-use tdfilter::studies::fit::{FittedConstant, Problem};
+use tdfilter::studies::fit::{DelayKind, FittedConstant, Problem};
 use tdfilter::{Estimator, EstimatorSpec};
 
 pyo3::create_exception!(

@@ -400,9 +400,13 @@ impl Scenario {
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
-        let candidates = |d: &Bound<'py, PyAny>, what: &str| -> PyResult<Vec<f64>> {
+        let candidates = |d: &Bound<'py, PyAny>, kind: DelayKind| -> PyResult<Vec<f64>> {
+            let what = match kind {
+                DelayKind::Input => "input_delay",
+                _ => "delay",
+            };
             match d.cast::<pyo3::types::PyString>() {
-                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt),
+                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt, kind),
                 Err(_) => {
                     let a = float_array(py, d, what)?;
                     if a.ndim() > 1 {
@@ -412,7 +416,12 @@ impl Scenario {
                         )));
                     }
                     let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
-                    tdfilter::studies::fit::candidate_list(&values, dt)
+                    match kind {
+                        DelayKind::Input => {
+                            tdfilter::studies::fit::dead_time_candidate_list(&values, dt)
+                        }
+                        _ => tdfilter::studies::fit::candidate_list(&values, dt),
+                    }
                 }
             }
             .map_err(scenario_error)
@@ -422,14 +431,14 @@ impl Scenario {
             Some(d) => candidates(
                 d,
                 if profile_input {
-                    "input_delay"
+                    DelayKind::Input
                 } else {
-                    "delay"
+                    DelayKind::State
                 },
             )?,
         };
         let input_delays = match (joint, input_delay) {
-            (true, Some(d)) => Some(candidates(d, "input_delay")?),
+            (true, Some(d)) => Some(candidates(d, DelayKind::Input)?),
             _ => None,
         };
         let cancel = Arc::new(AtomicBool::new(false));

@@ -284,15 +284,15 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
         s.filter(t, y)
     with pytest.raises(tdfilter.ScenarioError, match="cannot be missing"):
         s.filter(t, y, u=u[:-1])
-    j = s.fit(t, y, u=u, input_delay="1.0:2.0:0.1", fit=["a", "g"])
+    j = s.fit(t, y, u=u, input_delay="1.4:1.7:0.02", fit=["a", "g"])
     cli_json = subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--input-delay",
-                               "1.0:2.0:0.1", "--fit", "a,g", "--json"],
+                               "1.4:1.7:0.02", "--fit", "a,g", "--json"],
                               check=True, capture_output=True, text=True).stdout
     c = json.loads(cli_json)
     assert j["profiled"] == c["profiled"] == "input_delay"
     assert j["delay"]["ci95"] == c["delay"]["ci95"] and j["loglik"] == c["loglik"]
     lo, hi = j["delay"]["ci95"]
-    assert lo <= 1.5 <= hi
+    assert lo <= 1.55 <= hi  # the dead time between samples (model.md §12)
     # the joint (h, τ) profile: the CLI's report
     j = s.fit(t, y, u=u, delay="0.1:0.3:0.1", input_delay="1.3:1.7:0.1")
     c = json.loads(subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--delay", "0.1:0.3:0.1",

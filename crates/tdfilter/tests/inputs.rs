@@ -19,8 +19,13 @@ const D: usize = 5;
 const TAU: usize = 3;
 
 /// `dx1 = x2`, `dx2 = −0.3 x1 − 0.2 x2 − 0.5 x2(t−h) + 0.8 u(t) + 1.5 u(t−τ) + noise`,
-/// `dy = (x1 + 0.4 u) dt + 0.5 dW`.
+/// `dy = (x1 + 0.4 u) dt + 0.5 dW`, `τ = TAU dt`.
 fn model() -> DelayModel<Const<2>, Const<1>> {
+    model_with_dead_time(TAU as f64)
+}
+
+/// [`model`] with the dead time `τ = tau_steps dt`, any `tau_steps >= 0`.
+fn model_with_dead_time(tau_steps: f64) -> DelayModel<Const<2>, Const<1>> {
     let c = ConstantCoefficients {
         c0: Vector::<2>::new(0.1, 0.0),
         a1: Matrix::<2, 2>::new(0.0, 1.0, -0.3, -0.2),
@@ -35,7 +40,7 @@ fn model() -> DelayModel<Const<2>, Const<1>> {
         bu: DMatrix::from_row_slice(2, 1, &[0.0, 0.8]),
         bu_delay: DMatrix::from_row_slice(2, 1, &[0.0, 1.5]),
         du: DMatrix::from_row_slice(1, 1, &[0.4]),
-        delay: TAU as f64 * DT,
+        delay: tau_steps * DT,
     };
     DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), D as f64 * DT, 0.0)
         .unwrap()
@@ -70,13 +75,24 @@ fn prbs(steps: usize, seed: u64) -> Vec<f64> {
 
 /// The record: the simulator driven by `u`.
 fn simulate(u: &[f64], seed: u64) -> Vec<Vector<1>> {
+    simulate_with_dead_time(u, seed, TAU as f64)
+}
+
+/// [`simulate`] with the dead time `tau_steps dt`.
+fn simulate_with_dead_time(u: &[f64], seed: u64, tau_steps: f64) -> Vec<Vector<1>> {
     let truth = Truth::new(
         Vector::<2>::new(1.0, 0.0),
         Vector::<2>::new(1.0, 0.0),
         Vector::<2>::repeat(1.0),
     )
     .unwrap();
-    let mut sim = Simulator::new(model(), &truth, Grid::new(0.0, DT).unwrap(), seed).unwrap();
+    let mut sim = Simulator::new(
+        model_with_dead_time(tau_steps),
+        &truth,
+        Grid::new(0.0, DT).unwrap(),
+        seed,
+    )
+    .unwrap();
     u.iter()
         .map(|uk| {
             sim.set_input(&[*uk]).unwrap();
@@ -86,10 +102,15 @@ fn simulate(u: &[f64], seed: u64) -> Vec<Vector<1>> {
 }
 
 /// The Kalman filter of `X_k = [x_k, .., x_{k-d}]` with explicit matrices and the input in
-/// the transition, `X_{k+1} = Φ X_k + (c0 + bu u_k + bu_delay u_{k-τ}) dt` on `x`, and in
+/// the transition, `X_{k+1} = Φ X_k + (c0 + bu u_k + bu_delay ū_k) dt` on `x`, and in
 /// the measurement, `y_k = H X_k + du u_k + v_k` (`u = 0` before `t0`), written
-/// independently of the library.
-fn dense_kf_with_input(u: &[f64], ys: &[Vector<1>]) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
+/// independently of the library; `ū_k` is the mean of the held input `u(t − τ)` over
+/// `[t_k, t_{k+1})` for `τ = tau_steps dt`, integrated here over the step's pieces.
+fn dense_kf_with_input(
+    u: &[f64],
+    ys: &[Vector<1>],
+    tau_steps: f64,
+) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
     let (n, l) = (2, D + 1);
     let nl = n * l;
     let mut phi = DMatrix::zeros(nl, nl);
@@ -118,7 +139,16 @@ fn dense_kf_with_input(u: &[f64], ys: &[Vector<1>]) -> Vec<(DVector<f64>, DMatri
     let mut out = vec![];
     let mut loglik = 0.0;
     for (k, y) in ys.iter().enumerate() {
-        let delayed = if k >= TAU { u[k - TAU] } else { 0.0 };
+        // ∫ over s in [k, k+1) of u(s − τ) ds, u(s) = u[floor(s)], zero before 0: split
+        // at the whole numbers the shifted interval crosses
+        let (a, b) = (k as f64 - tau_steps, k as f64 + 1.0 - tau_steps);
+        let held = |j: f64| if j < 0.0 { 0.0 } else { u[j as usize] };
+        let cut = a.floor() + 1.0;
+        let delayed = if cut < b {
+            held(a.floor()) * (cut - a) + held(cut) * (b - cut)
+        } else {
+            held(a.floor())
+        };
         let sk = (&h * &s * h.transpose())[(0, 0)] + r;
         let gain = &s * h.transpose() / sk;
         let nu = y[0] - 0.4 * u[k] - (&h * &x)[(0, 0)];
@@ -142,7 +172,7 @@ fn dense_kf_with_input(u: &[f64], ys: &[Vector<1>]) -> Vec<(DVector<f64>, DMatri
 fn the_ekf_with_an_input_is_the_dense_kalman_filter_with_that_input() {
     let u = prbs(400, 3);
     let ys = simulate(&u, 5);
-    let reference = dense_kf_with_input(&u, &ys);
+    let reference = dense_kf_with_input(&u, &ys, TAU as f64);
     let grid = Grid::new(0.0, DT).unwrap();
     // the fast phases and the full recursion alike
     for fast in [true, false] {
@@ -165,6 +195,38 @@ fn the_ekf_with_an_input_is_the_dense_kalman_filter_with_that_input() {
                 }
             }
         }
+    }
+}
+
+/// A dead time between samples (model.md §12), `τ = 3.4 dt`: the step's mean of the held
+/// `u(t − τ)`, `0.6 u_{k-3} + 0.4 u_{k-4}`, in the simulator and the `ekf` alike, which
+/// equals the dense Kalman filter that integrates the held input over the step.
+#[test]
+fn a_dead_time_between_samples_is_the_step_mean_of_the_held_input() {
+    let tau = 3.4;
+    let u = prbs(400, 4);
+    let ys = simulate_with_dead_time(&u, 6, tau);
+    let reference = dense_kf_with_input(&u, &ys, tau);
+    let grid = Grid::new(0.0, DT).unwrap();
+    let mut ekf = DelayEkf::new(model_with_dead_time(tau), &prior(), grid).unwrap();
+    for ((y, uk), (x, s, loglik)) in ys.iter().zip(&u).zip(&reference) {
+        ekf.set_input(&[*uk]).unwrap();
+        ekf.step(y).unwrap();
+        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
+        for i in 0..2 {
+            assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
+            assert_relative_eq!(ekf.cov()[(i, i)], s[(i, i)], max_relative = 1e-12);
+        }
+    }
+    // the whole-step neighbours are other filters: the fraction is not rounded away
+    for other in [3.0, 4.0] {
+        let mut ekf = DelayEkf::new(model_with_dead_time(other), &prior(), grid).unwrap();
+        for (y, uk) in ys.iter().zip(&u) {
+            ekf.set_input(&[*uk]).unwrap();
+            ekf.step(y).unwrap();
+        }
+        let last = reference.last().unwrap();
+        assert!((ekf.mean()[1] - last.0[1]).abs() > 1e-6 || (ekf.loglik() - last.2).abs() > 1e-6);
     }
 }
 

@@ -20,9 +20,12 @@ where
     bu: DMatrix<f64>,
     bu_delay: DMatrix<f64>,
     du: DMatrix<f64>,
-    /// The dead time in steps, `τ / dt`.
+    /// The whole steps of the dead time, `d_u = floor(τ / dt)`.
     steps: usize,
-    /// The last `steps + 1` inputs, `L` each, oldest overwritten first.
+    /// Its fraction of a step, `f = τ / dt - d_u` in `[0, 1)` (0 within 1e-9 relative of
+    /// a whole number of steps).
+    frac: f64,
+    /// The last `steps + 2` inputs, `L` each, oldest overwritten first.
     past: Vec<f64>,
     /// The step whose input is given next.
     k: usize,
@@ -38,21 +41,12 @@ where
     DefaultAllocator: Alloc<D, O>,
 {
     /// The input of `model` on `grid` for an estimator whose coefficients (without the
-    /// input) are `frame`'s; the dead time must be a whole number of steps.
+    /// input) are `frame`'s; the dead time `τ >= 0` is any time, `τ = (d_u + f) dt` with
+    /// `f` a fraction of a step (model.md §12, "A dead time between samples").
     pub fn new(model: &InputModel, frame: &Frame<D, O>, grid: &Grid) -> Result<Self> {
-        let steps = if model.delay == 0.0 {
-            0
-        } else {
-            super::grid::delay_steps(model.delay, grid.dt()).map_err(|e| match e {
-                Error::Invalid { message, .. } => Error::Invalid {
-                    what: "model.input_delay".into(),
-                    message,
-                },
-                other => other,
-            })?
-        };
+        let (steps, frac) = dead_time_steps(model.delay, grid.dt())?;
         let len = steps
-            .checked_add(1)
+            .checked_add(2)
             .and_then(|s| s.checked_mul(model.inputs))
             .ok_or_else(|| Error::Invalid {
                 what: "model.input_delay".into(),
@@ -64,6 +58,7 @@ where
             bu_delay: model.bu_delay.clone(),
             du: model.du.clone(),
             steps,
+            frac,
             past,
             k: 0,
             given: false,
@@ -77,15 +72,17 @@ where
         self.bu.ncols()
     }
 
-    /// The dead time in steps.
-    pub fn delay_steps(&self) -> usize {
-        self.steps
+    /// The dead time's whole steps `d_u` and fraction of a step `f`.
+    pub fn delay_steps(&self) -> (usize, f64) {
+        (self.steps, self.frac)
     }
 
     /// Take `u_k`, the input over `[t_k, t_{k+1})` (length `L`, finite): `frame` gets
-    /// `c0(t_k) = c0 + bu u_k + bu_delay u_{k-τ/dt}` and `A0(t_k) = A0 + du u_k`, with the
-    /// input zero before `t0` (the system at rest). Given again before the step, the last
-    /// value counts.
+    /// `c0(t_k) = c0 + bu u_k + bu_delay ū_k` and `A0(t_k) = A0 + du u_k`, where
+    /// `ū_k = (1 - f) u_{k-d_u} + f u_{k-d_u-1}` is the step's mean of `u(t - τ)`
+    /// (`u_{k-d_u}` when `τ` is a whole number of steps), with the input zero before `t0`
+    /// (the system at rest; model.md §12). Given again before the step, the last value
+    /// counts.
     pub fn apply(&mut self, u: &[f64], frame: &mut Frame<D, O>) -> Result<()> {
         let l = self.inputs();
         if u.len() != l {
@@ -102,22 +99,32 @@ where
                 value: u[i],
             });
         }
-        let slots = self.steps + 1;
+        let slots = self.steps + 2;
         let slot = self.k % slots;
         self.past[slot * l..(slot + 1) * l].copy_from_slice(u);
-        let delayed = (self.k >= self.steps).then(|| {
-            let s = (self.k - self.steps) % slots;
-            &self.past[s * l..(s + 1) * l]
-        });
+        // u_{k-j} (zero before t0)
+        let back = |j: usize| {
+            (self.k >= j).then(|| {
+                let s = (self.k - j) % slots;
+                &self.past[s * l..(s + 1) * l]
+            })
+        };
+        let (near, far) = (back(self.steps), back(self.steps + 1));
+        let (w_near, w_far) = (1.0 - self.frac, self.frac);
         // in place: a step with an input allocates nothing
         for i in 0..self.c0.len() {
             let mut c = self.c0[i];
             for (j, uj) in u.iter().enumerate() {
                 c += self.bu[(i, j)] * uj;
             }
-            if let Some(ud) = delayed {
+            if let Some(ud) = near {
                 for (j, udj) in ud.iter().enumerate() {
-                    c += self.bu_delay[(i, j)] * udj;
+                    c += self.bu_delay[(i, j)] * (w_near * udj);
+                }
+            }
+            if let (Some(ud), true) = (far, self.frac > 0.0) {
+                for (j, udj) in ud.iter().enumerate() {
+                    c += self.bu_delay[(i, j)] * (w_far * udj);
                 }
             }
             frame.c0[i] = c;
@@ -157,6 +164,31 @@ where
         frame.c0.copy_from(&self.c0);
         frame.obs_a0.copy_from(&self.a0);
     }
+}
+
+/// The dead time `τ >= 0` on the grid of step `dt` as whole steps and a fraction of a step,
+/// `τ = (d_u + f) dt`, `0 <= f < 1`; `f = 0` within 1e-9 relative of a whole number of
+/// steps (model.md §12).
+pub fn dead_time_steps(tau: f64, dt: f64) -> Result<(usize, f64)> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(Error::NotPositive {
+            what: "dt".into(),
+            value: dt,
+        });
+    }
+    let ratio = tau / dt;
+    if !(ratio.is_finite() && ratio >= 0.0 && ratio <= (usize::MAX / 4) as f64) {
+        return Err(Error::Invalid {
+            what: "model.input_delay".into(),
+            message: format!("{tau} is not a dead time of the grid of dt = {dt} (τ >= 0)"),
+        });
+    }
+    let whole = ratio.round();
+    if (ratio - whole).abs() <= 1e-9 * ratio.max(1.0) {
+        return Ok((whole as usize, 0.0));
+    }
+    let steps = ratio.floor();
+    Ok((steps as usize, ratio - steps))
 }
 
 /// The kind of a generated input (the excitations an experimenter uses, model.md §12).

@@ -264,7 +264,8 @@ pub struct DelayEstimate {
     /// the delay there.
     pub flat: bool,
     /// Whether the grid is too coarse to locate the peak: no neighbour of the best
-    /// candidate lies within the threshold, so the interval holds one candidate only.
+    /// candidate lies within the threshold, so the interval holds one candidate only (a
+    /// dead time's then reaches the neighbours, [`dead_time_estimate`]).
     pub coarse: bool,
 }
 
@@ -1132,25 +1133,25 @@ impl Problem {
         if let Some(d) = &report.delay {
             // the slice's own delay warnings give way to those of the maximised profile
             let mut slice = Vec::new();
-            delay_warnings(d, delays, dt, &mut slice);
+            delay_warnings(d, delays, dt, DelayKind::State, &mut slice);
             report.warnings.retain(|w| !slice.contains(w));
         }
         if delays.len() > 1 {
             report.delay = delay_estimate(delays, &h_profile);
             report.loglik = h_profile;
             if let Some(d) = &report.delay {
-                delay_warnings(d, delays, dt, &mut report.warnings);
+                delay_warnings(d, delays, dt, DelayKind::State, &mut report.warnings);
             }
         }
         let input_delay = (input_delays.len() > 1)
-            .then(|| delay_estimate(input_delays, &input_loglik))
+            .then(|| dead_time_estimate(input_delays, &input_loglik))
             .flatten();
         if self.constant_input() && !report.warnings.iter().any(|w| w == CONSTANT_INPUT) {
             report.warnings.push(CONSTANT_INPUT.into());
         }
         if let Some(d) = &input_delay {
             let mut w = Vec::new();
-            delay_warnings(d, input_delays, dt, &mut w);
+            delay_warnings(d, input_delays, dt, DelayKind::Input, &mut w);
             report
                 .warnings
                 .extend(w.into_iter().map(|w| format!("the input's dead time: {w}")));
@@ -1346,10 +1347,80 @@ pub fn candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
     Ok(steps.into_iter().map(|(d, _)| d as f64 * dt).collect())
 }
 
-/// The candidate delays of a text, as `fit --delay` takes it: a range `LO:HI[:STEP]`
-/// (default `STEP`: `dt`, [`candidates`]) or a list `H1,H2,..` (one number is a list of
-/// one, [`candidate_list`]).
-pub fn parse_delays(text: &str, dt: f64) -> Result<Vec<f64>> {
+/// Which delay a grid of candidates is for: what values it may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DelayKind {
+    /// The state's delay `h`: positive whole numbers of steps (model.md §4).
+    State,
+    /// The known input's dead time `τ`: any `τ >= 0`, a fraction of a step included
+    /// (model.md §12, "A dead time between samples").
+    Input,
+}
+
+/// The candidate dead times `lo, lo + step, .., hi` of a known input (model.md §12):
+/// `0 <= lo <= hi`, `step > 0`, at most a million. Where `lo`, `hi` and `step` are whole
+/// numbers of steps `dt` the candidates are those of [`candidates`] (multiples of `dt`),
+/// else `lo + i step`.
+pub fn dead_time_candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<f64>> {
+    let whole = |v: f64| crate::model::delay_steps(v, dt).is_ok();
+    if lo > 0.0 && whole(lo) && whole(hi) && whole(step) {
+        return candidates(lo, hi, step, dt);
+    }
+    if !(lo >= 0.0 && hi >= lo && step > 0.0 && hi.is_finite() && step.is_finite()) {
+        return Err(Error::Invalid {
+            what: "input delay".into(),
+            message: format!(
+                "need 0 <= lo <= hi and step > 0 (lo = {lo}, hi = {hi}, step = {step})"
+            ),
+        });
+    }
+    let count = ((hi - lo) / step * (1.0 + 1e-9)).floor() + 1.0;
+    if count > 1e6 {
+        return Err(Error::Invalid {
+            what: "input delay".into(),
+            message: format!("{count} candidates, more than 1,000,000"),
+        });
+    }
+    Ok((0..count as usize).map(|i| lo + i as f64 * step).collect())
+}
+
+/// Explicit candidate dead times of a known input: each finite and `>= 0` (a whole
+/// number of steps `dt` is taken as that multiple of `dt`), returned in increasing order;
+/// a repeated one is an error, as is an empty list or more than a million.
+pub fn dead_time_candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
+    if values.is_empty() || values.len() > 1_000_000 {
+        return Err(Error::Invalid {
+            what: "input delay".into(),
+            message: format!(
+                "{} candidates: expected between 1 and 1,000,000",
+                values.len()
+            ),
+        });
+    }
+    let mut out = Vec::with_capacity(values.len());
+    for (i, &tau) in values.iter().enumerate() {
+        let (steps, frac) = crate::model::dead_time_steps(tau, dt).map_err(|e| Error::Invalid {
+            what: format!("input delay candidate {i} ({tau})"),
+            message: e.to_string(),
+        })?;
+        out.push(if frac == 0.0 { steps as f64 * dt } else { tau });
+    }
+    out.sort_by(f64::total_cmp);
+    if let Some(w) = out.windows(2).find(|w| w[0] == w[1]) {
+        return Err(Error::Invalid {
+            what: "input delay".into(),
+            message: format!("{} is given twice", w[0]),
+        });
+    }
+    Ok(out)
+}
+
+/// The candidate delays of a text, as `fit --delay` (`kind` [`DelayKind::State`]) and
+/// `fit --input-delay` ([`DelayKind::Input`]) take it: a range `LO:HI[:STEP]` (default
+/// `STEP`: `dt`; [`candidates`], [`dead_time_candidates`]) or a list `H1,H2,..` (one
+/// number is a list of one; [`candidate_list`], [`dead_time_candidate_list`]).
+pub fn parse_delays(text: &str, dt: f64, kind: DelayKind) -> Result<Vec<f64>> {
     let bad = |message: String| Error::Invalid {
         what: format!("delay `{}`", crate::error::printable(text)),
         message,
@@ -1378,13 +1449,36 @@ pub fn parse_delays(text: &str, dt: f64) -> Result<Vec<f64>> {
             [lo, hi, step] => (num(lo, "LO")?, num(hi, "HI")?, num(step, "STEP")?),
             _ => return Err(bad("expected LO:HI, LO:HI:STEP or H1,H2,..".into())),
         };
-        return candidates(lo, hi, step, dt);
+        return match kind {
+            DelayKind::State => candidates(lo, hi, step, dt),
+            DelayKind::Input => dead_time_candidates(lo, hi, step, dt),
+        };
     }
     let values = text
         .split(',')
         .map(|s| num(s, "candidate"))
         .collect::<Result<Vec<f64>>>()?;
-    candidate_list(&values, dt)
+    match kind {
+        DelayKind::State => candidate_list(&values, dt),
+        DelayKind::Input => dead_time_candidate_list(&values, dt),
+    }
+}
+
+/// The dead time's estimate from its profile (model.md §12): [`delay_estimate`], except
+/// that on a grid too coarse for the peak the interval reaches the neighbouring candidates
+/// — a dead time may lie between them, where the profile was not evaluated, so the ends
+/// interpolated between candidates would claim more than the grid shows.
+pub fn dead_time_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
+    let mut d = delay_estimate(delays, loglik)?;
+    if d.coarse
+        && let Some(i) = delays.iter().position(|&h| h == d.grid_best.0)
+    {
+        d.ci95 = (
+            i.checked_sub(1).map(|j| delays[j]),
+            delays.get(i + 1).copied(),
+        );
+    }
+    Some(d)
 }
 
 /// The delay estimate from a profile `ℓ(delays)` on a strictly increasing grid (see
@@ -1577,13 +1671,25 @@ impl Problem {
                 ),
             })?;
         let mle = points[best].1.as_ref().map_err(Clone::clone)?.clone();
-        let delay = if profiled {
+        let delay = if profiled && self.input_delay {
+            dead_time_estimate(delays, &loglik)
+        } else if profiled {
             delay_estimate(delays, &loglik)
         } else {
             None
         };
         if let Some(d) = &delay {
-            delay_warnings(d, delays, self.record.dt(), &mut warnings);
+            delay_warnings(
+                d,
+                delays,
+                self.record.dt(),
+                if self.input_delay {
+                    DelayKind::Input
+                } else {
+                    DelayKind::State
+                },
+                &mut warnings,
+            );
         }
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
         if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
@@ -1680,7 +1786,13 @@ impl Report {
 }
 
 /// What the profile says plainly: flat, or its interval open at an end of the range.
-fn delay_warnings(d: &DelayEstimate, delays: &[f64], dt: f64, warnings: &mut Vec<String>) {
+fn delay_warnings(
+    d: &DelayEstimate,
+    delays: &[f64],
+    dt: f64,
+    kind: DelayKind,
+    warnings: &mut Vec<String>,
+) {
     let (lo, hi) = (Time(delays[0]), Time(delays[delays.len() - 1]));
     let one_step = |h: f64| (h - dt).abs() <= 1e-9 * dt;
     if d.flat {
@@ -1695,7 +1807,13 @@ fn delay_warnings(d: &DelayEstimate, delays: &[f64], dt: f64, warnings: &mut Vec
         (i == 0 || gap(delays[i], delays[i - 1]))
             && (i + 1 == delays.len() || gap(delays[i], delays[i + 1]))
     });
-    if d.coarse && neighbours_one_step_away {
+    if d.coarse && neighbours_one_step_away && kind == DelayKind::Input {
+        warnings.push(format!(
+            "the profile falls by more than the 95 % threshold within one step of the best candidate {}: profile a grid finer than dt = {} around it (a dead time may lie between samples, model.md §12)",
+            Time(d.grid_best.0),
+            Time(dt)
+        ));
+    } else if d.coarse && neighbours_one_step_away {
         warnings.push(format!(
             "the profile falls by more than the 95 % threshold within one step of the best candidate {}: the delay is resolved only to the step dt = {} (a finer grid needs a finer dt, with the record's samples missing in between)",
             Time(d.grid_best.0),
@@ -1707,7 +1825,7 @@ fn delay_warnings(d: &DelayEstimate, delays: &[f64], dt: f64, warnings: &mut Vec
             Time(d.grid_best.0)
         ));
     }
-    if d.ci95.0.is_none() && one_step(delays[0]) {
+    if d.ci95.0.is_none() && one_step(delays[0]) && kind == DelayKind::State {
         warnings.push(format!(
             "the 95 % interval of the delay is open at one step (dt = {lo}), the shortest delay the grid has: the record may prefer a shorter delay or none (fit --without-delay compares the model without the delayed term)"
         ));
@@ -1828,6 +1946,36 @@ fn identifiability_warnings(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dead_time_grid_may_fall_between_samples_a_state_delay_grid_may_not() {
+        let dt = 0.1;
+        // whole steps: the state delay's candidates exactly (multiples of dt)
+        let whole = parse_delays("0.5:1.0:0.1", dt, DelayKind::Input).unwrap();
+        assert_eq!(
+            whole,
+            parse_delays("0.5:1.0:0.1", dt, DelayKind::State).unwrap()
+        );
+        assert!(whole.iter().zip(5..).all(|(&h, k)| h == k as f64 * dt));
+        // between samples: lo + i step, hi included, zero allowed
+        let fine = parse_delays("1.3:1.4:0.02", dt, DelayKind::Input).unwrap();
+        assert_eq!(fine.len(), 6);
+        approx::assert_relative_eq!(fine[5], 1.4, max_relative = 1e-12);
+        assert_eq!(
+            parse_delays("0:0.2:0.05", dt, DelayKind::Input)
+                .unwrap()
+                .len(),
+            5
+        );
+        assert!(parse_delays("1.3:1.4:0.02", dt, DelayKind::State).is_err());
+        // a list: sorted, whole steps snapped to the grid, a repeat refused
+        let list = parse_delays("1.55,0.3,0", dt, DelayKind::Input).unwrap();
+        assert_eq!(list, vec![0.0, 3.0 * dt, 1.55]);
+        assert!(parse_delays("1.55,1.55", dt, DelayKind::Input).is_err());
+        assert!(parse_delays("-0.1,1", dt, DelayKind::Input).is_err());
+        assert!(parse_delays("1.0:0.5:0.1", dt, DelayKind::Input).is_err());
+        assert!(parse_delays("0:1e9:1e-9", dt, DelayKind::Input).is_err());
+    }
 
     #[test]
     fn a_quadratic_profile_gives_its_vertex_and_its_lr_interval() {
