@@ -7,6 +7,7 @@ const $ = (id) => document.getElementById(id);
 // Okabe–Ito colours, and a dash per estimator: no curve depends on colour alone.
 const STYLE = {
   truth: { color: '#000000', width: 2.4, dash: [] },
+  input: { color: '#4D4D4D', width: 1.6, dash: [] }, // grey: the context of the estimates (7.9:1 on white)
   paper: { color: '#0072B2', dash: [], band: 'rgba(0,114,178,0.07)' },
   'gaussian-closure': { color: '#009E73', dash: [9, 4], band: 'rgba(0,158,115,0.07)' },
   'paper-held-ptd': { color: '#E69F00', dash: [2, 3, 8, 3], band: 'rgba(230,159,0,0.07)' },
@@ -87,6 +88,15 @@ export function panelsFor(data) {
       component: i,
     });
   }
+  // the known input (model.md §12), each column its own panel, below the estimates
+  (data.inputs ?? []).forEach((u, i) => {
+    panels.push({
+      title: `known input u${i + 1}(t), held over each step (it reaches the state after its dead time)`,
+      yLabel: `u${i + 1}`,
+      series: [{ id: 'input', t: data.t, y: u, ...STYLE.input, label: `u${i + 1}` }],
+      component: -1 - i,
+    });
+  });
   return panels;
 }
 
@@ -124,19 +134,20 @@ export function describe(data, info) {
     const each = verdicts(data, i).filter((v) => !v.refused).map((v) => `${label(data, v.tr.variant)} ends at ${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}${off.get(v.tr.variant)?.endsOff ? ' (off the panel)' : ''}`);
     return `Estimates of ${c.sym} for t from ${data.t[0]} to ${data.t[data.t.length - 1]}: true ${c.sym} ${c.truth.toPrecision(3)}; ${each.join('; ')}.`;
   });
-  parts.push(`Below: the estimation error of ${data.names.slice(0, data.n).join(', ')} for each filter. The table after the plot lists the values.`);
+  parts.push(`Below: the estimation error of ${data.names.slice(0, data.n).join(', ')} for each filter${data.inputs?.length ? `, then the known input${data.inputs.length > 1 ? 's' : ''} u1${data.inputs.length > 1 ? `..u${data.inputs.length}` : ''} that drove the system` : ''}. The table after the plot lists the values.`);
   $('plot').setAttribute('aria-label', parts.join(' '));
 }
 
 export function table(data) {
   const ids = identified(data);
   const tracks = data.tracks.filter((tr) => !tr.error);
-  const head = ['t', ...ids.flatMap((i) => [`true ${component(data, i).sym}`, ...tracks.flatMap((tr) => [`${label(data, tr.variant)} ${component(data, i).sym}̂`, '2σ'])])];
+  const inputs = data.inputs ?? [];
+  const head = ['t', ...ids.flatMap((i) => [`true ${component(data, i).sym}`, ...tracks.flatMap((tr) => [`${label(data, tr.variant)} ${component(data, i).sym}̂`, '2σ'])]), ...inputs.map((_, i) => `u${i + 1}`)];
   const n = data.t.length;
   const rows = [];
   for (let r = 0; r <= 20; r++) {
     const k = Math.round((r / 20) * (n - 1));
-    rows.push([data.t[k], ...ids.flatMap((i) => [data.truth[i][k], ...tracks.flatMap((tr) => [tr.m[i][k], 2 * tr.sd[i][k]])])]);
+    rows.push([data.t[k], ...ids.flatMap((i) => [data.truth[i][k], ...tracks.flatMap((tr) => [tr.m[i][k], 2 * tr.sd[i][k]])]), ...inputs.map((u) => u[k])]);
   }
   const cell = (v) => (Number.isFinite(v) ? Number(v.toPrecision(4)) : '–');
   $('data-table').innerHTML = `<thead><tr>${head.map((h) => `<th scope="col">${h}</th>`).join('')}</tr></thead><tbody>${rows.map((r) => `<tr>${r.map((v, j) => (j ? `<td>${cell(v)}</td>` : `<th scope="row">${cell(v)}</th>`)).join('')}</tr>`).join('')}</tbody>`;

@@ -25,9 +25,10 @@ function runResult(run) {
       divergedText: run.diverged_text(j) ?? null,
     });
   }
-  const data = { names, n: run.states(), t: run.t(), truth: names.map((_, i) => run.truth(i)), params: Array.from(run.parameters()), tracks, dt: run.dt(), steps: run.steps() };
+  const inputs = Array.from({ length: run.inputs() }, (_, i) => run.input(i));
+  const data = { names, n: run.states(), t: run.t(), truth: names.map((_, i) => run.truth(i)), inputs, params: Array.from(run.parameters()), tracks, dt: run.dt(), steps: run.steps() };
   run.free();
-  const buffers = [data.t, ...data.truth, ...tracks.flatMap((tr) => [...tr.m, ...tr.sd])].map((a) => a.buffer);
+  const buffers = [data.t, ...data.truth, ...inputs, ...tracks.flatMap((tr) => [...tr.m, ...tr.sd])].map((a) => a.buffer);
   return [data, buffers];
 }
 

@@ -206,8 +206,14 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     assert.equal(consoleProblems.length, problems, `${file}: ${consoleProblems.slice(problems).join('; ')}`);
     const steps = Math.round(num('horizon') / num('dt'));
     assert.equal(Number(await page.getAttribute('#timing', 'data-steps')), steps, `${file}: steps`);
-    const { panels, panelHeight } = await page.evaluate(() => window.__demo);
-    assert.equal(panels, Math.max(unknowns, 1) + states, `${file}: panels`);
+    // a known input (model.md §12): a panel of its own per column, drawn with the input
+    const inputs = /^\[input\]/m.test(text) ? /^bu(_delay)?\s*=\s*\[\[([^\]]*)\]/m.exec(text)[2].split(',').length : 0;
+    const { panels, panelHeight, panelInfo } = await page.evaluate(() => window.__demo);
+    assert.equal(panels, Math.max(unknowns, 1) + states + inputs, `${file}: panels`);
+    const inputPanels = panelInfo.filter((p) => /^known input u\d/.test(p.title));
+    assert.equal(inputPanels.length, inputs, `${file}: input panels`);
+    for (const p of inputPanels) assert.deepEqual(p.series, ['input'], `${file}: ${p.title}`);
+    if (inputs) assert.match(await page.getAttribute('#plot', 'aria-label'), /known input u1 that drove the system/, `${file}: text alternative`);
     assert.ok(panelHeight >= 180, `${file}: panels ${panelHeight} px tall`);
     if (unknowns === 0) {
       await setChecked('#show-ekf', true);

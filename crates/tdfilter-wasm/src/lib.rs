@@ -59,6 +59,10 @@ pub struct RunData {
     pub t: Vec<f64>,
     /// Truth at the plotted points, flat.
     pub z: Vec<f64>,
+    /// The known input at the plotted points, `[point][input]` flat (model.md §12).
+    pub u: Vec<f64>,
+    /// `L`, the number of inputs (0 without one).
+    pub inputs: usize,
     /// One track per variant.
     pub tracks: Vec<Track>,
     /// The scenario's step.
@@ -219,6 +223,8 @@ pub fn run_estimators(
         parameters: truth.parameters.clone(),
         t: Vec::new(),
         z: Vec::new(),
+        u: Vec::new(),
+        inputs: v.model.inputs(),
         tracks,
         dt: v.run.dt,
         steps,
@@ -234,6 +240,7 @@ pub fn run_estimators(
     let mut kept = sink.tracks;
     out.t = std::mem::take(&mut kept.t);
     out.z = std::mem::take(&mut kept.z);
+    out.u = std::mem::take(&mut kept.u);
     for (track, j) in out.tracks.iter_mut().zip(&slot) {
         if let Some(from) = j.and_then(|j| kept.tracks.get_mut(j)) {
             std::mem::swap(&mut track.kept, from);
@@ -282,6 +289,15 @@ impl Run {
     pub fn truth(&self, i: usize) -> Vec<f64> {
         let n = self.0.names.len();
         self.0.z.iter().skip(i).step_by(n).copied().collect()
+    }
+    /// `L`, the number of known inputs (0 without one; model.md §12).
+    pub fn inputs(&self) -> usize {
+        self.0.inputs
+    }
+    /// The known input `u_{i+1}` at the plotted times (held over each step).
+    pub fn input(&self, i: usize) -> Vec<f64> {
+        let l = self.0.inputs.max(1);
+        self.0.u.iter().skip(i).step_by(l).copied().collect()
     }
     /// Number of tracks (variants).
     pub fn tracks(&self) -> usize {

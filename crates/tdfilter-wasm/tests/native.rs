@@ -81,3 +81,33 @@ fn the_pages_fit_grid_is_whole_steps_around_the_scenarios_delay() {
         "the true delay is a candidate"
     );
 }
+
+/// A scenario with a known input (model.md §12): the page's run carries the input at the
+/// plotted times, the CLI's `u1` column at those times.
+#[test]
+fn the_pages_run_carries_the_known_input_it_was_driven_with() {
+    let toml = example("dead-time.toml");
+    let run = tdfilter_wasm::run_estimators(&toml, &[tdfilter::Estimator::Ekf], 300, &mut |_| {})
+        .unwrap();
+    assert_eq!(run.inputs, 1);
+    assert_eq!(run.u.len(), run.t.len());
+    let csv = tdfilter_wasm::simulate_csv(&toml, tdfilter::Estimator::Ekf).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (ct, cu) = (
+        header.iter().position(|h| *h == "t").unwrap(),
+        header.iter().position(|h| *h == "u1").unwrap(),
+    );
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+            (f[ct], f[cu])
+        })
+        .collect();
+    for (t, u) in run.t.iter().zip(&run.u) {
+        let row = rows.iter().find(|r| r.0 == *t).unwrap();
+        assert_eq!(row.1, *u, "u at t = {t}");
+    }
+    // a PRBS: both levels are drawn
+    assert!(run.u.iter().any(|&u| u > 0.0) && run.u.iter().any(|&u| u < 0.0));
+}

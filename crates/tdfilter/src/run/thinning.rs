@@ -56,6 +56,9 @@ pub struct Tracks {
     pub t: Vec<f64>,
     /// The true state at the kept rows, `[row][component]` flat (empty without a truth).
     pub z: Vec<f64>,
+    /// The known input `u_k` at the kept rows, `[row][input]` flat (empty without an
+    /// input, model.md §12).
+    pub u: Vec<f64>,
     /// Per estimator, in the run's order.
     pub tracks: Vec<Track>,
 }
@@ -88,6 +91,7 @@ impl Tracks {
             n,
             t: Vec::new(),
             z: Vec::new(),
+            u: Vec::new(),
             tracks: vec![track; estimators],
         }
     }
@@ -101,6 +105,7 @@ impl super::Sink for Tracks {
         if keep {
             self.t.push(row.t);
             self.z.extend_from_slice(row.truth.unwrap_or(&[]));
+            self.u.extend_from_slice(row.u.unwrap_or(&[]));
         }
         let last = row.k == self.thinning.last;
         for (j, track) in self.tracks.iter_mut().enumerate() {
