@@ -1382,7 +1382,20 @@ pub fn dead_time_candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<
             message: format!("{count} candidates, more than 1,000,000"),
         });
     }
-    Ok((0..count as usize).map(|i| lo + i as f64 * step).collect())
+    // decimals as typed (`1.4:1.6:0.05` holds 1.55, not 1.5499999999999998): with lo and
+    // step whole multiples of 10^-p, each candidate is one correctly rounded division
+    let decimal = (0..=9).map(|p| 10f64.powi(p)).find(|&scale| {
+        [lo, step].iter().all(|v| {
+            let x = v * scale;
+            (x - x.round()).abs() <= 1e-9 * x.abs().max(1.0) && x.abs() < 1e15
+        })
+    });
+    Ok((0..count as usize)
+        .map(|i| match decimal {
+            Some(scale) => ((lo * scale).round() + i as f64 * (step * scale).round()) / scale,
+            None => lo + i as f64 * step,
+        })
+        .collect())
 }
 
 /// Explicit candidate dead times of a known input: each finite and `>= 0` (a whole
@@ -1959,8 +1972,8 @@ mod tests {
         assert!(whole.iter().zip(5..).all(|(&h, k)| h == k as f64 * dt));
         // between samples: lo + i step, hi included, zero allowed
         let fine = parse_delays("1.3:1.4:0.02", dt, DelayKind::Input).unwrap();
-        assert_eq!(fine.len(), 6);
-        approx::assert_relative_eq!(fine[5], 1.4, max_relative = 1e-12);
+        assert_eq!(fine, vec![1.3, 1.32, 1.34, 1.36, 1.38, 1.4], "the decimals as typed");
+        assert_eq!(parse_delays("1.4:1.6:0.05", dt, DelayKind::Input).unwrap()[3], 1.55);
         assert_eq!(
             parse_delays("0:0.2:0.05", dt, DelayKind::Input)
                 .unwrap()
