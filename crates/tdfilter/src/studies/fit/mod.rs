@@ -1028,7 +1028,7 @@ fn profile_loglik(points: &[(f64, Result<Mle>)]) -> Vec<f64> {
 }
 
 /// The warning of a dead-time profile on a record whose input never changes.
-const CONSTANT_INPUT: &str = "the input is constant over the record: it does not excite the system, so its dead time is not identified (every candidate fits alike); drive the experiment with a step, pulses or a PRBS";
+const CONSTANT_INPUT: &str = "the input is constant over the record: it does not excite the system, so its dead time is not identified; whatever the profile shows comes only from the input's switch-on at t0 (the model holds it at zero before t0, model.md §12), which a system already driven at that level does not have; drive the experiment with a step, pulses or a PRBS";
 
 impl DelayEstimate {
     /// As the fit's JSON gives it: the estimate, its interval, the best candidate, the
@@ -1584,6 +1584,9 @@ pub struct Report {
     /// Whether the profiled delay is the known input's dead time `τ` (model.md §12)
     /// rather than the state delay `h`: the JSON's `profiled`.
     pub input_delay: bool,
+    /// Per constant of `names`, whether it is fitted on the log scale (a scale, an
+    /// intensity: its Wald interval is `exp(ln v ± z se_ln)`): the JSON's `scale`.
+    pub log_scale: Vec<bool>,
 }
 
 /// The delayed model against the same model without the delayed term (`fit
@@ -1734,6 +1737,7 @@ impl Problem {
             start: self.prior.start(),
             burn_in,
             input_delay: self.input_delay,
+            log_scale: self.positive.clone(),
         })
     }
 }
@@ -1743,7 +1747,8 @@ impl Report {
     /// `ci95` with `null` for an open end, `grid`, `loglik` with `null` where the estimator
     /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
     /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`;
-    /// `boundary`: the constraint an optimum on an edge stands against, or `null`),
+    /// `scale`: `"log"` where the Wald interval is formed on the logarithm, else
+    /// `"linear"`; `boundary`: the constraint an optimum on an edge stands against, or `null`),
     /// `nobs`, `fitted` (the quantities counted by the criteria), `aic`, `bic`, `start`,
     /// `burn_in`, `evaluations`, `seconds` and `warnings` (the sentences of
     /// [`Report::warnings`]).
@@ -1759,6 +1764,7 @@ impl Report {
                     "se": mle.se.get(i).copied().flatten(),
                     "ci95": mle.ci95.get(i).copied().flatten().map(|(a, b)| [a, b]),
                     "method": "mle",
+                    "scale": if self.log_scale.get(i).copied().unwrap_or(false) { "log" } else { "linear" },
                     "boundary": mle.boundary.get(i).cloned().flatten(),
                 }),
             );
@@ -1767,7 +1773,7 @@ impl Report {
             let sd = var.max(0.0).sqrt();
             parameters.insert(
                 name.clone(),
-                json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online"}),
+                json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online", "scale": "linear"}),
             );
         }
         let mut report = json!({
