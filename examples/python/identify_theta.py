@@ -23,10 +23,10 @@ print(f"online: theta(T) = {theta[-1]:.3f} ± {1.96 * sd[-1]:.3f} (truth -1), lo
 # The delay, as if it were unknown: the exact filter's profile over 1.0..1.8.
 t, y = run["t"], np.column_stack([run["y1"]])
 fit = scenario.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
-d = fit["delay"]
-print(f"delay: {d['estimate']:.3f}, 95 % interval {d['ci95']} (truth 1.37); {fit['evaluations']} evaluations in {fit['seconds']:.2f} s")
-for w in fit["warnings"]:
-    print("warning:", w)
+print(fit.summary())
+d = fit.delay
+assert d is not None
+print(f"delay: {d.estimate:.3f}, 95 % interval {d.ci95} (truth 1.37)")
 
 try:
     import matplotlib.pyplot as plt
@@ -37,8 +37,7 @@ a.plot(t, theta, label="θ estimate")
 a.fill_between(t, theta - 2 * sd, theta + 2 * sd, alpha=0.2)
 a.axhline(-1.0, color="k", lw=1, label="truth")
 a.set_xlabel("t"); a.legend()
-ll = np.array([np.nan if v is None else v for v in d["loglik"]])
-b.plot(d["grid"], ll - np.nanmax(ll), label="profile log-likelihood")
+b.plot(d.grid, d.loglik - np.nanmax(d.loglik), label="profile log-likelihood")
 b.axhline(-3.84 / 2, color="gray", lw=1, label="95 % threshold")
 b.axvline(1.37, color="k", lw=1, label="true h")
 b.set_xlabel("delay h"); b.legend()

@@ -8,7 +8,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
@@ -215,7 +215,7 @@ mod run;
 mod scenario;
 mod summary;
 
-use run::{Run, Table, run_error};
+use run::{_run_from_state, Run, Table, run_error};
 use scenario::{_scenario_from_state, Scenario};
 use summary::{_summary_from_state, StudyConfig, Summary};
 
@@ -253,6 +253,8 @@ fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Summary>()?;
     m.add_function(wrap_pyfunction!(_scenario_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_summary_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(_run_from_state, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(estimators, m)?)?;
     m.add_function(wrap_pyfunction!(estimator_options, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

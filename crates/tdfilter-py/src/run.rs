@@ -159,6 +159,103 @@ impl Run {
         self.array.bind(py).getattr("T")
     }
 
+    /// The column names (as a `pandas.DataFrame`'s: `len(run)` is the rows, iterating a
+    /// run gives its column names, `name in run` asks for a column).
+    fn keys(&self) -> Vec<String> {
+        self.columns.clone()
+    }
+
+    /// Whether `name` is a column (anything else is not).
+    fn __contains__(&self, name: &Bound<'_, PyAny>) -> bool {
+        name.extract::<String>()
+            .is_ok_and(|n| self.columns.contains(&n))
+    }
+
+    /// The column names, in order.
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        PyList::new(py, &self.columns)?
+            .try_iter()
+            .map(Bound::into_any)
+    }
+
+    /// `numpy.asarray(run)`: the (rows, columns) array of [`Run::as_array`] (a copy when a
+    /// `dtype` other than float64 is asked for, or `copy=True`).
+    #[pyo3(signature = (dtype=None, copy=None))]
+    fn __array__<'py>(
+        &self,
+        py: Python<'py>,
+        dtype: Option<&Bound<'py, PyAny>>,
+        copy: Option<bool>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let a = self.as_array(py)?;
+        match (dtype, copy) {
+            (Some(d), _) => a.call_method1("astype", (d,)),
+            (None, Some(true)) => a.call_method0("copy"),
+            _ => Ok(a),
+        }
+    }
+
+    /// The run as a `pandas.DataFrame` indexed by `t` (each other column a float64
+    /// column); needs pandas.
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = py.import("pandas")?;
+        let data = PyDict::new(py);
+        for (j, name) in self.columns.iter().enumerate() {
+            data.set_item(name, self.array.bind(py).get_item(j)?)?;
+        }
+        let frame = pd.call_method1("DataFrame", (data,))?;
+        if self.columns.iter().any(|c| c == "t") {
+            frame.call_method1("set_index", ("t",))
+        } else {
+            Ok(frame)
+        }
+    }
+
+    /// Equal by value: the same columns, the same numbers bit for bit (NaN equal to NaN),
+    /// the same log-likelihood and failure.
+    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let Ok(other) = other.cast::<Run>() else {
+            return Ok(false);
+        };
+        let other = other.get();
+        let bits = |a: &Py<PyArray2<f64>>| -> Vec<u64> {
+            a.bind(py)
+                .readonly()
+                .as_array()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        Ok(self.columns == other.columns
+            && self.loglik.to_bits() == other.loglik.to_bits()
+            && self.failure == other.failure
+            && self.array.bind(py).shape() == other.array.bind(py).shape()
+            && bits(&self.array) == bits(&other.array))
+    }
+
+    /// Pickled as its columns, numbers, log-likelihood and failure.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (Vec<String>, Bound<'py, PyAny>, f64, Option<String>),
+    )> {
+        let f = py
+            .import("tdfilter._tdfilter")?
+            .getattr("_run_from_state")?;
+        Ok((
+            f,
+            (
+                self.columns.clone(),
+                self.array.bind(py).call_method0("copy")?,
+                self.loglik,
+                self.failure.clone(),
+            ),
+        ))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         format!(
             "Run({} rows, columns={:?}, loglik={})",
@@ -167,4 +264,31 @@ impl Run {
             self.loglik
         )
     }
+}
+
+/// A [`Run`] from its pickled state (`Run.__reduce__`).
+#[pyfunction]
+pub(crate) fn _run_from_state(
+    py: Python<'_>,
+    columns: Vec<String>,
+    array: Bound<'_, PyArray2<f64>>,
+    loglik: f64,
+    failure: Option<String>,
+) -> PyResult<Run> {
+    if array.shape()[0] != columns.len() {
+        return Err(PyValueError::new_err(format!(
+            "a run of {} columns with {} named",
+            array.shape()[0],
+            columns.len()
+        )));
+    }
+    let array = array.call_method0("copy")?.cast_into::<PyArray2<f64>>()?;
+    array.call_method1("setflags", (false,))?;
+    let _ = py;
+    Ok(Run {
+        columns,
+        array: array.unbind(),
+        loglik,
+        failure,
+    })
 }

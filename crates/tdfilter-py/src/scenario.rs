@@ -362,13 +362,49 @@ impl Scenario {
         table.finish(py)
     }
 
-    /// Identify the delay and constants (`fit=[names]`) from a record, as `tdfilter fit
-    /// --json`: a dict with `estimator`, `loglik`, `delay` (`estimate`, `ci95`,
-    /// `grid_best`, `grid`, `loglik`, …, or None), `parameters` (`estimate`, `se`, `ci95`,
-    /// `method`, `boundary`), `nobs`, `fitted`, `aic`, `bic`, `start`, `burn_in`,
-    /// `evaluations`, `seconds`, and `warnings` (a list of sentences). One candidate
-    /// delay is held fixed; more than one are profiled. `delay` is explicit candidates (a 1-D array or list, e.g.
-    /// `[1.2, 1.3, 1.4]`) or a range as text, `"lo:hi"` or `"lo:hi:step"`.
+    /// Identify the delay and the constants from a record (`tdfilter fit`, model.md §9).
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record: times on the scenario's grid and samples, shape `(R,)` or `(R, M)`;
+    ///     NaN is a missing sample (model.md §10).
+    /// delay : str or array_like, optional
+    ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
+    ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
+    /// fit : list of str, optional
+    ///     Names fitted as constants by maximum likelihood: any name of the scenario's
+    ///     coefficients (`tdfilter fit SCENARIO --list` lists them with their roles). A name
+    ///     in `model.b` or `observation.b` is a noise *factor* (the matrix multiplying the
+    ///     Wiener increment), not a variance.
+    /// estimator : str, optional
+    ///     The likelihood's estimator (`tdfilter.estimators()`); default the scenario's.
+    /// u : array_like, optional
+    ///     The known input, shape `(R,)` or `(R, L)`, for a model with one (model.md §12).
+    /// input_delay : str or array_like, optional
+    ///     Candidate dead times of the input (any `τ >= 0`, finer than `dt` allowed); with
+    ///     `delay=` too, the joint profile over both.
+    /// **options : int
+    ///     Estimator options (`particles=`, `stages=`; `tdfilter.estimator_options()`).
+    ///
+    /// Returns
+    /// -------
+    /// FitResult
+    ///     `params`, `bse`, `conf_int()`, `llf`, `nobs`, `aic`, `bic`, `delay`,
+    ///     `input_delay`, `warnings`, `summary()`; `to_dict()` is `tdfilter fit --json`'s
+    ///     object.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record, grid or name. EstimatorError: the estimator fails at every
+    ///     candidate.
+    ///
+    /// Warns
+    /// -----
+    /// TdfilterWarning
+    ///     What the record does not identify (`IdentificationWarning`), an open interval or
+    ///     an optimum on an edge (`BoundaryWarning`), a grid too coarse (`GridWarning`).
     #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
@@ -453,17 +489,14 @@ impl Scenario {
             let joint = interruptible(py, &cancel, || problem.joint_profile(&delays, &taus))?
                 .map_err(run_error)?;
             let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return py
-                .import("json")?
-                .call_method1("loads", (report.to_string(),));
+            return fit_result(py, &report);
         }
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem
             .report(&delays, &points)
             .map_err(|e| EstimatorError::new_err(e.to_string()))?
             .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        py.import("json")?
-            .call_method1("loads", (report.to_string(),))
+        fit_result(py, &report)
     }
 
     /// Forecast past the end of a record (`tdfilter forecast`, model.md §11): the
@@ -640,4 +673,15 @@ pub(crate) fn _scenario_from_state(
         s = s.with_seed_value(v)?;
     }
     Ok(s)
+}
+
+/// `fit`'s report as a `tdfilter.results.FitResult` (statsmodels' shape; its `to_dict()` is
+/// the JSON object of `tdfilter fit --json`), its warnings raised through `warnings.warn`.
+fn fit_result<'py>(py: Python<'py>, report: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    let d = py
+        .import("json")?
+        .call_method1("loads", (report.to_string(),))?;
+    py.import("tdfilter.results")?
+        .getattr("FitResult")?
+        .call1((d,))
 }

@@ -94,6 +94,7 @@ def test_dask_compare_and_profile_on_a_local_cluster():
         runs = [s.simulate(seed=k) for k in range(3)]
         records = [(r["t"], np.column_stack([r["y1"]])) for r in runs]
         fits = tdfilter.dask.profile(s, records, "1.0:1.8:0.1", estimator="gaussian-closure", client=client)
+        fits = [f.to_dict() for f in fits]
         assert [f["delay"]["grid"] for f in fits] == [fits[0]["delay"]["grid"]] * 3
         for (t, y), f in zip(records, fits):
-            assert f["delay"] == s.fit(t, y, delay="1.0:1.8:0.1", estimator="gaussian-closure")["delay"]
+            assert f["delay"] == s.fit(t, y, delay="1.0:1.8:0.1", estimator="gaussian-closure").to_dict()["delay"]

@@ -88,11 +88,11 @@ def test_clear_value_errors(feedback):
 
 def test_delay_candidates_are_explicit_and_ranges_are_text(feedback):
     s, t, y = feedback
-    three = s.fit(t, y, delay=np.array([1.2, 1.3, 1.4]), estimator="gaussian-closure")
+    three = s.fit(t, y, delay=np.array([1.2, 1.3, 1.4]), estimator="gaussian-closure").to_dict()
     assert three["delay"]["grid"] == pytest.approx([1.2, 1.3, 1.4])
-    five = s.fit(t, y, delay=[1.4, 1.2, 1.3, 1.5, 1.1], estimator="gaussian-closure")
+    five = s.fit(t, y, delay=[1.4, 1.2, 1.3, 1.5, 1.1], estimator="gaussian-closure").to_dict()
     assert five["delay"]["grid"] == pytest.approx([1.1, 1.2, 1.3, 1.4, 1.5])  # sorted
-    ranged = s.fit(t, y, delay="1.1:1.5:0.1", estimator="gaussian-closure")
+    ranged = s.fit(t, y, delay="1.1:1.5:0.1", estimator="gaussian-closure").to_dict()
     assert ranged["delay"]["grid"] == five["delay"]["grid"]
     assert ranged["delay"]["loglik"] == five["delay"]["loglik"]
     with pytest.raises(ValueError, match="same candidate"):
@@ -134,7 +134,7 @@ def test_divergence_raises_with_the_rows_up_to_it():
 
 def _fit_in_child(args):
     s, t, y = args
-    return s.fit(t, y, delay="1.2:1.5:0.1", estimator="gaussian-closure")["delay"]["grid"]
+    return s.fit(t, y, delay="1.2:1.5:0.1", estimator="gaussian-closure").to_dict()["delay"]["grid"]
 
 
 def test_a_fork_after_parallel_work_in_the_parent_still_works(feedback):
@@ -169,7 +169,8 @@ def _odd_values(rng):
     return pool[int(rng.integers(0, len(pool)))]
 
 
-@pytest.mark.filterwarnings("error")
+@pytest.mark.filterwarnings("ignore::tdfilter.TdfilterWarning")  # fit's own sentences, meant
+@pytest.mark.filterwarnings("error")  # any other warning is a finding
 def test_any_argument_is_a_result_or_a_value_or_type_error(feedback):
     # an adversarial pass over the Python arguments: 600 seeded random calls; anything
     # but success, ValueError (ScenarioError), TypeError or a DivergenceError is a finding

@@ -156,7 +156,8 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
     run = s.simulate()
     t, y = run["t"], np.column_stack([run["y1"]])
-    j = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
+    res = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
+    j = res.to_dict()
     assert set(j) == {"estimator", "loglik", "delay", "parameters", "nobs", "fitted", "aic", "bic", "start",
                       "burn_in", "profiled", "correlation", "evaluations", "seconds", "warnings"}
     assert j["fitted"] == 1 and j["start"] == "constant" and j["aic"] == 2 - 2 * j["loglik"]
@@ -173,7 +174,7 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     c = json.loads(out.stdout)
     assert c["delay"] == j["delay"] and c["loglik"] == j["loglik"] and c["parameters"] == j["parameters"]
     assert (c["nobs"], c["aic"], c["bic"]) == (j["nobs"], j["aic"], j["bic"])
-    m = s.fit(t, y, fit=["theta"])
+    m = s.fit(t, y, fit=["theta"]).to_dict()
     assert m["delay"] is None and m["parameters"]["theta"]["method"] == "mle"
 
 
@@ -284,7 +285,7 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
         s.filter(t, y)
     with pytest.raises(tdfilter.ScenarioError, match="cannot be missing"):
         s.filter(t, y, u=u[:-1])
-    j = s.fit(t, y, u=u, input_delay="1.4:1.7:0.02", fit=["a", "g"])
+    j = s.fit(t, y, u=u, input_delay="1.4:1.7:0.02", fit=["a", "g"]).to_dict()
     cli_json = subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--input-delay",
                                "1.4:1.7:0.02", "--fit", "a,g", "--json"],
                               check=True, capture_output=True, text=True).stdout
@@ -294,7 +295,9 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
     lo, hi = j["delay"]["ci95"]
     assert lo <= 1.55 <= hi  # the dead time between samples (model.md §12)
     # the joint (h, τ) profile: the CLI's report
-    j = s.fit(t, y, u=u, delay="0.1:0.3:0.1", input_delay="1.3:1.7:0.1")
+    with pytest.warns(tdfilter.IdentificationWarning, match="not identified"):  # a_delay = 0: h is not
+        joint = s.fit(t, y, u=u, delay="0.1:0.3:0.1", input_delay="1.3:1.7:0.1")
+    j = joint.to_dict()
     c = json.loads(subprocess.run([cli(), "fit", str(path), "--observations", str(out), "--delay", "0.1:0.3:0.1",
                                    "--input-delay", "1.3:1.7:0.1", "--json"],
                                   check=True, capture_output=True, text=True).stdout)

@@ -1,0 +1,356 @@
+"""Result objects shaped like statsmodels' ``MLEResults``: ``params``, ``bse``,
+``conf_int()``, ``llf``, ``nobs``, ``aic``, ``bic``, ``summary()``.
+
+``Scenario.fit`` returns a :class:`FitResult`; its ``to_dict()`` is the JSON object of
+``tdfilter fit --json`` (the schema the command line writes, unchanged).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+import warnings
+from statistics import NormalDist
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+try:  # pandas is optional: Series and DataFrames when it is installed
+    import pandas as _pd
+except ImportError:  # pragma: no cover - exercised where pandas is absent
+    _pd = None
+
+__all__ = [
+    "FitResult",
+    "DelayResult",
+    "ParamSeries",
+    "TdfilterWarning",
+    "IdentificationWarning",
+    "BoundaryWarning",
+    "GridWarning",
+]
+
+
+class TdfilterWarning(UserWarning):
+    """Base class of the warnings tdfilter raises (``warnings.simplefilter`` them as one)."""
+
+
+class IdentificationWarning(TdfilterWarning):
+    """The record does not identify a quantity: a flat profile, two quantities the data
+    cannot separate (a delay and a delayed gain), a singular information matrix, a
+    constant input whose dead time is then unknown."""
+
+
+class BoundaryWarning(TdfilterWarning):
+    """An interval open at the end of the candidate range, or an optimum on the edge of a
+    constraint (the sentence names it)."""
+
+
+class GridWarning(TdfilterWarning):
+    """The candidate grid is too coarse to locate the profile's peak: profile a finer one."""
+
+
+def _category(message: str) -> type:
+    """The warning class of one of ``fit``'s sentences."""
+    text = message.lower()
+    if "not identified" in text or "confounded" in text or "singular" in text or "correlat" in text:
+        return IdentificationWarning
+    if "too coarse" in text or "finer grid" in text or "grid finer" in text or "resolved only" in text:
+        return GridWarning
+    if "open at" in text or "edge" in text or "boundary" in text or "bound " in text:
+        return BoundaryWarning
+    return TdfilterWarning
+
+
+class ParamSeries:
+    """A labelled 1-D array (what ``params`` is when pandas is not installed): the
+    subset of ``pandas.Series`` that results use — ``index``, ``values``, ``[name]``,
+    ``[i]``, ``items()``, ``to_dict()``, ``len()``, iteration over the values."""
+
+    def __init__(self, values: Sequence[float], index: Sequence[str], name: Optional[str] = None):
+        self.values = np.asarray(values, dtype=float)
+        self.index = list(index)
+        self.name = name
+
+    def __getitem__(self, key: Any) -> float:
+        if isinstance(key, str):
+            return float(self.values[self.index.index(key)])
+        return float(self.values[key])
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __iter__(self) -> Iterator[float]:
+        return iter(float(v) for v in self.values)
+
+    def items(self) -> List[Tuple[str, float]]:
+        return [(k, float(v)) for k, v in zip(self.index, self.values)]
+
+    def to_dict(self) -> Dict[str, float]:
+        return dict(self.items())
+
+    def __repr__(self) -> str:
+        width = max((len(k) for k in self.index), default=0)
+        lines = [f"{k:<{width}}  {v: .6g}" for k, v in self.items()]
+        if self.name:
+            lines.append(f"name: {self.name}")
+        return "\n".join(lines)
+
+
+def _series(values: Sequence[float], index: Sequence[str], name: str) -> Any:
+    if _pd is not None:
+        return _pd.Series(np.asarray(values, dtype=float), index=list(index), name=name)
+    return ParamSeries(values, index, name)
+
+
+def _nan(v: Optional[float]) -> float:
+    return float("nan") if v is None else float(v)
+
+
+class DelayResult:
+    """A profiled delay (the state's ``h`` or the input's dead time ``τ``): its estimate,
+    its 95 % likelihood-ratio interval and the profile it comes from.
+
+    Attributes
+    ----------
+    name : str
+        ``"delay"`` or ``"input_delay"``.
+    estimate : float
+        The best candidate, refined by a parabola where the grid resolves the peak.
+    ci95 : tuple of (float or None, float or None)
+        The 95 % likelihood-ratio interval ``{h : 2 (llf - l(h)) <= 3.84}``; ``None`` at an
+        end where it reaches the end of the candidate range.
+    grid, loglik : numpy.ndarray
+        The candidates and the profile log-likelihood (the constants maximised out) at each.
+    flat : bool
+        Whether the whole range lies within the threshold: the delay is not identified.
+    coarse : bool
+        Whether the grid is too coarse to locate the peak.
+    """
+
+    def __init__(self, name: str, d: Dict[str, Any]):
+        self.name = name
+        self.estimate = float(d["estimate"])
+        lo, hi = d["ci95"]
+        self.ci95: Tuple[Optional[float], Optional[float]] = (lo, hi)
+        self.grid = np.asarray(d.get("grid", []), dtype=float)
+        self.loglik = np.asarray([_nan(v) for v in d.get("loglik", [])], dtype=float)
+        self.flat = bool(d.get("flat", False))
+        self.coarse = bool(d.get("coarse", False))
+
+    @property
+    def profile(self) -> Any:
+        """The profile as a ``pandas.DataFrame`` (columns ``delay``, ``loglik``) when pandas
+        is installed, else a dict of two arrays."""
+        if _pd is not None:
+            return _pd.DataFrame({"delay": self.grid, "loglik": self.loglik})
+        return {"delay": self.grid, "loglik": self.loglik}
+
+    def __repr__(self) -> str:
+        lo, hi = (("open" if v is None else f"{v:.6g}") for v in self.ci95)
+        return f"DelayResult({self.name}={self.estimate:.6g}, 95% LR interval [{lo}, {hi}], {len(self.grid)} candidates)"
+
+
+class FitResult:
+    """What ``Scenario.fit`` finds: the fitted constants and profiled delays with their
+    uncertainty, shaped like statsmodels' ``MLEResults``.
+
+    Attributes
+    ----------
+    params : pandas.Series or ParamSeries
+        The estimates: each constant fitted (``fit=``), each parameter estimated online
+        by the filter, and the profiled delay(s) (``delay``, ``input_delay``).
+    bse : pandas.Series or ParamSeries
+        Standard errors from the observed information (NaN for a delay, whose interval is
+        the likelihood ratio's, and for a constant on a boundary or flat).
+    llf : float
+        The log-likelihood of the record at the estimates: the samples' Gaussian
+        predictive density (docs/model.md §9), ``fit --json``'s ``loglik`` — the one
+        convention of this name in the package.
+    nobs : int
+        The samples that count (observed, after the burn-in).
+    df_model : int
+        The quantities counted by the criteria (constants and profiled delays).
+    aic, bic : float
+        ``2 k - 2 llf`` and ``k ln(nobs) - 2 llf``.
+    delay, input_delay : DelayResult or None
+        The profiled delays.
+    warnings : list of str
+        ``fit``'s sentences about what the record does not identify; each was also raised
+        through ``warnings.warn`` as a :class:`TdfilterWarning` subclass.
+    estimator : str
+        The estimator the likelihood is computed with.
+
+    Notes
+    -----
+    ``model.b`` and ``observation.b`` are noise *factors* (the matrices multiplying the
+    Wiener increments; docs/model.md §1): fitting a name that stands in them estimates that
+    factor, not a variance.
+    """
+
+    def __init__(self, report: Dict[str, Any], *, warn: bool = True):
+        self._report = report
+        self.estimator: str = report.get("estimator", "")
+        self.llf = float(report["loglik"]) if not isinstance(report.get("loglik"), list) else float("nan")
+        self.nobs = int(report["nobs"])
+        self.df_model = int(report["fitted"])
+        self.aic = float(report["aic"])
+        self.bic = float(report["bic"])
+        self.warnings: List[str] = list(report.get("warnings", []))
+        self.delay = DelayResult("delay", report["delay"]) if report.get("delay") else None
+        self.input_delay = DelayResult("input_delay", report["input_delay"]) if report.get("input_delay") else None
+        if report.get("profiled") == "input_delay" and self.delay is not None:
+            # one profiled delay, the input's: its own name
+            self.input_delay, self.delay = DelayResult("input_delay", report["delay"]), None
+        names, est, se, lo, hi, scale, method = [], [], [], [], [], [], []
+        for name, p in report.get("parameters", {}).items():
+            names.append(name)
+            est.append(float(p["estimate"]))
+            se.append(_nan(p.get("se")))
+            ci = p.get("ci95") or [None, None]
+            lo.append(_nan(ci[0]))
+            hi.append(_nan(ci[1]))
+            scale.append(p.get("scale", "linear"))
+            method.append(p.get("method", "mle"))
+        for d in (self.delay, self.input_delay):
+            if d is not None:
+                names.append(d.name)
+                est.append(d.estimate)
+                se.append(float("nan"))
+                lo.append(_nan(d.ci95[0]))
+                hi.append(_nan(d.ci95[1]))
+                scale.append("profile")
+                method.append("profile")
+        self._names, self._scale, self._method = names, scale, method
+        self._ci95 = np.column_stack([lo, hi]) if names else np.zeros((0, 2))
+        self._est, self._se = np.asarray(est, dtype=float), np.asarray(se, dtype=float)
+        self.params = _series(est, names, "params")
+        self.bse = _series(se, names, "bse")
+        if warn:
+            for w in self.warnings:
+                warnings.warn(w, _category(w), stacklevel=2)
+
+    # -- statsmodels' API --------------------------------------------------------------
+
+    @property
+    def fitted_names(self) -> List[str]:
+        """The names of ``params``, in order."""
+        return list(self._names)
+
+    def conf_int(self, alpha: float = 0.05) -> Any:
+        """Confidence intervals at level ``1 - alpha``: rows ``params``' names, columns
+        ``0`` (lower) and ``1`` (upper), a ``pandas.DataFrame`` when pandas is installed,
+        else an ``(k, 2)`` array.
+
+        A constant's is the Wald interval on its own scale (a scale or an intensity is
+        fitted on the logarithm: ``exp(ln v ± z se_ln)``, always positive); a parameter
+        estimated online, the filter's ``mean ± z sd``. A delay's is the profile
+        likelihood-ratio interval, computed at 95 % only (NaN at another ``alpha``; the
+        profile is ``delay.profile``); NaN where an end is open.
+
+        Parameters
+        ----------
+        alpha : float, default 0.05
+            One minus the level, in (0, 1).
+
+        Returns
+        -------
+        pandas.DataFrame or numpy.ndarray
+        """
+        if not 0.0 < alpha < 1.0:
+            raise ValueError(f"alpha = {alpha}: expected 0 < alpha < 1")
+        z95 = NormalDist().inv_cdf(0.975)
+        z = NormalDist().inv_cdf(1.0 - alpha / 2.0)
+        out = np.full((len(self._names), 2), np.nan)
+        for i, name in enumerate(self._names):
+            lo, hi = self._ci95[i]
+            est = float(self._est[i])
+            if self._scale[i] == "profile":
+                if math.isclose(alpha, 0.05):
+                    out[i] = (lo, hi)
+            elif self._scale[i] == "log" and est > 0 and lo > 0:
+                half = math.log(est / lo) / z95 * z
+                out[i] = (est * math.exp(-half), est * math.exp(half))
+            else:
+                half = (hi - lo) / 2.0 / z95 * z
+                out[i] = (est - half, est + half)
+        if _pd is not None:
+            return _pd.DataFrame(out, index=self._names, columns=[0, 1])
+        return out
+
+    @property
+    def tvalues(self) -> Any:
+        """``params / bse`` (NaN where there is no standard error)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return _series(self._est / self._se, self._names, "tvalues")
+
+    @property
+    def pvalues(self) -> Any:
+        """Two-sided p-values of the z statistics ``tvalues`` (the Wald test of 0)."""
+        n = NormalDist()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = self._est / self._se
+        return _series([2.0 * (1.0 - n.cdf(abs(t))) if math.isfinite(t) else float("nan") for t in z],
+                       self._names, "pvalues")
+
+    def summary(self) -> "FitSummary":
+        """A table like statsmodels' ``summary()``: the model's figures, each estimate with
+        its standard error, z, p-value and interval, then the warnings."""
+        return FitSummary(self)
+
+    # -- the command line's schema ------------------------------------------------------
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``tdfilter fit --json`` (a copy)."""
+        return copy.deepcopy(self._report)
+
+    def to_json(self, **kwargs: Any) -> str:
+        """``to_dict()`` as JSON text (``kwargs`` go to ``json.dumps``)."""
+        return json.dumps(self._report, **kwargs)
+
+    def __repr__(self) -> str:
+        est = ", ".join(f"{k}={v:.4g}" for k, v in zip(self._names, self._est))
+        return f"<FitResult {self.estimator}: {est}; llf={self.llf:.6g}, nobs={self.nobs}>"
+
+
+class FitSummary:
+    """The text of :meth:`FitResult.summary` (``str()`` or ``as_text()``)."""
+
+    def __init__(self, result: FitResult):
+        self._r = result
+
+    def as_text(self) -> str:
+        r = self._r
+        width = 78
+        rule, thin = "=" * width, "-" * width
+        left = [("Estimator:", r.estimator), ("Profiled:", ", ".join(d.name for d in (r.delay, r.input_delay) if d) or "none"),
+                ("No. observations:", str(r.nobs)), ("Fitted quantities:", str(r.df_model))]
+        right = [("Log-likelihood:", f"{r.llf:.3f}"), ("AIC:", f"{r.aic:.3f}"), ("BIC:", f"{r.bic:.3f}"),
+                 ("Start:", str(r._report.get("start", "")))]
+        lines = ["tdfilter fit results".center(width), rule]
+        for (a, b), (c, d) in zip(left, right):
+            lines.append(f"{a:<20}{b:>18} {c:<20}{d:>18}")
+        lines.append(rule)
+        name_w = max([10] + [len(n) for n in r.fitted_names])
+        lines.append(f"{'':<{name_w}} {'coef':>10} {'std err':>10} {'z':>8} {'P>|z|':>8} {'[0.025':>10} {'0.975]':>10}")
+        lines.append(thin)
+        ci = np.asarray(r.conf_int())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = r._est / r._se
+        p = np.asarray(r.pvalues.values if hasattr(r.pvalues, "values") else list(r.pvalues), dtype=float)
+        fmt = lambda v, w, p: f"{v:>{w}.{p}f}" if math.isfinite(v) else f"{'nan':>{w}}"  # noqa: E731
+        for i, name in enumerate(r.fitted_names):
+            lines.append(f"{name:<{name_w}} {fmt(r._est[i], 10, 4)} {fmt(r._se[i], 10, 3)} {fmt(z[i], 8, 3)}"
+                         f" {fmt(p[i], 8, 3)} {fmt(ci[i][0], 10, 3)} {fmt(ci[i][1], 10, 3)}")
+        lines.append(rule)
+        if any(m == "profile" for m in r._method):
+            lines.append("A delay's interval is the profile likelihood ratio's (95 %); its std err is not defined.")
+        if r.warnings:
+            lines.append("Warnings:")
+            lines.extend(f"[{k}] {w}" for k, w in enumerate(r.warnings, 1))
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.as_text()
+
+    __repr__ = __str__

@@ -1,0 +1,140 @@
+"""FitResult: statsmodels' shape (params, bse, conf_int, llf, nobs, aic, bic, summary), the
+command line's JSON as to_dict(), warnings through warnings.warn."""
+import math
+import pathlib
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+import tdfilter
+from tdfilter import results
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[3] / "examples"
+
+
+@pytest.fixture(scope="module")
+def plant():
+    """The dead-time example (model.md §12), its dead time profiled, a, g, s fitted."""
+    s = tdfilter.Scenario.load(EXAMPLES / "dead-time.toml")
+    run = s.simulate(seed=3)
+    t, y, u = run["t"], run["y1"], run["u1"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tdfilter.TdfilterWarning)
+        fit = s.fit(t, y, u=u, input_delay="1.45:1.65:0.02", fit=["a", "g", "s"])
+    return s, (t, y, u), fit
+
+
+def test_params_bse_and_intervals_are_the_reports(plant):
+    _, _, fit = plant
+    d = fit.to_dict()
+    assert isinstance(fit, tdfilter.FitResult)
+    assert fit.fitted_names == ["a", "g", "s", "input_delay"]
+    for name in ["a", "g", "s"]:
+        p = d["parameters"][name]
+        assert fit.params[name] == p["estimate"] and fit.bse[name] == p["se"]
+    assert fit.params["input_delay"] == d["delay"]["estimate"] and math.isnan(fit.bse["input_delay"])
+    assert (fit.llf, fit.nobs, fit.aic, fit.bic, fit.df_model) == (d["loglik"], d["nobs"], d["aic"], d["bic"], d["fitted"])
+    assert fit.aic == pytest.approx(2 * fit.df_model - 2 * fit.llf, rel=1e-12)
+    # conf_int at 95 %: the report's intervals (Wald; the dead time's likelihood ratio)
+    ci = np.asarray(fit.conf_int())
+    for i, name in enumerate(["a", "g", "s"]):
+        assert ci[i] == pytest.approx(d["parameters"][name]["ci95"], rel=1e-12)
+    assert ci[3] == pytest.approx(d["delay"]["ci95"], rel=1e-12)
+    assert fit.input_delay is not None and fit.delay is None
+    assert fit.input_delay.ci95[0] <= fit.params["input_delay"] <= fit.input_delay.ci95[1]
+    # every estimate inside its own interval, at every level
+    for alpha in (0.01, 0.05, 0.32):
+        c = np.asarray(fit.conf_int(alpha))
+        for i in range(3):
+            assert c[i, 0] < fit.params.iloc[i] < c[i, 1]
+    # a narrower level gives a narrower interval; the scale s's stays positive and is
+    # formed on its logarithm (the report says so)
+    wide, narrow = np.asarray(fit.conf_int(0.01)), np.asarray(fit.conf_int(0.32))
+    assert np.all(wide[:3, 1] - wide[:3, 0] > narrow[:3, 1] - narrow[:3, 0])
+    assert d["parameters"]["s"]["scale"] == "log" and d["parameters"]["a"]["scale"] == "linear"
+    lo, hi = np.asarray(fit.conf_int(0.01))[2]
+    assert lo > 0 and math.log(hi / fit.params["s"]) == pytest.approx(math.log(fit.params["s"] / lo), rel=1e-9)
+    # the profile's own level only
+    assert np.all(np.isnan(np.asarray(fit.conf_int(0.10))[3]))
+    with pytest.raises(ValueError, match="alpha"):
+        fit.conf_int(1.5)
+
+
+def test_pandas_when_installed_and_the_same_api_without(plant, monkeypatch):
+    pd = pytest.importorskip("pandas")
+    _, _, fit = plant
+    assert isinstance(fit.params, pd.Series) and isinstance(fit.conf_int(), pd.DataFrame)
+    assert list(fit.conf_int().columns) == [0, 1]
+    assert list(fit.input_delay.profile.columns) == ["delay", "loglik"]
+    monkeypatch.setattr(results, "_pd", None)
+    bare = tdfilter.FitResult(fit.to_dict(), warn=False)
+    assert isinstance(bare.params, results.ParamSeries)
+    assert bare.params["a"] == fit.params["a"] and bare.params.index == list(fit.params.index)
+    assert bare.params.to_dict() == fit.params.to_dict()
+    assert np.asarray(bare.conf_int()) == pytest.approx(np.asarray(fit.conf_int()), rel=0, abs=0, nan_ok=True)
+    assert set(bare.input_delay.profile) == {"delay", "loglik"}
+
+
+def test_warnings_are_raised_as_tdfilter_warnings_and_kept(plant):
+    s, (t, y, u), _ = plant
+    # a constant input: the dead time is not identified
+    with pytest.warns(tdfilter.IdentificationWarning, match="not identified") as caught:
+        fit = s.fit(t, y, u=np.ones_like(u), input_delay="1.0:2.0:0.5", fit=["a"])
+    assert all(issubclass(w.category, tdfilter.TdfilterWarning) for w in caught)
+    assert fit.warnings and all(str(w.message) in fit.warnings for w in caught)
+    assert "Warnings:" in str(fit.summary())
+    # a grid too coarse for the peak: a GridWarning, and the interval reaches the neighbours
+    with pytest.warns(tdfilter.GridWarning):
+        coarse = s.fit(t, y, u=u, input_delay="1.0:2.0:0.5")
+    assert coarse.input_delay.coarse and coarse.input_delay.ci95 == (1.0, 2.0)
+
+
+def test_summary_is_a_statsmodels_like_table(plant):
+    _, _, fit = plant
+    text = fit.summary().as_text()
+    lines = text.splitlines()
+    assert lines[0].strip() == "tdfilter fit results"
+    assert set(lines[1]) == {"="} and len(lines[1]) == 78
+    assert "Log-likelihood:" in text and f"{fit.llf:.3f}" in text and "No. observations:" in text
+    header = next(line for line in lines if "coef" in line)
+    assert header.split() == ["coef", "std", "err", "z", "P>|z|", "[0.025", "0.975]"]
+    rows = {line.split()[0]: line.split() for line in lines if line.split() and line.split()[0] in fit.fitted_names}
+    assert set(rows) == set(fit.fitted_names)
+    assert float(rows["a"][1]) == pytest.approx(fit.params["a"], abs=5e-5)
+    assert rows["input_delay"][2] == "nan"
+    assert str(fit.summary()) == text
+
+
+def test_a_result_pickles_and_keeps_the_cli_schema(plant):
+    _, _, fit = plant
+    back = pickle.loads(pickle.dumps(fit))
+    assert back.to_dict() == fit.to_dict() and back.fitted_names == fit.fitted_names
+    assert tdfilter.FitResult(fit.to_dict(), warn=False).to_json(sort_keys=True) == fit.to_json(sort_keys=True)
+    assert "FitResult ekf" in repr(fit)
+
+
+def test_a_run_is_a_table_of_named_columns_like_a_dataframe():
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    run = s.simulate(estimator="gaussian-closure")
+    assert run.keys() == run.columns == list(run)
+    assert "t" in run and "m_theta" in run and "nope" not in run and 3 not in run
+    a = np.asarray(run)
+    assert a.shape == (len(run), len(run.columns)) and a.dtype == np.float64
+    assert np.shares_memory(a, run.as_array())  # a view, no copy
+    assert np.asarray(run, dtype=np.float32).dtype == np.float32
+    # equal by value, pickled by value
+    again = s.simulate(estimator="gaussian-closure")
+    assert run == again and run is not again and run != s.simulate(estimator="gaussian-closure", seed=2)
+    back = pickle.loads(pickle.dumps(run))
+    assert back == run and back.loglik == run.loglik and not back.as_array().flags.writeable
+    pd = pytest.importorskip("pandas")
+    frame = run.to_pandas()
+    assert isinstance(frame, pd.DataFrame) and frame.index.name == "t"
+    assert list(frame.columns) == run.columns[1:]
+    assert np.array_equal(frame["m_theta"].to_numpy(), run["m_theta"])
+
+
+def test_the_package_has_a_version():
+    assert tdfilter.__version__ == "0.1.0"
