@@ -72,6 +72,27 @@ fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
     Ok(pool)
 }
 
+/// The work below which a call runs on the calling thread ([`sized`]): in the estimators'
+/// own unit ([`EstimatorSpec::work_per_step`] times the steps), about a millisecond.
+const SHORT_WORK: f64 = 1e6;
+
+/// `work` of about `operations` ([`EstimatorSpec::work_per_step`] times the steps) with
+/// the GIL released: short work that uses no worker threads (`parallel` false: not the
+/// particle filter) on the calling thread — no thread spawned, over before a signal could
+/// be looked for —, anything else through [`interruptible`].
+fn sized<T: Send>(
+    py: Python<'_>,
+    cancel: &Arc<AtomicBool>,
+    operations: f64,
+    parallel: bool,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    if operations < SHORT_WORK && !parallel {
+        return Ok(py.detach(work));
+    }
+    interruptible(py, cancel, work)
+}
+
 /// Run `work` in this process's pool ([`pool`]) with the GIL released, checking for
 /// signals every 50 ms; on a signal, set `cancel`, wait for the work to stop and raise the
 /// signal's exception.
@@ -125,6 +146,10 @@ fn float_array<'py>(
     obj: &Bound<'py, PyAny>,
     what: &str,
 ) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    // already a float64 array (the common case, a run's column): taken as it is
+    if let Ok(array) = obj.cast::<numpy::PyArrayDyn<f64>>() {
+        return Ok(array.clone());
+    }
     let np = py.import("numpy")?;
     // NumPy would drop an imaginary part with only a warning: a complex value is refused
     if np

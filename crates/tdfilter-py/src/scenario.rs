@@ -53,6 +53,14 @@ impl Scenario {
         Self::from_parsed(toml, self.text.clone(), (self.overrides.0, Some(s)))
     }
 
+    /// The work of running `spec` over `steps` steps of this scenario's model (for
+    /// [`sized`]) and whether it uses worker threads (the particle filter does).
+    pub(crate) fn work(&self, spec: &EstimatorSpec, steps: usize) -> (f64, bool) {
+        let m = &self.v.model;
+        let per_step = spec.work_per_step(m.dim(), self.v.run.delay_steps, m.delayed_components());
+        (per_step * steps as f64, spec.estimator == Estimator::Pf)
+    }
+
     pub(crate) fn spec(
         &self,
         estimator: Option<&str>,
@@ -313,13 +321,20 @@ impl Scenario {
         let layout = TableLayout::simulation_of(&self.v.model);
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
-        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
-            let mut source = v.simulation(seed)?;
-            let mut estimators = [v.estimator(spec)?];
-            let mut table = Table::new(layout, &cancel);
-            table.fill(&mut source, &mut estimators, steps)?;
-            Ok(table)
-        })?
+        let (operations, parallel) = self.work(&spec, steps);
+        let table = sized(
+            py,
+            &cancel,
+            operations,
+            parallel,
+            || -> tdfilter::Result<Table> {
+                let mut source = v.simulation(seed)?;
+                let mut estimators = [v.estimator(spec)?];
+                let mut table = Table::new(layout, &cancel);
+                table.fill(&mut source, &mut estimators, steps)?;
+                Ok(table)
+            },
+        )?
         .map_err(run_error)?;
         table.finish(py)
     }
@@ -350,14 +365,21 @@ impl Scenario {
         let layout = TableLayout::filtered(self.v.model.state_names());
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
-        let table = interruptible(py, &cancel, || -> tdfilter::Result<Table> {
-            let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
-            let mut estimators = [v.estimator_on(spec, grid)?];
-            let mut source = &record;
-            let mut table = Table::new(layout, &cancel);
-            table.fill(&mut source, &mut estimators, steps)?;
-            Ok(table)
-        })?
+        let (operations, parallel) = self.work(&spec, steps);
+        let table = sized(
+            py,
+            &cancel,
+            operations,
+            parallel,
+            || -> tdfilter::Result<Table> {
+                let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
+                let mut estimators = [v.estimator_on(spec, grid)?];
+                let mut source = &record;
+                let mut table = Table::new(layout, &cancel);
+                table.fill(&mut source, &mut estimators, steps)?;
+                Ok(table)
+            },
+        )?
         .map_err(run_error)?;
         table.finish(py)
     }
