@@ -19,7 +19,7 @@ import tdfilter
 import tdfilter.dask
 
 
-def main():
+def main() -> None:
     here = pathlib.Path(__file__).resolve().parents[1]
     s = tdfilter.Scenario.load(here / "consistent-h1.toml")
 

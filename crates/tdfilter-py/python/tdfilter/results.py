@@ -15,8 +15,9 @@ from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+_pd: Any
 try:  # pandas is optional: Series and DataFrames when it is installed
-    import pandas as _pd
+    import pandas as _pd  # type: ignore[import-untyped,no-redef]
 except ImportError:  # pragma: no cover - exercised where pandas is absent
     _pd = None
 
@@ -338,7 +339,10 @@ class FitSummary:
         with np.errstate(divide="ignore", invalid="ignore"):
             z = r._est / r._se
         p = np.asarray(r.pvalues.values if hasattr(r.pvalues, "values") else list(r.pvalues), dtype=float)
-        fmt = lambda v, w, p: f"{v:>{w}.{p}f}" if math.isfinite(v) else f"{'nan':>{w}}"  # noqa: E731
+
+        def fmt(v: float, w: int, digits: int) -> str:
+            return f"{v:>{w}.{digits}f}" if math.isfinite(v) else f"{'nan':>{w}}"
+
         for i, name in enumerate(r.fitted_names):
             lines.append(f"{name:<{name_w}} {fmt(r._est[i], 10, 4)} {fmt(r._se[i], 10, 3)} {fmt(z[i], 8, 3)}"
                          f" {fmt(p[i], 8, 3)} {fmt(ci[i][0], 10, 3)} {fmt(ci[i][1], 10, 3)}")
