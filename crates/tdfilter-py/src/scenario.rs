@@ -578,13 +578,62 @@ impl Scenario {
         Ok(out)
     }
 
+    /// The scenario as TOML text: the text it was made from when nothing was changed
+    /// since (comments kept), else its tables with the changes (`with_delay`,
+    /// `with_seed`) written in; `Scenario.from_toml(s.to_toml()) == s`.
+    fn to_toml(&self) -> PyResult<String> {
+        if self.overrides == (None, None) {
+            return Ok(self.text.clone());
+        }
+        let mut table: toml::Table = self
+            .text
+            .parse()
+            .map_err(|e| ScenarioError::new_err(format!("the scenario's text: {e}")))?;
+        let section = |table: &mut toml::Table, name: &str| -> PyResult<toml::Table> {
+            match table.remove(name) {
+                Some(toml::Value::Table(t)) => Ok(t),
+                None => Ok(toml::Table::new()),
+                Some(_) => Err(ScenarioError::new_err(format!("`{name}` is not a table"))),
+            }
+        };
+        if let Some(h) = self.overrides.0 {
+            let mut model = section(&mut table, "model")?;
+            model.insert("delay".into(), toml::Value::Float(h));
+            table.insert("model".into(), toml::Value::Table(model));
+        }
+        if let Some(seed) = self.overrides.1 {
+            let seed = i64::try_from(seed).map_err(|_| {
+                ScenarioError::new_err(format!(
+                    "the seed {seed} is above what TOML writes (2**63 - 1)"
+                ))
+            })?;
+            let mut run = section(&mut table, "run")?;
+            run.insert("seed".into(), toml::Value::Integer(seed));
+            table.insert("run".into(), toml::Value::Table(run));
+        }
+        toml::to_string(&table).map_err(|e| ScenarioError::new_err(e.to_string()))
+    }
+
+    /// Equal by value: the same tables (after `with_delay`, `with_seed`), whatever the
+    /// text's layout and comments.
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<Scenario>()
+            .is_ok_and(|o| o.get().toml == self.toml)
+    }
+
     fn __repr__(&self) -> String {
+        let m = &self.v.model;
+        let names = m.state_names();
+        let (states, parameters) = names.split_at(m.n.min(names.len()));
         format!(
-            "Scenario(names={:?}, dt={}, delay={}, steps={})",
-            self.v.model.state_names(),
+            "Scenario(states={states:?}, parameters={parameters:?}, observations={}, inputs={}, delay={}, dt={}, steps={}, seed={})",
+            m.obs_dim(),
+            m.inputs(),
+            m.delay,
             self.v.run.dt,
-            self.v.model.delay,
-            self.v.run.steps
+            self.v.run.steps,
+            self.v.run.seed
         )
     }
 }

@@ -61,6 +61,18 @@ impl Summary {
         Ok(self.table()?.0)
     }
 
+    /// The summary as a tidy `pandas.DataFrame`: one row per estimator, component,
+    /// quantity and time, with columns `estimator`, `component`, `quantity` (`rmse`,
+    /// `final_mean`, `nees_final`, …), `time` (the time of an `rmse_t=T` column, else NaN)
+    /// and `value`; needs pandas.
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let columns = self.columns()?;
+        let rows = self.rows(py)?;
+        py.import("tdfilter.results")?
+            .getattr("_summary_frame")?
+            .call1((columns, rows))
+    }
+
     /// The rows: `[estimator, component, numbers...]`.
     #[getter]
     fn rows<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyList>>> {

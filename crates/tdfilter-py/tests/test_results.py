@@ -138,3 +138,33 @@ def test_a_run_is_a_table_of_named_columns_like_a_dataframe():
 
 def test_the_package_has_a_version():
     assert tdfilter.__version__ == "0.1.0"
+
+
+def test_a_scenario_round_trips_through_toml_and_compares_by_value():
+    text = (EXAMPLES / "delayed-feedback.toml").read_text()
+    s = tdfilter.Scenario.from_toml(text)
+    assert s.to_toml() == text  # unchanged: the text itself, comments kept
+    assert s == tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml") and s != "a string"
+    changed = s.with_delay(1.2).with_seed(7)
+    assert changed != s
+    back = tdfilter.Scenario.from_toml(changed.to_toml())
+    assert back == changed and back.delay == 1.2 and back.seed == 7
+    assert back.simulate(estimator="gaussian-closure") == changed.simulate(estimator="gaussian-closure")
+    r = repr(s)
+    assert "states=['x1']" in r.replace('"', "'") and "parameters=['theta']" in r.replace('"', "'")
+    assert "delay=1.37" in r and "dt=0.01" in r
+
+
+def test_a_summary_is_a_tidy_frame():
+    pd = pytest.importorskip("pandas")
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    m = s.compare(3, estimators=["gaussian-closure", "ekf"])
+    f = m.to_pandas()
+    assert isinstance(f, pd.DataFrame)
+    assert list(f.columns) == ["estimator", "component", "quantity", "time", "value"]
+    assert set(f["estimator"]) == {"gaussian-closure", "ekf"} and set(f["component"]) == {"x1", "theta"}
+    rmse = f[(f.quantity == "rmse") & (f.estimator == "ekf") & (f.component == "theta")]
+    assert sorted(rmse["time"]) == [1.37, 50.0]
+    row = next(r for r in m.rows if r[0] == "ekf" and r[1] == "theta")
+    assert rmse.set_index("time").loc[1.37, "value"] == row[m.columns.index("rmse_t=1.37")]
+    assert len(f) == len(m.rows) * (len(m.columns) - 2)

@@ -358,3 +358,21 @@ class FitSummary:
         return self.as_text()
 
     __repr__ = __str__
+
+
+def _summary_frame(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> Any:
+    """``Summary.to_pandas()``: the rows of ``tdfilter compare -o`` in long form, one row per
+    estimator, component, quantity and time (``rmse_t=1.5`` is quantity ``rmse`` at time
+    1.5; ``rmse_horizon`` is quantity ``rmse_horizon``, time NaN)."""
+    if _pd is None:
+        raise ImportError("Summary.to_pandas needs pandas (pip install pandas)")
+    records = []
+    for row in rows:
+        estimator, component = row[0], row[1]
+        for name, value in zip(columns[2:], row[2:]):
+            quantity, time = name, float("nan")
+            if "_t=" in name:
+                quantity, _, at = name.partition("_t=")
+                time = float(at)
+            records.append((estimator, component, quantity, time, float(value)))
+    return _pd.DataFrame.from_records(records, columns=["estimator", "component", "quantity", "time", "value"])
