@@ -92,7 +92,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     if args.residuals {
         let at = delay.as_ref().map_or(delays[0], |d| d.grid_best.0);
         let r = problem.residuals(at, &mle.values, None)?;
-        report["residuals"] = residuals_json(&r, at);
+        report["residuals"] = r.to_json(at);
         for (c, check) in r.components.iter().enumerate() {
             if check.p_value < 0.05 {
                 warnings.push(format!(
@@ -243,23 +243,6 @@ fn joint(
         problem.evaluations()
     );
     Ok(())
-}
-
-/// The residual checks as JSON: the delay they were computed at, the lags, and per
-/// component `n`, `mean`, `variance`, `ljung_box`, `p_value`.
-fn residuals_json(r: &tdfilter::studies::predictive::Residuals, delay: f64) -> Value {
-    serde_json::json!({
-        "delay": delay,
-        "lags": r.lags,
-        "burn_in": r.burn_in,
-        "components": r.components.iter().map(|c| serde_json::json!({
-            "n": c.n,
-            "mean": c.mean,
-            "variance": c.variance,
-            "ljung_box": c.ljung_box,
-            "p_value": c.p_value,
-        })).collect::<Vec<_>>(),
-    })
 }
 
 fn write_profile(

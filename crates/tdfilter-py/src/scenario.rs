@@ -521,6 +521,70 @@ impl Scenario {
         fit_result(py, &report)
     }
 
+    /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
+    /// normalised innovations `e_k` of the estimator over the record with the constants
+    /// `set` (`{"a": -0.5}`; a fit's `params`) and the delay `delay` (default the
+    /// scenario's), and per component their mean (0 for a right model), variance (1)
+    /// and the Ljung–Box test.
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record (as `filter`).
+    /// set : Mapping[str, float], optional
+    ///     Values of constants, by name (any name `fit` takes).
+    /// delay : float, optional
+    ///     The state delay; default the scenario's.
+    /// estimator : str, optional
+    ///     The estimator; default the scenario's.
+    /// u : array_like, optional
+    ///     The known input (model.md §12).
+    /// lags : int, optional
+    ///     The Ljung–Box lags; default `min(10, n / 5)`.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     `e` (array, rows from the end of the burn-in, NaN where unobserved), `delay`,
+    ///     `lags`, `burn_in` and `components` (a list of dicts with `n`, `mean`,
+    ///     `variance`, `ljung_box`, `p_value`).
+    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn residuals<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        set: Option<&Bound<'py, PyDict>>,
+        delay: Option<f64>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        lags: Option<usize>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let options = options_from_keywords(options)?;
+        let record = self.record(py, t, y, u)?;
+        let (constants, values) = constants_of(set)?;
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
+        let problem =
+            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        let delay = delay.unwrap_or(self.v.model.delay);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
+            .map_err(run_error)?;
+        let out = py
+            .import("json")?
+            .call_method1("loads", (r.to_json(delay).to_string(),))?;
+        let rows = r.e.len();
+        let cols = r.e.first().map_or(0, Vec::len);
+        let flat: Vec<f64> = r.e.into_iter().flatten().collect();
+        let e = Array2::from_shape_vec((rows, cols), flat)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        out.set_item("e", e)?;
+        Ok(out)
+    }
+
     /// Forecast past the end of a record (`tdfilter forecast`, model.md §11): the
     /// estimator run over the record `(t, y)` and `horizon` time units further with every
     /// sample missing. `set` gives constants values (`{"a": 0.2}`, any name `fit` takes;
@@ -546,15 +610,7 @@ impl Scenario {
         let record = self.record(py, t, y, u)?;
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
-        let mut constants: Vec<FittedConstant> = Vec::new();
-        let mut values = Vec::new();
-        if let Some(set) = set {
-            for (k, v) in set.iter() {
-                let name: String = k.extract()?;
-                constants.push(name.parse().map_err(scenario_error)?);
-                values.push(v.extract::<f64>()?);
-            }
-        }
+        let (constants, values) = constants_of(set)?;
         let spec = self.spec(estimator, options, self.v.run.seed, record.steps() + ahead)?;
         let problem =
             Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
@@ -755,4 +811,18 @@ fn fit_result<'py>(py: Python<'py>, report: &serde_json::Value) -> PyResult<Boun
     py.import("tdfilter.results")?
         .getattr("FitResult")?
         .call1((d,))
+}
+
+/// The constants `set` gives values (`{"a": 0.2}`): their names parsed, and the values.
+fn constants_of(set: Option<&Bound<'_, PyDict>>) -> PyResult<(Vec<FittedConstant>, Vec<f64>)> {
+    let mut constants: Vec<FittedConstant> = Vec::new();
+    let mut values = Vec::new();
+    if let Some(set) = set {
+        for (k, v) in set.iter() {
+            let name: String = k.extract()?;
+            constants.push(name.parse().map_err(scenario_error)?);
+            values.push(v.extract::<f64>()?);
+        }
+    }
+    Ok((constants, values))
 }

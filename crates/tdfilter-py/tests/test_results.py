@@ -168,3 +168,21 @@ def test_a_summary_is_a_tidy_frame():
     row = next(r for r in m.rows if r[0] == "ekf" and r[1] == "theta")
     assert rmse.set_index("time").loc[1.37, "value"] == row[m.columns.index("rmse_t=1.37")]
     assert len(f) == len(m.rows) * (len(m.columns) - 2)
+
+
+def test_residual_checks_at_the_truth_and_the_worked_example_runs(tmp_path):
+    s = tdfilter.Scenario.load(EXAMPLES / "dead-time.toml")
+    run = s.simulate(seed=5)
+    r = s.residuals(run["t"], run["y1"], u=run["u1"], set={"a": -0.5, "g": 0.5})
+    (c,) = r["components"]
+    n = c["n"]
+    assert r["e"].shape == (n, 1) and n == len(run["t"]) - r["burn_in"]
+    assert abs(c["mean"]) < 3 / math.sqrt(n) and abs(c["variance"] - 1) < 3 * math.sqrt(2 / n)
+    assert 0 <= c["p_value"] <= 1 and r["lags"] == 10
+    # the notebook-style example: record -> fit -> summary -> forecast -> residual checks
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, str(EXAMPLES / "python" / "worked_example.py")], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "tdfilter fit results" in out.stdout and "innovations: mean" in out.stdout

@@ -114,6 +114,17 @@ class Scenario:
         input_delay: Union[str, npt.ArrayLike, None] = None,
         **options: Optional[int],
     ) -> FitResult: ...
+    def residuals(
+        self,
+        t: npt.ArrayLike,
+        y: npt.ArrayLike,
+        set: Optional[Mapping[str, float]] = None,
+        delay: Optional[float] = None,
+        estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
+        lags: Optional[int] = None,
+        **options: Optional[int],
+    ) -> dict[str, Any]: ...
     def forecast(
         self,
         t: npt.ArrayLike,

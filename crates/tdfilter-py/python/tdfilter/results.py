@@ -234,6 +234,12 @@ class FitResult:
     # -- statsmodels' API --------------------------------------------------------------
 
     @property
+    def constants(self) -> Dict[str, float]:
+        """The constants fitted by maximum likelihood, by name: what ``Scenario.forecast``
+        and ``Scenario.residuals`` take as ``set=``."""
+        return {n: float(v) for n, v, m in zip(self._names, self._est, self._method) if m == "mle"}
+
+    @property
     def fitted_names(self) -> List[str]:
         """The names of ``params``, in order."""
         return list(self._names)

@@ -220,6 +220,27 @@ pub struct Residuals {
     pub lags: usize,
 }
 
+impl Residuals {
+    /// The checks as JSON (`fit --residuals --json`'s `residuals`, Python's
+    /// `Scenario.residuals`): the delay they were computed at, the lags, the burn-in and
+    /// per component `n`, `mean`, `variance`, `ljung_box`, `p_value`.
+    #[cfg(feature = "scenario")]
+    pub fn to_json(&self, delay: f64) -> serde_json::Value {
+        serde_json::json!({
+            "delay": delay,
+            "lags": self.lags,
+            "burn_in": self.burn_in,
+            "components": self.components.iter().map(|c| serde_json::json!({
+                "n": c.n,
+                "mean": c.mean,
+                "variance": c.variance,
+                "ljung_box": c.ljung_box,
+                "p_value": c.p_value,
+            })).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// The checks of one component's normalised innovations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResidualCheck {

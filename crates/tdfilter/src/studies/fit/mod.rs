@@ -1978,8 +1978,15 @@ mod tests {
         assert!(whole.iter().zip(5..).all(|(&h, k)| h == k as f64 * dt));
         // between samples: lo + i step, hi included, zero allowed
         let fine = parse_delays("1.3:1.4:0.02", dt, DelayKind::Input).unwrap();
-        assert_eq!(fine, vec![1.3, 1.32, 1.34, 1.36, 1.38, 1.4], "the decimals as typed");
-        assert_eq!(parse_delays("1.4:1.6:0.05", dt, DelayKind::Input).unwrap()[3], 1.55);
+        assert_eq!(
+            fine,
+            vec![1.3, 1.32, 1.34, 1.36, 1.38, 1.4],
+            "the decimals as typed"
+        );
+        assert_eq!(
+            parse_delays("1.4:1.6:0.05", dt, DelayKind::Input).unwrap()[3],
+            1.55
+        );
         assert_eq!(
             parse_delays("0:0.2:0.05", dt, DelayKind::Input)
                 .unwrap()
