@@ -562,12 +562,8 @@ impl Scenario {
         lags: Option<usize>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let options = options_from_keywords(options)?;
         let record = self.record(py, t, y, u)?;
-        let (constants, values) = constants_of(set)?;
-        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
-        let problem =
-            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
         let delay = delay.unwrap_or(self.v.model.delay);
         let cancel = Arc::new(AtomicBool::new(false));
         let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
@@ -606,14 +602,10 @@ impl Scenario {
         u: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let options = options_from_keywords(options)?;
         let record = self.record(py, t, y, u)?;
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
-        let (constants, values) = constants_of(set)?;
-        let spec = self.spec(estimator, options, self.v.run.seed, record.steps() + ahead)?;
-        let problem =
-            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
         let delay = delay.unwrap_or(self.v.model.delay);
         let cancel = Arc::new(AtomicBool::new(false));
         let forecast = interruptible(py, &cancel, || problem.forecast(delay, &values, ahead))?
@@ -811,6 +803,26 @@ fn fit_result<'py>(py: Python<'py>, report: &serde_json::Value) -> PyResult<Boun
     py.import("tdfilter.results")?
         .getattr("FitResult")?
         .call1((d,))
+}
+
+impl Scenario {
+    /// The problem of `record` (and `ahead` steps past it) with the constants `set` gives
+    /// values, for `forecast` and `residuals`: the problem and those values.
+    fn problem_at(
+        &self,
+        record: Record,
+        ahead: usize,
+        set: Option<&Bound<'_, PyDict>>,
+        estimator: Option<&str>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<(Problem, Vec<f64>)> {
+        let options = options_from_keywords(options)?;
+        let (constants, values) = constants_of(set)?;
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps() + ahead)?;
+        let problem =
+            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        Ok((problem, values))
+    }
 }
 
 /// The constants `set` gives values (`{"a": 0.2}`): their names parsed, and the values.

@@ -176,23 +176,34 @@ fn the_ekf_with_an_input_is_the_dense_kalman_filter_with_that_input() {
     let grid = Grid::new(0.0, DT).unwrap();
     // the fast phases and the full recursion alike
     for fast in [true, false] {
-        let mut ekf = DelayEkf::new(model(), &prior(), grid)
+        let ekf = DelayEkf::new(model(), &prior(), grid)
             .unwrap()
             .with_steady_state(fast);
-        for ((y, uk), (x, s, loglik)) in ys.iter().zip(&u).zip(&reference) {
-            ekf.set_input(&[*uk]).unwrap();
-            ekf.step(y).unwrap();
-            assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
-            for i in 0..2 {
-                assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
-                for j in 0..2 {
-                    assert_relative_eq!(
-                        ekf.cov()[(i, j)],
-                        s[(i, j)],
-                        epsilon = 1e-12,
-                        max_relative = 1e-12
-                    );
-                }
+        assert_follows_the_reference(ekf, &u, &ys, &reference);
+    }
+}
+
+/// Step `ekf` on the record `(u, ys)`: after each step its log-likelihood, mean and
+/// covariance equal the reference's to 1e-12.
+fn assert_follows_the_reference<O: tdfilter::estimators::RuntimeFilter>(
+    mut ekf: O,
+    u: &[f64],
+    ys: &[Vector<1>],
+    reference: &[(DVector<f64>, DMatrix<f64>, f64)],
+) {
+    for ((y, uk), (x, s, loglik)) in ys.iter().zip(u).zip(reference) {
+        ekf.set_input(&[*uk]).unwrap();
+        ekf.step(y.as_slice()).unwrap();
+        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
+        for i in 0..2 {
+            assert_relative_eq!(ekf.m()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
+            for j in 0..2 {
+                assert_relative_eq!(
+                    ekf.p()[i * 2 + j],
+                    s[(i, j)],
+                    epsilon = 1e-12,
+                    max_relative = 1e-12
+                );
             }
         }
     }
@@ -208,16 +219,8 @@ fn a_dead_time_between_samples_is_the_step_mean_of_the_held_input() {
     let ys = simulate_with_dead_time(&u, 6, tau);
     let reference = dense_kf_with_input(&u, &ys, tau);
     let grid = Grid::new(0.0, DT).unwrap();
-    let mut ekf = DelayEkf::new(model_with_dead_time(tau), &prior(), grid).unwrap();
-    for ((y, uk), (x, s, loglik)) in ys.iter().zip(&u).zip(&reference) {
-        ekf.set_input(&[*uk]).unwrap();
-        ekf.step(y).unwrap();
-        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
-        for i in 0..2 {
-            assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
-            assert_relative_eq!(ekf.cov()[(i, i)], s[(i, i)], max_relative = 1e-12);
-        }
-    }
+    let ekf = DelayEkf::new(model_with_dead_time(tau), &prior(), grid).unwrap();
+    assert_follows_the_reference(ekf, &u, &ys, &reference);
     // the whole-step neighbours are other filters: the fraction is not rounded away
     for other in [3.0, 4.0] {
         let mut ekf = DelayEkf::new(model_with_dead_time(other), &prior(), grid).unwrap();
