@@ -126,7 +126,9 @@ impl Run {
         self.columns.clone()
     }
 
-    /// The final log-likelihood (model.md §9).
+    /// The final value of the `loglik` column: the log-likelihood ratio of the record
+    /// against no signal (model.md §9), the CLI's convention for the column — not
+    /// `FitResult.llf`, which is the samples' absolute predictive log-density.
     #[getter]
     fn loglik(&self) -> f64 {
         self.loglik
