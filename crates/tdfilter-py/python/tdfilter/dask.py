@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import Any, Optional, Sequence, Union
 
 from ._tdfilter import Scenario, Summary
+from .results import FitResult
 
 
 def _client(client):
@@ -68,10 +69,11 @@ def profile(
     estimator: Optional[str] = None,
     fit: Optional[Sequence[str]] = None,
     client=None,
-) -> list[dict]:
+) -> list[FitResult]:
     """``Scenario.fit`` of each record ``(t, y)`` over the delay grid ``delays`` (explicit
     candidates, or a range as text ``"lo:hi[:step]"``), one task per record on ``client``'s
-    workers; the results in record order."""
+    workers; the results (``FitResult``, each with its warnings kept on ``.warnings``: the
+    workers' ``warnings.warn`` does not reach this process) in record order."""
     client = _client(client)
     futures = [
         client.submit(_fit, scenario, t, y, delays if isinstance(delays, str) else list(delays), estimator, list(fit) if fit else None, pure=False)
