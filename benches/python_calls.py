@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""A Python call's fixed cost and per-sample cost: `Scenario.filter` on 10 samples of
-examples/delayed-feedback.toml (min over 5 x 2000 calls, after 200 warm-up calls) and on
-5,000 samples (20 calls), for the gaussian-closure and the ekf.
+"""A Python call's fixed cost and per-sample cost: `Scenario.filter` on 1, 10 and 100
+samples of examples/delayed-feedback.toml (min over 5 x 2000 calls, after 200 warm-up
+calls) and on 5,000 samples (min over 5 x 20 calls), for the gaussian-closure and the ekf.
+The fixed cost is the 10-sample call less ten samples at the 5,000-sample call's rate.
 
     pip install ./crates/tdfilter-py && python3 benches/python_calls.py
 """
@@ -13,19 +14,25 @@ import tdfilter
 root = pathlib.Path(__file__).resolve().parents[1]
 s = tdfilter.Scenario.load(root / "examples" / "delayed-feedback.toml")
 run = s.simulate(estimator="gaussian-closure")  # the scenario's seed
-t, y = run["t"][:10].copy(), run["y1"][:10].copy()
-T, Y = run["t"][:5000].copy(), run["y1"][:5000].copy()
-for est in ["gaussian-closure", "ekf"]:
-    for _ in range(200):
+
+
+def per_call(n, est, calls, repeats=5):
+    t, y = run["t"][:n].copy(), run["y1"][:n].copy()
+    for _ in range(min(calls, 200)):
         s.filter(t, y, estimator=est)
-    fixed = []
-    for _ in range(5):
+    best = float("inf")
+    for _ in range(repeats):
         started = time.perf_counter()
-        for _ in range(2000):
+        for _ in range(calls):
             s.filter(t, y, estimator=est)
-        fixed.append((time.perf_counter() - started) / 2000)
-    started = time.perf_counter()
-    for _ in range(20):
-        s.filter(T, Y, estimator=est)
-    per = ((time.perf_counter() - started) / 20 - min(fixed)) / 5000
-    print(f"{est:<17} {min(fixed) * 1e6:7.1f} us per 10-sample call   {per * 1e9:7.0f} ns per sample")
+        best = min(best, (time.perf_counter() - started) / calls)
+    return best
+
+
+print(f"{'':<17} {'1 sample':>9} {'10':>9} {'100':>9}   per sample   fixed")
+for est in ["gaussian-closure", "ekf"]:
+    one, ten, hundred = (per_call(n, est, 2000) for n in (1, 10, 100))
+    per = per_call(5000, est, 20) / 5000
+    fixed = ten - 10 * per
+    print(f"{est:<17} {one * 1e6:6.1f} us {ten * 1e6:6.1f} us {hundred * 1e6:6.1f} us"
+          f"   {per * 1e9:7.0f} ns   {fixed * 1e6:5.1f} us")

@@ -240,7 +240,7 @@ mod run;
 mod scenario;
 mod summary;
 
-use run::{_run_from_state, Run, Table, run_error};
+use run::{_run_from_state, Columns, Run, Table, run_error};
 use scenario::{_scenario_from_state, Scenario};
 use summary::{_summary_from_state, StudyConfig, Summary};
 

@@ -9,22 +9,48 @@ pub(crate) fn run_error(e: tdfilter::Error) -> PyErr {
     }
 }
 
-/// The rows of a run, column by column (so that each column is one contiguous array).
-pub(crate) struct Table<'a> {
+/// A table layout and its header (the column names a [`Run`] shares), built once.
+#[derive(Clone)]
+pub(crate) struct Columns {
     pub(crate) layout: TableLayout,
-    pub(crate) data: Vec<Vec<f64>>,
-    pub(crate) row: Vec<f64>,
+    header: Arc<[String]>,
+}
+
+impl Columns {
+    pub(crate) fn new(layout: TableLayout) -> Self {
+        Self {
+            header: layout.header().into(),
+            layout,
+        }
+    }
+}
+
+/// The rows of a run, column by column (so that each column is one contiguous array):
+/// column `j` of `rows` rows at `data[j * capacity ..]`, room made for `capacity` rows
+/// up front (a run's rows are known before it starts).
+pub(crate) struct Table<'a> {
+    layout: TableLayout,
+    header: Arc<[String]>,
+    data: Vec<f64>,
+    capacity: usize,
+    rows: usize,
+    row: Vec<f64>,
     pub(crate) failure: Option<tdfilter::run::Failure>,
     pub(crate) cancel: Cancellable<'a>,
 }
 
 impl<'a> Table<'a> {
-    pub(crate) fn new(layout: TableLayout, cancel: &'a AtomicBool) -> Self {
-        let data = vec![Vec::new(); layout.len()];
+    /// A table for the rows of `layout`, `rows` of them expected (more are taken too).
+    pub(crate) fn new(columns: &Columns, cancel: &'a AtomicBool, rows: usize) -> Self {
+        let layout = columns.layout.clone();
+        let width = layout.len();
         Self {
+            header: columns.header.clone(),
+            data: vec![0.0; width.saturating_mul(rows)],
+            capacity: rows,
+            rows: 0,
+            row: Vec::with_capacity(width),
             layout,
-            data,
-            row: Vec::new(),
             failure: None,
             cancel: Cancellable::new(Some(cancel)),
         }
@@ -58,33 +84,44 @@ impl<'a> Table<'a> {
         Err(err)
     }
 
-    pub(crate) fn into_run(self, py: Python<'_>) -> PyResult<Run> {
-        let rows = self.data.first().map_or(0, Vec::len);
-        let cols = self.layout.len();
-        let flat: Vec<f64> = self.data.into_iter().flatten().collect();
-        let array = Array2::from_shape_vec((cols, rows), flat)
+    pub(crate) fn into_run(mut self, py: Python<'_>) -> PyResult<Run> {
+        let (rows, cols) = (self.rows, self.layout.len());
+        if rows < self.capacity {
+            // fewer rows than room was made for (a divergence): the columns moved together
+            for j in 1..cols {
+                self.data
+                    .copy_within(j * self.capacity..j * self.capacity + rows, j * rows);
+            }
+            self.data.truncate(cols * rows);
+        }
+        let loglik = self.data[self.layout.loglik() * rows..][..rows]
+            .iter()
+            .rev()
+            .find(|v| !v.is_nan())
+            .copied()
+            .unwrap_or(f64::NAN);
+        let array = Array2::from_shape_vec((cols, rows), self.data)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
             .into_pyarray(py);
-        array.call_method1("setflags", (false,))?;
-        let loglik = Some(self.layout.loglik())
-            .and_then(|j| {
-                array
-                    .readonly()
-                    .as_array()
-                    .row(j)
-                    .iter()
-                    .rev()
-                    .find(|v| !v.is_nan())
-                    .copied()
-            })
-            .unwrap_or(f64::NAN);
+        read_only(&array)?;
         Ok(Run {
-            columns: self.layout.header(),
+            columns: self.header,
             array: array.unbind(),
             loglik,
             failure: self.failure.map(|f| f.error.to_string()),
         })
     }
+}
+
+/// Make `array` (which this crate created) read-only: NumPy's `WRITEABLE` flag cleared
+/// (what `setflags(write=False)` does, without the Python call).
+pub(crate) fn read_only<D: numpy::ndarray::Dimension>(
+    array: &Bound<'_, numpy::PyArray<f64, D>>,
+) -> PyResult<()> {
+    array
+        .try_readwrite()
+        .map(|a| drop(a.make_nonwriteable()))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 impl Sink for Table<'_> {
@@ -98,9 +135,21 @@ impl Sink for Table<'_> {
         let r = &mut self.row;
         r.clear();
         self.layout.push(row, 0, r);
-        for (col, v) in self.data.iter_mut().zip(r.iter()) {
-            col.push(*v);
+        if self.rows == self.capacity {
+            // more rows than expected: room for twice as many, the columns moved apart
+            let (cols, old) = (self.layout.len(), self.capacity);
+            let new = old.saturating_mul(2).max(1);
+            self.data.resize(cols.saturating_mul(new), 0.0);
+            for j in (1..cols).rev() {
+                self.data.copy_within(j * old..j * old + self.rows, j * new);
+            }
+            self.capacity = new;
         }
+        let (capacity, i) = (self.capacity, self.rows);
+        for (j, v) in r.iter().enumerate() {
+            self.data[j * capacity + i] = *v;
+        }
+        self.rows += 1;
         Ok(())
     }
 }
@@ -112,7 +161,7 @@ impl Sink for Table<'_> {
 /// estimates end there, a simulation's truth goes on).
 #[pyclass(frozen, module = "tdfilter")]
 pub(crate) struct Run {
-    pub(crate) columns: Vec<String>,
+    pub(crate) columns: Arc<[String]>,
     pub(crate) array: Py<PyArray2<f64>>,
     pub(crate) loglik: f64,
     pub(crate) failure: Option<String>,
@@ -123,7 +172,7 @@ impl Run {
     /// The column names, in the CLI's order.
     #[getter]
     fn columns(&self) -> Vec<String> {
-        self.columns.clone()
+        self.columns.to_vec()
     }
 
     /// The final value of the `loglik` column: the log-likelihood ratio of the record
@@ -164,7 +213,7 @@ impl Run {
     /// The column names (as a `pandas.DataFrame`'s: `len(run)` is the rows, iterating a
     /// run gives its column names, `name in run` asks for a column).
     fn keys(&self) -> Vec<String> {
-        self.columns.clone()
+        self.columns.to_vec()
     }
 
     /// Whether `name` is a column (anything else is not).
@@ -175,7 +224,7 @@ impl Run {
 
     /// The column names, in order.
     fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        PyList::new(py, &self.columns)?
+        PyList::new(py, self.columns.iter())?
             .try_iter()
             .map(Bound::into_any)
     }
@@ -250,7 +299,7 @@ impl Run {
         Ok((
             f,
             (
-                self.columns.clone(),
+                self.columns.to_vec(),
                 self.array.bind(py).call_method0("copy")?,
                 self.loglik,
                 self.failure.clone(),
@@ -285,10 +334,10 @@ pub(crate) fn _run_from_state(
         )));
     }
     let array = array.call_method0("copy")?.cast_into::<PyArray2<f64>>()?;
-    array.call_method1("setflags", (false,))?;
+    read_only(&array)?;
     let _ = py;
     Ok(Run {
-        columns,
+        columns: columns.into(),
         array: array.unbind(),
         loglik,
         failure,

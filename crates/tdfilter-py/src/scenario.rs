@@ -30,6 +30,65 @@ pub(crate) struct Scenario {
     /// The TOML text and the overrides since (delay, seed): what pickling carries.
     pub(crate) text: String,
     pub(crate) overrides: (Option<f64>, Option<u64>),
+    /// The columns of `filter`'s run, built once.
+    filtered: Columns,
+    /// The estimator of the last `filter` call, restarted by the next that asks for the
+    /// same one.
+    reused: Reused,
+}
+
+/// The estimator a call built, kept for the next call with the same spec and grid: a
+/// Theorem 1 filter is restarted instead of rebuilt
+/// ([`tdfilter::estimators::RuntimeFilter::restart`]: the same estimator bit for bit,
+/// without building the model's coefficients and storage again), which was most of a
+/// short call's cost. One is kept; a call on another thread that finds it taken builds
+/// its own. A copy of the scenario starts with none.
+#[derive(Default)]
+struct Reused(std::sync::Mutex<Option<Kept>>);
+
+/// An estimator and the spec and grid it was built for.
+type Kept = (
+    EstimatorSpec,
+    tdfilter::Grid,
+    Box<dyn tdfilter::estimators::RuntimeFilter>,
+);
+
+impl Clone for Reused {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl Reused {
+    /// The kept estimator restarted from `prior`, if it was built for `spec` on `grid`
+    /// and can restart.
+    fn take(
+        &self,
+        spec: &EstimatorSpec,
+        grid: tdfilter::Grid,
+        prior: &tdfilter::model::Prior<tdfilter::Dyn>,
+    ) -> Option<Box<dyn tdfilter::estimators::RuntimeFilter>> {
+        let mut slot = self.0.try_lock().ok()?;
+        match slot.take() {
+            Some((s, g, mut estimator)) if s == *spec && g == grid => {
+                estimator.restart(prior).ok()?;
+                Some(estimator)
+            }
+            _ => None,
+        }
+    }
+
+    /// Keep `estimator`, built for `spec` on `grid`, for the next call.
+    fn keep(
+        &self,
+        spec: EstimatorSpec,
+        grid: tdfilter::Grid,
+        estimator: Box<dyn tdfilter::estimators::RuntimeFilter>,
+    ) {
+        if let Ok(mut slot) = self.0.try_lock() {
+            *slot = Some((spec, grid, estimator));
+        }
+    }
 }
 
 impl Scenario {
@@ -40,10 +99,12 @@ impl Scenario {
     ) -> PyResult<Self> {
         let v = toml.validate().map_err(scenario_error)?;
         Ok(Self {
+            filtered: Columns::new(TableLayout::filtered(v.model.state_names())),
             toml,
             v,
             text,
             overrides,
+            reused: Reused::default(),
         })
     }
 
@@ -318,7 +379,7 @@ impl Scenario {
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, options, seed, steps)?;
-        let layout = TableLayout::simulation_of(&self.v.model);
+        let columns = Columns::new(TableLayout::simulation_of(&self.v.model));
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
         let (operations, parallel) = self.work(&spec, steps);
@@ -330,7 +391,7 @@ impl Scenario {
             || -> tdfilter::Result<Table> {
                 let mut source = v.simulation(seed)?;
                 let mut estimators = [v.estimator(spec)?];
-                let mut table = Table::new(layout, &cancel);
+                let mut table = Table::new(&columns, &cancel, steps + 1);
                 table.fill(&mut source, &mut estimators, steps)?;
                 Ok(table)
             },
@@ -362,9 +423,9 @@ impl Scenario {
         let record = self.record(py, t, y, u)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
-        let layout = TableLayout::filtered(self.v.model.state_names());
         let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
+        let reused = &self.reused;
         let (operations, parallel) = self.work(&spec, steps);
         let table = sized(
             py,
@@ -373,10 +434,16 @@ impl Scenario {
             parallel,
             || -> tdfilter::Result<Table> {
                 let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
-                let mut estimators = [v.estimator_on(spec, grid)?];
+                let estimator = match reused.take(&spec, grid, &v.prior) {
+                    Some(e) => e,
+                    None => v.estimator_on(spec, grid)?,
+                };
+                let mut estimators = [estimator];
                 let mut source = &record;
-                let mut table = Table::new(layout, &cancel);
+                let mut table = Table::new(&self.filtered, &cancel, steps + 1);
                 table.fill(&mut source, &mut estimators, steps)?;
+                let [estimator] = estimators;
+                reused.keep(spec, grid, estimator);
                 Ok(table)
             },
         )?

@@ -303,3 +303,53 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
                                   check=True, capture_output=True, text=True).stdout)
     assert j["profiled"] == c["profiled"] == "delay,input_delay"
     assert j["joint"] == c["joint"] and j["input_delay"]["ci95"] == c["input_delay"]["ci95"]
+
+
+@pytest.mark.parametrize("scenario,estimator", [
+    ("consistent-h1.toml", "gaussian-closure"),
+    ("paper-fig1.toml", "paper"),
+    ("delayed-feedback.toml", "gaussian-closure"),
+    ("dead-time.toml", "gaussian-closure"),
+    ("delayed-feedback.toml", "ekf"),
+])
+def test_a_scenarios_reused_estimator_gives_a_fresh_ones_runs(scenario, estimator):
+    # `filter` keeps the estimator it built and restarts it for the next call with the same
+    # spec and grid: every call must equal the same call on a scenario never used before
+    path = EXAMPLES / scenario
+    s = tdfilter.Scenario.load(path)
+    kw = lambda run: {"u": run["u1"]} if "u1" in run else {}
+    records = [s.simulate(seed=seed, estimator=estimator) for seed in (1, 2)]
+    calls = [(r["t"][:300], r["y1"][:300], kw(r), r) for r in records]
+    calls += [(t[:120], y[:120], {k: v[:120] for k, v in extra.items()}, r) for t, y, extra, r in calls]
+    for t, y, extra, _ in calls + calls[::-1]:
+        extra = {k: v[: len(t)] for k, v in extra.items()}
+        try:
+            got = s.filter(t, y, estimator=estimator, **extra)
+        except tdfilter.DivergenceError as e:
+            got = e.run
+        try:
+            want = tdfilter.Scenario.load(path).filter(t, y, estimator=estimator, **extra)
+        except tdfilter.DivergenceError as e:
+            want = e.run
+        assert got == want, f"{scenario} {estimator}: {len(t)} samples"
+
+
+def test_concurrent_calls_on_one_scenario_equal_sequential_ones():
+    s = tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml")
+    runs = [s.simulate(seed=seed, estimator="gaussian-closure") for seed in range(4)]
+    records = [(r["t"][:200], r["y1"][:200]) for r in runs]
+    want = [tdfilter.Scenario.load(EXAMPLES / "delayed-feedback.toml").filter(t, y) for t, y in records]
+    got = [[None] * 30 for _ in records]
+
+    def work(i):
+        for j in range(30):
+            got[i][j] = s.filter(*records[(i + j) % 4])
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for i in range(4):
+        for j in range(30):
+            assert got[i][j] == want[(i + j) % 4]

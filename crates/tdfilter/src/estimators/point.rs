@@ -370,6 +370,10 @@ where
     fn loglik(&self) -> f64 {
         self.inner.state().loglik
     }
+    fn restart(&mut self, prior: &Prior<Dyn>) -> Result<()> {
+        let prior = prior.to_dim(self.inner.state().m.shape_generic().0)?;
+        PointFilter::restart_with_delay(self, &prior, self.d)
+    }
     fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
         let prior = prior.to_dim(self.inner.state().m.shape_generic().0)?;
         PointFilter::restart_with_delay(self, &prior, d)

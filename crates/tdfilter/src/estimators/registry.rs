@@ -248,6 +248,17 @@ pub trait RuntimeFilter: Send {
     /// Give the known input `u_k` (length `L`) of the next step (model.md §12): needed
     /// before every step of a model with an input, an error for a model without one.
     fn set_input(&mut self, u: &[f64]) -> Result<()>;
+    /// Start again from `prior` at step 0, reusing the storage, where the estimator can
+    /// (the Theorem 1 filters and their point form): afterwards it is, bit for bit, the
+    /// estimator [`runtime_estimator`] builds from the same model, `prior`, grid and spec.
+    /// An error for the others (they are built anew).
+    fn restart(&mut self, prior: &Prior<Dyn>) -> Result<()> {
+        let _ = prior;
+        Err(Error::Invalid {
+            what: "restart".into(),
+            message: "this estimator is built anew for each run".into(),
+        })
+    }
     /// Start again from `prior` with a delay of `d` steps, reusing the storage, where the
     /// estimator can (the Theorem 1 filters, for `d` up to the delay they were built for);
     /// an error otherwise.

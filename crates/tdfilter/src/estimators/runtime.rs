@@ -121,6 +121,10 @@ where
     fn loglik(&self) -> f64 {
         self.state().loglik
     }
+    fn restart(&mut self, prior: &Prior<Dyn>) -> Result<()> {
+        let prior = prior.to_dim(self.state().m.shape_generic().0)?;
+        Filter::restart(self, &prior)
+    }
     fn restart_with_delay(&mut self, prior: &Prior<Dyn>, d: usize) -> Result<()> {
         let prior = prior.to_dim(self.state().m.shape_generic().0)?;
         Filter::restart_with_delay(self, &prior, d)
