@@ -186,3 +186,16 @@ def test_residual_checks_at_the_truth_and_the_worked_example_runs(tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert "tdfilter fit results" in out.stdout and "innovations: mean" in out.stdout
+
+
+@pytest.mark.parametrize("name", ["dead-time", "delayed-feedback"])
+def test_summary_text_is_the_snapshot(name):
+    # the exact text of summary() for two stored `fit --json` reports (tests/data/*-fit.json,
+    # made by Scenario.fit on the scenario's simulation): three constants and a dead time;
+    # a constant, a delay open at one end and its warning
+    import json
+    data = pathlib.Path(__file__).parent / "data"
+    report = json.loads((data / f"{name}-fit.json").read_text())
+    expected = (data / f"{name}-summary.txt").read_text()
+    fit = tdfilter.FitResult(report, warn=False)
+    assert str(fit.summary()) + "\n" == expected
