@@ -247,7 +247,16 @@ use summary::{_summary_from_state, StudyConfig, Summary};
 /// What `__reduce__` returns: the constructor and its arguments.
 type Reduced<'py, T> = (Bound<'py, PyAny>, T);
 
-/// The estimators' names.
+/// The estimators' names, as ``estimator=`` takes them (model.md §8).
+///
+/// Returns
+/// -------
+/// list of str
+///
+/// Examples
+/// --------
+/// >>> "gaussian-closure" in tdfilter.estimators()
+/// True
 #[pyfunction]
 fn estimators() -> Vec<&'static str> {
     Estimator::ALL.iter().map(|e| e.name()).collect()
@@ -256,8 +265,18 @@ fn estimators() -> Vec<&'static str> {
 /// One line of the options table: the estimator, the default, the range and the help.
 type OptionLine = (&'static str, usize, (usize, usize), &'static str);
 
-/// The estimators' options, the keywords of ``simulate``, ``filter``, ``fit`` and
-/// ``compare``: ``{name: (estimator, default, (lo, hi), help)}``.
+/// The estimators' options: the keywords of ``simulate``, ``filter``, ``fit`` and
+/// ``compare``.
+///
+/// Returns
+/// -------
+/// dict
+///     ``{name: (estimator, default, (lo, hi), help)}``.
+///
+/// Examples
+/// --------
+/// >>> tdfilter.estimator_options()["particles"][0]
+/// 'pf'
 #[pyfunction]
 fn estimator_options() -> std::collections::BTreeMap<&'static str, OptionLine> {
     EstimatorOption::ALL

@@ -205,13 +205,34 @@ impl Run {
         self.array.bind(py).get_item(j)
     }
 
-    /// Every column as one read-only (rows, columns) array: a view, no copy.
+    /// Every column as one array.
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     Read-only, shape ``(rows, columns)``, a view (no copy).
+    ///
+    /// Examples
+    /// --------
+    /// >>> run = Scenario.load("examples/consistent-h1.toml").simulate()
+    /// >>> run.as_array().shape == (len(run), len(run.columns))
+    /// True
     fn as_array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.array.bind(py).getattr("T")
     }
 
-    /// The column names (as a `pandas.DataFrame`'s: `len(run)` is the rows, iterating a
-    /// run gives its column names, `name in run` asks for a column).
+    /// The column names (as a ``pandas.DataFrame``'s: ``len(run)`` is the rows, iterating
+    /// a run gives its column names, ``name in run`` asks for a column).
+    ///
+    /// Returns
+    /// -------
+    /// list of str
+    ///
+    /// Examples
+    /// --------
+    /// >>> run = Scenario.load("examples/consistent-h1.toml").simulate()
+    /// >>> run.keys()[:2], "m_theta" in run
+    /// (['t', 'x1'], True)
     fn keys(&self) -> Vec<String> {
         self.columns.to_vec()
     }
@@ -246,8 +267,23 @@ impl Run {
         }
     }
 
-    /// The run as a `pandas.DataFrame` indexed by `t` (each other column a float64
-    /// column); needs pandas.
+    /// The run as a ``pandas.DataFrame`` (needs pandas).
+    ///
+    /// Returns
+    /// -------
+    /// pandas.DataFrame
+    ///     Indexed by ``t``, every other column a float64 column.
+    ///
+    /// Raises
+    /// ------
+    /// ImportError
+    ///     Without pandas.
+    ///
+    /// Examples
+    /// --------
+    /// >>> df = Scenario.load("examples/consistent-h1.toml").simulate().to_pandas()
+    /// >>> df.index.name
+    /// 't'
     fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pd = py.import("pandas")?;
         let data = PyDict::new(py);

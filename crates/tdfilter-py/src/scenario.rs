@@ -21,7 +21,18 @@ fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
 /// A scenario's pickled state: the TOML text, the delay and seed overrides.
 pub(crate) type ScenarioState = (String, Option<f64>, Option<u64>);
 
-/// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format).
+/// A scenario: the system, the prior, the grid and the seed (the CLI's TOML format,
+/// docs/model.md). Made by ``Scenario.load(path)``, ``Scenario.from_toml(text)`` or
+/// ``Scenario.from_dict(tables)``; immutable (``with_delay``, ``with_seed`` give copies);
+/// equal by value; picklable.
+///
+/// Examples
+/// --------
+/// >>> s = Scenario.load("examples/delayed-feedback.toml")
+/// >>> run = s.simulate(seed=1)
+/// >>> fit = s.fit(run["t"], run["y1"], delay="1.0:1.8:0.02")
+/// >>> fit.delay.estimate  # doctest: +SKIP
+/// 1.36
 #[pyclass(frozen, module = "tdfilter")]
 #[derive(Clone)]
 pub(crate) struct Scenario {
@@ -143,9 +154,27 @@ impl Scenario {
 
 #[pymethods]
 impl Scenario {
-    /// Parse and validate a scenario from TOML text.
+    /// Parse and validate a scenario from TOML text (the scenario file format, model.md).
     ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    ///     The TOML text of a scenario file.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Where the text is not TOML or not a valid scenario (the message names the key).
+    ///
+    /// Examples
+    /// --------
     /// >>> s = Scenario.from_toml(open("examples/consistent-h1.toml").read())
+    /// >>> s.names
+    /// ['x1', 'x2', 'theta']
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
         Self::from_parsed(
@@ -173,6 +202,16 @@ impl Scenario {
     /// ------
     /// ScenarioError
     ///     Where the tables are incomplete or invalid (the message names the key).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import numpy as np
+    /// >>> s = Scenario.from_dict({
+    /// ...     "model": {"delay": 1.0, "a0": [0.0], "a": [["theta"]], "a_delay": [[0.0]],
+    /// ...               "b": [[0.5]], "parameters": ["theta"]},
+    /// ...     "observation": {"a": [[1.0]], "noise_std": [0.1]},
+    /// ...     "filter": {"m0": [0.0, 0.0], "p0": np.eye(2)},
+    /// ...     "run": {"dt": 0.01, "horizon": 5.0, "seed": 1}})  # doctest: +SKIP
     #[staticmethod]
     fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
         let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
@@ -192,9 +231,29 @@ impl Scenario {
         Self::from_toml(&text)
     }
 
-    /// Read, parse and validate a scenario file (a path relative to the working
-    /// directory). A file that cannot be read raises the ``OSError`` subclass of its cause
-    /// (``FileNotFoundError``, ``PermissionError``, …); an invalid one ``ScenarioError``.
+    /// Read, parse and validate a scenario file.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The file, relative to the working directory.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// FileNotFoundError, PermissionError, OSError
+    ///     Where the file cannot be read (the ``OSError`` subclass of the cause).
+    /// ScenarioError
+    ///     Where it is not a valid scenario (the message names the file and the key).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/paper-fig1.toml")
+    /// >>> s.delay, s.dt
+    /// (5.0, 0.001)
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
         let text = std::fs::read_to_string(&path).map_err(|e| os_error(&path, e))?;
@@ -228,6 +287,13 @@ impl Scenario {
     ///     Where the file cannot be read.
     /// ScenarioError
     ///     Where it is not a record of this scenario (naming the line and the column).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/two-parameters.toml")
+    /// >>> t, y = s.read_record("examples/records/two-sensors.csv")
+    /// >>> y.shape
+    /// (4001, 2)
     fn read_record<'py>(
         &self,
         py: Python<'py>,
@@ -292,14 +358,53 @@ impl Scenario {
         self.v.run.steps
     }
 
-    /// A copy with the delay `h` (validated again).
+    /// A copy with another state delay.
+    ///
+    /// Parameters
+    /// ----------
+    /// h : float
+    ///     The delay ``h`` in the model's time unit (a whole number of steps ``dt``).
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///     The copy, validated again.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Where ``h`` is not a valid delay of this scenario (negative, off the grid).
+    ///
+    /// Examples
+    /// --------
+    /// >>> Scenario.load("examples/consistent-h1.toml").with_delay(2.0).delay
+    /// 2.0
     fn with_delay(&self, h: f64) -> PyResult<Self> {
         let mut toml = self.toml.clone();
         toml.model.delay = h;
         Self::from_parsed(toml, self.text.clone(), (Some(h), self.overrides.1))
     }
 
-    /// A copy with the simulation seed `s` (a whole number from 0 to 2**64 - 1).
+    /// A copy with another simulation seed.
+    ///
+    /// Parameters
+    /// ----------
+    /// s : int
+    ///     The seed, a whole number from 0 to 2**64 - 1.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Where ``s`` is not such a number.
+    ///
+    /// Examples
+    /// --------
+    /// >>> Scenario.load("examples/consistent-h1.toml").with_seed(7).seed
+    /// 7
     fn with_seed(&self, s: &Bound<'_, PyAny>) -> PyResult<Self> {
         self.with_seed_value(whole(Some(s), "seed")?.unwrap_or_default())
     }
@@ -312,10 +417,43 @@ impl Scenario {
         Ok((f, (self.text.clone(), self.overrides.0, self.overrides.1)))
     }
 
-    /// Monte Carlo over runs `first_run .. first_run + runs` (run `r` has the seed
-    /// `splitmix64(seed + r)`, as `tdfilter compare`): every estimator on the same records.
-    /// The `Summary` has the rows of `tdfilter compare -o SUMMARY.csv`; summaries of
-    /// disjoint run ranges merge exactly (`Summary.merge`).
+    /// Monte Carlo over runs ``first_run .. first_run + runs`` (``tdfilter compare``):
+    /// every estimator on the same simulated records; run ``r`` has the seed
+    /// ``splitmix64(seed + r)``.
+    ///
+    /// Parameters
+    /// ----------
+    /// runs : int
+    ///     How many runs (at least 1).
+    /// estimators : list of str, optional
+    ///     Names from ``tdfilter.estimators()``; default ``tdfilter compare``'s
+    ///     (the paper's filter, the Gaussian closure, the EKF).
+    /// first_run : int, optional
+    ///     The first run's index (default 0): disjoint ranges of one study merge exactly.
+    /// seed : int, optional
+    ///     The base seed; default the scenario's.
+    /// **options : int
+    ///     Estimator options (``particles=``, ``stages=``; ``tdfilter.estimator_options()``).
+    ///
+    /// Returns
+    /// -------
+    /// Summary
+    ///     The rows of ``tdfilter compare -o SUMMARY.csv``; ``Summary.merge`` combines
+    ///     summaries of disjoint run ranges into exactly the summary of their union.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     An unknown estimator or option, ``runs`` of 0. KeyboardInterrupt: Ctrl-C
+    ///     (the work is cancelled).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> a = s.compare(20, estimators=["gaussian-closure"])
+    /// >>> b = s.compare(20, estimators=["gaussian-closure"], first_run=20)
+    /// >>> Summary.merge([a, b]).runs
+    /// [(0, 20), (20, 40)]
     #[pyo3(signature = (runs, estimators=None, first_run=None, seed=None, **options))]
     fn compare(
         &self,
@@ -363,10 +501,34 @@ impl Scenario {
         })
     }
 
-    /// Simulate the truth and a record and run one estimator on it: the columns of
-    /// `tdfilter simulate` (`t, x.., <parameters>, y.., m_.., var_.., loglik`). An
-    /// estimator that diverges raises `DivergenceError`, whose `run` has the whole truth
-    /// and the estimates up to the divergence (NaN after).
+    /// Simulate the truth and a record and run one estimator on it (``tdfilter simulate``).
+    ///
+    /// Parameters
+    /// ----------
+    /// seed : int, optional
+    ///     The simulation seed; default the scenario's.
+    /// estimator : str, optional
+    ///     A name from ``tdfilter.estimators()``; default the scenario's ``[filter] variant``.
+    /// **options : int
+    ///     Estimator options (``particles=``, ``stages=``).
+    ///
+    /// Returns
+    /// -------
+    /// Run
+    ///     The columns ``t, x.., <parameters>, y.., [u..], m_.., var_.., loglik`` (the
+    ///     state's true value, the samples, the estimator's means and variances).
+    ///
+    /// Raises
+    /// ------
+    /// DivergenceError
+    ///     The estimator diverged: its ``run`` has the whole truth and the estimates up to
+    ///     the divergence (NaN after). ScenarioError: an unknown estimator or option.
+    ///
+    /// Examples
+    /// --------
+    /// >>> run = Scenario.load("examples/consistent-h1.toml").simulate(seed=3)
+    /// >>> run.columns[:3]
+    /// ['t', 'x1', 'x2']
     #[pyo3(signature = (seed=None, estimator=None, **options))]
     fn simulate(
         &self,
@@ -400,12 +562,45 @@ impl Scenario {
         table.finish(py)
     }
 
-    /// Run one estimator on a record: `t` (length `R`) on the grid `t[0] + k dt` and `y`
-    /// of shape `(R, M)`, or `(R,)` when `M = 1` (anything `numpy.asarray` takes; NaN =
-    /// missing; a grid time without a row is missing). The columns of `tdfilter filter`:
-    /// one row per grid time and a final row at `t_last + dt` after the last sample,
-    /// `t, m_.., var_.., loglik`. Divergence raises `DivergenceError` (its `run` holds the
-    /// rows up to it).
+    /// Run one estimator on a record (``tdfilter filter``).
+    ///
+    /// Parameters
+    /// ----------
+    /// t : array_like
+    ///     The times, length ``R``, on the grid ``t[0] + k dt`` (a grid time without a row
+    ///     is a missing sample).
+    /// y : array_like
+    ///     The samples, shape ``(R, M)``, or ``(R,)`` when ``M = 1`` (anything
+    ///     ``numpy.asarray`` takes; NaN is missing, model.md §10).
+    /// estimator : str, optional
+    ///     A name from ``tdfilter.estimators()``; default the scenario's.
+    /// seed : int, optional
+    ///     The particle filter's seed; default the scenario's.
+    /// u : array_like, optional
+    ///     The known input, shape ``(R, L)`` or ``(R,)``, for a model with one (model.md §12).
+    /// **options : int
+    ///     Estimator options (``particles=``, ``stages=``).
+    ///
+    /// Returns
+    /// -------
+    /// Run
+    ///     One row per grid time and a final row at ``t_last + dt`` (the state after the last
+    ///     sample): ``t, m_.., var_.., loglik``. Repeated calls with the same estimator and
+    ///     record length reuse the estimator (restarted, bit for bit a new one).
+    ///
+    /// Raises
+    /// ------
+    /// DivergenceError
+    ///     The estimator diverged (its ``run`` holds the rows up to it). ScenarioError: a
+    ///     record off the grid, of the wrong shape, an unknown estimator.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> run = s.filter(sim["t"], sim["y1"])
+    /// >>> run["m_theta"][-1]  # doctest: +SKIP
+    /// 0.93
     #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn filter(
@@ -462,10 +657,24 @@ impl Scenario {
     ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
     ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
     /// fit : list of str, optional
-    ///     Names fitted as constants by maximum likelihood: any name of the scenario's
-    ///     coefficients (`tdfilter fit SCENARIO --list` lists them with their roles). A name
-    ///     in `model.b` or `observation.b` is a noise *factor* (the matrix multiplying the
-    ///     Wiener increment), not a variance.
+    ///     Names fitted as constants by maximum likelihood (default none: only the delay).
+    ///     ``s.fittable()`` lists this scenario's, each with what it is (as
+    ///     ``tdfilter fit SCENARIO --list``). They are of four kinds:
+    ///
+    ///     * a name standing in a coefficient (``"a"``, ``"g"``, ``"theta"``): a constant of
+    ///       the state equation, of the observation, or a parameter the filter would
+    ///       otherwise estimate online in the extended state;
+    ///     * a name in ``model.b`` or ``observation.b``/``noise_std``: a noise *factor*
+    ///       entry (the matrix multiplying the Wiener increment, not a variance), fitted on
+    ///       the log scale;
+    ///     * ``"model.b"`` / ``"observation.b"`` where those matrices hold numbers: a common
+    ///       *multiplier* ``s`` of the whole matrix (``b -> s b``), not the noise itself — a
+    ///       fitted 1.01 means the given noise was right, not that the noise is 1.01;
+    ///     * ``"<parameter>.intensity"``: the intensity ``q`` of a parameter's random walk
+    ///       ``dθ = sqrt(q) dW`` in the filter.
+    ///
+    ///     For ``examples/delayed-feedback.toml``: ``theta``, ``model.b``,
+    ///     ``observation.b``, ``theta.intensity``.
     /// estimator : str, optional
     ///     The likelihood's estimator (`tdfilter.estimators()`); default the scenario's.
     /// u : array_like, optional
@@ -494,6 +703,15 @@ impl Scenario {
     /// TdfilterWarning
     ///     What the record does not identify (`IdentificationWarning`), an open interval or
     ///     an optimum on an edge (`BoundaryWarning`), a grid too coarse (`GridWarning`).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/delayed-feedback.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02", fit=["theta"])
+    /// >>> list(fit.params.index)
+    /// ['theta', 'delay']
+    /// >>> print(fit.summary())  # doctest: +SKIP
     #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
@@ -615,6 +833,20 @@ impl Scenario {
     ///     `e` (array, rows from the end of the burn-in, NaN where unobserved), `delay`,
     ///     `lags`, `burn_in` and `components` (a list of dicts with `n`, `mean`,
     ///     `variance`, `ljung_box`, `p_value`).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record or an unknown name in ``set``. EstimatorError: the estimator
+    ///     diverged on the record.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> r = s.residuals(sim["t"], sim["y1"])
+    /// >>> sorted(r["components"][0])
+    /// ['ljung_box', 'mean', 'n', 'p_value', 'variance']
     #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn residuals<'py>(
@@ -648,13 +880,46 @@ impl Scenario {
         Ok(out)
     }
 
-    /// Forecast past the end of a record (`tdfilter forecast`, model.md §11): the
-    /// estimator run over the record `(t, y)` and `horizon` time units further with every
-    /// sample missing. `set` gives constants values (`{"a": 0.2}`, any name `fit` takes;
-    /// a fit's `parameters` estimates), `delay` the delay (default the scenario's).
-    /// Returns a dict of 1-D arrays: `t` (from `t_R`, the time after the last sample),
-    /// `m_<z>` and `var_<z>` for the state, `m_y<i>` and `var_y<i>` for the samples
-    /// (`var_y` includes the observation noise per sample).
+    /// Forecast past the end of a record (``tdfilter forecast``, model.md §11): the
+    /// estimator run over the record and ``horizon`` time units further with every sample
+    /// missing.
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record (as ``filter``).
+    /// horizon : float
+    ///     How far past the record, in the model's time unit (rounded up to whole steps).
+    /// set : Mapping[str, float], optional
+    ///     Values of constants, by name (any name ``fit`` takes; a fit's ``constants``).
+    /// delay : float, optional
+    ///     The state delay; default the scenario's (a fit's ``delay.estimate``).
+    /// estimator : str, optional
+    ///     The estimator; default the scenario's.
+    /// u : array_like, optional
+    ///     The known input over the record and the horizon (model.md §12).
+    /// **options : int
+    ///     Estimator options.
+    ///
+    /// Returns
+    /// -------
+    /// dict of numpy.ndarray
+    ///     ``t`` (from ``t_R``, the time after the last sample), ``m_<z>`` and ``var_<z>``
+    ///     for the state, ``m_y<i>`` and ``var_y<i>`` for the samples (``var_y`` includes
+    ///     the observation noise of one sample).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record, horizon or name. EstimatorError: the estimator diverged.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> f = s.forecast(sim["t"], sim["y1"], horizon=1.0)
+    /// >>> sorted(f)[:3]
+    /// ['m_theta', 'm_x1', 'm_x2']
     #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn forecast<'py>(
@@ -693,9 +958,42 @@ impl Scenario {
         Ok(out)
     }
 
-    /// The scenario as TOML text: the text it was made from when nothing was changed
-    /// since (comments kept), else its tables with the changes (`with_delay`,
-    /// `with_seed`) written in; `Scenario.from_toml(s.to_toml()) == s`.
+    /// What ``fit=`` can name in this scenario, each with what it is (``tdfilter fit
+    /// SCENARIO --list``).
+    ///
+    /// Returns
+    /// -------
+    /// dict of str to str
+    ///     Name to its role: a constant, a parameter of the extended state, a noise factor
+    ///     entry, a noise multiplier (``model.b``, ``observation.b``) or an intensity.
+    ///
+    /// Examples
+    /// --------
+    /// >>> list(Scenario.load("examples/delayed-feedback.toml").fittable())
+    /// ['theta', 'model.b', 'observation.b', 'theta.intensity']
+    fn fittable<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        for (name, what) in
+            tdfilter::studies::fit::fittable(&self.toml.system()).map_err(scenario_error)?
+        {
+            out.set_item(name, what)?;
+        }
+        Ok(out)
+    }
+
+    /// The scenario as TOML text.
+    ///
+    /// Returns
+    /// -------
+    /// str
+    ///     The text it was made from when nothing was changed since (comments kept), else
+    ///     its tables with the changes (``with_delay``, ``with_seed``) written in.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml").with_seed(9)
+    /// >>> Scenario.from_toml(s.to_toml()) == s
+    /// True
     fn to_toml(&self) -> PyResult<String> {
         if self.overrides == (None, None) {
             return Ok(self.text.clone());

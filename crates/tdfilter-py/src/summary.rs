@@ -61,10 +61,25 @@ impl Summary {
         Ok(self.table()?.0)
     }
 
-    /// The summary as a tidy `pandas.DataFrame`: one row per estimator, component,
-    /// quantity and time, with columns `estimator`, `component`, `quantity` (`rmse`,
-    /// `final_mean`, `nees_final`, …), `time` (the time of an `rmse_t=T` column, else NaN)
-    /// and `value`; needs pandas.
+    /// The summary as a tidy ``pandas.DataFrame`` (needs pandas).
+    ///
+    /// Returns
+    /// -------
+    /// pandas.DataFrame
+    ///     One row per estimator, component, quantity and time: columns ``estimator``,
+    ///     ``component``, ``quantity`` (``rmse``, ``final_mean``, ``nees_final``, …),
+    ///     ``time`` (the time of an ``rmse_t=T`` column, else NaN) and ``value``.
+    ///
+    /// Raises
+    /// ------
+    /// ImportError
+    ///     Without pandas.
+    ///
+    /// Examples
+    /// --------
+    /// >>> df = Scenario.load("examples/consistent-h1.toml").compare(5).to_pandas()
+    /// >>> list(df.columns)
+    /// ['estimator', 'component', 'quantity', 'time', 'value']
     fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let columns = self.columns()?;
         let rows = self.rows(py)?;
@@ -95,7 +110,22 @@ impl Summary {
         self.ranges.clone()
     }
 
-    /// Write the table as CSV (numbers in shortest round-trip form).
+    /// Write the table as CSV, the file of ``tdfilter compare -o SUMMARY.csv`` (numbers in
+    /// shortest round-trip form).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The file to write (created or replaced).
+    ///
+    /// Raises
+    /// ------
+    /// RuntimeError
+    ///     Where the file cannot be written (the message names it).
+    ///
+    /// Examples
+    /// --------
+    /// >>> Scenario.load("examples/consistent-h1.toml").compare(5).to_csv("summary.csv")  # doctest: +SKIP
     fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
         let (header, rows) = self.table()?;
         let written = std::fs::File::create(&path)
@@ -106,8 +136,30 @@ impl Summary {
         written.map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))
     }
 
-    /// Exactly the summary of the union of `summaries`' disjoint run ranges (of the same
-    /// scenario and study).
+    /// Exactly the summary of the union of disjoint run ranges of one study (every
+    /// statistic is an exact sum: the split does not change a bit).
+    ///
+    /// Parameters
+    /// ----------
+    /// summaries : list of Summary
+    ///     Summaries of the same scenario, estimators, options and seed, over run ranges
+    ///     that do not overlap.
+    ///
+    /// Returns
+    /// -------
+    /// Summary
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     No summaries, different studies or overlapping ranges.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> a, b = s.compare(3), s.compare(3, first_run=3)
+    /// >>> Summary.merge([a, b]).rows == s.compare(6).rows  # doctest: +SKIP
+    /// True
     #[staticmethod]
     fn merge(summaries: Vec<PyRef<'_, Summary>>) -> PyResult<Summary> {
         let (first, rest) = summaries

@@ -42,9 +42,39 @@ def compare(
     seed: Optional[int] = None,
     **options: Optional[int],
 ) -> Summary:
-    """``Scenario.compare`` over ``runs`` runs, in tasks of ``chunk`` runs on ``client``'s
-    workers (default: about four tasks per worker), merged exactly. ``options`` are the
-    estimators' (``particles=``, ``stages=``: ``tdfilter.estimator_options()``)."""
+    """``Scenario.compare`` over ``runs`` runs in tasks on a Dask cluster, merged exactly.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    runs : int
+        How many runs.
+    estimators : sequence of str, optional
+        As ``Scenario.compare``'s; default its default.
+    client : distributed.Client, optional
+        Default ``distributed.get_client()``.
+    chunk : int, optional
+        Runs per task; default about four tasks per worker.
+    first_run : int, optional
+        The first run's index (default 0).
+    seed : int, optional
+        The base seed; default the scenario's.
+    **options : int
+        The estimators' options (``particles=``, ``stages=``).
+
+    Returns
+    -------
+    Summary
+        Equal bit for bit to ``scenario.compare(runs, ...)`` on one process (wall times
+        excepted), whatever the chunks.
+
+    Examples
+    --------
+    >>> from distributed import Client, LocalCluster  # doctest: +SKIP
+    >>> client = Client(LocalCluster(n_workers=2))  # doctest: +SKIP
+    >>> s = tdfilter.Scenario.load("examples/consistent-h1.toml")  # doctest: +SKIP
+    >>> tdfilter.dask.compare(s, 1000, ["ekf"], client=client).runs  # doctest: +SKIP
+    """
     client = _client(client)
     if chunk is None:
         workers = max(1, len(client.scheduler_info().get("workers", {})))
@@ -70,10 +100,34 @@ def profile(
     fit: Optional[Sequence[str]] = None,
     client=None,
 ) -> list[FitResult]:
-    """``Scenario.fit`` of each record ``(t, y)`` over the delay grid ``delays`` (explicit
-    candidates, or a range as text ``"lo:hi[:step]"``), one task per record on ``client``'s
-    workers; the results (``FitResult``, each with its warnings kept on ``.warnings``: the
-    workers' ``warnings.warn`` does not reach this process) in record order."""
+    """``Scenario.fit`` of each record on a Dask cluster, one task per record.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    records : sequence of (t, y)
+        The records, each as ``Scenario.fit`` takes it.
+    delays : str or sequence of float
+        The candidate delays: a range ``"lo:hi[:step]"`` or explicit candidates.
+    estimator : str, optional
+        The likelihood's estimator; default the scenario's.
+    fit : sequence of str, optional
+        Constants fitted with the delay (``Scenario.fittable()``).
+    client : distributed.Client, optional
+        Default ``distributed.get_client()``.
+
+    Returns
+    -------
+    list of FitResult
+        In record order, each with its warnings kept on ``.warnings`` (the workers'
+        ``warnings.warn`` does not reach this process).
+
+    Examples
+    --------
+    >>> s = tdfilter.Scenario.load("examples/delayed-feedback.toml")  # doctest: +SKIP
+    >>> sims = [s.simulate(seed=k) for k in range(8)]  # doctest: +SKIP
+    >>> fits = tdfilter.dask.profile(s, [(r["t"], r["y1"]) for r in sims], "1.0:1.8:0.02")  # doctest: +SKIP
+    """
     client = _client(client)
     futures = [
         client.submit(_fit, scenario, t, y, delays if isinstance(delays, str) else list(delays), estimator, list(fit) if fit else None, pure=False)

@@ -141,8 +141,22 @@ class DelayResult:
 
     @property
     def profile(self) -> Any:
-        """The profile as a ``pandas.DataFrame`` (columns ``delay``, ``loglik``) when pandas
-        is installed, else a dict of two arrays."""
+        """The profile log-likelihood over the candidates.
+
+        Returns
+        -------
+        pandas.DataFrame or dict
+            Columns ``delay`` and ``loglik`` (a ``pandas.DataFrame`` when pandas is
+            installed, else a dict of two arrays).
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02")
+        >>> list(fit.delay.profile.columns)
+        ['delay', 'loglik']
+        """
         if _pd is not None:
             return _pd.DataFrame({"delay": self.grid, "loglik": self.loglik})
         return {"delay": self.grid, "loglik": self.loglik}
@@ -263,6 +277,15 @@ class FitResult:
         Returns
         -------
         pandas.DataFrame or numpy.ndarray
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02", fit=["theta"])
+        >>> ci = fit.conf_int()
+        >>> bool(ci.loc["theta", 0] < fit.params["theta"] < ci.loc["theta", 1])
+        True
         """
         if not 0.0 < alpha < 1.0:
             raise ValueError(f"alpha = {alpha}: expected 0 < alpha < 1")
@@ -287,13 +310,24 @@ class FitResult:
 
     @property
     def tvalues(self) -> Any:
-        """``params / bse`` (NaN where there is no standard error)."""
+        """The z statistics ``params / bse`` (NaN where there is no standard error).
+
+        Returns
+        -------
+        pandas.Series or ParamSeries
+        """
         with np.errstate(divide="ignore", invalid="ignore"):
             return _series(self._est / self._se, self._names, "tvalues")
 
     @property
     def pvalues(self) -> Any:
-        """Two-sided p-values of the z statistics ``tvalues`` (the Wald test of 0)."""
+        """Two-sided p-values of the z statistics ``tvalues`` (the Wald test of 0).
+
+        Returns
+        -------
+        pandas.Series or ParamSeries
+            NaN where there is no standard error (a delay, a constant on a boundary).
+        """
         n = NormalDist()
         with np.errstate(divide="ignore", invalid="ignore"):
             z = self._est / self._se
@@ -301,18 +335,64 @@ class FitResult:
                        self._names, "pvalues")
 
     def summary(self) -> "FitSummary":
-        """A table like statsmodels' ``summary()``: the model's figures, each estimate with
-        its standard error, z, p-value and interval, then the warnings."""
+        """A table like statsmodels' ``summary()``.
+
+        Returns
+        -------
+        FitSummary
+            Printable (``print(fit.summary())``, ``as_text()``): the estimator, the
+            record's figures (``nobs``, ``llf``, ``aic``, ``bic``), each estimate with its
+            standard error, z, p-value and 95 % interval, then the warnings.
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02")
+        >>> print(fit.summary())  # doctest: +SKIP
+        """
         return FitSummary(self)
 
     # -- the command line's schema ------------------------------------------------------
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``tdfilter fit --json`` (a copy)."""
+        """The JSON object of ``tdfilter fit --json``.
+
+        Returns
+        -------
+        dict
+            A copy: changing it does not change the result.
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> d = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02").to_dict()
+        >>> "delay" in d and "loglik" in d
+        True
+        """
         return copy.deepcopy(self._report)
 
     def to_json(self, **kwargs: Any) -> str:
-        """``to_dict()`` as JSON text (``kwargs`` go to ``json.dumps``)."""
+        """``to_dict()`` as JSON text.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to ``json.dumps`` (``indent=2``, say).
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> text = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02").to_json(indent=2)
+        >>> text.startswith("{")
+        True
+        """
         return json.dumps(self._report, **kwargs)
 
     def __repr__(self) -> str:
