@@ -28,13 +28,30 @@ export async function downloadCsv(exports, toml) {
   }
 }
 
-export function downloadSvg(lastRun) {
+export function downloadSvg(lastRun, footer) {
   if (!lastRun) return;
   const w = $('plot').clientWidth || 900;
   const ctx = new SvgContext(w, 0);
-  const info = drawPanels($('plot'), panelsFor(lastRun), [lastRun.t[0], lastRun.t[lastRun.t.length - 1]], Infinity, { panelHeight: panelHeight(), ctx });
+  const info = drawPanels($('plot'), panelsFor(lastRun), [lastRun.t[0], lastRun.t[lastRun.t.length - 1]], Infinity, { panelHeight: panelHeight(), ctx, width: w, footer });
   ctx.h = info[0].size[1];
   download('tdfilter-plot.svg', new Blob([ctx.svg()], { type: 'image/svg+xml' }));
+}
+
+/** The plot as PNG, drawn again off screen with the line saying what it is of. */
+export function downloadPng(lastRun, footer) {
+  if (!lastRun) return;
+  const w = $('plot').clientWidth || 900;
+  const canvas = document.createElement('canvas');
+  canvas.style.width = `${w}px`;
+  const dpr = window.devicePixelRatio || 1;
+  const probe = new SvgContext(w, 0);
+  const [{ size: [, h] }] = drawPanels($('plot'), panelsFor(lastRun), [lastRun.t[0], lastRun.t[lastRun.t.length - 1]], Infinity, { panelHeight: panelHeight(), ctx: probe, width: w, footer });
+  canvas.width = Math.round(w * dpr);
+  canvas.height = Math.round(h * dpr);
+  const ctx = canvas.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  drawPanels(canvas, panelsFor(lastRun), [lastRun.t[0], lastRun.t[lastRun.t.length - 1]], Infinity, { panelHeight: panelHeight(), ctx, width: w, footer });
+  canvas.toBlob((b) => download('tdfilter-plot.png', b));
 }
 
 export async function copyToml(flushWrites) {

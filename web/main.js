@@ -2,8 +2,9 @@
 // a Web Worker (jobs.js: latest request only, cancellable) -> plot, verdicts, table.
 import { Latest } from './jobs.js';
 import { PRESETS, scenarioToml } from './presets.js';
-import { describe, readout, show as showRun, table } from './view.js';
-import { copyToml, download, downloadCsv, downloadSvg } from './export.js';
+import { describe, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
+import { drawProfile, drawSeeds } from './figures.js';
+import { copyToml, downloadCsv, downloadPng, downloadSvg } from './export.js';
 
 const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'];
 const CHECKS = { closure: 'show-closure', held: 'show-held', ekf: 'show-ekf', pf: 'show-pf', full: 'full-range' };
@@ -14,7 +15,10 @@ let presetName = 'fig1';
 let custom = false;
 let lastRun = null;
 let anim = null;
-let runs, fits, exports;
+let runs, fits, exports, seedJobs;
+// The tracks computed for the scenario on screen, by estimator: ticking an estimator runs
+// only that one (the simulation is the same, seeded), unticking one runs nothing.
+let cache = null;
 
 function sliderState() {
   const s = { ...PRESETS[presetName], preset: presetName };
@@ -60,51 +64,86 @@ function flushWrites() {
   writeHash();
 }
 
-function showError(message) {
+function showError(message, fromButton = false) {
   $('error').hidden = !message;
   $('error').textContent = message ?? '';
-  $('status').textContent = message ? 'the scenario did not run: the error is under "run this scenario"' : '';
+  $('status').textContent = message ? 'the scenario did not run: the error is above "run this scenario"' : '';
   if (message) $('announce').textContent = `error: ${message.split('\n')[0]}`;
+  // a typed scenario's error where the eye is: by the button that was clicked
+  if (message && fromButton) $('error').scrollIntoView({ block: 'nearest' });
 }
+
+/** The plot and the verdicts dimmed while they are of an earlier scenario. */
+function setStale(on) {
+  $('plot').closest('.plot').classList.toggle('stale', on);
+  document.querySelector('.readout').classList.toggle('stale', on);
+}
+
+/** Mark the profile and the many-seeds view as of an earlier scenario once the inputs change. */
+function markFiguresStale(toml) {
+  for (const id of ['profile-figure', 'seeds-figure']) {
+    const f = $(id);
+    const stale = !f.hidden && f.dataset.toml !== toml;
+    f.classList.toggle('stale-figure', stale);
+    f.dataset.stale = String(stale);
+  }
+}
+
+/** `data` with the tracks of `want` from the cache, in that order. */
+const compose = (want) => ({ ...cache.base, tracks: want.map((v) => cache.tracks.get(v)) });
 
 let inputAt = 0;
 let progressTimer = 0;
-async function schedule() {
+/** Run (or take from the cache) and draw the scenario on screen; `fromInput`: a user's input asked for it (timed to its paint). */
+async function schedule(fromInput = false) {
   for (const id of SLIDERS) $(id).nextElementSibling.textContent = $(id).value;
   writeLater();
   const toml = currentToml();
-  inputAt = inputAt || performance.now();
-  document.body.dataset.busy = 'true';
-  $('plot').closest('.plot').classList.add('stale');
-  clearTimeout(progressTimer);
-  progressTimer = setTimeout(() => { $('progress').hidden = false; $('cancel').hidden = false; }, 150);
+  markFiguresStale(toml);
+  if (fromInput === true) inputAt = inputAt || performance.now();
+  const want = estimators();
+  const missing = cache?.toml === toml ? want.filter((v) => !cache.tracks.has(v)) : want;
   let data;
-  try {
-    data = await runs.request({ kind: 'run', toml, estimators: estimators().join(','), points: POINTS });
-  } catch (e) {
-    finishRun();
-    showError(String(e.message ?? e));
-    $('plot').closest('.plot').classList.add('stale'); // the plot is of an earlier scenario
-    return;
+  if (missing.length) {
+    document.body.dataset.busy = 'true';
+    setStale(true);
+    clearTimeout(progressTimer);
+    progressTimer = setTimeout(() => { $('progress').hidden = false; $('cancel').hidden = false; }, 150);
+    try {
+      data = await runs.request({ kind: 'run', toml, estimators: missing.join(','), points: POINTS });
+    } catch (e) {
+      finishRun();
+      showError(String(e.message ?? e), fromInput === 'button');
+      setStale(true); // the plot is of an earlier scenario
+      return;
+    }
+    if (!data) return; // superseded by a later input, or cancelled
+    if (cache?.toml !== toml) cache = { toml, base: data, tracks: new Map() };
+    for (const tr of data.tracks) cache.tracks.set(tr.variant, tr);
+    if (estimators().join(',') !== want.join(',')) return schedule(fromInput); // a box changed meanwhile
   }
-  if (!data) return; // superseded by a later input, or cancelled
+  document.body.dataset.lastRun = missing.join(','); // what ran in the worker for this view ('' = the cache)
   done += 1;
-  flushWrites();
   finishRun();
   showError(null);
+  data = { ...compose(want), ms: data?.ms ?? 0, ran: missing };
   lastRun = data;
   const drawStart = performance.now();
   readout(data);
   const info = show(data);
   $('timing').dataset.renderMs = String(performance.now() - drawStart);
-  // the text alternative and the table in a task of their own, off the input-to-paint path
-  setTimeout(() => { if (lastRun === data) { describe(data, info); table(data); } });
   const from = inputAt;
   inputAt = 0;
+  // after the paint: the timing, the URL and text area, the text alternative, the table and
+  // the phone's sparkline
   requestAnimationFrame(() => setTimeout(() => {
-    const ms = performance.now() - from;
-    $('timing').dataset.inputToPaint = String(ms);
-    $('timing').textContent += `; input to paint ${ms.toFixed(0)} ms`;
+    if (from) {
+      const ms = performance.now() - from;
+      $('timing').dataset.inputToPaint = String(ms);
+      $('paint-ms').textContent = `; input to paint ${ms.toFixed(0)} ms`;
+    }
+    flushWrites();
+    if (lastRun === data) { describe(data, info); table(data); sparkline(data); }
   }));
 }
 
@@ -116,12 +155,13 @@ function finishRun() {
   $('progress').hidden = true;
   $('cancel').hidden = true;
   $('progress').value = 0;
-  $('plot').closest('.plot').classList.remove('stale');
+  setStale(false);
 }
 
 function setCustom(on) {
   custom = on;
   $('custom-badge').hidden = !on;
+  $('model-custom').hidden = !on;
   document.querySelector('.controls').classList.toggle('custom', on);
   for (const id of SLIDERS) $(id).disabled = on;
   document.querySelectorAll('[data-preset]').forEach((b) => b.classList.toggle('active', !on && b.dataset.preset === presetName));
@@ -183,60 +223,79 @@ function play() {
 }
 
 // "fit the delay": the profile likelihood of the delay on the simulated record, computed in
-// a worker of its own, drawn with the true delay marked.
+// a worker of its own, drawn with the true delay marked, its result and warnings as the
+// figure's caption.
 async function fitDelay() {
   const toml = currentToml();
   const out = $('fit-result');
-  out.textContent = 'fitting…';
+  $('fit-status').textContent = 'fitting the delay…';
   delete out.dataset.estimate;
   let p;
   try {
     p = await fits.request({ kind: 'fit', toml });
   } catch (e) {
-    out.textContent = `fit failed: ${e.message}`;
+    $('fit-status').textContent = `fit failed: ${e.message}`;
     return;
   }
   if (!p) return;
+  $('fit-status').textContent = 'the profile is under the plot';
   const fmt = (v) => (Number.isNaN(v) ? 'open' : v.toPrecision(4));
   const head = p.flat
     ? `the delay is not identified by this record: the profile is flat over ${p.grid[0].toPrecision(3)}..${p.grid[p.grid.length - 1].toPrecision(3)} (true h = ${p.truth})`
     : `ĥ = ${p.estimate.toPrecision(4)}, 95 % interval [${fmt(p.lower)}, ${fmt(p.upper)}], true h = ${p.truth} (gaussian-closure likelihood, ${p.grid.length} candidates, ${p.ms.toFixed(0)} ms)`;
   // fit's own warnings (open, flat, coarse grid, failed candidates), and the truth outside
   const warnings = [...(p.excludesTruth ? [`the 95 % interval excludes the true delay h = ${p.truth}`] : []), ...p.warnings];
-  out.textContent = [head, ...warnings.map((w) => `⚠ ${w}`)].join('\n');
+  out.textContent = [head, ...warnings.map((w) => `⚠ ${w}`), 'Dashed: the 95 % threshold (1.92 below the maximum); dotted: the true h; band: the interval.'].join('\n');
   Object.assign(out.dataset, { estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat), excludesTruth: String(p.excludesTruth), warnings: String(warnings.length) });
-  $('announce').textContent = out.textContent;
-  drawProfile(p);
+  $('announce').textContent = [head, ...warnings].join('. ');
+  const f = $('profile-figure');
+  f.hidden = false;
+  f.dataset.toml = toml;
+  markFiguresStale(currentToml());
+  drawProfile($('profile'), p, out.textContent);
+  f.scrollIntoView({ block: 'nearest' });
 }
 
-function drawProfile(p) {
-  const c = $('profile');
-  c.hidden = false;
-  const g = c.getContext('2d');
-  const [W, H, L, B] = [c.width, c.height, 60, 30];
-  g.clearRect(0, 0, W, H);
-  const top = Math.max(...p.loglik.filter(Number.isFinite));
-  const y0 = -12;
-  const x = (h) => L + ((h - p.grid[0]) / (p.grid[p.grid.length - 1] - p.grid[0])) * (W - L - 10);
-  const y = (l) => 10 + ((0 - Math.max(l - top, y0)) / -y0) * (H - B - 10);
-  g.fillStyle = 'rgba(0,114,178,0.15)';
-  const a = Number.isNaN(p.lower) ? p.grid[0] : p.lower;
-  const b = Number.isNaN(p.upper) ? p.grid[p.grid.length - 1] : p.upper;
-  g.fillRect(x(a), 10, x(b) - x(a), H - B - 10);
-  g.strokeStyle = '#999'; g.setLineDash([4, 4]);
-  g.beginPath(); g.moveTo(L, y(top - 1.92)); g.lineTo(W - 10, y(top - 1.92)); g.stroke();
-  g.strokeStyle = '#000'; g.setLineDash([2, 3]);
-  g.beginPath(); g.moveTo(x(p.truth), 10); g.lineTo(x(p.truth), H - B); g.stroke();
-  g.setLineDash([]); g.strokeStyle = '#0072B2'; g.lineWidth = 2;
-  g.beginPath();
-  p.grid.forEach((h, i) => { if (Number.isFinite(p.loglik[i])) (i ? g.lineTo(x(h), y(p.loglik[i])) : g.moveTo(x(h), y(p.loglik[i]))); });
-  g.stroke(); g.lineWidth = 1;
-  g.fillStyle = '#333'; g.font = '12px sans-serif';
-  g.fillText('profile log-likelihood − max (clipped at −12); dashed: 95 % threshold; dotted: true h; band: interval', L, H - 8);
-  g.textAlign = 'left'; g.fillText(p.grid[0].toPrecision(3), L, H - B + 14);
-  g.textAlign = 'right'; g.fillText(p.grid[p.grid.length - 1].toPrecision(3), W - 10, H - B + 14);
-  g.textAlign = 'left';
-  c.setAttribute('aria-label', `profile log-likelihood of the delay over ${p.grid[0].toPrecision(3)} to ${p.grid[p.grid.length - 1].toPrecision(3)}: ${$('fit-result').textContent}`);
+// "run 100 seeds": the final estimate of every estimator on 100 simulations (seeds 1..100) of
+// the scenario on screen, in a worker of its own, with progress and Cancel.
+const SEEDS = 100;
+function withSeed(toml, seed) {
+  if (!custom) return scenarioToml({ ...sliderState(), seed });
+  return /^\s*seed\s*=.*$/m.test(toml) ? toml.replace(/^(\s*)seed\s*=.*$/m, `$1seed = ${seed}`) : toml.replace(/^\[run\]\s*$/m, `[run]\nseed = ${seed}`);
+}
+async function manySeeds() {
+  const toml = currentToml();
+  const button = $('many-seeds');
+  if (seedJobs.busy) { seedJobs.cancel(); button.textContent = 'run 100 seeds'; $('fit-status').textContent = 'cancelled the 100 seeds'; return; }
+  button.textContent = 'cancel the 100 seeds';
+  $('fit-status').textContent = `running ${SEEDS} seeds…`;
+  let r;
+  try {
+    r = await seedJobs.request({ kind: 'seeds', tomls: Array.from({ length: SEEDS }, (_, k) => withSeed(toml, k + 1)), estimators: estimators().join(',') });
+  } catch (e) {
+    $('fit-status').textContent = `the seeds did not run: ${e.message}`;
+    button.textContent = 'run 100 seeds';
+    return;
+  }
+  button.textContent = 'run 100 seeds';
+  if (!r) return;
+  $('fit-status').textContent = `${SEEDS} seeds in ${(r.ms / 1000).toFixed(1)} s: under the plot`;
+  const f = $('seeds-figure');
+  f.hidden = false;
+  f.dataset.toml = toml;
+  markFiguresStale(currentToml());
+  const text = drawSeeds($('seeds'), r);
+  $('seeds-result').textContent = text;
+  $('seeds-result').dataset.seeds = String(r.seeds);
+  $('announce').textContent = text.split('\n')[0];
+  f.scrollIntoView({ block: 'nearest' });
+}
+
+/** A line saying what the figure is of: the preset and the sliders, or the typed scenario. */
+function figureFooter() {
+  if (custom) return `tdfilter · a custom scenario (its TOML: Copy TOML) · estimators ${estimators().join(', ')}`;
+  const s = sliderState();
+  return `tdfilter · preset ${presetName}: θ = ${s.theta}, h = ${s.delay}, b = ${s.bnoise}, B = ${s.obsnoise}, P₀ = ${s.prior}, seed ${s.seed} · estimators ${estimators().join(', ')}`;
 }
 
 // ---- start ---------------------------------------------------------------------------
@@ -253,22 +312,31 @@ async function start() {
   runs = new Latest(worker, module, { onProgress: (f) => { $('progress').value = f; } });
   fits = new Latest(worker, module);
   exports = new Latest(worker, module);
+  seedJobs = new Latest(worker, module, { onProgress: (f) => { $('fit-status').textContent = `running ${SEEDS} seeds… ${Math.round(f * SEEDS)} done`; } });
 
-  for (const id of SLIDERS) $(id).addEventListener('input', schedule);
-  for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (flushWrites(), show(lastRun)) : schedule()));
+  for (const id of SLIDERS) $(id).addEventListener('input', () => schedule(true));
+  for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (flushWrites(), show(lastRun)) : schedule(true)));
   document.querySelectorAll('[data-preset]').forEach((b) => b.addEventListener('click', () => applyPreset(b.dataset.preset)));
   $('play').addEventListener('click', play);
   $('fit-delay').addEventListener('click', fitDelay);
+  $('many-seeds').addEventListener('click', manySeeds);
   $('reset').addEventListener('click', () => applyPreset(presetName));
-  $('cancel').addEventListener('click', () => { runs.cancel(); finishRun(); $('plot').closest('.plot').classList.add('stale'); $('status').textContent = 'cancelled: the plot is of the previous run'; });
+  $('cancel').addEventListener('click', () => { runs.cancel(); finishRun(); setStale(true); $('status').textContent = 'cancelled: the plot and the verdicts are of the previous run'; });
   $('toml').addEventListener('input', () => { if (!custom) setCustom(true); });
-  $('run-toml').addEventListener('click', schedule); // typing marked the scenario custom
+  $('run-toml').addEventListener('click', () => schedule('button')); // typing marked the scenario custom
   $('download-csv').addEventListener('click', () => downloadCsv(exports, currentToml()));
-  $('download-svg').addEventListener('click', () => downloadSvg(lastRun));
-  $('download-png').addEventListener('click', () => $('plot').toBlob((b) => download('tdfilter-plot.png', b)));
+  $('download-svg').addEventListener('click', () => downloadSvg(lastRun, figureFooter()));
+  $('download-png').addEventListener('click', () => downloadPng(lastRun, figureFooter()));
   $('copy-toml').addEventListener('click', () => copyToml(flushWrites));
-  let resize = 0;
-  window.addEventListener('resize', () => { cancelAnimationFrame(resize); resize = requestAnimationFrame(() => lastRun && show(lastRun)); });
+  // the plot's width, read here once per resize and not while drawing
+  let resize = 0, width = 0;
+  new ResizeObserver(([e]) => {
+    if (Math.round(e.contentRect.width) === width) return; // its height follows the drawing
+    width = Math.round(e.contentRect.width);
+    setPlotWidth(width);
+    cancelAnimationFrame(resize);
+    resize = requestAnimationFrame(() => lastRun && show(lastRun));
+  }).observe($('plot'));
   window.addEventListener('hashchange', readHash);
   if (!readHash()) applyPreset('fig1');
   $('loading').textContent = 'Running the first scenario…';

@@ -9,7 +9,7 @@ const TITLE = 22;
 const LEGEND_ROW = 17;
 const FONT = '12px system-ui, sans-serif';
 
-function niceTicks(lo, hi, count = 6) {
+export function niceTicks(lo, hi, count = 6) {
   const span = hi - lo || 1;
   const raw = span / count;
   const mag = 10 ** Math.floor(Math.log10(raw));
@@ -19,7 +19,7 @@ function niceTicks(lo, hi, count = 6) {
   return ticks;
 }
 
-function fmt(v) {
+export function fmt(v) {
   const a = Math.abs(v);
   if (a !== 0 && (a >= 1e5 || a < 1e-3)) return v.toExponential(1);
   return String(Number(v.toPrecision(6)));
@@ -208,11 +208,11 @@ function panel(ctx, box, spec) {
  * (arrows mark curves that leave it). Returns per panel {yRange, off: [{label, above,
  * below, endsOff}]}.
  */
-export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ctx: given } = {}) {
-  const cssW = canvas.clientWidth || canvas.width;
+export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ctx: given, width, footer } = {}) {
+  const cssW = width || canvas.clientWidth || canvas.width;
   const probe = given ?? canvas.getContext('2d');
   const headers = panels.map((p) => headerHeight(probe, p, cssW));
-  const cssH = headers.reduce((a, hh) => a + hh + panelHeight + PAD.bottom, 0);
+  const cssH = headers.reduce((a, hh) => a + hh + panelHeight + PAD.bottom, 0) + (footer ? 22 : 0);
   let ctx = given;
   if (!ctx) {
     const dpr = window.devicePixelRatio || 1;
@@ -226,6 +226,11 @@ export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ct
   }
   ctx.fillStyle = '#fff';
   ctx.fillRect(0, 0, cssW, cssH);
+  if (footer) {
+    // what the figure is of (an exported figure carries its scenario)
+    ctx.fillStyle = '#333'; ctx.font = FONT; ctx.textAlign = 'left';
+    ctx.fillText(footer, 8, cssH - 7);
+  }
   let top = 0;
   return panels.map((p, i) => {
     const header = headers[i];

@@ -10,7 +10,7 @@ const STYLE = {
   input: { color: '#4D4D4D', width: 1.6, dash: [] }, // grey: the context of the estimates (7.9:1 on white)
   paper: { color: '#0072B2', dash: [], band: 'rgba(0,114,178,0.07)' },
   'gaussian-closure': { color: '#009E73', dash: [9, 4], band: 'rgba(0,158,115,0.07)' },
-  'paper-held-ptd': { color: '#E69F00', dash: [2, 3, 8, 3], band: 'rgba(230,159,0,0.07)' },
+  'paper-held-ptd': { color: '#B07800', dash: [2, 3, 8, 3], band: 'rgba(176,120,0,0.07)' },
   ekf: { color: '#CC79A7', dash: [2, 3], band: 'rgba(204,121,167,0.07)' },
   pf: { color: '#D55E00', dash: [14, 4], band: 'rgba(213,94,0,0.07)' },
 };
@@ -22,10 +22,19 @@ function identified(data) {
   return idx.length ? idx : [0];
 }
 
+const GREEK = { alpha: 'α', beta: 'β', gamma: 'γ', delta: 'δ', theta: 'θ', kappa: 'κ', lambda: 'λ', mu: 'μ', rho: 'ρ', sigma: 'σ', tau: 'τ', phi: 'φ', omega: 'ω', eta: 'η' };
+
+/** `sym` with a hat on its letter: θ̂, x̂1 (a hat on the first letter, not the digit); a longer name is "est. name". */
+export function hat(sym) {
+  if ([...sym].length === 1) return `${sym}\u0302`;
+  const m = /^([A-Za-z])(\d+)$/.exec(sym);
+  return m ? `${m[1]}\u0302${m[2]}` : `est. ${sym}`;
+}
+
 /** Display name and true value (parameter) or true final value (state) of component i. */
 function component(data, i) {
   const name = data.names[i];
-  const sym = name === 'theta' ? 'θ' : name;
+  const sym = GREEK[name] ?? name;
   const truth = i >= data.n ? data.params[i - data.n] : data.truth[i][data.truth[i].length - 1];
   return { name, sym, truth, isParameter: i >= data.n };
 }
@@ -33,6 +42,26 @@ function component(data, i) {
 /** An estimator's name on the page: the EKF is the exact Kalman filter when nothing is unknown. */
 function label(data, variant) {
   return variant === 'ekf' && data.params.length === 0 ? 'exact Kalman filter (ekf)' : variant;
+}
+
+/** An estimator's name in a sentence. */
+function prose(data, variant) {
+  return {
+    paper: "the paper's filter",
+    'gaussian-closure': 'the Gaussian-closure filter',
+    'paper-held-ptd': 'the held-P(t,t−h) hypothesis',
+    ekf: data.params.length === 0 ? 'the exact Kalman filter' : 'the EKF',
+    pf: 'the particle filter',
+  }[variant] ?? variant;
+}
+
+/** How many of its own σ an estimate may be from the truth before it is flagged as not to be trusted at all. */
+const FAR = 10;
+
+/** Why an estimate far outside its own band is so. */
+function whyFar(data, variant) {
+  if (variant === 'pf') return "its particles are drawn from the filter's prior and none lands near the true state (far from the prior's mean on this scenario), so the weights collapse onto a few wrong particles and its band describes them, not the truth";
+  return 'its variance does not describe its error on this record';
 }
 
 /** Whether a track is drawn: it ran (to the end, or to where it diverged). */
@@ -46,7 +75,7 @@ function verdicts(data, i) {
     if (tr.error) return { tr, refused: tr.error };
     const [est, sd] = [tr.final[i], tr.finalSd[i]];
     const z = Math.abs(est - c.truth) / sd;
-    return { tr, est, sd, z, consistent: Number.isFinite(z) ? z <= 2 : null };
+    return { tr, est, sd, z, consistent: Number.isFinite(z) ? z <= 2 : null, far: Number.isFinite(z) && z > FAR };
   });
 }
 
@@ -77,8 +106,17 @@ export function panelsFor(data) {
       : `estimate of ${c.sym}(t) (the scenario has no unknown parameter)`;
     return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i };
   });
+  // an estimator far outside its own band (the particle filter on the paper's presets, its
+  // x error ~1e5) does not set the error panels' scale: they fit the others, arrows mark it
+  const far = new Set(verdicts(data, identified(data)[0]).filter((v) => v.far).map((v) => v.tr.variant));
   for (let i = 0; i < data.n; i++) {
+    const kept = data.tracks.filter((tr) => drawn(tr) && !far.has(tr.variant));
+    const yRange = far.size && kept.length ? extent(kept.flatMap((tr) => {
+      const e = data.truth[i].map((v, k) => v - tr.m[i][k]);
+      return [e.map((v, k) => v + 2 * tr.sd[i][k]), e.map((v, k) => v - 2 * tr.sd[i][k])];
+    })) : undefined;
     panels.push({
+      yRange,
       title: `estimation error ${data.names[i]} − m_${data.names[i]} (± 2σ of each filter)`,
       yLabel: `${data.names[i]} − m`,
       series: data.tracks.filter(drawn).map((tr) => {
@@ -100,17 +138,57 @@ export function panelsFor(data) {
   return panels;
 }
 
+/** The range of every finite value of `arrays`, padded by 6 %. */
+function extent(arrays) {
+  let lo = Infinity, hi = -Infinity;
+  for (const a of arrays) for (const v of a) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+  if (!Number.isFinite(lo)) return undefined;
+  const pad = (hi - lo) * 0.06 || Math.max(Math.abs(hi), 1) * 0.1;
+  return [lo - pad, hi + pad];
+}
+
+/** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, in a small canvas. */
+export function sparkline(data) {
+  const c = $('compact-spark');
+  const i = identified(data)[0];
+  const said = sentence(data);
+  const tr = data.tracks.find((x) => x.variant === said.identified[0]) ?? data.tracks[0];
+  const g = c.getContext('2d');
+  const [W, H] = [c.width, c.height];
+  g.clearRect(0, 0, W, H);
+  const range = (autoRange(data, i)?.range) ?? extent([tr.m[i], data.truth[i]]) ?? [-1, 1];
+  const n = data.t.length;
+  const x = (k) => (k / (n - 1)) * (W - 2) + 1;
+  const y = (v) => H - 2 - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * (H - 4);
+  g.strokeStyle = STYLE.truth.color; g.lineWidth = 1; g.setLineDash([3, 2]);
+  g.beginPath(); for (let k = 0; k < n; k += 4) (k ? g.lineTo(x(k), y(data.truth[i][k])) : g.moveTo(x(k), y(data.truth[i][k]))); g.stroke();
+  g.setLineDash([]); g.strokeStyle = STYLE[tr.variant].color; g.lineWidth = 2;
+  g.beginPath(); let pen = false;
+  for (let k = 0; k < n; k += 4) { const v = tr.m[i][k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
+  g.stroke();
+  c.setAttribute('aria-label', `${component(data, i).sym} estimated by ${label(data, tr.variant)} over time, against the truth`);
+}
+
+// The plot's width, kept by the page from a ResizeObserver: drawing reads no layout.
+let plotWidth = 0;
+export function setPlotWidth(w) { plotWidth = w; }
+const widthOfPlot = () => plotWidth || $('plot').clientWidth || 900;
+
 export function panelHeight() {
-  return Math.max(180, Math.min(260, Math.round(($('plot').clientWidth || 900) * 0.3)));
+  return Math.max(180, Math.min(260, Math.round(widthOfPlot() * 0.3)));
 }
 
 export function show(data, tMax = Infinity, paperPreset = false) {
   const panels = panelsFor(data);
-  const info = drawPanels($('plot'), panels, [data.t[0], data.t[data.t.length - 1]], tMax, { panelHeight: panelHeight() });
-  // the caption explains the paper's excursion on the paper's presets (its numbers are theirs)
+  const info = drawPanels($('plot'), panels, [data.t[0], data.t[data.t.length - 1]], tMax, { panelHeight: panelHeight(), width: widthOfPlot() });
+  // the caption explains the paper's excursion on the paper's presets (its numbers are
+  // theirs), and the closure's part of it only when the closure is drawn
   const paperOff = info[0].off.some((o) => o.label === 'paper');
   $('why-off').hidden = !(paperOff && paperPreset);
+  $('why-closure').hidden = !data.tracks.some((tr) => tr.variant === 'gaussian-closure' && drawn(tr));
   $('scale-note').hidden = !panels[0].yRange;
+  const sym = component(data, identified(data)[0]).sym;
+  if ($('scale-name').textContent !== sym) { $('scale-name').textContent = sym; $('full-range-name').textContent = sym; }
   const first = identified(data)[0];
   window.__demo = {
     truthTheta: component(data, first).truth,
@@ -142,7 +220,7 @@ export function table(data) {
   const ids = identified(data);
   const tracks = data.tracks.filter((tr) => !tr.error);
   const inputs = data.inputs ?? [];
-  const head = ['t', ...ids.flatMap((i) => [`true ${component(data, i).sym}`, ...tracks.flatMap((tr) => [`${label(data, tr.variant)} ${component(data, i).sym}̂`, '2σ'])]), ...inputs.map((_, i) => `u${i + 1}`)];
+  const head = ['t', ...ids.flatMap((i) => [`true ${component(data, i).sym}`, ...tracks.flatMap((tr) => [`${label(data, tr.variant)} ${hat(component(data, i).sym)}`, '2σ'])]), ...inputs.map((_, i) => `u${i + 1}`)];
   const n = data.t.length;
   const rows = [];
   for (let r = 0; r <= 20; r++) {
@@ -153,7 +231,47 @@ export function table(data) {
   $('data-table').innerHTML = `<thead><tr>${head.map((h) => `<th scope="col">${h}</th>`).join('')}</tr></thead><tbody>${rows.map((r) => `<tr>${r.map((v, j) => (j ? `<td>${cell(v)}</td>` : `<th scope="row">${cell(v)}</th>`)).join('')}</tr>`).join('')}</tbody>`;
 }
 
+/** `v ± sd` to the precision the sd warrants. */
+function pm(v) {
+  return `${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}`;
+}
+
+/**
+ * The answer in one sentence, from the verdicts of the first identified component: which
+ * estimators identify it (the truth within their ±2σ), which do not and by how many σ,
+ * which diverged. E.g. "θ is identified by the Gaussian-closure filter: 0.20 ± 0.42
+ * (truth 0.10). The paper's filter is not (2.48 ± 0.37, 6σ away)."
+ */
+export function sentence(data) {
+  const i = identified(data)[0];
+  const c = component(data, i);
+  const vs = verdicts(data, i);
+  const list = (xs) => (xs.length <= 1 ? xs.join('') : `${xs.slice(0, -1).join(', ')} and ${xs[xs.length - 1]}`);
+  const cap = (t) => t.charAt(0).toUpperCase() + t.slice(1);
+  const good = vs.filter((v) => v.consistent === true);
+  const bad = vs.filter((v) => v.consistent === false);
+  const diverged = vs.filter((v) => v.diverged);
+  const what = c.isParameter ? `${c.sym} is identified by` : `${c.sym}(T) is tracked by`;
+  const truth = `truth ${Number(c.truth.toPrecision(3))}`;
+  const parts = [];
+  if (good.length) {
+    parts.push(`${what} ${list(good.map((v) => prose(data, v.tr.variant)))}: ${list(good.map(pm))} (${truth}).`);
+  } else {
+    parts.push(`No estimator ${c.isParameter ? `identifies ${c.sym}` : `tracks ${c.sym}(T)`} here (${truth}).`);
+  }
+  for (const v of bad) {
+    const away = `${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`;
+    parts.push(`${cap(prose(data, v.tr.variant))} ${good.length ? 'is not' : 'ends at'} (${pm(v)}, ${away}${v.far ? ': far outside its own band, not to be trusted' : ''}).`);
+  }
+  for (const v of diverged) parts.push(`${cap(prose(data, v.tr.variant))} diverged at t = ${v.diverged}.`);
+  return { text: parts.join(' '), identified: good.map((v) => v.tr.variant), far: vs.filter((v) => v.far).map((v) => v.tr.variant) };
+}
+
 export function readout(data) {
+  const said = sentence(data);
+  $('sentence').textContent = said.text;
+  $('sentence').dataset.identified = said.identified.join(',');
+  $('compact-sentence').textContent = said.text;
   const ids = identified(data);
   const p = ids[0];
   const c = component(data, p);
@@ -164,8 +282,8 @@ export function readout(data) {
   $('theta-hat').dataset.value = String(th);
   $('theta-sd').textContent = stopped ? '–' : paper.finalSd[p].toPrecision(3);
   $('theta-err').textContent = stopped ? '–' : (th - c.truth).toPrecision(4);
-  $('hat-name').textContent = `${c.sym}̂(T)`;
-  $('err-name').textContent = `${c.sym}̂(T) − ${c.sym}${c.isParameter ? '' : '(T)'}`;
+  $('hat-name').textContent = `${hat(c.sym)}(T)`;
+  $('err-name').textContent = `${hat(c.sym)}(T) − ${c.sym}${c.isParameter ? '' : '(T)'}`;
   // a verdict per estimator and identified component: how many of its own σ the truth is away
   const items = ids.flatMap((i) => {
     const ci = component(data, i);
@@ -173,27 +291,34 @@ export function readout(data) {
       const name = label(data, v.tr.variant);
       if (v.diverged) return `<li data-variant="${v.tr.variant}" data-diverged="${v.diverged}">${name}: ${v.refused}</li>`;
       if (v.refused) return `<li data-variant="${v.tr.variant}" data-refused="true">${name}: ${v.refused}</li>`;
-      const verdict = v.consistent === null ? 'no verdict (no variance)' : v.consistent ? 'consistent with the truth' : `not consistent: the truth is outside its ±2σ${ci.isParameter ? ' (not identified)' : ''}`;
-      return `<li data-variant="${v.tr.variant}" data-component="${ci.name}" data-sigmas="${v.z}" data-consistent="${v.consistent}">${name}: ${ci.sym}̂(T) = ${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}, ${v.z.toFixed(1)}σ from the truth ${ci.truth.toPrecision(3)} — ${verdict}</li>`;
+      const verdict = v.consistent === null ? 'no verdict (no variance)' : v.consistent ? 'consistent with the truth'
+        : v.far ? `far outside its own band: not to be trusted here — ${whyFar(data, v.tr.variant)}`
+          : `not consistent: the truth is outside its ±2σ${ci.isParameter ? ' (not identified)' : ''}`;
+      return `<li data-variant="${v.tr.variant}" data-component="${ci.name}" data-sigmas="${v.z}" data-consistent="${v.consistent}"${v.far ? ' data-far="true"' : ''}>${name}: ${hat(ci.sym)}(T) = ${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}, ${v.z.toFixed(1)}σ from the truth ${ci.truth.toPrecision(3)} — ${verdict}</li>`;
     });
   });
   $('verdicts').innerHTML = items.join('');
   const ms = data.ms;
-  $('timing').textContent = `computed in ${ms.toFixed(1)} ms in a worker (${data.steps} steps of dt = ${data.dt}, simulation + ${data.tracks.length} estimator${data.tracks.length > 1 ? 's' : ''})`;
+  const ran = data.ran ?? data.tracks.map((tr) => tr.variant);
+  const what = ran.length === data.tracks.length
+    ? `simulation + ${data.tracks.length} estimator${data.tracks.length > 1 ? 's' : ''}`
+    : ran.length ? `simulation + ${ran.join(', ')}; the other estimators kept from the previous run` : 'every estimator kept from the previous run: nothing recomputed';
+  $('timing').textContent = `computed in ${ms.toFixed(1)} ms in a worker (${data.steps} steps of dt = ${data.dt}, ${what})`;
   $('timing').dataset.ms = String(ms);
   $('timing').dataset.steps = String(data.steps);
   // the one live region: a sentence per finished run, after the inputs settle
   clearTimeout(readout.timer);
-  readout.timer = setTimeout(() => {
-    const vs = verdicts(data, p).filter((v) => !v.refused);
-    $('announce').textContent = vs.map((v) => `${label(data, v.tr.variant)}: ${c.sym} hat ${v.est.toPrecision(2)}, ${v.consistent ? 'consistent' : 'not consistent'}`).join('; ');
-  }, 700);
+  readout.timer = setTimeout(() => { $('announce').textContent = $('sentence').textContent; }, 700);
   $('ekf-label').textContent = data.params.length === 0
     ? 'exact Kalman filter (the delay-augmented EKF: exact when nothing is unknown)'
     : 'delay-augmented EKF (reference; costly for long delays)';
   const options = data.tracks.filter((tr) => !tr.error).map((tr) => tr.variant);
   const sel = $('csv-estimator');
   const keep = sel.value;
-  sel.innerHTML = options.map((v) => `<option value="${v}">${label(data, v)}</option>`).join('');
+  sel.innerHTML = options.length
+    ? options.map((v) => `<option value="${v}">${label(data, v)}</option>`).join('')
+    : '<option value="">(no estimator ran to the end)</option>';
+  sel.disabled = !options.length;
+  $('download-csv').disabled = !options.length;
   if (options.includes(keep)) sel.value = keep;
 }

@@ -3,7 +3,9 @@
 //   run: {toml, estimators, points} -> the run's series (Float64Arrays, transferred),
 //        with {id, progress} on the way (at most one per 8 ms);
 //   fit: {toml}                     -> the delay's profile log-likelihood around its delay;
-//   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text.
+//   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text;
+//   seeds: {tomls, estimators}      -> each estimator's final estimate and σ of the first
+//        parameter (or the first state's final error) on each scenario, with progress.
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
 import init, { run_scenario, fit_delay_around, simulate_csv_text } from './pkg/tdfilter_wasm.js';
@@ -32,6 +34,37 @@ function runResult(run) {
   return [data, buffers];
 }
 
+/** The final estimates over the scenarios `tomls` (one per seed). */
+function seedsResult(tomls, estimators, progress) {
+  let variants = null, sym = '', truth = NaN;
+  const est = [], sd = [];
+  tomls.forEach((toml, k) => {
+    const run = run_scenario(toml, estimators, 2);
+    try {
+      const names = run.names();
+      const params = Array.from(run.parameters());
+      const i = params.length ? run.states() : 0;
+      if (!variants) {
+        variants = Array.from({ length: run.tracks() }, (_, j) => run.variant(j));
+        variants.forEach(() => { est.push([]); sd.push([]); });
+        sym = params.length ? (names[i] === 'theta' ? 'θ' : names[i]) : `the error ${names[0]} − m_${names[0]}`;
+        truth = params.length ? params[0] : 0;
+      }
+      const t = run.truth(i);
+      for (let j = 0; j < variants.length; j++) {
+        const ok = !run.error(j);
+        const v = run.final_estimate(j, i);
+        est[j].push(ok ? (params.length ? v : t[t.length - 1] - v) : NaN);
+        sd[j].push(ok ? run.final_sd(j, i) : NaN);
+      }
+    } finally {
+      run.free();
+    }
+    progress((k + 1) / tomls.length);
+  });
+  return { variants, sym, truth, est, sd, seeds: tomls.length };
+}
+
 function fitResult(p) {
   const profile = { grid: Array.from(p.grid()), loglik: Array.from(p.loglik()), estimate: p.estimate(), lower: p.lower(), upper: p.upper(), flat: p.flat(), truth: p.truth(), warnings: p.warnings(), excludesTruth: p.excludes_truth() };
   p.free();
@@ -54,6 +87,8 @@ self.onmessage = async ({ data: msg }) => {
       [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, progress));
     } else if (msg.kind === 'fit') {
       result = fitResult(fit_delay_around(msg.toml, 'gaussian-closure'));
+    } else if (msg.kind === 'seeds') {
+      result = seedsResult(msg.tomls, msg.estimators, (f) => self.postMessage({ id, progress: f }));
     } else if (msg.kind === 'csv') {
       result = { text: simulate_csv_text(msg.toml, msg.estimator) };
     } else {

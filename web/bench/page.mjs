@@ -8,7 +8,7 @@ import { join } from 'node:path';
 import { open, web } from '../test/harness.mjs';
 
 const wasm = readFileSync(join(web, 'pkg/tdfilter_wasm_bg.wasm'));
-const js = ['main.js', 'presets.js', 'pkg/presets.js', 'view.js', 'export.js', 'plot.js', 'jobs.js', 'worker.js', 'pkg/tdfilter_wasm.js', 'index.html', 'style.css'].map((f) => readFileSync(join(web, f)));
+const js = ['main.js', 'presets.js', 'pkg/presets.js', 'view.js', 'export.js', 'figures.js', 'plot.js', 'jobs.js', 'worker.js', 'pkg/tdfilter_wasm.js', 'index.html', 'style.css'].map((f) => readFileSync(join(web, f)));
 const kb = (b) => `${(b / 1024).toFixed(0)} kB`;
 console.log(`served: wasm ${kb(wasm.length)} (${kb(gzipSync(wasm, { level: 9 }).length)} gzipped); html+css+js ${kb(js.reduce((a, b) => a + b.length, 0))} (${kb(js.reduce((a, b) => a + gzipSync(b, { level: 9 }).length, 0))} gzipped)`);
 

@@ -562,3 +562,125 @@ test('a diverged estimator is drawn to its divergence, marked, and its verdict s
   const diverged = await page.$$eval('#verdicts li[data-diverged]', (els) => els.map((e) => e.dataset.variant));
   for (const v of diverged) assert.ok(plotted.includes(v), `${v} is drawn: ${JSON.stringify(plotted)}`);
 });
+
+test('the answer comes first as one sentence: who identifies θ, who does not and by how much', async () => {
+  // Fig. 1 at its defaults: the closure identifies θ, the paper's filter does not
+  const text = await page.textContent('#sentence');
+  assert.match(text, /^θ is identified by the Gaussian-closure filter: -?[0-9.]+ ± [0-9.]+ \(truth 0\.1\)\. The paper's filter is not \([0-9.]+ ± [0-9.]+, [0-9.]+σ away\)\.$/, text);
+  assert.equal(await page.getAttribute('#sentence', 'data-identified'), 'gaussian-closure');
+  // it is the first thing in the result box, bold, above the verdicts
+  const [s, v] = await page.evaluate(() => ['sentence', 'verdicts'].map((id) => document.getElementById(id).getBoundingClientRect().top));
+  assert.ok(s < v);
+  // each estimator's name is explained where it is chosen
+  const explained = await page.textContent('.overlays details.explain');
+  for (const words of ['model.md §5', 'model.md §6', 'model.md §8', 'Gaussian closure', 'particle']) assert.ok(explained.includes(words), words);
+  // without the closure nobody identifies θ, and the sentence says so
+  await setChecked('#show-closure', false);
+  assert.match(await page.textContent('#sentence'), /^No estimator identifies θ here \(truth 0\.1\)\. The paper's filter ends at/);
+  assert.equal(await page.isHidden('#why-closure'), true, 'the caption does not explain an estimator that is not drawn');
+});
+
+test('on a phone the compact result is in the first viewport after a slider tap', async () => {
+  const phone = await context.newPage();
+  await phone.setViewportSize({ width: 390, height: 844 });
+  await phone.goto(base, { waitUntil: 'load' });
+  await phone.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle(phone);
+  const n = await done(phone);
+  await phone.click('#seed'); // a tap in the middle of the slider: another seed
+  await settle(phone, n);
+  await phone.waitForFunction(() => document.getElementById('compact-sentence').textContent === document.getElementById('sentence').textContent);
+  const box = await phone.$eval('#compact', (e) => { const r = e.getBoundingClientRect(); return { top: r.top, bottom: r.bottom, visible: getComputedStyle(e).display !== 'none' }; });
+  const seed = await phone.$eval('#seed', (e) => e.getBoundingClientRect().top);
+  assert.ok(box.visible && box.top >= 0 && box.bottom <= 844, `the compact result at ${box.top}..${box.bottom}`);
+  assert.ok(seed < 844, 'the slider tapped is in view too');
+  assert.match(await phone.textContent('#compact-sentence'), /θ is identified by|No estimator identifies θ/);
+  await phone.close();
+});
+
+test('ticking an estimator runs only that one; unticking runs nothing; the others come from the cache bit for bit', async () => {
+  await preset('consistent');
+  const before = await page.evaluate(() => window.__demo.thetaHat);
+  await setChecked('#show-ekf', true);
+  assert.equal(await page.evaluate(() => document.body.dataset.lastRun), 'ekf');
+  assert.equal(await page.evaluate(() => window.__demo.tracks), 3);
+  assert.equal(await page.evaluate(() => window.__demo.thetaHat), before, 'the paper\'s track is the same run');
+  assert.match(await page.textContent('#timing'), /simulation \+ ekf; the other estimators kept from the previous run/);
+  await setChecked('#show-ekf', false);
+  assert.equal(await page.evaluate(() => document.body.dataset.lastRun), '');
+  assert.equal(await page.evaluate(() => window.__demo.tracks), 2);
+  // the cached view equals the same view computed in one run (another seed and back: the
+  // cache is of the other seed then, so every estimator runs again)
+  const seed = await page.inputValue('#seed');
+  for (const v of [String(Number(seed) + 1), seed]) {
+    const n = await done();
+    await page.$eval('#seed', (el, x) => { el.value = x; el.dispatchEvent(new Event('input', { bubbles: true })); }, v);
+    await settle(page, n);
+  }
+  assert.equal(await page.evaluate(() => document.body.dataset.lastRun), 'paper,gaussian-closure');
+  assert.equal(await page.evaluate(() => window.__demo.thetaHat), before);
+});
+
+test('an estimate far outside its own band is flagged, and does not set the error panels\' scale', async () => {
+  await setChecked('#show-pf', true); // Fig. 1: the particle filter's prior has no particle near x = 1000
+  const pf = await page.$eval('#verdicts li[data-variant="pf"]', (x) => ({ far: x.dataset.far, z: Number(x.dataset.sigmas), text: x.textContent }));
+  assert.equal(pf.far, 'true', pf.text);
+  assert.ok(pf.z > 10);
+  assert.match(pf.text, /far outside its own band: not to be trusted here — its particles are drawn from the filter's prior/);
+  assert.match(await page.textContent('#sentence'), /The particle filter is not \(.*σ away: far outside its own band, not to be trusted\)/);
+  const info = await page.evaluate(() => window.__demo.panelInfo);
+  const error = info.find((p) => p.component === 0 && p.title.startsWith('estimation error'));
+  assert.ok(error.yRange[1] - error.yRange[0] < 1e4, `the x1 error panel spans ${error.yRange}`);
+  assert.ok(error.off.some((o) => o.label === 'pf'), 'the particle filter leaves it, with arrows');
+});
+
+test('the delay profile has its result and warnings as its caption, axes, and goes stale when the inputs change', async () => {
+  await preset('consistent');
+  await page.click('#fit-delay');
+  await page.waitForSelector('#fit-result[data-estimate]', { timeout: 60000 });
+  assert.equal(await page.evaluate(() => document.getElementById('fit-result').parentElement.id), 'profile-figure', 'the result is the profile\'s caption');
+  const label = await page.getAttribute('#profile', 'aria-label');
+  assert.match(label, /profile log-likelihood of the delay over 0\.49 to 1\.51/);
+  assert.match(await page.textContent('#fit-result'), /Dashed: the 95 % threshold/);
+  assert.equal(await page.getAttribute('#profile-figure', 'data-stale'), 'false');
+  const n = await done();
+  await page.$eval('#seed', (el) => { el.value = '7'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await settle(page, n);
+  assert.equal(await page.getAttribute('#profile-figure', 'data-stale'), 'true');
+  assert.ok(await page.$eval('#profile-figure', (f) => f.classList.contains('stale-figure')));
+});
+
+test('"run 100 seeds" runs in a worker and shows each estimator\'s final estimate against the truth', async () => {
+  await preset('consistent');
+  await page.evaluate(() => {
+    window.__posted = [];
+    const post = Worker.prototype.postMessage;
+    Worker.prototype.postMessage = function (msg, ...rest) {
+      if (msg && msg.kind) window.__posted.push([msg.kind, msg.tomls?.length ?? 0]);
+      return post.call(this, msg, ...rest);
+    };
+  });
+  await page.click('#many-seeds');
+  await page.waitForFunction(() => document.getElementById('seeds-result').dataset.seeds === '100', null, { timeout: 300000 });
+  assert.deepEqual((await page.evaluate(() => window.__posted)).filter(([k]) => k === 'seeds'), [['seeds', 100]]);
+  const text = await page.textContent('#seeds-result');
+  assert.match(text, /^θ = -?[0-9.]+ \(dotted\) over seeds 1\.\.100/);
+  for (const v of ['paper', 'gaussian-closure']) assert.match(text, new RegExp(`${v}: median -?[0-9.]+; the truth within its own ±2σ in [0-9]+ of 100 seeds`));
+  assert.equal(await page.isHidden('#seeds-figure'), false);
+  assert.deepEqual(consoleProblems, []);
+});
+
+test('the small things: the timing says nothing before an input, one input-to-paint figure, an empty CSV menu says why, names on every tab stop', async () => {
+  assert.equal(await page.textContent('#paint-ms'), '', 'no input yet');
+  const n = await done();
+  await page.$eval('#seed', (el) => { el.value = '3'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  await settle(page, n);
+  await page.waitForFunction(() => document.getElementById('paint-ms').textContent);
+  assert.match(await page.textContent('#paint-ms'), /^; input to paint \d+ ms$/);
+  const unnamed = await page.evaluate(() => [...document.querySelectorAll('[tabindex="0"]')].filter((e) => !e.getAttribute('aria-label')).map((e) => e.className));
+  assert.deepEqual(unnamed, []);
+  // hats on the letter: x̂1, not x1̂
+  await runToml(readFileSync(join(root, 'examples/known-linear.toml'), 'utf8'));
+  assert.doesNotMatch(await page.textContent('#verdicts'), /x1\u0302/);
+  assert.equal(await page.isHidden('#model-custom'), false, 'a custom scenario is not said to be the paper\'s model');
+});
