@@ -58,6 +58,34 @@ try {
   await drag();
   const long = await page.evaluate(() => window.__long);
   console.log(`drag of 40 steps with EKF and PF on (Long Tasks API): ${long.length} tasks over 50 ms, longest ${long.length ? Math.max(...long).toFixed(0) : '–'} ms`);
+  // the same with the default estimators (paper + gaussian-closure) on each preset, and the
+  // arrow keys: input to paint per key press
+  for (const id of ['#show-ekf', '#show-pf']) { const n = await done(page); await page.setChecked(id, false); await settle(page, n); }
+  for (const preset of ['fig1', 'consistent']) {
+    let n = await done(page);
+    await page.click(`[data-preset="${preset}"]`);
+    await settle(page, n);
+    await page.evaluate(() => { window.__long = []; });
+    await drag();
+    const longDefault = await page.evaluate(() => window.__long);
+    const keys = [];
+    await page.focus('#theta');
+    for (let i = 0; i < 11; i++) {
+      n = await done(page);
+      await page.keyboard.press(i % 2 ? 'ArrowLeft' : 'ArrowRight');
+      await settle(page, n);
+      await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
+      keys.push(await page.evaluate(() => { const d = document.getElementById('timing').dataset; const v = Number(d.inputToPaint); delete d.inputToPaint; return v; }));
+    }
+    keys.sort((a, b) => a - b);
+    console.log(`${preset}, default estimators: drag of 40 steps ${longDefault.length} main-thread tasks over 50 ms (longest ${longDefault.length ? Math.max(...longDefault).toFixed(0) : '–'} ms); arrow key input to paint median ${keys[5].toFixed(0)} ms, max ${keys[10].toFixed(0)} ms over 11 presses`);
+  }
+  n0: {
+    const n = await done(page);
+    await page.click('[data-preset="consistent"]');
+    await settle(page, n);
+    for (const id of ['#show-ekf', '#show-pf']) { const k = await done(page); await page.setChecked(id, true); await settle(page, k); }
+  }
   const cdp = await context.newCDPSession(page);
   const events = [];
   cdp.on('Tracing.dataCollected', (d) => events.push(...d.value));

@@ -19,13 +19,13 @@ for (const [name, viewport] of [['desktop', { width: 1366, height: 768 }], ['pho
       await settle(page, n);
     }
     await page.waitForTimeout(300);
-    await page.screenshot({ path: `${dir}/page-${name}.png` });
+    await page.screenshot({ path: `${dir}/demo-${name}.png` });
     if (name === 'desktop') {
       let n = await done(page);
       await page.setChecked('#show-pf', true);
       await settle(page, n);
       await page.waitForTimeout(300);
-      await page.screenshot({ path: `${dir}/page-desktop-pf-flagged.png` });
+      await page.screenshot({ path: `${dir}/demo-pf-flagged.png` });
       n = await done(page);
       await page.setChecked('#show-pf', false);
       await settle(page, n);
@@ -34,11 +34,11 @@ for (const [name, viewport] of [['desktop', { width: 1366, height: 768 }], ['pho
       await page.click('#fit-delay');
       await page.waitForSelector('#fit-result[data-estimate]', { timeout: 120000 });
       await page.waitForTimeout(300);
-      await (await page.$('#profile-figure')).screenshot({ path: `${dir}/page-profile.png` });
+      await (await page.$('#profile-figure')).screenshot({ path: `${dir}/demo-profile.png` });
       await page.click('#many-seeds');
       await page.waitForFunction(() => document.getElementById('seeds-result').dataset.seeds, null, { timeout: 300000 });
       await page.waitForTimeout(300);
-      await (await page.$('#seeds-figure')).screenshot({ path: `${dir}/page-seeds.png` });
+      await (await page.$('#seeds-figure')).screenshot({ path: `${dir}/demo-seeds.png` });
     }
   } finally {
     await close();

@@ -399,6 +399,7 @@ test('"Download CSV" is the CLI\'s `simulate` output for the same scenario and s
   const svgText = readFileSync(await svg.path(), 'utf8');
   assert.match(svgText, /^<svg[^>]*width="\d+" height="\d+"/);
   assert.ok((svgText.match(/<path /g) ?? []).length > 20 && svgText.includes('true θ = -0.5'));
+  assert.match(svgText, /tdfilter · preset consistent: θ = -0\.5, h = 1, .* seed \d+ · estimators paper, gaussian-closure/, 'the figure says what it is of');
   const [png] = await Promise.all([page.waitForEvent('download'), page.click('#download-png')]);
   assert.equal(readFileSync(await png.path()).subarray(1, 4).toString(), 'PNG');
   // "Copy TOML" puts the scenario that ran (and that the CLI ran above) on the clipboard
