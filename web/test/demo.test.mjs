@@ -345,6 +345,9 @@ test('a long run shows progress and can be cancelled', async () => {
   await page.waitForFunction(() => document.body.dataset.busy === 'false');
   assert.match(await page.textContent('#status'), /cancelled/);
   assert.equal(await page.isHidden('#progress'), true);
+  // the verdicts and the sentence are of the previous run: dimmed with the plot
+  assert.ok(await page.$eval('.readout', (r) => r.classList.contains('stale')));
+  assert.ok(Number(await page.$eval('#verdicts', (v) => getComputedStyle(v).opacity)) < 0.9);
   await preset('fig1');
 });
 
@@ -562,6 +565,12 @@ test('a diverged estimator is drawn to its divergence, marked, and its verdict s
   const plotted = await page.evaluate(() => window.__demo.panelInfo[0].series);
   const diverged = await page.$$eval('#verdicts li[data-diverged]', (els) => els.map((e) => e.dataset.variant));
   for (const v of diverged) assert.ok(plotted.includes(v), `${v} is drawn: ${JSON.stringify(plotted)}`);
+  // the sentence says who diverged; with every estimator diverged the CSV menu says why it is empty
+  assert.match(await page.textContent('#sentence'), /diverged at t = /);
+  const ran = await page.$$eval('#verdicts li:not([data-diverged]):not([data-refused])', (els) => els.length);
+  assert.equal(ran, 0, 'both default estimators diverge on this scenario');
+  assert.equal(await page.textContent('#csv-estimator'), '(no estimator ran to the end)');
+  assert.equal(await page.isDisabled('#download-csv'), true);
 });
 
 test('the answer comes first as one sentence: who identifies θ, who does not and by how much', async () => {
