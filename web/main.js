@@ -9,6 +9,7 @@ import { copyToml, downloadCsv, downloadPng, downloadSvg } from './export.js';
 const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'];
 const CHECKS = { closure: 'show-closure', held: 'show-held', ekf: 'show-ekf', pf: 'show-pf', full: 'full-range' };
 const POINTS = 1500;
+const PHONE = matchMedia('(max-width: 700px)'); // where the compact result is shown
 
 const $ = (id) => document.getElementById(id);
 let presetName = 'fig1';
@@ -106,9 +107,11 @@ async function schedule(fromInput = false) {
   let data;
   if (missing.length) {
     document.body.dataset.busy = 'true';
-    setStale(true);
     clearTimeout(progressTimer);
-    progressTimer = setTimeout(() => { $('progress').hidden = false; $('cancel').hidden = false; }, 150);
+    // a run that takes a while dims what it replaces and shows its progress; a quick one
+    // (most slider steps) does neither: the dimming's transition alone composites a dozen
+    // frames of the whole plot (measured: ~20 ms of software compositing per input)
+    progressTimer = setTimeout(() => { setStale(true); $('progress').hidden = false; $('cancel').hidden = false; }, 150);
     try {
       data = await runs.request({ kind: 'run', toml, estimators: missing.join(','), points: POINTS });
     } catch (e) {
@@ -134,16 +137,16 @@ async function schedule(fromInput = false) {
   $('timing').dataset.renderMs = String(performance.now() - drawStart);
   const from = inputAt;
   inputAt = 0;
-  // after the paint: the timing, the URL and text area, the text alternative, the table and
-  // the phone's sparkline
+  // after the paint: the timing, the text alternative, the table and the phone's sparkline
+  // (the URL and the text area follow once the inputs pause: writeLater above; a
+  // history.replaceState per run cost ~4 ms of the main thread each during a drag)
   requestAnimationFrame(() => setTimeout(() => {
     if (from) {
       const ms = performance.now() - from;
       $('timing').dataset.inputToPaint = String(ms);
       $('paint-ms').textContent = `; input to paint ${ms.toFixed(0)} ms`;
     }
-    flushWrites();
-    if (lastRun === data) { describe(data, info); table(data); sparkline(data); }
+    if (lastRun === data) { describe(data, info); table(data); if (PHONE.matches) sparkline(data); }
   }));
 }
 
@@ -328,6 +331,7 @@ async function start() {
   $('download-svg').addEventListener('click', () => downloadSvg(lastRun, figureFooter()));
   $('download-png').addEventListener('click', () => downloadPng(lastRun, figureFooter()));
   $('copy-toml').addEventListener('click', () => copyToml(flushWrites));
+  PHONE.addEventListener('change', () => { if (PHONE.matches && lastRun) sparkline(lastRun); });
   // the plot's width, read here once per resize and not while drawing
   let resize = 0, width = 0;
   new ResizeObserver(([e]) => {
