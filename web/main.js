@@ -8,7 +8,7 @@ import { copyToml, downloadCsv, downloadPng, downloadSvg } from './export.js';
 
 const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'];
 const CHECKS = { closure: 'show-closure', held: 'show-held', ekf: 'show-ekf', pf: 'show-pf', full: 'full-range' };
-const POINTS = 1500;
+const POINTS = 1000;
 const PHONE = matchMedia('(max-width: 700px)'); // where the compact result is shown
 
 const $ = (id) => document.getElementById(id);

@@ -1,6 +1,6 @@
-// Where a slider step's time goes, per thread: 20 seed steps of the Fig. 1 preset traced
+// Where a slider step's time goes, per thread: 20 seed steps of a preset (default fig1) traced
 // (Chrome's trace events summed per thread and event name, per input). Run (after
-// web/build.sh): node web/bench/trace.mjs
+// web/build.sh): node web/bench/trace.mjs [fig1|fig2|consistent]
 import { open } from '../test/harness.mjs';
 const { base, context, close } = await open({ viewport: { width: 1366, height: 768 } });
 const settle = (page, n) => page.waitForFunction((k) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > k, n, { timeout: 120000 });
@@ -9,6 +9,8 @@ try {
   const page = await context.newPage();
   await page.goto(base);
   await page.waitForSelector('body[data-ready="true"]');
+  const preset = process.argv[2] ?? 'fig1';
+  if (preset !== 'fig1') { const n = await done(page); await page.click(`[data-preset="${preset}"]`); await settle(page, n); }
   const cdp = await context.newCDPSession(page);
   const events = [];
   cdp.on('Tracing.dataCollected', (d) => events.push(...d.value));
