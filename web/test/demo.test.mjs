@@ -38,6 +38,16 @@ async function runToml(text, p = page) {
   await p.waitForFunction(([k, e]) => document.body.dataset.busy === 'false' && (Number(document.body.dataset.done) > k || (!document.getElementById('error').hidden && document.getElementById('error').textContent !== e)), [n, errorsBefore], { timeout: 60000 });
 }
 
+/** A fresh page at a phone's viewport (390×844), loaded and settled. */
+async function phonePage() {
+  const phone = await context.newPage();
+  await phone.setViewportSize({ width: 390, height: 844 });
+  await phone.goto(base, { waitUntil: 'load' });
+  await phone.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
+  await settle(phone);
+  return phone;
+}
+
 /** The native build's value: the CLI golden sample's last row (t = T) of the paper scenario. */
 function nativeValue(name, column) {
   const lines = readFileSync(join(root, 'tests/golden', name), 'utf8').split('\n').filter((l) => l && !l.startsWith('#'));
@@ -455,11 +465,7 @@ test('keyboard only: Tab to a slider, arrow keys move it and rerun; Space toggle
 });
 
 test('a phone (390×844): one column, no horizontal overflow, panels at least 180 px tall, legends outside the data', async () => {
-  const phone = await context.newPage();
-  await phone.setViewportSize({ width: 390, height: 844 });
-  await phone.goto(base, { waitUntil: 'load' });
-  await phone.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
-  await settle(phone);
+  const phone = await phonePage();
   const layout = await phone.evaluate(() => ({
     scroll: document.documentElement.scrollWidth,
     widest: Math.max(...[...document.querySelectorAll('body *')].filter((e) => !e.closest('.eq, .table-scroll')).map((e) => e.getBoundingClientRect().right)),
@@ -591,11 +597,7 @@ test('the answer comes first as one sentence: who identifies θ, who does not an
 });
 
 test('on a phone the compact result is in the first viewport after a slider tap', async () => {
-  const phone = await context.newPage();
-  await phone.setViewportSize({ width: 390, height: 844 });
-  await phone.goto(base, { waitUntil: 'load' });
-  await phone.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
-  await settle(phone);
+  const phone = await phonePage();
   const n = await done(phone);
   await phone.click('#seed'); // a tap in the middle of the slider: another seed
   await settle(phone, n);
