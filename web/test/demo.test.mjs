@@ -38,6 +38,18 @@ async function runToml(text, p = page) {
   await p.waitForFunction(([k, e]) => document.body.dataset.busy === 'false' && (Number(document.body.dataset.done) > k || (!document.getElementById('error').hidden && document.getElementById('error').textContent !== e)), [n, errorsBefore], { timeout: 60000 });
 }
 
+/** Record what each worker is asked from now on ([kind, number of scenarios]) in window.__posted. */
+async function recordPosts(p = page) {
+  await p.evaluate(() => {
+    window.__posted = [];
+    const post = Worker.prototype.postMessage;
+    Worker.prototype.postMessage = function (msg, ...rest) {
+      if (msg && msg.kind) window.__posted.push([msg.kind, msg.tomls?.length ?? 0]);
+      return post.call(this, msg, ...rest);
+    };
+  });
+}
+
 /** A fresh page at a phone's viewport (390×844), loaded and settled. */
 async function phonePage() {
   const phone = await context.newPage();
@@ -262,17 +274,10 @@ test('a screenshot is written and is not blank', async () => {
 test('"fit the delay" profiles the simulated record off the main thread', async () => {
   await preset('consistent');
   // the fit is posted to a Web Worker (what each worker is asked, recorded on its way)
-  await page.evaluate(() => {
-    window.__posted = [];
-    const post = Worker.prototype.postMessage;
-    Worker.prototype.postMessage = function (msg, ...rest) {
-      if (msg && msg.kind) window.__posted.push(msg.kind);
-      return post.call(this, msg, ...rest);
-    };
-  });
+  await recordPosts();
   await page.click('#fit-delay');
   await page.waitForSelector('#fit-result[data-estimate]', { timeout: 60000 });
-  assert.ok((await page.evaluate(() => window.__posted)).includes('fit'), 'the fit ran in a worker');
+  assert.ok((await page.evaluate(() => window.__posted)).some(([k]) => k === 'fit'), 'the fit ran in a worker');
   const d = await page.evaluate(() => ({ ...document.getElementById('fit-result').dataset }));
   const [est, lo, hi, truth] = [d.estimate, d.lower, d.upper, d.truth].map(Number);
   assert.equal(truth, 1);
@@ -664,14 +669,7 @@ test('the delay profile has its result and warnings as its caption, axes, and go
 
 test('"run 100 seeds" runs in a worker and shows each estimator\'s final estimate against the truth', async () => {
   await preset('consistent');
-  await page.evaluate(() => {
-    window.__posted = [];
-    const post = Worker.prototype.postMessage;
-    Worker.prototype.postMessage = function (msg, ...rest) {
-      if (msg && msg.kind) window.__posted.push([msg.kind, msg.tomls?.length ?? 0]);
-      return post.call(this, msg, ...rest);
-    };
-  });
+  await recordPosts();
   await page.click('#many-seeds');
   await page.waitForFunction(() => document.getElementById('seeds-result').dataset.seeds === '100', null, { timeout: 300000 });
   assert.deepEqual((await page.evaluate(() => window.__posted)).filter(([k]) => k === 'seeds'), [['seeds', 100]]);
