@@ -311,15 +311,20 @@ def test_a_known_input_goes_in_as_u_and_its_dead_time_is_fitted(tmp_path):
     ("delayed-feedback.toml", "gaussian-closure"),
     ("dead-time.toml", "gaussian-closure"),
     ("delayed-feedback.toml", "ekf"),
+    ("dead-time.toml", "ekf"),
+    ("two-parameters.toml", "erlang-chain"),
+    ("consistent-h1.toml", "pf"),
 ])
 def test_a_scenarios_reused_estimator_gives_a_fresh_ones_runs(scenario, estimator):
-    # `filter` keeps the estimator it built and restarts it for the next call with the same
-    # spec and grid: every call must equal the same call on a scenario never used before
+    # `filter` keeps the estimator it built and restarts it (a Theorem 1 filter), or a copy
+    # of it made when it was new (the others), for the next call with the same spec and
+    # grid: every call must equal the same call on a scenario never used before
     path = EXAMPLES / scenario
     s = tdfilter.Scenario.load(path)
     kw = lambda run: {"u": run["u1"]} if "u1" in run else {}
     records = [s.simulate(seed=seed, estimator=estimator) for seed in (1, 2)]
-    calls = [(r["t"][:300], r["y1"][:300], kw(r), r) for r in records]
+    ys = lambda r: np.column_stack([r[c] for c in r if c[0] == "y" and c[1:].isdigit()])
+    calls = [(r["t"][:300], ys(r)[:300], kw(r), r) for r in records]
     calls += [(t[:120], y[:120], {k: v[:120] for k, v in extra.items()}, r) for t, y, extra, r in calls]
     for t, y, extra, _ in calls + calls[::-1]:
         extra = {k: v[: len(t)] for k, v in extra.items()}

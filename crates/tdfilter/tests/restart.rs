@@ -1,9 +1,9 @@
-//! `RuntimeFilter::restart` (what the Python package's reused estimator rests on): a
-//! restarted estimator is, bit for bit, the one `runtime_estimator` builds anew, on every
-//! example scenario, for every estimator that can restart; the others say they cannot.
+//! `RuntimeFilter::restart` and `boxed_clone` (what the Python package's reused estimator
+//! rests on): a restarted estimator, or a copy made when it was new, is bit for bit the one
+//! `runtime_estimator` builds anew, on every example scenario, for every estimator.
 #![cfg(feature = "scenario")]
 
-use tdfilter::estimators::RuntimeFilter;
+use tdfilter::estimators::{EstimatorOption, EstimatorOptions, RuntimeFilter};
 use tdfilter::io::scenario::{Scenario, Validated};
 use tdfilter::run::{Row, Sink, TableLayout, run};
 use tdfilter::{Estimator, EstimatorSpec};
@@ -43,7 +43,7 @@ fn rows(v: &Validated, estimator: &mut Box<dyn RuntimeFilter>, seed: u64) -> (Ve
 #[test]
 fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples");
-    let mut restarted = 0;
+    let (mut restarted, mut copied) = (0, 0);
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_none_or(|e| e != "toml") {
@@ -54,10 +54,25 @@ fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
         toml.run.horizon = toml.run.horizon.min(400.0 * toml.run.dt);
         let v = toml.validate().unwrap();
         for &e in Estimator::ALL {
-            let spec = EstimatorSpec::new(e, 5).horizon(v.run.steps);
+            // a small particle filter: the point is the copy, not the estimate
+            let options = match e {
+                Estimator::Pf => EstimatorOptions::default()
+                    .with(EstimatorOption::Particles, 50)
+                    .unwrap(),
+                _ => EstimatorOptions::default(),
+            };
+            let spec = EstimatorSpec::new(e, 5)
+                .options(options)
+                .horizon(v.run.steps);
+            let m = &v.model;
+            let work = spec.work_per_step(m.dim(), v.run.delay_steps, m.delayed_components());
+            if work * v.run.steps as f64 > 2e8 {
+                continue; // the EKF of the paper's d = 5000: the same code on a smaller d
+            }
             let Ok(mut used) = v.estimator(spec) else {
                 continue; // an estimator the scenario refuses
             };
+            let copy = used.boxed_clone();
             // a first run on another record (to its end or its divergence)
             rows(&v, &mut used, 1);
             match used.restart(&v.prior) {
@@ -70,14 +85,28 @@ fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
                     assert!(again == expected, "{name}: the restarted run differs");
                     restarted += 1;
                 }
-                Err(err) => assert!(
-                    err.to_string().contains("built anew"),
-                    "{}: {err}",
-                    path.display()
-                ),
+                Err(err) => {
+                    assert!(
+                        err.to_string().contains("built anew"),
+                        "{}: {err}",
+                        path.display()
+                    );
+                    // it is copied instead: the copy made when it was new runs as a new one
+                    let name = format!("{} with {e}", path.display());
+                    let mut copy =
+                        copy.unwrap_or_else(|| panic!("{name}: neither restarts nor copies"));
+                    let mut fresh = v.estimator(spec).unwrap();
+                    let (again, failed) = rows(&v, &mut copy, 2);
+                    let (expected, fresh_failed) = rows(&v, &mut fresh, 2);
+                    assert_eq!(failed, fresh_failed, "{name}");
+                    assert!(again == expected, "{name}: the copy's run differs");
+                    copied += 1;
+                }
             }
         }
     }
-    // the Theorem 1 filters of every example restart (not a test that skips everything)
+    // the Theorem 1 filters of every example restart, the others are copied (not a test
+    // that skips everything)
     assert!(restarted >= 20, "only {restarted} estimators restarted");
+    assert!(copied >= 10, "only {copied} estimators copied");
 }

@@ -259,6 +259,14 @@ pub trait RuntimeFilter: Send {
             message: "this estimator is built anew for each run".into(),
         })
     }
+    /// A copy of this estimator in its present state, where it can be copied (the EKF, the
+    /// Erlang chain and the particle filter, which cannot [`RuntimeFilter::restart`]): a
+    /// copy kept from just after it was built starts again bit for bit as a new one, at
+    /// the price of copying its storage instead of building it from the prior. `None` for
+    /// the others.
+    fn boxed_clone(&self) -> Option<Box<dyn RuntimeFilter>> {
+        None
+    }
     /// Start again from `prior` with a delay of `d` steps, reusing the storage, where the
     /// estimator can (the Theorem 1 filters, for `d` up to the delay they were built for);
     /// an error otherwise.

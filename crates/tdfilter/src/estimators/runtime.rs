@@ -226,6 +226,9 @@ macro_rules! reference_estimator {
             fn set_input(&mut self, u: &[f64]) -> $crate::Result<()> {
                 $ty::set_input(self, u)
             }
+            fn boxed_clone(&self) -> Option<Box<dyn $crate::estimators::RuntimeFilter>> {
+                Some(Box::new(self.clone()))
+            }
         }
     };
 }
