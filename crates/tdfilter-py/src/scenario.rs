@@ -611,7 +611,7 @@ impl Scenario {
     /// Run
     ///     One row per grid time and a final row at ``t_last + dt`` (the state after the last
     ///     sample): ``t, m_.., var_.., loglik``. Repeated calls with the same estimator and
-    ///     record length reuse the estimator (restarted, bit for bit a new one).
+    ///     record length reuse the estimator (restarted or copied: bit for bit a new one).
     ///
     /// Raises
     /// ------
