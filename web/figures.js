@@ -1,9 +1,10 @@
 // The page's two result figures besides the panels: the delay's profile likelihood and
 // the final estimates over many seeds, each with real axes (ticks, labels on both).
 import { fmt, niceTicks } from './plot.js';
+import { STYLE, symbol } from './view.js';
 
 const FONT = '12px system-ui, sans-serif';
-const COLORS = { paper: '#0072B2', 'gaussian-closure': '#009E73', 'paper-held-ptd': '#B07800', ekf: '#CC79A7', pf: '#D55E00' };
+const color = (variant) => STYLE[variant]?.color ?? '#333';
 
 /** Axes of a data box: ticks and labels on x (below) and y (left), grid lines, a frame. */
 function axes(g, box, [x0, x1], [y0, y1], xLabel, yLabel, yTicks = niceTicks(y0, y1, 5)) {
@@ -81,13 +82,14 @@ export function drawSeeds(c, r) {
   const pooled = finite(r.est.flat());
   const half = best ? Math.max(4 * best[0], 1e-9) : Math.max(Math.abs(pooled[Math.floor(0.9 * pooled.length)] - r.truth), Math.abs(pooled[Math.floor(0.1 * pooled.length)] - r.truth), 1e-9) * 1.1;
   const [x0, x1] = [r.truth - half, r.truth + half];
-  const { px } = axes(g, box, [x0, x1], [0, rows], `final estimate of ${r.sym} (T) over ${r.seeds} seeds`, '', []);
+  const sym = r.parameter ? symbol(r.name) : `the error ${r.name} − m_${r.name}`;
+  const { px } = axes(g, box, [x0, x1], [0, rows], `final estimate of ${sym} (T) over ${r.seeds} seeds`, '', []);
   const rowY = (j) => box.y + ((j + 0.5) / rows) * box.h;
   g.strokeStyle = '#000'; g.setLineDash([2, 3]); g.lineWidth = 1.5;
   g.beginPath(); g.moveTo(px(r.truth), box.y); g.lineTo(px(r.truth), box.y + box.h); g.stroke(); g.setLineDash([]);
   const lines = [];
   r.variants.forEach((v, j) => {
-    g.fillStyle = COLORS[v] ?? '#333';
+    g.fillStyle = color(v);
     let below = 0, above = 0, failed = 0;
     r.est[j].forEach((e, k) => {
       if (!Number.isFinite(e)) { failed += 1; return; }
@@ -98,13 +100,13 @@ export function drawSeeds(c, r) {
     });
     g.font = FONT; g.textAlign = 'right'; g.fillStyle = '#222';
     g.fillText(v, box.x - 8, rowY(j) + 4);
-    g.fillStyle = COLORS[v] ?? '#333';
+    g.fillStyle = color(v);
     if (below) { g.textAlign = 'left'; g.fillText(`◀ ${below}`, box.x + 3, rowY(j) - 8); }
     if (above) { g.textAlign = 'right'; g.fillText(`${above} ▶`, box.x + box.w - 3, rowY(j) - 8); }
     const m = median(r.est[j]);
     lines.push(`${v}: median ${Number.isFinite(m) ? m.toPrecision(3) : '–'}; the truth within its own ±2σ in ${covered[j]} of ${r.seeds} seeds${failed ? `; ${failed} runs failed or diverged` : ''}${below + above ? `; ${below + above} off this range (counted at its edges)` : ''}`);
   });
-  const caption = [`${r.sym} = ${r.truth} (dotted) over seeds 1..${r.seeds}, ${(r.ms / 1000).toFixed(1)} s:`, ...lines].join('\n');
+  const caption = [`${sym} = ${r.truth} (dotted) over seeds 1..${r.seeds}, ${(r.ms / 1000).toFixed(1)} s:`, ...lines].join('\n');
   c.setAttribute('aria-label', caption);
   return caption;
 }

@@ -25,8 +25,8 @@ export function fmt(v) {
   return String(Number(v.toPrecision(6)));
 }
 
-/** The range of every finite value of `arrays`, padded by 6 %. */
-function extent(arrays) {
+/** The range of every finite value of `arrays`, padded by 6 % ([-1, 1] when there is none). */
+export function extent(arrays) {
   let lo = Infinity, hi = -Infinity;
   for (const a of arrays) for (const v of a) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
   if (!Number.isFinite(lo)) return [-1, 1];

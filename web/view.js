@@ -1,11 +1,11 @@
 // What the page shows of a run: the panels, the verdicts, the readout, the text alternative
 // and the data table, each a function of the run's data.
-import { drawPanels } from './plot.js';
+import { drawPanels, extent } from './plot.js';
 
 const $ = (id) => document.getElementById(id);
 
 // Okabe–Ito colours, and a dash per estimator: no curve depends on colour alone.
-const STYLE = {
+export const STYLE = {
   truth: { color: '#000000', width: 2.4, dash: [] },
   input: { color: '#4D4D4D', width: 1.6, dash: [] }, // grey: the context of the estimates (7.9:1 on white)
   paper: { color: '#0072B2', dash: [], band: 'rgba(0,114,178,0.07)' },
@@ -31,10 +31,13 @@ export function hat(sym) {
   return m ? `${m[1]}\u0302${m[2]}` : `est. ${sym}`;
 }
 
+/** The symbol the page writes for a state or parameter name (θ for theta). */
+export const symbol = (name) => GREEK[name] ?? name;
+
 /** Display name and true value (parameter) or true final value (state) of component i. */
 function component(data, i) {
   const name = data.names[i];
-  const sym = GREEK[name] ?? name;
+  const sym = symbol(name);
   const truth = i >= data.n ? data.params[i - data.n] : data.truth[i][data.truth[i].length - 1];
   return { name, sym, truth, isParameter: i >= data.n };
 }
@@ -138,15 +141,6 @@ export function panelsFor(data) {
   return panels;
 }
 
-/** The range of every finite value of `arrays`, padded by 6 %. */
-function extent(arrays) {
-  let lo = Infinity, hi = -Infinity;
-  for (const a of arrays) for (const v of a) if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
-  if (!Number.isFinite(lo)) return undefined;
-  const pad = (hi - lo) * 0.06 || Math.max(Math.abs(hi), 1) * 0.1;
-  return [lo - pad, hi + pad];
-}
-
 /** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, in a small canvas. */
 export function sparkline(data) {
   const c = $('compact-spark');
@@ -156,7 +150,7 @@ export function sparkline(data) {
   const g = c.getContext('2d');
   const [W, H] = [c.width, c.height];
   g.clearRect(0, 0, W, H);
-  const range = (autoRange(data, i)?.range) ?? extent([tr.m[i], data.truth[i]]) ?? [-1, 1];
+  const range = autoRange(data, i)?.range ?? extent([tr.m[i], data.truth[i]]);
   const n = data.t.length;
   const x = (k) => (k / (n - 1)) * (W - 2) + 1;
   const y = (v) => H - 2 - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * (H - 4);

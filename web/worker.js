@@ -5,7 +5,8 @@
 //   fit: {toml}                     -> the delay's profile log-likelihood around its delay;
 //   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text;
 //   seeds: {tomls, estimators}      -> each estimator's final estimate and σ of the first
-//        parameter (or the first state's final error) on each scenario, with progress.
+//        parameter (or the first state's final error) on each scenario, with progress
+//        (`name` the component's, `parameter` whether it is one).
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
 import init, { run_scenario, fit_delay_around, simulate_csv_text } from './pkg/tdfilter_wasm.js';
@@ -36,7 +37,7 @@ function runResult(run) {
 
 /** The final estimates over the scenarios `tomls` (one per seed). */
 function seedsResult(tomls, estimators, progress) {
-  let variants = null, sym = '', truth = NaN;
+  let variants = null, name = '', parameter = false, truth = NaN;
   const est = [], sd = [];
   tomls.forEach((toml, k) => {
     const run = run_scenario(toml, estimators, 2);
@@ -47,7 +48,7 @@ function seedsResult(tomls, estimators, progress) {
       if (!variants) {
         variants = Array.from({ length: run.tracks() }, (_, j) => run.variant(j));
         variants.forEach(() => { est.push([]); sd.push([]); });
-        sym = params.length ? (names[i] === 'theta' ? 'θ' : names[i]) : `the error ${names[0]} − m_${names[0]}`;
+        [name, parameter] = [names[i], params.length > 0];
         truth = params.length ? params[0] : 0;
       }
       const t = run.truth(i);
@@ -62,7 +63,7 @@ function seedsResult(tomls, estimators, progress) {
     }
     progress((k + 1) / tomls.length);
   });
-  return { variants, sym, truth, est, sd, seeds: tomls.length };
+  return { variants, name, parameter, truth, est, sd, seeds: tomls.length };
 }
 
 function fitResult(p) {
