@@ -22,7 +22,7 @@ impl Table {
     }
 }
 
-/// A record to be read more than once (a first pass checks its times): a regular file by
+/// A record to be read from its end and then from its start: a regular file by
 /// its path; standard input (`-`), a FIFO, `/dev/stdin` or a process substitution `<(…)`
 /// copied once into a temporary file (removed when this is dropped, and on a signal).
 pub struct Input {
@@ -86,6 +86,48 @@ impl Input {
             std::io::BufReader::new(file),
             &self.name,
         )?)
+    }
+
+    /// The time on the last line of the record (of `fields` fields, the time in column
+    /// `t_col`), read from the file's end: `None` unless that line is plain — no quote
+    /// anywhere after the header, the header's number of fields, a finite number — so
+    /// that the caller checks the file line by line instead. Lines that are blank (only
+    /// spaces and commas, as [`Reader`] skips them) are passed over.
+    pub fn last_time(&self, fields: usize, t_col: usize) -> Option<f64> {
+        use std::io::{Read, Seek, SeekFrom};
+        let mut file = std::fs::File::open(&self.path).ok()?;
+        let len = file.metadata().ok()?.len();
+        for window in [1u64 << 12, 1 << 16] {
+            let start = len.saturating_sub(window);
+            file.seek(SeekFrom::Start(start)).ok()?;
+            let mut tail = Vec::with_capacity((len - start) as usize);
+            file.by_ref().take(window).read_to_end(&mut tail).ok()?;
+            // the window's first line is the header (from the start) or part of a line
+            let Some(first_end) = memchr::memchr(b'\n', &tail) else {
+                continue;
+            };
+            let lines = &tail[first_end + 1..];
+            if memchr::memchr(b'"', lines).is_some() {
+                return None;
+            }
+            let last = lines.split(|&b| b == b'\n').rev().find(|line| {
+                line.split(|&b| b == b',')
+                    .any(|f| !f.trim_ascii().is_empty())
+            });
+            if let Some(line) = last {
+                let mut cells = line.split(|&b| b == b',');
+                if line.split(|&b| b == b',').count() != fields {
+                    return None;
+                }
+                let cell = cells.nth(t_col)?.trim_ascii();
+                let t = tdfilter::io::csv::parse_number(std::str::from_utf8(cell).ok()?)?;
+                return t.is_finite().then_some(t);
+            }
+            if start == 0 {
+                return None;
+            }
+        }
+        None
     }
 
     /// Its name in messages.
@@ -176,10 +218,15 @@ pub struct ObservationFile {
 }
 
 impl ObservationFile {
-    /// Check the time column of `obs` against the grid `t0 + k dt` (`t0` its first time,
-    /// `dt` the scenario's) in a first pass, and open it for the second: the source and
-    /// the number of steps `K + 1` that consume every sample (its last time is
-    /// `t0 + K dt`; the run ends at `t_{K+1}`).
+    /// Open `obs` on the grid `t0 + k dt` (`t0` its first row's time, `dt` the scenario's):
+    /// the source and the number of steps `K + 1` that consume every sample (its last
+    /// time is `t0 + K dt`; the run ends at `t_{K+1}`).
+    ///
+    /// `K` comes from the file's last line, read from its end ([`Input::last_time`]);
+    /// every row's time is then checked as the run reads it (as every cell is), and a
+    /// row after the one at `K` is an error. Where the last line cannot give `K` (quoted
+    /// fields, a time off the grid or out of order, no plain last line), a first pass
+    /// checks the time column line by line, and its error names the line.
     pub fn open(
         obs: &std::path::Path,
         v: &tdfilter::io::scenario::Validated,
@@ -193,40 +240,28 @@ impl ObservationFile {
         let mut r = input.reader()?;
         let cols = r.columns(&names)?;
         let mut buf = vec![0.0; names.len()];
-        let mut grid: Option<RecordGrid> = None;
-        let (mut rows, mut last_k) = (0usize, 0usize);
-        while r.next_row(&cols[..1], &mut buf[..1])? {
-            let g = match grid {
-                Some(g) => g,
-                None => *grid.insert(RecordGrid {
-                    grid: tdfilter::Grid::new(buf[0], dt)?,
-                }),
-            };
-            let previous = rows.checked_sub(1).map(|_| last_k);
-            last_k = g.step_of(
-                buf[0],
-                previous,
-                r.path(),
-                format_args!("line {}", r.line()),
-            )?;
-            if inputs > 0 && previous.is_some_and(|p| last_k != p + 1) {
-                bail!(
-                    "{}: line {}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                    r.path(),
-                    r.line(),
-                    buf[0]
-                );
-            }
-            rows += 1;
-        }
-        let Some(grid) = grid else {
+        if !r.next_row(&cols[..1], &mut buf[..1])? {
             bail!("{}: no observation rows", input.name())
+        }
+        let grid = RecordGrid {
+            grid: tdfilter::Grid::new(buf[0], dt)?,
+        };
+        let from_end = input
+            .last_time(r.header.len(), cols[0])
+            .and_then(|t| grid.step_of(t, Some(0), "", format_args!("")).ok());
+        // (a span too long for a run is counted in rows for its message)
+        let (last_k, rows) = match from_end {
+            Some(k) if k < MAX_GRID_TIMES => (k, None),
+            _ => {
+                let (k, rows) = first_pass(r, &cols[..1], grid)?;
+                (k, Some(rows))
+            }
         };
         let name = input.name();
         grid.grid
             .check_resolution(grid.grid.time(last_k))
             .with_context(|| format!("{name}: its times cannot be told apart at run.dt"))?;
-        if last_k >= MAX_GRID_TIMES {
+        if let Some(rows) = rows.filter(|_| last_k >= MAX_GRID_TIMES) {
             bail!(
                 "{name}: its {rows} rows span {} grid times of dt = {dt} (to t = {}), more than {MAX_GRID_TIMES}: a gap or a stray time? (split the record, or take a larger dt)",
                 last_k as u128 + 1,
@@ -245,7 +280,7 @@ impl ObservationFile {
                 next: None,
                 last_k: None,
                 missing: Missing::default(),
-                rows,
+                rows: 0,
                 last: last_k,
                 inputs,
             },
@@ -284,6 +319,60 @@ impl ObservationFile {
     }
 }
 
+/// The grid step of the last row of `r` (whose first row, at step 0, is read) and the
+/// number of rows, each row's time checked against `grid` and the previous row's in turn.
+fn first_pass(
+    mut r: Reader<std::io::BufReader<std::fs::File>>,
+    t_col: &[usize],
+    grid: RecordGrid,
+) -> Result<(usize, usize)> {
+    let mut buf = [0.0];
+    let (mut last_k, mut rows) = (0, 1);
+    while r.next_row(t_col, &mut buf)? {
+        last_k = grid.step_of(
+            buf[0],
+            Some(last_k),
+            r.path(),
+            format_args!("line {}", r.line()),
+        )?;
+        rows += 1;
+    }
+    Ok((last_k, rows))
+}
+
+impl ObservationFile {
+    /// The grid step of the row just read into `buf`, after the previous row's.
+    fn step_of_row(&self) -> Result<usize> {
+        let (line, path) = (self.reader.line(), self.reader.path());
+        Ok(self
+            .grid
+            .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?)
+    }
+
+    /// After a row at or past the last line's grid step `K`: the rows after it (none,
+    /// unless the file is out of order, and then the first row out of order is the
+    /// error). The row read stays in `buf` (a known input is read from there).
+    fn check_rest(&mut self) -> Result<()> {
+        let (mut t, mut previous) = ([0.0], self.last_k);
+        while self.reader.next_row(&self.cols[..1], &mut t)? {
+            let (line, path) = (self.reader.line(), self.reader.path());
+            previous =
+                Some(
+                    self.grid
+                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
+                );
+        }
+        if previous != Some(self.last) {
+            bail!(
+                "{}: the file changed while it was read (its last line was at grid step {})",
+                self.reader.path(),
+                self.last
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Source for ObservationFile {
     type Error = anyhow::Error;
     fn dims(&self) -> (usize, usize) {
@@ -312,14 +401,23 @@ impl Source for ObservationFile {
                     self.reader.path()
                 );
             }
-            let (line, path) = (self.reader.line(), self.reader.path());
-            let step =
-                self.grid
-                    .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?;
+            let step = self.step_of_row()?;
+            if self.inputs > 0 && self.last_k.is_some_and(|p| step != p + 1) {
+                bail!(
+                    "{}: line {}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                    self.reader.path(),
+                    self.reader.line(),
+                    self.buf[0]
+                );
+            }
             self.last_k = Some(step);
             self.next = Some(step);
+            self.rows += 1;
             let samples = &self.buf[1 + self.inputs..];
             self.missing.cells += samples.iter().filter(|v| v.is_nan()).count();
+            if step >= self.last {
+                self.check_rest()?;
+            }
         }
         if self.next == Some(k) {
             y.copy_from_slice(&self.buf[1 + self.inputs..]);

@@ -226,7 +226,7 @@ pub fn check_distinct(inputs: &[(&str, &Path)], outputs: &[(&str, &Target)]) -> 
 
 /// An open output: rows go through [`Output::writer`]; [`Output::finish`] completes it.
 pub struct Output {
-    writer: BufWriter<Box<dyn Write>>,
+    writer: BufWriter<Box<dyn Write + Send>>,
     /// While a regular file is being written: the temporary file and the final path.
     temp: Option<(tempfile::TempPath, PathBuf)>,
     name: String,
@@ -236,7 +236,7 @@ impl Output {
     /// Open the target planned by [`Target::plan`].
     pub fn open(target: &Target) -> Result<Self> {
         let name = target.name();
-        let (sink, temp): (Box<dyn Write>, _) = match target {
+        let (sink, temp): (Box<dyn Write + Send>, _) = match target {
             Target::Stdout => (Box::new(std::io::stdout()), None),
             Target::InPlace(p) => (
                 Box::new(

@@ -1,14 +1,15 @@
 //! The CSV sink of `simulate` and `filter`: one row per grid time, the columns the README
 //! lists, streamed to the output (and, for `simulate --plot`, to the figure's collector).
 //!
-//! The rows are formatted on a second thread (a formatter): the run fills batches of
-//! numbers, the formatter turns each into CSV text with the library's [`Writer`] (so the
-//! bytes are those of a writer on the output) and checks each row's `P` for the
-//! indefinite-`P` warning, and the run writes the text in order. With `--strict` the
-//! check stays in the run, which it stops.
+//! The rows are formatted and written on a second thread (a formatter, which owns the
+//! [`Output`] while the run lasts): the run fills batches of numbers, the formatter turns
+//! each into CSV text with the library's [`Writer`], writes it, checks each row's `P` for
+//! the indefinite-`P` warning and hands the emptied batch back. With `--strict` the check
+//! stays in the run, which it stops.
 
 use crate::csv::Writer;
 use crate::figure::Collector;
+use crate::output::Output;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
 use std::sync::mpsc;
@@ -22,7 +23,6 @@ pub const DIAGNOSTICS: [&str; 2] = ["ptd_bound_ratio", "min_eig_p"];
 /// Writes the rows of the library's [`TableLayout`] (`t, [z..], [y..], m.., var..,
 /// loglik`) for the run's first estimator, then the diagnostics columns when asked.
 pub struct EstimateRows<'a> {
-    out: &'a mut dyn Write,
     target: String,
     layout: TableLayout,
     diagnostics: bool,
@@ -123,10 +123,11 @@ impl std::fmt::Display for Indefinite {
 }
 
 impl<'a> EstimateRows<'a> {
-    /// Rows in `layout` onto `out` (named `target` in errors), after its header and, with
-    /// `diagnostics`, the [`DIAGNOSTICS`] columns.
+    /// Rows in `layout` onto `out` (its target named `target` in errors), after its header
+    /// and, with `diagnostics`, the [`DIAGNOSTICS`] columns. [`EstimateRows::conclude`]
+    /// gives `out` back.
     pub fn new(
-        out: &'a mut dyn Write,
+        mut out: Output,
         target: String,
         layout: TableLayout,
         diagnostics: bool,
@@ -135,20 +136,19 @@ impl<'a> EstimateRows<'a> {
         if diagnostics {
             header.extend(DIAGNOSTICS.map(String::from));
         }
-        let mut text = Writer::new(Vec::new());
+        let mut text = Writer::new(out.writer());
         text.header(&header)
-            .and_then(|()| text.into_inner())
-            .and_then(|bytes| out.write_all(&bytes))
+            .and_then(|()| text.flush())
             .with_context(|| format!("{target}: cannot write"))?;
+        drop(text);
         let n = layout.names().len();
         Ok(Self {
-            out,
             target,
             layout,
             diagnostics,
             collector: None,
             batch: Batch::new(n),
-            formatter: Formatter::start(n)?,
+            formatter: Formatter::start(n, out)?,
             strict: false,
             scratch: Vec::new(),
             indefinite: None,
@@ -175,24 +175,25 @@ impl<'a> EstimateRows<'a> {
         self.write_failed
     }
 
-    /// After the run: the log-likelihood summary and (unless `--strict` stopped the run)
-    /// the indefinite-`P` warning on stderr. `Err`: the output is not to be kept (a row or
-    /// the end could not be written: a full disk, say); `Ok(Some(_))`: the run stopped
-    /// (the estimator diverged, `--strict`), and the rows before are the output, kept with
-    /// that error.
+    /// After the run: the output back (every row written onto it), the log-likelihood
+    /// summary and (unless `--strict` stopped the run) the indefinite-`P` warning on
+    /// stderr. `Err`: the output is not to be kept (a row or the end could not be written:
+    /// a full disk, say; it is dropped here); `Ok((_, Some(_)))`: the run stopped (the
+    /// estimator diverged, `--strict`), and the rows before are the output, kept with that
+    /// error.
     pub fn conclude(
         mut self,
         result: Result<Outcome>,
         estimator: Estimator,
-    ) -> Result<Option<anyhow::Error>> {
+    ) -> Result<(Output, Option<anyhow::Error>)> {
         let batch = std::mem::replace(&mut self.batch, Batch::new(0));
-        let finished = self.formatter.finish(batch, self.out);
-        if let Err(e) = finished.and_then(|found| {
-            self.found(found);
-            self.out.flush().map_err(anyhow::Error::new)
-        }) {
-            return Err(e.context(format!("{}: cannot write", self.target)));
-        }
+        let out = match self.formatter.finish(batch) {
+            Ok((out, found)) => {
+                self.found(found);
+                out
+            }
+            Err(e) => return Err(e.context(format!("{}: cannot write", self.target))),
+        };
         if let Some((k, loglik)) = self.last {
             crate::note!(
                 "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
@@ -204,18 +205,19 @@ impl<'a> EstimateRows<'a> {
             );
         }
         let target = &self.target;
-        match result {
-            Err(e) if self.write_failed => Err(e),
-            Err(e) => Ok(Some(e.context(format!(
+        let failure = match result {
+            Err(e) if self.write_failed => return Err(e),
+            Err(e) => Some(e.context(format!(
                 "the run stopped; the rows before were written to {target}"
-            )))),
-            Ok(outcome) => Ok(outcome.failures.into_iter().flatten().next().map(|f| {
+            ))),
+            Ok(outcome) => outcome.failures.into_iter().flatten().next().map(|f| {
                 anyhow!(f.error).context(format!(
                     "the {estimator} estimator diverged; rows up to t = {} were written to {target}",
                     tdfilter::error::Time(f.t)
                 ))
-            })),
-        }
+            }),
+        };
+        Ok((out, failure))
     }
 
     /// Also offer every row to a figure's collector.
@@ -266,7 +268,7 @@ impl Sink for EstimateRows<'_> {
         }
         b.widths.push(b.values.len() - start);
         if b.widths.len() == BATCH_ROWS {
-            match self.formatter.send(b, self.out) {
+            match self.formatter.send(b) {
                 Ok(found) => self.found(found),
                 Err(e) => {
                     self.write_failed = true;
@@ -316,36 +318,49 @@ impl Batch {
     }
 }
 
-/// The CSV text of a batch, the batch itself (emptied, to be filled again) and where its
-/// `P` was first not positive semi-definite.
-type Formatted = (Vec<u8>, Batch, Option<Indefinite>);
+/// A batch written (emptied, to be filled again) and where its `P` was first not
+/// positive semi-definite.
+type Written = (Batch, Option<Indefinite>);
 
-/// The formatting thread: batches in, their text out, in order.
+/// The formatting thread: batches in, written onto the output in order, emptied batches
+/// out; the output back when it stops.
 struct Formatter {
     to: Option<mpsc::Sender<Batch>>,
-    from: mpsc::Receiver<std::io::Result<Formatted>>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    from: mpsc::Receiver<std::io::Result<Written>>,
+    thread: Option<std::thread::JoinHandle<(Output, std::io::Result<()>)>>,
     /// Emptied batches to fill again, and how many are out.
     spare: Vec<Batch>,
     in_flight: usize,
 }
 
 impl Formatter {
-    fn start(n: usize) -> Result<Self> {
+    fn start(n: usize, mut out: Output) -> Result<Self> {
         let (to, batches) = mpsc::channel::<Batch>();
         let (done, from) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("csv-format".into())
             .spawn(move || {
                 let mut scratch = Vec::new();
+                let mut w = Writer::new(out.writer());
+                let mut written: std::io::Result<()> = Ok(());
                 for mut batch in batches {
-                    let text = format_batch(&batch);
+                    // after a failed write nothing more is written (the run stops)
+                    let result = match &written {
+                        Ok(()) => write_batch(&mut w, &batch),
+                        Err(e) => Err(std::io::Error::new(e.kind(), e.to_string())),
+                    };
+                    if let Err(e) = &result {
+                        written = Err(std::io::Error::new(e.kind(), e.to_string()));
+                    }
                     let found = check_batch(&batch, &mut scratch);
                     batch.clear();
-                    if done.send(text.map(|t| (t, batch, found))).is_err() {
-                        return;
+                    if done.send(result.map(|()| (batch, found))).is_err() {
+                        break;
                     }
                 }
+                let flushed = written.and_then(|()| w.flush());
+                drop(w);
+                (out, flushed)
             })
             .context("cannot start the formatting thread")?;
         Ok(Self {
@@ -357,15 +372,14 @@ impl Formatter {
         })
     }
 
-    /// Hand `batch` over (replacing it with an empty one) and write what is formatted
-    /// onto `out`, waiting when [`IN_FLIGHT`] batches are out: what the written batches'
-    /// `P` checks found.
-    fn send(&mut self, batch: &mut Batch, out: &mut dyn Write) -> Result<Option<Indefinite>> {
+    /// Hand `batch` over (replacing it with an empty one), waiting when [`IN_FLIGHT`]
+    /// batches are out: what the written batches' `P` checks found.
+    fn send(&mut self, batch: &mut Batch) -> Result<Option<Indefinite>> {
         let mut found = None;
         while self.spare.is_empty() || self.in_flight >= IN_FLIGHT {
-            found = Indefinite::merge(found, self.write_one(out, true)?.1);
+            found = Indefinite::merge(found, self.receive(true)?.1);
         }
-        while let (true, f) = self.write_one(out, false)? {
+        while let (true, f) = self.receive(false)? {
             found = Indefinite::merge(found, f);
         }
         let next = self.spare.pop().unwrap_or_else(|| Batch::new(batch.n));
@@ -378,9 +392,9 @@ impl Formatter {
         Ok(found)
     }
 
-    /// Write one formatted batch onto `out` (waiting for it if `wait`): whether one was
-    /// written, and its `P` finding.
-    fn write_one(&mut self, out: &mut dyn Write, wait: bool) -> Result<(bool, Option<Indefinite>)> {
+    /// Take one written batch back (waiting for it if `wait`): whether one came, and its
+    /// `P` finding.
+    fn receive(&mut self, wait: bool) -> Result<(bool, Option<Indefinite>)> {
         if self.in_flight == 0 {
             return Ok((false, None));
         }
@@ -393,52 +407,53 @@ impl Formatter {
                 Err(mpsc::TryRecvError::Disconnected) => None,
             }
         };
-        let (text, batch, found) =
-            next.ok_or_else(|| anyhow!("the formatting thread stopped"))??;
+        let (batch, found) = next.ok_or_else(|| anyhow!("the formatting thread stopped"))??;
         self.in_flight -= 1;
         self.spare.push(batch);
-        out.write_all(&text)?;
         Ok((true, found))
     }
 
-    /// Format the last `batch`, write every batch still out onto `out`, and stop the
-    /// thread: the first `P` finding among them.
-    fn finish(&mut self, batch: Batch, out: &mut dyn Write) -> Result<Option<Indefinite>> {
+    /// Write the last `batch` and every batch still out, and stop the thread: the output
+    /// back, and the first `P` finding among them.
+    fn finish(&mut self, batch: Batch) -> Result<(Output, Option<Indefinite>)> {
         let mut found = None;
         if !batch.widths.is_empty() {
             let mut b = batch;
-            found = self.send(&mut b, out)?;
+            found = self.send(&mut b)?;
         }
         while self.in_flight > 0 {
-            found = Indefinite::merge(found, self.write_one(out, true)?.1);
+            found = Indefinite::merge(found, self.receive(true)?.1);
         }
-        self.stop();
-        Ok(found)
+        let (out, flushed) = self
+            .stop()
+            .ok_or_else(|| anyhow!("the formatting thread stopped"))?;
+        flushed?;
+        Ok((out, found))
     }
 
-    fn stop(&mut self) {
+    /// Stop the thread (it writes what it was given first): the output and whether its
+    /// last text was written, unless the thread panicked.
+    fn stop(&mut self) -> Option<(Output, std::io::Result<()>)> {
         self.to = None;
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        self.thread.take().and_then(|t| t.join().ok())
     }
 }
 
 impl Drop for Formatter {
     fn drop(&mut self) {
+        // the output goes with it (a regular file's temporary copy is removed)
         self.stop();
     }
 }
 
-/// A batch's rows as CSV text, through the library's [`Writer`].
-fn format_batch(batch: &Batch) -> std::io::Result<Vec<u8>> {
-    let mut w = Writer::new(Vec::with_capacity(batch.values.len() * 20));
+/// A batch's rows onto `w`, the library's [`Writer`].
+fn write_batch(w: &mut Writer<&mut dyn Write>, batch: &Batch) -> std::io::Result<()> {
     let mut at = 0;
     for &width in &batch.widths {
         w.row(&batch.values[at..at + width])?;
         at += width;
     }
-    w.into_inner()
+    Ok(())
 }
 
 /// Where in `batch` `P` was first not positive semi-definite, and its most negative

@@ -574,6 +574,48 @@ fn observation_csv_times_off_the_grid_repeated_or_decreasing() {
     );
 }
 
+#[test]
+fn every_rows_time_is_checked_whatever_the_last_line_says() {
+    // The number of steps comes from the last line; a row out of order before it is
+    // still found, named by its line, and no output is kept.
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.002,1.0\n0.001,1.0\n0.003,1.0\n",
+        &["line 4", "before the previous row's time"],
+    );
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.001,1.0\n0.001,1.0\n0.002,1.0\n",
+        &["line 4", "repeats the previous row's time"],
+    );
+    // a row past the last line's time: the rows after it are read and the first out of
+    // order named (not left unread)
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.003,1.0\n0.001,1.0\n0.002,1.0\n",
+        &["line 4", "before the previous row's time"],
+    );
+    bad_observations(
+        "t,y1\n0.0,1.0\n0.0015,1.0\n0.002,1.0\n",
+        &["line 3", "not on the grid"],
+    );
+    // a last line that is not plain (quoted, blank, wide) reads as any other
+    for (record, rows) in [
+        ("t,y1\n0.0,1.0\n0.001,2.0\n\"0.002\",\"3.0\"\n", 4),
+        ("t,y1\n0.0,1.0\n0.001,2.0\n\n , \n,\n", 3),
+        ("t,y1\n0.0,1.0\n\"0.003\",\"2.0\"\n", 5),
+    ] {
+        let (o, out) = filter_record(record);
+        assert!(o.status.success(), "{record:?}: {}", stderr(&o));
+        assert_eq!(
+            out.len(),
+            1 + rows,
+            "{record:?}: a row per grid time and the end"
+        );
+    }
+    let wide = format!("t,y1,note\n0.0,1.0,a\n0.001,2.0,{}\n", "x".repeat(20_000));
+    let (o, out) = filter_record(&wide);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(out.len(), 1 + 3);
+}
+
 /// `filter` on `record` (written to a file) with the paper's scenario; the output's rows.
 fn filter_record(record: &str) -> (std::process::Output, Vec<Vec<String>>) {
     let dir = tempfile::tempdir().unwrap();

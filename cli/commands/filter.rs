@@ -9,9 +9,9 @@ use tdfilter::run::{TableLayout, run as run_rows};
 
 /// Run the command.
 ///
-/// The observation file is read twice, streaming: once to check the `t` column against
-/// the grid (and find the number of steps), once to filter; memory stays O(d N²)
-/// whatever its length.
+/// The observation file is streamed once (its number of steps from its last line,
+/// [`ObservationFile::open`]), every row's time and cells checked as the filter reads
+/// them; memory stays O(d N²) whatever its length.
 pub fn run(args: &FilterArgs) -> Result<()> {
     let csv = Target::plan(args.output.as_deref())?;
     check_distinct(
@@ -26,15 +26,14 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
     let (t0, dt) = source.grid();
 
-    // Pass 2: filter.
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
     let mut estimators = [v
         .estimator_on(spec, tdfilter::Grid::new(t0, dt)?)
         .with_context(|| format!("{}", args.scenario.display()))?];
-    let mut out = Output::open(&csv)?;
+    let out = Output::open(&csv)?;
     let target = csv.name();
     let layout = TableLayout::filtered(v.model.state_names());
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), layout, false)?
+    let mut sink = EstimateRows::new(out, target.clone(), layout, false)?
         .strict(args.est.strict)
         .progress(steps + 1);
     let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, steps, &mut sink);
@@ -52,7 +51,7 @@ pub fn run(args: &FilterArgs) -> Result<()> {
         ok => ok,
     };
     source.report_missing();
-    let failure = sink.conclude(result, spec.estimator)?;
+    let (out, failure) = sink.conclude(result, spec.estimator)?;
     out.finish()?;
     failure.map_or(Ok(()), Err)
 }

@@ -37,20 +37,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
 
-    let mut out = Output::open(&csv)?;
+    let out = Output::open(&csv)?;
     let target = csv.name();
     let mut collector = args
         .plot
         .as_ref()
         .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
-    let mut sink = EstimateRows::new(out.writer(), target.clone(), layout(&v), args.diagnostics)?
+    let mut sink = EstimateRows::new(out, target.clone(), layout(&v), args.diagnostics)?
         .strict(args.est.strict)
         .progress(v.run.steps + 1)
         .collect(collector.as_mut());
     let result =
         run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
     // A run or write error drops `out` (its temporary file goes, the old file stays).
-    let failure = sink.conclude(result, spec.estimator)?;
+    let (out, failure) = sink.conclude(result, spec.estimator)?;
     out.finish()?;
     if let (Some(c), Some(plot)) = (collector, plot.as_ref()) {
         draw(&c.finish(), plot)?;

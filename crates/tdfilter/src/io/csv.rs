@@ -16,8 +16,9 @@ use crate::model::Grid;
 use crate::run::{Record, RecordGrid, Row, Sink, TableLayout};
 use std::io::{BufRead, Read, Write};
 
-/// A CSV writer over the `csv` crate: its quoting for text fields, numbers in shortest
-/// round-trip form.
+/// A CSV writer: the `csv` crate's bytes (its quoting of text fields, tested against it),
+/// numbers in shortest round-trip form written straight into the buffer (a number never
+/// needs quotes, so it skips the quoting scan: docs/benchmarks.md, the end-to-end section).
 ///
 /// Numbers are formatted by `zmij` where its layout is std's (`0` and `1e-4 <= |v| < 1e16`)
 /// and by std's `{:?}` elsewhere, so the text is `{:?}`'s — except that at an exact
@@ -26,19 +27,31 @@ use std::io::{BufRead, Read, Write};
 /// double, so `simulate` → `filter` stays bit for bit (tested). Measured (docs/benchmarks.md, the CLI section):
 /// 35 ns per value against std's 178 ns through `write!`.
 pub struct Writer<W: Write> {
-    csv: ::csv::Writer<W>,
+    /// `None` only once [`Writer::into_inner`] has taken it.
+    out: Option<W>,
+    /// The text not yet written onto `out`.
+    buf: Vec<u8>,
+    /// The current row's number of fields so far, and whether its first is empty text.
+    fields: usize,
+    first_empty: bool,
+    /// The `csv` crate's rule for which text needs quotes (a comma, a quote, a line end).
+    quoting: csv_core::Writer,
     number: zmij::Buffer,
     fallback: String,
 }
 
+/// The text a [`Writer`] holds before it writes onto its output.
+const WRITER_BUFFER: usize = 1 << 16;
+
 impl<W: Write> Writer<W> {
-    /// A writer onto `w` (buffered by the `csv` crate: pass an unbuffered or a large writer).
+    /// A writer onto `w` (buffered here: pass an unbuffered or a large writer).
     pub fn new(w: W) -> Self {
         Self {
-            csv: ::csv::WriterBuilder::new()
-                .buffer_capacity(1 << 16)
-                .flexible(true)
-                .from_writer(w),
+            out: Some(w),
+            buf: Vec::with_capacity(WRITER_BUFFER + 1024),
+            fields: 0,
+            first_empty: false,
+            quoting: csv_core::Writer::new(),
             number: zmij::Buffer::new(),
             fallback: String::new(),
         }
@@ -46,21 +59,51 @@ impl<W: Write> Writer<W> {
 
     /// Write a header (or any row of text fields).
     pub fn header<S: AsRef<str>>(&mut self, names: &[S]) -> std::io::Result<()> {
-        self.csv
-            .write_record(names.iter().map(|s| s.as_ref()))
-            .map_err(io_error)
+        for name in names {
+            self.text(name.as_ref())?;
+        }
+        self.end_row()
     }
 
-    /// Append one text field to the current row.
+    /// The separator before a new field of the current row.
+    #[inline(always)]
+    fn next_field(&mut self) {
+        if self.fields > 0 {
+            self.buf.push(b',');
+        }
+        self.fields += 1;
+    }
+
+    /// Append one text field to the current row, quoted (its quotes doubled) where the
+    /// `csv` crate quotes it.
     pub fn text(&mut self, field: &str) -> std::io::Result<()> {
-        self.csv.write_field(field).map_err(io_error)
+        self.next_field();
+        let bytes = field.as_bytes();
+        if self.fields == 1 {
+            self.first_empty = bytes.is_empty();
+        }
+        if self.quoting.should_quote(bytes) {
+            self.buf.push(b'"');
+            for &b in bytes {
+                if b == b'"' {
+                    self.buf.push(b'"');
+                }
+                self.buf.push(b);
+            }
+            self.buf.push(b'"');
+        } else {
+            self.buf.extend_from_slice(bytes);
+        }
+        Ok(())
     }
 
-    /// Append one number to the current row.
+    /// Append one number to the current row (a number never needs quotes).
     #[inline]
     pub fn number(&mut self, v: f64) -> std::io::Result<()> {
+        self.next_field();
         let text = format_number(&mut self.number, &mut self.fallback, v);
-        self.csv.write_field(text).map_err(io_error)
+        self.buf.extend_from_slice(text.as_bytes());
+        Ok(())
     }
 
     /// Append `values` to the current row and end it.
@@ -72,19 +115,51 @@ impl<W: Write> Writer<W> {
         self.end_row()
     }
 
-    /// End the current row.
+    /// End the current row (a row of nothing or of one empty field is `""`, as the `csv`
+    /// crate writes it, so that it reads back as one empty field rather than a blank line).
     pub fn end_row(&mut self) -> std::io::Result<()> {
-        self.csv.write_record(None::<&[u8]>).map_err(io_error)
+        if self.fields == 0 || (self.fields == 1 && self.first_empty) {
+            self.buf.extend_from_slice(b"\"\"");
+        }
+        self.buf.push(b'\n');
+        (self.fields, self.first_empty) = (0, false);
+        if self.buf.len() >= WRITER_BUFFER {
+            self.write_buffer()?;
+        }
+        Ok(())
+    }
+
+    /// Write the buffered text onto the output (not flushing it).
+    fn write_buffer(&mut self) -> std::io::Result<()> {
+        if let Some(out) = self.out.as_mut() {
+            let written = out.write_all(&self.buf);
+            // a failed write keeps nothing, so that a retry cannot duplicate a part
+            self.buf.clear();
+            written?;
+        }
+        Ok(())
     }
 
     /// Write out what is buffered.
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.csv.flush()
+        self.write_buffer()?;
+        self.out.as_mut().map_or(Ok(()), Write::flush)
     }
 
     /// Write out what is buffered and return the underlying writer.
-    pub fn into_inner(self) -> std::io::Result<W> {
-        self.csv.into_inner().map_err(|e| e.into_error())
+    pub fn into_inner(mut self) -> std::io::Result<W> {
+        self.flush()?;
+        self.out
+            .take()
+            .ok_or_else(|| std::io::Error::other("the CSV writer's output was taken"))
+    }
+}
+
+impl<W: Write> Drop for Writer<W> {
+    /// Like the `csv` crate's writer, write out what is buffered (an error is lost: call
+    /// [`Writer::flush`] to see it).
+    fn drop(&mut self) {
+        let _ = self.flush();
     }
 }
 
@@ -167,14 +242,6 @@ pub fn format_number<'a>(
         fallback.clear();
         let _ = write!(fallback, "{v:?}");
         fallback
-    }
-}
-
-/// A `csv` error as the I/O error it carries (so that a closed pipe stays `BrokenPipe`).
-fn io_error(e: ::csv::Error) -> std::io::Error {
-    match e.into_kind() {
-        ::csv::ErrorKind::Io(io) => io,
-        other => std::io::Error::other(format!("{other:?}")),
     }
 }
 
@@ -497,4 +564,64 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
         y[k * m..(k + 1) * m].copy_from_slice(values);
     }
     Record::new(grid.grid.t0(), dt, m, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A field: text (with the characters that need quotes) or a number.
+    fn field() -> impl Strategy<Value = Result<String, f64>> {
+        prop_oneof![
+            "[a-z,\"\\n\\r ]{0,6}".prop_map(Ok),
+            any::<f64>().prop_map(Err),
+            (-1e6..1e6f64).prop_map(Err),
+        ]
+    }
+
+    proptest! {
+        // The bytes are the `csv` crate's (flexible rows, `\n` lines, necessary quotes),
+        // the numbers formatted alike: an implementation this one was not derived from.
+        #[test]
+        fn rows_are_the_csv_crates_bytes(
+            rows in prop::collection::vec(prop::collection::vec(field(), 0..5), 0..6)
+        ) {
+            let mut ours = Writer::new(Vec::new());
+            let mut theirs = ::csv::WriterBuilder::new().flexible(true).from_writer(Vec::new());
+            let (mut number, mut fallback) = (zmij::Buffer::new(), String::new());
+            for row in &rows {
+                for f in row {
+                    match f {
+                        Ok(text) => {
+                            ours.text(text).unwrap();
+                            theirs.write_field(text).unwrap();
+                        }
+                        Err(v) => {
+                            ours.number(*v).unwrap();
+                            theirs.write_field(format_number(&mut number, &mut fallback, *v)).unwrap();
+                        }
+                    }
+                }
+                ours.end_row().unwrap();
+                theirs.write_record(None::<&[u8]>).unwrap();
+            }
+            let (ours, theirs) = (ours.into_inner().unwrap(), theirs.into_inner().unwrap());
+            prop_assert_eq!(String::from_utf8_lossy(&ours), String::from_utf8_lossy(&theirs));
+        }
+    }
+
+    #[test]
+    fn a_long_table_is_written_whole_and_dropping_flushes() {
+        let mut text = Vec::new();
+        {
+            let mut w = Writer::new(&mut text);
+            for k in 0..10_000 {
+                w.row(&[k as f64, 0.5]).unwrap();
+            }
+        }
+        let lines: Vec<&str> = std::str::from_utf8(&text).unwrap().lines().collect();
+        assert_eq!(lines.len(), 10_000);
+        assert_eq!(lines[9_999], "9999.0,0.5");
+    }
 }
