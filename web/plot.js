@@ -65,15 +65,68 @@ function headerHeight(ctx, spec, width) {
   return TITLE * titleLines(ctx, spec.title, width - 16).length + legendLayout(ctx, spec.series, width - PAD.left - PAD.right).rows * LEGEND_ROW + 6;
 }
 
-function strokeLine(ctx, xs, ys) {
-  ctx.beginPath();
+/** The polyline through the finite points of (xs, ys) onto `path` (a context or a Path2D). */
+function trace(path, xs, ys) {
   let pen = false;
   for (let i = 0; i < xs.length; i++) {
     if (!Number.isFinite(ys[i])) { pen = false; continue; }
     const Y = Math.max(-1e6, Math.min(1e6, ys[i]));
-    if (pen) ctx.lineTo(xs[i], Y); else { ctx.moveTo(xs[i], Y); pen = true; }
+    if (pen) path.lineTo(xs[i], Y); else { path.moveTo(xs[i], Y); pen = true; }
   }
-  ctx.stroke();
+}
+
+/**
+ * Stroke the polyline through (xs, ys). Chromium's software raster (no GPU: many desktops,
+ * every CI) strokes a line wider than one device pixel as a polygon with a join at each of
+ * its thousand vertices, ~8× the time of a one-pixel "hairline" (web/bench/canvas.mjs);
+ * the page's curves (1.8–2 px) took most of a slider step's main-thread time that way. On a
+ * canvas at one device pixel per CSS pixel, a curve up to two pixels wide is therefore three
+ * hairlines offset by its width less one pixel, right and down: the same ink, horizontally,
+ * vertically and diagonally, at three hairlines' cost. Elsewhere (SVG, high-density
+ * screens, which composite on the GPU) the line is stroked as it is.
+ */
+function strokeLine(ctx, xs, ys) {
+  const scale = typeof ctx.getTransform === 'function' ? ctx.getTransform().a : 0;
+  const spread = ctx.lineWidth - 1;
+  if (!(scale === 1 && spread > 0.05 && spread <= 1 && typeof Path2D === 'function')) {
+    ctx.beginPath(); trace(ctx, xs, ys); ctx.stroke();
+    return;
+  }
+  const path = new Path2D();
+  trace(path, xs, ys);
+  ctx.save();
+  ctx.lineWidth = 1;
+  const h = spread / 2;
+  for (const [dx, dy] of [[-h, -h], [h, -h], [-h, h]]) {
+    ctx.translate(dx, dy); ctx.stroke(path); ctx.translate(-dx, -dy);
+  }
+  ctx.restore();
+}
+
+/**
+ * Fill the band between the pixel rows `up` and `lo` over the points [start, end), a vertex
+ * every `every` points: each bucket's vertex takes the band's envelope over the bucket (the
+ * highest `up`, the lowest `lo`), so the faint fill covers the band without a gap while its
+ * edges, drawn point by point, keep every wiggle. A polygon's cost in Chromium's software
+ * raster grows with its vertices (2,000 of them: 2.5 ms per band, web/bench/canvas.mjs).
+ */
+function fillBand(ctx, xs, up, lo, start, end, every) {
+  const top = [], bottom = [];
+  for (let b = start; b < end; b += every) {
+    const e = Math.min(end, b + every);
+    let u = Infinity, l = -Infinity;
+    for (let k = b; k < e; k++) { u = Math.min(u, up[k]); l = Math.max(l, lo[k]); }
+    // the first and last vertices at the run's ends, the others at their buckets' middles
+    const x = b === start ? xs[start] : e === end ? xs[end - 1] : xs[(b + e - 1) >> 1];
+    top.push([x, Math.max(-1e6, u)]); bottom.push([x, Math.min(1e6, l)]);
+  }
+  if (every > 1 && end - start > 1 && top[top.length - 1][0] !== xs[end - 1]) {
+    top.push([xs[end - 1], Math.max(-1e6, up[end - 1])]); bottom.push([xs[end - 1], Math.min(1e6, lo[end - 1])]);
+  }
+  ctx.beginPath();
+  for (const [x, y] of top) ctx.lineTo(x, y);
+  for (let k = bottom.length - 1; k >= 0; k--) ctx.lineTo(bottom[k][0], bottom[k][1]);
+  ctx.closePath(); ctx.fill();
 }
 
 /** Draw one panel in `box` (the data area); returns which series leave the y range. */
@@ -145,10 +198,7 @@ function panel(ctx, box, spec) {
         const ok = i < n && Number.isFinite(up[i]) && Number.isFinite(lo[i]);
         if (ok && start < 0) start = i;
         if (!ok && start >= 0) {
-          ctx.beginPath();
-          for (let k = start; k < i; k++) ctx.lineTo(xs[k], Math.max(-1e6, up[k]));
-          for (let k = i - 1; k >= start; k--) ctx.lineTo(xs[k], Math.min(1e6, lo[k]));
-          ctx.closePath(); ctx.fill();
+          fillBand(ctx, xs, up, lo, start, i, Math.max(1, Math.ceil((n * 3) / w)));
           start = -1;
         }
       }
