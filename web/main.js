@@ -312,7 +312,8 @@ async function start() {
     module = await WebAssembly.compile(await (await fetch(url)).arrayBuffer());
   }
   const worker = new URL('./worker.js', import.meta.url);
-  runs = new Latest(worker, module, { onProgress: (f) => { $('progress').value = f; } });
+  // (a quick run's progress bar stays hidden: no DOM write for it)
+  runs = new Latest(worker, module, { onProgress: (f) => { if (!$('progress').hidden) $('progress').value = f; } });
   fits = new Latest(worker, module);
   exports = new Latest(worker, module);
   seedJobs = new Latest(worker, module, { onProgress: (f) => { $('fit-status').textContent = `running ${SEEDS} seeds… ${Math.round(f * SEEDS)} done`; } });

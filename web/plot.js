@@ -48,15 +48,20 @@ function legendLayout(ctx, series, width) {
   return { items, rows: items.length ? row + 1 : 0 };
 }
 
-/** The title's lines at this width (words wrapped). */
+/** The title's lines at this width (words wrapped); kept for the next draw of the same title. */
+const wrapped = new Map();
 function titleLines(ctx, title, width) {
+  const key = `${width}|${title}`;
+  if (wrapped.has(key)) return wrapped.get(key);
   ctx.font = '13px system-ui, sans-serif';
+  if (wrapped.size > 64) wrapped.clear();
   const lines = [''];
   for (const word of title.split(' ')) {
     const next = lines[lines.length - 1] ? `${lines[lines.length - 1]} ${word}` : word;
     if (ctx.measureText(next).width > width && lines[lines.length - 1]) lines.push(word);
     else lines[lines.length - 1] = next;
   }
+  wrapped.set(key, lines);
   return lines;
 }
 
@@ -68,7 +73,7 @@ function headerHeight(ctx, spec, width) {
 /** The polyline through the finite points of (xs, ys) onto `path` (a context or a Path2D). */
 function trace(path, xs, ys) {
   let pen = false;
-  for (let i = 0; i < xs.length; i++) {
+  for (let i = 0; i < ys.length; i++) {
     if (!Number.isFinite(ys[i])) { pen = false; continue; }
     const Y = Math.max(-1e6, Math.min(1e6, ys[i]));
     if (pen) path.lineTo(xs[i], Y); else { path.moveTo(xs[i], Y); pen = true; }
@@ -185,13 +190,17 @@ function panel(ctx, box, spec) {
   const off = [];
   // with more than two bands a fill per band turns murky: then the bands are edges only
   const fill = spec.series.filter((s) => s.band).length <= 2;
+  const columns = new Map();
   for (const s of spec.series) {
     let n = s.t.length;
     while (n > 0 && s.t[n - 1] > tMax) n--;
-    const xs = Array.from({ length: n }, (_, i) => px(s.t[i]));
+    // the series of a panel share their time axis: mapped to pixels once
+    let xs = columns.get(s.t);
+    if (!xs) { xs = Float64Array.from(s.t, px); columns.set(s.t, xs); }
+    const at = (f) => { const out = new Float64Array(n); for (let i = 0; i < n; i++) out[i] = f(i); return out; };
     if (s.band) {
-      const up = Array.from({ length: n }, (_, i) => py(s.y[i] + s.band[i]));
-      const lo = Array.from({ length: n }, (_, i) => py(s.y[i] - s.band[i]));
+      const up = at((i) => py(s.y[i] + s.band[i]));
+      const lo = at((i) => py(s.y[i] - s.band[i]));
       ctx.fillStyle = s.bandColor;
       let start = -1;
       for (let i = 0; i <= n && fill; i++) {
@@ -209,7 +218,7 @@ function panel(ctx, box, spec) {
     ctx.strokeStyle = s.color;
     ctx.lineWidth = s.width ?? 1.8;
     ctx.setLineDash(s.dash ?? []);
-    strokeLine(ctx, xs, Array.from({ length: n }, (_, i) => py(s.y[i])));
+    strokeLine(ctx, xs, at((i) => py(s.y[i])));
     ctx.setLineDash([]);
     // where a curve stops (its estimator diverged): a cross on its last finite point
     if (s.mark != null) {
