@@ -115,11 +115,11 @@ impl Input {
                     .any(|f| !f.trim_ascii().is_empty())
             });
             if let Some(line) = last {
-                let mut cells = line.split(|&b| b == b',');
-                if line.split(|&b| b == b',').count() != fields {
+                let cells: Vec<&[u8]> = line.split(|&b| b == b',').collect();
+                if cells.len() != fields {
                     return None;
                 }
-                let cell = cells.nth(t_col)?.trim_ascii();
+                let cell = cells.get(t_col)?.trim_ascii();
                 let t = tdfilter::io::csv::parse_number(std::str::from_utf8(cell).ok()?)?;
                 return t.is_finite().then_some(t);
             }
@@ -299,6 +299,29 @@ impl ObservationFile {
             .report(self.input.name(), self.last + 1, self.rows);
     }
 
+    /// After a row at or past the last line's grid step `K`: the rows after it (none,
+    /// unless the file is out of order, and then the first row out of order is the
+    /// error). The row read stays in `buf` (a known input is read from there).
+    fn check_rest(&mut self) -> Result<()> {
+        let (mut t, mut previous) = ([0.0], self.last_k);
+        while self.reader.next_row(&self.cols[..1], &mut t)? {
+            let (line, path) = (self.reader.line(), self.reader.path());
+            previous =
+                Some(
+                    self.grid
+                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
+                );
+        }
+        if previous != Some(self.last) {
+            bail!(
+                "{}: the file changed while it was read (its last line was at grid step {})",
+                self.reader.path(),
+                self.last
+            );
+        }
+        Ok(())
+    }
+
     /// The whole record: every sample of the file's grid, `y_0 .. y_K` (NaN where
     /// missing), with the known input of every row when the model has one.
     pub fn read_record(&mut self) -> Result<tdfilter::run::Record> {
@@ -340,39 +363,6 @@ fn first_pass(
     Ok((last_k, rows))
 }
 
-impl ObservationFile {
-    /// The grid step of the row just read into `buf`, after the previous row's.
-    fn step_of_row(&self) -> Result<usize> {
-        let (line, path) = (self.reader.line(), self.reader.path());
-        Ok(self
-            .grid
-            .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?)
-    }
-
-    /// After a row at or past the last line's grid step `K`: the rows after it (none,
-    /// unless the file is out of order, and then the first row out of order is the
-    /// error). The row read stays in `buf` (a known input is read from there).
-    fn check_rest(&mut self) -> Result<()> {
-        let (mut t, mut previous) = ([0.0], self.last_k);
-        while self.reader.next_row(&self.cols[..1], &mut t)? {
-            let (line, path) = (self.reader.line(), self.reader.path());
-            previous =
-                Some(
-                    self.grid
-                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
-                );
-        }
-        if previous != Some(self.last) {
-            bail!(
-                "{}: the file changed while it was read (its last line was at grid step {})",
-                self.reader.path(),
-                self.last
-            );
-        }
-        Ok(())
-    }
-}
-
 impl Source for ObservationFile {
     type Error = anyhow::Error;
     fn dims(&self) -> (usize, usize) {
@@ -401,12 +391,13 @@ impl Source for ObservationFile {
                     self.reader.path()
                 );
             }
-            let step = self.step_of_row()?;
+            let (line, path) = (self.reader.line(), self.reader.path());
+            let step =
+                self.grid
+                    .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?;
             if self.inputs > 0 && self.last_k.is_some_and(|p| step != p + 1) {
                 bail!(
-                    "{}: line {}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                    self.reader.path(),
-                    self.reader.line(),
+                    "{path}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
                     self.buf[0]
                 );
             }
