@@ -220,6 +220,18 @@ impl<'a> EstimateRows<'a> {
         Ok((out, failure))
     }
 
+    /// Write every row given so far and give the output back: a record refused on
+    /// standard output, whose rows before the refusal cannot be taken back, has them all
+    /// written, as its message says (not only the batches that happened to be formatted).
+    pub fn written(mut self) -> Result<Output> {
+        let batch = std::mem::replace(&mut self.batch, Batch::new(0));
+        let target = &self.target;
+        self.formatter
+            .finish(batch)
+            .map(|(out, _)| out)
+            .map_err(|e| e.context(format!("{target}: cannot write")))
+    }
+
     /// Also offer every row to a figure's collector.
     pub fn collect(mut self, collector: Option<&'a mut Collector>) -> Self {
         self.collector = collector;

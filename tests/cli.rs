@@ -1533,6 +1533,9 @@ fn a_record_refused_after_rows_went_to_standard_output_says_so() {
             && !err.contains("no output was written"),
         "{err}"
     );
+    // every row before the refused one (t = 0.002): the header, t = 0 and t = 0.001
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(out.lines().count(), 3, "{out}");
 }
 
 #[test]

@@ -43,9 +43,14 @@ pub fn run(args: &FilterArgs) -> Result<()> {
     let result = match result {
         Err(e) if sink.write_failed() => return Err(e),
         Err(e) if csv == Target::Stdout => {
-            return Err(e.context(
-                "the record is refused; the rows before this one were already written to standard output",
-            ));
+            return Err(match sink.written().and_then(|out| out.finish()) {
+                Ok(()) => e.context(
+                    "the record is refused; the rows before this one were already written to standard output",
+                ),
+                Err(w) => e.context(format!(
+                    "the record is refused; writing the rows before this one to standard output failed ({w:#})"
+                )),
+            });
         }
         Err(e) => return Err(e.context("the record is refused; no output was written")),
         ok => ok,
