@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use std::io::BufRead;
 use std::path::Path;
+use std::sync::mpsc;
 use tdfilter::run::{RecordGrid, Source};
 
 pub use tdfilter::io::csv::{LineCap, MAX_GRID_TIMES, Reader, Writer, format_number};
@@ -195,16 +196,29 @@ impl Missing {
 /// The observation file's rows as a [`Source`]: `y` from its columns (NaN where a cell
 /// is missing), every grid time a sample (all NaN where the file has no row), `t` from
 /// the grid.
+///
+/// The rows are read, parsed and checked on a thread of their own (`read_ahead`), a
+/// batch of 1,024 rows at a time, while the run steps through the ones before (the
+/// reading was a third of the run's thread: docs/benchmarks.md, the end-to-end section). A
+/// row's error reaches the run when the run reaches that row, after the rows before it,
+/// as when the run read the file itself.
 pub struct ObservationFile {
-    reader: Reader<std::io::BufReader<std::fs::File>>,
+    /// Parsed batches from the reading thread (`None` once it is being stopped).
+    from: Option<mpsc::Receiver<Parsed>>,
+    /// Emptied batches back to the reading thread.
+    spare: mpsc::Sender<Parsed>,
+    reading: Option<std::thread::JoinHandle<()>>,
+    /// The batch being read and the index of its current row.
+    batch: Parsed,
+    row: Option<usize>,
     /// The file (or the copy of a stream), kept for as long as it is read.
     input: Input,
-    cols: Vec<usize>,
-    buf: Vec<f64>,
+    path: String,
+    /// Cells per row: `t`, the known inputs, the samples.
+    width: usize,
     grid: RecordGrid,
-    /// The grid step of the row in `buf`, read ahead.
+    /// The grid step of the current row.
     next: Option<usize>,
-    last_k: Option<usize>,
     missing: Missing,
     /// The rows of the file.
     rows: usize,
@@ -215,6 +229,115 @@ pub struct ObservationFile {
     /// `L`, the known input's columns `u1..uL` (read after `t`, before the samples; model.md
     /// §12): every row has them, and every grid time a row.
     inputs: usize,
+}
+
+/// Rows the reading thread parses into one batch.
+const ROWS_AHEAD: usize = 1024;
+
+/// Batches parsed ahead of the run at most (besides the one it reads).
+const BATCHES_AHEAD: usize = 2;
+
+/// A batch of checked rows: each one's grid step and its cells back to back, and the
+/// error the reading stopped at after them (or `end`: the file ended after them).
+#[derive(Debug, Default)]
+struct Parsed {
+    steps: Vec<usize>,
+    cells: Vec<f64>,
+    error: Option<anyhow::Error>,
+    end: bool,
+}
+
+/// What the reading thread owns: the reader, the columns, the grid and the file's last
+/// grid step (see [`ObservationFile`]).
+struct RowReader {
+    reader: Reader<std::io::BufReader<std::fs::File>>,
+    cols: Vec<usize>,
+    grid: RecordGrid,
+    last: usize,
+    inputs: usize,
+    /// The grid step of the row read last.
+    last_k: Option<usize>,
+}
+
+impl RowReader {
+    /// Read the next row into `cells` and check its time: its grid step, or `None` at the
+    /// end of the file.
+    fn next(&mut self, cells: &mut [f64]) -> Result<Option<usize>> {
+        if !self
+            .reader
+            .next_row_with_missing(&self.cols, cells, 1 + self.inputs)?
+        {
+            return Ok(None);
+        }
+        let (line, path) = (self.reader.line(), self.reader.path());
+        let step = self
+            .grid
+            .step_of(cells[0], self.last_k, path, format_args!("line {line}"))?;
+        if self.inputs > 0 && self.last_k.is_some_and(|p| step != p + 1) {
+            bail!(
+                "{path}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                cells[0]
+            );
+        }
+        self.last_k = Some(step);
+        if step >= self.last {
+            self.check_rest()?;
+        }
+        Ok(Some(step))
+    }
+
+    /// After a row at or past the last line's grid step `K`: the rows after it (none,
+    /// unless the file is out of order, and then the first row out of order is the
+    /// error).
+    fn check_rest(&mut self) -> Result<()> {
+        let (mut t, mut previous) = ([0.0], self.last_k);
+        while self.reader.next_row(&self.cols[..1], &mut t)? {
+            let (line, path) = (self.reader.line(), self.reader.path());
+            previous =
+                Some(
+                    self.grid
+                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
+                );
+        }
+        if previous != Some(self.last) {
+            bail!(
+                "{}: the file changed while it was read (its last line was at grid step {})",
+                self.reader.path(),
+                self.last
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The reading thread: batches of checked rows onto `to` until the file ends, a row is
+/// refused (the batch then carries the error after the rows before it) or the run stops
+/// (`to` closed); emptied batches come back on `spare`.
+fn read_ahead(mut rows: RowReader, to: mpsc::SyncSender<Parsed>, spare: mpsc::Receiver<Parsed>) {
+    let width = rows.cols.len();
+    loop {
+        let mut batch = spare.try_recv().unwrap_or_else(|_| Parsed {
+            steps: Vec::with_capacity(ROWS_AHEAD),
+            cells: Vec::with_capacity(ROWS_AHEAD * width),
+            ..Parsed::default()
+        });
+        while batch.steps.len() < ROWS_AHEAD && batch.error.is_none() && !batch.end {
+            let start = batch.cells.len();
+            batch.cells.resize(start + width, 0.0);
+            match rows.next(&mut batch.cells[start..]) {
+                Ok(Some(step)) => batch.steps.push(step),
+                Ok(None) => batch.end = true,
+                Err(e) => batch.error = Some(e),
+            }
+            if batch.steps.len() * width < batch.cells.len() {
+                batch.cells.truncate(start);
+            }
+        }
+        let last = batch.error.is_some() || batch.end;
+        if to.send(batch).is_err() || last {
+            return;
+        }
+    }
 }
 
 impl ObservationFile {
@@ -239,12 +362,12 @@ impl ObservationFile {
         let input = Input::open(obs)?;
         let mut r = input.reader()?;
         let cols = r.columns(&names)?;
-        let mut buf = vec![0.0; names.len()];
-        if !r.next_row(&cols[..1], &mut buf[..1])? {
+        let mut first = [0.0];
+        if !r.next_row(&cols[..1], &mut first)? {
             bail!("{}: no observation rows", input.name())
         }
         let grid = RecordGrid {
-            grid: tdfilter::Grid::new(buf[0], dt)?,
+            grid: tdfilter::Grid::new(first[0], dt)?,
         };
         let from_end = input
             .last_time(r.header.len(), cols[0])
@@ -270,15 +393,34 @@ impl ObservationFile {
         }
         let reader = input.reader()?;
         let cols = reader.columns(&names)?;
+        let path = reader.path().to_owned();
+        let width = cols.len();
+        let rows = RowReader {
+            reader,
+            cols,
+            grid,
+            last: last_k,
+            inputs,
+            last_k: None,
+        };
+        let (to, from) = mpsc::sync_channel(BATCHES_AHEAD);
+        let (spare, spares) = mpsc::channel();
+        let reading = std::thread::Builder::new()
+            .name("csv-read".into())
+            .spawn(move || read_ahead(rows, to, spares))
+            .context("cannot start the reading thread")?;
         Ok((
             Self {
-                reader,
+                from: Some(from),
+                spare,
+                reading: Some(reading),
+                batch: Parsed::default(),
+                row: None,
                 input,
-                cols,
-                buf,
+                path,
+                width,
                 grid,
                 next: None,
-                last_k: None,
                 missing: Missing::default(),
                 rows: 0,
                 last: last_k,
@@ -299,33 +441,47 @@ impl ObservationFile {
             .report(self.input.name(), self.last + 1, self.rows);
     }
 
-    /// After a row at or past the last line's grid step `K`: the rows after it (none,
-    /// unless the file is out of order, and then the first row out of order is the
-    /// error). The row read stays in `buf` (a known input is read from there).
-    fn check_rest(&mut self) -> Result<()> {
-        let (mut t, mut previous) = ([0.0], self.last_k);
-        while self.reader.next_row(&self.cols[..1], &mut t)? {
-            let (line, path) = (self.reader.line(), self.reader.path());
-            previous =
-                Some(
-                    self.grid
-                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
+    /// The current row's cells (`t`, the inputs, the samples).
+    fn cells(&self) -> &[f64] {
+        let i = self.row.unwrap_or(0) * self.width;
+        self.batch.cells.get(i..i + self.width).unwrap_or(&[])
+    }
+
+    /// Move to the next row of the file (`k` the grid step the run needs): its grid step;
+    /// the error the reading stopped at when it is that row's turn.
+    fn advance(&mut self, k: usize) -> Result<usize> {
+        loop {
+            let i = self.row.map_or(0, |i| i + 1);
+            if i < self.batch.steps.len() {
+                self.row = Some(i);
+                return Ok(self.batch.steps[i]);
+            }
+            if let Some(e) = self.batch.error.take() {
+                return Err(e);
+            }
+            if self.batch.end {
+                bail!(
+                    "{}: the file ended before grid step {k} while it was read",
+                    self.path
                 );
+            }
+            let next = self
+                .from
+                .as_ref()
+                .and_then(|from| from.recv().ok())
+                .ok_or_else(|| anyhow::anyhow!("{}: the reading thread stopped", self.path))?;
+            let mut done = std::mem::replace(&mut self.batch, next);
+            done.steps.clear();
+            done.cells.clear();
+            let _ = self.spare.send(done); // (gone once the thread has ended)
+            self.row = None;
         }
-        if previous != Some(self.last) {
-            bail!(
-                "{}: the file changed while it was read (its last line was at grid step {})",
-                self.reader.path(),
-                self.last
-            );
-        }
-        Ok(())
     }
 
     /// The whole record: every sample of the file's grid, `y_0 .. y_K` (NaN where
     /// missing), with the known input of every row when the model has one.
     pub fn read_record(&mut self) -> Result<tdfilter::run::Record> {
-        let (m, l) = (self.cols.len() - 1 - self.inputs, self.inputs);
+        let (m, l) = (self.width - 1 - self.inputs, self.inputs);
         let mut y = vec![0.0; (self.last + 1) * m];
         let mut u = Vec::with_capacity((self.last + 1) * l);
         for k in 0..=self.last {
@@ -339,6 +495,17 @@ impl ObservationFile {
         } else {
             record
         })
+    }
+}
+
+impl Drop for ObservationFile {
+    /// Stop the reading thread (closing its channel ends it at its next batch) and wait
+    /// for it, before the file (or a stream's copy) goes.
+    fn drop(&mut self) {
+        self.from = None;
+        if let Some(t) = self.reading.take() {
+            let _ = t.join();
+        }
     }
 }
 
@@ -366,11 +533,13 @@ fn first_pass(
 impl Source for ObservationFile {
     type Error = anyhow::Error;
     fn dims(&self) -> (usize, usize) {
-        (0, self.cols.len() - 1 - self.inputs)
+        (0, self.width - 1 - self.inputs)
     }
     fn input(&self, _: usize) -> Option<&[f64]> {
         // the row just read (held past the last one, where no step is taken)
-        (self.inputs > 0).then(|| &self.buf[1..1 + self.inputs])
+        (self.inputs > 0)
+            .then(|| self.cells().get(1..1 + self.inputs))
+            .flatten()
     }
     fn has_truth(&self) -> bool {
         false
@@ -382,36 +551,16 @@ impl Source for ObservationFile {
             return Ok(self.grid.grid.time(k));
         }
         if self.next.is_none_or(|n| n < k) {
-            if !self
-                .reader
-                .next_row_with_missing(&self.cols, &mut self.buf, 1 + self.inputs)?
-            {
-                bail!(
-                    "{}: the file ended before grid step {k} while it was read",
-                    self.reader.path()
-                );
-            }
-            let (line, path) = (self.reader.line(), self.reader.path());
-            let step =
-                self.grid
-                    .step_of(self.buf[0], self.last_k, path, format_args!("line {line}"))?;
-            if self.inputs > 0 && self.last_k.is_some_and(|p| step != p + 1) {
-                bail!(
-                    "{path}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                    self.buf[0]
-                );
-            }
-            self.last_k = Some(step);
+            let step = self.advance(k)?;
             self.next = Some(step);
             self.rows += 1;
-            let samples = &self.buf[1 + self.inputs..];
+            let samples = &self.cells()[1 + self.inputs..];
             self.missing.cells += samples.iter().filter(|v| v.is_nan()).count();
-            if step >= self.last {
-                self.check_rest()?;
-            }
         }
         if self.next == Some(k) {
-            y.copy_from_slice(&self.buf[1 + self.inputs..]);
+            let start = 1 + self.inputs;
+            let i = self.row.unwrap_or(0) * self.width;
+            y.copy_from_slice(&self.batch.cells[i + start..i + self.width]);
         } else {
             y.fill(f64::NAN);
             self.missing.samples += 1;

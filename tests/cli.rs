@@ -1995,3 +1995,128 @@ fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
     // the pair: two fitted quantities
     assert_eq!(j["fitted"], 2);
 }
+
+/// Run the binary with `args` and wait for it, failing (rather than hanging the suite)
+/// if it has not ended after five minutes: a stop that does not reach a thread would be a
+/// hang.
+fn run_watched(args: &[&str]) -> Output {
+    let mut child = bin()
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let (mut out, mut err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let outs = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut out, &mut v).unwrap();
+        v
+    });
+    let errs = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut err, &mut v).unwrap();
+        v
+    });
+    for _ in 0..3000 {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Output {
+                status,
+                stdout: outs.join().unwrap(),
+                stderr: errs.join().unwrap(),
+            };
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    panic!("`tdfilter {}` did not end", args.join(" "));
+}
+
+#[test]
+fn a_long_record_is_read_ahead_and_stops_with_the_run() {
+    // A record of twenty of the reading thread's batches (1,024 rows each): the run that
+    // stops early (--strict at the paper filter's first indefinite P, past step 5000)
+    // ends although the reading is ahead of it (on standard output with every row before
+    // it); a bad cell in a late batch is the error at its line, after the rows before it.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = scenario_with(dir.path(), "horizon = 10.0", "horizon = 20.0");
+    let record = dir.path().join("record.csv");
+    simulate_to(&scenario, &record);
+    let out = dir.path().join("out.csv");
+    let (s, r, o) = (
+        scenario.to_str().unwrap(),
+        record.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let stopped = run_watched(&["filter", s, "--observations", r, "--strict", "-o", o]);
+    assert!(!stopped.status.success());
+    let err = stderr(&stopped);
+    assert!(
+        err.contains("--strict: P is not positive semi-definite at step")
+            && err.contains("no output was written")
+            && !out.exists(),
+        "{err}"
+    );
+    // on standard output the rows before the step it stops at are written, all of them
+    let stopped = run_watched(&["filter", s, "--observations", r, "--strict", "-o", "-"]);
+    let err = stderr(&stopped);
+    let key = "semi-definite at step ";
+    let step: usize = err[err.find(key).unwrap() + key.len()..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(step > 5000, "{err}");
+    let rows = String::from_utf8(stopped.stdout).unwrap().lines().count();
+    assert_eq!(
+        rows,
+        1 + step,
+        "the header and the rows before step {step}: {err}"
+    );
+
+    let text = std::fs::read_to_string(&record).unwrap();
+    let bad_line = 15_000; // a line of the file (the header is line 1)
+    let edited: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i + 1 == bad_line {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                let y = text
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .position(|h| h == "y1")
+                    .unwrap();
+                cells[y] = "x";
+                format!("{}\n", cells.join(","))
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, edited).unwrap();
+    let o = run_watched(&[
+        "filter",
+        s,
+        "--estimator",
+        "gaussian-closure",
+        "--observations",
+        bad.to_str().unwrap(),
+        "-o",
+        "-",
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!(
+            "line {bad_line}, column `y1`: `x` is not a number"
+        )),
+        "{err}"
+    );
+    // the header and a row per grid time before the bad line's (line 2 is step 0)
+    let rows = String::from_utf8(o.stdout).unwrap().lines().count();
+    assert_eq!(rows, 1 + (bad_line - 2), "{err}");
+}
