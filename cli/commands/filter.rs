@@ -10,8 +10,9 @@ use tdfilter::run::{TableLayout, run as run_rows};
 /// Run the command.
 ///
 /// The observation file is streamed once (its number of steps from its last line,
-/// [`ObservationFile::open`]), every row's time and cells checked as the filter reads
-/// them; memory stays O(d N²) whatever its length.
+/// [`ObservationFile::open`]), every row's time and cells checked as they are read (on
+/// a thread of its own, ahead of the filter), the output formatted on another
+/// ([`EstimateRows`]); memory stays O(d N²) whatever its length.
 pub fn run(args: &FilterArgs) -> Result<()> {
     let csv = Target::plan(args.output.as_deref())?;
     check_distinct(
