@@ -1,5 +1,6 @@
 //! CSV in and out: headers, shortest round-trip floats, and the observation reader.
 
+use crate::rows::BATCH_ROWS;
 use anyhow::{Context, Result, bail};
 use std::io::BufRead;
 use std::path::Path;
@@ -231,9 +232,6 @@ pub struct ObservationFile {
     inputs: usize,
 }
 
-/// Rows the reading thread parses into one batch.
-const ROWS_AHEAD: usize = 1024;
-
 /// Batches parsed ahead of the run at most (besides the one it reads).
 const BATCHES_AHEAD: usize = 2;
 
@@ -317,11 +315,11 @@ fn read_ahead(mut rows: RowReader, to: mpsc::SyncSender<Parsed>, spare: mpsc::Re
     let width = rows.cols.len();
     loop {
         let mut batch = spare.try_recv().unwrap_or_else(|_| Parsed {
-            steps: Vec::with_capacity(ROWS_AHEAD),
-            cells: Vec::with_capacity(ROWS_AHEAD * width),
+            steps: Vec::with_capacity(BATCH_ROWS),
+            cells: Vec::with_capacity(BATCH_ROWS * width),
             ..Parsed::default()
         });
-        while batch.steps.len() < ROWS_AHEAD && batch.error.is_none() && !batch.end {
+        while batch.steps.len() < BATCH_ROWS && batch.error.is_none() && !batch.end {
             let start = batch.cells.len();
             batch.cells.resize(start + width, 0.0);
             match rows.next(&mut batch.cells[start..]) {

@@ -296,8 +296,9 @@ impl Sink for EstimateRows<'_> {
     }
 }
 
-/// Rows a batch holds before it goes to the formatter.
-const BATCH_ROWS: usize = 1024;
+/// Rows a batch holds before it goes to another thread: to the formatter here, from the
+/// reading thread in [`crate::csv::ObservationFile`].
+pub(crate) const BATCH_ROWS: usize = 1024;
 
 /// Batches in flight at most (being formatted or waiting to be written).
 const IN_FLIGHT: usize = 3;
