@@ -556,9 +556,7 @@ impl Source for ObservationFile {
             self.missing.cells += samples.iter().filter(|v| v.is_nan()).count();
         }
         if self.next == Some(k) {
-            let start = 1 + self.inputs;
-            let i = self.row.unwrap_or(0) * self.width;
-            y.copy_from_slice(&self.batch.cells[i + start..i + self.width]);
+            y.copy_from_slice(&self.cells()[1 + self.inputs..]);
         } else {
             y.fill(f64::NAN);
             self.missing.samples += 1;
