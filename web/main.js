@@ -58,11 +58,17 @@ function writeLater() {
 }
 function flushWrites() {
   clearTimeout(writeTimer);
-  if (!custom) {
-    const toml = scenarioToml(sliderState());
-    if ($('toml').value !== toml) $('toml').value = toml;
-  }
+  // not while the text area has the focus: a write between selecting its text and typing
+  // over it would put the typed text after the sliders' scenario (a write left out is
+  // made when it loses the focus)
+  if (document.activeElement !== $('toml')) writeToml();
   writeHash();
+}
+/** The text area as the sliders describe the scenario (unless it holds a custom one). */
+function writeToml() {
+  if (custom) return;
+  const toml = scenarioToml(sliderState());
+  if ($('toml').value !== toml) $('toml').value = toml;
 }
 
 function showError(message, fromButton = false) {
@@ -326,6 +332,7 @@ async function start() {
   $('many-seeds').addEventListener('click', manySeeds);
   $('reset').addEventListener('click', () => applyPreset(presetName));
   $('cancel').addEventListener('click', () => { runs.cancel(); finishRun(); setStale(true); $('status').textContent = 'cancelled: the plot and the verdicts are of the previous run'; });
+  $('toml').addEventListener('blur', writeToml);
   $('toml').addEventListener('input', () => { if (!custom) setCustom(true); });
   $('run-toml').addEventListener('click', () => schedule('button')); // typing marked the scenario custom
   $('download-csv').addEventListener('click', () => downloadCsv(exports, currentToml()));

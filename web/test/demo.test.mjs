@@ -366,6 +366,20 @@ test('a long run shows progress and can be cancelled', async () => {
   await preset('fig1');
 });
 
+test('text typed over the text area just after a slider moved is all it holds', async () => {
+  await preset('consistent');
+  const n = await done();
+  await page.$eval('#seed', (el) => { el.value = '17'; el.dispatchEvent(new Event('input', { bubbles: true })); });
+  // the text selected to be typed over before the sliders' write (150 ms after the input)
+  // is due, the typing after it has run (the hash is written with it)
+  await page.$eval('#toml', (t) => { t.focus(); t.select(); });
+  await page.waitForFunction(() => location.hash.includes('seed=17'));
+  await page.keyboard.insertText('[model]\n');
+  assert.equal(await page.inputValue('#toml'), '[model]\n');
+  await settle(page, n);
+  await preset('fig1');
+});
+
 test('the URL hash round-trips the view', async () => {
   await preset('consistent');
   let n = await done();
