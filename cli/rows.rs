@@ -186,14 +186,7 @@ impl<'a> EstimateRows<'a> {
         result: Result<Outcome>,
         estimator: Estimator,
     ) -> Result<(Output, Option<anyhow::Error>)> {
-        let batch = std::mem::replace(&mut self.batch, Batch::new(0));
-        let out = match self.formatter.finish(batch) {
-            Ok((out, found)) => {
-                self.found(found);
-                out
-            }
-            Err(e) => return Err(e.context(format!("{}: cannot write", self.target))),
-        };
+        let out = self.write_all_rows()?;
         if let Some((k, loglik)) = self.last {
             crate::note!(
                 "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
@@ -224,12 +217,7 @@ impl<'a> EstimateRows<'a> {
     /// standard output, whose rows before the refusal cannot be taken back, has them all
     /// written, as its message says (not only the batches that happened to be formatted).
     pub fn written(mut self) -> Result<Output> {
-        let batch = std::mem::replace(&mut self.batch, Batch::new(0));
-        let target = &self.target;
-        self.formatter
-            .finish(batch)
-            .map(|(out, _)| out)
-            .map_err(|e| e.context(format!("{target}: cannot write")))
+        self.write_all_rows()
     }
 
     /// Also offer every row to a figure's collector.
@@ -240,6 +228,18 @@ impl<'a> EstimateRows<'a> {
 }
 
 impl EstimateRows<'_> {
+    /// Write the batch being filled and every batch still out, and stop the formatter:
+    /// the output back (what the batches' `P` checks found merged in).
+    fn write_all_rows(&mut self) -> Result<Output> {
+        let batch = std::mem::replace(&mut self.batch, Batch::new(0));
+        let (out, found) = self
+            .formatter
+            .finish(batch)
+            .map_err(|e| e.context(format!("{}: cannot write", self.target)))?;
+        self.found(found);
+        Ok(out)
+    }
+
     /// Merge what the formatter found in a batch (batches come back in order).
     fn found(&mut self, found: Option<Indefinite>) {
         self.indefinite = Indefinite::merge(self.indefinite, found);
