@@ -199,7 +199,7 @@ impl Missing {
 /// the grid.
 ///
 /// The rows are read, parsed and checked on a thread of their own (`read_ahead`), a
-/// batch of 1,024 rows at a time, while the run steps through the ones before (the
+/// batch of `rows::BATCH_ROWS` (8,192) rows at a time, while the run steps through the ones before (the
 /// reading was a third of the run's thread: docs/benchmarks.md, the end-to-end section). A
 /// row's error reaches the run when the run reaches that row, after the rows before it,
 /// as when the run read the file itself.
@@ -233,7 +233,7 @@ pub struct ObservationFile {
 }
 
 /// Batches parsed ahead of the run at most (besides the one it reads).
-const BATCHES_AHEAD: usize = 2;
+const BATCHES_AHEAD: usize = 4;
 
 /// A batch of checked rows: each one's grid step and its cells back to back, and the
 /// error the reading stopped at after them (or `end`: the file ended after them).

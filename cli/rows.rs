@@ -297,11 +297,14 @@ impl Sink for EstimateRows<'_> {
 }
 
 /// Rows a batch holds before it goes to another thread: to the formatter here, from the
-/// reading thread in [`crate::csv::ObservationFile`].
-pub(crate) const BATCH_ROWS: usize = 1024;
+/// reading thread in [`crate::csv::ObservationFile`]. Each hand-over can put a thread to
+/// sleep and wake another, which on a virtual machine costs an idle core for a while: at
+/// 1,024 rows a batch a 10⁶-row run switched 3,757 times and left a fifth of the two cores
+/// idle; at 8,192, 432 times (docs/benchmarks.md, the end-to-end section).
+pub(crate) const BATCH_ROWS: usize = 8192;
 
 /// Batches in flight at most (being formatted or waiting to be written).
-const IN_FLIGHT: usize = 3;
+const IN_FLIGHT: usize = 4;
 
 /// Rows for the formatter: their numbers back to back and each row's width, and the `P`s
 /// to check with each one's step and time.

@@ -2033,14 +2033,24 @@ fn run_watched(args: &[&str]) -> Output {
 
 #[test]
 fn a_long_record_is_read_ahead_and_stops_with_the_run() {
-    // A record of twenty of the reading thread's batches (1,024 rows each): the run that
-    // stops early (--strict at the paper filter's first indefinite P, past step 5000)
-    // ends although the reading is ahead of it (on standard output with every row before
-    // it); a bad cell in a late batch is the error at its line, after the rows before it.
+    // A record of twelve of the reading thread's batches (8,192 rows each; at most four
+    // queued, so it is still reading when the run stops): the run that stops early
+    // (--strict at the paper filter's first indefinite P, past step 5000) ends although
+    // the reading is ahead of it (on standard output with every row before it); a bad cell
+    // in a late batch is the error at its line, after the rows before it.
     let dir = tempfile::tempdir().unwrap();
-    let scenario = scenario_with(dir.path(), "horizon = 10.0", "horizon = 20.0");
+    let scenario = scenario_with(dir.path(), "horizon = 10.0", "horizon = 100.0");
     let record = dir.path().join("record.csv");
-    simulate_to(&scenario, &record);
+    // (simulated with the Gaussian closure: the paper's filter diverges at t = 39)
+    let simulated = run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        record.to_str().unwrap(),
+    ]);
+    assert!(simulated.status.success(), "{}", stderr(&simulated));
     let out = dir.path().join("out.csv");
     let (s, r, o) = (
         scenario.to_str().unwrap(),
@@ -2075,7 +2085,7 @@ fn a_long_record_is_read_ahead_and_stops_with_the_run() {
     );
 
     let text = std::fs::read_to_string(&record).unwrap();
-    let bad_line = 15_000; // a line of the file (the header is line 1)
+    let bad_line = 75_000; // a line of the file (the header is line 1)
     let edited: String = text
         .lines()
         .enumerate()
