@@ -11,6 +11,14 @@
 # BINARY defaults to target/release/tdfilter (built here); give several to compare builds
 # on the same records in the same run. The gaussian-closure estimator is used: the paper's
 # equations stop (diverge) at t = 38 on this example, and their step costs the same.
+#
+#   ROUNDS=20 bash benches/throughput.sh REFERENCE BINARY...
+#
+# runs only the paper example's 10^6-row record, ROUNDS times each binary interleaved
+# (one of each per round): each binary's median wall and CPU time, and its median
+# per-round ratio to the first, REFERENCE — a build whose ns per row was measured before
+# on this machine, which turns the ratio into that day's ns per row on a machine whose
+# speed varies from day to day (docs/benchmarks.md, the end-to-end section).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -eq 0 ]; then
@@ -20,11 +28,17 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 gen=$1
-printf '%-16s %-6s %-40s %10s %10s %10s\n' scenario rows binary wall_s ns_per_row peak_MB
-for scenario in paper-fig2 two-parameters; do
+scenarios="paper-fig2 two-parameters" sizes="1e4 1e6 1e7" longest=10**7
+if [ -n "${ROUNDS:-}" ]; then
+  scenarios=paper-fig2 sizes=1e6 longest=10**6
+  : >"$work/rounds"
+else
+  printf '%-16s %-6s %-40s %10s %10s %10s\n' scenario rows binary wall_s ns_per_row peak_MB
+fi
+for scenario in $scenarios; do
   dt=$(sed -n 's/^dt *= *\([0-9.e-]*\).*/\1/p' examples/$scenario.toml)
   m=$(grep -c . <<<"$(sed -n '/^\[observation\]/,/^\[/p' examples/$scenario.toml | sed -n 's/^a *= *//p' | tr ']' '\n' | grep '\[')")
-  horizon=$(python3 -c "print(10**7 * $dt)")
+  horizon=$(python3 -c "print($longest * $dt)")
   sed "s/^horizon *=.*/horizon = $horizon/" examples/$scenario.toml > "$work/$scenario.toml"
   # t and the y columns of the simulation (the header names them y1..yM)
   "$gen" simulate "$work/$scenario.toml" --estimator gaussian-closure -o - 2>/dev/null \
@@ -40,8 +54,31 @@ for line in sys.stdin:
 " > "$work/rec-1e7.csv"
   head -n 1000001 "$work/rec-1e7.csv" > "$work/rec-1e6.csv"
   head -n 10001 "$work/rec-1e7.csv" > "$work/rec-1e4.csv"
-  for rows in 1e4 1e6 1e7; do
+  for rows in $sizes; do
     n=$(python3 -c "print(int(float('$rows')))")
+    if [ -n "${ROUNDS:-}" ]; then
+      for _ in $(seq "$ROUNDS"); do
+        for bin in "$@"; do
+          /usr/bin/time -f "$bin %e %U %S" -a -o "$work/rounds" "$bin" filter "$work/$scenario.toml" \
+            --estimator gaussian-closure --observations "$work/rec-$rows.csv" -o "$work/out.csv" 2>/dev/null
+          rm -f "$work/out.csv"
+        done
+      done
+      python3 - "$work/rounds" "$n" "$@" <<'PY'
+import statistics, sys
+path, n, bins = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+# GNU time's lines, one binary after another in each round
+rows = [line.rsplit(None, 3) for line in open(path)]
+wall = {b: [float(r[1]) for r in rows if r[0] == b] for b in bins}
+cpu = {b: [float(r[2]) + float(r[3]) for r in rows if r[0] == b] for b in bins}
+print("%-40s %6s %12s %12s %12s %22s" % ("binary", "rounds", "wall_median", "ns_per_row", "cpu_median", "ratio_to_first_median"))
+for b in bins:
+    ratios = [w / r for w, r in zip(wall[b], wall[bins[0]])]
+    print("%-40s %6d %12.3f %12.0f %12.3f %22.3f" % (b[-40:], len(wall[b]), statistics.median(wall[b]),
+          statistics.median(wall[b]) / n * 1e9, statistics.median(cpu[b]), statistics.median(ratios)))
+PY
+      continue
+    fi
     for bin in "$@"; do
       python3 - "$bin" "$work" "$scenario" "$rows" "$n" <<'PY'
 import subprocess, sys, time

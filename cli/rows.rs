@@ -298,9 +298,10 @@ impl Sink for EstimateRows<'_> {
 
 /// Rows a batch holds before it goes to another thread: to the formatter here, from the
 /// reading thread in [`crate::csv::ObservationFile`]. Each hand-over can put a thread to
-/// sleep and wake another, which on a virtual machine costs an idle core for a while: at
-/// 1,024 rows a batch a 10⁶-row run switched 3,757 times and left a fifth of the two cores
-/// idle; at 8,192, 432 times (docs/benchmarks.md, the end-to-end section).
+/// sleep and wake another: at 1,024 rows a batch a 10⁶-row run switched threads about
+/// 2,500 times, at 8,192 about 300, and took 8 % less time; its peak memory is a few
+/// batches of rows and their `P`s (20 MB for N = 5; docs/benchmarks.md, the end-to-end
+/// section).
 pub(crate) const BATCH_ROWS: usize = 8192;
 
 /// Batches in flight at most (being formatted or waiting to be written).
