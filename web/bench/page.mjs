@@ -1,7 +1,7 @@
 // The page as a visitor meets it, in headless Chromium: served size, input-to-paint times
-// of a slider step per preset and estimator set, the longest main-thread task while a
-// slider is dragged, and the particle filter's wasm cost per particle-step (the page's
-// budget is in those). Run (after web/build.sh): node web/bench/page.mjs
+// of a slider step right after load and (a second later) per preset and estimator set,
+// the longest main-thread task while a slider is dragged, and the particle filter's wasm
+// cost per particle-step (the page's budget is in those). Run (after web/build.sh): node web/bench/page.mjs
 import { readFileSync } from 'node:fs';
 import { gzipSync } from 'node:zlib';
 import { join } from 'node:path';
@@ -21,6 +21,26 @@ try {
   await page.goto(base);
   await page.waitForSelector('body[data-ready="true"]');
   console.log(`load to first plot: ${Date.now() - t0} ms (local server, warm disk)`);
+  // seed steps the moment the first plot is up: V8 compiles the hot wasm functions with its
+  // optimising tier in the background in the first second (the page's warm-up, main.js),
+  // and these steps run beside that compilation; the cases below start a second later, as
+  // a visitor who has looked at the first plot
+  const seedSteps = async (from) => {
+    const paint = [], compute = [], render = [];
+    for (let s = from; s < from + 11; s++) {
+      const n = await done(page);
+      await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
+      await settle(page, n);
+      await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
+      const [p, c, r] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms), Number(d.renderMs)]; delete d.inputToPaint; return r; });
+      paint.push(p); compute.push(c); render.push(r);
+    }
+    return { paint, compute, render };
+  };
+  const med = (a) => [...a].sort((x, y) => x - y)[Math.floor(a.length / 2)];
+  const first = await seedSteps(2);
+  console.log(`fig1, paper + gaussian-closure, the first 11 seed steps right after the first plot: input to paint median ${med(first.paint).toFixed(0)} ms (worker compute ${med(first.compute).toFixed(0)} ms, main-thread drawing ${med(first.render).toFixed(0)} ms)`);
+  await page.waitForTimeout(1000);
   const cases = [['fig1', []], ['fig1', ['#show-held']], ['consistent', []], ['consistent', ['#show-ekf']], ['consistent', ['#show-ekf', '#show-pf']]];
   for (const [preset, extra] of cases) {
     let n = await done(page);
@@ -30,16 +50,7 @@ try {
       const want = extra.includes(id);
       if ((await page.isChecked(id)) !== want) { n = await done(page); await page.setChecked(id, want); await settle(page, n); }
     }
-    const paint = [], compute = [], render = [];
-    for (let s = 2; s <= 12; s++) {
-      n = await done(page);
-      await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
-      await settle(page, n);
-      await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
-      const [p, c, r] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms), Number(d.renderMs)]; delete d.inputToPaint; return r; });
-      paint.push(p); compute.push(c); render.push(r);
-    }
-    const med = (a) => a.sort((x, y) => x - y)[Math.floor(a.length / 2)];
+    const { paint, compute, render } = await seedSteps(2);
     const est = ['paper', 'gaussian-closure', ...extra.map((e) => ({ '#show-held': 'paper-held-ptd', '#show-ekf': 'ekf', '#show-pf': 'pf' })[e])].join(' + ');
     console.log(`${preset}, ${est}: input to paint median ${med(paint).toFixed(0)} ms (worker compute ${med(compute).toFixed(0)} ms, main-thread drawing ${med(render).toFixed(0)} ms) over 11 seeds`);
   }
