@@ -14,11 +14,14 @@ fi
 # no debug info in the shipped module (the native release profile keeps it for profiling)
 CARGO_PROFILE_RELEASE_DEBUG=0 cargo build --release --target wasm32-unknown-unknown -p tdfilter-wasm
 wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release/tdfilter_wasm.wasm
-# wasm-opt from npm's binaryen (web/package.json pins it; Debian's is years older): size and
-# speed, and no name section or producers in the shipped module.
+# wasm-opt from npm's binaryen (web/package.json pins it; Debian's is years older): no name
+# section or producers in the shipped module. Not its -O3 (docs/benchmarks.md, "The page as
+# a visitor meets it"): the same gzipped size within 0.4 % and the same speed once compiled,
+# but its inlining made the hot functions so large that V8's optimising compile of them took
+# 1-1.5 s of CPU beside a visitor's first inputs (40-200 ms without it), and it took 7 minutes.
 [ -x web/node_modules/.bin/wasm-opt ] || (cd web && npm ci --no-audit --no-fund)
 wasm=web/pkg/tdfilter_wasm_bg.wasm
-web/node_modules/.bin/wasm-opt -O3 --strip-debug --strip-producers "$wasm" -o "$wasm.opt"
+web/node_modules/.bin/wasm-opt --strip-debug --strip-producers "$wasm" -o "$wasm.opt"
 mv "$wasm.opt" "$wasm"
 # The page's presets are the example files themselves, embedded at build time.
 node -e '

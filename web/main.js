@@ -16,7 +16,7 @@ let presetName = 'fig1';
 let custom = false;
 let lastRun = null;
 let anim = null;
-let runs, fits, exports, seedJobs, warmJobs;
+let runs, fits, exports, seedJobs;
 // The tracks computed for the scenario on screen, by estimator: ticking an estimator runs
 // only that one (the simulation is the same, seeded), unticking one runs nothing.
 let cache = null;
@@ -107,7 +107,6 @@ async function schedule(fromInput = false) {
   writeLater();
   const toml = currentToml();
   markFiguresStale(toml);
-  stopWarmUp();
   if (fromInput === true) inputAt = inputAt || performance.now();
   const want = estimators();
   const missing = cache?.toml === toml ? want.filter((v) => !cache.tracks.has(v)) : want;
@@ -236,7 +235,6 @@ function play() {
 // a worker of its own, drawn with the true delay marked, its result and warnings as the
 // figure's caption.
 async function fitDelay() {
-  stopWarmUp();
   const toml = currentToml();
   const out = $('fit-result');
   $('fit-status').textContent = 'fitting the delay…';
@@ -275,7 +273,6 @@ function withSeed(toml, seed) {
   return /^\s*seed\s*=.*$/m.test(toml) ? toml.replace(/^(\s*)seed\s*=.*$/m, `$1seed = ${seed}`) : toml.replace(/^\[run\]\s*$/m, `[run]\nseed = ${seed}`);
 }
 async function manySeeds() {
-  stopWarmUp();
   const toml = currentToml();
   const button = $('many-seeds');
   if (seedJobs.busy) { seedJobs.cancel(); button.textContent = 'run 100 seeds'; $('fit-status').textContent = 'cancelled the 100 seeds'; return; }
@@ -310,40 +307,6 @@ function figureFooter() {
   return `tdfilter · preset ${presetName}: θ = ${s.theta}, h = ${s.delay}, b = ${s.bnoise}, B = ${s.obsnoise}, P₀ = ${s.prior}, seed ${s.seed} · estimators ${estimators().join(', ')}`;
 }
 
-// ---- warming up ----------------------------------------------------------------------
-
-// V8 runs wasm first in its baseline compiler and compiles a function with its optimising
-// one once the function is hot, in the background, on one core for about a second here
-// (traced: web/bench/page.mjs). A wasm function cannot switch tiers while it runs, so the
-// first slider steps after load ran the baseline code of the run loop while its optimised
-// code was compiled beside them on the other core. After the first plot, while the visitor
-// reads it, a worker of its own runs the scenario on screen a few times so that the
-// compilation happens then; the first input stops it (its worker is terminated; the
-// compilation, which belongs to the module shared by every worker, goes on).
-// (at most six runs or two seconds of them: a scenario with the costly estimators ticked
-// is warmed by fewer runs)
-const WARM_RUNS = 6;
-const WARM_MS = 2000;
-let warming = false;
-async function warmUp() {
-  warming = true;
-  const start = performance.now();
-  for (let k = 0; k < WARM_RUNS && warming && performance.now() - start < WARM_MS; k++) {
-    try {
-      await warmJobs.request({ kind: 'run', toml: currentToml(), estimators: estimators().join(','), points: POINTS });
-    } catch {
-      break; // the scenario on screen does not run: nothing to warm
-    }
-  }
-  warming = false;
-  document.body.dataset.warm = 'true';
-}
-function stopWarmUp() {
-  if (!warming) return;
-  warming = false;
-  warmJobs.cancel();
-}
-
 // ---- start ---------------------------------------------------------------------------
 
 async function start() {
@@ -359,7 +322,6 @@ async function start() {
   runs = new Latest(worker, module, { onProgress: (f) => { if (!$('progress').hidden) $('progress').value = f; } });
   fits = new Latest(worker, module);
   exports = new Latest(worker, module);
-  warmJobs = new Latest(worker, module);
   seedJobs = new Latest(worker, module, { onProgress: (f) => { $('fit-status').textContent = `running ${SEEDS} seeds… ${Math.round(f * SEEDS)} done`; } });
 
   for (const id of SLIDERS) $(id).addEventListener('input', () => schedule(true));
@@ -393,7 +355,6 @@ async function start() {
   await new Promise((resolve) => { const t = setInterval(() => { if (done > 0 || !$('error').hidden) { clearInterval(t); resolve(); } }, 20); });
   $('loading').hidden = true;
   document.body.dataset.ready = 'true';
-  warmUp();
 }
 
 start().catch((e) => {

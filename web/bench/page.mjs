@@ -21,10 +21,9 @@ try {
   await page.goto(base);
   await page.waitForSelector('body[data-ready="true"]');
   console.log(`load to first plot: ${Date.now() - t0} ms (local server, warm disk)`);
-  // seed steps the moment the first plot is up: V8 compiles the hot wasm functions with its
-  // optimising tier in the background in the first second (the page's warm-up, main.js),
-  // and these steps run beside that compilation; the cases below start a second later, as
-  // a visitor who has looked at the first plot
+  // seed steps the moment the first plot is up (where V8's optimising compile of the hot
+  // wasm functions runs beside them, if it has not finished: web/bench/tierup.mjs), then
+  // the cases a second later, as a visitor who has looked at the first plot
   const seedSteps = async (from) => {
     const paint = [], compute = [], render = [];
     for (let s = from; s < from + 11; s++) {

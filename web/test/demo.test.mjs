@@ -100,35 +100,6 @@ test('loads with no console error or warning', () => {
   assert.deepEqual(consoleProblems, []);
 });
 
-test('after the first plot its own worker warms the wasm with a few runs of the scenario, drawing nothing; an input stops it', async () => {
-  const record = () => {
-    window.__posted = [];
-    const post = Worker.prototype.postMessage;
-    Worker.prototype.postMessage = function (msg, ...rest) {
-      if (msg && msg.kind && msg.kind !== 'init') window.__posted.push(msg.kind);
-      return post.call(this, msg, ...rest);
-    };
-  };
-  const fresh = await context.newPage();
-  await fresh.addInitScript(record);
-  await fresh.goto(base, { waitUntil: 'load' });
-  await fresh.waitForSelector('body[data-warm="true"]', { timeout: 60000 });
-  const runs = await fresh.evaluate(() => window.__posted.length);
-  assert.ok(runs >= 2 && runs <= 7, `${runs} runs: the first plot's and the warm-up's (at most six)`);
-  assert.equal(await fresh.evaluate(() => document.body.dataset.done), '1', 'a warm run is not drawn');
-  // an input while it warms (the EKF ticked: each warm run takes a while): the warm-up
-  // posts nothing after it
-  await fresh.goto('about:blank');
-  await fresh.goto(`${base}#preset=consistent&ekf=1`, { waitUntil: 'load' });
-  await fresh.waitForSelector('body[data-ready="true"]', { timeout: 30000 });
-  await fresh.waitForFunction(() => window.__posted.length >= 2); // the warm-up has started
-  const before = await fresh.evaluate(() => { const n = window.__posted.length; const el = document.getElementById('seed'); el.value = '9'; el.dispatchEvent(new Event('input', { bubbles: true })); return n; });
-  await settle(fresh, 1);
-  await fresh.waitForSelector('body[data-warm="true"]'); // (a warm-up not stopped has posted all its runs by then)
-  assert.deepEqual(await fresh.evaluate((n) => window.__posted.slice(n), before), ['run'], 'only the input\'s run after the input');
-  await fresh.close();
-});
-
 test('the presets are the example files: at their own slider values the text area is the file, byte for byte', async () => {
   for (const [name, file] of [['fig2', 'paper-fig2.toml'], ['consistent', 'consistent-h1.toml'], ['fig1', 'paper-fig1.toml']]) {
     await preset(name);
