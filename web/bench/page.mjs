@@ -1,10 +1,12 @@
 // The page as a visitor meets it, in headless Chromium: served size, input-to-paint times
 // of a slider step right after load and (a second later) per preset and estimator set,
 // the longest main-thread task while a slider is dragged, and the particle filter's wasm
-// cost per particle-step (the page's budget is in those). Run (after web/build.sh): node web/bench/page.mjs
+// cost per particle-step (the page's budget is in those).
+// Run (after web/build.sh): node web/bench/page.mjs
 import { readFileSync } from 'node:fs';
 import { gzipSync } from 'node:zlib';
 import { join } from 'node:path';
+import { done, settle, setSeed } from './common.mjs';
 import { open, web } from '../test/harness.mjs';
 
 const wasm = readFileSync(join(web, 'pkg/tdfilter_wasm_bg.wasm'));
@@ -13,8 +15,6 @@ const kb = (b) => `${(b / 1024).toFixed(0)} kB`;
 console.log(`served: wasm ${kb(wasm.length)} (${kb(gzipSync(wasm, { level: 9 }).length)} gzipped); html+css+js ${kb(js.reduce((a, b) => a + b.length, 0))} (${kb(js.reduce((a, b) => a + gzipSync(b, { level: 9 }).length, 0))} gzipped)`);
 
 const { base, context, close } = await open({ viewport: { width: 1366, height: 768 } });
-const settle = (page, n) => page.waitForFunction((k) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > k, n, { timeout: 120000 });
-const done = (page) => page.evaluate(() => Number(document.body.dataset.done));
 try {
   const page = await context.newPage();
   const t0 = Date.now();
@@ -28,7 +28,7 @@ try {
     const paint = [], compute = [], render = [];
     for (let s = from; s < from + 11; s++) {
       const n = await done(page);
-      await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
+      await setSeed(page, s);
       await settle(page, n);
       await page.waitForFunction(() => document.getElementById('timing').dataset.inputToPaint);
       const [p, c, r] = await page.evaluate(() => { const d = document.getElementById('timing').dataset; const r = [Number(d.inputToPaint), Number(d.ms), Number(d.renderMs)]; delete d.inputToPaint; return r; });

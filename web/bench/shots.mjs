@@ -1,11 +1,10 @@
 // Screenshots of the page for docs/screenshots (desktop 1366×768 and phone 390×844): the
 // default view, the particle filter flagged on Fig. 1, the delay profile, 100 seeds.
 // Run (after web/build.sh): node web/bench/shots.mjs [DIR]
+import { done, settle } from './common.mjs';
 import { open } from '../test/harness.mjs';
 
 const dir = process.argv[2] ?? 'docs/screenshots';
-const settle = (page, n) => page.waitForFunction((k) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > k, n, { timeout: 120000 });
-const done = (page) => page.evaluate(() => Number(document.body.dataset.done));
 for (const [name, viewport] of [['desktop', { width: 1366, height: 768 }], ['phone', { width: 390, height: 844 }]]) {
   const { base, context, close } = await open({ viewport });
   try {

@@ -3,6 +3,7 @@
 // the optimising compile's CPU per half second after the first plot, traced, with STEPS seed
 // steps (default 0) right after the first plot, then WAIT ms (default 3000) of nothing.
 // Run (after web/build.sh): STEPS=12 node web/bench/tierup.mjs
+import { done, settle, setSeed } from './common.mjs';
 import { open } from '../test/harness.mjs';
 
 const steps = Number(process.env.STEPS ?? 0);
@@ -17,11 +18,10 @@ try {
   await page.goto(base);
   await page.waitForSelector('body[data-ready="true"]');
   await page.evaluate(() => performance.mark('ready'));
-  const done = () => page.evaluate(() => Number(document.body.dataset.done));
   for (let k = 2; k < 2 + steps; k++) {
-    const n = await done();
-    await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, k);
-    await page.waitForFunction((j) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > j, n);
+    const n = await done(page);
+    await setSeed(page, k);
+    await settle(page, n);
   }
   await page.evaluate(() => performance.mark('steps'));
   await page.waitForTimeout(Number(process.env.WAIT ?? 3000));

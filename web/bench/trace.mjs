@@ -1,10 +1,9 @@
 // Where a slider step's time goes, per thread: 20 seed steps of a preset (default fig1) traced
 // (Chrome's trace events summed per thread and event name, per input). Run (after
 // web/build.sh): node web/bench/trace.mjs [fig1|fig2|consistent]
+import { done, settle, setSeed } from './common.mjs';
 import { open } from '../test/harness.mjs';
 const { base, context, close } = await open({ viewport: { width: 1366, height: 768 } });
-const settle = (page, n) => page.waitForFunction((k) => document.body.dataset.busy === 'false' && Number(document.body.dataset.done) > k, n, { timeout: 120000 });
-const done = (page) => page.evaluate(() => Number(document.body.dataset.done));
 try {
   const page = await context.newPage();
   await page.goto(base);
@@ -18,7 +17,7 @@ try {
   await cdp.send('Tracing.start', { categories: 'devtools.timeline,disabled-by-default-devtools.timeline,toplevel,cc,viz', transferMode: 'ReportEvents' });
   for (let s = 2; s <= 21; s++) {
     const n = await done(page);
-    await page.$eval('#seed', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, s);
+    await setSeed(page, s);
     await settle(page, n);
     await page.waitForTimeout(50);
   }
