@@ -273,6 +273,7 @@ pub fn draw(data: &PlotData, target: &Target) -> Result<()> {
 pub fn draw_profile(
     target: &Target,
     title: &str,
+    kind: tdfilter::studies::fit::DelayKind,
     delays: &[f64],
     loglik: &[f64],
     d: &tdfilter::studies::fit::DelayEstimate,
@@ -308,7 +309,7 @@ pub fn draw_profile(
             .map_err(|e| err(format!("{e:?}")))?;
         chart
             .configure_mesh()
-            .x_desc("delay h")
+            .x_desc(kind.noun().trim_start_matches("the "))
             .y_desc("log-likelihood - max")
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 14))

@@ -1343,10 +1343,16 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
             "profiled",
             "seconds",
             "start",
+            "warning_kinds",
             "warnings"
         ]
     );
     assert!(j["warnings"].is_array());
+    assert_eq!(
+        j["warning_kinds"].as_array().map(Vec::len),
+        j["warnings"].as_array().map(Vec::len),
+        "a kind per warning"
+    );
     assert_eq!(
         j["profiled"], "delay",
         "the state delay h, not an input's dead time"
@@ -1447,7 +1453,7 @@ fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("the delay is not identified"),
+        stderr(&o).contains("the delay h is not identified"),
         "{}",
         stderr(&o)
     );
@@ -1729,7 +1735,10 @@ fn fit_lists_what_can_be_fitted_without_a_record() {
         .filter_map(|l| l.split_whitespace().next())
         .collect();
     assert_eq!(names, ["b", "a", "s", "sigma_v"], "{text}");
-    assert!(text.contains("a constant in model.a0/a/a_delay"), "{text}");
+    assert!(
+        text.contains("b                    a constant in model.a_delay (it has a value)"),
+        "{text}"
+    );
     // without --list the record is needed
     let o = run(&["fit", example("elnino.toml").to_str().unwrap()]);
     assert!(!o.status.success());

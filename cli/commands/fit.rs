@@ -7,7 +7,9 @@ use crate::csv::Writer;
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
-use tdfilter::studies::fit::{DelayEstimate, DelayKind, FittedConstant, Mle, Problem};
+use tdfilter::studies::fit::{
+    DelayEstimate, DelayKind, FittedConstant, Mle, Problem, Warning, WarningKind,
+};
 
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
@@ -56,7 +58,13 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .iter()
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
-    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
+    let spec = tdfilter::studies::fit::fit_spec(
+        crate::estimator_spec(&v, &args.est, v.run.seed, steps)?,
+        args.est.estimator.is_some() || v.estimator_named,
+        &scenario.system(),
+        &constants,
+        dt,
+    )?;
     let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match (&args.delay, &args.input_delay) {
@@ -95,13 +103,13 @@ pub fn run(args: &FitArgs) -> Result<()> {
         report["residuals"] = r.to_json(at);
         for (c, check) in r.components.iter().enumerate() {
             if check.p_value < 0.05 {
-                warnings.push(format!(
+                warnings.push(Warning::new(WarningKind::Misspecification, format!(
                     "the normalised innovations of y{} are autocorrelated (Ljung–Box Q = {:.2} on {} lags, p = {:.3}): the model misses structure the record has",
                     c + 1,
                     check.ljung_box,
                     r.lags,
                     check.p_value
-                ));
+                )));
             }
         }
     }
@@ -115,23 +123,34 @@ pub fn run(args: &FitArgs) -> Result<()> {
             "lr_statistic": t.statistic,
             "df": t.df,
             "p_value": t.p_value,
+            "approximate": t.approximate,
+            "input_delay": t.input_delay,
         });
     }
     let seconds = started.elapsed().as_secs_f64();
     report["seconds"] = seconds.into();
     report["evaluations"] = problem.evaluations().into();
 
+    let kind = if problem.profiles_input_delay() {
+        DelayKind::Input
+    } else {
+        DelayKind::State
+    };
     if let Some(target) = &csv {
-        write_profile(target, names, &points)?;
+        write_profile(target, kind, names, &points)?;
     }
     if let (Some(target), Some(d)) = (&plot, &delay) {
         let title = format!(
-            "{estimator}: profile log-likelihood of the delay ({})",
+            "{estimator}: profile log-likelihood of {} ({})",
+            kind.noun(),
             obs.display()
         );
-        crate::figure::draw_profile(target, &title, &delays, loglik, d)?;
+        crate::figure::draw_profile(target, &title, kind, &delays, loglik, d)?;
     } else if plot.is_some() {
-        warnings.push("--plot draws the delay profile: give --delay LO:HI".into());
+        warnings.push(Warning::new(
+            WarningKind::Notice,
+            "--plot draws the delay profile: give --delay LO:HI or --input-delay LO:HI",
+        ));
     }
     {
         use std::io::Write;
@@ -247,6 +266,7 @@ fn joint(
 
 fn write_profile(
     target: &Target,
+    kind: DelayKind,
     names: &[String],
     points: &[(f64, tdfilter::Result<Mle>)],
 ) -> Result<()> {
@@ -254,7 +274,7 @@ fn write_profile(
     let name = target.name();
     {
         let mut w = Writer::new(out.writer());
-        let mut header = vec!["delay".to_string(), "loglik".to_string()];
+        let mut header = vec![kind.column().to_string(), "loglik".to_string()];
         header.extend(names.iter().cloned());
         w.header(&header)?;
         for (h, r) in points {
@@ -358,16 +378,27 @@ fn print_table(
     if w.is_object() {
         writeln!(
             out,
-            "without delay  loglik {}   aic {}   bic {}   ({} fitted)   LR 2(l - l0) = {} on {} df, p ≈ {} (approximate: the delay is not identified without the delayed term)",
+            "without delay  loglik {}   aic {}   bic {}   ({} fitted{})   LR 2(l - l0) = {} on {} df, p {} {} {}",
             f(&w["loglik"]),
             f(&w["aic"]),
             f(&w["bic"]),
             w["fitted"],
+            w["input_delay"]
+                .as_f64()
+                .map_or(String::new(), |tau| format!(
+                    ", input delay profiled again: {tau}"
+                )),
             f(&w["lr_statistic"]),
             w["df"],
+            if w["approximate"] == true { "≈" } else { "=" },
             w["p_value"]
                 .as_f64()
-                .map_or("-".into(), |p| format!("{p:.3e}"))
+                .map_or("-".into(), |p| format!("{p:.3e}")),
+            if w["approximate"] == true {
+                "(approximate: the delay is not identified without the delayed term)"
+            } else {
+                ""
+            }
         )?;
     }
     if let Some(components) = report["residuals"]["components"].as_array() {
@@ -389,8 +420,9 @@ fn print_table(
     Ok(())
 }
 
-/// A spinner with the count of evaluations on stderr (a terminal only) for fits that take
-/// more than a second, until `stop`.
+/// A progress bar on stderr (a terminal only, as `simulate`'s) for fits that take more than
+/// a second: the candidates done of `candidates` and the likelihood evaluations so far,
+/// until `stop`.
 fn progress(problem: &Problem, stop: &std::sync::atomic::AtomicBool, candidates: usize) {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
@@ -404,16 +436,16 @@ fn progress(problem: &Problem, stop: &std::sync::atomic::AtomicBool, candidates:
             continue;
         }
         let b = bar.get_or_insert_with(|| {
-            let b = indicatif::ProgressBar::new_spinner();
+            let b = indicatif::ProgressBar::new(candidates as u64);
             if let Ok(style) = indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} {spinner} {pos} likelihood evaluations ({msg})",
+                "{elapsed_precise} [{bar:30}] {pos}/{len} candidates, {msg} likelihood evaluations ({eta} left)",
             ) {
                 b.set_style(style);
             }
-            b.set_message(format!("{candidates} candidate delays"));
             b
         });
-        b.set_position(problem.evaluations() as u64);
+        b.set_position(problem.candidates_done() as u64);
+        b.set_message(problem.evaluations().to_string());
     }
     if let Some(b) = bar {
         b.finish_and_clear();

@@ -6,7 +6,7 @@ use crate::csv::{ObservationFile, Writer};
 use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result, bail};
 use tdfilter::studies::fit::{FittedConstant, Problem};
-use tdfilter::studies::predictive::Forecast;
+use tdfilter::studies::predictive::Prediction;
 
 /// Run the command.
 pub fn run(args: &ForecastArgs) -> Result<()> {
@@ -38,21 +38,59 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     let problem = Problem::from_scenario(&scenario, record.clone(), spec, constants)
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delay = args.delay.unwrap_or(v.model.delay);
-    let forecast = problem.forecast(delay, &values, ahead)?;
-
     let mut out = Output::open(&csv)?;
-    write_rows(out.writer(), &csv.name(), &forecast)?;
-    out.finish()?;
-    if let Some(target) = &plot {
-        let title = format!(
-            "{}: forecast of {} past {}",
-            spec.estimator,
-            args.horizon,
-            args.observations.display()
-        );
-        crate::figure::draw_forecast(target, &title, &record, &forecast)?;
+    let name = csv.name();
+    let cannot = || format!("{name}: cannot write");
+    let columns =
+        tdfilter::studies::predictive::forecast_columns(&problem.state_names()?, record.obs_dim());
+    let mut last: Option<Prediction> = None;
+    {
+        let mut w = Writer::new(out.writer());
+        w.header(&columns).with_context(cannot)?;
+        if let Some(target) = &plot {
+            // the figure needs every row: kept, within the memory limit
+            let forecast = problem.forecast(delay, &values, ahead)?;
+            let mut row = Vec::new();
+            for p in &forecast.rows {
+                row.clear();
+                p.row_into(&mut row);
+                w.row(&row).with_context(cannot)?;
+            }
+            let title = format!(
+                "{}: forecast of {} past {}",
+                spec.estimator,
+                args.horizon,
+                args.observations.display()
+            );
+            crate::figure::draw_forecast(target, &title, &record, &forecast)?;
+            last = forecast.rows.last().cloned();
+        } else {
+            // streamed: memory flat in the horizon
+            let mut row = Vec::new();
+            let mut failed: Option<std::io::Error> = None;
+            problem
+                .forecast_each(delay, &values, ahead, |p| {
+                    row.clear();
+                    p.row_into(&mut row);
+                    if let Err(e) = w.row(&row) {
+                        failed = Some(e);
+                        return Err(tdfilter::Error::Cancelled);
+                    }
+                    match &mut last {
+                        Some(l) => l.clone_from(p),
+                        None => last = Some(p.clone()),
+                    }
+                    Ok(())
+                })
+                .or_else(|e| match failed.take() {
+                    Some(io) => Err(anyhow::Error::new(io).context(cannot())),
+                    None => Err(e.into()),
+                })?;
+        }
+        w.flush().with_context(cannot)?;
     }
-    if let Some(last) = forecast.rows.last() {
+    out.finish()?;
+    if let Some(last) = &last {
         let band: Vec<String> = last
             .mean_y
             .iter()
@@ -88,16 +126,4 @@ fn parse_set(set: &[String]) -> Result<(Vec<FittedConstant>, Vec<f64>)> {
         values.push(v);
     }
     Ok((constants, values))
-}
-
-fn write_rows(w: &mut dyn std::io::Write, target: &str, forecast: &Forecast) -> Result<()> {
-    let cannot = || format!("{target}: cannot write");
-    let mut w = Writer::new(w);
-    w.header(&forecast.columns()).with_context(cannot)?;
-    let mut row = Vec::new();
-    for i in 0..forecast.rows.len() {
-        forecast.row_into(i, &mut row);
-        w.row(&row).with_context(cannot)?;
-    }
-    w.flush().with_context(cannot)
 }

@@ -759,13 +759,20 @@ impl Scenario {
         };
         let fit = names(fit, "fit")?;
         let dt = record.dt();
-        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
         let constants: Vec<FittedConstant> = fit
             .unwrap_or_default()
             .iter()
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
+        let spec = tdfilter::studies::fit::fit_spec(
+            self.spec(estimator, options, self.v.run.seed, record.steps())?,
+            estimator.is_some() || self.v.estimator_named,
+            &self.toml.system(),
+            &constants,
+            dt,
+        )
+        .map_err(scenario_error)?;
         let candidates = |d: &Bound<'py, PyAny>, kind: DelayKind| -> PyResult<Vec<f64>> {
             let what = match kind {
                 DelayKind::Input => "input_delay",
@@ -963,18 +970,34 @@ impl Scenario {
         let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
         let delay = delay.unwrap_or(self.v.model.delay);
         let cancel = Arc::new(AtomicBool::new(false));
-        let forecast = interruptible(py, &cancel, || problem.forecast(delay, &values, ahead))?
-            .map_err(run_error)?;
-        let out = PyDict::new(py);
-        let columns = forecast.columns();
-        let mut row = Vec::new();
-        let mut table: Vec<Vec<f64>> = vec![Vec::with_capacity(forecast.rows.len()); columns.len()];
-        for i in 0..forecast.rows.len() {
-            forecast.row_into(i, &mut row);
-            for (c, v) in row.iter().enumerate() {
-                table[c].push(*v);
-            }
+        let problem = problem.cancel_on(cancel.clone());
+        let columns = tdfilter::studies::predictive::forecast_columns(
+            &problem.state_names().map_err(scenario_error)?,
+            self.v.model.obs_dim(),
+        );
+        // the table's columns, sized against the memory limit before they are allocated
+        let needed = (ahead as u128 + 1).saturating_mul(8 * columns.len() as u128);
+        if needed > u128::from(self.v.run.max_memory) {
+            return Err(run_error(tdfilter::Error::MemoryLimit {
+                what: format!("a forecast of {ahead} steps"),
+                needed,
+                limit: self.v.run.max_memory,
+            }));
         }
+        let mut table: Vec<Vec<f64>> = vec![Vec::with_capacity(ahead + 1); columns.len()];
+        interruptible(py, &cancel, || {
+            let mut row = Vec::with_capacity(columns.len());
+            problem.forecast_each(delay, &values, ahead, |p| {
+                row.clear();
+                p.row_into(&mut row);
+                for (column, v) in table.iter_mut().zip(&row) {
+                    column.push(*v);
+                }
+                Ok(())
+            })
+        })?
+        .map_err(run_error)?;
+        let out = PyDict::new(py);
         for (name, values) in columns.into_iter().zip(table) {
             out.set_item(name, values.into_pyarray(py))?;
         }

@@ -550,7 +550,7 @@ pub fn delay_profile(
         ci: d.ci95,
         flat: d.flat,
         truth: v.model.delay,
-        warnings: report.warnings,
+        warnings: report.warnings.iter().map(ToString::to_string).collect(),
     })
 }
 

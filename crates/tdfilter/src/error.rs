@@ -190,6 +190,20 @@ pub enum Error {
         /// The delay in steps.
         d: usize,
     },
+    /// Something other than an estimator's state (a kept forecast, an input's dead-time
+    /// history) would need more memory than the limit: refused before allocating.
+    #[error(
+        "{what} needs {} bytes, above the limit of {} bytes (--max-memory, [run] max_memory)",
+        Num(*.needed as f64), Num(*.limit as f64)
+    )]
+    MemoryLimit {
+        /// What needs it.
+        what: String,
+        /// The bytes it needs.
+        needed: u128,
+        /// The limit.
+        limit: u64,
+    },
     /// Memory for `what` could not be had (or was refused above a limit).
     #[error("{what}: {} bytes of memory {}", Num(*.bytes as f64), "could not be allocated")]
     OutOfMemory {

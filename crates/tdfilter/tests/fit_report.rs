@@ -127,12 +127,15 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
         closure
             .warnings
             .iter()
-            .any(|w| w.contains("observation.b") && w.contains("on a boundary")),
+            .any(|w| w.message.contains("observation.b") && w.message.contains("on a boundary")),
         "{:?}",
         closure.warnings
     );
     assert!(
-        closure.warnings.iter().any(|w| w.contains("refused")),
+        closure
+            .warnings
+            .iter()
+            .any(|w| w.message.contains("refused")),
         "{:?}",
         closure.warnings
     );
@@ -202,7 +205,7 @@ fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_erro
         report
             .warnings
             .iter()
-            .all(|w| !w.contains("not positive definite")),
+            .all(|w| !w.message.contains("not positive definite")),
         "the others are not blamed: {:?}",
         report.warnings
     );

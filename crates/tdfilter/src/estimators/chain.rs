@@ -62,6 +62,18 @@ where
         grid: Grid,
         stages: usize,
     ) -> Result<Self> {
+        Self::with_horizon(model, prior, grid, stages, None)
+    }
+
+    /// As [`ErlangChain::new`], for a run of at most `horizon` steps when one is given (the
+    /// known input's dead-time history then holds no more than the run).
+    pub fn with_horizon(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        stages: usize,
+        horizon: Option<usize>,
+    ) -> Result<Self> {
         if !(1..=1000).contains(&stages) {
             return Err(Error::Invalid {
                 what: "stages".into(),
@@ -107,7 +119,7 @@ where
         let steady_allowed = model.is_linear();
         let input = model
             .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
             .transpose()?;
         Ok(Self {
             input,

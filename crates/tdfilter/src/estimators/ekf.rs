@@ -166,6 +166,18 @@ where
 {
     /// The augmented filter for `model` on `grid` (constant coefficients).
     pub fn new(model: DelayModel<D, O>, prior: &Prior<D>, grid: Grid) -> Result<Self> {
+        Self::with_horizon(model, prior, grid, None)
+    }
+
+    /// As [`DelayEkf::new`], for a run of at most `horizon` steps when one is given: the
+    /// known input's dead-time history then holds no more than the run (its augmented
+    /// state always spans the whole delay, model.md §8).
+    pub fn with_horizon(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        horizon: Option<usize>,
+    ) -> Result<Self> {
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, no) = model.dims();
         let (n, m) = (nd.value(), no.value());
@@ -240,7 +252,7 @@ where
         let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
         let input = model
             .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
             .transpose()?;
         let alpha = 3 * n;
         let chandrasekhar = if linear {

@@ -164,7 +164,7 @@ where
         let r_dt_inv = spd_inverse(&b * b.transpose() / dt, "R/dt")?;
         let input = model
             .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid))
+            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
             .transpose()?;
         let mut pf = Self {
             input,

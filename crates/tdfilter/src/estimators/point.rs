@@ -140,7 +140,7 @@ where
         let cross_sample = frame.cross.scale(1.0 / dt);
         let (r_sample_inv, r_sample_logdet) = inverse_and_logdet(r_sample.clone(), "R/dt")?;
         let input = input_model
-            .map(|i| crate::model::KnownInput::new(&i, frame, &grid))
+            .map(|i| crate::model::KnownInput::new(&i, frame, &grid, horizon))
             .transpose()?;
         let (nd, no) = inner.stepper().model().dims();
         let gains = Ring::try_new(

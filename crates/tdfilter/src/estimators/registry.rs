@@ -421,7 +421,22 @@ fn check_memory(
         _ => *spec,
     };
     let history = d.saturating_mul(substeps.unwrap_or(1));
-    let bytes = spec.memory_bytes(n, m, history, model.delayed_components());
+    let input = input_history_bytes(model, grid, spec.horizon)?;
+    let bytes = spec
+        .memory_bytes(n, m, history, model.delayed_components())
+        .saturating_add(input);
+    if bytes > spec.max_memory as u128 && input > bytes / 2 {
+        return Err(Error::MemoryLimit {
+            what: format!(
+                "the {} estimator's history of the known input (its dead time of {} at dt = {})",
+                spec.estimator.name(),
+                Num(model.input.as_ref().map_or(0.0, |i| i.delay)),
+                Num(grid.dt())
+            ),
+            needed: bytes,
+            limit: spec.max_memory,
+        });
+    }
     if bytes > spec.max_memory as u128 {
         return Err(Error::TooMuchMemory {
             what: spec.estimator.name(),
@@ -433,6 +448,22 @@ fn check_memory(
         });
     }
     Ok(())
+}
+
+/// The bytes of the known input's dead-time history for a run of at most `horizon` steps
+/// ([`crate::model::input_history_slots`] inputs of `L`), 0 without an input: counted in
+/// the memory limit with the estimator's own.
+pub fn input_history_bytes(
+    model: &ExtendedModel,
+    grid: Grid,
+    horizon: Option<usize>,
+) -> Result<u128> {
+    let Some(input) = &model.input else {
+        return Ok(0);
+    };
+    let (steps, _) = crate::model::dead_time_steps(input.delay, grid.dt())?;
+    let slots = crate::model::input_history_slots(steps, horizon) as u128;
+    Ok(slots.saturating_mul(input.inputs as u128 * 8))
 }
 
 fn make_estimator<D: Dim, O: Dim>(
@@ -480,9 +511,11 @@ where
             } else {
                 0
             };
-            Box::new(DelayEkf::new(model, &prior, grid)?.with_loglik_burn(burn))
+            Box::new(DelayEkf::with_horizon(model, &prior, grid, horizon)?.with_loglik_burn(burn))
         }
-        (None, Estimator::ErlangChain) => Box::new(ErlangChain::new(model, &prior, grid, stages)?),
+        (None, Estimator::ErlangChain) => Box::new(ErlangChain::with_horizon(
+            model, &prior, grid, stages, horizon,
+        )?),
         (None, _) => Box::new(ParticleFilter::with_horizon(
             model, &prior, grid, particles, seed, horizon,
         )?),

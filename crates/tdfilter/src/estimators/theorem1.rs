@@ -671,6 +671,7 @@ where
                 i,
                 &stepper.frame,
                 &stepper.grid,
+                horizon,
             )?),
             None => None,
         };

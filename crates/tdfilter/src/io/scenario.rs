@@ -7,7 +7,7 @@
 //! whole number of steps); downstream code trusts the [`Validated`] result.
 //! See the project README for the format, field by field.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::model::Truth;
@@ -91,9 +91,11 @@ pub struct FilterSection {
     /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N` (default `p0`): read by the Theorem 1
     /// filters only.
     pub cross_covariance0: Option<Vec<Vec<f64>>>,
-    /// The estimator (default `"paper"`): any name of [`Estimator`]'s table.
+    /// The estimator (default `"paper"`; `fit`'s default is chosen by
+    /// [`crate::studies::fit::fit_estimator`] when none is named): any name of
+    /// [`Estimator`]'s table.
     #[serde(default)]
-    pub variant: Estimator,
+    pub variant: Option<Estimator>,
 }
 
 /// `[run]`.
@@ -141,8 +143,12 @@ pub struct Validated {
     pub model: ExtendedModel,
     /// The filter's prior (validated: finite, `P0` symmetric positive semi-definite).
     pub prior: Prior<Dyn>,
-    /// The estimator the scenario names (`[filter] variant`).
+    /// The estimator the scenario names (`[filter] variant`; `"paper"` where it names
+    /// none).
     pub estimator: Estimator,
+    /// Whether the scenario names it (`fit` chooses its own where it does not,
+    /// [`crate::studies::fit::fit_estimator`]).
+    pub estimator_named: bool,
     /// The truth, if `[truth]` was given.
     pub truth: Option<ValidatedTruth>,
     /// The grid.
@@ -393,7 +399,8 @@ impl Scenario {
         Ok(Validated {
             model,
             prior,
-            estimator: f.variant,
+            estimator: f.variant.unwrap_or_default(),
+            estimator_named: f.variant.is_some(),
             truth,
             run,
             input: self.input.clone(),
@@ -411,14 +418,19 @@ impl Validated {
         // the simulator's delay history: min(d, K) + 1 states of N, within the same limit
         // as an estimator's memory
         let states = self.run.delay_steps.min(self.run.steps) as u128 + 1;
-        let bytes = states.saturating_mul(self.model.dim() as u128 * 8);
+        let input =
+            crate::estimators::input_history_bytes(&self.model, self.grid(), Some(self.run.steps))?;
+        let bytes = states
+            .saturating_mul(self.model.dim() as u128 * 8)
+            .saturating_add(input);
         if bytes > self.run.max_memory as u128 {
             return Err(Error::Invalid {
                 what: "truth (the simulator's delay history)".into(),
                 message: format!(
-                    "{states} states of {} entries need {bytes} bytes, above the limit of {} bytes (--max-memory, [run] max_memory)",
+                    "{states} states of {} entries and the input's dead-time history ({input} bytes) need {} bytes, above the limit of {} bytes (--max-memory, [run] max_memory)",
                     self.model.dim(),
-                    self.run.max_memory
+                    Num(bytes as f64),
+                    Num(self.run.max_memory as f64)
                 ),
             });
         }

@@ -25,8 +25,13 @@ where
     /// Its fraction of a step, `f = τ / dt - d_u` in `[0, 1)` (0 within 1e-9 relative of
     /// a whole number of steps).
     frac: f64,
-    /// The last `steps + 2` inputs, `L` each, oldest overwritten first.
+    /// The last `slots = min(steps, horizon) + 2` inputs, `L` each, oldest overwritten
+    /// first.
     past: Vec<f64>,
+    slots: usize,
+    /// The steps whose input may be given: the run's horizon where the dead time is longer
+    /// (its history then holds only the run), else unbounded.
+    last_step: usize,
     /// The step whose input is given next.
     k: usize,
     /// Whether the input of step `k` has been given since the last step.
@@ -41,18 +46,30 @@ where
     DefaultAllocator: Alloc<D, O>,
 {
     /// The input of `model` on `grid` for an estimator whose coefficients (without the
-    /// input) are `frame`'s; the dead time `τ >= 0` is any time, `τ = (d_u + f) dt` with
-    /// `f` a fraction of a step (model.md §12, "A dead time between samples").
-    pub fn new(model: &InputModel, frame: &Frame<D, O>, grid: &Grid) -> Result<Self> {
+    /// input) are `frame`'s, for a run of at most `horizon` steps when one is given; the
+    /// dead time `τ >= 0` is any time, `τ = (d_u + f) dt` with `f` a fraction of a step
+    /// (model.md §12, "A dead time between samples"). Its history holds
+    /// [`input_history_slots`] inputs: a run shorter than the dead time keeps only the
+    /// run's (every delayed input it reads is the zero before `t0`).
+    pub fn new(
+        model: &InputModel,
+        frame: &Frame<D, O>,
+        grid: &Grid,
+        horizon: Option<usize>,
+    ) -> Result<Self> {
         let (steps, frac) = dead_time_steps(model.delay, grid.dt())?;
-        let len = steps
-            .checked_add(2)
-            .and_then(|s| s.checked_mul(model.inputs))
+        let slots = input_history_slots(steps, horizon);
+        let len = slots
+            .checked_mul(model.inputs)
             .ok_or_else(|| Error::Invalid {
                 what: "model.input_delay".into(),
                 message: format!("a dead time of {steps} steps is too long"),
             })?;
         let past = crate::ring::try_zeros(len, "the input's dead-time history")?;
+        let last_step = match horizon {
+            Some(h) if h < steps => h,
+            _ => usize::MAX,
+        };
         Ok(Self {
             bu: model.bu.clone(),
             bu_delay: model.bu_delay.clone(),
@@ -60,6 +77,8 @@ where
             steps,
             frac,
             past,
+            slots,
+            last_step,
             k: 0,
             given: false,
             c0: frame.c0.clone(),
@@ -99,7 +118,16 @@ where
                 value: u[i],
             });
         }
-        let slots = self.steps + 2;
+        if self.k > self.last_step {
+            return Err(Error::Invalid {
+                what: format!("the input at step {}", self.k),
+                message: format!(
+                    "beyond the run's {} steps, for which the dead time's history was sized",
+                    self.last_step
+                ),
+            });
+        }
+        let slots = self.slots;
         let slot = self.k % slots;
         self.past[slot * l..(slot + 1) * l].copy_from_slice(u);
         // u_{k-j} (zero before t0)
@@ -164,6 +192,13 @@ where
         frame.c0.copy_from(&self.c0);
         frame.obs_a0.copy_from(&self.a0);
     }
+}
+
+/// The inputs a dead time of `steps` whole steps keeps for a run of at most `horizon` steps
+/// ([`KnownInput::new`]): `min(steps, horizon) + 2` (saturating). What its memory is counted
+/// from before anything is allocated.
+pub fn input_history_slots(steps: usize, horizon: Option<usize>) -> usize {
+    steps.min(horizon.unwrap_or(usize::MAX)).saturating_add(2)
 }
 
 /// The dead time `τ >= 0` on the grid of step `dt` as whole steps and a fraction of a step,

@@ -18,7 +18,7 @@ mod system;
 
 pub use coefficients::*;
 pub use grid::*;
-pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps};
+pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps, input_history_slots};
 pub use prior::*;
 pub use simulate::*;
 pub use system::*;

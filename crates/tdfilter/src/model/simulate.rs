@@ -188,7 +188,7 @@ where
                         .into(),
                 });
             }
-            Some(i) => Some(super::KnownInput::new(i, &frame, &grid)?),
+            Some(i) => Some(super::KnownInput::new(i, &frame, &grid, horizon)?),
             None => None,
         };
         let capacity = d.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);

@@ -308,6 +308,34 @@ impl LinearDelaySystem {
         out
     }
 
+    /// The fields where `name` stands, by their scenario keys (`"model.a_delay"`,
+    /// `"model.bu"`, `"observation.noise_std"`, …), in [`LinearDelaySystem::names`]'s order.
+    pub fn places(&self, name: &str) -> Vec<&'static str> {
+        let (st, obs) = (&self.state, &self.observation);
+        let fields: [(&'static str, Vec<&Entry>); 11] = [
+            ("model.a0", st.a0.iter().collect()),
+            ("model.a", st.a.iter().flatten().collect()),
+            ("model.a_delay", st.a_delay.iter().flatten().collect()),
+            ("model.bu", st.bu.iter().flatten().collect()),
+            ("model.bu_delay", st.bu_delay.iter().flatten().collect()),
+            ("model.b", st.b.iter().flatten().collect()),
+            ("observation.a0", obs.a0.iter().collect()),
+            ("observation.a", obs.a.iter().flatten().collect()),
+            ("observation.du", obs.du.iter().flatten().collect()),
+            ("observation.b", obs.b.iter().flatten().collect()),
+            ("observation.noise_std", obs.noise_std.iter().collect()),
+        ];
+        fields
+            .into_iter()
+            .filter(|(_, entries)| {
+                entries
+                    .iter()
+                    .any(|e| matches!(e, Entry::Unknown(n) if n == name))
+            })
+            .map(|(key, _)| key)
+            .collect()
+    }
+
     /// The system with `name` the known constant `value` wherever it stands (its value and
     /// intensity, if any, dropped): what `fit` evaluates at each candidate.
     pub fn with_constant(&self, name: &str, value: f64) -> Self {

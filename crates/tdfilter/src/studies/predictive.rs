@@ -10,7 +10,7 @@
 use crate::error::{Error, Result};
 use crate::estimators::{EstimatorSpec, runtime_estimator};
 use crate::model::{ExtendedModel, Prior};
-use crate::run::{Record, Row, Sink};
+use crate::run::{Cancellable, Record, Row, Sink, Source};
 use nalgebra::{DMatrix, DVector, Dyn};
 
 /// The predictive law at one time: the state's and the sample's means and variances (the
@@ -55,17 +55,22 @@ fn noise_per_sample(model: &ExtendedModel, dt: f64) -> DMatrix<f64> {
     &model.obs_b * model.obs_b.transpose() / dt
 }
 
-/// Collects the predictions of the rows from `first` on.
-struct Predictions<'a> {
+/// Hands the predictions of the rows from `first` on to `each`, one reused
+/// [`Prediction`] (a row allocates nothing once the first has sized it), checking the
+/// cancel flag at every row.
+struct Predictions<'a, F> {
     model: &'a ExtendedModel,
     r_dt: DMatrix<f64>,
     first: usize,
-    out: Vec<Prediction>,
+    cancel: Cancellable<'a>,
+    buffer: Prediction,
+    each: F,
 }
 
-impl Sink for Predictions<'_> {
+impl<F: FnMut(&Prediction) -> Result<()>> Sink for Predictions<'_, F> {
     type Error = Error;
     fn row(&mut self, row: &Row<'_>) -> Result<()> {
+        self.cancel.check()?;
         if row.k < self.first {
             return Ok(());
         }
@@ -74,14 +79,45 @@ impl Sink for Predictions<'_> {
         };
         let (mean_y, cov_y) = sample_law(self.model, &self.r_dt, (est.m(), est.p()), row.u);
         let n = self.model.dim();
-        self.out.push(Prediction {
-            t: row.t,
-            mean_z: est.m().to_vec(),
-            var_z: (0..n).map(|i| est.p()[i * n + i]).collect(),
-            mean_y: mean_y.iter().copied().collect(),
-            var_y: cov_y.diagonal().iter().copied().collect(),
-        });
-        Ok(())
+        let b = &mut self.buffer;
+        b.t = row.t;
+        b.mean_z.clear();
+        b.mean_z.extend_from_slice(est.m());
+        b.var_z.clear();
+        b.var_z.extend((0..n).map(|i| est.p()[i * n + i]));
+        b.mean_y.clear();
+        b.mean_y.extend(mean_y.iter());
+        b.var_y.clear();
+        b.var_y.extend(cov_y.diagonal().iter());
+        (self.each)(b)
+    }
+}
+
+/// A record followed by rows with every sample missing (a pure prediction, model.md §10)
+/// and the last input held (model.md §12): the source of a forecast, which never
+/// materialises the rows past the record.
+struct PastTheRecord<'a> {
+    record: &'a Record,
+}
+
+impl Source for PastTheRecord<'_> {
+    type Error = Error;
+    fn dims(&self) -> (usize, usize) {
+        (0, self.record.obs_dim())
+    }
+    fn has_truth(&self) -> bool {
+        false
+    }
+    fn sample(&mut self, k: usize, _z: &mut [f64], y: &mut [f64]) -> Result<f64> {
+        match self.record.sample(k) {
+            Some(sample) => y.copy_from_slice(sample),
+            None => y.fill(f64::NAN),
+        }
+        Ok(self.record.grid().time(k))
+    }
+    fn input(&self, k: usize) -> Option<&[f64]> {
+        self.record
+            .input(k.min(self.record.steps().saturating_sub(1)))
     }
 }
 
@@ -133,74 +169,132 @@ pub struct Forecast {
 }
 
 impl Forecast {
-    /// The columns of a forecast table: `t, m_<z>.., var_<z>.., m_y1.., var_y1..` (the
-    /// layout `tdfilter forecast` writes and Python returns).
+    /// The columns of a forecast table ([`forecast_columns`]).
     pub fn columns(&self) -> Vec<String> {
         let m = self.rows.first().map_or(0, |r| r.mean_y.len());
-        let names = &self.state_names;
-        std::iter::once("t".to_string())
-            .chain(names.iter().map(|n| format!("m_{n}")))
-            .chain(names.iter().map(|n| format!("var_{n}")))
-            .chain((1..=m).map(|i| format!("m_y{i}")))
-            .chain((1..=m).map(|i| format!("var_y{i}")))
-            .collect()
+        forecast_columns(&self.state_names, m)
     }
 
     /// Row `i` in the order of [`Forecast::columns`] into `out` (cleared first).
     pub fn row_into(&self, i: usize, out: &mut Vec<f64>) {
         out.clear();
         if let Some(p) = self.rows.get(i) {
-            out.push(p.t);
-            out.extend(&p.mean_z);
-            out.extend(&p.var_z);
-            out.extend(&p.mean_y);
-            out.extend(&p.var_y);
+            p.row_into(out);
         }
     }
 }
 
-/// The forecast of `steps` steps past the end of `record`: the estimator (`spec`, from
-/// `prior`, on the record's grid) run over the record and on with every sample missing.
-/// Row 0 of the result is `t_R`, the state after the record's last sample (the one-step
-/// prediction); row `j` is `t_R + j dt`, `j = 0..=steps`.
+/// The columns of a forecast table of the state `state_names` and `m` sample components:
+/// `t, m_<z>.., var_<z>.., m_y1.., var_y1..` (the layout `tdfilter forecast` writes and
+/// Python returns).
+pub fn forecast_columns(state_names: &[String], m: usize) -> Vec<String> {
+    std::iter::once("t".to_string())
+        .chain(state_names.iter().map(|n| format!("m_{n}")))
+        .chain(state_names.iter().map(|n| format!("var_{n}")))
+        .chain((1..=m).map(|i| format!("m_y{i}")))
+        .chain((1..=m).map(|i| format!("var_y{i}")))
+        .collect()
+}
+
+impl Prediction {
+    /// This prediction in the order of [`forecast_columns`], appended to `out`.
+    pub fn row_into(&self, out: &mut Vec<f64>) {
+        out.push(self.t);
+        out.extend(&self.mean_z);
+        out.extend(&self.var_z);
+        out.extend(&self.mean_y);
+        out.extend(&self.var_y);
+    }
+}
+
+/// The forecast of `steps` steps past the end of `record`, streamed: the estimator
+/// (`spec`, from `prior`, on the record's grid) run over the record and on with every
+/// sample missing and the last input held, each prediction handed to `each` as it is
+/// made (memory flat in `steps`). Prediction 0 is at `t_R`, the state after the record's
+/// last sample (the one-step prediction); prediction `j` is at `t_R + j dt`,
+/// `j = 0..=steps`. Stops with [`Error::Cancelled`] soon after `cancel` is set.
+pub fn forecast_each(
+    model: &ExtendedModel,
+    prior: &Prior<Dyn>,
+    spec: EstimatorSpec,
+    record: &Record,
+    steps: usize,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+    each: impl FnMut(&Prediction) -> Result<()>,
+) -> Result<()> {
+    let r = record.steps();
+    let total = r.checked_add(steps).ok_or_else(|| Error::Invalid {
+        what: "forecast horizon".into(),
+        message: format!("{steps} steps past a record of {r}: too many"),
+    })?;
+    let (n, m) = (model.dim(), record.obs_dim());
+    let mut sink = Predictions {
+        model,
+        r_dt: noise_per_sample(model, record.dt()),
+        first: r,
+        cancel: Cancellable::new(cancel),
+        buffer: Prediction {
+            t: 0.0,
+            mean_z: Vec::with_capacity(n),
+            var_z: Vec::with_capacity(n),
+            mean_y: Vec::with_capacity(m),
+            var_y: Vec::with_capacity(m),
+        },
+        each,
+    };
+    let mut est = [runtime_estimator(
+        model,
+        prior,
+        record.grid(),
+        spec.horizon(total),
+    )?];
+    let mut source = PastTheRecord { record };
+    let outcome = crate::run::run::<_, _, Error>(&mut source, &mut est, total, &mut sink)?;
+    if let Some(Some(failure)) = outcome.failures.into_iter().next() {
+        return Err(failure.error);
+    }
+    Ok(())
+}
+
+/// The bytes a forecast of `steps` steps of a state of `n` and samples of `m` components
+/// takes when it is kept ([`forecast`], or a table of its [`forecast_columns`]): what is
+/// checked against the memory limit before anything is kept.
+pub fn forecast_bytes(steps: usize, n: usize, m: usize) -> u128 {
+    let per_row = std::mem::size_of::<Prediction>() as u128
+        + 8 * (2 * n as u128 + 2 * m as u128)
+        // the allocator's share of each of a row's four vectors
+        + 4 * 16;
+    (steps as u128 + 1).saturating_mul(per_row)
+}
+
+/// [`forecast_each`] kept as a [`Forecast`]; refused before anything runs where it would
+/// take more than `spec.max_memory` ([`forecast_bytes`]): stream it with
+/// [`forecast_each`] instead.
 pub fn forecast(
     model: &ExtendedModel,
     prior: &Prior<Dyn>,
     spec: EstimatorSpec,
     record: &Record,
     steps: usize,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Forecast> {
-    let (r, m) = (record.steps(), record.obs_dim());
-    let total = r
-        .checked_add(steps)
-        .filter(|t| t.checked_mul(m.max(1)).is_some_and(|v| v <= 1 << 31));
-    let Some(total) = total else {
-        return Err(Error::Invalid {
-            what: "forecast horizon".into(),
-            message: format!("{steps} steps past a record of {r}: too many"),
+    let (n, m) = (model.dim(), record.obs_dim());
+    let needed = forecast_bytes(steps, n, m);
+    if needed > u128::from(spec.max_memory) {
+        return Err(Error::MemoryLimit {
+            what: format!("a forecast of {steps} steps kept in memory"),
+            needed,
+            limit: spec.max_memory,
         });
-    };
-    let mut y: Vec<f64> = record.samples().flatten().copied().collect();
-    y.resize(total * m, f64::NAN);
-    let mut extended = Record::new(record.t0(), record.dt(), m, y)?;
-    if record.inputs() > 0 {
-        // past the record the last input is held (model.md §12)
-        let l = record.inputs();
-        let u: Vec<f64> = (0..total)
-            .flat_map(|k| record.input(k.min(r - 1)).unwrap_or(&[]).to_vec())
-            .collect();
-        extended = extended.with_input(l, u)?;
     }
-    let mut sink = Predictions {
-        model,
-        r_dt: noise_per_sample(model, record.dt()),
-        first: r,
-        out: Vec::with_capacity(steps + 1),
-    };
-    run_over(model, prior, spec, &extended, &mut sink)?;
+    let mut rows = Vec::with_capacity(steps + 1);
+    forecast_each(model, prior, spec, record, steps, cancel, |p| {
+        rows.push(p.clone());
+        Ok(())
+    })?;
     Ok(Forecast {
         state_names: model.state_names(),
-        rows: sink.out,
+        rows,
     })
 }
 

@@ -65,7 +65,7 @@
 //! ```
 
 use crate::error::{Error, Num, Result, Time};
-use crate::estimators::EstimatorSpec;
+use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator};
 use crate::io::scenario::Scenario;
 use crate::model::{Entry, ExtendedModel, LinearDelaySystem, NameRole, Prior, extend};
@@ -128,17 +128,20 @@ pub fn fittable(system: &LinearDelaySystem) -> Result<Vec<(String, String)>> {
     let parameters = extend(system)?.parameters;
     let mut out = Vec::new();
     for (name, role) in system.names() {
+        let places = system.places(&name).join(", ");
         let what = match role {
-            NameRole::Parameter if parameters.contains(&name) => {
-                "a parameter of the extended state (model.a0/a/a_delay): estimated online unless fitted as a constant"
+            NameRole::Parameter if parameters.contains(&name) => format!(
+                "a parameter of the extended state (in {places}): estimated online unless fitted as a constant"
+            ),
+            NameRole::Parameter => format!("a constant in {places} (it has a value)"),
+            NameRole::Coefficient => {
+                format!("a constant coefficient in {places}: fitted by maximum likelihood")
             }
-            NameRole::Parameter => "a constant in model.a0/a/a_delay (it has a value)",
-            NameRole::Coefficient => "a constant coefficient of the observation (a0 or a)",
-            NameRole::NoiseFactor => {
-                "a noise factor entry (fitted on the log scale: its sign is not identified)"
-            }
+            NameRole::NoiseFactor => format!(
+                "a noise factor entry in {places} (fitted on the log scale: its sign is not identified)"
+            ),
         };
-        out.push((name, what.to_owned()));
+        out.push((name, what));
     }
     fn has_name<'a>(mut entries: impl Iterator<Item = &'a Entry>) -> bool {
         entries.any(|e| matches!(e, Entry::Unknown(_)))
@@ -161,6 +164,48 @@ pub fn fittable(system: &LinearDelaySystem) -> Result<Vec<(String, String)>> {
         ));
     }
     Ok(out)
+}
+
+/// The estimator `fit` runs (docs/identification.md, "Which estimator"): `spec` where an
+/// estimator was named (`--estimator`, `estimator=`, or the scenario's `[filter] variant`:
+/// `named`), else the `ekf` where its likelihood is the exact one — the model linear in
+/// the state once `constants` are fitted, nothing left to estimate online (model.md §8) —
+/// and its memory at the delay `delay` fits `spec.max_memory`; else `spec`, whose
+/// likelihood [`Problem::report`] then warns is approximate.
+pub fn fit_spec(
+    spec: EstimatorSpec,
+    named: bool,
+    system: &LinearDelaySystem,
+    constants: &[FittedConstant],
+    dt: f64,
+) -> Result<EstimatorSpec> {
+    if named || spec.estimator == Estimator::Ekf {
+        return Ok(spec);
+    }
+    let ext = extend(system)?;
+    if !online_parameters(&ext.parameters, constants).is_empty() {
+        return Ok(spec);
+    }
+    let ekf = EstimatorSpec {
+        estimator: Estimator::Ekf,
+        ..spec
+    };
+    let d = crate::model::delay_steps(system.state.delay, dt).unwrap_or(0);
+    let bytes = ekf.memory_bytes(ext.dim(), ext.obs_dim(), d, ext.delayed_components());
+    Ok(if bytes <= u128::from(spec.max_memory) {
+        ekf
+    } else {
+        spec
+    })
+}
+
+/// The parameters of the extended state that `constants` leave in it: estimated online.
+fn online_parameters<'a>(parameters: &'a [String], constants: &[FittedConstant]) -> Vec<&'a str> {
+    parameters
+        .iter()
+        .filter(|p| !constants.contains(&FittedConstant::Parameter((*p).clone())))
+        .map(String::as_str)
+        .collect()
 }
 
 fn fittable_list(system: &LinearDelaySystem) -> String {
@@ -269,6 +314,16 @@ pub struct DelayEstimate {
     pub coarse: bool,
 }
 
+/// The most candidates a profile takes: on each axis, and the pairs of a joint profile.
+pub const MAX_CANDIDATES: usize = 1_000_000;
+
+/// What a [`Problem`] has done so far.
+#[derive(Debug, Default)]
+struct Counters {
+    evaluations: AtomicUsize,
+    candidates: AtomicUsize,
+}
+
 /// `ℓ` as a function of the delay and of the constants, for one model and record.
 #[derive(Debug)]
 pub struct Problem {
@@ -287,7 +342,10 @@ pub struct Problem {
     /// The system's unknown parameters, in the extended state's order, and `n`.
     parameters: Vec<String>,
     n: usize,
-    evaluations: AtomicUsize,
+    /// Likelihood evaluations and candidates finished so far: shared with the problems
+    /// made from this one (a joint profile's rows, the model without the delayed term),
+    /// so that they count in its totals and its progress.
+    counters: std::sync::Arc<Counters>,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Whether "the delay" of the profile is the input's dead time `τ` (model.md §12)
     /// rather than the state delay `h`.
@@ -412,7 +470,7 @@ impl Problem {
             positive,
             parameters,
             n,
-            evaluations: AtomicUsize::new(0),
+            counters: std::sync::Arc::default(),
             cancel: None,
             input_delay: false,
         })
@@ -458,7 +516,13 @@ impl Problem {
 
     /// The likelihood evaluations so far (each one run of the estimator over the record).
     pub fn evaluations(&self) -> usize {
-        self.evaluations.load(Ordering::Relaxed)
+        self.counters.evaluations.load(Ordering::Relaxed)
+    }
+
+    /// The candidates (delays, pairs of a joint profile) whose maximum is done so far: the
+    /// progress of [`Problem::profile`] and [`Problem::joint_profile`].
+    pub fn candidates_done(&self) -> usize {
+        self.counters.candidates.load(Ordering::Relaxed)
     }
 
     /// The same problem profiling the known input's dead time `τ` (model.md §12) instead
@@ -591,11 +655,15 @@ impl Problem {
             constants,
         )?;
         problem.cancel = self.cancel.clone();
+        problem.counters = self.counters.clone();
+        // a profile of the input's dead time profiles it in the null model too
+        problem.input_delay = self.input_delay;
         Ok(problem)
     }
 
     /// The forecast `steps` steps past the record with the delay `delay` and the
-    /// constants at `values` ([`crate::studies::predictive::forecast`]).
+    /// constants at `values`, kept ([`crate::studies::predictive::forecast`]: refused
+    /// above the memory limit).
     pub fn forecast(
         &self,
         delay: f64,
@@ -609,7 +677,37 @@ impl Problem {
             self.spec,
             &self.record,
             steps,
+            self.cancel.as_deref(),
         )
+    }
+
+    /// The same forecast streamed to `each`, prediction by prediction, in flat memory
+    /// ([`crate::studies::predictive::forecast_each`]); the names of the state's
+    /// components are [`Problem::state_names`].
+    pub fn forecast_each(
+        &self,
+        delay: f64,
+        values: &[f64],
+        steps: usize,
+        each: impl FnMut(&crate::studies::predictive::Prediction) -> Result<()>,
+    ) -> Result<()> {
+        let ext = extend(&self.system_with(delay, values))?;
+        crate::studies::predictive::forecast_each(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            steps,
+            self.cancel.as_deref(),
+            each,
+        )
+    }
+
+    /// The names of the extended state's components with the constants fitted (`x1 ..
+    /// xn`, then the parameters left in it): a forecast's columns.
+    pub fn state_names(&self) -> Result<Vec<String>> {
+        let values = self.start();
+        Ok(extend(&self.system_with(self.delay(), &values))?.state_names())
     }
 
     /// The normalised innovations of the record and their checks with the delay `delay`
@@ -634,7 +732,7 @@ impl Problem {
     /// `ℓ` of the record with the delay `delay` and the constants at `values`.
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
         self.check_cancel()?;
-        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
         let ext = extend(&self.system_with(delay, values))?;
         let spec = self.spec.horizon(self.record.steps());
         let mut est = [runtime_estimator(
@@ -987,7 +1085,9 @@ impl Problem {
     /// error. Runs of [`WARM_RUN`] consecutive candidates run in parallel (rayon) with the
     /// `parallel` feature; within a run, each candidate's optimiser starts from its
     /// neighbour's optimum (the first from [`Problem::start`]), so the result does not
-    /// depend on the number of threads.
+    /// depend on the number of threads. A candidate whose warm start fails (a neighbour's
+    /// optimum where this delay's model is refused, e.g. not stationary) is started again
+    /// from [`Problem::start`]; only what fails from there too is a failed candidate.
     pub fn profile(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
         if self.constants.is_empty() && self.spec.estimator.variant().is_some() && !self.input_delay
         {
@@ -997,10 +1097,14 @@ impl Problem {
             let mut start: Option<Vec<f64>> = None;
             run.iter()
                 .map(|&d| {
-                    let mle = self.maximise_from(d, start.as_deref());
+                    let mut mle = self.maximise_from(d, start.as_deref());
+                    if start.is_some() && matches!(&mle, Err(e) if !matches!(e, Error::Cancelled)) {
+                        mle = self.maximise_from(d, None);
+                    }
                     if let Ok(m) = &mle {
                         start = Some(m.values.clone()).filter(|v| !v.is_empty());
                     }
+                    self.counters.candidates.fetch_add(1, Ordering::Relaxed);
                     (d, mle)
                 })
                 .collect::<Vec<_>>()
@@ -1081,6 +1185,7 @@ impl Problem {
             self.constants.clone(),
         )?;
         at.cancel = self.cancel.clone();
+        at.counters = self.counters.clone();
         Ok(at)
     }
 
@@ -1095,16 +1200,28 @@ impl Problem {
                 message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
             });
         }
+        check_joint_grid(delays.len(), input_delays.len())?;
         let mut rows = Vec::with_capacity(input_delays.len());
         // (row, its highest ℓ, its profile)
         type Row = (usize, f64, Vec<(f64, Result<Mle>)>);
         let mut best: Option<Row> = None;
+        // the cells where the estimator failed, started again from the scenario's values
+        // too ([`Problem::profile`]): (h, τ) and the first one's reason
+        let mut holes: Vec<(f64, f64)> = Vec::new();
+        let mut first_hole: Option<String> = None;
         for (i, &tau) in input_delays.iter().enumerate() {
             self.check_cancel()?;
             let at = self.at_input_delay(tau)?;
             let points = at.profile(delays)?;
-            self.evaluations
-                .fetch_add(at.evaluations(), Ordering::Relaxed);
+            for (h, r) in &points {
+                if let Err(e) = r {
+                    if matches!(e, Error::Cancelled) {
+                        return Err(Error::Cancelled);
+                    }
+                    holes.push((*h, tau));
+                    first_hole.get_or_insert_with(|| e.to_string());
+                }
+            }
             let row = profile_loglik(&points);
             let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if best.as_ref().is_none_or(|b| top > b.1) {
@@ -1121,6 +1238,27 @@ impl Problem {
         let mut report = self
             .at_input_delay(input_delays[i])?
             .report(delays, &points)?;
+        // the slice's count of failed candidates gives way to the grid's
+        report
+            .warnings
+            .retain(|w| !w.message.contains("candidate delays: the estimator failed"));
+        if let Some(reason) = &first_hole {
+            let cells = delays.len() * input_delays.len();
+            let listed: Vec<String> = holes
+                .iter()
+                .take(5)
+                .map(|(h, tau)| format!("({}, {})", Time(*h), Time(*tau)))
+                .collect();
+            report.warnings.push(Warning::new(
+                WarningKind::Grid,
+                format!(
+                    "{} of {cells} candidate pairs (h, τ) failed even started from the scenario's values, at {}{}: {reason}; the best pair and both intervals rest on a grid with these holes (their log-likelihood is unknown, not low)",
+                    holes.len(),
+                    listed.join(", "),
+                    if holes.len() > listed.len() { ", …" } else { "" }
+                ),
+            ));
+        }
         // each delay's profile with the other maximised out
         let h_profile: Vec<f64> = (0..delays.len())
             .map(|j| rows.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
@@ -1146,15 +1284,15 @@ impl Problem {
         let input_delay = (input_delays.len() > 1)
             .then(|| dead_time_estimate(input_delays, &input_loglik))
             .flatten();
-        if self.constant_input() && !report.warnings.iter().any(|w| w == CONSTANT_INPUT) {
-            report.warnings.push(CONSTANT_INPUT.into());
+        if self.constant_input() && !report.warnings.iter().any(|w| w.message == CONSTANT_INPUT) {
+            report
+                .warnings
+                .push(Warning::new(WarningKind::Identification, CONSTANT_INPUT));
         }
         if let Some(d) = &input_delay {
             let mut w = Vec::new();
             delay_warnings(d, input_delays, dt, DelayKind::Input, &mut w);
-            report
-                .warnings
-                .extend(w.into_iter().map(|w| format!("the input's dead time: {w}")));
+            report.warnings.extend(w);
         }
         // the pair counts as two fitted quantities when both are profiled
         if input_delays.len() > 1 {
@@ -1198,6 +1336,22 @@ impl JointProfile {
     }
 }
 
+/// The joint grid of `h` candidates by `τ` candidates: an error above [`MAX_CANDIDATES`]
+/// pairs, before anything runs.
+pub fn check_joint_grid(delays: usize, input_delays: usize) -> Result<usize> {
+    delays
+        .checked_mul(input_delays)
+        .filter(|&cells| cells <= MAX_CANDIDATES)
+        .ok_or_else(|| Error::Invalid {
+            what: "fit (the joint profile)".into(),
+            message: format!(
+                "{delays} delays × {input_delays} dead times = {} candidate pairs (h, τ), more than {}: coarsen a grid or profile one delay at a time",
+                Num(delays as f64 * input_delays as f64),
+                Num(MAX_CANDIDATES as f64)
+            ),
+        })
+}
+
 /// Consecutive candidate delays whose optimisers start from their neighbour's optimum
 /// ([`Problem::profile`]): the unit of parallel work.
 pub const WARM_RUN: usize = 8;
@@ -1221,11 +1375,13 @@ impl Problem {
                     None => slot.insert(runtime_estimator(&ext, &self.prior, grid, spec)?),
                 };
                 est.restart_with_delay(&self.prior, d)?;
-                self.evaluations.fetch_add(1, Ordering::Relaxed);
+                self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
                 let evaluation = self.consume(slot.as_mut_slice(), &ext)?;
                 Ok(Mle::without_constants(evaluation))
             };
-            (h, run(slot))
+            let point = (h, run(slot));
+            self.counters.candidates.fetch_add(1, Ordering::Relaxed);
+            point
         };
         #[cfg(feature = "parallel")]
         let points = {
@@ -1298,7 +1454,7 @@ pub fn candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<f64>> {
         });
     }
     let count = (b - a) / s + 1;
-    if count > 1_000_000 {
+    if count > MAX_CANDIDATES {
         return Err(Error::Invalid {
             what: "delay".into(),
             message: format!("{count} candidates, more than 1,000,000"),
@@ -1311,7 +1467,7 @@ pub fn candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<f64>> {
 /// positive whole number of steps `dt`, returned in increasing order; a repeated delay (on
 /// the grid of `dt`) is an error, as is an empty list or more than a million.
 pub fn candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
-    if values.is_empty() || values.len() > 1_000_000 {
+    if values.is_empty() || values.len() > MAX_CANDIDATES {
         return Err(Error::Invalid {
             what: "delay".into(),
             message: format!(
@@ -1358,6 +1514,33 @@ pub enum DelayKind {
     Input,
 }
 
+impl DelayKind {
+    /// What it is called in sentences and on a figure's axis.
+    pub const fn noun(self) -> &'static str {
+        match self {
+            DelayKind::State => "the delay h",
+            DelayKind::Input => "the input's dead time τ",
+        }
+    }
+
+    /// The option of `fit` that gives its candidates (Python's keyword of the same name
+    /// without the dashes, `-` as `_`).
+    pub const fn option(self) -> &'static str {
+        match self {
+            DelayKind::State => "--delay",
+            DelayKind::Input => "--input-delay",
+        }
+    }
+
+    /// The name of its column in a profile table (`fit -o`) and its key in the JSON.
+    pub const fn column(self) -> &'static str {
+        match self {
+            DelayKind::State => "delay",
+            DelayKind::Input => "input_delay",
+        }
+    }
+}
+
 /// The candidate dead times `lo, lo + step, .., hi` of a known input (model.md §12):
 /// `0 <= lo <= hi`, `step > 0`, at most a million. Where `lo`, `hi` and `step` are whole
 /// numbers of steps `dt` the candidates are those of [`candidates`] (multiples of `dt`),
@@ -1402,7 +1585,7 @@ pub fn dead_time_candidates(lo: f64, hi: f64, step: f64, dt: f64) -> Result<Vec<
 /// number of steps `dt` is taken as that multiple of `dt`), returned in increasing order;
 /// a repeated one is an error, as is an empty list or more than a million.
 pub fn dead_time_candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
-    if values.is_empty() || values.len() > 1_000_000 {
+    if values.is_empty() || values.len() > MAX_CANDIDATES {
         return Err(Error::Invalid {
             what: "input delay".into(),
             message: format!(
@@ -1552,6 +1735,64 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
     })
 }
 
+/// What a warning of `fit` says about the estimates: the JSON's `warning_kinds`, and the
+/// Python warning class of the same name (`IdentificationWarning`, …; `FitNotice` for
+/// [`WarningKind::Notice`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum WarningKind {
+    /// The record does not identify a quantity (flat profile, confounded or correlated
+    /// quantities, a singular information matrix, a constant input).
+    Identification,
+    /// An interval open at an end of the candidates, or an optimum on a constraint's edge.
+    Boundary,
+    /// The candidate grid is too coarse, or has holes where the estimator failed.
+    Grid,
+    /// The likelihood is only approximate (a Theorem 1 filter's, a Monte Carlo estimate,
+    /// moments no Gaussian law has).
+    Approximation,
+    /// The model misses structure the record has (autocorrelated normalised
+    /// innovations): its estimates answer a question about the wrong model.
+    Misspecification,
+    /// How the fit went, not a doubt about its estimates (evaluations the optimiser's
+    /// simplex stepped onto and the estimator refused).
+    Notice,
+}
+
+crate::names::named!(WarningKind, "warning kind" {
+    Identification => "identification", "the record does not identify a quantity";
+    Boundary => "boundary", "an interval open at an end, or an optimum on a constraint's edge";
+    Grid => "grid", "the candidate grid is too coarse or has holes";
+    Approximation => "approximation", "the likelihood used is approximate";
+    Misspecification => "misspecification", "the residual checks find structure the model misses";
+    Notice => "notice", "how the fit went, not a doubt about its estimates";
+});
+
+/// One of `fit`'s warnings: its sentence and what kind of doubt it raises.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Warning {
+    /// What it says about the estimates.
+    pub kind: WarningKind,
+    /// The sentence.
+    pub message: String,
+}
+
+impl Warning {
+    /// A warning of `kind` saying `message`.
+    pub fn new(kind: WarningKind, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
 /// What `fit` reports (`tdfilter fit`, the Python `Scenario.fit`, the JSON schema of
 /// `fit --json`): the profile, the best point's estimates and the warnings that name what
 /// the record does not identify.
@@ -1570,7 +1811,7 @@ pub struct Report {
     /// The estimates at the best candidate.
     pub mle: Mle,
     /// Sentences for what the record does not identify (and failed candidates).
-    pub warnings: Vec<String>,
+    pub warnings: Vec<Warning>,
     /// The samples the log-likelihood counts: rows with at least one observed component,
     /// after the burn-in.
     pub nobs: usize,
@@ -1595,7 +1836,8 @@ pub struct Report {
 pub struct DelayTest {
     /// `ℓ` of the model without the delayed term, at its maximum.
     pub loglik: f64,
-    /// Its fitted quantities (the constants left) and its criteria.
+    /// Its fitted quantities (the constants left, and the input's dead time where it is
+    /// profiled) and its criteria.
     pub fitted: usize,
     /// `2 k0 − 2 ℓ0`.
     pub aic: f64,
@@ -1603,26 +1845,56 @@ pub struct DelayTest {
     pub bic: f64,
     /// The likelihood-ratio statistic `2 (ℓ − ℓ0)`.
     pub statistic: f64,
-    /// Its degrees of freedom: the quantities the delayed model has more.
+    /// Its degrees of freedom: the quantities the delayed model has more (at least 1).
     pub df: usize,
-    /// `P(χ²_df > statistic)`: only approximate, since the delay is not identified
-    /// without the delayed term (the test's regularity fails; compare the criteria too).
+    /// `P(χ²_df > statistic)`.
     pub p_value: f64,
+    /// Whether the χ² law is only approximate: the state delay `h` was profiled, and `h`
+    /// is not identified without the delayed term (the test's regularity fails; compare
+    /// the criteria too). With `h` held fixed — the input's dead time profiled in both
+    /// models, or no delay profiled — the test is the regular one.
+    pub approximate: bool,
+    /// The input's dead time at the null model's maximum, where it is profiled.
+    pub input_delay: Option<f64>,
 }
 
 impl Report {
     /// The test of the delayed term: `without` is [`Problem::without_delayed_term`] of the
-    /// problem this report is of.
+    /// problem this report is of. The null model is maximised over everything this one
+    /// was maximised over that it still has: its constants and, where this report
+    /// profiles the input's dead time `τ`, `τ` over the same candidates (so the statistic
+    /// does not depend on the scenario's `τ`, which is only a start).
     #[cfg(feature = "optimise")]
     pub fn test_delay(&self, without: &Problem) -> Result<DelayTest> {
         use statrs::distribution::{ChiSquared, ContinuousCDF};
-        let delay = self
-            .delay
-            .as_ref()
-            .map_or(self.delays[0], |d| d.grid_best.0);
-        let mle = without.maximise(delay)?;
+        let profiles_tau = self.input_delay && self.delays.len() > 1;
+        let (mle, input_delay) = if profiles_tau {
+            let points = without.profile(&self.delays)?;
+            let best = points
+                .iter()
+                .filter_map(|(tau, r)| r.as_ref().ok().map(|m| (*tau, m)))
+                .filter(|(_, m)| m.evaluation.loglik.is_finite())
+                .max_by(|a, b| a.1.evaluation.loglik.total_cmp(&b.1.evaluation.loglik))
+                .ok_or_else(|| Error::Invalid {
+                    what: "fit (the model without the delayed term)".into(),
+                    message: format!(
+                        "the estimator failed at every candidate dead time: {}",
+                        points
+                            .iter()
+                            .find_map(|(_, r)| r.as_ref().err())
+                            .map_or(String::new(), ToString::to_string)
+                    ),
+                })?;
+            (best.1.clone(), Some(best.0))
+        } else {
+            let delay = self
+                .delay
+                .as_ref()
+                .map_or(self.delays[0], |d| d.grid_best.0);
+            (without.maximise(delay)?, None)
+        };
         let loglik = mle.evaluation.loglik;
-        let fitted = without.constants().len();
+        let fitted = without.constants().len() + usize::from(profiles_tau);
         let df = self.fitted.saturating_sub(fitted).max(1);
         let statistic = (2.0 * (self.mle.evaluation.loglik - loglik)).max(0.0);
         let chi2 = ChiSquared::new(df as f64).map_err(|e| Error::Invalid {
@@ -1638,6 +1910,8 @@ impl Report {
             statistic,
             df,
             p_value: chi2.sf(statistic),
+            approximate: !self.input_delay && self.delay.is_some(),
+            input_delay,
         })
     }
 }
@@ -1655,6 +1929,39 @@ impl Report {
 }
 
 impl Problem {
+    /// Why this problem's likelihood is not the exact one, if it is not
+    /// (docs/identification.md, "Which estimator"): a Theorem 1 filter's or the chain's on a
+    /// model whose exact filter is the `ekf`, or any estimator's where parameters are
+    /// estimated online (the `ekf` then linearises `θ x`, model.md §8). The particle
+    /// filter's Monte Carlo likelihood has a warning of its own.
+    fn approximate_likelihood(&self) -> Option<Warning> {
+        let e = self.spec.estimator;
+        let online = online_parameters(&self.parameters, &self.constants);
+        let message = if !online.is_empty() {
+            if e == Estimator::Pf {
+                return None;
+            }
+            format!(
+                "{} {} estimated online in the extended state, so the {e} likelihood is approximate (a linearisation of θ x or the paper's moment equations, model.md §8; docs/identification.md): fit {} as constants (--fit) for the exact likelihood of the ekf",
+                online.join(", "),
+                if online.len() == 1 { "is" } else { "are" },
+                if online.len() == 1 { "it" } else { "them" }
+            )
+        } else {
+            match e {
+                Estimator::Ekf | Estimator::Pf => return None,
+                Estimator::ErlangChain => format!(
+                    "the erlang-chain likelihood is approximate: its {} stages spread the delay over an Erlang law (model.md §8); the ekf is exact for this model (--estimator ekf)",
+                    self.spec.stages()
+                ),
+                _ => format!(
+                    "the {e} filter's likelihood is approximate and biased for identification (docs/identification.md): the ekf is exact for this model (--estimator ekf)"
+                ),
+            }
+        };
+        Some(Warning::new(WarningKind::Approximation, message))
+    }
+
     /// The report of a [`Problem::profile`] over `delays`: with more than one candidate
     /// the delay is estimated (and counts as a fitted quantity), with one it is held
     /// fixed; an error if the estimator failed everywhere.
@@ -1663,18 +1970,18 @@ impl Problem {
         let mut warnings = Vec::new();
         let loglik = profile_loglik(points);
         if self.input_delay && self.constant_input() {
-            warnings.push(CONSTANT_INPUT.into());
+            warnings.push(Warning::new(WarningKind::Identification, CONSTANT_INPUT));
         }
         let failed: Vec<(f64, String)> = points
             .iter()
             .filter_map(|(h, r)| r.as_ref().err().map(|e| (*h, e.to_string())))
             .collect();
         if let Some((h, e)) = failed.first() {
-            warnings.push(format!(
+            warnings.push(Warning::new(WarningKind::Grid, format!(
                 "{} of {} candidate delays: the estimator failed (log-likelihood -inf), first at h = {h}: {e}",
                 failed.len(),
                 delays.len()
-            ));
+            )));
         }
         let best = (0..loglik.len())
             .filter(|&i| loglik[i].is_finite())
@@ -1709,11 +2016,14 @@ impl Problem {
         }
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
         if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
-            warnings.push(format!(
+            warnings.push(Warning::new(WarningKind::Approximation, format!(
                 "the {} filter's cross-covariance P(t,t-h) breaks the bound |Ptd_ij| <= sqrt(P_ii P_jj(t-h)) by a factor {} at the end of the record: no Gaussian law has these moments, so its likelihood and its online estimates' uncertainties are not to be believed (docs/reproduction.md §2; gaussian-closure or ekf are consistent)",
                 self.spec.estimator.name(),
                 Num(r)
-            ));
+            )));
+        }
+        if let Some(w) = self.approximate_likelihood() {
+            warnings.push(w);
         }
         identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
         let burn_in = mle.evaluation.burn_in;
@@ -1750,8 +2060,8 @@ impl Report {
     /// `scale`: `"log"` where the Wald interval is formed on the logarithm, else
     /// `"linear"`; `boundary`: the constraint an optimum on an edge stands against, or `null`),
     /// `nobs`, `fitted` (the quantities counted by the criteria), `aic`, `bic`, `start`,
-    /// `burn_in`, `evaluations`, `seconds` and `warnings` (the sentences of
-    /// [`Report::warnings`]).
+    /// `burn_in`, `evaluations`, `seconds`, `warnings` (the sentences of
+    /// [`Report::warnings`]) and `warning_kinds` (each one's [`WarningKind`], by name).
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
         use serde_json::json;
         let mle = &self.mle;
@@ -1799,7 +2109,8 @@ impl Report {
             "evaluations": evaluations,
             "seconds": seconds,
         });
-        report["warnings"] = json!(self.warnings);
+        report["warnings"] = json!(self.warnings.iter().map(|w| &w.message).collect::<Vec<_>>());
+        report["warning_kinds"] = json!(self.warnings.iter().map(|w| w.kind).collect::<Vec<_>>());
         report
     }
 }
@@ -1810,14 +2121,15 @@ fn delay_warnings(
     delays: &[f64],
     dt: f64,
     kind: DelayKind,
-    warnings: &mut Vec<String>,
+    warnings: &mut Vec<Warning>,
 ) {
     let (lo, hi) = (Time(delays[0]), Time(delays[delays.len() - 1]));
     let one_step = |h: f64| (h - dt).abs() <= 1e-9 * dt;
     if d.flat {
-        warnings.push(format!(
-            "the delay is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)"
-        ));
+        warnings.push(Warning::new(WarningKind::Identification, format!(
+            "{} is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)",
+            kind.noun()
+        )));
         return;
     }
     let best = delays.iter().position(|&h| h == d.grid_best.0);
@@ -1827,36 +2139,43 @@ fn delay_warnings(
             && (i + 1 == delays.len() || gap(delays[i], delays[i + 1]))
     });
     if d.coarse && neighbours_one_step_away && kind == DelayKind::Input {
-        warnings.push(format!(
-            "the profile falls by more than the 95 % threshold within one step of the best candidate {}: profile a grid finer than dt = {} around it (a dead time may lie between samples, model.md §12)",
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the profile of {} falls by more than the 95 % threshold within one step of the best candidate {}: profile a grid finer than dt = {} around it (a dead time may lie between samples, model.md §12)",
+            kind.noun(),
             Time(d.grid_best.0),
             Time(dt)
-        ));
+        )));
     } else if d.coarse && neighbours_one_step_away {
-        warnings.push(format!(
-            "the profile falls by more than the 95 % threshold within one step of the best candidate {}: the delay is resolved only to the step dt = {} (a finer grid needs a finer dt, with the record's samples missing in between)",
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the profile of {} falls by more than the 95 % threshold within one step of the best candidate {}: the delay is resolved only to the step dt = {} (a finer grid needs a finer dt, with the record's samples missing in between)",
+            kind.noun(),
             Time(d.grid_best.0),
             Time(dt)
-        ));
+        )));
     } else if d.coarse {
-        warnings.push(format!(
-            "the candidate grid is too coarse to locate the peak of the profile: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the candidate grid is too coarse to locate the peak of the profile of {}: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
+            kind.noun(),
             Time(d.grid_best.0)
-        ));
+        )));
     }
     if d.ci95.0.is_none() && one_step(delays[0]) && kind == DelayKind::State {
-        warnings.push(format!(
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
             "the 95 % interval of the delay is open at one step (dt = {lo}), the shortest delay the grid has: the record may prefer a shorter delay or none (fit --without-delay compares the model without the delayed term)"
-        ));
+        )));
     } else if d.ci95.0.is_none() {
-        warnings.push(format!(
-            "the 95 % interval of the delay is open at the lower end of the range ({lo}): it may extend below; widen the range of candidates (--delay)"
-        ));
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
+            "the 95 % interval of {} is open at the lower end of the range ({lo}): it may extend below; widen the range of candidates ({})",
+            kind.noun(),
+            kind.option()
+        )));
     }
     if d.ci95.1.is_none() {
-        warnings.push(format!(
-            "the 95 % interval of the delay is open at the upper end of the range ({hi}): it may extend above; widen the range of candidates (--delay)"
-        ));
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
+            "the 95 % interval of {} is open at the upper end of the range ({hi}): it may extend above; widen the range of candidates ({})",
+            kind.noun(),
+            kind.option()
+        )));
     }
 }
 
@@ -1867,7 +2186,7 @@ fn identifiability_warnings(
     mle: &Mle,
     points: &[(f64, Result<Mle>)],
     delay: &Option<DelayEstimate>,
-    warnings: &mut Vec<String>,
+    warnings: &mut Vec<Warning>,
 ) {
     let refused: usize = points
         .iter()
@@ -1880,23 +2199,23 @@ fn identifiability_warnings(
             .filter_map(|(_, r)| r.as_ref().ok())
             .find_map(|m| m.refused.1.clone())
             .unwrap_or_default();
-        warnings.push(format!(
+        warnings.push(Warning::new(WarningKind::Notice, format!(
             "{refused} likelihood evaluations of the optimiser were refused or diverged (counted as infinitely unlikely), first: {first}"
-        ));
+        )));
     }
     for (i, name) in names.iter().enumerate() {
         if let Some(Some(why)) = mle.boundary.get(i) {
-            warnings.push(format!(
+            warnings.push(Warning::new(WarningKind::Boundary, format!(
                 "{name} = {} is on a boundary, not at an interior optimum: {why}; it has no standard error",
                 Num(mle.values[i])
-            ));
+            )));
         }
     }
     if mle.noisy && !names.is_empty() {
-        warnings.push(format!(
+        warnings.push(Warning::new(WarningKind::Approximation, format!(
             "the particle filter's log-likelihood is a Monte Carlo estimate, noisy in the constants: its curvature gives no standard error for {} (use ekf or erlang-chain for intervals)",
             names.join(", ")
-        ));
+        )));
     }
     // interior constants (not on a boundary) left without a standard error
     let lacking: Vec<&str> = names
@@ -1909,19 +2228,19 @@ fn identifiability_warnings(
         .map(|(_, n)| n.as_str())
         .collect();
     if !mle.noisy && !lacking.is_empty() {
-        warnings.push(format!(
+        warnings.push(Warning::new(WarningKind::Identification, format!(
             "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite in {}: not identified by this record (no standard errors)",
             lacking.join(", ")
-        ));
+        )));
     }
     if let Some(c) = &mle.correlation {
         for i in 0..names.len() {
             for j in 0..i {
                 if c[(i, j)].abs() > 0.95 && c[(i, j)].is_finite() {
-                    warnings.push(format!(
+                    warnings.push(Warning::new(WarningKind::Identification, format!(
                         "{} and {} are correlated {:.3}: the record barely separates them (only a combination is well determined)",
                         names[j], names[i], c[(i, j)]
-                    ));
+                    )));
                 }
             }
         }
@@ -1943,9 +2262,9 @@ fn identifiability_warnings(
                 (a.min(v), b.max(v))
             });
         if hi - lo > 2.0 * sd && sd > 0.0 {
-            warnings.push(format!(
+            warnings.push(Warning::new(WarningKind::Identification, format!(
                 "{name} and the delay are confounded: over the delay's 95 % interval the best {name} moves from {lo:.4} to {hi:.4}, more than twice its own uncertainty ({sd:.4}); the record identifies a combination of the two (docs/identification.md)"
-            ));
+            )));
         }
     };
     for (i, name) in names.iter().enumerate() {
