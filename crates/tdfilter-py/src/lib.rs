@@ -38,7 +38,69 @@ pyo3::create_exception!(
 );
 
 fn scenario_error(e: impl std::fmt::Display) -> PyErr {
-    ScenarioError::new_err(e.to_string())
+    ScenarioError::new_err(python_words(&e.to_string()))
+}
+
+/// A message of the core library in Python's words: the core names the command line's
+/// flags (`--delay`, `tdfilter fit --fit NAME`, `--estimator ekf`, `--max-memory`), which
+/// a Python call spells as arguments (`delay=`, `fit=["NAME"]`, `estimator="ekf"`, the
+/// scenario's `[run] max_memory`). Every message a Python call surfaces from the core goes
+/// through it (errors and `fit`'s warnings).
+pub(crate) fn python_words(message: &str) -> String {
+    if !message.contains("--") {
+        return message.to_owned();
+    }
+    let mut s = message.to_owned();
+    for (from, to) in [
+        (
+            "(fit --without-delay compares the model without the delayed term)",
+            "(the command line's `tdfilter fit --without-delay` compares the model without the delayed term; Python's fit has no such test)",
+        ),
+        (" or `simulate --input FILE`", ""),
+        ("(--max-memory, [run] max_memory)", "([run] max_memory)"),
+    ] {
+        s = s.replace(from, to);
+    }
+    s = with_values(&s, "tdfilter fit --fit ", |v| format!("fit=[\"{v}\"]"));
+    s = with_values(&s, "--fit ", |v| format!("fit=[\"{v}\"]"));
+    s = with_values(&s, "--estimator ", |v| format!("estimator=\"{v}\""));
+    for (from, to) in [
+        ("--input-delay:", "input_delay:"),
+        ("--input-delay", "input_delay="),
+        ("--delay", "delay="),
+        ("--stages", "stages="),
+        ("--particles", "particles="),
+        ("--set", "set="),
+        ("--horizon", "horizon="),
+        ("--max-memory", "[run] max_memory"),
+        ("--observations", "the record (t, y)"),
+    ] {
+        s = s.replace(from, to);
+    }
+    s
+}
+
+/// `s` with each `flag VALUE` (the value a run of name characters) as `to(VALUE)`.
+fn with_values(s: &str, flag: &str, to: impl Fn(&str) -> String) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut rest = s;
+    while let Some(i) = rest.find(flag) {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + flag.len()..];
+        let end = after
+            .find(|c: char| !(c.is_alphanumeric() || "_.-".contains(c)))
+            .unwrap_or(after.len());
+        // a sentence's full stop is not part of the name
+        let end = after[..end].trim_end_matches('.').len();
+        if end == 0 {
+            out.push_str(&rest[i..i + flag.len()]);
+        } else {
+            out.push_str(&to(&after[..end]));
+        }
+        rest = &after[end..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Calls whose work is under way (for a test that interrupts once the work has started).

@@ -5,7 +5,7 @@ use super::*;
 pub(crate) fn run_error(e: tdfilter::Error) -> PyErr {
     match e {
         tdfilter::Error::Cancelled => PyRuntimeError::new_err("cancelled"),
-        other => EstimatorError::new_err(other.to_string()),
+        other => EstimatorError::new_err(super::python_words(&other.to_string())),
     }
 }
 

@@ -819,14 +819,14 @@ impl Scenario {
             let joint = interruptible(py, &cancel, || problem.joint_profile(&delays, &taus))?
                 .map_err(run_error)?;
             let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return fit_result(py, &report);
+            return fit_result(py, &report, false);
         }
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem
             .report(&delays, &points)
-            .map_err(|e| EstimatorError::new_err(e.to_string()))?
+            .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?
             .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        fit_result(py, &report)
+        fit_result(py, &report, profile_input)
     }
 
     /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
@@ -912,7 +912,8 @@ impl Scenario {
     /// t, y : array_like
     ///     The record (as ``filter``).
     /// horizon : float
-    ///     How far past the record, in the model's time unit (rounded up to whole steps).
+    ///     How far past the record, in the model's time unit: a whole number of steps
+    ///     ``dt`` (another horizon is refused, not rounded).
     /// set : Mapping[str, float], optional
     ///     Values of constants, by name (any name ``fit`` takes; a fit's ``constants``).
     /// delay : float, optional
@@ -934,7 +935,8 @@ impl Scenario {
     /// Raises
     /// ------
     /// ScenarioError
-    ///     A bad record, horizon or name. EstimatorError: the estimator diverged.
+    ///     A bad record, a horizon that is not a whole number of steps, a bad name.
+    ///     EstimatorError: the estimator diverged.
     ///
     /// Examples
     /// --------
@@ -1184,7 +1186,28 @@ pub(crate) fn _scenario_from_state(
 
 /// `fit`'s report as a `tdfilter.results.FitResult` (statsmodels' shape; its `to_dict()` is
 /// the JSON object of `tdfilter fit --json`), its warnings raised through `warnings.warn`.
-fn fit_result<'py>(py: Python<'py>, report: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+/// The warnings are in Python's words ([`crate::python_words`]); of a profile of the input's
+/// dead time alone (`input_delay` true), "widen the range of candidates" names
+/// `input_delay=`, whatever the core calls the profiled delay.
+fn fit_result<'py>(
+    py: Python<'py>,
+    report: &serde_json::Value,
+    input_delay: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut report = report.clone();
+    if let Some(serde_json::Value::Array(warnings)) = report.get_mut("warnings") {
+        for w in warnings.iter_mut() {
+            if let serde_json::Value::String(text) = w {
+                *text = crate::python_words(text);
+                if input_delay {
+                    *text = text.replace(
+                        "widen the range of candidates (delay=)",
+                        "widen the range of candidates (input_delay=)",
+                    );
+                }
+            }
+        }
+    }
     let d = py
         .import("json")?
         .call_method1("loads", (report.to_string(),))?;
