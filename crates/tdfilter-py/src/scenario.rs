@@ -239,6 +239,11 @@ impl Scenario {
     /// ...     "run": {"dt": 0.01, "horizon": 5.0, "seed": 1}})  # doctest: +SKIP
     #[staticmethod]
     fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        // JSON has no NaN or infinity: the key of one, before json_to_toml would name a
+        // column of the JSON text
+        py.import("tdfilter._records")?
+            .getattr("finite_tables")?
+            .call1((scenario,))?;
         let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
         let kwargs = pyo3::types::PyDict::new(py);
         kwargs.set_item("default", to_list)?;
@@ -592,17 +597,33 @@ impl Scenario {
     /// Parameters
     /// ----------
     /// t : array_like
-    ///     The times, length ``R``, on the grid ``t[0] + k dt`` (a grid time without a row
-    ///     is a missing sample).
+    ///     The times, length ``R``, increasing, on the grid ``t[0] + k dt`` (a grid time
+    ///     without a row is a missing sample). Numbers are in the model's time unit (the
+    ///     unit of ``dt``). Datetimes (``numpy.datetime64``, a pandas ``DatetimeIndex`` or
+    ///     Series of datetimes, ``datetime.datetime``; time-zone aware ones compared on
+    ///     UTC, aware and naive ones not mixed) and timedeltas need ``time_unit``.
     /// y : array_like
     ///     The samples, shape ``(R, M)``, or ``(R,)`` when ``M = 1`` (anything
-    ///     ``numpy.asarray`` takes; NaN is missing, model.md §10).
+    ///     ``numpy.asarray`` takes; NaN is missing, model.md §10). Rows are read in the
+    ///     order they stand: a pandas Series or DataFrame (``t``, ``u`` too) whose index
+    ///     does not increase (reversed, shuffled, repeated labels) is refused rather than
+    ///     read against its index, and pandas arguments must share one index. A DataFrame
+    ///     with the columns ``y1 .. yM`` is read by those names, as a record file is.
     /// estimator : str, optional
     ///     A name from ``tdfilter.estimators()``; default the scenario's.
     /// seed : int, optional
     ///     The particle filter's seed; default the scenario's.
     /// u : array_like, optional
-    ///     The known input, shape ``(R, L)`` or ``(R,)``, for a model with one (model.md §12).
+    ///     The known input, shape ``(R, L)`` or ``(R,)``, for a model with one (model.md §12):
+    ///     one finite row for every grid time (a DataFrame's ``u1 .. uL`` by name).
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The model's time unit when ``t`` holds datetimes or timedeltas: ``"ns"``,
+    ///     ``"us"``, ``"ms"``, ``"s"``, ``"min"``, ``"h"``, ``"D"``, ``"W"`` or a duration
+    ///     (``datetime.timedelta(minutes=15)``). Datetimes become the time since the first
+    ///     row in that unit (``t[0]`` is 0), timedeltas their length in it; ``dt`` and the
+    ///     delays are then in that unit, and so is the run's ``t``. Refused with times that
+    ///     are numbers; required with datetimes (pandas stores them as integer nanoseconds
+    ///     or microseconds, which are no model's time).
     /// **options : int
     ///     Estimator options (``particles=``, ``stages=``).
     ///
@@ -626,7 +647,13 @@ impl Scenario {
     /// >>> run = s.filter(sim["t"], sim["y1"])
     /// >>> run["m_theta"][-1]  # doctest: +SKIP
     /// 0.93
-    #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, **options))]
+    ///
+    /// Times as datetimes, every 18 s, in hours (``dt = 0.005`` h):
+    ///
+    /// >>> stamps = np.datetime64("2024-03-01T12:00") + np.arange(len(sim["t"])) * np.timedelta64(18, "s")
+    /// >>> s.filter(stamps, sim["y1"], time_unit="h")["t"][:3]
+    /// array([0.   , 0.005, 0.01 ])
+    #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn filter(
         &self,
@@ -636,11 +663,12 @@ impl Scenario {
         estimator: Option<&str>,
         seed: Option<&Bound<'_, PyAny>>,
         u: Option<&Bound<'_, PyAny>>,
+        time_unit: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
         let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
         let cancel = Arc::new(AtomicBool::new(false));
@@ -675,7 +703,8 @@ impl Scenario {
     /// ----------
     /// t, y : array_like
     ///     The record: times on the scenario's grid and samples, shape `(R,)` or `(R, M)`;
-    ///     NaN is a missing sample (model.md §10).
+    ///     NaN is a missing sample (model.md §10). As ``filter`` reads them (datetimes with
+    ///     ``time_unit``; a pandas index that does not increase refused).
     /// delay : str or array_like, optional
     ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
     ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
@@ -705,6 +734,8 @@ impl Scenario {
     /// input_delay : str or array_like, optional
     ///     Candidate dead times of the input (any `τ >= 0`, finer than `dt` allowed); with
     ///     `delay=` too, the joint profile over both.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); the delays are in it.
     /// **options : int
     ///     Estimator options (`particles=`, `stages=`; `tdfilter.estimator_options()`).
     ///
@@ -735,7 +766,7 @@ impl Scenario {
     /// >>> list(fit.params.index)
     /// ['theta', 'delay']
     /// >>> print(fit.summary())  # doctest: +SKIP
-    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, **options))]
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -747,11 +778,12 @@ impl Scenario {
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
         input_delay: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let options = options_from_keywords(options)?;
         let started = std::time::Instant::now();
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let joint = delay.is_some() && input_delay.is_some();
         let (delay, profile_input) = match (delay, input_delay) {
             (None, Some(d)) => (Some(d), true),
@@ -849,6 +881,8 @@ impl Scenario {
     ///     The known input (model.md §12).
     /// lags : int, optional
     ///     The Ljung–Box lags; default `min(10, n / 5)`.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``).
     ///
     /// Returns
     /// -------
@@ -870,7 +904,7 @@ impl Scenario {
     /// >>> r = s.residuals(sim["t"], sim["y1"])
     /// >>> sorted(r["components"][0])
     /// ['ljung_box', 'mean', 'n', 'p_value', 'variance']
-    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, **options))]
+    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn residuals<'py>(
         &self,
@@ -882,9 +916,10 @@ impl Scenario {
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
         lags: Option<usize>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
         let delay = delay.unwrap_or(self.v.model.delay);
         let cancel = Arc::new(AtomicBool::new(false));
@@ -922,6 +957,9 @@ impl Scenario {
     ///     The estimator; default the scenario's.
     /// u : array_like, optional
     ///     The known input over the record and the horizon (model.md §12).
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); ``horizon`` and the
+    ///     forecast's ``t`` are in it.
     /// **options : int
     ///     Estimator options.
     ///
@@ -945,7 +983,7 @@ impl Scenario {
     /// >>> f = s.forecast(sim["t"], sim["y1"], horizon=1.0)
     /// >>> sorted(f)[:3]
     /// ['m_theta', 'm_x1', 'm_x2']
-    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, **options))]
+    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn forecast<'py>(
         &self,
@@ -957,9 +995,10 @@ impl Scenario {
         delay: Option<f64>,
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
         let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
@@ -1080,15 +1119,34 @@ impl Scenario {
     /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
     /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
     /// when the model has one (model.md §12: every grid time then needs a row).
+    ///
+    /// Datetimes and timedeltas, pandas objects and their indexes go through
+    /// `tdfilter._records.record` first (times in `time_unit`, an index that does not
+    /// increase refused, a DataFrame's `y1 ..`/`u1 ..` columns by name); float64 arrays
+    /// without `time_unit` (a run's columns) are taken as they are.
     pub(crate) fn record(
         &self,
         py: Python<'_>,
         t: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         u: Option<&Bound<'_, PyAny>>,
+        time_unit: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Record> {
-        let record = self.samples(py, t, y)?;
         let l = self.v.model.inputs();
+        let plain = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyArrayDyn<f64>>().is_ok();
+        let prepared;
+        let (t, y, u) = if time_unit.is_none() && plain(t) && plain(y) && u.is_none_or(plain) {
+            (t, y, u)
+        } else {
+            let (tp, yp, up): (Bound<'_, PyAny>, Bound<'_, PyAny>, Option<Bound<'_, PyAny>>) = py
+                .import("tdfilter._records")?
+                .getattr("record")?
+                .call1((t, y, u, time_unit, self.v.run.dt, self.v.model.obs_dim(), l))?
+                .extract()?;
+            prepared = (tp, yp, up);
+            (&prepared.0, &prepared.1, prepared.2.as_ref())
+        };
+        let record = self.samples(py, t, y)?;
         match (l, u) {
             (0, None) => Ok(record),
             (0, Some(_)) => Err(ScenarioError::new_err(
@@ -1115,6 +1173,14 @@ impl Scenario {
                     )));
                 }
                 let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    return Err(ScenarioError::new_err(format!(
+                        "u: row {}, input {} is {}: a known input cannot be missing (model.md §12)",
+                        i / l,
+                        i % l + 1,
+                        values[i]
+                    )));
+                }
                 record.with_input(l, values).map_err(scenario_error)
             }
         }

@@ -1,3 +1,4 @@
+from datetime import timedelta
 from collections.abc import Iterator, Mapping, Sequence
 from os import PathLike
 from typing import Any, Optional, Union
@@ -6,6 +7,9 @@ import numpy as np
 import numpy.typing as npt
 
 from .results import FitResult
+
+# ``time_unit=``: "ns", "us", "ms", "s", "min", "h", "D", "W" or a duration
+TimeUnit = Union[str, timedelta, np.timedelta64, None]
 
 __version__: str
 
@@ -96,6 +100,7 @@ class Scenario:
         estimator: Optional[str] = None,
         seed: Optional[int] = None,
         u: Optional[npt.ArrayLike] = None,
+        time_unit: TimeUnit = None,
         **options: Optional[int],
     ) -> Run: ...
     def compare(
@@ -115,6 +120,7 @@ class Scenario:
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,
         input_delay: Union[str, npt.ArrayLike, None] = None,
+        time_unit: TimeUnit = None,
         **options: Optional[int],
     ) -> FitResult: ...
     def residuals(
@@ -126,6 +132,7 @@ class Scenario:
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,
         lags: Optional[int] = None,
+        time_unit: TimeUnit = None,
         **options: Optional[int],
     ) -> dict[str, Any]: ...
     def forecast(
@@ -137,5 +144,6 @@ class Scenario:
         delay: Optional[float] = None,
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,
+        time_unit: TimeUnit = None,
         **options: Optional[int],
     ) -> dict[str, npt.NDArray[np.float64]]: ...
