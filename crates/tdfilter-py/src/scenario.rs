@@ -3,9 +3,6 @@
 
 use super::*;
 
-/// A record as NumPy arrays: the grid times and the samples, `(R,)` and `(R, M)`.
-type RecordArrays<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
-
 /// An I/O error on `path` as the `OSError` subclass of its cause.
 fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
     let message = format!("{}: {e}", path.display());
@@ -297,7 +294,8 @@ impl Scenario {
     /// Read a record file as ``tdfilter filter`` reads it (the same reader: a header
     /// with ``t`` and ``y1 .. yM`` in any order, quoted fields, CRLF, missing values as an
     /// empty cell, ``NA`` or ``NaN``; the times on the grid of the first time and this
-    /// scenario's ``dt``).
+    /// scenario's ``dt``). For a model with a known input (model.md §12) the columns
+    /// ``u1 .. uL`` too, and then every grid time needs a row with its inputs.
     ///
     /// Parameters
     /// ----------
@@ -308,8 +306,11 @@ impl Scenario {
     /// t : numpy.ndarray
     ///     Every grid time from the first row's to the last's.
     /// y : numpy.ndarray
-    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing. Both go to
-    ///     ``filter`` and ``fit`` as they are.
+    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing.
+    /// u : numpy.ndarray
+    ///     Only for a model with a known input (``(t, y, u)`` then, ``(t, y)`` without
+    ///     one): shape ``(len(t), L)``, the columns ``u1 .. uL``. All go to ``filter``
+    ///     and ``fit`` as they are: ``s.filter(t, y, u=u)``.
     ///
     /// Raises
     /// ------
@@ -324,26 +325,48 @@ impl Scenario {
     /// >>> t, y = s.read_record("examples/records/two-sensors.csv")
     /// >>> y.shape
     /// (4001, 2)
+    /// >>> import tempfile, os
+    /// >>> plant = Scenario.load("examples/dead-time.toml")   # a model with an input u1
+    /// >>> path = os.path.join(tempfile.mkdtemp(), "plant.csv")
+    /// >>> open(path, "w").write("t,y1,u1\n0.0,0.1,1\n0.1,,1\n0.2,0.3,0\n")
+    /// 35
+    /// >>> t, y, u = plant.read_record(path)
+    /// >>> u.ravel()
+    /// array([1., 1., 0.])
     fn read_record<'py>(
         &self,
         py: Python<'py>,
         path: std::path::PathBuf,
-    ) -> PyResult<RecordArrays<'py>> {
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let file = std::fs::File::open(&path).map_err(|e| os_error(&path, e))?;
         let m = self.v.model.obs_dim();
-        let record = tdfilter::io::csv::read_record(
-            std::io::BufReader::new(file),
-            &path.display().to_string(),
-            m,
-            self.v.run.dt,
-        )
-        .map_err(scenario_error)?;
+        let l = self.v.model.inputs();
+        let name = path.display().to_string();
+        let reader = std::io::BufReader::new(file);
+        let record = if l == 0 {
+            tdfilter::io::csv::read_record(reader, &name, m, self.v.run.dt)
+                .map_err(scenario_error)?
+        } else {
+            read_record_with_input(reader, &name, m, l, self.v.run.dt)?
+        };
         let grid = record.grid();
         let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
         let y: Vec<f64> = record.samples().flatten().copied().collect();
         let y = Array2::from_shape_vec((t.len(), m), y)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok((t.into_pyarray(py), y.into_pyarray(py)))
+        let t = t.into_pyarray(py).into_any();
+        let y = y.into_pyarray(py).into_any();
+        if l == 0 {
+            return pyo3::types::PyTuple::new(py, [t, y]);
+        }
+        let u: Vec<f64> = (0..record.steps())
+            .flat_map(|k| record.input(k).unwrap_or(&[]).iter().copied())
+            .collect();
+        let u = Array2::from_shape_vec((record.steps(), l), u)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py)
+            .into_any();
+        pyo3::types::PyTuple::new(py, [t, y, u])
     }
 
     /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
@@ -803,6 +826,15 @@ impl Scenario {
                 DelayKind::Input => "input_delay",
                 _ => "delay",
             };
+            let boolean = d.is_instance_of::<pyo3::types::PyBool>()
+                || d.getattr("dtype")
+                    .and_then(|t| t.getattr("kind"))
+                    .is_ok_and(|k| k.extract::<String>().is_ok_and(|k| k == "b"));
+            if boolean {
+                return Err(ScenarioError::new_err(format!(
+                    "{what}: expected candidate delays (numbers or a range such as \"1.0:1.8:0.02\"), got booleans"
+                )));
+            }
             match d.cast::<pyo3::types::PyString>() {
                 Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt, kind),
                 Err(_) => {
@@ -822,7 +854,7 @@ impl Scenario {
                     }
                 }
             }
-            .map_err(scenario_error)
+            .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
         };
         let delays = match delay {
             None => vec![self.v.model.delay],
@@ -1228,10 +1260,95 @@ impl Scenario {
             )));
         }
         let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
+        if let Some(k) = t.iter().position(|v| !v.is_finite()) {
+            return Err(ScenarioError::new_err(format!(
+                "t: row {k} is {}: every row needs a finite time (a missing sample is NaN in y, not in t)",
+                t[k]
+            )));
+        }
         // row by row (logical order, whatever the memory layout)
         let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
         Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
     }
+}
+
+/// A message about the candidates of `what` (`delay` or `input_delay`) naming that argument:
+/// the core names a dead time's candidates "delay `TEXT`" or "input delay" (the command
+/// line's words).
+fn named_candidates(what: &str, message: &str) -> String {
+    let m = crate::python_words(message);
+    if what == "input_delay" {
+        if let Some(rest) = m.strip_prefix("delay `") {
+            return format!("input_delay `{rest}");
+        }
+        if let Some(rest) = m.strip_prefix("input delay") {
+            return format!("input_delay{rest}");
+        }
+        if let Some(rest) = m.strip_prefix("delay: ") {
+            return format!("input_delay: {rest}");
+        }
+    }
+    if m.starts_with(what) {
+        m
+    } else {
+        format!("{what}: {m}")
+    }
+}
+
+/// A record file of a model with `l` known inputs, read as `tdfilter filter` reads one
+/// (cli/csv.rs): the columns `t`, `u1 .. uL`, `y1 .. yM` by name; samples may be missing,
+/// the time and the inputs not, and every grid time needs a row (model.md §12).
+fn read_record_with_input(
+    reader: impl std::io::BufRead,
+    name: &str,
+    m: usize,
+    l: usize,
+    dt: f64,
+) -> PyResult<Record> {
+    let mut names = vec!["t".to_string()];
+    names.extend((1..=l).map(|i| format!("u{i}")));
+    names.extend((1..=m).map(|i| format!("y{i}")));
+    let mut r = tdfilter::io::csv::Reader::from_reader(reader, name).map_err(scenario_error)?;
+    let cols = r.columns(&names).map_err(scenario_error)?;
+    let mut row = vec![0.0; names.len()];
+    let mut grid: Option<tdfilter::run::RecordGrid> = None;
+    let mut last: Option<usize> = None;
+    let (mut u, mut y) = (Vec::new(), Vec::new());
+    while r
+        .next_row_with_missing(&cols, &mut row, 1 + l)
+        .map_err(scenario_error)?
+    {
+        let g = match grid {
+            Some(g) => g,
+            None => *grid.insert(tdfilter::run::RecordGrid {
+                grid: tdfilter::Grid::new(row[0], dt).map_err(scenario_error)?,
+            }),
+        };
+        let line = r.line();
+        let k = g
+            .step_of(row[0], last, name, format_args!("line {line}"))
+            .map_err(scenario_error)?;
+        if last.is_some_and(|p| k != p + 1) {
+            return Err(ScenarioError::new_err(format!(
+                "{name}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                row[0]
+            )));
+        }
+        last = Some(k);
+        u.extend_from_slice(&row[1..1 + l]);
+        y.extend_from_slice(&row[1 + l..]);
+    }
+    let (Some(grid), Some(last)) = (grid, last) else {
+        return Err(ScenarioError::new_err(format!(
+            "{name}: no observation rows"
+        )));
+    };
+    grid.grid
+        .check_resolution(grid.grid.time(last))
+        .map_err(scenario_error)?;
+    Record::new(grid.grid.t0(), dt, m, y)
+        .and_then(|record| record.with_input(l, u))
+        .map_err(scenario_error)
 }
 
 #[pyfunction]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Any, Optional, Sequence, Union
 
-from ._tdfilter import Scenario, Summary
+from ._tdfilter import Scenario, ScenarioError, Summary
 from .results import FitResult
 
 
@@ -88,33 +88,63 @@ def compare(
     return Summary.merge(client.gather(futures))
 
 
-def _fit(scenario: Scenario, t, y, delays, estimator, fit):
-    return scenario.fit(t, y, delay=delays, estimator=estimator, fit=fit)
+def _fit(scenario: Scenario, t, y, delays, estimator, fit, u, input_delay, time_unit, options):
+    return scenario.fit(t, y, delay=delays, estimator=estimator, fit=fit, u=u, input_delay=input_delay,
+                        time_unit=time_unit, **options)
+
+
+def _candidates(name: str, d):
+    """A delay grid as it travels to a worker: a range's text, or a list of candidates."""
+    if d is None or isinstance(d, str):
+        return d
+    try:
+        import numpy as np
+
+        return np.asarray(d, dtype=np.float64).tolist()
+    except (TypeError, ValueError) as e:
+        raise ScenarioError(f"{name}: expected a range such as \"1.0:1.8:0.02\" or a list of candidates ({e})") from None
 
 
 def profile(
     scenario: Scenario,
     records: Sequence[Any],
-    delays: Union[str, Sequence[float]],
+    delays: Union[str, Sequence[float], None] = None,
     estimator: Optional[str] = None,
     fit: Optional[Sequence[str]] = None,
     client=None,
+    u: Any = None,
+    input_delay: Union[str, Sequence[float], None] = None,
+    time_unit: Any = None,
+    **options: Optional[int],
 ) -> list[FitResult]:
     """``Scenario.fit`` of each record on a Dask cluster, one task per record.
 
     Parameters
     ----------
     scenario : Scenario
-    records : sequence of (t, y)
-        The records, each as ``Scenario.fit`` takes it.
-    delays : str or sequence of float
-        The candidate delays: a range ``"lo:hi[:step]"`` or explicit candidates.
+    records : sequence of (t, y) or (t, y, u)
+        The records, each as ``Scenario.fit`` takes it; a third item is that record's
+        known input (what ``Scenario.read_record`` returns for a model with one).
+    delays : str or sequence of float, optional
+        The candidate state delays (``fit``'s ``delay=``): a range ``"lo:hi[:step]"`` or
+        explicit candidates; default the scenario's delay.
     estimator : str, optional
         The likelihood's estimator; default the scenario's.
     fit : sequence of str, optional
         Constants fitted with the delay (``Scenario.fittable()``).
     client : distributed.Client, optional
         Default ``distributed.get_client()``.
+    u : array_like, optional
+        The known input of every record that has none of its own (``fit``'s ``u=``, for a
+        model with an input term, model.md §12): the same input for each, e.g. a designed
+        experiment run again. A record with its own ``u`` and ``u=`` as well is refused.
+    input_delay : str or sequence of float, optional
+        Candidate dead times of the input (``fit``'s ``input_delay=``); with ``delays``
+        too, the joint profile over both.
+    time_unit : str or datetime.timedelta, optional
+        The unit of datetime or timedelta times (``Scenario.filter``'s ``time_unit=``).
+    **options : int
+        The estimators' options (``particles=``, ``stages=``).
 
     Returns
     -------
@@ -122,15 +152,40 @@ def profile(
         In record order, each with its warnings kept on ``.warnings`` (the workers'
         ``warnings.warn`` does not reach this process).
 
+    Raises
+    ------
+    ScenarioError
+        A record that is not ``(t, y)`` or ``(t, y, u)``, or has an input and ``u=`` both;
+        what ``Scenario.fit`` refuses (raised from the record's task).
+
     Examples
     --------
     >>> s = tdfilter.Scenario.load("examples/delayed-feedback.toml")  # doctest: +SKIP
     >>> sims = [s.simulate(seed=k) for k in range(8)]  # doctest: +SKIP
     >>> fits = tdfilter.dask.profile(s, [(r["t"], r["y1"]) for r in sims], "1.0:1.8:0.02")  # doctest: +SKIP
+    >>> plant = tdfilter.Scenario.load("examples/dead-time.toml")  # doctest: +SKIP
+    >>> runs = [plant.simulate(seed=k) for k in range(4)]  # doctest: +SKIP
+    >>> fits = tdfilter.dask.profile(plant, [(r["t"], r["y1"], r["u1"]) for r in runs],  # doctest: +SKIP
+    ...                              input_delay="1.3:1.8:0.05", fit=["a", "g"])
     """
+    prepared = []
+    for i, r in enumerate(records):
+        if not isinstance(r, (tuple, list)) or len(r) not in (2, 3):
+            what = f"a {type(r).__name__} of {len(r)}" if isinstance(r, (tuple, list)) else f"a {type(r).__name__}"
+            raise ScenarioError(f"records[{i}]: expected (t, y) or (t, y, u), got {what}")
+        t, y = r[0], r[1]
+        own = r[2] if len(r) == 3 else None
+        if own is not None and u is not None:
+            raise ScenarioError(f"records[{i}] has its own input (t, y, u) and u= is given too: pass one of them")
+        prepared.append((t, y, own if own is not None else u))
+    if isinstance(fit, str):
+        raise ScenarioError(f"fit: expected a list of names such as [{fit!r}], not the string {fit!r}")
+    delays = _candidates("delays", delays)
+    input_delay = _candidates("input_delay", input_delay)
     client = _client(client)
     futures = [
-        client.submit(_fit, scenario, t, y, delays if isinstance(delays, str) else list(delays), estimator, list(fit) if fit else None, pure=False)
-        for (t, y) in records
+        client.submit(_fit, scenario, t, y, delays, estimator, list(fit) if fit else None, ui, input_delay,
+                      time_unit, options, pure=False)
+        for (t, y, ui) in prepared
     ]
     return client.gather(futures)

@@ -1,4 +1,8 @@
+from datetime import timedelta
 from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
 
 from ._tdfilter import Scenario, Summary
 from .results import FitResult
@@ -6,5 +10,8 @@ from .results import FitResult
 def compare(scenario: Scenario, runs: int, estimators: Optional[Sequence[str]] = None, client: Any = None,
             chunk: Optional[int] = None, first_run: int = 0, seed: Optional[int] = None,
             **options: Optional[int]) -> Summary: ...
-def profile(scenario: Scenario, records: Sequence[Any], delays: Union[str, Sequence[float]], estimator: Optional[str] = None,
-            fit: Optional[Sequence[str]] = None, client: Any = None) -> list[FitResult]: ...
+def profile(scenario: Scenario, records: Sequence[Any], delays: Union[str, Sequence[float], None] = None,
+            estimator: Optional[str] = None, fit: Optional[Sequence[str]] = None, client: Any = None,
+            u: Optional[npt.ArrayLike] = None, input_delay: Union[str, Sequence[float], None] = None,
+            time_unit: Union[str, timedelta, np.timedelta64, None] = None,
+            **options: Optional[int]) -> list[FitResult]: ...
