@@ -3,9 +3,6 @@
 
 use super::*;
 
-/// A record as NumPy arrays: the grid times and the samples, `(R,)` and `(R, M)`.
-type RecordArrays<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
-
 /// An I/O error on `path` as the `OSError` subclass of its cause.
 fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
     let message = format!("{}: {e}", path.display());
@@ -239,6 +236,11 @@ impl Scenario {
     /// ...     "run": {"dt": 0.01, "horizon": 5.0, "seed": 1}})  # doctest: +SKIP
     #[staticmethod]
     fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        // JSON has no NaN or infinity: the key of one, before json_to_toml would name a
+        // column of the JSON text
+        py.import("tdfilter._records")?
+            .getattr("finite_tables")?
+            .call1((scenario,))?;
         let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
         let kwargs = pyo3::types::PyDict::new(py);
         kwargs.set_item("default", to_list)?;
@@ -292,7 +294,8 @@ impl Scenario {
     /// Read a record file as ``tdfilter filter`` reads it (the same reader: a header
     /// with ``t`` and ``y1 .. yM`` in any order, quoted fields, CRLF, missing values as an
     /// empty cell, ``NA`` or ``NaN``; the times on the grid of the first time and this
-    /// scenario's ``dt``).
+    /// scenario's ``dt``). For a model with a known input (model.md §12) the columns
+    /// ``u1 .. uL`` too, and then every grid time needs a row with its inputs.
     ///
     /// Parameters
     /// ----------
@@ -303,8 +306,11 @@ impl Scenario {
     /// t : numpy.ndarray
     ///     Every grid time from the first row's to the last's.
     /// y : numpy.ndarray
-    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing. Both go to
-    ///     ``filter`` and ``fit`` as they are.
+    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing.
+    /// u : numpy.ndarray
+    ///     Only for a model with a known input (``(t, y, u)`` then, ``(t, y)`` without
+    ///     one): shape ``(len(t), L)``, the columns ``u1 .. uL``. All go to ``filter``
+    ///     and ``fit`` as they are: ``s.filter(t, y, u=u)``.
     ///
     /// Raises
     /// ------
@@ -319,26 +325,48 @@ impl Scenario {
     /// >>> t, y = s.read_record("examples/records/two-sensors.csv")
     /// >>> y.shape
     /// (4001, 2)
+    /// >>> import tempfile, os
+    /// >>> plant = Scenario.load("examples/dead-time.toml")   # a model with an input u1
+    /// >>> path = os.path.join(tempfile.mkdtemp(), "plant.csv")
+    /// >>> open(path, "w").write("t,y1,u1\n0.0,0.1,1\n0.1,,1\n0.2,0.3,0\n")
+    /// 35
+    /// >>> t, y, u = plant.read_record(path)
+    /// >>> u.ravel()
+    /// array([1., 1., 0.])
     fn read_record<'py>(
         &self,
         py: Python<'py>,
         path: std::path::PathBuf,
-    ) -> PyResult<RecordArrays<'py>> {
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let file = std::fs::File::open(&path).map_err(|e| os_error(&path, e))?;
         let m = self.v.model.obs_dim();
-        let record = tdfilter::io::csv::read_record(
-            std::io::BufReader::new(file),
-            &path.display().to_string(),
-            m,
-            self.v.run.dt,
-        )
-        .map_err(scenario_error)?;
+        let l = self.v.model.inputs();
+        let name = path.display().to_string();
+        let reader = std::io::BufReader::new(file);
+        let record = if l == 0 {
+            tdfilter::io::csv::read_record(reader, &name, m, self.v.run.dt)
+                .map_err(scenario_error)?
+        } else {
+            read_record_with_input(reader, &name, m, l, self.v.run.dt)?
+        };
         let grid = record.grid();
         let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
         let y: Vec<f64> = record.samples().flatten().copied().collect();
         let y = Array2::from_shape_vec((t.len(), m), y)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok((t.into_pyarray(py), y.into_pyarray(py)))
+        let t = t.into_pyarray(py).into_any();
+        let y = y.into_pyarray(py).into_any();
+        if l == 0 {
+            return pyo3::types::PyTuple::new(py, [t, y]);
+        }
+        let u: Vec<f64> = (0..record.steps())
+            .flat_map(|k| record.input(k).unwrap_or(&[]).iter().copied())
+            .collect();
+        let u = Array2::from_shape_vec((record.steps(), l), u)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py)
+            .into_any();
+        pyo3::types::PyTuple::new(py, [t, y, u])
     }
 
     /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
@@ -592,17 +620,33 @@ impl Scenario {
     /// Parameters
     /// ----------
     /// t : array_like
-    ///     The times, length ``R``, on the grid ``t[0] + k dt`` (a grid time without a row
-    ///     is a missing sample).
+    ///     The times, length ``R``, increasing, on the grid ``t[0] + k dt`` (a grid time
+    ///     without a row is a missing sample). Numbers are in the model's time unit (the
+    ///     unit of ``dt``). Datetimes (``numpy.datetime64``, a pandas ``DatetimeIndex`` or
+    ///     Series of datetimes, ``datetime.datetime``; time-zone aware ones compared on
+    ///     UTC, aware and naive ones not mixed) and timedeltas need ``time_unit``.
     /// y : array_like
     ///     The samples, shape ``(R, M)``, or ``(R,)`` when ``M = 1`` (anything
-    ///     ``numpy.asarray`` takes; NaN is missing, model.md §10).
+    ///     ``numpy.asarray`` takes; NaN is missing, model.md §10). Rows are read in the
+    ///     order they stand: a pandas Series or DataFrame (``t``, ``u`` too) whose index
+    ///     does not increase (reversed, shuffled, repeated labels) is refused rather than
+    ///     read against its index, and pandas arguments must share one index. A DataFrame
+    ///     with the columns ``y1 .. yM`` is read by those names, as a record file is.
     /// estimator : str, optional
     ///     A name from ``tdfilter.estimators()``; default the scenario's.
     /// seed : int, optional
     ///     The particle filter's seed; default the scenario's.
     /// u : array_like, optional
-    ///     The known input, shape ``(R, L)`` or ``(R,)``, for a model with one (model.md §12).
+    ///     The known input, shape ``(R, L)`` or ``(R,)``, for a model with one (model.md §12):
+    ///     one finite row for every grid time (a DataFrame's ``u1 .. uL`` by name).
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The model's time unit when ``t`` holds datetimes or timedeltas: ``"ns"``,
+    ///     ``"us"``, ``"ms"``, ``"s"``, ``"min"``, ``"h"``, ``"D"``, ``"W"`` or a duration
+    ///     (``datetime.timedelta(minutes=15)``). Datetimes become the time since the first
+    ///     row in that unit (``t[0]`` is 0), timedeltas their length in it; ``dt`` and the
+    ///     delays are then in that unit, and so is the run's ``t``. Refused with times that
+    ///     are numbers; required with datetimes (pandas stores them as integer nanoseconds
+    ///     or microseconds, which are no model's time).
     /// **options : int
     ///     Estimator options (``particles=``, ``stages=``).
     ///
@@ -626,7 +670,13 @@ impl Scenario {
     /// >>> run = s.filter(sim["t"], sim["y1"])
     /// >>> run["m_theta"][-1]  # doctest: +SKIP
     /// 0.93
-    #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, **options))]
+    ///
+    /// Times as datetimes, every 18 s, in hours (``dt = 0.005`` h):
+    ///
+    /// >>> stamps = np.datetime64("2024-03-01T12:00") + np.arange(len(sim["t"])) * np.timedelta64(18, "s")
+    /// >>> s.filter(stamps, sim["y1"], time_unit="h")["t"][:3]
+    /// array([0.   , 0.005, 0.01 ])
+    #[pyo3(signature = (t, y, estimator=None, seed=None, u=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn filter(
         &self,
@@ -636,11 +686,12 @@ impl Scenario {
         estimator: Option<&str>,
         seed: Option<&Bound<'_, PyAny>>,
         u: Option<&Bound<'_, PyAny>>,
+        time_unit: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
         let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
         let cancel = Arc::new(AtomicBool::new(false));
@@ -675,7 +726,8 @@ impl Scenario {
     /// ----------
     /// t, y : array_like
     ///     The record: times on the scenario's grid and samples, shape `(R,)` or `(R, M)`;
-    ///     NaN is a missing sample (model.md §10).
+    ///     NaN is a missing sample (model.md §10). As ``filter`` reads them (datetimes with
+    ///     ``time_unit``; a pandas index that does not increase refused).
     /// delay : str or array_like, optional
     ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
     ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
@@ -705,6 +757,8 @@ impl Scenario {
     /// input_delay : str or array_like, optional
     ///     Candidate dead times of the input (any `τ >= 0`, finer than `dt` allowed); with
     ///     `delay=` too, the joint profile over both.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); the delays are in it.
     /// **options : int
     ///     Estimator options (`particles=`, `stages=`; `tdfilter.estimator_options()`).
     ///
@@ -735,7 +789,7 @@ impl Scenario {
     /// >>> list(fit.params.index)
     /// ['theta', 'delay']
     /// >>> print(fit.summary())  # doctest: +SKIP
-    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, **options))]
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -747,11 +801,12 @@ impl Scenario {
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
         input_delay: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let options = options_from_keywords(options)?;
         let started = std::time::Instant::now();
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let joint = delay.is_some() && input_delay.is_some();
         let (delay, profile_input) = match (delay, input_delay) {
             (None, Some(d)) => (Some(d), true),
@@ -778,6 +833,15 @@ impl Scenario {
                 DelayKind::Input => "input_delay",
                 _ => "delay",
             };
+            let boolean = d.is_instance_of::<pyo3::types::PyBool>()
+                || d.getattr("dtype")
+                    .and_then(|t| t.getattr("kind"))
+                    .is_ok_and(|k| k.extract::<String>().is_ok_and(|k| k == "b"));
+            if boolean {
+                return Err(ScenarioError::new_err(format!(
+                    "{what}: expected candidate delays (numbers or a range such as \"1.0:1.8:0.02\"), got booleans"
+                )));
+            }
             match d.cast::<pyo3::types::PyString>() {
                 Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt, kind),
                 Err(_) => {
@@ -797,7 +861,7 @@ impl Scenario {
                     }
                 }
             }
-            .map_err(scenario_error)
+            .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
         };
         let delays = match delay {
             None => vec![self.v.model.delay],
@@ -826,14 +890,14 @@ impl Scenario {
             let joint = interruptible(py, &cancel, || problem.joint_profile(&delays, &taus))?
                 .map_err(run_error)?;
             let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return fit_result(py, &report);
+            return fit_result(py, &report, false);
         }
         let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
         let report = problem
             .report(&delays, &points)
-            .map_err(|e| EstimatorError::new_err(e.to_string()))?
+            .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?
             .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        fit_result(py, &report)
+        fit_result(py, &report, profile_input)
     }
 
     /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
@@ -856,6 +920,8 @@ impl Scenario {
     ///     The known input (model.md §12).
     /// lags : int, optional
     ///     The Ljung–Box lags; default `min(10, n / 5)`.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``).
     ///
     /// Returns
     /// -------
@@ -877,7 +943,7 @@ impl Scenario {
     /// >>> r = s.residuals(sim["t"], sim["y1"])
     /// >>> sorted(r["components"][0])
     /// ['ljung_box', 'mean', 'n', 'p_value', 'variance']
-    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, **options))]
+    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn residuals<'py>(
         &self,
@@ -889,9 +955,10 @@ impl Scenario {
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
         lags: Option<usize>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
         let delay = delay.unwrap_or(self.v.model.delay);
         let cancel = Arc::new(AtomicBool::new(false));
@@ -919,7 +986,8 @@ impl Scenario {
     /// t, y : array_like
     ///     The record (as ``filter``).
     /// horizon : float
-    ///     How far past the record, in the model's time unit (rounded up to whole steps).
+    ///     How far past the record, in the model's time unit: a whole number of steps
+    ///     ``dt`` (another horizon is refused, not rounded).
     /// set : Mapping[str, float], optional
     ///     Values of constants, by name (any name ``fit`` takes; a fit's ``constants``).
     /// delay : float, optional
@@ -928,6 +996,9 @@ impl Scenario {
     ///     The estimator; default the scenario's.
     /// u : array_like, optional
     ///     The known input over the record and the horizon (model.md §12).
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); ``horizon`` and the
+    ///     forecast's ``t`` are in it.
     /// **options : int
     ///     Estimator options.
     ///
@@ -941,7 +1012,8 @@ impl Scenario {
     /// Raises
     /// ------
     /// ScenarioError
-    ///     A bad record, horizon or name. EstimatorError: the estimator diverged.
+    ///     A bad record, a horizon that is not a whole number of steps, a bad name.
+    ///     EstimatorError: the estimator diverged.
     ///
     /// Examples
     /// --------
@@ -950,7 +1022,7 @@ impl Scenario {
     /// >>> f = s.forecast(sim["t"], sim["y1"], horizon=1.0)
     /// >>> sorted(f)[:3]
     /// ['m_theta', 'm_x1', 'm_x2']
-    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, **options))]
+    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn forecast<'py>(
         &self,
@@ -962,9 +1034,10 @@ impl Scenario {
         delay: Option<f64>,
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let record = self.record(py, t, y, u)?;
+        let record = self.record(py, t, y, u, time_unit)?;
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
         let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
@@ -1101,15 +1174,34 @@ impl Scenario {
     /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
     /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
     /// when the model has one (model.md §12: every grid time then needs a row).
+    ///
+    /// Datetimes and timedeltas, pandas objects and their indexes go through
+    /// `tdfilter._records.record` first (times in `time_unit`, an index that does not
+    /// increase refused, a DataFrame's `y1 ..`/`u1 ..` columns by name); float64 arrays
+    /// without `time_unit` (a run's columns) are taken as they are.
     pub(crate) fn record(
         &self,
         py: Python<'_>,
         t: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         u: Option<&Bound<'_, PyAny>>,
+        time_unit: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Record> {
-        let record = self.samples(py, t, y)?;
         let l = self.v.model.inputs();
+        let plain = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyArrayDyn<f64>>().is_ok();
+        let prepared;
+        let (t, y, u) = if time_unit.is_none() && plain(t) && plain(y) && u.is_none_or(plain) {
+            (t, y, u)
+        } else {
+            let (tp, yp, up): (Bound<'_, PyAny>, Bound<'_, PyAny>, Option<Bound<'_, PyAny>>) = py
+                .import("tdfilter._records")?
+                .getattr("record")?
+                .call1((t, y, u, time_unit, self.v.run.dt, self.v.model.obs_dim(), l))?
+                .extract()?;
+            prepared = (tp, yp, up);
+            (&prepared.0, &prepared.1, prepared.2.as_ref())
+        };
+        let record = self.samples(py, t, y)?;
         match (l, u) {
             (0, None) => Ok(record),
             (0, Some(_)) => Err(ScenarioError::new_err(
@@ -1136,6 +1228,14 @@ impl Scenario {
                     )));
                 }
                 let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    return Err(ScenarioError::new_err(format!(
+                        "u: row {}, input {} is {}: a known input cannot be missing (model.md §12)",
+                        i / l,
+                        i % l + 1,
+                        values[i]
+                    )));
+                }
                 record.with_input(l, values).map_err(scenario_error)
             }
         }
@@ -1183,10 +1283,95 @@ impl Scenario {
             )));
         }
         let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
+        if let Some(k) = t.iter().position(|v| !v.is_finite()) {
+            return Err(ScenarioError::new_err(format!(
+                "t: row {k} is {}: every row needs a finite time (a missing sample is NaN in y, not in t)",
+                t[k]
+            )));
+        }
         // row by row (logical order, whatever the memory layout)
         let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
         Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
     }
+}
+
+/// A message about the candidates of `what` (`delay` or `input_delay`) naming that argument:
+/// the core names a dead time's candidates "delay `TEXT`" or "input delay" (the command
+/// line's words).
+fn named_candidates(what: &str, message: &str) -> String {
+    let m = crate::python_words(message);
+    if what == "input_delay" {
+        if let Some(rest) = m.strip_prefix("delay `") {
+            return format!("input_delay `{rest}");
+        }
+        if let Some(rest) = m.strip_prefix("input delay") {
+            return format!("input_delay{rest}");
+        }
+        if let Some(rest) = m.strip_prefix("delay: ") {
+            return format!("input_delay: {rest}");
+        }
+    }
+    if m.starts_with(what) {
+        m
+    } else {
+        format!("{what}: {m}")
+    }
+}
+
+/// A record file of a model with `l` known inputs, read as `tdfilter filter` reads one
+/// (cli/csv.rs): the columns `t`, `u1 .. uL`, `y1 .. yM` by name; samples may be missing,
+/// the time and the inputs not, and every grid time needs a row (model.md §12).
+fn read_record_with_input(
+    reader: impl std::io::BufRead,
+    name: &str,
+    m: usize,
+    l: usize,
+    dt: f64,
+) -> PyResult<Record> {
+    let mut names = vec!["t".to_string()];
+    names.extend((1..=l).map(|i| format!("u{i}")));
+    names.extend((1..=m).map(|i| format!("y{i}")));
+    let mut r = tdfilter::io::csv::Reader::from_reader(reader, name).map_err(scenario_error)?;
+    let cols = r.columns(&names).map_err(scenario_error)?;
+    let mut row = vec![0.0; names.len()];
+    let mut grid: Option<tdfilter::run::RecordGrid> = None;
+    let mut last: Option<usize> = None;
+    let (mut u, mut y) = (Vec::new(), Vec::new());
+    while r
+        .next_row_with_missing(&cols, &mut row, 1 + l)
+        .map_err(scenario_error)?
+    {
+        let g = match grid {
+            Some(g) => g,
+            None => *grid.insert(tdfilter::run::RecordGrid {
+                grid: tdfilter::Grid::new(row[0], dt).map_err(scenario_error)?,
+            }),
+        };
+        let line = r.line();
+        let k = g
+            .step_of(row[0], last, name, format_args!("line {line}"))
+            .map_err(scenario_error)?;
+        if last.is_some_and(|p| k != p + 1) {
+            return Err(ScenarioError::new_err(format!(
+                "{name}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                row[0]
+            )));
+        }
+        last = Some(k);
+        u.extend_from_slice(&row[1..1 + l]);
+        y.extend_from_slice(&row[1 + l..]);
+    }
+    let (Some(grid), Some(last)) = (grid, last) else {
+        return Err(ScenarioError::new_err(format!(
+            "{name}: no observation rows"
+        )));
+    };
+    grid.grid
+        .check_resolution(grid.grid.time(last))
+        .map_err(scenario_error)?;
+    Record::new(grid.grid.t0(), dt, m, y)
+        .and_then(|record| record.with_input(l, u))
+        .map_err(scenario_error)
 }
 
 #[pyfunction]
@@ -1207,7 +1392,28 @@ pub(crate) fn _scenario_from_state(
 
 /// `fit`'s report as a `tdfilter.results.FitResult` (statsmodels' shape; its `to_dict()` is
 /// the JSON object of `tdfilter fit --json`), its warnings raised through `warnings.warn`.
-fn fit_result<'py>(py: Python<'py>, report: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+/// The warnings are in Python's words ([`crate::python_words`]); of a profile of the input's
+/// dead time alone (`input_delay` true), "widen the range of candidates" names
+/// `input_delay=`, whatever the core calls the profiled delay.
+fn fit_result<'py>(
+    py: Python<'py>,
+    report: &serde_json::Value,
+    input_delay: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut report = report.clone();
+    if let Some(serde_json::Value::Array(warnings)) = report.get_mut("warnings") {
+        for w in warnings.iter_mut() {
+            if let serde_json::Value::String(text) = w {
+                *text = crate::python_words(text);
+                if input_delay {
+                    *text = text.replace(
+                        "widen the range of candidates (delay=)",
+                        "widen the range of candidates (input_delay=)",
+                    );
+                }
+            }
+        }
+    }
     let d = py
         .import("json")?
         .call_method1("loads", (report.to_string(),))?;
