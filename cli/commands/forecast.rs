@@ -82,9 +82,10 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
                     }
                     Ok(())
                 })
-                .or_else(|e| match failed.take() {
-                    Some(io) => Err(anyhow::Error::new(io).context(cannot())),
-                    None => Err(e.into()),
+                .map_err(|e| match failed.take() {
+                    // a write that failed stopped the run: its error, not the stop's
+                    Some(io) => anyhow::Error::new(io).context(cannot()),
+                    None => e.into(),
                 })?;
         }
         w.flush().with_context(cannot)?;

@@ -5,7 +5,9 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use tdfilter::studies::fit::{FittedConstant, candidate_list, delay_estimate, parse_delays};
+use tdfilter::studies::fit::{
+    DelayKind, FittedConstant, candidate_list, delay_estimate, parse_delays,
+};
 
 fuzz_target!(|data: &[u8]| {
     let (head, rest) = data.split_at(data.len().min(8));
@@ -14,7 +16,7 @@ fuzz_target!(|data: &[u8]| {
     let dt = f64::from_le_bytes(dt_bytes);
     let text = String::from_utf8_lossy(rest);
     // the option parsers: never a panic, whatever dt and text
-    if let Ok(delays) = parse_delays(&text, dt) {
+    if let Ok(delays) = parse_delays(&text, dt, DelayKind::State) {
         assert!(delays.windows(2).all(|w| w[0] < w[1]), "{delays:?}");
         assert!(!delays.is_empty());
     }

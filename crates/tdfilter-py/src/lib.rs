@@ -163,7 +163,19 @@ fn interruptible<T: Send>(
     cancel: &Arc<AtomicBool>,
     work: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
+    interruptible_with(py, cancel, work, |_| Ok(()))
+}
+
+/// [`interruptible`], calling `tick` with the GIL about twice a second while the work runs
+/// (a progress callback); an exception it raises cancels the work and is raised.
+fn interruptible_with<T: Send>(
+    py: Python<'_>,
+    cancel: &Arc<AtomicBool>,
+    work: impl FnOnce() -> T + Send,
+    mut tick: impl FnMut(Python<'_>) -> PyResult<()> + Send,
+) -> PyResult<T> {
     let pool = pool()?;
+    let mut ticked = std::time::Instant::now();
     let mut interrupted: Option<PyErr> = None;
     let out = py.detach(|| {
         std::thread::scope(|s| {
@@ -179,9 +191,21 @@ fn interruptible<T: Send>(
             while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
                 finished.recv_timeout(std::time::Duration::from_millis(50))
             {
-                if interrupted.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
+                if interrupted.is_some() {
+                    continue;
+                }
+                let due = ticked.elapsed() >= std::time::Duration::from_millis(500);
+                let checked = Python::attach(|py| {
+                    py.check_signals()?;
+                    if due {
+                        tick(py)?;
+                    }
+                    Ok::<(), PyErr>(())
+                });
+                if due {
+                    ticked = std::time::Instant::now();
+                }
+                if let Err(e) = checked {
                     cancel.store(true, Ordering::Relaxed);
                     interrupted = Some(e);
                 }

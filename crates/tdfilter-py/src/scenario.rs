@@ -751,7 +751,11 @@ impl Scenario {
     ///     For ``examples/delayed-feedback.toml``: ``theta``, ``model.b``,
     ///     ``observation.b``, ``theta.intensity``.
     /// estimator : str, optional
-    ///     The likelihood's estimator (`tdfilter.estimators()`); default the scenario's.
+    ///     The likelihood's estimator (`tdfilter.estimators()`). Default: the scenario's
+    ///     `[filter] variant` where it names one, else the ``ekf`` where its likelihood is
+    ///     exact (the model linear in the state once ``fit`` is fitted), else the
+    ///     scenario's default; ``FitResult.estimator`` says which ran, and an
+    ///     ``ApproximationWarning`` where its likelihood is approximate.
     /// u : array_like, optional
     ///     The known input, shape `(R,)` or `(R, L)`, for a model with one (model.md §12).
     /// input_delay : str or array_like, optional
@@ -759,6 +763,11 @@ impl Scenario {
     ///     `delay=` too, the joint profile over both.
     /// time_unit : str or datetime.timedelta, optional
     ///     The unit of datetime or timedelta times (as ``filter``); the delays are in it.
+    /// progress : callable, optional
+    ///     ``progress(done, total)``, called about twice a second while the fit runs and
+    ///     once at its end with the candidates (delays, or pairs of a joint profile) done
+    ///     of all; e.g. a ``tqdm`` bar's ``lambda done, total: bar.update(done - bar.n)``.
+    ///     An exception it raises stops the fit.
     /// **options : int
     ///     Estimator options (`particles=`, `stages=`; `tdfilter.estimator_options()`).
     ///
@@ -779,7 +788,9 @@ impl Scenario {
     /// -----
     /// TdfilterWarning
     ///     What the record does not identify (`IdentificationWarning`), an open interval or
-    ///     an optimum on an edge (`BoundaryWarning`), a grid too coarse (`GridWarning`).
+    ///     an optimum on an edge (`BoundaryWarning`), a grid too coarse or with holes
+    ///     (`GridWarning`), an approximate likelihood (`ApproximationWarning`); how the fit
+    ///     went, not a doubt about its estimates, is a `FitNotice`.
     ///
     /// Examples
     /// --------
@@ -789,7 +800,7 @@ impl Scenario {
     /// >>> list(fit.params.index)
     /// ['theta', 'delay']
     /// >>> print(fit.summary())  # doctest: +SKIP
-    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, progress=None, **options))]
     #[allow(clippy::too_many_arguments)]
     fn fit<'py>(
         &self,
@@ -802,9 +813,18 @@ impl Scenario {
         u: Option<&Bound<'py, PyAny>>,
         input_delay: Option<&Bound<'py, PyAny>>,
         time_unit: Option<&Bound<'py, PyAny>>,
+        progress: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let options = options_from_keywords(options)?;
+        if let Some(p) = progress
+            && !p.is_callable()
+        {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "progress: expected a callable progress(done, total), got {}",
+                p.get_type().name()?
+            )));
+        }
         let started = std::time::Instant::now();
         let record = self.record(py, t, y, u, time_unit)?;
         let joint = delay.is_some() && input_delay.is_some();
@@ -885,14 +905,32 @@ impl Scenario {
         if profile_input {
             problem = problem.profiling_input_delay().map_err(scenario_error)?;
         }
+        // the candidates done of the total, to `progress` about twice a second and at the end
+        let total = delays
+            .len()
+            .saturating_mul(input_delays.as_ref().map_or(1, Vec::len));
+        let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
+        let tick = |py: Python<'_>| -> PyResult<()> {
+            if let Some(p) = &progress {
+                p.bind(py)
+                    .call1((problem.candidates_done().min(total), total))?;
+            }
+            Ok(())
+        };
         if let Some(taus) = input_delays {
             // the joint (h, τ) profile (model.md §12), the command line's JSON
-            let joint = interruptible(py, &cancel, || problem.joint_profile(&delays, &taus))?
-                .map_err(run_error)?;
+            tdfilter::studies::fit::check_joint_grid(delays.len(), taus.len())
+                .map_err(scenario_error)?;
+            let joint =
+                interruptible_with(py, &cancel, || problem.joint_profile(&delays, &taus), tick)?
+                    .map_err(run_error)?;
+            tick(py)?;
             let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
             return fit_result(py, &report, false);
         }
-        let points = interruptible(py, &cancel, || problem.profile(&delays))?.map_err(run_error)?;
+        let points = interruptible_with(py, &cancel, || problem.profile(&delays), tick)?
+            .map_err(run_error)?;
+        tick(py)?;
         let report = problem
             .report(&delays, &points)
             .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?

@@ -255,3 +255,76 @@ def test_dask_profile_takes_an_input_and_its_dead_time(plant):
     assert same_u[0].to_dict()["delay"]["grid"] == s.fit(*records[0][:2], u=records[0][2],
                                                           input_delay=grid).to_dict()["delay"]["grid"]
     assert joint[0].to_dict()["profiled"] == "delay,input_delay"
+
+
+def test_a_fit_notice_is_not_an_identification_warning():
+    """The warnings' classes come from the report's kinds: the notice of refused
+    evaluations is a FitNotice (not an IdentificationWarning, so that
+    simplefilter("error", IdentificationWarning) keeps ordinary fits alive); an approximate
+    likelihood is an ApproximationWarning."""
+    report = {
+        "estimator": "ekf", "loglik": -1.0, "nobs": 10, "fitted": 1, "aic": 4.0, "bic": 4.3,
+        "delay": None, "parameters": {"a": {"estimate": -0.5, "se": 0.1, "ci95": [-0.7, -0.3]}},
+        "warnings": ["12 likelihood evaluations of the optimiser were refused or diverged (counted as infinitely unlikely), first: the delay is not identified",
+                     "the paper filter's likelihood is approximate and biased for identification"],
+        "warning_kinds": ["notice", "approximation"],
+    }
+    with pytest.warns(tdfilter.TdfilterWarning) as caught:
+        r = tdfilter.FitResult(report)
+    assert [w.category for w in caught] == [tdfilter.FitNotice, tdfilter.ApproximationWarning]
+    assert r.warning_categories == [tdfilter.FitNotice, tdfilter.ApproximationWarning]
+    assert not issubclass(tdfilter.FitNotice, tdfilter.IdentificationWarning)
+
+
+def test_a_stationary_fit_survives_identification_warnings_as_errors(plant):
+    """A stationary fit whose simplex steps onto unstable models (refused, a notice) runs
+    with IdentificationWarning raised as an error."""
+    import warnings as w
+    s, t, y, u = plant
+    text = open(EXAMPLES / "dead-time.toml").read().replace('variant = "ekf"', 'variant = "ekf"\nstart = "stationary"')
+    st = tdfilter.Scenario.from_toml(text)
+    with w.catch_warnings(record=True) as caught:
+        w.simplefilter("always")
+        w.simplefilter("error", tdfilter.IdentificationWarning)
+        fit = st.fit(t[:400], y[:400], u=u[:400], fit=["a", "g", "s"])
+    notices = [c for c in caught if issubclass(c.category, tdfilter.FitNotice)]
+    assert any("refused" in str(c.message) for c in notices), [str(c.message) for c in caught]
+    assert fit.params["a"] < 0
+
+
+def test_fit_uses_the_exact_filter_where_the_scenario_names_none(plant):
+    s, t, y, u = plant
+    text = open(EXAMPLES / "dead-time.toml").read().replace('variant = "ekf"', "")
+    bare = tdfilter.Scenario.from_toml(text)
+    fit = bare.fit(t[:300], y[:300], u=u[:300], fit=["a", "g"])
+    assert fit.estimator == "ekf"
+    assert not any(issubclass(c, tdfilter.ApproximationWarning) for c in fit.warning_categories)
+    with pytest.warns(tdfilter.ApproximationWarning, match='the ekf is exact for this model \\(estimator="ekf"\\)'):
+        bare.fit(t[:300], y[:300], u=u[:300], fit=["a", "g"], estimator="gaussian-closure")
+
+
+def test_fit_reports_its_progress_and_an_exception_there_stops_it(plant):
+    s, t, y, u = plant
+    calls = []
+    fit = s.fit(t, y, u=u, input_delay="1.3:1.8:0.05", fit=["a", "g"], progress=lambda done, total: calls.append((done, total)))
+    assert calls and calls[-1] == (11, 11), calls
+    assert all(total == 11 and 0 <= done <= 11 for done, total in calls)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    assert fit.input_delay is not None
+    with pytest.raises(TypeError, match="progress: expected a callable"):
+        s.fit(t, y, u=u, progress=3)
+
+    class Stop(Exception):
+        pass
+
+    def stop(done, total):
+        raise Stop()
+
+    with pytest.raises(Stop):
+        s.fit(t, y, u=u, input_delay="0.5:3.0:0.01", fit=["a", "g", "s", "sigma_v"], progress=stop)
+
+
+def test_a_forecast_too_long_to_keep_is_refused_not_an_abort(plant):
+    s, t, y, u = plant
+    with pytest.raises(tdfilter.EstimatorError, match="a forecast of 1000000000 steps needs .* above the limit"):
+        s.forecast(t, y, u=u, horizon=1e8)

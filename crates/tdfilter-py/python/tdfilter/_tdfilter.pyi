@@ -1,5 +1,5 @@
 from datetime import timedelta
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from os import PathLike
 from typing import Any, Optional, Union
 
@@ -122,6 +122,7 @@ class Scenario:
         u: Optional[npt.ArrayLike] = None,
         input_delay: Union[str, npt.ArrayLike, None] = None,
         time_unit: TimeUnit = None,
+        progress: Optional[Callable[[int, int], object]] = None,
         **options: Optional[int],
     ) -> FitResult: ...
     def residuals(

@@ -29,6 +29,9 @@ __all__ = [
     "IdentificationWarning",
     "BoundaryWarning",
     "GridWarning",
+    "ApproximationWarning",
+    "MisspecificationWarning",
+    "FitNotice",
 ]
 
 
@@ -51,8 +54,37 @@ class GridWarning(TdfilterWarning):
     """The candidate grid is too coarse to locate the profile's peak: profile a finer one."""
 
 
+class ApproximationWarning(TdfilterWarning):
+    """The likelihood the fit maximised is only approximate: a Theorem 1 filter's or the
+    Erlang chain's where the ``ekf``'s is exact, parameters estimated online, a Monte Carlo
+    estimate, moments no Gaussian law has."""
+
+
+class MisspecificationWarning(TdfilterWarning):
+    """The residual checks find structure the model misses (autocorrelated normalised
+    innovations)."""
+
+
+class FitNotice(TdfilterWarning):
+    """How the fit went, not a doubt about its estimates (likelihood evaluations the
+    optimiser stepped onto and the estimator refused): filter it out with
+    ``warnings.simplefilter("ignore", tdfilter.FitNotice)``."""
+
+
+#: The warning class of each kind of ``fit``'s warnings (the report's ``warning_kinds``).
+_KINDS: Dict[str, type] = {
+    "identification": IdentificationWarning,
+    "boundary": BoundaryWarning,
+    "grid": GridWarning,
+    "approximation": ApproximationWarning,
+    "misspecification": MisspecificationWarning,
+    "notice": FitNotice,
+}
+
+
 def _category(message: str) -> type:
-    """The warning class of one of ``fit``'s sentences."""
+    """The warning class of one of ``fit``'s sentences, for a report without
+    ``warning_kinds`` (one written before they were recorded)."""
     text = message.lower()
     if "not identified" in text or "confounded" in text or "singular" in text or "correlat" in text:
         return IdentificationWarning
@@ -241,9 +273,15 @@ class FitResult:
         self._est, self._se = np.asarray(est, dtype=float), np.asarray(se, dtype=float)
         self.params = _series(est, names, "params")
         self.bse = _series(se, names, "bse")
+        kinds = report.get("warning_kinds") or []
+        #: The class of each warning of :attr:`warnings`, in order.
+        self.warning_categories: List[type] = [
+            _KINDS.get(kinds[i], TdfilterWarning) if i < len(kinds) else _category(w)
+            for i, w in enumerate(self.warnings)
+        ]
         if warn:
-            for w in self.warnings:
-                warnings.warn(w, _category(w), stacklevel=2)
+            for w, category in zip(self.warnings, self.warning_categories):
+                warnings.warn(w, category, stacklevel=2)
 
     # -- statsmodels' API --------------------------------------------------------------
 

@@ -1259,14 +1259,7 @@ impl Problem {
                 ),
             ));
         }
-        // each delay's profile with the other maximised out
-        let h_profile: Vec<f64> = (0..delays.len())
-            .map(|j| rows.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
-            .collect();
-        let input_loglik: Vec<f64> = rows
-            .iter()
-            .map(|r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max))
-            .collect();
+        let (h_profile, input_loglik) = joint_profiles(&rows, delays.len());
         let dt = self.record.dt();
         if let Some(d) = &report.delay {
             // the slice's own delay warnings give way to those of the maximised profile
@@ -1334,6 +1327,31 @@ impl JointProfile {
         });
         report
     }
+}
+
+/// Each delay's profile from a joint grid `loglik[i][j]` at `(h_j, τ_i)` (`delays` values
+/// of `h` a row), the other delay maximised out: `h`'s (the maximum of each column) and
+/// `τ`'s (of each row), `−∞` where every cell is. What [`Problem::joint_profile`] takes
+/// the intervals from.
+pub fn joint_profiles(loglik: &[Vec<f64>], delays: usize) -> (Vec<f64>, Vec<f64>) {
+    let cell = |r: &Vec<f64>, j: usize| r.get(j).copied().unwrap_or(f64::NEG_INFINITY);
+    let h = (0..delays)
+        .map(|j| {
+            loglik
+                .iter()
+                .map(|r| cell(r, j))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    let tau = loglik
+        .iter()
+        .map(|r| {
+            (0..delays)
+                .map(|j| cell(r, j))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    (h, tau)
 }
 
 /// The joint grid of `h` candidates by `τ` candidates: an error above [`MAX_CANDIDATES`]
