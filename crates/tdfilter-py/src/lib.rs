@@ -61,9 +61,11 @@ pub(crate) fn python_words(message: &str) -> String {
     ] {
         s = s.replace(from, to);
     }
-    s = with_values(&s, "tdfilter fit --fit ", |v| format!("fit=[\"{v}\"]"));
-    s = with_values(&s, "--fit ", |v| format!("fit=[\"{v}\"]"));
-    s = with_values(&s, "--estimator ", |v| format!("estimator=\"{v}\""));
+    // `--fit a,b` is the list `fit=["a", "b"]`
+    let names = |v: &str| format!("fit={:?}", v.split(',').collect::<Vec<_>>());
+    s = with_values(&s, "tdfilter fit --fit ", ",", names);
+    s = with_values(&s, "--fit ", ",", names);
+    s = with_values(&s, "--estimator ", "", |v| format!("estimator=\"{v}\""));
     for (from, to) in [
         ("--input-delay:", "input_delay:"),
         ("--input-delay", "input_delay="),
@@ -80,15 +82,16 @@ pub(crate) fn python_words(message: &str) -> String {
     s
 }
 
-/// `s` with each `flag VALUE` (the value a run of name characters) as `to(VALUE)`.
-fn with_values(s: &str, flag: &str, to: impl Fn(&str) -> String) -> String {
+/// `s` with each `flag VALUE` (the value a run of name characters and of `extra`) as
+/// `to(VALUE)`.
+fn with_values(s: &str, flag: &str, extra: &str, to: impl Fn(&str) -> String) -> String {
     let mut out = String::with_capacity(s.len());
     let mut rest = s;
     while let Some(i) = rest.find(flag) {
         out.push_str(&rest[..i]);
         let after = &rest[i + flag.len()..];
         let end = after
-            .find(|c: char| !(c.is_alphanumeric() || "_.-".contains(c)))
+            .find(|c: char| !(c.is_alphanumeric() || "_.-".contains(c) || extra.contains(c)))
             .unwrap_or(after.len());
         // a sentence's full stop is not part of the name
         let end = after[..end].trim_end_matches('.').len();
@@ -181,9 +184,17 @@ fn interruptible_with<T: Send>(
         std::thread::scope(|s| {
             let (done, finished) = std::sync::mpsc::channel::<()>();
             let handle = s.spawn(move || {
+                /// Counts the work as under way until it ends, a panic included.
+                struct Running;
+                impl Drop for Running {
+                    fn drop(&mut self) {
+                        RUNNING.fetch_sub(1, Ordering::SeqCst);
+                    }
+                }
                 RUNNING.fetch_add(1, Ordering::SeqCst);
+                let running = Running;
                 let out = pool.install(work);
-                RUNNING.fetch_sub(1, Ordering::SeqCst);
+                drop(running);
                 let _ = done.send(());
                 out
             });

@@ -278,10 +278,13 @@ def test_a_fit_notice_is_not_an_identification_warning():
 
 def test_a_stationary_fit_survives_identification_warnings_as_errors(plant):
     """A stationary fit whose simplex steps onto unstable models (refused, a notice) runs
-    with IdentificationWarning raised as an error."""
+    with IdentificationWarning raised as an error: started at a = -0.05, its first simplex
+    has a vertex at a = +0.05."""
     import warnings as w
     s, t, y, u = plant
-    text = open(EXAMPLES / "dead-time.toml").read().replace('variant = "ekf"', 'variant = "ekf"\nstart = "stationary"')
+    text = (open(EXAMPLES / "dead-time.toml").read()
+            .replace('variant = "ekf"', 'variant = "ekf"\nstart = "stationary"')
+            .replace("[parameters.a]\nvalue = -0.5", "[parameters.a]\nvalue = -0.05"))
     st = tdfilter.Scenario.from_toml(text)
     with w.catch_warnings(record=True) as caught:
         w.simplefilter("always")

@@ -159,7 +159,7 @@ def test_fit_has_the_cli_schema_and_recovers_the_delay(tmp_path):
     res = s.fit(t, y, delay="1.0:1.8:0.02", estimator="ekf")
     j = res.to_dict()
     assert set(j) == {"estimator", "loglik", "delay", "parameters", "nobs", "fitted", "aic", "bic", "start",
-                      "burn_in", "profiled", "correlation", "evaluations", "seconds", "warnings"}
+                      "burn_in", "profiled", "correlation", "evaluations", "seconds", "warnings", "warning_kinds"}
     assert j["fitted"] == 1 and j["start"] == "constant" and j["aic"] == 2 - 2 * j["loglik"]
     lo, hi = j["delay"]["ci95"]
     assert lo < 1.37 < hi and len(j["delay"]["grid"]) == 41

@@ -136,3 +136,28 @@ fn a_dead_time_history_is_sized_by_the_run_and_counted_in_the_limit() {
     let bytes = tdfilter::estimators::input_history_bytes(&v.model, v.grid(), Some(100)).unwrap();
     assert_eq!(bytes, 102 * 8);
 }
+
+/// A fit cancelled (an interrupt) while its optimiser evaluates its first simplex stops
+/// with `Cancelled`: argmin's Nelder–Mead unwraps the costs of its first simplex, so a
+/// cost that failed there was a panic on a worker thread.
+#[test]
+fn a_fit_cancelled_in_its_first_simplex_is_cancelled_not_a_panic() {
+    let s = Scenario::from_toml(FEEDBACK).unwrap();
+    let record = Record::simulated(&s.validate().unwrap(), 4).unwrap();
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let problem = Problem::from_scenario(
+        &s,
+        record,
+        EstimatorSpec::new(Estimator::Ekf, 0),
+        vec!["g".parse().unwrap()],
+    )
+    .unwrap()
+    .cancel_on(flag);
+    assert!(matches!(problem.maximise(1.0), Err(Error::Cancelled)));
+    let points = problem.profile(&[0.4, 1.0]).unwrap();
+    assert!(
+        points
+            .iter()
+            .all(|(_, r)| matches!(r, Err(Error::Cancelled)))
+    );
+}

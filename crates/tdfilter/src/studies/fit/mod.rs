@@ -1431,10 +1431,13 @@ impl argmin::core::CostFunction for &Cost<'_> {
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
         // A point where the estimator fails (diverges, or a scale makes R singular) is
         // infinitely unlikely: the simplex moves away from it. It is counted, and an
-        // optimum next to such points is reported as on their boundary.
+        // optimum next to such points is reported as on their boundary. Once cancelled,
+        // every point is infinitely unlikely without a run (argmin's Nelder–Mead unwraps
+        // the cost of its first simplex, so an error there would be a panic): the simplex
+        // stops at once, and `nelder_mead` reports the cancellation.
         let refusal = match self.problem.neg_loglik(self.delay, u) {
             Ok(cost) => return Ok(cost),
-            Err(Error::Cancelled) => return Err(argmin::core::Error::msg("cancelled")),
+            Err(Error::Cancelled) => return Ok(f64::INFINITY),
             Err(e) => e.to_string(),
         };
         self.refused.fetch_add(1, Ordering::Relaxed);
@@ -1960,10 +1963,16 @@ impl Problem {
                 return None;
             }
             format!(
-                "{} {} estimated online in the extended state, so the {e} likelihood is approximate (a linearisation of θ x or the paper's moment equations, model.md §8; docs/identification.md): fit {} as constants (--fit) for the exact likelihood of the ekf",
+                "{} {} estimated online in the extended state, so the {e} likelihood is approximate (a linearisation of θ x or the paper's moment equations, model.md §8; docs/identification.md): fit {} as {} (--fit {}) for the exact likelihood of the ekf",
                 online.join(", "),
                 if online.len() == 1 { "is" } else { "are" },
-                if online.len() == 1 { "it" } else { "them" }
+                if online.len() == 1 { "it" } else { "them" },
+                if online.len() == 1 {
+                    "a constant"
+                } else {
+                    "constants"
+                },
+                online.join(",")
             )
         } else {
             match e {
