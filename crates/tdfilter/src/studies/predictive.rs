@@ -121,23 +121,24 @@ impl Source for PastTheRecord<'_> {
     }
 }
 
-/// Run the estimator (`spec` from `prior`) over every sample of `record` into `sink`: the
+/// Run the estimator (`spec` from `prior`, on `record`'s grid) over `rows` steps of
+/// `source` (the record itself, or the record and the rows past it) into `sink`: the
 /// samples its likelihood left out at the start (the burn-in), or its failure.
-fn run_over<S: Sink<Error = Error>>(
+fn run_over<So: Source<Error = Error>, S: Sink<Error = Error>>(
     model: &ExtendedModel,
     prior: &Prior<Dyn>,
     spec: EstimatorSpec,
     record: &Record,
+    (source, rows): (&mut So, usize),
     sink: &mut S,
 ) -> Result<usize> {
-    let r = record.steps();
     let mut est = [runtime_estimator(
         model,
         prior,
         record.grid(),
-        spec.horizon(r),
+        spec.horizon(rows),
     )?];
-    let outcome = crate::run::run::<_, _, Error>(&mut &*record, &mut est, r, sink)?;
+    let outcome = crate::run::run::<_, _, Error>(source, &mut est, rows, sink)?;
     if let Some(Some(failure)) = outcome.failures.into_iter().next() {
         return Err(failure.error);
     }
@@ -242,18 +243,8 @@ pub fn forecast_each(
         },
         each,
     };
-    let mut est = [runtime_estimator(
-        model,
-        prior,
-        record.grid(),
-        spec.horizon(total),
-    )?];
     let mut source = PastTheRecord { record };
-    let outcome = crate::run::run::<_, _, Error>(&mut source, &mut est, total, &mut sink)?;
-    if let Some(Some(failure)) = outcome.failures.into_iter().next() {
-        return Err(failure.error);
-    }
-    Ok(())
+    run_over(model, prior, spec, record, (&mut source, total), &mut sink).map(|_| ())
 }
 
 /// The bytes a forecast of `steps` steps of a state of `n` and samples of `m` components
@@ -424,7 +415,14 @@ pub fn residuals(
         rows: r,
         e: Vec::with_capacity(r),
     };
-    let burn_in = run_over(model, prior, spec, record, &mut sink)?;
+    let burn_in = run_over(
+        model,
+        prior,
+        spec,
+        record,
+        (&mut &*record, record.steps()),
+        &mut sink,
+    )?;
     let e: Vec<Vec<f64>> = sink.e.split_off(burn_in.min(sink.e.len()));
     let m = record.obs_dim();
     let series: Vec<Vec<f64>> = (0..m)
