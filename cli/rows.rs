@@ -15,10 +15,10 @@ use std::io::Write;
 use std::sync::mpsc;
 use tdfilter::Estimator;
 use tdfilter::estimators::diagnostics::{covariance_diagnostics, is_positive_semidefinite};
-use tdfilter::run::{Outcome, Row, Sink, TableLayout};
+use tdfilter::run::{Column, Outcome, Row, Sink, TableLayout};
 
-/// The diagnostics columns of `simulate --diagnostics`.
-pub const DIAGNOSTICS: [&str; 2] = ["ptd_bound_ratio", "min_eig_p"];
+/// The diagnostics columns of `simulate --diagnostics` (the library's [`Column`]s).
+pub const DIAGNOSTICS: [&str; 2] = [Column::DIAGNOSTICS[0].name(), Column::DIAGNOSTICS[1].name()];
 
 /// Writes the rows of the library's [`TableLayout`] (`t, [z..], [y..], m.., var..,
 /// loglik`) for the run's first estimator, then the diagnostics columns when asked.

@@ -1134,13 +1134,26 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
 
+/// A parameter's name is checked once, against every kind of column of the library's
+/// tables (`tdfilter::run::Column`), with a message naming the name, where it stands and
+/// the column it would be.
 #[test]
 fn parameter_names_are_identifiers_that_clash_with_no_column() {
     for (name, needle) in [
-        ("y1", "clash with the output column y1 (an observation)"),
-        ("x2", "clash with the output column x2 (a state)"),
-        ("t", "clash with the output column t"),
-        ("m_theta", "clash with the output column m_theta"),
+        ("y1", "(y1, y2, ..: the samples"),
+        ("x2", "(x1, x2, ..: the true state"),
+        ("u1", "(u1, u2, ..: the known input"),
+        ("t", "(t: the grid time)"),
+        ("m_theta", "(m_<name>: the estimates' means)"),
+        ("var_x", "(var_<name>: the estimates' variances)"),
+        ("loglik", "(loglik: the cumulative log-likelihood)"),
+        ("min_eig_p", "(min_eig_p: a covariance diagnostic"),
+        (
+            "ptd_bound_ratio",
+            "(ptd_bound_ratio: a covariance diagnostic",
+        ),
+        ("delay", "(delay: the state delay fit profiles"),
+        ("input_delay", "(input_delay: the dead time fit profiles"),
         ("th,eta", "must be an identifier"),
         ("2theta", "must be an identifier"),
     ] {
@@ -1159,10 +1172,28 @@ fn parameter_names_are_identifiers_that_clash_with_no_column() {
         assert!(!o.status.success(), "{name} accepted");
         let err = stderr(&o);
         assert!(
-            err.contains(&format!("parameter `{name}`")) && err.contains(needle),
+            err.contains(&format!("parameter `{name}` in model.a_delay[1][1]"))
+                && err.contains(needle),
             "{name}: {err}"
         );
     }
+    // issue 40: a constant named u1 in the dead-time example was accepted, simulate wrote
+    // two u1 columns and filter refused its output
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example("dead-time.toml"))
+        .unwrap()
+        .replace("[[\"g\"]]", "[[\"u1\"]]")
+        .replace("[parameters.g]", "[parameters.u1]");
+    let path = dir.path().join("u1.toml");
+    std::fs::write(&path, text).unwrap();
+    let o = run(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(!o.status.success(), "u1 accepted");
+    assert!(
+        stderr(&o).contains("parameter `u1` in model.bu_delay[0][0]")
+            && stderr(&o).contains("the known input"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

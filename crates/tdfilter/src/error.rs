@@ -119,6 +119,20 @@ pub enum Error {
         /// The parameters the model has, comma separated.
         known: String,
     },
+    /// A parameter's name that is a column of the library's tables (model.md §3, "Names").
+    #[error(
+        "parameter `{name}` in {position}: a parameter's columns are NAME, m_NAME and var_NAME, and `{name}` is a column of the tables tdfilter writes ({column}: {holds}): a table with both could not be read back; rename it"
+    )]
+    ReservedName {
+        /// The name.
+        name: String,
+        /// Where it stands, e.g. `model.bu_delay[0][0]`.
+        position: String,
+        /// The columns it is named like: `u1, u2, ..`, `m_<name>`, `loglik`.
+        column: String,
+        /// What those columns hold.
+        holds: &'static str,
+    },
     /// The model's sizes are not the ones asked for (a fixed-size `DelayModel<Const<N>, Const<M>>`).
     #[error(
         "the model has N = {n} states and M = {m} observations, not the N = {expected_n}, M = {expected_m} asked for"

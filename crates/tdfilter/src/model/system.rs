@@ -308,6 +308,32 @@ impl LinearDelaySystem {
         out
     }
 
+    /// Where `name` first stands, as a field and an index (`model.bu_delay[0][0]`), in the
+    /// order `model.a0`, `a`, `a_delay`, `b`, `bu`, `bu_delay`, `observation.a0`, `a`, `b`,
+    /// `noise_std`, `du`; `None` if it stands nowhere.
+    pub fn position_of(&self, name: &str) -> Option<String> {
+        let (st, obs) = (&self.state, &self.observation);
+        let is = |e: &Entry| matches!(e, Entry::Unknown(n) if n == name);
+        let vector =
+            |what: &str, v: &[Entry]| v.iter().position(is).map(|i| format!("{what}[{i}]"));
+        let matrix = |what: &str, m: &[Vec<Entry>]| {
+            m.iter()
+                .enumerate()
+                .find_map(|(i, row)| row.iter().position(is).map(|j| format!("{what}[{i}][{j}]")))
+        };
+        vector("model.a0", &st.a0)
+            .or_else(|| matrix("model.a", &st.a))
+            .or_else(|| matrix("model.a_delay", &st.a_delay))
+            .or_else(|| matrix("model.b", &st.b))
+            .or_else(|| matrix("model.bu", &st.bu))
+            .or_else(|| matrix("model.bu_delay", &st.bu_delay))
+            .or_else(|| vector("observation.a0", &obs.a0))
+            .or_else(|| matrix("observation.a", &obs.a))
+            .or_else(|| matrix("observation.b", &obs.b))
+            .or_else(|| vector("observation.noise_std", &obs.noise_std))
+            .or_else(|| matrix("observation.du", &obs.du))
+    }
+
     /// The system with `name` the known constant `value` wherever it stands (its value and
     /// intensity, if any, dropped): what `fit` evaluates at each candidate.
     pub fn with_constant(&self, name: &str, value: f64) -> Self {
@@ -597,13 +623,13 @@ pub(crate) fn known_list(parameters: &[String]) -> String {
     }
 }
 
-/// The column names the tools write besides the parameters' own (`x1..`, `y1..`, `m_*`,
-/// `var_*` are patterns); a parameter may not take one.
-pub const RESERVED_COLUMNS: &[&str] = &["t", "loglik", "ptd_bound_ratio", "min_eig_p"];
-
 /// A parameter's name must be an identifier (`[A-Za-z_][A-Za-z0-9_]*`: it becomes the
-/// column names `NAME`, `m_NAME`, `var_NAME`) that no other output column has.
-pub fn check_parameter_name(name: &str) -> Result<()> {
+/// column names `NAME`, `m_NAME`, `var_NAME`) of none of the kinds of column the library's
+/// tables have ([`Column::clash`](crate::run::Column::clash): `t`, `x1..`, `y1..`, `u1..`,
+/// `m_*`, `var_*`, `loglik`, the diagnostics, `delay`, `input_delay`), so that every table
+/// written for the model reads back as written. `position` is where the name stands
+/// (`model.bu_delay[0][0]`), for the message.
+pub fn check_parameter_name(name: &str, position: &str) -> Result<()> {
     let identifier = name
         .chars()
         .next()
@@ -611,37 +637,19 @@ pub fn check_parameter_name(name: &str) -> Result<()> {
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !identifier {
         return Err(Error::Invalid {
-            what: format!("parameter `{name}`"),
+            what: format!("parameter `{}` in {position}", crate::error::printable(name)),
             message: "a parameter's name must be an identifier ([A-Za-z_][A-Za-z0-9_]*): it names output columns".into(),
         });
     }
-    let numbered = |prefix: char| is_numbered(name, prefix);
-    let clash = if RESERVED_COLUMNS.contains(&name) {
-        Some(name.to_owned())
-    } else if numbered('x') {
-        Some(format!("{name} (a state)"))
-    } else if numbered('y') {
-        Some(format!("{name} (an observation)"))
-    } else if name.starts_with("m_") || name.starts_with("var_") {
-        Some(format!(
-            "{name} (the estimate columns are m_<name> and var_<name>)"
-        ))
-    } else {
-        None
-    };
-    match clash {
-        Some(column) => Err(Error::Invalid {
-            what: format!("parameter `{name}`"),
-            message: format!("it would clash with the output column {column}"),
+    match crate::run::Column::clash(name) {
+        Some(column) => Err(Error::ReservedName {
+            name: name.to_owned(),
+            position: position.to_owned(),
+            column: column.family(),
+            holds: column.help(),
         }),
         None => Ok(()),
     }
-}
-
-/// Whether `name` is `prefix` followed by digits (`x3`, a state's column; `y2`, a sample's).
-pub(crate) fn is_numbered(name: &str, prefix: char) -> bool {
-    name.strip_prefix(prefix)
-        .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// The largest condition number of `R = B Bᵀ` accepted: above it `R⁻¹` has too few
@@ -772,7 +780,8 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         }
     }
     for (name, _) in sys.names() {
-        check_parameter_name(&name)?;
+        let position = sys.position_of(&name).unwrap_or_default();
+        check_parameter_name(&name, &position)?;
     }
     let mut a1_known = DMatrix::zeros(n, n);
     for (row, r) in st.a.iter().enumerate() {

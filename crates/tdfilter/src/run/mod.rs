@@ -52,7 +52,7 @@ mod rows;
 mod thinning;
 
 pub use record::{Record, RecordGrid};
-pub use rows::{ReadLayout, TableLayout};
+pub use rows::{Column, ReadLayout, TableLayout};
 pub use thinning::{Thinning, Track, Tracks};
 
 /// Where the observations come from.

@@ -138,11 +138,13 @@ impl Forecast {
     pub fn columns(&self) -> Vec<String> {
         let m = self.rows.first().map_or(0, |r| r.mean_y.len());
         let names = &self.state_names;
-        std::iter::once("t".to_string())
-            .chain(names.iter().map(|n| format!("m_{n}")))
-            .chain(names.iter().map(|n| format!("var_{n}")))
-            .chain((1..=m).map(|i| format!("m_y{i}")))
-            .chain((1..=m).map(|i| format!("var_y{i}")))
+        use crate::run::Column;
+        let samples = || (1..=m).map(|i| Column::Sample.numbered(i));
+        std::iter::once(Column::Time.name().to_string())
+            .chain(names.iter().map(|n| Column::Mean.of(n)))
+            .chain(names.iter().map(|n| Column::Variance.of(n)))
+            .chain(samples().map(|y| Column::Mean.of(&y)))
+            .chain(samples().map(|y| Column::Variance.of(&y)))
             .collect()
     }
 
