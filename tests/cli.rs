@@ -1956,6 +1956,86 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     assert!(stderr(&o).contains("[input]"), "{}", stderr(&o));
 }
 
+/// The dead-time example with its `[input]` table replaced by `input` and `[run]` given
+/// `t0`, written into `dir`.
+fn dead_time_with_input(dir: &Path, input: &str, t0: f64) -> PathBuf {
+    let text = std::fs::read_to_string(example("dead-time.toml")).unwrap();
+    let i = text.find("[input]").unwrap();
+    let j = text[i..].find("[truth]").unwrap() + i;
+    let text = format!("{}[input]\n{input}\n\n{}", &text[..i], &text[j..])
+        .replace("[run]\n", &format!("[run]\nt0 = {t0:?}\n"));
+    let path = dir.join("input.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The `u1` column of `simulate`'s output for `scenario`.
+fn simulated_input(scenario: &Path, dir: &Path) -> Vec<f64> {
+    let out = dir.join("u.csv");
+    simulate_to(scenario, &out);
+    let text = std::fs::read_to_string(out).unwrap();
+    let mut lines = text.lines();
+    let c = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "u1")
+        .unwrap();
+    lines
+        .map(|l| l.split(',').nth(c).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// issue 40, item 5: `[input]` accepted nonsense (`width = -1`, `start = nan`: an input 0
+/// throughout, silently), switched a PRBS off its hold grid (`t0 = 0.7, period = 0.3, dt
+/// = 0.1`: at t = 8.3) and made the default seed a square wave for its first 9 holds.
+#[test]
+fn input_generators_are_checked_and_switch_on_their_hold_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    for (input, needle) in [
+        (
+            "kind = \"pulses\"\nperiod = 2.0\nwidth = -1.0",
+            "input.width: -1 is not a positive time",
+        ),
+        ("kind = \"step\"\nstart = nan", "input.start: NaN"),
+        (
+            "kind = \"prbs\"\nperiod = 0.25",
+            "input.period: 0.25 is 2.5 steps of dt = 0.1",
+        ),
+        (
+            "kind = \"step\"\nperiod = 2.0",
+            "input.period: kind = \"step\" has no period",
+        ),
+        (
+            "kind = \"sines\"\nperiods = [0.2]",
+            "input.periods[0]: 0.2 is not a period longer than two steps",
+        ),
+        (
+            "kind = \"step\"\nstart = 500.0",
+            "input.start: 500 is after the run's last time 200",
+        ),
+    ] {
+        let path = dead_time_with_input(dir.path(), input, 0.0);
+        let o = run(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+        assert!(!o.status.success(), "{input} accepted");
+        assert!(stderr(&o).contains(needle), "{input}: {}", stderr(&o));
+    }
+    // the holds in whole steps: 3 steps of 0.1 from t0 = 0.7
+    let path = dead_time_with_input(dir.path(), "kind = \"prbs\"\nperiod = 0.3", 0.7);
+    let u = simulated_input(&path, dir.path());
+    let switches: Vec<usize> = (1..u.len()).filter(|&k| u[k] != u[k - 1]).collect();
+    assert!(switches.len() > 200);
+    assert!(switches.iter().all(|k| k % 3 == 0), "{switches:?}");
+    // the default seed: a coin from the first hold, not a square wave
+    let path = dead_time_with_input(dir.path(), "kind = \"prbs\"\nperiod = 0.1", 0.0);
+    let u = simulated_input(&path, dir.path());
+    assert!(
+        !(1..10).all(|k| u[k] != u[k - 1]),
+        "a square wave: {:?}",
+        &u[..10]
+    );
+}
+
 /// `compare` on a model with an input: every run driven by the scenario's `[input]`
 /// (model.md §12), the same input in every run, each estimator given it.
 #[test]

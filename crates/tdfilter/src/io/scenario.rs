@@ -385,8 +385,8 @@ impl Scenario {
                 });
             }
             (Some(_), Some(signal)) => {
-                // its numbers, checked once here
-                signal.series(&run.grid, 1, 1)?;
+                // every field, checked once here for the run's rows
+                signal.check(&run.grid, run.steps + 1)?;
             }
             _ => {}
         }

@@ -8,7 +8,7 @@
 //! take the input exactly.
 
 use super::{Alloc, Frame, Grid, InputModel, VectorOf};
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use nalgebra::{DMatrix, DefaultAllocator, Dim};
 
 /// The input of a run, as one estimator (or the simulator) takes it step by step.
@@ -191,7 +191,8 @@ pub fn dead_time_steps(tau: f64, dt: f64) -> Result<(usize, f64)> {
     Ok((steps as usize, ratio - steps))
 }
 
-/// The kind of a generated input (the excitations an experimenter uses, model.md §12).
+/// The kind of a generated input (the excitations an experimenter uses, model.md §12,
+/// "Generated inputs").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 #[non_exhaustive]
 pub enum InputKind {
@@ -200,10 +201,10 @@ pub enum InputKind {
     Step,
     /// Pulses of `amplitude` and length `width`, every `period` from `start`.
     Pulses,
-    /// A pseudo-random binary sequence `offset ± amplitude`, held for `period` and then
-    /// switched with probability ½ (seeded).
+    /// A pseudo-random binary sequence `offset ± amplitude` from `start`, held for
+    /// `period` and then switched with probability ½ (seeded).
     Prbs,
-    /// `offset + amplitude Σ_j sin(2π t / periods_j)` from `start`.
+    /// `offset + amplitude Σ_j sin(2π (t - start) / periods_j)` from `start`.
     Sines,
 }
 
@@ -214,8 +215,24 @@ crate::names::named!(InputKind, "input kind" {
     Sines => "sines", "offset + amplitude times a sum of sines of the given periods";
 });
 
-/// A generated input (`[input]` of a scenario, model.md §12): every input column the
-/// same kind (a PRBS column `j` seeded `seed + j`).
+impl InputKind {
+    /// The fields of `[input]` this kind reads besides `kind`, `amplitude`, `offset` and
+    /// `start` (which every kind reads).
+    pub const fn fields(self) -> &'static [&'static str] {
+        match self {
+            InputKind::Step => &[],
+            InputKind::Pulses => &["period", "width"],
+            InputKind::Prbs => &["period", "seed"],
+            InputKind::Sines => &["periods"],
+        }
+    }
+}
+
+/// A generated input (`[input]` of a scenario, model.md §12, "Generated inputs"): every
+/// input column the same kind (a PRBS column `j` seeded `seed + j`). Its times are
+/// whole steps of the grid: [`InputSignal::check`] refuses a field the kind does not read,
+/// a number that is not finite, a time off the grid and a period that is not a whole
+/// number of steps.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(
     feature = "scenario",
@@ -231,21 +248,25 @@ pub struct InputSignal {
     /// The level it starts from (default 0).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub offset: f64,
-    /// When it starts (default `t0`; a time of the grid's clock).
+    /// When it starts: a time of the grid `t0 + k dt`, `k` a whole number (negative: before
+    /// the run), at or before the run's last time (default `t0`).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub start: Option<f64>,
-    /// The period of the pulses, the hold time of the PRBS (default 1).
-    #[cfg_attr(feature = "scenario", serde(default = "one"))]
-    pub period: f64,
-    /// The pulses' length (default half the period).
+    /// The period of the pulses, the hold time of the PRBS: a whole number of steps
+    /// (default 1).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub period: Option<f64>,
+    /// The pulses' length: a whole number of steps, shorter than the period (default half
+    /// the period, rounded down to whole steps).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub width: Option<f64>,
-    /// The periods of the sines.
+    /// The periods of the sines, each longer than two steps (a sine of period `2 dt` or
+    /// less, sampled each step, is aliased).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub periods: Vec<f64>,
     /// The PRBS's seed (default 0).
     #[cfg_attr(feature = "scenario", serde(default))]
-    pub seed: u64,
+    pub seed: Option<u64>,
 }
 
 #[cfg(feature = "scenario")]
@@ -253,69 +274,258 @@ fn one() -> f64 {
     1.0
 }
 
+/// The largest number of steps a generated input's time may span (`start`, a period):
+/// where `k dt` is still exact enough to count in steps.
+const MAX_STEPS: f64 = 1e15;
+
+/// An [`InputSignal`] on a grid, its times in whole steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Plan {
+    /// The step it starts at, `k_s` (negative: before `t0`).
+    start: i64,
+    /// The period `P` in steps (pulses, PRBS).
+    period: u64,
+    /// The pulses' width `W` in steps, `1 <= W < P`.
+    width: u64,
+}
+
+/// `value` (a duration) in whole steps of `dt`: within 1e-9 relative, at least one step.
+fn whole_steps(what: &str, value: f64, dt: f64, default: &str) -> Result<u64> {
+    let bad = |message: String| Error::Invalid {
+        what: format!("input.{what}"),
+        message,
+    };
+    if !(value.is_finite() && value > 0.0) {
+        return Err(bad(format!(
+            "{}{default} is not a positive time",
+            Num(value)
+        )));
+    }
+    let ratio = value / dt;
+    let whole = ratio.round();
+    if !(1.0..=MAX_STEPS).contains(&whole) || (ratio - whole).abs() > 1e-9 * ratio {
+        return Err(bad(format!(
+            "{}{default} is {} steps of dt = {}: a held input changes only at a step, so it must be a whole number of steps (from 1 to 1e15)",
+            Num(value),
+            Num(ratio),
+            Num(dt)
+        )));
+    }
+    Ok(whole as u64)
+}
+
+/// SplitMix64's output function (Steele, Lea and Flood 2014): a bijection of `u64` that
+/// mixes every input bit into every output bit.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The Weyl increment of SplitMix64.
+const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+
 impl InputSignal {
-    /// The input `u_0 .. u_{rows-1}` on `grid` for `l` inputs, row by row: each value
-    /// taken at the step's start `t_k` (held over the step). Checks the numbers.
-    pub fn series(&self, grid: &Grid, rows: usize, l: usize) -> Result<Vec<f64>> {
+    /// Check every field against `grid` and a run of `rows` rows and give the times in
+    /// steps (model.md §12, "Generated inputs").
+    fn plan(&self, grid: &Grid, rows: usize) -> Result<Plan> {
         let bad = |what: &str, message: String| Error::Invalid {
             what: format!("input.{what}"),
             message,
         };
+        let kind = self.kind;
+        let given = [
+            ("period", self.period.is_some()),
+            ("width", self.width.is_some()),
+            ("periods", !self.periods.is_empty()),
+            ("seed", self.seed.is_some()),
+        ];
+        if let Some((field, _)) = given
+            .iter()
+            .find(|(field, given)| *given && !kind.fields().contains(field))
+        {
+            let mut reads = vec!["amplitude", "offset", "start"];
+            reads.extend(kind.fields());
+            return Err(bad(
+                field,
+                format!(
+                    "kind = \"{kind}\" has no {field} (it reads {})",
+                    reads.join(", ")
+                ),
+            ));
+        }
         for (what, v) in [("amplitude", self.amplitude), ("offset", self.offset)] {
             if !v.is_finite() {
-                return Err(bad(what, format!("{v} is not finite")));
+                return Err(bad(what, format!("{} is not a finite number", Num(v))));
             }
         }
-        if !(self.period.is_finite() && self.period > 0.0) {
-            return Err(bad("period", format!("{} is not positive", self.period)));
+        let dt = grid.dt();
+        // the start: a time of the grid, as a record's times are (model.md §4)
+        let start = match self.start {
+            None => 0,
+            Some(s) => {
+                let k = ((s - grid.t0()) / dt).round();
+                let off = (s - (grid.t0() + k * dt)).abs();
+                if !(s.is_finite() && k.abs() <= MAX_STEPS) {
+                    return Err(bad(
+                        "start",
+                        format!(
+                            "{} is not a time within 1e15 steps of t0 = {}",
+                            Num(s),
+                            Num(grid.t0())
+                        ),
+                    ));
+                }
+                if off > 1e-6 * dt + 4.0 * crate::model::ulp(s) {
+                    return Err(bad(
+                        "start",
+                        format!(
+                            "{} is not a time of the grid t0 + k dt (t0 = {}, dt = {}): a held input changes only at a step; take {} or {}",
+                            Num(s),
+                            Num(grid.t0()),
+                            Num(dt),
+                            Num(grid.t0() + ((s - grid.t0()) / dt).floor() * dt),
+                            Num(grid.t0() + ((s - grid.t0()) / dt).ceil() * dt)
+                        ),
+                    ));
+                }
+                k as i64
+            }
+        };
+        if rows > 0 && start > (rows - 1) as i64 {
+            return Err(bad(
+                "start",
+                format!(
+                    "{} is after the run's last time {}: the input would be its offset {} throughout",
+                    Num(self.start.unwrap_or(f64::NAN)),
+                    Num(grid.time(rows - 1)),
+                    Num(self.offset)
+                ),
+            ));
         }
-        if self.kind == InputKind::Sines
-            && (self.periods.is_empty()
-                || self.periods.iter().any(|p| !(p.is_finite() && *p > 0.0)))
-        {
-            return Err(bad("periods", "sines need positive periods".into()));
+        let (mut period, mut width) = (0, 0);
+        if matches!(kind, InputKind::Pulses | InputKind::Prbs) {
+            let (p, default) = match self.period {
+                Some(p) => (p, ""),
+                None => (1.0, " (the default)"),
+            };
+            period = whole_steps("period", p, dt, default)?;
         }
-        let width = self.width.unwrap_or(self.period / 2.0);
-        let start = self.start.unwrap_or(grid.t0());
-        let len = rows
-            .checked_mul(l)
-            .ok_or_else(|| bad("kind", "too many rows".into()))?;
+        if kind == InputKind::Pulses {
+            width = match self.width {
+                Some(w) => whole_steps("width", w, dt, "")?,
+                None => period / 2,
+            };
+            if width == 0 || width >= period {
+                return Err(bad(
+                    "width",
+                    format!(
+                        "{width} steps{} with a period of {period} steps: a pulse lasts at least one step and less than its period (one as long as its period is a step: kind = \"step\")",
+                        if self.width.is_some() {
+                            ""
+                        } else {
+                            " (the default, half the period rounded down to whole steps)"
+                        }
+                    ),
+                ));
+            }
+        }
+        if kind == InputKind::Sines {
+            if self.periods.is_empty() {
+                return Err(bad(
+                    "periods",
+                    "missing: sines need their periods (periods = [..])".into(),
+                ));
+            }
+            for (i, &p) in self.periods.iter().enumerate() {
+                if !(p.is_finite() && p > 2.0 * dt) {
+                    return Err(bad(
+                        &format!("periods[{i}]"),
+                        format!(
+                            "{} is not a period longer than two steps (2 dt = {}): a sine sampled each step needs one, or it is aliased",
+                            Num(p),
+                            Num(2.0 * dt)
+                        ),
+                    ));
+                }
+            }
+        }
+        // every value offset + amplitude v, |v| <= peak, finite (monotone rounding)
+        let peak = if kind == InputKind::Sines {
+            self.periods.len() as f64
+        } else {
+            1.0
+        };
+        let bound = self.offset.abs() + self.amplitude.abs() * peak;
+        if !bound.is_finite() {
+            return Err(bad(
+                "amplitude",
+                format!(
+                    "offset {} and amplitude {} overflow double precision",
+                    Num(self.offset),
+                    Num(self.amplitude)
+                ),
+            ));
+        }
+        Ok(Plan {
+            start,
+            period,
+            width,
+        })
+    }
+
+    /// Check every field for a run of `rows` rows on `grid` (model.md §12, "Generated
+    /// inputs"): an error names the field.
+    pub fn check(&self, grid: &Grid, rows: usize) -> Result<()> {
+        self.plan(grid, rows).map(|_| ())
+    }
+
+    /// The input `u_0 .. u_{rows-1}` on `grid` for `l` inputs, row by row: each value
+    /// taken at the step's start `t_k` (held over the step), its times counted in whole
+    /// steps from the start `k_s` (model.md §12, "Generated inputs"). Checks the fields
+    /// first ([`InputSignal::check`]); every value is finite.
+    pub fn series(&self, grid: &Grid, rows: usize, l: usize) -> Result<Vec<f64>> {
+        let plan = self.plan(grid, rows)?;
+        let len = rows.checked_mul(l).ok_or_else(|| Error::Invalid {
+            what: "input".into(),
+            message: format!("{rows} rows of {l} inputs are too many"),
+        })?;
         let mut u = crate::ring::try_zeros(len, "the generated input")?;
+        let (period, width) = (plan.period.max(1) as i64, plan.width as i64);
+        let dt = grid.dt();
         for j in 0..l {
-            let mut rng = self
-                .seed
-                .wrapping_add(j as u64)
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                | 1;
+            // SplitMix64 from the seed's mixed value: one bit (the top one) a hold
+            let mut state = mix(self.seed.unwrap_or(0).wrapping_add(j as u64));
             let mut level = 1.0;
-            let mut hold_until = f64::NEG_INFINITY;
+            let mut hold = None;
             for k in 0..rows {
-                let t = grid.time(k);
-                let since = t - start;
+                // steps since the start (k_s >= -1e15, k <= 1e12: no overflow)
+                let since = k as i64 - plan.start;
                 let value = match self.kind {
-                    InputKind::Step => f64::from(u8::from(since >= 0.0)),
-                    InputKind::Pulses => f64::from(u8::from(
-                        since >= 0.0 && since.rem_euclid(self.period) < width,
-                    )),
+                    InputKind::Step => f64::from(u8::from(since >= 0)),
+                    InputKind::Pulses => {
+                        f64::from(u8::from(since >= 0 && since.rem_euclid(period) < width))
+                    }
                     InputKind::Prbs => {
-                        if since >= 0.0 && t >= hold_until {
-                            // xorshift64: one bit a hold
-                            rng ^= rng << 13;
-                            rng ^= rng >> 7;
-                            rng ^= rng << 17;
-                            if rng & 1 == 1 {
+                        let h = since.div_euclid(period);
+                        if since >= 0 && hold != Some(h) {
+                            state = state.wrapping_add(GOLDEN);
+                            if mix(state) >> 63 == 1 {
                                 level = -level;
                             }
-                            hold_until =
-                                start + ((since / self.period).floor() + 1.0) * self.period;
+                            hold = Some(h);
                         }
-                        if since >= 0.0 { level } else { 0.0 }
+                        if since >= 0 { level } else { 0.0 }
                     }
                     InputKind::Sines => {
-                        if since >= 0.0 {
+                        if since >= 0 {
+                            let t = since as f64 * dt;
                             self.periods
                                 .iter()
-                                .map(|p| (2.0 * std::f64::consts::PI * since / p).sin())
+                                .map(|p| {
+                                    // the phase in turns, reduced first: exact for long runs
+                                    (2.0 * std::f64::consts::PI * (t / p).rem_euclid(1.0)).sin()
+                                })
                                 .sum()
                         } else {
                             0.0
@@ -326,5 +536,303 @@ impl InputSignal {
             }
         }
         Ok(u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn signal(kind: InputKind) -> InputSignal {
+        InputSignal {
+            kind,
+            amplitude: 1.0,
+            offset: 0.0,
+            start: None,
+            period: None,
+            width: None,
+            periods: vec![],
+            seed: None,
+        }
+    }
+
+    /// The steps at which column 0 of `u` (`l` columns) changes.
+    fn switches(u: &[f64], l: usize) -> Vec<usize> {
+        (1..u.len() / l)
+            .filter(|&k| u[k * l] != u[(k - 1) * l])
+            .collect()
+    }
+
+    /// issue 40: `width = -1`, `start = nan` and the like gave an input that is 0
+    /// throughout, silently. Every field of every kind is checked, the error naming it.
+    #[test]
+    fn every_field_of_every_generator_is_checked_and_named() {
+        let grid = Grid::new(0.0, 0.1).unwrap();
+        let rows = 101; // t = 0 .. 10
+        let cases: Vec<(InputSignal, &str, &str)> = vec![
+            (
+                InputSignal {
+                    width: Some(-1.0),
+                    period: Some(2.0),
+                    ..signal(InputKind::Pulses)
+                },
+                "input.width",
+                "-1 is not a positive time",
+            ),
+            (
+                InputSignal {
+                    start: Some(f64::NAN),
+                    ..signal(InputKind::Step)
+                },
+                "input.start",
+                "NaN is not a time",
+            ),
+            (
+                InputSignal {
+                    start: Some(1e300),
+                    ..signal(InputKind::Step)
+                },
+                "input.start",
+                "1e300 is not a time within 1e15 steps",
+            ),
+            (
+                InputSignal {
+                    start: Some(0.15),
+                    ..signal(InputKind::Step)
+                },
+                "input.start",
+                "take 0.1 or 0.2",
+            ),
+            (
+                InputSignal {
+                    start: Some(12.0),
+                    ..signal(InputKind::Prbs)
+                },
+                "input.start",
+                "after the run's last time 10",
+            ),
+            (
+                InputSignal {
+                    amplitude: f64::INFINITY,
+                    ..signal(InputKind::Step)
+                },
+                "input.amplitude",
+                "inf is not a finite number",
+            ),
+            (
+                InputSignal {
+                    offset: f64::NAN,
+                    ..signal(InputKind::Sines)
+                },
+                "input.offset",
+                "NaN is not a finite number",
+            ),
+            (
+                InputSignal {
+                    offset: 1e308,
+                    amplitude: 1e308,
+                    ..signal(InputKind::Prbs)
+                },
+                "input.amplitude",
+                "overflow",
+            ),
+            (
+                InputSignal {
+                    period: Some(0.25),
+                    ..signal(InputKind::Prbs)
+                },
+                "input.period",
+                "0.25 is 2.5 steps of dt = 0.1",
+            ),
+            (
+                InputSignal {
+                    period: Some(0.0),
+                    ..signal(InputKind::Pulses)
+                },
+                "input.period",
+                "0 is not a positive time",
+            ),
+            (
+                InputSignal {
+                    period: Some(0.1),
+                    ..signal(InputKind::Pulses)
+                },
+                "input.width",
+                "0 steps (the default, half the period rounded down",
+            ),
+            (
+                InputSignal {
+                    period: Some(1.0),
+                    width: Some(1.0),
+                    ..signal(InputKind::Pulses)
+                },
+                "input.width",
+                "10 steps with a period of 10 steps",
+            ),
+            (
+                InputSignal {
+                    period: Some(2.0),
+                    ..signal(InputKind::Step)
+                },
+                "input.period",
+                "kind = \"step\" has no period (it reads amplitude, offset, start)",
+            ),
+            (
+                InputSignal {
+                    seed: Some(3),
+                    ..signal(InputKind::Pulses)
+                },
+                "input.seed",
+                "kind = \"pulses\" has no seed",
+            ),
+            (
+                InputSignal {
+                    periods: vec![1.0],
+                    ..signal(InputKind::Prbs)
+                },
+                "input.periods",
+                "kind = \"prbs\" has no periods",
+            ),
+            (
+                InputSignal {
+                    width: Some(0.5),
+                    ..signal(InputKind::Sines)
+                },
+                "input.width",
+                "kind = \"sines\" has no width",
+            ),
+            (
+                signal(InputKind::Sines),
+                "input.periods",
+                "missing: sines need their periods",
+            ),
+            (
+                InputSignal {
+                    periods: vec![1.0, 0.2],
+                    ..signal(InputKind::Sines)
+                },
+                "input.periods[1]",
+                "0.2 is not a period longer than two steps",
+            ),
+            (
+                InputSignal {
+                    periods: vec![f64::NAN],
+                    ..signal(InputKind::Sines)
+                },
+                "input.periods[0]",
+                "NaN is not a period",
+            ),
+        ];
+        for (s, what, needle) in cases {
+            let e = s.series(&grid, rows, 1).expect_err(what).to_string();
+            assert!(
+                e.starts_with(&format!("{what}: ")) && e.contains(needle),
+                "{what}: {e}"
+            );
+            assert_eq!(s.check(&grid, rows).unwrap_err().to_string(), e);
+        }
+        // a start before t0 and at the last time are times of the grid
+        for start in [-3.0, 10.0] {
+            let s = InputSignal {
+                start: Some(start),
+                ..signal(InputKind::Step)
+            };
+            let u = s.series(&grid, rows, 1).unwrap();
+            assert_eq!(u[rows - 1], 1.0);
+            assert_eq!(u[0], f64::from(u8::from(start < 0.0)));
+        }
+    }
+
+    /// issue 40: a PRBS with `t0 = 0.7, period = 0.3, dt = 0.1` switched at t = 8.3, off
+    /// its hold grid (the holds were compared in floating point). They are counted in
+    /// whole steps: every switch of a PRBS or of pulses is on its grid `k_s + i P`
+    /// (pulses: `+ W`).
+    #[test]
+    fn prbs_and_pulses_switch_only_on_their_hold_grid() {
+        let grid = Grid::new(0.7, 0.1).unwrap();
+        let rows = 3000;
+        for seed in 0..20 {
+            let s = InputSignal {
+                period: Some(0.3),
+                seed: Some(seed),
+                ..signal(InputKind::Prbs)
+            };
+            let u = s.series(&grid, rows, 2).unwrap();
+            let k = switches(&u, 2);
+            assert!(k.len() > 400, "seed {seed}: {} switches", k.len());
+            assert!(k.iter().all(|k| k % 3 == 0), "seed {seed}: {k:?}");
+            assert!(u.iter().all(|v| *v == 1.0 || *v == -1.0));
+        }
+        // started off t0, at 1.3 (step 6): holds of 3 steps from there
+        let s = InputSignal {
+            period: Some(0.3),
+            start: Some(1.3),
+            ..signal(InputKind::Prbs)
+        };
+        let u = s.series(&grid, rows, 1).unwrap();
+        assert!(u[..6].iter().all(|v| *v == 0.0));
+        assert!(switches(&u, 1).iter().all(|k| k % 3 == 0));
+        let s = InputSignal {
+            period: Some(0.7),
+            width: Some(0.2),
+            start: Some(1.0),
+            ..signal(InputKind::Pulses)
+        };
+        let u = s.series(&grid, rows, 1).unwrap();
+        let k = switches(&u, 1);
+        assert_eq!(k.len(), 2 * ((rows - 3).div_ceil(7)) - 1);
+        assert!(
+            k.iter()
+                .all(|&k| (k - 3) % 7 == 0 && u[k] == 1.0 || (k - 3) % 7 == 2 && u[k] == 0.0),
+            "{k:?}"
+        );
+    }
+
+    /// issue 40: the default seed (0) switched on each of its first 9 holds, a square
+    /// wave, because its register started at 1. Every seed's register is mixed first
+    /// (SplitMix64): a switch at a hold is a fair coin from the first hold on.
+    #[test]
+    fn the_default_seed_switches_like_a_coin_from_its_first_hold() {
+        let grid = Grid::new(0.0, 0.1).unwrap();
+        let rows = 4000;
+        let s = InputSignal {
+            period: Some(0.1),
+            ..signal(InputKind::Prbs)
+        };
+        let u = s.series(&grid, rows, 3).unwrap();
+        for j in 0..3 {
+            let column: Vec<f64> = (0..rows).map(|k| u[k * 3 + j]).collect();
+            let flips: Vec<bool> = (1..rows).map(|k| column[k] != column[k - 1]).collect();
+            assert!(
+                !flips[..8].iter().all(|f| *f),
+                "column {j} starts as a square wave"
+            );
+            let share = flips.iter().filter(|f| **f).count() as f64 / flips.len() as f64;
+            // a fair coin: 0.5 ± 4 sd (sd = 0.0079)
+            assert!((share - 0.5).abs() < 0.032, "column {j}: {share}");
+            // runs of equal levels as long as a coin's: no run over 30 holds in 4000
+            let longest = flips.split(|f| *f).map(<[bool]>::len).max().unwrap_or(0);
+            assert!(longest < 30, "column {j}: a run of {longest} holds");
+        }
+        // the columns are different sequences
+        assert!((0..rows).any(|k| u[k * 3] != u[k * 3 + 1]));
+    }
+
+    /// The sines' phase is reduced to a turn before `sin` (exact for long runs), and a
+    /// sine is sampled at `t_k - start` from the start on.
+    #[test]
+    fn sines_are_sampled_from_their_start() {
+        let grid = Grid::new(0.0, 0.25).unwrap();
+        let s = InputSignal {
+            periods: vec![1.0],
+            start: Some(0.5),
+            offset: 2.0,
+            ..signal(InputKind::Sines)
+        };
+        let u = s.series(&grid, 8, 1).unwrap();
+        let expected = [2.0, 2.0, 2.0, 3.0, 2.0, 1.0, 2.0, 3.0];
+        for (a, b) in u.iter().zip(expected) {
+            assert!((a - b).abs() < 1e-12, "{u:?}");
+        }
     }
 }
