@@ -2036,6 +2036,90 @@ fn input_generators_are_checked_and_switch_on_their_hold_grid() {
     );
 }
 
+/// issue 40, item 10: messages that misled. `simulate` suggested `simulate --input FILE`
+/// (there is none); the derivative-form refusal with a noise per sample said to take a
+/// smaller `run.dt` (dt · λmax is the same at every dt there); `input_delay < 0` said
+/// "must be positive" (0 is allowed); `input_delay = 1e300` was printed with 300 digits;
+/// a ragged matrix was "found 3x2".
+#[test]
+fn messages_say_what_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example("dead-time.toml")).unwrap();
+    let write = |name: &str, text: String| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let failing = |args: &[&str]| {
+        let o = run(args);
+        assert!(!o.status.success(), "{args:?} ran");
+        stderr(&o)
+    };
+    // a model with an input and no [input]
+    let i = text.find("[input]").unwrap();
+    let j = text[i..].find("[truth]").unwrap() + i;
+    let path = write("no-input.toml", format!("{}{}", &text[..i], &text[j..]));
+    let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(
+        !e.contains("--input") && e.contains("[input] table") && e.contains("u1..uL"),
+        "{e}"
+    );
+    // derivative samples with a noise per sample: dt does not help, point samples do
+    let path = write(
+        "derivative.toml",
+        text.replace("samples   = \"point\"", "samples   = \"derivative\""),
+    );
+    let e = failing(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(
+        e.contains("the same at every dt")
+            && e.contains("samples = \"point\"")
+            && !e.contains("take run.dt"),
+        "{e}"
+    );
+    // the dead time: 0 is allowed, so the refusal of -1 says >= 0; 1e300 in 5 characters
+    for (tau, needle) in [
+        (
+            "-1.0",
+            "model.input_delay: -1 is not a dead time: τ must be finite and >= 0",
+        ),
+        ("1e300", "model.input_delay: 1e300 is not a dead time"),
+    ] {
+        let path = write(
+            "tau.toml",
+            text.replace("input_delay = 1.55", &format!("input_delay = {tau}")),
+        );
+        let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+        assert!(
+            e.contains(needle) && !e.contains("must be positive") && !e.contains("0000000000"),
+            "{tau}: {e}"
+        );
+    }
+    // a ragged matrix: which row has which length
+    let fig1 = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    let path = write(
+        "ragged.toml",
+        fig1.replacen(
+            "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+            "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0], [0.0, 0.0, 100.0]]",
+            1,
+        ),
+    );
+    let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(
+        e.contains(
+            "filter.p0: expected a 3x3 matrix, found rows of different lengths: row 1 has 2"
+        ),
+        "{e}"
+    );
+}
+
 /// `compare` on a model with an input: every run driven by the scenario's `[input]`
 /// (model.md §12), the same input in every run, each estimator given it.
 #[test]

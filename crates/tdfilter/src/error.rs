@@ -24,6 +24,20 @@ pub enum Error {
         /// Columns found.
         found_cols: usize,
     },
+    /// A matrix written as rows whose rows are of different lengths.
+    #[error(
+        "{what}: expected a {expected_rows}x{expected_cols} matrix, found rows of different lengths: {rows}"
+    )]
+    RaggedRows {
+        /// Which input (field path).
+        what: String,
+        /// Expected number of rows.
+        expected_rows: usize,
+        /// Expected number of columns.
+        expected_cols: usize,
+        /// The rows whose length is not the expected one, `row 1 has 2, row 2 has 4`.
+        rows: String,
+    },
     /// A vector has the wrong length.
     #[error("{what}: expected {expected} entries, found {found}")]
     Length {

@@ -1,20 +1,40 @@
 //! Checks shared by every constructor at the boundary (finite numbers, shapes, covariances).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::model::MatrixOf;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, Matrix, RawStorage, allocator::Allocator};
 
-/// A matrix written as a list of rows must have `n` rows of `m` entries; the error names
-/// the first row's length that differs (or `m`).
+/// A matrix written as a list of rows must have `n` rows of `m` entries. Rows of
+/// different lengths are [`Error::RaggedRows`], naming each row whose length is not `m`
+/// (the first five); rows of one length the wrong shape, [`Error::Shape`].
 pub(crate) fn rows<T>(what: &str, rows: &[Vec<T>], n: usize, m: usize) -> Result<()> {
-    let bad = rows.iter().map(Vec::len).find(|&c| c != m);
-    if rows.len() != n || bad.is_some() {
+    let first = rows.first().map_or(m, Vec::len);
+    if rows.iter().any(|r| r.len() != first) {
+        let bad: Vec<String> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.len() != m)
+            .map(|(i, r)| format!("row {i} has {}", r.len()))
+            .collect();
+        let more = bad.len().saturating_sub(5);
+        let mut rows_found = bad[..bad.len().min(5)].join(", ");
+        if more > 0 {
+            rows_found.push_str(&format!(" and {more} more"));
+        }
+        return Err(Error::RaggedRows {
+            what: what.into(),
+            expected_rows: n,
+            expected_cols: m,
+            rows: rows_found,
+        });
+    }
+    if rows.len() != n || first != m {
         return Err(Error::Shape {
             what: what.into(),
             expected_rows: n,
             expected_cols: m,
             found_rows: rows.len(),
-            found_cols: bad.unwrap_or(m),
+            found_cols: if rows.is_empty() { 0 } else { first },
         });
     }
     Ok(())
@@ -75,8 +95,8 @@ pub(crate) fn symmetric_psd(what: &str, m: &DMatrix<f64>) -> Result<()> {
                     what: what.into(),
                     reason: format!(
                         "not symmetric: [{i}][{j}] = {} but [{j}][{i}] = {}",
-                        m[(i, j)],
-                        m[(j, i)]
+                        Num(m[(i, j)]),
+                        Num(m[(j, i)])
                     ),
                 });
             }
@@ -87,7 +107,7 @@ pub(crate) fn symmetric_psd(what: &str, m: &DMatrix<f64>) -> Result<()> {
     if min < -1e-9 * scale {
         return Err(Error::NotPositiveSemiDefinite {
             what: what.into(),
-            reason: format!("it has the negative eigenvalue {min}"),
+            reason: format!("it has the negative eigenvalue {}", Num(min)),
         });
     }
     Ok(())

@@ -22,7 +22,10 @@ fn wrong_dimensions() {
     );
     let mut sys = common::paper_system(1.0);
     sys.state.b = tdfilter::model::Entry::known_rows([vec![0.0], vec![1.0, 2.0]]);
-    assert!(matches!(extend(&sys), Err(Error::Shape { what, .. }) if what == "model.b"));
+    // rows of different lengths: which row has which (issue 40: was "found 2x2")
+    assert!(
+        matches!(extend(&sys), Err(Error::RaggedRows { what, rows, .. }) if what == "model.b" && rows == "row 1 has 2")
+    );
     // fixed-size conversion with the wrong N
     assert!(matches!(
         common::paper_extended(1.0).to_model::<2, 1>(0.0),

@@ -543,6 +543,17 @@ fn check_first_step(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Resul
         .symmetric_eigenvalues()
         .iter()
         .fold(0.0_f64, |a, &l| a.max(l));
+    if dt * lambda > 1.0 && model.noise_per_sample {
+        // R = diag(σ²) dt: dt · λmax(P0 S) = λmax(P0 Aᵀ diag(σ)⁻² A) at every dt
+        return Err(Error::Invalid {
+            what: "filter.p0".into(),
+            message: format!(
+                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step. With the noise per sample (observation.noise_std) R = diag(noise_std²) dt, so dt · λmax(P0 S) is the same at every dt: a record of samples with a noise each is read as point samples, [observation] samples = \"point\" (model.md §4), which the Theorem 1 filters integrate in sub-steps; or take a prior variance below {} times this one",
+                Num(dt * lambda),
+                Num(1.0 / (dt * lambda))
+            ),
+        });
+    }
     if dt * lambda > 1.0 {
         return Err(Error::Invalid {
             what: "filter.p0".into(),

@@ -7,7 +7,7 @@
 //! whole number of steps); downstream code trusts the [`Validated`] result.
 //! See the project README for the format, field by field.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::model::Truth;
@@ -282,7 +282,7 @@ impl Scenario {
                 what: "run.horizon".into(),
                 message: format!(
                     "horizon / dt = {} steps: expected between 1 and 1e12",
-                    steps
+                    Num(steps)
                 ),
             });
         }
@@ -438,7 +438,7 @@ impl Validated {
             }
             (Some(_), None) => Err(Error::Invalid {
                 what: "input".into(),
-                message: "the model has an input term: a simulation needs the input, an [input] table (a step, pulses, a PRBS or sines) or `simulate --input FILE`".into(),
+                message: "the model has an input term (bu, bu_delay or du): a simulation needs the input it is driven with, an [input] table in the scenario (kind = \"step\", \"pulses\", \"prbs\" or \"sines\", model.md §12); a measured input goes with its record, as the columns u1..uL that `filter` and `fit` read".into(),
             }),
         }
     }

@@ -180,7 +180,12 @@ pub fn dead_time_steps(tau: f64, dt: f64) -> Result<(usize, f64)> {
     if !(ratio.is_finite() && ratio >= 0.0 && ratio <= (usize::MAX / 4) as f64) {
         return Err(Error::Invalid {
             what: "model.input_delay".into(),
-            message: format!("{tau} is not a dead time of the grid of dt = {dt} (τ >= 0)"),
+            message: format!(
+                "{} is not a dead time of the grid of dt = {} (τ >= 0, at most {} steps)",
+                Num(tau),
+                Num(dt),
+                Num((usize::MAX / 4) as f64)
+            ),
         });
     }
     let whole = ratio.round();

@@ -392,6 +392,9 @@ pub struct ExtendedModel {
     pub delay: f64,
     /// What a sample stands for (model.md §4, "Point samples").
     pub samples: Sampling,
+    /// Whether the observation noise was given per sample (`observation.noise_std`,
+    /// model.md §4 "Noise per sample"): then `R = diag(noise_std²) dt` scales with `dt`.
+    pub noise_per_sample: bool,
     /// The known input's coefficients, if the model has an input (model.md §12).
     pub input: Option<InputModel>,
 }
@@ -534,9 +537,12 @@ fn input_model(
         }
         (false, Some(tau)) if tau.is_finite() && tau >= 0.0 => tau,
         (false, Some(tau)) => {
-            return Err(Error::NotPositive {
+            return Err(Error::Invalid {
                 what: "model.input_delay".into(),
-                value: tau,
+                message: format!(
+                    "{} is not a dead time: τ must be finite and >= 0 (0: no dead time)",
+                    Num(tau)
+                ),
             });
         }
     };
@@ -871,6 +877,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_b,
         delay: st.delay,
         samples: sys.observation.samples,
+        noise_per_sample: !sys.observation.noise_std.is_empty(),
         input: input_model(sys, n, big_n, m)?,
     })
 }
@@ -1025,7 +1032,7 @@ impl fmt::Display for ExtendedModel {
                 self.parameters.join(", ")
             }
         )?;
-        writeln!(f, "delay h = {}", self.delay)?;
+        writeln!(f, "delay h = {}", Num(self.delay))?;
         let c0: Vec<String> = self.c0.iter().map(|v| v.to_string()).collect();
         writeln!(f, "c0 = [{}]", c0.join(", "))?;
         write_matrix(f, "a1", &self.a1)?;
@@ -1072,7 +1079,8 @@ impl fmt::Display for ExtendedModel {
             writeln!(
                 f,
                 "known input u (L = {}), dead time τ = {}:",
-                i.inputs, i.delay
+                i.inputs,
+                Num(i.delay)
             )?;
             write_matrix(f, "bu (of u(t))", &i.bu)?;
             write_matrix(f, "bu_delay (of u(t - τ))", &i.bu_delay)?;
