@@ -8,7 +8,7 @@
 //! take the input exactly.
 
 use super::{Alloc, Frame, Grid, InputModel, VectorOf};
-use crate::error::{Error, Num, Result};
+use crate::error::{Error, Num, Result, Time};
 use nalgebra::{DMatrix, DefaultAllocator, Dim};
 
 /// The input of a run, as one estimator (or the simulator) takes it step by step.
@@ -389,8 +389,8 @@ impl InputSignal {
                             Num(s),
                             Num(grid.t0()),
                             Num(dt),
-                            Num(grid.t0() + ((s - grid.t0()) / dt).floor() * dt),
-                            Num(grid.t0() + ((s - grid.t0()) / dt).ceil() * dt)
+                            Time(grid.t0() + ((s - grid.t0()) / dt).floor() * dt),
+                            Time(grid.t0() + ((s - grid.t0()) / dt).ceil() * dt)
                         ),
                     ));
                 }
@@ -403,7 +403,7 @@ impl InputSignal {
                 format!(
                     "{} is after the run's last time {}: the input would be its offset {} throughout",
                     Num(self.start.unwrap_or(f64::NAN)),
-                    Num(grid.time(rows - 1)),
+                    Time(grid.time(rows - 1)),
                     Num(self.offset)
                 ),
             ));
@@ -607,6 +607,14 @@ mod tests {
                 },
                 "input.start",
                 "take 0.1 or 0.2",
+            ),
+            (
+                InputSignal {
+                    start: Some(9.95),
+                    ..signal(InputKind::Step)
+                },
+                "input.start",
+                "take 9.9 or 10", // grid times at their resolution, not 9.900000000000002
             ),
             (
                 InputSignal {
