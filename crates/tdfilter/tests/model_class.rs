@@ -209,6 +209,44 @@ fn the_other_starts_are_the_ekfs_only() {
     assert!(err.contains("filter.start") && err.contains("ekf"), "{err}");
 }
 
+/// A number the start does not read is refused, naming it (it was silently replaced: the
+/// stationary start with `m0 = [5.0]` gave the same likelihood as without it).
+#[test]
+fn a_start_refuses_the_numbers_it_does_not_read() {
+    for (start, line, field) in [
+        ("stationary", "m0 = [5.0]", "filter.m0"),
+        ("stationary", "p0 = [[1e3]]", "filter.p0"),
+        ("stationary", "history = [1.0]", "filter.history"),
+        (
+            "stationary",
+            "cross_covariance0 = [[1.0]]",
+            "filter.cross_covariance0",
+        ),
+        (
+            "diffuse",
+            "cross_covariance0 = [[1.0]]",
+            "filter.cross_covariance0",
+        ),
+        ("diffuse", "p0 = [[1.0]]", "filter.p0"),
+    ] {
+        let text = OSCILLATOR.replace(
+            "start   = \"stationary\"",
+            &format!("start   = \"{start}\"\n{line}"),
+        );
+        let err = scenario(&text).validate().unwrap_err().to_string();
+        assert!(
+            err.starts_with(&format!("{field}: the {start} start")) && err.contains("leave it out"),
+            "{start}, {line}: {err}"
+        );
+    }
+    // what a start reads is taken: the diffuse start's m0 and history
+    let text = OSCILLATOR.replace(
+        "start   = \"stationary\"",
+        "start   = \"diffuse\"\nm0 = [1.0]\nhistory = [0.5]",
+    );
+    scenario(&text).validate().unwrap();
+}
+
 /// The diffuse start leaves out the first samples until `n` components are observed
 /// (here `n = 1`: the first sample), and `fit` counts what is left.
 #[test]

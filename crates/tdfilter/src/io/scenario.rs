@@ -80,16 +80,18 @@ pub struct FilterSection {
     /// The law of the initial data (default `"constant"`, model.md §2 "The start").
     #[serde(default)]
     pub start: Start,
-    /// `m(t0)`, length `N`. May be left out with `start = "stationary"` (zeros; the
-    /// stationary mean replaces it) and with `"diffuse"` when the extended state holds
-    /// no parameter.
+    /// `m(t0)`, length `N`. Not given with `start = "stationary"` (the stationary mean
+    /// replaces it; so do its law's for `p0`, `history` and `cross_covariance0`, each
+    /// refused there), and may be left out with `"diffuse"` when the extended state
+    /// holds no parameter.
     pub m0: Option<Vec<f64>>,
     /// Prior mean `m(s)` on `[t0-h, t0)`, length `N` (default `m0`).
     pub history: Option<Vec<f64>>,
-    /// `P(t0)`, `N x N`, symmetric positive semi-definite; left out like `m0` (identity).
+    /// `P(t0)`, `N x N`, symmetric positive semi-definite; left out like `m0` (identity;
+    /// refused with `"diffuse"` when the extended state holds no parameter: not read).
     pub p0: Option<Vec<Vec<f64>>>,
     /// `P(s, s-h)` for `s ∈ [t0, t0+h]`, `N x N` (default `p0`): read by the Theorem 1
-    /// filters only.
+    /// filters only (refused with `"diffuse"`, the ekf's start).
     pub cross_covariance0: Option<Vec<Vec<f64>>>,
     /// The estimator (default `"paper"`): any name of [`Estimator`]'s table.
     #[serde(default)]
@@ -318,6 +320,35 @@ impl Scenario {
             Start::Diffuse => model.parameters.is_empty(),
             _ => false,
         };
+        // a number the start does not read is refused, not ignored (model.md §2, "The start")
+        let given = [
+            ("filter.m0", f.m0.is_some()),
+            ("filter.p0", f.p0.is_some()),
+            ("filter.history", f.history.is_some()),
+            ("filter.cross_covariance0", f.cross_covariance0.is_some()),
+        ];
+        let unread = |what: &str| match f.start {
+            Start::Stationary => Some(
+                "the stationary start replaces m0, p0, the history and the cross-covariance by the stationary law of the model (model.md §2): leave it out",
+            ),
+            Start::Diffuse if what == "filter.cross_covariance0" => Some(
+                "the diffuse start is the ekf's, which does not read the cross-covariance (the Theorem 1 filters do, from the constant or the independent start): leave it out",
+            ),
+            Start::Diffuse if what == "filter.p0" && model.parameters.is_empty() => Some(
+                "the diffuse start replaces the block of x in p0 by a flat prior, and the extended state holds no parameter: p0 is not read; leave it out",
+            ),
+            _ => None,
+        };
+        if let Some((what, message)) = given
+            .iter()
+            .filter(|(_, given)| *given)
+            .find_map(|(what, _)| unread(what).map(|m| (what, m)))
+        {
+            return Err(Error::Invalid {
+                what: (*what).into(),
+                message: message.into(),
+            });
+        }
         let required = |what: &str| Error::Invalid {
             what: what.into(),
             message: format!(
