@@ -189,7 +189,8 @@ impl<'a> EstimateRows<'a> {
         let out = self.write_all_rows()?;
         if let Some((k, loglik)) = self.last {
             crate::note!(
-                "{estimator}: log-likelihood {loglik} of {k} samples (against no signal, model.md §9)"
+                "{estimator}: log-likelihood {} of {k} samples (against no signal, model.md §9)",
+                tdfilter::error::Num(loglik)
             );
         }
         if let Some(indefinite) = self.indefinite.filter(|_| !self.strict) {

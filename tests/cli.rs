@@ -2103,6 +2103,31 @@ fn messages_say_what_works() {
     }
     // a ragged matrix: which row has which length
     let fig1 = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    // the summary's log-likelihood in a readable form (was 0.0000000000000568..., and
+    // 5000...000 with 300 digits for a noise of 1e-150)
+    let path = write(
+        "quiet.toml",
+        fig1.replacen(
+            "b  = [[1.0]]\n",
+            "noise_std = [1e150]\nsamples = \"point\"\n",
+            1,
+        )
+        .replace("horizon = 10.0", "horizon = 0.5"),
+    );
+    let o = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("log-likelihood ") && !stderr(&o).contains("0.0000000000"),
+        "{}",
+        stderr(&o)
+    );
     let path = write(
         "ragged.toml",
         fig1.replacen(
