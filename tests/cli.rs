@@ -1134,13 +1134,26 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
 
+/// A parameter's name is checked once, against every kind of column of the library's
+/// tables (`tdfilter::run::Column`), with a message naming the name, where it stands and
+/// the column it would be.
 #[test]
 fn parameter_names_are_identifiers_that_clash_with_no_column() {
     for (name, needle) in [
-        ("y1", "clash with the output column y1 (an observation)"),
-        ("x2", "clash with the output column x2 (a state)"),
-        ("t", "clash with the output column t"),
-        ("m_theta", "clash with the output column m_theta"),
+        ("y1", "(y1, y2, ..: the samples"),
+        ("x2", "(x1, x2, ..: the true state"),
+        ("u1", "(u1, u2, ..: the known input"),
+        ("t", "(t: the grid time)"),
+        ("m_theta", "(m_<name>: the estimates' means)"),
+        ("var_x", "(var_<name>: the estimates' variances)"),
+        ("loglik", "(loglik: the cumulative log-likelihood)"),
+        ("min_eig_p", "(min_eig_p: a covariance diagnostic"),
+        (
+            "ptd_bound_ratio",
+            "(ptd_bound_ratio: a covariance diagnostic",
+        ),
+        ("delay", "(delay: the state delay fit profiles"),
+        ("input_delay", "(input_delay: the dead time fit profiles"),
         ("th,eta", "must be an identifier"),
         ("2theta", "must be an identifier"),
     ] {
@@ -1159,10 +1172,28 @@ fn parameter_names_are_identifiers_that_clash_with_no_column() {
         assert!(!o.status.success(), "{name} accepted");
         let err = stderr(&o);
         assert!(
-            err.contains(&format!("parameter `{name}`")) && err.contains(needle),
+            err.contains(&format!("parameter `{name}` in model.a_delay[1][1]"))
+                && err.contains(needle),
             "{name}: {err}"
         );
     }
+    // issue 40: a constant named u1 in the dead-time example was accepted, simulate wrote
+    // two u1 columns and filter refused its output
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example("dead-time.toml"))
+        .unwrap()
+        .replace("[[\"g\"]]", "[[\"u1\"]]")
+        .replace("[parameters.g]", "[parameters.u1]");
+    let path = dir.path().join("u1.toml");
+    std::fs::write(&path, text).unwrap();
+    let o = run(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(!o.status.success(), "u1 accepted");
+    assert!(
+        stderr(&o).contains("parameter `u1` in model.bu_delay[0][0]")
+            && stderr(&o).contains("the known input"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -1932,6 +1963,195 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     let o = run(&["simulate", no_input.to_str().unwrap(), "-o", "/dev/null"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("[input]"), "{}", stderr(&o));
+}
+
+/// The dead-time example with its `[input]` table replaced by `input` and `[run]` given
+/// `t0`, written into `dir`.
+fn dead_time_with_input(dir: &Path, input: &str, t0: f64) -> PathBuf {
+    let text = std::fs::read_to_string(example("dead-time.toml")).unwrap();
+    let i = text.find("[input]").unwrap();
+    let j = text[i..].find("[truth]").unwrap() + i;
+    let text = format!("{}[input]\n{input}\n\n{}", &text[..i], &text[j..])
+        .replace("[run]\n", &format!("[run]\nt0 = {t0:?}\n"));
+    let path = dir.join("input.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The `u1` column of `simulate`'s output for `scenario`.
+fn simulated_input(scenario: &Path, dir: &Path) -> Vec<f64> {
+    let out = dir.join("u.csv");
+    simulate_to(scenario, &out);
+    let text = std::fs::read_to_string(out).unwrap();
+    let mut lines = text.lines();
+    let c = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "u1")
+        .unwrap();
+    lines
+        .map(|l| l.split(',').nth(c).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// issue 40, item 5: `[input]` accepted nonsense (`width = -1`, `start = nan`: an input 0
+/// throughout, silently), switched a PRBS off its hold grid (`t0 = 0.7, period = 0.3, dt
+/// = 0.1`: at t = 8.3) and made the default seed a square wave for its first 9 holds.
+#[test]
+fn input_generators_are_checked_and_switch_on_their_hold_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    for (input, needle) in [
+        (
+            "kind = \"pulses\"\nperiod = 2.0\nwidth = -1.0",
+            "input.width: -1 is not a positive time",
+        ),
+        ("kind = \"step\"\nstart = nan", "input.start: NaN"),
+        (
+            "kind = \"prbs\"\nperiod = 0.25",
+            "input.period: 0.25 is 2.5 steps of dt = 0.1",
+        ),
+        (
+            "kind = \"step\"\nperiod = 2.0",
+            "input.period: kind = \"step\" has no period",
+        ),
+        (
+            "kind = \"sines\"\nperiods = [0.2]",
+            "input.periods[0]: 0.2 is not a period longer than two steps",
+        ),
+        (
+            "kind = \"step\"\nstart = 500.0",
+            "input.start: 500 is after the run's last time 200",
+        ),
+    ] {
+        let path = dead_time_with_input(dir.path(), input, 0.0);
+        let o = run(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+        assert!(!o.status.success(), "{input} accepted");
+        assert!(stderr(&o).contains(needle), "{input}: {}", stderr(&o));
+    }
+    // the holds in whole steps: 3 steps of 0.1 from t0 = 0.7
+    let path = dead_time_with_input(dir.path(), "kind = \"prbs\"\nperiod = 0.3", 0.7);
+    let u = simulated_input(&path, dir.path());
+    let switches: Vec<usize> = (1..u.len()).filter(|&k| u[k] != u[k - 1]).collect();
+    assert!(switches.len() > 200);
+    assert!(switches.iter().all(|k| k % 3 == 0), "{switches:?}");
+    // the default seed: a coin from the first hold, not a square wave
+    let path = dead_time_with_input(dir.path(), "kind = \"prbs\"\nperiod = 0.1", 0.0);
+    let u = simulated_input(&path, dir.path());
+    assert!(
+        !(1..10).all(|k| u[k] != u[k - 1]),
+        "a square wave: {:?}",
+        &u[..10]
+    );
+}
+
+/// issue 40, item 10: messages that misled. `simulate` suggested `simulate --input FILE`
+/// (there is none); the derivative-form refusal with a noise per sample said to take a
+/// smaller `run.dt` (dt · λmax is the same at every dt there); `input_delay < 0` said
+/// "must be positive" (0 is allowed); `input_delay = 1e300` was printed with 300 digits;
+/// a ragged matrix was "found 3x2".
+#[test]
+fn messages_say_what_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example("dead-time.toml")).unwrap();
+    let write = |name: &str, text: String| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let failing = |args: &[&str]| {
+        let o = run(args);
+        assert!(!o.status.success(), "{args:?} ran");
+        stderr(&o)
+    };
+    // a model with an input and no [input]
+    let i = text.find("[input]").unwrap();
+    let j = text[i..].find("[truth]").unwrap() + i;
+    let path = write("no-input.toml", format!("{}{}", &text[..i], &text[j..]));
+    let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(
+        !e.contains("--input") && e.contains("[input] table") && e.contains("u1..uL"),
+        "{e}"
+    );
+    // derivative samples with a noise per sample: dt does not help, point samples do
+    let path = write(
+        "derivative.toml",
+        text.replace("samples   = \"point\"", "samples   = \"derivative\""),
+    );
+    let e = failing(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(
+        e.contains("the same at every dt")
+            && e.contains("samples = \"point\"")
+            && !e.contains("take run.dt"),
+        "{e}"
+    );
+    // the dead time: 0 is allowed, so the refusal of -1 says >= 0; 1e300 in 5 characters
+    for (tau, needle) in [
+        (
+            "-1.0",
+            "model.input_delay: -1 is not a dead time: τ must be finite and >= 0",
+        ),
+        ("1e300", "model.input_delay: 1e300 is not a dead time"),
+    ] {
+        let path = write(
+            "tau.toml",
+            text.replace("input_delay = 1.55", &format!("input_delay = {tau}")),
+        );
+        let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+        assert!(
+            e.contains(needle) && !e.contains("must be positive") && !e.contains("0000000000"),
+            "{tau}: {e}"
+        );
+    }
+    // a ragged matrix: which row has which length
+    let fig1 = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    // the summary's log-likelihood in a readable form (was 0.0000000000000568..., and
+    // 5000...000 with 300 digits for a noise of 1e-150)
+    let path = write(
+        "quiet.toml",
+        fig1.replacen(
+            "b  = [[1.0]]\n",
+            "noise_std = [1e150]\nsamples = \"point\"\n",
+            1,
+        )
+        .replace("horizon = 10.0", "horizon = 0.5"),
+    );
+    let o = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        "/dev/null",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("log-likelihood ") && !stderr(&o).contains("0.0000000000"),
+        "{}",
+        stderr(&o)
+    );
+    let path = write(
+        "ragged.toml",
+        fig1.replacen(
+            "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0, 0.0], [0.0, 0.0, 100.0]]",
+            "p0                = [[100.0, 10.0, 0.0], [10.0, 100.0], [0.0, 0.0, 100.0]]",
+            1,
+        ),
+    );
+    let e = failing(&["simulate", path.to_str().unwrap(), "-o", "/dev/null"]);
+    assert!(
+        e.contains(
+            "filter.p0: expected a 3x3 matrix, found rows of different lengths: row 1 has 2"
+        ),
+        "{e}"
+    );
 }
 
 /// `compare` on a model with an input: every run driven by the scenario's `[input]`

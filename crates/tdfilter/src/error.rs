@@ -24,6 +24,20 @@ pub enum Error {
         /// Columns found.
         found_cols: usize,
     },
+    /// A matrix written as rows whose rows are of different lengths.
+    #[error(
+        "{what}: expected a {expected_rows}x{expected_cols} matrix, found rows of different lengths: {rows}"
+    )]
+    RaggedRows {
+        /// Which input (field path).
+        what: String,
+        /// Expected number of rows.
+        expected_rows: usize,
+        /// Expected number of columns.
+        expected_cols: usize,
+        /// The rows whose length is not the expected one, `row 1 has 2, row 2 has 4`.
+        rows: String,
+    },
     /// A vector has the wrong length.
     #[error("{what}: expected {expected} entries, found {found}")]
     Length {
@@ -118,6 +132,20 @@ pub enum Error {
         name: String,
         /// The parameters the model has, comma separated.
         known: String,
+    },
+    /// A parameter's name that is a column of the library's tables (model.md §3, "Names").
+    #[error(
+        "parameter `{name}` in {position}: a parameter's columns are NAME, m_NAME and var_NAME, and `{name}` is a column of the tables tdfilter writes ({column}: {holds}): a table with both could not be read back; rename it"
+    )]
+    ReservedName {
+        /// The name.
+        name: String,
+        /// Where it stands, e.g. `model.bu_delay[0][0]`.
+        position: String,
+        /// The columns it is named like: `u1, u2, ..`, `m_<name>`, `loglik`.
+        column: String,
+        /// What those columns hold.
+        holds: &'static str,
     },
     /// The model's sizes are not the ones asked for (a fixed-size `DelayModel<Const<N>, Const<M>>`).
     #[error(

@@ -308,32 +308,59 @@ impl LinearDelaySystem {
         out
     }
 
-    /// The fields where `name` stands, by their scenario keys (`"model.a_delay"`,
-    /// `"model.bu"`, `"observation.noise_std"`, …), in [`LinearDelaySystem::names`]'s order.
-    pub fn places(&self, name: &str) -> Vec<&'static str> {
+    /// Every field that can hold a name, by its scenario key, as rows of entries (a vector
+    /// is one row; `true` for a matrix): `model.a0`, `a`, `a_delay`, `b`, `bu`,
+    /// `bu_delay`, `observation.a0`, `a`, `b`, `noise_std`, `du`.
+    fn fields(&self) -> [(&'static str, bool, Vec<&[Entry]>); 11] {
+        fn rows(m: &[Vec<Entry>]) -> Vec<&[Entry]> {
+            m.iter().map(Vec::as_slice).collect()
+        }
         let (st, obs) = (&self.state, &self.observation);
-        let fields: [(&'static str, Vec<&Entry>); 11] = [
-            ("model.a0", st.a0.iter().collect()),
-            ("model.a", st.a.iter().flatten().collect()),
-            ("model.a_delay", st.a_delay.iter().flatten().collect()),
-            ("model.bu", st.bu.iter().flatten().collect()),
-            ("model.bu_delay", st.bu_delay.iter().flatten().collect()),
-            ("model.b", st.b.iter().flatten().collect()),
-            ("observation.a0", obs.a0.iter().collect()),
-            ("observation.a", obs.a.iter().flatten().collect()),
-            ("observation.du", obs.du.iter().flatten().collect()),
-            ("observation.b", obs.b.iter().flatten().collect()),
-            ("observation.noise_std", obs.noise_std.iter().collect()),
-        ];
-        fields
+        [
+            ("model.a0", false, vec![st.a0.as_slice()]),
+            ("model.a", true, rows(&st.a)),
+            ("model.a_delay", true, rows(&st.a_delay)),
+            ("model.b", true, rows(&st.b)),
+            ("model.bu", true, rows(&st.bu)),
+            ("model.bu_delay", true, rows(&st.bu_delay)),
+            ("observation.a0", false, vec![obs.a0.as_slice()]),
+            ("observation.a", true, rows(&obs.a)),
+            ("observation.b", true, rows(&obs.b)),
+            (
+                "observation.noise_std",
+                false,
+                vec![obs.noise_std.as_slice()],
+            ),
+            ("observation.du", true, rows(&obs.du)),
+        ]
+    }
+
+    /// The fields where `name` stands, by their scenario keys (`"model.a_delay"`,
+    /// `"model.bu"`, `"observation.noise_std"`, …), in [`LinearDelaySystem::fields`]' order.
+    pub fn places(&self, name: &str) -> Vec<&'static str> {
+        let is = |e: &Entry| matches!(e, Entry::Unknown(n) if n == name);
+        self.fields()
             .into_iter()
-            .filter(|(_, entries)| {
-                entries
-                    .iter()
-                    .any(|e| matches!(e, Entry::Unknown(n) if n == name))
-            })
-            .map(|(key, _)| key)
+            .filter(|(_, _, rows)| rows.iter().any(|r| r.iter().any(is)))
+            .map(|(key, _, _)| key)
             .collect()
+    }
+
+    /// Where `name` first stands, as a field and an index (`model.bu_delay[0][0]`), in the
+    /// same order; `None` if it stands nowhere.
+    pub fn position_of(&self, name: &str) -> Option<String> {
+        let is = |e: &Entry| matches!(e, Entry::Unknown(n) if n == name);
+        self.fields().into_iter().find_map(|(key, matrix, rows)| {
+            rows.iter().enumerate().find_map(|(i, row)| {
+                row.iter().position(is).map(|j| {
+                    if matrix {
+                        format!("{key}[{i}][{j}]")
+                    } else {
+                        format!("{key}[{j}]")
+                    }
+                })
+            })
+        })
     }
 
     /// The system with `name` the known constant `value` wherever it stands (its value and
@@ -394,6 +421,9 @@ pub struct ExtendedModel {
     pub delay: f64,
     /// What a sample stands for (model.md §4, "Point samples").
     pub samples: Sampling,
+    /// Whether the observation noise was given per sample (`observation.noise_std`,
+    /// model.md §4 "Noise per sample"): then `R = diag(noise_std²) dt` scales with `dt`.
+    pub noise_per_sample: bool,
     /// The known input's coefficients, if the model has an input (model.md §12).
     pub input: Option<InputModel>,
 }
@@ -536,9 +566,12 @@ fn input_model(
         }
         (false, Some(tau)) if tau.is_finite() && tau >= 0.0 => tau,
         (false, Some(tau)) => {
-            return Err(Error::NotPositive {
+            return Err(Error::Invalid {
                 what: "model.input_delay".into(),
-                value: tau,
+                message: format!(
+                    "{} is not a dead time: τ must be finite and >= 0 (0: no dead time)",
+                    Num(tau)
+                ),
             });
         }
     };
@@ -625,13 +658,13 @@ pub(crate) fn known_list(parameters: &[String]) -> String {
     }
 }
 
-/// The column names the tools write besides the parameters' own (`x1..`, `y1..`, `m_*`,
-/// `var_*` are patterns); a parameter may not take one.
-pub const RESERVED_COLUMNS: &[&str] = &["t", "loglik", "ptd_bound_ratio", "min_eig_p"];
-
 /// A parameter's name must be an identifier (`[A-Za-z_][A-Za-z0-9_]*`: it becomes the
-/// column names `NAME`, `m_NAME`, `var_NAME`) that no other output column has.
-pub fn check_parameter_name(name: &str) -> Result<()> {
+/// column names `NAME`, `m_NAME`, `var_NAME`) of none of the kinds of column the library's
+/// tables have ([`Column::clash`](crate::run::Column::clash): `t`, `x1..`, `y1..`, `u1..`,
+/// `m_*`, `var_*`, `loglik`, the diagnostics, `delay`, `input_delay`), so that every table
+/// written for the model reads back as written. `position` is where the name stands
+/// (`model.bu_delay[0][0]`), for the message.
+pub fn check_parameter_name(name: &str, position: &str) -> Result<()> {
     let identifier = name
         .chars()
         .next()
@@ -639,37 +672,19 @@ pub fn check_parameter_name(name: &str) -> Result<()> {
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !identifier {
         return Err(Error::Invalid {
-            what: format!("parameter `{name}`"),
+            what: format!("parameter `{}` in {position}", crate::error::printable(name)),
             message: "a parameter's name must be an identifier ([A-Za-z_][A-Za-z0-9_]*): it names output columns".into(),
         });
     }
-    let numbered = |prefix: char| is_numbered(name, prefix);
-    let clash = if RESERVED_COLUMNS.contains(&name) {
-        Some(name.to_owned())
-    } else if numbered('x') {
-        Some(format!("{name} (a state)"))
-    } else if numbered('y') {
-        Some(format!("{name} (an observation)"))
-    } else if name.starts_with("m_") || name.starts_with("var_") {
-        Some(format!(
-            "{name} (the estimate columns are m_<name> and var_<name>)"
-        ))
-    } else {
-        None
-    };
-    match clash {
-        Some(column) => Err(Error::Invalid {
-            what: format!("parameter `{name}`"),
-            message: format!("it would clash with the output column {column}"),
+    match crate::run::Column::clash(name) {
+        Some(column) => Err(Error::ReservedName {
+            name: name.to_owned(),
+            position: position.to_owned(),
+            column: column.family(),
+            holds: column.help(),
         }),
         None => Ok(()),
     }
-}
-
-/// Whether `name` is `prefix` followed by digits (`x3`, a state's column; `y2`, a sample's).
-pub(crate) fn is_numbered(name: &str, prefix: char) -> bool {
-    name.strip_prefix(prefix)
-        .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// The largest condition number of `R = B Bᵀ` accepted: above it `R⁻¹` has too few
@@ -800,7 +815,8 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         }
     }
     for (name, _) in sys.names() {
-        check_parameter_name(&name)?;
+        let position = sys.position_of(&name).unwrap_or_default();
+        check_parameter_name(&name, &position)?;
     }
     let mut a1_known = DMatrix::zeros(n, n);
     for (row, r) in st.a.iter().enumerate() {
@@ -890,6 +906,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_b,
         delay: st.delay,
         samples: sys.observation.samples,
+        noise_per_sample: !sys.observation.noise_std.is_empty(),
         input: input_model(sys, n, big_n, m)?,
     })
 }
@@ -1044,7 +1061,7 @@ impl fmt::Display for ExtendedModel {
                 self.parameters.join(", ")
             }
         )?;
-        writeln!(f, "delay h = {}", self.delay)?;
+        writeln!(f, "delay h = {}", Num(self.delay))?;
         let c0: Vec<String> = self.c0.iter().map(|v| v.to_string()).collect();
         writeln!(f, "c0 = [{}]", c0.join(", "))?;
         write_matrix(f, "a1", &self.a1)?;
@@ -1091,7 +1108,8 @@ impl fmt::Display for ExtendedModel {
             writeln!(
                 f,
                 "known input u (L = {}), dead time τ = {}:",
-                i.inputs, i.delay
+                i.inputs,
+                Num(i.delay)
             )?;
             write_matrix(f, "bu (of u(t))", &i.bu)?;
             write_matrix(f, "bu_delay (of u(t - τ))", &i.bu_delay)?;

@@ -189,11 +189,13 @@ impl Forecast {
 /// `t, m_<z>.., var_<z>.., m_y1.., var_y1..` (the layout `tdfilter forecast` writes and
 /// Python returns).
 pub fn forecast_columns(state_names: &[String], m: usize) -> Vec<String> {
-    std::iter::once("t".to_string())
-        .chain(state_names.iter().map(|n| format!("m_{n}")))
-        .chain(state_names.iter().map(|n| format!("var_{n}")))
-        .chain((1..=m).map(|i| format!("m_y{i}")))
-        .chain((1..=m).map(|i| format!("var_y{i}")))
+    use crate::run::Column;
+    let samples = || (1..=m).map(|i| Column::Sample.numbered(i));
+    std::iter::once(Column::Time.name().to_string())
+        .chain(state_names.iter().map(|n| Column::Mean.of(n)))
+        .chain(state_names.iter().map(|n| Column::Variance.of(n)))
+        .chain(samples().map(|y| Column::Mean.of(&y)))
+        .chain(samples().map(|y| Column::Variance.of(&y)))
         .collect()
 }
 

@@ -1556,8 +1556,8 @@ impl DelayKind {
     /// The name of its column in a profile table (`fit -o`) and its key in the JSON.
     pub const fn column(self) -> &'static str {
         match self {
-            DelayKind::State => "delay",
-            DelayKind::Input => "input_delay",
+            DelayKind::State => crate::run::Column::Delay.name(),
+            DelayKind::Input => crate::run::Column::InputDelay.name(),
         }
     }
 }
