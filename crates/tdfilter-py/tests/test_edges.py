@@ -284,6 +284,7 @@ def test_a_stationary_fit_survives_identification_warnings_as_errors(plant):
     s, t, y, u = plant
     text = (open(EXAMPLES / "dead-time.toml").read()
             .replace('variant = "ekf"', 'variant = "ekf"\nstart = "stationary"')
+            .replace("m0      = [0.0]\np0      = [[1.0]]\n", "")
             .replace("[parameters.a]\nvalue = -0.5", "[parameters.a]\nvalue = -0.05"))
     st = tdfilter.Scenario.from_toml(text)
     with w.catch_warnings(record=True) as caught:
