@@ -336,7 +336,9 @@ impl LinearDelaySystem {
     }
 
     /// The fields where `name` stands, by their scenario keys (`"model.a_delay"`,
-    /// `"model.bu"`, `"observation.noise_std"`, …), in [`LinearDelaySystem::fields`]' order.
+    /// `"model.bu"`, `"observation.noise_std"`, …), in the order `model.a0`, `a`,
+    /// `a_delay`, `b`, `bu`, `bu_delay`, then the observation's `a0`, `a`, `b`,
+    /// `noise_std`, `du`.
     pub fn places(&self, name: &str) -> Vec<&'static str> {
         let is = |e: &Entry| matches!(e, Entry::Unknown(n) if n == name);
         self.fields()
