@@ -6,39 +6,10 @@
 
 use clap::CommandFactory;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tdfilter"))
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn example(name: &str) -> PathBuf {
-    root().join("examples").join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// `tdfilter simulate SCENARIO -o OUT`, which must succeed; its stderr.
-fn simulate_to(scenario: &Path, out: &Path) -> String {
-    let o = run(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    stderr(&o)
-}
+mod common;
+use common::{bin, example, root, run, simulate_to, stderr};
 
 /// Compare with (or, with UPDATE_GOLDEN=1, write) a golden file.
 fn golden(name: &str, actual: &str) {
