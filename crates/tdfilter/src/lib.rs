@@ -14,6 +14,7 @@
 //! * [`io`]: the TOML scenario (feature `scenario`) and CSV (feature `csv`).
 #![deny(missing_docs)]
 
+mod columns;
 pub mod error;
 pub mod estimators;
 pub mod io;

@@ -94,7 +94,7 @@ pub struct FilterSection {
     /// filters only (refused with `"diffuse"`, the ekf's start).
     pub cross_covariance0: Option<Vec<Vec<f64>>>,
     /// The estimator (default `"paper"`; `fit`'s default is chosen by
-    /// [`crate::studies::fit::fit_spec`] when none is named): any name of
+    /// `studies::fit::fit_spec` when none is named): any name of
     /// [`Estimator`]'s table.
     #[serde(default)]
     pub variant: Option<Estimator>,
@@ -149,7 +149,7 @@ pub struct Validated {
     /// none).
     pub estimator: Estimator,
     /// Whether the scenario names it (`fit` chooses its own where it does not,
-    /// [`crate::studies::fit::fit_spec`]).
+    /// `studies::fit::fit_spec`).
     pub estimator_named: bool,
     /// The truth, if `[truth]` was given.
     pub truth: Option<ValidatedTruth>,

@@ -662,7 +662,7 @@ pub(crate) fn known_list(parameters: &[String]) -> String {
 
 /// A parameter's name must be an identifier (`[A-Za-z_][A-Za-z0-9_]*`: it becomes the
 /// column names `NAME`, `m_NAME`, `var_NAME`) of none of the kinds of column the library's
-/// tables have ([`Column::clash`](crate::run::Column::clash): `t`, `x1..`, `y1..`, `u1..`,
+/// tables have ([`Column::clash`](crate::columns::Column::clash): `t`, `x1..`, `y1..`, `u1..`,
 /// `m_*`, `var_*`, `loglik`, the diagnostics, `delay`, `input_delay`), so that every table
 /// written for the model reads back as written. `position` is where the name stands
 /// (`model.bu_delay[0][0]`), for the message.
@@ -678,7 +678,7 @@ pub fn check_parameter_name(name: &str, position: &str) -> Result<()> {
             message: "a parameter's name must be an identifier ([A-Za-z_][A-Za-z0-9_]*): it names output columns".into(),
         });
     }
-    match crate::run::Column::clash(name) {
+    match crate::columns::Column::clash(name) {
         Some(column) => Err(Error::ReservedName {
             name: name.to_owned(),
             position: position.to_owned(),
