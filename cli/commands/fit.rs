@@ -58,24 +58,31 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .iter()
         .map(|s| s.parse())
         .collect::<tdfilter::Result<_>>()?;
+    let state_delays = args
+        .delay
+        .as_deref()
+        .map(|h| tdfilter::studies::fit::parse_delays(h, dt, DelayKind::State))
+        .transpose()?;
+    // the estimator's memory is checked at the longest state delay it will run with
+    let longest = state_delays
+        .as_deref()
+        .map_or(v.model.delay, |h| h.iter().copied().fold(0.0, f64::max));
     let spec = tdfilter::studies::fit::fit_spec(
         crate::estimator_spec(&v, &args.est, v.run.seed, steps)?,
         args.est.estimator.is_some() || v.estimator_named,
         &scenario.system(),
         &constants,
         dt,
+        longest,
     )?;
     let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
-    let delays = match (&args.delay, &args.input_delay) {
+    let delays = match (state_delays, &args.input_delay) {
         (Some(h), Some(tau)) => {
-            let (h, tau) = (
-                tdfilter::studies::fit::parse_delays(h, dt, DelayKind::State)?,
-                tdfilter::studies::fit::parse_delays(tau, dt, DelayKind::Input)?,
-            );
+            let tau = tdfilter::studies::fit::parse_delays(tau, dt, DelayKind::Input)?;
             return joint(args, &problem, &h, &tau, started, obs, steps, dt);
         }
-        (Some(text), _) => tdfilter::studies::fit::parse_delays(text, dt, DelayKind::State)?,
+        (Some(h), None) => h,
         (None, Some(text)) => {
             problem = problem.profiling_input_delay()?;
             tdfilter::studies::fit::parse_delays(text, dt, DelayKind::Input)?

@@ -34,7 +34,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     source.report_missing();
     let ahead = tdfilter::studies::predictive::horizon_steps(args.horizon, dt)?;
     let (constants, values) = parse_set(&args.set)?;
-    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps + ahead)?;
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps.saturating_add(ahead))?;
     let problem = Problem::from_scenario(&scenario, record.clone(), spec, constants)
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delay = args.delay.unwrap_or(v.model.delay);

@@ -840,14 +840,7 @@ impl Scenario {
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()
             .map_err(scenario_error)?;
-        let spec = tdfilter::studies::fit::fit_spec(
-            self.spec(estimator, options, self.v.run.seed, record.steps())?,
-            estimator.is_some() || self.v.estimator_named,
-            &self.toml.system(),
-            &constants,
-            dt,
-        )
-        .map_err(scenario_error)?;
+
         let candidates = |d: &Bound<'py, PyAny>, kind: DelayKind| -> PyResult<Vec<f64>> {
             let what = match kind {
                 DelayKind::Input => "input_delay",
@@ -898,6 +891,21 @@ impl Scenario {
             (true, Some(d)) => Some(candidates(d, DelayKind::Input)?),
             _ => None,
         };
+        // the estimator's memory is checked at the longest state delay it will run with
+        let longest = if profile_input {
+            self.v.model.delay
+        } else {
+            delays.iter().copied().fold(0.0, f64::max)
+        };
+        let spec = tdfilter::studies::fit::fit_spec(
+            self.spec(estimator, options, self.v.run.seed, record.steps())?,
+            estimator.is_some() || self.v.estimator_named,
+            &self.toml.system(),
+            &constants,
+            dt,
+            longest,
+        )
+        .map_err(scenario_error)?;
         let cancel = Arc::new(AtomicBool::new(false));
         let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
             .map_err(scenario_error)?
@@ -1473,7 +1481,12 @@ impl Scenario {
     ) -> PyResult<(Problem, Vec<f64>)> {
         let options = options_from_keywords(options)?;
         let (constants, values) = constants_of(set)?;
-        let spec = self.spec(estimator, options, self.v.run.seed, record.steps() + ahead)?;
+        let spec = self.spec(
+            estimator,
+            options,
+            self.v.run.seed,
+            record.steps().saturating_add(ahead),
+        )?;
         let problem =
             Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
         Ok((problem, values))

@@ -161,3 +161,27 @@ fn a_fit_cancelled_in_its_first_simplex_is_cancelled_not_a_panic() {
             .all(|(_, r)| matches!(r, Err(Error::Cancelled)))
     );
 }
+
+/// `fit`'s default estimator is the `ekf` only where its augmented covariance at the
+/// longest delay it will run with fits the memory limit (it grows with the square of the
+/// delay); otherwise the scenario's default, whose likelihood the report calls approximate.
+#[test]
+fn the_default_ekf_is_sized_at_the_longest_candidate_delay() {
+    let text = FEEDBACK.replace("variant = \"ekf\"\n", "");
+    let s = Scenario::from_toml(&text).unwrap();
+    let v = s.validate().unwrap();
+    assert!(!v.estimator_named);
+    let g = vec!["g".parse::<FittedConstant>().unwrap()];
+    let spec = EstimatorSpec::new(v.estimator, 0).max_memory(1 << 20);
+    let at = |longest: f64| {
+        tdfilter::studies::fit::fit_spec(spec, false, &s.system(), &g, v.run.dt, longest)
+            .unwrap()
+            .estimator
+    };
+    // 1 + 5 lags at h = 1: kilobytes; 1 + 10,000 lags at h = 2000: hundreds of megabytes
+    assert_eq!(at(1.0), Estimator::Ekf);
+    assert_eq!(at(2000.0), Estimator::Paper);
+    // an estimator named is kept whatever its memory
+    let named = tdfilter::studies::fit::fit_spec(spec, true, &s.system(), &g, v.run.dt, 1.0);
+    assert_eq!(named.unwrap().estimator, Estimator::Paper);
+}

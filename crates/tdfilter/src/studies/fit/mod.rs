@@ -170,14 +170,16 @@ pub fn fittable(system: &LinearDelaySystem) -> Result<Vec<(String, String)>> {
 /// estimator was named (`--estimator`, `estimator=`, or the scenario's `[filter] variant`:
 /// `named`), else the `ekf` where its likelihood is the exact one — the model linear in
 /// the state once `constants` are fitted, nothing left to estimate online (model.md §8) —
-/// and its memory at the delay `delay` fits `spec.max_memory`; else `spec`, whose
-/// likelihood [`Problem::report`] then warns is approximate.
+/// and its memory at the longest state delay it will run with, `longest`, fits
+/// `spec.max_memory` (its augmented covariance grows with the square of the delay); else
+/// `spec`, whose likelihood [`Problem::report`] then warns is approximate.
 pub fn fit_spec(
     spec: EstimatorSpec,
     named: bool,
     system: &LinearDelaySystem,
     constants: &[FittedConstant],
     dt: f64,
+    longest: f64,
 ) -> Result<EstimatorSpec> {
     if named || spec.estimator == Estimator::Ekf {
         return Ok(spec);
@@ -190,7 +192,7 @@ pub fn fit_spec(
         estimator: Estimator::Ekf,
         ..spec
     };
-    let d = crate::model::delay_steps(system.state.delay, dt).unwrap_or(0);
+    let d = crate::model::delay_steps(longest.max(system.state.delay), dt).unwrap_or(usize::MAX);
     let bytes = ekf.memory_bytes(ext.dim(), ext.obs_dim(), d, ext.delayed_components());
     Ok(if bytes <= u128::from(spec.max_memory) {
         ekf
