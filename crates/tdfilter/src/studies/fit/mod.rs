@@ -672,7 +672,7 @@ impl Problem {
         values: &[f64],
         steps: usize,
     ) -> Result<crate::studies::predictive::Forecast> {
-        let ext = extend(&self.system_with(delay, values))?;
+        let ext = self.extended(delay, values)?;
         crate::studies::predictive::forecast(
             &ext,
             &self.online_prior,
@@ -693,7 +693,7 @@ impl Problem {
         steps: usize,
         each: impl FnMut(&crate::studies::predictive::Prediction) -> Result<()>,
     ) -> Result<()> {
-        let ext = extend(&self.system_with(delay, values))?;
+        let ext = self.extended(delay, values)?;
         crate::studies::predictive::forecast_each(
             &ext,
             &self.online_prior,
@@ -709,7 +709,13 @@ impl Problem {
     /// xn`, then the parameters left in it): a forecast's columns.
     pub fn state_names(&self) -> Result<Vec<String>> {
         let values = self.start();
-        Ok(extend(&self.system_with(self.delay(), &values))?.state_names())
+        Ok(self.extended(self.delay(), &values)?.state_names())
+    }
+
+    /// The extended model (Theorem 2's construction) of [`Problem::system_with`]: what each
+    /// evaluation, forecast and residual check runs on.
+    fn extended(&self, delay: f64, values: &[f64]) -> Result<ExtendedModel> {
+        extend(&self.system_with(delay, values))
     }
 
     /// The normalised innovations of the record and their checks with the delay `delay`
@@ -721,7 +727,7 @@ impl Problem {
         values: &[f64],
         lags: Option<usize>,
     ) -> Result<crate::studies::predictive::Residuals> {
-        let ext = extend(&self.system_with(delay, values))?;
+        let ext = self.extended(delay, values)?;
         crate::studies::predictive::residuals(
             &ext,
             &self.online_prior,
@@ -735,7 +741,7 @@ impl Problem {
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
         self.check_cancel()?;
         self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
-        let ext = extend(&self.system_with(delay, values))?;
+        let ext = self.extended(delay, values)?;
         let spec = self.spec.horizon(self.record.steps());
         let mut est = [runtime_estimator(
             &ext,
