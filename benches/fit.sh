@@ -10,13 +10,13 @@
 #
 #   bash benches/fit.sh [BINARY...]
 #
-# BINARY defaults to target/release/tdfilter (built here); give several to compare builds
+# BINARY defaults to target/release-lto/tdfilter (built here); give several to compare builds
 # on the same records in the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -eq 0 ]; then
-  cargo build --release -q
-  set -- target/release/tdfilter
+  cargo build --profile release-lto -q
+  set -- target/release-lto/tdfilter
 fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

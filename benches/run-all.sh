@@ -37,8 +37,8 @@ echo "## bash benches/throughput.sh"
 bash benches/throughput.sh
 echo "## bash benches/fit.sh"
 bash benches/fit.sh
-echo "## cargo run --release -p tdfilter --example step_loop paper 200"
-cargo run -q --release -p tdfilter --example step_loop paper 200
+echo "## cargo run --profile release-lto -p tdfilter --example step_loop paper 200"
+cargo run -q --profile release-lto -p tdfilter --example step_loop paper 200
 echo "## node web/bench/wasm.mjs"
 bash web/build.sh >/dev/null 2>&1
 node web/bench/wasm.mjs

@@ -8,7 +8,7 @@
 #
 #   bash benches/throughput.sh [BINARY...]
 #
-# BINARY defaults to target/release/tdfilter (built here); give several to compare builds
+# BINARY defaults to target/release-lto/tdfilter (built here); give several to compare builds
 # on the same records in the same run. The gaussian-closure estimator is used: the paper's
 # equations stop (diverge) at t = 38 on this example, and their step costs the same.
 #
@@ -22,8 +22,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -eq 0 ]; then
-  cargo build --release -q
-  set -- target/release/tdfilter
+  cargo build --profile release-lto -q
+  set -- target/release-lto/tdfilter
 fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

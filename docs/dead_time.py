@@ -14,7 +14,7 @@ grid of 0.01 around the best candidate,
 and count how often each 95 % interval holds the truth: the dead time's likelihood-ratio
 interval, the Wald intervals of a and g, and those of the static gain K = -g/a and the
 time constant T = -1/a by the delta method with the fit's correlation matrix.
-Run from the repository root after `cargo build --release`:
+Run from the repository root after `cargo build --profile release-lto`:
 
     python3 docs/dead_time.py [SEEDS]        # default 200 seeds; ~10 min on 2 cores
 """
@@ -27,7 +27,7 @@ import tempfile
 import time
 from multiprocessing import Pool
 
-T = os.environ.get("TDFILTER", "target/release/tdfilter")  # the binary
+T = os.environ.get("TDFILTER", "target/release-lto/tdfilter")  # the binary
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 SCENARIO = "examples/dead-time.toml"
 TRUTH = {"tau": 1.55, "a": -0.5, "g": 0.5, "K": 1.0, "T": 2.0}

@@ -6,7 +6,7 @@ then `tdfilter fit --json` it with each estimator — the delay's profile over a
 online (the estimator's filtered value at T) or, for an estimator named `NAME/fit`, by
 maximum likelihood at each candidate (`--fit theta`: the profile likelihood, theta's MLE at
 the best delay), and theta by maximum likelihood at the true delay.
-Run from the repository root after `cargo build --release`:
+Run from the repository root after `cargo build --profile release-lto`:
 
     python3 docs/identify.py [SEEDS]        # default 200 seeds; ~15 min on 2 cores
 """
@@ -19,7 +19,7 @@ import tempfile
 import time
 from multiprocessing import Pool
 
-T = "target/release/tdfilter"
+T = "target/release-lto/tdfilter"
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 
 # name, scenario, true delay, dt, delay grid, parameter, its truth, estimators for the profile

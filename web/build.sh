@@ -11,9 +11,9 @@ if [ "$have" != "$want" ]; then
   echo "installing wasm-bindgen-cli $want (found: ${have:-none})"
   cargo install wasm-bindgen-cli --version "$want"
 fi
-# no debug info in the shipped module (the native release profile keeps it for profiling)
-CARGO_PROFILE_RELEASE_DEBUG=0 cargo build --release --target wasm32-unknown-unknown -p tdfilter-wasm
-wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release/tdfilter_wasm.wasm
+# the shipped module is a release: link-time optimised, one codegen unit, no debug info
+cargo build --profile release-lto --target wasm32-unknown-unknown -p tdfilter-wasm
+wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release-lto/tdfilter_wasm.wasm
 # wasm-opt from npm's binaryen (web/package.json pins it; Debian's is years older): no name
 # section or producers in the shipped module. Not its -O3 (docs/benchmarks.md, "The page as
 # a visitor meets it"): the same gzipped size within 0.4 % and the same speed once compiled,
