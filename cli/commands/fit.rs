@@ -48,7 +48,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         &outputs,
     )?;
     let started = std::time::Instant::now();
-    let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
+    let v = crate::load_scenario(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
     let dt = source.grid().1;
     let record = source.read_record()?;
@@ -70,12 +70,12 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let spec = tdfilter::studies::fit::fit_spec(
         crate::estimator_spec(&v, &args.est, v.run.seed, steps)?,
         args.est.estimator.is_some() || v.estimator_named,
-        &scenario.system(),
+        &v.system,
         &constants,
         dt,
         longest,
     )?;
-    let mut problem = Problem::from_scenario(&scenario, record, spec, constants.clone())
+    let mut problem = Problem::from_case(&v, record, spec, constants.clone())
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delays = match (state_delays, &args.input_delay) {
         (Some(h), Some(tau)) => {

@@ -27,7 +27,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
         ],
         &outputs,
     )?;
-    let (scenario, v) = crate::load_scenario_source(&args.scenario)?;
+    let v = crate::load_scenario(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(&args.observations, &v)?;
     let dt = source.grid().1;
     let record = source.read_record()?;
@@ -35,7 +35,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     let ahead = tdfilter::studies::predictive::horizon_steps(args.horizon, dt)?;
     let (constants, values) = parse_set(&args.set)?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps.saturating_add(ahead))?;
-    let problem = Problem::from_scenario(&scenario, record.clone(), spec, constants)
+    let problem = Problem::from_case(&v, record.clone(), spec, constants)
         .with_context(|| format!("{}", args.scenario.display()))?;
     let delay = args.delay.unwrap_or(v.model.delay);
     let mut out = Output::open(&csv)?;

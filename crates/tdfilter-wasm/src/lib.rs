@@ -531,7 +531,7 @@ pub fn delay_profile(
     let v = scenario.validate()?;
     let record = Record::simulated(&v, v.run.seed)?;
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
-    let problem = Problem::from_scenario(&scenario, record, spec, vec![])?;
+    let problem = Problem::from_case(&v, record, spec, vec![])?;
     let grid = candidates(lo, hi, step, v.run.dt)?;
     let points = problem.profile(&grid)?;
     let report = problem.report(&grid, &points)?;

@@ -64,8 +64,8 @@ fn main() {
         let names = ["theta", "model.b", "observation.b"];
         let constants: Vec<FittedConstant> = names.iter().map(|s| s.parse().unwrap()).collect();
         let make = || {
-            Problem::from_scenario(
-                &scenario,
+            Problem::from_case(
+                &scenario.validate().unwrap(),
                 record.clone(),
                 EstimatorSpec::new(Estimator::GaussianClosure, 0),
                 constants.clone(),

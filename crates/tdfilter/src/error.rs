@@ -337,6 +337,14 @@ impl std::fmt::Display for Time {
     }
 }
 
+/// The refusal of an input for a model that has none.
+pub(crate) fn no_input() -> Error {
+    Error::Invalid {
+        what: "input".into(),
+        message: "the model has no input term (bu, bu_delay or du, model.md §12)".into(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,11 +26,11 @@ impl<T: Clone + CopyInto> Ring<T> {
     }
 
     /// [`Ring::new`], with an allocation failure as an error naming `what` (never an abort).
-    pub fn try_new(capacity: usize, fill: T, what: &str) -> crate::Result<Self> {
+    pub fn try_new(capacity: usize, fill: T, what: &str) -> crate::error::Result<Self> {
         let capacity = capacity.max(1);
         let mut buf = Vec::new();
         buf.try_reserve_exact(capacity)
-            .map_err(|_| crate::Error::OutOfMemory {
+            .map_err(|_| crate::error::Error::OutOfMemory {
                 what: what.into(),
                 bytes: capacity.saturating_mul(std::mem::size_of::<T>()) as u64,
             })?;
@@ -117,7 +117,7 @@ pub trait CopyInto {
     fn copy_into(&mut self, source: &Self);
 }
 
-impl<R: nalgebra::Dim, C: nalgebra::Dim> CopyInto for crate::model::MatrixOf<R, C>
+impl<R: nalgebra::Dim, C: nalgebra::Dim> CopyInto for crate::types::MatrixOf<R, C>
 where
     nalgebra::DefaultAllocator: nalgebra::allocator::Allocator<R, C>,
 {
@@ -141,10 +141,10 @@ macro_rules! copy_into_by_value {
 copy_into_by_value!(f64, i64, usize);
 
 /// `len` zeros, with an allocation failure as an error naming `what` (never an abort).
-pub(crate) fn try_zeros(len: usize, what: &str) -> crate::Result<Vec<f64>> {
+pub(crate) fn try_zeros(len: usize, what: &str) -> crate::error::Result<Vec<f64>> {
     let mut v = Vec::new();
     v.try_reserve_exact(len)
-        .map_err(|_| crate::Error::OutOfMemory {
+        .map_err(|_| crate::error::Error::OutOfMemory {
             what: what.into(),
             bytes: len.saturating_mul(8) as u64,
         })?;
@@ -167,10 +167,10 @@ pub struct Patterns {
 
 impl Patterns {
     /// Room for the patterns of the last `capacity` samples of length `m`.
-    pub fn try_new(capacity: usize, m: usize, what: &str) -> crate::Result<Self> {
+    pub fn try_new(capacity: usize, m: usize, what: &str) -> crate::error::Result<Self> {
         let capacity = capacity.max(1);
         let len = capacity.saturating_mul(m);
-        let oom = |bytes: usize| crate::Error::OutOfMemory {
+        let oom = |bytes: usize| crate::error::Error::OutOfMemory {
             what: what.into(),
             bytes: bytes as u64,
         };
@@ -214,7 +214,7 @@ impl Patterns {
         if self.len == cap && !self.complete[self.head] {
             self.incomplete -= 1;
         }
-        let complete = crate::estimators::is_complete(y);
+        let complete = crate::types::is_complete(y);
         self.complete[self.head] = complete;
         if !complete {
             self.incomplete += 1;

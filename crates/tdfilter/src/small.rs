@@ -6,7 +6,7 @@
 //! (`Const<N>`) the loops have constant bounds and unroll like hand-written code, and
 //! for runtime sizes (`Dyn`) they are ordinary loops over one allocation per result.
 
-use crate::model::MatrixOf;
+use crate::types::MatrixOf;
 use nalgebra::{DefaultAllocator, Dim, allocator::Allocator};
 
 /// The `r x c` matrix whose entry `(i, j)` is `f(i, j)`, as `Matrix::from_fn`.
@@ -84,7 +84,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Matrix;
+    use crate::types::Matrix;
     use nalgebra::{Const, DMatrix, Dyn};
     use proptest::prelude::*;
 

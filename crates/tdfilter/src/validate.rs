@@ -1,7 +1,7 @@
 //! Checks shared by every constructor at the boundary (finite numbers, shapes, covariances).
 
 use crate::error::{Error, Num, Result};
-use crate::model::MatrixOf;
+use crate::types::MatrixOf;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, Matrix, RawStorage, allocator::Allocator};
 
 /// A matrix written as a list of rows must have `n` rows of `m` entries. Rows of

@@ -54,8 +54,8 @@ fn a_joint_grid_with_holes_says_so_and_every_hole_is_a_real_failure() {
     let v = s.validate().unwrap();
     let record = Record::simulated(&v, 4).unwrap();
     let g = vec!["g".parse::<FittedConstant>().unwrap()];
-    let problem = Problem::from_scenario(
-        &s,
+    let problem = Problem::from_case(
+        &s.validate().unwrap(),
         record.clone(),
         EstimatorSpec::new(Estimator::Ekf, 0),
         g.clone(),
@@ -101,8 +101,8 @@ fn a_joint_grid_with_holes_says_so_and_every_hole_is_a_real_failure() {
     for &(h, tau) in &holes {
         let text = FEEDBACK.replace("input_delay = 0.6", &format!("input_delay = {tau}"));
         let at = Scenario::from_toml(&text).unwrap();
-        let alone = Problem::from_scenario(
-            &at,
+        let alone = Problem::from_case(
+            &at.validate().unwrap(),
             record.clone(),
             EstimatorSpec::new(Estimator::Ekf, 0),
             g.clone(),
@@ -145,8 +145,8 @@ fn a_fit_cancelled_in_its_first_simplex_is_cancelled_not_a_panic() {
     let s = Scenario::from_toml(FEEDBACK).unwrap();
     let record = Record::simulated(&s.validate().unwrap(), 4).unwrap();
     let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
-    let problem = Problem::from_scenario(
-        &s,
+    let problem = Problem::from_case(
+        &s.validate().unwrap(),
         record,
         EstimatorSpec::new(Estimator::Ekf, 0),
         vec!["g".parse().unwrap()],

@@ -100,8 +100,8 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
     let rec = record(&scenario("0.01"), 5);
     let nominal = scenario("1.0");
     let fit = |e: Estimator| {
-        let p = Problem::from_scenario(
-            &nominal,
+        let p = Problem::from_case(
+            &nominal.validate().unwrap(),
             rec.clone(),
             EstimatorSpec::new(e, 0),
             vec![
@@ -157,11 +157,16 @@ fn every_sample_counts_in_the_likelihood() {
     let rec = record(&s, 3);
     let rows = rec.steps();
     let ll = |r: Record| {
-        Problem::from_scenario(&s, r, EstimatorSpec::new(Estimator::Ekf, 0), vec![])
-            .unwrap()
-            .loglik(s.model.delay, &[])
-            .unwrap()
-            .loglik
+        Problem::from_case(
+            &s.validate().unwrap(),
+            r,
+            EstimatorSpec::new(Estimator::Ekf, 0),
+            vec![],
+        )
+        .unwrap()
+        .loglik(s.model.delay, &[])
+        .unwrap()
+        .loglik
     };
     let values = |r: &Record| -> Vec<f64> { r.samples().flatten().copied().collect() };
     let mut y = values(&rec);
@@ -180,8 +185,8 @@ fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_erro
     // θ is constant in truth: the maximum-likelihood intensity of its random walk is 0
     let s = scenario("1.0");
     let rec = record(&s, 11);
-    let p = Problem::from_scenario(
-        &s,
+    let p = Problem::from_case(
+        &s.validate().unwrap(),
         rec,
         EstimatorSpec::new(Estimator::GaussianClosure, 0),
         vec![

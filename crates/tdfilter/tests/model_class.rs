@@ -255,17 +255,23 @@ fn the_diffuse_start_leaves_out_its_burn_in() {
     let s = scenario(&text);
     let v = s.validate().unwrap();
     let record = Record::simulated(&v, 2).unwrap();
-    let problem = Problem::from_scenario(&s, record.clone(), ekf(), vec![]).unwrap();
+    let problem =
+        Problem::from_case(&s.validate().unwrap(), record.clone(), ekf(), vec![]).unwrap();
     let points = problem.profile(&[0.6]).unwrap();
     let report = problem.report(&[0.6], &points).unwrap();
     assert_eq!(report.burn_in, 1);
     assert_eq!(report.nobs, record.samples().count() - 1);
     // the samples after the burn-in: the same as the stationary start's, up to the
     // start's influence, which a long record forgets (a loose check of the sign and scale)
-    let stationary = Problem::from_scenario(&scenario(OSCILLATOR), record, ekf(), vec![])
-        .unwrap()
-        .profile(&[0.6])
-        .unwrap();
+    let stationary = Problem::from_case(
+        &scenario(OSCILLATOR).validate().unwrap(),
+        record,
+        ekf(),
+        vec![],
+    )
+    .unwrap()
+    .profile(&[0.6])
+    .unwrap();
     let (l_diffuse, l_stationary) = (
         points[0].1.as_ref().unwrap().evaluation.loglik,
         stationary[0].1.as_ref().unwrap().evaluation.loglik,
@@ -290,7 +296,8 @@ fn any_coefficient_is_fitted_by_maximum_likelihood() {
             .replace("value = -0.8", "value = -0.3")
             .replace("value = 0.2", "value = 0.5"),
     );
-    let problem = Problem::from_scenario(&s, record, ekf(), names.to_vec()).unwrap();
+    let problem =
+        Problem::from_case(&s.validate().unwrap(), record, ekf(), names.to_vec()).unwrap();
     let points = problem.profile(&[0.6]).unwrap();
     let report = problem.report(&[0.6], &points).unwrap();
     for (i, truth) in [-0.8, 0.2].into_iter().enumerate() {
@@ -351,7 +358,7 @@ fn forecasts_have_their_stated_coverage() {
         let full = Record::simulated(&v, seed).unwrap();
         let y: Vec<f64> = full.samples().map(|y| y[0]).collect();
         let past = Record::new(full.t0(), full.dt(), 1, y[..record_len].to_vec()).unwrap();
-        let problem = Problem::from_scenario(&s, past, ekf(), vec![]).unwrap();
+        let problem = Problem::from_case(&s.validate().unwrap(), past, ekf(), vec![]).unwrap();
         let forecast = problem.forecast(0.6, &[], ahead).unwrap();
         assert_eq!(forecast.rows.len(), ahead + 1);
         for j in [0usize, 4, 19] {
@@ -377,7 +384,7 @@ fn a_forecast_continues_the_filter_and_forgets_the_record() {
     for y in record.samples() {
         est.step(y).unwrap();
     }
-    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let problem = Problem::from_case(&s.validate().unwrap(), record, ekf(), vec![]).unwrap();
     let forecast = problem.forecast(0.6, &[], 500).unwrap();
     assert_eq!(forecast.rows[0].mean_z, est.m().to_vec());
     assert_eq!(forecast.rows[0].var_z[0], est.p()[0]);
@@ -396,7 +403,7 @@ fn residual_checks_pass_the_true_model_and_reject_a_wrong_delay() {
     let s = scenario(&text);
     let v = s.validate().unwrap();
     let record = Record::simulated(&v, 6).unwrap();
-    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let problem = Problem::from_case(&s.validate().unwrap(), record, ekf(), vec![]).unwrap();
     let good = problem.residuals(0.6, &[], None).unwrap();
     let c = good.components[0];
     assert_eq!(c.n, 5001);
@@ -429,7 +436,8 @@ fn the_delayed_term_is_tested_against_the_model_without_it() {
         );
         let s = scenario(&text);
         let record = Record::simulated(&s.validate().unwrap(), seed).unwrap();
-        let problem = Problem::from_scenario(&s, record, ekf(), names.to_vec()).unwrap();
+        let problem =
+            Problem::from_case(&s.validate().unwrap(), record, ekf(), names.to_vec()).unwrap();
         let points = problem.profile(&delays).unwrap();
         let report = problem.report(&delays, &points).unwrap();
         let without = problem.without_delayed_term().unwrap();
@@ -535,7 +543,7 @@ fn residuals_and_forecasts_read_the_input_the_observation_reads() {
     let v = s.validate().unwrap();
     let record = Record::simulated(&v, 12).unwrap();
     let last = record.input(record.steps() - 1).unwrap()[0];
-    let problem = Problem::from_scenario(&s, record, ekf(), vec![]).unwrap();
+    let problem = Problem::from_case(&s.validate().unwrap(), record, ekf(), vec![]).unwrap();
     let r = problem.residuals(0.1, &[], None).unwrap();
     let c = r.components[0];
     assert!(c.mean.abs() < 3.0 / (c.n as f64).sqrt(), "{c:?}");

@@ -1,5 +1,6 @@
 //! The delay-augmented (extended) Kalman filter.
 
+use super::gaussian::{innovation_inverse, inverse_and_logdet, loglik_term};
 use super::steady::Convergence;
 use crate::error::{Error, Num, Result};
 use crate::model::{Alloc, Coefficients, DelayModel, Frame, MatrixOf, VectorOf};
@@ -1157,85 +1158,6 @@ fn add_aged_gain<D: Dim, O: Dim>(
             *lag += gi * nu_c;
         }
     }
-}
-
-impl<D: Dim, O: Dim, C: Coefficients<D, O>> DelayModel<D, O, C>
-where
-    DefaultAllocator: Alloc<D, O>,
-{
-    /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of `a2`).
-    pub(crate) fn delayed_components(&self, t: f64) -> Vec<usize> {
-        let a1d = self.coefficients().a1d(t);
-        delayed_components(self.dims().0.value(), |i, k| a1d[(i, k)], self.a2().terms())
-    }
-}
-
-/// The components `k` of `z(t-h)` that a drift with delayed linear term `a1d` and bilinear
-/// terms `a2` reads: a non-zero column of `a1d`, or the delayed index of a term of `a2`.
-pub(crate) fn delayed_components(
-    n: usize,
-    a1d: impl Fn(usize, usize) -> f64,
-    a2: &[crate::model::A2Term],
-) -> Vec<usize> {
-    (0..n)
-        .filter(|&k| (0..n).any(|i| a1d(i, k) != 0.0) || a2.iter().any(|t| t.k == k))
-        .collect()
-}
-
-/// `log N(y; A0 + A m, S) − log N(y; 0, R/dt)` of a sample `y` with innovation `ν`: the
-/// exact predictive density against the no-signal model (the 2π terms and the Jacobian of
-/// `Δy = y dt` cancel; model.md §9), from `((R/dt)⁻¹, log det(R/dt))` and `(S⁻¹, log det S)`.
-pub(crate) fn loglik_term<O: Dim>(
-    y: &VectorOf<O>,
-    (r_inv, r_logdet): (&MatrixOf<O, O>, f64),
-    nu: &VectorOf<O>,
-    (s_inv, s_logdet): (&MatrixOf<O, O>, f64),
-) -> f64
-where
-    DefaultAllocator: nalgebra::allocator::Allocator<O, O>
-        + nalgebra::allocator::Allocator<O>
-        + nalgebra::allocator::Allocator<nalgebra::U1, O>,
-{
-    0.5 * ((y.transpose() * r_inv * y)[(0, 0)] + r_logdet
-        - (nu.transpose() * s_inv * nu)[(0, 0)]
-        - s_logdet)
-}
-
-/// `S⁻¹` and `log det S` of the innovation covariance at step `k`, or the divergence there.
-fn innovation_inverse<O: Dim>(
-    s: MatrixOf<O, O>,
-    k: usize,
-    grid: &Grid,
-) -> Result<(MatrixOf<O, O>, f64)>
-where
-    DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
-{
-    inverse_and_logdet(s, "innovation covariance").map_err(|_| Error::Diverged {
-        step: k,
-        time: grid.time(k),
-        quantity: "the innovation covariance is not positive definite",
-    })
-}
-
-/// `S⁻¹` and `log det S` of a symmetric positive definite `S`, by one Cholesky factorisation.
-pub(crate) fn inverse_and_logdet<O: Dim>(
-    s: MatrixOf<O, O>,
-    what: &str,
-) -> Result<(MatrixOf<O, O>, f64)>
-where
-    DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
-{
-    let chol = s
-        .cholesky()
-        .ok_or_else(|| Error::NotPositiveDefinite { what: what.into() })?;
-    let logdet = 2.0
-        * chol
-            .l_dirty()
-            .diagonal()
-            .iter()
-            .map(|v| v.ln())
-            .sum::<f64>();
-    Ok((chol.inverse(), logdet))
 }
 
 super::runtime::reference_estimator!(DelayEkf {

@@ -26,7 +26,7 @@ mod chain;
 pub mod diagnostics;
 mod ekf;
 mod factor;
-mod missing;
+mod gaussian;
 mod pf;
 mod point;
 mod registry;
@@ -34,12 +34,11 @@ mod runtime;
 mod steady;
 mod theorem1;
 
+pub use crate::model::is_complete;
+pub(crate) use crate::model::{decoupled, filled, observed_inverse};
 pub use chain::ErlangChain;
 pub use ekf::DelayEkf;
-pub(crate) use ekf::delayed_components;
 pub(crate) use factor::psd_factor;
-pub use missing::is_complete;
-pub(crate) use missing::{decoupled, filled, observed_inverse};
 pub use pf::ParticleFilter;
 pub use point::{MAX_SUBSTEPS, PointFilter, SUBSTEP_ACCURACY, substeps};
 pub use registry::*;
@@ -47,10 +46,4 @@ pub use runtime::*;
 pub use steady::STEADY_TOLERANCE;
 pub use theorem1::*;
 
-/// The refusal of an input for a model that has none.
-pub(crate) fn no_input() -> crate::Error {
-    crate::Error::Invalid {
-        what: "input".into(),
-        message: "the model has no input term (bu, bu_delay or du, model.md §12)".into(),
-    }
-}
+pub(crate) use crate::error::no_input;

@@ -22,7 +22,7 @@
 //! the discrete Bayes update, and the log-likelihood that of the samples' Gaussian
 //! predictive law (model.md §9, as the `ekf`'s).
 
-use super::ekf::{inverse_and_logdet, loglik_term};
+use super::gaussian::{inverse_and_logdet, loglik_term};
 use super::{Filter, FilterState, Theorem1Variant};
 use crate::error::{Error, Num, Result};
 use crate::model::{Alloc, DelayModel, ExtendedModel, Frame, Grid, MatrixOf, Prior, VectorOf};

@@ -190,7 +190,7 @@ macro_rules! reference_estimator {
             fn obs_dim(&self) -> usize {
                 self.model.dims().1.value()
             }
-            fn step(&mut self, y: &[f64]) -> $crate::Result<()> {
+            fn step(&mut self, y: &[f64]) -> $crate::error::Result<()> {
                 let (o, k) = (self.model.dims().1, self.k);
                 $crate::estimators::runtime::check_len(k, o.value(), y)?;
                 $ty::step(self, &$crate::model::VectorOf::<O>::from_column_slice_generic(o, ::nalgebra::U1, y))?;
@@ -223,7 +223,7 @@ macro_rules! reference_estimator {
             fn loglik_burn_rows(&self) -> usize {
                 self.loglik_burn_rows()
             }
-            fn set_input(&mut self, u: &[f64]) -> $crate::Result<()> {
+            fn set_input(&mut self, u: &[f64]) -> $crate::error::Result<()> {
                 $ty::set_input(self, u)
             }
             fn boxed_clone(&self) -> Option<Box<dyn $crate::estimators::RuntimeFilter>> {

@@ -92,9 +92,9 @@ impl Theorem1Variant {
         Theorem1Variant::PaperHeldCrossCovariance,
     ];
 
-    /// The variant's name: that of its [`Estimator`](crate::Estimator) (one name table).
+    /// The variant's name: that of its [`Estimator`](crate::estimators::Estimator) (one name table).
     pub fn name(self) -> &'static str {
-        crate::Estimator::from(self).name()
+        crate::estimators::Estimator::from(self).name()
     }
 }
 

@@ -165,7 +165,7 @@ impl<W: Write> Drop for Writer<W> {
 
 /// A run's table as CSV: the header of a [`TableLayout`] and then one row per row of the
 /// run, estimator 0's values — the rows `tdfilter simulate` and `filter` write (the page's
-/// "Download CSV" is this sink). As a sink, a failed write is [`crate::Error::Invalid`]
+/// "Download CSV" is this sink). As a sink, a failed write is [`crate::error::Error::Invalid`]
 /// (`what`: `"csv"`) with the I/O error's message.
 pub struct TableWriter<W: Write> {
     out: Writer<W>,
@@ -192,14 +192,16 @@ impl<W: Write> TableWriter<W> {
 }
 
 impl<W: Write> Sink for TableWriter<W> {
-    type Error = crate::Error;
-    fn row(&mut self, row: &Row<'_>) -> crate::Result<()> {
+    type Error = crate::error::Error;
+    fn row(&mut self, row: &Row<'_>) -> crate::error::Result<()> {
         self.buf.clear();
         self.layout.push(row, 0, &mut self.buf);
-        self.out.row(&self.buf).map_err(|e| crate::Error::Invalid {
-            what: "csv".into(),
-            message: e.to_string(),
-        })
+        self.out
+            .row(&self.buf)
+            .map_err(|e| crate::error::Error::Invalid {
+                what: "csv".into(),
+                message: e.to_string(),
+            })
     }
 
     /// A simulation's truth goes on to the end after the estimator has failed.

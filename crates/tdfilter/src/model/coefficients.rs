@@ -13,18 +13,9 @@
 
 use crate::error::{Error, Result};
 use crate::small::{build, mul};
-use nalgebra::{
-    DefaultAllocator, Dim, OMatrix, OVector, SMatrix, SVector, U1, allocator::Allocator,
-};
+use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
 
-/// A fixed-size column vector of `f64` (`VectorOf<Const<N>>`).
-pub type Vector<const N: usize> = SVector<f64, N>;
-/// A fixed-size `R x C` matrix of `f64` (`MatrixOf<Const<R>, Const<C>>`).
-pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
-/// A column vector of `f64` of dimension `D`: `Const<N>` (fixed, on the stack) or `Dyn`.
-pub type VectorOf<D> = OVector<f64, D>;
-/// An `R x C` matrix of `f64` of dimensions `Const<N>` or `Dyn`.
-pub type MatrixOf<R, C> = OMatrix<f64, R, C>;
+pub use crate::types::{Matrix, MatrixOf, Vector, VectorOf};
 
 /// The storage every type of dimensions `D` (state) and `O` (observation) needs: the
 /// bound `DefaultAllocator: Alloc<D, O>` stands for the six `Allocator` bounds.
@@ -562,9 +553,8 @@ where
         now: impl Fn(usize) -> bool + Copy,
         delayed: impl Fn(usize) -> bool + Copy,
     ) -> Result<Self> {
-        let r_inv = crate::estimators::observed_inverse(&self.r, now, "observation.b bᵀ (R)")?;
-        let r_inv_delayed =
-            crate::estimators::observed_inverse(&self.r_delayed, delayed, "R(t-h)")?;
+        let r_inv = crate::model::observed_inverse(&self.r, now, "observation.b bᵀ (R)")?;
+        let r_inv_delayed = crate::model::observed_inverse(&self.r_delayed, delayed, "R(t-h)")?;
         let r_cross = &r_inv * &self.cross * &r_inv_delayed;
         Ok(Self {
             r_inv,
@@ -615,6 +605,29 @@ where
     r.cholesky()
         .map(|c| c.inverse())
         .ok_or_else(|| Error::NotPositiveDefinite { what: what.into() })
+}
+
+impl<D: Dim, O: Dim, C: Coefficients<D, O>> DelayModel<D, O, C>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of `a2`).
+    pub(crate) fn delayed_components(&self, t: f64) -> Vec<usize> {
+        let a1d = self.coefficients().a1d(t);
+        delayed_components(self.dims().0.value(), |i, k| a1d[(i, k)], self.a2().terms())
+    }
+}
+
+/// The components `k` of `z(t-h)` that a drift with delayed linear term `a1d` and bilinear
+/// terms `a2` reads: a non-zero column of `a1d`, or the delayed index of a term of `a2`.
+pub(crate) fn delayed_components(
+    n: usize,
+    a1d: impl Fn(usize, usize) -> f64,
+    a2: &[A2Term],
+) -> Vec<usize> {
+    (0..n)
+        .filter(|&k| (0..n).any(|i| a1d(i, k) != 0.0) || a2.iter().any(|t| t.k == k))
+        .collect()
 }
 
 #[cfg(test)]

@@ -12,6 +12,7 @@
 mod coefficients;
 mod grid;
 mod input;
+mod missing;
 mod prior;
 mod simulate;
 mod system;
@@ -19,6 +20,8 @@ mod system;
 pub use coefficients::*;
 pub use grid::*;
 pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps, input_history_slots};
+pub use missing::is_complete;
+pub(crate) use missing::{decoupled, filled, observed_inverse};
 pub use prior::*;
 pub use simulate::*;
 pub use system::*;

@@ -253,7 +253,7 @@ where
     pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
         match &mut self.input {
             Some(input) => input.apply(u, &mut self.frame),
-            None => Err(crate::estimators::no_input()),
+            None => Err(crate::error::no_input()),
         }
     }
 

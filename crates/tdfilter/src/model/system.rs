@@ -937,13 +937,10 @@ impl ExtendedModel {
             .collect()
     }
 
-    /// The row scale of the truth's state noise (see [`crate::model::Truth`]):
-    /// `1` on the rows of `x`; on the parameters' rows `0` ([`ParameterModel::Constant`])
-    /// or `1` ([`ParameterModel::Wiener`]).
     /// How many components of `z(t-h)` the drift reads (`r`: non-zero columns of `a1d`,
     /// delayed indices of `a2`); the EKF keeps `N + r d` entries (model.md §8).
     pub fn delayed_components(&self) -> usize {
-        crate::estimators::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2).len()
+        crate::model::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2).len()
     }
 
     /// The noise rows of the truth's `G`: those of the state, and of the parameters when

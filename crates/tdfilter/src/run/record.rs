@@ -124,16 +124,12 @@ impl Record {
         }
     }
 
-    /// The record a simulation of `v`'s `[truth]` with `seed` makes: every sample
-    /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
-    #[cfg(feature = "scenario")]
-    pub fn simulated(v: &crate::io::scenario::Validated, seed: u64) -> Result<Self> {
-        let mut rec = Self::recording(v.grid(), v.model.dim(), v.model.obs_dim(), false);
-        super::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
-        let record = Self::new(v.run.t0, v.run.dt, rec.m, rec.y)?;
-        match rec.l {
+    /// The record a [`Self::recording`] sink has taken, on the grid `t0 + k dt`.
+    pub(crate) fn finish(self, t0: f64, dt: f64) -> Result<Self> {
+        let record = Self::new(t0, dt, self.m, self.y)?;
+        match self.l {
             0 => Ok(record),
-            l => record.with_input(l, rec.u),
+            l => record.with_input(l, self.u),
         }
     }
 

@@ -98,8 +98,8 @@ impl Tracks {
 }
 
 impl super::Sink for Tracks {
-    type Error = crate::Error;
-    fn row(&mut self, row: &super::Row<'_>) -> crate::Result<()> {
+    type Error = crate::error::Error;
+    fn row(&mut self, row: &super::Row<'_>) -> crate::error::Result<()> {
         let n = self.n;
         let keep = self.thinning.keep(row.k, row.t);
         if keep {

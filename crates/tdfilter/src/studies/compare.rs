@@ -9,13 +9,13 @@
 //! times. NEES and the covariance diagnostics are evaluated at the report times (not
 //! every step), so that the measured time per run is the estimator's own.
 
+use crate::case::Validated;
 use crate::error::{Error, Result};
 use crate::estimators::EstimatorOptions;
 use crate::estimators::diagnostics::{Worst, covariance_diagnostics};
-use crate::io::scenario::Validated;
+use crate::estimators::{Estimator, EstimatorSpec};
 use crate::run::{Record, Row, Sink, Thinning, run as run_rows};
 use crate::studies::exact::ExactSum;
-use crate::{Estimator, EstimatorSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 

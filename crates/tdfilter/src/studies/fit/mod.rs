@@ -57,17 +57,17 @@
 //! let v = scenario.validate()?;
 //! // a record simulated with h = 1
 //! let record = Record::simulated(&v, 3)?;
-//! let problem = Problem::from_scenario(&scenario, record, EstimatorSpec::new(Estimator::GaussianClosure, 0), vec![])?;
+//! let problem = Problem::from_case(&v, record, EstimatorSpec::new(Estimator::GaussianClosure, 0), vec![])?;
 //! let delays: Vec<f64> = (1..=20).map(|i| i as f64 * 0.1).collect();
 //! let profile = problem.profile(&delays)?;
 //! assert_eq!(profile.len(), 20);
 //! # Ok::<(), tdfilter::Error>(())
 //! ```
 
+use crate::case::Validated;
 use crate::error::{Error, Num, Result, Time};
 use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator};
-use crate::io::scenario::Scenario;
 use crate::model::{Entry, ExtendedModel, LinearDelaySystem, NameRole, Prior, extend};
 use crate::run::Record;
 use nalgebra::DMatrix;
@@ -478,15 +478,14 @@ impl Problem {
         })
     }
 
-    /// [`Problem::new`] for a scenario's model and prior; the record must lie on the
-    /// scenario's grid spacing.
-    pub fn from_scenario(
-        scenario: &Scenario,
+    /// [`Problem::new`] for a validated case's system and prior; the record must lie on
+    /// the case's grid spacing.
+    pub fn from_case(
+        v: &Validated,
         record: Record,
         spec: EstimatorSpec,
         constants: Vec<FittedConstant>,
     ) -> Result<Self> {
-        let v = scenario.validate()?;
         if ((record.dt() - v.run.dt) / v.run.dt).abs() > 1e-9 {
             return Err(Error::Invalid {
                 what: "record".into(),
@@ -497,7 +496,7 @@ impl Problem {
                 ),
             });
         }
-        Self::new(scenario.system(), v.prior, record, spec, constants)
+        Self::new(v.system.clone(), v.prior.clone(), record, spec, constants)
     }
 
     /// Stop (with [`Error::Cancelled`]) soon after `flag` is set, e.g. by an interrupt.
@@ -1017,7 +1016,7 @@ impl Problem {
                 }
             }
         }
-        let noisy = self.spec.estimator == crate::Estimator::Pf;
+        let noisy = self.spec.estimator == crate::estimators::Estimator::Pf;
         let mut se = vec![None; p];
         let mut ci95 = vec![None; p];
         let mut correlation = None;
@@ -2378,76 +2377,6 @@ mod tests {
         assert_eq!(e.ci95.1, None);
         let e = delay_estimate(&delays, &vec![3.0; delays.len()]).unwrap();
         assert!(e.flat && e.ci95 == (None, None));
-    }
-
-    #[test]
-    fn a_restarted_filter_gives_the_profile_of_one_built_per_delay_bit_for_bit() {
-        let text = include_str!("../../../../../examples/consistent-h1.toml")
-            .replace("horizon = 20.0", "horizon = 4.0");
-        let scenario = Scenario::from_toml(&text).unwrap();
-        let v = scenario.validate().unwrap();
-        let simulated = Record::simulated(&v, 2).unwrap();
-        let mut y: Vec<f64> = simulated.samples().flatten().copied().collect();
-        y[7] = f64::NAN; // and a missing sample
-        let record = Record::new(0.0, v.run.dt, 1, y).unwrap();
-        for e in [crate::Estimator::GaussianClosure, crate::Estimator::Paper] {
-            let p =
-                Problem::from_scenario(&scenario, record.clone(), EstimatorSpec::new(e, 0), vec![])
-                    .unwrap();
-            // longest first, then shorter and longer ones again
-            let delays = [1.5, 0.5, 1.0, 1.25, 0.75, 1.5];
-            let profile = p.profile(&delays).unwrap();
-            for (h, r) in &profile {
-                let fresh = p.loglik(*h, &[]).unwrap();
-                let restarted = r.as_ref().unwrap();
-                assert_eq!(restarted.evaluation, fresh, "{e} at h = {h}");
-            }
-        }
-    }
-
-    #[cfg(all(feature = "optimise", feature = "parallel"))]
-    #[test]
-    fn a_warm_started_profile_is_the_same_whatever_the_thread_count_and_finds_the_cold_optima() {
-        let text = include_str!("../../../../../examples/delayed-feedback.toml")
-            .replace("horizon = 50.0", "horizon = 10.0");
-        let scenario = Scenario::from_toml(&text).unwrap();
-        let v = scenario.validate().unwrap();
-        let record = Record::simulated(&v, 3).unwrap();
-        let theta: FittedConstant = "theta".parse().unwrap();
-        let p = Problem::from_scenario(
-            &scenario,
-            record,
-            EstimatorSpec::new(crate::Estimator::Ekf, 0),
-            vec![theta],
-        )
-        .unwrap();
-        let delays: Vec<f64> = (0..12).map(|i| 1.2 + 0.02 * i as f64).collect();
-        let on = |threads| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| p.profile(&delays).unwrap())
-        };
-        let (one, two) = (on(1), on(2));
-        for ((h, a), (_, b)) in one.iter().zip(&two) {
-            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
-            // bit-identity is the point: the runs, not the threads, decide the starts
-            assert_eq!(a.values, b.values, "at h = {h}");
-            assert_eq!(a.evaluation.loglik, b.evaluation.loglik, "at h = {h}");
-            // a warm start finds the optimum a cold one finds (within the optimiser's
-            // tolerance: a small fraction of the standard error)
-            let cold = p.maximise(*h).unwrap();
-            let se = cold.se[0].unwrap();
-            assert!(
-                (a.values[0] - cold.values[0]).abs() < 0.01 * se,
-                "at h = {h}"
-            );
-            assert!(
-                (a.evaluation.loglik - cold.evaluation.loglik).abs() < 1e-5,
-                "at h = {h}"
-            );
-        }
     }
 
     #[test]
