@@ -1,0 +1,67 @@
+//! The fitted model carried forward: forecasts and one-step residuals at a delay and
+//! constants.
+
+use super::*;
+
+impl Problem {
+    /// The forecast `steps` steps past the record with the delay `delay` and the
+    /// constants at `values`, kept ([`crate::studies::predictive::forecast`]: refused
+    /// above the memory limit).
+    pub fn forecast(
+        &self,
+        delay: f64,
+        values: &[f64],
+        steps: usize,
+    ) -> Result<crate::studies::predictive::Forecast> {
+        let ext = self.extended(delay, values)?;
+        crate::studies::predictive::forecast(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            steps,
+            self.cancel.as_deref(),
+        )
+    }
+
+    /// The same forecast streamed to `each`, prediction by prediction, in flat memory
+    /// ([`crate::studies::predictive::forecast_each`]); the names of the state's
+    /// components are [`Problem::state_names`].
+    pub fn forecast_each(
+        &self,
+        delay: f64,
+        values: &[f64],
+        steps: usize,
+        each: impl FnMut(&crate::studies::predictive::Prediction) -> Result<()>,
+    ) -> Result<()> {
+        let ext = self.extended(delay, values)?;
+        crate::studies::predictive::forecast_each(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            steps,
+            self.cancel.as_deref(),
+            each,
+        )
+    }
+
+    /// The normalised innovations of the record and their checks with the delay `delay`
+    /// and the constants at `values` ([`crate::studies::predictive::residuals`]).
+    #[cfg(feature = "optimise")]
+    pub fn residuals(
+        &self,
+        delay: f64,
+        values: &[f64],
+        lags: Option<usize>,
+    ) -> Result<crate::studies::predictive::Residuals> {
+        let ext = self.extended(delay, values)?;
+        crate::studies::predictive::residuals(
+            &ext,
+            &self.online_prior,
+            self.spec,
+            &self.record,
+            lags,
+        )
+    }
+}

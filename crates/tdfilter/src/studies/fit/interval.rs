@@ -1,0 +1,129 @@
+//! A delay's estimate from its profile: the best candidate, the refined maximum and the
+//! likelihood-ratio interval (docs/identification.md).
+
+use super::*;
+
+/// What the profile over delays says about the delay.
+///
+/// By construction `ci95` contains `estimate` (an open end stands for the end of the
+/// range) and `estimate` lies on `[grid_best − step, grid_best + step]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayEstimate {
+    /// `ĥ`: the best grid point, refined to the vertex of the parabola through it and its
+    /// two neighbours only where the grid resolves the peak (both neighbours within the
+    /// threshold of the vertex, [`DelayEstimate::refined`]); otherwise the best grid point.
+    pub estimate: f64,
+    /// The reference level of the interval: `ℓ` of the vertex where refined, else of the
+    /// best grid point.
+    pub loglik: f64,
+    /// The best evaluated candidate and its `ℓ`.
+    pub grid_best: (f64, f64),
+    /// Whether `estimate` is the parabola's vertex rather than a grid point.
+    pub refined: bool,
+    /// The 95 % likelihood-ratio interval `{h : 2 (ℓ_ref − ℓ(h)) <= 3.84}` (`ℓ_ref` =
+    /// [`DelayEstimate::loglik`]), each end interpolated linearly between the last
+    /// candidate inside and the first outside; `None` where it reaches the end of the range.
+    pub ci95: (Option<f64>, Option<f64>),
+    /// Whether the whole range lies within the threshold: the record does not identify
+    /// the delay there.
+    pub flat: bool,
+    /// Whether the grid is too coarse to locate the peak: no neighbour of the best
+    /// candidate lies within the threshold, so the interval holds one candidate only (a
+    /// dead time's then reaches the neighbours, [`dead_time_estimate`]).
+    pub coarse: bool,
+}
+
+/// The warning of a dead-time profile on a record whose input never changes.
+pub(super) const CONSTANT_INPUT: &str = "the input is constant over the record: it does not excite the system, so its dead time is not identified; whatever the profile shows comes only from the input's switch-on at t0 (the model holds it at zero before t0, model.md §12), which a system already driven at that level does not have; drive the experiment with a step, pulses or a PRBS";
+
+impl DelayEstimate {
+    /// As the fit's JSON gives it: the estimate, its interval, the best candidate, the
+    /// flags, and the profile (`grid`, `loglik`, null where the estimator failed).
+    pub fn to_json(&self, grid: &[f64], loglik: &[f64]) -> serde_json::Value {
+        serde_json::json!({
+            "estimate": self.estimate,
+            "ci95": [self.ci95.0, self.ci95.1],
+            "grid_best": {"delay": self.grid_best.0, "loglik": self.grid_best.1},
+            "refined": self.refined,
+            "flat": self.flat,
+            "coarse": self.coarse,
+            "grid": grid,
+            "loglik": loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// The dead time's estimate from its profile (model.md §12): [`delay_estimate`], except
+/// that on a grid too coarse for the peak the interval reaches the neighbouring candidates
+/// — a dead time may lie between them, where the profile was not evaluated, so the ends
+/// interpolated between candidates would claim more than the grid shows.
+pub fn dead_time_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
+    let mut d = delay_estimate(delays, loglik)?;
+    if d.coarse
+        && let Some(i) = delays.iter().position(|&h| h == d.grid_best.0)
+    {
+        d.ci95 = (
+            i.checked_sub(1).map(|j| delays[j]),
+            delays.get(i + 1).copied(),
+        );
+    }
+    Some(d)
+}
+
+/// The delay estimate from a profile `ℓ(delays)` on a strictly increasing grid (see
+/// [`DelayEstimate`]); `None` unless some `ℓ` is finite. A candidate whose `ℓ` is not
+/// finite (the estimator failed there) counts as outside every interval.
+pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
+    let n = loglik.len().min(delays.len());
+    let best = (0..n)
+        .filter(|&i| loglik[i].is_finite())
+        .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))?;
+    let grid_best = (delays[best], loglik[best]);
+    let (mut estimate, mut top, mut refined) = (grid_best.0, grid_best.1, false);
+    if best > 0 && best + 1 < n {
+        let (x0, x1, x2) = (delays[best - 1], delays[best], delays[best + 1]);
+        let (y0, y1, y2) = (loglik[best - 1], loglik[best], loglik[best + 1]);
+        if y0.is_finite() && y2.is_finite() {
+            // The vertex of the parabola through the three points (it lies in [x0, x2]).
+            let d01 = (y1 - y0) / (x1 - x0);
+            let d12 = (y2 - y1) / (x2 - x1);
+            let a = (d12 - d01) / (x2 - x0);
+            if a < 0.0 {
+                let b = d01 - a * (x0 + x1);
+                let x = (-b / (2.0 * a)).clamp(x0, x2);
+                let vertex = y0 + d01 * (x - x0) + a * (x - x0) * (x - x1);
+                // Only where both neighbours lie within the threshold of the vertex does
+                // the grid resolve the peak: then the interval, cut against the vertex,
+                // still holds both neighbours and so the vertex between them.
+                if vertex >= y1 && y0 >= vertex - HALF_CHI2_95 && y2 >= vertex - HALF_CHI2_95 {
+                    (estimate, top, refined) = (x, vertex, true);
+                }
+            }
+        }
+    }
+    let cut = top - HALF_CHI2_95;
+    let below = |i: usize| loglik[i] < cut || loglik[i].is_nan();
+    let cross = |i: usize, j: usize| {
+        // between candidates i (inside) and j (outside): linear in ℓ
+        if loglik[j].is_finite() {
+            let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
+            delays[i] + t * (delays[j] - delays[i])
+        } else {
+            delays[i]
+        }
+    };
+    let lo = (0..best).rev().find(|&i| below(i)).map(|i| cross(i + 1, i));
+    let hi = (best + 1..n).find(|&i| below(i)).map(|i| cross(i - 1, i));
+    let flat = (0..n).all(|i| !below(i));
+    let inside = |i: Option<usize>| i.is_some_and(|i| i < n && !below(i));
+    let coarse = n > 1 && !inside(best.checked_sub(1)) && !inside(Some(best + 1));
+    Some(DelayEstimate {
+        estimate,
+        loglik: top,
+        grid_best,
+        refined,
+        ci95: (lo, hi),
+        flat,
+        coarse,
+    })
+}

@@ -1,0 +1,127 @@
+//! The log-likelihood of a record at a delay and constants (model.md §9): one run of the
+//! estimator, against the no-signal model.
+
+use super::*;
+
+/// One evaluation of the log-likelihood.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// The log-density of the record's samples: the estimator's `ℓ` (model.md §9) plus the
+    /// no-signal density it is relative to, so that values with different noise scales
+    /// compare.
+    pub loglik: f64,
+    /// The unknown parameters left in the extended state: `(name, m(T), var(T))`.
+    pub online: Vec<(String, f64, f64)>,
+    /// The samples, from the first, whose log-density is left out (the diffuse start's
+    /// burn-in, model.md §2); 0 otherwise.
+    pub burn_in: usize,
+    /// For a filter with a cross-covariance `P(t, t-h)` (Theorem 1's): the largest
+    /// `|Ptd_ij| / sqrt(P_ii P_jj(t-h))` at the end of the record, which no Gaussian law
+    /// puts above 1 ([`crate::estimators::diagnostics::covariance_diagnostics`]).
+    pub ptd_bound_ratio: Option<f64>,
+}
+
+impl Problem {
+    /// `ℓ` of the record with the delay `delay` and the constants at `values`.
+    pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
+        self.check_cancel()?;
+        self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
+        let ext = self.extended(delay, values)?;
+        let spec = self.spec.horizon(self.record.steps());
+        let mut est = [runtime_estimator(
+            &ext,
+            &self.online_prior,
+            self.record.grid(),
+            spec,
+        )?];
+        self.consume(&mut est, &ext)
+    }
+
+    /// Run `est` (at step 0) over the record through the run layer, checking the cancel
+    /// flag at every row: its `ℓ` plus `no_signal`, and the online estimates of `ext`'s
+    /// unknown parameters.
+    pub(super) fn consume(
+        &self,
+        estimator: &mut [Box<dyn RuntimeFilter>],
+        ext: &ExtendedModel,
+    ) -> Result<Evaluation> {
+        let mut sink = crate::run::Cancellable::new(self.cancel.as_deref());
+        let outcome = crate::run::run::<_, _, Error>(
+            &mut &self.record,
+            estimator,
+            self.record.steps(),
+            &mut sink,
+        )?;
+        if let Some(Some(failure)) = outcome.failures.into_iter().next() {
+            return Err(failure.error);
+        }
+        let est = estimator.first().ok_or_else(|| Error::Invalid {
+            what: "fit".into(),
+            message: "no estimator to run".into(),
+        })?;
+        let burn = est.loglik_burn_rows();
+        let no_signal = self.no_signal(&ext.obs_b, self.record.dt(), burn)?;
+        let n_all = ext.dim();
+        let online = ext
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(j, name)| {
+                let i = ext.n + j;
+                (name.clone(), est.m()[i], est.p()[i * n_all + i])
+            })
+            .collect();
+        let ptd_bound_ratio = est.ptd().map(|ptd| {
+            crate::estimators::diagnostics::covariance_diagnostics(
+                n_all,
+                est.p(),
+                Some(ptd),
+                est.p_delayed(),
+            )
+            .ptd_bound_ratio
+        });
+        let evaluation = Evaluation {
+            loglik: est.loglik() + no_signal,
+            burn_in: burn,
+            online,
+            ptd_bound_ratio,
+        };
+        Ok(evaluation)
+    }
+
+    /// `Σ_k log N(y_k,O; 0, R_OO / dt)` over the observed components of `y_0 .. y_{R-1}`:
+    /// the no-signal density the estimators' `ℓ` is relative to (model.md §9). Added to
+    /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
+    /// scales (docs/identification.md).
+    pub(super) fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64, burn: usize) -> Result<f64> {
+        let r_dt = obs_b * obs_b.transpose() / dt;
+        let m = self.record.obs_dim();
+        let density = |observed: &[usize], y: &[f64]| -> Result<f64> {
+            let r = DMatrix::from_fn(observed.len(), observed.len(), |i, j| {
+                r_dt[(observed[i], observed[j])]
+            });
+            let chol = r.cholesky().ok_or_else(|| Error::NotPositiveDefinite {
+                what: "observation.b bᵀ (R)".into(),
+            })?;
+            let logdet: f64 = chol.l_dirty().diagonal().iter().map(|v| 2.0 * v.ln()).sum();
+            let yo = nalgebra::DVector::from_fn(observed.len(), |i, _| y[observed[i]]);
+            let quad = yo.dot(&chol.solve(&yo));
+            Ok(-0.5 * (quad + logdet + observed.len() as f64 * (2.0 * std::f64::consts::PI).ln()))
+        };
+        let all: Vec<usize> = (0..m).collect();
+        let mut total = 0.0;
+        for y in self.record.samples().skip(burn) {
+            total += if crate::estimators::is_complete(y) {
+                density(&all, y)?
+            } else {
+                let observed: Vec<usize> = (0..m).filter(|&i| !y[i].is_nan()).collect();
+                if observed.is_empty() {
+                    0.0
+                } else {
+                    density(&observed, y)?
+                }
+            };
+        }
+        Ok(total)
+    }
+}

@@ -1,0 +1,326 @@
+//! The fit problem: a system with constants to fit, a prior, a record and an estimator, and
+//! the model at a delay and constants.
+
+use super::*;
+
+impl Problem {
+    /// The likelihood of `record` under `system` (the user's linear delay system, model.md
+    /// §3) with the filter's `prior` over the extended state `z = [x, θ]`, run by `spec`'s
+    /// estimator on the record's grid, as a function of the delay and of `constants`:
+    /// every constant must name something in the system (an unknown parameter, a noise
+    /// scale), the prior must be over the extended state and the samples of the length
+    /// the observation gives.
+    pub fn new(
+        system: LinearDelaySystem,
+        prior: Prior<Dyn>,
+        record: Record,
+        spec: EstimatorSpec,
+        constants: Vec<FittedConstant>,
+    ) -> Result<Self> {
+        let ext = extend(&system)?;
+        prior.check_dim(ext.dim())?;
+        if record.obs_dim() != ext.obs_dim() {
+            return Err(Error::Length {
+                what: "record (its samples against observation.a's rows)".into(),
+                expected: ext.obs_dim(),
+                found: record.obs_dim(),
+            });
+        }
+        let parameters = ext.parameters.clone();
+        for (i, c) in constants.iter().enumerate() {
+            if constants[..i].contains(c) {
+                return Err(Error::Invalid {
+                    what: "fit".into(),
+                    message: format!("`{c}` is named twice"),
+                });
+            }
+            let names = system.names();
+            let unknown = |message: String| Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "`{c}`: {message} (what can be fitted: {})",
+                    fittable_list(&system)
+                ),
+            };
+            match c {
+                FittedConstant::Parameter(name) if !names.iter().any(|(n, _)| n == name) => {
+                    return Err(unknown(format!("the scenario has no name `{name}`")));
+                }
+                FittedConstant::Intensity(name) if !parameters.contains(name) => {
+                    return Err(unknown(format!(
+                        "`{name}` is not a parameter of the extended state, so it has no intensity"
+                    )));
+                }
+                FittedConstant::ModelNoise
+                    if system
+                        .state
+                        .b
+                        .iter()
+                        .flatten()
+                        .any(|e| matches!(e, Entry::Unknown(_))) =>
+                {
+                    return Err(unknown(
+                        "model.b has names: fit them, not a common scale".into(),
+                    ));
+                }
+                FittedConstant::ObservationNoise
+                    if system
+                        .observation
+                        .b
+                        .iter()
+                        .flatten()
+                        .chain(&system.observation.noise_std)
+                        .any(|e| matches!(e, Entry::Unknown(_))) =>
+                {
+                    return Err(unknown(
+                        "the observation noise has names: fit them, not a common scale".into(),
+                    ));
+                }
+                _ => {}
+            }
+            if let FittedConstant::Intensity(name) = c
+                && constants.contains(&FittedConstant::Parameter(name.clone()))
+            {
+                return Err(Error::Invalid {
+                    what: "fit".into(),
+                    message: format!(
+                        "`{c}`: {name} is fitted as a constant, so it has no intensity"
+                    ),
+                });
+            }
+        }
+        let n = ext.n;
+        let fitted: Vec<usize> = constants
+            .iter()
+            .filter_map(|c| match c {
+                FittedConstant::Parameter(name) => {
+                    parameters.iter().position(|p| p == name).map(|j| n + j)
+                }
+                _ => None,
+            })
+            .collect();
+        let keep: Vec<usize> = (0..ext.dim()).filter(|i| !fitted.contains(i)).collect();
+        let online_prior = prior.marginal(&keep);
+        let roles = system.names();
+        let positive = constants
+            .iter()
+            .map(|c| match c {
+                FittedConstant::Parameter(name) => roles
+                    .iter()
+                    .any(|(n, r)| n == name && *r == NameRole::NoiseFactor),
+                _ => true,
+            })
+            .collect();
+        Ok(Self {
+            system,
+            prior,
+            online_prior,
+            record,
+            spec,
+            constants,
+            positive,
+            parameters,
+            n,
+            counters: std::sync::Arc::default(),
+            cancel: None,
+            input_delay: false,
+        })
+    }
+
+    /// [`Problem::new`] for a validated case's system and prior; the record must lie on
+    /// the case's grid spacing.
+    pub fn from_case(
+        v: &Validated,
+        record: Record,
+        spec: EstimatorSpec,
+        constants: Vec<FittedConstant>,
+    ) -> Result<Self> {
+        if ((record.dt() - v.run.dt) / v.run.dt).abs() > 1e-9 {
+            return Err(Error::Invalid {
+                what: "record".into(),
+                message: format!(
+                    "its dt = {} is not the scenario's run.dt = {}",
+                    record.dt(),
+                    v.run.dt
+                ),
+            });
+        }
+        Self::new(v.system.clone(), v.prior.clone(), record, spec, constants)
+    }
+
+    /// Stop (with [`Error::Cancelled`]) soon after `flag` is set, e.g. by an interrupt.
+    pub fn cancel_on(mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    /// [`Error::Cancelled`] once the cancel flag is set.
+    pub(super) fn check_cancel(&self) -> Result<()> {
+        crate::run::Cancellable::new(self.cancel.as_deref()).check()
+    }
+
+    /// The fitted constants.
+    pub fn constants(&self) -> &[FittedConstant] {
+        &self.constants
+    }
+
+    /// The likelihood evaluations so far (each one run of the estimator over the record).
+    pub fn evaluations(&self) -> usize {
+        self.counters.evaluations.load(Ordering::Relaxed)
+    }
+
+    /// The candidates (delays, pairs of a joint profile) whose maximum is done so far: the
+    /// progress of [`Problem::profile`] and [`Problem::joint_profile`].
+    pub fn candidates_done(&self) -> usize {
+        self.counters.candidates.load(Ordering::Relaxed)
+    }
+
+    /// The same problem profiling the known input's dead time `τ` (model.md §12) instead
+    /// of the state delay: every "delay" of [`Problem::profile`], [`Problem::loglik`] and
+    /// the report is then `τ`. An error unless the model has a delayed input term.
+    pub fn profiling_input_delay(mut self) -> Result<Self> {
+        if self.system.state.bu_delay.is_empty() {
+            return Err(Error::Invalid {
+                what: "--input-delay".into(),
+                message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
+            });
+        }
+        self.input_delay = true;
+        Ok(self)
+    }
+
+    /// Whether the profiled delay is the input's dead time.
+    pub fn profiles_input_delay(&self) -> bool {
+        self.input_delay
+    }
+
+    /// Whether the record's input is the same at every row (then it excites nothing and
+    /// its dead time is not identified).
+    pub(super) fn constant_input(&self) -> bool {
+        let r = &self.record;
+        r.inputs() > 0 && (1..r.steps()).all(|k| r.input(k) == r.input(0))
+    }
+
+    /// The system's delay (the input's dead time when that is profiled).
+    pub fn delay(&self) -> f64 {
+        if self.input_delay {
+            self.system.state.input_delay.unwrap_or(0.0)
+        } else {
+            self.system.state.delay
+        }
+    }
+
+    /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
+    /// at the system's value (1 unless given).
+    pub fn start(&self) -> Vec<f64> {
+        self.constants
+            .iter()
+            .map(|c| match c {
+                FittedConstant::Parameter(name) => match self.system.values.get(name) {
+                    Some(&v) => v,
+                    None => self.prior.m0()[self.n + self.index(name)],
+                },
+                FittedConstant::ModelNoise | FittedConstant::ObservationNoise => 1.0,
+                FittedConstant::Intensity(name) => {
+                    self.system.intensities.get(name).copied().unwrap_or(1.0)
+                }
+            })
+            .collect()
+    }
+
+    pub(super) fn index(&self, name: &str) -> usize {
+        self.parameters.iter().position(|p| p == name).unwrap_or(0)
+    }
+
+    /// The system with `delay` and the constants at `values`: a parameter fitted as a
+    /// constant is a known entry (and leaves the extended state), a noise scale multiplies
+    /// its factor, an intensity replaces the parameter's.
+    pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
+        let mut s = self.system.clone();
+        if self.input_delay {
+            s.state.input_delay = Some(delay);
+        } else {
+            s.state.delay = delay;
+        }
+        let scale = |entries: &mut dyn Iterator<Item = &mut Entry>, v: f64| {
+            for e in entries {
+                if let Entry::Known(b) = e {
+                    *b *= v;
+                }
+            }
+        };
+        for (c, &v) in self.constants.iter().zip(values) {
+            match c {
+                FittedConstant::Parameter(name) => s = s.with_constant(name, v),
+                FittedConstant::ModelNoise => scale(&mut s.state.b.iter_mut().flatten(), v),
+                FittedConstant::ObservationNoise => {
+                    let obs = &mut s.observation;
+                    scale(&mut obs.b.iter_mut().flatten().chain(&mut obs.noise_std), v)
+                }
+                FittedConstant::Intensity(name) => {
+                    s.intensities.insert(name.clone(), v);
+                }
+            }
+        }
+        s
+    }
+
+    /// The same problem for the model without the delayed term (`a_delay = 0`, model.md
+    /// §9 "Model choice"): the names that stood only there leave the fitted constants and
+    /// the extended state (the prior's marginal over what stays). Its maximum against this
+    /// one's is the likelihood-ratio test of the delay.
+    pub fn without_delayed_term(&self) -> Result<Self> {
+        let mut system = self.system.clone();
+        for e in system.state.a_delay.iter_mut().flatten() {
+            *e = Entry::Known(0.0);
+        }
+        let names: Vec<String> = system.names().into_iter().map(|(n, _)| n).collect();
+        system.values.retain(|n, _| names.contains(n));
+        system.intensities.retain(|n, _| names.contains(n));
+        let remaining = extend(&system)?.parameters;
+        let keep: Vec<usize> = (0..self.n)
+            .chain(
+                self.parameters
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| remaining.contains(p))
+                    .map(|(j, _)| self.n + j),
+            )
+            .collect();
+        let constants = self
+            .constants
+            .iter()
+            .filter(|c| match c {
+                FittedConstant::Parameter(n) => names.contains(n),
+                FittedConstant::Intensity(n) => remaining.contains(n),
+                _ => true,
+            })
+            .cloned()
+            .collect();
+        let mut problem = Self::new(
+            system,
+            self.prior.marginal(&keep),
+            self.record.clone(),
+            self.spec,
+            constants,
+        )?;
+        problem.cancel = self.cancel.clone();
+        problem.counters = self.counters.clone();
+        // a profile of the input's dead time profiles it in the null model too
+        problem.input_delay = self.input_delay;
+        Ok(problem)
+    }
+
+    /// The names of the extended state's components with the constants fitted (`x1 ..
+    /// xn`, then the parameters left in it): a forecast's columns.
+    pub fn state_names(&self) -> Result<Vec<String>> {
+        let values = self.start();
+        Ok(self.extended(self.delay(), &values)?.state_names())
+    }
+
+    /// The extended model (Theorem 2's construction) of [`Problem::system_with`]: what each
+    /// evaluation, forecast and residual check runs on.
+    pub(super) fn extended(&self, delay: f64, values: &[f64]) -> Result<ExtendedModel> {
+        extend(&self.system_with(delay, values))
+    }
+}

@@ -1,0 +1,293 @@
+//! What `fit` reports: the profile, the constants at the best delay, the tests asked for and
+//! the warnings, and its JSON form.
+
+use super::*;
+
+/// What `fit` reports (`tdfilter fit`, the Python `Scenario.fit`, the JSON schema of
+/// `fit --json`): the profile, the best point's estimates and the warnings that name what
+/// the record does not identify.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The estimator's name.
+    pub estimator: &'static str,
+    /// The candidate delays.
+    pub delays: Vec<f64>,
+    /// `ℓ` at each (`−∞` where the estimator failed).
+    pub loglik: Vec<f64>,
+    /// The delay estimate (when a range of delays was profiled).
+    pub delay: Option<DelayEstimate>,
+    /// The names of the fitted constants.
+    pub names: Vec<String>,
+    /// The estimates at the best candidate.
+    pub mle: Mle,
+    /// Sentences for what the record does not identify (and failed candidates).
+    pub warnings: Vec<Warning>,
+    /// The samples the log-likelihood counts: rows with at least one observed component,
+    /// after the burn-in.
+    pub nobs: usize,
+    /// The quantities fitted: the constants, and the delay when a range was profiled
+    /// (parameters left in the extended state are filtered, not counted).
+    pub fitted: usize,
+    /// The law of the initial data, and the samples the diffuse start leaves out.
+    pub start: crate::model::Start,
+    /// Leading samples whose log-density is left out (the diffuse start's burn-in).
+    pub burn_in: usize,
+    /// Whether the profiled delay is the known input's dead time `τ` (model.md §12)
+    /// rather than the state delay `h`: the JSON's `profiled`.
+    pub input_delay: bool,
+    /// Per constant of `names`, whether it is fitted on the log scale (a scale, an
+    /// intensity: its Wald interval is `exp(ln v ± z se_ln)`): the JSON's `scale`.
+    pub log_scale: Vec<bool>,
+}
+
+/// The delayed model against the same model without the delayed term (`fit
+/// --without-delay`, model.md §9 "Model choice").
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayTest {
+    /// `ℓ` of the model without the delayed term, at its maximum.
+    pub loglik: f64,
+    /// Its fitted quantities (the constants left, and the input's dead time where it is
+    /// profiled) and its criteria.
+    pub fitted: usize,
+    /// `2 k0 − 2 ℓ0`.
+    pub aic: f64,
+    /// `k0 ln(nobs) − 2 ℓ0`.
+    pub bic: f64,
+    /// The likelihood-ratio statistic `2 (ℓ − ℓ0)`.
+    pub statistic: f64,
+    /// Its degrees of freedom: the quantities the delayed model has more (at least 1).
+    pub df: usize,
+    /// `P(χ²_df > statistic)`.
+    pub p_value: f64,
+    /// Whether the χ² law is only approximate: the state delay `h` was profiled, and `h`
+    /// is not identified without the delayed term (the test's regularity fails; compare
+    /// the criteria too). With `h` held fixed — the input's dead time profiled in both
+    /// models, or no delay profiled — the test is the regular one.
+    pub approximate: bool,
+    /// The input's dead time at the null model's maximum, where it is profiled.
+    pub input_delay: Option<f64>,
+}
+
+impl Report {
+    /// The test of the delayed term: `without` is [`Problem::without_delayed_term`] of the
+    /// problem this report is of. The null model is maximised over everything this one
+    /// was maximised over that it still has: its constants and, where this report
+    /// profiles the input's dead time `τ`, `τ` over the same candidates (so the statistic
+    /// does not depend on the scenario's `τ`, which is only a start).
+    #[cfg(feature = "optimise")]
+    pub fn test_delay(&self, without: &Problem) -> Result<DelayTest> {
+        use statrs::distribution::{ChiSquared, ContinuousCDF};
+        let profiles_tau = self.input_delay && self.delays.len() > 1;
+        let (mle, input_delay) = if profiles_tau {
+            let points = without.profile(&self.delays)?;
+            let best = points
+                .iter()
+                .filter_map(|(tau, r)| r.as_ref().ok().map(|m| (*tau, m)))
+                .filter(|(_, m)| m.evaluation.loglik.is_finite())
+                .max_by(|a, b| a.1.evaluation.loglik.total_cmp(&b.1.evaluation.loglik))
+                .ok_or_else(|| Error::Invalid {
+                    what: "fit (the model without the delayed term)".into(),
+                    message: format!(
+                        "the estimator failed at every candidate dead time: {}",
+                        points
+                            .iter()
+                            .find_map(|(_, r)| r.as_ref().err())
+                            .map_or(String::new(), ToString::to_string)
+                    ),
+                })?;
+            (best.1.clone(), Some(best.0))
+        } else {
+            let delay = self
+                .delay
+                .as_ref()
+                .map_or(self.delays[0], |d| d.grid_best.0);
+            (without.maximise(delay)?, None)
+        };
+        let loglik = mle.evaluation.loglik;
+        let fitted = without.constants().len() + usize::from(profiles_tau);
+        let df = self.fitted.saturating_sub(fitted).max(1);
+        let statistic = (2.0 * (self.mle.evaluation.loglik - loglik)).max(0.0);
+        let chi2 = ChiSquared::new(df as f64).map_err(|e| Error::Invalid {
+            what: "fit".into(),
+            message: format!("the χ² law with {df} degrees of freedom: {e}"),
+        })?;
+        let k = fitted as f64;
+        Ok(DelayTest {
+            loglik,
+            fitted,
+            aic: 2.0 * k - 2.0 * loglik,
+            bic: k * (self.nobs as f64).ln() - 2.0 * loglik,
+            statistic,
+            df,
+            p_value: chi2.sf(statistic),
+            approximate: !self.input_delay && self.delay.is_some(),
+            input_delay,
+        })
+    }
+}
+
+impl Report {
+    /// Akaike's criterion, `2 k − 2 ℓ` (`k` = [`Report::fitted`]).
+    pub fn aic(&self) -> f64 {
+        2.0 * self.fitted as f64 - 2.0 * self.mle.evaluation.loglik
+    }
+
+    /// The Bayesian (Schwarz) criterion, `k ln(nobs) − 2 ℓ`.
+    pub fn bic(&self) -> f64 {
+        self.fitted as f64 * (self.nobs as f64).ln() - 2.0 * self.mle.evaluation.loglik
+    }
+}
+
+impl Report {
+    /// The JSON object of `fit --json`: `estimator`, `loglik`, `delay` (`estimate`,
+    /// `ci95` with `null` for an open end, `grid`, `loglik` with `null` where the estimator
+    /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
+    /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`;
+    /// `scale`: `"log"` where the Wald interval is formed on the logarithm, else
+    /// `"linear"`; `boundary`: the constraint an optimum on an edge stands against, or `null`),
+    /// `nobs`, `fitted` (the quantities counted by the criteria), `aic`, `bic`, `start`,
+    /// `burn_in`, `evaluations`, `seconds`, `warnings` (the sentences of
+    /// [`Report::warnings`]) and `warning_kinds` (each one's [`WarningKind`], by name).
+    pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
+        use serde_json::json;
+        let mle = &self.mle;
+        let mut parameters = serde_json::Map::new();
+        for (i, name) in self.names.iter().enumerate() {
+            parameters.insert(
+                name.clone(),
+                json!({
+                    "estimate": mle.values[i],
+                    "se": mle.se.get(i).copied().flatten(),
+                    "ci95": mle.ci95.get(i).copied().flatten().map(|(a, b)| [a, b]),
+                    "method": "mle",
+                    "scale": if self.log_scale.get(i).copied().unwrap_or(false) { "log" } else { "linear" },
+                    "boundary": mle.boundary.get(i).cloned().flatten(),
+                }),
+            );
+        }
+        for (name, m, var) in &mle.evaluation.online {
+            let sd = var.max(0.0).sqrt();
+            parameters.insert(
+                name.clone(),
+                json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online", "scale": "linear"}),
+            );
+        }
+        let mut report = json!({
+            "estimator": self.estimator,
+            "loglik": mle.evaluation.loglik,
+            "delay": self.delay.as_ref().map(|d| d.to_json(&self.delays, &self.loglik)),
+            "parameters": parameters,
+            // the constants' correlation matrix (rows in the order of the names fitted),
+            // from the observed information: what a derived quantity's interval needs
+            "correlation": mle.correlation.as_ref().map(|c| {
+                json!({
+                    "names": self.names,
+                    "matrix": c.row_iter().map(|r| r.iter().copied().collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                })
+            }),
+            "nobs": self.nobs,
+            "fitted": self.fitted,
+            "aic": self.aic(),
+            "bic": self.bic(),
+            "start": self.start.name(),
+            "burn_in": self.burn_in,
+            "profiled": if self.input_delay { "input_delay" } else { "delay" },
+            "evaluations": evaluations,
+            "seconds": seconds,
+        });
+        report["warnings"] = json!(self.warnings.iter().map(|w| &w.message).collect::<Vec<_>>());
+        report["warning_kinds"] = json!(self.warnings.iter().map(|w| w.kind).collect::<Vec<_>>());
+        report
+    }
+}
+
+impl Problem {
+    /// The report of a [`Problem::profile`] over `delays`: with more than one candidate
+    /// the delay is estimated (and counts as a fitted quantity), with one it is held
+    /// fixed; an error if the estimator failed everywhere.
+    pub fn report(&self, delays: &[f64], points: &[(f64, Result<Mle>)]) -> Result<Report> {
+        let profiled = delays.len() > 1;
+        let mut warnings = Vec::new();
+        let loglik = profile_loglik(points);
+        if self.input_delay && self.constant_input() {
+            warnings.push(Warning::new(WarningKind::Identification, CONSTANT_INPUT));
+        }
+        let failed: Vec<(f64, String)> = points
+            .iter()
+            .filter_map(|(h, r)| r.as_ref().err().map(|e| (*h, e.to_string())))
+            .collect();
+        if let Some((h, e)) = failed.first() {
+            warnings.push(Warning::new(WarningKind::Grid, format!(
+                "{} of {} candidate delays: the estimator failed (log-likelihood -inf), first at h = {h}: {e}",
+                failed.len(),
+                delays.len()
+            )));
+        }
+        let best = (0..loglik.len())
+            .filter(|&i| loglik[i].is_finite())
+            .max_by(|&a, &b| loglik[a].total_cmp(&loglik[b]))
+            .ok_or_else(|| Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "the estimator failed at every candidate delay: {}",
+                    failed.first().map_or("", |f| f.1.as_str())
+                ),
+            })?;
+        let mle = points[best].1.as_ref().map_err(Clone::clone)?.clone();
+        let delay = if profiled && self.input_delay {
+            dead_time_estimate(delays, &loglik)
+        } else if profiled {
+            delay_estimate(delays, &loglik)
+        } else {
+            None
+        };
+        if let Some(d) = &delay {
+            delay_warnings(
+                d,
+                delays,
+                self.record.dt(),
+                if self.input_delay {
+                    DelayKind::Input
+                } else {
+                    DelayKind::State
+                },
+                &mut warnings,
+            );
+        }
+        let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
+        if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
+            warnings.push(Warning::new(WarningKind::Approximation, format!(
+                "the {} filter's cross-covariance P(t,t-h) breaks the bound |Ptd_ij| <= sqrt(P_ii P_jj(t-h)) by a factor {} at the end of the record: no Gaussian law has these moments, so its likelihood and its online estimates' uncertainties are not to be believed (docs/reproduction.md §2; gaussian-closure or ekf are consistent)",
+                self.spec.estimator.name(),
+                Num(r)
+            )));
+        }
+        if let Some(w) = self.approximate_likelihood() {
+            warnings.push(w);
+        }
+        identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
+        let burn_in = mle.evaluation.burn_in;
+        let nobs = self
+            .record
+            .samples()
+            .skip(burn_in)
+            .filter(|y| y.iter().any(|v| !v.is_nan()))
+            .count();
+        let fitted = self.constants.len() + usize::from(delay.is_some());
+        Ok(Report {
+            estimator: self.spec.estimator.name(),
+            delays: delays.to_vec(),
+            loglik,
+            delay,
+            names,
+            mle,
+            warnings,
+            nobs,
+            fitted,
+            start: self.prior.start(),
+            burn_in,
+            input_delay: self.input_delay,
+            log_scale: self.positive.clone(),
+        })
+    }
+}

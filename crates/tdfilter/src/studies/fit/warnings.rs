@@ -1,0 +1,269 @@
+//! What a fit warns of, by kind (identification, boundary, grid, approximation,
+//! misspecification, notice), and the sentences that say it.
+
+use super::*;
+
+/// What a warning of `fit` says about the estimates: the JSON's `warning_kinds`, and the
+/// Python warning class of the same name (`IdentificationWarning`, …; `FitNotice` for
+/// [`WarningKind::Notice`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum WarningKind {
+    /// The record does not identify a quantity (flat profile, confounded or correlated
+    /// quantities, a singular information matrix, a constant input).
+    Identification,
+    /// An interval open at an end of the candidates, or an optimum on a constraint's edge.
+    Boundary,
+    /// The candidate grid is too coarse, or has holes where the estimator failed.
+    Grid,
+    /// The likelihood is only approximate (a Theorem 1 filter's, a Monte Carlo estimate,
+    /// moments no Gaussian law has).
+    Approximation,
+    /// The model misses structure the record has (autocorrelated normalised
+    /// innovations): its estimates answer a question about the wrong model.
+    Misspecification,
+    /// How the fit went, not a doubt about its estimates (evaluations the optimiser's
+    /// simplex stepped onto and the estimator refused).
+    Notice,
+}
+
+crate::names::named!(WarningKind, "warning kind" {
+    Identification => "identification", "the record does not identify a quantity";
+    Boundary => "boundary", "an interval open at an end, or an optimum on a constraint's edge";
+    Grid => "grid", "the candidate grid is too coarse or has holes";
+    Approximation => "approximation", "the likelihood used is approximate";
+    Misspecification => "misspecification", "the residual checks find structure the model misses";
+    Notice => "notice", "how the fit went, not a doubt about its estimates";
+});
+
+/// One of `fit`'s warnings: its sentence and what kind of doubt it raises.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Warning {
+    /// What it says about the estimates.
+    pub kind: WarningKind,
+    /// The sentence.
+    pub message: String,
+}
+
+impl Warning {
+    /// A warning of `kind` saying `message`.
+    pub fn new(kind: WarningKind, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// What the profile says plainly: flat, or its interval open at an end of the range.
+pub(super) fn delay_warnings(
+    d: &DelayEstimate,
+    delays: &[f64],
+    dt: f64,
+    kind: DelayKind,
+    warnings: &mut Vec<Warning>,
+) {
+    let (lo, hi) = (Time(delays[0]), Time(delays[delays.len() - 1]));
+    let one_step = |h: f64| (h - dt).abs() <= 1e-9 * dt;
+    if d.flat {
+        warnings.push(Warning::new(WarningKind::Identification, format!(
+            "{} is not identified: the profile is flat within the 95 % likelihood-ratio threshold across {lo}..{hi} (the estimate is only the highest point)",
+            kind.noun()
+        )));
+        return;
+    }
+    let best = delays.iter().position(|&h| h == d.grid_best.0);
+    let neighbours_one_step_away = best.is_some_and(|i| {
+        let gap = |a: f64, b: f64| ((a - b).abs() - dt).abs() <= 1e-9 * dt;
+        (i == 0 || gap(delays[i], delays[i - 1]))
+            && (i + 1 == delays.len() || gap(delays[i], delays[i + 1]))
+    });
+    if d.coarse && neighbours_one_step_away && kind == DelayKind::Input {
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the profile of {} falls by more than the 95 % threshold within one step of the best candidate {}: profile a grid finer than dt = {} around it (a dead time may lie between samples, model.md §12)",
+            kind.noun(),
+            Time(d.grid_best.0),
+            Time(dt)
+        )));
+    } else if d.coarse && neighbours_one_step_away {
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the profile of {} falls by more than the 95 % threshold within one step of the best candidate {}: the delay is resolved only to the step dt = {} (a finer grid needs a finer dt, with the record's samples missing in between)",
+            kind.noun(),
+            Time(d.grid_best.0),
+            Time(dt)
+        )));
+    } else if d.coarse {
+        warnings.push(Warning::new(WarningKind::Grid, format!(
+            "the candidate grid is too coarse to locate the peak of the profile of {}: neither neighbour of the best candidate {} lies within the 95 % threshold, so the interval holds one candidate; profile a finer grid around it",
+            kind.noun(),
+            Time(d.grid_best.0)
+        )));
+    }
+    if d.ci95.0.is_none() && one_step(delays[0]) && kind == DelayKind::State {
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
+            "the 95 % interval of the delay is open at one step (dt = {lo}), the shortest delay the grid has: the record may prefer a shorter delay or none (fit --without-delay compares the model without the delayed term)"
+        )));
+    } else if d.ci95.0.is_none() {
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
+            "the 95 % interval of {} is open at the lower end of the range ({lo}): it may extend below; widen the range of candidates ({})",
+            kind.noun(),
+            kind.option()
+        )));
+    }
+    if d.ci95.1.is_none() {
+        warnings.push(Warning::new(WarningKind::Boundary, format!(
+            "the 95 % interval of {} is open at the upper end of the range ({hi}): it may extend above; widen the range of candidates ({})",
+            kind.noun(),
+            kind.option()
+        )));
+    }
+}
+
+/// A singular Hessian, correlated constants, and constants (or online estimates) that move
+/// with the delay inside its interval: the record cannot separate them.
+pub(super) fn identifiability_warnings(
+    names: &[String],
+    mle: &Mle,
+    points: &[(f64, Result<Mle>)],
+    delay: &Option<DelayEstimate>,
+    warnings: &mut Vec<Warning>,
+) {
+    let refused: usize = points
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .map(|m| m.refused.0)
+        .sum();
+    if refused > 0 {
+        let first = points
+            .iter()
+            .filter_map(|(_, r)| r.as_ref().ok())
+            .find_map(|m| m.refused.1.clone())
+            .unwrap_or_default();
+        warnings.push(Warning::new(WarningKind::Notice, format!(
+            "{refused} likelihood evaluations of the optimiser were refused or diverged (counted as infinitely unlikely), first: {first}"
+        )));
+    }
+    for (i, name) in names.iter().enumerate() {
+        if let Some(Some(why)) = mle.boundary.get(i) {
+            warnings.push(Warning::new(WarningKind::Boundary, format!(
+                "{name} = {} is on a boundary, not at an interior optimum: {why}; it has no standard error",
+                Num(mle.values[i])
+            )));
+        }
+    }
+    if mle.noisy && !names.is_empty() {
+        warnings.push(Warning::new(WarningKind::Approximation, format!(
+            "the particle filter's log-likelihood is a Monte Carlo estimate, noisy in the constants: its curvature gives no standard error for {} (use ekf or erlang-chain for intervals)",
+            names.join(", ")
+        )));
+    }
+    // interior constants (not on a boundary) left without a standard error
+    let lacking: Vec<&str> = names
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| {
+            mle.boundary.get(i).is_none_or(Option::is_none)
+                && mle.se.get(i).is_none_or(Option::is_none)
+        })
+        .map(|(_, n)| n.as_str())
+        .collect();
+    if !mle.noisy && !lacking.is_empty() {
+        warnings.push(Warning::new(WarningKind::Identification, format!(
+            "the observed information (-Hessian of the log-likelihood) at the optimum is not positive definite in {}: not identified by this record (no standard errors)",
+            lacking.join(", ")
+        )));
+    }
+    if let Some(c) = &mle.correlation {
+        for i in 0..names.len() {
+            for j in 0..i {
+                if c[(i, j)].abs() > 0.95 && c[(i, j)].is_finite() {
+                    warnings.push(Warning::new(WarningKind::Identification, format!(
+                        "{} and {} are correlated {:.3}: the record barely separates them (only a combination is well determined)",
+                        names[j], names[i], c[(i, j)]
+                    )));
+                }
+            }
+        }
+    }
+    let Some(d) = delay.as_ref().filter(|d| !d.flat) else {
+        return;
+    };
+    let cut = d.loglik - HALF_CHI2_95;
+    let inside: Vec<&Mle> = points
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .filter(|m| m.evaluation.loglik >= cut)
+        .collect();
+    let mut moves = |name: &str, value: &dyn Fn(&Mle) -> f64, sd: f64| {
+        let (lo, hi) = inside
+            .iter()
+            .map(|m| value(m))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        if hi - lo > 2.0 * sd && sd > 0.0 {
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "{name} and the delay are confounded: over the delay's 95 % interval the best {name} moves from {lo:.4} to {hi:.4}, more than twice its own uncertainty ({sd:.4}); the record identifies a combination of the two (docs/identification.md)"
+            )));
+        }
+    };
+    for (i, name) in names.iter().enumerate() {
+        if let Some(Some(se)) = mle.se.get(i) {
+            moves(name, &|m: &Mle| m.values[i], *se);
+        }
+    }
+    for (j, (name, _, var)) in mle.evaluation.online.iter().enumerate() {
+        moves(
+            name,
+            &|m: &Mle| m.evaluation.online[j].1,
+            var.max(0.0).sqrt(),
+        );
+    }
+}
+
+impl Problem {
+    /// Why this problem's likelihood is not the exact one, if it is not
+    /// (docs/identification.md, "Which estimator"): a Theorem 1 filter's or the chain's on a
+    /// model whose exact filter is the `ekf`, or any estimator's where parameters are
+    /// estimated online (the `ekf` then linearises `θ x`, model.md §8). The particle
+    /// filter's Monte Carlo likelihood has a warning of its own.
+    pub(super) fn approximate_likelihood(&self) -> Option<Warning> {
+        let e = self.spec.estimator;
+        let online = online_parameters(&self.parameters, &self.constants);
+        let message = if !online.is_empty() {
+            if e == Estimator::Pf {
+                return None;
+            }
+            format!(
+                "{} {} estimated online in the extended state, so the {e} likelihood is approximate (a linearisation of θ x or the paper's moment equations, model.md §8; docs/identification.md): fit {} as {} (--fit {}) for the exact likelihood of the ekf",
+                online.join(", "),
+                if online.len() == 1 { "is" } else { "are" },
+                if online.len() == 1 { "it" } else { "them" },
+                if online.len() == 1 {
+                    "a constant"
+                } else {
+                    "constants"
+                },
+                online.join(",")
+            )
+        } else {
+            match e {
+                Estimator::Ekf | Estimator::Pf => return None,
+                Estimator::ErlangChain => format!(
+                    "the erlang-chain likelihood is approximate: its {} stages spread the delay over an Erlang law (model.md §8); the ekf is exact for this model (--estimator ekf)",
+                    self.spec.stages()
+                ),
+                _ => format!(
+                    "the {e} filter's likelihood is approximate and biased for identification (docs/identification.md): the ekf is exact for this model (--estimator ekf)"
+                ),
+            }
+        };
+        Some(Warning::new(WarningKind::Approximation, message))
+    }
+}
