@@ -1,0 +1,310 @@
+//! The full recursion of the EKF: the packed lower triangle of the augmented covariance,
+//! its measurement correction and its prediction through the shift and the transition.
+
+use super::*;
+
+/// `v ← F v` for a vector of the augmented state with the lags oldest first
+/// (`[z; w_{k-d}, .., w_{k-1}]`), for a linear model: `z ← F0 z + F1 w_{k-d}`, the lags
+/// move one place older and the newest takes `z`'s delayed components (the old `z`).
+pub(super) fn transition<D: Dim>(
+    v: &mut [f64],
+    n: usize,
+    delayed: &[usize],
+    f0: &MatrixOf<D, D>,
+    f1: &MatrixOf<D, D>,
+) where
+    DefaultAllocator: nalgebra::allocator::Allocator<D, D>,
+{
+    let r = delayed.len();
+    // n is small (the model's state): a stack copy of z for the usual sizes
+    let mut z = [0.0; 16];
+    let mut heap = Vec::new();
+    let z: &mut [f64] = if n <= 16 {
+        &mut z[..n]
+    } else {
+        heap.resize(n, 0.0);
+        &mut heap
+    };
+    z.copy_from_slice(&v[..n]);
+    for i in 0..n {
+        let mut acc = 0.0;
+        for j in 0..n {
+            acc += f0[(i, j)] * z[j];
+        }
+        for (c, &comp) in delayed.iter().enumerate() {
+            acc += f1[(i, comp)] * v[n + c];
+        }
+        v[i] = acc;
+    }
+    if r > 0 {
+        let len = v.len();
+        v.copy_within(n + r.., n);
+        for (c, &comp) in delayed.iter().enumerate() {
+            v[len - r + c] = z[comp];
+        }
+    }
+}
+
+/// `X += W ν` with `W` given with the lags oldest first (`gain`, `len x M`) onto the
+/// lagged means' ring whose oldest slot is `oldest` (slot `oldest + p` mod `d` holds the
+/// `p`-th oldest).
+pub(super) fn add_aged_gain<D: Dim, O: Dim>(
+    z: &mut VectorOf<D>,
+    lags: &mut [f64],
+    gain: &[f64],
+    nu: &VectorOf<O>,
+    (n, r, d, len): (usize, usize, usize, usize),
+    oldest: usize,
+) where
+    DefaultAllocator: nalgebra::allocator::Allocator<D> + nalgebra::allocator::Allocator<O>,
+{
+    let (older, newer) = lags.split_at_mut(oldest * r);
+    for (c, &nu_c) in nu.iter().enumerate() {
+        let (gz, glags) = gain[c * len..(c + 1) * len].split_at(n);
+        for (zi, gi) in z.iter_mut().zip(gz) {
+            *zi += gi * nu_c;
+        }
+        let (g_newer, g_older) = glags.split_at((d - oldest) * r);
+        for (lag, gi) in newer.iter_mut().zip(g_newer) {
+            *lag += gi * nu_c;
+        }
+        for (lag, gi) in older.iter_mut().zip(g_older) {
+            *lag += gi * nu_c;
+        }
+    }
+}
+
+impl<D: Dim, O: Dim> DelayEkf<D, O>
+where
+    DefaultAllocator: Alloc<D, O>,
+{
+    /// `U = Σ[:, z] Aᵀ`, `S = A Σzz Aᵀ + R/dt` and `W = U S⁻¹` from the triangle at step
+    /// `k`: `S⁻¹` and `log det S`.
+    pub(super) fn gain_from_sigma(
+        &mut self,
+        a: &MatrixOf<O, D>,
+        r_dt: &MatrixOf<O, O>,
+        k: usize,
+    ) -> Result<(MatrixOf<O, O>, f64)> {
+        let (nd, no) = self.model.dims();
+        let (n, m, len) = (nd.value(), no.value(), self.len());
+        let sigma = &self.sigma;
+        let szz = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| sigma[packed(len, i, j)]);
+        let s = a * szz * a.transpose() + r_dt;
+        let (s_inv, s_logdet) = innovation_inverse(s, k, &self.grid)?;
+        let u = &mut self.u;
+        u.fill(0.0);
+        for j in 0..n {
+            // Σ[i, j] for i >= j is column j of the triangle; the few i < j come from row j.
+            let start = column_start(len, j);
+            for c in 0..m {
+                let a_cj = a[(c, j)];
+                let uc = &mut u[c * len..(c + 1) * len];
+                for (i, ui) in uc.iter_mut().enumerate().take(j) {
+                    *ui += sigma[packed(len, j, i)] * a_cj;
+                }
+                for (ui, s) in uc[j..].iter_mut().zip(&sigma[start + j..start + len]) {
+                    *ui += s * a_cj;
+                }
+            }
+        }
+        self.w_from_u(&s_inv);
+        Ok((s_inv, s_logdet))
+    }
+
+    /// The symmetric rank-`M` correction `Σ -= W Uᵀ` on the lower triangle, column by column.
+    pub(super) fn correct_sigma(&mut self) {
+        let (m, len) = (self.model.dims().1.value(), self.len());
+        let (sigma, u, w) = (&mut self.sigma, &self.u, &self.w);
+        for j in 0..len {
+            let start = column_start(len, j);
+            let col = &mut sigma[start + j..start + len];
+            for c in 0..m {
+                let ujc = u[c * len + j];
+                for (x, wi) in col.iter_mut().zip(&w[c * len + j..(c + 1) * len]) {
+                    *x -= wi * ujc;
+                }
+            }
+        }
+    }
+
+    /// The covariance's prediction with `F0` on `z_k` and `F1` on `z_{k-d}` (in the oldest
+    /// slot `slot`): `Σ_{k+1}` in the triangle; the new covariance of `z_{k+1}` in
+    /// [`DelayEkf::out_p`].
+    pub(super) fn predict_sigma(
+        &mut self,
+        slot: usize,
+        f0: &MatrixOf<D, D>,
+        f1: &MatrixOf<D, D>,
+        k: usize,
+    ) -> Result<()> {
+        let nd = self.model.dims().0;
+        let (n, r, len, dt) = (nd.value(), self.delayed.len(), self.len(), self.grid.dt());
+        let first = n + slot * r; // the oldest slot's first index in X
+        let (sigma, rows, f) = (&mut self.sigma, &mut self.rows, &self.frame);
+        let at = |s: &[f64], i: usize, j: usize| s[packed(len, i, j)];
+        // rows[:, b] = Cov(z_{k+1}, X_b) = F0 Σ[z, b] + F1 Σ[w_{k-d}, b], for every b.
+        for b in 0..len {
+            let out = &mut rows[b * n..(b + 1) * n];
+            for (i, o) in out.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for j in 0..n {
+                    acc += f0[(i, j)] * at(sigma, j, b);
+                }
+                for (c, &comp) in self.delayed.iter().enumerate() {
+                    acc += f1[(i, comp)] * at(sigma, first + c, b);
+                }
+                *o = acc;
+            }
+        }
+        // Cov(z_{k+1}, z_{k+1}) = rows[:, z] F0ᵀ + rows[:, w_{k-d}] F1ᵀ + Q dt.
+        let corner = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| {
+            let mut acc = f.q[(i, j)] * dt;
+            for l in 0..n {
+                acc += rows[l * n + i] * f0[(j, l)];
+            }
+            for (c, &comp) in self.delayed.iter().enumerate() {
+                acc += rows[(first + c) * n + i] * f1[(j, comp)];
+            }
+            acc
+        });
+        let corner = (&corner + corner.transpose()) * 0.5;
+        let t = self.grid.time(k);
+        if !all_finite(corner.as_slice()) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "P is not finite",
+            });
+        }
+        if !crate::validate::nonnegative_diagonal(&corner) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "P has a negative variance",
+            });
+        }
+        // The oldest slot becomes w_k, the delayed components of z_k: its covariances are
+        // those of z_k's rows (read before z's rows are overwritten).
+        let other_slot = |b: usize| b >= n && (b < first || b >= first + r);
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            for b in (0..len).filter(|&b| other_slot(b)) {
+                sigma[packed(len, first + c, b)] = at(sigma, comp, b);
+            }
+            for (e, &comp_e) in self.delayed.iter().enumerate().take(c + 1) {
+                sigma[packed(len, first + c, first + e)] = at(sigma, comp, comp_e);
+            }
+        }
+        // z_{k+1}'s rows: against the other slots, against the new slot (= w_k ⊂ z_k), itself.
+        for b in (0..len).filter(|&b| other_slot(b)) {
+            for i in 0..n {
+                sigma[packed(len, b, i)] = rows[b * n + i];
+            }
+        }
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            for i in 0..n {
+                sigma[packed(len, first + c, i)] = rows[comp * n + i];
+            }
+        }
+        for j in 0..n {
+            for i in j..n {
+                sigma[packed(len, i, j)] = corner[(i, j)];
+            }
+        }
+        self.out_p = corner;
+        Ok(())
+    }
+
+    /// The full step: the covariance's update and prediction with the mean's (linearised
+    /// at the estimate for a bilinear model); the gain watched for convergence on complete
+    /// samples of a linear model.
+    pub(super) fn full_step(&mut self, y: &VectorOf<O>, complete: bool) -> Result<()> {
+        let (k, dt) = (self.k, self.grid.dt());
+        let t = self.grid.time(k);
+        let (nd, no) = self.model.dims();
+        let (m, r, d) = (no.value(), self.delayed.len(), self.d);
+        let observed = y.iter().filter(|v| !v.is_nan()).count();
+
+        // Missing components (model.md §10): their rows of A and A0 and their sample set to
+        // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
+        let (a, a0, r_dt, y, r_dt_inv, r_dt_logdet) = if complete {
+            (
+                self.frame.obs_a.clone(),
+                self.frame.obs_a0.clone(),
+                self.r_dt.clone(),
+                y.clone(),
+                self.r_dt_inv.clone(),
+                self.r_dt_logdet,
+            )
+        } else {
+            let observed = |i: usize| !y[i].is_nan();
+            let mut a = self.frame.obs_a.clone();
+            let mut a0 = self.frame.obs_a0.clone();
+            for i in (0..m).filter(|&i| !observed(i)) {
+                a.row_mut(i).fill(0.0);
+                a0[i] = 0.0;
+            }
+            let r_dt = crate::estimators::decoupled(&self.r_dt, observed);
+            let (inv, logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
+            (
+                a,
+                a0,
+                r_dt,
+                crate::estimators::filled(no, y.as_slice()),
+                inv,
+                logdet,
+            )
+        };
+        // Update: S = A Σzz Aᵀ + R/dt, U = Σ[:, z] Aᵀ, X += W ν with W = U S⁻¹, Σ -= W Uᵀ.
+        let (s_inv, s_logdet) = self.gain_from_sigma(&a, &r_dt, k)?;
+        let nu = &y - a0 - &a * &self.z;
+        let term = loglik_term(&y, (&r_dt_inv, r_dt_logdet), &nu, (&s_inv, s_logdet));
+        self.add_loglik(term, observed);
+        self.update_mean(&nu);
+        self.correct_sigma();
+
+        // Predict: z_{k+1} = z_k + f(z_k, z_{k-d}) dt; the oldest slot (z_{k-d}) then takes
+        // the delayed components of z_k.
+        let slot = (k + self.offset) % d;
+        let z = self.z.clone();
+        let mut zd = VectorOf::<D>::zeros_generic(nd, nalgebra::U1);
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            zd[comp] = self.lags[slot * r + c];
+        }
+        let a2 = self.model.a2();
+        let mut j0 = &self.frame.a1 + a2.dot_delayed(&zd);
+        if let Some(j) = self.model.current_jacobian(&z) {
+            j0 += j; // a name in `a`: θ x(t) linearised at the estimate (model.md §8)
+        }
+        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + j0 * dt;
+        let f1 = (&self.frame.a1d + a2.dot_current(&z)) * dt; // only the delayed columns are non-zero
+        let z_next = &z + self.model.drift(&self.frame, &z, &zd) * dt;
+        if !all_finite(z_next.as_slice()) {
+            return Err(Error::Diverged {
+                step: k,
+                time: t,
+                quantity: "m is not finite",
+            });
+        }
+        self.predict_sigma(slot, &f0, &f1, k)?;
+        if self.steady_allowed() && complete {
+            let p_next = self.out_p.clone();
+            if self.watch(&s_inv, &p_next, false) {
+                self.phase = Phase::Steady {
+                    since: k + 1,
+                    sigma_at: k + 1,
+                };
+                self.s_inv = s_inv;
+                self.s_logdet = s_logdet;
+            }
+        } else {
+            self.convergence.reset();
+        }
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            self.lags[slot * r + c] = z[comp];
+        }
+        self.z = z_next;
+        self.k += 1;
+        Ok(())
+    }
+}
