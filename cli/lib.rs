@@ -2,6 +2,7 @@
 //!
 //! Subcommands: `simulate` (truth + observations + filter estimates as CSV), `filter`
 //! (the filter on measured data), `fit` (the delay and constants from a record),
+//! `forecast` (the state and the samples past a record's end, with their variances),
 //! `compare` (Monte Carlo over estimators), `extend` (print the Theorem 2 construction),
 //! `plot` (the paper's figure layout as SVG). Each is a module of [`commands`], named as
 //! the command; what they share: [`args`] (the command line), [`csv`] (reading records),
