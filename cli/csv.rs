@@ -200,8 +200,8 @@ impl Missing {
 ///
 /// The rows are read, parsed and checked on a thread of their own (`read_ahead`), a
 /// batch of `BATCH_ROWS` rows (rows.rs) at a time, while the run steps through the ones
-/// before (the reading was a third of the run's thread: docs/benchmarks.md, the
-/// end-to-end section). A row's error reaches the run when the run reaches that row,
+/// before (a quarter of a run's CPU samples are the reading thread's: docs/benchmarks.md,
+/// the end-to-end section). A row's error reaches the run when the run reaches that row,
 /// after the rows before it, as when the run read the file itself.
 pub struct ObservationFile {
     /// Parsed batches from the reading thread (`None` once it is being stopped).

@@ -299,10 +299,10 @@ impl Sink for EstimateRows<'_> {
 
 /// Rows a batch holds before it goes to another thread: to the formatter here, from the
 /// reading thread in [`crate::csv::ObservationFile`]. Each hand-over can put a thread to
-/// sleep and wake another: at 1,024 rows a batch a 10⁶-row run switched threads about
-/// 2,500 times, at 8,192 about 300, and took 8 % less time; its peak memory is a few
-/// batches of rows and their `P`s (20 MB for N = 5; docs/benchmarks.md, the end-to-end
-/// section).
+/// sleep and wake another: at 8,192 rows a batch a 10⁶-row run switches threads about
+/// 300 times and takes 8 % less wall time than at 1,024 (about 2,500 switches); its peak
+/// memory is a few batches of rows and their `P`s (20 MB for N = 5; docs/benchmarks.md,
+/// the end-to-end section).
 pub(crate) const BATCH_ROWS: usize = 8192;
 
 /// Batches in flight at most (being formatted or waiting to be written).

@@ -26,8 +26,8 @@ pub const MAX_MEMORY: u64 = 128 << 20;
 /// `(N + r d)² / 2` numbers per step (about 5 s of wasm at this budget).
 pub const MAX_EKF_OPERATIONS: f64 = 5e9;
 /// The most work the page lets the particle filter do in one run, in particle-steps
-/// (particles × steps; about 3 s of wasm at the measured 100 ns per particle-step,
-/// docs/benchmarks.md).
+/// (particles × steps; about 4.5 s of wasm at the 149 ns per particle-step that
+/// `web/bench/page.mjs` measures, docs/benchmarks.md).
 pub const MAX_PF_OPERATIONS: f64 = 3e7;
 /// The most steps the page runs (the sink keeps at most `max_points` of them, but each is
 /// simulated and filtered).

@@ -413,7 +413,7 @@ where
 
         // Element-wise updates are written entry by entry with `build` (the same operations
         // in the same order as `m + drift * dt + …`, so bit-identical): nalgebra's operator
-        // chains materialise every intermediate matrix (docs/benchmarks.md).
+        // chains materialise every intermediate matrix.
         let a_m = mul(&frame.obs_a, m);
         let innovation: VectorOf<O> = build(no, U1, |i, _| (y[i] - frame.obs_a0[i] - a_m[i]) * dt);
         let drift = frame.drift(m, md, &a2.apply);
@@ -722,8 +722,8 @@ where
     /// On error the filter is left at step `k`.
     ///
     /// Kept out of line on purpose: compiled once per `(N, M)` as a function of its own,
-    /// its speed does not depend on the caller it would be inlined into (45–63 ns for the
-    /// same code before; docs/benchmarks.md).
+    /// its speed does not depend on the caller it would be inlined into (inlined, the same
+    /// code measured 45–63 ns a step depending on the caller).
     #[inline(never)]
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<&FilterState<D>> {
         self.advance(y.as_slice())

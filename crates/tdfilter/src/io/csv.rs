@@ -24,8 +24,8 @@ use std::io::{BufRead, Read, Write};
 /// and by std's `{:?}` elsewhere, so the text is `{:?}`'s — except that at an exact
 /// decimal tie between two shortest forms (`203262080578175.625` is a double: `…75.62` and
 /// `…75.63` are both shortest) `zmij` may take the other one. Both read back as the same
-/// double, so `simulate` → `filter` stays bit for bit (tested). Measured (docs/benchmarks.md, the CLI section):
-/// 35 ns per value against std's 178 ns through `write!`.
+/// double, so `simulate` → `filter` stays bit for bit (tested). Measured: 35 ns per value
+/// against std's 178 ns through `write!`.
 pub struct Writer<W: Write> {
     /// `None` only once [`Writer::into_inner`] has taken it.
     out: Option<W>,
