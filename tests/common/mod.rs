@@ -1,5 +1,6 @@
 //! Helpers of the integration tests of the `tdfilter` binary: the binary, the bundled
-//! examples, a run and its stderr, a simulated record.
+//! examples, a run and its stderr, a simulated record, golden files, edited scenarios and
+//! the checks of a refused input.
 #![allow(dead_code)] // each test file uses its own subset
 
 use std::path::{Path, PathBuf};
@@ -60,4 +61,93 @@ pub fn example_with(dir: &Path, example_name: &str, name: &str, edits: &[(&str, 
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
     path
+}
+
+/// Compare with (or, with UPDATE_GOLDEN=1, write) a golden file.
+pub fn golden(name: &str, actual: &str) {
+    let path = root().join("tests/golden").join(name);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, actual).unwrap();
+        return;
+    }
+    let expected = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| panic!("missing golden file {}", path.display()));
+    assert!(
+        expected == actual,
+        "{} differs from the golden file (UPDATE_GOLDEN=1 to regenerate)",
+        path.display()
+    );
+}
+
+/// `filter` has one row more than the record it read: the state at `t_K + dt` after the
+/// last sample `y_K`, whose likelihood differs from the last record row's.
+pub fn final_row_uses_the_last_sample(record: &[&str], filtered: &[&str]) {
+    assert_eq!(filtered.len(), record.len() + 1);
+    let cell = |row: &str, j: usize| row.split(',').nth(j).unwrap().parse::<f64>().unwrap();
+    let (last, fin) = (record[record.len() - 1], filtered[filtered.len() - 1]);
+    let dt = cell(last, 0) - cell(record[record.len() - 2], 0);
+    approx::assert_relative_eq!(cell(fin, 0), cell(last, 0) + dt, max_relative = 1e-9);
+    let ll = |row: &str| row.rsplit(',').next().unwrap().parse::<f64>().unwrap();
+    assert_ne!(
+        ll(fin),
+        ll(filtered[filtered.len() - 2]),
+        "the last sample changes the likelihood"
+    );
+}
+
+/// Write the paper scenario with one edit to a temporary directory.
+pub fn scenario_with(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(example("paper-fig1.toml")).unwrap();
+    assert!(text.contains(from), "fixture edit `{from}` not found");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+/// Run `tdfilter ARGS -o OUT` on a bad input: non-zero exit, no panic, `out`'s previous
+/// content kept and no temporary file left, a message with all `needles`.
+pub fn assert_rejected(args: &[&str], out: &Path, needles: &[&str]) {
+    std::fs::write(out, "previous content\n").unwrap();
+    let mut full: Vec<&str> = args.to_vec();
+    full.extend(["-o", out.to_str().unwrap()]);
+    let o = run(&full);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "accepted: {args:?}");
+    assert!(!err.contains("panicked"), "a panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks `{n}`:\n{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(out).unwrap(),
+        "previous content\n",
+        "output was overwritten"
+    );
+    let dir = out.parent().unwrap();
+    let temps: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(temps.is_empty(), "temporary file left behind");
+}
+
+/// Write an observation CSV and run `filter` on it, expecting rejection.
+pub fn bad_observations(csv: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(&obs, csv).unwrap();
+    let out = dir.path().join("out.csv");
+    let scenario = example("paper-fig1.toml");
+    let mut all = vec!["obs.csv"];
+    all.extend_from_slice(needles);
+    assert_rejected(
+        &[
+            "filter",
+            scenario.to_str().unwrap(),
+            "--observations",
+            obs.to_str().unwrap(),
+        ],
+        &out,
+        &all,
+    );
 }

@@ -1,0 +1,21 @@
+//! `extend`: the Theorem 2 construction printed as text and as JSON, against golden files.
+
+use crate::common::{example, golden, run, stderr};
+
+#[test]
+fn extend_golden_text_and_json() {
+    let path = example("paper-fig1.toml");
+    let o = run(&["extend", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    golden(
+        "paper-fig1.extend.txt",
+        &String::from_utf8(o.stdout).unwrap(),
+    );
+    let o = run(&["extend", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success());
+    let json = String::from_utf8(o.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["parameters"][0], "theta");
+    assert_eq!(v["a2"][0]["j"], 2);
+    golden("paper-fig1.extend.json", &json);
+}
