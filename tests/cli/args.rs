@@ -3,7 +3,7 @@
 
 use clap::CommandFactory;
 
-use crate::common::{example, run, stderr};
+use crate::common::{example, run, run_ok, stderr};
 
 #[test]
 fn clap_definition_is_consistent() {
@@ -13,8 +13,7 @@ fn clap_definition_is_consistent() {
 #[test]
 fn help_explains_model_and_formats() {
     for cmd in ["simulate", "filter", "extend", "plot"] {
-        let o = run(&[cmd, "--help"]);
-        assert!(o.status.success());
+        let o = run_ok(&[cmd, "--help"]);
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(text.len() > 300, "{cmd} --help is too short: {text}");
     }
@@ -77,7 +76,7 @@ fn an_option_the_estimator_does_not_take_is_an_error_not_ignored() {
         assert!(!o.status.success(), "{args:?}");
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
     }
-    let o = run(&[
+    run_ok(&[
         "simulate",
         s,
         "--estimator",
@@ -87,5 +86,4 @@ fn an_option_the_estimator_does_not_take_is_an_error_not_ignored() {
         "-o",
         "/dev/null",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
 }

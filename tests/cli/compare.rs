@@ -1,7 +1,7 @@
 //! `compare`: deterministic across thread counts, its options and filters checked, a filter
 //! that diverges or cannot be built, the report times, a model with an input.
 
-use crate::common::{bin, example, run, scenario_with, stderr};
+use crate::common::{assert_success, bin, example, run, run_ok, scenario_with, stderr};
 
 /// The summary CSV without its wall-time column (the only non-deterministic field).
 fn without_timing(csv: &str) -> String {
@@ -44,7 +44,7 @@ fn compare_is_deterministic_across_thread_counts() {
             ])
             .output()
             .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
+        assert_success(&o);
         std::fs::read_to_string(out).unwrap()
     };
     let (one, two) = (run_with("1"), run_with("2"));
@@ -84,7 +84,7 @@ fn compare_reports_no_rmse_for_a_filter_that_diverged_in_every_run() {
     let dir = tempfile::tempdir().unwrap();
     let path = scenario_with(dir.path(), "dt      = 0.001", "dt      = 0.01");
     let out = dir.path().join("summary.csv");
-    let o = run(&[
+    run_ok(&[
         "compare",
         path.to_str().unwrap(),
         "--runs",
@@ -94,7 +94,6 @@ fn compare_reports_no_rmse_for_a_filter_that_diverged_in_every_run() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
@@ -154,7 +153,7 @@ fn compare_options_are_bounded() {
 fn compare_reports_at_exactly_the_times_asked_and_refuses_repeats() {
     let s = example("delayed-feedback.toml");
     let s = s.to_str().unwrap();
-    let o = run(&[
+    let o = run_ok(&[
         "compare",
         s,
         "--runs",
@@ -164,7 +163,6 @@ fn compare_reports_at_exactly_the_times_asked_and_refuses_repeats() {
         "--times",
         "1.37,1.3,1.49",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     for t in ["rmse t=1.37", "rmse t=1.3 ", "rmse t=1.49"] {
         assert!(out.contains(t), "`{t}` in\n{out}");
@@ -196,7 +194,7 @@ fn compare_runs_a_model_with_an_input() {
     let scenario = dir.path().join("short.toml");
     std::fs::write(&scenario, text).unwrap();
     let out = dir.path().join("summary.csv");
-    let o = run(&[
+    run_ok(&[
         "compare",
         scenario.to_str().unwrap(),
         "--runs",
@@ -206,7 +204,6 @@ fn compare_runs_a_model_with_an_input() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let summary = std::fs::read_to_string(out).unwrap();
     assert!(
         summary.lines().any(|l| l.starts_with("ekf,x1,")),

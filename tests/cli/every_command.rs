@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::common::{final_row_uses_the_last_sample, root, run, stderr};
+use crate::common::{final_row_uses_the_last_sample, root, run_ok};
 
 /// `simulate`, then `filter` on its output (bit for bit), then `compare`, on `scenario`.
 fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
@@ -14,9 +14,8 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         dir.path().join("summary.csv"),
     );
     let s = scenario.to_str().unwrap();
-    let o = run(&["simulate", s, "-o", sim.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = run(&[
+    run_ok(&["simulate", s, "-o", sim.to_str().unwrap()]);
+    run_ok(&[
         "filter",
         s,
         "--observations",
@@ -24,7 +23,6 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         "-o",
         filt.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let (a, b) = (
         std::fs::read_to_string(&sim).unwrap(),
         std::fs::read_to_string(&filt).unwrap(),
@@ -52,8 +50,7 @@ fn every_command_runs(scenario: &Path, n_names: usize, estimators: &str) {
         args.extend(["--particles", "50"]); // only a study with the particle filter takes it
     }
     args.extend(["-o", summary.to_str().unwrap()]);
-    let o = run(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_ok(&args);
     let rows = std::fs::read_to_string(&summary).unwrap().lines().count() - 1;
     assert_eq!(rows, estimators.split(',').count() * n_names);
 }

@@ -1,18 +1,16 @@
 //! `extend`: the Theorem 2 construction printed as text and as JSON, against golden files.
 
-use crate::common::{example, golden, run, stderr};
+use crate::common::{example, golden, run_ok};
 
 #[test]
 fn extend_golden_text_and_json() {
     let path = example("paper-fig1.toml");
-    let o = run(&["extend", path.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run_ok(&["extend", path.to_str().unwrap()]);
     golden(
         "paper-fig1.extend.txt",
         &String::from_utf8(o.stdout).unwrap(),
     );
-    let o = run(&["extend", path.to_str().unwrap(), "--json"]);
-    assert!(o.status.success());
+    let o = run_ok(&["extend", path.to_str().unwrap(), "--json"]);
     let json = String::from_utf8(o.stdout).unwrap();
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(v["parameters"][0], "theta");

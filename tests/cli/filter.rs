@@ -6,8 +6,8 @@ use std::path::Path;
 use std::process::Output;
 
 use crate::common::{
-    bad_observations, bin, example, final_row_uses_the_last_sample, root, run, scenario_with,
-    simulate_to, stderr,
+    assert_success, bad_observations, bin, example, final_row_uses_the_last_sample, root, run,
+    run_ok, scenario_with, simulate_to, stderr,
 };
 
 /// `filter` on `record` (written to a file) with the paper's scenario; the output's rows.
@@ -142,7 +142,7 @@ fn simulate_then_filter_round_trip_is_bit_identical() {
     let filt = dir.path().join("filt.csv");
     let scenario = example("paper-fig2.toml");
     simulate_to(&scenario, &sim);
-    let o = run(&[
+    run_ok(&[
         "filter",
         scenario.to_str().unwrap(),
         "--observations",
@@ -150,7 +150,6 @@ fn simulate_then_filter_round_trip_is_bit_identical() {
         "-o",
         filt.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let a = std::fs::read_to_string(&sim).unwrap();
     let b = std::fs::read_to_string(&filt).unwrap();
     let (ha, hb): (Vec<&str>, Vec<&str>) = (
@@ -268,7 +267,7 @@ fn every_rows_time_is_checked_whatever_the_last_line_says() {
     }
     let wide = format!("t,y1,note\n0.0,1.0,a\n0.001,2.0,{}\n", "x".repeat(20_000));
     let (o, out) = filter_record(&wide);
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_success(&o);
     assert_eq!(out.len(), 1 + 3);
 }
 
@@ -278,7 +277,7 @@ fn a_record_with_gaps_has_an_output_row_for_every_grid_time() {
     // (NA) and 0.008 (NaN, nan).
     let record = "t,y1\n0.0,1.0\n0.001,2.0\n0.003,\n0.007,NA\n0.008,NaN\n0.009,nan\n0.010,3.0\n";
     let (o, rows) = filter_record(record);
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_success(&o);
     assert_eq!(
         rows.len(),
         1 + 12,
@@ -331,13 +330,12 @@ fn records_from_r_and_excel_read_the_same() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = example("consistent-h1.toml");
     let sim = dir.path().join("sim.csv");
-    let o = run(&[
+    run_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "-o",
         sim.to_str().unwrap(),
     ]);
-    assert!(o.status.success());
     let text = std::fs::read_to_string(&sim).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let (ti, yi) = (
@@ -352,7 +350,7 @@ fn records_from_r_and_excel_read_the_same() {
     let (plain, r_file) = (dir.path().join("plain.csv"), dir.path().join("r.csv"));
     std::fs::write(&r_file, r_style).unwrap();
     let filter = |obs: &Path, out: &Path| {
-        let o = run(&[
+        run_ok(&[
             "filter",
             scenario.to_str().unwrap(),
             "--observations",
@@ -360,7 +358,6 @@ fn records_from_r_and_excel_read_the_same() {
             "-o",
             out.to_str().unwrap(),
         ]);
-        assert!(o.status.success(), "{}", stderr(&o));
         std::fs::read_to_string(out).unwrap()
     };
     let a = filter(&sim, &plain);
@@ -385,20 +382,19 @@ fn epoch_timestamps_are_a_uniform_grid() {
     }
     let epoch = dir.path().join("epoch.csv");
     std::fs::write(&epoch, shifted).unwrap();
-    let o = run(&[
+    run_ok(&[
         "filter",
         scenario.to_str().unwrap(),
         "--observations",
         epoch.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]
 fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("est.csv");
-    let o = run(&[
+    let o = run_ok(&[
         "filter",
         example("two-parameters.toml").to_str().unwrap(),
         "--observations",
@@ -411,7 +407,6 @@ fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks, and the
     // state at T + dt after the last sample
@@ -498,7 +493,7 @@ fn a_long_record_is_read_ahead_and_stops_with_the_run() {
     let scenario = scenario_with(dir.path(), "horizon = 10.0", "horizon = 100.0");
     let record = dir.path().join("record.csv");
     // (simulated with the Gaussian closure: the paper's filter diverges at t = 39)
-    let simulated = run(&[
+    run_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "--estimator",
@@ -506,7 +501,6 @@ fn a_long_record_is_read_ahead_and_stops_with_the_run() {
         "-o",
         record.to_str().unwrap(),
     ]);
-    assert!(simulated.status.success(), "{}", stderr(&simulated));
     let out = dir.path().join("out.csv");
     let (s, r, o) = (
         scenario.to_str().unwrap(),

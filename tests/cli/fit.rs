@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use crate::common::{example, run, simulate_to, stderr};
+use crate::common::{assert_success, example, json, run, run_ok, simulate_to, stderr};
 
 /// Simulate `scenario` (with its seed) into a temporary record; `fit` it with `args`.
 fn fit_on_simulated(scenario: &str, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
@@ -30,7 +30,7 @@ fn fit_recovers_a_simulated_delay_within_its_interval_and_prints_the_schema() {
         "delayed-feedback.toml",
         &["--estimator", "ekf", "--delay", "1.0:1.8:0.02", "--json"],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_success(&o);
     let text = String::from_utf8(o.stdout).unwrap();
     assert_eq!(text.lines().count(), 1, "exactly one JSON object: {text}");
     let j: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -120,8 +120,7 @@ fn fit_estimates_constants_by_maximum_likelihood_with_wald_intervals() {
             profile.to_str().unwrap(),
         ],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     assert!(j["delay"].is_null());
     for (name, truth) in [("theta", -1.0), ("observation.b", 1.0)] {
         let p = &j["parameters"][name];
@@ -152,7 +151,7 @@ fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
     std::fs::write(&scenario, text.replace("horizon = 50.0", "horizon = 0.5")).unwrap();
     let rec = dir.path().join("rec.csv");
     simulate_to(&scenario, &rec);
-    let o = run(&[
+    let o = run_ok(&[
         "fit",
         scenario.to_str().unwrap(),
         "--observations",
@@ -160,7 +159,6 @@ fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
         "--delay",
         "2:3:0.1",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("the delay h is not identified"),
         "{}",
@@ -175,8 +173,7 @@ fn fit_takes_explicit_candidate_delays() {
         "delayed-feedback.toml",
         &["--delay", "1.47,1.27,1.37", "--json"],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     let grid: Vec<f64> = j["delay"]["grid"]
         .as_array()
         .unwrap()
@@ -194,8 +191,7 @@ fn fit_takes_explicit_candidate_delays() {
 #[test]
 fn fit_with_the_papers_filter_on_its_example_says_its_moments_are_not_a_gaussian_laws() {
     let (o, _dir) = fit_on_simulated("paper-fig1.toml", &["--estimator", "paper", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     let warnings: Vec<&str> = j["warnings"]
         .as_array()
         .unwrap()
@@ -223,8 +219,7 @@ fn fit_with_the_papers_filter_on_its_example_says_its_moments_are_not_a_gaussian
 
 #[test]
 fn fit_lists_what_can_be_fitted_without_a_record() {
-    let o = run(&["fit", example("elnino.toml").to_str().unwrap(), "--list"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run_ok(&["fit", example("elnino.toml").to_str().unwrap(), "--list"]);
     let text = String::from_utf8(o.stdout).unwrap();
     let names: Vec<&str> = text
         .lines()
@@ -255,8 +250,7 @@ fn fit_reports_residual_checks_and_the_model_without_the_delay() {
             "--json",
         ],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     let r = &j["residuals"]["components"][0];
     assert_eq!(r["n"], 732);
     assert!(r["p_value"].as_f64().unwrap() > 0.0);
@@ -285,8 +279,7 @@ fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
         "1.4:1.7:0.05",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = json(&o);
     assert_eq!(j["profiled"], "delay,input_delay");
     assert_eq!(j["joint"]["loglik"].as_array().unwrap().len(), 7);
     assert_eq!(j["joint"]["loglik"][0].as_array().unwrap().len(), 3);
@@ -316,7 +309,7 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         "{}",
         &text[..60]
     );
-    let o = run(&[
+    run_ok(&[
         "filter",
         scenario.to_str().unwrap(),
         "--observations",
@@ -324,7 +317,6 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         "-o",
         filtered.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let column = |path: &Path, name: &str| -> Vec<String> {
         let text = std::fs::read_to_string(path).unwrap();
         let mut lines = text.lines();
@@ -349,8 +341,7 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         "a,g",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let report = json(&o);
     assert_eq!(report["profiled"], "input_delay");
     let (lo, hi) = (
         report["delay"]["ci95"][0].as_f64().unwrap(),
@@ -405,7 +396,7 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
         }))
         .collect();
     std::fs::write(&obs, text).unwrap();
-    let o = run(&[
+    let o = run_ok(&[
         "fit",
         scenario.to_str().unwrap(),
         "--observations",
@@ -413,7 +404,6 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
         "--input-delay",
         "0.5:2.0:0.5",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("its dead time is not identified"),
         "{}",

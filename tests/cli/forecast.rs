@@ -1,6 +1,6 @@
 //! `forecast`: the horizon past the record, and what it refuses.
 
-use crate::common::{example, run, simulate_to, stderr};
+use crate::common::{example, run, run_ok, simulate_to, stderr};
 
 #[test]
 fn forecast_writes_the_horizon_past_the_record_and_refuses_what_it_cannot_do() {
@@ -12,8 +12,7 @@ fn forecast_writes_the_horizon_past_the_record_and_refuses_what_it_cannot_do() {
     let args = ["forecast", s, "--observations", rec.to_str().unwrap()];
     let mut ok = args.to_vec();
     ok.extend(["--horizon", "12", "--set", "a=-0.2,sigma_v=0.3", "-o", "-"]);
-    let o = run(&ok);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run_ok(&ok);
     let text = String::from_utf8(o.stdout.clone()).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], "t,m_x1,var_x1,m_y1,var_y1");

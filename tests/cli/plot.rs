@@ -1,7 +1,7 @@
 //! `plot`: the paper's panels from `simulate`'s output (or `simulate --plot`), only the
 //! columns it draws read, and line numbers in its errors.
 
-use crate::common::{bad_observations, example, run, stderr};
+use crate::common::{bad_observations, example, run, run_ok, stderr};
 
 #[test]
 fn plot_writes_an_svg_with_the_paper_panels() {
@@ -10,7 +10,7 @@ fn plot_writes_an_svg_with_the_paper_panels() {
     let svg = dir.path().join("fig.svg");
     let svg2 = dir.path().join("fig2.svg");
     let scenario = example("paper-fig1.toml");
-    let o = run(&[
+    run_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "-o",
@@ -18,9 +18,7 @@ fn plot_writes_an_svg_with_the_paper_panels() {
         "--plot",
         svg.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = run(&["plot", csv.to_str().unwrap(), "-o", svg2.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_ok(&["plot", csv.to_str().unwrap(), "-o", svg2.to_str().unwrap()]);
     for path in [&svg, &svg2] {
         let text = std::fs::read_to_string(path).unwrap();
         assert!(text.starts_with("<svg"));
@@ -47,21 +45,19 @@ fn plot_reads_only_the_columns_it_draws_and_refuses_an_empty_table() {
     let sim = dir.path().join("sim.csv");
     let fig = dir.path().join("fig.svg");
     let scenario = example("paper-fig1.toml");
-    let o = run(&[
+    run_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "--diagnostics",
         "-o",
         sim.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&sim).unwrap();
     assert!(
         text.contains("NaN"),
         "the diagnostics have NaN before t0 + h"
     );
-    let o = run(&["plot", sim.to_str().unwrap(), "-o", fig.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_ok(&["plot", sim.to_str().unwrap(), "-o", fig.to_str().unwrap()]);
     let header_only = dir.path().join("empty.csv");
     std::fs::write(&header_only, text.lines().next().unwrap()).unwrap();
     let o = run(&[

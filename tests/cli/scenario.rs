@@ -2,7 +2,7 @@
 //! `simulate`): each bad scenario refused with a message naming the file, the key and what
 //! is wrong, a non-zero exit, no panic, and no output file created or overwritten.
 
-use crate::common::{assert_rejected, example, root, run, scenario_with, stderr};
+use crate::common::{assert_rejected, example, root, run, run_ok, scenario_with, stderr};
 
 fn bad_scenario(from: &str, to: &str, needles: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
@@ -357,7 +357,7 @@ fn messages_say_what_works() {
         )
         .replace("horizon = 10.0", "horizon = 0.5"),
     );
-    let o = run(&[
+    let o = run_ok(&[
         "simulate",
         path.to_str().unwrap(),
         "--estimator",
@@ -365,7 +365,6 @@ fn messages_say_what_works() {
         "-o",
         "/dev/null",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("log-likelihood ") && !stderr(&o).contains("0.0000000000"),
         "{}",

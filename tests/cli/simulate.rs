@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{example, golden, run, scenario_with, simulate_to, stderr};
+use crate::common::{example, golden, run, run_ok, scenario_with, simulate_to, stderr};
 
 /// The header and every 100th row of a CSV (the golden sample of a 10,001-row run).
 fn sample(csv: &str) -> String {
@@ -27,11 +27,10 @@ fn sample(csv: &str) -> String {
 #[test]
 fn simulate_golden_on_bundled_scenarios() {
     for name in ["paper-fig1", "paper-fig2"] {
-        let o = run(&[
+        let o = run_ok(&[
             "simulate",
             example(&format!("{name}.toml")).to_str().unwrap(),
         ]);
-        assert!(o.status.success(), "{}", stderr(&o));
         let csv = String::from_utf8(o.stdout).unwrap();
         assert_eq!(csv.lines().count(), 10_002, "header + rows k = 0..=10000");
         assert!(
@@ -129,7 +128,7 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
         "the header and the rows before step {first}"
     );
     // a consistent filter gives no warning
-    let o = run(&[
+    let o = run_ok(&[
         "simulate",
         example("consistent-h1.toml").to_str().unwrap(),
         "--estimator",
@@ -137,7 +136,6 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success());
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
 
@@ -220,7 +218,7 @@ fn the_pages_download_csv_is_the_clis_simulate_output_byte_for_byte() {
         let path = example(file);
         let toml = std::fs::read_to_string(&path).unwrap();
         let page = tdfilter_wasm::simulate_csv(&toml, estimator.parse().unwrap()).unwrap();
-        let o = run(&[
+        let o = run_ok(&[
             "simulate",
             path.to_str().unwrap(),
             "--estimator",
@@ -228,7 +226,6 @@ fn the_pages_download_csv_is_the_clis_simulate_output_byte_for_byte() {
             "-o",
             "-",
         ]);
-        assert!(o.status.success(), "{file}: {}", stderr(&o));
         let cli = String::from_utf8(o.stdout).unwrap();
         assert!(cli.lines().count() > 10, "{file}: {cli}");
         assert!(

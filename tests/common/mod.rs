@@ -31,22 +31,43 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Its standard output as JSON (one object), or a panic showing both streams.
-pub fn json(o: &Output) -> serde_json::Value {
+/// A run that must have succeeded: a panic showing its stderr if it did not.
+#[track_caller]
+pub fn assert_success(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
+}
+
+/// `tdfilter ARGS...`, which must succeed (a panic showing the arguments and stderr if
+/// not), run to its end.
+#[track_caller]
+pub fn run_ok(args: &[&str]) -> Output {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "tdfilter {}:\n{}",
+        args.join(" "),
+        stderr(&o)
+    );
+    o
+}
+
+/// Its standard output as JSON (one object), or a panic showing both streams.
+#[track_caller]
+pub fn json(o: &Output) -> serde_json::Value {
+    assert_success(o);
     serde_json::from_slice(&o.stdout)
         .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stdout)))
 }
 
 /// `tdfilter simulate SCENARIO -o OUT`, which must succeed; its stderr.
+#[track_caller]
 pub fn simulate_to(scenario: &Path, out: &Path) -> String {
-    let o = run(&[
+    let o = run_ok(&[
         "simulate",
         scenario.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     stderr(&o)
 }
 
@@ -106,6 +127,7 @@ pub fn scenario_with(dir: &Path, from: &str, to: &str) -> PathBuf {
 
 /// Run `tdfilter ARGS -o OUT` on a bad input: non-zero exit, no panic, `out`'s previous
 /// content kept and no temporary file left, a message with all `needles`.
+#[track_caller]
 pub fn assert_rejected(args: &[&str], out: &Path, needles: &[&str]) {
     std::fs::write(out, "previous content\n").unwrap();
     let mut full: Vec<&str> = args.to_vec();
