@@ -4,8 +4,10 @@ use crate::args::ExtendArgs;
 use anyhow::{Context, Result};
 use nalgebra::DMatrix;
 use serde_json::json;
+use std::fmt::{self, Write as _};
 use std::io::Write;
 use tdfilter::ExtendedModel;
+use tdfilter::error::Num;
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
@@ -44,8 +46,100 @@ pub fn run(args: &ExtendArgs) -> Result<()> {
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&to_json(&v.model))?)
     } else {
-        write!(out, "{}", v.model)
+        let mut text = String::new();
+        write_printout(&mut text, &v.model)?;
+        write!(out, "{text}")
     }
     .and_then(|()| out.flush())
     .context("standard output: cannot write")
+}
+
+fn write_matrix(f: &mut String, name: &str, m: &DMatrix<f64>) -> fmt::Result {
+    writeln!(f, "{name} =")?;
+    for i in 0..m.nrows() {
+        let row: Vec<String> = m.row(i).iter().map(|v| format!("{v:>8}")).collect();
+        writeln!(f, "  [{} ]", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// The construction as text (`tdfilter extend`): the extended state, the delay, every
+/// coefficient of Theorem 1's system (model.md §3), the observation and the input.
+fn write_printout(f: &mut String, e: &ExtendedModel) -> fmt::Result {
+    {
+        let names = e.state_names();
+        writeln!(
+            f,
+            "extended state z = [{}]  (n = {}, p = {}: N = {}, M = {})",
+            names.join(", "),
+            e.n,
+            e.parameters.len(),
+            e.dim(),
+            e.obs_dim()
+        )?;
+        writeln!(
+            f,
+            "parameter order: {}",
+            if e.parameters.is_empty() {
+                "(none)".into()
+            } else {
+                e.parameters.join(", ")
+            }
+        )?;
+        writeln!(f, "delay h = {}", Num(e.delay))?;
+        let c0: Vec<String> = e.c0.iter().map(|v| v.to_string()).collect();
+        writeln!(f, "c0 = [{}]", c0.join(", "))?;
+        write_matrix(f, "a1", &e.a1)?;
+        write_matrix(f, "a1d", &e.a1d)?;
+        writeln!(
+            f,
+            "a2 non-zero terms (1-based [i][j][k]; row i of the drift gets c · z_j(t) · z_k(t-h)):"
+        )?;
+        if e.a2.is_empty() {
+            writeln!(f, "  (none)")?;
+        }
+        for t in &e.a2 {
+            writeln!(
+                f,
+                "  a2[{}][{}][{}] = {}    ({} += {} · {}(t-h))",
+                t.i + 1,
+                t.j + 1,
+                t.k + 1,
+                t.c,
+                names[t.i],
+                names[t.j],
+                names[t.k]
+            )?;
+        }
+        for t in &e.a2_now {
+            writeln!(
+                f,
+                "  a2_now[{}][{}][{}] = {}    ({} += {} · {}(t), not a term of Theorem 1)",
+                t.i + 1,
+                t.j + 1,
+                t.k + 1,
+                t.c,
+                names[t.i],
+                names[t.j],
+                names[t.k]
+            )?;
+        }
+        write_matrix(f, "G", &e.g)?;
+        let a0: Vec<String> = e.obs_a0.iter().map(|v| v.to_string()).collect();
+        writeln!(f, "observation A0 = [{}]", a0.join(", "))?;
+        write_matrix(f, "observation matrix [A, 0]", &e.obs_a)?;
+        write_matrix(f, "observation B", &e.obs_b)?;
+        if let Some(i) = &e.input {
+            writeln!(
+                f,
+                "known input u (L = {}), dead time τ = {}:",
+                i.inputs,
+                Num(i.delay)
+            )?;
+            write_matrix(f, "bu (of u(t))", &i.bu)?;
+            write_matrix(f, "bu_delay (of u(t - τ))", &i.bu_delay)?;
+            write_matrix(f, "observation du", &i.du)?;
+        }
+        Ok(())
+    }
 }

@@ -6,10 +6,11 @@ use crate::common::{example, golden, run_ok};
 fn extend_golden_text_and_json() {
     let path = example("paper-fig1.toml");
     let o = run_ok(&["extend", path.to_str().unwrap()]);
-    golden(
-        "paper-fig1.extend.txt",
-        &String::from_utf8(o.stdout).unwrap(),
-    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    // the construction is inspectable: model.md §3's a2 term, 1-based, and what it adds
+    assert!(text.contains("a2[2][3][2] = 1"), "{text}");
+    assert!(text.contains("x2 += theta · x2(t-h)"), "{text}");
+    golden("paper-fig1.extend.txt", &text);
     let o = run_ok(&["extend", path.to_str().unwrap(), "--json"]);
     let json = String::from_utf8(o.stdout).unwrap();
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();

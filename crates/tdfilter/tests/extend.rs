@@ -36,10 +36,6 @@ fn paper_example_construction() {
         nalgebra::DMatrix::from_row_slice(1, 3, &[1.0, 0.0, 0.0])
     );
     assert_eq!(e.c0, nalgebra::DVector::zeros(3));
-    // The construction is inspectable.
-    let text = e.to_string();
-    assert!(text.contains("a2[2][3][2] = 1"), "{text}");
-    assert!(text.contains("x2 += theta · x2(t-h)"), "{text}");
     // Constant parameters in the truth by default.
     assert_eq!(
         e.noise_rows(ParameterModel::Constant).as_slice(),
