@@ -333,6 +333,7 @@ fn options_from_keywords(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Estimat
     Ok(options)
 }
 
+mod reused;
 mod run;
 mod scenario;
 mod summary;
