@@ -40,6 +40,17 @@ pyo3::create_exception!(
 fn scenario_error(e: impl std::fmt::Display) -> PyErr {
     ScenarioError::new_err(python_words(&e.to_string()))
 }
+/// An I/O error on `path` as the `OSError` subclass of its cause.
+fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
+    let message = format!("{}: {e}", path.display());
+    match e.kind() {
+        std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(message),
+        std::io::ErrorKind::PermissionDenied => {
+            pyo3::exceptions::PyPermissionError::new_err(message)
+        }
+        _ => pyo3::exceptions::PyOSError::new_err(message),
+    }
+}
 
 /// A message of the core library in Python's words: the core names the command line's
 /// flags (`--delay`, `tdfilter fit --fit NAME`, `--estimator ekf`, `--max-memory`), which
@@ -333,6 +344,7 @@ fn options_from_keywords(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Estimat
     Ok(options)
 }
 
+mod records;
 mod reused;
 mod run;
 mod scenario;

@@ -4,18 +4,6 @@
 use super::*;
 use crate::reused::Reused;
 
-/// An I/O error on `path` as the `OSError` subclass of its cause.
-fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
-    let message = format!("{}: {e}", path.display());
-    match e.kind() {
-        std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(message),
-        std::io::ErrorKind::PermissionDenied => {
-            pyo3::exceptions::PyPermissionError::new_err(message)
-        }
-        _ => pyo3::exceptions::PyOSError::new_err(message),
-    }
-}
-
 /// A scenario's pickled state: the TOML text, the delay and seed overrides.
 pub(crate) type ScenarioState = (String, Option<f64>, Option<u64>);
 
@@ -260,35 +248,7 @@ impl Scenario {
         py: Python<'py>,
         path: std::path::PathBuf,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let file = std::fs::File::open(&path).map_err(|e| os_error(&path, e))?;
-        let m = self.v.model.obs_dim();
-        let l = self.v.model.inputs();
-        let name = path.display().to_string();
-        let reader = std::io::BufReader::new(file);
-        let record = if l == 0 {
-            tdfilter::io::csv::read_record(reader, &name, m, self.v.run.dt)
-                .map_err(scenario_error)?
-        } else {
-            read_record_with_input(reader, &name, m, l, self.v.run.dt)?
-        };
-        let grid = record.grid();
-        let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
-        let y: Vec<f64> = record.samples().flatten().copied().collect();
-        let y = Array2::from_shape_vec((t.len(), m), y)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let t = t.into_pyarray(py).into_any();
-        let y = y.into_pyarray(py).into_any();
-        if l == 0 {
-            return pyo3::types::PyTuple::new(py, [t, y]);
-        }
-        let u: Vec<f64> = (0..record.steps())
-            .flat_map(|k| record.input(k).unwrap_or(&[]).iter().copied())
-            .collect();
-        let u = Array2::from_shape_vec((record.steps(), l), u)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py)
-            .into_any();
-        pyo3::types::PyTuple::new(py, [t, y, u])
+        self.record_file(py, path)
     }
 
     /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
@@ -1138,131 +1098,6 @@ impl Scenario {
     }
 }
 
-impl Scenario {
-    /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
-    /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
-    /// when the model has one (model.md §12: every grid time then needs a row).
-    ///
-    /// Datetimes and timedeltas, pandas objects and their indexes go through
-    /// `tdfilter._records.record` first (times in `time_unit`, an index that does not
-    /// increase refused, a DataFrame's `y1 ..`/`u1 ..` columns by name); float64 arrays
-    /// without `time_unit` (a run's columns) are taken as they are.
-    pub(crate) fn record(
-        &self,
-        py: Python<'_>,
-        t: &Bound<'_, PyAny>,
-        y: &Bound<'_, PyAny>,
-        u: Option<&Bound<'_, PyAny>>,
-        time_unit: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Record> {
-        let l = self.v.model.inputs();
-        let plain = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyArrayDyn<f64>>().is_ok();
-        let prepared;
-        let (t, y, u) = if time_unit.is_none() && plain(t) && plain(y) && u.is_none_or(plain) {
-            (t, y, u)
-        } else {
-            let (tp, yp, up): (Bound<'_, PyAny>, Bound<'_, PyAny>, Option<Bound<'_, PyAny>>) = py
-                .import("tdfilter._records")?
-                .getattr("record")?
-                .call1((t, y, u, time_unit, self.v.run.dt, self.v.model.obs_dim(), l))?
-                .extract()?;
-            prepared = (tp, yp, up);
-            (&prepared.0, &prepared.1, prepared.2.as_ref())
-        };
-        let record = self.samples(py, t, y)?;
-        match (l, u) {
-            (0, None) => Ok(record),
-            (0, Some(_)) => Err(ScenarioError::new_err(
-                "u: the scenario's model has no input term (bu, bu_delay or du, model.md §12)",
-            )),
-            (_, None) => Err(ScenarioError::new_err(format!(
-                "the scenario's model has a known input of {l} components: pass u= (shape (R, {l}))"
-            ))),
-            (l, Some(u)) => {
-                let u = float_array(py, u, "u")?;
-                let (rows, cols) = match u.shape() {
-                    [r] if l == 1 => (*r, 1),
-                    [r, c] => (*r, *c),
-                    other => {
-                        return Err(ScenarioError::new_err(format!(
-                            "u: expected shape (R, {l}), got {other:?}"
-                        )));
-                    }
-                };
-                if cols != l || rows != record.steps() {
-                    return Err(ScenarioError::new_err(format!(
-                        "u has shape ({rows}, {cols}): need one row of {l} inputs for each of the record's {} grid times (a known input cannot be missing)",
-                        record.steps()
-                    )));
-                }
-                let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
-                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                    return Err(ScenarioError::new_err(format!(
-                        "u: row {}, input {} is {}: a known input cannot be missing (model.md §12)",
-                        i / l,
-                        i % l + 1,
-                        values[i]
-                    )));
-                }
-                record.with_input(l, values).map_err(scenario_error)
-            }
-        }
-    }
-
-    /// The samples `t`, `y` of [`Scenario::record`].
-    fn samples(
-        &self,
-        py: Python<'_>,
-        t: &Bound<'_, PyAny>,
-        y: &Bound<'_, PyAny>,
-    ) -> PyResult<Record> {
-        let m = self.v.model.obs_dim();
-        let t = float_array(py, t, "t")?;
-        let y = float_array(py, y, "y")?;
-        if t.ndim() != 1 {
-            return Err(ScenarioError::new_err(format!(
-                "t: expected a 1-D array of times, got shape {:?}",
-                t.shape()
-            )));
-        }
-        let (rows, cols) = match y.shape() {
-            [r] if m == 1 => (*r, 1),
-            [_] => {
-                return Err(ScenarioError::new_err(format!(
-                    "y is 1-D, but the scenario's observation has M = {m} components: pass shape (R, {m})"
-                )));
-            }
-            [r, c] => (*r, *c),
-            other => {
-                return Err(ScenarioError::new_err(format!(
-                    "y: expected shape (R, {m}), got {other:?}"
-                )));
-            }
-        };
-        if cols != m {
-            return Err(ScenarioError::new_err(format!(
-                "y has {cols} columns, the scenario's observation has {m} components"
-            )));
-        }
-        if rows != t.len() {
-            return Err(ScenarioError::new_err(format!(
-                "t has {} times and y {rows} rows: need one row per time",
-                t.len()
-            )));
-        }
-        let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
-        if let Some(k) = t.iter().position(|v| !v.is_finite()) {
-            return Err(ScenarioError::new_err(format!(
-                "t: row {k} is {}: every row needs a finite time (a missing sample is NaN in y, not in t)",
-                t[k]
-            )));
-        }
-        // row by row (logical order, whatever the memory layout)
-        let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
-        Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
-    }
-}
-
 /// A message about the candidates of `what` (`delay` or `input_delay`) naming that argument:
 /// the core names a dead time's candidates "delay `TEXT`" or "input delay" (the command
 /// line's words).
@@ -1284,62 +1119,6 @@ fn named_candidates(what: &str, message: &str) -> String {
     } else {
         format!("{what}: {m}")
     }
-}
-
-/// A record file of a model with `l` known inputs, read as `tdfilter filter` reads one
-/// (cli/csv.rs): the columns `t`, `u1 .. uL`, `y1 .. yM` by name; samples may be missing,
-/// the time and the inputs not, and every grid time needs a row (model.md §12).
-fn read_record_with_input(
-    reader: impl std::io::BufRead,
-    name: &str,
-    m: usize,
-    l: usize,
-    dt: f64,
-) -> PyResult<Record> {
-    let mut names = vec!["t".to_string()];
-    names.extend((1..=l).map(|i| format!("u{i}")));
-    names.extend((1..=m).map(|i| format!("y{i}")));
-    let mut r = tdfilter::io::csv::Reader::from_reader(reader, name).map_err(scenario_error)?;
-    let cols = r.columns(&names).map_err(scenario_error)?;
-    let mut row = vec![0.0; names.len()];
-    let mut grid: Option<tdfilter::run::RecordGrid> = None;
-    let mut last: Option<usize> = None;
-    let (mut u, mut y) = (Vec::new(), Vec::new());
-    while r
-        .next_row_with_missing(&cols, &mut row, 1 + l)
-        .map_err(scenario_error)?
-    {
-        let g = match grid {
-            Some(g) => g,
-            None => *grid.insert(tdfilter::run::RecordGrid {
-                grid: tdfilter::Grid::new(row[0], dt).map_err(scenario_error)?,
-            }),
-        };
-        let line = r.line();
-        let k = g
-            .step_of(row[0], last, name, format_args!("line {line}"))
-            .map_err(scenario_error)?;
-        if last.is_some_and(|p| k != p + 1) {
-            return Err(ScenarioError::new_err(format!(
-                "{name}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                row[0]
-            )));
-        }
-        last = Some(k);
-        u.extend_from_slice(&row[1..1 + l]);
-        y.extend_from_slice(&row[1 + l..]);
-    }
-    let (Some(grid), Some(last)) = (grid, last) else {
-        return Err(ScenarioError::new_err(format!(
-            "{name}: no observation rows"
-        )));
-    };
-    grid.grid
-        .check_resolution(grid.grid.time(last))
-        .map_err(scenario_error)?;
-    Record::new(grid.grid.t0(), dt, m, y)
-        .and_then(|record| record.with_input(l, u))
-        .map_err(scenario_error)
 }
 
 #[pyfunction]
