@@ -698,134 +698,19 @@ impl Scenario {
         progress: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let options = options_from_keywords(options)?;
-        if let Some(p) = progress
-            && !p.is_callable()
-        {
-            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "progress: expected a callable progress(done, total), got {}",
-                p.get_type().name()?
-            )));
-        }
-        let started = std::time::Instant::now();
-        let record = self.record(py, t, y, u, time_unit)?;
-        let joint = delay.is_some() && input_delay.is_some();
-        let (delay, profile_input) = match (delay, input_delay) {
-            (None, Some(d)) => (Some(d), true),
-            (d, _) => (d, false),
-        };
-        let fit = names(fit, "fit")?;
-        let dt = record.dt();
-        let constants: Vec<FittedConstant> = fit
-            .unwrap_or_default()
-            .iter()
-            .map(|s| s.parse())
-            .collect::<tdfilter::Result<_>>()
-            .map_err(scenario_error)?;
-
-        let candidates = |d: &Bound<'py, PyAny>, kind: DelayKind| -> PyResult<Vec<f64>> {
-            let what = match kind {
-                DelayKind::Input => "input_delay",
-                _ => "delay",
-            };
-            let boolean = d.is_instance_of::<pyo3::types::PyBool>()
-                || d.getattr("dtype")
-                    .and_then(|t| t.getattr("kind"))
-                    .is_ok_and(|k| k.extract::<String>().is_ok_and(|k| k == "b"));
-            if boolean {
-                return Err(ScenarioError::new_err(format!(
-                    "{what}: expected candidate delays (numbers or a range such as \"1.0:1.8:0.02\"), got booleans"
-                )));
-            }
-            match d.cast::<pyo3::types::PyString>() {
-                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt, kind),
-                Err(_) => {
-                    let a = float_array(py, d, what)?;
-                    if a.ndim() > 1 {
-                        return Err(ScenarioError::new_err(format!(
-                            "{what}: expected a 1-D list of candidate delays, got shape {:?}",
-                            a.shape()
-                        )));
-                    }
-                    let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
-                    match kind {
-                        DelayKind::Input => {
-                            tdfilter::studies::fit::dead_time_candidate_list(&values, dt)
-                        }
-                        _ => tdfilter::studies::fit::candidate_list(&values, dt),
-                    }
-                }
-            }
-            .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
-        };
-        let delays = match delay {
-            None => vec![self.v.model.delay],
-            Some(d) => candidates(
-                d,
-                if profile_input {
-                    DelayKind::Input
-                } else {
-                    DelayKind::State
-                },
-            )?,
-        };
-        let input_delays = match (joint, input_delay) {
-            (true, Some(d)) => Some(candidates(d, DelayKind::Input)?),
-            _ => None,
-        };
-        // the estimator's memory is checked at the longest state delay it will run with
-        let longest = if profile_input {
-            self.v.model.delay
-        } else {
-            delays.iter().copied().fold(0.0, f64::max)
-        };
-        let spec = tdfilter::studies::fit::fit_spec(
-            self.spec(estimator, options, self.v.run.seed, record.steps())?,
-            estimator.is_some() || self.v.estimator_named,
-            &self.toml.system(),
-            &constants,
-            dt,
-            longest,
+        self.fitted(
+            py,
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            progress,
+            options,
         )
-        .map_err(scenario_error)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
-            .map_err(scenario_error)?
-            .cancel_on(cancel.clone());
-        if profile_input {
-            problem = problem.profiling_input_delay().map_err(scenario_error)?;
-        }
-        // the candidates done of the total, to `progress` about twice a second and at the end
-        let total = delays
-            .len()
-            .saturating_mul(input_delays.as_ref().map_or(1, Vec::len));
-        let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
-        let tick = |py: Python<'_>| -> PyResult<()> {
-            if let Some(p) = &progress {
-                p.bind(py)
-                    .call1((problem.candidates_done().min(total), total))?;
-            }
-            Ok(())
-        };
-        if let Some(taus) = input_delays {
-            // the joint (h, τ) profile (model.md §12), the command line's JSON
-            tdfilter::studies::fit::check_joint_grid(delays.len(), taus.len())
-                .map_err(scenario_error)?;
-            let joint =
-                interruptible_with(py, &cancel, || problem.joint_profile(&delays, &taus), tick)?
-                    .map_err(run_error)?;
-            tick(py)?;
-            let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return fit_result(py, &report, false);
-        }
-        let points = interruptible_with(py, &cancel, || problem.profile(&delays), tick)?
-            .map_err(run_error)?;
-        tick(py)?;
-        let report = problem
-            .report(&delays, &points)
-            .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?
-            .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        fit_result(py, &report, profile_input)
     }
 
     /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
@@ -1098,29 +983,6 @@ impl Scenario {
     }
 }
 
-/// A message about the candidates of `what` (`delay` or `input_delay`) naming that argument:
-/// the core names a dead time's candidates "delay `TEXT`" or "input delay" (the command
-/// line's words).
-fn named_candidates(what: &str, message: &str) -> String {
-    let m = crate::python_words(message);
-    if what == "input_delay" {
-        if let Some(rest) = m.strip_prefix("delay `") {
-            return format!("input_delay `{rest}");
-        }
-        if let Some(rest) = m.strip_prefix("input delay") {
-            return format!("input_delay{rest}");
-        }
-        if let Some(rest) = m.strip_prefix("delay: ") {
-            return format!("input_delay: {rest}");
-        }
-    }
-    if m.starts_with(what) {
-        m
-    } else {
-        format!("{what}: {m}")
-    }
-}
-
 #[pyfunction]
 pub(crate) fn _scenario_from_state(
     text: &str,
@@ -1135,38 +997,6 @@ pub(crate) fn _scenario_from_state(
         s = s.with_seed_value(v)?;
     }
     Ok(s)
-}
-
-/// `fit`'s report as a `tdfilter.results.FitResult` (statsmodels' shape; its `to_dict()` is
-/// the JSON object of `tdfilter fit --json`), its warnings raised through `warnings.warn`.
-/// The warnings are in Python's words ([`crate::python_words`]); of a profile of the input's
-/// dead time alone (`input_delay` true), "widen the range of candidates" names
-/// `input_delay=`, whatever the core calls the profiled delay.
-fn fit_result<'py>(
-    py: Python<'py>,
-    report: &serde_json::Value,
-    input_delay: bool,
-) -> PyResult<Bound<'py, PyAny>> {
-    let mut report = report.clone();
-    if let Some(serde_json::Value::Array(warnings)) = report.get_mut("warnings") {
-        for w in warnings.iter_mut() {
-            if let serde_json::Value::String(text) = w {
-                *text = crate::python_words(text);
-                if input_delay {
-                    *text = text.replace(
-                        "widen the range of candidates (delay=)",
-                        "widen the range of candidates (input_delay=)",
-                    );
-                }
-            }
-        }
-    }
-    let d = py
-        .import("json")?
-        .call_method1("loads", (report.to_string(),))?;
-    py.import("tdfilter.results")?
-        .getattr("FitResult")?
-        .call1((d,))
 }
 
 impl Scenario {
