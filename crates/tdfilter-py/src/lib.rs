@@ -345,6 +345,7 @@ fn options_from_keywords(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Estimat
 }
 
 mod fit;
+mod predictive;
 mod records;
 mod reused;
 mod run;

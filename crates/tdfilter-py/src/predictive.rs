@@ -1,0 +1,134 @@
+//! `residuals` and `forecast`: the estimator over a record at given constants and delay
+//! (the core's `studies::predictive`, model.md §11).
+
+use super::*;
+
+impl Scenario {
+    /// The work of `Scenario.residuals`: the normalised innovations of the record at the
+    /// constants `set` and the delay `delay`, and their checks, as a dict.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn residual_checks<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        set: Option<&Bound<'py, PyDict>>,
+        delay: Option<f64>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        lags: Option<usize>,
+        time_unit: Option<&Bound<'py, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let record = self.record(py, t, y, u, time_unit)?;
+        let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
+        let delay = delay.unwrap_or(self.v.model.delay);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
+            .map_err(run_error)?;
+        let out = py
+            .import("json")?
+            .call_method1("loads", (r.to_json(delay).to_string(),))?;
+        let rows = r.e.len();
+        let cols = r.e.first().map_or(0, Vec::len);
+        let flat: Vec<f64> = r.e.into_iter().flatten().collect();
+        let e = Array2::from_shape_vec((rows, cols), flat)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        out.set_item("e", e)?;
+        Ok(out)
+    }
+
+    /// The work of `Scenario.forecast`: the estimator over the record and `horizon` past it,
+    /// as a dict of columns.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn forecast_table<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        horizon: f64,
+        set: Option<&Bound<'py, PyDict>>,
+        delay: Option<f64>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let record = self.record(py, t, y, u, time_unit)?;
+        let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
+            .map_err(scenario_error)?;
+        let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
+        let delay = delay.unwrap_or(self.v.model.delay);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let problem = problem.cancel_on(cancel.clone());
+        let columns = tdfilter::studies::predictive::forecast_columns(
+            &problem.state_names().map_err(scenario_error)?,
+            self.v.model.obs_dim(),
+        );
+        // the table's columns, sized against the memory limit before they are allocated
+        let needed = (ahead as u128 + 1).saturating_mul(8 * columns.len() as u128);
+        if needed > u128::from(self.v.run.max_memory) {
+            return Err(run_error(tdfilter::Error::MemoryLimit {
+                what: format!("a forecast of {ahead} steps"),
+                needed,
+                limit: self.v.run.max_memory,
+            }));
+        }
+        let mut table: Vec<Vec<f64>> = vec![Vec::with_capacity(ahead + 1); columns.len()];
+        interruptible(py, &cancel, || {
+            let mut row = Vec::with_capacity(columns.len());
+            problem.forecast_each(delay, &values, ahead, |p| {
+                row.clear();
+                p.row_into(&mut row);
+                for (column, v) in table.iter_mut().zip(&row) {
+                    column.push(*v);
+                }
+                Ok(())
+            })
+        })?
+        .map_err(run_error)?;
+        let out = PyDict::new(py);
+        for (name, values) in columns.into_iter().zip(table) {
+            out.set_item(name, values.into_pyarray(py))?;
+        }
+        Ok(out)
+    }
+
+    /// The problem of `record` (and `ahead` steps past it) with the constants `set` gives
+    /// values, for `forecast` and `residuals`: the problem and those values.
+    fn problem_at(
+        &self,
+        record: Record,
+        ahead: usize,
+        set: Option<&Bound<'_, PyDict>>,
+        estimator: Option<&str>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<(Problem, Vec<f64>)> {
+        let options = options_from_keywords(options)?;
+        let (constants, values) = constants_of(set)?;
+        let spec = self.spec(
+            estimator,
+            options,
+            self.v.run.seed,
+            record.steps().saturating_add(ahead),
+        )?;
+        let problem =
+            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+        Ok((problem, values))
+    }
+}
+
+/// The constants `set` gives values (`{"a": 0.2}`): their names parsed, and the values.
+fn constants_of(set: Option<&Bound<'_, PyDict>>) -> PyResult<(Vec<FittedConstant>, Vec<f64>)> {
+    let mut constants: Vec<FittedConstant> = Vec::new();
+    let mut values = Vec::new();
+    if let Some(set) = set {
+        for (k, v) in set.iter() {
+            let name: String = k.extract()?;
+            constants.push(name.parse().map_err(scenario_error)?);
+            values.push(v.extract::<f64>()?);
+        }
+    }
+    Ok((constants, values))
+}
