@@ -344,6 +344,7 @@ fn options_from_keywords(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Estimat
     Ok(options)
 }
 
+mod filter;
 mod fit;
 mod predictive;
 mod records;

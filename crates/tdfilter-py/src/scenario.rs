@@ -28,10 +28,10 @@ pub(crate) struct Scenario {
     pub(crate) text: String,
     pub(crate) overrides: (Option<f64>, Option<u64>),
     /// The columns of `filter`'s run, built once.
-    filtered: Columns,
+    pub(crate) filtered: Columns,
     /// The estimator of the last `filter` call, restarted by the next that asks for the
     /// same one.
-    reused: Reused,
+    pub(crate) reused: Reused,
 }
 
 impl Scenario {
@@ -472,29 +472,7 @@ impl Scenario {
         estimator: Option<&str>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let options = options_from_keywords(options)?;
-        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let steps = self.v.run.steps;
-        let spec = self.spec(estimator, options, seed, steps)?;
-        let columns = Columns::new(TableLayout::simulation_of(&self.v.model));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let v = &self.v;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let mut source = v.simulation(seed)?;
-                let mut estimators = [v.estimator(spec)?];
-                let mut table = Table::new(&columns, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.simulated_run(py, seed, estimator, options)
     }
 
     /// Run one estimator on a record (``tdfilter filter``).
@@ -571,35 +549,7 @@ impl Scenario {
         time_unit: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let options = options_from_keywords(options)?;
-        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let record = self.record(py, t, y, u, time_unit)?;
-        let steps = record.steps();
-        let spec = self.spec(estimator, options, seed, steps)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let v = &self.v;
-        let reused = &self.reused;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
-                let estimator =
-                    reused.estimator(spec, grid, &v.prior, || v.estimator_on(spec, grid))?;
-                let mut estimators = [estimator];
-                let mut source = &record;
-                let mut table = Table::new(&self.filtered, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                let [estimator] = estimators;
-                reused.keep(spec, grid, estimator);
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.filtered_run(py, t, y, estimator, seed, u, time_unit, options)
     }
 
     /// Identify the delay and the constants from a record (`tdfilter fit`, model.md §9).
