@@ -355,7 +355,7 @@ mod summary;
 
 use run::{_run_from_state, Columns, Run, Table, run_error};
 use scenario::{_scenario_from_state, Scenario};
-use summary::{_summary_from_state, StudyConfig, Summary};
+use summary::{_summary_from_state, Summary};
 
 /// What `__reduce__` returns: the constructor and its arguments.
 type Reduced<'py, T> = (Bound<'py, PyAny>, T);

@@ -399,41 +399,7 @@ impl Scenario {
         seed: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Summary> {
-        let options = options_from_keywords(options)?;
-        let runs = whole(Some(runs), "runs")?.unwrap_or_default();
-        let first_run = whole(first_run, "first_run")?.unwrap_or_default();
-        let seed = whole(seed, "seed")?;
-        let estimators = names(estimators, "estimators")?;
-        let config = StudyConfig {
-            estimators: match estimators {
-                Some(names) => names
-                    .iter()
-                    .map(|n| n.parse::<Estimator>())
-                    .collect::<tdfilter::Result<_>>()
-                    .map_err(scenario_error)?,
-                None => tdfilter::studies::compare::DEFAULT_ESTIMATORS.to_vec(),
-            },
-            options,
-            seed: seed.unwrap_or(self.v.run.seed),
-        };
-        let end = first_run
-            .checked_add(runs)
-            .filter(|_| runs > 0)
-            .ok_or_else(|| {
-                ScenarioError::new_err("runs: need at least one run, and first_run + runs must fit")
-            })?;
-        let study = config.study(&self.v)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let partial = interruptible(py, &cancel, || {
-            study.run(first_run..end, &|| {}, Some(&cancel))
-        })?
-        .map_err(run_error)?;
-        Ok(Summary {
-            scenario: self.clone(),
-            config,
-            ranges: vec![(first_run, end)],
-            partial,
-        })
+        self.monte_carlo(py, runs, estimators, first_run, seed, options)
     }
 
     /// Simulate the truth and a record and run one estimator on it (``tdfilter simulate``).
