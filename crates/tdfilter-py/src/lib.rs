@@ -352,6 +352,7 @@ mod reused;
 mod run;
 mod scenario;
 mod summary;
+mod text;
 
 use run::{_run_from_state, Columns, Run, Table, run_error};
 use scenario::{_scenario_from_state, Scenario};
