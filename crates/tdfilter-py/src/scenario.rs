@@ -1,19 +1,9 @@
-//! `tdfilter.Scenario`: a validated scenario and the calls on it (simulate, filter, fit,
-//! compare).
+//! `tdfilter.Scenario`: a validated scenario and its Python methods, each mapping its
+//! arguments to the work in the file of that job (records.rs, filter.rs, fit.rs,
+//! predictive.rs, summary.rs for `compare`, text.rs), and its pickling.
 
 use super::*;
-
-/// An I/O error on `path` as the `OSError` subclass of its cause.
-fn os_error(path: &std::path::Path, e: std::io::Error) -> PyErr {
-    let message = format!("{}: {e}", path.display());
-    match e.kind() {
-        std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(message),
-        std::io::ErrorKind::PermissionDenied => {
-            pyo3::exceptions::PyPermissionError::new_err(message)
-        }
-        _ => pyo3::exceptions::PyOSError::new_err(message),
-    }
-}
+use crate::reused::Reused;
 
 /// A scenario's pickled state: the TOML text, the delay and seed overrides.
 pub(crate) type ScenarioState = (String, Option<f64>, Option<u64>);
@@ -39,89 +29,10 @@ pub(crate) struct Scenario {
     pub(crate) text: String,
     pub(crate) overrides: (Option<f64>, Option<u64>),
     /// The columns of `filter`'s run, built once.
-    filtered: Columns,
+    pub(crate) filtered: Columns,
     /// The estimator of the last `filter` call, restarted by the next that asks for the
     /// same one.
-    reused: Reused,
-}
-
-/// The estimator a call built, kept for the next call with the same spec and grid: a
-/// Theorem 1 filter is restarted instead of rebuilt
-/// ([`tdfilter::estimators::RuntimeFilter::restart`]); the others (the EKF, the chain, the
-/// particle filter) are kept as a copy made when they were new and copied again
-/// ([`tdfilter::estimators::RuntimeFilter::boxed_clone`]). Either is bit for bit the
-/// estimator built anew, without building the model's coefficients, prior and storage
-/// again, which was most of a short call's cost. One is kept; a call on another thread that
-/// finds it taken builds its own. A copy of the scenario starts with none.
-#[derive(Default)]
-struct Reused(std::sync::Mutex<Option<Kept>>);
-
-/// A kept estimator: the spec and grid it was built for, the estimator, and whether it is
-/// a copy never stepped (to be copied again) rather than a used one (to be restarted).
-type Kept = (
-    EstimatorSpec,
-    tdfilter::Grid,
-    Box<dyn tdfilter::estimators::RuntimeFilter>,
-    bool,
-);
-
-impl Clone for Reused {
-    fn clone(&self) -> Self {
-        Self::default()
-    }
-}
-
-impl Reused {
-    /// An estimator for `spec` on `grid` as a new one would start from `prior`: the kept
-    /// one restarted or copied when it matches, else `build()`'s (a copy of it kept when it
-    /// cannot restart).
-    fn estimator(
-        &self,
-        spec: EstimatorSpec,
-        grid: tdfilter::Grid,
-        prior: &tdfilter::model::Prior<tdfilter::Dyn>,
-        build: impl FnOnce() -> tdfilter::Result<Box<dyn tdfilter::estimators::RuntimeFilter>>,
-    ) -> tdfilter::Result<Box<dyn tdfilter::estimators::RuntimeFilter>> {
-        if let Ok(mut slot) = self.0.try_lock() {
-            match slot.take() {
-                Some((s, g, kept, true)) if s == spec && g == grid => {
-                    let copy = kept.boxed_clone();
-                    *slot = Some((s, g, kept, true));
-                    if let Some(copy) = copy {
-                        return Ok(copy);
-                    }
-                }
-                Some((s, g, mut used, false)) if s == spec && g == grid => {
-                    if used.restart(prior).is_ok() {
-                        return Ok(used);
-                    }
-                }
-                other => *slot = other,
-            }
-        }
-        let built = build()?;
-        if let Some(copy) = built.boxed_clone()
-            && let Ok(mut slot) = self.0.try_lock()
-        {
-            *slot = Some((spec, grid, copy, true));
-        }
-        Ok(built)
-    }
-
-    /// Keep `used`, built for `spec` on `grid`, for the next call to restart, unless a
-    /// copy of a new one is kept for them.
-    fn keep(
-        &self,
-        spec: EstimatorSpec,
-        grid: tdfilter::Grid,
-        used: Box<dyn tdfilter::estimators::RuntimeFilter>,
-    ) {
-        if let Ok(mut slot) = self.0.try_lock()
-            && !matches!(&*slot, Some((s, g, _, true)) if *s == spec && *g == grid)
-        {
-            *slot = Some((spec, grid, used, false));
-        }
-    }
+    pub(crate) reused: Reused,
 }
 
 impl Scenario {
@@ -236,26 +147,7 @@ impl Scenario {
     /// ...     "run": {"dt": 0.01, "horizon": 5.0, "seed": 1}})  # doctest: +SKIP
     #[staticmethod]
     fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
-        // JSON has no NaN or infinity: the key of one, before json_to_toml would name a
-        // column of the JSON text
-        py.import("tdfilter._records")?
-            .getattr("finite_tables")?
-            .call1((scenario,))?;
-        let to_list = py.eval(c"lambda o: o.tolist()", None, None)?;
-        let kwargs = pyo3::types::PyDict::new(py);
-        kwargs.set_item("default", to_list)?;
-        let json: String = py
-            .import("json")?
-            .call_method("dumps", (scenario,), Some(&kwargs))
-            .map_err(|e| {
-                ScenarioError::new_err(format!(
-                    "the scenario is not a mapping of numbers, lists and names: {}",
-                    e.value(py)
-                ))
-            })?
-            .extract()?;
-        let text = tdfilter::io::scenario::json_to_toml(&json).map_err(scenario_error)?;
-        Self::from_toml(&text)
+        Self::from_toml(&crate::text::toml_of_mapping(py, scenario)?)
     }
 
     /// Read, parse and validate a scenario file.
@@ -338,35 +230,7 @@ impl Scenario {
         py: Python<'py>,
         path: std::path::PathBuf,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let file = std::fs::File::open(&path).map_err(|e| os_error(&path, e))?;
-        let m = self.v.model.obs_dim();
-        let l = self.v.model.inputs();
-        let name = path.display().to_string();
-        let reader = std::io::BufReader::new(file);
-        let record = if l == 0 {
-            tdfilter::io::csv::read_record(reader, &name, m, self.v.run.dt)
-                .map_err(scenario_error)?
-        } else {
-            read_record_with_input(reader, &name, m, l, self.v.run.dt)?
-        };
-        let grid = record.grid();
-        let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
-        let y: Vec<f64> = record.samples().flatten().copied().collect();
-        let y = Array2::from_shape_vec((t.len(), m), y)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let t = t.into_pyarray(py).into_any();
-        let y = y.into_pyarray(py).into_any();
-        if l == 0 {
-            return pyo3::types::PyTuple::new(py, [t, y]);
-        }
-        let u: Vec<f64> = (0..record.steps())
-            .flat_map(|k| record.input(k).unwrap_or(&[]).iter().copied())
-            .collect();
-        let u = Array2::from_shape_vec((record.steps(), l), u)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py)
-            .into_any();
-        pyo3::types::PyTuple::new(py, [t, y, u])
+        self.record_file(py, path)
     }
 
     /// State and parameter names, in the extended state's order (`x1.., <parameters>`).
@@ -517,41 +381,7 @@ impl Scenario {
         seed: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Summary> {
-        let options = options_from_keywords(options)?;
-        let runs = whole(Some(runs), "runs")?.unwrap_or_default();
-        let first_run = whole(first_run, "first_run")?.unwrap_or_default();
-        let seed = whole(seed, "seed")?;
-        let estimators = names(estimators, "estimators")?;
-        let config = StudyConfig {
-            estimators: match estimators {
-                Some(names) => names
-                    .iter()
-                    .map(|n| n.parse::<Estimator>())
-                    .collect::<tdfilter::Result<_>>()
-                    .map_err(scenario_error)?,
-                None => tdfilter::studies::compare::DEFAULT_ESTIMATORS.to_vec(),
-            },
-            options,
-            seed: seed.unwrap_or(self.v.run.seed),
-        };
-        let end = first_run
-            .checked_add(runs)
-            .filter(|_| runs > 0)
-            .ok_or_else(|| {
-                ScenarioError::new_err("runs: need at least one run, and first_run + runs must fit")
-            })?;
-        let study = config.study(&self.v)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let partial = interruptible(py, &cancel, || {
-            study.run(first_run..end, &|| {}, Some(&cancel))
-        })?
-        .map_err(run_error)?;
-        Ok(Summary {
-            scenario: self.clone(),
-            config,
-            ranges: vec![(first_run, end)],
-            partial,
-        })
+        self.monte_carlo(py, runs, estimators, first_run, seed, options)
     }
 
     /// Simulate the truth and a record and run one estimator on it (``tdfilter simulate``).
@@ -590,29 +420,7 @@ impl Scenario {
         estimator: Option<&str>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let options = options_from_keywords(options)?;
-        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let steps = self.v.run.steps;
-        let spec = self.spec(estimator, options, seed, steps)?;
-        let columns = Columns::new(TableLayout::simulation_of(&self.v.model));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let v = &self.v;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let mut source = v.simulation(seed)?;
-                let mut estimators = [v.estimator(spec)?];
-                let mut table = Table::new(&columns, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.simulated_run(py, seed, estimator, options)
     }
 
     /// Run one estimator on a record (``tdfilter filter``).
@@ -689,35 +497,7 @@ impl Scenario {
         time_unit: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Run> {
-        let options = options_from_keywords(options)?;
-        let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let record = self.record(py, t, y, u, time_unit)?;
-        let steps = record.steps();
-        let spec = self.spec(estimator, options, seed, steps)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let v = &self.v;
-        let reused = &self.reused;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
-                let estimator =
-                    reused.estimator(spec, grid, &v.prior, || v.estimator_on(spec, grid))?;
-                let mut estimators = [estimator];
-                let mut source = &record;
-                let mut table = Table::new(&self.filtered, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                let [estimator] = estimators;
-                reused.keep(spec, grid, estimator);
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.filtered_run(py, t, y, estimator, seed, u, time_unit, options)
     }
 
     /// Identify the delay and the constants from a record (`tdfilter fit`, model.md §9).
@@ -816,134 +596,19 @@ impl Scenario {
         progress: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let options = options_from_keywords(options)?;
-        if let Some(p) = progress
-            && !p.is_callable()
-        {
-            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "progress: expected a callable progress(done, total), got {}",
-                p.get_type().name()?
-            )));
-        }
-        let started = std::time::Instant::now();
-        let record = self.record(py, t, y, u, time_unit)?;
-        let joint = delay.is_some() && input_delay.is_some();
-        let (delay, profile_input) = match (delay, input_delay) {
-            (None, Some(d)) => (Some(d), true),
-            (d, _) => (d, false),
-        };
-        let fit = names(fit, "fit")?;
-        let dt = record.dt();
-        let constants: Vec<FittedConstant> = fit
-            .unwrap_or_default()
-            .iter()
-            .map(|s| s.parse())
-            .collect::<tdfilter::Result<_>>()
-            .map_err(scenario_error)?;
-
-        let candidates = |d: &Bound<'py, PyAny>, kind: DelayKind| -> PyResult<Vec<f64>> {
-            let what = match kind {
-                DelayKind::Input => "input_delay",
-                _ => "delay",
-            };
-            let boolean = d.is_instance_of::<pyo3::types::PyBool>()
-                || d.getattr("dtype")
-                    .and_then(|t| t.getattr("kind"))
-                    .is_ok_and(|k| k.extract::<String>().is_ok_and(|k| k == "b"));
-            if boolean {
-                return Err(ScenarioError::new_err(format!(
-                    "{what}: expected candidate delays (numbers or a range such as \"1.0:1.8:0.02\"), got booleans"
-                )));
-            }
-            match d.cast::<pyo3::types::PyString>() {
-                Ok(text) => tdfilter::studies::fit::parse_delays(&text.to_cow()?, dt, kind),
-                Err(_) => {
-                    let a = float_array(py, d, what)?;
-                    if a.ndim() > 1 {
-                        return Err(ScenarioError::new_err(format!(
-                            "{what}: expected a 1-D list of candidate delays, got shape {:?}",
-                            a.shape()
-                        )));
-                    }
-                    let values: Vec<f64> = a.readonly().as_array().iter().copied().collect();
-                    match kind {
-                        DelayKind::Input => {
-                            tdfilter::studies::fit::dead_time_candidate_list(&values, dt)
-                        }
-                        _ => tdfilter::studies::fit::candidate_list(&values, dt),
-                    }
-                }
-            }
-            .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
-        };
-        let delays = match delay {
-            None => vec![self.v.model.delay],
-            Some(d) => candidates(
-                d,
-                if profile_input {
-                    DelayKind::Input
-                } else {
-                    DelayKind::State
-                },
-            )?,
-        };
-        let input_delays = match (joint, input_delay) {
-            (true, Some(d)) => Some(candidates(d, DelayKind::Input)?),
-            _ => None,
-        };
-        // the estimator's memory is checked at the longest state delay it will run with
-        let longest = if profile_input {
-            self.v.model.delay
-        } else {
-            delays.iter().copied().fold(0.0, f64::max)
-        };
-        let spec = tdfilter::studies::fit::fit_spec(
-            self.spec(estimator, options, self.v.run.seed, record.steps())?,
-            estimator.is_some() || self.v.estimator_named,
-            &self.toml.system(),
-            &constants,
-            dt,
-            longest,
+        self.fitted(
+            py,
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            progress,
+            options,
         )
-        .map_err(scenario_error)?;
-        let cancel = Arc::new(AtomicBool::new(false));
-        let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
-            .map_err(scenario_error)?
-            .cancel_on(cancel.clone());
-        if profile_input {
-            problem = problem.profiling_input_delay().map_err(scenario_error)?;
-        }
-        // the candidates done of the total, to `progress` about twice a second and at the end
-        let total = delays
-            .len()
-            .saturating_mul(input_delays.as_ref().map_or(1, Vec::len));
-        let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
-        let tick = |py: Python<'_>| -> PyResult<()> {
-            if let Some(p) = &progress {
-                p.bind(py)
-                    .call1((problem.candidates_done().min(total), total))?;
-            }
-            Ok(())
-        };
-        if let Some(taus) = input_delays {
-            // the joint (h, τ) profile (model.md §12), the command line's JSON
-            tdfilter::studies::fit::check_joint_grid(delays.len(), taus.len())
-                .map_err(scenario_error)?;
-            let joint =
-                interruptible_with(py, &cancel, || problem.joint_profile(&delays, &taus), tick)?
-                    .map_err(run_error)?;
-            tick(py)?;
-            let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return fit_result(py, &report, false);
-        }
-        let points = interruptible_with(py, &cancel, || problem.profile(&delays), tick)?
-            .map_err(run_error)?;
-        tick(py)?;
-        let report = problem
-            .report(&delays, &points)
-            .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?
-            .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        fit_result(py, &report, profile_input)
     }
 
     /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
@@ -1004,23 +669,7 @@ impl Scenario {
         time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let record = self.record(py, t, y, u, time_unit)?;
-        let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delay);
-        let cancel = Arc::new(AtomicBool::new(false));
-        let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
-            .map_err(run_error)?;
-        let out = py
-            .import("json")?
-            .call_method1("loads", (r.to_json(delay).to_string(),))?;
-        let rows = r.e.len();
-        let cols = r.e.first().map_or(0, Vec::len);
-        let flat: Vec<f64> = r.e.into_iter().flatten().collect();
-        let e = Array2::from_shape_vec((rows, cols), flat)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py);
-        out.set_item("e", e)?;
-        Ok(out)
+        self.residual_checks(py, t, y, set, delay, estimator, u, lags, time_unit, options)
     }
 
     /// Forecast past the end of a record (``tdfilter forecast``, model.md §11): the
@@ -1083,44 +732,9 @@ impl Scenario {
         time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let record = self.record(py, t, y, u, time_unit)?;
-        let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
-            .map_err(scenario_error)?;
-        let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delay);
-        let cancel = Arc::new(AtomicBool::new(false));
-        let problem = problem.cancel_on(cancel.clone());
-        let columns = tdfilter::studies::predictive::forecast_columns(
-            &problem.state_names().map_err(scenario_error)?,
-            self.v.model.obs_dim(),
-        );
-        // the table's columns, sized against the memory limit before they are allocated
-        let needed = (ahead as u128 + 1).saturating_mul(8 * columns.len() as u128);
-        if needed > u128::from(self.v.run.max_memory) {
-            return Err(run_error(tdfilter::Error::MemoryLimit {
-                what: format!("a forecast of {ahead} steps"),
-                needed,
-                limit: self.v.run.max_memory,
-            }));
-        }
-        let mut table: Vec<Vec<f64>> = vec![Vec::with_capacity(ahead + 1); columns.len()];
-        interruptible(py, &cancel, || {
-            let mut row = Vec::with_capacity(columns.len());
-            problem.forecast_each(delay, &values, ahead, |p| {
-                row.clear();
-                p.row_into(&mut row);
-                for (column, v) in table.iter_mut().zip(&row) {
-                    column.push(*v);
-                }
-                Ok(())
-            })
-        })?
-        .map_err(run_error)?;
-        let out = PyDict::new(py);
-        for (name, values) in columns.into_iter().zip(table) {
-            out.set_item(name, values.into_pyarray(py))?;
-        }
-        Ok(out)
+        self.forecast_table(
+            py, t, y, horizon, set, delay, estimator, u, time_unit, options,
+        )
     }
 
     /// What ``fit=`` can name in this scenario, each with what it is (``tdfilter fit
@@ -1160,36 +774,7 @@ impl Scenario {
     /// >>> Scenario.from_toml(s.to_toml()) == s
     /// True
     fn to_toml(&self) -> PyResult<String> {
-        if self.overrides == (None, None) {
-            return Ok(self.text.clone());
-        }
-        let mut table: toml::Table = self
-            .text
-            .parse()
-            .map_err(|e| ScenarioError::new_err(format!("the scenario's text: {e}")))?;
-        let section = |table: &mut toml::Table, name: &str| -> PyResult<toml::Table> {
-            match table.remove(name) {
-                Some(toml::Value::Table(t)) => Ok(t),
-                None => Ok(toml::Table::new()),
-                Some(_) => Err(ScenarioError::new_err(format!("`{name}` is not a table"))),
-            }
-        };
-        if let Some(h) = self.overrides.0 {
-            let mut model = section(&mut table, "model")?;
-            model.insert("delay".into(), toml::Value::Float(h));
-            table.insert("model".into(), toml::Value::Table(model));
-        }
-        if let Some(seed) = self.overrides.1 {
-            let seed = i64::try_from(seed).map_err(|_| {
-                ScenarioError::new_err(format!(
-                    "the seed {seed} is above what TOML writes (2**63 - 1)"
-                ))
-            })?;
-            let mut run = section(&mut table, "run")?;
-            run.insert("seed".into(), toml::Value::Integer(seed));
-            table.insert("run".into(), toml::Value::Table(run));
-        }
-        toml::to_string(&table).map_err(|e| ScenarioError::new_err(e.to_string()))
+        self.toml_text()
     }
 
     /// Equal by value: the same tables (after `with_delay`, `with_seed`), whatever the
@@ -1216,210 +801,6 @@ impl Scenario {
     }
 }
 
-impl Scenario {
-    /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
-    /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
-    /// when the model has one (model.md §12: every grid time then needs a row).
-    ///
-    /// Datetimes and timedeltas, pandas objects and their indexes go through
-    /// `tdfilter._records.record` first (times in `time_unit`, an index that does not
-    /// increase refused, a DataFrame's `y1 ..`/`u1 ..` columns by name); float64 arrays
-    /// without `time_unit` (a run's columns) are taken as they are.
-    pub(crate) fn record(
-        &self,
-        py: Python<'_>,
-        t: &Bound<'_, PyAny>,
-        y: &Bound<'_, PyAny>,
-        u: Option<&Bound<'_, PyAny>>,
-        time_unit: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Record> {
-        let l = self.v.model.inputs();
-        let plain = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyArrayDyn<f64>>().is_ok();
-        let prepared;
-        let (t, y, u) = if time_unit.is_none() && plain(t) && plain(y) && u.is_none_or(plain) {
-            (t, y, u)
-        } else {
-            let (tp, yp, up): (Bound<'_, PyAny>, Bound<'_, PyAny>, Option<Bound<'_, PyAny>>) = py
-                .import("tdfilter._records")?
-                .getattr("record")?
-                .call1((t, y, u, time_unit, self.v.run.dt, self.v.model.obs_dim(), l))?
-                .extract()?;
-            prepared = (tp, yp, up);
-            (&prepared.0, &prepared.1, prepared.2.as_ref())
-        };
-        let record = self.samples(py, t, y)?;
-        match (l, u) {
-            (0, None) => Ok(record),
-            (0, Some(_)) => Err(ScenarioError::new_err(
-                "u: the scenario's model has no input term (bu, bu_delay or du, model.md §12)",
-            )),
-            (_, None) => Err(ScenarioError::new_err(format!(
-                "the scenario's model has a known input of {l} components: pass u= (shape (R, {l}))"
-            ))),
-            (l, Some(u)) => {
-                let u = float_array(py, u, "u")?;
-                let (rows, cols) = match u.shape() {
-                    [r] if l == 1 => (*r, 1),
-                    [r, c] => (*r, *c),
-                    other => {
-                        return Err(ScenarioError::new_err(format!(
-                            "u: expected shape (R, {l}), got {other:?}"
-                        )));
-                    }
-                };
-                if cols != l || rows != record.steps() {
-                    return Err(ScenarioError::new_err(format!(
-                        "u has shape ({rows}, {cols}): need one row of {l} inputs for each of the record's {} grid times (a known input cannot be missing)",
-                        record.steps()
-                    )));
-                }
-                let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
-                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                    return Err(ScenarioError::new_err(format!(
-                        "u: row {}, input {} is {}: a known input cannot be missing (model.md §12)",
-                        i / l,
-                        i % l + 1,
-                        values[i]
-                    )));
-                }
-                record.with_input(l, values).map_err(scenario_error)
-            }
-        }
-    }
-
-    /// The samples `t`, `y` of [`Scenario::record`].
-    fn samples(
-        &self,
-        py: Python<'_>,
-        t: &Bound<'_, PyAny>,
-        y: &Bound<'_, PyAny>,
-    ) -> PyResult<Record> {
-        let m = self.v.model.obs_dim();
-        let t = float_array(py, t, "t")?;
-        let y = float_array(py, y, "y")?;
-        if t.ndim() != 1 {
-            return Err(ScenarioError::new_err(format!(
-                "t: expected a 1-D array of times, got shape {:?}",
-                t.shape()
-            )));
-        }
-        let (rows, cols) = match y.shape() {
-            [r] if m == 1 => (*r, 1),
-            [_] => {
-                return Err(ScenarioError::new_err(format!(
-                    "y is 1-D, but the scenario's observation has M = {m} components: pass shape (R, {m})"
-                )));
-            }
-            [r, c] => (*r, *c),
-            other => {
-                return Err(ScenarioError::new_err(format!(
-                    "y: expected shape (R, {m}), got {other:?}"
-                )));
-            }
-        };
-        if cols != m {
-            return Err(ScenarioError::new_err(format!(
-                "y has {cols} columns, the scenario's observation has {m} components"
-            )));
-        }
-        if rows != t.len() {
-            return Err(ScenarioError::new_err(format!(
-                "t has {} times and y {rows} rows: need one row per time",
-                t.len()
-            )));
-        }
-        let t: Vec<f64> = t.readonly().as_array().iter().copied().collect();
-        if let Some(k) = t.iter().position(|v| !v.is_finite()) {
-            return Err(ScenarioError::new_err(format!(
-                "t: row {k} is {}: every row needs a finite time (a missing sample is NaN in y, not in t)",
-                t[k]
-            )));
-        }
-        // row by row (logical order, whatever the memory layout)
-        let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
-        Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
-    }
-}
-
-/// A message about the candidates of `what` (`delay` or `input_delay`) naming that argument:
-/// the core names a dead time's candidates "delay `TEXT`" or "input delay" (the command
-/// line's words).
-fn named_candidates(what: &str, message: &str) -> String {
-    let m = crate::python_words(message);
-    if what == "input_delay" {
-        if let Some(rest) = m.strip_prefix("delay `") {
-            return format!("input_delay `{rest}");
-        }
-        if let Some(rest) = m.strip_prefix("input delay") {
-            return format!("input_delay{rest}");
-        }
-        if let Some(rest) = m.strip_prefix("delay: ") {
-            return format!("input_delay: {rest}");
-        }
-    }
-    if m.starts_with(what) {
-        m
-    } else {
-        format!("{what}: {m}")
-    }
-}
-
-/// A record file of a model with `l` known inputs, read as `tdfilter filter` reads one
-/// (cli/csv.rs): the columns `t`, `u1 .. uL`, `y1 .. yM` by name; samples may be missing,
-/// the time and the inputs not, and every grid time needs a row (model.md §12).
-fn read_record_with_input(
-    reader: impl std::io::BufRead,
-    name: &str,
-    m: usize,
-    l: usize,
-    dt: f64,
-) -> PyResult<Record> {
-    let mut names = vec!["t".to_string()];
-    names.extend((1..=l).map(|i| format!("u{i}")));
-    names.extend((1..=m).map(|i| format!("y{i}")));
-    let mut r = tdfilter::io::csv::Reader::from_reader(reader, name).map_err(scenario_error)?;
-    let cols = r.columns(&names).map_err(scenario_error)?;
-    let mut row = vec![0.0; names.len()];
-    let mut grid: Option<tdfilter::run::RecordGrid> = None;
-    let mut last: Option<usize> = None;
-    let (mut u, mut y) = (Vec::new(), Vec::new());
-    while r
-        .next_row_with_missing(&cols, &mut row, 1 + l)
-        .map_err(scenario_error)?
-    {
-        let g = match grid {
-            Some(g) => g,
-            None => *grid.insert(tdfilter::run::RecordGrid {
-                grid: tdfilter::Grid::new(row[0], dt).map_err(scenario_error)?,
-            }),
-        };
-        let line = r.line();
-        let k = g
-            .step_of(row[0], last, name, format_args!("line {line}"))
-            .map_err(scenario_error)?;
-        if last.is_some_and(|p| k != p + 1) {
-            return Err(ScenarioError::new_err(format!(
-                "{name}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                row[0]
-            )));
-        }
-        last = Some(k);
-        u.extend_from_slice(&row[1..1 + l]);
-        y.extend_from_slice(&row[1 + l..]);
-    }
-    let (Some(grid), Some(last)) = (grid, last) else {
-        return Err(ScenarioError::new_err(format!(
-            "{name}: no observation rows"
-        )));
-    };
-    grid.grid
-        .check_resolution(grid.grid.time(last))
-        .map_err(scenario_error)?;
-    Record::new(grid.grid.t0(), dt, m, y)
-        .and_then(|record| record.with_input(l, u))
-        .map_err(scenario_error)
-}
-
 #[pyfunction]
 pub(crate) fn _scenario_from_state(
     text: &str,
@@ -1434,75 +815,4 @@ pub(crate) fn _scenario_from_state(
         s = s.with_seed_value(v)?;
     }
     Ok(s)
-}
-
-/// `fit`'s report as a `tdfilter.results.FitResult` (statsmodels' shape; its `to_dict()` is
-/// the JSON object of `tdfilter fit --json`), its warnings raised through `warnings.warn`.
-/// The warnings are in Python's words ([`crate::python_words`]); of a profile of the input's
-/// dead time alone (`input_delay` true), "widen the range of candidates" names
-/// `input_delay=`, whatever the core calls the profiled delay.
-fn fit_result<'py>(
-    py: Python<'py>,
-    report: &serde_json::Value,
-    input_delay: bool,
-) -> PyResult<Bound<'py, PyAny>> {
-    let mut report = report.clone();
-    if let Some(serde_json::Value::Array(warnings)) = report.get_mut("warnings") {
-        for w in warnings.iter_mut() {
-            if let serde_json::Value::String(text) = w {
-                *text = crate::python_words(text);
-                if input_delay {
-                    *text = text.replace(
-                        "widen the range of candidates (delay=)",
-                        "widen the range of candidates (input_delay=)",
-                    );
-                }
-            }
-        }
-    }
-    let d = py
-        .import("json")?
-        .call_method1("loads", (report.to_string(),))?;
-    py.import("tdfilter.results")?
-        .getattr("FitResult")?
-        .call1((d,))
-}
-
-impl Scenario {
-    /// The problem of `record` (and `ahead` steps past it) with the constants `set` gives
-    /// values, for `forecast` and `residuals`: the problem and those values.
-    fn problem_at(
-        &self,
-        record: Record,
-        ahead: usize,
-        set: Option<&Bound<'_, PyDict>>,
-        estimator: Option<&str>,
-        options: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<(Problem, Vec<f64>)> {
-        let options = options_from_keywords(options)?;
-        let (constants, values) = constants_of(set)?;
-        let spec = self.spec(
-            estimator,
-            options,
-            self.v.run.seed,
-            record.steps().saturating_add(ahead),
-        )?;
-        let problem =
-            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
-        Ok((problem, values))
-    }
-}
-
-/// The constants `set` gives values (`{"a": 0.2}`): their names parsed, and the values.
-fn constants_of(set: Option<&Bound<'_, PyDict>>) -> PyResult<(Vec<FittedConstant>, Vec<f64>)> {
-    let mut constants: Vec<FittedConstant> = Vec::new();
-    let mut values = Vec::new();
-    if let Some(set) = set {
-        for (k, v) in set.iter() {
-            let name: String = k.extract()?;
-            constants.push(name.parse().map_err(scenario_error)?);
-            values.push(v.extract::<f64>()?);
-        }
-    }
-    Ok((constants, values))
 }
