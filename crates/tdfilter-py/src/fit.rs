@@ -105,14 +105,14 @@ impl Scenario {
         let spec = tdfilter::studies::fit::fit_spec(
             self.spec(estimator, options, self.v.run.seed, record.steps())?,
             estimator.is_some() || self.v.estimator_named,
-            &self.toml.system(),
+            &self.v.system,
             &constants,
             dt,
             longest,
         )
         .map_err(scenario_error)?;
         let cancel = Arc::new(AtomicBool::new(false));
-        let mut problem = Problem::from_scenario(&self.toml, record, spec, constants)
+        let mut problem = Problem::from_case(&self.v, record, spec, constants)
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
         if profile_input {

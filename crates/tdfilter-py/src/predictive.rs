@@ -114,7 +114,7 @@ impl Scenario {
             record.steps().saturating_add(ahead),
         )?;
         let problem =
-            Problem::from_scenario(&self.toml, record, spec, constants).map_err(scenario_error)?;
+            Problem::from_case(&self.v, record, spec, constants).map_err(scenario_error)?;
         Ok((problem, values))
     }
 }
