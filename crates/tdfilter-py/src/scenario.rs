@@ -63,7 +63,10 @@ impl Scenario {
     pub(crate) fn work(&self, spec: &EstimatorSpec, steps: usize) -> (f64, bool) {
         let m = &self.v.model;
         let per_step = spec.work_per_step(m.dim(), self.v.run.delay_steps, m.delayed_components());
-        (per_step * steps as f64, spec.estimator == Estimator::Pf)
+        (
+            per_step * steps as f64,
+            spec.estimator.descriptor().uses_threads(),
+        )
     }
 
     pub(crate) fn spec(

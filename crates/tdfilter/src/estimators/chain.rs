@@ -74,12 +74,7 @@ where
         stages: usize,
         horizon: Option<usize>,
     ) -> Result<Self> {
-        if !(1..=1000).contains(&stages) {
-            return Err(Error::Invalid {
-                what: "stages".into(),
-                message: format!("need 1 to 1000 stages, got {stages}"),
-            });
-        }
+        super::EstimatorOption::Stages.check(stages)?;
         let (nd, _) = model.dims();
         let n = nd.value();
         prior.check_dim(n)?;
@@ -387,3 +382,65 @@ super::runtime::reference_estimator!(ErlangChain {
     mean: mean,
     cov: cov
 });
+
+/// The `erlang-chain`'s [`Descriptor`](super::Descriptor).
+pub(crate) struct ChainDescriptor;
+
+/// The one [`ChainDescriptor`].
+pub(crate) const DESCRIPTOR: ChainDescriptor = ChainDescriptor;
+
+impl super::Descriptor for ChainDescriptor {
+    fn options(&self) -> &'static [super::EstimatorOption] {
+        &[super::EstimatorOption::Stages]
+    }
+
+    fn likelihood(&self) -> super::Likelihood {
+        super::Likelihood::Approximate
+    }
+
+    fn approximation(&self, spec: &super::EstimatorSpec) -> Option<String> {
+        Some(format!(
+            "the erlang-chain likelihood is approximate: its {} stages spread the delay over an Erlang law (model.md §8); the ekf is exact for this model (--estimator ekf)",
+            spec.stages()
+        ))
+    }
+
+    fn supports(&self) -> super::Supports {
+        super::Supports {
+            every_start: false,
+            names_in_a: true,
+        }
+    }
+
+    /// Three `(N + r k)²` matrices of the augmented state.
+    fn memory_bytes(&self, spec: &super::EstimatorSpec, s: super::Sizes) -> u128 {
+        let len = s.n as u128 + s.r as u128 * spec.stages() as u128;
+        len.saturating_mul(len).saturating_mul(3 * 8)
+    }
+
+    /// The augmented covariance's update, `(N + r k)²/2` multiply-adds.
+    fn work_per_step(&self, spec: &super::EstimatorSpec, s: super::Sizes) -> f64 {
+        let len = (s.n + s.r * spec.stages()) as f64;
+        len * len / 2.0
+    }
+
+    fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
+        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+    }
+}
+
+/// The chain in the dimensions `d`, `o`.
+fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    ErlangChain<D, O>: super::RuntimeFilter + 'static,
+{
+    let (model, prior) = b.in_dims(d, o)?;
+    Ok(Box::new(ErlangChain::with_horizon(
+        model,
+        &prior,
+        b.grid,
+        b.spec.stages(),
+        b.spec.horizon,
+    )?))
+}

@@ -33,6 +33,7 @@ mod registry;
 mod runtime;
 mod steady;
 mod theorem1;
+mod variants;
 
 pub use crate::model::is_complete;
 pub(crate) use crate::model::{decoupled, filled, observed_inverse};

@@ -88,12 +88,7 @@ where
         seed: u64,
         horizon: Option<usize>,
     ) -> Result<Self> {
-        if particles < 2 {
-            return Err(Error::Invalid {
-                what: "particles".into(),
-                message: format!("need at least 2, got {particles}"),
-            });
-        }
+        super::EstimatorOption::Particles.check(particles)?;
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, _) = model.dims();
         prior.check_dim(nd.value())?;
@@ -420,3 +415,72 @@ super::runtime::reference_estimator!(ParticleFilter { mean: mean, cov: cov },
     DelayModel<D, O>,
     crate::model::Frame<D, O>
 );
+
+/// The `pf`'s [`Descriptor`](super::Descriptor).
+pub(crate) struct PfDescriptor;
+
+/// The one [`PfDescriptor`].
+pub(crate) const DESCRIPTOR: PfDescriptor = PfDescriptor;
+
+impl super::Descriptor for PfDescriptor {
+    fn options(&self) -> &'static [super::EstimatorOption] {
+        &[super::EstimatorOption::Particles]
+    }
+
+    fn likelihood(&self) -> super::Likelihood {
+        super::Likelihood::MonteCarlo
+    }
+
+    /// Its particles step on rayon's pool.
+    fn uses_threads(&self) -> bool {
+        cfg!(feature = "parallel")
+    }
+
+    fn supports(&self) -> super::Supports {
+        super::Supports {
+            every_start: false,
+            names_in_a: true,
+        }
+    }
+
+    /// Per particle: its state and the delayed components' history (twice: the particles
+    /// and their resampled copy), and a fixed overhead.
+    fn memory_bytes(&self, spec: &super::EstimatorSpec, s: super::Sizes) -> u128 {
+        let (n, d, r) = (s.n as u128, spec.history(s.d as u128), s.r as u128);
+        let p = spec.particles() as u128;
+        p.saturating_mul((d + 1).saturating_mul(r) * 2 + 2 * n)
+            .saturating_mul(8)
+            .saturating_add(p * 256)
+    }
+
+    /// Particles.
+    fn work_per_step(&self, spec: &super::EstimatorSpec, _: super::Sizes) -> f64 {
+        spec.particles() as f64
+    }
+
+    fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
+        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+    }
+}
+
+/// The particle filter in the dimensions `d`, `o`.
+fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    ParticleFilter<D, O>: super::RuntimeFilter + 'static,
+    VectorOf<D>: Send + Sync,
+    MatrixOf<D, D>: Sync,
+    DelayModel<D, O>: Sync,
+    Frame<D, O>: Sync,
+{
+    let (model, prior) = b.in_dims(d, o)?;
+    let spec = &b.spec;
+    Ok(Box::new(ParticleFilter::with_horizon(
+        model,
+        &prior,
+        b.grid,
+        spec.particles(),
+        spec.seed,
+        spec.horizon,
+    )?))
+}

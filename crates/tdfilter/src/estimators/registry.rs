@@ -1,85 +1,201 @@
-//! The estimator registry: every estimator by one name ([`Estimator`]), with its options
-//! ([`EstimatorSpec`], [`EstimatorOptions`]), its memory and work estimated before
-//! anything is allocated, and the factory that builds it ([`runtime_estimator`]).
+//! The estimator registry: every estimator by one name ([`Estimator`]), each described once
+//! in its own file by a [`Descriptor`] (its options, memory and work estimated before
+//! anything is allocated, how its likelihood stands to the exact one, what it supports, its
+//! factory), with its options ([`EstimatorSpec`], [`EstimatorOptions`]) and the factory
+//! every caller uses ([`runtime_estimator`]).
 //!
 //! Here too: the trait every estimator is run through ([`RuntimeFilter`]) and the options
-//! estimators take ([`EstimatorOption`]). Adding an estimator is three files: its own
-//! (the filter and its [`RuntimeFilter`] impl), a variant here with its name, memory, work
-//! and factory arm (and a line of [`EstimatorOption`]'s table for an option of its own),
-//! and its `mod` line in `estimators/mod.rs`; the command line, Python, the studies and
-//! the page take it from the tables.
+//! estimators take ([`EstimatorOption`]). Adding an estimator is its own file (the filter,
+//! its [`RuntimeFilter`] impl and its [`Descriptor`]) with its `mod` line, and one entry of
+//! the table below (and a line of [`EstimatorOption`]'s table for an option of its own);
+//! the command line, Python, the studies and the page take it from the tables.
 
-use super::runtime::with_dims;
-use super::{DelayEkf, ErlangChain, Filter, ParticleFilter, PointFilter, Theorem1Variant};
+use super::Theorem1Variant;
 use crate::error::{Error, Num, Result};
-use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, Sampling, Start, VectorOf};
+use crate::model::{Alloc, DelayModel, ExtendedModel, Grid, Prior, Start};
 use crate::names::named;
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
+use nalgebra::{DefaultAllocator, Dim, Dyn};
 
-/// An estimator: a variant of the Theorem 1 filter, the delay-augmented EKF or the
-/// particle filter. Its name table (`"paper"`, `"gaussian-closure"`, …) is the one used
-/// by scenario files, the command line, the browser demo and output.
-///
-/// ```
-/// use tdfilter::Estimator;
-/// let e: Estimator = "gaussian-closure".parse()?;
-/// assert_eq!(e, Estimator::GaussianClosure);
-/// assert_eq!(e.to_string(), "gaussian-closure");
-/// assert!("kalman".parse::<Estimator>().is_err());
-/// # Ok::<(), tdfilter::Error>(())
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-#[non_exhaustive]
-pub enum Estimator {
-    /// The paper's equations (20)-(22) (model.md §2). The default.
-    #[default]
-    Paper,
-    /// The Gaussian moment closure (model.md §6; not the paper's equations).
-    GaussianClosure,
-    /// Hypothesis about the paper's figures: `P(t,t-h)` held at its initial value (model.md §7).
-    PaperHeldPtd,
-    /// The delay-augmented Kalman filter; exact when no parameter is unknown (model.md §8).
-    Ekf,
-    /// The bootstrap particle filter (model.md §8).
-    Pf,
-    /// The linear chain trick: the delay as `k` first-order stages, an extended Kalman
-    /// filter on the augmented state (model.md §8; an approximation of the delay).
-    ErlangChain,
+/// What an estimator is and how it is built, said once in the estimator's own file: the
+/// registry ([`runtime_estimator`], [`EstimatorSpec::memory_bytes`]), fit, Python, the wasm
+/// module and the page ask it instead of matching on the [`Estimator`].
+pub trait Descriptor: Sync {
+    /// The options it takes ([`EstimatorOption`], each with its range).
+    fn options(&self) -> &'static [EstimatorOption] {
+        &[]
+    }
+    /// The variant of the Theorem 1 filter it runs, if it is one.
+    fn theorem1(&self) -> Option<Theorem1Variant> {
+        None
+    }
+    /// How its likelihood stands to the exact one of a linear model (model.md §8, §9).
+    fn likelihood(&self) -> Likelihood;
+    /// Whether a run of it uses worker threads (rayon, feature `parallel`).
+    fn uses_threads(&self) -> bool {
+        false
+    }
+    /// Why its likelihood is not the exact one on a model whose exact filter is the `ekf`
+    /// (fit's warning, docs/identification.md "Which estimator"); `None` where it is.
+    fn approximation(&self, spec: &EstimatorSpec) -> Option<String> {
+        let _ = spec;
+        None
+    }
+    /// What it supports.
+    fn supports(&self) -> Supports;
+    /// The bytes it needs for `sizes`, before anything is allocated (saturating).
+    fn memory_bytes(&self, spec: &EstimatorSpec, sizes: Sizes) -> u128;
+    /// The work of one step in its own unit ([`EstimatorSpec::work_per_step`]).
+    fn work_per_step(&self, spec: &EstimatorSpec, sizes: Sizes) -> f64;
+    /// Its sub-steps per sample on `model`'s samples (the point form of a Theorem 1
+    /// filter, model.md §4), `None` where it steps once per sample.
+    fn substeps(
+        &self,
+        model: &ExtendedModel,
+        prior: &Prior<Dyn>,
+        grid: Grid,
+    ) -> Result<Option<usize>> {
+        let _ = (model, prior, grid);
+        Ok(None)
+    }
+    /// Refuse a model or a prior it does not take, before the memory check.
+    fn check(&self, model: &ExtendedModel, prior: &Prior<Dyn>, grid: Grid) -> Result<()> {
+        let _ = (model, prior, grid);
+        Ok(())
+    }
+    /// Build it (the memory already checked).
+    fn build(&self, build: &Build<'_>) -> Result<Box<dyn RuntimeFilter>>;
 }
 
-named!(Estimator, "estimator" {
-    Paper => "paper", "the paper's Theorem 1 filter, eqs (20)-(22) (model.md §2)";
-    GaussianClosure => "gaussian-closure", "Gaussian moment closure of the same system (model.md §6; not the paper's)";
-    PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)";
-    Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N + r d)²/2 doubles, r the delayed components (model.md §8)";
-    Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)";
-    ErlangChain => "erlang-chain", "the linear chain trick: the delay as --stages first-order stages, an EKF without delay (model.md §8; approximate)";
-});
+/// How an estimator's likelihood stands to the exact one (model.md §9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Likelihood {
+    /// Exact for a linear model (nothing unknown in the state): the `ekf`.
+    Exact,
+    /// An approximation of it (the Theorem 1 filters, the chain).
+    Approximate,
+    /// A Monte Carlo estimate: noisy, so its curvature is not an information (the `pf`).
+    MonteCarlo,
+}
+
+/// What an estimator supports beyond the paper's model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Supports {
+    /// Starts other than the constant and the independent one (model.md §2).
+    pub every_start: bool,
+    /// A name without a value in `a`: a term `θ x(t)` (model.md §3).
+    pub names_in_a: bool,
+}
+
+/// The sizes an estimator's memory and work depend on: the state `n = N`, the samples `m =
+/// M`, the delay `d` in steps (of the estimator's own step), and the `r` components of the
+/// state read delayed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizes {
+    /// `N`.
+    pub n: usize,
+    /// `M`.
+    pub m: usize,
+    /// The delay in steps.
+    pub d: usize,
+    /// The delayed components.
+    pub r: usize,
+}
+
+/// What a [`Descriptor::build`] builds from: the validated model, the prior, the grid, the
+/// spec and the sub-steps per sample.
+#[derive(Debug, Clone, Copy)]
+pub struct Build<'a> {
+    /// The extended model.
+    pub model: &'a ExtendedModel,
+    /// The prior.
+    pub prior: &'a Prior<Dyn>,
+    /// The grid.
+    pub grid: Grid,
+    /// The estimator with its options.
+    pub spec: EstimatorSpec,
+    /// [`Descriptor::substeps`].
+    pub substeps: Option<usize>,
+}
+
+impl Build<'_> {
+    /// The model and the prior in nalgebra's dimensions `d`, `o` (fixed or `Dyn`).
+    pub fn in_dims<D: Dim, O: Dim>(&self, d: D, o: O) -> Result<(DelayModel<D, O>, Prior<D>)>
+    where
+        DefaultAllocator: Alloc<D, O>,
+    {
+        let model = self.model.to_model_in(d, o, self.grid.t0())?;
+        let prior = self.prior.resolved(self.model.n).to_dim(d)?;
+        Ok((model, prior))
+    }
+}
+
+/// The table of estimators: each line its variant, its name, its help and its
+/// [`Descriptor`] (in the estimator's file).
+macro_rules! estimators {
+    ($(#[$meta:meta])* $vis:vis enum $ty:ident {
+        $($(#[$attr:meta])* $variant:ident => $name:literal, $help:literal, $descriptor:expr;)*
+    }) => {
+        $(#[$meta])*
+        $vis enum $ty {
+            $($(#[$attr])* $variant,)*
+        }
+
+        named!($ty, "estimator" { $($variant => $name, $help;)* });
+
+        impl $ty {
+            /// What it is and how it is built, from its own file.
+            pub fn descriptor(self) -> &'static dyn Descriptor {
+                match self {
+                    $($ty::$variant => $descriptor,)*
+                }
+            }
+        }
+    };
+}
+
+estimators! {
+    /// An estimator: a variant of the Theorem 1 filter, the delay-augmented EKF, the
+    /// particle filter or the Erlang chain. Its name table (`"paper"`, `"gaussian-closure"`,
+    /// …) is the one used by scenario files, the command line, the browser demo and output.
+    ///
+    /// ```
+    /// use tdfilter::Estimator;
+    /// let e: Estimator = "gaussian-closure".parse()?;
+    /// assert_eq!(e, Estimator::GaussianClosure);
+    /// assert_eq!(e.to_string(), "gaussian-closure");
+    /// assert!("kalman".parse::<Estimator>().is_err());
+    /// # Ok::<(), tdfilter::Error>(())
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+    #[non_exhaustive]
+    pub enum Estimator {
+        /// The paper's equations (20)-(22) (model.md §2). The default.
+        #[default]
+        Paper => "paper", "the paper's Theorem 1 filter, eqs (20)-(22) (model.md §2)", &super::variants::PAPER;
+        /// The Gaussian moment closure (model.md §6; not the paper's equations).
+        GaussianClosure => "gaussian-closure", "Gaussian moment closure of the same system (model.md §6; not the paper's)", &super::variants::GAUSSIAN_CLOSURE;
+        /// Hypothesis about the paper's figures: `P(t,t-h)` held at its initial value (model.md §7).
+        PaperHeldPtd => "paper-held-ptd", "hypothesis: the paper's filter with P(t,t-h) held at its initial value (model.md §7)", &super::variants::PAPER_HELD_PTD;
+        /// The delay-augmented Kalman filter; exact when no parameter is unknown (model.md §8).
+        Ekf => "ekf", "delay-augmented Kalman filter, exact without unknowns; memory (N + r d)²/2 doubles, r the delayed components (model.md §8)", &super::ekf::DESCRIPTOR;
+        /// The bootstrap particle filter (model.md §8).
+        Pf => "pf", "bootstrap particle filter with per-particle delay history (model.md §8)", &super::pf::DESCRIPTOR;
+        /// The linear chain trick: the delay as `k` first-order stages, an extended Kalman
+        /// filter on the augmented state (model.md §8; an approximation of the delay).
+        ErlangChain => "erlang-chain", "the linear chain trick: the delay as --stages first-order stages, an EKF without delay (model.md §8; approximate)", &super::chain::DESCRIPTOR;
+    }
+}
 
 impl Estimator {
     /// The variant of the Theorem 1 filter this estimator runs, if it is one.
-    pub const fn variant(self) -> Option<Theorem1Variant> {
-        match self {
-            Estimator::Paper => Some(Theorem1Variant::Paper),
-            Estimator::GaussianClosure => Some(Theorem1Variant::GaussianClosure),
-            Estimator::PaperHeldPtd => Some(Theorem1Variant::PaperHeldCrossCovariance),
-            Estimator::Ekf | Estimator::Pf | Estimator::ErlangChain => None,
-        }
+    pub fn variant(self) -> Option<Theorem1Variant> {
+        self.descriptor().theorem1()
     }
 
     /// Whether it carries the cross-covariance `P(t,t-h)` (the Theorem 1 filters do).
-    pub const fn has_cross_covariance(self) -> bool {
+    pub fn has_cross_covariance(self) -> bool {
         self.variant().is_some()
-    }
-}
-
-impl From<Theorem1Variant> for Estimator {
-    fn from(v: Theorem1Variant) -> Self {
-        match v {
-            Theorem1Variant::Paper => Estimator::Paper,
-            Theorem1Variant::GaussianClosure => Estimator::GaussianClosure,
-            Theorem1Variant::PaperHeldCrossCovariance => Estimator::PaperHeldPtd,
-        }
     }
 }
 
@@ -99,12 +215,12 @@ named!(EstimatorOption, "estimator option" {
 });
 
 impl EstimatorOption {
-    /// The estimator that takes it.
-    pub const fn estimator(self) -> Estimator {
-        match self {
-            EstimatorOption::Particles => Estimator::Pf,
-            EstimatorOption::Stages => Estimator::ErlangChain,
-        }
+    /// The estimators that take it ([`Descriptor::options`]).
+    pub fn estimators(self) -> impl Iterator<Item = Estimator> {
+        Estimator::ALL
+            .iter()
+            .copied()
+            .filter(move |e| e.descriptor().options().contains(&self))
     }
 
     /// The estimator that takes it, as the refusal of a misplaced option names it.
@@ -194,7 +310,7 @@ impl EstimatorOptions {
     /// silently unused).
     pub fn check_for(&self, estimators: &[Estimator]) -> Result<()> {
         for (option, _) in self.given() {
-            if !estimators.contains(&option.estimator()) {
+            if !option.estimators().any(|e| estimators.contains(&e)) {
                 return Err(Error::Invalid {
                     what: option.name().into(),
                     message: format!(
@@ -346,28 +462,9 @@ impl EstimatorSpec {
     /// for the EKF, the augmented covariance), as computed before anything is allocated.
     /// Saturates instead of overflowing.
     pub fn memory_bytes(&self, n: usize, m: usize, d: usize, r: usize) -> u128 {
-        let k = self.horizon.map_or(u128::MAX, |h| h as u128);
-        let f = 8u128;
-        match self.estimator {
-            Estimator::Ekf => DelayEkf::<Dyn, Dyn>::bytes_needed(n, m, d, r),
-            Estimator::ErlangChain => {
-                let len = n as u128 + r as u128 * self.stages() as u128;
-                len.saturating_mul(len).saturating_mul(3 * f)
-            }
-            Estimator::Pf => {
-                let (n, d, r) = (n as u128, (d as u128).min(k), r as u128);
-                let p = self.particles() as u128;
-                p.saturating_mul((d + 1).saturating_mul(r) * 2 + 2 * n)
-                    .saturating_mul(f)
-                    .saturating_add(p * 256)
-            }
-            _ => {
-                let (n, m, d) = (n as u128, m as u128, d as u128);
-                let means = (2 * d).min(k) + 1;
-                let variances = d.min(k) + 1;
-                (means * n + variances * n * n + (d.min(k) + 1) * (m + 1)).saturating_mul(f)
-            }
-        }
+        self.estimator
+            .descriptor()
+            .memory_bytes(self, Sizes { n, m, d, r })
     }
 
     /// The work of one step, in the estimator's own unit, for the same sizes as
@@ -376,13 +473,14 @@ impl EstimatorSpec {
     /// the chain's), particles for the particle filter, `N²` for a Theorem 1 filter.
     /// What a caller with a budget (the page) checks before running.
     pub fn work_per_step(&self, n: usize, d: usize, r: usize) -> f64 {
-        let square = |len: usize| (len as f64) * (len as f64) / 2.0;
-        match self.estimator {
-            Estimator::Ekf => square(n + r * d),
-            Estimator::ErlangChain => square(n + r * self.stages()),
-            Estimator::Pf => self.particles() as f64,
-            _ => (n * n) as f64,
-        }
+        self.estimator
+            .descriptor()
+            .work_per_step(self, Sizes { n, m: 0, d, r })
+    }
+
+    /// A run's histories: at most `horizon` steps of each (all of them without a horizon).
+    pub(crate) fn history(&self, steps: u128) -> u128 {
+        steps.min(self.horizon.map_or(u128::MAX, |h| h as u128))
     }
 }
 
@@ -390,20 +488,6 @@ impl EstimatorSpec {
 /// that the filter's random numbers never repeat the simulation's.
 pub const fn pf_seed(run_seed: u64) -> u64 {
     run_seed ^ 0x5EED
-}
-
-/// The sub-steps per sample of a Theorem 1 filter reading point samples (model.md §4,
-/// "Point samples"), `None` for every other estimator or form.
-fn point_substeps(
-    model: &ExtendedModel,
-    prior: &Prior<Dyn>,
-    grid: Grid,
-    spec: &EstimatorSpec,
-) -> Result<Option<usize>> {
-    if spec.estimator.variant().is_none() || model.samples != Sampling::Point {
-        return Ok(None);
-    }
-    super::substeps(model, prior, grid.dt()).map(Some)
 }
 
 /// Refuse, before allocating, an estimator that needs more than `spec.max_memory` (a
@@ -466,65 +550,9 @@ pub fn input_history_bytes(
     Ok(slots.saturating_mul(input.inputs as u128 * 8))
 }
 
-fn make_estimator<D: Dim, O: Dim>(
-    d: D,
-    o: O,
-    model: &ExtendedModel,
-    prior: &Prior<Dyn>,
-    grid: Grid,
-    spec: EstimatorSpec,
-) -> Result<Box<dyn RuntimeFilter>>
-where
-    DefaultAllocator: Alloc<D, O>,
-    Filter<D, O>: RuntimeFilter + 'static,
-    PointFilter<D, O>: RuntimeFilter + 'static,
-    DelayEkf<D, O>: RuntimeFilter + 'static,
-    ErlangChain<D, O>: RuntimeFilter + 'static,
-    ParticleFilter<D, O>: RuntimeFilter + 'static,
-    VectorOf<D>: Send + Sync,
-    crate::model::MatrixOf<D, D>: Sync,
-    DelayModel<D, O>: Sync,
-    crate::model::Frame<D, O>: Sync,
-{
-    let substeps = point_substeps(model, prior, grid, &spec)?;
-    check_memory(model, grid, &spec, substeps)?;
-    let n = model.n;
-    let model = model.to_model_in(d, o, grid.t0())?;
-    let prior = prior.resolved(n).to_dim(d)?;
-    let (particles, stages) = (spec.particles(), spec.stages());
-    let EstimatorSpec {
-        estimator,
-        seed,
-        horizon,
-        ..
-    } = spec;
-    Ok(match (estimator.variant(), estimator) {
-        (Some(v), _) => match substeps {
-            Some(substeps) => {
-                Box::new(PointFilter::new(model, &prior, grid, v, substeps, horizon)?)
-            }
-            None => Box::new(Filter::with_horizon(model, &prior, grid, v, horizon)?),
-        },
-        (None, Estimator::Ekf) => {
-            let burn = if prior.start() == Start::Diffuse {
-                n
-            } else {
-                0
-            };
-            Box::new(DelayEkf::with_horizon(model, &prior, grid, horizon)?.with_loglik_burn(burn))
-        }
-        (None, Estimator::ErlangChain) => Box::new(ErlangChain::with_horizon(
-            model, &prior, grid, stages, horizon,
-        )?),
-        (None, _) => Box::new(ParticleFilter::with_horizon(
-            model, &prior, grid, particles, seed, horizon,
-        )?),
-    })
-}
-
-/// A boxed estimator for the extended model's `N` and `M` (fixed sizes where they pay).
-/// A Theorem 1 filter is refused where its first explicit step must overshoot
-/// (`dt · λmax(P0 S) <= 1`, model.md §4).
+/// A boxed estimator for the extended model's `N` and `M` (fixed sizes where they pay),
+/// built by its [`Descriptor`] once it has refused what it does not take and the memory is
+/// checked.
 pub fn runtime_estimator(
     model: &ExtendedModel,
     prior: &Prior<Dyn>,
@@ -532,8 +560,9 @@ pub fn runtime_estimator(
     spec: EstimatorSpec,
 ) -> Result<Box<dyn RuntimeFilter>> {
     prior.initial_law()?;
+    let descriptor = spec.estimator.descriptor();
     if !matches!(prior.start(), Start::Constant | Start::Independent)
-        && spec.estimator != Estimator::Ekf
+        && !descriptor.supports().every_start
     {
         return Err(Error::Invalid {
             what: "filter.start".into(),
@@ -544,58 +573,14 @@ pub fn runtime_estimator(
             ),
         });
     }
-    if let Some(variant) = spec.estimator.variant() {
-        super::theorem1::refuse_current_bilinear(!model.a2_now.is_empty(), variant)?;
-    }
-    if spec.estimator.variant().is_some() && model.samples == Sampling::Derivative {
-        check_first_step(model, prior, grid.dt())?;
-    }
-    with_dims!(
-        model.dim(),
-        model.obs_dim(),
-        make_estimator(model, prior, grid, spec)
-    )
-}
-
-/// Refuse a prior for which the explicit Euler step of the variance equation (4) must
-/// overshoot: `P_1 = P_0 - P_0 S P_0 dt + …` loses positive semi-definiteness when
-/// `dt · λmax(P0 S) > 1`, `S = Aᵀ R⁻¹ A` (model.md §4). `λ(P0 S) = λ(C P0 Cᵀ)` with
-/// `Cᵀ C = S`, a symmetric `M x M` problem. Only the Theorem 1 filters take that explicit
-/// step; the EKF, the chain and the particle filter are not refused by it.
-fn check_first_step(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Result<()> {
-    let r = &model.obs_b * model.obs_b.transpose();
-    let Some(r_inv) = r.cholesky().map(|c| c.inverse()) else {
-        return Ok(()); // refused by the construction already
-    };
-    let Some(u) = r_inv.cholesky() else {
-        return Ok(());
-    };
-    let c = u.l().transpose() * &model.obs_a;
-    let p0 = prior.p0();
-    let lambda = (&c * p0 * c.transpose())
-        .symmetric_eigenvalues()
-        .iter()
-        .fold(0.0_f64, |a, &l| a.max(l));
-    if dt * lambda > 1.0 && model.noise_per_sample {
-        // R = diag(σ²) dt: dt · λmax(P0 S) = λmax(P0 Aᵀ diag(σ)⁻² A) at every dt
-        return Err(Error::Invalid {
-            what: "filter.p0".into(),
-            message: format!(
-                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step. With the noise per sample (observation.noise_std) R = diag(noise_std²) dt, so dt · λmax(P0 S) is the same at every dt: a record of samples with a noise each is read as point samples, [observation] samples = \"point\" (model.md §4), which the Theorem 1 filters integrate in sub-steps; or take a prior variance below {} times this one",
-                Num(dt * lambda),
-                Num(1.0 / (dt * lambda))
-            ),
-        });
-    }
-    if dt * lambda > 1.0 {
-        return Err(Error::Invalid {
-            what: "filter.p0".into(),
-            message: format!(
-                "dt · λmax(P0 S) = {} > 1 (S = Aᵀ R⁻¹ A): the explicit step of the variance equation overshoots below zero at the first step; take run.dt <= {} or a smaller prior variance, or, for a record of point samples, [observation] samples = \"point\" (model.md §4)",
-                Num(dt * lambda),
-                Num(1.0 / lambda)
-            ),
-        });
-    }
-    Ok(())
+    descriptor.check(model, prior, grid)?;
+    let substeps = descriptor.substeps(model, prior, grid)?;
+    check_memory(model, grid, &spec, substeps)?;
+    descriptor.build(&Build {
+        model,
+        prior,
+        grid,
+        spec,
+        substeps,
+    })
 }

@@ -10,7 +10,7 @@
 use crate::error::{Error, Result};
 use crate::estimators::{Filter, RuntimeFilter};
 use crate::model::{Alloc, ExtendedModel, Grid, Prior, Simulator, Truth};
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn};
+use nalgebra::{DefaultAllocator, Dim, Dyn};
 
 /// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.
 pub const MAX_FIXED: usize = 6;
@@ -19,28 +19,28 @@ pub const MAX_FIXED: usize = 6;
 macro_rules! with_dims {
     ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
         match ($n, $m) {
-            (1, 1) => $f(Const::<1>, Const::<1>, $($arg),*),
-            (2, 1) => $f(Const::<2>, Const::<1>, $($arg),*),
-            (2, 2) => $f(Const::<2>, Const::<2>, $($arg),*),
-            (3, 1) => $f(Const::<3>, Const::<1>, $($arg),*),
-            (3, 2) => $f(Const::<3>, Const::<2>, $($arg),*),
-            (3, 3) => $f(Const::<3>, Const::<3>, $($arg),*),
-            (4, 1) => $f(Const::<4>, Const::<1>, $($arg),*),
-            (4, 2) => $f(Const::<4>, Const::<2>, $($arg),*),
-            (4, 3) => $f(Const::<4>, Const::<3>, $($arg),*),
-            (4, 4) => $f(Const::<4>, Const::<4>, $($arg),*),
-            (5, 1) => $f(Const::<5>, Const::<1>, $($arg),*),
-            (5, 2) => $f(Const::<5>, Const::<2>, $($arg),*),
-            (5, 3) => $f(Const::<5>, Const::<3>, $($arg),*),
-            (5, 4) => $f(Const::<5>, Const::<4>, $($arg),*),
-            (5, 5) => $f(Const::<5>, Const::<5>, $($arg),*),
-            (6, 1) => $f(Const::<6>, Const::<1>, $($arg),*),
-            (6, 2) => $f(Const::<6>, Const::<2>, $($arg),*),
-            (6, 3) => $f(Const::<6>, Const::<3>, $($arg),*),
-            (6, 4) => $f(Const::<6>, Const::<4>, $($arg),*),
-            (6, 5) => $f(Const::<6>, Const::<5>, $($arg),*),
-            (6, 6) => $f(Const::<6>, Const::<6>, $($arg),*),
-            (n, m) => $f(Dyn(n), Dyn(m), $($arg),*),
+            (1, 1) => $f(::nalgebra::Const::<1>, ::nalgebra::Const::<1>, $($arg),*),
+            (2, 1) => $f(::nalgebra::Const::<2>, ::nalgebra::Const::<1>, $($arg),*),
+            (2, 2) => $f(::nalgebra::Const::<2>, ::nalgebra::Const::<2>, $($arg),*),
+            (3, 1) => $f(::nalgebra::Const::<3>, ::nalgebra::Const::<1>, $($arg),*),
+            (3, 2) => $f(::nalgebra::Const::<3>, ::nalgebra::Const::<2>, $($arg),*),
+            (3, 3) => $f(::nalgebra::Const::<3>, ::nalgebra::Const::<3>, $($arg),*),
+            (4, 1) => $f(::nalgebra::Const::<4>, ::nalgebra::Const::<1>, $($arg),*),
+            (4, 2) => $f(::nalgebra::Const::<4>, ::nalgebra::Const::<2>, $($arg),*),
+            (4, 3) => $f(::nalgebra::Const::<4>, ::nalgebra::Const::<3>, $($arg),*),
+            (4, 4) => $f(::nalgebra::Const::<4>, ::nalgebra::Const::<4>, $($arg),*),
+            (5, 1) => $f(::nalgebra::Const::<5>, ::nalgebra::Const::<1>, $($arg),*),
+            (5, 2) => $f(::nalgebra::Const::<5>, ::nalgebra::Const::<2>, $($arg),*),
+            (5, 3) => $f(::nalgebra::Const::<5>, ::nalgebra::Const::<3>, $($arg),*),
+            (5, 4) => $f(::nalgebra::Const::<5>, ::nalgebra::Const::<4>, $($arg),*),
+            (5, 5) => $f(::nalgebra::Const::<5>, ::nalgebra::Const::<5>, $($arg),*),
+            (6, 1) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<1>, $($arg),*),
+            (6, 2) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<2>, $($arg),*),
+            (6, 3) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<3>, $($arg),*),
+            (6, 4) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<4>, $($arg),*),
+            (6, 5) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<5>, $($arg),*),
+            (6, 6) => $f(::nalgebra::Const::<6>, ::nalgebra::Const::<6>, $($arg),*),
+            (n, m) => $f(::nalgebra::Dyn(n), ::nalgebra::Dyn(m), $($arg),*),
         }
     };
 }

@@ -20,6 +20,7 @@
 //! only the right-hand sides of (4) and (5), never the mean equation (3), the history
 //! or the innovation.
 
+pub use super::variants::Theorem1Variant;
 use crate::error::{Error, Result};
 use crate::model::{
     Alloc, Coefficients, ConstantCoefficients, DelayModel, Frame, MatrixOf, StepContractions,
@@ -30,73 +31,6 @@ use crate::ring::{Patterns, Ring};
 use crate::small::{build, mul, mul_tr};
 use crate::validate::{all_finite, nonnegative_diagonal};
 use nalgebra::{DefaultAllocator, Dim, U1, allocator::Allocator};
-
-/// Which equations drive `P` and `P(t,t-h)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[non_exhaustive]
-pub enum Theorem1Variant {
-    /// The paper's eqs (4)-(5) = (21)-(22), read as model.md §2 fixes them. The default.
-    #[default]
-    Paper,
-    /// The Gaussian moment closure of model.md §6 (**not** the paper's equations),
-    /// `"gaussian-closure"`.
-    ///
-    /// # Derivation
-    ///
-    /// Write the error `e = z - m`, `ed = z(t-h) - m(t-h)`. Expanding the drift of eq. (1)
-    /// about the estimates, `f(z, zd) - E[f | F_t] = J0 e + J1 ed + (a2 ⊗ (e, ed) - a2 : Ptd)`,
-    /// with the Jacobians at the estimate
-    ///
-    /// ```text
-    /// J0  = a1 + (a2 · md)         ∂f/∂z(t)        (a2 · v)_ij = Σ_k a2[i][j][k] v_k
-    /// J1  = a1d + (a2 ∘ m)         ∂f/∂z(t-h)      (a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j
-    /// J0d = a1(t-h) + (a2 · mdd)   ∂f/∂z at time t-h
-    /// ```
-    ///
-    /// Under the paper's own assumptions — the errors are conditionally Gaussian, so third
-    /// central moments vanish and the quadratic remainder contributes nothing to second
-    /// moments; `m(t-h)` is the filtered estimate at `t-h`; `E[ed edᵀ | F_t] ≈ P(t-h)` —
-    /// Itô's formula for `E[e eᵀ]` and `E[e(t) e(t-h)ᵀ]` with the Kalman gain `P Aᵀ R⁻¹`
-    /// acting on `e(t)` (and `P(t-h) A(t-h)ᵀ R(t-h)⁻¹` on `e(t-h)`) gives
-    ///
-    /// ```text
-    /// dP   = [ J0 P + P J0ᵀ + J1 Ptdᵀ + Ptd J1ᵀ + Q - P S P ] dt
-    /// dPtd = [ J0 Ptd + J1 Pd + Ptd J0dᵀ - P S Ptd - Ptd S(t-h) Pd ] dt      (t >= t0 + h)
-    /// ```
-    ///
-    /// The mean equation is the paper's (3)/(20), shared. Compared with the paper: no factor
-    /// 2 in front of `a2 · md`, and `P(t,t-h)` feeds `dP` through `J1`, with `P(t,t-h)`
-    /// driven by the cross terms the closure produces.
-    ///
-    /// # What it drops
-    ///
-    /// * `P(t, t-2h) J1(t-h)ᵀ` in `dPtd` (the covariance two delays apart);
-    /// * the correlation of `e(t)` with the noise increments at `t-h`.
-    ///
-    /// # What it reduces to
-    ///
-    /// With `a1d = 0` and `a2 = 0`: `J0 = a1`, `J1 = 0`, and `dP` is the Kalman–Bucy Riccati
-    /// equation (tested in `tests/kalman_bucy.rs`).
-    GaussianClosure,
-    /// A *hypothesis* about the paper's own simulation, not a recommended filter: the
-    /// paper's (3)-(4) with `P(t,t-h)` held at its initial function `Rtd` for all `t`
-    /// (eq. (5) never integrated).
-    PaperHeldCrossCovariance,
-}
-
-impl Theorem1Variant {
-    /// Every variant, the default first.
-    pub const ALL: &'static [Theorem1Variant] = &[
-        Theorem1Variant::Paper,
-        Theorem1Variant::GaussianClosure,
-        Theorem1Variant::PaperHeldCrossCovariance,
-    ];
-
-    /// The variant's name: that of its [`Estimator`](crate::estimators::Estimator) (one name table).
-    pub fn name(self) -> &'static str {
-        crate::estimators::Estimator::from(self).name()
-    }
-}
 
 /// The filter's state at step `k`: `(m_k, P_k, Ptd_k)` at time `t_k = t0 + k dt`.
 #[derive(Debug, Clone, PartialEq)]
@@ -278,7 +212,7 @@ where
         grid: Grid,
         variant: Theorem1Variant,
     ) -> Result<Self> {
-        refuse_current_bilinear(!model.a2_now().terms().is_empty(), variant)?;
+        super::variants::refuse_current_bilinear(!model.a2_now().terms().is_empty(), variant)?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
@@ -480,21 +414,6 @@ where
             loglik,
         })
     }
-}
-
-/// The refusal of a bilinear term in the current state (a name without a value in `a`,
-/// model.md §3), which Theorem 1 does not cover.
-pub(crate) fn refuse_current_bilinear(present: bool, variant: Theorem1Variant) -> Result<()> {
-    if present {
-        return Err(Error::Invalid {
-            what: "model.a".into(),
-            message: format!(
-                "a name without a value in `a` is a parameter θ with a term θ x(t) in the drift, which the Theorem 1 filters ({}) do not cover (model.md §3): give it a value and fit it as a constant (tdfilter fit --fit NAME), or run the ekf, the erlang-chain or the pf",
-                variant.name()
-            ),
-        });
-    }
-    Ok(())
 }
 
 /// What a variant's right-hand sides read at step `k`.

@@ -470,3 +470,54 @@ super::runtime::reference_estimator!(DelayEkf {
     mean: z,
     cov: out_p
 });
+
+/// The `ekf`'s [`Descriptor`](super::Descriptor).
+pub(crate) struct EkfDescriptor;
+
+/// The one [`EkfDescriptor`].
+pub(crate) const DESCRIPTOR: EkfDescriptor = EkfDescriptor;
+
+impl super::Descriptor for EkfDescriptor {
+    fn likelihood(&self) -> super::Likelihood {
+        super::Likelihood::Exact
+    }
+
+    fn supports(&self) -> super::Supports {
+        super::Supports {
+            every_start: true,
+            names_in_a: true,
+        }
+    }
+
+    fn memory_bytes(&self, _: &super::EstimatorSpec, s: super::Sizes) -> u128 {
+        DelayEkf::<nalgebra::Dyn, nalgebra::Dyn>::bytes_needed(s.n, s.m, s.d, s.r)
+    }
+
+    /// The augmented covariance's update, `(N + r d)²/2` multiply-adds.
+    fn work_per_step(&self, _: &super::EstimatorSpec, s: super::Sizes) -> f64 {
+        let len = (s.n + s.r * s.d) as f64;
+        len * len / 2.0
+    }
+
+    fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
+        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+    }
+}
+
+/// The filter in the dimensions `d`, `o`; a diffuse start leaves the first `n` samples out
+/// of the likelihood (model.md §2).
+fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
+where
+    DefaultAllocator: Alloc<D, O>,
+    DelayEkf<D, O>: super::RuntimeFilter + 'static,
+{
+    let (model, prior) = b.in_dims(d, o)?;
+    let burn = if prior.start() == crate::model::Start::Diffuse {
+        b.model.n
+    } else {
+        0
+    };
+    Ok(Box::new(
+        DelayEkf::with_horizon(model, &prior, b.grid, b.spec.horizon)?.with_loglik_burn(burn),
+    ))
+}

@@ -68,7 +68,7 @@ impl Problem {
                 }
             }
         }
-        let noisy = self.spec.estimator == crate::estimators::Estimator::Pf;
+        let noisy = self.spec.estimator.descriptor().likelihood() == Likelihood::MonteCarlo;
         let mut se = vec![None; p];
         let mut ci95 = vec![None; p];
         let mut correlation = None;

@@ -91,7 +91,7 @@ pub use warnings::*;
 
 use crate::case::Validated;
 use crate::error::{Error, Num, Result, Time};
-use crate::estimators::{Estimator, EstimatorSpec};
+use crate::estimators::{Estimator, EstimatorSpec, Likelihood};
 use crate::estimators::{RuntimeFilter, runtime_estimator};
 use crate::model::{Entry, ExtendedModel, LinearDelaySystem, NameRole, Prior, extend};
 use crate::run::Record;

@@ -236,8 +236,9 @@ impl Problem {
     pub(super) fn approximate_likelihood(&self) -> Option<Warning> {
         let e = self.spec.estimator;
         let online = online_parameters(&self.parameters, &self.constants);
+        let descriptor = e.descriptor();
         let message = if !online.is_empty() {
-            if e == Estimator::Pf {
+            if descriptor.likelihood() == Likelihood::MonteCarlo {
                 return None;
             }
             format!(
@@ -253,16 +254,7 @@ impl Problem {
                 online.join(",")
             )
         } else {
-            match e {
-                Estimator::Ekf | Estimator::Pf => return None,
-                Estimator::ErlangChain => format!(
-                    "the erlang-chain likelihood is approximate: its {} stages spread the delay over an Erlang law (model.md §8); the ekf is exact for this model (--estimator ekf)",
-                    self.spec.stages()
-                ),
-                _ => format!(
-                    "the {e} filter's likelihood is approximate and biased for identification (docs/identification.md): the ekf is exact for this model (--estimator ekf)"
-                ),
-            }
+            descriptor.approximation(&self.spec)?
         };
         Some(Warning::new(WarningKind::Approximation, message))
     }
