@@ -8,7 +8,7 @@ use crate::output::{Output, Target, check_distinct};
 use anyhow::{Context, Result};
 use serde_json::Value;
 use tdfilter::studies::fit::{
-    DelayEstimate, DelayKind, FittedConstant, Mle, Problem, Warning, WarningKind,
+    DelayEstimate, DelayKind, Fit, FitRequest, Fitted, Mle, Warning, WarningKind, parse_delays,
 };
 
 /// Run the command.
@@ -53,199 +53,97 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let dt = source.grid().1;
     let record = source.read_record()?;
     source.report_missing();
-    let constants: Vec<FittedConstant> = args
-        .fit
-        .iter()
-        .map(|s| s.parse())
-        .collect::<tdfilter::Result<_>>()?;
-    let state_delays = args
-        .delay
-        .as_deref()
-        .map(|h| tdfilter::studies::fit::parse_delays(h, dt, DelayKind::State))
-        .transpose()?;
-    // the estimator's memory is checked at the longest state delay it will run with
-    let longest = state_delays
-        .as_deref()
-        .map_or(v.model.delay, |h| h.iter().copied().fold(0.0, f64::max));
-    let spec = tdfilter::studies::fit::fit_spec(
-        crate::estimator_spec(&v, &args.est, v.run.seed, steps)?,
-        args.est.estimator.is_some() || v.estimator_named,
-        &v.system,
-        &constants,
-        dt,
-        longest,
-    )?;
-    let mut problem = Problem::from_case(&v, record, spec, constants.clone())
-        .with_context(|| format!("{}", args.scenario.display()))?;
-    let delays = match (state_delays, &args.input_delay) {
-        (Some(h), Some(tau)) => {
-            let tau = tdfilter::studies::fit::parse_delays(tau, dt, DelayKind::Input)?;
-            return joint(args, &problem, &h, &tau, started, obs, steps, dt);
-        }
-        (Some(h), None) => h,
-        (None, Some(text)) => {
-            problem = problem.profiling_input_delay()?;
-            tdfilter::studies::fit::parse_delays(text, dt, DelayKind::Input)?
-        }
-        (None, None) => vec![v.model.delay],
+    let request = FitRequest {
+        constants: args
+            .fit
+            .iter()
+            .map(|s| s.parse())
+            .collect::<tdfilter::Result<_>>()?,
+        delays: args
+            .delay
+            .as_deref()
+            .map(|h| parse_delays(h, dt, DelayKind::State))
+            .transpose()?,
+        input_delays: args
+            .input_delay
+            .as_deref()
+            .map(|tau| parse_delays(tau, dt, DelayKind::Input))
+            .transpose()?,
+        residuals: args.residuals,
+        without_delay: args.without_delay,
+        estimator_named: args.est.estimator.is_some() || v.estimator_named,
     };
-
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let points = std::thread::scope(|scope| {
-        scope.spawn(|| progress(&problem, &stop, delays.len()));
-        let points = problem.profile(&delays);
-        stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        points
-    })?;
-
-    let fitted = problem.report(&delays, &points)?;
-    let mut warnings = fitted.warnings.clone();
-    let (loglik, delay, names) = (&fitted.loglik, &fitted.delay, &fitted.names);
-    let mle = &fitted.mle;
-    let estimator = fitted.estimator;
-    let mut report = fitted.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-    if args.residuals {
-        let at = delay.as_ref().map_or(delays[0], |d| d.grid_best.0);
-        let r = problem.residuals(at, &mle.values, None)?;
-        report["residuals"] = r.to_json(at);
-        for (c, check) in r.components.iter().enumerate() {
-            if check.p_value < 0.05 {
-                warnings.push(Warning::new(WarningKind::Misspecification, format!(
-                    "the normalised innovations of y{} are autocorrelated (Ljung–Box Q = {:.2} on {} lags, p = {:.3}): the model misses structure the record has",
-                    c + 1,
-                    check.ljung_box,
-                    r.lags,
-                    check.p_value
-                )));
+    if request.delays.is_some() && request.input_delays.is_some() {
+        for (given, flag) in [
+            (args.output.is_some(), "-o"),
+            (args.plot.is_some(), "--plot"),
+        ] {
+            if given {
+                anyhow::bail!(
+                    "{flag} is not available with a joint (--delay, --input-delay) profile yet: profile one delay at a time for it"
+                );
             }
         }
     }
-    if args.without_delay {
-        let t = fitted.test_delay(&problem.without_delayed_term()?)?;
-        report["without_delay"] = serde_json::json!({
-            "loglik": t.loglik,
-            "fitted": t.fitted,
-            "aic": t.aic,
-            "bic": t.bic,
-            "lr_statistic": t.statistic,
-            "df": t.df,
-            "p_value": t.p_value,
-            "approximate": t.approximate,
-            "input_delay": t.input_delay,
-        });
-    }
-    let seconds = started.elapsed().as_secs_f64();
-    report["seconds"] = seconds.into();
-    report["evaluations"] = problem.evaluations().into();
-
-    let kind = if problem.profiles_input_delay() {
-        DelayKind::Input
-    } else {
-        DelayKind::State
-    };
-    if let Some(target) = &csv {
-        write_profile(target, kind, names, &points)?;
-    }
-    if let (Some(target), Some(d)) = (&plot, &delay) {
-        let title = format!(
-            "{estimator}: profile log-likelihood of {} ({})",
-            kind.noun(),
-            obs.display()
-        );
-        crate::figure::draw_profile(target, &title, kind, &delays, loglik, d)?;
-    } else if plot.is_some() {
-        warnings.push(Warning::new(
-            WarningKind::Notice,
-            "--plot draws the delay profile: give --delay LO:HI or --input-delay LO:HI",
-        ));
-    }
-    {
-        use std::io::Write;
-        let mut stdout = std::io::stdout().lock();
-        if args.json {
-            writeln!(stdout, "{report}")
-        } else {
-            print_table(&mut stdout, &report, delay, &delays, steps, dt, obs)
-        }
-        .and_then(|()| stdout.flush())
-        .context("standard output: cannot write")?;
-    }
-    for w in &warnings {
-        crate::note!("warning: {w}");
-    }
-    crate::note!(
-        "{estimator}: log-likelihood {} at {}, {} evaluations in {seconds:.2} s",
-        mle.evaluation.loglik,
-        delay
-            .as_ref()
-            .map_or(format!("h = {}", v.model.delay), |d| format!(
-                "{}^ = {}",
-                if problem.profiles_input_delay() {
-                    "τ"
-                } else {
-                    "h"
-                },
-                d.estimate
-            )),
-        problem.evaluations()
-    );
-    Ok(())
-}
-
-/// `fit --delay .. --input-delay ..`: the joint profile over `(h, τ)` (model.md §12), the
-/// best pair, each delay's interval with the other maximised out.
-#[allow(clippy::too_many_arguments)]
-fn joint(
-    args: &FitArgs,
-    problem: &Problem,
-    delays: &[f64],
-    input_delays: &[f64],
-    started: std::time::Instant,
-    obs: &std::path::Path,
-    steps: usize,
-    dt: f64,
-) -> Result<()> {
-    for (given, flag) in [
-        (args.output.is_some(), "-o"),
-        (args.plot.is_some(), "--plot"),
-        (args.residuals, "--residuals"),
-        (args.without_delay, "--without-delay"),
-    ] {
-        if given {
-            anyhow::bail!(
-                "{flag} is not available with a joint (--delay, --input-delay) profile yet: profile one delay at a time for it"
-            );
-        }
-    }
+    let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps)?;
+    let fit = request
+        .prepare(&v, record, spec)
+        .with_context(|| format!("{}", args.scenario.display()))?;
     let stop = std::sync::atomic::AtomicBool::new(false);
-    let joint = std::thread::scope(|scope| {
-        scope.spawn(|| progress(problem, &stop, delays.len() * input_delays.len()));
-        let joint = problem.joint_profile(delays, input_delays);
+    let fitted = std::thread::scope(|scope| {
+        scope.spawn(|| progress(&fit, &stop));
+        let fitted = fit.run();
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        joint
+        fitted
     })?;
-    let mut report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-    let warnings = joint.report.warnings.clone();
+    let evaluations = fit.problem().evaluations();
     let seconds = started.elapsed().as_secs_f64();
-    report["seconds"] = seconds.into();
+    let report = fitted.to_json(evaluations, seconds);
+    let delays = fit.delays();
+    let summary = fitted.report();
+    let mut warnings = summary.warnings.clone();
+    let kind = fit.kind();
+    if let Fitted::Profile { points, .. } = &fitted {
+        if let Some(target) = &csv {
+            write_profile(target, kind, &summary.names, points)?;
+        }
+        if let (Some(target), Some(d)) = (&plot, &summary.delay) {
+            let title = format!(
+                "{}: profile log-likelihood of {} ({})",
+                summary.estimator,
+                kind.noun(),
+                obs.display()
+            );
+            crate::figure::draw_profile(target, &title, kind, delays, &summary.loglik, d)?;
+        } else if plot.is_some() {
+            warnings.push(Warning::new(
+                WarningKind::Notice,
+                "--plot draws the delay profile: give --delay LO:HI or --input-delay LO:HI",
+            ));
+        }
+    }
     {
         use std::io::Write;
         let mut stdout = std::io::stdout().lock();
         if args.json {
             writeln!(stdout, "{report}")
         } else {
-            print_table(&mut stdout, &report, &joint.report.delay, delays, steps, dt, obs)
-                .and_then(|()| match &joint.input_delay {
-                    Some(d) => writeln!(
-                        stdout,
-                        "input delay    {:.6}   95% LR interval [{}, {}]   ({} candidates, h maximised out)",
-                        d.estimate,
-                        d.ci95.0.map_or(format!("open ({})", input_delays[0]), |v| format!("{v:.6}")),
-                        d.ci95.1.map_or(format!("open ({})", input_delays[input_delays.len() - 1]), |v| format!("{v:.6}")),
-                        input_delays.len()
-                    ),
-                    None => Ok(()),
-                })
+            print_table(&mut stdout, &report, &summary.delay, delays, steps, dt, obs).and_then(
+                |()| match (&fitted, fit.input_delays()) {
+                    (Fitted::Joint(joint), Some(taus)) => match &joint.input_delay {
+                        Some(d) => writeln!(
+                            stdout,
+                            "input delay    {:.6}   95% LR interval [{}, {}]   ({} candidates, h maximised out)",
+                            d.estimate,
+                            d.ci95.0.map_or(format!("open ({})", taus[0]), |v| format!("{v:.6}")),
+                            d.ci95.1.map_or(format!("open ({})", taus[taus.len() - 1]), |v| format!("{v:.6}")),
+                            taus.len()
+                        ),
+                        None => Ok(()),
+                    },
+                    _ => Ok(()),
+                },
+            )
         }
         .and_then(|()| stdout.flush())
         .context("standard output: cannot write")?;
@@ -253,20 +151,30 @@ fn joint(
     for w in &warnings {
         crate::note!("warning: {w}");
     }
-    crate::note!(
-        "{}: log-likelihood {} at (h, τ) = ({}, {}), {} evaluations in {seconds:.2} s",
-        joint.report.estimator,
-        joint.report.mle.evaluation.loglik,
-        joint
-            .report
+    let at = match (&fitted, fit.input_delays()) {
+        (Fitted::Joint(joint), Some(taus)) => format!(
+            "(h, τ) = ({}, {})",
+            summary.delay.as_ref().map_or(delays[0], |d| d.grid_best.0),
+            joint
+                .input_delay
+                .as_ref()
+                .map_or(taus[0], |d| d.grid_best.0)
+        ),
+        _ => summary
             .delay
             .as_ref()
-            .map_or(delays[0], |d| d.grid_best.0),
-        joint
-            .input_delay
-            .as_ref()
-            .map_or(input_delays[0], |d| d.grid_best.0),
-        problem.evaluations()
+            .map_or(format!("h = {}", v.model.delay), |d| {
+                format!(
+                    "{}^ = {}",
+                    if kind == DelayKind::Input { "τ" } else { "h" },
+                    d.estimate
+                )
+            }),
+    };
+    crate::note!(
+        "{}: log-likelihood {} at {at}, {evaluations} evaluations in {seconds:.2} s",
+        summary.estimator,
+        summary.mle.evaluation.loglik,
     );
     Ok(())
 }
@@ -428,9 +336,9 @@ fn print_table(
 }
 
 /// A progress bar on stderr (a terminal only, as `simulate`'s) for fits that take more than
-/// a second: the candidates done of `candidates` and the likelihood evaluations so far,
+/// a second: the candidates done of the fit's total and the likelihood evaluations so far,
 /// until `stop`.
-fn progress(problem: &Problem, stop: &std::sync::atomic::AtomicBool, candidates: usize) {
+fn progress(fit: &Fit, stop: &std::sync::atomic::AtomicBool) {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
         return;
@@ -443,7 +351,7 @@ fn progress(problem: &Problem, stop: &std::sync::atomic::AtomicBool, candidates:
             continue;
         }
         let b = bar.get_or_insert_with(|| {
-            let b = indicatif::ProgressBar::new(candidates as u64);
+            let b = indicatif::ProgressBar::new(fit.total() as u64);
             if let Ok(style) = indicatif::ProgressStyle::with_template(
                 "{elapsed_precise} [{bar:30}] {pos}/{len} candidates, {msg} likelihood evaluations ({eta} left)",
             ) {
@@ -451,8 +359,8 @@ fn progress(problem: &Problem, stop: &std::sync::atomic::AtomicBool, candidates:
             }
             b
         });
-        b.set_position(problem.candidates_done() as u64);
-        b.set_message(problem.evaluations().to_string());
+        b.set_position(fit.candidates_done() as u64);
+        b.set_message(fit.problem().evaluations().to_string());
     }
     if let Some(b) = bar {
         b.finish_and_clear();

@@ -21,6 +21,7 @@ impl Scenario {
         progress: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        use tdfilter::studies::fit::{FitRequest, Fitted};
         let options = options_from_keywords(options)?;
         if let Some(p) = progress
             && !p.is_callable()
@@ -32,11 +33,6 @@ impl Scenario {
         }
         let started = std::time::Instant::now();
         let record = self.record(py, t, y, u, time_unit)?;
-        let joint = delay.is_some() && input_delay.is_some();
-        let (delay, profile_input) = match (delay, input_delay) {
-            (None, Some(d)) => (Some(d), true),
-            (d, _) => (d, false),
-        };
         let fit = names(fit, "fit")?;
         let dt = record.dt();
         let constants: Vec<FittedConstant> = fit
@@ -81,74 +77,37 @@ impl Scenario {
             }
             .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
         };
-        let delays = match delay {
-            None => vec![self.v.model.delay],
-            Some(d) => candidates(
-                d,
-                if profile_input {
-                    DelayKind::Input
-                } else {
-                    DelayKind::State
-                },
-            )?,
+        let request = FitRequest {
+            constants,
+            delays: delay.map(|d| candidates(d, DelayKind::State)).transpose()?,
+            input_delays: input_delay
+                .map(|d| candidates(d, DelayKind::Input))
+                .transpose()?,
+            estimator_named: estimator.is_some() || self.v.estimator_named,
+            ..FitRequest::default()
         };
-        let input_delays = match (joint, input_delay) {
-            (true, Some(d)) => Some(candidates(d, DelayKind::Input)?),
-            _ => None,
-        };
-        // the estimator's memory is checked at the longest state delay it will run with
-        let longest = if profile_input {
-            self.v.model.delay
-        } else {
-            delays.iter().copied().fold(0.0, f64::max)
-        };
-        let spec = tdfilter::studies::fit::fit_spec(
-            self.spec(estimator, options, self.v.run.seed, record.steps())?,
-            estimator.is_some() || self.v.estimator_named,
-            &self.v.system,
-            &constants,
-            dt,
-            longest,
-        )
-        .map_err(scenario_error)?;
+        let spec = self.spec(estimator, options, self.v.run.seed, record.steps())?;
         let cancel = Arc::new(AtomicBool::new(false));
-        let mut problem = Problem::from_case(&self.v, record, spec, constants)
+        let fit = request
+            .prepare(&self.v, record, spec)
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
-        if profile_input {
-            problem = problem.profiling_input_delay().map_err(scenario_error)?;
-        }
         // the candidates done of the total, to `progress` about twice a second and at the end
-        let total = delays
-            .len()
-            .saturating_mul(input_delays.as_ref().map_or(1, Vec::len));
         let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
         let tick = |py: Python<'_>| -> PyResult<()> {
             if let Some(p) = &progress {
-                p.bind(py)
-                    .call1((problem.candidates_done().min(total), total))?;
+                p.bind(py).call1((fit.candidates_done(), fit.total()))?;
             }
             Ok(())
         };
-        if let Some(taus) = input_delays {
-            // the joint (h, τ) profile (model.md §12), the command line's JSON
-            tdfilter::studies::fit::check_joint_grid(delays.len(), taus.len())
-                .map_err(scenario_error)?;
-            let joint =
-                interruptible_with(py, &cancel, || problem.joint_profile(&delays, &taus), tick)?
-                    .map_err(run_error)?;
-            tick(py)?;
-            let report = joint.to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-            return fit_result(py, &report, false);
-        }
-        let points = interruptible_with(py, &cancel, || problem.profile(&delays), tick)?
-            .map_err(run_error)?;
+        let fitted = interruptible_with(py, &cancel, || fit.run(), tick)?.map_err(run_error)?;
         tick(py)?;
-        let report = problem
-            .report(&delays, &points)
-            .map_err(|e| EstimatorError::new_err(crate::python_words(&e.to_string())))?
-            .to_json(problem.evaluations(), started.elapsed().as_secs_f64());
-        fit_result(py, &report, profile_input)
+        let report = fitted.to_json(fit.problem().evaluations(), started.elapsed().as_secs_f64());
+        fit_result(
+            py,
+            &report,
+            fit.kind() == DelayKind::Input && matches!(fitted, Fitted::Profile { .. }),
+        )
     }
 }
 

@@ -377,7 +377,7 @@ fn estimators() -> Vec<&'static str> {
 }
 
 /// One line of the options table: the estimator, the default, the range and the help.
-type OptionLine = (&'static str, usize, (usize, usize), &'static str);
+type OptionLine = (String, usize, (usize, usize), &'static str);
 
 /// The estimators' options: the keywords of ``simulate``, ``filter``, ``fit`` and
 /// ``compare``.
@@ -398,7 +398,16 @@ fn estimator_options() -> std::collections::BTreeMap<&'static str, OptionLine> {
         .map(|o| {
             (
                 o.name(),
-                (o.estimator().name(), o.default_value(), o.range(), o.help()),
+                (
+                    // the estimators that take it (one today), by name
+                    o.estimators()
+                        .map(|e| e.name())
+                        .collect::<Vec<_>>()
+                        .join(","),
+                    o.default_value(),
+                    o.range(),
+                    o.help(),
+                ),
             )
         })
         .collect()

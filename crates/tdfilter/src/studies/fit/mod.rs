@@ -75,6 +75,8 @@ mod optimise;
 mod problem;
 mod profile;
 mod report;
+#[cfg(feature = "optimise")]
+mod request;
 #[cfg(test)]
 mod tests;
 mod warnings;
@@ -87,6 +89,8 @@ pub use likelihood::*;
 pub use optimise::*;
 pub use profile::*;
 pub use report::*;
+#[cfg(feature = "optimise")]
+pub use request::*;
 pub use warnings::*;
 
 use crate::case::Validated;
