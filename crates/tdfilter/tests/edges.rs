@@ -3,6 +3,9 @@
 //! dead-time history is sized by the run and counted in the memory limit.
 #![cfg(feature = "optimise")]
 
+#[macro_use]
+mod common;
+
 use tdfilter::io::scenario::Scenario;
 use tdfilter::run::Record;
 use tdfilter::studies::fit::{FittedConstant, Problem, WarningKind};
@@ -11,7 +14,8 @@ use tdfilter::{Error, Estimator, EstimatorSpec};
 /// `dx = (a x + b x(t-h) + g u(t-τ)) dt + s dW` with `a = -0.1`, `b = -1`: stable for
 /// `h` below about 1.68 (the root of `λ = a + b e^{-λh}` crosses the imaginary axis at
 /// `ω = 0.995`, `ωh = arccos(-0.1)`), so the stationary start is refused above it.
-const FEEDBACK: &str = r#"
+const FEEDBACK: &str = concat!(
+    r#"
 [model]
 delay       = 1.0
 a0          = [0.0]
@@ -34,19 +38,15 @@ kind   = "prbs"
 period = 2.0
 seed   = 3
 
-[truth]
-x0      = [0.0]
-history = [0.0]
-
-[filter]
-start   = "stationary"
-variant = "ekf"
-
+"#,
+    scalar_stationary_ekf!(),
+    r#"
 [run]
 horizon = 60.0
 dt      = 0.2
 seed    = 4
-"#;
+"#
+);
 
 #[test]
 fn a_joint_grid_with_holes_says_so_and_every_hole_is_a_real_failure() {

@@ -3,7 +3,9 @@
 //! measurement (an independent dense implementation, to 1e-12), every estimator takes the
 //! input, and a model with an input is never stepped without one.
 
-use approx::assert_relative_eq;
+mod common;
+
+use common::{TO_1E_12, assert_step_matches};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::Const;
 use tdfilter::estimators::{DelayEkf, ErlangChain, ParticleFilter, RuntimeFilter};
@@ -191,21 +193,16 @@ fn assert_follows_the_reference<O: tdfilter::estimators::RuntimeFilter>(
     ys: &[Vector<1>],
     reference: &[(DVector<f64>, DMatrix<f64>, f64)],
 ) {
-    for ((y, uk), (x, s, loglik)) in ys.iter().zip(u).zip(reference) {
+    for ((y, uk), step) in ys.iter().zip(u).zip(reference) {
         ekf.set_input(&[*uk]).unwrap();
         ekf.step(y.as_slice()).unwrap();
-        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
-        for i in 0..2 {
-            assert_relative_eq!(ekf.m()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
-            for j in 0..2 {
-                assert_relative_eq!(
-                    ekf.p()[i * 2 + j],
-                    s[(i, j)],
-                    epsilon = 1e-12,
-                    max_relative = 1e-12
-                );
-            }
-        }
+        assert_step_matches(
+            ekf.loglik(),
+            ekf.m(),
+            |i, j| ekf.p()[i * 2 + j],
+            step,
+            TO_1E_12,
+        );
     }
 }
 

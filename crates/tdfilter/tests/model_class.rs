@@ -3,6 +3,9 @@
 //! diffuse starts — each checked against what it must equal.
 #![cfg(feature = "optimise")]
 
+#[macro_use]
+mod common;
+
 use approx::assert_relative_eq;
 use tdfilter::io::scenario::Scenario;
 use tdfilter::model::{Entry, NameRole};
@@ -12,7 +15,8 @@ use tdfilter::{Error, Estimator, EstimatorSpec};
 
 /// A scalar delayed oscillator sampled coarsely: `dx = (a x + b x(t-h)) dt + s dW`,
 /// `y_k = x_k + v_k`, `sd v_k = sigma_v` — every coefficient a name with a value.
-const OSCILLATOR: &str = r#"
+const OSCILLATOR: &str = concat!(
+    r#"
 [model]
 delay   = 0.6
 a0      = [0.0]
@@ -34,19 +38,15 @@ value = 0.7
 [parameters.sigma_v]
 value = 0.2
 
-[truth]
-x0      = [0.0]
-history = [0.0]
-
-[filter]
-start   = "stationary"
-variant = "ekf"
-
+"#,
+    scalar_stationary_ekf!(),
+    r#"
 [run]
 horizon = 400.0
 dt      = 0.2
 seed    = 11
-"#;
+"#
+);
 
 fn scenario(text: &str) -> Scenario {
     Scenario::from_toml(text).expect("a valid scenario")

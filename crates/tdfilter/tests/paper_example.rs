@@ -161,22 +161,38 @@ fn printed_rates_observed(
     (dm, dp, dptd)
 }
 
+/// The rates `(dm, dP, dP(t,t-h))` of the general filter against the printed ones, entry by
+/// entry. Rates are recovered as (next - current) / dt: rounding of O(|value| eps / dt).
+fn assert_rates_agree(
+    (gm, gp, gx): &(Vector<3>, Matrix<3, 3>, Matrix<3, 3>),
+    (pm, pp, px): &(Vector<3>, Matrix<3, 3>, Matrix<3, 3>),
+) {
+    let eps = 1e-9;
+    for i in 0..3 {
+        assert_relative_eq!(gm[i], pm[i], epsilon = eps * 1e3, max_relative = eps);
+        for j in 0..3 {
+            assert_relative_eq!(
+                gp[(i, j)],
+                pp[(i, j)],
+                epsilon = eps * 1e3,
+                max_relative = eps
+            );
+            assert_relative_eq!(
+                gx[(i, j)],
+                px[(i, j)],
+                epsilon = eps * 1e3,
+                max_relative = eps
+            );
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
     fn general_filter_reduces_to_printed_27_to_29(c in case()) {
-        let (gm, gp, gx) = general_rates(&c);
-        let (pm, pp, px) = printed_rates(&c);
-        // Rates are recovered as (next - current) / dt: rounding of O(|value| eps / dt).
-        let eps = 1e-9;
-        for i in 0..3 {
-            assert_relative_eq!(gm[i], pm[i], epsilon = eps * 1e3, max_relative = eps);
-            for j in 0..3 {
-                assert_relative_eq!(gp[(i, j)], pp[(i, j)], epsilon = eps * 1e3, max_relative = eps);
-                assert_relative_eq!(gx[(i, j)], px[(i, j)], epsilon = eps * 1e3, max_relative = eps);
-            }
-        }
+        assert_rates_agree(&general_rates(&c), &printed_rates(&c));
     }
 }
 
@@ -186,17 +202,10 @@ proptest! {
     #[test]
     fn missing_samples_drop_their_terms_of_27_to_29(c in case()) {
         for (now, delayed) in [(false, true), (true, false), (false, false)] {
-            let (gm, gp, gx) = general_rates_observed(&c, now, delayed);
+            let general = general_rates_observed(&c, now, delayed);
             let flag = |b: bool| f64::from(u8::from(b));
-            let (pm, pp, px) = printed_rates_observed(&c, flag(now), flag(now && delayed));
-            let eps = 1e-9;
-            for i in 0..3 {
-                assert_relative_eq!(gm[i], pm[i], epsilon = eps * 1e3, max_relative = eps);
-                for j in 0..3 {
-                    assert_relative_eq!(gp[(i, j)], pp[(i, j)], epsilon = eps * 1e3, max_relative = eps);
-                    assert_relative_eq!(gx[(i, j)], px[(i, j)], epsilon = eps * 1e3, max_relative = eps);
-                }
-            }
+            let printed = printed_rates_observed(&c, flag(now), flag(now && delayed));
+            assert_rates_agree(&general, &printed);
         }
     }
 }

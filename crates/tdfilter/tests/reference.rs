@@ -2,7 +2,10 @@
 //! implementation (so the shift structure is checked), against a plain Kalman filter
 //! when nothing is delayed, and the particle filter's convergence and determinism.
 
+mod common;
+
 use approx::assert_relative_eq;
+use common::{Entries, TO_1E_12, Tolerances, assert_step_matches};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::estimators::{DelayEkf, ParticleFilter};
 use tdfilter::{
@@ -11,6 +14,33 @@ use tdfilter::{
 use tdfilter::{Const, Grid};
 
 const DT: f64 = 0.01;
+
+/// The dense filter's log-likelihood to 1e-9, its moments to 1e-10 (absolute) and 1e-9
+/// (relative), the whole covariance.
+const WHOLE: Tolerances = Tolerances {
+    loglik: (1e-9, 1e-9),
+    moments: (1e-10, 1e-9),
+    entries: Entries::All,
+};
+/// [`WHOLE`] on the covariance's diagonal.
+const DIAGONAL: Tolerances = Tolerances {
+    entries: Entries::Diagonal,
+    ..WHOLE
+};
+
+/// [`assert_step_matches`] of a filter's (the EKF's, the chain's) log-likelihood, mean and
+/// covariance after a step against the dense reference's `step`.
+macro_rules! assert_filter_step {
+    ($f:expr, $step:expr, $tol:expr) => {
+        assert_step_matches(
+            $f.loglik(),
+            $f.mean().as_slice(),
+            |i, j| $f.cov()[(i, j)],
+            $step,
+            $tol,
+        )
+    };
+}
 
 /// A stable linear delay system: N = 2, M = 1, dx1 = x2, dx2 = -0.5 x2(t-h) - 0.3 x1 + noise.
 fn linear(delay: f64, a1d_on: bool) -> DelayModel<Const<2>, Const<1>> {
@@ -138,20 +168,9 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
         let ys = observations(&model, 300, 5);
         let reference = dense_augmented_kf(&model, d, &ys);
         let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-        for (y, (x, s, loglik)) in ys.iter().zip(&reference) {
+        for (y, step) in ys.iter().zip(&reference) {
             ekf.step(y).unwrap();
-            assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
-            for i in 0..2 {
-                assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
-                for j in 0..2 {
-                    assert_relative_eq!(
-                        ekf.cov()[(i, j)],
-                        s[(i, j)],
-                        epsilon = 1e-10,
-                        max_relative = 1e-9
-                    );
-                }
-            }
+            assert_filter_step!(ekf, step, WHOLE);
         }
     }
 }
@@ -181,19 +200,11 @@ fn the_independent_start_is_the_augmented_prior_with_rtd_between_now_and_the_pas
             dense_augmented_kf_from(&model, d, &ys, &p.clone().with_start(Start::Constant));
         let mut ekf = DelayEkf::new(model.clone(), &p, grid).unwrap();
         let mut chain = ErlangChain::new(model.clone(), &p, grid, d).unwrap();
-        for (k, (y, (x, s, loglik))) in ys.iter().zip(&reference).enumerate() {
+        for (k, (y, step)) in ys.iter().zip(&reference).enumerate() {
             ekf.step(y).unwrap();
             chain.step(y).unwrap();
-            assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
-            for i in 0..2 {
-                assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
-                assert_relative_eq!(
-                    ekf.cov()[(i, i)],
-                    s[(i, i)],
-                    epsilon = 1e-10,
-                    max_relative = 1e-9
-                );
-            }
+            assert_filter_step!(ekf, step, DIAGONAL);
+            let s = &step.1;
             if k == d {
                 // the start matters: the constant start's filter differs by then
                 let sc = &constant[k].1;
@@ -234,20 +245,9 @@ fn with_missing_samples_the_augmented_kf_is_the_kalman_filter_with_those_updates
     }
     let reference = dense_augmented_kf(&model, d, &ys);
     let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-    for (y, (x, s, loglik)) in ys.iter().zip(&reference) {
+    for (y, step) in ys.iter().zip(&reference) {
         ekf.step(y).unwrap();
-        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
-        for i in 0..2 {
-            assert_relative_eq!(ekf.mean()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
-            for j in 0..2 {
-                assert_relative_eq!(
-                    ekf.cov()[(i, j)],
-                    s[(i, j)],
-                    epsilon = 1e-12,
-                    max_relative = 1e-12
-                );
-            }
-        }
+        assert_filter_step!(ekf, step, TO_1E_12);
     }
 }
 
@@ -338,8 +338,6 @@ fn particle_filter_is_deterministic_whatever_the_thread_count() {
 #[test]
 fn augmented_kf_on_the_paper_example_is_unchanged() {
     use std::fmt::Write as _;
-    #[path = "common/mod.rs"]
-    mod common;
     let (dt, d, steps) = (0.001, 100, 400);
     let ext = common::paper_extended(d as f64 * dt);
     let model = common::paper_model(d as f64 * dt);
@@ -394,18 +392,9 @@ fn without_delayed_terms_the_erlang_chain_is_the_plain_kf() {
     let ys = observations(&model, 300, 8);
     let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
     let mut chain = ErlangChain::new(model, &prior(), Grid::new(0.0, DT).unwrap(), 7).unwrap();
-    for (y, (x, s, loglik)) in ys.iter().zip(&plain) {
+    for (y, step) in ys.iter().zip(&plain) {
         chain.step(y).unwrap();
-        assert_relative_eq!(chain.loglik(), *loglik, epsilon = 1e-9, max_relative = 1e-9);
-        for i in 0..2 {
-            assert_relative_eq!(chain.mean()[i], x[i], epsilon = 1e-10, max_relative = 1e-9);
-            assert_relative_eq!(
-                chain.cov()[(i, i)],
-                s[(i, i)],
-                epsilon = 1e-10,
-                max_relative = 1e-9
-            );
-        }
+        assert_filter_step!(chain, step, DIAGONAL);
     }
 }
 

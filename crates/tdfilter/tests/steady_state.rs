@@ -5,6 +5,8 @@
 //! variances to 1e-10 (relative to the largest variance) and its log-likelihood to 1e-8,
 //! at every step.
 
+mod common;
+
 use proptest::prelude::*;
 use tdfilter::estimators::{DelayEkf, ErlangChain};
 use tdfilter::{
@@ -227,8 +229,8 @@ fn a_missing_sample_in_each_phase_returns_to_the_full_recursion_and_back() {
 #[test]
 fn a_bilinear_model_never_freezes() {
     // θ unknown in the state (the paper's example): the linearisation changes every step
-    let ext = tdfilter::model::extend(&tdfilter::model::LinearDelaySystem {
-        state: tdfilter::model::StateEquation {
+    let ext = tdfilter::model::extend(&common::system(
+        tdfilter::model::StateEquation {
             delay: 5.0 * DT,
             a0: vec![tdfilter::model::Entry::Known(0.0)],
             a: vec![vec![tdfilter::model::Entry::Known(0.0)]],
@@ -238,18 +240,10 @@ fn a_bilinear_model_never_freezes() {
             bu_delay: vec![],
             input_delay: None,
         },
-        observation: tdfilter::model::ObservationEquation {
-            a0: tdfilter::model::Entry::known([0.0]),
-            a: tdfilter::model::Entry::known_rows([vec![1.0]]),
-            b: tdfilter::model::Entry::known_rows([vec![0.2]]),
-            noise_std: vec![],
-            samples: Default::default(),
-            du: vec![],
-        },
-        intensities: Default::default(),
-        values: Default::default(),
-        sample_dt: None,
-    })
+        tdfilter::model::Entry::known([0.0]),
+        tdfilter::model::Entry::known_rows([vec![1.0]]),
+        tdfilter::model::Entry::known_rows([vec![0.2]]),
+    ))
     .unwrap();
     let model = ext.to_model::<2, 1>(0.0).unwrap();
     let prior = Prior::gaussian(Vector::<2>::new(0.0, -0.5), Matrix::<2, 2>::identity()).unwrap();

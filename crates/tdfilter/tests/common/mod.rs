@@ -1,7 +1,12 @@
 //! Shared fixtures: the paper's example (model.md §3 end, §5).
 #![allow(dead_code)]
 
-use tdfilter::model::{ExtendedModel, LinearDelaySystem, ParameterModel, extend};
+use approx::assert_relative_eq;
+use nalgebra::{DMatrix, DVector};
+use tdfilter::model::{
+    Entry, ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation,
+    extend,
+};
 use tdfilter::{Const, DelayModel, Grid, Matrix, Prior, Truth, Vector};
 
 /// The grid `t_k = k dt`.
@@ -71,31 +76,111 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
     };
     let sensors = [0, n / 2, n - 1];
     let sys = LinearDelaySystem {
-        state: tdfilter::model::StateEquation {
-            delay,
-            a0: (0..n).map(|_| K(0.0)).collect(),
-            a,
-            a_delay,
-            b: tdfilter::model::Entry::known_rows(unit(n, n)),
-            bu: vec![],
-            bu_delay: vec![],
-            input_delay: None,
-        },
-        observation: tdfilter::model::ObservationEquation {
-            a0: tdfilter::model::Entry::known(vec![0.0; 3]),
-            a: tdfilter::model::Entry::known_rows(
+        intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
+        ..system(
+            StateEquation {
+                delay,
+                a0: (0..n).map(|_| K(0.0)).collect(),
+                a,
+                a_delay,
+                b: Entry::known_rows(unit(n, n)),
+                bu: vec![],
+                bu_delay: vec![],
+                input_delay: None,
+            },
+            Entry::known(vec![0.0; 3]),
+            Entry::known_rows(
                 sensors
                     .iter()
                     .map(|&s| (0..n).map(|j| f64::from(u8::from(j == s))).collect()),
             ),
-            b: tdfilter::model::Entry::known_rows(unit(3, 3)),
+            Entry::known_rows(unit(3, 3)),
+        )
+    };
+    extend(&sys).expect("the chain is valid")
+}
+
+/// The system of `state` observed as `dy = (a0 + a x) dt + b dW2` (`b` given, no noise
+/// per sample, the default sampling, no input in the observation), with no intensities,
+/// values or sample step given.
+pub fn system(
+    state: StateEquation,
+    a0: Vec<Entry>,
+    a: Vec<Vec<Entry>>,
+    b: Vec<Vec<Entry>>,
+) -> LinearDelaySystem {
+    LinearDelaySystem {
+        state,
+        observation: ObservationEquation {
+            a0,
+            a,
+            b,
             noise_std: vec![],
             samples: Default::default(),
             du: vec![],
         },
-        intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
+        intensities: Default::default(),
         values: Default::default(),
         sample_dt: None,
+    }
+}
+
+/// `(epsilon, max_relative)` of an `assert_relative_eq!`.
+pub type Tolerance = (f64, f64);
+
+/// Which entries of a covariance a comparison reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Entries {
+    All,
+    Diagonal,
+}
+
+/// A comparison with a dense reference: the log-likelihood to `loglik`, the mean and the
+/// covariance's `entries` to `moments`.
+#[derive(Debug, Clone, Copy)]
+pub struct Tolerances {
+    pub loglik: Tolerance,
+    pub moments: Tolerance,
+    pub entries: Entries,
+}
+
+/// Everything to 1e-12, the whole covariance.
+pub const TO_1E_12: Tolerances = Tolerances {
+    loglik: (1e-12, 1e-12),
+    moments: (1e-12, 1e-12),
+    entries: Entries::All,
+};
+
+/// One step of a filter of two states against a dense reference's `(x, s, loglik)` at
+/// that step: its log-likelihood `loglik`, then, state by state, its `mean` and the
+/// covariance's entries (`cov(i, j)`), each to its tolerance in `tol`.
+#[track_caller]
+pub fn assert_step_matches(
+    loglik: f64,
+    mean: &[f64],
+    cov: impl Fn(usize, usize) -> f64,
+    (x, s, reference_loglik): &(DVector<f64>, DMatrix<f64>, f64),
+    tol: Tolerances,
+) {
+    let ((le, lr), (e, r)) = (tol.loglik, tol.moments);
+    assert_relative_eq!(loglik, *reference_loglik, epsilon = le, max_relative = lr);
+    for i in 0..2 {
+        assert_relative_eq!(mean[i], x[i], epsilon = e, max_relative = r);
+        let columns = match tol.entries {
+            Entries::All => 0..2,
+            Entries::Diagonal => i..i + 1,
+        };
+        for j in columns {
+            assert_relative_eq!(cov(i, j), s[(i, j)], epsilon = e, max_relative = r);
+        }
+    }
+}
+
+/// The `[truth]` and `[filter]` tables of a scalar scenario: a zero start and history, the
+/// stationary start, the `ekf`. A literal, for `concat!` (`#[macro_use] mod common;`).
+#[allow(unused_macros)]
+macro_rules! scalar_stationary_ekf {
+    () => {
+        "[truth]\nx0      = [0.0]\nhistory = [0.0]\n\n[filter]\nstart   = \"stationary\"\nvariant = \"ekf\"\n"
     };
-    extend(&sys).expect("the chain is valid")
 }
