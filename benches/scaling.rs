@@ -7,9 +7,13 @@
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use tdfilter::estimators::DelayEkf;
-use tdfilter::model::{Entry, LinearDelaySystem, ParameterModel, extend};
+use tdfilter::model::{Entry, ParameterModel, extend};
 use tdfilter::{Const, Grid};
 use tdfilter::{Filter, Matrix, Prior, Simulator, Theorem1Variant, Truth, Vector};
+
+/// The core crate's test fixtures: [`fixtures::system`] of the state equation and the observation.
+#[path = "../crates/tdfilter/tests/common/mod.rs"]
+mod fixtures;
 
 const DT: f64 = 0.001;
 
@@ -32,8 +36,8 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
         b[j][blk] = 1.0;
         obs_a[blk][i] = 1.0;
     }
-    extend(&LinearDelaySystem {
-        state: tdfilter::model::StateEquation {
+    extend(&fixtures::system(
+        tdfilter::model::StateEquation {
             delay,
             a0: vec![k(0.0); n],
             a,
@@ -43,22 +47,14 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
             bu_delay: vec![],
             input_delay: None,
         },
-        observation: tdfilter::model::ObservationEquation {
-            a0: Entry::known(vec![0.0; blocks]),
-            a: Entry::known_rows(obs_a),
-            b: Entry::known_rows((0..blocks).map(|r| {
-                (0..blocks)
-                    .map(|c| if r == c { 1.0 } else { 0.0 })
-                    .collect()
-            })),
-            noise_std: vec![],
-            samples: Default::default(),
-            du: vec![],
-        },
-        intensities: Default::default(),
-        values: Default::default(),
-        sample_dt: None,
-    })
+        Entry::known(vec![0.0; blocks]),
+        Entry::known_rows(obs_a),
+        Entry::known_rows((0..blocks).map(|r| {
+            (0..blocks)
+                .map(|c| if r == c { 1.0 } else { 0.0 })
+                .collect()
+        })),
+    ))
     .expect("valid chain")
 }
 
@@ -119,6 +115,35 @@ fn run_steps<const N: usize, const M: usize>(
     });
 }
 
+/// `filter` stepped over `ys` by `step` (a fresh copy each batch), timed as `id`, its
+/// throughput `ys.len()` steps.
+fn run_clones<F: Clone>(
+    c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    filter: &F,
+    ys: &[Vector<1>],
+    step: impl Fn(&mut F, &Vector<1>),
+) {
+    c.throughput(Throughput::Elements(ys.len() as u64));
+    c.bench_function(id, |b| {
+        b.iter_batched(
+            || filter.clone(),
+            |mut e| {
+                for y in ys {
+                    step(&mut e, y);
+                }
+                e
+            },
+            BatchSize::LargeInput,
+        )
+    });
+}
+
+/// One step of the delay-augmented EKF, which must stay finite.
+fn ekf_step<const N: usize>(e: &mut DelayEkf<Const<N>, Const<1>>, y: &Vector<1>) {
+    e.step(black_box(y)).expect("finite");
+}
+
 fn scaling_n(c: &mut Criterion) {
     const STEPS: usize = 5_000;
     let mut g = c.benchmark_group("scaling_N_d100");
@@ -172,19 +197,7 @@ fn scaling_delay(c: &mut Criterion) {
             let ekf = DelayEkf::new(model, &prior, Grid::new(0.0, DT).unwrap()).expect("ekf");
             eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());
             let n = if d >= 1_000 { 50 } else { 500 };
-            g.throughput(Throughput::Elements(n as u64));
-            g.bench_function(BenchmarkId::new("ekf", d), |b| {
-                b.iter_batched(
-                    || ekf.clone(),
-                    |mut e| {
-                        for y in &ys[..n] {
-                            e.step(black_box(y)).expect("finite");
-                        }
-                        e
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
+            run_clones(&mut g, BenchmarkId::new("ekf", d), &ekf, &ys[..n], ekf_step);
             g.throughput(Throughput::Elements(STEPS as u64));
         } else {
             eprintln!(
@@ -205,19 +218,7 @@ fn ekf_delay(c: &mut Criterion) {
         let ekf = DelayEkf::new(model, &prior, Grid::new(0.0, DT).unwrap()).expect("ekf");
         eprintln!("d = {d}: EKF memory = {} bytes", ekf.memory_bytes());
         let n = if d >= 1_000 { 20 } else { 200 };
-        g.throughput(Throughput::Elements(n as u64));
-        g.bench_function(BenchmarkId::new("ekf", d), |b| {
-            b.iter_batched(
-                || ekf.clone(),
-                |mut e| {
-                    for y in &ys[..n] {
-                        e.step(black_box(y)).expect("finite");
-                    }
-                    e
-                },
-                BatchSize::LargeInput,
-            )
-        });
+        run_clones(&mut g, BenchmarkId::new("ekf", d), &ekf, &ys[..n], ekf_step);
     }
     g.finish();
 }
@@ -230,8 +231,8 @@ fn ekf_steady(c: &mut Criterion) {
     let mut g = c.benchmark_group("ekf_linear_N2_M1");
     for d in [100usize, 1_000] {
         let delay = d as f64 * DT;
-        let system = LinearDelaySystem {
-            state: tdfilter::model::StateEquation {
+        let system = fixtures::system(
+            tdfilter::model::StateEquation {
                 delay,
                 a0: vec![Entry::Known(0.0); 2],
                 a: vec![
@@ -247,18 +248,10 @@ fn ekf_steady(c: &mut Criterion) {
                 bu_delay: vec![],
                 input_delay: None,
             },
-            observation: tdfilter::model::ObservationEquation {
-                a0: Entry::known([0.0]),
-                a: Entry::known_rows([vec![1.0, 0.0]]),
-                b: Entry::known_rows([vec![1.0]]),
-                noise_std: vec![],
-                samples: Default::default(),
-                du: vec![],
-            },
-            intensities: Default::default(),
-            values: Default::default(),
-            sample_dt: None,
-        };
+            Entry::known([0.0]),
+            Entry::known_rows([vec![1.0, 0.0]]),
+            Entry::known_rows([vec![1.0]]),
+        );
         let ext = extend(&system).expect("linear");
         let model = ext.to_model::<2, 1>(0.0).expect("2x1");
         let prior =
@@ -311,19 +304,7 @@ fn ekf_steady(c: &mut Criterion) {
             } else {
                 n.min(rest.len())
             };
-            g.throughput(Throughput::Elements(n as u64));
-            g.bench_function(BenchmarkId::new(name, d), |b| {
-                b.iter_batched(
-                    || ekf.clone(),
-                    |mut e| {
-                        for y in &rest[..n] {
-                            e.step(black_box(y)).expect("finite");
-                        }
-                        e
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
+            run_clones(&mut g, BenchmarkId::new(name, d), ekf, &rest[..n], ekf_step);
         }
     }
     g.finish();
