@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{TO_1E_12, assert_step_matches};
+use common::{TO_1E_12, assert_step_matches, dense_update, marginal};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::Const;
 use tdfilter::estimators::{DelayEkf, ErlangChain, ParticleFilter, RuntimeFilter};
@@ -151,21 +151,13 @@ fn dense_kf_with_input(
         } else {
             held(a.floor())
         };
-        let sk = (&h * &s * h.transpose())[(0, 0)] + r;
-        let gain = &s * h.transpose() / sk;
         let nu = y[0] - 0.4 * u[k] - (&h * &x)[(0, 0)];
-        loglik += -0.5 * (nu * nu / sk + sk.ln()) + 0.5 * (y[0] * y[0] / r + r.ln());
-        x += &gain * nu;
-        s = &s - &gain * &h * &s;
+        dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
         x = &phi * &x;
         x[0] += 0.1 * DT;
         x[1] += (0.8 * u[k] + 1.5 * delayed) * DT;
         s = &phi * &s * phi.transpose() + &q;
-        out.push((
-            x.rows(0, n).into_owned(),
-            s.view((0, 0), (n, n)).into_owned(),
-            loglik,
-        ));
+        out.push(marginal(&x, &s, n, loglik));
     }
     out
 }

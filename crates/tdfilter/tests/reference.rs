@@ -5,7 +5,7 @@
 mod common;
 
 use approx::assert_relative_eq;
-use common::{Entries, TO_1E_12, Tolerances, assert_step_matches};
+use common::{Entries, TO_1E_12, Tolerances, assert_step_matches, dense_update, marginal};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::estimators::{DelayEkf, ParticleFilter};
 use tdfilter::{
@@ -39,6 +39,16 @@ macro_rules! assert_filter_step {
             $step,
             $tol,
         )
+    };
+}
+
+/// Step `filter` on `ys`, [`assert_filter_step!`] after each step against `reference`.
+macro_rules! assert_follows {
+    ($f:expr, $ys:expr, $reference:expr, $tol:expr) => {
+        for (y, step) in $ys.iter().zip($reference) {
+            $f.step(y).unwrap();
+            assert_filter_step!($f, step, $tol);
+        }
     };
 }
 
@@ -137,26 +147,14 @@ fn dense_augmented_kf_from(
             // a missing sample: no measurement update, prediction only
             x = &phi * &x + &cc;
             s = &phi * &s * phi.transpose() + &q;
-            out.push((
-                x.rows(0, n).into_owned(),
-                s.view((0, 0), (n, n)).into_owned(),
-                loglik,
-            ));
+            out.push(marginal(&x, &s, n, loglik));
             continue;
         }
-        let sk = (&h * &s * h.transpose())[(0, 0)] + r;
-        let k = &s * h.transpose() / sk;
         let nu = y[0] - (&h * &x)[(0, 0)];
-        loglik += -0.5 * (nu * nu / sk + sk.ln()) + 0.5 * (y[0] * y[0] / r + r.ln());
-        x += &k * nu;
-        s = &s - &k * &h * &s;
+        dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
         x = &phi * &x + &cc;
         s = &phi * &s * phi.transpose() + &q;
-        out.push((
-            x.rows(0, n).into_owned(),
-            s.view((0, 0), (n, n)).into_owned(),
-            loglik,
-        ));
+        out.push(marginal(&x, &s, n, loglik));
     }
     out
 }
@@ -168,10 +166,7 @@ fn augmented_kf_matches_an_independent_dense_implementation() {
         let ys = observations(&model, 300, 5);
         let reference = dense_augmented_kf(&model, d, &ys);
         let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-        for (y, step) in ys.iter().zip(&reference) {
-            ekf.step(y).unwrap();
-            assert_filter_step!(ekf, step, WHOLE);
-        }
+        assert_follows!(ekf, ys, &reference, WHOLE);
     }
 }
 
@@ -245,10 +240,7 @@ fn with_missing_samples_the_augmented_kf_is_the_kalman_filter_with_those_updates
     }
     let reference = dense_augmented_kf(&model, d, &ys);
     let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
-    for (y, step) in ys.iter().zip(&reference) {
-        ekf.step(y).unwrap();
-        assert_filter_step!(ekf, step, TO_1E_12);
-    }
+    assert_follows!(ekf, ys, &reference, TO_1E_12);
 }
 
 #[test]
@@ -392,10 +384,7 @@ fn without_delayed_terms_the_erlang_chain_is_the_plain_kf() {
     let ys = observations(&model, 300, 8);
     let plain = dense_augmented_kf(&linear(DT, false), 1, &ys);
     let mut chain = ErlangChain::new(model, &prior(), Grid::new(0.0, DT).unwrap(), 7).unwrap();
-    for (y, step) in ys.iter().zip(&plain) {
-        chain.step(y).unwrap();
-        assert_filter_step!(chain, step, DIAGONAL);
-    }
+    assert_follows!(chain, ys, &plain, DIAGONAL);
 }
 
 #[test]

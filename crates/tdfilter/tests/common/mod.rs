@@ -125,6 +125,40 @@ pub fn system(
     }
 }
 
+/// The measurement update of a dense Kalman filter `(x, s)` with one output `y0 = H x +
+/// noise of variance r`, by its innovation `nu`: `loglik` gains
+/// `log N(nu; 0, S) − log N(y0; 0, r)` (model.md §9).
+pub fn dense_update(
+    x: &mut DVector<f64>,
+    s: &mut DMatrix<f64>,
+    h: &DMatrix<f64>,
+    r: f64,
+    y0: f64,
+    nu: f64,
+    loglik: &mut f64,
+) {
+    let sk = (h * &*s * h.transpose())[(0, 0)] + r;
+    let gain = &*s * h.transpose() / sk;
+    *loglik += -0.5 * (nu * nu / sk + sk.ln()) + 0.5 * (y0 * y0 / r + r.ln());
+    *x += &gain * nu;
+    *s = &*s - &gain * h * &*s;
+}
+
+/// A dense filter's `z_k` (the first `n` states) marginal and its log-likelihood: a step of
+/// a reference.
+pub fn marginal(
+    x: &DVector<f64>,
+    s: &DMatrix<f64>,
+    n: usize,
+    loglik: f64,
+) -> (DVector<f64>, DMatrix<f64>, f64) {
+    (
+        x.rows(0, n).into_owned(),
+        s.view((0, 0), (n, n)).into_owned(),
+        loglik,
+    )
+}
+
 /// `(epsilon, max_relative)` of an `assert_relative_eq!`.
 pub type Tolerance = (f64, f64);
 
