@@ -5,7 +5,9 @@
 
 mod common;
 
-use common::{example_with, json, run, simulate_to, stderr};
+use common::{
+    assert_stderr_contains, example_with, json, on_record, run, run_on, simulate_to, stderr,
+};
 
 /// The first-order plant with dead time (examples/dead-time.toml) with a delayed feedback
 /// `b x(t - 1)` whose true value is 0, over 100 time units.
@@ -38,18 +40,19 @@ fn without_delay_profiles_the_dead_time_again_and_counts_one_coefficient() {
     simulate_to(&truth, &rec);
     let test = |start: &str| {
         let scenario = plant_with_feedback(dir.path(), &format!("start-{start}.toml"), start);
-        let o = run(&[
+        let o = run_on(
             "fit",
-            scenario.to_str().unwrap(),
-            "--observations",
-            rec.to_str().unwrap(),
-            "--input-delay",
-            "1.45:1.65:0.05",
-            "--fit",
-            "a,b,g",
-            "--without-delay",
-            "--json",
-        ]);
+            &scenario,
+            &rec,
+            &[
+                "--input-delay",
+                "1.45:1.65:0.05",
+                "--fit",
+                "a,b,g",
+                "--without-delay",
+                "--json",
+            ],
+        );
         let j = json(&o);
         j["without_delay"].clone()
     };
@@ -90,15 +93,7 @@ fn fit_chooses_the_exact_filter_where_nothing_names_one_and_warns_otherwise() {
     let dir = tempfile::tempdir().unwrap();
     let (scenario, rec) = plant_record(dir.path(), &[("variant = \"ekf\"", "")]);
     let fit = |extra: &[&str]| {
-        let mut args = vec![
-            "fit",
-            scenario.to_str().unwrap(),
-            "--observations",
-            rec.to_str().unwrap(),
-            "--fit",
-            "a,g",
-            "--json",
-        ];
+        let mut args = on_record("fit", &scenario, &rec, &["--fit", "a,g", "--json"]);
         args.extend_from_slice(extra);
         json(&run(&args))
     };
@@ -134,16 +129,12 @@ fn forecasts_stream_and_a_kept_one_is_sized_against_the_memory_limit() {
     let dir = tempfile::tempdir().unwrap();
     let (scenario, rec) = plant_record(dir.path(), &[("horizon = 200.0", "horizon = 10.0")]);
     let forecast = |horizon: &str, extra: &[&str]| {
-        let mut args = vec![
+        let mut args = on_record(
             "forecast",
-            scenario.to_str().unwrap(),
-            "--observations",
-            rec.to_str().unwrap(),
-            "--horizon",
-            horizon,
-            "--max-memory",
-            "2000000",
-        ];
+            &scenario,
+            &rec,
+            &["--horizon", horizon, "--max-memory", "2000000"],
+        );
         args.extend_from_slice(extra);
         run(&args)
     };
@@ -159,16 +150,12 @@ fn forecasts_stream_and_a_kept_one_is_sized_against_the_memory_limit() {
         &["-o", "/dev/null", "--plot", fig.to_str().unwrap()],
     );
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("a forecast of 100000 steps kept in memory needs"),
-        "{}",
-        stderr(&o)
-    );
+    assert_stderr_contains(&o, "a forecast of 100000 steps kept in memory needs");
     assert!(!fig.exists());
     // 10^9 steps: refused at once, not an abort
     let o = forecast("1e8", &["-o", "/dev/null", "--plot", fig.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("above the limit"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "above the limit");
 }
 
 /// A dead time far longer than the record keeps only the record's inputs: a run of 101
@@ -185,14 +172,7 @@ fn a_dead_time_longer_than_the_record_keeps_only_the_record() {
             ("seed    = 1", "seed    = 1\nmax_memory = 2000000"),
         ],
     );
-    let o = run(&[
-        "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        rec.to_str().unwrap(),
-        "-o",
-        "/dev/null",
-    ]);
+    let o = run_on("filter", &scenario, &rec, &["-o", "/dev/null"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -201,16 +181,12 @@ fn a_dead_time_longer_than_the_record_keeps_only_the_record() {
 fn a_joint_grid_is_capped_like_each_axis() {
     let dir = tempfile::tempdir().unwrap();
     let (scenario, rec) = plant_record(dir.path(), &[("horizon = 200.0", "horizon = 10.0")]);
-    let o = run(&[
+    let o = run_on(
         "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        rec.to_str().unwrap(),
-        "--delay",
-        "0.1:10000:0.1",
-        "--input-delay",
-        "0:999:0.005",
-    ]);
+        &scenario,
+        &rec,
+        &["--delay", "0.1:10000:0.1", "--input-delay", "0:999:0.005"],
+    );
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("100000 delays × 199801 dead times"), "{e}");
@@ -233,18 +209,19 @@ fn a_dead_time_profile_is_labelled_as_the_dead_time() {
     assert!(g.contains("model.bu_delay"), "{list}");
     assert!(!g.contains("observation"), "{list}");
     let (csv, svg) = (dir.path().join("p.csv"), dir.path().join("p.svg"));
-    let o = run(&[
+    let o = run_on(
         "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        rec.to_str().unwrap(),
-        "--input-delay",
-        "1.2:1.4:0.1",
-        "-o",
-        csv.to_str().unwrap(),
-        "--plot",
-        svg.to_str().unwrap(),
-    ]);
+        &scenario,
+        &rec,
+        &[
+            "--input-delay",
+            "1.2:1.4:0.1",
+            "-o",
+            csv.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let header = std::fs::read_to_string(&csv).unwrap();
     assert!(header.starts_with("input_delay,loglik"), "{header}");

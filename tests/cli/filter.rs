@@ -6,8 +6,9 @@ use std::path::Path;
 use std::process::Output;
 
 use crate::common::{
-    assert_success, bad_observations, bin, example, final_row_uses_the_last_sample, root, run,
-    run_ok, scenario_with, simulate_to, stderr,
+    assert_stderr_contains, assert_success, bad_observations, bin, example,
+    final_row_uses_the_last_sample, root, run, run_ok, run_on, run_on_ok, scenario_with, simulated,
+    stderr,
 };
 
 /// `filter` on `record` (written to a file) with the paper's scenario; the output's rows.
@@ -16,14 +17,12 @@ fn filter_record(record: &str) -> (std::process::Output, Vec<Vec<String>>) {
     let obs = dir.path().join("obs.csv");
     std::fs::write(&obs, record).unwrap();
     let out = dir.path().join("out.csv");
-    let o = run(&[
+    let o = run_on(
         "filter",
-        example("paper-fig1.toml").to_str().unwrap(),
-        "--observations",
-        obs.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+        &example("paper-fig1.toml"),
+        &obs,
+        &["-o", out.to_str().unwrap()],
+    );
     let rows = std::fs::read_to_string(&out)
         .unwrap_or_default()
         .lines()
@@ -72,9 +71,7 @@ fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
     // a record and its copy with every cell quoted (as R's write.csv quotes): one answer,
     // and one error text naming the same line (a blank line before it included)
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.csv");
-    let scenario = example("paper-fig2.toml");
-    simulate_to(&scenario, &sim);
+    let (scenario, sim) = simulated(dir.path(), "paper-fig2.toml");
     let text = std::fs::read_to_string(&sim).unwrap();
     let y1 = text
         .lines()
@@ -101,14 +98,7 @@ fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
     std::fs::write(&q, &quoted).unwrap();
     let filtered = |obs: &Path, out: &str| {
         let out = dir.path().join(out);
-        let o = run(&[
-            "filter",
-            scenario.to_str().unwrap(),
-            "--observations",
-            obs.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = run_on("filter", &scenario, obs, &["-o", out.to_str().unwrap()]);
         (o, std::fs::read(&out).ok())
     };
     let ((a, fa), (b, fb)) = (filtered(&p, "a.csv"), filtered(&q, "b.csv"));
@@ -138,18 +128,9 @@ fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
 #[test]
 fn simulate_then_filter_round_trip_is_bit_identical() {
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.csv");
+    let (scenario, sim) = simulated(dir.path(), "paper-fig2.toml");
     let filt = dir.path().join("filt.csv");
-    let scenario = example("paper-fig2.toml");
-    simulate_to(&scenario, &sim);
-    run_ok(&[
-        "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        sim.to_str().unwrap(),
-        "-o",
-        filt.to_str().unwrap(),
-    ]);
+    run_on_ok("filter", &scenario, &sim, &["-o", filt.to_str().unwrap()]);
     let a = std::fs::read_to_string(&sim).unwrap();
     let b = std::fs::read_to_string(&filt).unwrap();
     let (ha, hb): (Vec<&str>, Vec<&str>) = (
@@ -287,10 +268,9 @@ fn a_record_with_gaps_has_an_output_row_for_every_grid_time() {
     for (k, t) in t.iter().enumerate() {
         assert!((t - k as f64 * 0.001).abs() < 1e-12, "row {k}: t = {t}");
     }
-    assert!(
-        stderr(&o).contains("4 of 11 grid times have no row, 4 cells of the 7 rows are missing"),
-        "{}",
-        stderr(&o)
+    assert_stderr_contains(
+        &o,
+        "4 of 11 grid times have no row, 4 cells of the 7 rows are missing",
     );
     // A missing sample is a prediction: the likelihood does not move over it.
     let loglik = |k: usize| rows[1 + k].last().unwrap().parse::<f64>().unwrap();
@@ -328,14 +308,7 @@ fn records_from_r_and_excel_read_the_same() {
     // R's write.csv quotes every name; Excel's "CSV UTF-8" starts with a byte-order mark
     // and ends lines with CRLF; columns may come in any order, with text among them.
     let dir = tempfile::tempdir().unwrap();
-    let scenario = example("consistent-h1.toml");
-    let sim = dir.path().join("sim.csv");
-    run_ok(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "-o",
-        sim.to_str().unwrap(),
-    ]);
+    let (scenario, sim) = simulated(dir.path(), "consistent-h1.toml");
     let text = std::fs::read_to_string(&sim).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let (ti, yi) = (
@@ -350,14 +323,7 @@ fn records_from_r_and_excel_read_the_same() {
     let (plain, r_file) = (dir.path().join("plain.csv"), dir.path().join("r.csv"));
     std::fs::write(&r_file, r_style).unwrap();
     let filter = |obs: &Path, out: &Path| {
-        run_ok(&[
-            "filter",
-            scenario.to_str().unwrap(),
-            "--observations",
-            obs.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        run_on_ok("filter", &scenario, obs, &["-o", out.to_str().unwrap()]);
         std::fs::read_to_string(out).unwrap()
     };
     let a = filter(&sim, &plain);
@@ -369,9 +335,7 @@ fn records_from_r_and_excel_read_the_same() {
 fn epoch_timestamps_are_a_uniform_grid() {
     // t = 1.7e9 + k dt: the rounding of the times (2.4e-7) is not a spacing error.
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.csv");
-    let scenario = example("consistent-h1.toml");
-    simulate_to(&scenario, &sim);
+    let (scenario, sim) = simulated(dir.path(), "consistent-h1.toml");
     let text = std::fs::read_to_string(&sim).unwrap();
     let mut lines = text.lines();
     let mut shifted = format!("{}\n", lines.next().unwrap());
@@ -382,40 +346,29 @@ fn epoch_timestamps_are_a_uniform_grid() {
     }
     let epoch = dir.path().join("epoch.csv");
     std::fs::write(&epoch, shifted).unwrap();
-    run_ok(&[
-        "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        epoch.to_str().unwrap(),
-    ]);
+    run_on_ok("filter", &scenario, &epoch, &[]);
 }
 
 #[test]
 fn the_bundled_record_with_gaps_is_filtered_on_its_grid() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("est.csv");
-    let o = run_ok(&[
+    let o = run_on_ok(
         "filter",
-        example("two-parameters.toml").to_str().unwrap(),
-        "--observations",
-        root()
-            .join("examples/records/two-sensors.csv")
-            .to_str()
-            .unwrap(),
-        "--estimator",
-        "gaussian-closure",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+        &example("two-parameters.toml"),
+        &root().join("examples/records/two-sensors.csv"),
+        &[
+            "--estimator",
+            "gaussian-closure",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    );
     let text = std::fs::read_to_string(&out).unwrap();
     // T = 20 at dt = 0.005: 4001 grid times, whatever rows the record lacks, and the
     // state at T + dt after the last sample
     assert_eq!(text.lines().count(), 1 + 4001 + 1);
-    assert!(
-        stderr(&o).contains("grid times have no row"),
-        "{}",
-        stderr(&o)
-    );
+    assert_stderr_contains(&o, "grid times have no row");
 }
 
 #[test]
@@ -442,19 +395,15 @@ fn endless_inputs_are_refused_without_reading_them_whole() {
     // (an input read whole would never end: the test would hang, not pass)
     let o = run(&["simulate", "/dev/zero"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("larger than 16 MiB"), "{}", stderr(&o));
-    let o = run(&[
+    assert_stderr_contains(&o, "larger than 16 MiB");
+    let o = run_on(
         "filter",
-        example("consistent-h1.toml").to_str().unwrap(),
-        "--observations",
-        "/dev/zero",
-    ]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("longer than 1024 KiB"),
-        "{}",
-        stderr(&o)
+        &example("consistent-h1.toml"),
+        Path::new("/dev/zero"),
+        &[],
     );
+    assert!(!o.status.success());
+    assert_stderr_contains(&o, "longer than 1024 KiB");
 }
 
 #[test]
@@ -462,14 +411,7 @@ fn a_record_refused_after_rows_went_to_standard_output_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let obs = dir.path().join("obs.csv");
     std::fs::write(&obs, "t,y1\n0.0,1.0\n0.001,2.0\n0.002,inf\n").unwrap();
-    let o = run(&[
-        "filter",
-        example("paper-fig1.toml").to_str().unwrap(),
-        "--observations",
-        obs.to_str().unwrap(),
-        "-o",
-        "-",
-    ]);
+    let o = run_on("filter", &example("paper-fig1.toml"), &obs, &["-o", "-"]);
     assert!(!o.status.success());
     let err = stderr(&o);
     assert!(

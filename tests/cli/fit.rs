@@ -5,7 +5,10 @@
 
 use std::path::Path;
 
-use crate::common::{assert_success, example, json, run, run_ok, simulate_to, stderr};
+use crate::common::{
+    assert_stderr_contains, assert_success, example, json, run, run_ok, run_on, run_on_ok,
+    simulate_to, simulated, stderr,
+};
 
 /// Simulate `scenario` (with its seed) into a temporary record; `fit` it with `args`.
 fn fit_on_simulated(scenario: &str, args: &[&str]) -> (std::process::Output, tempfile::TempDir) {
@@ -13,14 +16,7 @@ fn fit_on_simulated(scenario: &str, args: &[&str]) -> (std::process::Output, tem
     let rec = dir.path().join("rec.csv");
     let scenario = example(scenario);
     simulate_to(&scenario, &rec);
-    let mut all = vec![
-        "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        rec.to_str().unwrap(),
-    ];
-    all.extend_from_slice(args);
-    let o = run(&all);
+    let o = run_on("fit", &scenario, &rec, args);
     (o, dir)
 }
 
@@ -151,19 +147,8 @@ fn fit_says_plainly_when_the_record_does_not_identify_the_delay() {
     std::fs::write(&scenario, text.replace("horizon = 50.0", "horizon = 0.5")).unwrap();
     let rec = dir.path().join("rec.csv");
     simulate_to(&scenario, &rec);
-    let o = run_ok(&[
-        "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        rec.to_str().unwrap(),
-        "--delay",
-        "2:3:0.1",
-    ]);
-    assert!(
-        stderr(&o).contains("the delay h is not identified"),
-        "{}",
-        stderr(&o)
-    );
+    let o = run_on_ok("fit", &scenario, &rec, &["--delay", "2:3:0.1"]);
+    assert_stderr_contains(&o, "the delay h is not identified");
     assert!(String::from_utf8_lossy(&o.stdout).contains("open (2)"));
 }
 
@@ -185,7 +170,7 @@ fn fit_takes_explicit_candidate_delays() {
     approx::assert_relative_eq!(grid[2], 1.47, max_relative = 1e-12);
     let (o, _dir) = fit_on_simulated("delayed-feedback.toml", &["--delay", "1.2:1.4,1.5"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("not both"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "not both");
 }
 
 #[test]
@@ -233,7 +218,7 @@ fn fit_lists_what_can_be_fitted_without_a_record() {
     // without --list the record is needed
     let o = run(&["fit", example("elnino.toml").to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("--observations"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "--observations");
 }
 
 #[test]
@@ -265,20 +250,19 @@ fn fit_reports_residual_checks_and_the_model_without_the_delay() {
 #[test]
 fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = example("dead-time.toml");
-    let sim = dir.path().join("sim.csv");
-    simulate_to(&scenario, &sim);
-    let o = run(&[
+    let (scenario, sim) = simulated(dir.path(), "dead-time.toml");
+    let o = run_on(
         "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        sim.to_str().unwrap(),
-        "--delay",
-        "0.1:0.3:0.1",
-        "--input-delay",
-        "1.4:1.7:0.05",
-        "--json",
-    ]);
+        &scenario,
+        &sim,
+        &[
+            "--delay",
+            "0.1:0.3:0.1",
+            "--input-delay",
+            "1.4:1.7:0.05",
+            "--json",
+        ],
+    );
     let j = json(&o);
     assert_eq!(j["profiled"], "delay,input_delay");
     assert_eq!(j["joint"]["loglik"].as_array().unwrap().len(), 7);
@@ -289,7 +273,7 @@ fn fit_profiles_the_state_delay_and_the_dead_time_jointly() {
     );
     assert!(lo <= 1.55 && 1.55 <= hi, "[{lo}, {hi}]");
     assert_eq!(j["delay"]["flat"], true, "a_delay = 0: h is not identified");
-    assert!(stderr(&o).contains("not identified"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "not identified");
     // the pair: two fitted quantities
     assert_eq!(j["fitted"], 2);
 }
@@ -309,14 +293,12 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         "{}",
         &text[..60]
     );
-    run_ok(&[
+    run_on_ok(
         "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        sim.to_str().unwrap(),
-        "-o",
-        filtered.to_str().unwrap(),
-    ]);
+        &scenario,
+        &sim,
+        &["-o", filtered.to_str().unwrap()],
+    );
     let column = |path: &Path, name: &str| -> Vec<String> {
         let text = std::fs::read_to_string(path).unwrap();
         let mut lines = text.lines();
@@ -330,17 +312,12 @@ fn an_input_with_its_dead_time_is_simulated_filtered_and_fitted() {
         let (a, b) = (column(&sim, name), column(&filtered, name));
         assert_eq!(a[..], b[..a.len()], "{name}: bit for bit");
     }
-    let o = run(&[
+    let o = run_on(
         "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        sim.to_str().unwrap(),
-        "--input-delay",
-        "1.3:1.8:0.02",
-        "--fit",
-        "a,g",
-        "--json",
-    ]);
+        &scenario,
+        &sim,
+        &["--input-delay", "1.3:1.8:0.02", "--fit", "a,g", "--json"],
+    );
     let report = json(&o);
     assert_eq!(report["profiled"], "input_delay");
     let (lo, hi) = (
@@ -360,14 +337,7 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     let scenario = example("dead-time.toml");
     let obs = dir.path().join("obs.csv");
     std::fs::write(&obs, "t,u1,y1\n0.0,1.0,0.1\n0.1,,0.2\n0.2,1.0,0.3\n").unwrap();
-    let o = run(&[
-        "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        obs.to_str().unwrap(),
-        "-o",
-        "/dev/null",
-    ]);
+    let o = run_on("filter", &scenario, &obs, &["-o", "/dev/null"]);
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("line 3") && stderr(&o).contains("u1"),
@@ -375,16 +345,9 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
         stderr(&o)
     );
     std::fs::write(&obs, "t,u1,y1\n0.0,1.0,0.1\n0.2,1.0,0.3\n").unwrap();
-    let o = run(&[
-        "filter",
-        scenario.to_str().unwrap(),
-        "--observations",
-        obs.to_str().unwrap(),
-        "-o",
-        "/dev/null",
-    ]);
+    let o = run_on("filter", &scenario, &obs, &["-o", "/dev/null"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("cannot be missing"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "cannot be missing");
     // a constant input: the profile cannot tell the dead times apart, and fit says so
     let text: String = std::iter::once("t,u1,y1\n".to_string())
         .chain((0..200).map(|k| {
@@ -396,19 +359,8 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
         }))
         .collect();
     std::fs::write(&obs, text).unwrap();
-    let o = run_ok(&[
-        "fit",
-        scenario.to_str().unwrap(),
-        "--observations",
-        obs.to_str().unwrap(),
-        "--input-delay",
-        "0.5:2.0:0.5",
-    ]);
-    assert!(
-        stderr(&o).contains("its dead time is not identified"),
-        "{}",
-        stderr(&o)
-    );
+    let o = run_on_ok("fit", &scenario, &obs, &["--input-delay", "0.5:2.0:0.5"]);
+    assert_stderr_contains(&o, "its dead time is not identified");
     // a model with an input cannot be simulated without one
     let no_input = dir.path().join("no-input.toml");
     let text = std::fs::read_to_string(&scenario).unwrap();
@@ -417,5 +369,5 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     std::fs::write(&no_input, format!("{}{}", &text[..i], &text[j..])).unwrap();
     let o = run(&["simulate", no_input.to_str().unwrap(), "-o", "/dev/null"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("[input]"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "[input]");
 }

@@ -1,6 +1,6 @@
 //! `forecast`: the horizon past the record, and what it refuses.
 
-use crate::common::{example, run, run_ok, simulate_to, stderr};
+use crate::common::{assert_stderr_contains, example, run, run_ok, simulate_to, stderr};
 
 #[test]
 fn forecast_writes_the_horizon_past_the_record_and_refuses_what_it_cannot_do() {
@@ -22,7 +22,7 @@ fn forecast_writes_the_horizon_past_the_record_and_refuses_what_it_cannot_do() {
     // the variance of a sample includes the noise per sample, sigma_v² = 0.09
     let last: Vec<f64> = lines[13].split(',').map(|v| v.parse().unwrap()).collect();
     assert!((last[4] - last[2] - 0.09).abs() < 1e-12, "{last:?}");
-    assert!(stderr(&o).contains("forecast to t = 744"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "forecast to t = 744");
     for (extra, needle) in [
         (vec!["--horizon", "2.5"], "whole number of steps"),
         (vec!["--horizon", "3", "--set", "nope=1"], "nope"),

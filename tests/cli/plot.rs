@@ -1,7 +1,7 @@
 //! `plot`: the paper's panels from `simulate`'s output (or `simulate --plot`), only the
 //! columns it draws read, and line numbers in its errors.
 
-use crate::common::{bad_observations, example, run, run_ok, stderr};
+use crate::common::{assert_stderr_contains, bad_observations, example, run, run_ok, stderr};
 
 #[test]
 fn plot_writes_an_svg_with_the_paper_panels() {
@@ -67,7 +67,7 @@ fn plot_reads_only_the_columns_it_draws_and_refuses_an_empty_table() {
         fig.to_str().unwrap(),
     ]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("no rows to plot"), "{}", stderr(&o));
+    assert_stderr_contains(&o, "no rows to plot");
 }
 
 #[test]

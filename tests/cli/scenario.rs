@@ -2,6 +2,8 @@
 //! `simulate`): each bad scenario refused with a message naming the file, the key and what
 //! is wrong, a non-zero exit, no panic, and no output file created or overwritten.
 
+use std::path::Path;
+
 use crate::common::{assert_rejected, example, root, run, run_ok, scenario_with, stderr};
 
 fn bad_scenario(from: &str, to: &str, needles: &[&str]) {
@@ -284,6 +286,18 @@ fn parameter_names_are_identifiers_that_clash_with_no_column() {
 /// smaller `run.dt` (dt · λmax is the same at every dt there); `input_delay < 0` said
 /// "must be positive" (0 is allowed); `input_delay = 1e300` was printed with 300 digits;
 /// a ragged matrix was "found 3x2".
+/// `simulate PATH --estimator gaussian-closure -o /dev/null`.
+fn closure_to_null(path: &Path) -> [&str; 6] {
+    [
+        "simulate",
+        path.to_str().unwrap(),
+        "--estimator",
+        "gaussian-closure",
+        "-o",
+        "/dev/null",
+    ]
+}
+
 #[test]
 fn messages_say_what_works() {
     let dir = tempfile::tempdir().unwrap();
@@ -312,14 +326,7 @@ fn messages_say_what_works() {
         "derivative.toml",
         text.replace("samples   = \"point\"", "samples   = \"derivative\""),
     );
-    let e = failing(&[
-        "simulate",
-        path.to_str().unwrap(),
-        "--estimator",
-        "gaussian-closure",
-        "-o",
-        "/dev/null",
-    ]);
+    let e = failing(&closure_to_null(&path));
     assert!(
         e.contains("the same at every dt")
             && e.contains("samples = \"point\"")
@@ -357,14 +364,7 @@ fn messages_say_what_works() {
         )
         .replace("horizon = 10.0", "horizon = 0.5"),
     );
-    let o = run_ok(&[
-        "simulate",
-        path.to_str().unwrap(),
-        "--estimator",
-        "gaussian-closure",
-        "-o",
-        "/dev/null",
-    ]);
+    let o = run_ok(&closure_to_null(&path));
     assert!(
         stderr(&o).contains("log-likelihood ") && !stderr(&o).contains("0.0000000000"),
         "{}",

@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{example, golden, run, run_ok, scenario_with, simulate_to, stderr};
+use crate::common::{
+    assert_stderr_contains, example, golden, run, run_ok, scenario_with, simulate_to, stderr,
+};
 
 /// The header and every 100th row of a CSV (the golden sample of a 10,001-row run).
 fn sample(csv: &str) -> String {
@@ -102,11 +104,7 @@ fn an_indefinite_p_is_a_warning_and_an_error_under_strict() {
         out.to_str().unwrap(),
     ]);
     assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("--strict: P is not positive semi-definite at step"),
-        "{}",
-        stderr(&o)
-    );
+    assert_stderr_contains(&o, "--strict: P is not positive semi-definite at step");
     let kept = std::fs::read_to_string(&out).unwrap().lines().count();
     assert!(kept > 1 && kept < full, "{kept} of {full} rows kept");
     // the warning (checked off the run's thread) names the step --strict stops at, and
@@ -180,11 +178,7 @@ fn memory_is_counted_before_it_is_allocated() {
         "100K",
     ]);
     assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("the paper estimator needs"),
-        "{}",
-        stderr(&o)
-    );
+    assert_stderr_contains(&o, "the paper estimator needs");
 }
 
 #[test]

@@ -31,6 +31,12 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// A run whose stderr contains `needle`: a panic showing the stderr if not.
+#[track_caller]
+pub fn assert_stderr_contains(o: &Output, needle: &str) {
+    assert!(stderr(o).contains(needle), "{}", stderr(o));
+}
+
 /// A run that must have succeeded: a panic showing its stderr if it did not.
 #[track_caller]
 pub fn assert_success(o: &Output) {
@@ -69,6 +75,43 @@ pub fn simulate_to(scenario: &Path, out: &Path) -> String {
         out.to_str().unwrap(),
     ]);
     stderr(&o)
+}
+
+/// `COMMAND SCENARIO --observations RECORD REST...`: the arguments of a run on a record.
+pub fn on_record<'a>(
+    command: &'a str,
+    scenario: &'a Path,
+    record: &'a Path,
+    rest: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        command,
+        scenario.to_str().unwrap(),
+        "--observations",
+        record.to_str().unwrap(),
+    ];
+    args.extend_from_slice(rest);
+    args
+}
+
+/// `tdfilter COMMAND SCENARIO --observations RECORD REST...`, run to its end.
+pub fn run_on(command: &str, scenario: &Path, record: &Path, rest: &[&str]) -> Output {
+    run(&on_record(command, scenario, record, rest))
+}
+
+/// [`run_on`], which must succeed (a panic showing the arguments and stderr if not).
+#[track_caller]
+pub fn run_on_ok(command: &str, scenario: &Path, record: &Path, rest: &[&str]) -> Output {
+    run_ok(&on_record(command, scenario, record, rest))
+}
+
+/// A bundled example simulated (which must succeed) to `dir/sim.csv`: the example's path
+/// and the record's.
+#[track_caller]
+pub fn simulated(dir: &Path, example_name: &str) -> (PathBuf, PathBuf) {
+    let (scenario, sim) = (example(example_name), dir.join("sim.csv"));
+    simulate_to(&scenario, &sim);
+    (scenario, sim)
 }
 
 /// An example's text with each `(from, to)` replaced (each `from` must be in it), written
