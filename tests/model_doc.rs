@@ -1,11 +1,10 @@
 //! Every `model.md §n` cited anywhere in the repository (code, docs, help text, the page)
 //! names a section that `docs/model.md` has, and nothing cites the old external specification.
 
-use std::path::{Path, PathBuf};
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use common::root;
+use std::path::{Path, PathBuf};
 
 /// The section numbers `n` of the headings `## n. Title` of the model document.
 fn sections(model: &str) -> Vec<u32> {

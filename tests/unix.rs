@@ -3,31 +3,21 @@
 //! temporary files removed on failure and on SIGINT, a closed pipe.
 #![cfg(unix)]
 
+mod common;
+
+use common::{bin, example, stderr};
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tdfilter"))
-}
-
-fn example(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("examples")
-        .join(name)
-}
 
 fn scenario() -> String {
     example("consistent-h1.toml").to_str().unwrap().to_owned()
 }
 
+/// `tdfilter ARGS...` with standard input closed (`/dev/null`), run to its end.
 fn run(args: &[&str]) -> std::process::Output {
     bin().args(args).stdin(Stdio::null()).output().unwrap()
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Names in `dir` (temporary files start with a dot).
