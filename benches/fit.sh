@@ -12,14 +12,8 @@
 #
 # BINARY defaults to target/release-lto/tdfilter (built here); give several to compare builds
 # on the same records in the same run.
-set -euo pipefail
-cd "$(dirname "$0")/.."
-if [ $# -eq 0 ]; then
-  cargo build --profile release-lto -q
-  set -- target/release-lto/tdfilter
-fi
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# shellcheck source=benches/prelude.sh
+source "$(dirname "$0")/prelude.sh"
 sed 's/^horizon = 50.0/horizon = 100.0/' examples/delayed-feedback.toml > "$work/s.toml"
 "$1" simulate "$work/s.toml" -o "$work/rec.csv" 2>/dev/null
 "$1" simulate examples/delayed-feedback.toml -o "$work/rec50.csv" 2>/dev/null

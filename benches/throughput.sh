@@ -19,14 +19,8 @@
 # per-round ratio to the first, REFERENCE — a build whose ns per row was measured before
 # on this machine, which turns the ratio into that day's ns per row on a machine whose
 # speed varies from day to day (docs/benchmarks.md, the end-to-end section).
-set -euo pipefail
-cd "$(dirname "$0")/.."
-if [ $# -eq 0 ]; then
-  cargo build --profile release-lto -q
-  set -- target/release-lto/tdfilter
-fi
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# shellcheck source=benches/prelude.sh
+source "$(dirname "$0")/prelude.sh"
 gen=$1
 scenarios="paper-fig2 two-parameters" sizes="1e4 1e6 1e7" longest=10**7
 if [ -n "${ROUNDS:-}" ]; then
