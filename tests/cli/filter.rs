@@ -66,6 +66,16 @@ fn run_watched(args: &[&str]) -> Output {
     panic!("`tdfilter {}` did not end", args.join(" "));
 }
 
+/// The index of the column `y1` in a record's header (its first line).
+fn y1_column(text: &str) -> usize {
+    text.lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "y1")
+        .unwrap()
+}
+
 #[test]
 fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
     // a record and its copy with every cell quoted (as R's write.csv quotes): one answer,
@@ -73,13 +83,7 @@ fn a_quoted_record_and_its_plain_copy_filter_to_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let (scenario, sim) = simulated(dir.path(), "paper-fig2.toml");
     let text = std::fs::read_to_string(&sim).unwrap();
-    let y1 = text
-        .lines()
-        .next()
-        .unwrap()
-        .split(',')
-        .position(|h| h == "y1")
-        .unwrap();
+    let y1 = y1_column(&text);
     let mut plain = String::new();
     let mut quoted = String::new();
     for (i, line) in text.lines().take(3000).enumerate() {
@@ -484,13 +488,7 @@ fn a_long_record_is_read_ahead_and_stops_with_the_run() {
         .map(|(i, l)| {
             if i + 1 == bad_line {
                 let mut cells: Vec<&str> = l.split(',').collect();
-                let y = text
-                    .lines()
-                    .next()
-                    .unwrap()
-                    .split(',')
-                    .position(|h| h == "y1")
-                    .unwrap();
+                let y = y1_column(&text);
                 cells[y] = "x";
                 format!("{}\n", cells.join(","))
             } else {
