@@ -3,7 +3,9 @@
 //! measurement (an independent dense implementation, to 1e-12), every estimator takes the
 //! input, and a model with an input is never stepped without one.
 
-use approx::assert_relative_eq;
+mod common;
+
+use common::{TO_1E_12, assert_step_matches, dense_update, marginal};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::Const;
 use tdfilter::estimators::{DelayEkf, ErlangChain, ParticleFilter, RuntimeFilter};
@@ -149,21 +151,13 @@ fn dense_kf_with_input(
         } else {
             held(a.floor())
         };
-        let sk = (&h * &s * h.transpose())[(0, 0)] + r;
-        let gain = &s * h.transpose() / sk;
         let nu = y[0] - 0.4 * u[k] - (&h * &x)[(0, 0)];
-        loglik += -0.5 * (nu * nu / sk + sk.ln()) + 0.5 * (y[0] * y[0] / r + r.ln());
-        x += &gain * nu;
-        s = &s - &gain * &h * &s;
+        dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
         x = &phi * &x;
         x[0] += 0.1 * DT;
         x[1] += (0.8 * u[k] + 1.5 * delayed) * DT;
         s = &phi * &s * phi.transpose() + &q;
-        out.push((
-            x.rows(0, n).into_owned(),
-            s.view((0, 0), (n, n)).into_owned(),
-            loglik,
-        ));
+        out.push(marginal(&x, &s, n, loglik));
     }
     out
 }
@@ -191,21 +185,16 @@ fn assert_follows_the_reference<O: tdfilter::estimators::RuntimeFilter>(
     ys: &[Vector<1>],
     reference: &[(DVector<f64>, DMatrix<f64>, f64)],
 ) {
-    for ((y, uk), (x, s, loglik)) in ys.iter().zip(u).zip(reference) {
+    for ((y, uk), step) in ys.iter().zip(u).zip(reference) {
         ekf.set_input(&[*uk]).unwrap();
         ekf.step(y.as_slice()).unwrap();
-        assert_relative_eq!(ekf.loglik(), *loglik, epsilon = 1e-12, max_relative = 1e-12);
-        for i in 0..2 {
-            assert_relative_eq!(ekf.m()[i], x[i], epsilon = 1e-12, max_relative = 1e-12);
-            for j in 0..2 {
-                assert_relative_eq!(
-                    ekf.p()[i * 2 + j],
-                    s[(i, j)],
-                    epsilon = 1e-12,
-                    max_relative = 1e-12
-                );
-            }
-        }
+        assert_step_matches(
+            ekf.loglik(),
+            ekf.m(),
+            |i, j| ekf.p()[i * 2 + j],
+            step,
+            TO_1E_12,
+        );
     }
 }
 
