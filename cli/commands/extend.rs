@@ -98,23 +98,15 @@ fn write_printout(f: &mut String, e: &ExtendedModel) -> fmt::Result {
         if e.a2.is_empty() {
             writeln!(f, "  (none)")?;
         }
-        for t in &e.a2 {
+        let terms = e.a2.iter().map(|t| (t, "a2", "(t-h))"));
+        let now = e
+            .a2_now
+            .iter()
+            .map(|t| (t, "a2_now", "(t), not a term of Theorem 1)"));
+        for (t, name, reads) in terms.chain(now) {
             writeln!(
                 f,
-                "  a2[{}][{}][{}] = {}    ({} += {} · {}(t-h))",
-                t.i + 1,
-                t.j + 1,
-                t.k + 1,
-                t.c,
-                names[t.i],
-                names[t.j],
-                names[t.k]
-            )?;
-        }
-        for t in &e.a2_now {
-            writeln!(
-                f,
-                "  a2_now[{}][{}][{}] = {}    ({} += {} · {}(t), not a term of Theorem 1)",
+                "  {name}[{}][{}][{}] = {}    ({} += {} · {}{reads}",
                 t.i + 1,
                 t.j + 1,
                 t.k + 1,

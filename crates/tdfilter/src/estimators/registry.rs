@@ -36,8 +36,7 @@ pub trait Descriptor: Sync {
     }
     /// Why its likelihood is not the exact one on a model whose exact filter is the `ekf`
     /// (fit's warning, docs/identification.md "Which estimator"); `None` where it is.
-    fn approximation(&self, spec: &EstimatorSpec) -> Option<String> {
-        let _ = spec;
+    fn approximation(&self, _: &EstimatorSpec) -> Option<String> {
         None
     }
     /// What it supports.
@@ -48,18 +47,11 @@ pub trait Descriptor: Sync {
     fn work_per_step(&self, spec: &EstimatorSpec, sizes: Sizes) -> f64;
     /// Its sub-steps per sample on `model`'s samples (the point form of a Theorem 1
     /// filter, model.md §4), `None` where it steps once per sample.
-    fn substeps(
-        &self,
-        model: &ExtendedModel,
-        prior: &Prior<Dyn>,
-        grid: Grid,
-    ) -> Result<Option<usize>> {
-        let _ = (model, prior, grid);
+    fn substeps(&self, _: &ExtendedModel, _: &Prior<Dyn>, _: Grid) -> Result<Option<usize>> {
         Ok(None)
     }
     /// Refuse a model or a prior it does not take, before the memory check.
-    fn check(&self, model: &ExtendedModel, prior: &Prior<Dyn>, grid: Grid) -> Result<()> {
-        let _ = (model, prior, grid);
+    fn check(&self, _: &ExtendedModel, _: &Prior<Dyn>, _: Grid) -> Result<()> {
         Ok(())
     }
     /// Build it (the memory already checked).

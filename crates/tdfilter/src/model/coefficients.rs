@@ -120,12 +120,7 @@ impl Bilinear {
     where
         DefaultAllocator: Allocator<D> + Allocator<D, D>,
     {
-        let d = v.shape_generic().0;
-        let mut out = MatrixOf::<D, D>::zeros_generic(d, d);
-        for t in &self.terms {
-            t.add_dot_delayed(out.as_mut_slice(), v.as_slice(), d.value());
-        }
-        out
+        self.matrix_of(v, A2Term::add_dot_delayed)
     }
 
     /// `(a2 ∘ v)_ik = Σ_j a2[i][j][k] v_j` — contracts the current index (model.md §6, `J1`).
@@ -134,10 +129,23 @@ impl Bilinear {
     where
         DefaultAllocator: Allocator<D> + Allocator<D, D>,
     {
+        self.matrix_of(v, A2Term::add_dot_current)
+    }
+
+    /// The `D x D` matrix every term adds to with `add(term, out, v, n)`.
+    #[inline]
+    fn matrix_of<D: Dim>(
+        &self,
+        v: &VectorOf<D>,
+        add: impl Fn(&A2Term, &mut [f64], &[f64], usize),
+    ) -> MatrixOf<D, D>
+    where
+        DefaultAllocator: Allocator<D> + Allocator<D, D>,
+    {
         let d = v.shape_generic().0;
         let mut out = MatrixOf::<D, D>::zeros_generic(d, d);
         for t in &self.terms {
-            t.add_dot_current(out.as_mut_slice(), v.as_slice(), d.value());
+            add(t, out.as_mut_slice(), v.as_slice(), d.value());
         }
         out
     }

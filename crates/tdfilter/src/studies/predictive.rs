@@ -210,6 +210,23 @@ impl Prediction {
     }
 }
 
+/// A model at fixed values on a record, with the estimator that runs it: what forecasts
+/// ([`forecast`], [`forecast_each`]) and residuals ([`residuals`]) are computed from (a
+/// fit's model at its estimates, [`crate::studies::fit::Problem::on_record`]).
+#[derive(Debug, Clone, Copy)]
+pub struct OnRecord<'a> {
+    /// The extended model.
+    pub model: &'a ExtendedModel,
+    /// The prior of what it keeps in its state.
+    pub prior: &'a Prior<Dyn>,
+    /// The estimator.
+    pub spec: EstimatorSpec,
+    /// The record.
+    pub record: &'a Record,
+    /// Stop with [`Error::Cancelled`] soon after it is set.
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
 /// The forecast of `steps` steps past the end of `record`, streamed: the estimator
 /// (`spec`, from `prior`, on the record's grid) run over the record and on with every
 /// sample missing and the last input held, each prediction handed to `each` as it is
@@ -217,14 +234,17 @@ impl Prediction {
 /// last sample (the one-step prediction); prediction `j` is at `t_R + j dt`,
 /// `j = 0..=steps`. Stops with [`Error::Cancelled`] soon after `cancel` is set.
 pub fn forecast_each(
-    model: &ExtendedModel,
-    prior: &Prior<Dyn>,
-    spec: EstimatorSpec,
-    record: &Record,
+    on: &OnRecord<'_>,
     steps: usize,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
     each: impl FnMut(&Prediction) -> Result<()>,
 ) -> Result<()> {
+    let OnRecord {
+        model,
+        prior,
+        spec,
+        record,
+        cancel,
+    } = *on;
     let r = record.steps();
     let total = r.checked_add(steps).ok_or_else(|| Error::Invalid {
         what: "forecast horizon".into(),
@@ -263,14 +283,13 @@ pub fn forecast_bytes(steps: usize, n: usize, m: usize) -> u128 {
 /// [`forecast_each`] kept as a [`Forecast`]; refused before anything runs where it would
 /// take more than `spec.max_memory` ([`forecast_bytes`]): stream it with
 /// [`forecast_each`] instead.
-pub fn forecast(
-    model: &ExtendedModel,
-    prior: &Prior<Dyn>,
-    spec: EstimatorSpec,
-    record: &Record,
-    steps: usize,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<Forecast> {
+pub fn forecast(on: &OnRecord<'_>, steps: usize) -> Result<Forecast> {
+    let OnRecord {
+        model,
+        spec,
+        record,
+        ..
+    } = *on;
     let (n, m) = (model.dim(), record.obs_dim());
     let needed = forecast_bytes(steps, n, m);
     if needed > u128::from(spec.max_memory) {
@@ -281,7 +300,7 @@ pub fn forecast(
         });
     }
     let mut rows = Vec::with_capacity(steps + 1);
-    forecast_each(model, prior, spec, record, steps, cancel, |p| {
+    forecast_each(on, steps, |p| {
         rows.push(p.clone());
         Ok(())
     })?;
@@ -403,13 +422,14 @@ fn default_lags(n: usize) -> usize {
 /// The normalised innovations of `record` under the estimator and their checks: mean,
 /// variance and the Ljung–Box test over `lags` lags (`None`: `min(10, n/5)`).
 #[cfg(feature = "optimise")]
-pub fn residuals(
-    model: &ExtendedModel,
-    prior: &Prior<Dyn>,
-    spec: EstimatorSpec,
-    record: &Record,
-    lags: Option<usize>,
-) -> Result<Residuals> {
+pub fn residuals(on: &OnRecord<'_>, lags: Option<usize>) -> Result<Residuals> {
+    let OnRecord {
+        model,
+        prior,
+        spec,
+        record,
+        ..
+    } = *on;
     let r = record.steps();
     let mut sink = Innovations {
         model,

@@ -14,14 +14,7 @@ impl Problem {
         steps: usize,
     ) -> Result<crate::studies::predictive::Forecast> {
         let ext = self.extended(delay, values)?;
-        crate::studies::predictive::forecast(
-            &ext,
-            &self.online_prior,
-            self.spec,
-            &self.record,
-            steps,
-            self.cancel.as_deref(),
-        )
+        crate::studies::predictive::forecast(&self.on_record(&ext), steps)
     }
 
     /// The same forecast streamed to `each`, prediction by prediction, in flat memory
@@ -35,15 +28,7 @@ impl Problem {
         each: impl FnMut(&crate::studies::predictive::Prediction) -> Result<()>,
     ) -> Result<()> {
         let ext = self.extended(delay, values)?;
-        crate::studies::predictive::forecast_each(
-            &ext,
-            &self.online_prior,
-            self.spec,
-            &self.record,
-            steps,
-            self.cancel.as_deref(),
-            each,
-        )
+        crate::studies::predictive::forecast_each(&self.on_record(&ext), steps, each)
     }
 
     /// The normalised innovations of the record and their checks with the delay `delay`
@@ -56,12 +41,21 @@ impl Problem {
         lags: Option<usize>,
     ) -> Result<crate::studies::predictive::Residuals> {
         let ext = self.extended(delay, values)?;
-        crate::studies::predictive::residuals(
-            &ext,
-            &self.online_prior,
-            self.spec,
-            &self.record,
-            lags,
-        )
+        crate::studies::predictive::residuals(&self.on_record(&ext), lags)
+    }
+
+    /// `ext` (this problem's model at a delay and constants) on the
+    /// record with this problem's prior, estimator and cancel flag.
+    pub fn on_record<'a>(
+        &'a self,
+        ext: &'a ExtendedModel,
+    ) -> crate::studies::predictive::OnRecord<'a> {
+        crate::studies::predictive::OnRecord {
+            model: ext,
+            prior: &self.online_prior,
+            spec: self.spec,
+            record: &self.record,
+            cancel: self.cancel.as_deref(),
+        }
     }
 }
