@@ -5,6 +5,7 @@ use anyhow::{Context, Result, bail};
 use std::io::BufRead;
 use std::path::Path;
 use std::sync::mpsc;
+use tdfilter::io::csv::{RecordRows, record_columns};
 use tdfilter::run::{RecordGrid, Source};
 
 pub use tdfilter::io::csv::{LineCap, MAX_GRID_TIMES, Reader, Writer, format_number};
@@ -245,39 +246,20 @@ struct Parsed {
     end: bool,
 }
 
-/// What the reading thread owns: the reader, the columns, the grid and the file's last
-/// grid step (see [`ObservationFile`]).
+/// What the reading thread owns: the rows (the core's [`RecordRows`], on the file's grid)
+/// and the file's last grid step (see [`ObservationFile`]).
 struct RowReader {
-    reader: Reader<std::io::BufReader<std::fs::File>>,
-    cols: Vec<usize>,
-    grid: RecordGrid,
+    rows: RecordRows<std::io::BufReader<std::fs::File>>,
     last: usize,
-    inputs: usize,
-    /// The grid step of the row read last.
-    last_k: Option<usize>,
 }
 
 impl RowReader {
     /// Read the next row into `cells` and check its time: its grid step, or `None` at the
     /// end of the file.
     fn next(&mut self, cells: &mut [f64]) -> Result<Option<usize>> {
-        if !self
-            .reader
-            .next_row_with_missing(&self.cols, cells, 1 + self.inputs)?
-        {
+        let Some(step) = self.rows.next(cells)? else {
             return Ok(None);
-        }
-        let (line, path) = (self.reader.line(), self.reader.path());
-        let step = self
-            .grid
-            .step_of(cells[0], self.last_k, path, format_args!("line {line}"))?;
-        if self.inputs > 0 && self.last_k.is_some_and(|p| step != p + 1) {
-            bail!(
-                "{path}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                cells[0]
-            );
-        }
-        self.last_k = Some(step);
+        };
         if step >= self.last {
             self.check_rest()?;
         }
@@ -288,19 +270,20 @@ impl RowReader {
     /// unless the file is out of order, and then the first row out of order is the
     /// error).
     fn check_rest(&mut self) -> Result<()> {
-        let (mut t, mut previous) = ([0.0], self.last_k);
-        while self.reader.next_row(&self.cols[..1], &mut t)? {
-            let (line, path) = (self.reader.line(), self.reader.path());
-            previous =
-                Some(
-                    self.grid
-                        .step_of(t[0], previous, path, format_args!("line {line}"))?,
-                );
+        let (mut t, mut previous) = ([0.0], self.rows.last());
+        let Some(grid) = self.rows.grid() else {
+            return Ok(());
+        };
+        let time = self.rows.columns()[..1].to_vec();
+        let reader = self.rows.reader();
+        while reader.next_row(&time, &mut t)? {
+            let (line, path) = (reader.line(), reader.path());
+            previous = Some(grid.step_of(t[0], previous, path, format_args!("line {line}"))?);
         }
         if previous != Some(self.last) {
             bail!(
                 "{}: the file changed while it was read (its last line was at grid step {})",
-                self.reader.path(),
+                reader.path(),
                 self.last
             );
         }
@@ -312,7 +295,7 @@ impl RowReader {
 /// refused (the batch then carries the error after the rows before it) or the run stops
 /// (`to` closed); emptied batches come back on `spare`.
 fn read_ahead(mut rows: RowReader, to: mpsc::SyncSender<Parsed>, spare: mpsc::Receiver<Parsed>) {
-    let width = rows.cols.len();
+    let width = rows.rows.width();
     loop {
         let mut batch = spare.try_recv().unwrap_or_else(|_| Parsed {
             steps: Vec::with_capacity(BATCH_ROWS),
@@ -352,10 +335,8 @@ impl ObservationFile {
         obs: &std::path::Path,
         v: &tdfilter::io::scenario::Validated,
     ) -> Result<(Self, usize)> {
-        let inputs = v.model.inputs();
-        let mut names = vec!["t".to_string()];
-        names.extend((1..=inputs).map(|i| format!("u{i}")));
-        names.extend((1..=v.model.obs_dim()).map(|i| format!("y{i}")));
+        let (m, inputs) = (v.model.obs_dim(), v.model.inputs());
+        let names = record_columns(m, inputs);
         let dt = v.run.dt;
         let input = Input::open(obs)?;
         let mut r = input.reader()?;
@@ -389,18 +370,10 @@ impl ObservationFile {
                 tdfilter::error::Time(grid.grid.time(last_k))
             );
         }
-        let reader = input.reader()?;
-        let cols = reader.columns(&names)?;
-        let path = reader.path().to_owned();
-        let width = cols.len();
-        let rows = RowReader {
-            reader,
-            cols,
-            grid,
-            last: last_k,
-            inputs,
-            last_k: None,
-        };
+        let rows = RecordRows::new(input.reader()?, m, inputs, dt)?.on_grid(grid);
+        let path = rows.reader_path().to_owned();
+        let width = rows.width();
+        let rows = RowReader { rows, last: last_k };
         let (to, from) = mpsc::sync_channel(BATCHES_AHEAD);
         let (spare, spares) = mpsc::channel();
         let reading = std::thread::Builder::new()

@@ -17,7 +17,7 @@ impl Scenario {
         let name = path.display().to_string();
         let reader = std::io::BufReader::new(file);
         let record = if l == 0 {
-            tdfilter::io::csv::read_record(reader, &name, m, self.v.run.dt)
+            tdfilter::io::csv::read_record(reader, &name, m, 0, self.v.run.dt)
                 .map_err(scenario_error)?
         } else {
             read_record_with_input(reader, &name, m, l, self.v.run.dt)?

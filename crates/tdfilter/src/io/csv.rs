@@ -508,48 +508,148 @@ fn message(e: &::csv::Error) -> String {
 /// than a wanted run (at 0.1 µs a step, the fastest estimator would take minutes).
 pub const MAX_GRID_TIMES: usize = 1_000_000_000;
 
-/// A whole record read from CSV (a header with `t` and `y1 .. yM`, in any order among other
-/// columns; the rules of [`Reader`] and [`RecordGrid`]) onto the grid `t0 + k dt` of its
-/// first time and the step `dt`: every grid time a sample, NaN where a cell or a whole row
-/// is missing (model.md §10). `name` names the input in errors. What `tdfilter filter`
-/// streams, in memory (for Python and the page).
+/// The columns of a record, by name: `t`, the known input's `u1 .. uL`, the samples'
+/// `y1 .. yM` (model.md §12; in any order among other columns in the file).
+pub fn record_columns(m: usize, inputs: usize) -> Vec<String> {
+    let mut names = vec!["t".to_string()];
+    names.extend((1..=inputs).map(|i| format!("u{i}")));
+    names.extend((1..=m).map(|i| format!("y{i}")));
+    names
+}
+
+/// A record's rows streamed from CSV ([`record_columns`], the rules of [`Reader`]), each
+/// row's time checked onto the grid `t0 + k dt` of the first row's time ([`RecordGrid`]):
+/// in order, on the grid, and with a known input every grid time a row (an input cannot be
+/// missing, model.md §12; the samples may be). What [`read_record`] and the command line's
+/// reading thread read rows with.
+pub struct RecordRows<R: BufRead> {
+    reader: Reader<R>,
+    cols: Vec<usize>,
+    inputs: usize,
+    dt: f64,
+    grid: Option<RecordGrid>,
+    /// The grid step of the row read last.
+    last: Option<usize>,
+}
+
+impl<R: BufRead> RecordRows<R> {
+    /// The rows of `reader` for `m` samples and `inputs` known inputs a row, on a grid of
+    /// step `dt`.
+    pub fn new(reader: Reader<R>, m: usize, inputs: usize, dt: f64) -> Result<Self> {
+        let cols = reader.columns(&record_columns(m, inputs))?;
+        Ok(Self {
+            reader,
+            cols,
+            inputs,
+            dt,
+            grid: None,
+            last: None,
+        })
+    }
+
+    /// The same on a grid already known (from the file's first row, read before).
+    pub fn on_grid(self, grid: RecordGrid) -> Self {
+        Self {
+            grid: Some(grid),
+            ..self
+        }
+    }
+
+    /// Cells per row: `t`, the inputs, the samples.
+    pub fn width(&self) -> usize {
+        self.cols.len()
+    }
+
+    /// The grid (once a row was read or [`RecordRows::on_grid`] gave it).
+    pub fn grid(&self) -> Option<RecordGrid> {
+        self.grid
+    }
+
+    /// The grid step of the row read last.
+    pub fn last(&self) -> Option<usize> {
+        self.last
+    }
+
+    /// The underlying reader (its line, its name).
+    pub fn reader(&mut self) -> &mut Reader<R> {
+        &mut self.reader
+    }
+
+    /// The name of the input, as errors give it.
+    pub fn reader_path(&self) -> &str {
+        self.reader.path()
+    }
+
+    /// The columns read, in the order of [`record_columns`] (`t` first).
+    pub fn columns(&self) -> &[usize] {
+        &self.cols
+    }
+
+    /// Read the next row into `cells` (length [`RecordRows::width`]; NaN where a sample's
+    /// cell is missing) and check its time: its grid step, or `None` at the end.
+    pub fn next(&mut self, cells: &mut [f64]) -> Result<Option<usize>> {
+        if !self
+            .reader
+            .next_row_with_missing(&self.cols, cells, 1 + self.inputs)?
+        {
+            return Ok(None);
+        }
+        let grid = match self.grid {
+            Some(g) => g,
+            None => *self.grid.insert(RecordGrid {
+                grid: Grid::new(cells[0], self.dt)?,
+            }),
+        };
+        let (line, path) = (self.reader.line(), self.reader.path());
+        let step = grid.step_of(cells[0], self.last, path, format_args!("line {line}"))?;
+        if self.inputs > 0 && self.last.is_some_and(|p| step != p + 1) {
+            return Err(record(
+                path,
+                format!(
+                    "line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
+                    cells[0]
+                ),
+            ));
+        }
+        self.last = Some(step);
+        Ok(Some(step))
+    }
+}
+
+/// A whole record read from CSV ([`RecordRows`]: a header with `t`, the known input's `u1
+/// .. uL` and `y1 .. yM`, in any order among other columns) onto the grid `t0 + k dt` of
+/// its first time and the step `dt`: every grid time a sample, NaN where a cell or a whole
+/// row is missing (model.md §10), with the input of every row. `name` names the input in
+/// errors. What `tdfilter filter` streams, in memory (for Python and the page).
 ///
 /// ```
 /// let text = "t,y1\n0.0,1.5\n0.1,NA\n0.3,2.5\n";
-/// let record = tdfilter::io::csv::read_record(text.as_bytes(), "obs.csv", 1, 0.1)?;
+/// let record = tdfilter::io::csv::read_record(text.as_bytes(), "obs.csv", 1, 0, 0.1)?;
 /// assert_eq!(record.steps(), 4);
 /// assert!(record.sample(1).unwrap()[0].is_nan() && record.sample(2).unwrap()[0].is_nan());
-/// let late = tdfilter::io::csv::read_record("t,y1\n0.0,1\n0.15,2\n".as_bytes(), "obs.csv", 1, 0.1);
+/// let late = tdfilter::io::csv::read_record("t,y1\n0.0,1\n0.15,2\n".as_bytes(), "obs.csv", 1, 0, 0.1);
 /// assert!(late.unwrap_err().to_string().starts_with("obs.csv: line 3: t = 0.15 is not on the grid"));
+/// // with a known input, every grid time a row
+/// let gap = tdfilter::io::csv::read_record("t,u1,y1\n0,1,0.5\n0.2,1,NA\n".as_bytes(), "plant.csv", 1, 1, 0.1);
+/// assert!(gap.unwrap_err().to_string().contains("leaves grid times without a row"));
 /// # Ok::<(), tdfilter::Error>(())
 /// ```
-pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Result<Record> {
-    let mut names = vec!["t".to_string()];
-    names.extend((1..=m).map(|i| format!("y{i}")));
-    let mut r = Reader::from_reader(reader, name)?;
-    let cols = r.columns(&names)?;
-    let mut row = vec![0.0; names.len()];
-    let mut grid: Option<RecordGrid> = None;
+pub fn read_record<R: BufRead>(
+    reader: R,
+    name: &str,
+    m: usize,
+    inputs: usize,
+    dt: f64,
+) -> Result<Record> {
+    let mut rows = RecordRows::new(Reader::from_reader(reader, name)?, m, inputs, dt)?;
+    let mut row = vec![0.0; rows.width()];
     let mut steps: Vec<(usize, Vec<f64>)> = Vec::new();
-    while r.next_row_with_missing(&cols, &mut row, 1)? {
-        let g = match grid {
-            Some(g) => g,
-            None => *grid.insert(RecordGrid {
-                grid: Grid::new(row[0], dt)?,
-            }),
-        };
-        let k = g.step_of(
-            row[0],
-            steps.last().map(|s| s.0),
-            name,
-            format_args!("line {}", r.line()),
-        )?;
+    while let Some(k) = rows.next(&mut row)? {
         steps.push((k, row[1..].to_vec()));
     }
-    let Some(grid) = grid else {
+    let (Some(grid), Some(last)) = (rows.grid(), rows.last()) else {
         return Err(record(name, "no observation rows"));
     };
-    let last = steps.last().map_or(0, |s| s.0);
     grid.grid.check_resolution(grid.grid.time(last))?;
     if last >= MAX_GRID_TIMES {
         return Err(record(
@@ -562,10 +662,16 @@ pub fn read_record<R: BufRead>(reader: R, name: &str, m: usize, dt: f64) -> Resu
         ));
     }
     let mut y = vec![f64::NAN; (last + 1) * m];
+    let mut u = Vec::with_capacity(steps.len() * inputs);
     for (k, values) in &steps {
-        y[k * m..(k + 1) * m].copy_from_slice(values);
+        u.extend_from_slice(&values[..inputs]);
+        y[k * m..(k + 1) * m].copy_from_slice(&values[inputs..]);
     }
-    Record::new(grid.grid.t0(), dt, m, y)
+    let record = Record::new(grid.grid.t0(), dt, m, y)?;
+    match inputs {
+        0 => Ok(record),
+        l => record.with_input(l, u),
+    }
 }
 
 #[cfg(test)]
