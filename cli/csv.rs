@@ -331,10 +331,7 @@ impl ObservationFile {
     /// row after the one at `K` is an error. Where the last line cannot give `K` (quoted
     /// fields, a time off the grid or out of order, no plain last line), a first pass
     /// checks the time column line by line, and its error names the line.
-    pub fn open(
-        obs: &std::path::Path,
-        v: &tdfilter::io::scenario::Validated,
-    ) -> Result<(Self, usize)> {
+    pub fn open(obs: &std::path::Path, v: &tdfilter::case::Validated) -> Result<(Self, usize)> {
         let (m, inputs) = (v.model.obs_dim(), v.model.inputs());
         let names = record_columns(m, inputs);
         let dt = v.run.dt;

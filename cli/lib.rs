@@ -31,7 +31,8 @@ macro_rules! note {
 use anyhow::{Context, Result};
 use std::path::Path;
 use tdfilter::EstimatorSpec;
-use tdfilter::io::scenario::{Scenario, Validated};
+use tdfilter::case::Validated;
+use tdfilter::io::scenario::Scenario;
 
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {

@@ -13,7 +13,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::time::Instant;
-use tdfilter::io::scenario::Validated;
+use tdfilter::case::Validated;
 use tdfilter::studies::compare::Study;
 
 pub use tdfilter::studies::compare::{Summary, run_seed};

@@ -5,7 +5,7 @@ use crate::figure::{Collector, draw};
 use crate::output::{Output, Target, check_distinct};
 use crate::rows::EstimateRows;
 use anyhow::{Context, Result};
-use tdfilter::io::scenario::Validated;
+use tdfilter::case::Validated;
 use tdfilter::run::{TableLayout, run as run_rows};
 
 /// The layout of `simulate`'s CSV.

@@ -12,8 +12,9 @@
 //! page's "Download CSV", written by the CLI's writer (`tdfilter::io::csv`), and
 //! [`fit_delay_around`] its "fit the delay".
 
+use tdfilter::case::Validated;
 use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
-use tdfilter::io::scenario::{Scenario, Validated};
+use tdfilter::io::scenario::Scenario;
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
 use tdfilter::{Estimator, EstimatorSpec, Theorem1Variant};
 use wasm_bindgen::prelude::*;
