@@ -3,11 +3,91 @@
 
 use super::*;
 
+#[pymethods]
 impl Scenario {
-    /// The work of `Scenario.fit`: the record, the candidates and the constants mapped to
-    /// the core's fit ([`Problem`]), run, and its report as a `FitResult`.
+    /// Identify the delay and the constants from a record (`tdfilter fit`, model.md §9).
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record: times on the scenario's grid and samples, shape `(R,)` or `(R, M)`;
+    ///     NaN is a missing sample (model.md §10). As ``filter`` reads them (datetimes with
+    ///     ``time_unit``; a pandas index that does not increase refused).
+    /// delay : str or array_like, optional
+    ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
+    ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
+    /// fit : list of str, optional
+    ///     Names fitted as constants by maximum likelihood (default none: only the delay).
+    ///     ``s.fittable()`` lists this scenario's, each with what it is (as
+    ///     ``tdfilter fit SCENARIO --list``). They are of four kinds:
+    ///
+    ///     * a name standing in a coefficient (``"a"``, ``"g"``, ``"theta"``): a constant of
+    ///       the state equation, of the observation, or a parameter the filter would
+    ///       otherwise estimate online in the extended state;
+    ///     * a name in ``model.b`` or ``observation.b``/``noise_std``: a noise *factor*
+    ///       entry (the matrix multiplying the Wiener increment, not a variance), fitted on
+    ///       the log scale;
+    ///     * ``"model.b"`` / ``"observation.b"`` where those matrices hold numbers: a common
+    ///       *multiplier* ``s`` of the whole matrix (``b -> s b``), not the noise itself — a
+    ///       fitted 1.01 means the given noise was right, not that the noise is 1.01;
+    ///     * ``"<parameter>.intensity"``: the intensity ``q`` of a parameter's random walk
+    ///       ``dθ = sqrt(q) dW`` in the filter.
+    ///
+    ///     For ``examples/delayed-feedback.toml``: ``theta``, ``model.b``,
+    ///     ``observation.b``, ``theta.intensity``.
+    /// estimator : str, optional
+    ///     The likelihood's estimator (`tdfilter.estimators()`). Default: the scenario's
+    ///     `[filter] variant` where it names one, else the ``ekf`` where its likelihood is
+    ///     exact (the model linear in the state once ``fit`` is fitted), else the
+    ///     scenario's default; ``FitResult.estimator`` says which ran, and an
+    ///     ``ApproximationWarning`` where its likelihood is approximate.
+    /// u : array_like, optional
+    ///     The known input, shape `(R,)` or `(R, L)`, for a model with one (model.md §12).
+    /// input_delay : str or array_like, optional
+    ///     Candidate dead times of the input (any `τ >= 0`, finer than `dt` allowed); with
+    ///     `delay=` too, the joint profile over both.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); the delays are in it.
+    /// progress : callable, optional
+    ///     ``progress(done, total)``, called about twice a second while the fit runs and
+    ///     once at its end with the candidates (delays, or pairs of a joint profile) done
+    ///     of all; e.g. a ``tqdm`` bar's ``lambda done, total: bar.update(done - bar.n)``.
+    ///     An exception it raises stops the fit.
+    /// **options : int
+    ///     Estimator options (`particles=`, `stages=`; `tdfilter.estimator_options()`).
+    ///
+    /// Returns
+    /// -------
+    /// FitResult
+    ///     `params`, `bse`, `conf_int()`, `llf`, `nobs`, `aic`, `bic`, `delay`,
+    ///     `input_delay`, `warnings`, `summary()`; `to_dict()` is `tdfilter fit --json`'s
+    ///     object.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record, grid or name. EstimatorError: the estimator fails at every
+    ///     candidate.
+    ///
+    /// Warns
+    /// -----
+    /// TdfilterWarning
+    ///     What the record does not identify (`IdentificationWarning`), an open interval or
+    ///     an optimum on an edge (`BoundaryWarning`), a grid too coarse or with holes
+    ///     (`GridWarning`), an approximate likelihood (`ApproximationWarning`); how the fit
+    ///     went, not a doubt about its estimates, is a `FitNotice`.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/delayed-feedback.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02", fit=["theta"])
+    /// >>> list(fit.params.index)
+    /// ['theta', 'delay']
+    /// >>> print(fit.summary())  # doctest: +SKIP
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, progress=None, **options))]
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn fitted<'py>(
+    fn fit<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,

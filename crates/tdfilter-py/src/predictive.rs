@@ -3,11 +3,54 @@
 
 use super::*;
 
+#[pymethods]
 impl Scenario {
-    /// The work of `Scenario.residuals`: the normalised innovations of the record at the
-    /// constants `set` and the delay `delay`, and their checks, as a dict.
+    /// The residual checks of a record (`tdfilter fit --residuals`, model.md §11): the
+    /// normalised innovations `e_k` of the estimator over the record with the constants
+    /// `set` (`{"a": -0.5}`; a fit's `params`) and the delay `delay` (default the
+    /// scenario's), and per component their mean (0 for a right model), variance (1)
+    /// and the Ljung–Box test.
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record (as `filter`).
+    /// set : Mapping[str, float], optional
+    ///     Values of constants, by name (any name `fit` takes).
+    /// delay : float, optional
+    ///     The state delay; default the scenario's.
+    /// estimator : str, optional
+    ///     The estimator; default the scenario's.
+    /// u : array_like, optional
+    ///     The known input (model.md §12).
+    /// lags : int, optional
+    ///     The Ljung–Box lags; default `min(10, n / 5)`.
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``).
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     `e` (array, rows from the end of the burn-in, NaN where unobserved), `delay`,
+    ///     `lags`, `burn_in` and `components` (a list of dicts with `n`, `mean`,
+    ///     `variance`, `ljung_box`, `p_value`).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record or an unknown name in ``set``. EstimatorError: the estimator
+    ///     diverged on the record.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> r = s.residuals(sim["t"], sim["y1"])
+    /// >>> sorted(r["components"][0])
+    /// ['ljung_box', 'mean', 'n', 'p_value', 'variance']
+    #[pyo3(signature = (t, y, set=None, delay=None, estimator=None, u=None, lags=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn residual_checks<'py>(
+    fn residuals<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
@@ -39,10 +82,54 @@ impl Scenario {
         Ok(out)
     }
 
-    /// The work of `Scenario.forecast`: the estimator over the record and `horizon` past it,
-    /// as a dict of columns.
+    /// Forecast past the end of a record (``tdfilter forecast``, model.md §11): the
+    /// estimator run over the record and ``horizon`` time units further with every sample
+    /// missing.
+    ///
+    /// Parameters
+    /// ----------
+    /// t, y : array_like
+    ///     The record (as ``filter``).
+    /// horizon : float
+    ///     How far past the record, in the model's time unit: a whole number of steps
+    ///     ``dt`` (another horizon is refused, not rounded).
+    /// set : Mapping[str, float], optional
+    ///     Values of constants, by name (any name ``fit`` takes; a fit's ``constants``).
+    /// delay : float, optional
+    ///     The state delay; default the scenario's (a fit's ``delay.estimate``).
+    /// estimator : str, optional
+    ///     The estimator; default the scenario's.
+    /// u : array_like, optional
+    ///     The known input over the record and the horizon (model.md §12).
+    /// time_unit : str or datetime.timedelta, optional
+    ///     The unit of datetime or timedelta times (as ``filter``); ``horizon`` and the
+    ///     forecast's ``t`` are in it.
+    /// **options : int
+    ///     Estimator options.
+    ///
+    /// Returns
+    /// -------
+    /// dict of numpy.ndarray
+    ///     ``t`` (from ``t_R``, the time after the last sample), ``m_<z>`` and ``var_<z>``
+    ///     for the state, ``m_y<i>`` and ``var_y<i>`` for the samples (``var_y`` includes
+    ///     the observation noise of one sample).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     A bad record, a horizon that is not a whole number of steps, a bad name.
+    ///     EstimatorError: the estimator diverged.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> sim = s.simulate(seed=1)
+    /// >>> f = s.forecast(sim["t"], sim["y1"], horizon=1.0)
+    /// >>> sorted(f)[:3]
+    /// ['m_theta', 'm_x1', 'm_x2']
+    #[pyo3(signature = (t, y, horizon, set=None, delay=None, estimator=None, u=None, time_unit=None, **options))]
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn forecast_table<'py>(
+    fn forecast<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
@@ -94,7 +181,9 @@ impl Scenario {
         }
         Ok(out)
     }
+}
 
+impl Scenario {
     /// The problem of `record` (and `ahead` steps past it) with the constants `set` gives
     /// values, for `forecast` and `residuals`: the problem and those values.
     fn problem_at(

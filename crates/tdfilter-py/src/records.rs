@@ -3,10 +3,51 @@
 
 use super::*;
 
+#[pymethods]
 impl Scenario {
-    /// The work of `Scenario.read_record`: the record file at `path` as the arrays
-    /// `(t, y)`, or `(t, y, u)` for a model with a known input.
-    pub(crate) fn record_file<'py>(
+    /// Read a record file as ``tdfilter filter`` reads it (the same reader: a header
+    /// with ``t`` and ``y1 .. yM`` in any order, quoted fields, CRLF, missing values as an
+    /// empty cell, ``NA`` or ``NaN``; the times on the grid of the first time and this
+    /// scenario's ``dt``). For a model with a known input (model.md §12) the columns
+    /// ``u1 .. uL`` too, and then every grid time needs a row with its inputs.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///
+    /// Returns
+    /// -------
+    /// t : numpy.ndarray
+    ///     Every grid time from the first row's to the last's.
+    /// y : numpy.ndarray
+    ///     Shape ``(len(t), M)``; NaN where a cell or a whole row is missing.
+    /// u : numpy.ndarray
+    ///     Only for a model with a known input (``(t, y, u)`` then, ``(t, y)`` without
+    ///     one): shape ``(len(t), L)``, the columns ``u1 .. uL``. All go to ``filter``
+    ///     and ``fit`` as they are: ``s.filter(t, y, u=u)``.
+    ///
+    /// Raises
+    /// ------
+    /// FileNotFoundError, PermissionError, OSError
+    ///     Where the file cannot be read.
+    /// ScenarioError
+    ///     Where it is not a record of this scenario (naming the line and the column).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/two-parameters.toml")
+    /// >>> t, y = s.read_record("examples/records/two-sensors.csv")
+    /// >>> y.shape
+    /// (4001, 2)
+    /// >>> import tempfile, os
+    /// >>> plant = Scenario.load("examples/dead-time.toml")   # a model with an input u1
+    /// >>> path = os.path.join(tempfile.mkdtemp(), "plant.csv")
+    /// >>> open(path, "w").write("t,y1,u1\n0.0,0.1,1\n0.1,,1\n0.2,0.3,0\n")
+    /// 35
+    /// >>> t, y, u = plant.read_record(path)
+    /// >>> u.ravel()
+    /// array([1., 1., 0.])
+    fn read_record<'py>(
         &self,
         py: Python<'py>,
         path: std::path::PathBuf,
@@ -41,7 +82,9 @@ impl Scenario {
             .into_any();
         pyo3::types::PyTuple::new(py, [t, y, u])
     }
+}
 
+impl Scenario {
     /// The record `t`, `y` as NumPy reads them: `t` 1-D; `y` of shape `(R, M)`, or `(R,)`
     /// when `M = 1`; with the known input `u` of shape `(R, L)` (or `(R,)` when `L = 1`)
     /// when the model has one (model.md §12: every grid time then needs a row).

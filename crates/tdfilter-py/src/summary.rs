@@ -1,4 +1,5 @@
-//! `tdfilter.Summary`: a Monte Carlo study's exact partial sums, mergeable and picklable.
+//! `tdfilter.Summary`: a Monte Carlo study's exact partial sums, mergeable and picklable, and
+//! `Scenario.compare`, which makes one.
 
 use super::*;
 
@@ -265,10 +266,47 @@ pub(crate) fn _summary_from_state(
     })
 }
 
+#[pymethods]
 impl Scenario {
-    /// The work of `Scenario.compare`: the runs `first_run .. first_run + runs` of the
-    /// study of `estimators`, as a [`Summary`].
-    pub(crate) fn monte_carlo(
+    /// Monte Carlo over runs ``first_run .. first_run + runs`` (``tdfilter compare``):
+    /// every estimator on the same simulated records; run ``r`` has the seed
+    /// ``splitmix64(seed + r)``.
+    ///
+    /// Parameters
+    /// ----------
+    /// runs : int
+    ///     How many runs (at least 1).
+    /// estimators : list of str, optional
+    ///     Names from ``tdfilter.estimators()``; default ``tdfilter compare``'s
+    ///     (the paper's filter, the Gaussian closure, the EKF).
+    /// first_run : int, optional
+    ///     The first run's index (default 0): disjoint ranges of one study merge exactly.
+    /// seed : int, optional
+    ///     The base seed; default the scenario's.
+    /// **options : int
+    ///     Estimator options (``particles=``, ``stages=``; ``tdfilter.estimator_options()``).
+    ///
+    /// Returns
+    /// -------
+    /// Summary
+    ///     The rows of ``tdfilter compare -o SUMMARY.csv``; ``Summary.merge`` combines
+    ///     summaries of disjoint run ranges into exactly the summary of their union.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     An unknown estimator or option, ``runs`` of 0. KeyboardInterrupt: Ctrl-C
+    ///     (the work is cancelled).
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml")
+    /// >>> a = s.compare(20, estimators=["gaussian-closure"])
+    /// >>> b = s.compare(20, estimators=["gaussian-closure"], first_run=20)
+    /// >>> Summary.merge([a, b]).runs
+    /// [(0, 20), (20, 40)]
+    #[pyo3(signature = (runs, estimators=None, first_run=None, seed=None, **options))]
+    fn compare(
         &self,
         py: Python<'_>,
         runs: &Bound<'_, PyAny>,

@@ -27,10 +27,22 @@ pub(crate) fn toml_of_mapping(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> Py
     tdfilter::io::scenario::json_to_toml(&json).map_err(scenario_error)
 }
 
+#[pymethods]
 impl Scenario {
-    /// The work of `Scenario.to_toml`: the text, with the overrides written into its
-    /// tables when there are any.
-    pub(crate) fn toml_text(&self) -> PyResult<String> {
+    /// The scenario as TOML text.
+    ///
+    /// Returns
+    /// -------
+    /// str
+    ///     The text it was made from when nothing was changed since (comments kept), else
+    ///     its tables with the changes (``with_delay``, ``with_seed``) written in.
+    ///
+    /// Examples
+    /// --------
+    /// >>> s = Scenario.load("examples/consistent-h1.toml").with_seed(9)
+    /// >>> Scenario.from_toml(s.to_toml()) == s
+    /// True
+    fn to_toml(&self) -> PyResult<String> {
         if self.overrides == (None, None) {
             return Ok(self.text.clone());
         }
