@@ -46,24 +46,14 @@ impl Scenario {
         let steps = self.v.run.steps;
         let spec = self.spec(estimator, options, seed, steps)?;
         let columns = Columns::new(TableLayout::simulation_of(&self.v.model));
-        let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let mut source = v.simulation(seed)?;
-                let mut estimators = [v.estimator(spec)?];
-                let mut table = Table::new(&columns, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.run_table(py, &spec, steps, |cancel| {
+            let mut source = v.simulation(seed)?;
+            let mut estimators = [v.estimator(spec)?];
+            let mut table = Table::new(&columns, cancel, steps + 1);
+            table.fill(&mut source, &mut estimators, steps)?;
+            Ok(table)
+        })
     }
 
     /// Run one estimator on a record (``tdfilter filter``).
@@ -145,29 +135,40 @@ impl Scenario {
         let record = self.record(py, t, y, u, time_unit)?;
         let steps = record.steps();
         let spec = self.spec(estimator, options, seed, steps)?;
-        let cancel = Arc::new(AtomicBool::new(false));
         let v = &self.v;
+        // the estimator of the last call that asked for the same one, restarted or copied
+        // ([`crate::reused::Reused`]), and kept again for the next
         let reused = &self.reused;
-        let (operations, parallel) = self.work(&spec, steps);
-        let table = sized(
-            py,
-            &cancel,
-            operations,
-            parallel,
-            || -> tdfilter::Result<Table> {
-                let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
-                let estimator =
-                    reused.estimator(spec, grid, &v.prior, || v.estimator_on(spec, grid))?;
-                let mut estimators = [estimator];
-                let mut source = &record;
-                let mut table = Table::new(&self.filtered, &cancel, steps + 1);
-                table.fill(&mut source, &mut estimators, steps)?;
-                let [estimator] = estimators;
-                reused.keep(spec, grid, estimator);
-                Ok(table)
-            },
-        )?
-        .map_err(run_error)?;
-        table.finish(py)
+        self.run_table(py, &spec, steps, |cancel| {
+            let grid = tdfilter::Grid::new(record.t0(), record.dt())?;
+            let estimator =
+                reused.estimator(spec, grid, &v.prior, || v.estimator_on(spec, grid))?;
+            let mut estimators = [estimator];
+            let mut source = &record;
+            let mut table = Table::new(&self.filtered, cancel, steps + 1);
+            table.fill(&mut source, &mut estimators, steps)?;
+            let [estimator] = estimators;
+            reused.keep(spec, grid, estimator);
+            Ok(table)
+        })
+    }
+}
+
+impl Scenario {
+    /// The table `fill` makes of `steps` steps of `spec`'s estimator, made with the GIL
+    /// released (on this thread or a worker by its work, [`sized`]; `fill`'s cancel flag
+    /// set on a signal), as a [`Run`].
+    fn run_table(
+        &self,
+        py: Python<'_>,
+        spec: &EstimatorSpec,
+        steps: usize,
+        fill: impl for<'c> FnOnce(&'c AtomicBool) -> tdfilter::Result<Table<'c>> + Send,
+    ) -> PyResult<Run> {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (operations, parallel) = self.work(spec, steps);
+        sized(py, &cancel, operations, parallel, || fill(&cancel))?
+            .map_err(run_error)?
+            .finish(py)
     }
 }
