@@ -128,7 +128,7 @@ fn report(
         args.runs,
         v.run.steps,
         v.run.dt,
-        v.run.delay_steps,
+        v.run.delays.state,
         args.options
             .0
             .get(tdfilter::estimators::EstimatorOption::Particles)

@@ -21,7 +21,7 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
         "state": e.state_names(),
         "n": e.n,
         "parameters": e.parameters,
-        "delay": e.delay,
+        "delay": e.delays.state,
         "c0": e.c0.as_slice(),
         "a1": rows(&e.a1),
         "a1d": rows(&e.a1d),
@@ -34,7 +34,7 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
             "bu": rows(&i.bu),
             "bu_delay": rows(&i.bu_delay),
             "du": rows(&i.du),
-            "delay": i.delay,
+            "delay": e.delays.input,
         })),
     })
 }
@@ -86,7 +86,7 @@ fn write_printout(f: &mut String, e: &ExtendedModel) -> fmt::Result {
                 e.parameters.join(", ")
             }
         )?;
-        writeln!(f, "delay h = {}", Num(e.delay))?;
+        writeln!(f, "delay h = {}", Num(e.delays.state))?;
         let c0: Vec<String> = e.c0.iter().map(|v| v.to_string()).collect();
         writeln!(f, "c0 = [{}]", c0.join(", "))?;
         write_matrix(f, "a1", &e.a1)?;
@@ -126,7 +126,7 @@ fn write_printout(f: &mut String, e: &ExtendedModel) -> fmt::Result {
                 f,
                 "known input u (L = {}), dead time τ = {}:",
                 i.inputs,
-                Num(i.delay)
+                Num(e.delays.input)
             )?;
             write_matrix(f, "bu (of u(t))", &i.bu)?;
             write_matrix(f, "bu_delay (of u(t - τ))", &i.bu_delay)?;

@@ -163,7 +163,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         _ => summary
             .delay
             .as_ref()
-            .map_or(format!("h = {}", v.model.delay), |d| {
+            .map_or(format!("h = {}", v.model.delays.state), |d| {
                 format!(
                     "{}^ = {}",
                     if kind == DelayKind::Input { "τ" } else { "h" },

@@ -37,7 +37,7 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps.saturating_add(ahead))?;
     let problem = Problem::from_case(&v, record.clone(), spec, constants)
         .with_context(|| format!("{}", args.scenario.display()))?;
-    let delay = args.delay.unwrap_or(v.model.delay);
+    let delay = args.delay.unwrap_or(v.model.delays.state);
     let mut out = Output::open(&csv)?;
     let name = csv.name();
     let cannot = || format!("{name}: cannot write");

@@ -13,7 +13,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(scenario) = Scenario::from_toml(text) else { return };
     let Ok(v) = scenario.validate() else { return };
     // Keep each input cheap: only small problems are run.
-    if v.model.dim() > 8 || v.run.delay_steps > 2_000 {
+    if v.model.dim() > 8 || v.run.delays.state > 2_000 {
         return;
     }
     let spec = EstimatorSpec::new(Estimator::GaussianClosure, v.run.seed);

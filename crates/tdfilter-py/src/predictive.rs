@@ -65,7 +65,7 @@ impl Scenario {
     ) -> PyResult<Bound<'py, PyAny>> {
         let record = self.record(py, t, y, u, time_unit)?;
         let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delay);
+        let delay = delay.unwrap_or(self.v.model.delays.state);
         let cancel = Arc::new(AtomicBool::new(false));
         let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
             .map_err(run_error)?;
@@ -146,7 +146,7 @@ impl Scenario {
         let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
             .map_err(scenario_error)?;
         let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delay);
+        let delay = delay.unwrap_or(self.v.model.delays.state);
         let cancel = Arc::new(AtomicBool::new(false));
         let problem = problem.cancel_on(cancel.clone());
         let columns = tdfilter::studies::predictive::forecast_columns(

@@ -57,12 +57,8 @@ impl Scenario {
         let l = self.v.model.inputs();
         let name = path.display().to_string();
         let reader = std::io::BufReader::new(file);
-        let record = if l == 0 {
-            tdfilter::io::csv::read_record(reader, &name, m, 0, self.v.run.dt)
-                .map_err(scenario_error)?
-        } else {
-            read_record_with_input(reader, &name, m, l, self.v.run.dt)?
-        };
+        let record = tdfilter::io::csv::read_record(reader, &name, m, l, self.v.run.dt)
+            .map_err(scenario_error)?;
         let grid = record.grid();
         let t: Vec<f64> = (0..record.steps()).map(|k| grid.time(k)).collect();
         let y: Vec<f64> = record.samples().flatten().copied().collect();
@@ -207,60 +203,4 @@ impl Scenario {
         let values: Vec<f64> = y.readonly().as_array().iter().copied().collect();
         Record::on_grid(&t, &values, m, self.v.run.dt).map_err(scenario_error)
     }
-}
-
-/// A record file of a model with `l` known inputs, read as `tdfilter filter` reads one
-/// (cli/csv.rs): the columns `t`, `u1 .. uL`, `y1 .. yM` by name; samples may be missing,
-/// the time and the inputs not, and every grid time needs a row (model.md §12).
-fn read_record_with_input(
-    reader: impl std::io::BufRead,
-    name: &str,
-    m: usize,
-    l: usize,
-    dt: f64,
-) -> PyResult<Record> {
-    let mut names = vec!["t".to_string()];
-    names.extend((1..=l).map(|i| format!("u{i}")));
-    names.extend((1..=m).map(|i| format!("y{i}")));
-    let mut r = tdfilter::io::csv::Reader::from_reader(reader, name).map_err(scenario_error)?;
-    let cols = r.columns(&names).map_err(scenario_error)?;
-    let mut row = vec![0.0; names.len()];
-    let mut grid: Option<tdfilter::run::RecordGrid> = None;
-    let mut last: Option<usize> = None;
-    let (mut u, mut y) = (Vec::new(), Vec::new());
-    while r
-        .next_row_with_missing(&cols, &mut row, 1 + l)
-        .map_err(scenario_error)?
-    {
-        let g = match grid {
-            Some(g) => g,
-            None => *grid.insert(tdfilter::run::RecordGrid {
-                grid: tdfilter::Grid::new(row[0], dt).map_err(scenario_error)?,
-            }),
-        };
-        let line = r.line();
-        let k = g
-            .step_of(row[0], last, name, format_args!("line {line}"))
-            .map_err(scenario_error)?;
-        if last.is_some_and(|p| k != p + 1) {
-            return Err(ScenarioError::new_err(format!(
-                "{name}: line {line}: t = {} leaves grid times without a row after the previous one: the model has a known input, which cannot be missing (model.md §12); give every grid time a row (its samples may be missing)",
-                row[0]
-            )));
-        }
-        last = Some(k);
-        u.extend_from_slice(&row[1..1 + l]);
-        y.extend_from_slice(&row[1 + l..]);
-    }
-    let (Some(grid), Some(last)) = (grid, last) else {
-        return Err(ScenarioError::new_err(format!(
-            "{name}: no observation rows"
-        )));
-    };
-    grid.grid
-        .check_resolution(grid.grid.time(last))
-        .map_err(scenario_error)?;
-    Record::new(grid.grid.t0(), dt, m, y)
-        .and_then(|record| record.with_input(l, u))
-        .map_err(scenario_error)
 }

@@ -64,7 +64,7 @@ impl Scenario {
     /// [`sized`]) and whether it uses worker threads (the particle filter does).
     pub(crate) fn work(&self, spec: &EstimatorSpec, steps: usize) -> (f64, bool) {
         let m = &self.v.model;
-        let per_step = spec.work_per_step(m.dim(), self.v.run.delay_steps, m.delayed_components());
+        let per_step = spec.work_per_step(m.dim(), self.v.run.delays.state, m.delayed_components());
         (
             per_step * steps as f64,
             spec.estimator.descriptor().uses_threads(),
@@ -215,7 +215,7 @@ impl Scenario {
     /// The delay `h`.
     #[getter]
     fn delay(&self) -> f64 {
-        self.v.model.delay
+        self.v.model.delays.state
     }
 
     /// The simulation seed.
@@ -328,7 +328,7 @@ impl Scenario {
             "Scenario(states={states:?}, parameters={parameters:?}, observations={}, inputs={}, delay={}, dt={}, steps={}, seed={})",
             m.obs_dim(),
             m.inputs(),
-            m.delay,
+            m.delays.state,
             self.v.run.dt,
             self.v.run.steps,
             self.v.run.seed

@@ -116,7 +116,7 @@ fn page_options() -> tdfilter::Result<EstimatorOptions> {
 /// Memory is the library's own check (`spec.max_memory`, [`MAX_MEMORY`] in the page).
 pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
     let (n, steps) = (v.model.dim(), v.run.steps);
-    let (r, d) = (v.model.delayed_components(), v.run.delay_steps);
+    let (r, d) = (v.model.delayed_components(), v.run.delays.state);
     let operations = spec.work_per_step(n, d, r) * steps as f64;
     match spec.estimator {
         Estimator::Ekf => {
@@ -550,7 +550,7 @@ pub fn delay_profile(
         estimate: d.estimate,
         ci: d.ci95,
         flat: d.flat,
-        truth: v.model.delay,
+        truth: v.model.delays.state,
         warnings: report.warnings.iter().map(ToString::to_string).collect(),
     })
 }
@@ -561,7 +561,7 @@ pub fn delay_profile(
 /// step, and at least two candidates either side of `d` upwards.
 pub fn delay_profile_around(toml: &str, estimator: Estimator) -> tdfilter::Result<DelayProfile> {
     let v = Scenario::from_toml(toml)?.validate()?;
-    let (d, dt) = (v.run.delay_steps, v.run.dt);
+    let (d, dt) = (v.run.delays.state, v.run.dt);
     let step = (d / 60).max(1);
     let k = (d / 2).div_ceil(step).max(2);
     let below = k.min(d.saturating_sub(1) / step);

@@ -74,12 +74,12 @@ fn main() {
         };
         let p = make();
         let t = Instant::now();
-        let nm = p.maximise(v.model.delay).unwrap();
+        let nm = p.maximise(v.model.delays.state).unwrap();
         let (nm_s, nm_evals) = (t.elapsed().as_secs_f64(), p.evaluations());
         let p = make();
         let f = F {
             p: &p,
-            h: v.model.delay,
+            h: v.model.delays.state,
             positive: vec![false, true, true],
         };
         let t = Instant::now();
@@ -97,7 +97,7 @@ fn main() {
             .map(|(v, p)| if p { v.exp() } else { *v })
             .collect();
         let (lb_s, lb_evals) = (t.elapsed().as_secs_f64(), p.evaluations());
-        let lb_l = p.loglik(v.model.delay, &lb_vals).unwrap().loglik;
+        let lb_l = p.loglik(v.model.delays.state, &lb_vals).unwrap().loglik;
         println!(
             "seed {seed}: NM  {:?} l = {:.4} ({} evaluations incl. Hessian, {:.3} s)",
             nm.values

@@ -7,7 +7,7 @@ use crate::error::{Error, Num, Result};
 use crate::estimators::{Estimator, EstimatorSpec};
 use crate::estimators::{RuntimeFilter, runtime_estimator, runtime_simulator};
 use crate::model::{
-    ExtendedModel, Grid, InputSignal, LinearDelaySystem, ParameterModel, Prior, Truth,
+    DelaySteps, ExtendedModel, Grid, InputSignal, LinearDelaySystem, ParameterModel, Prior, Truth,
 };
 use crate::run::{Record, Simulation};
 use nalgebra::Dyn;
@@ -21,8 +21,9 @@ pub struct RunConfig {
     pub dt: f64,
     /// Number of steps `K = round(horizon / dt)`: rows `k = 0..=K`.
     pub steps: usize,
-    /// Delay in steps, `d = h / dt`.
-    pub delay_steps: usize,
+    /// The delays in steps of `dt`: `d = h / dt`, and the dead time's whole steps and
+    /// fraction.
+    pub delays: DelaySteps,
     /// The seed.
     pub seed: u64,
     /// The grid `t0 + k dt`.
@@ -79,7 +80,7 @@ impl Validated {
         })?;
         // the simulator's delay history: min(d, K) + 1 states of N, within the same limit
         // as an estimator's memory
-        let states = self.run.delay_steps.min(self.run.steps) as u128 + 1;
+        let states = self.run.delays.state.min(self.run.steps) as u128 + 1;
         let input =
             crate::estimators::input_history_bytes(&self.model, self.grid(), Some(self.run.steps))?;
         let bytes = states

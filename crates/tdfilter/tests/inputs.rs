@@ -42,11 +42,10 @@ fn model_with_dead_time(tau_steps: f64) -> DelayModel<Const<2>, Const<1>> {
         bu: DMatrix::from_row_slice(2, 1, &[0.0, 0.8]),
         bu_delay: DMatrix::from_row_slice(2, 1, &[0.0, 1.5]),
         du: DMatrix::from_row_slice(1, 1, &[0.4]),
-        delay: tau_steps * DT,
     };
     DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), D as f64 * DT, 0.0)
         .unwrap()
-        .with_input(Some(input))
+        .with_input(Some(input), tau_steps * DT)
         .unwrap()
 }
 

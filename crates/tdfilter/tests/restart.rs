@@ -65,7 +65,7 @@ fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
                 .options(options)
                 .horizon(v.run.steps);
             let m = &v.model;
-            let work = spec.work_per_step(m.dim(), v.run.delay_steps, m.delayed_components());
+            let work = spec.work_per_step(m.dim(), v.run.delays.state, m.delayed_components());
             if work * v.run.steps as f64 > 2e8 {
                 continue; // the EKF of the paper's d = 5000: the same code on a smaller d
             }

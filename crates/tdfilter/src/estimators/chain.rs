@@ -112,10 +112,7 @@ where
             .sum();
         let r_dt_inv = r_chol.inverse();
         let steady_allowed = model.is_linear();
-        let input = model
-            .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
-            .transpose()?;
+        let input = model.known_input(&frame, &grid, horizon)?;
         Ok(Self {
             input,
             steady_allowed,

@@ -157,10 +157,7 @@ where
         }
         let b = model.coefficients().obs_b(t0);
         let r_dt_inv = spd_inverse(&b * b.transpose() / dt, "R/dt")?;
-        let input = model
-            .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
-            .transpose()?;
+        let input = model.known_input(&frame, &grid, horizon)?;
         let mut pf = Self {
             input,
             model,

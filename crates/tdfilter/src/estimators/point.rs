@@ -125,9 +125,9 @@ where
     ) -> Result<Self> {
         let d = grid.delay_steps(model.delay())?;
         let fine = Grid::new(grid.t0(), grid.dt() / n as f64)?;
-        let input_model = model.input().cloned();
+        let (input_model, tau) = (model.input().cloned(), model.delays().input);
         let inner = Filter::with_horizon(
-            model.with_input(None)?,
+            model.with_input(None, 0.0)?,
             prior,
             fine,
             variant,
@@ -140,7 +140,7 @@ where
         let cross_sample = frame.cross.scale(1.0 / dt);
         let (r_sample_inv, r_sample_logdet) = inverse_and_logdet(r_sample.clone(), "R/dt")?;
         let input = input_model
-            .map(|i| crate::model::KnownInput::new(&i, frame, &grid, horizon))
+            .map(|i| crate::model::KnownInput::new(&i, tau, frame, &grid, horizon))
             .transpose()?;
         let (nd, no) = inner.stepper().model().dims();
         let gains = Ring::try_new(

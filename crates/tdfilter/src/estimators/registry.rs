@@ -490,7 +490,7 @@ fn check_memory(
     spec: &EstimatorSpec,
     substeps: Option<usize>,
 ) -> Result<()> {
-    let (n, m, delay) = (model.dim(), model.obs_dim(), model.delay);
+    let (n, m, delay) = (model.dim(), model.obs_dim(), model.delays.state);
     let d = grid.delay_steps(delay)?;
     let spec = match (substeps, spec.horizon) {
         (Some(s), Some(h)) => spec.horizon(h.saturating_mul(s)),
@@ -506,7 +506,7 @@ fn check_memory(
             what: format!(
                 "the {} estimator's history of the known input (its dead time of {} at dt = {})",
                 spec.estimator.name(),
-                Num(model.input.as_ref().map_or(0.0, |i| i.delay)),
+                Num(model.delays.input),
                 Num(grid.dt())
             ),
             needed: bytes,
@@ -537,7 +537,7 @@ pub fn input_history_bytes(
     let Some(input) = &model.input else {
         return Ok(0);
     };
-    let (steps, _) = crate::model::dead_time_steps(input.delay, grid.dt())?;
+    let (steps, _) = crate::model::dead_time_steps(model.delays.input, grid.dt())?;
     let slots = crate::model::input_history_slots(steps, horizon) as u128;
     Ok(slots.saturating_mul(input.inputs as u128 * 8))
 }

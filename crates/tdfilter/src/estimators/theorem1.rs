@@ -586,13 +586,9 @@ where
                         .into(),
                 });
             }
-            Some(i) => Some(crate::model::KnownInput::new(
-                i,
-                &stepper.frame,
-                &stepper.grid,
-                horizon,
-            )?),
-            None => None,
+            _ => stepper
+                .model
+                .known_input(&stepper.frame, &stepper.grid, horizon)?,
         };
         Ok(Self {
             capacity_d: stepper.d,
@@ -618,7 +614,7 @@ where
             });
         }
         self.stepper.d = d;
-        self.stepper.model.delay = d as f64 * self.stepper.grid.dt();
+        self.stepper.model.delays.state = d as f64 * self.stepper.grid.dt();
         self.restart(prior)
     }
 

@@ -362,7 +362,8 @@ where
     a2_now: Bilinear,
     /// The known input's coefficients (model.md §12), if any.
     input: Option<super::InputModel>,
-    pub(crate) delay: f64,
+    /// The state delay `h` and the input's dead time `τ`.
+    pub(crate) delays: super::Delays,
     dims: (D, O),
 }
 
@@ -387,7 +388,7 @@ where
             a2,
             a2_now: Bilinear::default(),
             input: None,
-            delay,
+            delays: super::Delays::state(delay),
             dims,
         };
         let frame = Frame::new(&model, t0)?;
@@ -413,8 +414,8 @@ where
         Ok(self)
     }
 
-    /// The same model with the known input `input` (model.md §12).
-    pub fn with_input(mut self, input: Option<super::InputModel>) -> Result<Self> {
+    /// The same model with the known input `input` and its dead time `tau` (model.md §12).
+    pub fn with_input(mut self, input: Option<super::InputModel>, tau: f64) -> Result<Self> {
         if let Some(i) = &input {
             let (n, m) = (self.dims.0.value(), self.dims.1.value());
             let ok = i.bu.shape() == (n, i.inputs)
@@ -428,12 +429,28 @@ where
             }
         }
         self.input = input;
+        self.delays = self.delays.with_input(tau);
         Ok(self)
     }
 
     /// The known input's coefficients, if the model has an input.
     pub fn input(&self) -> Option<&super::InputModel> {
         self.input.as_ref()
+    }
+
+    /// The known input with its dead time (model.md §12) for an estimator whose
+    /// coefficients without the input are `frame`'s, on `grid`, for a run of at most
+    /// `horizon` steps ([`super::KnownInput::new`]); `None` without an input.
+    pub(crate) fn known_input(
+        &self,
+        frame: &Frame<D, O>,
+        grid: &super::Grid,
+        horizon: Option<usize>,
+    ) -> Result<Option<super::KnownInput<D, O>>> {
+        self.input
+            .as_ref()
+            .map(|i| super::KnownInput::new(i, self.delays.input, frame, grid, horizon))
+            .transpose()
     }
 
     /// The bilinear terms in the current state.
@@ -453,9 +470,14 @@ where
             .then(|| self.a2_now.dot_delayed(z) + self.a2_now.dot_current(z))
     }
 
-    /// The delay `h`.
+    /// The state delay `h`.
     pub fn delay(&self) -> f64 {
-        self.delay
+        self.delays.state
+    }
+
+    /// The delays: the state delay `h` and the known input's dead time `τ`.
+    pub fn delays(&self) -> super::Delays {
+        self.delays
     }
 
     /// The dimensions `(N, M)`.
@@ -520,7 +542,7 @@ where
     /// Evaluate the coefficients of `model` at `t` (and `t - h`).
     pub fn new<C: Coefficients<D, O>>(model: &DelayModel<D, O, C>, t: f64) -> Result<Self> {
         let c = &model.coefficients;
-        let td = t - model.delay;
+        let td = t - model.delays.state;
         let (g, gd) = (c.g(t), c.g(td));
         let (b, bd) = (c.obs_b(t), c.obs_b(td));
         let r = &b * b.transpose();

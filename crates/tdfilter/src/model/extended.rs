@@ -29,6 +29,7 @@
 //! state-dependent noise: there a name must have a value (and `fit` may estimate it as a
 //! constant).
 
+use super::Delays;
 use super::system::*;
 use crate::error::{Error, Num, Result};
 use crate::model::{A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, MatrixOf, VectorOf};
@@ -38,7 +39,7 @@ use nalgebra::{DMatrix, DVector};
 use std::collections::BTreeMap;
 
 /// The system of Theorem 1 that [`extend`] built, in runtime dimensions: inspect it,
-/// print it ([`fmt::Display`]), or turn it into a fixed-size [`DelayModel`].
+/// print it (`tdfilter extend`), or turn it into a fixed-size [`DelayModel`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExtendedModel {
     /// Dimension `n` of the original state `x`.
@@ -64,8 +65,8 @@ pub struct ExtendedModel {
     pub obs_a: DMatrix<f64>,
     /// The observation's `B` (`M x r`).
     pub obs_b: DMatrix<f64>,
-    /// The delay `h`.
-    pub delay: f64,
+    /// The delays: the state delay `h` and the known input's dead time `τ`.
+    pub delays: Delays,
     /// What a sample stands for (model.md §4, "Point samples").
     pub samples: Sampling,
     /// Whether the observation noise was given per sample (`observation.noise_std`,
@@ -88,8 +89,6 @@ pub struct InputModel {
     pub bu_delay: DMatrix<f64>,
     /// `du` (`M x L`).
     pub du: DMatrix<f64>,
-    /// The dead time `τ` (0 without `bu_delay`).
-    pub delay: f64,
 }
 
 /// How the true parameters evolve in a simulation (model.md §4).
@@ -157,14 +156,15 @@ pub(super) fn rows_to_matrix(
     Ok(m)
 }
 
-/// The known input's coefficients (model.md §12), `None` when no `bu`, `bu_delay` or `du`
-/// is given: every one given has `L` columns, and `input_delay` comes with `bu_delay`.
+/// The known input's coefficients and its dead time `τ` (model.md §12), `None` when no
+/// `bu`, `bu_delay` or `du` is given: every one given has `L` columns, and `input_delay`
+/// comes with `bu_delay`.
 pub(super) fn input_model(
     sys: &LinearDelaySystem,
     n: usize,
     big_n: usize,
     m: usize,
-) -> Result<Option<InputModel>> {
+) -> Result<Option<(InputModel, f64)>> {
     let (st, obs) = (&sys.state, &sys.observation);
     // (what, rows, rows written, rows over z)
     let given = [
@@ -227,13 +227,15 @@ pub(super) fn input_model(
             });
         }
     };
-    Ok(Some(InputModel {
-        inputs,
-        bu: matrix(bu)?,
-        bu_delay: matrix(bu_delay)?,
-        du: matrix(du)?,
+    Ok(Some((
+        InputModel {
+            inputs,
+            bu: matrix(bu)?,
+            bu_delay: matrix(bu_delay)?,
+            du: matrix(du)?,
+        },
         delay,
-    }))
+    )))
 }
 
 /// The observation's noise factor `B`: `observation.b` as written, or from the noise per
@@ -544,6 +546,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     }
     let mut obs_z = DMatrix::zeros(m, big_n);
     obs_z.view_mut((0, 0), (m, n)).copy_from(&obs_a);
+    let input = input_model(sys, n, big_n, m)?;
     Ok(ExtendedModel {
         n,
         parameters,
@@ -556,10 +559,10 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_a0,
         obs_a: obs_z,
         obs_b,
-        delay: st.delay,
+        delays: Delays::state(st.delay).with_input(input.as_ref().map_or(0.0, |i| i.1)),
         samples: sys.observation.samples,
         noise_per_sample: !sys.observation.noise_std.is_empty(),
-        input: input_model(sys, n, big_n, m)?,
+        input: input.map(|i| i.0),
     })
 }
 
@@ -647,11 +650,11 @@ impl ExtendedModel {
         DelayModel::new(
             coefficients,
             Bilinear::new(self.a2.clone(), n)?,
-            self.delay,
+            self.delays.state,
             t0,
         )?
         .with_current_bilinear(Bilinear::new(self.a2_now.clone(), n)?)?
-        .with_input(self.input.clone())
+        .with_input(self.input.clone(), self.delays.input)
     }
 }
 

@@ -53,11 +53,12 @@ where
     /// run's (every delayed input it reads is the zero before `t0`).
     pub fn new(
         model: &InputModel,
+        tau: f64,
         frame: &Frame<D, O>,
         grid: &Grid,
         horizon: Option<usize>,
     ) -> Result<Self> {
-        let (steps, frac) = dead_time_steps(model.delay, grid.dt())?;
+        let (steps, frac) = dead_time_steps(tau, grid.dt())?;
         let slots = input_history_slots(steps, horizon);
         let len = slots
             .checked_mul(model.inputs)

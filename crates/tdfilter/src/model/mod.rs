@@ -10,6 +10,7 @@
 //! * the ground truth, Euler–Maruyama on the grid ([`Simulator`], [`Truth`], model.md §4).
 
 mod coefficients;
+mod delays;
 mod extended;
 mod grid;
 mod input;
@@ -19,6 +20,7 @@ mod simulate;
 mod system;
 
 pub use coefficients::*;
+pub use delays::{DelaySteps, Delays};
 pub use extended::*;
 pub use grid::*;
 pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps, input_history_slots};

@@ -188,8 +188,7 @@ where
                         .into(),
                 });
             }
-            Some(i) => Some(super::KnownInput::new(i, &frame, &grid, horizon)?),
-            None => None,
+            _ => model.known_input(&frame, &grid, horizon)?,
         };
         let capacity = d.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
         let history = Ring::try_new(

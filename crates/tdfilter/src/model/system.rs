@@ -157,7 +157,7 @@ crate::names::named!(Sampling, "samples" {
 /// state and observation equations (a scenario's `[model]` and `[observation]`, the same
 /// types) and the intensity of each parameter's Wiener model.
 ///
-/// Matrices are lists of rows. [`extend`] validates everything.
+/// Matrices are lists of rows. [`extend`](super::extend) validates everything.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearDelaySystem {
     /// The state equation.

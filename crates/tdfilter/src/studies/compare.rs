@@ -572,7 +572,7 @@ impl<'a> Study<'a> {
     /// The default report times: `t0 + h` (when inside the horizon) and the end.
     fn default_times(&self) -> Vec<f64> {
         let (t0, dt, steps) = (self.v.run.t0, self.v.run.dt, self.v.run.steps);
-        let h = self.v.run.delay_steps;
+        let h = self.v.run.delays.state;
         if h < steps {
             vec![t0 + h as f64 * dt, t0 + steps as f64 * dt]
         } else {

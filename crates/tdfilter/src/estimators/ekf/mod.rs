@@ -246,10 +246,7 @@ where
         let b = model.coefficients().obs_b(t0);
         let r_dt = &b * b.transpose() / dt;
         let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
-        let input = model
-            .input()
-            .map(|i| crate::model::KnownInput::new(i, &frame, &grid, horizon))
-            .transpose()?;
+        let input = model.known_input(&frame, &grid, horizon)?;
         let alpha = 3 * n;
         let chandrasekhar = if linear {
             Chandrasekhar {

@@ -88,10 +88,9 @@ impl FitRequest {
             check_joint_grid(h.len(), tau.len())?;
         }
         // the estimator's memory is checked at the longest state delay it will run with
-        let longest = self
-            .delays
-            .as_deref()
-            .map_or(case.model.delay, |h| h.iter().copied().fold(0.0, f64::max));
+        let longest = self.delays.as_deref().map_or(case.model.delays.state, |h| {
+            h.iter().copied().fold(0.0, f64::max)
+        });
         let spec = fit_spec(
             spec,
             self.estimator_named,
@@ -107,7 +106,7 @@ impl FitRequest {
                 problem = problem.profiling_input_delay()?;
                 (tau.clone(), None)
             }
-            (None, None) => (vec![case.model.delay], None),
+            (None, None) => (vec![case.model.delays.state], None),
         };
         Ok(Fit {
             problem,
