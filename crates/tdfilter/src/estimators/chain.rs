@@ -104,12 +104,7 @@ where
             .ok_or_else(|| Error::NotPositiveDefinite {
                 what: "R/dt".into(),
             })?;
-        let r_dt_logdet = r_chol
-            .l_dirty()
-            .diagonal()
-            .iter()
-            .map(|v| 2.0 * v.ln())
-            .sum();
+        let r_dt_logdet = super::gaussian::cholesky_logdet(&r_chol);
         let r_dt_inv = r_chol.inverse();
         let steady_allowed = model.is_linear();
         let input = model.known_input(&frame, &grid, horizon)?;
@@ -193,10 +188,12 @@ where
         });
         let a0 = DVector::from_column_slice(f.obs_a0.as_slice());
         let nu = &yv - a0 - hx;
-        self.loglik += 0.5
-            * (yv.dot(&(&self.r_dt_inv * &yv)) + self.r_dt_logdet
-                - nu.dot(&(s_inv * &nu))
-                - s_logdet);
+        self.loglik += super::gaussian::loglik_term(
+            &yv,
+            (&self.r_dt_inv, self.r_dt_logdet),
+            &nu,
+            (s_inv, *s_logdet),
+        );
         self.x += gain * nu;
         let next = self.predicted_mean();
         if !all_finite(next.as_slice()) {
@@ -279,9 +276,7 @@ where
             .ok_or_else(|| Error::NotPositiveDefinite {
                 what: "R/dt".into(),
             })?;
-        let logdet = |c: &nalgebra::Cholesky<f64, nalgebra::Dyn>| -> f64 {
-            c.l_dirty().diagonal().iter().map(|v| 2.0 * v.ln()).sum()
-        };
+        let logdet = super::gaussian::cholesky_logdet::<nalgebra::Dyn>;
         let nu = &yv - &a0 - &h * &self.x;
         self.loglik += 0.5
             * (yv.dot(&r_chol.solve(&yv)) + logdet(&r_chol)

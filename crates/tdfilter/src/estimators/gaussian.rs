@@ -51,12 +51,19 @@ where
     let chol = s
         .cholesky()
         .ok_or_else(|| Error::NotPositiveDefinite { what: what.into() })?;
-    let logdet = 2.0
-        * chol
-            .l_dirty()
-            .diagonal()
-            .iter()
-            .map(|v| v.ln())
-            .sum::<f64>();
+    let logdet = cholesky_logdet(&chol);
     Ok((chol.inverse(), logdet))
+}
+
+/// `log det S = 2 Σ ln L_ii` from the Cholesky factor `L` of `S`.
+pub(crate) fn cholesky_logdet<O: Dim>(chol: &nalgebra::Cholesky<f64, O>) -> f64
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<O, O> + nalgebra::allocator::Allocator<O>,
+{
+    2.0 * chol
+        .l_dirty()
+        .diagonal()
+        .iter()
+        .map(|v| v.ln())
+        .sum::<f64>()
 }
