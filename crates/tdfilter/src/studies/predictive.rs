@@ -327,28 +327,43 @@ pub struct Residuals {
 }
 
 impl Residuals {
+    /// The checks as their JSON object ([`ResidualsJson`]): the delay they were computed
+    /// at, the lags, the burn-in and per component `n`, `mean`, `variance`, `ljung_box`,
+    /// `p_value`.
+    pub fn summary(&self, delay: f64) -> ResidualsJson {
+        ResidualsJson {
+            delay,
+            lags: self.lags,
+            burn_in: self.burn_in,
+            components: self.components.clone(),
+        }
+    }
+
     /// The checks as JSON (`fit --residuals --json`'s `residuals`, Python's
-    /// `Scenario.residuals`): the delay they were computed at, the lags, the burn-in and
-    /// per component `n`, `mean`, `variance`, `ljung_box`, `p_value`.
+    /// `Scenario.residuals`): [`Residuals::summary`].
     #[cfg(feature = "scenario")]
     pub fn to_json(&self, delay: f64) -> serde_json::Value {
-        serde_json::json!({
-            "delay": delay,
-            "lags": self.lags,
-            "burn_in": self.burn_in,
-            "components": self.components.iter().map(|c| serde_json::json!({
-                "n": c.n,
-                "mean": c.mean,
-                "variance": c.variance,
-                "ljung_box": c.ljung_box,
-                "p_value": c.p_value,
-            })).collect::<Vec<_>>(),
-        })
+        serde_json::to_value(self.summary(delay)).unwrap_or(serde_json::Value::Null)
     }
+}
+
+/// The residuals' checks as `fit --residuals --json` gives them.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(serde::Serialize))]
+pub struct ResidualsJson {
+    /// The delay they were computed at.
+    pub delay: f64,
+    /// The lags of the Ljung–Box statistic.
+    pub lags: usize,
+    /// The samples left out at the start.
+    pub burn_in: usize,
+    /// Per component.
+    pub components: Vec<ResidualCheck>,
 }
 
 /// The checks of one component's normalised innovations.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "scenario", derive(serde::Serialize))]
 pub struct ResidualCheck {
     /// How many were observed.
     pub n: usize,

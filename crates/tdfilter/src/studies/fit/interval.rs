@@ -40,16 +40,7 @@ impl DelayEstimate {
     /// As the fit's JSON gives it: the estimate, its interval, the best candidate, the
     /// flags, and the profile (`grid`, `loglik`, null where the estimator failed).
     pub fn to_json(&self, grid: &[f64], loglik: &[f64]) -> serde_json::Value {
-        serde_json::json!({
-            "estimate": self.estimate,
-            "ci95": [self.ci95.0, self.ci95.1],
-            "grid_best": {"delay": self.grid_best.0, "loglik": self.grid_best.1},
-            "refined": self.refined,
-            "flat": self.flat,
-            "coarse": self.coarse,
-            "grid": grid,
-            "loglik": loglik.iter().map(|l| l.is_finite().then_some(*l)).collect::<Vec<_>>(),
-        })
+        serde_json::to_value(DelayJson::of(self, grid, loglik)).unwrap_or(serde_json::Value::Null)
     }
 }
 

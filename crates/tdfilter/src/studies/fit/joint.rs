@@ -32,25 +32,7 @@ impl JointProfile {
     /// `profiled` `"delay,input_delay"`, `input_delay` next to `delay`, and the grid as
     /// `joint` (`delays`, `input_delays`, `loglik[i][j]` at `(h_j, τ_i)`).
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
-        let finite = |r: &[f64]| {
-            r.iter()
-                .map(|l| l.is_finite().then_some(*l))
-                .collect::<Vec<_>>()
-        };
-        let mut report = self.report.to_json(evaluations, seconds);
-        report["profiled"] = "delay,input_delay".into();
-        report["input_delay"] = self
-            .input_delay
-            .as_ref()
-            .map_or(serde_json::Value::Null, |d| {
-                d.to_json(&self.input_delays, &self.input_loglik)
-            });
-        report["joint"] = serde_json::json!({
-            "delays": self.delays,
-            "input_delays": self.input_delays,
-            "loglik": self.loglik.iter().map(|r| finite(r)).collect::<Vec<_>>(),
-        });
-        report
+        FitJson::of_joint(self, evaluations, seconds).to_value()
     }
 }
 

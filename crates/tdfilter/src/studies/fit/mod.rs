@@ -77,6 +77,7 @@ mod profile;
 mod report;
 #[cfg(feature = "optimise")]
 mod request;
+mod schema;
 #[cfg(test)]
 mod tests;
 mod warnings;
@@ -91,6 +92,7 @@ pub use profile::*;
 pub use report::*;
 #[cfg(feature = "optimise")]
 pub use request::*;
+pub use schema::*;
 pub use warnings::*;
 
 use crate::case::Validated;

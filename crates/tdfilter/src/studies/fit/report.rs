@@ -149,55 +149,7 @@ impl Report {
     /// `burn_in`, `evaluations`, `seconds`, `warnings` (the sentences of
     /// [`Report::warnings`]) and `warning_kinds` (each one's [`WarningKind`], by name).
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
-        use serde_json::json;
-        let mle = &self.mle;
-        let mut parameters = serde_json::Map::new();
-        for (i, name) in self.names.iter().enumerate() {
-            parameters.insert(
-                name.clone(),
-                json!({
-                    "estimate": mle.values[i],
-                    "se": mle.se.get(i).copied().flatten(),
-                    "ci95": mle.ci95.get(i).copied().flatten().map(|(a, b)| [a, b]),
-                    "method": "mle",
-                    "scale": if self.log_scale.get(i).copied().unwrap_or(false) { "log" } else { "linear" },
-                    "boundary": mle.boundary.get(i).cloned().flatten(),
-                }),
-            );
-        }
-        for (name, m, var) in &mle.evaluation.online {
-            let sd = var.max(0.0).sqrt();
-            parameters.insert(
-                name.clone(),
-                json!({"estimate": m, "se": sd, "ci95": [m - 1.96 * sd, m + 1.96 * sd], "method": "online", "scale": "linear"}),
-            );
-        }
-        let mut report = json!({
-            "estimator": self.estimator,
-            "loglik": mle.evaluation.loglik,
-            "delay": self.delay.as_ref().map(|d| d.to_json(&self.delays, &self.loglik)),
-            "parameters": parameters,
-            // the constants' correlation matrix (rows in the order of the names fitted),
-            // from the observed information: what a derived quantity's interval needs
-            "correlation": mle.correlation.as_ref().map(|c| {
-                json!({
-                    "names": self.names,
-                    "matrix": c.row_iter().map(|r| r.iter().copied().collect::<Vec<f64>>()).collect::<Vec<_>>(),
-                })
-            }),
-            "nobs": self.nobs,
-            "fitted": self.fitted,
-            "aic": self.aic(),
-            "bic": self.bic(),
-            "start": self.start.name(),
-            "burn_in": self.burn_in,
-            "profiled": if self.input_delay { "input_delay" } else { "delay" },
-            "evaluations": evaluations,
-            "seconds": seconds,
-        });
-        report["warnings"] = json!(self.warnings.iter().map(|w| &w.message).collect::<Vec<_>>());
-        report["warning_kinds"] = json!(self.warnings.iter().map(|w| w.kind).collect::<Vec<_>>());
-        report
+        FitJson::of_report(self, evaluations, seconds).to_value()
     }
 }
 

@@ -217,35 +217,9 @@ impl Fitted {
         }
     }
 
-    /// The JSON object of `tdfilter fit --json` (Python's `FitResult.to_dict()`).
+    /// The JSON object of `tdfilter fit --json` (Python's `FitResult.to_dict()`): the
+    /// serialised [`FitJson`].
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
-        match self {
-            Fitted::Joint(joint) => joint.to_json(evaluations, seconds),
-            Fitted::Profile {
-                report,
-                residuals,
-                without_delay,
-                ..
-            } => {
-                let mut json = report.to_json(evaluations, seconds);
-                if let Some((at, r)) = residuals {
-                    json["residuals"] = r.to_json(*at);
-                }
-                if let Some(t) = without_delay {
-                    json["without_delay"] = serde_json::json!({
-                        "loglik": t.loglik,
-                        "fitted": t.fitted,
-                        "aic": t.aic,
-                        "bic": t.bic,
-                        "lr_statistic": t.statistic,
-                        "df": t.df,
-                        "p_value": t.p_value,
-                        "approximate": t.approximate,
-                        "input_delay": t.input_delay,
-                    });
-                }
-                json
-            }
-        }
+        FitJson::of(self, evaluations, seconds).to_value()
     }
 }
