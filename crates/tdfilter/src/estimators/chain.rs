@@ -417,22 +417,8 @@ impl super::Descriptor for ChainDescriptor {
     }
 
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
-        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+        super::runtime::build_in_dims!(b, ErlangChain, |model, prior, b| {
+            ErlangChain::with_horizon(model, &prior, b.grid, b.spec.stages(), b.spec.horizon)?
+        })
     }
-}
-
-/// The chain in the dimensions `d`, `o`.
-fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
-where
-    DefaultAllocator: Alloc<D, O>,
-    ErlangChain<D, O>: super::RuntimeFilter + 'static,
-{
-    let (model, prior) = b.in_dims(d, o)?;
-    Ok(Box::new(ErlangChain::with_horizon(
-        model,
-        &prior,
-        b.grid,
-        b.spec.stages(),
-        b.spec.horizon,
-    )?))
 }

@@ -456,28 +456,24 @@ impl super::Descriptor for PfDescriptor {
     }
 
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
-        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+        super::runtime::build_in_dims!(
+            b,
+            ParticleFilter,
+            |model, prior, b| {
+                let spec = &b.spec;
+                ParticleFilter::with_horizon(
+                    model,
+                    &prior,
+                    b.grid,
+                    spec.particles(),
+                    spec.seed,
+                    spec.horizon,
+                )?
+            },
+            VectorOf<D>,
+            MatrixOf<D, D>,
+            DelayModel<D, O>,
+            Frame<D, O>,
+        )
     }
-}
-
-/// The particle filter in the dimensions `d`, `o`.
-fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
-where
-    DefaultAllocator: Alloc<D, O>,
-    ParticleFilter<D, O>: super::RuntimeFilter + 'static,
-    VectorOf<D>: Send + Sync,
-    MatrixOf<D, D>: Sync,
-    DelayModel<D, O>: Sync,
-    Frame<D, O>: Sync,
-{
-    let (model, prior) = b.in_dims(d, o)?;
-    let spec = &b.spec;
-    Ok(Box::new(ParticleFilter::with_horizon(
-        model,
-        &prior,
-        b.grid,
-        spec.particles(),
-        spec.seed,
-        spec.horizon,
-    )?))
 }

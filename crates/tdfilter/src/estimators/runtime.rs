@@ -47,6 +47,32 @@ macro_rules! with_dims {
 
 pub(crate) use with_dims;
 
+/// A [`Descriptor::build`](super::Descriptor::build): `$make`, an expression of the model
+/// and the prior in nalgebra's dimensions (`$model`, `$prior`) and of the build context
+/// (`$b`), boxed, for the extended model's `N` and `M` ([`with_dims`]); `$ty<D, O>` is the
+/// estimator built and the `$bound`s types that must be `Send + Sync` for it to be one.
+macro_rules! build_in_dims {
+    ($build:expr, $ty:ident, |$model:ident, $prior:ident, $b:ident| $make:expr $(, $bound:ty)* $(,)?) => {{
+        fn build<D: ::nalgebra::Dim, O: ::nalgebra::Dim>(
+            d: D,
+            o: O,
+            $b: &$crate::estimators::Build<'_>,
+        ) -> $crate::error::Result<Box<dyn $crate::estimators::RuntimeFilter>>
+        where
+            ::nalgebra::DefaultAllocator: $crate::model::Alloc<D, O>,
+            $ty<D, O>: $crate::estimators::RuntimeFilter + 'static,
+            $($bound: Send + Sync,)*
+        {
+            let ($model, $prior) = $b.in_dims(d, o)?;
+            Ok(Box::new($make))
+        }
+        let b: &$crate::estimators::Build<'_> = $build;
+        $crate::estimators::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+    }};
+}
+
+pub(crate) use build_in_dims;
+
 /// Whether `(n, m)` runs on fixed sizes (`Const`) rather than `Dyn`.
 pub fn is_fixed(n: usize, m: usize) -> bool {
     (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)

@@ -496,25 +496,12 @@ impl super::Descriptor for EkfDescriptor {
         len * len / 2.0
     }
 
+    /// A diffuse start leaves the first `n` samples out of the likelihood (model.md §2).
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
-        super::runtime::with_dims!(b.model.dim(), b.model.obs_dim(), build(b))
+        super::runtime::build_in_dims!(b, DelayEkf, |model, prior, b| {
+            let diffuse = prior.start() == crate::model::Start::Diffuse;
+            DelayEkf::with_horizon(model, &prior, b.grid, b.spec.horizon)?
+                .with_loglik_burn(if diffuse { b.model.n } else { 0 })
+        })
     }
-}
-
-/// The filter in the dimensions `d`, `o`; a diffuse start leaves the first `n` samples out
-/// of the likelihood (model.md §2).
-fn build<D: Dim, O: Dim>(d: D, o: O, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>>
-where
-    DefaultAllocator: Alloc<D, O>,
-    DelayEkf<D, O>: super::RuntimeFilter + 'static,
-{
-    let (model, prior) = b.in_dims(d, o)?;
-    let burn = if prior.start() == crate::model::Start::Diffuse {
-        b.model.n
-    } else {
-        0
-    };
-    Ok(Box::new(
-        DelayEkf::with_horizon(model, &prior, b.grid, b.spec.horizon)?.with_loglik_burn(burn),
-    ))
 }
