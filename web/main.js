@@ -27,13 +27,28 @@ function sliderState() {
   return s;
 }
 
+/** The estimators ticked, in the list's order (paper always). */
 function estimators() {
-  const v = ['paper'];
-  if ($('show-closure').checked) v.push('gaussian-closure');
-  if ($('show-held').checked) v.push('paper-held-ptd');
-  if ($('show-ekf').checked) v.push('ekf');
-  if ($('show-pf').checked) v.push('pf');
-  return v;
+  return [...document.querySelectorAll('input[data-estimator]')].filter((box) => box.checked).map((box) => box.dataset.estimator);
+}
+
+/**
+ * The list of estimators from the module's table: an estimator the page has no box for
+ * yet gets one (its name and the library's help), before the full-range box, and a key of
+ * its own in the URL.
+ */
+function listEstimators(table) {
+  const before = $('full-range').closest('label');
+  for (const { name, help } of table) {
+    if (document.querySelector(`input[data-estimator="${name}"]`)) continue;
+    const label = document.createElement('label');
+    const box = document.createElement('input');
+    Object.assign(box, { type: 'checkbox', id: `show-${name}` });
+    box.dataset.estimator = name;
+    label.append(box, ` ${name}: ${help}`);
+    before.before(label);
+    CHECKS[name] = box.id;
+  }
 }
 
 /** The run drawn, with the paper's presets' caption when it applies. */
@@ -323,6 +338,7 @@ async function start() {
   fits = new Latest(worker, module);
   exports = new Latest(worker, module);
   seedJobs = new Latest(worker, module, { onProgress: (f) => { $('fit-status').textContent = `running ${SEEDS} seeds… ${Math.round(f * SEEDS)} done`; } });
+  listEstimators((await runs.request({ kind: 'estimators' })).table);
 
   for (const id of SLIDERS) $(id).addEventListener('input', () => schedule(true));
   for (const id of Object.values(CHECKS)) $(id).addEventListener('change', () => (id === 'full-range' && lastRun ? (flushWrites(), show(lastRun)) : schedule(true)));

@@ -4,7 +4,7 @@ import { drawPanels, extent } from './plot.js';
 
 const $ = (id) => document.getElementById(id);
 
-// Okabe–Ito colours, and a dash per estimator: no curve depends on colour alone.
+// Okabe–Ito colours (and Tol's indigo), and a dash per estimator: no curve depends on colour alone.
 export const STYLE = {
   truth: { color: '#000000', width: 2.4, dash: [] },
   input: { color: '#4D4D4D', width: 1.6, dash: [] }, // grey: the context of the estimates (7.9:1 on white)
@@ -13,6 +13,8 @@ export const STYLE = {
   'paper-held-ptd': { color: '#B07800', dash: [2, 3, 8, 3], band: 'rgba(176,120,0,0.07)' },
   ekf: { color: '#CC79A7', dash: [2, 3], band: 'rgba(204,121,167,0.07)' },
   pf: { color: '#D55E00', dash: [14, 4], band: 'rgba(213,94,0,0.07)' },
+  'erlang-chain': { color: '#332288', dash: [6, 2, 1, 2], band: 'rgba(51,34,136,0.07)' }, // Tol's indigo: Okabe–Ito has no eighth
+  other: { color: '#4D4D4D', dash: [1, 2], band: 'rgba(77,77,77,0.07)' }, // an estimator the page has no style for yet
 };
 
 /** The components the identification panels show: every parameter, or the first state when there is none. */
@@ -100,7 +102,7 @@ export function panelsFor(data) {
     const series = [{ id: 'truth', t: data.t, y: data.truth[i], ...STYLE.truth, label: c.isParameter ? `true ${c.sym} = ${c.truth}` : `true ${c.sym}` }];
     for (const tr of data.tracks) {
       if (!drawn(tr)) continue;
-      const st = STYLE[tr.variant];
+      const st = STYLE[tr.variant] ?? STYLE.other;
       series.push({ id: tr.variant, t: data.t, y: tr.m[i], band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, mark: tr.divergedAt, label: `${label(data, tr.variant)} ± 2σ${tr.divergedAt != null ? ` (diverged at t = ${tr.divergedText})` : ''}` });
     }
     const auto = c.isParameter && !full ? autoRange(data, i) : undefined;
@@ -123,7 +125,7 @@ export function panelsFor(data) {
       title: `estimation error ${data.names[i]} − m_${data.names[i]} (± 2σ of each filter)`,
       yLabel: `${data.names[i]} − m`,
       series: data.tracks.filter(drawn).map((tr) => {
-        const st = STYLE[tr.variant];
+        const st = STYLE[tr.variant] ?? STYLE.other;
         return { id: tr.variant, t: data.t, y: data.truth[i].map((v, k) => v - tr.m[i][k]), band: tr.sd[i].map((s) => 2 * s), color: st.color, dash: st.dash, bandColor: st.band, mark: tr.divergedAt, label: label(data, tr.variant) };
       }),
       component: i,
@@ -156,7 +158,7 @@ export function sparkline(data) {
   const y = (v) => H - 2 - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * (H - 4);
   g.strokeStyle = STYLE.truth.color; g.lineWidth = 1; g.setLineDash([3, 2]);
   g.beginPath(); for (let k = 0; k < n; k += 4) (k ? g.lineTo(x(k), y(data.truth[i][k])) : g.moveTo(x(k), y(data.truth[i][k]))); g.stroke();
-  g.setLineDash([]); g.strokeStyle = STYLE[tr.variant].color; g.lineWidth = 2;
+  g.setLineDash([]); g.strokeStyle = (STYLE[tr.variant] ?? STYLE.other).color; g.lineWidth = 2;
   g.beginPath(); let pen = false;
   for (let k = 0; k < n; k += 4) { const v = tr.m[i][k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
   g.stroke();

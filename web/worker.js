@@ -9,7 +9,7 @@
 //        (`name` the component's, `parameter` whether it is one).
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
-import init, { run_scenario, fit_delay_around, simulate_csv_text } from './pkg/tdfilter_wasm.js';
+import init, { run_scenario, fit_delay_around, simulate_csv_text, estimator_names, estimator_helps } from './pkg/tdfilter_wasm.js';
 
 let ready = null;
 
@@ -90,6 +90,9 @@ self.onmessage = async ({ data: msg }) => {
       result = fitResult(fit_delay_around(msg.toml, 'gaussian-closure'));
     } else if (msg.kind === 'seeds') {
       result = seedsResult(msg.tomls, msg.estimators, (f) => self.postMessage({ id, progress: f }));
+    } else if (msg.kind === 'estimators') {
+      const helps = estimator_helps();
+      result = { table: estimator_names().map((name, i) => ({ name, help: helps[i] })) };
     } else if (msg.kind === 'csv') {
       result = { text: simulate_csv_text(msg.toml, msg.estimator) };
     } else {

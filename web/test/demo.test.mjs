@@ -172,6 +172,19 @@ test('the reference estimators can be overlaid, and what is over the page\'s bud
   assert.equal(await page.isHidden('#error'), true);
 });
 
+test('the page lists the estimators of the module\'s table, erlang-chain among them, and one it has no box of its own for runs', async () => {
+  const listed = await page.$$eval('input[data-estimator]', (b) => b.map((x) => x.dataset.estimator));
+  assert.deepEqual(listed, ['paper', 'gaussian-closure', 'paper-held-ptd', 'ekf', 'pf', 'erlang-chain']);
+  assert.match(await page.textContent('label:has(#show-erlang-chain)'), /erlang-chain: the linear chain trick/);
+  await preset('consistent');
+  await setChecked('#show-erlang-chain', true);
+  const variants = await page.$$eval('#verdicts li:not([data-refused])', (li) => li.map((x) => x.dataset.variant));
+  assert.deepEqual(variants, ['paper', 'gaussian-closure', 'erlang-chain']);
+  assert.equal(await page.isHidden('#error'), true);
+  await setChecked('#show-erlang-chain', false);
+  await preset('fig1');
+});
+
 test('the timing readout is present', async () => {
   const text = await page.textContent('#timing');
   assert.match(text, /computed in \d+(\.\d+)? ms/);

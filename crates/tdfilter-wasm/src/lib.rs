@@ -256,6 +256,19 @@ pub fn run_estimators(
     Ok(out)
 }
 
+/// The estimators of the library's table, by name, in its order: the page's list (each
+/// one's help is [`estimator_helps`]' entry at the same index).
+#[wasm_bindgen]
+pub fn estimator_names() -> Vec<String> {
+    Estimator::ALL.iter().map(|e| e.name().to_owned()).collect()
+}
+
+/// Each estimator's help, in the order of [`estimator_names`].
+#[wasm_bindgen]
+pub fn estimator_helps() -> Vec<String> {
+    Estimator::ALL.iter().map(|e| e.help().to_owned()).collect()
+}
+
 /// A finished run, for JavaScript.
 #[wasm_bindgen]
 pub struct Run(RunData);
