@@ -11,11 +11,10 @@ pub use crate::case::{RunConfig, Validated, ValidatedTruth};
 use crate::error::{Error, Num, Result};
 use crate::estimators::{Estimator, EstimatorSpec};
 use crate::model::Truth;
-use crate::model::delay_steps;
-use crate::model::{DelaySteps, Grid, InputSignal, Prior, Start};
 use crate::model::{
     ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation, extend,
 };
+use crate::model::{Grid, InputSignal, Prior, Start};
 use nalgebra::DMatrix;
 use nalgebra::DVector;
 use serde::Deserialize;
@@ -221,7 +220,7 @@ impl Scenario {
                 });
             }
         }
-        let d = delay_steps(model.delays.state, r.dt).map_err(|e| match e {
+        let delays = model.delays.steps(r.dt).map_err(|e| match e {
             Error::NotPositive { value, .. } => Error::NotPositive {
                 what: "model.delay".into(),
                 value,
@@ -242,10 +241,7 @@ impl Scenario {
             t0,
             dt: r.dt,
             steps: steps as usize,
-            delays: DelaySteps {
-                state: d,
-                input: crate::model::dead_time_steps(model.delays.input, r.dt)?,
-            },
+            delays,
             seed: r.seed,
             grid: Grid::new(t0, r.dt)?,
             max_memory: r.max_memory.unwrap_or(EstimatorSpec::DEFAULT_MAX_MEMORY),

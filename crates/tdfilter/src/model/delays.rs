@@ -35,11 +35,6 @@ impl Delays {
         }
     }
 
-    /// The same with the state delay `h`.
-    pub const fn with_state(self, h: f64) -> Self {
-        Self { state: h, ..self }
-    }
-
     /// The same with the input's dead time `τ`.
     pub const fn with_input(self, tau: f64) -> Self {
         Self { input: tau, ..self }

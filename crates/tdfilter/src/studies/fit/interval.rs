@@ -36,14 +36,6 @@ pub struct DelayEstimate {
 /// The warning of a dead-time profile on a record whose input never changes.
 pub(super) const CONSTANT_INPUT: &str = "the input is constant over the record: it does not excite the system, so its dead time is not identified; whatever the profile shows comes only from the input's switch-on at t0 (the model holds it at zero before t0, model.md §12), which a system already driven at that level does not have; drive the experiment with a step, pulses or a PRBS";
 
-impl DelayEstimate {
-    /// As the fit's JSON gives it: the estimate, its interval, the best candidate, the
-    /// flags, and the profile (`grid`, `loglik`, null where the estimator failed).
-    pub fn to_json(&self, grid: &[f64], loglik: &[f64]) -> serde_json::Value {
-        serde_json::to_value(DelayJson::of(self, grid, loglik)).unwrap_or(serde_json::Value::Null)
-    }
-}
-
 /// The dead time's estimate from its profile (model.md §12): [`delay_estimate`], except
 /// that on a grid too coarse for the peak the interval reaches the neighbouring candidates
 /// — a dead time may lie between them, where the profile was not evaluated, so the ends

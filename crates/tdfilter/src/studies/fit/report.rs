@@ -42,7 +42,7 @@ pub struct Report {
 
 /// The delayed model against the same model without the delayed term (`fit
 /// --without-delay`, model.md §9 "Model choice").
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DelayTest {
     /// `ℓ` of the model without the delayed term, at its maximum.
     pub loglik: f64,
@@ -53,7 +53,8 @@ pub struct DelayTest {
     pub aic: f64,
     /// `k0 ln(nobs) − 2 ℓ0`.
     pub bic: f64,
-    /// The likelihood-ratio statistic `2 (ℓ − ℓ0)`.
+    /// The likelihood-ratio statistic `2 (ℓ − ℓ0)` (the JSON's `lr_statistic`).
+    #[serde(rename = "lr_statistic")]
     pub statistic: f64,
     /// Its degrees of freedom: the quantities the delayed model has more (at least 1).
     pub df: usize,

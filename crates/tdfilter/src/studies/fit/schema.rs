@@ -47,7 +47,7 @@ pub struct FitJson {
     pub residuals: Option<crate::studies::predictive::ResidualsJson>,
     /// The test of the delayed term (`--without-delay`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub without_delay: Option<WithoutDelayJson>,
+    pub without_delay: Option<DelayTest>,
     /// A joint profile's dead time (`null` where its profile has no finite value).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub input_delay: Option<Option<DelayJson>>,
@@ -113,29 +113,6 @@ pub struct CorrelationJson {
     pub matrix: Vec<Vec<f64>>,
 }
 
-/// The test of the delayed term ([`DelayTest`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct WithoutDelayJson {
-    /// `ℓ0`.
-    pub loglik: f64,
-    /// `k0`.
-    pub fitted: usize,
-    /// `2 k0 − 2 ℓ0`.
-    pub aic: f64,
-    /// `k0 ln(nobs) − 2 ℓ0`.
-    pub bic: f64,
-    /// `2 (ℓ − ℓ0)`.
-    pub lr_statistic: f64,
-    /// Its degrees of freedom.
-    pub df: usize,
-    /// `P(χ²_df > statistic)`.
-    pub p_value: f64,
-    /// Whether the χ² law is only approximate.
-    pub approximate: bool,
-    /// The null model's dead time, where it is profiled.
-    pub input_delay: Option<f64>,
-}
-
 /// A joint profile's grid: `loglik[i][j]` at `(h_j, τ_i)`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointJson {
@@ -167,22 +144,6 @@ impl DelayJson {
             coarse: d.coarse,
             grid: grid.to_vec(),
             loglik: finite(loglik),
-        }
-    }
-}
-
-impl From<&DelayTest> for WithoutDelayJson {
-    fn from(t: &DelayTest) -> Self {
-        Self {
-            loglik: t.loglik,
-            fitted: t.fitted,
-            aic: t.aic,
-            bic: t.bic,
-            lr_statistic: t.statistic,
-            df: t.df,
-            p_value: t.p_value,
-            approximate: t.approximate,
-            input_delay: t.input_delay,
         }
     }
 }
@@ -291,7 +252,7 @@ impl FitJson {
                 ..
             } => Self {
                 residuals: residuals.as_ref().map(|(at, r)| r.summary(*at)),
-                without_delay: without_delay.as_ref().map(WithoutDelayJson::from),
+                without_delay: without_delay.clone(),
                 ..Self::of_report(report, evaluations, seconds)
             },
         }
