@@ -21,9 +21,12 @@ pub struct RunConfig {
     pub dt: f64,
     /// Number of steps `K = round(horizon / dt)`: rows `k = 0..=K`.
     pub steps: usize,
-    /// The delays in steps of `dt`: `d = h / dt`, and the dead time's whole steps and
-    /// fraction.
+    /// The delays in steps of the integration grid `dt / substeps`: `d = h substeps / dt`,
+    /// and the dead time's whole steps and fraction.
     pub delays: DelaySteps,
+    /// The integration grid's steps per sample (model.md §4, "The integration grid"): 1
+    /// integrates on the record's grid.
+    pub substeps: usize,
     /// The seed.
     pub seed: u64,
     /// The grid `t0 + k dt`.
@@ -80,9 +83,14 @@ impl Validated {
         })?;
         // the simulator's delay history: min(d, K) + 1 states of N, within the same limit
         // as an estimator's memory
-        let states = self.run.delays.state.min(self.run.steps) as u128 + 1;
-        let input =
-            crate::estimators::input_history_bytes(&self.model, self.grid(), Some(self.run.steps))?;
+        let n = self.run.substeps;
+        let inner_steps = self.run.steps.saturating_mul(n);
+        let states = self.run.delays.state.min(inner_steps) as u128 + 1;
+        let input = crate::estimators::input_history_bytes(
+            &self.model,
+            self.grid().integration(n)?,
+            Some(inner_steps),
+        )?;
         let bytes = states
             .saturating_mul(self.model.dim() as u128 * 8)
             .saturating_add(input);

@@ -79,6 +79,7 @@ fn larger() -> LinearDelaySystem {
         intensities: [("beta".to_string(), 4.0)].into_iter().collect(),
         values: Default::default(),
         sample_dt: None,
+        substeps: 1,
     }
 }
 

@@ -177,16 +177,19 @@ fn without_the_delayed_term_the_point_form_is_the_kalman_filter_of_the_sampled_p
 /// of the means' difference in the exact filter's standard deviations, the largest
 /// relative difference of the variances, and the log-likelihood's difference per sample
 /// (measured: 0.125–0.126, 1.5–1.7 %, 0.019–0.021; the same with 100 steps a year). The
-/// `ekf` on the record's own spacing, whose Euler transition is one year long, is farther.
+/// `ekf` on the record's own spacing (`[run] substeps = 1`), whose Euler transition is one
+/// year long, is farther; on its integration grid (model.md §4, the default) it is the
+/// exact filter up to the grid's error (measured: 0.0003, 0.09 %, 5e-5).
 #[test]
 fn the_point_form_stays_within_its_stated_distance_of_the_exact_filter() {
     let v = validated(YEARLY);
+    let on_its_spacing = validated(&YEARLY.replace("seed    = 1", "seed    = 1\nsubsteps = 1"));
     let per_year = 50;
-    let distance = |e: Estimator| {
+    let distance = |v: &Validated, e: Estimator| {
         let (mut sq, mut count, mut var_max, mut loglik_max) = (0.0, 0usize, 0.0_f64, 0.0_f64);
         for seed in 0..20 {
             let record = yearly_record(YEARLY, per_year, seed);
-            let (point, truth) = (run(&v, e, &record), exact(YEARLY, per_year, &record));
+            let (point, truth) = (run(v, e, &record), exact(YEARLY, per_year, &record));
             for ((m, p, _), (me, pe, _)) in point.iter().zip(&truth).skip(4) {
                 sq += ((m - me) / pe.sqrt()).powi(2);
                 count += 1;
@@ -199,9 +202,14 @@ fn the_point_form_stays_within_its_stated_distance_of_the_exact_filter() {
         eprintln!("{e}: rms {rms:.4}, variance {var_max:.4}, loglik/sample {loglik_max:.5}");
         (rms, var_max, loglik_max)
     };
-    let coarse = distance(Estimator::Ekf);
+    let coarse = distance(&on_its_spacing, Estimator::Ekf);
+    let (rms, var_max, loglik_max) = distance(&v, Estimator::Ekf);
+    assert!(
+        rms <= 0.01 && var_max <= 0.01 && loglik_max <= 1e-3,
+        "the ekf on its integration grid: {rms}, {var_max}, {loglik_max}"
+    );
     for e in THEOREM1 {
-        let (rms, var_max, loglik_max) = distance(e);
+        let (rms, var_max, loglik_max) = distance(&v, e);
         assert!(rms <= 0.15, "{e}: rms {rms}");
         assert!(var_max <= 0.03, "{e}: variance {var_max}");
         assert!(loglik_max <= 0.03, "{e}: loglik {loglik_max}");

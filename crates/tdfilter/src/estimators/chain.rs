@@ -401,6 +401,7 @@ impl super::Descriptor for ChainDescriptor {
         super::Supports {
             every_start: false,
             names_in_a: true,
+            exact_transition: false,
         }
     }
 

@@ -24,7 +24,7 @@
 
 use super::gaussian::{inverse_and_logdet, loglik_term};
 use super::{Filter, FilterState, Theorem1Variant};
-use crate::error::{Error, Num, Result};
+use crate::error::{Error, Result};
 use crate::model::{Alloc, DelayModel, ExtendedModel, Frame, Grid, MatrixOf, Prior, VectorOf};
 use crate::ring::Ring;
 use crate::validate::{all_finite, nonnegative_diagonal};
@@ -35,44 +35,18 @@ use nalgebra::{DefaultAllocator, Dim, Dyn, U1};
 pub const SUBSTEP_ACCURACY: f64 = 1e-3;
 
 /// The most sub-steps per sample (a larger need is refused, naming it).
-pub const MAX_SUBSTEPS: usize = 100_000;
+pub const MAX_SUBSTEPS: usize = crate::model::MAX_INTEGRATION_STEPS;
 
 /// The sub-steps per sample of the point-sample form: `n = ceil(ρ dt / SUBSTEP_ACCURACY)`
-/// (at least 1), with the rate bound
-///
-/// ```text
-/// ρ = ‖a1‖∞ + ‖a1d‖∞ + 2 Σ |a2_ijk| · max_i (|m0_i| + 3 sqrt(P0_ii))
-/// ```
-///
-/// (the row-sum norms of the linear drift, and the bilinear term at three standard
-/// deviations of the prior, with the paper's factor 2), so that explicit Euler's error
-/// over one sub-step, `O((ρ δ)²)`, stays below `1e-6` of the moments.
+/// (at least 1) with the rate bound `ρ` of [`crate::model::rate_bound`], so that explicit
+/// Euler's error over one sub-step, `O((ρ δ)²)`, stays below `1e-6` of the moments.
 pub fn substeps(model: &ExtendedModel, prior: &Prior<Dyn>, dt: f64) -> Result<usize> {
-    let prior = prior.resolved(model.n);
-    let norm = |a: &nalgebra::DMatrix<f64>| {
-        a.row_iter()
-            .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
-            .fold(0.0, f64::max)
-    };
-    let (m0, p0) = (prior.m0(), prior.p0());
-    let scale = (0..m0.len())
-        .map(|i| m0[i].abs() + 3.0 * p0[(i, i)].max(0.0).sqrt())
-        .fold(0.0, f64::max);
-    let bilinear: f64 = model.a2.iter().map(|t| t.c.abs()).sum::<f64>() * 2.0 * scale;
-    let rho = norm(&model.a1) + norm(&model.a1d) + bilinear;
-    let n = (rho * dt / SUBSTEP_ACCURACY).ceil().max(1.0);
-    if n.is_nan() || n > MAX_SUBSTEPS as f64 {
-        return Err(Error::Invalid {
-            what: "observation.samples".into(),
-            message: format!(
-                "point samples {} apart need {} sub-steps (rate bound ρ = {}), more than {MAX_SUBSTEPS}: the model's rates are too fast for its record's spacing (use the ekf)",
-                Num(dt),
-                Num(n),
-                Num(rho)
-            ),
-        });
-    }
-    Ok(n as usize)
+    crate::model::steps_for_accuracy(
+        crate::model::rate_bound(model, prior),
+        dt,
+        SUBSTEP_ACCURACY,
+        "observation.samples",
+    )
 }
 
 /// A Theorem 1 filter reading point samples (module docs; model.md §4, "Point samples").
@@ -104,8 +78,10 @@ where
     nans: Vec<f64>,
     /// The record step `k`.
     k: usize,
-    /// The known input (model.md §12), held over each record step (zero-order hold).
+    /// The known input (model.md §12) on the sub-step grid, held over each record step
+    /// (zero-order hold), and the input of the current record step.
     input: Option<crate::model::KnownInput<D, O>>,
+    u: Vec<f64>,
 }
 
 impl<D: Dim, O: Dim> PointFilter<D, O>
@@ -139,8 +115,13 @@ where
         let r_sample = frame.r.scale(1.0 / dt);
         let cross_sample = frame.cross.scale(1.0 / dt);
         let (r_sample_inv, r_sample_logdet) = inverse_and_logdet(r_sample.clone(), "R/dt")?;
+        // the input is held over each sample interval and its dead time counted on the
+        // sub-step grid, so that each sub-step sees the delayed input of its own time
+        // (exact zero-order hold in the limit, model.md §12)
         let input = input_model
-            .map(|i| crate::model::KnownInput::new(&i, tau, frame, &grid, horizon))
+            .map(|i| {
+                crate::model::KnownInput::new(&i, tau, frame, &fine, horizon.map(|h| h.saturating_mul(n)))
+            })
             .transpose()?;
         let (nd, no) = inner.stepper().model().dims();
         let gains = Ring::try_new(
@@ -163,6 +144,7 @@ where
             nans: vec![f64::NAN; no.value()],
             k: 0,
             input,
+            u: Vec::new(),
         })
     }
 
@@ -182,11 +164,17 @@ where
         let (k, t) = (self.k, self.grid.time(self.k));
         super::runtime::check_len(k, self.zeros.len(), y)?;
         if let Some(input) = &mut self.input {
-            input.take(k)?;
+            input.take(k.saturating_mul(self.n))?;
         }
         let updated = self.update(y)?;
         self.inner.correct(updated);
-        for _ in 0..self.n {
+        for j in 0..self.n {
+            if j > 0 && self.input.is_some() {
+                self.apply_input()?;
+                if let Some(input) = &mut self.input {
+                    input.take(k.saturating_mul(self.n) + j)?;
+                }
+            }
             self.inner
                 .step_with_frame(&self.blind, &self.zeros, &self.nans)?;
         }
@@ -281,11 +269,22 @@ where
     /// Give the known input `u_k` of the next sample interval (model.md §12): the update
     /// at `t_k` reads `A0(t_k)`, every sub-step to `t_{k+1}` the drift's `c0(t_k)`.
     pub fn set_input(&mut self, u: &[f64]) -> Result<()> {
+        if self.input.is_none() {
+            return Err(super::no_input());
+        }
+        self.u.clear();
+        self.u.extend_from_slice(u);
+        self.apply_input()
+    }
+
+    /// The record step's input `u_k` at the next sub-step: `c0` with the delayed input of
+    /// that sub-step's time, into the frame and the sub-steps' frame.
+    fn apply_input(&mut self) -> Result<()> {
         let Some(input) = &mut self.input else {
             return Err(super::no_input());
         };
         let frame = self.inner.frame_mut();
-        input.apply(u, frame)?;
+        input.apply(&self.u, frame)?;
         self.blind.c0.copy_from(&frame.c0);
         self.blind.obs_a0.copy_from(&frame.obs_a0);
         Ok(())

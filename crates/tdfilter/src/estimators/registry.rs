@@ -77,6 +77,10 @@ pub struct Supports {
     pub every_start: bool,
     /// A name without a value in `a`: a term `θ x(t)` (model.md §3).
     pub names_in_a: bool,
+    /// The exact transition between point samples of a model that has one
+    /// ([`ExtendedModel::exact_between_samples`], model.md §4): it then steps once a sample,
+    /// not on the integration grid.
+    pub exact_transition: bool,
 }
 
 /// The sizes an estimator's memory and work depend on: the state `n = N`, the samples `m =
@@ -497,7 +501,9 @@ fn check_memory(
         _ => *spec,
     };
     let history = d.saturating_mul(substeps.unwrap_or(1));
-    let input = input_history_bytes(model, grid, spec.horizon)?;
+    // the point form keeps the input's history on its sub-step grid
+    let input_grid = grid.integration(substeps.unwrap_or(1))?;
+    let input = input_history_bytes(model, input_grid, spec.horizon)?;
     let bytes = spec
         .memory_bytes(n, m, history, model.delayed_components())
         .saturating_add(input);
@@ -564,6 +570,20 @@ pub fn runtime_estimator(
                 spec.estimator
             ),
         });
+    }
+    let exact = descriptor.supports().exact_transition && model.exact_between_samples();
+    if model.substeps > 1 && descriptor.theorem1().is_none() && !exact {
+        // the integration grid under the record's (model.md §4): built on the fine grid,
+        // stepped n times a sample
+        let n = model.substeps;
+        let spec = match spec.horizon {
+            Some(h) => spec.horizon(h.saturating_add(1).saturating_mul(n)),
+            None => spec,
+        };
+        let inner = runtime_estimator(&model.on_integration_grid(), prior, grid.integration(n)?, spec)?;
+        return Ok(Box::new(super::integration::OnIntegrationGrid::new(
+            inner, grid, n,
+        )));
     }
     descriptor.check(model, prior, grid)?;
     let substeps = descriptor.substeps(model, prior, grid)?;

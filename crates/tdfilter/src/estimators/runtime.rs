@@ -322,6 +322,21 @@ pub fn runtime_simulator(
     seed: u64,
     horizon: Option<usize>,
 ) -> Result<Box<dyn RuntimeSimulator>> {
+    if model.substeps > 1 {
+        // the truth on the integration grid under the record's (model.md §4)
+        let n = model.substeps;
+        let inner = runtime_simulator(
+            &model.on_integration_grid(),
+            truth,
+            grid.integration(n)?,
+            seed,
+            // the last sample's interval too: its n steps are the run's
+            horizon.map(|h| h.saturating_add(1).saturating_mul(n)),
+        )?;
+        return Ok(Box::new(super::integration::SimulatorOnIntegrationGrid::new(
+            inner, model, grid, n,
+        )));
+    }
     with_dims!(
         model.dim(),
         model.obs_dim(),

@@ -14,7 +14,7 @@ use crate::model::Truth;
 use crate::model::{
     ExtendedModel, LinearDelaySystem, ObservationEquation, ParameterModel, StateEquation, extend,
 };
-use crate::model::{Grid, InputSignal, Prior, Start};
+use crate::model::{Grid, InputSignal, Prior, Start, integration_steps};
 use nalgebra::DMatrix;
 use nalgebra::DVector;
 use serde::Deserialize;
@@ -115,6 +115,35 @@ pub struct RunSection {
     /// The most memory one estimator may take, in bytes (default 4 GiB).
     #[serde(default)]
     pub max_memory: Option<u64>,
+    /// Integration steps per sample interval, a number or `"auto"` (the default: chosen by
+    /// accuracy), for point samples (model.md §4, "The integration grid").
+    #[serde(default)]
+    pub substeps: Option<Substeps>,
+}
+
+/// `[run] substeps`: a number of integration steps per sample, or `"auto"`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Substeps {
+    /// That many.
+    Count(u64),
+    /// `"auto"`: chosen by accuracy ([`crate::model::integration_steps`]).
+    Word(String),
+}
+
+impl Substeps {
+    /// The number given, `None` for `"auto"`; any other word is refused.
+    fn given(setting: Option<&Self>) -> Result<Option<usize>> {
+        match setting {
+            None => Ok(None),
+            Some(Substeps::Word(w)) if w == "auto" => Ok(None),
+            Some(Substeps::Word(w)) => Err(Error::Invalid {
+                what: "run.substeps".into(),
+                message: format!("`{w}`: expected a number of steps or \"auto\""),
+            }),
+            Some(Substeps::Count(n)) => Ok(Some(usize::try_from(*n).unwrap_or(usize::MAX))),
+        }
+    }
 }
 
 fn matrix(what: &str, rows: &[Vec<f64>], n: usize, m: usize) -> Result<DMatrix<f64>> {
@@ -194,6 +223,7 @@ impl Scenario {
                 .filter_map(|(k, v)| v.value.map(|x| (k.clone(), x)))
                 .collect(),
             sample_dt: Some(self.run.dt),
+            substeps: 1,
         }
     }
 
@@ -207,8 +237,8 @@ impl Scenario {
                 });
             }
         }
-        let system = self.system();
-        let model = extend(&system)?;
+        let mut system = self.system();
+        let mut model = extend(&system)?;
 
         let r = &self.run;
         let t0 = finite_scalar("run.t0", r.t0)?;
@@ -220,33 +250,6 @@ impl Scenario {
                 });
             }
         }
-        let delays = model.delays.steps(r.dt).map_err(|e| match e {
-            Error::NotPositive { value, .. } => Error::NotPositive {
-                what: "model.delay".into(),
-                value,
-            },
-            other => other,
-        })?;
-        let steps = (r.horizon / r.dt).round();
-        if !(1.0..=1e12).contains(&steps) {
-            return Err(Error::Invalid {
-                what: "run.horizon".into(),
-                message: format!(
-                    "horizon / dt = {} steps: expected between 1 and 1e12",
-                    Num(steps)
-                ),
-            });
-        }
-        let run = RunConfig {
-            t0,
-            dt: r.dt,
-            steps: steps as usize,
-            delays,
-            seed: r.seed,
-            grid: Grid::new(t0, r.dt)?,
-            max_memory: r.max_memory.unwrap_or(EstimatorSpec::DEFAULT_MAX_MEMORY),
-        };
-        run.grid.check_resolution(t0 + r.horizon)?;
 
         let big_n = model.dim();
         let f = &self.filter;
@@ -351,6 +354,42 @@ impl Scenario {
             .cross_covariance(rtd)
             .map_err(named("filter.cross_covariance0"))?
             .with_start(f.start);
+
+        // the integration grid under the record's (model.md §4): resolved once, at the
+        // scenario's values, so that a fit's likelihood is one function of its constants
+        let substeps = integration_steps(&model, &prior, r.dt, Substeps::given(r.substeps.as_ref())?)?;
+        if substeps != model.substeps {
+            system.substeps = substeps;
+            model = extend(&system)?;
+        }
+        let delays = model.delays.steps(r.dt / substeps as f64).map_err(|e| match e {
+            Error::NotPositive { value, .. } => Error::NotPositive {
+                what: "model.delay".into(),
+                value,
+            },
+            other => other,
+        })?;
+        let steps = (r.horizon / r.dt).round();
+        if !(1.0..=1e12).contains(&steps) {
+            return Err(Error::Invalid {
+                what: "run.horizon".into(),
+                message: format!(
+                    "horizon / dt = {} steps: expected between 1 and 1e12",
+                    Num(steps)
+                ),
+            });
+        }
+        let run = RunConfig {
+            t0,
+            dt: r.dt,
+            steps: steps as usize,
+            delays,
+            substeps,
+            seed: r.seed,
+            grid: Grid::new(t0, r.dt)?,
+            max_memory: r.max_memory.unwrap_or(EstimatorSpec::DEFAULT_MAX_MEMORY),
+        };
+        run.grid.check_resolution(t0 + r.horizon)?;
 
         let truth = self
             .truth

@@ -74,6 +74,9 @@ pub struct ExtendedModel {
     pub noise_per_sample: bool,
     /// The known input's coefficients, if the model has an input (model.md §12).
     pub input: Option<InputModel>,
+    /// The integration grid's steps per sample, `n >= 1` (model.md §4, "The integration
+    /// grid"; [`LinearDelaySystem::substeps`]).
+    pub substeps: usize,
 }
 
 /// How a known input `u(t) ∈ R^L` enters the extended model (model.md §12): the drift gets
@@ -547,6 +550,22 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let mut obs_z = DMatrix::zeros(m, big_n);
     obs_z.view_mut((0, 0), (m, n)).copy_from(&obs_a);
     let input = input_model(sys, n, big_n, m)?;
+    let substeps = match (sys.substeps, sys.observation.samples) {
+        (0, _) => {
+            return Err(Error::Invalid {
+                what: "run.substeps".into(),
+                message: "at least one integration step per sample".into(),
+            });
+        }
+        (1, _) | (_, Sampling::Point) => sys.substeps,
+        _ => {
+            return Err(Error::Invalid {
+                what: "run.substeps".into(),
+                message: "integration steps between samples need point samples (model.md §4)"
+                    .into(),
+            });
+        }
+    };
     Ok(ExtendedModel {
         n,
         parameters,
@@ -562,11 +581,36 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         delays: Delays::state(st.delay).with_input(input.as_ref().map_or(0.0, |i| i.1)),
         samples: sys.observation.samples,
         noise_per_sample: !sys.observation.noise_std.is_empty(),
+        substeps,
         input: input.map(|i| i.0),
     })
 }
 
 impl ExtendedModel {
+    /// The same model on its integration grid (model.md §4, "The integration grid"), for
+    /// a grid of step `dt / n`: the observation's `B` divided by `sqrt(n)`, so that a
+    /// sample's noise covariance `R_inner / (dt / n)` stays the record's `R / dt`, and one
+    /// step per sample of that grid.
+    pub fn on_integration_grid(&self) -> ExtendedModel {
+        let scale = (self.substeps.max(1) as f64).sqrt().recip();
+        ExtendedModel {
+            obs_b: &self.obs_b * scale,
+            substeps: 1,
+            ..self.clone()
+        }
+    }
+
+    /// Whether the model is integrated exactly between point samples (model.md §4, "Exact
+    /// between samples"): point samples of a linear model (nothing unknown in the state)
+    /// without a delayed state term, `a1d = 0` — the `ekf` then steps once a sample with
+    /// the matrix exponential ([`ExactTransition`](super::ExactTransition)).
+    pub fn exact_between_samples(&self) -> bool {
+        self.samples == Sampling::Point
+            && self.a2.is_empty()
+            && self.a2_now.is_empty()
+            && self.a1d.iter().all(|v| *v == 0.0)
+    }
+
     /// `N = n + p`, the dimension of `z`.
     pub fn dim(&self) -> usize {
         self.c0.len()

@@ -60,6 +60,12 @@ impl Grid {
         self.dt
     }
 
+    /// The integration grid of `n` steps per step of this one, `t0 + j dt / n` (model.md
+    /// §4, "The integration grid").
+    pub fn integration(&self, n: usize) -> Result<Self> {
+        Self::new(self.t0, self.dt / n.max(1) as f64)
+    }
+
     /// The delay `h` in steps, `d = h / dt`: an error unless it is a whole number of steps.
     pub fn delay_steps(&self, delay: f64) -> Result<usize> {
         delay_steps(delay, self.dt)

@@ -39,6 +39,10 @@ where
     /// `c0` and `A0` without the input.
     c0: VectorOf<D>,
     a0: VectorOf<O>,
+    /// The delayed input's jump within the step, `bu_delay (u_{k-d_u-1} − u_{k-d_u})`
+    /// (zero when `f = 0`): what the exact transition adds to the step's mean
+    /// ([`ExactTransition`](super::ExactTransition), model.md §4).
+    jump: VectorOf<D>,
 }
 
 impl<D: Dim, O: Dim> KnownInput<D, O>
@@ -84,6 +88,7 @@ where
             given: false,
             c0: frame.c0.clone(),
             a0: frame.obs_a0.clone(),
+            jump: frame.c0.scale(0.0),
         })
     }
 
@@ -157,6 +162,16 @@ where
                 }
             }
             frame.c0[i] = c;
+            // c_old − c_new over the step's two pieces (zero before t0 counts as input 0)
+            let mut jump = 0.0;
+            if self.frac > 0.0 {
+                for j in 0..l {
+                    let old = far.map_or(0.0, |u| u[j]);
+                    let new = near.map_or(0.0, |u| u[j]);
+                    jump += self.bu_delay[(i, j)] * (old - new);
+                }
+            }
+            self.jump[i] = jump;
         }
         for i in 0..self.a0.len() {
             let mut a = self.a0[i];
@@ -185,8 +200,15 @@ where
         Ok(())
     }
 
+    /// The delayed input's jump within the current step, `bu_delay (u_old − u_new)`
+    /// (model.md §4, "Exact between samples"; zero when the dead time is whole steps).
+    pub fn delayed_jump(&self) -> &VectorOf<D> {
+        &self.jump
+    }
+
     /// Back to step 0, the frame's `c0` and `A0` restored.
     pub fn restart(&mut self, frame: &mut Frame<D, O>) {
+        self.jump.fill(0.0);
         self.k = 0;
         self.given = false;
         self.past.fill(0.0);

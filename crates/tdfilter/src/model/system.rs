@@ -173,6 +173,11 @@ pub struct LinearDelaySystem {
     /// The sampling interval `dt` of the records, needed (and only used) when the
     /// observation noise is given per sample ([`ObservationEquation::noise_std`]).
     pub sample_dt: Option<f64>,
+    /// The integration grid's steps per sample interval, `n >= 1` (model.md §4, "The
+    /// integration grid"): the model is integrated on `dt / n` between point samples; 1
+    /// integrates on the record's grid. A scenario resolves `[run] substeps` into it
+    /// ([`integration_steps`](super::integration_steps)).
+    pub substeps: usize,
 }
 
 impl LinearDelaySystem {
@@ -205,6 +210,7 @@ impl LinearDelaySystem {
             intensities: BTreeMap::new(),
             values: BTreeMap::new(),
             sample_dt: None,
+            substeps: 1,
         }
     }
 }

@@ -122,6 +122,7 @@ pub fn system(
         intensities: Default::default(),
         values: Default::default(),
         sample_dt: None,
+        substeps: 1,
     }
 }
 

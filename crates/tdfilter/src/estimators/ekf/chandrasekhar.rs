@@ -195,7 +195,7 @@ where
             c.l[(n + j) * len + j] = 1.0;
             for i in 0..n {
                 c.m[j * alpha + i] = filtered[(i, j)];
-                c.m[(n + j) * alpha + n + i] = self.frame.q[(i, j)] * self.grid.dt();
+                c.m[(n + j) * alpha + n + i] = self.q_step[(i, j)];
                 c.m[(2 * n + j) * alpha + 2 * n + i] = -p0[(i, j)];
             }
         }

@@ -139,9 +139,9 @@ where
         k: usize,
     ) -> Result<()> {
         let nd = self.model.dims().0;
-        let (n, r, len, dt) = (nd.value(), self.delayed.len(), self.len(), self.grid.dt());
+        let (n, r, len) = (nd.value(), self.delayed.len(), self.len());
         let first = n + slot * r; // the oldest slot's first index in X
-        let (sigma, rows, f) = (&mut self.sigma, &mut self.rows, &self.frame);
+        let (sigma, rows, q_step) = (&mut self.sigma, &mut self.rows, &self.q_step);
         let at = |s: &[f64], i: usize, j: usize| s[packed(len, i, j)];
         // rows[:, b] = Cov(z_{k+1}, X_b) = F0 Σ[z, b] + F1 Σ[w_{k-d}, b], for every b.
         for b in 0..len {
@@ -157,9 +157,9 @@ where
                 *o = acc;
             }
         }
-        // Cov(z_{k+1}, z_{k+1}) = rows[:, z] F0ᵀ + rows[:, w_{k-d}] F1ᵀ + Q dt.
+        // Cov(z_{k+1}, z_{k+1}) = rows[:, z] F0ᵀ + rows[:, w_{k-d}] F1ᵀ + Q dt (or Q_δ).
         let corner = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| {
-            let mut acc = f.q[(i, j)] * dt;
+            let mut acc = q_step[(i, j)];
             for l in 0..n {
                 acc += rows[l * n + i] * f0[(j, l)];
             }
@@ -219,11 +219,27 @@ where
     /// at the estimate for a bilinear model); the gain watched for convergence on complete
     /// samples of a linear model.
     pub(super) fn full_step(&mut self, y: &VectorOf<O>, complete: bool) -> Result<()> {
-        let (k, dt) = (self.k, self.grid.dt());
-        let t = self.grid.time(k);
-        let (nd, no) = self.model.dims();
-        let (m, r, d) = (no.value(), self.delayed.len(), self.d);
         let observed = y.iter().filter(|v| !v.is_nan()).count();
+        let update = match observed {
+            0 => None,
+            _ => Some(self.full_update(y, complete, observed)?),
+        };
+        self.full_predict(update.filter(|_| complete))
+    }
+
+    /// The full step's measurement update (model.md §8, §10): `S`, the gain, `ℓ`, `X += W
+    /// ν`, `Σ -= W Uᵀ`. A sample with nothing observed has `W = 0`, `S = R̃`, a term of
+    /// `ℓ` of exactly 0: it changes nothing and is skipped (the steps between samples of
+    /// the integration grid, model.md §4).
+    fn full_update(
+        &mut self,
+        y: &VectorOf<O>,
+        complete: bool,
+        observed: usize,
+    ) -> Result<(MatrixOf<O, O>, f64)> {
+        let k = self.k;
+        let no = self.model.dims().1;
+        let m = no.value();
 
         // Missing components (model.md §10): their rows of A and A0 and their sample set to
         // zero, R/dt decoupled (identity there), so the update is that of the observed ones.
@@ -262,6 +278,16 @@ where
         self.add_loglik(term, observed);
         self.update_mean(&nu);
         self.correct_sigma();
+        Ok((s_inv, s_logdet))
+    }
+
+    /// The full step's prediction (model.md §8); with the `S⁻¹`, `log det S` of a
+    /// complete sample's update, the gain watched for convergence.
+    fn full_predict(&mut self, complete: Option<(MatrixOf<O, O>, f64)>) -> Result<()> {
+        let (k, dt) = (self.k, self.grid.dt());
+        let t = self.grid.time(k);
+        let nd = self.model.dims().0;
+        let (r, d) = (self.delayed.len(), self.d);
 
         // Predict: z_{k+1} = z_k + f(z_k, z_{k-d}) dt; the oldest slot (z_{k-d}) then takes
         // the delayed components of z_k.
@@ -276,9 +302,12 @@ where
         if let Some(j) = self.model.current_jacobian(&z) {
             j0 += j; // a name in `a`: θ x(t) linearised at the estimate (model.md §8)
         }
-        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + j0 * dt;
+        let f0 = match &self.exact {
+            Some(exact) => exact.f.clone(), // linear: j0 = a1
+            None => MatrixOf::<D, D>::identity_generic(nd, nd) + j0 * dt,
+        };
         let f1 = (&self.frame.a1d + a2.dot_current(&z)) * dt; // only the delayed columns are non-zero
-        let z_next = &z + self.model.drift(&self.frame, &z, &zd) * dt;
+        let z_next = self.mean_transition(&z, &zd);
         if !all_finite(z_next.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
@@ -287,7 +316,7 @@ where
             });
         }
         self.predict_sigma(slot, &f0, &f1, k)?;
-        if self.steady_allowed() && complete {
+        if let (true, Some((s_inv, s_logdet))) = (self.steady_allowed(), complete) {
             let p_next = self.out_p.clone();
             if self.watch(&s_inv, &p_next, false) {
                 self.phase = Phase::Steady {

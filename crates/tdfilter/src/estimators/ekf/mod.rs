@@ -101,9 +101,14 @@ where
     s_logdet: f64,
     /// `S_k` in the Chandrasekhar phase.
     s: MatrixOf<O, O>,
-    /// The linear model's `F0 = I + a1 dt` and `F1 = a1d dt`.
+    /// The linear model's `F0 = I + a1 dt` (or `e^{a1 dt}`, exact) and `F1 = a1d dt`.
     f0: MatrixOf<D, D>,
     f1: MatrixOf<D, D>,
+    /// The state noise of a step: `Q dt`, or `Q_δ` of the exact transition.
+    q_step: MatrixOf<D, D>,
+    /// The exact transition between samples, where the model has one and the filter was
+    /// built for it (model.md §4, "Exact between samples").
+    exact: Option<crate::model::ExactTransition<D>>,
     chandrasekhar: Chandrasekhar,
     /// The gain `W` of the last full or Chandrasekhar step with the lags oldest first
     /// (`len x M`, column-major): `[z; w_{k-d}, .., w_{k-1}]`; frozen in the steady state.
@@ -174,6 +179,19 @@ where
         grid: Grid,
         horizon: Option<usize>,
     ) -> Result<Self> {
+        Self::with_transition(model, prior, grid, horizon, false)
+    }
+
+    /// As [`DelayEkf::with_horizon`], with the exact transition between samples when
+    /// `exact` (model.md §4, "Exact between samples": for a linear model without a delayed
+    /// state term, an error otherwise) instead of Euler's.
+    pub fn with_transition(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        horizon: Option<usize>,
+        exact: bool,
+    ) -> Result<Self> {
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, no) = model.dims();
         let (n, m) = (nd.value(), no.value());
@@ -218,7 +236,26 @@ where
         let mut z = prior.m0().clone();
         let mut out_p = prior.p0().clone();
         let linear = model.is_linear();
-        let f0 = MatrixOf::<D, D>::identity_generic(nd, nd) + &frame.a1 * dt;
+        let exact = match exact {
+            false => None,
+            true if linear && r == 0 => {
+                let (_, frac) = crate::model::dead_time_steps(model.delays().input, dt)?;
+                Some(crate::model::ExactTransition::new(&frame.a1, &frame.q, dt, frac)?)
+            }
+            true => {
+                return Err(Error::Invalid {
+                    what: "ekf".into(),
+                    message: "the exact transition needs a linear model without a delayed state term (model.md §4)".into(),
+                });
+            }
+        };
+        let (f0, q_step) = match &exact {
+            Some(e) => (e.f.clone(), e.q.clone()),
+            None => (
+                MatrixOf::<D, D>::identity_generic(nd, nd) + &frame.a1 * dt,
+                &frame.q * dt,
+            ),
+        };
         let f1 = &frame.a1d * dt;
         let stationary = prior.start() == crate::model::Start::Stationary;
         if stationary {
@@ -228,7 +265,7 @@ where
                     message: "the stationary start needs a linear model, nothing unknown in the state: fit the parameters as constants (tdfilter fit --fit NAME) or choose another start".into(),
                 });
             }
-            let law = stationary_law(&frame, &f0, &f1, &delayed, len, dt)?;
+            let law = stationary_law(&frame, &f0, &f1, &delayed, len, &q_step)?;
             for j in 0..len {
                 let start = column_start(len, j);
                 for i in j..len {
@@ -291,6 +328,8 @@ where
             r_dt,
             f0,
             f1,
+            q_step,
+            exact,
             chandrasekhar,
             gain: crate::ring::try_zeros(len * m, "the EKF's gain")?,
             convergence: Convergence::with_capacity(len * m + m * m + n * n),
@@ -428,7 +467,7 @@ where
     /// The mean's prediction of a linear model from the oldest slot (the ring: the slot is
     /// read, then takes `z_k`'s delayed components).
     fn predict_mean(&mut self) -> Result<()> {
-        let (k, dt, r) = (self.k, self.grid.dt(), self.delayed.len());
+        let (k, r) = (self.k, self.delayed.len());
         let oldest = (k + self.offset) % self.d;
         let mut zd = VectorOf::<D>::zeros_generic(self.model.dims().0, nalgebra::U1);
         let slot = &mut self.lags[oldest * r..(oldest + 1) * r];
@@ -436,7 +475,7 @@ where
             zd[comp] = slot[c];
             slot[c] = self.z[comp];
         }
-        let z_next = &self.z + self.model.drift(&self.frame, &self.z, &zd) * dt;
+        let z_next = self.mean_transition(&self.z, &zd);
         if !all_finite(z_next.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
@@ -446,6 +485,22 @@ where
         }
         self.z = z_next;
         Ok(())
+    }
+
+    /// The mean's transition `z_{k+1}` from `z_k` and `z_{k-d}`: Euler's `z + f(z, z_d) dt`,
+    /// or with the exact transition (model.md §4, "Exact between samples") `F z + Γ c̄ +
+    /// J (c_old − c_new)`, `c̄` the frame's `c0` (the step's mean).
+    fn mean_transition(&self, z: &VectorOf<D>, zd: &VectorOf<D>) -> VectorOf<D> {
+        match &self.exact {
+            None => z + self.model.drift(&self.frame, z, zd) * self.grid.dt(),
+            Some(exact) => {
+                let mut next = &exact.f * z + &exact.gamma * &self.frame.c0;
+                if let Some(input) = &self.input {
+                    next += &exact.jump * input.delayed_jump();
+                }
+                next
+            }
+        }
     }
 
     /// `X += W ν` with `W` (in [`DelayEkf::w`]) in the slots' layout.
@@ -483,6 +538,7 @@ impl super::Descriptor for EkfDescriptor {
         super::Supports {
             every_start: true,
             names_in_a: true,
+            exact_transition: true,
         }
     }
 
@@ -500,7 +556,8 @@ impl super::Descriptor for EkfDescriptor {
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
         super::runtime::build_in_dims!(b, DelayEkf, |model, prior, b| {
             let diffuse = prior.start() == crate::model::Start::Diffuse;
-            DelayEkf::with_horizon(model, &prior, b.grid, b.spec.horizon)?
+            let exact = b.model.exact_between_samples();
+            DelayEkf::with_transition(model, &prior, b.grid, b.spec.horizon, exact)?
                 .with_loglik_burn(if diffuse { b.model.n } else { 0 })
         })
     }

@@ -15,7 +15,7 @@ pub(super) const MAX_STATIONARY_LEN: usize = 2000;
 
 /// The stationary law of the discretised linear delay system (model.md §2, "The start"):
 /// the mean `μ` with `(a1 + a1d) μ = −c0` in every lag, and the covariance `Σ = F Σ Fᵀ +
-/// Q̃` (`Q̃ = Q dt` on `z`), solved by doubling (`Σ ← Σ + A Σ Aᵀ`, `A ← A²`, from `A = F`,
+/// Q̃` (`Q̃` the step's noise on `z`: `Q dt`, or `Q_δ` of the exact transition), solved by doubling (`Σ ← Σ + A Σ Aᵀ`, `A ← A²`, from `A = F`,
 /// `Σ = Q̃`, until the increment is below `1e-16` of `Σ` and `F^(2^j)` below `1e-8`);
 /// refused when the powers of `F` do not vanish (an eigenvalue of modulus `>= 1`).
 pub(super) fn stationary_law<D: Dim, O: Dim>(
@@ -24,7 +24,7 @@ pub(super) fn stationary_law<D: Dim, O: Dim>(
     f1: &MatrixOf<D, D>,
     delayed: &[usize],
     len: usize,
-    dt: f64,
+    q_step: &MatrixOf<D, D>,
 ) -> Result<StationaryLaw>
 where
     DefaultAllocator: Alloc<D, O>,
@@ -70,7 +70,7 @@ where
     let mut sigma = DMatrix::zeros(len, len);
     for i in 0..n {
         for j in 0..n {
-            sigma[(i, j)] = frame.q[(i, j)] * dt;
+            sigma[(i, j)] = q_step[(i, j)];
         }
     }
     // A = F^(2^j): the doubling converges when A Σ Aᵀ vanishes and A → 0 (every eigenvalue
