@@ -71,6 +71,7 @@ mod information;
 mod interval;
 mod joint;
 mod likelihood;
+mod marginal;
 mod optimise;
 mod problem;
 mod profile;

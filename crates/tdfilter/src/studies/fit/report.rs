@@ -207,6 +207,10 @@ impl Problem {
                 &mut warnings,
             );
         }
+        let mle = match &delay {
+            Some(d) => self.marginal_over_delay(mle, d, points, best, &mut warnings),
+            None => mle,
+        };
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
         if let Some(r) = mle.evaluation.ptd_bound_ratio.filter(|r| *r > 1.01) {
             warnings.push(Warning::new(WarningKind::Approximation, format!(
