@@ -50,7 +50,8 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let v = crate::load_scenario(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
-    let dt = source.grid().1;
+    let record_dt = source.grid().1;
+    let dt = v.delay_step(record_dt);
     let record = source.read_record()?;
     source.report_missing();
     let request = FitRequest {
@@ -128,7 +129,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
         if args.json {
             writeln!(stdout, "{report}")
         } else {
-            print_table(&mut stdout, &report, &summary.delay, delays, steps, dt, obs).and_then(
+            print_table(&mut stdout, &report, &summary.delay, delays, steps, record_dt, obs).and_then(
                 |()| match (&fitted, fit.input_delays()) {
                     (Fitted::Joint(joint), Some(taus)) => match &joint.input_delay {
                         Some(d) => writeln!(

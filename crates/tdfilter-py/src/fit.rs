@@ -114,7 +114,7 @@ impl Scenario {
         let started = std::time::Instant::now();
         let record = self.record(py, t, y, u, time_unit)?;
         let fit = names(fit, "fit")?;
-        let dt = record.dt();
+        let dt = self.v.delay_step(record.dt());
         let constants: Vec<FittedConstant> = fit
             .unwrap_or_default()
             .iter()

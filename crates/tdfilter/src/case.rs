@@ -131,6 +131,13 @@ impl Validated {
         self.estimator_on(spec, self.grid())
     }
 
+    /// The step a delay is counted in on a record of spacing `dt`: the integration grid's,
+    /// `dt / substeps` (model.md §4, "The integration grid"), so that a state delay or a
+    /// candidate of `fit --delay` may lie between samples.
+    pub fn delay_step(&self, dt: f64) -> f64 {
+        dt / self.model.substeps.max(1) as f64
+    }
+
     /// The scenario's grid `t0 + k dt`.
     pub fn grid(&self) -> Grid {
         self.run.grid

@@ -65,9 +65,16 @@ fn input(k: usize) -> f64 {
 /// — `(m, P, ℓ)` after each sample, `ℓ` against the no-signal law (model.md §9).
 fn exact_kalman(y: &[f64]) -> Vec<(f64, f64, f64)> {
     let (a, g, s, sv) = (-0.5_f64, 0.5, 0.2, 0.1);
-    let (f, q, r) = (a.exp(), s * s * ((2.0 * a).exp() - 1.0) / (2.0 * a), sv * sv);
+    let (f, q, r) = (
+        a.exp(),
+        s * s * ((2.0 * a).exp() - 1.0) / (2.0 * a),
+        sv * sv,
+    );
     let u = |k: isize| if k < 0 { 0.0 } else { input(k as usize) };
-    let (early, late) = (((a).exp() - (a / 2.0).exp()) / a, ((a / 2.0).exp() - 1.0) / a);
+    let (early, late) = (
+        ((a).exp() - (a / 2.0).exp()) / a,
+        ((a / 2.0).exp() - 1.0) / a,
+    );
     let (mut m, mut p, mut l) = (0.0, 1.0, 0.0);
     let mut out = Vec::new();
     for (k, &yk) in y.iter().enumerate() {
@@ -100,7 +107,10 @@ fn the_ekf_on_a_coarse_record_is_the_kalman_filter_of_the_exact_discretisation()
         .collect();
     y[100..110].fill(f64::NAN);
     let want = exact_kalman(&y);
-    for text in [FOPDT.to_string(), FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 7")] {
+    for text in [
+        FOPDT.to_string(),
+        FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 7"),
+    ] {
         let v = validated(&text);
         let mut est = v.estimator(EstimatorSpec::new(Estimator::Ekf, 0)).unwrap();
         for (k, (yk, (m, p, l))) in y.iter().zip(&want).enumerate() {
@@ -124,7 +134,9 @@ fn without_an_exact_transition_the_integration_grid_comes_within_its_error_of_th
     let y: Vec<f64> = (0..300).map(|k| (0.37 * k as f64).sin()).collect();
     let want = exact_kalman(&y);
     let distance = |v: &Validated| {
-        let mut est = v.estimator(EstimatorSpec::new(Estimator::ErlangChain, 0)).unwrap();
+        let mut est = v
+            .estimator(EstimatorSpec::new(Estimator::ErlangChain, 0))
+            .unwrap();
         let mut worst = 0.0_f64;
         for (k, (yk, (m, p, _))) in y.iter().zip(&want).enumerate() {
             est.set_input(&[input(k)]).unwrap();
@@ -134,16 +146,21 @@ fn without_an_exact_transition_the_integration_grid_comes_within_its_error_of_th
         worst
     };
     let on_grid = distance(&v);
-    let on_spacing = distance(&validated(&FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 1")));
+    let on_spacing = distance(&validated(
+        &FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 1"),
+    ));
     assert!(on_grid < 0.02, "on the integration grid: {on_grid} sd");
     assert!(on_spacing > 0.1, "on the record's spacing: {on_spacing} sd");
 }
 
 /// `dx = (−0.5 x − 0.3 x(t − 2.5)) dt + dW` sampled yearly: the delay is two and a half
 /// samples, a whole number of steps of the integration grid, and the `ekf` on the yearly
-/// record *is* the `ekf` on that grid with the samples between missing, bit for bit.
+/// record *is* the `ekf` on that grid with the samples between missing — up to the
+/// tolerance of its periodic steady state, which the other, not told the samples' period,
+/// does not enter.
 #[test]
-fn a_state_delay_between_samples_is_the_ekf_on_the_integration_grid_with_the_samples_between_missing() {
+fn a_state_delay_between_samples_is_the_ekf_on_the_integration_grid_with_the_samples_between_missing()
+ {
     let yearly = r#"
 [model]
 delay   = 2.5
@@ -167,14 +184,27 @@ horizon = 60.0
 dt      = @DT@
 @SUB@
 "#;
-    let v = validated(&yearly.replace("@B@", "0.5").replace("@DT@", "1.0").replace("@SUB@", ""));
+    let v = validated(
+        &yearly
+            .replace("@B@", "0.5")
+            .replace("@DT@", "1.0")
+            .replace("@SUB@", ""),
+    );
     let n = v.run.substeps;
-    assert_eq!(n, 80, "ρ = 0.8: 80 steps a year, and 2.5 years whole steps of 1/80");
+    assert_eq!(
+        n, 80,
+        "ρ = 0.8: 80 steps a year, and 2.5 years whole steps of 1/80"
+    );
     // the same system on the grid of 1/n, read at every step: b scaled so that a yearly
     // sample's noise is the same, R_fine / (1/n) = R / 1
     let b = format!("{:?}", 0.5 / (n as f64).sqrt());
     let dt = format!("{:?}", 1.0 / n as f64);
-    let fine = validated(&yearly.replace("@B@", &b).replace("@DT@", &dt).replace("@SUB@", "substeps = 1"));
+    let fine = validated(
+        &yearly
+            .replace("@B@", &b)
+            .replace("@DT@", &dt)
+            .replace("@SUB@", "substeps = 1"),
+    );
     let y: Vec<f64> = (0..60).map(|k| (0.9 * k as f64).sin() * 1.5).collect();
     let spec = EstimatorSpec::new(Estimator::Ekf, 0);
     let (mut coarse, mut on_grid) = (v.estimator(spec).unwrap(), fine.estimator(spec).unwrap());
@@ -184,9 +214,11 @@ dt      = @DT@
         for _ in 1..n {
             on_grid.step(&[f64::NAN]).unwrap();
         }
-        assert_eq!(coarse.m(), on_grid.m());
-        assert_eq!(coarse.p(), on_grid.p());
-        assert_eq!(coarse.loglik().to_bits(), on_grid.loglik().to_bits());
+        // the coarse one's gain converges to a periodic steady state (model.md §8), within
+        // its tolerance of the full recursion
+        assert_relative_eq!(coarse.m()[0], on_grid.m()[0], epsilon = 1e-10, max_relative = 1e-9);
+        assert_relative_eq!(coarse.p()[0], on_grid.p()[0], epsilon = 1e-10, max_relative = 1e-9);
+        assert_relative_eq!(coarse.loglik(), on_grid.loglik(), epsilon = 1e-8, max_relative = 1e-10);
     }
     // the Theorem 1 point form keeps the delay in whole samples, and says so
     let err = v

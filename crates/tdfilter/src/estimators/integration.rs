@@ -135,7 +135,12 @@ pub struct SimulatorOnIntegrationGrid {
 
 impl SimulatorOnIntegrationGrid {
     /// `inner` (on the integration grid of `n` steps per step of `grid`) for `model`.
-    pub fn new(inner: Box<dyn RuntimeSimulator>, model: &ExtendedModel, grid: Grid, n: usize) -> Self {
+    pub fn new(
+        inner: Box<dyn RuntimeSimulator>,
+        model: &ExtendedModel,
+        grid: Grid,
+        n: usize,
+    ) -> Self {
         Self {
             inner,
             n,

@@ -120,7 +120,13 @@ where
         // (exact zero-order hold in the limit, model.md §12)
         let input = input_model
             .map(|i| {
-                crate::model::KnownInput::new(&i, tau, frame, &fine, horizon.map(|h| h.saturating_mul(n)))
+                crate::model::KnownInput::new(
+                    &i,
+                    tau,
+                    frame,
+                    &fine,
+                    horizon.map(|h| h.saturating_mul(n)),
+                )
             })
             .transpose()?;
         let (nd, no) = inner.stepper().model().dims();

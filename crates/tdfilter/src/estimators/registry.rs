@@ -580,7 +580,12 @@ pub fn runtime_estimator(
             Some(h) => spec.horizon(h.saturating_add(1).saturating_mul(n)),
             None => spec,
         };
-        let inner = runtime_estimator(&model.on_integration_grid(), prior, grid.integration(n)?, spec)?;
+        let inner = runtime_estimator(
+            &model.on_integration_grid(),
+            prior,
+            grid.integration(n)?,
+            spec,
+        )?;
         return Ok(Box::new(super::integration::OnIntegrationGrid::new(
             inner, grid, n,
         )));

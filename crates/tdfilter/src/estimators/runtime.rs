@@ -333,9 +333,9 @@ pub fn runtime_simulator(
             // the last sample's interval too: its n steps are the run's
             horizon.map(|h| h.saturating_add(1).saturating_mul(n)),
         )?;
-        return Ok(Box::new(super::integration::SimulatorOnIntegrationGrid::new(
-            inner, model, grid, n,
-        )));
+        return Ok(Box::new(
+            super::integration::SimulatorOnIntegrationGrid::new(inner, model, grid, n),
+        ));
     }
     with_dims!(
         model.dim(),

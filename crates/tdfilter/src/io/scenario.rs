@@ -357,18 +357,22 @@ impl Scenario {
 
         // the integration grid under the record's (model.md §4): resolved once, at the
         // scenario's values, so that a fit's likelihood is one function of its constants
-        let substeps = integration_steps(&model, &prior, r.dt, Substeps::given(r.substeps.as_ref())?)?;
+        let substeps =
+            integration_steps(&model, &prior, r.dt, Substeps::given(r.substeps.as_ref())?)?;
         if substeps != model.substeps {
             system.substeps = substeps;
             model = extend(&system)?;
         }
-        let delays = model.delays.steps(r.dt / substeps as f64).map_err(|e| match e {
-            Error::NotPositive { value, .. } => Error::NotPositive {
-                what: "model.delay".into(),
-                value,
-            },
-            other => other,
-        })?;
+        let delays = model
+            .delays
+            .steps(r.dt / substeps as f64)
+            .map_err(|e| match e {
+                Error::NotPositive { value, .. } => Error::NotPositive {
+                    what: "model.delay".into(),
+                    value,
+                },
+                other => other,
+            })?;
         let steps = (r.horizon / r.dt).round();
         if !(1.0..=1e12).contains(&steps) {
             return Err(Error::Invalid {

@@ -55,8 +55,12 @@ where
             });
         }
         let (f, gamma, jump, qd) = dense_transition(&a, &q, dt, frac);
-        if !(f.iter().chain(gamma.iter()).chain(jump.iter()).chain(qd.iter()))
-            .all(|v| v.is_finite())
+        if !(f
+            .iter()
+            .chain(gamma.iter())
+            .chain(jump.iter())
+            .chain(qd.iter()))
+        .all(|v| v.is_finite())
         {
             return Err(Error::Invalid {
                 what: "the exact transition".into(),
@@ -91,7 +95,10 @@ fn dense_transition(
             .view_mut((0, n), (n, n))
             .copy_from(&(DMatrix::identity(n, n) * x));
         let e = block.exp();
-        (e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, n)).into_owned())
+        (
+            e.view((0, 0), (n, n)).into_owned(),
+            e.view((0, n), (n, n)).into_owned(),
+        )
     };
     let (f, gamma) = integral(dt);
     let (_, gamma_late) = integral((1.0 - frac) * dt);

@@ -77,6 +77,11 @@ pub struct ExtendedModel {
     /// The integration grid's steps per sample, `n >= 1` (model.md §4, "The integration
     /// grid"; [`LinearDelaySystem::substeps`]).
     pub substeps: usize,
+    /// The steps of this model's grid per sample: 1 on a record's grid; `n` for the model
+    /// on its integration grid ([`ExtendedModel::on_integration_grid`]), whose samples fall
+    /// every `n` steps with nothing observed between (what lets the `ekf`'s steady state be
+    /// periodic, model.md §8).
+    pub sampled_every: usize,
 }
 
 /// How a known input `u(t) ∈ R^L` enters the extended model (model.md §12): the drift gets
@@ -582,6 +587,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         samples: sys.observation.samples,
         noise_per_sample: !sys.observation.noise_std.is_empty(),
         substeps,
+        sampled_every: 1,
         input: input.map(|i| i.0),
     })
 }
@@ -596,6 +602,7 @@ impl ExtendedModel {
         ExtendedModel {
             obs_b: &self.obs_b * scale,
             substeps: 1,
+            sampled_every: self.substeps.max(1),
             ..self.clone()
         }
     }

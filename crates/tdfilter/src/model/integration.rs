@@ -88,7 +88,9 @@ pub fn integration_steps(
         if n == 0 || n > MAX_INTEGRATION_STEPS {
             return Err(Error::Invalid {
                 what: "run.substeps".into(),
-                message: format!("{n} integration steps per sample: expected 1 to {MAX_INTEGRATION_STEPS}"),
+                message: format!(
+                    "{n} integration steps per sample: expected 1 to {MAX_INTEGRATION_STEPS}"
+                ),
             });
         }
         return match whole(n) {
@@ -103,7 +105,12 @@ pub fn integration_steps(
             }),
         };
     }
-    let least = steps_for_accuracy(rate_bound(model, prior), dt, INTEGRATION_ACCURACY, "run.substeps")?;
+    let least = steps_for_accuracy(
+        rate_bound(model, prior),
+        dt,
+        INTEGRATION_ACCURACY,
+        "run.substeps",
+    )?;
     let most = least.saturating_mul(64).min(MAX_INTEGRATION_STEPS);
     (least..=most).find(|&n| whole(n)).ok_or_else(|| Error::Invalid {
         what: "run.substeps".into(),

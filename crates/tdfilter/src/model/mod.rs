@@ -27,10 +27,10 @@ pub use delays::{DelaySteps, Delays};
 pub use exact::ExactTransition;
 pub use extended::*;
 pub use grid::*;
+pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps, input_history_slots};
 pub use integration::{
     INTEGRATION_ACCURACY, MAX_INTEGRATION_STEPS, integration_steps, rate_bound, steps_for_accuracy,
 };
-pub use input::{InputKind, InputSignal, KnownInput, dead_time_steps, input_history_slots};
 pub use missing::is_complete;
 pub(crate) use missing::{decoupled, filled, observed_inverse};
 pub use prior::*;

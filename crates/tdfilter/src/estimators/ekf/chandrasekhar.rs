@@ -76,6 +76,7 @@ where
             self.phase = Phase::Steady {
                 since: k + 1,
                 sigma_at: 0,
+                period: 0,
             };
             self.s_inv = s_inv_k;
             self.s_logdet = s_logdet_k;
@@ -245,13 +246,22 @@ where
             Phase::Chandrasekhar => (self.k, None),
             Phase::Steady { since, .. } => (since, Some(since)),
         };
+        let (f0, f1) = (self.f0.clone(), self.f1.clone());
         if let Some(from) = self.phase.sigma_at() {
             let a = self.frame.obs_a.clone();
             let r_dt = self.r_dt.clone();
-            let (f0, f1) = (self.f0.clone(), self.f1.clone());
             for j in from..target {
                 self.gain_from_sigma(&a, &r_dt, j)?;
                 self.correct_sigma();
+                let slot = (j + self.offset) % self.d;
+                self.predict_sigma(slot, &f0, &f1, j)?;
+            }
+        }
+        // a periodic steady state: the frozen triangle is the step after a sample's;
+        // the steps with nothing observed since that sample, replayed (predictions alone)
+        let since = since.map(|since| since + self.blind_run);
+        if let (Phase::Steady { since: from, .. }, Some(to)) = (self.phase, since) {
+            for j in from..to {
                 let slot = (j + self.offset) % self.d;
                 self.predict_sigma(slot, &f0, &f1, j)?;
             }

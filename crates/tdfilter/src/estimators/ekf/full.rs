@@ -220,11 +220,16 @@ where
     /// samples of a linear model.
     pub(super) fn full_step(&mut self, y: &VectorOf<O>, complete: bool) -> Result<()> {
         let observed = y.iter().filter(|v| !v.is_nan()).count();
+        if complete {
+            self.p_sample.copy_from(&self.out_p);
+        }
         let update = match observed {
             0 => None,
             _ => Some(self.full_update(y, complete, observed)?),
         };
-        self.full_predict(update.filter(|_| complete))
+        self.full_predict(update.filter(|_| complete), observed == 0)?;
+        self.blind_run = if observed == 0 { self.blind_run + 1 } else { 0 };
+        Ok(())
     }
 
     /// The full step's measurement update (model.md §8, §10): `S`, the gain, `ℓ`, `X += W
@@ -282,8 +287,14 @@ where
     }
 
     /// The full step's prediction (model.md §8); with the `S⁻¹`, `log det S` of a
-    /// complete sample's update, the gain watched for convergence.
-    fn full_predict(&mut self, complete: Option<(MatrixOf<O, O>, f64)>) -> Result<()> {
+    /// complete sample's update, the gain watched for convergence — across the steps with
+    /// `nothing` observed between the samples of the integration grid, so that the steady
+    /// state is periodic there.
+    fn full_predict(
+        &mut self,
+        complete: Option<(MatrixOf<O, O>, f64)>,
+        nothing: bool,
+    ) -> Result<()> {
         let (k, dt) = (self.k, self.grid.dt());
         let t = self.grid.time(k);
         let nd = self.model.dims().0;
@@ -316,17 +327,20 @@ where
             });
         }
         self.predict_sigma(slot, &f0, &f1, k)?;
+        let between_samples = nothing && k % self.every != 0;
         if let (true, Some((s_inv, s_logdet))) = (self.steady_allowed(), complete) {
             let p_next = self.out_p.clone();
             if self.watch(&s_inv, &p_next, false) {
                 self.phase = Phase::Steady {
                     since: k + 1,
                     sigma_at: k + 1,
+                    period: self.every - 1,
                 };
+                self.p_after.copy_from(&p_next);
                 self.s_inv = s_inv;
                 self.s_logdet = s_logdet;
             }
-        } else {
+        } else if !between_samples {
             self.convergence.reset();
         }
         for (c, &comp) in self.delayed.iter().enumerate() {

@@ -123,6 +123,16 @@ where
     stationary_start: bool,
     /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
     input: Option<crate::model::KnownInput<D, O>>,
+    /// The steps with nothing observed since the last sample (model.md §8: a periodic
+    /// steady state repeats them).
+    blind_run: usize,
+    /// Samples fall every `every` steps, the steps between observing nothing (the
+    /// integration grid's, model.md §4); 1 on a record's own grid.
+    every: usize,
+    /// `Cov(z)` at a sample's time and just after it, frozen with the gain of a periodic
+    /// steady state (the one the integration grid reads at the sample times).
+    p_sample: MatrixOf<D, D>,
+    p_after: MatrixOf<D, D>,
 }
 
 /// Where the recursion is (model.md §8).
@@ -132,8 +142,14 @@ enum Phase {
     Full,
     /// The gain through `L_k M_k L_kᵀ`; the triangle holds `Σ_0`.
     Chandrasekhar,
-    /// The mean alone; the gain frozen from step `since`, the triangle holding `Σ_{sigma_at}`.
-    Steady { since: usize, sigma_at: usize },
+    /// The mean alone; the gain frozen from step `since`, the triangle holding `Σ_{sigma_at}`;
+    /// samples every `period + 1` steps, the `period` between with nothing observed (the
+    /// integration grid's, model.md §4; 0 when every step is a sample).
+    Steady {
+        since: usize,
+        sigma_at: usize,
+        period: usize,
+    },
 }
 
 impl Phase {
@@ -240,7 +256,9 @@ where
             false => None,
             true if linear && r == 0 => {
                 let (_, frac) = crate::model::dead_time_steps(model.delays().input, dt)?;
-                Some(crate::model::ExactTransition::new(&frame.a1, &frame.q, dt, frac)?)
+                Some(crate::model::ExactTransition::new(
+                    &frame.a1, &frame.q, dt, frac,
+                )?)
             }
             true => {
                 return Err(Error::Invalid {
@@ -337,6 +355,10 @@ where
             burned: 0,
             stationary_start: stationary,
             input,
+            blind_run: 0,
+            every: 1,
+            p_sample: prior.p0().clone(),
+            p_after: prior.p0().clone(),
         })
     }
 
@@ -348,6 +370,14 @@ where
             self.phase = Phase::Full;
             self.chandrasekhar = Chandrasekhar::default();
         }
+        self
+    }
+
+    /// The same filter for samples every `every` steps, nothing observed between (the
+    /// integration grid's, model.md §4): the gain is watched across those steps and the
+    /// steady state is periodic (model.md §8). Call it before the first step.
+    pub fn sampled_every(mut self, every: usize) -> Self {
+        self.every = every.max(1);
         self
     }
 
@@ -428,8 +458,14 @@ where
             input.take(self.k)?;
         }
         let complete = crate::estimators::is_complete(y.as_slice());
+        let nothing = !complete && y.iter().all(|v| v.is_nan());
         match self.phase {
-            Phase::Steady { .. } if complete => return self.steady_step(y),
+            Phase::Steady { period, .. } if complete && self.blind_run == period => {
+                return self.steady_step(y);
+            }
+            Phase::Steady { period, .. } if nothing && self.blind_run < period => {
+                return self.steady_blind_step();
+            }
             Phase::Chandrasekhar if complete => return self.chandrasekhar_step(y),
             Phase::Full => {}
             _ => self.return_to_full_recursion()?,
@@ -558,6 +594,7 @@ impl super::Descriptor for EkfDescriptor {
             let diffuse = prior.start() == crate::model::Start::Diffuse;
             let exact = b.model.exact_between_samples();
             DelayEkf::with_transition(model, &prior, b.grid, b.spec.horizon, exact)?
+                .sampled_every(b.model.sampled_every)
                 .with_loglik_burn(if diffuse { b.model.n } else { 0 })
         })
     }

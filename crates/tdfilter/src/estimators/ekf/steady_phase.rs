@@ -24,6 +24,25 @@ where
         );
         self.predict_mean()?;
         self.k += 1;
+        self.blind_run = 0;
+        if let Phase::Steady { period: 1.., .. } = self.phase {
+            self.out_p.copy_from(&self.p_after);
+        }
+        Ok(())
+    }
+
+    /// A step of a periodic steady state with nothing observed (the integration grid's
+    /// steps between samples, model.md §4, §8): the mean's prediction alone; the last one
+    /// before a sample leaves `Cov(z)` at the sample's.
+    pub(super) fn steady_blind_step(&mut self) -> Result<()> {
+        self.predict_mean()?;
+        self.k += 1;
+        self.blind_run += 1;
+        if let Phase::Steady { period, .. } = self.phase
+            && self.blind_run == period
+        {
+            self.out_p.copy_from(&self.p_sample);
+        }
         Ok(())
     }
 
