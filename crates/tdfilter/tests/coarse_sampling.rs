@@ -50,7 +50,7 @@ dt      = 1.0
 
 /// The input of sample `k`: a held ±1 switching every few samples (a fixed pattern).
 fn input(k: usize) -> f64 {
-    if (k / 3 + k / 7) % 2 == 0 { 1.0 } else { -1.0 }
+    if (k / 3 + k / 7).is_multiple_of(2) { 1.0 } else { -1.0 }
 }
 
 /// The Kalman filter of the exact zero-order-hold discretisation of [`FOPDT`], written
@@ -216,9 +216,24 @@ dt      = @DT@
         }
         // the coarse one's gain converges to a periodic steady state (model.md §8), within
         // its tolerance of the full recursion
-        assert_relative_eq!(coarse.m()[0], on_grid.m()[0], epsilon = 1e-10, max_relative = 1e-9);
-        assert_relative_eq!(coarse.p()[0], on_grid.p()[0], epsilon = 1e-10, max_relative = 1e-9);
-        assert_relative_eq!(coarse.loglik(), on_grid.loglik(), epsilon = 1e-8, max_relative = 1e-10);
+        assert_relative_eq!(
+            coarse.m()[0],
+            on_grid.m()[0],
+            epsilon = 1e-10,
+            max_relative = 1e-9
+        );
+        assert_relative_eq!(
+            coarse.p()[0],
+            on_grid.p()[0],
+            epsilon = 1e-10,
+            max_relative = 1e-9
+        );
+        assert_relative_eq!(
+            coarse.loglik(),
+            on_grid.loglik(),
+            epsilon = 1e-8,
+            max_relative = 1e-10
+        );
     }
     // the Theorem 1 point form keeps the delay in whole samples, and says so
     let err = v

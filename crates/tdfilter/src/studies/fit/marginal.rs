@@ -72,11 +72,17 @@ impl Problem {
         let triple = around(best, points.len()).and_then(|idx| {
             let at = idx.map(|k| (points[k].0, points[k].1.as_ref().ok()));
             match at {
-                [(h0, Some(m0)), (h1, Some(m1)), (h2, Some(m2))] => Some(([h0, h1, h2], [m0, m1, m2])),
+                [(h0, Some(m0)), (h1, Some(m1)), (h2, Some(m2))] => {
+                    Some(([h0, h1, h2], [m0, m1, m2]))
+                }
                 _ => None,
             }
         });
-        let what = if self.input_delay { "dead time τ" } else { "delay h" };
+        let what = if self.input_delay {
+            "dead time τ"
+        } else {
+            "delay h"
+        };
         let Some((hs, ms)) = triple else {
             warnings.push(Warning::new(WarningKind::Identification, format!(
                 "the constants' intervals are conditional on the {what} (too few candidates around the best to carry its uncertainty into them, model.md §9): profile a range with neighbours on both sides"
@@ -119,7 +125,13 @@ impl Problem {
         // the conditional covariance in the optimiser's coordinates, from se and the
         // correlations
         let se_work = |i: usize| {
-            mle.se[i].map(|s| if self.positive[i] { s / mle.values[i] } else { s })
+            mle.se[i].map(|s| {
+                if self.positive[i] {
+                    s / mle.values[i]
+                } else {
+                    s
+                }
+            })
         };
         let corr = mle.correlation.clone();
         let mut new_corr = DMatrix::from_element(p, p, f64::NAN);
@@ -136,7 +148,11 @@ impl Problem {
         };
         let full = DMatrix::from_fn(p, p, cov);
         let marginal: Vec<Option<f64>> = (0..p)
-            .map(|i| Some(full[(i, i)]).filter(|v| v.is_finite() && *v >= 0.0).map(f64::sqrt))
+            .map(|i| {
+                Some(full[(i, i)])
+                    .filter(|v| v.is_finite() && *v >= 0.0)
+                    .map(f64::sqrt)
+            })
             .collect();
         for &i in &with_se {
             let Some(su) = marginal[i] else { continue };
