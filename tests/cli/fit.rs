@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use crate::common::{
-    assert_stderr_contains, assert_success, example, json, run, run_ok, run_on, run_on_ok,
+    assert_stderr_contains, assert_success, example, json, root, run, run_ok, run_on, run_on_ok,
     simulate_to, simulated, stderr,
 };
 
@@ -370,4 +370,39 @@ fn a_known_input_cannot_be_missing_and_a_constant_one_identifies_no_dead_time() 
     let o = run(&["simulate", no_input.to_str().unwrap(), "-o", "/dev/null"]);
     assert!(!o.status.success());
     assert_stderr_contains(&o, "[input]");
+}
+
+/// The constants' intervals carry the profiled dead time's uncertainty (model.md §9, "The
+/// constants' intervals with a profiled delay"): on the first-order plant, where the gain
+/// and the time constant move with the dead time, the standard errors with the dead time
+/// profiled are wider than with it held at its best candidate (the conditional errors).
+#[test]
+fn the_constants_intervals_carry_the_profiled_dead_times_uncertainty() {
+    let dir = tempfile::tempdir().unwrap();
+    // sampled once a time unit, the dead time 2.5 samples: docs/identification.md's
+    let scenario = root().join("docs/data/coarse-fopdt.toml");
+    let sim = dir.path().join("sim.csv");
+    simulate_to(&scenario, &sim);
+    let fit = |grid: &str| {
+        json(&run_on_ok(
+            "fit",
+            &scenario,
+            &sim,
+            &["--input-delay", grid, "--fit", "a,g", "--json"],
+        ))
+    };
+    let profiled = fit("2.3:2.7:0.02");
+    // held at the best candidate, the conditional errors the profile's are built on
+    let best = profiled["delay"]["grid_best"]["delay"].as_f64().unwrap();
+    let held = fit(&format!("{best}"));
+    for (name, wider) in [("a", 1.1), ("g", 1.1)] {
+        let se = |j: &serde_json::Value| j["parameters"][name]["se"].as_f64().unwrap();
+        eprintln!("{name}: {} against {}", se(&profiled), se(&held));
+        assert!(
+            se(&profiled) > wider * se(&held),
+            "{name}: se {} with the dead time profiled, {} with it held",
+            se(&profiled),
+            se(&held)
+        );
+    }
 }
