@@ -50,7 +50,11 @@ dt      = 1.0
 
 /// The input of sample `k`: a held ±1 switching every few samples (a fixed pattern).
 fn input(k: usize) -> f64 {
-    if (k / 3 + k / 7).is_multiple_of(2) { 1.0 } else { -1.0 }
+    if (k / 3 + k / 7).is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 /// The Kalman filter of the exact zero-order-hold discretisation of [`FOPDT`], written
