@@ -406,3 +406,34 @@ fn the_constants_intervals_carry_the_profiled_dead_times_uncertainty() {
         );
     }
 }
+
+/// On a record coarse against the model's rates, a Theorem 1 filter's fit says how far its
+/// point form is from the exact filter, and that the `ekf` is exact on the integration
+/// grid (model.md §4).
+#[test]
+fn a_theorem1_fit_on_a_coarse_record_says_how_far_its_point_form_is() {
+    let dir = tempfile::tempdir().unwrap();
+    // the yearly oscillator, 60 years of it
+    let text = std::fs::read_to_string(root().join("docs/data/coarse-oscillator.toml")).unwrap();
+    assert!(text.contains("horizon = 1999.0"));
+    let scenario = dir.path().join("yearly.toml");
+    std::fs::write(
+        &scenario,
+        text.replace("horizon = 1999.0", "horizon = 59.0"),
+    )
+    .unwrap();
+    let sim = dir.path().join("sim.csv");
+    simulate_to(&scenario, &sim);
+    let o = run_on_ok(
+        "fit",
+        &scenario,
+        &sim,
+        &["--estimator", "gaussian-closure", "--fit", "a", "--json"],
+    );
+    let warnings = json(&o)["warnings"].to_string();
+    assert!(
+        warnings.contains("80 integration steps a sample")
+            && warnings.contains("0.125 standard deviations"),
+        "{warnings}"
+    );
+}

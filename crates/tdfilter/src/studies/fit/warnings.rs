@@ -254,7 +254,15 @@ impl Problem {
                 online.join(",")
             )
         } else {
-            descriptor.approximation(&self.spec)?
+            let mut message = descriptor.approximation(&self.spec)?;
+            if descriptor.theorem1().is_some() && self.system.substeps > 1 {
+                // a coarse record (model.md §4): how far the point form is, measured
+                message.push_str(&format!(
+                    "; on this record, coarse against the model's rates ({} integration steps a sample), its point form is measured at 0.125 standard deviations (root mean square) from the exact filter on a yearly delayed oscillator (model.md §4, \"Point samples\"), while the ekf is the exact filter of the integration grid",
+                    self.system.substeps
+                ));
+            }
+            message
         };
         Some(Warning::new(WarningKind::Approximation, message))
     }
