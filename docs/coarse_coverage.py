@@ -33,7 +33,7 @@ Environment:
     SIMULATOR       independent (docs/coarse_sim.py, default) or tdfilter: the records from
                     `tdfilter simulate SCENARIO --seed S` (the simulate -> fit loop)
 
-Writes docs/data/coarse-fopdt.toml, docs/data/coarse-oscillator.toml (the scenarios),
+Reads the scenarios docs/data/coarse-fopdt.toml, docs/data/coarse-oscillator.toml; writes
 docs/data/coarse-{fopdt,oscillator}$OUT_SUFFIX.json (per-seed results and the summary) and
 prints one markdown table per set and estimator.
 """
@@ -61,104 +61,13 @@ SUFFIX = os.environ.get("OUT_SUFFIX", "")
 SIMULATOR = os.environ.get("SIMULATOR", "independent")
 DATA = "docs/data"
 
-FOPDT_TOML = """\
-# The coverage study of coarse records (docs/coarse_coverage.py, issue 42): the FOPDT of
-# examples/dead-time.toml sampled once a time unit, its dead time half-way between samples.
-#   dx = (a x(t) + g u(t - tau)) dt + s dW,    y_k = x(t_k) + v_k,   sd v_k = sigma_v
-# The records come from docs/coarse_sim.py (exact zero-order hold), not from `simulate`;
-# [input] and [truth] are read only by `tdfilter simulate` (fit reads u1 from the record).
-# The state delay is unused (a_delay = 0).
-#   tdfilter fit docs/data/coarse-fopdt.toml --observations REC --input-delay 2.3:2.7:0.02 --fit a,g,s,sigma_v
-[model]
-delay       = 1.0
-a0          = [0.0]
-a           = [["a"]]
-a_delay     = [[0.0]]
-b           = [["s"]]
-bu_delay    = [["g"]]
-input_delay = 2.5
+# the scenarios, kept in docs/data (the ones `fit` reads; each says what it is)
+def scenario(kind):
+    with open(os.path.join(DATA, f"coarse-{kind}.toml")) as f:
+        return f.read()
 
-[observation]
-a0        = [0.0]
-a         = [[1.0]]
-noise_std = ["sigma_v"]
-samples   = "point"
 
-[parameters.a]
-value = -0.5
-[parameters.g]
-value = 0.5
-[parameters.s]
-value = 0.2
-[parameters.sigma_v]
-value = 0.1
-
-[input]
-kind   = "prbs"
-period = 5.0
-seed   = 3
-
-[truth]
-x0      = [0.0]
-history = [0.0]
-
-[filter]
-m0      = [0.0]
-p0      = [[1.0]]
-variant = "ekf"
-
-[run]
-horizon = 2000.0
-dt      = 1.0
-seed    = 1
-"""
-
-OSCILLATOR_TOML = """\
-# The coverage study of coarse records (docs/coarse_coverage.py, issue 42): the delayed
-# oscillator of model.md §4 "Point samples", sampled yearly, 2000 samples.
-#   dx = (a x(t) + b x(t - h)) dt + s dW,      y_k = x(t_k) + v_k,   sd v_k = sigma_v
-# The records come from docs/coarse_sim.py (Euler-Maruyama on 1000 sub-steps a year, the
-# initial function x = 0 on s <= 0), not from `simulate`. The truth starts at 0 exactly,
-# so the honest prior is m0 = 0 with a tiny p0 (the `stationary` start would be wrong here,
-# and is the ekf's only).
-#   tdfilter fit docs/data/coarse-oscillator.toml --observations REC --delay 1.5:2.5:0.1 --fit a,b,s,sigma_v
-[model]
-delay   = 2.0
-a0      = [0.0]
-a       = [["a"]]
-a_delay = [["b"]]
-b       = [["s"]]
-
-[observation]
-a0        = [0.0]
-a         = [[1.0]]
-noise_std = ["sigma_v"]
-samples   = "point"
-
-[parameters.a]
-value = -0.5
-[parameters.b]
-value = -0.3
-[parameters.s]
-value = 1.0
-[parameters.sigma_v]
-value = 0.5
-
-[truth]
-x0      = [0.0]
-history = [0.0]
-
-[filter]
-m0      = [0.0]
-history = [0.0]
-p0      = [[1e-6]]
-variant = "ekf"
-
-[run]
-horizon = 1999.0
-dt      = 1.0
-seed    = 1
-"""
+FOPDT_TOML, OSCILLATOR_TOML = scenario("fopdt"), scenario("oscillator")
 
 SETS_SPEC = {
     "fopdt": {
@@ -287,9 +196,6 @@ def table(kind, est, s, grid):
 
 def main():
     os.makedirs(DATA, exist_ok=True)
-    for kind in SETS:
-        with open(os.path.join(DATA, f"coarse-{kind}.toml"), "w") as f:
-            f.write(SETS_SPEC[kind]["toml"])
     tasks = [(kind, est, seed) for kind in SETS for est in ESTIMATORS
              for seed in range(min(SEEDS, ESTIMATOR_SEEDS.get(f"{kind}:{est}",
                                                             ESTIMATOR_SEEDS.get(est, SEEDS))))]
