@@ -227,8 +227,10 @@ fn print_table(
         obs.display()
     )?;
     if let Some(d) = delay {
-        let end =
-            |e: Option<f64>, edge: f64| e.map_or(format!("open ({edge})"), |v| format!("{v:.6}"));
+        use tdfilter::error::Time; // a grid's times, to the digits that are its own
+        let end = |e: Option<f64>, edge: f64| {
+            e.map_or(format!("open ({})", Time(edge)), |v| format!("{v:.6}"))
+        };
         writeln!(
             out,
             "{}    {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
@@ -241,9 +243,9 @@ fn print_table(
             end(d.ci95.0, delays[0]),
             end(d.ci95.1, delays[delays.len() - 1]),
             delays.len(),
-            delays[0],
-            delays[delays.len() - 1],
-            d.grid_best.0,
+            Time(delays[0]),
+            Time(delays[delays.len() - 1]),
+            Time(d.grid_best.0),
             d.grid_best.1,
             if d.refined {
                 ", refined by a parabola"
