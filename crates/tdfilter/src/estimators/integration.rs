@@ -25,8 +25,10 @@ pub struct OnIntegrationGrid {
     n: usize,
     /// The record step `k`.
     k: usize,
-    /// The known input of the current sample interval, held over its `n` steps.
-    input: Option<Vec<f64>>,
+    /// The known input of the current sample interval, held over its `n` steps (its
+    /// storage reused, `given` whether it was set for this interval).
+    input: Vec<f64>,
+    given: bool,
     /// A sample with every component missing.
     nothing: Vec<f64>,
 }
@@ -40,7 +42,8 @@ impl OnIntegrationGrid {
             grid,
             n,
             k: 0,
-            input: None,
+            input: Vec::new(),
+            given: false,
             nothing,
         }
     }
@@ -56,13 +59,15 @@ impl RuntimeFilter for OnIntegrationGrid {
     /// The sample `y_k` at `t_k`, then `n - 1` steps with nothing observed, each with the
     /// interval's input: the state at `t_{k+1}`.
     fn step(&mut self, y: &[f64]) -> Result<()> {
-        for j in 0..self.n {
-            if let Some(u) = &self.input {
-                self.inner.set_input(u)?;
+        // the first step's input was applied by set_input
+        self.inner.step(y)?;
+        for _ in 1..self.n {
+            if self.given {
+                self.inner.set_input(&self.input)?;
             }
-            self.inner.step(if j == 0 { y } else { &self.nothing })?;
+            self.inner.step(&self.nothing)?;
         }
-        self.input = None;
+        self.given = false;
         self.k += 1;
         Ok(())
     }
@@ -98,13 +103,15 @@ impl RuntimeFilter for OnIntegrationGrid {
     fn set_input(&mut self, u: &[f64]) -> Result<()> {
         // checked now (a model without an input refuses it), applied at each step
         self.inner.set_input(u)?;
-        self.input = Some(u.to_vec());
+        self.input.clear();
+        self.input.extend_from_slice(u);
+        self.given = true;
         Ok(())
     }
     fn restart(&mut self, prior: &Prior<Dyn>) -> Result<()> {
         self.inner.restart(prior)?;
         self.k = 0;
-        self.input = None;
+        self.given = false;
         Ok(())
     }
     fn boxed_clone(&self) -> Option<Box<dyn RuntimeFilter>> {
@@ -114,6 +121,7 @@ impl RuntimeFilter for OnIntegrationGrid {
             n: self.n,
             k: self.k,
             input: self.input.clone(),
+            given: self.given,
             nothing: self.nothing.clone(),
         }))
     }
@@ -124,7 +132,8 @@ impl RuntimeFilter for OnIntegrationGrid {
 pub struct SimulatorOnIntegrationGrid {
     inner: Box<dyn RuntimeSimulator>,
     n: usize,
-    input: Option<Vec<f64>>,
+    input: Vec<f64>,
+    given: bool,
     /// Scratch for the steps between samples.
     z: Vec<f64>,
     y: Vec<f64>,
@@ -144,7 +153,8 @@ impl SimulatorOnIntegrationGrid {
         Self {
             inner,
             n,
-            input: None,
+            input: Vec::new(),
+            given: false,
             z: vec![0.0; model.dim()],
             y: vec![0.0; model.obs_dim()],
             grid,
@@ -157,24 +167,24 @@ impl RuntimeSimulator for SimulatorOnIntegrationGrid {
     /// `z_k`, `y_k` at the sample's time `t_k`, then the truth on to `t_{k+1}` in `n`
     /// steps under the interval's input.
     fn step(&mut self, z: &mut [f64], y: &mut [f64]) -> Result<(usize, f64)> {
-        for j in 0..self.n {
-            if let Some(u) = &self.input {
-                self.inner.set_input(u)?;
+        // the first step's input was applied by set_input
+        self.inner.step(z, y)?;
+        for _ in 1..self.n {
+            if self.given {
+                self.inner.set_input(&self.input)?;
             }
-            if j == 0 {
-                self.inner.step(z, y)?;
-            } else {
-                self.inner.step(&mut self.z, &mut self.y)?;
-            }
+            self.inner.step(&mut self.z, &mut self.y)?;
         }
-        self.input = None;
+        self.given = false;
         let k = self.k;
         self.k += 1;
         Ok((k, self.grid.time(k)))
     }
     fn set_input(&mut self, u: &[f64]) -> Result<()> {
         self.inner.set_input(u)?;
-        self.input = Some(u.to_vec());
+        self.input.clear();
+        self.input.extend_from_slice(u);
+        self.given = true;
         Ok(())
     }
 }
