@@ -437,3 +437,53 @@ fn a_theorem1_fit_on_a_coarse_record_says_how_far_its_point_form_is() {
         "{warnings}"
     );
 }
+
+/// Where the record barely locates the delay, the constants' intervals are the profile
+/// likelihood's over the delay (model.md §9): each holds its estimate, is wider than the one
+/// with the delay held at its best candidate, and — the delay's interval reaching the
+/// profiled range's end — a warning says the range bounds them too.
+#[test]
+fn the_constants_intervals_say_when_the_delays_range_bounds_them() {
+    let dir = tempfile::tempdir().unwrap();
+    // the yearly oscillator, 400 years of it: h = 2 is not located within ±0.1
+    let text = std::fs::read_to_string(root().join("docs/data/coarse-oscillator.toml")).unwrap();
+    assert!(text.contains("horizon = 1999.0"));
+    let scenario = dir.path().join("yearly.toml");
+    std::fs::write(
+        &scenario,
+        text.replace("horizon = 1999.0", "horizon = 399.0"),
+    )
+    .unwrap();
+    let sim = dir.path().join("sim.csv");
+    simulate_to(&scenario, &sim);
+    let fit = |grid: &str| {
+        json(&run_on_ok(
+            "fit",
+            &scenario,
+            &sim,
+            &["--delay", grid, "--fit", "b", "--json"],
+        ))
+    };
+    let profiled = fit("1.9:2.1:0.1");
+    let warnings = profiled["warnings"].to_string();
+    assert!(
+        warnings.contains("take the delay h over the profiled range only (1.9..2.1)"),
+        "{warnings}"
+    );
+    let best = profiled["delay"]["grid_best"]["delay"].as_f64().unwrap();
+    let held = fit(&format!("{best}"));
+    let b = &profiled["parameters"]["b"];
+    let (est, lo, hi) = (
+        b["estimate"].as_f64().unwrap(),
+        b["ci95"][0].as_f64().unwrap(),
+        b["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(lo < est && est < hi, "{b}");
+    let se = |j: &serde_json::Value| j["parameters"]["b"]["se"].as_f64().unwrap();
+    assert!(
+        se(&profiled) > se(&held),
+        "{} against {}",
+        se(&profiled),
+        se(&held)
+    );
+}

@@ -50,12 +50,22 @@ def test_params_bse_and_intervals_are_the_reports(plant):
         for i in range(3):
             assert c[i, 0] < fit.params.iloc[i] < c[i, 1]
     # a narrower level gives a narrower interval; the scale s's stays positive and is
-    # formed on its logarithm (the report says so)
+    # formed on its logarithm (the report says so): each side of the 95 % interval (the
+    # profile's envelope over the dead time, model.md §9, not symmetric) scaled by z there
     wide, narrow = np.asarray(fit.conf_int(0.01)), np.asarray(fit.conf_int(0.32))
     assert np.all(wide[:3, 1] - wide[:3, 0] > narrow[:3, 1] - narrow[:3, 0])
     assert d["parameters"]["s"]["scale"] == "log" and d["parameters"]["a"]["scale"] == "linear"
     lo, hi = np.asarray(fit.conf_int(0.01))[2]
-    assert lo > 0 and math.log(hi / fit.params["s"]) == pytest.approx(math.log(fit.params["s"] / lo), rel=1e-9)
+    lo95, hi95 = d["parameters"]["s"]["ci95"]
+    ratio = 2.5758293035489 / 1.959963984540054
+    s_hat = fit.params["s"]
+    assert lo > 0 and math.log(hi / s_hat) == pytest.approx(ratio * math.log(hi95 / s_hat), rel=1e-9)
+    assert math.log(s_hat / lo) == pytest.approx(ratio * math.log(s_hat / lo95), rel=1e-9)
+    lo_a, hi_a = np.asarray(fit.conf_int(0.01))[0]
+    lo95_a, hi95_a = d["parameters"]["a"]["ci95"]
+    a_hat = fit.params["a"]
+    assert hi_a - a_hat == pytest.approx(ratio * (hi95_a - a_hat), rel=1e-9)
+    assert a_hat - lo_a == pytest.approx(ratio * (a_hat - lo95_a), rel=1e-9)
     # the profile's own level only
     assert np.all(np.isnan(np.asarray(fit.conf_int(0.10))[3]))
     with pytest.raises(ValueError, match="alpha"):

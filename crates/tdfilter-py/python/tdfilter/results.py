@@ -302,7 +302,9 @@ class FitResult:
         else an ``(k, 2)`` array.
 
         A constant's is the Wald interval on its own scale (a scale or an intensity is
-        fitted on the logarithm: ``exp(ln v ± z se_ln)``, always positive); a parameter
+        fitted on the logarithm: ``exp(ln v ± z se_ln)``, always positive); where a delay
+        is profiled, the profile-likelihood envelope over the delay (model.md §9), which
+        may be asymmetric: each side is scaled by ``z / z_0.975`` at another ``alpha``; a parameter
         estimated online, the filter's ``mean ± z sd``. A delay's is the profile
         likelihood-ratio interval, computed at 95 % only (NaN at another ``alpha``; the
         profile is ``delay.profile``); NaN where an end is open.
@@ -336,12 +338,14 @@ class FitResult:
             if self._scale[i] == "profile":
                 if math.isclose(alpha, 0.05):
                     out[i] = (lo, hi)
+            elif math.isclose(alpha, 0.05):
+                out[i] = (lo, hi)
             elif self._scale[i] == "log" and est > 0 and lo > 0:
-                half = math.log(est / lo) / z95 * z
-                out[i] = (est * math.exp(-half), est * math.exp(half))
+                # each side scaled on the log scale (the interval may be asymmetric there:
+                # a constant's with a profiled delay, model.md §9)
+                out[i] = (est * (lo / est) ** (z / z95), est * (hi / est) ** (z / z95))
             else:
-                half = (hi - lo) / 2.0 / z95 * z
-                out[i] = (est - half, est + half)
+                out[i] = (est - (est - lo) / z95 * z, est + (hi - est) / z95 * z)
         if _pd is not None:
             return _pd.DataFrame(out, index=self._names, columns=[0, 1])
         return out

@@ -3,22 +3,29 @@
 //!
 //! The observed information at the best candidate is that of the constants *with the
 //! delay held there*: its intervals condition on `ĥ`. Where the constants move with the
-//! delay (a delayed gain with its delay, a time constant with a dead time) the marginal
-//! law is wider. For the Gaussian approximation of `ℓ` in `(θ, h)`, with `I` its
-//! information, the profile's maximiser moves as `∂θ̂/∂h = −I_θθ⁻¹ I_θh` and the profile's
-//! curvature is `c = −ℓ_p''(ĥ) = I_hh − I_hθ I_θθ⁻¹ I_θh`, so the block of `I⁻¹`
-//! (Schur's complement) is
+//! delay (a delayed gain with its delay, a time constant with a dead time) the honest
+//! interval is the profile-likelihood one in `(θ_j, h)` jointly,
 //!
 //! ```text
-//! Cov(θ̂) = I_θθ⁻¹ + (∂θ̂/∂h) (∂θ̂/∂h)ᵀ / c
+//! { θ_j : max_h max_{θ_-j} ℓ(h, θ) >= ℓ_ref − χ²₁(0.95)/2 }.
 //! ```
 //!
-//! — the conditional covariance plus what the delay's uncertainty carries into the
-//! constants. Both new terms come from the profile already computed: `θ̂` and `ℓ` at the
-//! best candidate and its two neighbours, through the parabola in each (its slope at `ĥ`,
-//! its curvature). Where the profile has no curvature there (`c <= 0`: flat or convex) the
-//! delay does not bound the constants that move with it: they get no interval, and a
-//! warning says so.
+//! At each candidate `h_k` the fit has already maximised `ℓ` over `θ` and measured its
+//! information, so the inner maximum is known in its Gaussian form,
+//! `ℓ_k − (θ_j − θ̂_j(h_k))² / (2 V_jj(h_k))` with `V(h_k)` the conditional covariance
+//! there; between candidates `ℓ`, `θ̂_j` and `ln √V_jj` are interpolated (`ℓ` by the
+//! parabola through the neighbouring candidates, the others linearly). The interval is
+//! the hull over `h` of `θ̂_j(h) ± √(2 V_jj(h) (ℓ(h) − ℓ_ref + χ²₁/2))`: it costs no
+//! likelihood evaluation beyond the profile's. Where `ℓ` is Gaussian in `(θ, h)` it is the
+//! Wald interval of the marginal variance `I_θθ⁻¹ + (∂θ̂/∂h)(∂θ̂/∂h)ᵀ / c` (Schur's
+//! complement, `c` the profile's curvature); where the record barely locates the delay it
+//! follows the constants wherever the likelihood still admits the delay. Its standard error
+//! is the half-width over 1.96 (in the optimiser's coordinates), and the correlations are
+//! those of the Schur form, from the parabola through the best candidate and its
+//! neighbours, where the profile has curvature there.
+//!
+//! The hull reaches only as far as the profiled range: where the delay's interval is open,
+//! a warning says the constants' intervals are bounded by the range too.
 
 use super::*;
 
@@ -42,6 +49,15 @@ fn parabola_slope(xs: [f64; 3], ys: [f64; 3], x: f64) -> f64 {
         + y2 * ((x - x0) + (x - x1)) / ((x2 - x0) * (x2 - x1))
 }
 
+/// The value at `x` of the parabola through `(xs[k], ys[k])` (Lagrange's form).
+fn parabola_value(xs: [f64; 3], ys: [f64; 3], x: f64) -> f64 {
+    let [x0, x1, x2] = xs;
+    let [y0, y1, y2] = ys;
+    y0 * (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
+        + y1 * (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
+        + y2 * (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1))
+}
+
 /// The second derivative of the same parabola.
 fn parabola_curvature(xs: [f64; 3], ys: [f64; 3]) -> f64 {
     let [x0, x1, x2] = xs;
@@ -51,11 +67,85 @@ fn parabola_curvature(xs: [f64; 3], ys: [f64; 3]) -> f64 {
         + y2 / ((x2 - x0) * (x2 - x1)))
 }
 
+/// A candidate of the profile as the envelope reads it: `h`, `ℓ`, and per constant its
+/// estimate and conditional standard error in the optimiser's coordinates.
+struct Slice {
+    /// The candidate's index in the profile: the envelope interpolates only between
+    /// neighbours.
+    index: usize,
+    h: f64,
+    loglik: f64,
+    u: Vec<f64>,
+    su: Vec<Option<f64>>,
+}
+
+/// `ℓ` at `x` between candidates `k` and `k + 1` of `slices`: the parabola through them
+/// and a neighbour, the mean of the two such parabolas where both neighbours exist, the
+/// straight line where neither does.
+fn loglik_between(slices: &[Slice], k: usize, x: f64) -> f64 {
+    let through = |i: usize| {
+        let xs = [slices[i].h, slices[i + 1].h, slices[i + 2].h];
+        let ys = [slices[i].loglik, slices[i + 1].loglik, slices[i + 2].loglik];
+        parabola_value(xs, ys, x)
+    };
+    let left = k.checked_sub(1).map(through);
+    let right = (k + 2 < slices.len()).then(|| through(k));
+    match (left, right) {
+        (Some(l), Some(r)) => 0.5 * (l + r),
+        (Some(v), None) | (None, Some(v)) => v,
+        (None, None) => {
+            let t = (x - slices[k].h) / (slices[k + 1].h - slices[k].h);
+            slices[k].loglik + t * (slices[k + 1].loglik - slices[k].loglik)
+        }
+    }
+}
+
+/// Points between neighbouring candidates at which the envelope is evaluated.
+const ENVELOPE_POINTS: usize = 16;
+
+/// The envelope interval of constant `j` (module docs) in the optimiser's coordinates at
+/// the level `cut`, over `slices` (consecutive usable candidates), or the delay of the
+/// first candidate inside the region where `j` has no conditional interval.
+fn envelope(slices: &[Slice], j: usize, cut: f64) -> std::result::Result<Option<(f64, f64)>, f64> {
+    let mut hull: Option<(f64, f64)> = None;
+    let mut take = |loglik: f64, u: f64, su: f64| {
+        if loglik >= cut && u.is_finite() && su.is_finite() {
+            let w = su * (2.0 * (loglik - cut)).sqrt();
+            let (lo, hi) = hull.get_or_insert((u - w, u + w));
+            *lo = lo.min(u - w);
+            *hi = hi.max(u + w);
+        }
+    };
+    for (k, s) in slices.iter().enumerate() {
+        let Some(su) = s.su[j] else {
+            if s.loglik >= cut {
+                return Err(s.h);
+            }
+            continue;
+        };
+        take(s.loglik, s.u[j], su);
+        let Some(next) = slices.get(k + 1).filter(|n| n.index == s.index + 1) else {
+            continue;
+        };
+        let Some(su_next) = next.su[j] else { continue };
+        for m in 1..ENVELOPE_POINTS {
+            let t = m as f64 / ENVELOPE_POINTS as f64;
+            let x = s.h + t * (next.h - s.h);
+            let loglik = loglik_between(slices, k, x);
+            let u = s.u[j] + t * (next.u[j] - s.u[j]);
+            let su = (su.ln() + t * (su_next.ln() - su.ln())).exp();
+            take(loglik, u, su);
+        }
+    }
+    Ok(hull)
+}
+
 impl Problem {
     /// `mle` (at the best candidate `best` of the profile `points` over `delays`) with
-    /// the delay's uncertainty in its standard errors, intervals and correlations (module
-    /// docs); a warning where the profile cannot bound them.
-    pub(super) fn marginal_over_delay(
+    /// the delay's uncertainty in its standard errors, intervals and correlations: the
+    /// profile-likelihood envelope of the module docs; a warning where the profile cannot
+    /// bound them, or bounds them only by its range.
+    pub(super) fn over_delay(
         &self,
         mut mle: Mle,
         delay: &DelayEstimate,
@@ -69,6 +159,101 @@ impl Problem {
         }
         // the optimiser's coordinates: the value, or its logarithm for a scale
         let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
+        let what = if self.input_delay {
+            "dead time τ"
+        } else {
+            "delay h"
+        };
+        let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
+        if points.len() < 3 {
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "the constants' intervals are conditional on the {what} (too few candidates around the best to carry its uncertainty into them, model.md §9): profile a range with neighbours on both sides"
+            )));
+            return mle;
+        }
+        // the candidates where the fit succeeded, in order
+        let slices: Vec<Slice> = points
+            .iter()
+            .enumerate()
+            .filter_map(|(k, (h, r))| r.as_ref().ok().map(|m| (k, *h, m)))
+            .filter(|(_, _, m)| m.evaluation.loglik.is_finite() && m.values.len() == p)
+            .map(|(index, h, m)| Slice {
+                index,
+                h,
+                loglik: m.evaluation.loglik,
+                u: (0..p).map(|i| work(i, m.values[i])).collect(),
+                su: (0..p)
+                    .map(|i| m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s }))
+                    .collect(),
+            })
+            .collect();
+        let cut = delay.loglik - HALF_CHI2_95;
+        let mut unbounded: Vec<(String, f64)> = Vec::new();
+        let mut half_width = vec![None; p];
+        for &i in &with_se {
+            match envelope(&slices, i, cut) {
+                Ok(Some((lo, hi))) => {
+                    let u = work(i, mle.values[i]);
+                    // the best candidate's own interval is inside the hull: the estimate is
+                    // inside its interval
+                    let (lo, hi) = (lo.min(u), hi.max(u));
+                    half_width[i] = Some(0.5 * (hi - lo) / 1.96);
+                    if self.positive[i] {
+                        mle.se[i] = Some(mle.values[i] * 0.5 * (hi - lo) / 1.96);
+                        mle.ci95[i] = Some((lo.exp(), hi.exp()));
+                    } else {
+                        mle.se[i] = Some(0.5 * (hi - lo) / 1.96);
+                        mle.ci95[i] = Some((lo, hi));
+                    }
+                }
+                Ok(None) => {}
+                Err(h) => {
+                    unbounded.push((self.constants[i].to_string(), h));
+                    mle.se[i] = None;
+                    mle.ci95[i] = None;
+                }
+            }
+        }
+        if let Some((_, h)) = unbounded.first() {
+            let names: Vec<&str> = unbounded.iter().map(|(n, _)| n.as_str()).collect();
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "{} ha{} no interval: at the {what} {} (inside the {what}'s 95 % region) the fit has no interval for {}, so none is given with the {what}'s uncertainty either (model.md §9)",
+                names.join(", "),
+                if names.len() == 1 { "s" } else { "ve" },
+                Time(*h),
+                if names.len() == 1 { "it" } else { "them" }
+            )));
+        }
+        if delay.coarse {
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "the constants' intervals are conditional on the {what}: the grid does not resolve its peak, so they carry its uncertainty only at the best candidate (model.md §9)"
+            )));
+        } else if delay.ci95.0.is_none() || delay.ci95.1.is_none() {
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "the constants' intervals take the {what} over the profiled range only ({}..{}), which its 95 % interval reaches: with a wider range they may be wider (model.md §9)",
+                Time(points[0].0),
+                Time(points[points.len() - 1].0)
+            )));
+        }
+        mle.correlation = self.correlation_over_delay(&mle, delay, points, best, &half_width);
+        mle
+    }
+
+    /// The correlations of the constants with the delay's uncertainty: those of the Schur
+    /// form `I_θθ⁻¹ + (∂θ̂/∂h)(∂θ̂/∂h)ᵀ / c` (module docs) from the parabola through the best
+    /// candidate and its neighbours; NaN for a constant that moves with the delay where the
+    /// profile has no curvature there, or that has no interval.
+    fn correlation_over_delay(
+        &self,
+        mle: &Mle,
+        delay: &DelayEstimate,
+        points: &[(f64, Result<Mle>)],
+        best: usize,
+        half_width: &[Option<f64>],
+    ) -> Option<DMatrix<f64>> {
+        let conditional = mle.correlation.as_ref()?;
+        let p = mle.values.len();
+        let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
         let triple = around(best, points.len()).and_then(|idx| {
             let at = idx.map(|k| (points[k].0, points[k].1.as_ref().ok()));
             match at {
@@ -78,103 +263,55 @@ impl Problem {
                 _ => None,
             }
         });
-        let what = if self.input_delay {
-            "dead time τ"
-        } else {
-            "delay h"
-        };
+        let mut out = DMatrix::from_element(p, p, f64::NAN);
         let Some((hs, ms)) = triple else {
-            warnings.push(Warning::new(WarningKind::Identification, format!(
-                "the constants' intervals are conditional on the {what} (too few candidates around the best to carry its uncertainty into them, model.md §9): profile a range with neighbours on both sides"
-            )));
-            return mle;
+            return Some(out);
         };
-        let ls = ms.map(|m| m.evaluation.loglik);
-        let curvature = -parabola_curvature(hs, ls);
+        let curvature = -parabola_curvature(hs, ms.map(|m| m.evaluation.loglik));
         let slope: Vec<f64> = (0..p)
             .map(|i| parabola_slope(hs, ms.map(|m| work(i, m.values[i])), delay.estimate))
             .collect();
-        let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
-        let moves = |i: usize| slope[i].is_finite() && slope[i] != 0.0;
-        if !(curvature.is_finite() && curvature > 0.0) {
-            let names: Vec<String> = with_se
-                .iter()
-                .filter(|&&i| moves(i))
-                .map(|&i| self.constants[i].to_string())
-                .collect();
-            for &i in with_se.iter().filter(|&&i| moves(i)) {
-                mle.se[i] = None;
-                mle.ci95[i] = None;
-            }
-            if let Some(c) = &mut mle.correlation {
-                for i in (0..p).filter(|&i| moves(i)) {
-                    c.row_mut(i).fill(f64::NAN);
-                    c.column_mut(i).fill(f64::NAN);
-                }
-            }
-            if !names.is_empty() {
-                warnings.push(Warning::new(WarningKind::Identification, format!(
-                    "{} move{} with the {what}, whose profile has no curvature at its best candidate: the record does not bound {} together with the {what}, so no interval is given (one conditional on the {what} would be too narrow, model.md §9)",
-                    names.join(", "),
-                    if names.len() == 1 { "s" } else { "" },
-                    if names.len() == 1 { "it" } else { "them" }
-                )));
-            }
-            return mle;
-        }
-        // the conditional covariance in the optimiser's coordinates, from se and the
-        // correlations
-        let se_work = |i: usize| {
-            mle.se[i].map(|s| {
-                if self.positive[i] {
-                    s / mle.values[i]
-                } else {
-                    s
-                }
-            })
-        };
-        let corr = mle.correlation.clone();
-        let mut new_corr = DMatrix::from_element(p, p, f64::NAN);
-        let cov = |i: usize, j: usize| -> f64 {
-            let (Some(si), Some(sj)) = (se_work(i), se_work(j)) else {
-                return f64::NAN;
-            };
-            let r = if i == j {
-                1.0
-            } else {
-                corr.as_ref().map_or(f64::NAN, |c| c[(i, j)])
-            };
-            r * si * sj + slope[i] * slope[j] / curvature
-        };
-        let full = DMatrix::from_fn(p, p, cov);
-        let marginal: Vec<Option<f64>> = (0..p)
+        // the conditional standard errors at the best candidate, in the optimiser's
+        // coordinates
+        let best_mle = points[best].1.as_ref().ok()?;
+        let su: Vec<Option<f64>> = (0..p)
             .map(|i| {
-                Some(full[(i, i)])
-                    .filter(|v| v.is_finite() && *v >= 0.0)
-                    .map(f64::sqrt)
+                best_mle.se[i].map(|s| {
+                    if self.positive[i] {
+                        s / best_mle.values[i]
+                    } else {
+                        s
+                    }
+                })
             })
             .collect();
-        for &i in &with_se {
-            let Some(su) = marginal[i] else { continue };
-            let u = work(i, mle.values[i]);
-            let (lo, hi) = (u - 1.96 * su, u + 1.96 * su);
-            if self.positive[i] {
-                mle.se[i] = Some(mle.values[i] * su);
-                mle.ci95[i] = Some((lo.exp(), hi.exp()));
+        let curved = curvature.is_finite() && curvature > 0.0;
+        let cov = |i: usize, j: usize| -> Option<f64> {
+            let (si, sj) = (su[i]?, su[j]?);
+            let r = if i == j { 1.0 } else { conditional[(i, j)] };
+            let shift = if curved {
+                slope[i] * slope[j] / curvature
+            } else if slope[i] == 0.0 || slope[j] == 0.0 {
+                0.0
             } else {
-                mle.se[i] = Some(su);
-                mle.ci95[i] = Some((lo, hi));
-            }
-            for &j in &with_se {
-                if let Some(sj) = marginal[j] {
-                    new_corr[(i, j)] = full[(i, j)] / (su * sj);
+                return None;
+            };
+            Some(r * si * sj + shift).filter(|v| v.is_finite())
+        };
+        for i in 0..p {
+            for j in 0..p {
+                if half_width[i].is_none() || half_width[j].is_none() {
+                    continue;
+                }
+                if let (Some(c), Some(vi), Some(vj)) = (cov(i, j), cov(i, i), cov(j, j))
+                    && vi > 0.0
+                    && vj > 0.0
+                {
+                    out[(i, j)] = c / (vi * vj).sqrt();
                 }
             }
         }
-        if mle.correlation.is_some() {
-            mle.correlation = Some(new_corr);
-        }
-        mle
+        Some(out)
     }
 }
 
@@ -194,5 +331,36 @@ mod tests {
         assert_eq!(around(4, 5), Some([2, 3, 4]));
         assert_eq!(around(2, 5), Some([1, 2, 3]));
         assert_eq!(around(1, 2), None);
+    }
+
+    #[test]
+    fn the_envelope_of_a_gaussian_likelihood_is_the_marginal_wald_interval() {
+        // ℓ(h, θ) = −½ [(θ − θ0 − g (h − h0))² / V + c (h − h0)²]: at each h the
+        // conditional estimate θ0 + g (h − h0) with variance V; the marginal variance of θ
+        // is V + g² / c
+        let (theta0, h0, g, v, c) = (0.7, 2.5, -0.8, 0.01_f64, 20.0);
+        let slices: Vec<Slice> = (0..301)
+            .map(|k| {
+                let h = 1.0 + 0.01 * k as f64;
+                Slice {
+                    index: k,
+                    h,
+                    loglik: -0.5 * c * (h - h0) * (h - h0),
+                    u: vec![theta0 + g * (h - h0)],
+                    su: vec![Some(v.sqrt())],
+                }
+            })
+            .collect();
+        let (lo, hi) = envelope(&slices, 0, -HALF_CHI2_95).unwrap().unwrap();
+        let half = 1.959_963_984_540_054 * (v + g * g / c).sqrt();
+        approx::assert_relative_eq!(lo, theta0 - half, max_relative = 1e-4);
+        approx::assert_relative_eq!(hi, theta0 + half, max_relative = 1e-4);
+        // twice as wide as the interval conditional on h0
+        assert!(hi - theta0 > 1.96 * v.sqrt() * 2.0);
+        // a candidate inside the region without an interval of its own: none
+        let mut holed = slices;
+        holed[150].su[0] = None;
+        let at = holed[150].h;
+        assert_eq!(envelope(&holed, 0, -HALF_CHI2_95), Err(at));
     }
 }

@@ -208,7 +208,7 @@ impl Problem {
             );
         }
         let mle = match &delay {
-            Some(d) => self.marginal_over_delay(mle, d, points, best, &mut warnings),
+            Some(d) => self.over_delay(mle, d, points, best, &mut warnings),
             None => mle,
         };
         let names: Vec<String> = self.constants.iter().map(ToString::to_string).collect();
