@@ -487,3 +487,41 @@ fn the_constants_intervals_say_when_the_delays_range_bounds_them() {
         se(&held)
     );
 }
+
+/// In a joint profile of `(h, τ)` the constants' intervals carry both delays' uncertainty
+/// (model.md §9): on the dead-time example (no delayed state term, so `h` changes
+/// nothing) the gain's and the time constant's are those of the profile of `τ` alone, to
+/// 2 %, wider than with `τ` held at its best candidate, and hold their estimates.
+#[test]
+fn a_joint_profiles_constants_carry_the_dead_times_uncertainty() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, sim) = simulated(dir.path(), "dead-time.toml");
+    let fit = |args: &[&str]| {
+        let mut all = args.to_vec();
+        all.extend(["--fit", "a,g", "--json"]);
+        json(&run_on_ok("fit", &scenario, &sim, &all))
+    };
+    let grid = "1.45:1.65:0.02";
+    let joint = fit(&["--delay", "0.1:0.3:0.1", "--input-delay", grid]);
+    assert_eq!(joint["profiled"], "delay,input_delay");
+    let alone = fit(&["--input-delay", grid]);
+    let best = joint["input_delay"]["grid_best"]["delay"].as_f64().unwrap();
+    let held = fit(&["--input-delay", &format!("{best}")]);
+    for name in ["a", "g"] {
+        let p = &joint["parameters"][name];
+        let (est, lo, hi) = (
+            p["estimate"].as_f64().unwrap(),
+            p["ci95"][0].as_f64().unwrap(),
+            p["ci95"][1].as_f64().unwrap(),
+        );
+        assert!(lo < est && est < hi, "{name}: {p}");
+        let se = |j: &serde_json::Value| j["parameters"][name]["se"].as_f64().unwrap();
+        approx::assert_relative_eq!(se(&joint), se(&alone), max_relative = 0.02);
+        assert!(
+            se(&joint) > 1.02 * se(&held),
+            "{name}: se {} with (h, τ) profiled, {} with τ held",
+            se(&joint),
+            se(&held)
+        );
+    }
+}

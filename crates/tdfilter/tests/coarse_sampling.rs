@@ -127,34 +127,30 @@ fn the_ekf_on_a_coarse_record_is_the_kalman_filter_of_the_exact_discretisation()
     }
 }
 
-/// The chain and the particle filter, which have no exact transition, step on the
-/// integration grid (the accuracy's `n = ceil(ρ dt / 10⁻²)`, model.md §4): the chain —
-/// with no delayed term the plain Kalman filter of the Euler grid — is then within the
-/// grid's error of the exact filter, which its record's own Euler step is not.
+/// The chain steps its own linear system exactly between samples (model.md §4, "Exact
+/// between samples"): with no delayed term it has no stages and is the Kalman filter of
+/// the exact discretisation, written independently, to 1e-10 — whatever `[run] substeps`
+/// says (it steps once a sample either way).
 #[test]
-fn without_an_exact_transition_the_integration_grid_comes_within_its_error_of_the_exact_filter() {
-    let v = validated(FOPDT);
-    assert_eq!(v.run.substeps, 50);
+fn the_chain_without_a_delayed_term_is_the_kalman_filter_of_the_exact_discretisation() {
     let y: Vec<f64> = (0..300).map(|k| (0.37 * k as f64).sin()).collect();
     let want = exact_kalman(&y);
-    let distance = |v: &Validated| {
+    for text in [
+        FOPDT.to_string(),
+        FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 1"),
+    ] {
+        let v = validated(&text);
         let mut est = v
             .estimator(EstimatorSpec::new(Estimator::ErlangChain, 0))
             .unwrap();
-        let mut worst = 0.0_f64;
-        for (k, (yk, (m, p, _))) in y.iter().zip(&want).enumerate() {
+        for (k, (yk, (m, p, l))) in y.iter().zip(&want).enumerate() {
             est.set_input(&[input(k)]).unwrap();
             est.step(&[*yk]).unwrap();
-            worst = worst.max((est.m()[0] - m).abs() / p.sqrt());
+            assert_relative_eq!(est.m()[0], *m, epsilon = 1e-10, max_relative = 1e-10);
+            assert_relative_eq!(est.p()[0], *p, epsilon = 1e-12, max_relative = 1e-10);
+            assert_relative_eq!(est.loglik(), *l, epsilon = 1e-9, max_relative = 1e-10);
         }
-        worst
-    };
-    let on_grid = distance(&v);
-    let on_spacing = distance(&validated(
-        &FOPDT.replace("dt      = 1.0", "dt      = 1.0\nsubsteps = 1"),
-    ));
-    assert!(on_grid < 0.02, "on the integration grid: {on_grid} sd");
-    assert!(on_spacing > 0.1, "on the record's spacing: {on_spacing} sd");
+    }
 }
 
 /// `dx = (−0.5 x − 0.3 x(t − 2.5)) dt + dW` sampled yearly: the delay is two and a half
@@ -237,6 +233,30 @@ dt      = @DT@
             on_grid.loglik(),
             epsilon = 1e-8,
             max_relative = 1e-10
+        );
+    }
+    // the chain steps its stages exactly: once a year, it is the chain stepped on the
+    // integration grid with the samples between missing (e^{J} = (e^{J/n})^n), up to the
+    // tolerance of its steady state
+    let spec = EstimatorSpec::new(Estimator::ErlangChain, 0);
+    let (mut coarse, mut on_grid) = (v.estimator(spec).unwrap(), fine.estimator(spec).unwrap());
+    for yk in &y {
+        coarse.step(&[*yk]).unwrap();
+        on_grid.step(&[*yk]).unwrap();
+        for _ in 1..n {
+            on_grid.step(&[f64::NAN]).unwrap();
+        }
+        assert_relative_eq!(
+            coarse.m()[0],
+            on_grid.m()[0],
+            epsilon = 1e-9,
+            max_relative = 1e-8
+        );
+        assert_relative_eq!(
+            coarse.p()[0],
+            on_grid.p()[0],
+            epsilon = 1e-9,
+            max_relative = 1e-8
         );
     }
     // the Theorem 1 point form keeps the delay in whole samples, and says so

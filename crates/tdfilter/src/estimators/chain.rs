@@ -12,7 +12,9 @@ use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, U1};
 /// `ds_1 = (k/h)(x_c - s_1) dt`, `ds_j = (k/h)(s_{j-1} - s_j) dt` (an Erlang-distributed
 /// delay of mean `h` and variance `h²/k`, exact only as `k → ∞`), and an ordinary extended
 /// Kalman filter on the augmented state `[z, s]` of `N + r k` entries, discretised as the
-/// delay-augmented EKF is (model.md §8): update with `y_k`, then one Euler step.
+/// delay-augmented EKF is (model.md §8): update with `y_k`, then one Euler step — or, for
+/// point samples of a linear model, the exact transition of the chain's linear system
+/// ([`ErlangChain::with_transition`], model.md §4 "Exact between samples").
 ///
 /// Its estimates, likelihood and cost are those of the chain, so the price of
 /// approximating the delay is measured against the exact `ekf` on the same records.
@@ -49,6 +51,9 @@ where
     r_dt_inv: DMatrix<f64>,
     r_dt_logdet: f64,
     convergence: Convergence,
+    /// The exact transition of the chain's linear system between samples, where the
+    /// filter was built for it (model.md §4, "Exact between samples").
+    exact: Option<crate::model::ExactTransition<nalgebra::Dyn>>,
 }
 
 impl<D: Dim, O: Dim> ErlangChain<D, O>
@@ -73,6 +78,22 @@ where
         grid: Grid,
         stages: usize,
         horizon: Option<usize>,
+    ) -> Result<Self> {
+        Self::with_transition(model, prior, grid, stages, horizon, false)
+    }
+
+    /// As [`ErlangChain::with_horizon`], with the exact transition of the chain's linear
+    /// system between samples when `exact` (model.md §4, "Exact between samples": for a
+    /// linear model, the stages included): `e^{J dt}`, the held input's integral with its
+    /// dead time's switch inside the step, and Van Loan's noise integral, in place of one
+    /// Euler step. An error for a model that is not linear.
+    pub fn with_transition(
+        model: DelayModel<D, O>,
+        prior: &Prior<D>,
+        grid: Grid,
+        stages: usize,
+        horizon: Option<usize>,
+        exact: bool,
     ) -> Result<Self> {
         super::EstimatorOption::Stages.check(stages)?;
         let (nd, _) = model.dims();
@@ -108,7 +129,14 @@ where
         let r_dt_inv = r_chol.inverse();
         let steady_allowed = model.is_linear();
         let input = model.known_input(&frame, &grid, horizon)?;
-        Ok(Self {
+        if exact && !model.is_linear() {
+            return Err(Error::Invalid {
+                what: "erlang-chain".into(),
+                message: "the exact transition needs a linear model (model.md §4)".into(),
+            });
+        }
+        let mut chain = Self {
+            exact: None,
             input,
             steady_allowed,
             steady: None,
@@ -128,7 +156,55 @@ where
             mean: prior.m0().clone(),
             cov: prior.p0().clone(),
             model,
-        })
+        };
+        if exact {
+            let (_, frac) = crate::model::dead_time_steps(chain.model.delays().input, grid.dt())?;
+            let (j0, j1) = (chain.frame.a1.clone(), chain.frame.a1d.clone());
+            let jac = chain.augmented_jacobian(&j0, &j1);
+            let len = jac.nrows();
+            let q = DMatrix::from_fn(len, len, |i, l| {
+                if i < n && l < n {
+                    chain.frame.q[(i, l)]
+                } else {
+                    0.0
+                }
+            });
+            chain.exact = Some(crate::model::ExactTransition::new(
+                &jac,
+                &q,
+                grid.dt(),
+                frac,
+            )?);
+        }
+        Ok(chain)
+    }
+
+    /// The chain's drift matrix `J` on `[z, s]` (model.md §8): `j0` on `z`, `j1` on the last
+    /// stages (the delayed components), each stage relaxing towards the one before at the
+    /// rate `k / h`.
+    fn augmented_jacobian(&self, j0: &MatrixOf<D, D>, j1: &MatrixOf<D, D>) -> DMatrix<f64> {
+        let n = self.model.dims().0.value();
+        let len = self.x.len();
+        let last = |c: usize| n + c * self.stages + self.stages - 1;
+        let rate = self.stages as f64 / self.model.delay();
+        let mut jac = DMatrix::zeros(len, len);
+        for i in 0..n {
+            for l in 0..n {
+                jac[(i, l)] = j0[(i, l)];
+            }
+            for (c, &comp) in self.delayed.iter().enumerate() {
+                jac[(i, last(c))] = j1[(i, comp)];
+            }
+        }
+        for (c, &comp) in self.delayed.iter().enumerate() {
+            for j in 0..self.stages {
+                let row = n + c * self.stages + j;
+                let from = if j == 0 { comp } else { row - 1 };
+                jac[(row, from)] += rate;
+                jac[(row, row)] -= rate;
+            }
+        }
+        jac
     }
 
     /// Bytes held.
@@ -159,8 +235,8 @@ where
         }
     }
 
-    /// Consume `y_k`: measurement update, then the Euler step of the chain (of its mean
-    /// alone in the steady state).
+    /// Consume `y_k`: measurement update, then the chain's step, Euler's or exact (of its
+    /// mean alone in the steady state).
     pub fn step(&mut self, y: &VectorOf<O>) -> Result<()> {
         if let Some(input) = &mut self.input {
             input.take(self.k)?;
@@ -210,11 +286,29 @@ where
         Ok(())
     }
 
-    /// The Euler step of the mean: `z' = z + f(z, ŝ) dt` with `ŝ` the last stages, the
-    /// stages relaxing towards `z`.
+    /// The step of the mean: Euler's `z' = z + f(z, ŝ) dt` with `ŝ` the last stages, the
+    /// stages relaxing towards `z`; or the exact `F x + Γ [c̄; 0] + jump [bu_delay (u_old −
+    /// u_new); 0]` (model.md §4, "Exact between samples").
     fn predicted_mean(&self) -> DVector<f64> {
         let (nd, _) = self.model.dims();
         let (n, dt) = (nd.value(), self.grid.dt());
+        if let Some(exact) = &self.exact {
+            // F x + Γ [c̄; 0] + jump [bu_delay (u_old − u_new); 0] (model.md §4)
+            let mut c = DVector::zeros(self.x.len());
+            for i in 0..n {
+                c[i] = self.frame.c0[i];
+            }
+            let mut next = &exact.f * &self.x + &exact.gamma * &c;
+            if let Some(input) = &self.input {
+                let jump = input.delayed_jump();
+                let mut j = DVector::zeros(self.x.len());
+                for i in 0..n {
+                    j[i] = jump[i];
+                }
+                next += &exact.jump * j;
+            }
+            return next;
+        }
         let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
         let last = |c: usize| n + c * self.stages + self.stages - 1;
         let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
@@ -296,38 +390,25 @@ where
         for (c, &comp) in self.delayed.iter().enumerate() {
             zd[comp] = self.x[last(c)];
         }
-        let a2 = self.model.a2();
-        let rate = self.stages as f64 / self.model.delay();
-        let mut j0 = &f.a1 + a2.dot_delayed(&zd);
-        if let Some(j) = self.model.current_jacobian(&z) {
-            j0 += j; // a name in `a` (model.md §8)
-        }
-        let j1 = &f.a1d + a2.dot_current(&z);
-        let mut jac = DMatrix::zeros(len, len);
-        for i in 0..n {
-            for l in 0..n {
-                jac[(i, l)] = j0[(i, l)];
+        let sigma = match &self.exact {
+            Some(exact) => &exact.f * &self.sigma * exact.f.transpose() + &exact.q,
+            None => {
+                let a2 = self.model.a2();
+                let mut j0 = &f.a1 + a2.dot_delayed(&zd);
+                if let Some(j) = self.model.current_jacobian(&z) {
+                    j0 += j; // a name in `a` (model.md §8)
+                }
+                let j1 = &f.a1d + a2.dot_current(&z);
+                let phi = DMatrix::identity(len, len) + self.augmented_jacobian(&j0, &j1) * dt;
+                let mut q = DMatrix::zeros(len, len);
+                for i in 0..n {
+                    for l in 0..n {
+                        q[(i, l)] = f.q[(i, l)] * dt;
+                    }
+                }
+                &phi * &self.sigma * phi.transpose() + q
             }
-            for (c, &comp) in self.delayed.iter().enumerate() {
-                jac[(i, last(c))] = j1[(i, comp)];
-            }
-        }
-        for (c, &comp) in self.delayed.iter().enumerate() {
-            for j in 0..self.stages {
-                let row = n + c * self.stages + j;
-                let from = if j == 0 { comp } else { row - 1 };
-                jac[(row, from)] += rate;
-                jac[(row, row)] -= rate;
-            }
-        }
-        let phi = DMatrix::identity(len, len) + jac * dt;
-        let mut q = DMatrix::zeros(len, len);
-        for i in 0..n {
-            for l in 0..n {
-                q[(i, l)] = f.q[(i, l)] * dt;
-            }
-        }
-        let sigma = &phi * &self.sigma * phi.transpose() + q;
+        };
         self.sigma = (&sigma + sigma.transpose()) * 0.5;
         if !all_finite(next.as_slice()) {
             return Err(diverged("m is not finite"));
@@ -401,7 +482,7 @@ impl super::Descriptor for ChainDescriptor {
         super::Supports {
             every_start: false,
             names_in_a: true,
-            exact_transition: false,
+            exact_transition: super::ExactBetweenSamples::Linear,
         }
     }
 
@@ -419,7 +500,14 @@ impl super::Descriptor for ChainDescriptor {
 
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
         super::runtime::build_in_dims!(b, ErlangChain, |model, prior, b| {
-            ErlangChain::with_horizon(model, &prior, b.grid, b.spec.stages(), b.spec.horizon)?
+            ErlangChain::with_transition(
+                model,
+                &prior,
+                b.grid,
+                b.spec.stages(),
+                b.spec.horizon,
+                b.exact,
+            )?
         })
     }
 }

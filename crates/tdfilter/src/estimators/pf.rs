@@ -437,7 +437,7 @@ impl super::Descriptor for PfDescriptor {
         super::Supports {
             every_start: false,
             names_in_a: true,
-            exact_transition: false,
+            exact_transition: super::ExactBetweenSamples::Never,
         }
     }
 

@@ -77,10 +77,37 @@ pub struct Supports {
     pub every_start: bool,
     /// A name without a value in `a`: a term `θ x(t)` (model.md §3).
     pub names_in_a: bool,
-    /// The exact transition between point samples of a model that has one
-    /// ([`ExtendedModel::exact_between_samples`], model.md §4): it then steps once a sample,
-    /// not on the integration grid.
-    pub exact_transition: bool,
+    /// The models it steps exactly between point samples (model.md §4, "Exact between
+    /// samples"): it then steps once a sample, not on the integration grid.
+    pub exact_transition: ExactBetweenSamples,
+}
+
+/// The models an estimator steps exactly between point samples (model.md §4, "Exact
+/// between samples"): the matrix exponential, the held input's integral and Van Loan's
+/// noise integral of the linear system it filters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ExactBetweenSamples {
+    /// None: it steps on the integration grid.
+    Never,
+    /// A linear model without a delayed state term
+    /// ([`ExtendedModel::exact_between_samples`]): the `ekf`, whose delayed term is a lag
+    /// of its own grid.
+    WithoutDelayedTerm,
+    /// Every linear model ([`ExtendedModel::linear_between_samples`]): the chain, whose
+    /// stages are an ordinary linear system.
+    Linear,
+}
+
+impl ExactBetweenSamples {
+    /// Whether it applies to `model`.
+    pub fn applies(self, model: &ExtendedModel) -> bool {
+        match self {
+            Self::Never => false,
+            Self::WithoutDelayedTerm => model.exact_between_samples(),
+            Self::Linear => model.linear_between_samples(),
+        }
+    }
 }
 
 /// The sizes an estimator's memory and work depend on: the state `n = N`, the samples `m =
@@ -112,6 +139,9 @@ pub struct Build<'a> {
     pub spec: EstimatorSpec,
     /// [`Descriptor::substeps`].
     pub substeps: Option<usize>,
+    /// Whether it steps exactly between samples ([`Supports::exact_transition`] applies to
+    /// the model).
+    pub exact: bool,
 }
 
 impl Build<'_> {
@@ -495,7 +525,12 @@ fn check_memory(
     substeps: Option<usize>,
 ) -> Result<()> {
     let (n, m, delay) = (model.dim(), model.obs_dim(), model.delays.state);
-    let d = grid.delay_steps(delay)?;
+    // an estimator whose lags are grid steps refuses a delay between them itself; the
+    // chain's stages take any delay (their rate is k / h): its memory does not depend on d
+    let d = match grid.delay_steps(delay) {
+        Err(Error::DelayNotWholeSteps { ratio, .. }) => ratio.ceil() as usize,
+        d => d?,
+    };
     let spec = match (substeps, spec.horizon) {
         (Some(s), Some(h)) => spec.horizon(h.saturating_mul(s)),
         _ => *spec,
@@ -571,7 +606,7 @@ pub fn runtime_estimator(
             ),
         });
     }
-    let exact = descriptor.supports().exact_transition && model.exact_between_samples();
+    let exact = descriptor.supports().exact_transition.applies(model);
     if model.substeps > 1 && descriptor.theorem1().is_none() && !exact {
         // the integration grid under the record's (model.md §4): built on the fine grid,
         // stepped n times a sample
@@ -599,5 +634,6 @@ pub fn runtime_estimator(
         grid,
         spec,
         substeps,
+        exact,
     })
 }

@@ -134,7 +134,7 @@ impl Descriptor for Theorem1Descriptor {
         Supports {
             every_start: false,
             names_in_a: false,
-            exact_transition: false,
+            exact_transition: super::ExactBetweenSamples::Never,
         }
     }
 

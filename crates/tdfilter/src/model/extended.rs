@@ -612,10 +612,15 @@ impl ExtendedModel {
     /// without a delayed state term, `a1d = 0` — the `ekf` then steps once a sample with
     /// the matrix exponential ([`ExactTransition`](super::ExactTransition)).
     pub fn exact_between_samples(&self) -> bool {
-        self.samples == Sampling::Point
-            && self.a2.is_empty()
-            && self.a2_now.is_empty()
-            && self.a1d.iter().all(|v| *v == 0.0)
+        self.linear_between_samples() && self.a1d.iter().all(|v| *v == 0.0)
+    }
+
+    /// Point samples of a linear model (nothing unknown in the state), a delayed term or
+    /// not: the `erlang-chain`, whose stages make the delay an ordinary linear system, then
+    /// steps once a sample with that system's matrix exponential (model.md §4, "Exact
+    /// between samples").
+    pub fn linear_between_samples(&self) -> bool {
+        self.samples == Sampling::Point && self.a2.is_empty() && self.a2_now.is_empty()
     }
 
     /// `N = n + p`, the dimension of `z`.

@@ -574,7 +574,7 @@ impl super::Descriptor for EkfDescriptor {
         super::Supports {
             every_start: true,
             names_in_a: true,
-            exact_transition: true,
+            exact_transition: super::ExactBetweenSamples::WithoutDelayedTerm,
         }
     }
 
@@ -592,8 +592,7 @@ impl super::Descriptor for EkfDescriptor {
     fn build(&self, b: &super::Build<'_>) -> Result<Box<dyn super::RuntimeFilter>> {
         super::runtime::build_in_dims!(b, DelayEkf, |model, prior, b| {
             let diffuse = prior.start() == crate::model::Start::Diffuse;
-            let exact = b.model.exact_between_samples();
-            DelayEkf::with_transition(model, &prior, b.grid, b.spec.horizon, exact)?
+            DelayEkf::with_transition(model, &prior, b.grid, b.spec.horizon, b.exact)?
                 .sampled_every(b.model.sampled_every)
                 .with_loglik_burn(if diffuse { b.model.n } else { 0 })
         })

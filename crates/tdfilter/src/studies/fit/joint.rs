@@ -107,9 +107,10 @@ impl Problem {
         }
         check_joint_grid(delays.len(), input_delays.len())?;
         let mut rows = Vec::with_capacity(input_delays.len());
-        // (row, its highest ℓ, its profile)
-        type Row = (usize, f64, Vec<(f64, Result<Mle>)>);
-        let mut best: Option<Row> = None;
+        // every row's profile: the constants' envelope runs over all of them
+        let mut profiles: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());
+        // (row, its highest ℓ)
+        let mut best: Option<(usize, f64)> = None;
         // the cells where the estimator failed, started again from the scenario's values
         // too ([`Problem::profile`]): (h, τ) and the first one's reason
         let mut holes: Vec<(f64, f64)> = Vec::new();
@@ -130,19 +131,19 @@ impl Problem {
             let row = profile_loglik(&points);
             let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if best.as_ref().is_none_or(|b| top > b.1) {
-                best = Some((i, top, points));
+                best = Some((i, top));
             }
             rows.push(row);
+            profiles.push(points);
         }
-        let (i, _, points) = best
+        let (i, _) = best
             .filter(|b| b.1.is_finite())
             .ok_or_else(|| Error::Invalid {
                 what: "fit".into(),
                 message: "the estimator failed at every candidate pair (h, τ)".into(),
             })?;
-        let mut report = self
-            .at_input_delay(input_delays[i])?
-            .report(delays, &points)?;
+        let at_best = self.at_input_delay(input_delays[i])?;
+        let mut report = at_best.report(delays, &profiles[i])?;
         // the slice's count of failed candidates gives way to the grid's
         report
             .warnings
@@ -191,6 +192,28 @@ impl Problem {
             let mut w = Vec::new();
             delay_warnings(d, input_delays, dt, DelayKind::Input, &mut w);
             report.warnings.extend(w);
+        }
+        // the constants' intervals with both delays' uncertainty: the envelope over every
+        // row at the level of the joint peak (model.md §9); the slice's intervals carried
+        // only h's
+        if input_delays.len() > 1 {
+            let level = report
+                .delay
+                .as_ref()
+                .map(|d| d.loglik)
+                .into_iter()
+                .chain(input_delay.as_ref().map(|d| d.loglik))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let all: Vec<&[(f64, Result<Mle>)]> = profiles.iter().map(Vec::as_slice).collect();
+            if level.is_finite() && !report.mle.noisy {
+                at_best.envelope_over(
+                    &mut report.mle,
+                    level,
+                    &all,
+                    "delay h (a row of the joint profile with τ)",
+                    &mut report.warnings,
+                );
+            }
         }
         // the pair counts as two fitted quantities when both are profiled
         if input_delays.len() > 1 {

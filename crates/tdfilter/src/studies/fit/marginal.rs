@@ -141,6 +141,100 @@ fn envelope(slices: &[Slice], j: usize, cut: f64) -> std::result::Result<Option<
 }
 
 impl Problem {
+    /// The envelope intervals (module docs) of the constants of `mle` that have a
+    /// conditional one, over the candidates of every profile in `rows` (a joint grid's
+    /// rows: the envelope interpolates along each, not between them) at the level
+    /// `loglik − χ²₁(0.95)/2`: `mle`'s standard errors and intervals replaced, a warning
+    /// for a constant without an interval at a delay inside the region (`what` the delay's
+    /// name). The half-widths in the optimiser's coordinates.
+    pub(super) fn envelope_over(
+        &self,
+        mle: &mut Mle,
+        loglik: f64,
+        rows: &[&[(f64, Result<Mle>)]],
+        what: &str,
+        warnings: &mut Vec<Warning>,
+    ) -> Vec<Option<f64>> {
+        let p = mle.values.len();
+        // the optimiser's coordinates: the value, or its logarithm for a scale
+        let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
+        let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
+        // each row's candidates where the fit succeeded, in order
+        let slices: Vec<Vec<Slice>> = rows
+            .iter()
+            .map(|points| {
+                points
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, (h, r))| r.as_ref().ok().map(|m| (k, *h, m)))
+                    .filter(|(_, _, m)| m.evaluation.loglik.is_finite() && m.values.len() == p)
+                    .map(|(index, h, m)| Slice {
+                        index,
+                        h,
+                        loglik: m.evaluation.loglik,
+                        u: (0..p).map(|i| work(i, m.values[i])).collect(),
+                        su: (0..p)
+                            .map(|i| {
+                                m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s })
+                            })
+                            .collect(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let cut = loglik - HALF_CHI2_95;
+        let mut unbounded: Vec<(String, f64)> = Vec::new();
+        let mut half_width = vec![None; p];
+        for &i in &with_se {
+            let mut hull: Option<(f64, f64)> = None;
+            let mut open_at = None;
+            for row in &slices {
+                match envelope(row, i, cut) {
+                    Ok(Some((lo, hi))) => {
+                        let (l, h) = hull.get_or_insert((lo, hi));
+                        *l = l.min(lo);
+                        *h = h.max(hi);
+                    }
+                    Ok(None) => {}
+                    Err(h) => {
+                        open_at.get_or_insert(h);
+                    }
+                }
+            }
+            if let Some(h) = open_at {
+                unbounded.push((self.constants[i].to_string(), h));
+                mle.se[i] = None;
+                mle.ci95[i] = None;
+                continue;
+            }
+            let Some((lo, hi)) = hull else { continue };
+            let u = work(i, mle.values[i]);
+            // the best candidate's own interval is inside the hull: the estimate is
+            // inside its interval
+            let (lo, hi) = (lo.min(u), hi.max(u));
+            let su = 0.5 * (hi - lo) / 1.96;
+            half_width[i] = Some(su);
+            if self.positive[i] {
+                mle.se[i] = Some(mle.values[i] * su);
+                mle.ci95[i] = Some((lo.exp(), hi.exp()));
+            } else {
+                mle.se[i] = Some(su);
+                mle.ci95[i] = Some((lo, hi));
+            }
+        }
+        if let Some((_, h)) = unbounded.first() {
+            let names: Vec<&str> = unbounded.iter().map(|(n, _)| n.as_str()).collect();
+            warnings.push(Warning::new(WarningKind::Identification, format!(
+                "{} ha{} no interval: at the {what} = {} (inside the 95 % region of the delay) the fit has none for {}, so none is given with the delay's uncertainty either (model.md §9)",
+                names.join(", "),
+                if names.len() == 1 { "s" } else { "ve" },
+                Time(*h),
+                if names.len() == 1 { "it" } else { "them" }
+            )));
+        }
+        half_width
+    }
+
     /// `mle` (at the best candidate `best` of the profile `points` over `delays`) with
     /// the delay's uncertainty in its standard errors, intervals and correlations: the
     /// profile-likelihood envelope of the module docs; a warning where the profile cannot
@@ -157,73 +251,18 @@ impl Problem {
         if p == 0 || mle.noisy {
             return mle;
         }
-        // the optimiser's coordinates: the value, or its logarithm for a scale
-        let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
         let what = if self.input_delay {
             "dead time τ"
         } else {
             "delay h"
         };
-        let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
         if points.len() < 3 {
             warnings.push(Warning::new(WarningKind::Identification, format!(
                 "the constants' intervals are conditional on the {what} (too few candidates around the best to carry its uncertainty into them, model.md §9): profile a range with neighbours on both sides"
             )));
             return mle;
         }
-        // the candidates where the fit succeeded, in order
-        let slices: Vec<Slice> = points
-            .iter()
-            .enumerate()
-            .filter_map(|(k, (h, r))| r.as_ref().ok().map(|m| (k, *h, m)))
-            .filter(|(_, _, m)| m.evaluation.loglik.is_finite() && m.values.len() == p)
-            .map(|(index, h, m)| Slice {
-                index,
-                h,
-                loglik: m.evaluation.loglik,
-                u: (0..p).map(|i| work(i, m.values[i])).collect(),
-                su: (0..p)
-                    .map(|i| m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s }))
-                    .collect(),
-            })
-            .collect();
-        let cut = delay.loglik - HALF_CHI2_95;
-        let mut unbounded: Vec<(String, f64)> = Vec::new();
-        let mut half_width = vec![None; p];
-        for &i in &with_se {
-            match envelope(&slices, i, cut) {
-                Ok(Some((lo, hi))) => {
-                    let u = work(i, mle.values[i]);
-                    // the best candidate's own interval is inside the hull: the estimate is
-                    // inside its interval
-                    let (lo, hi) = (lo.min(u), hi.max(u));
-                    half_width[i] = Some(0.5 * (hi - lo) / 1.96);
-                    if self.positive[i] {
-                        mle.se[i] = Some(mle.values[i] * 0.5 * (hi - lo) / 1.96);
-                        mle.ci95[i] = Some((lo.exp(), hi.exp()));
-                    } else {
-                        mle.se[i] = Some(0.5 * (hi - lo) / 1.96);
-                        mle.ci95[i] = Some((lo, hi));
-                    }
-                }
-                Ok(None) => {}
-                Err(h) => {
-                    unbounded.push((self.constants[i].to_string(), h));
-                    mle.se[i] = None;
-                    mle.ci95[i] = None;
-                }
-            }
-        }
-        if let Some((_, h)) = unbounded.first() {
-            let names: Vec<&str> = unbounded.iter().map(|(n, _)| n.as_str()).collect();
-            warnings.push(Warning::new(WarningKind::Identification, format!(
-                "{} ha{} no interval: at the {what} {} (inside the {what}'s 95 % region) the fit has no interval for {}, so none is given with the {what}'s uncertainty either (model.md §9)",
-                names.join(", "),
-                if names.len() == 1 { "s" } else { "ve" },
-                Time(*h),
-                if names.len() == 1 { "it" } else { "them" }
-            )));
-        }
+        let half_width = self.envelope_over(&mut mle, delay.loglik, &[points], what, warnings);
         if delay.coarse {
             warnings.push(Warning::new(WarningKind::Identification, format!(
                 "the constants' intervals are conditional on the {what}: the grid does not resolve its peak, so they carry its uncertainty only at the best candidate (model.md §9)"
