@@ -407,23 +407,26 @@ fn the_constants_intervals_carry_the_profiled_dead_times_uncertainty() {
     }
 }
 
+/// docs/identification.md's yearly delayed oscillator (`docs/data/coarse-oscillator.toml`)
+/// for `years` years, simulated into `dir`: the scenario's path and the record's.
+fn yearly_oscillator(dir: &Path, years: usize) -> (std::path::PathBuf, std::path::PathBuf) {
+    let text = std::fs::read_to_string(root().join("docs/data/coarse-oscillator.toml")).unwrap();
+    assert!(text.contains("horizon = 1999.0"));
+    let scenario = dir.join("yearly.toml");
+    let horizon = format!("horizon = {}.0", years - 1);
+    std::fs::write(&scenario, text.replace("horizon = 1999.0", &horizon)).unwrap();
+    let sim = dir.join("sim.csv");
+    simulate_to(&scenario, &sim);
+    (scenario, sim)
+}
+
 /// On a record coarse against the model's rates, a Theorem 1 filter's fit says how far its
 /// point form is from the exact filter, and that the `ekf` is exact on the integration
 /// grid (model.md §4).
 #[test]
 fn a_theorem1_fit_on_a_coarse_record_says_how_far_its_point_form_is() {
     let dir = tempfile::tempdir().unwrap();
-    // the yearly oscillator, 60 years of it
-    let text = std::fs::read_to_string(root().join("docs/data/coarse-oscillator.toml")).unwrap();
-    assert!(text.contains("horizon = 1999.0"));
-    let scenario = dir.path().join("yearly.toml");
-    std::fs::write(
-        &scenario,
-        text.replace("horizon = 1999.0", "horizon = 59.0"),
-    )
-    .unwrap();
-    let sim = dir.path().join("sim.csv");
-    simulate_to(&scenario, &sim);
+    let (scenario, sim) = yearly_oscillator(dir.path(), 60);
     let o = run_on_ok(
         "fit",
         &scenario,
@@ -445,17 +448,8 @@ fn a_theorem1_fit_on_a_coarse_record_says_how_far_its_point_form_is() {
 #[test]
 fn the_constants_intervals_say_when_the_delays_range_bounds_them() {
     let dir = tempfile::tempdir().unwrap();
-    // the yearly oscillator, 400 years of it: h = 2 is not located within ±0.1
-    let text = std::fs::read_to_string(root().join("docs/data/coarse-oscillator.toml")).unwrap();
-    assert!(text.contains("horizon = 1999.0"));
-    let scenario = dir.path().join("yearly.toml");
-    std::fs::write(
-        &scenario,
-        text.replace("horizon = 1999.0", "horizon = 399.0"),
-    )
-    .unwrap();
-    let sim = dir.path().join("sim.csv");
-    simulate_to(&scenario, &sim);
+    // 400 years: h = 2 is not located within ±0.1
+    let (scenario, sim) = yearly_oscillator(dir.path(), 400);
     let fit = |grid: &str| {
         json(&run_on_ok(
             "fit",

@@ -153,6 +153,36 @@ fn the_chain_without_a_delayed_term_is_the_kalman_filter_of_the_exact_discretisa
     }
 }
 
+/// `spec` on the coarse record `coarse` consuming `y` against `spec` on `fine`, its
+/// integration grid read at every step, the samples between missing: `m` and `P` to
+/// `tolerance` (absolute, and a tenth of it relative), `ℓ` to 100 times it.
+fn same_as_on_the_integration_grid(
+    coarse: &Validated,
+    fine: &Validated,
+    spec: EstimatorSpec,
+    y: &[f64],
+    tolerance: f64,
+) {
+    let n = coarse.run.substeps;
+    let (mut coarse, mut on_grid) = (
+        coarse.estimator(spec).unwrap(),
+        fine.estimator(spec).unwrap(),
+    );
+    for yk in y {
+        coarse.step(&[*yk]).unwrap();
+        on_grid.step(&[*yk]).unwrap();
+        for _ in 1..n {
+            on_grid.step(&[f64::NAN]).unwrap();
+        }
+        let close = |a: f64, b: f64, tol: f64| {
+            assert_relative_eq!(a, b, epsilon = tol, max_relative = tol / 10.0)
+        };
+        close(coarse.m()[0], on_grid.m()[0], tolerance);
+        close(coarse.p()[0], on_grid.p()[0], tolerance);
+        close(coarse.loglik(), on_grid.loglik(), 100.0 * tolerance);
+    }
+}
+
 /// `dx = (−0.5 x − 0.3 x(t − 2.5)) dt + dW` sampled yearly: the delay is two and a half
 /// samples, a whole number of steps of the integration grid, and the `ekf` on the yearly
 /// record *is* the `ekf` on that grid with the samples between missing — up to the
@@ -206,59 +236,19 @@ dt      = @DT@
             .replace("@SUB@", "substeps = 1"),
     );
     let y: Vec<f64> = (0..60).map(|k| (0.9 * k as f64).sin() * 1.5).collect();
-    let spec = EstimatorSpec::new(Estimator::Ekf, 0);
-    let (mut coarse, mut on_grid) = (v.estimator(spec).unwrap(), fine.estimator(spec).unwrap());
-    for yk in &y {
-        coarse.step(&[*yk]).unwrap();
-        on_grid.step(&[*yk]).unwrap();
-        for _ in 1..n {
-            on_grid.step(&[f64::NAN]).unwrap();
-        }
-        // the coarse one's gain converges to a periodic steady state (model.md §8), within
-        // its tolerance of the full recursion
-        assert_relative_eq!(
-            coarse.m()[0],
-            on_grid.m()[0],
-            epsilon = 1e-10,
-            max_relative = 1e-9
-        );
-        assert_relative_eq!(
-            coarse.p()[0],
-            on_grid.p()[0],
-            epsilon = 1e-10,
-            max_relative = 1e-9
-        );
-        assert_relative_eq!(
-            coarse.loglik(),
-            on_grid.loglik(),
-            epsilon = 1e-8,
-            max_relative = 1e-10
-        );
-    }
+    // the coarse one's gain converges to a periodic steady state (model.md §8), within its
+    // tolerance of the full recursion
+    same_as_on_the_integration_grid(&v, &fine, EstimatorSpec::new(Estimator::Ekf, 0), &y, 1e-10);
     // the chain steps its stages exactly: once a year, it is the chain stepped on the
     // integration grid with the samples between missing (e^{J} = (e^{J/n})^n), up to the
     // tolerance of its steady state
-    let spec = EstimatorSpec::new(Estimator::ErlangChain, 0);
-    let (mut coarse, mut on_grid) = (v.estimator(spec).unwrap(), fine.estimator(spec).unwrap());
-    for yk in &y {
-        coarse.step(&[*yk]).unwrap();
-        on_grid.step(&[*yk]).unwrap();
-        for _ in 1..n {
-            on_grid.step(&[f64::NAN]).unwrap();
-        }
-        assert_relative_eq!(
-            coarse.m()[0],
-            on_grid.m()[0],
-            epsilon = 1e-9,
-            max_relative = 1e-8
-        );
-        assert_relative_eq!(
-            coarse.p()[0],
-            on_grid.p()[0],
-            epsilon = 1e-9,
-            max_relative = 1e-8
-        );
-    }
+    same_as_on_the_integration_grid(
+        &v,
+        &fine,
+        EstimatorSpec::new(Estimator::ErlangChain, 0),
+        &y,
+        1e-9,
+    );
     // the Theorem 1 point form keeps the delay in whole samples, and says so
     let err = v
         .estimator(EstimatorSpec::new(Estimator::GaussianClosure, 0))

@@ -87,13 +87,26 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
     let cut = top - HALF_CHI2_95;
     let below = |i: usize| loglik[i] < cut || loglik[i].is_nan();
     let cross = |i: usize, j: usize| {
-        // between candidates i (inside) and j (outside): linear in ℓ
-        if loglik[j].is_finite() {
-            let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
-            delays[i] + t * (delays[j] - delays[i])
-        } else {
-            delays[i]
+        // between candidates i (inside) and j (outside)
+        if !loglik[j].is_finite() {
+            return delays[i];
         }
+        let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
+        let linear = delays[i] + t * (delays[j] - delays[i]);
+        // the parabola through i, j and i's other neighbour, where it is concave and
+        // falls through the cut between them: the chord of a concave profile lies below
+        // it and would put the end inside the interval
+        let k = if j > i { i.checked_sub(1) } else { Some(i + 1) };
+        let Some(k) = k.filter(|&k| k < n && loglik[k].is_finite()) else {
+            return linear;
+        };
+        parabola_crossing(
+            [delays[k], delays[i], delays[j]],
+            [loglik[k], loglik[i], loglik[j]],
+            cut,
+        )
+        .filter(|x| (x - delays[i]) * (x - delays[j]) <= 0.0)
+        .unwrap_or(linear)
     };
     let lo = (0..best).rev().find(|&i| below(i)).map(|i| cross(i + 1, i));
     let hi = (best + 1..n).find(|&i| below(i)).map(|i| cross(i - 1, i));
@@ -109,4 +122,63 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
         flat,
         coarse,
     })
+}
+
+/// Where the parabola through `(xs[k], ys[k])` crosses `level` between `xs[1]` (above the
+/// level) and `xs[2]` (below): the root of the concave parabola on that side, or `None`
+/// where it is not concave or has no such root.
+fn parabola_crossing(xs: [f64; 3], ys: [f64; 3], level: f64) -> Option<f64> {
+    let [x0, x1, x2] = xs;
+    let [y0, y1, y2] = ys;
+    // y = y1 + b (x − x1) + a (x − x1)²
+    let d01 = (y1 - y0) / (x1 - x0);
+    let d12 = (y2 - y1) / (x2 - x1);
+    let a = (d12 - d01) / (x2 - x0);
+    if !(a < 0.0) {
+        return None;
+    }
+    let b = d01 + a * (x1 - x0);
+    // a t² + b t + (y1 − level) = 0 with t = x − x1; y1 > level and a < 0: one root each side
+    let c = y1 - level;
+    let disc = b * b - 4.0 * a * c;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let sq = disc.sqrt();
+    let t = if x2 > x1 {
+        (-b - sq) / (2.0 * a)
+    } else {
+        (-b + sq) / (2.0 * a)
+    };
+    Some(x1 + t).filter(|x| x.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_parabolic_profiles_interval_ends_are_exact_between_candidates() {
+        // ℓ(h) = −½ c (h − 1.23)²: the 95 % interval is 1.23 ± √(3.84 / c)
+        let c = 400.0;
+        let delays: Vec<f64> = (0..41).map(|k| 1.0 + 0.02 * k as f64).collect();
+        let loglik: Vec<f64> = delays
+            .iter()
+            .map(|h| -0.5 * c * (h - 1.23) * (h - 1.23))
+            .collect();
+        let d = delay_estimate(&delays, &loglik).unwrap();
+        let half = (2.0 * HALF_CHI2_95 / c).sqrt();
+        let (lo, hi) = (d.ci95.0.unwrap(), d.ci95.1.unwrap());
+        assert!((lo - (1.23 - half)).abs() < 1e-9, "{lo}");
+        assert!((hi - (1.23 + half)).abs() < 1e-9, "{hi}");
+        assert!((d.estimate - 1.23).abs() < 1e-9);
+        // the chord would have put both ends inside
+        let chord = |i: usize, j: usize| {
+            let cut = d.loglik - HALF_CHI2_95;
+            let t = (loglik[i] - cut) / (loglik[i] - loglik[j]);
+            delays[i] + t * (delays[j] - delays[i])
+        };
+        let j = delays.iter().position(|&h| h > 1.23 + half).unwrap();
+        assert!(chord(j - 1, j) < hi - 1e-4);
+    }
 }
