@@ -26,6 +26,7 @@ Environment:
     ESTIMATOR_SEEDS fewer seeds for some estimators (a slow one), per estimator or per set
                     and estimator: gaussian-closure=20 or fopdt:gaussian-closure=20
     SETS            comma list of sets (default fopdt,oscillator)
+    SEED_START      the first seed (default 0): seeds SEED_START..SEED_START+SEEDS-1
     OUT_SUFFIX      appended to the JSON names (docs/data/coarse-fopdt$OUT_SUFFIX.json)
     FOPDT_GRID      --input-delay of the FOPDT (default 2.3:2.7:0.02)
     OSC_GRID        --delay of the oscillator (default 1.5:2.5:0.1; a binary that takes
@@ -57,6 +58,7 @@ ESTIMATOR_SEEDS = {k: int(v) for k, v in
                    (kv.split("=") for kv in os.environ.get("ESTIMATOR_SEEDS", "").split(",") if kv)}
 SETS = [s for s in os.environ.get("SETS", "fopdt,oscillator").split(",") if s]
 SUFFIX = os.environ.get("OUT_SUFFIX", "")
+SEED_START = int(os.environ.get("SEED_START", "0"))
 # "independent" (docs/coarse_sim.py, the default) or "tdfilter" (the simulate -> fit loop)
 SIMULATOR = os.environ.get("SIMULATOR", "independent")
 DATA = "docs/data"
@@ -196,7 +198,7 @@ def table(kind, est, s, grid):
 
 def main():
     os.makedirs(DATA, exist_ok=True)
-    tasks = [(kind, est, seed) for kind in SETS for est in ESTIMATORS
+    tasks = [(kind, est, SEED_START + seed) for kind in SETS for est in ESTIMATORS
              for seed in range(min(SEEDS, ESTIMATOR_SEEDS.get(f"{kind}:{est}",
                                                             ESTIMATOR_SEEDS.get(est, SEEDS))))]
     # the slow estimators first, so that the two workers end together

@@ -208,8 +208,10 @@ class FitResult:
         The estimates: each constant fitted (``fit=``), each parameter estimated online
         by the filter, and the profiled delay(s) (``delay``, ``input_delay``).
     bse : pandas.Series or ParamSeries
-        Standard errors from the observed information (NaN for a delay, whose interval is
-        the likelihood ratio's, and for a constant on a boundary or flat).
+        Standard errors from the observed information — where a delay is profiled, the
+        half-width over 1.96 of the constant's profile-likelihood interval over the delay
+        (model.md §9) — NaN for a delay, whose interval is the likelihood ratio's, and for
+        a constant on a boundary or flat.
     llf : float
         The log-likelihood of the record at the estimates: the samples' Gaussian
         predictive density (docs/model.md §9), ``fit --json``'s ``loglik`` — the one
@@ -304,7 +306,9 @@ class FitResult:
         A constant's is the Wald interval on its own scale (a scale or an intensity is
         fitted on the logarithm: ``exp(ln v ± z se_ln)``, always positive); where a delay
         is profiled, the profile-likelihood envelope over the delay (model.md §9), which
-        may be asymmetric: each side is scaled by ``z / z_0.975`` at another ``alpha``; a parameter
+        may be asymmetric: each side is scaled by ``z / z_0.975`` at another ``alpha`` (an
+        approximation of the envelope at that level, exact where the likelihood is
+        Gaussian); a parameter
         estimated online, the filter's ``mean ± z sd``. A delay's is the profile
         likelihood-ratio interval, computed at 95 % only (NaN at another ``alpha``; the
         profile is ``delay.profile``); NaN where an end is open.

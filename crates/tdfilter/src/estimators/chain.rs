@@ -213,7 +213,16 @@ where
             .steady
             .as_ref()
             .map_or(0, |(g, s, _)| g.len() + s.len());
-        8 * (self.sigma.len() + self.x.len() + self.r_dt.len() + self.r_dt_inv.len() + frozen)
+        let exact = self
+            .exact
+            .as_ref()
+            .map_or(0, |e| e.f.len() + e.gamma.len() + e.jump.len() + e.q.len());
+        8 * (self.sigma.len()
+            + self.x.len()
+            + self.r_dt.len()
+            + self.r_dt_inv.len()
+            + frozen
+            + exact)
     }
 
     /// The same filter without the steady-state phase when `allowed` is false.
@@ -251,7 +260,7 @@ where
         self.full_step(y)
     }
 
-    /// The steady-state step: `ν`, `x += W ν`, `ℓ` with the frozen `S`, the mean's Euler step.
+    /// The steady-state step: `ν`, `x += W ν`, `ℓ` with the frozen `S`, the mean's step.
     fn steady_step(&mut self, y: &VectorOf<O>) -> Result<()> {
         let Some((gain, s_inv, s_logdet)) = &self.steady else {
             return self.full_step(y);
@@ -381,7 +390,8 @@ where
         self.x += &gain * nu;
         self.sigma -= &gain * u.transpose();
 
-        // Predict: z' = z + f(z, ŝ) dt with ŝ the last stages; the chains relax towards z.
+        // Predict: z' = z + f(z, ŝ) dt with ŝ the last stages (or the exact transition); the
+        // chains relax towards z.
         let next = self.predicted_mean();
         let f = &self.frame;
         let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
@@ -486,10 +496,11 @@ impl super::Descriptor for ChainDescriptor {
         }
     }
 
-    /// Three `(N + r k)²` matrices of the augmented state.
+    /// Three `(N + r k)²` matrices of the augmented state, and the exact transition's
+    /// four (`F`, `Γ`, the jump's, `Q_δ`) with its construction's `(2 (N + r k))²` blocks.
     fn memory_bytes(&self, spec: &super::EstimatorSpec, s: super::Sizes) -> u128 {
         let len = s.n as u128 + s.r as u128 * spec.stages() as u128;
-        len.saturating_mul(len).saturating_mul(3 * 8)
+        len.saturating_mul(len).saturating_mul((3 + 4 + 2 * 4) * 8)
     }
 
     /// The augmented covariance's update, `(N + r k)²/2` multiply-adds.

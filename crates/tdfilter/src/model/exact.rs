@@ -103,15 +103,66 @@ fn dense_transition(
     let (f, gamma) = integral(dt);
     let (_, gamma_late) = integral((1.0 - frac) * dt);
     let jump = &gamma * (1.0 - frac) - gamma_late;
-    // Van Loan: exp([[−a, Q], [0, aᵀ]] dt) = [[·, E12], [0, E22]], F = E22ᵀ, Q_δ = E22ᵀ E12
+    (f, gamma, jump, noise_integral(a, q, dt))
+}
+
+/// `Q_δ = ∫_0^δ e^{a s} Q e^{aᵀ s} ds` by Van Loan's block exponential
+/// (`exp([[−a, Q], [0, aᵀ]] x) = [[·, E12], [0, E22]]`, `F = E22ᵀ`, `Q_x = E22ᵀ E12`) over a
+/// step `x = δ / 2^s` short enough that `‖a‖₁ x <= 1/2`, then doubled `s` times, `Q_{2x} =
+/// Q_x + F_x Q_x F_xᵀ`, `F_{2x} = F_x²`: the block holds `e^{−a x}`, which for a fast stable
+/// rate over a whole step would be `e^{|λ| δ}` and cancel the slow components' digits away.
+fn noise_integral(a: &DMatrix<f64>, q: &DMatrix<f64>, dt: f64) -> DMatrix<f64> {
+    let n = a.nrows();
+    let norm = a.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max) * dt;
+    // at most 2^60 halvings: beyond that the step is below any rate a model can hold
+    let halvings = if norm > 0.5 {
+        (norm / 0.5).log2().ceil().min(60.0) as i32
+    } else {
+        0
+    };
+    let x = dt / 2f64.powi(halvings);
     let mut block = DMatrix::zeros(2 * n, 2 * n);
-    block.view_mut((0, 0), (n, n)).copy_from(&(-a * dt));
-    block.view_mut((0, n), (n, n)).copy_from(&(q * dt));
+    block.view_mut((0, 0), (n, n)).copy_from(&(-a * x));
+    block.view_mut((0, n), (n, n)).copy_from(&(q * x));
     block
         .view_mut((n, n), (n, n))
-        .copy_from(&(a.transpose() * dt));
+        .copy_from(&(a.transpose() * x));
     let e = block.exp();
-    let qd = e.view((n, n), (n, n)).transpose() * e.view((0, n), (n, n));
-    let qd = (&qd + qd.transpose()) * 0.5;
-    (f, gamma, jump, qd)
+    let mut f = e.view((n, n), (n, n)).transpose();
+    let mut qd = &f * e.view((0, n), (n, n));
+    for _ in 0..halvings {
+        qd = &qd + &f * &qd * f.transpose();
+        f = &f * &f;
+    }
+    (&qd + qd.transpose()) * 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fast stable rate beside a slow one (an Erlang chain's stages beside its state):
+    /// `Q_δ` against the Lyapunov form `P∞ − F P∞ Fᵀ` (`a P∞ + P∞ aᵀ + Q = 0`), solved by
+    /// Kronecker's linear system — the direct block exponential over the whole step loses
+    /// the slow block to cancellation at `λ δ = −40`.
+    #[test]
+    fn the_noise_integral_keeps_its_digits_beside_a_fast_rate() {
+        let a = DMatrix::from_row_slice(2, 2, &[-40.0, 1.0, 0.3, -0.5]);
+        let q = DMatrix::from_row_slice(2, 2, &[1.0, 0.2, 0.2, 0.5]);
+        let dt = 1.0;
+        let i = DMatrix::<f64>::identity(2, 2);
+        let kron = i.kronecker(&a) + a.kronecker(&i);
+        let vec_q = DMatrix::from_column_slice(4, 1, q.as_slice());
+        let p = kron.lu().solve(&(-vec_q)).unwrap();
+        let p = DMatrix::from_column_slice(2, 2, p.as_slice());
+        let f = (&a * dt).exp();
+        let want = &p - &f * &p * f.transpose();
+        let got = noise_integral(&a, &q, dt);
+        for (g, w) in got.iter().zip(want.iter()) {
+            assert!(
+                (g - w).abs() <= 1e-12 * w.abs().max(1e-3),
+                "{got} against {want}"
+            );
+        }
+    }
 }

@@ -21,8 +21,10 @@ pub struct DelayEstimate {
     /// Whether `estimate` is the parabola's vertex rather than a grid point.
     pub refined: bool,
     /// The 95 % likelihood-ratio interval `{h : 2 (ℓ_ref − ℓ(h)) <= 3.84}` (`ℓ_ref` =
-    /// [`DelayEstimate::loglik`]), each end interpolated linearly between the last
-    /// candidate inside and the first outside; `None` where it reaches the end of the range.
+    /// [`DelayEstimate::loglik`]), each end where the parabola through the last candidate
+    /// inside, the first outside and the inside one's other neighbour crosses the cut
+    /// (linearly between the two where there is no such neighbour or the parabola is not
+    /// concave); `None` where it reaches the end of the range.
     pub ci95: (Option<f64>, Option<f64>),
     /// Whether the whole range lies within the threshold: the record does not identify
     /// the delay there.
@@ -134,14 +136,14 @@ fn parabola_crossing(xs: [f64; 3], ys: [f64; 3], level: f64) -> Option<f64> {
     let d01 = (y1 - y0) / (x1 - x0);
     let d12 = (y2 - y1) / (x2 - x1);
     let a = (d12 - d01) / (x2 - x0);
-    if !(a < 0.0) {
+    if a.is_nan() || a >= 0.0 {
         return None;
     }
     let b = d01 + a * (x1 - x0);
     // a t² + b t + (y1 − level) = 0 with t = x − x1; y1 > level and a < 0: one root each side
     let c = y1 - level;
     let disc = b * b - 4.0 * a * c;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let sq = disc.sqrt();

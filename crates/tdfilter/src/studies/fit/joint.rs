@@ -193,10 +193,11 @@ impl Problem {
             delay_warnings(d, input_delays, dt, DelayKind::Input, &mut w);
             report.warnings.extend(w);
         }
-        // the constants' intervals with both delays' uncertainty: the envelope over every
-        // row at the level of the joint peak (model.md §9); the slice's intervals carried
-        // only h's
-        if input_delays.len() > 1 {
+        // the constants' intervals with both delays' uncertainty: the envelope along every
+        // row (h) and every column (τ) of the grid at the level of the joint peak (model.md
+        // §9); the slice's intervals carried only h's, and its warnings about them give way
+        let coarse_tau = input_delay.as_ref().is_some_and(|d| d.coarse);
+        if input_delays.len() > 1 && !coarse_tau && !report.mle.noisy {
             let level = report
                 .delay
                 .as_ref()
@@ -204,16 +205,42 @@ impl Problem {
                 .into_iter()
                 .chain(input_delay.as_ref().map(|d| d.loglik))
                 .fold(f64::NEG_INFINITY, f64::max);
-            let all: Vec<&[(f64, Result<Mle>)]> = profiles.iter().map(Vec::as_slice).collect();
-            if level.is_finite() && !report.mle.noisy {
+            if level.is_finite() {
+                report
+                    .warnings
+                    .retain(|w| !w.message.contains("the constants' intervals"));
+                let along_h: Vec<&[(f64, Result<Mle>)]> =
+                    profiles.iter().map(Vec::as_slice).collect();
+                let columns: Vec<Vec<(f64, Result<Mle>)>> = (0..delays.len())
+                    .map(|j| {
+                        profiles
+                            .iter()
+                            .zip(input_delays)
+                            .map(|(row, &tau)| (tau, row[j].1.clone()))
+                            .collect()
+                    })
+                    .collect();
+                let along_tau: Vec<&[(f64, Result<Mle>)]> =
+                    columns.iter().map(Vec::as_slice).collect();
+                let both: Vec<&[(f64, Result<Mle>)]> =
+                    along_h.iter().chain(&along_tau).copied().collect();
                 at_best.envelope_over(
                     &mut report.mle,
                     level,
-                    &all,
-                    "delay h (a row of the joint profile with τ)",
+                    &both,
+                    "delay h or dead time τ",
                     &mut report.warnings,
                 );
+                let bounds = [
+                    (delays.len() > 1).then(|| marginal::range_bound(&along_h, level, "delay h")),
+                    marginal::range_bound(&along_tau, level, "dead time τ").into(),
+                ];
+                report
+                    .warnings
+                    .extend(bounds.into_iter().flatten().flatten());
             }
+        } else if coarse_tau {
+            report.warnings.push(Warning::new(WarningKind::Identification, "the constants' intervals are conditional on the dead time τ: the grid does not resolve its peak, so they do not carry its uncertainty (model.md §9); profile a finer grid around it"));
         }
         // the pair counts as two fitted quantities when both are profiled
         if input_delays.len() > 1 {

@@ -77,19 +77,35 @@ struct Slice {
     loglik: f64,
     u: Vec<f64>,
     su: Vec<Option<f64>>,
+    /// Per constant, whether it stands on an edge there ([`Mle::boundary`]): no interval
+    /// of its own, so none with the delay's uncertainty either. A constant without a
+    /// standard error that is not on an edge (the Hessian failed there) leaves the
+    /// candidate out of its envelope instead.
+    edge: Vec<bool>,
+}
+
+/// Whether slices `i` and `i + 1` are neighbouring candidates of the profile, in
+/// increasing order.
+fn adjacent(slices: &[Slice], i: usize) -> bool {
+    slices
+        .get(i + 1)
+        .is_some_and(|n| n.index == slices[i].index + 1 && n.h > slices[i].h)
 }
 
 /// `ℓ` at `x` between candidates `k` and `k + 1` of `slices`: the parabola through them
-/// and a neighbour, the mean of the two such parabolas where both neighbours exist, the
-/// straight line where neither does.
+/// and a neighbouring candidate, the mean of the two such parabolas where both neighbours
+/// exist, the straight line where neither does.
 fn loglik_between(slices: &[Slice], k: usize, x: f64) -> f64 {
     let through = |i: usize| {
         let xs = [slices[i].h, slices[i + 1].h, slices[i + 2].h];
         let ys = [slices[i].loglik, slices[i + 1].loglik, slices[i + 2].loglik];
         parabola_value(xs, ys, x)
     };
-    let left = k.checked_sub(1).map(through);
-    let right = (k + 2 < slices.len()).then(|| through(k));
+    let left = k
+        .checked_sub(1)
+        .filter(|&i| adjacent(slices, i))
+        .map(through);
+    let right = adjacent(slices, k + 1).then(|| through(k));
     match (left, right) {
         (Some(l), Some(r)) => 0.5 * (l + r),
         (Some(v), None) | (None, Some(v)) => v,
@@ -104,12 +120,12 @@ fn loglik_between(slices: &[Slice], k: usize, x: f64) -> f64 {
 const ENVELOPE_POINTS: usize = 16;
 
 /// The envelope interval of constant `j` (module docs) in the optimiser's coordinates at
-/// the level `cut`, over `slices` (consecutive usable candidates), or the delay of the
-/// first candidate inside the region where `j` has no conditional interval.
+/// the level `cut`, over `slices` (the usable candidates, in order), or the delay of the
+/// first candidate within the threshold where `j` stands on an edge.
 fn envelope(slices: &[Slice], j: usize, cut: f64) -> std::result::Result<Option<(f64, f64)>, f64> {
     let mut hull: Option<(f64, f64)> = None;
     let mut take = |loglik: f64, u: f64, su: f64| {
-        if loglik >= cut && u.is_finite() && su.is_finite() {
+        if loglik.is_finite() && loglik >= cut && u.is_finite() && su.is_finite() {
             let w = su * (2.0 * (loglik - cut)).sqrt();
             let (lo, hi) = hull.get_or_insert((u - w, u + w));
             *lo = lo.min(u - w);
@@ -118,15 +134,16 @@ fn envelope(slices: &[Slice], j: usize, cut: f64) -> std::result::Result<Option<
     };
     for (k, s) in slices.iter().enumerate() {
         let Some(su) = s.su[j] else {
-            if s.loglik >= cut {
+            if s.edge[j] && s.loglik >= cut {
                 return Err(s.h);
             }
             continue;
         };
         take(s.loglik, s.u[j], su);
-        let Some(next) = slices.get(k + 1).filter(|n| n.index == s.index + 1) else {
+        if !adjacent(slices, k) {
             continue;
-        };
+        }
+        let next = &slices[k + 1];
         let Some(su_next) = next.su[j] else { continue };
         for m in 1..ENVELOPE_POINTS {
             let t = m as f64 / ENVELOPE_POINTS as f64;
@@ -138,6 +155,33 @@ fn envelope(slices: &[Slice], j: usize, cut: f64) -> std::result::Result<Option<
         }
     }
     Ok(hull)
+}
+
+/// The warning that the constants' envelope reaches the profiled range's end: a first or
+/// last candidate of a row of `rows` within the threshold of `loglik` (`what` the delay's
+/// name). Wherever the delay's own interval is, a second mode at an end bounds them too.
+pub(super) fn range_bound(
+    rows: &[&[(f64, Result<Mle>)]],
+    loglik: f64,
+    what: &str,
+) -> Option<Warning> {
+    let cut = loglik - HALF_CHI2_95;
+    let within = |c: Option<&(f64, Result<Mle>)>| {
+        c.and_then(|(_, r)| r.as_ref().ok())
+            .is_some_and(|m| m.evaluation.loglik >= cut)
+    };
+    let at_end = rows.iter().any(|r| within(r.first()) || within(r.last()));
+    let (lo, hi) = rows
+        .iter()
+        .filter_map(|r| Some((r.first()?.0, r.last()?.0)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (l, h)| {
+            (a.min(l), b.max(h))
+        });
+    at_end.then(|| Warning::new(WarningKind::Identification, format!(
+        "the constants' intervals take the {what} over the profiled range only ({}..{}): the profile is within the 95 % threshold of its peak at an end of it, so with a wider range they may be wider (model.md §9)",
+        Time(lo),
+        Time(hi)
+    )))
 }
 
 impl Problem {
@@ -156,6 +200,9 @@ impl Problem {
         warnings: &mut Vec<Warning>,
     ) -> Vec<Option<f64>> {
         let p = mle.values.len();
+        // the conditional interval at the best candidate, at full width: the peak (refined
+        // between candidates, where the interpolated ℓ may not reach) holds at least it
+        let conditional = mle.ci95.clone();
         // the optimiser's coordinates: the value, or its logarithm for a scale
         let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
         let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
@@ -178,6 +225,7 @@ impl Problem {
                                 m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s })
                             })
                             .collect(),
+                        edge: m.boundary.iter().map(Option::is_some).collect(),
                     })
                     .collect()
             })
@@ -207,10 +255,15 @@ impl Problem {
                 mle.ci95[i] = None;
                 continue;
             }
-            let Some((lo, hi)) = hull else { continue };
+            let Some((mut lo, mut hi)) = hull else {
+                continue;
+            };
+            if let Some((a, b)) = conditional[i] {
+                lo = lo.min(work(i, a));
+                hi = hi.max(work(i, b));
+            }
             let u = work(i, mle.values[i]);
-            // the best candidate's own interval is inside the hull: the estimate is
-            // inside its interval
+            // the estimate is inside its interval (the conditional one holds it)
             let (lo, hi) = (lo.min(u), hi.max(u));
             let su = 0.5 * (hi - lo) / 1.96;
             half_width[i] = Some(su);
@@ -225,11 +278,11 @@ impl Problem {
         if let Some((_, h)) = unbounded.first() {
             let names: Vec<&str> = unbounded.iter().map(|(n, _)| n.as_str()).collect();
             warnings.push(Warning::new(WarningKind::Identification, format!(
-                "{} ha{} no interval: at the {what} = {} (inside the 95 % region of the delay) the fit has none for {}, so none is given with the delay's uncertainty either (model.md §9)",
+                "{} ha{} no interval: at the {what} = {}, where the profile is within the 95 % threshold of its peak, {} on an edge, so no interval is given with the delay's uncertainty either (model.md §9)",
                 names.join(", "),
                 if names.len() == 1 { "s" } else { "ve" },
                 Time(*h),
-                if names.len() == 1 { "it" } else { "them" }
+                if names.len() == 1 { "it stands" } else { "they stand" }
             )));
         }
         half_width
@@ -262,17 +315,15 @@ impl Problem {
             )));
             return mle;
         }
-        let half_width = self.envelope_over(&mut mle, delay.loglik, &[points], what, warnings);
         if delay.coarse {
             warnings.push(Warning::new(WarningKind::Identification, format!(
-                "the constants' intervals are conditional on the {what}: the grid does not resolve its peak, so they carry its uncertainty only at the best candidate (model.md §9)"
+                "the constants' intervals are conditional on the {what}: the grid does not resolve its peak, so they do not carry its uncertainty (model.md §9); profile a finer grid around it"
             )));
-        } else if delay.ci95.0.is_none() || delay.ci95.1.is_none() {
-            warnings.push(Warning::new(WarningKind::Identification, format!(
-                "the constants' intervals take the {what} over the profiled range only ({}..{}), which its 95 % interval reaches: with a wider range they may be wider (model.md §9)",
-                Time(points[0].0),
-                Time(points[points.len() - 1].0)
-            )));
+            return mle;
+        }
+        let half_width = self.envelope_over(&mut mle, delay.loglik, &[points], what, warnings);
+        if let Some(w) = range_bound(&[points], delay.loglik, what) {
+            warnings.push(w);
         }
         mle.correlation = self.correlation_over_delay(&mle, delay, points, best, &half_width);
         mle
@@ -377,29 +428,35 @@ mod tests {
         // ℓ(h, θ) = −½ [(θ − θ0 − g (h − h0))² / V + c (h − h0)²]: at each h the
         // conditional estimate θ0 + g (h − h0) with variance V; the marginal variance of θ
         // is V + g² / c
-        let (theta0, h0, g, v, c) = (0.7, 2.5, -0.8, 0.01_f64, 20.0);
-        let slices: Vec<Slice> = (0..301)
+        let (theta0, h0, g, v, c) = (0.7, 2.43, -0.8, 0.01_f64, 20.0);
+        // candidates a quarter apart, about one sd of h: the hull of the candidates alone
+        // misses the extremes, which lie between them
+        let slices: Vec<Slice> = (0..13)
             .map(|k| {
-                let h = 1.0 + 0.01 * k as f64;
+                let h = 1.0 + 0.25 * k as f64;
                 Slice {
                     index: k,
                     h,
                     loglik: -0.5 * c * (h - h0) * (h - h0),
                     u: vec![theta0 + g * (h - h0)],
                     su: vec![Some(v.sqrt())],
+                    edge: vec![false],
                 }
             })
             .collect();
         let (lo, hi) = envelope(&slices, 0, -HALF_CHI2_95).unwrap().unwrap();
         let half = 1.959_963_984_540_054 * (v + g * g / c).sqrt();
-        approx::assert_relative_eq!(lo, theta0 - half, max_relative = 1e-4);
-        approx::assert_relative_eq!(hi, theta0 + half, max_relative = 1e-4);
+        approx::assert_relative_eq!(lo, theta0 - half, max_relative = 1e-3);
+        approx::assert_relative_eq!(hi, theta0 + half, max_relative = 1e-3);
         // twice as wide as the interval conditional on h0
         assert!(hi - theta0 > 1.96 * v.sqrt() * 2.0);
-        // a candidate inside the region without an interval of its own: none
+        // a candidate without a standard error (its Hessian failed) is left out...
         let mut holed = slices;
-        holed[150].su[0] = None;
-        let at = holed[150].h;
+        holed[6].su[0] = None;
+        assert!(envelope(&holed, 0, -HALF_CHI2_95).unwrap().is_some());
+        // ...one on an edge within the threshold leaves no interval
+        holed[6].edge[0] = true;
+        let at = holed[6].h;
         assert_eq!(envelope(&holed, 0, -HALF_CHI2_95), Err(at));
     }
 }

@@ -143,7 +143,8 @@ impl Report {
     /// The JSON object of `fit --json`: `estimator`, `loglik`, `delay` (`estimate`,
     /// `ci95` with `null` for an open end, `grid`, `loglik` with `null` where the estimator
     /// failed) or `null`, `parameters` (`estimate`, `se`, `ci95`, `method`: `"mle"` with
-    /// Wald intervals or `"online"` with the filtered mean and standard deviation at `T`;
+    /// Wald intervals (with a delay profiled, the profile likelihood's over it, model.md
+    /// §9) or `"online"` with the filtered mean and standard deviation at `T`;
     /// `scale`: `"log"` where the Wald interval is formed on the logarithm, else
     /// `"linear"`; `boundary`: the constraint an optimum on an edge stands against, or `null`),
     /// `nobs`, `fitted` (the quantities counted by the criteria), `aic`, `bic`, `start`,
