@@ -5,7 +5,11 @@
 //! length, `Dyn` serves any size. [`runtime_estimator`] and [`runtime_simulator`] pick
 //! `Const` for the small sizes where it measurably pays (`N <= MAX_FIXED`, any
 //! `M <= N`; docs/benchmarks.md) and `Dyn` for everything else, and box the result
-//! behind object-safe traits working on slices.
+//! behind object-safe traits working on slices. The WebAssembly build (the browser
+//! demo) compiles fewer fixed sizes, those of the page's presets ([`FIXED_ON_WASM`]):
+//! each fixed size instantiates every estimator again, and at 21 of them the module was
+//! 5.4 MB (docs/benchmarks.md, "The module's size"); the others run on `Dyn`, with the
+//! same results (the kernels are bit-identical across dimensions, `small.rs`).
 
 use crate::error::{Error, Result};
 use crate::estimators::{Filter, RuntimeFilter};
@@ -15,7 +19,27 @@ use nalgebra::{DefaultAllocator, Dim, Dyn};
 /// The largest `N` compiled with fixed sizes; larger systems (and `M > N`) use `Dyn`.
 pub const MAX_FIXED: usize = 6;
 
+/// The `(N, M)` compiled with fixed sizes in the WebAssembly build: the page's presets
+/// (the paper's two states and θ, one observation; the dead-time example's one state),
+/// and two states observed once. Everything else runs on `Dyn` there.
+pub const FIXED_ON_WASM: [(usize, usize); 3] = [(1, 1), (2, 1), (3, 1)];
+
+/// Call `$f(d, o, args..)` with `d`, `o` the nalgebra dimensions for `(n, m)`
+/// (the WebAssembly build's: [`FIXED_ON_WASM`]).
+#[cfg(target_arch = "wasm32")]
+macro_rules! with_dims {
+    ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
+        match ($n, $m) {
+            (1, 1) => $f(::nalgebra::Const::<1>, ::nalgebra::Const::<1>, $($arg),*),
+            (2, 1) => $f(::nalgebra::Const::<2>, ::nalgebra::Const::<1>, $($arg),*),
+            (3, 1) => $f(::nalgebra::Const::<3>, ::nalgebra::Const::<1>, $($arg),*),
+            (n, m) => $f(::nalgebra::Dyn(n), ::nalgebra::Dyn(m), $($arg),*),
+        }
+    };
+}
+
 /// Call `$f(d, o, args..)` with `d`, `o` the nalgebra dimensions for `(n, m)`.
+#[cfg(not(target_arch = "wasm32"))]
 macro_rules! with_dims {
     ($n:expr, $m:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
         match ($n, $m) {
@@ -75,7 +99,11 @@ pub(crate) use build_in_dims;
 
 /// Whether `(n, m)` runs on fixed sizes (`Const`) rather than `Dyn`.
 pub fn is_fixed(n: usize, m: usize) -> bool {
-    (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)
+    if cfg!(target_arch = "wasm32") {
+        FIXED_ON_WASM.contains(&(n, m))
+    } else {
+        (1..=MAX_FIXED).contains(&n) && (1..=n).contains(&m)
+    }
 }
 
 /// [`Error::Diverged`] at step `k` (time `t`) unless the log-likelihood after it is finite.
