@@ -13,7 +13,7 @@ if [ "$have" != "$want" ]; then
 fi
 # the shipped module is a release: link-time optimised, one codegen unit, no debug info
 cargo build --profile release-lto --target wasm32-unknown-unknown -p tdfilter-wasm
-wasm-bindgen --target web --out-dir web/pkg target/wasm32-unknown-unknown/release-lto/tdfilter_wasm.wasm
+wasm-bindgen --target web --out-dir web/pkg "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/release-lto/tdfilter_wasm.wasm
 # wasm-opt from npm's binaryen (web/package.json pins it; Debian's is years older): no name
 # section or producers in the shipped module. Not its -O3 (docs/benchmarks.md, "The page as
 # a visitor meets it"): the same gzipped size within 0.4 % and the same speed once compiled,
@@ -30,4 +30,18 @@ const files = { fig1: "paper-fig1.toml", fig2: "paper-fig2.toml", consistent: "c
 const text = Object.fromEntries(Object.entries(files).map(([k, f]) => [k, fs.readFileSync("examples/" + f, "utf8")]));
 fs.writeFileSync("web/pkg/presets.js", "// Written by web/build.sh from examples/*.toml: the presets of the page.\nexport const PRESET_FILES = " + JSON.stringify(files) + ";\nexport const PRESET_TEXT = " + JSON.stringify(text) + ";\n");
 '
-echo "served: $(wc -c <"$wasm") bytes, $(gzip -9c "$wasm" | wc -c) gzipped ($wasm)"
+# Precompressed copies of the built files, for web/server.mjs (web/serve.sh) or any server
+# that sends `F.br` / `F.gz` for `F` (server.mjs compresses the page's own sources as it
+# sends them, so an edited source is never served from a stale copy); and the module's
+# size, for the loading bar (a compressed body arrives decompressed: Content-Length is not it).
+node -e '
+const fs = require("fs"), zlib = require("zlib");
+const wasm = fs.readFileSync("web/pkg/tdfilter_wasm_bg.wasm");
+fs.writeFileSync("web/pkg/module.js", "// Written by web/build.sh: the size of tdfilter_wasm_bg.wasm, for the loading bar.\nexport const MODULE_BYTES = " + wasm.length + ";\n");
+for (const f of ["tdfilter_wasm_bg.wasm", "tdfilter_wasm.js", "presets.js", "module.js"]) {
+  const raw = fs.readFileSync("web/pkg/" + f);
+  fs.writeFileSync("web/pkg/" + f + ".br", zlib.brotliCompressSync(raw, { params: { [zlib.constants.BROTLI_PARAM_QUALITY]: 11, [zlib.constants.BROTLI_PARAM_SIZE_HINT]: raw.length } }));
+  fs.writeFileSync("web/pkg/" + f + ".gz", zlib.gzipSync(raw, { level: 9 }));
+}
+'
+echo "served: $(wc -c <"$wasm") bytes, $(wc -c <"$wasm.gz") gzipped, $(wc -c <"$wasm.br") brotli ($wasm)"

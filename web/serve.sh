@@ -3,5 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 bash build.sh
+# web/server.mjs sends the module brotli- or gzip-compressed (the copies build.sh writes)
 echo "open http://127.0.0.1:8000/"
-exec python3 -m http.server 8000 --bind 127.0.0.1
+exec node server.mjs 8000

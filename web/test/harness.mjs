@@ -1,5 +1,6 @@
 // Shared by the browser test and the page benchmarks: serve web/ on a free local port with
-// Python's http.server, and launch Debian's Chromium headless through playwright-core.
+// the demo's own server (web/server.mjs: precompressed files, as web/serve.sh serves them),
+// and launch Debian's Chromium headless through playwright-core.
 import { spawn } from 'node:child_process';
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -11,9 +12,9 @@ export const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 
 /** Serve web/ and open a browser context: {base, context, profile, close()}. */
 export async function open({ viewport = { width: 1100, height: 1500 } } = {}) {
-  const server = spawn('python3', ['-u', '-m', 'http.server', '0', '--bind', '127.0.0.1'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
+  const server = spawn(process.execPath, [join(web, 'server.mjs'), '0'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
   const port = await new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error('http.server did not start')), 10000);
+    const timer = setTimeout(() => reject(new Error('web/server.mjs did not start')), 10000);
     server.stdout.on('data', (chunk) => {
       const m = /port (\d+)/.exec(String(chunk));
       if (m) { clearTimeout(timer); resolve(Number(m[1])); }
