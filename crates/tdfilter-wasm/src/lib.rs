@@ -10,12 +10,13 @@
 //! estimator's cost is checked against the page's budgets ([`over_budget`]: the EKF's
 //! triangle, the particle filter's particle-steps, memory); [`simulate_csv`] is the
 //! page's "Download CSV", written by the CLI's writer (`tdfilter::io::csv`), and
-//! [`fit_delay_around`] its "fit the delay".
+//! [`fit_delays_around`] its "fit the delay".
 
 use tdfilter::case::Validated;
 use tdfilter::estimators::{EstimatorOption, EstimatorOptions};
 use tdfilter::io::scenario::Scenario;
 use tdfilter::run::{Row, Sink, Thinning, run as run_rows};
+use tdfilter::studies::fit::DelayKind;
 use tdfilter::{Estimator, EstimatorSpec, Theorem1Variant};
 use wasm_bindgen::prelude::*;
 
@@ -148,68 +149,9 @@ pub fn run_estimators(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunData, tdfilter::Error> {
     let v = Scenario::from_toml(toml)?.validate()?;
-    let truth = v.truth.as_ref().ok_or_else(|| tdfilter::Error::Invalid {
-        what: "truth".into(),
-        message: "the demo needs a [truth] table".into(),
-    })?;
+    let truth = page_checks(&v)?;
     let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
-    if steps > MAX_STEPS {
-        return Err(tdfilter::Error::Invalid {
-            what: "run.horizon".into(),
-            message: format!(
-                "{steps} steps is more than the page runs ({MAX_STEPS}); use a larger dt or a shorter horizon, or the CLI"
-            ),
-        });
-    }
-    let mut built = Vec::new();
-    let mut slot = Vec::new();
-    let mut tracks = Vec::new();
-    for &e in estimators {
-        let spec = EstimatorSpec::new(e, seed)
-            .options(page_options()?)
-            .horizon(steps)
-            .max_memory(MAX_MEMORY);
-        let mut error = over_budget(&v, &spec);
-        if error.is_some() {
-            slot.push(None);
-        } else {
-            match v.estimator(spec) {
-                Ok(f) => {
-                    slot.push(Some(built.len()));
-                    built.push(f);
-                }
-                Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
-                    error = Some(format!(
-                        "not run in the page: it would need {} MB (the page's budget is {} MB); shorten the delay in steps or run it with the CLI",
-                        bytes.div_ceil(1 << 20),
-                        MAX_MEMORY >> 20
-                    ));
-                    slot.push(None);
-                }
-                // an estimator the scenario's start (or prior) refuses: its line says
-                // why and the others run; a scenario no estimator takes is an error
-                Err(
-                    other @ tdfilter::Error::Invalid { .. }
-                    | other @ tdfilter::Error::NotPositive { .. },
-                ) if estimators.len() > 1 => {
-                    error = Some(format!("not run: {other}"));
-                    slot.push(None);
-                }
-                Err(other) => return Err(other),
-            }
-        }
-        tracks.push(Track {
-            variant: e.name().to_owned(),
-            kept: tdfilter::run::Track {
-                m: Vec::new(),
-                var: Vec::new(),
-                final_m: vec![f64::NAN; n],
-                final_var: vec![f64::NAN; n],
-            },
-            error,
-            diverged_at: None,
-        });
-    }
+    let (mut built, slot, tracks) = prepare(&v, estimators)?;
     if built.is_empty()
         && let Some(reason) = tracks.iter().find_map(|t: &Track| t.error.clone())
     {
@@ -254,6 +196,115 @@ pub fn run_estimators(
         }
     }
     Ok(out)
+}
+
+/// What the page needs of every scenario: a `[truth]` to simulate (returned), at most
+/// [`MAX_STEPS`] steps.
+fn page_checks(v: &Validated) -> tdfilter::Result<&tdfilter::case::ValidatedTruth> {
+    let truth = v.truth.as_ref().ok_or_else(|| tdfilter::Error::Invalid {
+        what: "truth".into(),
+        message: "the demo needs a [truth] table".into(),
+    })?;
+    let steps = v.run.steps;
+    if steps > MAX_STEPS {
+        return Err(tdfilter::Error::Invalid {
+            what: "run.horizon".into(),
+            message: format!(
+                "{steps} steps is more than the page runs ({MAX_STEPS}); use a larger dt or a shorter horizon, or the CLI"
+            ),
+        });
+    }
+    Ok(truth)
+}
+
+/// The estimators of `estimators` built for `v`, each track's slot among them (`None`:
+/// not built), and a track per estimator carrying why it is not run, where it is not
+/// ([`over_budget`], memory, a start the estimator refuses).
+#[allow(clippy::type_complexity)]
+fn prepare(
+    v: &Validated,
+    estimators: &[Estimator],
+) -> tdfilter::Result<(
+    Vec<Box<dyn tdfilter::estimators::RuntimeFilter>>,
+    Vec<Option<usize>>,
+    Vec<Track>,
+)> {
+    let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
+    let mut built = Vec::new();
+    let mut slot = Vec::new();
+    let mut tracks = Vec::new();
+    for &e in estimators {
+        let spec = EstimatorSpec::new(e, seed)
+            .options(page_options()?)
+            .horizon(steps)
+            .max_memory(MAX_MEMORY);
+        let mut error = over_budget(v, &spec);
+        if error.is_some() {
+            slot.push(None);
+        } else {
+            match v.estimator(spec) {
+                Ok(f) => {
+                    slot.push(Some(built.len()));
+                    built.push(f);
+                }
+                Err(tdfilter::Error::TooMuchMemory { bytes, .. }) => {
+                    error = Some(format!(
+                        "not run in the page: it would need {} MB (the page's budget is {} MB); shorten the delay in steps or run it with the CLI",
+                        bytes.div_ceil(1 << 20),
+                        MAX_MEMORY >> 20
+                    ));
+                    slot.push(None);
+                }
+                // an estimator the scenario's start (or prior) refuses: its line says
+                // why and the others run; a scenario no estimator takes is an error
+                Err(
+                    other @ tdfilter::Error::Invalid { .. }
+                    | other @ tdfilter::Error::NotPositive { .. },
+                ) if estimators.len() > 1 => {
+                    error = Some(format!("not run: {other}"));
+                    slot.push(None);
+                }
+                Err(other) => return Err(other),
+            }
+        }
+        tracks.push(Track {
+            variant: e.name().to_owned(),
+            kept: tdfilter::run::Track {
+                m: Vec::new(),
+                var: Vec::new(),
+                final_m: vec![f64::NAN; n],
+                final_var: vec![f64::NAN; n],
+            },
+            error,
+            diverged_at: None,
+        });
+    }
+    Ok((built, slot, tracks))
+}
+
+/// Whether each of `tomls` would run in the page with `estimators`: `""` where it would,
+/// else why not (the scenario's error, or the first estimator's refusal: its budget, its
+/// memory, a prior it refuses). Nothing is simulated: the page's shading of the slider
+/// values that cannot run (web/main.js) asks this for every value of a slider.
+pub fn refusals(tomls: &[String], estimators: &[Estimator]) -> Vec<String> {
+    tomls
+        .iter()
+        .map(|toml| {
+            let checked = Scenario::from_toml(toml)
+                .and_then(|s| s.validate())
+                .and_then(|v| page_checks(&v).and(prepare(&v, estimators)));
+            match checked {
+                Err(e) => e.to_string(),
+                Ok((_, _, tracks)) => tracks.into_iter().find_map(|t| t.error).unwrap_or_default(),
+            }
+        })
+        .collect()
+}
+
+/// [`refusals`] for JavaScript (`estimators` comma-separated).
+#[wasm_bindgen]
+pub fn refusals_of(tomls: Vec<String>, estimators: &str) -> Result<Vec<String>, JsError> {
+    Ok(refusals(&tomls, &parse_estimators(estimators)?))
 }
 
 /// The estimators of the library's table, by name, in its order: the page's list (each
@@ -474,11 +525,13 @@ pub fn simulate_csv_text(toml: &str, estimator: &str) -> Result<String, JsError>
     simulate_csv(toml, parse_estimator(estimator)?).map_err(js_error)
 }
 
-/// The delay's profile log-likelihood on a simulated record, for the page's "fit the
-/// delay" button (run in a Web Worker): `tdfilter fit --delay` on the record `toml`'s
-/// truth simulates with its seed.
+/// A delay's profile log-likelihood on a simulated record, for the page's "fit the delay"
+/// (run in a Web Worker): the state delay `h` or the known input's dead time `τ` (model.md
+/// §12) profiled on the record `toml`'s truth simulates with its seed, the other constants
+/// at their values in `toml`.
 #[wasm_bindgen]
 pub struct DelayProfile {
+    kind: DelayKind,
     grid: Vec<f64>,
     loglik: Vec<f64>,
     estimate: f64,
@@ -486,10 +539,24 @@ pub struct DelayProfile {
     flat: bool,
     truth: f64,
     warnings: Vec<String>,
+    estimator: &'static str,
 }
 
 #[wasm_bindgen]
 impl DelayProfile {
+    /// Which delay: `"state"` (`h`) or `"input"` (the dead time `τ`).
+    pub fn kind(&self) -> String {
+        if self.kind == DelayKind::Input {
+            "input"
+        } else {
+            "state"
+        }
+        .to_owned()
+    }
+    /// The estimator whose likelihood it is.
+    pub fn estimator(&self) -> String {
+        self.estimator.to_owned()
+    }
     /// The candidate delays.
     pub fn grid(&self) -> Vec<f64> {
         self.grid.clone()
@@ -498,7 +565,7 @@ impl DelayProfile {
     pub fn loglik(&self) -> Vec<f64> {
         self.loglik.clone()
     }
-    /// `ĥ`.
+    /// The estimate (`ĥ` or `τ̂`).
     pub fn estimate(&self) -> f64 {
         self.estimate
     }
@@ -530,8 +597,8 @@ impl DelayProfile {
     }
 }
 
-/// Simulate `toml` (its truth and seed) and profile the delay over `lo..=hi` by `step`
-/// with `estimator` (each candidate a whole number of steps).
+/// Simulate `toml` (its truth and seed) and profile the state delay over `lo..=hi` by
+/// `step` with `estimator` (each candidate a whole number of steps).
 pub fn delay_profile(
     toml: &str,
     lo: f64,
@@ -539,14 +606,39 @@ pub fn delay_profile(
     step: f64,
     estimator: Estimator,
 ) -> tdfilter::Result<DelayProfile> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let grid = tdfilter::studies::fit::candidates(lo, hi, step, v.run.dt)?;
+    profile_on(&v, grid, estimator, DelayKind::State)
+}
+
+/// Simulate `toml` and profile the known input's dead time over `lo, lo + step, .., hi`
+/// (any candidates, not only whole steps: model.md §12) with `estimator`.
+pub fn dead_time_profile(
+    toml: &str,
+    lo: f64,
+    hi: f64,
+    step: f64,
+    estimator: Estimator,
+) -> tdfilter::Result<DelayProfile> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let grid = tdfilter::studies::fit::dead_time_candidates(lo, hi, step, v.run.dt)?;
+    profile_on(&v, grid, estimator, DelayKind::Input)
+}
+
+fn profile_on(
+    v: &Validated,
+    grid: Vec<f64>,
+    estimator: Estimator,
+    kind: DelayKind,
+) -> tdfilter::Result<DelayProfile> {
     use tdfilter::run::Record;
-    use tdfilter::studies::fit::{Problem, candidates};
-    let scenario = Scenario::from_toml(toml)?;
-    let v = scenario.validate()?;
-    let record = Record::simulated(&v, v.run.seed)?;
+    use tdfilter::studies::fit::Problem;
+    let record = Record::simulated(v, v.run.seed)?;
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
-    let problem = Problem::from_case(&v, record, spec, vec![])?;
-    let grid = candidates(lo, hi, step, v.run.dt)?;
+    let mut problem = Problem::from_case(v, record, spec, vec![])?;
+    if kind == DelayKind::Input {
+        problem = problem.profiling_input_delay()?;
+    }
     let points = problem.profile(&grid)?;
     let report = problem.report(&grid, &points)?;
     let d = report.delay.ok_or_else(|| tdfilter::Error::Invalid {
@@ -554,6 +646,7 @@ pub fn delay_profile(
         message: "the estimator failed at every candidate delay".into(),
     })?;
     Ok(DelayProfile {
+        kind,
         loglik: report
             .loglik
             .iter()
@@ -563,8 +656,13 @@ pub fn delay_profile(
         estimate: d.estimate,
         ci: d.ci95,
         flat: d.flat,
-        truth: v.model.delays.state,
+        truth: if kind == DelayKind::Input {
+            v.model.delays.input
+        } else {
+            v.model.delays.state
+        },
         warnings: report.warnings.iter().map(ToString::to_string).collect(),
+        estimator: estimator.name(),
     })
 }
 
@@ -588,8 +686,56 @@ pub fn delay_profile_around(toml: &str, estimator: Estimator) -> tdfilter::Resul
     )
 }
 
-/// [`delay_profile_around`] for JavaScript (the page's "fit the delay").
+/// [`dead_time_profile`] over the page's grid around the scenario's dead time `τ`: 61
+/// candidates from `τ/2` to `3τ/2` by `τ/60` (`τ` itself among them); from 0 to 2 by 1/30
+/// where `τ = 0`.
+pub fn dead_time_profile_around(
+    toml: &str,
+    estimator: Estimator,
+) -> tdfilter::Result<DelayProfile> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let tau = v.model.delays.input;
+    let (lo, hi, step) = if tau > 0.0 {
+        (tau / 2.0, 1.5 * tau, tau / 60.0)
+    } else {
+        (0.0, 2.0, 1.0 / 30.0)
+    };
+    dead_time_profile(toml, lo, hi * (1.0 + 1e-12), step, estimator)
+}
+
+/// The delays the scenario has, each profiled around its own value for the page's "fit
+/// the delay": the state delay where the drift reads a delayed state (with `estimator`),
+/// the known input's dead time where the model has a delayed input term (with the EKF,
+/// exact for a linear model with nothing unknown; with `estimator` otherwise). An error
+/// where it has neither.
+pub fn delay_profiles_around(
+    toml: &str,
+    estimator: Estimator,
+) -> tdfilter::Result<Vec<DelayProfile>> {
+    let v = Scenario::from_toml(toml)?.validate()?;
+    let mut out = Vec::new();
+    if v.model.delayed_components() > 0 {
+        out.push(delay_profile_around(toml, estimator)?);
+    }
+    if !v.system.state.bu_delay.is_empty() {
+        let e = if v.model.parameters.is_empty() {
+            Estimator::Ekf
+        } else {
+            estimator
+        };
+        out.push(dead_time_profile_around(toml, e)?);
+    }
+    if out.is_empty() {
+        return Err(tdfilter::Error::Invalid {
+            what: "fit".into(),
+            message: "the scenario has no delay to fit: its drift reads no delayed state and it has no delayed input".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// [`delay_profiles_around`] for JavaScript (the page's "fit the delay").
 #[wasm_bindgen]
-pub fn fit_delay_around(toml: &str, estimator: &str) -> Result<DelayProfile, JsError> {
-    delay_profile_around(toml, parse_estimator(estimator)?).map_err(js_error)
+pub fn fit_delays_around(toml: &str, estimator: &str) -> Result<Vec<DelayProfile>, JsError> {
+    delay_profiles_around(toml, parse_estimator(estimator)?).map_err(js_error)
 }

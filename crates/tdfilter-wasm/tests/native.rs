@@ -82,6 +82,56 @@ fn the_pages_fit_grid_is_whole_steps_around_the_scenarios_delay() {
     );
 }
 
+#[test]
+fn the_page_fits_the_dead_time_of_the_dead_time_example_and_not_its_unused_state_delay() {
+    let toml = example("dead-time.toml");
+    let profiles =
+        tdfilter_wasm::delay_profiles_around(&toml, tdfilter::Estimator::GaussianClosure).unwrap();
+    assert_eq!(
+        profiles.len(),
+        1,
+        "a_delay = 0: the state delay is not profiled"
+    );
+    let p = &profiles[0];
+    assert_eq!(p.kind(), "input");
+    assert_eq!(p.estimator(), "ekf");
+    assert_eq!(p.truth(), 1.55);
+    assert_eq!(p.grid().len(), 61);
+    assert!(!p.flat());
+    let (lo, hi) = (p.lower(), p.upper());
+    assert!(
+        lo <= p.estimate() && p.estimate() <= hi,
+        "{lo} {} {hi}",
+        p.estimate()
+    );
+    assert!(
+        lo <= 1.55 && 1.55 <= hi,
+        "the interval [{lo}, {hi}] holds τ = 1.55"
+    );
+    // the paper's scenario has a delayed state and no input: its delay alone
+    let paper = tdfilter_wasm::delay_profiles_around(
+        &example("consistent-h1.toml"),
+        tdfilter::Estimator::GaussianClosure,
+    )
+    .unwrap();
+    assert_eq!(
+        paper.iter().map(|p| p.kind()).collect::<Vec<_>>(),
+        ["state"]
+    );
+}
+
+#[test]
+fn the_page_asks_what_would_be_refused_without_running() {
+    let fig1 = example("paper-fig1.toml");
+    let small_b = fig1.replace("b  = [[1.0]]", "b  = [[0.1]]");
+    assert_ne!(small_b, fig1);
+    let r = tdfilter_wasm::refusals(&[fig1.clone(), small_b], &[tdfilter::Estimator::Paper]);
+    assert_eq!(r[0], "");
+    assert!(r[1].contains("filter.p0"), "{}", r[1]);
+    let ekf = tdfilter_wasm::refusals(&[fig1], &[tdfilter::Estimator::Ekf]);
+    assert!(ekf[0].contains("not run in the page"), "{}", ekf[0]);
+}
+
 /// A scenario with a known input (model.md §12): the page's run carries the input at the
 /// plotted times, the CLI's `u1` column at those times.
 #[test]
