@@ -26,7 +26,7 @@ mv "$wasm.opt" "$wasm"
 # The page's presets are the example files themselves, embedded at build time.
 node -e '
 const fs = require("fs");
-const files = { fig1: "paper-fig1.toml", fig2: "paper-fig2.toml", consistent: "consistent-h1.toml" };
+const files = { fig1: "paper-fig1.toml", fig2: "paper-fig2.toml", consistent: "consistent-h1.toml", deadtime: "dead-time.toml" };
 const text = Object.fromEntries(Object.entries(files).map(([k, f]) => [k, fs.readFileSync("examples/" + f, "utf8")]));
 fs.writeFileSync("web/pkg/presets.js", "// Written by web/build.sh from examples/*.toml: the presets of the page.\nexport const PRESET_FILES = " + JSON.stringify(files) + ";\nexport const PRESET_TEXT = " + JSON.stringify(text) + ";\n");
 '

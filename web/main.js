@@ -1,12 +1,15 @@
 // The demo: sliders (or a typed scenario) -> a TOML scenario (the CLI's schema) -> a run in
 // a Web Worker (jobs.js: latest request only, cancellable) -> plot, verdicts, table.
 import { Latest } from './jobs.js';
-import { PRESETS, scenarioToml } from './presets.js';
-import { describe, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
+import { PRESETS, PRESET_SLIDERS, scenarioToml } from './presets.js';
+import { MODULE_BYTES } from './pkg/module.js';
+import { describe, notRun, pageWords, panelHeight, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
 import { drawProfile, drawSeeds } from './figures.js';
 import { copyToml, downloadCsv, downloadPng, downloadSvg } from './export.js';
 
-const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'];
+const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'tau', 'sigmav', 'seed'];
+/** The sliders of the preset on screen. */
+const active = () => PRESET_SLIDERS[presetName];
 const CHECKS = { closure: 'show-closure', held: 'show-held', ekf: 'show-ekf', pf: 'show-pf', full: 'full-range' };
 const POINTS = 1000;
 const PHONE = matchMedia('(max-width: 700px)'); // where the compact result is shown
@@ -16,14 +19,14 @@ let presetName = 'fig1';
 let custom = false;
 let lastRun = null;
 let anim = null;
-let runs, fits, exports, seedJobs;
+let runs, fits, exports, seedJobs, checks;
 // The tracks computed for the scenario on screen, by estimator: ticking an estimator runs
 // only that one (the simulation is the same, seeded), unticking one runs nothing.
 let cache = null;
 
 function sliderState() {
   const s = { ...PRESETS[presetName], preset: presetName };
-  for (const id of SLIDERS) s[id] = Number($(id).value);
+  for (const id of active()) s[id] = Number($(id).value);
   return s;
 }
 
@@ -86,13 +89,129 @@ function writeToml() {
   if ($('toml').value !== toml) $('toml').value = toml;
 }
 
+/**
+ * A scenario that did not run: a typed one's error by "run this scenario" (the control
+ * that ran it); the sliders' by each slider whose other values would run (refusals()),
+ * with the values that would; the plot dimmed, the readout saying so, no timing.
+ */
 function showError(message, fromButton = false) {
-  $('error').hidden = !message;
-  $('error').textContent = message ?? '';
-  $('status').textContent = message ? 'the scenario did not run: the error is above "run this scenario"' : '';
-  if (message) $('announce').textContent = `error: ${message.split('\n')[0]}`;
-  // a typed scenario's error where the eye is: by the button that was clicked
-  if (message && fromButton) $('error').scrollIntoView({ block: 'nearest' });
+  $('error').hidden = !message || !custom;
+  $('error').textContent = message && custom ? pageWords(message) : '';
+  document.body.dataset.failed = String(Boolean(message));
+  if (!message) { $('status').textContent = ''; return; }
+  $('timing').textContent = 'not run';
+  $('paint-ms').textContent = '';
+  inputAt = 0;
+  notRun(pageWords(message));
+  $('announce').textContent = `not run: ${pageWords(message).split('\n')[0]}`;
+  if (custom) {
+    $('status').textContent = 'the scenario did not run: the reason is beside "run this scenario"';
+    // a typed scenario's error where the eye is: by the button that was clicked
+    if (fromButton) $('error').scrollIntoView({ block: 'nearest' });
+  } else {
+    $('status').textContent = 'the scenario did not run: the reason is beside the slider that refuses it';
+    probe(message);
+  }
+}
+
+// ---- refusals where the hand is: beside the slider, its values that cannot run shaded --
+
+let probes;
+let probeTimer = 0;
+/** Each active slider's values that would be refused with the other sliders as they are (the seed changes no refusal: they are decided before anything is simulated). */
+function probe(failure = null) {
+  clearTimeout(probeTimer);
+  if (custom) { clearRefusals(); return; }
+  const state = sliderState();
+  const est = estimators().filter((e) => e !== 'pf').join(',');
+  probeTimer = setTimeout(async () => {
+    const ids = active().filter((id) => id !== 'seed');
+    const values = Object.fromEntries(ids.map((id) => [id, sliderValues($(id))]));
+    const tomls = ids.flatMap((id) => values[id].map((v) => scenarioToml({ ...state, [id]: v })));
+    let reasons;
+    try {
+      reasons = await probes.request({ kind: 'refusals', tomls, estimators: est });
+    } catch { return; }
+    if (!reasons) return;
+    let k = 0;
+    for (const id of ids) { $(`refusal-${id}`).hidden = true; delete $(`refusal-${id}`).dataset.reason; }
+    for (const id of ids) {
+      const r = reasons.list.slice(k, k + values[id].length);
+      k += values[id].length;
+      showRefusal(id, values[id], r, failure);
+    }
+    document.body.dataset.probed = String(Number(document.body.dataset.probed ?? 0) + 1);
+  }, failure ? 0 : 250);
+}
+
+/** A slider's values, min to max by step. */
+function sliderValues(el) {
+  const [lo, hi, step] = [Number(el.min), Number(el.max), Number(el.step)];
+  const n = Math.round((hi - lo) / step);
+  return Array.from({ length: n + 1 }, (_, i) => Number((lo + i * step).toFixed(10)));
+}
+
+/** Shade slider `id`'s refused values and, where its own value is refused and others would run, say so beside it. */
+function showRefusal(id, values, reasons, failure) {
+  const el = $(id);
+  const note = $(`refusal-${id}`);
+  const bad = reasons.map((r) => r !== '');
+  const [lo, hi] = [Number(el.min), Number(el.max)];
+  const pct = (v) => `${(((Math.min(hi, Math.max(lo, v)) - lo) / (hi - lo)) * 100).toFixed(2)}%`;
+  const step = Number(el.step);
+  const stops = [];
+  // a slider none of whose values runs is not what refuses the scenario: nothing to shade
+  if (bad.every(Boolean)) bad.fill(false);
+  bad.forEach((b, i) => { if (b && !bad[i - 1]) stops.push([values[i] - step / 2]); if (b && !bad[i + 1]) stops[stops.length - 1].push(values[i] + step / 2); });
+  el.nextElementSibling.style.backgroundImage = stops.length ? `linear-gradient(to right, ${stops.map(([a, b]) => `transparent ${pct(a)}, var(--refused) ${pct(a)}, var(--refused) ${pct(b)}, transparent ${pct(b)}`).join(', ')})` : '';
+  el.dataset.refused = stops.map(([a, b]) => `${Number(Math.max(lo, a + step / 2).toFixed(6))}..${Number(Math.min(hi, b - step / 2).toFixed(6))}`).join(',');
+  const i = values.findIndex((v) => Math.abs(v - Number(el.value)) < step / 2);
+  const here = i >= 0 && bad[i];
+  const some = bad.some((b) => !b);
+  if (here && some && failure) {
+    const runs = ranges(values, bad.map((b) => !b)).join(' or ');
+    const name = el.closest('label').firstChild.textContent.trim();
+    // the reason once, beside the first slider it concerns; the others point to it
+    const first = !document.querySelector('.refusal[data-reason]:not([hidden])');
+    note.textContent = first
+      ? `${name} = ${el.value} does not run: ${pageWords(reasons[i])}. It runs for ${name} ${runs} (the shaded values do not).`
+      : `${name} = ${el.value} does not run either (the reason is above); it runs for ${name} ${runs}.`;
+    if (first) note.dataset.reason = 'true'; else delete note.dataset.reason;
+    note.hidden = false;
+  } else {
+    note.hidden = true;
+    note.textContent = '';
+    delete note.dataset.reason;
+  }
+}
+
+/** The runs of `ok` values as "0.4 to 3" (a single value alone). */
+function ranges(values, ok) {
+  const out = [];
+  ok.forEach((o, i) => {
+    if (!o) return;
+    if (!ok[i - 1]) out.push([values[i], values[i]]);
+    out[out.length - 1][1] = values[i];
+  });
+  return out.map(([a, b]) => (a === b ? `at ${a}` : `from ${a} to ${b}`));
+}
+
+function clearRefusals() {
+  for (const id of SLIDERS) { $(`refusal-${id}`).hidden = true; delete $(`refusal-${id}`).dataset.reason; $(id).nextElementSibling.style.backgroundImage = ''; delete $(id).dataset.refused; }
+}
+
+/** Beside each estimator's box, why it is not run here (its track's refusal), if it is not. */
+function estimatorNotes(tracks) {
+  for (const box of document.querySelectorAll('input[data-estimator]')) {
+    const label = box.closest('label');
+    let note = label.nextElementSibling?.classList.contains('refusal') ? label.nextElementSibling : null;
+    const tr = tracks.find((t) => t.variant === box.dataset.estimator);
+    const why = tr && tr.error && tr.divergedAt == null ? tr.error : null;
+    if (!why) { if (note) note.hidden = true; continue; }
+    if (!note) { note = document.createElement('p'); note.className = 'refusal'; note.dataset.refusalFor = box.dataset.estimator; label.after(note); }
+    note.textContent = pageWords(why.replace(/^not run: /, 'not run here: '));
+    note.hidden = false;
+  }
 }
 
 /** The plot and the verdicts dimmed while they are of an earlier scenario. */
@@ -118,7 +237,7 @@ let inputAt = 0;
 let progressTimer = 0;
 /** Run (or take from the cache) and draw the scenario on screen; `fromInput`: a user's input asked for it (timed to its paint). */
 async function schedule(fromInput = false) {
-  for (const id of SLIDERS) $(id).nextElementSibling.textContent = $(id).value;
+  for (const id of SLIDERS) $(id).closest('label').querySelector('.value').textContent = $(id).value;
   writeLater();
   const toml = currentToml();
   markFiguresStale(toml);
@@ -136,10 +255,17 @@ async function schedule(fromInput = false) {
     try {
       data = await runs.request({ kind: 'run', toml, estimators: missing.join(','), points: POINTS });
     } catch (e) {
-      finishRun();
-      showError(String(e.message ?? e), fromInput === 'button');
-      setStale(true); // the plot is of an earlier scenario
-      return;
+      // the newly ticked estimators alone, refused (the EKF over the page's budget, say):
+      // the scenario on screen stays, their boxes say why
+      const refused = cache?.toml === toml ? await refusedTracks(toml, missing) : null;
+      if (refused) {
+        data = { ...cache.base, tracks: refused, ms: 0 };
+      } else {
+        finishRun();
+        showError(String(e.message ?? e), fromInput === 'button');
+        setStale(true); // the plot is of an earlier scenario
+        return;
+      }
     }
     if (!data) return; // superseded by a later input, or cancelled
     if (cache?.toml !== toml) cache = { toml, base: data, tracks: new Map() };
@@ -147,13 +273,16 @@ async function schedule(fromInput = false) {
     if (estimators().join(',') !== want.join(',')) return schedule(fromInput); // a box changed meanwhile
   }
   document.body.dataset.lastRun = missing.join(','); // what ran in the worker for this view ('' = the cache)
+  for (const id of SLIDERS) $(`refusal-${id}`).hidden = true;
   done += 1;
   finishRun();
   showError(null);
   data = { ...compose(want), ms: data?.ms ?? 0, ran: missing };
   lastRun = data;
   const drawStart = performance.now();
-  readout(data);
+  readout(data, !custom && presetName.startsWith('fig'));
+  estimatorNotes(data.tracks);
+  probe();
   const info = show(data);
   $('timing').dataset.renderMs = String(performance.now() - drawStart);
   const from = inputAt;
@@ -169,6 +298,16 @@ async function schedule(fromInput = false) {
     }
     if (lastRun === data) { describe(data, info); table(data); if (PHONE.matches) sparkline(data); }
   }));
+}
+
+/** Tracks for `variants` refused on `toml` (each with its reason), or null where one of them would run or the scenario itself is refused. */
+async function refusedTracks(toml, variants) {
+  let r;
+  try {
+    r = await checks.request({ kind: 'refusals', tomls: [toml], estimators: variants.join(','), each: true });
+  } catch { return null; }
+  if (!r || r.list.some((why) => !why.startsWith('not run'))) return null;
+  return variants.map((variant, j) => ({ variant, error: r.list[j], divergedAt: null, divergedText: null, m: [], sd: [], final: [], finalSd: [] }));
 }
 
 let done = 0;
@@ -188,12 +327,25 @@ function setCustom(on) {
   $('model-custom').hidden = !on;
   document.querySelector('.controls').classList.toggle('custom', on);
   for (const id of SLIDERS) $(id).disabled = on;
-  document.querySelectorAll('[data-preset]').forEach((b) => b.classList.toggle('active', !on && b.dataset.preset === presetName));
+  document.querySelectorAll('[data-preset]').forEach((b) => { b.classList.toggle('active', !on && b.dataset.preset === presetName); b.setAttribute('aria-pressed', String(!on && b.dataset.preset === presetName)); });
+  if (on) clearRefusals();
+}
+
+/** The title, the model text and the fit button of the preset (the paper's θ, or the dead-time plant). */
+function describePreset() {
+  const dead = presetName === 'deadtime';
+  for (const id of SLIDERS) $(id).closest('label').hidden = !active().includes(id);
+  $('title').textContent = dead ? 'Tracking a plant and locating its input dead time τ in a linear stochastic time-delay system' : 'Identifying an unknown parameter θ in a linear stochastic time-delay system';
+  $('model-deadtime').hidden = !dead;
+  $('model-paper').hidden = dead;
+  $('fit-delay').textContent = dead ? 'fit the dead time' : 'fit the delay';
 }
 
 function applyPreset(name, values = PRESETS[name]) {
   presetName = name;
-  for (const id of SLIDERS) $(id).value = values[id] ?? PRESETS[name][id];
+  clearRefusals();
+  for (const id of active()) $(id).value = values[id] ?? PRESETS[name][id];
+  describePreset();
   setCustom(false);
   schedule();
 }
@@ -207,7 +359,7 @@ function writeHash() {
   if (custom) h.set('toml', b64.enc($('toml').value));
   else {
     h.set('preset', presetName);
-    for (const id of SLIDERS) h.set(id, $(id).value);
+    for (const id of active()) h.set(id, $(id).value);
   }
   for (const [k, id] of Object.entries(CHECKS)) h.set(k, $(id).checked ? '1' : '0');
   history.replaceState(null, '', `#${h}`);
@@ -226,7 +378,7 @@ function readHash() {
   }
   const name = PRESETS[h.get('preset')] ? h.get('preset') : 'fig1';
   const values = {};
-  for (const id of SLIDERS) if (h.has(id) && Number.isFinite(Number(h.get(id)))) values[id] = Number(h.get(id));
+  for (const id of PRESET_SLIDERS[name]) if (h.has(id) && Number.isFinite(Number(h.get(id)))) values[id] = Number(h.get(id));
   applyPreset(name, { ...PRESETS[name], ...values });
   return true;
 }
@@ -246,37 +398,54 @@ function play() {
   anim = requestAnimationFrame(frame);
 }
 
-// "fit the delay": the profile likelihood of the delay on the simulated record, computed in
-// a worker of its own, drawn with the true delay marked, its result and warnings as the
-// figure's caption.
+// "fit the delay": the profile likelihood of each delay the scenario has (its state delay
+// h, its input's dead time τ, or both) on the simulated record, computed in a worker of its
+// own, each drawn with the true value marked, their results and warnings as the figure's
+// caption.
 async function fitDelay() {
   const toml = currentToml();
   const out = $('fit-result');
-  $('fit-status').textContent = 'fitting the delay…';
+  $('fit-status').textContent = 'fitting…';
   delete out.dataset.estimate;
-  let p;
+  let r;
   try {
-    p = await fits.request({ kind: 'fit', toml });
+    r = await fits.request({ kind: 'fit', toml });
   } catch (e) {
-    $('fit-status').textContent = `fit failed: ${e.message}`;
+    $('fit-status').textContent = `no fit: ${pageWords(e.message)}`;
     return;
   }
-  if (!p) return;
+  if (!r) return;
   $('fit-status').textContent = 'the profile is under the plot';
-  const fmt = (v) => (Number.isNaN(v) ? 'open' : v.toPrecision(4));
-  const head = p.flat
-    ? `the delay is not identified by this record: the profile is flat over ${p.grid[0].toPrecision(3)}..${p.grid[p.grid.length - 1].toPrecision(3)} (true h = ${p.truth})`
-    : `ĥ = ${p.estimate.toPrecision(4)}, 95 % interval [${fmt(p.lower)}, ${fmt(p.upper)}], true h = ${p.truth} (gaussian-closure likelihood, ${p.grid.length} candidates, ${p.ms.toFixed(0)} ms)`;
-  // fit's own warnings (open, flat, coarse grid, failed candidates), and the truth outside
-  const warnings = [...(p.excludesTruth ? [`the 95 % interval excludes the true delay h = ${p.truth}`] : []), ...p.warnings];
-  out.textContent = [head, ...warnings.map((w) => `⚠ ${w}`), 'Dashed: the 95 % threshold (1.92 below the maximum); dotted: the true h; band: the interval.'].join('\n');
-  Object.assign(out.dataset, { estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat), excludesTruth: String(p.excludesTruth), warnings: String(warnings.length) });
-  $('announce').textContent = [head, ...warnings].join('. ');
+  const fmt = (v) => (Number.isNaN(v) ? 'open' : Number(v.toPrecision(4)));
+  const lines = [], warned = [];
+  r.profiles.forEach((p) => {
+    const [sym, noun] = p.kind === 'input' ? ['τ', 'the input\'s dead time τ'] : ['h', 'the delay h'];
+    const head = p.flat
+      ? `${noun} is not identified by this record: the profile is flat over ${p.grid[0].toPrecision(3)}..${p.grid[p.grid.length - 1].toPrecision(3)} (true ${sym} = ${p.truth})`
+      : `${sym}̂ = ${p.estimate.toPrecision(4)}, 95 % interval [${fmt(p.lower)}, ${fmt(p.upper)}], true ${sym} = ${p.truth} (${p.estimator} likelihood, the other constants at their true values, ${p.grid.length} candidates)`;
+    const warnings = [...(p.excludesTruth ? [`the 95 % interval excludes the true ${sym} = ${p.truth}`] : []), ...p.warnings.map(pageWords)];
+    lines.push(head, ...warnings.map((w) => `⚠ ${w}`));
+    warned.push(...warnings);
+  });
+  lines.push('Dashed: the 95 % threshold (1.92 below the maximum); dotted: the true value; band: the interval; the curve is clipped at 12 below its maximum.');
+  out.textContent = lines.join('\n');
+  const p = r.profiles[0];
+  Object.assign(out.dataset, { kind: r.profiles.map((x) => x.kind).join(','), estimate: String(p.estimate), lower: String(p.lower), upper: String(p.upper), truth: String(p.truth), flat: String(p.flat), excludesTruth: String(p.excludesTruth), warnings: String(warned.length) });
+  $('announce').textContent = lines.slice(0, -1).join('. ');
   const f = $('profile-figure');
   f.hidden = false;
   f.dataset.toml = toml;
   markFiguresStale(currentToml());
-  drawProfile($('profile'), p, out.textContent);
+  // a canvas per profile
+  const canvases = [$('profile')];
+  f.querySelectorAll('canvas.extra').forEach((c) => { if (r.profiles.length < 2) c.remove(); });
+  while (canvases.length < r.profiles.length) {
+    const c = f.querySelector('canvas.extra') ?? Object.assign(document.createElement('canvas'), { className: 'extra' });
+    c.setAttribute('role', 'img');
+    canvases[canvases.length - 1].after(c);
+    canvases.push(c);
+  }
+  r.profiles.forEach((q, k) => drawProfile(canvases[k], q, lines.join(' ')));
   f.scrollIntoView({ block: 'nearest' });
 }
 
@@ -326,9 +495,19 @@ function figureFooter() {
 
 async function start() {
   const url = new URL('./pkg/tdfilter_wasm_bg.wasm', import.meta.url);
+  // the plot's place kept while it loads (three panels), so that nothing moves when it comes
+  $('plot').style.height = `${3 * (panelHeight() + 62)}px`;
+  $('loading-text').textContent = `Loading the filter (WebAssembly, ${(MODULE_BYTES / 1e6).toFixed(1)} MB)…`;
+  // the bytes as they arrive (decompressed, counted against the module's size)
+  const counted = (response) => {
+    let got = 0;
+    const bar = $('load-progress');
+    const body = response.body.pipeThrough(new TransformStream({ transform(chunk, c) { got += chunk.byteLength; bar.value = Math.min(1, got / MODULE_BYTES); c.enqueue(chunk); } }));
+    return new Response(body, { headers: { 'Content-Type': 'application/wasm' } });
+  };
   let module;
   try {
-    module = await WebAssembly.compileStreaming(fetch(url));
+    module = await WebAssembly.compileStreaming(fetch(url).then(counted));
   } catch {
     module = await WebAssembly.compile(await (await fetch(url)).arrayBuffer());
   }
@@ -336,6 +515,8 @@ async function start() {
   // (a quick run's progress bar stays hidden: no DOM write for it)
   runs = new Latest(worker, module, { onProgress: (f) => { if (!$('progress').hidden) $('progress').value = f; } });
   fits = new Latest(worker, module);
+  probes = new Latest(worker, module);
+  checks = new Latest(worker, module);
   exports = new Latest(worker, module);
   seedJobs = new Latest(worker, module, { onProgress: (f) => { $('fit-status').textContent = `running ${SEEDS} seeds… ${Math.round(f * SEEDS)} done`; } });
   listEstimators((await runs.request({ kind: 'estimators' })).table);
@@ -367,8 +548,8 @@ async function start() {
   }).observe($('plot'));
   window.addEventListener('hashchange', readHash);
   if (!readHash()) applyPreset('fig1');
-  $('loading').textContent = 'Running the first scenario…';
-  await new Promise((resolve) => { const t = setInterval(() => { if (done > 0 || !$('error').hidden) { clearInterval(t); resolve(); } }, 20); });
+  $('loading-text').textContent = 'Running the first scenario…';
+  await new Promise((resolve) => { const t = setInterval(() => { if (done > 0 || document.body.dataset.failed === 'true') { clearInterval(t); resolve(); } }, 20); });
   $('loading').hidden = true;
   document.body.dataset.ready = 'true';
 }

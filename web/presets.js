@@ -1,6 +1,7 @@
-// The page's presets are the files examples/paper-fig1.toml, paper-fig2.toml and
-// consistent-h1.toml (embedded by web/build.sh as pkg/presets.js); the sliders edit the
-// lines they control and leave every other byte of the file as it is.
+// The page's presets are the files examples/paper-fig1.toml, paper-fig2.toml,
+// consistent-h1.toml and dead-time.toml (embedded by web/build.sh as pkg/presets.js); the
+// sliders of a preset edit the lines they control and leave every other byte of the file
+// as it is.
 import { PRESET_TEXT } from './pkg/presets.js';
 
 // A number in TOML: always with a decimal point or exponent (shortest round-trip otherwise).
@@ -33,13 +34,26 @@ const SLIDER_FIELDS = {
   obsnoise: ['observation', 'b', (v) => JSON.parse(v)[0][0], (x) => `[[${num(x)}]]`],
   prior: ['filter', 'p0', (v) => JSON.parse(v)[0][0], null],
   seed: ['run', 'seed', Number, (x) => String(x)],
+  tau: ['model', 'input_delay', Number, num],
+  sigmav: ['parameters.sigma_v', 'value', Number, num],
+};
+
+/** The sliders of each preset: the paper's model has θ, h, b, B and P₀; the dead-time plant τ and σ_v. */
+export const PRESET_SLIDERS = {
+  fig1: ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'],
+  fig2: ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'],
+  consistent: ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'seed'],
+  deadtime: ['tau', 'sigmav', 'seed'],
 };
 
 /** Each preset's slider values, as its file has them. */
 export const PRESETS = Object.fromEntries(Object.entries(PRESET_TEXT).map(([name, text]) => {
   const lines = text.split('\n');
   const values = {};
-  for (const [id, [table, key, parse]] of Object.entries(SLIDER_FIELDS)) values[id] = parse(read(lines, table, key).value);
+  for (const id of PRESET_SLIDERS[name]) {
+    const [table, key, parse] = SLIDER_FIELDS[id];
+    values[id] = parse(read(lines, table, key).value);
+  }
   return [name, values];
 }));
 
@@ -54,7 +68,8 @@ function setValue(lines, i, value) {
 export function scenarioToml(s) {
   const preset = PRESETS[s.preset];
   const lines = PRESET_TEXT[s.preset].split('\n');
-  for (const [id, [table, key, , write]] of Object.entries(SLIDER_FIELDS)) {
+  for (const id of PRESET_SLIDERS[s.preset]) {
+    const [table, key, , write] = SLIDER_FIELDS[id];
     if (s[id] === preset[id]) continue;
     if (id === 'prior') {
       for (const k of ['p0', 'cross_covariance0']) {

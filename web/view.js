@@ -232,42 +232,103 @@ function pm(v) {
   return `${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}`;
 }
 
+/** "0.42" to the digits that matter. */
+const short = (v) => String(Number(v.toPrecision(2)));
+
 /**
- * The answer in one sentence, from the verdicts of the first identified component: which
- * estimators identify it (the truth within their ±2σ), which do not and by how many σ,
- * which diverged. E.g. "θ is identified by the Gaussian-closure filter: 0.20 ± 0.42
- * (truth 0.10). The paper's filter is not (2.48 ± 0.37, 6σ away)."
+ * What an estimate says about the truth, in two separate words: *consistent* (the truth
+ * lies within its ±2σ) and *precise* (its ±2σ band against |truth|: a band wider than
+ * |θ| does not determine even the sign of θ). E.g. "the Gaussian-closure filter is
+ * consistent (0.199 ± 0.42, the truth 0.1 is 0.2σ away) but not precise: its ±2σ band,
+ * ±0.84, is 8.4 × |θ|, so it does not determine even the sign of θ".
+ */
+function judged(data, v, c) {
+  const who = prose(data, v.tr.variant);
+  const away = `${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`;
+  const band = 2 * v.sd;
+  const ratio = c.truth !== 0 ? band / Math.abs(c.truth) : NaN;
+  const sym = c.isParameter ? c.sym : `${c.sym}(T)`;
+  let precise;
+  if (!Number.isFinite(ratio)) precise = `its ±2σ band is ±${short(band)}`;
+  else if (ratio < 0.5) precise = `precise: its ±2σ band, ±${short(band)}, is ${(100 * ratio).toFixed(0)} % of |${sym}|`;
+  else if (ratio < 1) precise = `only roughly precise: its ±2σ band, ±${short(band)}, is ${(100 * ratio).toFixed(0)} % of |${sym}|, so it determines the sign of ${sym} and little more`;
+  else precise = `not precise: its ±2σ band, ±${short(band)}, is ${ratio.toFixed(1)} × |${sym}|, so it does not determine even the sign of ${sym}`;
+  if (v.consistent) {
+    const joint = /^precise/.test(precise) ? 'and' : 'but';
+    return `${cap(who)} is consistent (${pm(v)}, the truth ${Number(c.truth.toPrecision(3))} is ${away}) ${joint} ${precise}.`;
+  }
+  if (v.far) return `${cap(who)} is not consistent (${pm(v)}, the truth ${away}: far outside its own band, not to be trusted).`;
+  return `${cap(who)} is not consistent (${pm(v)}, the truth ${away}); ${precise.replace(/^precise/, 'its band is narrow').replace(/^not precise/, 'nor precise').replace(/^only roughly precise/, 'and only roughly precise')}.`;
+}
+
+const cap = (t) => t.charAt(0).toUpperCase() + t.slice(1);
+
+/**
+ * The answer, one sentence per estimator, from the verdicts of the first identified
+ * component: consistent or not, precise or not (judged above); who diverged.
  */
 export function sentence(data) {
   const i = identified(data)[0];
   const c = component(data, i);
   const vs = verdicts(data, i);
-  const list = (xs) => (xs.length <= 1 ? xs.join('') : `${xs.slice(0, -1).join(', ')} and ${xs[xs.length - 1]}`);
-  const cap = (t) => t.charAt(0).toUpperCase() + t.slice(1);
-  const good = vs.filter((v) => v.consistent === true);
-  const bad = vs.filter((v) => v.consistent === false);
-  const diverged = vs.filter((v) => v.diverged);
-  const what = c.isParameter ? `${c.sym} is identified by` : `${c.sym}(T) is tracked by`;
-  const truth = `truth ${Number(c.truth.toPrecision(3))}`;
   const parts = [];
-  if (good.length) {
-    parts.push(`${what} ${list(good.map((v) => prose(data, v.tr.variant)))}: ${list(good.map(pm))} (${truth}).`);
-  } else {
-    parts.push(`No estimator ${c.isParameter ? `identifies ${c.sym}` : `tracks ${c.sym}(T)`} here (${truth}).`);
+  for (const v of vs) {
+    if (v.diverged) parts.push(`${cap(prose(data, v.tr.variant))} diverged at t = ${v.diverged}.`);
+    else if (!v.refused && v.consistent !== null) parts.push(judged(data, v, c));
   }
-  for (const v of bad) {
-    const away = `${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`;
-    parts.push(`${cap(prose(data, v.tr.variant))} ${good.length ? 'is not' : 'ends at'} (${pm(v)}, ${away}${v.far ? ': far outside its own band, not to be trusted' : ''}).`);
-  }
-  for (const v of diverged) parts.push(`${cap(prose(data, v.tr.variant))} diverged at t = ${v.diverged}.`);
-  return { text: parts.join(' '), identified: good.map((v) => v.tr.variant), far: vs.filter((v) => v.far).map((v) => v.tr.variant) };
+  if (!vs.some((v) => v.consistent)) parts.unshift(`No estimator is consistent with the true ${c.isParameter ? c.sym : `${c.sym}(T)`} = ${Number(c.truth.toPrecision(3))} here.`);
+  // the phone's compact bar: a word pair per estimator
+  const brief = vs.map((v) => {
+    const name = label(data, v.tr.variant);
+    if (v.diverged) return `${name}: diverged`;
+    if (v.refused || v.consistent === null) return `${name}: not run`;
+    const ratio = c.truth !== 0 ? (2 * v.sd) / Math.abs(c.truth) : NaN;
+    return `${name}: ${v.consistent ? '✓ consistent' : `✗ ${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ off`}${Number.isFinite(ratio) ? (ratio < 0.5 ? ', precise' : ', not precise') : ''}`;
+  });
+  return { text: parts.join(' '), short: brief.join(' · '), identified: vs.filter((v) => v.consistent === true).map((v) => v.tr.variant), far: vs.filter((v) => v.far).map((v) => v.tr.variant) };
 }
 
-export function readout(data) {
+/** The paper's claim against what its equations do on this example (the paper's presets). */
+function claim(data) {
+  const i = identified(data)[0];
+  const c = component(data, i);
+  const v = verdicts(data, i).find((x) => x.tr.variant === 'paper');
+  if (!c.isParameter || !v || v.refused) return '';
+  const end = v.diverged ? `diverge at t = ${v.diverged}` : `end at θ̂(T) = ${pm(v)} against θ = ${Number(c.truth.toPrecision(3))}: ${v.consistent ? 'the truth within its ±2σ' : `the truth ${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`}`;
+  return `The paper claims that θ̂ converges to θ within 10 time units (its Section 5); on this example its equations (20)–(22) ${end}.`;
+}
+
+/** The readout of a scenario that did not run: the reason, nothing else. */
+export function notRun(reason) {
+  $('claim').hidden = true;
+  $('sentence').textContent = `Not run: ${reason}`;
+  $('sentence').dataset.identified = '';
+  $('compact-sentence').textContent = 'not run: the reason is beside the control';
+  $('verdicts').innerHTML = '';
+}
+
+/** A message of the library in the page's words: no command-line flags, the page's controls named. */
+export function pageWords(message) {
+  let m = String(message).replace(/^estimators: no estimator chosen can run this scenario: /, '').replace(/^not run: /, '');
+  const p0 = /filter\.p0: dt · λmax\(P0 S\) = ([0-9.e+-]+) > 1 \(S = Aᵀ R⁻¹ A\): the explicit step of the variance equation overshoots below zero at the first step; .*$/s.exec(m);
+  if (p0) m = `the filter's first step would push its variance below zero: dt · P₀ · S = ${Number(Number(p0[1]).toPrecision(3))} must be at most 1 (S = Aᵀ R⁻¹ A, 1/B² for the paper's observation); a smaller prior variance P₀, a larger observation noise B or a smaller dt runs`;
+  return m
+    .replace(/; widen the range of candidates \(--(input-)?delay\)/g, ' (the page profiles half to one and a half times the scenario\'s value; the command-line tool\'s fit takes any range)')
+    .replace(/\s*\(fit --without-delay[^)]*\)/g, '')
+    .replace(/: fit (\S+) as a constant \(--fit [^)]*\)/g, ': the command-line tool\'s fit can take $1 as a constant,')
+    .replace(/\s*\(--[a-z-]+[^)]*\)/g, '')
+    .replace(/run it with the CLI/g, 'run it with the command-line tool (tdfilter simulate)')
+    .replace(/or the CLI\b/g, 'or the command-line tool');
+}
+
+export function readout(data, paperPreset = false) {
   const said = sentence(data);
+  const claimed = paperPreset ? claim(data) : '';
+  $('claim').textContent = claimed;
+  $('claim').hidden = !claimed;
   $('sentence').textContent = said.text;
   $('sentence').dataset.identified = said.identified.join(',');
-  $('compact-sentence').textContent = said.text;
+  $('compact-sentence').textContent = said.short;
   const ids = identified(data);
   const p = ids[0];
   const c = component(data, p);

@@ -2,14 +2,17 @@
 // by the page and passed in ({kind: 'init', module}). Requests {id, kind, ...}:
 //   run: {toml, estimators, points} -> the run's series (Float64Arrays, transferred),
 //        with {id, progress} on the way (at most one per 8 ms);
-//   fit: {toml}                     -> the delay's profile log-likelihood around its delay;
+//   fit: {toml}                     -> the profile log-likelihood of each delay the scenario
+//        has (its state delay, its input's dead time), around its value;
+//   refusals: {tomls, estimators, each} -> {list}: per scenario "" where it would run, else
+//        why not (nothing simulated); `each`: per estimator of the one scenario instead;
 //   csv: {toml, estimator}          -> `tdfilter simulate`'s CSV text;
 //   seeds: {tomls, estimators}      -> each estimator's final estimate and σ of the first
 //        parameter (or the first state's final error) on each scenario, with progress
 //        (`name` the component's, `parameter` whether it is one).
 // Answers {id, result} or {id, error}. A superseded request is never answered: the page
 // terminates the worker (jobs.js).
-import init, { run_scenario, fit_delay_around, simulate_csv_text, estimator_names, estimator_helps } from './pkg/tdfilter_wasm.js';
+import init, { run_scenario, fit_delays_around, refusals_of, simulate_csv_text, estimator_names, estimator_helps } from './pkg/tdfilter_wasm.js';
 
 let ready = null;
 
@@ -67,7 +70,7 @@ function seedsResult(tomls, estimators, progress) {
 }
 
 function fitResult(p) {
-  const profile = { grid: Array.from(p.grid()), loglik: Array.from(p.loglik()), estimate: p.estimate(), lower: p.lower(), upper: p.upper(), flat: p.flat(), truth: p.truth(), warnings: p.warnings(), excludesTruth: p.excludes_truth() };
+  const profile = { kind: p.kind(), estimator: p.estimator(), grid: Array.from(p.grid()), loglik: Array.from(p.loglik()), estimate: p.estimate(), lower: p.lower(), upper: p.upper(), flat: p.flat(), truth: p.truth(), warnings: p.warnings(), excludesTruth: p.excludes_truth() };
   p.free();
   return profile;
 }
@@ -87,7 +90,9 @@ self.onmessage = async ({ data: msg }) => {
       };
       [result, transfer] = runResult(run_scenario(msg.toml, msg.estimators, msg.points, progress));
     } else if (msg.kind === 'fit') {
-      result = fitResult(fit_delay_around(msg.toml, 'gaussian-closure'));
+      result = { profiles: fit_delays_around(msg.toml, 'gaussian-closure').map(fitResult) };
+    } else if (msg.kind === 'refusals') {
+      result = { list: msg.each ? msg.estimators.split(',').map((e) => refusals_of([msg.tomls[0]], e)[0]) : refusals_of(msg.tomls, msg.estimators) };
     } else if (msg.kind === 'seeds') {
       result = seedsResult(msg.tomls, msg.estimators, (f) => self.postMessage({ id, progress: f }));
     } else if (msg.kind === 'estimators') {

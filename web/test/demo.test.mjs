@@ -503,7 +503,8 @@ test('a phone (390×844): one column, no horizontal overflow, panels at least 18
   const layout = await phone.evaluate(() => ({
     scroll: document.documentElement.scrollWidth,
     widest: Math.max(...[...document.querySelectorAll('body *')].filter((e) => !e.closest('.eq, .table-scroll')).map((e) => e.getBoundingClientRect().right)),
-    columns: getComputedStyle(document.querySelector('.controls')).gridTemplateColumns.split(' ').length,
+    // one column: main lays its sections (and the controls' items) out top to bottom
+    columns: getComputedStyle(document.querySelector('main')).flexDirection === 'column' ? 1 : 0,
     panelHeight: window.__demo.panelHeight,
   }));
   assert.ok(layout.scroll <= 390, `page ${layout.scroll} px wide`);
@@ -581,7 +582,8 @@ test('"fit the delay" shows fit\'s warnings and flags an interval that excludes 
   if (d.flat !== 'true') assert.ok(!(lo > est) && !(hi < est), `interval [${lo}, ${hi}] around ${est}`);
   const excludes = (Number.isFinite(lo) && truth < lo) || (Number.isFinite(hi) && truth > hi);
   assert.equal(d.excludesTruth, String(excludes));
-  if (excludes) assert.match(text, /⚠ the 95 % interval excludes the true delay h = 5/);
+  if (excludes) assert.match(text, /⚠ the 95 % interval excludes the true h = 5/);
+  assert.doesNotMatch(text, /--[a-z]/, 'the page\'s words, not the command line\'s flags');
   if (Number.isNaN(hi)) assert.match(text, /⚠ .*open at the upper end/);
   if (Number.isNaN(lo)) assert.match(text, /⚠ .*open at the lower end/);
   assert.equal(Number(d.warnings), (text.match(/⚠/g) ?? []).length);
@@ -613,10 +615,16 @@ test('a diverged estimator is drawn to its divergence, marked, and its verdict s
   assert.equal(await page.isDisabled('#download-csv'), true);
 });
 
-test('the answer comes first as one sentence: who identifies θ, who does not and by how much', async () => {
-  // Fig. 1 at its defaults: the closure identifies θ, the paper's filter does not
+test('the answer comes first: the paper\'s claim against its outcome, then each estimator consistent or not and precise or not', async () => {
+  // Fig. 1 at its defaults: the paper's claim, and what its equations do, in one line
+  const claim = await page.textContent('#claim');
+  assert.match(claim, /^The paper claims that θ̂ converges to θ within 10 time units \(its Section 5\); on this example its equations \(20\)–\(22\) end at θ̂\(T\) = [0-9.]+ ± [0-9.]+ against θ = 0\.1: the truth [0-9.]+σ away\.$/, claim);
+  // the closure is consistent but its band (±0.84 against |θ| = 0.1) does not give θ's sign; the paper's filter is neither
   const text = await page.textContent('#sentence');
-  assert.match(text, /^θ is identified by the Gaussian-closure filter: -?[0-9.]+ ± [0-9.]+ \(truth 0\.1\)\. The paper's filter is not \([0-9.]+ ± [0-9.]+, [0-9.]+σ away\)\.$/, text);
+  assert.match(text, /^The paper's filter is not consistent \([0-9.]+ ± [0-9.]+, the truth [0-9.]+σ away\); nor precise: .*The Gaussian-closure filter is consistent \(-?[0-9.]+ ± [0-9.]+, the truth 0\.1 is [0-9.]+σ away\) but not precise: its ±2σ band, ±[0-9.]+, is [0-9.]+ × \|θ\|, so it does not determine even the sign of θ\.$/, text);
+  assert.doesNotMatch(text, /identified/, 'a band wider than |θ| is not called an identification');
+  // the page's own timing is a details line under the plot, not in the result box
+  assert.equal(await page.evaluate(() => document.getElementById('timing').closest('.readout')), null);
   assert.equal(await page.getAttribute('#sentence', 'data-identified'), 'gaussian-closure');
   // it is the first thing in the result box, bold, above the verdicts
   const [s, v] = await page.evaluate(() => ['sentence', 'verdicts'].map((id) => document.getElementById(id).getBoundingClientRect().top));
@@ -626,7 +634,7 @@ test('the answer comes first as one sentence: who identifies θ, who does not an
   for (const words of ['model.md §5', 'model.md §6', 'model.md §8', 'Gaussian closure', 'particle']) assert.ok(explained.includes(words), words);
   // without the closure nobody identifies θ, and the sentence says so
   await setChecked('#show-closure', false);
-  assert.match(await page.textContent('#sentence'), /^No estimator identifies θ here \(truth 0\.1\)\. The paper's filter ends at/);
+  assert.match(await page.textContent('#sentence'), /^No estimator is consistent with the true θ = 0\.1 here\. The paper's filter is not consistent/);
   assert.equal(await page.isHidden('#why-closure'), true, 'the caption does not explain an estimator that is not drawn');
 });
 
@@ -635,12 +643,12 @@ test('on a phone the compact result is in the first viewport after a slider tap'
   const n = await done(phone);
   await phone.click('#seed'); // a tap in the middle of the slider: another seed
   await settle(phone, n);
-  await phone.waitForFunction(() => document.getElementById('compact-sentence').textContent === document.getElementById('sentence').textContent);
+  await phone.waitForFunction(() => /consistent|σ off/.test(document.getElementById('compact-sentence').textContent));
   const box = await phone.$eval('#compact', (e) => { const r = e.getBoundingClientRect(); return { top: r.top, bottom: r.bottom, visible: getComputedStyle(e).display !== 'none' }; });
   const seed = await phone.$eval('#seed', (e) => e.getBoundingClientRect().top);
   assert.ok(box.visible && box.top >= 0 && box.bottom <= 844, `the compact result at ${box.top}..${box.bottom}`);
   assert.ok(seed < 844, 'the slider tapped is in view too');
-  assert.match(await phone.textContent('#compact-sentence'), /θ is identified by|No estimator identifies θ/);
+  assert.match(await phone.textContent('#compact-sentence'), /^paper: (✓ consistent|✗ [0-9.]+σ off), (not )?precise · gaussian-closure: (✓ consistent|✗ [0-9.]+σ off), (not )?precise$/);
   await phone.close();
 });
 
@@ -673,7 +681,7 @@ test('an estimate far outside its own band is flagged, and does not set the erro
   assert.equal(pf.far, 'true', pf.text);
   assert.ok(pf.z > 10);
   assert.match(pf.text, /far outside its own band: not to be trusted here — its particles are drawn from the filter's prior/);
-  assert.match(await page.textContent('#sentence'), /The particle filter is not \(.*σ away: far outside its own band, not to be trusted\)/);
+  assert.match(await page.textContent('#sentence'), /The particle filter is not consistent \(.*σ away: far outside its own band, not to be trusted\)/);
   const info = await page.evaluate(() => window.__demo.panelInfo);
   const error = info.find((p) => p.component === 0 && p.title.startsWith('estimation error'));
   assert.ok(error.yRange[1] - error.yRange[0] < 1e4, `the x1 error panel spans ${error.yRange}`);
