@@ -37,13 +37,13 @@ export function downloadSvg(lastRun, footer) {
   download('tdfilter-plot.svg', new Blob([ctx.svg()], { type: 'image/svg+xml' }));
 }
 
-/** The plot as PNG, drawn again off screen with the line saying what it is of. */
+/** The plot as PNG at twice its size on the page, drawn again off screen with the line saying what it is of. */
 export function downloadPng(lastRun, footer) {
   if (!lastRun) return;
   const w = $('plot').clientWidth || 900;
   const canvas = document.createElement('canvas');
   canvas.style.width = `${w}px`;
-  const dpr = window.devicePixelRatio || 1;
+  const dpr = 2;
   const probe = new SvgContext(w, 0);
   const [{ size: [, h] }] = drawPanels($('plot'), panelsFor(lastRun), [lastRun.t[0], lastRun.t[lastRun.t.length - 1]], Infinity, { panelHeight: panelHeight(), ctx: probe, width: w, footer });
   canvas.width = Math.round(w * dpr);

@@ -4,6 +4,24 @@ import { fmt, niceTicks } from './plot.js';
 import { STYLE, symbol } from './view.js';
 
 const FONT = '12px system-ui, sans-serif';
+const HEIGHT = 260; // CSS pixels
+
+/**
+ * Size `c` for a drawing `width` CSS pixels wide (its own width on the page unless given)
+ * at `scale` device pixels per CSS pixel (the screen's, unless given: 2 for an export),
+ * and its 2D context drawing in CSS pixels: [context, width, height].
+ */
+function sized(c, { width, scale } = {}) {
+  const W = Math.round(width ?? (c.clientWidth || 960));
+  const s = scale ?? (window.devicePixelRatio || 1);
+  const [bw, bh] = [Math.round(W * s), Math.round(HEIGHT * s)];
+  if (c.width !== bw) c.width = bw;
+  if (c.height !== bh) c.height = bh;
+  if (c.isConnected) c.style.height = `${HEIGHT}px`;
+  const g = c.getContext('2d');
+  g.setTransform(s, 0, 0, s, 0, 0);
+  return [g, W, HEIGHT];
+}
 const color = (variant) => STYLE[variant]?.color ?? '#333';
 
 /** Axes of a data box: ticks and labels on x (below) and y (left), grid lines, a frame. */
@@ -29,16 +47,19 @@ function axes(g, box, [x0, x1], [y0, y1], xLabel, yLabel, yTicks = niceTicks(y0,
   return { px, py };
 }
 
-/** The profile log-likelihood of the delay: the curve, the 95 % threshold, the interval, the true delay. */
-export function drawProfile(c, p, caption) {
-  const g = c.getContext('2d');
-  g.clearRect(0, 0, c.width, c.height);
-  g.fillStyle = '#fff'; g.fillRect(0, 0, c.width, c.height);
-  const box = { x: 66, y: 12, w: c.width - 66 - 18, h: c.height - 12 - 44 };
+/** The profile log-likelihood of a delay (h, or the input's dead time τ): the curve, the 95 % threshold, the interval, the true value; titled. */
+export function drawProfile(c, p, caption, size) {
+  const [g, W, H] = sized(c, size);
+  g.fillStyle = '#fff'; g.fillRect(0, 0, W, H);
+  const [sym, noun] = p.kind === 'input' ? ['τ', 'the input\'s dead time τ'] : ['h', 'the delay h'];
+  g.font = '13px system-ui, sans-serif'; g.fillStyle = '#222'; g.textAlign = 'left';
+  const title = `profile log-likelihood of ${noun} (${p.estimator}), clipped at 12 below its maximum`;
+  g.fillText(g.measureText(title).width <= W - 16 ? title : `profile log-likelihood of ${sym}, clipped at −12`, 8, 16);
+  const box = { x: 66, y: 28, w: W - 66 - 18, h: H - 28 - 44 };
   const top = Math.max(...p.loglik.filter(Number.isFinite));
   const [lo, hi] = [p.grid[0], p.grid[p.grid.length - 1]];
   const floor = -12;
-  const { px, py } = axes(g, box, [lo, hi], [floor, 0.5], 'candidate delay h', 'log-lik. − max', [0, -2, -4, -6, -8, -10, -12]);
+  const { px, py } = axes(g, box, [lo, hi], [floor, 0.5], `candidate ${sym}`, 'log-lik. − max', [0, -2, -4, -6, -8, -10, -12]);
   g.save(); g.beginPath(); g.rect(box.x, box.y, box.w, box.h); g.clip();
   g.fillStyle = 'rgba(0,114,178,0.15)';
   const a = Number.isNaN(p.lower) ? lo : p.lower;
@@ -59,7 +80,7 @@ export function drawProfile(c, p, caption) {
   });
   g.stroke();
   g.restore();
-  c.setAttribute('aria-label', `profile log-likelihood of the delay over ${fmt(lo)} to ${fmt(hi)} (clipped at 12 below its maximum): ${caption}`);
+  c.setAttribute('aria-label', `profile log-likelihood of ${noun} over ${fmt(lo)} to ${fmt(hi)} (clipped at 12 below its maximum): ${caption}`);
 }
 
 /**
@@ -68,11 +89,11 @@ export function drawProfile(c, p, caption) {
  * caption: per estimator the median estimate and in how many seeds the truth lies within its
  * own ±2σ.
  */
-export function drawSeeds(c, r) {
-  const g = c.getContext('2d');
-  g.fillStyle = '#fff'; g.fillRect(0, 0, c.width, c.height);
+export function drawSeeds(c, r, size) {
+  const [g, W, H] = sized(c, size);
+  g.fillStyle = '#fff'; g.fillRect(0, 0, W, H);
   const rows = r.variants.length;
-  const box = { x: 130, y: 12, w: c.width - 130 - 18, h: c.height - 12 - 44 };
+  const box = { x: 130, y: 12, w: W - 130 - 18, h: H - 12 - 44 };
   const finite = (xs) => xs.filter(Number.isFinite).sort((u, v) => u - v);
   const median = (xs) => { const f = finite(xs); return f.length ? f[Math.floor(f.length / 2)] : NaN; };
   // the range: the truth ± 4 median σ of the sharpest estimator whose dots cover the truth

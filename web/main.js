@@ -3,9 +3,9 @@
 import { Latest } from './jobs.js';
 import { PRESETS, PRESET_SLIDERS, scenarioToml } from './presets.js';
 import { MODULE_BYTES } from './pkg/module.js';
-import { describe, notRun, pageWords, panelHeight, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
+import { describe, notRun, pageWords, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
 import { drawProfile, drawSeeds } from './figures.js';
-import { copyToml, downloadCsv, downloadPng, downloadSvg } from './export.js';
+import { copyToml, download, downloadCsv, downloadPng, downloadSvg } from './export.js';
 
 const SLIDERS = ['theta', 'delay', 'bnoise', 'obsnoise', 'prior', 'tau', 'sigmav', 'seed'];
 /** The sliders of the preset on screen. */
@@ -445,7 +445,7 @@ async function fitDelay() {
     canvases[canvases.length - 1].after(c);
     canvases.push(c);
   }
-  r.profiles.forEach((q, k) => drawProfile(canvases[k], q, lines.join(' ')));
+  r.profiles.forEach((q, k) => { canvases[k].draw = (target = canvases[k], size) => drawProfile(target, q, lines.join(' '), size); canvases[k].draw(); });
   f.scrollIntoView({ block: 'nearest' });
 }
 
@@ -477,7 +477,8 @@ async function manySeeds() {
   f.hidden = false;
   f.dataset.toml = toml;
   markFiguresStale(currentToml());
-  const text = drawSeeds($('seeds'), r);
+  $('seeds').draw = (target = $('seeds'), size) => drawSeeds(target, r, size);
+  const text = $('seeds').draw();
   $('seeds-result').textContent = text;
   $('seeds-result').dataset.seeds = String(r.seeds);
   $('announce').textContent = text.split('\n')[0];
@@ -495,8 +496,6 @@ function figureFooter() {
 
 async function start() {
   const url = new URL('./pkg/tdfilter_wasm_bg.wasm', import.meta.url);
-  // the plot's place kept while it loads (three panels), so that nothing moves when it comes
-  $('plot').style.height = `${3 * (panelHeight() + 62)}px`;
   $('loading-text').textContent = `Loading the filter (WebAssembly, ${(MODULE_BYTES / 1e6).toFixed(1)} MB)…`;
   // the bytes as they arrive (decompressed, counted against the module's size)
   const counted = (response) => {
@@ -546,6 +545,25 @@ async function start() {
     cancelAnimationFrame(resize);
     resize = requestAnimationFrame(() => lastRun && show(lastRun));
   }).observe($('plot'));
+  // the profile and seeds figures follow their width (drawn at the screen's pixel ratio)
+  for (const id of ['profile-figure', 'seeds-figure']) {
+    let w = 0;
+    new ResizeObserver(([e]) => {
+      if (Math.round(e.contentRect.width) === w) return;
+      w = Math.round(e.contentRect.width);
+      $(id).querySelectorAll('canvas').forEach((c) => c.draw?.());
+    }).observe($(id));
+  }
+  // each figure's PNG at twice its size on the page
+  document.querySelectorAll('.figure-png').forEach((b) => b.addEventListener('click', () => {
+    const fig = $(`${b.dataset.figure}-figure`);
+    fig.querySelectorAll('canvas').forEach((c, k) => {
+      if (!c.draw) return;
+      const out = document.createElement('canvas');
+      c.draw(out, { width: c.clientWidth, scale: 2 });
+      out.toBlob((png) => download(`tdfilter-${b.dataset.figure}${k ? `-${k + 1}` : ''}.png`, png));
+    });
+  }));
   window.addEventListener('hashchange', readHash);
   if (!readHash()) applyPreset('fig1');
   $('loading-text').textContent = 'Running the first scenario…';

@@ -176,6 +176,15 @@ function panel(ctx, box, spec) {
   }
   ctx.strokeStyle = '#888';
   ctx.strokeRect(x, y, w, h);
+  // marked times (t = h, where the delayed state starts to be the system's own)
+  for (const m of spec.marks ?? []) {
+    if (!(m.t > x0 && m.t < x1)) continue;
+    ctx.strokeStyle = '#333'; ctx.lineWidth = 1.2; ctx.setLineDash([5, 4]);
+    ctx.beginPath(); ctx.moveTo(px(m.t), y); ctx.lineTo(px(m.t), y + h); ctx.stroke(); ctx.setLineDash([]);
+    ctx.fillStyle = '#222'; ctx.textAlign = px(m.t) > x + w - 120 ? 'right' : 'left';
+    ctx.fillText(m.label, px(m.t) + (ctx.textAlign === 'right' ? -4 : 4), y + h - 6);
+    ctx.fillStyle = '#444';
+  }
   ctx.textAlign = 'center';
   ctx.fillText('t', x + w / 2, y + h + 32);
   ctx.save();

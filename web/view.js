@@ -109,7 +109,10 @@ export function panelsFor(data) {
     const title = c.isParameter
       ? `estimate of ${c.sym}(t) by each filter, against the true ${c.sym}${auto ? ` (scaled to the truth ± 4σ of ${label(data, auto.best)})` : ' (full range)'}`
       : `estimate of ${c.sym}(t) (the scenario has no unknown parameter)`;
-    return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i };
+    // t = h: before it every filter sees only the prior history; after it, the delayed
+    // state is the system's own (where the paper's cross-covariance starts to grow)
+    const marks = c.isParameter && data.delay != null ? [{ t: data.delay, label: 't = h' }] : [];
+    return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i, marks };
   });
   // an estimator far outside its own band (the particle filter on the paper's presets, its
   // x error ~1e5) does not set the error panels' scale: they fit the others, arrows mark it
@@ -143,25 +146,42 @@ export function panelsFor(data) {
   return panels;
 }
 
-/** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, in a small canvas. */
+/** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, with its axes' ends labelled, at the screen's pixel ratio. */
 export function sparkline(data) {
   const c = $('compact-spark');
   const i = identified(data)[0];
   const said = sentence(data);
-  const tr = data.tracks.find((x) => x.variant === said.identified[0]) ?? data.tracks[0];
+  const tr = data.tracks.find((x) => x.variant === said.identified[0]) ?? data.tracks.find(drawn) ?? data.tracks[0];
+  const dpr = window.devicePixelRatio || 1;
+  const [W, H] = [c.clientWidth || 132, c.clientHeight || 52];
+  if (c.width !== Math.round(W * dpr)) c.width = Math.round(W * dpr);
+  if (c.height !== Math.round(H * dpr)) c.height = Math.round(H * dpr);
   const g = c.getContext('2d');
-  const [W, H] = [c.width, c.height];
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
   g.clearRect(0, 0, W, H);
   const range = autoRange(data, i)?.range ?? extent([tr.m[i], data.truth[i]]);
   const n = data.t.length;
-  const x = (k) => (k / (n - 1)) * (W - 2) + 1;
-  const y = (v) => H - 2 - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * (H - 4);
+  const [t0, t1] = [data.t[0], data.t[n - 1]];
+  const box = { x: 30, y: 3, w: W - 33, h: H - 15 };
+  const x = (k) => box.x + (k / (n - 1)) * box.w;
+  const y = (v) => box.y + box.h - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * box.h;
+  // axes: the frame's left and bottom edges, the range's ends and the time's
+  const num = (v) => String(Number(v.toPrecision(2)));
+  g.strokeStyle = '#888'; g.lineWidth = 1;
+  g.beginPath(); g.moveTo(box.x, box.y); g.lineTo(box.x, box.y + box.h); g.lineTo(box.x + box.w, box.y + box.h); g.stroke();
+  g.fillStyle = '#333'; g.font = '9px system-ui, sans-serif';
+  g.textAlign = 'right'; g.fillText(num(range[1]), box.x - 3, box.y + 7); g.fillText(num(range[0]), box.x - 3, box.y + box.h);
+  g.textAlign = 'left'; g.fillText(`t ${num(t0)}`, box.x, H - 1);
+  g.textAlign = 'right'; g.fillText(num(t1), box.x + box.w, H - 1);
+  g.save(); g.beginPath(); g.rect(box.x, box.y, box.w, box.h); g.clip();
   g.strokeStyle = STYLE.truth.color; g.lineWidth = 1; g.setLineDash([3, 2]);
   g.beginPath(); for (let k = 0; k < n; k += 4) (k ? g.lineTo(x(k), y(data.truth[i][k])) : g.moveTo(x(k), y(data.truth[i][k]))); g.stroke();
-  g.setLineDash([]); g.strokeStyle = (STYLE[tr.variant] ?? STYLE.other).color; g.lineWidth = 2;
+  g.setLineDash([]); g.strokeStyle = (STYLE[tr.variant] ?? STYLE.other).color; g.lineWidth = 1.6;
   g.beginPath(); let pen = false;
-  for (let k = 0; k < n; k += 4) { const v = tr.m[i][k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
+  for (let k = 0; k < n; k += 4) { const v = tr.m[i]?.[k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
   g.stroke();
+  g.restore();
+  c.dataset.axes = `${num(range[0])}..${num(range[1])} over t ${num(t0)}..${num(t1)}`;
   c.setAttribute('aria-label', `${component(data, i).sym} estimated by ${label(data, tr.variant)} over time, against the truth`);
 }
 
@@ -192,7 +212,7 @@ export function show(data, tMax = Infinity, paperPreset = false) {
     tracks: data.tracks.length,
     ms: data.ms,
     panels: panels.length,
-    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component, series: panels[k].series.map((s) => s.id) })),
+    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component, series: panels[k].series.map((s) => s.id), marks: panels[k].marks ?? [] })),
     panelHeight: panelHeight(),
   };
   // the best estimate's last fifth on the first panel (the test of "converging within the panel")

@@ -694,7 +694,7 @@ test('the delay profile has its result and warnings as its caption, axes, and go
   await page.waitForSelector('#fit-result[data-estimate]', { timeout: 60000 });
   assert.equal(await page.evaluate(() => document.getElementById('fit-result').parentElement.id), 'profile-figure', 'the result is the profile\'s caption');
   const label = await page.getAttribute('#profile', 'aria-label');
-  assert.match(label, /profile log-likelihood of the delay over 0\.49 to 1\.51/);
+  assert.match(label, /profile log-likelihood of the delay h over 0\.49 to 1\.51/);
   assert.match(await page.textContent('#fit-result'), /Dashed: the 95 % threshold/);
   assert.equal(await page.getAttribute('#profile-figure', 'data-stale'), 'false');
   const n = await done();

@@ -10,8 +10,8 @@ import { chromium } from 'playwright-core';
 
 export const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 
-/** Serve web/ and open a browser context: {base, context, profile, close()}. */
-export async function open({ viewport = { width: 1100, height: 1500 } } = {}) {
+/** Serve web/ and open a browser context (`viewport`, and any other option of the context: `deviceScaleFactor`, `hasTouch`, …): {base, context, profile, close()}. */
+export async function open({ viewport = { width: 1100, height: 1500 }, ...options } = {}) {
   const server = spawn(process.execPath, [join(web, 'server.mjs'), '0'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
   const port = await new Promise((resolve, reject) => {
     const timer = setTimeout(() => reject(new Error('web/server.mjs did not start')), 10000);
@@ -26,6 +26,8 @@ export async function open({ viewport = { width: 1100, height: 1500 } } = {}) {
     headless: true,
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
     viewport,
+    acceptDownloads: true,
+    ...options,
   });
   const close = async () => {
     await context.close();

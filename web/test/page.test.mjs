@@ -233,3 +233,93 @@ test('the dead-time preset is examples/dead-time.toml, and its fit profiles the 
   assert.deepEqual(page.problems, []);
   await page.close();
 });
+
+/** Width and height of a PNG, from its header. */
+function pngSize(bytes) {
+  assert.equal(bytes.subarray(1, 4).toString(), 'PNG');
+  return [bytes.readUInt32BE(16), bytes.readUInt32BE(20)];
+}
+
+/** The PNG a click on `selector` downloads: its width and height. */
+async function downloaded(page, selector) {
+  const [d] = await Promise.all([page.waitForEvent('download'), page.click(selector)]);
+  const chunks = [];
+  for await (const c of await d.createReadStream()) chunks.push(c);
+  return pngSize(Buffer.concat(chunks));
+}
+
+test('a phone at 3× density: the plot within the first two screens, the sparkline with axes, every figure drawn at the pixel ratio and following its width, each exported at 2×', async () => {
+  const phone = await open({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 3, hasTouch: true, isMobile: true });
+  try {
+    const page = await phone.context.newPage();
+    await page.goto(phone.base, { waitUntil: 'load' });
+    await page.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+    await page.waitForFunction(() => document.body.dataset.busy === 'false');
+    const at = await page.evaluate(() => ({ dpr: devicePixelRatio, plot: document.getElementById('plot').getBoundingClientRect().top + scrollY, vh: innerHeight }));
+    assert.equal(at.dpr, 3);
+    assert.ok(at.plot < 2 * at.vh, `the plot starts ${at.plot} px down, ${(at.plot / at.vh).toFixed(2)} screens`);
+    await page.waitForFunction(() => document.getElementById('compact-spark').dataset.axes);
+    assert.match(await page.getAttribute('#compact-spark', 'data-axes'), /^-?[0-9.e+-]+\.\.-?[0-9.e+-]+ over t 0\.\.10$/);
+    // the profile figure: at the pixel ratio, as wide as the page lets it be
+    await page.click('#fit-delay');
+    await page.waitForSelector('#fit-result[data-estimate]', { timeout: 120000 });
+    const bitmap = (id) => page.$eval(id, (c) => ({ w: c.width, h: c.height, cw: c.clientWidth, ch: c.clientHeight }));
+    for (const id of ['#plot', '#compact-spark', '#profile']) {
+      const b = await bitmap(id);
+      assert.ok(Math.abs(b.w - 3 * b.cw) <= 3 && Math.abs(b.h - 3 * b.ch) <= 3, `${id}: ${b.w}×${b.h} device pixels for ${b.cw}×${b.ch} CSS pixels`);
+      assert.ok(b.cw <= 390, `${id} fits the phone (${b.cw} px)`);
+    }
+    const narrow = await bitmap('#profile');
+    // exports at twice the size on the page, whatever the screen's density
+    const [pw, ph] = await downloaded(page, '.figure-png[data-figure="profile"]');
+    assert.deepEqual([pw, ph], [2 * narrow.cw, 2 * narrow.ch]);
+    const [w, h] = await downloaded(page, '#download-png');
+    const plot = await bitmap('#plot');
+    assert.equal(w, 2 * plot.cw);
+    assert.ok(h > 2 * plot.ch, 'the plot\'s PNG has its footer line too');
+    // wider: the figure follows its width
+    await page.setViewportSize({ width: 1366, height: 768 });
+    await page.waitForFunction((w) => document.getElementById('profile').clientWidth > 2 * w && document.getElementById('profile').width === 3 * document.getElementById('profile').clientWidth, narrow.cw);
+    await page.close();
+  } finally {
+    await phone.close();
+  }
+});
+
+test('the θ panel marks t = h, where the delayed state starts to be the system\'s own', async () => {
+  const page = await fresh({ width: 1366, height: 768 });
+  const marks = await page.evaluate(() => window.__demo.panelInfo[0].marks);
+  assert.deepEqual(marks, [{ t: 5, label: 't = h' }]);
+  let n = await done(page);
+  await page.click('[data-preset="deadtime"]');
+  await settle(page, n);
+  assert.deepEqual(await page.evaluate(() => window.__demo.panelInfo[0].marks), [], 'no delayed state: nothing to mark');
+  await page.close();
+});
+
+test('while it loads, a bar counts the module\'s bytes, and the first result moves nothing (the space is kept)', async () => {
+  for (const viewport of [{ width: 1366, height: 768 }, { width: 390, height: 844 }]) {
+    const page = await context.newPage();
+    await page.setViewportSize(viewport);
+    await page.addInitScript(() => {
+      window.__shift = 0;
+      window.__moved = [];
+      new PerformanceObserver((l) => {
+        for (const e of l.getEntries()) {
+          if (e.hadRecentInput) continue;
+          window.__shift += e.value;
+          window.__moved.push(...e.sources.map((x) => `${x.node?.nodeName}${x.node?.id ? `#${x.node.id}` : ''} y ${x.previousRect.y.toFixed(0)} → ${x.currentRect.y.toFixed(0)}`));
+        }
+      }).observe({ type: 'layout-shift', buffered: true });
+    });
+    await page.goto(base, { waitUntil: 'load' });
+    await page.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+    assert.equal(await page.$eval('#load-progress', (p) => p.value), 1, 'every byte of the module counted');
+    assert.equal(await page.isHidden('#loading'), true);
+    await page.waitForTimeout(300);
+    const [shift, moved] = await page.evaluate(() => [window.__shift, window.__moved]);
+    // before the space was kept: 0.063 (desktop); a shift under 0.05 is "good" by Web Vitals' measure, 0.1 their limit
+    assert.ok(shift < 0.05, `${viewport.width}×${viewport.height}: cumulative layout shift ${shift.toFixed(3)}: ${moved.join('; ')}`);
+    await page.close();
+  }
+});

@@ -71,6 +71,9 @@ pub struct RunData {
     pub dt: f64,
     /// The number of steps `K`.
     pub steps: usize,
+    /// The state delay `h` where the drift reads a delayed state (where the paper's
+    /// mechanism switches, model.md §5), else `None`.
+    pub delay: Option<f64>,
 }
 
 /// Simulate `toml` and filter it with each of `variants`, keeping about `max_points` points.
@@ -171,6 +174,7 @@ pub fn run_estimators(
         tracks,
         dt: v.run.dt,
         steps,
+        delay: (v.model.delayed_components() > 0).then_some(v.model.delays.state),
     };
     let mut sink = PageRows {
         tracks: tdfilter::run::Tracks::new(built.len(), n, Thinning::new(steps, max_points)),
@@ -345,6 +349,10 @@ impl Run {
     /// The number of steps `K` (rows `0..=K`).
     pub fn steps(&self) -> usize {
         self.0.steps
+    }
+    /// The state delay `h` the drift reads, NaN where it reads no delayed state.
+    pub fn delay(&self) -> f64 {
+        self.0.delay.unwrap_or(f64::NAN)
     }
     /// Plotted times.
     pub fn t(&self) -> Vec<f64> {
