@@ -124,24 +124,63 @@ function probe(failure = null) {
   if (custom) { clearRefusals(); return; }
   const state = sliderState();
   const est = estimators().filter((e) => e !== 'pf').join(',');
+  // what the answer depends on: not the seed; asked again only when that changes (or to say why a run failed)
+  const key = JSON.stringify([{ ...state, seed: 0 }, est]);
+  if (!failure && key === probe.key) return;
+  probe.key = key;
   probeTimer = setTimeout(async () => {
     const ids = active().filter((id) => id !== 'seed');
     const values = Object.fromEntries(ids.map((id) => [id, sliderValues($(id))]));
-    const tomls = ids.flatMap((id) => values[id].map((v) => scenarioToml({ ...state, [id]: v })));
-    let reasons;
-    try {
-      reasons = await probes.request({ kind: 'refusals', tomls, estimators: est });
-    } catch { return; }
-    if (!reasons) return;
-    let k = 0;
+    const t0 = performance.now();
+    const reasons = await refusalsAlong(ids, values, state, est);
+    if (!reasons) { probe.key = null; return; }
+    document.body.dataset.probeMs = String(performance.now() - t0);
     for (const id of ids) { $(`refusal-${id}`).hidden = true; delete $(`refusal-${id}`).dataset.reason; }
-    for (const id of ids) {
-      const r = reasons.list.slice(k, k + values[id].length);
-      k += values[id].length;
-      showRefusal(id, values[id], r, failure);
-    }
+    for (const id of ids) showRefusal(id, values[id], reasons[id], failure);
     document.body.dataset.probed = String(Number(document.body.dataset.probed ?? 0) + 1);
   }, failure ? 0 : 250);
+}
+
+/**
+ * Why each value of each slider in `ids` would be refused ('' where it would run), the
+ * other sliders as in `state`: every slider asked at about 32 evenly spaced values and at
+ * its own, then between any two neighbours asked whose answers differ, halving the gap
+ * until they are next to each other (a value between two asked ones with the same answer
+ * takes theirs: a refused range no wider than the spacing between them would be missed).
+ * About 50 questions a slider instead of up to 400; null when superseded.
+ */
+async function refusalsAlong(ids, values, state, est) {
+  const known = Object.fromEntries(ids.map((id) => [id, new Map()]));
+  let ask = Object.fromEntries(ids.map((id) => {
+    const n = values[id].length;
+    const k = Math.max(1, Math.ceil((n - 1) / 32));
+    const at = new Set([n - 1, values[id].findIndex((v) => Math.abs(v - Number($(id).value)) < Number($(id).step) / 2)]);
+    for (let i = 0; i < n; i += k) at.add(i);
+    at.delete(-1);
+    return [id, [...at]];
+  }));
+  while (ids.some((id) => ask[id].length)) {
+    const order = ids.flatMap((id) => ask[id].map((i) => [id, i]));
+    let r;
+    try {
+      r = await probes.request({ kind: 'refusals', tomls: order.map(([id, i]) => scenarioToml({ ...state, [id]: values[id][i] })), estimators: est });
+    } catch { return null; }
+    if (!r) return null;
+    order.forEach(([id, i], k) => known[id].set(i, r.list[k]));
+    ask = Object.fromEntries(ids.map((id) => {
+      const at = [...known[id].keys()].sort((a, b) => a - b);
+      const more = [];
+      for (let k = 1; k < at.length; k++) {
+        const [a, b] = [at[k - 1], at[k]];
+        if (b - a > 1 && (known[id].get(a) === '') !== (known[id].get(b) === '')) more.push((a + b) >> 1);
+      }
+      return [id, more];
+    }));
+  }
+  return Object.fromEntries(ids.map((id) => {
+    let last = '';
+    return [id, values[id].map((_, i) => (known[id].has(i) ? (last = known[id].get(i)) : last))];
+  }));
 }
 
 /** A slider's values, min to max by step. */
