@@ -3,7 +3,7 @@
 import { Latest } from './jobs.js';
 import { PRESETS, PRESET_SLIDERS, scenarioToml } from './presets.js';
 import { MODULE_BYTES } from './pkg/module.js';
-import { describe, notRun, pageWords, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
+import { cursorAt, describe, notRun, pageWords, readout, setPlotWidth, show as showRun, sparkline, table } from './view.js';
 import { drawProfile, drawSeeds } from './figures.js';
 import { copyToml, download, downloadCsv, downloadPng, downloadSvg } from './export.js';
 
@@ -16,6 +16,7 @@ const PHONE = matchMedia('(max-width: 700px)'); // where the compact result is s
 
 const $ = (id) => document.getElementById(id);
 let presetName = 'fig1';
+let lastInfo = null; // the panels drawn last and their boxes (the time cursor's)
 let custom = false;
 let lastRun = null;
 let anim = null;
@@ -56,7 +57,8 @@ function listEstimators(table) {
 
 /** The run drawn, with the paper's presets' caption when it applies. */
 function show(data, tMax = Infinity) {
-  return showRun(data, tMax, !custom && presetName.startsWith('fig'));
+  lastInfo = showRun(data, tMax, !custom && presetName.startsWith('fig'));
+  return lastInfo;
 }
 
 // ---- running -------------------------------------------------------------------------
@@ -603,6 +605,13 @@ async function start() {
       out.toBlob((png) => download(`tdfilter-${b.dataset.figure}${k ? `-${k + 1}` : ''}.png`, png));
     });
   }));
+  // the time cursor: one line through every panel, the values at it
+  $('plot').addEventListener('pointermove', (e) => {
+    if (!lastRun || !lastInfo) return;
+    const r = $('plot').getBoundingClientRect();
+    cursorAt(lastRun, lastInfo, e.clientX - r.left, e.clientY - r.top);
+  });
+  $('plot').addEventListener('pointerleave', () => { $('cursor').hidden = true; $('cursor-values').hidden = true; });
   window.addEventListener('hashchange', readHash);
   if (!readHash()) applyPreset('fig1');
   $('loading-text').textContent = 'Running the first scenario…';

@@ -306,7 +306,7 @@ export function drawPanels(canvas, panels, xRange, tMax, { panelHeight = 200, ct
     top += header + panelHeight + PAD.bottom;
     const yRange = p.yRange ?? extent(p.series.flatMap((s) => (s.band ? [s.y.map((v, k) => v + s.band[k]), s.y.map((v, k) => v - s.band[k])] : [s.y])));
     const off = panel(ctx, box, { ...p, xRange, yRange, tMax, header, width: cssW, fixed: Boolean(p.yRange) });
-    return { yRange, off, size: [cssW, cssH] };
+    return { yRange, off, size: [cssW, cssH], box };
   });
 }
 

@@ -114,6 +114,23 @@ export function panelsFor(data) {
     const marks = c.isParameter && data.delay != null ? [{ t: data.delay, label: 't = h' }] : [];
     return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i, marks };
   });
+  // the paper's mechanism: its cross-covariance P(t,t−h) against the bound every covariance
+  // obeys, |P_ij(t,t−h)| <= √(P_ii(t) P_jj(t−h)), as the largest ratio over the entries
+  const ratios = data.tracks.filter((tr) => drawn(tr) && tr.ratio?.some(Number.isFinite));
+  if (ratios.length) {
+    const log = (r) => r.map((v) => (v > 0 ? Math.log10(v) : NaN));
+    panels.push({
+      title: '|P(t,t−h)| against its bound √(P(t) P(t−h)): the largest ratio over its entries, log₁₀ (above 0, no Gaussian law has these moments)',
+      yLabel: 'log₁₀ ratio',
+      series: [
+        { id: 'bound', t: data.t, y: data.t.map(() => 0), color: '#000000', width: 1.4, dash: [4, 3], label: 'the bound (ratio 1)' },
+        ...ratios.map((tr) => { const st = STYLE[tr.variant] ?? STYLE.other; return { id: tr.variant, t: data.t, y: log(tr.ratio), color: st.color, dash: st.dash, label: label(data, tr.variant) }; }),
+      ],
+      component: 'bound',
+      marks: data.delay != null ? [{ t: data.delay, label: 't = h' }] : [],
+      log: true,
+    });
+  }
   // an estimator far outside its own band (the particle filter on the paper's presets, its
   // x error ~1e5) does not set the error panels' scale: they fit the others, arrows mark it
   const far = new Set(verdicts(data, identified(data)[0]).filter((v) => v.far).map((v) => v.tr.variant));
@@ -197,6 +214,7 @@ export function panelHeight() {
 export function show(data, tMax = Infinity, paperPreset = false) {
   const panels = panelsFor(data);
   const info = drawPanels($('plot'), panels, [data.t[0], data.t[data.t.length - 1]], tMax, { panelHeight: panelHeight(), width: widthOfPlot() });
+  info.panels = panels; // for the time cursor
   // the caption explains the paper's excursion on the paper's presets (its numbers are
   // theirs), and the closure's part of it only when the closure is drawn
   const paperOff = info[0].off.some((o) => o.label === 'paper');
@@ -219,6 +237,40 @@ export function show(data, tMax = Infinity, paperPreset = false) {
   const tr = data.tracks.find((x) => x.variant === panels[0].best);
   if (tr) window.__demo.tail = Array.from(tr.m[first].slice(Math.floor(0.8 * data.t.length)));
   return info;
+}
+
+/**
+ * The time cursor at CSS position (x, y) on the plot: a line through every panel at that t,
+ * and the values there of the θ panel and of the cross-covariance's panel (the two the
+ * paper's mechanism links), or of the panel under the pointer. Hidden off the data.
+ */
+export function cursorAt(data, info, x, y) {
+  const line = $('cursor'), box = $('cursor-values');
+  const first = info?.[0]?.box;
+  if (!first || x < first.x || x > first.x + first.w) { line.hidden = true; box.hidden = true; return null; }
+  const [t0, t1] = [data.t[0], data.t[data.t.length - 1]];
+  const t = t0 + ((x - first.x) / first.w) * (t1 - t0);
+  const k = Math.max(0, Math.min(data.t.length - 1, Math.round(((t - t0) / (t1 - t0)) * (data.t.length - 1))));
+  const at = data.t[k];
+  const under = info.findIndex((p) => y >= p.box.y - 40 && y <= p.box.y + p.box.h + 40);
+  const shown = [...new Set([0, info.panels.findIndex((p) => p.component === 'bound'), under].filter((i) => i >= 0))];
+  const num = (v) => (Number.isFinite(v) ? String(Number(v.toPrecision(4))) : '–');
+  const lines = [`t = ${num(at)}`];
+  for (const i of shown) {
+    const p = info.panels[i];
+    lines.push(p.log ? 'ratio to the bound:' : `${p.yLabel}:`);
+    for (const s of p.series) lines.push(`  ${s.label.replace(/ ± 2σ.*$/, '')}: ${p.log ? num(10 ** s.y[k]) : num(s.y[k])}${s.band && Number.isFinite(s.band[k]) ? ` ± ${num(s.band[k])} (2σ)` : ''}`);
+  }
+  line.style.left = `${x}px`;
+  line.style.height = `${info[0].size[1]}px`;
+  line.hidden = false;
+  box.textContent = lines.join('\n');
+  box.hidden = false;
+  const w = box.offsetWidth;
+  box.style.left = `${x + 12 + w > first.x + first.w ? x - 12 - w : x + 12}px`;
+  box.style.top = `${Math.max(0, y - 20)}px`;
+  box.dataset.t = String(at);
+  return at;
 }
 
 export function describe(data, info) {

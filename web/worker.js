@@ -29,12 +29,13 @@ function runResult(run) {
       error: run.error(j) ?? null,
       divergedAt: Number.isNaN(run.diverged_at(j)) ? null : run.diverged_at(j),
       divergedText: run.diverged_text(j) ?? null,
+      ratio: run.bound_ratio(j),
     });
   }
   const inputs = Array.from({ length: run.inputs() }, (_, i) => run.input(i));
   const data = { names, n: run.states(), t: run.t(), truth: names.map((_, i) => run.truth(i)), inputs, params: Array.from(run.parameters()), tracks, dt: run.dt(), steps: run.steps(), delay: Number.isNaN(run.delay()) ? null : run.delay() };
   run.free();
-  const buffers = [data.t, ...data.truth, ...inputs, ...tracks.flatMap((tr) => [...tr.m, ...tr.sd])].map((a) => a.buffer);
+  const buffers = [data.t, ...data.truth, ...inputs, ...tracks.flatMap((tr) => [...tr.m, ...tr.sd, tr.ratio])].map((a) => a.buffer);
   return [data, buffers];
 }
 

@@ -244,7 +244,10 @@ test('every examples/*.toml runs from the text area, with its own dt and a panel
     // a known input (model.md §12): a panel of its own per column, drawn with the input
     const inputs = /^\[input\]/m.test(text) ? /^bu(_delay)?\s*=\s*\[\[([^\]]*)\]/m.exec(text)[2].split(',').length : 0;
     const { panels, panelHeight, panelInfo } = await page.evaluate(() => window.__demo);
-    assert.equal(panels, Math.max(unknowns, 1) + states + inputs, `${file}: panels`);
+    // and, where an estimator keeps P(t,t−h), the panel of it against its bound
+    const bound = panelInfo.filter((p) => p.component === 'bound').length;
+    assert.ok(bound <= 1);
+    assert.equal(panels, Math.max(unknowns, 1) + states + inputs + bound, `${file}: panels`);
     const inputPanels = panelInfo.filter((p) => /^known input u\d/.test(p.title));
     assert.equal(inputPanels.length, inputs, `${file}: input panels`);
     for (const p of inputPanels) assert.deepEqual(p.series, ['input'], `${file}: ${p.title}`);
@@ -563,7 +566,7 @@ seed    = 3
   await runToml(toml);
   assert.equal(await page.isHidden('#error'), true, await page.textContent('#error'));
   const d = await page.evaluate(() => ({ panels: window.__demo.panels, titles: window.__demo.panelInfo.map((p) => p.title), h: window.__demo.panelHeight }));
-  assert.equal(d.panels, 1 + n, JSON.stringify(d.titles));
+  assert.equal(d.panels, 1 + n + d.titles.filter((t) => t.startsWith('|P(t,t−h)|')).length, JSON.stringify(d.titles));
   for (let i = 1; i <= n; i++) assert.ok(d.titles.some((t) => t.startsWith(`estimation error x${i} `)), `x${i}: ${d.titles}`);
   assert.ok(d.h >= 180);
   const scroll = await page.$eval('.plot-scroll', (e) => ({ client: e.clientHeight, content: e.scrollHeight, overflow: getComputedStyle(e).overflowY }));

@@ -323,3 +323,35 @@ test('while it loads, a bar counts the module\'s bytes, and the first result mov
     await page.close();
   }
 });
+
+test('the cross-covariance against its bound, on a log axis, linked to the θ panel by one time cursor with the values at it', async () => {
+  const page = await fresh({ width: 1366, height: 768 });
+  const info = await page.evaluate(() => window.__demo.panelInfo);
+  const bound = info.find((p) => p.component === 'bound');
+  assert.ok(bound, 'a panel of |P(t,t−h)| against its bound');
+  assert.deepEqual(bound.series, ['bound', 'paper', 'gaussian-closure']);
+  assert.deepEqual(bound.marks, [{ t: 5, label: 't = h' }]);
+  assert.equal(info.indexOf(bound), 1, 'right under the θ panel');
+  // the paper's ratio ends orders of magnitude above the bound (log₁₀ > 3), the closure's at or below it
+  assert.ok(bound.yRange[1] > 3, `the panel reaches ${bound.yRange[1]}`);
+  // hovering the plot at t ≈ 8: one line through every panel, the values of θ and of the ratio there
+  const box = await page.$eval('#plot', (c) => { const r = c.getBoundingClientRect(); return { x: r.x, y: r.y, w: r.width }; });
+  const first = await page.evaluate(() => window.__demo.panelInfo.length);
+  assert.ok(first >= 4);
+  await page.$eval('#plot', (c) => c.scrollIntoView({ block: 'start' }));
+  const at = await page.$eval('#plot', (c) => { const r = c.getBoundingClientRect(); return { x: r.x, y: r.y }; });
+  // the data box spans PAD.left = 78 to width − 24 (plot.js): t = 8 of 0..10
+  await page.mouse.move(at.x + 78 + 0.8 * (box.w - 78 - 24), at.y + 120);
+  await page.waitForSelector('#cursor-values:not([hidden])');
+  const t = Number(await page.getAttribute('#cursor-values', 'data-t'));
+  assert.ok(Math.abs(t - 8) < 0.05, `the cursor at t = ${t}`);
+  const text = await page.textContent('#cursor-values');
+  assert.match(text, /^t = 8(\.\d+)?\nθ:\n  true θ = 0\.1: 0\.1\n  paper: -?[0-9.e+-]+ ± [0-9.e+-]+ \(2σ\)\n  gaussian-closure: -?[0-9.e+-]+ ± [0-9.e+-]+ \(2σ\)\nratio to the bound:\n  the bound \(ratio 1\): 1\n  paper: [0-9.e+-]+\n  gaussian-closure: [0-9.e+-]+$/, text);
+  const ratio = Number(/ratio to the bound:\n.*\n  paper: ([0-9.e+-]+)/.exec(text)[1]);
+  assert.ok(ratio > 10, `the paper's cross-covariance at t = 8: ${ratio} × its bound`);
+  const line = await page.$eval('#cursor', (e) => ({ h: e.getBoundingClientRect().height, plot: document.getElementById('plot').getBoundingClientRect().height }));
+  assert.ok(Math.abs(line.h - line.plot) <= 2, 'the cursor runs through every panel');
+  await page.mouse.move(5, 5);
+  assert.equal(await page.isHidden('#cursor'), true);
+  await page.close();
+});

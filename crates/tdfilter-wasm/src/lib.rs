@@ -46,6 +46,11 @@ pub struct Track {
     pub error: Option<String>,
     /// The time of the step it could not take, where it diverged: its curves run to there.
     pub diverged_at: Option<f64>,
+    /// At the plotted points, `max_ij |P_ij(t,t−h)| / √(P_ii(t) P_jj(t−h))`: the
+    /// cross-covariance against the bound every covariance obeys
+    /// ([`covariance_diagnostics`](tdfilter::estimators::diagnostics::covariance_diagnostics));
+    /// NaN where the estimator keeps no `P(t,t−h)` or no `P(t−h)` yet (empty where not run).
+    pub bound_ratio: Vec<f64>,
 }
 
 /// A whole run: truth and every track at the plotted points.
@@ -90,6 +95,8 @@ pub fn run(
 /// estimators built, telling `progress` the fraction done every `every` rows.
 struct PageRows<'a> {
     tracks: tdfilter::run::Tracks,
+    thinning: Thinning,
+    bound_ratio: Vec<Vec<f64>>,
     steps: usize,
     progress: &'a mut dyn FnMut(f64),
     every: usize,
@@ -100,6 +107,21 @@ impl Sink for PageRows<'_> {
     fn row(&mut self, row: &Row<'_>) -> tdfilter::Result<()> {
         if row.k.is_multiple_of(self.every) {
             (self.progress)(row.k as f64 / self.steps.max(1) as f64);
+        }
+        if self.thinning.keep(row.k, row.t) {
+            for (j, kept) in self.bound_ratio.iter_mut().enumerate() {
+                let ratio = row.estimate(j).and_then(|f| {
+                    let (x, pd) = (f.ptd()?, f.p_delayed()?);
+                    let d = tdfilter::estimators::diagnostics::covariance_diagnostics(
+                        f.dim(),
+                        f.p(),
+                        Some(x),
+                        Some(pd),
+                    );
+                    Some(d.ptd_bound_ratio)
+                });
+                kept.push(ratio.unwrap_or(f64::NAN));
+            }
         }
         self.tracks.row(row)
     }
@@ -176,8 +198,11 @@ pub fn run_estimators(
         steps,
         delay: (v.model.delayed_components() > 0).then_some(v.model.delays.state),
     };
+    let thinning = Thinning::new(steps, max_points);
     let mut sink = PageRows {
-        tracks: tdfilter::run::Tracks::new(built.len(), n, Thinning::new(steps, max_points)),
+        tracks: tdfilter::run::Tracks::new(built.len(), n, thinning),
+        thinning,
+        bound_ratio: vec![Vec::new(); built.len()],
         steps,
         progress,
         every: steps.div_ceil(100).max(1),
@@ -191,6 +216,9 @@ pub fn run_estimators(
     for (track, j) in out.tracks.iter_mut().zip(&slot) {
         if let Some(from) = j.and_then(|j| kept.tracks.get_mut(j)) {
             std::mem::swap(&mut track.kept, from);
+        }
+        if let Some(r) = j.and_then(|j| sink.bound_ratio.get_mut(j)) {
+            track.bound_ratio = std::mem::take(r);
         }
     }
     for (track, j) in out.tracks.iter_mut().zip(slot) {
@@ -281,6 +309,7 @@ fn prepare(
             },
             error,
             diverged_at: None,
+            bound_ratio: Vec::new(),
         });
     }
     Ok((built, slot, tracks))
@@ -425,6 +454,15 @@ impl Run {
             .get(j)
             .and_then(|t| t.kept.final_var.get(i).copied())
             .map_or(f64::NAN, |v| v.max(0.0).sqrt())
+    }
+    /// Track `j`'s `|P(t,t−h)|` against its bound at the plotted times (NaN where it has
+    /// none: [`Track::bound_ratio`]).
+    pub fn bound_ratio(&self, j: usize) -> Vec<f64> {
+        self.0
+            .tracks
+            .get(j)
+            .map(|t| t.bound_ratio.clone())
+            .unwrap_or_default()
     }
     /// Why track `j` stopped early, if it did.
     pub fn error(&self, j: usize) -> Option<String> {

@@ -132,6 +132,21 @@ fn the_page_asks_what_would_be_refused_without_running() {
     assert!(ekf[0].contains("not run in the page"), "{}", ekf[0]);
 }
 
+#[test]
+fn the_pages_run_carries_the_cross_covariance_against_its_bound() {
+    use tdfilter::Theorem1Variant::{GaussianClosure, Paper};
+    let run =
+        tdfilter_wasm::run(&example("paper-fig1.toml"), &[Paper, GaussianClosure], 500).unwrap();
+    assert_eq!(run.delay, Some(5.0));
+    let last = |j: usize| *run.tracks[j].bound_ratio.last().unwrap();
+    assert_eq!(run.tracks[0].bound_ratio.len(), run.t.len());
+    // the paper's eq. (29) breaks the bound every covariance obeys by orders of magnitude;
+    // the closure keeps it a covariance
+    assert!(last(0) > 1e3, "paper: {}", last(0));
+    assert!(last(1) <= 1.0 + 1e-9, "closure: {}", last(1));
+    assert!(run.tracks[0].bound_ratio[0].is_nan() || run.tracks[0].bound_ratio[0] <= 1.0 + 1e-9);
+}
+
 /// A scenario with a known input (model.md §12): the page's run carries the input at the
 /// plotted times, the CLI's `u1` column at those times.
 #[test]
