@@ -377,6 +377,7 @@ export function notRun(reason) {
   $('sentence').dataset.identified = '';
   $('compact-sentence').textContent = 'not run: the reason is beside the control';
   $('verdicts').innerHTML = '';
+  document.querySelector('.readout .detail').hidden = true;
 }
 
 /** A message of the library in the page's words: no command-line flags, the page's controls named. */
@@ -397,6 +398,7 @@ export function readout(data, paperPreset = false) {
   const said = sentence(data);
   const claimed = paperPreset ? claim(data) : '';
   $('claim').textContent = claimed;
+  document.querySelector('.readout .detail').hidden = false;
   $('claim').hidden = !claimed;
   $('sentence').textContent = said.text;
   $('sentence').dataset.identified = said.identified.join(',');

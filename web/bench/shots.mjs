@@ -1,6 +1,7 @@
 // Screenshots of the page for docs/screenshots (desktop 1366×768 and phone 390×844 at 3×
-// density): the default view, the particle filter flagged on Fig. 1, the delay profile,
-// 100 seeds, a refused slider value (B = 0.1 at P₀ = 100), the dead-time preset's profile.
+// density): the default view, the time cursor over the θ and cross-covariance panels, the
+// particle filter flagged on Fig. 1, the delay profile, 100 seeds, a refused slider value
+// (B = 0.1 at P₀ = 100), the dead-time preset's profile.
 // Run (after web/build.sh): node web/bench/shots.mjs [DIR]
 import { done, settle } from './common.mjs';
 import { open } from '../test/harness.mjs';
@@ -21,6 +22,14 @@ for (const [name, viewport, scale] of [['desktop', { width: 1366, height: 768 },
     await page.waitForTimeout(300);
     await page.screenshot({ path: `${dir}/demo-${name}.png` });
     if (name === 'desktop') {
+      // the time cursor over the θ panel and the cross-covariance's, at t ≈ 6.2
+      await page.$eval('#plot', (c) => c.scrollIntoView({ block: 'start' }));
+      const at = await page.$eval('#plot', (c) => { const r = c.getBoundingClientRect(); return { x: r.x, y: r.y, w: r.width }; });
+      await page.mouse.move(at.x + 78 + 0.62 * (at.w - 102), at.y + 330);
+      await page.waitForSelector('#cursor-values:not([hidden])');
+      await page.screenshot({ path: `${dir}/demo-cursor.png` });
+      await page.mouse.move(2, 2);
+      await page.evaluate(() => window.scrollTo(0, 0));
       let n = await done(page);
       await page.setChecked('#show-pf', true);
       await settle(page, n);
