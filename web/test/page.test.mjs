@@ -206,7 +206,9 @@ test('the dead-time preset is examples/dead-time.toml, and its fit profiles the 
   let n = await done(page);
   await page.click('[data-preset="deadtime"]');
   await settle(page, n);
-  assert.equal(await page.inputValue('#toml'), readFileSync(join(web, '..', 'examples', 'dead-time.toml'), 'utf8'));
+  // the text area follows the inputs once they pause (150 ms): the file, byte for byte
+  const file = readFileSync(join(web, '..', 'examples', 'dead-time.toml'), 'utf8');
+  await page.waitForFunction((f) => document.getElementById('toml').value === f, file, { timeout: 10000 });
   assert.match(await page.textContent('#title'), /dead time τ/);
   assert.equal(await page.isVisible('#model-deadtime'), true);
   assert.equal(await page.isHidden('#model-paper'), true);
