@@ -49,7 +49,7 @@ function listEstimators(table) {
     const box = document.createElement('input');
     Object.assign(box, { type: 'checkbox', id: `show-${name}` });
     box.dataset.estimator = name;
-    label.append(box, ` ${name}: ${help}`);
+    label.append(box, ` ${name}: ${pageWords(help)}`);
     before.before(label);
     CHECKS[name] = box.id;
   }

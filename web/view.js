@@ -390,6 +390,7 @@ export function pageWords(message) {
     .replace(/\s*\(fit --without-delay[^)]*\)/g, '')
     .replace(/: fit (\S+) as a constant \(--fit [^)]*\)/g, ': the command-line tool\'s fit can take $1 as a constant,')
     .replace(/\s*\(--[a-z-]+[^)]*\)/g, '')
+    .replace(/ --[a-z-]+(?= )/g, '')
     .replace(/run it with the CLI/g, 'run it with the command-line tool (tdfilter simulate)')
     .replace(/or the CLI\b/g, 'or the command-line tool');
 }

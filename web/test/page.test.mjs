@@ -197,6 +197,8 @@ test('an estimator refused alone (the EKF over the page\'s budget on Fig. 1) say
   assert.match(await page.textContent('#sentence'), /Gaussian-closure filter is consistent/);
   await page.waitForFunction(() => document.getElementById('delay').dataset.refused);
   assert.equal(await page.getAttribute('#delay', 'data-refused'), '1..5');
+  // the controls speak the page's words: no command-line flag in them (the estimators' helps included)
+  assert.doesNotMatch(await page.textContent('.controls'), /--[a-z]/);
   assert.deepEqual(page.problems, []);
   await page.close();
 });
