@@ -109,8 +109,28 @@ export function panelsFor(data) {
     const title = c.isParameter
       ? `estimate of ${c.sym}(t) by each filter, against the true ${c.sym}${auto ? ` (scaled to the truth ± 4σ of ${label(data, auto.best)})` : ' (full range)'}`
       : `estimate of ${c.sym}(t) (the scenario has no unknown parameter)`;
-    return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i };
+    // t = h: before it every filter sees only the prior history; after it, the delayed
+    // state is the system's own (where the paper's cross-covariance starts to grow)
+    const marks = c.isParameter && data.delay != null ? [{ t: data.delay, label: 't = h' }] : [];
+    return { title, yLabel: c.sym, series, yRange: auto?.range, best: auto?.best, component: i, marks };
   });
+  // the paper's mechanism: its cross-covariance P(t,t−h) against the bound every covariance
+  // obeys, |P_ij(t,t−h)| <= √(P_ii(t) P_jj(t−h)), as the largest ratio over the entries
+  const ratios = data.tracks.filter((tr) => drawn(tr) && tr.ratio?.some(Number.isFinite));
+  if (ratios.length) {
+    const log = (r) => r.map((v) => (v > 0 ? Math.log10(v) : NaN));
+    panels.push({
+      title: '|P(t,t−h)| against its bound √(P(t) P(t−h)): the largest ratio over its entries, log₁₀ (above 0, no Gaussian law has these moments)',
+      yLabel: 'log₁₀ ratio',
+      series: [
+        { id: 'bound', t: data.t, y: data.t.map(() => 0), color: '#000000', width: 1.4, dash: [4, 3], label: 'the bound (ratio 1)' },
+        ...ratios.map((tr) => { const st = STYLE[tr.variant] ?? STYLE.other; return { id: tr.variant, t: data.t, y: log(tr.ratio), color: st.color, dash: st.dash, label: label(data, tr.variant) }; }),
+      ],
+      component: 'bound',
+      marks: data.delay != null ? [{ t: data.delay, label: 't = h' }] : [],
+      log: true,
+    });
+  }
   // an estimator far outside its own band (the particle filter on the paper's presets, its
   // x error ~1e5) does not set the error panels' scale: they fit the others, arrows mark it
   const far = new Set(verdicts(data, identified(data)[0]).filter((v) => v.far).map((v) => v.tr.variant));
@@ -143,25 +163,42 @@ export function panelsFor(data) {
   return panels;
 }
 
-/** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, in a small canvas. */
+/** The phone's compact result: θ̂(t) of the identifying estimator (else the paper's) and the truth, with its axes' ends labelled, at the screen's pixel ratio. */
 export function sparkline(data) {
   const c = $('compact-spark');
   const i = identified(data)[0];
   const said = sentence(data);
-  const tr = data.tracks.find((x) => x.variant === said.identified[0]) ?? data.tracks[0];
+  const tr = data.tracks.find((x) => x.variant === said.identified[0]) ?? data.tracks.find(drawn) ?? data.tracks[0];
+  const dpr = window.devicePixelRatio || 1;
+  const [W, H] = [c.clientWidth || 132, c.clientHeight || 52];
+  if (c.width !== Math.round(W * dpr)) c.width = Math.round(W * dpr);
+  if (c.height !== Math.round(H * dpr)) c.height = Math.round(H * dpr);
   const g = c.getContext('2d');
-  const [W, H] = [c.width, c.height];
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
   g.clearRect(0, 0, W, H);
   const range = autoRange(data, i)?.range ?? extent([tr.m[i], data.truth[i]]);
   const n = data.t.length;
-  const x = (k) => (k / (n - 1)) * (W - 2) + 1;
-  const y = (v) => H - 2 - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * (H - 4);
+  const [t0, t1] = [data.t[0], data.t[n - 1]];
+  const box = { x: 30, y: 3, w: W - 33, h: H - 15 };
+  const x = (k) => box.x + (k / (n - 1)) * box.w;
+  const y = (v) => box.y + box.h - ((Math.max(range[0], Math.min(range[1], v)) - range[0]) / (range[1] - range[0])) * box.h;
+  // axes: the frame's left and bottom edges, the range's ends and the time's
+  const num = (v) => String(Number(v.toPrecision(2)));
+  g.strokeStyle = '#888'; g.lineWidth = 1;
+  g.beginPath(); g.moveTo(box.x, box.y); g.lineTo(box.x, box.y + box.h); g.lineTo(box.x + box.w, box.y + box.h); g.stroke();
+  g.fillStyle = '#333'; g.font = '9px system-ui, sans-serif';
+  g.textAlign = 'right'; g.fillText(num(range[1]), box.x - 3, box.y + 7); g.fillText(num(range[0]), box.x - 3, box.y + box.h);
+  g.textAlign = 'left'; g.fillText(`t ${num(t0)}`, box.x, H - 1);
+  g.textAlign = 'right'; g.fillText(num(t1), box.x + box.w, H - 1);
+  g.save(); g.beginPath(); g.rect(box.x, box.y, box.w, box.h); g.clip();
   g.strokeStyle = STYLE.truth.color; g.lineWidth = 1; g.setLineDash([3, 2]);
   g.beginPath(); for (let k = 0; k < n; k += 4) (k ? g.lineTo(x(k), y(data.truth[i][k])) : g.moveTo(x(k), y(data.truth[i][k]))); g.stroke();
-  g.setLineDash([]); g.strokeStyle = (STYLE[tr.variant] ?? STYLE.other).color; g.lineWidth = 2;
+  g.setLineDash([]); g.strokeStyle = (STYLE[tr.variant] ?? STYLE.other).color; g.lineWidth = 1.6;
   g.beginPath(); let pen = false;
-  for (let k = 0; k < n; k += 4) { const v = tr.m[i][k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
+  for (let k = 0; k < n; k += 4) { const v = tr.m[i]?.[k]; if (!Number.isFinite(v)) { pen = false; continue; } if (pen) g.lineTo(x(k), y(v)); else { g.moveTo(x(k), y(v)); pen = true; } }
   g.stroke();
+  g.restore();
+  c.dataset.axes = `${num(range[0])}..${num(range[1])} over t ${num(t0)}..${num(t1)}`;
   c.setAttribute('aria-label', `${component(data, i).sym} estimated by ${label(data, tr.variant)} over time, against the truth`);
 }
 
@@ -177,6 +214,7 @@ export function panelHeight() {
 export function show(data, tMax = Infinity, paperPreset = false) {
   const panels = panelsFor(data);
   const info = drawPanels($('plot'), panels, [data.t[0], data.t[data.t.length - 1]], tMax, { panelHeight: panelHeight(), width: widthOfPlot() });
+  info.panels = panels; // for the time cursor
   // the caption explains the paper's excursion on the paper's presets (its numbers are
   // theirs), and the closure's part of it only when the closure is drawn
   const paperOff = info[0].off.some((o) => o.label === 'paper');
@@ -192,13 +230,47 @@ export function show(data, tMax = Infinity, paperPreset = false) {
     tracks: data.tracks.length,
     ms: data.ms,
     panels: panels.length,
-    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component, series: panels[k].series.map((s) => s.id) })),
+    panelInfo: info.map((p, k) => ({ title: panels[k].title, yRange: p.yRange, off: p.off, component: panels[k].component, series: panels[k].series.map((s) => s.id), marks: panels[k].marks ?? [] })),
     panelHeight: panelHeight(),
   };
   // the best estimate's last fifth on the first panel (the test of "converging within the panel")
   const tr = data.tracks.find((x) => x.variant === panels[0].best);
   if (tr) window.__demo.tail = Array.from(tr.m[first].slice(Math.floor(0.8 * data.t.length)));
   return info;
+}
+
+/**
+ * The time cursor at CSS position (x, y) on the plot: a line through every panel at that t,
+ * and the values there of the θ panel and of the cross-covariance's panel (the two the
+ * paper's mechanism links), or of the panel under the pointer. Hidden off the data.
+ */
+export function cursorAt(data, info, x, y) {
+  const line = $('cursor'), box = $('cursor-values');
+  const first = info?.[0]?.box;
+  if (!first || x < first.x || x > first.x + first.w) { line.hidden = true; box.hidden = true; return null; }
+  const [t0, t1] = [data.t[0], data.t[data.t.length - 1]];
+  const t = t0 + ((x - first.x) / first.w) * (t1 - t0);
+  const k = Math.max(0, Math.min(data.t.length - 1, Math.round(((t - t0) / (t1 - t0)) * (data.t.length - 1))));
+  const at = data.t[k];
+  const under = info.findIndex((p) => y >= p.box.y - 40 && y <= p.box.y + p.box.h + 40);
+  const shown = [...new Set([0, info.panels.findIndex((p) => p.component === 'bound'), under].filter((i) => i >= 0))];
+  const num = (v) => (Number.isFinite(v) ? String(Number(v.toPrecision(4))) : '–');
+  const lines = [`t = ${num(at)}`];
+  for (const i of shown) {
+    const p = info.panels[i];
+    lines.push(p.log ? 'ratio to the bound:' : `${p.yLabel}:`);
+    for (const s of p.series) lines.push(`  ${s.label.replace(/ ± 2σ.*$/, '')}: ${p.log ? num(10 ** s.y[k]) : num(s.y[k])}${s.band && Number.isFinite(s.band[k]) ? ` ± ${num(s.band[k])} (2σ)` : ''}`);
+  }
+  line.style.left = `${x}px`;
+  line.style.height = `${info[0].size[1]}px`;
+  line.hidden = false;
+  box.textContent = lines.join('\n');
+  box.hidden = false;
+  const w = box.offsetWidth;
+  box.style.left = `${x + 12 + w > first.x + first.w ? x - 12 - w : x + 12}px`;
+  box.style.top = `${Math.max(0, y - 20)}px`;
+  box.dataset.t = String(at);
+  return at;
 }
 
 export function describe(data, info) {
@@ -232,42 +304,106 @@ function pm(v) {
   return `${v.est.toPrecision(3)} ± ${v.sd.toPrecision(2)}`;
 }
 
+/** "0.42" to the digits that matter. */
+const short = (v) => String(Number(v.toPrecision(2)));
+
 /**
- * The answer in one sentence, from the verdicts of the first identified component: which
- * estimators identify it (the truth within their ±2σ), which do not and by how many σ,
- * which diverged. E.g. "θ is identified by the Gaussian-closure filter: 0.20 ± 0.42
- * (truth 0.10). The paper's filter is not (2.48 ± 0.37, 6σ away)."
+ * What an estimate says about the truth, in two separate words: *consistent* (the truth
+ * lies within its ±2σ) and *precise* (its ±2σ band against |truth|: a band wider than
+ * |θ| does not determine even the sign of θ). E.g. "the Gaussian-closure filter is
+ * consistent (0.199 ± 0.42, the truth 0.1 is 0.2σ away) but not precise: its ±2σ band,
+ * ±0.84, is 8.4 × |θ|, so it does not determine even the sign of θ".
+ */
+function judged(data, v, c) {
+  const who = prose(data, v.tr.variant);
+  const away = `${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`;
+  const band = 2 * v.sd;
+  const ratio = c.truth !== 0 ? band / Math.abs(c.truth) : NaN;
+  const sym = c.isParameter ? c.sym : `${c.sym}(T)`;
+  let precise;
+  if (!Number.isFinite(ratio)) precise = `its ±2σ band is ±${short(band)}`;
+  else if (ratio < 0.5) precise = `precise: its ±2σ band, ±${short(band)}, is ${(100 * ratio).toFixed(0)} % of |${sym}|`;
+  else if (ratio < 1) precise = `only roughly precise: its ±2σ band, ±${short(band)}, is ${(100 * ratio).toFixed(0)} % of |${sym}|, so it determines the sign of ${sym} and little more`;
+  else precise = `not precise: its ±2σ band, ±${short(band)}, is ${ratio.toFixed(1)} × |${sym}|, so it does not determine even the sign of ${sym}`;
+  if (v.consistent) {
+    const joint = /^precise/.test(precise) ? 'and' : 'but';
+    return `${cap(who)} is consistent (${pm(v)}, the truth ${Number(c.truth.toPrecision(3))} is ${away}) ${joint} ${precise}.`;
+  }
+  if (v.far) return `${cap(who)} is not consistent (${pm(v)}, the truth ${away}: far outside its own band, not to be trusted).`;
+  return `${cap(who)} is not consistent (${pm(v)}, the truth ${away}); ${precise.replace(/^precise/, 'its band is narrow').replace(/^not precise/, 'nor precise').replace(/^only roughly precise/, 'and only roughly precise')}.`;
+}
+
+const cap = (t) => t.charAt(0).toUpperCase() + t.slice(1);
+
+/**
+ * The answer, one sentence per estimator, from the verdicts of the first identified
+ * component: consistent or not, precise or not (judged above); who diverged.
  */
 export function sentence(data) {
   const i = identified(data)[0];
   const c = component(data, i);
   const vs = verdicts(data, i);
-  const list = (xs) => (xs.length <= 1 ? xs.join('') : `${xs.slice(0, -1).join(', ')} and ${xs[xs.length - 1]}`);
-  const cap = (t) => t.charAt(0).toUpperCase() + t.slice(1);
-  const good = vs.filter((v) => v.consistent === true);
-  const bad = vs.filter((v) => v.consistent === false);
-  const diverged = vs.filter((v) => v.diverged);
-  const what = c.isParameter ? `${c.sym} is identified by` : `${c.sym}(T) is tracked by`;
-  const truth = `truth ${Number(c.truth.toPrecision(3))}`;
   const parts = [];
-  if (good.length) {
-    parts.push(`${what} ${list(good.map((v) => prose(data, v.tr.variant)))}: ${list(good.map(pm))} (${truth}).`);
-  } else {
-    parts.push(`No estimator ${c.isParameter ? `identifies ${c.sym}` : `tracks ${c.sym}(T)`} here (${truth}).`);
+  for (const v of vs) {
+    if (v.diverged) parts.push(`${cap(prose(data, v.tr.variant))} diverged at t = ${v.diverged}.`);
+    else if (!v.refused && v.consistent !== null) parts.push(judged(data, v, c));
   }
-  for (const v of bad) {
-    const away = `${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`;
-    parts.push(`${cap(prose(data, v.tr.variant))} ${good.length ? 'is not' : 'ends at'} (${pm(v)}, ${away}${v.far ? ': far outside its own band, not to be trusted' : ''}).`);
-  }
-  for (const v of diverged) parts.push(`${cap(prose(data, v.tr.variant))} diverged at t = ${v.diverged}.`);
-  return { text: parts.join(' '), identified: good.map((v) => v.tr.variant), far: vs.filter((v) => v.far).map((v) => v.tr.variant) };
+  if (!vs.some((v) => v.consistent)) parts.unshift(`No estimator is consistent with the true ${c.isParameter ? c.sym : `${c.sym}(T)`} = ${Number(c.truth.toPrecision(3))} here.`);
+  // the phone's compact bar: a word pair per estimator
+  const brief = vs.map((v) => {
+    const name = label(data, v.tr.variant);
+    if (v.diverged) return `${name}: diverged`;
+    if (v.refused || v.consistent === null) return `${name}: not run`;
+    const ratio = c.truth !== 0 ? (2 * v.sd) / Math.abs(c.truth) : NaN;
+    return `${name}: ${v.consistent ? '✓ consistent' : `✗ ${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ off`}${Number.isFinite(ratio) ? (ratio < 0.5 ? ', precise' : ', not precise') : ''}`;
+  });
+  return { text: parts.join(' '), short: brief.join(' · '), identified: vs.filter((v) => v.consistent === true).map((v) => v.tr.variant), far: vs.filter((v) => v.far).map((v) => v.tr.variant) };
 }
 
-export function readout(data) {
+/** The paper's claim against what its equations do on this example (the paper's presets). */
+function claim(data) {
+  const i = identified(data)[0];
+  const c = component(data, i);
+  const v = verdicts(data, i).find((x) => x.tr.variant === 'paper');
+  if (!c.isParameter || !v || v.refused) return '';
+  const end = v.diverged ? `diverge at t = ${v.diverged}` : `end at θ̂(T) = ${pm(v)} against θ = ${Number(c.truth.toPrecision(3))}: ${v.consistent ? 'the truth within its ±2σ' : `the truth ${v.z >= 10 ? v.z.toFixed(0) : v.z.toFixed(1)}σ away`}`;
+  return `The paper claims that θ̂ converges to θ within 10 time units (its Section 5); on this example its equations (20)–(22) ${end}.`;
+}
+
+/** The readout of a scenario that did not run: the reason, nothing else. */
+export function notRun(reason) {
+  $('claim').hidden = true;
+  $('sentence').textContent = `Not run: ${reason}`;
+  $('sentence').dataset.identified = '';
+  $('compact-sentence').textContent = 'not run: the reason is beside the control';
+  $('verdicts').innerHTML = '';
+  document.querySelector('.readout .detail').hidden = true;
+}
+
+/** A message of the library in the page's words: no command-line flags, the page's controls named. */
+export function pageWords(message) {
+  let m = String(message).replace(/^estimators: no estimator chosen can run this scenario: /, '').replace(/^not run: /, '');
+  const p0 = /filter\.p0: dt · λmax\(P0 S\) = ([0-9.e+-]+) > 1 \(S = Aᵀ R⁻¹ A\): the explicit step of the variance equation overshoots below zero at the first step; .*$/s.exec(m);
+  if (p0) m = `the filter's first step would push its variance below zero: dt · P₀ · S = ${Number(Number(p0[1]).toPrecision(3))} must be at most 1 (S = Aᵀ R⁻¹ A, 1/B² for the paper's observation); a smaller prior variance P₀, a larger observation noise B or a smaller dt runs`;
+  return m
+    .replace(/; widen the range of candidates \(--(input-)?delay\)/g, ' (the page profiles half to one and a half times the scenario\'s value; the command-line tool\'s fit takes any range)')
+    .replace(/\s*\(fit --without-delay[^)]*\)/g, '')
+    .replace(/: fit (\S+) as a constant \(--fit [^)]*\)/g, ': the command-line tool\'s fit can take $1 as a constant,')
+    .replace(/\s*\(--[a-z-]+[^)]*\)/g, '')
+    .replace(/ --[a-z-]+(?= )/g, '')
+    .replace(/run it with the CLI/g, 'run it with the command-line tool (tdfilter simulate)')
+    .replace(/or the CLI\b/g, 'or the command-line tool');
+}
+
+export function readout(data, paperPreset = false) {
   const said = sentence(data);
+  const claimed = paperPreset ? claim(data) : '';
+  $('claim').textContent = claimed;
+  document.querySelector('.readout .detail').hidden = false;
+  $('claim').hidden = !claimed;
   $('sentence').textContent = said.text;
   $('sentence').dataset.identified = said.identified.join(',');
-  $('compact-sentence').textContent = said.text;
+  $('compact-sentence').textContent = said.short;
   const ids = identified(data);
   const p = ids[0];
   const c = component(data, p);

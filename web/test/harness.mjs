@@ -1,5 +1,6 @@
 // Shared by the browser test and the page benchmarks: serve web/ on a free local port with
-// Python's http.server, and launch Debian's Chromium headless through playwright-core.
+// the demo's own server (web/server.mjs: precompressed files, as web/serve.sh serves them),
+// and launch Debian's Chromium headless through playwright-core.
 import { spawn } from 'node:child_process';
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -9,11 +10,11 @@ import { chromium } from 'playwright-core';
 
 export const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 
-/** Serve web/ and open a browser context: {base, context, profile, close()}. */
-export async function open({ viewport = { width: 1100, height: 1500 } } = {}) {
-  const server = spawn('python3', ['-u', '-m', 'http.server', '0', '--bind', '127.0.0.1'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
+/** Serve web/ and open a browser context (`viewport`, and any other option of the context: `deviceScaleFactor`, `hasTouch`, …): {base, context, profile, close()}. */
+export async function open({ viewport = { width: 1100, height: 1500 }, ...options } = {}) {
+  const server = spawn(process.execPath, [join(web, 'server.mjs'), '0'], { cwd: web, stdio: ['ignore', 'pipe', 'pipe'] });
   const port = await new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error('http.server did not start')), 10000);
+    const timer = setTimeout(() => reject(new Error('web/server.mjs did not start')), 10000);
     server.stdout.on('data', (chunk) => {
       const m = /port (\d+)/.exec(String(chunk));
       if (m) { clearTimeout(timer); resolve(Number(m[1])); }
@@ -25,6 +26,8 @@ export async function open({ viewport = { width: 1100, height: 1500 } } = {}) {
     headless: true,
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
     viewport,
+    acceptDownloads: true,
+    ...options,
   });
   const close = async () => {
     await context.close();
