@@ -153,6 +153,32 @@ fn the_chain_without_a_delayed_term_is_the_kalman_filter_of_the_exact_discretisa
     }
 }
 
+/// `dx = (−0.5 x − 0.3 x(t − 2.5)) dt + dW`, `y_k = x(t_k) + v_k`: `@B@` the observation
+/// noise factor, `@DT@` the record's spacing, `@SUB@` a `substeps` line or nothing.
+const YEARLY: &str = r#"
+[model]
+delay   = 2.5
+a0      = [0.0]
+a       = [[-0.5]]
+a_delay = [[-0.3]]
+b       = [[1.0]]
+
+[observation]
+a0      = [0.0]
+a       = [[1.0]]
+b       = [[@B@]]
+samples = "point"
+
+[filter]
+m0 = [0.0]
+p0 = [[1.0]]
+
+[run]
+horizon = 60.0
+dt      = @DT@
+@SUB@
+"#;
+
 /// `spec` on the coarse record `coarse` consuming `y` against `spec` on `fine`, its
 /// integration grid read at every step, the samples between missing: `m` and `P` to
 /// `tolerance` (absolute, and a tenth of it relative), `ℓ` to 100 times it.
@@ -191,31 +217,8 @@ fn same_as_on_the_integration_grid(
 #[test]
 fn a_state_delay_between_samples_is_the_ekf_on_the_integration_grid_with_the_samples_between_missing()
  {
-    let yearly = r#"
-[model]
-delay   = 2.5
-a0      = [0.0]
-a       = [[-0.5]]
-a_delay = [[-0.3]]
-b       = [[1.0]]
-
-[observation]
-a0      = [0.0]
-a       = [[1.0]]
-b       = [[@B@]]
-samples = "point"
-
-[filter]
-m0 = [0.0]
-p0 = [[1.0]]
-
-[run]
-horizon = 60.0
-dt      = @DT@
-@SUB@
-"#;
     let v = validated(
-        &yearly
+        &YEARLY
             .replace("@B@", "0.5")
             .replace("@DT@", "1.0")
             .replace("@SUB@", ""),
@@ -230,7 +233,7 @@ dt      = @DT@
     let b = format!("{:?}", 0.5 / (n as f64).sqrt());
     let dt = format!("{:?}", 1.0 / n as f64);
     let fine = validated(
-        &yearly
+        &YEARLY
             .replace("@B@", &b)
             .replace("@DT@", &dt)
             .replace("@SUB@", "substeps = 1"),
@@ -319,4 +322,61 @@ seed    = 11
             a.exp()
         );
     }
+}
+
+/// The exact chain against the chain of Euler's steps on a fine grid — the same stages
+/// discretised the other way, built directly ([`ErlangChain::new`], no exact transition)
+/// with the samples between missing: it converges to the exact one at Euler's first order
+/// (the distance falls fourfold from 200 to 800 steps a year) and comes within 0.01 sd.
+#[test]
+fn the_exact_chain_is_the_limit_of_the_euler_chain_on_finer_grids() {
+    use tdfilter::estimators::{ErlangChain, RuntimeFilter};
+    use tdfilter::nalgebra::Dyn;
+    let coarse = validated(
+        &YEARLY
+            .replace("@B@", "0.5")
+            .replace("@DT@", "1.0")
+            .replace("@SUB@", ""),
+    );
+    let spec = EstimatorSpec::new(Estimator::ErlangChain, 0);
+    let y: Vec<f64> = (0..60).map(|k| (0.9 * k as f64).sin() * 1.5).collect();
+    let mut exact = coarse.estimator(spec).unwrap();
+    let want: Vec<(f64, f64)> = y
+        .iter()
+        .map(|yk| {
+            exact.step(&[*yk]).unwrap();
+            (exact.m()[0], exact.p()[0])
+        })
+        .collect();
+    let distance = |n: usize| {
+        let fine = validated(
+            &YEARLY
+                .replace("@B@", &format!("{:?}", 0.5 / (n as f64).sqrt()))
+                .replace("@DT@", &format!("{:?}", 1.0 / n as f64))
+                .replace("@SUB@", "substeps = 1"),
+        );
+        let model = fine.model.to_model_in(Dyn(1), Dyn(1), 0.0).unwrap();
+        let prior = fine.prior.resolved(fine.model.n).to_dim(Dyn(1)).unwrap();
+        let grid = tdfilter::Grid::new(0.0, 1.0 / n as f64).unwrap();
+        let mut euler = ErlangChain::new(model, &prior, grid, spec.stages()).unwrap();
+        let mut worst = 0.0_f64;
+        for (yk, (m, p)) in y.iter().zip(&want) {
+            RuntimeFilter::step(&mut euler, &[*yk]).unwrap();
+            for _ in 1..n {
+                RuntimeFilter::step(&mut euler, &[f64::NAN]).unwrap();
+            }
+            worst = worst.max((RuntimeFilter::m(&euler)[0] - m).abs() / p.sqrt());
+        }
+        worst
+    };
+    let (d200, d800) = (distance(200), distance(800));
+    eprintln!("the Euler chain from the exact one: {d200} sd at 200 steps a year, {d800} at 800");
+    assert!(
+        d800 < 0.01,
+        "800 steps a year: {d800} sd from the exact chain"
+    );
+    assert!(
+        d800 < d200 / 3.0,
+        "Euler's first order: {d200} sd at 200 steps a year, {d800} at 800"
+    );
 }
