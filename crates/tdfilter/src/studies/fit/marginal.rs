@@ -185,6 +185,18 @@ pub(super) fn range_bound(
 }
 
 impl Problem {
+    /// Constant `i`'s value `v` in the optimiser's coordinates: `v`, or `ln v` for a scale
+    /// or an intensity.
+    fn work_value(&self, i: usize, v: f64) -> f64 {
+        if self.positive[i] { v.ln() } else { v }
+    }
+
+    /// Constant `i`'s standard error in `m` in the optimiser's coordinates (the delta
+    /// method's `se / v` for a scale or an intensity).
+    fn work_se(&self, m: &Mle, i: usize) -> Option<f64> {
+        m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s })
+    }
+
     /// The envelope intervals (module docs) of the constants of `mle` that have a
     /// conditional one, over the candidates of every profile in `rows` (a joint grid's
     /// rows: the envelope interpolates along each, not between them) at the level
@@ -204,7 +216,7 @@ impl Problem {
         // between candidates, where the interpolated ℓ may not reach) holds at least it
         let conditional = mle.ci95.clone();
         // the optimiser's coordinates: the value, or its logarithm for a scale
-        let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
+        let work = |i: usize, v: f64| self.work_value(i, v);
         let with_se: Vec<usize> = (0..p).filter(|&i| mle.se[i].is_some()).collect();
         // each row's candidates where the fit succeeded, in order
         let slices: Vec<Vec<Slice>> = rows
@@ -220,11 +232,7 @@ impl Problem {
                         h,
                         loglik: m.evaluation.loglik,
                         u: (0..p).map(|i| work(i, m.values[i])).collect(),
-                        su: (0..p)
-                            .map(|i| {
-                                m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s })
-                            })
-                            .collect(),
+                        su: (0..p).map(|i| self.work_se(m, i)).collect(),
                         edge: m.boundary.iter().map(Option::is_some).collect(),
                     })
                     .collect()
@@ -343,7 +351,7 @@ impl Problem {
     ) -> Option<DMatrix<f64>> {
         let conditional = mle.correlation.as_ref()?;
         let p = mle.values.len();
-        let work = |i: usize, v: f64| if self.positive[i] { v.ln() } else { v };
+        let work = |i: usize, v: f64| self.work_value(i, v);
         let triple = around(best, points.len()).and_then(|idx| {
             let at = idx.map(|k| (points[k].0, points[k].1.as_ref().ok()));
             match at {
@@ -364,17 +372,7 @@ impl Problem {
         // the conditional standard errors at the best candidate, in the optimiser's
         // coordinates
         let best_mle = points[best].1.as_ref().ok()?;
-        let su: Vec<Option<f64>> = (0..p)
-            .map(|i| {
-                best_mle.se[i].map(|s| {
-                    if self.positive[i] {
-                        s / best_mle.values[i]
-                    } else {
-                        s
-                    }
-                })
-            })
-            .collect();
+        let su: Vec<Option<f64>> = (0..p).map(|i| self.work_se(best_mle, i)).collect();
         let curved = curvature.is_finite() && curvature > 0.0;
         let cov = |i: usize, j: usize| -> Option<f64> {
             let (si, sj) = (su[i]?, su[j]?);
