@@ -17,6 +17,11 @@ pub(super) fn profile_loglik(points: &[(f64, Result<Mle>)]) -> Vec<f64> {
 /// ([`Problem::profile`]): the unit of parallel work.
 pub const WARM_RUN: usize = 8;
 
+/// How much more likely (in `ℓ`) a neighbour's optimum must be at a candidate than the
+/// candidate's own for [`Problem::profile`] to maximise it again from there: far below
+/// what moves an interval (`χ²₁(0.95)/2 = 1.92`), above the optimiser's tolerance.
+const MODE_TOLERANCE: f64 = 1e-3;
+
 impl Problem {
     /// The profile over `delays`: at each, the maximum over the constants (or the one
     /// evaluation without constants); a delay whose estimator fails has `ℓ = −∞` and its
@@ -54,6 +59,93 @@ impl Problem {
         };
         #[cfg(not(feature = "parallel"))]
         let points = delays.chunks(WARM_RUN).flat_map(run).collect();
+        self.profile_consistent(points)
+    }
+
+    /// The profile made the maximum over the modes its candidates found (model.md §9,
+    /// "The profile over several modes"): a profile is `ℓ_p(h_i) = max_θ ℓ(h_i, θ)`, so
+    /// it holds `ℓ_p(h_i) ≥ ℓ(h_i, θ̂(h_j))` for every other candidate `j`. Where a
+    /// neighbour's optimum is more likely at `h_i` than `h_i`'s own (the optimiser there
+    /// stayed in another mode of the constants' likelihood, or the start of a
+    /// [`WARM_RUN`] began in one), `h_i` is maximised again from that optimum and keeps
+    /// the better of the two; the passes repeat over the candidates changed, so that a
+    /// mode found at one candidate spreads along the profile as far as it is the higher.
+    /// A check costs one evaluation per pair of neighbours; a profile whose candidates
+    /// agree costs nothing more. Each pass runs from the previous pass's optima (in
+    /// parallel with the `parallel` feature), so the result does not depend on the number
+    /// of threads. A Monte Carlo objective ([`Mle::noisy`]) is left as it is.
+    fn profile_consistent(
+        &self,
+        mut points: Vec<(f64, Result<Mle>)>,
+    ) -> Result<Vec<(f64, Result<Mle>)>> {
+        let noisy = points
+            .iter()
+            .any(|(_, r)| r.as_ref().is_ok_and(|m| m.noisy));
+        if self.constants.is_empty() || noisy {
+            return Ok(points);
+        }
+        let n = points.len();
+        let mut dirty = vec![true; n];
+        // each pass raises some ℓ_p(h_i) strictly; the bound only guards a cycle of
+        // refits that a tolerance of the optimiser could make
+        for _ in 0..2 * n {
+            let values = |j: usize| -> Option<&[f64]> {
+                points[j].1.as_ref().ok().map(|m| m.values.as_slice())
+            };
+            // the candidates next to a changed one, with the neighbours' optima to try
+            let work: Vec<(usize, Vec<&[f64]>)> = (0..n)
+                .filter_map(|i| {
+                    let near = [i.checked_sub(1), (i + 1 < n).then_some(i + 1)];
+                    let starts: Vec<&[f64]> = near
+                        .into_iter()
+                        .flatten()
+                        .filter(|&j| dirty[j])
+                        .filter_map(values)
+                        .collect();
+                    (!starts.is_empty()).then_some((i, starts))
+                })
+                .collect();
+            if work.is_empty() {
+                break;
+            }
+            let better = |(i, starts): &(usize, Vec<&[f64]>)| -> Result<Option<(usize, Mle)>> {
+                let (h, own) = (&points[*i].0, &points[*i].1);
+                let mut best = own.as_ref().ok().map(|m| m.evaluation.loglik);
+                let mut found = None;
+                for start in starts {
+                    let at = match self.loglik(*h, start) {
+                        Ok(e) => e.loglik,
+                        Err(Error::Cancelled) => return Err(Error::Cancelled),
+                        Err(_) => continue,
+                    };
+                    if best.is_some_and(|b| at <= b + MODE_TOLERANCE) {
+                        continue;
+                    }
+                    match self.maximise_from(*h, Some(start)) {
+                        Ok(m) if best.is_none_or(|b| m.evaluation.loglik > b) => {
+                            best = Some(m.evaluation.loglik);
+                            found = Some(m);
+                        }
+                        Err(Error::Cancelled) => return Err(Error::Cancelled),
+                        _ => {}
+                    }
+                }
+                Ok(found.map(|m| (*i, m)))
+            };
+            #[cfg(feature = "parallel")]
+            let found: Vec<Option<(usize, Mle)>> = {
+                use rayon::prelude::*;
+                work.par_iter().map(better).collect::<Result<_>>()?
+            };
+            #[cfg(not(feature = "parallel"))]
+            let found: Vec<Option<(usize, Mle)>> =
+                work.iter().map(better).collect::<Result<_>>()?;
+            dirty.fill(false);
+            for (i, m) in found.into_iter().flatten() {
+                points[i].1 = Ok(m);
+                dirty[i] = true;
+            }
+        }
         Ok(points)
     }
 
