@@ -239,6 +239,11 @@ pub struct FitArgs {
     /// Write the profile (delay, loglik, one column per fitted constant) as CSV.
     #[arg(short, long, value_name = "PROFILE.csv")]
     pub output: Option<PathBuf>,
+    /// Write the fitted model: the scenario with the fitted delays and constants in place
+    /// and their uncertainty in a `[fit]` table (model.md §9, "The fitted model"), for
+    /// `filter`, `forecast`, `simulate` and `fit` to run on (`-` is standard output).
+    #[arg(long, value_name = "FITTED.toml")]
+    pub save: Option<PathBuf>,
     /// Draw the delay profile with its interval and the LR threshold (SVG).
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,

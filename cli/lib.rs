@@ -64,11 +64,12 @@ pub fn read_capped(path: &Path, cap: u64) -> Result<String> {
 
 /// Read, parse and validate a scenario file; errors name the file.
 pub fn load_scenario(path: &Path) -> Result<Validated> {
-    load_scenario_source(path).map(|(_, v)| v)
+    load_scenario_source(path).map(|(_, _, v)| v)
 }
 
-/// [`load_scenario`], keeping the scenario as written too.
-pub fn load_scenario_source(path: &Path) -> Result<(Scenario, Validated)> {
+/// [`load_scenario`], keeping the scenario as written too: its text (read once: a FIFO
+/// reads once) and its parse.
+pub fn load_scenario_source(path: &Path) -> Result<(String, Scenario, Validated)> {
     let text = read_capped(path, MAX_SCENARIO_BYTES)
         .with_context(|| format!("{}: cannot read the scenario", path.display()))?;
     let scenario = Scenario::from_toml(&text)
@@ -76,7 +77,7 @@ pub fn load_scenario_source(path: &Path) -> Result<(Scenario, Validated)> {
     let v = scenario
         .validate()
         .with_context(|| format!("{}: invalid scenario", path.display()))?;
-    Ok((scenario, v))
+    Ok((text, scenario, v))
 }
 
 /// The estimator named on the command line (or else the scenario's), with its options;

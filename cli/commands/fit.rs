@@ -14,7 +14,7 @@ use tdfilter::studies::fit::{
 /// Run the command.
 pub fn run(args: &FitArgs) -> Result<()> {
     if args.list {
-        let (scenario, _) = crate::load_scenario_source(&args.scenario)?;
+        let (_, scenario, _) = crate::load_scenario_source(&args.scenario)?;
         let list = tdfilter::studies::fit::fittable(&scenario.system())?;
         use std::io::Write;
         let mut stdout = std::io::stdout().lock();
@@ -36,9 +36,17 @@ pub fn run(args: &FitArgs) -> Result<()> {
         .as_deref()
         .map(|p| Target::plan(Some(p)))
         .transpose()?;
+    let save = args
+        .save
+        .as_deref()
+        .map(|p| Target::plan(Some(p)))
+        .transpose()?;
     let mut outputs = Vec::new();
     if let Some(c) = &csv {
         outputs.push(("-o", c));
+    }
+    if let Some(s) = &save {
+        outputs.push(("--save", s));
     }
     if let Some(p) = &plot {
         outputs.push(("--plot", p));
@@ -47,8 +55,13 @@ pub fn run(args: &FitArgs) -> Result<()> {
         &[("scenario", &args.scenario), ("observation file", obs)],
         &outputs,
     )?;
+    // standard output carries one thing: a CSV or the fitted model there, not the table too
+    let stdout_taken = outputs.iter().find(|(_, t)| **t == Target::Stdout);
+    if let (Some((flag, _)), true) = (stdout_taken, args.json) {
+        anyhow::bail!("--json and {flag} - both write standard output: give {flag} a file");
+    }
     let started = std::time::Instant::now();
-    let v = crate::load_scenario(&args.scenario)?;
+    let (text, _, v) = crate::load_scenario_source(&args.scenario)?;
     let (mut source, steps) = ObservationFile::open(obs, &v)?;
     let record_dt = source.grid().1;
     let dt = v.delay_step(record_dt);
@@ -100,6 +113,16 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let evaluations = fit.problem().evaluations();
     let seconds = started.elapsed().as_secs_f64();
     let report = fitted.to_json(evaluations, seconds);
+    if let Some(target) = &save {
+        let fitted_text =
+            tdfilter::io::fitted::fitted_scenario(&text, &fit.model(&fitted), &report)
+                .with_context(|| format!("{}", args.scenario.display()))?;
+        let mut out = Output::open(target)?;
+        out.writer()
+            .write_all(fitted_text.as_bytes())
+            .with_context(|| format!("{}: cannot write", target.name()))?;
+        out.finish()?;
+    }
     let delays = fit.delays();
     let summary = fitted.report();
     let mut warnings = summary.warnings.clone();
@@ -126,7 +149,9 @@ pub fn run(args: &FitArgs) -> Result<()> {
     {
         use std::io::Write;
         let mut stdout = std::io::stdout().lock();
-        if args.json {
+        if stdout_taken.is_some() {
+            Ok(())
+        } else if args.json {
             writeln!(stdout, "{report}")
         } else {
             print_table(&mut stdout, &report, &summary.delay, delays, steps, record_dt, obs).and_then(

@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use crate::common::{
-    assert_stderr_contains, assert_success, example, json, root, run, run_ok, run_on, run_on_ok,
-    simulate_to, simulated, stderr,
+    assert_stderr_contains, assert_success, example, example_with, json, root, run, run_ok, run_on,
+    run_on_ok, simulate_to, simulated, stderr,
 };
 
 /// Simulate `scenario` (with its seed) into a temporary record; `fit` it with `args`.
@@ -518,4 +518,115 @@ fn a_joint_profiles_constants_carry_the_dead_times_uncertainty() {
             se(&held)
         );
     }
+}
+
+/// A fit is a fitted model (model.md §9, "The fitted model"): started from a wrong dead
+/// time, `fit --save` writes the scenario at every fitted value — the dead time, the
+/// constants, the estimator — with the fit's uncertainty in `[fit]`; `fit` on the saved
+/// file has the fit's log-likelihood without fitting anything, and `forecast` on it is the
+/// forecast of the scenario with those values written by hand. `--save -` is standard
+/// output, alone there; the scenario is never overwritten.
+#[test]
+fn fit_saves_the_fitted_model_that_every_command_runs_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, sim) = simulated(dir.path(), "dead-time.toml");
+    let wrong = example_with(
+        dir.path(),
+        "dead-time.toml",
+        "wrong.toml",
+        &[("input_delay = 1.55", "input_delay = 0.9")],
+    );
+    let saved = dir.path().join("fitted.toml");
+    let saved_arg = saved.to_str().unwrap();
+    let fitted = json(&run_on_ok(
+        "fit",
+        &wrong,
+        &sim,
+        &[
+            "--input-delay",
+            "1.45:1.65:0.05",
+            "--fit",
+            "a,g,s,sigma_v",
+            "--json",
+            "--save",
+            saved_arg,
+        ],
+    ));
+    let text = std::fs::read_to_string(&saved).unwrap();
+    let scenario: toml::Table = toml::from_str(&text).unwrap();
+    // the same numbers (serde_json's reading of its own text may be an ulp off)
+    let same = |toml: &toml::Value, json: &serde_json::Value| {
+        approx::assert_relative_eq!(
+            toml.as_float().unwrap(),
+            json.as_f64().unwrap(),
+            max_relative = 1e-15
+        );
+    };
+    let tau = fitted["delay"]["grid_best"]["delay"].as_f64().unwrap();
+    same(
+        &scenario["model"]["input_delay"],
+        &fitted["delay"]["grid_best"]["delay"],
+    );
+    assert!((tau - 1.55).abs() < 0.051, "τ = {tau}");
+    for name in ["a", "g", "s", "sigma_v"] {
+        let p = &fitted["parameters"][name];
+        same(&scenario["parameters"][name]["value"], &p["estimate"]);
+        let kept = &scenario["fit"]["estimates"][name];
+        same(&kept["se"], &p["se"]);
+        same(&kept["upper"], &p["ci95"][1]);
+    }
+    same(&scenario["fit"]["loglik"], &fitted["loglik"]);
+    assert!(
+        text.contains("# A first-order plant with dead time"),
+        "the comments stay"
+    );
+    // the saved model's likelihood is the fit's
+    let again = json(&run_on_ok("fit", &saved, &sim, &["--json"]));
+    approx::assert_relative_eq!(
+        again["loglik"].as_f64().unwrap(),
+        fitted["loglik"].as_f64().unwrap(),
+        max_relative = 1e-12
+    );
+    // its forecast is that of the same values written by hand
+    let original = std::fs::read_to_string(&truth).unwrap();
+    let saved_tau = scenario["model"]["input_delay"].as_float().unwrap();
+    let mut by_hand = original.replacen(
+        "input_delay = 1.55",
+        &format!("input_delay = {saved_tau}"),
+        1,
+    );
+    for (name, old) in [
+        ("a", "-0.5"),
+        ("g", "0.5"),
+        ("s", "0.2"),
+        ("sigma_v", "0.1"),
+    ] {
+        let v = scenario["parameters"][name]["value"].as_float().unwrap();
+        let line = format!("[parameters.{name}]\nvalue = {old}\n");
+        assert!(by_hand.contains(&line), "{line}");
+        by_hand = by_hand.replacen(&line, &format!("[parameters.{name}]\nvalue = {v}\n"), 1);
+    }
+    let hand = dir.path().join("by-hand.toml");
+    std::fs::write(&hand, by_hand).unwrap();
+    let forecast = |s: &Path| run_on_ok("forecast", s, &sim, &["--horizon", "3", "-o", "-"]).stdout;
+    assert_eq!(forecast(&saved), forecast(&hand));
+    // `--save -`: the fitted model alone on standard output
+    let out = run_on_ok(
+        "fit",
+        &wrong,
+        &sim,
+        &["--input-delay", "1.5,1.55", "--save", "-"],
+    );
+    let printed: toml::Table = toml::from_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    assert_eq!(printed["model"]["input_delay"].as_float(), Some(1.55));
+    let refused = run_on("fit", &wrong, &sim, &["--save", "-", "--json"]);
+    assert!(!refused.status.success());
+    assert_stderr_contains(&refused, "both write standard output");
+    let wrong_arg = wrong.to_str().unwrap();
+    let overwrite = run_on("fit", &wrong, &sim, &["--save", wrong_arg]);
+    assert!(!overwrite.status.success());
+    assert_eq!(
+        std::fs::read_to_string(&wrong).unwrap(),
+        original.replacen("input_delay = 1.55", "input_delay = 0.9", 1)
+    );
 }

@@ -40,6 +40,10 @@ pub struct Scenario {
     /// `[input]`: the known input `simulate` drives the model with (model.md §12).
     #[serde(default)]
     pub input: Option<InputSignal>,
+    /// `[fit]`: what `fit --save` found, the estimates' uncertainty beside the values it
+    /// wrote (model.md §9, "The fitted model"). Kept as written; no command reads it.
+    #[serde(default)]
+    pub fit: Option<toml::Table>,
 }
 
 /// `[parameters.NAME]`.

@@ -208,6 +208,63 @@ impl Fit {
     }
 }
 
+/// The model a fit found (model.md §9, "The fitted model"): the delays and the constants
+/// at the fit's optimum, to write into the scenario ([`crate::io::fitted`]) so that every
+/// command runs on it. The delays are the best candidates, whose constants and `ℓ` the
+/// fit reports, not the parabola's refinement between candidates (a value the constants
+/// were not maximised at): the fitted model's `ℓ` is the fit's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedModel {
+    /// The estimator of the fit's likelihood.
+    pub estimator: Estimator,
+    /// The state delay `h`, where the fit set it (profiled, or held at a candidate given).
+    pub delay: Option<f64>,
+    /// The input's dead time `τ`, where the fit profiled it.
+    pub input_delay: Option<f64>,
+    /// Each fitted constant with its estimate.
+    pub constants: Vec<(FittedConstant, f64)>,
+    /// The components of the scenario's extended state `z = [x, θ]` that leave it: the
+    /// parameters fitted as constants (their rows and columns of the prior go).
+    pub leaving: Vec<usize>,
+}
+
+impl Fit {
+    /// The model `fitted` (this fit's result) found: [`FittedModel`].
+    pub fn model(&self, fitted: &Fitted) -> FittedModel {
+        let report = fitted.report();
+        let best = |d: &Option<DelayEstimate>| d.as_ref().map(|d| d.grid_best.0);
+        let profiled = best(&report.delay).or_else(|| self.delays.first().copied());
+        let (delay, input_delay) = match fitted {
+            Fitted::Joint(joint) => (profiled, best(&joint.input_delay)),
+            Fitted::Profile { .. } if self.problem.profiles_input_delay() => (None, profiled),
+            Fitted::Profile { .. } => (profiled, None),
+        };
+        let p = &self.problem;
+        let leaving = p
+            .constants
+            .iter()
+            .filter_map(|c| match c {
+                FittedConstant::Parameter(name) => {
+                    p.parameters.iter().position(|q| q == name).map(|j| p.n + j)
+                }
+                _ => None,
+            })
+            .collect();
+        FittedModel {
+            estimator: p.spec.estimator,
+            delay,
+            input_delay,
+            constants: p
+                .constants
+                .iter()
+                .cloned()
+                .zip(report.mle.values.iter().copied())
+                .collect(),
+            leaving,
+        }
+    }
+}
+
 impl Fitted {
     /// The report (of a joint profile: at the best pair).
     pub fn report(&self) -> &Report {
