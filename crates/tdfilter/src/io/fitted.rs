@@ -219,3 +219,62 @@ fn fit_table(report: &serde_json::Value) -> Table {
     t.insert("estimates", Item::Table(estimates));
     t
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimators::Estimator;
+    use crate::io::scenario::Scenario;
+
+    /// A parameter the filter estimated online, fitted as a constant, leaves the extended
+    /// state: its rows and columns of the prior go, its truth too, and the saved scenario
+    /// validates with it as a constant; a noise scale multiplies its matrix's numbers.
+    #[test]
+    fn a_fitted_parameter_leaves_the_extended_state_of_the_saved_scenario() {
+        let text = include_str!("../../../../examples/delayed-feedback.toml");
+        let model = FittedModel {
+            estimator: Estimator::Ekf,
+            delay: Some(1.4),
+            input_delay: None,
+            constants: vec![
+                (FittedConstant::Parameter("theta".into()), -0.9),
+                (FittedConstant::ModelNoise, 2.0),
+            ],
+            leaving: vec![1],
+        };
+        let report = serde_json::json!({
+            "estimator": "ekf", "loglik": 1.5, "nobs": 10,
+            "parameters": {"theta": {"estimate": -0.9, "se": 0.1, "ci95": [-1.1, -0.7]}},
+            "delay": {"estimate": 1.41, "ci95": [1.3, null], "grid_best": {"delay": 1.4}},
+        });
+        let saved = fitted_scenario(text, &model, &report).unwrap();
+        let s = Scenario::from_toml(&saved).unwrap();
+        let v = s.validate().unwrap();
+        assert_eq!(s.model.delay, 1.4);
+        assert_eq!(s.system().values.get("theta"), Some(&-0.9));
+        assert_eq!(s.parameters["theta"].intensity, None);
+        assert_eq!(s.filter.m0, Some(vec![0.0]));
+        assert_eq!(s.filter.history, Some(vec![0.0]));
+        assert_eq!(s.filter.p0, Some(vec![vec![1.0]]));
+        assert_eq!(s.filter.cross_covariance0, Some(vec![vec![0.0]]));
+        assert_eq!(s.filter.variant, Some(Estimator::Ekf));
+        assert!(s.truth.as_ref().unwrap().parameters.is_empty());
+        assert_eq!(v.model.parameters.len(), 0);
+        assert!(saved.contains("b       = [[1.0]]"), "{saved}");
+        let fit = s.fit.as_ref().unwrap();
+        let delay = fit["estimates"]["delay"].as_table().unwrap();
+        assert_eq!(delay["candidate"].as_float(), Some(1.4));
+        assert_eq!(delay["lower"].as_float(), Some(1.3));
+        assert!(!delay.contains_key("upper"), "an open end is left out");
+        // a second fit's save replaces [fit] (its scale, were it fitted, would be
+        // relative to the saved matrix)
+        let refit = FittedModel {
+            constants: vec![(FittedConstant::Parameter("theta".into()), -0.9)],
+            leaving: vec![],
+            ..model
+        };
+        let again = fitted_scenario(&saved, &refit, &report).unwrap();
+        assert_eq!(again.matches("[fit]").count(), 1);
+        assert_eq!(Scenario::from_toml(&again).unwrap(), s);
+    }
+}
