@@ -33,6 +33,12 @@ pub fn run(args: &ForecastArgs) -> Result<()> {
     let record = source.read_record()?;
     source.report_missing();
     let ahead = tdfilter::studies::predictive::horizon_steps(args.horizon, dt)?;
+    if record.inputs() > 0 && ahead > 0 {
+        crate::note!(
+            "warning: the known input is held at its last row past the record ({}); a planned input over the horizon is taken by the library and Python (Record::with_planned_input, FitResult.forecast(steps, u=...))",
+            args.observations.display()
+        );
+    }
     let (constants, values) = parse_set(&args.set)?;
     let spec = crate::estimator_spec(&v, &args.est, v.run.seed, steps.saturating_add(ahead))?;
     let problem = Problem::from_case(&v, record.clone(), spec, constants)

@@ -183,11 +183,19 @@ impl Scenario {
         let fitted = interruptible_with(py, &cancel, || fit.run(), tick)?.map_err(run_error)?;
         tick(py)?;
         let report = fitted.to_json(fit.problem().evaluations(), started.elapsed().as_secs_f64());
-        fit_result(
+        let mut model = fit.model(&fitted);
+        // the delay the fit held (the scenario's, or one `with_delay` set) is written too
+        model.delay.get_or_insert(self.v.model.delays.state);
+        let text = tdfilter::io::fitted::fitted_scenario(&self.text, &model, &report)
+            .map_err(scenario_error)?;
+        let fitted_model = Scenario::from_toml(&text)?;
+        let result = fit_result(
             py,
             &report,
             fit.kind() == DelayKind::Input && matches!(fitted, Fitted::Profile { .. }),
-        )
+        )?;
+        result.call_method1("_carry", (Py::new(py, fitted_model)?, (t, y, u, time_unit)))?;
+        Ok(result)
     }
 }
 

@@ -371,6 +371,24 @@ type Reduced<'py, T> = (Bound<'py, PyAny>, T);
 /// --------
 /// >>> "gaussian-closure" in tdfilter.estimators()
 /// True
+/// The likelihood-ratio interval of a profiled delay at `level` (the core's
+/// `lr_interval`): what `FitResult.conf_int(alpha)` gives a delay; `None` at an open end.
+#[pyfunction]
+fn _lr_interval(
+    grid: Vec<f64>,
+    loglik: Vec<f64>,
+    level: f64,
+    dead_time: bool,
+) -> PyResult<(Option<f64>, Option<f64>)> {
+    use tdfilter::studies::fit::{DelayKind, lr_interval};
+    let kind = if dead_time {
+        DelayKind::Input
+    } else {
+        DelayKind::State
+    };
+    lr_interval(&grid, &loglik, level, kind).map_err(scenario_error)
+}
+
 #[pyfunction]
 fn estimators() -> Vec<&'static str> {
     Estimator::ALL.iter().map(|e| e.name()).collect()
@@ -428,5 +446,6 @@ fn _tdfilter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EstimatorError", m.py().get_type::<EstimatorError>())?;
     m.add("DivergenceError", m.py().get_type::<DivergenceError>())?;
     m.add_function(wrap_pyfunction!(_running, m)?)?;
+    m.add_function(wrap_pyfunction!(_lr_interval, m)?)?;
     Ok(())
 }

@@ -16,9 +16,10 @@ impl Scenario {
     /// t, y : array_like
     ///     The record (as `filter`).
     /// set : Mapping[str, float], optional
-    ///     Values of constants, by name (any name `fit` takes).
+    ///     Values of constants, by name (any name `fit` takes); ``delay`` and
+    ///     ``input_delay`` set the delays (so a fit's ``params`` sets every value it has).
     /// delay : float, optional
-    ///     The state delay; default the scenario's.
+    ///     The state delay; default ``set``'s, else the scenario's.
     /// estimator : str, optional
     ///     The estimator; default the scenario's.
     /// u : array_like, optional
@@ -31,7 +32,8 @@ impl Scenario {
     /// Returns
     /// -------
     /// dict
-    ///     `e` (array, rows from the end of the burn-in, NaN where unobserved), `delay`,
+    ///     `e` (array, rows from the end of the burn-in, NaN where unobserved), `fitted`
+    ///     (the one-step predictions of every component, the same rows), `delay`,
     ///     `lags`, `burn_in` and `components` (a list of dicts with `n`, `mean`,
     ///     `variance`, `ljung_box`, `p_value`).
     ///
@@ -55,7 +57,7 @@ impl Scenario {
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
-        set: Option<&Bound<'py, PyDict>>,
+        set: Option<&Bound<'py, PyAny>>,
         delay: Option<f64>,
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
@@ -64,8 +66,8 @@ impl Scenario {
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let record = self.record(py, t, y, u, time_unit)?;
-        let (problem, values) = self.problem_at(record, 0, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delays.state);
+        let (problem, values, at) = self.problem_at(record, 0, set, estimator, options)?;
+        let delay = delay.or(at).unwrap_or(self.v.model.delays.state);
         let cancel = Arc::new(AtomicBool::new(false));
         let r = interruptible(py, &cancel, || problem.residuals(delay, &values, lags))?
             .map_err(run_error)?;
@@ -79,6 +81,12 @@ impl Scenario {
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
             .into_pyarray(py);
         out.set_item("e", e)?;
+        let cols = r.fitted.first().map_or(0, Vec::len);
+        let flat: Vec<f64> = r.fitted.into_iter().flatten().collect();
+        let fitted = Array2::from_shape_vec((rows, cols), flat)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        out.set_item("fitted", fitted)?;
         Ok(out)
     }
 
@@ -94,13 +102,17 @@ impl Scenario {
     ///     How far past the record, in the model's time unit: a whole number of steps
     ///     ``dt`` (another horizon is refused, not rounded).
     /// set : Mapping[str, float], optional
-    ///     Values of constants, by name (any name ``fit`` takes; a fit's ``constants``).
+    ///     Values of constants, by name (any name ``fit`` takes); ``delay`` and
+    ///     ``input_delay`` set the delays (so a fit's ``params`` sets every value it has;
+    ///     ``FitResult.forecast`` runs on the fitted model itself).
     /// delay : float, optional
-    ///     The state delay; default the scenario's (a fit's ``delay.estimate``).
+    ///     The state delay; default ``set``'s, else the scenario's.
     /// estimator : str, optional
     ///     The estimator; default the scenario's.
     /// u : array_like, optional
-    ///     The known input over the record and the horizon (model.md §12).
+    ///     The known input (model.md §12): a row for each of the record's grid times, and
+    ///     up to one for each step of the horizon (a planned input, e.g. a set-point
+    ///     schedule); past the rows given the last is held, with a warning.
     /// time_unit : str or datetime.timedelta, optional
     ///     The unit of datetime or timedelta times (as ``filter``); ``horizon`` and the
     ///     forecast's ``t`` are in it.
@@ -135,18 +147,34 @@ impl Scenario {
         t: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
         horizon: f64,
-        set: Option<&Bound<'py, PyDict>>,
+        set: Option<&Bound<'py, PyAny>>,
         delay: Option<f64>,
         estimator: Option<&str>,
         u: Option<&Bound<'py, PyAny>>,
         time_unit: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let record = self.record(py, t, y, u, time_unit)?;
-        let ahead = tdfilter::studies::predictive::horizon_steps(horizon, record.dt())
-            .map_err(scenario_error)?;
-        let (problem, values) = self.problem_at(record, ahead, set, estimator, options)?;
-        let delay = delay.unwrap_or(self.v.model.delays.state);
+        let dt = self.v.run.dt;
+        let ahead =
+            tdfilter::studies::predictive::horizon_steps(horizon, dt).map_err(scenario_error)?;
+        let record = self.record_ahead(py, t, y, u, time_unit, ahead)?;
+        let (rows, needed) = (record.input_rows(), record.steps().saturating_add(ahead));
+        if record.inputs() > 0 && rows < needed {
+            let given = rows - record.steps();
+            let warning = py.import("tdfilter.results")?.getattr("TdfilterWarning")?;
+            py.import("warnings")?.call_method1(
+                "warn",
+                (
+                    format!(
+                        "u covers {given} of the {ahead} steps past the record: the input is held at its last row beyond (pass u over the record and the horizon, {needed} rows, for a planned input)"
+                    ),
+                    warning,
+                    2,
+                ),
+            )?;
+        }
+        let (problem, values, at) = self.problem_at(record, ahead, set, estimator, options)?;
+        let delay = delay.or(at).unwrap_or(self.v.model.delays.state);
         let cancel = Arc::new(AtomicBool::new(false));
         let problem = problem.cancel_on(cancel.clone());
         let columns = tdfilter::studies::predictive::forecast_columns(
@@ -185,39 +213,76 @@ impl Scenario {
 
 impl Scenario {
     /// The problem of `record` (and `ahead` steps past it) with the constants `set` gives
-    /// values, for `forecast` and `residuals`: the problem and those values.
+    /// values, for `forecast` and `residuals`: the problem, those values, and the state
+    /// delay `set` gives (its `delay`; its `input_delay` is the problem's dead time).
     fn problem_at(
         &self,
         record: Record,
         ahead: usize,
-        set: Option<&Bound<'_, PyDict>>,
+        set: Option<&Bound<'_, PyAny>>,
         estimator: Option<&str>,
         options: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<(Problem, Vec<f64>)> {
+    ) -> PyResult<(Problem, Vec<f64>, Option<f64>)> {
         let options = options_from_keywords(options)?;
-        let (constants, values) = constants_of(set)?;
+        let set = constants_of(set)?;
         let spec = self.spec(
             estimator,
             options,
             self.v.run.seed,
             record.steps().saturating_add(ahead),
         )?;
-        let problem =
-            Problem::from_case(&self.v, record, spec, constants).map_err(scenario_error)?;
-        Ok((problem, values))
+        let mut problem =
+            Problem::from_case(&self.v, record, spec, set.constants).map_err(scenario_error)?;
+        if let Some(tau) = set.input_delay {
+            problem = problem.at_input_delay(tau).map_err(scenario_error)?;
+        }
+        Ok((problem, set.values, set.delay))
     }
 }
 
-/// The constants `set` gives values (`{"a": 0.2}`): their names parsed, and the values.
-fn constants_of(set: Option<&Bound<'_, PyDict>>) -> PyResult<(Vec<FittedConstant>, Vec<f64>)> {
-    let mut constants: Vec<FittedConstant> = Vec::new();
-    let mut values = Vec::new();
-    if let Some(set) = set {
-        for (k, v) in set.iter() {
-            let name: String = k.extract()?;
-            constants.push(name.parse().map_err(scenario_error)?);
-            values.push(v.extract::<f64>()?);
+/// What `set=` gives: the constants with their values, and the delays.
+struct Set {
+    constants: Vec<FittedConstant>,
+    values: Vec<f64>,
+    delay: Option<f64>,
+    input_delay: Option<f64>,
+}
+
+/// `set=`: a mapping of names to values (`{"a": 0.2}`, a fit's `params`): the constants'
+/// names parsed, and `delay` / `input_delay` as the delays. NaN is refused by name.
+fn constants_of(set: Option<&Bound<'_, PyAny>>) -> PyResult<Set> {
+    let mut out = Set {
+        constants: Vec::new(),
+        values: Vec::new(),
+        delay: None,
+        input_delay: None,
+    };
+    let Some(set) = set else {
+        return Ok(out);
+    };
+    let items = set.call_method0("items").map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "set: expected a mapping of names to values (a dict, a fit's params), got {}",
+            set.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        ))
+    })?;
+    for item in items.try_iter()? {
+        let (k, v): (String, f64) = item?.extract()?;
+        if !v.is_finite() {
+            return Err(ScenarioError::new_err(format!(
+                "set: {k} = {v} is not a finite value"
+            )));
+        }
+        match k.as_str() {
+            "delay" => out.delay = Some(v),
+            "input_delay" => out.input_delay = Some(v),
+            _ => {
+                out.constants.push(k.parse().map_err(scenario_error)?);
+                out.values.push(v);
+            }
         }
     }
-    Ok((constants, values))
+    Ok(out)
 }

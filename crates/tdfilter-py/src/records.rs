@@ -97,6 +97,21 @@ impl Scenario {
         u: Option<&Bound<'_, PyAny>>,
         time_unit: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Record> {
+        self.record_ahead(py, t, y, u, time_unit, 0)
+    }
+
+    /// [`Scenario::record`] whose input `u` may run up to `ahead` rows past the record's
+    /// last grid time: a planned input, which a forecast reads past the record
+    /// ([`Record::with_planned_input`]).
+    pub(crate) fn record_ahead(
+        &self,
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        u: Option<&Bound<'_, PyAny>>,
+        time_unit: Option<&Bound<'_, PyAny>>,
+        ahead: usize,
+    ) -> PyResult<Record> {
         let l = self.v.model.inputs();
         let plain = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyArrayDyn<f64>>().is_ok();
         let prepared;
@@ -106,7 +121,16 @@ impl Scenario {
             let (tp, yp, up): (Bound<'_, PyAny>, Bound<'_, PyAny>, Option<Bound<'_, PyAny>>) = py
                 .import("tdfilter._records")?
                 .getattr("record")?
-                .call1((t, y, u, time_unit, self.v.run.dt, self.v.model.obs_dim(), l))?
+                .call1((
+                    t,
+                    y,
+                    u,
+                    time_unit,
+                    self.v.run.dt,
+                    self.v.model.obs_dim(),
+                    l,
+                    ahead > 0,
+                ))?
                 .extract()?;
             prepared = (tp, yp, up);
             (&prepared.0, &prepared.1, prepared.2.as_ref())
@@ -131,10 +155,15 @@ impl Scenario {
                         )));
                     }
                 };
-                if cols != l || rows != record.steps() {
+                let steps = record.steps();
+                if cols != l || rows < steps || rows > steps.saturating_add(ahead) {
+                    let planned = if ahead > 0 {
+                        format!(", and at most {ahead} more planned past it")
+                    } else {
+                        String::new()
+                    };
                     return Err(ScenarioError::new_err(format!(
-                        "u has shape ({rows}, {cols}): need one row of {l} inputs for each of the record's {} grid times (a known input cannot be missing)",
-                        record.steps()
+                        "u has shape ({rows}, {cols}): need one row of {l} inputs for each of the record's {steps} grid times (a known input cannot be missing){planned}"
                     )));
                 }
                 let values: Vec<f64> = u.readonly().as_array().iter().copied().collect();
@@ -146,7 +175,7 @@ impl Scenario {
                         values[i]
                     )));
                 }
-                record.with_input(l, values).map_err(scenario_error)
+                record.with_planned_input(l, values).map_err(scenario_error)
             }
         }
     }

@@ -114,7 +114,7 @@ impl Scenario {
     /// >>> s.names
     /// ['x1', 'x2', 'theta']
     #[staticmethod]
-    fn from_toml(text: &str) -> PyResult<Self> {
+    pub(crate) fn from_toml(text: &str) -> PyResult<Self> {
         Self::from_parsed(
             Toml::from_toml(text).map_err(scenario_error)?,
             text.to_owned(),

@@ -66,8 +66,11 @@ def test_params_bse_and_intervals_are_the_reports(plant):
     a_hat = fit.params["a"]
     assert hi_a - a_hat == pytest.approx(ratio * (hi95_a - a_hat), rel=1e-9)
     assert a_hat - lo_a == pytest.approx(ratio * (a_hat - lo95_a), rel=1e-9)
-    # the profile's own level only
-    assert np.all(np.isnan(np.asarray(fit.conf_int(0.10))[3]))
+    # the dead time's at another level: the likelihood ratio's cut there (issue 44), inside
+    # the 95 % one and holding the estimate
+    lo90, hi90 = np.asarray(fit.conf_int(0.10))[3]
+    assert ci[3][0] <= lo90 < fit.params["input_delay"] < hi90 <= ci[3][1]
+    assert (lo90, hi90) == fit.conf_int_delay("input_delay", 0.10)
     with pytest.raises(ValueError, match="alpha"):
         fit.conf_int(1.5)
 

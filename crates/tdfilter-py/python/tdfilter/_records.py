@@ -316,12 +316,17 @@ def values(obj: Any, name: str, prefix: str, width: int) -> Any:
     return obj
 
 
-def record(t: Any, y: Any, u: Any, time_unit: Any, dt: float, m: int, inputs: int) -> Tuple[Any, Any, Any]:
-    """`t`, `y`, `u` as `Scenario.filter` takes them, ready for float64 (see the module)."""
+def record(t: Any, y: Any, u: Any, time_unit: Any, dt: float, m: int, inputs: int,
+           planned: bool = False) -> Tuple[Any, Any, Any]:
+    """`t`, `y`, `u` as `Scenario.filter` takes them, ready for float64 (see the module).
+    With `planned` (a forecast's), `u` may run past the record: its index then begins with
+    the record's."""
     named = [(n, v) for n, v in (("t", t), ("y", y), ("u", u)) if v is not None and _has_rows_index(v)]
     for n, v in named:
         _check_index(v, n)
     for (n1, v1), (n2, v2) in zip(named, named[1:]):
+        if planned and n2 == "u" and len(v2.index) > len(v1.index):
+            v2 = v2.iloc[:len(v1.index)]
         if not v1.index.equals(v2.index):
             raise ScenarioError(f"{n1} and {n2} are pandas objects with different indexes ({len(v1.index)} and "
                                 f"{len(v2.index)} rows, not the same labels): their rows would be paired by "

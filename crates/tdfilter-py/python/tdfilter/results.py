@@ -23,6 +23,7 @@ except ImportError:  # pragma: no cover - exercised where pandas is absent
 
 __all__ = [
     "FitResult",
+    "Forecast",
     "DelayResult",
     "ParamSeries",
     "TdfilterWarning",
@@ -281,6 +282,9 @@ class FitResult:
             _KINDS.get(kinds[i], TdfilterWarning) if i < len(kinds) else _category(w)
             for i, w in enumerate(self.warnings)
         ]
+        self._model: Any = None
+        self._record: Optional[Tuple[Any, Any, Any, Any]] = None
+        self._innovations: Optional[Dict[str, Any]] = None
         if warn:
             for w, category in zip(self.warnings, self.warning_categories):
                 warnings.warn(w, category, stacklevel=2)
@@ -310,8 +314,8 @@ class FitResult:
         approximation of the envelope at that level, exact where the likelihood is
         Gaussian); a parameter
         estimated online, the filter's ``mean ± z sd``. A delay's is the profile
-        likelihood-ratio interval, computed at 95 % only (NaN at another ``alpha``; the
-        profile is ``delay.profile``); NaN where an end is open.
+        likelihood-ratio interval at that level, from its profile
+        (``delay.profile``, :meth:`conf_int_delay`); NaN where an end is open.
 
         Parameters
         ----------
@@ -340,8 +344,7 @@ class FitResult:
             lo, hi = self._ci95[i]
             est = float(self._est[i])
             if self._scale[i] == "profile":
-                if math.isclose(alpha, 0.05):
-                    out[i] = (lo, hi)
+                out[i] = (lo, hi) if math.isclose(alpha, 0.05) else self.conf_int_delay(name, alpha)
             elif math.isclose(alpha, 0.05):
                 out[i] = (lo, hi)
             elif self._scale[i] == "log" and est > 0 and lo > 0:
@@ -445,6 +448,420 @@ class FitResult:
         est = ", ".join(f"{k}={v:.4g}" for k, v in zip(self._names, self._est))
         return f"<FitResult {self.estimator}: {est}; llf={self.llf:.6g}, nobs={self.nobs}>"
 
+    # -- the fitted model carried forward (model.md §9, "The fitted model") ---------------
+
+    def _carry(self, model: Any, record: Tuple[Any, Any, Any, Any]) -> None:
+        """Keep the fitted model and the record it was fitted to (``Scenario.fit`` calls
+        it): what ``model``, ``forecast``, ``resid`` and the rest run on."""
+        self._model = model
+        self._record = record
+        self._innovations = None
+
+    @property
+    def model(self) -> Any:
+        """The fitted model: the scenario at every value the fit found (the delays at the
+        best candidates, each constant, the estimator), with the fit's uncertainty in its
+        ``[fit]`` table — the file ``tdfilter fit --save`` writes (model.md §9, "The
+        fitted model"). ``filter``, ``forecast``, ``simulate`` and ``fit`` run on it as on
+        any scenario; its log-likelihood on the record is ``llf``.
+
+        Returns
+        -------
+        Scenario
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], input_delay="1.4:1.7:0.05", fit=["a", "g"])
+        >>> again = fit.model.fit(sim["t"], sim["y1"], u=sim["u1"])
+        >>> bool(abs(again.llf - fit.llf) < 1e-6)
+        True
+        """
+        model = self._model
+        if model is None:
+            raise ValueError("this result carries no fitted model (it was made from a report: FitResult(dict)); "
+                             "Scenario.fit's results do")
+        return model
+
+    def _carried(self) -> Tuple[Any, Any, Any, Any]:
+        record = self._record
+        if record is None:
+            raise ValueError("this result carries no record (it was made from a report: FitResult(dict)); "
+                             "Scenario.fit's results do")
+        return record
+
+    def _times(self) -> Tuple[Any, np.ndarray, Any]:
+        """The record's index as given, its times in the model's unit, and the unit of
+        datetime times (None for numbers)."""
+        from . import _records
+        t, _, _, time_unit = self._carried()
+        if _pd is not None and isinstance(t, _pd.Index):
+            index: Any = t
+        elif _pd is not None and isinstance(t, _pd.Series):
+            index = _pd.Index(t.to_numpy())
+        else:
+            index = np.asarray(t)
+        floats = np.asarray(_records.times(t, time_unit, self.model.dt), dtype=float)
+        return index, floats, (_records._unit(time_unit) if time_unit is not None else None)
+
+    def _frame(self, columns: Dict[str, np.ndarray], index: Any, single: str) -> Any:
+        """``columns`` as a Series (one column, named ``single``'s) or a DataFrame."""
+        if _pd is None:
+            return dict(columns)
+        if len(columns) == 1:
+            (name, values), = columns.items()
+            return _pd.Series(values, index=index, name=name if single == "" else single)
+        return _pd.DataFrame(columns, index=index)
+
+    def _one_step(self) -> Dict[str, Any]:
+        if self._innovations is None:
+            t, y, u, time_unit = self._carried()
+            self._innovations = self.model.residuals(t, y, u=u, time_unit=time_unit)
+        return self._innovations
+
+    def _record_rows(self) -> Tuple[Any, np.ndarray, np.ndarray]:
+        """The record's rows the likelihood counts (after the burn-in): their index
+        labels, their grid rows in ``residuals``' tables, and the samples."""
+        _, y, _, _ = self._carried()
+        from . import _records
+        index, floats, _ = self._times()
+        r = self._one_step()
+        m = self.model.obs_dim
+        samples = np.asarray(_records.values(y, "y", "y", m), dtype=float).reshape(len(floats), m)
+        k = np.rint((floats - floats[0]) / self.model.dt).astype(np.int64) - int(r["burn_in"])
+        keep = k >= 0
+        labels = index[keep] if _pd is not None and isinstance(index, _pd.Index) else np.asarray(index)[keep]
+        return labels, k[keep], samples[keep]
+
+    @property
+    def fittedvalues(self) -> Any:
+        """The one-step predictions of the record's samples under the fitted model,
+        ``E[y_k | y_0 .. y_{k-1}]`` (the ``ekf``'s, or the fit's estimator's), indexed like
+        the record from the end of the burn-in.
+
+        Returns
+        -------
+        pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+            A Series ``y1`` for one observed component, a DataFrame ``y1 .. yM`` for more
+            (a dict without pandas).
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> len(fit.fittedvalues) == len(sim["t"])
+        True
+        """
+        labels, rows, _ = self._record_rows()
+        fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
+        return self._frame({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels, "")
+
+    @property
+    def resid(self) -> Any:
+        """The one-step residuals ``y_k − E[y_k | y_0 .. y_{k-1}]`` of the record under the
+        fitted model (NaN where a sample is missing), indexed like the record from the end
+        of the burn-in; ``model.residuals`` gives them normalised, with their checks.
+
+        Returns
+        -------
+        pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> bool(abs(float(fit.resid.mean())) < 0.05)
+        True
+        """
+        labels, rows, samples = self._record_rows()
+        fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
+        e = samples - fitted
+        return self._frame({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels, "")
+
+    def cov_params(self) -> Any:
+        """The covariance of the estimates: ``bse_i bse_j corr_ij`` over ``params`` (the
+        correlations of the report; where a delay is profiled, those of the constants
+        with it profiled, model.md §9), the delta method's on each constant's own scale.
+        NaN in a row without a standard error (a delay, whose uncertainty is its
+        likelihood-ratio interval; a constant on an edge).
+
+        Returns
+        -------
+        pandas.DataFrame or numpy.ndarray
+            Rows and columns ``params``' names.
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a", "g"])
+        >>> cov = fit.cov_params()
+        >>> bool(abs(cov.loc["a", "a"] - fit.bse["a"] ** 2) < 1e-12)
+        True
+        """
+        names = self._names
+        k = len(names)
+        corr = np.full((k, k), np.nan)
+        np.fill_diagonal(corr, 1.0)
+        c = self._report.get("correlation") or {}
+        given = list(c.get("names") or [])
+        matrix = c.get("matrix") or []
+        for i, a in enumerate(given):
+            for j, b in enumerate(given):
+                if a in names and b in names and matrix[i][j] is not None:
+                    corr[names.index(a), names.index(b)] = float(matrix[i][j])
+        cov = corr * np.outer(self._se, self._se)
+        if _pd is not None:
+            return _pd.DataFrame(cov, index=names, columns=names)
+        return cov
+
+    def get_forecast(self, steps: int = 1, u: Any = None) -> "Forecast":
+        """The forecast of the next ``steps`` samples past the record under the fitted
+        model (statsmodels' ``get_forecast``): means, standard errors and bands.
+
+        Parameters
+        ----------
+        steps : int, default 1
+            Samples ahead: the first at the time after the record's last, one ``dt`` apart.
+        u : array_like, optional
+            A model with a known input: its planned values over those ``steps`` samples
+            (shape ``(steps,)`` or ``(steps, L)``, e.g. a set-point schedule); without it,
+            or past its last row, the record's last input is held, with a warning.
+
+        Returns
+        -------
+        Forecast
+            ``predicted_mean``, ``se_mean``, ``conf_int(alpha)``, ``summary_frame(alpha)``,
+            indexed from the time after the record's last (datetimes where the record's
+            times were).
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> frame = fit.get_forecast(5, u=[1.0] * 5).summary_frame()
+        >>> list(frame.columns)
+        ['mean', 'mean_se', 'mean_ci_lower', 'mean_ci_upper']
+        """
+        if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+            raise ValueError(f"steps = {steps!r}: expected a whole number of samples >= 1")
+        steps = int(steps)
+        t, y, u0, time_unit = self._carried()
+        model = self.model
+        full = u0
+        if u is not None:
+            if u0 is None:
+                raise ValueError("u: the fitted model has no known input (bu, bu_delay or du, model.md §12)")
+            given = np.asarray(u0, dtype=float)
+            ahead = np.asarray(u, dtype=float)
+            width = given.shape[1] if given.ndim == 2 else 1
+            if ahead.ndim > 2 or ahead.size % width or ahead.size // width > steps:
+                raise ValueError(f"u: expected at most {steps} rows of {width} planned inputs, got shape {ahead.shape}")
+            full = np.concatenate([given.reshape(-1, width), ahead.reshape(-1, width)])
+            if given.ndim == 1:
+                full = full.ravel()
+        f = model.forecast(t, y, horizon=steps * model.dt, u=full, time_unit=time_unit)
+        index, floats, unit = self._times()
+        last = np.asarray(index)[-1]
+        if unit is not None:
+            # one dt in nanoseconds: a timedelta64 in the unit itself would truncate dt
+            step = float(unit / np.timedelta64(1, "ns")) * model.dt
+            offsets = [np.timedelta64(int(round((j + 1) * step)), "ns") for j in range(steps)]
+            labels: Any = np.asarray([np.datetime64(last) + a if np.asarray(index).dtype.kind == "M"
+                                      else np.timedelta64(last) + a for a in offsets])
+            if _pd is not None:
+                labels = _pd.Index(labels)
+        else:
+            labels = floats[-1] + model.dt * np.arange(1, steps + 1)
+        m = model.obs_dim
+        mean = {f"y{i + 1}": np.asarray(f[f"m_y{i + 1}"][:steps]) for i in range(m)}
+        var = {f"y{i + 1}": np.asarray(f[f"var_y{i + 1}"][:steps]) for i in range(m)}
+        return Forecast(mean, var, labels)
+
+    def forecast(self, steps: int = 1, u: Any = None) -> Any:
+        """The predicted means of the next ``steps`` samples under the fitted model
+        (statsmodels' ``forecast``): ``get_forecast(steps, u).predicted_mean``.
+
+        Parameters
+        ----------
+        steps : int, default 1
+        u : array_like, optional
+            The planned input over the horizon (see ``get_forecast``).
+
+        Returns
+        -------
+        pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> len(fit.forecast(3, u=[0.0, 0.0, 0.0]))
+        3
+        """
+        return self.get_forecast(steps, u).predicted_mean
+
+    def simulate(self, seed: Optional[int] = None, **options: Optional[int]) -> Any:
+        """A record simulated from the fitted model (``model.simulate``): its ``[truth]``
+        at the fitted values, over the scenario's horizon.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Default the scenario's.
+        **options : int
+            As ``Scenario.simulate``.
+
+        Returns
+        -------
+        Run
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> len(fit.simulate(seed=3)["t"]) == len(sim["t"])
+        True
+        """
+        return self.model.simulate(seed=seed, **options)
+
+    def conf_int_delay(self, name: str, alpha: float) -> Tuple[float, float]:
+        """The likelihood-ratio interval of the profiled delay ``name`` at level
+        ``1 - alpha``, from its profile (``{h : 2 (llf - l(h)) <= χ²₁(1 - alpha)}``);
+        NaN at an end open at the candidate range.
+
+        Parameters
+        ----------
+        name : str
+            ``"delay"`` or ``"input_delay"``.
+        alpha : float
+
+        Returns
+        -------
+        tuple of float
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/delayed-feedback.toml")
+        >>> sim = s.simulate(seed=1)
+        >>> fit = s.fit(sim["t"], sim["y1"], delay="1.0:1.8:0.02")
+        >>> lo, hi = fit.conf_int_delay("delay", 0.5)
+        >>> bool(lo < fit.params["delay"] < hi)
+        True
+        """
+        from ._tdfilter import _lr_interval
+        d = {"delay": self.delay, "input_delay": self.input_delay}.get(name)
+        if d is None:
+            raise ValueError(f"{name!r}: not a profiled delay of this fit ({', '.join(n for n in ('delay', 'input_delay') if getattr(self, n) is not None) or 'none'})")
+        lo, hi = _lr_interval([float(v) for v in d.grid], [float(v) for v in d.loglik], 1.0 - alpha,
+                              name == "input_delay")
+        return (_nan(lo), _nan(hi))
+
+
+class Forecast:
+    """What :meth:`FitResult.get_forecast` gives, shaped like statsmodels'
+    ``PredictionResults``: the predicted means of the samples and their standard errors
+    (the observation noise of one sample included), indexed from the time after the
+    record's last.
+
+    Attributes
+    ----------
+    predicted_mean : pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+    se_mean : pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+    var_pred_mean : pandas.Series or pandas.DataFrame, or dict of numpy.ndarray
+    """
+
+    def __init__(self, mean: Dict[str, np.ndarray], var: Dict[str, np.ndarray], index: Any):
+        self._mean, self._var, self.index = mean, var, index
+        se = {k: np.sqrt(np.maximum(v, 0.0)) for k, v in var.items()}
+        self._se = se
+        self.predicted_mean = self._shape(mean)
+        self.var_pred_mean = self._shape(var)
+        self.se_mean = self._shape(se)
+
+    def _shape(self, columns: Dict[str, np.ndarray]) -> Any:
+        if _pd is None:
+            return dict(columns)
+        if len(columns) == 1:
+            (name, values), = columns.items()
+            return _pd.Series(values, index=self.index, name=name)
+        return _pd.DataFrame(columns, index=self.index)
+
+    def conf_int(self, alpha: float = 0.05) -> Any:
+        """The ``1 - alpha`` bands ``mean ± z se`` of each sample.
+
+        Parameters
+        ----------
+        alpha : float, default 0.05
+
+        Returns
+        -------
+        pandas.DataFrame or dict of numpy.ndarray
+            Columns ``lower y1``, ``upper y1``, … (statsmodels' names).
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> list(fit.get_forecast(2).conf_int().columns)
+        ['lower y1', 'upper y1']
+        """
+        if not 0.0 < alpha < 1.0:
+            raise ValueError(f"alpha = {alpha}: expected 0 < alpha < 1")
+        z = NormalDist().inv_cdf(1.0 - alpha / 2.0)
+        out: Dict[str, np.ndarray] = {}
+        for k in self._mean:
+            out[f"lower {k}"] = self._mean[k] - z * self._se[k]
+            out[f"upper {k}"] = self._mean[k] + z * self._se[k]
+        if _pd is None:
+            return out
+        return _pd.DataFrame(out, index=self.index)
+
+    def summary_frame(self, alpha: float = 0.05, endog: int = 0) -> Any:
+        """One sample's forecast as statsmodels' ``summary_frame``: ``mean``, ``mean_se``,
+        ``mean_ci_lower``, ``mean_ci_upper``.
+
+        Parameters
+        ----------
+        alpha : float, default 0.05
+        endog : int, default 0
+            Which observed component (``y1`` is 0).
+
+        Returns
+        -------
+        pandas.DataFrame or dict of numpy.ndarray
+
+        Examples
+        --------
+        >>> s = Scenario.load("examples/dead-time.toml")
+        >>> sim = s.simulate(seed=2)
+        >>> fit = s.fit(sim["t"], sim["y1"], u=sim["u1"], fit=["a"])
+        >>> f = fit.get_forecast(3).summary_frame(alpha=0.1)
+        >>> bool((f["mean_ci_lower"] < f["mean"]).all())
+        True
+        """
+        if not 0.0 < alpha < 1.0:
+            raise ValueError(f"alpha = {alpha}: expected 0 < alpha < 1")
+        key = f"y{endog + 1}"
+        if key not in self._mean:
+            raise ValueError(f"endog = {endog}: the model observes {len(self._mean)} components")
+        z = NormalDist().inv_cdf(1.0 - alpha / 2.0)
+        mean, se = self._mean[key], self._se[key]
+        out = {"mean": mean, "mean_se": se, "mean_ci_lower": mean - z * se, "mean_ci_upper": mean + z * se}
+        if _pd is None:
+            return out
+        return _pd.DataFrame(out, index=self.index)
+
+    def __repr__(self) -> str:
+        return f"<Forecast of {len(next(iter(self._mean.values())))} samples of {', '.join(self._mean)}>"
+
 
 class FitSummary:
     """The text of :meth:`FitResult.summary` (``str()`` or ``as_text()``)."""
@@ -481,6 +898,14 @@ class FitSummary:
         lines.append(rule)
         if any(m == "profile" for m in r._method):
             lines.append("A delay's interval is the profile likelihood ratio's (95 %); its std err is not defined.")
+        if r._record is not None:
+            # the residual checks of the fitted model, as statsmodels prints its diagnostics
+            checks = r._one_step()
+            for k, check in enumerate(checks["components"]):
+                lines.append(f"y{k + 1}: Ljung-Box (L{checks['lags']}) (Q): {check['ljung_box']:.2f}   Prob(Q): "
+                             f"{check['p_value']:.3f}   innovations' mean {check['mean']:.3f}, variance "
+                             f"{check['variance']:.3f} (0 and 1 for a right model)")
+            lines.append(rule)
         if r.warnings:
             lines.append("Warnings:")
             lines.extend(f"[{k}] {w}" for k, w in enumerate(r.warnings, 1))

@@ -143,6 +143,24 @@ impl Record {
                 message: format!("{} values are not {rows} rows of {l} inputs", u.len()),
             });
         }
+        self.with_planned_input(l, u)
+    }
+
+    /// The same record with the known input `u` over its rows and any number of rows past
+    /// its last: a planned input (a set-point schedule) that a forecast reads past the
+    /// record, holding its last row beyond it (model.md §11). `L` values a row, finite,
+    /// at least the record's rows.
+    pub fn with_planned_input(self, l: usize, u: Vec<f64>) -> Result<Self> {
+        let rows = self.steps();
+        if l == 0 || !u.len().is_multiple_of(l) || u.len() < rows * l {
+            return Err(Error::Invalid {
+                what: "record input".into(),
+                message: format!(
+                    "{} values are not at least {rows} rows of {l} inputs",
+                    u.len()
+                ),
+            });
+        }
         if let Some(i) = u.iter().position(|v| !v.is_finite()) {
             return Err(Error::NonFinite {
                 what: "record input (a known input cannot be missing)".into(),
@@ -158,6 +176,12 @@ impl Record {
         (self.l > 0)
             .then(|| self.u.get(k * self.l..(k + 1) * self.l))
             .flatten()
+    }
+
+    /// The rows of the input: the record's, and those planned past it
+    /// ([`Record::with_planned_input`]); 0 without an input.
+    pub fn input_rows(&self) -> usize {
+        self.u.len().checked_div(self.l).unwrap_or(0)
     }
 
     /// The number of inputs `L` (0 without an input).

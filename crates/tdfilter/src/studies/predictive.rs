@@ -94,8 +94,9 @@ impl<F: FnMut(&Prediction) -> Result<()>> Sink for Predictions<'_, F> {
 }
 
 /// A record followed by rows with every sample missing (a pure prediction, model.md §10)
-/// and the last input held (model.md §12): the source of a forecast, which never
-/// materialises the rows past the record.
+/// and its planned input ([`Record::with_planned_input`]), the last row of the input held
+/// past it (model.md §12): the source of a forecast, which never materialises the rows
+/// past the record.
 struct PastTheRecord<'a> {
     record: &'a Record,
 }
@@ -117,7 +118,7 @@ impl Source for PastTheRecord<'_> {
     }
     fn input(&self, k: usize) -> Option<&[f64]> {
         self.record
-            .input(k.min(self.record.steps().saturating_sub(1)))
+            .input(k.min(self.record.input_rows().saturating_sub(1)))
     }
 }
 
@@ -229,7 +230,8 @@ pub struct OnRecord<'a> {
 
 /// The forecast of `steps` steps past the end of `record`, streamed: the estimator
 /// (`spec`, from `prior`, on the record's grid) run over the record and on with every
-/// sample missing and the last input held, each prediction handed to `each` as it is
+/// sample missing and the record's planned input ([`Record::with_planned_input`]; its
+/// last row held past it), each prediction handed to `each` as it is
 /// made (memory flat in `steps`). Prediction 0 is at `t_R`, the state after the record's
 /// last sample (the one-step prediction); prediction `j` is at `t_R + j dt`,
 /// `j = 0..=steps`. Stops with [`Error::Cancelled`] soon after `cancel` is set.
@@ -317,6 +319,9 @@ pub struct Residuals {
     /// components, one column per component (`NaN` where it was not observed); rows
     /// from the end of the burn-in.
     pub e: Vec<Vec<f64>>,
+    /// The one-step predictions `ŷ_k = A0 + A m_k` (`+ du u_k`), every component, the rows
+    /// of [`Residuals::e`]: a fit's fitted values, `y_k − ŷ_k` its raw residuals.
+    pub fitted: Vec<Vec<f64>>,
     /// The samples left out at the start (the diffuse start's burn-in).
     pub burn_in: usize,
     /// Per component: the mean, the variance (both 0 and 1 for a correct model), and the
@@ -384,6 +389,7 @@ struct Innovations<'a> {
     r_dt: DMatrix<f64>,
     rows: usize,
     e: Vec<Vec<f64>>,
+    fitted: Vec<Vec<f64>>,
 }
 
 #[cfg(feature = "optimise")]
@@ -424,6 +430,7 @@ impl Sink for Innovations<'_> {
             }
         }
         self.e.push(e);
+        self.fitted.push(mean.iter().copied().collect());
         Ok(())
     }
 }
@@ -451,6 +458,7 @@ pub fn residuals(on: &OnRecord<'_>, lags: Option<usize>) -> Result<Residuals> {
         r_dt: noise_per_sample(model, record.dt()),
         rows: r,
         e: Vec::with_capacity(r),
+        fitted: Vec::with_capacity(r),
     };
     let burn_in = run_over(
         model,
@@ -461,6 +469,7 @@ pub fn residuals(on: &OnRecord<'_>, lags: Option<usize>) -> Result<Residuals> {
         &mut sink,
     )?;
     let e: Vec<Vec<f64>> = sink.e.split_off(burn_in.min(sink.e.len()));
+    let fitted = sink.fitted.split_off(burn_in.min(sink.fitted.len()));
     let m = record.obs_dim();
     let series: Vec<Vec<f64>> = (0..m)
         .map(|c| e.iter().map(|row| row[c]).filter(|v| !v.is_nan()).collect())
@@ -473,6 +482,7 @@ pub fn residuals(on: &OnRecord<'_>, lags: Option<usize>) -> Result<Residuals> {
         .collect::<Result<_>>()?;
     Ok(Residuals {
         e,
+        fitted,
         burn_in,
         components,
         lags,

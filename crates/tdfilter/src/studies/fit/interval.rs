@@ -43,7 +43,12 @@ pub(super) const CONSTANT_INPUT: &str = "the input is constant over the record: 
 /// — a dead time may lie between them, where the profile was not evaluated, so the ends
 /// interpolated between candidates would claim more than the grid shows.
 pub fn dead_time_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
-    let mut d = delay_estimate(delays, loglik)?;
+    dead_time_estimate_at(delays, loglik, HALF_CHI2_95)
+}
+
+/// [`dead_time_estimate`] with the interval cut `half` below the peak (`χ²₁(1 − α)/2`).
+fn dead_time_estimate_at(delays: &[f64], loglik: &[f64], half: f64) -> Option<DelayEstimate> {
+    let mut d = delay_estimate_at(delays, loglik, half)?;
     if d.coarse
         && let Some(i) = delays.iter().position(|&h| h == d.grid_best.0)
     {
@@ -59,6 +64,56 @@ pub fn dead_time_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimat
 /// [`DelayEstimate`]); `None` unless some `ℓ` is finite. A candidate whose `ℓ` is not
 /// finite (the estimator failed there) counts as outside every interval.
 pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
+    delay_estimate_at(delays, loglik, HALF_CHI2_95)
+}
+
+/// The likelihood-ratio interval `{h : 2 (ℓ_ref − ℓ(h)) <= χ²₁(level)}` of a profile at
+/// another `level` than 95 % (`0 < level < 1`): the same estimate, peak and rules as
+/// [`delay_estimate`] (or [`dead_time_estimate`] for a dead time's), cut `χ²₁(level)/2`
+/// below the peak; `None` at an open end. What Python's `conf_int(alpha)` gives a delay.
+#[cfg(feature = "optimise")]
+pub fn lr_interval(
+    delays: &[f64],
+    loglik: &[f64],
+    level: f64,
+    kind: DelayKind,
+) -> Result<(Option<f64>, Option<f64>)> {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    if !(level > 0.0 && level < 1.0) {
+        return Err(Error::Invalid {
+            what: "level".into(),
+            message: format!("{level}: expected 0 < level < 1"),
+        });
+    }
+    let z = Normal::standard().inverse_cdf(0.5 + level / 2.0);
+    let half = z * z / 2.0;
+    let at = |half: f64| match kind {
+        DelayKind::Input => dead_time_estimate_at(delays, loglik, half),
+        _ => delay_estimate_at(delays, loglik, half),
+    };
+    let (Some(d), Some(d95)) = (at(half), at(HALF_CHI2_95)) else {
+        return Err(Error::Invalid {
+            what: "profile".into(),
+            message: "no candidate has a finite log-likelihood".into(),
+        });
+    };
+    // nested in the 95 % interval as the levels are: a grid too coarse for the narrower
+    // cut reaches the neighbouring candidates, which must not make it the wider
+    let ((lo, hi), (lo95, hi95)) = (d.ci95, d95.ci95);
+    Ok(if half < HALF_CHI2_95 {
+        (
+            lo.map(|l| lo95.map_or(l, |b| l.max(b))),
+            hi.map(|h| hi95.map_or(h, |b| h.min(b))),
+        )
+    } else {
+        (
+            lo95.and(lo).map(|l| lo95.map_or(l, |b| l.min(b))),
+            hi95.and(hi).map(|h| hi95.map_or(h, |b| h.max(b))),
+        )
+    })
+}
+
+fn delay_estimate_at(delays: &[f64], loglik: &[f64], half: f64) -> Option<DelayEstimate> {
     let n = loglik.len().min(delays.len());
     let best = (0..n)
         .filter(|&i| loglik[i].is_finite())
@@ -86,7 +141,7 @@ pub fn delay_estimate(delays: &[f64], loglik: &[f64]) -> Option<DelayEstimate> {
             }
         }
     }
-    let cut = top - HALF_CHI2_95;
+    let cut = top - half;
     let below = |i: usize| loglik[i] < cut || loglik[i].is_nan();
     let cross = |i: usize, j: usize| {
         // between candidates i (inside) and j (outside)

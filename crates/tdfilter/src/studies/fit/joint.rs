@@ -78,8 +78,9 @@ pub fn check_joint_grid(delays: usize, input_delays: usize) -> Result<usize> {
 }
 
 impl Problem {
-    /// The same problem with the input's dead time held at `tau` (its cancel flag kept).
-    pub(super) fn at_input_delay(&self, tau: f64) -> Result<Self> {
+    /// The same problem with the input's dead time held at `tau` (its cancel flag kept):
+    /// a joint profile's row, a fitted model's forecast and residuals.
+    pub fn at_input_delay(&self, tau: f64) -> Result<Self> {
         let mut system = self.system.clone();
         system.state.input_delay = Some(tau);
         let mut at = Self::new(
