@@ -361,16 +361,6 @@ use summary::{_summary_from_state, Summary};
 /// What `__reduce__` returns: the constructor and its arguments.
 type Reduced<'py, T> = (Bound<'py, PyAny>, T);
 
-/// The estimators' names, as ``estimator=`` takes them (model.md §8).
-///
-/// Returns
-/// -------
-/// list of str
-///
-/// Examples
-/// --------
-/// >>> "gaussian-closure" in tdfilter.estimators()
-/// True
 /// The likelihood-ratio interval of a profiled delay at `level` (the core's
 /// `lr_interval`): what `FitResult.conf_int(alpha)` gives a delay; `None` at an open end.
 #[pyfunction]
@@ -389,6 +379,16 @@ fn _lr_interval(
     lr_interval(&grid, &loglik, level, kind).map_err(scenario_error)
 }
 
+/// The estimators' names, as ``estimator=`` takes them (model.md §8).
+///
+/// Returns
+/// -------
+/// list of str
+///
+/// Examples
+/// --------
+/// >>> "gaussian-closure" in tdfilter.estimators()
+/// True
 #[pyfunction]
 fn estimators() -> Vec<&'static str> {
     Estimator::ALL.iter().map(|e| e.name()).collect()
