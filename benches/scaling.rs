@@ -38,7 +38,7 @@ fn chain(blocks: usize, delay: f64) -> tdfilter::ExtendedModel {
     }
     extend(&fixtures::system(
         tdfilter::model::StateEquation {
-            delay,
+            delay: Some(delay),
             a0: vec![k(0.0); n],
             a,
             a_delay,
@@ -233,7 +233,7 @@ fn ekf_steady(c: &mut Criterion) {
         let delay = d as f64 * DT;
         let system = fixtures::system(
             tdfilter::model::StateEquation {
-                delay,
+                delay: Some(delay),
                 a0: vec![Entry::Known(0.0); 2],
                 a: vec![
                     vec![Entry::Known(0.0), Entry::Known(1.0)],

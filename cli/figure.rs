@@ -57,10 +57,10 @@ pub struct Collector {
 }
 
 impl Collector {
-    /// For a run on `run`'s grid.
-    pub fn new(names: Vec<String>, n: usize, run: &RunConfig) -> Self {
-        let end = run.t0 + run.steps as f64 * run.dt;
-        let thinning = Thinning::new(run.steps, MAX_POINTS).with_tail(end - TAIL - run.dt);
+    /// For a run of `steps` steps on `run`'s grid.
+    pub fn new(names: Vec<String>, n: usize, run: &RunConfig, steps: usize) -> Self {
+        let end = run.t0 + steps as f64 * run.dt;
+        let thinning = Thinning::new(steps, MAX_POINTS).with_tail(end - TAIL - run.dt);
         Self {
             tracks: Tracks::new(1, names.len(), thinning),
             names,

@@ -24,15 +24,16 @@ fn theta_rmse(fractions: &[f64]) -> Vec<f64> {
     for seed in 0..SEEDS {
         let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
         let mut source = v.simulation(seed).unwrap();
-        run::<_, _, tdfilter::Error>(&mut source, &mut [], v.run.steps, &mut record).unwrap();
-        let truth = record.truth(v.run.steps).unwrap()[theta];
+        run::<_, _, tdfilter::Error>(&mut source, &mut [], v.run.steps.unwrap(), &mut record)
+            .unwrap();
+        let truth = record.truth(v.run.steps.unwrap()).unwrap()[theta];
         for (f, fraction) in fractions.iter().enumerate() {
             let mut mask = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + seed);
             let mut est = v
                 .estimator(EstimatorSpec::new(Estimator::GaussianClosure, seed))
                 .unwrap();
             let mut y = vec![0.0; v.model.obs_dim()];
-            for k in 0..v.run.steps {
+            for k in 0..v.run.steps.unwrap() {
                 y.copy_from_slice(record.sample(k).unwrap());
                 if mask.random::<f64>() < *fraction {
                     y.fill(f64::NAN);

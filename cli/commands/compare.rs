@@ -126,7 +126,8 @@ fn report(
         s,
         "{file}: {} runs x {} steps (dt = {}, d = {}), seed {seed}, {} particles for pf; wall {total:.2} s",
         args.runs,
-        v.run.steps,
+        // the study refused a scenario without a horizon before any run
+        v.run.steps.unwrap_or(0),
         v.run.dt,
         v.run.delays.state,
         args.options

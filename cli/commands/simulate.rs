@@ -33,7 +33,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let file = args.scenario.display();
     let seed = args.seed.unwrap_or(v.run.seed);
-    let spec = crate::estimator_spec(&v, &args.est, seed, v.run.steps)?;
+    let steps = v.run.horizon_steps().with_context(|| format!("{file}"))?;
+    let spec = crate::estimator_spec(&v, &args.est, seed, steps)?;
     let mut estimators = [v.estimator(spec).with_context(|| format!("{file}"))?];
     let mut source = v.simulation(seed).with_context(|| format!("{file}"))?;
 
@@ -42,13 +43,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut collector = args
         .plot
         .as_ref()
-        .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run));
+        .map(|_| Collector::new(v.model.state_names(), v.model.n, &v.run, steps));
     let mut sink = EstimateRows::new(out, target.clone(), layout(&v), args.diagnostics)?
         .strict(args.est.strict)
-        .progress(v.run.steps + 1)
+        .progress(steps + 1)
         .collect(collector.as_mut());
-    let result =
-        run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, v.run.steps, &mut sink);
+    let result = run_rows::<_, _, anyhow::Error>(&mut source, &mut estimators, steps, &mut sink);
     // A run or write error drops `out` (its temporary file goes, the old file stays).
     let (out, failure) = sink.conclude(result, spec.estimator)?;
     out.finish()?;

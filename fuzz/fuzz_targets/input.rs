@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(scenario) = toml::from_str::<Tables>(text) else { return };
     let signal = scenario.input;
     let Ok(grid) = Grid::new(scenario.run.t0, scenario.run.dt) else { return };
-    let steps = scenario.run.horizon / scenario.run.dt;
+    let steps = scenario.run.horizon.unwrap_or(0.0) / scenario.run.dt;
     let rows = if steps.is_finite() && steps >= 0.0 {
         (steps.round() as usize).saturating_add(1).min(4000)
     } else {

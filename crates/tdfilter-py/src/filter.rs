@@ -43,7 +43,7 @@ impl Scenario {
     ) -> PyResult<Run> {
         let options = options_from_keywords(options)?;
         let seed = whole(seed, "seed")?.unwrap_or(self.v.run.seed);
-        let steps = self.v.run.steps;
+        let steps = self.v.run.horizon_steps().map_err(scenario_error)?;
         let spec = self.spec(estimator, options, seed, steps)?;
         let columns = Columns::new(TableLayout::simulation_of(&self.v.model));
         let v = &self.v;

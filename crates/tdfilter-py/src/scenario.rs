@@ -224,9 +224,10 @@ impl Scenario {
         self.v.run.seed
     }
 
-    /// The number of steps `K` of a simulation.
+    /// The number of steps `K` of a simulation; ``None`` without ``[run] horizon`` (a
+    /// record gives its own length).
     #[getter]
-    fn steps(&self) -> usize {
+    fn steps(&self) -> Option<usize> {
         self.v.run.steps
     }
 
@@ -253,7 +254,7 @@ impl Scenario {
     /// 2.0
     fn with_delay(&self, h: f64) -> PyResult<Self> {
         let mut toml = self.toml.clone();
-        toml.model.delay = h;
+        toml.model.delay = Some(h);
         Self::from_parsed(toml, self.text.clone(), (Some(h), self.overrides.1))
     }
 
@@ -330,7 +331,7 @@ impl Scenario {
             m.inputs(),
             m.delays.state,
             self.v.run.dt,
-            self.v.run.steps,
+            self.v.run.steps.map_or("None".into(), |k| k.to_string()),
             self.v.run.seed
         )
     }

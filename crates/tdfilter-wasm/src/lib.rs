@@ -141,7 +141,8 @@ fn page_options() -> tdfilter::Result<EstimatorOptions> {
 /// [`MAX_PF_OPERATIONS`]). The message says what it would take and what to change.
 /// Memory is the library's own check (`spec.max_memory`, [`MAX_MEMORY`] in the page).
 pub fn over_budget(v: &Validated, spec: &EstimatorSpec) -> Option<String> {
-    let (n, steps) = (v.model.dim(), v.run.steps);
+    // without a horizon nothing runs (the simulation refuses it, naming run.horizon)
+    let (n, steps) = (v.model.dim(), v.run.steps.unwrap_or(0));
     let (r, d) = (v.model.delayed_components(), v.run.delays.state);
     let operations = spec.work_per_step(n, d, r) * steps as f64;
     match spec.estimator {
@@ -175,7 +176,7 @@ pub fn run_estimators(
 ) -> Result<RunData, tdfilter::Error> {
     let v = Scenario::from_toml(toml)?.validate()?;
     let truth = page_checks(&v)?;
-    let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
+    let (n, steps, seed) = (v.model.dim(), v.run.horizon_steps()?, v.run.seed);
     let (mut built, slot, tracks) = prepare(&v, estimators)?;
     if built.is_empty()
         && let Some(reason) = tracks.iter().find_map(|t: &Track| t.error.clone())
@@ -237,7 +238,7 @@ fn page_checks(v: &Validated) -> tdfilter::Result<&tdfilter::case::ValidatedTrut
         what: "truth".into(),
         message: "the demo needs a [truth] table".into(),
     })?;
-    let steps = v.run.steps;
+    let steps = v.run.horizon_steps()?;
     if steps > MAX_STEPS {
         return Err(tdfilter::Error::Invalid {
             what: "run.horizon".into(),
@@ -261,7 +262,7 @@ fn prepare(
     Vec<Option<usize>>,
     Vec<Track>,
 )> {
-    let (n, steps, seed) = (v.model.dim(), v.run.steps, v.run.seed);
+    let (n, steps, seed) = (v.model.dim(), v.run.horizon_steps()?, v.run.seed);
     let mut built = Vec::new();
     let mut slot = Vec::new();
     let mut tracks = Vec::new();
@@ -534,10 +535,10 @@ fn js_error(e: tdfilter::Error) -> JsError {
 /// the estimator is over the page's budget.
 pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String> {
     let v = Scenario::from_toml(toml)?.validate()?;
-    let seed = v.run.seed;
+    let (seed, steps) = (v.run.seed, v.run.horizon_steps()?);
     // the CLI's defaults (its particle count), within the page's memory budget
     let spec = EstimatorSpec::new(estimator, seed)
-        .horizon(v.run.steps)
+        .horizon(steps)
         .max_memory(MAX_MEMORY);
     if let Some(why) = over_budget(&v, &spec) {
         return Err(tdfilter::Error::Invalid {
@@ -548,12 +549,7 @@ pub fn simulate_csv(toml: &str, estimator: Estimator) -> tdfilter::Result<String
     let mut estimators = [v.estimator(spec)?];
     let layout = tdfilter::run::TableLayout::simulation_of(&v.model);
     let mut sink = tdfilter::io::csv::TableWriter::new(Vec::new(), layout).map_err(csv_error)?;
-    run_rows::<_, _, tdfilter::Error>(
-        &mut v.simulation(seed)?,
-        &mut estimators,
-        v.run.steps,
-        &mut sink,
-    )?;
+    run_rows::<_, _, tdfilter::Error>(&mut v.simulation(seed)?, &mut estimators, steps, &mut sink)?;
     let bytes = sink.into_inner().map_err(csv_error)?;
     String::from_utf8(bytes).map_err(|e| csv_error(std::io::Error::other(e)))
 }

@@ -19,8 +19,9 @@ pub struct RunConfig {
     pub t0: f64,
     /// `dt`.
     pub dt: f64,
-    /// Number of steps `K = round(horizon / dt)`: rows `k = 0..=K`.
-    pub steps: usize,
+    /// Number of steps `K = round(horizon / dt)` of a simulation: rows `k = 0..=K`;
+    /// `None` without `[run] horizon` (a record gives its own length).
+    pub steps: Option<usize>,
     /// The delays in steps of the integration grid `dt / substeps`: `d = h substeps / dt`,
     /// and the dead time's whole steps and fraction.
     pub delays: DelaySteps,
@@ -33,6 +34,17 @@ pub struct RunConfig {
     pub grid: Grid,
     /// The most memory one estimator may take, in bytes.
     pub max_memory: u64,
+}
+
+impl RunConfig {
+    /// The number of steps `K` of a run the scenario makes itself (a simulation): an error
+    /// naming `run.horizon` without one.
+    pub fn horizon_steps(&self) -> Result<usize> {
+        self.steps.ok_or_else(|| Error::Invalid {
+            what: "run.horizon".into(),
+            message: "missing field `horizon`: a simulation needs the length of its run, T - t0 (filter, fit and forecast take it from the record)".into(),
+        })
+    }
 }
 
 /// A validated scenario: what the filter, the simulator and the adapters consume.
@@ -83,8 +95,9 @@ impl Validated {
         })?;
         // the simulator's delay history: min(d, K) + 1 states of N, within the same limit
         // as an estimator's memory
+        let steps = self.run.horizon_steps()?;
         let n = self.run.substeps;
-        let inner_steps = self.run.steps.saturating_mul(n);
+        let inner_steps = steps.saturating_mul(n);
         let states = self.run.delays.state.min(inner_steps) as u128 + 1;
         let input = crate::estimators::input_history_bytes(
             &self.model,
@@ -110,13 +123,13 @@ impl Validated {
             &truth.truth,
             self.grid(),
             seed,
-            Some(self.run.steps),
+            Some(steps),
         )?;
         let simulation = Simulation::new(sim, self.model.dim(), self.model.obs_dim());
         match (&self.model.input, &self.input) {
             (None, _) => Ok(simulation),
             (Some(i), Some(signal)) => {
-                let u = signal.series(&self.grid(), self.run.steps + 1, i.inputs)?;
+                let u = signal.series(&self.grid(), steps + 1, i.inputs)?;
                 simulation.with_input(i.inputs, u)
             }
             (Some(_), None) => Err(Error::Invalid {
@@ -154,7 +167,8 @@ impl Record {
     /// `y_0 .. y_K` of its grid (what `tdfilter simulate` writes and `fit` then reads).
     pub fn simulated(v: &Validated, seed: u64) -> Result<Self> {
         let mut rec = Self::recording(v.grid(), v.model.dim(), v.model.obs_dim(), false);
-        crate::run::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], v.run.steps, &mut rec)?;
+        let steps = v.run.horizon_steps()?;
+        crate::run::run::<_, _, Error>(&mut v.simulation(seed)?, &mut [], steps, &mut rec)?;
         rec.finish(v.run.t0, v.run.dt)
     }
 }

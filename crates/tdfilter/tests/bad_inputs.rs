@@ -81,7 +81,7 @@ fn non_positive_dt_and_delay() {
     );
     let mut sys = common::paper_system(-1.0);
     assert!(matches!(extend(&sys), Err(Error::NotPositive { what, .. }) if what == "model.delay"));
-    sys.state.delay = 1.0;
+    sys.state.delay = Some(1.0);
     assert!(extend(&sys).is_ok());
 }
 

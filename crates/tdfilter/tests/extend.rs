@@ -51,7 +51,7 @@ fn paper_example_construction() {
 fn larger() -> LinearDelaySystem {
     LinearDelaySystem {
         state: tdfilter::model::StateEquation {
-            delay: 1.0,
+            delay: Some(1.0),
             a0: vec![K(2.0), U("alpha".into()), K(0.0)],
             a: vec![
                 vec![K(-1.0), K(0.0), K(0.0)],

@@ -110,8 +110,8 @@ fn an_optimum_on_the_explicit_steps_edge_names_the_constraint_and_has_no_standar
             ],
         )
         .unwrap();
-        let points = p.profile(&[nominal.model.delay]).unwrap();
-        p.report(&[nominal.model.delay], &points).unwrap()
+        let points = p.profile(&[nominal.model.delay.unwrap()]).unwrap();
+        p.report(&[nominal.model.delay.unwrap()], &points).unwrap()
     };
     let closure = fit(Estimator::GaussianClosure);
     let m = &closure.mle;
@@ -164,7 +164,7 @@ fn every_sample_counts_in_the_likelihood() {
             vec![],
         )
         .unwrap()
-        .loglik(s.model.delay, &[])
+        .loglik(s.model.delay.unwrap(), &[])
         .unwrap()
         .loglik
     };
@@ -195,8 +195,8 @@ fn an_intensity_that_runs_to_zero_is_on_its_bound_and_the_others_keep_their_erro
         ],
     )
     .unwrap();
-    let points = p.profile(&[s.model.delay]).unwrap();
-    let report = p.report(&[s.model.delay], &points).unwrap();
+    let points = p.profile(&[s.model.delay.unwrap()]).unwrap();
+    let report = p.report(&[s.model.delay.unwrap()], &points).unwrap();
     let m = &report.mle;
     assert!(m.values[0] < 1e-4, "{}", m.values[0]);
     let why = m.boundary[0].as_deref().expect("on its bound");

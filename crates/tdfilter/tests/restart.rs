@@ -32,7 +32,7 @@ fn rows(v: &Validated, estimator: &mut Box<dyn RuntimeFilter>, seed: u64) -> (Ve
     let outcome = run::<_, _, tdfilter::Error>(
         &mut source,
         std::slice::from_mut(estimator),
-        v.run.steps,
+        v.run.steps.unwrap(),
         &mut sink,
     )
     .unwrap();
@@ -51,7 +51,7 @@ fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
         }
         let text = std::fs::read_to_string(&path).unwrap();
         let mut toml = Scenario::from_toml(&text).unwrap();
-        toml.run.horizon = toml.run.horizon.min(400.0 * toml.run.dt);
+        toml.run.horizon = toml.run.horizon.map(|h| h.min(400.0 * toml.run.dt));
         let v = toml.validate().unwrap();
         for &e in Estimator::ALL {
             // a small particle filter: the point is the copy, not the estimate
@@ -63,10 +63,10 @@ fn a_restarted_estimator_is_the_one_built_anew_bit_for_bit() {
             };
             let spec = EstimatorSpec::new(e, 5)
                 .options(options)
-                .horizon(v.run.steps);
+                .horizon(v.run.steps.unwrap());
             let m = &v.model;
             let work = spec.work_per_step(m.dim(), v.run.delays.state, m.delayed_components());
-            if work * v.run.steps as f64 > 2e8 {
+            if work * v.run.steps.unwrap() as f64 > 2e8 {
                 continue; // the EKF of the paper's d = 5000: the same code on a smaller d
             }
             let Ok(mut used) = v.estimator(spec) else {

@@ -231,7 +231,7 @@ fn a_bilinear_model_never_freezes() {
     // θ unknown in the state (the paper's example): the linearisation changes every step
     let ext = tdfilter::model::extend(&common::system(
         tdfilter::model::StateEquation {
-            delay: 5.0 * DT,
+            delay: Some(5.0 * DT),
             a0: vec![tdfilter::model::Entry::Known(0.0)],
             a: vec![vec![tdfilter::model::Entry::Known(0.0)]],
             a_delay: vec![vec![tdfilter::model::Entry::Unknown("theta".into())]],

@@ -105,8 +105,10 @@ pub struct RunSection {
     /// Initial time (default 0).
     #[serde(default)]
     pub t0: f64,
-    /// Length of the run, `T - t0`.
-    pub horizon: f64,
+    /// Length of the run, `T - t0`: needed where a run's length is (a simulation, the
+    /// page); `filter`, `fit` and `forecast` take it from the record.
+    #[serde(default)]
+    pub horizon: Option<f64>,
     /// The step.
     pub dt: f64,
     /// Seed of the simulation (default 0).
@@ -242,7 +244,8 @@ impl Scenario {
 
         let r = &self.run;
         let t0 = finite_scalar("run.t0", r.t0)?;
-        for (what, v) in [("run.dt", r.dt), ("run.horizon", r.horizon)] {
+        for (what, v) in [("run.dt", Some(r.dt)), ("run.horizon", r.horizon)] {
+            let Some(v) = v else { continue };
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::NotPositive {
                     what: what.into(),
@@ -373,27 +376,33 @@ impl Scenario {
                 },
                 other => other,
             })?;
-        let steps = (r.horizon / r.dt).round();
-        if !(1.0..=1e12).contains(&steps) {
-            return Err(Error::Invalid {
-                what: "run.horizon".into(),
-                message: format!(
-                    "horizon / dt = {} steps: expected between 1 and 1e12",
-                    Num(steps)
-                ),
-            });
-        }
+        let steps = match r.horizon {
+            None => None,
+            Some(horizon) => {
+                let steps = (horizon / r.dt).round();
+                if !(1.0..=1e12).contains(&steps) {
+                    return Err(Error::Invalid {
+                        what: "run.horizon".into(),
+                        message: format!(
+                            "horizon / dt = {} steps: expected between 1 and 1e12",
+                            Num(steps)
+                        ),
+                    });
+                }
+                Some(steps as usize)
+            }
+        };
         let run = RunConfig {
             t0,
             dt: r.dt,
-            steps: steps as usize,
+            steps,
             delays,
             substeps,
             seed: r.seed,
             grid: Grid::new(t0, r.dt)?,
             max_memory: r.max_memory.unwrap_or(EstimatorSpec::DEFAULT_MAX_MEMORY),
         };
-        run.grid.check_resolution(t0 + r.horizon)?;
+        run.grid.check_resolution(t0 + r.horizon.unwrap_or(0.0))?;
 
         let truth = self
             .truth
@@ -408,8 +417,11 @@ impl Scenario {
                 });
             }
             (Some(_), Some(signal)) => {
-                // every field, checked once here for the run's rows
-                signal.check(&run.grid, run.steps + 1)?;
+                // every field, checked once here for the run's rows (without a horizon,
+                // when a simulation asks for them)
+                if let Some(steps) = run.steps {
+                    signal.check(&run.grid, steps + 1)?;
+                }
             }
             _ => {}
         }

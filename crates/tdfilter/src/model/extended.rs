@@ -356,22 +356,29 @@ pub const MAX_CONDITION: f64 = 1e12;
 /// Build the extended bilinear system of Theorem 2 from `sys`, validating it.
 pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     let st = &sys.state;
-    let n = st.a0.len();
+    // n from a0, or from a where a0 is left out (zeros)
+    let (n, n_from) = match st.a0.len() {
+        0 => (st.a.len(), "model.a"),
+        n => (n, "model.a0"),
+    };
     if n == 0 {
         return Err(Error::Length {
-            what: "model.a0".into(),
+            what: n_from.into(),
             expected: 1,
             found: 0,
         });
     }
-    if !(st.delay.is_finite() && st.delay > 0.0) {
+    let delay = sys.state_delay()?;
+    if !(delay.is_finite() && delay > 0.0) {
         return Err(Error::NotPositive {
             what: "model.delay".into(),
-            value: st.delay,
+            value: delay,
         });
     }
     check_entry_rows("model.a", &st.a, n)?;
-    check_entry_rows("model.a_delay", &st.a_delay, n)?;
+    if !st.a_delay.is_empty() {
+        check_entry_rows("model.a_delay", &st.a_delay, n)?;
+    }
     let values = &sys.values;
     for (name, &v) in values {
         if !sys.names().iter().any(|(n, _)| n == name) {
@@ -384,23 +391,30 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         known(&format!("parameters.{name}.value"), String::new(), v)?;
     }
     let b = rows_to_matrix("model.b", &st.b, n, None, values)?;
-    let m = sys.observation.a0.len();
+    let (m, m_from) = match sys.observation.a0.len() {
+        0 => (sys.observation.a.len(), "observation.a"),
+        m => (m, "observation.a0"),
+    };
     if m == 0 {
         return Err(Error::Length {
-            what: "observation.a0".into(),
+            what: m_from.into(),
             expected: 1,
             found: 0,
         });
     }
-    let obs_a0 = DVector::from_iterator(
-        m,
-        sys.observation
-            .a0
-            .iter()
-            .enumerate()
-            .map(|(i, e)| constant(values, "observation.a0", format!("[{i}]"), e))
-            .collect::<Result<Vec<f64>>>()?,
-    );
+    let obs_a0 = if sys.observation.a0.is_empty() {
+        DVector::zeros(m)
+    } else {
+        DVector::from_iterator(
+            m,
+            sys.observation
+                .a0
+                .iter()
+                .enumerate()
+                .map(|(i, e)| constant(values, "observation.a0", format!("[{i}]"), e))
+                .collect::<Result<Vec<f64>>>()?,
+        )
+    };
     let obs_a = rows_to_matrix("observation.a", &sys.observation.a, m, Some(n), values)?;
     let obs_b = observation_noise(sys, m)?;
     for (what, f) in [("model.b", &b), ("observation.b", &obs_b)] {
@@ -521,9 +535,8 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     }
     // Rule 2.
     a1.view_mut((0, 0), (n, n)).copy_from(&a1_known);
-    for i in 0..n {
-        for j in 0..n {
-            let e = &st.a_delay[i][j];
+    for (i, row) in st.a_delay.iter().enumerate() {
+        for (j, e) in row.iter().enumerate() {
             if unknown(e).is_none() {
                 a1d[(i, j)] = constant(values, "model.a_delay", format!("[{i}][{j}]"), e)?;
             }
@@ -583,7 +596,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_a0,
         obs_a: obs_z,
         obs_b,
-        delays: Delays::state(st.delay).with_input(input.as_ref().map_or(0.0, |i| i.1)),
+        delays: Delays::state(delay).with_input(input.as_ref().map_or(0.0, |i| i.1)),
         samples: sys.observation.samples,
         noise_per_sample: !sys.observation.noise_std.is_empty(),
         substeps,

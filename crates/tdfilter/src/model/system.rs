@@ -3,6 +3,7 @@
 //! and what a name may stand for ([`NameRole`]). [`extend`](super::extend) builds Theorem
 //! 2's extended model from it.
 
+use crate::error::{Error, Result};
 use std::collections::BTreeMap;
 
 /// An entry of `a0`, `a` or `a_delay`: a known number or a named unknown parameter.
@@ -77,13 +78,19 @@ impl From<&str> for Entry {
     serde(deny_unknown_fields)
 )]
 pub struct StateEquation {
-    /// The delay `h > 0`.
-    pub delay: f64,
-    /// `a0` (length `n`); numbers or parameter names.
+    /// The delay `h > 0`; `None` without delayed feedback (no `a_delay`): the model
+    /// then carries a delay of one step of its integration grid, which no term reads
+    /// ([`LinearDelaySystem::state_delay`]).
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub delay: Option<f64>,
+    /// `a0` (length `n`); numbers or parameter names. Empty: zeros (`n` from `a`).
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub a0: Vec<Entry>,
     /// `a` (`n x n`), the undelayed matrix; numbers or names of constants.
     pub a: Vec<Vec<Entry>>,
-    /// `a_delay` (`n x n`); numbers or parameter names.
+    /// `a_delay` (`n x n`); numbers or parameter names. Empty: no delayed term (a zero
+    /// matrix).
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub a_delay: Vec<Vec<Entry>>,
     /// `b` (`n x q`), the state noise factor; numbers or names of constants.
     pub b: Vec<Vec<Entry>>,
@@ -108,7 +115,8 @@ pub struct StateEquation {
     serde(deny_unknown_fields)
 )]
 pub struct ObservationEquation {
-    /// `A0` (length `m`); numbers or names of constants.
+    /// `A0` (length `m`); numbers or names of constants. Empty: zeros (`m` from `a`).
+    #[cfg_attr(feature = "scenario", serde(default))]
     pub a0: Vec<Entry>,
     /// `A` (`m x n`); numbers or names of constants.
     pub a: Vec<Vec<Entry>>,
@@ -187,7 +195,7 @@ impl LinearDelaySystem {
         let k = Entry::Known;
         Self {
             state: StateEquation {
-                delay,
+                delay: Some(delay),
                 a0: vec![k(0.0), k(0.0)],
                 a: vec![vec![k(0.0), k(1.0)], vec![k(0.0), k(0.0)]],
                 a_delay: vec![
@@ -230,6 +238,33 @@ pub enum NameRole {
     /// Only in noise factors (`model.b`, `observation.b`, `observation.noise_std`): a
     /// constant whose sign does not matter, fitted on the log scale.
     NoiseFactor,
+}
+
+impl LinearDelaySystem {
+    /// The state delay `h` the model carries: `model.delay`, or, without it and without
+    /// `a_delay` (no delayed feedback), one step of the integration grid
+    /// (`sample_dt / substeps`), which no term reads. `a_delay` without a delay is an error
+    /// naming `model.delay`; so is no delay and no `sample_dt`.
+    pub fn state_delay(&self) -> Result<f64> {
+        let missing = |message: &str| Error::Invalid {
+            what: "model.delay".into(),
+            message: format!("missing field `delay`: {message}"),
+        };
+        match (self.state.delay, self.sample_dt) {
+            (Some(h), _) => Ok(h),
+            (None, _) if !self.state.a_delay.is_empty() => Err(missing(
+                "model.a_delay is given, and its delayed term a_delay x(t - h) needs the delay h > 0 (leave a_delay out for a model without delayed feedback)",
+            )),
+            (None, Some(dt)) if dt.is_finite() && dt > 0.0 => Ok(dt / self.substeps.max(1) as f64),
+            (None, Some(dt)) => Err(Error::NotPositive {
+                what: "run.dt".into(),
+                value: dt,
+            }),
+            (None, None) => Err(missing(
+                "without a delayed term the model carries a delay of one step of the record's grid, and the system has no sample_dt: give the delay, or sample_dt",
+            )),
+        }
+    }
 }
 
 impl LinearDelaySystem {

@@ -165,7 +165,7 @@ fn run_once(
     options: EstimatorOptions,
     points: &[usize],
 ) -> Result<Vec<RunResult>> {
-    let steps = v.run.steps;
+    let steps = v.run.horizon_steps()?;
     let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
     run_rows::<_, _, Error>(&mut v.simulation(seed)?, &mut [], steps, &mut record)?;
     choices
@@ -485,6 +485,8 @@ pub struct Study<'a> {
     options: EstimatorOptions,
     seed: u64,
     points: Vec<usize>,
+    /// The run's steps `K` (`[run] horizon`).
+    steps: usize,
 }
 
 /// The statistics of every estimator of a [`Study`] over a range of runs.
@@ -558,12 +560,14 @@ impl<'a> Study<'a> {
             });
         }
         options.check_for(&estimators)?;
+        let steps = v.run.horizon_steps()?;
         let study = Self {
             v,
             estimators,
             options,
             seed,
-            points: Thinning::new(v.run.steps, CURVE_POINTS).points(),
+            points: Thinning::new(steps, CURVE_POINTS).points(),
+            steps,
         };
         let defaults = study.default_times();
         study.with_times(&defaults)
@@ -571,7 +575,7 @@ impl<'a> Study<'a> {
 
     /// The default report times: `t0 + h` (when inside the horizon) and the end.
     fn default_times(&self) -> Vec<f64> {
-        let (t0, dt, steps) = (self.v.run.t0, self.v.run.dt, self.v.run.steps);
+        let (t0, dt, steps) = (self.v.run.t0, self.v.run.dt, self.steps);
         let h = self.v.run.delays.state;
         if h < steps {
             vec![t0 + h as f64 * dt, t0 + steps as f64 * dt]
@@ -588,7 +592,7 @@ impl<'a> Study<'a> {
         for &t in times {
             let k = grid
                 .index_of(t)
-                .filter(|&k| k <= self.v.run.steps)
+                .filter(|&k| k <= self.steps)
                 .ok_or_else(|| Error::Invalid {
                     what: "times".into(),
                     message: format!(

@@ -79,7 +79,7 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
         intensities: [("alpha".to_string(), 0.01), ("beta".to_string(), 0.01)].into(),
         ..system(
             StateEquation {
-                delay,
+                delay: Some(delay),
                 a0: (0..n).map(|_| K(0.0)).collect(),
                 a,
                 a_delay,

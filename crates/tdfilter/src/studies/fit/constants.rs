@@ -113,7 +113,7 @@ pub fn fit_spec(
         estimator: Estimator::Ekf,
         ..spec
     };
-    let d = crate::model::delay_steps(longest.max(system.state.delay), dt).unwrap_or(usize::MAX);
+    let d = crate::model::delay_steps(longest.max(system.state_delay()?), dt).unwrap_or(usize::MAX);
     let bytes = ekf.memory_bytes(ext.dim(), ext.obs_dim(), d, ext.delayed_components());
     Ok(if bytes <= u128::from(spec.max_memory) {
         ekf

@@ -18,6 +18,10 @@ impl Problem {
         constants: Vec<FittedConstant>,
     ) -> Result<Self> {
         let ext = extend(&system)?;
+        // a model without delayed feedback carries the delay extend resolved: the one the
+        // profile and the report start from
+        let mut system = system;
+        system.state.delay.get_or_insert(ext.delays.state);
         prior.check_dim(ext.dim())?;
         if record.obs_dim() != ext.obs_dim() {
             return Err(Error::Length {
@@ -206,7 +210,8 @@ impl Problem {
         if self.input_delay {
             self.system.state.input_delay.unwrap_or(0.0)
         } else {
-            self.system.state.delay
+            // resolved by `new`
+            self.system.state.delay.unwrap_or(f64::NAN)
         }
     }
 
@@ -240,7 +245,7 @@ impl Problem {
         if self.input_delay {
             s.state.input_delay = Some(delay);
         } else {
-            s.state.delay = delay;
+            s.state.delay = Some(delay);
         }
         let scale = |entries: &mut dyn Iterator<Item = &mut Entry>, v: f64| {
             for e in entries {
