@@ -139,20 +139,36 @@ impl Scenario {
     /// Raises
     /// ------
     /// ScenarioError
-    ///     Where the tables are incomplete or invalid (the message names the key).
+    ///     Where the tables are incomplete or invalid: the message names the key path
+    ///     (``run.horizn: unknown field ...``, ``model.a[0][1]: invalid type ...``), not a
+    ///     line of the TOML text the mapping is turned into.
     ///
     /// Examples
     /// --------
+    /// A first-order plant ``dx = a x dt + 0.5 dW`` sampled with noise: no delayed term, so
+    /// no ``delay`` or ``a_delay``; ``a0`` is zero, and the record gives the horizon.
+    ///
     /// >>> import numpy as np
     /// >>> s = Scenario.from_dict({
-    /// ...     "model": {"delay": 1.0, "a0": [0.0], "a": [["theta"]], "a_delay": [[0.0]],
-    /// ...               "b": [[0.5]], "parameters": ["theta"]},
-    /// ...     "observation": {"a": [[1.0]], "noise_std": [0.1]},
-    /// ...     "filter": {"m0": [0.0, 0.0], "p0": np.eye(2)},
-    /// ...     "run": {"dt": 0.01, "horizon": 5.0, "seed": 1}})  # doctest: +SKIP
+    /// ...     "model": {"a": [["a"]], "b": [[0.5]]},
+    /// ...     "observation": {"a": [[1.0]], "noise_std": [0.1], "samples": "point"},
+    /// ...     "parameters": {"a": {"value": -1.0}},
+    /// ...     "filter": {"m0": [0.0], "p0": np.eye(1), "variant": "ekf"},
+    /// ...     "run": {"dt": 0.1}})
+    /// >>> s.names, s.dt
+    /// (['x1'], 0.1)
+    /// >>> Scenario.from_dict({"model": {"a": [[-1.0]], "b": [[0.5]]}, "run": {"dt": 0.1, "horizn": 1.0}})
+    /// Traceback (most recent call last):
+    ///     ...
+    /// tdfilter.ScenarioError: run.horizn: unknown field `horizn`, expected one of ...
     #[staticmethod]
     fn from_dict(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Self::from_toml(&crate::text::toml_of_mapping(py, scenario)?)
+        let text = crate::text::toml_of_mapping(py, scenario)?;
+        Self::from_parsed(
+            Toml::from_generated_toml(&text).map_err(scenario_error)?,
+            text,
+            (None, None),
+        )
     }
 
     /// Read, parse and validate a scenario file.

@@ -2,7 +2,7 @@
 //! `a_delay` without delayed feedback, no `a0` (zeros), no `[run] horizon` where the record
 //! gives the length. It means exactly the model with those fields written out.
 
-use tdfilter::io::scenario::Scenario;
+use tdfilter::io::scenario::{Scenario, json_to_toml};
 use tdfilter::run::Record;
 use tdfilter::studies::fit::Problem;
 use tdfilter::{Error, Estimator, EstimatorSpec};
@@ -124,5 +124,48 @@ fn a_simulation_without_a_horizon_is_refused_naming_run_horizon() {
             matches!(&e, Error::Invalid { what, .. } if what == "run.horizon"),
             "{e}"
         );
+    }
+}
+
+#[test]
+fn a_generated_scenario_s_errors_name_the_key_path_not_a_line() {
+    let base = r#"{"model": {"a": [[-1.0]], "b": [[1.0]]},
+        "observation": {"a": [[1.0]], "b": [[1.0]]},
+        "filter": {"m0": [0.0], "p0": [[1.0]]}, "run": {"dt": 0.1}}"#;
+    let message = |json: &str| {
+        let text = json_to_toml(json).unwrap();
+        Scenario::from_generated_toml(&text)
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(Scenario::from_generated_toml(&json_to_toml(base).unwrap()).is_ok());
+    for (json, starts) in [
+        (
+            base.replace(r#""dt": 0.1"#, r#""dt": 0.1, "horizn": 1.0"#),
+            "run.horizn: unknown field `horizn`",
+        ),
+        (
+            base.replace(r#""a": [[-1.0]]"#, r#""a": [[-1.0, [2.0]]]"#),
+            "model.a[0][1]: invalid type",
+        ),
+        (
+            base.replace(
+                r#""observation": {"a": [[1.0]], "b": [[1.0]]}"#,
+                r#""observation": {"a": [[1.0]], "c": [[1.0]]}"#,
+            ),
+            "observation.c: unknown field `c`",
+        ),
+        (
+            base.replace(r#""run": {"dt": 0.1}"#, r#""run": {"seed": 1}"#),
+            "run: missing field `dt`",
+        ),
+        (
+            base.replace(r#", "run": {"dt": 0.1}"#, ""),
+            "the scenario: missing field `run`",
+        ),
+    ] {
+        let m = message(&json);
+        assert!(m.starts_with(starts), "{m}");
+        assert!(!m.contains("line"), "{m}");
     }
 }

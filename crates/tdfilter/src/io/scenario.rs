@@ -197,6 +197,94 @@ pub fn json_to_toml(json: &str) -> Result<String> {
     toml::to_string(&table).map_err(|e| parse(format!("the scenario has no TOML form: {e}")))
 }
 
+/// The key path (`run.horizn`, `model.a[0][1]`, `filter`) at byte `at` of TOML text
+/// written as [`json_to_toml`] writes it: the table header above it, the key of its line,
+/// and the index within the key's array. Empty at the top level.
+fn key_path(text: &str, at: usize) -> String {
+    let unquote = |k: &str| k.trim().trim_matches('"').to_owned();
+    let (mut header, mut key, mut key_start) = (String::new(), None::<String>, 0);
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        if offset > at {
+            break;
+        }
+        let trimmed = line.trim();
+        if trimmed.starts_with('[') && !trimmed.starts_with("[[") && trimmed.ends_with(']') {
+            let inner = trimmed.trim_start_matches('[').trim_end_matches(']');
+            header = inner.split('.').map(unquote).collect::<Vec<_>>().join(".");
+            key = None;
+        } else if let Some(eq) = line.find('=').filter(|_| !trimmed.starts_with('#')) {
+            key = Some(unquote(&line[..eq]));
+            key_start = offset + eq + 1;
+        }
+        offset += line.len();
+    }
+    let mut path = header;
+    if let Some(key) = key {
+        if !path.is_empty() {
+            path.push('.');
+        }
+        path.push_str(&key);
+        // the index of the element at `at` within the key's (inline) array
+        let mut indices: Vec<usize> = Vec::new();
+        let mut in_string = false;
+        for c in text.get(key_start..at).unwrap_or("").chars() {
+            match c {
+                '"' => in_string = !in_string,
+                _ if in_string => {}
+                '[' => indices.push(0),
+                ']' => {
+                    indices.pop();
+                }
+                ',' => {
+                    if let Some(last) = indices.last_mut() {
+                        *last += 1;
+                    }
+                }
+                _ => {}
+            }
+        }
+        for i in indices {
+            path.push_str(&format!("[{i}]"));
+        }
+    }
+    path
+}
+
+impl Scenario {
+    /// Parse a scenario from TOML text the user did not write (a Python mapping, a
+    /// JavaScript object, through [`json_to_toml`]): the same as [`Scenario::from_toml`],
+    /// but an error names the key path (`run.horizn: unknown field ...`, `model.a[0][1]:
+    /// invalid type ...`, `observation: missing field ...`) instead of a line of the text.
+    ///
+    /// ```
+    /// use tdfilter::io::scenario::{Scenario, json_to_toml};
+    /// let text = json_to_toml(r#"{"model": {"a": [[-1.0]], "b": [[1.0]]},
+    ///     "observation": {"a": [[1.0]], "b": [[1.0]]}, "filter": {"m0": [0.0], "p0": [[1.0]]},
+    ///     "run": {"dt": 0.1, "horizn": 1.0}}"#)?;
+    /// let message = Scenario::from_generated_toml(&text).unwrap_err().to_string();
+    /// assert!(message.contains("run.horizn: unknown field `horizn`"), "{message}");
+    /// assert!(!message.contains("line"), "{message}");
+    /// # Ok::<(), tdfilter::Error>(())
+    /// ```
+    pub fn from_generated_toml(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| {
+            let path = e
+                .span()
+                .map(|s| key_path(text, s.start))
+                .unwrap_or_default();
+            let message = e.message().trim_end();
+            Error::Parse {
+                message: if path.is_empty() {
+                    format!("the scenario: {message}")
+                } else {
+                    format!("{path}: {message}")
+                },
+            }
+        })
+    }
+}
+
 impl Scenario {
     /// Parse a scenario; syntax, type, missing and unknown keys are errors with line and column.
     pub fn from_toml(text: &str) -> Result<Self> {
