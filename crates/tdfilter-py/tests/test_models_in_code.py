@@ -25,9 +25,9 @@ def test_a_model_without_unused_fields_filters_and_fits_as_the_explicit_one():
     minimal = tdfilter.Scenario.from_dict(PLANT)
     assert minimal.steps is None
     explicit = dict(with_run(horizon=50.0, seed=3))
-    # the delay a model without delayed feedback carries: one step of its integration grid
-    assert 0.0 < minimal.delay <= minimal.dt
-    explicit["model"] = {**PLANT["model"], "delay": minimal.delay, "a0": [0.0], "a_delay": [[0.0]]}
+    # the delay a model without delayed feedback carries: one step of the record's grid
+    assert minimal.delay == minimal.dt
+    explicit["model"] = {**PLANT["model"], "delay": 0.1, "a0": [0.0], "a_delay": [[0.0]]}
     explicit["observation"] = {**PLANT["observation"], "a0": [0.0]}
     explicit["truth"] = {"x0": [0.0], "history": [0.0]}
     full = tdfilter.Scenario.from_dict(explicit)

@@ -32,13 +32,13 @@ variant = "ekf"
 dt = 0.1
 "#;
 
-/// The same with every field written: a delay of one step of the integration grid (point
-/// samples: `dt / 5`, "auto" sub-steps), a zero `a_delay`, zero `a0`s.
+/// The same with every field written: a delay of one step `dt` of the record's grid, a
+/// zero `a_delay`, zero `a0`s.
 fn explicit() -> String {
     MINIMAL
         .replace(
             "[model]\n",
-            "[model]\ndelay = 0.02\na0 = [0.0]\na_delay = [[0.0]]\n",
+            "[model]\ndelay = 0.1\na0 = [0.0]\na_delay = [[0.0]]\n",
         )
         .replace("[observation]\n", "[observation]\na0 = [0.0]\n")
         .replace("dt = 0.1\n", "dt = 0.1\nhorizon = 30.0\n")
@@ -87,7 +87,7 @@ fn a_model_without_delay_a_delay_a0_and_horizon_filters_and_fits_as_the_explicit
     let constants = vec!["a".parse().unwrap()];
     let p = Problem::from_case(&minimal, record.clone(), ekf(), constants.clone()).unwrap();
     let q = Problem::from_case(&full, record, ekf(), constants).unwrap();
-    assert_eq!(p.delay(), 0.02, "the delay no term reads: one step");
+    assert_eq!(p.delay(), 0.1, "the delay no term reads: one step");
     let (fa, fb) = (
         p.maximise(p.delay()).unwrap(),
         q.maximise(q.delay()).unwrap(),

@@ -269,8 +269,10 @@ impl Scenario {
     /// ```
     pub fn from_generated_toml(text: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| {
+            // a field missing at the top level has an empty span
             let path = e
                 .span()
+                .filter(|s| s.end > s.start)
                 .map(|s| key_path(text, s.start))
                 .unwrap_or_default();
             let message = e.message().trim_end();

@@ -79,7 +79,7 @@ impl From<&str> for Entry {
 )]
 pub struct StateEquation {
     /// The delay `h > 0`; `None` without delayed feedback (no `a_delay`): the model
-    /// then carries a delay of one step of its integration grid, which no term reads
+    /// then carries a delay of one step of the record's grid, which no term reads
     /// ([`LinearDelaySystem::state_delay`]).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub delay: Option<f64>,
@@ -242,9 +242,10 @@ pub enum NameRole {
 
 impl LinearDelaySystem {
     /// The state delay `h` the model carries: `model.delay`, or, without it and without
-    /// `a_delay` (no delayed feedback), one step of the integration grid
-    /// (`sample_dt / substeps`), which no term reads. `a_delay` without a delay is an error
-    /// naming `model.delay`; so is no delay and no `sample_dt`.
+    /// `a_delay` (no delayed feedback), one step `sample_dt` of the record's grid, which
+    /// no term reads (a whole number of steps of the integration grid under it as well,
+    /// where the estimators that run on either count it). `a_delay` without a delay is an
+    /// error naming `model.delay`; so is no delay and no `sample_dt`.
     pub fn state_delay(&self) -> Result<f64> {
         let missing = |message: &str| Error::Invalid {
             what: "model.delay".into(),
@@ -255,7 +256,7 @@ impl LinearDelaySystem {
             (None, _) if !self.state.a_delay.is_empty() => Err(missing(
                 "model.a_delay is given, and its delayed term a_delay x(t - h) needs the delay h > 0 (leave a_delay out for a model without delayed feedback)",
             )),
-            (None, Some(dt)) if dt.is_finite() && dt > 0.0 => Ok(dt / self.substeps.max(1) as f64),
+            (None, Some(dt)) if dt.is_finite() && dt > 0.0 => Ok(dt),
             (None, Some(dt)) => Err(Error::NotPositive {
                 what: "run.dt".into(),
                 value: dt,
