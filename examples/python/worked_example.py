@@ -35,8 +35,8 @@ print(fit.summary())
 
 # %% The quantities an engineer reads: the static gain K = -g/a and the time constant T = -1/a
 a, g = fit.params["a"], fit.params["g"]
-print(f"K = {-g / a:.3f}, T = {-1 / a:.3f}, dead time {fit.params['input_delay']:.3f} "
-      f"in [{fit.conf_int().iloc[-1, 0]:.3f}, {fit.conf_int().iloc[-1, 1]:.3f}]")
+lo, hi = fit.conf_int().loc["input_delay"].to_numpy(dtype=float)
+print(f"K = {-g / a:.3f}, T = {-1 / a:.3f}, dead time {fit.params['input_delay']:.3f} in [{lo:.3f}, {hi:.3f}]")
 
 # %% A forecast 20 time units past the record (the last input held), with 95 % bands
 future = scenario.forecast(t, y, 20.0, set=fit.constants, u=u)

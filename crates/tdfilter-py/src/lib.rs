@@ -311,7 +311,8 @@ fn count(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<usize>> 
 fn names(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<String>>> {
     let Some(obj) = obj else { return Ok(None) };
     if let Ok(text) = obj.cast::<pyo3::types::PyString>() {
-        return Err(ScenarioError::new_err(format!(
+        // a str is a sequence of one-letter names: a type error, as the stubs say
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
             "{what}: expected a list of names such as [{text:?}], not the string {text:?}"
         )));
     }

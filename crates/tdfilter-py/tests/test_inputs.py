@@ -59,9 +59,9 @@ def test_clear_value_errors(feedback):
         s.simulate(seed=-1)
     with pytest.raises(ValueError, match="seed"):
         s.with_seed(-3)
-    with pytest.raises(ValueError, match=r"fit: expected a list of names such as \['theta'\], not the string 'theta'"):
+    with pytest.raises(TypeError, match=r"fit: expected a list of names such as \['theta'\], not the string 'theta'"):
         s.fit(t, y, fit="theta")
-    with pytest.raises(ValueError, match="estimators: expected a list"):
+    with pytest.raises(TypeError, match="estimators: expected a list"):
         s.compare(2, estimators="ekf")
     with pytest.raises(ValueError, match="particles: only the particle filter"):
         s.simulate(estimator="ekf", particles=100)

@@ -67,3 +67,10 @@ def test_from_dict_errors_name_the_key_path_not_a_toml_line(change, message):
     with pytest.raises(tdfilter.ScenarioError, match=message) as e:
         tdfilter.Scenario.from_dict(d)
     assert "line" not in str(e.value) and "TOML" not in str(e.value), str(e.value)
+
+
+def test_a_bare_string_for_fit_is_a_type_error():
+    s = tdfilter.Scenario.from_dict(PLANT)
+    t = np.arange(50) * 0.1
+    with pytest.raises(TypeError, match=r"fit: expected a list of names such as \['a'\], not the string 'a'"):
+        s.fit(t, np.zeros(50), fit="a")

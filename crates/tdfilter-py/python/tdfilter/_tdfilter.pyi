@@ -1,15 +1,20 @@
 from datetime import timedelta
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from os import PathLike
-from typing import Any, Optional, Union
+from typing import Any, Optional, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
 
 from .results import FitResult
 
 # ``time_unit=``: "ns", "us", "ms", "s", "min", "h", "D", "W" or a duration
 TimeUnit = Union[str, timedelta, np.timedelta64, None]
+
+# ``fit=``: a list (or tuple) of names. Not ``Sequence[str]``: a ``str`` is one, and
+# ``fit="a"`` is a ``TypeError`` at run time (``fit=["a"]`` is meant).
+Names = Union[list[str], tuple[str, ...]]
 
 __version__: str
 
@@ -21,6 +26,22 @@ class DivergenceError(EstimatorError):
     run: "Run"
     step: int
     time: float
+
+class ResidualCheck(TypedDict):
+    """One component's checks of its normalised innovations (``None`` where NaN)."""
+    n: int
+    mean: Optional[float]
+    variance: Optional[float]
+    ljung_box: Optional[float]
+    p_value: Optional[float]
+
+class Residuals(TypedDict):
+    """What ``Scenario.residuals`` returns."""
+    e: npt.NDArray[np.float64]
+    delay: float
+    lags: int
+    burn_in: int
+    components: list[ResidualCheck]
 
 def estimators() -> list[str]: ...
 def estimator_options() -> dict[str, tuple[str, int, tuple[int, int], str]]: ...
@@ -44,7 +65,7 @@ class Run:
     def __eq__(self, other: object) -> bool: ...
     def keys(self) -> list[str]: ...
     def as_array(self) -> npt.NDArray[np.float64]: ...
-    def to_pandas(self) -> Any: ...
+    def to_pandas(self) -> pd.DataFrame: ...
 
 class Summary:
     """A Monte Carlo summary (the rows of `tdfilter compare -o SUMMARY.csv`)."""
@@ -55,7 +76,7 @@ class Summary:
     @property
     def runs(self) -> list[tuple[int, int]]: ...
     def to_csv(self, path: Union[str, "PathLike[str]"]) -> None: ...
-    def to_pandas(self) -> Any: ...
+    def to_pandas(self) -> pd.DataFrame: ...
     @staticmethod
     def merge(summaries: Sequence["Summary"]) -> "Summary": ...
 
@@ -82,7 +103,7 @@ class Scenario:
     @property
     def seed(self) -> int: ...
     @property
-    def steps(self) -> int: ...
+    def steps(self) -> Optional[int]: ...
     def to_toml(self) -> str: ...
     def fittable(self) -> dict[str, str]: ...
     def __eq__(self, other: object) -> bool: ...
@@ -107,7 +128,7 @@ class Scenario:
     def compare(
         self,
         runs: int,
-        estimators: Optional[Sequence[str]] = None,
+        estimators: Optional[Names] = None,
         first_run: Optional[int] = None,
         seed: Optional[int] = None,
         **options: Optional[int],
@@ -117,7 +138,7 @@ class Scenario:
         t: npt.ArrayLike,
         y: npt.ArrayLike,
         delay: Union[str, npt.ArrayLike, None] = None,
-        fit: Optional[Sequence[str]] = None,
+        fit: Optional[Names] = None,
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,
         input_delay: Union[str, npt.ArrayLike, None] = None,
@@ -136,7 +157,7 @@ class Scenario:
         lags: Optional[int] = None,
         time_unit: TimeUnit = None,
         **options: Optional[int],
-    ) -> dict[str, Any]: ...
+    ) -> Residuals: ...
     def forecast(
         self,
         t: npt.ArrayLike,

@@ -3,6 +3,13 @@
 
 ``Scenario.fit`` returns a :class:`FitResult`; its ``to_dict()`` is the JSON object of
 ``tdfilter fit --json`` (the schema the command line writes, unchanged).
+
+Types: pandas is optional, and the annotations are those of the package with pandas
+installed (``pandas.Series``, ``pandas.DataFrame``; ``pandas-stubs`` gives mypy their
+types). Without pandas the same members return the documented stand-ins — a
+:class:`ParamSeries` for a Series (its index, values, ``[name]``), an ``ndarray`` for
+``conf_int()``, a dict of two arrays for ``DelayResult.profile`` — which the annotations do
+not describe: type-check with pandas installed.
 """
 from __future__ import annotations
 
@@ -11,13 +18,16 @@ import json
 import math
 import warnings
 from statistics import NormalDist
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
+if TYPE_CHECKING:  # the annotations' types (pandas-stubs)
+    import pandas as pd
+
 _pd: Any
 try:  # pandas is optional: Series and DataFrames when it is installed
-    import pandas as _pd  # type: ignore[import-untyped,no-redef]
+    import pandas as _pd  # type: ignore[import-untyped,no-redef,unused-ignore]
 except ImportError:  # pragma: no cover - exercised where pandas is absent
     _pd = None
 
@@ -172,7 +182,7 @@ class DelayResult:
         self.coarse = bool(d.get("coarse", False))
 
     @property
-    def profile(self) -> Any:
+    def profile(self) -> pd.DataFrame:
         """The profile log-likelihood over the candidates.
 
         Returns
@@ -190,8 +200,8 @@ class DelayResult:
         ['delay', 'loglik']
         """
         if _pd is not None:
-            return _pd.DataFrame({"delay": self.grid, "loglik": self.loglik})
-        return {"delay": self.grid, "loglik": self.loglik}
+            return cast("pd.DataFrame", _pd.DataFrame({"delay": self.grid, "loglik": self.loglik}))
+        return cast("pd.DataFrame", {"delay": self.grid, "loglik": self.loglik})  # the stand-in
 
     def __repr__(self) -> str:
         lo, hi = (("open" if v is None else f"{v:.6g}") for v in self.ci95)
@@ -273,8 +283,8 @@ class FitResult:
         self._names, self._scale, self._method = names, scale, method
         self._ci95 = np.column_stack([lo, hi]) if names else np.zeros((0, 2))
         self._est, self._se = np.asarray(est, dtype=float), np.asarray(se, dtype=float)
-        self.params = _series(est, names, "params")
-        self.bse = _series(se, names, "bse")
+        self.params: pd.Series[float] = _series(est, names, "params")
+        self.bse: pd.Series[float] = _series(se, names, "bse")
         kinds = report.get("warning_kinds") or []
         #: The class of each warning of :attr:`warnings`, in order.
         self.warning_categories: List[type] = [
@@ -298,7 +308,7 @@ class FitResult:
         """The names of ``params``, in order."""
         return list(self._names)
 
-    def conf_int(self, alpha: float = 0.05) -> Any:
+    def conf_int(self, alpha: float = 0.05) -> pd.DataFrame:
         """Confidence intervals at level ``1 - alpha``: rows ``params``' names, columns
         ``0`` (lower) and ``1`` (upper), a ``pandas.DataFrame`` when pandas is installed,
         else an ``(k, 2)`` array.
@@ -351,11 +361,11 @@ class FitResult:
             else:
                 out[i] = (est - (est - lo) / z95 * z, est + (hi - est) / z95 * z)
         if _pd is not None:
-            return _pd.DataFrame(out, index=self._names, columns=[0, 1])
-        return out
+            return cast("pd.DataFrame", _pd.DataFrame(out, index=self._names, columns=[0, 1]))
+        return cast("pd.DataFrame", out)  # the stand-in without pandas
 
     @property
-    def tvalues(self) -> Any:
+    def tvalues(self) -> pd.Series[float]:
         """The z statistics ``params / bse`` (NaN where there is no standard error).
 
         Returns
@@ -363,10 +373,10 @@ class FitResult:
         pandas.Series or ParamSeries
         """
         with np.errstate(divide="ignore", invalid="ignore"):
-            return _series(self._est / self._se, self._names, "tvalues")
+            return cast("pd.Series[float]", _series(self._est / self._se, self._names, "tvalues"))
 
     @property
-    def pvalues(self) -> Any:
+    def pvalues(self) -> pd.Series[float]:
         """Two-sided p-values of the z statistics ``tvalues`` (the Wald test of 0).
 
         Returns
@@ -377,8 +387,9 @@ class FitResult:
         n = NormalDist()
         with np.errstate(divide="ignore", invalid="ignore"):
             z = self._est / self._se
-        return _series([2.0 * (1.0 - n.cdf(abs(t))) if math.isfinite(t) else float("nan") for t in z],
-                       self._names, "pvalues")
+        return cast("pd.Series[float]",
+                    _series([2.0 * (1.0 - n.cdf(abs(t))) if math.isfinite(t) else float("nan") for t in z],
+                            self._names, "pvalues"))
 
     def summary(self) -> "FitSummary":
         """A table like statsmodels' ``summary()``.
@@ -492,7 +503,7 @@ class FitSummary:
     __repr__ = __str__
 
 
-def _summary_frame(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> Any:
+def _summary_frame(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> pd.DataFrame:
     """``Summary.to_pandas()``: the rows of ``tdfilter compare -o`` in long form, one row per
     estimator, component, quantity and time (``rmse_t=1.5`` is quantity ``rmse`` at time
     1.5; ``rmse_horizon`` is quantity ``rmse_horizon``, time NaN)."""
@@ -507,4 +518,5 @@ def _summary_frame(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> Any
                 quantity, _, at = name.partition("_t=")
                 time = float(at)
             records.append((estimator, component, quantity, time, float(value)))
-    return _pd.DataFrame.from_records(records, columns=["estimator", "component", "quantity", "time", "value"])
+    return cast("pd.DataFrame",
+                _pd.DataFrame.from_records(records, columns=["estimator", "component", "quantity", "time", "value"]))
