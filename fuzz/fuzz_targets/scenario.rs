@@ -19,6 +19,7 @@ fuzz_target!(|data: &[u8]| {
     let spec = EstimatorSpec::new(Estimator::GaussianClosure, v.run.seed);
     let Ok(filter) = v.estimator(spec) else { return };
     let Ok(mut source) = v.simulation(v.run.seed) else { return };
+    let Ok(steps) = v.run.horizon_steps() else { return };
     let mut record = Record::recording(v.grid(), v.model.dim(), v.model.obs_dim(), true);
-    let _ = run::<_, _, tdfilter::Error>(&mut source, &mut [filter], v.run.steps.min(50), &mut record);
+    let _ = run::<_, _, tdfilter::Error>(&mut source, &mut [filter], steps.min(50), &mut record);
 });
