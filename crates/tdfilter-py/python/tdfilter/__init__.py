@@ -26,10 +26,10 @@ Long calls release the GIL and stop on Ctrl-C (KeyboardInterrupt); each process 
 
 from ._tdfilter import __version__
 from ._tdfilter import DivergenceError, EstimatorError, Run, Scenario, ScenarioError, Summary, estimator_options, estimators
-from .results import (ApproximationWarning, BoundaryWarning, DelayResult, FitNotice, FitResult, GridWarning,
+from .results import (ApproximationWarning, BoundaryWarning, DelayResult, FitNotice, FitResult, Forecast, GridWarning,
                       IdentificationWarning, MisspecificationWarning, TdfilterWarning)
 
-__all__ = ["__version__", "Scenario", "Run", "Summary", "FitResult", "DelayResult", "ScenarioError", "EstimatorError",
+__all__ = ["__version__", "Scenario", "Run", "Summary", "FitResult", "Forecast", "DelayResult", "ScenarioError", "EstimatorError",
            "DivergenceError", "TdfilterWarning", "IdentificationWarning", "BoundaryWarning", "GridWarning",
            "ApproximationWarning", "MisspecificationWarning", "FitNotice",
            "estimators", "estimator_options"]

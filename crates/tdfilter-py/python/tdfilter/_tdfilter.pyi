@@ -16,6 +16,9 @@ TimeUnit = Union[str, timedelta, np.timedelta64, None]
 # ``fit="a"`` is a ``TypeError`` at run time (``fit=["a"]`` is meant).
 Names = Union[list[str], tuple[str, ...]]
 
+# ``set=``: values by name, a fit's ``params`` (a Series) included
+Values = Union[Mapping[str, float], "pd.Series[float]"]
+
 __version__: str
 
 class ScenarioError(ValueError): ...
@@ -38,6 +41,7 @@ class ResidualCheck(TypedDict):
 class Residuals(TypedDict):
     """What ``Scenario.residuals`` returns."""
     e: npt.NDArray[np.float64]
+    fitted: npt.NDArray[np.float64]
     delay: float
     lags: int
     burn_in: int
@@ -152,7 +156,7 @@ class Scenario:
         self,
         t: npt.ArrayLike,
         y: npt.ArrayLike,
-        set: Optional[Mapping[str, float]] = None,
+        set: Optional[Values] = None,
         delay: Optional[float] = None,
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,
@@ -165,7 +169,7 @@ class Scenario:
         t: npt.ArrayLike,
         y: npt.ArrayLike,
         horizon: float,
-        set: Optional[Mapping[str, float]] = None,
+        set: Optional[Values] = None,
         delay: Optional[float] = None,
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,

@@ -25,6 +25,8 @@ import numpy as np
 if TYPE_CHECKING:  # the annotations' types (pandas-stubs)
     import pandas as pd
 
+    from ._tdfilter import Run, Scenario
+
 _pd: Any
 try:  # pandas is optional: Series and DataFrames when it is installed
     import pandas as _pd  # type: ignore[import-untyped,no-redef,unused-ignore]
@@ -294,7 +296,7 @@ class FitResult:
         ]
         self._model: Any = None
         self._record: Optional[Tuple[Any, Any, Any, Any]] = None
-        self._innovations: Optional[Dict[str, Any]] = None
+        self._innovations: Any = None  # model.residuals of the record, once asked for
         if warn:
             for w, category in zip(self.warnings, self.warning_categories):
                 warnings.warn(w, category, stacklevel=2)
@@ -469,7 +471,7 @@ class FitResult:
         self._innovations = None
 
     @property
-    def model(self) -> Any:
+    def model(self) -> "Scenario":
         """The fitted model: the scenario at every value the fit found (the delays at the
         best candidates, each constant, the estimator), with the fit's uncertainty in its
         ``[fit]`` table — the file ``tdfilter fit --save`` writes (model.md §9, "The
@@ -493,7 +495,7 @@ class FitResult:
         if model is None:
             raise ValueError("this result carries no fitted model (it was made from a report: FitResult(dict)); "
                              "Scenario.fit's results do")
-        return model
+        return cast("Scenario", model)
 
     def _carried(self) -> Tuple[Any, Any, Any, Any]:
         record = self._record
@@ -525,7 +527,7 @@ class FitResult:
             return _pd.Series(values, index=index, name=name if single == "" else single)
         return _pd.DataFrame(columns, index=index)
 
-    def _one_step(self) -> Dict[str, Any]:
+    def _one_step(self) -> Any:
         if self._innovations is None:
             t, y, u, time_unit = self._carried()
             self._innovations = self.model.residuals(t, y, u=u, time_unit=time_unit)
@@ -546,7 +548,7 @@ class FitResult:
         return labels, k[keep], samples[keep]
 
     @property
-    def fittedvalues(self) -> Any:
+    def fittedvalues(self) -> "pd.Series[float] | pd.DataFrame":
         """The one-step predictions of the record's samples under the fitted model,
         ``E[y_k | y_0 .. y_{k-1}]`` (the ``ekf``'s, or the fit's estimator's), indexed like
         the record from the end of the burn-in.
@@ -567,10 +569,11 @@ class FitResult:
         """
         labels, rows, _ = self._record_rows()
         fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
-        return self._frame({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels, "")
+        return cast("pd.Series[float] | pd.DataFrame",
+                    self._frame({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels, ""))
 
     @property
-    def resid(self) -> Any:
+    def resid(self) -> "pd.Series[float] | pd.DataFrame":
         """The one-step residuals ``y_k − E[y_k | y_0 .. y_{k-1}]`` of the record under the
         fitted model (NaN where a sample is missing), indexed like the record from the end
         of the burn-in; ``model.residuals`` gives them normalised, with their checks.
@@ -590,9 +593,10 @@ class FitResult:
         labels, rows, samples = self._record_rows()
         fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
         e = samples - fitted
-        return self._frame({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels, "")
+        return cast("pd.Series[float] | pd.DataFrame",
+                    self._frame({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels, ""))
 
-    def cov_params(self) -> Any:
+    def cov_params(self) -> "pd.DataFrame":
         """The covariance of the estimates: ``bse_i bse_j corr_ij`` over ``params`` (the
         correlations of the report; where a delay is profiled, those of the constants
         with it profiled, model.md §9), the delta method's on each constant's own scale.
@@ -626,8 +630,8 @@ class FitResult:
                     corr[names.index(a), names.index(b)] = float(matrix[i][j])
         cov = corr * np.outer(self._se, self._se)
         if _pd is not None:
-            return _pd.DataFrame(cov, index=names, columns=names)
-        return cov
+            return cast("pd.DataFrame", _pd.DataFrame(cov, index=names, columns=names))
+        return cast("pd.DataFrame", cov)  # the stand-in without pandas
 
     def get_forecast(self, steps: int = 1, u: Any = None) -> "Forecast":
         """The forecast of the next ``steps`` samples past the record under the fitted
@@ -693,7 +697,7 @@ class FitResult:
         var = {f"y{i + 1}": np.asarray(f[f"var_y{i + 1}"][:steps]) for i in range(m)}
         return Forecast(mean, var, labels)
 
-    def forecast(self, steps: int = 1, u: Any = None) -> Any:
+    def forecast(self, steps: int = 1, u: Any = None) -> "pd.Series[float] | pd.DataFrame":
         """The predicted means of the next ``steps`` samples under the fitted model
         (statsmodels' ``forecast``): ``get_forecast(steps, u).predicted_mean``.
 
@@ -715,9 +719,9 @@ class FitResult:
         >>> len(fit.forecast(3, u=[0.0, 0.0, 0.0]))
         3
         """
-        return self.get_forecast(steps, u).predicted_mean
+        return cast("pd.Series[float] | pd.DataFrame", self.get_forecast(steps, u).predicted_mean)
 
-    def simulate(self, seed: Optional[int] = None, **options: Optional[int]) -> Any:
+    def simulate(self, seed: Optional[int] = None, **options: Optional[int]) -> "Run":
         """A record simulated from the fitted model (``model.simulate``): its ``[truth]``
         at the fitted values, over the scenario's horizon.
 
@@ -740,7 +744,7 @@ class FitResult:
         >>> len(fit.simulate(seed=3)["t"]) == len(sim["t"])
         True
         """
-        return self.model.simulate(seed=seed, **options)
+        return self.model.simulate(seed=seed, **options)  # type: ignore[arg-type]
 
     def conf_int_delay(self, name: str, alpha: float) -> Tuple[float, float]:
         """The likelihood-ratio interval of the profiled delay ``name`` at level
@@ -804,7 +808,7 @@ class Forecast:
             return _pd.Series(values, index=self.index, name=name)
         return _pd.DataFrame(columns, index=self.index)
 
-    def conf_int(self, alpha: float = 0.05) -> Any:
+    def conf_int(self, alpha: float = 0.05) -> "pd.DataFrame":
         """The ``1 - alpha`` bands ``mean ± z se`` of each sample.
 
         Parameters
@@ -832,10 +836,10 @@ class Forecast:
             out[f"lower {k}"] = self._mean[k] - z * self._se[k]
             out[f"upper {k}"] = self._mean[k] + z * self._se[k]
         if _pd is None:
-            return out
-        return _pd.DataFrame(out, index=self.index)
+            return cast("pd.DataFrame", out)  # the stand-in without pandas
+        return cast("pd.DataFrame", _pd.DataFrame(out, index=self.index))
 
-    def summary_frame(self, alpha: float = 0.05, endog: int = 0) -> Any:
+    def summary_frame(self, alpha: float = 0.05, endog: int = 0) -> "pd.DataFrame":
         """One sample's forecast as statsmodels' ``summary_frame``: ``mean``, ``mean_se``,
         ``mean_ci_lower``, ``mean_ci_upper``.
 
@@ -867,8 +871,8 @@ class Forecast:
         mean, se = self._mean[key], self._se[key]
         out = {"mean": mean, "mean_se": se, "mean_ci_lower": mean - z * se, "mean_ci_upper": mean + z * se}
         if _pd is None:
-            return out
-        return _pd.DataFrame(out, index=self.index)
+            return cast("pd.DataFrame", out)  # the stand-in without pandas
+        return cast("pd.DataFrame", _pd.DataFrame(out, index=self.index))
 
     def __repr__(self) -> str:
         return f"<Forecast of {len(next(iter(self._mean.values())))} samples of {', '.join(self._mean)}>"

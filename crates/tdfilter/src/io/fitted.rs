@@ -11,7 +11,8 @@ use toml_edit::{DocumentMut, Item, Table, Value};
 /// `text` (a scenario) at the values of `model`, with `report` (the fit's JSON,
 /// [`crate::studies::fit::Fitted::to_json`]) summarised as its `[fit]` table:
 ///
-/// * `[model] delay` and `input_delay`: the delays the fit set (the best candidates);
+/// * `[model] delay` and `input_delay`: the delays the fit set (the best candidates; no
+///   `delay` where the model has no delayed feedback and none was written);
 /// * a parameter fitted as a constant: its `[parameters.NAME] value` (its `intensity`
 ///   goes: a constant has none), and it leaves `[truth] parameters` (the truth of
 ///   `simulate` is the fitted model) and the prior's rows and columns of the extended
@@ -36,7 +37,11 @@ pub fn fitted_scenario(
         })?;
     let root = doc.as_table_mut();
     if let Some(h) = model.delay {
-        set(table(root, "model")?, "delay", h);
+        let state = table(root, "model")?;
+        // a model without delayed feedback (no `delay`, no `a_delay`) reads no delay
+        if state.contains_key("delay") || state.contains_key("a_delay") {
+            set(state, "delay", h);
+        }
     }
     if let Some(tau) = model.input_delay {
         set(table(root, "model")?, "input_delay", tau);
@@ -250,7 +255,7 @@ mod tests {
         let saved = fitted_scenario(text, &model, &report).unwrap();
         let s = Scenario::from_toml(&saved).unwrap();
         let v = s.validate().unwrap();
-        assert_eq!(s.model.delay, 1.4);
+        assert_eq!(s.model.delay, Some(1.4));
         assert_eq!(s.system().values.get("theta"), Some(&-0.9));
         assert_eq!(s.parameters["theta"].intensity, None);
         assert_eq!(s.filter.m0, Some(vec![0.0]));
