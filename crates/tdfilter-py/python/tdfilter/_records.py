@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from typing import Any, Optional, Tuple
+from typing import Any, Optional, Tuple, cast
 
 import numpy as np
 
@@ -81,6 +81,13 @@ def _check_index(obj: Any, name: str) -> None:
             f"{name}.reset_index(drop=True) or {name}.to_numpy() to take the rows in the order they stand")
 
 
+def _timedelta(count: int, code: str) -> np.timedelta64:
+    """`np.timedelta64(count, code)` for a unit code known only at run time (numpy's stubs
+    take the codes as literals)."""
+    make: Any = np.timedelta64
+    return cast(np.timedelta64, make(count, code))
+
+
 def _unit(time_unit: Any) -> np.timedelta64:
     """`time_unit` as a numpy timedelta64 of one unit."""
     if isinstance(time_unit, str):
@@ -89,7 +96,7 @@ def _unit(time_unit: Any) -> np.timedelta64:
             hint = " ('m' could be minutes or months: 'min' is a minute)" if time_unit in ("m", "M") else ""
             raise ScenarioError(f"time_unit: {time_unit!r} is not a unit{hint}; use one of {_UNIT_LIST}, or a "
                                 "datetime.timedelta")
-        return np.timedelta64(1, code)
+        return _timedelta(1, code)
     if isinstance(time_unit, (_dt.timedelta, np.timedelta64)) and not isinstance(time_unit, bool):
         try:
             unit = np.timedelta64(time_unit)
@@ -245,7 +252,7 @@ def times(t: Any, time_unit: Any, dt: float, name: str = "t") -> Any:
     exact = np.asarray(since / unit, dtype=np.float64)
     # numpy measures both in the finer unit, where the counts may wrap around int64: the
     # same times in floating point say whether they did
-    factor = float(np.timedelta64(count, base) / unit)
+    factor = float(_timedelta(count, base) / unit)
     approx = (ints.astype(np.float64) - float(origin)) * factor
     slack = 8 * np.spacing(float(np.abs(ints).max())) * factor + 1e-9 * np.abs(approx)
     if not np.all(np.abs(exact - approx) <= slack):
