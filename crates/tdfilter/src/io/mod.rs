@@ -1,9 +1,9 @@
-//! Input and output formats: the TOML scenario and the fitted scenario (feature `scenario`)
-//! and CSV (feature `csv`).
+//! Input and output formats: the TOML scenario (feature `scenario`), the fitted scenario
+//! (feature `optimise`: a fit's) and CSV (feature `csv`).
 
 #[cfg(feature = "csv")]
 pub mod csv;
-#[cfg(feature = "scenario")]
+#[cfg(feature = "optimise")]
 pub mod fitted;
 #[cfg(feature = "scenario")]
 pub mod scenario;
