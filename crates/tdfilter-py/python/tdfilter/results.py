@@ -518,15 +518,6 @@ class FitResult:
         floats = np.asarray(_records.times(t, time_unit, self.model.dt), dtype=float)
         return index, floats, (_records._unit(time_unit) if time_unit is not None else None)
 
-    def _frame(self, columns: Dict[str, np.ndarray], index: Any, single: str) -> Any:
-        """``columns`` as a Series (one column, named ``single``'s) or a DataFrame."""
-        if _pd is None:
-            return dict(columns)
-        if len(columns) == 1:
-            (name, values), = columns.items()
-            return _pd.Series(values, index=index, name=name if single == "" else single)
-        return _pd.DataFrame(columns, index=index)
-
     def _one_step(self) -> Any:
         if self._innovations is None:
             t, y, u, time_unit = self._carried()
@@ -570,7 +561,7 @@ class FitResult:
         labels, rows, _ = self._record_rows()
         fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
         return cast("pd.Series[float] | pd.DataFrame",
-                    self._frame({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels, ""))
+                    _per_sample({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels))
 
     @property
     def resid(self) -> "pd.Series[float] | pd.DataFrame":
@@ -594,7 +585,7 @@ class FitResult:
         fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
         e = samples - fitted
         return cast("pd.Series[float] | pd.DataFrame",
-                    self._frame({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels, ""))
+                    _per_sample({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels))
 
     def cov_params(self) -> "pd.DataFrame":
         """The covariance of the estimates: ``bse_i bse_j corr_ij`` over ``params`` (the
@@ -779,6 +770,17 @@ class FitResult:
         return (_nan(lo), _nan(hi))
 
 
+def _per_sample(columns: Dict[str, np.ndarray], index: Any) -> Any:
+    """Columns ``y1 ..`` over ``index``: a Series for one, a DataFrame for more (a dict of
+    arrays without pandas) — the shape of a fit's residuals, fitted values and forecasts."""
+    if _pd is None:
+        return dict(columns)
+    if len(columns) == 1:
+        (name, values), = columns.items()
+        return _pd.Series(values, index=index, name=name)
+    return _pd.DataFrame(columns, index=index)
+
+
 class Forecast:
     """What :meth:`FitResult.get_forecast` gives, shaped like statsmodels'
     ``PredictionResults``: the predicted means of the samples and their standard errors
@@ -796,17 +798,9 @@ class Forecast:
         self._mean, self._var, self.index = mean, var, index
         se = {k: np.sqrt(np.maximum(v, 0.0)) for k, v in var.items()}
         self._se = se
-        self.predicted_mean = self._shape(mean)
-        self.var_pred_mean = self._shape(var)
-        self.se_mean = self._shape(se)
-
-    def _shape(self, columns: Dict[str, np.ndarray]) -> Any:
-        if _pd is None:
-            return dict(columns)
-        if len(columns) == 1:
-            (name, values), = columns.items()
-            return _pd.Series(values, index=self.index, name=name)
-        return _pd.DataFrame(columns, index=self.index)
+        self.predicted_mean = _per_sample(mean, index)
+        self.var_pred_mean = _per_sample(var, index)
+        self.se_mean = _per_sample(se, index)
 
     def conf_int(self, alpha: float = 0.05) -> "pd.DataFrame":
         """The ``1 - alpha`` bands ``mean ± z se`` of each sample.
