@@ -186,16 +186,14 @@ pub fn run(args: &FitArgs) -> Result<()> {
                 .as_ref()
                 .map_or(taus[0], |d| d.grid_best.0)
         ),
-        _ => summary
-            .delay
-            .as_ref()
-            .map_or(format!("h = {}", v.model.delays.state), |d| {
-                format!(
-                    "{}^ = {}",
-                    if kind == DelayKind::Input { "τ" } else { "h" },
-                    d.estimate
-                )
-            }),
+        _ => {
+            let symbol = if kind == DelayKind::Input { "τ" } else { "h" };
+            match &summary.delay {
+                Some(d) => format!("{symbol}^ = {}", d.estimate),
+                // one candidate: the delay held there
+                None => format!("{symbol} = {}", delays[0]),
+            }
+        }
     };
     crate::note!(
         "{}: log-likelihood {} at {at}, {evaluations} evaluations in {seconds:.2} s",

@@ -94,6 +94,20 @@ impl Problem {
     /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
     /// scales (docs/identification.md).
     pub(super) fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64, burn: usize) -> Result<f64> {
+        Ok(self
+            .no_signal_terms(obs_b, dt, burn)?
+            .iter()
+            .fold(0.0, |total, term| total + term))
+    }
+
+    /// The terms of [`Problem::no_signal`], row by row: `log N(y_k,O; 0, R_OO / dt)`, 0 for
+    /// a row with nothing observed and for the first `burn` rows.
+    pub(super) fn no_signal_terms(
+        &self,
+        obs_b: &DMatrix<f64>,
+        dt: f64,
+        burn: usize,
+    ) -> Result<Vec<f64>> {
         let r_dt = obs_b * obs_b.transpose() / dt;
         let m = self.record.obs_dim();
         let density = |observed: &[usize], y: &[f64]| -> Result<f64> {
@@ -109,9 +123,9 @@ impl Problem {
             Ok(-0.5 * (quad + logdet + observed.len() as f64 * (2.0 * std::f64::consts::PI).ln()))
         };
         let all: Vec<usize> = (0..m).collect();
-        let mut total = 0.0;
-        for y in self.record.samples().skip(burn) {
-            total += if crate::estimators::is_complete(y) {
+        let mut terms = vec![0.0; self.record.steps()];
+        for (term, y) in terms.iter_mut().zip(self.record.samples()).skip(burn) {
+            *term = if crate::estimators::is_complete(y) {
                 density(&all, y)?
             } else {
                 let observed: Vec<usize> = (0..m).filter(|&i| !y[i].is_nan()).collect();
@@ -122,6 +136,6 @@ impl Problem {
                 }
             };
         }
-        Ok(total)
+        Ok(terms)
     }
 }

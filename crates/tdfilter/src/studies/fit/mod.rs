@@ -67,6 +67,7 @@
 mod candidates;
 mod constants;
 mod forecast;
+mod influence;
 mod information;
 mod interval;
 mod joint;
@@ -85,6 +86,7 @@ mod warnings;
 
 pub use candidates::*;
 pub use constants::*;
+pub use influence::*;
 pub use interval::*;
 pub use joint::*;
 pub use likelihood::*;

@@ -224,6 +224,11 @@ impl Problem {
             warnings.push(w);
         }
         identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
+        #[cfg(feature = "optimise")]
+        if mle.se.iter().any(Option::is_some) {
+            let shares = self.information_shares(points[best].0, &mle.values);
+            one_sample_warnings(&names, &mle, &shares, self.prior.start(), &mut warnings);
+        }
         let burn_in = mle.evaluation.burn_in;
         let nobs = self
             .record

@@ -125,6 +125,39 @@ pub(super) fn delay_warnings(
     }
 }
 
+/// The constants whose observed information rests on one sample (model.md §9,
+/// "Information that rests on one sample"): more than [`ONE_SAMPLE_SHARE`] of it in the
+/// sample of `shares`, so that the interval says what that sample says, not the record.
+pub(super) fn one_sample_warnings(
+    names: &[String],
+    mle: &Mle,
+    shares: &[Option<InformationShare>],
+    start: crate::model::Start,
+    warnings: &mut Vec<Warning>,
+) {
+    for (i, name) in names.iter().enumerate() {
+        let Some(s) = shares.get(i).copied().flatten() else {
+            continue;
+        };
+        if mle.se.get(i).is_none_or(Option::is_none) || s.share <= ONE_SAMPLE_SHARE {
+            continue;
+        }
+        let remedy = if s.first && start != crate::model::Start::Diffuse {
+            format!(
+                "; it is the first sample, which the prior (m0, p0) alone predicts: where p0 is small it measures {name} by itself. [filter] start = \"diffuse\" leaves it out of the likelihood, or fix {name}"
+            )
+        } else {
+            format!("; fix {name}, or see whether that sample is an outlier")
+        };
+        warnings.push(Warning::new(WarningKind::Identification, format!(
+            "{name} = {} rests on one sample: the sample at t = {} carries {:.0} % of its observed information (the curvature of the log-likelihood, model.md §9), so its interval is that sample's, not the record's, and the other constants' intervals take {name} as located{remedy}",
+            Num(mle.values[i]),
+            Num(s.time),
+            100.0 * s.share,
+        )));
+    }
+}
+
 /// A singular Hessian, correlated constants, and constants (or online estimates) that move
 /// with the delay inside its interval: the record cannot separate them.
 pub(super) fn identifiability_warnings(

@@ -1,0 +1,141 @@
+//! Where a constant's information comes from (model.md §9, "Information that rests on one
+//! sample"): the log-density of each sample, and the share of the observed information
+//! that the most informative one carries.
+
+use super::*;
+use crate::run::{Cancellable, Row, Sink};
+
+/// The share of a constant's observed information above which it is said to rest on one
+/// sample: with more than three quarters in one sample, the record without it would give
+/// a standard error more than twice as large (`1/√(1 − 3/4) = 2`).
+pub const ONE_SAMPLE_SHARE: f64 = 0.75;
+
+/// The step of the second differences of the samples' log-densities, in the optimiser's
+/// coordinates (relative, for a scale: a 1 % change): a hundred times the Hessian's, so
+/// that the rounding of the running `ℓ` (of the order of `10⁻⁹` on a long record) stays
+/// below `10⁻⁴` of a sample's curvature.
+const SHARE_STEP: f64 = 1e-2;
+
+/// The sample that carries the largest share of one constant's observed information.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InformationShare {
+    /// The sample's row in the record and its time.
+    pub row: usize,
+    /// `t_row`.
+    pub time: f64,
+    /// Its curvature `−∂²ℓ_row/∂u²` over the record's `−∂²ℓ/∂u²` (`u` the optimiser's
+    /// coordinate: the value, or its logarithm for a scale or an intensity).
+    pub share: f64,
+    /// Whether it is the first sample that enters `ℓ` (after a diffuse start's burn-in):
+    /// the one the prior's `p0` alone predicts.
+    pub first: bool,
+}
+
+/// A run's `ℓ` before each row: the estimator's running log-likelihood as the run layer
+/// hands it row by row (the row's sample not yet consumed), cancellable.
+struct RunningLoglik<'a> {
+    cancel: Cancellable<'a>,
+    before: Vec<f64>,
+}
+
+impl Sink for RunningLoglik<'_> {
+    type Error = Error;
+    fn row(&mut self, row: &Row<'_>) -> Result<()> {
+        self.cancel.check()?;
+        self.before
+            .push(row.estimate(0).map_or(f64::NAN, |e| e.loglik()));
+        Ok(())
+    }
+}
+
+impl Problem {
+    /// The log-density `ℓ_k` of each sample of the record at `delay` and the constants
+    /// `values` (model.md §9): the estimator's term of sample `k` plus its no-signal
+    /// density, so that `Σ_k ℓ_k` is [`Problem::loglik`]'s value; 0 for a row with nothing
+    /// observed and for the rows of a diffuse start's burn-in.
+    pub fn sample_logliks(&self, delay: f64, values: &[f64]) -> Result<Vec<f64>> {
+        self.check_cancel()?;
+        self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
+        let ext = self.extended(delay, values)?;
+        let spec = self.spec.horizon(self.record.steps());
+        let mut est = [runtime_estimator(
+            &ext,
+            &self.online_prior,
+            self.record.grid(),
+            spec,
+        )?];
+        let steps = self.record.steps();
+        let mut sink = RunningLoglik {
+            cancel: Cancellable::new(self.cancel.as_deref()),
+            before: Vec::with_capacity(steps + 1),
+        };
+        let outcome =
+            crate::run::run::<_, _, Error>(&mut &self.record, &mut est, steps, &mut sink)?;
+        if let Some(Some(failure)) = outcome.failures.into_iter().next() {
+            return Err(failure.error);
+        }
+        let [est] = &est;
+        let burn = est.loglik_burn_rows();
+        let no_signal = self.no_signal_terms(&ext.obs_b, self.record.dt(), burn)?;
+        Ok(no_signal
+            .iter()
+            .enumerate()
+            .map(
+                |(k, ns)| match (sink.before.get(k), sink.before.get(k + 1)) {
+                    (Some(a), Some(b)) => b - a + ns,
+                    _ => f64::NAN,
+                },
+            )
+            .collect())
+    }
+
+    /// Per constant, the sample that carries the largest share of its observed
+    /// information at `delay` and the estimates `values` (model.md §9, "Information that
+    /// rests on one sample"): the second differences of every `ℓ_k` along the constant's
+    /// coordinate, `2p + 1` runs of the estimator. `None` for a constant whose curvature
+    /// over the record is not positive, and for every constant if a run fails or the
+    /// likelihood is a Monte Carlo estimate.
+    #[cfg(feature = "optimise")]
+    pub(super) fn information_shares(
+        &self,
+        delay: f64,
+        values: &[f64],
+    ) -> Vec<Option<InformationShare>> {
+        let p = values.len();
+        let noisy = self.spec.estimator.descriptor().likelihood() == Likelihood::MonteCarlo;
+        if noisy || p == 0 {
+            return vec![None; p];
+        }
+        let u = self.to_internal(values);
+        let at = |i: usize, step: f64| -> Result<Vec<f64>> {
+            let mut v = u.clone();
+            v[i] += step;
+            self.sample_logliks(delay, &self.to_values(&v))
+        };
+        let Ok(centre) = self.sample_logliks(delay, values) else {
+            return vec![None; p];
+        };
+        let first = centre.iter().position(|l| *l != 0.0);
+        (0..p)
+            .map(|i| {
+                let h = SHARE_STEP * u[i].abs().max(1.0);
+                let (plus, minus) = (at(i, h).ok()?, at(i, -h).ok()?);
+                let curvature: Vec<f64> = (0..centre.len())
+                    .map(|k| -(plus[k] - 2.0 * centre[k] + minus[k]) / (h * h))
+                    .collect();
+                let total: f64 = curvature.iter().filter(|c| c.is_finite()).sum();
+                let (row, &most) = curvature
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.is_finite())
+                    .max_by(|a, b| a.1.total_cmp(b.1))?;
+                (total > 0.0).then(|| InformationShare {
+                    row,
+                    time: self.record.grid().time(row),
+                    share: most / total,
+                    first: Some(row) == first,
+                })
+            })
+            .collect()
+    }
+}
