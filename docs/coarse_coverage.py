@@ -33,6 +33,9 @@ Environment:
                     only whole steps of dt needs 1:3:1)
     SIMULATOR       independent (docs/coarse_sim.py, default) or tdfilter: the records from
                     `tdfilter simulate SCENARIO --seed S` (the simulate -> fit loop)
+    START           the filter's start for the fit (`[filter] start`; default the
+                    scenario's): `diffuse` fits with the diffuse start (p0 dropped, the
+                    first sample left out of the likelihood); the records are the same
 
 Reads the scenarios docs/data/coarse-fopdt.toml, docs/data/coarse-oscillator.toml; writes
 docs/data/coarse-{fopdt,oscillator}$OUT_SUFFIX.json (per-seed results and the summary) and
@@ -62,6 +65,9 @@ SEED_START = int(os.environ.get("SEED_START", "0"))
 # "independent" (docs/coarse_sim.py, the default) or "tdfilter" (the simulate -> fit loop)
 SIMULATOR = os.environ.get("SIMULATOR", "independent")
 DATA = "docs/data"
+START = os.environ.get("START", "")
+# fit's warning where a constant's observed information rests on one sample (model.md §9)
+ONE_SAMPLE = "rests on one sample"
 
 # the scenarios, kept in docs/data (the ones `fit` reads; each says what it is)
 def scenario(kind):
@@ -70,6 +76,16 @@ def scenario(kind):
 
 
 FOPDT_TOML, OSCILLATOR_TOML = scenario("fopdt"), scenario("oscillator")
+
+
+def with_start(toml, start):
+    """The scenario fitted with `[filter] start = START` (p0 dropped for the diffuse one)."""
+    if not start:
+        return toml
+    lines = [l for l in toml.splitlines()
+             if not (start == "diffuse" and l.replace(" ", "").startswith("p0="))]
+    i = lines.index("[filter]")
+    return "\n".join(lines[:i + 1] + [f'start   = "{start}"'] + lines[i + 1:]) + "\n"
 
 SETS_SPEC = {
     "fopdt": {
@@ -95,15 +111,18 @@ def one(task):
     out = {"set": kind, "estimator": est, "seed": seed}
     with tempfile.TemporaryDirectory() as d:
         scen, rec = os.path.join(d, "scenario.toml"), os.path.join(d, "rec.csv")
+        fitted = os.path.join(d, "fitted.toml")
         with open(scen, "w") as f:
             f.write(spec["toml"])
+        with open(fitted, "w") as f:
+            f.write(with_start(spec["toml"], START))
         if SIMULATOR == "tdfilter":
             # the simulate -> fit loop: tdfilter's own simulator on the same scenario
             subprocess.run([T, "simulate", scen, "--seed", str(seed), "-o", rec],
                            check=True, capture_output=True)
         else:
             coarse_sim.simulate(kind, seed, rec)
-        cmd = ["nice", "-n", "10", T, "fit", scen, "--observations", rec,
+        cmd = ["nice", "-n", "10", T, "fit", fitted, "--observations", rec,
                spec["flag"], spec["grid"], "--fit", spec["fit"], "--json", "--estimator", est]
         env = dict(os.environ, RAYON_NUM_THREADS="1")
         started = time.time()
@@ -131,6 +150,11 @@ def one(task):
     return out
 
 
+def one_sample(run):
+    """Did fit warn that a constant's information rests on one sample?"""
+    return any(ONE_SAMPLE in w for w in run.get("warnings", []))
+
+
 def covers(ci, truth, open_ok):
     """Does the interval hold the truth? An open end (None) covers for the delay."""
     if ci is None:
@@ -147,7 +171,9 @@ def summarise(runs, truth):
     s = {"seeds": len(runs), "fits": n, "errors": len(runs) - n,
          "error_lines": sorted({r["error"] for r in runs if "error" in r}),
          "seconds_per_fit": sum(r["seconds"] for r in runs) / max(len(runs), 1),
+         "one_sample_warned": sum(one_sample(r) for r in ok),
          "quantities": {}}
+    rest = [not one_sample(r) for r in ok]
     for q, t in truth.items():
         if q == "delay" and not any(r["delay"] for r in ok):
             continue      # one candidate: the delay was held, not estimated
@@ -172,6 +198,9 @@ def summarise(runs, truth):
             "mean_se": sum(ses) / len(ses) if ses else None,
             "coverage": sum(cov) / n if n else float("nan"),
             "covered": sum(cov), "no_interval": no_ci, "open_intervals": opens,
+            # among the fits without the one-sample warning
+            "coverage_unwarned": (sum(c for c, r in zip(cov, rest) if r) / sum(rest)
+                                  if sum(rest) else float("nan")),
             "mean_width": sum(widths) / len(widths) if widths else None,
         }
     return s
@@ -180,9 +209,10 @@ def summarise(runs, truth):
 def table(kind, est, s, grid):
     name = {"fopdt": "dead time τ", "oscillator": "delay h"}[kind]
     lines = [f"**{kind}, `{est}`** ({s['fits']} fits of {s['seeds']} seeds, {s['errors']} errors; "
-             f"grid `{grid}`; {s['seconds_per_fit']:.2f} s per fit)", "",
-             "| quantity | truth | mean | sd over seeds | mean se | coverage |",
-             "|---|---|---|---|---|---|"]
+             f"grid `{grid}`; {s['seconds_per_fit']:.2f} s per fit; "
+             f"{s['one_sample_warned']} warned that a constant rests on one sample)", "",
+             "| quantity | truth | mean | sd over seeds | mean se | coverage | without the warning |",
+             "|---|---|---|---|---|---|---|"]
     for q, v in s["quantities"].items():
         se = "—" if v["mean_se"] is None else f"{v['mean_se']:.4f}"
         extra = []
@@ -192,7 +222,7 @@ def table(kind, est, s, grid):
             extra.append(f"{v['open_intervals']} open")
         cov = f"{100 * v['coverage']:.1f} %" + (f" ({', '.join(extra)})" if extra else "")
         lines.append(f"| {name if q == 'delay' else q} | {v['truth']:g} | {v['mean']:.4f} | "
-                     f"{v['sd']:.4f} | {se} | {cov} |")
+                     f"{v['sd']:.4f} | {se} | {cov} | {100 * v['coverage_unwarned']:.1f} % |")
     return "\n".join(lines)
 
 
