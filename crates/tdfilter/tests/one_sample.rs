@@ -74,7 +74,7 @@ fn a_constant_that_one_sample_measures_is_said_to_rest_on_it() {
     let said = one_sample_warnings(&warned);
     assert_eq!(said.len(), 1, "{:?}", warned.warnings);
     assert!(said[0].starts_with("sigma_v = "), "{}", said[0]);
-    assert!(said[0].contains("t = 0") && said[0].contains("start = \"diffuse\""));
+    assert!(said[0].contains("t = 0 carries") && said[0].contains("start = \"diffuse\""));
 
     let located = report(&problem(&v, 0));
     assert!(

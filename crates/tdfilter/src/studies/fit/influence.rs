@@ -7,14 +7,14 @@ use crate::run::{Cancellable, Row, Sink};
 
 /// The share of a constant's observed information above which it is said to rest on one
 /// sample: with more than three quarters in one sample, the record without it would give
-/// a standard error more than twice as large (`1/√(1 − 3/4) = 2`).
+/// a standard error more than twice as large (`1/√(1 − 3/4) = 2`, the other constants held: the share is of the diagonal of the information).
 pub const ONE_SAMPLE_SHARE: f64 = 0.75;
 
-/// The step of the second differences of the samples' log-densities, in the optimiser's
-/// coordinates (relative, for a scale: a 1 % change): a hundred times the Hessian's, so
-/// that the rounding of the running `ℓ` (of the order of `10⁻⁹` on a long record) stays
-/// below `10⁻⁴` of a sample's curvature.
-const SHARE_STEP: f64 = 1e-2;
+/// The step of the second differences of the samples' log-densities along a constant, in
+/// its own standard errors (of the optimiser's coordinate): a tenth, local on the scale the
+/// record measures it on, and far above the rounding of the running `ℓ`.
+#[cfg(feature = "optimise")]
+const SHARE_STEP_IN_SE: f64 = 0.1;
 
 /// The sample that carries the largest share of one constant's observed information.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,7 +24,8 @@ pub struct InformationShare {
     /// `t_row`.
     pub time: f64,
     /// Its curvature `−∂²ℓ_row/∂u²` over the record's `−∂²ℓ/∂u²` (`u` the optimiser's
-    /// coordinate: the value, or its logarithm for a scale or an intensity).
+    /// coordinate: the value, or its logarithm for a scale or an intensity), the others
+    /// held; above 1 where the rest of the record curves the other way.
     pub share: f64,
     /// Whether it is the first sample that enters `ℓ` (after a diffuse start's burn-in):
     /// the one the prior's `p0` alone predicts.
@@ -90,52 +91,81 @@ impl Problem {
     }
 
     /// Per constant, the sample that carries the largest share of its observed
-    /// information at `delay` and the estimates `values` (model.md §9, "Information that
-    /// rests on one sample"): the second differences of every `ℓ_k` along the constant's
-    /// coordinate, `2p + 1` runs of the estimator. `None` for a constant whose curvature
-    /// over the record is not positive, and for every constant if a run fails or the
-    /// likelihood is a Monte Carlo estimate.
+    /// information at `delay` and the optimum `mle` (model.md §9, "Information that rests
+    /// on one sample"): the second differences of every `ℓ_k` along the constant's
+    /// coordinate, a tenth of its standard error either side, two runs of the estimator a
+    /// constant and one at the optimum. `None` for a constant without a standard error or
+    /// whose curvature over the record is not positive there, and for every constant if
+    /// the estimator refuses a run or the likelihood is a Monte Carlo estimate; an
+    /// interrupt is an error ([`Error::Cancelled`]).
     #[cfg(feature = "optimise")]
     pub(super) fn information_shares(
         &self,
         delay: f64,
-        values: &[f64],
-    ) -> Vec<Option<InformationShare>> {
-        let p = values.len();
+        mle: &Mle,
+    ) -> Result<Vec<Option<InformationShare>>> {
+        let p = mle.values.len();
         let noisy = self.spec.estimator.descriptor().likelihood() == Likelihood::MonteCarlo;
-        if noisy || p == 0 {
-            return vec![None; p];
-        }
-        let u = self.to_internal(values);
-        let at = |i: usize, step: f64| -> Result<Vec<f64>> {
-            let mut v = u.clone();
-            v[i] += step;
-            self.sample_logliks(delay, &self.to_values(&v))
+        // a refusal leaves the shares unknown; an interrupt stops the fit
+        let known = |r: Result<Vec<f64>>| match r {
+            Err(Error::Cancelled) => Err(Error::Cancelled),
+            other => Ok(other.ok()),
         };
-        let Ok(centre) = self.sample_logliks(delay, values) else {
-            return vec![None; p];
+        let centre = match noisy {
+            true => None,
+            false => known(self.sample_logliks(delay, &mle.values))?,
+        };
+        let Some(centre) = centre else {
+            return Ok(vec![None; p]);
         };
         let first = centre.iter().position(|l| *l != 0.0);
-        (0..p)
-            .map(|i| {
-                let h = SHARE_STEP * u[i].abs().max(1.0);
-                let (plus, minus) = (at(i, h).ok()?, at(i, -h).ok()?);
-                let curvature: Vec<f64> = (0..centre.len())
-                    .map(|k| -(plus[k] - 2.0 * centre[k] + minus[k]) / (h * h))
-                    .collect();
-                let total: f64 = curvature.iter().filter(|c| c.is_finite()).sum();
-                let (row, &most) = curvature
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, c)| c.is_finite())
-                    .max_by(|a, b| a.1.total_cmp(b.1))?;
-                (total > 0.0).then(|| InformationShare {
+        let u = self.to_internal(&mle.values);
+        let mut shares = vec![None; p];
+        for (i, share) in shares.iter_mut().enumerate() {
+            // the standard error of u_i: se / value for a scale or an intensity
+            let Some(se_u) = mle.se[i]
+                .map(|se| {
+                    if self.positive[i] {
+                        se / mle.values[i]
+                    } else {
+                        se
+                    }
+                })
+                .filter(|s| s.is_finite() && *s > 0.0)
+            else {
+                continue;
+            };
+            let h = SHARE_STEP_IN_SE * se_u;
+            // −(ℓ_k(u + h) − 2 ℓ_k(u) + ℓ_k(u − h)) / h², one run at a time
+            let mut curvature: Vec<f64> = centre.iter().map(|c| 2.0 * c).collect();
+            let mut refused = false;
+            for step in [h, -h] {
+                let mut v = u.clone();
+                v[i] += step;
+                match known(self.sample_logliks(delay, &self.to_values(&v)))? {
+                    Some(terms) => curvature.iter_mut().zip(terms).for_each(|(c, t)| *c -= t),
+                    None => refused = true,
+                }
+            }
+            if refused {
+                continue;
+            }
+            curvature.iter_mut().for_each(|c| *c /= h * h);
+            let total: f64 = curvature.iter().filter(|c| c.is_finite()).sum();
+            let most = curvature
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.is_finite())
+                .max_by(|a, b| a.1.total_cmp(b.1));
+            if let Some((row, &c)) = most.filter(|_| total > 0.0) {
+                *share = Some(InformationShare {
                     row,
                     time: self.record.grid().time(row),
-                    share: most / total,
+                    share: c / total,
                     first: Some(row) == first,
-                })
-            })
-            .collect()
+                });
+            }
+        }
+        Ok(shares)
     }
 }

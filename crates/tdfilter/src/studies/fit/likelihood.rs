@@ -94,10 +94,12 @@ impl Problem {
     /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
     /// scales (docs/identification.md).
     pub(super) fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64, burn: usize) -> Result<f64> {
-        Ok(self
-            .no_signal_terms(obs_b, dt, burn)?
-            .iter()
-            .fold(0.0, |total, term| total + term))
+        let no_signal = NoSignal::new(obs_b, dt)?;
+        let mut total = 0.0;
+        for y in self.record.samples().skip(burn) {
+            total += no_signal.density(y)?;
+        }
+        Ok(total)
     }
 
     /// The terms of [`Problem::no_signal`], row by row: `log N(y_k,O; 0, R_OO / dt)`, 0 for
@@ -108,34 +110,65 @@ impl Problem {
         dt: f64,
         burn: usize,
     ) -> Result<Vec<f64>> {
-        let r_dt = obs_b * obs_b.transpose() / dt;
-        let m = self.record.obs_dim();
-        let density = |observed: &[usize], y: &[f64]| -> Result<f64> {
-            let r = DMatrix::from_fn(observed.len(), observed.len(), |i, j| {
-                r_dt[(observed[i], observed[j])]
-            });
-            let chol = r.cholesky().ok_or_else(|| Error::NotPositiveDefinite {
-                what: "observation.b bᵀ (R)".into(),
-            })?;
-            let logdet: f64 = chol.l_dirty().diagonal().iter().map(|v| 2.0 * v.ln()).sum();
-            let yo = nalgebra::DVector::from_fn(observed.len(), |i, _| y[observed[i]]);
-            let quad = yo.dot(&chol.solve(&yo));
-            Ok(-0.5 * (quad + logdet + observed.len() as f64 * (2.0 * std::f64::consts::PI).ln()))
-        };
-        let all: Vec<usize> = (0..m).collect();
+        let no_signal = NoSignal::new(obs_b, dt)?;
         let mut terms = vec![0.0; self.record.steps()];
         for (term, y) in terms.iter_mut().zip(self.record.samples()).skip(burn) {
-            *term = if crate::estimators::is_complete(y) {
-                density(&all, y)?
-            } else {
-                let observed: Vec<usize> = (0..m).filter(|&i| !y[i].is_nan()).collect();
-                if observed.is_empty() {
-                    0.0
-                } else {
-                    density(&observed, y)?
-                }
-            };
+            *term = no_signal.density(y)?;
         }
         Ok(terms)
+    }
+}
+
+/// One sample's no-signal density `log N(y_O; 0, R_OO / dt)` over its observed components
+/// `O` (model.md §9), 0 when nothing is observed; the factor of the whole `R / dt` is taken
+/// once, for the complete samples.
+struct NoSignal {
+    r_dt: DMatrix<f64>,
+    complete: Gaussian,
+}
+
+/// A zero-mean Gaussian's Cholesky factor and log-determinant.
+struct Gaussian {
+    chol: nalgebra::Cholesky<f64, Dyn>,
+    logdet: f64,
+}
+
+impl Gaussian {
+    fn new(cov: DMatrix<f64>) -> Result<Self> {
+        let chol = cov.cholesky().ok_or_else(|| Error::NotPositiveDefinite {
+            what: "observation.b bᵀ (R)".into(),
+        })?;
+        let logdet = chol.l_dirty().diagonal().iter().map(|v| 2.0 * v.ln()).sum();
+        Ok(Self { chol, logdet })
+    }
+
+    fn log_density(&self, y: &nalgebra::DVector<f64>) -> f64 {
+        let quad = y.dot(&self.chol.solve(y));
+        -0.5 * (quad + self.logdet + y.len() as f64 * (2.0 * std::f64::consts::PI).ln())
+    }
+}
+
+impl NoSignal {
+    fn new(obs_b: &DMatrix<f64>, dt: f64) -> Result<Self> {
+        let r_dt = obs_b * obs_b.transpose() / dt;
+        let complete = Gaussian::new(r_dt.clone())?;
+        Ok(Self { r_dt, complete })
+    }
+
+    fn density(&self, y: &[f64]) -> Result<f64> {
+        if crate::estimators::is_complete(y) {
+            return Ok(self
+                .complete
+                .log_density(&nalgebra::DVector::from_column_slice(y)));
+        }
+        let observed: Vec<usize> = (0..y.len()).filter(|&i| !y[i].is_nan()).collect();
+        if observed.is_empty() {
+            return Ok(0.0);
+        }
+        let r = DMatrix::from_fn(observed.len(), observed.len(), |i, j| {
+            self.r_dt[(observed[i], observed[j])]
+        });
+        let yo = nalgebra::DVector::from_fn(observed.len(), |i, _| y[observed[i]]);
+        Ok(Gaussian::new(r)?.log_density(&yo))
     }
 }

@@ -224,10 +224,19 @@ impl Problem {
             warnings.push(w);
         }
         identifiability_warnings(&names, &mle, points, &delay, &mut warnings);
+        // at the best candidate, with the delay held there (the conditional information)
         #[cfg(feature = "optimise")]
-        if mle.se.iter().any(Option::is_some) {
-            let shares = self.information_shares(points[best].0, &mle.values);
-            one_sample_warnings(&names, &mle, &shares, self.prior.start(), &mut warnings);
+        if let (h, Ok(at_best)) = &points[best]
+            && at_best.se.iter().any(Option::is_some)
+        {
+            let shares = self.information_shares(*h, at_best)?;
+            one_sample_warnings(
+                &names,
+                &mle,
+                &shares,
+                self.one_sample_remedy(),
+                &mut warnings,
+            );
         }
         let burn_in = mle.evaluation.burn_in;
         let nobs = self

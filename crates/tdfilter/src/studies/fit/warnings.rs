@@ -125,14 +125,43 @@ pub(super) fn delay_warnings(
     }
 }
 
+/// What a fit can do about the first sample carrying a constant's information: the
+/// `ekf`'s diffuse start leaves it out of the likelihood (model.md §2, "The start").
+#[cfg(feature = "optimise")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum FirstSampleRemedy {
+    /// The `ekf` with a constant, independent or stationary start: `[filter] start =
+    /// "diffuse"`.
+    DiffuseStart,
+    /// An estimator without the diffuse start: the `ekf`'s.
+    TheEkf,
+    /// Already the diffuse start: the first sample after its burn-in is an ordinary one.
+    None,
+}
+
+#[cfg(feature = "optimise")]
+impl Problem {
+    /// [`FirstSampleRemedy`] for this problem's estimator and start.
+    pub(super) fn one_sample_remedy(&self) -> FirstSampleRemedy {
+        let every_start = self.spec.estimator.descriptor().supports().every_start;
+        match (self.prior.start(), every_start) {
+            (crate::model::Start::Diffuse, _) => FirstSampleRemedy::None,
+            (_, true) => FirstSampleRemedy::DiffuseStart,
+            (_, false) => FirstSampleRemedy::TheEkf,
+        }
+    }
+}
+
 /// The constants whose observed information rests on one sample (model.md §9,
 /// "Information that rests on one sample"): more than [`ONE_SAMPLE_SHARE`] of it in the
-/// sample of `shares`, so that the interval says what that sample says, not the record.
+/// sample of `shares`, so that the standard error says what that sample says, not the
+/// record.
+#[cfg(feature = "optimise")]
 pub(super) fn one_sample_warnings(
     names: &[String],
     mle: &Mle,
     shares: &[Option<InformationShare>],
-    start: crate::model::Start,
+    remedy: FirstSampleRemedy,
     warnings: &mut Vec<Warning>,
 ) {
     for (i, name) in names.iter().enumerate() {
@@ -142,18 +171,24 @@ pub(super) fn one_sample_warnings(
         if mle.se.get(i).is_none_or(Option::is_none) || s.share <= ONE_SAMPLE_SHARE {
             continue;
         }
-        let remedy = if s.first && start != crate::model::Start::Diffuse {
-            format!(
-                "; it is the first sample, which the prior (m0, p0) alone predicts: where p0 is small it measures {name} by itself. [filter] start = \"diffuse\" leaves it out of the likelihood, or fix {name}"
-            )
+        let how_much = if s.share >= 1.0 {
+            "all of its observed information (the rest of the record is flat in it or curves the other way)".to_string()
         } else {
-            format!("; fix {name}, or see whether that sample is an outlier")
+            format!("{:.0} % of its observed information", 100.0 * s.share)
+        };
+        let what_to_do = match (s.first, remedy) {
+            (true, FirstSampleRemedy::DiffuseStart) => format!(
+                "; it is the first sample, which the start's law alone predicts (with a small p0 it measures {name} by itself): [filter] start = \"diffuse\" leaves it out of the likelihood, or fix {name}"
+            ),
+            (true, FirstSampleRemedy::TheEkf) => format!(
+                "; it is the first sample, which the start's law alone predicts (with a small p0 it measures {name} by itself): the ekf's diffuse start ([filter] start = \"diffuse\") leaves it out of the likelihood, or fix {name}"
+            ),
+            _ => format!("; fix {name}, or see whether that sample is an outlier"),
         };
         warnings.push(Warning::new(WarningKind::Identification, format!(
-            "{name} = {} rests on one sample: the sample at t = {} carries {:.0} % of its observed information (the curvature of the log-likelihood, model.md §9), so its interval is that sample's, not the record's, and the other constants' intervals take {name} as located{remedy}",
+            "{name} = {} rests on one sample: the sample at t = {} carries {how_much} (the curvature of the log-likelihood in {name}, the others held, model.md §9), so its standard error is that sample's, not the record's, and the other constants' intervals take {name} as located{what_to_do}",
             Num(mle.values[i]),
             Num(s.time),
-            100.0 * s.share,
         )));
     }
 }
