@@ -55,16 +55,7 @@ impl Problem {
     /// density, so that `Σ_k ℓ_k` is [`Problem::loglik`]'s value; 0 for a row with nothing
     /// observed and for the rows of a diffuse start's burn-in.
     pub fn sample_logliks(&self, delay: f64, values: &[f64]) -> Result<Vec<f64>> {
-        self.check_cancel()?;
-        self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
-        let ext = self.extended(delay, values)?;
-        let spec = self.spec.horizon(self.record.steps());
-        let mut est = [runtime_estimator(
-            &ext,
-            &self.online_prior,
-            self.record.grid(),
-            spec,
-        )?];
+        let (ext, mut est) = self.evaluation_at(delay, values)?;
         let steps = self.record.steps();
         let mut sink = RunningLoglik {
             cancel: Cancellable::new(self.cancel.as_deref()),

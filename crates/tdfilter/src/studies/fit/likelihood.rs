@@ -24,17 +24,28 @@ pub struct Evaluation {
 impl Problem {
     /// `ℓ` of the record with the delay `delay` and the constants at `values`.
     pub fn loglik(&self, delay: f64, values: &[f64]) -> Result<Evaluation> {
+        let (ext, mut est) = self.evaluation_at(delay, values)?;
+        self.consume(&mut est, &ext)
+    }
+
+    /// One evaluation's model and estimator (at step 0) at `delay` and `values`, counted,
+    /// unless the fit was cancelled.
+    pub(super) fn evaluation_at(
+        &self,
+        delay: f64,
+        values: &[f64],
+    ) -> Result<(ExtendedModel, [Box<dyn RuntimeFilter>; 1])> {
         self.check_cancel()?;
         self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
         let ext = self.extended(delay, values)?;
         let spec = self.spec.horizon(self.record.steps());
-        let mut est = [runtime_estimator(
+        let est = [runtime_estimator(
             &ext,
             &self.online_prior,
             self.record.grid(),
             spec,
         )?];
-        self.consume(&mut est, &ext)
+        Ok((ext, est))
     }
 
     /// Run `est` (at step 0) over the record through the run layer, checking the cancel
