@@ -326,7 +326,7 @@ impl Problem {
             if descriptor.theorem1().is_some() && self.system.substeps > 1 {
                 // a coarse record (model.md §4): how far the point form is, measured
                 message.push_str(&format!(
-                    "; on this record, coarse against the model's rates ({} integration steps a sample), its point form is measured at 0.125 standard deviations (root mean square) from the exact filter on a yearly delayed oscillator (model.md §4, \"Point samples\") and its 95 % intervals covered the dead time and a in 7 of 10 first-order plants sampled once a time constant (docs/identification.md, \"Coarse records\"; the ekf's: 94–95 % of 1000), while the ekf is the exact filter of the integration grid",
+                    "; on this record, coarse against the model's rates ({} integration steps a sample), its point form is measured at 0.125 standard deviations (root mean square) from the exact filter on a yearly delayed oscillator (model.md §4, \"Point samples\"), yet the gaussian-closure's 95 % intervals fitted there covered a and s in 1 of 20 records (mean a = −0.80 against −0.5), σ_v in 10 and b in 18, and on first-order plants sampled once a time constant the dead time and a in 7 of 10 (docs/identification.md, \"Coarse records\"; the ekf's: 94–95 %), while the ekf is the exact filter of the integration grid",
                     self.system.substeps
                 ));
             }
