@@ -74,19 +74,8 @@ impl Scenario {
         let out = py
             .import("json")?
             .call_method1("loads", (r.to_json(delay).to_string(),))?;
-        let rows = r.e.len();
-        let cols = r.e.first().map_or(0, Vec::len);
-        let flat: Vec<f64> = r.e.into_iter().flatten().collect();
-        let e = Array2::from_shape_vec((rows, cols), flat)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py);
-        out.set_item("e", e)?;
-        let cols = r.fitted.first().map_or(0, Vec::len);
-        let flat: Vec<f64> = r.fitted.into_iter().flatten().collect();
-        let fitted = Array2::from_shape_vec((rows, cols), flat)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py);
-        out.set_item("fitted", fitted)?;
+        out.set_item("e", rows_array(r.e)?.into_pyarray(py))?;
+        out.set_item("fitted", rows_array(r.fitted)?.into_pyarray(py))?;
         Ok(out)
     }
 
@@ -285,4 +274,11 @@ fn constants_of(set: Option<&Bound<'_, PyAny>>) -> PyResult<Set> {
         }
     }
     Ok(out)
+}
+
+/// Rows of equal length as a `(rows, columns)` array.
+fn rows_array(rows: Vec<Vec<f64>>) -> PyResult<Array2<f64>> {
+    let shape = (rows.len(), rows.first().map_or(0, Vec::len));
+    let flat: Vec<f64> = rows.into_iter().flatten().collect();
+    Array2::from_shape_vec(shape, flat).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }

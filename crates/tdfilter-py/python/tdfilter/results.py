@@ -538,6 +538,13 @@ class FitResult:
         labels = index[keep] if _pd is not None and isinstance(index, _pd.Index) else np.asarray(index)[keep]
         return labels, k[keep], samples[keep]
 
+    def _one_step_fitted(self) -> Tuple[Any, np.ndarray, np.ndarray]:
+        """The counted rows' index labels, their samples and the fitted model's one-step
+        predictions of them (``residuals``' ``fitted``)."""
+        labels, rows, samples = self._record_rows()
+        fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
+        return labels, samples, fitted
+
     @property
     def fittedvalues(self) -> "pd.Series[float] | pd.DataFrame":
         """The one-step predictions of the record's samples under the fitted model,
@@ -558,10 +565,8 @@ class FitResult:
         >>> len(fit.fittedvalues) == len(sim["t"])
         True
         """
-        labels, rows, _ = self._record_rows()
-        fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
-        return cast("pd.Series[float] | pd.DataFrame",
-                    _per_sample({f"y{i + 1}": fitted[:, i] for i in range(fitted.shape[1])}, labels))
+        labels, _, fitted = self._one_step_fitted()
+        return _per_component(fitted, labels)
 
     @property
     def resid(self) -> "pd.Series[float] | pd.DataFrame":
@@ -581,11 +586,8 @@ class FitResult:
         >>> bool(abs(float(fit.resid.mean())) < 0.05)
         True
         """
-        labels, rows, samples = self._record_rows()
-        fitted = np.asarray(self._one_step()["fitted"], dtype=float)[rows]
-        e = samples - fitted
-        return cast("pd.Series[float] | pd.DataFrame",
-                    _per_sample({f"y{i + 1}": e[:, i] for i in range(e.shape[1])}, labels))
+        labels, samples, fitted = self._one_step_fitted()
+        return _per_component(samples - fitted, labels)
 
     def cov_params(self) -> "pd.DataFrame":
         """The covariance of the estimates: ``bse_i bse_j corr_ij`` over ``params`` (the
@@ -779,6 +781,12 @@ def _per_sample(columns: Dict[str, np.ndarray], index: Any) -> Any:
         (name, values), = columns.items()
         return _pd.Series(values, index=index, name=name)
     return _pd.DataFrame(columns, index=index)
+
+
+def _per_component(values: np.ndarray, index: Any) -> "pd.Series[float] | pd.DataFrame":
+    """The columns of a ``(rows, M)`` array as ``y1 ..`` over ``index`` (``_per_sample``)."""
+    return cast("pd.Series[float] | pd.DataFrame",
+                _per_sample({f"y{i + 1}": values[:, i] for i in range(values.shape[1])}, index))
 
 
 class Forecast:

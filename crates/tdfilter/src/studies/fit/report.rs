@@ -234,7 +234,7 @@ impl Problem {
                 &names,
                 &mle,
                 &shares,
-                self.one_sample_remedy(),
+                self.first_sample_remedy(),
                 &mut warnings,
             );
         }

@@ -125,29 +125,18 @@ pub(super) fn delay_warnings(
     }
 }
 
-/// What a fit can do about the first sample carrying a constant's information: the
-/// `ekf`'s diffuse start leaves it out of the likelihood (model.md §2, "The start").
-#[cfg(feature = "optimise")]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum FirstSampleRemedy {
-    /// The `ekf` with a constant, independent or stationary start: `[filter] start =
-    /// "diffuse"`.
-    DiffuseStart,
-    /// An estimator without the diffuse start: the `ekf`'s.
-    TheEkf,
-    /// Already the diffuse start: the first sample after its burn-in is an ordinary one.
-    None,
-}
-
 #[cfg(feature = "optimise")]
 impl Problem {
-    /// [`FirstSampleRemedy`] for this problem's estimator and start.
-    pub(super) fn one_sample_remedy(&self) -> FirstSampleRemedy {
+    /// How this problem's fit can leave out a first sample that carries a constant's
+    /// information: the `ekf`'s diffuse start (model.md §2, "The start"), named for the
+    /// estimator at hand or as the `ekf`'s; `None` once the start is diffuse (the first
+    /// sample after its burn-in is an ordinary one).
+    pub(super) fn first_sample_remedy(&self) -> Option<&'static str> {
         let every_start = self.spec.estimator.descriptor().supports().every_start;
         match (self.prior.start(), every_start) {
-            (crate::model::Start::Diffuse, _) => FirstSampleRemedy::None,
-            (_, true) => FirstSampleRemedy::DiffuseStart,
-            (_, false) => FirstSampleRemedy::TheEkf,
+            (crate::model::Start::Diffuse, _) => None,
+            (_, true) => Some("[filter] start = \"diffuse\""),
+            (_, false) => Some("the ekf's diffuse start ([filter] start = \"diffuse\")"),
         }
     }
 }
@@ -161,7 +150,7 @@ pub(super) fn one_sample_warnings(
     names: &[String],
     mle: &Mle,
     shares: &[Option<InformationShare>],
-    remedy: FirstSampleRemedy,
+    remedy: Option<&str>,
     warnings: &mut Vec<Warning>,
 ) {
     for (i, name) in names.iter().enumerate() {
@@ -176,14 +165,11 @@ pub(super) fn one_sample_warnings(
         } else {
             format!("{:.0} % of its observed information", 100.0 * s.share)
         };
-        let what_to_do = match (s.first, remedy) {
-            (true, FirstSampleRemedy::DiffuseStart) => format!(
-                "; it is the first sample, which the start's law alone predicts (with a small p0 it measures {name} by itself): [filter] start = \"diffuse\" leaves it out of the likelihood, or fix {name}"
+        let what_to_do = match remedy.filter(|_| s.first) {
+            Some(remedy) => format!(
+                "; it is the first sample, which the start's law alone predicts (with a small p0 it measures {name} by itself): {remedy} leaves it out of the likelihood, or fix {name}"
             ),
-            (true, FirstSampleRemedy::TheEkf) => format!(
-                "; it is the first sample, which the start's law alone predicts (with a small p0 it measures {name} by itself): the ekf's diffuse start ([filter] start = \"diffuse\") leaves it out of the likelihood, or fix {name}"
-            ),
-            _ => format!("; fix {name}, or see whether that sample is an outlier"),
+            None => format!("; fix {name}, or see whether that sample is an outlier"),
         };
         warnings.push(Warning::new(WarningKind::Identification, format!(
             "{name} = {} rests on one sample: the sample at t = {} carries {how_much} (the curvature of the log-likelihood in {name}, the others held, model.md §9), so its standard error is that sample's, not the record's, and the other constants' intervals take {name} as located{what_to_do}",
