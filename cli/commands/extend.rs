@@ -28,6 +28,11 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
         "a2": e.a2,
         "g": rows(&e.g),
         "a2_now": e.a2_now,
+        "delayed": e.extra_delays.iter().map(|t| json!({
+            "delay": t.delay,
+            "a1d": rows(&t.a1d),
+            "a2": t.a2.terms(),
+        })).collect::<Vec<_>>(),
         "observation": { "a0": e.obs_a0.as_slice(), "a": rows(&e.obs_a), "b": rows(&e.obs_b) },
         "input": e.input.as_ref().map(|i| json!({
             "inputs": i.inputs,
@@ -115,6 +120,30 @@ fn write_printout(f: &mut String, e: &ExtendedModel) -> fmt::Result {
                 names[t.j],
                 names[t.k]
             )?;
+        }
+        for (i, t) in e.extra_delays.iter().enumerate() {
+            writeln!(
+                f,
+                "further delay h{} = {} (model.delayed[{i}]):",
+                i + 2,
+                Num(t.delay)
+            )?;
+            write_matrix(f, &format!("a1d{}", i + 2), &t.a1d)?;
+            for a in t.a2.terms() {
+                writeln!(
+                    f,
+                    "  a2_{}[{}][{}][{}] = {}    ({} += {} · {}(t-h{}))",
+                    i + 2,
+                    a.i + 1,
+                    a.j + 1,
+                    a.k + 1,
+                    a.c,
+                    names[a.i],
+                    names[a.j],
+                    names[a.k],
+                    i + 2
+                )?;
+            }
         }
         write_matrix(f, "G", &e.g)?;
         let a0: Vec<String> = e.obs_a0.iter().map(|v| v.to_string()).collect();

@@ -67,6 +67,7 @@ fn larger() -> LinearDelaySystem {
             bu: vec![],
             bu_delay: vec![],
             input_delay: None,
+            delayed: vec![],
         },
         observation: tdfilter::model::ObservationEquation {
             a0: tdfilter::model::Entry::known([0.0, 1.0]),

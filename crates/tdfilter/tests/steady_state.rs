@@ -239,6 +239,7 @@ fn a_bilinear_model_never_freezes() {
             bu: vec![],
             bu_delay: vec![],
             input_delay: None,
+            delayed: vec![],
         },
         tdfilter::model::Entry::known([0.0]),
         tdfilter::model::Entry::known_rows([vec![1.0]]),

@@ -96,6 +96,10 @@ where
         exact: bool,
     ) -> Result<Self> {
         super::EstimatorOption::Stages.check(stages)?;
+        model.one_state_delay(
+            "the erlang-chain estimator's stages",
+            "one chain of stages for the one delay; several are not built yet",
+        )?;
         let (nd, _) = model.dims();
         let n = nd.value();
         prior.check_dim(n)?;
@@ -493,6 +497,7 @@ impl super::Descriptor for ChainDescriptor {
             every_start: false,
             names_in_a: true,
             exact_transition: super::ExactBetweenSamples::Linear,
+            several_delays: false,
         }
     }
 

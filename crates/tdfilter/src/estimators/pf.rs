@@ -89,6 +89,10 @@ where
         horizon: Option<usize>,
     ) -> Result<Self> {
         super::EstimatorOption::Particles.check(particles)?;
+        model.one_state_delay(
+            "the particle filter's histories",
+            "one lag of the one delay; several are not built yet",
+        )?;
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, _) = model.dims();
         prior.check_dim(nd.value())?;
@@ -438,6 +442,7 @@ impl super::Descriptor for PfDescriptor {
             every_start: false,
             names_in_a: true,
             exact_transition: super::ExactBetweenSamples::Never,
+            several_delays: false,
         }
     }
 

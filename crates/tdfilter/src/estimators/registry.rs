@@ -80,6 +80,8 @@ pub struct Supports {
     /// The models it steps exactly between point samples (model.md §4, "Exact between
     /// samples"): it then steps once a sample, not on the integration grid.
     pub exact_transition: ExactBetweenSamples,
+    /// Several state delays (`[[model.delayed]]`, model.md §3 "Several delays").
+    pub several_delays: bool,
 }
 
 /// The models an estimator steps exactly between point samples (model.md §4, "Exact
@@ -524,7 +526,9 @@ fn check_memory(
     spec: &EstimatorSpec,
     substeps: Option<usize>,
 ) -> Result<()> {
-    let (n, m, delay) = (model.dim(), model.obs_dim(), model.delays.state);
+    let (n, m) = (model.dim(), model.obs_dim());
+    // the longest state delay sets the history (model.md §3, "Several delays")
+    let delay = model.state_delays().into_iter().fold(0.0, f64::max);
     // an estimator whose lags are grid steps refuses a delay between them itself; the
     // chain's stages take any delay (their rate is k / h): its memory does not depend on d
     let d = match grid.delay_steps(delay) {
@@ -603,6 +607,16 @@ pub fn runtime_estimator(
                 "the start `{}` is taken by the ekf only (the {} estimator takes the constant or the independent start, model.md §2): choose --estimator ekf or start = \"constant\"",
                 prior.start(),
                 spec.estimator
+            ),
+        });
+    }
+    if !model.extra_delays.is_empty() && !descriptor.supports().several_delays {
+        return Err(Error::Invalid {
+            what: "model.delayed".into(),
+            message: format!(
+                "the {} estimator takes one state delay (model.md §3, \"Several delays\"): the model has {}; choose --estimator ekf",
+                spec.estimator,
+                model.extra_delays.len() + 1
             ),
         });
     }

@@ -213,6 +213,10 @@ where
         variant: Theorem1Variant,
     ) -> Result<Self> {
         super::variants::refuse_current_bilinear(!model.a2_now().terms().is_empty(), variant)?;
+        model.one_state_delay(
+            "the Theorem 1 filters",
+            "their moment equations carry P(t, t - h) of the one delay h",
+        )?;
         let d = grid.delay_steps(model.delay())?;
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();

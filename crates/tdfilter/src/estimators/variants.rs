@@ -135,6 +135,7 @@ impl Descriptor for Theorem1Descriptor {
             every_start: false,
             names_in_a: false,
             exact_transition: super::ExactBetweenSamples::Never,
+            several_delays: false,
         }
     }
 

@@ -364,6 +364,9 @@ where
     input: Option<super::InputModel>,
     /// The state delay `h` and the input's dead time `τ`.
     pub(crate) delays: super::Delays,
+    /// The further state delays (model.md §3, "Several delays"): empty for the paper's
+    /// model of one delay.
+    extra: Vec<super::ExtraDelay<D>>,
     dims: (D, O),
 }
 
@@ -389,6 +392,7 @@ where
             a2_now: Bilinear::default(),
             input: None,
             delays: super::Delays::state(delay),
+            extra: Vec::new(),
             dims,
         };
         let frame = Frame::new(&model, t0)?;
@@ -433,6 +437,50 @@ where
         Ok(self)
     }
 
+    /// The same model with the further state delays `extra` (model.md §3, "Several
+    /// delays"): each delay finite and `> 0`, its `a2` for this dimension, its `a1d`
+    /// finite.
+    pub fn with_extra_delays(mut self, extra: Vec<super::ExtraDelay<D>>) -> Result<Self> {
+        for (i, term) in extra.iter().enumerate() {
+            if !(term.delay.is_finite() && term.delay > 0.0) {
+                return Err(Error::NotPositive {
+                    what: format!("model.delayed[{i}].delay"),
+                    value: term.delay,
+                });
+            }
+            check_terms(term.a2.terms(), self.dims.0.value())?;
+            if let Some(j) = term.a1d.iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFinite {
+                    what: format!("model.delayed[{i}].a_delay"),
+                    index: format!("[{j}]"),
+                    value: term.a1d[j],
+                });
+            }
+        }
+        self.extra = extra;
+        Ok(self)
+    }
+
+    /// The further state delays (model.md §3, "Several delays"); empty for one delay.
+    pub fn extra_delays(&self) -> &[super::ExtraDelay<D>] {
+        &self.extra
+    }
+
+    /// An error naming `who` (an estimator that takes one state delay, `why` it does)
+    /// unless the model has one (model.md §3, "Several delays").
+    pub(crate) fn one_state_delay(&self, who: &str, why: &str) -> Result<()> {
+        if self.extra.is_empty() {
+            return Ok(());
+        }
+        Err(Error::Invalid {
+            what: "model.delayed".into(),
+            message: format!(
+                "{who} take one state delay ({why}); the model has {}: choose the ekf (model.md §3, \"Several delays\")",
+                self.extra.len() + 1
+            ),
+        })
+    }
+
     /// The known input's coefficients, if the model has an input.
     pub fn input(&self) -> Option<&super::InputModel> {
         self.input.as_ref()
@@ -460,7 +508,9 @@ where
 
     /// Whether the drift is linear in the state (no bilinear term of either kind).
     pub fn is_linear(&self) -> bool {
-        self.a2.terms().is_empty() && self.a2_now.terms().is_empty()
+        self.a2.terms().is_empty()
+            && self.a2_now.terms().is_empty()
+            && self.extra.iter().all(|t| t.a2.terms().is_empty())
     }
 
     /// The Jacobian of the current-state bilinear terms at `z`, `∂(a2_now ⊗ (z, z))/∂z =
@@ -641,11 +691,46 @@ impl<D: Dim, O: Dim, C: Coefficients<D, O>> DelayModel<D, O, C>
 where
     DefaultAllocator: Alloc<D, O>,
 {
-    /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of `a2`).
+    /// The indices of the delayed state that the drift reads (columns of `a1d`, `k` of
+    /// `a2`), over every delayed term (model.md §3, "Several delays"), in increasing order.
     pub(crate) fn delayed_components(&self, t: f64) -> Vec<usize> {
         let a1d = self.coefficients().a1d(t);
-        delayed_components(self.dims().0.value(), |i, k| a1d[(i, k)], self.a2().terms())
+        let n = self.dims().0.value();
+        let first = delayed_components(n, |i, k| a1d[(i, k)], self.a2().terms());
+        if self.extra.is_empty() {
+            return first;
+        }
+        let extra = self
+            .extra
+            .iter()
+            .map(|e| delayed_components(n, |i, k| e.a1d[(i, k)], e.a2.terms()));
+        union_of_components(std::iter::once(first).chain(extra))
     }
+
+    /// The further delayed terms' part of the drift, `Σ_i a1d_i zd_i + a2_i ⊗ (z, zd_i)`
+    /// (model.md §3, "Several delays"), added to `out`; `zds[i]` is `z(t - h_i)` of the
+    /// `i`-th further delay.
+    pub(crate) fn add_extra_drift(
+        &self,
+        out: &mut VectorOf<D>,
+        z: &VectorOf<D>,
+        zds: &[VectorOf<D>],
+    ) {
+        for (term, zd) in self.extra.iter().zip(zds) {
+            out.gemv(1.0, &term.a1d, zd, 1.0);
+            if !term.a2.terms().is_empty() {
+                *out += term.a2.apply(z, zd);
+            }
+        }
+    }
+}
+
+/// The sorted union of lists of components.
+pub(crate) fn union_of_components(lists: impl IntoIterator<Item = Vec<usize>>) -> Vec<usize> {
+    let mut all: Vec<usize> = lists.into_iter().flatten().collect();
+    all.sort_unstable();
+    all.dedup();
+    all
 }
 
 /// The components `k` of `z(t-h)` that a drift with delayed linear term `a1d` and bilinear

@@ -1,10 +1,82 @@
 //! The delays of a model (model.md §3, §4, §12): the state delay `h` of `x(t-h)` and the
 //! known input's dead time `τ` of `u(t-τ)`, in the record's time unit, and the same in
-//! steps of a grid. One of each today; the type is where several state delays and a dead
-//! time per input will stand.
+//! steps of a grid; and the further state delays of a model with several
+//! ([`ExtraDelay`], model.md §3 "Several delays").
 
-use super::{dead_time_steps, delay_steps};
-use crate::error::Result;
+use super::{Bilinear, MatrixOf, dead_time_steps, delay_steps};
+use crate::error::{Error, Result};
+use nalgebra::{DefaultAllocator, Dim, allocator::Allocator};
+
+/// A further state delay of the drift (model.md §3, "Several delays"): the drift gets
+/// `a1d z(t - delay) + a2 ⊗ (z(t), z(t - delay))` beside the first delayed term
+/// `a1d z(t - h) + a2 ⊗ (z(t), z(t - h))` of Theorem 1. Constant coefficients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtraDelay<D: Dim>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    /// Its delay `h_i > 0`.
+    pub delay: f64,
+    /// Its linear term `a1d_i` (`N x N`).
+    pub a1d: MatrixOf<D, D>,
+    /// Its bilinear terms `a2_i` (an unknown in its `a_delay`, model.md §3).
+    pub a2: Bilinear,
+}
+
+impl<D: Dim> ExtraDelay<D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    /// The same term in dimension `E` (a change of storage: `Dyn` to `Const<N>`).
+    pub fn to_dim<E: Dim>(&self, e: E) -> Result<ExtraDelay<E>>
+    where
+        DefaultAllocator: Allocator<E, E>,
+    {
+        if self.a1d.nrows() != e.value() {
+            return Err(Error::Length {
+                what: "a further delayed term (its dimension against the model's N)".into(),
+                expected: e.value(),
+                found: self.a1d.nrows(),
+            });
+        }
+        Ok(ExtraDelay {
+            delay: self.delay,
+            a1d: MatrixOf::<E, E>::from_column_slice_generic(e, e, self.a1d.as_slice()),
+            a2: self.a2.clone(),
+        })
+    }
+}
+
+/// The lag of a state delay `h` on a grid of step `dt` (model.md §4, "A state delay
+/// between grid points"): `h = (d + f) dt` with `d >= 1` whole steps and `f ∈ [0, 1)`,
+/// and `z(t_k - h)` read as `(1 - f) z_{k-d} + f z_{k-d-1}` — the reads `[(d, 1)]` for a
+/// whole number of steps ([`delay_steps`]: within `1e-9` relative), `[(d, 1 - f), (d + 1,
+/// f)]` otherwise (exact as `dt → 0`). An error for `h < dt`.
+pub fn state_delay_reads(h: f64, dt: f64) -> Result<Vec<(usize, f64)>> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(Error::NotPositive {
+            what: "delay".into(),
+            value: h,
+        });
+    }
+    if let Ok(d) = delay_steps(h, dt) {
+        return Ok(vec![(d, 1.0)]);
+    }
+    let (d, f) = dead_time_steps(h, dt).map_err(|_| Error::DelayNotWholeSteps {
+        delay: h,
+        dt,
+        ratio: h / dt,
+    })?;
+    if d == 0 {
+        return Err(Error::Invalid {
+            what: "delay".into(),
+            message: format!(
+                "{h} is shorter than one step dt = {dt}: a state delay must be at least one step"
+            ),
+        });
+    }
+    Ok(vec![(d, 1.0 - f), (d + 1, f)])
+}
 
 /// A model's delays, in time units.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -32,7 +32,9 @@
 use super::Delays;
 use super::system::*;
 use crate::error::{Error, Num, Result};
-use crate::model::{A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, MatrixOf, VectorOf};
+use crate::model::{
+    A2Term, Alloc, Bilinear, ConstantCoefficients, DelayModel, ExtraDelay, MatrixOf, VectorOf,
+};
 use crate::validate;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, U1};
 use nalgebra::{DMatrix, DVector};
@@ -67,6 +69,9 @@ pub struct ExtendedModel {
     pub obs_b: DMatrix<f64>,
     /// The delays: the state delay `h` and the known input's dead time `τ`.
     pub delays: Delays,
+    /// The further state delays with their terms (model.md §3, "Several delays"), over
+    /// `z`; empty for one delay.
+    pub extra_delays: Vec<ExtraDelay<Dyn>>,
     /// What a sample stands for (model.md §4, "Point samples").
     pub samples: Sampling,
     /// Whether the observation noise was given per sample (`observation.noise_std`,
@@ -379,6 +384,21 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
     if !st.a_delay.is_empty() {
         check_entry_rows("model.a_delay", &st.a_delay, n)?;
     }
+    if !st.delayed.is_empty() && st.a_delay.is_empty() {
+        return Err(Error::Invalid {
+            what: "model.delayed".into(),
+            message: "further delayed terms need the first one: give model.delay and model.a_delay (the term a_delay x(t - h)) before [[model.delayed]]".into(),
+        });
+    }
+    for (t, term) in st.delayed.iter().enumerate() {
+        if !(term.delay.is_finite() && term.delay > 0.0) {
+            return Err(Error::NotPositive {
+                what: format!("model.delayed[{t}].delay"),
+                value: term.delay,
+            });
+        }
+        check_entry_rows(&format!("model.delayed[{t}].a_delay"), &term.a_delay, n)?;
+    }
     let values = &sys.values;
     for (name, &v) in values {
         if !sys.names().iter().any(|(n, _)| n == name) {
@@ -482,6 +502,16 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             }
         }
     }
+    let mut extra_unknown = Vec::new();
+    for (t, term) in st.delayed.iter().enumerate() {
+        for (i, row) in term.a_delay.iter().enumerate() {
+            for (j, e) in row.iter().enumerate() {
+                if let Some(name) = unknown(e) {
+                    extra_unknown.push((t, i, j, index_of(&name)));
+                }
+            }
+        }
+    }
     let mut a_unknown = Vec::new();
     for (i, row) in st.a.iter().enumerate() {
         for (j, e) in row.iter().enumerate() {
@@ -550,6 +580,33 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
             c: 1.0,
         });
     }
+    let mut extra_delays = Vec::with_capacity(st.delayed.len());
+    for (t, term) in st.delayed.iter().enumerate() {
+        let what = format!("model.delayed[{t}].a_delay");
+        let mut a1d = DMatrix::zeros(big_n, big_n);
+        for (i, row) in term.a_delay.iter().enumerate() {
+            for (j, e) in row.iter().enumerate() {
+                if unknown(e).is_none() {
+                    a1d[(i, j)] = constant(values, &what, format!("[{i}][{j}]"), e)?;
+                }
+            }
+        }
+        let terms = extra_unknown
+            .iter()
+            .filter(|u| u.0 == t)
+            .map(|&(_, i, j, k)| A2Term {
+                i,
+                j: n + k,
+                k: j,
+                c: 1.0,
+            })
+            .collect();
+        extra_delays.push(ExtraDelay {
+            delay: term.delay,
+            a1d,
+            a2: Bilinear::new(terms, big_n)?,
+        });
+    }
     let a2_now: Vec<A2Term> = a_unknown
         .iter()
         .map(|&(i, j, k)| A2Term {
@@ -597,6 +654,7 @@ pub fn extend(sys: &LinearDelaySystem) -> Result<ExtendedModel> {
         obs_a: obs_z,
         obs_b,
         delays: Delays::state(delay).with_input(input.as_ref().map_or(0.0, |i| i.1)),
+        extra_delays,
         samples: sys.observation.samples,
         noise_per_sample: !sys.observation.noise_std.is_empty(),
         substeps,
@@ -625,7 +683,9 @@ impl ExtendedModel {
     /// without a delayed state term, `a1d = 0` — the `ekf` then steps once a sample with
     /// the matrix exponential ([`ExactTransition`](super::ExactTransition)).
     pub fn exact_between_samples(&self) -> bool {
-        self.linear_between_samples() && self.a1d.iter().all(|v| *v == 0.0)
+        self.linear_between_samples()
+            && self.a1d.iter().all(|v| *v == 0.0)
+            && self.extra_delays.is_empty()
     }
 
     /// Point samples of a linear model (nothing unknown in the state), a delayed term or
@@ -633,7 +693,18 @@ impl ExtendedModel {
     /// steps once a sample with that system's matrix exponential (model.md §4, "Exact
     /// between samples").
     pub fn linear_between_samples(&self) -> bool {
-        self.samples == Sampling::Point && self.a2.is_empty() && self.a2_now.is_empty()
+        self.samples == Sampling::Point
+            && self.a2.is_empty()
+            && self.a2_now.is_empty()
+            && self.extra_delays.iter().all(|t| t.a2.terms().is_empty())
+    }
+
+    /// Every state delay, the first (`h`, `model.delay`) then the further ones in their
+    /// order (model.md §3, "Several delays").
+    pub fn state_delays(&self) -> Vec<f64> {
+        std::iter::once(self.delays.state)
+            .chain(self.extra_delays.iter().map(|t| t.delay))
+            .collect()
     }
 
     /// `N = n + p`, the dimension of `z`.
@@ -659,10 +730,15 @@ impl ExtendedModel {
             .collect()
     }
 
-    /// How many components of `z(t-h)` the drift reads (`r`: non-zero columns of `a1d`,
-    /// delayed indices of `a2`); the EKF keeps `N + r d` entries (model.md §8).
+    /// How many components of the delayed state the drift reads (`r`: non-zero columns of
+    /// `a1d`, delayed indices of `a2`, over every delayed term); the EKF keeps `N + r d`
+    /// entries, `d` the longest delay's steps (model.md §8).
     pub fn delayed_components(&self) -> usize {
-        crate::model::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2).len()
+        let first = crate::model::delayed_components(self.dim(), |i, k| self.a1d[(i, k)], &self.a2);
+        let extra = self.extra_delays.iter().map(|t| {
+            crate::model::delayed_components(self.dim(), |i, k| t.a1d[(i, k)], t.a2.terms())
+        });
+        crate::model::union_of_components(std::iter::once(first).chain(extra)).len()
     }
 
     /// The noise rows of the truth's `G`: those of the state, and of the parameters when
@@ -723,6 +799,12 @@ impl ExtendedModel {
             t0,
         )?
         .with_current_bilinear(Bilinear::new(self.a2_now.clone(), n)?)?
+        .with_extra_delays(
+            self.extra_delays
+                .iter()
+                .map(|t| t.to_dim(d))
+                .collect::<Result<_>>()?,
+        )?
         .with_input(self.input.clone(), self.delays.input)
     }
 }

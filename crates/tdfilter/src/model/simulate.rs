@@ -6,7 +6,8 @@
 //! ```
 //!
 //! with `z_{k-d}` taken from the initial function `φ` on `[t0-h, t0)` while `k < d`,
-//! and `f` the drift of eq. (1) (`DelayModel::drift`, the same code the filter uses).
+//! and `f` the drift of eq. (1) (`DelayModel::drift`, the same code the filter uses;
+//! with several delays each term reads its own lag, model.md §3 "Several delays").
 //! The row scale `s` switches noise off in chosen rows: the paper's simulation holds
 //! the unknown parameters constant (`s = 0` on their rows); the option "wiener" lets
 //! them move with the filter's model.
@@ -140,6 +141,10 @@ where
     history: Ring<VectorOf<D>>,
     /// The initial function `φ`: `z_{k-d}` while `k < d`.
     z_hist: VectorOf<D>,
+    /// The further state delays in steps, and scratch for their `z(t_k - h_i)` (model.md
+    /// §3, "Several delays").
+    extra_d: Vec<usize>,
+    extra_zd: Vec<VectorOf<D>>,
     rng: ChaCha8Rng,
     /// The known input (model.md §12): `c0` and `A0` of the frame, step by step.
     input: Option<super::KnownInput<D, O>>,
@@ -178,6 +183,12 @@ where
         let (nd, _) = model.dims();
         let truth = truth.to_dim(nd)?;
         let d = grid.delay_steps(model.delay())?;
+        let extra_d = model
+            .extra_delays()
+            .iter()
+            .map(|t| grid.delay_steps(t.delay))
+            .collect::<Result<Vec<usize>>>()?;
+        let longest = extra_d.iter().copied().fold(d, usize::max);
         let frame = Frame::new(&model, grid.t0())?;
         let constant = model.coefficients().is_constant();
         let input = match model.input() {
@@ -190,7 +201,7 @@ where
             }
             _ => model.known_input(&frame, &grid, horizon)?,
         };
-        let capacity = d.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
+        let capacity = longest.min(horizon.unwrap_or(usize::MAX)).saturating_add(1);
         let history = Ring::try_new(
             capacity,
             truth.z_hist.clone(),
@@ -209,6 +220,8 @@ where
             z: truth.z0.clone(),
             history,
             z_hist: truth.z_hist.clone(),
+            extra_zd: vec![truth.z_hist.clone(); extra_d.len()],
+            extra_d,
             rng: ChaCha8Rng::seed_from_u64(seed),
             input,
         };
@@ -320,7 +333,20 @@ where
         } else {
             self.history.lag(self.d).ok_or_else(missing)?
         };
-        let mut z_next = &self.z + self.model.drift(frame, &self.z, zd) * dt;
+        let mut z_next = if self.extra_d.is_empty() {
+            &self.z + self.model.drift(frame, &self.z, zd) * dt
+        } else {
+            for (out, &d) in self.extra_zd.iter_mut().zip(&self.extra_d) {
+                out.copy_from(if d > k {
+                    &self.z_hist
+                } else {
+                    self.history.lag(d).ok_or_else(missing)?
+                });
+            }
+            let mut f = self.model.drift(frame, &self.z, zd);
+            self.model.add_extra_drift(&mut f, &self.z, &self.extra_zd);
+            &self.z + f * dt
+        };
         let sqrt_dt = dt.sqrt();
         for c in 0..nd.value() {
             if self.active[c] {

@@ -104,6 +104,26 @@ pub struct StateEquation {
     /// The input's dead time `τ >= 0`, a whole number of steps (with `bu_delay`).
     #[cfg_attr(feature = "scenario", serde(default))]
     pub input_delay: Option<f64>,
+    /// Further state delays, each with its own matrix: the drift gets `a_delay_i x(t -
+    /// h_i)` for each (model.md §3, "Several delays"); a scenario's `[[model.delayed]]`.
+    /// Empty: the one delay `delay` of `a_delay`, the paper's model.
+    #[cfg_attr(feature = "scenario", serde(default))]
+    pub delayed: Vec<DelayedTerm>,
+}
+
+/// A further delayed term of the state equation, `a_delay x(t - delay)` (model.md §3,
+/// "Several delays"): one `[[model.delayed]]` table of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(
+    feature = "scenario",
+    derive(serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
+pub struct DelayedTerm {
+    /// Its delay `h_i > 0`.
+    pub delay: f64,
+    /// Its matrix (`n x n`); numbers or parameter names, as in `model.a_delay`.
+    pub a_delay: Vec<Vec<Entry>>,
 }
 
 /// The observation equation `dy = (a0 + a x) dt + b dW2` (model.md §3): a scenario's
@@ -206,6 +226,7 @@ impl LinearDelaySystem {
                 bu: vec![],
                 bu_delay: vec![],
                 input_delay: None,
+                delayed: vec![],
             },
             observation: ObservationEquation {
                 a0: vec![k(0.0)],
@@ -279,6 +300,7 @@ impl LinearDelaySystem {
                 st.a0
                     .iter()
                     .chain(st.a_delay.iter().flatten())
+                    .chain(st.delayed.iter().flat_map(|t| t.a_delay.iter().flatten()))
                     .chain(st.a.iter().flatten())
                     .collect(),
             ),
@@ -319,17 +341,20 @@ impl LinearDelaySystem {
     }
 
     /// Every field that can hold a name, by its scenario key, as rows of entries (a vector
-    /// is one row; `true` for a matrix): `model.a0`, `a`, `a_delay`, `b`, `bu`,
-    /// `bu_delay`, `observation.a0`, `a`, `b`, `noise_std`, `du`.
-    fn fields(&self) -> [(&'static str, bool, Vec<&[Entry]>); 11] {
+    /// is one row; `true` for a matrix): `model.a0`, `a`, `a_delay`, each
+    /// `model.delayed[i].a_delay`, `b`, `bu`, `bu_delay`, `observation.a0`, `a`, `b`,
+    /// `noise_std`, `du`.
+    fn fields(&self) -> Vec<(String, bool, Vec<&[Entry]>)> {
         fn rows(m: &[Vec<Entry>]) -> Vec<&[Entry]> {
             m.iter().map(Vec::as_slice).collect()
         }
         let (st, obs) = (&self.state, &self.observation);
-        [
+        let head = [
             ("model.a0", false, vec![st.a0.as_slice()]),
             ("model.a", true, rows(&st.a)),
             ("model.a_delay", true, rows(&st.a_delay)),
+        ];
+        let tail = [
             ("model.b", true, rows(&st.b)),
             ("model.bu", true, rows(&st.bu)),
             ("model.bu_delay", true, rows(&st.bu_delay)),
@@ -342,14 +367,29 @@ impl LinearDelaySystem {
                 vec![obs.noise_std.as_slice()],
             ),
             ("observation.du", true, rows(&obs.du)),
-        ]
+        ];
+        let delayed = st.delayed.iter().enumerate().map(|(i, term)| {
+            (
+                format!("model.delayed[{i}].a_delay"),
+                true,
+                rows(&term.a_delay),
+            )
+        });
+        head.into_iter()
+            .map(|(key, matrix, rows)| (key.to_owned(), matrix, rows))
+            .chain(delayed)
+            .chain(
+                tail.into_iter()
+                    .map(|(key, matrix, rows)| (key.to_owned(), matrix, rows)),
+            )
+            .collect()
     }
 
     /// The fields where `name` stands, by their scenario keys (`"model.a_delay"`,
     /// `"model.bu"`, `"observation.noise_std"`, …), in the order `model.a0`, `a`,
     /// `a_delay`, `b`, `bu`, `bu_delay`, then the observation's `a0`, `a`, `b`,
     /// `noise_std`, `du`.
-    pub fn places(&self, name: &str) -> Vec<&'static str> {
+    pub fn places(&self, name: &str) -> Vec<String> {
         let is = |e: &Entry| matches!(e, Entry::Unknown(n) if n == name);
         self.fields()
             .into_iter()
@@ -388,6 +428,9 @@ impl LinearDelaySystem {
         st.a0.iter_mut().for_each(set);
         st.a.iter_mut().flatten().for_each(set);
         st.a_delay.iter_mut().flatten().for_each(set);
+        for term in &mut st.delayed {
+            term.a_delay.iter_mut().flatten().for_each(set);
+        }
         st.b.iter_mut().flatten().for_each(set);
         st.bu.iter_mut().flatten().for_each(set);
         st.bu_delay.iter_mut().flatten().for_each(set);

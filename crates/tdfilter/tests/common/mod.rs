@@ -87,6 +87,7 @@ pub fn chain_extended(n: usize, delay: f64) -> ExtendedModel {
                 bu: vec![],
                 bu_delay: vec![],
                 input_delay: None,
+                delayed: vec![],
             },
             Entry::known(vec![0.0; 3]),
             Entry::known_rows(

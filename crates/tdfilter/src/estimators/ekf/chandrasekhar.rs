@@ -131,7 +131,7 @@ where
                     *li -= wi * hl;
                 }
             }
-            transition(lb, n, &self.delayed, &self.f0, &self.f1);
+            transition(lb, n, &self.delayed, &self.f0, &self.reads);
         }
         self.out_p = p_next;
         self.k += 1;
@@ -190,7 +190,7 @@ where
                     *li = if component(i) == j { 1.0 } else { 0.0 };
                 }
                 if block == 0 {
-                    transition(l, n, &self.delayed, &self.f0, &self.f1);
+                    transition(l, n, &self.delayed, &self.f0, &self.reads);
                 }
             }
             c.l[(n + j) * len + j] = 1.0;
@@ -225,7 +225,7 @@ where
         for e in 0..m {
             let l = &mut c.l[e * len..(e + 1) * len];
             l.copy_from_slice(&self.u[e * len..(e + 1) * len]);
-            transition(l, n, &self.delayed, &self.f0, &self.f1);
+            transition(l, n, &self.delayed, &self.f0, &self.reads);
             for f in 0..m {
                 c.m[f * alpha + e] = -s_inv[(e, f)];
             }
@@ -246,26 +246,11 @@ where
             Phase::Chandrasekhar => (self.k, None),
             Phase::Steady { since, .. } => (since, Some(since)),
         };
-        let (f0, f1) = (self.f0.clone(), self.f1.clone());
-        if let Some(from) = self.phase.sigma_at() {
-            let a = self.frame.obs_a.clone();
-            let r_dt = self.r_dt.clone();
-            for j in from..target {
-                self.gain_from_sigma(&a, &r_dt, j)?;
-                self.correct_sigma();
-                let slot = (j + self.offset) % self.d;
-                self.predict_sigma(slot, &f0, &f1, j)?;
-            }
-        }
-        // a periodic steady state: the frozen triangle is the step after a sample's;
-        // the steps with nothing observed since that sample, replayed (predictions alone)
-        let since = since.map(|since| since + self.blind_run);
-        if let (Phase::Steady { since: from, .. }, Some(to)) = (self.phase, since) {
-            for j in from..to {
-                let slot = (j + self.offset) % self.d;
-                self.predict_sigma(slot, &f0, &f1, j)?;
-            }
-        }
+        // the reads are taken out for the replay and put back (no allocation)
+        let (f0, reads) = (self.f0.clone(), std::mem::take(&mut self.reads));
+        let replayed = self.replay_sigma(target, since, &f0, &reads);
+        self.reads = reads;
+        let since = replayed?;
         if let Some(since) = since {
             let d = self.d;
             let shift = (since % d + d - self.k % d) % d;
@@ -275,5 +260,37 @@ where
         self.phase = Phase::Full;
         self.convergence.reset();
         Ok(())
+    }
+
+    /// The covariance recursion of [`DelayEkf::return_to_full_recursion`] replayed from
+    /// the step the triangle holds to `target` (and the steps with nothing observed
+    /// after a periodic steady state's `since`): the step the lags are relabelled from.
+    fn replay_sigma(
+        &mut self,
+        target: usize,
+        since: Option<usize>,
+        f0: &MatrixOf<D, D>,
+        reads: &[LagRead<D>],
+    ) -> Result<Option<usize>> {
+        if let Some(from) = self.phase.sigma_at() {
+            let a = self.frame.obs_a.clone();
+            let r_dt = self.r_dt.clone();
+            for j in from..target {
+                self.gain_from_sigma(&a, &r_dt, j)?;
+                self.correct_sigma();
+                let slot = (j + self.offset) % self.d;
+                self.predict_sigma(slot, f0, reads, j)?;
+            }
+        }
+        // a periodic steady state: the frozen triangle is the step after a sample's;
+        // the steps with nothing observed since that sample, replayed (predictions alone)
+        let since = since.map(|since| since + self.blind_run);
+        if let (Phase::Steady { since: from, .. }, Some(to)) = (self.phase, since) {
+            for j in from..to {
+                let slot = (j + self.offset) % self.d;
+                self.predict_sigma(slot, f0, reads, j)?;
+            }
+        }
+        Ok(since)
     }
 }

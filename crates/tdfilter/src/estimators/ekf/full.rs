@@ -4,18 +4,21 @@
 use super::*;
 
 /// `v ← F v` for a vector of the augmented state with the lags oldest first
-/// (`[z; w_{k-d}, .., w_{k-1}]`), for a linear model: `z ← F0 z + F1 w_{k-d}`, the lags
-/// move one place older and the newest takes `z`'s delayed components (the old `z`).
+/// (`[z; w_{k-d}, .., w_{k-1}]`), for a linear model: `z ← F0 z + Σ F1_j w_{k-a_j}` over
+/// the ring's reads `(a_j, F1_j)` (one, `a = d`, for the paper's single delay of whole
+/// steps), the lags move one place older and the newest takes `z`'s delayed components
+/// (the old `z`).
 pub(super) fn transition<D: Dim>(
     v: &mut [f64],
     n: usize,
     delayed: &[usize],
     f0: &MatrixOf<D, D>,
-    f1: &MatrixOf<D, D>,
+    reads: &[LagRead<D>],
 ) where
     DefaultAllocator: nalgebra::allocator::Allocator<D, D>,
 {
     let r = delayed.len();
+    let d = (v.len() - n).checked_div(r).unwrap_or(0);
     // n is small (the model's state): a stack copy of z for the usual sizes
     let mut z = [0.0; 16];
     let mut heap = Vec::new();
@@ -31,8 +34,11 @@ pub(super) fn transition<D: Dim>(
         for j in 0..n {
             acc += f0[(i, j)] * z[j];
         }
-        for (c, &comp) in delayed.iter().enumerate() {
-            acc += f1[(i, comp)] * v[n + c];
+        for read in reads.iter().filter(|_| r > 0) {
+            let base = n + (d - read.age) * r;
+            for (c, &comp) in delayed.iter().enumerate() {
+                acc += read.f1[(i, comp)] * v[base + c];
+            }
         }
         v[i] = acc;
     }
@@ -128,22 +134,24 @@ where
         }
     }
 
-    /// The covariance's prediction with `F0` on `z_k` and `F1` on `z_{k-d}` (in the oldest
-    /// slot `slot`): `Σ_{k+1}` in the triangle; the new covariance of `z_{k+1}` in
+    /// The covariance's prediction with `F0` on `z_k` and each read's `F1_j` on
+    /// `z_{k-a_j}` (the oldest slot `slot` holds `z_{k-d}`, the slot of age `a` is `slot +
+    /// d - a` mod `d`): `Σ_{k+1}` in the triangle; the new covariance of `z_{k+1}` in
     /// [`DelayEkf::out_p`].
     pub(super) fn predict_sigma(
         &mut self,
         slot: usize,
         f0: &MatrixOf<D, D>,
-        f1: &MatrixOf<D, D>,
+        reads: &[LagRead<D>],
         k: usize,
     ) -> Result<()> {
         let nd = self.model.dims().0;
-        let (n, r, len) = (nd.value(), self.delayed.len(), self.len());
+        let (n, r, len, d) = (nd.value(), self.delayed.len(), self.len(), self.d);
         let first = n + slot * r; // the oldest slot's first index in X
+        let base = |read: &LagRead<D>| n + ((slot + d - read.age) % d) * r;
         let (sigma, rows, q_step) = (&mut self.sigma, &mut self.rows, &self.q_step);
         let at = |s: &[f64], i: usize, j: usize| s[packed(len, i, j)];
-        // rows[:, b] = Cov(z_{k+1}, X_b) = F0 Σ[z, b] + F1 Σ[w_{k-d}, b], for every b.
+        // rows[:, b] = Cov(z_{k+1}, X_b) = F0 Σ[z, b] + Σ_j F1_j Σ[w_{k-a_j}, b], for every b.
         for b in 0..len {
             let out = &mut rows[b * n..(b + 1) * n];
             for (i, o) in out.iter_mut().enumerate() {
@@ -151,20 +159,26 @@ where
                 for j in 0..n {
                     acc += f0[(i, j)] * at(sigma, j, b);
                 }
-                for (c, &comp) in self.delayed.iter().enumerate() {
-                    acc += f1[(i, comp)] * at(sigma, first + c, b);
+                for read in reads {
+                    let lag = base(read);
+                    for (c, &comp) in self.delayed.iter().enumerate() {
+                        acc += read.f1[(i, comp)] * at(sigma, lag + c, b);
+                    }
                 }
                 *o = acc;
             }
         }
-        // Cov(z_{k+1}, z_{k+1}) = rows[:, z] F0ᵀ + rows[:, w_{k-d}] F1ᵀ + Q dt (or Q_δ).
+        // Cov(z_{k+1}, z_{k+1}) = rows[:, z] F0ᵀ + Σ_j rows[:, w_{k-a_j}] F1_jᵀ + Q dt (or Q_δ).
         let corner = MatrixOf::<D, D>::from_fn_generic(nd, nd, |i, j| {
             let mut acc = q_step[(i, j)];
             for l in 0..n {
                 acc += rows[l * n + i] * f0[(j, l)];
             }
-            for (c, &comp) in self.delayed.iter().enumerate() {
-                acc += rows[(first + c) * n + i] * f1[(j, comp)];
+            for read in reads {
+                let lag = base(read);
+                for (c, &comp) in self.delayed.iter().enumerate() {
+                    acc += rows[(lag + c) * n + i] * read.f1[(j, comp)];
+                }
             }
             acc
         });
@@ -300,16 +314,18 @@ where
         let nd = self.model.dims().0;
         let (r, d) = (self.delayed.len(), self.d);
 
-        // Predict: z_{k+1} = z_k + f(z_k, z_{k-d}) dt; the oldest slot (z_{k-d}) then takes
-        // the delayed components of z_k.
+        // Predict: z_{k+1} = z_k + f(z_k, z(t_k - h_i)..) dt; the oldest slot (z_{k-d}) then
+        // takes the delayed components of z_k.
         let slot = (k + self.offset) % d;
         let z = self.z.clone();
-        let mut zd = VectorOf::<D>::zeros_generic(nd, nalgebra::U1);
-        for (c, &comp) in self.delayed.iter().enumerate() {
-            zd[comp] = self.lags[slot * r + c];
-        }
+        self.delayed_means(slot);
         let a2 = self.model.a2();
-        let mut j0 = &self.frame.a1 + a2.dot_delayed(&zd);
+        let mut j0 = &self.frame.a1 + a2.dot_delayed(&self.zd[0]);
+        for (term, zd) in self.model.extra_delays().iter().zip(&self.zd[1..]) {
+            if !term.a2.terms().is_empty() {
+                j0 += term.a2.dot_delayed(zd);
+            }
+        }
         if let Some(j) = self.model.current_jacobian(&z) {
             j0 += j; // a name in `a`: θ x(t) linearised at the estimate (model.md §8)
         }
@@ -317,8 +333,24 @@ where
             Some(exact) => exact.f.clone(), // linear: j0 = a1
             None => MatrixOf::<D, D>::identity_generic(nd, nd) + j0 * dt,
         };
-        let f1 = (&self.frame.a1d + a2.dot_current(&z)) * dt; // only the delayed columns are non-zero
-        let z_next = self.mean_transition(&z, &zd);
+        // F1_i = (a1d_i + a2_i ∘ z) dt of each delayed term (only the delayed columns are
+        // non-zero), weighted into the reads of its lags
+        let mut reads = std::mem::take(&mut self.step_reads);
+        for read in &mut reads {
+            let f1 = match read.term {
+                0 => (&self.frame.a1d + a2.dot_current(&z)) * dt,
+                t => {
+                    let term = &self.model.extra_delays()[t - 1];
+                    (&term.a1d + term.a2.dot_current(&z)) * dt
+                }
+            };
+            read.f1 = if read.weight == 1.0 {
+                f1
+            } else {
+                f1 * read.weight
+            };
+        }
+        let z_next = self.mean_transition(&z);
         if !all_finite(z_next.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
@@ -326,7 +358,9 @@ where
                 quantity: "m is not finite",
             });
         }
-        self.predict_sigma(slot, &f0, &f1, k)?;
+        let predicted = self.predict_sigma(slot, &f0, &reads, k);
+        self.step_reads = reads;
+        predicted?;
         let between_samples = nothing && k % self.every != 0;
         if let (true, Some((s_inv, s_logdet))) = (self.steady_allowed(), complete) {
             let p_next = self.out_p.clone();

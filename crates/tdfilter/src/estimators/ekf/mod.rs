@@ -101,9 +101,14 @@ where
     s_logdet: f64,
     /// `S_k` in the Chandrasekhar phase.
     s: MatrixOf<O, O>,
-    /// The linear model's `F0 = I + a1 dt` (or `e^{a1 dt}`, exact) and `F1 = a1d dt`.
+    /// The linear model's `F0 = I + a1 dt` (or `e^{a1 dt}`, exact), and its reads of the
+    /// lags with `F1_i = a1d_i dt` weighted.
     f0: MatrixOf<D, D>,
-    f1: MatrixOf<D, D>,
+    reads: Vec<LagRead<D>>,
+    /// Scratch of the full step: the reads with the step's linearisation.
+    step_reads: Vec<LagRead<D>>,
+    /// Scratch: `z(t_k - h_i)` of each delayed term (the first, then the further ones).
+    zd: Vec<VectorOf<D>>,
     /// The state noise of a step: `Q dt`, or `Q_δ` of the exact transition.
     q_step: MatrixOf<D, D>,
     /// The exact transition between samples, where the model has one and the filter was
@@ -133,6 +138,25 @@ where
     /// steady state (the one the integration grid reads at the sample times).
     p_sample: MatrixOf<D, D>,
     p_after: MatrixOf<D, D>,
+}
+
+/// A read of the lag ring by the transition (model.md §8, "Several delays"): `F1` on the
+/// lagged block `age` steps back, `1 <= age <= d`. A delay of whole steps is one read of
+/// weight 1; a delay between grid points two, of its neighbouring lags (model.md §4, "A
+/// state delay between grid points"); several delays a read (or two) each.
+#[derive(Debug, Clone)]
+pub(super) struct LagRead<D: Dim>
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<D, D>,
+{
+    /// Steps back, `1..=d`.
+    pub(super) age: usize,
+    /// The lag's weight in its term's `z(t - h_i)`.
+    pub(super) weight: f64,
+    /// The delayed term: 0 the first (`a1d`, `a2`), `i` the model's `extra_delays()[i - 1]`.
+    pub(super) term: usize,
+    /// `weight · F1_term`: the linear model's `a1d_i dt`, or the step's linearisation.
+    pub(super) f1: MatrixOf<D, D>,
 }
 
 /// Where the recursion is (model.md §8).
@@ -212,7 +236,19 @@ where
         let (nd, no) = model.dims();
         let (n, m) = (nd.value(), no.value());
         prior.check_dim(nd.value())?;
-        let d = grid.delay_steps(model.delay())?;
+        // every delayed term's lags (whole steps: one read; between grid points: two)
+        let mut ages: Vec<(usize, f64, usize)> = Vec::new();
+        let delays =
+            std::iter::once(model.delay()).chain(model.extra_delays().iter().map(|t| t.delay));
+        for (term, h) in delays.enumerate() {
+            ages.extend(
+                grid.delay_steps(h)
+                    .map(|d| vec![(d, 1.0)])?
+                    .into_iter()
+                    .map(|(age, weight)| (age, weight, term)),
+            );
+        }
+        let d = ages.iter().map(|a| a.0).max().unwrap_or(0);
         if d == 0 {
             return Err(Error::Invalid {
                 what: "ekf".into(),
@@ -274,7 +310,22 @@ where
                 &frame.q * dt,
             ),
         };
-        let f1 = &frame.a1d * dt;
+        let reads: Vec<LagRead<D>> = ages
+            .iter()
+            .map(|&(age, weight, term)| {
+                let a1d = match term {
+                    0 => &frame.a1d,
+                    t => &model.extra_delays()[t - 1].a1d,
+                };
+                let f1 = a1d * dt;
+                LagRead {
+                    age,
+                    weight,
+                    term,
+                    f1: if weight == 1.0 { f1 } else { f1 * weight },
+                }
+            })
+            .collect();
         let stationary = prior.start() == crate::model::Start::Stationary;
         if stationary {
             if !linear {
@@ -283,7 +334,11 @@ where
                     message: "the stationary start needs a linear model, nothing unknown in the state: fit the parameters as constants (tdfilter fit --fit NAME) or choose another start".into(),
                 });
             }
-            let law = stationary_law(&frame, &f0, &f1, &delayed, len, &q_step)?;
+            let a1d_sum = model
+                .extra_delays()
+                .iter()
+                .fold(frame.a1d.clone(), |acc, t| acc + &t.a1d);
+            let law = stationary_law(&frame, &f0, &reads, &a1d_sum, &delayed, len, &q_step)?;
             for j in 0..len {
                 let start = column_start(len, j);
                 for i in j..len {
@@ -303,6 +358,7 @@ where
         let (r_dt_inv, r_dt_logdet) = inverse_and_logdet(r_dt.clone(), "R/dt")?;
         let input = model.known_input(&frame, &grid, horizon)?;
         let alpha = 3 * n;
+        let model_terms = model.extra_delays().len();
         let chandrasekhar = if linear {
             Chandrasekhar {
                 l: crate::ring::try_zeros(len * alpha, "the EKF's Chandrasekhar factors")?,
@@ -345,7 +401,9 @@ where
             s: r_dt.clone(),
             r_dt,
             f0,
-            f1,
+            step_reads: reads.clone(),
+            reads,
+            zd: vec![VectorOf::<D>::zeros_generic(nd, nalgebra::U1); 1 + model_terms],
             q_step,
             exact,
             chandrasekhar,
@@ -500,18 +558,40 @@ where
         nu
     }
 
-    /// The mean's prediction of a linear model from the oldest slot (the ring: the slot is
-    /// read, then takes `z_k`'s delayed components).
+    /// `z(t_k - h_i)` of each delayed term into [`DelayEkf::zd`] from the ring whose
+    /// oldest slot is `oldest` (the slot of age `a` is `oldest + d - a` mod `d`): its lag,
+    /// or the weighted sum of its two lags (model.md §4, "A state delay between grid
+    /// points").
+    fn delayed_means(&mut self, oldest: usize) {
+        let (r, d) = (self.delayed.len(), self.d);
+        for zd in &mut self.zd {
+            zd.fill(0.0);
+        }
+        for read in &self.reads {
+            let slot = (oldest + d - read.age) % d;
+            let lag = &self.lags[slot * r..(slot + 1) * r];
+            let zd = &mut self.zd[read.term];
+            for (c, &comp) in self.delayed.iter().enumerate() {
+                if read.weight == 1.0 {
+                    zd[comp] = lag[c];
+                } else {
+                    zd[comp] += read.weight * lag[c];
+                }
+            }
+        }
+    }
+
+    /// The mean's prediction of a linear model from the ring (its lags read, then the
+    /// oldest slot takes `z_k`'s delayed components).
     fn predict_mean(&mut self) -> Result<()> {
         let (k, r) = (self.k, self.delayed.len());
         let oldest = (k + self.offset) % self.d;
-        let mut zd = VectorOf::<D>::zeros_generic(self.model.dims().0, nalgebra::U1);
+        self.delayed_means(oldest);
         let slot = &mut self.lags[oldest * r..(oldest + 1) * r];
         for (c, &comp) in self.delayed.iter().enumerate() {
-            zd[comp] = slot[c];
             slot[c] = self.z[comp];
         }
-        let z_next = self.mean_transition(&self.z, &zd);
+        let z_next = self.mean_transition(&self.z);
         if !all_finite(z_next.as_slice()) {
             return Err(Error::Diverged {
                 step: k,
@@ -523,12 +603,18 @@ where
         Ok(())
     }
 
-    /// The mean's transition `z_{k+1}` from `z_k` and `z_{k-d}`: Euler's `z + f(z, z_d) dt`,
-    /// or with the exact transition (model.md §4, "Exact between samples") `F z + Γ c̄ +
-    /// J (c_old − c_new)`, `c̄` the frame's `c0` (the step's mean).
-    fn mean_transition(&self, z: &VectorOf<D>, zd: &VectorOf<D>) -> VectorOf<D> {
+    /// The mean's transition `z_{k+1}` from `z_k` and the delayed means in
+    /// [`DelayEkf::zd`]: Euler's `z + f(z, z(t - h_1), ..) dt`, or with the exact
+    /// transition (model.md §4, "Exact between samples") `F z + Γ c̄ + J (c_old − c_new)`,
+    /// `c̄` the frame's `c0` (the step's mean).
+    fn mean_transition(&self, z: &VectorOf<D>) -> VectorOf<D> {
         match &self.exact {
-            None => z + self.model.drift(&self.frame, z, zd) * self.grid.dt(),
+            None if self.zd.len() > 1 => {
+                let mut f = self.model.drift(&self.frame, z, &self.zd[0]);
+                self.model.add_extra_drift(&mut f, z, &self.zd[1..]);
+                z + f * self.grid.dt()
+            }
+            None => z + self.model.drift(&self.frame, z, &self.zd[0]) * self.grid.dt(),
             Some(exact) => {
                 let mut next = &exact.f * z + &exact.gamma * &self.frame.c0;
                 if let Some(input) = &self.input {
@@ -575,6 +661,7 @@ impl super::Descriptor for EkfDescriptor {
             every_start: true,
             names_in_a: true,
             exact_transition: super::ExactBetweenSamples::WithoutDelayedTerm,
+            several_delays: true,
         }
     }
 

@@ -14,14 +14,15 @@ pub(super) struct StationaryLaw {
 pub(super) const MAX_STATIONARY_LEN: usize = 2000;
 
 /// The stationary law of the discretised linear delay system (model.md §2, "The start"):
-/// the mean `μ` with `(a1 + a1d) μ = −c0` in every lag, and the covariance `Σ = F Σ Fᵀ +
+/// the mean `μ` with `(a1 + Σ_i a1d_i) μ = −c0` in every lag, and the covariance `Σ = F Σ Fᵀ +
 /// Q̃` (`Q̃` the step's noise on `z`: `Q dt`, or `Q_δ` of the exact transition), solved by doubling (`Σ ← Σ + A Σ Aᵀ`, `A ← A²`, from `A = F`,
 /// `Σ = Q̃`, until the increment is below `1e-16` of `Σ` and `F^(2^j)` below `1e-8`);
 /// refused when the powers of `F` do not vanish (an eigenvalue of modulus `>= 1`).
 pub(super) fn stationary_law<D: Dim, O: Dim>(
     frame: &Frame<D, O>,
     f0: &MatrixOf<D, D>,
-    f1: &MatrixOf<D, D>,
+    reads: &[LagRead<D>],
+    a1d_sum: &MatrixOf<D, D>,
     delayed: &[usize],
     len: usize,
     q_step: &MatrixOf<D, D>,
@@ -45,7 +46,7 @@ where
     for j in 0..len {
         e.fill(0.0);
         e[j] = 1.0;
-        transition(&mut e, n, delayed, f0, f1);
+        transition(&mut e, n, delayed, f0, reads);
         f.column_mut(j).copy_from_slice(&e);
     }
     let unstable = |modulus: String| {
@@ -53,12 +54,14 @@ where
             "the model is not stable (the discretised transition has an eigenvalue of modulus {modulus}): it has no stationary law; take start = \"diffuse\" or \"constant\""
         ))
     };
-    let a_sum = DMatrix::from_fn(n, n, |i, j| frame.a1[(i, j)] + frame.a1d[(i, j)]);
+    let a_sum = DMatrix::from_fn(n, n, |i, j| frame.a1[(i, j)] + a1d_sum[(i, j)]);
     let c0 = DVector::from_fn(n, |i, _| -frame.c0[i]);
-    let mu = a_sum
-        .lu()
-        .solve(&c0)
-        .ok_or_else(|| refuse("a1 + a1d is singular: the stationary mean is not defined".into()))?;
+    let mu = a_sum.lu().solve(&c0).ok_or_else(|| {
+        refuse(
+            "a1 + a1d (summed over the delays) is singular: the stationary mean is not defined"
+                .into(),
+        )
+    })?;
     let mut mean = DVector::zeros(len);
     for i in 0..len {
         mean[i] = if i < n {

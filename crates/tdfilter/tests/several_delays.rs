@@ -1,0 +1,272 @@
+//! Several state delays (model.md §3, "Several delays"): the `ekf` with two delayed terms
+//! against an independent dense Kalman filter of the augmented system, the reductions
+//! to one delay, and the estimators that take one delay refusing by name.
+
+mod common;
+
+use approx::assert_relative_eq;
+use common::{dense_update, marginal};
+use nalgebra::{DMatrix, DVector};
+use tdfilter::estimators::DelayEkf;
+use tdfilter::model::{Entry, ExtraDelay, LinearDelaySystem, extend};
+use tdfilter::{
+    Bilinear, ConstantCoefficients, DelayModel, Grid, Matrix, Prior, Simulator, Truth, Vector,
+};
+use tdfilter::{Const, Dyn};
+
+const DT: f64 = 0.01;
+
+/// dx1 = x2 dt, dx2 = (-0.3 x1 - 0.2 x2 - 0.6 x2(t - h1) + 0.25 x1(t - h2)) dt + dW: a
+/// stable oscillator with a fast and a slow delayed feedback, its position observed.
+fn two_delays(h1: f64, h2: f64) -> DelayModel<Const<2>, Const<1>> {
+    let c = ConstantCoefficients {
+        c0: Vector::<2>::new(0.1, 0.0),
+        a1: Matrix::<2, 2>::new(0.0, 1.0, -0.3, -0.2),
+        a1d: Matrix::<2, 2>::new(0.0, 0.0, 0.0, -0.6),
+        g: Matrix::<2, 2>::new(0.2, 0.0, 0.0, 1.0),
+        obs_a0: Vector::<1>::new(0.0),
+        obs_a: Matrix::<1, 2>::new(1.0, 0.0),
+        obs_b: Matrix::<1, 1>::new(0.5),
+    };
+    DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), h1, 0.0)
+        .unwrap()
+        .with_extra_delays(vec![ExtraDelay {
+            delay: h2,
+            a1d: Matrix::<2, 2>::new(0.0, 0.0, 0.25, 0.0),
+            a2: Bilinear::new(vec![], 2).unwrap(),
+        }])
+        .unwrap()
+}
+
+fn prior() -> Prior<Const<2>> {
+    let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
+    Prior::gaussian(Vector::<2>::new(0.5, -0.5), p0)
+        .unwrap()
+        .history(Vector::<2>::new(0.5, -0.5))
+        .unwrap()
+        .cross_covariance(p0)
+        .unwrap()
+}
+
+/// A record of the model from our simulator, every `gap`-th sample left out (none for 0).
+fn record(model: &DelayModel<Const<2>, Const<1>>, steps: usize, gap: usize) -> Vec<Vector<1>> {
+    let truth = Truth::new(
+        Vector::<2>::new(1.0, 0.0),
+        Vector::<2>::new(1.0, 0.0),
+        Vector::<2>::repeat(1.0),
+    )
+    .unwrap();
+    let mut sim = Simulator::new(model.clone(), &truth, Grid::new(0.0, DT).unwrap(), 11).unwrap();
+    (0..steps)
+        .map(|k| {
+            let y = sim.step().unwrap().y;
+            if gap > 0 && k % gap == gap - 1 {
+                Vector::<1>::new(f64::NAN)
+            } else {
+                y
+            }
+        })
+        .collect()
+}
+
+/// An independent dense Kalman filter of `X_k = [z_k, z_{k-1}, .., z_{k-D}]`, `D` the
+/// longest delay's steps, with the transition written out block by block:
+/// `z_{k+1} = (I + a1 dt) z_k + c0 dt + Σ_i a1d_i dt z_{k-d_i}`, the rest a shift. Every
+/// block of `Σ_0` is `P0` (the constant start: `z(t0)` and the initial function share one
+/// random offset, model.md §2).
+fn dense_kf(
+    terms: &[(usize, DMatrix<f64>)],
+    model: &DelayModel<Const<2>, Const<1>>,
+    ys: &[Vector<1>],
+) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
+    let c = model.coefficients();
+    let n = 2;
+    let longest = terms.iter().map(|t| t.0).max().unwrap();
+    let nl = n * (longest + 1);
+    let mut phi = DMatrix::zeros(nl, nl);
+    let a1 = DMatrix::from_column_slice(2, 2, c.a1.as_slice());
+    phi.view_mut((0, 0), (n, n))
+        .copy_from(&(DMatrix::identity(n, n) + &a1 * DT));
+    for (d, a1d) in terms {
+        let block = phi.view((0, d * n), (n, n)) + a1d * DT;
+        phi.view_mut((0, d * n), (n, n)).copy_from(&block);
+    }
+    for i in 1..=longest {
+        phi.view_mut((i * n, (i - 1) * n), (n, n))
+            .copy_from(&DMatrix::identity(n, n));
+    }
+    let g = DMatrix::from_column_slice(2, 2, c.g.as_slice());
+    let mut q = DMatrix::zeros(nl, nl);
+    q.view_mut((0, 0), (n, n))
+        .copy_from(&(&g * g.transpose() * DT));
+    let mut cc = DVector::zeros(nl);
+    cc.rows_mut(0, n)
+        .copy_from(&(DVector::from_column_slice(c.c0.as_slice()) * DT));
+    let mut h = DMatrix::zeros(1, nl);
+    h[(0, 0)] = 1.0;
+    let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
+    let p = prior();
+    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
+    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0()[(i % n, j % n)]);
+    let mut loglik = 0.0;
+    let mut out = vec![];
+    for y in ys {
+        if !y[0].is_nan() {
+            let nu = y[0] - (&h * &x)[(0, 0)];
+            dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
+        }
+        x = &phi * &x + &cc;
+        s = &phi * &s * phi.transpose() + &q;
+        out.push(marginal(&x, &s, n, loglik));
+    }
+    out
+}
+
+/// The two delayed terms of [`two_delays`], in steps, for the dense filter.
+fn dense_terms(d1: usize, d2: usize) -> Vec<(usize, DMatrix<f64>)> {
+    vec![
+        (d1, DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, -0.6])),
+        (d2, DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.25, 0.0])),
+    ]
+}
+
+/// The `ekf` of two delays follows the dense filter to 1e-9 (log-likelihood) and 1e-10
+/// (moments), with its fast phases (Chandrasekhar, steady state) and without, on a full
+/// record and on one with every seventh sample missing; the delays either way round.
+#[test]
+fn the_ekf_of_two_delays_is_the_dense_augmented_kalman_filter() {
+    for (d1, d2) in [(3usize, 11usize), (9, 4), (5, 5)] {
+        let model = two_delays(d1 as f64 * DT, d2 as f64 * DT);
+        for gap in [0usize, 7] {
+            let ys = record(&model, 600, gap);
+            let reference = dense_kf(&dense_terms(d1, d2), &model, &ys);
+            for fast in [true, false] {
+                let mut ekf = DelayEkf::new(model.clone(), &prior(), Grid::new(0.0, DT).unwrap())
+                    .unwrap()
+                    .with_steady_state(fast);
+                for (k, (y, (x, s, ll))) in ys.iter().zip(&reference).enumerate() {
+                    ekf.step(y).unwrap();
+                    let what = format!("d = ({d1}, {d2}), gap {gap}, fast {fast}, step {k}");
+                    assert_relative_eq!(ekf.loglik(), *ll, epsilon = 1e-9, max_relative = 1e-9);
+                    for i in 0..2 {
+                        let m = ekf.mean()[i];
+                        assert!((m - x[i]).abs() <= 1e-10 + 1e-9 * x[i].abs(), "{what}: m");
+                        for j in 0..2 {
+                            let p = ekf.cov()[(i, j)];
+                            assert!(
+                                (p - s[(i, j)]).abs() <= 1e-10 + 1e-9 * s[(i, j)].abs(),
+                                "{what}: P[{i}][{j}] {p} against {}",
+                                s[(i, j)]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Reductions: a second term of zero changes nothing but the ring's length, and two
+/// terms at the same delay are one term with their sum.
+#[test]
+fn several_delays_reduce_to_one() {
+    let grid = Grid::new(0.0, DT).unwrap();
+    let one = |a1d: Matrix<2, 2>, h: f64| {
+        let c = ConstantCoefficients {
+            a1d,
+            ..two_delays(h, h).coefficients().clone()
+        };
+        DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), h, 0.0).unwrap()
+    };
+    let model = two_delays(0.05, 0.05);
+    let ys = record(&model, 400, 0);
+    let run = |m: DelayModel<Const<2>, Const<1>>| {
+        let mut f = DelayEkf::new(m, &prior(), grid).unwrap();
+        ys.iter()
+            .map(|y| {
+                f.step(y).unwrap();
+                (f.loglik(), f.mean()[0], f.cov()[(1, 1)])
+            })
+            .collect::<Vec<_>>()
+    };
+    let summed = run(one(Matrix::<2, 2>::new(0.0, 0.0, 0.25, -0.6), 0.05));
+    for (a, b) in run(model).iter().zip(&summed) {
+        assert_relative_eq!(a.0, b.0, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(a.1, b.1, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(a.2, b.2, epsilon = 1e-10, max_relative = 1e-10);
+    }
+    let first = two_delays(0.05, 0.2)
+        .with_extra_delays(vec![ExtraDelay {
+            delay: 0.2,
+            a1d: Matrix::zeros(),
+            a2: Bilinear::new(vec![], 2).unwrap(),
+        }])
+        .unwrap();
+    let alone = run(one(Matrix::<2, 2>::new(0.0, 0.0, 0.0, -0.6), 0.05));
+    for (a, b) in run(first).iter().zip(&alone) {
+        assert_relative_eq!(a.0, b.0, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(a.1, b.1, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(a.2, b.2, epsilon = 1e-10, max_relative = 1e-10);
+    }
+}
+
+/// The user's system: `[[model.delayed]]` terms become the extended model's further
+/// delays, a name in one an unknown parameter of the extended state (numbered after
+/// those of `a_delay`), read through a bilinear term at its own delay.
+#[test]
+fn a_further_delayed_term_is_extended_with_its_own_parameters() {
+    use Entry::{Known as K, Unknown as U};
+    let mut sys = LinearDelaySystem::paper_example(1.0);
+    sys.state.delayed = vec![tdfilter::model::DelayedTerm {
+        delay: 2.5,
+        a_delay: vec![vec![K(0.0), K(0.0)], vec![U("gamma".into()), K(-0.1)]],
+    }];
+    let e = extend(&sys).unwrap();
+    assert_eq!(e.parameters, ["theta", "gamma"]);
+    assert_eq!(e.state_delays(), [1.0, 2.5]);
+    assert_eq!(e.extra_delays.len(), 1);
+    let extra = &e.extra_delays[0];
+    assert_eq!(extra.a1d[(1, 1)], -0.1);
+    assert_eq!(extra.a1d[(1, 0)], 0.0);
+    let terms = extra.a2.terms();
+    assert_eq!(terms.len(), 1);
+    assert_eq!((terms[0].i, terms[0].j, terms[0].k), (1, 3, 0));
+    assert_eq!(e.delayed_components(), 2); // x2 (a_delay, θ) and x1 (γ), x2 (−0.1)
+    let model = e.dyn_model().unwrap();
+    assert_eq!(model.extra_delays().len(), 1);
+    // the ekf takes it (a bilinear model: the full recursion)
+    let p = Prior::<Dyn>::gaussian(DVector::zeros(4), DMatrix::identity(4, 4)).unwrap();
+    let mut ekf = DelayEkf::new(model, &p, Grid::new(0.0, 0.1).unwrap()).unwrap();
+    for _ in 0..40 {
+        ekf.step(&DVector::from_element(1, 0.3)).unwrap();
+    }
+    assert!(ekf.mean().iter().all(|v| v.is_finite()));
+    // a further term without the first is refused by name
+    sys.state.a_delay.clear();
+    let err = extend(&sys).unwrap_err().to_string();
+    assert!(err.contains("model.delayed"), "{err}");
+}
+
+/// The Theorem 1 filters, the chain and the particle filter take one delay: each refuses
+/// two by name rather than ignore one.
+#[test]
+fn the_estimators_of_one_delay_refuse_two_by_name() {
+    use tdfilter::estimators::{ErlangChain, ParticleFilter};
+    let model = two_delays(0.05, 0.2);
+    let grid = Grid::new(0.0, DT).unwrap();
+    let err = tdfilter::Filter::new(model.clone(), &prior(), grid)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("Theorem 1") && err.contains("P(t, t - h)"),
+        "{err}"
+    );
+    let err = ErlangChain::new(model.clone(), &prior(), grid, 5)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("erlang-chain"), "{err}");
+    let err = ParticleFilter::new(model, &prior(), grid, 100, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("particle filter"), "{err}");
+}
