@@ -225,9 +225,11 @@ pub struct FitArgs {
     #[command(flatten)]
     pub est: EstimatorArgs,
     /// Candidate delays: a range `LO:HI[:STEP]` (default STEP: the scenario's dt) or a
-    /// list `H1,H2,..`.
-    #[arg(long, value_name = "LO:HI[:STEP]|H1,H2,..")]
-    pub delay: Option<String>,
+    /// list `H1,H2,..`, of the state delay `h`; `NAME=..` names the delay: `h` (or `h1`,
+    /// `model.delay`), `h2`, `h3`, .. (the `[[model.delayed]]` terms, model.md §3). Given
+    /// for two delays, the joint profile over both grids and their 95 % region.
+    #[arg(long, value_name = "[NAME=]LO:HI[:STEP]|H1,H2,..")]
+    pub delay: Vec<String>,
     /// Candidate dead times `τ` of the known input (model.md §12), profiled like --delay
     /// (the state delay then held at the scenario's); with --delay too, the joint profile
     /// over both grids.
@@ -255,11 +257,12 @@ pub struct FitArgs {
     /// autocorrelations (model.md §11).
     #[arg(long)]
     pub residuals: bool,
-    /// Also fit the model without the delayed term (a_delay = 0; the names only it held
-    /// dropped) and report its criteria and the likelihood-ratio statistic of the delay
-    /// (model.md §9 "Model choice").
-    #[arg(long)]
-    pub without_delay: bool,
+    /// Also fit the model without the delayed term of TERM (`h`, the default: `a_delay`;
+    /// `h2`, ..: a `[[model.delayed]]` term's) set to zero (the names only it held dropped)
+    /// and report its criteria and the likelihood-ratio statistic of the term (model.md
+    /// §9 "Model choice").
+    #[arg(long, value_name = "TERM", num_args = 0..=1, default_missing_value = "h", require_equals = false)]
+    pub without_delay: Option<String>,
 }
 
 /// `tdfilter forecast`.

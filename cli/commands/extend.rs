@@ -15,9 +15,10 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The extended model as JSON (0-based `a2` indices).
+/// The extended model as JSON (0-based `a2` indices), with `delayed` (each further state
+/// delay's `delay`, `a1d`, `a2`) where the model has several delays.
 pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
-    json!({
+    let mut v = json!({
         "state": e.state_names(),
         "n": e.n,
         "parameters": e.parameters,
@@ -28,11 +29,6 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
         "a2": e.a2,
         "g": rows(&e.g),
         "a2_now": e.a2_now,
-        "delayed": e.extra_delays.iter().map(|t| json!({
-            "delay": t.delay,
-            "a1d": rows(&t.a1d),
-            "a2": t.a2.terms(),
-        })).collect::<Vec<_>>(),
         "observation": { "a0": e.obs_a0.as_slice(), "a": rows(&e.obs_a), "b": rows(&e.obs_b) },
         "input": e.input.as_ref().map(|i| json!({
             "inputs": i.inputs,
@@ -41,7 +37,15 @@ pub fn to_json(e: &ExtendedModel) -> serde_json::Value {
             "du": rows(&i.du),
             "delay": e.delays.input,
         })),
-    })
+    });
+    if !e.extra_delays.is_empty() {
+        v["delayed"] = e
+            .extra_delays
+            .iter()
+            .map(|t| json!({"delay": t.delay, "a1d": rows(&t.a1d), "a2": t.a2.terms()}))
+            .collect();
+    }
+    v
 }
 
 /// Run the command.

@@ -67,34 +67,45 @@ pub fn run(args: &FitArgs) -> Result<()> {
     let dt = v.delay_step(record_dt);
     let record = source.read_record()?;
     source.report_missing();
+    let mut delays = args
+        .delay
+        .iter()
+        .map(|text| {
+            let (kind, spec) = named_delay(text)?;
+            Ok((kind, parse_delays(spec, dt, kind)?))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if let Some(tau) = &args.input_delay {
+        delays.push((DelayKind::Input, parse_delays(tau, dt, DelayKind::Input)?));
+    }
     let request = FitRequest {
         constants: args
             .fit
             .iter()
             .map(|s| s.parse())
             .collect::<tdfilter::Result<_>>()?,
-        delays: args
-            .delay
-            .as_deref()
-            .map(|h| parse_delays(h, dt, DelayKind::State))
-            .transpose()?,
-        input_delays: args
-            .input_delay
-            .as_deref()
-            .map(|tau| parse_delays(tau, dt, DelayKind::Input))
-            .transpose()?,
+        delays,
         residuals: args.residuals,
-        without_delay: args.without_delay,
+        without_delay: args
+            .without_delay
+            .as_deref()
+            .map(|term| match DelayKind::parse_name(term) {
+                Some(k) if k.is_state() => Ok(k),
+                _ => Err(anyhow::anyhow!(
+                    "--without-delay {term}: expected a state delay's term, h or h2, h3, .."
+                )),
+            })
+            .transpose()?,
         estimator_named: args.est.estimator.is_some() || v.estimator_named,
     };
-    if request.delays.is_some() && request.input_delays.is_some() {
+    if request.delays.len() > 1 {
         for (given, flag) in [
             (args.output.is_some(), "-o"),
             (args.plot.is_some(), "--plot"),
         ] {
             if given {
                 anyhow::bail!(
-                    "{flag} is not available with a joint (--delay, --input-delay) profile yet: profile one delay at a time for it"
+                    "{flag} is not available with a joint profile of two delays yet: profile one delay at a time for it"
                 );
             }
         }
@@ -155,15 +166,18 @@ pub fn run(args: &FitArgs) -> Result<()> {
             writeln!(stdout, "{report}")
         } else {
             print_table(&mut stdout, &report, &summary.delay, delays, steps, record_dt, obs).and_then(
-                |()| match (&fitted, fit.input_delays()) {
-                    (Fitted::Joint(joint), Some(taus)) => match &joint.input_delay {
+                |()| match (&fitted, fit.second()) {
+                    (Fitted::Joint(joint), Some((second, taus))) => match &joint.second_delay {
                         Some(d) => writeln!(
                             stdout,
-                            "input delay    {:.6}   95% LR interval [{}, {}]   ({} candidates, h maximised out)",
+                            "{:<14} {:.6}   95% LR interval [{}, {}]   ({} candidates, {} maximised out; the pair's 95% region: loglik >= {:.6})",
+                            if second == DelayKind::Input { "input delay".to_owned() } else { format!("delay {}", second.symbol()) },
                             d.estimate,
                             d.ci95.0.map_or(format!("open ({})", taus[0]), |v| format!("{v:.6}")),
                             d.ci95.1.map_or(format!("open ({})", taus[taus.len() - 1]), |v| format!("{v:.6}")),
-                            taus.len()
+                            taus.len(),
+                            kind.symbol(),
+                            joint.region_threshold()
                         ),
                         None => Ok(()),
                     },
@@ -177,17 +191,19 @@ pub fn run(args: &FitArgs) -> Result<()> {
     for w in &warnings {
         crate::note!("warning: {w}");
     }
-    let at = match (&fitted, fit.input_delays()) {
-        (Fitted::Joint(joint), Some(taus)) => format!(
-            "(h, τ) = ({}, {})",
+    let at = match (&fitted, fit.second()) {
+        (Fitted::Joint(joint), Some((second, taus))) => format!(
+            "({}, {}) = ({}, {})",
+            kind.symbol(),
+            second.symbol(),
             summary.delay.as_ref().map_or(delays[0], |d| d.grid_best.0),
             joint
-                .input_delay
+                .second_delay
                 .as_ref()
                 .map_or(taus[0], |d| d.grid_best.0)
         ),
         _ => {
-            let symbol = if kind == DelayKind::Input { "τ" } else { "h" };
+            let symbol = kind.symbol();
             match &summary.delay {
                 Some(d) => format!("{symbol}^ = {}", d.estimate),
                 // one candidate: the delay held there
@@ -201,6 +217,19 @@ pub fn run(args: &FitArgs) -> Result<()> {
         summary.mle.evaluation.loglik,
     );
     Ok(())
+}
+
+/// `--delay [NAME=]SPEC`: the delay it names (`h` without a name) and its candidates' text.
+fn named_delay(text: &str) -> Result<(DelayKind, &str)> {
+    match text.split_once('=') {
+        None => Ok((DelayKind::State, text)),
+        Some((name, spec)) => match DelayKind::parse_name(name) {
+            Some(kind) if kind.is_state() => Ok((kind, spec)),
+            _ => anyhow::bail!(
+                "--delay {text}: `{name}` names no state delay (h, or h2, h3, .. for the [[model.delayed]] terms; the dead time is --input-delay)"
+            ),
+        },
+    }
 }
 
 fn write_profile(
@@ -257,10 +286,11 @@ fn print_table(
         writeln!(
             out,
             "{}    {:.6}   95% LR interval [{}, {}]   ({} candidates {}..{}; best candidate {} at loglik {:.6}{})",
-            if report["profiled"] == "input_delay" {
-                "input delay"
-            } else {
-                "delay      "
+            match report["profiled"].as_str() {
+                Some("input_delay") => "input delay".to_owned(),
+                Some(p) if p.starts_with("delay") && p.len() > 5 && !p.contains(',') =>
+                    format!("delay h{:<4}", &p[5..]),
+                _ => "delay      ".to_owned(),
             },
             d.estimate,
             end(d.ci95.0, delays[0]),
@@ -324,10 +354,15 @@ fn print_table(
             f(&w["aic"]),
             f(&w["bic"]),
             w["fitted"],
-            w["input_delay"]
+            w["profiled_again"]
                 .as_f64()
-                .map_or(String::new(), |tau| format!(
-                    ", input delay profiled again: {tau}"
+                .map(|v| (w["again"].as_str().unwrap_or("delay").to_owned(), v))
+                .or_else(|| w["input_delay"]
+                    .as_f64()
+                    .map(|v| ("input_delay".to_owned(), v)))
+                .map_or(String::new(), |(again, v)| format!(
+                    ", {} profiled again: {v}",
+                    again.replace('_', " ")
                 )),
             f(&w["lr_statistic"]),
             w["df"],
@@ -336,7 +371,7 @@ fn print_table(
                 .as_f64()
                 .map_or("-".into(), |p| format!("{p:.3e}")),
             if w["approximate"] == true {
-                "(approximate: the delay is not identified without the delayed term)"
+                "(approximate: the delay is not identified without its delayed term)"
             } else {
                 ""
             }

@@ -157,12 +157,38 @@ impl Scenario {
             }
             .map_err(|e| ScenarioError::new_err(named_candidates(what, &e.to_string())))
         };
+        // `delay=`: the state delay's candidates, or a mapping of delays' names to theirs
+        // (`{"h": "1:1.4:0.05", "h2": "3:5:0.1"}`, model.md §3 "Several delays")
+        let mut delays = Vec::new();
+        match delay.map(|d| d.cast::<PyDict>()) {
+            Some(Ok(map)) => {
+                for (name, value) in map.iter() {
+                    let name: String = name.extract().map_err(|_| {
+                        pyo3::exceptions::PyTypeError::new_err(
+                            "delay: a mapping's keys are the delays' names (\"h\", \"h2\", ..)",
+                        )
+                    })?;
+                    let kind = DelayKind::parse_name(&name).ok_or_else(|| {
+                        ScenarioError::new_err(format!(
+                            "delay: `{name}` names no delay (h, h2, h3, .. for the [[model.delayed]] terms, tau for the input's dead time)"
+                        ))
+                    })?;
+                    delays.push((kind, candidates(&value, kind)?));
+                }
+            }
+            Some(Err(_)) => {
+                if let Some(d) = delay {
+                    delays.push((DelayKind::State, candidates(d, DelayKind::State)?));
+                }
+            }
+            None => {}
+        }
+        if let Some(d) = input_delay {
+            delays.push((DelayKind::Input, candidates(d, DelayKind::Input)?));
+        }
         let request = FitRequest {
             constants,
-            delays: delay.map(|d| candidates(d, DelayKind::State)).transpose()?,
-            input_delays: input_delay
-                .map(|d| candidates(d, DelayKind::Input))
-                .transpose()?,
+            delays,
             estimator_named: estimator.is_some() || self.v.estimator_named,
             ..FitRequest::default()
         };

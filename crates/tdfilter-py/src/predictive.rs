@@ -223,7 +223,9 @@ impl Scenario {
         let mut problem =
             Problem::from_case(&self.v, record, spec, set.constants).map_err(scenario_error)?;
         if let Some(tau) = set.input_delay {
-            problem = problem.at_input_delay(tau).map_err(scenario_error)?;
+            problem = problem
+                .at_delay(tdfilter::studies::fit::DelayKind::Input, tau)
+                .map_err(scenario_error)?;
         }
         Ok((problem, set.values, set.delay))
     }

@@ -677,10 +677,7 @@ fn profile_on(
     use tdfilter::studies::fit::Problem;
     let record = Record::simulated(v, v.run.seed)?;
     let spec = EstimatorSpec::new(estimator, v.run.seed).max_memory(MAX_MEMORY);
-    let mut problem = Problem::from_case(v, record, spec, vec![])?;
-    if kind == DelayKind::Input {
-        problem = problem.profiling_input_delay()?;
-    }
+    let problem = Problem::from_case(v, record, spec, vec![])?.profiling(kind)?;
     let points = problem.profile(&grid)?;
     let report = problem.report(&grid, &points)?;
     let d = report.delay.ok_or_else(|| tdfilter::Error::Invalid {

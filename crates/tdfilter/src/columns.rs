@@ -33,6 +33,9 @@ pub enum Column {
     Delay,
     /// `input_delay`, the dead time a fit profiles (model.md §12).
     InputDelay,
+    /// `delay2, delay3, ..`, a further state delay a fit profiles (model.md §3, "Several
+    /// delays"): `delay{i}` is `h_i`.
+    FurtherDelay,
 }
 
 /// How a [`Column`]'s names are formed.
@@ -60,6 +63,7 @@ impl Column {
         Column::MinEigP,
         Column::Delay,
         Column::InputDelay,
+        Column::FurtherDelay,
     ];
 
     /// The diagnostics columns of `simulate --diagnostics`, in order.
@@ -78,6 +82,7 @@ impl Column {
             Column::MinEigP => Pattern::Fixed("min_eig_p"),
             Column::Delay => Pattern::Fixed("delay"),
             Column::InputDelay => Pattern::Fixed("input_delay"),
+            Column::FurtherDelay => Pattern::Numbered("delay"),
         }
     }
 
@@ -113,6 +118,7 @@ impl Column {
             }
             Column::Delay => "the state delay fit profiles, its profile's first column",
             Column::InputDelay => "the dead time fit profiles, model.md §12",
+            Column::FurtherDelay => "a further state delay fit profiles, model.md §3",
         }
     }
 

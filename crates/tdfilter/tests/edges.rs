@@ -62,7 +62,9 @@ fn a_joint_grid_with_holes_says_so_and_every_hole_is_a_real_failure() {
     )
     .unwrap();
     let (hs, taus) = ([0.4, 1.0, 2.2], [0.4, 0.8]);
-    let joint = problem.joint_profile(&hs, &taus).unwrap();
+    let joint = problem
+        .joint_profile(&hs, tdfilter::studies::fit::DelayKind::Input, &taus)
+        .unwrap();
     let holes: Vec<(f64, f64)> = taus
         .iter()
         .enumerate()

@@ -10,7 +10,7 @@ use approx::assert_relative_eq;
 use tdfilter::io::scenario::Scenario;
 use tdfilter::model::{Entry, NameRole};
 use tdfilter::run::Record;
-use tdfilter::studies::fit::{FittedConstant, Problem};
+use tdfilter::studies::fit::{DelayKind, FittedConstant, Problem};
 use tdfilter::{Error, Estimator, EstimatorSpec};
 
 /// A scalar delayed oscillator sampled coarsely: `dx = (a x + b x(t-h)) dt + s dW`,
@@ -440,10 +440,10 @@ fn the_delayed_term_is_tested_against_the_model_without_it() {
             Problem::from_case(&s.validate().unwrap(), record, ekf(), names.to_vec()).unwrap();
         let points = problem.profile(&delays).unwrap();
         let report = problem.report(&delays, &points).unwrap();
-        let without = problem.without_delayed_term().unwrap();
+        let without = problem.without_delayed_term(DelayKind::State).unwrap();
         let kept: Vec<String> = without.constants().iter().map(|c| c.to_string()).collect();
         assert_eq!(kept, ["a", "s"]);
-        let test = report.test_delay(&without).unwrap();
+        let test = report.test_delay(&without, DelayKind::State).unwrap();
         assert_eq!((report.fitted, test.fitted, test.df), (4, 2, 2));
         assert!(test.loglik <= report.mle.evaluation.loglik + 1e-9);
         test

@@ -270,3 +270,191 @@ fn the_estimators_of_one_delay_refuse_two_by_name() {
         .to_string();
     assert!(err.contains("particle filter"), "{err}");
 }
+
+/// A scalar delayed system with a fast and a slow delayed feedback, sampled every 0.05
+/// and integrated on the record's grid (`substeps = 1`: the test's cost):
+/// `dx = (-x - 0.8 x(t - 0.4) + 0.5 x(t - 1.5)) dt + s dW`, `y_k = x(t_k) + v_k`.
+const TWO_DELAYS: &str = r#"
+[model]
+delay   = 0.4
+a0      = [0.0]
+a       = [["a"]]
+a_delay = [["b"]]
+b       = [["s"]]
+
+[[model.delayed]]
+delay   = 1.5
+a_delay = [["c"]]
+
+[observation]
+a0        = [0.0]
+a         = [[1.0]]
+noise_std = ["sigma_v"]
+samples   = "point"
+
+[parameters.a]
+value = -1.0
+[parameters.b]
+value = -0.8
+[parameters.c]
+value = 0.5
+[parameters.s]
+value = 1.0
+[parameters.sigma_v]
+value = 0.3
+
+[truth]
+x0      = [0.0]
+history = [0.0]
+
+[filter]
+start   = "stationary"
+variant = "ekf"
+
+[run]
+horizon  = 99.95
+dt       = 0.05
+substeps = 1
+seed     = 3
+"#;
+
+/// `fit` profiles two state delays jointly (`--delay h=.. --delay h2=..`): the grid over
+/// the pair, each delay's interval with the other maximised out, the pair's χ²₂ region;
+/// and at the best pair the constants' optimum is the brute-force one — no point of a
+/// grid around it over the three constants is more likely.
+#[test]
+fn the_joint_profile_of_two_delays_and_its_brute_force_optimum() {
+    use tdfilter::io::scenario::Scenario;
+    use tdfilter::run::Record;
+    use tdfilter::studies::fit::{DelayKind, FitRequest, Fitted, candidates};
+    use tdfilter::{Estimator, EstimatorSpec};
+    let v = Scenario::from_toml(TWO_DELAYS).unwrap().validate().unwrap();
+    let record = Record::simulated(&v, 3).unwrap();
+    let request = FitRequest {
+        constants: ["b", "c", "s"].iter().map(|c| c.parse().unwrap()).collect(),
+        delays: vec![
+            (
+                DelayKind::Further(0),
+                candidates(1.1, 1.9, 0.2, 0.05).unwrap(),
+            ),
+            (DelayKind::State, candidates(0.2, 0.6, 0.1, 0.05).unwrap()),
+        ],
+        ..FitRequest::default()
+    };
+    let fit = request
+        .prepare(&v, record, EstimatorSpec::new(Estimator::Ekf, 0))
+        .unwrap();
+    assert_eq!(fit.kind(), DelayKind::State, "h is the grid's columns");
+    let fitted = fit.run().unwrap();
+    let Fitted::Joint(joint) = &fitted else {
+        panic!("two delays profile jointly")
+    };
+    assert_eq!(joint.second, DelayKind::Further(0));
+    assert_eq!(joint.loglik.len(), 5);
+    assert_eq!(joint.loglik[0].len(), 5);
+    assert_eq!(
+        joint.in_region(0.4, 1.5),
+        Some(true),
+        "the truth is in the region"
+    );
+    let h = joint.report.delay.as_ref().unwrap();
+    let h2 = joint.second_delay.as_ref().unwrap();
+    for (d, truth) in [(h, 0.4), (h2, 1.5)] {
+        // an open end reaches beyond the grid: it excludes nothing there
+        let (lo, hi) = d.ci95;
+        assert!(
+            lo.is_none_or(|lo| lo < truth) && hi.is_none_or(|hi| truth < hi),
+            "{truth} in {:?}",
+            d.ci95
+        );
+    }
+    // every cell's ℓ is at most the peak, and the peak is the best pair's
+    let peak = joint.peak();
+    assert_eq!(peak, joint.report.mle.evaluation.loglik);
+    let json = fitted.to_json(0, 0.0);
+    assert_eq!(json["profiled"], "delay,delay2");
+    assert!(json["delay2"]["ci95"][0].is_number(), "{}", json["delay2"]);
+    assert_eq!(json["joint"]["delay2s"].as_array().unwrap().len(), 5);
+    assert!(
+        (json["joint"]["region95"].as_f64().unwrap() - (peak - 2.995_732_273_553_991)).abs() < 1e-9
+    );
+    // the brute-force optimum over the constants at the best pair
+    let mle = &joint.report.mle;
+    let (hb, h2b) = (h.grid_best.0, h2.grid_best.0);
+    let at = fit.problem().at_delay(DelayKind::Further(0), h2b).unwrap();
+    let se: Vec<f64> = mle.se.iter().map(|s| s.unwrap()).collect();
+    let steps = [-1.0, -0.3, 0.0, 0.3, 1.0];
+    let mut best = f64::NEG_INFINITY;
+    for &i in &steps {
+        for &j in &steps {
+            for &k in &steps {
+                let values = [
+                    mle.values[0] + i * se[0],
+                    mle.values[1] + j * se[1],
+                    mle.values[2] * (k * se[2]).exp(),
+                ];
+                best = best.max(at.loglik(hb, &values).unwrap().loglik);
+            }
+        }
+    }
+    assert!(
+        best <= mle.evaluation.loglik + 1e-6,
+        "a grid point beats the optimum: {best} against {}",
+        mle.evaluation.loglik
+    );
+    assert_eq!(
+        at.loglik(hb, &mle.values).unwrap().loglik,
+        mle.evaluation.loglik
+    );
+}
+
+/// The fast phases hold with several delays: the linear `ekf` of two delays reaches its
+/// steady state on a full record, as the one-delay filter does.
+#[test]
+fn the_ekf_of_two_delays_reaches_its_steady_state() {
+    let model = two_delays(0.05, 0.2);
+    let ys = record(&model, 3000, 0);
+    let mut ekf = DelayEkf::new(model, &prior(), Grid::new(0.0, DT).unwrap()).unwrap();
+    for y in &ys {
+        ekf.step(y).unwrap();
+    }
+    let since = ekf.steady_since();
+    assert!(since.is_some_and(|k| k < 2000), "steady since {since:?}");
+}
+
+/// ... and on an integration grid (samples every 9 steps, nothing observed between, model.md
+/// §4), where the steady state is periodic.
+#[test]
+fn the_ekf_of_two_delays_reaches_its_periodic_steady_state() {
+    let model = two_delays(0.09, 0.36);
+    let ys: Vec<Vector<1>> = record(&model, 3000 * 9, 0)
+        .into_iter()
+        .enumerate()
+        .map(|(k, y)| {
+            if k % 9 == 0 {
+                y
+            } else {
+                Vector::<1>::new(f64::NAN)
+            }
+        })
+        .collect();
+    for (label, m) in [
+        ("one", {
+            let c = model.coefficients().clone();
+            DelayModel::new(c, Bilinear::new(vec![], 2).unwrap(), 0.09, 0.0).unwrap()
+        }),
+        ("two", model.clone()),
+    ] {
+        let mut ekf = DelayEkf::new(m, &prior(), Grid::new(0.0, DT).unwrap())
+            .unwrap()
+            .sampled_every(9);
+        for y in &ys {
+            ekf.step(y).unwrap();
+        }
+        let since = ekf.steady_since();
+        assert!(
+            since.is_some_and(|k| k < 20_000),
+            "{label}: steady since {since:?}"
+        );
+    }
+}

@@ -236,7 +236,10 @@ class FitResult:
     aic, bic : float
         ``2 k - 2 llf`` and ``k ln(nobs) - 2 llf``.
     delay, input_delay : DelayResult or None
-        The profiled delays.
+        The profiled state delay ``h`` and the input's dead time.
+    delays : dict of str to DelayResult
+        Every profiled delay by name (``delay``, ``input_delay``, ``delay2``, ...: a
+        further state delay of the scenario's ``[[model.delayed]]``).
     warnings : list of str
         ``fit``'s sentences about what the record does not identify; each was also raised
         through ``warnings.warn`` as a :class:`TdfilterWarning` subclass.
@@ -259,11 +262,18 @@ class FitResult:
         self.aic = float(report["aic"])
         self.bic = float(report["bic"])
         self.warnings: List[str] = list(report.get("warnings", []))
-        self.delay = DelayResult("delay", report["delay"]) if report.get("delay") else None
-        self.input_delay = DelayResult("input_delay", report["input_delay"]) if report.get("input_delay") else None
-        if report.get("profiled") == "input_delay" and self.delay is not None:
-            # one profiled delay, the input's: its own name
-            self.input_delay, self.delay = DelayResult("input_delay", report["delay"]), None
+        # the profiled delays by column (`profiled`: "delay", "input_delay", "delay2",
+        # "delay,delay2", ...): the first's estimate is the JSON's `delay`, a joint
+        # profile's second's is under its own column
+        profiled = [c for c in str(report.get("profiled") or "delay").split(",") if c]
+        #: Each profiled delay by name (``delay``, ``input_delay``, ``delay2``, ...).
+        self.delays: Dict[str, DelayResult] = {}
+        for i, column in enumerate(profiled):
+            d = report.get("delay" if i == 0 else column)
+            if d:
+                self.delays[column] = DelayResult(column, d)
+        self.delay = self.delays.get("delay")
+        self.input_delay = self.delays.get("input_delay")
         names, est, se, lo, hi, scale, method = [], [], [], [], [], [], []
         for name, p in report.get("parameters", {}).items():
             names.append(name)
@@ -274,7 +284,7 @@ class FitResult:
             hi.append(_nan(ci[1]))
             scale.append(p.get("scale", "linear"))
             method.append(p.get("method", "mle"))
-        for d in (self.delay, self.input_delay):
+        for d in self.delays.values():
             if d is not None:
                 names.append(d.name)
                 est.append(d.estimate)
@@ -747,7 +757,7 @@ class FitResult:
         Parameters
         ----------
         name : str
-            ``"delay"`` or ``"input_delay"``.
+            ``"delay"``, ``"input_delay"`` or ``"delay2"``, ... (a key of :attr:`delays`).
         alpha : float
 
         Returns
@@ -764,9 +774,9 @@ class FitResult:
         True
         """
         from ._tdfilter import _lr_interval
-        d = {"delay": self.delay, "input_delay": self.input_delay}.get(name)
+        d = self.delays.get(name)
         if d is None:
-            raise ValueError(f"{name!r}: not a profiled delay of this fit ({', '.join(n for n in ('delay', 'input_delay') if getattr(self, n) is not None) or 'none'})")
+            raise ValueError(f"{name!r}: not a profiled delay of this fit ({', '.join(self.delays) or 'none'})")
         lo, hi = _lr_interval([float(v) for v in d.grid], [float(v) for v in d.loglik], 1.0 - alpha,
                               name == "input_delay")
         return (_nan(lo), _nan(hi))
@@ -890,7 +900,7 @@ class FitSummary:
         r = self._r
         width = 78
         rule, thin = "=" * width, "-" * width
-        left = [("Estimator:", r.estimator), ("Profiled:", ", ".join(d.name for d in (r.delay, r.input_delay) if d) or "none"),
+        left = [("Estimator:", r.estimator), ("Profiled:", ", ".join(r.delays) or "none"),
                 ("No. observations:", str(r.nobs)), ("Fitted quantities:", str(r.df_model))]
         right = [("Log-likelihood:", f"{r.llf:.3f}"), ("AIC:", f"{r.aic:.3f}"), ("BIC:", f"{r.bic:.3f}"),
                  ("Start:", str(r._report.get("start", "")))]

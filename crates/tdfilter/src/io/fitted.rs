@@ -11,8 +11,9 @@ use toml_edit::{DocumentMut, Item, Table, Value};
 /// `text` (a scenario) at the values of `model`, with `report` (the fit's JSON,
 /// [`crate::studies::fit::Fitted::to_json`]) summarised as its `[fit]` table:
 ///
-/// * `[model] delay` and `input_delay`: the delays the fit set (the best candidates; no
-///   `delay` where the model has no delayed feedback and none was written);
+/// * `[model] delay`, `input_delay` and a `[[model.delayed]]` term's `delay`: the delays
+///   the fit set (the best candidates; no `delay` where the model has no delayed feedback
+///   and none was written);
 /// * a parameter fitted as a constant: its `[parameters.NAME] value` (its `intensity`
 ///   goes: a constant has none), and it leaves `[truth] parameters` (the truth of
 ///   `simulate` is the fitted model) and the prior's rows and columns of the extended
@@ -45,6 +46,17 @@ pub fn fitted_scenario(
     }
     if let Some(tau) = model.input_delay {
         set(table(root, "model")?, "input_delay", tau);
+    }
+    for &(i, h) in &model.further_delays {
+        let term = table(root, "model")?
+            .get_mut("delayed")
+            .and_then(Item::as_array_of_tables_mut)
+            .and_then(|terms| terms.get_mut(i))
+            .ok_or_else(|| Error::Invalid {
+                what: format!("model.delayed[{i}]"),
+                message: "the fitted further delay has no [[model.delayed]] table to go in".into(),
+            })?;
+        set(term, "delay", h);
     }
     for (constant, v) in &model.constants {
         match constant {
@@ -209,16 +221,20 @@ fn fit_table(report: &serde_json::Value) -> Table {
             estimates.insert(name, Item::Table(estimate(p, None)));
         }
     }
-    // `delay` is τ's where τ alone was profiled (the JSON's `profiled`)
-    let tau_alone = report.get("profiled").and_then(|v| v.as_str()) == Some("input_delay");
-    for (key, name) in [("delay", "delay"), ("input_delay", "input_delay")] {
+    // `delay` is the first profiled delay's (the JSON's `profiled`: `input_delay` where τ
+    // alone was, `delay2` where h2 alone was); a joint profile's second has its own key
+    let profiled: Vec<&str> = report
+        .get("profiled")
+        .and_then(|v| v.as_str())
+        .map_or(vec!["delay"], |p| p.split(',').collect());
+    for (i, column) in profiled.iter().enumerate() {
+        let key = if i == 0 { "delay" } else { column };
         if let Some(d) = report.get(key).filter(|d| d.is_object()) {
             let candidate = d
                 .get("grid_best")
                 .and_then(|g| g.get("delay"))
                 .and_then(serde_json::Value::as_f64);
-            let name = if tau_alone { "input_delay" } else { name };
-            estimates.insert(name, Item::Table(estimate(d, candidate)));
+            estimates.insert(column, Item::Table(estimate(d, candidate)));
         }
     }
     t.insert("estimates", Item::Table(estimates));
@@ -241,6 +257,7 @@ mod tests {
             estimator: Estimator::Ekf,
             delay: Some(1.4),
             input_delay: None,
+            further_delays: vec![],
             constants: vec![
                 (FittedConstant::Parameter("theta".into()), -0.9),
                 (FittedConstant::ModelNoise, 2.0),

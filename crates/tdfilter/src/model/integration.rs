@@ -19,11 +19,12 @@ pub const MAX_INTEGRATION_STEPS: usize = 100_000;
 /// The rate bound of the moment equations,
 ///
 /// ```text
-/// ρ = ‖a1‖∞ + ‖a1d‖∞ + 2 Σ |a2_ijk| · max_i (|m0_i| + 3 sqrt(P0_ii))
+/// ρ = ‖a1‖∞ + Σ_i ‖a1d_i‖∞ + 2 Σ |a2_ijk| · max_i (|m0_i| + 3 sqrt(P0_ii))
 /// ```
 ///
-/// (the row-sum norms of the linear drift, and the bilinear term at three standard
-/// deviations of the prior, with the paper's factor 2; model.md §4, "Point samples").
+/// (the row-sum norms of the linear drift, every delayed term's included, and the
+/// bilinear terms at three standard deviations of the prior, with the paper's factor 2;
+/// model.md §4, "Point samples").
 pub fn rate_bound(model: &ExtendedModel, prior: &Prior<Dyn>) -> f64 {
     let prior = prior.resolved(model.n);
     let norm = |a: &DMatrix<f64>| {
@@ -35,8 +36,13 @@ pub fn rate_bound(model: &ExtendedModel, prior: &Prior<Dyn>) -> f64 {
     let scale = (0..m0.len())
         .map(|i| m0[i].abs() + 3.0 * p0[(i, i)].max(0.0).sqrt())
         .fold(0.0, f64::max);
-    let bilinear: f64 = model.a2.iter().map(|t| t.c.abs()).sum::<f64>() * 2.0 * scale;
-    norm(&model.a1) + norm(&model.a1d) + bilinear
+    let terms = model
+        .a2
+        .iter()
+        .chain(model.extra_delays.iter().flat_map(|t| t.a2.terms()));
+    let bilinear: f64 = terms.map(|t| t.c.abs()).sum::<f64>() * 2.0 * scale;
+    let delayed: f64 = model.extra_delays.iter().map(|t| norm(&t.a1d)).sum();
+    norm(&model.a1) + norm(&model.a1d) + delayed + bilinear
 }
 
 /// `n = ceil(ρ dt / accuracy)` steps per sample, at least 1, at most
@@ -59,7 +65,7 @@ pub fn steps_for_accuracy(rate: f64, dt: f64, accuracy: f64, what: &str) -> Resu
 
 /// The integration grid's steps per sample for a record of spacing `dt` (model.md §4,
 /// "The integration grid"), `given` or, when `None`, chosen: the fewest `n >=`
-/// [`steps_for_accuracy`] at [`INTEGRATION_ACCURACY`] for which the state delay `h` is a
+/// [`steps_for_accuracy`] at [`INTEGRATION_ACCURACY`] for which every state delay is a
 /// whole number of inner steps `dt / n` (`h / dt = p / q` needs `n` a multiple of `q`;
 /// searched up to 64 times the accuracy's `n`). A given `n` must make `h` whole too.
 /// Derivative samples (the paper's form) integrate on the record's grid: `n = 1`, and a
@@ -71,7 +77,13 @@ pub fn integration_steps(
     given: Option<usize>,
 ) -> Result<usize> {
     let h = model.delays.state;
-    let whole = |n: usize| delay_steps(h, dt / n as f64).is_ok();
+    // every state delay a whole number of inner steps
+    let delays = model.state_delays();
+    let whole = |n: usize| {
+        delays
+            .iter()
+            .all(|&h| delay_steps(h, dt / n as f64).is_ok())
+    };
     if model.samples != super::Sampling::Point {
         return match given {
             Some(n) if n > 1 => Err(Error::Invalid {
@@ -93,13 +105,21 @@ pub fn integration_steps(
                 ),
             });
         }
-        return match whole(n) {
-            true => Ok(n),
-            false => Err(Error::Invalid {
+        let bad = delays
+            .iter()
+            .position(|&h| delay_steps(h, dt / n as f64).is_err());
+        return match bad {
+            None => Ok(n),
+            Some(i) => Err(Error::Invalid {
                 what: "run.substeps".into(),
                 message: format!(
-                    "the delay h = {} is not a whole number of integration steps dt / {n} = {}",
-                    Num(h),
+                    "the delay {} = {} is not a whole number of integration steps dt / {n} = {}",
+                    if i == 0 {
+                        "h".to_owned()
+                    } else {
+                        format!("h{}", i + 1)
+                    },
+                    Num(delays[i]),
                     Num(dt / n as f64)
                 ),
             }),
@@ -115,8 +135,13 @@ pub fn integration_steps(
     (least..=most).find(|&n| whole(n)).ok_or_else(|| Error::Invalid {
         what: "run.substeps".into(),
         message: format!(
-            "the delay h = {} is not a whole number of steps dt / n for any n from {least} (the accuracy's) to {most}: give [run] substeps, or a delay on a finer grid",
-            Num(h)
+            "the delay{} {} not a whole number of steps dt / n for any n from {least} (the accuracy's) to {most}: give [run] substeps, or a delay on a finer grid",
+            if delays.len() > 1 { "s" } else { " h =" },
+            if delays.len() > 1 {
+                format!("{} are", delays.iter().map(|h| Num(*h).to_string()).collect::<Vec<_>>().join(", "))
+            } else {
+                format!("{} is", Num(h))
+            }
         ),
     })
 }

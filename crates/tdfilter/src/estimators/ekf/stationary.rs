@@ -56,12 +56,10 @@ where
     };
     let a_sum = DMatrix::from_fn(n, n, |i, j| frame.a1[(i, j)] + a1d_sum[(i, j)]);
     let c0 = DVector::from_fn(n, |i, _| -frame.c0[i]);
-    let mu = a_sum.lu().solve(&c0).ok_or_else(|| {
-        refuse(
-            "a1 + a1d (summed over the delays) is singular: the stationary mean is not defined"
-                .into(),
-        )
-    })?;
+    let mu = a_sum
+        .lu()
+        .solve(&c0)
+        .ok_or_else(|| refuse("a1 + a1d is singular: the stationary mean is not defined".into()))?;
     let mut mean = DVector::zeros(len);
     for i in 0..len {
         mean[i] = if i < n {

@@ -71,40 +71,85 @@ pub fn candidate_list(values: &[f64], dt: f64) -> Result<Vec<f64>> {
     Ok(steps.into_iter().map(|(d, _)| d as f64 * dt).collect())
 }
 
-/// Which delay a grid of candidates is for: what values it may hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which delay a grid of candidates is for, and so what values it may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum DelayKind {
-    /// The state's delay `h`: positive whole numbers of steps (model.md §4).
+    /// The state's delay `h` (`model.delay`): positive whole numbers of steps (model.md §4).
     State,
     /// The known input's dead time `τ`: any `τ >= 0`, a fraction of a step included
     /// (model.md §12, "A dead time between samples").
     Input,
+    /// The further state delay `h_{i+2}` of `[[model.delayed]]` number `i` (0-based,
+    /// model.md §3 "Several delays"): whole steps, as `h`.
+    Further(usize),
 }
 
 impl DelayKind {
-    /// What it is called in sentences and on a figure's axis.
-    pub const fn noun(self) -> &'static str {
+    /// Whether it is a state delay (`h` or a further one): candidates in whole steps.
+    pub const fn is_state(self) -> bool {
+        matches!(self, DelayKind::State | DelayKind::Further(_))
+    }
+
+    /// Its symbol: `h`, `τ`, `h2`, `h3`, ...
+    pub fn symbol(self) -> String {
         match self {
-            DelayKind::State => "the delay h",
-            DelayKind::Input => "the input's dead time τ",
+            DelayKind::State => "h".into(),
+            DelayKind::Input => "τ".into(),
+            DelayKind::Further(i) => format!("h{}", i + 2),
+        }
+    }
+
+    /// The name `fit` takes it by (`--delay NAME=..`, Python's `delay={NAME: ..}`): `h`
+    /// (or `h1`), `h2`, ...; the dead time is `--input-delay`.
+    pub fn parse_name(name: &str) -> Option<Self> {
+        match name.trim() {
+            "h" | "h1" | "delay" => Some(DelayKind::State),
+            "tau" | "τ" | "input_delay" => Some(DelayKind::Input),
+            other => other
+                .strip_prefix('h')
+                .or_else(|| other.strip_prefix("delay"))
+                .and_then(|i| i.parse::<usize>().ok())
+                .filter(|&i| i >= 2)
+                .map(|i| DelayKind::Further(i - 2)),
+        }
+    }
+
+    /// What it is called in sentences and on a figure's axis.
+    pub fn noun(self) -> String {
+        match self {
+            DelayKind::State => "the delay h".into(),
+            DelayKind::Input => "the input's dead time τ".into(),
+            DelayKind::Further(_) => format!("the delay {}", self.symbol()),
+        }
+    }
+
+    /// Its name without the article, as a sentence's object: `delay h`, `dead time τ`,
+    /// `delay h2`.
+    pub fn short_noun(self) -> String {
+        match self {
+            DelayKind::Input => "dead time τ".into(),
+            _ => format!("delay {}", self.symbol()),
         }
     }
 
     /// The option of `fit` that gives its candidates (Python's keyword of the same name
     /// without the dashes, `-` as `_`).
-    pub const fn option(self) -> &'static str {
+    pub fn option(self) -> String {
         match self {
-            DelayKind::State => "--delay",
-            DelayKind::Input => "--input-delay",
+            DelayKind::State => "--delay".into(),
+            DelayKind::Input => "--input-delay".into(),
+            DelayKind::Further(_) => format!("--delay {}=", self.symbol()),
         }
     }
 
-    /// The name of its column in a profile table (`fit -o`) and its key in the JSON.
-    pub const fn column(self) -> &'static str {
+    /// The name of its column in a profile table (`fit -o`) and its key in the JSON:
+    /// `delay`, `input_delay`, `delay2`, ...
+    pub fn column(self) -> String {
         match self {
-            DelayKind::State => crate::run::Column::Delay.name(),
-            DelayKind::Input => crate::run::Column::InputDelay.name(),
+            DelayKind::State => crate::run::Column::Delay.name().into(),
+            DelayKind::Input => crate::run::Column::InputDelay.name().into(),
+            DelayKind::Further(i) => crate::run::Column::FurtherDelay.numbered(i + 2),
         }
     }
 }
@@ -214,8 +259,8 @@ pub fn parse_delays(text: &str, dt: f64, kind: DelayKind) -> Result<Vec<f64>> {
             _ => return Err(bad("expected LO:HI, LO:HI:STEP or H1,H2,..".into())),
         };
         return match kind {
-            DelayKind::State => candidates(lo, hi, step, dt),
             DelayKind::Input => dead_time_candidates(lo, hi, step, dt),
+            _ => candidates(lo, hi, step, dt),
         };
     }
     let values = text
@@ -223,7 +268,7 @@ pub fn parse_delays(text: &str, dt: f64, kind: DelayKind) -> Result<Vec<f64>> {
         .map(|s| num(s, "candidate"))
         .collect::<Result<Vec<f64>>>()?;
     match kind {
-        DelayKind::State => candidate_list(&values, dt),
         DelayKind::Input => dead_time_candidate_list(&values, dt),
+        _ => candidate_list(&values, dt),
     }
 }

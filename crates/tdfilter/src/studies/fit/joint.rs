@@ -1,38 +1,89 @@
-//! The joint profile over a state delay and an input's dead time (h, τ): the grid, its
-//! holes, and each delay's profile with the other maximised out.
+//! The joint profile over two delays — the state delay and an input's dead time (h, τ),
+//! two state delays (h, h2) — the grid, its holes, each delay's profile with the other
+//! maximised out, and the pair's 95 % region (model.md §9, "Several delays").
 
 use super::*;
 
 /// The most candidates a profile takes: on each axis, and the pairs of a joint profile.
 pub const MAX_CANDIDATES: usize = 1_000_000;
 
-/// The joint profile over the state delay `h` and the input's dead time `τ` (model.md
-/// §12): `ℓ` maximised over the constants at every pair, the best pair, and each delay's
-/// own profile with the other maximised out (its interval from that profile).
+/// The 95 % quantile of the χ² law with two degrees of freedom, `−2 ln 0.05`: the joint
+/// region of two delays is where `ℓ` is within half of it of the peak (model.md §9).
+pub const CHI2_2_95: f64 = 5.991_464_547_107_979;
+
+/// The joint profile over two delays — the state delay `h` (the first, [`Report::profiled`]
+/// of its report) and a second ([`JointProfile::second`]: the input's dead time `τ` of
+/// model.md §12, or a further state delay of model.md §3): `ℓ` maximised over the
+/// constants at every pair, the best pair, each delay's own profile with the other
+/// maximised out (its interval from that profile), and the pair's 95 % region.
 #[derive(Debug, Clone)]
 pub struct JointProfile {
-    /// The candidates of `h`.
+    /// The candidates of the first delay (the grid's columns).
     pub delays: Vec<f64>,
-    /// The candidates of `τ`.
-    pub input_delays: Vec<f64>,
-    /// `ℓ` at each pair: `loglik[i][j]` at `(h_j, τ_i)` (−∞ where the estimator failed).
+    /// Which delay the second is (the grid's rows).
+    pub second: DelayKind,
+    /// Its candidates.
+    pub second_delays: Vec<f64>,
+    /// `ℓ` at each pair: `loglik[i][j]` at `(first_j, second_i)` (−∞ where the estimator
+    /// failed).
     pub loglik: Vec<Vec<f64>>,
-    /// The best candidate pair's row `i` (its `τ`), and the report of the `h` profile at it
-    /// (its constants' estimates), with `delay` replaced by `h`'s profile over the pairs
-    /// with `τ` maximised out.
+    /// The report of the first delay's profile at the best pair's row (its constants'
+    /// estimates), with `delay` replaced by the first delay's profile over the pairs with
+    /// the second maximised out.
     pub report: Report,
-    /// `τ`'s profile with `h` maximised out, and what it says.
-    pub input_delay: Option<DelayEstimate>,
-    /// `τ`'s profile values (the maximum over `h` of each row).
-    pub input_loglik: Vec<f64>,
+    /// The second delay's profile with the first maximised out, and what it says.
+    pub second_delay: Option<DelayEstimate>,
+    /// Its profile values (the maximum over the first of each row).
+    pub second_loglik: Vec<f64>,
+    /// The test of one delay's term, if asked for ([`FitRequest::without_delay`]).
+    pub without_delay: Option<DelayTest>,
 }
 
 impl JointProfile {
     /// As the fit's JSON gives it: the report of the best pair ([`Report::to_json`]) with
-    /// `profiled` `"delay,input_delay"`, `input_delay` next to `delay`, and the grid as
-    /// `joint` (`delays`, `input_delays`, `loglik[i][j]` at `(h_j, τ_i)`).
+    /// `profiled` the two delays' columns (`"delay,input_delay"`, `"delay,delay2"`), the
+    /// second's estimate next to `delay` under its column's name, and the grid as `joint`
+    /// (`delays`, the second's candidates, `loglik[i][j]`, the region's threshold).
     pub fn to_json(&self, evaluations: usize, seconds: f64) -> serde_json::Value {
         FitJson::of_joint(self, evaluations, seconds).to_value()
+    }
+
+    /// The highest `ℓ` of the grid.
+    pub fn peak(&self) -> f64 {
+        self.loglik
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The joint 95 % likelihood-ratio region's threshold: the pairs with `ℓ >= peak −
+    /// χ²₂(0.95)/2` (model.md §9, "Several delays").
+    pub fn region_threshold(&self) -> f64 {
+        self.peak() - CHI2_2_95 / 2.0
+    }
+
+    /// Whether the pair `(first, second)` — the candidates nearest them — lies in the
+    /// joint 95 % region; `None` outside the grid or where that cell failed.
+    pub fn in_region(&self, first: f64, second: f64) -> Option<bool> {
+        let nearest = |grid: &[f64], v: f64| {
+            let step = grid
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
+            let (i, d) = grid
+                .iter()
+                .enumerate()
+                .map(|(i, g)| (i, (g - v).abs()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))?;
+            (grid.len() == 1 || d <= step / 2.0 + 1e-9).then_some(i)
+        };
+        let (j, i) = (
+            nearest(&self.delays, first)?,
+            nearest(&self.second_delays, second)?,
+        );
+        let l = *self.loglik.get(i)?.get(j)?;
+        l.is_finite().then(|| l >= self.region_threshold())
     }
 }
 
@@ -78,11 +129,13 @@ pub fn check_joint_grid(delays: usize, input_delays: usize) -> Result<usize> {
 }
 
 impl Problem {
-    /// The same problem with the input's dead time held at `tau` (its cancel flag kept):
-    /// a joint profile's row, a fitted model's forecast and residuals.
-    pub fn at_input_delay(&self, tau: f64) -> Result<Self> {
+    /// The same problem with the delay `kind` held at `value` (its cancel flag and the
+    /// profiled delay kept): a joint profile's row, a fitted model's forecast and
+    /// residuals.
+    pub fn at_delay(&self, kind: DelayKind, value: f64) -> Result<Self> {
+        check_has_delay(&self.system, kind)?;
         let mut system = self.system.clone();
-        system.state.input_delay = Some(tau);
+        set_delay(&mut system, kind, value);
         let mut at = Self::new(
             system,
             self.prior.clone(),
@@ -92,20 +145,32 @@ impl Problem {
         )?;
         at.cancel = self.cancel.clone();
         at.counters = self.counters.clone();
+        at.profiled = self.profiled;
         Ok(at)
     }
 
-    /// The joint profile over `delays` (`h`) and `input_delays` (`τ`): for each `τ` the
-    /// profile over `h` ([`Problem::profile`], parallel within), then the best pair and each
-    /// delay's profile with the other maximised out. An error unless the model has a delayed
-    /// input term.
-    pub fn joint_profile(&self, delays: &[f64], input_delays: &[f64]) -> Result<JointProfile> {
-        if self.system.state.bu_delay.is_empty() {
+    /// The joint profile over `delays` (of the profiled delay, [`Problem::profiled`]) and
+    /// `input_delays` (of the delay `second`): for each of the second's candidates the
+    /// profile over the first ([`Problem::profile`], parallel within), then the best pair
+    /// and each delay's profile with the other maximised out. An error unless the model
+    /// has the second delay, or if it is the profiled one.
+    pub fn joint_profile(
+        &self,
+        delays: &[f64],
+        second: DelayKind,
+        input_delays: &[f64],
+    ) -> Result<JointProfile> {
+        check_has_delay(&self.system, second)?;
+        if second == self.profiled {
             return Err(Error::Invalid {
-                what: "--input-delay".into(),
-                message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
+                what: "fit".into(),
+                message: format!("{} is both delays of a joint profile", second.noun()),
             });
         }
+        let (first_kind, pair) = (
+            self.profiled,
+            format!("({}, {})", self.profiled.symbol(), second.symbol()),
+        );
         check_joint_grid(delays.len(), input_delays.len())?;
         let mut rows = Vec::with_capacity(input_delays.len());
         // every row's profile: the constants' envelope runs over all of them
@@ -116,10 +181,25 @@ impl Problem {
         // too ([`Problem::profile`]): (h, τ) and the first one's reason
         let mut holes: Vec<(f64, f64)> = Vec::new();
         let mut first_hole: Option<String> = None;
-        for (i, &tau) in input_delays.iter().enumerate() {
+        // the rows in parallel (each a warm-started profile, itself parallel within): the
+        // result does not depend on the number of threads
+        type Row = Vec<(f64, Result<Mle>)>;
+        let row_profile = |tau: f64| -> Result<Row> {
             self.check_cancel()?;
-            let at = self.at_input_delay(tau)?;
-            let points = at.profile(delays)?;
+            self.at_delay(second, tau)?.profile(delays)
+        };
+        #[cfg(feature = "parallel")]
+        let all_rows: Vec<Result<Row>> = {
+            use rayon::prelude::*;
+            input_delays
+                .par_iter()
+                .map(|&tau| row_profile(tau))
+                .collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let all_rows: Vec<Result<Row>> = input_delays.iter().map(|&tau| row_profile(tau)).collect();
+        for (i, (&tau, points)) in input_delays.iter().zip(all_rows).enumerate() {
+            let points = points?;
             for (h, r) in &points {
                 if let Err(e) = r {
                     if matches!(e, Error::Cancelled) {
@@ -141,9 +221,9 @@ impl Problem {
             .filter(|b| b.1.is_finite())
             .ok_or_else(|| Error::Invalid {
                 what: "fit".into(),
-                message: "the estimator failed at every candidate pair (h, τ)".into(),
+                message: format!("the estimator failed at every candidate pair {pair}"),
             })?;
-        let at_best = self.at_input_delay(input_delays[i])?;
+        let at_best = self.at_delay(second, input_delays[i])?;
         let mut report = at_best.report(delays, &profiles[i])?;
         // the slice's count of failed candidates gives way to the grid's
         report
@@ -159,7 +239,7 @@ impl Problem {
             report.warnings.push(Warning::new(
                 WarningKind::Grid,
                 format!(
-                    "{} of {cells} candidate pairs (h, τ) failed even started from the scenario's values, at {}{}: {reason}; the best pair and both intervals rest on a grid with these holes (their log-likelihood is unknown, not low)",
+                    "{} of {cells} candidate pairs {pair} failed even started from the scenario's values, at {}{}: {reason}; the best pair and both intervals rest on a grid with these holes (their log-likelihood is unknown, not low)",
                     holes.len(),
                     listed.join(", "),
                     if holes.len() > listed.len() { ", …" } else { "" }
@@ -171,27 +251,36 @@ impl Problem {
         if let Some(d) = &report.delay {
             // the slice's own delay warnings give way to those of the maximised profile
             let mut slice = Vec::new();
-            delay_warnings(d, delays, dt, DelayKind::State, &mut slice);
+            delay_warnings(d, delays, dt, first_kind, &mut slice);
             report.warnings.retain(|w| !slice.contains(w));
         }
         if delays.len() > 1 {
-            report.delay = delay_estimate(delays, &h_profile);
+            report.delay = match first_kind {
+                DelayKind::Input => dead_time_estimate(delays, &h_profile),
+                _ => delay_estimate(delays, &h_profile),
+            };
             report.loglik = h_profile;
             if let Some(d) = &report.delay {
-                delay_warnings(d, delays, dt, DelayKind::State, &mut report.warnings);
+                delay_warnings(d, delays, dt, first_kind, &mut report.warnings);
             }
         }
         let input_delay = (input_delays.len() > 1)
-            .then(|| dead_time_estimate(input_delays, &input_loglik))
+            .then(|| match second {
+                DelayKind::Input => dead_time_estimate(input_delays, &input_loglik),
+                _ => delay_estimate(input_delays, &input_loglik),
+            })
             .flatten();
-        if self.constant_input() && !report.warnings.iter().any(|w| w.message == CONSTANT_INPUT) {
+        if second == DelayKind::Input
+            && self.constant_input()
+            && !report.warnings.iter().any(|w| w.message == CONSTANT_INPUT)
+        {
             report
                 .warnings
                 .push(Warning::new(WarningKind::Identification, CONSTANT_INPUT));
         }
         if let Some(d) = &input_delay {
             let mut w = Vec::new();
-            delay_warnings(d, input_delays, dt, DelayKind::Input, &mut w);
+            delay_warnings(d, input_delays, dt, second, &mut w);
             report.warnings.extend(w);
         }
         // the constants' intervals with both delays' uncertainty: the envelope along every
@@ -225,23 +314,24 @@ impl Problem {
                     columns.iter().map(Vec::as_slice).collect();
                 let both: Vec<&[(f64, Result<Mle>)]> =
                     along_h.iter().chain(&along_tau).copied().collect();
+                let (first_noun, second_noun) = (first_kind.short_noun(), second.short_noun());
                 at_best.envelope_over(
                     &mut report.mle,
                     level,
                     &both,
-                    "delay h or dead time τ",
+                    &format!("{first_noun} or {second_noun}"),
                     &mut report.warnings,
                 );
                 let bounds = [
-                    (delays.len() > 1).then(|| marginal::range_bound(&along_h, level, "delay h")),
-                    marginal::range_bound(&along_tau, level, "dead time τ").into(),
+                    (delays.len() > 1).then(|| marginal::range_bound(&along_h, level, &first_noun)),
+                    marginal::range_bound(&along_tau, level, &second_noun).into(),
                 ];
                 report
                     .warnings
                     .extend(bounds.into_iter().flatten().flatten());
             }
         } else if coarse_tau {
-            report.warnings.push(Warning::new(WarningKind::Identification, "the constants' intervals are conditional on the dead time τ: the grid does not resolve its peak, so they do not carry its uncertainty (model.md §9); profile a finer grid around it"));
+            report.warnings.push(Warning::new(WarningKind::Identification, format!("the constants' intervals are conditional on the {}: the grid does not resolve its peak, so they do not carry its uncertainty (model.md §9); profile a finer grid around it", second.short_noun())));
         }
         // the pair counts as two fitted quantities when both are profiled
         if input_delays.len() > 1 {
@@ -249,11 +339,13 @@ impl Problem {
         }
         Ok(JointProfile {
             delays: delays.to_vec(),
-            input_delays: input_delays.to_vec(),
+            second,
+            second_delays: input_delays.to_vec(),
             loglik: rows,
             report,
-            input_delay,
-            input_loglik,
+            second_delay: input_delay,
+            second_loglik: input_loglik,
+            without_delay: None,
         })
     }
 }

@@ -312,11 +312,7 @@ impl Problem {
         if p == 0 || mle.noisy {
             return mle;
         }
-        let what = if self.input_delay {
-            "dead time τ"
-        } else {
-            "delay h"
-        };
+        let what = self.profiled.short_noun();
         if points.len() < 3 {
             warnings.push(Warning::new(WarningKind::Identification, format!(
                 "the constants' intervals are conditional on the {what} (too few candidates around the best to carry its uncertainty into them, model.md §9): profile a range with neighbours on both sides"
@@ -329,8 +325,8 @@ impl Problem {
             )));
             return mle;
         }
-        let half_width = self.envelope_over(&mut mle, delay.loglik, &[points], what, warnings);
-        if let Some(w) = range_bound(&[points], delay.loglik, what) {
+        let half_width = self.envelope_over(&mut mle, delay.loglik, &[points], &what, warnings);
+        if let Some(w) = range_bound(&[points], delay.loglik, &what) {
             warnings.push(w);
         }
         mle.correlation = self.correlation_over_delay(&mle, delay, points, best, &half_width);

@@ -91,6 +91,7 @@ pub use interval::*;
 pub use joint::*;
 pub use likelihood::*;
 pub use optimise::*;
+use problem::{check_has_delay, set_delay};
 pub use profile::*;
 pub use report::*;
 #[cfg(feature = "optimise")]
@@ -146,7 +147,7 @@ pub struct Problem {
     /// so that they count in its totals and its progress.
     counters: std::sync::Arc<Counters>,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-    /// Whether "the delay" of the profile is the input's dead time `τ` (model.md §12)
-    /// rather than the state delay `h`.
-    input_delay: bool,
+    /// Which delay "the delay" of the profile is: the state delay `h` (the default), the
+    /// input's dead time `τ` (model.md §12) or a further state delay (model.md §3).
+    profiled: DelayKind,
 }

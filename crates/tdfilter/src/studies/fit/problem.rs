@@ -127,7 +127,7 @@ impl Problem {
             n,
             counters: std::sync::Arc::default(),
             cancel: None,
-            input_delay: false,
+            profiled: DelayKind::State,
         })
     }
 
@@ -179,23 +179,19 @@ impl Problem {
         self.counters.candidates.load(Ordering::Relaxed)
     }
 
-    /// The same problem profiling the known input's dead time `τ` (model.md §12) instead
-    /// of the state delay: every "delay" of [`Problem::profile`], [`Problem::loglik`] and
-    /// the report is then `τ`. An error unless the model has a delayed input term.
-    pub fn profiling_input_delay(mut self) -> Result<Self> {
-        if self.system.state.bu_delay.is_empty() {
-            return Err(Error::Invalid {
-                what: "--input-delay".into(),
-                message: "the model has no delayed input term (bu_delay, model.md §12)".into(),
-            });
-        }
-        self.input_delay = true;
+    /// The same problem profiling the delay `kind` — the known input's dead time `τ`
+    /// (model.md §12), a further state delay (model.md §3, "Several delays") — instead of
+    /// the state delay `h`: every "delay" of [`Problem::profile`], [`Problem::loglik`] and
+    /// the report is then that one. An error unless the model has it.
+    pub fn profiling(mut self, kind: DelayKind) -> Result<Self> {
+        check_has_delay(&self.system, kind)?;
+        self.profiled = kind;
         Ok(self)
     }
 
-    /// Whether the profiled delay is the input's dead time.
-    pub fn profiles_input_delay(&self) -> bool {
-        self.input_delay
+    /// Which delay is profiled.
+    pub fn profiled(&self) -> DelayKind {
+        self.profiled
     }
 
     /// Whether the record's input is the same at every row (then it excites nothing and
@@ -205,14 +201,14 @@ impl Problem {
         r.inputs() > 0 && (1..r.steps()).all(|k| r.input(k) == r.input(0))
     }
 
-    /// The system's delay (the input's dead time when that is profiled).
+    /// The system's value of the profiled delay ([`Problem::profiled`]).
     pub fn delay(&self) -> f64 {
-        if self.input_delay {
-            self.system.state.input_delay.unwrap_or(0.0)
-        } else {
-            // resolved by `new`
-            self.system.state.delay.unwrap_or(f64::NAN)
-        }
+        delay_of(&self.system, self.profiled)
+    }
+
+    /// The system's value of the delay `kind`.
+    pub fn delay_value(&self, kind: DelayKind) -> f64 {
+        delay_of(&self.system, kind)
     }
 
     /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
@@ -242,11 +238,7 @@ impl Problem {
     /// its factor, an intensity replaces the parameter's.
     pub fn system_with(&self, delay: f64, values: &[f64]) -> LinearDelaySystem {
         let mut s = self.system.clone();
-        if self.input_delay {
-            s.state.input_delay = Some(delay);
-        } else {
-            s.state.delay = Some(delay);
-        }
+        set_delay(&mut s, self.profiled, delay);
         let scale = |entries: &mut dyn Iterator<Item = &mut Entry>, v: f64| {
             for e in entries {
                 if let Entry::Known(b) = e {
@@ -270,13 +262,26 @@ impl Problem {
         s
     }
 
-    /// The same problem for the model without the delayed term (`a_delay = 0`, model.md
-    /// §9 "Model choice"): the names that stood only there leave the fitted constants and
-    /// the extended state (the prior's marginal over what stays). Its maximum against this
-    /// one's is the likelihood-ratio test of the delay.
-    pub fn without_delayed_term(&self) -> Result<Self> {
+    /// The same problem for the model without the delayed term of the state delay `term`
+    /// (its `a_delay = 0`, model.md §9 "Model choice"; [`DelayKind::State`] the first,
+    /// [`DelayKind::Further`] a `[[model.delayed]]` one): the names that stood only there
+    /// leave the fitted constants and the extended state (the prior's marginal over what
+    /// stays). Its maximum against this one's is the likelihood-ratio test of the term.
+    pub fn without_delayed_term(&self, term: DelayKind) -> Result<Self> {
         let mut system = self.system.clone();
-        for e in system.state.a_delay.iter_mut().flatten() {
+        let matrix = match term {
+            DelayKind::State => &mut system.state.a_delay,
+            DelayKind::Further(i) if i < system.state.delayed.len() => {
+                &mut system.state.delayed[i].a_delay
+            }
+            _ => {
+                return Err(Error::Invalid {
+                    what: "--without-delay".into(),
+                    message: format!("the model has no delayed term of {}", term.noun()),
+                });
+            }
+        };
+        for e in matrix.iter_mut().flatten() {
             *e = Entry::Known(0.0);
         }
         let names: Vec<String> = system.names().into_iter().map(|(n, _)| n).collect();
@@ -311,8 +316,8 @@ impl Problem {
         )?;
         problem.cancel = self.cancel.clone();
         problem.counters = self.counters.clone();
-        // a profile of the input's dead time profiles it in the null model too
-        problem.input_delay = self.input_delay;
+        // the null model profiles the same delay (not identified there when it is the term's)
+        problem.profiled = self.profiled;
         Ok(problem)
     }
 
@@ -327,5 +332,57 @@ impl Problem {
     /// evaluation, forecast and residual check runs on.
     pub(super) fn extended(&self, delay: f64, values: &[f64]) -> Result<ExtendedModel> {
         extend(&self.system_with(delay, values))
+    }
+}
+
+/// An error unless `system` has the delay `kind`: a delayed input term for `τ`, the
+/// `[[model.delayed]]` term for a further state delay.
+pub(super) fn check_has_delay(system: &LinearDelaySystem, kind: DelayKind) -> Result<()> {
+    let (has, what, message) = match kind {
+        DelayKind::State => (true, String::new(), String::new()),
+        DelayKind::Input => (
+            !system.state.bu_delay.is_empty(),
+            "--input-delay".to_owned(),
+            "the model has no delayed input term (bu_delay, model.md §12)".to_owned(),
+        ),
+        DelayKind::Further(i) => (
+            i < system.state.delayed.len(),
+            format!("--delay {}", kind.symbol()),
+            format!(
+                "the model has {} state delay(s): {} would be [[model.delayed]] number {} (model.md §3, \"Several delays\")",
+                system.state.delayed.len() + 1,
+                kind.symbol(),
+                i + 1
+            ),
+        ),
+    };
+    if has {
+        Ok(())
+    } else {
+        Err(Error::Invalid { what, message })
+    }
+}
+
+/// The value of the delay `kind` in `system` (`h` resolved by [`Problem::new`]; `τ` 0
+/// without one).
+pub(super) fn delay_of(system: &LinearDelaySystem, kind: DelayKind) -> f64 {
+    match kind {
+        DelayKind::State => system.state.delay.unwrap_or(f64::NAN),
+        DelayKind::Input => system.state.input_delay.unwrap_or(0.0),
+        DelayKind::Further(i) => system.state.delayed.get(i).map_or(f64::NAN, |t| t.delay),
+    }
+}
+
+/// `system` with the delay `kind` set to `value` (a further delay the system does not have
+/// is left alone: [`check_has_delay`] refused it before).
+pub(super) fn set_delay(system: &mut LinearDelaySystem, kind: DelayKind, value: f64) {
+    match kind {
+        DelayKind::State => system.state.delay = Some(value),
+        DelayKind::Input => system.state.input_delay = Some(value),
+        DelayKind::Further(i) => {
+            if let Some(t) = system.state.delayed.get_mut(i) {
+                t.delay = value;
+            }
+        }
     }
 }

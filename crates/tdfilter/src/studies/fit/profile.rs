@@ -32,7 +32,9 @@ impl Problem {
     /// optimum where this delay's model is refused, e.g. not stationary) is started again
     /// from [`Problem::start`]; only what fails from there too is a failed candidate.
     pub fn profile(&self, delays: &[f64]) -> Result<Vec<(f64, Result<Mle>)>> {
-        if self.constants.is_empty() && self.spec.estimator.variant().is_some() && !self.input_delay
+        if self.constants.is_empty()
+            && self.spec.estimator.variant().is_some()
+            && self.profiled == DelayKind::State
         {
             return self.profile_restarting(delays);
         }

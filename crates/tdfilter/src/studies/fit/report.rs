@@ -32,9 +32,9 @@ pub struct Report {
     pub start: crate::model::Start,
     /// Leading samples whose log-density is left out (the diffuse start's burn-in).
     pub burn_in: usize,
-    /// Whether the profiled delay is the known input's dead time `τ` (model.md §12)
-    /// rather than the state delay `h`: the JSON's `profiled`.
-    pub input_delay: bool,
+    /// Which delay was profiled (the state delay `h`, the known input's dead time `τ` of
+    /// model.md §12, a further state delay of model.md §3): the JSON's `profiled`.
+    pub profiled: DelayKind,
     /// Per constant of `names`, whether it is fitted on the log scale (a scale, an
     /// intensity: its Wald interval is `exp(ln v ± z se_ln)`): the JSON's `scale`.
     pub log_scale: Vec<bool>,
@@ -60,26 +60,38 @@ pub struct DelayTest {
     pub df: usize,
     /// `P(χ²_df > statistic)`.
     pub p_value: f64,
-    /// Whether the χ² law is only approximate: the state delay `h` was profiled, and `h`
-    /// is not identified without the delayed term (the test's regularity fails; compare
-    /// the criteria too). With `h` held fixed — the input's dead time profiled in both
-    /// models, or no delay profiled — the test is the regular one.
+    /// Whether the χ² law is only approximate: the delay of the removed term was
+    /// profiled, and it is not identified without its term (the test's regularity fails;
+    /// compare the criteria too). With that delay held fixed — another delay profiled in
+    /// both models, or no delay profiled — the test is the regular one.
     pub approximate: bool,
-    /// The input's dead time at the null model's maximum, where it is profiled.
+    /// The profiled delay at the null model's maximum, where another delay than the
+    /// removed term's is profiled (the JSON's `profiled_again`, under the column `again`).
+    #[serde(rename = "profiled_again", skip_serializing_if = "Option::is_none")]
+    pub null_delay: Option<f64>,
+    /// Which delay that is (`input_delay`, `delay2`, ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub again: Option<String>,
+    /// The same where it is the input's dead time `τ`.
     pub input_delay: Option<f64>,
+    /// The term removed: `delay2`, ... for a `[[model.delayed]]` one; `None` (not in the
+    /// JSON) for the first, `a_delay`'s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub term: Option<String>,
 }
 
 impl Report {
-    /// The test of the delayed term: `without` is [`Problem::without_delayed_term`] of the
-    /// problem this report is of. The null model is maximised over everything this one
-    /// was maximised over that it still has: its constants and, where this report
-    /// profiles the input's dead time `τ`, `τ` over the same candidates (so the statistic
-    /// does not depend on the scenario's `τ`, which is only a start).
+    /// The test of the delayed term of `term`: `without` is
+    /// [`Problem::without_delayed_term`] of the problem this report is of. The null model
+    /// is maximised over everything this one was maximised over that it still has: its
+    /// constants and, where this report profiles another delay than the term's (the
+    /// input's dead time `τ`, another state delay), that delay over the same candidates
+    /// (so the statistic does not depend on the scenario's value, which is only a start).
     #[cfg(feature = "optimise")]
-    pub fn test_delay(&self, without: &Problem) -> Result<DelayTest> {
+    pub fn test_delay(&self, without: &Problem, term: DelayKind) -> Result<DelayTest> {
         use statrs::distribution::{ChiSquared, ContinuousCDF};
-        let profiles_tau = self.input_delay && self.delays.len() > 1;
-        let (mle, input_delay) = if profiles_tau {
+        let profiles_other = self.profiled != term && self.delays.len() > 1;
+        let (mle, null_delay) = if profiles_other {
             let points = without.profile(&self.delays)?;
             let best = points
                 .iter()
@@ -89,7 +101,8 @@ impl Report {
                 .ok_or_else(|| Error::Invalid {
                     what: "fit (the model without the delayed term)".into(),
                     message: format!(
-                        "the estimator failed at every candidate dead time: {}",
+                        "the estimator failed at every candidate of {}: {}",
+                        self.profiled.noun(),
                         points
                             .iter()
                             .find_map(|(_, r)| r.as_ref().err())
@@ -105,7 +118,7 @@ impl Report {
             (without.maximise(delay)?, None)
         };
         let loglik = mle.evaluation.loglik;
-        let fitted = without.constants().len() + usize::from(profiles_tau);
+        let fitted = without.constants().len() + usize::from(profiles_other);
         let df = self.fitted.saturating_sub(fitted).max(1);
         let statistic = (2.0 * (self.mle.evaluation.loglik - loglik)).max(0.0);
         let chi2 = ChiSquared::new(df as f64).map_err(|e| Error::Invalid {
@@ -121,8 +134,15 @@ impl Report {
             statistic,
             df,
             p_value: chi2.sf(statistic),
-            approximate: !self.input_delay && self.delay.is_some(),
-            input_delay,
+            approximate: self.profiled == term && self.delay.is_some(),
+            // the dead time under its own key, as the JSON always had it; another delay
+            // under `profiled_again`, named by `again`
+            null_delay: null_delay.filter(|_| self.profiled != DelayKind::Input),
+            again: null_delay
+                .filter(|_| self.profiled != DelayKind::Input)
+                .map(|_| self.profiled.column()),
+            input_delay: null_delay.filter(|_| self.profiled == DelayKind::Input),
+            term: (term != DelayKind::State).then(|| term.column()),
         })
     }
 }
@@ -163,7 +183,7 @@ impl Problem {
         let profiled = delays.len() > 1;
         let mut warnings = Vec::new();
         let loglik = profile_loglik(points);
-        if self.input_delay && self.constant_input() {
+        if self.profiled == DelayKind::Input && self.constant_input() {
             warnings.push(Warning::new(WarningKind::Identification, CONSTANT_INPUT));
         }
         let failed: Vec<(f64, String)> = points
@@ -188,7 +208,7 @@ impl Problem {
                 ),
             })?;
         let mle = points[best].1.as_ref().map_err(Clone::clone)?.clone();
-        let delay = if profiled && self.input_delay {
+        let delay = if profiled && self.profiled == DelayKind::Input {
             dead_time_estimate(delays, &loglik)
         } else if profiled {
             delay_estimate(delays, &loglik)
@@ -196,17 +216,7 @@ impl Problem {
             None
         };
         if let Some(d) = &delay {
-            delay_warnings(
-                d,
-                delays,
-                self.record.dt(),
-                if self.input_delay {
-                    DelayKind::Input
-                } else {
-                    DelayKind::State
-                },
-                &mut warnings,
-            );
+            delay_warnings(d, delays, self.record.dt(), self.profiled, &mut warnings);
         }
         let mle = match &delay {
             Some(d) => self.over_delay(mle, d, points, best, &mut warnings),
@@ -258,7 +268,7 @@ impl Problem {
             fitted,
             start: self.prior.start(),
             burn_in,
-            input_delay: self.input_delay,
+            profiled: self.profiled,
             log_scale: self.positive.clone(),
         })
     }

@@ -13,17 +13,19 @@ use super::*;
 pub struct FitRequest {
     /// The constants fitted by maximum likelihood ([`FittedConstant`]).
     pub constants: Vec<FittedConstant>,
-    /// The candidate state delays `h` profiled; `None`: the case's delay alone.
-    pub delays: Option<Vec<f64>>,
-    /// The candidate dead times `τ` of the known input profiled (model.md §12); with
-    /// `delays` too, the joint profile over `(h, τ)`.
-    pub input_delays: Option<Vec<f64>>,
+    /// The candidates of each delay profiled: the state delay `h`
+    /// ([`DelayKind::State`]), the known input's dead time `τ` ([`DelayKind::Input`],
+    /// model.md §12), a further state delay ([`DelayKind::Further`], model.md §3). None:
+    /// the case's delays held; one: its profile; two: the joint profile over the pair
+    /// (model.md §9, "Several delays").
+    pub delays: Vec<(DelayKind, Vec<f64>)>,
     /// The checks of the one-step residuals at the best delay (model.md §11): a
     /// misspecification warning for a component whose Ljung–Box p-value is below 0.05.
     pub residuals: bool,
-    /// The likelihood-ratio test against the model without the delayed term (model.md §9,
-    /// "Model choice").
-    pub without_delay: bool,
+    /// The likelihood-ratio test against the model without the delayed term of this
+    /// state delay (model.md §9, "Model choice"): [`DelayKind::State`] the first term,
+    /// [`DelayKind::Further`] a `[[model.delayed]]` one.
+    pub without_delay: Option<DelayKind>,
     /// Whether the caller named the estimator (else a fit takes the exact `ekf` where it
     /// can, [`fit_spec`]).
     pub estimator_named: bool,
@@ -35,9 +37,9 @@ pub struct FitRequest {
 pub struct Fit {
     problem: Problem,
     delays: Vec<f64>,
-    input_delays: Option<Vec<f64>>,
+    second: Option<(DelayKind, Vec<f64>)>,
     residuals: bool,
-    without_delay: bool,
+    without_delay: Option<DelayKind>,
 }
 
 /// What a fit found: a profile with its report and the tests asked for, or a joint profile.
@@ -55,42 +57,78 @@ pub enum Fitted {
         /// The test of the delayed term, if asked for.
         without_delay: Option<DelayTest>,
     },
-    /// The joint profile over `(h, τ)`.
+    /// The joint profile over two delays.
     Joint(JointProfile),
 }
 
 impl FitRequest {
     /// The fit of this request on `record` under `case`, with the estimator `spec` (taken
     /// as it is where [`FitRequest::estimator_named`], else [`fit_spec`]'s choice). Refuses
-    /// a joint profile with the residuals or the test of the delayed term (not available
+    /// a delay the model does not have or named twice, more than two profiled delays, a
+    /// joint profile with the residuals or the test of the delayed term (not available
     /// for it yet) and a joint grid over [`MAX_CANDIDATES`].
     pub fn prepare(&self, case: &Validated, record: Record, spec: EstimatorSpec) -> Result<Fit> {
-        let joint = self.delays.is_some() && self.input_delays.is_some();
-        if joint {
-            for (given, what) in [
-                (self.residuals, "the residuals' checks (--residuals)"),
-                (
-                    self.without_delay,
-                    "the test of the delayed term (--without-delay)",
-                ),
-            ] {
-                if given {
-                    return Err(Error::Invalid {
-                        what: "fit".into(),
-                        message: format!(
-                            "{what} is not available with a joint (h, τ) profile yet: profile one delay at a time for it"
-                        ),
-                    });
-                }
+        let mut axes = self.delays.clone();
+        for (i, (kind, _)) in axes.iter().enumerate() {
+            check_has_delay(&case.system, *kind)?;
+            if axes[..i].iter().any(|(k, _)| k == kind) {
+                return Err(Error::Invalid {
+                    what: "fit".into(),
+                    message: format!("{} is profiled twice", kind.noun()),
+                });
             }
         }
-        if let (Some(h), Some(tau)) = (&self.delays, &self.input_delays) {
-            check_joint_grid(h.len(), tau.len())?;
+        if axes.len() > 2 {
+            return Err(Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "{} delays profiled: a joint profile takes two; hold the others at candidates of one value each",
+                    axes.len()
+                ),
+            });
+        }
+        if let Some(term) = self.without_delay {
+            check_has_delay(&case.system, term)?;
+        }
+        // the joint grid's rows are the second delay's: the state delay h first, then the
+        // further ones, the dead time last
+        axes.sort_by_key(|(k, _)| match k {
+            DelayKind::State => 0,
+            DelayKind::Further(i) => 1 + i,
+            _ => usize::MAX,
+        });
+        let joint = axes.len() == 2;
+        if joint && self.residuals {
+            return Err(Error::Invalid {
+                what: "fit".into(),
+                message: "the residuals' checks (--residuals) are not available with a joint profile of two delays yet: profile one delay at a time for them".into(),
+            });
+        }
+        if let (true, Some(term)) = (joint, self.without_delay)
+            && !axes.iter().any(|(k, _)| *k == term)
+        {
+            return Err(Error::Invalid {
+                what: "fit".into(),
+                message: format!(
+                    "the test of the delayed term of {} with a joint profile of two other delays is not available yet: profile one of them",
+                    term.noun()
+                ),
+            });
+        }
+        if let [(_, first), (_, second)] = axes.as_slice() {
+            check_joint_grid(first.len(), second.len())?;
         }
         // the estimator's memory is checked at the longest state delay it will run with
-        let longest = self.delays.as_deref().map_or(case.model.delays.state, |h| {
-            h.iter().copied().fold(0.0, f64::max)
-        });
+        let longest = case
+            .model
+            .state_delays()
+            .into_iter()
+            .chain(
+                axes.iter()
+                    .filter(|(k, _)| k.is_state())
+                    .flat_map(|(_, c)| c.iter().copied()),
+            )
+            .fold(0.0, f64::max);
         let spec = fit_spec(
             spec,
             self.estimator_named,
@@ -100,18 +138,18 @@ impl FitRequest {
             longest,
         )?;
         let mut problem = Problem::from_case(case, record, spec, self.constants.clone())?;
-        let (delays, input_delays) = match (&self.delays, &self.input_delays) {
-            (Some(h), tau) => (h.clone(), tau.clone()),
-            (None, Some(tau)) => {
-                problem = problem.profiling_input_delay()?;
-                (tau.clone(), None)
+        let mut axes = axes.into_iter();
+        let (delays, second) = match axes.next() {
+            Some((kind, candidates)) => {
+                problem = problem.profiling(kind)?;
+                (candidates, axes.next())
             }
-            (None, None) => (vec![case.model.delays.state], None),
+            None => (vec![case.model.delays.state], None),
         };
         Ok(Fit {
             problem,
             delays,
-            input_delays,
+            second,
             residuals: self.residuals,
             without_delay: self.without_delay,
         })
@@ -119,6 +157,35 @@ impl FitRequest {
 }
 
 impl Fit {
+    /// The test of the delayed term of `term`, one of a joint profile's two delays: the
+    /// model without it profiled over the other's candidates (the null has one delay
+    /// less, and the term's delay is not identified there: the χ² law is approximate).
+    #[cfg(feature = "optimise")]
+    fn joint_test(&self, joint: &JointProfile, term: DelayKind) -> Result<DelayTest> {
+        let (first, second) = (self.kind(), joint.second);
+        if term == first {
+            // the null profiles the second delay alone
+            let without = self
+                .problem
+                .without_delayed_term(term)?
+                .at_delay(first, self.delays[0])?
+                .profiling(second)?;
+            let report = Report {
+                profiled: second,
+                delays: joint.second_delays.clone(),
+                ..joint.report.clone()
+            };
+            let mut test = report.test_delay(&without, term)?;
+            test.approximate = true;
+            return Ok(test);
+        }
+        let mut test = joint
+            .report
+            .test_delay(&self.problem.without_delayed_term(term)?, term)?;
+        test.approximate = joint.second_delays.len() > 1;
+        Ok(test)
+    }
+
     /// Stop (with [`Error::Cancelled`]) soon after `flag` is set.
     pub fn cancel_on(self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Self {
         Self {
@@ -136,7 +203,7 @@ impl Fit {
     pub fn total(&self) -> usize {
         self.delays
             .len()
-            .saturating_mul(self.input_delays.as_ref().map_or(1, Vec::len))
+            .saturating_mul(self.second.as_ref().map_or(1, |s| s.1.len()))
     }
 
     /// The candidates finished so far (of [`Fit::total`]; from another thread while it runs).
@@ -144,32 +211,32 @@ impl Fit {
         self.problem.candidates_done().min(self.total())
     }
 
-    /// The candidate delays of the profile (`h`, or `τ` when the dead time alone is
-    /// profiled; `h` of a joint profile).
+    /// The candidates of the delay the profile is over ([`Fit::kind`]; the first of a
+    /// joint profile's two).
     pub fn delays(&self) -> &[f64] {
         &self.delays
     }
 
-    /// The candidate dead times of a joint profile.
-    pub fn input_delays(&self) -> Option<&[f64]> {
-        self.input_delays.as_deref()
+    /// A joint profile's second delay and its candidates (its grid's rows).
+    pub fn second(&self) -> Option<(DelayKind, &[f64])> {
+        self.second.as_ref().map(|(k, c)| (*k, c.as_slice()))
     }
 
-    /// Which delay the profile is over.
+    /// Which delay the profile is over (the first of a joint profile's two).
     pub fn kind(&self) -> DelayKind {
-        if self.problem.profiles_input_delay() {
-            DelayKind::Input
-        } else {
-            DelayKind::State
-        }
+        self.problem.profiled()
     }
 
     /// Run it: the profile (or the joint profile), its report, and the tests asked for.
     pub fn run(&self) -> Result<Fitted> {
-        if let Some(taus) = &self.input_delays {
-            return Ok(Fitted::Joint(
-                self.problem.joint_profile(&self.delays, taus)?,
-            ));
+        if let Some((kind, candidates)) = &self.second {
+            let mut joint = self
+                .problem
+                .joint_profile(&self.delays, *kind, candidates)?;
+            if let Some(term) = self.without_delay {
+                joint.without_delay = Some(self.joint_test(&joint, term)?);
+            }
+            return Ok(Fitted::Joint(joint));
         }
         let points = self.problem.profile(&self.delays)?;
         let mut report = self.problem.report(&self.delays, &points)?;
@@ -194,10 +261,9 @@ impl Fit {
         } else {
             None
         };
-        let without_delay = if self.without_delay {
-            Some(report.test_delay(&self.problem.without_delayed_term()?)?)
-        } else {
-            None
+        let without_delay = match self.without_delay {
+            Some(term) => Some(report.test_delay(&self.problem.without_delayed_term(term)?, term)?),
+            None => None,
         };
         Ok(Fitted::Profile {
             report,
@@ -221,6 +287,8 @@ pub struct FittedModel {
     pub delay: Option<f64>,
     /// The input's dead time `τ`, where the fit profiled it.
     pub input_delay: Option<f64>,
+    /// The further state delays the fit profiled, by `[[model.delayed]]` index.
+    pub further_delays: Vec<(usize, f64)>,
     /// Each fitted constant with its estimate.
     pub constants: Vec<(FittedConstant, f64)>,
     /// The components of the scenario's extended state `z = [x, θ]` that leave it: the
@@ -234,11 +302,22 @@ impl Fit {
         let report = fitted.report();
         let best = |d: &Option<DelayEstimate>| d.as_ref().map(|d| d.grid_best.0);
         let profiled = best(&report.delay).or_else(|| self.delays.first().copied());
-        let (delay, input_delay) = match fitted {
-            Fitted::Joint(joint) => (profiled, best(&joint.input_delay)),
-            Fitted::Profile { .. } if self.problem.profiles_input_delay() => (None, profiled),
-            Fitted::Profile { .. } => (profiled, None),
-        };
+        let mut found: Vec<(DelayKind, f64)> =
+            profiled.map(|v| (self.kind(), v)).into_iter().collect();
+        if let Fitted::Joint(joint) = fitted
+            && let Some(v) = best(&joint.second_delay)
+        {
+            found.push((joint.second, v));
+        }
+        let of = |kind: DelayKind| found.iter().find(|f| f.0 == kind).map(|f| f.1);
+        let (delay, input_delay) = (of(DelayKind::State), of(DelayKind::Input));
+        let further_delays = found
+            .iter()
+            .filter_map(|&(k, v)| match k {
+                DelayKind::Further(i) => Some((i, v)),
+                _ => None,
+            })
+            .collect();
         let p = &self.problem;
         let leaving = p
             .constants
@@ -254,6 +333,7 @@ impl Fit {
             estimator: p.spec.estimator,
             delay,
             input_delay,
+            further_delays,
             constants: p
                 .constants
                 .iter()

@@ -32,8 +32,9 @@ pub struct FitJson {
     pub start: &'static str,
     /// The leading samples the log-likelihood leaves out.
     pub burn_in: usize,
-    /// What was profiled: `delay`, `input_delay`, or `delay,input_delay`.
-    pub profiled: &'static str,
+    /// What was profiled, by column: `delay`, `input_delay`, `delay2`, or a joint
+    /// profile's two (`delay,input_delay`, `delay,delay2`).
+    pub profiled: String,
     /// Likelihood evaluations.
     pub evaluations: usize,
     /// Wall time in seconds.
@@ -48,9 +49,10 @@ pub struct FitJson {
     /// The test of the delayed term (`--without-delay`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub without_delay: Option<DelayTest>,
-    /// A joint profile's dead time (`null` where its profile has no finite value).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub input_delay: Option<Option<DelayJson>>,
+    /// A joint profile's second delay under its column's name (`input_delay`, `delay2`;
+    /// `null` where its profile has no finite value).
+    #[serde(flatten)]
+    pub second_delay: BTreeMap<String, Option<DelayJson>>,
     /// A joint profile's grid.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint: Option<JointJson>,
@@ -113,15 +115,19 @@ pub struct CorrelationJson {
     pub matrix: Vec<Vec<f64>>,
 }
 
-/// A joint profile's grid: `loglik[i][j]` at `(h_j, τ_i)`.
+/// A joint profile's grid: `loglik[i][j]` at `(first_j, second_i)`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointJson {
-    /// The candidates of `h`.
+    /// The candidates of the first delay (`h`).
     pub delays: Vec<f64>,
-    /// The candidates of `τ`.
-    pub input_delays: Vec<f64>,
+    /// The candidates of the second, under its column's plural (`input_delays`,
+    /// `delay2s`).
+    #[serde(flatten)]
+    pub second_delays: BTreeMap<String, Vec<f64>>,
     /// `ℓ` at each pair (`null` where the estimator failed).
     pub loglik: Vec<Vec<Option<f64>>>,
+    /// The joint 95 % region: the pairs with `ℓ >=` this (the peak less `χ²₂(0.95)/2`).
+    pub region95: Option<f64>,
 }
 
 /// `v` where it is finite.
@@ -204,37 +210,38 @@ impl FitJson {
             bic: r.bic(),
             start: r.start.name(),
             burn_in: r.burn_in,
-            profiled: if r.input_delay {
-                "input_delay"
-            } else {
-                "delay"
-            },
+            profiled: r.profiled.column(),
             evaluations,
             seconds,
             warnings: r.warnings.iter().map(|w| w.message.clone()).collect(),
             warning_kinds: r.warnings.iter().map(|w| w.kind).collect(),
             residuals: None,
             without_delay: None,
-            input_delay: None,
+            second_delay: BTreeMap::new(),
             joint: None,
         }
     }
 
-    /// A joint profile's JSON: the report of the best pair with `profiled`
-    /// `"delay,input_delay"`, `input_delay` next to `delay`, and the grid as `joint`.
+    /// A joint profile's JSON: the report of the best pair with `profiled` the two
+    /// delays' columns, the second's estimate next to `delay` under its column's name, and
+    /// the grid as `joint`.
     pub fn of_joint(j: &JointProfile, evaluations: usize, seconds: f64) -> Self {
+        let column = j.second.column();
         Self {
-            profiled: "delay,input_delay",
-            input_delay: Some(
-                j.input_delay
+            profiled: format!("{},{column}", j.report.profiled.column()),
+            second_delay: BTreeMap::from([(
+                column.clone(),
+                j.second_delay
                     .as_ref()
-                    .map(|d| DelayJson::of(d, &j.input_delays, &j.input_loglik)),
-            ),
+                    .map(|d| DelayJson::of(d, &j.second_delays, &j.second_loglik)),
+            )]),
             joint: Some(JointJson {
                 delays: j.delays.clone(),
-                input_delays: j.input_delays.clone(),
+                second_delays: BTreeMap::from([(format!("{column}s"), j.second_delays.clone())]),
                 loglik: j.loglik.iter().map(|r| finite(r)).collect(),
+                region95: Some(j.region_threshold()).filter(|v| v.is_finite()),
             }),
+            without_delay: j.without_delay.clone(),
             ..Self::of_report(&j.report, evaluations, seconds)
         }
     }
