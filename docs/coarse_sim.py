@@ -13,6 +13,11 @@ Two record kinds, each written as the CSV that `tdfilter fit --observations` rea
   u_k = +-1 (a fair coin), a new coin every `period` = 5 samples; u(t) = u_k on [t_k, t_{k+1}).
   Columns t,u1,y1.
 
+* ``two-delays`` -- a fast and a slow delayed feedback (issue 43, docs/identification.md
+  "Several delays"), dx = (a x(t) + b x(t - h) + c x(t - h2)) dt + s dW, y_k = x(t_k) + v_k,
+  a = -1, b = -0.8, h = 0.4, c = 0.5, h2 = 1.5, s = 1, sigma_v = 0.3, dt = 0.05, 2000
+  samples, Euler-Maruyama on 50 sub-steps a sample, x(s) = 0 for s <= 0. Columns t,y1.
+
 * ``oscillator`` -- the delayed oscillator sampled yearly,
 
       dx = (a x(t) + b x(t - h)) dt + dW,        y_k = x(t_k) + v_k,   sd v_k = sigma_v,
@@ -39,6 +44,7 @@ w_old = (e^a - e^{a/2}) / a, w_new = (e^{a/2} - 1) / a.
 
     python docs/coarse_sim.py fopdt --seed S -o FILE.csv
     python docs/coarse_sim.py oscillator --seed S -o FILE.csv
+    python docs/coarse_sim.py two-delays --seed S -o FILE.csv
     python docs/coarse_sim.py --selftest
 """
 import argparse
@@ -51,6 +57,8 @@ FOPDT = {"a": -0.5, "g": 0.5, "s": 0.2, "tau": 2.5, "sigma_v": 0.1,
          "dt": 1.0, "samples": 2001, "period": 5}
 OSCILLATOR = {"a": -0.5, "b": -0.3, "s": 1.0, "h": 2.0, "sigma_v": 0.5,
               "dt": 1.0, "samples": 2000, "substeps": 1000}
+TWO_DELAYS = {"a": -1.0, "b": -0.8, "h": 0.4, "c": 0.5, "h2": 1.5, "s": 1.0, "sigma_v": 0.3,
+              "dt": 0.05, "samples": 2000, "substeps": 50}
 
 
 def _streams(seed, n):
@@ -134,6 +142,27 @@ def simulate_oscillator(seed, p=OSCILLATOR):
     return {"t": t, "y1": y, "x": x}
 
 
+def simulate_two_delays(seed, p=TWO_DELAYS):
+    """dx = (a x(t) + b x(t - h) + c x(t - h2)) dt + s dW, y_k = x(t_k) + v_k (issue 43):
+    Euler-Maruyama on `substeps` sub-steps a sample, x(s) = 0 for s <= 0."""
+    r_w, r_v = _streams(seed, 2)
+    R, n = p["samples"], p["substeps"]
+    delta = p["dt"] / n
+    d1, d2 = round(p["h"] / delta), round(p["h2"] / delta)
+    N = (R - 1) * n
+    xil = (r_w.standard_normal(N) * (p["s"] * math.sqrt(delta))).tolist()
+    ad, bd, cd = 1.0 + p["a"] * delta, p["b"] * delta, p["c"] * delta
+    xl = [0.0] * (N + 1)
+    for i in range(N):
+        l1 = xl[i - d1] if i >= d1 else 0.0
+        l2 = xl[i - d2] if i >= d2 else 0.0
+        xl[i + 1] = ad * xl[i] + bd * l1 + cd * l2 + xil[i]
+    x = np.asarray(xl)[::n]
+    y = x + p["sigma_v"] * r_v.standard_normal(R)
+    t = p["dt"] * np.arange(R)
+    return {"t": t, "y1": y, "x": x}
+
+
 def write_csv(path, rec, columns):
     with open(path, "w") as f:
         f.write(",".join(columns) + "\n")
@@ -144,6 +173,7 @@ def write_csv(path, rec, columns):
 KINDS = {
     "fopdt": (simulate_fopdt, ["t", "u1", "y1"]),
     "oscillator": (simulate_oscillator, ["t", "y1"]),
+    "two-delays": (simulate_two_delays, ["t", "y1"]),
 }
 
 

@@ -196,11 +196,14 @@ pub fn run(args: &FitArgs) -> Result<()> {
             "({}, {}) = ({}, {})",
             kind.symbol(),
             second.symbol(),
-            summary.delay.as_ref().map_or(delays[0], |d| d.grid_best.0),
-            joint
-                .second_delay
-                .as_ref()
-                .map_or(taus[0], |d| d.grid_best.0)
+            // the grid's times, to the digits that are its own
+            tdfilter::error::Time(summary.delay.as_ref().map_or(delays[0], |d| d.grid_best.0)),
+            tdfilter::error::Time(
+                joint
+                    .second_delay
+                    .as_ref()
+                    .map_or(taus[0], |d| d.grid_best.0)
+            )
         ),
         _ => {
             let symbol = kind.symbol();

@@ -13,9 +13,13 @@ impl Scenario {
     ///     The record: times on the scenario's grid and samples, shape `(R,)` or `(R, M)`;
     ///     NaN is a missing sample (model.md §10). As ``filter`` reads them (datetimes with
     ///     ``time_unit``; a pandas index that does not increase refused).
-    /// delay : str or array_like, optional
+    /// delay : str, array_like or dict, optional
     ///     Candidate state delays: a range `"lo:hi[:step]"` or explicit candidates, whole
     ///     steps of `dt`. One is held fixed; more are profiled. Default: the scenario's.
+    ///     A dict names the delays (`{"h": "1:3", "h2": "4:24"}`: `h` the scenario's
+    ///     `delay`, `h2`, `h3`, .. its `[[model.delayed]]` terms, `tau` the input's dead
+    ///     time): two profiled are profiled jointly, each with its interval and the pair's
+    ///     95 % region in ``to_dict()["joint"]`` (model.md §9, "Several delays").
     /// fit : list of str, optional
     ///     Names fitted as constants by maximum likelihood (default none: only the delay).
     ///     ``s.fittable()`` lists this scenario's, each with what it is (as

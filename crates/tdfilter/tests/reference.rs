@@ -5,7 +5,7 @@
 mod common;
 
 use approx::assert_relative_eq;
-use common::{Entries, TO_1E_12, Tolerances, assert_step_matches, dense_update, marginal};
+use common::{Entries, TO_1E_12, Tolerances, assert_step_matches};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::estimators::{DelayEkf, ParticleFilter};
 use tdfilter::{
@@ -71,13 +71,7 @@ fn linear(delay: f64, a1d_on: bool) -> DelayModel<Const<2>, Const<1>> {
 }
 
 fn prior() -> Prior<Const<2>> {
-    let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
-    Prior::gaussian(Vector::<2>::new(0.5, -0.5), p0)
-        .unwrap()
-        .history(Vector::<2>::new(0.5, -0.5))
-        .unwrap()
-        .cross_covariance(p0)
-        .unwrap()
+    common::two_state_prior()
 }
 
 fn observations(model: &DelayModel<Const<2>, Const<1>>, steps: usize, seed: u64) -> Vec<Vector<1>> {
@@ -100,8 +94,7 @@ fn dense_augmented_kf(
     dense_augmented_kf_from(model, d, ys, &prior())
 }
 
-/// [`dense_augmented_kf`] from `p`: `Σ0` is `P0` in every block (the constant start), or,
-/// for the independent start, `Rtd` between `z(t0)` and the lags (model.md §2).
+/// [`dense_augmented_kf`] from `p` ([`common::dense_delay_kf`] of the one delayed term).
 fn dense_augmented_kf_from(
     model: &DelayModel<Const<2>, Const<1>>,
     d: usize,
@@ -109,54 +102,8 @@ fn dense_augmented_kf_from(
     p: &Prior<Const<2>>,
 ) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
     let c = model.coefficients();
-    let (n, l) = (2, d + 1);
-    let nl = n * l;
-    let mut phi = DMatrix::zeros(nl, nl);
-    let a1 = DMatrix::from_column_slice(2, 2, c.a1.as_slice());
     let a1d = DMatrix::from_column_slice(2, 2, c.a1d.as_slice());
-    phi.view_mut((0, 0), (n, n))
-        .copy_from(&(DMatrix::identity(n, n) + &a1 * DT));
-    let last = phi.view((0, d * n), (n, n)) + &a1d * DT;
-    phi.view_mut((0, d * n), (n, n)).copy_from(&last);
-    for i in 1..l {
-        phi.view_mut((i * n, (i - 1) * n), (n, n))
-            .copy_from(&DMatrix::identity(n, n));
-    }
-    let mut q = DMatrix::zeros(nl, nl);
-    let g = DMatrix::from_column_slice(2, 2, c.g.as_slice());
-    q.view_mut((0, 0), (n, n))
-        .copy_from(&(&g * g.transpose() * DT));
-    let mut cc = DVector::zeros(nl);
-    cc.rows_mut(0, n)
-        .copy_from(&(DVector::from_column_slice(c.c0.as_slice()) * DT));
-    let mut h = DMatrix::zeros(1, nl);
-    h[(0, 0)] = 1.0;
-    let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
-    let independent = p.start() == tdfilter::model::Start::Independent;
-    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
-    let mut s = DMatrix::from_fn(nl, nl, |i, j| match (i < n, j < n) {
-        (true, false) if independent => p.rtd()[(i, j % n)],
-        (false, true) if independent => p.rtd()[(j, i % n)],
-        _ => p.p0()[(i % n, j % n)],
-    });
-    let mut out = vec![];
-    // log N(y; H x, S) − log N(y; 0, R/dt), summed (model.md §9)
-    let mut loglik = 0.0;
-    for y in ys {
-        if y[0].is_nan() {
-            // a missing sample: no measurement update, prediction only
-            x = &phi * &x + &cc;
-            s = &phi * &s * phi.transpose() + &q;
-            out.push(marginal(&x, &s, n, loglik));
-            continue;
-        }
-        let nu = y[0] - (&h * &x)[(0, 0)];
-        dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
-        x = &phi * &x + &cc;
-        s = &phi * &s * phi.transpose() + &q;
-        out.push(marginal(&x, &s, n, loglik));
-    }
-    out
+    common::dense_delay_kf(c, &[(d, a1d)], DT, ys, p)
 }
 
 #[test]

@@ -5,7 +5,6 @@
 mod common;
 
 use approx::assert_relative_eq;
-use common::{dense_update, marginal};
 use nalgebra::{DMatrix, DVector};
 use tdfilter::estimators::DelayEkf;
 use tdfilter::model::{Entry, ExtraDelay, LinearDelaySystem, extend};
@@ -39,13 +38,7 @@ fn two_delays(h1: f64, h2: f64) -> DelayModel<Const<2>, Const<1>> {
 }
 
 fn prior() -> Prior<Const<2>> {
-    let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
-    Prior::gaussian(Vector::<2>::new(0.5, -0.5), p0)
-        .unwrap()
-        .history(Vector::<2>::new(0.5, -0.5))
-        .unwrap()
-        .cross_covariance(p0)
-        .unwrap()
+    common::two_state_prior()
 }
 
 /// A record of the model from our simulator, every `gap`-th sample left out (none for 0).
@@ -69,57 +62,13 @@ fn record(model: &DelayModel<Const<2>, Const<1>>, steps: usize, gap: usize) -> V
         .collect()
 }
 
-/// An independent dense Kalman filter of `X_k = [z_k, z_{k-1}, .., z_{k-D}]`, `D` the
-/// longest delay's steps, with the transition written out block by block:
-/// `z_{k+1} = (I + a1 dt) z_k + c0 dt + Σ_i a1d_i dt z_{k-d_i}`, the rest a shift. Every
-/// block of `Σ_0` is `P0` (the constant start: `z(t0)` and the initial function share one
-/// random offset, model.md §2).
+/// The dense reference ([`common::dense_delay_kf`]) of [`two_delays`]'s terms.
 fn dense_kf(
     terms: &[(usize, DMatrix<f64>)],
     model: &DelayModel<Const<2>, Const<1>>,
     ys: &[Vector<1>],
 ) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
-    let c = model.coefficients();
-    let n = 2;
-    let longest = terms.iter().map(|t| t.0).max().unwrap();
-    let nl = n * (longest + 1);
-    let mut phi = DMatrix::zeros(nl, nl);
-    let a1 = DMatrix::from_column_slice(2, 2, c.a1.as_slice());
-    phi.view_mut((0, 0), (n, n))
-        .copy_from(&(DMatrix::identity(n, n) + &a1 * DT));
-    for (d, a1d) in terms {
-        let block = phi.view((0, d * n), (n, n)) + a1d * DT;
-        phi.view_mut((0, d * n), (n, n)).copy_from(&block);
-    }
-    for i in 1..=longest {
-        phi.view_mut((i * n, (i - 1) * n), (n, n))
-            .copy_from(&DMatrix::identity(n, n));
-    }
-    let g = DMatrix::from_column_slice(2, 2, c.g.as_slice());
-    let mut q = DMatrix::zeros(nl, nl);
-    q.view_mut((0, 0), (n, n))
-        .copy_from(&(&g * g.transpose() * DT));
-    let mut cc = DVector::zeros(nl);
-    cc.rows_mut(0, n)
-        .copy_from(&(DVector::from_column_slice(c.c0.as_slice()) * DT));
-    let mut h = DMatrix::zeros(1, nl);
-    h[(0, 0)] = 1.0;
-    let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / DT;
-    let p = prior();
-    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
-    let mut s = DMatrix::from_fn(nl, nl, |i, j| p.p0()[(i % n, j % n)]);
-    let mut loglik = 0.0;
-    let mut out = vec![];
-    for y in ys {
-        if !y[0].is_nan() {
-            let nu = y[0] - (&h * &x)[(0, 0)];
-            dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
-        }
-        x = &phi * &x + &cc;
-        s = &phi * &s * phi.transpose() + &q;
-        out.push(marginal(&x, &s, n, loglik));
-    }
-    out
+    common::dense_delay_kf(model.coefficients(), terms, DT, ys, &prior())
 }
 
 /// The two delayed terms of [`two_delays`], in steps, for the dense filter.

@@ -143,7 +143,7 @@ class Scenario:
         self,
         t: npt.ArrayLike,
         y: npt.ArrayLike,
-        delay: Union[str, npt.ArrayLike, None] = None,
+        delay: Union[str, npt.ArrayLike, Mapping[str, Union[str, npt.ArrayLike]], None] = None,
         fit: Optional[Names] = None,
         estimator: Optional[str] = None,
         u: Optional[npt.ArrayLike] = None,

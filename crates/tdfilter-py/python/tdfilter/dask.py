@@ -94,9 +94,12 @@ def _fit(scenario: Scenario, t, y, delays, estimator, fit, u, input_delay, time_
 
 
 def _candidates(name: str, d):
-    """A delay grid as it travels to a worker: a range's text, or a list of candidates."""
+    """A delay grid as it travels to a worker: a range's text, a list of candidates, or a
+    mapping of delays' names to either (several delays, profiled jointly)."""
     if d is None or isinstance(d, str):
         return d
+    if isinstance(d, dict):
+        return {k: _candidates(f"{name}[{k!r}]", v) for k, v in d.items()}
     try:
         import numpy as np
 
@@ -125,9 +128,11 @@ def profile(
     records : sequence of (t, y) or (t, y, u)
         The records, each as ``Scenario.fit`` takes it; a third item is that record's
         known input (what ``Scenario.read_record`` returns for a model with one).
-    delays : str or sequence of float, optional
+    delays : str, sequence of float or dict, optional
         The candidate state delays (``fit``'s ``delay=``): a range ``"lo:hi[:step]"`` or
-        explicit candidates; default the scenario's delay.
+        explicit candidates; or a mapping of delays' names to theirs (``{"h": "1:3",
+        "h2": "4:24"}``: the joint profile of two delays, model.md §9); default the
+        scenario's delay.
     estimator : str, optional
         The likelihood's estimator; default the scenario's.
     fit : sequence of str, optional

@@ -1,5 +1,5 @@
 from datetime import timedelta
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -10,7 +10,8 @@ from .results import FitResult
 def compare(scenario: Scenario, runs: int, estimators: Optional[Names] = None, client: Any = None,
             chunk: Optional[int] = None, first_run: int = 0, seed: Optional[int] = None,
             **options: Optional[int]) -> Summary: ...
-def profile(scenario: Scenario, records: Sequence[Any], delays: Union[str, Sequence[float], None] = None,
+def profile(scenario: Scenario, records: Sequence[Any],
+            delays: Union[str, Sequence[float], Mapping[str, Union[str, Sequence[float]]], None] = None,
             estimator: Optional[str] = None, fit: Optional[Names] = None, client: Any = None,
             u: Optional[npt.ArrayLike] = None, input_delay: Union[str, Sequence[float], None] = None,
             time_unit: Union[str, timedelta, np.timedelta64, None] = None,

@@ -146,6 +146,78 @@ pub fn dense_update(
     *s = &*s - &gain * h * &*s;
 }
 
+/// An independent dense Kalman filter of `X_k = [z_k, z_{k-1}, .., z_{k-D}]` (`N = 2`,
+/// `M = 1`), `D` the longest of the delayed `terms` `(d_i, a1d_i)` in steps of `dt`, the
+/// transition written out block by block: `z_{k+1} = (I + a1 dt) z_k + c0 dt + Σ_i a1d_i dt
+/// z_{k-d_i}`, the rest a shift. `Σ_0` is `P0` in every block (the constant start: `z(t0)`
+/// and the initial function share one random offset, model.md §2), or, for the independent
+/// start, `Rtd` between `z(t0)` and the lags. A missing sample (NaN) predicts only.
+pub fn dense_delay_kf(
+    c: &tdfilter::ConstantCoefficients<Const<2>, Const<1>>,
+    terms: &[(usize, DMatrix<f64>)],
+    dt: f64,
+    ys: &[Vector<1>],
+    p: &Prior<Const<2>>,
+) -> Vec<(DVector<f64>, DMatrix<f64>, f64)> {
+    let n = 2;
+    let longest = terms.iter().map(|t| t.0).max().unwrap_or(0);
+    let nl = n * (longest + 1);
+    let mut phi = DMatrix::zeros(nl, nl);
+    let a1 = DMatrix::from_column_slice(2, 2, c.a1.as_slice());
+    phi.view_mut((0, 0), (n, n))
+        .copy_from(&(DMatrix::identity(n, n) + &a1 * dt));
+    for (d, a1d) in terms {
+        let block = phi.view((0, d * n), (n, n)) + a1d * dt;
+        phi.view_mut((0, d * n), (n, n)).copy_from(&block);
+    }
+    for i in 1..=longest {
+        phi.view_mut((i * n, (i - 1) * n), (n, n))
+            .copy_from(&DMatrix::identity(n, n));
+    }
+    let g = DMatrix::from_column_slice(2, 2, c.g.as_slice());
+    let mut q = DMatrix::zeros(nl, nl);
+    q.view_mut((0, 0), (n, n))
+        .copy_from(&(&g * g.transpose() * dt));
+    let mut cc = DVector::zeros(nl);
+    cc.rows_mut(0, n)
+        .copy_from(&(DVector::from_column_slice(c.c0.as_slice()) * dt));
+    let mut h = DMatrix::zeros(1, nl);
+    h[(0, 0)] = 1.0;
+    let r = (c.obs_b * c.obs_b.transpose())[(0, 0)] / dt;
+    let independent = p.start() == tdfilter::model::Start::Independent;
+    let mut x = DVector::from_fn(nl, |i, _| if i < n { p.m0()[i] } else { p.m_hist()[i % n] });
+    let mut s = DMatrix::from_fn(nl, nl, |i, j| match (i < n, j < n) {
+        (true, false) if independent => p.rtd()[(i, j % n)],
+        (false, true) if independent => p.rtd()[(j, i % n)],
+        _ => p.p0()[(i % n, j % n)],
+    });
+    let mut out = vec![];
+    // log N(y; H x, S) − log N(y; 0, R/dt), summed (model.md §9)
+    let mut loglik = 0.0;
+    for y in ys {
+        if !y[0].is_nan() {
+            let nu = y[0] - (&h * &x)[(0, 0)];
+            dense_update(&mut x, &mut s, &h, r, y[0], nu, &mut loglik);
+        }
+        x = &phi * &x + &cc;
+        s = &phi * &s * phi.transpose() + &q;
+        out.push(marginal(&x, &s, n, loglik));
+    }
+    out
+}
+
+/// The prior of the two-state linear fixtures: `m0 = m_hist = (0.5, −0.5)`, `P0 = Rtd =
+/// [[1, 0.2], [0.2, 2]]`.
+pub fn two_state_prior() -> Prior<Const<2>> {
+    let p0 = Matrix::<2, 2>::new(1.0, 0.2, 0.2, 2.0);
+    Prior::gaussian(Vector::<2>::new(0.5, -0.5), p0)
+        .unwrap()
+        .history(Vector::<2>::new(0.5, -0.5))
+        .unwrap()
+        .cross_covariance(p0)
+        .unwrap()
+}
+
 /// A dense filter's `z_k` (the first `n` states) marginal and its log-likelihood: a step of
 /// a reference.
 pub fn marginal(

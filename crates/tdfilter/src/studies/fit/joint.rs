@@ -112,17 +112,28 @@ pub fn joint_profiles(loglik: &[Vec<f64>], delays: usize) -> (Vec<f64>, Vec<f64>
     (h, tau)
 }
 
-/// The joint grid of `h` candidates by `τ` candidates: an error above [`MAX_CANDIDATES`]
-/// pairs, before anything runs.
-pub fn check_joint_grid(delays: usize, input_delays: usize) -> Result<usize> {
+/// The joint grid of `delays` candidates of the delay `first` by `input_delays` of
+/// `second`: an error above [`MAX_CANDIDATES`] pairs, before anything runs.
+pub fn check_joint_grid(
+    (first, delays): (DelayKind, usize),
+    (second, input_delays): (DelayKind, usize),
+) -> Result<usize> {
+    let plural = |k: DelayKind| match k {
+        DelayKind::Input => "dead times".to_owned(),
+        _ => format!("delays {}", k.symbol()),
+    };
     delays
         .checked_mul(input_delays)
         .filter(|&cells| cells <= MAX_CANDIDATES)
         .ok_or_else(|| Error::Invalid {
             what: "fit (the joint profile)".into(),
             message: format!(
-                "{delays} delays × {input_delays} dead times = {} candidate pairs (h, τ), more than {}: coarsen a grid or profile one delay at a time",
+                "{delays} {} × {input_delays} {} = {} candidate pairs ({}, {}), more than {}: coarsen a grid or profile one delay at a time",
+                if first == DelayKind::State { "delays".to_owned() } else { plural(first) },
+                plural(second),
                 Num(delays as f64 * input_delays as f64),
+                first.symbol(),
+                second.symbol(),
                 Num(MAX_CANDIDATES as f64)
             ),
         })
@@ -171,7 +182,7 @@ impl Problem {
             self.profiled,
             format!("({}, {})", self.profiled.symbol(), second.symbol()),
         );
-        check_joint_grid(delays.len(), input_delays.len())?;
+        check_joint_grid((first_kind, delays.len()), (second, input_delays.len()))?;
         let mut rows = Vec::with_capacity(input_delays.len());
         // every row's profile: the constants' envelope runs over all of them
         let mut profiles: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());

@@ -115,8 +115,8 @@ impl FitRequest {
                 ),
             });
         }
-        if let [(_, first), (_, second)] = axes.as_slice() {
-            check_joint_grid(first.len(), second.len())?;
+        if let [(k1, first), (k2, second)] = axes.as_slice() {
+            check_joint_grid((*k1, first.len()), (*k2, second.len()))?;
         }
         // the estimator's memory is checked at the longest state delay it will run with
         let longest = case
