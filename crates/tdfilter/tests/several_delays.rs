@@ -196,11 +196,11 @@ fn a_further_delayed_term_is_extended_with_its_own_parameters() {
     assert!(err.contains("model.delayed"), "{err}");
 }
 
-/// The Theorem 1 filters, the chain and the particle filter take one delay: each refuses
-/// two by name rather than ignore one.
+/// The Theorem 1 filters and the chain take one delay: each refuses two by name rather
+/// than ignore one.
 #[test]
 fn the_estimators_of_one_delay_refuse_two_by_name() {
-    use tdfilter::estimators::{ErlangChain, ParticleFilter};
+    use tdfilter::estimators::ErlangChain;
     let model = two_delays(0.05, 0.2);
     let grid = Grid::new(0.0, DT).unwrap();
     let err = tdfilter::Filter::new(model.clone(), &prior(), grid)
@@ -210,14 +210,41 @@ fn the_estimators_of_one_delay_refuse_two_by_name() {
         err.contains("Theorem 1") && err.contains("P(t, t - h)"),
         "{err}"
     );
-    let err = ErlangChain::new(model.clone(), &prior(), grid, 5)
+    let err = ErlangChain::new(model, &prior(), grid, 5)
         .unwrap_err()
         .to_string();
     assert!(err.contains("erlang-chain"), "{err}");
-    let err = ParticleFilter::new(model, &prior(), grid, 100, 1)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("particle filter"), "{err}");
+}
+
+/// The particle filter reads each delayed term's own lag of its particles' histories:
+/// with many particles its mean follows the exact filter's, within a few of its Monte
+/// Carlo standard errors, with the delays either way round.
+#[test]
+fn the_particle_filter_of_two_delays_follows_the_exact_filter() {
+    use tdfilter::estimators::ParticleFilter;
+    let grid = Grid::new(0.0, DT).unwrap();
+    for (h1, h2) in [(0.05, 0.2), (0.2, 0.05)] {
+        let model = two_delays(h1, h2);
+        let ys = record(&model, 400, 0);
+        let particles = 4000;
+        let mut pf = ParticleFilter::new(model.clone(), &prior(), grid, particles, 7).unwrap();
+        let mut ekf = DelayEkf::new(model, &prior(), grid).unwrap();
+        let mut worst: f64 = 0.0;
+        for y in &ys {
+            pf.step(y).unwrap();
+            ekf.step(y).unwrap();
+            for i in 0..2 {
+                // the Monte Carlo error of a weighted mean, an effective sample size of a
+                // third of the particles
+                let se = (3.0 * ekf.cov()[(i, i)] / particles as f64).sqrt();
+                worst = worst.max((pf.mean()[i] - ekf.mean()[i]).abs() / se);
+            }
+        }
+        assert!(
+            worst < 5.0,
+            "({h1}, {h2}): the worst step is {worst:.2} standard errors off"
+        );
+    }
 }
 
 /// A scalar delayed system with a fast and a slow delayed feedback, sampled every 0.05

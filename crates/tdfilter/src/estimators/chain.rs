@@ -98,7 +98,7 @@ where
         super::EstimatorOption::Stages.check(stages)?;
         model.one_state_delay(
             "the erlang-chain estimator's stages",
-            "one chain of stages for the one delay; several are not built yet",
+            "one chain of stages for the one delay; a chain per term is not built yet",
         )?;
         let (nd, _) = model.dims();
         let n = nd.value();

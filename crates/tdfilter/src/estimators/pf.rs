@@ -38,6 +38,9 @@ where
     /// steps (then every delayed value read is the initial function's, each slot read once
     /// before it is overwritten, so the shorter ring gives the same numbers).
     ring: usize,
+    /// Each delayed term's delay in steps: the first, then the further ones (model.md §3,
+    /// "Several delays").
+    lags: Vec<usize>,
     /// The most steps this filter takes (`K` when built for a run, else unbounded).
     max_steps: usize,
     k: usize,
@@ -89,18 +92,20 @@ where
         horizon: Option<usize>,
     ) -> Result<Self> {
         super::EstimatorOption::Particles.check(particles)?;
-        model.one_state_delay(
-            "the particle filter's histories",
-            "one lag of the one delay; several are not built yet",
-        )?;
         let (t0, dt) = (grid.t0(), grid.dt());
         let (nd, _) = model.dims();
         prior.check_dim(nd.value())?;
         let d = grid.delay_steps(model.delay())?;
+        // every delay's steps: the first, then the further ones (model.md §3)
+        let mut lags = vec![d];
+        for term in model.extra_delays() {
+            lags.push(grid.delay_steps(term.delay)?);
+        }
+        let longest = lags.iter().copied().fold(d, usize::max);
         let frame = Frame::new(&model, t0)?;
         let delayed = model.delayed_components(t0);
         let max_steps = horizon.unwrap_or(usize::MAX);
-        let l = d.min(max_steps) + 1;
+        let l = longest.min(max_steps) + 1;
         let width = l * delayed.len();
         let base = ChaCha8Rng::seed_from_u64(seed);
         let rngs: Vec<ChaCha8Rng> = (0..particles)
@@ -168,6 +173,7 @@ where
             frame,
             grid,
             ring: l,
+            lags,
             max_steps,
             k: 0,
             delayed,
@@ -307,13 +313,18 @@ where
             self.resamplings += 1;
         }
 
-        // Propagate every particle: z += f(z, z_{k-d}) dt + G ΔW, then store z_{k+1} in its ring.
+        // Propagate every particle: z += f(z, z_{k-d}, ..) dt + G ΔW, then store z_{k+1} in
+        // its ring.
         let l = self.ring;
-        // The slot of z_{k-d}, overwritten by z_{k+1} once it has been read.
-        let (slot_delayed, slot_next) = ((k + 1) % l, (k + 1) % l);
+        // slot s holds the latest z_j with j ≡ s (mod l); the slot of z_{k-d_i} (a delay
+        // the ring is too short for reads the initial function, held in the next slot),
+        // and the next slot, overwritten by z_{k+1} once everything has been read
+        let slot_of = |d: usize| if d < l { (k + l - d) % l } else { (k + 1) % l };
+        let (slot_delayed, slot_next) = (slot_of(self.lags[0]), (k + 1) % l);
         let model = &self.model;
         let g = model.coefficients().g(t);
         let delayed = &self.delayed;
+        let lags = &self.lags;
         let sqrt_dt = dt.sqrt();
         let nd = self.mean.shape_generic().0;
         let propagate = |z: &mut VectorOf<D>, hist: &mut [f64], rng: &mut ChaCha8Rng| {
@@ -324,7 +335,15 @@ where
             let noise = VectorOf::<D>::from_fn_generic(nd, U1, |_, _| {
                 rng.sample::<f64, _>(StandardNormal) * sqrt_dt
             });
-            *z += model.drift(f, z, &zd) * dt + &g * noise;
+            let mut fz = model.drift(f, z, &zd);
+            for (i, &d) in lags.iter().enumerate().skip(1) {
+                let slot = slot_of(d);
+                for (c, &comp) in delayed.iter().enumerate() {
+                    zd[comp] = hist[slot * delayed.len() + c];
+                }
+                model.add_extra_term(i - 1, &mut fz, z, &zd);
+            }
+            *z += fz * dt + &g * noise;
             for (c, &comp) in delayed.iter().enumerate() {
                 hist[slot_next * delayed.len() + c] = z[comp];
             }
@@ -442,7 +461,7 @@ impl super::Descriptor for PfDescriptor {
             every_start: false,
             names_in_a: true,
             exact_transition: super::ExactBetweenSamples::Never,
-            several_delays: false,
+            several_delays: true,
         }
     }
 

@@ -716,7 +716,21 @@ where
         z: &VectorOf<D>,
         zds: &[VectorOf<D>],
     ) {
-        for (term, zd) in self.extra.iter().zip(zds) {
+        for (i, zd) in zds.iter().enumerate().take(self.extra.len()) {
+            self.add_extra_term(i, out, z, zd);
+        }
+    }
+
+    /// The `i`-th further delayed term's part of the drift, `a1d_i zd + a2_i ⊗ (z, zd)`
+    /// with `zd = z(t - h_i)`, added to `out` ([`DelayModel::add_extra_drift`] of one term).
+    pub(crate) fn add_extra_term(
+        &self,
+        i: usize,
+        out: &mut VectorOf<D>,
+        z: &VectorOf<D>,
+        zd: &VectorOf<D>,
+    ) {
+        if let Some(term) = self.extra.get(i) {
             out.gemv(1.0, &term.a1d, zd, 1.0);
             if !term.a2.terms().is_empty() {
                 *out += term.a2.apply(z, zd);
