@@ -196,24 +196,51 @@ fn a_further_delayed_term_is_extended_with_its_own_parameters() {
     assert!(err.contains("model.delayed"), "{err}");
 }
 
-/// The Theorem 1 filters and the chain take one delay: each refuses two by name rather
-/// than ignore one.
+/// The Theorem 1 filters take one delay: they refuse two by name rather than ignore one.
 #[test]
-fn the_estimators_of_one_delay_refuse_two_by_name() {
-    use tdfilter::estimators::ErlangChain;
+fn the_theorem1_filters_refuse_two_delays_by_name() {
     let model = two_delays(0.05, 0.2);
     let grid = Grid::new(0.0, DT).unwrap();
-    let err = tdfilter::Filter::new(model.clone(), &prior(), grid)
+    let err = tdfilter::Filter::new(model, &prior(), grid)
         .unwrap_err()
         .to_string();
     assert!(
         err.contains("Theorem 1") && err.contains("P(t, t - h)"),
         "{err}"
     );
-    let err = ErlangChain::new(model, &prior(), grid, 5)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("erlang-chain"), "{err}");
+}
+
+/// The chain has a chain of stages per delayed term: with `k = d` stages of one step each
+/// (rate `1/dt`), Euler's stages are a shift register and the chain of two equal delays
+/// is the exact filter; with two different delays it approaches the exact filter as its
+/// stages grow.
+#[test]
+fn the_chain_of_two_delays_approaches_the_exact_filter() {
+    use tdfilter::estimators::ErlangChain;
+    let grid = Grid::new(0.0, DT).unwrap();
+    let gap = |model: &DelayModel<Const<2>, Const<1>>, stages: usize| {
+        let ys = record(model, 600, 0);
+        let mut exact = DelayEkf::new(model.clone(), &prior(), grid).unwrap();
+        let mut chain = ErlangChain::new(model.clone(), &prior(), grid, stages).unwrap();
+        let mut worst: f64 = 0.0;
+        for y in &ys {
+            exact.step(y).unwrap();
+            chain.step(y).unwrap();
+            for i in 0..2 {
+                worst = worst.max((chain.mean()[i] - exact.mean()[i]).abs());
+            }
+        }
+        (worst, (chain.loglik() - exact.loglik()).abs())
+    };
+    let equal = gap(&two_delays(0.1, 0.1), 10);
+    assert!(equal.0 < 1e-8 && equal.1 < 1e-7, "{equal:?}");
+    // (Euler's stages are stable for k/h dt <= 1: at most the shorter delay's 10 steps)
+    let model = two_delays(0.1, 0.3);
+    let (coarse, fine) = (gap(&model, 2), gap(&model, 10));
+    assert!(
+        fine.0 < coarse.0 && fine.1 < coarse.1,
+        "{coarse:?} vs {fine:?}"
+    );
 }
 
 /// The particle filter reads each delayed term's own lag of its particles' histories:

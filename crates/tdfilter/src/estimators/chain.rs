@@ -35,7 +35,10 @@ where
     grid: Grid,
     k: usize,
     stages: usize,
-    delayed: Vec<usize>,
+    /// One chain of stages per delayed term and component it reads: the term (0 the
+    /// first, `i` the model's `extra_delays()[i - 1]`), the component, the stages' rate
+    /// `k / h_term` (model.md §3, "Several delays").
+    chains: Vec<(usize, usize, f64)>,
     x: DVector<f64>,
     sigma: DMatrix<f64>,
     r_dt: DMatrix<f64>,
@@ -96,20 +99,23 @@ where
         exact: bool,
     ) -> Result<Self> {
         super::EstimatorOption::Stages.check(stages)?;
-        model.one_state_delay(
-            "the erlang-chain estimator's stages",
-            "one chain of stages for the one delay; a chain per term is not built yet",
-        )?;
         let (nd, _) = model.dims();
         let n = nd.value();
         prior.check_dim(n)?;
         let t0 = grid.t0();
         let frame = Frame::new(&model, t0)?;
-        let delayed = model.delayed_components(t0);
-        let len = n + delayed.len() * stages;
+        let chains: Vec<(usize, usize, f64)> = model
+            .delayed_components_of_terms(t0)
+            .into_iter()
+            .enumerate()
+            .flat_map(|(term, (h, comps))| {
+                comps.into_iter().map(move |c| (term, c, stages as f64 / h))
+            })
+            .collect();
+        let len = n + chains.len() * stages;
         // The stages start on the initial function (its prior mean), with z(t0) and the
         // initial function sharing one random offset, as the EKF's prior (model.md §8).
-        let component = |i: usize| if i < n { i } else { delayed[(i - n) / stages] };
+        let component = |i: usize| if i < n { i } else { chains[(i - n) / stages].1 };
         let x = DVector::from_fn(len, |i, _| {
             if i < n {
                 prior.m0()[i]
@@ -152,7 +158,7 @@ where
             grid,
             k: 0,
             stages,
-            delayed,
+            chains,
             x,
             sigma,
             r_dt,
@@ -163,7 +169,10 @@ where
         };
         if exact {
             let (_, frac) = crate::model::dead_time_steps(chain.model.delays().input, grid.dt())?;
-            let (j0, j1) = (chain.frame.a1.clone(), chain.frame.a1d.clone());
+            let j0 = chain.frame.a1.clone();
+            let j1: Vec<MatrixOf<D, D>> = std::iter::once(chain.frame.a1d.clone())
+                .chain(chain.model.extra_delays().iter().map(|t| t.a1d.clone()))
+                .collect();
             let jac = chain.augmented_jacobian(&j0, &j1);
             let len = jac.nrows();
             let q = DMatrix::from_fn(len, len, |i, l| {
@@ -183,24 +192,23 @@ where
         Ok(chain)
     }
 
-    /// The chain's drift matrix `J` on `[z, s]` (model.md §8): `j0` on `z`, `j1` on the last
-    /// stages (the delayed components), each stage relaxing towards the one before at the
-    /// rate `k / h`.
-    fn augmented_jacobian(&self, j0: &MatrixOf<D, D>, j1: &MatrixOf<D, D>) -> DMatrix<f64> {
+    /// The chain's drift matrix `J` on `[z, s]` (model.md §8): `j0` on `z`, each delayed
+    /// term's `j1[term]` on the last stages of its chains (the delayed components), each
+    /// stage relaxing towards the one before at its chain's rate `k / h_term`.
+    fn augmented_jacobian(&self, j0: &MatrixOf<D, D>, j1: &[MatrixOf<D, D>]) -> DMatrix<f64> {
         let n = self.model.dims().0.value();
         let len = self.x.len();
         let last = |c: usize| n + c * self.stages + self.stages - 1;
-        let rate = self.stages as f64 / self.model.delay();
         let mut jac = DMatrix::zeros(len, len);
         for i in 0..n {
             for l in 0..n {
                 jac[(i, l)] = j0[(i, l)];
             }
-            for (c, &comp) in self.delayed.iter().enumerate() {
-                jac[(i, last(c))] = j1[(i, comp)];
+            for (c, &(term, comp, _)) in self.chains.iter().enumerate() {
+                jac[(i, last(c))] = j1[term][(i, comp)];
             }
         }
-        for (c, &comp) in self.delayed.iter().enumerate() {
+        for (c, &(_, comp, rate)) in self.chains.iter().enumerate() {
             for j in 0..self.stages {
                 let row = n + c * self.stages + j;
                 let from = if j == 0 { comp } else { row - 1 };
@@ -299,6 +307,19 @@ where
         Ok(())
     }
 
+    /// `z(t - h_term)` as the chain reads it: the last stages of the term's chains (zero
+    /// in the components it does not read).
+    fn stage_means(&self, term: usize) -> VectorOf<D> {
+        let n = self.model.dims().0.value();
+        let mut zd = VectorOf::<D>::zeros_generic(self.model.dims().0, U1);
+        for (c, &(t, comp, _)) in self.chains.iter().enumerate() {
+            if t == term {
+                zd[comp] = self.x[n + c * self.stages + self.stages - 1];
+            }
+        }
+        zd
+    }
+
     /// The step of the mean: Euler's `z' = z + f(z, ŝ) dt` with `ŝ` the last stages, the
     /// stages relaxing towards `z`; or the exact `F x + Γ [c̄; 0] + jump [bu_delay (u_old −
     /// u_new); 0]` (model.md §4, "Exact between samples").
@@ -323,18 +344,16 @@ where
             return next;
         }
         let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
-        let last = |c: usize| n + c * self.stages + self.stages - 1;
-        let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
-        for (c, &comp) in self.delayed.iter().enumerate() {
-            zd[comp] = self.x[last(c)];
+        let mut drift = self.model.drift(&self.frame, &z, &self.stage_means(0));
+        for t in 1..=self.model.extra_delays().len() {
+            self.model
+                .add_extra_term(t - 1, &mut drift, &z, &self.stage_means(t));
         }
-        let drift = self.model.drift(&self.frame, &z, &zd);
-        let rate = self.stages as f64 / self.model.delay();
         let mut next = self.x.clone();
         for i in 0..n {
             next[i] += drift[i] * dt;
         }
-        for (c, &comp) in self.delayed.iter().enumerate() {
+        for (c, &(_, comp, rate)) in self.chains.iter().enumerate() {
             for j in 0..self.stages {
                 let row = n + c * self.stages + j;
                 let from_value = if j == 0 {
@@ -399,11 +418,7 @@ where
         let next = self.predicted_mean();
         let f = &self.frame;
         let z = VectorOf::<D>::from_fn_generic(nd, U1, |i, _| self.x[i]);
-        let last = |c: usize| n + c * self.stages + self.stages - 1;
-        let mut zd = VectorOf::<D>::zeros_generic(nd, U1);
-        for (c, &comp) in self.delayed.iter().enumerate() {
-            zd[comp] = self.x[last(c)];
-        }
+        let zd = self.stage_means(0);
         let sigma = match &self.exact {
             Some(exact) => &exact.f * &self.sigma * exact.f.transpose() + &exact.q,
             None => {
@@ -412,7 +427,14 @@ where
                 if let Some(j) = self.model.current_jacobian(&z) {
                     j0 += j; // a name in `a` (model.md §8)
                 }
-                let j1 = &f.a1d + a2.dot_current(&z);
+                // each further term: its bilinear part at its own stages' means
+                let mut j1 = vec![&f.a1d + a2.dot_current(&z)];
+                for (t, term) in self.model.extra_delays().iter().enumerate() {
+                    if !term.a2.terms().is_empty() {
+                        j0 += term.a2.dot_delayed(&self.stage_means(t + 1));
+                    }
+                    j1.push(&term.a1d + term.a2.dot_current(&z));
+                }
                 let phi = DMatrix::identity(len, len) + self.augmented_jacobian(&j0, &j1) * dt;
                 let mut q = DMatrix::zeros(len, len);
                 for i in 0..n {
@@ -497,7 +519,7 @@ impl super::Descriptor for ChainDescriptor {
             every_start: false,
             names_in_a: true,
             exact_transition: super::ExactBetweenSamples::Linear,
-            several_delays: false,
+            several_delays: true,
         }
     }
 

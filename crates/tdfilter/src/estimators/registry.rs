@@ -614,7 +614,7 @@ pub fn runtime_estimator(
         return Err(Error::Invalid {
             what: "model.delayed".into(),
             message: format!(
-                "the {} estimator takes one state delay (model.md §3, \"Several delays\"): the model has {}; choose --estimator ekf",
+                "the {} estimator takes one state delay (model.md §3, \"Several delays\"): the model has {}; choose --estimator ekf (exact), pf or erlang-chain",
                 spec.estimator,
                 model.extra_delays.len() + 1
             ),

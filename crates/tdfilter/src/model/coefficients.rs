@@ -475,7 +475,7 @@ where
         Err(Error::Invalid {
             what: "model.delayed".into(),
             message: format!(
-                "{who} take one state delay ({why}); the model has {}: choose the ekf (model.md §3, \"Several delays\")",
+                "{who} take one state delay ({why}); the model has {}: choose the ekf (exact), the pf or the erlang-chain (model.md §3, \"Several delays\")",
                 self.extra.len() + 1
             ),
         })
@@ -705,6 +705,24 @@ where
             .iter()
             .map(|e| delayed_components(n, |i, k| e.a1d[(i, k)], e.a2.terms()));
         union_of_components(std::iter::once(first).chain(extra))
+    }
+
+    /// The components each delayed term reads (the first, then the further ones; model.md
+    /// §3, "Several delays"): a chain of stages per term and component.
+    pub(crate) fn delayed_components_of_terms(&self, t: f64) -> Vec<(f64, Vec<usize>)> {
+        let a1d = self.coefficients().a1d(t);
+        let n = self.dims().0.value();
+        std::iter::once((
+            self.delay(),
+            delayed_components(n, |i, k| a1d[(i, k)], self.a2().terms()),
+        ))
+        .chain(self.extra.iter().map(|e| {
+            (
+                e.delay,
+                delayed_components(n, |i, k| e.a1d[(i, k)], e.a2.terms()),
+            )
+        }))
+        .collect()
     }
 
     /// The further delayed terms' part of the drift, `Σ_i a1d_i zd_i + a2_i ⊗ (z, zd_i)`
