@@ -257,11 +257,11 @@ pub struct FitArgs {
     /// autocorrelations (model.md §11).
     #[arg(long)]
     pub residuals: bool,
-    /// Also fit the model without the delayed term of TERM (`h`, the default: `a_delay`;
-    /// `h2`, ..: a `[[model.delayed]]` term's) set to zero (the names only it held dropped)
+    /// Also fit the model without the delayed term of TERM (`--without-delay` or
+    /// `--without-delay=h`: `a_delay`; `--without-delay=h2`, ..: a `[[model.delayed]]` term's) set to zero (the names only it held dropped)
     /// and report its criteria and the likelihood-ratio statistic of the term (model.md
     /// §9 "Model choice").
-    #[arg(long, value_name = "TERM", num_args = 0..=1, default_missing_value = "h", require_equals = false)]
+    #[arg(long, value_name = "TERM", num_args = 0..=1, default_missing_value = "h", require_equals = true)]
     pub without_delay: Option<String>,
 }
 

@@ -227,6 +227,11 @@ impl Scenario {
                 .at_delay(tdfilter::studies::fit::DelayKind::Input, tau)
                 .map_err(scenario_error)?;
         }
+        for &(i, h) in &set.further {
+            problem = problem
+                .at_delay(tdfilter::studies::fit::DelayKind::Further(i), h)
+                .map_err(scenario_error)?;
+        }
         Ok((problem, set.values, set.delay))
     }
 }
@@ -237,6 +242,8 @@ struct Set {
     values: Vec<f64>,
     delay: Option<f64>,
     input_delay: Option<f64>,
+    /// The further state delays (`delay2`, .. of a fit's params, model.md §3).
+    further: Vec<(usize, f64)>,
 }
 
 /// `set=`: a mapping of names to values (`{"a": 0.2}`, a fit's `params`): the constants'
@@ -247,6 +254,7 @@ fn constants_of(set: Option<&Bound<'_, PyAny>>) -> PyResult<Set> {
         values: Vec::new(),
         delay: None,
         input_delay: None,
+        further: Vec::new(),
     };
     let Some(set) = set else {
         return Ok(out);
@@ -269,6 +277,13 @@ fn constants_of(set: Option<&Bound<'_, PyAny>>) -> PyResult<Set> {
         match k.as_str() {
             "delay" => out.delay = Some(v),
             "input_delay" => out.input_delay = Some(v),
+            // a fit's `delay2`, `delay3`, ..: its further state delays
+            name if name.starts_with("delay")
+                && let Some(tdfilter::studies::fit::DelayKind::Further(i)) =
+                    tdfilter::studies::fit::DelayKind::parse_name(name) =>
+            {
+                out.further.push((i, v));
+            }
             _ => {
                 out.constants.push(k.parse().map_err(scenario_error)?);
                 out.values.push(v);

@@ -38,6 +38,9 @@ def test_a_mapping_of_delays_profiles_them_jointly(two_delays):
     assert len(d["joint"]["delay2s"]) == 5 and len(d["joint"]["delays"]) == 3
     # the fitted model carries both delays: its own fit at them holds the same likelihood
     best = (d["delay"]["grid_best"]["delay"], d["delay2"]["grid_best"]["delay"])
+    # a fit's params set every value it found, the second delay included
+    res = s.residuals(t, y, set=fit.params)
+    assert res is not None
     saved = tomllib.loads(fit.model.to_toml())
     assert (saved["model"]["delay"], saved["model"]["delayed"][0]["delay"]) == best
 

@@ -98,7 +98,15 @@ impl Validated {
         let steps = self.run.horizon_steps()?;
         let n = self.run.substeps;
         let inner_steps = steps.saturating_mul(n);
-        let states = self.run.delays.state.min(inner_steps) as u128 + 1;
+        // the longest state delay sets the history (model.md §3, "Several delays")
+        let dt_inner = self.run.dt / n as f64;
+        let longest = self
+            .model
+            .state_delays()
+            .into_iter()
+            .map(|h| (h / dt_inner).round() as usize)
+            .fold(self.run.delays.state, usize::max);
+        let states = longest.min(inner_steps) as u128 + 1;
         let input = crate::estimators::input_history_bytes(
             &self.model,
             self.grid().integration(n)?,

@@ -461,3 +461,61 @@ fn the_ekf_of_two_delays_reaches_its_periodic_steady_state() {
         );
     }
 }
+
+/// The test of a joint profile's first delayed term when the second delay is held at one
+/// candidate: the null is the model without the term, maximised at the second delay's
+/// candidate (not at the first's best value), and the χ² law is approximate since the
+/// removed term's delay was profiled. A fit's saved model holds that candidate too.
+#[test]
+fn the_test_of_a_joint_profiles_term_and_its_saved_model_hold_the_second_delays_candidate() {
+    use tdfilter::io::scenario::Scenario;
+    use tdfilter::run::Record;
+    use tdfilter::studies::fit::{DelayKind, FitRequest, Fitted, candidates};
+    use tdfilter::{Estimator, EstimatorSpec};
+    let text = TWO_DELAYS.replace("horizon  = 99.95", "horizon  = 49.95");
+    let v = Scenario::from_toml(&text).unwrap().validate().unwrap();
+    let record = Record::simulated(&v, 5).unwrap();
+    let request = FitRequest {
+        constants: ["b", "c"].iter().map(|c| c.parse().unwrap()).collect(),
+        delays: vec![
+            (DelayKind::State, candidates(0.3, 0.5, 0.1, 0.05).unwrap()),
+            (DelayKind::Further(0), vec![1.6]),
+        ],
+        without_delay: Some(DelayKind::State),
+        ..FitRequest::default()
+    };
+    let fit = request
+        .prepare(&v, record, EstimatorSpec::new(Estimator::Ekf, 0))
+        .unwrap();
+    let fitted = fit.run().unwrap();
+    let Fitted::Joint(joint) = &fitted else {
+        panic!("two delays profile jointly")
+    };
+    let test = joint.without_delay.as_ref().unwrap();
+    let null = fit
+        .problem()
+        .without_delayed_term(DelayKind::State)
+        .unwrap()
+        .profiling(DelayKind::Further(0))
+        .unwrap()
+        .maximise(1.6)
+        .unwrap();
+    assert_eq!(test.loglik, null.evaluation.loglik);
+    assert!(test.approximate);
+    let model = fit.model(&fitted);
+    assert_eq!(model.further_delays, [(0, 1.6)]);
+}
+
+/// A further delay that is not a whole number of steps is refused when the scenario is
+/// read, naming where it stands.
+#[test]
+fn a_further_delay_between_grid_points_is_refused_by_its_field() {
+    use tdfilter::io::scenario::Scenario;
+    let text = TWO_DELAYS.replace("delay   = 1.5", "delay   = 1.53");
+    let err = Scenario::from_toml(&text)
+        .unwrap()
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("model.delayed[0].delay"), "{err}");
+}

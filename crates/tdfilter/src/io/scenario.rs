@@ -470,6 +470,15 @@ impl Scenario {
                 },
                 other => other,
             })?;
+        // every further state delay a whole number of steps, named where it stands
+        for (i, term) in model.extra_delays.iter().enumerate() {
+            crate::model::delay_steps(term.delay, r.dt / substeps as f64).map_err(|e| {
+                Error::Invalid {
+                    what: format!("model.delayed[{i}].delay"),
+                    message: e.to_string(),
+                }
+            })?;
+        }
         let steps = match r.horizon {
             None => None,
             Some(horizon) => {

@@ -117,7 +117,7 @@ pub fn integration_steps(
                     if i == 0 {
                         "h".to_owned()
                     } else {
-                        format!("h{}", i + 1)
+                        format!("h{} (model.delayed[{}].delay)", i + 1, i - 1)
                     },
                     Num(delays[i]),
                     Num(dt / n as f64)

@@ -173,10 +173,12 @@ impl Fit {
             let report = Report {
                 profiled: second,
                 delays: joint.second_delays.clone(),
+                delay: joint.second_delay.clone(),
                 ..joint.report.clone()
             };
             let mut test = report.test_delay(&without, term)?;
-            test.approximate = true;
+            // the removed term's delay is not identified under the null where it was profiled
+            test.approximate = self.delays.len() > 1;
             return Ok(test);
         }
         let mut test = joint
@@ -304,8 +306,10 @@ impl Fit {
         let profiled = best(&report.delay).or_else(|| self.delays.first().copied());
         let mut found: Vec<(DelayKind, f64)> =
             profiled.map(|v| (self.kind(), v)).into_iter().collect();
+        // a joint profile's second delay: its best candidate, or the one candidate it held
         if let Fitted::Joint(joint) = fitted
-            && let Some(v) = best(&joint.second_delay)
+            && let Some(v) =
+                best(&joint.second_delay).or_else(|| joint.second_delays.first().copied())
         {
             found.push((joint.second, v));
         }
