@@ -222,7 +222,7 @@ pub fn run(args: &FitArgs) -> Result<()> {
     Ok(())
 }
 
-/// `--delay [NAME=]SPEC`: the delay it names (`h` without a name) and its candidates' text.
+/// `--delay [NAME=]CANDIDATES`: the delay it names (`h` without a name) and its candidates' text.
 fn named_delay(text: &str) -> Result<(DelayKind, &str)> {
     match text.split_once('=') {
         None => Ok((DelayKind::State, text)),

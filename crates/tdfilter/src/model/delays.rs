@@ -47,37 +47,6 @@ where
     }
 }
 
-/// The lag of a state delay `h` on a grid of step `dt` (model.md §4, "A state delay
-/// between grid points"): `h = (d + f) dt` with `d >= 1` whole steps and `f ∈ [0, 1)`,
-/// and `z(t_k - h)` read as `(1 - f) z_{k-d} + f z_{k-d-1}` — the reads `[(d, 1)]` for a
-/// whole number of steps ([`delay_steps`]: within `1e-9` relative), `[(d, 1 - f), (d + 1,
-/// f)]` otherwise (exact as `dt → 0`). An error for `h < dt`.
-pub fn state_delay_reads(h: f64, dt: f64) -> Result<Vec<(usize, f64)>> {
-    if !(h.is_finite() && h > 0.0) {
-        return Err(Error::NotPositive {
-            what: "delay".into(),
-            value: h,
-        });
-    }
-    if let Ok(d) = delay_steps(h, dt) {
-        return Ok(vec![(d, 1.0)]);
-    }
-    let (d, f) = dead_time_steps(h, dt).map_err(|_| Error::DelayNotWholeSteps {
-        delay: h,
-        dt,
-        ratio: h / dt,
-    })?;
-    if d == 0 {
-        return Err(Error::Invalid {
-            what: "delay".into(),
-            message: format!(
-                "{h} is shorter than one step dt = {dt}: a state delay must be at least one step"
-            ),
-        });
-    }
-    Ok(vec![(d, 1.0 - f), (d + 1, f)])
-}
-
 /// A model's delays, in time units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Delays {

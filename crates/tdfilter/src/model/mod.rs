@@ -23,7 +23,7 @@ mod simulate;
 mod system;
 
 pub use coefficients::*;
-pub use delays::{DelaySteps, Delays, ExtraDelay, state_delay_reads};
+pub use delays::{DelaySteps, Delays, ExtraDelay};
 pub use exact::ExactTransition;
 pub use extended::*;
 pub use grid::*;

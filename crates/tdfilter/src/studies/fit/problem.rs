@@ -206,11 +206,6 @@ impl Problem {
         delay_of(&self.system, self.profiled)
     }
 
-    /// The system's value of the delay `kind`.
-    pub fn delay_value(&self, kind: DelayKind) -> f64 {
-        delay_of(&self.system, kind)
-    }
-
     /// Where the optimiser starts: a parameter at its prior mean, a scale at 1, an intensity
     /// at the system's value (1 unless given).
     pub fn start(&self) -> Vec<f64> {
