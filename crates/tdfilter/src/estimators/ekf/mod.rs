@@ -568,7 +568,9 @@ where
             zd.fill(0.0);
         }
         for read in &self.reads {
-            let slot = (oldest + d - read.age) % d;
+            // `oldest < d`, so `oldest + d − age < 2 d`: one subtraction for the `mod d`
+            let slot = oldest + d - read.age;
+            let slot = if slot >= d { slot - d } else { slot };
             let lag = &self.lags[slot * r..(slot + 1) * r];
             let zd = &mut self.zd[read.term];
             for (c, &comp) in self.delayed.iter().enumerate() {

@@ -5,15 +5,17 @@ use super::*;
 
 impl Problem {
     /// The standard errors, intervals, correlations and boundaries at the optimum `u`
-    /// (internal coordinates) from the Hessian of `−ℓ` there.
+    /// (internal coordinates) from the Hessian of `−ℓ` there; `diagonal`, where given,
+    /// the values of `−ℓ` at `u ± h_i e_i` already taken (at these steps `h_i`, by
+    /// [`Problem::maximise_near`]'s last gradient).
     #[cfg(feature = "optimise")]
     pub(super) fn observed_information(
         &self,
         delay: f64,
         u: &[f64],
-        values: Vec<f64>,
-        evaluation: Evaluation,
+        (values, evaluation): (Vec<f64>, Evaluation),
         refused: (usize, Option<String>),
+        diagonal: Option<&[(f64, f64)]>,
     ) -> Mle {
         let p = u.len();
         let l0 = evaluation.loglik;
@@ -37,7 +39,11 @@ impl Problem {
                 ));
                 continue;
             }
-            match (f(&[(i, h[i])]), f(&[(i, -h[i])])) {
+            let sides = match diagonal.and_then(|d| d.get(i)) {
+                Some(&(a, b)) => (Ok(a), Ok(b)),
+                None => (f(&[(i, h[i])]), f(&[(i, -h[i])])),
+            };
+            match sides {
                 (Ok(a), Ok(b)) => hess[(i, i)] = (a - 2.0 * -l0 + b) / (h[i] * h[i]),
                 (Err(e), _) | (_, Err(e)) => {
                     boundary[i] = Some(format!(

@@ -156,6 +156,7 @@ impl Problem {
         )?;
         at.cancel = self.cancel.clone();
         at.counters = self.counters.clone();
+        at.no_signal_memo = self.no_signal_memo.clone();
         at.profiled = self.profiled;
         Ok(at)
     }
@@ -192,25 +193,21 @@ impl Problem {
         // too ([`Problem::profile`]): (h, τ) and the first one's reason
         let mut holes: Vec<(f64, f64)> = Vec::new();
         let mut first_hole: Option<String> = None;
-        // the rows in parallel (each a warm-started profile, itself parallel within): the
-        // result does not depend on the number of threads
+        // the rows in turn, each cell started from the optimum at its neighbour in the
+        // row before (the first row a warm-started profile), the cells of a row in
+        // parallel: the result does not depend on the number of threads
         type Row = Vec<(f64, Result<Mle>)>;
-        let row_profile = |tau: f64| -> Result<Row> {
+        let mut all_rows: Vec<Row> = Vec::with_capacity(input_delays.len());
+        for &tau in input_delays {
             self.check_cancel()?;
-            self.at_delay(second, tau)?.profile(delays)
-        };
-        #[cfg(feature = "parallel")]
-        let all_rows: Vec<Result<Row>> = {
-            use rayon::prelude::*;
-            input_delays
-                .par_iter()
-                .map(|&tau| row_profile(tau))
-                .collect()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let all_rows: Vec<Result<Row>> = input_delays.iter().map(|&tau| row_profile(tau)).collect();
+            let at = self.at_delay(second, tau)?;
+            let row = match all_rows.last() {
+                Some(previous) => at.profile_from(delays, previous)?,
+                None => at.profile(delays)?,
+            };
+            all_rows.push(row);
+        }
         for (i, (&tau, points)) in input_delays.iter().zip(all_rows).enumerate() {
-            let points = points?;
             for (h, r) in &points {
                 if let Err(e) = r {
                     if matches!(e, Error::Cancelled) {

@@ -104,11 +104,34 @@ impl Problem {
     /// the no-signal density the estimators' `ℓ` is relative to (model.md §9). Added to
     /// it, `ℓ` is the log-density of the samples themselves, comparable between noise
     /// scales (docs/identification.md).
+    /// The total is remembered by `obs_b` and `burn` (the record and `dt` are the
+    /// problem's), so that an optimiser that leaves the noise alone sums the record once.
     pub(super) fn no_signal(&self, obs_b: &DMatrix<f64>, dt: f64, burn: usize) -> Result<f64> {
+        let key = |total| NoSignalKey {
+            obs_b: obs_b.iter().map(|v| v.to_bits()).collect(),
+            shape: obs_b.shape(),
+            dt: dt.to_bits(),
+            burn,
+            total,
+        };
+        let probe = key(0.0);
+        let known = |memo: &[NoSignalKey]| memo.iter().find(|k| k.same_as(&probe)).map(|k| k.total);
+        if let Some(total) = self.no_signal_memo.lock().ok().and_then(|m| known(&m)) {
+            return Ok(total);
+        }
         let no_signal = NoSignal::new(obs_b, dt)?;
+        let m = obs_b.nrows();
+        let mut scratch = [nalgebra::DVector::zeros(m), nalgebra::DVector::zeros(m)];
         let mut total = 0.0;
         for y in self.record.samples().skip(burn) {
-            total += no_signal.density(y)?;
+            total += no_signal.density_with(y, &mut scratch)?;
+        }
+        if let Ok(mut memo) = self.no_signal_memo.lock() {
+            // a fit of the noise makes a new key at every evaluation: keep the last few
+            if memo.len() >= NO_SIGNAL_MEMO {
+                memo.remove(0);
+            }
+            memo.push(key(total));
         }
         Ok(total)
     }
@@ -127,6 +150,26 @@ impl Problem {
             *term = no_signal.density(y)?;
         }
         Ok(terms)
+    }
+}
+
+/// How many of [`Problem::no_signal`]'s totals a problem remembers.
+const NO_SIGNAL_MEMO: usize = 4;
+
+/// One remembered [`Problem::no_signal`] total and what it was taken at (bit for bit).
+#[derive(Debug, Clone)]
+pub(super) struct NoSignalKey {
+    obs_b: Vec<u64>,
+    shape: (usize, usize),
+    dt: u64,
+    burn: usize,
+    total: f64,
+}
+
+impl NoSignalKey {
+    fn same_as(&self, other: &Self) -> bool {
+        (self.shape, self.dt, self.burn) == (other.shape, other.dt, other.burn)
+            && self.obs_b == other.obs_b
     }
 }
 
@@ -154,7 +197,20 @@ impl Gaussian {
     }
 
     fn log_density(&self, y: &nalgebra::DVector<f64>) -> f64 {
-        let quad = y.dot(&self.chol.solve(y));
+        let mut solved = y.clone();
+        self.log_density_with(y, &mut solved)
+    }
+
+    /// [`Gaussian::log_density`] solving in `solved` (of `y`'s length), which it
+    /// overwrites: the same arithmetic without an allocation.
+    fn log_density_with(
+        &self,
+        y: &nalgebra::DVector<f64>,
+        solved: &mut nalgebra::DVector<f64>,
+    ) -> f64 {
+        solved.copy_from(y);
+        self.chol.solve_mut(solved);
+        let quad = y.dot(solved);
         -0.5 * (quad + self.logdet + y.len() as f64 * (2.0 * std::f64::consts::PI).ln())
     }
 }
@@ -167,10 +223,23 @@ impl NoSignal {
     }
 
     fn density(&self, y: &[f64]) -> Result<f64> {
+        let mut scratch = [
+            nalgebra::DVector::zeros(y.len()),
+            nalgebra::DVector::zeros(y.len()),
+        ];
+        self.density_with(y, &mut scratch)
+    }
+
+    /// [`NoSignal::density`] with `scratch` (two vectors of `y`'s length: its copy and
+    /// the solve's), so that a complete sample allocates nothing.
+    fn density_with(
+        &self,
+        y: &[f64],
+        [copy, solved]: &mut [nalgebra::DVector<f64>; 2],
+    ) -> Result<f64> {
         if crate::estimators::is_complete(y) {
-            return Ok(self
-                .complete
-                .log_density(&nalgebra::DVector::from_column_slice(y)));
+            copy.copy_from_slice(y);
+            return Ok(self.complete.log_density_with(copy, solved));
         }
         let observed: Vec<usize> = (0..y.len()).filter(|&i| !y[i].is_nan()).collect();
         if observed.is_empty() {

@@ -193,7 +193,7 @@ impl Problem {
 
     /// Constant `i`'s standard error in `m` in the optimiser's coordinates (the delta
     /// method's `se / v` for a scale or an intensity).
-    fn work_se(&self, m: &Mle, i: usize) -> Option<f64> {
+    pub(super) fn work_se(&self, m: &Mle, i: usize) -> Option<f64> {
         m.se[i].map(|s| if self.positive[i] { s / m.values[i] } else { s })
     }
 

@@ -146,6 +146,11 @@ pub struct Problem {
     /// made from this one (a joint profile's rows, the model without the delayed term),
     /// so that they count in its totals and its progress.
     counters: std::sync::Arc<Counters>,
+    /// [`Problem::no_signal`]'s totals so far, by the observation noise and the burn-in
+    /// they were taken at: the record is the same for the problems made from this one,
+    /// which share it, and most fits leave the noise alone, so the sum over the record is
+    /// taken once rather than at every evaluation.
+    no_signal_memo: std::sync::Arc<std::sync::Mutex<Vec<NoSignalKey>>>,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Which delay "the delay" of the profile is: the state delay `h` (the default), the
     /// input's dead time `τ` (model.md §12) or a further state delay (model.md §3).

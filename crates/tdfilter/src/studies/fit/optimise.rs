@@ -50,6 +50,21 @@ impl Mle {
     }
 }
 
+/// What [`Problem::maximise_near`] knows at a point: `−ℓ`, the gradient of `ℓ`, and `−ℓ`
+/// at the gradient's points `u ± h_i e_i`.
+#[cfg(feature = "optimise")]
+type Ascent = (f64, nalgebra::DVector<f64>, Vec<(f64, f64)>);
+
+/// [`Problem::maximise_near`]'s convergence: the predicted gain in `ℓ` of the next
+/// Newton step, far below the simplex's tolerance.
+const NEWTON_GAIN: f64 = 1e-9;
+
+/// [`Problem::maximise_near`]'s most Newton steps before the simplex takes over.
+const NEWTON_STEPS: usize = 12;
+
+/// [`Problem::maximise_near`]'s halvings of a step that does not raise `ℓ`.
+const NEWTON_HALVINGS: usize = 4;
+
 #[cfg(feature = "optimise")]
 pub(super) struct Cost<'a> {
     problem: &'a Problem,
@@ -57,6 +72,13 @@ pub(super) struct Cost<'a> {
     /// Evaluations refused or diverged, and the first one's message.
     refused: AtomicUsize,
     first_refusal: std::sync::Mutex<Option<String>>,
+    /// The calls so far, the vertices of the first simplex, and whether any point was
+    /// accepted: once every vertex of the first simplex is refused (a neighbour's optimum
+    /// where this delay's model is not stationary, say), the simplex only shrinks about
+    /// refused points, and its further points are taken as refused without a run.
+    calls: AtomicUsize,
+    vertices: usize,
+    accepted: std::sync::atomic::AtomicBool,
 }
 
 #[cfg(feature = "optimise")]
@@ -70,8 +92,16 @@ impl argmin::core::CostFunction for &Cost<'_> {
         // every point is infinitely unlikely without a run (argmin's Nelder–Mead unwraps
         // the cost of its first simplex, so an error there would be a panic): the simplex
         // stops at once, and `nelder_mead` reports the cancellation.
+        if self.calls.fetch_add(1, Ordering::Relaxed) >= self.vertices
+            && !self.accepted.load(Ordering::Relaxed)
+        {
+            return Ok(f64::INFINITY);
+        }
         let refusal = match self.problem.neg_loglik(self.delay, u) {
-            Ok(cost) => return Ok(cost),
+            Ok(cost) => {
+                self.accepted.store(true, Ordering::Relaxed);
+                return Ok(cost);
+            }
             Err(Error::Cancelled) => return Ok(f64::INFINITY),
             Err(e) => e.to_string(),
         };
@@ -126,6 +156,151 @@ impl Problem {
         }
     }
 
+    /// [`Problem::maximise`] at `delay` from a neighbouring candidate's optimum
+    /// `neighbour` (a joint profile's cell from the cell next to it): Newton's ascent in
+    /// the optimiser's coordinates with the neighbour's covariance `V` (its observed
+    /// information's inverse) for the Hessian's, `u ← u + V ∇ℓ(u)`, the gradient by
+    /// central differences (the steps of [`Problem::observed_information`]), until the
+    /// step's predicted gain `½ ∇ℓᵀ V ∇ℓ` is below [`NEWTON_GAIN`]; then the observed
+    /// information there, as [`Problem::maximise`] ends. Where the likelihood is nearly
+    /// Gaussian in the constants (a long record) and the neighbour's curvature nearly this
+    /// candidate's, each step cuts the distance to the optimum by their difference, so a
+    /// handful of gradients replace the simplex's hundreds of evaluations. Where it cannot
+    /// go on — the neighbour has no full covariance, a step is refused or does not raise
+    /// `ℓ` after [`NEWTON_HALVINGS`] halvings, or [`NEWTON_STEPS`] pass — the simplex
+    /// takes over from the best point reached ([`Problem::maximise_from`]).
+    pub fn maximise_near(&self, delay: f64, neighbour: &Mle) -> Result<Mle> {
+        #[cfg(feature = "optimise")]
+        if let Some(mut u) = self.newton_start(neighbour) {
+            let mut v = self.work_covariance(neighbour);
+            let mut at = self.ascent_at(delay, u.as_slice(), None)?;
+            for _ in 0..NEWTON_STEPS {
+                let Some((f0, g, sides)) = at.clone() else {
+                    break;
+                };
+                let step = &v * &g;
+                let gain = 0.5 * g.dot(&step);
+                if !gain.is_finite() || gain < 0.0 {
+                    break;
+                }
+                if gain < NEWTON_GAIN {
+                    let values = self.to_values(u.as_slice());
+                    let evaluation = self.loglik(delay, &values)?;
+                    let mle = self.observed_information(
+                        delay,
+                        u.as_slice(),
+                        (values, evaluation),
+                        (0, None),
+                        Some(&sides),
+                    );
+                    self.check_cancel()?;
+                    return Ok(mle);
+                }
+                // the step, halved until it raises ℓ
+                let mut taken = None;
+                let mut t = 1.0;
+                for _ in 0..=NEWTON_HALVINGS {
+                    let y = &u + &step * t;
+                    match self.neg_loglik(delay, y.as_slice()) {
+                        Ok(fy) if fy < f0 => {
+                            taken = Some((y, fy));
+                            break;
+                        }
+                        Err(Error::Cancelled) => return Err(Error::Cancelled),
+                        _ => t *= 0.5,
+                    }
+                }
+                let Some((y, fy)) = taken else { break };
+                let next = self.ascent_at(delay, y.as_slice(), Some(fy))?;
+                let Some((_, g_next, _)) = &next else { break };
+                // BFGS's update of the inverse Hessian of −ℓ from the step s and the
+                // change of its gradient −(g_next − g)
+                let s = &y - &u;
+                let dg = &g - g_next;
+                let sy = s.dot(&dg);
+                if sy > 0.0 {
+                    let rho = 1.0 / sy;
+                    let i = DMatrix::<f64>::identity(s.len(), s.len());
+                    let left = &i - (&s * dg.transpose()) * rho;
+                    v = &left * &v * left.transpose() + (&s * s.transpose()) * rho;
+                }
+                u = y;
+                at = next;
+            }
+            if at.is_some() {
+                return self.maximise_from(delay, Some(&self.to_values(u.as_slice())));
+            }
+        }
+        self.maximise_from(delay, Some(&neighbour.values))
+    }
+
+    /// `−ℓ` at `u` (the optimiser's coordinates; `known` where it was taken), the gradient
+    /// of `ℓ` there by central differences (the steps of
+    /// [`Problem::observed_information`]) and the values of `−ℓ` it took, at `u ± h_i e_i`;
+    /// `None` where the estimator refuses one of the points.
+    #[cfg(feature = "optimise")]
+    fn ascent_at(&self, delay: f64, u: &[f64], known: Option<f64>) -> Result<Option<Ascent>> {
+        let refused = |r: Result<f64>| match r {
+            Ok(v) => Ok(Some(v)),
+            Err(Error::Cancelled) => Err(Error::Cancelled),
+            Err(_) => Ok(None),
+        };
+        let f0 = match known {
+            Some(f0) => f0,
+            None => match refused(self.neg_loglik(delay, u))? {
+                Some(f0) => f0,
+                None => return Ok(None),
+            },
+        };
+        let mut g = nalgebra::DVector::zeros(u.len());
+        let mut sides = Vec::with_capacity(u.len());
+        let mut y = u.to_vec();
+        for i in 0..u.len() {
+            let h = 1e-4 * u[i].abs().max(1.0);
+            y[i] = u[i] + h;
+            let a = refused(self.neg_loglik(delay, &y))?;
+            y[i] = u[i] - h;
+            let b = refused(self.neg_loglik(delay, &y))?;
+            y[i] = u[i];
+            let (Some(a), Some(b)) = (a, b) else {
+                return Ok(None);
+            };
+            g[i] = -(a - b) / (2.0 * h);
+            sides.push((a, b));
+        }
+        Ok(Some((f0, g, sides)))
+    }
+
+    /// Where [`Problem::maximise_near`] starts: the neighbour's optimum in the optimiser's
+    /// coordinates, if it has a full covariance there (every constant a standard error,
+    /// none on an edge, a likelihood that is not a Monte Carlo estimate).
+    #[cfg(feature = "optimise")]
+    fn newton_start(&self, m: &Mle) -> Option<nalgebra::DVector<f64>> {
+        let full = m.values.len() == self.constants.len()
+            && !m.noisy
+            && m.se.iter().all(Option::is_some)
+            && m.boundary.iter().all(Option::is_none)
+            && m.correlation
+                .as_ref()
+                .is_some_and(|c| c.iter().all(|v| v.is_finite()));
+        full.then(|| nalgebra::DVector::from_vec(self.to_internal(&m.values)))
+    }
+
+    /// The covariance of `m`'s constants in the optimiser's coordinates, from its
+    /// standard errors (the delta method undone) and correlations.
+    #[cfg(feature = "optimise")]
+    fn work_covariance(&self, m: &Mle) -> DMatrix<f64> {
+        let p = m.values.len();
+        let su: Vec<f64> = (0..p)
+            .map(|i| self.work_se(m, i).unwrap_or(f64::NAN))
+            .collect();
+        let corr = m
+            .correlation
+            .clone()
+            .unwrap_or_else(|| DMatrix::identity(p, p));
+        DMatrix::from_fn(p, p, |i, j| corr[(i, j)] * su[i] * su[j])
+    }
+
     /// The optimiser's coordinates `u` of constants `x`: `ln x` for a scale or an intensity.
     #[cfg(feature = "optimise")]
     pub(super) fn to_internal(&self, x: &[f64]) -> Vec<f64> {
@@ -162,6 +337,9 @@ impl Problem {
             delay,
             refused: AtomicUsize::new(0),
             first_refusal: std::sync::Mutex::new(None),
+            calls: AtomicUsize::new(0),
+            vertices: u0.len() + 1,
+            accepted: std::sync::atomic::AtomicBool::new(false),
         };
         let p = u0.len();
         let mut simplex = vec![u0.clone()];
@@ -199,7 +377,7 @@ impl Problem {
             cost.refused.load(Ordering::Relaxed),
             cost.first_refusal.lock().ok().and_then(|g| g.clone()),
         );
-        let mle = self.observed_information(delay, &best, values, evaluation, refused);
+        let mle = self.observed_information(delay, &best, (values, evaluation), refused, None);
         // an interrupt during the Hessian's evaluations is not a boundary
         self.check_cancel()?;
         Ok(mle)

@@ -126,6 +126,7 @@ impl Problem {
             parameters,
             n,
             counters: std::sync::Arc::default(),
+            no_signal_memo: std::sync::Arc::default(),
             cancel: None,
             profiled: DelayKind::State,
         })
@@ -311,6 +312,7 @@ impl Problem {
         )?;
         problem.cancel = self.cancel.clone();
         problem.counters = self.counters.clone();
+        problem.no_signal_memo = self.no_signal_memo.clone();
         // the null model profiles the same delay (not identified there when it is the term's)
         problem.profiled = self.profiled;
         Ok(problem)

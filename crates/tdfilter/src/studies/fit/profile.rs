@@ -64,6 +64,39 @@ impl Problem {
         self.profile_consistent(points)
     }
 
+    /// The profile over `delays` with each candidate's optimiser started from the optimum
+    /// at the same candidate of `previous` (the neighbouring row of a joint profile, at
+    /// the next candidate of the other delay) by [`Problem::maximise_near`], in parallel
+    /// with the `parallel` feature; a candidate with no optimum there, or whose start
+    /// fails, is started from [`Problem::start`]. Then made consistent along the row as
+    /// [`Problem::profile`] is. The result does not depend on the number of threads.
+    pub fn profile_from(
+        &self,
+        delays: &[f64],
+        previous: &[(f64, Result<Mle>)],
+    ) -> Result<Vec<(f64, Result<Mle>)>> {
+        let one = |(j, &d): (usize, &f64)| {
+            let near = previous.get(j).and_then(|(_, r)| r.as_ref().ok());
+            let mut mle = match near {
+                Some(m) => self.maximise_near(d, m),
+                None => self.maximise_from(d, None),
+            };
+            if near.is_some() && matches!(&mle, Err(e) if !matches!(e, Error::Cancelled)) {
+                mle = self.maximise_from(d, None);
+            }
+            self.counters.candidates.fetch_add(1, Ordering::Relaxed);
+            (d, mle)
+        };
+        #[cfg(feature = "parallel")]
+        let points = {
+            use rayon::prelude::*;
+            delays.par_iter().enumerate().map(one).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let points = delays.iter().enumerate().map(one).collect();
+        self.profile_consistent(points)
+    }
+
     /// The profile made the maximum over the modes its candidates found (model.md §9,
     /// "The profile over several modes"): a profile is `ℓ_p(h_i) = max_θ ℓ(h_i, θ)`, so
     /// it holds `ℓ_p(h_i) ≥ ℓ(h_i, θ̂(h_j))` for every other candidate `j`. Where a
