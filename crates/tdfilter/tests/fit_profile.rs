@@ -80,3 +80,91 @@ fn a_warm_started_profile_is_the_same_whatever_the_thread_count_and_finds_the_co
         );
     }
 }
+
+/// The ENSO model with two delays (examples/elnino-two-delays.toml) simulated at a = 0.2,
+/// b = −0.3 (h = 1), c = −0.15 (h2 = 6) for 2,000 months, `a, b, c` to fit.
+fn two_delay_problem() -> Problem {
+    let text = include_str!("../../../examples/elnino-two-delays.toml")
+        .replace("horizon = 731.0", "horizon = 1999.0")
+        .replace(
+            "history = [0.0]",
+            "history = [0.0]\nparameters = { a = 0.2, b = -0.3, c = -0.15 }",
+        );
+    let scenario = Scenario::from_toml(&text).unwrap();
+    let v = scenario.validate().unwrap();
+    let record = Record::simulated(&v, 5).unwrap();
+    let constants: Vec<FittedConstant> =
+        ["a", "b", "c"].iter().map(|c| c.parse().unwrap()).collect();
+    Problem::from_case(&v, record, EstimatorSpec::new(Estimator::Ekf, 0), constants).unwrap()
+}
+
+#[test]
+fn newtons_climb_from_a_neighbours_optimum_reaches_the_simplexs_optimum_in_fewer_evaluations() {
+    use tdfilter::studies::fit::DelayKind;
+    let p = two_delay_problem();
+    let at = |h2: f64| p.at_delay(DelayKind::Further(0), h2).unwrap();
+    let neighbour = at(6.0).maximise(1.0).unwrap();
+    assert!(p.has_full_covariance(&neighbour));
+    for h2 in [7.0, 9.0] {
+        let cell = at(h2);
+        let e0 = p.evaluations();
+        let near = cell
+            .maximise_near(1.0, &neighbour, Some(&neighbour))
+            .unwrap();
+        let e1 = p.evaluations();
+        let cold = cell.maximise(1.0).unwrap();
+        let e2 = p.evaluations();
+        // at least the simplex's optimum (which stops at a spread of 1e-7 in ℓ), a small
+        // fraction of a standard error from it, with the same information
+        assert!(
+            near.evaluation.loglik >= cold.evaluation.loglik - 1e-7,
+            "h2 = {h2}: {} against {}",
+            near.evaluation.loglik,
+            cold.evaluation.loglik
+        );
+        for i in 0..3 {
+            let se = cold.se[i].unwrap();
+            assert!(
+                (near.values[i] - cold.values[i]).abs() < 0.01 * se,
+                "h2 = {h2}, constant {i}"
+            );
+            let rel = (near.se[i].unwrap() - se).abs() / se;
+            assert!(
+                rel < 1e-3,
+                "h2 = {h2}, constant {i}: se {} against {se}",
+                near.se[i].unwrap()
+            );
+        }
+        assert!(
+            e1 - e0 < e2 - e1,
+            "h2 = {h2}: {} evaluations against the simplex's {}",
+            e1 - e0,
+            e2 - e1
+        );
+    }
+    // without a curvature the simplex climbs, from the neighbour's optimum
+    let plain = at(7.0).maximise_near(1.0, &neighbour, None).unwrap();
+    let warm = at(7.0).maximise_from(1.0, Some(&neighbour.values)).unwrap();
+    assert_eq!(plain, warm);
+}
+
+#[cfg(feature = "parallel")]
+#[test]
+fn a_joint_profile_is_the_same_whatever_the_thread_count() {
+    use tdfilter::studies::fit::DelayKind;
+    let p = two_delay_problem();
+    let on = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            p.joint_profile(&[1.0, 2.0, 3.0], DelayKind::Further(0), &[5.0, 6.0, 7.0])
+                .unwrap()
+        })
+    };
+    let (one, two) = (on(1), on(2));
+    // bit-identity is the point: each cell's start is its neighbour row's optimum
+    assert_eq!(one.loglik, two.loglik);
+    assert_eq!(one.report.mle.values, two.report.mle.values);
+}

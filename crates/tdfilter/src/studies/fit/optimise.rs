@@ -62,8 +62,14 @@ const NEWTON_GAIN: f64 = 1e-9;
 /// [`Problem::maximise_near`]'s most Newton steps before the simplex takes over.
 const NEWTON_STEPS: usize = 12;
 
-/// [`Problem::maximise_near`]'s halvings of a step that does not raise `ℓ`.
-const NEWTON_HALVINGS: usize = 4;
+/// [`Problem::maximise_near`]'s halvings of a step that does not raise `ℓ` (down to
+/// `2^-12` of it, for a neighbour's curvature far from this candidate's).
+const NEWTON_HALVINGS: usize = 12;
+
+/// A predicted gain in `ℓ` below which a step that cannot raise `ℓ` means the optimum is
+/// reached to the rounding of the gradient's differences (`ℓ` within it of the optimum,
+/// far below what moves an interval).
+const NEWTON_FLAT: f64 = 1e-5;
 
 #[cfg(feature = "optimise")]
 pub(super) struct Cost<'a> {
@@ -158,21 +164,28 @@ impl Problem {
 
     /// [`Problem::maximise`] at `delay` from a neighbouring candidate's optimum
     /// `neighbour` (a joint profile's cell from the cell next to it): Newton's ascent in
-    /// the optimiser's coordinates with the neighbour's covariance `V` (its observed
-    /// information's inverse) for the Hessian's, `u ← u + V ∇ℓ(u)`, the gradient by
-    /// central differences (the steps of [`Problem::observed_information`]), until the
-    /// step's predicted gain `½ ∇ℓᵀ V ∇ℓ` is below [`NEWTON_GAIN`]; then the observed
-    /// information there, as [`Problem::maximise`] ends. Where the likelihood is nearly
-    /// Gaussian in the constants (a long record) and the neighbour's curvature nearly this
-    /// candidate's, each step cuts the distance to the optimum by their difference, so a
-    /// handful of gradients replace the simplex's hundreds of evaluations. Where it cannot
-    /// go on — the neighbour has no full covariance, a step is refused or does not raise
-    /// `ℓ` after [`NEWTON_HALVINGS`] halvings, or [`NEWTON_STEPS`] pass — the simplex
-    /// takes over from the best point reached ([`Problem::maximise_from`]).
-    pub fn maximise_near(&self, delay: f64, neighbour: &Mle) -> Result<Mle> {
+    /// the optimiser's coordinates with the covariance `V` of `curvature` (the inverse of
+    /// its observed information: the neighbour's, or the nearest candidate's with a full
+    /// one, [`Problem::has_full_covariance`]) for the inverse Hessian's, `u ← u + V ∇ℓ(u)`,
+    /// `V` updated by BFGS from each step's change of the gradient (central differences,
+    /// the steps of [`Problem::observed_information`]), until the step's predicted gain
+    /// `½ ∇ℓᵀ V ∇ℓ` is below [`NEWTON_GAIN`]; then the observed information there, its
+    /// diagonal the last gradient's points, as [`Problem::maximise`] ends. Where the
+    /// likelihood is nearly Gaussian in the constants (a long record) a handful of
+    /// gradients replace the simplex's hundred or more evaluations. Where it cannot go on
+    /// — no curvature given, a gradient's point refused, a step not raising `ℓ` after
+    /// [`NEWTON_HALVINGS`] halvings (unless its predicted gain is below [`NEWTON_FLAT`]:
+    /// the optimum is reached), or [`NEWTON_STEPS`] passed — the simplex takes over from
+    /// the best point reached ([`Problem::maximise_from`]).
+    pub fn maximise_near(
+        &self,
+        delay: f64,
+        neighbour: &Mle,
+        curvature: Option<&Mle>,
+    ) -> Result<Mle> {
         #[cfg(feature = "optimise")]
-        if let Some(mut u) = self.newton_start(neighbour) {
-            let mut v = self.work_covariance(neighbour);
+        if let Some((mut u, c)) = self.newton_start(neighbour).zip(curvature) {
+            let mut v = self.work_covariance(c);
             let mut at = self.ascent_at(delay, u.as_slice(), None)?;
             for _ in 0..NEWTON_STEPS {
                 let Some((f0, g, sides)) = at.clone() else {
@@ -184,35 +197,23 @@ impl Problem {
                     break;
                 }
                 if gain < NEWTON_GAIN {
-                    let values = self.to_values(u.as_slice());
-                    let evaluation = self.loglik(delay, &values)?;
-                    let mle = self.observed_information(
-                        delay,
-                        u.as_slice(),
-                        (values, evaluation),
-                        (0, None),
-                        Some(&sides),
-                    );
-                    self.check_cancel()?;
-                    return Ok(mle);
+                    return self.newton_optimum(delay, &u, &sides);
                 }
-                // the step, halved until it raises ℓ
-                let mut taken = None;
-                let mut t = 1.0;
-                for _ in 0..=NEWTON_HALVINGS {
-                    let y = &u + &step * t;
-                    match self.neg_loglik(delay, y.as_slice()) {
-                        Ok(fy) if fy < f0 => {
-                            taken = Some((y, fy));
-                            break;
-                        }
-                        Err(Error::Cancelled) => return Err(Error::Cancelled),
-                        _ => t *= 0.5,
+                // the step, halved until it raises ℓ; none does where the optimum is
+                // already reached to the gradient's rounding (the gain below
+                // [`NEWTON_FLAT`])
+                let Some((y, fy)) = self.raising_step(delay, &u, &step, f0)? else {
+                    if gain < NEWTON_FLAT {
+                        return self.newton_optimum(delay, &u, &sides);
                     }
-                }
-                let Some((y, fy)) = taken else { break };
+                    break;
+                };
                 let next = self.ascent_at(delay, y.as_slice(), Some(fy))?;
-                let Some((_, g_next, _)) = &next else { break };
+                let Some((_, g_next, _)) = &next else {
+                    // the simplex goes on from the better point
+                    u = y;
+                    break;
+                };
                 // BFGS's update of the inverse Hessian of −ℓ from the step s and the
                 // change of its gradient −(g_next − g)
                 let s = &y - &u;
@@ -232,6 +233,51 @@ impl Problem {
             }
         }
         self.maximise_from(delay, Some(&neighbour.values))
+    }
+
+    /// [`Problem::maximise_near`]'s end at its optimum `u`: the evaluation there and the
+    /// observed information, its diagonal `sides` (`−ℓ` at `u ± h_i e_i`, the last
+    /// gradient's points).
+    #[cfg(feature = "optimise")]
+    fn newton_optimum(
+        &self,
+        delay: f64,
+        u: &nalgebra::DVector<f64>,
+        sides: &[(f64, f64)],
+    ) -> Result<Mle> {
+        let values = self.to_values(u.as_slice());
+        let evaluation = self.loglik(delay, &values)?;
+        let mle = self.observed_information(
+            delay,
+            u.as_slice(),
+            (values, evaluation),
+            (0, None),
+            Some(sides),
+        );
+        self.check_cancel()?;
+        Ok(mle)
+    }
+
+    /// The first of `u + step`, `u + step / 2`, .. ([`NEWTON_HALVINGS`] halvings) whose
+    /// `−ℓ` is below `f0`, and that value; `None` if none is.
+    #[cfg(feature = "optimise")]
+    fn raising_step(
+        &self,
+        delay: f64,
+        u: &nalgebra::DVector<f64>,
+        step: &nalgebra::DVector<f64>,
+        f0: f64,
+    ) -> Result<Option<(nalgebra::DVector<f64>, f64)>> {
+        let mut t = 1.0;
+        for _ in 0..=NEWTON_HALVINGS {
+            let y = u + step * t;
+            match self.neg_loglik(delay, y.as_slice()) {
+                Ok(fy) if fy < f0 => return Ok(Some((y, fy))),
+                Err(Error::Cancelled) => return Err(Error::Cancelled),
+                _ => t *= 0.5,
+            }
+        }
+        Ok(None)
     }
 
     /// `−ℓ` at `u` (the optimiser's coordinates; `known` where it was taken), the gradient
@@ -272,18 +318,25 @@ impl Problem {
     }
 
     /// Where [`Problem::maximise_near`] starts: the neighbour's optimum in the optimiser's
-    /// coordinates, if it has a full covariance there (every constant a standard error,
-    /// none on an edge, a likelihood that is not a Monte Carlo estimate).
+    /// coordinates, if it is one of these constants (finite there, not a Monte Carlo
+    /// estimate).
     #[cfg(feature = "optimise")]
     fn newton_start(&self, m: &Mle) -> Option<nalgebra::DVector<f64>> {
-        let full = m.values.len() == self.constants.len()
+        let u = self.to_internal(&m.values);
+        (m.values.len() == self.constants.len() && !m.noisy && u.iter().all(|v| v.is_finite()))
+            .then(|| nalgebra::DVector::from_vec(u))
+    }
+
+    /// Whether `m` has a full covariance, as [`Problem::maximise_near`]'s curvature needs:
+    /// every constant a standard error, none on an edge, finite correlations.
+    pub fn has_full_covariance(&self, m: &Mle) -> bool {
+        m.values.len() == self.constants.len()
             && !m.noisy
             && m.se.iter().all(Option::is_some)
             && m.boundary.iter().all(Option::is_none)
             && m.correlation
                 .as_ref()
-                .is_some_and(|c| c.iter().all(|v| v.is_finite()));
-        full.then(|| nalgebra::DVector::from_vec(self.to_internal(&m.values)))
+                .is_some_and(|c| c.iter().all(|v| v.is_finite()))
     }
 
     /// The covariance of `m`'s constants in the optimiser's coordinates, from its

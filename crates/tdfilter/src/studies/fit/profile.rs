@@ -75,10 +75,17 @@ impl Problem {
         delays: &[f64],
         previous: &[(f64, Result<Mle>)],
     ) -> Result<Vec<(f64, Result<Mle>)>> {
+        let optimum = |k: usize| previous.get(k).and_then(|(_, r)| r.as_ref().ok());
         let one = |(j, &d): (usize, &f64)| {
-            let near = previous.get(j).and_then(|(_, r)| r.as_ref().ok());
+            let near = optimum(j);
+            // the curvature of the nearest candidate of that row that has a full one
+            let curvature = (0..previous.len())
+                .filter_map(|k| optimum(k).map(|m| (k, m)))
+                .filter(|(_, m)| self.has_full_covariance(m))
+                .min_by_key(|(k, _)| k.abs_diff(j))
+                .map(|(_, m)| m);
             let mut mle = match near {
-                Some(m) => self.maximise_near(d, m),
+                Some(m) => self.maximise_near(d, m, curvature),
                 None => self.maximise_from(d, None),
             };
             if near.is_some() && matches!(&mle, Err(e) if !matches!(e, Error::Cancelled)) {
