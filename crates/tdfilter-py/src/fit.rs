@@ -105,8 +105,6 @@ impl Scenario {
         progress: Option<&Bound<'py, PyAny>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        use tdfilter::studies::fit::{FitRequest, Fitted};
-        let options = options_from_keywords(options)?;
         if let Some(p) = progress
             && !p.is_callable()
         {
@@ -116,6 +114,179 @@ impl Scenario {
             )));
         }
         let started = std::time::Instant::now();
+        let args = FitArgs {
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            options,
+        };
+        let (fit, cancel) = self.prepare_fit(py, &args)?;
+        // the candidates done of the total, to `progress` about twice a second and at the end
+        let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
+        let tick = |py: Python<'_>| -> PyResult<()> {
+            if let Some(p) = &progress {
+                p.bind(py).call1((fit.candidates_done(), fit.total()))?;
+            }
+            Ok(())
+        };
+        let fitted = interruptible_with(py, &cancel, || fit.run(), tick)?.map_err(run_error)?;
+        tick(py)?;
+        self.fit_result_of(py, &fit, &fitted, started, &args)
+    }
+
+    /// A block of a joint profile's rows, `rows = (start, stop)` of the second delay's
+    /// candidates, as its text (what ``tdfilter.dask.profile_grid`` runs on a worker;
+    /// the other arguments are ``fit``'s).
+    #[pyo3(signature = (t, y, rows, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn _joint_rows<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        rows: (usize, usize),
+        delay: Option<&Bound<'py, PyAny>>,
+        fit: Option<&Bound<'py, PyAny>>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        input_delay: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<String> {
+        let args = FitArgs {
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            options,
+        };
+        let (fit, cancel) = self.prepare_fit(py, &args)?;
+        let block = interruptible_with(py, &cancel, || fit.run_rows(rows.0..rows.1), |_| Ok(()))?
+            .map_err(run_error)?;
+        Ok(block.to_text())
+    }
+
+    /// The number of rows of the joint profile the arguments ask for (the second delay's
+    /// candidates), the fit prepared as ``fit`` prepares it (refusing what it refuses).
+    #[pyo3(signature = (t, y, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn _joint_row_count<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        delay: Option<&Bound<'py, PyAny>>,
+        fit: Option<&Bound<'py, PyAny>>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        input_delay: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<usize> {
+        let args = FitArgs {
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            options,
+        };
+        let (fit, _) = self.prepare_fit(py, &args)?;
+        fit.second().map(|(_, c)| c.len()).ok_or_else(|| {
+            ScenarioError::new_err(
+                "a grid of rows is a joint profile's: give two delays (delay={\"h\": .., \"h2\": ..}, or delay= with input_delay=)",
+            )
+        })
+    }
+
+    /// The joint profile assembled from the texts of its blocks of rows (``_joint_rows``),
+    /// and its ``FitResult``: what ``tdfilter.dask.profile_grid`` runs on the client.
+    #[pyo3(signature = (t, y, blocks, delay=None, fit=None, estimator=None, u=None, input_delay=None, time_unit=None, **options))]
+    #[allow(clippy::too_many_arguments)]
+    fn _fit_from_rows<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        blocks: Vec<String>,
+        delay: Option<&Bound<'py, PyAny>>,
+        fit: Option<&Bound<'py, PyAny>>,
+        estimator: Option<&str>,
+        u: Option<&Bound<'py, PyAny>>,
+        input_delay: Option<&Bound<'py, PyAny>>,
+        time_unit: Option<&Bound<'py, PyAny>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let started = std::time::Instant::now();
+        let args = FitArgs {
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            options,
+        };
+        let (fit, cancel) = self.prepare_fit(py, &args)?;
+        let blocks = blocks
+            .iter()
+            .map(|b| tdfilter::studies::fit::JointRows::from_text(b))
+            .collect::<tdfilter::Result<Vec<_>>>()
+            .map_err(scenario_error)?;
+        let fitted = interruptible_with(py, &cancel, || fit.run_from_rows(blocks), |_| Ok(()))?
+            .map_err(run_error)?;
+        self.fit_result_of(py, &fit, &fitted, started, &args)
+    }
+}
+
+/// `fit`'s arguments but `progress`, as the methods that prepare a fit take them.
+struct FitArgs<'a, 'py> {
+    t: &'a Bound<'py, PyAny>,
+    y: &'a Bound<'py, PyAny>,
+    delay: Option<&'a Bound<'py, PyAny>>,
+    fit: Option<&'a Bound<'py, PyAny>>,
+    estimator: Option<&'a str>,
+    u: Option<&'a Bound<'py, PyAny>>,
+    input_delay: Option<&'a Bound<'py, PyAny>>,
+    time_unit: Option<&'a Bound<'py, PyAny>>,
+    options: Option<&'a Bound<'py, PyDict>>,
+}
+
+impl Scenario {
+    /// The fit `args` ask for, prepared on their record (the candidates, the constants,
+    /// the estimator), with its cancel flag.
+    fn prepare_fit<'py>(
+        &self,
+        py: Python<'py>,
+        args: &FitArgs<'_, 'py>,
+    ) -> PyResult<(tdfilter::studies::fit::Fit, Arc<AtomicBool>)> {
+        use tdfilter::studies::fit::FitRequest;
+        let FitArgs {
+            t,
+            y,
+            delay,
+            fit,
+            estimator,
+            u,
+            input_delay,
+            time_unit,
+            options,
+        } = *args;
+        let options = options_from_keywords(options)?;
         let record = self.record(py, t, y, u, time_unit)?;
         let fit = names(fit, "fit")?;
         let dt = self.v.delay_step(record.dt());
@@ -202,18 +373,22 @@ impl Scenario {
             .prepare(&self.v, record, spec)
             .map_err(scenario_error)?
             .cancel_on(cancel.clone());
-        // the candidates done of the total, to `progress` about twice a second and at the end
-        let progress: Option<Py<PyAny>> = progress.map(|p| p.clone().unbind());
-        let tick = |py: Python<'_>| -> PyResult<()> {
-            if let Some(p) = &progress {
-                p.bind(py).call1((fit.candidates_done(), fit.total()))?;
-            }
-            Ok(())
-        };
-        let fitted = interruptible_with(py, &cancel, || fit.run(), tick)?.map_err(run_error)?;
-        tick(py)?;
+        Ok((fit, cancel))
+    }
+
+    /// The `FitResult` of `fitted` (what `fit` found), its fitted model carried.
+    fn fit_result_of<'py>(
+        &self,
+        py: Python<'py>,
+        fit: &tdfilter::studies::fit::Fit,
+        fitted: &tdfilter::studies::fit::Fitted,
+        started: std::time::Instant,
+        args: &FitArgs<'_, 'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        use tdfilter::studies::fit::Fitted;
+        let (t, y, u, time_unit) = (args.t, args.y, args.u, args.time_unit);
         let report = fitted.to_json(fit.problem().evaluations(), started.elapsed().as_secs_f64());
-        let mut model = fit.model(&fitted);
+        let mut model = fit.model(fitted);
         // the delay the fit held (the scenario's, or one `with_delay` set) is written too
         model.delay.get_or_insert(self.v.model.delays.state);
         let text = tdfilter::io::fitted::fitted_scenario(&self.text, &model, &report)

@@ -51,3 +51,33 @@ def test_a_name_that_is_no_delay_is_refused_by_name(two_delays):
         s.fit(t, y, delay={"h": "1:3", "h7": "4:8"})
     with pytest.raises(tdfilter.ScenarioError, match="names no delay"):
         s.fit(t, y, delay={"hh": "1:3"})
+
+
+def test_a_joint_profile_on_a_cluster_is_the_one_process_fit(two_delays):
+    """``tdfilter.dask.profile_grid``: one record's grid in blocks of rows on two workers,
+    assembled into the fit's result; the first block's rows bit for bit, the others to the
+    optimisers' tolerance, and a fit of one delay refused by name."""
+    distributed = pytest.importorskip("distributed")
+    import tdfilter.dask
+
+    s, t, y = two_delays
+    grid = {"h": "1:3", "h2": "4:8"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tdfilter.TdfilterWarning)
+        here = s.fit(t, y, delay=grid, fit=["a", "b", "c"]).to_dict()
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+            there = tdfilter.dask.profile_grid(s, t, y, delay=grid, fit=["a", "b", "c"], client=client,
+                                               blocks=2).to_dict()
+            with pytest.raises(tdfilter.ScenarioError, match="joint profile"):
+                tdfilter.dask.profile_grid(s, t, y, delay="1:3", fit=["a"], client=client)
+    a, b = np.array(here["joint"]["loglik"]), np.array(there["joint"]["loglik"])
+    assert a.shape == b.shape == (5, 3)
+    # blocks of rows 0..2 and 2..5: the first block is the whole fit's first rows
+    assert np.array_equal(a[:2], b[:2])
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-5)
+    assert there["profiled"] == "delay,delay2"
+    assert there["delay"]["grid_best"]["delay"] == here["delay"]["grid_best"]["delay"]
+    assert there["delay2"]["grid_best"]["delay"] == here["delay2"]["grid_best"]["delay"]
+    for k, p in here["parameters"].items():
+        assert abs(there["parameters"][k]["estimate"] - p["estimate"]) < 1e-4

@@ -243,6 +243,13 @@ pub enum Error {
     /// The computation was cancelled (an interrupt, Ctrl-C, from the caller).
     #[error("cancelled")]
     Cancelled,
+    /// An error another process met and sent back as its message (a joint profile's
+    /// failed cell computed by a worker, [`crate::studies::fit::JointRows`]).
+    #[error("{message}")]
+    Worker {
+        /// The error's message, as that process printed it.
+        message: String,
+    },
     /// A record (a CSV file or stream) that cannot be read as observations: the input's
     /// name, and what is wrong there, with the line and the column.
     #[error("{input}: {message}")]

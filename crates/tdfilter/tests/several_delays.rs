@@ -519,3 +519,83 @@ fn a_further_delay_between_grid_points_is_refused_by_its_field() {
         .to_string();
     assert!(err.contains("model.delayed[0].delay"), "{err}");
 }
+
+/// A joint profile computed in blocks of rows (as Dask's workers do) and assembled: each
+/// block's text carries its cells bit for bit; the assembled profile is the one computed
+/// whole but for the cells of a block's first row (started afresh, not from the row
+/// before), which agree to the optimisers' tolerance; blocks of another grid, missing or
+/// repeated rows are refused.
+#[test]
+fn a_joint_profile_assembled_from_blocks_of_rows_is_the_whole_one() {
+    use tdfilter::io::scenario::Scenario;
+    use tdfilter::run::Record;
+    use tdfilter::studies::fit::{DelayKind, FitRequest, Fitted, JointRows, candidates};
+    use tdfilter::{Estimator, EstimatorSpec};
+    let v = Scenario::from_toml(TWO_DELAYS).unwrap().validate().unwrap();
+    let record = Record::simulated(&v, 4).unwrap();
+    let request = FitRequest {
+        constants: ["b", "c", "s"].iter().map(|c| c.parse().unwrap()).collect(),
+        delays: vec![
+            (DelayKind::State, candidates(0.2, 0.6, 0.1, 0.05).unwrap()),
+            (
+                DelayKind::Further(0),
+                candidates(1.1, 1.9, 0.2, 0.05).unwrap(),
+            ),
+        ],
+        ..FitRequest::default()
+    };
+    let fit = request
+        .prepare(&v, record, EstimatorSpec::new(Estimator::Ekf, 0))
+        .unwrap();
+    let Fitted::Joint(whole) = fit.run().unwrap() else {
+        panic!("a joint profile")
+    };
+    // blocks of 2, 2 and 1 rows, through their text, given out of order
+    let blocks: Vec<JointRows> = [0..2, 2..4, 4..5]
+        .into_iter()
+        .map(|b| {
+            let block = fit.run_rows(b).unwrap();
+            let back = JointRows::from_text(&block.to_text()).unwrap();
+            assert_eq!(back, block, "the text is the block bit for bit");
+            back
+        })
+        .rev()
+        .collect();
+    let Fitted::Joint(assembled) = fit.run_from_rows(blocks.clone()).unwrap() else {
+        panic!("a joint profile")
+    };
+    for (i, (a, w)) in assembled.loglik.iter().zip(&whole.loglik).enumerate() {
+        for (x, y) in a.iter().zip(w) {
+            if i < 2 {
+                assert_eq!(
+                    x, y,
+                    "row {i}: the first block is the whole profile's first rows"
+                );
+            } else {
+                assert!((x - y).abs() < 1e-5, "row {i}: {x} against {y}");
+            }
+        }
+    }
+    assert_eq!(
+        assembled.report.delay.as_ref().map(|d| d.grid_best.0),
+        whole.report.delay.as_ref().map(|d| d.grid_best.0)
+    );
+    for (a, w) in assembled
+        .report
+        .mle
+        .values
+        .iter()
+        .zip(&whole.report.mle.values)
+    {
+        assert!((a - w).abs() < 1e-4, "{a} against {w}");
+    }
+    // a missing block, a repeated one, another grid's
+    assert!(fit.run_from_rows(blocks[..2].to_vec()).is_err());
+    let mut repeated = blocks.clone();
+    repeated.push(blocks[0].clone());
+    assert!(fit.run_from_rows(repeated).is_err());
+    let mut other = blocks.clone();
+    other[0].second[0] += 0.05;
+    assert!(fit.run_from_rows(other).is_err());
+    assert!(fit.run_rows(4..6).is_err(), "rows beyond the grid");
+}

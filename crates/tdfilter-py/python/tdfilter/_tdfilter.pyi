@@ -152,6 +152,44 @@ class Scenario:
         progress: Optional[Callable[[int, int], object]] = None,
         **options: Optional[int],
     ) -> FitResult: ...
+    def _joint_rows(
+        self,
+        t: npt.ArrayLike,
+        y: npt.ArrayLike,
+        rows: tuple[int, int],
+        delay: Union[str, npt.ArrayLike, Mapping[str, Union[str, npt.ArrayLike]], None] = None,
+        fit: Optional[Names] = None,
+        estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
+        input_delay: Union[str, npt.ArrayLike, None] = None,
+        time_unit: TimeUnit = None,
+        **options: Optional[int],
+    ) -> str: ...
+    def _joint_row_count(
+        self,
+        t: npt.ArrayLike,
+        y: npt.ArrayLike,
+        delay: Union[str, npt.ArrayLike, Mapping[str, Union[str, npt.ArrayLike]], None] = None,
+        fit: Optional[Names] = None,
+        estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
+        input_delay: Union[str, npt.ArrayLike, None] = None,
+        time_unit: TimeUnit = None,
+        **options: Optional[int],
+    ) -> int: ...
+    def _fit_from_rows(
+        self,
+        t: npt.ArrayLike,
+        y: npt.ArrayLike,
+        blocks: Sequence[str],
+        delay: Union[str, npt.ArrayLike, Mapping[str, Union[str, npt.ArrayLike]], None] = None,
+        fit: Optional[Names] = None,
+        estimator: Optional[str] = None,
+        u: Optional[npt.ArrayLike] = None,
+        input_delay: Union[str, npt.ArrayLike, None] = None,
+        time_unit: TimeUnit = None,
+        **options: Optional[int],
+    ) -> FitResult: ...
     def residuals(
         self,
         t: npt.ArrayLike,

@@ -11,6 +11,8 @@ dask-jobqueue (docs/scale-out.md)::
 
 ``compare`` maps run ranges to tasks and merges their summaries: the result equals
 ``Scenario.compare`` on one process bit for bit (wall times excepted), whatever the chunks.
+``profile`` fits many records, one task each; ``profile_grid`` splits one record's joint
+profile of two delays into blocks of rows, one task each, and assembles them.
 """
 from __future__ import annotations
 
@@ -194,3 +196,107 @@ def profile(
         for (t, y, ui) in prepared
     ]
     return client.gather(futures)
+
+
+def _joint_rows(scenario: Scenario, t, y, rows, delays, estimator, fit, u, input_delay, time_unit, options) -> str:
+    return scenario._joint_rows(t, y, rows, delay=delays, fit=fit, estimator=estimator, u=u,
+                                input_delay=input_delay, time_unit=time_unit, **options)
+
+
+def profile_grid(
+    scenario: Scenario,
+    t: Any,
+    y: Any,
+    delay: Any = None,
+    fit: Optional[Sequence[str]] = None,
+    estimator: Optional[str] = None,
+    client=None,
+    u: Any = None,
+    input_delay: Union[str, Sequence[float], None] = None,
+    time_unit: Any = None,
+    blocks: Optional[int] = None,
+    **options: Optional[int],
+) -> FitResult:
+    """``Scenario.fit``'s joint profile of two delays of one record on a Dask cluster: the
+    grid's rows (the second delay's candidates) in ``blocks`` of consecutive rows, one task
+    each, assembled on the client into the ``FitResult`` ``Scenario.fit`` gives.
+
+    Within a block each row's cells start from the row before's optima (model.md §9,
+    "Several delays"); a block's first row starts afresh, so its cells agree with the
+    one-process fit's to the optimisers' tolerance (``ℓ`` within 1e-5), and the other
+    rows of the first block bit for bit. The blocks travel as text that keeps every
+    number's bits. The test of a delayed term, if asked for, runs on the client.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    t, y : array_like
+        The record, as ``Scenario.fit`` takes it.
+    delay : dict or str or sequence of float
+        ``fit``'s ``delay=``: a mapping of two delays' names to their candidates
+        (``{"h": "1:21", "h2": "4:24"}``), or the state delay's candidates with
+        ``input_delay`` for the joint profile over ``(h, τ)``.
+    fit : sequence of str, optional
+        Constants fitted at every pair (``Scenario.fittable()``).
+    estimator : str, optional
+        The likelihood's estimator; default the scenario's (``fit``'s choice).
+    client : distributed.Client, optional
+        Default ``distributed.get_client()``.
+    u : array_like, optional
+        The record's known input, for a model with an input term.
+    input_delay : str or sequence of float, optional
+        The input's candidate dead times (``fit``'s ``input_delay=``).
+    time_unit : str or datetime.timedelta, optional
+        The unit of datetime or timedelta times.
+    blocks : int, optional
+        How many tasks the rows are split into (at most one per row); default the
+        cluster's worker threads. Fewer blocks start fewer rows afresh.
+    **options : int
+        The estimators' options.
+
+    Returns
+    -------
+    FitResult
+        The joint profile's result, as ``Scenario.fit`` returns it.
+
+    Raises
+    ------
+    ScenarioError
+        What ``Scenario.fit`` refuses; a fit that is not a joint profile of two delays.
+
+    Examples
+    --------
+    >>> s = tdfilter.Scenario.load("examples/elnino-two-delays.toml")  # doctest: +SKIP
+    >>> t, y = s.read_record("examples/records/elnino-nino12.csv")  # doctest: +SKIP
+    >>> r = tdfilter.dask.profile_grid(s, t, y, delay={"h": "1:3", "h2": "2:24"},  # doctest: +SKIP
+    ...                                fit=["a", "b", "c", "s", "sigma_v"])
+    """
+    if isinstance(fit, str):
+        raise ScenarioError(f"fit: expected a list of names such as [{fit!r}], not the string {fit!r}")
+    fit = list(fit) if fit else None
+    delays = _candidates("delay", delay)
+    input_delay = _candidates("input_delay", input_delay)
+    client = _client(client)
+    # the rows: the second delay's candidates, as the library sorts the two (model.md §9)
+    rows = _row_count(scenario, t, y, delays, fit, estimator, u, input_delay, time_unit, options)
+    if blocks is None:
+        blocks = max(1, sum(client.nthreads().values()))
+    if not isinstance(blocks, int) or isinstance(blocks, bool) or blocks < 1:
+        raise ScenarioError(f"blocks: expected a positive whole number, got {blocks!r}")
+    blocks = min(blocks, rows)
+    edges = [rows * k // blocks for k in range(blocks + 1)]
+    futures = [
+        client.submit(_joint_rows, scenario, t, y, (a, b), delays, estimator, fit, u, input_delay, time_unit,
+                      options, pure=False)
+        for a, b in zip(edges, edges[1:])
+    ]
+    texts = client.gather(futures)
+    return scenario._fit_from_rows(t, y, texts, delay=delays, fit=fit, estimator=estimator, u=u,
+                                   input_delay=input_delay, time_unit=time_unit, **options)
+
+
+def _row_count(scenario: Scenario, t, y, delays, fit, estimator, u, input_delay, time_unit, options) -> int:
+    """The joint grid's rows, from the fit prepared on the client (which refuses what
+    ``Scenario.fit`` refuses before any task runs)."""
+    return scenario._joint_row_count(t, y, delay=delays, fit=fit, estimator=estimator, u=u,
+                                     input_delay=input_delay, time_unit=time_unit, **options)

@@ -16,3 +16,9 @@ def profile(scenario: Scenario, records: Sequence[Any],
             u: Optional[npt.ArrayLike] = None, input_delay: Union[str, Sequence[float], None] = None,
             time_unit: Union[str, timedelta, np.timedelta64, None] = None,
             **options: Optional[int]) -> list[FitResult]: ...
+def profile_grid(scenario: Scenario, t: npt.ArrayLike, y: npt.ArrayLike,
+                 delay: Union[str, Sequence[float], Mapping[str, Union[str, Sequence[float]]], None] = None,
+                 fit: Optional[Names] = None, estimator: Optional[str] = None, client: Any = None,
+                 u: Optional[npt.ArrayLike] = None, input_delay: Union[str, Sequence[float], None] = None,
+                 time_unit: Union[str, timedelta, np.timedelta64, None] = None, blocks: Optional[int] = None,
+                 **options: Optional[int]) -> FitResult: ...

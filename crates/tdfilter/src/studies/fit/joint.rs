@@ -162,16 +162,23 @@ impl Problem {
     }
 
     /// The joint profile over `delays` (of the profiled delay, [`Problem::profiled`]) and
-    /// `input_delays` (of the delay `second`): for each of the second's candidates the
-    /// profile over the first ([`Problem::profile`], parallel within), then the best pair
-    /// and each delay's profile with the other maximised out. An error unless the model
-    /// has the second delay, or if it is the profiled one.
+    /// `input_delays` (of the delay `second`): the rows ([`Problem::joint_rows`]), then
+    /// the best pair and each delay's profile with the other maximised out
+    /// ([`Problem::joint_from_rows`]). An error unless the model has the second delay, or
+    /// if it is the profiled one.
     pub fn joint_profile(
         &self,
         delays: &[f64],
         second: DelayKind,
         input_delays: &[f64],
     ) -> Result<JointProfile> {
+        let rows = self.joint_rows(delays, second, input_delays)?;
+        self.joint_from_rows(delays, second, input_delays, rows)
+    }
+
+    /// The joint grid's checks: the model has the second delay, it is not the profiled
+    /// one, the pairs are not too many; the pair's name `(h, h2)`.
+    fn check_joint(&self, delays: usize, second: DelayKind, input_delays: usize) -> Result<String> {
         check_has_delay(&self.system, second)?;
         if second == self.profiled {
             return Err(Error::Invalid {
@@ -179,11 +186,61 @@ impl Problem {
                 message: format!("{} is both delays of a joint profile", second.noun()),
             });
         }
-        let (first_kind, pair) = (
-            self.profiled,
-            format!("({}, {})", self.profiled.symbol(), second.symbol()),
-        );
-        check_joint_grid((first_kind, delays.len()), (second, input_delays.len()))?;
+        check_joint_grid((self.profiled, delays), (second, input_delays))?;
+        Ok(format!("({}, {})", self.profiled.symbol(), second.symbol()))
+    }
+
+    /// The rows of the joint profile at the second delay's candidates `input_delays` (all
+    /// of them, or a block of consecutive ones — a worker's share of the grid,
+    /// [`crate::studies::fit::Fit::run_rows`]), in turn: the first row the warm-started
+    /// profile over the first delay ([`Problem::profile`]), each later one started from
+    /// the row before ([`Problem::profile_from`]), the cells of a row in parallel. The
+    /// result does not depend on the number of threads.
+    pub fn joint_rows(
+        &self,
+        delays: &[f64],
+        second: DelayKind,
+        input_delays: &[f64],
+    ) -> Result<Vec<Vec<(f64, Result<Mle>)>>> {
+        self.check_joint(delays.len(), second, input_delays.len())?;
+        let mut rows: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());
+        for &tau in input_delays {
+            self.check_cancel()?;
+            let at = self.at_delay(second, tau)?;
+            let row = match rows.last() {
+                Some(previous) => at.profile_from(delays, previous)?,
+                None => at.profile(delays)?,
+            };
+            rows.push(row);
+        }
+        Ok(rows)
+    }
+
+    /// The joint profile from its rows `all_rows` (one per candidate of `input_delays`,
+    /// [`Problem::joint_rows`], whole or in blocks): the best pair, its report, each
+    /// delay's profile with the other maximised out, the constants' envelope.
+    pub fn joint_from_rows(
+        &self,
+        delays: &[f64],
+        second: DelayKind,
+        input_delays: &[f64],
+        all_rows: Vec<Vec<(f64, Result<Mle>)>>,
+    ) -> Result<JointProfile> {
+        let pair = self.check_joint(delays.len(), second, input_delays.len())?;
+        let first_kind = self.profiled;
+        if all_rows.len() != input_delays.len() || all_rows.iter().any(|r| r.len() != delays.len())
+        {
+            return Err(Error::Invalid {
+                what: "fit (the joint profile)".into(),
+                message: format!(
+                    "{} rows for {} candidates of {}, or a row without one cell per candidate of {}",
+                    all_rows.len(),
+                    input_delays.len(),
+                    second.symbol(),
+                    first_kind.symbol()
+                ),
+            });
+        }
         let mut rows = Vec::with_capacity(input_delays.len());
         // every row's profile: the constants' envelope runs over all of them
         let mut profiles: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());
@@ -193,20 +250,6 @@ impl Problem {
         // too ([`Problem::profile`]): (h, τ) and the first one's reason
         let mut holes: Vec<(f64, f64)> = Vec::new();
         let mut first_hole: Option<String> = None;
-        // the rows in turn, each cell started from the optimum at its neighbour in the
-        // row before (the first row a warm-started profile), the cells of a row in
-        // parallel: the result does not depend on the number of threads
-        type Row = Vec<(f64, Result<Mle>)>;
-        let mut all_rows: Vec<Row> = Vec::with_capacity(input_delays.len());
-        for &tau in input_delays {
-            self.check_cancel()?;
-            let at = self.at_delay(second, tau)?;
-            let row = match all_rows.last() {
-                Some(previous) => at.profile_from(delays, previous)?,
-                None => at.profile(delays)?,
-            };
-            all_rows.push(row);
-        }
         for (i, (&tau, points)) in input_delays.iter().zip(all_rows).enumerate() {
             for (h, r) in &points {
                 if let Err(e) = r {

@@ -64,6 +64,8 @@
 //! # Ok::<(), tdfilter::Error>(())
 //! ```
 
+#[cfg(feature = "optimise")]
+mod blocks;
 mod candidates;
 mod constants;
 mod forecast;
@@ -84,6 +86,8 @@ mod schema;
 mod tests;
 mod warnings;
 
+#[cfg(feature = "optimise")]
+pub use blocks::*;
 pub use candidates::*;
 pub use constants::*;
 pub use influence::*;

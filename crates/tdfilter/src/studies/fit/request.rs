@@ -229,16 +229,116 @@ impl Fit {
         self.problem.profiled()
     }
 
+    /// A joint profile's rows `block` (indices of the second delay's candidates,
+    /// [`Fit::second`]) computed here, a worker's share of the grid: the first row of the
+    /// block a warm-started profile, the others started from the row before
+    /// ([`Problem::joint_rows`]). [`Fit::run_from_rows`] assembles the blocks. An error for
+    /// a fit that is not a joint profile or a block outside the grid.
+    pub fn run_rows(&self, block: std::ops::Range<usize>) -> Result<JointRows> {
+        let (kind, candidates) = self.joint_grid()?;
+        let second = candidates
+            .get(block.clone())
+            .filter(|b| !b.is_empty())
+            .ok_or_else(|| Error::Invalid {
+                what: "fit (a block of the joint profile's rows)".into(),
+                message: format!(
+                    "rows {}..{} of the {} candidates of {}",
+                    block.start,
+                    block.end,
+                    candidates.len(),
+                    kind.symbol()
+                ),
+            })?;
+        let before = self.problem.evaluations();
+        let rows = self.problem.joint_rows(&self.delays, kind, second)?;
+        Ok(JointRows {
+            first: block.start,
+            second: second.to_vec(),
+            delays: self.delays.clone(),
+            rows,
+            evaluations: self.problem.evaluations() - before,
+        })
+    }
+
+    /// The joint profile assembled from the blocks of its rows ([`Fit::run_rows`], from
+    /// workers), in any order, and the test asked for (run here): what [`Fit::run`] gives
+    /// but for the cells at a block's first row, each started afresh rather than from the
+    /// row before (the optimum to the optimisers' tolerance). An error unless the blocks
+    /// are this fit's grid — its candidates bit for bit — covering every row once.
+    pub fn run_from_rows(&self, mut blocks: Vec<JointRows>) -> Result<Fitted> {
+        let (kind, candidates) = self.joint_grid()?;
+        blocks.sort_by_key(|b| b.first);
+        let mut rows = Vec::with_capacity(candidates.len());
+        for b in blocks {
+            let expected = candidates.get(rows.len()..rows.len() + b.second.len());
+            let same = |a: &[f64], b: &[f64]| {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            };
+            if b.first != rows.len()
+                || !expected.is_some_and(|e| same(e, &b.second))
+                || !same(&b.delays, &self.delays)
+            {
+                return Err(Error::Invalid {
+                    what: "fit (the joint profile's blocks)".into(),
+                    message: format!(
+                        "a block of rows from {} ({} candidates of {}) that is not the next of this fit's grid (row {} of {}): blocks of another grid, or missing or repeated rows",
+                        b.first,
+                        b.second.len(),
+                        kind.symbol(),
+                        rows.len(),
+                        candidates.len()
+                    ),
+                });
+            }
+            rows.extend(b.rows);
+            // the workers' evaluations and cells count in this fit's totals
+            let counters = &self.problem.counters;
+            counters
+                .evaluations
+                .fetch_add(b.evaluations, Ordering::Relaxed);
+            counters
+                .candidates
+                .fetch_add(b.second.len() * b.delays.len(), Ordering::Relaxed);
+        }
+        if rows.len() != candidates.len() {
+            return Err(Error::Invalid {
+                what: "fit (the joint profile's blocks)".into(),
+                message: format!(
+                    "{} rows of {}: a block is missing",
+                    rows.len(),
+                    candidates.len()
+                ),
+            });
+        }
+        let joint = self
+            .problem
+            .joint_from_rows(&self.delays, kind, candidates, rows)?;
+        self.finish_joint(joint)
+    }
+
+    /// The second delay and its candidates, or an error for a fit over one delay.
+    fn joint_grid(&self) -> Result<(DelayKind, &[f64])> {
+        self.second().ok_or_else(|| Error::Invalid {
+            what: "fit".into(),
+            message: "blocks of rows are a joint profile's (two delays profiled)".into(),
+        })
+    }
+
+    /// A joint profile with the test of a delayed term, if asked for.
+    fn finish_joint(&self, mut joint: JointProfile) -> Result<Fitted> {
+        if let Some(term) = self.without_delay {
+            joint.without_delay = Some(self.joint_test(&joint, term)?);
+        }
+        Ok(Fitted::Joint(joint))
+    }
+
     /// Run it: the profile (or the joint profile), its report, and the tests asked for.
     pub fn run(&self) -> Result<Fitted> {
         if let Some((kind, candidates)) = &self.second {
-            let mut joint = self
+            let joint = self
                 .problem
                 .joint_profile(&self.delays, *kind, candidates)?;
-            if let Some(term) = self.without_delay {
-                joint.without_delay = Some(self.joint_test(&joint, term)?);
-            }
-            return Ok(Fitted::Joint(joint));
+            return self.finish_joint(joint);
         }
         let points = self.problem.profile(&self.delays)?;
         let mut report = self.problem.report(&self.delays, &points)?;
