@@ -19,7 +19,7 @@ pub struct JointRows {
     /// The first delay's candidates (each row's cells).
     pub delays: Vec<f64>,
     /// The rows: at each first-delay candidate, its optimum or the estimator's error.
-    pub rows: Vec<Vec<(f64, Result<Mle>)>>,
+    pub rows: Vec<ProfileRow>,
     /// The likelihood evaluations they took (counted in the assembled fit's).
     pub evaluations: usize,
 }

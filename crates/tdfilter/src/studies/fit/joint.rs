@@ -201,9 +201,9 @@ impl Problem {
         delays: &[f64],
         second: DelayKind,
         input_delays: &[f64],
-    ) -> Result<Vec<Vec<(f64, Result<Mle>)>>> {
+    ) -> Result<Vec<ProfileRow>> {
         self.check_joint(delays.len(), second, input_delays.len())?;
-        let mut rows: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());
+        let mut rows: Vec<ProfileRow> = Vec::with_capacity(input_delays.len());
         for &tau in input_delays {
             self.check_cancel()?;
             let at = self.at_delay(second, tau)?;
@@ -224,7 +224,7 @@ impl Problem {
         delays: &[f64],
         second: DelayKind,
         input_delays: &[f64],
-        all_rows: Vec<Vec<(f64, Result<Mle>)>>,
+        all_rows: Vec<ProfileRow>,
     ) -> Result<JointProfile> {
         let pair = self.check_joint(delays.len(), second, input_delays.len())?;
         let first_kind = self.profiled;

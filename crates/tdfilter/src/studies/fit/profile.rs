@@ -2,6 +2,10 @@
 
 use super::*;
 
+/// A profile: each candidate delay with its optimum, or why the estimator failed there
+/// (one row of a joint profile).
+pub type ProfileRow = Vec<(f64, Result<Mle>)>;
+
 /// `ℓ` at each candidate of a profile (−∞ where the estimator failed).
 pub(super) fn profile_loglik(points: &[(f64, Result<Mle>)]) -> Vec<f64> {
     points
