@@ -599,3 +599,42 @@ fn a_joint_profile_assembled_from_blocks_of_rows_is_the_whole_one() {
     assert!(fit.run_from_rows(other).is_err());
     assert!(fit.run_rows(4..6).is_err(), "rows beyond the grid");
 }
+
+/// Every cell of a joint profile is at least the optimum a cold start finds there (the
+/// profile is the maximum over the constants, model.md §9 "The profile over several
+/// modes"): on the ENSO record with five constants, where a cell started from the row
+/// before's optimum can climb to a lower mode (0.06–0.57 below, at h = 1 and h2 = 3..8, the
+/// grid's column pass and each row's fresh first cell lift it).
+#[test]
+fn every_cell_of_a_joint_profile_is_at_least_its_cold_optimum() {
+    use tdfilter::io::scenario::Scenario;
+    use tdfilter::studies::fit::{DelayKind, FittedConstant, Problem};
+    use tdfilter::{Estimator, EstimatorSpec};
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/");
+    let text = std::fs::read_to_string(format!("{root}elnino-two-delays.toml")).unwrap();
+    let v = Scenario::from_toml(&text).unwrap().validate().unwrap();
+    let csv = std::fs::read(format!("{root}records/elnino-nino12.csv")).unwrap();
+    let record =
+        tdfilter::io::csv::read_record(csv.as_slice(), "elnino-nino12.csv", 1, 0, 1.0).unwrap();
+    let constants: Vec<FittedConstant> = ["a", "b", "c", "s", "sigma_v"]
+        .iter()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    let p =
+        Problem::from_case(&v, record, EstimatorSpec::new(Estimator::Ekf, 0), constants).unwrap();
+    let (h, h2) = ([1.0, 2.0], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let joint = p.joint_profile(&h, DelayKind::Further(0), &h2).unwrap();
+    for (i, &b) in h2.iter().enumerate() {
+        let at = p.at_delay(DelayKind::Further(0), b).unwrap();
+        for (j, &a) in h.iter().enumerate() {
+            let cold = at.maximise(a).unwrap().evaluation.loglik;
+            assert!(
+                // within the profile's mode tolerance (1e-3, far below what moves an
+                // interval): a simplex's optimum is not exact either
+                joint.loglik[i][j] >= cold - 1e-3,
+                "(h, h2) = ({a}, {b}): {} below the cold optimum {cold}",
+                joint.loglik[i][j]
+            );
+        }
+    }
+}

@@ -4,6 +4,11 @@
 
 use super::*;
 
+/// The rounds of [`Problem::joint_from_rows`]'s consistency over the grid's columns and
+/// rows: each raises some cells strictly; the bound guards a cycle of refits that an
+/// optimiser's tolerance could make.
+const GRID_PASSES: usize = 4;
+
 /// The most candidates a profile takes: on each axis, and the pairs of a joint profile.
 pub const MAX_CANDIDATES: usize = 1_000_000;
 
@@ -216,6 +221,62 @@ impl Problem {
         Ok(rows)
     }
 
+    /// The grid `rows` made the maximum over the modes its cells found, in two dimensions
+    /// (model.md §9, "The profile over several modes"): each column (one candidate of the
+    /// first delay, the second's candidates down it) made consistent as a profile is —
+    /// a cell where a neighbour's optimum is more likely is maximised again from there —
+    /// then each row again, for at most [`GRID_PASSES`] rounds or until a round changes
+    /// nothing. A mode one row found (a row's first cell is started afresh too) spreads
+    /// down and up the columns as far as it is the higher. A grid whose cells agree costs
+    /// an evaluation per pair of neighbours a round.
+    fn consistent_grid(
+        &self,
+        delays: &[f64],
+        second: DelayKind,
+        input_delays: &[f64],
+        mut rows: Vec<ProfileRow>,
+    ) -> Result<Vec<ProfileRow>> {
+        if self.constants.is_empty() || rows.len() < 2 {
+            return Ok(rows);
+        }
+        let loglik = |r: &Result<Mle>| {
+            r.as_ref()
+                .map_or(f64::NEG_INFINITY, |m| m.evaluation.loglik)
+        };
+        for _ in 0..GRID_PASSES {
+            let mut changed = false;
+            for (j, &h) in delays.iter().enumerate() {
+                let down = self.at_delay(self.profiled, h)?.profiling(second)?;
+                let column: ProfileRow = rows
+                    .iter()
+                    .zip(input_delays)
+                    .map(|(r, &tau)| (tau, r[j].1.clone()))
+                    .collect();
+                for (i, (_, r)) in down.profile_consistent(column)?.into_iter().enumerate() {
+                    if loglik(&r) != loglik(&rows[i][j].1) {
+                        changed = true;
+                        rows[i][j].1 = r;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+            let mut again = false;
+            for (row, &tau) in rows.iter_mut().zip(input_delays) {
+                let before: Vec<f64> = row.iter().map(|(_, r)| loglik(r)).collect();
+                *row = self
+                    .at_delay(second, tau)?
+                    .profile_consistent(std::mem::take(row))?;
+                again |= row.iter().zip(&before).any(|((_, r), b)| loglik(r) != *b);
+            }
+            if !again {
+                break;
+            }
+        }
+        Ok(rows)
+    }
+
     /// The joint profile from its rows `all_rows` (one per candidate of `input_delays`,
     /// [`Problem::joint_rows`], whole or in blocks): the best pair, its report, each
     /// delay's profile with the other maximised out, the constants' envelope.
@@ -241,6 +302,7 @@ impl Problem {
                 ),
             });
         }
+        let all_rows = self.consistent_grid(delays, second, input_delays, all_rows)?;
         let mut rows = Vec::with_capacity(input_delays.len());
         // every row's profile: the constants' envelope runs over all of them
         let mut profiles: Vec<Vec<(f64, Result<Mle>)>> = Vec::with_capacity(input_delays.len());

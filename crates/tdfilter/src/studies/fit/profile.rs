@@ -72,8 +72,9 @@ impl Problem {
     /// at the same candidate of `previous` (the neighbouring row of a joint profile, at
     /// the next candidate of the other delay) by [`Problem::maximise_near`], in parallel
     /// with the `parallel` feature; a candidate with no optimum there, or whose start
-    /// fails, is started from [`Problem::start`]. Then made consistent along the row as
-    /// [`Problem::profile`] is. The result does not depend on the number of threads.
+    /// fails, is started from [`Problem::start`]; the first candidate is also started
+    /// from there, and keeps the better of its two optima. Then made consistent along the
+    /// row as [`Problem::profile`] is. The result does not depend on the number of threads.
     pub fn profile_from(
         &self,
         delays: &[f64],
@@ -94,6 +95,20 @@ impl Problem {
             };
             if near.is_some() && matches!(&mle, Err(e) if !matches!(e, Error::Cancelled)) {
                 mle = self.maximise_from(d, None);
+            } else if j == 0 && near.is_some() {
+                // every row also starts one cell afresh, as a profile does: a mode the row
+                // before did not reach (the better of the two is kept)
+                match self.maximise_from(d, None) {
+                    Ok(cold)
+                        if mle
+                            .as_ref()
+                            .is_ok_and(|m| cold.evaluation.loglik > m.evaluation.loglik) =>
+                    {
+                        mle = Ok(cold);
+                    }
+                    Err(Error::Cancelled) => mle = Err(Error::Cancelled),
+                    _ => {}
+                }
             }
             self.counters.candidates.fetch_add(1, Ordering::Relaxed);
             (d, mle)
@@ -120,7 +135,7 @@ impl Problem {
     /// agree costs nothing more. Each pass runs from the previous pass's optima (in
     /// parallel with the `parallel` feature), so the result does not depend on the number
     /// of threads. A Monte Carlo objective ([`Mle::noisy`]) is left as it is.
-    fn profile_consistent(
+    pub(super) fn profile_consistent(
         &self,
         mut points: Vec<(f64, Result<Mle>)>,
     ) -> Result<Vec<(f64, Result<Mle>)>> {
