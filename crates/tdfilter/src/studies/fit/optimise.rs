@@ -168,15 +168,15 @@ impl Problem {
     /// its observed information: the neighbour's, or the nearest candidate's with a full
     /// one, [`Problem::has_full_covariance`]) for the inverse Hessian's, `u ← u + V ∇ℓ(u)`,
     /// `V` updated by BFGS from each step's change of the gradient (central differences,
-    /// the steps of [`Problem::observed_information`]), until the step's predicted gain
-    /// `½ ∇ℓᵀ V ∇ℓ` is below [`NEWTON_GAIN`]; then the observed information there, its
-    /// diagonal the last gradient's points, as [`Problem::maximise`] ends. Where the
-    /// likelihood is nearly Gaussian in the constants (a long record) a handful of
-    /// gradients replace the simplex's hundred or more evaluations. Where it cannot go on
-    /// — no curvature given, a gradient's point refused, a step not raising `ℓ` after
-    /// [`NEWTON_HALVINGS`] halvings (unless its predicted gain is below [`NEWTON_FLAT`]:
-    /// the optimum is reached), or [`NEWTON_STEPS`] passed — the simplex takes over from
-    /// the best point reached ([`Problem::maximise_from`]).
+    /// the steps of the observed information's), until the step's predicted gain
+    /// `½ ∇ℓᵀ V ∇ℓ` is below `1e-9`; then the observed information there, its diagonal
+    /// the last gradient's points, as [`Problem::maximise`] ends. Where the likelihood is
+    /// nearly Gaussian in the constants (a long record) a handful of gradients replace the
+    /// simplex's hundred or more evaluations. Where it cannot go on — no curvature given,
+    /// a gradient's point refused, a step not raising `ℓ` after 12 halvings (unless its
+    /// predicted gain is below `1e-5`: the optimum is reached to the rounding of the
+    /// gradient's differences), or 12 steps passed — the simplex takes over from the best
+    /// point reached ([`Problem::maximise_from`]).
     pub fn maximise_near(
         &self,
         delay: f64,
