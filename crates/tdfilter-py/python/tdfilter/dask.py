@@ -222,10 +222,10 @@ def profile_grid(
     each, assembled on the client into the ``FitResult`` ``Scenario.fit`` gives.
 
     Within a block each row's cells start from the row before's optima (model.md §9,
-    "Several delays"); a block's first row starts afresh, so its cells agree with the
-    one-process fit's to the optimisers' tolerance (``ℓ`` within 1e-5), and the other
-    rows of the first block bit for bit. The blocks travel as text that keeps every
-    number's bits. The test of a delayed term, if asked for, runs on the client.
+    "Several delays"); a block's first row starts afresh, so the grid agrees with the
+    one-process fit's to the optimisers' tolerance (docs/scale-out.md gives a measured
+    case). The blocks travel as text that keeps every number's bits; the grid's
+    consistency pass and the test of a delayed term, if asked for, run on the client.
 
     Parameters
     ----------
