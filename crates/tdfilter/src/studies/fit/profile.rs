@@ -72,8 +72,8 @@ impl Problem {
     /// at the same candidate of `previous` (the neighbouring row of a joint profile, at
     /// the next candidate of the other delay) by [`Problem::maximise_near`], in parallel
     /// with the `parallel` feature; a candidate with no optimum there, or whose start
-    /// fails, is started from [`Problem::start`]; the first candidate is also started
-    /// from there, and keeps the better of its two optima. Then made consistent along the
+    /// fails, is started from [`Problem::start`]; with constants to fit, the first
+    /// candidate is also started from there, and keeps the better of its two optima. Then made consistent along the
     /// row as [`Problem::profile`] is. The result does not depend on the number of threads.
     pub fn profile_from(
         &self,
@@ -95,7 +95,7 @@ impl Problem {
             };
             if near.is_some() && matches!(&mle, Err(e) if !matches!(e, Error::Cancelled)) {
                 mle = self.maximise_from(d, None);
-            } else if j == 0 && near.is_some() {
+            } else if j == 0 && near.is_some() && !self.constants.is_empty() {
                 // every row also starts one cell afresh, as a profile does: a mode the row
                 // before did not reach (the better of the two is kept)
                 match self.maximise_from(d, None) {
